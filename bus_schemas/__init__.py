@@ -1,0 +1,48 @@
+"""Typed, versioned bus messages and the key expressions they travel on.
+
+Every message starts with a :class:`Header` (stamp ns, seq, source); all quantities are SI
+(m, rad, s) or dimensionless fractions. See README.md for the full contract.
+"""
+
+from bus_schemas.codec import MalformedMessage, decode, encode, json_schema, json_schema_bytes
+from bus_schemas.commands import ArmCommand, GripperCommand, WheelCommand
+from bus_schemas.header import Header, Message
+from bus_schemas.motion import MotionState
+from bus_schemas.organization import (
+    ActiveBehavior,
+    Behaviors,
+    GoalReply,
+    GoalRequest,
+    GoalStatus,
+    OrgState,
+)
+from bus_schemas.perception import Detection, Detections
+from bus_schemas.registry import (
+    DEFAULT_ROBOT,
+    TOPICS,
+    Topic,
+    message_types,
+    robot_of_key,
+    schema_name,
+    topic,
+    topic_for_key,
+)
+from bus_schemas.sensors import (
+    CameraImage,
+    CameraModel,
+    Clock,
+    GripperState,
+    Odometry,
+    Proximity,
+    Time,
+)
+from bus_schemas.world import BrickTruth, BridgeStatus, Pose2D, SimTruth
+
+__all__ = [
+    "DEFAULT_ROBOT", "TOPICS", "ActiveBehavior", "ArmCommand", "Behaviors", "BridgeStatus",
+    "BrickTruth", "CameraImage", "CameraModel", "Clock", "Detection", "Detections", "GoalReply",
+    "GoalRequest", "GoalStatus", "GripperCommand", "GripperState", "Header", "MalformedMessage",
+    "Message", "MotionState", "Odometry", "OrgState", "Pose2D", "Proximity", "SimTruth", "Time", "Topic",
+    "WheelCommand", "decode", "encode", "json_schema", "json_schema_bytes", "message_types",
+    "robot_of_key", "schema_name", "topic", "topic_for_key",
+]

@@ -1,0 +1,29 @@
+"""What motion control asks of the robot."""
+
+from __future__ import annotations
+
+from typing import ClassVar, Literal
+
+from bus_schemas.header import Message
+
+
+class WheelCommand(Message, frozen=True, kw_only=True):
+    """Wheel surface speeds, m/s, forward positive."""
+
+    SCHEMA: ClassVar[str] = "nad.WheelCommand"
+    left: float
+    right: float
+
+
+class ArmCommand(Message, frozen=True, kw_only=True):
+    """Arm position set-point, 0.0 = fully raised, 1.0 = fully lowered."""
+
+    SCHEMA: ClassVar[str] = "nad.ArmCommand"
+    position: float
+
+
+class GripperCommand(Message, frozen=True, kw_only=True):
+    """Open or close the fingers (the real gripper takes only these two commands); ``hold`` sends nothing new."""
+
+    SCHEMA: ClassVar[str] = "nad.GripperCommand"
+    action: Literal["open", "close", "hold"]

@@ -1,0 +1,43 @@
+"""What vision reports."""
+
+from __future__ import annotations
+
+from typing import ClassVar, Literal
+
+import msgspec
+
+from bus_schemas.header import Message
+
+Role = Literal["target", "ground", "none"]
+Kind = Literal["object", "ground"]
+
+
+class Detection(msgspec.Struct, frozen=True, forbid_unknown_fields=True, kw_only=True):
+    """The largest region of one colour in a frame.
+
+    angle:    horizontal angle of the region's centroid, rad, counter-clockwise (left) positive.
+    distance: floor distance from the robot's centre to the region's lower edge, m (0 when not visible).
+    area:     region area as a fraction of the image.
+    bottom_row: image row of the lower bound, px (-1 when not visible).
+    at_bottom: the region touches the image's bottom edge, so ``distance`` is an upper bound.
+    """
+
+    color: str
+    kind: Kind
+    visible: bool
+    angle: float = 0.0
+    distance: float = 0.0
+    area: float = 0.0
+    bottom_row: int = -1
+    at_bottom: bool = False
+    role: Role = "none"
+
+
+class Detections(Message, frozen=True, kw_only=True):
+    """Per-colour detections of one camera frame (``image_stamp``, ns)."""
+
+    SCHEMA: ClassVar[str] = "nad.Detections"
+    image_stamp: int
+    detections: list[Detection]
+    target_color: str | None = None
+    ground_color: str | None = None

@@ -1,0 +1,106 @@
+"""What the robot (real or simulated) reports: proximity, odometry, gripper, camera, clock."""
+
+from __future__ import annotations
+
+from typing import ClassVar, Literal
+
+import msgspec
+
+from bus_schemas.header import Message
+
+
+class Proximity(Message, frozen=True, kw_only=True):
+    """The eight reflected-IR proximity sensors.
+
+    values: raw readings 0-1023, larger = nearer (unitless reflectance, as the sensor gives it).
+    angles: direction each sensor looks, rad, counter-clockwise from the robot's heading.
+    """
+
+    SCHEMA: ClassVar[str] = "nad.Proximity"
+    values: list[int]
+    angles: list[float]
+
+
+class Odometry(Message, frozen=True, kw_only=True):
+    """Wheel encoders and the pose integrated from them.
+
+    left, right: distance each wheel has travelled since start, m (signed).
+    x, y, theta: integrated pose in the odometry frame, m and rad.
+    v, omega:    current path velocity (m/s) and turning rate (rad/s).
+    """
+
+    SCHEMA: ClassVar[str] = "nad.Odometry"
+    left: float
+    right: float
+    x: float
+    y: float
+    theta: float
+    v: float = 0.0
+    omega: float = 0.0
+
+
+class GripperState(Message, frozen=True, kw_only=True):
+    """The gripper turret.
+
+    arm:            arm position, 0.0 = fully raised, 1.0 = fully lowered.
+    opening:        finger opening, 0.0 = closed, 1.0 = fully open.
+    object_present: the optical barrier between the fingers sees something.
+    """
+
+    SCHEMA: ClassVar[str] = "nad.GripperState"
+    arm: float
+    opening: float
+    object_present: bool
+
+
+class Time(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    """foxglove ``time``: seconds and nanoseconds."""
+
+    sec: int
+    nsec: int
+
+    @classmethod
+    def from_ns(cls, ns: int) -> Time:
+        return cls(sec=ns // 1_000_000_000, nsec=ns % 1_000_000_000)
+
+
+class CameraModel(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    """Pinhole camera on the robot, enough to turn an image row into a floor distance.
+
+    height: optical centre above the floor, m.  tilt: downward pitch of the optical axis, rad.
+    hfov, vfov: full horizontal / vertical field of view, rad.  fx, fy, cx, cy: pixels.
+    forward: optical centre ahead of the robot's centre, m.
+    """
+
+    height: float
+    tilt: float
+    hfov: float
+    vfov: float
+    fx: float
+    fy: float
+    cx: float
+    cy: float
+    forward: float = 0.0
+
+
+class CameraImage(Message, frozen=True, kw_only=True):
+    """One camera frame; the fields after ``header`` follow foxglove.RawImage."""
+
+    SCHEMA: ClassVar[str] = "nad.CameraImage"
+    FOXGLOVE_SCHEMA: ClassVar[str] = "foxglove.RawImage"
+    timestamp: Time
+    frame_id: str
+    width: int
+    height: int
+    encoding: Literal["bgr8", "rgb8", "mono8"]
+    step: int
+    data: bytes
+    camera: CameraModel
+
+
+class Clock(Message, frozen=True, kw_only=True):
+    """Simulation time. ``header.stamp`` is the time of ``tick``; ``dt`` the tick length in s."""
+
+    SCHEMA: ClassVar[str] = "nad.Clock"
+    tick: int
+    dt: float
