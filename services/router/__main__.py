@@ -1,0 +1,50 @@
+"""``nad router`` / ``nad-router``: a Zenoh session in router mode on loopback by default."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+from services.runtime.config import DEFAULT_ROUTER, BusConfigError, BusSettings
+from services.runtime.log import setup_logging
+from services.runtime.node import Node
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--listen", action="append", metavar="ENDPOINT",
+                        help=f"endpoint to listen on, repeatable (default {DEFAULT_ROUTER})")
+    parser.add_argument("--connect", action="append", metavar="ENDPOINT",
+                        help="other routers to connect to, repeatable (default none)")
+    parser.add_argument("--log-level", default="info", choices=("debug", "info", "warning", "error"))
+
+
+def run(args: argparse.Namespace) -> int:
+    setup_logging(args.log_level)
+    try:
+        settings = BusSettings.for_mode("router", connect=args.connect, listen=args.listen)
+    except BusConfigError as err:
+        print(f"nad router: error: {err}", file=sys.stderr)
+        return 2
+    node = Node("router", settings=settings, robot="-")
+    try:
+        node.open()
+    except Exception as err:
+        node.log.error(f"cannot start the router on {', '.join(settings.listen)}: {err}")
+        return 3
+    try:
+        node.log.info("listening", extra={"fields": {"endpoints": ",".join(settings.listen)}})
+        node.run()
+    finally:
+        node.close()
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="nad-router", description=__doc__)
+    add_arguments(parser)
+    return run(parser.parse_args(argv))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,9 @@
+"""The node runtime every service uses: bus configuration, typed pub/sub, time and lockstep."""
+
+from services.runtime.config import BusConfigError, BusSettings, zenoh_config
+from services.runtime.node import Node, TypedPublisher
+from services.runtime.ticker import Tick, TimeMode
+
+__all__ = [
+    "BusConfigError", "BusSettings", "Node", "Tick", "TimeMode", "TypedPublisher", "zenoh_config",
+]

@@ -1,0 +1,89 @@
+"""The shared skeleton of a service's command line: bus and time options, logging, clean exit."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+from collections.abc import Callable, Sequence
+
+from services.runtime.config import BusConfigError, add_bus_arguments, settings_from_args
+from services.runtime.log import setup_logging
+from services.runtime.node import Node
+from services.runtime.ticker import TimeMode
+
+EXIT_USAGE = 2
+EXIT_BUS = 3
+
+
+def add_time_arguments(parser: argparse.ArgumentParser, default_period_s: float = 0.045) -> None:
+    g = parser.add_argument_group("time")
+    g.add_argument("--sim-time", action="store_true",
+                   help="follow nad/clock: fire once per simulation tick with the latest inputs")
+    g.add_argument("--lockstep", action="store_true",
+                   help="fire once per nad/clock tick when all inputs of that tick have arrived (deterministic)")
+    g.add_argument("--lockstep-timeout", type=float, default=2.0, metavar="S",
+                   help="fire a lockstep tick anyway after S seconds, with a warning (default 2)")
+    g.add_argument("--period", type=float, default=default_period_s, metavar="S",
+                   help=f"tick period on the wall clock (default {default_period_s})")
+
+
+def time_mode_from_args(args) -> TimeMode:
+    if getattr(args, "lockstep", False):
+        return TimeMode.LOCKSTEP
+    if getattr(args, "sim_time", False):
+        return TimeMode.SIM
+    return TimeMode.WALL
+
+
+def make_parser(prog: str, description: str, *, time: bool = True) -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog=prog, description=description)
+    add_bus_arguments(parser)
+    if time:
+        add_time_arguments(parser)
+    return parser
+
+
+def run_service(
+    name: str,
+    parser: argparse.ArgumentParser,
+    build: Callable[[Node, argparse.Namespace], Callable[[], None] | None],
+    argv: Sequence[str] | None = None,
+) -> int:
+    """Parse, open the bus, let ``build`` wire the node, dispatch until a signal, always close.
+
+    ``build`` may raise ``ValueError``/``FileNotFoundError`` for bad arguments (exit 2 with the
+    message) and may return a cleanup callable that runs before the session closes.
+    """
+    args = parser.parse_args(argv)
+    setup_logging(args.log_level)
+    log = logging.getLogger(name)
+    try:
+        settings = settings_from_args(args)
+    except BusConfigError as err:
+        parser.error(str(err))
+    node = Node(name, robot=args.robot, settings=settings, time_mode=time_mode_from_args(args),
+                lockstep_timeout_s=getattr(args, "lockstep_timeout", 2.0))
+    try:
+        node.open()
+    except Exception as err:  # zenoh raises its own ZError
+        log.error(f"cannot open the bus ({err}); is a router running at {', '.join(settings.connect)}?")
+        return EXIT_BUS
+    cleanup = None
+    try:
+        try:
+            cleanup = build(node, args)
+        except (ValueError, FileNotFoundError) as err:
+            print(f"{parser.prog}: error: {err}", file=sys.stderr)
+            return EXIT_USAGE
+        log.info("running", extra={"fields": {"robot": node.robot, "time": node.time_mode.value}})
+        node.run()
+        return 0
+    finally:
+        if cleanup is not None:
+            try:
+                cleanup()
+            except Exception:
+                log.exception("cleanup failed")
+        node.close()
+        log.info("stopped")

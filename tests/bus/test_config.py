@@ -1,0 +1,63 @@
+"""Every Zenoh session the project opens is loopback-only with multicast scouting off by default."""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+import pytest
+
+from services.runtime.config import BusConfigError, BusSettings, zenoh_config
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def _cfg(settings: BusSettings) -> dict:
+    c = zenoh_config(settings)
+    return {k: json.loads(c.get_json(k)) for k in
+            ("mode", "scouting/multicast/enabled", "listen/endpoints", "connect/endpoints")}
+
+
+@pytest.mark.parametrize("mode", ["client", "peer", "router"])
+def test_defaults_are_loopback_without_multicast(mode):
+    cfg = _cfg(BusSettings.for_mode(mode))
+    assert cfg["mode"] == mode
+    assert cfg["scouting/multicast/enabled"] is False
+    for ep in cfg["listen/endpoints"] + cfg["connect/endpoints"]:
+        assert ep.startswith("tcp/127.0.0.1:"), ep
+    if mode == "peer":
+        assert cfg["listen/endpoints"]  # a peer without a listener hears nothing
+
+
+def test_env_and_arguments_override(monkeypatch):
+    s = BusSettings.from_env({"NAD_CONNECT": "tcp/10.0.0.5:7447, tcp/127.0.0.1:9"})
+    assert s.connect == ("tcp/10.0.0.5:7447", "tcp/127.0.0.1:9")
+    s = BusSettings.from_env({"NAD_CONNECT": "tcp/10.0.0.5:7447"}, connect=["tcp/127.0.0.1:1"])
+    assert s.connect == ("tcp/127.0.0.1:1",)
+    assert _cfg(s)["scouting/multicast/enabled"] is False
+
+
+@pytest.mark.parametrize(
+    ("kw", "field"),
+    [({"mode": "mesh"}, "mode"), ({"connect": ("127.0.0.1:7447",)}, "connect"),
+     ({"listen": ("tcp/",)}, "listen")],
+)
+def test_bad_settings_name_the_field(kw, field):
+    with pytest.raises(BusConfigError, match=f"^{field}:"):
+        BusSettings(**kw)
+
+
+def test_no_session_is_opened_outside_the_config_builder():
+    """Code and tests open sessions only through services.runtime, which uses zenoh_config."""
+    offenders = []
+    for path in REPO.rglob("*.py"):
+        if any(part in {"venv", ".venv", "build"} for part in path.parts):
+            continue
+        text = path.read_text(errors="replace")
+        for m in re.finditer(r"zenoh\.open\(([^)]*)\)", text):
+            if path.relative_to(REPO).as_posix() != "services/runtime/node.py" or "zenoh_config(" not in m.group(1):
+                offenders.append(f"{path.relative_to(REPO)}: {m.group(0)}")
+        if re.search(r"zenoh\.Config\(\)", text) and path.relative_to(REPO).as_posix() != "services/runtime/config.py":
+            offenders.append(f"{path.relative_to(REPO)}: a raw zenoh config")
+    assert offenders == []

@@ -1,0 +1,78 @@
+"""``nad status | echo | hz | keys`` against running nodes, as subprocesses."""
+
+from __future__ import annotations
+
+import json
+import re
+import signal
+import subprocess
+import sys
+import time
+
+from tests.helpers.procs import REPO
+
+NAD = [sys.executable, "-m", "tools.nad"]
+
+
+def nad(*args: str, timeout: float = 30.0) -> subprocess.CompletedProcess:
+    return subprocess.run([*NAD, *args], capture_output=True, text=True, timeout=timeout, cwd=REPO)
+
+
+def test_status_echo_hz_against_a_live_node(bus, procs):
+    procs.python("toy", "-m", "tests.helpers.rate_pub", "50")
+    r = nad("status", "--expect", "toy", "--wait", "10")
+    assert r.returncode == 0, r.stderr
+    assert re.search(r"khepera\s+toy\s+\w+", r.stdout)
+
+    r = nad("echo", "sensors/proximity", "--once", "--timeout", "10")
+    assert r.returncode == 0, r.stderr
+    assert "--- nad/khepera/sensors/proximity" in r.stdout
+    body = json.loads(r.stdout.split("\n", 1)[1])
+    assert len(body["values"]) == 8 and body["header"]["source"] == "toy"
+
+    r = nad("echo", "sensors/proximity", "--count", "3", "--json", "--timeout", "10")
+    lines = [json.loads(x) for x in r.stdout.splitlines()]
+    assert len(lines) == 3
+    assert [x["header"]["seq"] for x in lines] == list(range(lines[0]["header"]["seq"], lines[0]["header"]["seq"] + 3))
+
+    r = nad("hz", "sensors/proximity", "--duration", "2.5", "--interval", "1")
+    assert r.returncode == 0, r.stderr
+    last = r.stdout.strip().splitlines()[-1]
+    rate = float(re.search(r"rate\s+([\d.]+) Hz", last).group(1))
+    assert 35 < rate < 65, last
+    assert "gaps 0" in last
+
+
+def test_status_reports_a_missing_service(bus):
+    r = nad("status", "--expect", "nosuchservice", "--wait", "0.5")
+    assert r.returncode == 1
+    assert "missing: nosuchservice" in r.stderr
+
+
+def test_keys_lists_the_registry():
+    r = nad("keys", "--json")
+    rows = json.loads(r.stdout)
+    keys = {row["key"]: row["type"] for row in rows}
+    assert keys["nad/khepera/sensors/proximity"] == "nad.Proximity.v1"
+    assert keys["nad/clock"] == "nad.Clock.v1"
+    assert nad("keys", "--robot", "r2").stdout.count("nad/r2/") == len(rows) - 1
+
+
+def test_unreachable_bus_fails_clearly():
+    r = nad("status", "--connect", "tcp/127.0.0.1:1")
+    assert r.returncode == 3
+    assert "cannot reach the bus" in r.stderr
+
+
+def test_sigterm_ends_a_node_within_two_seconds(bus, procs):
+    p = procs.python("toy", "-m", "tests.helpers.rate_pub", "20")
+    assert nad("status", "--expect", "toy", "--wait", "10").returncode == 0
+    t0 = time.monotonic()
+    p.send_signal(signal.SIGTERM)
+    rc = p.wait(timeout=5)
+    assert time.monotonic() - t0 < 2.0
+    assert rc == 0
+    assert "stopping signal=SIGTERM" in procs.errors("toy")
+    # Its liveliness token is gone, i.e. the session was closed.
+    r = nad("status", "--json")
+    assert "toy" not in {row["service"] for row in json.loads(r.stdout)}

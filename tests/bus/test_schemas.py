@@ -1,0 +1,81 @@
+"""Every registered type: encodes to JSON that its generated JSON Schema accepts, and decodes back equal."""
+
+from __future__ import annotations
+
+import json
+
+import jsonschema
+import pytest
+from hypothesis import given, settings
+
+from bus_schemas import (
+    TOPICS,
+    CameraImage,
+    MalformedMessage,
+    Proximity,
+    decode,
+    encode,
+    json_schema,
+    message_types,
+    topic_for_key,
+)
+from tests.helpers.examples import example_of
+
+TYPES = message_types()
+
+
+@pytest.mark.parametrize("ty", TYPES, ids=lambda t: t.__name__)
+def test_roundtrip_and_schema(ty):
+    validator = jsonschema.Draft202012Validator(json_schema(ty))
+
+    @settings(max_examples=40, deadline=None)
+    @given(example_of(ty))
+    def check(msg):
+        payload = encode(msg)
+        validator.validate(json.loads(payload))
+        assert decode(ty, payload) == msg
+
+    check()
+
+
+def test_every_topic_has_a_documented_key():
+    readme = (__import__("pathlib").Path(__file__).parents[2] / "bus_schemas" / "README.md").read_text()
+    for t in TOPICS:
+        assert t.key("<robot>") in readme or t.key() in readme, t.suffix
+        assert t.type.__name__ in readme
+
+
+def test_image_data_is_base64_in_the_schema():
+    data = json_schema(CameraImage)["properties"]["data"]
+    assert data == {"type": "string", "contentEncoding": "base64"}
+    for field in ("timestamp", "frame_id", "width", "height", "encoding", "step", "data"):
+        assert field in json_schema(CameraImage)["properties"]
+
+
+@pytest.mark.parametrize(
+    ("payload", "field"),
+    [
+        (b'{"header":{"stamp":1,"seq":"x","source":"s"},"values":[],"angles":[]}', "header.seq"),
+        (b'{"header":{"stamp":1,"seq":0,"source":"s"},"values":[1.5],"angles":[]}', "values[0]"),
+        (b'{"header":{"stamp":1,"seq":0,"source":"s"},"values":[]}', None),
+        (b'{"header":{"stamp":1,"seq":0,"source":"s"},"values":[],"angles":[],"extra":1}', None),
+        (b"not json", None),
+        (b"", None),
+    ],
+)
+def test_malformed_payload_names_key_and_field(payload, field):
+    key = "nad/khepera/sensors/proximity"
+    with pytest.raises(MalformedMessage) as info:
+        decode(Proximity, payload, key)
+    err = info.value
+    assert err.key == key and key in str(err)
+    assert err.type_name == "Proximity"
+    if field is not None:
+        assert err.field == field and field in str(err)
+
+
+def test_keys_resolve_to_their_topics():
+    for t in TOPICS:
+        assert topic_for_key(t.key("r2")) is t
+    assert topic_for_key("nad/khepera/unknown") is None
+    assert topic_for_key("other/khepera/cmd/wheels") is None

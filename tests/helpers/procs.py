@@ -1,0 +1,75 @@
+"""Start processes for tests and make sure every one of them ends, also when a test fails."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[2]
+PY = sys.executable
+
+
+def free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def wait_listening(port: int, timeout_s: float = 10.0) -> None:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        with contextlib.suppress(OSError), socket.create_connection(("127.0.0.1", port), timeout=0.2):
+            return
+        time.sleep(0.05)
+    raise TimeoutError(f"nothing listening on 127.0.0.1:{port} after {timeout_s} s")
+
+
+class ProcessGroup:
+    """Processes started by one test; ``stop_all`` ends each by its own handle."""
+
+    def __init__(self, log_dir: Path):
+        self.log_dir = log_dir
+        self.procs: list[tuple[str, subprocess.Popen]] = []
+
+    def start(self, name: str, args: list[str], env: dict | None = None) -> subprocess.Popen:
+        full_env = {**os.environ, "PYTHONUNBUFFERED": "1", **(env or {})}
+        with open(self.log_dir / f"{name}.out", "wb") as out, open(self.log_dir / f"{name}.err", "wb") as err:
+            p = subprocess.Popen(args, stdout=out, stderr=err, cwd=REPO, env=full_env)
+        self.procs.append((name, p))
+        return p
+
+    def python(self, name: str, *args: str, env: dict | None = None) -> subprocess.Popen:
+        return self.start(name, [PY, *args], env=env)
+
+    def output(self, name: str) -> str:
+        return (self.log_dir / f"{name}.out").read_text(errors="replace")
+
+    def errors(self, name: str) -> str:
+        return (self.log_dir / f"{name}.err").read_text(errors="replace")
+
+    def stop_all(self, timeout_s: float = 5.0) -> None:
+        for _, p in reversed(self.procs):
+            if p.poll() is None:
+                p.send_signal(signal.SIGTERM)
+        deadline = time.monotonic() + timeout_s
+        for _, p in reversed(self.procs):
+            try:
+                p.wait(timeout=max(0.1, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait(timeout=5)
+
+
+def router_args(port: int) -> list[str]:
+    return ["-m", "services.router", "--listen", f"tcp/127.0.0.1:{port}", "--log-level", "warning"]
+
+
+def bus_env(port: int) -> dict[str, str]:
+    """Environment that points every node at the test's own router."""
+    return {"NAD_CONNECT": f"tcp/127.0.0.1:{port}", "NAD_MODE": "client"}

@@ -1,0 +1,60 @@
+"""Test peer: one link of a three-node lockstep chain (see tests/bus/test_lockstep.py).
+
+  clock + proximity(k) -> [a] -> odometry(k) -> [b] (+ proximity(k)) -> wheels(k)
+  wheels(k) + odometry(k-1) -> [c] -> gripper(k)
+
+Each link iterates a chaotic map over its inputs and its own state, so a skipped, repeated or
+reordered tick changes every later output.
+"""
+
+from __future__ import annotations
+
+import sys
+
+from services.runtime import Node, TimeMode
+from services.runtime.log import setup_logging
+
+
+def chaos(x: float, *inputs: float) -> float:
+    y = x
+    for v in inputs:
+        y = 3.99 * ((y + v) % 1.0) * (1.0 - ((y + v) % 1.0))
+    return y
+
+
+def main() -> int:
+    role = sys.argv[1]
+    setup_logging("warning")
+    state = {"x": 0.1234}
+    with Node(f"toy_{role}", time_mode=TimeMode.LOCKSTEP, lockstep_timeout_s=30.0) as node:
+        if role == "a":
+            out = node.publisher("sensors/odometry")
+
+            def fire(tick, msgs):
+                state["x"] = chaos(state["x"], *(v / 1024 for v in msgs["sensors/proximity"].values))
+                out.send(stamp=tick.stamp, left=state["x"], right=0.0, x=0.0, y=0.0, theta=0.0)
+
+            node.on_tick({"sensors/proximity": 0}, fire)
+        elif role == "b":
+            out = node.publisher("cmd/wheels")
+
+            def fire(tick, msgs):
+                state["x"] = chaos(state["x"], msgs["sensors/odometry"].left, msgs["sensors/proximity"].values[0] / 1024)
+                out.send(stamp=tick.stamp, left=state["x"], right=float(tick.index))
+
+            node.on_tick({"sensors/odometry": 0, "sensors/proximity": 0}, fire)
+        else:
+            out = node.publisher("sensors/gripper")
+
+            def fire(tick, msgs):
+                prev = msgs["sensors/odometry"]
+                state["x"] = chaos(state["x"], msgs["cmd/wheels"].left, prev.left if prev else 0.5)
+                out.send(stamp=tick.stamp, arm=state["x"], opening=float(tick.index), object_present=prev is None)
+
+            node.on_tick({"cmd/wheels": 0, "sensors/odometry": 1}, fire)
+        node.run()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

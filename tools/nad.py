@@ -1,0 +1,53 @@
+"""``nad``: the umbrella command. Each subcommand is registered by the package that owns it."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+# Packages whose cli.register(subparsers) adds subcommands; missing ones are skipped so a partial
+# checkout still has a working CLI.
+COMMAND_MODULES = (
+    "tools.introspect",
+    "tools.router_cli",
+    "tools.goal_cli",
+    "services.organization.cli",
+    "sim.cli",
+    "services.recorder.cli",
+    "tools.run_cli",
+)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="nad",
+        description="Robot behavior organized by neural attractor dynamics, on a Zenoh bus.",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name in COMMAND_MODULES:
+        try:
+            module = importlib.import_module(name)
+        except ModuleNotFoundError as err:
+            if err.name and name.startswith(err.name):
+                continue
+            raise
+        module.register(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 2
+    try:
+        return int(args.func(args) or 0)
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
