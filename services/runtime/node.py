@@ -102,15 +102,39 @@ class Node:
     # ---- lifecycle -------------------------------------------------------------------------
     def open(self) -> Node:
         self.session = zenoh.open(zenoh_config(self.settings))
-        if self._alive:
-            zid = str(self.session.info.zid())[:8]
-            self._token = self.session.liveliness().declare_token(
-                f"{ALIVE_PREFIX}/{self.robot}/{self.name}/{zid}"
-            )
         if self.time_mode is not TimeMode.WALL:
             self.subscribe("clock", self._on_clock)
         self.log.debug("bus open", extra=kv(mode=self.settings.mode, connect=",".join(self.settings.connect)))
         return self
+
+    def announce(self) -> None:
+        """Declare the liveliness token: the node is wired and ready (``nad status`` shows it).
+
+        Called by :meth:`run` (or explicitly by nodes with their own loop) after every
+        subscription is declared, so whoever waits for the token can rely on being heard."""
+        if self._alive and self._token is None and self.session is not None:
+            zid = str(self.session.info.zid())[:8]
+            self._token = self.session.liveliness().declare_token(
+                f"{ALIVE_PREFIX}/{self.robot}/{self.name}/{zid}"
+            )
+
+    def live_services(self, timeout_s: float = 0.5) -> set[str]:
+        """Names of the services whose liveliness token is up for this node's robot."""
+        names = set()
+        for reply in self.session.liveliness().get(f"{ALIVE_PREFIX}/{self.robot}/*/*", timeout=timeout_s):
+            if reply.ok is not None:
+                names.add(str(reply.ok.key_expr).split("/")[3])
+        return names
+
+    def wait_for(self, services: set[str] | list[str], timeout_s: float = 30.0) -> set[str]:
+        """Wait until ``services`` are live (or stop/timeout); returns those still missing."""
+        missing = set(services)
+        deadline = time.monotonic() + timeout_s
+        while missing and not self._stop.is_set() and time.monotonic() < deadline:
+            missing -= self.live_services()
+            if missing:
+                self.poll(0.1)
+        return missing
 
     def close(self) -> None:
         if self.session is None:
@@ -334,6 +358,7 @@ class Node:
     def run(self, duration_s: float | None = None) -> None:
         """Dispatch until SIGINT/SIGTERM, :meth:`stop` or ``duration_s``."""
         restore = self._install_signals()
+        self.announce()
         deadline = None if duration_s is None else time.monotonic() + duration_s
         try:
             while not self._stop.is_set():
@@ -388,6 +413,10 @@ class Node:
                 except Exception:
                     self.handler_errors += 1
                     self.log.exception("timer failed")
+
+    def install_signals(self) -> Callable[[], None]:
+        """SIGINT/SIGTERM call :meth:`stop`; returns a function that restores the old handlers."""
+        return self._install_signals()
 
     def _install_signals(self) -> Callable[[], None]:
         if threading.current_thread() is not threading.main_thread():

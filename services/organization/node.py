@@ -1,0 +1,68 @@
+"""The organization node: steps the neural dynamics once per tick and publishes what it decided.
+
+Inputs (lockstep lag): sensors/gripper (0), vision/detections (0), sensors/proximity (0),
+motion/state (1: motion answers the behaviors of the same tick, so its state arrives one tick
+later). Outputs: org/state, org/behaviors, org/goal/status; answers org/goal requests.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from bus_schemas import ActiveBehavior, GoalRequest
+from services.organization.core import OrganizationCore
+from services.runtime import Node, Tick
+
+DEFAULT_NETWORK = Path(__file__).parent / "networks" / "khepera.toml"
+
+INPUTS = {"sensors/gripper": 0, "vision/detections": 0, "sensors/proximity": 0, "motion/state": 1}
+
+
+def build(node: Node, args: argparse.Namespace) -> None:
+    core = OrganizationCore.from_file(args.network, seed=args.seed)
+    state_pub = node.publisher("org/state")
+    behaviors_pub = node.publisher("org/behaviors")
+    status_pub = node.publisher("org/goal/status")
+
+    if args.goal:
+        params = dict(p.split("=", 1) for p in args.goal_param or [])
+        reply = core.request(GoalRequest(action="set", goal=args.goal, params=params))
+        if not reply.accepted:
+            raise ValueError(f"--goal: {reply.message}")
+        node.log.info(f"goal {reply.goal} {reply.params} set at start")
+
+    def answer(req: GoalRequest):
+        reply = core.request(req)
+        node.log.info(("accepted " if reply.accepted else "rejected ") + f"goal request: {reply.message}")
+        return reply
+
+    node.queryable("org/goal", answer)
+
+    def fire(tick: Tick, msgs: dict) -> None:
+        result = core.step(
+            gripper=msgs["sensors/gripper"], detections=msgs["vision/detections"],
+            motion=msgs["motion/state"], proximity=msgs["sensors/proximity"],
+        )
+        for ev in result.events:
+            status_pub.send(stamp=tick.stamp, goal=ev.goal, params=dict(ev.params), state=ev.state,
+                            step=ev.step, sources=list(ev.sources))
+            node.log.info(f"goal {ev.goal} {ev.state}", extra={"fields": {"step": ev.step}})
+        state_pub.send(stamp=tick.stamp, step=result.step, u=result.u.tolist(), m=result.m.tolist(),
+                       network=core.network_hash)
+        behaviors_pub.send(
+            stamp=tick.stamp, step=result.step,
+            active=[ActiveBehavior(i, label, float(a)) for i, label, a in result.active],
+            target_color=result.target_color, ground_color=result.ground_color,
+        )
+
+    node.on_tick(INPUTS, fire, period_s=args.period)
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--network", type=Path, default=DEFAULT_NETWORK,
+                        help="network file (default: the shipped Khepera network of Table 1)")
+    parser.add_argument("--goal", help="goal to set at start, e.g. deliver")
+    parser.add_argument("--goal-param", action="append", metavar="NAME=VALUE",
+                        help="parameter of --goal, e.g. object=green (repeatable)")
+    parser.add_argument("--seed", type=int, default=None, help="seed of the tie-breaking noise")

@@ -1,0 +1,19 @@
+"""``nad-recorder``: record every bus message into a Foxglove-readable MCAP file."""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Sequence
+
+from services.recorder.node import add_arguments, build
+from services.runtime.service import make_parser, run_service
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = make_parser("nad-recorder", __doc__, time=False)
+    add_arguments(parser)
+    return run_service("recorder", parser, build, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,162 @@
+"""The simulator node: the robot's sensors out, its commands in, on the same keys as the bridge.
+
+Lockstep (default for closed-loop runs): the node is the clock. Each tick it publishes
+``nad/clock`` and every sensor stamped with the tick's time, then waits until the wheel, arm
+and gripper commands stamped with that tick have arrived (or reports a timeout and goes on
+with the last commands), then advances the physics by one tick. ``--rate R`` instead runs at R
+times real time with whatever commands are newest.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import time
+from pathlib import Path
+
+from bus_schemas import Time
+from services.runtime import Node
+from services.runtime.log import kv
+from services.runtime.ticker import LockstepGate
+from sim.world import Commands, World
+
+COMMAND_INPUTS = {"cmd/wheels": 0, "cmd/arm": 0, "cmd/gripper": 0}
+log = logging.getLogger("sim")
+
+
+class SimNode:
+    def __init__(self, node: Node, world: World, args: argparse.Namespace):
+        self.node, self.world, self.args = node, world, args
+        self.dt = args.tick
+        self.tick = 0
+        self.commands = Commands(left=0.0, right=0.0, arm=None, gripper=None)
+        self.timeouts = 0
+        self.poses: list[tuple[float, float, float]] = []
+        p = node.publisher
+        self.pub = {s: p(s) for s in (
+            "clock", "sensors/proximity", "sensors/odometry", "sensors/gripper", "camera/image", "sim/truth")}
+        self.gate = LockstepGate(COMMAND_INPUTS, timeout_s=args.lockstep_timeout) if args.lockstep else None
+        for suffix in COMMAND_INPUTS:
+            node.subscribe(suffix, self._on_command(suffix))
+
+    # ---- commands ---------------------------------------------------------------------------
+    def _on_command(self, suffix: str):
+        def handle(msg, _key):
+            if self.gate is not None:
+                self.gate.on_input(suffix, msg.header.stamp, msg)
+            else:
+                self._apply(suffix, msg)
+        return handle
+
+    def _apply(self, suffix: str, msg) -> None:
+        c = self.commands
+        if suffix == "cmd/wheels":
+            self.commands = Commands(left=msg.left, right=msg.right, arm=c.arm, gripper=c.gripper)
+        elif suffix == "cmd/arm":
+            self.commands = Commands(left=c.left, right=c.right, arm=msg.position, gripper=c.gripper)
+        elif msg.action != "hold":
+            self.commands = Commands(left=c.left, right=c.right, arm=c.arm, gripper=msg.action)
+
+    # ---- one tick ---------------------------------------------------------------------------
+    def stamp(self) -> int:
+        return round(self.tick * self.dt * 1e9)
+
+    def publish(self) -> None:
+        stamp, w = self.stamp(), self.world
+        self.pub["clock"].send(stamp=stamp, tick=self.tick, dt=self.dt)
+        values, angles = w.proximity()
+        self.pub["sensors/proximity"].send(stamp=stamp, values=list(values), angles=list(angles))
+        o = w.odometry()
+        self.pub["sensors/odometry"].send(stamp=stamp, left=o.left, right=o.right, x=o.x, y=o.y,
+                                          theta=o.theta, v=o.v, omega=o.omega)
+        arm, opening, present = w.gripper()
+        self.pub["sensors/gripper"].send(stamp=stamp, arm=arm, opening=opening, object_present=present)
+        if self.tick % self.args.camera_every == 0:
+            image, model = w.camera()
+            h, wd = image.shape[:2]
+            self.pub["camera/image"].send(
+                stamp=stamp, timestamp=Time.from_ns(stamp), frame_id="camera", width=wd, height=h,
+                encoding="bgr8", step=wd * 3, data=image.tobytes(), camera=model)
+        robot, bricks, grasped = w.truth()
+        self.poses.append((robot.x, robot.y, robot.theta))
+        self.pub["sim/truth"].send(stamp=stamp, tick=self.tick, robot=robot, bricks=list(bricks),
+                                   arm=arm, opening=opening, grasped=grasped)
+
+    def wait_commands(self) -> None:
+        """Lockstep: block (dispatching) until this tick's commands are in, or time out."""
+        self.gate.on_clock(self.tick, self.stamp(), self.dt)
+        while not self.node.stopping:
+            ready = self.gate.ready()
+            if ready:
+                (tick, msgs), = ready
+                for suffix, msg in msgs.items():
+                    self._apply(suffix, msg)
+                if tick.missing:
+                    self.timeouts += 1
+                    log.warning("commands missing, stepping with the last ones",
+                                extra=kv(tick=tick.index, missing=",".join(tick.missing), timeouts=self.timeouts))
+                return
+            self.node.poll(0.005)
+
+    def run(self) -> None:
+        max_ticks = None if self.args.duration is None else round(self.args.duration / self.dt)
+        period = None if self.args.lockstep else self.dt / self.args.rate
+        next_due = time.monotonic()
+        while not self.node.stopping and (max_ticks is None or self.tick < max_ticks):
+            self.publish()
+            if self.gate is not None:
+                self.wait_commands()
+            else:
+                next_due += period
+                while not self.node.stopping:
+                    remaining = next_due - time.monotonic()
+                    if remaining <= 0:
+                        break
+                    self.node.poll(min(remaining, 0.05))
+            self.world.step(self.commands, self.dt)
+            self.tick += 1
+        log.info("simulation ended", extra=kv(ticks=self.tick, sim_time=f"{self.tick * self.dt:.2f}s",
+                                              timeouts=self.timeouts))
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--scenario", required=True,
+                        help="scenario name in sim/scenarios (task1a, ...) or a TOML file path")
+    mode = parser.add_mutually_exclusive_group()
+    mode.add_argument("--lockstep", action="store_true",
+                      help="advance one tick only when that tick's commands arrived (deterministic)")
+    mode.add_argument("--rate", type=float, default=1.0, help="real time times R (default 1)")
+    parser.add_argument("--tick", type=float, default=0.045, help="control tick, s (default 0.045)")
+    parser.add_argument("--lockstep-timeout", type=float, default=5.0, metavar="S",
+                        help="lockstep: step anyway after S s without commands, with a warning (default 5)")
+    parser.add_argument("--duration", type=float, default=None, metavar="S", help="stop after S s of sim time")
+    parser.add_argument("--camera-every", type=int, default=1, metavar="N", help="publish a frame every N ticks")
+    parser.add_argument("--wait-for", default="", metavar="SERVICES",
+                        help="comma-separated services to wait for before the first tick")
+    parser.add_argument("--wait-timeout", type=float, default=30.0, metavar="S")
+    parser.add_argument("--trajectory", type=Path, help="write the top-down trajectory PNG here at exit")
+
+
+def main_loop(node: Node, args: argparse.Namespace) -> None:
+    if args.rate <= 0:
+        raise ValueError("--rate must be > 0")
+    if args.camera_every < 1:
+        raise ValueError("--camera-every must be >= 1")
+    world = World.from_scenario(args.scenario)
+    sim = SimNode(node, world, args)
+    restore = node.install_signals()
+    try:
+        node.announce()
+        wanted = [s for s in args.wait_for.split(",") if s]
+        if wanted:
+            missing = node.wait_for(wanted, args.wait_timeout)
+            if missing:
+                log.warning(f"starting without {', '.join(sorted(missing))} (not live after {args.wait_timeout} s)")
+            time.sleep(0.2)  # let the router settle the new subscriptions
+        sim.run()
+    finally:
+        restore()
+        if args.trajectory is not None:
+            from sim.render import write_trajectory
+
+            write_trajectory(world, sim.poses, args.trajectory)

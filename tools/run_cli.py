@@ -1,0 +1,223 @@
+"""``nad run``: the whole system in simulation on one goal, as separate processes, recorded to MCAP.
+
+Starts a router on a free loopback port, then recorder, organization, vision, motion and the
+simulator; sets the goal; runs until the goal's intention neuron is on (or a timeout); stops
+everything in order; prints the behavioral sequence, the outcome from the ground truth, wall
+time and ticks; writes the recording and pictures into ``--out``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from bus_schemas import Behaviors, GoalStatus, OrgState, SimTruth
+from services.runtime import BusSettings, Node
+from services.runtime.log import setup_logging
+from tools.goal_cli import add_goal_arguments, goal_params
+from tools.launch import Launcher, free_port, wait_listening
+
+SERVICES = ("recorder", "organization", "vision", "motion", "sim")
+STOP_ORDER = ["sim", "motion", "vision", "organization", "recorder", "router"]
+
+
+@dataclass
+class RunWatch:
+    """What the run monitor collects from the bus."""
+
+    dt: float = 0.045
+    active: set[tuple[int, str]] = field(default_factory=set)
+    events: list[tuple[int, str, int, str]] = field(default_factory=list)  # step, on/off, index, label
+    goal_events: list[GoalStatus] = field(default_factory=list)
+    truth: SimTruth | None = None
+    first_truth: SimTruth | None = None
+    poses: list[tuple[float, float, float]] = field(default_factory=list)
+    brick_tracks: dict[str, list[tuple[float, float]]] = field(default_factory=dict)
+    states: list[OrgState] = field(default_factory=list)
+    reached_step: int | None = None
+    last_step: int = -1
+
+    def on_behaviors(self, msg: Behaviors, _key: str) -> None:
+        now = {(a.index, a.label) for a in msg.active}
+        for idx, label in sorted(now - self.active):
+            self.events.append((msg.step, "on", idx, label))
+        for idx, label in sorted(self.active - now):
+            self.events.append((msg.step, "off", idx, label))
+        self.active = now
+        self.last_step = msg.step
+
+    def on_goal(self, msg: GoalStatus, _key: str) -> None:
+        self.goal_events.append(msg)
+        if msg.state == "reached" and self.reached_step is None:
+            self.reached_step = msg.step
+
+    def on_truth(self, msg: SimTruth, _key: str) -> None:
+        if self.first_truth is None:
+            self.first_truth = msg
+        self.truth = msg
+        self.poses.append((msg.robot.x, msg.robot.y, msg.robot.theta))
+        for b in msg.bricks:
+            self.brick_tracks.setdefault(b.name, []).append((b.pose.x, b.pose.y))
+
+    def on_state(self, msg: OrgState, _key: str) -> None:
+        self.states.append(msg)
+
+
+def _sequence_lines(watch: RunWatch) -> list[str]:
+    lines = [f"{'time/s':>8} {'step':>6}  {'':3} {'no.':>4}  label"]
+    for step, what, idx, label in watch.events:
+        lines.append(f"{step * watch.dt:8.2f} {step:6d}  {what:3} {idx:4d}  {label}")
+    return lines
+
+
+def _outcome(watch: RunWatch, goal: str, params: dict[str, str]) -> tuple[bool, list[str]]:
+    truth = watch.truth
+    if truth is None:
+        return False, ["no ground truth received"]
+    lines = []
+    for b in truth.bricks:
+        where = f"inside {b.patch}" if b.patch else "on the floor"
+        held = " (in the gripper)" if b.grasped else ""
+        lines.append(f"  {b.name} ({b.color}) at x={b.pose.x:.3f} y={b.pose.y:.3f} m, {where}{held}")
+    ok = watch.reached_step is not None
+    obj, ground = params.get("object"), params.get("ground")
+    if goal in ("deliver", "push") and obj and ground:
+        target = [b for b in truth.bricks if b.color == obj]
+        placed = any(b.patch == ground and not b.grasped for b in target)
+        lines.append(f"  {obj} brick inside {ground}: {'yes' if placed else 'NO'}")
+        ok = ok and placed
+    return ok, lines
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    setup_logging(args.log_level)
+    try:
+        params = goal_params(args)
+    except ValueError as err:
+        print(f"nad run: error: {err}")
+        return 2
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    out: Path = args.out or Path("runs") / f"{Path(args.scenario).stem}-{args.goal}-{stamp}"
+    out.mkdir(parents=True, exist_ok=True)
+    port = args.port or free_port()
+    endpoint = f"tcp/127.0.0.1:{port}"
+    launcher = Launcher(out / "logs", env={"NAD_CONNECT": endpoint, "NAD_MODE": "client"})
+    common = ["--robot", args.robot, "--log-level", args.log_level]
+    timing = ["--lockstep"] if args.rate is None else ["--sim-time"]
+    watch = RunWatch(dt=args.tick)
+    wall0 = time.monotonic()
+
+    launcher.start("router", "services.router", "--listen", endpoint, "--log-level", "warning")
+    if not wait_listening(port):
+        print(f"nad run: the router did not come up on {endpoint}:\n{launcher.log_tail('router')}")
+        launcher.stop_all()
+        return 3
+    node = Node("run", robot=args.robot, settings=BusSettings(connect=(endpoint,)), alive=False)
+    node.open()
+    try:
+        node.subscribe("org/behaviors", watch.on_behaviors)
+        node.subscribe("org/goal/status", watch.on_goal)
+        node.subscribe("sim/truth", watch.on_truth)
+        if not args.no_plots:
+            node.subscribe("org/state", watch.on_state)
+        recording = out / "run.mcap"
+        launcher.start("recorder", "services.recorder", *common, "-o", str(recording), "--overwrite",
+                       "--no-progress", "--meta", f"scenario={args.scenario}",
+                       "--meta", f"goal={args.goal} {json.dumps(params, sort_keys=True)}",
+                       *(["--meta", f"network_file={args.network}"] if args.network else []))
+        goal_args = ["--goal", args.goal, *sum((["--goal-param", f"{k}={v}"] for k, v in params.items()), [])]
+        launcher.start("organization", "services.organization", *common, *timing, *goal_args,
+                       *(["--network", str(args.network)] if args.network else []))
+        launcher.start("vision", "services.vision", *common, *timing)
+        launcher.start("motion", "services.motion", *common, *timing)
+        sim_timing = ["--lockstep"] if args.rate is None else ["--rate", str(args.rate)]
+        launcher.start("sim", "services.sim", *common, "--scenario", args.scenario, *sim_timing,
+                       "--tick", str(args.tick), "--duration", str(args.timeout),
+                       "--camera-every", str(args.camera_every),
+                       "--wait-for", ",".join(s for s in SERVICES if s != "sim"))
+        restore = node.install_signals()
+        try:
+            outcome = _watch(node, launcher, watch, args, wall0)
+        finally:
+            restore()
+    finally:
+        node.poll(0.2)
+        node.close()
+        launcher.stop_all(STOP_ORDER)
+    wall = time.monotonic() - wall0
+
+    print("\nbehavioral sequence (motor neurons)")
+    print("\n".join(_sequence_lines(watch)))
+    ok, lines = _outcome(watch, args.goal, params)
+    print("\noutcome (ground truth)")
+    print("\n".join(lines))
+    ticks = watch.truth.tick + 1 if watch.truth else 0
+    reached = (f"goal {args.goal} reached at step {watch.reached_step} ({watch.reached_step * args.tick:.2f} s)"
+               if watch.reached_step is not None else f"goal {args.goal} NOT reached ({outcome})")
+    print(f"\n{reached}")
+    sim_s = ticks * args.tick
+    print(f"wall time {wall:.1f} s, {ticks} ticks = {sim_s:.1f} s simulated ({sim_s / wall:.1f}x real time)")
+    _write_pictures(out, watch, args)
+    print(f"recording and pictures in {out}/")
+    for name, rc in launcher.exited():
+        if rc not in (0, -15, 143):
+            print(f"warning: {name} exited with {rc}; see {out}/logs/{name}.log")
+    return 0 if ok else 1
+
+
+def _watch(node: Node, launcher: Launcher, watch: RunWatch, args, wall0: float) -> str:
+    settle_until = None
+    while not node.stopping:
+        node.poll(0.05)
+        if watch.reached_step is not None:
+            if settle_until is None:
+                settle_until = watch.reached_step + args.settle
+            if watch.last_step >= settle_until:
+                return "reached"
+        for name, rc in launcher.exited():
+            if name == "sim":
+                node.poll(0.3)
+                return "simulation ended (timeout)" if rc == 0 else f"simulator exited with {rc}"
+            if name != "router" or rc != 0:
+                return f"{name} exited with {rc}:\n{launcher.log_tail(name)}"
+        if time.monotonic() - wall0 > args.wall_timeout:
+            return f"wall-clock timeout after {args.wall_timeout} s"
+    return "interrupted"
+
+
+def _write_pictures(out: Path, watch: RunWatch, args) -> None:
+    if args.no_plots:
+        return
+    try:
+        from tools.run_plots import write_run_pictures
+    except ModuleNotFoundError:
+        return
+    for path in write_run_pictures(out, watch, args.scenario):
+        print(f"wrote {path}")
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("run", help="run the whole system in simulation on one goal, recording to MCAP",
+                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--scenario", default="task1a", help="scenario name (task1a, task1b, task2a, task2b) or TOML file")
+    p.add_argument("--goal", default="deliver", help="goal (deliver, push, grasp, ...; default deliver)")
+    add_goal_arguments(p)
+    timing = p.add_mutually_exclusive_group()
+    timing.add_argument("--lockstep", action="store_true", default=True,
+                        help="deterministic, as fast as the machine allows (default)")
+    timing.add_argument("--rate", type=float, default=None, help="real time times R instead of lockstep")
+    p.add_argument("--out", type=Path, help="directory for the recording, logs and pictures (default runs/...)")
+    p.add_argument("--timeout", type=float, default=180.0, metavar="S", help="simulated seconds before giving up")
+    p.add_argument("--wall-timeout", type=float, default=600.0, metavar="S", help="wall seconds before giving up")
+    p.add_argument("--settle", type=int, default=10, metavar="TICKS", help="ticks to keep running after the goal")
+    p.add_argument("--tick", type=float, default=0.045, help="control tick, s (default 0.045)")
+    p.add_argument("--camera-every", type=int, default=1, metavar="N", help="camera frame every N ticks")
+    p.add_argument("--network", type=Path, help="organization network file (default: the Khepera network)")
+    p.add_argument("--port", type=int, default=0, help="router port on 127.0.0.1 (default: a free one)")
+    p.add_argument("--robot", default="khepera")
+    p.add_argument("--no-plots", action="store_true", help="skip the pictures")
+    p.add_argument("--log-level", default="warning", choices=("debug", "info", "warning", "error"))
+    p.set_defaults(func=cmd_run)
