@@ -1,0 +1,40 @@
+"""Frames to CameraImage fields; the camera model from the mounting and the field of view."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from bus_schemas import CameraModel, Time
+
+
+@dataclass(frozen=True)
+class Mounting:
+    """How the camera sits on the robot (defaults: the simulator's camera)."""
+
+    height: float = 0.060            # m above the floor
+    tilt: float = math.radians(35)   # rad, pitched down
+    hfov: float = math.radians(60)   # rad, full horizontal field of view
+    forward: float = 0.020           # m ahead of the robot's centre
+
+    def model(self, width: int, height: int) -> CameraModel:
+        """Pinhole model of a ``width`` x ``height`` image with square pixels."""
+        if width <= 0 or height <= 0:
+            raise ValueError(f"image size must be positive, got {width}x{height}")
+        fx = (width / 2) / math.tan(self.hfov / 2)
+        vfov = 2 * math.atan((height / 2) / fx)
+        return CameraModel(height=self.height, tilt=self.tilt, hfov=self.hfov, vfov=vfov,
+                           fx=fx, fy=fx, cx=(width - 1) / 2, cy=(height - 1) / 2, forward=self.forward)
+
+
+def image_fields(frame: np.ndarray, stamp_ns: int, model: CameraModel, frame_id: str = "camera") -> dict:
+    """The CameraImage fields (all but the header) of a BGR or grey frame."""
+    if frame.ndim == 2:
+        frame = np.repeat(frame[:, :, None], 3, axis=2)
+    if frame.ndim != 3 or frame.shape[2] != 3 or frame.dtype != np.uint8:
+        raise ValueError(f"expected an HxWx3 uint8 frame, got shape {frame.shape} {frame.dtype}")
+    h, w = frame.shape[:2]
+    return dict(timestamp=Time.from_ns(stamp_ns), frame_id=frame_id, width=w, height=h, encoding="bgr8",
+                step=w * 3, data=np.ascontiguousarray(frame).tobytes(), camera=model)
