@@ -16,6 +16,7 @@ COMMAND_MODULES = (
     "services.organization.cli",
     "sim.cli",
     "services.recorder.cli",
+    "tools.record_cli",
     "tools.run_cli",
 )
 

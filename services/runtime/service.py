@@ -49,13 +49,15 @@ def run_service(
     parser: argparse.ArgumentParser,
     build: Callable[[Node, argparse.Namespace], Callable[[], None] | None],
     argv: Sequence[str] | None = None,
+    args: argparse.Namespace | None = None,
 ) -> int:
     """Parse, open the bus, let ``build`` wire the node, dispatch until a signal, always close.
 
     ``build`` may raise ``ValueError``/``FileNotFoundError`` for bad arguments (exit 2 with the
     message) and may return a cleanup callable that runs before the session closes.
     """
-    args = parser.parse_args(argv)
+    if args is None:
+        args = parser.parse_args(argv)
     setup_logging(args.log_level)
     log = logging.getLogger(name)
     try:
