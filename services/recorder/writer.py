@@ -1,0 +1,322 @@
+"""RecordingWriter: bus messages into MCAP files, with bounded loss on a crash and loss accounting.
+
+Pure file I/O: the recorder node hands over (key, payload, receive time); nothing here touches the
+bus. One channel per key, the key's JSON Schema from bus_schemas, payload bytes written exactly
+as received. ``log_time`` is the message's ``header.stamp`` (sim or wall time, the time base every
+plot should use) and ``publish_time`` the receive time.
+"""
+
+from __future__ import annotations
+
+import functools
+import re
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from mcap.writer import CompressionType, Writer
+
+from services.recorder.channels import MESSAGE_ENCODING, SCHEMA_ENCODING, TYPE_FIELD, spec_for_key
+from services.recorder.header_peek import peek_header
+from services.recorder.loss import LOSS_METADATA, LossSummary, LossTracker
+from services.recorder.run_metadata import RUN_METADATA
+
+SEGMENT_METADATA = "nad.segment"
+LIBRARY = "nad-recorder"
+
+_COMPRESSIONS = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
+                 "none": CompressionType.NONE}
+_JSON_ENCODINGS = frozenset({"json", "application/json", "text/json"})
+_U64 = 1 << 64
+_U32_MASK = 0xFFFFFFFF
+_DEFAULT_CHUNK = 1024 * 1024
+
+
+def segment_path(base: str | Path, index: int) -> Path:
+    """File ``index`` of a split set: ``run.mcap``, ``run_001.mcap``, ``run_002.mcap``, ..."""
+    base = Path(base)
+    return base if index == 0 else base.with_name(f"{base.stem}_{index:03d}{base.suffix}")
+
+
+def existing_segments(base: str | Path) -> list[Path]:
+    """``run_NNN.mcap`` siblings of ``run.mcap`` that exist, in order (the base not included)."""
+    base = Path(base)
+    pattern = re.compile(re.escape(base.stem) + r"_(\d{3,})" + re.escape(base.suffix) + "$")
+    if not base.parent.is_dir():
+        return []
+    found = [(int(m.group(1)), p) for p in base.parent.iterdir() if (m := pattern.match(p.name))]
+    return [p for _, p in sorted(found)]
+
+
+@dataclass(frozen=True)
+class RecorderStats:
+    """Progress of a recording. ``rate``/``byte_rate`` cover the time since the previous call."""
+
+    messages: int
+    bytes: int
+    rate: float
+    byte_rate: float
+    gaps: int
+    dropped: int
+    malformed: int
+    flushed_messages: int
+    files: int
+    path: str
+    elapsed_s: float
+
+    def line(self) -> str:
+        return (f"{self.messages} msgs  {self.bytes / 1e6:.1f} MB  {self.rate:.0f} msg/s  "
+                f"{self.byte_rate / 1e6:.2f} MB/s  gaps {self.gaps}  dropped {self.dropped}  "
+                f"malformed {self.malformed}  file {self.files}: {self.path}")
+
+
+class RecordingWriter:
+    """Write bus messages to ``path`` (and ``<stem>_001.mcap``, ... when splitting).
+
+    flush_interval_s: the chunk in progress is written out at least this often (checked on every
+        ``write`` and ``tick``), so a SIGKILL loses at most that much; None = only full chunks.
+    split_size: start a new file once the current one holds this many bytes (written, compressed;
+        the chunk size is capped at a quarter of it so a file overshoots by at most one chunk).
+    split_duration: start a new file once log time passes this many seconds since its first message.
+    clock: monotonic seconds, for flush timing and rates (inject a fake one in tests).
+    overwrite: replace an existing recording of that name, stale split files included; else refuse.
+    Thread-safe: writes, ticks and ``count_dropped`` may come from different threads.
+    """
+
+    def __init__(self, path: str | Path, *, metadata: dict[str, str],
+                 flush_interval_s: float | None = 0.5, split_size: int | None = None,
+                 split_duration: float | None = None, compression: str = "zstd",
+                 clock: Callable[[], float] = time.monotonic, chunk_size: int = _DEFAULT_CHUNK,
+                 overwrite: bool = False):
+        if compression not in _COMPRESSIONS:
+            raise ValueError(f"compression {compression!r} not allowed; use one of {sorted(_COMPRESSIONS)}")
+        if flush_interval_s is not None and flush_interval_s < 0:
+            raise ValueError(f"flush_interval_s must be >= 0 or None, got {flush_interval_s}")
+        if split_size is not None and split_size <= 0:
+            raise ValueError(f"split_size must be a positive number of bytes, got {split_size}")
+        if split_duration is not None and split_duration <= 0:
+            raise ValueError(f"split_duration must be positive seconds, got {split_duration}")
+        for name, value in metadata.items():
+            if not isinstance(name, str) or not isinstance(value, str):
+                raise TypeError(f"metadata must map str to str; field {name!r} is {type(value).__name__}")
+        self._base = Path(path)
+        self._prepare_target(overwrite)
+        self._metadata = dict(metadata)
+        self._flush_interval = flush_interval_s
+        self._split_size = split_size
+        self._split_ns = None if split_duration is None else int(split_duration * 1e9)
+        self._compression = _COMPRESSIONS[compression]
+        self._chunk_size = chunk_size if split_size is None else max(4096, min(chunk_size, split_size // 4))
+        self._clock = clock
+        self._lock = threading.Lock()
+        self._loss = LossTracker()
+        self._paths: list[Path] = []
+        self._messages = self._bytes = self._flushed_messages = self._after_close = 0
+        self._started = self._last_flush = clock()
+        self._last_stats = (self._started, 0, 0)
+        self._closed = False
+        self._summary: LossSummary | None = None
+        self._open_segment()
+
+    # -- public API ---------------------------------------------------------------------------
+
+    def write(self, key: str, payload: bytes, receive_ns: int, encoding: str | None = None) -> None:
+        """Record one message. Never raises on a bad payload: it is written and counted malformed.
+
+        encoding: the sample's encoding as a string; None, "" or a JSON one such as
+        ``application/json;nad.Odometry.v1`` means bus JSON (header parsed, the key's schema);
+        anything else is stored schemaless under that message encoding, unparsed.
+        """
+        if type(payload) is not bytes:
+            payload = _as_bytes(payload)
+        if type(key) is not str:
+            key = str(key)  # e.g. a zenoh KeyExpr
+        if not 0 <= receive_ns < _U64:
+            raise ValueError(f"receive_ns must be a non-negative 64-bit int, got {receive_ns}")
+        if encoding is not None and type(encoding) is not str:
+            encoding = str(encoding)  # e.g. a zenoh Encoding
+        is_json = encoding is None or _is_json(encoding)
+        if is_json:
+            encoding = None  # one channel per key, whatever schema suffix the encoding carries
+        with self._lock:
+            if self._closed:
+                self._after_close += 1
+                return
+            log_time, seq, stamped = receive_ns, 0, False
+            if is_json:
+                header = peek_header(payload)
+                if header is None:
+                    self._loss.count_malformed(key)
+                else:
+                    log_time, seq, stamped = header.stamp, header.seq, True
+                    self._loss.observe(key, header.source, seq)
+            if self._split_size is not None or self._split_ns is not None:
+                self._maybe_split(log_time if stamped else None)
+            channel = self._channels.get((key, encoding))
+            if channel is None:
+                channel = self._register(key, encoding, is_json)
+            self._mcap.add_message(channel, log_time, payload, receive_ns, seq & _U32_MASK)
+            self._segment_messages += 1
+            self._messages += 1
+            self._bytes += len(payload)
+            if self._flush_interval is not None:
+                now = self._clock()
+                if now - self._last_flush >= self._flush_interval:
+                    self._flush(now)
+
+    def tick(self) -> None:
+        """Flush if the interval has passed; the node calls this when no messages arrive."""
+        with self._lock:
+            if self._closed or self._flush_interval is None:
+                return
+            now = self._clock()
+            if now - self._last_flush >= self._flush_interval:
+                self._flush(now)
+
+    def flush(self) -> None:
+        """Write out the chunk in progress now."""
+        with self._lock:
+            if not self._closed:
+                self._flush(self._clock())
+
+    def count_dropped(self, key: str, n: int) -> None:
+        """The node's bounded queue dropped ``n`` messages of ``key`` before they reached us."""
+        if n < 0:
+            raise ValueError(f"dropped count must be >= 0, got {n}")
+        with self._lock:
+            if n:
+                self._loss.count_dropped(key, n)
+
+    def stats(self) -> RecorderStats:
+        with self._lock:
+            now = self._clock()
+            t0, m0, b0 = self._last_stats
+            dt = now - t0
+            self._last_stats = (now, self._messages, self._bytes)
+            return RecorderStats(
+                messages=self._messages, bytes=self._bytes,
+                rate=(self._messages - m0) / dt if dt > 0 else 0.0,
+                byte_rate=(self._bytes - b0) / dt if dt > 0 else 0.0,
+                gaps=self._loss.missing, dropped=sum(self._loss.dropped_queue.values()),
+                malformed=sum(self._loss.malformed.values()),
+                flushed_messages=self._flushed_messages, files=len(self._paths),
+                path=str(self._paths[-1]), elapsed_s=now - self._started,
+            )
+
+    def loss(self) -> LossSummary:
+        """Loss so far (the whole run, every file)."""
+        with self._lock:
+            return self._loss.summary()
+
+    @property
+    def paths(self) -> list[Path]:
+        """Files written so far, in order."""
+        return list(self._paths)
+
+    @property
+    def closed(self) -> bool:
+        return self._closed
+
+    def close(self) -> LossSummary:
+        """Write loss accounting and the summary, finish the file. Safe to call twice."""
+        with self._lock:
+            if not self._closed:
+                self._closed = True
+                self._summary = self._loss.summary()
+                self._finish_segment(next_name="")
+            assert self._summary is not None
+            return self._summary
+
+    def __enter__(self) -> RecordingWriter:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    # -- internals ----------------------------------------------------------------------------
+
+    def _prepare_target(self, overwrite: bool) -> None:
+        stale = existing_segments(self._base)
+        if self._base.exists() or stale:
+            if not overwrite:
+                raise FileExistsError(
+                    f"recording {self._base} already exists; choose another name or overwrite")
+            for p in stale:  # left over from a longer split set; would join ours when read
+                p.unlink()
+        self._base.parent.mkdir(parents=True, exist_ok=True)
+
+    def _open_segment(self) -> None:
+        path = segment_path(self._base, len(self._paths))
+        self._file = open(path, "wb")  # noqa: SIM115 - lives until the segment is finished
+        self._paths.append(path)
+        self._mcap = Writer(self._file, chunk_size=self._chunk_size, compression=self._compression)
+        self._mcap.start(profile="", library=LIBRARY)
+        self._mcap.add_metadata(RUN_METADATA, self._metadata)
+        self._channels: dict[tuple[str, str | None], int] = {}
+        self._schemas: dict[str, int] = {}
+        self._segment_messages = 0
+        self._segment_start_log: int | None = None
+        self._segment_snapshot = self._loss.start_segment()
+        self._file.flush()
+
+    def _finish_segment(self, next_name: str) -> None:
+        try:
+            part = self._loss.segment_summary(self._segment_snapshot)
+            self._mcap.add_metadata(LOSS_METADATA, part.to_metadata())
+            self._mcap.add_metadata(SEGMENT_METADATA, {
+                "index": str(len(self._paths) - 1), "first": self._base.name, "next": next_name,
+                "messages": str(self._segment_messages),
+            })
+            self._mcap.finish()
+        finally:
+            self._file.close()
+        self._flushed_messages = self._messages
+
+    def _maybe_split(self, stamp: int | None) -> None:
+        due = (self._split_size is not None and self._segment_messages > 0
+               and self._file.tell() >= self._split_size)
+        if stamp is not None and self._split_ns is not None:
+            if self._segment_start_log is None:
+                self._segment_start_log = stamp
+            elif stamp - self._segment_start_log >= self._split_ns:
+                due = True
+        if due:
+            self._finish_segment(next_name=segment_path(self._base, len(self._paths)).name)
+            self._open_segment()
+            self._segment_start_log = stamp
+
+    def _register(self, key: str, encoding: str | None, is_json: bool) -> int:
+        spec = spec_for_key(key) if is_json else None
+        schema_id = 0
+        if spec is not None and spec.schema_name:
+            schema_id = self._schemas.get(spec.schema_name, 0)
+            if not schema_id:
+                schema_id = self._mcap.register_schema(
+                    name=spec.schema_name, encoding=SCHEMA_ENCODING, data=spec.schema_data)
+                self._schemas[spec.schema_name] = schema_id
+        meta = {TYPE_FIELD: spec.type_name} if spec is not None and spec.type_name else {}
+        channel = self._mcap.register_channel(
+            topic=key, message_encoding=MESSAGE_ENCODING if is_json else str(encoding),
+            schema_id=schema_id, metadata=meta)
+        self._channels[(key, encoding)] = channel
+        return channel
+
+    def _flush(self, now: float) -> None:
+        self._mcap.flush()
+        self._last_flush = now
+        self._flushed_messages = self._messages
+
+
+@functools.cache
+def _is_json(encoding: str) -> bool:
+    return encoding == "" or encoding.split(";", 1)[0].strip().lower() in _JSON_ENCODINGS
+
+
+def _as_bytes(payload: object) -> bytes:
+    if isinstance(payload, bytearray | memoryview):
+        return bytes(payload)
+    if isinstance(payload, str):
+        return payload.encode()
+    raise TypeError(f"payload must be bytes-like, got {type(payload).__name__}")
