@@ -1,0 +1,96 @@
+"""The recorder and the replayer as bus services, in separate processes."""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import sys
+import time
+
+from services.recorder.reader import info, open_recording
+from services.runtime import Node
+from tests.helpers.procs import REPO
+
+
+def _wait_for(node: Node, service: str) -> None:
+    assert not node.wait_for([service], timeout_s=20), f"{service} did not come up"
+    time.sleep(0.3)
+
+
+def _proximity(pub, i: int, stamp: int | None = None):
+    return pub.send(stamp=stamp, values=[i % 1024] * 8, angles=[0.0] * 8)
+
+
+def test_load_every_message_is_recorded_or_reported(bus, procs, tmp_path):
+    out = tmp_path / "load.mcap"
+    rec = procs.python("recorder", "-m", "services.recorder", "-o", str(out), "--no-progress")
+    n = 100_000
+    with Node("loadgen") as node:
+        _wait_for(node, "recorder")
+        pub = node.publisher("sensors/proximity")
+        t0 = time.monotonic()
+        for i in range(n):
+            _proximity(pub, i)
+            if i % 1000 == 999:  # pace to about 20,000 msg/s, well above the 10,000 asked for
+                ahead = t0 + (i + 1) / 20_000 - time.monotonic()
+                if ahead > 0:
+                    time.sleep(ahead)
+        rate = n / (time.monotonic() - t0)
+        time.sleep(0.5)
+    rec.send_signal(signal.SIGTERM)
+    assert rec.wait(timeout=60) == 0
+    assert rate >= 10_000
+    summary = info(out)
+    ch = {c.key: c for c in summary.channels}["nad/khepera/sensors/proximity"]
+    missing = summary.loss.lost
+    assert ch.messages + missing == n
+    assert missing == 0, summary.format()
+
+
+def test_sigkill_then_recover_keeps_everything_flushed(bus, procs, tmp_path):
+    out = tmp_path / "killed.mcap"
+    rec = procs.python("recorder", "-m", "services.recorder", "-o", str(out), "--no-progress",
+                       "--flush-interval", "0.2")
+    with Node("pub") as node:
+        _wait_for(node, "recorder")
+        pub = node.publisher("sensors/proximity")
+        for i in range(2000):
+            _proximity(pub, i)
+        time.sleep(1.0)  # several flush intervals
+    rec.send_signal(signal.SIGKILL)
+    rec.wait(timeout=10)
+    fixed = tmp_path / "fixed.mcap"
+    r = subprocess.run([sys.executable, "-m", "tools.nad", "recover", str(out), "-o", str(fixed)],
+                       capture_output=True, text=True, cwd=REPO, timeout=60)
+    assert r.returncode == 0, r.stderr + r.stdout
+    msgs = [m for m in open_recording(fixed) if m.key == "nad/khepera/sensors/proximity"]
+    assert len(msgs) == 2000
+
+
+def test_replay_at_rate_4_reproduces_the_messages_in_a_quarter_of_the_time(bus, procs, tmp_path):
+    out = tmp_path / "rec.mcap"
+    rec = procs.python("recorder", "-m", "services.recorder", "-o", str(out), "--no-progress")
+    with Node("pub") as node:
+        _wait_for(node, "recorder")
+        pub = node.publisher("sensors/odometry")
+        for i in range(50):
+            pub.send(left=i * 0.01, right=0.0, x=0.0, y=0.0, theta=0.0)
+            time.sleep(0.02)
+        time.sleep(0.5)
+    rec.send_signal(signal.SIGTERM)
+    assert rec.wait(timeout=30) == 0
+    recorded = [m.payload for m in open_recording(out) if m.key.endswith("sensors/odometry")]
+    span = (max(m.log_time for m in open_recording(out)) - min(m.log_time for m in open_recording(out))) / 1e9
+    assert len(recorded) == 50 and span > 0.9
+
+    got: list[tuple[float, bytes]] = []
+    with Node("checker") as node:
+        node.subscribe_raw("nad/khepera/sensors/odometry", lambda _k, p, _e: got.append((time.monotonic(), p)))
+        procs.python("replay", "-m", "tools.nad", "replay", str(out), "--rate", "4", "--delay", "1.0",
+                     "--no-progress")
+        deadline = time.monotonic() + 20
+        while len(got) < 50 and time.monotonic() < deadline:
+            node.poll(0.05)
+    assert [p for _, p in got] == recorded
+    took = got[-1][0] - got[0][0]
+    assert span / 4 * 0.7 < took < span / 4 * 1.6, (span, took)
