@@ -15,6 +15,8 @@ COMMAND_MODULES = (
     "tools.goal_cli",
     "services.organization.cli",
     "sim.cli",
+    "services.vision.cli",
+    "services.motion.cli",
     "services.recorder.cli",
     "tools.record_cli",
     "tools.run_cli",

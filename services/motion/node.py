@@ -11,7 +11,8 @@ import argparse
 import time
 from pathlib import Path
 
-from services.motion.core import MotionCore, load_config
+from services.motion.config import load_motion_config
+from services.motion.core import MotionCore
 from services.runtime import Node, TimeMode
 
 INPUTS = {"org/behaviors": 0, "vision/detections": 0, "sensors/proximity": 0,
@@ -19,7 +20,7 @@ INPUTS = {"org/behaviors": 0, "vision/detections": 0, "sensors/proximity": 0,
 
 
 def build(node: Node, args: argparse.Namespace) -> None:
-    core = MotionCore(load_config(args.config) if args.config else None)
+    core = MotionCore(load_motion_config(args.config) if args.config else None)
     pubs = {s: node.publisher(s) for s in ("cmd/wheels", "cmd/arm", "cmd/gripper", "motion/state")}
     last = {"t": None}
 
@@ -28,7 +29,7 @@ def build(node: Node, args: argparse.Namespace) -> None:
                         proximity=msgs.get("sensors/proximity"), odometry=msgs.get("sensors/odometry"),
                         gripper=msgs.get("sensors/gripper"))
         # Motion state first: in lockstep the simulator steps as soon as the commands are in.
-        pubs["motion/state"].send(stamp=stamp, **out.state)
+        pubs["motion/state"].send(stamp=stamp, **out.state.as_dict())
         pubs["cmd/gripper"].send(stamp=stamp, action=out.gripper)
         pubs["cmd/arm"].send(stamp=stamp, position=out.arm)
         pubs["cmd/wheels"].send(stamp=stamp, left=out.wheels[0], right=out.wheels[1])
@@ -51,6 +52,7 @@ def build(node: Node, args: argparse.Namespace) -> None:
         dt = args.period if last["t"] is None else min(max(now - last["t"], 1e-3), 0.2)
         last["t"] = now
         act(node.now_ns(), dt, latest)
+        latest.pop("vision/detections", None)  # the core takes each frame's detections once
 
     def keepalive() -> None:
         if last["t"] is None or time.monotonic() - last["t"] > args.period:

@@ -9,32 +9,14 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-import numpy as np
-
 from bus_schemas import Behaviors, CameraImage
 from services.runtime import Node, TimeMode
-from services.vision.core import VisionCore, load_config
-
-CHANNELS = {"bgr8": 3, "rgb8": 3, "mono8": 1}
-
-
-def frame_array(msg: CameraImage) -> np.ndarray:
-    """The frame as an HxWx3 BGR array; raises ValueError if the sizes do not add up."""
-    channels = CHANNELS[msg.encoding]
-    if msg.step < msg.width * channels or len(msg.data) < msg.step * msg.height:
-        raise ValueError(f"image {msg.width}x{msg.height} {msg.encoding} step {msg.step} "
-                         f"does not fit {len(msg.data)} bytes")
-    rows = np.frombuffer(msg.data, np.uint8, count=msg.step * msg.height).reshape(msg.height, msg.step)
-    img = rows[:, : msg.width * channels].reshape(msg.height, msg.width, channels)
-    if msg.encoding == "rgb8":
-        return img[:, :, ::-1]
-    if msg.encoding == "mono8":
-        return np.repeat(img, 3, axis=2)
-    return img
+from services.vision.config import load_vision_config
+from services.vision.core import VisionCore, image_from_message
 
 
 def build(node: Node, args: argparse.Namespace) -> None:
-    core = VisionCore(load_config(args.config) if args.config else None)
+    core = VisionCore(load_vision_config(args.config) if args.config else None)
     pub = node.publisher("vision/detections")
     colours = {"target": None, "ground": None}
 
@@ -46,7 +28,7 @@ def build(node: Node, args: argparse.Namespace) -> None:
         if msg is None:
             return
         try:
-            image = frame_array(msg)
+            image = image_from_message(msg)
         except ValueError as err:
             node.malformed[node.key("camera/image")] += 1
             node.log.warning(f"dropped camera frame: {err}")

@@ -1,0 +1,59 @@
+"""Vision core throughput at 160x120: frames per second for typical and worst-case frames.
+
+Run: /work/venv/bin/python bench/bench_vision.py [--frames N]
+Prints measured frames/s and the ratio to the 2,000 frames/s target (no asserts).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import cv2
+import numpy as np
+
+from services.vision import VisionCore, default_camera_model
+
+TARGET_FPS = 2000.0
+
+
+def _scene(kind: str) -> np.ndarray:
+    """Synthetic 160x120 BGR frames drawn directly in pixels (no test helpers needed)."""
+    rng = np.random.default_rng(0)
+    image = np.full((120, 160, 3), (128, 126, 124), np.uint8)
+    if kind in ("typical", "busy"):
+        cv2.rectangle(image, (70, 60), (88, 80), (30, 30, 220), -1)      # red brick
+        cv2.rectangle(image, (20, 70), (34, 84), (220, 60, 30), -1)      # blue brick
+        cv2.rectangle(image, (0, 0), (159, 30), (160, 235, 235), -1)     # lightyellow patch
+    if kind == "busy":
+        cv2.rectangle(image, (110, 50), (130, 70), (40, 200, 40), -1)    # green brick
+        cv2.rectangle(image, (0, 90), (60, 119), (150, 225, 150), -1)    # lightgreen patch
+        cv2.rectangle(image, (100, 90), (159, 119), (235, 200, 150), -1)  # lightblue patch
+    noise = rng.normal(0.0, 3.0, image.shape)
+    return np.clip(image + noise, 0, 255).astype(np.uint8)
+
+
+def _fps(core: VisionCore, image: np.ndarray, frames: int) -> float:
+    camera = default_camera_model(image.shape[1], image.shape[0])
+    core.process(image, camera, "red", "lightyellow")  # warm-up
+    start = time.perf_counter()
+    for _ in range(frames):
+        core.process(image, camera, "red", "lightyellow")
+    return frames / (time.perf_counter() - start)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--frames", type=int, default=3000)
+    args = parser.parse_args()
+    core = VisionCore()
+    print(f"opencv {cv2.__version__}, threads {cv2.getNumThreads()}, "
+          f"{len(core.config.colors)} colours, 160x120")
+    for kind in ("empty", "typical", "busy"):
+        fps = _fps(core, _scene(kind), args.frames)
+        print(f"{kind:8s} {fps:8.0f} frames/s   {1e6 / fps:6.1f} us/frame   "
+              f"ratio to target {fps / TARGET_FPS:4.2f}")
+
+
+if __name__ == "__main__":
+    main()

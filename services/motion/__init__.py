@@ -1,0 +1,10 @@
+"""Motion core: heading-direction and path-velocity dynamics, arm and gripper (no bus here)."""
+
+from services.motion.binding import ActiveModes, Binding, BindingError, default_bindings, resolve
+from services.motion.config import MotionConfig, MotionConfigError, load_motion_config
+from services.motion.core import MotionCore, MotionOutput, MotionReport
+
+__all__ = [
+    "ActiveModes", "Binding", "BindingError", "MotionConfig", "MotionConfigError", "MotionCore",
+    "MotionOutput", "MotionReport", "default_bindings", "load_motion_config", "resolve",
+]

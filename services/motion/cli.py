@@ -1,0 +1,70 @@
+"""``nad motion ...``: inspect the motion core's binding table and configuration (no bus)."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+
+from services.motion.binding import lookup, resolve
+from services.motion.config import MotionConfigError, load_motion_config
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    motion = subparsers.add_parser(
+        "motion", help="motion control: binding table and parameters (offline tools)",
+        description="Offline tools of the motion core (no bus).",
+    )
+    sub = motion.add_subparsers(dest="motion_command", metavar="SUBCOMMAND")
+
+    bindings = sub.add_parser(
+        "bindings", help="print which motor neuron label switches on which motion mode",
+        description="Print the declarative binding table (label -> mode, subject). With LABELs, "
+                    "print the modes those labels switch on together instead.",
+    )
+    bindings.add_argument("labels", nargs="*", metavar="LABEL", help="active motor neuron labels")
+    bindings.add_argument("--config", metavar="TOML", help="motion config overriding the defaults")
+    bindings.set_defaults(func=_bindings)
+
+    config = sub.add_parser(
+        "config", help="validate a motion config file and print the parameters in use",
+        description="Load the defaults overridden by TOML (if given), report any wrong field, and "
+                    "print every parameter.",
+    )
+    config.add_argument("config", nargs="?", metavar="TOML", help="motion config file")
+    config.set_defaults(func=_config)
+    motion.set_defaults(func=lambda args: (motion.print_help(), 2)[1])
+
+
+def _load(path):
+    try:
+        return load_motion_config(path)
+    except MotionConfigError as err:
+        print(f"nad motion: {err}", file=sys.stderr)
+        return None
+
+
+def _bindings(args: argparse.Namespace) -> int:
+    config = _load(args.config)
+    if config is None:
+        return 2
+    if args.labels:
+        for label in args.labels:
+            if lookup(label, config.bindings) is None:
+                print(f"{label}: not bound (does not move the robot)")
+        print(" ".join(resolve(args.labels, config.bindings).labels()) or "(no motion modes)")
+        return 0
+    for label, binding in config.bindings.items():
+        print(f"{label:22s} {binding.mode:9s} {binding.subject or ''}")
+    return 0
+
+
+def _config(args: argparse.Namespace) -> int:
+    config = _load(args.config)
+    if config is None:
+        return 2
+    for f in dataclasses.fields(config):
+        if f.name != "bindings":
+            print(f"{f.name} = {getattr(config, f.name)!r}")
+    print(f"bindings: {len(config.bindings)} labels (see 'nad motion bindings')")
+    return 0

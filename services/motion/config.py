@@ -1,0 +1,154 @@
+"""Parameters of the motion core. Defaults here; a TOML file may override any field and the
+binding table (``[bindings]``, merged over ``bindings.toml``). Wrong fields fail with
+:class:`MotionConfigError` naming the file, the field and what is allowed."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from services.motion.binding import Binding, BindingError, default_bindings, parse_bindings
+
+# Contract IR curve: distance from the sensor (mm) -> reading (larger = nearer).
+IR_CURVE = ((8, 1023), (10, 1000), (20, 450), (30, 275), (40, 190), (50, 150), (60, 125),
+            (70, 110), (80, 100), (90, 90), (100, 80))
+SENSOR_ANGLES_DEG = (90.0, 45.0, 10.0, -10.0, -45.0, -90.0, -180.0, 180.0)
+
+
+class MotionConfigError(ValueError):
+    """A motion configuration field is invalid; names the file, the field and what is allowed."""
+
+
+@dataclass(frozen=True)
+class MotionConfig:
+    # Robot (system contract).
+    wheel_base: float = 0.053  # m
+    robot_radius: float = 0.035  # m, half the body diameter
+    # Limits, realistic for a Khepera driven at 45 ms ticks.
+    max_speed: float = 0.10  # m/s, path velocity
+    max_turn_rate: float = 2.0  # rad/s
+    max_wheel_speed: float = 0.15  # m/s, each wheel (hardware: 1.0)
+    max_dt: float = 0.5  # s; longer gaps (a stalled clock) integrate only this much
+    # Path velocity: dv/dt = -(v - v_desired) / speed_tau.
+    speed_tau: float = 0.15  # s
+    approach_gain: float = 1.5  # 1/s: desired speed per metre still to go
+    turn_slowdown: float = 1.0  # rad/s: desired speed falls as a Gaussian of the turn demanded
+    # Heading direction: attractors.
+    attractor_strength: float = 3.0  # lambda_tar, 1/s
+    explore_rate: float = 1.2  # rad/s, counter-clockwise positive
+    explore_lead: float = 0.5  # rad: the moving attractor starts this far ahead of the heading
+    explore_strength: float = 3.0  # 1/s
+    seen_timeout: float = 0.5  # s a subject counts as seen after its last visual fix
+    # Heading direction: obstacle repellers (one per IR sensor).
+    repeller_strength: float = 20.0  # 1/s at zero clearance (beta_1)
+    repeller_decay: float = 0.03  # m: strength falls as exp(-clearance / decay) (beta_2)
+    sensor_half_width: float = 0.35  # rad: half the angular width of an IR sensor's view
+    tie_break: float = 0.05  # share of the repeller strength that turns left when repellers cancel
+    ir_floor: int = 70  # readings at or below this are background (contract: 20-50 with noise)
+    ir_curve: tuple[tuple[float, float], ...] = IR_CURVE
+    sensor_angles_deg: tuple[float, ...] = SENSOR_ANGLES_DEG  # used when Proximity lacks angles
+    front_sensors: tuple[int, ...] = (1, 2, 3, 4)  # indices that cap the speed
+    stop_clearance: float = 0.010  # m from the body: speed cap reaches zero
+    slow_clearance: float = 0.05  # m: speed cap starts falling
+    mask_radius: float = 0.03  # m: an IR hit this close to the target or held brick is that brick
+    # Grasp geometry (system contract) and the reached criteria.
+    grasp_x: float = 0.060  # m ahead of the robot's centre
+    target_tolerance: float = 0.012  # m, forward and lateral
+    object_half_depth: float = 0.0125  # m: vision's lower edge -> brick centre
+    ground_margin: float = 0.07  # m the grasp point must be past the patch's near edge
+    ground_tolerance: float = 0.01  # m, forward
+    ground_lateral_tolerance: float = 0.04  # m
+    # Arm set-point: da/dt = -arm_rate * (a - attractor).
+    arm_rate: float = 4.0  # 1/s
+    bindings: dict[str, Binding] = field(default_factory=default_bindings)
+
+    @property
+    def sensor_angles(self) -> tuple[float, ...]:
+        return tuple(math.radians(a) for a in self.sensor_angles_deg)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], source: str = "<dict>") -> MotionConfig:
+        return _parse(data, source)
+
+
+def load_motion_config(path: str | Path | None) -> MotionConfig:
+    """The defaults, overridden by the TOML file at ``path`` (if given)."""
+    if path is None:
+        return MotionConfig()
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except OSError as err:
+        raise MotionConfigError(f"{path}: cannot read ({err.strerror or err})") from None
+    except tomllib.TOMLDecodeError as err:
+        raise MotionConfigError(f"{path}: not valid TOML ({err})") from None
+    return _parse(data, str(path))
+
+
+_POSITIVE = {f.name for f in dataclasses.fields(MotionConfig) if f.type == "float"} - {
+    "explore_rate", "tie_break", "explore_lead"}
+_INT_LISTS = {"front_sensors"}
+_FLOAT_LISTS = {"sensor_angles_deg"}
+
+
+def _parse(data: Any, source: str) -> MotionConfig:
+    if not isinstance(data, dict):
+        raise MotionConfigError(f"{source}: expected a table at the top level")
+    names = [f.name for f in dataclasses.fields(MotionConfig)]
+    values: dict[str, Any] = {}
+    for key, value in data.items():
+        if key not in names:
+            raise MotionConfigError(f"{source}: unknown field {key!r}; allowed: {', '.join(names)}")
+        values[key] = _field(key, value, source)
+    if "bindings" in values:
+        values["bindings"] = {**default_bindings(), **values["bindings"]}
+    config = MotionConfig(**values)
+    if config.slow_clearance <= config.stop_clearance:
+        raise MotionConfigError(f"{source}: field 'slow_clearance' must exceed 'stop_clearance'")
+    if any(not 0 <= i < len(config.sensor_angles_deg) for i in config.front_sensors):
+        raise MotionConfigError(f"{source}: field 'front_sensors' holds indices outside "
+                                f"0..{len(config.sensor_angles_deg) - 1}")
+    return config
+
+
+def _field(key: str, value: Any, source: str) -> Any:
+    where = f"{source}: field {key!r}"
+    if key == "bindings":
+        try:
+            return parse_bindings(value, source)
+        except BindingError as err:
+            raise MotionConfigError(str(err)) from None
+    if key == "ir_curve":
+        ok = isinstance(value, list) and len(value) >= 2 and all(
+            isinstance(p, list) and len(p) == 2 and all(_is_number(x) and x >= 0 for x in p)
+            for p in value)
+        pairs = tuple((float(p[0]), float(p[1])) for p in value) if ok else ()
+        if not ok or any(b[0] <= a[0] or b[1] >= a[1] for a, b in zip(pairs, pairs[1:], strict=False)):
+            raise MotionConfigError(f"{where} must be [[mm, reading], ...] with mm increasing and "
+                                    "readings decreasing")
+        return pairs
+    if key in _INT_LISTS:
+        if not isinstance(value, list) or not all(type(v) is int for v in value):
+            raise MotionConfigError(f"{where} must be a list of integers")
+        return tuple(value)
+    if key in _FLOAT_LISTS:
+        if not isinstance(value, list) or not value or not all(_is_number(v) for v in value):
+            raise MotionConfigError(f"{where} must be a non-empty list of numbers")
+        return tuple(float(v) for v in value)
+    if key == "ir_floor":
+        if type(value) is not int or not 0 <= value <= 1023:
+            raise MotionConfigError(f"{where} is {value!r}; allowed: integer 0..1023")
+        return value
+    if not _is_number(value) or not math.isfinite(value):
+        raise MotionConfigError(f"{where} is {value!r}; allowed: a number")
+    if key in _POSITIVE and value <= 0:
+        raise MotionConfigError(f"{where} is {value!r}; allowed: a number > 0")
+    return float(value)
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool)

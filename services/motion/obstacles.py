@@ -1,0 +1,101 @@
+"""IR proximity readings -> obstacle clearances -> heading repellers and a speed cap.
+
+Each sensor reading is turned into a clearance (distance from the robot's body, m) with the
+contract's IR curve; a sensor that reads background has no obstacle. Following Bicho & Schoner,
+sensor i contributes a repeller at its direction psi_i,
+    f_i(phi) = lambda_i * (phi - psi_i) * exp(-(phi - psi_i)^2 / (2 sigma_i^2)),
+with lambda_i = strength * exp(-clearance_i / decay) and an angular range sigma_i that grows as the
+obstacle comes closer: sigma_i = atan(tan(half_width) + R / (R + clearance_i)).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from services.motion.config import MotionConfig
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    sensor: int
+    direction: float  # rad, robot frame
+    clearance: float  # m from the body
+
+
+def clearance_from_reading(reading: float, config: MotionConfig) -> float | None:
+    """Distance (m) from the body that gives ``reading``, or None for background."""
+    if not math.isfinite(reading) or reading <= config.ir_floor:
+        return None
+    mm = np.array([p[0] for p in config.ir_curve])
+    values = np.array([p[1] for p in config.ir_curve])
+    # np.interp needs increasing x: readings fall with distance, so interpolate on the reversal.
+    return float(np.interp(reading, values[::-1], mm[::-1])) / 1000.0
+
+
+def obstacles(values: Sequence[float], angles: Sequence[float], config: MotionConfig) -> list[Obstacle]:
+    out = []
+    for i, (reading, direction) in enumerate(zip(values, angles, strict=False)):
+        clearance = clearance_from_reading(float(reading), config)
+        if clearance is not None and math.isfinite(direction):
+            out.append(Obstacle(i, float(direction), clearance))
+    return out
+
+
+def hit_point(obstacle: Obstacle, config: MotionConfig) -> tuple[float, float]:
+    """Robot-frame point the sensor sees."""
+    r = config.robot_radius + obstacle.clearance
+    return r * math.cos(obstacle.direction), r * math.sin(obstacle.direction)
+
+
+def unmask(found: list[Obstacle], known: Sequence[tuple[float, float]], config: MotionConfig
+           ) -> list[Obstacle]:
+    """Drop IR hits that are a known object (the target being approached, the held brick), so
+    approaching or carrying a brick does not push the robot away from it."""
+    if not known:
+        return found
+    keep = []
+    for ob in found:
+        hx, hy = hit_point(ob, config)
+        if all(math.hypot(hx - kx, hy - ky) > config.mask_radius for kx, ky in known):
+            keep.append(ob)
+    return keep
+
+
+def wrap(angle: float) -> float:
+    """Angle in [-pi, pi)."""
+    return (angle + math.pi) % (2 * math.pi) - math.pi
+
+
+def repeller_rate(found: list[Obstacle], config: MotionConfig) -> float:
+    """Sum of the repellers at the current heading (phi = 0), rad/s; plus a small leftward bias
+    proportional to the repeller strength, so an obstacle dead ahead (whose symmetric repellers
+    cancel) is still passed on one side instead of stalling in front of it."""
+    rate, strength = 0.0, 0.0
+    radius = config.robot_radius
+    for ob in found:
+        lam = config.repeller_strength * math.exp(-ob.clearance / config.repeller_decay)
+        sigma = math.atan(math.tan(config.sensor_half_width) + radius / (radius + ob.clearance))
+        # phi - psi at phi = 0; +-pi stay as given so the rear-left (+180 deg) and rear-right
+        # (-180 deg) sensors push in opposite directions instead of wrapping onto one side.
+        delta = -ob.direction if abs(ob.direction) <= math.pi else wrap(-ob.direction)
+        rate += lam * delta * math.exp(-delta * delta / (2 * sigma * sigma))
+        if abs(delta) < math.pi / 2:
+            strength += lam * math.exp(-delta * delta / (2 * sigma * sigma))
+    return rate + config.tie_break * strength
+
+
+def speed_cap(found: list[Obstacle], config: MotionConfig) -> float:
+    """Largest path velocity allowed by the nearest obstacle seen by a front sensor."""
+    # An obstacle off to the side is less in the way: its clearance counts 1/cos^2 larger, so a
+    # robot sliding along an obstacle seen at 45 deg keeps moving.
+    front = [ob.clearance / max(math.cos(ob.direction) ** 2, 1e-3)
+             for ob in found if ob.sensor in config.front_sensors]
+    if not front:
+        return config.max_speed
+    span = config.slow_clearance - config.stop_clearance
+    share = (min(front) - config.stop_clearance) / span
+    return config.max_speed * min(1.0, max(0.0, share))

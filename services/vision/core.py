@@ -1,0 +1,181 @@
+"""The vision core: one BGR frame -> the largest region of every configured colour -> Detections.
+
+Pure and deterministic: no bus, no clock. Per frame the image is converted to HSV once; per colour
+one or two ``cv2.inRange`` calls, an optional opening and one ``connectedComponentsWithStats``
+(skipped when the mask is empty), so there are no Python loops over pixels.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from bus_schemas import CameraImage, CameraModel, Detection
+from services.vision.config import ColorSpec, VisionConfig
+from services.vision.geometry import default_camera_model, floor_point
+
+
+@dataclass(frozen=True)
+class Region:
+    """The largest connected region of one colour, in pixels."""
+
+    color: str
+    kind: str
+    area_px: int
+    centroid: tuple[float, float]  # (u, v), first moments
+    bbox: tuple[int, int, int, int]  # left, top, width, height
+    rows: int
+    cols: int
+
+    @property
+    def bottom_row(self) -> int:
+        return self.bbox[1] + self.bbox[3] - 1
+
+    @property
+    def at_bottom(self) -> bool:
+        return self.bottom_row >= self.rows - 1
+
+
+class VisionCore:
+    """Colour segmentation and camera geometry; see :meth:`process`."""
+
+    def __init__(self, config: VisionConfig | None = None) -> None:
+        self.config = config or VisionConfig.default()
+        k = self.config.open_kernel
+        self._kernel = np.ones((k, k), np.uint8) if k > 1 else None
+        self._bounds = [_bounds(spec) for spec in self.config.colors]
+        self.last_masks: dict[str, np.ndarray] = {}  # filled by segment(keep_masks=True)
+
+    def segment(self, image: np.ndarray, keep_masks: bool = False) -> dict[str, Region | None]:
+        """Largest region per configured colour (None when absent). With ``keep_masks`` the
+        masks are kept in ``self.last_masks`` for :func:`debug_image`."""
+        _check_image(image)
+        hsv = cv2.cvtColor(image, cv2.COLOR_BGR2HSV)
+        rows, cols = image.shape[:2]
+        regions: dict[str, Region | None] = {}
+        masks: dict[str, np.ndarray] = {}
+        for spec, bounds in zip(self.config.colors, self._bounds, strict=True):
+            mask = cv2.inRange(hsv, bounds[0][0], bounds[0][1])
+            if len(bounds) == 2:
+                cv2.bitwise_or(mask, cv2.inRange(hsv, bounds[1][0], bounds[1][1]), dst=mask)
+            if self._kernel is not None:
+                mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, self._kernel)
+            if keep_masks:
+                masks[spec.name] = mask
+            regions[spec.name] = self._largest(mask, spec, rows, cols)
+        if keep_masks:
+            self.last_masks = masks
+        return regions
+
+    def _largest(self, mask: np.ndarray, spec: ColorSpec, rows: int, cols: int) -> Region | None:
+        if cv2.countNonZero(mask) < self.config.min_area_px:
+            return None
+        # Labelling only the mask's bounding box, with the block-based (Grana) algorithm, is
+        # several times faster than labelling the whole frame (the cost scales with pixels).
+        x0, y0, w, h = cv2.boundingRect(mask)
+        _, _, stats, centroids = cv2.connectedComponentsWithStatsWithAlgorithm(
+            mask[y0:y0 + h, x0:x0 + w], 8, cv2.CV_32S, cv2.CCL_GRANA)
+        areas = stats[1:, cv2.CC_STAT_AREA]
+        best = int(np.argmax(areas))
+        if areas[best] < self.config.min_area_px:
+            return None
+        left, top, width, height = (int(v) for v in stats[best + 1, :4])
+        cu, cv = centroids[best + 1]
+        return Region(spec.name, spec.kind, int(areas[best]), (float(cu) + x0, float(cv) + y0),
+                      (left + x0, top + y0, width, height), rows, cols)
+
+    def measure(self, region: Region, camera: CameraModel) -> tuple[float, float] | None:
+        """(angle, distance) of a region from the robot's centre: the floor point on the region's
+        lower boundary, in the direction of its centroid. None when that row sees no floor."""
+        u, v = region.centroid
+        point = floor_point(u, v, region.bottom_row + 0.5, camera, region.rows, region.cols)
+        if point is None:
+            return None
+        return math.atan2(point[1], point[0]), math.hypot(point[0], point[1])
+
+    def process(
+        self,
+        image: np.ndarray,
+        camera: CameraModel | None,
+        target_color: str | None = None,
+        ground_color: str | None = None,
+    ) -> list[Detection]:
+        """One Detection per configured colour, in config order; absent colours have visible=False.
+
+        ``camera`` None uses the contract's default camera for the image size. Raises ValueError
+        (with what was expected) for an image that is not HxWx3 uint8.
+        """
+        regions = self.segment(image)
+        if camera is None:
+            camera = default_camera_model(image.shape[1], image.shape[0])
+        pixels = image.shape[0] * image.shape[1]
+        out = []
+        for spec in self.config.colors:
+            role = _role(spec, target_color, ground_color)
+            region = regions[spec.name]
+            polar = self.measure(region, camera) if region is not None else None
+            if region is None or polar is None:
+                out.append(Detection(color=spec.name, kind=spec.kind, visible=False, role=role))
+                continue
+            out.append(Detection(
+                color=spec.name, kind=spec.kind, visible=True, angle=polar[0], distance=polar[1],
+                area=region.area_px / pixels, bottom_row=region.bottom_row,
+                at_bottom=region.at_bottom, role=role,
+            ))
+        return out
+
+
+def image_from_message(msg: CameraImage) -> np.ndarray:
+    """The HxWx3 BGR uint8 frame of a CameraImage (bgr8, rgb8 or mono8, any row ``step``).
+
+    Raises ValueError naming what is inconsistent, so a node can log it and drop the frame.
+    """
+    channels = {"bgr8": 3, "rgb8": 3, "mono8": 1}.get(msg.encoding)
+    if channels is None:
+        raise ValueError(f"CameraImage.encoding {msg.encoding!r}; allowed: bgr8, rgb8, mono8")
+    if msg.width <= 0 or msg.height <= 0 or msg.step < msg.width * channels:
+        raise ValueError(
+            f"CameraImage {msg.width}x{msg.height} step {msg.step}: need width, height > 0 and "
+            f"step >= width * {channels}"
+        )
+    if len(msg.data) < msg.step * msg.height:
+        raise ValueError(
+            f"CameraImage.data has {len(msg.data)} bytes; {msg.height} rows of step {msg.step} "
+            f"need {msg.step * msg.height}"
+        )
+    rows = np.frombuffer(msg.data, np.uint8, msg.step * msg.height).reshape(msg.height, msg.step)
+    pixels = rows[:, : msg.width * channels].reshape(msg.height, msg.width, channels)
+    if msg.encoding == "rgb8":
+        return cv2.cvtColor(pixels, cv2.COLOR_RGB2BGR)
+    if msg.encoding == "mono8":
+        return cv2.cvtColor(pixels, cv2.COLOR_GRAY2BGR)
+    return np.ascontiguousarray(pixels)
+
+
+def _role(spec: ColorSpec, target_color: str | None, ground_color: str | None) -> str:
+    if spec.name == target_color:
+        return "target"
+    if spec.name == ground_color:
+        return "ground"
+    return "none"
+
+
+def _bounds(spec: ColorSpec) -> list[tuple[np.ndarray, np.ndarray]]:
+    """inRange bounds; a wrapping hue range becomes two ranges [lo, 179] and [0, hi]."""
+    s, v = spec.saturation, spec.value
+    hue_ranges = [(spec.hue[0], 179), (0, spec.hue[1])] if spec.wraps else [spec.hue]
+    return [
+        (np.array([h0, s[0], v[0]], np.uint8), np.array([h1, s[1], v[1]], np.uint8))
+        for h0, h1 in hue_ranges
+    ]
+
+
+def _check_image(image: object) -> None:
+    if not isinstance(image, np.ndarray) or image.dtype != np.uint8 or image.ndim != 3 \
+            or image.shape[2] != 3 or image.shape[0] < 1 or image.shape[1] < 1:
+        got = (f"{image.dtype} array of shape {image.shape}" if isinstance(image, np.ndarray)
+               else type(image).__name__)
+        raise ValueError(f"vision expects an HxWx3 uint8 BGR image; got {got}")

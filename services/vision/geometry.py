@@ -1,0 +1,92 @@
+"""Pinhole geometry of the tilted robot camera: image pixel -> point on the floor.
+
+Pixel coordinates follow OpenCV: integer (u, v) is the centre of pixel column u / row v, so the
+lower boundary of row r lies at v = r + 0.5. The camera looks forward along the robot's x axis,
+pitched down by ``tilt``; it has no roll or yaw.
+"""
+
+from __future__ import annotations
+
+import math
+
+from bus_schemas import CameraModel
+
+# Contract defaults (system contract, "Camera (default)").
+DEFAULT_HEIGHT = 0.060
+DEFAULT_TILT = 0.61
+DEFAULT_HFOV = math.radians(60.0)
+DEFAULT_VFOV = math.radians(45.0)
+DEFAULT_FORWARD = 0.020
+MIN_DEPRESSION = 1e-3  # rays flatter than this never meet the floor within the arena
+
+
+def default_camera_model(width: int = 160, height: int = 120) -> CameraModel:
+    """The contract's default camera for a ``width`` x ``height`` image."""
+    return camera_model(width, height)
+
+
+def camera_model(
+    width: int,
+    height: int,
+    *,
+    cam_height: float = DEFAULT_HEIGHT,
+    tilt: float = DEFAULT_TILT,
+    hfov: float = DEFAULT_HFOV,
+    vfov: float = DEFAULT_VFOV,
+    forward: float = DEFAULT_FORWARD,
+) -> CameraModel:
+    """A centred pinhole model with focal lengths from the fields of view."""
+    return CameraModel(
+        height=cam_height, tilt=tilt, hfov=hfov, vfov=vfov,
+        fx=(width / 2) / math.tan(hfov / 2), fy=(height / 2) / math.tan(vfov / 2),
+        cx=(width - 1) / 2, cy=(height - 1) / 2, forward=forward,
+    )
+
+
+def focal_y(camera: CameraModel, rows: int) -> float:
+    """fy, or (when the model leaves it 0) the one implied by the vertical field of view."""
+    if camera.fy > 0:
+        return camera.fy
+    return (rows / 2) / math.tan(camera.vfov / 2)
+
+
+def focal_x(camera: CameraModel, cols: int) -> float:
+    if camera.fx > 0:
+        return camera.fx
+    return (cols / 2) / math.tan(camera.hfov / 2)
+
+
+def row_forward_distance(v: float, camera: CameraModel, rows: int) -> float | None:
+    """Forward floor distance from the *camera* of the floor line seen at image row ``v``.
+
+    A pitched pinhole maps every image row onto a floor line perpendicular to the heading, at
+    height / tan(tilt + atan((v - cy) / fy)). None when the row looks at or above the horizon.
+    """
+    depression = camera.tilt + math.atan((v - camera.cy) / focal_y(camera, rows))
+    if depression < MIN_DEPRESSION:
+        return None
+    return camera.height / math.tan(depression)
+
+
+def pixel_azimuth(u: float, v: float, camera: CameraModel, rows: int, cols: int) -> float:
+    """Horizontal direction (rad, left positive) of the ray through pixel (u, v), from the camera.
+
+    The plain pinhole angle atan((cx - u) / fx) ignores the tilt and underestimates the floor
+    bearing by up to ~5 deg at the image edges for a 35 deg tilt; the ray's true azimuth does not.
+    """
+    xu = (u - camera.cx) / focal_x(camera, cols)
+    yv = (v - camera.cy) / focal_y(camera, rows)
+    ahead = math.cos(camera.tilt) - yv * math.sin(camera.tilt)
+    return math.atan2(-xu, ahead)
+
+
+def floor_point(
+    u_bearing: float, v_bearing: float, v_edge: float, camera: CameraModel, rows: int, cols: int
+) -> tuple[float, float] | None:
+    """Robot-frame floor point (x, y) on the row ``v_edge``, in the direction of pixel
+    (u_bearing, v_bearing). None when that row does not meet the floor."""
+    ahead = row_forward_distance(v_edge, camera, rows)
+    if ahead is None:
+        return None
+    azimuth = pixel_azimuth(u_bearing, v_bearing, camera, rows, cols)
+    return ahead + camera.forward, ahead * math.tan(azimuth)

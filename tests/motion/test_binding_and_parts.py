@@ -1,0 +1,182 @@
+"""Binding table, arm and gripper, ground approach, IR model, configuration and bad input."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from bus_schemas import Detection, Detections, Proximity
+from services.motion import MotionConfig, MotionConfigError, MotionCore, default_bindings, resolve
+from services.motion.config import load_motion_config
+from services.motion.obstacles import clearance_from_reading, obstacles, repeller_rate
+from tests.motion.kinematic_world import DT, HEADER, SENSOR_ANGLES, World, behaviors, gripper
+
+
+def _steps(core, n, **inputs):
+    return [core.step(dt=DT, **inputs) for _ in range(n)]
+
+
+def test_binding_table_drives_arm_set_point():
+    core = MotionCore()
+    down = _steps(core, 40, behaviors=behaviors("doArmDown"), gripper=gripper(arm=0.0))
+    arm = [o.arm for o in down]
+    assert all(b > a for a, b in zip(arm, arm[1:], strict=False))  # rises monotonically
+    assert arm[0] < 0.25 and arm[-1] > 0.99
+    assert down[-1].state.modes == ["arm:down"]
+    for label in ("raiseArm", "secureTarget", "freeArm", "doArmUp2"):
+        core = MotionCore()
+        out = _steps(core, 40, behaviors=behaviors(label), gripper=gripper(arm=1.0))
+        assert out[0].arm > 0.75 and out[-1].arm < 0.01, label
+    for label in ("lowerArm", "encloseTarget", "dropTarget"):
+        out = _steps(MotionCore(), 40, behaviors=behaviors(label), gripper=gripper(arm=0.0))
+        assert out[-1].arm > 0.99, label
+
+
+def test_arm_holds_where_it_is_without_an_arm_neuron():
+    core = MotionCore()
+    out = _steps(core, 5, behaviors=behaviors("determineRed"), gripper=gripper(arm=0.4))
+    assert [o.arm for o in out] == [0.4] * 5
+    assert out[-1].gripper == "hold" and out[-1].wheels == (0.0, 0.0)
+    assert out[-1].state.modes == []
+
+
+def test_binding_table_drives_gripper():
+    for labels, action in [(("openGripper",), "open"), (("doHandsSpread",), "open"),
+                           (("closeGripper",), "close"), ((), "hold"), (("determineBlue",), "hold"),
+                           (("openGripper", "closeGripper"), "hold")]:
+        out = MotionCore().step(dt=DT, behaviors=behaviors(*labels))
+        assert out.gripper == action, labels
+
+
+def test_resolve_is_table_driven():
+    table = default_bindings()
+    modes = resolve(["pursueGround", "approachGround", "avoidObstaclesGround", "lowerArm",
+                     "closeGripper", "iFoundTarget", "unknownThing"], table)
+    assert modes.pursue == {"ground"} and modes.approach == {"ground"} and modes.avoid == {"ground"}
+    assert modes.explore == frozenset() and modes.arm_attractors == (1.0,)
+    assert modes.labels() == ["pursue:ground", "approach:ground", "avoid:ground", "arm:down",
+                              "gripper:close"]
+    # A custom table re-binds a label: data, not code.
+    custom = MotionConfig.from_dict({"bindings": {"lowerArm": {"mode": "arm_up"}}})
+    assert resolve(["lowerArm"], custom.bindings).arm_attractors == (0.0,)
+    assert resolve(["pursueTarget"], custom.bindings).pursue == {"target"}
+
+
+def test_behaviors_none_keeps_the_last_active_set():
+    core = MotionCore()
+    core.step(dt=DT, behaviors=behaviors("openGripper"))
+    assert core.step(dt=DT).gripper == "open"
+    assert core.step(dt=DT, behaviors=behaviors()).gripper == "hold"
+
+
+def _ground_detection(edge: float, seen: bool) -> Detections:
+    det = Detection(color="lightblue", kind="ground", visible=seen, angle=0.0,
+                    distance=edge if seen else 0.0, at_bottom=False, role="ground")
+    return Detections(header=HEADER, image_stamp=0, detections=[det], ground_color="lightblue")
+
+
+def test_ground_reached_when_the_grasp_point_is_inside_the_patch_by_the_margin():
+    edge_x = 0.30  # the patch's near edge crosses the robot's path here
+    world = World(brick=None)
+    core = MotionCore()
+    active = behaviors("pursueGround", "approachGround", target=None, ground="lightblue")
+    reached_at = None
+    for k in range(400):
+        to_edge = edge_x - world.x
+        out = core.step(dt=DT, behaviors=active, odometry=world.odometry(),
+                        detections=_ground_detection(to_edge, to_edge >= 0.07))
+        world.drive(*out.wheels)
+        if out.state.ground_reached and reached_at is None:
+            reached_at = k
+            inside = world.x + 0.060 - edge_x
+    assert reached_at is not None
+    assert 0.055 <= inside <= 0.08
+    assert abs(out.state.speed) < 1e-3  # and it stopped there
+    assert not out.state.target_reached and out.state.target_distance == -1.0
+
+
+def test_ir_reading_to_clearance_follows_the_contract_curve():
+    config = MotionConfig()
+    assert clearance_from_reading(1000, config) == pytest.approx(0.010)
+    assert clearance_from_reading(275, config) == pytest.approx(0.030)
+    assert clearance_from_reading(80 + 10 / 2, config) == pytest.approx(0.095)
+    assert clearance_from_reading(1023, config) == pytest.approx(0.008)
+    assert clearance_from_reading(40, config) is None  # background
+    assert clearance_from_reading(float("nan"), config) is None
+
+
+def test_repellers_turn_away_from_the_obstacle_side():
+    config = MotionConfig()
+    left = [30, 400, 30, 30, 30, 30, 30, 30]  # sensor 1 looks 45 deg left
+    right = [30, 30, 30, 30, 400, 30, 30, 30]
+    assert repeller_rate(obstacles(left, SENSOR_ANGLES, config), config) < -0.5
+    assert repeller_rate(obstacles(right, SENSOR_ANGLES, config), config) > 0.5
+    near = repeller_rate(obstacles([30, 900, 30, 30, 30, 30, 30, 30], SENSOR_ANGLES, config), config)
+    assert near < repeller_rate(obstacles(left, SENSOR_ANGLES, config), config)  # stronger nearer
+    # Rear sensors barely matter while driving forward.
+    rear = [30, 30, 30, 30, 30, 30, 900, 900]
+    assert abs(repeller_rate(obstacles(rear, SENSOR_ANGLES, config), config)) < 0.05
+
+
+def test_bad_input_never_crashes():
+    core = MotionCore()
+    bad_det = Detection(color="red", kind="object", visible=True, angle=float("nan"), distance=0.1)
+    weird_prox = Proximity(header=HEADER, values=[1023, 30], angles=[])
+    for dt in (-1.0, float("nan"), 0.0, 1e6):
+        out = core.step(dt=dt, behaviors=behaviors(*("pursueTarget", "approachTarget",
+                                                    "avoidObstaclesTarget")),
+                        detections=Detections(header=HEADER, image_stamp=0, detections=[bad_det],
+                                              target_color="red"),
+                        proximity=weird_prox)
+        assert all(math.isfinite(w) for w in out.wheels)
+        assert out.state.target_distance == -1.0  # the NaN fix was ignored
+    assert core.time == pytest.approx(core.config.max_dt)  # only the capped 1e6 s counted
+
+
+def test_config_file_overrides_and_errors(tmp_path):
+    path = tmp_path / "motion.toml"
+    path.write_text('max_speed = 0.05\nfront_sensors = [2, 3]\n'
+                    '[bindings]\nsearchTarget = { mode = "explore", subject = "target" }\n')
+    config = load_motion_config(path)
+    assert config.max_speed == 0.05 and config.front_sensors == (2, 3)
+    assert resolve(["searchTarget"], config.bindings).explore == {"target"}
+    assert "doArmUp" in config.bindings  # merged over the defaults
+    bad = {
+        "max_sped = 1\n": r"unknown field 'max_sped'",
+        "max_speed = -1\n": r"'max_speed' is -1.*> 0",
+        'max_speed = "fast"\n': r"'max_speed'.*a number",
+        "ir_floor = 2000\n": r"'ir_floor'.*0\.\.1023",
+        "front_sensors = [1, 9]\n": r"front_sensors.*0\.\.7",
+        "ir_curve = [[10, 100], [20, 200]]\n": r"ir_curve.*decreasing",
+        "stop_clearance = 0.2\n": r"slow_clearance.*stop_clearance",
+        '[bindings]\nx = { mode = "fly" }\n': r"bindings\.x\.mode' is 'fly'; allowed",
+        '[bindings]\nx = { mode = "pursue" }\n': r"bindings\.x\.subject.*target, ground",
+        '[bindings]\nx = { mode = "open", subject = "target" }\n': r"takes no subject",
+        "max_speed = [": r"not valid TOML",
+    }
+    for text, pattern in bad.items():
+        path.write_text(text)
+        with pytest.raises(MotionConfigError, match=pattern) as err:
+            load_motion_config(path)
+        assert str(path) in str(err.value)
+
+
+def test_a_grasped_brick_stays_at_the_grasp_point_while_carried():
+    world = World(brick=(0.2, 0.0))
+    core = MotionCore()
+    core.step(dt=DT, behaviors=behaviors("doArmUp"), detections=world.detections(),
+              odometry=world.odometry())
+    holding = gripper(arm=0.0, opening=0.6, present=True)
+    out = core.step(dt=DT, odometry=world.odometry(), gripper=holding)
+    assert out.state.target_reached  # pinned to the grasp point, though seen 0.2 m away
+    for _ in range(30):
+        world.drive(0.05, 0.08)
+        out = core.step(dt=DT, odometry=world.odometry(), gripper=holding)
+    assert out.state.target_reached and out.state.target_distance == pytest.approx(0.060)
+    # Released (fingers open, nothing between them): the estimate stays where it was left.
+    out = core.step(dt=DT, odometry=world.odometry(), gripper=gripper(opening=1.0))
+    world.drive(-0.05, -0.05, dt=1.0)
+    out = core.step(dt=DT, odometry=world.odometry(), gripper=gripper(opening=1.0))
+    assert not out.state.target_reached
+    assert out.state.target_distance == pytest.approx(0.110, abs=1e-3)
