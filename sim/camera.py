@@ -1,0 +1,272 @@
+"""The robot's camera: a pinhole renderer of floor, patches, walls, obstacles and bricks.
+
+Camera frame: X right, Y down, Z along the optical axis (tilted ``tilt`` below the heading).
+Pixel centres sit at integer coordinates, so the principal point of a W x H image is
+((W - 1) / 2, (H - 1) / 2) and fx = (W / 2) / tan(hfov / 2): the image edges are exactly at
++-hfov/2. Those are the intrinsics published in the CameraModel, and the only ones used here.
+
+Drawing is back to front (painter's algorithm): background, arena floor, ground patches, wall
+inner faces (from inside a convex arena they are behind everything), then the prisms
+(obstacles, bricks) ordered by a separating-line test on their footprints, which is exact for
+disjoint convex prisms standing on the floor. Polygons reaching behind the camera are clipped
+at the near plane before projection.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from bus_schemas import CameraModel
+from sim.arena import Arena
+from sim.colors import BGR, shade
+from sim.geometry import rectangle
+from sim.scenario import CameraSpec
+
+# what the camera needs of a brick: (name, x, y, theta, size, colour)
+BrickView = tuple[str, float, float, float, float, str]
+
+NEAR = 0.004       # m
+SHIFT = 4          # cv2 sub-pixel bits
+SCALE = 1 << SHIFT
+LIGHT = (0.45, 0.89)  # horizontal light direction, arena frame: faces toward it are brighter
+
+
+def camera_model(spec: CameraSpec) -> CameraModel:
+    w, h = spec.image_width, spec.image_height
+    return CameraModel(
+        height=spec.height, tilt=spec.tilt, hfov=spec.hfov, vfov=spec.vfov,
+        fx=(w / 2) / math.tan(spec.hfov / 2), fy=(h / 2) / math.tan(spec.vfov / 2),
+        cx=(w - 1) / 2, cy=(h - 1) / 2, forward=spec.forward,
+    )
+
+
+def _face_shade(nx: float, ny: float, depth: float = 0.2) -> float:
+    """Brightness factor of a vertical face with outward normal (nx, ny)."""
+    return 1.0 - depth + depth * (nx * LIGHT[0] + ny * LIGHT[1])
+
+
+@dataclass
+class _Prism:
+    """Geometry of one prism ready for drawing; ``first`` indexes its vertices in the frame batch."""
+
+    footprint: np.ndarray    # (k, 2) ccw
+    height: float
+    normals: np.ndarray      # (k, 2) outward edge normals
+    offsets: np.ndarray      # (k,)  normal . edge start
+    side_colors: list
+    top_color: tuple
+    first: int = 0
+
+    @classmethod
+    def build(cls, footprint: np.ndarray, height: float, color: tuple) -> _Prism:
+        edges = np.roll(footprint, -1, axis=0) - footprint
+        normals = np.stack([edges[:, 1], -edges[:, 0]], axis=1)
+        normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+        offsets = np.einsum("ij,ij->i", normals, footprint)
+        sides = [shade(color, _face_shade(nx, ny)) for nx, ny in normals]
+        return cls(footprint, height, normals, offsets, sides, shade(color, 1.0))
+
+    def vertices(self) -> np.ndarray:
+        k = len(self.footprint)
+        v = np.zeros((2 * k, 3))
+        v[:k, :2] = self.footprint
+        v[k:, :2] = self.footprint
+        v[k:, 2] = self.height
+        return v
+
+
+def _in_front(a: _Prism, b: _Prism, cam: tuple[float, float]) -> bool | None:
+    """True if a occludes b, False if b occludes a, None if their footprints overlap."""
+    for p, q, sign in ((a, b, True), (b, a, False)):
+        # an edge of p with all of q beyond it separates them; the camera's side is in front
+        beyond = q.footprint @ p.normals.T - p.offsets  # (kq, kp)
+        sep = np.flatnonzero(beyond.min(axis=0) >= -1e-9)
+        if sep.size:
+            i = sep[0]
+            cam_on_p_side = cam[0] * p.normals[i, 0] + cam[1] * p.normals[i, 1] - p.offsets[i] < 0
+            return cam_on_p_side if sign else not cam_on_p_side
+    return None
+
+
+def _clip_near(poly: np.ndarray) -> np.ndarray:
+    """Sutherland-Hodgman against Z >= NEAR, camera frame (k, 3) -> (m, 3)."""
+    out = []
+    pts = poly.tolist()  # plain floats: much faster than numpy scalars for a handful of points
+    n = len(pts)
+    for i in range(n):
+        p, q = pts[i], pts[(i + 1) % n]
+        p_in, q_in = p[2] >= NEAR, q[2] >= NEAR
+        if p_in:
+            out.append(p)
+        if p_in != q_in:
+            t = (NEAR - p[2]) / (q[2] - p[2])
+            out.append([p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1]), NEAR])
+    return np.array(out) if out else np.zeros((0, 3))
+
+
+class Camera:
+    def __init__(self, spec: CameraSpec, arena: Arena):
+        self.spec = spec
+        self.model = camera_model(spec)
+        m = self.model
+        self.size = (spec.image_height, spec.image_width)
+        self.k = np.array([m.fx, m.fy]), np.array([m.cx, m.cy])
+        self._background = np.array(BGR["background"], dtype=np.uint8)
+        # flat layers (z = 0) then walls, each a polygon of 3-D vertices with its colour
+        flats = [(np.c_[arena.corners, np.zeros(4)], BGR["floor"], True)]
+        flats += [(np.c_[p.polygon, np.zeros(len(p.polygon))], BGR[p.color], p.convex) for p in arena.patches]
+        wh = arena.spec.wall_height
+        walls = []
+        for i in range(4):
+            a, b = arena.corners[i], arena.corners[(i + 1) % 4]
+            inward = np.array([-(b - a)[1], (b - a)[0]]) / np.linalg.norm(b - a)
+            quad = np.array([[*a, 0.0], [*b, 0.0], [*b, wh], [*a, wh]])
+            walls.append((quad, shade(BGR["wall"], _face_shade(*inward, depth=0.06)), True))
+        self._polys = flats + walls
+        self._obstacles = [_Prism.build(o.footprint, o.height, BGR[o.color]) for o in arena.obstacles]
+        parts = [p for p, _, _ in self._polys] + [o.vertices() for o in self._obstacles]
+        start = 0
+        self._poly_first = []
+        for p, _, _ in self._polys:
+            self._poly_first.append(start)
+            start += len(p)
+        for o in self._obstacles:
+            o.first = start
+            start += 2 * len(o.footprint)
+        self._static_vertices = np.concatenate(parts)
+        self._n_static = start
+        self._brick_cache: dict[str, tuple[BrickView, _Prism, np.ndarray]] = {}
+
+    def pose(self, x: float, y: float, theta: float) -> tuple[np.ndarray, np.ndarray]:
+        """Optical centre (3,) and rotation rows (3, 3): arena -> camera frame."""
+        c, s = math.cos(theta), math.sin(theta)
+        ct, st = math.cos(self.spec.tilt), math.sin(self.spec.tilt)
+        f = self.spec.forward
+        centre = np.array([x + f * c, y + f * s, self.spec.height])
+        rot = np.array([[s, -c, 0.0], [-st * c, -st * s, -ct], [ct * c, ct * s, -st]])
+        return centre, rot
+
+    def _brick_prism(self, view: BrickView) -> tuple[_Prism, np.ndarray]:
+        """Geometry of a brick, rebuilt only when it has moved."""
+        name = view[0]
+        cached = self._brick_cache.get(name)
+        if cached is not None and cached[0] == view:
+            return cached[1], cached[2]
+        _, x, y, theta, size, color = view
+        prism = _Prism.build(rectangle(x, y, size, size, theta), size, BGR[color])
+        verts = prism.vertices()
+        self._brick_cache[name] = (view, prism, verts)
+        return prism, verts
+
+    def render(self, x: float, y: float, theta: float, bricks: list[BrickView]) -> np.ndarray:
+        """Image (H, W, 3) uint8 BGR of the scene seen from a robot at (x, y, theta).
+
+        bricks: (name, x, y, theta, size, colour name) of every brick to draw.
+        """
+        centre, rot = self.pose(x, y, theta)
+        prisms = list(self._obstacles)
+        extra = []
+        start = self._n_static
+        for view in bricks:
+            p, verts = self._brick_prism(view)
+            p.first = start
+            start += len(verts)
+            prisms.append(p)
+            extra.append(verts)
+        world = np.concatenate([self._static_vertices, *extra]) if extra else self._static_vertices
+        cam = (world - centre) @ rot.T
+        z = cam[:, 2]
+        safe_z = np.where(z > NEAR, z, NEAR)
+        fxy, cxy = self.k
+        pix = cam[:, :2] / safe_z[:, None] * fxy + cxy
+        ipix = np.rint(np.clip(pix, -1e6, 1e6) * SCALE).astype(np.int32)
+
+        img = np.empty((*self.size, 3), dtype=np.uint8)
+        img[:] = self._background
+        for (poly, color, convex), first in zip(self._polys, self._poly_first, strict=True):
+            idx = slice(first, first + len(poly))
+            self._fill(img, cam[idx], z[idx], ipix[idx], color, convex)
+        cam_xy = (centre[0], centre[1])
+        visible = []
+        for p in prisms:
+            box = self._screen_box(p, z, pix)
+            if box is not None:
+                visible.append((p, box))
+        for p in self._order(visible, cam_xy):
+            self._draw_prism(img, p, cam, z, ipix, centre)
+        return img
+
+    # ---- helpers ------------------------------------------------------------------------
+    def _fill(self, img, cam_pts, z, ipts, color, convex: bool = True) -> None:
+        if z.min() < NEAR:
+            clipped = _clip_near(cam_pts)
+            if len(clipped) < 3:
+                return
+            fxy, cxy = self.k
+            pix = clipped[:, :2] / clipped[:, 2:3] * fxy + cxy
+            ipts = np.rint(np.clip(pix, -1e6, 1e6) * SCALE).astype(np.int32)
+        if convex:
+            cv2.fillConvexPoly(img, ipts, color, cv2.LINE_8, SHIFT)
+        else:
+            cv2.fillPoly(img, [ipts], color, cv2.LINE_8, SHIFT)
+
+    def _screen_box(self, p: _Prism, z: np.ndarray, pix: np.ndarray) -> tuple | None:
+        """Pixel bounding box (u0, v0, u1, v1) of a prism that may be in view, else None."""
+        idx = slice(p.first, p.first + 2 * len(p.footprint))
+        pz = z[idx]
+        h, w = self.size
+        if pz.max() < NEAR:
+            return None
+        if pz.min() < NEAR:
+            return (-math.inf, -math.inf, math.inf, math.inf)  # straddles the near plane
+        u, v = pix[idx, 0], pix[idx, 1]
+        box = (u.min(), v.min(), u.max(), v.max())
+        if box[2] < -1 or box[0] > w or box[3] < -1 or box[1] > h:
+            return None
+        return box
+
+    @staticmethod
+    def _order(visible: list[tuple[_Prism, tuple]], cam: tuple[float, float]) -> list[_Prism]:
+        """Back to front. Start from centroid distance, then honour every exact occlusion pair."""
+        prisms = [p for p, _ in visible]
+        if len(prisms) < 2:
+            return prisms
+        boxes = [b for _, b in visible]
+        dist = [math.hypot(*(p.footprint.mean(axis=0) - cam)) for p in prisms]
+        n = len(prisms)
+        behind: list[set[int]] = [set() for _ in range(n)]  # behind[i]: drawn before i
+        for i in range(n):
+            bi = boxes[i]
+            for j in range(i + 1, n):
+                bj = boxes[j]
+                if bi[2] < bj[0] or bj[2] < bi[0] or bi[3] < bj[1] or bj[3] < bi[1]:
+                    continue  # no pixel in common: order does not matter
+                front = _in_front(prisms[i], prisms[j], cam)
+                if front is True:
+                    behind[i].add(j)
+                elif front is False:
+                    behind[j].add(i)
+        order, done = [], set()
+        remaining = sorted(range(n), key=lambda i: -dist[i])
+        while remaining:
+            pick = next((i for i in remaining if behind[i] <= done), remaining[0])
+            order.append(prisms[pick])
+            done.add(pick)
+            remaining.remove(pick)
+        return order
+
+    def _draw_prism(self, img, p: _Prism, cam, z, ipix, centre) -> None:
+        k = len(p.footprint)
+        base = p.first
+        facing = p.normals @ centre[:2] - p.offsets > 0
+        for i in np.flatnonzero(facing):
+            j = (i + 1) % k
+            idx = [base + i, base + j, base + k + j, base + k + i]
+            self._fill(img, cam[idx], z[idx], ipix[idx], p.side_colors[i])
+        if centre[2] > p.height:
+            idx = slice(base + k, base + 2 * k)
+            self._fill(img, cam[idx], z[idx], ipix[idx], p.top_color)

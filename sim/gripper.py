@@ -1,0 +1,170 @@
+"""The gripper turret: an arm that lowers a palm with two parallel fingers in front of the robot.
+
+arm 0.0 = raised, 1.0 = lowered (full stroke in ARM_STROKE s); opening 0.0 = closed,
+1.0 = fully open (FINGER_STROKE s). With the arm down (> 0.9) the palm and fingers are physical,
+so a brick between them is pushed along; closing on a brick whose centre is in the grasp zone
+grasps it (pivot + gear joint to the robot) and the fingers stop at its width. A grasped brick
+belongs to the robot's collision group; raised, it no longer touches floor bricks either.
+Opening releases it where it is.
+"""
+
+from __future__ import annotations
+
+import math
+
+import pymunk
+
+from sim import layers
+from sim.bricks import Brick
+from sim.geometry import to_robot_frame
+
+ARM_STROKE = 1.0
+FINGER_STROKE = 0.5
+ARM_DOWN = 0.9            # contract thresholds
+ARM_UP = 0.1
+ARM_ON_FLOOR = 0.5        # a grasped brick touches floor bricks when the arm is below this height
+ZONE_X = (0.040, 0.085)   # grasp zone, robot frame, m
+ZONE_Y = 0.018
+PALM_X = 0.046            # palm segment centre line; its face is at PALM_X + FINGER_RADIUS
+FINGER_TIP_X = 0.085
+FINGER_RADIUS = 0.0015
+OPEN_HALF_GAP = 0.025     # inner half gap between the fingers when fully open
+
+
+def opening_for_width(width: float) -> float:
+    """Finger opening at which the fingers touch an object of this width."""
+    return min(0.95, width / 2 / OPEN_HALF_GAP)
+
+
+def in_grasp_zone(x: float, y: float) -> bool:
+    """Robot-frame point between the fingers."""
+    return ZONE_X[0] <= x <= ZONE_X[1] and abs(y) <= ZONE_Y
+
+
+class Gripper:
+    def __init__(self, robot_body: pymunk.Body, space: pymunk.Space, arm: float, opening: float):
+        self.body, self.space = robot_body, space
+        self.arm = self.arm_target = arm
+        self.opening = opening
+        self.fingers_cmd: str | None = None   # None until the first command: fingers stay put
+        self.held: Brick | None = None
+        self._joints: tuple[pymunk.Constraint, ...] = ()
+        self.palm = pymunk.Segment(robot_body, (PALM_X, -0.02), (PALM_X, 0.02), FINGER_RADIUS)
+        self.fingers = (
+            pymunk.Segment(robot_body, (0, 0), (0, 0), FINGER_RADIUS),
+            pymunk.Segment(robot_body, (0, 0), (0, 0), FINGER_RADIUS),
+        )
+        for s in (self.palm, *self.fingers):
+            s.friction = 0.7
+            s.elasticity = 0.0
+        space.add(self.palm, *self.fingers)
+        self._place_fingers()
+        self._set_filters()
+
+    # ---- commands -------------------------------------------------------------------------
+    def command_arm(self, position: float) -> None:
+        if math.isfinite(position):
+            self.arm_target = max(0.0, min(1.0, position))
+
+    def command_fingers(self, action: str) -> None:
+        self.fingers_cmd = action
+
+    # ---- state ----------------------------------------------------------------------------
+    @property
+    def is_down(self) -> bool:
+        return self.arm > ARM_DOWN
+
+    def brick_in_zone(self, bricks: list[Brick]) -> Brick | None:
+        """The floor brick whose centre is between the fingers (nearest the ideal point)."""
+        p, a = self.body.position, self.body.angle
+        best, best_d = None, math.inf
+        for b in bricks:
+            if b is self.held:
+                continue
+            bx, by = b.body.position
+            x, y = to_robot_frame(bx, by, p.x, p.y, a)
+            if in_grasp_zone(x, y):
+                d = abs(x - 0.060) + abs(y)
+                if d < best_d:
+                    best, best_d = b, d
+        return best
+
+    def object_present(self, bricks: list[Brick]) -> bool:
+        return self.held is not None or (self.is_down and self.brick_in_zone(bricks) is not None)
+
+    # ---- dynamics -------------------------------------------------------------------------
+    def update(self, h: float, bricks: list[Brick]) -> None:
+        was_down, was_low = self.is_down, self.arm > ARM_ON_FLOOR
+        step = h / ARM_STROKE
+        self.arm += max(-step, min(step, self.arm_target - self.arm))
+        if self.is_down != was_down or (self.arm > ARM_ON_FLOOR) != was_low:
+            self._set_filters()
+        step = h / FINGER_STROKE
+        if self.held is not None:
+            hold = opening_for_width(self.held.size)
+            if self.fingers_cmd != "open":
+                self.opening = hold
+            else:
+                self.opening = min(1.0, self.opening + step)
+                if self.opening > hold + 0.02:
+                    self.release()
+        elif self.fingers_cmd == "close":
+            new = max(0.0, self.opening - step)
+            candidate = self.brick_in_zone(bricks) if self.is_down else None
+            if candidate is not None and new <= opening_for_width(candidate.size) <= self.opening + 1e-9:
+                self.opening = opening_for_width(candidate.size)
+                self.grasp(candidate)
+            else:
+                self.opening = new
+        elif self.fingers_cmd == "open":
+            self.opening = min(1.0, self.opening + step)
+        self._place_fingers()
+
+    def grasp(self, brick: Brick) -> None:
+        """Attach the brick to the robot where it is."""
+        brick.lift()
+        pivot = pymunk.PivotJoint(self.body, brick.body, tuple(brick.body.position))
+        pivot.collide_bodies = False
+        gear = pymunk.GearJoint(self.body, brick.body, brick.body.angle - self.body.angle, 1.0)
+        gear.collide_bodies = False
+        self._joints = (pivot, gear)
+        self.space.add(*self._joints)
+        self.held = brick
+        self._set_filters()
+
+    def hold_at_grasp_point(self, brick: Brick) -> None:
+        """Start with the brick already in the gripper, centred at the ideal grasp point."""
+        brick.body.position = self.body.local_to_world((0.060, 0.0))
+        brick.body.angle = self.body.angle
+        brick.body.velocity = (0, 0)
+        self.space.reindex_shapes_for_body(brick.body)
+        self.fingers_cmd = "close"
+        self.opening = opening_for_width(brick.size)
+        self.grasp(brick)
+        self._place_fingers()
+
+    def release(self) -> None:
+        if self.held is None:
+            return
+        self.space.remove(*self._joints)
+        self._joints = ()
+        self.held.body.velocity = (0, 0)
+        self.held.body.angular_velocity = 0
+        self.held.put_down()
+        self.held = None
+
+    def _set_filters(self) -> None:
+        f = layers.FINGERS_DOWN if self.is_down else layers.FINGERS_UP
+        for s in (self.palm, *self.fingers):
+            s.filter = f
+        if self.held is not None:
+            self.held.shape.filter = layers.HELD_LOW if self.arm > ARM_ON_FLOOR else layers.HELD_HIGH
+
+    def finger_half_gap(self) -> float:
+        return self.opening * OPEN_HALF_GAP
+
+    def _place_fingers(self) -> None:
+        y = self.finger_half_gap() + FINGER_RADIUS
+        x0 = PALM_X
+        self.fingers[0].unsafe_set_endpoints((x0, y), (FINGER_TIP_X, y))
+        self.fingers[1].unsafe_set_endpoints((x0, -y), (FINGER_TIP_X, -y))

@@ -1,0 +1,83 @@
+"""The eight reflected-IR proximity sensors.
+
+Each sensor sits on the body's rim and casts a small cone of rays. A ray that hits something at
+distance d (from the sensor) contributes curve(d) times a weight that falls off toward the cone's
+edge; the reading is the largest contribution or the sensor's background, whichever is larger,
+plus seeded noise, as an integer 0-1023. The curve is the documented white-paper calibration
+(mm -> value), extended linearly to zero beyond 100 mm where the background takes over.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pymunk
+
+from sim import layers
+from sim.robot import BODY_RADIUS
+from sim.scenario import IRSpec
+
+POINTING_DEG = (90.0, 45.0, 10.0, -10.0, -45.0, -90.0, -180.0, 180.0)
+MOUNT_DEG = (68.0, 43.0, 13.0, -13.0, -43.0, -68.0, -158.0, 158.0)  # positions on the rim
+ANGLES = tuple(math.radians(a) for a in POINTING_DEG)
+
+CURVE_MM = np.array([0.0, 8.0, 10.0, 20.0, 30.0, 40.0, 50.0, 60.0, 70.0, 80.0, 90.0, 100.0, 120.0, 150.0, 180.0])
+CURVE_VALUE = np.array([1023.0, 1023.0, 1000.0, 450.0, 275.0, 190.0, 150.0, 125.0, 110.0, 100.0, 90.0, 80.0, 55.0, 25.0, 0.0])
+MAX_RANGE = CURVE_MM[-1] / 1000.0
+EDGE_WEIGHT = 0.8   # response of the cone's outermost rays relative to the axis
+
+
+def curve(distance_m: float) -> float:
+    """Noise-free reading for a white surface facing the sensor at this distance."""
+    return float(np.interp(distance_m * 1000.0, CURVE_MM, CURVE_VALUE))
+
+
+@dataclass(frozen=True)
+class Scan:
+    values: list[int]
+    angles: list[float]
+    rays: list[tuple[tuple[float, float], tuple[float, float]]]   # arena-frame segments, for pictures
+
+
+class IRArray:
+    def __init__(self, spec: IRSpec, rng: np.random.Generator):
+        self.spec, self.rng = spec, rng
+        lo, hi = spec.background
+        self.background = rng.uniform(lo, hi, size=8)  # each real sensor has its own baseline
+        n = spec.rays
+        offsets = [0.0] if n == 1 else list(np.linspace(-spec.cone / 2, spec.cone / 2, n))
+        half = spec.cone / 2 or 1.0
+        # (mount x, mount y, ray angle, weight) in the robot frame
+        self.rays = [
+            (BODY_RADIUS * math.cos(math.radians(m)), BODY_RADIUS * math.sin(math.radians(m)),
+             math.radians(p) + off, 1.0 - (1.0 - EDGE_WEIGHT) * (abs(off) / half) ** 2)
+            for m, p in zip(MOUNT_DEG, POINTING_DEG, strict=True)
+            for off in offsets
+        ]
+
+    def scan(self, space: pymunk.Space, body: pymunk.Body) -> Scan:
+        px, py = body.position
+        c, s = math.cos(body.angle), math.sin(body.angle)
+        signal = [0.0] * 8
+        segments = []
+        per = self.spec.rays
+        for k, (mx, my, ang, weight) in enumerate(self.rays):
+            sx, sy = px + c * mx - s * my, py + s * mx + c * my
+            dx, dy = math.cos(ang + body.angle), math.sin(ang + body.angle)
+            end = (sx + dx * MAX_RANGE, sy + dy * MAX_RANGE)
+            hit = space.segment_query_first((sx, sy), end, 0.0, layers.IR_QUERY)
+            if hit is not None:
+                d = hit.alpha * MAX_RANGE
+                signal[k // per] = max(signal[k // per], weight * curve(d))
+                end = (sx + dx * d, sy + dy * d)
+            segments.append(((sx, sy), end))
+        values = []
+        noise = self.spec.noise
+        draws = self.rng.standard_normal(16)
+        for i in range(8):
+            sig = signal[i] * (1.0 + noise * draws[i])
+            bg = self.background[i] + self.spec.background_noise * draws[8 + i]
+            values.append(int(min(1023, max(0, round(max(sig, bg))))))
+        return Scan(values, list(ANGLES), segments)

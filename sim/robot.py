@@ -1,0 +1,115 @@
+"""The Khepera II base: a dynamic disc driven by two wheels, with encoders and odometry.
+
+Each substep the wheel speeds move toward the command at a finite acceleration and the body's
+velocity is set from them inside pymunk's velocity update, i.e. *before* the collision solver
+runs (setting ``body.velocity`` before ``space.step`` would move the body by the unsolved
+velocity first and let it creep into walls). The solver may then stop or deflect it: a blocked
+robot keeps its wheels turning, so the encoders count slip. The encoders count whole pulses of
+0.08 mm of wheel travel; the odometry pose is integrated from the pulse counts only.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import pymunk
+
+from sim import layers
+from sim.scenario import RobotSpec
+
+BODY_RADIUS = 0.035
+WHEEL_BASE = 0.053
+MASS = 0.08
+METRES_PER_PULSE = 0.08e-3
+BODY_FRICTION = 0.5
+
+
+@dataclass(frozen=True)
+class OdometryReading:
+    """Encoders (m) and the pose integrated from them, in the odometry frame (start pose = 0)."""
+
+    left: float
+    right: float
+    x: float
+    y: float
+    theta: float
+    v: float
+    omega: float
+    left_pulses: int
+    right_pulses: int
+
+
+def _finite_or_zero(v: float) -> float:
+    return v if math.isfinite(v) else 0.0
+
+
+class DiffDrive:
+    def __init__(self, spec: RobotSpec, space: pymunk.Space):
+        self.max_speed = spec.max_speed
+        self.max_accel = spec.max_accel
+        self.body = pymunk.Body(MASS, pymunk.moment_for_circle(MASS, 0, BODY_RADIUS))
+        self.body.position = (spec.x, spec.y)
+        self.body.angle = spec.theta
+        self.shape = pymunk.Circle(self.body, BODY_RADIUS)
+        self.shape.filter = layers.ROBOT_FILTER
+        self.shape.friction = BODY_FRICTION
+        self.shape.elasticity = 0.0
+        self.body.velocity_func = self._drive
+        space.add(self.body, self.shape)
+        self.command = (0.0, 0.0)
+        self.wheel = [0.0, 0.0]          # actual wheel surface speeds, m/s
+        self._travel = [0.0, 0.0]        # exact wheel travel in pulses (hidden; encoders quantise it)
+        self.pulses = [0, 0]
+        self._pose = [0.0, 0.0, 0.0]     # odometry pose from the pulse counts
+
+    def set_command(self, left: float, right: float) -> None:
+        lim = self.max_speed
+        self.command = (max(-lim, min(lim, _finite_or_zero(left))),
+                        max(-lim, min(lim, _finite_or_zero(right))))
+
+    def before_step(self, h: float) -> None:
+        """Count this substep's encoder pulses, then ramp the wheels toward the command.
+
+        pymunk moves the body at the start of a step with the velocity set in the previous
+        step, so the encoders advance with the wheel speeds from before the ramp.
+        """
+        self._count(h)
+        dv = self.max_accel * h
+        for i in (0, 1):
+            err = self.command[i] - self.wheel[i]
+            self.wheel[i] += max(-dv, min(dv, err))
+
+    def _drive(self, body: pymunk.Body, gravity, damping: float, dt: float) -> None:
+        """pymunk velocity callback: the wheels impose the body's velocity."""
+        vl, vr = self.wheel
+        a = body.angle
+        v = (vl + vr) / 2
+        body.velocity = (v * math.cos(a), v * math.sin(a))
+        body.angular_velocity = (vr - vl) / WHEEL_BASE
+
+    def _count(self, h: float) -> None:
+        """Advance the encoders by the wheels' travel and integrate odometry from whole pulses."""
+        old = self.pulses
+        new = [0, 0]
+        for i in (0, 1):
+            self._travel[i] += self.wheel[i] * h / METRES_PER_PULSE
+            # the epsilon keeps an exact multiple (0.8 mm = 10 pulses) from reading one short
+            new[i] = math.floor(self._travel[i] + 1e-6)
+        self.pulses = new
+        dl = (new[0] - old[0]) * METRES_PER_PULSE
+        dr = (new[1] - old[1]) * METRES_PER_PULSE
+        if dl or dr:
+            x, y, th = self._pose
+            ds, dth = (dl + dr) / 2, (dr - dl) / WHEEL_BASE
+            mid = th + dth / 2
+            self._pose = [x + ds * math.cos(mid), y + ds * math.sin(mid), th + dth]
+
+    def odometry(self) -> OdometryReading:
+        vl, vr = self.wheel
+        x, y, th = self._pose
+        return OdometryReading(
+            left=self.pulses[0] * METRES_PER_PULSE, right=self.pulses[1] * METRES_PER_PULSE,
+            x=x, y=y, theta=th, v=(vl + vr) / 2, omega=(vr - vl) / WHEEL_BASE,
+            left_pulses=self.pulses[0], right_pulses=self.pulses[1],
+        )
