@@ -59,7 +59,7 @@ class MotionConfig:
     grasp_x: float = 0.060  # m ahead of the robot's centre
     target_tolerance: float = 0.012  # m, forward and lateral
     object_half_depth: float = 0.0125  # m: vision's lower edge -> brick centre
-    ground_margin: float = 0.07  # m the grasp point must be past the patch's near edge
+    ground_margin: float = 0.10  # m the grasp point must be past the patch's near edge (0.07 left pushed bricks on a corner)
     ground_tolerance: float = 0.01  # m, forward
     ground_lateral_tolerance: float = 0.04  # m
     # Arm set-point: da/dt = -arm_rate * (a - attractor).

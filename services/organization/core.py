@@ -1,0 +1,150 @@
+"""The organization core: network + goals + stimuli, one deterministic step per bus tick.
+
+No bus and no I/O: the node feeds the latest messages to ``step()`` and publishes the result.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from bus_schemas import Detections, GoalReply, GoalRequest, GripperState, MotionState, Proximity
+from services.organization.dynamics import Dynamics, DynamicsParams
+from services.organization.goals import GoalBook, GoalError, ResolvedGoal
+from services.organization.network import Network, load_network
+from services.organization.stimuli import Inputs, StimulusMap
+
+DEFAULT_NETWORK = Path(__file__).with_name("networks") / "khepera.toml"
+# Goal resets put these back to rest; perceptual neurons keep following the sensors.
+MEMORY_CATEGORIES = ("default", "motor", "success", "inter", "intention")
+
+
+@dataclass(frozen=True)
+class GoalEvent:
+    goal: str
+    params: dict[str, str]
+    state: str  # 'active' | 'reached' | 'cancelled'
+    step: int
+    sources: list[int]
+
+
+@dataclass
+class StepResult:
+    step: int
+    u: np.ndarray
+    m: np.ndarray
+    active: list[tuple[int, str, float]]  # motor neurons with u > 0
+    target_color: str | None
+    ground_color: str | None
+    events: list[GoalEvent] = field(default_factory=list)
+
+
+class OrganizationCore:
+    def __init__(self, network: Network, seed: int | None = None):
+        self.net = network
+        params = network.params
+        if seed is not None:
+            params = DynamicsParams(**{**params.__dict__, "seed": seed})
+        self.dyn = Dynamics(network.A, network.H, network.gamma, network.M, params)
+        self.goals = GoalBook(network)
+        self.stimuli = StimulusMap(network.stimuli, network.n)
+        self.inputs = Inputs()
+        self.step_count = 0
+        self.goal: ResolvedGoal | None = None
+        self._pending: tuple[str, ResolvedGoal | None] | None = None
+        self._pulse_left = 0
+        self._reached = False
+        cats = np.array(network.categories)
+        self._memory = np.isin(cats, MEMORY_CATEGORIES)
+        self._motors = np.flatnonzero(cats == "motor")
+        self._bindings = [(b.neuron, b.variable, b.value) for b in network.bindings]
+
+    @classmethod
+    def from_file(cls, path: str | Path = DEFAULT_NETWORK, seed: int | None = None) -> OrganizationCore:
+        return cls(load_network(path), seed=seed)
+
+    # -- identity ------------------------------------------------------------------------
+    @property
+    def labels(self) -> list[str]:
+        return self.net.labels
+
+    @property
+    def network_hash(self) -> str:
+        return self.net.sha256
+
+    def goal_names(self) -> list[str]:
+        return self.goals.names()
+
+    # -- goals -----------------------------------------------------------------------------
+    def request(self, req: GoalRequest) -> GoalReply:
+        """Validate a goal request; an accepted one takes effect at the next step()."""
+        if req.action == "cancel":
+            self._pending = ("cancel", None)
+            current = self.goal.name if self.goal else ""
+            return GoalReply(accepted=True, message=f"cancel {current or '(no goal)'}", goal=current)
+        try:
+            goal = self.goals.resolve(req.goal, dict(req.params))
+        except GoalError as err:
+            return GoalReply(accepted=False, message=str(err), goal=req.goal, params=dict(req.params))
+        self._pending = ("set", goal)
+        labels = ", ".join(f"{i} {self.net.labels[i]}" for i in goal.sources)
+        return GoalReply(accepted=True, message=f"{goal.name}: sources {labels}", goal=goal.name,
+                         params=goal.params, sources=list(goal.sources))
+
+    def _event(self, goal: ResolvedGoal, state: str) -> GoalEvent:
+        return GoalEvent(goal.name, dict(goal.params), state, self.step_count, list(goal.sources))
+
+    def _apply_pending(self, events: list[GoalEvent]) -> None:
+        action, goal = self._pending
+        self._pending = None
+        if self.goal is not None and not self._reached:
+            events.append(self._event(self.goal, "cancelled"))
+        # A new goal (or cancel) clears the behavioral memory and every motivation: latched
+        # success / intention neurons would otherwise block the regenerated sequence (notes P6).
+        self.dyn.reset(self._memory)
+        self.dyn.m[:] = self.dyn.params.h
+        self.inputs.target_color = None
+        self.inputs.ground_color = None
+        self.goal, self._reached = goal, False
+        self._pulse_left = self.net.goal_duration if goal else 0
+        if goal is not None:
+            events.append(self._event(goal, "active"))
+
+    # -- one tick ----------------------------------------------------------------------------
+    def step(self, *, gripper: GripperState | None = None, detections: Detections | None = None,
+             motion: MotionState | None = None, proximity: Proximity | None = None) -> StepResult:
+        """Advance one step. A None input means no new message: the last value is kept."""
+        events: list[GoalEvent] = []
+        if self._pending is not None:
+            self._apply_pending(events)
+        inp = self.inputs
+        if gripper is not None:
+            inp.gripper = gripper
+        if detections is not None:
+            inp.detections = detections
+        if motion is not None:
+            inp.motion = motion
+        if proximity is not None:
+            inp.proximity = proximity
+
+        dyn = self.dyn
+        self.stimuli.apply(inp, dyn.s_beh)
+        dyn.s_mot[:] = 0.0
+        if self._pulse_left > 0 and self.goal is not None:
+            dyn.s_mot[list(self.goal.sources)] = self.net.goal_amplitude
+            self._pulse_left -= 1
+        dyn.step()
+        self.step_count += 1
+
+        u = dyn.u
+        for neuron, variable, value in self._bindings:
+            if u[neuron] > 0:
+                setattr(inp, variable, value)
+        if self.goal is not None and not self._reached and all(u[i] > 0 for i in self.goal.sources):
+            self._reached = True
+            events.append(self._event(self.goal, "reached"))
+        active = [(int(i), self.net.labels[i], float(u[i])) for i in self._motors if u[i] > 0]
+        return StepResult(self.step_count, u.copy(), dyn.m.copy(), active, inp.target_color,
+                          inp.ground_color, events)

@@ -1,0 +1,193 @@
+"""Two-layer neural attractor dynamics (eqs. 1-9 of the paper), vectorized.
+
+Index convention (row = receiver): A[i, j], H[i, j] and gamma[i, j] mean "j acts on i".
+
+Behavioral layer (eqs. 1-5), for every neuron i:
+    tau du_i = -u_i + h + s_beh_i + c_mot sig(m_i) + A_ii sig(u_i)
+               + [sum_{j!=i, A_ij>0} A_ij sig(u_j)] * prod_{j!=i, A_ij>0} sig(u_j)
+               + sum_{j!=i} H_ij sig(u_j) - sum_{j!=i} gamma_ij sig(u_j)
+Motivational layer (eqs. 6-9):
+    tau dm_i = -m_i + h + s_mot_i + M_ii sig(m_i) - M_ii sig(u_i)
+               + 1 - prod_{k!=i} (1 - sign(A_ki) sig(m_k)) * prod_{k!=i} (1 - sign(H_ki) sig(m_k))
+with sig(x) = 1 / (1 + exp(-beta x)). gamma is stored positive and subtracted; A, H >= 0.
+
+One explicit Euler step per call. Both products are evaluated without logarithms by gathering the
+factors of every row into one flat buffer and reducing it with ``np.multiply.reduceat``; a row
+without factors points at a constant 1.0 slot. The linear terms are one mat-vec (dense numpy for
+small N, scipy CSR for large N).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+SPARSE_THRESHOLD = 500  # above this N, CSR mat-vecs beat dense ones (see bench_organization.py)
+MAX_DT_OVER_TAU = 0.5  # above this Euler produces spurious switching (notes N1)
+
+
+@dataclass(frozen=True)
+class DynamicsParams:
+    tau: float = 2.0
+    h: float = -0.5
+    c_mot: float = 0.35
+    beta: float = 100.0
+    dt: float = 1.0
+    noise: float = 0.0  # std of the per-step noise on u and m, scaled by sqrt(dt)
+    seed: int | None = 0
+
+    def check(self) -> None:
+        if not self.tau > 0 or not self.dt > 0:
+            raise ValueError(f"tau and dt must be positive (tau={self.tau}, dt={self.dt})")
+        if self.dt / self.tau > MAX_DT_OVER_TAU:
+            raise ValueError(
+                f"dt/tau = {self.dt / self.tau:g} exceeds {MAX_DT_OVER_TAU}: Euler steps that large "
+                "produce spurious switching; lower dt or raise tau"
+            )
+        if self.h >= 0:
+            raise ValueError(f"h must be negative (resting level), got {self.h}")
+        if self.noise < 0:
+            raise ValueError(f"noise must be >= 0, got {self.noise}")
+
+
+def _as_csr(mat) -> sp.csr_matrix:
+    return mat.tocsr() if sp.issparse(mat) else sp.csr_matrix(np.asarray(mat, dtype=float))
+
+
+def _segments(rows: list[np.ndarray], dummy: int) -> tuple[np.ndarray, np.ndarray]:
+    """Flat gather index and reduceat starts; an empty row gathers the constant-1 slot."""
+    flat: list[np.ndarray] = []
+    starts = np.empty(len(rows), dtype=np.intp)
+    pos = 0
+    for r, idx in enumerate(rows):
+        if idx.size == 0:
+            idx = np.array([dummy], dtype=np.intp)
+        starts[r] = pos
+        pos += idx.size
+        flat.append(idx.astype(np.intp))
+    return np.concatenate(flat), starts
+
+
+class Dynamics:
+    """State u, m and stimuli s_beh, s_mot of N neurons; ``step()`` advances one Euler step."""
+
+    def __init__(self, A, H, gamma, M, params: DynamicsParams, *, sparse: bool | None = None):
+        params.check()
+        A, H, G = _as_csr(A), _as_csr(H), _as_csr(gamma)
+        n = A.shape[0]
+        for name, mat in (("A", A), ("H", H), ("gamma", G)):
+            if mat.shape != (n, n):
+                raise ValueError(f"{name} has shape {mat.shape}, expected ({n}, {n})")
+            if mat.nnz and mat.data.min() < 0:
+                raise ValueError(f"{name} has negative entries; inhibition belongs in gamma (stored positive)")
+        if np.any(G.diagonal() != 0):
+            raise ValueError("gamma has a non-zero diagonal (no self-inhibition)")
+        self.n = n
+        self.params = params
+        self.sparse = n > SPARSE_THRESHOLD if sparse is None else sparse
+        self._k = params.dt / params.tau
+        self._half_beta = 0.5 * params.beta
+        self._noise_scale = params.noise * math.sqrt(params.dt)
+        self._rng = np.random.default_rng(params.seed)
+
+        M = np.asarray(M, dtype=float).reshape(-1)
+        if M.shape != (n,) or np.any(M < 0):
+            raise ValueError(f"M must be a non-negative vector of length {n} (its diagonal)")
+        self.M = M.copy()
+
+        a_diag = A.diagonal()
+        a_off = (A - sp.diags(a_diag)).tocsr()
+        a_off.eliminate_zeros()
+        h_off = (H - sp.diags(H.diagonal())).tocsr()  # H_ii is ignored (j != i)
+        h_off.eliminate_zeros()
+        g_off = G.tocsr()
+        g_off.eliminate_zeros()
+        # One mat-vec gives [linear behavioral input ; AND sum]: rows 0..n-1 and n..2n-1.
+        linear = (sp.diags(a_diag) + h_off - g_off).tocsr()
+        stacked = sp.vstack([linear, a_off]).tocsr()
+        self._W = stacked if self.sparse else stacked.toarray()
+
+        # Gather layout of the sigmoid buffer: [sig(u) | sig(m) | 1 - sig(m) | 1.0].
+        one = 3 * n
+        and_rows = [a_off.indices[a_off.indptr[i]:a_off.indptr[i + 1]] for i in range(n)]
+        a_cols, h_cols = a_off.tocsc(), h_off.tocsc()
+        mot_rows = []
+        for i in range(n):  # eq. 8 reads column i: every k that neuron i excites
+            ks = np.concatenate([a_cols.indices[a_cols.indptr[i]:a_cols.indptr[i + 1]],
+                                 h_cols.indices[h_cols.indptr[i]:h_cols.indptr[i + 1]]])
+            mot_rows.append(2 * n + ks)
+        self._gather, self._starts = _segments(and_rows + mot_rows, one)
+
+        self.x = np.full(2 * n, params.h)  # [u ; m]
+        self.u = self.x[:n]
+        self.m = self.x[n:]
+        # Stimuli live in one buffer; s_beh and s_mot are views (assign in place: s_beh[:] = ...).
+        self._stim = np.zeros(2 * n)
+        self.s_beh = self._stim[:n]
+        self.s_mot = self._stim[n:]
+        # Constant terms: h for both layers, plus the "1 -" of eq. 8 for the motivational one.
+        self._const = np.concatenate([np.full(n, params.h), np.full(n, params.h + 1.0)])
+        self._sig = np.empty(3 * n + 1)
+        self._sig[one] = 1.0
+        self._g = np.empty(self._gather.size)
+        self._prod = np.empty(2 * n)
+        self._ws = np.empty(2 * n)
+        self._r = np.empty(2 * n)
+        self._tmp = np.empty(n)
+        self._noise = np.empty(2 * n)
+        self._c_vec = np.full(n, params.c_mot)
+
+    # -- state -------------------------------------------------------------------------
+    def reset(self, mask: np.ndarray | None = None) -> None:
+        """Put u and m of the masked neurons (all if None) back to rest (h)."""
+        if mask is None:
+            self.x[:] = self.params.h
+        else:
+            self.u[mask] = self.params.h
+            self.m[mask] = self.params.h
+
+    def sigmoid(self, values: np.ndarray) -> np.ndarray:
+        return 0.5 + 0.5 * np.tanh(self._half_beta * np.asarray(values))
+
+    # -- one Euler step --------------------------------------------------------------------
+    def step(self) -> None:
+        n, x, sig = self.n, self.x, self._sig
+        s2 = sig[: 2 * n]
+        # sig(v) = (1 + tanh(beta v / 2)) / 2: tanh is several times cheaper than exp here.
+        np.multiply(x, self._half_beta, out=s2)
+        np.tanh(s2, out=s2)
+        np.multiply(s2, 0.5, out=s2)
+        np.add(s2, 0.5, out=s2)
+        sig_u, sig_m = sig[:n], sig[n: 2 * n]
+        np.subtract(1.0, sig_m, out=sig[2 * n: 3 * n])
+
+        np.take(sig, self._gather, out=self._g)
+        np.multiply.reduceat(self._g, self._starts, out=self._prod)
+        ws = self._ws
+        if self.sparse:
+            ws[:] = self._W @ sig_u
+        else:
+            np.dot(self._W, sig_u, out=ws)
+
+        r, prod = self._r, self._prod
+        ru, rm = r[:n], r[n:]
+        np.multiply(ws[n:], prod[:n], out=ru)  # eq. 4: AND sum times AND product
+        np.add(ru, ws[:n], out=ru)  # + self-excitation + OR - inhibition
+        np.multiply(sig_m, self._c_vec, out=self._tmp)
+        np.add(ru, self._tmp, out=ru)  # + c_mot sig(m)
+        np.subtract(sig_m, sig_u, out=rm)
+        np.multiply(rm, self.M, out=rm)  # eqs. 7 and 9
+        np.subtract(rm, prod[n:], out=rm)  # eq. 8 (its "1 -" sits in the drive)
+
+        np.add(r, self._stim, out=r)
+        np.add(r, self._const, out=r)
+        np.subtract(r, x, out=r)  # r is now the right-hand side tau * dx/dt
+        np.multiply(r, self._k, out=r)
+        np.add(x, r, out=x)
+        if self._noise_scale:
+            self._rng.standard_normal(out=self._noise)
+            self._noise *= self._noise_scale
+            np.add(x, self._noise, out=x)

@@ -1,0 +1,120 @@
+"""Offline harness: the core against the scripted world, for the paper's tasks 1A, 1B, 2A, 2B."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from bus_schemas import GoalRequest
+from services.organization.core import GoalEvent, OrganizationCore
+from services.organization.world import ScriptedWorld
+
+
+@dataclass(frozen=True)
+class Task:
+    name: str
+    goal: str
+    params: dict[str, str]
+    world: dict
+    description: str
+
+
+TASKS: dict[str, Task] = {
+    "1A": Task("1A", "deliver", {"object": "green", "ground": "lightblue"},
+               {"arm": 1.0, "opening": 1.0},
+               "deliver green to lightblue; empty gripper, arm down"),
+    "1B": Task("1B", "deliver", {"object": "green", "ground": "lightblue"},
+               {"arm": 0.0, "opening": 0.6, "held": "red"},
+               "deliver green to lightblue; red brick in the gripper, arm up"),
+    "2A": Task("2A", "push", {"object": "blue", "ground": "lightyellow"},
+               {"arm": 1.0, "opening": 1.0},
+               "push blue to lightyellow; arm down"),
+    "2B": Task("2B", "deliver", {"object": "blue", "ground": "lightyellow"},
+               {"arm": 1.0, "opening": 1.0},
+               "deliver blue to lightyellow; arm down"),
+}
+
+
+@dataclass
+class Transition:
+    step: int
+    index: int
+    label: str
+    on: bool
+
+
+@dataclass
+class Run:
+    task: str
+    u: np.ndarray  # steps x N
+    m: np.ndarray
+    transitions: list[Transition]
+    events: list[GoalEvent]
+    reached_step: int | None
+    labels: list[str]
+    world: ScriptedWorld
+    core: OrganizationCore = field(repr=False)
+
+    def onsets(self) -> list[str]:
+        """Labels of motor neurons in the order they first switched on."""
+        seen: list[str] = []
+        for t in self.transitions:
+            if t.on and t.label not in seen:
+                seen.append(t.label)
+        return seen
+
+    def onset(self, label: str) -> int | None:
+        return next((t.step for t in self.transitions if t.on and t.label == label), None)
+
+    def on_periods(self, label: str) -> int:
+        return sum(1 for t in self.transitions if t.on and t.label == label)
+
+
+def drive(core: OrganizationCore, world: ScriptedWorld, steps: int, *, stop_when_reached: int | None = None,
+          until: int | None = None) -> tuple[list, list, list[Transition], list[GoalEvent], int | None]:
+    """Run core and world in lock-step; returns u/m rows, transitions, events and the reached step."""
+    us, ms, transitions, events = [], [], [], []
+    was_on: set[int] = set()
+    reached = None
+    for _ in range(steps):
+        res = core.step(gripper=world.gripper_state(), detections=world.detections(),
+                        motion=world.motion_state())
+        us.append(res.u)
+        ms.append(res.m)
+        events.extend(res.events)
+        now_on = {i for i, _, _ in res.active}
+        for i in sorted(now_on ^ was_on):
+            transitions.append(Transition(res.step, i, core.labels[i], i in now_on))
+        was_on = now_on
+        if reached is None and any(e.state == "reached" for e in res.events):
+            reached = res.step
+        world.advance([lbl for _, lbl, _ in res.active], res.target_color, res.ground_color)
+        if reached is not None and stop_when_reached is not None and res.step >= reached + stop_when_reached:
+            break
+    return us, ms, transitions, events, reached
+
+
+def run_task(name: str, steps: int = 900, *, core: OrganizationCore | None = None,
+             stall: frozenset[str] = frozenset(), settle: int = 60, **world_overrides) -> Run:
+    task = TASKS[name]
+    core = core or OrganizationCore.from_file()
+    world = ScriptedWorld(**{**task.world, **world_overrides}, stall=stall)
+    reply = core.request(GoalRequest(action="set", goal=task.goal, params=task.params))
+    if not reply.accepted:
+        raise ValueError(reply.message)
+    us, ms, transitions, events, reached = drive(core, world, steps, stop_when_reached=settle)
+    return Run(name, np.array(us), np.array(ms), transitions, events, reached, core.labels, world, core)
+
+
+def format_run(run: Run) -> str:
+    task = TASKS[run.task]
+    lines = [f"task {run.task}: {task.description}",
+             f"goal {task.goal}({', '.join(f'{k}={v}' for k, v in task.params.items())})",
+             "step  no.  motor neuron                  state"]
+    lines += [f"{t.step:5d} {t.index:4d}  {t.label:28s}  {'on' if t.on else 'off'}" for t in run.transitions]
+    if run.reached_step is None:
+        lines.append(f"goal NOT reached within {len(run.u)} steps")
+    else:
+        lines.append(f"goal reached at step {run.reached_step}")
+    return "\n".join(lines)

@@ -1,0 +1,427 @@
+"""Network files (TOML) -> validated coupling matrices, stimulus rules, bindings and goals.
+
+File layout (every table and field is checked; unknown ones are errors):
+
+    [network]        name, description
+    [parameters]     tau, dt, h, c_mot, beta, noise, seed
+    [goal_stimulus]  amplitude, duration (steps)
+    [[neuron]]       number, label, category, self, and, or, inhibited_by, goal_source, description
+    [[stimulus]]     neuron, when | when_any, amplitude, otherwise          (see stimuli.py)
+    [[binding]]      neuron, set, value          (motor neuron sets an internal variable)
+    [parameter.<kind>]  <value> = "<intention label>"   (goal parameter values -> sources)
+    [goal.<name>]    intention, params, description
+
+Couplings are written at the receiver, by label: ``and = { armUp = 0.15 }`` puts 0.15 in
+A[self, armUp]; ``or`` fills H, ``inhibited_by`` fills gamma (positive, subtracted), ``self`` is
+A_ii and ``goal_source`` is M_ii (makes the neuron a source of motivation).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import scipy.sparse as sp
+
+from services.organization.dynamics import MAX_DT_OVER_TAU, SPARSE_THRESHOLD, DynamicsParams
+from services.organization.stimuli import FIELDS, PredicateError, StimulusRule, parse_condition
+
+CATEGORIES = ("perceptual", "motor", "success", "inter", "intention", "default")
+VARIABLES = FIELDS["internal"]
+TOP_LEVEL = ("network", "parameters", "goal_stimulus", "neuron", "stimulus", "binding",
+             "parameter", "goal")
+NETWORK_FIELDS = ("name", "description")
+PARAM_FIELDS = ("tau", "dt", "h", "c_mot", "beta", "noise", "seed")
+GOAL_STIM_FIELDS = ("amplitude", "duration")
+NEURON_FIELDS = ("number", "label", "category", "self", "and", "or", "inhibited_by",
+                 "goal_source", "description")
+STIM_FIELDS = ("neuron", "when", "when_any", "amplitude", "otherwise")
+BINDING_FIELDS = ("neuron", "set", "value")
+GOAL_FIELDS = ("intention", "params", "description")
+
+
+class NetworkError(ValueError):
+    """A network file breaks a rule. ``rule`` names it; the message names file, neuron, field."""
+
+    def __init__(self, path: str, rule: str, detail: str, *, neuron: str | None = None,
+                 field: str | None = None):
+        self.path, self.rule, self.neuron, self.field = path, rule, neuron, field
+        where = "".join([f", neuron {neuron!r}" if neuron else "", f", field {field!r}" if field else ""])
+        super().__init__(f"{path}{where}: [{rule}] {detail}")
+
+
+@dataclass(frozen=True)
+class Binding:
+    neuron: int
+    variable: str
+    value: str
+
+
+@dataclass(frozen=True)
+class GoalDef:
+    name: str
+    intention: int | None
+    params: tuple[str, ...]
+    description: str = ""
+
+
+@dataclass
+class Network:
+    path: str
+    name: str
+    sha256: str
+    labels: list[str]
+    categories: list[str]
+    A: sp.csr_matrix
+    H: sp.csr_matrix
+    gamma: sp.csr_matrix
+    M: np.ndarray
+    params: DynamicsParams
+    goal_amplitude: float
+    goal_duration: int
+    stimuli: list[StimulusRule]
+    bindings: list[Binding]
+    goals: dict[str, GoalDef]
+    parameter_values: dict[str, dict[str, int]]
+    description: str = ""
+    index: dict[str, int] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        self.index = {label: i for i, label in enumerate(self.labels)}
+
+    @property
+    def n(self) -> int:
+        return len(self.labels)
+
+    def of_category(self, category: str) -> list[int]:
+        return [i for i, c in enumerate(self.categories) if c == category]
+
+
+def load_network(path: str | Path) -> Network:
+    """Read, parse and compile a network file; every failure is a NetworkError naming the file."""
+    path = Path(path)
+    try:
+        raw = path.read_bytes()
+    except OSError as err:
+        raise NetworkError(str(path), "unreadable", str(err)) from None
+    try:
+        data = tomllib.loads(raw.decode("utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
+        raise NetworkError(str(path), "toml-syntax", str(err)) from None
+    return compile_network(data, path=str(path), sha256=hashlib.sha256(raw).hexdigest())
+
+
+def compile_network(data: dict, *, path: str = "<memory>", sha256: str = "") -> Network:
+    return _Compiler(data, path).build(sha256)
+
+
+def _fields(path: str, table: object, allowed: tuple[str, ...], where: str,
+            neuron: str | None = None) -> dict:
+    if not isinstance(table, dict):
+        raise NetworkError(path, "wrong-type", f"{where} must be a table", neuron=neuron)
+    for key in table:
+        if key not in allowed:
+            raise NetworkError(path, "unknown-field", f"unknown field {key!r} in {where}; "
+                               f"allowed: {', '.join(allowed)}", neuron=neuron, field=key)
+    return table
+
+
+class _Compiler:
+    def __init__(self, data: dict, path: str):
+        self.data = _fields(path, data, TOP_LEVEL, "the file")
+        self.path = path
+
+    def fail(self, rule: str, detail: str, **kw) -> NetworkError:
+        return NetworkError(self.path, rule, detail, **kw)
+
+    def number(self, table: dict, key: str, where: str, default=None, neuron=None,
+               integer: bool = False) -> float:
+        value = table.get(key, default)
+        kind = int if integer else (int, float)
+        if value is None or isinstance(value, bool) or not isinstance(value, kind):
+            need = "an integer" if integer else "a number"
+            raise self.fail("wrong-type", f"{where}.{key} must be {need}, got {value!r}",
+                            neuron=neuron, field=key)
+        return value
+
+    # -- sections ------------------------------------------------------------------------
+    def build(self, sha256: str) -> Network:
+        meta = _fields(self.path, self.data.get("network", {}), NETWORK_FIELDS, "[network]")
+        params = self.parameters()
+        gs = _fields(self.path, self.data.get("goal_stimulus", {}), GOAL_STIM_FIELDS, "[goal_stimulus]")
+        amplitude = float(self.number(gs, "amplitude", "goal_stimulus", 0.75))
+        duration = int(self.number(gs, "duration", "goal_stimulus", 5, integer=True))
+        if amplitude <= -params.h or duration < 1:
+            raise self.fail("goal-stimulus", f"goal_stimulus needs amplitude > |h| = {-params.h} and "
+                            f"duration >= 1 step (got {amplitude}, {duration})")
+        labels, categories, neurons = self.neurons()
+        index = {label: i for i, label in enumerate(labels)}
+        A, H, G, M = self.couplings(neurons, index)
+        self.validate(labels, categories, A, H, G, M)
+        stimuli = self.stimuli(index)
+        bindings = self.bindings(index, categories)
+        values = self.parameter_values(index, categories, M)
+        goals = self.goals(index, categories, M, values)
+        return Network(
+            path=self.path, name=str(meta.get("name", Path(self.path).stem)), sha256=sha256,
+            labels=labels, categories=categories, A=A, H=H, gamma=G, M=M, params=params,
+            goal_amplitude=amplitude, goal_duration=duration, stimuli=stimuli, bindings=bindings,
+            goals=goals, parameter_values=values, description=str(meta.get("description", "")),
+        )
+
+    def parameters(self) -> DynamicsParams:
+        table = _fields(self.path, self.data.get("parameters", {}), PARAM_FIELDS, "[parameters]")
+        base = DynamicsParams()
+        values = {}
+        for key in PARAM_FIELDS:
+            if key == "seed":
+                seed = table.get("seed", base.seed)
+                if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int)):
+                    raise self.fail("wrong-type", f"parameters.seed must be an integer, got {seed!r}",
+                                    field="seed")
+                values["seed"] = seed
+            else:
+                values[key] = float(self.number(table, key, "parameters", getattr(base, key)))
+        params = DynamicsParams(**values)
+        if values["dt"] / values["tau"] > MAX_DT_OVER_TAU:
+            raise self.fail("dt-over-tau", f"dt/tau = {values['dt'] / values['tau']:g} must be <= "
+                            f"{MAX_DT_OVER_TAU}", field="dt")
+        try:
+            params.check()
+        except ValueError as err:
+            raise self.fail("parameters", str(err)) from None
+        return params
+
+    def neurons(self) -> tuple[list[str], list[str], list[dict]]:
+        raw = self.data.get("neuron")
+        if not isinstance(raw, list) or not raw:
+            raise self.fail("no-neurons", "the file needs a non-empty [[neuron]] array")
+        by_number: dict[int, dict] = {}
+        seen: dict[str, int] = {}
+        for pos, entry in enumerate(raw):
+            name = entry.get("label") if isinstance(entry, dict) else None
+            ref = str(name) if name is not None else f"#{pos}"
+            _fields(self.path, entry, NEURON_FIELDS, "[[neuron]]", neuron=ref)
+            if not isinstance(name, str) or not name:
+                raise self.fail("wrong-type", "label must be a non-empty string", neuron=ref, field="label")
+            num = self.number(entry, "number", "neuron", neuron=name, integer=True)
+            if name in seen:
+                raise self.fail("duplicate-label", f"label {name!r} is used by numbers {seen[name]} "
+                                f"and {num}", neuron=name, field="label")
+            if num in by_number:
+                raise self.fail("duplicate-number", f"number {num} is used by {by_number[num]['label']!r} "
+                                f"and {name!r}", neuron=name, field="number")
+            cat = entry.get("category")
+            if cat not in CATEGORIES:
+                raise self.fail("unknown-category", f"category {cat!r}; allowed: {', '.join(CATEGORIES)}",
+                                neuron=name, field="category")
+            seen[name] = num
+            by_number[num] = entry
+        n = len(by_number)
+        missing = sorted(set(range(n)) - set(by_number))
+        if missing:
+            extra = sorted(k for k in by_number if k >= n or k < 0)
+            raise self.fail("numbering", f"numbers must be 0..{n - 1} without gaps; missing {missing}, "
+                            f"out of range {extra}")
+        ordered = [by_number[i] for i in range(n)]
+        return [e["label"] for e in ordered], [e["category"] for e in ordered], ordered
+
+    def couplings(self, neurons: list[dict], index: dict[str, int]):
+        n = len(neurons)
+        A, H, G = (sp.lil_matrix((n, n)) for _ in range(3))
+        M = np.zeros(n)
+        for i, entry in enumerate(neurons):
+            name = entry["label"]
+            a_self = self.number(entry, "self", "neuron", 0.0, neuron=name)
+            if a_self < 0:
+                raise self.fail("negative-A", f"self-excitation {a_self} < 0 (A must be >= 0)",
+                                neuron=name, field="self")
+            A[i, i] = a_self
+            M[i] = self.number(entry, "goal_source", "neuron", 0.0, neuron=name)
+            if M[i] < 0:
+                raise self.fail("negative-M", f"goal_source {M[i]} < 0", neuron=name, field="goal_source")
+            for key, mat, rule in (("and", A, "negative-A"), ("or", H, "negative-H"),
+                                   ("inhibited_by", G, "negative-gamma")):
+                table = entry.get(key, {})
+                if not isinstance(table, dict):
+                    raise self.fail("wrong-type", f"{key} must be a table {{label = weight}}",
+                                    neuron=name, field=key)
+                for src, w in table.items():
+                    if src not in index:
+                        raise self.fail("unknown-label", f"{key} refers to unknown neuron {src!r}",
+                                        neuron=name, field=key)
+                    j = index[src]
+                    if isinstance(w, bool) or not isinstance(w, (int, float)):
+                        raise self.fail("wrong-type", f"{key}.{src} must be a number, got {w!r}",
+                                        neuron=name, field=key)
+                    if j == i:
+                        rule_self = "self-inhibition" if key == "inhibited_by" else "self-in-coupling"
+                        hint = "no self-inhibition (gamma_ii = 0)" if key == "inhibited_by" \
+                            else "write self-excitation as 'self'"
+                        raise self.fail(rule_self, f"{key} names the neuron itself: {hint}",
+                                        neuron=name, field=key)
+                    if w <= 0:
+                        what = "inhibition is stored positive and subtracted" if key == "inhibited_by" \
+                            else "weights must be > 0 (inhibition belongs in inhibited_by)"
+                        raise self.fail(rule, f"{key}.{src} = {w}: {what}", neuron=name, field=key)
+                    mat[i, j] = w
+        return A.tocsr(), H.tocsr(), G.tocsr(), M
+
+    # -- structural rules ----------------------------------------------------------------------
+    def validate(self, labels, categories, A, H, G, M) -> None:
+        n = len(labels)
+        conflict = (A + H).multiply(G)
+        if conflict.nnz and conflict.max() > 0:
+            i, j = (int(v[0]) for v in conflict.nonzero())
+            raise self.fail("excite-and-inhibit", f"{labels[j]!r} both excites and inhibits it "
+                            "((A+H) * gamma must be 0)", neuron=labels[i], field="inhibited_by")
+        excite = (A + H).tolil()
+        excite.setdiag(0)
+        excite = excite.tocsr()
+        excite.eliminate_zeros()
+        cycle = _find_cycle(excite)
+        if cycle:
+            names = " -> ".join(labels[k] for k in cycle)
+            raise self.fail("cycle", f"directed cycle in the excitatory graph (A u H without the "
+                            f"diagonal): {names}; motivation would never die", neuron=labels[cycle[0]])
+        feeds = excite.tocsc()
+        for i in np.flatnonzero(M > 0):
+            targets = feeds.indices[feeds.indptr[i]:feeds.indptr[i + 1]]
+            if targets.size:
+                raise self.fail("source-feeds-downstream", f"goal source excites {labels[targets[0]]!r}; "
+                                "a source must not feed anything or it can never be switched off",
+                                neuron=labels[i], field="goal_source")
+        for i in range(n):
+            if categories[i] != "motor":
+                continue
+            row = G.getrow(i)
+            if not any(categories[j] == "success" for j in row.indices):
+                raise self.fail("motor-without-success", "no success neuron inhibits this motor neuron, "
+                                "so nothing would ever stop it", neuron=labels[i], field="inhibited_by")
+
+    # -- stimuli, bindings, goals ----------------------------------------------------------------
+    def stimuli(self, index: dict[str, int]) -> list[StimulusRule]:
+        rules = []
+        for entry in self.data.get("stimulus", []):
+            ref = str(entry.get("neuron")) if isinstance(entry, dict) else None
+            _fields(self.path, entry, STIM_FIELDS, "[[stimulus]]", neuron=ref)
+            if ref not in index:
+                raise self.fail("unknown-label", f"stimulus for unknown neuron {ref!r}", neuron=ref,
+                                field="neuron")
+            if ("when" in entry) == ("when_any" in entry):
+                raise self.fail("stimulus-condition", "give exactly one of 'when' (all hold) or "
+                                "'when_any' (one holds)", neuron=ref, field="when")
+            key = "when" if "when" in entry else "when_any"
+            texts = entry[key]
+            texts = [texts] if isinstance(texts, str) else texts
+            if not isinstance(texts, list) or not texts or not all(isinstance(t, str) for t in texts):
+                raise self.fail("wrong-type", f"{key} must be a string or a list of strings",
+                                neuron=ref, field=key)
+            try:
+                atoms = [parse_condition(t) for t in texts]
+            except PredicateError as err:
+                raise self.fail("stimulus-predicate", str(err), neuron=ref, field=key) from None
+            rules.append(StimulusRule(
+                neuron=index[ref], atoms=atoms, require_all=key == "when",
+                amplitude=float(self.number(entry, "amplitude", "stimulus", neuron=ref)),
+                otherwise=float(self.number(entry, "otherwise", "stimulus", 0.0, neuron=ref)),
+                text=list(texts),
+            ))
+        return rules
+
+    def bindings(self, index, categories) -> list[Binding]:
+        out = []
+        for entry in self.data.get("binding", []):
+            ref = str(entry.get("neuron")) if isinstance(entry, dict) else None
+            _fields(self.path, entry, BINDING_FIELDS, "[[binding]]", neuron=ref)
+            if ref not in index:
+                raise self.fail("unknown-label", f"binding for unknown neuron {ref!r}", neuron=ref,
+                                field="neuron")
+            if categories[index[ref]] != "motor":
+                raise self.fail("binding-not-motor", "only motor neurons set internal variables",
+                                neuron=ref, field="neuron")
+            var, value = entry.get("set"), entry.get("value")
+            if var not in VARIABLES:
+                raise self.fail("unknown-variable", f"set = {var!r}; allowed: {', '.join(VARIABLES)}",
+                                neuron=ref, field="set")
+            if not isinstance(value, str) or not value:
+                raise self.fail("wrong-type", "value must be a non-empty string", neuron=ref, field="value")
+            out.append(Binding(index[ref], var, value))
+        return out
+
+    def source_label(self, label, index, categories, M, where: str, fld: str) -> int:
+        if label not in index:
+            raise self.fail("unknown-label", f"{where} refers to unknown neuron {label!r}", field=fld)
+        i = index[label]
+        if categories[i] != "intention" or M[i] <= 0:
+            raise self.fail("not-a-source", f"{where}: {label!r} must be an intention neuron with "
+                            "goal_source > 0", neuron=label, field=fld)
+        return i
+
+    def parameter_values(self, index, categories, M) -> dict[str, dict[str, int]]:
+        table = self.data.get("parameter", {})
+        if not isinstance(table, dict):
+            raise self.fail("wrong-type", "[parameter] must be a table of tables")
+        out: dict[str, dict[str, int]] = {}
+        for kind, values in table.items():
+            if not isinstance(values, dict) or not values:
+                raise self.fail("wrong-type", f"[parameter.{kind}] must map values to intention labels",
+                                field=kind)
+            out[kind] = {str(v): self.source_label(lbl, index, categories, M, f"parameter.{kind}.{v}", v)
+                         for v, lbl in values.items()}
+        return out
+
+    def goals(self, index, categories, M, values) -> dict[str, GoalDef]:
+        table = self.data.get("goal", {})
+        if not isinstance(table, dict):
+            raise self.fail("wrong-type", "[goal] must be a table of tables")
+        out = {}
+        for name, entry in table.items():
+            _fields(self.path, entry, GOAL_FIELDS, f"[goal.{name}]")
+            intention = entry.get("intention")
+            i = None if intention is None else self.source_label(
+                intention, index, categories, M, f"goal.{name}.intention", "intention")
+            params = entry.get("params", [])
+            if not isinstance(params, list) or any(p not in values for p in params):
+                raise self.fail("unknown-parameter", f"goal.{name}.params = {params!r}; parameter kinds: "
+                                f"{', '.join(values) or '(none)'}", field="params")
+            if i is None and not params:
+                raise self.fail("empty-goal", f"goal {name!r} has neither an intention nor parameters")
+            out[name] = GoalDef(name, i, tuple(params), str(entry.get("description", "")))
+        return out
+
+
+def _find_cycle(excite: sp.csr_matrix) -> list[int] | None:
+    """A directed cycle j -> i (j excites i) as a list of nodes ending where it starts, or None."""
+    n = excite.shape[0]
+    succ = excite.tocsc()  # column j lists the i that j excites
+    state = np.zeros(n, dtype=np.int8)  # 0 new, 1 on stack, 2 done
+    for root in range(n):
+        if state[root]:
+            continue
+        stack = [(root, iter(succ.indices[succ.indptr[root]:succ.indptr[root + 1]]))]
+        path = [root]
+        state[root] = 1
+        while stack:
+            node, it = stack[-1]
+            nxt = next(it, None)
+            if nxt is None:
+                state[node] = 2
+                stack.pop()
+                path.pop()
+                continue
+            nxt = int(nxt)
+            if state[nxt] == 1:
+                return path[path.index(nxt):] + [nxt]
+            if state[nxt] == 0:
+                state[nxt] = 1
+                path.append(nxt)
+                stack.append((nxt, iter(succ.indices[succ.indptr[nxt]:succ.indptr[nxt + 1]])))
+    return None
+
+
+def is_large(net: Network) -> bool:
+    return net.n > SPARSE_THRESHOLD
