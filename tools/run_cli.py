@@ -137,6 +137,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         launcher.start("sim", "services.sim", *common, "--scenario", args.scenario, *sim_timing,
                        "--tick", str(args.tick), "--duration", str(args.timeout),
                        "--camera-every", str(args.camera_every),
+                       *([] if args.no_plots else ["--trajectory", str(out / "trajectory.png")]),
                        "--wait-for", ",".join(s for s in SERVICES if s != "sim"))
         restore = node.install_signals()
         try:
@@ -161,7 +162,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     sim_s = ticks * args.tick
     print(f"wall time {wall:.1f} s, {ticks} ticks = {sim_s:.1f} s simulated ({sim_s / wall:.1f}x real time)")
     _write_pictures(out, watch, args)
-    print(f"recording and pictures in {out}/")
+    if (out / "trajectory.png").exists():
+        print(f"wrote {out / 'trajectory.png'}")
+    print(f"recording, logs and pictures in {out}/")
     for name, rc in launcher.exited():
         if rc not in (0, -15, 143):
             print(f"warning: {name} exited with {rc}; see {out}/logs/{name}.log")
@@ -191,10 +194,8 @@ def _watch(node: Node, launcher: Launcher, watch: RunWatch, args, wall0: float) 
 def _write_pictures(out: Path, watch: RunWatch, args) -> None:
     if args.no_plots:
         return
-    try:
-        from tools.run_plots import write_run_pictures
-    except ModuleNotFoundError:
-        return
+    from tools.run_plots import write_run_pictures
+
     for path in write_run_pictures(out, watch, args.scenario):
         print(f"wrote {path}")
 

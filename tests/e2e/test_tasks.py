@@ -1,0 +1,97 @@
+"""The paper's four tasks end to end: separate processes over a loopback router, in lockstep.
+
+Each test runs ``nad run`` as a user would and checks the printed sequence, the ground truth in
+the recording and the goal. Wall time per task is printed (``pytest -s`` shows it).
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import subprocess
+import sys
+import time
+
+import pytest
+
+from services.recorder.reader import open_recording
+from tests.helpers.procs import REPO
+
+TASKS = {
+    "1A": ("task1a", "deliver", "green", "lightblue"),
+    "1B": ("task1b", "deliver", "green", "lightblue"),
+    "2A": ("task2a", "push", "blue", "lightyellow"),
+    "2B": ("task2b", "deliver", "blue", "lightyellow"),
+}
+COLOURS = {"green": "Green", "blue": "Blue", "lightblue": "Lightblue", "lightyellow": "Lightyellow"}
+
+
+def _run(task: str, out) -> tuple[subprocess.CompletedProcess, float]:
+    scenario, goal, obj, ground = TASKS[task]
+    t0 = time.monotonic()
+    r = subprocess.run(
+        [sys.executable, "-m", "tools.nad", "run", "--scenario", scenario, "--goal", goal, "--object", obj,
+         "--ground", ground, "--out", str(out), "--timeout", "120", "--no-plots"],
+        capture_output=True, text=True, cwd=REPO, timeout=400)
+    return r, time.monotonic() - t0
+
+
+def _onsets(stdout: str) -> list[str]:
+    return re.findall(r"^\s*[\d.]+\s+\d+\s+on\s+\d+\s+(\w+)$", stdout, flags=re.M)
+
+
+def _first(onsets: list[str], label: str) -> int:
+    assert label in onsets, f"{label} never switched on: {onsets}"
+    return onsets.index(label)
+
+
+def _assert_order(onsets: list[str], labels: list[str]) -> None:
+    positions = [_first(onsets, label) for label in labels]
+    assert positions == sorted(positions), list(zip(labels, positions, strict=True))
+
+
+def _truth(out) -> list[dict]:
+    return [json.loads(m.payload) for m in open_recording(out / "run.mcap") if m.key.endswith("sim/truth")]
+
+
+@pytest.mark.parametrize("task", list(TASKS))
+def test_task_reaches_its_goal_in_the_papers_order(task, tmp_path):
+    scenario, goal, obj, ground = TASKS[task]
+    r, wall = _run(task, tmp_path)
+    print(f"\ntask {task}: wall time {wall:.1f} s")
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    assert f"goal {goal} reached" in r.stdout
+    onsets = _onsets(r.stdout)
+    colours = [f"determine{COLOURS[obj]}Target", f"determine{COLOURS[ground]}Ground"]
+    approach = ["doArmUp", "searchTarget", "approachTarget", "encloseTarget"]
+    if goal == "deliver":
+        tail = ["closeGripper", "secureTarget", "searchGround", "approachGround", "dropTarget",
+                "openGripper", "freeArm"]
+        assert "pursueGround" in onsets and "pursueTarget" in onsets
+    else:
+        tail = ["searchGround", "approachGround"]
+        for never in ("closeGripper", "openGripper", "secureTarget", "dropTarget", "freeArm", "pursueGround"):
+            assert never not in onsets, never
+    for c in colours:
+        assert _first(onsets, c) < _first(onsets, "doArmUp")
+    if task == "1B":  # set the red brick down and open the gripper first
+        _assert_order(onsets, ["doArmDown", "doHandsSpread", "doArmUp"])
+        # The green brick starts out of view: exploration turns the robot until it is seen.
+        _assert_order(onsets, ["searchTarget", "exploreTarget", "approachTarget"])
+    _assert_order(onsets, approach + tail)
+
+    truth = _truth(tmp_path)
+    first, final = truth[0], truth[-1]
+    # Distractors are ignored: every brick of another colour stays where it was (1B's red brick,
+    # which starts in the gripper, is set down near the start).
+    start = {b["name"]: b["pose"] for b in first["bricks"]}
+    for b in final["bricks"]:
+        if b["color"] != obj and not (task == "1B" and b["color"] == "red"):
+            moved = ((b["pose"]["x"] - start[b["name"]]["x"]) ** 2 + (b["pose"]["y"] - start[b["name"]]["y"]) ** 2) ** 0.5
+            assert moved < 0.01, (b["name"], moved)
+    target = [b for b in final["bricks"] if b["color"] == obj]
+    assert any(b["patch"] == ground and not b["grasped"] for b in target), final["bricks"]
+    if goal == "push":  # the gripper never closes: its opening never falls
+        openings = [t["opening"] for t in truth]
+        assert min(openings) >= openings[0] - 1e-9
+        assert all(t["grasped"] is None for t in truth)
