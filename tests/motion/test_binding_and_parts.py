@@ -91,7 +91,8 @@ def test_ground_reached_when_the_grasp_point_is_inside_the_patch_by_the_margin()
             reached_at = k
             inside = world.x + 0.060 - edge_x
     assert reached_at is not None
-    assert 0.055 <= inside <= 0.08
+    margin = core.config.ground_margin
+    assert margin - 0.015 <= inside <= margin + 0.01
     assert abs(out.state.speed) < 1e-3  # and it stopped there
     assert not out.state.target_reached and out.state.target_distance == -1.0
 
