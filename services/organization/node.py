@@ -65,4 +65,5 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--goal", help="goal to set at start, e.g. deliver")
     parser.add_argument("--goal-param", action="append", metavar="NAME=VALUE",
                         help="parameter of --goal, e.g. object=green (repeatable)")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the tie-breaking noise (default 0: runs repeat exactly)")
+    parser.add_argument("--seed", type=int, default=None,
+                        help="seed of the tie-breaking noise (default: the network file's, so runs repeat exactly)")
