@@ -21,7 +21,7 @@ from tools.goal_cli import add_goal_arguments, goal_params
 from tools.launch import Launcher, free_port, wait_listening
 
 SERVICES = ("recorder", "organization", "vision", "motion", "sim")
-STOP_ORDER = ["sim", "motion", "vision", "organization", "recorder", "router"]
+STOP_ORDER = ["sim", "bridge", "motion", "vision", "organization", "recorder", "router"]
 
 
 @dataclass
@@ -106,6 +106,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     endpoint = f"tcp/127.0.0.1:{port}"
     launcher = Launcher(out / "logs", env={"NAD_CONNECT": endpoint, "NAD_MODE": "client"})
     common = ["--robot", args.robot, "--log-level", args.log_level]
+    if args.via_serial and args.rate is None:
+        args.rate = 1.0  # the serial robot runs on the wall clock
     timing = ["--lockstep"] if args.rate is None else ["--sim-time"]
     watch = RunWatch(dt=args.tick)
     wall0 = time.monotonic()
@@ -134,11 +136,19 @@ def cmd_run(args: argparse.Namespace) -> int:
         launcher.start("vision", "services.vision", *common, *timing)
         launcher.start("motion", "services.motion", *common, *timing)
         sim_timing = ["--lockstep"] if args.rate is None else ["--rate", str(args.rate)]
+        wait_for = [s for s in SERVICES if s != "sim"] + (["bridge"] if args.via_serial else [])
+        pty_link = out / "khepera.pty"
         launcher.start("sim", "services.sim", *common, "--scenario", args.scenario, *sim_timing,
                        "--tick", str(args.tick), "--duration", str(args.timeout),
                        "--camera-every", str(args.camera_every),
                        *([] if args.no_plots else ["--trajectory", str(out / "trajectory.png")]),
-                       "--wait-for", ",".join(s for s in SERVICES if s != "sim"))
+                       *(["--serial-pty", "--serial-link", str(pty_link)] if args.via_serial else []),
+                       "--wait-for", ",".join(wait_for))
+        if args.via_serial:
+            deadline = time.monotonic() + 20
+            while not pty_link.exists() and time.monotonic() < deadline and not launcher.exited():
+                time.sleep(0.05)
+            launcher.start("bridge", "services.bridge", *common, "--port", str(pty_link))
         restore = node.install_signals()
         try:
             outcome = _watch(node, launcher, watch, args, wall0)
@@ -216,6 +226,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--settle", type=int, default=10, metavar="TICKS", help="ticks to keep running after the goal")
     p.add_argument("--tick", type=float, default=0.045, help="control tick, s (default 0.045)")
     p.add_argument("--camera-every", type=int, default=1, metavar="N", help="camera frame every N ticks")
+    p.add_argument("--via-serial", action="store_true",
+                   help="drive the simulated robot through its emulated serial line and nad-bridge, "
+                        "as a real Khepera II (real time, --rate 1 unless given)")
     p.add_argument("--network", type=Path, help="organization network file (default: the Khepera network)")
     p.add_argument("--port", type=int, default=0, help="router port on 127.0.0.1 (default: a free one)")
     p.add_argument("--robot", default="khepera")

@@ -18,6 +18,7 @@ from bus_schemas import Time
 from services.runtime import Node
 from services.runtime.log import kv
 from services.runtime.ticker import LockstepGate
+from services.sim.serial import SerialLine
 from sim.world import Commands, World
 
 COMMAND_INPUTS = {"cmd/wheels": 0, "cmd/arm": 0, "cmd/gripper": 0}
@@ -25,19 +26,21 @@ log = logging.getLogger("sim")
 
 
 class SimNode:
-    def __init__(self, node: Node, world: World, args: argparse.Namespace):
+    def __init__(self, node: Node, world: World, args: argparse.Namespace, serial: SerialLine | None = None):
         self.node, self.world, self.args = node, world, args
+        self.serial = serial  # commands come from the emulated serial line, sensors go out on it
         self.dt = args.tick
         self.tick = 0
         self.commands = Commands(left=0.0, right=0.0, arm=None, gripper=None)
         self.timeouts = 0
         self.poses: list[tuple[float, float, float]] = []
         p = node.publisher
-        self.pub = {s: p(s) for s in (
-            "clock", "sensors/proximity", "sensors/odometry", "sensors/gripper", "camera/image", "sim/truth")}
+        bus_sensors = () if serial else ("sensors/proximity", "sensors/odometry", "sensors/gripper")
+        self.pub = {s: p(s) for s in ("clock", *bus_sensors, "camera/image", "sim/truth")}
         self.gate = LockstepGate(COMMAND_INPUTS, timeout_s=args.lockstep_timeout) if args.lockstep else None
-        for suffix in COMMAND_INPUTS:
-            node.subscribe(suffix, self._on_command(suffix))
+        if serial is None:
+            for suffix in COMMAND_INPUTS:
+                node.subscribe(suffix, self._on_command(suffix))
 
     # ---- commands ---------------------------------------------------------------------------
     def _on_command(self, suffix: str):
@@ -64,13 +67,14 @@ class SimNode:
     def publish(self) -> None:
         stamp, w = self.stamp(), self.world
         self.pub["clock"].send(stamp=stamp, tick=self.tick, dt=self.dt)
-        values, angles = w.proximity()
-        self.pub["sensors/proximity"].send(stamp=stamp, values=list(values), angles=list(angles))
-        o = w.odometry()
-        self.pub["sensors/odometry"].send(stamp=stamp, left=o.left, right=o.right, x=o.x, y=o.y,
-                                          theta=o.theta, v=o.v, omega=o.omega)
         arm, opening, present = w.gripper()
-        self.pub["sensors/gripper"].send(stamp=stamp, arm=arm, opening=opening, object_present=present)
+        if self.serial is None:
+            values, angles = w.proximity()
+            self.pub["sensors/proximity"].send(stamp=stamp, values=list(values), angles=list(angles))
+            o = w.odometry()
+            self.pub["sensors/odometry"].send(stamp=stamp, left=o.left, right=o.right, x=o.x, y=o.y,
+                                              theta=o.theta, v=o.v, omega=o.omega)
+            self.pub["sensors/gripper"].send(stamp=stamp, arm=arm, opening=opening, object_present=present)
         if self.tick % self.args.camera_every == 0:
             image, model = w.camera()
             h, wd = image.shape[:2]
@@ -113,7 +117,11 @@ class SimNode:
                     if remaining <= 0:
                         break
                     self.node.poll(min(remaining, 0.05))
+            if self.serial is not None:
+                self.commands = self.serial.robot.commands()
             self.world.step(self.commands, self.dt)
+            if self.serial is not None:
+                self.serial.after_step(self.world)
             self.tick += 1
         log.info("simulation ended", extra=kv(ticks=self.tick, sim_time=f"{self.tick * self.dt:.2f}s",
                                               timeouts=self.timeouts))
@@ -135,6 +143,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="comma-separated services to wait for before the first tick")
     parser.add_argument("--wait-timeout", type=float, default=30.0, metavar="S")
     parser.add_argument("--trajectory", type=Path, help="write the top-down trajectory PNG here at exit")
+    parser.add_argument("--serial-pty", action="store_true",
+                        help="emulate the robot's serial firmware on a pseudo-terminal (prints its path); "
+                             "commands then come from the serial line, and proximity, odometry and gripper "
+                             "go out on it instead of the bus (camera, truth and clock stay on the bus)")
+    parser.add_argument("--serial-link", type=Path, metavar="PATH",
+                        help="with --serial-pty: also make PATH a symlink to the pty (a stable name)")
 
 
 def main_loop(node: Node, args: argparse.Namespace) -> None:
@@ -142,10 +156,15 @@ def main_loop(node: Node, args: argparse.Namespace) -> None:
         raise ValueError("--rate must be > 0")
     if args.camera_every < 1:
         raise ValueError("--camera-every must be >= 1")
+    if args.serial_pty and args.lockstep:
+        raise ValueError("--serial-pty runs in real time (--rate); the serial robot knows no lockstep")
     world = World.from_scenario(args.scenario)
-    sim = SimNode(node, world, args)
+    serial = SerialLine(world, str(args.serial_link) if args.serial_link else None) if args.serial_pty else None
+    sim = SimNode(node, world, args, serial)
     restore = node.install_signals()
     try:
+        if serial is not None:
+            print(f"serial pty: {serial.open()}", flush=True)
         node.announce()
         wanted = [s for s in args.wait_for.split(",") if s]
         if wanted:
@@ -156,6 +175,8 @@ def main_loop(node: Node, args: argparse.Namespace) -> None:
         sim.run()
     finally:
         restore()
+        if serial is not None:
+            serial.close()
         if args.trajectory is not None:
             from sim.render import write_trajectory
 

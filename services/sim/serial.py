@@ -1,0 +1,94 @@
+"""The simulated robot behind an emulated Khepera II serial line (``nad-sim --serial-pty``).
+
+The firmware emulator answers on its own thread; the physics runs on the simulator's. So the
+emulator never touches the World: it reads a snapshot the simulator refreshes after every step
+and leaves its commands in a slot the simulator applies before the next one.
+"""
+
+from __future__ import annotations
+
+import threading
+
+from services.bridge.firmware import FirmwareEmulator
+from services.bridge.pty_port import PtyPort
+from sim.world import Commands, World
+
+
+class SerialRobot:
+    """The EmulatedRobot interface of the firmware emulator, over a World, thread-safe."""
+
+    def __init__(self, world: World):
+        self._lock = threading.Lock()
+        self._left = self._right = 0.0
+        self._arm: float | None = None
+        self._gripper: str | None = None
+        self.refresh(world)
+
+    # -- simulator side -----------------------------------------------------------------------
+    def refresh(self, world: World) -> None:
+        odo = world.odometry()
+        values, _ = world.proximity()
+        arm, opening, present = world.gripper()
+        with self._lock:
+            self._pulses = (odo.left_pulses, odo.right_pulses)
+            self._proximity = list(values)
+            self._arm_now, self._opening, self._present = arm, opening, present
+
+    def commands(self) -> Commands:
+        with self._lock:
+            return Commands(left=self._left, right=self._right, arm=self._arm, gripper=self._gripper)
+
+    # -- emulator side (EmulatedRobot) --------------------------------------------------------
+    def set_wheel_speeds(self, left_mps: float, right_mps: float) -> None:
+        with self._lock:
+            self._left, self._right = left_mps, right_mps
+
+    def encoder_pulses(self) -> tuple[int, int]:
+        with self._lock:
+            return self._pulses
+
+    def proximity(self) -> list[int]:
+        with self._lock:
+            return list(self._proximity)
+
+    def set_arm(self, fraction: float) -> None:
+        with self._lock:
+            self._arm = fraction
+
+    def arm(self) -> float:
+        with self._lock:
+            return self._arm_now
+
+    def set_gripper(self, close: bool) -> None:
+        with self._lock:
+            self._gripper = "close" if close else "open"
+
+    def opening(self) -> float:
+        with self._lock:
+            return self._opening
+
+    def object_present(self) -> bool:
+        with self._lock:
+            return self._present
+
+
+class SerialLine:
+    """A pty answering the Khepera II protocol from the simulated robot."""
+
+    def __init__(self, world: World, link_path: str | None = None):
+        self.robot = SerialRobot(world)
+        self.emulator = FirmwareEmulator(self.robot)
+        self.port = PtyPort(self.emulator.receive, link_path=link_path)
+
+    def open(self) -> str:
+        path = self.port.open()
+        self.port.start()
+        return path
+
+    def after_step(self, world: World) -> None:
+        self.robot.refresh(world)
+        self.emulator.tick()
+
+    def close(self) -> None:
+        self.port.stop()
+        self.port.close()
