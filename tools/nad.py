@@ -17,6 +17,7 @@ COMMAND_MODULES = (
     "sim.cli",
     "services.vision.cli",
     "services.motion.cli",
+    "services.bridge.cli",
     "services.recorder.cli",
     "tools.record_cli",
     "tools.run_cli",

@@ -1,0 +1,92 @@
+"""The bridge node: a real Khepera II on the bus, on the same keys and types as the simulator.
+
+Subscribes cmd/wheels, cmd/arm, cmd/gripper; publishes sensors/proximity, sensors/odometry,
+sensors/gripper and bridge/status. The serial I/O runs in the SerialLoop's own thread (see
+services/bridge/loop.py); the node thread only hands commands over, so bus dispatch never waits
+for the serial line.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from collections.abc import Callable
+
+from services.bridge.loop import LoopSettings, SerialLoop
+from services.bridge.transport import DEFAULT_BAUDRATE, SUPPORTED_BAUDRATES, KheperaLink
+from services.runtime import Node
+
+PUBLISHED = ("sensors/proximity", "sensors/odometry", "sensors/gripper", "bridge/status")
+# after noise the link reads until the line is quiet; bounded so that shutdown stays quick
+MAX_RESYNC_S = 0.25
+
+
+class BusSink:
+    """SerialLoop output -> typed publishers."""
+
+    def __init__(self, node: Node) -> None:
+        self.publishers = {suffix: node.publisher(suffix) for suffix in PUBLISHED}
+
+    def publish(self, suffix: str, stamp: int, fields: dict) -> None:
+        self.publishers[suffix].send(stamp=stamp, **fields)
+
+
+def settings_from_args(args: argparse.Namespace) -> LoopSettings:
+    return LoopSettings(
+        rate_hz=args.rate, deadman_s=args.deadman, timeout_s=args.timeout,
+        max_failures=args.max_failures, backoff_max_s=args.backoff_max,
+    )
+
+
+def build(node: Node, args: argparse.Namespace) -> Callable[[], None]:
+    settings = settings_from_args(args)
+    link = KheperaLink(args.port, baudrate=args.baud, timeout=settings.timeout_s,
+                       max_resync=MAX_RESYNC_S)
+    loop = SerialLoop(link, BusSink(node), settings)
+    node.subscribe("cmd/wheels", lambda msg, _key: loop.on_wheels(msg.left, msg.right))
+    node.subscribe("cmd/arm", lambda msg, _key: loop.on_arm(msg.position))
+    node.subscribe("cmd/gripper", lambda msg, _key: loop.on_gripper(msg.action))
+    loop.start()
+    return loop.stop
+
+
+def _positive(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (value > 0 and math.isfinite(value)):
+        raise argparse.ArgumentTypeError(f"{text!r} must be a number > 0")
+    return value
+
+
+def _count(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text!r} must be >= 1")
+    return value
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    g = parser.add_argument_group("robot")
+    g.add_argument("--port", required=True, metavar="PORT",
+                   help="serial device of the robot (/dev/ttyUSB0), or any pyserial URL")
+    g.add_argument("--baud", type=int, default=DEFAULT_BAUDRATE, choices=SUPPORTED_BAUDRATES,
+                   metavar="N", help=f"baud rate set by the robot's jumpers (default {DEFAULT_BAUDRATE}; "
+                                     f"one of {', '.join(map(str, SUPPORTED_BAUDRATES))})")
+    g.add_argument("--probe", action="store_true",
+                   help="print the firmware versions and one reading of every sensor, then exit "
+                        "(no bus needed)")
+    g.add_argument("--rate", type=_positive, default=20.0, metavar="HZ",
+                   help="sensor polls per second (default 20)")
+    g.add_argument("--deadman", type=_positive, default=0.2, metavar="S",
+                   help="stop the wheels when no wheel command came for S seconds (default 0.2)")
+    g.add_argument("--timeout", type=_positive, default=0.2, metavar="S",
+                   help="wait at most S seconds for the replies of one exchange (default 0.2)")
+    g.add_argument("--max-failures", type=_count, default=3, metavar="N",
+                   help="failed exchanges in a row before the port is closed and reopened (default 3)")
+    g.add_argument("--backoff-max", type=_positive, default=2.0, metavar="S",
+                   help="longest wait between reopen attempts; starts at 0.1 s, doubling (default 2)")

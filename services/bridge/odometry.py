@@ -1,0 +1,86 @@
+"""Encoder counters -> wheel travel (m) and a pose integrated from it (pure, no I/O).
+
+The firmware's counters are 32-bit and wrap; deltas are taken modulo 2^32. A delta no wheel could
+have travelled in the elapsed time (the robot was reset or swapped while the link was down) is
+not integrated: the integrator takes the new reading as its baseline and counts a discontinuity,
+so the pose never jumps by metres on a reconnect.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from services.bridge import units
+
+WHEEL_BASE = 0.053  # m, the system contract
+# a reading up to this many pulses beyond what the top speed allows is still believed (jitter
+# of the reading times, one poll of latency)
+_SLACK_PULSES = 200
+
+
+@dataclass(frozen=True)
+class OdometryFields:
+    """The fields of a bus Odometry message (SI)."""
+
+    left: float
+    right: float
+    x: float
+    y: float
+    theta: float
+    v: float
+    omega: float
+
+    def as_dict(self) -> dict[str, float]:
+        return {
+            "left": self.left, "right": self.right, "x": self.x, "y": self.y,
+            "theta": self.theta, "v": self.v, "omega": self.omega,
+        }
+
+
+class EncoderOdometry:
+    def __init__(self, wheel_base: float = WHEEL_BASE, max_speed: float = units.MAX_WHEEL_SPEED_MPS):
+        if wheel_base <= 0 or max_speed <= 0:
+            raise ValueError("wheel_base and max_speed must be > 0")
+        self.wheel_base = wheel_base
+        self.max_speed = max_speed
+        self.discontinuities = 0
+        self._last: tuple[int, int] | None = None
+        self._last_time = 0.0
+        self._travel = [0.0, 0.0]
+        self._pose = [0.0, 0.0, 0.0]
+        self._velocity = (0.0, 0.0)
+
+    def update(self, left_pulses: int, right_pulses: int, now: float) -> OdometryFields:
+        """One counter reading taken at ``now`` (monotonic s) -> travel, pose and velocity."""
+        if self._last is None:
+            self._last, self._last_time = (left_pulses, right_pulses), now
+            return self.fields()
+        dt = now - self._last_time
+        deltas = [
+            units.wrap_counter(new - old)
+            for new, old in zip((left_pulses, right_pulses), self._last, strict=True)
+        ]
+        self._last, self._last_time = (left_pulses, right_pulses), now
+        plausible = self.max_speed * max(dt, 0.0) / units.METRES_PER_PULSE + _SLACK_PULSES
+        if max(abs(d) for d in deltas) > plausible:
+            self.discontinuities += 1
+            self._velocity = (0.0, 0.0)
+            return self.fields()
+        dl, dr = (units.m_from_pulses(d) for d in deltas)
+        self._travel[0] += dl
+        self._travel[1] += dr
+        ds, dth = (dl + dr) / 2, (dr - dl) / self.wheel_base
+        x, y, th = self._pose
+        mid = th + dth / 2
+        self._pose = [x + ds * math.cos(mid), y + ds * math.sin(mid), th + dth]
+        if dt > 0:
+            self._velocity = (ds / dt, dth / dt)
+        return self.fields()
+
+    def fields(self) -> OdometryFields:
+        x, y, th = self._pose
+        return OdometryFields(
+            left=self._travel[0], right=self._travel[1], x=x, y=y, theta=th,
+            v=self._velocity[0], omega=self._velocity[1],
+        )
