@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -97,7 +98,11 @@ def cmd_run(args: argparse.Namespace) -> int:
     try:
         params = goal_params(args)
     except ValueError as err:
-        print(f"nad run: error: {err}")
+        print(f"nad run: error: {err}", file=sys.stderr)
+        return 2
+    problem = _check_inputs(args, params)
+    if problem:
+        print(f"nad run: error: {problem}", file=sys.stderr)
         return 2
     stamp = time.strftime("%Y%m%d-%H%M%S")
     out: Path = args.out or Path("runs") / f"{Path(args.scenario).stem}-{args.goal}-{stamp}"
@@ -179,6 +184,21 @@ def cmd_run(args: argparse.Namespace) -> int:
         if rc not in (0, -15, 143):
             print(f"warning: {name} exited with {rc}; see {out}/logs/{name}.log")
     return 0 if ok else 1
+
+
+def _check_inputs(args, params: dict[str, str]) -> str | None:
+    """Refuse a bad scenario, network or goal before starting any process."""
+    from bus_schemas import GoalRequest
+    from services.organization.core import OrganizationCore
+    from sim.scenario import load_scenario
+
+    try:
+        load_scenario(args.scenario)
+        core = OrganizationCore.from_file(args.network) if args.network else OrganizationCore.from_file()
+    except (ValueError, OSError) as err:
+        return str(err)
+    reply = core.request(GoalRequest(action="set", goal=args.goal, params=params))
+    return None if reply.accepted else reply.message
 
 
 def _watch(node: Node, launcher: Launcher, watch: RunWatch, args, wall0: float) -> str:

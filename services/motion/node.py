@@ -28,11 +28,11 @@ def build(node: Node, args: argparse.Namespace) -> None:
         out = core.step(dt=dt, behaviors=msgs.get("org/behaviors"), detections=msgs.get("vision/detections"),
                         proximity=msgs.get("sensors/proximity"), odometry=msgs.get("sensors/odometry"),
                         gripper=msgs.get("sensors/gripper"))
-        # Motion state first: in lockstep the simulator steps as soon as the commands are in.
-        pubs["motion/state"].send(stamp=stamp, **out.state.as_dict())
-        pubs["cmd/gripper"].send(stamp=stamp, action=out.gripper)
-        pubs["cmd/arm"].send(stamp=stamp, position=out.arm)
+        # Wheels first: they are what the camera-to-motor latency is about.
         pubs["cmd/wheels"].send(stamp=stamp, left=out.wheels[0], right=out.wheels[1])
+        pubs["cmd/arm"].send(stamp=stamp, position=out.arm)
+        pubs["cmd/gripper"].send(stamp=stamp, action=out.gripper)
+        pubs["motion/state"].send(stamp=stamp, **out.state.as_dict())
 
     if node.time_mode is TimeMode.LOCKSTEP:
         node.on_tick(INPUTS, lambda tick, msgs: act(tick.stamp, tick.dt, msgs))
@@ -44,14 +44,15 @@ def build(node: Node, args: argparse.Namespace) -> None:
         def handle(msg, _key):
             latest[suffix] = msg
             if suffix == "vision/detections":
-                fire()
+                fire(msg.header.stamp)
         return handle
 
-    def fire() -> None:
+    def fire(stamp: int | None = None) -> None:
+        """Commands answering a frame carry that frame's stamp, so its latency can be traced."""
         now = time.monotonic()
         dt = args.period if last["t"] is None else min(max(now - last["t"], 1e-3), 0.2)
         last["t"] = now
-        act(node.now_ns(), dt, latest)
+        act(node.now_ns() if stamp is None else stamp, dt, latest)
         latest.pop("vision/detections", None)  # the core takes each frame's detections once
 
     def keepalive() -> None:

@@ -1,0 +1,127 @@
+"""Closed-loop figures: wall time per task (lockstep), and camera -> detection -> wheel latency.
+
+    python bench/bench_closed_loop.py            # both
+    python bench/bench_closed_loop.py --latency  # only the latency part
+
+Latency: this process publishes camera frames (rendered by the simulator) in real time; vision and
+motion run as their own processes, on the wall clock, through a router. A wheel command answering a
+frame carries the frame's stamp, so each frame's path frame -> vision -> motion -> wheels is timed
+from its publication here to the arrival of its wheel command here (3 processes, 4 hops).
+Targets: p50 <= 2 ms, p99 <= 10 ms.
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+from bus_schemas import ActiveBehavior, Time  # noqa: E402
+from services.runtime import BusSettings, Node  # noqa: E402
+from sim.world import World  # noqa: E402
+from tools.launch import Launcher, free_port, wait_listening  # noqa: E402
+
+TASKS = {
+    "1A": ["task1a", "deliver", "green", "lightblue"],
+    "1B": ["task1b", "deliver", "green", "lightblue"],
+    "2A": ["task2a", "push", "blue", "lightyellow"],
+    "2B": ["task2b", "deliver", "blue", "lightyellow"],
+}
+
+
+def wall_times() -> None:
+    print("wall time per task (lockstep, separate processes)")
+    for name, (scenario, goal, obj, ground) in TASKS.items():
+        with tempfile.TemporaryDirectory() as out:
+            t0 = time.monotonic()
+            r = subprocess.run([sys.executable, "-m", "tools.nad", "run", "--scenario", scenario, "--goal", goal,
+                                "--object", obj, "--ground", ground, "--out", out, "--no-plots"],
+                               capture_output=True, text=True, cwd=REPO)
+            wall = time.monotonic() - t0
+        m = re.search(r"(\d+) ticks = ([\d.]+) s simulated", r.stdout)
+        ticks, sim_s = (int(m.group(1)), float(m.group(2))) if m else (0, 0.0)
+        ok = "reached" if r.returncode == 0 else "FAILED"
+        print(f"  task {name}: {wall:5.1f} s wall (incl. start/stop), {ticks} ticks = {sim_s:.1f} s simulated, "
+              f"{sim_s / wall:.1f}x real time, goal {ok}")
+
+
+def latency(frames: int, rate_hz: float) -> None:
+    port = free_port()
+    endpoint = f"tcp/127.0.0.1:{port}"
+    with tempfile.TemporaryDirectory() as logs:
+        launcher = Launcher(Path(logs), env={"NAD_CONNECT": endpoint, "NAD_MODE": "client"})
+        launcher.start("router", "services.router", "--listen", endpoint, "--log-level", "warning")
+        try:
+            assert wait_listening(port)
+            launcher.start("vision", "services.vision", "--log-level", "warning")
+            launcher.start("motion", "services.motion", "--log-level", "warning")
+            _measure(endpoint, frames, rate_hz)
+        finally:
+            launcher.stop_all()
+
+
+def _measure(endpoint: str, frames: int, rate_hz: float) -> None:
+    world = World.from_scenario("task1a")
+    image, model = world.camera()
+    h, w = image.shape[:2]
+    sent: dict[int, float] = {}
+    got: dict[int, float] = {}
+    seen: dict[int, float] = {}  # detections arriving here: the first half of the path
+    with Node("bench", settings=BusSettings(connect=(endpoint,)), alive=False) as node:
+        node.subscribe("cmd/wheels", lambda m, _k: got.setdefault(m.header.stamp, time.perf_counter()))
+        node.subscribe("vision/detections", lambda m, _k: seen.setdefault(m.header.stamp, time.perf_counter()))
+        if node.wait_for(["vision", "motion"], 30):
+            raise SystemExit("vision/motion did not start")
+        time.sleep(0.5)
+        cam, beh = node.publisher("camera/image"), node.publisher("org/behaviors")
+        beh.send(step=0, active=[ActiveBehavior(64, "approachTarget", 0.1), ActiveBehavior(63, "pursueTarget", 0.1)],
+                 target_color="green", ground_color="lightblue")
+        data = image.tobytes()
+        period = 1.0 / rate_hz
+        next_due = time.perf_counter()
+        for _ in range(frames + 20):
+            next_due += period
+            while (wait := next_due - time.perf_counter()) > 0:
+                node.poll(min(wait, 0.005))
+            stamp = time.time_ns()
+            sent[stamp] = time.perf_counter()
+            cam.send(stamp=stamp, timestamp=Time.from_ns(stamp), frame_id="camera", width=w, height=h,
+                     encoding="bgr8", step=w * 3, data=data, camera=model)
+        end = time.perf_counter() + 1.0
+        while time.perf_counter() < end:
+            node.poll(0.01)
+    lat = np.array([got[s] - t for s, t in sorted(sent.items())[20:] if s in got]) * 1e3  # skip warm-up
+    half = np.array([seen[s] - t for s, t in sorted(sent.items())[20:] if s in seen]) * 1e3
+    lost = frames - len(lat)
+    p50, p99 = np.percentile(lat, 50), np.percentile(lat, 99)
+    print(f"camera frame -> detection -> wheel command, real time at {rate_hz:g} Hz, {len(lat)} frames "
+          f"({lost} unanswered)")
+    print(f"  p50 {p50:.2f} ms (target 2 ms, ratio {p50 / 2:.2f}), p99 {p99:.2f} ms (target 10 ms, ratio "
+          f"{p99 / 10:.2f}), max {lat.max():.2f} ms")
+    print(f"  of which frame -> detections (vision, 2 hops): p50 {np.percentile(half, 50):.2f} ms")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--latency", action="store_true", help="only the latency part")
+    parser.add_argument("--tasks", action="store_true", help="only the wall times")
+    parser.add_argument("--frames", type=int, default=400)
+    parser.add_argument("--rate", type=float, default=22.2, help="frames per second (default: one per 45 ms)")
+    args = parser.parse_args()
+    if not args.latency:
+        wall_times()
+    if not args.tasks:
+        latency(args.frames, args.rate)
+
+
+if __name__ == "__main__":
+    main()
