@@ -1,0 +1,38 @@
+"""The simulator node: lockstep never hangs without commands, and a bad scenario is a clear error."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import sim
+from services.runtime import Node
+
+SCENARIOS = Path(sim.__file__).parent / "scenarios"
+
+
+def test_lockstep_without_commands_reports_and_goes_on(bus, procs):
+    ticks = []
+    with Node("watch") as node:
+        node.subscribe("clock", lambda m, _k: ticks.append(m.tick))
+        time.sleep(0.3)
+        p = procs.python("sim", "-m", "services.sim", "--scenario", "task1a", "--lockstep",
+                         "--lockstep-timeout", "0.3", "--duration", "0.225")
+        deadline = time.monotonic() + 20
+        while p.poll() is None and time.monotonic() < deadline:
+            node.poll(0.05)
+        node.poll(0.3)
+    assert p.returncode == 0
+    assert ticks == [0, 1, 2, 3, 4]
+    warnings = [line for line in procs.errors("sim").splitlines() if "commands missing" in line]
+    assert len(warnings) == 5 and "missing=cmd/wheels,cmd/arm,cmd/gripper" in warnings[0]
+
+
+def test_bad_scenario_names_file_and_field(bus, procs, tmp_path):
+    bad = tmp_path / "bad.toml"
+    shipped = (SCENARIOS / "task1a.toml").read_text()
+    bad.write_text(shipped.replace("[robot]", "[robot]\nwheelz = 3", 1))
+    p = procs.python("sim", "-m", "services.sim", "--scenario", str(bad))
+    assert p.wait(timeout=20) == 2
+    err = procs.errors("sim")
+    assert str(bad) in err and "wheelz" in err
