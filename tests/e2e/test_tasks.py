@@ -95,3 +95,31 @@ def test_task_reaches_its_goal_in_the_papers_order(task, tmp_path):
         openings = [t["opening"] for t in truth]
         assert min(openings) >= openings[0] - 1e-9
         assert all(t["grasped"] is None for t in truth)
+
+
+def test_run_recording_is_complete_and_foxglove_readable(tmp_path):
+    """Channel per key, a JSON Schema per channel, counts equal to what each publisher sent, no gaps."""
+    from mcap.reader import make_reader
+
+    from services.recorder.reader import info
+
+    r, _ = _run("1A", tmp_path)
+    assert r.returncode == 0, r.stdout[-2000:]
+    with open(tmp_path / "run.mcap", "rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        last_seq: dict[str, int] = {}
+        counts: dict[str, int] = {}
+        for schema, channel, message in reader.iter_messages():
+            assert schema is not None and schema.encoding == "jsonschema" and json.loads(schema.data)["type"] == "object"
+            assert channel.message_encoding == "json"
+            header = json.loads(message.data)["header"]
+            assert message.log_time == header["stamp"]
+            last_seq[channel.topic] = header["seq"]
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+    topics = {c.topic for c in summary.channels.values()}
+    assert len(topics) == len(summary.channels)  # one channel per key
+    assert {"nad/khepera/camera/image", "nad/khepera/org/state", "nad/clock", "nad/khepera/cmd/wheels"} <= topics
+    for topic, n in counts.items():
+        assert n == last_seq[topic] + 1, topic  # every message each publisher sent (seq from 0)
+    assert info(tmp_path / "run.mcap").loss.lost == 0
