@@ -37,11 +37,8 @@ LIGHT = (0.45, 0.89)  # horizontal light direction, arena frame: faces toward it
 
 def camera_model(spec: CameraSpec) -> CameraModel:
     w, h = spec.image_width, spec.image_height
-    return CameraModel(
-        height=spec.height, tilt=spec.tilt, hfov=spec.hfov, vfov=spec.vfov,
-        fx=(w / 2) / math.tan(spec.hfov / 2), fy=(h / 2) / math.tan(spec.vfov / 2),
-        cx=(w - 1) / 2, cy=(h - 1) / 2, forward=spec.forward,
-    )
+    return CameraModel.from_fov(w, h, hfov=spec.hfov, vfov=spec.vfov, cam_height=spec.height, tilt=spec.tilt,
+                                forward=spec.forward)
 
 
 def _face_shade(nx: float, ny: float, depth: float = 0.2) -> float:

@@ -15,11 +15,11 @@ from dataclasses import dataclass
 
 import pymunk
 
+from bus_schemas.robot import WHEEL_BASE, odometry_step
 from sim import layers
 from sim.scenario import RobotSpec
 
 BODY_RADIUS = 0.035
-WHEEL_BASE = 0.053
 MASS = 0.08
 METRES_PER_PULSE = 0.08e-3
 BODY_FRICTION = 0.5
@@ -101,9 +101,7 @@ class DiffDrive:
         dr = (new[1] - old[1]) * METRES_PER_PULSE
         if dl or dr:
             x, y, th = self._pose
-            ds, dth = (dl + dr) / 2, (dr - dl) / WHEEL_BASE
-            mid = th + dth / 2
-            self._pose = [x + ds * math.cos(mid), y + ds * math.sin(mid), th + dth]
+            self._pose = list(odometry_step(x, y, th, dl, dr, WHEEL_BASE))
 
     def odometry(self) -> OdometryReading:
         vl, vr = self.wheel

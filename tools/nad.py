@@ -19,6 +19,7 @@ COMMAND_MODULES = (
     "services.motion.cli",
     "services.bridge.cli",
     "services.recorder.cli",
+    "tools.plot_cli",
     "tools.record_cli",
     "tools.run_cli",
 )

@@ -8,12 +8,11 @@ so the pose never jumps by metres on a reconnect.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
+from bus_schemas.robot import WHEEL_BASE, odometry_step
 from services.bridge import units
 
-WHEEL_BASE = 0.053  # m, the system contract
 # a reading up to this many pulses beyond what the top speed allows is still believed (jitter
 # of the reading times, one poll of latency)
 _SLACK_PULSES = 200
@@ -70,12 +69,9 @@ class EncoderOdometry:
         dl, dr = (units.m_from_pulses(d) for d in deltas)
         self._travel[0] += dl
         self._travel[1] += dr
-        ds, dth = (dl + dr) / 2, (dr - dl) / self.wheel_base
-        x, y, th = self._pose
-        mid = th + dth / 2
-        self._pose = [x + ds * math.cos(mid), y + ds * math.sin(mid), th + dth]
+        self._pose = list(odometry_step(*self._pose, dl, dr, self.wheel_base))
         if dt > 0:
-            self._velocity = (ds / dt, dth / dt)
+            self._velocity = ((dl + dr) / 2 / dt, (dr - dl) / self.wheel_base / dt)
         return self.fields()
 
     def fields(self) -> OdometryFields:

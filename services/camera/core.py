@@ -21,12 +21,10 @@ class Mounting:
 
     def model(self, width: int, height: int) -> CameraModel:
         """Pinhole model of a ``width`` x ``height`` image with square pixels."""
-        if width <= 0 or height <= 0:
-            raise ValueError(f"image size must be positive, got {width}x{height}")
-        fx = (width / 2) / math.tan(self.hfov / 2)
-        vfov = 2 * math.atan((height / 2) / fx)
-        return CameraModel(height=self.height, tilt=self.tilt, hfov=self.hfov, vfov=vfov,
-                           fx=fx, fy=fx, cx=(width - 1) / 2, cy=(height - 1) / 2, forward=self.forward)
+        fx = (max(width, 1) / 2) / math.tan(self.hfov / 2)
+        vfov = 2 * math.atan((height / 2) / fx)  # square pixels
+        return CameraModel.from_fov(width, height, hfov=self.hfov, vfov=vfov, cam_height=self.height,
+                                    tilt=self.tilt, forward=self.forward)
 
 
 def image_fields(frame: np.ndarray, stamp_ns: int, model: CameraModel, frame_id: str = "camera") -> dict:

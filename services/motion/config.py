@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from bus_schemas.robot import WHEEL_BASE
 from services.motion.binding import Binding, BindingError, default_bindings, parse_bindings
 
 # Contract IR curve: distance from the sensor (mm) -> reading (larger = nearer).
@@ -26,7 +27,7 @@ class MotionConfigError(ValueError):
 @dataclass(frozen=True)
 class MotionConfig:
     # Robot (system contract).
-    wheel_base: float = 0.053  # m
+    wheel_base: float = WHEEL_BASE  # m
     robot_radius: float = 0.035  # m, half the body diameter
     # Limits, realistic for a Khepera driven at 45 ms ticks.
     max_speed: float = 0.10  # m/s, path velocity

@@ -36,11 +36,8 @@ def camera_model(
     forward: float = DEFAULT_FORWARD,
 ) -> CameraModel:
     """A centred pinhole model with focal lengths from the fields of view."""
-    return CameraModel(
-        height=cam_height, tilt=tilt, hfov=hfov, vfov=vfov,
-        fx=(width / 2) / math.tan(hfov / 2), fy=(height / 2) / math.tan(vfov / 2),
-        cx=(width - 1) / 2, cy=(height - 1) / 2, forward=forward,
-    )
+    return CameraModel.from_fov(width, height, hfov=hfov, vfov=vfov, cam_height=cam_height, tilt=tilt,
+                                forward=forward)
 
 
 def focal_y(camera: CameraModel, rows: int) -> float:

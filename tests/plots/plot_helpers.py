@@ -1,0 +1,49 @@
+"""Shared pieces of the `nad plot` tests: the golden recording, PNG checks, derived recordings."""
+
+from __future__ import annotations
+
+import argparse
+import struct
+from collections.abc import Callable
+from pathlib import Path
+
+import bus_schemas as bus
+from services.recorder.reader import RecordedMessage, info, open_recording
+from services.recorder.run_metadata import RUN_METADATA
+from services.recorder.writer import RecordingWriter
+from tools.plot_cli import register
+
+GOLDEN = Path(__file__).resolve().parent.parent / "data" / "task1a.mcap"
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+
+def png_size(path: Path) -> tuple[int, int]:
+    """(width, height) from the IHDR chunk, after checking the PNG signature."""
+    head = path.read_bytes()[:24]
+    assert head[:8] == PNG_SIGNATURE, f"{path} is not a PNG"
+    assert head[12:16] == b"IHDR"
+    return struct.unpack(">II", head[16:24])
+
+
+def plot_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="nad")
+    register(parser.add_subparsers(dest="command", required=True))
+    return parser
+
+
+def golden_messages(suffix: str) -> list:
+    """Decoded golden-file messages of one topic, in log-time order."""
+    ty = bus.topic(suffix).type
+    return [bus.decode(ty, m.payload, m.key) for m in open_recording(GOLDEN, order="log_time")
+            if m.key.endswith("/" + suffix)]
+
+
+def derived_recording(path: Path, keep: Callable[[RecordedMessage], bool],
+                      metadata: dict[str, str] | None = None) -> Path:
+    """A copy of the golden recording with only the messages ``keep`` accepts."""
+    meta = dict(info(GOLDEN).metadata[RUN_METADATA]) if metadata is None else metadata
+    with RecordingWriter(path, metadata=meta) as writer:
+        for m in open_recording(GOLDEN, order="log_time"):
+            if keep(m):
+                writer.write(m.key, m.payload, m.publish_time)
+    return path

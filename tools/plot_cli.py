@@ -1,0 +1,213 @@
+"""``nad plot FILE --out DIR``: paper-style figures of a recording.
+
+Writes motivation.png and activation.png (time courses of every neuron, like Figs. 6-13),
+motor_sequence.png (Gantt chart of the motor neurons), trajectory.png (top-down arena with the
+robot's and the bricks' paths) and coupling_matrix.png (Fig. 3 of the network that ran).
+A figure whose data the recording lacks is skipped with a warning; the others are still drawn.
+"""
+
+from __future__ import annotations
+
+import argparse
+import struct
+import sys
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import bus_schemas as bus
+from services.organization.network import Network, NetworkError, load_network
+from services.organization.plots import matrix_figure
+from services.recorder.errors import RecordingError
+from services.recorder.reader import info, open_recording
+from services.recorder.run_metadata import RUN_METADATA, file_sha256
+from sim.render import save_png
+from sim.scenario import ScenarioError, available_scenarios
+from sim.world import World
+from tools import recording_plots as rp
+
+NETWORK_DIR = Path(__file__).resolve().parent.parent / "services" / "organization" / "networks"
+DEFAULT_NETWORK = NETWORK_DIR / "khepera.toml"
+WANTED = {"org/state": bus.OrgState, "org/behaviors": bus.Behaviors, "org/goal/status": bus.GoalStatus,
+          "sim/truth": bus.SimTruth}
+
+
+class PlotError(Exception):
+    """A problem that stops ``nad plot`` before any figure is drawn."""
+
+
+@dataclass
+class Recorded:
+    """What the figures need from one robot's messages."""
+
+    robot: str
+    metadata: dict[str, str]
+    t0_ns: int
+    end_ns: int
+    messages: dict[str, list] = field(default_factory=dict)
+    malformed: int = 0
+
+    def of(self, suffix: str) -> list:
+        return self.messages.get(suffix, [])
+
+
+def read_recording(path: str | Path, robot: str | None = None) -> Recorded:
+    """Decode the org/state, org/behaviors, org/goal/status and sim/truth messages of one robot."""
+    try:
+        summary = info(path)
+    except RecordingError as err:
+        raise PlotError(str(err)) from None
+    except struct.error:  # the mcap reader fails this way on files shorter than its magic
+        raise PlotError(f"{path}: not an MCAP recording (a file shorter than the MCAP magic bytes)") from None
+    robots = sorted({r for c in summary.channels if (r := bus.robot_of_key(c.key))})
+    if robot is None:
+        if len(robots) > 1:
+            raise PlotError(f"{path}: holds robots {', '.join(robots)}; choose one with --robot")
+        robot = robots[0] if robots else bus.DEFAULT_ROBOT
+    elif robots and robot not in robots:
+        raise PlotError(f"{path}: no messages of robot {robot!r}; robots in it: {', '.join(robots)}")
+    rec = Recorded(robot, summary.metadata.get(RUN_METADATA, {}), 0, 0)
+    stamps = []
+    try:
+        for m in open_recording(path, order="log_time"):
+            t = bus.topic_for_key(m.key)
+            if t is None or t.suffix not in WANTED or bus.robot_of_key(m.key) != robot:
+                continue
+            try:
+                msg = bus.decode(WANTED[t.suffix], m.payload, m.key)
+            except bus.MalformedMessage:
+                rec.malformed += 1
+                continue
+            rec.messages.setdefault(t.suffix, []).append(msg)
+            stamps.append(msg.header.stamp)
+    except RecordingError as err:
+        raise PlotError(str(err)) from None
+    rec.t0_ns, rec.end_ns = (min(stamps), max(stamps)) if stamps else (0, 0)
+    return rec
+
+
+def resolve_network(rec: Recorded, explicit: Network | None) -> tuple[Network, str, bool]:
+    """The network that ran (by sha256 from the metadata or OrgState), else --network or the default.
+
+    Returns the network, a line saying how it was chosen, and whether that line is a warning.
+    """
+    wanted = rec.metadata.get("network_sha256") or next(
+        (s.network for s in rec.of("org/state") if s.network), "")
+    if explicit is not None and (not wanted or explicit.sha256 == wanted):
+        return explicit, f"network {explicit.path} (from --network)", False
+    if wanted:
+        candidates = [Path(p) for p in (rec.metadata.get("network_file", ""),) if p]
+        candidates += sorted(NETWORK_DIR.glob("*.toml"))
+        for candidate in candidates:
+            if candidate.is_file() and file_sha256(candidate) == wanted:
+                note = f"; --network {explicit.path} is another file" if explicit else ""
+                return (load_network(candidate),
+                        f"network {candidate} (sha256 {wanted[:12]} as recorded{note})", bool(explicit))
+    fallback = explicit or load_network(DEFAULT_NETWORK)
+    why = f"recorded network sha256 {wanted[:12]} not found" if wanted else "the recording names no network"
+    return fallback, f"{why}; drawing {fallback.path} (sha256 {fallback.sha256[:12]})", True
+
+
+def _stderr(text: str) -> None:
+    print(text, file=sys.stderr)
+
+
+def plot_recording(path: str | Path, out_dir: str | Path, *, network: Network | None = None,
+                   scenario: str | None = None, robot: str | None = None,
+                   say: Callable[[str], None] = print,
+                   warn_to: Callable[[str], None] = _stderr) -> tuple[list[Path], list[str]]:
+    """Write every figure the recording has data for; returns (files written, warnings).
+
+    Raises PlotError when the file cannot be read as a recording.
+    """
+    rec = read_recording(path, robot)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    written: list[Path] = []
+    warnings: list[str] = []
+
+    def warn(text: str) -> None:
+        warnings.append(text)
+        warn_to(f"warning: {text}")
+
+    def wrote(files: list[Path]) -> None:
+        written.extend(files)
+        for f in files:
+            say(f"wrote {f}")
+
+    if rec.malformed:
+        warn(f"{rec.malformed} malformed message(s) skipped")
+    scenario = scenario or rec.metadata.get("scenario", "")
+    task = rp.task_label(scenario, Path(path).stem)
+    goal = rec.metadata.get("goal", "")
+
+    history = rp.neuron_history(rec.of("org/state"))
+    if history is None:
+        warn(f"no nad/{rec.robot}/org/state messages: time courses skipped")
+    else:
+        if history.skipped:
+            warn(f"{history.skipped} org/state message(s) with another neuron count left out")
+        wrote(rp.time_course_figures(history, task, out))
+
+    behaviors = rec.of("org/behaviors")
+    if not behaviors:
+        warn(f"no nad/{rec.robot}/org/behaviors messages: motor sequence skipped")
+    else:
+        rows = rp.on_periods(behaviors, rec.t0_ns)
+        events = rp.goal_events(rec.of("org/goal/status"), rec.t0_ns)
+        title = f"Motor sequence in task {task}" + (f" ({goal})" if goal else "")
+        wrote([rp.gantt_figure(rows, events, out / "motor_sequence.png", title,
+                               duration=(rec.end_ns - rec.t0_ns) / 1e9)])
+
+    truths = rec.of("sim/truth")
+    if not truths:
+        warn(f"no nad/{rec.robot}/sim/truth messages: trajectory skipped")
+    elif not scenario:
+        warn("the recording names no scenario: trajectory skipped (give --scenario NAME)")
+    else:
+        try:
+            world = World.from_scenario(scenario)
+        except ScenarioError as err:
+            warn(f"unknown or invalid scenario, trajectory skipped: {err}")
+        else:
+            wrote([save_png(out / "trajectory.png", rp.trajectory_image(world, truths))])
+
+    try:
+        net, how, is_warning = resolve_network(rec, network)
+    except NetworkError as err:
+        warn(f"coupling matrix skipped: {err}")
+    else:
+        (warn if is_warning else say)(how)
+        wrote([matrix_figure(net, out / "coupling_matrix.png")])
+    return written, warnings
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser(
+        "plot", help="paper-style figures (time courses, motor sequence, trajectory, matrix) of a recording",
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("file", metavar="FILE", help="recording: .mcap file, first file of a split set, or directory")
+    p.add_argument("--out", metavar="DIR", default=None,
+                   help="directory for the PNGs (default: <FILE stem>_plots in the current directory)")
+    p.add_argument("--network", metavar="FILE", default=None,
+                   help="network TOML for the coupling matrix when the recorded one (by sha256) is not "
+                        f"found (default: {DEFAULT_NETWORK.name})")
+    p.add_argument("--scenario", metavar="NAME", default=None,
+                   help="scenario for the trajectory instead of the recorded one; shipped: "
+                        + ", ".join(available_scenarios()))
+    p.add_argument("--robot", metavar="NAME", default=None,
+                   help="robot whose messages to plot (default: the only one in the recording)")
+    p.set_defaults(func=handle_plot)
+
+
+def handle_plot(args: argparse.Namespace) -> int:
+    """0: done (figures without data are skipped with a warning); 2: unreadable input."""
+    out = args.out or f"{Path(args.file).stem}_plots"
+    try:
+        network = load_network(args.network) if args.network else None
+        plot_recording(args.file, out, network=network, scenario=args.scenario,
+                                     robot=args.robot)
+    except (PlotError, NetworkError) as err:
+        print(f"nad plot: error: {err}", file=sys.stderr)
+        return 2
+    return 0
