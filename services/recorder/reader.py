@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import heapq
 import json
+import struct
 from collections.abc import Iterator
 from dataclasses import asdict, dataclass, field
 from datetime import UTC, datetime
@@ -85,7 +86,7 @@ def _messages(path: Path, log_time_order: bool) -> Iterator[RecordedMessage]:
             for schema, channel, message in make_reader(f).iter_messages(log_time_order=log_time_order):
                 yield RecordedMessage(channel.topic, message.log_time, message.publish_time,
                                       message.data, schema.name if schema else "")
-        except (McapError, ValueError, OSError) as err:
+        except (McapError, ValueError, OSError, struct.error) as err:
             raise RecordingError(f"{path}: unreadable ({err})") from err
 
 
@@ -93,7 +94,7 @@ def _check_finished(path: Path) -> None:
     try:
         with open(path, "rb") as f:
             make_reader(f).get_summary()
-    except (McapError, ValueError, OSError) as err:
+    except (McapError, ValueError, OSError, struct.error) as err:
         raise RecordingError(
             f"{path}: not a finished MCAP file ({err}); if a crash cut it short, "
             f"run `nad recover {path}`") from None
@@ -221,7 +222,7 @@ def _file_info(path: Path, channels: dict[str, ChannelInfo]
             reader = make_reader(f)
             summary = reader.get_summary()
             meta_records = list(reader.iter_metadata())
-        except (McapError, ValueError):
+        except (McapError, ValueError, struct.error):
             summary = None
         if summary is None or summary.statistics is None:
             return _scanned_info(path, f, channels)

@@ -89,3 +89,17 @@ def test_recording_paths(tmp_path):
     assert [p.name for p in recording_files(tmp_path)] == ["a.mcap", "b.mcap"]
     assert info(tmp_path).messages == 21
     assert len(list(open_recording(tmp_path))) == 21
+
+
+def test_files_shorter_than_the_magic_are_a_recording_error(tmp_path):
+    from services.recorder.errors import RecordingError
+    from services.recorder.reader import info as read_info
+    from services.recorder.reader import open_recording as read_all
+
+    for content in (b"", b"ab", b"\x89MCAP"):
+        path = tmp_path / "tiny.mcap"
+        path.write_bytes(content)
+        with pytest.raises(RecordingError):
+            read_info(path)
+        with pytest.raises(RecordingError):
+            list(read_all(path))
