@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from bus_schemas import Behaviors, GoalStatus, OrgState, SimTruth
+from services.organization.node import DEFAULT_NETWORK
 from services.runtime import BusSettings, Node
 from services.runtime.log import setup_logging
 from tools.goal_cli import add_goal_arguments, goal_params
@@ -134,7 +135,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         launcher.start("recorder", "services.recorder", *common, "-o", str(recording), "--overwrite",
                        "--no-progress", "--meta", f"scenario={args.scenario}",
                        "--meta", f"goal={args.goal} {json.dumps(params, sort_keys=True)}",
-                       *(["--meta", f"network_file={args.network}"] if args.network else []))
+                       "--meta", f"network_file={args.network or DEFAULT_NETWORK}")
         goal_args = ["--goal", args.goal, *sum((["--goal-param", f"{k}={v}"] for k, v in params.items()), [])]
         launcher.start("organization", "services.organization", *common, *timing, *goal_args,
                        *(["--network", str(args.network)] if args.network else []))

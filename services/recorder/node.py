@@ -80,8 +80,7 @@ class Recorder:
         summary = self.writer.close()
         if self.args.progress:
             print(file=sys.stderr)
-        print(f"recorded {self.writer.stats().line()} -> {', '.join(map(str, self.writer.paths))}",
-              file=sys.stderr)
+        print(f"recorded {self.writer.stats().line()}", file=sys.stderr)
         print(summary.table() if hasattr(summary, "table") else summary, file=sys.stderr)
 
 

@@ -9,16 +9,24 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+import cv2
+
 from bus_schemas import Behaviors, CameraImage
 from services.runtime import Node, TimeMode
 from services.vision.config import load_vision_config
 from services.vision.core import VisionCore, image_from_message
+from services.vision.debug import debug_image
 
 
 def build(node: Node, args: argparse.Namespace) -> None:
     core = VisionCore(load_vision_config(args.config) if args.config else None)
     pub = node.publisher("vision/detections")
     colours = {"target": None, "ground": None}
+    frames = {"n": 0}
+    if args.debug_dir is not None:
+        args.debug_dir.mkdir(parents=True, exist_ok=True)
+        if args.debug_every < 1:
+            raise ValueError("--debug-every must be >= 1")
 
     def on_behaviors(msg: Behaviors | None) -> None:
         if msg is not None:
@@ -34,6 +42,10 @@ def build(node: Node, args: argparse.Namespace) -> None:
             node.log.warning(f"dropped camera frame: {err}")
             return
         dets = core.process(image, msg.camera, colours["target"], colours["ground"])
+        frames["n"] += 1
+        if args.debug_dir is not None and frames["n"] % args.debug_every == 1 % args.debug_every:
+            picture = debug_image(core, image, msg.camera, colours["target"], colours["ground"])
+            cv2.imwrite(str(args.debug_dir / f"frame_{msg.header.stamp:019d}.png"), picture)
         pub.send(stamp=msg.header.stamp, image_stamp=msg.header.stamp, detections=list(dets),
                  target_color=colours["target"], ground_color=colours["ground"])
 
@@ -50,3 +62,6 @@ def build(node: Node, args: argparse.Namespace) -> None:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--config", type=Path, help="colour thresholds file (TOML); default: built in")
+    parser.add_argument("--debug-dir", type=Path, metavar="DIR",
+                        help="write debug pictures (regions, centroids, angles, distances) here")
+    parser.add_argument("--debug-every", type=int, default=10, metavar="N", help="one debug picture every N frames")

@@ -49,7 +49,8 @@ def test_every_type_crosses_processes_unchanged(bus, procs):
             def send(msg):
                 pubs[t.suffix].put_bytes(encode(msg))
                 sent.append((t.key(), msg))
-                time.sleep(0.003)  # camera images are a latest-value topic
+                # a latest-value topic keeps only the newest unread sample: give the reader time
+                time.sleep(0.05 if t.delivery == "latest" else 0.002)
             return send
 
         for t in TOPICS:

@@ -1,0 +1,41 @@
+"""The vision node: a camera frame in, detections out with the frame's stamp, debug pictures on request."""
+
+from __future__ import annotations
+
+import time
+
+import cv2
+
+from bus_schemas import Time
+from services.runtime import Node
+from sim.world import World
+
+
+def test_frame_to_detections_with_debug_picture(bus, procs, tmp_path):
+    debug = tmp_path / "debug"
+    procs.python("vision", "-m", "services.vision", "--debug-dir", str(debug), "--debug-every", "1")
+    image, model = World.from_scenario("task1a").camera()
+    h, w = image.shape[:2]
+    got = []
+    with Node("camera") as node:
+        node.subscribe("vision/detections", lambda m, _k: got.append(m))
+        assert not node.wait_for(["vision"], 20)
+        time.sleep(0.3)
+        cam = node.publisher("camera/image")
+        # Camera frames are a latest-value topic: send one at a time so none supersedes another.
+        cam.send(stamp=122, timestamp=Time.from_ns(122), frame_id="camera", width=w, height=h, encoding="bgr8",
+                 step=w * 3, data=b"short", camera=model)  # a broken frame is dropped, not fatal
+        deadline = time.monotonic() + 10
+        while "dropped camera frame" not in procs.errors("vision") and time.monotonic() < deadline:
+            time.sleep(0.05)
+        cam.send(stamp=123, timestamp=Time.from_ns(123), frame_id="camera", width=w, height=h, encoding="bgr8",
+                 step=w * 3, data=image.tobytes(), camera=model)
+        while not got and time.monotonic() < deadline:
+            node.poll(0.05)
+        node.poll(0.5)
+    assert [d.image_stamp for d in got] == [123]
+    green = [d for d in got[0].detections if d.color == "green"]
+    assert green and green[0].visible  # task 1A starts facing the green brick
+    pictures = sorted(debug.glob("*.png"))
+    assert len(pictures) == 1 and cv2.imread(str(pictures[0])) is not None
+    assert "dropped camera frame" in procs.errors("vision")
