@@ -112,7 +112,10 @@ class MotionCore:
     def _heading_rate(self, modes: ActiveModes, relative: dict, found: list) -> float:
         c = self.config
         rate = 0.0
-        for subject in sorted(modes.pursue):  # sorted: float sums independent of hash order
+        # The target attractor: pursuit steers by the seen angle; an approach on its own (e.g. a
+        # pushed brick hides the ground) steers by the dead-reckoned one, as the paper's path
+        # planning uses the estimated target position. Sorted: float sums independent of order.
+        for subject in sorted(modes.pursue | modes.approach):
             if relative[subject] is not None:
                 rate += c.attractor_strength * math.sin(math.atan2(relative[subject][1],
                                                                    relative[subject][0]))

@@ -181,3 +181,24 @@ def test_a_grasped_brick_stays_at_the_grasp_point_while_carried():
     out = core.step(dt=DT, odometry=world.odometry(), gripper=gripper(opening=1.0))
     assert not out.state.target_reached
     assert out.state.target_distance == pytest.approx(0.110, abs=1e-3)
+
+
+def test_approach_without_pursuit_steers_by_dead_reckoning():
+    """Pushing a brick hides the ground: approachGround alone must still turn toward its last fix."""
+    world = World(brick=None)
+    core = MotionCore()
+    bearing = math.radians(40)
+    seen = Detections(header=HEADER, image_stamp=0, ground_color="lightblue", detections=[Detection(
+        color="lightblue", kind="ground", visible=True, angle=bearing, distance=0.30, role="ground")])
+    active = behaviors("approachGround", target=None, ground="lightblue")
+    out = core.step(dt=DT, behaviors=active, odometry=world.odometry(), detections=seen)
+    for _ in range(300):
+        world.drive(*out.wheels)
+        if out.state.ground_reached:
+            break
+        out = core.step(dt=DT, behaviors=active, odometry=world.odometry())
+    assert out.state.ground_reached
+    # It drove toward the fix: the grasp point ends on the 40 deg ray, past the patch's edge.
+    ahead = (world.x + 0.06 * math.cos(world.theta), world.y + 0.06 * math.sin(world.theta))
+    assert abs(math.atan2(ahead[1], ahead[0]) - bearing) < math.radians(6)
+    assert math.hypot(*ahead) > 0.30
