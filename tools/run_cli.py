@@ -191,10 +191,10 @@ def _check_inputs(args, params: dict[str, str]) -> str | None:
     """Refuse a bad scenario, network or goal before starting any process."""
     from bus_schemas import GoalRequest
     from services.organization.core import OrganizationCore
-    from sim.scenario import load_scenario
+    from sim.world import World
 
     try:
-        load_scenario(args.scenario)
+        World.from_scenario(args.scenario)  # also checks that nothing starts inside something
         core = OrganizationCore.from_file(args.network) if args.network else OrganizationCore.from_file()
     except (ValueError, OSError) as err:
         return str(err)

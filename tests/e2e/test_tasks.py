@@ -123,3 +123,25 @@ def test_run_recording_is_complete_and_foxglove_readable(tmp_path):
     for topic, n in counts.items():
         assert n == last_seq[topic] + 1, topic  # every message each publisher sent (seq from 0)
     assert info(tmp_path / "run.mcap").loss.lost == 0
+
+
+def test_push_when_the_ground_is_first_seen_at_the_edge_of_the_view(tmp_path):
+    scenario = REPO / "tests" / "data" / "scenarios" / "push_side_view.toml"
+    r = subprocess.run(
+        [sys.executable, "-m", "tools.nad", "run", "--scenario", str(scenario), "--goal", "push", "--object", "blue",
+         "--ground", "lightyellow", "--out", str(tmp_path), "--timeout", "120", "--no-plots"],
+        capture_output=True, text=True, cwd=REPO, timeout=400)
+    assert r.returncode == 0, r.stdout[-3000:]
+    assert "blue brick inside lightyellow: yes" in r.stdout
+
+
+def test_run_refuses_a_scenario_where_the_robot_starts_inside_an_obstacle(tmp_path):
+    shipped = (REPO / "sim" / "scenarios" / "task1a.toml").read_text()
+    bad = tmp_path / "overlap.toml"
+    bad.write_text(re.sub(r"\[robot\]\nx = [\d.]+\ny = [\d.]+", "[robot]\nx = 0.45\ny = 0.86", shipped))
+    t0 = time.monotonic()
+    r = subprocess.run([sys.executable, "-m", "tools.nad", "run", "--scenario", str(bad), "--out", str(tmp_path / "o")],
+                       capture_output=True, text=True, cwd=REPO, timeout=60)
+    assert r.returncode == 2 and "overlaps obstacle 'bar'" in r.stderr
+    assert time.monotonic() - t0 < 20  # refused before any service started
+    assert not (tmp_path / "o").exists()
