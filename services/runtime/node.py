@@ -139,6 +139,10 @@ class Node:
     def close(self) -> None:
         if self.session is None:
             return
+        if self.malformed or self.inbox_overflow or self.handler_errors:
+            self.log.warning("closing with dropped input", extra=kv(
+                malformed=sum(self.malformed.values()), inbox_overflow=self.inbox_overflow,
+                handler_errors=self.handler_errors))
         for sub in self._subs:
             with contextlib.suppress(Exception):
                 sub.undeclare()
