@@ -6,13 +6,13 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from bus_schemas.robot import WHEEL_BASE
 from services.motion.binding import Binding, BindingError, default_bindings, parse_bindings
+from services.runtime.config_file import read_toml
 
 # Contract IR curve: distance from the sensor (mm) -> reading (larger = nearer).
 IR_CURVE = ((8, 1023), (10, 1000), (20, 450), (30, 275), (40, 190), (50, 150), (60, 125),
@@ -80,14 +80,7 @@ def load_motion_config(path: str | Path | None) -> MotionConfig:
     """The defaults, overridden by the TOML file at ``path`` (if given)."""
     if path is None:
         return MotionConfig()
-    path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as err:
-        raise MotionConfigError(f"{path}: cannot read ({err.strerror or err})") from None
-    except tomllib.TOMLDecodeError as err:
-        raise MotionConfigError(f"{path}: not valid TOML ({err})") from None
-    return _parse(data, str(path))
+    return _parse(read_toml(path, MotionConfigError), str(path))
 
 
 _POSITIVE = {f.name for f in dataclasses.fields(MotionConfig) if f.type == "float"} - {

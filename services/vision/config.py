@@ -12,6 +12,8 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from services.runtime.config_file import read_toml
+
 KINDS = ("object", "ground")
 HUE_MAX = 179  # OpenCV stores hue as degrees / 2
 CHANNEL_MAX = 255
@@ -64,14 +66,7 @@ def load_vision_config(path: str | Path | None) -> VisionConfig:
     """The defaults, overridden by the TOML file at ``path`` (if given)."""
     if path is None:
         return _default()
-    path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as err:
-        raise VisionConfigError(f"{path}: cannot read ({err.strerror or err})") from None
-    except tomllib.TOMLDecodeError as err:
-        raise VisionConfigError(f"{path}: not valid TOML ({err})") from None
-    return VisionConfig.from_dict(data, source=str(path))
+    return VisionConfig.from_dict(read_toml(path, VisionConfigError), source=str(path))
 
 
 _default_cache: VisionConfig | None = None
