@@ -102,6 +102,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         print(f"nad run: error: {err}", file=sys.stderr)
         return 2
     problem = _check_inputs(args, params)
+    if args.camera_every > 1 and args.rate is None:
+        problem = "--camera-every > 1 needs --rate: in lockstep every tick waits for its frame's detections"
     if problem:
         print(f"nad run: error: {problem}", file=sys.stderr)
         return 2

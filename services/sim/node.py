@@ -156,6 +156,8 @@ def main_loop(node: Node, args: argparse.Namespace) -> None:
         raise ValueError("--rate must be > 0")
     if args.camera_every < 1:
         raise ValueError("--camera-every must be >= 1")
+    if args.camera_every > 1 and args.lockstep:
+        raise ValueError("--camera-every > 1 needs --rate: in lockstep every tick waits for its frame's detections")
     if args.serial_pty and args.lockstep:
         raise ValueError("--serial-pty runs in real time (--rate); the serial robot knows no lockstep")
     world = World.from_scenario(args.scenario)
