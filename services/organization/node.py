@@ -26,7 +26,12 @@ def build(node: Node, args: argparse.Namespace) -> None:
     status_pub = node.publisher("org/goal/status")
 
     if args.goal:
-        params = dict(p.split("=", 1) for p in args.goal_param or [])
+        params = {}
+        for item in args.goal_param or []:
+            name, sep, value = item.partition("=")
+            if not sep or not name.strip():
+                raise ValueError(f"--goal-param {item!r}: expected NAME=VALUE, e.g. object=green")
+            params[name.strip()] = value.strip()
         reply = core.request(GoalRequest(action="set", goal=args.goal, params=params))
         if not reply.accepted:
             raise ValueError(f"--goal: {reply.message}")
