@@ -23,6 +23,13 @@ from tools.goal_cli import add_goal_arguments, goal_params
 from tools.launch import Launcher, free_port, wait_listening
 
 SERVICES = ("recorder", "organization", "vision", "motion", "sim")
+# The paper's goal for each shipped task, used when no --goal is given.
+PAPER_GOALS = {
+    "task1a": ("deliver", {"object": "green", "ground": "lightblue"}),
+    "task1b": ("deliver", {"object": "green", "ground": "lightblue"}),
+    "task2a": ("push", {"object": "blue", "ground": "lightyellow"}),
+    "task2b": ("deliver", {"object": "blue", "ground": "lightyellow"}),
+}
 STOP_ORDER = ["sim", "bridge", "motion", "vision", "organization", "recorder", "router"]
 
 
@@ -101,6 +108,12 @@ def cmd_run(args: argparse.Namespace) -> int:
     except ValueError as err:
         print(f"nad run: error: {err}", file=sys.stderr)
         return 2
+    if args.goal is None:
+        paper = PAPER_GOALS.get(Path(args.scenario).stem)
+        if paper is None:
+            print(f"nad run: error: --goal is needed for scenario {args.scenario!r}", file=sys.stderr)
+            return 2
+        args.goal, params = paper[0], {**paper[1], **params}
     problem = _check_inputs(args, params)
     if args.camera_every > 1 and args.rate is None:
         problem = "--camera-every > 1 needs --rate: in lockstep every tick waits for its frame's detections"
@@ -237,7 +250,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("run", help="run the whole system in simulation on one goal, recording to MCAP",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--scenario", default="task1a", help="scenario name (task1a, task1b, task2a, task2b) or TOML file")
-    p.add_argument("--goal", default="deliver", help="goal (deliver, push, grasp, ...; default deliver)")
+    p.add_argument("--goal", help="goal (deliver, push, grasp, ...); default: the paper's goal of a shipped task "
+                                  "(task1a/1b: deliver green to lightblue, task2a: push blue to lightyellow, "
+                                  "task2b: deliver blue to lightyellow)")
     add_goal_arguments(p)
     timing = p.add_mutually_exclusive_group()
     timing.add_argument("--lockstep", action="store_true", default=True,

@@ -145,3 +145,11 @@ def test_run_refuses_a_scenario_where_the_robot_starts_inside_an_obstacle(tmp_pa
     assert r.returncode == 2 and "overlaps obstacle 'bar'" in r.stderr
     assert time.monotonic() - t0 < 20  # refused before any service started
     assert not (tmp_path / "o").exists()
+
+
+def test_run_needs_a_goal_for_a_scenario_of_ones_own(tmp_path):
+    own = tmp_path / "mine.toml"
+    own.write_text((REPO / "sim" / "scenarios" / "task1a.toml").read_text().replace('name = "task1a"', 'name = "mine"'))
+    r = subprocess.run([sys.executable, "-m", "tools.nad", "run", "--scenario", str(own), "--out", str(tmp_path / "o")],
+                       capture_output=True, text=True, cwd=REPO, timeout=60)
+    assert r.returncode == 2 and "--goal is needed" in r.stderr
