@@ -17,6 +17,8 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+MAX_EARLY_TICKS = 1000  # ticks of inputs held while their clock has not arrived
+
 
 class TimeMode(enum.Enum):
     WALL = "wall"          # fire every period on the wall clock
@@ -80,6 +82,9 @@ class LockstepGate:
             self.stale += 1
             return
         self._by_stamp.setdefault(stamp, {})[name] = msg
+        if len(self._by_stamp) > MAX_EARLY_TICKS:  # inputs but no clock: keep memory bounded
+            del self._by_stamp[min(self._by_stamp)]
+            self.stale += 1
 
     def _wanted_stamp(self, tick: Tick, name: str) -> int | None:
         if self.inputs[name] == 0:

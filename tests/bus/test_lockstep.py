@@ -85,3 +85,15 @@ def test_gate_fires_late_with_a_report_instead_of_hanging():
 
 def test_time_mode_values_are_stable():
     assert json.dumps([m.value for m in TimeMode]) == '["wall", "sim", "lockstep"]'
+
+
+def test_inputs_without_a_clock_do_not_grow_without_bound():
+    from services.runtime.ticker import MAX_EARLY_TICKS
+
+    gate = LockstepGate({"a": 0}, timeout_s=1.0, now=lambda: 0.0)
+    for stamp in range(MAX_EARLY_TICKS + 50):
+        gate.on_input("a", stamp, stamp)
+    assert len(gate._by_stamp) == MAX_EARLY_TICKS and gate.stale == 50
+    gate.on_clock(0, MAX_EARLY_TICKS + 49, 0.1)  # the newest ones are still there
+    (tick, msgs), = gate.ready()
+    assert msgs == {"a": MAX_EARLY_TICKS + 49}
