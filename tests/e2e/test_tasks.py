@@ -12,6 +12,7 @@ import subprocess
 import sys
 import time
 
+import jsonschema
 import pytest
 
 from services.recorder.reader import open_recording
@@ -110,10 +111,15 @@ def test_run_recording_is_complete_and_foxglove_readable(tmp_path):
         summary = reader.get_summary()
         last_seq: dict[str, int] = {}
         counts: dict[str, int] = {}
+        validated: set[str] = set()
         for schema, channel, message in reader.iter_messages():
             assert schema is not None and schema.encoding == "jsonschema" and json.loads(schema.data)["type"] == "object"
             assert channel.message_encoding == "json"
-            header = json.loads(message.data)["header"]
+            body = json.loads(message.data)
+            if channel.topic not in validated:  # each channel's messages satisfy its schema
+                jsonschema.validate(body, json.loads(schema.data))
+                validated.add(channel.topic)
+            header = body["header"]
             assert message.log_time == header["stamp"]
             last_seq[channel.topic] = header["seq"]
             counts[channel.topic] = counts.get(channel.topic, 0) + 1
