@@ -3,7 +3,7 @@
 Prints microseconds per step (median of batches) for the Khepera network (N=106, dense), synthetic
 random networks of N=1,000 (dense and sparse) and N=10,000 (sparse), the literal per-neuron loop
 of eqs. (1)-(9) measured in the same run, and the ratios. Targets: <= 25 us at N=106, <= 1 ms at
-N=10,000. Run: /work/venv/bin/python bench/bench_organization.py [--quick]
+N=10,000. Run: python bench/bench_organization.py [--quick]
 """
 
 from __future__ import annotations

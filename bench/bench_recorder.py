@@ -1,6 +1,6 @@
 """RecordingWriter sustained write rate for small bus messages, against raw mcap add_message.
 
-Run: /work/venv/bin/python bench/bench_recorder.py [--messages N] [--runs R] [--compression C]
+Run: python bench/bench_recorder.py [--messages N] [--runs R] [--compression C]
 Prints msgs/s, MB/s (payload bytes), bytes on disk per message, the ratio to the 50,000 msg/s
 target and the overhead against bare mcap.Writer.add_message on the same payloads (no asserts).
 """

@@ -4,7 +4,7 @@ Each tick: step the physics 45 ms (5 ms substeps), read IR, odometry and gripper
 camera, read the ground truth. Prints the speed as a multiple of real time and where the time
 goes, plus the camera's frame rate on its own.
 
-    /work/venv/bin/python bench/bench_sim.py [--scenario task1a] [--seconds 60]
+    python bench/bench_sim.py [--scenario task1a] [--seconds 60]
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """Vision core throughput at 160x120: frames per second for typical and worst-case frames.
 
-Run: /work/venv/bin/python bench/bench_vision.py [--frames N]
+Run: python bench/bench_vision.py [--frames N]
 Prints measured frames/s and the ratio to the 2,000 frames/s target (no asserts).
 """
 

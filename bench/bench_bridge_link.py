@@ -1,6 +1,6 @@
 """Khepera bridge throughput and latency: sans-IO decoding, emulator, and a real pty round trip.
 
-Run: /work/venv/bin/python bench/bridge_link.py  (prints measured numbers; no pass/fail)
+Run: python bench/bench_bridge_link.py  (prints measured numbers; no pass/fail)
 """
 
 from __future__ import annotations
