@@ -169,7 +169,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             deadline = time.monotonic() + 20
             while not pty_link.exists() and time.monotonic() < deadline and not launcher.exited():
                 time.sleep(0.05)
-            launcher.start("bridge", "services.bridge", *common, "--port", str(pty_link))
+            launcher.start("bridge", "services.bridge", *common, "--port", str(pty_link), "--sim-time")
         restore = node.install_signals()
         try:
             outcome = _watch(node, launcher, watch, args, wall0)

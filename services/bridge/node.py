@@ -42,7 +42,9 @@ def build(node: Node, args: argparse.Namespace) -> Callable[[], None]:
     settings = settings_from_args(args)
     link = KheperaLink(args.port, baudrate=args.baud, timeout=settings.timeout_s,
                        max_resync=MAX_RESYNC_S)
-    loop = SerialLoop(link, BusSink(node), settings)
+    # Readings are stamped on the wall clock, or with nad/clock's time under --sim-time (an
+    # emulated robot in a simulation), so a recording has one time base.
+    loop = SerialLoop(link, BusSink(node), settings, wall_ns=node.now_ns)
     node.subscribe("cmd/wheels", lambda msg, _key: loop.on_wheels(msg.left, msg.right))
     node.subscribe("cmd/arm", lambda msg, _key: loop.on_arm(msg.position))
     node.subscribe("cmd/gripper", lambda msg, _key: loop.on_gripper(msg.action))
@@ -80,6 +82,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--probe", action="store_true",
                    help="print the firmware versions and one reading of every sensor, then exit "
                         "(no bus needed)")
+    g.add_argument("--sim-time", action="store_true",
+                   help="stamp readings with nad/clock's time (an emulated robot inside a simulation)")
     g.add_argument("--rate", type=_positive, default=20.0, metavar="HZ",
                    help="sensor polls per second (default 20)")
     g.add_argument("--deadman", type=_positive, default=0.2, metavar="S",

@@ -172,8 +172,9 @@ class Node:
 
     # ---- time --------------------------------------------------------------------------------
     def now_ns(self) -> int:
-        if self.time_mode is not TimeMode.WALL and self.sim_time_ns is not None:
-            return self.sim_time_ns
+        """Wall time, or under sim time the last nad/clock stamp (0 before the first tick)."""
+        if self.time_mode is not TimeMode.WALL:
+            return self.sim_time_ns or 0
         return time.time_ns()
 
     # ---- publishing ----------------------------------------------------------------------------

@@ -27,3 +27,6 @@ def test_task_1a_through_the_serial_line(tmp_path):
     assert sources == {"bridge"}
     statuses = [json.loads(m.payload)["state"] for m in keys.get("nad/khepera/bridge/status", [])]
     assert "ok" in statuses
+    # One time base in the recording: the bridge stamps with the simulation clock.
+    last_clock = max(m.log_time for m in keys["nad/clock"])
+    assert max(m.log_time for m in keys["nad/khepera/sensors/proximity"]) <= last_clock + 1_000_000_000
