@@ -146,7 +146,8 @@ def test_run_refuses_a_scenario_where_the_robot_starts_inside_an_obstacle(tmp_pa
     bad = tmp_path / "overlap.toml"
     bad.write_text(re.sub(r"\[robot\]\nx = [\d.]+\ny = [\d.]+", "[robot]\nx = 0.45\ny = 0.86", shipped))
     t0 = time.monotonic()
-    r = subprocess.run([sys.executable, "-m", "tools.nad", "run", "--scenario", str(bad), "--out", str(tmp_path / "o")],
+    r = subprocess.run([sys.executable, "-m", "tools.nad", "run", "--scenario", str(bad), "--goal", "deliver",
+                        "--object", "green", "--ground", "lightblue", "--out", str(tmp_path / "o")],
                        capture_output=True, text=True, cwd=REPO, timeout=60)
     assert r.returncode == 2 and "overlaps obstacle 'bar'" in r.stderr
     assert time.monotonic() - t0 < 20  # refused before any service started
