@@ -1,8 +1,17 @@
 from __future__ import annotations
 
+import os
+
 import pytest
+from hypothesis import settings
 
 from tests.helpers.procs import ProcessGroup, bus_env, free_port, router_args, wait_listening
+
+# In CI the property tests run the same examples every time (a red build is then reproducible);
+# on a developer's machine they explore new ones.
+settings.register_profile("ci", derandomize=True, print_blob=True)
+if os.environ.get("CI"):
+    settings.load_profile("ci")
 
 
 @pytest.fixture

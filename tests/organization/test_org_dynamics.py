@@ -31,7 +31,6 @@ def test_fast_matches_literal_loop(seed, n, sparse, noise, tau):
     dyn = Dynamics(A, H, G, M, params, sparse=sparse)
     assert dyn.sparse is sparse
     dyn.x[:] = rng.uniform(-0.7, 0.7, 2 * n)
-    u, m = dyn.u.copy(), dyn.m.copy()
     noise_rng = np.random.default_rng(seed)  # the same stream the fast path draws from
     moved = 0.0
     for _ in range(15):
@@ -40,8 +39,10 @@ def test_fast_matches_literal_loop(seed, n, sparse, noise, tau):
         draw = noise_rng.standard_normal(2 * n) * noise if noise else None
         before = dyn.x.copy()
         dyn.step()
-        u, m = literal_step(u, m, A, H, G, M, dyn.s_beh, dyn.s_mot, tau=tau, h=-0.5, c_mot=0.35,
-                            beta=100.0, dt=1.0, noise=draw)
+        # Each step from the same state: over many steps the steep sigmoid (slope beta / 4 = 25)
+        # amplifies round-off of the different summation orders beyond any fixed tolerance.
+        u, m = literal_step(before[:n].copy(), before[n:].copy(), A, H, G, M, dyn.s_beh, dyn.s_mot,
+                            tau=tau, h=-0.5, c_mot=0.35, beta=100.0, dt=1.0, noise=draw)
         np.testing.assert_allclose(dyn.u, u, rtol=0, atol=1e-12)
         np.testing.assert_allclose(dyn.m, m, rtol=0, atol=1e-12)
         moved = max(moved, float(np.abs(dyn.x - before).max()))
