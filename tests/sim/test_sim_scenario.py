@@ -119,6 +119,8 @@ def test_overlapping_placements_are_refused(data, words):
 
 
 def test_touching_bricks_and_a_brick_between_lowered_fingers_are_fine():
-    World(parse_scenario({"robot": {"arm": 1.0}, "bricks": [
+    world = World(parse_scenario({"robot": {"arm": 1.0}, "bricks": [
         {"name": "zone", "color": "red", "x": 0.56, "y": 0.5},
         {"name": "a", "color": "red", "x": 0.2125, "y": 0.2}, {"name": "b", "color": "red", "x": 0.2375, "y": 0.2}]}))
+    assert {b.name for b in world.truth()[1]} == {"zone", "a", "b"}
+    assert world.gripper()[2]  # the brick at the lowered fingers is between them
