@@ -202,3 +202,16 @@ def test_approach_without_pursuit_steers_by_dead_reckoning():
     ahead = (world.x + 0.06 * math.cos(world.theta), world.y + 0.06 * math.sin(world.theta))
     assert abs(math.atan2(ahead[1], ahead[0]) - bearing) < math.radians(6)
     assert math.hypot(*ahead) > 0.30
+
+
+def test_motion_report_has_exactly_the_fields_of_the_bus_message():
+    import dataclasses
+
+    import msgspec
+
+    from bus_schemas import MotionState
+    from services.motion import MotionReport
+
+    bus_fields = [f.name for f in msgspec.structs.fields(MotionState) if f.name != "header"]
+    assert [f.name for f in dataclasses.fields(MotionReport)] == bus_fields
+    MotionState(header=HEADER, **MotionReport().as_dict())  # and every default is a valid value
