@@ -40,8 +40,9 @@ class Launcher:
         self.log_dir.mkdir(parents=True, exist_ok=True)
         env = {**os.environ, "PYTHONUNBUFFERED": "1", **self.env}
         with open(self.log_dir / f"{name}.log", "wb") as log:
-            p = subprocess.Popen([sys.executable, "-m", module, *args], stdout=log, stderr=subprocess.STDOUT,
-                                 env=env, start_new_session=True)
+            # tools.child: the service dies with this process, whatever ends it.
+            p = subprocess.Popen([sys.executable, "-m", "tools.child", module, *args], stdout=log,
+                                 stderr=subprocess.STDOUT, env=env, start_new_session=True)
         self.procs.append((name, p))
         return p
 

@@ -170,15 +170,12 @@ def cmd_run(args: argparse.Namespace) -> int:
             while not pty_link.exists() and time.monotonic() < deadline and not launcher.exited():
                 time.sleep(0.05)
             launcher.start("bridge", "services.bridge", *common, "--port", str(pty_link), "--sim-time")
-        restore = node.install_signals()
-        try:
-            outcome = _watch(node, launcher, watch, args, wall0)
-        finally:
-            restore()
+        node.install_signals()  # until node.close(), after every service has stopped
+        outcome = _watch(node, launcher, watch, args, wall0)
     finally:
         node.poll(0.2)
-        node.close()
         launcher.stop_all(STOP_ORDER)
+        node.close()
     wall = time.monotonic() - wall0
 
     print("\nbehavioral sequence (motor neurons)")

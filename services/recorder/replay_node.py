@@ -60,12 +60,9 @@ def build(node: Node, args: argparse.Namespace):
             print(f"\rreplayed {counts['n']} messages in {now - counts['t0']:.1f} s", end="",
                   file=sys.stderr, flush=True)
 
-    restore = node.install_signals()  # replay runs inside build: honour SIGINT/SIGTERM here
-    try:
-        time.sleep(args.delay)  # let late subscribers join, as ros2 bag play --delay
-        n = run_schedule(schedule(args.file, options), publish, stop=lambda: node.stopping)
-    finally:
-        restore()
+    node.install_signals()  # replay runs inside build: honour SIGINT/SIGTERM here (until close)
+    time.sleep(args.delay)  # let late subscribers join, as ros2 bag play --delay
+    n = run_schedule(schedule(args.file, options), publish, stop=lambda: node.stopping)
     if args.progress:
         print(file=sys.stderr)
     node.log.info(f"replayed {n} messages in {time.monotonic() - counts['t0']:.2f} s")

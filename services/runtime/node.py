@@ -28,6 +28,7 @@ from services.runtime.log import kv
 from services.runtime.ticker import LockstepGate, Tick, TimeMode
 
 ALIVE_PREFIX = "nad/alive"
+STOP_SIGNALS = tuple(s for s in (signal.SIGINT, signal.SIGTERM, getattr(signal, "SIGHUP", None)) if s)
 INBOX_LIMIT = 200_000
 
 Handler = Callable[[Any, str], None]
@@ -98,6 +99,7 @@ class Node:
         self.sim_time_ns: int | None = None
         self.last_clock: Clock | None = None
         self._waiting_logged: int | None = None
+        self._restore_signals: Callable[[], None] | None = None
 
     # ---- lifecycle -------------------------------------------------------------------------
     def open(self) -> Node:
@@ -154,6 +156,8 @@ class Node:
         with contextlib.suppress(Exception):
             self.session.close()
         self.session = None
+        if self._restore_signals is not None:
+            self._restore_signals()
 
     def __enter__(self) -> Node:
         return self.open()
@@ -361,29 +365,26 @@ class Node:
 
     # ---- main loop -------------------------------------------------------------------------------
     def run(self, duration_s: float | None = None) -> None:
-        """Dispatch until SIGINT/SIGTERM, :meth:`stop` or ``duration_s``."""
-        restore = self._install_signals()
+        """Dispatch until SIGINT/SIGTERM/SIGHUP, :meth:`stop` or ``duration_s``."""
+        self._install_signals()
         self.announce()
         deadline = None if duration_s is None else time.monotonic() + duration_s
-        try:
-            while not self._stop.is_set():
-                now = time.monotonic()
-                if deadline is not None and now >= deadline:
-                    break
-                wait = 0.1
-                if self._timers:
-                    wait = min(wait, max(0.0, min(t[0] for t in self._timers) - now))
-                try:
-                    item = self._inbox.get(timeout=wait) if wait > 0 else self._inbox.get_nowait()
-                except queue.Empty:
-                    item = None
-                if item is not None:
-                    self._handle(item)
-                self._run_timers()
-                if self._gate is not None:
-                    self._fire_ready()
-        finally:
-            restore()
+        while not self._stop.is_set():
+            now = time.monotonic()
+            if deadline is not None and now >= deadline:
+                break
+            wait = 0.1
+            if self._timers:
+                wait = min(wait, max(0.0, min(t[0] for t in self._timers) - now))
+            try:
+                item = self._inbox.get(timeout=wait) if wait > 0 else self._inbox.get_nowait()
+            except queue.Empty:
+                item = None
+            if item is not None:
+                self._handle(item)
+            self._run_timers()
+            if self._gate is not None:
+                self._fire_ready()
 
     def _handle(self, item) -> None:
         kind = item[0][0]
@@ -420,15 +421,24 @@ class Node:
                     self.log.exception("timer failed")
 
     def install_signals(self) -> Callable[[], None]:
-        """SIGINT/SIGTERM call :meth:`stop`; returns a function that restores the old handlers."""
+        """SIGINT/SIGTERM/SIGHUP call :meth:`stop`; returns a function that restores the old
+        handlers (:meth:`close` does that too)."""
         return self._install_signals()
 
     def _install_signals(self) -> Callable[[], None]:
         if threading.current_thread() is not threading.main_thread():
             return lambda: None
-        previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+        if self._restore_signals is not None:
+            return self._restore_signals
+        previous = {s: signal.getsignal(s) for s in STOP_SIGNALS}
 
         def on_signal(signum, _frame):
+            if self._stop.is_set():
+                # Stay in charge until close: a repeated signal (a second Ctrl-C, or the one the
+                # kernel sends per exiting thread of a dead parent) must not cut cleanup short.
+                self.log.info("already stopping; finishing cleanly",
+                              extra=kv(signal=signal.Signals(signum).name))
+                return
             self.log.info("stopping", extra=kv(signal=signal.Signals(signum).name))
             self.stop()
 
@@ -438,4 +448,7 @@ class Node:
         def restore():
             for s, h in previous.items():
                 signal.signal(s, h)
+            self._restore_signals = None
+
+        self._restore_signals = restore
         return restore

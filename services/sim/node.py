@@ -163,7 +163,7 @@ def main_loop(node: Node, args: argparse.Namespace) -> None:
     world = World.from_scenario(args.scenario)
     serial = SerialLine(world, str(args.serial_link) if args.serial_link else None) if args.serial_pty else None
     sim = SimNode(node, world, args, serial)
-    restore = node.install_signals()
+    node.install_signals()  # kept until node.close(): cleanup below must not be cut short
     try:
         if serial is not None:
             print(f"serial pty: {serial.open()}", flush=True)
@@ -176,7 +176,6 @@ def main_loop(node: Node, args: argparse.Namespace) -> None:
             time.sleep(0.2)  # let the router settle the new subscriptions
         sim.run()
     finally:
-        restore()
         if serial is not None:
             serial.close()
         if args.trajectory is not None:
