@@ -140,6 +140,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         return 3
     node = Node("run", robot=args.robot, settings=BusSettings(connect=(endpoint,)), alive=False)
     node.open()
+    print(f"bus: router on {endpoint} (e.g. nad echo org/behaviors --connect {endpoint}); "
+          f"logs in {out / 'logs'}", file=sys.stderr)
     try:
         node.subscribe("org/behaviors", watch.on_behaviors)
         node.subscribe("org/goal/status", watch.on_goal)
@@ -214,15 +216,32 @@ def _check_inputs(args, params: dict[str, str]) -> str | None:
     return None if reply.accepted else reply.message
 
 
+def _progress(watch: RunWatch) -> None:
+    """One overwritten status line on a terminal: simulated time and the active motor neurons."""
+    active = ", ".join(label for _, label in sorted(watch.active)) or "-"
+    line = f"t = {max(watch.last_step, 0) * watch.dt:6.2f} s  step {max(watch.last_step, 0):5d}  {active}"
+    print(f"\r{line[:110]:<110}", end="", file=sys.stderr, flush=True)
+
+
 def _watch(node: Node, launcher: Launcher, watch: RunWatch, args, wall0: float) -> str:
-    settle_until = None
+    """Dispatch until the goal has settled, a service ends, a timeout or a signal; says which."""
+    tty = sys.stderr.isatty()
+    try:
+        return _watch_until_done(node, launcher, watch, args, wall0, tty)
+    finally:
+        if tty:
+            print(file=sys.stderr)  # end the progress line
+
+
+def _watch_until_done(node: Node, launcher: Launcher, watch: RunWatch, args, wall0: float, tty: bool) -> str:
+    next_progress = 0.0
     while not node.stopping:
         node.poll(0.05)
-        if watch.reached_step is not None:
-            if settle_until is None:
-                settle_until = watch.reached_step + args.settle
-            if watch.last_step >= settle_until:
-                return "reached"
+        if tty and time.monotonic() >= next_progress:
+            next_progress = time.monotonic() + 0.25
+            _progress(watch)
+        if watch.reached_step is not None and watch.last_step >= watch.reached_step + args.settle:
+            return "reached"
         for name, rc in launcher.exited():
             if name == "sim":
                 node.poll(0.3)
