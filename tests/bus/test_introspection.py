@@ -76,3 +76,11 @@ def test_sigterm_ends_a_node_within_two_seconds(bus, procs):
     # Its liveliness token is gone, i.e. the session was closed.
     r = nad("status", "--json")
     assert "toy" not in {row["service"] for row in json.loads(r.stdout)}
+
+
+def test_goal_without_an_organization_says_so(bus):
+    r = nad("goal", "deliver", "--object", "green", "--ground", "lightblue", "--timeout", "1")
+    assert r.returncode == 1
+    assert "no GoalRequest handler answered on nad/khepera/org/goal (is the service running?)" in r.stderr
+    r = nad("goal", "deliver", "--param", "broken")
+    assert r.returncode == 2 and "expected NAME=VALUE" in r.stderr
