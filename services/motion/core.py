@@ -61,6 +61,7 @@ class MotionCore:
         self.speed = 0.0
         self.turn_rate = 0.0
         self.arm: float | None = None
+        self._arm_goal: float | None = None  # the last attractor switched on
         self.tracks = {"target": Track(), "ground": Track()}
         self._labels: list[str] = []
         self._colors: dict[str, str | None] = {"target": None, "ground": None}
@@ -164,14 +165,21 @@ class MotionCore:
         measured = self._gripper.arm if self._gripper is not None else None
         if self.arm is None:
             self.arm = measured if measured is not None and math.isfinite(measured) else 0.0
-        if not modes.arm_attractors:
-            # No attractor: hold where the arm is (no jump when a mode switches on later).
+        if modes.arm_attractors:
+            # Several attractors sum: the fixed point is their mean, reached exponentially.
+            goal = sum(modes.arm_attractors) / len(modes.arm_attractors)
+            rate = self.config.arm_rate * len(modes.arm_attractors)
+            self._arm_goal = goal
+        elif self._arm_goal is not None:
+            # The neuron went off (e.g. a new goal reset the sequence) with the arm on its way:
+            # finish the movement, or the arm would rest between up and down, a state no
+            # perceptual neuron represents and no sequence starts from.
+            goal, rate = self._arm_goal, self.config.arm_rate
+        else:
+            # Never commanded: hold where the arm is (no jump when a mode switches on later).
             if measured is not None and math.isfinite(measured):
                 self.arm = min(1.0, max(0.0, measured))
             return self.arm
-        # Several attractors sum: the fixed point is their mean, reached exponentially.
-        goal = sum(modes.arm_attractors) / len(modes.arm_attractors)
-        rate = self.config.arm_rate * len(modes.arm_attractors)
         self.arm = goal + (self.arm - goal) * math.exp(-rate * dt)
         return self.arm
 

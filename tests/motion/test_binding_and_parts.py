@@ -215,3 +215,12 @@ def test_motion_report_has_exactly_the_fields_of_the_bus_message():
     bus_fields = [f.name for f in msgspec.structs.fields(MotionState) if f.name != "header"]
     assert [f.name for f in dataclasses.fields(MotionReport)] == bus_fields
     MotionState(header=HEADER, **MotionReport().as_dict())  # and every default is a valid value
+
+
+def test_a_started_arm_movement_completes_when_its_neuron_goes_off():
+    """A new goal resets the sequence mid-movement: the arm must not stop between up and down."""
+    core = MotionCore()
+    _steps(core, 3, behaviors=behaviors("secureTarget"), gripper=gripper(arm=1.0))  # raising
+    out = _steps(core, 120, behaviors=behaviors("determineBlueTarget"), gripper=gripper(arm=0.6))
+    assert out[-1].arm < 0.02  # still relaxing to the raised attractor
+    assert [o.arm for o in out] == sorted((o.arm for o in out), reverse=True)
