@@ -7,15 +7,19 @@ new sequence must start from there and still push the brick into the yellow grou
 
 from __future__ import annotations
 
+import signal
 import time
 
 from bus_schemas import GoalRequest
 from services.runtime import Node
+from tests.replay.harness import first_difference, load_streams, replay_organization
 
 LOCKSTEP = "--lockstep"
 
 
-def test_goal_changed_mid_sequence_ends_in_the_new_goal(bus, procs):
+def test_goal_changed_mid_sequence_ends_in_the_new_goal(bus, procs, tmp_path):
+    recording = tmp_path / "change.mcap"
+    recorder = procs.python("recorder", "-m", "services.recorder", "-o", str(recording), "--no-progress")
     procs.python("organization", "-m", "services.organization", LOCKSTEP, "--goal", "deliver",
                  "--goal-param", "object=blue", "--goal-param", "ground=lightyellow")
     procs.python("vision", "-m", "services.vision", LOCKSTEP)
@@ -39,7 +43,7 @@ def test_goal_changed_mid_sequence_ends_in_the_new_goal(bus, procs):
         node.subscribe("sim/truth", on_truth)
         node.announce()
         procs.python("sim", "-m", "services.sim", "--scenario", "task2b", LOCKSTEP, "--duration", "120",
-                     "--wait-for", "organization,vision,motion,console")
+                     "--wait-for", "organization,vision,motion,recorder,console")
         deadline = time.monotonic() + 60
         while time.monotonic() < deadline and not any(s.goal == "push" and s.state == "reached" for s in statuses):
             node.poll(0.05)
@@ -50,3 +54,7 @@ def test_goal_changed_mid_sequence_ends_in_the_new_goal(bus, procs):
     final = truth[-1]
     blue = next(b for b in final.bricks if b.color == "blue")
     assert blue.patch == "lightyellow" and not blue.grasped
+    # The recording replays exactly, goal change included.
+    recorder.send_signal(signal.SIGTERM)
+    assert recorder.wait(timeout=30) == 0
+    assert first_difference(replay_organization(load_streams(recording))) is None

@@ -43,19 +43,19 @@ def _body(msg, *fields: str) -> dict:
 
 def replay_organization(streams: Streams, network: str | Path | None = None) -> Iterator[tuple[int, str, dict, dict]]:
     core = OrganizationCore.from_file(network) if network else OrganizationCore.from_file()
-    goals = sorted(streams["org/goal/status"].values(), key=lambda g: g.header.stamp)
-    started = [g for g in goals if g.state == "active"]
-    if started:  # the recorded run set its goal before the first tick
-        g = started[0]
-        reply = core.request(GoalRequest(action="set", goal=g.goal, params=dict(g.params)))
-        assert reply.accepted, reply.message
+    requests = _goal_requests(streams)
     previous = None
+    last_step = 0
     for stamp in ticks(streams):
+        for req in requests.pop(last_step, []):  # applied after step N, as the node did
+            reply = core.request(req)
+            assert reply.accepted, reply.message
         result = core.step(gripper=streams["sensors/gripper"].get(stamp),
                            detections=streams["vision/detections"].get(stamp),
                            motion=streams["motion/state"].get(previous) if previous is not None else None,
                            proximity=streams["sensors/proximity"].get(stamp))
         previous = stamp
+        last_step = result.step
         state = streams["org/state"].get(stamp)
         if state is not None:
             yield stamp, "org/state", _body(state, "step", "u", "m"), \
@@ -66,6 +66,22 @@ def replay_organization(streams: Streams, network: str | Path | None = None) -> 
                 "step": result.step,
                 "active": [{"index": i, "label": label, "activation": float(a)} for i, label, a in result.active],
                 "target_color": result.target_color, "ground_color": result.ground_color}
+
+
+def _goal_requests(streams: Streams) -> dict[int, list[GoalRequest]]:
+    """The goal requests a run received, by the step they took effect in (from GoalStatus)."""
+    by_step: dict[int, list] = defaultdict(list)
+    for g in sorted(streams["org/goal/status"].values(), key=lambda g: (g.step, g.header.seq)):
+        by_step[g.step].append(g)
+    requests: dict[int, list[GoalRequest]] = {}
+    for step, events in by_step.items():
+        started = [g for g in events if g.state == "active"]
+        if started:
+            g = started[-1]
+            requests[step] = [GoalRequest(action="set", goal=g.goal, params=dict(g.params))]
+        elif any(g.state == "cancelled" for g in events):
+            requests[step] = [GoalRequest(action="cancel")]
+    return requests
 
 
 def replay_vision(streams: Streams) -> Iterator[tuple[int, str, dict, dict]]:
