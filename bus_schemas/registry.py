@@ -10,7 +10,6 @@ from dataclasses import dataclass
 from typing import Literal
 
 from bus_schemas.commands import ArmCommand, GripperCommand, WheelCommand
-from bus_schemas.header import Message
 from bus_schemas.motion import MotionState
 from bus_schemas.organization import Behaviors, GoalReply, GoalRequest, GoalStatus, OrgState
 from bus_schemas.perception import Detections
@@ -39,10 +38,6 @@ class Topic:
 
     def key(self, robot: str = DEFAULT_ROBOT) -> str:
         return f"{ROOT}/{robot}/{self.suffix}" if self.per_robot else f"{ROOT}/{self.suffix}"
-
-    @property
-    def name(self) -> str:
-        return self.suffix
 
 
 def _t(suffix, type_, delivery, producers, consumers, description, **kw) -> Topic:
@@ -111,6 +106,3 @@ def message_types() -> list[type]:
 def schema_name(ty: type) -> str:
     return f"{ty.SCHEMA}.v{ty.VERSION}"
 
-
-def is_message(ty: type) -> bool:
-    return issubclass(ty, Message)

@@ -98,7 +98,6 @@ class Node:
         self._wall_period_s = 0.045
         self.sim_time_ns: int | None = None
         self.last_clock: Clock | None = None
-        self._waiting_logged: int | None = None
         self._restore_signals: Callable[[], None] | None = None
 
     # ---- lifecycle -------------------------------------------------------------------------

@@ -117,12 +117,6 @@ class LockstepGate:
             self._forget_before(p.tick.index - 1)
         return out
 
-    def waiting_for(self) -> tuple[int, tuple[str, ...]] | None:
-        if not self._pending:
-            return None
-        p = self._pending[0]
-        return p.tick.index, tuple(n for n in self._required(p.tick) if n not in p.inputs)
-
     def _forget_before(self, index: int) -> None:
         keep_from = self._stamps.get(index)
         for i in [i for i in self._stamps if i < index]:
