@@ -1,0 +1,35 @@
+"""``nad replay --clock`` drives a live organization node under --sim-time through the recorded task."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from services.runtime import Node
+from tests.replay.harness import load_streams
+
+GOLDEN = Path(__file__).parents[1] / "data" / "task1a.mcap"
+
+
+def test_live_organization_follows_a_replayed_run(bus, procs):
+    recorded = [g for g in load_streams(GOLDEN)["org/goal/status"].values() if g.state == "reached"]
+    statuses = []
+    with Node("watch") as node:
+        node.subscribe("org/goal/status", lambda m, _k: statuses.append(m))
+        procs.python("organization", "-m", "services.organization", "--sim-time", "--goal", "deliver",
+                     "--goal-param", "object=green", "--goal-param", "ground=lightblue")
+        assert not node.wait_for(["organization"], 20)
+        time.sleep(0.3)
+        # Its inputs and the clock come from the recording; its own recorded outputs stay out.
+        replay = procs.python("replay", "-m", "tools.nad", "replay", str(GOLDEN), "--rate", "4", "--clock",
+                              "--exclude", "nad/khepera/org/**", "--exclude", "nad/khepera/camera/**",
+                              "--no-progress")
+        deadline = time.monotonic() + 60
+        while replay.poll() is None and time.monotonic() < deadline:
+            node.poll(0.05)
+        node.poll(1.0)
+    assert replay.returncode == 0
+    reached = [s for s in statuses if s.state == "reached"]
+    assert reached, [(s.goal, s.state) for s in statuses]
+    # Not lockstep, so a tick or two may slip; the goal is reached when the recorded run reached it.
+    assert abs(reached[0].header.stamp - recorded[0].header.stamp) <= 5 * 45_000_000
