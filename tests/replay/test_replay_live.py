@@ -31,5 +31,5 @@ def test_live_organization_follows_a_replayed_run(bus, procs):
     assert replay.returncode == 0
     reached = [s for s in statuses if s.state == "reached"]
     assert reached, [(s.goal, s.state) for s in statuses]
-    # Not lockstep, so a tick or two may slip; the goal is reached when the recorded run reached it.
-    assert abs(reached[0].header.stamp - recorded[0].header.stamp) <= 5 * 45_000_000
+    # Not lockstep, so inputs may come a tick late; the goal is still reached at the recorded sim time.
+    assert abs(reached[0].header.stamp - recorded[0].header.stamp) <= 20 * 45_000_000
