@@ -160,3 +160,17 @@ def test_run_needs_a_goal_for_a_scenario_of_ones_own(tmp_path):
     r = subprocess.run([sys.executable, "-m", "tools.nad", "run", "--scenario", str(own), "--out", str(tmp_path / "o")],
                        capture_output=True, text=True, cwd=REPO, timeout=60)
     assert r.returncode == 2 and "--goal is needed" in r.stderr
+
+
+def test_two_lockstep_runs_are_identical(tmp_path):
+    """The whole system in lockstep, separate processes and all, computes the same run twice."""
+    runs = []
+    for name in ("a", "b"):
+        r, _ = _run("2A", tmp_path / name)
+        assert r.returncode == 0, r.stdout[-2000:]
+        runs.append([(m.key, json.loads(m.payload)) for m in open_recording(tmp_path / name / "run.mcap")
+                     if m.key.endswith(("sim/truth", "org/behaviors", "cmd/wheels"))])
+    strip = [[(k, {f: v for f, v in body.items() if f != "header"} | {"stamp": body["header"]["stamp"]})
+              for k, body in run] for run in runs]
+    assert len(strip[0]) > 600
+    assert sorted(strip[0], key=lambda x: (x[1]["stamp"], x[0])) == sorted(strip[1], key=lambda x: (x[1]["stamp"], x[0]))
