@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import pymunk
 
-from bus_schemas.robot import WHEEL_BASE, odometry_step
+from bus_schemas.robot import WHEEL_BASE, OdometryFields, odometry_step
 from sim import layers
 from sim.scenario import RobotSpec
 
@@ -26,16 +26,10 @@ BODY_FRICTION = 0.5
 
 
 @dataclass(frozen=True)
-class OdometryReading:
-    """Encoders (m) and the pose integrated from them, in the odometry frame (start pose = 0)."""
+class OdometryReading(OdometryFields):
+    """Encoders (m) and the pose integrated from them, in the odometry frame (start pose = 0),
+    plus the raw pulse counts (what the emulated serial firmware reports)."""
 
-    left: float
-    right: float
-    x: float
-    y: float
-    theta: float
-    v: float
-    omega: float
     left_pulses: int
     right_pulses: int
 

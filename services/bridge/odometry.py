@@ -8,33 +8,12 @@ so the pose never jumps by metres on a reconnect.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
-from bus_schemas.robot import WHEEL_BASE, odometry_step
+from bus_schemas.robot import WHEEL_BASE, OdometryFields, odometry_step
 from services.bridge import units
 
 # a reading up to this many pulses beyond what the top speed allows is still believed (jitter
 # of the reading times, one poll of latency)
 _SLACK_PULSES = 200
-
-
-@dataclass(frozen=True)
-class OdometryFields:
-    """The fields of a bus Odometry message (SI)."""
-
-    left: float
-    right: float
-    x: float
-    y: float
-    theta: float
-    v: float
-    omega: float
-
-    def as_dict(self) -> dict[str, float]:
-        return {
-            "left": self.left, "right": self.right, "x": self.x, "y": self.y,
-            "theta": self.theta, "v": self.v, "omega": self.omega,
-        }
 
 
 class EncoderOdometry:

@@ -71,9 +71,7 @@ class SimNode:
         if self.serial is None:
             values, angles = w.proximity()
             self.pub["sensors/proximity"].send(stamp=stamp, values=list(values), angles=list(angles))
-            o = w.odometry()
-            self.pub["sensors/odometry"].send(stamp=stamp, left=o.left, right=o.right, x=o.x, y=o.y,
-                                              theta=o.theta, v=o.v, omega=o.omega)
+            self.pub["sensors/odometry"].send(stamp=stamp, **w.odometry().as_dict())
             self.pub["sensors/gripper"].send(stamp=stamp, arm=arm, opening=opening, object_present=present)
         if self.tick % self.args.camera_every == 0:
             image, model = w.camera()
