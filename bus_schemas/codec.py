@@ -8,6 +8,8 @@ from typing import Any, TypeVar
 
 import msgspec
 
+from bus_schemas.flat_schema import flatten
+
 T = TypeVar("T")
 
 _encoder = msgspec.json.Encoder()
@@ -56,17 +58,15 @@ def decode(ty: type[T], payload: bytes | bytearray | memoryview, key: str = "?")
 
 @functools.cache
 def json_schema(ty: type) -> dict:
-    """JSON Schema (draft 2020-12) of a message type, self-contained (internal $refs only)."""
+    """JSON Schema (draft 2020-12) of a message type, in the flat form Foxglove reads.
+
+    Self-contained (no ``$ref``); see :mod:`bus_schemas.flat_schema`. The bus itself validates
+    with the msgspec type, which stays as strict as before (e.g. ``null`` is still accepted for
+    an optional field, though no publisher sends it).
+    """
     schema = msgspec.json.schema(ty)
     schema.setdefault("$schema", "https://json-schema.org/draft/2020-12/schema")
-    if "$ref" in schema and "type" not in schema:
-        # Foxglove wants the top level to be an object: inline the referenced definition.
-        name = schema["$ref"].rsplit("/", 1)[-1]
-        top = dict(schema["$defs"][name])
-        top["$defs"] = schema["$defs"]
-        top["$schema"] = schema["$schema"]
-        schema = top
-    return schema
+    return flatten(schema)
 
 
 def json_schema_bytes(ty: type) -> bytes:

@@ -34,16 +34,20 @@ class GoalReply(msgspec.Struct, frozen=True, forbid_unknown_fields=True, kw_only
 class GoalStatus(Message, frozen=True, kw_only=True):
     """Published whenever the goal changes state, so recordings hold the goal history.
 
-    state: ``active`` (just set), ``reached`` (its intention neuron is on), ``cancelled``.
-    step:  organization step at which it happened.
+    state:  ``active`` (just set), ``reached`` (its intention neurons are on), ``failed`` (a
+            behavior made no progress and no alternative is left), ``cancelled`` (replaced or
+            cancelled before it was reached).
+    step:   organization step at which it happened.
+    reason: why it failed (the behaviors that gave up); empty otherwise.
     """
 
     SCHEMA: ClassVar[str] = "nad.GoalStatus"
     goal: str
     params: dict[str, str]
-    state: Literal["active", "reached", "cancelled"]
+    state: Literal["active", "reached", "failed", "cancelled"]
     step: int
     sources: list[int] = []
+    reason: str = ""
 
 
 class OrgState(Message, frozen=True, kw_only=True):
@@ -64,7 +68,8 @@ class ActiveBehavior(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     activation: float
 
 
-class Behaviors(Message, frozen=True, kw_only=True):
+# omit_defaults: an unset optional is left out, never sent as null (Foxglove schemas have no null)
+class Behaviors(Message, frozen=True, kw_only=True, omit_defaults=True):
     """Active motor neurons and the internal variables the determine-* neurons set."""
 
     SCHEMA: ClassVar[str] = "nad.Behaviors"

@@ -33,7 +33,8 @@ class Detection(msgspec.Struct, frozen=True, forbid_unknown_fields=True, kw_only
     role: Role = "none"
 
 
-class Detections(Message, frozen=True, kw_only=True):
+# omit_defaults: an unset optional is left out, never sent as null (Foxglove schemas have no null)
+class Detections(Message, frozen=True, kw_only=True, omit_defaults=True):
     """Per-colour detections of one camera frame (``image_stamp``, ns)."""
 
     SCHEMA: ClassVar[str] = "nad.Detections"

@@ -17,7 +17,9 @@ class Pose2D(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     theta: float
 
 
-class BrickTruth(msgspec.Struct, frozen=True, forbid_unknown_fields=True, kw_only=True):
+# omit_defaults: an unset optional is left out, never sent as null (Foxglove schemas have no null)
+class BrickTruth(msgspec.Struct, frozen=True, forbid_unknown_fields=True, kw_only=True,
+                 omit_defaults=True):
     name: str
     color: str
     pose: Pose2D
@@ -25,7 +27,8 @@ class BrickTruth(msgspec.Struct, frozen=True, forbid_unknown_fields=True, kw_onl
     patch: str | None = None
 
 
-class SimTruth(Message, frozen=True, kw_only=True):
+# omit_defaults: an unset optional is left out, never sent as null (Foxglove schemas have no null)
+class SimTruth(Message, frozen=True, kw_only=True, omit_defaults=True):
     """Where everything really is. ``patch``: the ground patch a brick's centre lies in."""
 
     SCHEMA: ClassVar[str] = "nad.SimTruth"

@@ -52,7 +52,17 @@ def _assert_order(onsets: list[str], labels: list[str]) -> None:
 
 
 def _truth(out) -> list[dict]:
-    return [json.loads(m.payload) for m in open_recording(out / "run.mcap") if m.key.endswith("sim/truth")]
+    import msgspec
+
+    from bus_schemas import SimTruth, decode
+
+    def full(obj):  # every field, also those left out of the JSON at their default
+        if isinstance(obj, msgspec.Struct):
+            return {f: full(getattr(obj, f)) for f in obj.__struct_fields__}
+        return [full(o) for o in obj] if isinstance(obj, list) else obj
+
+    return [full(decode(SimTruth, m.payload)) for m in open_recording(out / "run.mcap")
+            if m.key.endswith("sim/truth")]
 
 
 @pytest.mark.parametrize("task", list(TASKS))

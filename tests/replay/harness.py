@@ -37,7 +37,8 @@ def ticks(streams: Streams) -> list[int]:
 
 
 def _body(msg, *fields: str) -> dict:
-    d = msgspec.to_builtins(msg)
+    # every field, also those a type omits from its JSON when at their default
+    d = {f: msgspec.to_builtins(getattr(msg, f)) for f in msg.__struct_fields__}
     return {f: d[f] for f in fields} if fields else {k: v for k, v in d.items() if k != "header"}
 
 

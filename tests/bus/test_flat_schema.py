@@ -1,0 +1,64 @@
+"""The schema written for every registered type is one Foxglove's JSON-Schema reader accepts."""
+
+from __future__ import annotations
+
+import json
+
+import jsonschema
+import pytest
+from hypothesis import given, settings
+
+from bus_schemas import decode, encode, json_schema, json_schema_bytes, message_types
+from bus_schemas.flat_schema import flatten, problems
+from tests.helpers.examples import example_of
+
+TYPES = message_types()
+
+
+@pytest.mark.parametrize("ty", TYPES, ids=lambda t: t.__name__)
+def test_written_schema_follows_foxglove_rules_and_takes_every_message(ty):
+    written = json.loads(json_schema_bytes(ty))
+    assert problems(written) == []
+    assert "$ref" not in json.dumps(written) and "$defs" not in written
+    validator = jsonschema.Draft202012Validator(written)
+
+    @settings(max_examples=30, deadline=None)
+    @given(example_of(ty))
+    def check(msg):
+        payload = encode(msg)
+        assert b"null" not in payload.replace(b'"null"', b"")  # no null is ever sent
+        validator.validate(json.loads(payload))
+        assert decode(ty, payload) == msg
+
+    check()
+
+
+def test_the_rule_check_rejects_what_foxglove_rejects():
+    bad = {
+        "type": "object",
+        "properties": {
+            "header": {"$ref": "#/$defs/Header"},
+            "maybe": {"anyOf": [{"type": "string"}, {"type": "null"}]},
+            "kind": {"enum": ["a", "b"]},
+            "both": {"type": ["string", "null"]},
+            "params": {"type": "object"},
+            "level": {"oneOf": [{"const": 1}, {"const": 2}]},
+        },
+    }
+    found = "\n".join(problems(bad))
+    for field in ("header", "maybe", "kind", "both", "params"):
+        assert f"$.{field}" in found, (field, found)
+    assert "$.level" not in found
+    assert problems({"type": "array", "items": {"type": "integer"}})
+
+
+def test_flatten_inlines_references_and_types_enums():
+    from bus_schemas import SimTruth
+
+    flat = json_schema(SimTruth)
+    assert flat["properties"]["robot"]["properties"]["theta"] == {"type": "number"}
+    assert flat["properties"]["grasped"]["type"] == "string"
+    brick = flat["properties"]["bricks"]["items"]
+    assert brick["properties"]["patch"]["type"] == "string"
+    with pytest.raises(ValueError, match="union"):
+        flatten({"type": "object", "properties": {"x": {"anyOf": [{"type": "string"}, {"type": "integer"}]}}})
