@@ -7,6 +7,7 @@ Every message starts with a :class:`Header` (stamp ns, seq, source); all quantit
 from bus_schemas.codec import MalformedMessage, decode, encode, json_schema, json_schema_bytes
 from bus_schemas.commands import ArmCommand, GripperCommand, WheelCommand
 from bus_schemas.header import Header, Message
+from bus_schemas.logs import LogLine
 from bus_schemas.motion import MotionState
 from bus_schemas.organization import (
     ActiveBehavior,
@@ -41,7 +42,7 @@ from bus_schemas.world import BrickTruth, BridgeStatus, Pose2D, SimTruth
 __all__ = [
     "DEFAULT_ROBOT", "TOPICS", "ActiveBehavior", "ArmCommand", "Behaviors", "BridgeStatus",
     "BrickTruth", "CameraImage", "CameraModel", "Clock", "Detection", "Detections", "GoalReply",
-    "GoalRequest", "GoalStatus", "GripperCommand", "GripperState", "Header", "MalformedMessage",
+    "GoalRequest", "GoalStatus", "GripperCommand", "GripperState", "Header", "LogLine", "MalformedMessage",
     "Message", "MotionState", "Odometry", "OrgState", "Pose2D", "Proximity", "SimTruth", "Time", "Topic",
     "WheelCommand", "decode", "encode", "json_schema", "json_schema_bytes", "message_types",
     "robot_of_key", "schema_name", "topic", "topic_for_key",

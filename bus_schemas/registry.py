@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from typing import Literal
 
 from bus_schemas.commands import ArmCommand, GripperCommand, WheelCommand
+from bus_schemas.logs import LogLine
 from bus_schemas.motion import MotionState
 from bus_schemas.organization import Behaviors, GoalReply, GoalRequest, GoalStatus, OrgState
 from bus_schemas.perception import Detections
@@ -60,6 +61,7 @@ TOPICS: tuple[Topic, ...] = (
     _t("motion/state", MotionState, "control", "motion", "organization", "dead-reckoned target/ground estimates, reached flags"),
     _t("sim/truth", SimTruth, "control", "sim", "tests, recorder", "ground-truth poses, grasp state"),
     _t("bridge/status", BridgeStatus, "control", "bridge", "console, recorder", "serial link health"),
+    _t("log", LogLine, "latest", "every service", "recorder, nad foxglove", "log lines (level, logger, message)"),
     _t("clock", Clock, "control", "sim", "all", "simulation time, one message per control tick", per_robot=False),
 )
 

@@ -138,7 +138,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         print(f"nad run: the router did not come up on {endpoint}:\n{launcher.log_tail('router')}")
         launcher.stop_all()
         return 3
-    node = Node("run", robot=args.robot, settings=BusSettings(connect=(endpoint,)), alive=False)
+    node = Node("run", robot=args.robot, settings=BusSettings(connect=(endpoint,)), alive=False,
+                bus_log=False)
     node.open()
     print(f"bus: router on {endpoint} (e.g. nad echo org/behaviors --connect {endpoint}); "
           f"logs in {out / 'logs'}", file=sys.stderr)

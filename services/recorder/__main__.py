@@ -12,7 +12,9 @@ from services.runtime.service import make_parser, run_service
 def main(argv: Sequence[str] | None = None) -> int:
     parser = make_parser("nad-recorder", __doc__, time=False)
     add_arguments(parser)
-    return run_service("recorder", parser, build, argv)
+    # Not its own lines onto the bus: stamped on the wall clock, they would sit far outside a
+    # sim-time recording's timeline (they stay in its log file).
+    return run_service("recorder", parser, build, argv, bus_log=False)
 
 
 if __name__ == "__main__":

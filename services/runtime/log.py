@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import logging
 import sys
+import threading
 
 
 class _KeyValueFormatter(logging.Formatter):
@@ -28,3 +29,44 @@ def setup_logging(level: str = "info") -> None:
 def kv(**fields) -> dict:
     """``log.info("dropped", extra=kv(key=k, n=3))`` appends ``key=... n=3`` to the line."""
     return {"fields": fields}
+
+
+_LEVELS = {logging.DEBUG: "debug", logging.INFO: "info", logging.WARNING: "warning",
+           logging.ERROR: "error", logging.CRITICAL: "critical"}
+
+
+def level_name(levelno: int) -> str:
+    """The LogLine level of a logging level number (between levels: the one below)."""
+    return _LEVELS.get(levelno) or next(
+        (name for no, name in sorted(_LEVELS.items(), reverse=True) if levelno >= no), "debug")
+
+
+class BusLogHandler(logging.Handler):
+    """Publishes every record that passes the root logger's level as a ``LogLine`` on the bus.
+
+    ``send(level, name, message, file, line)`` does the publishing (it must not block: the
+    node gives it a dropping publisher). Records logged while sending, such as the bus
+    library's own, are not sent again.
+    """
+
+    def __init__(self, send):
+        super().__init__()
+        self._send = send
+        self._busy = threading.local()
+
+    def emit(self, record: logging.LogRecord) -> None:
+        if getattr(self._busy, "on", False) or record.name.startswith("zenoh"):
+            return
+        self._busy.on = True
+        try:
+            text = record.getMessage()
+            fields = getattr(record, "fields", None)
+            if fields:
+                text += " " + " ".join(f"{k}={v}" for k, v in fields.items())
+            if record.exc_info:
+                text += "\n" + logging.Formatter().formatException(record.exc_info)
+            self._send(level_name(record.levelno), record.name, text, record.pathname, record.lineno)
+        except Exception:  # a log line must never take its service down
+            pass
+        finally:
+            self._busy.on = False

@@ -24,7 +24,7 @@ from bus_schemas import Header, MalformedMessage, decode, encode, schema_name, t
 from bus_schemas.registry import DEFAULT_ROBOT, Topic
 from bus_schemas.sensors import Clock
 from services.runtime.config import BusSettings, zenoh_config
-from services.runtime.log import kv
+from services.runtime.log import BusLogHandler, kv
 from services.runtime.ticker import LockstepGate, Tick, TimeMode
 
 ALIVE_PREFIX = "nad/alive"
@@ -70,6 +70,7 @@ class Node:
         time_mode: TimeMode = TimeMode.WALL,
         lockstep_timeout_s: float = 2.0,
         alive: bool = True,
+        bus_log: bool = True,
     ):
         self.name = name
         self.robot = robot
@@ -81,6 +82,8 @@ class Node:
         self.inbox_overflow = 0
         self.session: zenoh.Session | None = None
         self._alive = alive
+        self._bus_log = bus_log
+        self._log_handler: BusLogHandler | None = None
         self._token = None
         self._subs: list[Any] = []
         self._pubs: list[TypedPublisher] = []
@@ -105,8 +108,22 @@ class Node:
         self.session = zenoh.open(zenoh_config(self.settings))
         if self.time_mode is not TimeMode.WALL:
             self.subscribe("clock", self._on_clock)
+        if self._bus_log:
+            self._start_bus_log()
         self.log.debug("bus open", extra=kv(mode=self.settings.mode, connect=",".join(self.settings.connect)))
         return self
+
+    def _start_bus_log(self) -> None:
+        """Every log line of this process also goes out on ``log`` (a dropping publisher)."""
+        pub = self.publisher("log")
+        lock = threading.Lock()
+
+        def send(level: str, name: str, message: str, file: str, line: int) -> None:
+            with lock:  # seq and order across the threads that log
+                pub.send(level=level, name=name, message=message, file=file, line=line)
+
+        self._log_handler = BusLogHandler(send)
+        logging.getLogger().addHandler(self._log_handler)
 
     def announce(self) -> None:
         """Declare the liveliness token: the node is wired and ready (``nad status`` shows it).
@@ -144,6 +161,9 @@ class Node:
             self.log.warning("closing with dropped input", extra=kv(
                 malformed=sum(self.malformed.values()), inbox_overflow=self.inbox_overflow,
                 handler_errors=self.handler_errors))
+        if self._log_handler is not None:
+            logging.getLogger().removeHandler(self._log_handler)
+            self._log_handler = None
         for sub in self._subs:
             with contextlib.suppress(Exception):
                 sub.undeclare()

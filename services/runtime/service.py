@@ -50,11 +50,13 @@ def run_service(
     build: Callable[[Node, argparse.Namespace], Callable[[], None] | None],
     argv: Sequence[str] | None = None,
     args: argparse.Namespace | None = None,
+    bus_log: bool = True,
 ) -> int:
     """Parse, open the bus, let ``build`` wire the node, dispatch until a signal, always close.
 
     ``build`` may raise ``ValueError``/``FileNotFoundError`` for bad arguments (exit 2 with the
     message) and may return a cleanup callable that runs before the session closes.
+    ``bus_log``: also publish the service's log lines on ``log`` (see Node).
     """
     if args is None:
         args = parser.parse_args(argv)
@@ -65,7 +67,7 @@ def run_service(
     except BusConfigError as err:
         parser.error(str(err))
     node = Node(name, robot=args.robot, settings=settings, time_mode=time_mode_from_args(args),
-                lockstep_timeout_s=getattr(args, "lockstep_timeout", 2.0))
+                lockstep_timeout_s=getattr(args, "lockstep_timeout", 2.0), bus_log=bus_log)
     try:
         node.open()
     except Exception as err:  # zenoh raises its own ZError

@@ -17,7 +17,7 @@ from services.runtime.log import setup_logging
 
 def main() -> int:
     setup_logging("info")
-    with Node("listener") as node:
+    with Node("listener", bus_log=False) as node:  # its own log lines would be traffic too
         def on_msg(msg, key):
             print(json.dumps({"key": key, "msg": msgspec.to_builtins(msg)}), flush=True)
 

@@ -1,0 +1,21 @@
+"""Every service's log lines, on the bus so that recordings and live views hold them."""
+
+from __future__ import annotations
+
+from typing import ClassVar, Literal
+
+from bus_schemas.header import Message
+
+Level = Literal["debug", "info", "warning", "error", "critical"]
+
+
+class LogLine(Message, frozen=True, kw_only=True):
+    """One log record of a service: ``name`` is the logger (the service), ``message`` the text
+    with its key=value fields; ``file`` and ``line`` where it was logged."""
+
+    SCHEMA: ClassVar[str] = "nad.LogLine"
+    level: Level
+    name: str
+    message: str
+    file: str = ""
+    line: int = 0
