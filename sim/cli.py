@@ -1,4 +1,4 @@
-"""``nad sim ...`` subcommands: list the shipped scenarios, draw a scenario."""
+"""``nad sim ...`` subcommands: list the shipped scenarios, draw one, generate random ones."""
 
 from __future__ import annotations
 
@@ -30,6 +30,59 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help="first drive with these wheel speeds (m/s) for SECONDS, drawing the trajectory")
     render.add_argument("--scale", type=float, default=600.0, help="pixels per metre (default 600)")
     render.set_defaults(func=_render)
+    _register_generate(sub)
+
+
+def _int_in(lo: int, hi: int):
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be an integer, got {text!r}") from None
+        if not lo <= value <= hi:
+            raise argparse.ArgumentTypeError(f"must be {lo}..{hi}, got {value}")
+        return value
+    return parse
+
+
+def _register_generate(sub: argparse._SubParsersAction) -> None:
+    # choices are spelled out here so that `nad --help` does not import the generator (numpy)
+    gen = sub.add_parser(
+        "generate", help="write random, valid scenario files",
+        description="Write COUNT random scenarios gen-SEED-NNNN.toml into DIR: a 1 m x 1 m arena, "
+                    "three ground patches, a target brick, distractor bricks and obstacles, with "
+                    "clearances that keep the task doable (only walled-in is unreachable on "
+                    "purpose). Each file names its target and goal ground in [task] (no goal: "
+                    "pick deliver or push). The same seed and options give identical files.")
+    gen.add_argument("--seed", type=_int_in(0, 2**32 - 1), required=True,
+                     help="seed of the draw (0 .. 2^32-1)")
+    gen.add_argument("--count", type=_int_in(1, 10000), default=10,
+                     help="number of files (default 10)")
+    gen.add_argument("--out", required=True, metavar="DIR",
+                     help="directory to write into (created if missing)")
+    gen.add_argument("--obstacles", type=_int_in(0, 10), default=1,
+                     help="free-standing obstacles (posts or bars), 0..10; behind-obstacle uses "
+                          "one of them as the blocking box, walled-in adds its fence on top "
+                          "(default 1)")
+    gen.add_argument("--distractors", type=_int_in(0, 10), default=2,
+                     help="bricks besides the target, 0..10, colours cycling through the other "
+                          "two (default 2)")
+    gen.add_argument("--target", choices=("red", "green", "blue", "random"), default="random",
+                     help="colour of the target brick (default random)")
+    gen.add_argument("--ground", choices=("lightgreen", "lightblue", "lightyellow", "random"),
+                     default="random", help="colour of the goal ground patch (default random)")
+    gen.add_argument("--placement", default="anywhere",
+                     choices=("anywhere", "in-view", "out-of-view", "behind-obstacle", "at-gripper",
+                              "in-gripper", "walled-in"),
+                     help="where the target starts: anywhere; in-view (in the camera image, not "
+                          "hidden); out-of-view; behind-obstacle (a box on the straight line "
+                          "robot -> target); at-gripper (between the open fingers, arm down); "
+                          "in-gripper (held, arm up); walled-in (fenced in: unreachable); "
+                          "default anywhere")
+    gen.add_argument("--arm", choices=("up", "down", "random"), default=None,
+                     help="arm at the start (default: down, up for in-gripper); the gripper is "
+                          "open unless it holds the target")
+    gen.set_defaults(func=_generate, parser=gen)
 
 
 def _list(args: argparse.Namespace) -> int:
@@ -74,4 +127,33 @@ def _render(args: argparse.Namespace) -> int:
     except OSError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
+    return 0
+
+
+def _generate(args: argparse.Namespace) -> int:
+    from sim.generate import GenerateError, Knobs, write_scenarios
+
+    knobs = Knobs(obstacles=args.obstacles, distractors=args.distractors, target=args.target,
+                  ground=args.ground, placement=args.placement, arm=args.arm)
+    try:
+        knobs.check()
+    except GenerateError as exc:
+        args.parser.error(f"argument --{exc.option}: {exc}")
+
+    def progress(i, path, g) -> None:
+        t = g.scenario.task.params
+        print(f"[{i + 1}/{args.count}] {path}: {t['object']} brick -> {t['ground']} ground, "
+              f"{args.placement}", flush=True)
+
+    try:
+        paths = write_scenarios(args.out, args.seed, args.count, knobs, progress)
+    except GenerateError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    except OSError as exc:
+        print(f"error: cannot write into {args.out}: {exc}", file=sys.stderr)
+        return 1
+    print(f"wrote {len(paths)} scenario(s) to {args.out} (seed {args.seed}, placement "
+          f"{args.placement}, {args.obstacles} obstacle(s), {args.distractors} distractor(s)); "
+          f"load one with World.from_scenario(path) or `nad sim render PATH --out arena.png`")
     return 0

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 import tomllib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -100,6 +100,15 @@ class PhysicsSpec:
 
 
 @dataclass(frozen=True)
+class TaskSpec:
+    """What the arena is for: a default goal name (checked by the network, not here) and its
+    parameters, e.g. {'object': 'green', 'ground': 'lightblue'}. Empty when the file has none."""
+
+    goal: str | None = None
+    params: dict[str, str] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
 class Scenario:
     name: str
     description: str = ""
@@ -112,6 +121,7 @@ class Scenario:
     obstacles: tuple[ObstacleSpec, ...] = ()
     bricks: tuple[BrickSpec, ...] = ()
     patches: tuple[PatchSpec, ...] = ()
+    task: TaskSpec = field(default_factory=TaskSpec)
     source: str = "<memory>"
 
 
@@ -204,20 +214,25 @@ def _obstacle(data: Any, where: str, src: str, arena: ArenaSpec) -> ObstacleSpec
     return ObstacleSpec(**common, radius=t.number("radius", _REQUIRED, 0.0, 0.5, lo_open=True))
 
 
-def _brick(data: Any, where: str, src: str, arena: ArenaSpec) -> BrickSpec:
+def _brick(data: Any, where: str, src: str, arena: ArenaSpec, robot: RobotSpec) -> BrickSpec:
     t = Table(data, where, src, ("name", "color", "x", "y", "theta", "size", "mass"))
     d = BrickSpec("", "", 0.0, 0.0)
-    x, y = t.number("x"), t.number("y")
+    name = t.text("name")
     size = t.number("size", d.size, 0.005, 0.045)  # must fit between the open fingers
-    inside(t, "x", "y", x, y, arena.width, arena.depth, size / 2)
+    if name == robot.holding:
+        # the world puts a held brick at the grasp point: its x, y are optional and ignored
+        x, y = t.number("x", robot.x), t.number("y", robot.y)
+    else:
+        x, y = t.number("x"), t.number("y")
+        inside(t, "x", "y", x, y, arena.width, arena.depth, size / 2)
     return BrickSpec(
-        name=t.text("name"), color=t.text("color", _REQUIRED, BRICK_COLORS), x=x, y=y,
+        name=name, color=t.text("color", _REQUIRED, BRICK_COLORS), x=x, y=y,
         theta=t.number("theta", d.theta, -2 * math.pi, 2 * math.pi), size=size,
         mass=t.number("mass", d.mass, 0.0, 1.0, lo_open=True),
     )
 
 
-def _patch(data: Any, where: str, src: str) -> PatchSpec:
+def _patch(data: Any, where: str, src: str, arena: ArenaSpec) -> PatchSpec:
     t = Table(data, where, src, ("name", "color", "rect", "polygon"))
     color = t.text("color", _REQUIRED, PATCH_COLORS)
     has_rect, has_poly = "rect" in t.data, "polygon" in t.data
@@ -233,6 +248,11 @@ def _patch(data: Any, where: str, src: str) -> PatchSpec:
         polygon = ((x0, y0), (x1, y0), (x1, y1), (x0, y1))
     else:
         polygon = t.points("polygon")
+    for px, py in polygon:
+        if not (0.0 <= px <= arena.width and 0.0 <= py <= arena.depth):
+            t.fail("rect" if has_rect else "polygon",
+                   f"corner ({px}, {py}) lies outside the arena; allowed: x in [0, {arena.width}], "
+                   f"y in [0, {arena.depth}]")
     area2 = sum(a[0] * b[1] - b[0] * a[1] for a, b in zip(polygon, polygon[1:] + polygon[:1], strict=True))
     if abs(area2) < 1e-9:
         t.fail("polygon", "has zero area")
@@ -241,15 +261,29 @@ def _patch(data: Any, where: str, src: str) -> PatchSpec:
     return PatchSpec(name=t.text("name", color), color=color, polygon=polygon)
 
 
+def _task(data: Any, src: str) -> TaskSpec:
+    t = Table(data, "task", src, ("goal", "params"))
+    params = t.data.get("params", {})
+    if not isinstance(params, dict):
+        t.fail("params", f"must be a table of strings, e.g. {{ object = 'green' }}, "
+                         f"got {params!r}")
+    for key, value in params.items():
+        if not isinstance(value, str) or not value:
+            t.fail("params", f"{key!r} must be a non-empty string, got {value!r}; "
+                             "allowed: a table of string values")
+    return TaskSpec(goal=t.text("goal", None), params=dict(params))
+
+
 def parse_scenario(data: dict, source: str = "<memory>", name: str | None = None) -> Scenario:
     """Validate a decoded TOML document and build the :class:`Scenario`."""
     top = Table(data, "top level", source, ("name", "description", "seed", "arena", "robot", "ir",
-                                             "camera", "physics", "obstacles", "bricks", "patches"))
+                                             "camera", "physics", "obstacles", "bricks", "patches",
+                                             "task"))
     arena = _arena(data.get("arena", {}), source)
     robot = _robot(data.get("robot", {}), source, arena)
-    bricks = tuple(_brick(b, f"bricks #{i + 1}", source, arena)
+    bricks = tuple(_brick(b, f"bricks #{i + 1}", source, arena, robot)
                    for i, b in enumerate(array(data, "bricks", source)))
-    patches = tuple(_patch(p, f"patches #{i + 1}", source)
+    patches = tuple(_patch(p, f"patches #{i + 1}", source, arena)
                     for i, p in enumerate(array(data, "patches", source)))
     obstacles = tuple(_obstacle(o, f"obstacles #{i + 1}", source, arena)
                       for i, o in enumerate(array(data, "obstacles", source)))
@@ -269,7 +303,8 @@ def parse_scenario(data: dict, source: str = "<memory>", name: str | None = None
         ir=_ir(data.get("ir", {}), source),
         camera=_camera(data.get("camera", {}), source),
         physics=_physics(data.get("physics", {}), source),
-        obstacles=obstacles, bricks=bricks, patches=patches, source=source,
+        obstacles=obstacles, bricks=bricks, patches=patches,
+        task=_task(data.get("task", {}), source), source=source,
     )
 
 
