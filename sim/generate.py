@@ -157,13 +157,19 @@ def _ahead(robot: RobotSpec, forward: float, left: float = 0.0) -> tuple[float, 
 
 
 def _target(s: Scenario) -> BrickSpec:
-    color = s.task.params["object"]
-    return next(b for b in s.bricks if b.color == color)
+    color = s.task.params.get("object")
+    for b in s.bricks:
+        if b.color == color:
+            return b
+    raise ValueError(f"{s.source}: [task] params object = {color!r} names no brick colour here")
 
 
 def _goal_patch(s: Scenario) -> PatchSpec:
-    ground = s.task.params["ground"]
-    return next(p for p in s.patches if p.color == ground)
+    ground = s.task.params.get("ground")
+    for p in s.patches:
+        if p.color == ground:
+            return p
+    raise ValueError(f"{s.source}: [task] params ground = {ground!r} names no patch colour here")
 
 
 def _gripped(s: Scenario) -> tuple[str, ...]:

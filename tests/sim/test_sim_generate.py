@@ -138,6 +138,8 @@ def test_task_reachable_needs_paths_to_the_target_and_to_the_goal():
     corner = [{"shape": "box", "x": 0.65, "y": 0.85, "length": 0.03, "width": 0.3},
               {"shape": "box", "x": 0.85, "y": 0.65, "length": 0.3, "width": 0.03}]
     assert not task_reachable(parse_scenario(_open_arena(obstacles=corner)))
+    with pytest.raises(ValueError, match="params ground"):
+        task_reachable(parse_scenario(_open_arena(task={"params": {"object": "red"}})))
 
 
 # ---- the generator ---------------------------------------------------------------------------
