@@ -16,6 +16,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from bus_schemas import Behaviors, GoalStatus, OrgState, SimTruth
+from services.console.options import DEFAULT_PORT as DEFAULT_CONSOLE_PORT
+from services.console.options import port_number as console_port
 from services.organization.node import DEFAULT_NETWORK
 from services.runtime import BusSettings, Node
 from services.runtime.log import setup_logging
@@ -30,7 +32,7 @@ PAPER_GOALS = {
     "task2a": ("push", {"object": "blue", "ground": "lightyellow"}),
     "task2b": ("deliver", {"object": "blue", "ground": "lightyellow"}),
 }
-STOP_ORDER = ["sim", "bridge", "motion", "vision", "organization", "recorder", "router"]
+STOP_ORDER = ["sim", "bridge", "motion", "vision", "organization", "recorder", "console", "router"]
 
 
 @dataclass
@@ -161,6 +163,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         launcher.start("motion", "services.motion", *common, *timing)
         sim_timing = ["--lockstep"] if args.rate is None else ["--rate", str(args.rate)]
         wait_for = [s for s in SERVICES if s != "sim"] + (["bridge"] if args.via_serial else [])
+        wait_for += _start_console(launcher, args, common)
         pty_link = out / "khepera.pty"
         launcher.start("sim", "services.sim", *common, "--scenario", args.scenario, *sim_timing,
                        "--tick", str(args.tick), "--duration", str(args.timeout),
@@ -200,6 +203,17 @@ def cmd_run(args: argparse.Namespace) -> int:
         if rc not in (0, -15, 143):
             print(f"warning: {name} exited with {rc}; see {out}/logs/{name}.log")
     return 0 if ok else 1
+
+
+def _start_console(launcher: Launcher, args, common: list[str]) -> list[str]:
+    """``--console``: the web console beside the run (the simulator waits for it)."""
+    if args.console is None:
+        return []
+    port = args.console or free_port()
+    launcher.start("console", "services.console", *common, "--port", str(port),
+                   "--scenario", args.scenario, *(["--network", str(args.network)] if args.network else []))
+    print(f"console: http://127.0.0.1:{port}/ (nad console; logs/console.log)", file=sys.stderr, flush=True)
+    return ["console"]
 
 
 def _check_inputs(args, params: dict[str, str]) -> str | None:
@@ -286,6 +300,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "as a real Khepera II (real time, --rate 1 unless given)")
     p.add_argument("--network", type=Path, help="organization network file (default: the Khepera network)")
     p.add_argument("--port", type=int, default=0, help="router port on 127.0.0.1 (default: a free one)")
+    p.add_argument("--console", nargs="?", type=console_port, const=DEFAULT_CONSOLE_PORT, metavar="PORT",
+                   help=f"also serve the web console on http://127.0.0.1:PORT (default {DEFAULT_CONSOLE_PORT}; "
+                        "0 = a free one); --rate 1 to watch in real time")
     p.add_argument("--robot", default="khepera", help="robot name in the keys (default khepera)")
     p.add_argument("--no-plots", action="store_true", help="skip the pictures")
     p.add_argument("--log-level", default="warning", choices=("debug", "info", "warning", "error"))

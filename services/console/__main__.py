@@ -1,0 +1,19 @@
+"""``nad-console``: the operator console as a service of its own (see options.py)."""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Sequence
+
+from services.console.options import make_parser
+from services.runtime.service import run_service
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    from services.console.node import build
+
+    return run_service("console", make_parser(), build, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

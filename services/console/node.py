@@ -1,0 +1,82 @@
+"""The console node: subscribes to what the page shows and serves the page.
+
+Zenoh callbacks (subscriptions via the runtime's Node, the liveliness subscriber here) only
+enqueue; the node thread feeds the core; the web thread reads frames from the core.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import queue
+from typing import Any
+
+from bus_schemas import GoalRequest, MalformedMessage
+from services.console.core import ConsoleCore
+from services.console.network_view import load_description
+from services.console.scene import PALETTE, describe_scenario
+from services.console.server import ConsoleServer, bind
+from services.runtime import Node
+from services.runtime.node import ALIVE_PREFIX
+
+GOAL_TIMEOUT_S = 3.0
+
+
+def build(node: Node, args: argparse.Namespace):
+    _, network = load_description(args.network)
+    arena = describe_scenario(args.scenario) if args.scenario else None
+    sock = bind(args.http_host, args.port)
+    core = ConsoleCore(network, replay=args.replay, endpoints=tuple(node.settings.connect))
+    for suffix, handler in (("org/state", core.on_state), ("org/behaviors", core.on_behaviors),
+                            ("org/goal/status", core.on_goal_status), ("camera/image", core.on_image),
+                            ("vision/detections", core.on_detections), ("sim/truth", core.on_truth),
+                            ("sensors/odometry", core.on_odometry), ("bridge/status", core.on_bridge)):
+        node.subscribe(suffix, lambda msg, _key, h=handler: h(msg))
+
+    alive_events: queue.SimpleQueue = queue.SimpleQueue()
+    prefix = f"{ALIVE_PREFIX}/{node.robot}/"
+    liveliness = node.session.liveliness().declare_subscriber(
+        f"{prefix}*/*", lambda s: alive_events.put((str(s.key_expr), str(s.kind))), history=True)
+
+    def housekeeping() -> None:
+        while True:
+            try:
+                key, kind = alive_events.get_nowait()
+            except queue.Empty:
+                break
+            parts = key[len(prefix):].split("/")
+            if len(parts) == 2:
+                core.on_alive(parts[0], parts[1], alive=not kind.endswith("DELETE"))
+        info = node.session.info
+        core.on_bus(bool(list(info.routers_zid()) or list(info.peers_zid())))
+        core.tick_health(dropped=sum(node.malformed.values()) + node.inbox_overflow)
+
+    node.every(0.1, housekeeping)
+
+    def send_goal(req: GoalRequest) -> dict[str, Any]:
+        try:
+            reply = node.request("org/goal", req, timeout_s=GOAL_TIMEOUT_S)
+        except (TimeoutError, RuntimeError, MalformedMessage) as err:
+            return {"accepted": False, "message": str(err)}
+        node.log.info(("accepted: " if reply.accepted else "rejected: ") + reply.message)
+        return {"accepted": reply.accepted, "message": reply.message, "goal": reply.goal,
+                "params": dict(reply.params)}
+
+    hello = {"network": network, "arena": arena, "palette": PALETTE, "robot": node.robot,
+             "replay": args.replay, "bus": list(node.settings.connect)}
+    server = ConsoleServer(core, hello, send_goal)
+    server.start(sock)
+    host, port = sock.getsockname()[:2]
+    url = f"http://{'[' + host + ']' if ':' in host else host}:{port}/"
+    if args.http_host not in ("127.0.0.1", "localhost", "::1"):
+        node.log.warning(f"serving on {args.http_host}, not only loopback: anyone who reaches this "
+                         "machine on that port can watch the robot and set its goals")
+    print(f"nad console: {url}", flush=True)
+    node.log.info("console serving", extra={"fields": {"url": url, "network": str(args.network)}})
+
+    def cleanup() -> None:
+        server.stop()
+        with contextlib.suppress(Exception):
+            liveliness.undeclare()
+
+    return cleanup

@@ -1,0 +1,260 @@
+// The console page: one WebSocket to the console service; every frame carries the newest value of
+// the channels that changed. The page acknowledges a frame once it is drawn, so the server never
+// queues stale states for it.
+"use strict";
+
+const $ = (id) => document.getElementById(id);
+const esc = (s) => String(s).replace(/[&<>"]/g, (c) => ({ "&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;" }[c]));
+
+const app = {
+  ws: null, hello: null, data: {}, pending: {}, drawScheduled: false, goalId: 0,
+  connected: false, retryMs: 250, frames: 0, fpsCount: 0, fpsT: performance.now(),
+  shown: { step: null, recv: null, stamp: null }, dt: null, lastStates: "",
+  goalEnabled: false,
+};
+window.nadConsole = app;  // for tests and benchmarks
+
+// ---- connection --------------------------------------------------------------------------
+function connect() {
+  const ws = new WebSocket(`${location.protocol === "https:" ? "wss" : "ws"}://${location.host}/ws`);
+  app.ws = ws;
+  ws.onopen = () => { app.connected = true; app.retryMs = 250; setLink(true); };
+  ws.onmessage = (ev) => {
+    let msg;
+    try { msg = JSON.parse(ev.data); } catch (e) { console.warn("bad frame", e); return; }
+    if (msg.type === "hello") onHello(msg);
+    else if (msg.type === "frame") onFrame(msg);
+    else if (msg.type === "goal_reply") onGoalReply(msg);
+  };
+  ws.onclose = () => {
+    app.connected = false; setLink(false);
+    renderBanners();
+    setTimeout(connect, app.retryMs);
+    app.retryMs = Math.min(2000, app.retryMs * 2);
+  };
+}
+
+function send(obj) { if (app.ws && app.ws.readyState === WebSocket.OPEN) app.ws.send(JSON.stringify(obj)); }
+
+function setLink(ok) { $("link-dot").className = `dot ${ok ? "ok" : "err"}`; }
+
+function onHello(h) {
+  const same = app.hello && app.hello.network.sha256 === h.network.sha256;
+  app.hello = h;
+  $("robot").textContent = `robot ${h.robot}`;
+  $("network-name").textContent = `network ${h.network.name} (${h.network.n} neurons)`;
+  $("network-name").title = `${h.network.path}\nsha256 ${h.network.sha256}`;
+  if (!same) {
+    NadNetwork.build($("network"), $("tooltip"), h.network);
+    document.querySelectorAll("#coupling-toggles input").forEach((box) => NadNetwork.setKindVisible(box.dataset.kind, box.checked));
+    buildGoalForm(h.network.goals);
+  }
+  app.data = {}; app.world = null;
+  renderBanners();
+}
+
+function onFrame(msg) {
+  app.frames++;
+  const ch = msg.ch;
+  if (ch.world) {  // the trail comes in pieces: append, or start over on a new epoch
+    const w = ch.world, old = app.world;
+    const base = old && old.trail_epoch === w.trail_epoch && w.trail_start > 0 ? old.trail.slice(0, w.trail_start) : [];
+    app.world = { ...w, trail: base.concat(w.trail) };
+  }
+  Object.assign(app.pending, ch);
+  if (!app.drawScheduled) { app.drawScheduled = true; requestAnimationFrame(draw); }
+}
+
+// ---- drawing -------------------------------------------------------------------------------
+function draw() {
+  app.drawScheduled = false;
+  const p = app.pending;
+  app.pending = {};
+  Object.assign(app.data, p);
+  try {
+    if (p.state) drawState(p.state);
+    if (p.behaviors) drawBehaviors(p.behaviors);
+    if (p.goal) drawGoalStatus(p.goal);
+    if (p.camera) drawCamera(p.camera);
+    if (p.world || p.health) drawArena();
+    if (p.health) drawHealth(p.health);
+  } finally {
+    send({ type: "ack" });  // ready for the next (newest) frame
+  }
+  app.fpsCount++;
+  const now = performance.now();
+  if (now - app.fpsT > 1000) { $("fps").textContent = (app.fpsCount * 1000 / (now - app.fpsT)).toFixed(0); app.fpsCount = 0; app.fpsT = now; }
+  updateLag();
+}
+
+function updateLag() {
+  if (app.shown.recv === null) return;
+  const age = Date.now() / 1000 - app.shown.recv;
+  $("lag").textContent = `${Math.max(0, age * 1000).toFixed(0)} ms`;
+}
+setInterval(updateLag, 250);
+
+function drawState(s) {
+  if (app.shown.stamp !== null && s.step > app.shown.step && s.stamp > app.shown.stamp) {
+    app.dt = (s.stamp - app.shown.stamp) / 1e9 / (s.step - app.shown.step);  // tick length, s
+  }
+  NadNetwork.update(s.states, s.u, s.m);
+  app.shown = { step: s.step, recv: s.recv, stamp: s.stamp };
+  $("shown-step").textContent = app.dt ? `${s.step} · ${(s.step * app.dt).toFixed(1)} s` : s.step;
+  $("network").dataset.step = s.step;
+}
+
+function colorChip(name) {
+  if (!name) return "";
+  const c = (app.hello.palette || {})[name] || "#888";
+  return `<span class="colorchip" style="background:${c}">${esc(name)}</span>`;
+}
+
+function drawBehaviors(b) {
+  const list = b.active || [];
+  $("active").innerHTML = list.length ? list.map((a) => {
+    const w = Math.max(0, Math.min(1, a.activation / 0.6)) * 100;
+    return `<li data-index="${a.index}"><span class="num">${a.index}</span>
+      <span class="lbl"><i style="width:${w}%"></i><span>${esc(a.label)}</span></span>
+      <span class="val">${a.activation.toFixed(2)}</span></li>`;
+  }).join("") : `<li class="empty">no motor neuron is on</li>`;
+  const parts = [];
+  if (b.target_color) parts.push(`target ${colorChip(b.target_color)}`);
+  if (b.ground_color) parts.push(`ground ${colorChip(b.ground_color)}`);
+  $("colors").innerHTML = parts.join(" ");
+  NadDraw.gantt($("gantt"), b, app.dt);
+}
+
+function drawGoalStatus(g) {
+  const h = (g.history || []).slice().reverse();
+  $("goal-status").innerHTML = h.length ? h.map((e) => `<li data-goal="${esc(e.goal)}" data-state="${e.state}">
+    <span class="badge ${e.state}">${e.state}</span><span>${esc(e.goal)}(${esc(Object.entries(e.params).map(([k, v]) => `${k}=${v}`).join(", "))})</span>
+    <span class="sub">step ${e.step}</span></li>`).join("") : `<li class="empty">no goal events yet</li>`;
+}
+
+function drawCamera(c) {
+  const img = $("camera");
+  if (c.jpeg) { img.src = `data:image/jpeg;base64,${c.jpeg}`; img.dataset.seq = c.seq; }
+  const ov = $("camera-overlay");
+  if (c.width && c.height) ov.setAttribute("viewBox", `0 0 ${c.width} ${c.height}`);
+  ov.setAttribute("preserveAspectRatio", "none");
+  const pal = app.hello.palette || {};
+  ov.innerHTML = (c.detections || []).filter((d) => d.x !== undefined).map((d) => {
+    const size = Math.max(4, d.size), x = d.x - size / 2, y = d.bottom - size;
+    const stroke = d.role === "target" ? "#ff3b30" : d.role === "ground" ? "#58a6ff" : (pal[d.color] || "#fff");
+    const width = d.role === "none" ? 1 : 2;
+    return `<g><rect x="${x}" y="${y}" width="${size}" height="${size}" fill="none" stroke="${stroke}" stroke-width="${width}" ${d.role === "none" ? 'stroke-dasharray="3 2"' : ""}/>
+      <line x1="${d.x}" x2="${d.x}" y1="${y}" y2="${d.bottom}" stroke="${stroke}" stroke-width="0.7"/>
+      <text x="${x + 1}" y="${Math.max(9, y - 2)}" fill="${stroke}">${esc(d.color)}${d.role !== "none" ? " · " + d.role : ""} ${d.distance.toFixed(2)} m</text></g>`;
+  }).join("");
+  const vis = (c.detections || []);
+  $("camera-info").textContent = c.seq !== null ? `frame ${c.seq}` : "";
+  $("detections").innerHTML = vis.length ? vis.map((d) => `${colorChip(d.color)} ${d.role !== "none" ? `<b>${d.role}</b> ` : ""}${(d.angle * 180 / Math.PI).toFixed(0)}° ${d.distance.toFixed(2)} m`).join(" &nbsp; ")
+    : "nothing detected";
+}
+
+function drawArena() {
+  const w = app.world;
+  NadDraw.arena($("arena"), app.hello.arena, w, app.hello.palette);
+  $("arena-source").textContent = !w ? "no pose yet" : w.source === "truth" ? "sim/truth (ground truth)" : "sensors/odometry (dead reckoning)";
+  if (w && w.robot) {
+    const r = w.robot;
+    let t = `robot <b>x ${r.x.toFixed(3)} y ${r.y.toFixed(3)} m θ ${(r.theta * 180 / Math.PI).toFixed(0)}°</b>`;
+    if (w.arm !== undefined) t += ` &nbsp; arm <b>${w.arm.toFixed(2)}</b> opening <b>${w.opening.toFixed(2)}</b>`;
+    const held = (w.bricks || []).filter((b) => b.grasped).map((b) => b.name);
+    if (held.length) t += ` &nbsp; holding <b>${esc(held.join(", "))}</b>`;
+    $("arena-info").innerHTML = t;
+  }
+}
+
+function ago(since, now) { return since ? `${Math.max(0, now - since).toFixed(0)} s` : ""; }
+
+function drawHealth(h) {
+  app.health = h;
+  const bus = h.bus;
+  $("bus-line").innerHTML = `router <b>${esc(bus.endpoints.join(", "))}</b> ${bus.connected === false ? '<b style="color:var(--err)">unreachable</b>' : bus.connected ? '<b style="color:var(--ok)">connected</b>' : "?"}`
+    + (h.dropped ? ` · dropped ${h.dropped}` : "") + (h.skipped_states ? ` · states skipped ${h.skipped_states}` : "");
+  $("services").innerHTML = h.services.length ? h.services.map((s) => `<li class="${s.alive ? "" : "gone"}" title="${s.alive ? "alive" : "gone"} for ${ago(s.since, h.now)}">${esc(s.name)}</li>`).join("")
+    : `<li class="gone">no service alive</li>`;
+  const rate = (t) => (t.age === null ? "—" : t.event ? `${t.count} msg` : `${t.hz.toFixed(1)} Hz`);
+  const age = (t) => (t.age === null ? "" : t.age < 1 ? "live" : `${t.age.toFixed(0)} s ago`);
+  $("topics").innerHTML = h.topics.map((t) => `<tr class="${t.age === null ? "none" : t.age > 2 && !t.event ? "stale" : ""}">
+    <td>${esc(t.topic)}</td><td>${rate(t)}</td><td>${age(t)}</td></tr>`).join("");
+  $("bridge-line").innerHTML = h.bridge ? `bridge <b>${esc(h.bridge.state)}</b> ${esc(h.bridge.port)} · timeouts ${h.bridge.timeouts} · errors ${h.bridge.errors} · reconnects ${h.bridge.reconnects}${h.bridge.message ? " · " + esc(h.bridge.message) : ""}` : "";
+  setGoalEnabled(h.goal_enabled, h.goal_reason);
+  const mode = $("mode");
+  const replay = h.goal_reason.startsWith("replay");
+  mode.textContent = replay ? "REPLAY" : h.goal_enabled ? "LIVE" : "NO ORGANIZATION";
+  mode.className = `chip mode ${replay ? "replay" : h.goal_enabled ? "live" : ""}`;
+  $("network-name").classList.toggle("bad", !!h.network_problem);
+  renderBanners();
+}
+
+function renderBanners() {
+  const out = [];
+  if (!app.connected) out.push({ level: "error", text: "console server unreachable: reconnecting…" });
+  else if (app.health) out.push(...app.health.banners);
+  $("banners").innerHTML = out.map((b) => `<div class="banner ${b.level}">${esc(b.text)}</div>`).join("");
+}
+
+// ---- goals -------------------------------------------------------------------------------------
+function buildGoalForm(goals) {
+  const sel = $("goal-select");
+  sel.innerHTML = goals.map((g) => `<option value="${esc(g.name)}">${esc(g.name)}</option>`).join("");
+  const pick = goals.find((g) => g.name === "deliver") || goals[0];
+  if (pick) sel.value = pick.name;
+  sel.onchange = () => buildParams(goals.find((g) => g.name === sel.value));
+  buildParams(pick);
+}
+
+function buildParams(goal) {
+  const box = $("goal-params");
+  box.innerHTML = "";
+  if (!goal) return;
+  for (const p of goal.params) {
+    const label = document.createElement("label");
+    label.className = "row";
+    label.innerHTML = `${esc(p.name)} <select id="param-${esc(p.name)}" data-param="${esc(p.name)}">${p.values.map((v) => `<option>${esc(v)}</option>`).join("")}</select>`;
+    box.appendChild(label);
+  }
+  $("goal-description").textContent = goal.description || (goal.intention ? `intention ${goal.intention}` : "");
+}
+
+function setGoalEnabled(enabled, reason) {
+  app.goalEnabled = enabled;
+  $("goal-form").disabled = !enabled;
+  $("goal-note").hidden = enabled;
+  $("goal-note").textContent = reason;
+}
+
+function requestGoal(req) {
+  app.goalId++;
+  const reply = $("goal-reply");
+  reply.hidden = false; reply.className = "reply"; reply.textContent = "sent…";
+  send({ type: "goal", id: app.goalId, ...req });
+}
+
+function onGoalReply(r) {
+  if (r.id !== app.goalId) return;  // an older request's answer
+  const box = $("goal-reply");
+  box.hidden = false;
+  box.className = `reply ${r.accepted ? "accepted" : "rejected"}`;
+  box.dataset.accepted = r.accepted;
+  box.textContent = `${r.accepted ? "accepted" : "rejected"}: ${r.message}`;
+}
+
+$("set-goal").onclick = () => {
+  const params = {};
+  document.querySelectorAll("#goal-params select").forEach((s) => { params[s.dataset.param] = s.value; });
+  requestGoal({ action: "set", goal: $("goal-select").value, params });
+};
+$("cancel-goal").onclick = () => requestGoal({ action: "cancel" });
+document.querySelectorAll("#coupling-toggles input").forEach((box) => {
+  box.onchange = () => NadNetwork.setKindVisible(box.dataset.kind, box.checked);
+});
+window.addEventListener("resize", () => {
+  if (app.data.behaviors) NadDraw.gantt($("gantt"), app.data.behaviors, app.dt);
+  if (app.hello) drawArena();
+});
+
+connect();
