@@ -23,6 +23,7 @@ COMMAND_MODULES = (
     "tools.plot_cli",
     "tools.record_cli",
     "tools.run_cli",
+    "services.console.cli",
 )
 
 
