@@ -13,7 +13,8 @@ from sim_testkit import HUE, color_mask
 from sim import generate as gen
 from sim import layers
 from sim.cli import register
-from sim.generate import Knobs, free_space, generate, generate_one, reachable, task_reachable
+from sim.generate import Knobs, generate, generate_one
+from sim.layout import free_space, reachable, task_reachable
 from sim.scenario import ScenarioError, TaskSpec, load_scenario, parse_scenario
 from sim.world import World
 
