@@ -155,7 +155,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         launcher.start("recorder", "services.recorder", *common, "-o", str(recording), "--overwrite",
                        "--no-progress", "--meta", f"scenario={args.scenario}",
                        "--meta", f"goal={args.goal} {json.dumps(params, sort_keys=True)}",
-                       "--meta", f"network_file={args.network or DEFAULT_NETWORK}")
+                       "--meta", f"network_file={args.network or DEFAULT_NETWORK}",
+                       *(["--epoch-time"] if args.epoch_time else []))
         goal_args = ["--goal", args.goal, *sum((["--goal-param", f"{k}={v}"] for k, v in params.items()), [])]
         launcher.start("organization", "services.organization", *common, *timing, *goal_args,
                        *(["--network", str(args.network)] if args.network else []))
@@ -305,5 +306,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "0 = a free one); --rate 1 to watch in real time")
     p.add_argument("--robot", default="khepera", help="robot name in the keys (default khepera)")
     p.add_argument("--no-plots", action="store_true", help="skip the pictures")
+    p.add_argument("--epoch-time", action="store_true",
+                   help="recording's log times on an epoch base (the run's start), so Foxglove shows a date; "
+                        "default: the simulation clock from 0")
     p.add_argument("--log-level", default="warning", choices=("debug", "info", "warning", "error"))
     p.set_defaults(func=cmd_run)

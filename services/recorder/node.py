@@ -15,6 +15,7 @@ import threading
 import time
 from pathlib import Path
 
+from services.recorder.foxglove_channels import FoxgloveChannels
 from services.recorder.keyexpr import KeyFilter
 from services.recorder.run_metadata import run_metadata
 from services.recorder.writer import RecordingWriter
@@ -26,11 +27,16 @@ class Recorder:
         self.node, self.args = node, args
         meta = dict(p.split("=", 1) for p in args.meta or [])
         network = meta.pop("network_file", None)
+        scenario = meta.pop("scenario", "")
+        offset = time.time_ns() if args.epoch_time else 0
+        if offset:
+            meta["time_offset_ns"] = str(offset)  # log time = header.stamp + this
         self.writer = RecordingWriter(
-            args.out, metadata=run_metadata(scenario=meta.pop("scenario", ""), goal=meta.pop("goal", ""),
+            args.out, metadata=run_metadata(scenario=scenario, goal=meta.pop("goal", ""),
                                             network_file=network, **meta),
             flush_interval_s=args.flush_interval, split_size=args.split_size,
-            split_duration=args.split_duration, overwrite=args.overwrite)
+            split_duration=args.split_duration, overwrite=args.overwrite, time_offset_ns=offset)
+        self.foxglove = FoxgloveChannels(self.writer, scenario, offset, node.log) if args.foxglove else None
         self.queue: queue.Queue = queue.Queue(maxsize=args.queue_size)
         self.dropped: collections.Counter[str] = collections.Counter()
         self.accept = KeyFilter(args.include or ["nad/**"], args.exclude or [])
@@ -56,6 +62,8 @@ class Recorder:
             try:
                 key, payload, recv_ns, enc = self.queue.get(timeout=0.1)
                 self.writer.write(key, payload, recv_ns, enc)
+                if self.foxglove is not None:
+                    self.foxglove.feed(key, payload, recv_ns)
             except queue.Empty:
                 if self._done.is_set():
                     break
@@ -101,5 +109,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--split-duration", type=float, default=None, metavar="S", help="start a new file after S s")
     parser.add_argument("--queue-size", type=int, default=100_000, help="bounded queue between bus and file")
     parser.add_argument("--overwrite", action="store_true", help="replace an existing recording")
+    parser.add_argument("--foxglove", action=argparse.BooleanOptionalAction, default=True,
+                        help="also write Foxglove's own types derived from the bus: transforms, 3D scene, "
+                             "camera calibration and annotations, log (default on)")
+    parser.add_argument("--epoch-time", action="store_true",
+                        help="log times on an epoch base: header.stamp + the recorder's start time, so a "
+                             "sim-time run shows a real date in Foxglove (default: the stamps as they are)")
     parser.add_argument("--progress", action=argparse.BooleanOptionalAction, default=sys.stderr.isatty(),
                         help="progress line (default: on a terminal)")

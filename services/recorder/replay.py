@@ -18,6 +18,7 @@ from services.recorder.keyexpr import KeyFilter
 from services.recorder.reader import RecordedMessage, open_recording
 
 CLOCK_KEY = "nad/clock"
+DERIVED_PREFIX = "foxglove/"  # channels the recorder derives (services.foxglove.derive)
 _FORBIDDEN_IN_NAME = set("/*$?# ")
 # Loop period of a one-message window (there is no spacing to take from it).
 _SINGLE_MESSAGE_PERIOD_S = 1.0
@@ -132,6 +133,8 @@ def _schedule(opener: Callable[[], Iterable[RecordedMessage]], first_pass: Itera
                 if sorted_input:
                     break
                 continue
+            if m.key.startswith(DERIVED_PREFIX):
+                continue  # the recorder made these from the bus: they are not bus traffic
             if not (selected(m.key) or (options.clock and m.key == CLOCK_KEY)):
                 continue
             last_rel = offset / 1e9

@@ -24,6 +24,8 @@ from services.recorder.loss import LOSS_METADATA, LossSummary, LossTracker
 from services.recorder.run_metadata import RUN_METADATA
 
 SEGMENT_METADATA = "nad.segment"
+# Channel metadata marking a channel the recorder derived (not a bus key; replay skips it).
+DERIVED_FIELD = "nad.derived"
 LIBRARY = "nad-recorder"
 
 _COMPRESSIONS = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
@@ -82,6 +84,8 @@ class RecordingWriter:
     split_duration: start a new file once log time passes this many seconds since its first message.
     clock: monotonic seconds, for flush timing and rates (inject a fake one in tests).
     overwrite: replace an existing recording of that name, stale split files included; else refuse.
+    time_offset_ns: added to ``header.stamp`` for the log time (an epoch base for a sim-time run,
+        so viewers show a date); payloads stay as received.
     Thread-safe: writes, ticks and ``count_dropped`` may come from different threads.
     """
 
@@ -89,7 +93,7 @@ class RecordingWriter:
                  flush_interval_s: float | None = 0.5, split_size: int | None = None,
                  split_duration: float | None = None, compression: str = "zstd",
                  clock: Callable[[], float] = time.monotonic, chunk_size: int = _DEFAULT_CHUNK,
-                 overwrite: bool = False):
+                 overwrite: bool = False, time_offset_ns: int = 0):
         if compression not in _COMPRESSIONS:
             raise ValueError(f"compression {compression!r} not allowed; use one of {sorted(_COMPRESSIONS)}")
         if flush_interval_s is not None and flush_interval_s < 0:
@@ -101,6 +105,7 @@ class RecordingWriter:
         for name, value in metadata.items():
             if not isinstance(name, str) or not isinstance(value, str):
                 raise TypeError(f"metadata must map str to str; field {name!r} is {type(value).__name__}")
+        self._offset = time_offset_ns
         self._base = Path(path)
         self._prepare_target(overwrite)
         self._metadata = dict(metadata)
@@ -114,6 +119,7 @@ class RecordingWriter:
         self._loss = LossTracker()
         self._paths: list[Path] = []
         self._messages = self._bytes = self._flushed_messages = self._after_close = 0
+        self._derived = 0
         self._started = self._last_flush = clock()
         self._last_stats = (self._started, 0, 0)
         self._closed = False
@@ -150,7 +156,9 @@ class RecordingWriter:
                 if header is None:
                     self._loss.count_malformed(key)
                 else:
-                    log_time, seq, stamped = header.stamp, header.seq, True
+                    log_time, seq, stamped = header.stamp + self._offset, header.seq, True
+                    if not 0 <= log_time < _U64:
+                        log_time = header.stamp
                     self._loss.observe(key, header.source, seq)
             if self._split_size is not None or self._split_ns is not None:
                 self._maybe_split(log_time if stamped else None)
@@ -165,6 +173,33 @@ class RecordingWriter:
                 now = self._clock()
                 if now - self._last_flush >= self._flush_interval:
                     self._flush(now)
+
+    def write_derived(self, topic: str, schema: tuple[str, str, bytes], payload: bytes,
+                      log_time: int, publish_time: int) -> None:
+        """Record a message the recorder made itself (a Foxglove type derived from the bus).
+
+        schema: (name, encoding, data), e.g. ("foxglove.SceneUpdate", "protobuf", descriptor set);
+        the channel's message encoding follows the schema's. Outside loss accounting: such
+        messages have no header and cannot go missing on the bus.
+        """
+        with self._lock:
+            if self._closed:
+                self._after_close += 1
+                return
+            channel = self._channels.get((topic, "derived"))
+            if channel is None:
+                name, encoding, data = schema
+                schema_id = self._schemas.get(name, 0)
+                if not schema_id:
+                    schema_id = self._mcap.register_schema(name=name, encoding=encoding, data=data)
+                    self._schemas[name] = schema_id
+                channel = self._mcap.register_channel(
+                    topic=topic, message_encoding=encoding, schema_id=schema_id,
+                    metadata={DERIVED_FIELD: "true"})
+                self._channels[(topic, "derived")] = channel
+            self._mcap.add_message(channel, log_time, payload, publish_time, 0)
+            self._segment_messages += 1
+            self._derived += 1
 
     def tick(self) -> None:
         """Flush if the interval has passed; the node calls this when no messages arrive."""

@@ -21,9 +21,11 @@ def setup_logging(level: str = "info") -> None:
     handler.setFormatter(
         _KeyValueFormatter("%(asctime)s.%(msecs)03d %(levelname)-7s %(name)s: %(message)s", "%H:%M:%S")
     )
+    handler.setLevel(level.upper())
     root = logging.getLogger()
     root.handlers[:] = [handler]
-    root.setLevel(level.upper())
+    # info and up reach the bus log (BusLogHandler) whatever the terminal shows
+    root.setLevel(min(logging.getLevelName(level.upper()), logging.INFO))
 
 
 def kv(**fields) -> dict:

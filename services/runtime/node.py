@@ -119,8 +119,11 @@ class Node:
         lock = threading.Lock()
 
         def send(level: str, name: str, message: str, file: str, line: int) -> None:
+            # a node that is itself the sim clock (the simulator) sets sim_time_ns without a sim
+            # time mode; its lines belong on that clock too
+            stamp = self.sim_time_ns if self.sim_time_ns is not None else self.now_ns()
             with lock:  # seq and order across the threads that log
-                pub.send(level=level, name=name, message=message, file=file, line=line)
+                pub.send(stamp=stamp, level=level, name=name, message=message, file=file, line=line)
 
         self._log_handler = BusLogHandler(send)
         logging.getLogger().addHandler(self._log_handler)

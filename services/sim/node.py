@@ -34,6 +34,7 @@ class SimNode:
         self.commands = Commands(left=0.0, right=0.0, arm=None, gripper=None)
         self.timeouts = 0
         self.poses: list[tuple[float, float, float]] = []
+        node.sim_time_ns = 0  # the node's log lines on the bus go on the sim clock
         p = node.publisher
         bus_sensors = () if serial else ("sensors/proximity", "sensors/odometry", "sensors/gripper")
         self.pub = {s: p(s) for s in ("clock", *bus_sensors, "camera/image", "sim/truth")}
@@ -66,6 +67,7 @@ class SimNode:
 
     def publish(self) -> None:
         stamp, w = self.stamp(), self.world
+        self.node.sim_time_ns = stamp
         self.pub["clock"].send(stamp=stamp, tick=self.tick, dt=self.dt)
         arm, opening, present = w.gripper()
         if self.serial is None:
