@@ -1,0 +1,101 @@
+"""A ``nad run`` recording holds Foxglove's own channels, and its 3D scene is the ground truth."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import time
+from collections import defaultdict
+
+import foxglove.messages as fm
+import pytest
+from mcap.reader import make_reader
+
+from bus_schemas import SimTruth, decode
+from services.recorder.reader import info
+from services.recorder.replay import ReplayOptions, schedule
+from tests.foxglove.proto import decode as decode_proto
+from tests.helpers.procs import REPO
+
+OFFICIAL = ("FrameTransform", "SceneUpdate", "CameraCalibration", "Log", "ImageAnnotations")
+
+
+@pytest.fixture(scope="module")
+def recording(tmp_path_factory):
+    out = tmp_path_factory.mktemp("run")
+    t0 = time.time_ns()
+    r = subprocess.run([sys.executable, "-m", "tools.nad", "run", "--scenario", "task1a", "--out", str(out),
+                        "--no-plots", "--epoch-time", "--timeout", "60"],
+                       capture_output=True, text=True, cwd=REPO, timeout=300)
+    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
+    return out / "run.mcap", t0
+
+
+def _read(path):
+    by_topic = defaultdict(list)
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        for schema, channel, message in reader.iter_messages(log_time_order=True):
+            by_topic[channel.topic].append((schema, channel, message))
+        meta = {m.name: m.metadata for m in reader.iter_metadata()}
+    return by_topic, meta
+
+
+def test_foxglove_channels_hold_messages_of_the_official_types(recording):
+    path, _ = recording
+    by_topic, _ = _read(path)
+    seen = {}
+    for topic, items in by_topic.items():
+        schema, channel, _ = items[0]
+        if not topic.startswith("foxglove/"):
+            assert schema.encoding == "jsonschema" and channel.message_encoding == "json", topic
+            continue
+        name = schema.name.removeprefix("foxglove.")
+        assert schema.encoding == channel.message_encoding == "protobuf"
+        assert schema.data == getattr(fm, name).get_schema().data  # the SDK's official definition
+        for _, _, m in items:
+            decode_proto(schema.name, m.data)
+        seen[name] = len(items)
+    assert set(OFFICIAL) <= set(seen), seen
+    assert all(seen[n] > 0 for n in OFFICIAL)
+    levels = {decode_proto("foxglove.Log", m.data).name for _, _, m in by_topic["foxglove/log"]}
+    assert {"organization", "sim"} <= levels  # every service's lines
+
+
+def test_scene_matches_the_ground_truth_at_three_instants(recording):
+    path, _ = recording
+    by_topic, _ = _read(path)
+    truths = [(m.log_time, decode(SimTruth, m.data)) for _, _, m in by_topic["nad/khepera/sim/truth"]]
+    tfs = {}
+    for _, _, m in by_topic["foxglove/tf"]:
+        tf = decode_proto("foxglove.FrameTransform", m.data)
+        if tf.child_frame_id == "robot":
+            tfs[m.log_time] = tf
+    scenes = {m.log_time: decode_proto("foxglove.SceneUpdate", m.data) for _, _, m in by_topic["foxglove/scene"]}
+    moved = 0.0
+    for log_time, truth in (truths[0], truths[len(truths) // 2], truths[-1]):
+        tf = tfs[log_time]
+        assert (tf.translation.x, tf.translation.y) == pytest.approx((truth.robot.x, truth.robot.y), abs=1e-9)
+        bricks = {e.id: e.cubes[0].pose.position for e in scenes[log_time].entities if e.id.startswith("brick/")}
+        assert set(bricks) == {f"brick/{b.name}" for b in truth.bricks}
+        for b in truth.bricks:
+            p = bricks[f"brick/{b.name}"]
+            assert (p.x, p.y) == pytest.approx((b.pose.x, b.pose.y), abs=1e-9)
+        moved = max(moved, abs(truth.robot.x - truths[0][1].robot.x))
+    assert moved > 0.05  # the instants differ: the robot drove
+    green = [b for b in truths[-1][1].bricks if b.color == "green"][0]
+    assert green.patch == "lightblue"
+
+
+def test_epoch_time_shifts_log_times_only_and_recordings_stay_readable(recording):
+    path, t0 = recording
+    by_topic, meta = _read(path)
+    offset = int(meta["nad.run"]["time_offset_ns"])
+    assert t0 <= offset <= time.time_ns()
+    for _, _, m in by_topic["nad/clock"]:
+        assert m.log_time == json.loads(m.data)["header"]["stamp"] + offset
+    summary = info(path)
+    assert summary.loss.lost == 0
+    keys = {s.key for s in schedule(path, ReplayOptions(rate=0))}
+    assert keys and not any(k.startswith("foxglove/") for k in keys)  # derived channels are not replayed
