@@ -219,7 +219,9 @@ class ConsoleCore:
             return False, "replay: goal controls are disabled (the console was started with --replay)"
         if self.live("organization"):
             return True, ""
-        if self.state is not None and self.clock() - self.state_recv < ORG_FRESH_S:
+        gone_at = self.alive_since.get("organization", float("-inf"))
+        fresh = self.state is not None and self.clock() - self.state_recv < ORG_FRESH_S
+        if fresh and self.state_recv > gone_at + 0.5:  # states still coming after it left
             return False, ("replay: org/state arrives but no organization service is alive "
                            "(a recording played with nad replay); goal controls are disabled")
         return False, "no organization service is alive: goals cannot be set"
@@ -260,7 +262,8 @@ class ConsoleCore:
         out = []
         for t, times in self._recv.items():
             recent = [x for x in times if now - x <= 2.0]
-            hz = (len(recent) - 1) / (recent[-1] - recent[0]) if len(recent) > 2 else 0.0
+            span = recent[-1] - recent[0] if len(recent) > 2 else 0.0
+            hz = (len(recent) - 1) / span if span > 0 else 0.0
             out.append({"topic": t, "age": _r(now - times[-1], 2) if times else None,
                         "hz": _r(hz, 1), "count": self._counts[t], "event": t in EVENT_TOPICS})
         return out
