@@ -20,6 +20,7 @@ COMMAND_MODULES = (
     "services.motion.cli",
     "services.bridge.cli",
     "services.recorder.cli",
+    "services.foxglove.cli",
     "tools.plot_cli",
     "tools.record_cli",
     "tools.run_cli",

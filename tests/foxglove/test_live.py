@@ -1,0 +1,82 @@
+"""``nad foxglove`` during a run: a Foxglove WebSocket client sees the channels and decodes them."""
+
+from __future__ import annotations
+
+import asyncio
+import base64
+import json
+import struct
+import time
+
+import jsonschema
+import pytest
+import websockets
+
+from tests.foxglove.proto import message_class
+from tests.helpers.procs import free_port, wait_listening
+
+SUBPROTOCOLS = ["foxglove.sdk.v1", "foxglove.websocket.v1"]
+WANTED = ("nad/khepera/org/state", "nad/khepera/camera/image", "foxglove/tf")
+MESSAGE_DATA = 0x01
+
+
+async def _session(port: int, timeout_s: float) -> tuple[str, dict, dict]:
+    """Connect, wait for the wanted channels, subscribe, collect a few messages of each."""
+    deadline = time.monotonic() + timeout_s
+    async with websockets.connect(f"ws://127.0.0.1:{port}", subprotocols=SUBPROTOCOLS,
+                                  max_size=None, open_timeout=10) as ws:
+        channels: dict[str, dict] = {}
+        got: dict[str, list[bytes]] = {t: [] for t in WANTED}
+        by_sub: dict[int, str] = {}
+        while time.monotonic() < deadline and any(len(v) < 3 for v in got.values()):
+            try:
+                frame = await asyncio.wait_for(ws.recv(), timeout=max(0.1, deadline - time.monotonic()))
+            except TimeoutError:
+                break
+            if isinstance(frame, str):
+                op = json.loads(frame)
+                if op.get("op") == "advertise":
+                    for ch in op["channels"]:
+                        channels[ch["topic"]] = ch
+                        if ch["topic"] in WANTED and ch["topic"] not in by_sub.values():
+                            sub = len(by_sub) + 1
+                            by_sub[sub] = ch["topic"]
+                            await ws.send(json.dumps({"op": "subscribe", "subscriptions": [
+                                {"id": sub, "channelId": ch["id"]}]}))
+            elif frame[0] == MESSAGE_DATA:
+                sub, _log_time = struct.unpack_from("<IQ", frame, 1)
+                got[by_sub[sub]].append(bytes(frame[13:]))
+        return ws.subprotocol, channels, got
+
+
+@pytest.mark.timeout(90)
+def test_a_foxglove_client_sees_and_decodes_the_live_bus(router, procs):
+    port = free_port()
+    env = {"NAD_CONNECT": f"tcp/127.0.0.1:{router}", "NAD_MODE": "client"}
+    procs.python("foxglove", "-m", "tools.nad", "foxglove", "--port", str(port), "--scenario", "task1a",
+                 env=env)
+    procs.python("organization", "-m", "services.organization", "--goal", "deliver", "--goal-param",
+                 "object=green", "--goal-param", "ground=lightblue", env=env)
+    procs.python("sim", "-m", "services.sim", "--scenario", "task1a", "--rate", "1", "--duration", "60",
+                 env=env)
+    wait_listening(port, timeout_s=20)
+    subprotocol, channels, got = asyncio.run(_session(port, timeout_s=40))
+
+    assert subprotocol in SUBPROTOCOLS
+    assert {"nad/khepera/sim/truth", "foxglove/scene", *WANTED} <= set(channels), sorted(channels)
+    assert channels["nad/khepera/camera/image"]["schemaName"] == "foxglove.RawImage"
+    for topic in WANTED:
+        assert len(got[topic]) >= 3, (topic, {t: len(v) for t, v in got.items()})
+    for topic in ("nad/khepera/org/state", "nad/khepera/camera/image"):
+        ch = channels[topic]
+        assert ch["encoding"] == "json" and ch["schemaEncoding"] == "jsonschema"
+        schema = json.loads(ch["schema"])
+        for payload in got[topic]:
+            jsonschema.validate(json.loads(payload), schema)
+    state = json.loads(got["nad/khepera/org/state"][-1])
+    assert len(state["u"]) == len(state["m"]) > 100
+    tf = channels["foxglove/tf"]
+    assert tf["encoding"] == "protobuf"
+    cls = message_class(tf["schemaName"], base64.b64decode(tf["schema"]))
+    frames = {cls.FromString(p).child_frame_id for p in got["foxglove/tf"]}
+    assert "robot" in frames
