@@ -1,0 +1,31 @@
+"""The shipped Foxglove layout names only channels and fields that recordings have."""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+import services.foxglove
+from bus_schemas import TOPICS
+from services.foxglove.derive import TOPICS as DERIVED
+from services.organization.core import OrganizationCore
+
+LAYOUT = Path(services.foxglove.__file__).with_name("layout.json")
+
+
+def test_layout_panels_use_recorded_channels():
+    layout = json.loads(LAYOUT.read_text())
+    channels = {t.key() for t in TOPICS} | set(DERIVED)
+    text = json.dumps(layout)
+    named = set(re.findall(r'\\"([a-z_/]+)\\"\.', text))  # quoted topics in message paths
+    cfg = layout["configById"]
+    named |= {cfg["Image!camera"]["imageMode"]["imageTopic"], cfg["RosOut!log"]["topicToRender"],
+              cfg["Image!camera"]["imageMode"]["calibrationTopic"], *cfg["3D!scene"]["topics"],
+              *cfg["Image!camera"]["imageMode"]["annotations"]}
+    assert named and named <= channels, named - channels
+    motors = {int(i) for i in OrganizationCore.from_file()._motors}
+    plotted = {int(m) for m in re.findall(r"\.u\[(\d+)\]", text)}
+    assert plotted == motors
+    ids = set(re.findall(r'"([A-Za-z0-9]+![a-z_]+)"', json.dumps(layout["layout"])))
+    assert ids == set(cfg)
