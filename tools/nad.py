@@ -25,6 +25,7 @@ COMMAND_MODULES = (
     "tools.record_cli",
     "tools.run_cli",
     "services.console.cli",
+    "tools.evaluation.cli",
 )
 
 

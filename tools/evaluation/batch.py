@@ -1,0 +1,169 @@
+"""Many evaluation runs: scenario lists, parallel execution and the summary of their outcomes."""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import multiprocessing
+import statistics
+import sys
+import time
+from collections import Counter
+from collections.abc import Callable, Iterable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+from tools.evaluation.runner import OUTCOMES, RunResult, run_one
+
+
+class ScenarioListError(ValueError):
+    """A scenario argument that names nothing runnable."""
+
+
+def expand_scenarios(items: Iterable[str], *, seed: int = 0, generated_dir: Path | None = None
+                     ) -> list[str]:
+    """Files, folders (their ``*.toml``, sorted), list files (``.txt``: one entry a line),
+    shipped names, and ``random:N`` (N arenas drawn from ``seed``, written to ``generated_dir``)."""
+    from sim.scenario import available_scenarios
+
+    out: list[str] = []
+    for item in items:
+        path = Path(item)
+        if item.startswith("random:"):
+            count = item.partition(":")[2]
+            if not count.isdigit() or int(count) < 1:
+                raise ScenarioListError(f"{item!r}: expected random:N with N >= 1")
+            out += _generate(int(count), seed, generated_dir or Path("runs") / "arenas")
+        elif path.is_dir():
+            found = sorted(str(p) for p in path.glob("*.toml"))
+            if not found:
+                raise ScenarioListError(f"{item}: folder holds no .toml scenario")
+            out += found
+        elif path.suffix == ".txt" and path.is_file():
+            lines = [ln.strip() for ln in path.read_text().splitlines()]
+            out += expand_scenarios([ln for ln in lines if ln and not ln.startswith("#")],
+                                    seed=seed, generated_dir=generated_dir)
+        elif path.is_file() or item in available_scenarios():
+            out.append(item)
+        else:
+            raise ScenarioListError(f"{item!r} is no scenario file, folder, list (.txt), shipped "
+                                    f"name ({', '.join(available_scenarios())}) or random:N")
+    return out
+
+
+def _generate(count: int, seed: int, folder: Path) -> list[str]:
+    from sim.generate import write_scenarios
+
+    return [str(p) for p in write_scenarios(folder, seed, count)]
+
+
+@dataclass(frozen=True)
+class Job:
+    scenario: str
+    goal: str
+    params: dict[str, str]
+    network: str | None
+    timeout: float
+
+
+def _run_job(job: Job) -> RunResult:
+    return run_one(job.scenario, job.goal, job.params, network=job.network, timeout=job.timeout)
+
+
+def run_jobs(jobs: list[Job], workers: int = 1, scheduler: str | None = None,
+             progress: Callable[[RunResult, int, int], None] | None = None) -> list[RunResult]:
+    """Every job's result, in the jobs' order; runs in ``workers`` processes, or on a Dask
+    distributed cluster at ``scheduler`` (``tcp://HOST:PORT``)."""
+    results: dict[int, RunResult] = {}
+    for index, result in _execute(jobs, workers, scheduler):
+        results[index] = result
+        if progress is not None:
+            progress(result, len(results), len(jobs))
+    return [results[i] for i in range(len(jobs))]
+
+
+def _execute(jobs: list[Job], workers: int, scheduler: str | None) -> Iterator[tuple[int, RunResult]]:
+    if scheduler is not None:
+        yield from _execute_dask(jobs, scheduler)
+    elif workers <= 1:
+        for i, job in enumerate(jobs):
+            yield i, _run_job(job)
+    else:
+        # spawn: a clean interpreter per worker, independent of whatever the parent imported.
+        ctx = multiprocessing.get_context("spawn")
+        with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+            futures = {pool.submit(_run_job, job): i for i, job in enumerate(jobs)}
+            for fut in cf.as_completed(futures):
+                yield futures[fut], fut.result()
+
+
+def _execute_dask(jobs: list[Job], scheduler: str) -> Iterator[tuple[int, RunResult]]:
+    try:
+        from distributed import Client, as_completed
+    except ImportError:
+        raise ScenarioListError("--scheduler needs the 'dask' extra: pip install 'nad[dask]'") from None
+    with Client(scheduler, timeout=10) as client:
+        futures = client.map(_run_job, jobs, pure=False)
+        index = {f.key: i for i, f in enumerate(futures)}
+        for fut in as_completed(futures):
+            yield index[fut.key], fut.result()
+
+
+@dataclass(frozen=True)
+class Summary:
+    total: int
+    counts: dict[str, int]
+    median_time: float | None
+    p90_time: float | None
+
+    @property
+    def success_rate(self) -> float:
+        return self.counts["success"] / self.total if self.total else 0.0
+
+
+def summarize(results: list[RunResult]) -> Summary:
+    counts = Counter(r.outcome for r in results)
+    times = sorted(r.time_to_goal for r in results if r.outcome == "success" and r.time_to_goal is not None)
+    median = statistics.median(times) if times else None
+    p90 = times[min(len(times) - 1, int(round(0.9 * (len(times) - 1))))] if times else None
+    return Summary(len(results), {o: counts.get(o, 0) for o in OUTCOMES}, median, p90)
+
+
+def table_lines(summary: Summary, goal: str) -> list[str]:
+    c, n = summary.counts, summary.total
+
+    def pct(k: str) -> str:
+        return f"{c[k]:4d}  {100 * c[k] / n:5.1f} %" if n else f"{c[k]:4d}"
+
+    med = "-" if summary.median_time is None else f"{summary.median_time:.1f} s"
+    p90 = "-" if summary.p90_time is None else f"{summary.p90_time:.1f} s"
+    return [f"goal {goal}: {n} runs",
+            f"  success (truth agrees)      {pct('success')}",
+            f"  false success               {pct('false_success')}",
+            f"  reported failure            {pct('failed')}",
+            f"  timeout                     {pct('timeout')}",
+            f"  error                       {pct('error')}",
+            f"  time to goal (sim)          median {med}, p90 {p90}"]
+
+
+class ProgressBar:
+    """One overwritten line on a terminal; a line every tenth of the runs otherwise."""
+
+    def __init__(self, total: int, stream=sys.stderr) -> None:
+        self.total, self.stream = total, stream
+        self.tty = stream.isatty()
+        self.counts: Counter[str] = Counter()
+        self.t0 = time.monotonic()
+
+    def __call__(self, result: RunResult, done: int, total: int) -> None:
+        self.counts[result.outcome] += 1
+        elapsed = time.monotonic() - self.t0
+        eta = elapsed / done * (total - done)
+        width = 24
+        bar = "#" * round(width * done / total)
+        tally = "  ".join(f"{k} {self.counts[k]}" for k in OUTCOMES if self.counts[k])
+        line = f"[{bar:<{width}}] {done}/{total}  {tally}  eta {eta:.0f} s"
+        if self.tty:
+            end = "\n" if done == total else ""
+            print(f"\r{line[:120]:<120}", end=end, file=self.stream, flush=True)
+        elif done == total or done % max(1, total // 10) == 0:
+            print(line, file=self.stream, flush=True)

@@ -1,0 +1,149 @@
+"""``nad eval``: run a goal over many arenas and say, from the ground truth, how it went.
+
+Each run wires the simulator, organization, vision and motion in one process, in the same
+lockstep order as ``nad run`` (identical streams; see tools/evaluation/inprocess.py), so an
+evaluation measures the real system at a fraction of the cost.
+
+Outcomes: success (the organization said reached and the ground truth agrees), false success
+(it said reached, the truth says no), failed (it reported the goal failed, with a reason),
+timeout (neither before --timeout), error (the scenario or network could not run).
+
+Examples:
+  nad eval bench/arenas --goal deliver --jobs 2            # the committed set of 100 arenas
+  nad eval bench/arenas --goal push --network my.toml      # a changed network file on the same set
+  nad eval random:50 --seed 7 --goal deliver --out runs/eval-7
+  nad eval task1a task2b --goal deliver --object blue --ground lightyellow
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+from tools.goal_cli import add_goal_arguments, goal_params
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("eval", help="run a goal over many arenas; ground-truth success table",
+                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("scenarios", nargs="+", metavar="SCENARIO",
+                   help="scenario files, folders of them, .txt lists, shipped names, or random:N")
+    p.add_argument("--goal", required=True, help="goal to evaluate (deliver, push, grasp, ...)")
+    add_goal_arguments(p)
+    p.add_argument("--seed", type=int, default=0, help="seed for random:N arenas (default 0)")
+    p.add_argument("--network", type=Path, help="organization network file (default: the Khepera network)")
+    p.add_argument("--jobs", type=int, default=1, metavar="N",
+                   help="parallel runs in N local processes (default 1; 0 = one per core)")
+    p.add_argument("--scheduler", metavar="tcp://HOST:PORT",
+                   help="run on an existing Dask distributed scheduler instead (extra 'dask')")
+    p.add_argument("--timeout", type=float, default=180.0, metavar="S",
+                   help="simulated seconds per run before it counts as a timeout (default 180)")
+    p.add_argument("--out", type=Path, help="folder for results.csv, results.json and pictures "
+                                            "(default runs/eval-GOAL-TIME)")
+    p.add_argument("--no-plots", action="store_true", help="skip the pictures")
+    p.add_argument("--min-success", type=float, default=0.0, metavar="RATE",
+                   help="exit 1 when the success rate is below RATE (0..1; default 0)")
+    p.set_defaults(func=cmd_eval)
+
+
+def _error(message: str) -> int:
+    print(f"nad eval: error: {message}", file=sys.stderr)
+    return 2
+
+
+def cmd_eval(args: argparse.Namespace) -> int:
+    from tools.evaluation.batch import (
+        Job,
+        ProgressBar,
+        ScenarioListError,
+        expand_scenarios,
+        run_jobs,
+        summarize,
+        table_lines,
+    )
+
+    try:
+        params = goal_params(args)
+    except ValueError as err:
+        return _error(str(err))
+    if args.jobs < 0:
+        return _error("--jobs must be >= 0")
+    if not 0.0 <= args.min_success <= 1.0:
+        return _error("--min-success must be between 0 and 1")
+    if args.timeout <= 0:
+        return _error("--timeout must be > 0")
+    problem = _check_goal(args.goal, params, args.network)
+    if problem:
+        return _error(problem)
+    out: Path = args.out or Path("runs") / f"eval-{args.goal}-{time.strftime('%Y%m%d-%H%M%S')}"
+    try:
+        scenarios = expand_scenarios(args.scenarios, seed=args.seed, generated_dir=out / "arenas")
+    except (ScenarioListError, ValueError, OSError) as err:
+        return _error(str(err))
+    out.mkdir(parents=True, exist_ok=True)
+    network = str(args.network) if args.network else None
+    jobs = [Job(s, args.goal, params, network, args.timeout) for s in scenarios]
+    workers = args.jobs or os.cpu_count() or 1
+    where = f"on {args.scheduler}" if args.scheduler else f"in {workers} process(es)"
+    print(f"nad eval: {len(jobs)} runs of {args.goal} {where}", file=sys.stderr)
+    wall0 = time.monotonic()
+    try:
+        results = run_jobs(jobs, workers, args.scheduler, ProgressBar(len(jobs)))
+    except ScenarioListError as err:
+        return _error(str(err))
+    wall = time.monotonic() - wall0
+    summary = summarize(results)
+
+    print("\n".join(table_lines(summary, args.goal)))
+    print(f"  wall time                   {wall:.1f} s")
+    bad = [r for r in results if r.outcome != "success"]
+    if bad:
+        print("\nruns that did not succeed")
+        for r in bad:
+            print(f"  {Path(r.scenario).stem:24s} {r.outcome:14s} {r.reason.splitlines()[0][:110]}")
+    _write_tables(out, results, summary, args, wall)
+    if not args.no_plots:
+        from tools.evaluation.pictures import write_failure_grid, write_histogram
+
+        for path in (write_histogram(results, out / "time_to_goal.png", args.goal),
+                     write_failure_grid(results, out / "failed_runs.png")):
+            if path is not None:
+                print(f"wrote {path}")
+    print(f"results in {out}/ (results.csv, results.json)")
+    failed_honesty = summary.counts["false_success"] or summary.counts["error"]
+    return 1 if failed_honesty or summary.success_rate < args.min_success else 0
+
+
+def _check_goal(goal: str, params: dict[str, str], network: Path | None) -> str | None:
+    """The goal and the network are checked once, before any run (parameters may come from the
+    scenarios' own [task] tables, so only the goal name is checked here)."""
+    from services.organization.core import OrganizationCore
+    from tools.evaluation.judge import RULES
+
+    try:
+        core = OrganizationCore.from_file(network) if network else OrganizationCore.from_file()
+    except (ValueError, OSError) as err:
+        return str(err)
+    if goal not in core.goal_names():
+        return f"unknown goal {goal!r}; the network's goals: {', '.join(core.goal_names())}"
+    if goal not in RULES:
+        return f"goal {goal!r} has no ground-truth rule; judged goals: {', '.join(sorted(RULES))}"
+    return None
+
+
+def _write_tables(out: Path, results, summary, args, wall: float) -> None:
+    rows = [r.as_row() for r in results]
+    with open(out / "results.csv", "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    doc = {"goal": args.goal, "network": str(args.network) if args.network else "khepera (shipped)",
+           "timeout": args.timeout, "wall_time": wall, "counts": summary.counts,
+           "success_rate": summary.success_rate, "median_time_to_goal": summary.median_time,
+           "p90_time_to_goal": summary.p90_time, "runs": rows}
+    (out / "results.json").write_text(json.dumps(doc, indent=1))

@@ -1,0 +1,185 @@
+"""The whole system in one process, without the bus: the nodes' own code, in lockstep order.
+
+Each service's ``build(node, args)`` (organization, vision, motion) and the simulator's
+``SimNode`` are wired to a :class:`LocalNode` instead of a Zenoh session. Every tick runs exactly
+what a lockstep ``nad run`` runs: the simulator publishes the clock and the sensors of tick k,
+then each service fires with its inputs of tick k (lag 0) or k - 1 (lag 1), in the order their
+lag-0 inputs demand, and the simulator steps with motion's commands of tick k. The services'
+input tables (their ``INPUTS``) are the ones their nodes declare, so the two can never disagree;
+a test compares the streams of both on the same scenario.
+
+Used by ``nad eval``: a run costs only the services' compute, with no processes or sockets.
+"""
+
+from __future__ import annotations
+
+import argparse
+import graphlib
+import logging
+from collections import Counter, defaultdict
+from collections.abc import Callable, Mapping
+from typing import Any
+
+from bus_schemas import GoalRequest, Header, topic
+from bus_schemas.registry import DEFAULT_ROBOT
+from services.runtime.service import make_parser
+from services.runtime.ticker import Tick, TimeMode
+
+Handler = Callable[[Any, str], None]
+SIM = "sim"
+
+
+class LocalBus:
+    """Messages of the current and the previous tick, by topic suffix and stamp."""
+
+    def __init__(self, robot: str = DEFAULT_ROBOT) -> None:
+        self.robot = robot
+        self.subscribers: dict[str, list[Handler]] = defaultdict(list)
+        self.by_stamp: dict[str, dict[int, Any]] = defaultdict(dict)
+        self.producers: dict[str, str] = {}  # suffix -> service
+
+    def deliver(self, suffix: str, msg: Any) -> None:
+        self.by_stamp[suffix][msg.header.stamp] = msg
+        key = topic(suffix).key(self.robot)
+        for handler in self.subscribers[suffix]:
+            handler(msg, key)
+
+    def get(self, suffix: str, stamp: int | None) -> Any:
+        return None if stamp is None else self.by_stamp[suffix].get(stamp)
+
+    def forget_before(self, stamp: int) -> None:
+        for msgs in self.by_stamp.values():
+            for s in [s for s in msgs if s < stamp]:
+                del msgs[s]
+
+
+class LocalPublisher:
+    """``send(stamp, **fields)`` like the runtime's TypedPublisher, delivered in-process."""
+
+    def __init__(self, bus: LocalBus, suffix: str, source: str) -> None:
+        self.bus, self.topic, self.source = bus, topic(suffix), source
+        self.seq = 0
+
+    def send(self, stamp: int | None = None, **fields: Any) -> Any:
+        header = Header(stamp=0 if stamp is None else stamp, seq=self.seq, source=self.source)
+        msg = self.topic.type(header=header, **fields)
+        self.seq += 1
+        self.bus.deliver(self.topic.suffix, msg)
+        return msg
+
+
+class LocalNode:
+    """The part of ``services.runtime.Node`` that the services' build functions use."""
+
+    time_mode = TimeMode.LOCKSTEP
+
+    def __init__(self, bus: LocalBus, name: str) -> None:
+        self.bus, self.name, self.robot = bus, name, bus.robot
+        self.log = logging.getLogger(name)
+        self.malformed: Counter[str] = Counter()
+        self.stopping = False
+        self.tick_inputs: dict[str, int] = {}
+        self.tick_fn: Callable[[Tick, dict[str, Any]], None] | None = None
+        self.queries: dict[str, Callable[[Any], Any]] = {}
+
+    def key(self, suffix: str, robot: str | None = None) -> str:
+        return topic(suffix).key(robot or self.robot)
+
+    def publisher(self, suffix: str, *, robot: str | None = None, source: str | None = None
+                  ) -> LocalPublisher:
+        self.bus.producers[suffix] = self.name
+        return LocalPublisher(self.bus, suffix, source or self.name)
+
+    def subscribe(self, suffix: str, handler: Handler, *, robot: str | None = None) -> None:
+        self.bus.subscribers[suffix].append(handler)
+
+    def queryable(self, suffix: str, handler: Callable[[Any], Any]) -> None:
+        self.queries[suffix] = handler
+
+    def on_tick(self, inputs: Mapping[str, int], fn: Callable[[Tick, dict[str, Any]], None],
+                period_s: float = 0.045) -> None:
+        self.tick_inputs, self.tick_fn = dict(inputs), fn
+
+
+def _service_args(prog: str, add_arguments: Callable[[argparse.ArgumentParser], None],
+                  argv: list[str]) -> argparse.Namespace:
+    """The Namespace the service's own command line gives for ``argv`` (so defaults agree)."""
+    parser = make_parser(prog, "")
+    add_arguments(parser)
+    return parser.parse_args(["--lockstep", *argv])
+
+
+def _sim_args(scenario: str, tick: float) -> argparse.Namespace:
+    from services.sim.node import add_arguments
+
+    parser = argparse.ArgumentParser(prog="nad-sim")
+    add_arguments(parser)
+    # Commands are applied as they arrive; the runner steps only after motion has fired.
+    return parser.parse_args(["--scenario", scenario, "--tick", str(tick)])
+
+
+class InProcessSystem:
+    """Simulator, organization, vision and motion of one robot, stepped tick by tick."""
+
+    def __init__(self, scenario: str, goal: str | None, params: Mapping[str, str] | None = None,
+                 *, network: str | None = None, tick: float = 0.045, seed: int | None = None,
+                 robot: str = DEFAULT_ROBOT) -> None:
+        from services.motion import node as motion_node
+        from services.organization import node as org_node
+        from services.sim.node import SimNode
+        from services.vision import node as vision_node
+        from sim.world import World
+
+        self.bus = LocalBus(robot)
+        self.tick_s = tick
+        org_argv = [] if network is None else ["--network", str(network)]
+        if seed is not None:
+            org_argv += ["--seed", str(seed)]
+        if goal:
+            org_argv += ["--goal", goal]
+            for name, value in (params or {}).items():
+                org_argv += ["--goal-param", f"{name}={value}"]
+        self.nodes: dict[str, LocalNode] = {}
+        for name, module, argv in (("organization", org_node, org_argv),
+                                   ("vision", vision_node, []), ("motion", motion_node, [])):
+            node = self.nodes[name] = LocalNode(self.bus, name)
+            module.build(node, _service_args(f"nad-{name}", module.add_arguments, argv))
+        self.world = World.from_scenario(scenario)
+        self.sim = SimNode(LocalNode(self.bus, SIM), self.world, _sim_args(scenario, tick))
+        self.order = self._firing_order()
+        self._previous: int | None = None
+
+    def _firing_order(self) -> list[str]:
+        """Services in an order where each one's lag-0 inputs are already published."""
+        graph: dict[str, set[str]] = {}
+        for name, node in self.nodes.items():
+            graph[name] = {self.bus.producers[s] for s, lag in node.tick_inputs.items()
+                           if lag == 0 and self.bus.producers.get(s, SIM) != SIM}
+        return list(graphlib.TopologicalSorter(graph).static_order())
+
+    @property
+    def ticks(self) -> int:
+        return self.sim.tick
+
+    def request(self, req: GoalRequest) -> Any:
+        """A goal request, as ``nad goal`` would send it between two ticks."""
+        return self.nodes["organization"].queries["org/goal"](req)
+
+    def subscribe(self, suffix: str, handler: Handler) -> None:
+        self.bus.subscribers[suffix].append(handler)
+
+    def step(self) -> None:
+        sim = self.sim
+        stamp = sim.stamp()
+        sim.publish()
+        tick = Tick(sim.tick, stamp, self.tick_s)
+        for name in self.order:
+            node = self.nodes[name]
+            msgs = {s: self.bus.get(s, stamp if lag == 0 else self._previous)
+                    for s, lag in node.tick_inputs.items()}
+            node.tick_fn(tick, msgs)
+        self.world.step(sim.commands, self.tick_s)
+        sim.tick += 1
+        if self._previous is not None:
+            self.bus.forget_before(self._previous)
+        self._previous = stamp

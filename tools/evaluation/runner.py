@@ -1,0 +1,125 @@
+"""One evaluation run: a goal on a scenario, in-process, to reached, failed or the timeout.
+
+The organization's word (org/goal/status) and the ground truth (``judge``) are both recorded;
+the outcome is ``success`` only when the organization said reached *and* the truth agrees.
+"""
+
+from __future__ import annotations
+
+import time
+import traceback
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+from bus_schemas import Behaviors, GoalStatus, SimTruth
+from tools.evaluation.judge import World, judge
+
+OUTCOMES = ("success", "false_success", "failed", "timeout", "error")
+
+
+@dataclass
+class RunResult:
+    scenario: str
+    goal: str
+    params: dict[str, str]
+    outcome: str  # one of OUTCOMES
+    reason: str  # the organization's failure reason, the truth's verdict, or the error
+    said: str  # what the organization said last: reached | failed | active | none
+    truth_ok: bool
+    time_to_goal: float | None  # sim s from the start to the organization's "reached"
+    sim_time: float
+    wall_time: float
+    trajectory: list[tuple[float, float]] = field(default_factory=list)
+    bricks: dict[str, tuple[float, float]] = field(default_factory=dict)  # name -> final (x, y)
+
+    def as_row(self) -> dict:
+        row = asdict(self)
+        row.pop("trajectory")
+        row.pop("bricks")
+        row["params"] = " ".join(f"{k}={v}" for k, v in sorted(self.params.items()))
+        return row
+
+
+@dataclass
+class _Watch:
+    status: GoalStatus | None = None
+    status_step: int | None = None
+    reached_step: int | None = None
+    truth: SimTruth | None = None
+    behaviors: Behaviors | None = None
+    trajectory: list[tuple[float, float]] = field(default_factory=list)
+
+    def on_status(self, msg: GoalStatus, _key: str) -> None:
+        if msg.state in ("reached", "failed") or self.status is None:
+            self.status, self.status_step = msg, msg.step
+        if msg.state == "reached" and self.reached_step is None:
+            self.reached_step = msg.step
+
+    def on_truth(self, msg: SimTruth, _key: str) -> None:
+        self.truth = msg
+        if msg.tick % 4 == 0:
+            self.trajectory.append((round(msg.robot.x, 4), round(msg.robot.y, 4)))
+
+    def on_behaviors(self, msg: Behaviors, _key: str) -> None:
+        self.behaviors = msg
+
+
+def scenario_params(scenario: str | Path) -> dict[str, str]:
+    """The goal parameters a scenario file names for itself (its ``[task]`` table), if any."""
+    from sim.scenario import load_scenario
+
+    task = getattr(load_scenario(str(scenario)), "task", None)
+    return dict(task.params) if task is not None else {}
+
+
+def patches_of(world) -> dict[str, tuple[str, list[tuple[float, float]]]]:
+    return {p.name: (p.color, [tuple(v) for v in p.polygon]) for p in world.scenario.patches}
+
+
+def run_one(scenario: str | Path, goal: str, params: dict[str, str] | None = None, *,
+            network: str | None = None, timeout: float = 180.0, settle: int = 10,
+            tick: float = 0.045) -> RunResult:
+    """Run ``goal`` on ``scenario``; ``params`` override the scenario's own ``[task]`` ones."""
+    wall0 = time.monotonic()
+    merged: dict[str, str] = {}
+    try:
+        merged = {**scenario_params(scenario), **(params or {})}
+        return _run(str(scenario), goal, merged, network, timeout, settle, tick, wall0)
+    except Exception as err:  # a broken scenario or network must not end a whole evaluation
+        reason = f"{type(err).__name__}: {err}\n{traceback.format_exc(limit=3)}"
+        return RunResult(str(scenario), goal, merged, "error", reason, "none", False, None, 0.0,
+                         time.monotonic() - wall0)
+
+
+def _run(scenario: str, goal: str, params: dict[str, str], network: str | None, timeout: float,
+         settle: int, tick: float, wall0: float) -> RunResult:
+    from tools.evaluation.inprocess import InProcessSystem
+
+    system = InProcessSystem(scenario, goal, params, network=network, tick=tick)
+    watch = _Watch()
+    system.subscribe("org/goal/status", watch.on_status)
+    system.subscribe("sim/truth", watch.on_truth)
+    system.subscribe("org/behaviors", watch.on_behaviors)
+    max_ticks = round(timeout / tick)
+    while system.ticks < max_ticks:
+        system.step()
+        st = watch.status
+        if st is not None and st.state in ("reached", "failed") and \
+                system.ticks >= watch.status_step + settle:
+            break
+    said = watch.status.state if watch.status is not None else "none"
+    beh = watch.behaviors
+    verdict = judge(goal, World(watch.truth, params, patches_of(system.world),
+                                beh.target_color if beh else None, beh.ground_color if beh else None))
+    if said == "reached":
+        outcome = "success" if verdict.ok else "false_success"
+        reason = verdict.reason
+    elif said == "failed":
+        outcome, reason = "failed", getattr(watch.status, "reason", "") or "failed"
+    else:
+        outcome, reason = "timeout", f"no outcome after {timeout:g} s; {verdict.reason}"
+    reached = watch.reached_step
+    bricks = {b.name: (round(b.pose.x, 4), round(b.pose.y, 4)) for b in watch.truth.bricks}
+    return RunResult(scenario, goal, params, outcome, reason, said, verdict.ok,
+                     None if reached is None else reached * tick, system.ticks * tick,
+                     time.monotonic() - wall0, watch.trajectory, bricks)
