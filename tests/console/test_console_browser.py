@@ -97,10 +97,11 @@ def test_page_follows_the_network_through_task_1a(system, page):
     while time.monotonic() < deadline:
         newest = watch.latest[0]
         t0 = time.monotonic()
-        view = wait_until(lambda: (v := shown(page))["step"] is not None and v["step"] >= newest and v,
+        view = wait_until(lambda n=newest: (v := shown(page))["step"] is not None and v["step"] >= n and v,
                           1.0, f"the page showing step {newest} (the newest org/state)", period_s=0.02)
         assert time.monotonic() - t0 <= 1.0
-        expected = wait_until(lambda: watch.states_at(view["step"]), 1.0, f"org/state {view['step']}")
+        step = view["step"]
+        expected = wait_until(lambda s=step: watch.states_at(s), 1.0, f"org/state {step}")
         assert view["states"] == expected, f"step {view['step']}: page and org/state differ"
         checks += 1
         for label in WATCHED:

@@ -45,7 +45,7 @@ function onHello(h) {
   $("network-name").textContent = `network ${h.network.name} (${h.network.n} neurons)`;
   $("network-name").title = `${h.network.path}\nsha256 ${h.network.sha256}`;
   if (!same) {
-    NadNetwork.build($("network"), $("tooltip"), h.network);
+    NadNetwork.build($("network"), $("network-edges"), $("tooltip"), h.network);
     document.querySelectorAll("#coupling-toggles input").forEach((box) => NadNetwork.setKindVisible(box.dataset.kind, box.checked));
     buildGoalForm(h.network.goals);
   }
@@ -66,6 +66,23 @@ function onFrame(msg) {
 }
 
 // ---- drawing -------------------------------------------------------------------------------
+// The network follows every frame; the heavier panels (sequence, camera, arena) are redrawn at
+// most every PANEL_MS with their newest data, so at 100 states/s the page spends its time on
+// the newest state rather than on pictures nobody can tell apart.
+const PANEL_MS = 40;
+let panels = {}, panelsT = 0, panelTimer = null;
+
+function drawPanels() {
+  panelTimer = null;
+  const q = panels;
+  panels = {}; panelsT = performance.now();
+  if (q.behaviors) drawBehaviors(q.behaviors);
+  if (q.goal) drawGoalStatus(q.goal);
+  if (q.camera) drawCamera(q.camera);
+  if (q.world || q.health) drawArena();
+  if (q.health) drawHealth(q.health);
+}
+
 function draw() {
   app.drawScheduled = false;
   const p = app.pending;
@@ -73,11 +90,12 @@ function draw() {
   Object.assign(app.data, p);
   try {
     if (p.state) drawState(p.state);
-    if (p.behaviors) drawBehaviors(p.behaviors);
-    if (p.goal) drawGoalStatus(p.goal);
-    if (p.camera) drawCamera(p.camera);
-    if (p.world || p.health) drawArena();
-    if (p.health) drawHealth(p.health);
+    for (const k of ["behaviors", "goal", "camera", "world", "health"]) if (p[k]) panels[k] = p[k];
+    const due = PANEL_MS - (performance.now() - panelsT);
+    if (Object.keys(panels).length) {
+      if (due <= 0) drawPanels();
+      else if (!panelTimer) panelTimer = setTimeout(drawPanels, due);
+    }
   } finally {
     send({ type: "ack" });  // ready for the next (newest) frame
   }
@@ -127,6 +145,8 @@ function drawBehaviors(b) {
 
 function drawGoalStatus(g) {
   const h = (g.history || []).slice().reverse();
+  const current = h.find((e) => e.state === "active");
+  if (current && !app.formTouched) showGoalInForm(current);
   $("goal-status").innerHTML = h.length ? h.map((e) => `<li data-goal="${esc(e.goal)}" data-state="${e.state}">
     <span class="badge ${e.state}">${e.state}</span><span>${esc(e.goal)}(${esc(Object.entries(e.params).map(([k, v]) => `${k}=${v}`).join(", "))})</span>
     <span class="sub">step ${e.step}</span></li>`).join("") : `<li class="empty">no goal events yet</li>`;
@@ -204,7 +224,16 @@ function buildGoalForm(goals) {
   const pick = goals.find((g) => g.name === "deliver") || goals[0];
   if (pick) sel.value = pick.name;
   sel.onchange = () => buildParams(goals.find((g) => g.name === sel.value));
+  $("goal-form").addEventListener("change", () => { app.formTouched = true; });
   buildParams(pick);
+}
+
+function showGoalInForm(e) {
+  const goal = app.hello.network.goals.find((x) => x.name === e.goal);
+  if (!goal) return;
+  $("goal-select").value = goal.name;
+  buildParams(goal);
+  for (const [k, v] of Object.entries(e.params)) { const s = $(`param-${k}`); if (s) s.value = v; }
 }
 
 function buildParams(goal) {

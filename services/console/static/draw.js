@@ -26,7 +26,7 @@ const NadDraw = (() => {
     const t0 = Math.max(first, now - WINDOW), t1 = Math.max(now, t0 + 40);
     const rows = [];
     for (const x of bars) if ((x.end === null || x.end >= t0) && !rows.includes(x.label)) rows.push(x.label);
-    const labelW = 150, top = 6, axisH = 18;
+    const labelW = Math.min(w * 0.4, 12 + Math.max(...rows.map((r) => ctx.measureText(r).width))), top = 6, axisH = 18;
     const rowH = Math.max(6, Math.min(16, (h - top - axisH) / Math.max(rows.length, 1)));
     const X = (s) => labelW + ((s - t0) / (t1 - t0)) * (w - labelW - 10);
     // grid and axis, seconds when the tick length is known
@@ -34,7 +34,8 @@ const NadDraw = (() => {
     const span = t1 - t0, stepGrid = [10, 20, 50, 100, 200, 500].find((g) => span / g < 12) || 1000;
     for (let s = Math.ceil(t0 / stepGrid) * stepGrid; s <= t1; s += stepGrid) {
       ctx.beginPath(); ctx.moveTo(X(s), top); ctx.lineTo(X(s), h - axisH); ctx.stroke();
-      ctx.fillText(dt ? `${(s * dt).toFixed(1)} s` : `${s}`, X(s) - 10, h - 5);
+      const text = dt ? `${(s * dt).toFixed(1)} s` : `${s}`;
+      ctx.fillText(text, Math.min(X(s) - 10, w - ctx.measureText(text).width - 2), h - 5);
     }
     rows.forEach((label, k) => {
       const y = top + k * rowH;

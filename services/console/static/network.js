@@ -7,7 +7,7 @@ const NadNetwork = (() => {
   const STATE = { i: "inactive", m: "motivated", e: "excited" };
   const R = 9, DX = 26, ROW_H = 78, LEFT = 92, TOP = 26;
   let net = null, nodes = [], edges = [], pos = [], states = "", u = [], m = [];
-  let selected = null, svg = null, tip = null;
+  let selected = null, svg = null, edgeSvg = null, tip = null;
 
   function el(name, attrs, parent) {
     const e = document.createElementNS(SVGNS, name);
@@ -40,14 +40,16 @@ const NadNetwork = (() => {
     return `M${a.x},${y1} C${a.x},${my} ${b.x},${my} ${b.x},${y2}`;
   }
 
-  function build(svgEl, tipEl, description) {
-    svg = svgEl; tip = tipEl; net = description;
-    svg.textContent = "";
+  function build(svgEl, edgeEl, tipEl, description) {
+    svg = svgEl; edgeSvg = edgeEl; tip = tipEl; net = description;
+    svg.textContent = ""; edgeSvg.textContent = "";
     const lay = layout(description);
     pos = lay.pos;
-    svg.setAttribute("viewBox", `0 0 ${lay.width} ${lay.height}`);
-    svg.setAttribute("preserveAspectRatio", "xMidYMid meet");
-    const defs = el("defs", {}, svg);
+    for (const s of [svg, edgeSvg]) {
+      s.setAttribute("viewBox", `0 0 ${lay.width} ${lay.height}`);
+      s.setAttribute("preserveAspectRatio", "xMidYMid meet");
+    }
+    const defs = el("defs", {}, edgeSvg);
     const arrow = el("marker", { id: "arrow-exc", viewBox: "0 0 6 6", refX: 5, refY: 3,
       markerWidth: 5, markerHeight: 5, orient: "auto" }, defs);
     el("path", { d: "M0,0 L6,3 L0,6 z", fill: "#4cc38a" }, arrow);
@@ -56,11 +58,11 @@ const NadNetwork = (() => {
     el("circle", { cx: 3, cy: 3, r: 2.6, fill: "#ff6b6b" }, ball);
     lay.rows.forEach((row, k) => {
       const y = TOP + k * ROW_H;
-      el("line", { class: "rowline", x1: LEFT - 4, x2: lay.width - 8, y1: y, y2: y }, svg);
-      const t = el("text", { class: "rowlabel", x: LEFT - 12, y: y + 4 }, svg);
+      el("line", { class: "rowline", x1: LEFT - 4, x2: lay.width - 8, y1: y, y2: y }, edgeSvg);
+      const t = el("text", { class: "rowlabel", x: LEFT - 12, y: y + 4 }, edgeSvg);
       t.textContent = description.rows[k];
     });
-    const edgeLayer = el("g", { id: "edges" }, svg);
+    const edgeLayer = el("g", { id: "edges" }, edgeSvg);
     edges = [];
     for (const c of description.couplings) {
       if (c.kind === "M") continue;  // drawn as a ring on the source neuron
@@ -96,7 +98,7 @@ const NadNetwork = (() => {
   }
 
   function highlight(index) {
-    svg.classList.toggle("dim", index !== null && index !== undefined);
+    edgeSvg.classList.toggle("dim", index !== null && index !== undefined);
     for (const { c, path } of edges) path.classList.toggle("hl", c.from === index || c.to === index);
   }
 

@@ -1,0 +1,57 @@
+"""The console on a whole lockstep run (nad run --console) and on a recording (nad replay)."""
+
+from __future__ import annotations
+
+import re
+import time
+
+import pytest
+
+from tests.console.live import SHOWN_JS, browser, needs_chromium, wait_until
+from tests.helpers.procs import REPO, bus_env, free_port, router_args, wait_listening
+
+pytestmark = [needs_chromium, pytest.mark.timeout(120)]
+
+
+def test_nad_run_with_console_in_lockstep(procs, tmp_path):
+    web = free_port()
+    run = procs.python("run", "-m", "tools.nad", "run", "--scenario", "task1a", "--no-plots",
+                       "--console", str(web), "--out", str(tmp_path / "run"))
+    wait_listening(web, timeout_s=30)
+    with browser() as b:
+        page = b.new_page(viewport={"width": 1280, "height": 800})
+        page.goto(f"http://127.0.0.1:{web}/")
+        assert page.locator("#network .neuron").count() == 106
+        # lockstep runs at ~100 steps/s here; the page keeps up and sees the goal reached
+        page.wait_for_selector("#goal-status li[data-goal=deliver][data-state=reached]", timeout=60_000)
+        assert page.evaluate(SHOWN_JS)["step"] > 100
+    assert run.wait(timeout=60) == 0, procs.output("run")
+    assert re.search(rf"console: http://127\.0\.0\.1:{web}/", procs.errors("run"))
+    assert "goal deliver reached" in procs.output("run")
+
+
+def test_replay_shows_the_recording_with_goal_controls_disabled(procs):
+    port, web = free_port(), free_port()
+    procs.python("router", *router_args(port))
+    wait_listening(port)
+    env = bus_env(port)
+    procs.python("console", "-m", "services.console", "--port", str(web), "--scenario", "task1a", env=env)
+    wait_listening(web, timeout_s=20)
+    with browser() as b:
+        page = b.new_page(viewport={"width": 1280, "height": 800})
+        page.goto(f"http://127.0.0.1:{web}/")
+        page.wait_for_selector("#network .neuron")
+        procs.python("replay", "-m", "tools.nad", "replay", str(REPO / "tests/data/task1a.mcap"),
+                     "--rate", "3", "--delay", "0.2", env=env)
+        wait_until(lambda: page.inner_text("#mode") == "REPLAY", 20, "the page in replay mode")
+        assert page.locator("#set-goal").is_disabled() and page.locator("#cancel-goal").is_disabled()
+        assert "goal controls are disabled" in page.inner_text("#goal-note")
+        seqs = {page.get_attribute("#camera", "data-seq")}
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < 1.0:
+            seqs.add(page.get_attribute("#camera", "data-seq"))
+            time.sleep(0.1)
+        assert len(seqs) >= 3, "the recorded camera does not play"
+        page.wait_for_selector("#goal-status li[data-goal=deliver][data-state=reached]", timeout=20_000)
+        view = page.evaluate(SHOWN_JS)
+        assert view["states"]["iDelivered"] == "excited"
