@@ -92,7 +92,7 @@ def test_page_follows_the_network_through_task_1a(system, page):
                  "--wait-for", "organization,vision,motion,console")
     watch, seen = system.watch, {label: set() for label in WATCHED}
     wait_until(lambda: watch.latest is not None, 30, "the first org/state")
-    camera_seqs, checks, screenshot = set(), 0, False
+    camera_seqs, checks, screenshot, overlays = set(), 0, False, 0
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline:
         newest = watch.latest[0]
@@ -107,6 +107,7 @@ def test_page_follows_the_network_through_task_1a(system, page):
         for label in WATCHED:
             seen[label].add(view["states"][label])
         camera_seqs.add(page.get_attribute("#camera", "data-seq"))
+        overlays = max(overlays, page.locator("#camera-overlay rect").count())
         if not screenshot and "pursueGround" in page.inner_text("#active"):
             SCREENSHOT.parent.mkdir(exist_ok=True)
             page.screenshot(path=str(SCREENSHOT))
@@ -119,6 +120,7 @@ def test_page_follows_the_network_through_task_1a(system, page):
         assert len(seen[label]) >= 2, f"{label} seen only as {seen[label]} in {checks} checks"
     assert len(camera_seqs - {"-1"}) >= 5, "the camera image did not update"
     assert page.evaluate("document.querySelector('#camera').naturalWidth") == 160
+    assert overlays >= 1, "no detection drawn on the camera image"
     assert screenshot and SCREENSHOT.stat().st_size > 50_000
     wait_until(lambda: page.locator("#goal-status li[data-state=reached]").count() == 1, 3,
                "the reached goal in the page's org/goal/status")
@@ -204,3 +206,18 @@ def test_page_survives_bad_input_and_restarts(system, page):
 
 def test_screenshot_is_in_docs():
     assert Path(SCREENSHOT).exists()
+
+
+def test_neuron_details_on_hover_and_coupling_toggles(system, page):
+    page.hover("#network .neuron[data-label=doArmUp]")
+    tip = page.inner_text("#tooltip")
+    for text in ("75 doArmUp", "motor", "u = ", "m = ", "and handsSpread 0.25"):
+        assert text in tip, tip
+    page.mouse.move(1, 1)
+    n_gamma = int(NET.gamma.nnz)
+    assert page.locator("#network-edges .edge.gamma").count() == n_gamma
+    page.uncheck("#coupling-toggles input[data-kind=gamma]")
+    assert page.locator("#network-edges .edge.gamma.hidden-kind").count() == n_gamma
+    assert page.locator("#network-edges .edge.A:not(.hidden-kind)").count() > 0
+    page.check("#coupling-toggles input[data-kind=gamma]")
+    assert page.locator("#network-edges .edge.hidden-kind").count() == 0
