@@ -123,6 +123,9 @@ def test_run_recording_is_complete_and_foxglove_readable(tmp_path):
         counts: dict[str, int] = {}
         validated: set[str] = set()
         for schema, channel, message in reader.iter_messages():
+            if channel.topic.startswith("foxglove/"):  # derived Foxglove types: tests/foxglove
+                assert schema is not None and schema.encoding == channel.message_encoding == "protobuf"
+                continue
             assert schema is not None and schema.encoding == "jsonschema" and json.loads(schema.data)["type"] == "object"
             assert channel.message_encoding == "json"
             body = json.loads(message.data)
@@ -131,11 +134,14 @@ def test_run_recording_is_complete_and_foxglove_readable(tmp_path):
                 validated.add(channel.topic)
             header = body["header"]
             assert message.log_time == header["stamp"]
+            if channel.topic.endswith("/log"):
+                continue  # a service's first lines may come before the recorder subscribed
             last_seq[channel.topic] = header["seq"]
             counts[channel.topic] = counts.get(channel.topic, 0) + 1
     topics = {c.topic for c in summary.channels.values()}
     assert len(topics) == len(summary.channels)  # one channel per key
-    assert {"nad/khepera/camera/image", "nad/khepera/org/state", "nad/clock", "nad/khepera/cmd/wheels"} <= topics
+    assert {"nad/khepera/camera/image", "nad/khepera/org/state", "nad/clock", "nad/khepera/cmd/wheels",
+            "nad/khepera/log", "foxglove/scene", "foxglove/tf"} <= topics
     for topic, n in counts.items():
         assert n == last_seq[topic] + 1, topic  # every message each publisher sent (seq from 0)
     assert info(tmp_path / "run.mcap").loss.lost == 0

@@ -61,12 +61,13 @@ def test_a_foxglove_client_sees_and_decodes_the_live_bus(router, procs):
                  env=env)
     wait_listening(port, timeout_s=20)
     subprotocol, channels, got = asyncio.run(_session(port, timeout_s=40))
+    logs = "\n".join(f"--- {n}\n{procs.errors(n)[-1500:]}" for n in ("foxglove", "organization", "sim"))
 
     assert subprotocol in SUBPROTOCOLS
-    assert {"nad/khepera/sim/truth", "foxglove/scene", *WANTED} <= set(channels), sorted(channels)
+    assert {"nad/khepera/sim/truth", "foxglove/scene", *WANTED} <= set(channels), (sorted(channels), logs)
     assert channels["nad/khepera/camera/image"]["schemaName"] == "foxglove.RawImage"
     for topic in WANTED:
-        assert len(got[topic]) >= 3, (topic, {t: len(v) for t, v in got.items()})
+        assert len(got[topic]) >= 3, (topic, {t: len(v) for t, v in got.items()}, logs)
     for topic in ("nad/khepera/org/state", "nad/khepera/camera/image"):
         ch = channels[topic]
         assert ch["encoding"] == "json" and ch["schemaEncoding"] == "jsonschema"
