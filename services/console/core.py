@@ -309,7 +309,9 @@ class ConsoleCore:
                                                  "activation": _r(a.activation, 3)} for a in b.active],
                 "target_color": None if b is None else b.target_color,
                 "ground_color": None if b is None else b.ground_color,
-                "intervals": self.intervals, "marks": self.marks}
+                # copies: the page's JSON is written outside the lock, while the node thread
+                # goes on closing bars
+                "intervals": [dict(x) for x in self.intervals], "marks": list(self.marks)}
 
     def _ch_goal(self, _cursor: Cursor) -> dict[str, Any]:
         return {"history": list(self.goals)}

@@ -141,6 +141,16 @@ function drawBehaviors(b) {
   if (b.ground_color) parts.push(`ground ${colorChip(b.ground_color)}`);
   $("colors").innerHTML = parts.join(" ");
   NadDraw.gantt($("gantt"), b, app.dt);
+  const events = [];
+  for (const x of b.intervals || []) {
+    events.push({ step: x.start, on: true, x });
+    if (x.end !== null) events.push({ step: x.end, on: false, x });
+  }
+  events.sort((p, q) => q.step - p.step || q.on - p.on);
+  const when = (step) => (app.dt ? `${(step * app.dt).toFixed(2)} s` : `${step}`);
+  $("transitions").innerHTML = events.slice(0, 14).map((e) => `<li class="${e.on ? "on" : "off"}">
+    <span>${when(e.step)}</span><span class="what">${e.on ? "on" : "off"}</span><span>${e.x.index}</span>
+    <span class="lbl">${esc(e.x.label)}</span></li>`).join("");
 }
 
 function drawGoalStatus(g) {
