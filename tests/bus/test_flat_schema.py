@@ -15,6 +15,14 @@ from tests.helpers.examples import example_of
 TYPES = message_types()
 
 
+def _has_null(value) -> bool:
+    if isinstance(value, dict):
+        return any(_has_null(v) for v in value.values())
+    if isinstance(value, list):
+        return any(_has_null(v) for v in value)
+    return value is None
+
+
 @pytest.mark.parametrize("ty", TYPES, ids=lambda t: t.__name__)
 def test_written_schema_follows_foxglove_rules_and_takes_every_message(ty):
     written = json.loads(json_schema_bytes(ty))
@@ -26,8 +34,9 @@ def test_written_schema_follows_foxglove_rules_and_takes_every_message(ty):
     @given(example_of(ty))
     def check(msg):
         payload = encode(msg)
-        assert b"null" not in payload.replace(b'"null"', b"")  # no null is ever sent
-        validator.validate(json.loads(payload))
+        body = json.loads(payload)
+        assert not _has_null(body)  # no null is ever sent
+        validator.validate(body)
         assert decode(ty, payload) == msg
 
     check()
