@@ -1,7 +1,7 @@
 """The Foxglove channels derived from the bus: feed every bus message, get Foxglove messages.
 
 Pure (no I/O): the recorder writes the result into its MCAP file, ``nad foxglove`` sends it live.
-A malformed bus message is dropped, counted per key and logged (first and every 100th).
+A malformed bus message is dropped with one log line and counted per key.
 
 Channels: ``foxglove/tf`` (FrameTransform world -> robot from the ground truth, or from the
 odometry when there is no simulator; robot -> camera from the camera model), ``foxglove/scene``
@@ -62,9 +62,8 @@ class Deriver:
             msg = decode(t.type, payload, key)
         except MalformedMessage as err:
             self.malformed[key] += 1
-            if self.malformed[key] % 100 == 1:
-                log.warning(f"dropped malformed message: {err}", extra={"fields": {
-                    "key": key, "dropped": self.malformed[key]}})
+            log.warning(f"dropped malformed message: {err}",
+                        extra={"fields": {"key": key, "dropped": self.malformed[key]}})
             return []
         return getattr(self, "_on_" + t.suffix.replace("/", "_"))(msg, msg.header.stamp + self.offset)
 
