@@ -114,7 +114,12 @@ class Node:
         return self
 
     def _start_bus_log(self) -> None:
-        """Every log line of this process also goes out on ``log`` (a dropping publisher)."""
+        """Every log line of this process also goes out on ``log`` (a dropping publisher).
+
+        One node per process does it (the first to open), so nodes sharing a process do not
+        send each line once each."""
+        if any(isinstance(h, BusLogHandler) for h in logging.getLogger().handlers):
+            return
         pub = self.publisher("log")
         lock = threading.Lock()
 

@@ -39,3 +39,12 @@ def test_a_failing_or_logging_send_is_contained():
     finally:
         log.removeHandler(handler)
     assert len(calls) == 1
+
+
+def test_nodes_sharing_a_process_send_each_line_once(bus):
+    from services.runtime import Node
+
+    with Node("first") as a, Node("second") as b:
+        handlers = [h for h in logging.getLogger().handlers if isinstance(h, BusLogHandler)]
+        assert len(handlers) == 1 and a._log_handler is handlers[0] and b._log_handler is None
+    assert not [h for h in logging.getLogger().handlers if isinstance(h, BusLogHandler)]
