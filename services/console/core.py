@@ -24,12 +24,10 @@ from bus_schemas import (
     SimTruth,
 )
 from services.console.camera_view import jpeg_b64, overlay
+from services.console.health import BusHealth
 from services.console.states import classify_all
 
 CHANNELS = ("state", "behaviors", "goal", "camera", "world", "health")
-TOPICS = ("org/state", "org/behaviors", "org/goal/status", "camera/image", "vision/detections",
-          "sim/truth", "sensors/odometry", "bridge/status")
-EVENT_TOPICS = ("org/goal/status",)  # sent on change only: silence there is not staleness
 MAX_INTERVALS = 600     # Gantt bars kept (oldest closed ones go first)
 MAX_TRAIL = 4000        # trail points kept
 TRAIL_STEP = 0.005      # m between trail points
@@ -56,12 +54,10 @@ class ConsoleCore:
                  endpoints: tuple[str, ...] = (), clock=time.time):
         self.network = network
         self.replay = replay
-        self.endpoints = endpoints
         self.clock = clock
         self._lock = threading.Lock()
         self._versions = dict.fromkeys(CHANNELS, 0)
-        self._recv: dict[str, deque] = {t: deque(maxlen=200) for t in TOPICS}
-        self._counts = dict.fromkeys(TOPICS, 0)
+        self.health = BusHealth(endpoints, clock())
         self.state: OrgState | None = None
         self.state_recv = 0.0
         self.behaviors: Behaviors | None = None
@@ -77,11 +73,6 @@ class ConsoleCore:
         self.trail: list[tuple[float, float]] = []
         self.trail_epoch = 0
         self._trail_source = ""
-        self.bridge: BridgeStatus | None = None
-        self.bus_connected: bool | None = None
-        self.bus_since = clock()
-        self.alive: dict[str, set[str]] = {}     # service -> zids alive
-        self.alive_since: dict[str, float] = {}
         self.dropped = 0
 
     # ---- inputs (node thread) -------------------------------------------------------------
@@ -90,8 +81,7 @@ class ConsoleCore:
 
     def _seen(self, topic: str) -> float:
         now = self.clock()
-        self._recv[topic].append(now)
-        self._counts[topic] += 1
+        self.health.seen(topic, now)
         return now
 
     def on_state(self, msg: OrgState) -> None:
@@ -164,7 +154,7 @@ class ConsoleCore:
         with self._lock:
             now = self._seen("sensors/odometry")
             self.odometry = msg
-            if self.truth is None or now - self._recv["sim/truth"][-1] > TRUTH_FRESH_S:
+            if self.truth is None or now - self.health.last("sim/truth") > TRUTH_FRESH_S:
                 self._extend_trail("odometry", msg.x, msg.y)
                 self._bump("world")
 
@@ -182,25 +172,17 @@ class ConsoleCore:
     def on_bridge(self, msg: BridgeStatus) -> None:
         with self._lock:
             self._seen("bridge/status")
-            self.bridge = msg
+            self.health.bridge = msg
             self._bump("health")
 
     def on_alive(self, service: str, zid: str, alive: bool) -> None:
         with self._lock:
-            zids = self.alive.setdefault(service, set())
-            was = bool(zids)
-            (zids.add if alive else zids.discard)(zid)
-            if bool(zids) != was:
-                self.alive_since[service] = self.clock()
+            self.health.on_alive(service, zid, alive, self.clock())
             self._bump("health")
 
     def on_bus(self, connected: bool) -> None:
         with self._lock:
-            if connected != self.bus_connected:
-                self.bus_connected, self.bus_since = connected, self.clock()
-                if not connected:  # every token went with the router; they come back with it
-                    for zids in self.alive.values():
-                        zids.clear()
+            if self.health.on_bus(connected, self.clock()):
                 self._bump("health")
 
     def tick_health(self, dropped: int = 0) -> None:
@@ -210,16 +192,13 @@ class ConsoleCore:
             self._bump("health")
 
     # ---- derived state ----------------------------------------------------------------------
-    def live(self, service: str) -> bool:
-        return bool(self.alive.get(service))
-
     def goal_control(self) -> tuple[bool, str]:
         """Whether the page may set goals, and why not."""
         if self.replay:
             return False, "replay: goal controls are disabled (the console was started with --replay)"
-        if self.live("organization"):
+        if self.health.live("organization"):
             return True, ""
-        gone_at = self.alive_since.get("organization", float("-inf"))
+        gone_at = self.health.alive_since.get("organization", float("-inf"))
         fresh = self.state is not None and self.clock() - self.state_recv < ORG_FRESH_S
         if fresh and self.state_recv > gone_at + 0.5:  # states still coming after it left
             return False, ("replay: org/state arrives but no organization service is alive "
@@ -240,33 +219,8 @@ class ConsoleCore:
         return None
 
     def banners(self) -> list[dict[str, str]]:
-        now, out = self.clock(), []
-        if self.bus_connected is False:
-            out.append({"level": "error", "text": f"bus unreachable: no router at "
-                        f"{', '.join(self.endpoints) or 'the configured endpoint'} "
-                        f"for {now - self.bus_since:.0f} s; reconnecting"})
-        elif self.bus_connected:
-            gone = sorted(s for s, z in self.alive.items() if not z)
-            for s in gone:
-                out.append({"level": "warn", "text": f"service {s} is gone "
-                            f"(for {now - self.alive_since.get(s, now):.0f} s)"})
-        if self.bridge is not None and self.bridge.state != "ok":
-            out.append({"level": "warn", "text": f"bridge {self.bridge.state} on {self.bridge.port}: "
-                        f"{self.bridge.message}"})
         problem = self.network_check()
-        if problem:
-            out.append({"level": "warn", "text": problem})
-        return out
-
-    def _topic_rates(self, now: float) -> list[dict[str, Any]]:
-        out = []
-        for t, times in self._recv.items():
-            recent = [x for x in times if now - x <= 2.0]
-            span = recent[-1] - recent[0] if len(recent) > 2 else 0.0
-            hz = (len(recent) - 1) / span if span > 0 else 0.0
-            out.append({"topic": t, "age": _r(now - times[-1], 2) if times else None,
-                        "hz": _r(hz, 1), "count": self._counts[t], "event": t in EVENT_TOPICS})
-        return out
+        return self.health.banners(self.clock()) + ([{"level": "warn", "text": problem}] if problem else [])
 
     # ---- frames (web thread) ------------------------------------------------------------------
     def frame(self, cursor: Cursor) -> dict[str, Any] | None:
@@ -347,17 +301,7 @@ class ConsoleCore:
         return base
 
     def _ch_health(self, cursor: Cursor) -> dict[str, Any]:
-        now = self.clock()
         enabled, reason = self.goal_control()
-        services = [{"name": s, "alive": bool(z), "since": self.alive_since.get(s)}
-                    for s, z in sorted(self.alive.items())]
-        bridge = None if self.bridge is None else {
-            "state": self.bridge.state, "port": self.bridge.port, "message": self.bridge.message,
-            "timeouts": self.bridge.timeouts, "errors": self.bridge.errors,
-            "reconnects": self.bridge.reconnects}
-        return {"now": now, "bus": {"connected": self.bus_connected, "endpoints": list(self.endpoints),
-                                    "since": self.bus_since},
-                "services": services, "topics": self._topic_rates(now), "bridge": bridge,
-                "goal_enabled": enabled, "goal_reason": reason, "banners": self.banners(),
-                "network_problem": self.network_check(), "dropped": self.dropped,
-                "skipped_states": cursor.skipped_states}
+        return {**self.health.snapshot(self.clock()), "goal_enabled": enabled, "goal_reason": reason,
+                "banners": self.banners(), "network_problem": self.network_check(),
+                "dropped": self.dropped, "skipped_states": cursor.skipped_states}
