@@ -79,6 +79,18 @@ def page(system):
         assert not errors, errors
 
 
+# Records every state change the page draws for the given labels (in window.recorded).
+RECORD_JS = """labels => {
+  window.recorded = {};
+  for (const label of labels) {
+    const g = document.querySelector(`#network .neuron[data-label=${label}]`);
+    window.recorded[label] = [g.dataset.state];
+    new MutationObserver(() => window.recorded[label].push(g.dataset.state))
+      .observe(g, {attributes: true, attributeFilter: ['data-state']});
+  }
+}"""
+
+
 def shown(page) -> dict:
     return page.evaluate(SHOWN_JS)
 
@@ -88,6 +100,7 @@ def test_page_follows_the_network_through_task_1a(system, page):
     options = page.locator("#goal-select option").evaluate_all("els => els.map(e => e.value)")
     assert sorted(options) == sorted(NET.goals)
     wait_until(lambda: "organization" in page.inner_text("#services"), 20, "organization listed as alive")
+    page.evaluate(RECORD_JS, list(WATCHED))
     system.start("sim", "-m", "services.sim", "--scenario", "task1a", "--rate", "2", "--duration", "300",
                  "--wait-for", "organization,vision,motion,console")
     watch, seen = system.watch, {label: set() for label in WATCHED}
@@ -116,8 +129,11 @@ def test_page_follows_the_network_through_task_1a(system, page):
             break
         time.sleep(0.15)
     assert "excited" in seen["iDelivered"], "the goal was not reached on the page"
-    for label in WATCHED:
-        assert len(seen[label]) >= 2, f"{label} seen only as {seen[label]} in {checks} checks"
+    shown_states = page.evaluate("() => window.recorded")
+    for label in WATCHED:  # every state the page drew, not only the samples
+        assert len(set(shown_states[label]) | seen[label]) >= 2, \
+            f"{label} shown only as {shown_states[label]} ({checks} checks: {seen[label]})"
+    assert "excited" in shown_states["doArmUp"] and "excited" in shown_states["determineGreenTarget"]
     assert len(camera_seqs - {"-1"}) >= 5, "the camera image did not update"
     assert page.evaluate("document.querySelector('#camera').naturalWidth") == 160
     assert overlays >= 1, "no detection drawn on the camera image"
@@ -162,7 +178,8 @@ def test_goals_from_the_page(system, page):
     view = wait_until(at_rest, 5, "every motor neuron at rest on the page after cancel")
     assert view["step"] > status.step
     assert all(watch.latest[2][i] <= 0 for i in motor), "a motor neuron is on after cancel"
-    assert page.inner_text("#active").strip() == "no motor neuron is on"
+    wait_until(lambda: page.inner_text("#active").strip() == "no motor neuron is on", 2,
+               "the active-behaviors panel empty after cancel")
 
 
 def banner(page) -> str:
