@@ -7,6 +7,7 @@ import time
 
 import pytest
 
+from services.runtime import BusSettings, Node
 from tests.console.live import SHOWN_JS, browser, needs_chromium, wait_until
 from tests.helpers.procs import REPO, bus_env, free_port, router_args, wait_listening
 
@@ -55,3 +56,67 @@ def test_replay_shows_the_recording_with_goal_controls_disabled(procs):
         page.wait_for_selector("#goal-status li[data-goal=deliver][data-state=reached]", timeout=20_000)
         view = page.evaluate(SHOWN_JS)
         assert view["states"]["iDelivered"] == "excited"
+
+
+TINY = """
+[network]
+name = "tiny"
+[[neuron]]
+number = 0
+label = "see"
+category = "perceptual"
+[[neuron]]
+number = 1
+label = "go"
+category = "motor"
+self = 0.25
+and = { see = 0.25 }
+inhibited_by = { done = 0.5 }
+[[neuron]]
+number = 2
+label = "done"
+category = "success"
+self = 0.75
+and = { go = 0.25 }
+[[neuron]]
+number = 3
+label = "iDone"
+category = "intention"
+self = 0.75
+and = { done = 0.25 }
+goal_source = 0.75
+[goal.finish]
+intention = "iDone"
+"""
+
+
+def test_any_network_file_and_a_foreign_org_state(procs, tmp_path):
+    net = tmp_path / "tiny.toml"
+    net.write_text(TINY)
+    port, web = free_port(), free_port()
+    procs.python("router", *router_args(port))
+    wait_listening(port)
+    procs.python("console", "-m", "services.console", "--port", str(web), "--network", str(net),
+                 env=bus_env(port))
+    wait_listening(web, timeout_s=20)
+    with browser() as b, Node("fake-org", settings=BusSettings(connect=(f"tcp/127.0.0.1:{port}",)),
+                              alive=False) as node:
+        page = b.new_page(viewport={"width": 1280, "height": 800})
+        page.goto(f"http://127.0.0.1:{web}/")
+        page.wait_for_selector("#network .neuron")
+        assert page.locator("#network .neuron").count() == 4
+        assert page.locator("#goal-select option").all_inner_texts() == ["finish"]
+        assert page.inner_text("#network-name") == "network tiny (4 neurons)"
+        pub = node.publisher("org/state", source="organization")
+        for step in range(30):  # the Khepera network's states on the tiny page
+            pub.send(step=step, u=[0.1] * 106, m=[0.0] * 106, network="0" * 64)
+            time.sleep(0.02)
+        wait_until(lambda: "org/state has 106 neurons" in page.inner_text("#banners"), 5,
+                   "the network-mismatch banner")
+        for step in range(30, 40):
+            pub.send(step=step, u=[0.1, -0.5, -0.5, -0.5], m=[0.0, 0.2, 0.0, 0.0], network="0" * 64)
+            time.sleep(0.02)
+        wait_until(lambda: "from network 000000000000" in page.inner_text("#banners"), 5,
+                   "the network-hash banner")
+        states = page.evaluate(SHOWN_JS)["states"]
+        assert states == {"see": "excited", "go": "motivated", "done": "inactive", "iDone": "inactive"}
