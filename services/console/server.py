@@ -58,6 +58,7 @@ class ConsoleServer:
     def __init__(self, core: ConsoleCore, hello: dict[str, Any], send_goal: GoalSender):
         self.core, self.hello, self.send_goal = core, hello, send_goal
         self.bad_input = 0
+        self.frame_errors = 0
         self.clients = 0
         self._server: uvicorn.Server | None = None
         self._thread: threading.Thread | None = None
@@ -120,7 +121,14 @@ class ConsoleServer:
         while not (self._server and self._server.should_exit):
             with contextlib.suppress(TimeoutError):
                 await asyncio.wait_for(acked.wait(), ACK_TIMEOUT_S)
-            frame = self.core.frame(cursor)
+            try:
+                frame = self.core.frame(cursor)
+            except Exception:  # one bad message must not silence the page: skip it, go on
+                self.frame_errors += 1
+                if self.frame_errors in (1, 10) or self.frame_errors % 100 == 0:
+                    log.exception(f"building a frame failed ({self.frame_errors} so far)")
+                await asyncio.sleep(0.1)
+                continue
             if frame is None:
                 await asyncio.sleep(POLL_S)
                 continue
