@@ -67,6 +67,7 @@ class BusWatch:
         self.by_step: dict[int, str] = {}
         self.latest: tuple[int, str, list[float]] | None = None
         self.statuses: list[Any] = []
+        self.arrivals: list[tuple[float, int]] = []  # (monotonic time, step) of every org/state
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._loop, daemon=True)
 
@@ -91,7 +92,13 @@ class BusWatch:
             self.by_step.clear()  # a new organization counts from 0 again
         codes = classify_all(msg.u, msg.m)
         self.by_step[msg.step] = codes
+        self.arrivals.append((time.monotonic(), msg.step))
         self.latest = (msg.step, codes, list(msg.u))
+
+    def step_at(self, t: float) -> int | None:
+        """The newest step the bus had delivered by monotonic time ``t``."""
+        steps = [step for when, step in self.arrivals if when <= t]
+        return steps[-1] if steps else None
 
     def states_at(self, step: int) -> dict[str, str] | None:
         codes = self.by_step.get(step)

@@ -7,24 +7,38 @@ import time
 
 import pytest
 
+from services.organization.network import load_network
+from services.organization.node import DEFAULT_NETWORK
 from services.runtime import BusSettings, Node
-from tests.console.live import SHOWN_JS, browser, needs_chromium, wait_until
+from tests.console.live import SHOWN_JS, BusWatch, browser, needs_chromium, wait_until
 from tests.helpers.procs import REPO, bus_env, free_port, router_args, wait_listening
 
 pytestmark = [needs_chromium, pytest.mark.timeout(120)]
+NET = load_network(DEFAULT_NETWORK)
 
 
 def test_nad_run_with_console_in_lockstep(procs, tmp_path):
-    web = free_port()
+    web, port = free_port(), free_port()
     run = procs.python("run", "-m", "tools.nad", "run", "--scenario", "task1a", "--no-plots",
-                       "--console", str(web), "--out", str(tmp_path / "run"))
-    wait_listening(web, timeout_s=30)
-    with browser() as b:
+                       "--console", str(web), "--port", str(port), "--out", str(tmp_path / "run"))
+    wait_listening(port, timeout_s=30)
+    with BusWatch(port, NET.labels) as watch, browser() as b:
+        wait_listening(web, timeout_s=30)
         page = b.new_page(viewport={"width": 1280, "height": 800})
         page.goto(f"http://127.0.0.1:{web}/")
         assert page.locator("#network .neuron").count() == 106
         # lockstep runs at ~100 steps/s here; the page keeps up and sees the goal reached
-        page.wait_for_selector("#goal-status li[data-goal=deliver][data-state=reached]", timeout=60_000)
+        reached, samples = "#goal-status li[data-goal=deliver][data-state=reached]", 0
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and page.locator(reached).count() == 0:
+            step, now = page.evaluate(SHOWN_JS)["step"], time.monotonic()
+            behind = watch.step_at(now - 1.0)  # what the bus had a second ago
+            if step is not None and behind is not None:
+                assert step >= behind, f"the page shows step {step}, the bus had {behind} 1 s ago"
+                samples += 1
+            time.sleep(0.1)
+        page.wait_for_selector(reached, timeout=1000)
+        assert samples >= 5
         assert page.evaluate(SHOWN_JS)["step"] > 100
     assert run.wait(timeout=60) == 0, procs.output("run")
     assert re.search(rf"console: http://127\.0\.0\.1:{web}/", procs.errors("run"))
