@@ -34,17 +34,18 @@ class GoalReply(msgspec.Struct, frozen=True, forbid_unknown_fields=True, kw_only
 class GoalStatus(Message, frozen=True, kw_only=True):
     """Published whenever the goal changes state, so recordings hold the goal history.
 
-    state:  ``active`` (just set), ``reached`` (its intention neurons are on), ``failed`` (a
-            behavior made no progress and no alternative is left), ``cancelled`` (replaced or
-            cancelled before it was reached).
+    state:  ``active`` (just set), ``reached`` (its intention neurons are on), ``regenerated``
+            (a behavior made no progress, so the sequence restarted from the current context;
+            the goal stays), ``failed`` (no progress and no retry left; the robot rests),
+            ``cancelled`` (replaced or cancelled before it was reached).
     step:   organization step at which it happened.
-    reason: why it failed (the behaviors that gave up); empty otherwise.
+    reason: why it was regenerated or failed (the behaviors that made no progress).
     """
 
     SCHEMA: ClassVar[str] = "nad.GoalStatus"
     goal: str
     params: dict[str, str]
-    state: Literal["active", "reached", "failed", "cancelled"]
+    state: Literal["active", "reached", "regenerated", "failed", "cancelled"]
     step: int
     sources: list[int] = []
     reason: str = ""

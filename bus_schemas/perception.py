@@ -20,6 +20,8 @@ class Detection(msgspec.Struct, frozen=True, forbid_unknown_fields=True, kw_only
     area:     region area as a fraction of the image.
     bottom_row: image row of the lower bound, px (-1 when not visible).
     at_bottom: the region touches the image's bottom edge, so ``distance`` is an upper bound.
+    ahead:    (grounds) the region covers the floor strip straight ahead of the gripper, beyond a
+              brick held low in it (vision's ahead_distance, 0.13 m from the robot's centre).
     """
 
     color: str
@@ -30,6 +32,7 @@ class Detection(msgspec.Struct, frozen=True, forbid_unknown_fields=True, kw_only
     area: float = 0.0
     bottom_row: int = -1
     at_bottom: bool = False
+    ahead: bool = False
     role: Role = "none"
 
 

@@ -42,6 +42,11 @@ class ActiveModes:
     arm_attractors: tuple[float, ...] = ()
     gripper: frozenset[str] = field(default_factory=frozenset)
 
+    @property
+    def moves(self) -> bool:
+        """Some locomotion dynamics is on (otherwise the wheels rest)."""
+        return bool(self.explore or self.pursue or self.approach or self.avoid)
+
     def labels(self) -> list[str]:
         """Readable, sorted mode names for MotionState.modes, e.g. ``pursue:target``."""
         out = [f"{m}:{s}" for m in SUBJECT_MODES for s in sorted(getattr(self, m))]

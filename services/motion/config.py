@@ -36,6 +36,7 @@ class MotionConfig:
     max_dt: float = 0.5  # s; longer gaps (a stalled clock) integrate only this much
     # Path velocity: dv/dt = -(v - v_desired) / speed_tau.
     speed_tau: float = 0.15  # s
+    rest_speed: float = 0.002  # m/s: with no locomotion behavior on, slower than this is 0
     approach_gain: float = 1.5  # 1/s: desired speed per metre still to go
     turn_slowdown: float = 1.0  # rad/s: desired speed falls as a Gaussian of the turn demanded
     # Heading direction: attractors.
@@ -43,7 +44,11 @@ class MotionConfig:
     explore_rate: float = 1.2  # rad/s, counter-clockwise positive
     explore_lead: float = 0.5  # rad: the moving attractor starts this far ahead of the heading
     explore_strength: float = 3.0  # 1/s
+    explore_speed: float = 0.06  # m/s while translating to look from elsewhere after a full turn
+    explore_travel: float = 0.25  # m translated before turning again
     seen_timeout: float = 0.5  # s a subject counts as seen after its last visual fix
+    recall_facing: float = 0.25  # rad: exploring faces a remembered subject this closely ...
+    recall_patience: float = 1.5  # s ... and for this long before it sweeps the circle again
     # Heading direction: obstacle repellers (one per IR sensor).
     repeller_strength: float = 20.0  # 1/s at zero clearance (beta_1)
     repeller_decay: float = 0.03  # m: strength falls as exp(-clearance / decay) (beta_2)
@@ -61,8 +66,15 @@ class MotionConfig:
     target_tolerance: float = 0.012  # m, forward and lateral
     object_half_depth: float = 0.0125  # m: vision's lower edge -> brick centre
     ground_margin: float = 0.10  # m the grasp point must be past the patch's near edge (0.07 left pushed bricks on a corner)
-    ground_tolerance: float = 0.01  # m, forward
-    ground_lateral_tolerance: float = 0.04  # m
+    # m driven with the ground seen ahead (vision: 0.13 m from the centre) until reached: the
+    # grasp point (0.06 m) is then 0.02 m past the first point seen as ground.
+    ground_inside: float = 0.09
+    ground_creep: float = 0.02  # m/s: the least approach speed toward the ground until reached
+    # Pushing a brick (arm down, fingers open, the object sensor on): turning on the spot lets
+    # the brick slide out along a finger, so turns are slower and drive forward on an arc,
+    # which keeps the brick pressed against the palm.
+    push_turn_rate: float = 0.6  # rad/s
+    push_arc_radius: float = 0.025  # m: path velocity at least this times |turn rate|
     # Arm set-point: da/dt = -arm_rate * (a - attractor).
     arm_rate: float = 4.0  # 1/s
     bindings: dict[str, Binding] = field(default_factory=default_bindings)

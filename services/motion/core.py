@@ -41,6 +41,24 @@ class MotionReport:
         return asdict(self)
 
 
+@dataclass
+class Exploration:
+    """One subject's search: a heading attractor turning on an arc, then a straight wander."""
+
+    heading: float  # rad, odometry frame: the attractor (turning) or the wander heading
+    turned: float = 0.0  # rad swept in this turn
+    wander_left: float = 0.0  # m still to translate (> 0: wandering)
+    blocked: float = 0.0  # s the wander has been stopped by an obstacle
+    wanders: int = 0
+
+    def start_wander(self, theta: float, c: MotionConfig) -> None:
+        # Successive wanders leave at different angles from the current heading, so a robot
+        # boxed in by a wall or obstacle does not try the same way again.
+        self.heading = theta + (0.0, 2.1, -2.1, math.pi)[self.wanders % 4]
+        self.wander_left, self.blocked, self.turned = c.explore_travel, 0.0, 0.0
+        self.wanders += 1
+
+
 @dataclass(frozen=True)
 class MotionOutput:
     wheels: tuple[float, float]  # (left, right) m/s
@@ -67,8 +85,10 @@ class MotionCore:
         self._colors: dict[str, str | None] = {"target": None, "ground": None}
         self._proximity: Proximity | None = None
         self._gripper: GripperState | None = None
-        self._explore_attractor: dict[str, float] = {}  # subject -> attractor heading (odometry)
+        self._explore_attractor: dict[str, Exploration] = {}  # subject -> its search
         self._command = (0.0, 0.0)  # last (v, omega) sent, for dead reckoning without odometry
+        self._ground_ahead: float | None = None  # m driven with the ground ahead of the gripper
+        self._pose_before = Pose()
         self._dt = 0.0
 
     # -- inputs ------------------------------------------------------------------------------
@@ -88,6 +108,7 @@ class MotionCore:
             # A grasped brick moves with the robot: its centre stays at the grasp point.
             target = self.tracks["target"]
             target.aim = self.pose.to_odometry(self.config.grasp_x, 0.0)
+        self._track_ground_ahead(detections)
         for subject, track in self.tracks.items():
             color = self._colors[subject]
             if detections is not None and color is None:
@@ -100,6 +121,29 @@ class MotionCore:
             if det is not None and not (subject == "target" and self._holding()):
                 extra = self.config.object_half_depth if subject == "target" else self.config.ground_margin
                 track.fix(det, self.pose, extra, self.time)
+
+    def _track_ground_ahead(self, detections: Detections | None) -> None:
+        """How far the robot has driven forward while every frame showed the ground patch right
+        in front of the gripper: once that exceeds ``ground_inside``, the floor under the grasp
+        point (and so under a carried or pushed brick) was seen to be ground."""
+        previous, now = self._pose_before, self.pose
+        self._pose_before = now
+        # Forward travel measured by odometry (a robot pushing a wall does not get closer).
+        v_dt = (now.x - previous.x) * math.cos(now.theta) + (now.y - previous.y) * math.sin(now.theta)
+        if detections is not None:
+            color = self.tracks["ground"].color
+            det = find_detection(detections.detections, color, "ground") if color else None
+            if det is None or not det.ahead:
+                self._ground_ahead = None
+            elif self._ground_ahead is None:
+                self._ground_ahead = 0.0
+        if self._ground_ahead is not None:
+            self._ground_ahead += max(0.0, v_dt)
+
+    def _pushing(self) -> bool:
+        """A brick between the open fingers of the lowered arm: it moves only if pushed."""
+        g = self._gripper
+        return g is not None and g.object_present and g.arm > 0.9 and g.opening > 0.9
 
     def _holding(self) -> bool:
         """The fingers are closed on something: an object between them, opening in between."""
@@ -117,26 +161,60 @@ class MotionCore:
         # pushed brick hides the ground) steers by the dead-reckoned one, as the paper's path
         # planning uses the estimated target position. Sorted: float sums independent of order.
         for subject in sorted(modes.pursue | modes.approach):
+            if subject == "ground" and self._ground_ahead is not None:
+                continue  # on the ground already: straight on until the grasp point is inside
             if relative[subject] is not None:
                 rate += c.attractor_strength * math.sin(math.atan2(relative[subject][1],
                                                                    relative[subject][0]))
         for subject in sorted(modes.explore - modes.pursue):
-            if self._seen(subject) and relative[subject] is not None:
+            rel = relative[subject]
+            if rel is not None and (self._seen(subject) or self._worth_facing(subject, rel)):
                 # Seen: the search is over; hold the subject ahead until pursuit takes over.
+                # Seen before (e.g. the ground while the target was searched): turn toward
+                # where it was, rather than sweeping the whole circle.
                 self._explore_attractor.pop(subject, None)
-                rate += c.explore_strength * math.sin(math.atan2(relative[subject][1],
-                                                                 relative[subject][0]))
+                rate += c.explore_strength * math.sin(math.atan2(rel[1], rel[0]))
+                continue
+            ex = self._explore_attractor.get(subject)
+            if ex is None:
+                ex = self._explore_attractor[subject] = Exploration(
+                    self.pose.theta + c.explore_lead * math.copysign(1.0, c.explore_rate))
+            if ex.wander_left > 0:
+                # Translating: hold the wander heading; the repellers steer around obstacles.
+                rate += c.explore_strength * math.sin(ex.heading - self.pose.theta)
                 continue
             # An attractor moving on a circular arc: the heading follows it, turning on the spot.
-            psi = self._explore_attractor.get(subject, self.pose.theta + c.explore_lead *
-                                              math.copysign(1.0, c.explore_rate))
-            self._explore_attractor[subject] = psi + c.explore_rate * self._dt
-            rate += c.explore_strength * math.sin(psi - self.pose.theta)
+            # After a full turn without a sighting the subject is out of view from here (too
+            # far, or hidden behind something): drive off to look from elsewhere.
+            rate += c.explore_strength * math.sin(ex.heading - self.pose.theta)
+            ex.heading += c.explore_rate * self._dt
+            ex.turned += abs(c.explore_rate) * self._dt
+            if ex.turned >= 2 * math.pi and not self._pushing():  # a pushed brick would be lost
+                ex.start_wander(self.pose.theta, c)
         for subject in set(self._explore_attractor) - modes.explore:
             del self._explore_attractor[subject]
-        if modes.avoid:
+        if modes.avoid or self._wandering():
             rate += repeller_rate(found, c)
         return rate
+
+    def _wandering(self) -> bool:
+        return any(ex.wander_left > 0 for ex in self._explore_attractor.values())
+
+    def _worth_facing(self, subject: str, rel: tuple[float, float]) -> bool:
+        """An earlier sighting is worth turning to until the robot has faced it for
+        ``recall_patience`` without seeing the subject again (then the memory is stale)."""
+        track = self.tracks[subject]
+        if track.last_fix <= track.recall_given_up:
+            return False
+        if abs(math.atan2(rel[1], rel[0])) > self.config.recall_facing:
+            track.facing_since = None
+            return True
+        if track.facing_since is None:
+            track.facing_since = self.time
+        if self.time - track.facing_since > self.config.recall_patience:
+            track.recall_given_up = track.last_fix
+            return False
+        return True
 
     # -- path velocity -----------------------------------------------------------------------
     def _desired_speed(self, modes: ActiveModes, relative: dict, found: list, demand: float
@@ -146,17 +224,22 @@ class MotionCore:
         heading fixed point (facing the target, or sliding along an obstacle) it goes full speed."""
         c = self.config
         desired = None
+        for ex in self._explore_attractor.values():
+            if ex.wander_left > 0:
+                desired = c.explore_speed
         for subject in modes.approach:
             rel = relative[subject]
             if rel is None:
                 continue
             v = c.approach_gain * (math.hypot(*rel) - c.grasp_x)
+            if subject == "ground":  # on until the ground is seen under the grasp point
+                v = max(v, c.ground_creep)
             desired = v if desired is None else min(desired, v)
         if desired is None:
             return 0.0
         desired *= math.exp(-0.5 * (demand / c.turn_slowdown) ** 2)
         desired = max(0.0, min(c.max_speed, desired))
-        if modes.avoid:
+        if modes.avoid or self._wandering():
             desired = min(desired, speed_cap(found, c))
         return desired
 
@@ -211,20 +294,38 @@ class MotionCore:
         found = self._obstacles(modes, relative)
 
         demand = self._heading_rate(modes, relative, found)
-        self.turn_rate = max(-c.max_turn_rate, min(c.max_turn_rate, demand))
+        limit = c.push_turn_rate if self._pushing() else c.max_turn_rate
+        self.turn_rate = max(-limit, min(limit, demand))
         desired = self._desired_speed(modes, relative, found, demand)
+        if self._pushing() and modes.moves:
+            desired = max(desired, c.push_arc_radius * abs(self.turn_rate))
         self.speed = desired + (self.speed - desired) * math.exp(-dt / c.speed_tau)
-        if modes.avoid:  # a hard cap: never coast into an obstacle while v relaxes
+        if not modes.moves and abs(self.speed) < c.rest_speed:
+            self.speed = 0.0  # at rest the wheels get exactly 0, not an endless exponential tail
+        if modes.avoid or self._wandering():  # a hard cap: never coast into an obstacle
             self.speed = min(self.speed, speed_cap(found, c))
+        self._count_wander(dt, found)
         left, right = self._wheels(self.speed, self.turn_rate)
         self._command = ((left + right) / 2, (right - left) / c.wheel_base)
         arm = self._arm_setpoint(modes, dt)
         return MotionOutput((left, right), arm, self._gripper_action(modes),
                             self._report(relative, modes))
 
+    def _count_wander(self, dt: float, found: list) -> None:
+        """A wander ends after ``explore_travel`` metres, or when blocked for a second."""
+        for ex in self._explore_attractor.values():
+            if ex.wander_left <= 0:
+                continue
+            ex.wander_left -= max(0.0, self.speed) * dt
+            ex.blocked = ex.blocked + dt if self.speed < 0.2 * self.config.explore_speed else 0.0
+            if ex.blocked > 1.0:
+                ex.wander_left = 0.0
+            if ex.wander_left <= 0:
+                ex.heading, ex.turned = self.pose.theta, 0.0
+
     def _obstacles(self, modes: ActiveModes, relative: dict) -> list:
         prox = self._proximity
-        if not modes.avoid or prox is None:
+        if not (modes.avoid or self._wandering()) or prox is None:
             return []
         angles = prox.angles if len(prox.angles) == len(prox.values) else self.config.sensor_angles
         known = []
@@ -251,12 +352,11 @@ class MotionCore:
                 continue
             out[f"{subject}_distance"] = math.hypot(*rel)
             out[f"{subject}_bearing"] = math.atan2(rel[1], rel[0])
-        target, ground = relative["target"], relative["ground"]
+        target = relative["target"]
         out["target_reached"] = target is not None and abs(target[0] - c.grasp_x) <= \
             c.target_tolerance and abs(target[1]) <= c.target_tolerance
-        # The grasp point has reached the aim point (ground_margin inside the near edge) and is
-        # not yet a further ground_margin beyond it (then the fix is stale, e.g. behind us).
-        out["ground_reached"] = ground is not None and -c.ground_margin <= ground[0] - \
-            c.grasp_x <= c.ground_tolerance and abs(ground[1]) <= c.ground_lateral_tolerance
+        # Seen, not assumed: the floor under the grasp point was ground when it was ahead.
+        out["ground_reached"] = self._ground_ahead is not None and \
+            self._ground_ahead >= c.ground_inside
         v, omega = self._command
         return MotionReport(**out, heading_rate=omega, speed=v, modes=modes.labels())

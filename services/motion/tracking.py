@@ -13,6 +13,8 @@ from dataclasses import dataclass
 
 from bus_schemas import Detection
 
+SAME_DIRECTION = 0.15  # rad: an earlier fix this close in bearing describes the same edge
+
 
 @dataclass(frozen=True)
 class Pose:
@@ -47,20 +49,25 @@ class Track:
     color: str | None = None
     aim: tuple[float, float] | None = None
     last_fix: float = -math.inf
+    facing_since: float | None = None  # exploring: when the robot began to face the aim point
+    recall_given_up: float = -math.inf  # the last_fix whose memory exploring found stale
 
     def reset(self, color: str | None) -> None:
         self.color, self.aim, self.last_fix = color, None, -math.inf
+        self.facing_since, self.recall_given_up = None, -math.inf
 
     def relative(self, pose: Pose) -> tuple[float, float] | None:
         return None if self.aim is None else pose.to_robot(*self.aim)
 
     def fix(self, detection: Detection, pose: Pose, beyond_edge: float, now: float) -> None:
         """Update from a visible detection. At the image bottom vision's distance is only an
-        upper bound, so a nearer dead-reckoned range is kept (the bearing is still taken)."""
+        upper bound, so a nearer dead-reckoned range in the same direction is kept (the bearing
+        is still taken); a range seen in another direction says nothing about this one."""
         reach = detection.distance + beyond_edge
         bearing = detection.angle
         previous = self.relative(pose)
-        if detection.at_bottom and previous is not None:
+        if detection.at_bottom and previous is not None and \
+                abs(math.atan2(previous[1], previous[0]) - bearing) <= SAME_DIRECTION:
             reach = min(reach, math.hypot(*previous))
         self.aim = pose.to_odometry(reach * math.cos(bearing), reach * math.sin(bearing))
         self.last_fix = now

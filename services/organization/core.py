@@ -25,9 +25,10 @@ MEMORY_CATEGORIES = ("default", "motor", "success", "inter", "intention")
 class GoalEvent:
     goal: str
     params: dict[str, str]
-    state: str  # 'active' | 'reached' | 'cancelled'
+    state: str  # 'active' | 'reached' | 'regenerated' | 'failed' | 'cancelled'
     step: int
     sources: list[int]
+    reason: str = ""
 
 
 @dataclass
@@ -60,6 +61,11 @@ class OrganizationCore:
         self._memory = np.isin(cats, MEMORY_CATEGORIES)
         self._motors = np.flatnonzero(cats == "motor")
         self._bindings = [(b.neuron, b.variable, b.value) for b in network.bindings]
+        # Conditions of dissatisfaction: steps each neuron has been on without a break.
+        patience = network.dissatisfaction.patience
+        self._patience = np.array(patience if patience else [0] * network.n, dtype=np.int64)
+        self._on_steps = np.zeros(network.n, dtype=np.int64)
+        self._retries_left = 0
 
     @classmethod
     def from_file(cls, path: str | Path = DEFAULT_NETWORK, seed: int | None = None) -> OrganizationCore:
@@ -93,24 +99,50 @@ class OrganizationCore:
         return GoalReply(accepted=True, message=f"{goal.name}: sources {labels}", goal=goal.name,
                          params=goal.params, sources=list(goal.sources))
 
-    def _event(self, goal: ResolvedGoal, state: str) -> GoalEvent:
-        return GoalEvent(goal.name, dict(goal.params), state, self.step_count, list(goal.sources))
+    def _event(self, goal: ResolvedGoal, state: str, reason: str = "") -> GoalEvent:
+        return GoalEvent(goal.name, dict(goal.params), state, self.step_count, list(goal.sources),
+                         reason)
 
     def _apply_pending(self, events: list[GoalEvent]) -> None:
         action, goal = self._pending
         self._pending = None
         if self.goal is not None and not self._reached:
             events.append(self._event(self.goal, "cancelled"))
-        # A new goal (or cancel) clears the behavioral memory and every motivation: latched
-        # success / intention neurons would otherwise block the regenerated sequence (notes P6).
+        self._restart(goal)
+        self._retries_left = self.net.dissatisfaction.retries
+        if goal is not None:
+            events.append(self._event(goal, "active"))
+
+    def _restart(self, goal: ResolvedGoal | None) -> None:
+        """Clear the behavioral memory and every motivation, then pulse ``goal`` (if any):
+        latched success / intention neurons would otherwise block the regenerated sequence."""
         self.dyn.reset(self._memory)
         self.dyn.m[:] = self.dyn.params.h
         self.inputs.target_color = None
         self.inputs.ground_color = None
         self.goal, self._reached = goal, False
         self._pulse_left = self.net.goal_duration if goal else 0
-        if goal is not None:
-            events.append(self._event(goal, "active"))
+        self._on_steps[:] = 0
+
+    def _check_progress(self, events: list[GoalEvent]) -> None:
+        """A motor neuron on longer than its patience makes no progress: regenerate the
+        sequence from the current context, or, with no retries left, fail the goal (and rest)."""
+        stuck = np.flatnonzero((self._patience > 0) & (self._on_steps > self._patience))
+        if self.goal is None or self._reached or stuck.size == 0:
+            return
+        names = ", ".join(self.net.labels[i] for i in stuck)
+        steps = int(self._patience[stuck].max())
+        goal = self.goal
+        if self._retries_left > 0:
+            self._retries_left -= 1
+            events.append(self._event(goal, "regenerated", f"{names} made no progress for "
+                                      f"{steps} steps; sequence regenerated"))
+            self._restart(goal)
+            return
+        retries = self.net.dissatisfaction.retries
+        events.append(self._event(goal, "failed", f"{names} made no progress for {steps} "
+                                  f"steps, after {retries} regeneration(s)"))
+        self._restart(None)
 
     # -- one tick ----------------------------------------------------------------------------
     def step(self, *, gripper: GripperState | None = None, detections: Detections | None = None,
@@ -139,12 +171,14 @@ class OrganizationCore:
         self.step_count += 1
 
         u = dyn.u
+        self._on_steps = np.where(u > 0, self._on_steps + 1, 0)
         for neuron, variable, value in self._bindings:
             if u[neuron] > 0:
                 setattr(inp, variable, value)
         if self.goal is not None and not self._reached and all(u[i] > 0 for i in self.goal.sources):
             self._reached = True
             events.append(self._event(self.goal, "reached"))
+        self._check_progress(events)
         active = [(int(i), self.net.labels[i], float(u[i])) for i in self._motors if u[i] > 0]
         return StepResult(self.step_count, u.copy(), dyn.m.copy(), active, inp.target_color,
                           inp.ground_color, events)

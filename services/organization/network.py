@@ -5,7 +5,9 @@ File layout (every table and field is checked; unknown ones are errors):
     [network]        name, description
     [parameters]     tau, dt, h, c_mot, beta, noise, seed
     [goal_stimulus]  amplitude, duration (steps)
-    [[neuron]]       number, label, category, self, and, or, inhibited_by, goal_source, description
+    [dissatisfaction]  patience (steps a motor neuron may stay on), retries (regenerations)
+    [[neuron]]       number, label, category, self, and, or, inhibited_by, goal_source, patience,
+                     description
     [[stimulus]]     neuron, when | when_any, amplitude, otherwise          (see stimuli.py)
     [[binding]]      neuron, set, value          (motor neuron sets an internal variable)
     [parameter.<kind>]  <value> = "<intention label>"   (goal parameter values -> sources)
@@ -31,13 +33,14 @@ from services.organization.stimuli import FIELDS, PredicateError, StimulusRule, 
 
 CATEGORIES = ("perceptual", "motor", "success", "inter", "intention", "default")
 VARIABLES = FIELDS["internal"]
-TOP_LEVEL = ("network", "parameters", "goal_stimulus", "neuron", "stimulus", "binding",
-             "parameter", "goal")
+TOP_LEVEL = ("network", "parameters", "goal_stimulus", "dissatisfaction", "neuron", "stimulus",
+             "binding", "parameter", "goal")
 NETWORK_FIELDS = ("name", "description")
 PARAM_FIELDS = ("tau", "dt", "h", "c_mot", "beta", "noise", "seed")
 GOAL_STIM_FIELDS = ("amplitude", "duration")
+DISSATISFACTION_FIELDS = ("patience", "retries")
 NEURON_FIELDS = ("number", "label", "category", "self", "and", "or", "inhibited_by",
-                 "goal_source", "description")
+                 "goal_source", "patience", "description")
 STIM_FIELDS = ("neuron", "when", "when_any", "amplitude", "otherwise")
 BINDING_FIELDS = ("neuron", "set", "value")
 GOAL_FIELDS = ("intention", "params", "description")
@@ -68,6 +71,16 @@ class GoalDef:
     description: str = ""
 
 
+@dataclass(frozen=True)
+class Dissatisfaction:
+    """A motor neuron on for more than its patience (steps) without its success switching it
+    off makes no progress: the sequence is regenerated from the current context, at most
+    ``retries`` times per goal, and then the goal fails. Patience 0 means never."""
+
+    patience: tuple[int, ...] = ()  # per neuron (0 for non-motor neurons)
+    retries: int = 0
+
+
 @dataclass
 class Network:
     path: str
@@ -87,6 +100,7 @@ class Network:
     goals: dict[str, GoalDef]
     parameter_values: dict[str, dict[str, int]]
     description: str = ""
+    dissatisfaction: Dissatisfaction = field(default_factory=Dissatisfaction)
     index: dict[str, int] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -165,12 +179,35 @@ class _Compiler:
         bindings = self.bindings(index, categories)
         values = self.parameter_values(index, categories, M)
         goals = self.goals(index, categories, M, values)
+        dissatisfaction = self.dissatisfaction(neurons, categories)
         return Network(
             path=self.path, name=str(meta.get("name", Path(self.path).stem)), sha256=sha256,
             labels=labels, categories=categories, A=A, H=H, gamma=G, M=M, params=params,
             goal_amplitude=amplitude, goal_duration=duration, stimuli=stimuli, bindings=bindings,
             goals=goals, parameter_values=values, description=str(meta.get("description", "")),
+            dissatisfaction=dissatisfaction,
         )
+
+    def dissatisfaction(self, neurons: list[dict], categories: list[str]) -> Dissatisfaction:
+        table = _fields(self.path, self.data.get("dissatisfaction", {}), DISSATISFACTION_FIELDS,
+                        "[dissatisfaction]")
+        default = int(self.number(table, "patience", "dissatisfaction", 0, integer=True))
+        retries = int(self.number(table, "retries", "dissatisfaction", 0, integer=True))
+        if default < 0 or retries < 0:
+            raise self.fail("dissatisfaction", f"patience and retries must be >= 0 (got {default}, "
+                            f"{retries})")
+        patience = []
+        for entry, cat in zip(neurons, categories, strict=True):
+            value = int(self.number(entry, "patience", "neuron", default, neuron=entry["label"],
+                                    integer=True))
+            if value < 0:
+                raise self.fail("dissatisfaction", f"patience {value} < 0", neuron=entry["label"],
+                                field="patience")
+            if "patience" in entry and cat != "motor":
+                raise self.fail("dissatisfaction", "patience applies to motor neurons only",
+                                neuron=entry["label"], field="patience")
+            patience.append(value if cat == "motor" else 0)
+        return Dissatisfaction(tuple(patience), retries)
 
     def parameters(self) -> DynamicsParams:
         table = _fields(self.path, self.data.get("parameters", {}), PARAM_FIELDS, "[parameters]")

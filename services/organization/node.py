@@ -51,8 +51,9 @@ def build(node: Node, args: argparse.Namespace) -> None:
         )
         for ev in result.events:
             status_pub.send(stamp=tick.stamp, goal=ev.goal, params=dict(ev.params), state=ev.state,
-                            step=ev.step, sources=list(ev.sources))
-            node.log.info(f"goal {ev.goal} {ev.state}", extra={"fields": {"step": ev.step}})
+                            step=ev.step, sources=list(ev.sources), reason=ev.reason)
+            node.log.info(f"goal {ev.goal} {ev.state}" + (f": {ev.reason}" if ev.reason else ""),
+                          extra={"fields": {"step": ev.step}})
         state_pub.send(stamp=tick.stamp, step=result.step, u=result.u.tolist(), m=result.m.tolist(),
                        network=core.network_hash)
         behaviors_pub.send(

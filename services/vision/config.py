@@ -43,6 +43,11 @@ class VisionConfig:
     colors: tuple[ColorSpec, ...]
     min_area_px: int = 12
     open_kernel: int = 3
+    # A ground region is "ahead" when it covers the floor strip this far ahead of the robot's
+    # centre, this wide to each side: just beyond a brick held low in front of the gripper
+    # (whose top hides the floor up to about 0.12 m with the shipped camera).
+    ahead_distance: float = 0.13  # m
+    ahead_half_width: float = 0.02  # m
 
     def color(self, name: str) -> ColorSpec | None:
         return next((c for c in self.colors if c.name == name), None)

@@ -15,7 +15,7 @@ import numpy as np
 
 from bus_schemas import CameraImage, CameraModel, Detection
 from services.vision.config import ColorSpec, VisionConfig
-from services.vision.geometry import default_camera_model, floor_point
+from services.vision.geometry import default_camera_model, floor_pixel, floor_point
 
 
 @dataclass(frozen=True)
@@ -29,6 +29,7 @@ class Region:
     bbox: tuple[int, int, int, int]  # left, top, width, height
     rows: int
     cols: int
+    ahead: bool = False  # the region covers the bottom row's middle band
 
     @property
     def bottom_row(self) -> int:
@@ -48,6 +49,8 @@ class VisionCore:
         self._kernel = np.ones((k, k), np.uint8) if k > 1 else None
         self._bounds = [_bounds(spec) for spec in self.config.colors]
         self.last_masks: dict[str, np.ndarray] = {}  # filled by segment(keep_masks=True)
+        self._camera: CameraModel | None = None  # the frame's camera while process() runs
+        self._shape = (0, 0)
 
     def segment(self, image: np.ndarray, keep_masks: bool = False) -> dict[str, Region | None]:
         """Largest region per configured colour (None when absent). With ``keep_masks`` the
@@ -76,7 +79,7 @@ class VisionCore:
         # Labelling only the mask's bounding box, with the block-based (Grana) algorithm, is
         # several times faster than labelling the whole frame (the cost scales with pixels).
         x0, y0, w, h = cv2.boundingRect(mask)
-        _, _, stats, centroids = cv2.connectedComponentsWithStatsWithAlgorithm(
+        _, labels, stats, centroids = cv2.connectedComponentsWithStatsWithAlgorithm(
             mask[y0:y0 + h, x0:x0 + w], 8, cv2.CV_32S, cv2.CCL_GRANA)
         areas = stats[1:, cv2.CC_STAT_AREA]
         best = int(np.argmax(areas))
@@ -85,7 +88,26 @@ class VisionCore:
         left, top, width, height = (int(v) for v in stats[best + 1, :4])
         cu, cv = centroids[best + 1]
         return Region(spec.name, spec.kind, int(areas[best]), (float(cu) + x0, float(cv) + y0),
-                      (left + x0, top + y0, width, height), rows, cols)
+                      (left + x0, top + y0, width, height), rows, cols,
+                      spec.kind == "ground" and self._camera is not None
+                      and self._covers_ahead(labels, best + 1, x0, y0, self._camera))
+
+    def _covers_ahead(self, labels: np.ndarray, label: int, x0: int, y0: int,
+                      camera: CameraModel) -> bool:
+        """Does region ``label`` cover the floor strip straight ahead at ``ahead_distance``
+        (``ahead_half_width`` to each side)? That strip lies beyond a brick held low in front
+        of the gripper, which hides the floor nearer than that."""
+        rows, cols = self._shape
+        c = self.config
+        left = floor_pixel(c.ahead_distance, c.ahead_half_width, camera, rows, cols)
+        right = floor_pixel(c.ahead_distance, -c.ahead_half_width, camera, rows, cols)
+        if left is None or right is None:
+            return False
+        row = round(left[1]) - y0
+        c0, c1 = math.floor(left[0]) - x0, math.ceil(right[0]) + 1 - x0
+        if not 0 <= row < labels.shape[0] or c0 < 0 or c1 > labels.shape[1] or c1 <= c0:
+            return False
+        return bool(np.all(labels[row, c0:c1] == label))
 
     def measure(self, region: Region, camera: CameraModel) -> tuple[float, float] | None:
         """(angle, distance) of a region from the robot's centre: the floor point on the region's
@@ -108,9 +130,11 @@ class VisionCore:
         ``camera`` None uses the contract's default camera for the image size. Raises ValueError
         (with what was expected) for an image that is not HxWx3 uint8.
         """
-        regions = self.segment(image)
         if camera is None:
             camera = default_camera_model(image.shape[1], image.shape[0])
+        self._camera, self._shape = camera, image.shape[:2]
+        regions = self.segment(image)
+        self._camera = None
         pixels = image.shape[0] * image.shape[1]
         out = []
         for spec in self.config.colors:
@@ -123,7 +147,7 @@ class VisionCore:
             out.append(Detection(
                 color=spec.name, kind=spec.kind, visible=True, angle=polar[0], distance=polar[1],
                 area=region.area_px / pixels, bottom_row=region.bottom_row,
-                at_bottom=region.at_bottom, role=role,
+                at_bottom=region.at_bottom, ahead=region.ahead, role=role,
             ))
         return out
 

@@ -87,3 +87,16 @@ def floor_point(
         return None
     azimuth = pixel_azimuth(u_bearing, v_bearing, camera, rows, cols)
     return ahead + camera.forward, ahead * math.tan(azimuth)
+
+
+def floor_pixel(x: float, y: float, camera: CameraModel, rows: int, cols: int
+                ) -> tuple[float, float] | None:
+    """Image pixel (u, v) of the robot-frame floor point (x, y); None behind the camera."""
+    ahead = x - camera.forward
+    z = ahead * math.cos(camera.tilt) + camera.height * math.sin(camera.tilt)
+    if z <= 1e-6:
+        return None
+    u = camera.cx - focal_x(camera, cols) * y / z
+    v = camera.cy - focal_y(camera, rows) * (ahead * math.sin(camera.tilt)
+                                             - camera.height * math.cos(camera.tilt)) / z
+    return u, v

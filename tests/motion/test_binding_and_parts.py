@@ -70,31 +70,47 @@ def test_behaviors_none_keeps_the_last_active_set():
     assert core.step(dt=DT, behaviors=behaviors()).gripper == "hold"
 
 
-def _ground_detection(edge: float, seen: bool) -> Detections:
+VISION_AHEAD = 0.13  # m: vision's "ahead" strip, from the robot's centre
+
+
+def _ground_detection(edge: float, seen: bool, ahead: bool | None = None) -> Detections:
+    ahead = edge <= VISION_AHEAD if ahead is None else ahead
     det = Detection(color="lightblue", kind="ground", visible=seen, angle=0.0,
-                    distance=edge if seen else 0.0, at_bottom=False, role="ground")
+                    distance=edge if seen else 0.0, at_bottom=edge < 0.074, ahead=seen and ahead,
+                    role="ground")
     return Detections(header=HEADER, image_stamp=0, detections=[det], ground_color="lightblue")
 
 
-def test_ground_reached_when_the_grasp_point_is_inside_the_patch_by_the_margin():
-    edge_x = 0.30  # the patch's near edge crosses the robot's path here
+def _drive_to_ground(edge_x: float, ahead=None, ticks: int = 400):
+    """Approach a patch whose near edge crosses the path at edge_x; (k, grasp point inside) at
+    the first ground_reached, or None."""
     world = World(brick=None)
     core = MotionCore()
     active = behaviors("pursueGround", "approachGround", target=None, ground="lightblue")
-    reached_at = None
-    for k in range(400):
+    for k in range(ticks):
         to_edge = edge_x - world.x
         out = core.step(dt=DT, behaviors=active, odometry=world.odometry(),
-                        detections=_ground_detection(to_edge, to_edge >= 0.07))
+                        detections=_ground_detection(to_edge, True, ahead))
         world.drive(*out.wheels)
-        if out.state.ground_reached and reached_at is None:
-            reached_at = k
-            inside = world.x + 0.060 - edge_x
-    assert reached_at is not None
-    margin = core.config.ground_margin
-    assert margin - 0.015 <= inside <= margin + 0.01
-    assert abs(out.state.speed) < 1e-3  # and it stopped there
-    assert not out.state.target_reached and out.state.target_distance == -1.0
+        if out.state.ground_reached:
+            assert not out.state.target_reached and out.state.target_distance == -1.0
+            return k, world.x + 0.060 - edge_x, core
+    return None
+
+
+def test_ground_reached_once_the_grasp_point_is_on_floor_seen_as_ground():
+    found = _drive_to_ground(0.30)
+    assert found is not None
+    _, inside, core = found
+    # The grasp point (0.06 m) passed the first floor point seen ahead (0.13 m) by 0.02 m.
+    expected = core.config.ground_inside - (VISION_AHEAD - core.config.grasp_x)
+    assert expected - 0.005 <= inside <= expected + 0.015
+
+
+def test_ground_never_reached_without_the_ground_seen_ahead_of_the_gripper():
+    # The patch's edge seen, approached and passed, but never seen right ahead (e.g. entered
+    # along its side): the grasp point is not known to be on the ground, so no success.
+    assert _drive_to_ground(0.30, ahead=False, ticks=300) is None
 
 
 def test_ir_reading_to_clearance_follows_the_contract_curve():
@@ -192,16 +208,15 @@ def test_approach_without_pursuit_steers_by_dead_reckoning():
         color="lightblue", kind="ground", visible=True, angle=bearing, distance=0.30, role="ground")])
     active = behaviors("approachGround", target=None, ground="lightblue")
     out = core.step(dt=DT, behaviors=active, odometry=world.odometry(), detections=seen)
-    for _ in range(300):
+    for _ in range(150):
         world.drive(*out.wheels)
-        if out.state.ground_reached:
-            break
         out = core.step(dt=DT, behaviors=active, odometry=world.odometry())
-    assert out.state.ground_reached
-    # It drove toward the fix: the grasp point ends on the 40 deg ray, past the patch's edge.
+    # It drove toward the fix: the grasp point ends on the 40 deg ray, past the patch's edge,
+    # and goes on (the ground was never seen under it, so it is not reached).
     ahead = (world.x + 0.06 * math.cos(world.theta), world.y + 0.06 * math.sin(world.theta))
     assert abs(math.atan2(ahead[1], ahead[0]) - bearing) < math.radians(6)
     assert math.hypot(*ahead) > 0.30
+    assert not out.state.ground_reached and out.state.speed > 0
 
 
 def test_motion_report_has_exactly_the_fields_of_the_bus_message():

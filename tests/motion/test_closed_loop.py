@@ -87,11 +87,16 @@ def test_exploration_turns_on_the_spot_until_the_target_is_seen():
     assert all(o.state.speed == 0.0 for o in outputs)
 
 
-def test_exploration_without_a_target_keeps_circling():
+def test_exploration_turns_a_full_circle_then_looks_from_elsewhere():
     world = World(brick=None)
-    core, outputs, _ = _run(world, ["exploreGround"], ticks=200)  # 9 s
-    assert world.theta > 2 * math.pi
+    core, outputs, _ = _run(world, ["exploreGround"], ticks=100)  # 4.5 s: turning on the spot
     assert outputs[-1].state.heading_rate == pytest.approx(core.config.explore_rate, rel=0.05)
+    assert abs(outputs[-1].state.speed) < 1e-9 and math.hypot(world.x, world.y) < 1e-6
+    turned = world.theta
+    core, outputs, _ = _run(world, ["exploreGround"], ticks=100, core=core)  # the circle ends
+    assert turned + world.theta > 0  # (the world's theta is unwrapped)
+    moved = math.hypot(world.x, world.y)
+    assert 0.1 < moved <= core.config.explore_travel + 0.01  # translated, then turns again
     assert outputs[-1].state.modes == ["explore:ground"]
 
 
