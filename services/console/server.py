@@ -18,6 +18,7 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
+from urllib.parse import urlsplit
 
 import msgspec
 import uvicorn
@@ -92,6 +93,13 @@ class ConsoleServer:
         return JSONResponse(self.hello["network"])
 
     async def _ws(self, ws: WebSocket) -> None:
+        # Browsers let any web page open a WebSocket to 127.0.0.1: only the console's own page
+        # (same origin) may stream and set goals; clients without an Origin are not browsers.
+        origin = ws.headers.get("origin")
+        if origin and urlsplit(origin).netloc != ws.headers.get("host"):
+            self._bad(f"refused a WebSocket from another origin: {origin[:80]}")
+            await ws.close(code=1008)
+            return
         await ws.accept()
         self.clients += 1
         send_lock = asyncio.Lock()

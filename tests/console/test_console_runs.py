@@ -134,3 +134,20 @@ def test_any_network_file_and_a_foreign_org_state(procs, tmp_path):
                    "the network-hash banner")
         states = page.evaluate(SHOWN_JS)["states"]
         assert states == {"see": "excited", "go": "motivated", "done": "inactive", "iDone": "inactive"}
+
+
+def test_only_the_consoles_own_page_may_connect(procs):
+    from websockets.exceptions import InvalidStatus
+    from websockets.sync.client import connect
+
+    port, web = free_port(), free_port()
+    procs.python("router", *router_args(port))
+    wait_listening(port)
+    procs.python("console", "-m", "services.console", "--port", str(web), env=bus_env(port))
+    wait_listening(web, timeout_s=20)
+    url = f"ws://127.0.0.1:{web}/ws"
+    with pytest.raises(InvalidStatus) as refused:
+        connect(url, origin="http://elsewhere.example", open_timeout=5)
+    assert refused.value.response.status_code == 403
+    with connect(url, origin=f"http://127.0.0.1:{web}", open_timeout=5) as ws:
+        assert '"type":"hello"' in ws.recv(timeout=5)
