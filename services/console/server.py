@@ -110,18 +110,20 @@ class ConsoleServer:
             async with send_lock:
                 await ws.send_text(json.dumps(obj, separators=(",", ":")))
 
-        sender = asyncio.create_task(self._stream(send, acked))
+        sender = None
         try:
-            await send({"type": "hello", **self.hello})
+            await send({"type": "hello", **self.hello})  # the page needs it before any frame
+            sender = asyncio.create_task(self._stream(send, acked))
             while True:
                 text = await ws.receive_text()
                 await self._on_client(text, send, acked)
         except (WebSocketDisconnect, RuntimeError):
             pass
         finally:
-            sender.cancel()
-            with contextlib.suppress(asyncio.CancelledError, Exception):
-                await sender
+            if sender is not None:
+                sender.cancel()
+                with contextlib.suppress(asyncio.CancelledError, Exception):
+                    await sender
             self.clients -= 1
 
     async def _stream(self, send, acked: asyncio.Event) -> None:
