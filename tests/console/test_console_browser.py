@@ -8,6 +8,7 @@ page survives a service restart and a router restart.
 
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -25,7 +26,10 @@ pytestmark = [needs_chromium, pytest.mark.timeout(150)]
 
 NET = load_network(DEFAULT_NETWORK)
 WATCHED = ("default", "determineGreenTarget", "doArmUp", "iDelivered")
+# The README's picture: taken by this test into docs/ when it is missing or when
+# NAD_UPDATE_SCREENSHOT=1 (so that test runs do not keep rewriting a committed file).
 SCREENSHOT = REPO / "docs" / "console.png"
+UPDATE = os.environ.get("NAD_UPDATE_SCREENSHOT") == "1" or not SCREENSHOT.exists()
 ORG = ("-m", "services.organization", "--sim-time")
 
 
@@ -95,7 +99,8 @@ def shown(page) -> dict:
     return page.evaluate(SHOWN_JS)
 
 
-def test_page_follows_the_network_through_task_1a(system, page):
+def test_page_follows_the_network_through_task_1a(system, page, tmp_path):
+    picture = SCREENSHOT if UPDATE else tmp_path / "console.png"
     assert page.locator("#network .neuron").count() == 106
     options = page.locator("#goal-select option").evaluate_all("els => els.map(e => e.value)")
     assert sorted(options) == sorted(NET.goals)
@@ -121,9 +126,9 @@ def test_page_follows_the_network_through_task_1a(system, page):
             seen[label].add(view["states"][label])
         camera_seqs.add(page.get_attribute("#camera", "data-seq"))
         overlays = max(overlays, page.locator("#camera-overlay rect").count())
-        if not screenshot and "pursueGround" in page.inner_text("#active"):
-            SCREENSHOT.parent.mkdir(exist_ok=True)
-            page.screenshot(path=str(SCREENSHOT))
+        if not screenshot and "encloseTarget" in page.inner_text("#active"):
+            picture.parent.mkdir(exist_ok=True)
+            page.screenshot(path=str(picture))
             screenshot = True
         if view["states"]["iDelivered"] == "excited":
             break
@@ -137,7 +142,7 @@ def test_page_follows_the_network_through_task_1a(system, page):
     assert len(camera_seqs - {"-1"}) >= 5, "the camera image did not update"
     assert page.evaluate("document.querySelector('#camera').naturalWidth") == 160
     assert overlays >= 1, "no detection drawn on the camera image"
-    assert screenshot and SCREENSHOT.stat().st_size > 50_000
+    assert screenshot and picture.stat().st_size > 50_000
     wait_until(lambda: page.locator("#goal-status li[data-state=reached]").count() == 1, 3,
                "the reached goal in the page's org/goal/status")
 

@@ -27,7 +27,7 @@ const NadDraw = (() => {
     const rows = [];
     for (const x of bars) if ((x.end === null || x.end >= t0) && !rows.includes(x.label)) rows.push(x.label);
     const labelW = Math.min(w * 0.4, 12 + Math.max(...rows.map((r) => ctx.measureText(r).width))), top = 6, axisH = 18;
-    const rowH = Math.max(6, Math.min(16, (h - top - axisH) / Math.max(rows.length, 1)));
+    const rowH = Math.max(6, Math.min(20, (h - top - axisH) / Math.max(rows.length, 1)));
     const X = (s) => labelW + ((s - t0) / (t1 - t0)) * (w - labelW - 10);
     // grid and axis, seconds when the tick length is known
     ctx.strokeStyle = "#222a35"; ctx.fillStyle = "#8b96a5"; ctx.lineWidth = 1;
