@@ -231,7 +231,7 @@ def test_screenshot_is_in_docs():
 
 
 def test_neuron_details_on_hover_and_coupling_toggles(system, page):
-    page.hover("#network .neuron[data-label=doArmUp]")
+    page.hover("#network .neuron[data-label=doArmUp] circle:not(.ring)")
     tip = page.inner_text("#tooltip")
     for text in ("75 doArmUp", "motor", "u = ", "m = ", "and handsSpread 0.25"):
         assert text in tip, tip

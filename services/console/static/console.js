@@ -117,9 +117,19 @@ function drawState(s) {
     app.dt = (s.stamp - app.shown.stamp) / 1e9 / (s.step - app.shown.step);  // tick length, s
   }
   NadNetwork.update(s.states, s.u, s.m);
+  if (s.states !== app.lastStates) { app.lastStates = s.states; drawExcitedList(s.states); }
   app.shown = { step: s.step, recv: s.recv, stamp: s.stamp };
   $("shown-step").textContent = app.dt ? `${s.step} · ${(s.step * app.dt).toFixed(1)} s` : s.step;
   $("network").dataset.step = s.step;
+}
+
+// The excited neurons by row, in words: what the network is doing now, without hovering.
+function drawExcitedList(states) {
+  const net = app.hello.network, rows = net.rows.map(() => []);
+  for (const n of net.neurons) if (states[n.index] === "e" && rows[n.row]) rows[n.row].push(n.label);
+  $("excited-list").innerHTML = rows.map((labels, k) => (labels.length
+    ? `<b>${esc(net.rows[k])}</b>${labels.map((l) => `<span class="n">${esc(l)}</span>`).join(" ")}` : "")).join(" ")
+    || "no neuron is excited";
 }
 
 function colorChip(name) {
