@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import ipaddress
 import queue
 from typing import Any
 
@@ -68,7 +69,7 @@ def build(node: Node, args: argparse.Namespace):
     server.start(sock)
     host, port = sock.getsockname()[:2]
     url = f"http://{'[' + host + ']' if ':' in host else host}:{port}/"
-    if args.http_host not in ("127.0.0.1", "localhost", "::1"):
+    if not _loopback(args.http_host):
         node.log.warning(f"serving on {args.http_host}, not only loopback: anyone who reaches this "
                          "machine on that port can watch the robot and set its goals")
     print(f"nad console: {url}", flush=True)
@@ -80,3 +81,12 @@ def build(node: Node, args: argparse.Namespace):
             liveliness.undeclare()
 
     return cleanup
+
+
+def _loopback(host: str) -> bool:
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:  # a host name: it may resolve to anything
+        return False
