@@ -60,6 +60,8 @@ class MotionConfig:
     front_sensors: tuple[int, ...] = (1, 2, 3, 4)  # indices that cap the speed
     stop_clearance: float = 0.010  # m from the body: speed cap reaches zero
     slow_clearance: float = 0.05  # m: speed cap starts falling
+    ir_range_bearing: float = 0.3  # rad: a target at the image bottom this close to straight
+    # ahead is ranged by the front IR sensors within this angle of their axes
     mask_radius: float = 0.03  # m: an IR hit this close to the target or held brick is that brick
     # Grasp geometry (system contract) and the reached criteria.
     grasp_x: float = 0.060  # m ahead of the robot's centre
@@ -69,6 +71,8 @@ class MotionConfig:
     # m driven with the ground seen ahead (vision: 0.13 m from the centre) until reached: the
     # grasp point (0.06 m) is then 0.02 m past the first point seen as ground.
     ground_inside: float = 0.09
+    ground_ahead_gap: float = 0.2  # s without the ground seen ahead before that run counts as broken
+    ground_inside_speed: float = 0.04  # m/s, straight on while the ground is seen ahead
     ground_creep: float = 0.02  # m/s: the least approach speed toward the ground until reached
     # Pushing a brick (arm down, fingers open, the object sensor on): turning on the spot lets
     # the brick slide out along a finger, so turns are slower and drive forward on an arc,

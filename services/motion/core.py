@@ -89,6 +89,7 @@ class MotionCore:
         self._command = (0.0, 0.0)  # last (v, omega) sent, for dead reckoning without odometry
         self._ground_ahead: float | None = None  # m driven with the ground ahead of the gripper
         self._pose_before = Pose()
+        self._ahead_seen_at = -math.inf
         self._dt = 0.0
 
     # -- inputs ------------------------------------------------------------------------------
@@ -133,12 +134,34 @@ class MotionCore:
         if detections is not None:
             color = self.tracks["ground"].color
             det = find_detection(detections.detections, color, "ground") if color else None
-            if det is None or not det.ahead:
-                self._ground_ahead = None
-            elif self._ground_ahead is None:
-                self._ground_ahead = 0.0
+            if det is not None and det.ahead:
+                self._ahead_seen_at = self.time
+                if self._ground_ahead is None:
+                    self._ground_ahead = 0.0
+            elif self.time - self._ahead_seen_at > self.config.ground_ahead_gap:
+                self._ground_ahead = None  # a frame or two without it (the brick's edge) is noise
         if self._ground_ahead is not None:
             self._ground_ahead += max(0.0, v_dt)
+
+    def _range_target_by_ir(self, detections: Detections | None) -> None:
+        """A target seen at the image bottom straight ahead is nearer than vision can tell (its
+        lower edge is below the image); the front IR sensors then measure it: its near face is
+        at their clearance. So a brick right at the gripper is recognised as the target at the
+        grasp point, not taken for an obstacle in front of a target further away."""
+        track, prox, c = self.tracks["target"], self._proximity, self.config
+        if detections is None or prox is None or track.aim is None or self._holding():
+            return
+        det = find_detection(detections.detections, track.color, "target")
+        if det is None or not det.at_bottom or abs(det.angle) > c.ir_range_bearing:
+            return
+        angles = prox.angles if len(prox.angles) == len(prox.values) else c.sensor_angles
+        ahead = [ob for ob in obstacles(prox.values, angles, c)
+                 if abs(ob.direction) <= c.ir_range_bearing and ob.sensor in c.front_sensors]
+        if not ahead:
+            return
+        near = min(ob.clearance for ob in ahead)
+        reach = c.robot_radius + near + c.object_half_depth  # a measurement: it replaces the bound
+        track.aim = self.pose.to_odometry(reach * math.cos(det.angle), reach * math.sin(det.angle))
 
     def _pushing(self) -> bool:
         """A brick between the open fingers of the lowered arm: it moves only if pushed."""
@@ -233,7 +256,7 @@ class MotionCore:
                 continue
             v = c.approach_gain * (math.hypot(*rel) - c.grasp_x)
             if subject == "ground":  # on until the ground is seen under the grasp point
-                v = max(v, c.ground_creep)
+                v = max(v, c.ground_creep if self._ground_ahead is None else c.ground_inside_speed)
             desired = v if desired is None else min(desired, v)
         if desired is None:
             return 0.0
@@ -290,6 +313,7 @@ class MotionCore:
         self.time += dt
         self._take_inputs(dt, behaviors, detections, proximity, odometry, gripper)
         modes = resolve(self._labels, c.bindings)
+        self._range_target_by_ir(detections)
         relative = {s: t.relative(self.pose) for s, t in self.tracks.items()}
         found = self._obstacles(modes, relative)
 

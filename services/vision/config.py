@@ -47,7 +47,7 @@ class VisionConfig:
     # centre, this wide to each side: just beyond a brick held low in front of the gripper
     # (whose top hides the floor up to about 0.12 m with the shipped camera).
     ahead_distance: float = 0.13  # m
-    ahead_half_width: float = 0.02  # m
+    ahead_half_width: float = 0.013  # m: a brick's half width, as far as its centre may be off
 
     def color(self, name: str) -> ColorSpec | None:
         return next((c for c in self.colors if c.name == name), None)

@@ -72,6 +72,17 @@ def scenario_params(scenario: str | Path) -> dict[str, str]:
     return dict(task.params) if task is not None else {}
 
 
+def goal_params_of(scenario: str | Path, goal: str, network: str | None = None) -> dict[str, str]:
+    """The scenario's own parameters that ``goal`` takes (a scenario made for deliver names a
+    ground too, which pick does not take)."""
+    from services.organization.core import DEFAULT_NETWORK
+    from services.organization.network import load_network
+
+    goal_def = load_network(network or DEFAULT_NETWORK).goals.get(goal)
+    own = scenario_params(scenario)
+    return own if goal_def is None else {k: v for k, v in own.items() if k in goal_def.params}
+
+
 def patches_of(world) -> dict[str, tuple[str, list[tuple[float, float]]]]:
     return {p.name: (p.color, [tuple(v) for v in p.polygon]) for p in world.scenario.patches}
 
@@ -83,7 +94,7 @@ def run_one(scenario: str | Path, goal: str, params: dict[str, str] | None = Non
     wall0 = time.monotonic()
     merged: dict[str, str] = {}
     try:
-        merged = {**scenario_params(scenario), **(params or {})}
+        merged = {**goal_params_of(scenario, goal, network), **(params or {})}
         return _run(str(scenario), goal, merged, network, timeout, settle, tick, wall0)
     except Exception as err:  # a broken scenario or network must not end a whole evaluation
         reason = f"{type(err).__name__}: {err}\n{traceback.format_exc(limit=3)}"
