@@ -25,13 +25,6 @@ from tools.goal_cli import add_goal_arguments, goal_params
 from tools.launch import Launcher, free_port, wait_listening
 
 SERVICES = ("recorder", "organization", "vision", "motion", "sim")
-# The paper's goal for each shipped task, used when no --goal is given.
-PAPER_GOALS = {
-    "task1a": ("deliver", {"object": "green", "ground": "lightblue"}),
-    "task1b": ("deliver", {"object": "green", "ground": "lightblue"}),
-    "task2a": ("push", {"object": "blue", "ground": "lightyellow"}),
-    "task2b": ("deliver", {"object": "blue", "ground": "lightyellow"}),
-}
 STOP_ORDER = ["sim", "bridge", "motion", "vision", "organization", "recorder", "console", "router"]
 
 
@@ -49,6 +42,8 @@ class RunWatch:
     brick_tracks: dict[str, list[tuple[float, float]]] = field(default_factory=dict)
     states: list[OrgState] = field(default_factory=list)
     reached_step: int | None = None
+    failed: GoalStatus | None = None
+    colors: tuple[str | None, str | None] = (None, None)  # the organization's target / ground
     last_step: int = -1
 
     def on_behaviors(self, msg: Behaviors, _key: str) -> None:
@@ -59,11 +54,14 @@ class RunWatch:
             self.events.append((msg.step, "off", idx, label))
         self.active = now
         self.last_step = msg.step
+        self.colors = (msg.target_color, msg.ground_color)
 
     def on_goal(self, msg: GoalStatus, _key: str) -> None:
         self.goal_events.append(msg)
         if msg.state == "reached" and self.reached_step is None:
             self.reached_step = msg.step
+        if msg.state == "failed" and self.failed is None:
+            self.failed = msg
 
     def on_truth(self, msg: SimTruth, _key: str) -> None:
         if self.first_truth is None:
@@ -84,23 +82,24 @@ def _sequence_lines(watch: RunWatch) -> list[str]:
     return lines
 
 
-def _outcome(watch: RunWatch, goal: str, params: dict[str, str]) -> tuple[bool, list[str]]:
+def _outcome(watch: RunWatch, goal: str, params: dict[str, str], scenario: str
+             ) -> tuple[bool, list[str]]:
+    """Success is what the ground truth says (tools.evaluation.judge), and only if the
+    organization also said reached."""
+    from sim.scenario import load_scenario
+    from tools.evaluation.judge import World, judge
+
     truth = watch.truth
     if truth is None:
         return False, ["no ground truth received"]
     lines = []
     for b in truth.bricks:
-        where = f"inside {b.patch}" if b.patch else "on the floor"
-        held = " (in the gripper)" if b.grasped else ""
-        lines.append(f"  {b.name} ({b.color}) at x={b.pose.x:.3f} y={b.pose.y:.3f} m, {where}{held}")
-    ok = watch.reached_step is not None
-    obj, ground = params.get("object"), params.get("ground")
-    if goal in ("deliver", "push") and obj and ground:
-        target = [b for b in truth.bricks if b.color == obj]
-        placed = any(b.patch == ground and not b.grasped for b in target)
-        lines.append(f"  {obj} brick inside {ground}: {'yes' if placed else 'NO'}")
-        ok = ok and placed
-    return ok, lines
+        where = "in the gripper" if b.grasped else (f"inside {b.patch}" if b.patch else "on the floor")
+        lines.append(f"  {b.name} ({b.color}) at x={b.pose.x:.3f} y={b.pose.y:.3f} m, {where}")
+    patches = {p.name: (p.color, [tuple(v) for v in p.polygon]) for p in load_scenario(scenario).patches}
+    verdict = judge(goal, World(truth, params, patches, *watch.colors))
+    lines.append(f"  {goal}: {'yes' if verdict.ok else 'NO'}, {verdict.reason}")
+    return watch.reached_step is not None and verdict.ok, lines
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -110,12 +109,17 @@ def cmd_run(args: argparse.Namespace) -> int:
     except ValueError as err:
         print(f"nad run: error: {err}", file=sys.stderr)
         return 2
+    task = _scenario_task(args.scenario)
+    if isinstance(task, str):
+        print(f"nad run: error: {task}", file=sys.stderr)
+        return 2
     if args.goal is None:
-        paper = PAPER_GOALS.get(Path(args.scenario).stem)
-        if paper is None:
-            print(f"nad run: error: --goal is needed for scenario {args.scenario!r}", file=sys.stderr)
+        if task.goal is None:
+            print(f"nad run: error: --goal is needed: scenario {args.scenario!r} names no goal "
+                  "in its [task] table", file=sys.stderr)
             return 2
-        args.goal, params = paper[0], {**paper[1], **params}
+        args.goal = task.goal
+    params = {**_task_params(task.params, args.goal, args.network), **params}
     problem = _check_inputs(args, params)
     if args.camera_every > 1 and args.rate is None:
         problem = "--camera-every > 1 needs --rate: in lockstep every tick waits for its frame's detections"
@@ -187,12 +191,18 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     print("\nbehavioral sequence (motor neurons)")
     print("\n".join(_sequence_lines(watch)))
-    ok, lines = _outcome(watch, args.goal, params)
+    ok, lines = _outcome(watch, args.goal, params, args.scenario)
     print("\noutcome (ground truth)")
     print("\n".join(lines))
     ticks = watch.truth.tick + 1 if watch.truth else 0
-    reached = (f"goal {args.goal} reached at step {watch.reached_step} ({watch.reached_step * args.tick:.2f} s)"
-               if watch.reached_step is not None else f"goal {args.goal} NOT reached ({outcome})")
+    if watch.reached_step is not None:
+        reached = (f"goal {args.goal} reached at step {watch.reached_step} "
+                   f"({watch.reached_step * args.tick:.2f} s)"
+                   + ("" if ok else ", but the ground truth disagrees"))
+    elif watch.failed is not None:
+        reached = f"goal {args.goal} FAILED at step {watch.failed.step}: {watch.failed.reason}"
+    else:
+        reached = f"goal {args.goal} NOT reached ({outcome})"
     print(f"\n{reached}")
     sim_s = ticks * args.tick
     print(f"wall time {wall:.1f} s, {ticks} ticks = {sim_s:.1f} s simulated ({sim_s / wall:.1f}x real time)")
@@ -215,6 +225,27 @@ def _start_console(launcher: Launcher, args, common: list[str]) -> list[str]:
                    "--scenario", args.scenario, *(["--network", str(args.network)] if args.network else []))
     print(f"console: http://127.0.0.1:{port}/ (nad console; logs/console.log)", file=sys.stderr, flush=True)
     return ["console"]
+
+
+def _scenario_task(scenario: str):
+    """The scenario's [task] table, or the error that the scenario cannot be read."""
+    from sim.scenario import ScenarioError, load_scenario
+
+    try:
+        return load_scenario(scenario).task
+    except (ScenarioError, OSError, ValueError) as err:
+        return str(err)
+
+
+def _task_params(own: dict[str, str], goal: str, network: Path | None) -> dict[str, str]:
+    """The scenario's parameters that ``goal`` takes (deliver's ground is no parameter of pick)."""
+    from services.organization.network import NetworkError, load_network
+
+    try:
+        goal_def = load_network(network or DEFAULT_NETWORK).goals.get(goal)
+    except NetworkError:
+        return dict(own)  # _check_inputs reports the broken network
+    return dict(own) if goal_def is None else {k: v for k, v in own.items() if k in goal_def.params}
 
 
 def _check_inputs(args, params: dict[str, str]) -> str | None:
@@ -258,6 +289,8 @@ def _watch_until_done(node: Node, launcher: Launcher, watch: RunWatch, args, wal
             _progress(watch)
         if watch.reached_step is not None and watch.last_step >= watch.reached_step + args.settle:
             return "reached"
+        if watch.failed is not None and watch.last_step >= watch.failed.step + args.settle:
+            return "failed"
         for name, rc in launcher.exited():
             if name == "sim":
                 node.poll(0.3)
@@ -282,9 +315,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("run", help="run the whole system in simulation on one goal, recording to MCAP",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--scenario", default="task1a", help="scenario name (task1a, task1b, task2a, task2b) or TOML file")
-    p.add_argument("--goal", help="goal (deliver, push, grasp, ...); default: the paper's goal of a shipped task "
-                                  "(task1a/1b: deliver green to lightblue, task2a: push blue to lightyellow, "
-                                  "task2b: deliver blue to lightyellow)")
+    p.add_argument("--goal", help="goal (deliver, push, grasp, ...); default: the goal the scenario's [task] "
+                                  "names, with its parameters (task1a/1b: deliver green to lightblue, "
+                                  "task2a: push blue to lightyellow, task2b: deliver blue to lightyellow)")
     add_goal_arguments(p)
     timing = p.add_mutually_exclusive_group()
     timing.add_argument("--lockstep", action="store_true", default=True,

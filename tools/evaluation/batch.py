@@ -148,9 +148,9 @@ def table_lines(summary: Summary, goal: str) -> list[str]:
 class ProgressBar:
     """One overwritten line on a terminal; a line every tenth of the runs otherwise."""
 
-    def __init__(self, total: int, stream=sys.stderr) -> None:
-        self.total, self.stream = total, stream
-        self.tty = stream.isatty()
+    def __init__(self, total: int) -> None:
+        self.total = total
+        self.tty = sys.stderr.isatty()
         self.counts: Counter[str] = Counter()
         self.t0 = time.monotonic()
 
@@ -164,6 +164,6 @@ class ProgressBar:
         line = f"[{bar:<{width}}] {done}/{total}  {tally}  eta {eta:.0f} s"
         if self.tty:
             end = "\n" if done == total else ""
-            print(f"\r{line[:120]:<120}", end=end, file=self.stream, flush=True)
+            print(f"\r{line[:120]:<120}", end=end, file=sys.stderr, flush=True)
         elif done == total or done % max(1, total // 10) == 0:
-            print(line, file=self.stream, flush=True)
+            print(line, file=sys.stderr, flush=True)
