@@ -21,7 +21,7 @@ def test_eval_two_arenas_in_two_processes_writes_table_files_and_pictures(tmp_pa
     text = capsys.readouterr().out
     assert rc == 0  # no false success, no error
     assert "success (truth agrees)" in text and "reported failure" in text
-    rows = list(csv.DictReader(open(out / "results.csv")))
+    rows = list(csv.DictReader((out / "results.csv").read_text().splitlines()))
     assert [r["outcome"] for r in rows] == ["success", "failed"]  # in the order given
     assert "made no progress" in rows[1]["reason"]
     doc = json.loads((out / "results.json").read_text())
@@ -44,7 +44,7 @@ def test_a_false_success_is_counted_and_fails_the_evaluation(tmp_path, capsys):
     rc = main(["eval", "task2a", "--goal", "push", "--network", str(cheat), "--out", str(tmp_path / "e"),
                "--no-plots", "--timeout", "60"])
     out = capsys.readouterr().out
-    rows = list(csv.DictReader(open(tmp_path / "e" / "results.csv")))
+    rows = list(csv.DictReader((tmp_path / "e" / "results.csv").read_text().splitlines()))
     assert rows[0]["outcome"] == "false_success" and rows[0]["said"] == "reached"
     assert rc == 1 and "false success                  1" in out
 
@@ -55,7 +55,7 @@ def test_random_arenas_are_generated_into_the_output_folder(tmp_path):
                "--out", str(out)])
     assert rc == 0
     assert sorted(p.name for p in (out / "arenas").glob("*.toml")) == ["gen-3-0000.toml", "gen-3-0001.toml"]
-    assert len(list(csv.DictReader(open(out / "results.csv")))) == 2
+    assert len(list(csv.DictReader((out / "results.csv").read_text().splitlines()))) == 2
 
 
 @pytest.mark.parametrize("argv, says", [
@@ -82,5 +82,5 @@ def test_eval_on_a_local_dask_cluster_over_loopback(tmp_path, capsys):
                    "--out", str(tmp_path / "d")])
     assert rc == 0
     assert f"on {address}" in capsys.readouterr().err
-    rows = list(csv.DictReader(open(tmp_path / "d" / "results.csv")))
+    rows = list(csv.DictReader((tmp_path / "d" / "results.csv").read_text().splitlines()))
     assert rows[0]["outcome"] == "success"

@@ -158,3 +158,50 @@ def test_core_identity(net):
     assert core.labels[0] == "default" and len(core.labels) == 106
     assert core.network_hash == net.sha256
     assert "deliver" in core.goal_names() and "push" in core.goal_names()
+
+
+def test_a_behavior_without_progress_regenerates_the_sequence_then_fails_the_goal(net):
+    """Conditions of dissatisfaction: the target never appears, so searchTarget stays on past
+    its patience; the sequence is regenerated once from the current context, then the goal
+    fails with the behavior named, and every motor neuron comes to rest."""
+    patience, retries = net.dissatisfaction.patience[net.index["searchTarget"]], net.dissatisfaction.retries
+    assert patience > 0 and retries == 1
+    core = make_core(net)
+    world = ScriptedWorld(**TASKS["1A"].world, stall=frozenset({"target"}))
+    set_goal(core, "deliver", object="green", ground="lightblue")
+    us, _, _, events, reached = drive(core, world, 2 * patience + 300)
+    states = [e.state for e in events]
+    assert reached is None and states[0] == "active"
+    assert states[1:] == ["regenerated", "failed"]
+    regenerated, failed = events[1], events[2]
+    assert "searchTarget" in regenerated.reason and "searchTarget" in failed.reason
+    assert patience < regenerated.step < failed.step and failed.step - regenerated.step > patience
+    assert "1 regeneration" in failed.reason
+    u = np.array(us)
+    assert (u[failed.step + 5:, net.of_category("motor")] < 0).all()  # at rest after the failure
+    assert core.goal is None
+
+
+def test_patience_is_validated_in_the_network_file():
+    import tomllib
+
+    from services.organization.core import DEFAULT_NETWORK
+    from services.organization.network import NetworkError, compile_network
+
+    data = tomllib.loads(DEFAULT_NETWORK.read_text())
+    data["dissatisfaction"] = {"patience": -1}
+    with pytest.raises(NetworkError) as info:
+        compile_network(data)
+    assert info.value.rule == "dissatisfaction"
+    data["dissatisfaction"] = {"patience": 10, "retries": 0}
+    data["neuron"][0]["patience"] = 5  # 'default' is no motor neuron
+    with pytest.raises(NetworkError) as info:
+        compile_network(data)
+    assert info.value.rule == "dissatisfaction" and info.value.neuron == "default"
+    del data["neuron"][0]["patience"]
+    motor = next(n for n in data["neuron"] if n["label"] == "doArmUp")
+    motor["patience"] = 0  # never dissatisfied
+    net = compile_network(data)
+    assert net.dissatisfaction.patience[net.index["doArmUp"]] == 0
+    assert net.dissatisfaction.patience[net.index["searchTarget"]] == 10
+    assert net.dissatisfaction.patience[net.index["default"]] == 0
