@@ -154,7 +154,7 @@ def test_push_when_the_ground_is_first_seen_at_the_edge_of_the_view(tmp_path):
          "--ground", "lightyellow", "--out", str(tmp_path), "--timeout", "120", "--no-plots"],
         capture_output=True, text=True, cwd=REPO, timeout=400)
     assert r.returncode == 0, r.stdout[-3000:]
-    assert "blue brick inside lightyellow: yes" in r.stdout
+    assert "push: yes, blue inside lightyellow" in r.stdout
 
 
 def test_run_refuses_a_scenario_where_the_robot_starts_inside_an_obstacle(tmp_path):
@@ -172,10 +172,18 @@ def test_run_refuses_a_scenario_where_the_robot_starts_inside_an_obstacle(tmp_pa
 
 def test_run_needs_a_goal_for_a_scenario_of_ones_own(tmp_path):
     own = tmp_path / "mine.toml"
-    own.write_text((REPO / "sim" / "scenarios" / "task1a.toml").read_text().replace('name = "task1a"', 'name = "mine"'))
+    text = (REPO / "sim" / "scenarios" / "task1a.toml").read_text().replace('name = "task1a"', 'name = "mine"')
+    task = text[text.index("[task]"):]
+    own.write_text(text.replace(task[:task.index("\n\n") + 2], ""))  # a scenario naming no goal
     r = subprocess.run([sys.executable, "-m", "tools.nad", "run", "--scenario", str(own), "--out", str(tmp_path / "o")],
                        capture_output=True, text=True, cwd=REPO, timeout=60)
     assert r.returncode == 2 and "--goal is needed" in r.stderr
+
+
+def test_run_of_an_unknown_scenario_says_so_before_anything_else(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "tools.nad", "run", "--scenario", "task9"],
+                       capture_output=True, text=True, cwd=REPO, timeout=60)
+    assert r.returncode == 2 and "cannot read scenario" in r.stderr and "task1a" in r.stderr
 
 
 def test_two_lockstep_runs_are_identical(tmp_path):

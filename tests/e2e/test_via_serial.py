@@ -18,7 +18,7 @@ def test_task_1a_through_the_serial_line(tmp_path):
         capture_output=True, text=True, cwd=REPO, timeout=300)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-2000:]
     assert "goal deliver reached" in r.stdout
-    assert "green brick inside lightblue: yes" in r.stdout
+    assert "deliver: yes, green inside lightblue" in r.stdout
     keys = {}
     for m in open_recording(tmp_path / "run.mcap"):
         keys.setdefault(m.key, []).append(m)
