@@ -12,6 +12,13 @@ Role = Literal["target", "ground", "none"]
 Kind = Literal["object", "ground"]
 
 
+# Vision's "ahead" strip on the floor (m): this far ahead of the robot's centre, just beyond a
+# brick held low between the fingers (whose top hides the floor up to about 0.12 m with the
+# shipped camera), and this wide to each side of the axis.
+AHEAD_DISTANCE = 0.13
+AHEAD_HALF_WIDTH = 0.02
+
+
 class Detection(msgspec.Struct, frozen=True, forbid_unknown_fields=True, kw_only=True):
     """The largest region of one colour in a frame.
 

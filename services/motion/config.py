@@ -68,9 +68,16 @@ class MotionConfig:
     target_tolerance: float = 0.012  # m, forward and lateral
     object_half_depth: float = 0.0125  # m: vision's lower edge -> brick centre
     ground_margin: float = 0.10  # m the grasp point must be past the patch's near edge (0.07 left pushed bricks on a corner)
-    # m driven with the ground seen ahead (vision: 0.13 m from the centre) until reached: the
-    # grasp point (0.06 m) is then 0.02 m past the first point seen as ground.
-    ground_inside: float = 0.09
+    # m driven with the ground seen ahead (vision's strip, AHEAD_DISTANCE from the centre) until
+    # the strip's floor point counts as a spot of ground: it is then this far inside the patch.
+    ground_run: float = 0.02
+    # The ground is reached when the grasp point is on that spot: up to spot_tolerance short of
+    # it (floor the strip saw on the way in), spot_overshoot beyond it, and so little to the side
+    # that a brick between the fingers (up to 12.5 mm off the axis) stands on the floor the strip
+    # saw (AHEAD_HALF_WIDTH = 20 mm to each side).
+    spot_tolerance: float = 0.008
+    spot_overshoot: float = 0.002
+    spot_lateral_tolerance: float = 0.005
     ground_ahead_gap: float = 0.2  # s without the ground seen ahead before that run counts as broken
     ground_inside_speed: float = 0.04  # m/s, straight on while the ground is seen ahead
     ground_creep: float = 0.02  # m/s: the least approach speed toward the ground until reached

@@ -15,6 +15,7 @@ from dataclasses import asdict, dataclass, field
 from typing import Literal
 
 from bus_schemas import Behaviors, Detections, GripperState, Odometry, Proximity
+from bus_schemas.perception import AHEAD_DISTANCE
 from services.motion.binding import ActiveModes, resolve
 from services.motion.config import MotionConfig
 from services.motion.obstacles import obstacles, repeller_rate, speed_cap, unmask
@@ -90,6 +91,7 @@ class MotionCore:
         self._ground_ahead: float | None = None  # m driven with the ground ahead of the gripper
         self._pose_before = Pose()
         self._ahead_seen_at = -math.inf
+        self._ground_spot: tuple[float, float] | None = None  # odometry point seen to be ground
         self._dt = 0.0
 
     # -- inputs ------------------------------------------------------------------------------
@@ -131,10 +133,12 @@ class MotionCore:
         self._pose_before = now
         # Forward travel measured by odometry (a robot pushing a wall does not get closer).
         v_dt = (now.x - previous.x) * math.cos(now.theta) + (now.y - previous.y) * math.sin(now.theta)
+        ahead_now = False
         if detections is not None:
             color = self.tracks["ground"].color
             det = find_detection(detections.detections, color, "ground") if color else None
-            if det is not None and det.ahead:
+            ahead_now = det is not None and det.ahead
+            if ahead_now:
                 self._ahead_seen_at = self.time
                 if self._ground_ahead is None:
                     self._ground_ahead = 0.0
@@ -142,6 +146,10 @@ class MotionCore:
                 self._ground_ahead = None  # a frame or two without it (the brick's edge) is noise
         if self._ground_ahead is not None:
             self._ground_ahead += max(0.0, v_dt)
+            if ahead_now and self._ground_ahead >= self.config.ground_run and self._ground_spot is None:
+                # The strip straight ahead has been ground for a while: that floor point is
+                # known to be inside the patch; the grasp point (and the brick) goes there.
+                self._ground_spot = now.to_odometry(AHEAD_DISTANCE, 0.0)
 
     def _range_target_by_ir(self, detections: Detections | None) -> None:
         """A target seen at the image bottom straight ahead is nearer than vision can tell (its
@@ -184,8 +192,12 @@ class MotionCore:
         # pushed brick hides the ground) steers by the dead-reckoned one, as the paper's path
         # planning uses the estimated target position. Sorted: float sums independent of order.
         for subject in sorted(modes.pursue | modes.approach):
+            if subject == "ground" and self._ground_spot is not None:
+                sx, sy = self.pose.to_robot(*self._ground_spot)
+                rate += c.attractor_strength * math.sin(math.atan2(sy, sx))
+                continue
             if subject == "ground" and self._ground_ahead is not None:
-                continue  # on the ground already: straight on until the grasp point is inside
+                continue  # on the ground already: straight on until a spot of it is sure
             if relative[subject] is not None:
                 rate += c.attractor_strength * math.sin(math.atan2(relative[subject][1],
                                                                    relative[subject][0]))
@@ -210,8 +222,11 @@ class MotionCore:
             # After a full turn without a sighting the subject is out of view from here (too
             # far, or hidden behind something): drive off to look from elsewhere.
             rate += c.explore_strength * math.sin(ex.heading - self.pose.theta)
-            ex.heading += c.explore_rate * self._dt
-            ex.turned += abs(c.explore_rate) * self._dt
+            # The attractor may not outrun the turn the robot can make (slower while pushing),
+            # or the heading would lag by more than pi and turn back and forth.
+            sweep = min(abs(c.explore_rate), 0.8 * (c.push_turn_rate if self._pushing() else c.max_turn_rate))
+            ex.heading += math.copysign(sweep, c.explore_rate) * self._dt
+            ex.turned += sweep * self._dt
             if ex.turned >= 2 * math.pi and not self._pushing():  # a pushed brick would be lost
                 ex.start_wander(self.pose.theta, c)
         for subject in set(self._explore_attractor) - modes.explore:
@@ -255,7 +270,10 @@ class MotionCore:
             if rel is None:
                 continue
             v = c.approach_gain * (math.hypot(*rel) - c.grasp_x)
-            if subject == "ground":  # on until the ground is seen under the grasp point
+            if subject == "ground" and self._ground_spot is not None:
+                # To the spot seen to be ground: slows to a stop with the grasp point on it.
+                v = c.approach_gain * (math.hypot(*self.pose.to_robot(*self._ground_spot)) - c.grasp_x)
+            elif subject == "ground":  # on until a spot of ground is sure
                 v = max(v, c.ground_creep if self._ground_ahead is None else c.ground_inside_speed)
             desired = v if desired is None else min(desired, v)
         if desired is None:
@@ -313,6 +331,8 @@ class MotionCore:
         self.time += dt
         self._take_inputs(dt, behaviors, detections, proximity, odometry, gripper)
         modes = resolve(self._labels, c.bindings)
+        if "ground" not in modes.approach | modes.pursue:
+            self._ground_spot = None  # a spot belongs to one approach of the ground
         self._range_target_by_ir(detections)
         relative = {s: t.relative(self.pose) for s, t in self.tracks.items()}
         found = self._obstacles(modes, relative)
@@ -380,7 +400,9 @@ class MotionCore:
         out["target_reached"] = target is not None and abs(target[0] - c.grasp_x) <= \
             c.target_tolerance and abs(target[1]) <= c.target_tolerance
         # Seen, not assumed: the floor under the grasp point was ground when it was ahead.
-        out["ground_reached"] = self._ground_ahead is not None and \
-            self._ground_ahead >= c.ground_inside
+        spot = None if self._ground_spot is None else self.pose.to_robot(*self._ground_spot)
+        out["ground_reached"] = spot is not None and \
+            -c.spot_overshoot <= spot[0] - c.grasp_x <= c.spot_tolerance and \
+            abs(spot[1]) <= c.spot_lateral_tolerance
         v, omega = self._command
         return MotionReport(**out, heading_rate=omega, speed=v, modes=modes.labels())

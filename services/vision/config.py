@@ -12,6 +12,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from bus_schemas.perception import AHEAD_DISTANCE, AHEAD_HALF_WIDTH
 from services.runtime.config_file import read_toml
 
 KINDS = ("object", "ground")
@@ -43,11 +44,10 @@ class VisionConfig:
     colors: tuple[ColorSpec, ...]
     min_area_px: int = 12
     open_kernel: int = 3
-    # A ground region is "ahead" when it covers the floor strip this far ahead of the robot's
-    # centre, this wide to each side: just beyond a brick held low in front of the gripper
-    # (whose top hides the floor up to about 0.12 m with the shipped camera).
-    ahead_distance: float = 0.13  # m
-    ahead_half_width: float = 0.013  # m: a brick's half width, as far as its centre may be off
+    # A ground region is "ahead" when it covers the floor strip AHEAD_DISTANCE ahead of the
+    # robot's centre, AHEAD_HALF_WIDTH to each side (the meaning of Detection.ahead).
+    ahead_distance: float = AHEAD_DISTANCE
+    ahead_half_width: float = AHEAD_HALF_WIDTH
 
     def color(self, name: str) -> ColorSpec | None:
         return next((c for c in self.colors if c.name == name), None)

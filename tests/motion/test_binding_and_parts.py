@@ -70,7 +70,7 @@ def test_behaviors_none_keeps_the_last_active_set():
     assert core.step(dt=DT, behaviors=behaviors()).gripper == "hold"
 
 
-VISION_AHEAD = 0.13  # m: vision's "ahead" strip, from the robot's centre
+from bus_schemas.perception import AHEAD_DISTANCE as VISION_AHEAD  # noqa: E402
 
 
 def _ground_detection(edge: float, seen: bool, ahead: bool | None = None) -> Detections:
@@ -102,9 +102,10 @@ def test_ground_reached_once_the_grasp_point_is_on_floor_seen_as_ground():
     found = _drive_to_ground(0.30)
     assert found is not None
     _, inside, core = found
-    # The grasp point (0.06 m) passed the first floor point seen ahead (0.13 m) by 0.02 m.
-    expected = core.config.ground_inside - (VISION_AHEAD - core.config.grasp_x)
-    assert expected - 0.005 <= inside <= expected + 0.015
+    # After ground_run metres with the strip on the ground, the strip's floor point (ground_run
+    # inside the edge) became the spot; the grasp point stops on it.
+    c = core.config
+    assert c.ground_run - c.spot_tolerance - 0.003 <= inside <= c.ground_run + c.spot_overshoot + 0.003
 
 
 def test_ground_never_reached_without_the_ground_seen_ahead_of_the_gripper():
