@@ -52,7 +52,7 @@ class Launcher:
     def stop(self, name: str, timeout_s: float = 10.0) -> int | None:
         for n, p in self.procs:
             if n == name:
-                return _stop(p, timeout_s)
+                return stop_process(p, timeout_s)
         return None
 
     def stop_all(self, order: list[str] | None = None, timeout_s: float = 10.0) -> None:
@@ -60,7 +60,7 @@ class Launcher:
         for name in names:
             self.stop(name, timeout_s)
         for _, p in self.procs:  # anything not named in the order
-            _stop(p, timeout_s)
+            stop_process(p, timeout_s)
 
     def log_tail(self, name: str, lines: int = 15) -> str:
         path = self.log_dir / f"{name}.log"
@@ -69,7 +69,8 @@ class Launcher:
         return "\n".join(path.read_text(errors="replace").splitlines()[-lines:])
 
 
-def _stop(p: subprocess.Popen, timeout_s: float) -> int:
+def stop_process(p: subprocess.Popen, timeout_s: float = 10.0) -> int:
+    """SIGTERM, then SIGKILL after ``timeout_s``; the exit code."""
     if p.poll() is None:
         p.send_signal(signal.SIGTERM)
         try:

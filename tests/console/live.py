@@ -4,8 +4,6 @@ and the page's view of the network."""
 from __future__ import annotations
 
 import contextlib
-import signal
-import subprocess
 import threading
 import time
 from collections.abc import Callable, Iterator
@@ -16,6 +14,7 @@ import pytest
 
 from services.console.states import classify_all
 from services.runtime import BusSettings, Node
+from tools.launch import stop_process  # noqa: F401  (re-exported for the browser tests)
 
 CHROMIUM = Path("/usr/bin/chromium")
 needs_chromium = pytest.mark.skipif(
@@ -105,11 +104,3 @@ class BusWatch:
         return None if codes is None else {lbl: LETTER[c] for lbl, c in zip(self.labels, codes, strict=True)}
 
 
-def stop_process(p: subprocess.Popen, timeout_s: float = 10.0) -> None:
-    if p.poll() is None:
-        p.send_signal(signal.SIGTERM)
-        try:
-            p.wait(timeout=timeout_s)
-        except subprocess.TimeoutExpired:
-            p.kill()
-            p.wait(timeout=5)

@@ -7,6 +7,7 @@ import math
 import pytest
 
 from bus_schemas import Detection, Detections, Proximity
+from bus_schemas.perception import AHEAD_DISTANCE as VISION_AHEAD  # vision's strip, from the centre
 from services.motion import MotionConfig, MotionConfigError, MotionCore, default_bindings, resolve
 from services.motion.config import load_motion_config
 from services.motion.obstacles import clearance_from_reading, obstacles, repeller_rate
@@ -70,7 +71,6 @@ def test_behaviors_none_keeps_the_last_active_set():
     assert core.step(dt=DT, behaviors=behaviors()).gripper == "hold"
 
 
-from bus_schemas.perception import AHEAD_DISTANCE as VISION_AHEAD  # noqa: E402
 
 
 def _ground_detection(edge: float, seen: bool, ahead: bool | None = None) -> Detections:
