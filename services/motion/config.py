@@ -81,6 +81,11 @@ class MotionConfig:
     ground_ahead_gap: float = 0.2  # s without the ground seen ahead before that run counts as broken
     ground_inside_speed: float = 0.04  # m/s, straight on while the ground is seen ahead
     ground_creep: float = 0.02  # m/s: the least approach speed toward the ground until reached
+    # Lining up: with the ground located, the target is approached from the side away from it.
+    lineup_distance: float = 0.10  # m behind the target, on the line from the ground
+    lineup_angle: float = 0.5  # rad: robot-target-ground this close to a line counts as lined up
+    lineup_reached: float = 0.03  # m from the line-up point: now straight to the target
+    lineup_near: float = 0.09  # m: a target this close is approached directly
     # Pushing a brick (arm down, fingers open, the object sensor on): turning on the spot lets
     # the brick slide out along a finger, so turns are slower and drive forward on an arc,
     # which keeps the brick pressed against the palm.

@@ -199,8 +199,8 @@ class MotionCore:
             if subject == "ground" and self._ground_ahead is not None:
                 continue  # on the ground already: straight on until a spot of it is sure
             if relative[subject] is not None:
-                rate += c.attractor_strength * math.sin(math.atan2(relative[subject][1],
-                                                                   relative[subject][0]))
+                aim = self._lined_up_aim(relative) if subject == "target" else relative[subject]
+                rate += c.attractor_strength * math.sin(math.atan2(aim[1], aim[0]))
         for subject in sorted(modes.explore - modes.pursue):
             rel = relative[subject]
             if rel is not None and (self._seen(subject) or self._worth_facing(subject, rel)):
@@ -237,6 +237,23 @@ class MotionCore:
 
     def _wandering(self) -> bool:
         return any(ex.wander_left > 0 for ex in self._explore_attractor.values())
+
+    def _lined_up_aim(self, relative: dict) -> tuple[float, float]:
+        """Where to steer toward the target: with the ground already located, first to a point
+        behind the target on the line from the ground, so the robot arrives facing the ground
+        with the target ahead (no sharp turn with it between the fingers afterwards)."""
+        t, g = relative["target"], relative["ground"]
+        c = self.config
+        if g is None or math.hypot(*t) < c.lineup_near:
+            return t
+        dx, dy = g[0] - t[0], g[1] - t[1]
+        span = math.hypot(dx, dy)
+        if span < 1e-6:
+            return t
+        w = (t[0] - c.lineup_distance * dx / span, t[1] - c.lineup_distance * dy / span)
+        # Already behind the target (robot, target and ground nearly on one line): go straight.
+        cos = (t[0] * dx + t[1] * dy) / (math.hypot(*t) * span)
+        return t if cos > math.cos(c.lineup_angle) or math.hypot(*w) < c.lineup_reached else w
 
     def _worth_facing(self, subject: str, rel: tuple[float, float]) -> bool:
         """An earlier sighting is worth turning to until the robot has faced it for

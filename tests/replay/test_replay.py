@@ -69,4 +69,5 @@ def test_a_changed_motion_is_caught(streams, monkeypatch):
 
     monkeypatch.setattr(motion_core.MotionCore, "__init__", slower)
     report = first_difference(replay_motion(streams))
-    assert report is not None and "ground_distance" in report
+    # The ground aim moves; the target approach lines up with it, so the wheels differ first.
+    assert report is not None and ("ground_distance" in report or "cmd/wheels" in report)
