@@ -21,6 +21,7 @@ from services.console.options import port_number as console_port
 from services.organization.node import DEFAULT_NETWORK
 from services.runtime import BusSettings, Node
 from services.runtime.log import setup_logging
+from tools.evaluation.runner import params_the_goal_takes
 from tools.goal_cli import add_goal_arguments, goal_params
 from tools.launch import Launcher, free_port, wait_listening
 
@@ -87,7 +88,7 @@ def _outcome(watch: RunWatch, goal: str, params: dict[str, str], scenario: str
     """Success is what the ground truth says (tools.evaluation.judge), and only if the
     organization also said reached."""
     from sim.scenario import load_scenario
-    from tools.evaluation.judge import World, judge
+    from tools.evaluation.judge import World, judge, patches_of
 
     truth = watch.truth
     if truth is None:
@@ -96,8 +97,7 @@ def _outcome(watch: RunWatch, goal: str, params: dict[str, str], scenario: str
     for b in truth.bricks:
         where = "in the gripper" if b.grasped else (f"inside {b.patch}" if b.patch else "on the floor")
         lines.append(f"  {b.name} ({b.color}) at x={b.pose.x:.3f} y={b.pose.y:.3f} m, {where}")
-    patches = {p.name: (p.color, [tuple(v) for v in p.polygon]) for p in load_scenario(scenario).patches}
-    verdict = judge(goal, World(truth, params, patches, *watch.colors))
+    verdict = judge(goal, World(truth, params, patches_of(load_scenario(scenario)), *watch.colors))
     lines.append(f"  {goal}: {'yes' if verdict.ok else 'NO'}, {verdict.reason}")
     return watch.reached_step is not None and verdict.ok, lines
 
@@ -119,7 +119,7 @@ def cmd_run(args: argparse.Namespace) -> int:
                   "in its [task] table", file=sys.stderr)
             return 2
         args.goal = task.goal
-    params = {**_task_params(task.params, args.goal, args.network), **params}
+    params = {**params_the_goal_takes(task.params, args.goal, args.network), **params}
     problem = _check_inputs(args, params)
     if args.camera_every > 1 and args.rate is None:
         problem = "--camera-every > 1 needs --rate: in lockstep every tick waits for its frame's detections"
@@ -235,17 +235,6 @@ def _scenario_task(scenario: str):
         return load_scenario(scenario).task
     except (ScenarioError, OSError, ValueError) as err:
         return str(err)
-
-
-def _task_params(own: dict[str, str], goal: str, network: Path | None) -> dict[str, str]:
-    """The scenario's parameters that ``goal`` takes (deliver's ground is no parameter of pick)."""
-    from services.organization.network import NetworkError, load_network
-
-    try:
-        goal_def = load_network(network or DEFAULT_NETWORK).goals.get(goal)
-    except NetworkError:
-        return dict(own)  # _check_inputs reports the broken network
-    return dict(own) if goal_def is None else {k: v for k, v in own.items() if k in goal_def.params}
 
 
 def _check_inputs(args, params: dict[str, str]) -> str | None:

@@ -2,7 +2,7 @@
 
 Wheels follow their commanded speed exactly; :meth:`advance` integrates the encoders. The arm
 moves at ``arm_rate`` (fraction/s); the fingers at ``finger_rate`` and stop at
-``brick_opening`` when ``brick_between_fingers`` is set (the contract's grasp behaviour).
+``brick_opening`` when ``brick_between_fingers`` is set (the fingers stop at the brick's width).
 """
 
 from __future__ import annotations

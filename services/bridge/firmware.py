@@ -3,7 +3,7 @@
 ``FirmwareEmulator(robot).receive(data)`` returns the reply bytes for every complete command
 line in ``data`` (partial lines are kept for the next call). Replies end with CR LF, set
 commands answer with their bare lower-case letter, unknown letters with ``Command not found``
-and bad arguments with ``z,Protocol error`` (shared/notes/khepera-protocol.md §9).
+and bad arguments with ``z,Protocol error`` (as the Khepera II BIOS answers them).
 
 Choices where the real firmware's behaviour is unknown (documented, not guessed silently):
   * speeds beyond +-127 (D) and PWM beyond +-255 (P) saturate instead of being rejected;

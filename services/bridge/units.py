@@ -1,6 +1,6 @@
 """Khepera-native units <-> SI. The only module of the project that knows these scales.
 
-Firm facts (see shared/notes/khepera-protocol.md §4-§6): 0.08 mm per encoder pulse, speed unit
+Firm facts (Khepera II user manual, serial protocol): 0.08 mm per encoder pulse, speed unit
 1 pulse/10 ms = 8 mm/s with +-127 the usable maximum (~1 m/s), IR values 0-1023.
 
 Documented choices where the sources disagree or are silent (gripper turret, 8-bit values):

@@ -26,7 +26,7 @@ class MotionConfigError(ValueError):
 
 @dataclass(frozen=True)
 class MotionConfig:
-    # Robot (system contract).
+    # Robot (Khepera II).
     wheel_base: float = WHEEL_BASE  # m
     robot_radius: float = 0.035  # m, half the body diameter
     # Limits, realistic for a Khepera driven at 45 ms ticks.
@@ -54,7 +54,7 @@ class MotionConfig:
     repeller_decay: float = 0.03  # m: strength falls as exp(-clearance / decay) (beta_2)
     sensor_half_width: float = 0.35  # rad: half the angular width of an IR sensor's view
     tie_break: float = 0.05  # share of the repeller strength that turns left when repellers cancel
-    ir_floor: int = 70  # readings at or below this are background (contract: 20-50 with noise)
+    ir_floor: int = 70  # readings at or below this are background (ambient background is 20-50 with noise)
     ir_curve: tuple[tuple[float, float], ...] = IR_CURVE
     sensor_angles_deg: tuple[float, ...] = SENSOR_ANGLES_DEG  # used when Proximity lacks angles
     front_sensors: tuple[int, ...] = (1, 2, 3, 4)  # indices that cap the speed
@@ -63,7 +63,7 @@ class MotionConfig:
     ir_range_bearing: float = 0.3  # rad: a target at the image bottom this close to straight
     # ahead is ranged by the front IR sensors within this angle of their axes
     mask_radius: float = 0.03  # m: an IR hit this close to the target or held brick is that brick
-    # Grasp geometry (system contract) and the reached criteria.
+    # Grasp geometry (the gripper's ideal grasp point) and the reached criteria.
     grasp_x: float = 0.060  # m ahead of the robot's centre
     target_tolerance: float = 0.012  # m, forward and lateral
     object_half_depth: float = 0.0125  # m: vision's lower edge -> brick centre

@@ -156,14 +156,13 @@ class MotionCore:
         lower edge is below the image); the front IR sensors then measure it: its near face is
         at their clearance. So a brick right at the gripper is recognised as the target at the
         grasp point, not taken for an obstacle in front of a target further away."""
-        track, prox, c = self.tracks["target"], self._proximity, self.config
-        if detections is None or prox is None or track.aim is None or self._holding():
+        track, c = self.tracks["target"], self.config
+        if detections is None or track.aim is None or self._holding():
             return
         det = find_detection(detections.detections, track.color, "target")
         if det is None or not det.at_bottom or abs(det.angle) > c.ir_range_bearing:
             return
-        angles = prox.angles if len(prox.angles) == len(prox.values) else c.sensor_angles
-        ahead = [ob for ob in obstacles(prox.values, angles, c)
+        ahead = [ob for ob in self._ir_hits()
                  if abs(ob.direction) <= c.ir_range_bearing and ob.sensor in c.front_sensors]
         if not ahead:
             return
@@ -384,17 +383,23 @@ class MotionCore:
             if ex.wander_left <= 0:
                 ex.heading, ex.turned = self.pose.theta, 0.0
 
-    def _obstacles(self, modes: ActiveModes, relative: dict) -> list:
+    def _ir_hits(self) -> list:
+        """Every IR sensor that sees something, as obstacles (none before a reading)."""
         prox = self._proximity
-        if not (modes.avoid or self._wandering()) or prox is None:
+        if prox is None:
             return []
         angles = prox.angles if len(prox.angles) == len(prox.values) else self.config.sensor_angles
+        return obstacles(prox.values, angles, self.config)
+
+    def _obstacles(self, modes: ActiveModes, relative: dict) -> list:
+        if not (modes.avoid or self._wandering()):
+            return []
         known = []
         if relative["target"] is not None and "target" in (modes.avoid | modes.approach | modes.pursue):
             known.append(relative["target"])
         if self._gripper is not None and self._gripper.object_present:
             known.append((self.config.grasp_x, 0.0))
-        return unmask(obstacles(prox.values, angles, self.config), known, self.config)
+        return unmask(self._ir_hits(), known, self.config)
 
     def _wheels(self, v: float, omega: float) -> tuple[float, float]:
         half = omega * self.config.wheel_base / 2

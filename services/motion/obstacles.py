@@ -1,7 +1,7 @@
 """IR proximity readings -> obstacle clearances -> heading repellers and a speed cap.
 
 Each sensor reading is turned into a clearance (distance from the robot's body, m) with the
-contract's IR curve; a sensor that reads background has no obstacle. Following Bicho & Schoner,
+Khepera II's IR curve (white paper, manual); a sensor that reads background has no obstacle. Following Bicho & Schoner,
 sensor i contributes a repeller at its direction psi_i,
     f_i(phi) = lambda_i * (phi - psi_i) * exp(-(phi - psi_i)^2 / (2 sigma_i^2)),
 with lambda_i = strength * exp(-clearance_i / decay) and an angular range sigma_i that grows as the

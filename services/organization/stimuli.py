@@ -21,7 +21,8 @@ Sources and fields:
     proximity max                                                    (largest IR reading)
 
 Stimuli are applied continuously (every step, from the latest message of each kind), not as the
-paper's 5-step pulses: continuous percepts keep every AND context saturated (notes N6).
+paper's 5-step pulses: continuous percepts keep every AND context saturated (short
+pulses with different phases lose their overlap in an AND).
 A missing message (none received yet) makes every atom on that source false.
 """
 

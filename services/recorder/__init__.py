@@ -1,6 +1,6 @@
 """Recorder: bus messages into MCAP files (writer), reading/info/recover, and the replay core.
 
-The node (written by the lead) binds these pure cores to the bus.
+The node binds these pure cores to the bus.
 """
 
 from services.recorder.errors import NotMcap, RecordingError

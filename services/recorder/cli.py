@@ -1,6 +1,6 @@
 """``nad info`` and ``nad recover``: file-only recorder commands.
 
-Also helpers for the lead's ``nad replay``: :func:`add_replay_arguments` and
+Also helpers for ``nad replay``: :func:`add_replay_arguments` and
 :func:`replay_options_from_args` turn the usual rosbag2-like flags into ReplayOptions.
 """
 
@@ -64,7 +64,7 @@ def run_recover(args: argparse.Namespace) -> int:
 
 
 def add_replay_arguments(p: argparse.ArgumentParser) -> None:
-    """The flags of ``nad replay`` (the lead's node command) that map onto ReplayOptions."""
+    """The flags of ``nad replay`` (the replay node's command) that map onto ReplayOptions."""
     p.add_argument("-r", "--rate", type=float, default=1.0,
                    help="speed factor (2 = twice as fast); 0 = as fast as possible (default 1)")
     p.add_argument("-l", "--loop", action="store_true", help="start over at the end, forever")

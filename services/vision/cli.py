@@ -25,7 +25,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     detect = sub.add_parser(
         "detect", help="detect coloured regions in image files",
         description="Print one JSON line of Detections per image file (any format OpenCV reads), "
-                    "computed with the contract's default camera for the image size.",
+                    "computed with the default camera (60 x 45 deg, 0.06 m high, tilt 0.61 rad) for the image size.",
     )
     detect.add_argument("images", nargs="+", metavar="IMAGE", help="image files (BGR as read)")
     detect.add_argument("--target", metavar="COLOR", help="colour marked role=target")

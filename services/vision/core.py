@@ -49,10 +49,9 @@ class VisionCore:
         self._kernel = np.ones((k, k), np.uint8) if k > 1 else None
         self._bounds = [_bounds(spec) for spec in self.config.colors]
         self.last_masks: dict[str, np.ndarray] = {}  # filled by segment(keep_masks=True)
-        self._camera: CameraModel | None = None  # the frame's camera while process() runs
-        self._shape = (0, 0)
 
-    def segment(self, image: np.ndarray, keep_masks: bool = False) -> dict[str, Region | None]:
+    def segment(self, image: np.ndarray, keep_masks: bool = False,
+                strip: tuple[int, int, int] | None = None) -> dict[str, Region | None]:
         """Largest region per configured colour (None when absent). With ``keep_masks`` the
         masks are kept in ``self.last_masks`` for :func:`debug_image`."""
         _check_image(image)
@@ -68,12 +67,13 @@ class VisionCore:
                 mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, self._kernel)
             if keep_masks:
                 masks[spec.name] = mask
-            regions[spec.name] = self._largest(mask, spec, rows, cols)
+            regions[spec.name] = self._largest(mask, spec, rows, cols, strip)
         if keep_masks:
             self.last_masks = masks
         return regions
 
-    def _largest(self, mask: np.ndarray, spec: ColorSpec, rows: int, cols: int) -> Region | None:
+    def _largest(self, mask: np.ndarray, spec: ColorSpec, rows: int, cols: int,
+                 strip: tuple[int, int, int] | None = None) -> Region | None:
         if cv2.countNonZero(mask) < self.config.min_area_px:
             return None
         # Labelling only the mask's bounding box, with the block-based (Grana) algorithm, is
@@ -89,25 +89,20 @@ class VisionCore:
         cu, cv = centroids[best + 1]
         return Region(spec.name, spec.kind, int(areas[best]), (float(cu) + x0, float(cv) + y0),
                       (left + x0, top + y0, width, height), rows, cols,
-                      spec.kind == "ground" and self._camera is not None
-                      and self._covers_ahead(labels, best + 1, x0, y0, self._camera))
+                      spec.kind == "ground" and strip is not None
+                      and _covers(labels, best + 1, x0, y0, strip))
 
-    def _covers_ahead(self, labels: np.ndarray, label: int, x0: int, y0: int,
-                      camera: CameraModel) -> bool:
-        """Does region ``label`` cover the floor strip straight ahead at ``ahead_distance``
-        (``ahead_half_width`` to each side)? That strip lies beyond a brick held low in front
-        of the gripper, which hides the floor nearer than that."""
-        rows, cols = self._shape
+    def _ahead_strip(self, camera: CameraModel, rows: int, cols: int) -> tuple[int, int, int] | None:
+        """Image row and columns [c0, c1) of the floor strip ``ahead_distance`` ahead of the
+        robot's centre, ``ahead_half_width`` to each side: beyond a brick held low in front of
+        the gripper, which hides the floor nearer than that. None when it is outside the image."""
         c = self.config
         left = floor_pixel(c.ahead_distance, c.ahead_half_width, camera, rows, cols)
         right = floor_pixel(c.ahead_distance, -c.ahead_half_width, camera, rows, cols)
         if left is None or right is None:
-            return False
-        row = round(left[1]) - y0
-        c0, c1 = math.floor(left[0]) - x0, math.ceil(right[0]) + 1 - x0
-        if not 0 <= row < labels.shape[0] or c0 < 0 or c1 > labels.shape[1] or c1 <= c0:
-            return False
-        return bool(np.all(labels[row, c0:c1] == label))
+            return None
+        row, c0, c1 = round(left[1]), math.floor(left[0]), math.ceil(right[0]) + 1
+        return (row, c0, c1) if 0 <= row < rows and 0 <= c0 < c1 <= cols else None
 
     def measure(self, region: Region, camera: CameraModel) -> tuple[float, float] | None:
         """(angle, distance) of a region from the robot's centre: the floor point on the region's
@@ -127,14 +122,12 @@ class VisionCore:
     ) -> list[Detection]:
         """One Detection per configured colour, in config order; absent colours have visible=False.
 
-        ``camera`` None uses the contract's default camera for the image size. Raises ValueError
+        ``camera`` None uses the default camera for the image size. Raises ValueError
         (with what was expected) for an image that is not HxWx3 uint8.
         """
         if camera is None:
             camera = default_camera_model(image.shape[1], image.shape[0])
-        self._camera, self._shape = camera, image.shape[:2]
-        regions = self.segment(image)
-        self._camera = None
+        regions = self.segment(image, strip=self._ahead_strip(camera, *image.shape[:2]))
         pixels = image.shape[0] * image.shape[1]
         out = []
         for spec in self.config.colors:
@@ -150,6 +143,14 @@ class VisionCore:
                 at_bottom=region.at_bottom, ahead=region.ahead, role=role,
             ))
         return out
+
+
+def _covers(labels: np.ndarray, label: int, x0: int, y0: int, strip: tuple[int, int, int]) -> bool:
+    """Does component ``label`` of a labelling that starts at (x0, y0) cover the whole strip?"""
+    row, c0, c1 = strip[0] - y0, strip[1] - x0, strip[2] - x0
+    if not 0 <= row < labels.shape[0] or c0 < 0 or c1 > labels.shape[1]:
+        return False
+    return bool(np.all(labels[row, c0:c1] == label))
 
 
 def image_from_message(msg: CameraImage) -> np.ndarray:

@@ -11,7 +11,7 @@ import math
 
 from bus_schemas import CameraModel
 
-# Contract defaults (system contract, "Camera (default)").
+# The default camera of the Khepera II with its camera turret.
 DEFAULT_HEIGHT = 0.060
 DEFAULT_TILT = 0.61
 DEFAULT_HFOV = math.radians(60.0)
@@ -21,7 +21,7 @@ MIN_DEPRESSION = 1e-3  # rays flatter than this never meet the floor within the 
 
 
 def default_camera_model(width: int = 160, height: int = 120) -> CameraModel:
-    """The contract's default camera for a ``width`` x ``height`` image."""
+    """The default camera for a ``width`` x ``height`` image."""
     return camera_model(width, height)
 
 

@@ -164,6 +164,11 @@ RULES: dict[str, Callable[[World], Verdict]] = {
 }
 
 
+def patches_of(scenario) -> dict[str, tuple[str, list[tuple[float, float]]]]:
+    """A scenario's ground patches as the rules see them: name -> (colour, vertices)."""
+    return {p.name: (p.color, [tuple(v) for v in p.polygon]) for p in scenario.patches}
+
+
 def judge(goal: str, world: World) -> Verdict:
     """The ground-truth verdict on ``goal``; an unknown goal is never judged reached."""
     rule = RULES.get(goal)

@@ -12,7 +12,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from bus_schemas import Behaviors, GoalStatus, SimTruth
-from tools.evaluation.judge import World, judge
+from tools.evaluation.judge import World, judge, patches_of
 
 OUTCOMES = ("success", "false_success", "failed", "timeout", "error")
 
@@ -72,19 +72,19 @@ def scenario_params(scenario: str | Path) -> dict[str, str]:
     return dict(task.params) if task is not None else {}
 
 
-def goal_params_of(scenario: str | Path, goal: str, network: str | None = None) -> dict[str, str]:
-    """The scenario's own parameters that ``goal`` takes (a scenario made for deliver names a
-    ground too, which pick does not take)."""
+def params_the_goal_takes(own: dict[str, str], goal: str, network: str | Path | None = None
+                          ) -> dict[str, str]:
+    """Those of a scenario's own parameters that ``goal`` takes (a scenario made for deliver
+    names a ground too, which pick does not take). An unknown goal or a broken network keeps
+    them all: the organization's own check then names the problem."""
     from services.organization.core import DEFAULT_NETWORK
-    from services.organization.network import load_network
+    from services.organization.network import NetworkError, load_network
 
-    goal_def = load_network(network or DEFAULT_NETWORK).goals.get(goal)
-    own = scenario_params(scenario)
-    return own if goal_def is None else {k: v for k, v in own.items() if k in goal_def.params}
-
-
-def patches_of(world) -> dict[str, tuple[str, list[tuple[float, float]]]]:
-    return {p.name: (p.color, [tuple(v) for v in p.polygon]) for p in world.scenario.patches}
+    try:
+        goal_def = load_network(network or DEFAULT_NETWORK).goals.get(goal)
+    except NetworkError:
+        return dict(own)
+    return dict(own) if goal_def is None else {k: v for k, v in own.items() if k in goal_def.params}
 
 
 def run_one(scenario: str | Path, goal: str, params: dict[str, str] | None = None, *,
@@ -94,7 +94,8 @@ def run_one(scenario: str | Path, goal: str, params: dict[str, str] | None = Non
     wall0 = time.monotonic()
     merged: dict[str, str] = {}
     try:
-        merged = {**goal_params_of(scenario, goal, network), **(params or {})}
+        merged = {**params_the_goal_takes(scenario_params(scenario), goal, network),
+                  **(params or {})}
         return _run(str(scenario), goal, merged, network, timeout, settle, tick, wall0)
     except Exception as err:  # a broken scenario or network must not end a whole evaluation
         reason = f"{type(err).__name__}: {err}\n{traceback.format_exc(limit=3)}"
@@ -120,7 +121,7 @@ def _run(scenario: str, goal: str, params: dict[str, str], network: str | None, 
             break
     said = watch.status.state if watch.status is not None else "none"
     beh = watch.behaviors
-    verdict = judge(goal, World(watch.truth, params, patches_of(system.world),
+    verdict = judge(goal, World(watch.truth, params, patches_of(system.world.scenario),
                                 beh.target_color if beh else None, beh.ground_color if beh else None))
     if said == "reached":
         outcome = "success" if verdict.ok else "false_success"
