@@ -101,6 +101,21 @@ def _segments(rows: list[np.ndarray], dummy: int) -> tuple[np.ndarray, np.ndarra
     return np.concatenate(flat), starts
 
 
+class _StepViews:
+    """The fixed slices of the step's buffers, made once (a slice costs about as much as a
+    ufunc call on ~100 elements)."""
+
+    __slots__ = ("sig_um", "sig_u", "sig_m", "one_minus_sig_m", "linear", "and_sum", "prod_u", "prod_m",
+                 "r_u", "r_m")
+
+    def __init__(self, n: int, sig: np.ndarray, ws: np.ndarray, prod: np.ndarray, r: np.ndarray):
+        self.sig_um, self.sig_u, self.sig_m = sig[: 2 * n], sig[:n], sig[n: 2 * n]
+        self.one_minus_sig_m = sig[2 * n: 3 * n]
+        self.linear, self.and_sum = ws[:n], ws[n:]
+        self.prod_u, self.prod_m = prod[:n], prod[n:]
+        self.r_u, self.r_m = r[:n], r[n:]
+
+
 class Dynamics:
     """State u, m and stimuli s_beh, s_mot of N neurons; ``step()`` advances one Euler step."""
 
@@ -170,7 +185,8 @@ class Dynamics:
         self._r = np.empty(2 * n)
         self._tmp = np.empty(n)
         self._noise = np.empty(2 * n)
-        self._c_vec = np.full(n, params.c_mot)
+        self._c_mot = float(params.c_mot)
+        self._views = _StepViews(n, self._sig, self._ws, self._prod, self._r)
 
     # -- state -------------------------------------------------------------------------
     def reset(self, mask: np.ndarray | None = None) -> None:
@@ -186,43 +202,42 @@ class Dynamics:
 
     # -- one Euler step --------------------------------------------------------------------
     def step(self) -> None:
-        n, x, sig = self.n, self.x, self._sig
-        s2 = sig[: 2 * n]
+        # At N ~ 100 a step is ~20 numpy calls on tiny vectors, so their call overhead is the
+        # cost: the slices are made once (_StepViews) and outputs are passed positionally.
+        x, v, mul, add, sub = self.x, self._views, np.multiply, np.add, np.subtract
+        s2 = v.sig_um
         # sig(v) = (1 + tanh(beta v / 2)) / 2: tanh is several times cheaper than exp here.
-        np.multiply(x, self._half_beta, out=s2)
-        np.tanh(s2, out=s2)
-        np.multiply(s2, 0.5, out=s2)
-        np.add(s2, 0.5, out=s2)
-        sig_u, sig_m = sig[:n], sig[n: 2 * n]
-        np.subtract(1.0, sig_m, out=sig[2 * n: 3 * n])
+        mul(x, self._half_beta, s2)
+        np.tanh(s2, s2)
+        mul(s2, 0.5, s2)
+        add(s2, 0.5, s2)
+        sub(1.0, v.sig_m, v.one_minus_sig_m)
 
         if self._columns is not None:
-            self._columns(sig, self._prod)
+            self._columns(self._sig, self._prod)
         else:
-            np.take(sig, self._gather, out=self._g)
+            np.take(self._sig, self._gather, out=self._g)
             np.multiply.reduceat(self._g, self._starts, out=self._prod)
-        ws = self._ws
         if self.sparse:
-            ws[:] = self._W @ sig_u
+            self._ws[:] = self._W @ v.sig_u
         else:
-            np.dot(self._W, sig_u, out=ws)
+            np.dot(self._W, v.sig_u, self._ws)
 
-        r, prod = self._r, self._prod
-        ru, rm = r[:n], r[n:]
-        np.multiply(ws[n:], prod[:n], out=ru)  # eq. 4: AND sum times AND product
-        np.add(ru, ws[:n], out=ru)  # + self-excitation + OR - inhibition
-        np.multiply(sig_m, self._c_vec, out=self._tmp)
-        np.add(ru, self._tmp, out=ru)  # + c_mot sig(m)
-        np.subtract(sig_m, sig_u, out=rm)
-        np.multiply(rm, self.M, out=rm)  # eqs. 7 and 9
-        np.subtract(rm, prod[n:], out=rm)  # eq. 8 (its "1 -" sits in the drive)
+        r, ru, rm, tmp = self._r, v.r_u, v.r_m, self._tmp
+        mul(v.and_sum, v.prod_u, ru)  # eq. 4: AND sum times AND product
+        add(ru, v.linear, ru)  # + self-excitation + OR - inhibition
+        mul(v.sig_m, self._c_mot, tmp)
+        add(ru, tmp, ru)  # + c_mot sig(m)
+        sub(v.sig_m, v.sig_u, rm)
+        mul(rm, self.M, rm)  # eqs. 7 and 9
+        sub(rm, v.prod_m, rm)  # eq. 8 (its "1 -" sits in the drive)
 
-        np.add(r, self._stim, out=r)
-        np.add(r, self._const, out=r)
-        np.subtract(r, x, out=r)  # r is now the right-hand side tau * dx/dt
-        np.multiply(r, self._k, out=r)
-        np.add(x, r, out=x)
+        add(r, self._stim, r)
+        add(r, self._const, r)
+        sub(r, x, r)  # r is now the right-hand side tau * dx/dt
+        mul(r, self._k, r)
+        add(x, r, x)
         if self._noise_scale:
             self._rng.standard_normal(out=self._noise)
             self._noise *= self._noise_scale
-            np.add(x, self._noise, out=x)
+            add(x, self._noise, x)
