@@ -109,7 +109,9 @@ class CameraImage(Message, frozen=True, kw_only=True):
     width, height: image size, px.
     encoding:  pixel layout: ``bgr8`` (what sim and camera send), ``rgb8`` or ``mono8``.
     step:      bytes per image row (width x bytes per pixel).
-    data:      the pixels, row by row from the top (raw bytes in msgpack, base64 in JSON).
+    data:      the pixels, row by row from the top (raw bytes in msgpack, base64 in JSON). Give
+               bytes or any buffer; a decoded frame holds a read-only view into the received
+               payload, so the pixels are not copied once more on the way in.
     camera:    the camera model the frame was taken with.
 
     On the bus as msgpack (the pixels raw, no base64); frames recorded as JSON still decode.
@@ -124,7 +126,7 @@ class CameraImage(Message, frozen=True, kw_only=True):
     height: int
     encoding: Literal["bgr8", "rgb8", "mono8"]
     step: int
-    data: bytes
+    data: memoryview
     camera: CameraModel
 
 

@@ -61,7 +61,7 @@ def _type(t: msgspec.inspect.Type) -> str:
         return "string"
     if isinstance(t, mi.BoolType):
         return "boolean"
-    if isinstance(t, mi.BytesType):
+    if isinstance(t, (mi.BytesType, mi.MemoryViewType)):
         return "string (base64)"
     if isinstance(t, mi.ListType):
         return f"array of {_type(t.item_type)}"

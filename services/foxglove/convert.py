@@ -101,7 +101,7 @@ def raw_image(img: CameraImage) -> RawImage:
     """The frame as foxglove.RawImage, stamped with its own timestamp (as its annotations are)."""
     return RawImage(timestamp=Timestamp(sec=img.timestamp.sec, nsec=img.timestamp.nsec),
                     frame_id=img.frame_id, width=img.width, height=img.height, encoding=img.encoding,
-                    step=img.step, data=img.data)
+                    step=img.step, data=bytes(img.data))
 
 
 def annotations(image_ns: int, dets: Detections, model: CameraModel) -> ImageAnnotations:

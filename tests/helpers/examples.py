@@ -21,6 +21,8 @@ def _strategy(info: msgspec.inspect.Type) -> st.SearchStrategy:
         return _text
     if isinstance(info, mi.BytesType):
         return st.binary(max_size=64)
+    if isinstance(info, mi.MemoryViewType):
+        return st.binary(max_size=64).map(memoryview)
     if isinstance(info, mi.NoneType):
         return st.none()
     if isinstance(info, mi.LiteralType):
