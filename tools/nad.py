@@ -8,35 +8,41 @@ import os
 import sys
 from collections.abc import Sequence
 
-# Packages whose cli.register(subparsers) adds subcommands; missing ones are skipped so a partial
-# checkout still has a working CLI.
-COMMAND_MODULES = (
-    "nad.tools.introspect",
-    "nad.tools.router_cli",
-    "nad.tools.goal_cli",
-    "nad.services.organization.cli",
-    "nad.sim.cli",
-    "nad.services.vision.cli",
-    "nad.services.motion.cli",
-    "nad.services.bridge.cli",
-    "nad.services.recorder.cli",
-    "nad.services.foxglove.cli",
-    "nad.tools.plot_cli",
-    "nad.tools.record_cli",
-    "nad.tools.run_cli",
-    "nad.tools.secure_bus",
-    "nad.services.console.cli",
-    "nad.tools.evaluation.cli",
-)
+# The packages whose cli.register(subparsers) adds subcommands, with the subcommands each adds
+# (tests/test_cli_table.py keeps the names true). `nad COMMAND ...` imports only COMMAND's
+# package: importing all of them (OpenCV, the recorder, the bridge, ...) cost a few tenths of a
+# second before any command ran. Missing packages are skipped, so a partial checkout still has
+# a working CLI.
+COMMANDS: dict[str, tuple[str, ...]] = {
+    "nad.tools.introspect": ("status", "echo", "hz", "keys"),
+    "nad.tools.router_cli": ("router",),
+    "nad.tools.goal_cli": ("goal",),
+    "nad.services.organization.cli": ("org", "net"),
+    "nad.sim.cli": ("sim",),
+    "nad.services.vision.cli": ("vision",),
+    "nad.services.motion.cli": ("motion",),
+    "nad.services.bridge.cli": ("bridge",),
+    "nad.services.recorder.cli": ("info", "recover"),
+    "nad.services.foxglove.cli": ("foxglove",),
+    "nad.tools.plot_cli": ("plot",),
+    "nad.tools.record_cli": ("record", "replay"),
+    "nad.tools.run_cli": ("run",),
+    "nad.tools.secure_bus": ("secure-bus",),
+    "nad.services.console.cli": ("console",),
+    "nad.tools.evaluation.cli": ("eval",),
+}
+COMMAND_MODULES = tuple(COMMANDS)
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The parser of every subcommand, or only of ``command`` when it is one of them."""
     parser = argparse.ArgumentParser(
         prog="nad",
         description="Robot behavior organized by neural attractor dynamics, on a Zenoh bus.",
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for name in COMMAND_MODULES:
+    owners = [m for m, names in COMMANDS.items() if command in names] or list(COMMANDS)
+    for name in owners:
         try:
             module = importlib.import_module(name)
         except ModuleNotFoundError as err:
@@ -47,8 +53,14 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _command_word(argv: Sequence[str]) -> str | None:
+    """The subcommand a command line names: its first word that is not an option."""
+    return next((a for a in argv if not a.startswith("-")), None)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(_command_word(argv))
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()

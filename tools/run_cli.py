@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import shutil
 import sys
 import time
 from pathlib import Path
@@ -70,7 +71,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         return 2
     if len(robots) == 1:  # one robot: the goal and parameters are the run's own
         args.goal, params = robots[0].goal, robots[0].params
-    problem = _check_inputs(args, robots)
+    problem = None
     if len(robots) > 1 and args.via_serial:
         problem = "--via-serial drives one robot; the scenario has several"
     try:  # the simulator's own rules for the options nad run passes it
@@ -84,6 +85,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     stamp = time.strftime("%Y%m%d-%H%M%S")
     name = args.goal or (Path(args.goals).stem if args.goals else "tasks")
     out: Path = args.out or Path("runs") / f"{Path(args.scenario).stem}-{name}-{stamp}"
+    made_out = not out.exists()
     out.mkdir(parents=True, exist_ok=True)
     try:
         configs = _zenoh_configs(args)
@@ -101,6 +103,15 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     router = plan[0]
     launcher.start(router.name, router.module, *router.args)
+    # The router needs none of the inputs: it comes up while they are checked (the world and the
+    # network are built once here, a quarter of a second of start-up that no longer waits alone).
+    problem = _check_inputs(args, robots)
+    if problem:
+        launcher.stop_all()
+        if made_out:
+            shutil.rmtree(out, ignore_errors=True)
+        print(f"nad run: error: {problem}", file=sys.stderr)
+        return 2
     if not wait_listening(port):
         print(f"nad run: the router did not come up on {endpoint}:\n{launcher.log_tail('router')}")
         launcher.stop_all()

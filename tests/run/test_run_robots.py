@@ -54,3 +54,11 @@ def test_several_robots_get_an_organization_vision_and_motion_each_and_the_simul
                      "r2/organization", "r2/vision", "r2/motion"]
     assert service_of("vision-r2", o) == ("vision", "r2") and service_of("recorder", o) == ("recorder", "khepera")
     assert [p.name for p in processes(Options(), {"sim"})] == ["router", "organization", "vision", "motion", "sim"]
+
+
+def test_a_goal_the_network_refuses_ends_the_run_with_its_reason_and_leaves_no_run_folder(tmp_path):
+    out = tmp_path / "new-run"
+    r = subprocess.run([sys.executable, "-m", "nad.tools.nad", "run", "--scenario", "task1a", "--goal", "frobnicate",
+                        "--out", str(out)], capture_output=True, text=True, cwd=REPO, timeout=60)
+    assert r.returncode == 2 and "unknown goal 'frobnicate'" in r.stderr
+    assert not out.exists()  # the router it had started meanwhile is stopped, its log folder gone
