@@ -29,8 +29,19 @@ sys.path.insert(0, str(REPO))
 
 from bus_floor import floor_latency  # noqa: E402
 
-from nad.bus_schemas import UNSTAMPED, ActiveBehavior, Behaviors, CameraImage, Time, encode  # noqa: E402
+from nad.bus_schemas import (  # noqa: E402
+    UNSTAMPED,
+    ActiveBehavior,
+    Behaviors,
+    CameraImage,
+    Detections,
+    Time,
+    decode,
+    encode,
+)
+from nad.services.motion.core import MotionCore  # noqa: E402
 from nad.services.runtime import BusSettings, Node  # noqa: E402
+from nad.services.vision.core import VisionCore, image_from_message, use_opencv_threads  # noqa: E402
 from nad.sim.world import World  # noqa: E402
 from nad.tools.launch import Launcher, free_port, wait_listening  # noqa: E402
 
@@ -84,6 +95,52 @@ def latency(frames: int, rate_hz: float, mode: str = "client") -> None:
     print(f"  bare-zenoh floor p50 {f50:6.2f} ms  p99 {f99:6.2f} ms  (same sizes, processes, hops, rate)")
     print(f"  ratio to floor  p50 {p50 / f50:6.2f}     p99 {p99 / f99:6.2f}  (target p50 <= 1.5)")
     print(f"  of which frame -> detections (vision, 2 hops): p50 {np.percentile(half, 50):.2f} ms")
+    warm, paced = compute_times(rate_hz)
+    print(f"  the services' compute per frame (decode, core, encode), back to back / one frame per "
+          f"{1e3 / rate_hz:.0f} ms as on this path:")
+    print(f"    vision {warm[0]:.2f} / {paced[0]:.2f} ms, motion {warm[1]:.2f} / {paced[1]:.2f} ms, "
+          f"an empty call {warm[2] * 1e3:.1f} / {paced[2] * 1e3:.1f} us  (after a sleep, caches and "
+          f"predictors are cold: the floor's relays pay that for a few lines, the services for their work)")
+
+
+def compute_times(rate_hz: float, frames: int = 120) -> tuple[np.ndarray, np.ndarray]:
+    """p50 ms of (vision, motion, an empty call) on the task 1A frame, back to back and with a
+    sleep of one frame period before each, as the services run at the camera's rate."""
+    use_opencv_threads()
+    world = World.from_scenario("task1a")
+    image, model = world.camera()
+    h, w = image.shape[:2]
+    payload = encode(CameraImage(header=UNSTAMPED, timestamp=Time.from_ns(0), frame_id="camera", width=w, height=h,
+                                 encoding="bgr8", step=w * 3, data=image.tobytes(), camera=model))
+    vision, motion = VisionCore(), MotionCore()
+    beh = Behaviors(header=UNSTAMPED, step=0, active=[ActiveBehavior(64, "approachTarget", 0.1)],
+                    target_color="green", ground_color="lightblue")
+    dets = Detections(header=UNSTAMPED, image_stamp=0, detections=vision.process(image, model, "green", "lightblue"),
+                      target_color="green", ground_color="lightblue")
+
+    def vision_once() -> None:
+        msg = decode(CameraImage, payload, "camera/image")
+        found = vision.process(image_from_message(msg), msg.camera, "green", "lightblue")
+        encode(Detections(header=UNSTAMPED, image_stamp=0, detections=found, target_color="green",
+                          ground_color="lightblue"))
+
+    def motion_once() -> None:
+        motion.step(dt=1.0 / rate_hz, behaviors=beh, detections=dets)
+
+    def p50s(pause: float) -> np.ndarray:
+        times = []
+        for _ in range(frames):
+            row = []
+            for fn in (vision_once, motion_once, lambda: None):
+                if pause:
+                    time.sleep(pause)
+                t0 = time.perf_counter()
+                fn()
+                row.append(time.perf_counter() - t0)
+            times.append(row)
+        return np.percentile(np.array(times[10:]) * 1e3, 50, axis=0)
+
+    return p50s(0.0), p50s(1.0 / rate_hz)
 
 
 def _measure(endpoint: str, frames: int, rate_hz: float, mode: str) -> tuple:
