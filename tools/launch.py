@@ -103,12 +103,16 @@ class Launcher:
         return None if svc is None else stop_process(svc.proc, timeout_s)
 
     def stop_all(self, stages: list[list[str]] | None = None, timeout_s: float = 10.0) -> None:
-        """Stop the services stage by stage: every service of a stage is asked at once, and the
-        next stage starts when all of them have ended (default: one at a time, newest first);
-        then anything no stage named."""
-        for stage in stages or [[name] for name in reversed(self.services)]:
-            stop_processes([self.services[n].proc for n in stage if n in self.services], timeout_s)
+        """Stop the services stage by stage (default: one at a time, newest first), then
+        anything no stage named."""
+        self.stop_stages(stages or [[name] for name in reversed(self.services)], timeout_s)
         stop_processes([svc.proc for svc in self.services.values()], timeout_s)
+
+    def stop_stages(self, stages: list[list[str]], timeout_s: float = 10.0) -> None:
+        """Stop only the named services, stage by stage: every service of a stage is asked at
+        once, and the next stage starts when all of them have ended."""
+        for stage in stages:
+            stop_processes([self.services[n].proc for n in stage if n in self.services], timeout_s)
 
     def log_text(self, name: str) -> str:
         path = self.log_dir / f"{name}.log"

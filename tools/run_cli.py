@@ -154,7 +154,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         ended = _watch(node, supervisor, robots, args, wall0, len(script or []), port)
     finally:
         first, *rest = _stop_order(robots)
-        launcher.stop_all([first])  # the clock: nothing moves any more
+        launcher.stop_stages([first])  # the clock: nothing moves any more; the rest keeps running
         node.poll(0.05)  # its last truth and goal messages, still on their way
         launcher.stop_all(rest)
         node.close()

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import collections
+import contextlib
 import queue
 import sys
 import threading
@@ -72,7 +73,10 @@ class Recorder:
         last_progress = time.monotonic()
         while True:
             try:
-                key, payload, recv_ns, enc = self.queue.get(timeout=0.1)
+                item = self.queue.get(timeout=0.1) if not self._done.is_set() else self.queue.get_nowait()
+                if item is None:  # close()'s wake-up: what is still queued, then stop
+                    continue
+                key, payload, recv_ns, enc = item
                 if not self.writer.write(key, payload, recv_ns, enc):
                     self._note_malformed(key, enc)
                 if self.foxglove is not None:
@@ -104,6 +108,8 @@ class Recorder:
 
     def close(self) -> None:
         self._done.set()
+        with contextlib.suppress(queue.Full):  # a full queue needs no waking
+            self.queue.put_nowait(None)  # the drain need not wait out its 0.1 s poll
         self._thread.join(timeout=30)
         self._report_drops()
         summary = self.writer.close()

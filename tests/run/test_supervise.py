@@ -65,3 +65,22 @@ def test_stop_all_asks_a_stage_at_once_and_the_next_stage_after_it_ended(tmp_pat
     assert got["b"] < done["a"] and got["a"] < done["b"]  # a and b were asked together
     assert got["c"] >= max(done["a"], done["b"])  # c only after both had ended
     assert all(launcher.clean_exits(n) for n in files)
+
+
+def test_stop_stages_stops_only_the_stages_it_names(tmp_path):
+    import os
+
+    launcher = Launcher(tmp_path / "logs", env={"PYTHONPATH": str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", "")})
+    files = {name: tmp_path / f"{name}.txt" for name in ("clock", "recorder")}
+    try:
+        for name, path in files.items():
+            launcher.start(name, "tests.helpers.slow_exit", str(path), "0.0")
+        deadline = time.monotonic() + 30
+        while not all(p.exists() for p in files.values()) and time.monotonic() < deadline:
+            time.sleep(0.02)
+        launcher.stop_stages([["clock"]])
+        assert launcher.services["clock"].proc.poll() is not None
+        assert launcher.services["recorder"].proc.poll() is None  # still running: nad run stops it later
+    finally:
+        launcher.stop_all()
+    assert all(launcher.clean_exits(n) for n in files)
