@@ -2,6 +2,7 @@
 
     python bench/bench_lockstep.py            # task 1A, 3 runs
     python bench/bench_lockstep.py --runs 1
+    python bench/bench_lockstep.py --compile-first  # write the bytecode cache first (see below)
 
 Runs ``nad run`` (lockstep, separate processes, recording on) and watches ``nad/clock`` from a bare
 Zenoh session of its own: start-up = launch to the first tick, ticks = first to last tick,
@@ -10,11 +11,18 @@ close (services/runtime/ticker.py): its compute (inside its tick handler; the si
 physics and publishing) and, for the simulator, the wait for the tick's commands, i.e. the whole
 loop sim -> vision -> organization -> motion -> sim. The wait minus the compute of the services on
 that loop is the bus: the hops and hand-offs. Target: the whole run in <= 2.0 s of wall time.
+
+Start-up depends on Python's bytecode cache: where it cannot be written (PYTHONDONTWRITEBYTECODE,
+a read-only tree), each of the run's processes compiles the project's modules it imports, a few
+tenths of a second of CPU on two cores. The first line says how many modules are uncached.
 """
 
 from __future__ import annotations
 
 import argparse
+import compileall
+import importlib.util
+import os
 import subprocess
 import sys
 import tempfile
@@ -30,6 +38,7 @@ from nad.services.runtime.ticker import tick_times  # noqa: E402
 from nad.tools.launch import free_port  # noqa: E402
 
 TARGET_S = 2.0
+PACKAGES = ("services", "bus_schemas", "sim", "tools")  # the project's sources every process imports from
 LOOP = ("vision", "organization", "motion")  # the services between a tick's clock and its commands
 TASK = ["--scenario", "task1a", "--goal", "deliver", "--object", "green", "--ground", "lightblue"]
 
@@ -94,10 +103,36 @@ def report(runs: list[dict]) -> None:
           f"motion {per.get('motion', 0):.2f} compute + bus {bus:.2f} (4 hops and hand-offs)")
 
 
+def uncached_modules() -> tuple[int, int]:
+    """(modules without an up-to-date bytecode cache, all modules) of the project's sources."""
+    sources = [src for d in PACKAGES for src in (REPO / d).rglob("*.py")]
+    stale = 0
+    for src in sources:
+        pyc = Path(importlib.util.cache_from_source(str(src)))
+        stale += not pyc.exists() or pyc.stat().st_mtime < src.stat().st_mtime
+    return stale, len(sources)
+
+
+def bytecode_line() -> str:
+    stale, total = uncached_modules()
+    if not stale:
+        return f"bytecode cache: all {total} of the project's modules cached"
+    why = " (PYTHONDONTWRITEBYTECODE is set)" if os.environ.get("PYTHONDONTWRITEBYTECODE") else ""
+    return (f"bytecode cache: {stale} of {total} of the project's modules uncached{why}: every process "
+            f"compiles the ones it imports at start; --compile-first writes the cache, as a first run does "
+            f"where Python may write it")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--runs", type=int, default=3)
+    parser.add_argument("--compile-first", action="store_true",
+                        help="write the project's bytecode cache before the runs (compileall)")
     args = parser.parse_args()
+    if args.compile_first:
+        for d in PACKAGES:
+            compileall.compile_dir(REPO / d, quiet=1)
+    print(bytecode_line())
     report([one_run() for _ in range(args.runs)])
 
 

@@ -9,8 +9,6 @@ from __future__ import annotations
 
 import argparse
 import collections
-import contextlib
-import queue
 import sys
 import threading
 import time
@@ -27,6 +25,7 @@ __all__ = ["Recorder", "add_arguments", "build", "checked"]
 # Not its own lines onto the bus: stamped on the wall clock, they would sit far outside a
 # sim-time recording's timeline (they stay in its log file).
 BUS_LOG = False
+DRAIN_PERIOD_S = 0.02
 
 
 class Recorder:
@@ -48,7 +47,11 @@ class Recorder:
             flush_interval_s=s.flush_interval, split_size=s.split_size,
             split_duration=s.split_duration, overwrite=s.overwrite, time_offset_ns=offset)
         self.foxglove = FoxgloveChannels(self.writer, scenario, offset, node.log) if s.foxglove else None
-        self.queue: queue.Queue = queue.Queue(maxsize=s.queue_size)
+        # Filled by Zenoh's threads without waking the writer, which takes what came every
+        # DRAIN_PERIOD_S: one wake-up per batch instead of one per message (a recording needs
+        # no low latency, and every wake-up costs CPU the services share).
+        self.queue: collections.deque = collections.deque()
+        self._wake = threading.Event()
         self.dropped: collections.Counter[str] = collections.Counter()
         self.malformed: collections.Counter[str] = collections.Counter()
         self.accept = KeyFilter(s.include, s.exclude)
@@ -63,32 +66,30 @@ class Recorder:
         # stopping: take nothing new, or a system still publishing would keep the drain busy
         if self._done.is_set() or not self.accept(key):
             return
-        try:
-            enc = str(sample.encoding) if sample.encoding is not None else None
-            self.queue.put_nowait((key, sample.payload.to_bytes(), time.time_ns(), enc))
-        except queue.Full:
+        if len(self.queue) >= self.settings.queue_size:
             self.dropped[key] += 1
+            return
+        enc = str(sample.encoding) if sample.encoding is not None else None
+        self.queue.append((key, sample.payload.to_bytes(), time.time_ns(), enc))
 
     def _drain(self) -> None:
         last_progress = time.monotonic()
         while True:
-            try:
-                item = self.queue.get(timeout=0.1) if not self._done.is_set() else self.queue.get_nowait()
-                if item is None:  # close()'s wake-up: what is still queued, then stop
-                    continue
-                key, payload, recv_ns, enc = item
+            done = self._done.is_set()  # read first: what was queued before it is all taken below
+            while self.queue:
+                key, payload, recv_ns, enc = self.queue.popleft()
                 if not self.writer.write(key, payload, recv_ns, enc):
                     self._note_malformed(key, enc)
                 if self.foxglove is not None:
                     self.foxglove.feed(key, payload, recv_ns)
-            except queue.Empty:
-                if self._done.is_set():
-                    break
-                self.writer.tick()
+            if done:
+                break
+            self.writer.tick()
             self._report_drops()
             if self.settings.progress and time.monotonic() - last_progress >= 1.0:
                 last_progress = time.monotonic()
                 print(f"\r{self.writer.stats().line()}   ", end="", file=sys.stderr, flush=True)
+            self._wake.wait(DRAIN_PERIOD_S)
 
     def _note_malformed(self, key: str, encoding: str | None) -> None:
         self.malformed[key] += 1
@@ -108,8 +109,7 @@ class Recorder:
 
     def close(self) -> None:
         self._done.set()
-        with contextlib.suppress(queue.Full):  # a full queue needs no waking
-            self.queue.put_nowait(None)  # the drain need not wait out its 0.1 s poll
+        self._wake.set()  # the drain takes the rest now, not at its next period
         self._thread.join(timeout=30)
         self._report_drops()
         summary = self.writer.close()
