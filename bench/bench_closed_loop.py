@@ -7,6 +7,8 @@ Latency: this process publishes camera frames (rendered by the simulator) in rea
 motion run as their own processes, on the wall clock, through a router. A wheel command answering a
 frame carries the frame's stamp, so each frame's path frame -> vision -> motion -> wheels is timed
 from its publication here to the arrival of its wheel command here (3 processes, 4 hops).
+Each is measured twice by default: with the CPUs' own idle states, and with the CPUs held out of
+them as ``--low-latency`` does (``--awake``), the floor each time under the same condition.
 Targets: p50 <= 1 ms, p99 <= 3 ms, p50 <= 1.5x the floor. The floor: the same path (payload sizes, processes, hops
 through one router, rate) with bare Zenoh and no nad code (bench/bus_floor.py), measured in the
 same run; the ratio to it is what nad adds.
@@ -15,6 +17,7 @@ same run; the ratio to it is what nad adds.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import re
 import subprocess
 import sys
@@ -41,6 +44,7 @@ from nad.bus_schemas import (  # noqa: E402
 )
 from nad.services.motion.core import MotionCore  # noqa: E402
 from nad.services.runtime import BusSettings, Node  # noqa: E402
+from nad.services.runtime.awake import CpuAwake  # noqa: E402
 from nad.services.vision.core import VisionCore, image_from_message, use_opencv_threads  # noqa: E402
 from nad.sim.world import World  # noqa: E402
 from nad.tools.launch import Launcher, free_port, wait_listening  # noqa: E402
@@ -69,9 +73,10 @@ def wall_times() -> None:
               f"{sim_s / wall:.1f}x real time, goal {ok}")
 
 
-def latency(frames: int, rate_hz: float, mode: str = "client") -> None:
+def latency(frames: int, rate_hz: float, mode: str = "client", awake: str = "") -> None:
     """mode: ``client`` (nad's default: every message through the router) or ``peer`` (sessions
-    connect to each other directly, the router kept for discovery); the floor runs the same way."""
+    connect to each other directly, the router kept for discovery); the floor runs the same way.
+    awake: "" (the CPUs' own idle states) or the line saying they are held awake (--low-latency)."""
     port = free_port()
     endpoint = f"tcp/127.0.0.1:{port}"
     with tempfile.TemporaryDirectory() as logs:
@@ -88,8 +93,11 @@ def latency(frames: int, rate_hz: float, mode: str = "client") -> None:
     lost = frames - len(lat)
     p50, p99 = np.percentile(lat, 50), np.percentile(lat, 99)
     f50, f99 = np.percentile(floor, 50), np.percentile(floor, 99)
-    print(f"camera frame -> detection -> wheel command ({mode} mode), real time at {rate_hz:g} Hz, {len(lat)} frames "
-          f"({lost} unanswered); payloads {sizes[0]} / {sizes[1]} / {sizes[2]} bytes")
+    print(f"camera frame -> detection -> wheel command ({mode} mode{', CPUs held awake' if awake else ''}), "
+          f"real time at {rate_hz:g} Hz, {len(lat)} frames ({lost} unanswered); "
+          f"payloads {sizes[0]} / {sizes[1]} / {sizes[2]} bytes")
+    if awake:
+        print(f"  {awake}")
     print(f"  nad             p50 {p50:6.2f} ms  p99 {p99:6.2f} ms  max {lat.max():.2f} ms "
           f"(targets 1 / 3 ms: ratio {p50 / 1:.2f} / {p99 / 3:.2f})")
     print(f"  bare-zenoh floor p50 {f50:6.2f} ms  p99 {f99:6.2f} ms  (same sizes, processes, hops, rate)")
@@ -198,12 +206,21 @@ def main() -> None:
     parser.add_argument("--rate", type=float, default=22.2, help="frames per second (default: one per 45 ms)")
     parser.add_argument("--mode", choices=("client", "peer", "both"), default="both",
                         help="latency through the router (client, the default of nad), peer to peer, or both")
+    parser.add_argument("--awake", choices=("off", "on", "both"), default="both",
+                        help="latency with the CPUs' own idle states (off), held awake as --low-latency "
+                             "does (on; needs write access to /dev/cpu_dma_latency), or both")
     args = parser.parse_args()
     if not args.latency:
         wall_times()
-    if not args.tasks:
-        for mode in ("client", "peer") if args.mode == "both" else (args.mode,):
-            latency(args.frames, args.rate, mode)
+    if args.tasks:
+        return
+    for held in (False, True) if args.awake == "both" else (args.awake == "on",):
+        with CpuAwake() if held else contextlib.nullcontext() as cpus:
+            if held and not cpus.held:
+                print(f"(not measured with the CPUs held awake: {cpus.describe()})")
+                continue
+            for mode in ("client", "peer") if args.mode == "both" else (args.mode,):
+                latency(args.frames, args.rate, mode, cpus.describe() if held else "")
 
 
 if __name__ == "__main__":

@@ -16,6 +16,7 @@ every robot's last goal was reached.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import shutil
 import sys
@@ -26,8 +27,10 @@ from nad.services.console.options import DEFAULT_PORT as DEFAULT_CONSOLE_PORT
 from nad.services.console.options import port_number as console_port
 from nad.services.organization import DEFAULT_NETWORK
 from nad.services.runtime import BusSettings, Node
+from nad.services.runtime.awake import CpuAwake
 from nad.services.runtime.config import BusConfigError, bus_open_error, load_zenoh_file
 from nad.services.runtime.log import setup_logging
+from nad.services.runtime.service import add_low_latency_argument
 from nad.services.sim.settings import SimSettings
 from nad.tools.goal_cli import add_goal_arguments, goal_params
 from nad.tools.launch import CLEAN_EXITS, Launcher, describe_exit, free_port, wait_listening
@@ -51,6 +54,13 @@ STOP_ORDER = [name for stage in STOP_STAGES for name in stage]
 
 
 def cmd_run(args: argparse.Namespace) -> int:
+    with contextlib.ExitStack() as held:
+        if args.low_latency:  # system-wide: held here, it serves every process of the run
+            print(held.enter_context(CpuAwake()).describe(), file=sys.stderr)
+        return _run(args)
+
+
+def _run(args: argparse.Namespace) -> int:
     setup_logging(args.log_level)
     try:
         params = goal_params(args)
@@ -456,6 +466,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     bus.add_argument("--zenoh-config", type=Path, metavar="FILE",
                      help="one Zenoh JSON5 config for the router and every process (see README)")
     p.add_argument("--no-plots", action="store_true", help="skip the pictures")
+    add_low_latency_argument(p)
     p.add_argument("--epoch-time", action="store_true",
                    help="recording's log times on an epoch base (the run's start), so Foxglove shows a date; "
                         "default: the simulation clock from 0")

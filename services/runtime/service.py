@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import logging
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from types import ModuleType
 from typing import Any, Protocol
 
+from nad.services.runtime.awake import CpuAwake
 from nad.services.runtime.config import (
     BusConfigError,
     add_bus_arguments,
@@ -43,12 +45,31 @@ def time_mode_from_args(args) -> TimeMode:
     return TimeMode.WALL
 
 
+def add_low_latency_argument(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--low-latency", action="store_true",
+                        help="keep the CPUs out of deep idle states while running (Linux "
+                             "/dev/cpu_dma_latency, needs write access): much less wake-up latency "
+                             "per message, for CPUs that never rest")
+
+
 def make_parser(prog: str, description: str, *, time: bool = True) -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog=prog, description=description)
     add_bus_arguments(parser)
     if time:
         add_time_arguments(parser)
+    add_low_latency_argument(parser)
     return parser
+
+
+@contextlib.contextmanager
+def hold_cpus_awake(wanted: bool, log: logging.Logger) -> Iterator[None]:
+    """Hold a CpuAwake for the ``with`` block when ``wanted`` (its outcome logged)."""
+    if not wanted:
+        yield
+        return
+    with CpuAwake() as awake:
+        (log.info if awake.held else log.warning)(awake.describe())
+        yield
 
 
 class OwnLoop(Protocol):
@@ -105,6 +126,12 @@ def run_service(
     except Exception as err:  # zenoh raises its own ZError
         log.error(bus_open_error(err, settings))
         return EXIT_BUS
+    with hold_cpus_awake(getattr(args, "low_latency", False), log):
+        return _run_built(node, options, build, parser, log)
+
+
+def _run_built(node: Node, options: Any, build: Callable[[Node, Any], Built], parser: argparse.ArgumentParser,
+               log: logging.Logger) -> int:
     cleanup = None
     try:
         try:
