@@ -15,6 +15,7 @@ from nad.services.runtime.config import (
 )
 from nad.services.runtime.log import setup_logging
 from nad.services.runtime.node import Node
+from nad.services.runtime.service import add_low_latency_argument, hold_cpus_awake
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -26,6 +27,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help=f"Zenoh JSON5 config: TLS certificates, the user/password dictionary, "
                              f"access control (env {ZENOH_CONFIG_ENV}; see README)")
     parser.add_argument("--log-level", default="info", choices=("debug", "info", "warning", "error"))
+    add_low_latency_argument(parser)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -45,7 +47,8 @@ def run(args: argparse.Namespace) -> int:
         return 3
     try:
         node.log.info("listening", extra={"fields": {"endpoints": ",".join(settings.listen)}})
-        node.run()
+        with hold_cpus_awake(args.low_latency, node.log):
+            node.run()
     finally:
         node.close()
     return 0

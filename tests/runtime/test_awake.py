@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import struct
+import time
 from types import SimpleNamespace
 
 import pytest
@@ -69,3 +70,16 @@ def test_nad_run_says_whether_it_holds_the_request(tmp_path, monkeypatch, capsys
     monkeypatch.setattr(run_cli, "_run", lambda args: 7)
     assert run_cli.cmd_run(SimpleNamespace(low_latency=True)) == 7
     assert "low latency not available" in capsys.readouterr().err
+
+
+def test_the_router_says_whether_it_holds_the_request(procs):
+    from tests.helpers.procs import free_port, router_args, wait_listening
+
+    port = free_port()
+    procs.python("router", *router_args(port)[:-2], "--log-level", "info", "--low-latency")
+    wait_listening(port)
+    deadline = time.monotonic() + 10
+    while "low latency" not in procs.errors("router") and time.monotonic() < deadline:
+        time.sleep(0.05)
+    line = next(x for x in procs.errors("router").splitlines() if "low latency" in x)
+    assert "/dev/cpu_dma_latency" in line  # held, or not available with the reason
