@@ -3,9 +3,9 @@
 A CPU that idles between two camera frames (45 ms) sleeps deeply, or, in a virtual machine,
 gives its core back to the host; waking it and refilling its caches costs far more than the
 work itself. Measured on a 2-core VM at 22 Hz: the bare-Zenoh path camera -> vision -> motion
--> wheels took 1.7-2.1 ms with idle CPUs and 0.74 ms with CPUs held awake; nad's path 2.9-3.6 ms
-and 1.6 ms. The price: idle CPUs spin instead of sleeping (power, heat, and CPU time a shared
-host bills).
+-> wheels took 1.7-2.1 ms with idle CPUs and 0.74-1.31 ms with CPUs held awake (depending on
+what the host ran beside it); nad's path 2.9-3.6 ms and 1.6-2.8 ms. The price: idle CPUs spin
+instead of sleeping (power, heat, and CPU time a shared host bills).
 
 Linux's PM QoS interface does it: while a process holds ``/dev/cpu_dma_latency`` open with a
 32-bit 0 written to it, no CPU enters an idle state with a wake-up latency above 0 us; closing
