@@ -43,13 +43,13 @@ LOOP = ("vision", "organization", "motion")  # the services between a tick's clo
 TASK = ["--scenario", "task1a", "--goal", "deliver", "--object", "green", "--ground", "lightblue"]
 
 
-def one_run() -> dict[str, float | dict]:
+def one_run(extra: tuple[str, ...] = ()) -> dict[str, float | dict]:
     port = free_port()
     clock: list[float] = []
     with tempfile.TemporaryDirectory() as out:
         t0 = time.perf_counter()
         proc = subprocess.Popen([sys.executable, "-m", "nad.tools.nad", "run", *TASK, "--out", out,
-                                 "--no-plots", "--log-level", "info", "--port", str(port)],
+                                 "--no-plots", "--log-level", "info", "--port", str(port), *extra],
                                 stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=REPO)
         watcher = threading.Thread(target=_watch_clock, args=(port, clock, proc), daemon=True)
         watcher.start()
@@ -128,12 +128,15 @@ def main() -> None:
     parser.add_argument("--runs", type=int, default=3)
     parser.add_argument("--compile-first", action="store_true",
                         help="write the project's bytecode cache before the runs (compileall)")
+    parser.add_argument("--low-latency", action="store_true",
+                        help="nad run --low-latency: the CPUs held out of deep idle states")
     args = parser.parse_args()
     if args.compile_first:
         for d in PACKAGES:
             compileall.compile_dir(REPO / d, quiet=1)
     print(bytecode_line())
-    report([one_run() for _ in range(args.runs)])
+    extra = ("--low-latency",) if args.low_latency else ()
+    report([one_run(extra) for _ in range(args.runs)])
 
 
 if __name__ == "__main__":
