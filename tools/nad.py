@@ -31,7 +31,6 @@ COMMANDS: dict[str, tuple[str, ...]] = {
     "nad.services.console.cli": ("console",),
     "nad.tools.evaluation.cli": ("eval",),
 }
-COMMAND_MODULES = tuple(COMMANDS)
 
 
 def build_parser(command: str | None = None) -> argparse.ArgumentParser:
