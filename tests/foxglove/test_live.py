@@ -68,7 +68,9 @@ def test_a_foxglove_client_sees_and_decodes_the_live_bus(router, procs):
     # the frame travels as msgpack, which Foxglove cannot read: it comes only as foxglove.RawImage
     assert "nad/khepera/camera/image" not in channels
     for topic in WANTED:
-        assert len(got[topic]) >= 3, (topic, {t: len(v) for t, v in got.items()}, logs)
+        if len(got[topic]) < 3:  # pytest.fail: the whole of the logs, not an assertion's cut repr
+            pytest.fail(f"{topic}: {len(got[topic])} messages; per channel "
+                        f"{ {t: len(v) for t, v in got.items()} }\n{logs}", pytrace=False)
     ch = channels["nad/khepera/org/state"]
     assert ch["encoding"] == "json" and ch["schemaEncoding"] == "jsonschema"
     schema = json.loads(ch["schema"])
