@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import struct
 import time
 from types import SimpleNamespace
@@ -22,8 +23,6 @@ def test_the_request_is_a_32_bit_zero_held_until_the_block_ends(tmp_path):
         assert struct.unpack("<i", device.read_bytes()) == (0,)
     assert not held.held
     with pytest.raises(OSError):
-        import os
-
         os.fstat(fd)  # closed: the kernel lifts the request with the last close
 
 
