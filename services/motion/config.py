@@ -12,6 +12,7 @@ import msgspec
 
 from nad.bus_schemas.robot import (
     BODY_RADIUS,
+    CAMERA_FORWARD,
     GRASP_X,
     IR_ANGLES_DEG,
     IR_CALIBRATION_MM,
@@ -92,6 +93,10 @@ class MotionConfig(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     spot_tolerance: Positive = 0.008
     spot_overshoot: Positive = 0.002
     spot_lateral_tolerance: Positive = 0.005
+    # A pushed brick's offset from the gripper's axis is measured from its image angle (camera
+    # this far ahead of the centre) and taken at most this large (the fingers' play).
+    camera_forward: float = CAMERA_FORWARD
+    pushed_offset_max: Positive = 0.02
     ground_ahead_gap: Positive = 0.2  # s without the ground seen ahead before that run counts as broken
     ground_inside_speed: Positive = 0.04  # m/s, straight on while the ground is seen ahead
     ground_creep: Positive = 0.02  # m/s: the least approach speed toward the ground until reached

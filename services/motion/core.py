@@ -17,6 +17,7 @@ from typing import Literal
 from nad.bus_schemas import (
     UNSTAMPED,
     Behaviors,
+    Detection,
     Detections,
     GripperState,
     MotionState,
@@ -108,6 +109,9 @@ class MotionCore:
         self._touch_reading = 0.0
         self._touch_travel = 0.0
         self._target_touching = False
+        # Lateral offset of a pushed brick from the gripper's axis, m (left positive): open
+        # fingers leave it room, so it is the brick's centre, not the axis, that must reach a spot.
+        self._pushed_offset = 0.0
 
     # -- inputs ------------------------------------------------------------------------------
     def _take_inputs(self, dt, behaviors, detections, proximity, odometry, gripper) -> None:
@@ -186,11 +190,12 @@ class MotionCore:
         return sx - self.config.grasp_x <= self.config.spot_tolerance and not self._on_spot(sx, sy)
 
     def _on_spot(self, sx: float, sy: float) -> bool:
-        """Is the grasp point on the spot at (sx, sy), robot frame? Up to spot_tolerance short of
-        it, spot_overshoot beyond, spot_lateral_tolerance to the side."""
+        """Is the brick's centre (the grasp point, beside it by a pushed brick's offset) on the
+        spot at (sx, sy), robot frame? Up to spot_tolerance short of it, spot_overshoot beyond,
+        spot_lateral_tolerance to the side."""
         c = self.config
         return -c.spot_overshoot <= sx - c.grasp_x <= c.spot_tolerance and \
-            abs(sy) <= c.spot_lateral_tolerance
+            abs(sy - self._pushed_offset) <= c.spot_lateral_tolerance
 
     def _range_target_by_ir(self, detections: Detections | None) -> None:
         """A target seen at the image bottom straight ahead is nearer than vision can tell (its
@@ -205,11 +210,22 @@ class MotionCore:
         ahead = [] if det is None or not det.at_bottom or abs(det.angle) > c.ir_range_bearing else [
             ob for ob in self._ir_hits() if abs(ob.direction) <= c.ir_range_bearing and ob.sensor in c.front_sensors]
         self._watch_touch(ahead)
+        self._measure_pushed_offset(det)
         if det is None or not ahead:
             return
         near = min(ob.clearance for ob in ahead)
         reach = c.robot_radius + near + c.object_half_depth  # a measurement: it replaces the bound
         track.aim = self.pose.to_odometry(reach * math.cos(det.angle), reach * math.sin(det.angle))
+
+    def _measure_pushed_offset(self, det: Detection | None) -> None:
+        """Where the pushed brick sits between the open fingers: seen at the image bottom, its
+        angle from the camera (``camera_forward`` ahead of the centre) and the grasp distance."""
+        c = self.config
+        if not self._pushing():
+            self._pushed_offset = 0.0
+        elif det is not None and det.at_bottom and abs(det.angle) <= c.ir_range_bearing:
+            offset = (c.grasp_x - c.camera_forward) * math.tan(det.angle)
+            self._pushed_offset = max(-c.pushed_offset_max, min(c.pushed_offset_max, offset))
 
     def _watch_touch(self, ahead: list[Obstacle]) -> None:
         """Over a stall window the commands drove at least ``stall_travel`` at the target seen
@@ -251,8 +267,9 @@ class MotionCore:
         # planning uses the estimated target position. Sorted: float sums independent of order.
         for subject in sorted(modes.pursue | modes.approach):
             if subject == "ground" and self._ground_spot is not None:
+                # Heading for the spot with the brick's centre, not the gripper's axis, on it.
                 sx, sy = self.pose.to_robot(*self._ground_spot)
-                rate += c.attractor_strength * math.sin(math.atan2(sy, sx))
+                rate += c.attractor_strength * math.sin(math.atan2(sy - self._pushed_offset, sx))
                 continue
             if subject == "ground" and self._ground_ahead is not None and \
                     self.time - self._ahead_seen_at <= self._dt / 2:

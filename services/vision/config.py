@@ -140,6 +140,7 @@ class _Denoise(msgspec.Struct, forbid_unknown_fields=True):
     smoothing: Annotated[float, msgspec.Meta(gt=0.0, le=1.0)] | None = None
     rim_px: Annotated[int, msgspec.Meta(ge=0, le=10)] | None = None
     min_ground_area_px: Annotated[int, msgspec.Meta(ge=1, le=1_000_000)] | None = None
+    min_ground_floor_m2: Annotated[float, msgspec.Meta(ge=0.0, le=1.0)] | None = None
     max_flat: Fraction | None = None
 
 

@@ -60,6 +60,11 @@ class DenoiseConfig:
     rim_px: int = 2
     min_ground_area_px: int = 30
     max_flat: float = 0.5
+    # camera frames: least floor area of a ground region, m^2 (0 turns it off). Under a tinted
+    # light a speck of floor reads as a light ground colour; such specks cover a few tens of
+    # mm^2, near or far, while a patch's corner just in view at the image bottom (where the
+    # whole view's floor is ~20 cm^2) covers several cm^2.
+    min_ground_floor_m2: float = 0.0002
 
 
 _LOG = np.log(np.arange(256, dtype=np.float32) + 1.0)

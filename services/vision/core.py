@@ -17,7 +17,12 @@ from nad.bus_schemas import CameraImage, CameraModel, Detection
 from nad.bus_schemas.perception import Role
 from nad.services.vision.config import ColorSpec, VisionConfig
 from nad.services.vision.constancy import FloorBalance, NoiseGate, apply_gains
-from nad.services.vision.geometry import default_camera_model, floor_pixel, floor_point
+from nad.services.vision.geometry import (
+    default_camera_model,
+    floor_pixel,
+    floor_point,
+    pixel_floor_area,
+)
 from nad.services.vision.temporal import Persistence
 
 
@@ -101,10 +106,14 @@ class VisionCore:
 
     def regions(self, image: np.ndarray, keep_masks: bool = False,
                 strip: tuple[int, int, int] | None = None,
-                update: bool = True) -> dict[str, Region | None]:
+                update: bool = True, model: CameraModel | None = None) -> dict[str, Region | None]:
         """:meth:`prepare`, :meth:`segment`, then each region filtered over time (temporal.py):
-        what :meth:`process` reports. ``update`` False looks without advancing any state."""
+        what :meth:`process` reports. ``update`` False looks without advancing any state.
+        ``model``: the camera, to measure the floor a ground region covers (camera frames)."""
         found = self.segment(self.prepare(image, update), keep_masks, strip, self._camera)
+        if self._camera and model is not None:
+            found = {name: r if r is None or self._covers_enough_floor(r, model) else None
+                     for name, r in found.items()}
         if not update:
             return found
         return {name: r if self.persistence.update(name, r.area_px if r else None) else None
@@ -169,6 +178,15 @@ class VisionCore:
                       spec.kind == "ground" and strip is not None
                       and _covers(labels, best + 1, x0, y0, strip))
 
+    def _covers_enough_floor(self, region: Region, camera: CameraModel) -> bool:
+        """A ground region covers at least ``denoise.min_ground_floor_m2`` of floor (its pixels
+        at the floor area of a pixel of its centroid's row); objects always pass."""
+        least = self.config.denoise.min_ground_floor_m2
+        if region.kind != "ground" or least <= 0:
+            return True
+        per_pixel = pixel_floor_area(region.centroid[1], camera, region.rows, region.cols)
+        return per_pixel is not None and region.area_px * per_pixel >= least
+
     def _ahead_strip(self, camera: CameraModel, rows: int, cols: int) -> tuple[int, int, int] | None:
         """Image row and columns [c0, c1) of the floor strip ``ahead_distance`` ahead of the
         robot's centre, ``ahead_half_width`` to each side: beyond a brick held low in front of
@@ -204,7 +222,8 @@ class VisionCore:
         """
         if camera is None:
             camera = default_camera_model(image.shape[1], image.shape[0])
-        regions = self.regions(image, strip=self._ahead_strip(camera, *image.shape[:2]))
+        regions = self.regions(image, strip=self._ahead_strip(camera, *image.shape[:2]),
+                               model=camera)
         pixels = image.shape[0] * image.shape[1]
         out = []
         for spec in self.config.colors:

@@ -71,6 +71,18 @@ def pixel_azimuth(u: float, v: float, camera: CameraModel, rows: int, cols: int)
     return math.atan2(-xu, ahead)
 
 
+def pixel_floor_area(v: float, camera: CameraModel, rows: int, cols: int) -> float | None:
+    """Floor area, m^2, one pixel of image row ``v`` covers: its depth (the floor between the
+    row's two edges) times its width (the ray's distance along the optical axis over fx). None
+    when the row does not see the floor."""
+    near, far = row_forward_distance(v + 0.5, camera, rows), row_forward_distance(v - 0.5, camera, rows)
+    if near is None or far is None:
+        return None
+    ahead = row_forward_distance(v, camera, rows) or near
+    depth_on_axis = ahead * math.cos(camera.tilt) + camera.height * math.sin(camera.tilt)
+    return (far - near) * depth_on_axis / focal_x(camera, cols)
+
+
 def floor_point(
     u_bearing: float, v_bearing: float, v_edge: float, camera: CameraModel, rows: int, cols: int
 ) -> tuple[float, float] | None:

@@ -195,3 +195,40 @@ def test_a_dark_target_that_does_not_come_closer_while_driven_at_is_touching_and
     # A target that keeps coming closer (the reading rising) is not taken for touching.
     rising = _approach([150 + 2 * k for k in range(60)])  # 50 mm -> 35 mm by the curve: not there yet
     assert not any(rising[:40])
+
+
+def _ground_and_pushed_brick(offset_angle: float) -> Detections:
+    """The ground ahead and the pushed red brick at the image bottom, ``offset_angle`` left."""
+    brick = Detection(color="red", kind="object", visible=True, angle=offset_angle,
+                      distance=0.075, at_bottom=True, ahead=False, role="target")
+    ground = _ground(True).detections[0]
+    return Detections(header=HEADER, image_stamp=0, detections=[brick, ground],
+                      target_color="red", ground_color="lightblue")
+
+
+def test_a_pushed_brick_off_the_gripper_axis_is_put_on_the_spot_not_the_axis():
+    """Open fingers leave a pushed brick room to the side: the ground is reached when the
+    brick's centre, measured from its image angle, is on the spot seen to be ground."""
+    c = MotionCore().config
+    offset = 0.012  # the brick 12 mm left of the axis
+    angle = math.atan(offset / (c.grasp_x - c.camera_forward))
+
+    def arrive(lateral: float) -> bool:
+        core = MotionCore()
+        active = behaviors("approachGround", target="red", ground="lightblue")
+
+        def step(x: float, y: float):
+            odo = Odometry(header=HEADER, x=x, y=y, theta=0.0, left=0.0, right=0.0, v=0.0, omega=0.0)
+            return core.step(dt=DT, behaviors=active, odometry=odo, gripper=PUSHING,
+                             detections=_ground_and_pushed_brick(angle))
+
+        x = 0.0
+        while core._ground_spot is None:
+            step(x, 0.0)
+            x += 0.004
+        assert math.isclose(core._pushed_offset, offset, rel_tol=1e-6)
+        spot = core._ground_spot
+        return step(spot[0] - c.grasp_x, lateral).state.ground_reached
+
+    assert not arrive(0.0)       # the axis on the spot puts the brick 12 mm beside it
+    assert arrive(-offset)       # the brick's centre on the spot

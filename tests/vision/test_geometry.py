@@ -121,3 +121,23 @@ def test_distance_uses_camera_forward_offset():
     d0 = _detection(core.process(image, near), "red").distance
     d1 = _detection(core.process(image, shifted), "red").distance
     assert d1 - d0 == pytest.approx(0.03, abs=1e-6)
+
+
+def test_pixel_floor_areas_add_up_to_the_floor_a_patch_covers():
+    """A 10 x 10 cm floor square 0.15-0.25 m ahead: its pixels' floor areas sum to 0.01 m^2."""
+    import numpy as np
+
+    from nad.services.vision.geometry import floor_pixel, pixel_floor_area
+
+    cam = default_camera_model(160, 120)
+    corners = [floor_pixel(x, y, cam, 120, 160) for x, y in
+               ((0.15, 0.05), (0.15, -0.05), (0.25, -0.05), (0.25, 0.05))]
+    assert all(c is not None for c in corners)
+    mask = np.zeros((120, 160), np.uint8)
+    import cv2
+
+    cv2.fillConvexPoly(mask, np.array([[round(u), round(v)] for u, v in corners], np.int32), 1)
+    rows, cols = np.nonzero(mask)
+    total = sum(pixel_floor_area(float(v), cam, 120, 160) or 0.0 for v in rows)
+    assert total == pytest.approx(0.01, rel=0.12), total
+    assert pixel_floor_area(0.0, camera_model(160, 120, tilt=0.0), 120, 160) is None  # sky

@@ -183,3 +183,27 @@ def test_ideal_frames_of_generated_arenas_give_what_thresholds_alone_give():
         for f in frames:
             assert robust.regions(f.ideal) == plain.regions(f.ideal)
         assert not robust.camera and robust.balance.gains is None
+
+
+def test_a_speck_of_ground_colour_on_camera_frames_is_not_a_patch():
+    """Under a tinted light a few floor pixels read as a light ground colour; on camera frames
+    a ground region must cover denoise.min_ground_floor_m2 of floor, and a real patch does."""
+    from nad.services.vision.geometry import default_camera_model
+
+    image = np.full((120, 160, 3), BGR["floor"], np.uint8)
+    cv2.rectangle(image, (20, 100), (32, 107), BGR["lightyellow"], -1)      # a 13x8 px speck
+    cv2.rectangle(image, (90, 85), (150, 119), BGR["lightgreen"], -1)        # a patch's corner
+    rng = np.random.default_rng(3)
+    frames = [np.clip(image + rng.normal(0, 6, image.shape), 0, 255).astype(np.uint8)
+              for _ in range(4)]
+    model = default_camera_model(160, 120)
+
+    def last(core: VisionCore) -> dict:
+        for f in frames[:-1]:
+            core.prepare(f)
+        return core.regions(frames[-1], model=model)
+
+    found = last(VisionCore())
+    assert found["lightgreen"] is not None and found["lightyellow"] is None
+    off = last(VisionCore(VisionConfig.from_dict({"denoise": {"min_ground_floor_m2": 0}})))
+    assert off["lightyellow"] is not None  # the speck is there; only the floor rule drops it
