@@ -193,6 +193,11 @@ class FloorBalance:
         return (hist / len(hi)).astype(np.float32)
 
 
+CLIPPED = 250  # a channel this bright has (probably) been clipped by the camera
+DARK = 5  # ... and this dark, clipped at black
+MIN_USABLE_PAIRS = 200  # unclipped neighbour pairs a frame needs to say how noisy it is
+
+
 class NoiseGate:
     """What kind of frames come in, smoothed over frames: their sensor noise ``sigma`` (median
     filter above ``min_sigma``) and the share of horizontally adjacent pixels that are exactly
@@ -205,10 +210,17 @@ class NoiseGate:
         self.flat: float | None = None
 
     def update(self, image: np.ndarray) -> None:
-        g = image[::2, :, 1]
-        diff = cv2.absdiff(g[:, 1:], g[:, :-1])
+        """Take a frame in. Pairs with a clipped pixel (at or beyond ``CLIPPED``, or black) are
+        left out: an over-exposed camera frame is flat where it clipped, which would make it
+        look like a noise-free render; a frame with too few unclipped pairs changes nothing."""
+        g = image[:, :, 1]  # every row: an over-exposed frame has few unclipped pairs
+        left, right = g[:, :-1], g[:, 1:]
+        usable = (np.maximum(left, right) < CLIPPED) & (np.minimum(left, right) > DARK)
+        if np.count_nonzero(usable) < MIN_USABLE_PAIRS:
+            return
+        diff = cv2.absdiff(right, left)[usable]
         sigma = float(np.median(diff)) * MAD_TO_SIGMA
-        flat = 1.0 - cv2.countNonZero(diff) / diff.size
+        flat = 1.0 - np.count_nonzero(diff) / diff.size
         a = self.config.smoothing
         self.sigma = sigma if self.sigma is None else self.sigma + a * (sigma - self.sigma)
         self.flat = flat if self.flat is None else self.flat + a * (flat - self.flat)
@@ -223,7 +235,6 @@ class NoiseGate:
         return self.noisy or (self.flat is not None and self.flat < self.config.max_flat)
 
 
-CLIPPED = 250  # a channel this bright has (probably) been clipped by the camera
 
 
 def apply_gains(image: np.ndarray, gains: np.ndarray) -> np.ndarray:

@@ -207,3 +207,17 @@ def test_a_speck_of_ground_colour_on_camera_frames_is_not_a_patch():
     assert found["lightgreen"] is not None and found["lightyellow"] is None
     off = last(VisionCore(VisionConfig.from_dict({"denoise": {"min_ground_floor_m2": 0}})))
     assert off["lightyellow"] is not None  # the speck is there; only the floor rule drops it
+
+
+def test_an_over_exposed_noisy_frame_is_still_a_camera_frame(frame):
+    """Clipped pixels are flat; left out, the rest of an over-exposed frame shows its noise."""
+    bright = _cast(frame, (1.0, 1.0, 1.0), exposure=1.55, noise=4.0, seed=4)
+    assert np.mean(bright >= 250) > 0.7  # most of it clipped
+    core = VisionCore()
+    for _ in range(3):
+        core.prepare(bright)
+    assert core.noisy and core.camera
+    white = np.full_like(frame, 255)
+    before = core.noise.sigma
+    core.prepare(white)  # nothing unclipped: says nothing about the noise
+    assert core.noise.sigma == before
