@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from nad.bus_schemas import GoalRequest, MalformedMessage
+from nad.services.console.calibration import Calibration
 from nad.services.console.core import ConsoleCore
 from nad.services.console.network_view import load_description
 from nad.services.console.scene import PALETTE, describe_scenario
@@ -22,6 +23,7 @@ from nad.services.console.server import ConsoleServer, bind
 from nad.services.runtime import Node
 from nad.services.runtime.liveliness import ALIVE_PREFIX
 from nad.services.runtime.web_access import WebAccess, is_loopback
+from nad.services.vision.config import load_vision_config
 
 GOAL_TIMEOUT_S = 3.0
 
@@ -38,6 +40,7 @@ class ConsoleSettings:
     port: int = 8080
     replay: bool = False
     access: WebAccess = WebAccess()
+    calibration: Calibration | None = None  # None: a session in a temporary folder
 
 
 def checked(args: argparse.Namespace) -> ConsoleSettings:
@@ -46,7 +49,10 @@ def checked(args: argparse.Namespace) -> ConsoleSettings:
     access = WebAccess.for_server(args.http_host, args.allow_host, args.allow_origin, args.token)
     _, network = load_description(args.network)
     arena = describe_scenario(args.scenario) if args.scenario else None
-    return ConsoleSettings(args.network, network, arena, args.http_host, args.port, args.replay, access)
+    calibration = Calibration(load_vision_config(args.vision_config), args.calibration_dir,
+                              args.vision_config)  # VisionConfigError, MarksError: ValueErrors
+    return ConsoleSettings(args.network, network, arena, args.http_host, args.port, args.replay,
+                           access, calibration)
 
 
 def _message_only(handler: Callable[[Any], None]) -> Callable[[Any, str], None]:
@@ -95,7 +101,7 @@ def build(node: Node, settings: ConsoleSettings):
 
     hello = {"network": network, "arena": arena, "palette": PALETTE, "robot": node.robot,
              "replay": settings.replay, "bus": list(node.settings.connect)}
-    server = ConsoleServer(core, hello, send_goal, settings.access)
+    server = ConsoleServer(core, hello, send_goal, settings.access, settings.calibration)
     server.start(sock)
     host, port = sock.getsockname()[:2]
     url = f"http://{'[' + host + ']' if ':' in host else host}:{port}/"
@@ -105,6 +111,10 @@ def build(node: Node, settings: ConsoleSettings):
                          f"accepted host names: {', '.join(sorted(settings.access.hosts))}")
     print(f"nad console: {url}{settings.access.url_suffix()}", flush=True)
     node.log.info("console serving", extra={"fields": {"url": url, "network": str(settings.network_file)}})
+    calib = server.calibration.state()
+    if calib["folder"]:
+        print(f"nad console: calibration in {calib['folder']} ({len(calib['frames'])} frames, "
+              f"{len(calib['marks'])} marks)", flush=True)
 
     def cleanup() -> None:
         server.stop()

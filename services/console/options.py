@@ -39,6 +39,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                    help="simulator scenario whose arena (patches, obstacles) to draw")
     g.add_argument("--replay", action="store_true",
                    help="watching a recording (nad replay): goal controls disabled")
+    g.add_argument("--calibration-dir", type=Path, metavar="DIR",
+                   help="folder of the camera panel's colour calibration: grabbed frames "
+                        "(DIR/frames/), marks (DIR/marks.toml, the files nad vision calibrate "
+                        "reads) and the fitted TOMLs; an existing one is resumed (default: a new "
+                        "temporary folder, created at the first grab and named on the page)")
+    g.add_argument("--vision-config", metavar="TOML",
+                   help="the vision configuration nad-vision runs with: its colours are the ones "
+                        "to mark, and the fit starts from it (default: vision's built-in)")
 
 
 def port_number(text: str) -> int:

@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 import msgspec
+import numpy as np
 import uvicorn
 from starlette.applications import Starlette
 from starlette.responses import FileResponse, JSONResponse
@@ -28,8 +29,12 @@ from starlette.staticfiles import StaticFiles
 from starlette.websockets import WebSocket, WebSocketDisconnect
 
 from nad.bus_schemas import GoalRequest
+from nad.services.console.calibration import Calibration, CalibrationInputError
+from nad.services.console.calibration_routes import calibration_routes
 from nad.services.console.core import ConsoleCore, Cursor
 from nad.services.runtime.web_access import WebAccess
+from nad.services.vision.config import VisionConfig
+from nad.services.vision.core import image_from_message
 
 STATIC = Path(__file__).parent / "static"
 POLL_S = 0.01        # how often a client's sender looks for news
@@ -38,6 +43,11 @@ log = logging.getLogger("console")
 
 # (request) -> reply dict; blocking, run in a worker thread.
 GoalSender = Callable[[GoalRequest], dict[str, Any]]
+
+
+def _announce(text: str) -> None:
+    print(f"nad console: {text}", flush=True)
+    log.info(text)
 
 
 def bind(host: str, port: int) -> socket.socket:
@@ -88,12 +98,15 @@ class AccessGuard:
 
 
 class ConsoleServer:
-    """The console's web server (starlette on uvicorn, in a thread): the page, its WebSocket and
-    goal requests, behind the host, origin and token checks."""
+    """The console's web server (starlette on uvicorn, in a thread): the page, its WebSocket,
+    goal requests and the camera panel's calibration, behind the host, origin and token checks.
+    ``announce`` tells the user what a calibration saved (default: the console's output)."""
 
     def __init__(self, core: ConsoleCore, hello: dict[str, Any], send_goal: GoalSender,
-                 access: WebAccess | None = None):
+                 access: WebAccess | None = None, calibration: Calibration | None = None,
+                 announce: Callable[[str], None] | None = None):
         self.core, self.hello, self.send_goal = core, hello, send_goal
+        self.calibration = calibration or Calibration(VisionConfig.default())
         self.access = access or WebAccess()
         self.refused = 0
         self.bad_input = 0
@@ -105,6 +118,8 @@ class ConsoleServer:
             Route("/", self._index),
             Route("/network.json", self._network),
             WebSocketRoute("/ws", self._ws),
+            *calibration_routes(self.calibration, self._newest_frame, announce or _announce,
+                                self._refused_request),
             Mount("/static", StaticFiles(directory=STATIC), name="static"),
         ])
         self.asgi = AccessGuard(self.app, self.access, self._refuse)
@@ -212,10 +227,24 @@ class ConsoleServer:
             await send({"type": "goal_reply", "id": msg.get("id"),
                         "request": {k: msg.get(k) for k in ("action", "goal", "params")}, **reply})
 
+    def _newest_frame(self) -> np.ndarray | None:
+        image = self.core.image
+        if image is None:
+            return None
+        try:
+            return image_from_message(image)
+        except ValueError as err:
+            raise CalibrationInputError(f"the newest camera frame cannot be used: {err}", 409) from None
+
     def _refuse(self, what: str) -> None:
         self.refused += 1
         if self.refused in (1, 10, 100) or self.refused % 1000 == 0:
             log.warning(f"{what} ({self.refused} refused so far)")
+
+    def _refused_request(self, what: str) -> None:
+        """A calibration request answered with an error (the page shows it): counted, logged."""
+        self.bad_input += 1
+        log.info(f"{what} ({self.bad_input} bad page requests so far)")
 
     def _bad(self, what: str) -> None:
         self.bad_input += 1

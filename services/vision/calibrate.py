@@ -75,6 +75,11 @@ class Fit:
     floor_false: float = 0.0                      # floor marks' pixels taken for any colour
     notes: list[str] = field(default_factory=list)
 
+    @property
+    def kept(self) -> list[str]:
+        """Colours of the configuration that were not marked (kept from the base one)."""
+        return [c.name for c in self.config.colors if c.name not in self.pixels]
+
     def toml(self, kept: Sequence[str] = ()) -> str:
         """The configuration as a vision TOML file (every fitted field written out)."""
         c = self.config

@@ -143,8 +143,7 @@ def _calibrate(args: argparse.Namespace) -> int:
     except CalibrationError as err:
         return _fail(f"refused: {err}")
     out = Path(args.out)
-    kept = [c.name for c in result.config.colors if c.name not in result.pixels]
-    out.write_text(result.toml(kept), encoding="utf-8")
+    out.write_text(result.toml(result.kept), encoding="utf-8")
     masks = Path(args.masks) if args.masks else out.with_suffix(".masks.png")
     written = _write_masks(masks, result.config, frames, by_frame)
     print("\n".join(result.lines()))

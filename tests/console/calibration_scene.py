@@ -1,0 +1,57 @@
+"""A camera scene to calibrate in the console's tests: a generated arena under one draw of the
+``harsh`` realism profile (as tests/vision/test_calibrate.py uses), its frames as the camera
+would publish them, and the rectangles a user would mark on them."""
+
+from __future__ import annotations
+
+import random
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from nad.bus_schemas import CameraImage
+from nad.services.camera.core import camera_image
+from nad.services.console.calibration import Calibration
+from nad.services.console.core import ConsoleCore
+from nad.services.console.network_view import load_description
+from nad.services.console.scene import PALETTE
+from nad.services.console.server import ConsoleServer
+from nad.services.organization.node import DEFAULT_NETWORK
+from nad.services.vision.config import VisionConfig
+from nad.services.vision.geometry import default_camera_model
+from nad.services.vision.marks import Mark
+from nad.tools.evaluation.frames import arena_world, realistic, scene_frames, user_marks
+
+FRAMES = 6
+
+
+@dataclass
+class Scene:
+    images: list[np.ndarray]          # BGR, as the camera delivers them
+    marks: dict[int, list[Mark]]      # frame position -> a user's rectangles (every colour, floor)
+
+    def message(self, i: int) -> CameraImage:
+        h, w = self.images[i].shape[:2]
+        return camera_image(self.images[i], 1_000_000 * (i + 1), default_camera_model(w, h))
+
+
+def make_scene() -> Scene:
+    world = arena_world(3, 0, realism="harsh")
+    frames = scene_frames(world, FRAMES, random.Random(1))
+    deliver = realistic(world)
+    return Scene([deliver(f) for f in frames], user_marks(frames, per_color=1, floor_frames=2))
+
+
+def console_server(folder: Path, announced: list[str] | None = None
+                   ) -> tuple[ConsoleCore, ConsoleServer]:
+    """A console's core and web server without a bus: the tests feed the core's camera."""
+    _, network = load_description(DEFAULT_NETWORK)
+    core = ConsoleCore(network)
+    hello: dict[str, Any] = {"network": network, "arena": None, "palette": PALETTE,
+                             "robot": "khepera", "replay": False, "bus": []}
+    say = announced.append if announced is not None else None
+    server = ConsoleServer(core, hello, lambda _req: {"accepted": False, "message": "no bus"},
+                           calibration=Calibration(VisionConfig.default(), folder), announce=say)
+    return core, server
