@@ -9,9 +9,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import msgspec
 import numpy as np
 
-from nad.bus_schemas import CameraImage
+from nad.bus_schemas import CameraImage, Header
 from nad.services.camera.core import camera_image
 from nad.services.console.calibration import Calibration
 from nad.services.console.core import ConsoleCore
@@ -33,8 +34,11 @@ class Scene:
     marks: dict[int, list[Mark]]      # frame position -> a user's rectangles (every colour, floor)
 
     def message(self, i: int) -> CameraImage:
+        """Frame i as the bus delivers it (stamped and numbered by its publisher)."""
         h, w = self.images[i].shape[:2]
-        return camera_image(self.images[i], 1_000_000 * (i + 1), default_camera_model(w, h))
+        stamp = 1_000_000 * (i + 1)
+        msg = camera_image(self.images[i], stamp, default_camera_model(w, h))
+        return msgspec.structs.replace(msg, header=Header(stamp=stamp, seq=i, source="camera"))
 
 
 def make_scene() -> Scene:

@@ -32,7 +32,7 @@
         <h3>marks on this frame</h3>
         <ol id="calib-marks" class="calib-marks"></ol>
       </div>
-      <div class="calib-main">
+      <div class="calib-main"><div class="calib-work">
         <div id="calib-frames" class="calib-frames"></div>
         <div class="calib-canvas-wrap"><canvas id="calib-canvas"></canvas>
           <div id="calib-empty" class="empty">no frame grabbed yet</div></div>
@@ -41,13 +41,14 @@
           <button id="calib-fit" class="primary" title="run vision's fitter (nad vision calibrate) on every frame and mark">Fit</button>
           <input id="calib-save-name" value="vision.toml" spellcheck="false" title="file name, written into the calibration folder">
           <button id="calib-save" title="write the fitted vision TOML into the calibration folder">Save</button>
-        </div>
+        </div></div>
+        <div class="calib-results">
         <div id="calib-saved" class="reply accepted" hidden></div>
         <div id="calib-refusal" class="reply rejected" hidden></div>
         <pre id="calib-result" hidden></pre>
         <div id="calib-masks" class="calib-masks"></div>
         <p class="hint" id="calib-terminal"></p>
-      </div>
+      </div></div>
     </div>`;
   document.body.appendChild(sheet);
 
@@ -107,6 +108,7 @@
 
   function renderFit(s) {
     const f = s.fit, refusal = $("calib-refusal"), result = $("calib-result"), masks = $("calib-masks");
+    $("calib-saved").hidden = !(f && f.ok && f.current && f.number === calib.savedFit);
     refusal.hidden = !(f && !f.ok);
     result.hidden = !(f && f.ok);
     if (!f) { masks.innerHTML = ""; return; }
@@ -146,13 +148,17 @@
     const ctx = canvas.getContext("2d");
     ctx.imageSmoothingEnabled = false;
     ctx.drawImage(im.img, 0, 0, canvas.width, canvas.height);
-    ctx.lineWidth = 2;
     ctx.font = "bold 12px system-ui";
+    // the colours a refused fit names are outlined in red: the marks to look at again
+    const refused = s.fit && !s.fit.ok ? s.fit.colors : [];
     for (const m of s.marks.filter((x) => x.frame === calib.frame)) {
-      const [x, y, w, h] = m.rect;
-      ctx.strokeStyle = ink(m.color, s);
+      const [x, y, w, h] = m.rect, bad = refused.includes(m.color);
+      ctx.lineWidth = 4; ctx.strokeStyle = "#000a";  // a dark halo: visible on its own colour
       ctx.strokeRect(x * k, y * k, w * k, h * k);
-      ctx.fillStyle = ink(m.color, s);
+      ctx.lineWidth = 2; ctx.strokeStyle = bad ? "#f85149" : ink(m.color, s);
+      ctx.strokeRect(x * k, y * k, w * k, h * k);
+      ctx.fillStyle = "#000"; ctx.fillText(m.color, x * k + 3, Math.max(13, y * k - 2));
+      ctx.fillStyle = bad ? "#f85149" : ink(m.color, s);
       ctx.fillText(m.color, x * k + 2, Math.max(12, y * k - 3));
     }
     const d = calib.drag;
@@ -231,6 +237,8 @@
     const box = $("calib-saved");
     box.hidden = !s;
     if (s) {
+      calib.savedFit = s.fit.number;
+      box.hidden = false;
       box.dataset.path = s.saved;
       box.textContent = `wrote ${s.saved}\nrun vision with it: ${s.command}`;
     }
