@@ -171,7 +171,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--port", type=int, default=0, help="router port on 127.0.0.1 (default: a free one)")
     p.add_argument("--console", nargs="?", type=console_port, const=DEFAULT_CONSOLE_PORT, metavar="PORT",
                    help=f"also serve the web console on http://127.0.0.1:PORT (default {DEFAULT_CONSOLE_PORT}; "
-                        "0 = a free one); --rate 1 to watch in real time")
+                        "0 = a free one); --rate 1 to watch in real time; its camera panel's colour "
+                        "calibration keeps frames and marks in OUT/calibration")
     p.add_argument("--robot", default="khepera", help="robot name in the keys (default khepera) of a scenario's "
                                                       "one [robot]")
     p.add_argument("--robots", metavar="NAME,NAME",

@@ -192,4 +192,5 @@ def _options(args, params: dict[str, str], endpoint: str, out: Path,
         camera_every=args.camera_every, trajectory=None if args.no_plots else str(out / "trajectory.png"),
         serial_link=str(out / "khepera.pty") if args.via_serial else None,
         console_port=(args.console or free_port()) if args.console is not None else 8080,
+        console_calibration=str(out / "calibration") if args.console is not None else None,
         zenoh_configs=configs, robots=several, realism=args.realism)

@@ -61,6 +61,7 @@ class Options:
     camera_device: str = "0"
     console_port: int = 8080
     console_listen: str = "127.0.0.1"
+    console_calibration: str | None = None  # the console's --calibration-dir (None: a temp folder)
     # process name -> Zenoh config file (TLS, user/password, access control), as --zenoh-config
     zenoh_configs: dict[str, str] = field(default_factory=dict)
     # several robots in one simulated arena: an organization, vision and motion each (named
@@ -122,7 +123,9 @@ def processes(o: Options, profiles: set[str] | frozenset[str] = frozenset(PROFIL
         *per_robot,
         Process("console", "nad-console", "nad.services.console",
                 (*console_robot, "--port", str(o.console_port), "--listen", o.console_listen,
-                 "--scenario", o.scenario, *network), profile="console"),
+                 "--scenario", o.scenario, *network,
+                 *(("--calibration-dir", o.console_calibration) if o.console_calibration else ())),
+                profile="console"),
         Process("camera", "nad-camera", "nad.services.camera", (*common, "--device", o.camera_device), profile="robot"),
         # the bus as ROS 2 topics (CDR) for zenoh-bridge-ros2dds; it only watches (no --accept-cmd-vel)
         Process("ros2", "nad-ros2", "nad.services.ros2",

@@ -157,7 +157,8 @@ class Calibration:
                        "click": 2 * CLICK_HALF + 1},
             "frames": [{"index": i, "name": Path(name).name, "width": shape[1], "height": shape[0]}
                        for i, (name, shape) in enumerate(self._frames)],
-            "marks": [{"index": k, "frame": index[m.frame], "color": m.color, "rect": list(m.rect)}
+            "marks": [{"index": k, "frame": index[str(m.frame)], "color": m.color,
+                       "rect": list(m.rect)}
                       for k, m in enumerate(self._marks)],
             "fit": None if r is None else self._fit_summary(r),
             "terminal": self._terminal_command(),
@@ -367,7 +368,7 @@ def _mask_pictures(result: Fit, images: list[np.ndarray],
         pictures = []
         for i, (image, (_, masks)) in enumerate(zip(images, seen, strict=True)):
             grey = cv2.cvtColor(cv2.cvtColor(image, cv2.COLOR_BGR2GRAY), cv2.COLOR_GRAY2BGR)
-            picture = (grey * 0.35).astype(np.uint8)
+            picture: np.ndarray = (grey * 0.35).astype(np.uint8)
             mask = masks.get(spec.name)
             if mask is not None:
                 picture[mask > 0] = ink

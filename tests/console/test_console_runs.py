@@ -31,6 +31,8 @@ def test_nad_run_with_console_in_lockstep(procs, tmp_path):
             page.goto(f"http://127.0.0.1:{web}/")
             page.wait_for_selector("#network .neuron")  # drawn by the page's script once it has the network
             assert page.locator("#network .neuron").count() == 106
+            folder = page.evaluate("async () => (await (await fetch('/calibration')).json()).folder")
+            assert folder == str((tmp_path / "run" / "calibration").resolve())  # under the run folder
             # lockstep runs at ~100 steps/s here; the page keeps up and sees the goal reached. The run
             # may be nearly over by the time the page is up, so only a few comparisons are guaranteed.
             reached, samples = "#goal-status li[data-goal=deliver][data-state=reached]", 0
