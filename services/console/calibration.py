@@ -279,8 +279,9 @@ class Calibration:
             return self._state()
 
     def run_fit(self) -> dict[str, Any]:
-        """Fit from the folder's files as ``nad vision calibrate FOLDER/frames --marks
-        FOLDER/marks.toml`` does; a refusal is a result (its text and colours), not an error."""
+        """Fit from the session's files as ``nad vision calibrate FOLDER/frames --marks
+        FOLDER/marks.toml`` does (the same frames, unless more were put in the folder since);
+        a refusal is a result (its text and colours), not an error."""
         with self._lock:
             if not self._marks:
                 raise CalibrationInputError("nothing is marked yet: grab a frame and mark each "
@@ -288,7 +289,7 @@ class Calibration:
             folder = self._ensure_folder()
             marks_path = folder / MARKS_FILE
             try:
-                frames = read_sources([folder / FRAMES_DIR])
+                frames = read_sources([name for name, _ in self._frames])
                 by_frame = frame_index(load_marks(marks_path), frames, str(marks_path))
             except MarksError as err:
                 raise CalibrationInputError(f"the folder's files cannot be used: {err}", 409) from None

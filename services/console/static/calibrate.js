@@ -93,9 +93,17 @@
     if (calib.frame === null || calib.frame >= s.frames.length) calib.frame = s.frames.length ? s.frames.length - 1 : null;
     if (s.grabbed !== undefined) { calib.frame = s.grabbed; delete s.grabbed; }
     const count = (i) => s.marks.filter((m) => m.frame === i).length;
-    $("calib-frames").innerHTML = s.frames.map((f) => `<img class="thumb${f.index === calib.frame ? " on" : ""}" data-index="${f.index}"
-      src="${url(`/calibration/frames/${f.index}.png`)}" title="${esc(f.name)}: ${count(f.index)} marks">`).join("");
-    document.querySelectorAll("#calib-frames .thumb").forEach((t) => { t.onclick = () => { calib.frame = Number(t.dataset.index); render(calib.state); }; });
+    const frames = s.frames.map((f) => f.name).join("|");
+    if (frames !== calib.framesKey) {  // new pictures only when the frames changed
+      calib.framesKey = frames;
+      $("calib-frames").innerHTML = s.frames.map((f) => `<img class="thumb" data-index="${f.index}" src="${url(`/calibration/frames/${f.index}.png`)}">`).join("");
+      document.querySelectorAll("#calib-frames .thumb").forEach((t) => { t.onclick = () => { calib.frame = Number(t.dataset.index); render(calib.state); }; });
+    }
+    document.querySelectorAll("#calib-frames .thumb").forEach((t) => {
+      const i = Number(t.dataset.index);
+      t.classList.toggle("on", i === calib.frame);
+      t.title = `${s.frames[i].name}: ${count(i)} marks`;
+    });
     const mine = s.marks.filter((m) => m.frame === calib.frame);
     $("calib-marks").innerHTML = mine.length ? mine.map((m) => `<li data-index="${m.index}"><span class="sw" style="background:${ink(m.color, s)}"></span>
       ${esc(m.color)} <span class="sub">[${m.rect.join(", ")}]</span><button class="x" title="remove this mark" data-index="${m.index}">×</button></li>`).join("")
@@ -111,15 +119,17 @@
     $("calib-saved").hidden = !(f && f.ok && f.current && f.number === calib.savedFit);
     refusal.hidden = !(f && !f.ok);
     result.hidden = !(f && f.ok);
-    if (!f) { masks.innerHTML = ""; return; }
+    if (!f) { masks.innerHTML = ""; calib.masksKey = null; return; }
     const stale = f.current ? "" : " (the frames or marks changed since: fit again)";
     if (!f.ok) {
       refusal.textContent = `refused${stale}: ${f.refused}`;
       refusal.dataset.colors = f.colors.join(",");
-      masks.innerHTML = "";
+      masks.innerHTML = ""; calib.masksKey = null;
       return;
     }
     result.textContent = f.lines.join("\n") + stale;
+    if (calib.masksKey === f.number) return;  // this fit's pictures are up already
+    calib.masksKey = f.number;
     masks.dataset.fit = f.number;
     masks.innerHTML = f.colors.map((c) => `<div class="calib-mask-row" data-color="${esc(c.name)}">
       <span class="colorchip" style="background:${ink(c.name, s)}">${esc(c.name)}</span>
