@@ -278,6 +278,18 @@ class Calibration:
             self._write_marks()
             return self._state()
 
+    def remove_frame(self, body: Any) -> dict[str, Any]:
+        """``{"frame": N}``: frame N goes, from the folder too, with its marks (a blurred or
+        wrong grab: unmarked frames count as well, they carry vision's floor memory)."""
+        with self._lock:
+            name, _ = self._frame(body.get("frame") if isinstance(body, dict) else None)
+            Path(name).unlink(missing_ok=True)
+            self._frames = [f for f in self._frames if f[0] != name]
+            self._hashes = {d: n for d, n in self._hashes.items() if n != name}
+            self._marks = [m for m in self._marks if m.frame != name]
+            self._write_marks()
+            return self._state()
+
     def run_fit(self) -> dict[str, Any]:
         """Fit from the session's files as ``nad vision calibrate FOLDER/frames --marks
         FOLDER/marks.toml`` does (the same frames, unless more were put in the folder since);

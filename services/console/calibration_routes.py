@@ -6,6 +6,7 @@
     POST /calibration/grab                     keep the newest camera frame
     POST /calibration/marks                    {frame, color, rect: [x, y, w, h] | point: [x, y]}
     POST /calibration/marks/delete             {index}
+    POST /calibration/frames/delete            {frame}: the frame (its file) and its marks
     POST /calibration/fit                      vision's fitter on every frame and mark
     POST /calibration/save                     {name}: the fitted TOML into the folder
 
@@ -108,6 +109,7 @@ def calibration_routes(session: Calibration, newest_frame: Callable[[], np.ndarr
         Route("/calibration/grab", json_call(grab), methods=["POST"]),
         Route("/calibration/marks", json_call(session.add_mark), methods=["POST"]),
         Route("/calibration/marks/delete", json_call(session.remove_mark), methods=["POST"]),
+        Route("/calibration/frames/delete", json_call(session.remove_frame), methods=["POST"]),
         Route("/calibration/fit", json_call(lambda _d: session.run_fit()), methods=["POST"]),
         Route("/calibration/save", json_call(save), methods=["POST"]),
     ]

@@ -111,6 +111,15 @@ def test_grab_mark_fit_save_and_the_terminal_tool_refits_from_the_same_files(sce
     again = Calibration(VisionConfig.default(), folder).state()  # a new console resumes the folder
     assert again["frames"] == state["frames"] and again["marks"] == state["marks"]
 
+    # a frame removed goes from the folder with its marks; the fit shown is no longer current
+    first = scene.marks[min(scene.marks)]
+    after = client.post("/calibration/frames/delete", json={"frame": min(scene.marks)}).json()
+    assert len(after["frames"]) == len(scene.images) - 1 and len(after["marks"]) == n - len(first)
+    assert len(list((folder / "frames").iterdir())) == len(scene.images) - 1
+    assert len(load_marks(folder / "marks.toml")) == n - len(first) and not after["fit"]["current"]
+    core.on_image(scene.message(min(scene.marks)))  # no longer grabbed: may be grabbed again
+    assert client.post("/calibration/grab", json={}).status_code == 200
+
 
 def test_two_colours_that_cannot_be_separated_are_refused_by_name(scene, console):
     core, server, client, _ = console
@@ -153,12 +162,13 @@ def test_bad_requests_get_a_clear_error_and_the_console_goes_on(scene, console):
     assert "application/json" in error(mark, 415, content=b"frame=0", headers={"content-type": "text/plain"})
     assert "at most 4096 bytes" in error(mark, 413, json={"frame": 0, "color": "x" * 5000})
     assert "'index' is 7" in error("/calibration/marks/delete", 400, json={"index": 7})
+    assert "'frame' is None" in error("/calibration/frames/delete", 400, json={})
     for name in ("../x.toml", "marks.toml", "sub/x.toml", "x.txt", 3):
         assert "'name'" in error("/calibration/save", 400, json={"name": name})
     assert "nothing is marked" in error("/calibration/fit", 409, json={})
     assert client.get("/calibration/masks/1/red/0.png").status_code == 404
     assert client.get("/calibration/frames/9.png").status_code == 404
-    assert server.bad_input >= 17  # each counted (and logged)
+    assert server.bad_input >= 18  # each counted (and logged)
     assert client.get("/calibration").json()["marks"] == []  # nothing bad was kept
     assert client.get("/calibration/frames/0.png").content[:4] == b"\x89PNG"
 

@@ -31,6 +31,7 @@
           choosing its colour; mark plain floor too. Several frames, under the robot's light.</p>
         <h3>marks on this frame</h3>
         <ol id="calib-marks" class="calib-marks"></ol>
+        <button id="calib-drop" title="remove this frame and its marks (from the folder too)">Remove this frame</button>
       </div>
       <div class="calib-main"><div class="calib-work">
         <div id="calib-frames" class="calib-frames"></div>
@@ -109,6 +110,7 @@
       ${esc(m.color)} <span class="sub">[${m.rect.join(", ")}]</span><button class="x" title="remove this mark" data-index="${m.index}">×</button></li>`).join("")
       : `<li class="empty">none</li>`;
     document.querySelectorAll("#calib-marks button.x").forEach((b) => { b.onclick = () => act("/calibration/marks/delete", { index: Number(b.dataset.index) }); });
+    $("calib-drop").disabled = calib.frame === null;
     loadFrame();
     renderFit(s);
     $("calib-terminal").textContent = s.terminal ? `The same files in the terminal: ${s.terminal}` : "";
@@ -237,6 +239,7 @@
   $("calib-open").onclick = open;
   $("calib-close").onclick = close;
   $("calib-grab").onclick = () => act("/calibration/grab", {});
+  $("calib-drop").onclick = () => { if (calib.frame !== null) act("/calibration/frames/delete", { frame: calib.frame }); };
   $("calib-fit").onclick = async () => {
     const b = $("calib-fit");
     b.disabled = true; b.textContent = "fitting…";
