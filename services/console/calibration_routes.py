@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import asyncio
 import json
-import logging
 from collections.abc import Callable
 from typing import Any
 
@@ -32,7 +31,6 @@ from starlette.routing import Route
 from nad.services.console.calibration import Calibration, CalibrationInputError
 
 MAX_BODY = 4096  # bytes of one request's JSON
-log = logging.getLogger("console")
 
 
 async def _body(request: Request) -> Any:
@@ -60,8 +58,8 @@ async def _body(request: Request) -> Any:
 def calibration_routes(session: Calibration, newest_frame: Callable[[], np.ndarray | None],
                        announce: Callable[[str], None], on_bad: Callable[[str], None]) -> list[Route]:
     """The routes over ``session``. ``newest_frame``: the camera frame the console holds (BGR,
-    None before the first); ``announce``: tells the user (the console's output) where a fit was
-    saved; ``on_bad``: counts and logs a refused request."""
+    None before the first); ``announce``: tells the user (the console's output) where a temporary
+    folder was made and where a fit was saved; ``on_bad``: counts and logs a refused request."""
 
     def answer(err: CalibrationInputError, request: Request) -> JSONResponse:
         on_bad(f"calibration {request.method} {request.url.path[:60]}: {err}")
@@ -86,9 +84,10 @@ def calibration_routes(session: Calibration, newest_frame: Callable[[], np.ndarr
         return endpoint
 
     def grab(_data: Any) -> dict[str, Any]:
+        fresh = session.folder is None
         state = session.grab(newest_frame())
-        if state["frames"] and len(state["frames"]) == 1:
-            log.info(f"calibration: frames and marks go to {state['folder']}")
+        if fresh:  # a temporary folder, made now: say where
+            announce(f"calibration frames and marks go to {state['folder']}")
         return state
 
     def save(data: Any) -> dict[str, Any]:

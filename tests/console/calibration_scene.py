@@ -48,7 +48,7 @@ def make_scene() -> Scene:
     return Scene([deliver(f) for f in frames], user_marks(frames, per_color=1, floor_frames=2))
 
 
-def console_server(folder: Path, announced: list[str] | None = None
+def console_server(folder: Path | None, announced: list[str] | None = None
                    ) -> tuple[ConsoleCore, ConsoleServer]:
     """A console's core and web server without a bus: the tests feed the core's camera."""
     _, network = load_description(DEFAULT_NETWORK)

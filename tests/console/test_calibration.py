@@ -173,6 +173,20 @@ def test_bad_requests_get_a_clear_error_and_the_console_goes_on(scene, console):
     assert client.get("/calibration/frames/0.png").content[:4] == b"\x89PNG"
 
 
+def test_without_a_folder_a_temporary_one_is_made_at_the_first_grab_and_named(scene, monkeypatch, tmp_path):
+    monkeypatch.setenv("TMPDIR", str(tmp_path))  # tempfile's folder: this test's
+    monkeypatch.setattr("tempfile.tempdir", None)
+    announced: list[str] = []
+    core, server = console_server(None, announced)
+    with TestClient(server.asgi, base_url=URL) as client:
+        assert client.get("/calibration").json()["folder"] is None
+        core.on_image(scene.message(0))
+        folder = client.post("/calibration/grab", json={}).json()["folder"]
+    assert folder.startswith(str(tmp_path.resolve() / "nad-calibration-"))
+    assert (tmp_path / folder / "frames" / "frame_0000.png").exists()
+    assert announced == [f"calibration frames and marks go to {folder}"]
+
+
 def test_another_sites_page_and_a_missing_token_are_refused(scene, tmp_path):
     core, server = console_server(tmp_path / "c")
     core.on_image(scene.message(0))
