@@ -5,15 +5,21 @@ core's camera as the bus would)."""
 
 from __future__ import annotations
 
+import os
+
 import pytest
 
 from nad.services.console.server import bind
 from nad.services.vision.config import load_vision_config
 from tests.console.calibration_scene import console_server, make_scene
 from tests.console.live import browser, needs_chromium, wait_until
-from tests.helpers.procs import wait_listening
+from tests.helpers.procs import REPO, wait_listening
 
 pytestmark = [needs_chromium, pytest.mark.timeout(120)]
+# The docs' picture of the sheet after a fit: taken into docs/ when it is missing or when
+# NAD_UPDATE_SCREENSHOT=1 (so that test runs do not keep rewriting a committed file).
+SCREENSHOT = REPO / "docs" / "console-calibration.png"
+UPDATE = os.environ.get("NAD_UPDATE_SCREENSHOT") == "1" or not SCREENSHOT.exists()
 
 MARKS_JS = "() => window.nadCalibration.state ? window.nadCalibration.state.marks.length : -1"
 
@@ -81,6 +87,8 @@ def test_marking_rectangles_in_chromium_fits_shows_masks_saves_and_refuses_twins
                 .every(i => i.complete && i.naturalWidth === 160)"""), 10, "every mask picture loaded")
             assert page.locator("#calib-masks img").count() == 6 * len(scene.images)
 
+            if UPDATE:
+                page.screenshot(path=str(SCREENSHOT))
             page.fill("#calib-save-name", "camera.toml")
             page.click("#calib-save")
             page.wait_for_selector("#calib-saved:not([hidden])")
