@@ -125,6 +125,9 @@ class Calibration:
         marks_path = folder / MARKS_FILE
         if marks_path.exists():
             marks = load_marks(marks_path)
+            if len(marks) > MAX_MARKS:
+                raise MarksError(f"{marks_path}: {len(marks)} marks, more than the console's "
+                                 f"{MAX_MARKS}; use nad vision calibrate in the terminal")
             pairs = [(name, np.zeros((*shape, 1), np.uint8)) for name, shape in self._frames]
             frame_index(marks, pairs, str(marks_path))  # every mark on a frame of the folder
             unknown = sorted({m.color for m in marks} - self._names)
@@ -133,7 +136,7 @@ class Calibration:
                                  f"configuration's ({', '.join(sorted(self._names))})")
             by_number = [name for name, _ in self._frames]
             self._marks = [Mark(by_number[m.frame] if isinstance(m.frame, int) else m.frame,
-                                m.color, m.rect) for m in marks][:MAX_MARKS]
+                                m.color, m.rect) for m in marks]
 
     def _write_marks(self) -> None:
         folder = self._ensure_folder()

@@ -18,7 +18,7 @@ from nad.services.console.calibration import Calibration
 from nad.services.runtime.web_access import WebAccess
 from nad.services.vision import cli as vision_cli
 from nad.services.vision.config import VisionConfig, load_vision_config
-from nad.services.vision.marks import load_marks
+from nad.services.vision.marks import MarksError, load_marks
 from tests.console.calibration_scene import console_server, make_scene
 from tests.helpers.procs import REPO
 
@@ -226,6 +226,23 @@ def test_frames_marks_and_frame_size_are_bounded(scene, console, monkeypatch):
     monkeypatch.setattr(calibration_module, "MAX_FRAME_PIXELS", 100)
     r = client.post("/calibration/grab", json={})
     assert r.status_code == 409 and "160x120 px, more than the console's 100 px" in r.json()["error"]
+
+
+def test_a_folder_whose_marks_do_not_fit_it_is_refused_naming_the_file(tmp_path):
+    frames = tmp_path / "frames"
+    frames.mkdir()
+    cv2.imwrite(str(frames / "frame_0000.png"), np.full((12, 16, 3), 128, np.uint8))
+    marks = tmp_path / "marks.toml"
+    for text, says in (('frame = "frames/frame_0000.png"\ncolor = "pink"\nrect = [0, 0, 2, 2]', "'pink'"),
+                       ('frame = "frames/gone.png"\ncolor = "red"\nrect = [0, 0, 2, 2]', "not among"),
+                       ('frame = 0\ncolor = "red"\nrect = [10, 0, 9, 2]', "reaches outside")):
+        marks.write_text("[[mark]]\n" + text + "\n")
+        with pytest.raises(MarksError) as err:
+            Calibration(VisionConfig.default(), tmp_path)
+        assert str(marks) in str(err.value) and says in str(err.value)
+    marks.write_text('[[mark]]\nframe = 0\ncolor = "red"\nrect = [1, 2, 3, 4]\n')
+    assert Calibration(VisionConfig.default(), tmp_path).state()["marks"] == [
+        {"index": 0, "frame": 0, "color": "red", "rect": [1, 2, 3, 4]}]  # a frame number works too
 
 
 def test_a_bad_calibration_folder_or_vision_config_is_a_usage_error(tmp_path):
