@@ -43,7 +43,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                    help="folder of the camera panel's colour calibration: grabbed frames "
                         "(DIR/frames/), marks (DIR/marks.toml, the files nad vision calibrate "
                         "reads) and the fitted TOMLs; an existing one is resumed (default: a new "
-                        "temporary folder, created at the first grab and named on the page)")
+                        "temporary folder, created at the first grab and named on the page and "
+                        "the console's output)")
     g.add_argument("--vision-config", metavar="TOML",
                    help="the vision configuration nad-vision runs with: its colours are the ones "
                         "to mark, and the fit starts from it (default: vision's built-in)")
