@@ -32,6 +32,10 @@ services:
     volumes: ['./secure/motion.json5:/secure/motion.json5:ro', './secure/ca.pem:/secure/ca.pem:ro', './secure/motion.pem:/secure/motion.pem:ro',
       './secure/motion-key.pem:/secure/motion-key.pem:ro']
     environment: {NAD_CONNECT: 'tls/router:7447', NAD_ZENOH_CONFIG: /secure/motion.json5}
+  robot:
+    volumes: ['./secure/robot.json5:/secure/robot.json5:ro', './secure/ca.pem:/secure/ca.pem:ro', './secure/robot.pem:/secure/robot.pem:ro',
+      './secure/robot-key.pem:/secure/robot-key.pem:ro']
+    environment: {NAD_CONNECT: 'tls/router:7447', NAD_ZENOH_CONFIG: /secure/robot.json5}
   console:
     volumes: ['./secure/console.json5:/secure/console.json5:ro', './secure/ca.pem:/secure/ca.pem:ro',
       './secure/console.pem:/secure/console.pem:ro', './secure/console-key.pem:/secure/console-key.pem:ro']

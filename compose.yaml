@@ -8,7 +8,8 @@
 # a restarted recorder, writes run-1.mcap: it never overwrites). A service that dies is restarted
 # up to 3 times (on-failure:3); the simulator is not restarted. Profiles: sim, robot (bridge +
 # camera on the robot's machine), record, console (http://127.0.0.1:8080/?token=$NAD_WEB_TOKEN),
-# ros2 (the bus as ROS 2 topics, for zenoh-bridge-ros2dds).
+# ros2 (the bus as ROS 2 topics, for zenoh-bridge-ros2dds), composed (organization, vision and
+# motion in one process, nad-robot: add --scale organization=0 --scale vision=0 --scale motion=0).
 # The router and the console are published on 127.0.0.1 only; to spread the system over machines, publish the
 # router where the others reach it and set NAD_CONNECT=tcp/<router-host>:7447 for their services.
 
@@ -44,6 +45,14 @@ services:
   motion:
     image: nad:latest
     command: [nad-motion, --robot, khepera, --log-level, info]
+    environment: {NAD_CONNECT: 'tcp/router:7447', NAD_MODE: client}
+    depends_on: [router]
+    restart: on-failure:3
+  robot:
+    image: nad:latest
+    profiles: [composed]
+    command: [nad-robot, --robot, khepera, --log-level, info, --organization-goal, deliver, --organization-goal-param,
+      object=green, --organization-goal-param, ground=lightblue]
     environment: {NAD_CONNECT: 'tcp/router:7447', NAD_MODE: client}
     depends_on: [router]
     restart: on-failure:3

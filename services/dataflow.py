@@ -58,6 +58,7 @@ class Role:
     service: bool = True  # a process of a run (else a tool a user runs by hand)
     restarts: int = RESTARTS
     stop_stage: int | None = None  # nad run stops stage 0 first, then 1, ... (None: not in a run)
+    hosts: tuple[str, ...] = ()  # a composed process: the roles it runs (their tokens are its own)
 
     @property
     def subscribes(self) -> tuple[str, ...]:
@@ -132,15 +133,67 @@ ROLES: tuple[Role, ...] = (
 
 BY_NAME: Mapping[str, Role] = MappingProxyType({r.name: r for r in ROLES})
 PER_ROBOT: tuple[str, ...] = tuple(r.name for r in ROLES if r.per_robot)
+
+
+@dataclass(frozen=True)
+class Composition:
+    """Roles of one robot run in one process (``nad run --composed``, ``nad-robot``): one bus
+    session, one dispatch thread, and what one member publishes for another handed over in
+    memory (every message still goes on the bus, under the same key)."""
+
+    name: str  # the process's name and its bus user (``<robot>-<name>`` in a run of several robots)
+    description: str
+    members: tuple[str, ...]
+
+    @property
+    def local(self) -> frozenset[str]:
+        """The suffixes a member publishes and another member reads: handed over in memory."""
+        out = {s for m in self.members for s in role(m).publishes
+               for other in self.members if other != m and s in role(other).subscribes}
+        return frozenset(out - {"log"})
+
+
+# The robot's own services: the per-robot core of every run (a bridge and a camera stay apart:
+# they hold the robot's devices).
+ROBOT_SET = Composition("robot", "organization, vision and motion of one robot in one process",
+                        ("organization", "vision", "motion"))
+COMPOSITIONS: tuple[Composition, ...] = (ROBOT_SET,)
+
+
+def _union(c: Composition) -> Role:
+    """A composed process's role: the union of its members' (what its one bus user may do)."""
+    members = [BY_NAME[m] for m in c.members]
+
+    def joined(field_name: str) -> tuple[str, ...]:
+        return tuple(dict.fromkeys(s for m in members for s in getattr(m, field_name)))
+
+    stages = {m.stop_stage for m in members}
+    if len(stages) != 1:
+        raise ValueError(f"composition {c.name}: its members stop in different stages {stages}")
+    return Role(c.name, c.description, per_robot=True, reads=tuple(dict.fromkeys(
+                    s for m in members for s in m.subscribes)),
+                reads_all=any(m.reads_all for m in members), publishes=joined("publishes"),
+                asks=joined("asks"), answers=joined("answers"),
+                foreign_publishes=joined("foreign_publishes"), foreign_reads=joined("foreign_reads"),
+                announces=False, watches=any(m.watches for m in members),
+                restarts=min(m.restarts for m in members), stop_stage=stages.pop(), hosts=c.members)
+
+
+COMPOSED: Mapping[str, Role] = MappingProxyType({c.name: _union(c) for c in COMPOSITIONS})
 # The router joins no role: it is the bus. Its stop stage comes after every other's.
 ROUTER_STOP_STAGE = 1 + max(r.stop_stage for r in ROLES if r.stop_stage is not None)
 
 
 def role(name: str) -> Role:
+    """A role of the dataflow, or a composed process's union role."""
     try:
-        return BY_NAME[name]
+        return BY_NAME[name] if name in BY_NAME else COMPOSED[name]
     except KeyError:
-        raise KeyError(f"unknown role {name!r}; known: {', '.join(BY_NAME)}") from None
+        raise KeyError(f"unknown role {name!r}; known: {', '.join((*BY_NAME, *COMPOSED))}") from None
+
+
+def composition(name: str) -> Composition | None:
+    return next((c for c in COMPOSITIONS if c.name == name), None)
 
 
 def inputs(name: str) -> Mapping[str, int]:

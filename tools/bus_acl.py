@@ -8,7 +8,9 @@ only the messages its role declares, on the exact keys of its robots:
 - ``query`` on what it asks; ``declare_queryable`` and ``reply`` on what it answers;
 - ``liveliness_token`` on its own token ``nad/alive/<robot>/<role>/*``; liveliness subscribers
   and queries under ``nad/alive/**`` for the roles that watch;
-- a ``read-only`` role (console, observer) only subscribes (and the console declares its token).
+- a ``read-only`` role (console, observer) only subscribes (and the console declares its token);
+- a composed process (the dataflow's compositions: ``robot``, organization + vision + motion in
+  one process) is one user whose grants are the union of its members', their tokens included.
 
 Why no wildcard gets around it: Zenoh applies an allow rule to a message only where the rule's
 key expression *includes* the message's (``nad/khepera/cmd/wheels`` includes no ``nad/*/cmd/wheels``,
@@ -23,7 +25,7 @@ from __future__ import annotations
 from collections.abc import Iterable, Mapping
 
 from nad.bus_schemas.registry import DEFAULT_ROBOT, ROOT, topic
-from nad.services.dataflow import READ_ONLY, ROLES, Role
+from nad.services.dataflow import COMPOSED, READ_ONLY, ROLES, Role
 from nad.services.dataflow import role as role_named
 from nad.services.runtime.liveliness import ALIVE_PREFIX
 
@@ -46,7 +48,7 @@ def _users(robots: tuple[str, ...], home: str) -> list[tuple[str, Role, tuple[st
     its own robot's (``home``: the ``--robot`` of the shared processes, where their log and
     liveliness token go)."""
     out: list[tuple[str, Role, tuple[str, ...]]] = []
-    for r in ROLES:
+    for r in (*ROLES, *COMPOSED.values()):
         if r.per_robot and robots:
             out += [(user_name(r, robot), r, (robot,)) for robot in robots]
         elif r.per_robot:
@@ -76,7 +78,10 @@ def allowed(role: Role, scope: tuple[str, ...], granted: Iterable[str] = ()) -> 
     watch = [EVERY_TOKEN] if role.watches else []
     own_robot = scope if role.per_robot else scope[-1:]
     # its own token only: a read-only console still says it is up, as nothing else
-    token = [f"{ALIVE_PREFIX}/{r}/{role.name}/*" for r in own_robot] if role.announces else []
+    # (a composed process's: those of the members it hosts)
+    tokens = [m.name for m in map(role_named, role.hosts) if m.announces] if role.hosts else (
+        [role.name] if role.announces else [])
+    token = [f"{ALIVE_PREFIX}/{r}/{name}/*" for r in own_robot for name in tokens]
     allow = {"declare_subscriber": subscribe, "liveliness_token": token,
              "declare_liveliness_subscriber": watch, "liveliness_query": watch}
     if role.grant != READ_ONLY:

@@ -184,6 +184,11 @@ def register(sub: argparse._SubParsersAction) -> None:
                           "`nad secure-bus DIR` wrote it (DIR/router.json5, DIR/motion.json5, ...)")
     bus.add_argument("--zenoh-config", type=Path, metavar="FILE",
                      help="one Zenoh JSON5 config for the router and every process (see docs/security.md)")
+    p.add_argument("--composed", action="store_true",
+                   help="organization, vision and motion of each robot in one process (nad-robot), "
+                        "handing each other their messages in memory: fewer processes, less memory "
+                        "and latency, one unit to restart; every message is still on the bus "
+                        "(default: a process per service, each isolated)")
     p.add_argument("--no-plots", action="store_true", help="skip the pictures")
     p.add_argument("--summary-json", type=Path, metavar="FILE",
                    help="also write every field of the summary as JSON: sequence, goals, outcome, "

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from nad.services.dataflow import ROLES, role
+from nad.services.dataflow import ROBOT_SET, ROLES, role
 from nad.services.organization import DEFAULT_NETWORK
 from nad.services.runtime import BusSettings
 from nad.services.runtime.config import BusConfigError, load_zenoh_file
@@ -139,11 +139,13 @@ def _zenoh_configs(args, robots: list[RobotRun]) -> dict[str, str]:
     ``--zenoh-config FILE`` one for all; each is checked before anything starts, and the secure
     folder's secrets must be private."""
     names = ["router", *(r.name for r in ROLES if r.service or r.name == "run")]
+    if args.composed:  # the composed process logs in as its own user: its members' grants
+        names = [n for n in names if n not in PER_ROBOT] + [ROBOT_SET.name]
     if args.secure is not None:
         configs = {n: str(args.secure / f"{n}.json5") for n in names}
         for r in robots:
             if r.process is not None:
-                for service in PER_ROBOT:
+                for service in (ROBOT_SET.name,) if args.composed else PER_ROBOT:
                     configs[r.proc(service)] = str(args.secure / f"{user_name(role(service), r.name)}.json5")
         problems = exposed_secrets(args.secure, [Path(c).name for c in _used(configs, robots)]
                                    + ["users.txt", CERT_FILES[2]])
@@ -162,7 +164,7 @@ def _used(configs: dict[str, str], robots: list[RobotRun]) -> list[str]:
     """The config files a run gives its processes (a robot of several uses its own, not the
     plain service's)."""
     several = any(r.process is not None for r in robots)
-    return sorted({c for n, c in configs.items() if not (several and n in PER_ROBOT)})
+    return sorted({c for n, c in configs.items() if not (several and n in (*PER_ROBOT, ROBOT_SET.name))})
 
 
 def _bus_scheme(configs: dict[str, str]) -> str:
@@ -192,4 +194,4 @@ def _options(args, params: dict[str, str], endpoint: str, out: Path,
         camera_every=args.camera_every, trajectory=None if args.no_plots else str(out / "trajectory.png"),
         serial_link=str(out / "khepera.pty") if args.via_serial else None,
         console_port=(args.console or free_port()) if args.console is not None else 8080,
-        zenoh_configs=configs, robots=several, realism=args.realism)
+        zenoh_configs=configs, robots=several, realism=args.realism, composed=args.composed)

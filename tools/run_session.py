@@ -10,7 +10,8 @@ import sys
 import time
 from dataclasses import dataclass
 
-from nad.services.dataflow import stop_stages
+from nad.services.composed.options import prefixed
+from nad.services.dataflow import role, stop_stages
 from nad.services.runtime import BusSettings, Node
 from nad.services.runtime.config import bus_open_error
 from nad.tools.launch import Launcher, describe_exit, wait_listening
@@ -188,7 +189,8 @@ def _restart_args(name: str, args, robots: list[RobotRun]) -> tuple[str, ...]:
     r = next((r for r in robots if r.proc("organization") == name), None)
     if r is None or not args.goals:
         return ()
-    return ("--goals-skip", str(max(0, r.watch.goals.changes - (1 if r.goal else 0))))
+    skip = ("--goals-skip", str(max(0, r.watch.goals.changes - (1 if r.goal else 0))))
+    return prefixed("organization", skip) if r.composed else skip
 
 
 def _is_back(node: Node, name: str, *, plan: RunPlan, stale: set[tuple[str, str, str]]) -> bool:
@@ -196,7 +198,10 @@ def _is_back(node: Node, name: str, *, plan: RunPlan, stale: set[tuple[str, str,
     if name == "router":
         return wait_listening(plan.port, 0.05)
     service, robot = service_of(name, plan.options)
-    return any(n == service and (robot, n, zid) not in stale for n, zid in node.live_instances(0.3, robot))
+    live = node.live_instances(0.3, robot)
+    # a composed process is back when each of its members has a new token up
+    return all(any(n == s and (robot, n, zid) not in stale for n, zid in live)
+               for s in role(service).hosts or (service,))
 
 
 def _set_current_goal(node: Node, rec: GoalRecord, robot: str) -> bool:

@@ -14,12 +14,15 @@ import sys
 from dataclasses import dataclass, field, replace
 
 from nad.bus_schemas.robot import CONTROL_TICK
-from nad.services.dataflow import RESTARTS, role
+from nad.services.composed.options import prefixed
+from nad.services.dataflow import RESTARTS, ROBOT_SET, role
 
-PROFILES = ("sim", "robot", "record", "console", "ros2")
+# composed: the robot's services as one process (nad-robot) in place of organization, vision and
+# motion (compose: with --scale organization=0 --scale vision=0 --scale motion=0)
+PROFILES = ("sim", "robot", "record", "console", "ros2", "composed")
 
 
-PER_ROBOT = ("organization", "vision", "motion")  # one of each per robot of a run
+PER_ROBOT = ROBOT_SET.members  # one of each per robot of a run (one nad-robot each, composed)
 
 
 @dataclass(frozen=True)
@@ -66,6 +69,8 @@ class Options:
     # several robots in one simulated arena: an organization, vision and motion each (named
     # organization-<robot>, ...), with its own goal; empty: the one robot ``robot``
     robots: tuple[RobotGoal, ...] = ()
+    # organization, vision and motion of each robot in one process (the dataflow's ROBOT_SET)
+    composed: bool = False
 
 
 def process_name(service: str, robot: str | None) -> str:
@@ -74,9 +79,10 @@ def process_name(service: str, robot: str | None) -> str:
 
 
 def service_of(name: str, o: Options) -> tuple[str, str]:
-    """(service, robot) a process name stands for: what its liveliness token says."""
+    """(service, robot) a process name stands for: what its liveliness token says (a composed
+    process's: its role, whose ``hosts`` declare the tokens)."""
     for r in o.robots:
-        for service in PER_ROBOT:
+        for service in (*PER_ROBOT, ROBOT_SET.name):
             if name == process_name(service, r.name):
                 return service, r.name
     return name, o.robot
@@ -134,8 +140,9 @@ def processes(o: Options, profiles: set[str] | frozenset[str] = frozenset(PROFIL
     chosen = [p for p in procs if p.profile is None or p.profile in profiles]
     if "sim" in profiles:
         # the bridge of a serial simulator comes up after it (it opens the simulator's pty)
-        waits = [_wait_name(p.name, o) for p in chosen if p.name not in ("router", "camera")
-                 and (sim_waits is None or p.profile is None or p.profile in sim_waits)]
+        waits = [w for p in chosen if p.name not in ("router", "camera")
+                 and (sim_waits is None or p.profile is None or p.profile in sim_waits)
+                 for w in _wait_names(p.name, o)]
         sim = Process("sim", "nad-sim", "nad.services.sim", (
             *common, "--scenario", o.scenario, *(("--lockstep",) if o.timing == "lockstep" else ("--rate", str(o.rate))),
             "--tick", str(o.tick), "--duration", str(o.duration), *(("--until-goal",) if o.until_goal else ()),
@@ -152,23 +159,26 @@ def processes(o: Options, profiles: set[str] | frozenset[str] = frozenset(PROFIL
 
 def _robot_set(o: Options, r: RobotGoal, timing: tuple[str, ...], network: tuple[str, ...],
                named: bool) -> list[Process]:
-    """Organization, vision and motion of one robot (process names with its name if ``named``)."""
+    """Organization, vision and motion of one robot (process names with its name if ``named``),
+    or with ``o.composed`` the one nad-robot process that runs them."""
     common = ("--robot", r.name, "--log-level", o.log_level)
     goal = (("--goal", r.goal, *_pairs("--goal-param", r.params)) if r.goal else ()) + (
         ("--goals", o.goal_script) if o.goal_script else ())
     name = (lambda service: process_name(service, r.name)) if named else (lambda service: service)
-    return [
-        Process(name("organization"), "nad-organization", "nad.services.organization",
-                (*common, *timing, *goal, *network)),
-        Process(name("vision"), "nad-vision", "nad.services.vision", (*common, *timing)),
-        Process(name("motion"), "nad-motion", "nad.services.motion", (*common, *timing)),
-    ]
+    own = {"organization": (*goal, *network), "vision": (), "motion": ()}
+    if o.composed:
+        return [Process(name(ROBOT_SET.name), "nad-robot", "nad.services.composed",
+                        (*common, *timing, *(a for m in ROBOT_SET.members for a in prefixed(m, own[m]))),
+                        restarts=role(ROBOT_SET.name).restarts)]
+    return [Process(name(m), f"nad-{m}", f"nad.services.{m}", (*common, *timing, *own[m]))
+            for m in ROBOT_SET.members]
 
 
-def _wait_name(name: str, o: Options) -> str:
-    """What the simulator's --wait-for names: a service, or robot/service for another robot."""
+def _wait_names(name: str, o: Options) -> list[str]:
+    """What the simulator's --wait-for names for a process: its service (a composed process's
+    members), as robot/service for another robot."""
     service, robot = service_of(name, o)
-    return service if robot == o.robot else f"{robot}/{service}"
+    return [s if robot == o.robot else f"{robot}/{s}" for s in role(service).hosts or (service,)]
 
 
 def _with_config(p: Process, path: str | None) -> Process:
@@ -193,7 +203,8 @@ COMPOSE_HEADER = """\
 # a restarted recorder, writes run-1.mcap: it never overwrites). A service that dies is restarted
 # up to 3 times (on-failure:3); the simulator is not restarted. Profiles: sim, robot (bridge +
 # camera on the robot's machine), record, console (http://127.0.0.1:8080/?token=$NAD_WEB_TOKEN),
-# ros2 (the bus as ROS 2 topics, for zenoh-bridge-ros2dds).
+# ros2 (the bus as ROS 2 topics, for zenoh-bridge-ros2dds), composed (organization, vision and
+# motion in one process, nad-robot: add --scale organization=0 --scale vision=0 --scale motion=0).
 # The router and the console are published on 127.0.0.1 only; to spread the system over machines, publish the
 # router where the others reach it and set NAD_CONNECT=tcp/<router-host>:7447 for their services.
 """
@@ -211,7 +222,7 @@ EXTRA = {  # what only containers need
 def compose_document(o: Options = COMPOSE_OPTIONS) -> dict:
     services = {}
     sim = {p.name: p for p in processes(o, sim_waits={"sim", "record"})}["sim"]
-    for p in processes(o):
+    for p in _with_composed(processes(o), o):
         p = sim if p.name == "sim" else p
         svc: dict = {"image": "nad:latest"}
         if p.name == "router":
@@ -228,6 +239,14 @@ def compose_document(o: Options = COMPOSE_OPTIONS) -> dict:
         svc["restart"] = f"on-failure:{p.restarts}" if p.restarts else "no"
         services[p.name] = svc | EXTRA.get(p.name, {})
     return {"name": "nad", "services": services}
+
+
+def _with_composed(procs: list[Process], o: Options) -> list[Process]:
+    """``procs`` and, after the robot's services, the composed process under the ``composed``
+    profile (the same tokens: the simulator's --wait-for holds for either)."""
+    robot = next(p for p in processes(replace(o, composed=True)) if p.name == ROBOT_SET.name)
+    at = max(i for i, p in enumerate(procs) if p.name in ROBOT_SET.members) + 1
+    return [*procs[:at], replace(robot, profile="composed"), *procs[at:]]
 
 
 def compose_text(o: Options = COMPOSE_OPTIONS) -> str:
@@ -259,7 +278,7 @@ SECURE_ROUTER_FILES = ("router.json5", "users.txt", "ca.pem", "router.pem", "rou
 
 def compose_secure_document(o: Options = COMPOSE_OPTIONS) -> dict:
     services = {}
-    for p in processes(replace(o, router_listen=SECURE_ROUTER)):
+    for p in _with_composed(processes(replace(o, router_listen=SECURE_ROUTER)), o):
         # each container gets its own files only, never another user's password or key
         own = SECURE_ROUTER_FILES if p.name == "router" else (f"{p.name}.json5", "ca.pem", f"{p.name}.pem",
                                                                 f"{p.name}-key.pem")

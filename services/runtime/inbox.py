@@ -62,6 +62,7 @@ class Delivery:
     payload: bytes | None  # None: the newest payload waits in the key's latest slot
     encoding: str = ""
     size: int = 0  # bytes of ``payload`` counted against the inbox's budget
+    message: Any = None  # handed over in memory by a node of the same process: no payload
 
 
 @dataclass(slots=True)

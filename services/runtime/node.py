@@ -14,7 +14,7 @@ import queue
 import threading
 import time
 from collections.abc import Callable, Mapping
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import msgspec
 import zenoh
@@ -44,6 +44,9 @@ from nad.services.runtime.tick_driver import TickDriver, TickHandler
 from nad.services.runtime.ticker import TICK_TIME, TickTime, TimeMode
 from nad.services.runtime.timers import Timers
 
+if TYPE_CHECKING:
+    from nad.services.runtime.composite import Composite
+
 _IDLE_WAIT_S = 0.1  # the dispatch loop's longest wait: how soon it notices a stop or a deadline
 # Logged on close: the most the inbox held (messages, bytes) against its budget.
 INBOX_PEAK = "inbox peak"
@@ -63,6 +66,7 @@ class Node:
         lockstep_timeout_s: float = 2.0,
         alive: bool = True,
         bus_log: bool = True,
+        composite: Composite | None = None,
     ):
         self.name = name
         self.robot = robot
@@ -79,8 +83,11 @@ class Node:
         self._token: zenoh.LivelinessToken | None = None
         self._subs: list[Any] = []
         self._pubs: list[TypedPublisher] = []
-        self._inbox = Inbox(self.drops.overflow, self.drops.oversized,
-                            limit=self.settings.inbox_messages, byte_limit=self.settings.inbox_bytes)
+        # a member of a composed process shares its session and its inbox (one dispatch thread)
+        self.composite = composite
+        self._inbox = composite.inbox if composite is not None else Inbox(
+            self.drops.overflow, self.drops.oversized,
+            limit=self.settings.inbox_messages, byte_limit=self.settings.inbox_bytes)
         self._timers = Timers()
         self._ticks: TickDriver | None = None
         # where the ticks' time goes (compute, lockstep wait), logged on close for bench_lockstep
@@ -91,7 +98,8 @@ class Node:
 
     # ---- lifecycle -------------------------------------------------------------------------
     def open(self) -> Node:
-        self.session = zenoh.open(zenoh_config(self.settings))
+        self.session = (self.composite.require_session() if self.composite is not None
+                        else zenoh.open(zenoh_config(self.settings)))
         if self.time_mode is not TimeMode.WALL:
             self.subscribe("clock", self._on_clock)
         if self._bus_log:
@@ -196,8 +204,9 @@ class Node:
         if self._token is not None:
             with contextlib.suppress(Exception):
                 self._token.undeclare()
-        with contextlib.suppress(Exception):
-            self.session.close()
+        if self.composite is None:  # a composed process's session is closed by its composite
+            with contextlib.suppress(Exception):
+                self.session.close()
         self.session = None
         if self._restore_signals is not None:
             self._restore_signals()
@@ -236,7 +245,10 @@ class Node:
 
     def publisher(self, suffix: str, *, robot: str | None = None, source: str | None = None) -> TypedPublisher:
         t = topic(suffix)
-        pub = TypedPublisher(self.require_session(), t, t.key(robot or self.robot), source or self.name, self.now_ns)
+        key = t.key(robot or self.robot)
+        pub = TypedPublisher(self.require_session(), t, key, source or self.name, self.now_ns)
+        if self.composite is not None and self.composite.is_local(suffix, key):
+            pub = self.composite.tee(pub)  # also handed in memory to the members that read it
         self._pubs.append(pub)
         return pub
 
@@ -245,6 +257,12 @@ class Node:
         """Call ``handler(message, key)`` on the node thread for every valid message on ``suffix``."""
         t = topic(suffix)
         route = TypedRoute(t, handler)
+        key = t.key(robot or self.robot)
+        if self.composite is not None:
+            self.composite.own(route, self)
+            if self.composite.is_local(suffix, key):  # a member of this process publishes it
+                self.composite.subscribe_local(key, route)
+                return
         self._subs.append(self.require_session().declare_subscriber(
             t.key(robot or self.robot), self._inbox.subscriber_callback(route, latest=t.delivery == "latest")))
 
@@ -262,10 +280,16 @@ class Node:
         self.drops.malformed_message(key, reason, what)
 
     def _deliver(self, item: Delivery) -> None:
+        route, key = item.route, item.key
+        if item.message is not None:  # from a member of this composed process: no decode
+            try:
+                route.handler(item.message, key)  # type: ignore[call-arg, arg-type]
+            except Exception:
+                self.drops.handler_failed("handler failed", key=key)
+            return
         payload = item.payload if item.payload is not None else self._inbox.take_latest(item.key)
         if payload is None:
             return
-        route, key = item.route, item.key
         try:
             if isinstance(route, RawRoute):
                 route.handler(key, payload, item.encoding)
@@ -285,6 +309,8 @@ class Node:
         t = topic(suffix)
         key = t.key(self.robot)
         route = QueryRoute(t, handler)
+        if self.composite is not None:
+            self.composite.own(route, self)
         self._subs.append(self.require_session().declare_queryable(key, self._inbox.query_callback(route, key)))
 
     def _answer(self, item: Request) -> None:

@@ -1,0 +1,151 @@
+"""Several nodes in one process: one Zenoh session, one inbox, one dispatch thread.
+
+A composed process (``nad-robot``: the dataflow's ``ROBOT_SET``) builds each member service on a
+:class:`~nad.services.runtime.node.Node` of its own (its name, log, liveliness token, drops,
+timers, ticks), but they share this session and inbox. What one member publishes on a key
+another member reads (the composition's ``local`` suffixes) is handed to that member in memory,
+as the message object itself, queued in the shared inbox like any arrival (so a handler never
+runs inside another's publish), and put on the bus as well, under the same key: the recorder,
+the console and every tool still see every message. A member subscribes to such a key in
+memory only, never on the bus (where it would hear it twice).
+
+The order of a lockstep tick does not change: each member still fires on its own inputs of the
+tick (its lockstep gate files them by stamp, wherever they came from).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import threading
+from collections.abc import Callable, Iterable
+
+import zenoh
+
+from nad.bus_schemas import Header, encode
+from nad.services.runtime.config import BusSettings, zenoh_config
+from nad.services.runtime.drops import Drops
+from nad.services.runtime.inbox import Delivery, Inbox, QueryRoute, RawRoute, Request, TypedRoute
+from nad.services.runtime.node import _IDLE_WAIT_S, Node
+from nad.services.runtime.publisher import M, TypedPublisher, stamped
+from nad.services.runtime.signals import install_stop_signals
+from nad.services.runtime.ticker import TimeMode
+
+Route = TypedRoute | RawRoute | QueryRoute
+
+
+class LocalTee(TypedPublisher):
+    """A member's publisher of a local key: the message to the members that read it (in
+    memory, queued in the shared inbox), then on the bus as any publisher's."""
+
+    def __init__(self, pub: TypedPublisher, routes: list[TypedRoute], inbox: Inbox):
+        self.__dict__.update(pub.__dict__)  # the same declared publisher, seq and clock
+        self.routes, self.inbox = routes, inbox
+
+    def publish(self, msg: M, stamp: int | None = None) -> M:
+        header = Header(stamp=self._clock() if stamp is None else stamp, seq=self.seq, source=self.source)
+        msg = stamped(self.topic, msg, header)
+        for route in self.routes:
+            self.inbox.put(Delivery(route, self.key, None, message=msg))
+        self.put_bytes(encode(msg))
+        return msg
+
+
+class Composite:
+    """The session, inbox and dispatch loop that the member nodes of one process share."""
+
+    def __init__(self, name: str, local: Iterable[str], *, robot: str, settings: BusSettings | None = None,
+                 time_mode: TimeMode = TimeMode.WALL, lockstep_timeout_s: float = 2.0):
+        self.name, self.robot = name, robot
+        self.local = frozenset(local)
+        self.settings = settings or BusSettings.from_env()
+        self.time_mode, self.lockstep_timeout_s = time_mode, lockstep_timeout_s
+        self.log = logging.getLogger(name)
+        self.drops = Drops(self.log)  # what the shared inbox refused
+        self.inbox = Inbox(self.drops.overflow, self.drops.oversized,
+                           limit=self.settings.inbox_messages, byte_limit=self.settings.inbox_bytes)
+        self.session: zenoh.Session | None = None
+        self.members: list[Node] = []
+        self._local_routes: dict[str, list[TypedRoute]] = {}
+        self._owners: dict[int, Node] = {}
+        self._stop = threading.Event()
+        self._restore_signals: Callable[[], None] | None = None
+
+    # ---- members ---------------------------------------------------------------------------
+    def member(self, name: str) -> Node:
+        """A new member node (not yet open) on this process's session and inbox."""
+        node = Node(name, robot=self.robot, settings=self.settings, time_mode=self.time_mode,
+                    lockstep_timeout_s=self.lockstep_timeout_s, composite=self)
+        self.members.append(node)
+        return node
+
+    def is_local(self, suffix: str, key: str) -> bool:
+        """``key`` is handed over in memory: a local suffix of this process's own robot."""
+        return suffix in self.local and key.startswith(f"nad/{self.robot}/")
+
+    def subscribe_local(self, key: str, route: TypedRoute) -> None:
+        self._local_routes.setdefault(key, []).append(route)
+
+    def tee(self, pub: TypedPublisher) -> LocalTee:
+        # the list is shared: a member that subscribes after this publisher was made still gets it
+        return LocalTee(pub, self._local_routes.setdefault(pub.key, []), self.inbox)
+
+    def own(self, route: Route, node: Node) -> None:
+        self._owners[id(route)] = node
+
+    # ---- lifecycle -------------------------------------------------------------------------
+    def open(self) -> Composite:
+        self.session = zenoh.open(zenoh_config(self.settings))
+        return self
+
+    def require_session(self) -> zenoh.Session:
+        if self.session is None:
+            raise RuntimeError(f"composite {self.name} is not open")
+        return self.session
+
+    def stop(self) -> None:
+        self._stop.set()
+        for node in self.members:
+            node.stop()
+        self.inbox.wake()
+
+    @property
+    def stopping(self) -> bool:
+        return self._stop.is_set()
+
+    def install_signals(self) -> None:
+        if self._restore_signals is None:
+            self._restore_signals = install_stop_signals(self.stop, self._stop.is_set, self.log)
+
+    def run(self) -> None:
+        """Dispatch for every member until a signal or :meth:`stop` (Node.run, for all of them)."""
+        self.install_signals()
+        for node in self.members:
+            node.announce()
+        first = self.members[0]
+        while not self._stop.is_set():
+            wait = min(node._timers.wait_s(_IDLE_WAIT_S) for node in self.members)
+            item = self.inbox.get(wait)
+            if item is not None:
+                owner = self._owners.get(id(item.route), first)
+                if isinstance(item, Request):
+                    owner._answer(item)
+                else:
+                    owner._deliver(item)
+            for node in self.members:
+                node._run_timers()
+                if node._ticks is not None:
+                    node._ticks.fire_ready()
+
+    def close(self) -> None:
+        """Close every member, then the session (signals restored)."""
+        for node in reversed(self.members):
+            node.close()
+        self.drops.log_summary()
+        if self.session is not None:
+            with contextlib.suppress(Exception):
+                self.session.close()
+            self.session = None
+        if self._restore_signals is not None:
+            self._restore_signals()
+            self._restore_signals = None
