@@ -283,7 +283,8 @@ class Node:
         route, key = item.route, item.key
         if item.message is not None:  # from a member of this composed process: no decode
             try:
-                route.handler(item.message, key)  # type: ignore[call-arg, arg-type]
+                handler: Any = route.handler  # a typed route's (only those take local messages)
+                handler(item.message, key)
             except Exception:
                 self.drops.handler_failed("handler failed", key=key)
             return

@@ -189,7 +189,7 @@ def test_only_the_organization_answers_a_goal_request_and_only_askers_reach_it(s
     org.declare_queryable(goal_key, lambda q: (asked_by.append(q.payload.to_bytes().decode()),
                                                q.reply(goal_key, b"organization")))
     for user in users():
-        if user == "organization":
+        if user == "organization" or "organization" in role(user).hosts:  # it answers, composed too
             continue
         for expr in (goal_key, *variants(goal_key)):
             with contextlib.suppress(zenoh.ZError):
@@ -213,7 +213,7 @@ def test_no_user_declares_another_services_liveliness_token(sessions):
     services = [u for u in users() if role(u).announces]
     for user in users():
         for service in services:
-            if service != user:
+            if service != user and service not in role(user).hosts:  # a composed user's are its own
                 tokens.append(sessions(user).liveliness().declare_token(f"nad/alive/{ROBOT}/{service}/forged{user}"))
         if role(user).announces:
             tokens.append(sessions(user).liveliness().declare_token(f"nad/alive/{ROBOT}/{user}/own"))

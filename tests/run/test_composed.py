@@ -1,0 +1,104 @@
+"""Composed mode in the launch description: one nad-robot process per robot in place of its
+organization, vision and motion, given exactly their options, waited for by the simulator under
+their tokens, stopped in their stage, restarted as one unit (kill -9 mid-run: the goal is still
+reached), logging in as one bus user with the union of their grants."""
+
+from __future__ import annotations
+
+import os
+import signal
+import time
+
+import pytest
+
+from nad.services.composed.__main__ import parser
+from nad.services.composed.options import member_args, node_module
+from nad.services.dataflow import ROBOT_SET, role
+from nad.services.runtime.service import make_parser
+from nad.tools.bus_acl import allowed, users
+from nad.tools.run_session import stop_order
+from nad.tools.system import Options, RobotGoal, processes
+from tests.e2e.test_supervision import _service_pids
+from tests.helpers.procs import free_port, wait_listening
+
+TWO = (RobotGoal("r1", "deliver", {"object": "green"}), RobotGoal("r2", "push", {"object": "blue"}))
+
+
+def _arg(p, flag: str) -> str:
+    return p.args[p.args.index(flag) + 1]
+
+
+def test_a_composed_run_has_one_robot_process_per_robot_and_the_simulator_waits_for_its_members():
+    for o, names in ((Options(composed=True, timing="lockstep"), ["robot"]),
+                     (Options(composed=True, timing="lockstep", robots=TWO), ["robot-r1", "robot-r2"])):
+        procs = {p.name: p for p in processes(o)}
+        assert not set(procs) & {"organization", "vision", "motion", "organization-r1"}
+        assert [n for n in procs if n.startswith("robot")] == names
+        waits = _arg(procs["sim"], "--wait-for").split(",")
+        for name in names:
+            robot = name.partition("-")[2]
+            assert {f"{robot}/{m}" if robot else m for m in ROBOT_SET.members} <= set(waits)
+            assert procs[name].module == "nad.services.composed" and procs[name].restarts == 3
+        stages = stop_order(list(procs.values()), o)
+        assert stages[0] == ["sim"] and set(names) <= set(stages[2]) and stages[-1] == ["router"]
+
+
+@pytest.mark.parametrize("robots", [(), TWO])
+def test_each_member_gets_the_options_its_own_command_line_would(robots):
+    o = Options(timing="lockstep", network="services/organization/networks/khepera.toml", robots=robots)
+    separate = {p.name: p for p in processes(o)}
+    composed = {p.name: p for p in processes(Options(**{**o.__dict__, "composed": True}))}
+    for name, p in composed.items():
+        if not name.startswith("robot"):
+            assert separate[name] == p, name  # the rest of the run is the same
+            continue
+        args = parser().parse_args(p.args)
+        for member in ROBOT_SET.members:
+            own = separate[name.replace("robot", member)]
+            alone = make_parser(f"nad-{member}", "")
+            node_module(member).add_arguments(alone)
+            assert vars(member_args(args, member)) == vars(alone.parse_args(own.args)), member
+
+
+def test_the_composed_user_may_do_what_its_members_may_and_nothing_else():
+    assert "robot" in users() and "r2-robot" in users(("r1", "r2"))
+    scope = ("khepera",)
+    union: dict[str, set[str]] = {}
+    for member in ROBOT_SET.members:
+        for kind, keys in allowed(role(member), scope).items():
+            union.setdefault(kind, set()).update(keys)
+    mine = {kind: set(keys) for kind, keys in allowed(role("robot"), scope).items()}
+    assert mine == union
+    assert "nad/khepera/cmd/wheels" in mine["put"] and "nad/alive/khepera/vision/*" in mine["liveliness_token"]
+    assert not any("robot" in k for k in mine["liveliness_token"])  # its members' tokens, no own
+
+
+@pytest.mark.timeout(240)
+def test_a_killed_composed_process_is_restarted_as_one_unit_and_the_goal_still_reached(procs, tmp_path):
+    from nad.services.runtime import BusSettings, Node
+
+    robot = f"supcmp{os.getpid()}"
+    port = free_port()
+    out = tmp_path / "run"
+    run = procs.python("run", "-m", "nad.tools.nad", "run", "--composed", "--robot", robot, "--port", str(port),
+                       "--out", str(out), "--no-plots", "--timeout", "120")
+    wait_listening(port, 30)
+    step = [0]
+    with Node("probe", robot=robot, settings=BusSettings(connect=(f"tcp/127.0.0.1:{port}",)), alive=False,
+              bus_log=False) as node:
+        node.subscribe("org/behaviors", lambda m, _k: step.__setitem__(0, m.step))
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and step[0] < 120:
+            node.poll(0.02)
+    pids = _service_pids(robot, "nad.services.composed")
+    assert step[0] >= 120 and len(pids) == 1, (step, pids)
+    assert not _service_pids(robot, "nad.services.organization")  # nothing runs apart
+    os.kill(pids[0], signal.SIGKILL)
+    assert run.wait(timeout=180) == 0, procs.output("run")[-3000:] + procs.errors("run")[-2000:]
+    stdout, stderr = procs.output("run"), procs.errors("run")
+    assert "robot killed by SIGKILL near step" in stderr and "restarted with the same command line" in stderr
+    assert "restarts\n  robot         killed by SIGKILL near step" in stdout
+    assert "restarted organization given its goal again: deliver" in stderr
+    assert "held" in stderr and "gave up waiting" not in stderr  # back under its members' new tokens
+    assert "deliver: yes, green inside lightblue, released, arm up" in stdout
+    assert "--- restarted after killed by SIGKILL ---" in (out / "logs" / "robot.log").read_text()
