@@ -58,12 +58,19 @@ def one_run(extra: tuple[str, ...] = ()) -> dict[str, float | dict]:
         watcher.join(timeout=2)
         if proc.returncode != 0:
             raise SystemExit(f"nad run failed ({proc.returncode}):\n{output[-3000:]}")
-        split = {name: tick_times((Path(out) / "logs" / f"{name}.log").read_text())
-                 for name in ("sim", *LOOP)}
+        split = {name: tick_times(_log_of(Path(out) / "logs", name)) for name in ("sim", *LOOP)}
     if not clock:
         raise SystemExit("no nad/clock seen")
     return {"wall": t_end - t0, "startup": clock[0] - t0, "ticks_s": clock[-1] - clock[0],
             "shutdown": t_end - clock[-1], "ticks": len(clock), "split": split}
+
+
+def _log_of(logs: Path, name: str) -> str:
+    """A service's log lines: its own file, or in a composed run (nad-robot) its lines in robot.log."""
+    own = logs / f"{name}.log"
+    if own.exists():
+        return own.read_text()
+    return "\n".join(line for line in (logs / "robot.log").read_text().splitlines() if f" {name}: " in line)
 
 
 def _watch_clock(port: int, arrivals: list[float], proc: subprocess.Popen) -> None:
@@ -82,10 +89,10 @@ def _watch_clock(port: int, arrivals: list[float], proc: subprocess.Popen) -> No
     node.close()
 
 
-def report(runs: list[dict]) -> None:
+def report(runs: list[dict], composed: bool = False) -> None:
     best = min(runs, key=lambda r: r["wall"])
     walls = ", ".join(f"{r['wall']:.2f}" for r in runs)
-    print(f"task 1A lockstep, {len(runs)} run(s): wall {walls} s; best {best['wall']:.2f} s "
+    print(f"task 1A lockstep{' composed' if composed else ''}, {len(runs)} run(s): wall {walls} s; best {best['wall']:.2f} s "
           f"(target {TARGET_S:.1f} s: ratio {best['wall'] / TARGET_S:.2f})")
     print(f"  best run: start-up {best['startup']:.2f} s (launch -> first tick), ticks {best['ticks_s']:.2f} s "
           f"({best['ticks']} ticks), shut-down {best['shutdown']:.2f} s (last tick -> exit)")
@@ -100,7 +107,8 @@ def report(runs: list[dict]) -> None:
     tick = per["sim"] + loop
     print(f"  per tick {tick:.2f} ms: sim {per['sim']:.2f} (render, physics, publish) + loop {loop:.2f} "
           f"= vision {per.get('vision', 0):.2f} + organization {per.get('organization', 0):.2f} + "
-          f"motion {per.get('motion', 0):.2f} compute + bus {bus:.2f} (4 hops and hand-offs)")
+          f"motion {per.get('motion', 0):.2f} compute + bus {bus:.2f} "
+          + ("(2 hops, in-memory hand-offs)" if composed else "(4 hops and hand-offs)"))
 
 
 def uncached_modules() -> tuple[int, int]:
@@ -130,13 +138,15 @@ def main() -> None:
                         help="write the project's bytecode cache before the runs (compileall)")
     parser.add_argument("--low-latency", action="store_true",
                         help="nad run --low-latency: the CPUs held out of deep idle states")
+    parser.add_argument("--composed", action="store_true",
+                        help="nad run --composed: organization, vision and motion in one process")
     args = parser.parse_args()
     if args.compile_first:
         for d in PACKAGES:
             compileall.compile_dir(REPO / d, quiet=1)
     print(bytecode_line())
-    extra = ("--low-latency",) if args.low_latency else ()
-    report([one_run(extra) for _ in range(args.runs)])
+    extra = (("--low-latency",) if args.low_latency else ()) + (("--composed",) if args.composed else ())
+    report([one_run(extra) for _ in range(args.runs)], composed=args.composed)
 
 
 if __name__ == "__main__":
