@@ -115,8 +115,9 @@ def _children(root: int) -> dict[int, str]:
     out = {root: "nad run"}
     for pid, argv in cmd.items():
         if parent.get(pid) == root:
-            module = next((a.decode() for a in argv if a.startswith(b"nad.services.")), "?")
-            out[pid] = module.removeprefix("nad.services.")
+            module = next((a.decode() for a in argv if a.startswith(b"nad.services.")), None)
+            if module is not None:
+                out[pid] = module.removeprefix("nad.services.")
     return out
 
 

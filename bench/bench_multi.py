@@ -1,6 +1,6 @@
 """How many robots one machine runs: ``nad run`` with 1, 2, 3, ... robots, each its own task 1A
 in its own walled cell of one arena, all processes real (router, recorder, simulator, and an
-organization, vision and motion per robot).
+organization, vision and motion per robot, or with ``--composed`` one nad-robot per robot).
 
 Prints, measured in one go:
   * lockstep: simulated / wall time per robot count; the figure is the most robots still at
@@ -30,7 +30,7 @@ from nad.services.runtime import BusSettings, Node
 from nad.tools.launch import free_port, wait_listening
 
 CELL = 1.1  # m: a cell per robot, walls between
-KINDS = ("sim", "organization", "vision", "motion", "recorder", "router", "run")
+KINDS = ("sim", "organization", "vision", "motion", "composed", "recorder", "router", "run")
 TICK_S = 0.045
 TARGET = 4  # robots at >= 1x real time in lockstep on 2 cores: what the issue hopes for
 CLK = os.sysconf("SC_CLK_TCK")
@@ -107,7 +107,7 @@ class _Watch:
                       for stamp, t in per.items() if stamp in self.clock)
 
 
-def run(n: int, seconds: float, realtime: bool, work: Path) -> dict:
+def run(n: int, seconds: float, realtime: bool, work: Path, composed: bool = False) -> dict:
     """One ``nad run`` of n robots, measured from 10 % to 90 % of its ticks (start-up and
     shutdown left out): speed, per-tick wall time, clock -> wheels latency, CPU per kind."""
     path = work / f"bench{n}.toml"
@@ -115,7 +115,7 @@ def run(n: int, seconds: float, realtime: bool, work: Path) -> dict:
     port = free_port()
     argv = [sys.executable, "-m", "nad.tools.nad", "run", "--scenario", str(path), "--timeout", str(seconds),
             "--no-plots", "--out", str(work / f"run{n}{'rt' if realtime else ''}"), "--wall-timeout", "600",
-            "--port", str(port), *(["--rate", "1"] if realtime else [])]
+            "--port", str(port), *(["--rate", "1"] if realtime else []), *(["--composed"] if composed else [])]
     proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
     robots = [f"r{i + 1}" for i in range(n)]
     watch = _Watch(robots)
@@ -180,14 +180,17 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--max-robots", type=int, default=8)
     ap.add_argument("--seconds", type=float, default=20.0, help="simulated seconds per run (default 20)")
+    ap.add_argument("--composed", action="store_true",
+                    help="nad run --composed: each robot's organization, vision and motion in one process")
     args = ap.parse_args()
-    print(f"{os.cpu_count()} cores; each run {args.seconds:.0f} s simulated, 45 ms ticks (22 Hz)")
+    print(f"{os.cpu_count()} cores; each run {args.seconds:.0f} s simulated, 45 ms ticks (22 Hz)"
+          + ("; composed (one nad-robot per robot)" if args.composed else ""))
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
         lock = []
         print("\nlockstep        robots  wall/s  ticks  x real time  wall/tick ms  late  dropped")
         for n in range(1, args.max_robots + 1):
-            r = run(n, args.seconds, False, work)
+            r = run(n, args.seconds, False, work, args.composed)
             lock.append(r)
             print(f"{'':15} {n:6d} {r['wall']:7.1f} {r['ticks']:6d} {r['speed']:12.2f} "
                   f"{1e3 * r['wall'] / r['ticks']:13.1f} {r['late']:5d} {r['dropped']:8d}", flush=True)
@@ -196,7 +199,7 @@ def main() -> int:
         rt = []
         print("\nreal time 22 Hz robots  wall/s  ticks  x real time  clock->wheels p50/p99 ms  dropped  kept up")
         for n in range(1, args.max_robots + 1):
-            r = run(n, args.seconds, True, work)
+            r = run(n, args.seconds, True, work, args.composed)
             r["ok"] = r["speed"] >= 0.97 and r["p99"] < 1e3 * TICK_S and r["dropped"] == 0
             rt.append(r)
             print(f"{'':15} {n:6d} {r['wall']:7.1f} {r['ticks']:6d} {r['speed']:12.2f} "

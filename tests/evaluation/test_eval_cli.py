@@ -4,14 +4,19 @@ from __future__ import annotations
 
 import csv
 import json
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
 
 from nad.services.organization.core import DEFAULT_NETWORK
+from nad.tools.evaluation.runner import run_one
 from nad.tools.nad import main
 
-SCENARIOS = Path(__file__).resolve().parents[1] / "data" / "scenarios"
+REPO = Path(__file__).resolve().parents[2]
+SCENARIOS = REPO / "tests" / "data" / "scenarios"
 
 
 def test_eval_two_arenas_in_two_processes_writes_table_files_and_pictures(tmp_path, capsys):
@@ -99,3 +104,39 @@ def test_eval_on_a_local_dask_cluster_over_loopback(tmp_path, capsys):
     assert f"on {address}" in capsys.readouterr().err
     rows = list(csv.DictReader((tmp_path / "d" / "results.csv").read_text().splitlines()))
     assert rows[0]["outcome"] == "success"
+
+
+@pytest.mark.timeout(180)
+def test_eval_on_dask_workers_that_share_no_files_with_the_submitter(tmp_path, monkeypatch, capsys):
+    """The worker runs in a folder of its own, with none of the submitter's files: its arenas
+    (random:N, written here only), a scenario and a network given by relative paths. Each job
+    carries their contents; the results are those of the same runs in this process."""
+    distributed = pytest.importorskip("distributed")
+    here, elsewhere = tmp_path / "submitter", tmp_path / "worker"
+    here.mkdir()
+    elsewhere.mkdir()
+    monkeypatch.chdir(here)
+    (here / "mine.toml").write_text((REPO / "sim" / "scenarios" / "task2a.toml").read_text())
+    (here / "net.toml").write_text((REPO / "services" / "organization" / "networks" / "khepera.toml").read_text())
+    with distributed.LocalCluster(n_workers=0, processes=False, protocol="tcp://", host="127.0.0.1",
+                                  scheduler_port=0, dashboard_address=None) as cluster:
+        address = cluster.scheduler_address
+        worker = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", address, "--nthreads", "1",
+                                   "--host", "127.0.0.1", "--no-dashboard", "--no-nanny"], cwd=elsewhere,
+                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        try:
+            with distributed.Client(address, timeout=10) as client:
+                client.wait_for_workers(1, timeout=60)
+                assert list(client.run(os.getcwd).values()) == [str(elsewhere)]
+            rc = main(["eval", "random:2", "mine.toml", "--goal", "push", "--network", "net.toml",
+                       "--scheduler", address, "--no-plots", "--out", "dask", "--timeout", "60"])
+        finally:
+            worker.terminate()
+            worker.wait(timeout=30)
+    assert rc in (0, 1), capsys.readouterr().err[-2000:]
+    rows = list(csv.DictReader((here / "dask" / "results.csv").read_text().splitlines()))
+    assert [r["scenario"] for r in rows][-1] == "mine.toml" and len(rows) == 3
+    assert not any(r["outcome"] == "error" for r in rows), [r["reason"] for r in rows]
+    local = run_one("mine.toml", "push", network="net.toml", timeout=60)
+    assert (rows[-1]["outcome"], float(rows[-1]["sim_time"])) == (local.outcome, local.sim_time)
+    assert not list(elsewhere.glob("**/*.toml"))  # the worker's folder got none of the files

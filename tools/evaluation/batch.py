@@ -6,10 +6,11 @@ import concurrent.futures as cf
 import multiprocessing
 import statistics
 import sys
+import tempfile
 import time
 from collections import Counter
 from collections.abc import Callable, Iterable, Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from nad.tools.evaluation.runner import OUTCOMES, RunResult, run_one
@@ -67,11 +68,41 @@ class Job:
     network: str | None
     timeout: float
     realism: str | None = None  # a profile name or path instead of the scenario's [realism]
+    # the files' contents, for a worker that shares no files with this host (a Dask cluster):
+    # (what, file name, text), what = scenario | network | realism
+    files: tuple[tuple[str, str, str], ...] = ()
+
+
+def carried(job: Job) -> Job:
+    """``job`` with the contents of its scenario, network and realism files (read here: a worker
+    elsewhere needs none of them; a shipped realism profile or the built-in network stays a name)."""
+    from nad.sim.realism.spec import PROFILE_DIR, profile_path
+    from nad.sim.scenario import scenario_path
+
+    paths = [("scenario", scenario_path(job.scenario))]
+    if job.network is not None:
+        paths.append(("network", Path(job.network)))
+    if job.realism is not None and profile_path(job.realism).parent != PROFILE_DIR:
+        paths.append(("realism", profile_path(job.realism)))
+    return replace(job, files=tuple((what, path.name, path.read_text()) for what, path in paths))
 
 
 def _run_job(job: Job) -> RunResult:
-    return run_one(job.scenario, job.goal, job.params, network=job.network, timeout=job.timeout,
-                   realism=job.realism)
+    if not job.files:
+        return run_one(job.scenario, job.goal, job.params, network=job.network, timeout=job.timeout,
+                       realism=job.realism)
+    # on the worker: the carried files written to a folder of its own, the result under the job's names
+    with tempfile.TemporaryDirectory(prefix="nad-eval-") as tmp:
+        at = {what: Path(tmp) / what / name for what, name, _text in job.files}
+        for what, _name, text in job.files:
+            at[what].parent.mkdir()
+            at[what].write_text(text)
+        result = run_one(str(at["scenario"]), job.goal, job.params,
+                         network=str(at["network"]) if "network" in at else job.network,
+                         timeout=job.timeout, realism=str(at["realism"]) if "realism" in at else job.realism)
+    result.scenario = job.scenario
+    result.reason = result.reason.replace(str(at["scenario"]), job.scenario)
+    return result
 
 
 def run_jobs(jobs: list[Job], workers: int = 1, scheduler: str | None = None,
@@ -107,7 +138,8 @@ def _execute_dask(jobs: list[Job], scheduler: str) -> Iterator[tuple[int, RunRes
     except ImportError:
         raise ScenarioListError("--scheduler needs the 'dask' extra: pip install 'nad[dask]'") from None
     with Client(scheduler, timeout=10) as client:
-        futures = client.map(_run_job, jobs, pure=False)
+        # each job carries its files: a worker in another folder or on another machine needs none
+        futures = client.map(_run_job, [carried(job) for job in jobs], pure=False)
         index = {f.key: i for i, f in enumerate(futures)}
         for fut in as_completed(futures):
             yield index[fut.key], fut.result()
