@@ -8,6 +8,12 @@ ratio: success rate (target >= 0.95), false successes (target 0), runs that ende
 or a reported failure before the timeout (target all). Also the in-process runner's wall time
 per run next to a lockstep ``nad run`` of task 1A measured in the same run (its floor: the
 whole system as separate processes), as a ratio.
+
+    python bench/bench_eval.py --throughput 40    # only: arenas per minute, --jobs 2 against Dask
+
+Throughput: the first N arenas with deliver in ``--jobs`` processes, then on a local Dask
+cluster of as many one-thread worker processes (loopback; each job carries its files), results
+compared; printed as arenas per minute and per core, against 300 per minute and Dask within 1.2x.
 """
 
 from __future__ import annotations
@@ -41,7 +47,10 @@ def main() -> int:
     p.add_argument("--seed", type=int, default=0, help="seed for random:N")
     p.add_argument("--goals", default="deliver,push")
     p.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
+    p.add_argument("--throughput", type=int, metavar="N", help="only the throughput on the first N arenas")
     args = p.parse_args()
+    if args.throughput:
+        return throughput(expand_scenarios([args.arenas], seed=args.seed)[:args.throughput], args.jobs)
     with tempfile.TemporaryDirectory() as tmp:
         scenarios = expand_scenarios([args.arenas], seed=args.seed, generated_dir=Path(tmp))
         for goal in args.goals.split(","):
@@ -62,6 +71,28 @@ def main() -> int:
     print(f"task 1A in-process {inproc_wall:.2f} s ({inproc.outcome}); floor: nad run as processes "
           f"{floor:.2f} s; ratio {inproc_wall / floor:.2f}")
     return 0
+
+
+def throughput(scenarios: list[str], jobs: int) -> int:
+    import distributed
+
+    work = [Job(s, "deliver", {}, None, 180.0) for s in scenarios]
+    t0 = time.monotonic()
+    local = run_jobs(work, jobs)
+    pool_s = time.monotonic() - t0
+    with distributed.LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True, protocol="tcp://",
+                                  host="127.0.0.1", scheduler_port=0, dashboard_address=None) as cluster:
+        t0 = time.monotonic()
+        remote = run_jobs(work, scheduler=cluster.scheduler_address)
+        dask_s = time.monotonic() - t0
+    same = [(a.outcome, a.sim_time) for a in local] == [(b.outcome, b.sim_time) for b in remote]
+    cores = os.cpu_count() or 1
+    for what, wall in ((f"--jobs {jobs}", pool_s), (f"Dask, {jobs} one-thread workers", dask_s)):
+        rate = 60 * len(work) / wall
+        print(f"{len(work)} arenas (deliver) {what}: {wall:.1f} s, {rate:.0f} arenas/min "
+              f"({rate / cores:.0f} per core; target 300/min: ratio {rate / 300:.2f})")
+    print(f"Dask / --jobs wall {dask_s / pool_s:.2f} (target <= 1.2); results {'equal' if same else 'DIFFER'}")
+    return 0 if same else 1
 
 
 if __name__ == "__main__":
