@@ -121,9 +121,11 @@ def _children(root: int) -> dict[int, str]:
     return out
 
 
-def memory(composed: bool) -> dict[str, tuple[int, int]]:
-    """The most RSS and PSS (kB) each process of a one-robot lockstep task 1A run held."""
+def memory(composed: bool) -> tuple[dict[str, tuple[int, int]], dict[str, set[str]]]:
+    """The most RSS and PSS (kB) each process of a one-robot lockstep task 1A run held, and the
+    big libraries each loaded."""
     peak: dict[str, tuple[int, int]] = {}
+    libs: dict[str, set[str]] = {}
     with tempfile.TemporaryDirectory() as out:
         proc = subprocess.Popen([sys.executable, "-m", "nad.tools.nad", "run", "--out", out, "--no-plots",
                                  *(["--composed"] if composed else [])],
@@ -133,21 +135,34 @@ def memory(composed: bool) -> dict[str, tuple[int, int]]:
                 rss, pss = _memory_of(pid)
                 old = peak.get(name, (0, 0))
                 peak[name] = (max(old[0], rss), max(old[1], pss))
+                libs.setdefault(name, set()).update(_libraries(pid))
             time.sleep(0.1)
-    return peak
+    return peak, libs
 
 
 def memory_report() -> None:
     print(f"resident memory of a one-robot nad run (task 1A, lockstep), the most each process held; "
           f"target <= {TARGET_MB} MB in all")
     for composed in (False, True):
-        peak = memory(composed)
+        peak, libs = memory(composed)
         total_rss, total_pss = (sum(v[i] for v in peak.values()) / 1024 for i in (0, 1))
         print(f"  {'composed' if composed else 'separate'}: {len(peak)} processes, RSS {total_rss:.0f} MB, "
               f"PSS {total_pss:.0f} MB (ratio to target {total_pss / TARGET_MB:.2f})")
-        print("    " + ", ".join(f"{name} {rss / 1024:.0f}/{pss / 1024:.0f}"
-                                 for name, (rss, pss) in sorted(peak.items(), key=lambda kv: -kv[1][1]))
-              + "  (RSS/PSS MB)")
+        for name, (rss, pss) in sorted(peak.items(), key=lambda kv: -kv[1][1]):
+            print(f"    {name:13s} RSS {rss / 1024:4.0f} MB  PSS {pss / 1024:4.0f} MB  "
+                  f"loads {', '.join(sorted(libs[name])) or '-'}")
+
+
+HEAVY = ("numpy", "cv2", "scipy", "pymunk", "matplotlib", "zenoh")  # what a process maps, by path
+
+
+def _libraries(pid: int) -> set[str]:
+    """The big libraries a running process has loaded (their shared objects in /proc/PID/maps)."""
+    try:
+        maps = Path(f"/proc/{pid}/maps").read_text()
+    except OSError:
+        return set()
+    return {lib for lib in HEAVY if f"/{lib}/" in maps or f"/{lib}." in maps or f"/{lib}_" in maps}
 
 
 def main() -> None:

@@ -13,9 +13,8 @@ import pymunk
 
 from nad.sim import layers
 from nad.sim.geometry import circle_polygon, point_in_polygon, rectangle
-from nad.sim.scenario import ArenaSpec, ObstacleSpec, PatchSpec
+from nad.sim.scenario import WALL_THICKNESS, ArenaSpec, ObstacleSpec, PatchSpec
 
-WALL_THICKNESS = 0.05
 CYLINDER_SIDES = 16
 SCENERY_FRICTION = 0.5
 

@@ -55,6 +55,9 @@ class _Spec(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     pass
 
 
+WALL_THICKNESS = 0.05  # m, the arena's walls (the simulator's bodies, the viewers' drawings)
+
+
 class ArenaSpec(_Spec, frozen=True):
     """``[arena]``: floor width and depth and wall height (m)."""
 

@@ -41,8 +41,7 @@ def box(name: str, x: float, y: float, height: float, length: float, width: floa
 
 def layout_from_scenario(name: str) -> ArenaLayout:
     """The layout of a scenario name or TOML file; raises ValueError / OSError as the loader."""
-    from nad.sim.arena import WALL_THICKNESS
-    from nad.sim.scenario import load_scenario
+    from nad.sim.scenario import WALL_THICKNESS, load_scenario  # not sim.arena: no pymunk, numpy
 
     sc = load_scenario(name)
     obstacles = tuple(sc.obstacles)
