@@ -23,10 +23,10 @@ from collections.abc import Callable, Iterable
 import zenoh
 
 from nad.bus_schemas import Header, encode
-from nad.services.runtime.config import BusSettings, zenoh_config
+from nad.services.runtime.config import BusSettings
 from nad.services.runtime.drops import Drops
 from nad.services.runtime.inbox import Delivery, Inbox, QueryRoute, RawRoute, Request, TypedRoute
-from nad.services.runtime.node import _IDLE_WAIT_S, Node
+from nad.services.runtime.node import _IDLE_WAIT_S, Node, open_session
 from nad.services.runtime.publisher import M, TypedPublisher, stamped
 from nad.services.runtime.signals import install_stop_signals
 from nad.services.runtime.ticker import TimeMode
@@ -95,7 +95,7 @@ class Composite:
 
     # ---- lifecycle -------------------------------------------------------------------------
     def open(self) -> Composite:
-        self.session = zenoh.open(zenoh_config(self.settings))
+        self.session = open_session(self.settings)
         return self
 
     def require_session(self) -> zenoh.Session:

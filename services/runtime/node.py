@@ -99,7 +99,7 @@ class Node:
     # ---- lifecycle -------------------------------------------------------------------------
     def open(self) -> Node:
         self.session = (self.composite.require_session() if self.composite is not None
-                        else zenoh.open(zenoh_config(self.settings)))
+                        else open_session(self.settings))
         if self.time_mode is not TimeMode.WALL:
             self.subscribe("clock", self._on_clock)
         if self._bus_log:
@@ -403,6 +403,11 @@ class Node:
         if self._restore_signals is None:
             self._restore_signals = install_stop_signals(self.stop, self._stop.is_set, self.log)
         return self._restore_signals
+
+
+def open_session(settings: BusSettings) -> zenoh.Session:
+    """A Zenoh session on the project's config builder (the only place one is opened)."""
+    return zenoh.open(zenoh_config(settings))
 
 
 def _reply_type(t: Topic) -> type:

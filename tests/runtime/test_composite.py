@@ -1,0 +1,58 @@
+"""A composed process's nodes: what one member publishes on a local key reaches the others in
+memory (the very message, after the publishing handler returned) and the bus as well, under the
+same key and source; a local key is never subscribed on the bus."""
+
+from __future__ import annotations
+
+import threading
+import time
+
+from nad.bus_schemas import UNSTAMPED, Behaviors
+from nad.services.runtime import Node
+from nad.services.runtime.composite import Composite, LocalTee
+
+
+def _behaviors(step: int) -> Behaviors:
+    return Behaviors(header=UNSTAMPED, step=step, active=[], target_color="green", ground_color=None)
+
+
+def test_a_local_key_goes_to_the_members_in_memory_and_to_the_bus(bus):
+    composite = Composite("pair", {"org/behaviors"}, robot="khepera").open()
+    heard_on_bus: list[Behaviors] = []
+    in_memory: list[tuple[Behaviors, bool]] = []
+    try:
+        org, vision = composite.member("organization").open(), composite.member("vision").open()
+        with Node("observer", alive=False, bus_log=False) as observer:
+            observer.subscribe("org/behaviors", lambda m, _k: heard_on_bus.append(m))
+            pub = org.publisher("org/behaviors")
+            assert isinstance(pub, LocalTee)
+            inside = threading.local()
+            vision.subscribe("org/behaviors", lambda m, _k: in_memory.append((m, getattr(inside, "on", False))))
+            sent = []
+
+            def publish_from_a_handler() -> None:  # as a tick handler would
+                inside.on = True
+                sent.append(pub.publish(_behaviors(len(sent)), stamp=1000 + len(sent)))
+                inside.on = False
+
+            org.every(0.01, publish_from_a_handler)
+            pub.wait_matched(10)
+            loop = threading.Thread(target=composite.run, daemon=True)
+            loop.start()
+            deadline = time.monotonic() + 10
+            while (len(in_memory) < 3 or len(heard_on_bus) < 3) and time.monotonic() < deadline:
+                observer.poll(0.05)
+            # an outsider's message on the key: the members hear their own member only
+            outsider = observer.publisher("org/behaviors", source="outsider")
+            outsider.publish(_behaviors(99), stamp=5)
+            observer.poll(0.3)
+            composite.stop()
+            loop.join(5)
+    finally:
+        composite.close()
+    assert len(in_memory) >= 3 and len(heard_on_bus) >= 3
+    assert all(m is s for (m, _), s in zip(in_memory, sent, strict=False))  # the object itself, no decode
+    assert not any(during for _, during in in_memory)  # never inside the publisher's handler
+    assert [m.header.stamp for m in heard_on_bus[:3]] == [1000, 1001, 1002]
+    assert {m.header.source for m in heard_on_bus if m.step != 99} == {"organization"}
+    assert all(m.header.source != "outsider" for m, _ in in_memory)
