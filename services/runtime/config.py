@@ -184,6 +184,11 @@ def zenoh_config(settings: BusSettings) -> zenoh.Config:
             "connect/retry",
             json.dumps({"period_init_ms": 100, "period_max_ms": 1000, "period_increase_factor": 2}),
         )
+    if c.get_json("transport/shared_memory") == zenoh.Config().get_json("transport/shared_memory"):
+        # The library's default copies every message over 3 KiB into a 16 MiB shared-memory pool
+        # per publishing session, mapped by each receiver on the machine: tens of MB resident per
+        # process for no measured gain on loopback TCP. A config file may turn it on again.
+        c.insert_json5("transport/shared_memory/enabled", "false")
     rx_max = json.loads(c.get_json("transport/link/rx/max_message_size"))
     c.insert_json5("transport/link/rx/max_message_size", str(min(rx_max, ZENOH_MAX_MESSAGE)))
     for key, value in settings.extra.items():

@@ -69,3 +69,13 @@ def test_no_session_is_opened_outside_the_config_builder():
         if re.search(r"zenoh\.Config\(\)", text) and path.relative_to(REPO).as_posix() != "services/runtime/config.py":
             offenders.append(f"{path.relative_to(REPO)}: a raw zenoh config")
     assert offenders == []
+
+
+def test_shared_memory_is_off_unless_a_config_file_sets_it(tmp_path):
+    def shm(settings: BusSettings) -> bool:
+        return json.loads(zenoh_config(settings).get_json("transport/shared_memory/enabled"))
+
+    assert shm(BusSettings.for_mode("client")) is False  # no 16 MiB pool per publishing session
+    own = tmp_path / "shm.json5"
+    own.write_text('{ transport: { shared_memory: { enabled: true, mode: "init" } } }')
+    assert shm(BusSettings.for_mode("client", zenoh_config_file=str(own))) is True
