@@ -36,6 +36,7 @@ _ENDPOINT = re.compile(r"^(tcp|udp|tls|quic|unixsock-stream|ws)/\S+$")
 # The largest Zenoh message a session takes in: the largest payload plus room for the key,
 # encoding and framing. A bigger one is dropped by the receiving link (which stays up).
 ZENOH_MAX_MESSAGE = MAX_MESSAGE_BYTES + 64 * 1024
+SHM_POOL_BYTES = 4 * 1024 * 1024  # a session's shared-memory pool for its big messages
 _SIZE = re.compile(r"^\s*(\d+)\s*([KMG]i?B?|B)?\s*$", re.I)
 _UNITS = {"": 1, "B": 1, "K": 1 << 10, "M": 1 << 20, "G": 1 << 30}
 
@@ -185,10 +186,13 @@ def zenoh_config(settings: BusSettings) -> zenoh.Config:
             json.dumps({"period_init_ms": 100, "period_max_ms": 1000, "period_increase_factor": 2}),
         )
     if c.get_json("transport/shared_memory") == zenoh.Config().get_json("transport/shared_memory"):
-        # The library's default copies every message over 3 KiB into a 16 MiB shared-memory pool
-        # per publishing session, mapped by each receiver on the machine: tens of MB resident per
-        # process for no measured gain on loopback TCP. A config file may turn it on again.
-        c.insert_json5("transport/shared_memory/enabled", "false")
+        # The library's default copies every message over 3 KiB (camera frames, org/state) into a
+        # shared-memory pool of 16 MiB per publishing session, which every receiver on the machine
+        # maps: tens of MB resident per process. Off, a slow reader's link (the recorder's, on a
+        # loaded host) fills with frames and holds back the others: a lockstep tick timed out.
+        # A pool of 4 MiB (70 camera frames in flight) keeps the hand-off; a config file may set
+        # its own.
+        c.insert_json5("transport/shared_memory/transport_optimization/pool_size", str(SHM_POOL_BYTES))
     rx_max = json.loads(c.get_json("transport/link/rx/max_message_size"))
     c.insert_json5("transport/link/rx/max_message_size", str(min(rx_max, ZENOH_MAX_MESSAGE)))
     for key, value in settings.extra.items():

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from nad.services.runtime.config import BusConfigError, BusSettings, zenoh_config
+from nad.services.runtime.config import SHM_POOL_BYTES, BusConfigError, BusSettings, zenoh_config
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -71,11 +71,11 @@ def test_no_session_is_opened_outside_the_config_builder():
     assert offenders == []
 
 
-def test_shared_memory_is_off_unless_a_config_file_sets_it(tmp_path):
-    def shm(settings: BusSettings) -> bool:
-        return json.loads(zenoh_config(settings).get_json("transport/shared_memory/enabled"))
+def test_the_shared_memory_pool_is_small_unless_a_config_file_sets_it(tmp_path):
+    def pool(settings: BusSettings) -> int:
+        return json.loads(zenoh_config(settings).get_json("transport/shared_memory/transport_optimization/pool_size"))
 
-    assert shm(BusSettings.for_mode("client")) is False  # no 16 MiB pool per publishing session
+    assert pool(BusSettings.for_mode("client")) == SHM_POOL_BYTES < 16 * 1024 * 1024  # the library's 16 MiB
     own = tmp_path / "shm.json5"
     own.write_text('{ transport: { shared_memory: { enabled: true, mode: "init" } } }')
-    assert shm(BusSettings.for_mode("client", zenoh_config_file=str(own))) is True
+    assert pool(BusSettings.for_mode("client", zenoh_config_file=str(own))) == 16 * 1024 * 1024
