@@ -147,7 +147,7 @@ def memory_report() -> None:
         peak, libs = memory(composed)
         total_rss, total_pss = (sum(v[i] for v in peak.values()) / 1024 for i in (0, 1))
         print(f"  {'composed' if composed else 'separate'}: {len(peak)} processes, RSS {total_rss:.0f} MB, "
-              f"PSS {total_pss:.0f} MB (ratio to target {total_pss / TARGET_MB:.2f})")
+              f"PSS {total_pss:.0f} MB (ratio to target: RSS {total_rss / TARGET_MB:.2f}, PSS {total_pss / TARGET_MB:.2f})")
         for name, (rss, pss) in sorted(peak.items(), key=lambda kv: -kv[1][1]):
             print(f"    {name:13s} RSS {rss / 1024:4.0f} MB  PSS {pss / 1024:4.0f} MB  "
                   f"loads {', '.join(sorted(libs[name])) or '-'}")
