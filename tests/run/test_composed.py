@@ -102,3 +102,19 @@ def test_a_killed_composed_process_is_restarted_as_one_unit_and_the_goal_still_r
     assert "held" in stderr and "gave up waiting" not in stderr  # back under its members' new tokens
     assert "deliver: yes, green inside lightblue, released, arm up" in stdout
     assert "--- restarted after killed by SIGKILL ---" in (out / "logs" / "robot.log").read_text()
+
+
+def test_a_restarted_composed_process_goes_on_with_its_organizations_goal_script():
+    import argparse
+
+    from nad.tools.run_report import RunWatch
+    from nad.tools.run_robots import RobotRun
+    from nad.tools.run_session import _restart_args
+
+    robot = RobotRun("khepera", "deliver", {}, RunWatch(dt=0.045), composed=True)
+    assert robot.proc("organization") == robot.proc("vision") == "robot" and robot.proc("sim") == "sim"
+    args = argparse.Namespace(goals="script.toml")
+    extra = _restart_args("robot", args, [robot])
+    assert extra == ("--organization-goals-skip", "0")
+    parsed = parser().parse_args(["--lockstep", *extra])
+    assert member_args(parsed, "organization").goals_skip == 0
