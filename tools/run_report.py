@@ -9,7 +9,7 @@ from pathlib import Path
 from nad.bus_schemas import Behaviors, GoalStatus, OrgState, SimTruth
 from nad.bus_schemas.robot import CONTROL_TICK
 from nad.services.runtime.drops import dropped_counts
-from nad.services.runtime.tick_driver import LATE_TICK
+from nad.services.runtime.tick_driver import COMMANDS_LATE, LATE_TICK
 from nad.tools.launch import Launcher
 from nad.tools.run_goals import GoalHistory, GoalRecord
 
@@ -102,8 +102,6 @@ def outcome(watch: RunWatch, last: GoalRecord | None, scenario: str) -> Outcome:
 
 def health(launcher: Launcher) -> dict[str, dict]:
     """Every service's dropped input (from its close line) and lockstep ticks that waited in vain."""
-    from nad.services.sim.node import COMMANDS_LATE
-
     out = {}
     for name in launcher.names():
         if name == "router":

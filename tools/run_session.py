@@ -15,8 +15,9 @@ from nad.services.dataflow import role, stop_stages
 from nad.services.runtime import BusSettings, Node
 from nad.services.runtime.config import bus_open_error
 from nad.tools.launch import Launcher, describe_exit, wait_listening
+from nad.tools.run_check import check_apart
 from nad.tools.run_goals import GoalRecord, run_over
-from nad.tools.run_plan import RunPlan, UsageError, check_inputs
+from nad.tools.run_plan import RunPlan, UsageError
 from nad.tools.run_robots import RobotRun
 from nad.tools.supervise import Supervisor
 from nad.tools.system import Options, Process, service_of
@@ -44,8 +45,9 @@ def run_session(plan: RunPlan) -> Session:
     wall0 = time.monotonic()
     router, *services = plan.processes
     launcher.start(router.name, router.module, *router.args)
-    # The router needs none of the inputs: it comes up while they are checked.
-    problem = check_inputs(args, plan.robots)
+    # The router needs none of the inputs: it comes up while they are checked (in a child, so
+    # that this process, the supervisor, never holds OpenCV and pymunk)
+    problem = check_apart(args, plan.robots)
     if problem:
         launcher.stop_all()
         if plan.made_out:

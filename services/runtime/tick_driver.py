@@ -22,6 +22,8 @@ if TYPE_CHECKING:
 TickHandler = Callable[[Tick, dict[str, Any]], None]
 # Logged for every lockstep tick fired without all its inputs (a peer slow, dead or restarting).
 LATE_TICK = "lockstep tick fired after timeout without inputs"
+# Logged by the simulator (the clock) for every lockstep tick it stepped without all the commands.
+COMMANDS_LATE = "commands missing, stepping with the last ones"
 _WAIT_SLICE_S = 0.005  # a waiting loop's longest sleep between checks of the gate's timeout
 
 

@@ -21,7 +21,7 @@ from nad.services.camera.core import camera_image
 from nad.services.dataflow import inputs
 from nad.services.runtime import Node
 from nad.services.runtime.log import kv
-from nad.services.runtime.tick_driver import LockstepInputs
+from nad.services.runtime.tick_driver import COMMANDS_LATE, LockstepInputs
 from nad.services.runtime.ticker import Tick
 from nad.services.sim.serial import SerialLine
 from nad.services.sim.settings import UNTIL_GOAL_SETTLE, SimSettings, add_arguments
@@ -31,7 +31,6 @@ from nad.sim.world import Commands, World
 
 __all__ = ["COMMANDS_LATE", "UNTIL_GOAL_SETTLE", "SimNode", "SimService", "add_arguments", "build", "checked"]
 COMMAND_INPUTS = inputs("sim")  # each robot's commands, as the dataflow declares them
-COMMANDS_LATE = "commands missing, stepping with the last ones"  # a lockstep tick that waited in vain
 log = logging.getLogger("sim")
 
 
