@@ -188,8 +188,8 @@ def zenoh_config(settings: BusSettings) -> zenoh.Config:
     if c.get_json("transport/shared_memory") == zenoh.Config().get_json("transport/shared_memory"):
         # The library's default copies every message over 3 KiB (camera frames, org/state) into a
         # shared-memory pool of 16 MiB per publishing session, which every receiver on the machine
-        # maps: tens of MB resident per process. Off, a slow reader's link (the recorder's, on a
-        # loaded host) fills with frames and holds back the others: a lockstep tick timed out.
+        # maps: tens of MB resident per process. Turned off, a camera frame came over 2 s late on
+        # a loaded host and a lockstep tick fired without it (a slow reader's link filling up).
         # A pool of 4 MiB (70 camera frames in flight) keeps the hand-off; a config file may set
         # its own.
         c.insert_json5("transport/shared_memory/transport_optimization/pool_size", str(SHM_POOL_BYTES))
