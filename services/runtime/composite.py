@@ -22,12 +22,12 @@ from collections.abc import Callable, Iterable
 
 import zenoh
 
-from nad.bus_schemas import Header, encode
+from nad.bus_schemas import encode, topic
 from nad.services.runtime.config import BusSettings
 from nad.services.runtime.drops import Drops
 from nad.services.runtime.inbox import Delivery, Inbox, QueryRoute, RawRoute, Request, TypedRoute
 from nad.services.runtime.node import _IDLE_WAIT_S, Node, open_session
-from nad.services.runtime.publisher import M, TypedPublisher, stamped
+from nad.services.runtime.publisher import M, TypedPublisher
 from nad.services.runtime.signals import install_stop_signals
 from nad.services.runtime.ticker import TimeMode
 
@@ -43,8 +43,7 @@ class LocalTee(TypedPublisher):
         self.routes, self.inbox = routes, inbox
 
     def publish(self, msg: M, stamp: int | None = None) -> M:
-        header = Header(stamp=self._clock() if stamp is None else stamp, seq=self.seq, source=self.source)
-        msg = stamped(self.topic, msg, header)
+        msg = self.stamped(msg, stamp)
         for route in self.routes:
             self.inbox.put(Delivery(route, self.key, None, message=msg))
         self.put_bytes(encode(msg))
@@ -81,7 +80,7 @@ class Composite:
 
     def is_local(self, suffix: str, key: str) -> bool:
         """``key`` is handed over in memory: a local suffix of this process's own robot."""
-        return suffix in self.local and key.startswith(f"nad/{self.robot}/")
+        return suffix in self.local and key == topic(suffix).key(self.robot)
 
     def subscribe_local(self, key: str, route: TypedRoute) -> None:
         self._local_routes.setdefault(key, []).append(route)

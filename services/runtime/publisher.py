@@ -38,10 +38,14 @@ class TypedPublisher:
     def publish(self, msg: M, stamp: int | None = None) -> M:
         """Stamp ``msg`` (``stamp`` or the clock's time, the next ``seq``, this source), publish it
         and return the message sent."""
-        header = Header(stamp=self._clock() if stamp is None else stamp, seq=self.seq, source=self.source)
-        msg = stamped(self.topic, msg, header)
+        msg = self.stamped(msg, stamp)
         self.put_bytes(encode(msg))
         return msg
+
+    def stamped(self, msg: M, stamp: int | None = None) -> M:
+        """``msg`` with this publisher's header: ``stamp`` (or the clock's time), the next seq."""
+        header = Header(stamp=self._clock() if stamp is None else stamp, seq=self.seq, source=self.source)
+        return stamped(self.topic, msg, header)
 
     def put_bytes(self, payload: bytes) -> None:
         self._pub.put(payload)
