@@ -10,12 +10,14 @@ import sys
 import time
 from dataclasses import dataclass
 
-from nad.services.dataflow import stop_stages
+from nad.services.composed.options import prefixed
+from nad.services.dataflow import role, stop_stages
 from nad.services.runtime import BusSettings, Node
 from nad.services.runtime.config import bus_open_error
 from nad.tools.launch import Launcher, describe_exit, wait_listening
+from nad.tools.run_check import check_apart
 from nad.tools.run_goals import GoalRecord, run_over
-from nad.tools.run_plan import RunPlan, UsageError, check_inputs
+from nad.tools.run_plan import RunPlan, UsageError
 from nad.tools.run_robots import RobotRun
 from nad.tools.supervise import Supervisor
 from nad.tools.system import Options, Process, service_of
@@ -43,8 +45,9 @@ def run_session(plan: RunPlan) -> Session:
     wall0 = time.monotonic()
     router, *services = plan.processes
     launcher.start(router.name, router.module, *router.args)
-    # The router needs none of the inputs: it comes up while they are checked.
-    problem = check_inputs(args, plan.robots)
+    # The router needs none of the inputs: it comes up while they are checked (in a child, so
+    # that this process, the supervisor, never holds OpenCV and pymunk)
+    problem = check_apart(args, plan.robots)
     if problem:
         launcher.stop_all()
         if plan.made_out:
@@ -188,7 +191,8 @@ def _restart_args(name: str, args, robots: list[RobotRun]) -> tuple[str, ...]:
     r = next((r for r in robots if r.proc("organization") == name), None)
     if r is None or not args.goals:
         return ()
-    return ("--goals-skip", str(max(0, r.watch.goals.changes - (1 if r.goal else 0))))
+    skip = ("--goals-skip", str(max(0, r.watch.goals.changes - (1 if r.goal else 0))))
+    return prefixed("organization", skip) if r.composed else skip
 
 
 def _is_back(node: Node, name: str, *, plan: RunPlan, stale: set[tuple[str, str, str]]) -> bool:
@@ -196,7 +200,10 @@ def _is_back(node: Node, name: str, *, plan: RunPlan, stale: set[tuple[str, str,
     if name == "router":
         return wait_listening(plan.port, 0.05)
     service, robot = service_of(name, plan.options)
-    return any(n == service and (robot, n, zid) not in stale for n, zid in node.live_instances(0.3, robot))
+    live = node.live_instances(0.3, robot)
+    # a composed process is back when each of its members has a new token up
+    return all(any(n == s and (robot, n, zid) not in stale for n, zid in live)
+               for s in role(service).hosts or (service,))
 
 
 def _set_current_goal(node: Node, rec: GoalRecord, robot: str) -> bool:

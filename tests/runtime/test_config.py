@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from nad.services.runtime.config import BusConfigError, BusSettings, zenoh_config
+from nad.services.runtime.config import SHM_POOL_BYTES, BusConfigError, BusSettings, zenoh_config
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -69,3 +69,13 @@ def test_no_session_is_opened_outside_the_config_builder():
         if re.search(r"zenoh\.Config\(\)", text) and path.relative_to(REPO).as_posix() != "services/runtime/config.py":
             offenders.append(f"{path.relative_to(REPO)}: a raw zenoh config")
     assert offenders == []
+
+
+def test_the_shared_memory_pool_is_small_unless_a_config_file_sets_it(tmp_path):
+    def pool(settings: BusSettings) -> int:
+        return json.loads(zenoh_config(settings).get_json("transport/shared_memory/transport_optimization/pool_size"))
+
+    assert pool(BusSettings.for_mode("client")) == SHM_POOL_BYTES < 16 * 1024 * 1024  # the library's 16 MiB
+    own = tmp_path / "shm.json5"
+    own.write_text('{ transport: { shared_memory: { enabled: true, mode: "init" } } }')
+    assert pool(BusSettings.for_mode("client", zenoh_config_file=str(own))) == 16 * 1024 * 1024
