@@ -3,6 +3,7 @@ nad.tools, nad.bus_schemas): generic names such as ``services`` would collide wi
 
 from __future__ import annotations
 
+import shutil
 import subprocess
 import sys
 import tomllib
@@ -23,9 +24,18 @@ def test_every_package_of_the_repository_is_installed_under_nad():
 
 
 def test_the_wheel_holds_only_the_nad_namespace(tmp_path):
+    # Built from a copy of what the build reads: setuptools builds in the source tree and would
+    # leave build/ and nad.egg-info/ in the checkout.
+    src = tmp_path / "src"
+    src.mkdir()
+    for name in ("pyproject.toml", "README.md"):
+        shutil.copy2(REPO / name, src / name)
+    for folder in FOLDERS:
+        shutil.copytree(REPO / folder, src / folder, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+    wheels = tmp_path / "wheels"
     subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q",
-                    "-w", str(tmp_path), str(REPO)], check=True, capture_output=True, timeout=300)
-    (wheel,) = tmp_path.glob("nad-*.whl")
+                    "-w", str(wheels), str(src)], check=True, capture_output=True, timeout=300)
+    (wheel,) = wheels.glob("nad-*.whl")
     tops = {name.split("/")[0] for name in zipfile.ZipFile(wheel).namelist()}
     assert {t for t in tops if not t.endswith(".dist-info")} == {"nad"}
     names = zipfile.ZipFile(wheel).namelist()

@@ -2,6 +2,8 @@
 
 Each test runs ``nad run`` as a user would and checks its summary (``--summary-json``: the
 sequence, the goals, the outcome), the ground truth in the recording and the human report. Wall time per task is printed (``pytest -s`` shows it).
+Each task runs once for the module (``task_run``): the recording test reads task 1A's run and the
+determinism test compares task 2A's with a second one.
 """
 
 from __future__ import annotations
@@ -11,6 +13,7 @@ import re
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import jsonschema
 import msgspec
@@ -38,6 +41,20 @@ def _run(task: str, out) -> tuple[subprocess.CompletedProcess, float]:
          "--summary-json", str(out / "summary.json")],
         capture_output=True, text=True, cwd=REPO, timeout=400)
     return r, time.monotonic() - t0
+
+
+@pytest.fixture(scope="module")
+def task_run(tmp_path_factory):
+    """``task_run(task)``: (the completed ``nad run``, its wall time, its output directory), each
+    task run once for the module and shared by the tests that read it."""
+    done: dict[str, tuple[subprocess.CompletedProcess, float, Path]] = {}
+
+    def get(task: str) -> tuple[subprocess.CompletedProcess, float, Path]:
+        if task not in done:
+            out = tmp_path_factory.mktemp(f"task{task}")
+            done[task] = (*_run(task, out), out)
+        return done[task]
+    return get
 
 
 def _summary(out) -> dict:
@@ -73,9 +90,9 @@ def _truth(out) -> list[dict]:
 
 
 @pytest.mark.parametrize("task", list(TASKS))
-def test_task_reaches_its_goal_in_the_papers_order(task, tmp_path):
+def test_task_reaches_its_goal_in_the_papers_order(task, task_run):
     scenario, goal, obj, ground = TASKS[task]
-    r, wall = _run(task, tmp_path)
+    r, wall, tmp_path = task_run(task)
     print(f"\ntask {task}: wall time {wall:.1f} s")
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     assert f"goal {goal} reached" in r.stdout  # the human report says it too
@@ -121,7 +138,7 @@ def test_task_reaches_its_goal_in_the_papers_order(task, tmp_path):
         assert all(t["grasped"] is None for t in truth)
 
 
-def test_run_recording_is_complete_and_foxglove_readable(tmp_path):
+def test_run_recording_is_complete_and_foxglove_readable(task_run):
     """Channel per key, a JSON Schema per channel, counts equal to what each publisher sent, no gaps."""
     from mcap.reader import make_reader
 
@@ -129,7 +146,7 @@ def test_run_recording_is_complete_and_foxglove_readable(tmp_path):
     from nad.services.recorder.channels import unwrap
     from nad.services.recorder.reader import info
 
-    r, _ = _run("1A", tmp_path)
+    r, _, tmp_path = task_run("1A")
     assert r.returncode == 0, r.stdout[-2000:]
     with open(tmp_path / "run.mcap", "rb") as f:
         reader = make_reader(f)
@@ -208,13 +225,15 @@ def test_run_of_an_unknown_scenario_says_so_before_anything_else(tmp_path):
     assert r.returncode == 2 and "cannot read scenario" in r.stderr and "task1a" in r.stderr
 
 
-def test_two_lockstep_runs_are_identical(tmp_path):
-    """The whole system in lockstep, separate processes and all, computes the same run twice."""
+def test_two_lockstep_runs_are_identical(task_run, tmp_path):
+    """The whole system in lockstep, separate processes and all, computes the same run twice
+    (the module's run of task 2A and a second one here)."""
     runs = []
-    for name in ("a", "b"):
-        r, _ = _run("2A", tmp_path / name)
+    first, _, first_out = task_run("2A")
+    second, _ = _run("2A", tmp_path / "b")
+    for r, out in ((first, first_out), (second, tmp_path / "b")):
         assert r.returncode == 0, r.stdout[-2000:]
-        runs.append([(m.key, json.loads(m.payload)) for m in open_recording(tmp_path / name / "run.mcap")
+        runs.append([(m.key, json.loads(m.payload)) for m in open_recording(out / "run.mcap")
                      if m.key.endswith(("sim/truth", "org/behaviors", "cmd/wheels"))])
     strip = [[(k, {f: v for f, v in body.items() if f != "header"} | {"stamp": body["header"]["stamp"]})
               for k, body in run] for run in runs]

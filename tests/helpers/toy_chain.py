@@ -25,9 +25,10 @@ def chaos(x: float, *inputs: float) -> float:
 
 def main() -> int:
     role = sys.argv[1]
+    robot = sys.argv[2] if len(sys.argv) > 2 else "khepera"  # a run's own keys and tokens
     setup_logging("warning")
     state = {"x": 0.1234}
-    with Node(f"toy_{role}", time_mode=TimeMode.LOCKSTEP, lockstep_timeout_s=30.0) as node:
+    with Node(f"toy_{role}", robot=robot, time_mode=TimeMode.LOCKSTEP, lockstep_timeout_s=30.0) as node:
         if role == "a":
             out = node.publisher("sensors/odometry")
 

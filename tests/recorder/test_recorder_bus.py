@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import signal
 import subprocess
 import sys
@@ -18,13 +19,25 @@ def _wait_for(node: Node, service: str) -> None:
     assert not node.wait_for([service], timeout_s=20), f"{service} did not come up"
 
 
+def _wait_recorded(procs, n: int, timeout_s: float = 60.0) -> None:
+    """Until the recorder has written ``n`` messages (its ``--progress`` line, once a second), so
+    that a SIGTERM, after which it takes nothing new, finds nothing on its way; on a timeout the
+    test's own count shows what is missing."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        counts = re.findall(r"(\d+) msgs ", procs.errors("recorder"))
+        if counts and int(counts[-1]) >= n:
+            return
+        time.sleep(0.1)
+
+
 def _proximity(pub, i: int, stamp: int | None = None):
     return pub.publish(Proximity(header=UNSTAMPED, values=[i % 1024] * 8, angles=[0.0] * 8), stamp)
 
 
 def test_load_every_message_is_recorded_or_reported(bus, procs, tmp_path):
     out = tmp_path / "load.mcap"
-    rec = procs.python("recorder", "-m", "nad.services.recorder", "-o", str(out), "--no-progress")
+    rec = procs.python("recorder", "-m", "nad.services.recorder", "-o", str(out), "--progress")
     n = 100_000
     with Node("loadgen") as node:
         _wait_for(node, "recorder")
@@ -37,7 +50,7 @@ def test_load_every_message_is_recorded_or_reported(bus, procs, tmp_path):
                 if ahead > 0:
                     time.sleep(ahead)
         rate = n / (time.monotonic() - t0)
-        time.sleep(0.5)
+        _wait_recorded(procs, n)
     rec.send_signal(signal.SIGTERM)
     assert rec.wait(timeout=60) == 0
     assert rate >= 10_000
@@ -70,14 +83,14 @@ def test_sigkill_then_recover_keeps_everything_flushed(bus, procs, tmp_path):
 
 def test_replay_at_rate_4_reproduces_the_messages_in_a_quarter_of_the_time(bus, procs, tmp_path):
     out = tmp_path / "rec.mcap"
-    rec = procs.python("recorder", "-m", "nad.services.recorder", "-o", str(out), "--no-progress")
+    rec = procs.python("recorder", "-m", "nad.services.recorder", "-o", str(out), "--progress")
     with Node("pub") as node:
         _wait_for(node, "recorder")
         pub = node.publisher("sensors/odometry")
         for i in range(50):
             pub.publish(Odometry(header=UNSTAMPED, left=i * 0.01, right=0.0, x=0.0, y=0.0, theta=0.0))
-            time.sleep(0.02)
-        time.sleep(0.5)
+            time.sleep(0.02)  # the recording's span: about a second
+        _wait_recorded(procs, 50)
     rec.send_signal(signal.SIGTERM)
     assert rec.wait(timeout=30) == 0
     recorded = [m.payload for m in open_recording(out) if m.key.endswith("sensors/odometry")]
@@ -104,7 +117,7 @@ def test_random_bytes_on_the_bus_are_recorded_as_malformed_and_logged(bus, procs
     import random
 
     out = tmp_path / "junk.mcap"
-    rec = procs.python("recorder", "-m", "nad.services.recorder", "-o", str(out), "--no-progress",
+    rec = procs.python("recorder", "-m", "nad.services.recorder", "-o", str(out), "--progress",
                        "--no-foxglove")
     rng = random.Random(16)
     with Node("junk") as node:
@@ -115,7 +128,7 @@ def test_random_bytes_on_the_bus_are_recorded_as_malformed_and_logged(bus, procs
         for _ in range(1000):
             node.session.put(key, bytes(rng.randrange(256) for _ in range(rng.randrange(1, 64))))
         last = _proximity(pub, 1).header.stamp
-        time.sleep(0.5)
+        _wait_recorded(procs, 1002)
     rec.send_signal(signal.SIGTERM)
     assert rec.wait(timeout=30) == 0
     summary = info(out)

@@ -15,20 +15,18 @@ TICKS = 60
 
 def _drive(procs, tag: str) -> list[tuple[int, float, float]]:
     for role in "abc":
-        procs.python(f"{tag}_{role}", "-m", "tests.helpers.toy_chain", role)
+        procs.python(f"{tag}_{role}", "-m", "tests.helpers.toy_chain", role, tag)
     outputs: list[tuple[int, float, float]] = []
     rng = random.Random(7)
-    with Node("driver") as node:
+    with Node("driver", robot=tag) as node:  # the run's own robot: no token of an earlier run counts
         got: dict[int, object] = {}
         node.subscribe("sensors/gripper", lambda m, _k: got.__setitem__(m.header.stamp, m))
         clock = node.publisher("clock")
         prox = node.publisher("sensors/proximity")
-        deadline = time.monotonic() + 20
-        while time.monotonic() < deadline:  # wait for the whole chain to be up
-            names = {str(r.ok.key_expr).split("/")[3] for r in node.session.liveliness().get("nad/alive/**", timeout=0.5) if r.ok}
-            if {"toy_a", "toy_b", "toy_c"} <= names:
-                break
-        time.sleep(0.5)
+        # the whole chain up (each token comes after its node's subscriptions), and the driver's
+        # own subscription known at the router: nothing of the first tick goes to nobody
+        assert not node.wait_for({"toy_a", "toy_b", "toy_c"}, timeout_s=20), "the chain never came up"
+        node.sync()
         for k in range(TICKS):
             stamp = (k + 1) * 45_000_000
             clock.publish(Clock(header=UNSTAMPED, tick=k, dt=0.045), stamp)
