@@ -6,6 +6,7 @@ import pytest
 from hypothesis import settings
 
 from tests.helpers.procs import ProcessGroup, bus_env, free_port, router_args, wait_listening
+from tests.helpers.runs import SharedRuns
 
 # In CI the property tests run the same examples every time (a red build is then reproducible);
 # on a developer's machine they explore new ones.
@@ -40,6 +41,13 @@ def bus(router, monkeypatch):
     return router
 
 
+@pytest.fixture(scope="session")
+def lockstep_run(tmp_path_factory):
+    """``lockstep_run(*args)``: one ``nad run`` per argument list for the whole session (see
+    tests/helpers/runs.py): the tests that read the same lockstep run share it."""
+    return SharedRuns(tmp_path_factory)
+
+
 # ---- markers: unit, bus, e2e, browser --------------------------------------------------------------
 # Every test gets one, from where it is and what it uses (a test may also name its own):
 # ``pytest -m unit`` is the fast set (no bus, no processes), ``-m "not e2e and not browser"`` skips
@@ -62,7 +70,8 @@ def pytest_configure(config):
 
 def _kind(item) -> str:
     path = item.path
-    if "e2e" in path.parts or path.name in ("test_secure_run.py", "test_eval_cli.py", "test_arenas.py"):
+    if "e2e" in path.parts or path.name in ("test_secure_run.py", "test_eval_cli.py", "test_arenas.py") \
+            or "lockstep_run" in getattr(item, "fixturenames", ()):
         return "e2e"
     if "browser" in path.name or "playwright" in _source(path):
         return "browser"

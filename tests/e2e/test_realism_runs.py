@@ -12,6 +12,7 @@ import pytest
 
 from nad.services.recorder.reader import open_recording
 from tests.helpers.procs import REPO
+from tests.helpers.runs import WEBCAM_2A, nad_run
 
 KEPT = ("sim/truth", "org/behaviors", "cmd/wheels", "vision/detections", "sensors/proximity")
 
@@ -23,12 +24,14 @@ def _nad_run(out, *extra: str) -> subprocess.CompletedProcess:
 
 
 @pytest.mark.timeout(300)
-def test_two_lockstep_runs_under_the_webcam_profile_are_identical(tmp_path):
+def test_two_lockstep_runs_under_the_webcam_profile_are_identical(lockstep_run, tmp_path):
+    """The session's webcam run (tests/evaluation/test_inprocess_equivalence.py reads it too)
+    and a second one made here."""
     runs, frames = [], []
-    for name in ("a", "b"):
-        r = _nad_run(tmp_path / name, "--realism", "webcam")
+    for run in (lockstep_run(*WEBCAM_2A), nad_run(tmp_path / "b", *WEBCAM_2A)):
+        r = run.proc
         assert r.returncode in (0, 1), r.stdout[-2000:] + r.stderr[-2000:]
-        msgs = list(open_recording(tmp_path / name / "run.mcap"))
+        msgs = list(open_recording(run.out / "run.mcap"))
         runs.append(sorted((json.loads(m.payload)["header"]["stamp"], m.key,
                             json.dumps({k: v for k, v in json.loads(m.payload).items() if k != "header"}))
                            for m in msgs if m.key.endswith(KEPT)))

@@ -2,8 +2,9 @@
 
 Each test runs ``nad run`` as a user would and checks its summary (``--summary-json``: the
 sequence, the goals, the outcome), the ground truth in the recording and the human report. Wall time per task is printed (``pytest -s`` shows it).
-Each task runs once for the module (``task_run``): the recording test reads task 1A's run and the
-determinism test compares task 2A's with a second one.
+Each task runs once for the session (``lockstep_run``, tests/helpers/runs.py): the recording test
+reads task 1A's run, the determinism test compares task 2A's with a second one, and
+tests/evaluation/test_inprocess_equivalence.py compares task 2A's with an in-process run.
 """
 
 from __future__ import annotations
@@ -22,38 +23,23 @@ import pytest
 from nad.bus_schemas import CameraImage, decode
 from nad.services.recorder.reader import open_recording
 from tests.helpers.procs import REPO
+from tests.helpers.runs import TASKS, nad_run, task_args
 
-TASKS = {
-    "1A": ("task1a", "deliver", "green", "lightblue"),
-    "1B": ("task1b", "deliver", "green", "lightblue"),
-    "2A": ("task2a", "push", "blue", "lightyellow"),
-    "2B": ("task2b", "deliver", "blue", "lightyellow"),
-}
 COLOURS = {"green": "Green", "blue": "Blue", "lightblue": "Lightblue", "lightyellow": "Lightyellow"}
 
 
-def _run(task: str, out) -> tuple[subprocess.CompletedProcess, float]:
-    scenario, goal, obj, ground = TASKS[task]
-    t0 = time.monotonic()
-    r = subprocess.run(
-        [sys.executable, "-m", "nad.tools.nad", "run", "--scenario", scenario, "--goal", goal, "--object", obj,
-         "--ground", ground, "--out", str(out), "--timeout", "120", "--no-plots",
-         "--summary-json", str(out / "summary.json")],
-        capture_output=True, text=True, cwd=REPO, timeout=400)
-    return r, time.monotonic() - t0
+def _run(task: str, out: Path) -> tuple[subprocess.CompletedProcess, float]:
+    run = nad_run(out, *task_args(task))
+    return run.proc, run.wall_s
 
 
 @pytest.fixture(scope="module")
-def task_run(tmp_path_factory):
+def task_run(lockstep_run):
     """``task_run(task)``: (the completed ``nad run``, its wall time, its output directory), each
-    task run once for the module and shared by the tests that read it."""
-    done: dict[str, tuple[subprocess.CompletedProcess, float, Path]] = {}
-
+    task run once for the session and shared by the tests that read it."""
     def get(task: str) -> tuple[subprocess.CompletedProcess, float, Path]:
-        if task not in done:
-            out = tmp_path_factory.mktemp(f"task{task}")
-            done[task] = (*_run(task, out), out)
-        return done[task]
+        run = lockstep_run(*task_args(task))
+        return run.proc, run.wall_s, run.out
     return get
 
 

@@ -9,8 +9,6 @@ camera effects, late and dropped frames, IR, wheel and link effects act the same
 
 from __future__ import annotations
 
-import subprocess
-import sys
 from pathlib import Path
 
 import msgspec
@@ -18,6 +16,7 @@ import pytest
 
 from nad.tools.core_replay import load_streams
 from nad.tools.evaluation.inprocess import InProcessSystem
+from tests.helpers.runs import WEBCAM_2A, task_args
 
 REPO = Path(__file__).resolve().parents[2]
 COMPARED = ("org/state", "org/behaviors", "motion/state", "cmd/wheels", "cmd/arm", "cmd/gripper")
@@ -60,23 +59,22 @@ def test_the_golden_task1a_recording_equals_an_in_process_run():
 
 
 @pytest.mark.timeout(180)
-def test_a_fresh_nad_run_of_task2a_equals_an_in_process_run(tmp_path):
-    run = subprocess.run([sys.executable, "-m", "nad.tools.nad", "run", "--scenario", "task2a",
-                          "--no-plots", "--timeout", "60", "--out", str(tmp_path)],
-                         cwd=REPO, capture_output=True, text=True, timeout=150)
-    assert run.returncode == 0, run.stdout[-2000:] + run.stderr[-2000:]
+def test_a_fresh_nad_run_of_task2a_equals_an_in_process_run(lockstep_run):
+    run = lockstep_run(*task_args("2A"))  # the session's run of task 2A (tests/e2e/test_tasks.py reads it too)
+    assert run.proc.returncode == 0, run.proc.stdout[-2000:] + run.proc.stderr[-2000:]
+    tmp_path = run.out
     problem = _first_difference(tmp_path / "run.mcap", "task2a", "push",
                                 {"object": "blue", "ground": "lightyellow"})
     assert problem is None, problem
 
 
 @pytest.mark.timeout(180)
-def test_a_fresh_nad_run_under_the_webcam_profile_equals_an_in_process_run(tmp_path):
-    run = subprocess.run([sys.executable, "-m", "nad.tools.nad", "run", "--scenario", "task2a",
-                          "--realism", "webcam", "--no-plots", "--timeout", "40", "--out", str(tmp_path)],
-                         cwd=REPO, capture_output=True, text=True, timeout=150)
+def test_a_fresh_nad_run_under_the_webcam_profile_equals_an_in_process_run(lockstep_run):
+    run = lockstep_run(*WEBCAM_2A)  # the session's webcam run (tests/e2e/test_realism_runs.py reads it too)
+    tmp_path = run.out
     # under webcam the goal may or may not be reached in 40 s: the streams must agree either way
-    assert run.returncode in (0, 1) and (tmp_path / "run.mcap").exists(), run.stdout[-2000:] + run.stderr[-2000:]
+    assert run.proc.returncode in (0, 1) and (tmp_path / "run.mcap").exists(), \
+        run.proc.stdout[-2000:] + run.proc.stderr[-2000:]
     problem = _first_difference(tmp_path / "run.mcap", "task2a", "push",
                                 {"object": "blue", "ground": "lightyellow"}, realism="webcam",
                                 compared=(*COMPARED, "vision/detections"))

@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 import time
 from collections import defaultdict
 
@@ -17,20 +15,18 @@ from nad.services.recorder.reader import info
 from nad.services.recorder.replay import ReplayOptions, schedule
 from tests.foxglove.app_rules import ChannelError, parse_channel
 from tests.foxglove.proto import decode as decode_proto
-from tests.helpers.procs import REPO
+from tests.helpers.runs import EPOCH_1A
 
 OFFICIAL = ("FrameTransform", "SceneUpdate", "RawImage", "CameraCalibration", "Log", "ImageAnnotations")
 
 
 @pytest.fixture(scope="module")
-def recording(tmp_path_factory):
-    out = tmp_path_factory.mktemp("run")
-    t0 = time.time_ns()
-    r = subprocess.run([sys.executable, "-m", "nad.tools.nad", "run", "--scenario", "task1a", "--out", str(out),
-                        "--no-plots", "--epoch-time", "--timeout", "60"],
-                       capture_output=True, text=True, cwd=REPO, timeout=300)
-    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
-    return out / "run.mcap", t0
+def recording(lockstep_run):
+    """The session's epoch-time run of task 1A (tests/ros2/test_export.py exports it) and when it
+    started."""
+    run = lockstep_run(*EPOCH_1A)
+    assert run.proc.returncode == 0, run.proc.stdout[-2000:] + run.proc.stderr[-2000:]
+    return run.out / "run.mcap", run.started_ns
 
 
 def _read(path):

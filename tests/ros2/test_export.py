@@ -38,6 +38,7 @@ from nad.services.recorder.reader import open_recording
 from nad.services.recorder.writer import RecordingWriter
 from nad.tools.nad import main as nad_main
 from tests.helpers.procs import REPO
+from tests.helpers.runs import EPOCH_1A
 from tests.recorder import recorder_helpers as rh
 
 GOLDEN = REPO / "tests" / "data" / "task1a.mcap"
@@ -211,14 +212,13 @@ def test_golden_run_exports_every_message_equal_to_its_source(golden):
 
 
 @pytest.fixture(scope="module")
-def fresh(tmp_path_factory):
-    """A `nad run` of task 1A made now (epoch log times), and its export."""
-    base = tmp_path_factory.mktemp("fresh")
-    r = subprocess.run([sys.executable, "-m", "nad.tools.nad", "run", "--scenario", "task1a", "--out", str(base),
-                        "--no-plots", "--epoch-time", "--timeout", "60"],
-                       capture_output=True, text=True, cwd=REPO, timeout=300)
-    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
-    out = base / "ros2.mcap"
+def fresh(lockstep_run, tmp_path_factory):
+    """A `nad run` of task 1A made now (epoch log times: the session's, which
+    tests/foxglove/test_recording.py reads too), and its export."""
+    run = lockstep_run(*EPOCH_1A)
+    assert run.proc.returncode == 0, run.proc.stdout[-2000:] + run.proc.stderr[-2000:]
+    base = run.out
+    out = tmp_path_factory.mktemp("fresh") / "ros2.mcap"
     r = _export(base / "run.mcap", out)
     assert r.returncode == 0, r.stderr
     return _read_ros(out), _read_bus(base / "run.mcap"), out
