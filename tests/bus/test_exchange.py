@@ -15,23 +15,19 @@ from tests.helpers.procs import REPO  # noqa: F401  (the listener runs from the 
 
 
 def _wait_alive(node: Node, service: str, timeout_s: float = 10.0) -> None:
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        replies = list(node.session.liveliness().get(f"nad/alive/*/{service}/*", timeout=0.5))
-        if any(r.ok is not None for r in replies):
-            return
-        time.sleep(0.1)
-    raise TimeoutError(f"{service} never came up")
+    """Up and subscribed: a node's token is declared after its subscriptions."""
+    if node.wait_for([service], timeout_s=timeout_s):
+        raise TimeoutError(f"{service} never came up")
 
 
-def _received(procs, n: int, timeout_s: float = 15.0) -> list[dict]:
+def _received(procs, n: int, timeout_s: float = 15.0, period_s: float = 0.1) -> list[dict]:
     deadline = time.monotonic() + timeout_s
     lines: list[dict] = []
     while time.monotonic() < deadline:
         lines = [json.loads(x) for x in procs.output("listener").splitlines() if x.startswith("{")]
         if len(lines) >= n:
             break
-        time.sleep(0.1)
+        time.sleep(period_s)
     return lines
 
 
@@ -49,8 +45,10 @@ def test_every_type_crosses_processes_unchanged(bus, procs):
             def send(msg):
                 pubs[t.suffix].put_bytes(encode(msg))
                 sent.append((t.key(), msg))
-                # a latest-value topic keeps only the newest unread sample: give the reader time
-                time.sleep(0.05 if t.delivery == "latest" else 0.002)
+                if t.delivery == "latest":  # it keeps only the newest unread sample: until it is read
+                    _received(procs, len(sent), timeout_s=5.0, period_s=0.005)
+                else:
+                    time.sleep(0.002)
             return send
 
         for t in TOPICS:

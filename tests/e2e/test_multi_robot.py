@@ -116,11 +116,11 @@ def test_nad_goal_with_robot_reaches_that_robots_organization_only(procs, router
              "--ground", "lightyellow", "--timeout", "1", "--connect", f"tcp/127.0.0.1:{router}"],
             capture_output=True, text=True, cwd=REPO, timeout=60)
 
-    deadline = time.monotonic() + 30
+    # up and answering: its token is declared after its queryable
+    with Node("probe", robot="r2", settings=BusSettings(connect=(f"tcp/127.0.0.1:{router}",)), alive=False,
+              bus_log=False) as node:
+        assert not node.wait_for(["organization"], timeout_s=30), procs.errors("org-r2")[-2000:]
     r2 = goal("r2")
-    while r2.returncode != 0 and time.monotonic() < deadline:  # until the organization is up
-        time.sleep(0.3)
-        r2 = goal("r2")
     assert r2.returncode == 0 and r2.stdout.startswith("accepted"), r2.stdout + r2.stderr
     r1 = goal("r1")
     assert r1.returncode == 1 and "nad/r1/org/goal" in r1.stderr  # nobody answers for r1

@@ -18,10 +18,11 @@ from collections import defaultdict
 import pytest
 import websockets
 
-from nad.bus_schemas import GoalStatus, decode, topic_for_key
+from nad.bus_schemas import GoalStatus, LogLine, decode, topic_for_key
 from nad.bus_schemas.header import peek_header
 from nad.services.recorder.clock import WALL_CLOCK_NS
 from nad.services.recorder.reader import info, open_recording
+from nad.services.runtime import BusSettings, Node
 from tests.console.live import wait_until
 from tests.foxglove.test_recording import alerts
 from tests.helpers.procs import bus_env, free_port, wait_listening
@@ -93,10 +94,20 @@ def test_a_client_from_before_the_run_sees_everything_and_the_recording_has_one_
         sim = procs.python("sim", "-m", "nad.services.sim", "--scenario", "task1a", "--lockstep", "--duration",
                            "22", "--wait-for", "organization,vision,motion,recorder,foxglove,console", env=env)
         assert sim.wait(timeout=180) == 0, procs.errors("sim")[-2000:]
-        console.terminate()  # its "stopping" line: on the wall clock, after the last tick
+        # the console's "stopping" line: on the wall clock, after the last tick; on the bus (so
+        # also at the recorder, which takes nothing once stopping) before the recorder is stopped
+        with Node("probe", settings=BusSettings(connect=(f"tcp/127.0.0.1:{port}",)), alive=False,
+                  bus_log=False) as probe:
+            said: list[LogLine] = []
+            probe.subscribe("log", lambda m, _k: said.append(m))
+            probe.sync()
+            console.terminate()
+            deadline = time.monotonic() + 20
+            while time.monotonic() < deadline and not any(
+                    m.header.source == "console" and m.message == "stopping" for m in said):
+                probe.poll(0.05)
         console.wait(timeout=20)
         recorder = next(p for n, p in procs.procs if n == "recorder")
-        time.sleep(0.5)  # the console's last line on its way (the recorder takes nothing once stopping)
         recorder.terminate()
         assert recorder.wait(timeout=30) == 0, procs.errors("recorder")[-2000:]
 

@@ -4,8 +4,10 @@ ends ``--until-goal`` a few ticks after the goal settled."""
 from __future__ import annotations
 
 import time
+from types import SimpleNamespace
 
 from nad.bus_schemas import GoalStatus, Header, WheelCommand
+from nad.services.sim import node as sim_node
 from nad.services.sim.node import UNTIL_GOAL_SETTLE, SimNode
 from nad.services.sim.settings import SimSettings
 from nad.sim.world import World
@@ -33,12 +35,15 @@ def _wheels(left: float, right: float) -> WheelCommand:
     return WheelCommand(header=Header(stamp=0, seq=0, source="motion"), left=left, right=right)
 
 
-def test_wheels_stop_once_commands_are_older_than_the_deadman():
+def test_wheels_stop_once_commands_are_older_than_the_deadman(monkeypatch):
+    now = [1000.0]  # the node's monotonic clock, moved by the test: no wall-clock window
+    monkeypatch.setattr(sim_node, "time", SimpleNamespace(monotonic=lambda: now[0], perf_counter=time.perf_counter))
     sim, node = _sim("--deadman", "0.05")
     node.handlers["cmd/wheels"](_wheels(0.05, 0.04), "k")
+    now[0] += 0.04
     sim._deadman()
     assert (sim.commands.left, sim.commands.right) == (0.05, 0.04)  # fresh: kept
-    time.sleep(0.08)
+    now[0] += 0.02
     sim._deadman()
     assert (sim.commands.left, sim.commands.right) == (0.0, 0.0) and sim.deadman_stops == 1
     node.handlers["cmd/wheels"](_wheels(0.02, 0.02), "k")
