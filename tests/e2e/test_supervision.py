@@ -39,10 +39,21 @@ def _seqs(path: Path, suffix: str) -> list[int]:
     return [peek_header(m.payload).seq for m in open_recording(path) if m.key.endswith(suffix)]
 
 
+def _new_pid(marker: str, module: str, old: int, timeout_s: float = 60.0) -> None:
+    """Until the restarted process runs (a pid other than the killed one)."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline and not [p for p in _service_pids(marker, module) if p != old]:
+        time.sleep(0.05)
+
+
+# Each case one whole run. The three lockstep services are killed in turn in one run (each once
+# the one before runs again, at steps 120, 150 and 180): every restart path is its own, the run
+# to the goal after them is the same.
 @pytest.mark.timeout(240)
-@pytest.mark.parametrize("service", ["vision", "motion", "organization", "recorder", "router"])
-def test_a_killed_service_is_restarted_and_the_goal_still_reached(service, procs, tmp_path):
-    robot = f"sup{service[:3]}{os.getpid()}"  # marks this run's processes
+@pytest.mark.parametrize("services", [("vision", "motion", "organization"), ("recorder",), ("router",)],
+                         ids=lambda s: "+".join(s))
+def test_a_killed_service_is_restarted_and_the_goal_still_reached(services, procs, tmp_path):
+    robot = f"sup{services[0][:3]}{os.getpid()}"  # marks this run's processes
     port = free_port()
     out = tmp_path / "run"
     run = procs.python("run", "-m", "nad.tools.nad", "run", "--robot", robot, "--port", str(port), "--out", str(out),
@@ -52,32 +63,40 @@ def test_a_killed_service_is_restarted_and_the_goal_still_reached(service, procs
     with Node("probe", robot=robot, settings=BusSettings(connect=(f"tcp/127.0.0.1:{port}",)), alive=False,
               bus_log=False) as node:
         node.subscribe("org/behaviors", lambda m, _k: step.__setitem__(0, m.step))
-        deadline = time.monotonic() + 60
-        while time.monotonic() < deadline and step[0] < KILL_AT_STEP:
-            node.poll(0.02)
-    # the router's command line names its port, the services' their robot
-    pids = _service_pids(f"127.0.0.1:{port}" if service == "router" else robot, f"nad.services.{service}")
-    assert step[0] >= KILL_AT_STEP and len(pids) == 1, (step, pids)
-    os.kill(pids[0], signal.SIGKILL)
+        for i, service in enumerate(services):
+            kill_at = KILL_AT_STEP + 30 * i
+            deadline = time.monotonic() + 60
+            while time.monotonic() < deadline and step[0] < kill_at:
+                node.poll(0.02)
+            # the router's command line names its port, the services' their robot
+            marker = f"127.0.0.1:{port}" if service == "router" else robot
+            pids = _service_pids(marker, f"nad.services.{service}")
+            assert step[0] >= kill_at and len(pids) == 1, (service, step, pids)
+            os.kill(pids[0], signal.SIGKILL)
+            if i + 1 < len(services):
+                _new_pid(marker, f"nad.services.{service}", pids[0])
     assert run.wait(timeout=180) == 0, procs.output("run")[-3000:] + procs.errors("run")[-2000:]
     stdout, stderr = procs.output("run"), procs.errors("run")
-    assert f"{service} killed by SIGKILL near step" in stderr and "restarted with the same command line" in stderr
-    assert f"restarts\n  {service:<13} killed by SIGKILL near step" in stdout
+    restarts = stdout.split("\nrestarts\n", 1)[1].split("\n\n", 1)[0]
+    for service in services:
+        assert f"{service} killed by SIGKILL near step" in stderr and "restarted with the same command line" in stderr
+        assert f"  {service:<13} killed by SIGKILL near step" in restarts, restarts
+        assert "--- restarted after killed by SIGKILL ---" in (out / "logs" / f"{service}.log").read_text()
+    assert len([line for line in restarts.splitlines() if " killed by " in line]) == len(services), restarts
     assert "\ngoal deliver reached at step" in stdout
     waited = {line.split()[0]: int(line.split("; ")[1].split()[0]) for line in
               stdout.split("ticks that waited in vain\n", 1)[1].split("\nrecorder:")[0].splitlines()}
-    if service in ("vision", "motion", "organization", "router"):  # its lockstep peers waited for it, bounded
+    if services != ("recorder",):  # its lockstep peers waited for it, bounded
         assert sum(waited.values()) > 0, waited
     assert "deliver: yes, green inside lightblue, released, arm up" in stdout
-    assert "--- restarted after killed by SIGKILL ---" in (out / "logs" / f"{service}.log").read_text()
-    if service == "organization":
+    if "organization" in services:
         assert "restarted organization given its goal again: deliver" in stderr
-    if service == "recorder":
+    if services == ("recorder",):
         assert "run.mcap  unfinished (killed): nad recover" in stdout
         _check_split_recording(out, tmp_path)
         return
     loss = info(out / "run.mcap").loss
-    if service == "router":  # messages in flight were lost, and counted; no publisher restarted
+    if services == ("router",):  # messages in flight were lost, and counted; no publisher restarted
         assert f"total: missing {loss.missing}, dropped 0" in stdout
         assert all(s.epochs == 1 for s in loss.streams)
         return
@@ -86,7 +105,7 @@ def test_a_killed_service_is_restarted_and_the_goal_still_reached(service, procs
         # a restarted publisher counts from seq 0 again: a new epoch (a duplicate if it had sent
         # only seq 0 before, like the organization's one goal status)
         if not s.key.endswith("/log"):  # log lines come only when something is said
-            assert s.epochs + s.duplicates == (2 if s.source == service else 1), s
+            assert s.epochs + s.duplicates == (2 if s.source in services else 1), s
 
 
 def _check_split_recording(out: Path, tmp_path: Path) -> None:
