@@ -45,7 +45,11 @@ def bus(router, monkeypatch):
 def lockstep_run(tmp_path_factory):
     """``lockstep_run(*args)``: one ``nad run`` per argument list for the whole session (see
     tests/helpers/runs.py): the tests that read the same lockstep run share it."""
-    return SharedRuns(tmp_path_factory)
+    runs = SharedRuns(tmp_path_factory)
+    try:
+        yield runs
+    finally:
+        runs.close()
 
 
 # ---- markers: unit, bus, e2e, browser --------------------------------------------------------------

@@ -2,12 +2,7 @@
 
 from __future__ import annotations
 
-import subprocess
-import sys
-
 import pytest
-
-from tests.helpers.procs import REPO
 
 GOALS = [
     ["grasp", "--object", "green"], ["pick", "--object", "green"],
@@ -22,10 +17,24 @@ GOALS = [
 ]
 
 
+def _args(goal: list[str]) -> tuple[str, ...]:
+    return ("--scenario", "task1a", "--goal", *goal, "--no-plots", "--timeout", "90")
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _ahead(request, lockstep_run):
+    """The lockstep run of every goal selected, started ahead in the tests' order, two at a time
+    (tests/helpers/runs.py): each test waits for its own."""
+    for item in request.session.items:
+        if item.path == request.path and hasattr(item, "callspec"):
+            lockstep_run.ahead(*_args(item.callspec.params["goal"]))
+    yield
+    lockstep_run.settle()
+
+
+@pytest.mark.timeout(300)
 @pytest.mark.parametrize("goal", GOALS, ids=[g[0] for g in GOALS])
-def test_goal_is_reached(goal, tmp_path):
-    r = subprocess.run([sys.executable, "-m", "nad.tools.nad", "run", "--scenario", "task1a", "--goal", *goal,
-                        "--out", str(tmp_path), "--no-plots", "--timeout", "90"],
-                       capture_output=True, text=True, cwd=REPO, timeout=300)
+def test_goal_is_reached(goal, lockstep_run):
+    r = lockstep_run(*_args(goal)).proc
     assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-1000:]
     assert f"goal {goal[0]} reached" in r.stdout

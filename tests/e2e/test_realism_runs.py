@@ -12,7 +12,7 @@ import pytest
 
 from nad.services.recorder.reader import open_recording
 from tests.helpers.procs import REPO
-from tests.helpers.runs import WEBCAM_2A, nad_run
+from tests.helpers.runs import WEBCAM_2A
 
 KEPT = ("sim/truth", "org/behaviors", "cmd/wheels", "vision/detections", "sensors/proximity")
 
@@ -24,11 +24,13 @@ def _nad_run(out, *extra: str) -> subprocess.CompletedProcess:
 
 
 @pytest.mark.timeout(300)
-def test_two_lockstep_runs_under_the_webcam_profile_are_identical(lockstep_run, tmp_path):
+def test_two_lockstep_runs_under_the_webcam_profile_are_identical(lockstep_run):
     """The session's webcam run (tests/evaluation/test_inprocess_equivalence.py reads it too)
-    and a second one made here."""
+    and a second one, both at once (tests/helpers/runs.py)."""
+    lockstep_run.ahead(*WEBCAM_2A)
+    second = lockstep_run.fresh(*WEBCAM_2A)
     runs, frames = [], []
-    for run in (lockstep_run(*WEBCAM_2A), nad_run(tmp_path / "b", *WEBCAM_2A)):
+    for run in (lockstep_run(*WEBCAM_2A), second.result()):
         r = run.proc
         assert r.returncode in (0, 1), r.stdout[-2000:] + r.stderr[-2000:]
         msgs = list(open_recording(run.out / "run.mcap"))

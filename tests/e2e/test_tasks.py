@@ -23,14 +23,33 @@ import pytest
 from nad.bus_schemas import CameraImage, decode
 from nad.services.recorder.reader import open_recording
 from tests.helpers.procs import REPO
-from tests.helpers.runs import TASKS, nad_run, task_args
+from tests.helpers.runs import TASKS, task_args
 
 COLOURS = {"green": "Green", "blue": "Blue", "lightblue": "Lightblue", "lightyellow": "Lightyellow"}
 
 
-def _run(task: str, out: Path) -> tuple[subprocess.CompletedProcess, float]:
-    run = nad_run(out, *task_args(task))
-    return run.proc, run.wall_s
+PUSH_SIDE_VIEW = ("--scenario", str(REPO / "tests" / "data" / "scenarios" / "push_side_view.toml"), "--goal", "push",
+                  "--object", "blue", "--ground", "lightyellow", "--timeout", "120", "--no-plots")
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _ahead(request, lockstep_run):
+    """The module's lockstep runs started ahead, in the tests' order, two at a time
+    (tests/helpers/runs.py); the determinism test's second run of 2A too."""
+    names = {item.name: item for item in request.session.items if item.path == request.path}
+    for item in names.values():
+        if hasattr(item, "callspec"):
+            lockstep_run.ahead(*task_args(item.callspec.params["task"]))
+    if "test_run_recording_is_complete_and_foxglove_readable" in names:
+        lockstep_run.ahead(*task_args("1A"))
+    if "test_push_when_the_ground_is_first_seen_at_the_edge_of_the_view" in names:
+        lockstep_run.ahead(*PUSH_SIDE_VIEW)
+    second = None
+    if "test_two_lockstep_runs_are_identical" in names:
+        lockstep_run.ahead(*task_args("2A"))
+        second = lockstep_run.fresh(*task_args("2A"))
+    yield second
+    lockstep_run.settle()
 
 
 @pytest.fixture(scope="module")
@@ -172,12 +191,8 @@ def test_run_recording_is_complete_and_foxglove_readable(task_run):
     assert info(tmp_path / "run.mcap").loss.lost == 0
 
 
-def test_push_when_the_ground_is_first_seen_at_the_edge_of_the_view(tmp_path):
-    scenario = REPO / "tests" / "data" / "scenarios" / "push_side_view.toml"
-    r = subprocess.run(
-        [sys.executable, "-m", "nad.tools.nad", "run", "--scenario", str(scenario), "--goal", "push", "--object", "blue",
-         "--ground", "lightyellow", "--out", str(tmp_path), "--timeout", "120", "--no-plots"],
-        capture_output=True, text=True, cwd=REPO, timeout=400)
+def test_push_when_the_ground_is_first_seen_at_the_edge_of_the_view(lockstep_run):
+    r = lockstep_run(*PUSH_SIDE_VIEW).proc
     assert r.returncode == 0, r.stdout[-3000:]
     assert "push: yes, blue inside lightyellow" in r.stdout
 
@@ -211,13 +226,13 @@ def test_run_of_an_unknown_scenario_says_so_before_anything_else(tmp_path):
     assert r.returncode == 2 and "cannot read scenario" in r.stderr and "task1a" in r.stderr
 
 
-def test_two_lockstep_runs_are_identical(task_run, tmp_path):
+def test_two_lockstep_runs_are_identical(task_run, _ahead):
     """The whole system in lockstep, separate processes and all, computes the same run twice
-    (the module's run of task 2A and a second one here)."""
+    (the session's run of task 2A and a second one, both started ahead by the module)."""
     runs = []
     first, _, first_out = task_run("2A")
-    second, _ = _run("2A", tmp_path / "b")
-    for r, out in ((first, first_out), (second, tmp_path / "b")):
+    second = _ahead.result()
+    for r, out in ((first, first_out), (second.proc, second.out)):
         assert r.returncode == 0, r.stdout[-2000:]
         runs.append([(m.key, json.loads(m.payload)) for m in open_recording(out / "run.mcap")
                      if m.key.endswith(("sim/truth", "org/behaviors", "cmd/wheels"))])

@@ -9,15 +9,18 @@ determinism makes its second run itself.
 
 from __future__ import annotations
 
+import signal
 import subprocess
 import sys
+import threading
 import time
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
 from tests.helpers.procs import REPO
 
-__all__ = ["EPOCH_1A", "TASKS", "WEBCAM_2A", "NadRun", "SharedRuns", "nad_run", "task_args"]
+__all__ = ["EPOCH_1A", "TASKS", "WEBCAM_2A", "NadRun", "RunsAhead", "SharedRuns", "nad_run", "task_args"]
 
 # task -> (scenario, goal, object, ground): the paper's four tasks
 TASKS = {
@@ -49,23 +52,98 @@ class NadRun:
     wall_s: float
 
 
-def nad_run(out: Path, *args: str, timeout_s: float = 400) -> NadRun:
-    """``nad run ARGS --out OUT --summary-json OUT/summary.json``, to its end."""
-    started, t0 = time.time_ns(), time.monotonic()
-    proc = subprocess.run([sys.executable, "-m", "nad.tools.nad", "run", *args, "--out", str(out),
-                           "--summary-json", str(out / "summary.json")],
-                          capture_output=True, text=True, cwd=REPO, timeout=timeout_s)
-    return NadRun(proc, out, started, time.monotonic() - t0)
+def nad_run(out: Path, *args: str, timeout_s: float = 400, started: list | None = None) -> NadRun:
+    """``nad run ARGS --out OUT --summary-json OUT/summary.json``, to its end (``started``: the
+    process is appended to it, for whoever must be able to stop it)."""
+    started_ns, t0 = time.time_ns(), time.monotonic()
+    argv = [sys.executable, "-m", "nad.tools.nad", "run", *args, "--out", str(out),
+            "--summary-json", str(out / "summary.json")]
+    with subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO) as p:
+        if started is not None:
+            started.append(p)
+        try:
+            stdout, stderr = p.communicate(timeout=timeout_s)
+        except BaseException:
+            p.kill()
+            p.wait()
+            raise
+    proc = subprocess.CompletedProcess(argv, p.returncode, stdout, stderr)
+    return NadRun(proc, out, started_ns, time.monotonic() - t0)
+
+
+class RunsAhead:
+    """Lockstep runs started ahead of the tests that read them, ``workers`` at a time.
+
+    A lockstep run computes the same however loaded the machine is (its services wait for each
+    other's inputs every tick), and its processes take turns within a tick, so one run leaves
+    much of a second core idle: two at once take little longer than one. Only for lockstep runs
+    (a real-time run is load-sensitive). ``close`` stops what still runs."""
+
+    def __init__(self, workers: int = 2):
+        self._pool = ThreadPoolExecutor(workers, thread_name_prefix="nad-run")
+        self._procs: list[subprocess.Popen] = []
+        self._closing = threading.Event()
+
+    def submit(self, out: Path, *args: str) -> Future[NadRun]:
+        def run() -> NadRun:
+            if self._closing.is_set():
+                raise RuntimeError("closed")
+            return nad_run(out, *args, started=self._procs)
+        return self._pool.submit(run)
+
+    def __enter__(self) -> RunsAhead:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def close(self) -> None:
+        self._closing.set()
+        self._pool.shutdown(wait=False, cancel_futures=True)
+        for p in self._procs:
+            if p.poll() is None:
+                p.send_signal(signal.SIGTERM)  # nad run stops its services in order
+        for p in self._procs:
+            try:
+                p.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+        self._pool.shutdown(wait=True)
 
 
 class SharedRuns:
-    """Each argument list run once (:func:`nad_run`) into a folder of its own, on first use."""
+    """Each argument list run once (:func:`nad_run`) into a folder of its own: on first use, or
+    ahead (:meth:`ahead`, two at a time, see :class:`RunsAhead`) by a module that is about to
+    read it."""
 
-    def __init__(self, tmp_path_factory):
+    def __init__(self, tmp_path_factory, workers: int = 2):
         self._tmp = tmp_path_factory
-        self._done: dict[tuple[str, ...], NadRun] = {}
+        self._runs: dict[tuple[str, ...], Future[NadRun]] = {}
+        self._fresh: list[Future[NadRun]] = []
+        self._ahead = RunsAhead(workers)
+
+    def ahead(self, *args: str) -> None:
+        if args not in self._runs:
+            self._runs[args] = self._ahead.submit(self._tmp.mktemp("nad-run"), *args)
+
+    def fresh(self, *args: str) -> Future[NadRun]:
+        """Another run of ``args`` (the second of a determinism test), started ahead as well."""
+        run = self._ahead.submit(self._tmp.mktemp("nad-run"), *args)
+        self._fresh.append(run)
+        return run
 
     def __call__(self, *args: str) -> NadRun:
-        if args not in self._done:
-            self._done[args] = nad_run(self._tmp.mktemp("nad-run"), *args)
-        return self._done[args]
+        if args not in self._runs:
+            done: Future[NadRun] = Future()
+            done.set_result(nad_run(self._tmp.mktemp("nad-run"), *args))
+            self._runs[args] = done
+        return self._runs[args].result()
+
+    def settle(self) -> None:
+        """Until every run started ahead has ended (a module's runs stay within its time)."""
+        for run in [*self._runs.values(), *self._fresh]:
+            run.exception()
+
+    def close(self) -> None:
+        self._ahead.close()
