@@ -102,10 +102,12 @@ def test_a_client_from_before_the_run_sees_everything_and_the_recording_has_one_
             probe.subscribe("log", lambda m, _k: said.append(m))
             probe.sync()
             console.terminate()
+            def stopping() -> bool:
+                return any(m.header.source == "console" and m.message.startswith("stopping") for m in said)
             deadline = time.monotonic() + 20
-            while time.monotonic() < deadline and not any(
-                    m.header.source == "console" and m.message == "stopping" for m in said):
+            while time.monotonic() < deadline and not stopping():
                 probe.poll(0.05)
+            assert stopping(), [m.message for m in said]
         console.wait(timeout=20)
         recorder = next(p for n, p in procs.procs if n == "recorder")
         recorder.terminate()
