@@ -16,6 +16,7 @@ from tests.helpers.procs import REPO, bus_env, free_port, router_args, wait_list
 
 pytestmark = [needs_chromium, pytest.mark.timeout(120)]
 NET = load_network(DEFAULT_NETWORK)
+LAG_S = 2.0  # s the page may lag the bus (1 s failed on a loaded host: 12 steps behind)
 
 
 def test_nad_run_with_console_in_lockstep(procs, tmp_path):
@@ -37,9 +38,11 @@ def test_nad_run_with_console_in_lockstep(procs, tmp_path):
             deadline = time.monotonic() + 60
             while time.monotonic() < deadline and page.locator(reached).count() == 0:
                 step, now = page.evaluate(SHOWN_JS)["step"], time.monotonic()
-                behind = watch.step_at(now - 1.0)  # what the bus had a second ago
+                # what the bus had LAG_S ago (how fresh the page is, is bench/bench_console.py's to
+                # measure; the bound here only has to hold on a loaded shared host)
+                behind = watch.step_at(now - LAG_S)
                 if step is not None and behind is not None:
-                    assert step >= behind, f"the page shows step {step}, the bus had {behind} 1 s ago"
+                    assert step >= behind, f"the page shows step {step}, the bus had {behind} {LAG_S} s ago"
                     samples += 1
                 time.sleep(0.05)
             page.wait_for_selector(reached, timeout=1000)

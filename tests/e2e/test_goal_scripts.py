@@ -9,7 +9,6 @@ import sys
 
 from nad.services.recorder.reader import open_recording
 from tests.helpers.procs import REPO
-from tests.helpers.runs import RunsAhead
 
 DELIVER_THEN_PUSH = REPO / "services" / "organization" / "scripts" / "deliver-then-push.toml"
 
@@ -30,14 +29,11 @@ def _streams(recording) -> list[tuple[str, int, dict]]:
 
 
 def test_deliver_then_push_after_the_grasp_pushes_blue_into_lightyellow_twice_alike(tmp_path):
-    args = ("--timeout", "120", "--no-plots", "--scenario", "task2a", "--goals", str(DELIVER_THEN_PUSH))
-    with RunsAhead(workers=2) as ahead:  # both at once: lockstep runs compute the same however loaded
-        both = [ahead.submit(tmp_path / name, *args) for name in ("a", "b")]
-        runs = []
-        for run in both:
-            r = run.result().proc
-            assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-2000:]
-            runs.append(r.stdout)
+    runs = []
+    for name in ("a", "b"):
+        r = _run(tmp_path / name, "--scenario", "task2a", "--goals", str(DELIVER_THEN_PUSH))
+        assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-2000:]
+        runs.append(r.stdout)
     out = runs[0]
     goals = out.split("\ngoals\n", 1)[1].split("\n\n", 1)[0].splitlines()
     assert "deliver(ground=lightyellow, object=blue)" in goals[1] and "replaced at step" in goals[1]

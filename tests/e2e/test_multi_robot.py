@@ -34,12 +34,9 @@ def _last_truths(out) -> dict[str, SimTruth]:
 
 
 @pytest.fixture(scope="module")
-def duo(request, tmp_path_factory, lockstep_run):
+def duo(tmp_path_factory):
     """One lockstep run of duo through ``nad run`` with ``nad echo --robot r2`` listening
-    meanwhile: (its stdout, the echo, its output directory, the determinism test's second run,
-    made at the same time: tests/helpers/runs.py). Every process ends, also on failure."""
-    wanted = {item.name for item in request.session.items if item.path == request.path}
-    second = lockstep_run.fresh(*RUN[4:]) if "test_two_lockstep_runs_of_two_robots_are_identical" in wanted else None
+    meanwhile: (its stdout, the echo, its output directory). Both processes end, also on failure."""
     out = tmp_path_factory.mktemp("duo")
     port = free_port()
     with open(out / "run.out", "wb") as stdout:
@@ -56,11 +53,11 @@ def duo(request, tmp_path_factory, lockstep_run):
         if run.poll() is None:
             run.kill()
             run.wait(timeout=10)
-    return run.returncode, (out / "run.out").read_text(errors="replace"), echo, out / "run", second
+    return run.returncode, (out / "run.out").read_text(errors="replace"), echo, out / "run"
 
 
 def test_two_robots_deliver_two_bricks_to_two_patches_at_once(duo):
-    rc, stdout, _, out, _ = duo
+    rc, stdout, _, out = duo
     assert rc == 0, stdout[-4000:]
     reached = {}
     for name, (obj, ground) in TASKS.items():
@@ -81,7 +78,7 @@ def test_two_robots_deliver_two_bricks_to_two_patches_at_once(duo):
 
 
 def test_nad_echo_with_robot_r2_hears_only_r2(duo):
-    _, _, echo, _, _ = duo
+    _, _, echo, _ = duo
     keys = re.findall(r"^--- (\S+)$", echo.stdout, flags=re.M)
     assert echo.returncode == 0 and len(keys) == 40, echo.stdout[-1000:] + echo.stderr
     assert set(keys) == {"nad/r2/org/behaviors"}
@@ -95,12 +92,11 @@ def _streams(out) -> list[tuple[int, str, str]]:
                   for m in open_recording(out / "run.mcap") if m.key.endswith(("sim/truth", "org/behaviors", "cmd/wheels")))
 
 
-def test_two_lockstep_runs_of_two_robots_are_identical(duo):
-    """A second run (no one listening this time, made while the first ran) computes the same."""
-    second = duo[4].result()
-    r = second.proc
+def test_two_lockstep_runs_of_two_robots_are_identical(duo, tmp_path):
+    """A second run (no one listening this time) computes the same as the first."""
+    r = subprocess.run([*RUN, "--out", str(tmp_path / "b")], capture_output=True, text=True, cwd=REPO, timeout=300)
     assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
-    runs = [_streams(duo[3]), _streams(second.out)]
+    runs = [_streams(duo[3]), _streams(tmp_path / "b")]
     assert {key.split("/")[1] for _, key, _ in runs[0]} == {"r1", "r2"}
     # nad run stops the simulator by signal once both goals settled, so one run may record a
     # tick more than the other at its very end: compare every tick both recorded

@@ -26,11 +26,9 @@ def _nad_run(out, *extra: str) -> subprocess.CompletedProcess:
 @pytest.mark.timeout(300)
 def test_two_lockstep_runs_under_the_webcam_profile_are_identical(lockstep_run):
     """The session's webcam run (tests/evaluation/test_inprocess_equivalence.py reads it too)
-    and a second one, both at once (tests/helpers/runs.py)."""
-    lockstep_run.ahead(*WEBCAM_2A)
-    second = lockstep_run.fresh(*WEBCAM_2A)
+    and a second one made here, each alone (tests/helpers/runs.py)."""
     runs, frames = [], []
-    for run in (lockstep_run(*WEBCAM_2A), second.result()):
+    for run in (lockstep_run(*WEBCAM_2A), lockstep_run.alone(*WEBCAM_2A)):
         r = run.proc
         assert r.returncode in (0, 1), r.stdout[-2000:] + r.stderr[-2000:]
         msgs = list(open_recording(run.out / "run.mcap"))

@@ -2,9 +2,10 @@
 
 Each test runs ``nad run`` as a user would and checks its summary (``--summary-json``: the
 sequence, the goals, the outcome), the ground truth in the recording and the human report. Wall time per task is printed (``pytest -s`` shows it).
-Each task runs once for the session (``lockstep_run``, tests/helpers/runs.py): the recording test
-reads task 1A's run, the determinism test compares task 2A's with a second one, and
-tests/evaluation/test_inprocess_equivalence.py compares task 2A's with an in-process run.
+Each task runs once for the session (``lockstep_run``, tests/helpers/runs.py; two at a time but
+2A): the recording test reads task 1A's run, the determinism test compares task 2A's with a
+second one, and tests/evaluation/test_inprocess_equivalence.py compares task 2A's with an
+in-process run.
 """
 
 from __future__ import annotations
@@ -34,21 +35,18 @@ PUSH_SIDE_VIEW = ("--scenario", str(REPO / "tests" / "data" / "scenarios" / "pus
 
 @pytest.fixture(scope="module", autouse=True)
 def _ahead(request, lockstep_run):
-    """The module's lockstep runs started ahead, in the tests' order, two at a time
-    (tests/helpers/runs.py); the determinism test's second run of 2A too."""
+    """The module's lockstep runs that are judged by themselves started ahead, in the tests'
+    order, two at a time (tests/helpers/runs.py). Task 2A's runs as well are compared message by
+    message (determinism, in-process equivalence): they run alone."""
     names = {item.name: item for item in request.session.items if item.path == request.path}
     for item in names.values():
-        if hasattr(item, "callspec"):
+        if hasattr(item, "callspec") and item.callspec.params["task"] != "2A":
             lockstep_run.ahead(*task_args(item.callspec.params["task"]))
     if "test_run_recording_is_complete_and_foxglove_readable" in names:
         lockstep_run.ahead(*task_args("1A"))
     if "test_push_when_the_ground_is_first_seen_at_the_edge_of_the_view" in names:
         lockstep_run.ahead(*PUSH_SIDE_VIEW)
-    second = None
-    if "test_two_lockstep_runs_are_identical" in names:
-        lockstep_run.ahead(*task_args("2A"))
-        second = lockstep_run.fresh(*task_args("2A"))
-    yield second
+    yield
     lockstep_run.settle()
 
 
@@ -226,12 +224,12 @@ def test_run_of_an_unknown_scenario_says_so_before_anything_else(tmp_path):
     assert r.returncode == 2 and "cannot read scenario" in r.stderr and "task1a" in r.stderr
 
 
-def test_two_lockstep_runs_are_identical(task_run, _ahead):
+def test_two_lockstep_runs_are_identical(task_run, lockstep_run):
     """The whole system in lockstep, separate processes and all, computes the same run twice
-    (the session's run of task 2A and a second one, both started ahead by the module)."""
+    (the session's run of task 2A and a second one, each alone)."""
     runs = []
     first, _, first_out = task_run("2A")
-    second = _ahead.result()
+    second = lockstep_run.alone(*task_args("2A"))
     for r, out in ((first, first_out), (second.proc, second.out)):
         assert r.returncode == 0, r.stdout[-2000:]
         runs.append([(m.key, json.loads(m.payload)) for m in open_recording(out / "run.mcap")

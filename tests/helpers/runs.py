@@ -4,7 +4,7 @@ A lockstep ``nad run`` computes the same every time (tests/e2e/test_tasks.py and
 test_goal_scripts.py show it), so two tests that read the same run, each asserting its own
 things, can read one: the session's ``lockstep_run`` fixture (tests/conftest.py) runs each argument
 list once. A whole-system run is the suite's dearest thing. A test that compares two runs for
-determinism makes its second run itself.
+determinism makes its second run itself (``lockstep_run.alone``).
 """
 
 from __future__ import annotations
@@ -74,10 +74,10 @@ def nad_run(out: Path, *args: str, timeout_s: float = 400, started: list | None 
 class RunsAhead:
     """Lockstep runs started ahead of the tests that read them, ``workers`` at a time.
 
-    A lockstep run computes the same however loaded the machine is (its services wait for each
-    other's inputs every tick), and its processes take turns within a tick, so one run leaves
-    much of a second core idle: two at once take little longer than one. Only for lockstep runs
-    (a real-time run is load-sensitive). ``close`` stops what still runs."""
+    A lockstep run's processes take turns within a tick, so one run leaves much of a second core
+    idle: two at once take little longer than one. Only for lockstep runs that are judged by
+    themselves (see :class:`SharedRuns`; a real-time run is load-sensitive). ``close`` stops what
+    still runs."""
 
     def __init__(self, workers: int = 2):
         self._pool = ThreadPoolExecutor(workers, thread_name_prefix="nad-run")
@@ -113,36 +113,40 @@ class RunsAhead:
 
 
 class SharedRuns:
-    """Each argument list run once (:func:`nad_run`) into a folder of its own: on first use, or
-    ahead (:meth:`ahead`, two at a time, see :class:`RunsAhead`) by a module that is about to
-    read it."""
+    """Each argument list run once (:func:`nad_run`) into a folder of its own: ahead
+    (:meth:`ahead`, two at a time, see :class:`RunsAhead`) for a module that is about to read it,
+    or on first use, alone.
+
+    Only a run that is judged by itself may go ahead. A run compared message by message with
+    another (the determinism tests, the in-process equivalence) runs alone: a lockstep input
+    that waits past its bound (seconds, on a starved host) fires late and changes what follows,
+    and two runs at once on a loaded host made that happen once."""
 
     def __init__(self, tmp_path_factory, workers: int = 2):
         self._tmp = tmp_path_factory
         self._runs: dict[tuple[str, ...], Future[NadRun]] = {}
-        self._fresh: list[Future[NadRun]] = []
         self._ahead = RunsAhead(workers)
 
     def ahead(self, *args: str) -> None:
         if args not in self._runs:
             self._runs[args] = self._ahead.submit(self._tmp.mktemp("nad-run"), *args)
 
-    def fresh(self, *args: str) -> Future[NadRun]:
-        """Another run of ``args`` (the second of a determinism test), started ahead as well."""
-        run = self._ahead.submit(self._tmp.mktemp("nad-run"), *args)
-        self._fresh.append(run)
-        return run
+    def alone(self, *args: str) -> NadRun:
+        """A run of ``args`` of its own (the second of a determinism test), once every run started
+        ahead has ended."""
+        self.settle()
+        return nad_run(self._tmp.mktemp("nad-run"), *args)
 
     def __call__(self, *args: str) -> NadRun:
         if args not in self._runs:
             done: Future[NadRun] = Future()
-            done.set_result(nad_run(self._tmp.mktemp("nad-run"), *args))
+            done.set_result(self.alone(*args))
             self._runs[args] = done
         return self._runs[args].result()
 
     def settle(self) -> None:
         """Until every run started ahead has ended (a module's runs stay within its time)."""
-        for run in [*self._runs.values(), *self._fresh]:
+        for run in self._runs.values():
             run.exception()
 
     def close(self) -> None:
