@@ -1,15 +1,20 @@
 from __future__ import annotations
 
 import os
+from pathlib import Path
 
 import pytest
 from hypothesis import settings
+from hypothesis.configuration import set_hypothesis_home_dir
 
 from tests.helpers.procs import ProcessGroup, bus_env, free_port, router_args, wait_listening
 from tests.helpers.runs import SharedRuns
 
 # In CI the property tests run the same examples every time (a red build is then reproducible);
-# on a developer's machine they explore new ones.
+# on a developer's machine they explore new ones. Hypothesis keeps its files (failing examples
+# for the next run, caches) in the user's cache instead of .hypothesis/ in the working directory:
+# tests write nothing into the checkout.
+set_hypothesis_home_dir(Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "nad" / "hypothesis")
 settings.register_profile("ci", derandomize=True, print_blob=True)
 if os.environ.get("CI"):
     settings.load_profile("ci")
