@@ -65,7 +65,7 @@ def system(tmp_path_factory):
                      "--goal-param", "ground=lightblue", env=env)
         procs.python("vision", "-m", "nad.services.vision", "--sim-time", env=env)
         procs.python("motion", "-m", "nad.services.motion", "--sim-time", env=env)
-        wait_listening(web)
+        wait_listening(web, timeout_s=30)  # four services importing at once on a loaded host: > 10 s once
         with BusWatch(port, NET.labels) as watch:
             yield System(procs, port, web, env, watch)
     finally:
