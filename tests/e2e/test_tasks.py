@@ -2,6 +2,10 @@
 
 Each test runs ``nad run`` as a user would and checks its summary (``--summary-json``: the
 sequence, the goals, the outcome), the ground truth in the recording and the human report. Wall time per task is printed (``pytest -s`` shows it).
+Each task runs once for the session (``lockstep_run``, tests/helpers/runs.py; two at a time but
+2A): the recording test reads task 1A's run, the determinism test compares task 2A's with a
+second one, and tests/evaluation/test_inprocess_equivalence.py compares task 2A's with an
+in-process run.
 """
 
 from __future__ import annotations
@@ -11,6 +15,7 @@ import re
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import jsonschema
 import msgspec
@@ -19,25 +24,40 @@ import pytest
 from nad.bus_schemas import CameraImage, decode
 from nad.services.recorder.reader import open_recording
 from tests.helpers.procs import REPO
+from tests.helpers.runs import TASKS, task_args
 
-TASKS = {
-    "1A": ("task1a", "deliver", "green", "lightblue"),
-    "1B": ("task1b", "deliver", "green", "lightblue"),
-    "2A": ("task2a", "push", "blue", "lightyellow"),
-    "2B": ("task2b", "deliver", "blue", "lightyellow"),
-}
 COLOURS = {"green": "Green", "blue": "Blue", "lightblue": "Lightblue", "lightyellow": "Lightyellow"}
 
 
-def _run(task: str, out) -> tuple[subprocess.CompletedProcess, float]:
-    scenario, goal, obj, ground = TASKS[task]
-    t0 = time.monotonic()
-    r = subprocess.run(
-        [sys.executable, "-m", "nad.tools.nad", "run", "--scenario", scenario, "--goal", goal, "--object", obj,
-         "--ground", ground, "--out", str(out), "--timeout", "120", "--no-plots",
-         "--summary-json", str(out / "summary.json")],
-        capture_output=True, text=True, cwd=REPO, timeout=400)
-    return r, time.monotonic() - t0
+PUSH_SIDE_VIEW = ("--scenario", str(REPO / "tests" / "data" / "scenarios" / "push_side_view.toml"), "--goal", "push",
+                  "--object", "blue", "--ground", "lightyellow", "--timeout", "120", "--no-plots")
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _ahead(request, lockstep_run):
+    """The module's lockstep runs that are judged by themselves started ahead, in the tests'
+    order, two at a time (tests/helpers/runs.py). Task 2A's runs as well are compared message by
+    message (determinism, in-process equivalence): they run alone."""
+    names = {item.name: item for item in request.session.items if item.path == request.path}
+    for item in names.values():
+        if hasattr(item, "callspec") and item.callspec.params["task"] != "2A":
+            lockstep_run.ahead(*task_args(item.callspec.params["task"]))
+    if "test_run_recording_is_complete_and_foxglove_readable" in names:
+        lockstep_run.ahead(*task_args("1A"))
+    if "test_push_when_the_ground_is_first_seen_at_the_edge_of_the_view" in names:
+        lockstep_run.ahead(*PUSH_SIDE_VIEW)
+    yield
+    lockstep_run.settle()
+
+
+@pytest.fixture(scope="module")
+def task_run(lockstep_run):
+    """``task_run(task)``: (the completed ``nad run``, its wall time, its output directory), each
+    task run once for the session and shared by the tests that read it."""
+    def get(task: str) -> tuple[subprocess.CompletedProcess, float, Path]:
+        run = lockstep_run(*task_args(task))
+        return run.proc, run.wall_s, run.out
+    return get
 
 
 def _summary(out) -> dict:
@@ -73,9 +93,9 @@ def _truth(out) -> list[dict]:
 
 
 @pytest.mark.parametrize("task", list(TASKS))
-def test_task_reaches_its_goal_in_the_papers_order(task, tmp_path):
+def test_task_reaches_its_goal_in_the_papers_order(task, task_run):
     scenario, goal, obj, ground = TASKS[task]
-    r, wall = _run(task, tmp_path)
+    r, wall, tmp_path = task_run(task)
     print(f"\ntask {task}: wall time {wall:.1f} s")
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     assert f"goal {goal} reached" in r.stdout  # the human report says it too
@@ -121,7 +141,7 @@ def test_task_reaches_its_goal_in_the_papers_order(task, tmp_path):
         assert all(t["grasped"] is None for t in truth)
 
 
-def test_run_recording_is_complete_and_foxglove_readable(tmp_path):
+def test_run_recording_is_complete_and_foxglove_readable(task_run):
     """Channel per key, a JSON Schema per channel, counts equal to what each publisher sent, no gaps."""
     from mcap.reader import make_reader
 
@@ -129,7 +149,7 @@ def test_run_recording_is_complete_and_foxglove_readable(tmp_path):
     from nad.services.recorder.channels import unwrap
     from nad.services.recorder.reader import info
 
-    r, _ = _run("1A", tmp_path)
+    r, _, tmp_path = task_run("1A")
     assert r.returncode == 0, r.stdout[-2000:]
     with open(tmp_path / "run.mcap", "rb") as f:
         reader = make_reader(f)
@@ -169,12 +189,8 @@ def test_run_recording_is_complete_and_foxglove_readable(tmp_path):
     assert info(tmp_path / "run.mcap").loss.lost == 0
 
 
-def test_push_when_the_ground_is_first_seen_at_the_edge_of_the_view(tmp_path):
-    scenario = REPO / "tests" / "data" / "scenarios" / "push_side_view.toml"
-    r = subprocess.run(
-        [sys.executable, "-m", "nad.tools.nad", "run", "--scenario", str(scenario), "--goal", "push", "--object", "blue",
-         "--ground", "lightyellow", "--out", str(tmp_path), "--timeout", "120", "--no-plots"],
-        capture_output=True, text=True, cwd=REPO, timeout=400)
+def test_push_when_the_ground_is_first_seen_at_the_edge_of_the_view(lockstep_run):
+    r = lockstep_run(*PUSH_SIDE_VIEW).proc
     assert r.returncode == 0, r.stdout[-3000:]
     assert "push: yes, blue inside lightyellow" in r.stdout
 
@@ -208,13 +224,15 @@ def test_run_of_an_unknown_scenario_says_so_before_anything_else(tmp_path):
     assert r.returncode == 2 and "cannot read scenario" in r.stderr and "task1a" in r.stderr
 
 
-def test_two_lockstep_runs_are_identical(tmp_path):
-    """The whole system in lockstep, separate processes and all, computes the same run twice."""
+def test_two_lockstep_runs_are_identical(task_run, lockstep_run):
+    """The whole system in lockstep, separate processes and all, computes the same run twice
+    (the session's run of task 2A and a second one, each alone)."""
     runs = []
-    for name in ("a", "b"):
-        r, _ = _run("2A", tmp_path / name)
+    first, _, first_out = task_run("2A")
+    second = lockstep_run.alone(*task_args("2A"))
+    for r, out in ((first, first_out), (second.proc, second.out)):
         assert r.returncode == 0, r.stdout[-2000:]
-        runs.append([(m.key, json.loads(m.payload)) for m in open_recording(tmp_path / name / "run.mcap")
+        runs.append([(m.key, json.loads(m.payload)) for m in open_recording(out / "run.mcap")
                      if m.key.endswith(("sim/truth", "org/behaviors", "cmd/wheels"))])
     strip = [[(k, {f: v for f, v in body.items() if f != "header"} | {"stamp": body["header"]["stamp"]})
               for k, body in run] for run in runs]
