@@ -40,6 +40,7 @@ from nad.bus_schemas.registry import (
     topic_for_key,
     wire_encoding,
 )
+from nad.bus_schemas.scene_memory import SceneMemoryState, Sighting
 from nad.bus_schemas.sensors import (
     CameraImage,
     CameraModel,
@@ -55,7 +56,8 @@ __all__ = [
     "JSON", "MSGPACK", "DEFAULT_ROBOT", "TOPICS", "UNSTAMPED", "ActiveBehavior", "ArmCommand", "Behaviors", "BridgeStatus",
     "BrickTruth", "CameraImage", "CameraModel", "Clock", "Detection", "Detections", "GoalReply",
     "GoalRequest", "GoalStatus", "GripperCommand", "GripperState", "Header", "LogLine", "MalformedMessage",
-    "Message", "MotionState", "Odometry", "OrgState", "Pose2D", "Proximity", "SimTruth", "Time", "Topic",
+    "Message", "MotionState", "Odometry", "OrgState", "Pose2D", "Proximity", "SceneMemoryState", "Sighting",
+    "SimTruth", "Time", "Topic",
     "WheelCommand", "decode", "encode", "encode_json", "json_schema", "json_schema_bytes", "message_types",
     "payload_wire", "robot_of_key", "schema_name", "topic", "topic_for_key", "wire", "wire_encoding",
 ]

@@ -17,6 +17,7 @@ from nad.bus_schemas.motion import MotionState
 from nad.bus_schemas.organization import Behaviors, GoalReply, GoalRequest, GoalStatus, OrgState
 from nad.bus_schemas.perception import Detections
 from nad.bus_schemas.robot import CAMERA_MAX_HEIGHT_PX, CAMERA_MAX_WIDTH
+from nad.bus_schemas.scene_memory import SceneMemoryState
 from nad.bus_schemas.sensors import CameraImage, Clock, GripperState, Odometry, Proximity
 from nad.bus_schemas.world import BridgeStatus, SimTruth
 
@@ -91,6 +92,8 @@ TOPICS: tuple[Topic, ...] = (
     _t("org/state", OrgState, "control", "u and m of every neuron", max_bytes=NETWORK),
     _t("org/behaviors", Behaviors, "control", "active motor neurons and internal variables", max_bytes=NETWORK),
     _t("motion/state", MotionState, "control", "dead-reckoned target/ground estimates, reached flags", max_bytes=MEDIUM),
+    _t("motion/memory", SceneMemoryState, "latest", "scene memory: where the camera looked, colours seen",
+       max_bytes=MEDIUM),
     _t("sim/truth", SimTruth, "control", "ground-truth poses, grasp state", max_bytes=MEDIUM),
     _t("bridge/status", BridgeStatus, "control", "serial link health", max_bytes=MEDIUM),
     _t("log", LogLine, "latest", "log lines (level, logger, message)", max_bytes=LOG),

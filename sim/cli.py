@@ -53,7 +53,8 @@ def _register_generate(sub: argparse._SubParsersAction) -> None:
     # choices are spelled out here so that `nad --help` does not import the generator (numpy)
     gen = sub.add_parser(
         "generate", help="write random, valid scenario files",
-        description="Write COUNT random scenarios gen-SEED-NNNN.toml into DIR: a 1 m x 1 m arena, "
+        description="Write COUNT random scenarios gen-SEED-NNNN.toml into DIR: an arena (1 m x 1 m "
+                    "unless --width / --depth), "
                     "three ground patches, a target brick, distractor bricks and obstacles, with "
                     "clearances that keep the task doable (only walled-in is unreachable on "
                     "purpose). Each file names its target and goal ground in [task] (no goal: "
@@ -86,6 +87,10 @@ def _register_generate(sub: argparse._SubParsersAction) -> None:
     gen.add_argument("--arm", choices=("up", "down", "random"), default=None,
                      help="arm at the start (default: down, up for in-gripper); the gripper is "
                           "open unless it holds the target")
+    gen.add_argument("--width", type=float, default=1.0,
+                     help="arena floor along x, m (0.6 .. 5; default 1.0)")
+    gen.add_argument("--depth", type=float, default=1.0,
+                     help="arena floor along y, m (0.6 .. 5; default 1.0)")
     gen.add_argument("--realism", metavar="PROFILE",
                      help="also draw each arena's realism within this profile (ideal, webcam, harsh, or a "
                           "TOML file) from its seed and write it into its [realism] table")
@@ -141,7 +146,8 @@ def _generate(args: argparse.Namespace) -> int:
     from nad.sim.generate import GenerateError, Knobs, write_scenarios
 
     knobs = Knobs(obstacles=args.obstacles, distractors=args.distractors, target=args.target,
-                  ground=args.ground, placement=args.placement, arm=args.arm)
+                  ground=args.ground, placement=args.placement, arm=args.arm,
+                  width=args.width, depth=args.depth)
     try:
         knobs.check()
     except GenerateError as exc:

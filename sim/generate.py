@@ -42,6 +42,7 @@ from nad.sim.layout import (
 )
 from nad.sim.realism.spec import Realism
 from nad.sim.scenario import (
+    ArenaSpec,
     BrickSpec,
     CameraSpec,
     ObstacleSpec,
@@ -58,6 +59,7 @@ PATCH_SIDE = 0.25
 IN_VIEW_RANGE = (0.15, 0.55)  # far enough to fit the frame, near enough to cover some pixels
 ITEM_TRIES = 300
 ARENA_TRIES = 200
+ARENA_SIDE = (0.6, 5.0)  # m: room for the patches and the robot, and within the scenario's limit
 
 
 class GenerateError(ValueError):
@@ -79,6 +81,8 @@ class Knobs:
     ground: str = "random"       # lightgreen | lightblue | lightyellow | random
     placement: str = "anywhere"  # one of PLACEMENTS
     arm: str | None = None       # up | down | random; None: down (up for in-gripper)
+    width: float = 1.0           # m, the arena's floor along x
+    depth: float = 1.0           # m, along y
 
     def check(self) -> None:
         def bad(option: str, problem: str) -> GenerateError:
@@ -94,6 +98,9 @@ class Knobs:
                                        ("arm", self.arm, ("up", "down", "random", None))):
             if value not in allowed:
                 raise bad(option, f"must be one of {', '.join(map(str, allowed))}, got {value!r}")
+        for option, value in (("width", self.width), ("depth", self.depth)):
+            if not ARENA_SIDE[0] <= value <= ARENA_SIDE[1]:
+                raise bad(option, f"must be {ARENA_SIDE[0]:g}..{ARENA_SIDE[1]:g} m, got {value}")
         if self.placement == "behind-obstacle" and self.obstacles < 1:
             raise bad("obstacles", "behind-obstacle needs at least 1 obstacle (the blocking box)")
         forced = {"at-gripper": "down", "in-gripper": "up"}.get(self.placement)
@@ -301,6 +308,7 @@ def draw_scenario(seed: int, index: int, knobs: Knobs = Knobs()) -> Scenario:
     arm = rng.choice(("up", "down")) if arm == "random" else arm
     name = f"gen-{seed}-{index:04d}"
     base = Scenario(name=name, seed=rng.randrange(2**32), camera=CameraSpec(tilt=TILT),
+                    arena=ArenaSpec(width=knobs.width, depth=knobs.depth),
                     task=TaskSpec(params={"object": target, "ground": ground}))
     for _ in range(ARENA_TRIES):
         s = _draw_arena(rng, base, knobs, target, arm)

@@ -125,6 +125,28 @@ class MotionConfig(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     backoff_speed: Positive = 0.03  # m/s
     felt_beyond: Positive = 0.01  # m beyond the brick's front: where a stall leaves an obstacle
     felt_memory: Positive = 30.0  # s a felt obstacle repels
+    # Scene memory (scene_memory.py): the looked field L and the sighting fields S_c over floor
+    # cells in the odometry frame, dL/dt = -L / memory_tau + F (1 - L) / look_tau under the
+    # camera's footprint F. Searching, the wander heading follows its attractor.
+    memory: bool = True  # off: the wander leaves at fixed angles, as before the memory
+    memory_cell: Positive = 0.05  # m, side of a cell
+    memory_extent: Positive = 3.0  # m from the odometry origin the grid covers (each way)
+    memory_tau: Positive = 60.0  # s: a looked-at cell or a sighting decays to 1/e in this time
+    look_tau: Positive = 0.2  # s: a cell under the footprint is looked at within this time
+    look_range: Positive = 1.0  # m: the footprint's far edge at most (detections beyond are kept)
+    memory_patch_depth: Positive = 0.05  # m: a patch is sighted this far beyond its near edge
+    memory_radius: Positive = 2.0  # m: floor farther than this does not attract
+    memory_reach: Positive = 0.8  # m: a cell's pull falls as exp(-distance / memory_reach)
+    shadow_clearance: Positive = 0.03  # m: an IR hit this near marks the floor behind it looked at
+    shadow_half_angle: Positive = 0.15  # rad, half the cone behind such a hit
+    sighting_gain: Positive = 20.0  # pull of a sighted cell of the searched colour / an unexplored one
+    memory_min_pull: Positive = 0.05  # resultant below this share of the total: nothing attracts
+    memory_strength: Positive = 3.0  # 1/s, strength of the memory's heading attractor
+    memory_aligned: Positive = 0.5  # rad: a wander turning toward the attractor is not blocked
+    memory_travel: Positive = 0.5  # m a memory-led wander translates before turning again
+    memory_period: Positive = 0.5  # s between published views of the memory (motion/memory)
+    memory_shown_cell: Positive = 0.10  # m, cell of the published grid
+    memory_shown_sightings: Annotated[int, msgspec.Meta(ge=0, le=2000)] = 200
     # Arm set-point: da/dt = -arm_rate * (a - attractor).
     arm_rate: Positive = 4.0  # 1/s
     # Checked by parse_bindings, not by msgspec: it merges over bindings.toml with its own messages.

@@ -22,6 +22,7 @@ from nad.bus_schemas import (
     MotionState,
     Odometry,
     Proximity,
+    SceneMemoryState,
 )
 from nad.bus_schemas.perception import AHEAD_DISTANCE
 from nad.services.motion.binding import ActiveModes, resolve
@@ -34,10 +35,15 @@ from nad.services.motion.obstacles import (
     speed_cap,
     unmask,
 )
+from nad.services.motion.scene_memory import SceneMemory
 from nad.services.motion.stall import FeltObstacles, StallWatch, View, landmarks
 from nad.services.motion.tracking import Pose, Track, find_detection
 
 GripperAction = Literal["open", "close", "hold"]
+
+
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2 * math.pi) - math.pi
 
 
 @dataclass
@@ -50,12 +56,20 @@ class Exploration:
     wander_left: float = 0.0  # m still to translate (> 0: wandering)
     blocked: float = 0.0  # s the wander has been stopped by an obstacle
     wanders: int = 0
+    led: bool = False  # the wander heading comes from the scene memory
 
-    def start_wander(self, theta: float, c: MotionConfig) -> None:
-        # Successive wanders leave at different angles from the current heading, so a robot
+    def start_wander(self, theta: float, c: MotionConfig,
+                     pull: tuple[float, float] | None = None) -> None:
+        # Toward the scene memory's attractor (unexplored floor, remembered sightings); without
+        # one, successive wanders leave at different angles from the current heading, so a robot
         # boxed in by a wall or obstacle does not try the same way again.
-        self.heading = theta + (0.0, 2.1, -2.1, math.pi)[self.wanders % 4]
-        self.wander_left, self.blocked, self.turned = c.explore_travel, 0.0, 0.0
+        self.led = pull is not None
+        if pull is not None:
+            self.heading = theta + _wrap(pull[0] - theta)
+        else:
+            self.heading = theta + (0.0, 2.1, -2.1, math.pi)[self.wanders % 4]
+        self.wander_left = c.memory_travel if self.led else c.explore_travel
+        self.blocked, self.turned = 0.0, 0.0
         self.wanders += 1
 
 
@@ -68,6 +82,7 @@ class MotionOutput:
     arm: float  # set-point, 0.0 raised .. 1.0 lowered
     gripper: GripperAction
     state: MotionState
+    memory: SceneMemoryState | None = None  # the scene memory's view, every memory_period
 
 
 class MotionCore:
@@ -108,12 +123,26 @@ class MotionCore:
         self._touch_reading = 0.0
         self._touch_travel = 0.0
         self._target_touching = False
+        # The scene memory: reset when the organization determines a colour other than the one
+        # it had for a subject (a new goal; a regeneration determines the same again).
+        self.memory = SceneMemory(c)
+        self._goal_colors: dict[str, str | None] = {"target": None, "ground": None}
+        self._frame_time = 0.0
+        self._memory_due = 0.0
+        self._attraction: tuple[float, float] | None = None
+        self._searching: str | None = None
 
     # -- inputs ------------------------------------------------------------------------------
     def _take_inputs(self, dt, behaviors, detections, proximity, odometry, gripper) -> None:
         if behaviors is not None:
             self._labels = [b.label for b in behaviors.active]
             self._colors = {"target": behaviors.target_color, "ground": behaviors.ground_color}
+            for subject, color in self._colors.items():
+                known = self._goal_colors[subject]
+                if color is not None and known is not None and color != known:
+                    self.memory.reset()
+                if color is not None:
+                    self._goal_colors[subject] = color
         if proximity is not None:
             angles = proximity.angles if len(proximity.angles) == len(proximity.values) \
                 else self.config.sensor_angles
@@ -130,6 +159,12 @@ class MotionCore:
             target = self.tracks["target"]
             target.aim = self.pose.to_odometry(self.config.grasp_x, 0.0)
         self._track_ground_ahead(previous, detections)
+        self.memory.decay(dt)
+        if proximity is not None:
+            self.memory.feel(self.pose, self._hits)
+        if detections is not None:
+            self.memory.look(self.pose, detections, self.time - self._frame_time)
+            self._frame_time = self.time
         self._view = None
         if detections is not None:
             target_color = self.tracks["target"].color
@@ -286,8 +321,10 @@ class MotionCore:
                 ex.direction = -ex.direction
                 ex.heading, ex.turned = self.pose.theta + c.explore_lead * ex.direction, 0.0
             if ex.wander_left > 0:
-                # Translating: hold the wander heading; the repellers steer around obstacles.
-                rate += c.explore_strength * math.sin(ex.heading - self.pose.theta)
+                # Translating: hold the wander heading (chosen by the scene memory when it
+                # leads); the repellers steer around obstacles.
+                strength = c.memory_strength if ex.led else c.explore_strength
+                rate += strength * math.sin(ex.heading - self.pose.theta)
                 continue
             # An attractor moving on a circular arc: the heading follows it, turning on the spot.
             # After a full turn without a sighting the subject is out of view from here (too
@@ -299,12 +336,23 @@ class MotionCore:
             ex.heading += sweep * ex.direction * self._dt
             ex.turned += sweep * self._dt
             if ex.turned >= 2 * math.pi and not self._pushing():  # a pushed brick would be lost
-                ex.start_wander(self.pose.theta, c)
+                ex.start_wander(self.pose.theta, c, self._memory_pull(subject))
         for subject in set(self._explore_attractor) - modes.explore:
             del self._explore_attractor[subject]
         if modes.avoid or self._wandering():
             rate += repeller_rate(found, c)
         return rate
+
+    def _memory_pull(self, subject: str) -> tuple[float, float] | None:
+        """The scene memory's attractor for searching ``subject`` (direction, strength), at most
+        once per tick; None with the memory off or nothing left to look at nearby."""
+        if not self.config.memory:
+            return None
+        color = self.tracks[subject].color
+        if self._searching != subject:
+            self._searching = subject
+            self._attraction = self.memory.attraction(self.pose, color)
+        return self._attraction
 
     def _free_to_turn(self, side: float) -> bool:
         """May the robot turn toward ``side`` (+1 left, -1 right)? While pushing, not when an IR
@@ -456,6 +504,7 @@ class MotionCore:
         relative = {s: t.relative(self.pose) for s, t in self.tracks.items()}
         found = self._obstacles(modes, relative)
 
+        self._searching, self._attraction = None, None
         demand = self._heading_rate(modes, relative, found)
         limit = c.push_turn_rate if self._pushing() else c.max_turn_rate
         self.turn_rate = max(-limit, min(limit, demand))
@@ -473,8 +522,16 @@ class MotionCore:
         left, right = self._wheels(self.speed, self.turn_rate)
         self._command = ((left + right) / 2, (right - left) / c.wheel_base)
         arm = self._arm_setpoint(modes, dt)
+        memory = None
+        if self.time >= self._memory_due:
+            self._memory_due = self.time + c.memory_period
+            subject = self._searching or min(modes.explore - modes.pursue, default=None)
+            if subject is not None and self._searching is None and self.config.memory:
+                self._memory_pull(subject)  # shown, not acted on: no wander this tick
+            color = self.tracks[subject].color if subject is not None else None
+            memory = self.memory.state(self.pose, self._attraction, color)
         return MotionOutput((left, right), arm, self._gripper_action(modes),
-                            self._report(relative, modes))
+                            self._report(relative, modes), memory)
 
     def _count_wander(self, dt: float, found: list) -> None:
         """A wander ends after ``explore_travel`` metres, or when blocked for a second."""
@@ -482,7 +539,10 @@ class MotionCore:
             if ex.wander_left <= 0:
                 continue
             ex.wander_left -= max(0.0, self.speed) * dt
-            ex.blocked = ex.blocked + dt if self.speed < 0.2 * self.config.explore_speed else 0.0
+            # Turning toward the memory's heading first is not being blocked.
+            turning = ex.led and abs(_wrap(ex.heading - self.pose.theta)) > self.config.memory_aligned
+            slow = self.speed < 0.2 * self.config.explore_speed and not turning
+            ex.blocked = ex.blocked + dt if slow else 0.0
             if ex.blocked > 1.0:
                 ex.wander_left = 0.0
             if ex.wander_left <= 0:

@@ -44,7 +44,8 @@ class MotionNode:
     def __init__(self, node: Node, settings: MotionSettings):
         self.node = node
         self.core = MotionCore(settings.config)
-        self.pubs = {s: node.publisher(s) for s in ("cmd/wheels", "cmd/arm", "cmd/gripper", "motion/state")}
+        self.pubs = {s: node.publisher(s) for s in ("cmd/wheels", "cmd/arm", "cmd/gripper", "motion/state",
+                                                    "motion/memory")}
         self.period_s = settings.period_s
         self.latest: dict[str, object] = {}  # wall clock: the newest message per input
         self.last_fired: float | None = None  # monotonic s
@@ -59,6 +60,8 @@ class MotionNode:
         self.pubs["cmd/arm"].publish(ArmCommand(header=UNSTAMPED, position=out.arm), stamp)
         self.pubs["cmd/gripper"].publish(GripperCommand(header=UNSTAMPED, action=out.gripper), stamp)
         self.pubs["motion/state"].publish(out.state, stamp)
+        if out.memory is not None:
+            self.pubs["motion/memory"].publish(out.memory, stamp)
 
     # ---- wall clock: event-driven on detections, a timer in between -------------------------------
     def on_input(self, suffix: str):

@@ -1,0 +1,219 @@
+"""Memory of the scene: an allocentric field over the floor, in the odometry frame (pure, no I/O).
+
+Two kinds of field over square cells of ``memory_cell`` metres, centred on the odometry origin:
+
+- the *looked* field L(x, t) in [0, 1]: where the camera's floor footprint F(x, t) has been,
+      dL/dt = -L / memory_tau + F (1 - L) / look_tau
+  (a leaky integrator: under the footprint it rises to 1 within look_tau, elsewhere it decays
+  with memory_tau, so an old belief, drifted with the odometry, fades);
+- one *sighting* field S_c(x, t) in [0, 1] per colour, set to 1 at the floor cell where vision
+  saw colour c (angle + distance through the odometry pose), cleared under the footprint where
+  c is not seen any more, and decaying like L:
+      dS_c/dt = -S_c / memory_tau - F (1 - D_c) S_c / look_tau,   S_c = 1 where D_c (seen).
+
+Exploration reads them as a heading attractor (``attraction``): the resultant direction of the
+floor around the robot, each cell weighted by how unexplored it is and how near, plus the
+remembered sightings of the searched colour. A remembered sighting only attracts: success still
+needs the real detection. The camera geometry comes from vision's pinhole model and the robot's
+camera (bus_schemas.robot); the footprint reaches no further than the farthest floor distance
+vision has reported (a camera tilted up sees further than the default one) and ``look_range``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from nad.bus_schemas import UNSTAMPED, Detections, robot
+from nad.bus_schemas.scene_memory import SceneMemoryState, Sighting
+from nad.services.motion.config import MotionConfig
+from nad.services.motion.obstacles import Obstacle
+from nad.services.motion.tracking import Pose
+from nad.services.vision.geometry import default_camera_model, floor_point, pixel_azimuth
+
+_SHOWN = 0.02  # cells below this level are left out of the published grid
+
+
+@dataclass(frozen=True)
+class Footprint:
+    """The camera's view of the floor, robot frame: from ``near`` to ``far`` ahead of the robot's
+    centre, within ``half_angle`` of the heading as seen from the camera at ``forward``."""
+
+    near: float
+    far: float
+    half_angle: float
+    forward: float
+
+
+def camera_footprint() -> Footprint:
+    """The default camera's floor footprint (bus_schemas.robot), from vision's geometry."""
+    cols, rows = robot.CAMERA_WIDTH, robot.CAMERA_HEIGHT_PX
+    camera = default_camera_model(cols, rows)
+    bottom = floor_point(cols / 2, rows - 0.5, rows - 0.5, camera, rows, cols)
+    top = floor_point(cols / 2, -0.5, -0.5, camera, rows, cols)
+    near = bottom[0] if bottom is not None else camera.forward
+    far = top[0] if top is not None else math.inf
+    half = abs(pixel_azimuth(-0.5, rows / 2, camera, rows, cols))
+    return Footprint(near, far, half, camera.forward)
+
+
+class SceneMemory:
+    """The looked and sighting fields; call :meth:`decay` every tick and :meth:`look` per frame."""
+
+    def __init__(self, config: MotionConfig, footprint: Footprint | None = None) -> None:
+        self.config = config
+        self.footprint = footprint or camera_footprint()
+        self.cell = config.memory_cell
+        self.n = max(1, round(2 * config.memory_extent / self.cell))
+        self.origin = -self.n * self.cell / 2  # odometry x (and y) of the grid's corner
+        centres = self.origin + self.cell * (np.arange(self.n) + 0.5)
+        self._cx, self._cy = np.meshgrid(centres, centres)  # [row = y, col = x]
+        self.seen_range = self.footprint.far  # grows with the farthest detection vision reports
+        self.looked = np.zeros((self.n, self.n))
+        self.sightings: dict[str, np.ndarray] = {}
+        self.resets = 0
+
+    def reset(self) -> None:
+        """Forget everything (a new goal)."""
+        self.looked[:] = 0.0
+        self.sightings.clear()
+        self.resets += 1
+
+    def decay(self, dt: float) -> None:
+        if dt <= 0:
+            return
+        k = math.exp(-dt / self.config.memory_tau)
+        self.looked *= k
+        for field in self.sightings.values():
+            field *= k
+
+    def cell_of(self, x: float, y: float) -> tuple[int, int] | None:
+        """(row, col) of the cell holding odometry point (x, y), None outside the grid."""
+        col, row = math.floor((x - self.origin) / self.cell), math.floor((y - self.origin) / self.cell)
+        return (row, col) if 0 <= row < self.n and 0 <= col < self.n else None
+
+    def _window(self, pose: Pose, radius: float) -> tuple[slice, slice]:
+        lo_c = max(0, math.floor((pose.x - radius - self.origin) / self.cell))
+        hi_c = min(self.n, math.ceil((pose.x + radius - self.origin) / self.cell) + 1)
+        lo_r = max(0, math.floor((pose.y - radius - self.origin) / self.cell))
+        hi_r = min(self.n, math.ceil((pose.y + radius - self.origin) / self.cell) + 1)
+        return slice(lo_r, max(lo_r, hi_r)), slice(lo_c, max(lo_c, hi_c))
+
+    def _robot_frame(self, pose: Pose, win: tuple[slice, slice]) -> tuple[np.ndarray, np.ndarray]:
+        dx, dy = self._cx[win] - pose.x, self._cy[win] - pose.y
+        c, s = math.cos(pose.theta), math.sin(pose.theta)
+        return c * dx + s * dy, -s * dx + c * dy
+
+    def far_edge(self) -> float:
+        return min(self.config.look_range, self.seen_range)
+
+    def footprint_mask(self, pose: Pose) -> tuple[tuple[slice, slice], np.ndarray]:
+        """The cells under the camera's floor footprint at ``pose`` (a window and a mask in it)."""
+        fp, far = self.footprint, self.far_edge()
+        win = self._window(pose, far + self.cell)
+        rx, ry = self._robot_frame(pose, win)
+        inside = (rx >= fp.near) & (rx <= far) & \
+            (np.abs(ry) <= (rx - fp.forward) * math.tan(fp.half_angle))
+        return win, inside
+
+    def look(self, pose: Pose, detections: Detections, dt: float) -> None:
+        """One camera frame: the footprint is looked at; each visible colour is sighted where its
+        region's lower edge meets the floor, and cleared where it was but is not seen now."""
+        c = self.config
+        for d in detections.detections:
+            if d.visible and math.isfinite(d.distance) and not d.at_bottom:
+                self.seen_range = max(self.seen_range, d.distance)
+        win, inside = self.footprint_mask(pose)
+        rise = 1.0 - math.exp(-max(dt, 0.0) / c.look_tau)
+        view = self.looked[win]
+        view[inside] += (1.0 - view[inside]) * rise
+        seen: dict[str, tuple[int, int]] = {}
+        for d in detections.detections:
+            if not (d.visible and math.isfinite(d.angle) and math.isfinite(d.distance)):
+                continue
+            beyond = c.object_half_depth if d.kind == "object" else c.memory_patch_depth
+            reach = d.distance + beyond
+            spot = self.cell_of(*pose.to_odometry(reach * math.cos(d.angle), reach * math.sin(d.angle)))
+            if spot is not None:
+                seen[d.color] = spot
+        for color in sorted(set(self.sightings) | set(seen)):
+            field = self.sightings.setdefault(color, np.zeros((self.n, self.n)))
+            part = field[win]
+            part[inside] *= 1.0 - rise  # looked at, not seen there now: the old sighting fades
+            if color in seen:
+                field[seen[color]] = 1.0
+
+    def feel(self, pose: Pose, hits: list[Obstacle]) -> None:
+        """IR sensors touching something (a wall, a post): the floor behind it, in a narrow cone
+        out to ``memory_radius``, cannot be reached from here and counts as looked at."""
+        c = self.config
+        close = [h for h in hits if h.clearance <= c.shadow_clearance]
+        if not close:
+            return
+        win = self._window(pose, c.memory_radius)
+        rx, ry = self._robot_frame(pose, win)
+        dist, bearing = np.hypot(rx, ry), np.arctan2(ry, rx)
+        view = self.looked[win]
+        for h in close:
+            off = np.abs((bearing - h.direction + math.pi) % (2 * math.pi) - math.pi)
+            behind = (off <= c.shadow_half_angle) & \
+                (dist >= c.robot_radius + h.clearance + c.memory_cell) & (dist <= c.memory_radius)
+            view[behind] = 1.0
+
+    def sighted(self, color: str, x: float, y: float) -> float:
+        field, cell = self.sightings.get(color), self.cell_of(x, y)
+        return 0.0 if field is None or cell is None else float(field[cell])
+
+    def attraction(self, pose: Pose, color: str | None) -> tuple[float, float] | None:
+        """The heading attractor of the search: (direction in the odometry frame, strength in
+        [0, 1]), the resultant of unexplored floor and remembered sightings of ``color`` around
+        the robot; None when nothing attracts (everything near has been looked at)."""
+        c = self.config
+        win = self._window(pose, c.memory_radius)
+        rx, ry = self._robot_frame(pose, win)
+        dist = np.hypot(rx, ry)
+        near = (dist <= c.memory_radius) & (dist >= self.footprint.near)
+        nearness = np.exp(-dist / c.memory_reach) * near
+        weight = (1.0 - self.looked[win]) * nearness
+        if color is not None and color in self.sightings:
+            weight = weight + c.sighting_gain * self.sightings[color][win] * nearness
+        total = float(weight.sum())
+        if total <= 1e-9:
+            return None
+        bearing = np.arctan2(ry, rx)
+        sx, cx = float((weight * np.sin(bearing)).sum()), float((weight * np.cos(bearing)).sum())
+        strength = math.hypot(sx, cx) / total
+        if strength < c.memory_min_pull:
+            return None
+        return pose.theta + math.atan2(sx, cx), strength
+
+    def state(self, pose: Pose, attraction: tuple[float, float] | None, color: str | None
+              ) -> SceneMemoryState:
+        """The published view: the looked field on a grid ``memory_shown_cell`` coarse over the
+        cells worth showing, and every sighting cell above the shown level."""
+        c = self.config
+        k = max(1, round(c.memory_shown_cell / self.cell))
+        m = self.n // k
+        coarse = self.looked[:m * k, :m * k].reshape(m, k, m, k).max(axis=(1, 3))
+        rows, cols = np.nonzero(coarse >= _SHOWN)
+        r0, r1 = (int(rows.min()), int(rows.max()) + 1) if rows.size else (0, 0)
+        c0, c1 = (int(cols.min()), int(cols.max()) + 1) if cols.size else (0, 0)
+        grid = np.rint(coarse[r0:r1, c0:c1] * 100).astype(int)
+        sightings = []
+        for name in sorted(self.sightings):
+            field = self.sightings[name]
+            for row, col in zip(*np.nonzero(field >= _SHOWN), strict=True):
+                sightings.append(Sighting(color=name, x=float(self._cx[row, col]),
+                                          y=float(self._cy[row, col]), level=float(field[row, col])))
+        cell = self.cell * k
+        return SceneMemoryState(
+            header=UNSTAMPED, cell=cell, origin_x=self.origin + c0 * cell,
+            origin_y=self.origin + r0 * cell, cols=c1 - c0, rows=r1 - r0,
+            looked=grid.ravel().tolist(), sightings=sightings[:c.memory_shown_sightings],
+            x=pose.x, y=pose.y, theta=pose.theta, searching=color or "",
+            attracting=attraction is not None,
+            attraction=attraction[0] if attraction is not None else 0.0,
+            pull=attraction[1] if attraction is not None else 0.0, resets=self.resets)
+
