@@ -21,13 +21,14 @@ from nad.bus_schemas import (
     GoalStatus,
     Odometry,
     OrgState,
+    SceneMemoryState,
     SimTruth,
 )
 from nad.services.console.camera_view import jpeg_b64, overlay
 from nad.services.console.health import BusHealth
 from nad.services.console.states import classify_all
 
-CHANNELS = ("state", "behaviors", "goal", "camera", "world", "health")
+CHANNELS = ("state", "behaviors", "goal", "camera", "world", "memory", "health")
 MAX_INTERVALS = 600     # Gantt bars kept (oldest closed ones go first)
 MAX_TRAIL = 4000        # trail points kept
 TRAIL_STEP = 0.005      # m between trail points
@@ -73,6 +74,7 @@ class ConsoleCore:
         self._jpeg: tuple[tuple[int, int], str | None] | None = None  # ((seq, stamp), JPEG)
         self.truth: SimTruth | None = None
         self.odometry: Odometry | None = None
+        self.memory: SceneMemoryState | None = None
         self.trail: list[tuple[float, float]] = []
         self.trail_epoch = 0
         self._trail_source = ""
@@ -172,6 +174,11 @@ class ConsoleCore:
             half = len(self.trail) // 2
             self.trail = self.trail[:half:2] + self.trail[half:]
             self.trail_epoch += 1
+
+    def on_memory(self, msg: SceneMemoryState) -> None:
+        with self._lock:  # not a health topic: a run without motion has no memory to miss
+            self.memory = msg
+            self._bump("memory")
 
     def on_bridge(self, msg: BridgeStatus) -> None:
         with self._lock:
@@ -303,6 +310,18 @@ class ConsoleCore:
         else:
             return None
         return base
+
+    def _ch_memory(self, _cursor: Cursor) -> dict[str, Any] | None:
+        m = self.memory
+        if m is None:
+            return None
+        return {"cell": m.cell, "origin_x": _r(m.origin_x), "origin_y": _r(m.origin_y),
+                "cols": m.cols, "rows": m.rows, "looked": list(m.looked),
+                "sightings": [{"color": s.color, "x": _r(s.x), "y": _r(s.y), "level": _r(s.level, 2)}
+                              for s in m.sightings],
+                "robot": {"x": _r(m.x), "y": _r(m.y), "theta": _r(m.theta)},
+                "searching": m.searching, "attracting": m.attracting,
+                "attraction": _r(m.attraction), "pull": _r(m.pull, 3)}
 
     def _ch_health(self, cursor: Cursor) -> dict[str, Any]:
         enabled, reason = self.goal_control()

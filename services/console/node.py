@@ -61,7 +61,8 @@ def build(node: Node, settings: ConsoleSettings):
     for suffix, handler in (("org/state", core.on_state), ("org/behaviors", core.on_behaviors),
                             ("org/goal/status", core.on_goal_status), ("camera/image", core.on_image),
                             ("vision/detections", core.on_detections), ("sim/truth", core.on_truth),
-                            ("sensors/odometry", core.on_odometry), ("bridge/status", core.on_bridge)):
+                            ("sensors/odometry", core.on_odometry), ("bridge/status", core.on_bridge),
+                            ("motion/memory", core.on_memory)):
         node.subscribe(suffix, _message_only(handler))
 
     alive_events: queue.SimpleQueue = queue.SimpleQueue()

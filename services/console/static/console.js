@@ -81,6 +81,7 @@ function drawPanels() {
   if (q.goal) drawGoalStatus(q.goal);
   if (q.camera) drawCamera(q.camera);
   if (q.world || q.health) drawArena();
+  if (q.memory) drawMemory(q.memory);
   if (q.health) drawHealth(q.health);
 }
 
@@ -91,7 +92,7 @@ function draw() {
   Object.assign(app.data, p);
   try {
     if (p.state) drawState(p.state);
-    for (const k of ["behaviors", "goal", "camera", "world", "health"]) if (p[k]) panels[k] = p[k];
+    for (const k of ["behaviors", "goal", "camera", "world", "memory", "health"]) if (p[k]) panels[k] = p[k];
     const due = PANEL_MS - (performance.now() - panelsT);
     if (Object.keys(panels).length) {
       if (due <= 0) drawPanels();

@@ -1,0 +1,186 @@
+"""The scene memory (services/motion/scene_memory.py) and its use by the search."""
+
+from __future__ import annotations
+
+import math
+
+import msgspec
+import numpy as np
+
+from nad.bus_schemas import (
+    UNSTAMPED,
+    ActiveBehavior,
+    Behaviors,
+    Detection,
+    Detections,
+    SceneMemoryState,
+    encode,
+    topic,
+)
+from nad.services.motion.config import MotionConfig
+from nad.services.motion.core import MotionCore
+from nad.services.motion.scene_memory import SceneMemory, camera_footprint
+from nad.services.motion.tracking import Pose
+
+DT = 0.045
+NOTHING = Detections(header=UNSTAMPED, image_stamp=0, detections=[])
+
+
+def _search(color: str = "green", step: int = 0) -> Behaviors:
+    return Behaviors(header=UNSTAMPED, step=step, target_color=color,
+                     active=[ActiveBehavior(0, "searchTarget", 1.0), ActiveBehavior(1, "exploreTarget", 1.0)])
+
+
+def test_the_footprint_comes_from_the_camera_geometry():
+    fp = camera_footprint()
+    assert 0.03 < fp.near < fp.far < 0.5  # the default camera: floor 0.06-0.29 m ahead
+    assert 0.4 < fp.half_angle < 0.7  # about half the 60 deg field of view, widened by the tilt
+
+
+def test_the_floor_in_view_is_remembered_as_looked_at_and_nothing_else():
+    memory = SceneMemory(MotionConfig())
+    pose = Pose(0.3, -0.2, math.pi / 2)  # facing +y
+    for _ in range(20):
+        memory.look(pose, NOTHING, DT)
+    ahead, behind, side = (memory.cell_of(0.3, -0.05), memory.cell_of(0.3, -0.35),
+                           memory.cell_of(0.1, -0.2))
+    assert memory.looked[ahead] > 0.95
+    assert memory.looked[behind] == 0.0 and memory.looked[side] == 0.0
+
+
+def test_the_looked_field_decays_with_its_time_constant():
+    config = MotionConfig(memory_tau=20.0)
+    memory = SceneMemory(config)
+    pose = Pose()
+    for _ in range(40):
+        memory.look(pose, NOTHING, DT)
+    cell = memory.cell_of(0.15, 0.0)
+    start = memory.looked[cell]
+    t = 0.0
+    while memory.looked[cell] > start / math.e:
+        memory.decay(DT)
+        t += DT
+    assert abs(t - config.memory_tau) <= 0.1 * config.memory_tau
+
+
+def test_a_sighting_lands_on_the_floor_cell_from_pose_angle_and_distance():
+    config = MotionConfig()
+    memory = SceneMemory(config)
+    pose = Pose(0.5, 0.2, math.pi / 2)
+    angle, distance = 0.3, 0.4
+    seen = Detections(header=UNSTAMPED, image_stamp=0, detections=[
+        Detection(color="red", kind="object", visible=True, angle=angle, distance=distance)])
+    memory.look(pose, seen, DT)
+    # Facing +y, a point 0.3 rad to the left lies toward -x: the brick's centre is half a brick
+    # beyond its lower edge.
+    reach = distance + config.object_half_depth
+    x, y = 0.5 - reach * math.sin(angle), 0.2 + reach * math.cos(angle)
+    assert memory.sighted("red", x, y) == 1.0
+    field = memory.sightings["red"]
+    assert np.count_nonzero(field) == 1
+    assert memory.sighted("green", x, y) == 0.0
+
+
+def test_a_sighting_fades_where_the_camera_looks_again_and_does_not_see_it():
+    memory = SceneMemory(MotionConfig())
+    seen = Detections(header=UNSTAMPED, image_stamp=0, detections=[
+        Detection(color="red", kind="object", visible=True, angle=0.0, distance=0.15)])
+    memory.look(Pose(), seen, DT)
+    for _ in range(30):
+        memory.look(Pose(), NOTHING, DT)
+    assert memory.sighted("red", 0.15 + MotionConfig().object_half_depth, 0.0) < 0.01
+
+
+def test_unexplored_floor_attracts_the_search_and_a_sighting_more():
+    memory = SceneMemory(MotionConfig())
+    memory.looked[memory._cx > -0.3] = 1.0  # everything looked at but the floor to the west
+    direction, strength = memory.attraction(Pose(0.0, 0.0, 1.0), "green")
+    assert abs(math.remainder(direction - math.pi, 2 * math.pi)) < 0.2
+    assert 0.5 < strength <= 1.0
+    memory.looked[:] = 1.0
+    assert memory.attraction(Pose(), "green") is None  # nothing left to look at
+    memory.sightings["green"] = np.zeros_like(memory.looked)
+    memory.sightings["green"][memory.cell_of(0.0, 0.6)] = 1.0  # seen to the north before
+    direction, _ = memory.attraction(Pose(), "green")
+    assert abs(math.remainder(direction - math.pi / 2, 2 * math.pi)) < 0.1
+    assert memory.attraction(Pose(), "red") is None  # another colour's sighting does not pull
+
+
+def test_the_search_wanders_toward_the_floor_not_yet_looked_at():
+    core = MotionCore()
+    core.memory.looked[core.memory._cx > -0.4] = 1.0  # only the floor to the west is unexplored
+    ex = None
+    for _ in range(400):  # a full turn on the spot (about 5 s), then the wander starts
+        core.step(dt=DT, behaviors=_search(), detections=NOTHING)
+        ex = core._explore_attractor.get("target")
+        if ex is not None and ex.wander_left > 0:
+            break
+    assert ex is not None and ex.wander_left > 0 and ex.led
+    assert abs(math.remainder(ex.heading - math.pi, 2 * math.pi)) < 0.3
+    for _ in range(200):
+        core.step(dt=DT, behaviors=_search(), detections=NOTHING)
+    assert core.pose.x < -0.1  # it drove west
+
+
+def test_without_the_memory_the_wander_keeps_its_fixed_angles():
+    core = MotionCore(MotionConfig(memory=False))
+    core.memory.looked[core.memory._cx > -0.4] = 1.0
+    for _ in range(400):
+        core.step(dt=DT, behaviors=_search(), detections=NOTHING)
+        ex = core._explore_attractor.get("target")
+        if ex is not None and ex.wander_left > 0:
+            break
+    assert ex is not None and not ex.led
+    assert abs(math.remainder(ex.heading - core.pose.theta, 2 * math.pi)) < 0.3  # straight on
+
+
+def test_a_new_goal_resets_the_memory_and_a_regeneration_does_not():
+    core = MotionCore()
+    for _ in range(10):
+        core.step(dt=DT, behaviors=_search("green"), detections=NOTHING)
+    assert core.memory.looked.max() > 0.5
+    # A regeneration: the colours are forgotten, then the same one is determined again.
+    core.step(dt=DT, behaviors=Behaviors(header=UNSTAMPED, step=11, active=[]), detections=NOTHING)
+    core.step(dt=DT, behaviors=_search("green", 12), detections=NOTHING)
+    assert core.memory.resets == 0 and core.memory.looked.max() > 0.5
+    core.step(dt=DT, behaviors=_search("red", 13))  # a new goal with another target
+    assert core.memory.resets == 1 and core.memory.looked.max() == 0.0
+
+
+def test_the_published_view_is_published_at_its_rate_and_fits_its_budget():
+    config = MotionConfig()
+    core = MotionCore(config)
+    views = []
+    for _ in range(round(5.0 / DT)):
+        out = core.step(dt=DT, behaviors=_search(), detections=NOTHING)
+        if out.memory is not None:
+            views.append(out.memory)
+    assert len(views) == 10  # 2 Hz over 5 s
+    last = views[-1]
+    assert last.searching == "green" and last.cols * last.rows == len(last.looked) > 0
+    assert max(last.looked) >= 95  # the floor in view, looked at
+    # The worst case: every cell looked at and the most sightings shown.
+    memory = SceneMemory(config)
+    memory.looked[:] = 1.0
+    memory.sightings = {c: np.full_like(memory.looked, 0.5) for c in ("red", "green", "blue")}
+    state = memory.state(Pose(), None, None)
+    payload = encode(state)
+    assert len(payload) < topic("motion/memory").max_bytes
+    assert msgspec.json.decode(payload, type=SceneMemoryState) == state
+
+
+def test_the_console_passes_the_memory_to_the_page_as_its_own_channel():
+    from nad.services.console.core import ConsoleCore, Cursor
+
+    core, cursor = ConsoleCore({"n": 0, "sha256": "", "path": "x"}), Cursor()
+    core.frame(cursor)
+    memory = MotionCore()
+    for _ in range(10):
+        out = memory.step(dt=DT, behaviors=_search(), detections=NOTHING)
+        if out.memory is not None:
+            state = out.memory
+    core.on_memory(state)
+    shown = core.frame(cursor)["memory"]
+    assert shown["cols"] * shown["rows"] == len(shown["looked"]) == len(state.looked)
+    assert shown["searching"] == "green" and shown["robot"]["theta"] == round(state.theta, 4)
+    assert core.frame(cursor) is None or "memory" not in core.frame(cursor)  # sent once
