@@ -2,7 +2,8 @@
 
 Writes motivation.png and activation.png (time courses of every neuron, like Figs. 6-13),
 motor_sequence.png (Gantt chart of the motor neurons), trajectory.png (top-down arena with the
-robot's and the bricks' paths) and coupling_matrix.png (Fig. 3 of the network that ran).
+robot's and the bricks' paths), scene_memory.png (motion's scene memory as a map, at the end of
+the run or at --memory-at S) and coupling_matrix.png (Fig. 3 of the network that ran).
 A figure whose data the recording lacks is skipped with a warning; the others are still drawn.
 """
 
@@ -28,7 +29,7 @@ if TYPE_CHECKING:
 
 NETWORK_DIR = DEFAULT_NETWORK.parent
 WANTED: dict[str, type[bus.Message]] = {"org/state": bus.OrgState, "org/behaviors": bus.Behaviors, "org/goal/status": bus.GoalStatus,
-          "sim/truth": bus.SimTruth}
+          "sim/truth": bus.SimTruth, "motion/memory": bus.SceneMemoryState}
 
 
 class PlotError(Exception):
@@ -114,7 +115,7 @@ def _stderr(text: str) -> None:
 
 def plot_recording(path: str | Path, out_dir: str | Path, *, network: Network | None = None,
                    scenario: str | None = None, robot: str | None = None,
-                   say: Callable[[str], None] = print,
+                   memory_at: float | None = None, say: Callable[[str], None] = print,
                    warn_to: Callable[[str], None] = _stderr) -> tuple[list[Path], list[str]]:
     """Write every figure the recording has data for; returns (files written, warnings).
 
@@ -179,6 +180,15 @@ def plot_recording(path: str | Path, out_dir: str | Path, *, network: Network | 
         else:
             wrote([save_png(out / "trajectory.png", rp.trajectory_image(world, truths))])
 
+    memories = rec.of("motion/memory")
+    shown = rp.memory_at(memories, rec.t0_ns, memory_at)
+    if shown is None:
+        # not a warning: a recording made before the scene memory existed has none
+        say(f"no nad/{rec.robot}/motion/memory messages: scene memory skipped")
+    else:
+        t = (shown.header.stamp - rec.t0_ns) / 1e9
+        wrote([rp.memory_figure(shown, out / "scene_memory.png", f"Scene memory in task {task}", t)])
+
     try:
         net, how, is_warning = resolve_network(rec, network)
     except NetworkError as err:
@@ -204,6 +214,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         + ", ".join(available_scenarios()))
     p.add_argument("--robot", metavar="NAME", default=None,
                    help="robot whose messages to plot (default: the only one in the recording)")
+    p.add_argument("--memory-at", metavar="S", type=float, default=None,
+                   help="time (s from the start) of the scene memory map (default: the end of the run)")
     p.set_defaults(func=handle_plot)
 
 
@@ -215,7 +227,7 @@ def handle_plot(args: argparse.Namespace) -> int:
     try:
         network = load_network(args.network) if args.network else None
         plot_recording(args.file, out, network=network, scenario=args.scenario,
-                                     robot=args.robot)
+                                     robot=args.robot, memory_at=args.memory_at)
     except (PlotError, NetworkError) as err:
         print(f"nad plot: error: {err}", file=sys.stderr)
         return 2

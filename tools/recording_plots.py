@@ -19,7 +19,14 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from nad.bus_schemas import Behaviors, GoalStatus, OrgState, Pose2D, SimTruth  # noqa: E402
+from nad.bus_schemas import (  # noqa: E402
+    Behaviors,
+    GoalStatus,
+    OrgState,
+    Pose2D,
+    SceneMemoryState,
+    SimTruth,
+)
 from nad.services.organization.plots import time_course  # noqa: E402
 from nad.sim.colors import BGR, shade  # noqa: E402
 from nad.sim.geometry import rectangle  # noqa: E402
@@ -177,6 +184,51 @@ def gantt_figure(rows: Sequence[MotorRow], events: Sequence[GoalEvent], out: Pat
     ax.set_xlabel("time (s)")
     ax.set_ylabel("motor neuron")
     ax.set_title(title)
+    fig.tight_layout()
+    fig.savefig(out, dpi=DPI)
+    plt.close(fig)
+    return out
+
+
+# -- scene memory ----------------------------------------------------------------------------
+
+def memory_at(states: Sequence[SceneMemoryState], t0_ns: int, at: float | None
+              ) -> SceneMemoryState | None:
+    """The memory's view published last at or before ``at`` s after the start (None: the last)."""
+    if not states:
+        return None
+    if at is None:
+        return states[-1]
+    before = [m for m in states if (m.header.stamp - t0_ns) / 1e9 <= at]
+    return before[-1] if before else states[0]
+
+
+def memory_figure(m: SceneMemoryState, out: Path, title: str, t: float) -> Path:
+    """The scene memory as a map in the odometry frame: the looked field in grey, sightings as
+    dots in their colour (paler: older), the robot and the memory's attraction as arrows."""
+    fig, ax = plt.subplots(figsize=(6.0, 5.2))
+    if m.cols and m.rows:
+        grid = np.asarray(m.looked, dtype=float).reshape(m.rows, m.cols) / 100
+        extent = (m.origin_x, m.origin_x + m.cols * m.cell, m.origin_y, m.origin_y + m.rows * m.cell)
+        image = ax.imshow(grid, origin="lower", extent=extent, cmap="Greys", vmin=0, vmax=1)
+        fig.colorbar(image, ax=ax, label="looked at (L)")
+    for color in sorted({s.color for s in m.sightings}):
+        seen = [s for s in m.sightings if s.color == color]
+        rgb = BGR.get(color, (0, 0, 0))[::-1]
+        ax.scatter([s.x for s in seen], [s.y for s in seen], s=24, label=color,
+                   color=[(*(v / 255 for v in rgb), max(0.2, s.level)) for s in seen],
+                   edgecolors="black", linewidths=0.4)
+    ax.arrow(m.x, m.y, 0.08 * math.cos(m.theta), 0.08 * math.sin(m.theta), width=0.012,
+             color="tab:orange", label="robot (odometry)")
+    if m.attracting:
+        length = 0.1 + 0.3 * m.pull
+        ax.arrow(m.x, m.y, length * math.cos(m.attraction), length * math.sin(m.attraction),
+                 width=0.006, color="tab:red", label=f"attraction (pull {m.pull:.2f})")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x, odometry frame (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(f"{title} at t = {t:.1f} s" + (f", searching {m.searching}" if m.searching else ""))
+    ax.legend(loc="upper right", fontsize=7)
     fig.tight_layout()
     fig.savefig(out, dpi=DPI)
     plt.close(fig)

@@ -184,3 +184,24 @@ def test_the_console_passes_the_memory_to_the_page_as_its_own_channel():
     assert shown["cols"] * shown["rows"] == len(shown["looked"]) == len(state.looked)
     assert shown["searching"] == "green" and shown["robot"]["theta"] == round(state.theta, 4)
     assert core.frame(cursor) is None or "memory" not in core.frame(cursor)  # sent once
+
+
+def test_nad_plot_draws_the_memory_at_the_end_or_at_a_time(tmp_path):
+    import cv2
+
+    from nad.tools import recording_plots as rp
+
+    core, states = MotionCore(), []
+    seen = Detections(header=UNSTAMPED, image_stamp=0, detections=[
+        Detection(color="red", kind="object", visible=True, angle=0.2, distance=0.2)])
+    for k in range(round(3.0 / DT)):
+        out = core.step(dt=DT, behaviors=_search(), detections=seen if k < 5 else NOTHING)
+        if out.memory is not None:
+            states.append(msgspec.structs.replace(
+                out.memory, header=msgspec.structs.replace(out.memory.header, stamp=round(core.time * 1e9))))
+    assert rp.memory_at(states, 0, None) is states[-1]
+    assert rp.memory_at(states, 0, 1.2) is states[2]  # published at 0.045, 0.54, 1.04, 1.53 s ...
+    assert rp.memory_at([], 0, None) is None
+    path = rp.memory_figure(states[-1], tmp_path / "scene_memory.png", "Scene memory", 3.0)
+    image = cv2.imread(str(path))
+    assert image is not None and image.shape[0] > 200 and image.std() > 10
