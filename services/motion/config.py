@@ -134,13 +134,14 @@ class MotionConfig(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     memory_tau: Positive = 60.0  # s: a looked-at cell or a sighting decays to 1/e in this time
     look_tau: Positive = 0.2  # s: a cell under the footprint is looked at within this time
     look_range: Positive = 1.0  # m: the footprint's far edge at most (detections beyond are kept)
+    memory_clear_margin: Positive = 0.3  # m: sightings fade only this far inside the footprint
     memory_patch_depth: Positive = 0.05  # m: a patch is sighted this far beyond its near edge
     memory_radius: Positive = 2.0  # m: floor farther than this does not attract
     memory_reach: Positive = 0.8  # m: a cell's pull falls as exp(-distance / memory_reach)
     shadow_clearance: Positive = 0.03  # m: an IR hit this near marks the floor behind it looked at
     shadow_half_angle: Positive = 0.15  # rad, half the cone behind such a hit
-    sighting_gain: Positive = 20.0  # pull of a sighted cell of the searched colour / an unexplored one
     memory_min_pull: Positive = 0.05  # resultant below this share of the total: nothing attracts
+    memory_sighting_level: Positive = 0.1  # a sighting this strong of the searched colour leads
     memory_strength: Positive = 3.0  # 1/s, strength of the memory's heading attractor
     memory_aligned: Positive = 0.5  # rad: a wander turning toward the attractor is not blocked
     memory_travel: Positive = 0.5  # m a memory-led wander translates before turning again

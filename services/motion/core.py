@@ -35,7 +35,7 @@ from nad.services.motion.obstacles import (
     speed_cap,
     unmask,
 )
-from nad.services.motion.scene_memory import SceneMemory
+from nad.services.motion.scene_memory import Attraction, SceneMemory
 from nad.services.motion.stall import FeltObstacles, StallWatch, View, landmarks
 from nad.services.motion.tracking import Pose, Track, find_detection
 
@@ -58,17 +58,18 @@ class Exploration:
     wanders: int = 0
     led: bool = False  # the wander heading comes from the scene memory
 
-    def start_wander(self, theta: float, c: MotionConfig,
-                     pull: tuple[float, float] | None = None) -> None:
+    def start_wander(self, theta: float, c: MotionConfig, pull: Attraction | None = None) -> None:
         # Toward the scene memory's attractor (unexplored floor, remembered sightings); without
         # one, successive wanders leave at different angles from the current heading, so a robot
         # boxed in by a wall or obstacle does not try the same way again.
         self.led = pull is not None
         if pull is not None:
-            self.heading = theta + _wrap(pull[0] - theta)
+            self.heading = theta + _wrap(pull.direction - theta)
         else:
             self.heading = theta + (0.0, 2.1, -2.1, math.pi)[self.wanders % 4]
-        self.wander_left = c.memory_travel if self.led else c.explore_travel
+        # To a remembered sighting: all the way (its camera view ends the search on the way).
+        self.wander_left = c.explore_travel if pull is None else \
+            max(c.memory_travel, pull.distance) if pull.sighting else c.memory_travel
         self.blocked, self.turned = 0.0, 0.0
         self.wanders += 1
 
@@ -129,7 +130,7 @@ class MotionCore:
         self._goal_colors: dict[str, str | None] = {"target": None, "ground": None}
         self._frame_time = 0.0
         self._memory_due = 0.0
-        self._attraction: tuple[float, float] | None = None
+        self._attraction: Attraction | None = None
         self._searching: str | None = None
 
     # -- inputs ------------------------------------------------------------------------------
@@ -163,7 +164,8 @@ class MotionCore:
         if proximity is not None:
             self.memory.feel(self.pose, self._hits)
         if detections is not None:
-            self.memory.look(self.pose, detections, self.time - self._frame_time)
+            self.memory.look(self.pose, detections, self.time - self._frame_time,
+                             occluded=self._pushing() or self._holding())
             self._frame_time = self.time
         self._view = None
         if detections is not None:
@@ -335,7 +337,9 @@ class MotionCore:
             sweep = min(abs(c.explore_rate), 0.8 * (c.push_turn_rate if self._pushing() else c.max_turn_rate))
             ex.heading += sweep * ex.direction * self._dt
             ex.turned += sweep * self._dt
-            if ex.turned >= 2 * math.pi and not self._pushing():  # a pushed brick would be lost
+            # A pushed brick would be lost on a wander, unless the memory holds a sighting of
+            # what is searched: then the push goes there (slow turns on an arc keep the brick).
+            if ex.turned >= 2 * math.pi and (not self._pushing() or self._sighting_leads(subject)):
                 ex.start_wander(self.pose.theta, c, self._memory_pull(subject))
         for subject in set(self._explore_attractor) - modes.explore:
             del self._explore_attractor[subject]
@@ -343,7 +347,7 @@ class MotionCore:
             rate += repeller_rate(found, c)
         return rate
 
-    def _memory_pull(self, subject: str) -> tuple[float, float] | None:
+    def _memory_pull(self, subject: str) -> Attraction | None:
         """The scene memory's attractor for searching ``subject`` (direction, strength), at most
         once per tick; None with the memory off or nothing left to look at nearby."""
         if not self.config.memory:
@@ -353,6 +357,10 @@ class MotionCore:
             self._searching = subject
             self._attraction = self.memory.attraction(self.pose, color)
         return self._attraction
+
+    def _sighting_leads(self, subject: str) -> bool:
+        pull = self._memory_pull(subject)
+        return pull is not None and pull.sighting
 
     def _free_to_turn(self, side: float) -> bool:
         """May the robot turn toward ``side`` (+1 left, -1 right)? While pushing, not when an IR

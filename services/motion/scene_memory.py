@@ -59,6 +59,16 @@ def camera_footprint() -> Footprint:
     return Footprint(near, far, half, camera.forward)
 
 
+@dataclass(frozen=True)
+class Attraction:
+    """The memory's pull on the search's heading."""
+
+    direction: float  # rad, odometry frame
+    strength: float  # 0..1: the resultant's share of the total weight
+    distance: float  # m, weighted mean distance of what pulls
+    sighting: bool  # a remembered sighting of the searched colour pulls (not unexplored floor)
+
+
 class SceneMemory:
     """The looked and sighting fields; call :meth:`decay` every tick and :meth:`look` per frame."""
 
@@ -109,18 +119,21 @@ class SceneMemory:
     def far_edge(self) -> float:
         return min(self.config.look_range, self.seen_range)
 
-    def footprint_mask(self, pose: Pose) -> tuple[tuple[slice, slice], np.ndarray]:
-        """The cells under the camera's floor footprint at ``pose`` (a window and a mask in it)."""
-        fp, far = self.footprint, self.far_edge()
-        win = self._window(pose, far + self.cell)
+    def footprint_mask(self, pose: Pose, short: float = 0.0
+                       ) -> tuple[tuple[slice, slice], np.ndarray]:
+        """The cells under the camera's floor footprint at ``pose`` (a window and a mask in it),
+        its far edge ``short`` metres nearer."""
+        fp, far = self.footprint, self.far_edge() - short
+        win = self._window(pose, self.far_edge() + self.cell)
         rx, ry = self._robot_frame(pose, win)
         inside = (rx >= fp.near) & (rx <= far) & \
             (np.abs(ry) <= (rx - fp.forward) * math.tan(fp.half_angle))
         return win, inside
 
-    def look(self, pose: Pose, detections: Detections, dt: float) -> None:
+    def look(self, pose: Pose, detections: Detections, dt: float, occluded: bool = False) -> None:
         """One camera frame: the footprint is looked at; each visible colour is sighted where its
-        region's lower edge meets the floor, and cleared where it was but is not seen now."""
+        region's lower edge meets the floor, and cleared where it was but is not seen now (not
+        while ``occluded``: a brick between the fingers hides much of the view)."""
         c = self.config
         for d in detections.detections:
             if d.visible and math.isfinite(d.distance) and not d.at_bottom:
@@ -138,10 +151,14 @@ class SceneMemory:
             spot = self.cell_of(*pose.to_odometry(reach * math.cos(d.angle), reach * math.sin(d.angle)))
             if spot is not None:
                 seen[d.color] = spot
+        # Not seen where it was: only well inside the footprint is that evidence (at its far edge
+        # a patch's near edge may lie just beyond the image, a brick just above it).
+        win, sure = self.footprint_mask(pose, c.memory_clear_margin)
         for color in sorted(set(self.sightings) | set(seen)):
             field = self.sightings.setdefault(color, np.zeros((self.n, self.n)))
             part = field[win]
-            part[inside] *= 1.0 - rise  # looked at, not seen there now: the old sighting fades
+            if not occluded:
+                part[sure] *= 1.0 - rise  # looked at, not seen there now: the sighting fades
             if color in seen:
                 field[seen[color]] = 1.0
 
@@ -166,10 +183,10 @@ class SceneMemory:
         field, cell = self.sightings.get(color), self.cell_of(x, y)
         return 0.0 if field is None or cell is None else float(field[cell])
 
-    def attraction(self, pose: Pose, color: str | None) -> tuple[float, float] | None:
-        """The heading attractor of the search: (direction in the odometry frame, strength in
-        [0, 1]), the resultant of unexplored floor and remembered sightings of ``color`` around
-        the robot; None when nothing attracts (everything near has been looked at)."""
+    def attraction(self, pose: Pose, color: str | None) -> Attraction | None:
+        """The heading attractor of the search: the resultant of the remembered sightings of
+        ``color`` around the robot if one is at least ``memory_sighting_level``, else of the
+        unexplored floor; None when nothing attracts (everything near has been looked at)."""
         c = self.config
         win = self._window(pose, c.memory_radius)
         rx, ry = self._robot_frame(pose, win)
@@ -177,8 +194,12 @@ class SceneMemory:
         near = (dist <= c.memory_radius) & (dist >= self.footprint.near)
         nearness = np.exp(-dist / c.memory_reach) * near
         weight = (1.0 - self.looked[win]) * nearness
-        if color is not None and color in self.sightings:
-            weight = weight + c.sighting_gain * self.sightings[color][win] * nearness
+        sighted = self.sightings.get(color) if color is not None else None
+        led = sighted is not None and \
+            float((sighted[win] * near).max(initial=0.0)) >= c.memory_sighting_level
+        if led and sighted is not None:
+            # A remembered sighting of what is searched comes first: only the sightings pull.
+            weight = sighted[win] * nearness
         total = float(weight.sum())
         if total <= 1e-9:
             return None
@@ -187,9 +208,10 @@ class SceneMemory:
         strength = math.hypot(sx, cx) / total
         if strength < c.memory_min_pull:
             return None
-        return pose.theta + math.atan2(sx, cx), strength
+        distance = float((weight * dist).sum()) / total
+        return Attraction(pose.theta + math.atan2(sx, cx), strength, distance, led)
 
-    def state(self, pose: Pose, attraction: tuple[float, float] | None, color: str | None
+    def state(self, pose: Pose, attraction: Attraction | None, color: str | None
               ) -> SceneMemoryState:
         """The published view: the looked field on a grid ``memory_shown_cell`` coarse over the
         cells worth showing, and every sighting cell above the shown level."""
@@ -214,6 +236,6 @@ class SceneMemory:
             looked=grid.ravel().tolist(), sightings=sightings[:c.memory_shown_sightings],
             x=pose.x, y=pose.y, theta=pose.theta, searching=color or "",
             attracting=attraction is not None,
-            attraction=attraction[0] if attraction is not None else 0.0,
-            pull=attraction[1] if attraction is not None else 0.0, resets=self.resets)
+            attraction=attraction.direction if attraction is not None else 0.0,
+            pull=attraction.strength if attraction is not None else 0.0, resets=self.resets)
 

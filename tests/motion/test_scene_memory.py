@@ -83,27 +83,42 @@ def test_a_sighting_lands_on_the_floor_cell_from_pose_angle_and_distance():
 
 def test_a_sighting_fades_where_the_camera_looks_again_and_does_not_see_it():
     memory = SceneMemory(MotionConfig())
+    memory.seen_range = 0.9  # a camera tilted up: vision reported floor this far
+    half = MotionConfig().object_half_depth
     seen = Detections(header=UNSTAMPED, image_stamp=0, detections=[
-        Detection(color="red", kind="object", visible=True, angle=0.0, distance=0.15)])
+        Detection(color="red", kind="object", visible=True, angle=0.0, distance=0.3)])
     memory.look(Pose(), seen, DT)
+    for _ in range(30):  # a brick between the fingers hides the view: no evidence
+        memory.look(Pose(), NOTHING, DT, occluded=True)
+    assert memory.sighted("red", 0.3 + half, 0.0) == 1.0
     for _ in range(30):
         memory.look(Pose(), NOTHING, DT)
-    assert memory.sighted("red", 0.15 + MotionConfig().object_half_depth, 0.0) < 0.01
+    assert memory.sighted("red", 0.3 + half, 0.0) < 0.01
+    memory.look(Pose(), Detections(header=UNSTAMPED, image_stamp=0, detections=[
+        Detection(color="red", kind="object", visible=True, angle=0.0, distance=0.75)]), DT)
+    for _ in range(30):  # near the footprint's far edge not seeing it is no evidence
+        memory.look(Pose(), NOTHING, DT)
+    assert memory.sighted("red", 0.75 + half, 0.0) == 1.0
 
 
 def test_unexplored_floor_attracts_the_search_and_a_sighting_more():
     memory = SceneMemory(MotionConfig())
     memory.looked[memory._cx > -0.3] = 1.0  # everything looked at but the floor to the west
-    direction, strength = memory.attraction(Pose(0.0, 0.0, 1.0), "green")
-    assert abs(math.remainder(direction - math.pi, 2 * math.pi)) < 0.2
-    assert 0.5 < strength <= 1.0
+    pull = memory.attraction(Pose(0.0, 0.0, 1.0), "green")
+    assert pull is not None and not pull.sighting
+    assert abs(math.remainder(pull.direction - math.pi, 2 * math.pi)) < 0.2
+    assert 0.5 < pull.strength <= 1.0
     memory.looked[:] = 1.0
     assert memory.attraction(Pose(), "green") is None  # nothing left to look at
     memory.sightings["green"] = np.zeros_like(memory.looked)
     memory.sightings["green"][memory.cell_of(0.0, 0.6)] = 1.0  # seen to the north before
-    direction, _ = memory.attraction(Pose(), "green")
-    assert abs(math.remainder(direction - math.pi / 2, 2 * math.pi)) < 0.1
-    assert memory.attraction(Pose(), "red") is None  # another colour's sighting does not pull
+    memory.looked[memory._cx > -0.3] = 0.0  # more unexplored floor to the east: still north
+    pull = memory.attraction(Pose(), "green")
+    assert pull is not None and pull.sighting
+    assert abs(math.remainder(pull.direction - math.pi / 2, 2 * math.pi)) < 0.1
+    assert abs(pull.distance - 0.6) < memory.cell
+    red = memory.attraction(Pose(), "red")  # another colour's sighting does not pull
+    assert red is not None and not red.sighting and abs(math.remainder(red.direction, 2 * math.pi)) < 0.3
 
 
 def test_the_search_wanders_toward_the_floor_not_yet_looked_at():
