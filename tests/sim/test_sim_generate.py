@@ -303,3 +303,15 @@ def test_cli_refuses_bad_knobs_naming_the_option(tmp_path, capsys, argv, words):
     for word in words:
         assert word in err, err
     assert not (tmp_path / "o").exists()
+
+
+def test_a_larger_arena_is_drawn_inside_its_own_size_and_a_bad_size_is_named():
+    from nad.sim.generate import GenerateError, Knobs, draw_scenario
+
+    s = draw_scenario(24, 15, Knobs(obstacles=3, distractors=3, width=2.0, depth=1.5))
+    assert (s.arena.width, s.arena.depth) == (2.0, 1.5)
+    assert all(0 <= b.x <= 2.0 and 0 <= b.y <= 1.5 for b in s.bricks)
+    assert any(b.x > 1.0 or b.y > 1.0 for b in (*s.bricks, s.robot))  # it uses the room
+    with pytest.raises(GenerateError) as err:
+        draw_scenario(1, 0, Knobs(width=0.3))
+    assert err.value.option == "width"
