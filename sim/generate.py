@@ -98,9 +98,9 @@ class Knobs:
                                        ("arm", self.arm, ("up", "down", "random", None))):
             if value not in allowed:
                 raise bad(option, f"must be one of {', '.join(map(str, allowed))}, got {value!r}")
-        for option, value in (("width", self.width), ("depth", self.depth)):
-            if not ARENA_SIDE[0] <= value <= ARENA_SIDE[1]:
-                raise bad(option, f"must be {ARENA_SIDE[0]:g}..{ARENA_SIDE[1]:g} m, got {value}")
+        for option, side in (("width", self.width), ("depth", self.depth)):
+            if not ARENA_SIDE[0] <= side <= ARENA_SIDE[1]:
+                raise bad(option, f"must be {ARENA_SIDE[0]:g}..{ARENA_SIDE[1]:g} m, got {side}")
         if self.placement == "behind-obstacle" and self.obstacles < 1:
             raise bad("obstacles", "behind-obstacle needs at least 1 obstacle (the blocking box)")
         forced = {"at-gripper": "down", "in-gripper": "up"}.get(self.placement)
