@@ -33,6 +33,10 @@ class Detection(msgspec.Struct, frozen=True, forbid_unknown_fields=True, kw_only
     ahead:    (grounds) the region covers the floor strip straight ahead of the gripper, beyond a
               brick held low in it (vision's ahead_distance, 0.13 m from the robot's centre).
     role:     ``target`` or ``ground`` when it is the colour the organization asks for, else ``none``.
+    held:     (bricks) no pixels of it in this frame: vision's selection field still holds the
+              brick it chose, hidden for a moment; angle and distance are from its last frame.
+              A consumer steering by bearings should not take it as a new fix; nothing is
+              reported touching (``at_bottom``, ``ahead``) from a memory.
     """
 
     color: str
@@ -45,6 +49,7 @@ class Detection(msgspec.Struct, frozen=True, forbid_unknown_fields=True, kw_only
     at_bottom: bool = False
     ahead: bool = False
     role: Role = "none"
+    held: bool = False
 
 
 # omit_defaults: an unset optional is left out, never sent as null (Foxglove schemas have no null)

@@ -71,6 +71,9 @@ def _register_generate(sub: argparse._SubParsersAction) -> None:
     gen.add_argument("--distractors", type=_int_in(0, 10), default=2,
                      help="bricks besides the target, 0..10, colours cycling through the other "
                           "two (default 2)")
+    gen.add_argument("--twins", type=_int_in(0, 3), default=0,
+                     help="more bricks of the target's colour, 0..3 (default 0): a goal on any "
+                          "brick of that colour is met by any of them")
     gen.add_argument("--target", choices=("red", "green", "blue", "random"), default="random",
                      help="colour of the target brick (default random)")
     gen.add_argument("--ground", choices=("lightgreen", "lightblue", "lightyellow", "random"),
@@ -140,7 +143,8 @@ def _render(args: argparse.Namespace) -> int:
 def _generate(args: argparse.Namespace) -> int:
     from nad.sim.generate import GenerateError, Knobs, write_scenarios
 
-    knobs = Knobs(obstacles=args.obstacles, distractors=args.distractors, target=args.target,
+    knobs = Knobs(obstacles=args.obstacles, distractors=args.distractors, twins=args.twins,
+                  target=args.target,
                   ground=args.ground, placement=args.placement, arm=args.arm)
     try:
         knobs.check()
@@ -170,6 +174,7 @@ def _generate(args: argparse.Namespace) -> int:
         return 1
     print(f"wrote {len(paths)} scenario(s) to {args.out} (seed {args.seed}, placement "
           f"{args.placement}, {args.obstacles} obstacle(s), {args.distractors} distractor(s)"
+          f"{f', {args.twins} twin(s) of the target' if args.twins else ''}"
           f"{f', realism {args.realism}' if args.realism else ''}); "
           f"load one with World.from_scenario(path) or `nad sim render PATH --out arena.png`")
     return 0

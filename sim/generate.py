@@ -75,6 +75,7 @@ class Knobs:
 
     obstacles: int = 1           # free-standing obstacles (walled-in adds its fence on top)
     distractors: int = 2         # bricks besides the target, colours cycling
+    twins: int = 0               # more bricks of the target's own colour (the judge takes any)
     target: str = "random"       # red | green | blue | random
     ground: str = "random"       # lightgreen | lightblue | lightyellow | random
     placement: str = "anywhere"  # one of PLACEMENTS
@@ -88,6 +89,8 @@ class Knobs:
             raise bad("obstacles", f"must be 0..10, got {self.obstacles}")
         if not 0 <= self.distractors <= 10:
             raise bad("distractors", f"must be 0..10, got {self.distractors}")
+        if not 0 <= self.twins <= 3:
+            raise bad("twins", f"must be 0..3, got {self.twins}")
         for option, value, allowed in (("target", self.target, (*BRICK_COLORS, "random")),
                                        ("ground", self.ground, (*PATCH_COLORS, "random")),
                                        ("placement", self.placement, PLACEMENTS),
@@ -273,6 +276,8 @@ def _draw_arena(rng: random.Random, base: Scenario, knobs: Knobs, target: str,
         s = s and _draw_obstacle(rng, s, f"{kind}-{k + 1}", kind)
     for name, color in _distractor_names(target, knobs.distractors):
         s = s and _draw_distractor(rng, s, name, color)
+    for k in range(knobs.twins):  # drawn last: arenas without twins stay as they were
+        s = s and _draw_distractor(rng, s, f"{target}-twin-{k + 1}", target)
     return s if s and _placement_holds(s, knobs.placement) else None
 
 

@@ -99,7 +99,8 @@ def replay_vision(streams: Streams) -> Iterator[tuple[int, str, dict, dict]]:
             continue
         target = beh.target_color if beh else None
         ground = beh.ground_color if beh else None
-        dets = core.process(image_from_message(frame), frame.camera, target, ground)
+        dets = core.process(image_from_message(frame), frame.camera, target, ground,
+                            frame.header.stamp)
         yield stamp, "vision/detections", _body(recorded, "detections"), \
             {"detections": msgspec.to_builtins(list(dets))}
 

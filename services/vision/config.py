@@ -17,6 +17,7 @@ import msgspec
 from nad.bus_schemas.perception import AHEAD_DISTANCE, AHEAD_HALF_WIDTH, Kind
 from nad.services.runtime.config_file import ProblemError, decode, one_of, read_toml
 from nad.services.vision.constancy import ConstancyConfig, DenoiseConfig
+from nad.services.vision.selection import SelectionConfig, SelectionConfigError, memory_tau
 from nad.services.vision.temporal import TemporalConfig
 
 if TYPE_CHECKING:
@@ -52,7 +53,7 @@ class ColorSpec:
 class VisionConfig:
     """The vision core's whole configuration: the colours' thresholds, blob size and opening
     kernel, the floor strip that makes a ground region "ahead", and the constancy, denoise and
-    temporal stages."""
+    temporal stages, and the selection fields of the brick colours."""
 
     colors: tuple[ColorSpec, ...]
     min_area_px: int = 12
@@ -64,6 +65,7 @@ class VisionConfig:
     constancy: ConstancyConfig = field(default_factory=ConstancyConfig)
     denoise: DenoiseConfig = field(default_factory=DenoiseConfig)
     temporal: TemporalConfig = field(default_factory=TemporalConfig)
+    selection: SelectionConfig = field(default_factory=SelectionConfig)
 
     def color(self, name: str) -> ColorSpec | None:
         return next((c for c in self.colors if c.name == name), None)
@@ -150,6 +152,27 @@ class _Temporal(msgspec.Struct, forbid_unknown_fields=True):
     confident_area_px: Annotated[int, msgspec.Meta(ge=0, le=1_000_000)] | None = None
 
 
+Seconds = Annotated[float, msgspec.Meta(gt=0.0, le=60.0)]
+
+
+class _Selection(msgspec.Struct, forbid_unknown_fields=True):
+    enabled: bool | None = None
+    resolution_deg: Annotated[float, msgspec.Meta(ge=0.25, le=10.0)] | None = None
+    tau_s: Annotated[float, msgspec.Meta(ge=0.005, le=5.0)] | None = None
+    resting: Annotated[float, msgspec.Meta(ge=-20.0, lt=0.0)] | None = None
+    beta: Annotated[float, msgspec.Meta(gt=0.0, le=100.0)] | None = None
+    excitation: Annotated[float, msgspec.Meta(ge=0.0, le=20.0)] | None = None
+    excitation_width_deg: Annotated[float, msgspec.Meta(gt=0.0, le=30.0)] | None = None
+    inhibition: Annotated[float, msgspec.Meta(ge=0.0, le=20.0)] | None = None
+    input_gain: Annotated[float, msgspec.Meta(gt=0.0, le=50.0)] | None = None
+    saturation_px: Annotated[float, msgspec.Meta(gt=0.0, le=10_000.0)] | None = None
+    memory_gain: Annotated[float, msgspec.Meta(ge=0.0, le=50.0)] | None = None
+    memory_build_s: Seconds | None = None
+    hold_s: Annotated[float, msgspec.Meta(ge=0.1, le=30.0)] | None = None
+    max_gap_s: Seconds | None = None
+    nominal_dt_s: Annotated[float, msgspec.Meta(gt=0.0, le=1.0)] | None = None
+
+
 class _Color(msgspec.Struct, forbid_unknown_fields=True):
     kind: KindField | None = None
     hue: tuple[Hue, Hue] | None = None
@@ -162,6 +185,7 @@ class _File(msgspec.Struct, forbid_unknown_fields=True):
     constancy: _Constancy = msgspec.field(default_factory=_Constancy)
     denoise: _Denoise = msgspec.field(default_factory=_Denoise)
     temporal: _Temporal = msgspec.field(default_factory=_Temporal)
+    selection: _Selection = msgspec.field(default_factory=_Selection)
     colors: dict[str, Any] = {}  # each colour decoded alone, so that errors can name it
     replace_colors: bool = False
 
@@ -196,8 +220,15 @@ def _parse(data: Any, source: str, base: VisionConfig | None) -> VisionConfig:
     if temporal.appear > temporal.window:
         raise VisionConfigError(f"{source}: field 'temporal.appear' is {temporal.appear}; "
                                 f"allowed: at most temporal.window ({temporal.window})")
+    selection = _merged(file.selection, base.selection if base else SelectionConfig())
+    if selection.enabled:
+        try:
+            memory_tau(selection)  # the field must select one peak and hold it: checked here
+        except SelectionConfigError as err:
+            raise VisionConfigError(f"{source}: {err}") from None
     return VisionConfig(colors=tuple(colors.values()), min_area_px=min_area, open_kernel=kernel,
-                        constancy=constancy, denoise=denoise, temporal=temporal)
+                        constancy=constancy, denoise=denoise, temporal=temporal,
+                        selection=selection)
 
 
 def _merged(given: msgspec.Struct, base: D) -> D:

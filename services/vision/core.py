@@ -1,6 +1,8 @@
-"""The vision core: one BGR frame -> the largest region of every configured colour -> Detections.
+"""The vision core: one BGR frame -> one region of every configured colour -> Detections.
 
-Pure and deterministic: no bus, no clock. Per frame the image is converted to HSV once; per colour
+A ground colour's region is its largest; a brick colour's is the one its selection field
+(selection.py) has its peak on, or the largest while it has none. Pure and deterministic: no bus,
+no clock (time is the frames' stamps). Per frame the image is converted to HSV once; per colour
 one or two ``cv2.inRange`` calls, an optional opening and one ``connectedComponentsWithStats``
 (skipped when the mask is empty), so there are no Python loops over pixels.
 """
@@ -18,12 +20,14 @@ from nad.bus_schemas.perception import Role
 from nad.services.vision.config import ColorSpec, VisionConfig
 from nad.services.vision.constancy import FloorBalance, NoiseGate, apply_gains
 from nad.services.vision.geometry import default_camera_model, floor_pixel, floor_point
+from nad.services.vision.selection import Candidate, Selection
 from nad.services.vision.temporal import Persistence
 
 
 @dataclass(frozen=True)
 class Region:
-    """The largest connected region of one colour, in pixels."""
+    """One connected region of one colour, in pixels (``held``: the last region of a brick its
+    selection field still holds, with no pixels in this frame)."""
 
     color: str
     kind: str
@@ -33,6 +37,7 @@ class Region:
     rows: int
     cols: int
     ahead: bool = False  # the region covers the bottom row's middle band
+    held: bool = False
 
     @property
     def bottom_row(self) -> int:
@@ -55,6 +60,10 @@ class VisionCore:
         self.balance = FloorBalance(self.config.constancy)
         self.noise = NoiseGate(self.config.denoise)
         self.persistence = Persistence(self.config.temporal)
+        sel = self.config.selection
+        self.selection = Selection(sel) if sel.enabled else None
+        self.last_candidates: dict[str, list[Candidate]] = {}  # brick colours, by segment()
+        self._stamp: int | None = None  # ns, the last frame's
         self._noisy = False   # the frames are noisy: median filter
         self._camera = False  # the frames come from a real camera (noisy or not flat-shaded)
         r = self.config.denoise.rim_px
@@ -101,14 +110,43 @@ class VisionCore:
 
     def regions(self, image: np.ndarray, keep_masks: bool = False,
                 strip: tuple[int, int, int] | None = None,
-                update: bool = True) -> dict[str, Region | None]:
-        """:meth:`prepare`, :meth:`segment`, then each region filtered over time (temporal.py):
-        what :meth:`process` reports. ``update`` False looks without advancing any state."""
+                update: bool = True, camera: CameraModel | None = None,
+                stamp: int | None = None) -> dict[str, Region | None]:
+        """:meth:`prepare`, :meth:`segment`, then for a brick colour the region its selection
+        field chooses (or holds), and each region filtered over time (temporal.py): what
+        :meth:`process` reports. ``stamp`` (ns) times the fields' step (None: one nominal frame
+        interval). ``update`` False looks without advancing any state (the largest regions)."""
         found = self.segment(self.prepare(image, update), keep_masks, strip, self._camera)
         if not update:
             return found
-        return {name: r if self.persistence.update(name, r.area_px if r else None) else None
-                for name, r in found.items()}
+        if self.selection is not None:
+            rows, cols = image.shape[:2]
+            camera = camera or default_camera_model(cols, rows)
+            dt = self._interval(stamp)
+            for name, candidates in self.last_candidates.items():
+                found[name] = self.selection.choose(name, candidates, camera, cols, dt)
+        out: dict[str, Region | None] = {}
+        for name, r in found.items():
+            current = r is not None and not r.held
+            shown = self.persistence.update(name, r.area_px if current and r else None)
+            out[name] = r if shown or (r is not None and r.held) else None
+        return out
+
+    def _interval(self, stamp: int | None) -> float:
+        """Seconds since the last frame, for the fields' step: 0 for the first frame and for a
+        stamp not after the last; a gap over ``selection.max_gap_s`` resets the fields (the
+        stream was paused: what they held is stale)."""
+        sel = self.config.selection
+        if stamp is None:
+            return sel.nominal_dt_s
+        last, self._stamp = self._stamp, stamp
+        if last is None or stamp <= last:
+            return 0.0
+        dt = (stamp - last) / 1e9
+        if dt > sel.max_gap_s and self.selection is not None:
+            self.selection.reset()
+            return 0.0
+        return dt
 
     def segment(self, image: np.ndarray, keep_masks: bool = False,
                 strip: tuple[int, int, int] | None = None,
@@ -142,7 +180,12 @@ class VisionCore:
             min_area = self.config.min_area_px
             if camera and spec.kind == "ground":
                 min_area = max(min_area, self.config.denoise.min_ground_area_px)
-            regions[spec.name] = self._largest(mask, spec, rows, cols, strip, min_area)
+            if self.selection is not None and spec.kind == "object":
+                found = self._components(mask, spec, rows, cols, min_area)
+                self.last_candidates[spec.name] = found
+                regions[spec.name] = found[0][0] if found else None
+            else:
+                regions[spec.name] = self._largest(mask, spec, rows, cols, strip, min_area)
         if keep_masks:
             self.last_masks = masks
         return regions
@@ -168,6 +211,34 @@ class VisionCore:
                       (left + x0, top + y0, width, height), rows, cols,
                       spec.kind == "ground" and strip is not None
                       and _covers(labels, best + 1, x0, y0, strip))
+
+    def _components(self, mask: np.ndarray, spec: ColorSpec, rows: int, cols: int,
+                    min_area: int) -> list[Candidate]:
+        """Every region of ``mask`` with at least ``min_area`` pixels, largest first (ties in
+        label order, so the first is :meth:`_largest`'s), each with its pixel count per image
+        column: the input of the colour's selection field. Bricks are never ``ahead``."""
+        if cv2.countNonZero(mask) < min_area:
+            return []
+        x0, y0, w, h = cv2.boundingRect(mask)
+        n, labels, stats, centroids = cv2.connectedComponentsWithStatsWithAlgorithm(
+            mask[y0:y0 + h, x0:x0 + w], 8, cv2.CV_32S, cv2.CCL_GRANA)
+        areas = stats[1:, cv2.CC_STAT_AREA]
+        keep = [k for k in np.argsort(-areas, kind="stable") if areas[k] >= min_area]
+        if not keep:
+            return []
+        # pixels per (label, column) in one pass: label * w + column, counted
+        per_column = np.bincount((labels * w + np.arange(w)).ravel(),
+                                 minlength=n * w).reshape(n, w)
+        out: list[Candidate] = []
+        for k in keep:
+            left, top, width, height = (int(v) for v in stats[k + 1, :4])
+            cu, cv = centroids[k + 1]
+            region = Region(spec.name, spec.kind, int(areas[k]), (float(cu) + x0, float(cv) + y0),
+                            (left + x0, top + y0, width, height), rows, cols)
+            counts = np.zeros(cols)
+            counts[x0:x0 + w] = per_column[k + 1]
+            out.append((region, counts))
+        return out
 
     def _ahead_strip(self, camera: CameraModel, rows: int, cols: int) -> tuple[int, int, int] | None:
         """Image row and columns [c0, c1) of the floor strip ``ahead_distance`` ahead of the
@@ -196,15 +267,20 @@ class VisionCore:
         camera: CameraModel | None,
         target_color: str | None = None,
         ground_color: str | None = None,
+        stamp: int | None = None,
     ) -> list[Detection]:
         """One Detection per configured colour, in config order; absent colours have visible=False.
 
-        ``camera`` None uses the default camera for the image size. Raises ValueError
+        ``camera`` None uses the default camera for the image size; ``stamp`` is the frame's time
+        (ns; None: frames a nominal interval apart). A brick held by its selection field is
+        visible with ``held`` set: its last angle and distance, never ``at_bottom`` or ``ahead``
+        (nothing is seen to touch anything). Raises ValueError
         (with what was expected) for an image that is not HxWx3 uint8.
         """
         if camera is None:
             camera = default_camera_model(image.shape[1], image.shape[0])
-        regions = self.regions(image, strip=self._ahead_strip(camera, *image.shape[:2]))
+        regions = self.regions(image, strip=self._ahead_strip(camera, *image.shape[:2]),
+                               camera=camera, stamp=stamp)
         pixels = image.shape[0] * image.shape[1]
         out = []
         for spec in self.config.colors:
@@ -217,7 +293,8 @@ class VisionCore:
             out.append(Detection(
                 color=spec.name, kind=spec.kind, visible=True, angle=polar[0], distance=polar[1],
                 area=region.area_px / pixels, bottom_row=region.bottom_row,
-                at_bottom=region.at_bottom, ahead=region.ahead, role=role,
+                at_bottom=region.at_bottom and not region.held,
+                ahead=region.ahead and not region.held, role=role, held=region.held,
             ))
         return out
 

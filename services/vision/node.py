@@ -66,7 +66,7 @@ class VisionNode:
         except ValueError as err:
             self.node.drop_malformed(self.node.key("camera/image"), str(err), "dropped camera frame")
             return
-        dets = self.core.process(image, msg.camera, self.target, self.ground)
+        dets = self.core.process(image, msg.camera, self.target, self.ground, msg.header.stamp)
         self.frames += 1
         if self.debug_dir is not None and self.frames % self.debug_every == 1 % self.debug_every:
             picture = debug_image(self.core, image, msg.camera, self.target, self.ground)

@@ -1,0 +1,314 @@
+"""Selection fields over visual angle: one dynamic neural field per brick colour picks one region.
+
+Each field is an Amari field over the camera's horizontal visual angle (node n at angle
+``hfov/2 - (n + 0.5) * resolution``, left positive like Detection.angle):
+
+    tau du/dt  = -u + h + s(x) + c_m m(x) [s(x) = 0] + c_e sum g(x - x') f(u(x')) - c_i sum f(u(x'))
+    tau_b dm/dt = f(u(x)) - m(x)  where s(x) > 0,   tau_m dm/dt = -m(x)  elsewhere   (the trace)
+    f(u) = 1 / (1 + exp(-beta u)),  g(d) = exp(-d^2 / (2 sigma^2))
+
+``s`` is the colour mask's per-column pixel count of every region vision accepts, binned per node
+and saturating at ``saturation_px`` (so two same-coloured bricks give two bumps); ``h < 0`` keeps
+a field without input below threshold (a peak needs input to form). Local excitation and global
+inhibition let one peak form and suppress every other bump of the colour until one is stronger
+by a margin (hysteresis, from the lateral interaction alone). The trace builds (``tau_b``, slower than the competition, so only
+the winner gets one) where the peak has input and decays with ``tau_m`` where it has none:
+it stands in for the input only where the input is missing, so when the chosen brick is hidden
+its peak lives on the trace for ``hold_s`` seconds, then decays.
+``tau_m`` is derived from ``hold_s`` (:func:`memory_tau`), so the parameter is the hold time.
+
+Euler steps of at most ``tau / 5`` (the frame interval is cut into equal sub-steps), so the
+dynamics is the same at any camera rate. Pure and deterministic: time is the frames' stamps.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from functools import lru_cache
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from nad.bus_schemas import CameraModel
+    from nad.services.vision.core import Region
+
+SUBSTEP = 0.2  # the longest Euler step, in units of tau
+
+
+class SelectionConfigError(ValueError):
+    """A selection parameter gives a field that cannot select or hold; names the field."""
+
+
+@dataclass(frozen=True)
+class SelectionConfig:
+    """The fields' equation parameters (``[selection]`` in default.toml documents each)."""
+
+    enabled: bool = True
+    resolution_deg: float = 1.0
+    tau_s: float = 0.05
+    resting: float = -1.0
+    beta: float = 4.0
+    excitation: float = 1.0
+    excitation_width_deg: float = 2.0
+    inhibition: float = 1.0
+    input_gain: float = 4.0
+    saturation_px: float = 24.0
+    memory_gain: float = 3.0
+    memory_build_s: float = 0.3
+    hold_s: float = 3.0
+    max_gap_s: float = 1.0
+    nominal_dt_s: float = 0.045
+
+
+class Field:
+    """One field's state: activation ``u`` and memory trace ``m`` over ``size`` nodes."""
+
+    def __init__(self, config: SelectionConfig, size: int, tau_m: float) -> None:
+        self.config, self.size, self.tau_m = config, size, tau_m
+        c = config
+        reach = max(1, math.ceil(3 * c.excitation_width_deg / c.resolution_deg))
+        d = np.arange(-reach, reach + 1) * c.resolution_deg
+        self._kernel = c.excitation * np.exp(-0.5 * (d / c.excitation_width_deg) ** 2)
+        self.u = np.full(size, c.resting)
+        self.m = np.zeros(size)
+        self.input = np.zeros(size)
+
+    def reset(self) -> None:
+        self.u[:] = self.config.resting
+        self.m[:] = 0.0
+
+    @property
+    def at_rest(self) -> bool:
+        return not self.m.any() and bool(np.all(self.u == self.config.resting))
+
+    def output(self) -> np.ndarray:
+        return 0.5 + 0.5 * np.tanh(0.5 * self.config.beta * self.u)  # the logistic, no overflow
+
+    def step(self, counts: np.ndarray, dt: float) -> None:
+        """Advance by ``dt`` seconds with the per-node pixel counts ``counts`` as input."""
+        c = self.config
+        self.input = c.input_gain * np.minimum(1.0, counts / c.saturation_px)
+        if dt <= 0 or (self.at_rest and not counts.any()):
+            return  # nothing to do: no time passed, or no input to a field at rest
+        present = counts > 0
+        n = max(1, math.ceil(dt / (SUBSTEP * c.tau_s)))
+        h = dt / n
+        # the trace's linear relaxations integrated exactly over a sub-step (stable for any tau)
+        build, decay = -math.expm1(-h / c.memory_build_s), -math.expm1(-h / self.tau_m)
+        recall = np.where(present, 0.0, c.memory_gain)  # the trace stands in for missing input
+        for _ in range(n):
+            f = self.output()
+            lateral = np.convolve(f, self._kernel, "same") - c.inhibition * f.sum()
+            self.u += h / c.tau_s * (-self.u + c.resting + self.input + recall * self.m
+                                     + lateral)
+            # The trace records a selection once made: it builds only while one peak stands
+            # (two bumps rising together must not both be written in before one wins).
+            if _peak_count(self.u) == 1:
+                self.m += np.where(present, build * (f - self.m), -decay * self.m)
+            else:
+                self.m -= decay * self.m
+        if self.u.max() < c.resting + 1e-6 and self.m.max() < 1e-6:
+            self.reset()  # decayed: back to rest exactly, so an idle field costs nothing
+
+    def peak(self) -> int | None:
+        """The node of the peak (the highest activation above 0), None without a peak."""
+        k = int(np.argmax(self.u))
+        return k if self.u[k] > 0 else None
+
+
+def field_size(config: SelectionConfig, hfov: float) -> int:
+    return max(1, math.ceil(math.degrees(hfov) / config.resolution_deg - 1e-9))
+
+
+def node_of_column(config: SelectionConfig, camera: CameraModel, cols: int) -> np.ndarray:
+    """The field node each image column falls in (its centre ray's horizontal angle)."""
+    u = np.arange(cols, dtype=float)
+    fx = camera.fx if camera.fx > 0 else (cols / 2) / math.tan(camera.hfov / 2)
+    phi = np.degrees(np.arctan2(-(u - camera.cx), fx))
+    k = np.floor((math.degrees(camera.hfov) / 2 - phi) / config.resolution_deg).astype(np.intp)
+    return np.clip(k, 0, field_size(config, camera.hfov) - 1)
+
+
+def node_angles(config: SelectionConfig, hfov: float) -> tuple[float, float]:
+    """(angle of node 0's centre, step between nodes), rad: node n is at first + n * step."""
+    res = math.radians(config.resolution_deg)
+    return hfov / 2 - res / 2, -res
+
+
+# ---- derived quantities and checks -------------------------------------------------------------
+REFERENCE_WIDTH = 6  # nodes: a brick at ~0.2 m, the reference of the derivations below
+
+
+def _bump(size: int, centre: int, amplitude: float, width: int = REFERENCE_WIDTH) -> np.ndarray:
+    counts = np.zeros(size)
+    lo = max(0, centre - width // 2)
+    counts[lo:lo + width] = amplitude
+    return counts
+
+
+def hold_time(config: SelectionConfig, tau_m: float, dt: float | None = None,
+              seen_s: float = 1.0, size: int = 60) -> float:
+    """Seconds a peak lives on after its input (a reference brick seen for ``seen_s``) vanishes;
+    ``inf`` if it outlives 10 x hold_s."""
+    dt = config.nominal_dt_s if dt is None else dt
+    f = Field(config, size, tau_m)
+    bump = _bump(size, size // 2, config.saturation_px)
+    for _ in range(round(seen_s / dt)):
+        f.step(bump, dt)
+    if f.peak() is None:
+        return 0.0
+    none = np.zeros(size)
+    t = 0.0
+    while t < 10 * config.hold_s:
+        f.step(none, dt)
+        t += dt
+        if f.peak() is None:
+            return t
+    return math.inf
+
+
+@lru_cache(maxsize=32)
+def memory_tau(config: SelectionConfig) -> float:
+    """The trace's time constant that makes a hidden brick's peak last ``hold_s`` (at the nominal
+    frame interval; hold_time is nearly linear in tau_m, so two probes and one secant step).
+    Raises SelectionConfigError when the field cannot select one peak or hold one."""
+    c = config
+    _check_selects(c)
+    if math.isinf(hold_time(c, 1e-3)):
+        raise SelectionConfigError(
+            "field 'selection': a peak outlives its input without any memory (excitation "
+            f"{c.excitation} too strong against resting level {c.resting}); allowed: a field "
+            "that needs input or its trace to keep a peak")
+    lo, hi = 0.25 * c.hold_s, c.hold_s
+    t_lo, t_hi = hold_time(c, lo), hold_time(c, hi)
+    if not (0 < t_lo < t_hi < math.inf):
+        raise SelectionConfigError(
+            f"field 'selection.memory_gain' is {c.memory_gain}: the trace does not hold a peak "
+            f"(hold {t_lo:.2f} s, {t_hi:.2f} s for tau_m {lo:.2f}, {hi:.2f} s); allowed: a gain "
+            "that sustains a peak without input")
+    tau = lo
+    for _ in range(3):  # secant steps on hold_time(tau) = hold_s
+        tau = max(1e-3, lo + (c.hold_s - t_lo) * (hi - lo) / (t_hi - t_lo))
+        t = hold_time(c, tau)
+        if abs(t - c.hold_s) <= 0.02 * c.hold_s or not math.isfinite(t):
+            break
+        lo, t_lo, hi, t_hi = hi, t_hi, tau, t
+        if t_hi == t_lo:
+            break
+    return tau
+
+
+def _check_selects(c: SelectionConfig, size: int = 60) -> None:
+    """One reference brick must form a peak; two equal ones far apart, exactly one."""
+    one = Field(c, size, 1e-3)
+    bump = _bump(size, size // 2, c.saturation_px)
+    for _ in range(round(1.0 / c.nominal_dt_s)):
+        one.step(bump, c.nominal_dt_s)
+    if one.peak() is None:
+        raise SelectionConfigError(
+            f"field 'selection.input_gain' is {c.input_gain}: a brick forms no peak with resting "
+            f"level {c.resting}; allowed: input_gain + excitation above -resting")
+    width = int(np.count_nonzero(one.u > 0))
+    if width > 3 * REFERENCE_WIDTH:
+        raise SelectionConfigError(
+            f"field 'selection.inhibition' is {c.inhibition}: a brick {REFERENCE_WIDTH} nodes wide "
+            f"gives a peak {width} nodes wide; allowed: an inhibition that keeps a peak local")
+    two = Field(c, size, 1e-3)
+    both = _bump(size, size // 4, c.saturation_px) + _bump(size, 3 * size // 4, c.saturation_px)
+    both[size // 4 - REFERENCE_WIDTH // 2 - 1] += 1  # a pixel of asymmetry, as any real pair has
+    for _ in range(round(2.0 / c.nominal_dt_s)):
+        two.step(both, c.nominal_dt_s)
+    peaks = _peak_count(two.u)
+    if peaks != 1:
+        raise SelectionConfigError(
+            f"field 'selection.inhibition' is {c.inhibition}: two equal bricks give {peaks} peaks; "
+            "allowed: an inhibition that leaves one")
+
+
+def _peak_count(u: np.ndarray) -> int:
+    """Separate stretches of nodes above threshold."""
+    above = np.concatenate(([False], u > 0, [False]))
+    return int(np.count_nonzero(np.diff(above.astype(np.int8)) == 1))
+
+
+# ---- the fields of vision ----------------------------------------------------------------------
+@dataclass
+class _Colour:
+    field: Field
+    last: Region | None = None  # the region the field chose in the last frame it had one
+    held: bool = False
+
+
+Candidate = tuple["Region", np.ndarray]  # a region and its pixel count per image column
+
+
+class Selection:
+    """Per brick colour: a field, and from it the region vision reports (see :meth:`choose`)."""
+
+    def __init__(self, config: SelectionConfig) -> None:
+        self.config = config
+        self.tau_m = memory_tau(config) if config.enabled else 1.0
+        self.colours: dict[str, _Colour] = {}
+        self._nodes: tuple[Any, np.ndarray] | None = None
+        self.hfov = 0.0
+
+    def reset(self) -> None:
+        for c in self.colours.values():
+            c.field.reset()
+            c.last, c.held = None, False
+
+    def _columns(self, camera: CameraModel, cols: int) -> np.ndarray:
+        key = (camera.fx, camera.cx, camera.hfov, cols)
+        if self._nodes is None or self._nodes[0] != key:
+            self._nodes = (key, node_of_column(self.config, camera, cols))
+            if camera.hfov != self.hfov:
+                self.hfov = camera.hfov
+                self.colours.clear()  # another field of view: other nodes
+        return self._nodes[1]
+
+    def choose(self, name: str, candidates: list[Candidate], camera: CameraModel, cols: int,
+               dt: float) -> Region | None:
+        """Step ``name``'s field with this frame's regions (largest first) and say which to
+        report: the one under the peak; without a peak the largest (the field forms its peak
+        within a few frames); a region held (``held``) while the peak outlives the pixels of a
+        brick that vanished inside the view. A brick that left through an image edge (its last
+        region touched the left, right or bottom edge) is let go at once: it is out of view,
+        not hidden, and motion's dead reckoning knows more about it than a visual angle."""
+        nodes = self._columns(camera, cols)
+        size = field_size(self.config, camera.hfov)
+        state = self.colours.get(name)
+        if state is None:
+            state = self.colours[name] = _Colour(Field(self.config, size, self.tau_m))
+        profiles = [np.bincount(nodes, weights=counts, minlength=size) for _, counts in candidates]
+        total = np.sum(profiles, axis=0) if profiles else np.zeros(size)
+        f = state.field
+        f.step(total, dt)
+        state.held = False
+        if f.peak() is None:
+            chosen = candidates[0][0] if candidates else None
+        else:
+            weight = np.where(f.u > 0, f.output(), 0.0)
+            scores = [float(weight @ p) for p in profiles]
+            best = int(np.argmax(scores)) if scores else -1
+            if best >= 0 and scores[best] > 0:
+                chosen = candidates[best][0]
+            elif state.last is not None and not _at_edge(state.last):
+                state.held = True
+                return replace(state.last, held=True)
+            else:
+                f.reset()  # out of view, or nothing to hold: let the peak go
+                chosen = candidates[0][0] if candidates else None
+        state.last = chosen
+        return chosen
+
+    def snapshot(self) -> list[tuple[str, np.ndarray, np.ndarray, int | None, bool]]:
+        """(colour, activation, input, peak node, held) of every field, in creation order."""
+        return [(n, c.field.u, c.field.input, c.field.peak(), c.held)
+                for n, c in self.colours.items()]
+
+
+def _at_edge(region: Region) -> bool:
+    left, _, width, _ = region.bbox
+    return left <= 0 or left + width >= region.cols or region.at_bottom
