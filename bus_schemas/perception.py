@@ -67,3 +67,11 @@ class Detections(Message, frozen=True, kw_only=True, omit_defaults=True):
     detections: list[Detection]
     target_color: str | None = None
     ground_color: str | None = None
+
+    def current(self) -> Detections:
+        """Only what this frame shows: each held detection (see Detection.held) made invisible."""
+        if not any(d.held for d in self.detections):
+            return self
+        return msgspec.structs.replace(self, detections=[
+            Detection(color=d.color, kind=d.kind, visible=False, role=d.role) if d.held else d
+            for d in self.detections])

@@ -440,6 +440,9 @@ class MotionCore:
         dt = min(dt, c.max_dt)
         self._dt = dt
         self.time += dt
+        # A brick vision's selection field holds (hidden for a moment) is no new fix: its
+        # bearing is as old as its last frame, and dead reckoning keeps the track better.
+        detections = detections.current() if detections is not None else None
         self._take_inputs(dt, behaviors, detections, proximity, odometry, gripper)
         modes = resolve(self._labels, c.bindings)
         if "ground" not in modes.approach | modes.pursue:

@@ -35,6 +35,10 @@ if TYPE_CHECKING:
     from nad.services.vision.core import Region
 
 SUBSTEP = 0.2  # the longest Euler step, in units of tau
+# The resting level rises by this much from the field's left end to its right: two exactly equal
+# bricks (a symmetric synthetic frame) would otherwise keep two balanced peaks for ever, where a
+# real field's noise breaks the tie. Far below anything a pixel changes (input_gain / 24 px).
+TIE_TILT = 1e-3
 
 
 class SelectionConfigError(ValueError):
@@ -71,17 +75,18 @@ class Field:
         reach = max(1, math.ceil(3 * c.excitation_width_deg / c.resolution_deg))
         d = np.arange(-reach, reach + 1) * c.resolution_deg
         self._kernel = c.excitation * np.exp(-0.5 * (d / c.excitation_width_deg) ** 2)
-        self.u = np.full(size, c.resting)
+        self._resting = c.resting + TIE_TILT * np.linspace(0.0, 1.0, size)
+        self.u = self._resting.copy()
         self.m = np.zeros(size)
         self.input = np.zeros(size)
 
     def reset(self) -> None:
-        self.u[:] = self.config.resting
+        self.u[:] = self._resting
         self.m[:] = 0.0
 
     @property
     def at_rest(self) -> bool:
-        return not self.m.any() and bool(np.all(self.u == self.config.resting))
+        return not self.m.any() and bool(np.all(self.u == self._resting))
 
     def output(self) -> np.ndarray:
         return 0.5 + 0.5 * np.tanh(0.5 * self.config.beta * self.u)  # the logistic, no overflow
@@ -101,7 +106,7 @@ class Field:
         for _ in range(n):
             f = self.output()
             lateral = np.convolve(f, self._kernel, "same") - c.inhibition * f.sum()
-            self.u += h / c.tau_s * (-self.u + c.resting + self.input + recall * self.m
+            self.u += h / c.tau_s * (-self.u + self._resting + self.input + recall * self.m
                                      + lateral)
             # The trace records a selection once made: it builds only while one peak stands
             # (two bumps rising together must not both be written in before one wins).
@@ -109,7 +114,7 @@ class Field:
                 self.m += np.where(present, build * (f - self.m), -decay * self.m)
             else:
                 self.m -= decay * self.m
-        if self.u.max() < c.resting + 1e-6 and self.m.max() < 1e-6:
+        if np.all(self.u < self._resting + 1e-6) and self.m.max() < 1e-6:
             self.reset()  # decayed: back to rest exactly, so an idle field costs nothing
 
     def peak(self) -> int | None:
@@ -198,6 +203,33 @@ def memory_tau(config: SelectionConfig) -> float:
         if t_hi == t_lo:
             break
     return tau
+
+
+def switch_difference(config: SelectionConfig, size: int = 60) -> float:
+    """The input (units of ``input_gain``) by which a rival brick must exceed the chosen one to
+    take its peak within 2 s: both the reference width, the chosen at half saturation, one
+    peak formed on it first. ``inf`` if no rival up to saturation can."""
+    c = config
+    a = c.saturation_px / 2
+    tau = memory_tau(c)
+
+    def takes_over(b: float) -> bool:
+        f = Field(c, size, tau)
+        chosen = _bump(size, size // 4, a)
+        for counts in (chosen + _bump(size, 3 * size // 4, a) * (1 - 1e-3),
+                       chosen + _bump(size, 3 * size // 4, b)):
+            for _ in range(round(2.0 / c.nominal_dt_s)):
+                f.step(counts, c.nominal_dt_s)
+        k = f.peak()
+        return k is not None and k > size // 2
+
+    lo, hi = a, c.saturation_px
+    if not takes_over(hi):
+        return math.inf
+    while hi - lo > 0.01 * a:
+        mid = (lo + hi) / 2
+        lo, hi = (lo, mid) if takes_over(mid) else (mid, hi)
+    return c.input_gain * (hi - a) / c.saturation_px
 
 
 def _check_selects(c: SelectionConfig, size: int = 60) -> None:
