@@ -20,6 +20,7 @@ from nad.bus_schemas.commands import ArmCommand, GripperCommand, WheelCommand
 from nad.bus_schemas.header import UNSTAMPED, Header, Message
 from nad.bus_schemas.logs import LogLine
 from nad.bus_schemas.motion import MotionState
+from nad.bus_schemas.neural_fields import NeuralField, NeuralFields
 from nad.bus_schemas.organization import (
     ActiveBehavior,
     Behaviors,
@@ -55,7 +56,7 @@ __all__ = [
     "JSON", "MSGPACK", "DEFAULT_ROBOT", "TOPICS", "UNSTAMPED", "ActiveBehavior", "ArmCommand", "Behaviors", "BridgeStatus",
     "BrickTruth", "CameraImage", "CameraModel", "Clock", "Detection", "Detections", "GoalReply",
     "GoalRequest", "GoalStatus", "GripperCommand", "GripperState", "Header", "LogLine", "MalformedMessage",
-    "Message", "MotionState", "Odometry", "OrgState", "Pose2D", "Proximity", "SimTruth", "Time", "Topic",
+    "Message", "MotionState", "NeuralField", "NeuralFields", "Odometry", "OrgState", "Pose2D", "Proximity", "SimTruth", "Time", "Topic",
     "WheelCommand", "decode", "encode", "encode_json", "json_schema", "json_schema_bytes", "message_types",
     "payload_wire", "robot_of_key", "schema_name", "topic", "topic_for_key", "wire", "wire_encoding",
 ]

@@ -14,6 +14,7 @@ from nad.bus_schemas.codec import payload_wire, wire
 from nad.bus_schemas.commands import ArmCommand, GripperCommand, WheelCommand
 from nad.bus_schemas.logs import LogLine
 from nad.bus_schemas.motion import MotionState
+from nad.bus_schemas.neural_fields import NeuralFields
 from nad.bus_schemas.organization import Behaviors, GoalReply, GoalRequest, GoalStatus, OrgState
 from nad.bus_schemas.perception import Detections
 from nad.bus_schemas.robot import CAMERA_MAX_HEIGHT_PX, CAMERA_MAX_WIDTH
@@ -86,6 +87,8 @@ TOPICS: tuple[Topic, ...] = (
     _t("cmd/arm", ArmCommand, "control", "arm position set-point"),
     _t("cmd/gripper", GripperCommand, "control", "open / close the fingers"),
     _t("vision/detections", Detections, "control", "per colour: visible, angle, distance, area", max_bytes=MEDIUM),
+    # ~1 kB a frame for three colours at 1 degree; a wide camera at finer resolution still fits
+    _t("vision/fields", NeuralFields, "latest", "selection fields: activation over visual angle per brick colour", max_bytes=MEDIUM),
     _t("org/goal", GoalRequest, "control", "set or cancel a goal (query; reply GoalReply)", query=True, reply_type=GoalReply, max_bytes=MEDIUM),
     _t("org/goal/status", GoalStatus, "control", "goal history: active, reached, regenerated, failed, cancelled", max_bytes=MEDIUM),
     _t("org/state", OrgState, "control", "u and m of every neuron", max_bytes=NETWORK),

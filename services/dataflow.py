@@ -94,7 +94,7 @@ ROLES: tuple[Role, ...] = (
     # org/behaviors at lag 1: the organization itself waits for this tick's detections
     _role("vision", "colour segmentation: camera frames in, detections out", per_robot=True,
           inputs={"camera/image": 0, "org/behaviors": 1}, reads=("clock",),
-          publishes=("vision/detections", "log"), stop_stage=2),
+          publishes=("vision/detections", "vision/fields", "log"), stop_stage=2),
     _role("motion", "heading and path velocity dynamics: behaviors and perception in, commands out",
           per_robot=True,
           inputs={"org/behaviors": 0, "vision/detections": 0, "sensors/proximity": 0,
@@ -103,7 +103,7 @@ ROLES: tuple[Role, ...] = (
     _role("console", "the operator's web page: the network, camera, arena and bus health",
           per_robot=False,
           reads=("org/state", "org/behaviors", "org/goal/status", "camera/image", "vision/detections",
-                 "sim/truth", "sensors/odometry", "bridge/status", "clock"),
+                 "vision/fields", "sim/truth", "sensors/odometry", "bridge/status", "clock"),
           publishes=("log",), asks=("org/goal",), watches=True, grant=READ_ONLY, stop_stage=2),
     _role("recorder", "every message into MCAP", per_robot=False, reads_all=True, publishes=("log",),
           stop_stage=3),

@@ -47,6 +47,7 @@ class VisionNode:
         self.node = node
         self.core = VisionCore(settings.config)
         self.pub = node.publisher("vision/detections")
+        self.fields_pub = node.publisher("vision/fields")
         self.target: str | None = None
         self.ground: str | None = None
         self.frames = 0
@@ -73,6 +74,8 @@ class VisionNode:
             cv2.imwrite(str(self.debug_dir / f"frame_{msg.header.stamp:019d}.png"), picture)
         self.pub.publish(Detections(header=UNSTAMPED, image_stamp=msg.header.stamp, detections=list(dets),
                                     target_color=self.target, ground_color=self.ground), msg.header.stamp)
+        if self.core.selection is not None:  # every frame: the console and recordings plot it
+            self.fields_pub.publish(self.core.selection.message(msg.header.stamp), msg.header.stamp)
 
 
 def build(node: Node, settings: VisionSettings) -> None:

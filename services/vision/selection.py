@@ -30,6 +30,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from nad.bus_schemas import UNSTAMPED, NeuralField, NeuralFields
+
 if TYPE_CHECKING:
     from nad.bus_schemas import CameraModel
     from nad.services.vision.core import Region
@@ -334,6 +336,17 @@ class Selection:
                 chosen = candidates[0][0] if candidates else None
         state.last = chosen
         return chosen
+
+    def message(self, image_stamp: int) -> NeuralFields:
+        """The fields as a bus message (values rounded to 0.01: a view, not a replay source;
+        the core replays from the frames)."""
+        first, step = node_angles(self.config, self.hfov)
+        return NeuralFields(header=UNSTAMPED, image_stamp=image_stamp, first_angle=first,
+                            step=step, fields=[
+                                NeuralField(color=name, activation=np.round(u, 2).tolist(),
+                                            input=np.round(s, 2).tolist(),
+                                            peak=-1 if peak is None else peak, held=held)
+                                for name, u, s, peak, held in self.snapshot()])
 
     def snapshot(self) -> list[tuple[str, np.ndarray, np.ndarray, int | None, bool]]:
         """(colour, activation, input, peak node, held) of every field, in creation order."""
