@@ -1,21 +1,26 @@
 """Vision core throughput at 160x120: frames per second for typical and worst-case frames.
 
 Run: python bench/bench_vision.py [--frames N]
-Prints measured frames/s and the ratio to the 3,000 frames/s target (no asserts).
+Prints measured frames/s and the ratio to the 3,000 frames/s target, and the selection fields'
+cost per frame (with the fields minus without, same frames) against their budget (no asserts).
 """
 
 from __future__ import annotations
 
 import argparse
 import time
+from dataclasses import replace
 
 import cv2
 import numpy as np
 
-from nad.services.vision import VisionCore, default_camera_model
+from nad.services.vision import VisionConfig, VisionCore, default_camera_model
 from nad.services.vision.core import use_opencv_threads
 
 TARGET_FPS = 3000.0
+# The selection fields may add this much to a frame: a field per brick colour in view, each
+# two Euler sub-steps (~30 us of numpy calls each); 0.3 % of the 45 ms between camera frames.
+FIELDS_BUDGET_US = 150.0
 
 
 def _scene(kind: str) -> np.ndarray:
@@ -36,10 +41,10 @@ def _scene(kind: str) -> np.ndarray:
 
 def _fps(core: VisionCore, image: np.ndarray, frames: int) -> float:
     camera = default_camera_model(image.shape[1], image.shape[0])
-    core.process(image, camera, "red", "lightyellow")  # warm-up
+    core.process(image, camera, "red", "lightyellow", 0)  # warm-up
     start = time.perf_counter()
-    for _ in range(frames):
-        core.process(image, camera, "red", "lightyellow")
+    for i in range(frames):  # stamped one simulator tick apart, as in a run
+        core.process(image, camera, "red", "lightyellow", (i + 1) * 45_000_000)
     return frames / (time.perf_counter() - start)
 
 
@@ -48,13 +53,17 @@ def main() -> None:
     parser.add_argument("--frames", type=int, default=3000)
     args = parser.parse_args()
     use_opencv_threads()  # as the vision service runs
-    core = VisionCore()
+    default = VisionConfig.default()
+    plain = replace(default, selection=replace(default.selection, enabled=False))
     print(f"opencv {cv2.__version__}, threads {cv2.getNumThreads()}, "
-          f"{len(core.config.colors)} colours, 160x120")
+          f"{len(default.colors)} colours, 160x120")
     for kind in ("empty", "typical", "busy"):
-        fps = _fps(core, _scene(kind), args.frames)
+        fps = _fps(VisionCore(), _scene(kind), args.frames)
+        without = _fps(VisionCore(plain), _scene(kind), args.frames)
+        fields_us = 1e6 / fps - 1e6 / without
         print(f"{kind:8s} {fps:8.0f} frames/s   {1e6 / fps:6.1f} us/frame   "
-              f"ratio to target {fps / TARGET_FPS:4.2f}")
+              f"ratio to target {fps / TARGET_FPS:4.2f}   fields {fields_us:6.1f} us/frame, "
+              f"budget {FIELDS_BUDGET_US:.0f}, ratio {FIELDS_BUDGET_US / max(fields_us, 1e-3):4.2f}")
 
 
 if __name__ == "__main__":

@@ -19,6 +19,7 @@ from nad.bus_schemas import (
     CameraImage,
     Detections,
     GoalStatus,
+    NeuralFields,
     Odometry,
     OrgState,
     SimTruth,
@@ -27,7 +28,7 @@ from nad.services.console.camera_view import jpeg_b64, overlay
 from nad.services.console.health import BusHealth
 from nad.services.console.states import classify_all
 
-CHANNELS = ("state", "behaviors", "goal", "camera", "world", "health")
+CHANNELS = ("state", "behaviors", "goal", "camera", "world", "health", "fields")
 MAX_INTERVALS = 600     # Gantt bars kept (oldest closed ones go first)
 MAX_TRAIL = 4000        # trail points kept
 TRAIL_STEP = 0.005      # m between trail points
@@ -70,6 +71,7 @@ class ConsoleCore:
         self.goals: deque[dict[str, Any]] = deque(maxlen=GOAL_HISTORY)
         self.image: CameraImage | None = None
         self.detections: Detections | None = None
+        self.fields: NeuralFields | None = None
         self._jpeg: tuple[tuple[int, int], str | None] | None = None  # ((seq, stamp), JPEG)
         self.truth: SimTruth | None = None
         self.odometry: Odometry | None = None
@@ -143,6 +145,11 @@ class ConsoleCore:
             self._seen("vision/detections")
             self.detections = msg
             self._bump("camera")
+
+    def on_fields(self, msg: NeuralFields) -> None:
+        with self._lock:
+            self.fields = msg
+            self._bump("fields")
 
     def on_truth(self, msg: SimTruth) -> None:
         with self._lock:
@@ -284,6 +291,15 @@ class ConsoleCore:
                 "detections": [] if det is None else overlay(det, img),
                 "target_color": None if det is None else det.target_color,
                 "ground_color": None if det is None else det.ground_color}
+
+    def _ch_fields(self, _cursor: Cursor) -> dict[str, Any] | None:
+        f = self.fields
+        if f is None:
+            return None
+        return {"stamp": f.image_stamp, "first_angle": _r(f.first_angle), "step": _r(f.step, 6),
+                "threshold": f.threshold,
+                "fields": [{"color": x.color, "activation": x.activation, "input": x.input,
+                            "peak": x.peak, "held": x.held} for x in f.fields]}
 
     def _ch_world(self, cursor: Cursor) -> dict[str, Any] | None:
         epoch, sent = cursor.trail

@@ -60,7 +60,8 @@ def build(node: Node, settings: ConsoleSettings):
     core = ConsoleCore(network, replay=settings.replay, endpoints=tuple(node.settings.connect))
     for suffix, handler in (("org/state", core.on_state), ("org/behaviors", core.on_behaviors),
                             ("org/goal/status", core.on_goal_status), ("camera/image", core.on_image),
-                            ("vision/detections", core.on_detections), ("sim/truth", core.on_truth),
+                            ("vision/detections", core.on_detections),
+                            ("vision/fields", core.on_fields), ("sim/truth", core.on_truth),
                             ("sensors/odometry", core.on_odometry), ("bridge/status", core.on_bridge)):
         node.subscribe(suffix, _message_only(handler))
 

@@ -169,6 +169,7 @@ class _Selection(msgspec.Struct, forbid_unknown_fields=True):
     memory_gain: Annotated[float, msgspec.Meta(ge=0.0, le=50.0)] | None = None
     memory_build_s: Seconds | None = None
     hold_s: Annotated[float, msgspec.Meta(ge=0.1, le=30.0)] | None = None
+    track_deg: Annotated[float, msgspec.Meta(ge=0.0, le=90.0)] | None = None
     max_gap_s: Seconds | None = None
     nominal_dt_s: Annotated[float, msgspec.Meta(gt=0.0, le=1.0)] | None = None
 

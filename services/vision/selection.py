@@ -17,7 +17,7 @@ it stands in for the input only where the input is missing, so when the chosen b
 its peak lives on the trace for ``hold_s`` seconds, then decays.
 ``tau_m`` is derived from ``hold_s`` (:func:`memory_tau`), so the parameter is the hold time.
 
-Euler steps of at most ``tau / 5`` (the frame interval is cut into equal sub-steps), so the
+Euler steps of at most ``tau / 4`` (the frame interval is cut into equal sub-steps), so the
 dynamics is the same at any camera rate. Pure and deterministic: time is the frames' stamps.
 """
 
@@ -36,7 +36,7 @@ if TYPE_CHECKING:
     from nad.bus_schemas import CameraModel
     from nad.services.vision.core import Region
 
-SUBSTEP = 0.2  # the longest Euler step, in units of tau
+SUBSTEP = 0.25  # the longest Euler step, in units of tau (2 sub-steps a 45 ms frame)
 # The resting level rises by this much from the field's left end to its right: two exactly equal
 # bricks (a symmetric synthetic frame) would otherwise keep two balanced peaks for ever, where a
 # real field's noise breaks the tie. Far below anything a pixel changes (input_gain / 24 px).
@@ -53,7 +53,7 @@ class SelectionConfig:
 
     enabled: bool = True
     resolution_deg: float = 1.0
-    tau_s: float = 0.05
+    tau_s: float = 0.1
     resting: float = -1.0
     beta: float = 4.0
     excitation: float = 1.0
@@ -64,6 +64,7 @@ class SelectionConfig:
     memory_gain: float = 3.0
     memory_build_s: float = 0.3
     hold_s: float = 3.0
+    track_deg: float = 10.0
     max_gap_s: float = 1.0
     nominal_dt_s: float = 0.045
 
@@ -104,18 +105,21 @@ class Field:
         h = dt / n
         # the trace's linear relaxations integrated exactly over a sub-step (stable for any tau)
         build, decay = -math.expm1(-h / c.memory_build_s), -math.expm1(-h / self.tau_m)
-        recall = np.where(present, 0.0, c.memory_gain)  # the trace stands in for missing input
+        # the constant part of the drive; the trace stands in for missing input only
+        drive = self._resting + self.input
+        recall = np.where(present, 0.0, c.memory_gain)
+        gain = h / c.tau_s
         for _ in range(n):
             f = self.output()
-            lateral = np.convolve(f, self._kernel, "same") - c.inhibition * f.sum()
-            self.u += h / c.tau_s * (-self.u + self._resting + self.input + recall * self.m
-                                     + lateral)
+            lateral = np.convolve(f, self._kernel, "same")
+            lateral -= c.inhibition * f.sum()
+            self.u += gain * (drive + recall * self.m + lateral - self.u)
             # The trace records a selection once made: it builds only while one peak stands
             # (two bumps rising together must not both be written in before one wins).
             if _peak_count(self.u) == 1:
                 self.m += np.where(present, build * (f - self.m), -decay * self.m)
             else:
-                self.m -= decay * self.m
+                self.m *= 1.0 - decay
         if np.all(self.u < self._resting + 1e-6) and self.m.max() < 1e-6:
             self.reset()  # decayed: back to rest exactly, so an idle field costs nothing
 
@@ -263,8 +267,8 @@ def _check_selects(c: SelectionConfig, size: int = 60) -> None:
 
 def _peak_count(u: np.ndarray) -> int:
     """Separate stretches of nodes above threshold."""
-    above = np.concatenate(([False], u > 0, [False]))
-    return int(np.count_nonzero(np.diff(above.astype(np.int8)) == 1))
+    above = u > 0
+    return int(above[0]) + int(np.count_nonzero(above[1:] > above[:-1]))
 
 
 # ---- the fields of vision ----------------------------------------------------------------------
@@ -305,8 +309,9 @@ class Selection:
     def choose(self, name: str, candidates: list[Candidate], camera: CameraModel, cols: int,
                dt: float) -> Region | None:
         """Step ``name``'s field with this frame's regions (largest first) and say which to
-        report: the one under the peak; without a peak the largest (the field forms its peak
-        within a few frames); a region held (``held``) while the peak outlives the pixels of a
+        report: the one under the peak, or else the nearest within ``track_deg`` (a turning
+        robot sweeps a brick across the view faster than the peak follows); without a peak the
+        largest (the field forms its peak within a few frames); a region held (``held``) while the peak outlives the pixels of a
         brick that vanished inside the view. A brick that left through an image edge (its last
         region touched the left, right or bottom edge) is let go at once: it is out of view,
         not hidden, and motion's dead reckoning knows more about it than a visual angle."""
@@ -326,8 +331,11 @@ class Selection:
             weight = np.where(f.u > 0, f.output(), 0.0)
             scores = [float(weight @ p) for p in profiles]
             best = int(np.argmax(scores)) if scores else -1
+            near = self._nearest(f.peak(), profiles)
             if best >= 0 and scores[best] > 0:
                 chosen = candidates[best][0]
+            elif near is not None:
+                chosen = candidates[near][0]  # the brick moved faster than the peak (a turn)
             elif state.last is not None and not _at_edge(state.last):
                 state.held = True
                 return replace(state.last, held=True)
@@ -336,6 +344,16 @@ class Selection:
                 chosen = candidates[0][0] if candidates else None
         state.last = chosen
         return chosen
+
+    def _nearest(self, peak: int | None, profiles: list[np.ndarray]) -> int | None:
+        """The region nearest the peak if within ``track_deg`` of it, else None."""
+        best, reach = None, self.config.track_deg / self.config.resolution_deg
+        for k, p in enumerate(profiles):
+            nodes = np.flatnonzero(p)
+            d = float(np.min(np.abs(nodes - peak))) if peak is not None and nodes.size else math.inf
+            if d <= reach:
+                best, reach = k, d
+        return best
 
     def message(self, image_stamp: int) -> NeuralFields:
         """The fields as a bus message (values rounded to 0.01: a view, not a replay source;

@@ -153,6 +153,10 @@ def test_page_follows_the_network_through_task_1a(system, page, tmp_path):
     assert len(camera_seqs - {"-1"}) >= 5, "the camera image did not update"
     assert page.evaluate("document.querySelector('#camera').naturalWidth") == 160
     assert overlays >= 1, "no detection drawn on the camera image"
+    # vision's selection fields beside the network: the green target's field got its plot
+    wait_until(lambda: page.locator('#fields figure[data-color="green"] canvas').count() == 1, 5,
+               "the green selection field plotted")
+    assert "green:" in page.inner_text("#fields")
     assert screenshot and picture.stat().st_size > 50_000
     wait_until(lambda: page.locator("#goal-status li[data-state=reached]").count() == 1, 3,
                "the reached goal in the page's org/goal/status")

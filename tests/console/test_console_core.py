@@ -249,3 +249,21 @@ def test_bad_page_messages_are_dropped_and_counted(khepera):
     assert replies[2] == {"type": "goal_reply", "id": 2, "accepted": False,
                           "request": {"action": "cancel", "goal": None, "params": None},
                           "message": "no organization service is alive: goals cannot be set"}
+
+
+def test_selection_fields_reach_the_page_as_sent():
+    from nad.bus_schemas import NeuralField, NeuralFields
+
+    core, cursor = ConsoleCore({"n": 0}), Cursor()
+    core.frame(cursor)
+    msg = NeuralFields(header=hdr(), image_stamp=7, first_angle=0.51, step=-0.0175, fields=[
+        NeuralField(color="red", activation=[-1.0, 0.5, -1.0], input=[0.0, 2.0, 0.0], peak=1,
+                    held=True)])
+    core.on_fields(msg)
+    out = core.frame(cursor)
+    assert out is not None and set(out) == {"fields"}
+    f = out["fields"]
+    assert f["stamp"] == 7 and f["first_angle"] == 0.51 and f["threshold"] == 0.0
+    assert f["fields"] == [{"color": "red", "activation": [-1.0, 0.5, -1.0],
+                            "input": [0.0, 2.0, 0.0], "peak": 1, "held": True}]
+    assert core.frame(cursor) is None  # nothing new

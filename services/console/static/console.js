@@ -82,6 +82,7 @@ function drawPanels() {
   if (q.camera) drawCamera(q.camera);
   if (q.world || q.health) drawArena();
   if (q.health) drawHealth(q.health);
+  if (q.fields) NadFields.draw($("fields"), q.fields);
 }
 
 function draw() {
@@ -91,7 +92,7 @@ function draw() {
   Object.assign(app.data, p);
   try {
     if (p.state) drawState(p.state);
-    for (const k of ["behaviors", "goal", "camera", "world", "health"]) if (p[k]) panels[k] = p[k];
+    for (const k of ["behaviors", "goal", "camera", "world", "health", "fields"]) if (p[k]) panels[k] = p[k];
     const due = PANEL_MS - (performance.now() - panelsT);
     if (Object.keys(panels).length) {
       if (due <= 0) drawPanels();

@@ -134,5 +134,5 @@ const NadDraw = (() => {
     }
   }
 
-  return { gantt, arena };
+  return { gantt, arena, fit };
 })();
