@@ -2,7 +2,9 @@
 
 Writes motivation.png and activation.png (time courses of every neuron, like Figs. 6-13),
 motor_sequence.png (Gantt chart of the motor neurons), trajectory.png (top-down arena with the
-robot's and the bricks' paths) and coupling_matrix.png (Fig. 3 of the network that ran).
+robot's and the bricks' paths), coupling_matrix.png (Fig. 3 of the network that ran) and
+selection_fields.png (vision's selection fields: activation over visual angle x time, one panel
+per brick colour; only for recordings that hold vision/fields).
 A figure whose data the recording lacks is skipped with a warning; the others are still drawn.
 """
 
@@ -28,7 +30,7 @@ if TYPE_CHECKING:
 
 NETWORK_DIR = DEFAULT_NETWORK.parent
 WANTED: dict[str, type[bus.Message]] = {"org/state": bus.OrgState, "org/behaviors": bus.Behaviors, "org/goal/status": bus.GoalStatus,
-          "sim/truth": bus.SimTruth}
+          "sim/truth": bus.SimTruth, "vision/fields": bus.NeuralFields}
 
 
 class PlotError(Exception):
@@ -178,6 +180,13 @@ def plot_recording(path: str | Path, out_dir: str | Path, *, network: Network | 
             warn(f"unknown or invalid scenario, trajectory skipped: {err}")
         else:
             wrote([save_png(out / "trajectory.png", rp.trajectory_image(world, truths))])
+
+    fields = rec.of("vision/fields")
+    if fields:
+        wrote([rp.selection_fields_figure(fields, out / "selection_fields.png",
+                                          f"Selection fields in task {task}", rec.t0_ns)])
+    else:  # recordings from before the fields (or with them off): nothing missing, say so only
+        say(f"no nad/{rec.robot}/vision/fields messages: selection_fields.png not drawn")
 
     try:
         net, how, is_warning = resolve_network(rec, network)

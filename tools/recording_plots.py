@@ -19,7 +19,14 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from nad.bus_schemas import Behaviors, GoalStatus, OrgState, Pose2D, SimTruth  # noqa: E402
+from nad.bus_schemas import (  # noqa: E402
+    Behaviors,
+    GoalStatus,
+    NeuralFields,
+    OrgState,
+    Pose2D,
+    SimTruth,
+)
 from nad.services.organization.plots import time_course  # noqa: E402
 from nad.sim.colors import BGR, shade  # noqa: E402
 from nad.sim.geometry import rectangle  # noqa: E402
@@ -178,6 +185,66 @@ def gantt_figure(rows: Sequence[MotorRow], events: Sequence[GoalEvent], out: Pat
     ax.set_ylabel("motor neuron")
     ax.set_title(title)
     fig.tight_layout()
+    fig.savefig(out, dpi=DPI)
+    plt.close(fig)
+    return out
+
+
+# -- vision's selection fields -----------------------------------------------------------------
+
+FIELD_RANGE = 4.0  # activation shown from -FIELD_RANGE (blue) to +FIELD_RANGE (red)
+
+
+def field_history(messages: Iterable[NeuralFields], t0_ns: int = 0
+                  ) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
+    """Per colour: (times s, activation [time, node], input [time, node], held [time]), in time
+    order; frames before a colour's field existed are left out, as are other field sizes."""
+    rows: dict[str, list] = {}
+    for msg in sorted(messages, key=lambda m: m.image_stamp):
+        t = (msg.image_stamp - t0_ns) / 1e9
+        for f in msg.fields:
+            rows.setdefault(f.color, []).append((t, f.activation, f.input, f.held))
+    out = {}
+    for color, entries in rows.items():
+        n = len(entries[-1][1])
+        kept = [e for e in entries if len(e[1]) == n]
+        out[color] = (np.array([e[0] for e in kept]), np.array([e[1] for e in kept]),
+                      np.array([e[2] for e in kept]), np.array([e[3] for e in kept]))
+    return out
+
+
+def selection_fields_figure(messages: Sequence[NeuralFields], out: Path, title: str,
+                            t0_ns: int = 0) -> Path:
+    """One panel per brick colour: activation over visual angle (left of the view at the top)
+    against time, as the dynamic field figures of the literature draw it; the threshold u = 0
+    as a black contour, the input (pixels of the colour) as a grey one, held periods marked."""
+    history = field_history(messages, t0_ns)
+    first, step = messages[-1].first_angle, messages[-1].step
+    fig, axes = plt.subplots(max(len(history), 1), 1, figsize=(10, 1.2 + 1.9 * max(len(history), 1)),
+                             squeeze=False)
+    image = None
+    for ax, (color, (t, u, s, held)) in zip(axes[:, 0], sorted(history.items()), strict=False):
+        n = u.shape[1]
+        top, bottom = math.degrees(first - step / 2), math.degrees(first + (n - 0.5) * step)
+        extent = (float(t[0]), float(t[-1]) if len(t) > 1 else float(t[0]) + 1e-3, bottom, top)
+        image = ax.imshow(u.T, aspect="auto", origin="upper", extent=extent, cmap="RdBu_r",
+                          vmin=-FIELD_RANGE, vmax=FIELD_RANGE, interpolation="nearest")
+        angles = np.degrees(first + np.arange(n) * step)
+        if len(t) > 1:
+            ax.contour(t, angles, u.T, levels=[0.0], colors="black", linewidths=0.8)
+            if s.max() > 0:
+                ax.contour(t, angles, s.T, levels=[1e-3], colors="0.45", linewidths=0.5)
+        for k in np.flatnonzero(np.diff(np.concatenate(([0], held.astype(int), [0]))) == 1):
+            end = k + int(np.argmin(held[k:])) if not held[k:].all() else len(held) - 1
+            ax.axvspan(t[k], t[min(end, len(t) - 1)], ymin=0.93, ymax=1.0, color="black")
+        ax.set_ylabel(f"{color}\nangle (deg)")
+    if not history:
+        axes[0, 0].text(0.5, 0.5, "no field was ever active", ha="center", va="center",
+                        transform=axes[0, 0].transAxes)
+    axes[-1, 0].set_xlabel("time (s)")
+    axes[0, 0].set_title(title)
+    if image is not None:
+        fig.colorbar(image, ax=axes[:, 0].tolist(), label="activation u", fraction=0.03, pad=0.01)
     fig.savefig(out, dpi=DPI)
     plt.close(fig)
     return out
