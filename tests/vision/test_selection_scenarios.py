@@ -10,8 +10,8 @@ import pytest
 
 from nad.bus_schemas import CameraImage
 from nad.services.vision.core import VisionCore, image_from_message
-from nad.tools.evaluation.judge import World, judge, patches_of
 from nad.tools.evaluation.inprocess import InProcessSystem
+from nad.tools.evaluation.judge import World, judge, patches_of
 
 PARAMS = {"object": "green", "ground": "lightblue"}
 MAX_TICKS = 2600  # 117 s of simulated time
