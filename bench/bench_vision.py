@@ -2,7 +2,8 @@
 
 Run: python bench/bench_vision.py [--frames N]
 Prints measured frames/s and the ratio to the 3,000 frames/s target, and the selection fields'
-cost per frame (with the fields minus without, same frames) against their budget (no asserts).
+cost per frame (with the fields minus without, same frames, alternating blocks, the fastest of
+each) as a share of the frame, against their budget (no asserts).
 """
 
 from __future__ import annotations
@@ -18,9 +19,10 @@ from nad.services.vision import VisionConfig, VisionCore, default_camera_model
 from nad.services.vision.core import use_opencv_threads
 
 TARGET_FPS = 3000.0
-# The selection fields may add this much to a frame: a field per brick colour in view, each
-# two Euler sub-steps (~30 us of numpy calls each); 0.3 % of the 45 ms between camera frames.
-FIELDS_BUDGET_US = 150.0
+# The selection fields may add this share to a frame's cost (a field per brick colour in view,
+# two Euler sub-steps a frame). A share, not microseconds: it holds on a loaded shared host too.
+FIELDS_BUDGET_SHARE = 0.30
+BLOCKS = 5  # with and without the fields alternate; the fastest block of each counts
 
 
 def _scene(kind: str) -> np.ndarray:
@@ -39,13 +41,13 @@ def _scene(kind: str) -> np.ndarray:
     return np.clip(image + noise, 0, 255).astype(np.uint8)
 
 
-def _fps(core: VisionCore, image: np.ndarray, frames: int) -> float:
+def _fps(core: VisionCore, image: np.ndarray, frames: int, start: int = 0) -> float:
     camera = default_camera_model(image.shape[1], image.shape[0])
-    core.process(image, camera, "red", "lightyellow", 0)  # warm-up
-    start = time.perf_counter()
+    core.process(image, camera, "red", "lightyellow", start * 45_000_000)  # warm-up
+    begin = time.perf_counter()
     for i in range(frames):  # stamped one simulator tick apart, as in a run
-        core.process(image, camera, "red", "lightyellow", (i + 1) * 45_000_000)
-    return frames / (time.perf_counter() - start)
+        core.process(image, camera, "red", "lightyellow", (start + i + 1) * 45_000_000)
+    return frames / (time.perf_counter() - begin)
 
 
 def main() -> None:
@@ -58,13 +60,18 @@ def main() -> None:
     print(f"opencv {cv2.__version__}, threads {cv2.getNumThreads()}, "
           f"{len(default.colors)} colours, 160x120")
     for kind in ("empty", "typical", "busy"):
-        fps = _fps(VisionCore(), _scene(kind), args.frames)
-        without = _fps(VisionCore(plain), _scene(kind), args.frames)
-        fields_us = 1e6 / fps - 1e6 / without
+        image, n = _scene(kind), max(1, args.frames // BLOCKS)
+        cores = VisionCore(), VisionCore(plain)
+        best = [0.0, 0.0]
+        for block in range(BLOCKS):  # the same frames, alternately with and without the fields
+            for k, core in enumerate(cores):
+                best[k] = max(best[k], _fps(core, image, n, block * (n + 1)))
+        fps, without = best
+        share = max(0.0, 1.0 - fps / without)
         print(f"{kind:8s} {fps:8.0f} frames/s   {1e6 / fps:6.1f} us/frame   "
-              f"ratio to target {fps / TARGET_FPS:4.2f}   fields {fields_us:6.1f} us/frame, "
-              f"budget {FIELDS_BUDGET_US:.0f}, ratio {FIELDS_BUDGET_US / max(fields_us, 1e-3):4.2f}")
-
+              f"ratio to target {fps / TARGET_FPS:4.2f}   fields {1e6 / fps - 1e6 / without:6.1f} "
+              f"us/frame = {100 * share:4.1f} % of a frame, budget {100 * FIELDS_BUDGET_SHARE:.0f} "
+              f"%, ratio {FIELDS_BUDGET_SHARE / max(share, 1e-3):4.2f}")
 
 if __name__ == "__main__":
     main()

@@ -20,7 +20,8 @@ AHEAD_HALF_WIDTH = 0.02
 
 
 class Detection(msgspec.Struct, frozen=True, forbid_unknown_fields=True, kw_only=True):
-    """The largest region of one colour in a frame.
+    """One region of one colour in a frame: a ground colour's largest; a brick colour's the one
+    vision's selection field has its peak on (the largest while it has none).
 
     color:    the colour (``red``, ``green``, ``blue``, ``lightgreen``, ...).
     kind:     ``object`` (a brick colour) or ``ground`` (a patch colour).

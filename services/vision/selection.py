@@ -320,6 +320,10 @@ class Selection:
         state = self.colours.get(name)
         if state is None:
             state = self.colours[name] = _Colour(Field(self.config, size, self.tau_m))
+        if not candidates and state.field.at_rest:  # the common case of a colour not in view
+            state.field.input[:] = 0.0
+            state.last, state.held = None, False
+            return None
         profiles = [np.bincount(nodes, weights=counts, minlength=size) for _, counts in candidates]
         total = np.sum(profiles, axis=0) if profiles else np.zeros(size)
         f = state.field

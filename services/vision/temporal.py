@@ -3,8 +3,9 @@
 A colour's region is reported at once when it is large (``confident_area_px`` or more: no
 noise blob is that big once the frame is balanced and denoised), and otherwise only once a region
 of that colour was seen in ``appear`` of the last ``window`` frames (this one included). A colour
-that is no longer seen is dropped at once: a held, stale bearing would steer the robot wrong
-while it turns, whereas organization and motion already ride over a frame without it.
+that is no longer seen is dropped at once here: a stale bearing would steer the robot wrong
+while it turns. A brick hidden inside the view is held by its selection field instead
+(selection.py), flagged ``held`` so that motion takes no bearing from it.
 """
 
 from __future__ import annotations
