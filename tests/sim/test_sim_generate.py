@@ -246,12 +246,22 @@ def test_knobs_choose_colours_counts_and_the_arm():
     assert [o.name for o in behind.obstacles] == ["blocker"]
 
 
+def test_twins_add_bricks_of_the_target_colour_and_leave_other_arenas_as_they_were():
+    assert generate_one(5, 2, Knobs(twins=0)).text == generate_one(5, 2).text
+    plain = generate_one(5, 2).scenario
+    twins = generate_one(5, 2, Knobs(twins=2)).scenario
+    target = plain.task.params["object"]
+    assert [b.color for b in twins.bricks].count(target) == 3
+    assert twins.bricks[:len(plain.bricks)] == plain.bricks  # drawn after everything else
+    assert {b.name for b in twins.bricks} >= {f"{target}-twin-1", f"{target}-twin-2"}
+
+
 @pytest.mark.parametrize("knobs, option", [
     (Knobs(obstacles=11), "obstacles"), (Knobs(distractors=-1), "distractors"),
     (Knobs(target="purple"), "target"), (Knobs(placement="nowhere"), "placement"),
     (Knobs(arm="down", placement="in-gripper"), "arm"),
     (Knobs(arm="up", placement="at-gripper"), "arm"),
-    (Knobs(placement="behind-obstacle", obstacles=0), "obstacles")])
+    (Knobs(placement="behind-obstacle", obstacles=0), "obstacles"), (Knobs(twins=4), "twins")])
 def test_bad_knobs_name_the_option(knobs, option):
     with pytest.raises(gen.GenerateError) as info:
         generate_one(0, 0, knobs)
