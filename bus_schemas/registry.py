@@ -87,7 +87,8 @@ TOPICS: tuple[Topic, ...] = (
     _t("cmd/arm", ArmCommand, "control", "arm position set-point"),
     _t("cmd/gripper", GripperCommand, "control", "open / close the fingers"),
     _t("vision/detections", Detections, "control", "per colour: visible, angle, distance, area", max_bytes=MEDIUM),
-    # ~1 kB a frame for three colours at 1 degree; a wide camera at finer resolution still fits
+    # every camera frame (nad plot draws each step; ~2 kB for three colours at 1 degree, 3.5 % of
+    # the 160x120 frames' own bytes); a wide camera at a finer resolution still fits the budget
     _t("vision/fields", NeuralFields, "latest", "selection fields: activation over visual angle per brick colour", max_bytes=MEDIUM),
     _t("org/goal", GoalRequest, "control", "set or cancel a goal (query; reply GoalReply)", query=True, reply_type=GoalReply, max_bytes=MEDIUM),
     _t("org/goal/status", GoalStatus, "control", "goal history: active, reached, regenerated, failed, cancelled", max_bytes=MEDIUM),
