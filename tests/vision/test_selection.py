@@ -165,3 +165,26 @@ def test_a_bad_field_config_is_refused_naming_the_field(change, named):
 def test_the_memory_tau_grows_with_the_hold_time():
     assert memory_tau(replace(C, hold_s=1.0)) < memory_tau(C) < memory_tau(replace(C, hold_s=6.0))
     assert math.isfinite(memory_tau(C))
+
+
+def test_motion_takes_no_fix_from_a_held_detection():
+    from nad.bus_schemas import UNSTAMPED, ActiveBehavior, Behaviors, Detection, Detections
+    from nad.services.motion.core import MotionCore
+
+    def seen(angle: float, held: bool) -> Detections:
+        det = Detection(color="green", kind="object", visible=True, angle=angle, distance=0.3,
+                        area=0.01, bottom_row=80, role="target", held=held)
+        return Detections(header=UNSTAMPED, image_stamp=0, detections=[det], target_color="green")
+
+    behaviors = Behaviors(header=UNSTAMPED, step=0, active=[ActiveBehavior(0, "pursueTarget", 1.0)],
+                          target_color="green", ground_color="lightblue")
+    motion = MotionCore()
+    motion.step(dt=0.045, behaviors=behaviors, detections=seen(0.2, held=False))
+    aim, fixed = motion.tracks["target"].aim, motion.tracks["target"].last_fix
+    motion.step(dt=0.045, detections=seen(-0.4, held=True))  # a stale bearing: not taken
+    assert motion.tracks["target"].aim == aim and motion.tracks["target"].last_fix == fixed
+    motion.step(dt=0.045, detections=seen(-0.4, held=False))  # a real sighting is
+    assert motion.tracks["target"].aim != aim
+    assert seen(-0.4, held=True).current().detections[0].visible is False
+    plain = seen(0.1, held=False)
+    assert plain.current() is plain  # nothing held: the message itself, no copy
