@@ -1,7 +1,7 @@
 """Vision core throughput at 160x120: frames per second for typical and worst-case frames.
 
 Run: python bench/bench_vision.py [--frames N]
-Prints measured frames/s and the ratio to the 3,000 frames/s target, and the selection fields'
+Prints frames/s (of CPU time) and the ratio to the 3,000 frames/s target, and the selection fields'
 cost per frame (with the fields minus without, same frames, alternating blocks, the fastest of
 each) as a share of the frame, against their budget (no asserts).
 """
@@ -22,7 +22,7 @@ TARGET_FPS = 3000.0
 # The selection fields may add this share to a frame's cost (a field per brick colour in view,
 # two Euler sub-steps a frame). A share, not microseconds: it holds on a loaded shared host too.
 FIELDS_BUDGET_SHARE = 0.30
-BLOCKS = 5  # with and without the fields alternate; the fastest block of each counts
+BLOCKS = 8  # with and without the fields alternate; the fastest block of each counts
 
 
 def _scene(kind: str) -> np.ndarray:
@@ -44,10 +44,11 @@ def _scene(kind: str) -> np.ndarray:
 def _fps(core: VisionCore, image: np.ndarray, frames: int, start: int = 0) -> float:
     camera = default_camera_model(image.shape[1], image.shape[0])
     core.process(image, camera, "red", "lightyellow", start * 45_000_000)  # warm-up
-    begin = time.perf_counter()
+    # CPU time of this process: on a shared host the wall clock also counts the others' turns
+    begin = time.process_time()
     for i in range(frames):  # stamped one simulator tick apart, as in a run
         core.process(image, camera, "red", "lightyellow", (start + i + 1) * 45_000_000)
-    return frames / (time.perf_counter() - begin)
+    return frames / max(time.process_time() - begin, 1e-9)
 
 
 def main() -> None:
