@@ -311,8 +311,9 @@ class Selection:
         """Step ``name``'s field with this frame's regions (largest first) and say which to
         report: the one under the peak, or else the nearest within ``track_deg`` (a turning
         robot sweeps a brick across the view faster than the peak follows); without a peak the
-        largest (the field forms its peak within a few frames); a region held (``held``) while the peak outlives the pixels of a
-        brick that vanished inside the view. A brick that left through an image edge (its last
+        largest (the field forms its peak within a few frames); with the peak over no region, the
+        largest if the colour has one in view, else the last region, held (``held``), while the
+        peak outlives the pixels of a brick that vanished inside the view. A brick that left through an image edge (its last
         region touched the left, right or bottom edge) is let go at once: it is out of view,
         not hidden, and motion's dead reckoning knows more about it than a visual angle."""
         nodes = self._columns(camera, cols)
@@ -340,12 +341,16 @@ class Selection:
                 chosen = candidates[best][0]
             elif near is not None:
                 chosen = candidates[near][0]  # the brick moved faster than the peak (a turn)
+            elif candidates:
+                # the peak holds a hidden brick, another of the colour is in view: that one is
+                # reported (a visible brick is never hidden from motion, which steers around it)
+                chosen = candidates[0][0]
             elif state.last is not None and not _at_edge(state.last):
                 state.held = True
                 return replace(state.last, held=True)
             else:
                 f.reset()  # out of view, or nothing to hold: let the peak go
-                chosen = candidates[0][0] if candidates else None
+                chosen = None
         state.last = chosen
         return chosen
 
