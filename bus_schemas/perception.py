@@ -20,7 +20,8 @@ AHEAD_HALF_WIDTH = 0.02
 
 
 class Detection(msgspec.Struct, frozen=True, forbid_unknown_fields=True, kw_only=True):
-    """The largest region of one colour in a frame.
+    """One region of one colour in a frame: a ground colour's largest; a brick colour's the one
+    vision's selection field has its peak on (the largest while it has none).
 
     color:    the colour (``red``, ``green``, ``blue``, ``lightgreen``, ...).
     kind:     ``object`` (a brick colour) or ``ground`` (a patch colour).
@@ -33,6 +34,10 @@ class Detection(msgspec.Struct, frozen=True, forbid_unknown_fields=True, kw_only
     ahead:    (grounds) the region covers the floor strip straight ahead of the gripper, beyond a
               brick held low in it (vision's ahead_distance, 0.13 m from the robot's centre).
     role:     ``target`` or ``ground`` when it is the colour the organization asks for, else ``none``.
+    held:     (bricks) no pixels of it in this frame: vision's selection field still holds the
+              brick it chose, hidden for a moment; angle and distance are from its last frame.
+              A consumer steering by bearings should not take it as a new fix; nothing is
+              reported touching (``at_bottom``, ``ahead``) from a memory.
     """
 
     color: str
@@ -45,6 +50,7 @@ class Detection(msgspec.Struct, frozen=True, forbid_unknown_fields=True, kw_only
     at_bottom: bool = False
     ahead: bool = False
     role: Role = "none"
+    held: bool = False
 
 
 # omit_defaults: an unset optional is left out, never sent as null (Foxglove schemas have no null)
@@ -62,3 +68,11 @@ class Detections(Message, frozen=True, kw_only=True, omit_defaults=True):
     detections: list[Detection]
     target_color: str | None = None
     ground_color: str | None = None
+
+    def current(self) -> Detections:
+        """Only what this frame shows: each held detection (see Detection.held) made invisible."""
+        if not any(d.held for d in self.detections):
+            return self
+        return msgspec.structs.replace(self, detections=[
+            Detection(color=d.color, kind=d.kind, visible=False, role=d.role) if d.held else d
+            for d in self.detections])

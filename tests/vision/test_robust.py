@@ -201,7 +201,7 @@ def test_a_speck_of_ground_colour_on_camera_frames_is_not_a_patch():
     def last(core: VisionCore) -> dict:
         for f in frames[:-1]:
             core.prepare(f)
-        return core.regions(frames[-1], model=model)
+        return core.regions(frames[-1], camera=model)
 
     found = last(VisionCore())
     assert found["lightgreen"] is not None and found["lightyellow"] is None
