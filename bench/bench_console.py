@@ -22,10 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO))
-
-from nad.bus_schemas import (  # noqa: E402
+from nad.bus_schemas import (
     UNSTAMPED,
     ActiveBehavior,
     Behaviors,
@@ -37,10 +34,12 @@ from nad.bus_schemas import (  # noqa: E402
     SimTruth,
     Time,
 )
-from nad.services.organization.network import load_network  # noqa: E402
-from nad.services.organization.node import DEFAULT_NETWORK  # noqa: E402
-from nad.services.runtime import BusSettings, Node  # noqa: E402
-from nad.tools.launch import free_port, wait_listening  # noqa: E402
+from nad.services.organization.network import load_network
+from nad.services.organization.node import DEFAULT_NETWORK
+from nad.services.runtime import BusSettings, Node
+from nad.tools.launch import free_port, wait_listening
+
+REPO = Path(__file__).resolve().parents[1]
 
 TARGET_AGE_S = 0.1        # newest state on screen at most 100 ms old (p95)
 TARGET_HEAP_GROWTH = 5e6  # bytes over the run, after garbage collection

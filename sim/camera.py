@@ -91,7 +91,7 @@ def _in_front(a: _Prism, b: _Prism, cam: tuple[float, float]) -> bool | None:
     return None
 
 
-def _clip_near(poly: np.ndarray) -> np.ndarray:
+def clip_near(poly: np.ndarray) -> np.ndarray:
     """Sutherland-Hodgman against Z >= NEAR, camera frame (k, 3) -> (m, 3)."""
     out = []
     pts = poly.tolist()  # plain floats: much faster than numpy scalars for a handful of points
@@ -216,7 +216,7 @@ class Camera:
     # ---- helpers ------------------------------------------------------------------------
     def _fill(self, img, cam_pts, z, ipts, color, convex: bool = True) -> None:
         if z.min() < NEAR:
-            clipped = _clip_near(cam_pts)
+            clipped = clip_near(cam_pts)
             if len(clipped) < 3:
                 return
             fxy, cxy = self.k

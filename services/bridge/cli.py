@@ -9,15 +9,15 @@ import threading
 
 from nad.services.bridge.probe import probe
 from nad.services.bridge.transport import DEFAULT_BAUDRATE, SUPPORTED_BAUDRATES
+from nad.services.runtime.subcommands import add_group
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    bridge = subparsers.add_parser(
-        "bridge", help="the Khepera II serial link (probe a robot, emulate one)",
+    sub = add_group(
+        subparsers, "bridge", help="the Khepera II serial link (probe a robot, emulate one)",
         description="Tools for the serial link to a real Khepera II. The bridge service itself "
                     "is nad-bridge (python -m nad.services.bridge).",
     )
-    sub = bridge.add_subparsers(dest="bridge_command", metavar="SUBCOMMAND")
 
     p = sub.add_parser(
         "probe", help="print the firmware versions and one reading of every sensor",
@@ -42,7 +42,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="also make PATH a symlink to the pty (a stable name for --port)")
     e.add_argument("--duration", type=float, default=None, metavar="S", help="stop after S s")
     e.set_defaults(func=_emulate)
-    bridge.set_defaults(func=lambda args: (bridge.print_help(), 2)[1])
 
 
 def _emulate(args: argparse.Namespace) -> int:

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 import sys
-from typing import TextIO
+from typing import TextIO, TypeVar
 
 from nad.services.bridge.odometry import WHEEL_BASE
 from nad.services.bridge.protocol import replies as r
@@ -27,10 +27,19 @@ from nad.services.bridge.protocol.requests import (
     ReadResistivity,
     ReadSpeed,
     ReadVersion,
+    Request,
 )
 from nad.services.bridge.transport import KheperaLink
 
 EXIT_OK, EXIT_FAILED = 0, 1
+R = TypeVar("R", bound=r.Reply)
+
+
+def _ask(link: KheperaLink, request: Request, answer: type[R]) -> R:
+    """The reply to ``request``; its type is the one the request parses (a wrong one is a bug)."""
+    reply = link.request(request)
+    assert isinstance(reply, answer)
+    return reply
 
 
 def _line(out: TextIO, label: str, text: str) -> None:
@@ -38,23 +47,18 @@ def _line(out: TextIO, label: str, text: str) -> None:
 
 
 def _print_basics(link: KheperaLink, out: TextIO) -> None:
-    version = link.request(ReadVersion())
-    assert isinstance(version, r.VersionReply)
+    version = _ask(link, ReadVersion(), r.VersionReply)
     _line(out, "firmware", f"bios {version.bios}, protocol {version.protocol}   raw B -> "
                            f"b,{version.bios},{version.protocol}")
-    prox = link.request(ReadProximity())
-    assert isinstance(prox, r.ProximityReading)
+    prox = _ask(link, ReadProximity(), r.ProximityReading)
     angles = ", ".join(f"{a:g}" for a in units.IR_ANGLES_DEG)
     _line(out, "proximity", f"raw {list(prox.values)} (0-1023, larger = nearer) at [{angles}] deg")
-    ambient = link.request(ReadAmbient())
-    assert isinstance(ambient, r.AmbientReading)
+    ambient = _ask(link, ReadAmbient(), r.AmbientReading)
     _line(out, "ambient", f"raw {list(ambient.values)} (smaller = brighter, ~500 dark)")
-    enc = link.request(ReadEncoders())
-    assert isinstance(enc, r.EncoderReading)
+    enc = _ask(link, ReadEncoders(), r.EncoderReading)
     _line(out, "encoders", f"left {units.m_from_pulses(enc.left):.5f} m, right "
                            f"{units.m_from_pulses(enc.right):.5f} m   raw h,{enc.left},{enc.right}")
-    speed = link.request(ReadSpeed())
-    assert isinstance(speed, r.SpeedReading)
+    speed = _ask(link, ReadSpeed(), r.SpeedReading)
     vl, vr = units.mps_from_speed_units(speed.left), units.mps_from_speed_units(speed.right)
     _line(out, "wheel speeds", f"left {vl:.3f} m/s, right {vr:.3f} m/s (v {(vl + vr) / 2:.3f} m/s, "
                                f"omega {(vr - vl) / WHEEL_BASE:.3f} rad/s)   raw e,{speed.left},{speed.right}")
@@ -69,12 +73,10 @@ def _print_gripper(link: KheperaLink, out: TextIO) -> None:
     assert isinstance(version, r.GripperVersionReply)
     _line(out, "gripper", f"version {version.version}, revision {version.revision}   raw T,1,B -> "
                           f"t,1,b,{version.version},{version.revision}")
-    arm = link.request(ReadArm())
-    fingers = link.request(ReadGripper())
-    sensor = link.request(ReadObjectSensor())
-    resist = link.request(ReadResistivity())
-    assert isinstance(arm, r.ArmPosition) and isinstance(fingers, r.GripperPosition)
-    assert isinstance(sensor, r.ObjectSensor) and isinstance(resist, r.Resistivity)
+    arm = _ask(link, ReadArm(), r.ArmPosition)
+    fingers = _ask(link, ReadGripper(), r.GripperPosition)
+    sensor = _ask(link, ReadObjectSensor(), r.ObjectSensor)
+    resist = _ask(link, ReadResistivity(), r.Resistivity)
     _line(out, "arm", f"{units.arm_fraction_from_position(arm.value):.2f} (0 raised .. 1 lowered)"
                       f"   raw {arm.value}")
     _line(out, "fingers", f"opening {units.opening_from_finger_reading(fingers.value):.2f} "

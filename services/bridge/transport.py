@@ -11,7 +11,7 @@ from __future__ import annotations
 import contextlib
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
 import serial
@@ -184,38 +184,39 @@ class KheperaLink:
             raise LinkClosed(f"{self.url!r} is not open")
         return self._port
 
-    def _write(self, data: bytes) -> None:
-        port = self._require_port()
+    @contextlib.contextmanager
+    def _closed_on_failure(self, action: str) -> Iterator[None]:
+        """A port that fails (unplugged, gone) is closed and reported as LinkClosed."""
         try:
-            port.write(data)
-            port.flush()
-        except serial.SerialTimeoutException as error:
-            self.timeouts += 1
-            self._conn.reset()
-            raise LinkTimeout(f"write to {self.url!r} timed out") from error
+            yield
         except (serial.SerialException, OSError) as error:
             self.close()
-            raise LinkClosed(f"write to {self.url!r} failed: {error}") from error
+            raise LinkClosed(f"{action} {self.url!r} failed: {error}") from error
+
+    def _write(self, data: bytes) -> None:
+        port = self._require_port()
+        with self._closed_on_failure("write to"):
+            try:
+                port.write(data)
+                port.flush()
+            except serial.SerialTimeoutException as error:
+                self.timeouts += 1
+                self._conn.reset()
+                raise LinkTimeout(f"write to {self.url!r} timed out") from error
 
     def _read_some(self) -> bytes:
         """Whatever is available, waiting at most one poll interval."""
         port = self._require_port()
-        try:
+        with self._closed_on_failure("read from"):
             return bytes(port.read(min(max(1, port.in_waiting), _READ_CHUNK)))
-        except (serial.SerialException, OSError) as error:
-            self.close()
-            raise LinkClosed(f"read from {self.url!r} failed: {error}") from error
 
     def _discard_stale(self) -> None:
         """Drop unsolicited bytes (late replies, banners) before a new exchange."""
         port = self._require_port()
-        try:
+        with self._closed_on_failure("read from"):
             waiting = port.in_waiting
             if waiting:
                 self.stale_bytes += len(port.read(waiting))
-        except (serial.SerialException, OSError) as error:
-            self.close()
-            raise LinkClosed(f"read from {self.url!r} failed: {error}") from error
         if not self._conn.idle:
             self._conn.reset()
 

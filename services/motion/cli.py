@@ -3,18 +3,17 @@
 from __future__ import annotations
 
 import argparse
-import sys
 
 from nad.services.motion.binding import lookup, resolve
-from nad.services.motion.config import MotionConfigError, load_motion_config
+from nad.services.motion.config import MotionConfig, MotionConfigError, load_motion_config
+from nad.services.runtime.subcommands import add_group, load_or_report
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    motion = subparsers.add_parser(
-        "motion", help="motion control: binding table and parameters (offline tools)",
+    sub = add_group(
+        subparsers, "motion", help="motion control: binding table and parameters (offline tools)",
         description="Offline tools of the motion core (no bus).",
     )
-    sub = motion.add_subparsers(dest="motion_command", metavar="SUBCOMMAND")
 
     bindings = sub.add_parser(
         "bindings", help="print which motor neuron label switches on which motion mode",
@@ -32,15 +31,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     config.add_argument("config", nargs="?", metavar="TOML", help="motion config file")
     config.set_defaults(func=_config)
-    motion.set_defaults(func=lambda args: (motion.print_help(), 2)[1])
 
 
-def _load(path):
-    try:
-        return load_motion_config(path)
-    except MotionConfigError as err:
-        print(f"nad motion: {err}", file=sys.stderr)
-        return None
+def _load(path: str | None) -> MotionConfig | None:
+    return load_or_report(load_motion_config, path, MotionConfigError, "nad motion")
 
 
 def _bindings(args: argparse.Namespace) -> int:

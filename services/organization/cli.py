@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING
 from nad.services.organization import DEFAULT_NETWORK
 from nad.services.organization.harness import TASKS, format_run, run_task
 from nad.services.organization.world import STALLABLE
+from nad.services.runtime.subcommands import load_or_report
 
 if TYPE_CHECKING:  # the network module needs scipy: imported where used, so `nad` starts quickly
     from nad.services.organization.network import Network
@@ -49,11 +50,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def _load(path: str) -> Network | None:
     from nad.services.organization.network import NetworkError, load_network
 
-    try:
-        return load_network(path)
-    except NetworkError as err:
-        print(f"error: {err}", file=sys.stderr)
-        return None
+    return load_or_report(load_network, path, NetworkError, "error")
 
 
 def _simulate(args: argparse.Namespace) -> int:

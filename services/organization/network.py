@@ -398,13 +398,17 @@ class _Compiler:
                                 "so nothing would ever stop it", neuron=labels[i], field="inhibited_by")
 
     # -- stimuli, bindings, goals ----------------------------------------------------------------
+    def known_neuron(self, ref: str, index: dict[str, int], table: str) -> None:
+        """A ``[[stimulus]]`` or ``[[binding]]`` entry's ``neuron`` must name a neuron."""
+        if ref not in index:
+            raise self.fail("unknown-label", f"{table} for unknown neuron {ref!r}", neuron=ref,
+                            field="neuron")
+
     def stimuli(self, index: dict[str, int]) -> list[StimulusRule]:
         rules = []
         for entry in self.file.stimulus:
             ref = entry.neuron
-            if ref not in index:
-                raise self.fail("unknown-label", f"stimulus for unknown neuron {ref!r}", neuron=ref,
-                                field="neuron")
+            self.known_neuron(ref, index, "stimulus")
             if entry.when is not None and entry.when_any is None:
                 key, given = "when", entry.when
             elif entry.when_any is not None and entry.when is None:
@@ -426,9 +430,7 @@ class _Compiler:
         out = []
         for entry in self.file.binding:
             ref = entry.neuron
-            if ref not in index:
-                raise self.fail("unknown-label", f"binding for unknown neuron {ref!r}", neuron=ref,
-                                field="neuron")
+            self.known_neuron(ref, index, "binding")
             if categories[index[ref]] != "motor":
                 raise self.fail("binding-not-motor", "only motor neurons set internal variables",
                                 neuron=ref, field="neuron")

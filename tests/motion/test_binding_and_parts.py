@@ -19,6 +19,7 @@ from nad.services.motion import (
 )
 from nad.services.motion.config import load_motion_config
 from nad.services.motion.obstacles import clearance_from_reading, obstacles, repeller_rate
+from tests.helpers.config_errors import assert_each_refused
 from tests.motion.kinematic_world import DT, HEADER, SENSOR_ANGLES, World, behaviors, gripper
 
 
@@ -181,11 +182,7 @@ def test_config_file_overrides_and_errors(tmp_path):
         '[bindings]\nx = { mode = "open", subject = "target" }\n': r"takes no subject",
         "max_speed = [": r"not valid TOML",
     }
-    for text, pattern in bad.items():
-        path.write_text(text)
-        with pytest.raises(MotionConfigError, match=pattern) as err:
-            load_motion_config(path)
-        assert str(path) in str(err.value)
+    assert_each_refused(path, load_motion_config, MotionConfigError, bad)
 
 
 def test_a_grasped_brick_stays_at_the_grasp_point_while_carried():

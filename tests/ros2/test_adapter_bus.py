@@ -14,24 +14,7 @@ import pytest
 import zenoh
 from rosbags.typesys import Stores, get_typestore
 
-from nad.bus_schemas import (
-    UNSTAMPED,
-    ActiveBehavior,
-    Behaviors,
-    CameraImage,
-    CameraModel,
-    Clock,
-    Detection,
-    Detections,
-    GoalStatus,
-    LogLine,
-    Odometry,
-    OrgState,
-    Proximity,
-    SimTruth,
-    Time,
-    WheelCommand,
-)
+from nad import bus_schemas as bs
 from nad.bus_schemas.robot import IR_ANGLES_RAD, WHEEL_BASE
 from nad.bus_schemas.world import Pose2D
 from nad.services.ros2.topics import CMD_VEL, Names
@@ -80,7 +63,7 @@ def test_adapter_mirrors_as_cdr_and_turns_cmd_vel_into_wheel_commands(bus, procs
         node.announce()
         assert not node.wait_for(["ros2"], 20), procs.errors("ros2")
         pub = node.publisher("sensors/odometry")
-        odo = Odometry(header=UNSTAMPED, left=0.1, right=0.2, x=0.3, y=-0.4, theta=1.2, v=0.05, omega=-0.3)
+        odo = bs.Odometry(header=bs.UNSTAMPED, left=0.1, right=0.2, x=0.3, y=-0.4, theta=1.2, v=0.05, omega=-0.3)
         stamp = 7_000_000_123
         encoding, data = _until(lambda t: _get(odom_cdr, t), lambda: pub.publish(odo, stamp))
         assert encoding.startswith("application/cdr")
@@ -102,19 +85,19 @@ def test_adapter_mirrors_as_cdr_and_turns_cmd_vel_into_wheel_commands(bus, procs
         clock = node.publisher("clock")
 
         def send() -> None:  # the tick first: the command is stamped on the simulation's clock
-            clock.publish(Clock(header=UNSTAMPED, tick=111, dt=0.045), 4_995_000_000)
+            clock.publish(bs.Clock(header=bs.UNSTAMPED, tick=111, dt=0.045), 4_995_000_000)
             node.session.put("khepera/cmd_vel", twist, encoding=zenoh.Encoding.APPLICATION_CDR)
 
-        seen: list[WheelCommand] = []
+        seen: list[bs.WheelCommand] = []
 
-        def stamped_on_the_tick(t: float) -> WheelCommand | None:
+        def stamped_on_the_tick(t: float) -> bs.WheelCommand | None:
             node.poll(t)
             while not wheels.empty():
                 seen.append(wheels.get())
             return next((c for c in seen if c.header.stamp == 4_995_000_000), None)
 
         cmd = _until(stamped_on_the_tick, send)
-        assert isinstance(cmd, WheelCommand) and cmd.header.source == "ros2"
+        assert isinstance(cmd, bs.WheelCommand) and cmd.header.source == "ros2"
         # never the wall clock: 0 for a command that came before the adapter heard a tick
         assert {c.header.stamp for c in seen} <= {0, 4_995_000_000}
         assert (cmd.left, cmd.right) == pytest.approx((0.1 - 0.25 * WHEEL_BASE, 0.1 + 0.25 * WHEEL_BASE))
@@ -134,7 +117,7 @@ def test_without_accept_cmd_vel_nothing_is_taken_in(bus, procs):
         # a wheel command on the bus is mirrored; by then any cmd_vel sent before it was heard
         node.session.put("khepera/cmd_vel", twist, encoding=zenoh.Encoding.APPLICATION_CDR)
         data = _until(lambda t: _get(wheels_mirror, t),
-                      lambda: pub.publish(WheelCommand(header=UNSTAMPED, left=0.1, right=0.2)))
+                      lambda: pub.publish(bs.WheelCommand(header=bs.UNSTAMPED, left=0.1, right=0.2)))
         got = JAZZY.deserialize_cdr(data, "geometry_msgs/msg/Twist")
         assert got.linear.x == pytest.approx(0.15) and got.angular.z == pytest.approx(0.1 / WHEEL_BASE)
         node.poll(0.3)
@@ -152,21 +135,21 @@ def test_a_name_ros_2_cannot_take_is_a_usage_error_before_the_bus():
 
 def _one_of_each() -> dict[str, object]:
     """A message of every bus type the adapter mirrors, by key suffix."""
-    model = CameraModel.from_fov(4, 2, hfov=1.0, vfov=0.5, cam_height=0.06, tilt=0.6)
+    model = bs.CameraModel.from_fov(4, 2, hfov=1.0, vfov=0.5, cam_height=0.06, tilt=0.6)
     return {
-        "camera/image": CameraImage(header=UNSTAMPED, timestamp=Time.from_ns(5), frame_id="camera", width=4, height=2,
+        "camera/image": bs.CameraImage(header=bs.UNSTAMPED, timestamp=bs.Time.from_ns(5), frame_id="camera", width=4, height=2,
                                     encoding="bgr8", step=12, data=bytes(24), camera=model),
-        "sensors/proximity": Proximity(header=UNSTAMPED, values=[500] * 8, angles=list(IR_ANGLES_RAD)),
-        "sensors/odometry": Odometry(header=UNSTAMPED, left=0, right=0, x=0.1, y=0.2, theta=0.3),
-        "cmd/wheels": WheelCommand(header=UNSTAMPED, left=0.1, right=0.1),
-        "org/state": OrgState(header=UNSTAMPED, step=1, u=[0.5], m=[1.0]),
-        "org/behaviors": Behaviors(header=UNSTAMPED, step=1, active=[ActiveBehavior(0, "approach object", 0.5)]),
-        "org/goal/status": GoalStatus(header=UNSTAMPED, goal="deliver", params={}, state="active", step=1),
-        "vision/detections": Detections(header=UNSTAMPED, image_stamp=5,
-                                        detections=[Detection(color="green", kind="object", visible=False)]),
-        "sim/truth": SimTruth(header=UNSTAMPED, tick=1, robot=Pose2D(0.5, 0.5, 0.0), bricks=[], arm=0, opening=1),
-        "clock": Clock(header=UNSTAMPED, tick=1, dt=0.045),
-        "log": LogLine(header=UNSTAMPED, level="info", name="test", message="hello"),
+        "sensors/proximity": bs.Proximity(header=bs.UNSTAMPED, values=[500] * 8, angles=list(IR_ANGLES_RAD)),
+        "sensors/odometry": bs.Odometry(header=bs.UNSTAMPED, left=0, right=0, x=0.1, y=0.2, theta=0.3),
+        "cmd/wheels": bs.WheelCommand(header=bs.UNSTAMPED, left=0.1, right=0.1),
+        "org/state": bs.OrgState(header=bs.UNSTAMPED, step=1, u=[0.5], m=[1.0]),
+        "org/behaviors": bs.Behaviors(header=bs.UNSTAMPED, step=1, active=[bs.ActiveBehavior(0, "approach object", 0.5)]),
+        "org/goal/status": bs.GoalStatus(header=bs.UNSTAMPED, goal="deliver", params={}, state="active", step=1),
+        "vision/detections": bs.Detections(header=bs.UNSTAMPED, image_stamp=5,
+                                        detections=[bs.Detection(color="green", kind="object", visible=False)]),
+        "sim/truth": bs.SimTruth(header=bs.UNSTAMPED, tick=1, robot=Pose2D(0.5, 0.5, 0.0), bricks=[], arm=0, opening=1),
+        "clock": bs.Clock(header=bs.UNSTAMPED, tick=1, dt=0.045),
+        "log": bs.LogLine(header=bs.UNSTAMPED, level="info", name="test", message="hello"),
     }
 
 

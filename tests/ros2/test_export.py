@@ -16,21 +16,7 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from rosbags.highlevel import AnyReader
 
-from nad.bus_schemas import (
-    Behaviors,
-    CameraImage,
-    Clock,
-    Detections,
-    GoalStatus,
-    LogLine,
-    Odometry,
-    OrgState,
-    Proximity,
-    WheelCommand,
-    decode,
-    encode,
-    topic_for_key,
-)
+from nad import bus_schemas as bs
 from nad.bus_schemas.robot import IR_CALIBRATION_MM, WHEEL_BASE
 from nad.services.motion.config import MotionConfig
 from nad.services.motion.obstacles import clearance_from_reading
@@ -60,9 +46,9 @@ def _read_ros(path: Path) -> dict[str, list[tuple[int, object]]]:
 def _read_bus(path: Path) -> dict[str, list[tuple[int, object]]]:
     by_suffix = defaultdict(list)
     for rec in open_recording(path, order="log_time"):
-        t = topic_for_key(rec.key)
+        t = bs.topic_for_key(rec.key)
         if t is not None:
-            by_suffix[t.suffix].append((rec.log_time, decode(t.type, rec.payload)))
+            by_suffix[t.suffix].append((rec.log_time, bs.decode(t.type, rec.payload)))
     return by_suffix
 
 
@@ -88,7 +74,7 @@ def _pairs(ros, bus, topic, suffix):
 
 def check_against_source(ros, bus, truth: bool) -> None:
     for rm, bm in _pairs(ros, bus, NS + "camera/image_raw", "camera/image"):
-        assert isinstance(bm, CameraImage)
+        assert isinstance(bm, bs.CameraImage)
         assert (_ns(rm.header.stamp), rm.header.frame_id) == (bm.header.stamp, bm.frame_id)
         assert (rm.width, rm.height, rm.encoding, rm.step, rm.is_bigendian) == (bm.width, bm.height, bm.encoding,
                                                                                bm.step, 0)
@@ -102,14 +88,14 @@ def check_against_source(ros, bus, truth: bool) -> None:
     motion = MotionConfig()
     for i in range(8):
         for rm, bm in _pairs(ros, bus, f"{NS}ir/{i}", "sensors/proximity"):
-            assert isinstance(bm, Proximity)
+            assert isinstance(bm, bs.Proximity)
             assert (_ns(rm.header.stamp), rm.header.frame_id, rm.radiation_type) == (bm.header.stamp, f"ir_{i}", 1)
             assert rm.min_range == pytest.approx(IR_CALIBRATION_MM[0][0] / 1000, rel=1e-6)
             assert rm.max_range == pytest.approx(IR_CALIBRATION_MM[-1][0] / 1000, rel=1e-6)
             d = clearance_from_reading(bm.values[i], motion)
             assert rm.range == (math.inf if d is None else pytest.approx(d, rel=1e-6))
     for rm, bm in _pairs(ros, bus, NS + "odom", "sensors/odometry"):
-        assert isinstance(bm, Odometry)
+        assert isinstance(bm, bs.Odometry)
         p = rm.pose.pose
         assert (_ns(rm.header.stamp), rm.header.frame_id, rm.child_frame_id) == (bm.header.stamp, "odom", "robot")
         assert (p.position.x, p.position.y, p.position.z) == (bm.x, bm.y, 0.0)
@@ -117,16 +103,16 @@ def check_against_source(ros, bus, truth: bool) -> None:
         assert (rm.twist.twist.linear.x, rm.twist.twist.angular.z) == (bm.v, bm.omega)
     if "cmd/wheels" in bus:
         for rm, bm in _pairs(ros, bus, NS + "wheels", "cmd/wheels"):
-            assert isinstance(bm, WheelCommand)
+            assert isinstance(bm, bs.WheelCommand)
             assert rm.linear.x == pytest.approx((bm.left + bm.right) / 2, abs=1e-15)
             assert rm.angular.z == pytest.approx((bm.right - bm.left) / WHEEL_BASE, abs=1e-12)
     levels = {"debug": 10, "info": 20, "warning": 30, "error": 40, "critical": 50}  # rcl_interfaces/Log's
     for rm, bm in _pairs(ros, bus, "/rosout", "log"):
-        assert isinstance(bm, LogLine)
+        assert isinstance(bm, bs.LogLine)
         assert (_ns(rm.stamp), rm.level, rm.name, rm.msg, rm.file, rm.line) == (
             bm.header.stamp, levels[bm.level], bm.name, bm.message, bm.file, bm.line)
     for rm, bm in _pairs(ros, bus, "/clock", "clock"):
-        assert isinstance(bm, Clock) and _ns(rm.clock) == bm.header.stamp
+        assert isinstance(bm, bs.Clock) and _ns(rm.clock) == bm.header.stamp
     # world -> robot: one per ground truth, or per odometry when there is none
     for rm, bm in _pairs(ros, bus, "/tf", "sim/truth" if truth else "sensors/odometry"):
         (tf,) = rm.transforms
@@ -147,22 +133,22 @@ def check_against_source(ros, bus, truth: bool) -> None:
 
 def check_network_against_source(ros, bus) -> None:
     for rm, bm in _pairs(ros, bus, NS + "org_state", "org/state"):
-        assert isinstance(bm, OrgState)
+        assert isinstance(bm, bs.OrgState)
         assert (_ns(rm.header.stamp), rm.step, rm.network) == (bm.header.stamp, bm.step, bm.network)
         assert rm.u.tolist() == bm.u and rm.m.tolist() == bm.m
     for rm, bm in _pairs(ros, bus, NS + "behaviors", "org/behaviors"):
-        assert isinstance(bm, Behaviors)
+        assert isinstance(bm, bs.Behaviors)
         assert rm.step == bm.step
         assert [(a.index, a.label, a.activation) for a in rm.active] == \
             [(a.index, a.label, a.activation) for a in bm.active]
         assert (rm.target_color, rm.ground_color) == (bm.target_color or "", bm.ground_color or "")
     for rm, bm in _pairs(ros, bus, NS + "goal_status", "org/goal/status"):
-        assert isinstance(bm, GoalStatus)
+        assert isinstance(bm, bs.GoalStatus)
         assert (rm.goal, rm.state, rm.step, rm.reason) == (bm.goal, bm.state, bm.step, bm.reason)
         assert dict(zip(rm.param_names, rm.param_values, strict=True)) == bm.params
         assert rm.sources.tolist() == bm.sources
     for rm, bm in _pairs(ros, bus, NS + "detections", "vision/detections"):
-        assert isinstance(bm, Detections)
+        assert isinstance(bm, bs.Detections)
         assert _ns(rm.image_stamp) == bm.image_stamp and rm.header.frame_id == "camera"
         fields = ("color", "kind", "visible", "angle", "distance", "area", "bottom_row", "at_bottom", "ahead", "role")
         assert [tuple(getattr(d, f) for f in fields) for d in rm.detections] == \
@@ -244,10 +230,10 @@ def _robot_recording(path: Path, **split) -> None:
             w.write(rh.PROXIMITY, rh.proximity(i, stamp), receive_ns=stamp)
             w.write(rh.ODOMETRY, rh.odometry(i, stamp), receive_ns=stamp)
             w.write(rh.CAMERA, rh.camera(i, stamp), receive_ns=stamp)
-            cmd = WheelCommand(header=rh.header(i, stamp, "motion"), left=0.01 * i, right=0.02)
-            w.write("nad/khepera/cmd/wheels", encode(cmd), receive_ns=stamp)
-        line = LogLine(header=rh.header(0, 1_500_000_000, "bridge"), level="info", name="bridge", message="ok")
-        w.write("nad/khepera/log", encode(line), receive_ns=1_500_000_000)
+            cmd = bs.WheelCommand(header=rh.header(i, stamp, "motion"), left=0.01 * i, right=0.02)
+            w.write("nad/khepera/cmd/wheels", bs.encode(cmd), receive_ns=stamp)
+        line = bs.LogLine(header=rh.header(0, 1_500_000_000, "bridge"), level="info", name="bridge", message="ok")
+        w.write("nad/khepera/log", bs.encode(line), receive_ns=1_500_000_000)
         w.write(rh.ODOMETRY, b'{"header": {"stamp": 5, "seq": 99, "source": "sim"}, "x": "far"}', receive_ns=2 * 10**9)
 
 
@@ -276,9 +262,9 @@ def _read_bus_valid(path: Path):
     """The source's messages that decode (the malformed one is not exported)."""
     by_suffix = defaultdict(list)
     for rec in open_recording(path, order="log_time"):
-        t = topic_for_key(rec.key)
+        t = bs.topic_for_key(rec.key)
         try:
-            by_suffix[t.suffix].append((rec.log_time, decode(t.type, rec.payload)))
+            by_suffix[t.suffix].append((rec.log_time, bs.decode(t.type, rec.payload)))
         except ValueError:
             continue
     return by_suffix

@@ -1,8 +1,8 @@
 """Synthetic frames of known geometry for the vision tests.
 
-An independent pinhole projection (rotation matrix, not the vision code's formulas) renders a grey
-floor with flat floor polygons and boxes, so tests can compare measured angle and distance with
-the geometry that produced the picture. Robot frame: x forward, y left, z up, metres.
+An independent pinhole projection (rotation matrix, not the vision code's formulas; the
+simulator's near-plane clip) renders a grey floor with flat floor polygons and boxes, so tests
+can compare measured angle and distance with the geometry that produced the picture. Robot frame: x forward, y left, z up, metres.
 """
 
 from __future__ import annotations
@@ -14,6 +14,7 @@ import cv2
 import numpy as np
 
 from nad.bus_schemas import CameraModel
+from nad.sim.camera import clip_near
 
 FLOOR_BGR = (128, 126, 124)  # low-saturation grey
 RED = (30, 30, 220)
@@ -22,7 +23,6 @@ BLUE = (220, 60, 30)
 LIGHTGREEN = (150, 225, 150)
 LIGHTBLUE = (235, 200, 150)
 LIGHTYELLOW = (160, 235, 235)
-NEAR = 0.004  # near clipping plane, m in front of the camera
 SHIFT = 4  # fillPoly sub-pixel bits
 
 
@@ -62,21 +62,6 @@ def _to_camera(points: np.ndarray, camera: CameraModel) -> np.ndarray:
     return (points - origin) @ _rotation(camera).T
 
 
-def _clip_near(poly: np.ndarray) -> np.ndarray:
-    """Sutherland-Hodgman clip of a camera-frame polygon against z >= NEAR."""
-    out = []
-    n = len(poly)
-    for i in range(n):
-        a, b = poly[i], poly[(i + 1) % n]
-        a_in, b_in = a[2] >= NEAR, b[2] >= NEAR
-        if a_in:
-            out.append(a)
-        if a_in != b_in:
-            t = (NEAR - a[2]) / (b[2] - a[2])
-            out.append(a + t * (b - a))
-    return np.array(out)
-
-
 def project(points: np.ndarray, camera: CameraModel) -> np.ndarray:
     """Pixel coordinates (u, v) of robot-frame 3-D points (N x 3) in front of the camera."""
     cam = _to_camera(np.asarray(points, float), camera)
@@ -85,7 +70,7 @@ def project(points: np.ndarray, camera: CameraModel) -> np.ndarray:
 
 
 def _fill(image: np.ndarray, points3: np.ndarray, bgr, camera: CameraModel) -> None:
-    cam = _clip_near(_to_camera(points3, camera))
+    cam = clip_near(_to_camera(points3, camera))
     if len(cam) < 3:
         return
     uv = np.column_stack([camera.cx + camera.fx * cam[:, 0] / cam[:, 2],

@@ -16,6 +16,7 @@ from nad.services.vision import (
     image_from_message,
     load_vision_config,
 )
+from tests.helpers.config_errors import assert_each_refused
 from tests.vision.synthetic_camera import (
     BLUE,
     GREEN,
@@ -183,10 +184,6 @@ def test_config_overrides_and_errors(tmp_path):
         'colours = 1\n': r"unknown field 'colours'",
         'not toml [': r"not valid TOML",
     }
-    for text, pattern in bad.items():
-        path.write_text(text)
-        with pytest.raises(VisionConfigError, match=pattern) as err:
-            load_vision_config(path)
-        assert str(path) in str(err.value)
+    assert_each_refused(path, load_vision_config, VisionConfigError, bad)
     with pytest.raises(VisionConfigError, match="cannot read"):
         load_vision_config(tmp_path / "missing.toml")

@@ -1,0 +1,31 @@
+"""Shared parts of the services' offline ``nad`` subcommands (each service's ``cli.py``)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Callable
+from typing import TypeVar
+
+T = TypeVar("T")
+P = TypeVar("P")
+
+
+def add_group(
+    subparsers: argparse._SubParsersAction, name: str, help: str, description: str
+) -> argparse._SubParsersAction:
+    """``nad NAME SUBCOMMAND``: the group's subparsers; ``nad NAME`` alone prints its help (exit 2)."""
+    group = subparsers.add_parser(name, help=help, description=description)
+    group.set_defaults(func=lambda args: (group.print_help(), 2)[1])
+    return group.add_subparsers(dest=f"{name}_command", metavar="SUBCOMMAND")
+
+
+def load_or_report(
+    load: Callable[[P], T], path: P, error: type[Exception], prefix: str
+) -> T | None:
+    """``load(path)``, or None after printing its error as ``PREFIX: message`` on stderr."""
+    try:
+        return load(path)
+    except error as err:
+        print(f"{prefix}: {err}", file=sys.stderr)
+        return None
