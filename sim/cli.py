@@ -6,6 +6,7 @@ import argparse
 import sys
 
 from nad.bus_schemas.robot import CONTROL_TICK
+from nad.services.runtime.subcommands import add_command
 from nad.sim.scenario import ScenarioError, available_scenarios, load_scenario
 
 
@@ -14,12 +15,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                                 description="The arena simulator (physics, IR, gripper, camera).")
     sub = sim.add_subparsers(dest="sim_command", required=True, metavar="COMMAND")
 
-    ls = sub.add_parser("list", help="list the shipped scenarios",
-                        description="List the scenarios shipped in sim/scenarios/ with their descriptions.")
-    ls.set_defaults(func=_list)
+    add_command(sub, "list", _list, help="list the shipped scenarios",
+                description="List the scenarios shipped in sim/scenarios/ with their descriptions.")
 
-    render = sub.add_parser(
-        "render", help="draw a scenario top-down (and the camera view) as PNG",
+    render = add_command(
+        sub, "render", _render, help="draw a scenario top-down (and the camera view) as PNG",
         description="Draw SCENARIO as a top-down PNG: floor, ground patches, obstacles, bricks, the "
                     "robot with its gripper, IR rays and the camera's field of view on the floor. "
                     "Optionally drive the robot first and overlay its trajectory.")
@@ -33,7 +33,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     render.add_argument("--realism", metavar="PROFILE",
                         help="show the camera view under this realism profile (ideal, webcam, harsh, or a "
                              "TOML file; default: the scenario's [realism]), drawn from the scenario's seed")
-    render.set_defaults(func=_render)
     _register_generate(sub)
 
 
@@ -51,8 +50,8 @@ def _int_in(lo: int, hi: int):
 
 def _register_generate(sub: argparse._SubParsersAction) -> None:
     # choices are spelled out here so that `nad --help` does not import the generator (numpy)
-    gen = sub.add_parser(
-        "generate", help="write random, valid scenario files",
+    gen = add_command(
+        sub, "generate", _generate, help="write random, valid scenario files",
         description="Write COUNT random scenarios gen-SEED-NNNN.toml into DIR: a 1 m x 1 m arena, "
                     "three ground patches, a target brick, distractor bricks and obstacles, with "
                     "clearances that keep the task doable (only walled-in is unreachable on "
@@ -89,7 +88,7 @@ def _register_generate(sub: argparse._SubParsersAction) -> None:
     gen.add_argument("--realism", metavar="PROFILE",
                      help="also draw each arena's realism within this profile (ideal, webcam, harsh, or a "
                           "TOML file) from its seed and write it into its [realism] table")
-    gen.set_defaults(func=_generate, parser=gen)
+    gen.set_defaults(parser=gen)
 
 
 def _list(args: argparse.Namespace) -> int:

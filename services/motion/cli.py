@@ -6,7 +6,7 @@ import argparse
 
 from nad.services.motion.binding import lookup, resolve
 from nad.services.motion.config import MotionConfig, MotionConfigError, load_motion_config
-from nad.services.runtime.subcommands import add_group, load_or_report
+from nad.services.runtime.subcommands import add_command, add_group, load_or_report
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -15,22 +15,20 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Offline tools of the motion core (no bus).",
     )
 
-    bindings = sub.add_parser(
-        "bindings", help="print which motor neuron label switches on which motion mode",
+    bindings = add_command(
+        sub, "bindings", _bindings, help="print which motor neuron label switches on which motion mode",
         description="Print the declarative binding table (label -> mode, subject). With LABELs, "
                     "print the modes those labels switch on together instead.",
     )
     bindings.add_argument("labels", nargs="*", metavar="LABEL", help="active motor neuron labels")
     bindings.add_argument("--config", metavar="TOML", help="motion config overriding the defaults")
-    bindings.set_defaults(func=_bindings)
 
-    config = sub.add_parser(
-        "config", help="validate a motion config file and print the parameters in use",
+    config = add_command(
+        sub, "config", _config, help="validate a motion config file and print the parameters in use",
         description="Load the defaults overridden by TOML (if given), report any wrong field, and "
                     "print every parameter.",
     )
     config.add_argument("config", nargs="?", metavar="TOML", help="motion config file")
-    config.set_defaults(func=_config)
 
 
 def _load(path: str | None) -> MotionConfig | None:

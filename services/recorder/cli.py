@@ -14,11 +14,12 @@ from nad.services.recorder.errors import RecordingError
 from nad.services.recorder.reader import info
 from nad.services.recorder.recover import default_output, recover
 from nad.services.recorder.replay import ReplayOptions, parse_remap
+from nad.services.runtime.subcommands import add_command
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    p = subparsers.add_parser(
-        "info", help="summarise a recording (channels, counts, duration, loss, run metadata)",
+    p = add_command(
+        subparsers, "info", run_info, help="summarise a recording (channels, counts, duration, loss, run metadata)",
         description="Summarise an MCAP recording: files, channels with types and counts, "
                     "start/end/duration, sequence gaps and queue drops, run metadata. FILE may be "
                     "the first file of a split set (its _001, _002, ... files are included) or a "
@@ -27,10 +28,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true", help="print machine-readable JSON instead")
     p.add_argument("--single", action="store_true",
                    help="only FILE itself, not the rest of its split set")
-    p.set_defaults(func=run_info)
 
-    p = subparsers.add_parser(
-        "recover", help="rewrite a crash-truncated recording into a finished, readable file",
+    p = add_command(
+        subparsers, "recover", run_recover, help="rewrite a crash-truncated recording into a finished, readable file",
         description="Copy every intact record (schemas, channels, messages, metadata) of FILE "
                     "into a new finished MCAP file and report how much was recovered. The loss "
                     "table is recounted from the recovered message headers.")
@@ -39,7 +39,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="output file (default: FILE's name with _recovered before .mcap)")
     p.add_argument("--force", action="store_true", help="overwrite OUT if it exists")
     p.add_argument("--json", action="store_true", help="print the report as JSON")
-    p.set_defaults(func=run_recover)
 
 
 def run_info(args: argparse.Namespace) -> int:

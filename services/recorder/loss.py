@@ -95,6 +95,20 @@ class StreamLoss:
 _STREAM_COUNTS = ("received", "missing", "duplicates", "out_of_order", "epochs")
 
 
+class _Total:
+    """A read-only total of a loss summary: one count summed over its streams, or a table of
+    counts by key summed."""
+
+    def __init__(self, table: str, count: str | None = None) -> None:
+        self.table, self.count = table, count
+
+    def __get__(self, summary: object, owner: object = None) -> int:
+        values = getattr(summary, self.table)
+        if self.count is None:
+            return sum(values.values())
+        return sum(getattr(stream, self.count) for stream in values)
+
+
 @dataclass
 class LossSummary:
     """Everything the recorder knows was lost or odd. ``rebuilt``: counted afterwards from the
@@ -107,33 +121,13 @@ class LossSummary:
     oversize: dict[str, int] = field(default_factory=dict)  # recorded unparsed, over max_bytes
     skipped: dict[str, int] = field(default_factory=dict)  # past the evidence budget, not written
 
-    @property
-    def missing(self) -> int:
-        return sum(s.missing for s in self.streams)
-
-    @property
-    def duplicates(self) -> int:
-        return sum(s.duplicates for s in self.streams)
-
-    @property
-    def out_of_order(self) -> int:
-        return sum(s.out_of_order for s in self.streams)
-
-    @property
-    def dropped(self) -> int:
-        return sum(self.dropped_queue.values())
-
-    @property
-    def malformed_total(self) -> int:
-        return sum(self.malformed.values())
-
-    @property
-    def oversize_total(self) -> int:
-        return sum(self.oversize.values())
-
-    @property
-    def skipped_total(self) -> int:
-        return sum(self.skipped.values())
+    missing = _Total("streams", "missing")
+    duplicates = _Total("streams", "duplicates")
+    out_of_order = _Total("streams", "out_of_order")
+    dropped = _Total("dropped_queue")
+    malformed_total = _Total("malformed")
+    oversize_total = _Total("oversize")
+    skipped_total = _Total("skipped")
 
     @property
     def lost(self) -> int:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Callable
-from typing import TypeVar
+from typing import Any, TypeVar
 
 T = TypeVar("T")
 P = TypeVar("P")
@@ -18,6 +18,19 @@ def add_group(
     group = subparsers.add_parser(name, help=help, description=description)
     group.set_defaults(func=lambda args: (group.print_help(), 2)[1])
     return group.add_subparsers(dest=f"{name}_command", metavar="SUBCOMMAND")
+
+
+def add_command(
+    sub: argparse._SubParsersAction,
+    name: str,
+    run: Callable[[argparse.Namespace], int],
+    help: str,
+    **parser_options: Any,
+) -> argparse.ArgumentParser:
+    """``nad GROUP NAME``: a subcommand that ``run(args)`` carries out (its exit code)."""
+    command = sub.add_parser(name, help=help, **parser_options)
+    command.set_defaults(func=run)
+    return command
 
 
 def load_or_report(

@@ -10,6 +10,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from nad.services.runtime.subcommands import add_command
 from nad.services.vision.calibrate import CalibrationError, check, fit, run_frames
 from nad.services.vision.config import VisionConfigError, load_vision_config
 from nad.services.vision.debug import grid, mask_picture
@@ -32,10 +33,17 @@ MARKS_HELP = """marks file (TOML): one [[mark]] per rectangle,
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    fmt = argparse.RawDescriptionHelpFormatter
-    p = sub.add_parser(
-        "calibrate", help="fit the colour thresholds to your camera from marked frames",
-        formatter_class=fmt,
+    _add_calibrate(sub)
+    _add_check(sub)
+    _add_mark(sub)
+    _add_grab(sub)
+
+
+def _add_calibrate(sub: argparse._SubParsersAction) -> None:
+    p = add_command(
+        sub, "calibrate", _calibrate,
+        help="fit the colour thresholds to your camera from marked frames",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
         description="Fit a vision configuration from frames in which each colour (and some plain "
                     "floor) is marked with a rectangle. Writes the TOML, a picture of the masks "
                     "it gives on every frame, and a table of what it finds on the marked ones. "
@@ -52,11 +60,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--masks", metavar="PNG",
                    help="picture of the masks on every frame (default: beside --out, *.masks.png)")
     p.add_argument("--base", metavar="TOML", help="configuration the fit starts from (default: built in)")
-    p.set_defaults(func=_calibrate)
 
-    p = sub.add_parser(
-        "check", help="detection rates and false pixels of a configuration on labelled frames",
-        formatter_class=fmt,
+
+def _add_check(sub: argparse._SubParsersAction) -> None:
+    p = add_command(
+        sub, "check", _check,
+        help="detection rates and false pixels of a configuration on labelled frames",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
         description="Run a vision configuration over the frames in order (as the service does) "
                     "and report, per colour, in how many labelled frames it was found where it "
                     "is marked, how often it was reported where it is not, and the share of "
@@ -68,10 +78,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--labels", required=True, metavar="TOML", help="the labels (marks) file")
     p.add_argument("--config", metavar="TOML", help="vision configuration (default: built in)")
     p.add_argument("--masks", metavar="PNG", help="also write the picture of the masks")
-    p.set_defaults(func=_check)
 
-    p = sub.add_parser(
-        "mark", help="mark colours on frames in the terminal (writes a marks file)",
+
+def _add_mark(sub: argparse._SubParsersAction) -> None:
+    p = add_command(
+        sub, "mark", _mark, help="mark colours on frames in the terminal (writes a marks file)",
         description="Shows each frame in the terminal (24-bit colour, two pixels a character, "
                     "a ruler every 10 px) and reads lines `COLOR X Y W H` (a rectangle), "
                     "`undo`, `next` or `quit`; the marks go to --out as you enter them.",
@@ -80,10 +91,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", required=True, metavar="TOML", help="the marks file to write (appended to)")
     p.add_argument("--scale", type=int, default=1, choices=(1, 2, 4),
                    help="show every Nth pixel (for frames wider than the terminal)")
-    p.set_defaults(func=_mark)
 
-    p = sub.add_parser(
-        "grab", help="save frames of the live camera stream (nad-camera) as image files",
+
+def _add_grab(sub: argparse._SubParsersAction) -> None:
+    p = add_command(
+        sub, "grab", _grab, help="save frames of the live camera stream (nad-camera) as image files",
         description="Subscribe to camera/image on the bus and write every Nth frame as a PNG, "
                     "to mark them for `nad vision calibrate`.",
     )
@@ -94,7 +106,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--count", type=int, default=20, help="frames to save (default 20)")
     p.add_argument("--every", type=int, default=10, help="save one frame in N (default 10)")
     p.add_argument("--timeout", type=float, default=60.0, metavar="S", help="give up after S s")
-    p.set_defaults(func=_grab)
 
 
 def _fail(err: Exception | str, code: int = 2) -> int:
@@ -110,6 +121,13 @@ def _frames_and_marks(sources: list[str], marks_path: str) -> tuple[list, list[M
             raise MarksError(f"{marks_path}: the marks give frame numbers: name the SOURCEs")
     frames = read_sources(sources)
     return frames, marks, frame_index(marks, frames, marks_path)
+
+
+def _config_and_marks(config_path: str | None, sources: list[str], marks_path: str) -> tuple:
+    """The vision configuration (the built-in one if no path), the frames and their marks."""
+    config = load_vision_config(config_path)
+    frames, _, by_frame = _frames_and_marks(sources, marks_path)
+    return config, frames, by_frame
 
 
 def _write_masks(path: Path, config, frames, by_frame: dict[int, list[Mark]]) -> list[Path]:
@@ -132,8 +150,7 @@ def _write_masks(path: Path, config, frames, by_frame: dict[int, list[Mark]]) ->
 
 def _calibrate(args: argparse.Namespace) -> int:
     try:
-        base = load_vision_config(args.base)
-        frames, _, by_frame = _frames_and_marks(args.sources, args.marks)
+        base, frames, by_frame = _config_and_marks(args.base, args.sources, args.marks)
     except (VisionConfigError, MarksError) as err:
         return _fail(err)
     print(f"calibrating from {sum(len(m) for m in by_frame.values())} marks on {len(by_frame)} "
@@ -155,8 +172,7 @@ def _calibrate(args: argparse.Namespace) -> int:
 
 def _check(args: argparse.Namespace) -> int:
     try:
-        config = load_vision_config(args.config)
-        frames, _, by_frame = _frames_and_marks(args.sources, args.labels)
+        config, frames, by_frame = _config_and_marks(args.config, args.sources, args.labels)
     except (VisionConfigError, MarksError) as err:
         return _fail(err)
     result = check(config, [f for _, f in frames], by_frame)

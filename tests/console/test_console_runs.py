@@ -77,41 +77,8 @@ def test_replay_shows_the_recording_with_goal_controls_disabled(procs):
         assert view["states"]["iDelivered"] == "excited"
 
 
-TINY = """
-[network]
-name = "tiny"
-[[neuron]]
-number = 0
-label = "see"
-category = "perceptual"
-[[neuron]]
-number = 1
-label = "go"
-category = "motor"
-self = 0.25
-and = { see = 0.25 }
-inhibited_by = { done = 0.5 }
-[[neuron]]
-number = 2
-label = "done"
-category = "success"
-self = 0.75
-and = { go = 0.25 }
-[[neuron]]
-number = 3
-label = "iDone"
-category = "intention"
-self = 0.75
-and = { done = 0.25 }
-goal_source = 0.75
-[goal.finish]
-intention = "iDone"
-"""
-
-
-def test_any_network_file_and_a_foreign_org_state(procs, tmp_path):
-    net = tmp_path / "tiny.toml"
-    net.write_text(TINY)
+def test_any_network_file_and_a_foreign_org_state(procs):
+    net = REPO / "tests/data/networks/tiny.toml"
     port, web = free_port(), free_port()
     procs.python("router", *router_args(port))
     wait_listening(port)
