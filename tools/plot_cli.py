@@ -112,6 +112,24 @@ def _stderr(text: str) -> None:
     print(text, file=sys.stderr)
 
 
+class _Figures:
+    """What plot_recording writes and warns about, reported as it goes."""
+
+    def __init__(self, out: Path, say: Callable[[str], None], warn_to: Callable[[str], None]):
+        self.out, self.say, self.warn_to = out, say, warn_to
+        self.written: list[Path] = []
+        self.warnings: list[str] = []
+
+    def warn(self, text: str) -> None:
+        self.warnings.append(text)
+        self.warn_to(f"warning: {text}")
+
+    def wrote(self, files: list[Path]) -> None:
+        self.written.extend(files)
+        for f in files:
+            self.say(f"wrote {f}")
+
+
 def plot_recording(path: str | Path, out_dir: str | Path, *, network: Network | None = None,
                    scenario: str | None = None, robot: str | None = None,
                    say: Callable[[str], None] = print,
@@ -121,72 +139,80 @@ def plot_recording(path: str | Path, out_dir: str | Path, *, network: Network | 
     Raises PlotError when the file cannot be read as a recording.
     """
     # here, not at the top: matplotlib, scipy and the renderer cost every `nad` command ~0.7 s
-    from nad.services.organization.network import NetworkError
-    from nad.services.organization.plots import matrix_figure
-    from nad.sim.render import save_png
-    from nad.sim.world import World
     from nad.tools import recording_plots as rp
 
     rec = read_recording(path, robot)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    written: list[Path] = []
-    warnings: list[str] = []
-
-    def warn(text: str) -> None:
-        warnings.append(text)
-        warn_to(f"warning: {text}")
-
-    def wrote(files: list[Path]) -> None:
-        written.extend(files)
-        for f in files:
-            say(f"wrote {f}")
-
+    figs = _Figures(out, say, warn_to)
     if rec.malformed:
-        warn(f"{rec.malformed} malformed message(s) skipped")
+        figs.warn(f"{rec.malformed} malformed message(s) skipped")
     scenario = scenario or rec.metadata.get("scenario", "")
     task = rp.task_label(scenario, Path(path).stem)
-    goal = rec.metadata.get("goal", "")
+    _time_courses(rec, task, figs)
+    _motor_sequence(rec, task, figs)
+    _trajectory(rec, scenario, figs)
+    _coupling_matrix(rec, network, figs)
+    return figs.written, figs.warnings
+
+
+def _time_courses(rec: Recorded, task: str, figs: _Figures) -> None:
+    from nad.tools import recording_plots as rp
 
     history = rp.neuron_history(rec.of("org/state"))
     if history is None:
-        warn(f"no nad/{rec.robot}/org/state messages: time courses skipped")
-    else:
-        if history.skipped:
-            warn(f"{history.skipped} org/state message(s) with another neuron count left out")
-        wrote(rp.time_course_figures(history, task, out))
+        figs.warn(f"no nad/{rec.robot}/org/state messages: time courses skipped")
+        return
+    if history.skipped:
+        figs.warn(f"{history.skipped} org/state message(s) with another neuron count left out")
+    figs.wrote(rp.time_course_figures(history, task, figs.out))
+
+
+def _motor_sequence(rec: Recorded, task: str, figs: _Figures) -> None:
+    from nad.tools import recording_plots as rp
 
     behaviors = rec.of("org/behaviors")
     if not behaviors:
-        warn(f"no nad/{rec.robot}/org/behaviors messages: motor sequence skipped")
-    else:
-        rows = rp.on_periods(behaviors, rec.t0_ns)
-        events = rp.goal_events(rec.of("org/goal/status"), rec.t0_ns)
-        title = f"Motor sequence in task {task}" + (f" ({goal})" if goal else "")
-        wrote([rp.gantt_figure(rows, events, out / "motor_sequence.png", title,
-                               duration=(rec.end_ns - rec.t0_ns) / 1e9)])
+        figs.warn(f"no nad/{rec.robot}/org/behaviors messages: motor sequence skipped")
+        return
+    goal = rec.metadata.get("goal", "")
+    rows = rp.on_periods(behaviors, rec.t0_ns)
+    events = rp.goal_events(rec.of("org/goal/status"), rec.t0_ns)
+    title = f"Motor sequence in task {task}" + (f" ({goal})" if goal else "")
+    figs.wrote([rp.gantt_figure(rows, events, figs.out / "motor_sequence.png", title,
+                                duration=(rec.end_ns - rec.t0_ns) / 1e9)])
+
+
+def _trajectory(rec: Recorded, scenario: str, figs: _Figures) -> None:
+    from nad.sim.render import save_png
+    from nad.sim.world import World
+    from nad.tools import recording_plots as rp
 
     truths = rec.of("sim/truth")
     if not truths:
-        warn(f"no nad/{rec.robot}/sim/truth messages: trajectory skipped")
+        figs.warn(f"no nad/{rec.robot}/sim/truth messages: trajectory skipped")
     elif not scenario:
-        warn("the recording names no scenario: trajectory skipped (give --scenario NAME)")
+        figs.warn("the recording names no scenario: trajectory skipped (give --scenario NAME)")
     else:
         try:
             world = World.from_scenario(scenario)
         except ScenarioError as err:
-            warn(f"unknown or invalid scenario, trajectory skipped: {err}")
+            figs.warn(f"unknown or invalid scenario, trajectory skipped: {err}")
         else:
-            wrote([save_png(out / "trajectory.png", rp.trajectory_image(world, truths))])
+            figs.wrote([save_png(figs.out / "trajectory.png", rp.trajectory_image(world, truths))])
+
+
+def _coupling_matrix(rec: Recorded, network: Network | None, figs: _Figures) -> None:
+    from nad.services.organization.network import NetworkError
+    from nad.services.organization.plots import matrix_figure
 
     try:
         net, how, is_warning = resolve_network(rec, network)
     except NetworkError as err:
-        warn(f"coupling matrix skipped: {err}")
+        figs.warn(f"coupling matrix skipped: {err}")
     else:
-        (warn if is_warning else say)(how)
-        wrote([matrix_figure(net, out / "coupling_matrix.png")])
-    return written, warnings
+        (figs.warn if is_warning else figs.say)(how)
+        figs.wrote([matrix_figure(net, figs.out / "coupling_matrix.png")])
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

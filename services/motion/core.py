@@ -244,6 +244,16 @@ class MotionCore:
         return self.time - self.tracks[subject].last_fix <= self.config.seen_timeout
 
     def _heading_rate(self, modes: ActiveModes, relative: dict, found: list) -> float:
+        rate = self._target_rate(modes, relative)
+        for subject in sorted(modes.explore - modes.pursue):
+            rate += self._explore_rate(subject, relative[subject])
+        for subject in set(self._explore_attractor) - modes.explore:
+            del self._explore_attractor[subject]
+        if modes.avoid or self._wandering():
+            rate += repeller_rate(found, self.config)
+        return rate
+
+    def _target_rate(self, modes: ActiveModes, relative: dict) -> float:
         c = self.config
         rate = 0.0
         # The target attractor: pursuit steers by the seen angle; an approach on its own (e.g. a
@@ -263,48 +273,44 @@ class MotionCore:
             if relative[subject] is not None:
                 aim = self._lined_up_aim(relative) if subject == "target" else relative[subject]
                 rate += c.attractor_strength * math.sin(math.atan2(aim[1], aim[0]))
-        for subject in sorted(modes.explore - modes.pursue):
-            rel = relative[subject]
-            if rel is not None and (self._seen(subject) or self._worth_facing(subject, rel)):
-                # Seen: the search is over; hold the subject ahead until pursuit takes over.
-                # Seen before (e.g. the ground while the target was searched): turn toward
-                # where it was, rather than sweeping the whole circle.
-                self._explore_attractor.pop(subject, None)
-                bearing = math.atan2(rel[1], rel[0])
-                side = math.copysign(1.0, bearing)
-                if abs(bearing) > c.recall_facing and not self._free_to_turn(side):
-                    rate -= side * c.explore_strength  # the long way round, the brick kept free
-                else:
-                    rate += c.explore_strength * math.sin(bearing)
-                continue
-            ex = self._explore_attractor.get(subject)
-            if ex is None:
-                turn = math.copysign(1.0, c.explore_rate)
-                ex = self._explore_attractor[subject] = Exploration(
-                    self.pose.theta + c.explore_lead * turn, direction=turn)
-            if ex.wander_left <= 0 and not self._free_to_turn(ex.direction):
-                ex.direction = -ex.direction
-                ex.heading, ex.turned = self.pose.theta + c.explore_lead * ex.direction, 0.0
-            if ex.wander_left > 0:
-                # Translating: hold the wander heading; the repellers steer around obstacles.
-                rate += c.explore_strength * math.sin(ex.heading - self.pose.theta)
-                continue
-            # An attractor moving on a circular arc: the heading follows it, turning on the spot.
-            # After a full turn without a sighting the subject is out of view from here (too
-            # far, or hidden behind something): drive off to look from elsewhere.
-            rate += c.explore_strength * math.sin(ex.heading - self.pose.theta)
-            # The attractor may not outrun the turn the robot can make (slower while pushing),
-            # or the heading would lag by more than pi and turn back and forth.
-            sweep = min(abs(c.explore_rate), 0.8 * (c.push_turn_rate if self._pushing() else c.max_turn_rate))
-            ex.heading += sweep * ex.direction * self._dt
-            ex.turned += sweep * self._dt
-            if ex.turned >= 2 * math.pi and not self._pushing():  # a pushed brick would be lost
-                ex.start_wander(self.pose.theta, c)
-        for subject in set(self._explore_attractor) - modes.explore:
-            del self._explore_attractor[subject]
-        if modes.avoid or self._wandering():
-            rate += repeller_rate(found, c)
         return rate
+
+    def _explore_rate(self, subject: str, rel: tuple[float, float] | None) -> float:
+        """The exploration attractor's pull on the heading for one searched subject."""
+        c = self.config
+        if rel is not None and (self._seen(subject) or self._worth_facing(subject, rel)):
+            # Seen: the search is over; hold the subject ahead until pursuit takes over.
+            # Seen before (e.g. the ground while the target was searched): turn toward
+            # where it was, rather than sweeping the whole circle.
+            self._explore_attractor.pop(subject, None)
+            bearing = math.atan2(rel[1], rel[0])
+            side = math.copysign(1.0, bearing)
+            if abs(bearing) > c.recall_facing and not self._free_to_turn(side):
+                return -side * c.explore_strength  # the long way round, the brick kept free
+            return c.explore_strength * math.sin(bearing)
+        ex = self._explore_attractor.get(subject)
+        if ex is None:
+            turn = math.copysign(1.0, c.explore_rate)
+            ex = self._explore_attractor[subject] = Exploration(
+                self.pose.theta + c.explore_lead * turn, direction=turn)
+        if ex.wander_left <= 0 and not self._free_to_turn(ex.direction):
+            ex.direction = -ex.direction
+            ex.heading, ex.turned = self.pose.theta + c.explore_lead * ex.direction, 0.0
+        if ex.wander_left > 0:
+            # Translating: hold the wander heading; the repellers steer around obstacles.
+            return c.explore_strength * math.sin(ex.heading - self.pose.theta)
+        # An attractor moving on a circular arc: the heading follows it, turning on the spot.
+        # After a full turn without a sighting the subject is out of view from here (too
+        # far, or hidden behind something): drive off to look from elsewhere.
+        pull = c.explore_strength * math.sin(ex.heading - self.pose.theta)
+        # The attractor may not outrun the turn the robot can make (slower while pushing),
+        # or the heading would lag by more than pi and turn back and forth.
+        sweep = min(abs(c.explore_rate), 0.8 * (c.push_turn_rate if self._pushing() else c.max_turn_rate))
+        ex.heading += sweep * ex.direction * self._dt
+        ex.turned += sweep * self._dt
+        if ex.turned >= 2 * math.pi and not self._pushing():  # a pushed brick would be lost
+            ex.start_wander(self.pose.theta, c)
+        return pull
 
     def _free_to_turn(self, side: float) -> bool:
         """May the robot turn toward ``side`` (+1 left, -1 right)? While pushing, not when an IR

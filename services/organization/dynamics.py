@@ -104,6 +104,17 @@ def _segments(rows: list[np.ndarray], dummy: int) -> tuple[np.ndarray, np.ndarra
     return np.concatenate(flat), starts
 
 
+def _check_couplings(n: int, A: sp.csr_matrix, H: sp.csr_matrix, G: sp.csr_matrix) -> None:
+    """A, H and gamma are n x n and non-negative; gamma has no diagonal."""
+    for name, mat in (("A", A), ("H", H), ("gamma", G)):
+        if mat.shape != (n, n):
+            raise ValueError(f"{name} has shape {mat.shape}, expected ({n}, {n})")
+        if mat.nnz and mat.data.min() < 0:
+            raise ValueError(f"{name} has negative entries; inhibition belongs in gamma (stored positive)")
+    if np.any(G.diagonal() != 0):
+        raise ValueError("gamma has a non-zero diagonal (no self-inhibition)")
+
+
 class _StepViews:
     """The fixed slices of the step's buffers, made once (a slice costs about as much as a
     ufunc call on ~100 elements)."""
@@ -126,13 +137,7 @@ class Dynamics:
         params.check()
         A, H, G = _as_csr(A), _as_csr(H), _as_csr(gamma)
         n = A.shape[0]
-        for name, mat in (("A", A), ("H", H), ("gamma", G)):
-            if mat.shape != (n, n):
-                raise ValueError(f"{name} has shape {mat.shape}, expected ({n}, {n})")
-            if mat.nnz and mat.data.min() < 0:
-                raise ValueError(f"{name} has negative entries; inhibition belongs in gamma (stored positive)")
-        if np.any(G.diagonal() != 0):
-            raise ValueError("gamma has a non-zero diagonal (no self-inhibition)")
+        _check_couplings(n, A, H, G)
         self.n = n
         self.params = params
         self.sparse = n > SPARSE_THRESHOLD if sparse is None else sparse
@@ -146,6 +151,12 @@ class Dynamics:
             raise ValueError(f"M must be a non-negative vector of length {n} (its diagonal)")
         self.M = M.copy()
 
+        a_off, h_off = self._build_weights(A, H, G)
+        self._build_gather(a_off, h_off)
+        self._allocate_buffers()
+
+    def _build_weights(self, A, H, G) -> tuple[sp.csr_matrix, sp.csr_matrix]:
+        """The stacked weight matrix; returns the off-diagonal A and H the gather layout needs."""
         a_diag = A.diagonal()
         a_off = (A - sp.diags(a_diag)).tocsr()
         a_off.eliminate_zeros()
@@ -157,7 +168,11 @@ class Dynamics:
         linear = (sp.diags(a_diag) + h_off - g_off).tocsr()
         stacked = sp.vstack([linear, a_off]).tocsr()
         self._W = stacked if self.sparse else stacked.toarray()
+        return a_off, h_off
 
+    def _build_gather(self, a_off: sp.csr_matrix, h_off: sp.csr_matrix) -> None:
+        """Which sigmoid entries each product of eqs. 4 and 8 multiplies."""
+        n = self.n
         # Gather layout of the sigmoid buffer: [sig(u) | sig(m) | 1 - sig(m) | 1.0].
         one = 3 * n
         and_rows = [a_off.indices[a_off.indptr[i]:a_off.indptr[i + 1]] for i in range(n)]
@@ -171,6 +186,9 @@ class Dynamics:
         # Few neurons: two calls (take, reduceat) beat K multiplies; many: the other way round.
         self._columns = ColumnProducts(self._gather, self._starts) if self.sparse else None
 
+    def _allocate_buffers(self) -> None:
+        """State, stimuli and the step's scratch buffers, allocated once."""
+        n, params = self.n, self.params
         self.x = np.full(2 * n, params.h)  # [u ; m]
         self.u = self.x[:n]
         self.m = self.x[n:]
@@ -181,7 +199,7 @@ class Dynamics:
         # Constant terms: h for both layers, plus the "1 -" of eq. 8 for the motivational one.
         self._const = np.concatenate([np.full(n, params.h), np.full(n, params.h + 1.0)])
         self._sig = np.empty(3 * n + 1)
-        self._sig[one] = 1.0
+        self._sig[3 * n] = 1.0  # the gather's "1.0" entry
         self._g = np.empty(self._gather.size)
         self._prod = np.empty(2 * n)
         self._ws = np.empty(2 * n)

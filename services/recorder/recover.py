@@ -98,61 +98,74 @@ def recover(src: str | Path, dst: str | Path | None = None, *, overwrite: bool =
     return report
 
 
-def _copy(f_in, f_out, src: Path, dst: Path) -> RecoverReport:
-    result = ScanResult()
-    writer = Writer(f_out)
-    started = False
-    schema_ids: dict[int, int] = {}
-    channel_ids: dict[int, int] = {}
-    channels: dict[int, Channel] = {}  # by new id, for the loss accounting
-    tracker = LossTracker()
-    counts = {"messages": 0, "metadata": 0, "attachments": 0, "orphans": 0}
-    had_loss = False
+class _RecordCopier:
+    """Copies intact records into a new file: ids renumbered, a message of an unknown channel
+    counted as an orphan, the loss table recounted from the copied message headers."""
 
-    def start(profile: str = "", library: str = "nad-recorder (recovered)") -> None:
-        nonlocal started
-        if not started:
-            writer.start(profile=profile, library=library)
-            started = True
+    def __init__(self, writer: Writer) -> None:
+        self.writer = writer
+        self.started = False
+        self.schema_ids: dict[int, int] = {}
+        self.channel_ids: dict[int, int] = {}
+        self.channels: dict[int, Channel] = {}  # by new id, for the loss accounting
+        self.tracker = LossTracker()
+        self.counts = {"messages": 0, "metadata": 0, "attachments": 0, "orphans": 0}
+        self.had_loss = False
 
-    for record in scan_records(f_in, result):
+    def start(self, profile: str = "", library: str = "nad-recorder (recovered)") -> None:
+        if not self.started:
+            self.writer.start(profile=profile, library=library)
+            self.started = True
+
+    def copy(self, record: object) -> None:
         if isinstance(record, Header):
-            start(record.profile, record.library)
-            continue
-        start()
+            self.start(record.profile, record.library)
+            return
+        self.start()
+        writer, counts = self.writer, self.counts
         if isinstance(record, Message):
-            new_id = channel_ids.get(record.channel_id)
+            new_id = self.channel_ids.get(record.channel_id)
             if new_id is None:
                 counts["orphans"] += 1
-                continue
+                return
             writer.add_message(new_id, record.log_time, record.data, record.publish_time,
                                record.sequence)
             counts["messages"] += 1
-            account(tracker, channels[new_id], record.data)
-        elif isinstance(record, Schema) and record.id not in schema_ids:
-            schema_ids[record.id] = writer.register_schema(record.name, record.encoding, record.data)
-        elif isinstance(record, Channel) and record.id not in channel_ids:
+            account(self.tracker, self.channels[new_id], record.data)
+        elif isinstance(record, Schema) and record.id not in self.schema_ids:
+            self.schema_ids[record.id] = writer.register_schema(record.name, record.encoding,
+                                                                record.data)
+        elif isinstance(record, Channel) and record.id not in self.channel_ids:
             new_id = writer.register_channel(record.topic, record.message_encoding,
-                                             schema_ids.get(record.schema_id, 0),
+                                             self.schema_ids.get(record.schema_id, 0),
                                              dict(record.metadata))
-            channel_ids[record.id] = new_id
-            channels[new_id] = record
+            self.channel_ids[record.id] = new_id
+            self.channels[new_id] = record
         elif isinstance(record, Metadata):
             writer.add_metadata(record.name, dict(record.metadata))
             counts["metadata"] += 1
-            had_loss = had_loss or record.name == LOSS_METADATA
+            self.had_loss = self.had_loss or record.name == LOSS_METADATA
         elif isinstance(record, Attachment):
             writer.add_attachment(record.create_time, record.log_time, record.name,
                                   record.media_type, record.data)
             counts["attachments"] += 1
-    start()
+
+
+def _copy(f_in, f_out, src: Path, dst: Path) -> RecoverReport:
+    result = ScanResult()
+    writer = Writer(f_out)
+    copier = _RecordCopier(writer)
+    for record in scan_records(f_in, result):
+        copier.copy(record)
+    copier.start()
+    counts, had_loss = copier.counts, copier.had_loss
     if not had_loss:
-        writer.add_metadata(LOSS_METADATA, tracker.summary(rebuilt=True).to_metadata())
+        writer.add_metadata(LOSS_METADATA, copier.tracker.summary(rebuilt=True).to_metadata())
     report = RecoverReport(
         source=str(src), output=str(dst), source_bytes=result.size, good_bytes=result.good_bytes,
         complete=result.complete, messages=counts["messages"], chunks=result.chunks,
         corrupt_chunks=result.corrupt_chunks, corrupt_records=result.corrupt_records,
-        schemas=len(schema_ids), channels=len(channel_ids), metadata=counts["metadata"],
+        schemas=len(copier.schema_ids), channels=len(copier.channel_ids), metadata=counts["metadata"],
         attachments=counts["attachments"], orphan_messages=counts["orphans"],
         loss_rebuilt=not had_loss, stop_reason=result.stop_reason,
     )

@@ -20,7 +20,7 @@ from pathlib import Path
 from mcap.writer import CompressionType, Writer
 
 from nad import bus_schemas
-from nad.bus_schemas.header import peek_header
+from nad.bus_schemas.header import Header, peek_header
 from nad.services.recorder.budget import EvidenceBudget
 from nad.services.recorder.channels import (
     MALFORMED_ENCODING_FIELD,
@@ -203,55 +203,71 @@ class RecordingWriter:
             header = peek_header(payload) if message_encoding is not None and not oversize else None
             malformed = False
             if header is not None and message_encoding is not None:  # (a header implies an encoding)
-                log_time = header.stamp + self._offset
-                if not 0 <= log_time < _U64:
-                    log_time = header.stamp
-                self._loss.observe(key, header.source, header.seq)
-                data = payload if message_encoding == MESSAGE_ENCODING else wrap(payload)
-                log_line = _is_log_line(key)
-                self.file_clock.decide(header.stamp, log_line)
-                enc = message_encoding
-
-                def channel() -> int:
-                    return self._bus_channel(key, enc)
-                if self.file_clock.waits(header.stamp, log_line):
-                    self._wait(_Pending(channel, data, receive_ns, header.seq, len(payload), log_time))
-                elif self.file_clock.is_foreign(header.stamp) and self._last_log is not None:
-                    self.file_clock.foreign += 1  # at the file's time: one clock per file
-                    if self._split_size is not None:
-                        self._maybe_split(None)
-                    self._add(channel(), self._last_log, data, receive_ns, header.seq, len(payload))
-                else:
-                    if self._split_size is not None or self._split_ns is not None:
-                        self._maybe_split(log_time)
-                    self._add(channel(), log_time, data, receive_ns, header.seq, len(payload))
-                    self._last_log = log_time
-                    self._write_pending(log_time)
+                self._write_bus(key, payload, receive_ns, header, message_encoding)
             else:
                 malformed = oversize or bus_encoded or bus_schemas.topic_for_key(key) is not None
-                if oversize:
-                    self._loss.count_oversize(key)
-                elif malformed and not self.evidence.take(len(payload)):
-                    self._loss.count_skipped(key)
+                if not self._count_unparsed(key, len(payload), malformed, oversize):
                     return False
-                elif malformed:
-                    self._loss.count_malformed(key)
-                if malformed:
-                    spec = (MALFORMED_PREFIX + key, RAW_ENCODING,
-                            {MALFORMED_FIELD: key, MALFORMED_ENCODING_FIELD: encoding or MESSAGE_ENCODING})
-                else:
-                    spec = (key, str(encoding), {})
-                if self._last_log is None:
-                    self._wait(_Pending(functools.partial(self._raw_channel, *spec), payload, receive_ns))
-                else:
-                    if self._split_size is not None:
-                        self._maybe_split(None)
-                    self._add(self._raw_channel(*spec), self._last_log, payload, receive_ns, 0)
+                self._write_unparsed(key, payload, receive_ns, encoding, malformed)
             if self._flush_interval is not None:
                 now = self._clock()
                 if now - self._last_flush >= self._flush_interval:
                     self._flush(now)
             return not malformed
+
+    def _write_bus(self, key: str, payload: bytes, receive_ns: int, header: Header,
+                   message_encoding: str) -> None:
+        """A bus message: its header gives log time, seq and loss accounting (under the lock)."""
+        log_time = header.stamp + self._offset
+        if not 0 <= log_time < _U64:
+            log_time = header.stamp
+        self._loss.observe(key, header.source, header.seq)
+        data = payload if message_encoding == MESSAGE_ENCODING else wrap(payload)
+        log_line = _is_log_line(key)
+        self.file_clock.decide(header.stamp, log_line)
+
+        def channel() -> int:
+            return self._bus_channel(key, message_encoding)
+        if self.file_clock.waits(header.stamp, log_line):
+            self._wait(_Pending(channel, data, receive_ns, header.seq, len(payload), log_time))
+        elif self.file_clock.is_foreign(header.stamp) and self._last_log is not None:
+            self.file_clock.foreign += 1  # at the file's time: one clock per file
+            if self._split_size is not None:
+                self._maybe_split(None)
+            self._add(channel(), self._last_log, data, receive_ns, header.seq, len(payload))
+        else:
+            if self._split_size is not None or self._split_ns is not None:
+                self._maybe_split(log_time)
+            self._add(channel(), log_time, data, receive_ns, header.seq, len(payload))
+            self._last_log = log_time
+            self._write_pending(log_time)
+
+    def _count_unparsed(self, key: str, size: int, malformed: bool, oversize: bool) -> bool:
+        """Count a payload stored unparsed; False: malformed past the evidence budget (skipped)."""
+        if oversize:
+            self._loss.count_oversize(key)
+        elif malformed and not self.evidence.take(size):
+            self._loss.count_skipped(key)
+            return False
+        elif malformed:
+            self._loss.count_malformed(key)
+        return True
+
+    def _write_unparsed(self, key: str, payload: bytes, receive_ns: int, encoding: str | None,
+                        malformed: bool) -> None:
+        """A payload stored byte for byte: malformed ones under ``malformed/<key>``, a foreign
+        encoding on its own key; at the newest log time, or waiting for the first one."""
+        if malformed:
+            spec = (MALFORMED_PREFIX + key, RAW_ENCODING,
+                    {MALFORMED_FIELD: key, MALFORMED_ENCODING_FIELD: encoding or MESSAGE_ENCODING})
+        else:
+            spec = (key, str(encoding), {})
+        if self._last_log is None:
+            self._wait(_Pending(functools.partial(self._raw_channel, *spec), payload, receive_ns))
+        else:
+            if self._split_size is not None:
+                self._maybe_split(None)
+            self._add(self._raw_channel(*spec), self._last_log, payload, receive_ns, 0)
 
     def write_derived(self, topic: str, schema: tuple[str, str, bytes], payload: bytes,
                       log_time: int, publish_time: int) -> None:

@@ -267,13 +267,9 @@ def _overlap(a: _Stats, b: _Stats, boxes: dict[str, _Box]) -> bool:
     return not (ba.hue[1] < bb.hue[0] + shift or bb.hue[1] + shift < ba.hue[0])
 
 
-def fit(frames: Sequence[np.ndarray], marks: dict[int, list[Mark]],
-        base: VisionConfig | None = None) -> Fit:
-    """The configuration the marks give; raises CalibrationError when they cannot."""
-    base = base or VisionConfig.default()
-    names = list(dict.fromkeys(m.color for ms in marks.values() for m in ms if m.color != FLOOR))
-    if not names:
-        raise CalibrationError("no colour is marked (only floor marks)")
+def _marked_kinds(names: list[str], marks: dict[int, list[Mark]],
+                  base: VisionConfig) -> dict[str, Kind]:
+    """Each marked colour's kind: as a mark gives it, else as the base configuration has it."""
     kinds: dict[str, Kind] = {}
     for name in names:
         given = {m.kind for ms in marks.values() for m in ms if m.color == name and m.kind}
@@ -283,6 +279,28 @@ def fit(frames: Sequence[np.ndarray], marks: dict[int, list[Mark]],
             raise CalibrationError(f"colour {name!r} is not in the base configuration: give its "
                                    f"kind (object or ground) in one of its marks", (name,))
         kinds[name] = kind
+    return kinds
+
+
+def _check_separable(names: list[str], stats: dict[str, _Stats], boxes: dict[str, _Box]) -> None:
+    """Every two colours' boxes overlap in no channel, or a cut separates them (narrowing the boxes)."""
+    for i, a in enumerate(names):
+        for b in names[i + 1:]:
+            if _overlap(stats[a], stats[b], boxes) and not _separate(stats[a], stats[b], boxes):
+                raise CalibrationError(
+                    f"cannot separate {a} from {b}: their marked pixels overlap in hue, "
+                    f"saturation and value alike (mark them under the same light, or give the "
+                    f"bricks and patches colours further apart)", (a, b))
+
+
+def fit(frames: Sequence[np.ndarray], marks: dict[int, list[Mark]],
+        base: VisionConfig | None = None) -> Fit:
+    """The configuration the marks give; raises CalibrationError when they cannot."""
+    base = base or VisionConfig.default()
+    names = list(dict.fromkeys(m.color for ms in marks.values() for m in ms if m.color != FLOOR))
+    if not names:
+        raise CalibrationError("no colour is marked (only floor marks)")
+    kinds = _marked_kinds(names, marks, base)
     raw = {i: frames[i] for i in marks}
     floor_raw = _marked(frames, marks, FLOOR, raw)
     notes = []
@@ -303,13 +321,7 @@ def fit(frames: Sequence[np.ndarray], marks: dict[int, list[Mark]],
     stats = {n: _stats(n, kinds[n], _hsv(_marked(frames, marks, n, prepared)), floor_hsv)
              for n in names}
     boxes = {n: _box(s) for n, s in stats.items()}
-    for i, a in enumerate(names):
-        for b in names[i + 1:]:
-            if _overlap(stats[a], stats[b], boxes) and not _separate(stats[a], stats[b], boxes):
-                raise CalibrationError(
-                    f"cannot separate {a} from {b}: their marked pixels overlap in hue, "
-                    f"saturation and value alike (mark them under the same light, or give the "
-                    f"bricks and patches colours further apart)", (a, b))
+    _check_separable(names, stats, boxes)
     colors = []
     for n in names:
         box = boxes[n]

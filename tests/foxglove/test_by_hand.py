@@ -71,6 +71,26 @@ def _streams(payloads) -> set[tuple[str, int]]:
     return {(h.source, h.seq) for h in map(peek_header, payloads) if h is not None}
 
 
+def _wait_for_every_recorded_message(out, client: Client, procs) -> dict[str, list[bytes]]:
+    """The recording's bus messages by key, once the client has every one (but the camera's,
+    which it gets as foxglove/camera_image)."""
+    recorded: dict[str, list[bytes]] = defaultdict(list)
+    for m in open_recording(out):
+        if not m.key.startswith("foxglove/"):
+            recorded[m.key].append(m.payload)
+    wanted = {k: _streams(v) for k, v in recorded.items() if k != CAMERA}
+
+    def seen_all():
+        return all(_streams(client.got.get(k, [])) >= s for k, s in wanted.items())
+    try:
+        wait_until(seen_all, 30, "the client has every recorded message")
+    except AssertionError:
+        short = {k: len(s - _streams(client.got.get(k, []))) for k, s in wanted.items()}
+        pytest.fail(f"messages the client missed, per key: { {k: n for k, n in short.items() if n} }\n"
+                    f"{procs.errors('foxglove')[-2000:]}", pytrace=False)
+    return recorded
+
+
 def test_a_client_from_before_the_run_sees_everything_and_the_recording_has_one_clock(procs, tmp_path):
     port, fport = free_port(), free_port()
     env = bus_env(port)
@@ -100,20 +120,7 @@ def test_a_client_from_before_the_run_sees_everything_and_the_recording_has_one_
         recorder.terminate()
         assert recorder.wait(timeout=30) == 0, procs.errors("recorder")[-2000:]
 
-        recorded: dict[str, list[bytes]] = defaultdict(list)
-        for m in open_recording(out):
-            if not m.key.startswith("foxglove/"):
-                recorded[m.key].append(m.payload)
-        wanted = {k: _streams(v) for k, v in recorded.items() if k != CAMERA}
-
-        def seen_all():
-            return all(_streams(client.got.get(k, [])) >= s for k, s in wanted.items())
-        try:
-            wait_until(seen_all, 30, "the client has every recorded message")
-        except AssertionError:
-            short = {k: len(s - _streams(client.got.get(k, []))) for k, s in wanted.items()}
-            pytest.fail(f"messages the client missed, per key: { {k: n for k, n in short.items() if n} }\n"
-                        f"{procs.errors('foxglove')[-2000:]}", pytrace=False)
+        recorded = _wait_for_every_recorded_message(out, client, procs)
     finally:
         client.stop()
 

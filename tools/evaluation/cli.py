@@ -74,13 +74,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
         params = goal_params(args)
     except ValueError as err:
         return _error(str(err))
-    if args.jobs < 0:
-        return _error("--jobs must be >= 0")
-    if not 0.0 <= args.min_success <= 1.0:
-        return _error("--min-success must be between 0 and 1")
-    if args.timeout <= 0:
-        return _error("--timeout must be > 0")
-    problem = _check_goal(args.goal, params, args.network) or _check_realism(args.realism)
+    problem = _check_options(args, params)
     if problem:
         return _error(problem)
     out: Path = args.out or Path("runs") / f"eval-{args.goal}-{time.strftime('%Y%m%d-%H%M%S')}"
@@ -122,6 +116,17 @@ def cmd_eval(args: argparse.Namespace) -> int:
     print(f"results in {out}/ (results.csv, results.json)")
     failed_honesty = summary.counts["false_success"] or summary.counts["error"]
     return 1 if failed_honesty or summary.success_rate < args.min_success else 0
+
+
+def _check_options(args: argparse.Namespace, params: dict[str, str]) -> str | None:
+    """The first bad option of ``nad eval``, named, before any run."""
+    if args.jobs < 0:
+        return "--jobs must be >= 0"
+    if not 0.0 <= args.min_success <= 1.0:
+        return "--min-success must be between 0 and 1"
+    if args.timeout <= 0:
+        return "--timeout must be > 0"
+    return _check_goal(args.goal, params, args.network) or _check_realism(args.realism)
 
 
 def _check_realism(realism: str | None) -> str | None:
