@@ -17,7 +17,7 @@ from nad.bus_schemas.robot import CONTROL_TICK
 from nad.services.dataflow import inputs
 from nad.services.motion.config import MotionConfig, load_motion_config
 from nad.services.motion.core import MotionCore
-from nad.services.runtime import Node, TimeMode
+from nad.services.runtime import ServiceNode, TimeMode
 
 INPUTS = inputs("motion")  # the dataflow's declaration (nad.services.dataflow)
 
@@ -41,7 +41,7 @@ def checked(args: argparse.Namespace) -> MotionSettings:
 class MotionNode:
     """Runs the motion core on its inputs and publishes the commands it gives."""
 
-    def __init__(self, node: Node, settings: MotionSettings):
+    def __init__(self, node: ServiceNode, settings: MotionSettings):
         self.node = node
         self.core = MotionCore(settings.config)
         self.pubs = {s: node.publisher(s) for s in ("cmd/wheels", "cmd/arm", "cmd/gripper", "motion/state")}
@@ -81,7 +81,7 @@ class MotionNode:
             self.fire()
 
 
-def build(node: Node, settings: MotionSettings) -> None:
+def build(node: ServiceNode, settings: MotionSettings) -> None:
     motion = MotionNode(node, settings)
     if node.time_mode is TimeMode.LOCKSTEP:
         node.on_tick(INPUTS, lambda tick, msgs: motion.act(tick.stamp, tick.dt, msgs))

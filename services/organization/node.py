@@ -19,7 +19,7 @@ from nad.services.organization.core import OrganizationCore
 from nad.services.organization.goals import GoalBook, GoalError
 from nad.services.organization.network import Network, load_network
 from nad.services.organization.script import ScriptEntry, ScriptRunner, load_script
-from nad.services.runtime import Node, Tick
+from nad.services.runtime import ServiceNode, Tick
 from nad.services.runtime.pairs import parse_pairs
 
 INPUTS = inputs("organization")  # the dataflow's declaration (nad.services.dataflow)
@@ -54,7 +54,7 @@ def checked(args: argparse.Namespace) -> OrgSettings:
     return OrgSettings(network, args.seed, goal, script, args.goals_skip, args.period)
 
 
-def build(node: Node, settings: OrgSettings) -> None:
+def build(node: ServiceNode, settings: OrgSettings) -> None:
     core = OrganizationCore(settings.network, seed=settings.seed)
     state_pub = node.publisher("org/state")
     behaviors_pub = node.publisher("org/behaviors")

@@ -14,7 +14,7 @@ import cv2
 
 from nad.bus_schemas import UNSTAMPED, Behaviors, CameraImage, Detections
 from nad.services.dataflow import inputs
-from nad.services.runtime import Node, TimeMode
+from nad.services.runtime import ServiceNode, TimeMode
 from nad.services.vision.config import VisionConfig, load_vision_config
 from nad.services.vision.core import VisionCore, image_from_message, use_opencv_threads
 from nad.services.vision.debug import debug_image
@@ -43,7 +43,7 @@ def checked(args: argparse.Namespace) -> VisionSettings:
 class VisionNode:
     """Each camera frame to detections, for the colours the organization last asked for."""
 
-    def __init__(self, node: Node, settings: VisionSettings):
+    def __init__(self, node: ServiceNode, settings: VisionSettings):
         self.node = node
         self.core = VisionCore(settings.config)
         self.pub = node.publisher("vision/detections")
@@ -75,7 +75,7 @@ class VisionNode:
                                     target_color=self.target, ground_color=self.ground), msg.header.stamp)
 
 
-def build(node: Node, settings: VisionSettings) -> None:
+def build(node: ServiceNode, settings: VisionSettings) -> None:
     use_opencv_threads()
     vision = VisionNode(node, settings)
     if node.time_mode is TimeMode.LOCKSTEP:

@@ -1,7 +1,8 @@
 """The whole system in one process, without the bus: the nodes' own code, in lockstep order.
 
 Each service's ``build(node, settings)`` (organization, vision, motion) and the simulator's
-``SimNode`` are wired to a :class:`LocalNode` instead of a Zenoh session. Every tick runs exactly
+``SimNode`` are wired to a ``LocalNode`` (``nad.services.runtime.local``, the in-process bus)
+instead of a Zenoh session. Every tick runs exactly
 what a lockstep ``nad run`` runs: the simulator publishes the clock and the sensors of tick k,
 then each service fires with its inputs of tick k (lag 0) or k - 1 (lag 1), in the order their
 lag-0 inputs demand, and the simulator steps with motion's commands of tick k. The services'
@@ -17,133 +18,20 @@ each on a bus of its robot's own; the simulator publishes on every robot's bus a
 from __future__ import annotations
 
 import argparse
-import logging
-from collections import defaultdict
 from collections.abc import Callable, Mapping
-from typing import TYPE_CHECKING, Any, Protocol, cast
+from typing import TYPE_CHECKING, Any, cast
 
-from nad.bus_schemas import GoalRequest, Header, topic
+from nad.bus_schemas import GoalRequest
 from nad.bus_schemas.registry import DEFAULT_ROBOT
 from nad.bus_schemas.robot import CONTROL_TICK
 from nad.services.dataflow import firing_order
-from nad.services.runtime.drops import Drops
-from nad.services.runtime.publisher import M, stamped
+from nad.services.runtime.inbox import Handler
+from nad.services.runtime.local import SIM, LocalBus, LocalNode, SimLocalNode
 from nad.services.runtime.service import make_parser
-from nad.services.runtime.ticker import Tick, TimeMode
+from nad.services.runtime.ticker import Tick
 
 if TYPE_CHECKING:
     from nad.services.runtime.node import Node
-
-Handler = Callable[[Any, str], None]
-SIM = "sim"
-
-
-class LocalBus:
-    """Messages of the current and the previous tick, by topic suffix and stamp."""
-
-    def __init__(self, robot: str = DEFAULT_ROBOT) -> None:
-        self.robot = robot
-        self.subscribers: dict[str, list[Handler]] = defaultdict(list)
-        self.by_stamp: dict[str, dict[int, Any]] = defaultdict(dict)
-
-    def deliver(self, suffix: str, msg: Any) -> None:
-        self.by_stamp[suffix][msg.header.stamp] = msg
-        key = topic(suffix).key(self.robot)
-        for handler in self.subscribers[suffix]:
-            handler(msg, key)
-
-    def get(self, suffix: str, stamp: int | None) -> Any:
-        return None if stamp is None else self.by_stamp[suffix].get(stamp)
-
-    def forget_before(self, stamp: int) -> None:
-        for msgs in self.by_stamp.values():
-            for s in [s for s in msgs if s < stamp]:
-                del msgs[s]
-
-
-class Publishes(Protocol):
-    """What the services call on a publisher: one bus's :class:`LocalPublisher` or a fan-out."""
-
-    def publish(self, msg: M, stamp: int | None = None) -> M: ...
-
-
-class LocalPublisher:
-    """``publish(msg, stamp)`` like the runtime's TypedPublisher, delivered in-process."""
-
-    def __init__(self, bus: LocalBus, suffix: str, source: str) -> None:
-        self.bus, self.topic, self.source = bus, topic(suffix), source
-        self.seq = 0
-
-    def publish(self, msg: M, stamp: int | None = None) -> M:
-        header = Header(stamp=0 if stamp is None else stamp, seq=self.seq, source=self.source)
-        msg = stamped(self.topic, msg, header)
-        self.seq += 1
-        self.bus.deliver(self.topic.suffix, msg)
-        return msg
-
-
-class LocalNode:
-    """The part of ``nad.services.runtime.Node`` that the services' build functions use."""
-
-    time_mode = TimeMode.LOCKSTEP
-
-    def __init__(self, bus: LocalBus, name: str) -> None:
-        self.bus, self.name, self.robot = bus, name, bus.robot
-        self.log = logging.getLogger(name)
-        self.drops = Drops(self.log)
-        self.stopping = False
-        self.tick_inputs: dict[str, int] = {}
-        self.tick_fn: Callable[[Tick, dict[str, Any]], None] | None = None
-        self.queries: dict[str, Callable[[Any], Any]] = {}
-
-    def key(self, suffix: str, robot: str | None = None) -> str:
-        return topic(suffix).key(robot or self.robot)
-
-    def publisher(self, suffix: str, *, robot: str | None = None, source: str | None = None
-                  ) -> Publishes:
-        return LocalPublisher(self.bus, suffix, source or self.name)
-
-    def subscribe(self, suffix: str, handler: Handler, *, robot: str | None = None) -> None:
-        self.bus.subscribers[suffix].append(handler)
-
-    def drop_malformed(self, key: str, reason: str, what: str = "dropped malformed message") -> None:
-        self.drops.malformed_message(key, reason, what)
-
-    def queryable(self, suffix: str, handler: Callable[[Any], Any]) -> None:
-        self.queries[suffix] = handler
-
-    def on_tick(self, inputs: Mapping[str, int], fn: Callable[[Tick, dict[str, Any]], None],
-                period_s: float = CONTROL_TICK) -> None:
-        self.tick_inputs, self.tick_fn = dict(inputs), fn
-
-
-class SimLocalNode(LocalNode):
-    """The simulator's node: ``robot=`` picks that robot's bus; the clock goes to every bus."""
-
-    def __init__(self, buses: Mapping[str, LocalBus], default: str) -> None:
-        super().__init__(buses[default], SIM)
-        self.buses = buses
-
-    def publisher(self, suffix: str, *, robot: str | None = None, source: str | None = None
-                  ) -> Publishes:
-        buses = [self.buses[robot or self.robot]] if topic(suffix).per_robot else list(self.buses.values())
-        pubs = [LocalPublisher(bus, suffix, source or SIM) for bus in buses]
-        return pubs[0] if len(pubs) == 1 else _Fanout(pubs)
-
-    def subscribe(self, suffix: str, handler: Handler, *, robot: str | None = None) -> None:
-        self.buses[robot or self.robot].subscribers[suffix].append(handler)
-
-
-class _Fanout:
-    """One publisher for every robot's bus (the shared clock); each keeps its own seq."""
-
-    def __init__(self, pubs: list[LocalPublisher]) -> None:
-        self.pubs = pubs
-
-    def publish(self, msg: M, stamp: int | None = None) -> M:
-        for p in self.pubs:
-            out = p.publish(msg, stamp)
-        return out
 
 
 def _service_args(prog: str, add_arguments: Callable[[argparse.ArgumentParser], None],
@@ -203,7 +91,8 @@ class InProcessSystem:
         settings = SimSettings.from_argv(["--scenario", scenario, "--tick", str(tick),
                                           *(["--realism", str(realism)] if realism else [])])
         sim_node = SimLocalNode(self.buses, first) if names else LocalNode(self.bus, SIM)
-        # LocalNode is the part of Node that SimNode uses (duck typed), so the cast is sound
+        # SimNode also sets the node's sim_time_ns and, in its own loop (not run here), polls the
+        # bus: the in-process node has the part of Node it uses when stepped, so the cast is sound
         self.sim = SimNode(cast("Node", sim_node), self.world, settings)
         # each service after those whose lag-0 outputs it takes, as the dataflow declares them
         self.order = firing_order(self.nodes)

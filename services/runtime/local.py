@@ -1,0 +1,138 @@
+"""The in-process bus: services wired to each other without Zenoh, in one thread, in lockstep.
+
+A :class:`LocalBus` holds one robot's messages of the current and the previous tick by topic
+suffix and stamp, and calls its subscribers on delivery. A :class:`LocalNode` is a
+:class:`~nad.services.runtime.service_node.ServiceNode` on it (publishers stamp and count ``seq``
+as ``TypedPublisher`` does), so a service's ``build(node, settings)`` runs unchanged; the caller
+(``nad eval``'s in-process system) fires each node's tick. :class:`SimLocalNode` is the
+simulator's: it publishes on every robot's bus.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections import defaultdict
+from collections.abc import Callable, Mapping
+from typing import Any
+
+from nad.bus_schemas import Header, topic
+from nad.bus_schemas.registry import DEFAULT_ROBOT
+from nad.bus_schemas.robot import CONTROL_TICK
+from nad.services.runtime.drops import Drops
+from nad.services.runtime.inbox import Handler
+from nad.services.runtime.publisher import M, stamped
+from nad.services.runtime.service_node import Publishes
+from nad.services.runtime.tick_driver import TickHandler
+from nad.services.runtime.ticker import TimeMode
+
+SIM = "sim"
+
+
+class LocalBus:
+    """Messages of the current and the previous tick, by topic suffix and stamp."""
+
+    def __init__(self, robot: str = DEFAULT_ROBOT) -> None:
+        self.robot = robot
+        self.subscribers: dict[str, list[Handler]] = defaultdict(list)
+        self.by_stamp: dict[str, dict[int, Any]] = defaultdict(dict)
+
+    def deliver(self, suffix: str, msg: Any) -> None:
+        self.by_stamp[suffix][msg.header.stamp] = msg
+        key = topic(suffix).key(self.robot)
+        for handler in self.subscribers[suffix]:
+            handler(msg, key)
+
+    def get(self, suffix: str, stamp: int | None) -> Any:
+        return None if stamp is None else self.by_stamp[suffix].get(stamp)
+
+    def forget_before(self, stamp: int) -> None:
+        for msgs in self.by_stamp.values():
+            for s in [s for s in msgs if s < stamp]:
+                del msgs[s]
+
+
+class LocalPublisher:
+    """``publish(msg, stamp)`` like the runtime's TypedPublisher, delivered in-process."""
+
+    def __init__(self, bus: LocalBus, suffix: str, source: str) -> None:
+        self.bus, self.topic, self.source = bus, topic(suffix), source
+        self.seq = 0
+
+    def publish(self, msg: M, stamp: int | None = None) -> M:
+        header = Header(stamp=0 if stamp is None else stamp, seq=self.seq, source=self.source)
+        msg = stamped(self.topic, msg, header)
+        self.seq += 1
+        self.bus.deliver(self.topic.suffix, msg)
+        return msg
+
+
+class LocalNode:
+    """A :class:`ServiceNode` on a :class:`LocalBus`: what the services' build functions use of
+    ``Node``, in lockstep; the caller fires ``tick_fn`` with the inputs of ``tick_inputs``."""
+
+    time_mode = TimeMode.LOCKSTEP
+
+    def __init__(self, bus: LocalBus, name: str) -> None:
+        self.bus, self.name, self.robot = bus, name, bus.robot
+        self.log = logging.getLogger(name)
+        self.drops = Drops(self.log)
+        self.stopping = False
+        self.tick_inputs: dict[str, int] = {}
+        self.tick_fn: TickHandler | None = None
+        self.queries: dict[str, Callable[[Any], Any]] = {}
+
+    def key(self, suffix: str, robot: str | None = None) -> str:
+        return topic(suffix).key(robot or self.robot)
+
+    def publisher(self, suffix: str, *, robot: str | None = None, source: str | None = None
+                  ) -> Publishes:
+        return LocalPublisher(self.bus, suffix, source or self.name)
+
+    def subscribe(self, suffix: str, handler: Handler, *, robot: str | None = None) -> None:
+        self.bus.subscribers[suffix].append(handler)
+
+    def drop_malformed(self, key: str, reason: str, what: str = "dropped malformed message") -> None:
+        self.drops.malformed_message(key, reason, what)
+
+    def queryable(self, suffix: str, handler: Callable[[Any], Any]) -> None:
+        self.queries[suffix] = handler
+
+    def on_tick(self, inputs: Mapping[str, int], fn: TickHandler,
+                period_s: float = CONTROL_TICK) -> None:
+        self.tick_inputs, self.tick_fn = dict(inputs), fn
+
+    def every(self, period_s: float, fn: Callable[[], None]) -> None:
+        raise RuntimeError(f"{self.name}: an in-process node runs in lockstep and has no timers")
+
+    def now_ns(self) -> int:
+        """The newest clock stamp on its bus (0 before the first tick)."""
+        return max(self.bus.by_stamp["clock"], default=0)
+
+
+class SimLocalNode(LocalNode):
+    """The simulator's node: ``robot=`` picks that robot's bus; the clock goes to every bus."""
+
+    def __init__(self, buses: Mapping[str, LocalBus], default: str) -> None:
+        super().__init__(buses[default], SIM)
+        self.buses = buses
+
+    def publisher(self, suffix: str, *, robot: str | None = None, source: str | None = None
+                  ) -> Publishes:
+        buses = [self.buses[robot or self.robot]] if topic(suffix).per_robot else list(self.buses.values())
+        pubs = [LocalPublisher(bus, suffix, source or SIM) for bus in buses]
+        return pubs[0] if len(pubs) == 1 else _Fanout(pubs)
+
+    def subscribe(self, suffix: str, handler: Handler, *, robot: str | None = None) -> None:
+        self.buses[robot or self.robot].subscribers[suffix].append(handler)
+
+
+class _Fanout:
+    """One publisher for every robot's bus (the shared clock); each keeps its own seq."""
+
+    def __init__(self, pubs: list[LocalPublisher]) -> None:
+        self.pubs = pubs
+
+    def publish(self, msg: M, stamp: int | None = None) -> M:
+        for p in self.pubs:
+            out = p.publish(msg, stamp)
+        return out
