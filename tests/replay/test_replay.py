@@ -1,7 +1,7 @@
 """Replay-based regression tests: the cores reproduce the golden recording of task 1A exactly.
 
 A behavior change fails here with the first differing message. If the change is wanted, re-bless:
-``python -m nad.tools.golden``.
+``python -m tests.replay.golden``.
 """
 
 from __future__ import annotations

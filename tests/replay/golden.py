@@ -1,7 +1,10 @@
 """Re-bless the golden recording the replay tests run against (on purpose, after a wanted change).
 
-    python -m nad.tools.golden            # runs task 1A in lockstep, writes tests/data/task1a.mcap
-    python -m nad.tools.golden --check    # only replays the cores against the current golden file
+    python -m tests.replay.golden            # runs task 1A in lockstep, writes tests/data/task1a.mcap
+    python -m tests.replay.golden --check    # only replays the cores against the current golden file
+
+Run from the repository's root: a developer's script, kept out of the installed package (it
+writes into the checkout's tests/).
 
 The replay tests (tests/replay/) feed the recorded inputs to the organization, vision and motion
 cores and require the recorded outputs exactly, so any change of behavior fails them with the first
@@ -17,7 +20,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 GOLDEN = REPO / "tests" / "data" / "task1a.mcap"
 RUN = ["--scenario", "task1a", "--goal", "deliver", "--object", "green", "--ground", "lightblue",
        "--no-plots", "--timeout", "120"]
@@ -41,7 +44,6 @@ def bless() -> int:
 
 
 def check() -> int:
-    sys.path.insert(0, str(REPO))
     from nad.tools.core_replay import (
         first_difference,
         load_streams,
@@ -60,7 +62,7 @@ def check() -> int:
 
 
 def main() -> int:
-    parser = argparse.ArgumentParser(prog="python -m nad.tools.golden", description=__doc__,
+    parser = argparse.ArgumentParser(prog="python -m tests.replay.golden", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--check", action="store_true", help="only compare the cores with the golden file")
     args = parser.parse_args()
