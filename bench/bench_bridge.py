@@ -20,6 +20,8 @@ from nad.services.bridge.transport import KheperaLink
 
 
 class CountingSink:
+    """The bridge loop's sink: counts the proximity polls it publishes."""
+
     def __init__(self) -> None:
         self.polls = 0
 

@@ -26,8 +26,8 @@ import sys
 from pathlib import Path
 
 from nad.bus_schemas.robot import CONTROL_TICK
-from nad.services.console.options import DEFAULT_PORT as DEFAULT_CONSOLE_PORT
-from nad.services.console.options import port_number as console_port
+from nad.services.console.settings import DEFAULT_PORT as DEFAULT_CONSOLE_PORT
+from nad.services.console.settings import port_number as console_port
 from nad.services.runtime.awake import CpuAwake
 from nad.services.runtime.log import LOG_LEVELS, setup_logging
 from nad.services.runtime.service import add_low_latency_argument

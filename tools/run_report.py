@@ -85,7 +85,7 @@ class Outcome:
 
 def outcome(watch: RunWatch, last: GoalRecord | None, scenario: str) -> Outcome:
     from nad.sim.scenario import load_scenario
-    from nad.tools.evaluation.judge import World, judge, patches_of
+    from nad.tools.evaluation.judge import Evidence, judge, patches_of
 
     truth = watch.truth
     if truth is None:
@@ -95,7 +95,7 @@ def outcome(watch: RunWatch, last: GoalRecord | None, scenario: str) -> Outcome:
               for b in truth.bricks]
     if last is None:
         return Outcome(False, bricks)
-    verdict = judge(last.goal, World(truth, last.params, patches_of(load_scenario(scenario)), *watch.colors))
+    verdict = judge(last.goal, Evidence(truth, last.params, patches_of(load_scenario(scenario)), *watch.colors))
     standing = last.end == "reached" and watch.goals.cancelled_step is None
     return Outcome(standing and verdict.ok, bricks, last.goal, verdict.ok, verdict.reason)
 

@@ -6,7 +6,7 @@
   loop        SerialLoop: the serial thread (commands, polls, link health) and LoopSettings
   commands    CommandTracker: which commands to (re)write, the deadman
   readings    the poll's requests and their replies as bus message fields
-  supervisor  LinkSupervisor: the BridgeStatus state machine, counters and reconnect backoff
+  link_health LinkHealth: the BridgeStatus state machine, counters and reconnect backoff
   odometry    EncoderOdometry: pose from the encoder counts
   node, cli, probe, __main__: ``nad-bridge`` and ``nad bridge probe|emulate``
 """

@@ -24,12 +24,12 @@ from typing import Protocol
 
 from nad.bus_schemas import UNSTAMPED, BridgeStatus, Message
 from nad.services.bridge.commands import CommandTracker, is_command
+from nad.services.bridge.link_health import FailureKind, LinkHealth, StateChange
 from nad.services.bridge.odometry import EncoderOdometry
 from nad.services.bridge.protocol.errors import KheperaProtocolError, LinkClosed, LinkTimeout
 from nad.services.bridge.protocol.replies import Reply
 from nad.services.bridge.protocol.requests import Request
 from nad.services.bridge.readings import POLL_REQUESTS, collect, misaligned, refusals
-from nad.services.bridge.supervisor import FailureKind, LinkSupervisor, StateChange
 from nad.services.bridge.transport import KheperaLink
 from nad.services.runtime.log import kv
 
@@ -95,7 +95,7 @@ class SerialLoop:
         self.settings = settings or LoopSettings()
         s = self.settings
         self.commands = CommandTracker(s.deadman_s)
-        self.supervisor = LinkSupervisor(
+        self.health = LinkHealth(
             max_failures=s.max_failures, backoff_initial=s.backoff_initial_s,
             backoff_max=s.backoff_max_s,
         )
@@ -171,7 +171,7 @@ class SerialLoop:
         self._wake.clear()  # commands arriving from here on wake the next wait at once
         now = self._clock()
         if not self.link.is_open:
-            if not self.supervisor.may_open(now):
+            if not self.health.may_open(now):
                 return
             self._open(now)
             if not self.link.is_open:
@@ -194,11 +194,11 @@ class SerialLoop:
         try:
             self.link.open()
         except LinkClosed as error:
-            self._report(self.supervisor.open_failed(now, str(error)))
+            self._report(self.health.open_failed(now, str(error)))
             log.debug("open failed", extra=kv(port=self.link.url, retry_in=self._retry_in()))
             return
-        if self.supervisor.opened():
-            log.info("port reopened", extra=kv(port=self.link.url, reconnects=self.supervisor.reconnects))
+        if self.health.opened():
+            log.info("port reopened", extra=kv(port=self.link.url, reconnects=self.health.reconnects))
         with self._lock:
             self.commands.forget_robot_state()
         self._next_poll = now
@@ -219,7 +219,7 @@ class SerialLoop:
         if misaligned(results):
             # nothing of this exchange is trusted: commands are written again, readings dropped
             bad = [x for x in results if isinstance(x, KheperaProtocolError)]
-            self._report(self.supervisor.refused(len(bad), f"garbled reply: {bad[0]}"))
+            self._report(self.health.refused(len(bad), f"garbled reply: {bad[0]}"))
             return
         with self._lock:
             for request, result in zip(requests, results, strict=True):
@@ -229,9 +229,9 @@ class SerialLoop:
             self._publish_readings(stamp, results)
         refused = refusals(results)
         if refused:
-            self._report(self.supervisor.refused(len(refused), f"robot refused: {refused[0]}"))
+            self._report(self.health.refused(len(refused), f"robot refused: {refused[0]}"))
         else:
-            self._report(self.supervisor.succeeded())
+            self._report(self.health.succeeded())
 
     def _publish_readings(self, stamp: int, results: list) -> None:
         readings = collect(results)
@@ -247,7 +247,7 @@ class SerialLoop:
         self.polls += 1
 
     def _failed(self, kind: FailureKind, reason: str) -> None:
-        change, close = self.supervisor.failed(self._clock(), kind, reason)
+        change, close = self.health.failed(self._clock(), kind, reason)
         if close:
             self.link.close()
         self._report(change)
@@ -255,12 +255,12 @@ class SerialLoop:
     # --- status -----------------------------------------------------------------------------------
 
     def _retry_in(self) -> str:
-        return f"{max(0.0, self.supervisor.retry_at - self._clock()):.2f}s"
+        return f"{max(0.0, self.health.retry_at - self._clock()):.2f}s"
 
     def _report(self, change: StateChange | None) -> None:
         if change is None:
             return
-        sup = self.supervisor
+        sup = self.health
         counters = kv(port=self.link.url, timeouts=sup.timeouts, errors=sup.errors,
                       reconnects=sup.reconnects)
         if change.new == "degraded":
@@ -273,7 +273,7 @@ class SerialLoop:
         self._publish_status()
 
     def _publish_status(self) -> None:
-        sup = self.supervisor
+        sup = self.health
         self.sink.publish("bridge/status", self._wall_ns(), BridgeStatus(
             header=UNSTAMPED, state=sup.state, port=self.link.url, message=sup.message,
             timeouts=sup.timeouts, errors=sup.errors, reconnects=sup.reconnects,
@@ -290,7 +290,7 @@ class SerialLoop:
             if due is not None:
                 wake_at.append(due)
         else:
-            wake_at.append(self.supervisor.retry_at)
+            wake_at.append(self.health.retry_at)
         self._wake.wait(max(0.0, min(wake_at) - now))
 
     # --- shutdown ---------------------------------------------------------------------------------
@@ -308,5 +308,5 @@ class SerialLoop:
             self.link.close()
         if stopped:
             log.info("wheels stopped, port closed", extra=kv(port=self.link.url))
-        self.supervisor.stopped()
+        self.health.stopped()
         self._publish_status()

@@ -61,7 +61,7 @@ class KheperaLink:
         self._port: Any = None
         self._lock = threading.RLock()
         # The link's own counts, for reading while debugging; BridgeStatus reports the
-        # LinkSupervisor's, which the serial loop keeps.
+        # LinkHealth's, which the serial loop keeps.
         self.timeouts = 0
         self.errors = 0
         self.reconnects = 0

@@ -1,11 +1,11 @@
-"""``nad-console``: the operator console as a service of its own (see options.py)."""
+"""``nad-console``: the operator console as a service of its own (see settings.py)."""
 
 from __future__ import annotations
 
 import sys
 from collections.abc import Sequence
 
-from nad.services.console.options import make_parser
+from nad.services.console.settings import make_parser
 from nad.services.runtime.service import run_service
 
 

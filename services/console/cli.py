@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from nad.services.console.options import DESCRIPTION, make_parser
+from nad.services.console.settings import DESCRIPTION, make_parser
 from nad.services.runtime.service import run_service
 
 

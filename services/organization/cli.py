@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING
 
 from nad.services.organization import DEFAULT_NETWORK
 from nad.services.organization.harness import TASKS, format_run, run_task
-from nad.services.organization.world import STALLABLE
+from nad.services.organization.scripted_world import STALLABLE
 from nad.services.runtime.subcommands import load_or_report
 
 if TYPE_CHECKING:  # the network module needs scipy: imported where used, so `nad` starts quickly

@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from nad.bus_schemas import GoalRequest, GoalStatus
-from nad.services.organization.world import ScriptedWorld
+from nad.services.organization.scripted_world import ScriptedWorld
 
 if TYPE_CHECKING:  # the core needs scipy: imported where used, so `nad` (TASKS) starts quickly
     from nad.services.organization.core import OrganizationCore

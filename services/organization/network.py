@@ -165,7 +165,7 @@ def _decode(path: str, data: Any, type_: type[T], where: tuple[str, ...] = ()) -
 
 
 @dataclass(frozen=True)
-class Binding:
+class VariableBinding:
     """A neuron that sets an internal variable (e.g. the target colour) to a value while it is on."""
 
     neuron: int
@@ -211,7 +211,7 @@ class Network:
     goal_amplitude: float
     goal_duration: int
     stimuli: list[StimulusRule]
-    bindings: list[Binding]
+    bindings: list[VariableBinding]
     goals: dict[str, GoalDef]
     parameter_values: dict[str, dict[str, int]]
     description: str = ""
@@ -426,7 +426,7 @@ class _Compiler:
                                       text=list(texts)))
         return rules
 
-    def bindings(self, index, categories) -> list[Binding]:
+    def bindings(self, index, categories) -> list[VariableBinding]:
         out = []
         for entry in self.file.binding:
             ref = entry.neuron
@@ -434,7 +434,7 @@ class _Compiler:
             if categories[index[ref]] != "motor":
                 raise self.fail("binding-not-motor", "only motor neurons set internal variables",
                                 neuron=ref, field="neuron")
-            out.append(Binding(index[ref], entry.set, entry.value))
+            out.append(VariableBinding(index[ref], entry.set, entry.value))
         return out
 
     def source_label(self, label, index, categories, M, where: str, fld: str) -> int:

@@ -65,7 +65,7 @@ class Delivery:
 
 
 @dataclass(slots=True)
-class Request:
+class PendingQuery:
     """One received query waiting in a node's inbox for its handler."""
 
     route: QueryRoute
@@ -79,7 +79,7 @@ Oversize = Callable[[str, int, int], None]  # (key, payload bytes, the key's max
 
 
 class Inbox:
-    """A bounded queue of :class:`Delivery` and :class:`Request` items plus latest-value slots.
+    """A bounded queue of :class:`Delivery` and :class:`PendingQuery` items plus latest-value slots.
 
     ``on_overflow`` is called (on Zenoh's thread) for every item refused because the queue is full
     (``limit`` items or ``byte_limit`` payload bytes); ``on_oversize`` for every payload dropped
@@ -89,7 +89,7 @@ class Inbox:
     def __init__(self, on_overflow: Callable[[], None], on_oversize: Oversize | None = None,
                  limit: int = INBOX_MESSAGES, byte_limit: int = INBOX_BYTES):
         # SimpleQueue (C, one lock) hands off faster than Queue (a Condition); bounded in put
-        self._queue: queue.SimpleQueue[Delivery | Request | None] = queue.SimpleQueue()
+        self._queue: queue.SimpleQueue[Delivery | PendingQuery | None] = queue.SimpleQueue()
         self._limit = limit
         self.byte_limit = byte_limit
         self._slots: dict[str, bytes] = {}
@@ -110,7 +110,7 @@ class Inbox:
     def queued_bytes(self) -> int:
         return self._given - self._taken
 
-    def put(self, item: Delivery | Request) -> None:
+    def put(self, item: Delivery | PendingQuery) -> None:
         """Queue ``item`` if there is room for it and its ``size`` bytes."""
         size = item.size
         queued, n = self._given - self._taken + size, self._queue.qsize()
@@ -124,7 +124,7 @@ class Inbox:
         if n >= self.peak_messages:
             self.peak_messages = n + 1
 
-    def _put_locked(self, item: Delivery | Request) -> None:
+    def _put_locked(self, item: Delivery | PendingQuery) -> None:
         with self._lock:
             Inbox.put(self, item)
 
@@ -159,7 +159,7 @@ class Inbox:
         """Make a waiting :meth:`get` return None at once (used to stop)."""
         self._queue.put_nowait(None)
 
-    def get(self, timeout_s: float) -> Delivery | Request | None:
+    def get(self, timeout_s: float) -> Delivery | PendingQuery | None:
         """The next item, waiting up to ``timeout_s`` (0: do not wait); None if there is none.
         Called by the node's thread only."""
         try:
@@ -224,5 +224,5 @@ class Inbox:
                 query.reply_err(f"request of {size} bytes over the {max_bytes} of {key}".encode())
                 query.drop()
                 return
-            self.put(Request(route, key, query, size))
+            self.put(PendingQuery(route, key, query, size))
         return on_query

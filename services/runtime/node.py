@@ -30,10 +30,10 @@ from nad.services.runtime.inbox import (
     Delivery,
     Handler,
     Inbox,
+    PendingQuery,
     QueryRoute,
     RawHandler,
     RawRoute,
-    Request,
     TypedRoute,
 )
 from nad.services.runtime.liveliness import ALIVE_PREFIX, declare_alive, live_instances, watch_alive
@@ -287,7 +287,7 @@ class Node:
         route = QueryRoute(t, handler)
         self._subs.append(self.require_session().declare_queryable(key, self._inbox.query_callback(route, key)))
 
-    def _answer(self, item: Request) -> None:
+    def _answer(self, item: PendingQuery) -> None:
         t, key, query = item.route.topic, item.key, item.query
         try:
             payload = query.payload.to_bytes() if query.payload is not None else b""
@@ -356,8 +356,8 @@ class Node:
             if self._ticks is not None:
                 self._ticks.fire_ready()  # a lockstep tick whose wait timed out
 
-    def _handle(self, item: Delivery | Request) -> None:
-        if isinstance(item, Request):
+    def _handle(self, item: Delivery | PendingQuery) -> None:
+        if isinstance(item, PendingQuery):
             self._answer(item)
         else:
             self._deliver(item)

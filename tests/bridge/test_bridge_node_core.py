@@ -7,6 +7,7 @@ import math
 import pytest
 
 from nad.services.bridge.commands import CommandTracker
+from nad.services.bridge.link_health import LinkHealth
 from nad.services.bridge.loop import LoopSettings
 from nad.services.bridge.odometry import WHEEL_BASE, EncoderOdometry
 from nad.services.bridge.protocol import errors as perr
@@ -14,7 +15,6 @@ from nad.services.bridge.protocol import replies as ans
 from nad.services.bridge.protocol import requests as cmd
 from nad.services.bridge.protocol import units
 from nad.services.bridge.readings import POLL_REQUESTS, collect, misaligned, refusals
-from nad.services.bridge.supervisor import LinkSupervisor
 
 # --- commands and deadman ------------------------------------------------------------------------
 
@@ -127,7 +127,7 @@ def test_deadman_stop_is_sent_even_if_zero_was_acknowledged() -> None:
 
 
 def test_states_change_once_however_many_polls_fail() -> None:
-    sup = LinkSupervisor(max_failures=3)
+    sup = LinkHealth(max_failures=3)
     change = sup.succeeded()
     assert (change.old, change.new) == ("connecting", "ok")
     assert sup.succeeded() is None
@@ -142,7 +142,7 @@ def test_states_change_once_however_many_polls_fail() -> None:
 
 
 def test_backoff_doubles_to_the_cap_and_resets_on_success() -> None:
-    sup = LinkSupervisor(backoff_initial=0.1, backoff_max=2.0)
+    sup = LinkHealth(backoff_initial=0.1, backoff_max=2.0)
     sup.opened()
     waits = []
     now = 0.0
@@ -161,14 +161,14 @@ def test_backoff_doubles_to_the_cap_and_resets_on_success() -> None:
 
 
 def test_a_failure_right_after_a_reopen_gives_up_at_once() -> None:
-    sup = LinkSupervisor(max_failures=3)
+    sup = LinkHealth(max_failures=3)
     assert sup.open_failed(0.0, "no such device").new == "disconnected"
     sup.opened()
     assert sup.failed(0.2, "timeout", "silent") == (None, True)  # still down, port closed again
 
 
 def test_refusals_degrade_without_closing_and_stopped_is_final() -> None:
-    sup = LinkSupervisor()
+    sup = LinkHealth()
     assert sup.refused(2, "robot refused T,1,H").new == "degraded"
     assert sup.errors == 2 and sup.failures == 0
     assert sup.stopped().new == "stopped"

@@ -16,6 +16,8 @@ from nad.services.bridge.transport import KheperaLink
 
 
 class ListSink:
+    """The bridge loop's sink: keeps what it publishes, checking each message's type."""
+
     def __init__(self) -> None:
         self.published: list[tuple[str, Message]] = []
 

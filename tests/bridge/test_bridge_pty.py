@@ -11,6 +11,8 @@ from nad.services.bridge.emulator.pty_port import PtyPort
 
 
 class Recorder:
+    """A pty's receiver: keeps the bytes it gets and answers each write with ``reply``."""
+
     def __init__(self, reply: bytes = b"ok\r\n") -> None:
         self.seen = bytearray()
         self.reply = reply

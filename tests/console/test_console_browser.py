@@ -35,6 +35,8 @@ ORG = ("-m", "nad.services.organization", "--sim-time")
 
 @dataclass
 class System:
+    """A running system for the browser tests: its processes, ports, environment and bus watch."""
+
     procs: ProcessGroup
     port: int
     web: int

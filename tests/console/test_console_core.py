@@ -36,6 +36,8 @@ from nad.services.organization.node import DEFAULT_NETWORK
 
 
 class Clock:
+    """A settable clock for the console core (seconds)."""
+
     def __init__(self):
         self.t = 1000.0
 

@@ -11,7 +11,7 @@ import pytest
 
 from nad.services.runtime import BusSettings, Node
 from nad.sim.scenario import load_scenario
-from nad.tools.evaluation.judge import World, judge, patches_of
+from nad.tools.evaluation.judge import Evidence, judge, patches_of
 from tests.helpers.procs import bus_env, free_port, router_args, wait_listening
 
 OUTAGE_S = 2.0
@@ -51,7 +51,7 @@ def test_services_survive_a_router_restart_and_reach_the_goal(procs, tmp_path):
     assert sim.returncode == 0, procs.errors("sim")[-2000:]
     assert truth[-1].tick > killed_at + 50, "no data after the router came back"
     assert ("deliver", "reached") in [(s.goal, s.state) for s in statuses], [(s.goal, s.state) for s in statuses]
-    verdict = judge("deliver", World(truth[-1], {"object": "green", "ground": "lightblue"},
+    verdict = judge("deliver", Evidence(truth[-1], {"object": "green", "ground": "lightblue"},
                                      patches_of(load_scenario("task1a")), "green", "lightblue"))
     assert verdict.ok, verdict.reason
     assert "no wheel command for the deadman time: wheels stopped" in procs.errors("sim")

@@ -6,7 +6,7 @@ import pytest
 
 from nad.bus_schemas import BrickTruth, Header, Pose2D, SimTruth
 from nad.services.organization.core import OrganizationCore
-from nad.tools.evaluation.judge import RULES, World, judge
+from nad.tools.evaluation.judge import RULES, Evidence, judge
 
 PATCHES = {"lightblue": ("lightblue", [(0.6, 0.6), (0.9, 0.6), (0.9, 0.9), (0.6, 0.9)]),
            "lightyellow": ("lightyellow", [(0.6, 0.1), (0.9, 0.1), (0.9, 0.35), (0.6, 0.35)])}
@@ -23,7 +23,7 @@ def truth(green=(0.2, 0.2), patch=None, grasped=False, arm=0.0, opening=1.0, rob
 
 
 def verdict(goal, t, params=DELIVER, **kw):
-    return judge(goal, World(t, params, PATCHES, **kw))
+    return judge(goal, Evidence(t, params, PATCHES, **kw))
 
 
 def test_deliver_needs_the_target_released_inside_the_ground_with_the_arm_up():

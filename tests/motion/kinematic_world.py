@@ -37,6 +37,8 @@ HEADER = Header(stamp=0, seq=0, source="test")
 
 @dataclass
 class Circle:
+    """A round obstacle: centre and radius (m)."""
+
     x: float
     y: float
     r: float
@@ -44,6 +46,8 @@ class Circle:
 
 @dataclass
 class World:
+    """A kinematic arena for the motion tests: the robot's pose, obstacles and the target brick."""
+
     x: float = 0.0
     y: float = 0.0
     theta: float = 0.0

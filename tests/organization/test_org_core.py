@@ -6,7 +6,7 @@ import pytest
 from nad.bus_schemas import GoalRequest, GripperState, Header
 from nad.services.organization.core import OrganizationCore
 from nad.services.organization.harness import TASKS, drive, run_task
-from nad.services.organization.world import ScriptedWorld
+from nad.services.organization.scripted_world import ScriptedWorld
 
 
 @pytest.fixture(scope="module")

@@ -5,8 +5,8 @@ from __future__ import annotations
 import pytest
 
 from nad.bus_schemas import UNSTAMPED, GripperState, Header, Odometry, encode, topic
-from nad.services.runtime.publisher import stamped
 from nad.services.runtime.local import LocalBus, LocalPublisher
+from nad.services.runtime.publisher import stamped
 
 
 def test_stamping_gives_the_bytes_of_a_message_built_with_its_header():

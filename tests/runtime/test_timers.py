@@ -8,6 +8,8 @@ from nad.services.runtime.timers import Timers
 
 
 class FakeClock:
+    """A settable monotonic clock (seconds) for the timers."""
+
     def __init__(self) -> None:
         self.now = 100.0
 

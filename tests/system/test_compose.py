@@ -15,7 +15,7 @@ import yaml
 from nad.bus_schemas import GoalStatus, SimTruth, decode
 from nad.services.recorder.reader import open_recording
 from nad.sim.scenario import load_scenario
-from nad.tools.evaluation.judge import World, judge, patches_of
+from nad.tools.evaluation.judge import Evidence, judge, patches_of
 from nad.tools.system import PROFILES, Options, compose_text, processes
 from tests.helpers.procs import REPO, free_port, wait_listening
 
@@ -91,7 +91,7 @@ def test_every_service_command_of_compose_runs_locally_to_a_reached_goal(procs, 
             truth = decode(SimTruth, m.payload, m.key)
     assert [(s.goal, s.state) for s in statuses] == [("deliver", "active"), ("deliver", "reached")]
     params = {"object": "green", "ground": "lightblue"}
-    verdict = judge("deliver", World(truth, params, patches_of(load_scenario("task1a")), "green", "lightblue"))
+    verdict = judge("deliver", Evidence(truth, params, patches_of(load_scenario("task1a")), "green", "lightblue"))
     assert verdict.ok, verdict.reason
 
 

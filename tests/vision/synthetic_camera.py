@@ -28,12 +28,16 @@ SHIFT = 4  # fillPoly sub-pixel bits
 
 @dataclass(frozen=True)
 class FloorPolygon:
+    """A flat coloured polygon on the floor (robot frame, m)."""
+
     corners: tuple[tuple[float, float], ...]
     bgr: tuple[int, int, int]
 
 
 @dataclass(frozen=True)
 class Box:
+    """A coloured box standing on the floor: centre, side, colour, height (a cube if None), yaw."""
+
     x: float
     y: float
     side: float

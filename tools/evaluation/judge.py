@@ -32,7 +32,7 @@ class Verdict:
 
 
 @dataclass(frozen=True)
-class World:
+class Evidence:
     """What a rule looks at: the last ground truth, the goal's parameters, the patch colours."""
 
     truth: SimTruth
@@ -57,11 +57,11 @@ class World:
         return c * dx + s * dy, -s * dx + c * dy
 
 
-def _object(w: World) -> str:
+def _object(w: Evidence) -> str:
     return w.params.get("object", ANY)
 
 
-def _placed(w: World, released: bool, arm_up: bool) -> Verdict:
+def _placed(w: Evidence, released: bool, arm_up: bool) -> Verdict:
     obj, ground = _object(w), w.params.get("ground")
     for b in w.targets():
         if w.in_ground(b) and (not released or not b.grasped):
@@ -76,15 +76,15 @@ def _placed(w: World, released: bool, arm_up: bool) -> Verdict:
     return Verdict(False, f"no {obj} brick inside {ground}: {where}{extra}")
 
 
-def _deliver(w: World) -> Verdict:
+def _deliver(w: Evidence) -> Verdict:
     return _placed(w, released=True, arm_up=True)
 
 
-def _push(w: World) -> Verdict:
+def _push(w: Evidence) -> Verdict:
     return _placed(w, released=True, arm_up=False)
 
 
-def _grasp(w: World) -> Verdict:
+def _grasp(w: Evidence) -> Verdict:
     held = [b for b in w.targets() if b.grasped]
     if not held:
         return Verdict(False, f"no {_object(w)} brick in the gripper")
@@ -93,7 +93,7 @@ def _grasp(w: World) -> Verdict:
     return Verdict(True, f"{held[0].name} held and lifted")
 
 
-def _approached(w: World) -> Verdict:
+def _approached(w: Evidence) -> Verdict:
     for b in w.targets():
         x, y = w.robot_frame(b.pose.x, b.pose.y)
         if b.grasped or math.hypot(x - GRASP_X, y) <= AT_GRASP_POINT:
@@ -101,7 +101,7 @@ def _approached(w: World) -> Verdict:
     return Verdict(False, f"no {_object(w)} brick at the grasp point")
 
 
-def _in_view(w: World) -> Verdict:
+def _in_view(w: Evidence) -> Verdict:
     for b in w.targets():
         x, y = w.robot_frame(b.pose.x, b.pose.y)
         if b.grasped or _ahead(x, y):
@@ -113,7 +113,7 @@ def _ahead(x: float, y: float) -> bool:
     return x > 0 and abs(math.atan2(y, x)) <= IN_VIEW_HALF_ANGLE
 
 
-def _ground_in_view(w: World) -> Verdict:
+def _ground_in_view(w: Evidence) -> Verdict:
     """find_ground: a corner or the centre of the goal patch lies ahead, within the view."""
     ground = w.params.get("ground")
     for name, (color, vertices) in w.patches.items():
@@ -126,8 +126,8 @@ def _ground_in_view(w: World) -> Verdict:
     return Verdict(False, f"no {ground} patch within the camera's field of view")
 
 
-def _arm(up: bool) -> Callable[[World], Verdict]:
-    def rule(w: World) -> Verdict:
+def _arm(up: bool) -> Callable[[Evidence], Verdict]:
+    def rule(w: Evidence) -> Verdict:
         arm = w.truth.arm
         ok = arm < ARM_UP if up else arm > ARM_DOWN
         return Verdict(ok, f"arm at {arm:.2f} ({'up' if up else 'down'} is "
@@ -135,8 +135,8 @@ def _arm(up: bool) -> Callable[[World], Verdict]:
     return rule
 
 
-def _fingers(opened: bool) -> Callable[[World], Verdict]:
-    def rule(w: World) -> Verdict:
+def _fingers(opened: bool) -> Callable[[Evidence], Verdict]:
+    def rule(w: Evidence) -> Verdict:
         g = w.truth.opening
         if opened:
             return Verdict(g > OPEN, f"fingers at {g:.2f} (open is > {OPEN})")
@@ -145,16 +145,16 @@ def _fingers(opened: bool) -> Callable[[World], Verdict]:
     return rule
 
 
-def _decided(kind: str) -> Callable[[World], Verdict]:
+def _decided(kind: str) -> Callable[[Evidence], Verdict]:
     """A determine_* goal changes no physical state: its truth is the organization's decision."""
-    def rule(w: World) -> Verdict:
+    def rule(w: Evidence) -> Verdict:
         wanted = w.params.get(kind)
         got = w.target_color if kind == "object" else w.ground_color
         return Verdict(got == wanted, f"{kind} colour decided: {got or 'none'} (wanted {wanted})")
     return rule
 
 
-RULES: dict[str, Callable[[World], Verdict]] = {
+RULES: dict[str, Callable[[Evidence], Verdict]] = {
     "deliver": _deliver, "put": _deliver, "deposit": _deliver,
     "push": _push, "approach_ground": _push,
     "grasp": _grasp, "pick": _grasp,
@@ -172,7 +172,7 @@ def patches_of(scenario) -> dict[str, tuple[str, list[tuple[float, float]]]]:
     return {p.name: (p.color, [tuple(v) for v in p.polygon]) for p in scenario.patches}
 
 
-def judge(goal: str, world: World) -> Verdict:
+def judge(goal: str, world: Evidence) -> Verdict:
     """The ground-truth verdict on ``goal``; an unknown goal is never judged reached."""
     rule = RULES.get(goal)
     if rule is None:

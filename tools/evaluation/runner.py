@@ -13,7 +13,7 @@ from pathlib import Path
 
 from nad.bus_schemas import Behaviors, GoalStatus, SimTruth
 from nad.bus_schemas.robot import CONTROL_TICK
-from nad.tools.evaluation.judge import World, judge, patches_of
+from nad.tools.evaluation.judge import Evidence, judge, patches_of
 
 OUTCOMES = ("success", "false_success", "failed", "timeout", "error")
 
@@ -130,7 +130,7 @@ def _run(scenario: str, goal: str, params: dict[str, str], network: str | None, 
     truth = watch.truth
     if truth is None:  # the simulator publishes its truth every tick from the first
         raise RuntimeError(f"{scenario}: no sim/truth message in {system.ticks} ticks")
-    verdict = judge(goal, World(truth, params, patches_of(system.world.scenario),
+    verdict = judge(goal, Evidence(truth, params, patches_of(system.world.scenario),
                                 beh.target_color if beh else None, beh.ground_color if beh else None))
     if said == "reached":
         outcome = "success" if verdict.ok else "false_success"

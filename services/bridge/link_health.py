@@ -1,7 +1,7 @@
 """Health of the serial link: the BridgeStatus state machine, its counters and reconnect backoff.
 
 Pure: the serial loop reports what happened (opened, an exchange succeeded, failed, ...) with the
-time; the supervisor answers with the state change, if any, so each change is logged and
+time; LinkHealth answers with the state change, if any, so each change is logged and
 published once however many polls fail in a row.
 
   connecting    started, no good exchange yet
@@ -31,7 +31,7 @@ class StateChange:
     reason: str
 
 
-class LinkSupervisor:
+class LinkHealth:
     """The serial link's state (connecting, ok, degraded, disconnected, stopped) from request
     outcomes, with the exponential backoff before each reconnect."""
 
