@@ -24,7 +24,7 @@ from nad.sim.camera import BrickView, Camera
 from nad.sim.geometry import wrap_angle
 from nad.sim.gripper import ARM_ON_FLOOR, Gripper
 from nad.sim.ir import IRArray, Scan
-from nad.sim.realism.camera import DROPPED, FRESH, LATE, CameraEffects
+from nad.sim.realism.camera_effects import DROPPED, FRESH, LATE, CameraEffects
 from nad.sim.realism.lighting import Lighting
 from nad.sim.realism.link import Link
 from nad.sim.realism.spec import Realism, load_realism

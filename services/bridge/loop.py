@@ -23,7 +23,7 @@ from dataclasses import dataclass
 from typing import Protocol
 
 from nad.bus_schemas import UNSTAMPED, BridgeStatus, Message
-from nad.services.bridge.commands import CommandTracker, is_command
+from nad.services.bridge.command_tracker import CommandTracker, is_command
 from nad.services.bridge.link_health import FailureKind, LinkHealth, StateChange
 from nad.services.bridge.odometry import EncoderOdometry
 from nad.services.bridge.protocol.errors import KheperaProtocolError, LinkClosed, LinkTimeout

@@ -46,7 +46,7 @@ from nad.bus_schemas import (
     SimTruth,
 )
 from nad.bus_schemas.robot import BODY_RADIUS
-from nad.services.foxglove.arena import ArenaLayout, Prism, box
+from nad.services.foxglove.arena_layout import ArenaLayout, Prism, box
 from nad.services.foxglove.geometry import (
     Quat,
     camera_mount,

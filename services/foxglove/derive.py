@@ -22,7 +22,7 @@ from foxglove.messages import SceneUpdate
 
 from nad.bus_schemas import MalformedMessage, decode, topic_for_key
 from nad.services.foxglove import convert
-from nad.services.foxglove.arena import ArenaLayout
+from nad.services.foxglove.arena_layout import ArenaLayout
 
 PREFIX = "foxglove/"
 TF, SCENE, IMAGE, CALIBRATION, ANNOTATIONS, LOG = (

@@ -23,7 +23,7 @@ import time
 from nad.bus_schemas import JSON, payload_wire
 from nad.bus_schemas.header import peek_header
 from nad.bus_schemas.registry import MAX_MESSAGE_BYTES, topic_for_key
-from nad.services.foxglove.arena import ArenaLayout, layout_from_scenario
+from nad.services.foxglove.arena_layout import ArenaLayout, layout_from_scenario
 from nad.services.foxglove.derive import Deriver
 from nad.services.foxglove.ws_server import FoxgloveWsServer, advert
 from nad.services.recorder.channels import MESSAGE_ENCODING, SCHEMA_ENCODING, spec_for_key

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import logging
 
-from nad.services.foxglove.arena import ArenaLayout, layout_from_scenario
+from nad.services.foxglove.arena_layout import ArenaLayout, layout_from_scenario
 from nad.services.foxglove.derive import Deriver
 from nad.services.recorder.writer import RecordingWriter
 

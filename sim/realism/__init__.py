@@ -15,7 +15,8 @@ import importlib
 from typing import Any
 
 _WHERE = {
-    "CameraEffects": "camera", "DROPPED": "camera", "FRESH": "camera", "LATE": "camera",
+    "CameraEffects": "camera_effects", "DROPPED": "camera_effects", "FRESH": "camera_effects",
+    "LATE": "camera_effects",
     "Lighting": "lighting", "Link": "link",
     **dict.fromkeys(("IDEAL", "SECTIONS", "CameraRealism", "IRRealism", "LightingRealism",
                      "LinkRealism", "Realism", "RealismError", "WheelsRealism", "available_profiles",

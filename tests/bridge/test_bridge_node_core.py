@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from nad.services.bridge.commands import CommandTracker
+from nad.services.bridge.command_tracker import CommandTracker
 from nad.services.bridge.link_health import LinkHealth
 from nad.services.bridge.loop import LoopSettings
 from nad.services.bridge.odometry import WHEEL_BASE, EncoderOdometry

@@ -21,7 +21,7 @@ from nad.bus_schemas import (
     encode,
 )
 from nad.services.foxglove import convert
-from nad.services.foxglove.arena import layout_from_scenario
+from nad.services.foxglove.arena_layout import layout_from_scenario
 from nad.services.foxglove.derive import ANNOTATIONS, CALIBRATION, LOG, SCENE, TF, Deriver
 from nad.services.foxglove.geometry import camera_quat, triangulate
 from tests.foxglove.proto import decode

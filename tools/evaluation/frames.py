@@ -28,7 +28,7 @@ MIN_TRUE_AREA = 20  # px: a smaller true region is a speck at the frame's edge, 
 
 
 @dataclass
-class Frame:
+class LabelledFrame:
     """One evaluation frame: the ideal render, each colour's true mask, the plain-floor mask and
     the robot pose the camera saw it from."""
 
@@ -38,7 +38,7 @@ class Frame:
     pose: tuple[float, float, float] = (0.0, 0.0, 0.0)  # the camera's robot pose (x, y, theta)
 
 
-def scene_frames(world: World, count: int, rng: random.Random) -> list[Frame]:
+def scene_frames(world: World, count: int, rng: random.Random) -> list[LabelledFrame]:
     """``count`` frames of ``world`` from drawn poses: 70 % facing a brick or a patch from
     0.1-0.6 m (within +-20 deg), the rest anywhere, heading anywhere."""
     arena = world.arena
@@ -47,7 +47,7 @@ def scene_frames(world: World, count: int, rng: random.Random) -> list[Frame]:
     items += [tuple(np.mean(p.polygon, axis=0)) for p in arena.patches]
     bricks = world.visible_bricks()
     core = VisionCore()
-    out: list[Frame] = []
+    out: list[LabelledFrame] = []
     while len(out) < count:
         if items and rng.random() < 0.7:
             ix, iy = rng.choice(items)
@@ -68,12 +68,12 @@ def scene_frames(world: World, count: int, rng: random.Random) -> list[Frame]:
     return out
 
 
-def realistic(world: World, dt: float = CONTROL_TICK) -> Callable[[Frame], np.ndarray]:
+def realistic(world: World, dt: float = CONTROL_TICK) -> Callable[[LabelledFrame], np.ndarray]:
     """The frame as the world's realism delivers it: its lighting, then its camera effects
     (one frame ``dt`` after the one before, not turning)."""
     effects = world.units[0].effects
 
-    def apply(frame: Frame) -> np.ndarray:
+    def apply(frame: LabelledFrame) -> np.ndarray:
         image = frame.ideal
         if world.lighting.active:
             image = world.lighting.apply(image, *world.cam.pose(*frame.pose))
@@ -82,7 +82,7 @@ def realistic(world: World, dt: float = CONTROL_TICK) -> Callable[[Frame], np.nd
     return apply
 
 
-def label(core: VisionCore, image: np.ndarray) -> Frame:
+def label(core: VisionCore, image: np.ndarray) -> LabelledFrame:
     """The truth of an ideal frame: each colour's regions of at least MIN_TRUE_AREA pixels."""
     core.segment(image, keep_masks=True)
     truth = {}
@@ -95,7 +95,7 @@ def label(core: VisionCore, image: np.ndarray) -> Frame:
         truth[name] = keep
     floor = np.all(image == np.array(BGR["floor"], np.uint8), axis=2).astype(np.uint8)
     floor = cv2.erode(floor, np.ones((5, 5), np.uint8)) > 0
-    return Frame(image, truth, floor)
+    return LabelledFrame(image, truth, floor)
 
 
 @dataclass
@@ -143,8 +143,8 @@ class Score:
         return out
 
 
-def score(core: VisionCore, frames: Iterable[Frame],
-          perturb: Callable[[Frame], np.ndarray] = lambda f: f.ideal) -> Score:
+def score(core: VisionCore, frames: Iterable[LabelledFrame],
+          perturb: Callable[[LabelledFrame], np.ndarray] = lambda f: f.ideal) -> Score:
     """Run ``core`` on each (perturbed) frame in order and compare with the truth. A colour is
     found when its reported region's centroid lies in (2 px around) one of its true regions; a
     reported region of a colour with no true region there is a false detection."""
@@ -192,7 +192,7 @@ def inner_rect(mask: np.ndarray, min_half: int = 2) -> tuple[int, int, int, int]
     return int(x - r), int(y - r), 2 * r + 1, 2 * r + 1
 
 
-def user_marks(frames: list[Frame], per_color: int = 5, floor_frames: int = 5):
+def user_marks(frames: list[LabelledFrame], per_color: int = 5, floor_frames: int = 5):
     """Marks (services/vision/marks.py) a user would give for these frames: each colour in
     the ``per_color`` frames where it is largest, plain floor in ``floor_frames`` frames with
     much of it. Frames are referred to by position."""

@@ -8,7 +8,7 @@ from nad.sim.scenario import ObstacleSpec as Prism  # a box or a cylinder standi
 
 
 @dataclass(frozen=True)
-class Patch:
+class PatchOutline:
     """A ground patch of the arena: its name, colour and polygon (m, world frame)."""
 
     name: str
@@ -25,7 +25,7 @@ class ArenaLayout:
     wall_height: float
     wall_thickness: float
     obstacles: tuple[Prism, ...]
-    patches: tuple[Patch, ...]
+    patches: tuple[PatchOutline, ...]
     brick_sizes: dict[str, float]
 
     def walls(self) -> list[Prism]:
@@ -46,6 +46,6 @@ def layout_from_scenario(name: str) -> ArenaLayout:
 
     sc = load_scenario(name)
     obstacles = tuple(sc.obstacles)
-    patches = tuple(Patch(p.name, p.color, tuple(p.polygon)) for p in sc.patches)
+    patches = tuple(PatchOutline(p.name, p.color, tuple(p.polygon)) for p in sc.patches)
     return ArenaLayout(sc.arena.width, sc.arena.depth, sc.arena.wall_height, WALL_THICKNESS,
                        obstacles, patches, {b.name: b.size for b in sc.bricks})

@@ -1,0 +1,52 @@
+"""One name, one thing: no two public classes of the installed package share a name, and no two
+modules do, but for the parts every service folder has (services/README.md) and the few below."""
+
+from __future__ import annotations
+
+import ast
+from collections import defaultdict
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+PACKAGE_DIRS = ("bus_schemas", "services", "sim", "tools")
+SCHEME = {"__init__", "__main__", "cli", "node", "core", "config", "settings"}
+# The same name in two layers for the same subject: bus_schemas names its modules by what their
+# messages and constants describe (the robot, the world), the simulator its models of them; and
+# each package's own geometry helpers and exceptions, imported by their package's path.
+SHARED_MODULE_NAMES = {
+    "robot": {"bus_schemas/robot.py", "sim/robot.py"},
+    "world": {"bus_schemas/world.py", "sim/world.py"},
+    "geometry": {"services/foxglove/geometry.py", "services/vision/geometry.py", "sim/geometry.py"},
+    "errors": {"services/bridge/protocol/errors.py", "services/recorder/errors.py"},
+}
+
+
+def _sources() -> list[Path]:
+    return sorted(p for d in PACKAGE_DIRS for p in (REPO / d).rglob("*.py"))
+
+
+def test_no_two_public_classes_share_a_name():
+    where: dict[str, list[str]] = defaultdict(list)
+    for path in _sources():
+        for node in ast.parse(path.read_text(encoding="utf-8")).body:
+            if isinstance(node, ast.ClassDef) and not node.name.startswith("_"):
+                where[node.name].append(str(path.relative_to(REPO)))
+    assert {name: files for name, files in where.items() if len(files) > 1} == {}
+
+
+def test_no_two_modules_share_a_name_but_the_scheme_and_the_listed_ones():
+    where: dict[str, set[str]] = defaultdict(set)
+    for path in _sources():
+        if path.stem not in SCHEME:
+            where[path.stem].add(str(path.relative_to(REPO)))
+    shared = {name: files for name, files in where.items() if len(files) > 1}
+    assert shared == SHARED_MODULE_NAMES
+
+
+def test_every_public_class_has_a_docstring():
+    missing = [f"{path.relative_to(REPO)}:{node.lineno} {node.name}"
+               for path in _sources()
+               for node in ast.walk(ast.parse(path.read_text(encoding="utf-8")))
+               if isinstance(node, ast.ClassDef) and not node.name.startswith("_")
+               and ast.get_docstring(node) is None]
+    assert missing == []
