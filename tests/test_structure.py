@@ -1,5 +1,6 @@
-"""One name, one thing: no two public classes of the installed package share a name, and no two
-modules do, but for the parts every service folder has (services/README.md) and the few below."""
+"""The code's shape, kept: one name for one thing (no two public classes of the installed package
+share a name, and no two modules do, but for the parts every service folder has, services/README.md,
+and the few below), a docstring on every public class, no function over 60 lines outside bench/."""
 
 from __future__ import annotations
 
@@ -19,6 +20,9 @@ SHARED_MODULE_NAMES = {
     "geometry": {"services/foxglove/geometry.py", "services/vision/geometry.py", "sim/geometry.py"},
     "errors": {"services/bridge/protocol/errors.py", "services/recorder/errors.py"},
 }
+
+
+MAX_FUNCTION_LINES = 60
 
 
 def _sources() -> list[Path]:
@@ -50,3 +54,14 @@ def test_every_public_class_has_a_docstring():
                if isinstance(node, ast.ClassDef) and not node.name.startswith("_")
                and ast.get_docstring(node) is None]
     assert missing == []
+
+
+def test_no_function_over_60_lines_outside_bench():
+    long = []
+    for path in [*_sources(), *sorted((REPO / "tests").rglob("*.py"))]:
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
+                lines = node.end_lineno - node.lineno + 1
+                if lines > MAX_FUNCTION_LINES:
+                    long.append(f"{path.relative_to(REPO)}:{node.lineno} {node.name} ({lines} lines)")
+    assert long == []
