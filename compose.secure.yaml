@@ -1,4 +1,4 @@
-# GENERATED from tools/system.py (python -m nad.tools.system --secure > compose.secure.yaml); a test
+# GENERATED from tools/launch/system.py (python -m nad.tools.launch.system --secure > compose.secure.yaml); a test
 # keeps them equal. The secure profile, over compose.yaml: the router listens on mutual TLS only,
 # with user/password authentication and access control (deny by default: each user may do exactly
 # what its service declares, e.g. only motion puts on nad/khepera/cmd/*; the console is read-only);

@@ -1,4 +1,4 @@
-# GENERATED from tools/system.py (python -m nad.tools.system > compose.yaml); a test keeps them equal.
+# GENERATED from tools/launch/system.py (python -m nad.tools.launch.system > compose.yaml); a test keeps them equal.
 # The system in containers: a router and every service as its client, from one image (Dockerfile).
 #
 #   docker compose --profile sim --profile record up --exit-code-from sim

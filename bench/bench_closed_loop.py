@@ -47,7 +47,7 @@ from nad.services.runtime import BusSettings, Node  # noqa: E402
 from nad.services.runtime.awake import CpuAwake  # noqa: E402
 from nad.services.vision.core import VisionCore, image_from_message, use_opencv_threads  # noqa: E402
 from nad.sim.world import World  # noqa: E402
-from nad.tools.launch import Launcher, free_port, wait_listening  # noqa: E402
+from nad.tools.launch.processes import Launcher, free_port, wait_listening  # noqa: E402
 
 TASKS = {
     "1A": ["task1a", "deliver", "green", "lightblue"],

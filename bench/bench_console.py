@@ -37,7 +37,7 @@ from nad.bus_schemas import (
 from nad.services.organization.network import load_network
 from nad.services.organization.node import DEFAULT_NETWORK
 from nad.services.runtime import BusSettings, Node
-from nad.tools.launch import free_port, wait_listening
+from nad.tools.launch.processes import free_port, wait_listening
 
 REPO = Path(__file__).resolve().parents[1]
 

@@ -35,7 +35,7 @@ sys.path.insert(0, str(REPO))
 
 from nad.services.runtime import BusSettings, Node  # noqa: E402
 from nad.services.runtime.ticker import tick_times  # noqa: E402
-from nad.tools.launch import free_port  # noqa: E402
+from nad.tools.launch.processes import free_port  # noqa: E402
 
 TARGET_S = 2.0
 PACKAGES = ("services", "bus_schemas", "sim", "tools")  # the project's sources every process imports from

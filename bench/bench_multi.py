@@ -27,7 +27,7 @@ from pathlib import Path
 
 from nad.bus_schemas import Clock, WheelCommand, decode
 from nad.services.runtime import BusSettings, Node
-from nad.tools.launch import free_port, wait_listening
+from nad.tools.launch.processes import free_port, wait_listening
 
 CELL = 1.1  # m: a cell per robot, walls between
 KINDS = ("sim", "organization", "vision", "motion", "recorder", "router", "run")

@@ -26,7 +26,10 @@ import time
 import numpy as np
 import zenoh
 
-from nad.tools.launch import free_port, wait_listening  # setup only, not on the measured path
+from nad.tools.launch.processes import (  # setup only, not on the measured path
+    free_port,
+    wait_listening,
+)
 
 STAMP = struct.Struct("<q")
 

@@ -14,9 +14,9 @@ from collections.abc import Sequence
 # second before any command ran. Missing packages are skipped, so a partial checkout still has
 # a working CLI.
 COMMANDS: dict[str, tuple[str, ...]] = {
-    "nad.tools.introspect": ("status", "echo", "hz", "keys"),
-    "nad.tools.router_cli": ("router",),
-    "nad.tools.goal_cli": ("goal",),
+    "nad.tools.commands.introspect": ("status", "echo", "hz", "keys"),
+    "nad.tools.commands.router_cli": ("router",),
+    "nad.tools.commands.goal_cli": ("goal",),
     "nad.services.organization.cli": ("org", "net"),
     "nad.sim.cli": ("sim",),
     "nad.services.vision.cli": ("vision",),
@@ -25,10 +25,10 @@ COMMANDS: dict[str, tuple[str, ...]] = {
     "nad.services.recorder.cli": ("info", "recover"),
     "nad.services.foxglove.cli": ("foxglove",),
     "nad.services.ros2.cli": ("export",),
-    "nad.tools.plot_cli": ("plot",),
-    "nad.tools.record_cli": ("record", "replay"),
-    "nad.tools.run_cli": ("run",),
-    "nad.tools.secure_bus": ("secure-bus",),
+    "nad.tools.commands.plot_cli": ("plot",),
+    "nad.tools.commands.record_cli": ("record", "replay"),
+    "nad.tools.launch.run_cli": ("run",),
+    "nad.tools.security.secure_bus": ("secure-bus",),
     "nad.services.console.cli": ("console",),
     "nad.tools.evaluation.cli": ("eval",),
 }

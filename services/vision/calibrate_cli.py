@@ -244,7 +244,7 @@ def _mark(args: argparse.Namespace) -> int:
 def _grab(args: argparse.Namespace) -> int:
     from nad.bus_schemas import CameraImage
     from nad.services.vision.core import image_from_message
-    from nad.tools.cli_node import open_cli_node
+    from nad.tools.commands.cli_node import open_cli_node
 
     if args.count < 1 or args.every < 1:
         return _fail(ValueError("--count and --every must be >= 1"))

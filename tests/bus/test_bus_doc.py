@@ -7,11 +7,11 @@ import pytest
 
 from nad import bus_schemas
 from nad.bus_schemas.registry import TOPICS
-from nad.tools import bus_doc
+from nad.tools.docgen import bus_doc
 
 
 def test_the_committed_readme_is_the_generated_one():
-    assert bus_doc.current() == bus_doc.generate(), "run: python -m nad.tools.bus_doc --write"
+    assert bus_doc.current() == bus_doc.generate(), "run: python -m nad.tools.docgen.bus_doc --write"
 
 
 def test_every_key_and_every_field_of_every_message_is_in_it():

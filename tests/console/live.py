@@ -14,7 +14,7 @@ import pytest
 
 from nad.services.console.states import classify_all
 from nad.services.runtime import BusSettings, Node
-from nad.tools.launch import stop_process  # noqa: F401  (re-exported for the browser tests)
+from nad.tools.launch.processes import stop_process  # noqa: F401  (re-exported for the browser tests)
 
 CHROMIUM = Path("/usr/bin/chromium")
 needs_chromium = pytest.mark.skipif(

@@ -12,7 +12,7 @@ import time
 
 from nad.bus_schemas import GoalRequest
 from nad.services.runtime import Node
-from nad.tools.core_replay import first_difference, load_streams, replay_organization
+from nad.tools.evaluation.core_replay import first_difference, load_streams, replay_organization
 
 LOCKSTEP = "--lockstep"
 

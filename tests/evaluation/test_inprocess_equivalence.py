@@ -16,7 +16,7 @@ from pathlib import Path
 import msgspec
 import pytest
 
-from nad.tools.core_replay import load_streams
+from nad.tools.evaluation.core_replay import load_streams
 from nad.tools.evaluation.inprocess import InProcessSystem
 
 REPO = Path(__file__).resolve().parents[2]

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from nad.bus_schemas import Header, SimTruth
 from nad.sim.world import World
-from nad.tools.run_goals import GoalRecord
-from nad.tools.run_report import RunWatch, outcome
+from nad.tools.launch.run_goals import GoalRecord
+from nad.tools.launch.run_report import RunWatch, outcome
 
 
 def test_a_grasped_brick_is_said_to_be_in_the_gripper_only():

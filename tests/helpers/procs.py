@@ -9,8 +9,8 @@ import sys
 import time
 from pathlib import Path
 
-from nad.tools import launch
-from nad.tools.launch import free_port
+from nad.tools.launch import processes
+from nad.tools.launch.processes import free_port
 
 __all__ = ["REPO", "ProcessGroup", "bus_env", "free_port", "router_args", "wait_listening"]
 
@@ -19,7 +19,7 @@ PY = sys.executable
 
 
 def wait_listening(port: int, timeout_s: float = 10.0) -> None:
-    if not launch.wait_listening(port, timeout_s):
+    if not processes.wait_listening(port, timeout_s):
         raise TimeoutError(f"nothing listening on 127.0.0.1:{port} after {timeout_s} s")
 
 

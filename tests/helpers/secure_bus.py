@@ -9,8 +9,8 @@ from pathlib import Path
 
 import trustme
 
-from nad.tools.bus_acl import users
-from nad.tools.secure_bus import SECRET_MODE, user_cert_files, write_secure_bus
+from nad.tools.security.bus_acl import users
+from nad.tools.security.secure_bus import SECRET_MODE, user_cert_files, write_secure_bus
 from tests.helpers.procs import ProcessGroup, free_port, wait_listening
 
 

@@ -11,7 +11,7 @@ import nad.bus_schemas as bus
 from nad.services.recorder.reader import RecordedMessage, info, open_recording
 from nad.services.recorder.run_metadata import RUN_METADATA
 from nad.services.recorder.writer import RecordingWriter
-from nad.tools.plot_cli import register
+from nad.tools.commands.plot_cli import register
 
 GOLDEN = Path(__file__).resolve().parent.parent / "data" / "task1a.mcap"
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from nad.tools.plot_cli import PlotError, plot_recording
+from nad.tools.commands.plot_cli import PlotError, plot_recording
 from tests.plots.plot_helpers import derived_recording, plot_parser, png_size
 
 

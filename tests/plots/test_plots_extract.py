@@ -7,7 +7,7 @@ import random
 import pytest
 
 import nad.bus_schemas as bus
-from nad.tools import recording_plots as rp
+from nad.tools.commands import recording_plots as rp
 from tests.plots.plot_helpers import golden_messages
 
 TICK_NS = 45_000_000
@@ -101,7 +101,7 @@ def test_task_label_follows_the_paper_naming(scenario, fallback, label):
 
 def test_nad_run_names_a_custom_scenarios_figures_after_it(tmp_path):
     """They were once taskH1_DISTRACTOR_motivation.png; the paper's tasks keep task1A_..."""
-    from nad.tools.run_plots import write_run_pictures
+    from nad.tools.launch.run_plots import write_run_pictures
 
     class Watch:
         states = [bus.OrgState(header=bus.Header(stamp=i, seq=i, source="org"), step=i, u=[0.1 * i, 0.0],

@@ -10,8 +10,13 @@ from nad.services.organization.network import load_network
 from nad.sim.colors import BGR
 from nad.sim.render import MARGIN
 from nad.sim.world import World
-from nad.tools import recording_plots as rp
-from nad.tools.plot_cli import DEFAULT_NETWORK, plot_recording, read_recording, resolve_network
+from nad.tools.commands import recording_plots as rp
+from nad.tools.commands.plot_cli import (
+    DEFAULT_NETWORK,
+    plot_recording,
+    read_recording,
+    resolve_network,
+)
 from tests.plots.plot_helpers import GOLDEN, golden_messages, plot_parser, png_size
 
 # figsize (inches) and dpi that services/organization/plots.py draws with

@@ -44,7 +44,7 @@ def bless() -> int:
 
 
 def check() -> int:
-    from nad.tools.core_replay import (
+    from nad.tools.evaluation.core_replay import (
         first_difference,
         load_streams,
         replay_motion,

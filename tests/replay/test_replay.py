@@ -13,7 +13,7 @@ import msgspec
 import pytest
 
 from nad.services.organization.core import DEFAULT_NETWORK
-from nad.tools.core_replay import (
+from nad.tools.evaluation.core_replay import (
     first_difference,
     load_streams,
     replay_motion,

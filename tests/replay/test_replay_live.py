@@ -6,7 +6,7 @@ import time
 from pathlib import Path
 
 from nad.services.runtime import Node
-from nad.tools.core_replay import load_streams
+from nad.tools.evaluation.core_replay import load_streams
 
 GOLDEN = Path(__file__).parents[1] / "data" / "task1a.mcap"
 

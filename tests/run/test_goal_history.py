@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from nad.bus_schemas import GoalStatus, Header
-from nad.tools.run_goals import GoalHistory, run_over
+from nad.tools.launch.run_goals import GoalHistory, run_over
 
 PUSH = {"object": "blue", "ground": "lightyellow"}
 

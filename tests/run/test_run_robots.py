@@ -7,9 +7,9 @@ import subprocess
 import sys
 
 from nad.sim.scenario import load_scenario
-from nad.tools.run_robots import plan_robots
-from nad.tools.run_session import stop_order as _stop_order
-from nad.tools.system import Options, RobotGoal, processes, service_of
+from nad.tools.launch.run_robots import plan_robots
+from nad.tools.launch.run_session import stop_order as _stop_order
+from nad.tools.launch.system import Options, RobotGoal, processes, service_of
 from tests.helpers.procs import REPO
 
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import time
 
-from nad.tools.launch import Launcher, describe_exit
-from nad.tools.supervise import Supervisor
+from nad.tools.launch.processes import Launcher, describe_exit
+from nad.tools.launch.supervise import Supervisor
 from tests.helpers.procs import REPO
 
 

@@ -63,7 +63,7 @@ def test_a_service_holds_the_request_while_it_runs_only_with_low_latency(bus, tm
 
 
 def test_nad_run_says_whether_it_holds_the_request(tmp_path, monkeypatch, capsys):
-    from nad.tools import run_cli
+    from nad.tools.launch import run_cli
 
     monkeypatch.setattr(awake, "CPU_DMA_LATENCY", tmp_path / "none")
     monkeypatch.setattr(run_cli, "_run", lambda args: 7)

@@ -7,7 +7,7 @@ import argparse
 import pytest
 
 from nad.services.runtime.pairs import parse_pairs
-from nad.tools.goal_cli import goal_params
+from nad.tools.commands.goal_cli import goal_params
 
 
 def test_pairs_split_at_the_first_equals_and_are_stripped():

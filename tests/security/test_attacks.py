@@ -22,7 +22,7 @@ import zenoh
 from nad.bus_schemas.registry import DEFAULT_ROBOT, TOPICS, topic
 from nad.services.dataflow import READ_ONLY, role
 from nad.services.runtime import BusSettings, Node
-from nad.tools.bus_acl import users
+from nad.tools.security.bus_acl import users
 from tests.helpers.secure_bus import secure_router
 
 ROBOT = DEFAULT_ROBOT

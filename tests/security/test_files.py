@@ -10,8 +10,8 @@ import sys
 import pytest
 
 from nad.services.runtime.config import BusConfigError, BusSettings
-from nad.tools.bus_acl import users
-from nad.tools.secure_bus import write_secure_bus
+from nad.tools.security.bus_acl import users
+from nad.tools.security.secure_bus import write_secure_bus
 from tests.helpers.procs import REPO
 from tests.helpers.secure_bus import make_secure_dir
 

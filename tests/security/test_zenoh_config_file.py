@@ -12,9 +12,9 @@ import yaml
 import zenoh
 
 from nad.services.runtime.config import BusConfigError, BusSettings, zenoh_config
-from nad.tools.bus_acl import users
-from nad.tools.secure_bus import write_secure_bus
-from nad.tools.system import Options, compose_secure_text, processes
+from nad.tools.launch.system import Options, compose_secure_text, processes
+from nad.tools.security.bus_acl import users
+from nad.tools.security.secure_bus import write_secure_bus
 from tests.helpers.procs import REPO
 
 FILE_EPS = {"connect": {"endpoints": ["tls/127.0.0.1:7500"]}, "listen": {"endpoints": ["tls/127.0.0.1:7501"]}}
@@ -131,7 +131,7 @@ def test_every_process_of_a_run_gets_its_own_config():
 def test_the_secure_compose_profile_is_generated_and_valid():
     path = REPO / "compose.secure.yaml"
     assert path.read_text() == compose_secure_text(), \
-        "regenerate: python -m nad.tools.system --secure > compose.secure.yaml"
+        "regenerate: python -m nad.tools.launch.system --secure > compose.secure.yaml"
     base, secure = (yaml.safe_load((REPO / n).read_text()) for n in ("compose.yaml", "compose.secure.yaml"))
     assert set(secure["services"]) == set(base["services"])
     merged = {"name": "nad", "services": {n: base["services"][n] | s for n, s in secure["services"].items()}}

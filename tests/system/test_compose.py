@@ -16,7 +16,7 @@ from nad.bus_schemas import GoalStatus, SimTruth, decode
 from nad.services.recorder.reader import open_recording
 from nad.sim.scenario import load_scenario
 from nad.tools.evaluation.judge import Evidence, judge, patches_of
-from nad.tools.system import PROFILES, Options, compose_text, processes
+from nad.tools.launch.system import PROFILES, Options, compose_text, processes
 from tests.helpers.procs import REPO, free_port, wait_listening
 
 COMPOSE = REPO / "compose.yaml"
@@ -28,7 +28,7 @@ def _compose() -> dict:
 
 
 def test_compose_yaml_is_generated_from_the_launch_description():
-    assert COMPOSE.read_text() == compose_text(), "regenerate: python -m nad.tools.system > compose.yaml"
+    assert COMPOSE.read_text() == compose_text(), "regenerate: python -m nad.tools.launch.system > compose.yaml"
 
 
 def test_compose_yaml_is_valid_per_the_compose_specification():

@@ -10,7 +10,7 @@ from nad.bus_schemas.registry import BY_SUFFIX
 from nad.services import dataflow
 from nad.services.dataflow import ROLES, firing_order, inputs, role, stop_stages
 from nad.tools.evaluation import inprocess
-from nad.tools.system import PROFILES, Options, RobotGoal, processes, service_of
+from nad.tools.launch.system import PROFILES, Options, RobotGoal, processes, service_of
 
 
 def test_every_key_a_role_names_is_in_the_registry():
@@ -64,8 +64,8 @@ def test_every_key_has_a_producer_and_a_reader(suffix):
 
 
 def test_the_readme_shows_the_dataflow_as_declared():
-    from nad.tools import dataflow_doc
+    from nad.tools.docgen import dataflow_doc
 
-    assert dataflow_doc.PART.current() == dataflow_doc.generate(), "run: python -m nad.tools.dataflow_doc --write"
+    assert dataflow_doc.PART.current() == dataflow_doc.generate(), "run: python -m nad.tools.docgen.dataflow_doc --write"
     for r in ROLES:
         assert f"**{r.name}**" in dataflow_doc.generate()

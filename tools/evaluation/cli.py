@@ -25,7 +25,7 @@ import sys
 import time
 from pathlib import Path
 
-from nad.tools.goal_cli import add_goal_arguments, goal_params
+from nad.tools.commands.goal_cli import add_goal_arguments, goal_params
 
 
 def register(sub: argparse._SubParsersAction) -> None:

@@ -7,7 +7,7 @@ import sys
 
 from nad.bus_schemas import GoalRequest
 from nad.services.runtime.pairs import parse_pairs
-from nad.tools.cli_node import open_cli_node
+from nad.tools.commands.cli_node import open_cli_node
 
 
 def goal_params(args) -> dict[str, str]:

@@ -10,8 +10,8 @@ from nad.bus_schemas import Behaviors, GoalStatus, OrgState, SimTruth
 from nad.bus_schemas.robot import CONTROL_TICK
 from nad.services.runtime.drops import dropped_counts
 from nad.services.runtime.tick_driver import LATE_TICK
-from nad.tools.launch import Launcher
-from nad.tools.run_goals import GoalHistory, GoalRecord
+from nad.tools.launch.processes import Launcher
+from nad.tools.launch.run_goals import GoalHistory, GoalRecord
 
 
 @dataclass

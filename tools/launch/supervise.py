@@ -16,7 +16,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from nad.tools.launch import Launcher, describe_exit
+from nad.tools.launch.processes import Launcher, describe_exit
 
 HOLD_S = 15.0  # longest hold of the lockstep clock for a restarted service
 

@@ -82,7 +82,7 @@ class Launcher:
         env = {**os.environ, "PYTHONUNBUFFERED": "1", **self.env}
         with open(self.log_dir / f"{name}.log", mode) as log:
             # tools.child: the service dies with this process, whatever ends it.
-            return subprocess.Popen([sys.executable, "-m", "nad.tools.child", module, *args], stdout=log,
+            return subprocess.Popen([sys.executable, "-m", "nad.tools.launch.child", module, *args], stdout=log,
                                     stderr=subprocess.STDOUT, env=env, start_new_session=True)
 
     def names(self) -> list[str]:

@@ -16,12 +16,12 @@ from nad.services.organization import DEFAULT_NETWORK
 from nad.services.runtime import BusSettings
 from nad.services.runtime.config import BusConfigError, load_zenoh_file
 from nad.services.sim.settings import SimSettings
-from nad.tools.bus_acl import user_name
-from nad.tools.goal_cli import goal_params
-from nad.tools.launch import free_port
-from nad.tools.run_robots import RobotRun, plan_robots
-from nad.tools.secure_bus import CERT_FILES, exposed_secrets
-from nad.tools.system import PER_ROBOT, Options, Process, RobotGoal, processes
+from nad.tools.commands.goal_cli import goal_params
+from nad.tools.launch.processes import free_port
+from nad.tools.launch.run_robots import RobotRun, plan_robots
+from nad.tools.launch.system import PER_ROBOT, Options, Process, RobotGoal, processes
+from nad.tools.security.bus_acl import user_name
+from nad.tools.security.secure_bus import CERT_FILES, exposed_secrets
 
 if TYPE_CHECKING:
     from nad.sim.scenario import Scenario
@@ -175,7 +175,7 @@ def _bus_scheme(configs: dict[str, str]) -> str:
 
 def _options(args, params: dict[str, str], endpoint: str, out: Path,
              configs: dict[str, str], robots: list[RobotRun]) -> Options:
-    """The launch description's options for this run (tools.system builds the command lines)."""
+    """The launch description's options for this run (tools.launch.system builds the command lines)."""
     several = tuple(RobotGoal(r.name, r.goal, r.params) for r in robots if r.process is not None)
     meta = [f"scenario={args.scenario}", f"network_file={args.network or DEFAULT_NETWORK}",
             *([f"goal={args.goal} {json.dumps(params, sort_keys=True)}"] if args.goal and not several else []),

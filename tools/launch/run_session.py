@@ -13,12 +13,12 @@ from dataclasses import dataclass
 from nad.services.dataflow import stop_stages
 from nad.services.runtime import BusSettings, Node
 from nad.services.runtime.config import bus_open_error
-from nad.tools.launch import Launcher, describe_exit, wait_listening
-from nad.tools.run_goals import GoalRecord, run_over
-from nad.tools.run_plan import RunPlan, UsageError, check_inputs
-from nad.tools.run_robots import RobotRun
-from nad.tools.supervise import Supervisor
-from nad.tools.system import Options, Process, service_of
+from nad.tools.launch.processes import Launcher, describe_exit, wait_listening
+from nad.tools.launch.run_goals import GoalRecord, run_over
+from nad.tools.launch.run_plan import RunPlan, UsageError, check_inputs
+from nad.tools.launch.run_robots import RobotRun
+from nad.tools.launch.supervise import Supervisor
+from nad.tools.launch.system import Options, Process, service_of
 
 
 class StartError(RuntimeError):

@@ -139,7 +139,7 @@ def plot_recording(path: str | Path, out_dir: str | Path, *, network: Network | 
     Raises PlotError when the file cannot be read as a recording.
     """
     # here, not at the top: matplotlib, scipy and the renderer cost every `nad` command ~0.7 s
-    from nad.tools import recording_plots as rp
+    from nad.tools.commands import recording_plots as rp
 
     rec = read_recording(path, robot)
     out = Path(out_dir)
@@ -157,7 +157,7 @@ def plot_recording(path: str | Path, out_dir: str | Path, *, network: Network | 
 
 
 def _time_courses(rec: Recorded, task: str, figs: _Figures) -> None:
-    from nad.tools import recording_plots as rp
+    from nad.tools.commands import recording_plots as rp
 
     history = rp.neuron_history(rec.of("org/state"))
     if history is None:
@@ -169,7 +169,7 @@ def _time_courses(rec: Recorded, task: str, figs: _Figures) -> None:
 
 
 def _motor_sequence(rec: Recorded, task: str, figs: _Figures) -> None:
-    from nad.tools import recording_plots as rp
+    from nad.tools.commands import recording_plots as rp
 
     behaviors = rec.of("org/behaviors")
     if not behaviors:
@@ -186,7 +186,7 @@ def _motor_sequence(rec: Recorded, task: str, figs: _Figures) -> None:
 def _trajectory(rec: Recorded, scenario: str, figs: _Figures) -> None:
     from nad.sim.render import save_png
     from nad.sim.world import World
-    from nad.tools import recording_plots as rp
+    from nad.tools.commands import recording_plots as rp
 
     truths = rec.of("sim/truth")
     if not truths:

@@ -9,7 +9,7 @@ made here: put ``ca.pem``, ``router.pem`` and ``router-key.pem`` (and for ``--mt
 ``<user>.pem`` and ``<user>-key.pem``, common name = the user) into DIR, e.g. with the openssl
 commands of docs/security.md.
 
-Access control (``nad.tools.bus_acl``): deny by default; each user, one role of the system's
+Access control (``nad.tools.security.bus_acl``): deny by default; each user, one role of the system's
 dataflow, may put, subscribe, query, answer and declare liveliness exactly on the keys its role
 declares for its robot (``--robot``, or each of ``--robots r1,r2`` with users ``r1-motion``, ...),
 so no wildcard key, delete or liveliness token gets around it. ``console`` and ``observer`` only
@@ -28,7 +28,7 @@ import sys
 from pathlib import Path
 
 from nad.bus_schemas.registry import DEFAULT_ROBOT, ROBOT_NAME_PATTERN
-from nad.tools.bus_acl import access_control, check_grants, users
+from nad.tools.security.bus_acl import access_control, check_grants, users
 
 CERT_FILES = ("ca.pem", "router.pem", "router-key.pem")
 SECRET_MODE = 0o600  # the files hold passwords and keys: the owner reads them, no one else

@@ -1,4 +1,4 @@
-"""Run a service module as a child that dies with its parent (``python -m nad.tools.child MODULE ARGS``).
+"""Run a service module as a child that dies with its parent (``python -m nad.tools.launch.child MODULE ARGS``).
 
 ``nad run`` starts every service through this, so a parent killed with SIGKILL (or a closed
 terminal) leaves no stray services behind: on Linux the kernel sends the child SIGTERM when its
@@ -30,7 +30,7 @@ def die_with_parent() -> None:
 
 def main() -> None:
     if len(sys.argv) < 2:
-        sys.exit("usage: python -m nad.tools.child MODULE [ARGS...]")
+        sys.exit("usage: python -m nad.tools.launch.child MODULE [ARGS...]")
     die_with_parent()
     module = sys.argv[1]
     sys.argv = [module, *sys.argv[2:]]

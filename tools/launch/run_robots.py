@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 from nad.sim.scenario import Scenario
 from nad.tools.evaluation.runner import params_the_goal_takes
-from nad.tools.run_report import RunWatch
+from nad.tools.launch.run_report import RunWatch
 
 
 @dataclass

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from nad.services.organization.plots import run_figures
-from nad.tools.recording_plots import figure_prefix, task_label
+from nad.tools.commands.recording_plots import figure_prefix, task_label
 
 
 def write_run_pictures(out: Path, watch, scenario: str, robot: str | None = None) -> list[Path]:

@@ -26,7 +26,7 @@ from nad.services.dataflow import flow
 from nad.services.runtime.config import add_bus_arguments
 from nad.services.runtime.liveliness import ALIVE_PREFIX
 from nad.services.runtime.node import Node
-from nad.tools.cli_node import open_cli_node
+from nad.tools.commands.cli_node import open_cli_node
 
 
 def resolve_key(key: str, robot: str) -> str:

@@ -4,7 +4,7 @@ In three parts: the plan (tools.run_plan: every check, one usage error), the ses
 (tools.run_session: start, supervise, stop in the dataflow's stages) and the report (here, from
 tools.run_report: the human summary and ``--summary-json``).
 
-Starts the processes of the launch description (tools.system) on a free loopback port: router,
+Starts the processes of the launch description (tools.launch.system) on a free loopback port: router,
 recorder, organization, vision, motion and the simulator; the goal (``--goal``) and a goal script
 (``--goals``) go to the organization. Restarts a process that dies (tools.supervise). Runs until
 the last goal has settled (reached, failed or cancelled), a timeout or a signal; stops everything
@@ -31,10 +31,10 @@ from nad.services.console.settings import port_number as console_port
 from nad.services.runtime.awake import CpuAwake
 from nad.services.runtime.log import LOG_LEVELS, setup_logging
 from nad.services.runtime.service import add_low_latency_argument
-from nad.tools.goal_cli import add_goal_arguments
-from nad.tools.launch import CLEAN_EXITS, describe_exit
-from nad.tools.run_plan import RunPlan, UsageError, make_plan
-from nad.tools.run_report import (
+from nad.tools.commands.goal_cli import add_goal_arguments
+from nad.tools.launch.processes import CLEAN_EXITS, describe_exit
+from nad.tools.launch.run_plan import RunPlan, UsageError, make_plan
+from nad.tools.launch.run_report import (
     goal_records,
     health,
     health_lines,
@@ -45,8 +45,8 @@ from nad.tools.run_report import (
     sequence_lines,
     verdict_line,
 )
-from nad.tools.run_robots import RobotRun
-from nad.tools.run_session import Session, StartError, run_session
+from nad.tools.launch.run_robots import RobotRun
+from nad.tools.launch.run_session import Session, StartError, run_session
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -127,7 +127,7 @@ def _report(plan: RunPlan, session: Session) -> int:
 def _write_pictures(out: Path, robots: list[RobotRun], args) -> list[Path]:
     if args.no_plots:
         return []
-    from nad.tools.run_plots import write_run_pictures
+    from nad.tools.launch.run_plots import write_run_pictures
 
     written = [path for r in robots for path in write_run_pictures(out, r.watch, args.scenario, r.process)]
     for path in written:

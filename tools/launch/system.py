@@ -1,7 +1,7 @@
 """The whole system's processes, declared once: command lines, profiles, dependencies, restarts.
 
 ``nad run`` starts its processes from :func:`processes`; ``compose.yaml`` is generated from the
-same declaration (``python -m nad.tools.system > compose.yaml``) and a test requires the committed
+same declaration (``python -m nad.tools.launch.system > compose.yaml``) and a test requires the committed
 file to equal the generated one, so the two cannot disagree. Profiles: the core (router,
 organization, vision, motion) always; ``sim`` the simulator; ``robot`` a real Khepera II through
 the bridge and a camera; ``record`` the recorder; ``console`` the operator's web page; ``ros2``
@@ -183,7 +183,7 @@ def _pairs(flag: str, items) -> tuple[str, ...]:
 # ---- compose.yaml --------------------------------------------------------------------------------
 
 COMPOSE_HEADER = """\
-# GENERATED from tools/system.py (python -m nad.tools.system > compose.yaml); a test keeps them equal.
+# GENERATED from tools/launch/system.py (python -m nad.tools.launch.system > compose.yaml); a test keeps them equal.
 # The system in containers: a router and every service as its client, from one image (Dockerfile).
 #
 #   docker compose --profile sim --profile record up --exit-code-from sim
@@ -240,7 +240,7 @@ def compose_text(o: Options = COMPOSE_OPTIONS) -> str:
 # ---- compose.secure.yaml: the secure profile ----------------------------------------------------
 
 SECURE_HEADER = """\
-# GENERATED from tools/system.py (python -m nad.tools.system --secure > compose.secure.yaml); a test
+# GENERATED from tools/launch/system.py (python -m nad.tools.launch.system --secure > compose.secure.yaml); a test
 # keeps them equal. The secure profile, over compose.yaml: the router listens on mutual TLS only,
 # with user/password authentication and access control (deny by default: each user may do exactly
 # what its service declares, e.g. only motion puts on nad/khepera/cmd/*; the console is read-only);

@@ -1,0 +1,1 @@
+"""The `nad` subcommands of the bus tools: status, echo, hz, keys, goal, record, replay, router, plot."""

@@ -1,0 +1,1 @@
+"""The generated parts of the docs: the bus tables and the dataflow picture."""

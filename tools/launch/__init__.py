@@ -1,0 +1,1 @@
+"""The `nad run` launch: the system's processes, their launch, supervision and stop, run plan, session and report."""
