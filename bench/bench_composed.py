@@ -41,7 +41,7 @@ from bench_lockstep import report as lockstep_report  # noqa: E402
 from bus_floor import floor_latency  # noqa: E402
 
 from nad.services.runtime.awake import CpuAwake  # noqa: E402
-from nad.tools.launch import Launcher, free_port, wait_listening  # noqa: E402
+from nad.tools.launch.processes import Launcher, free_port, wait_listening  # noqa: E402
 
 GOAL = ("--goal", "deliver", "--goal-param", "object=green", "--goal-param", "ground=lightblue")
 TARGET_RATIO, TARGET_AWAKE_MS, TARGET_MB = 0.6, 1.2, 400

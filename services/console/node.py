@@ -60,6 +60,24 @@ def _message_only(handler: Callable[[Any], None]) -> Callable[[Any, str], None]:
     return lambda msg, _key: handler(msg)
 
 
+def _serving_url(node: Node, sock, settings: ConsoleSettings) -> str:
+    """The page's address; a warning when it is served beyond loopback."""
+    host, port = sock.getsockname()[:2]
+    if not is_loopback(settings.http_host):
+        node.log.warning(f"serving on {settings.http_host}, not only loopback: whoever has the token "
+                         "and reaches this machine on that port can watch the robot and set its goals; "
+                         f"accepted host names: {', '.join(sorted(settings.access.hosts))}")
+    return f"http://{'[' + host + ']' if ':' in host else host}:{port}/"
+
+
+def _say_calibration(server: ConsoleServer) -> None:
+    """Where a resumed calibration folder is and what it holds (nothing before a first grab)."""
+    calib = server.calibration.state()
+    if calib["folder"]:
+        print(f"nad console: calibration in {calib['folder']} ({len(calib['frames'])} frames, "
+              f"{len(calib['marks'])} marks)", flush=True)
+
+
 def build(node: Node, settings: ConsoleSettings):
     network, arena = settings.network, settings.arena
     sock = bind(settings.http_host, settings.port)
@@ -105,18 +123,10 @@ def build(node: Node, settings: ConsoleSettings):
              "replay": settings.replay, "bus": list(node.settings.connect)}
     server = ConsoleServer(core, hello, send_goal, settings.access, settings.calibration)
     server.start(sock)
-    host, port = sock.getsockname()[:2]
-    url = f"http://{'[' + host + ']' if ':' in host else host}:{port}/"
-    if not is_loopback(settings.http_host):
-        node.log.warning(f"serving on {settings.http_host}, not only loopback: whoever has the token "
-                         "and reaches this machine on that port can watch the robot and set its goals; "
-                         f"accepted host names: {', '.join(sorted(settings.access.hosts))}")
+    url = _serving_url(node, sock, settings)
     print(f"nad console: {url}{settings.access.url_suffix()}", flush=True)
     node.log.info("console serving", extra={"fields": {"url": url, "network": str(settings.network_file)}})
-    calib = server.calibration.state()
-    if calib["folder"]:
-        print(f"nad console: calibration in {calib['folder']} ({len(calib['frames'])} frames, "
-              f"{len(calib['marks'])} marks)", flush=True)
+    _say_calibration(server)
 
     def cleanup() -> None:
         server.stop()

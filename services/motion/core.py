@@ -297,6 +297,16 @@ class MotionCore:
         return self.time - self.tracks[subject].last_fix <= self.config.seen_timeout
 
     def _heading_rate(self, modes: ActiveModes, relative: dict, found: list) -> float:
+        rate = self._target_rate(modes, relative)
+        for subject in sorted(modes.explore - modes.pursue):
+            rate += self._explore_rate(subject, relative[subject])
+        for subject in set(self._explore_attractor) - modes.explore:
+            del self._explore_attractor[subject]
+        if modes.avoid or self._wandering():
+            rate += repeller_rate(found, self.config)
+        return rate
+
+    def _target_rate(self, modes: ActiveModes, relative: dict) -> float:
         c = self.config
         rate = 0.0
         # The target attractor: pursuit steers by the seen angle; an approach on its own (e.g. a
@@ -317,52 +327,48 @@ class MotionCore:
             if relative[subject] is not None:
                 aim = self._lined_up_aim(relative) if subject == "target" else relative[subject]
                 rate += c.attractor_strength * math.sin(math.atan2(aim[1], aim[0]))
-        for subject in sorted(modes.explore - modes.pursue):
-            rel = relative[subject]
-            if rel is not None and (self._seen(subject) or self._worth_facing(subject, rel)):
-                # Seen: the search is over; hold the subject ahead until pursuit takes over.
-                # Seen before (e.g. the ground while the target was searched): turn toward
-                # where it was, rather than sweeping the whole circle.
-                self._explore_attractor.pop(subject, None)
-                bearing = math.atan2(rel[1], rel[0])
-                side = math.copysign(1.0, bearing)
-                if abs(bearing) > c.recall_facing and not self._free_to_turn(side):
-                    rate -= side * c.explore_strength  # the long way round, the brick kept free
-                else:
-                    rate += c.explore_strength * math.sin(bearing)
-                continue
-            ex = self._explore_attractor.get(subject)
-            if ex is None:
-                turn = math.copysign(1.0, c.explore_rate)
-                ex = self._explore_attractor[subject] = Exploration(
-                    self.pose.theta + c.explore_lead * turn, direction=turn)
-            if ex.wander_left <= 0 and not self._free_to_turn(ex.direction):
-                ex.direction = -ex.direction
-                ex.heading, ex.turned = self.pose.theta + c.explore_lead * ex.direction, 0.0
-            if ex.wander_left > 0:
-                # Translating: hold the wander heading (chosen by the scene memory when it
-                # leads); the repellers steer around obstacles.
-                strength = c.memory_strength if ex.led else c.explore_strength
-                rate += strength * math.sin(ex.heading - self.pose.theta)
-                continue
-            # An attractor moving on a circular arc: the heading follows it, turning on the spot.
-            # After a full turn without a sighting the subject is out of view from here (too
-            # far, or hidden behind something): drive off to look from elsewhere.
-            rate += c.explore_strength * math.sin(ex.heading - self.pose.theta)
-            # The attractor may not outrun the turn the robot can make (slower while pushing),
-            # or the heading would lag by more than pi and turn back and forth.
-            sweep = min(abs(c.explore_rate), 0.8 * (c.push_turn_rate if self._pushing() else c.max_turn_rate))
-            ex.heading += sweep * ex.direction * self._dt
-            ex.turned += sweep * self._dt
-            # A pushed brick would be lost on a wander, unless the memory holds a sighting of
-            # what is searched: then the push goes there (slow turns on an arc keep the brick).
-            if ex.turned >= 2 * math.pi and (not self._pushing() or self._sighting_leads(subject)):
-                ex.start_wander(self.pose.theta, c, self._memory_pull(subject))
-        for subject in set(self._explore_attractor) - modes.explore:
-            del self._explore_attractor[subject]
-        if modes.avoid or self._wandering():
-            rate += repeller_rate(found, c)
         return rate
+
+    def _explore_rate(self, subject: str, rel: tuple[float, float] | None) -> float:
+        """The exploration attractor's pull on the heading for one searched subject."""
+        c = self.config
+        if rel is not None and (self._seen(subject) or self._worth_facing(subject, rel)):
+            # Seen: the search is over; hold the subject ahead until pursuit takes over.
+            # Seen before (e.g. the ground while the target was searched): turn toward
+            # where it was, rather than sweeping the whole circle.
+            self._explore_attractor.pop(subject, None)
+            bearing = math.atan2(rel[1], rel[0])
+            side = math.copysign(1.0, bearing)
+            if abs(bearing) > c.recall_facing and not self._free_to_turn(side):
+                return -side * c.explore_strength  # the long way round, the brick kept free
+            return c.explore_strength * math.sin(bearing)
+        ex = self._explore_attractor.get(subject)
+        if ex is None:
+            turn = math.copysign(1.0, c.explore_rate)
+            ex = self._explore_attractor[subject] = Exploration(
+                self.pose.theta + c.explore_lead * turn, direction=turn)
+        if ex.wander_left <= 0 and not self._free_to_turn(ex.direction):
+            ex.direction = -ex.direction
+            ex.heading, ex.turned = self.pose.theta + c.explore_lead * ex.direction, 0.0
+        if ex.wander_left > 0:
+            # Translating: hold the wander heading (chosen by the scene memory when it
+            # leads); the repellers steer around obstacles.
+            strength = c.memory_strength if ex.led else c.explore_strength
+            return strength * math.sin(ex.heading - self.pose.theta)
+        # An attractor moving on a circular arc: the heading follows it, turning on the spot.
+        # After a full turn without a sighting the subject is out of view from here (too
+        # far, or hidden behind something): drive off to look from elsewhere.
+        pull = c.explore_strength * math.sin(ex.heading - self.pose.theta)
+        # The attractor may not outrun the turn the robot can make (slower while pushing),
+        # or the heading would lag by more than pi and turn back and forth.
+        sweep = min(abs(c.explore_rate), 0.8 * (c.push_turn_rate if self._pushing() else c.max_turn_rate))
+        ex.heading += sweep * ex.direction * self._dt
+        ex.turned += sweep * self._dt
+        # A pushed brick would be lost on a wander, unless the memory holds a sighting of
+        # what is searched: then the push goes there (slow turns on an arc keep the brick).
+        if ex.turned >= 2 * math.pi and (not self._pushing() or self._sighting_leads(subject)):
+            ex.start_wander(self.pose.theta, c, self._memory_pull(subject))
+        return pull
 
     def _memory_pull(self, subject: str) -> Attraction | None:
         """The scene memory's attractor for searching ``subject`` (direction, strength), at most
@@ -550,16 +556,19 @@ class MotionCore:
         left, right = self._wheels(self.speed, self.turn_rate)
         self._command = ((left + right) / 2, (right - left) / c.wheel_base)
         arm = self._arm_setpoint(modes, dt)
-        memory = None
-        if self.time >= self._memory_due:
-            self._memory_due = self.time + c.memory_period
-            subject = self._searching or min(modes.explore - modes.pursue, default=None)
-            if subject is not None and self._searching is None and self.config.memory:
-                self._memory_pull(subject)  # shown, not acted on: no wander this tick
-            color = self.tracks[subject].color if subject is not None else None
-            memory = self.memory.state(self.pose, self._attraction, color)
         return MotionOutput((left, right), arm, self._gripper_action(modes),
-                            self._report(relative, modes), memory)
+                            self._report(relative, modes), self._memory_due_now(modes))
+
+    def _memory_due_now(self, modes: ActiveModes) -> SceneMemoryState | None:
+        """The scene memory's view, every ``memory_period`` (None between)."""
+        if self.time < self._memory_due:
+            return None
+        self._memory_due = self.time + self.config.memory_period
+        subject = self._searching or min(modes.explore - modes.pursue, default=None)
+        if subject is not None and self._searching is None and self.config.memory:
+            self._memory_pull(subject)  # shown, not acted on: no wander this tick
+        color = self.tracks[subject].color if subject is not None else None
+        return self.memory.state(self.pose, self._attraction, color)
 
     def _count_wander(self, dt: float, found: list) -> None:
         """A wander ends after ``explore_travel`` metres, or when blocked for a second."""

@@ -165,7 +165,7 @@ def _decode(path: str, data: Any, type_: type[T], where: tuple[str, ...] = ()) -
 
 
 @dataclass(frozen=True)
-class Binding:
+class VariableBinding:
     """A neuron that sets an internal variable (e.g. the target colour) to a value while it is on."""
 
     neuron: int
@@ -211,7 +211,7 @@ class Network:
     goal_amplitude: float
     goal_duration: int
     stimuli: list[StimulusRule]
-    bindings: list[Binding]
+    bindings: list[VariableBinding]
     goals: dict[str, GoalDef]
     parameter_values: dict[str, dict[str, int]]
     description: str = ""
@@ -398,13 +398,17 @@ class _Compiler:
                                 "so nothing would ever stop it", neuron=labels[i], field="inhibited_by")
 
     # -- stimuli, bindings, goals ----------------------------------------------------------------
+    def known_neuron(self, ref: str, index: dict[str, int], table: str) -> None:
+        """A ``[[stimulus]]`` or ``[[binding]]`` entry's ``neuron`` must name a neuron."""
+        if ref not in index:
+            raise self.fail("unknown-label", f"{table} for unknown neuron {ref!r}", neuron=ref,
+                            field="neuron")
+
     def stimuli(self, index: dict[str, int]) -> list[StimulusRule]:
         rules = []
         for entry in self.file.stimulus:
             ref = entry.neuron
-            if ref not in index:
-                raise self.fail("unknown-label", f"stimulus for unknown neuron {ref!r}", neuron=ref,
-                                field="neuron")
+            self.known_neuron(ref, index, "stimulus")
             if entry.when is not None and entry.when_any is None:
                 key, given = "when", entry.when
             elif entry.when_any is not None and entry.when is None:
@@ -422,17 +426,15 @@ class _Compiler:
                                       text=list(texts)))
         return rules
 
-    def bindings(self, index, categories) -> list[Binding]:
+    def bindings(self, index, categories) -> list[VariableBinding]:
         out = []
         for entry in self.file.binding:
             ref = entry.neuron
-            if ref not in index:
-                raise self.fail("unknown-label", f"binding for unknown neuron {ref!r}", neuron=ref,
-                                field="neuron")
+            self.known_neuron(ref, index, "binding")
             if categories[index[ref]] != "motor":
                 raise self.fail("binding-not-motor", "only motor neurons set internal variables",
                                 neuron=ref, field="neuron")
-            out.append(Binding(index[ref], entry.set, entry.value))
+            out.append(VariableBinding(index[ref], entry.set, entry.value))
         return out
 
     def source_label(self, label, index, categories, M, where: str, fld: str) -> int:

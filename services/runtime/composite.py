@@ -25,7 +25,14 @@ import zenoh
 from nad.bus_schemas import encode, topic
 from nad.services.runtime.config import BusSettings
 from nad.services.runtime.drops import Drops
-from nad.services.runtime.inbox import Delivery, Inbox, QueryRoute, RawRoute, Request, TypedRoute
+from nad.services.runtime.inbox import (
+    Delivery,
+    Inbox,
+    PendingQuery,
+    QueryRoute,
+    RawRoute,
+    TypedRoute,
+)
 from nad.services.runtime.node import _IDLE_WAIT_S, Node, open_session
 from nad.services.runtime.publisher import M, TypedPublisher
 from nad.services.runtime.signals import install_stop_signals
@@ -127,7 +134,7 @@ class Composite:
             item = self.inbox.get(wait)
             if item is not None:
                 owner = self._owners.get(id(item.route), first)
-                if isinstance(item, Request):
+                if isinstance(item, PendingQuery):
                     owner._answer(item)
                 else:
                     owner._deliver(item)

@@ -69,7 +69,7 @@ class SelectionConfig:
     nominal_dt_s: float = 0.045
 
 
-class Field:
+class SelectionField:
     """One field's state: activation ``u`` and memory trace ``m`` over ``size`` nodes."""
 
     def __init__(self, config: SelectionConfig, size: int, tau_m: float) -> None:
@@ -164,7 +164,7 @@ def hold_time(config: SelectionConfig, tau_m: float, dt: float | None = None,
     """Seconds a peak lives on after its input (a reference brick seen for ``seen_s``) vanishes;
     ``inf`` if it outlives 10 x hold_s."""
     dt = config.nominal_dt_s if dt is None else dt
-    f = Field(config, size, tau_m)
+    f = SelectionField(config, size, tau_m)
     bump = _bump(size, size // 2, config.saturation_px)
     for _ in range(round(seen_s / dt)):
         f.step(bump, dt)
@@ -220,7 +220,7 @@ def switch_difference(config: SelectionConfig, size: int = 60) -> float:
     tau = memory_tau(c)
 
     def takes_over(b: float) -> bool:
-        f = Field(c, size, tau)
+        f = SelectionField(c, size, tau)
         chosen = _bump(size, size // 4, a)
         for counts in (chosen + _bump(size, 3 * size // 4, a) * (1 - 1e-3),
                        chosen + _bump(size, 3 * size // 4, b)):
@@ -240,7 +240,7 @@ def switch_difference(config: SelectionConfig, size: int = 60) -> float:
 
 def _check_selects(c: SelectionConfig, size: int = 60) -> None:
     """One reference brick must form a peak; two equal ones far apart, exactly one."""
-    one = Field(c, size, 1e-3)
+    one = SelectionField(c, size, 1e-3)
     bump = _bump(size, size // 2, c.saturation_px)
     for _ in range(round(1.0 / c.nominal_dt_s)):
         one.step(bump, c.nominal_dt_s)
@@ -253,7 +253,7 @@ def _check_selects(c: SelectionConfig, size: int = 60) -> None:
         raise SelectionConfigError(
             f"field 'selection.inhibition' is {c.inhibition}: a brick {REFERENCE_WIDTH} nodes wide "
             f"gives a peak {width} nodes wide; allowed: an inhibition that keeps a peak local")
-    two = Field(c, size, 1e-3)
+    two = SelectionField(c, size, 1e-3)
     both = _bump(size, size // 4, c.saturation_px) + _bump(size, 3 * size // 4, c.saturation_px)
     both[size // 4 - REFERENCE_WIDTH // 2 - 1] += 1  # a pixel of asymmetry, as any real pair has
     for _ in range(round(2.0 / c.nominal_dt_s)):
@@ -274,7 +274,7 @@ def _peak_count(u: np.ndarray) -> int:
 # ---- the fields of vision ----------------------------------------------------------------------
 @dataclass
 class _Colour:
-    field: Field
+    field: SelectionField
     last: Region | None = None  # the region the field chose in the last frame it had one
     held: bool = False
 
@@ -320,7 +320,7 @@ class Selection:
         size = field_size(self.config, camera.hfov)
         state = self.colours.get(name)
         if state is None:
-            state = self.colours[name] = _Colour(Field(self.config, size, self.tau_m))
+            state = self.colours[name] = _Colour(SelectionField(self.config, size, self.tau_m))
         if not candidates and state.field.at_rest:  # the common case of a colour not in view
             state.field.input[:] = 0.0
             state.last, state.held = None, False

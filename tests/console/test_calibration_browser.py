@@ -45,6 +45,18 @@ def _mark(page, frame: int, color: str, rect, width: int) -> None:
     wait_until(lambda: page.evaluate(MARKS_JS) == before + 1, 5, f"the {color} mark kept")
 
 
+def _grab_every_frame(page, core, scene) -> None:
+    """The camera shows each of the scene's frames in turn and the user grabs it; grabbing an
+    unchanged frame again is said, not kept."""
+    for i in range(len(scene.images)):
+        core.on_image(scene.message(i))
+        page.click("#calib-grab")
+        page.wait_for_selector(f"#calib-frames .thumb[data-index='{i}']")
+    page.click("#calib-grab")
+    page.wait_for_selector("#calib-error:not([hidden])")
+    assert "already grabbed" in page.inner_text("#calib-error")
+
+
 def test_marking_rectangles_in_chromium_fits_shows_masks_saves_and_refuses_twins(tmp_path):
     scene = make_scene()
     folder = tmp_path / "calibration"
@@ -61,13 +73,7 @@ def test_marking_rectangles_in_chromium_fits_shows_masks_saves_and_refuses_twins
             page.goto(f"http://127.0.0.1:{port}/")
             page.click("#calib-open")
             page.wait_for_selector("#calib-colors .calib-color")
-            for i in range(len(scene.images)):
-                core.on_image(scene.message(i))
-                page.click("#calib-grab")
-                page.wait_for_selector(f"#calib-frames .thumb[data-index='{i}']")
-            page.click("#calib-grab")  # the camera's frame did not change: said, not kept
-            page.wait_for_selector("#calib-error:not([hidden])")
-            assert "already grabbed" in page.inner_text("#calib-error")
+            _grab_every_frame(page, core, scene)
 
             width = scene.images[0].shape[1]
             expected = []

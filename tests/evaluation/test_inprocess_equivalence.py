@@ -14,7 +14,7 @@ from pathlib import Path
 import msgspec
 import pytest
 
-from nad.tools.core_replay import load_streams
+from nad.tools.evaluation.core_replay import load_streams
 from nad.tools.evaluation.inprocess import InProcessSystem
 from tests.helpers.runs import WEBCAM_2A, task_args
 

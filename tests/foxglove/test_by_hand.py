@@ -72,6 +72,46 @@ def _streams(payloads) -> set[tuple[str, int]]:
     return {(h.source, h.seq) for h in map(peek_header, payloads) if h is not None}
 
 
+def _wait_for_every_recorded_message(out, client: Client, procs) -> dict[str, list[bytes]]:
+    """The recording's bus messages by key, once the client has every one (but the camera's,
+    which it gets as foxglove/camera_image)."""
+    recorded: dict[str, list[bytes]] = defaultdict(list)
+    for m in open_recording(out):
+        if not m.key.startswith("foxglove/"):
+            recorded[m.key].append(m.payload)
+    wanted = {k: _streams(v) for k, v in recorded.items() if k != CAMERA}
+
+    def seen_all():
+        return all(_streams(client.got.get(k, [])) >= s for k, s in wanted.items())
+    try:
+        wait_until(seen_all, 30, "the client has every recorded message")
+    except AssertionError:
+        short = {k: len(s - _streams(client.got.get(k, []))) for k, s in wanted.items()}
+        pytest.fail(f"messages the client missed, per key: { {k: n for k, n in short.items() if n} }\n"
+                    f"{procs.errors('foxglove')[-2000:]}", pytrace=False)
+    return recorded
+
+
+def _stop_console_heard_on_the_bus(console, port: int) -> None:
+    """Stop the console; its "stopping" line is on the wall clock, after the last tick, and on
+    the bus (so also at the recorder, which takes nothing once stopping) before the recorder
+    is stopped."""
+    with Node("probe", settings=BusSettings(connect=(f"tcp/127.0.0.1:{port}",)), alive=False,
+              bus_log=False) as probe:
+        said: list[LogLine] = []
+        probe.subscribe("log", lambda m, _k: said.append(m))
+        probe.sync()
+        console.terminate()
+
+        def stopping() -> bool:
+            return any(m.header.source == "console" and m.message.startswith("stopping") for m in said)
+        deadline = time.monotonic() + 20
+        while time.monotonic() < deadline and not stopping():
+            probe.poll(0.05)
+        assert stopping(), [m.message for m in said]
+    console.wait(timeout=20)
+
+
 def test_a_client_from_before_the_run_sees_everything_and_the_recording_has_one_clock(procs, tmp_path):
     port, fport = free_port(), free_port()
     env = bus_env(port)
@@ -94,39 +134,12 @@ def test_a_client_from_before_the_run_sees_everything_and_the_recording_has_one_
         sim = procs.python("sim", "-m", "nad.services.sim", "--scenario", "task1a", "--lockstep", "--duration",
                            "22", "--wait-for", "organization,vision,motion,recorder,foxglove,console", env=env)
         assert sim.wait(timeout=180) == 0, procs.errors("sim")[-2000:]
-        # the console's "stopping" line: on the wall clock, after the last tick; on the bus (so
-        # also at the recorder, which takes nothing once stopping) before the recorder is stopped
-        with Node("probe", settings=BusSettings(connect=(f"tcp/127.0.0.1:{port}",)), alive=False,
-                  bus_log=False) as probe:
-            said: list[LogLine] = []
-            probe.subscribe("log", lambda m, _k: said.append(m))
-            probe.sync()
-            console.terminate()
-            def stopping() -> bool:
-                return any(m.header.source == "console" and m.message.startswith("stopping") for m in said)
-            deadline = time.monotonic() + 20
-            while time.monotonic() < deadline and not stopping():
-                probe.poll(0.05)
-            assert stopping(), [m.message for m in said]
-        console.wait(timeout=20)
+        _stop_console_heard_on_the_bus(console, port)
         recorder = next(p for n, p in procs.procs if n == "recorder")
         recorder.terminate()
         assert recorder.wait(timeout=30) == 0, procs.errors("recorder")[-2000:]
 
-        recorded: dict[str, list[bytes]] = defaultdict(list)
-        for m in open_recording(out):
-            if not m.key.startswith("foxglove/"):
-                recorded[m.key].append(m.payload)
-        wanted = {k: _streams(v) for k, v in recorded.items() if k != CAMERA}
-
-        def seen_all():
-            return all(_streams(client.got.get(k, [])) >= s for k, s in wanted.items())
-        try:
-            wait_until(seen_all, 30, "the client has every recorded message")
-        except AssertionError:
-            short = {k: len(s - _streams(client.got.get(k, []))) for k, s in wanted.items()}
-            pytest.fail(f"messages the client missed, per key: { {k: n for k, n in short.items() if n} }\n"
-                        f"{procs.errors('foxglove')[-2000:]}", pytrace=False)
+        recorded = _wait_for_every_recorded_message(out, client, procs)
     finally:
         client.stop()
 

@@ -1,7 +1,7 @@
 """Replay-based regression tests: the cores reproduce the golden recording of task 1A exactly.
 
 A behavior change fails here with the first differing message. If the change is wanted, re-bless:
-``python -m nad.tools.golden``.
+``python -m tests.replay.golden``.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ import msgspec
 import pytest
 
 from nad.services.organization.core import DEFAULT_NETWORK
-from nad.tools.core_replay import (
+from nad.tools.evaluation.core_replay import (
     first_difference,
     load_streams,
     replay_motion,

@@ -15,9 +15,9 @@ from nad.services.composed.__main__ import parser
 from nad.services.composed.options import member_args, node_module
 from nad.services.dataflow import ROBOT_SET, role
 from nad.services.runtime.service import make_parser
-from nad.tools.bus_acl import allowed, users
-from nad.tools.run_session import stop_order
-from nad.tools.system import Options, RobotGoal, processes
+from nad.tools.launch.run_session import stop_order
+from nad.tools.launch.system import Options, RobotGoal, processes
+from nad.tools.security.bus_acl import allowed, users
 from tests.e2e.test_supervision import _service_pids
 from tests.helpers.procs import free_port, wait_listening
 
@@ -107,9 +107,9 @@ def test_a_killed_composed_process_is_restarted_as_one_unit_and_the_goal_still_r
 def test_a_restarted_composed_process_goes_on_with_its_organizations_goal_script():
     import argparse
 
-    from nad.tools.run_report import RunWatch
-    from nad.tools.run_robots import RobotRun
-    from nad.tools.run_session import _restart_args
+    from nad.tools.launch.run_report import RunWatch
+    from nad.tools.launch.run_robots import RobotRun
+    from nad.tools.launch.run_session import _restart_args
 
     robot = RobotRun("khepera", "deliver", {}, RunWatch(dt=0.045), composed=True)
     assert robot.proc("organization") == robot.proc("vision") == "robot" and robot.proc("sim") == "sim"

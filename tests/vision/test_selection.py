@@ -11,8 +11,8 @@ import pytest
 from nad.services.vision import VisionConfig, VisionConfigError, VisionCore, default_camera_model
 from nad.services.vision.selection import (
     REFERENCE_WIDTH,
-    Field,
     SelectionConfig,
+    SelectionField,
     hold_time,
     memory_tau,
     switch_difference,
@@ -35,14 +35,14 @@ def _peaks(u: np.ndarray) -> int:
     return int(np.count_nonzero(np.diff(above) == 1))
 
 
-def _run(field: Field, counts: np.ndarray, seconds: float, dt: float = 0.045) -> None:
+def _run(field: SelectionField, counts: np.ndarray, seconds: float, dt: float = 0.045) -> None:
     for _ in range(round(seconds / dt)):
         field.step(counts, dt)
 
 
 def test_two_equal_inputs_give_one_peak():
     for pixels, width in ((8.0, 3), (12.0, 6), (40.0, 6), (40.0, 12)):
-        f = Field(C, 60, memory_tau(C))
+        f = SelectionField(C, 60, memory_tau(C))
         both = _bump(60, 15, pixels, width) + _bump(60, 45, pixels, width)  # exactly equal
         _run(f, both, 2.0)
         assert _peaks(f.u) == 1, (pixels, width)
@@ -50,7 +50,7 @@ def test_two_equal_inputs_give_one_peak():
 
 
 def test_no_input_no_peak():
-    f = Field(C, 60, memory_tau(C))
+    f = SelectionField(C, 60, memory_tau(C))
     _run(f, np.zeros(60), 5.0)
     assert f.peak() is None and f.at_rest
 
@@ -59,7 +59,7 @@ def _chosen_then_rival(rival: float, seconds: float = 3.0) -> int | None:
     """A chosen (left) and an equal rival (right) brick, the chosen's peak formed first; then the
     rival's input rises to ``rival`` (units of input_gain above the chosen's)."""
     a = C.saturation_px / 2
-    f = Field(C, 60, memory_tau(C))
+    f = SelectionField(C, 60, memory_tau(C))
     _run(f, _bump(60, 15, a) + _bump(60, 45, a * 0.999), 2.0)
     assert f.peak() is not None and f.peak() < 30
     _run(f, _bump(60, 15, a) + _bump(60, 45, a + rival * C.saturation_px / C.input_gain), seconds)

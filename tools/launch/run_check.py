@@ -13,15 +13,15 @@ import sys
 from pathlib import Path
 from types import SimpleNamespace
 
-from nad.tools.run_robots import RobotRun
+from nad.tools.launch.run_robots import RobotRun
 
 
 def check_apart(args, robots: list[RobotRun]) -> str | None:
-    """What :func:`nad.tools.run_plan.check_inputs` refuses, or None, from a child interpreter."""
+    """What :func:`nad.tools.launch.run_plan.check_inputs` refuses, or None, from a child interpreter."""
     job = {"scenario": args.scenario, "realism": args.realism,
            "network": str(args.network) if args.network else None,
            "robots": [{"name": r.name, "goal": r.goal, "params": r.params, "process": r.process} for r in robots]}
-    done = subprocess.run([sys.executable, "-m", "nad.tools.run_check"], input=json.dumps(job),
+    done = subprocess.run([sys.executable, "-m", "nad.tools.launch.run_check"], input=json.dumps(job),
                           capture_output=True, text=True)
     if done.returncode == 0:
         return None
@@ -29,7 +29,7 @@ def check_apart(args, robots: list[RobotRun]) -> str | None:
 
 
 def main() -> int:
-    from nad.tools.run_plan import check_inputs
+    from nad.tools.launch.run_plan import check_inputs
 
     job = json.loads(sys.stdin.read())
     args = SimpleNamespace(scenario=job["scenario"], realism=job["realism"],
