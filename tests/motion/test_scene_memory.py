@@ -204,7 +204,7 @@ def test_the_console_passes_the_memory_to_the_page_as_its_own_channel():
 def test_nad_plot_draws_the_memory_at_the_end_or_at_a_time(tmp_path):
     import cv2
 
-    from nad.tools import recording_plots as rp
+    from nad.tools.commands import recording_plots as rp
 
     core, states = MotionCore(), []
     seen = Detections(header=UNSTAMPED, image_stamp=0, detections=[

@@ -10,7 +10,7 @@ from nad.services.recorder.reader import info, open_recording
 from nad.services.recorder.run_metadata import RUN_METADATA
 from nad.services.recorder.writer import RecordingWriter
 from nad.services.vision.core import VisionCore, image_from_message
-from nad.tools import recording_plots as rp
+from nad.tools.commands import recording_plots as rp
 from nad.tools.commands.plot_cli import plot_recording
 from tests.plots.plot_helpers import GOLDEN, png_size
 

@@ -11,7 +11,7 @@ import pytest
 from nad.bus_schemas import CameraImage
 from nad.services.vision.core import VisionCore, image_from_message
 from nad.tools.evaluation.inprocess import InProcessSystem
-from nad.tools.evaluation.judge import World, judge, patches_of
+from nad.tools.evaluation.judge import Evidence, judge, patches_of
 
 PARAMS = {"object": "green", "ground": "lightblue"}
 MAX_TICKS = 2600  # 117 s of simulated time
@@ -78,7 +78,7 @@ class Run:
 
     def verdict(self):
         s = self.system
-        return judge("deliver", World(self.truth, PARAMS, patches_of(s.world.scenario),
+        return judge("deliver", Evidence(self.truth, PARAMS, patches_of(s.world.scenario),
                                       "green", "lightblue"))
 
 
