@@ -97,7 +97,8 @@ def test_the_acl_allows_each_user_exactly_its_roles_keys_and_no_wildcard(tmp_pat
     acl = _acl(tmp_path)
     every = {user: _allowed(acl, user) for user in users()}
     assert every["motion"]["put"] == ["nad/khepera/cmd/wheels", "nad/khepera/cmd/arm", "nad/khepera/cmd/gripper",
-                                      "nad/khepera/motion/state", "nad/khepera/log"]
+                                      "nad/khepera/motion/state", "nad/khepera/motion/memory",
+                                      "nad/khepera/log"]
     assert every["organization"]["declare_queryable"] == ["nad/khepera/org/goal"]
     assert "declare_queryable" not in every["vision"] and "query" not in every["vision"]
     assert set(every["observer"]) == {"declare_subscriber", "declare_liveliness_subscriber", "liveliness_query"}

@@ -9,3 +9,4 @@ int32 bottom_row             # image row of its lower bound, px (-1: not visible
 bool at_bottom               # it touches the image's bottom edge: distance is an upper bound
 bool ahead                   # (grounds) it covers the floor strip straight ahead of the gripper
 string role                  # "target", "ground" or "none"
+bool held                    # (bricks) not in this frame: vision's selection field holds its last values
