@@ -19,6 +19,7 @@ from nad.services.runtime.service import (
     EXIT_USAGE,
     hold_cpus_awake,
     make_parser,
+    run_cleanup,
     time_mode_from_args,
 )
 
@@ -78,10 +79,7 @@ def _run(composite: Composite, options: dict[str, Any], log: logging.Logger) -> 
         return 0
     finally:
         for cleanup in cleanups:
-            try:
-                cleanup()
-            except Exception:
-                log.exception("cleanup failed")
+            run_cleanup(cleanup, log)
         composite.close()
         log.info("stopped")
 

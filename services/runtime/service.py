@@ -156,12 +156,17 @@ def _run_built(node: Node, options: Any, build: Callable[[Node, Any], Built], pa
         return 0
     finally:
         if cleanup is not None:
-            try:
-                cleanup()
-            except Exception:
-                log.exception("cleanup failed")
+            run_cleanup(cleanup, log)
         node.close()
         log.info("stopped")
+
+
+def run_cleanup(cleanup: Callable[[], None], log: logging.Logger) -> None:
+    """A built service's cleanup: a failure is logged, never kept from closing the node."""
+    try:
+        cleanup()
+    except Exception:
+        log.exception("cleanup failed")
 
 
 class ServiceMain(Protocol):
