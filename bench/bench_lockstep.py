@@ -66,11 +66,13 @@ def one_run(extra: tuple[str, ...] = ()) -> dict[str, float | dict]:
 
 
 def _log_of(logs: Path, name: str) -> str:
-    """A service's log lines: its own file, or in a composed run (nad-robot) its lines in robot.log."""
+    """A service's log lines: its own file, or in a composed run (nad-robot) its lines in
+    world.log (the simulator joined it) or robot.log."""
     own = logs / f"{name}.log"
     if own.exists():
         return own.read_text()
-    return "\n".join(line for line in (logs / "robot.log").read_text().splitlines() if f" {name}: " in line)
+    composed = next(p for p in (logs / "world.log", logs / "robot.log") if p.exists())
+    return "\n".join(line for line in composed.read_text().splitlines() if f" {name}: " in line)
 
 
 def _watch_clock(port: int, arrivals: list[float], proc: subprocess.Popen) -> None:
@@ -89,10 +91,11 @@ def _watch_clock(port: int, arrivals: list[float], proc: subprocess.Popen) -> No
     node.close()
 
 
-def report(runs: list[dict], composed: bool = False) -> None:
+def report(runs: list[dict], composed: str | bool | None = None) -> None:
     best = min(runs, key=lambda r: r["wall"])
     walls = ", ".join(f"{r['wall']:.2f}" for r in runs)
-    print(f"task 1A lockstep{' composed' if composed else ''}, {len(runs)} run(s): wall {walls} s; best {best['wall']:.2f} s "
+    what = f" composed ({composed if isinstance(composed, str) else 'robot'})" if composed else ""
+    print(f"task 1A lockstep{what}, {len(runs)} run(s): wall {walls} s; best {best['wall']:.2f} s "
           f"(target {TARGET_S:.1f} s: ratio {best['wall'] / TARGET_S:.2f})")
     print(f"  best run: start-up {best['startup']:.2f} s (launch -> first tick), ticks {best['ticks_s']:.2f} s "
           f"({best['ticks']} ticks), shut-down {best['shutdown']:.2f} s (last tick -> exit)")
@@ -108,7 +111,8 @@ def report(runs: list[dict], composed: bool = False) -> None:
     print(f"  per tick {tick:.2f} ms: sim {per['sim']:.2f} (render, physics, publish) + loop {loop:.2f} "
           f"= vision {per.get('vision', 0):.2f} + organization {per.get('organization', 0):.2f} + "
           f"motion {per.get('motion', 0):.2f} compute + bus {bus:.2f} "
-          + ("(2 hops, in-memory hand-offs)" if composed else "(4 hops and hand-offs)"))
+          + ("(in-memory hand-offs)" if composed == "world" else "(2 hops, in-memory hand-offs)" if composed
+             else "(4 hops and hand-offs)"))
 
 
 def uncached_modules() -> tuple[int, int]:
@@ -138,14 +142,15 @@ def main() -> None:
                         help="write the project's bytecode cache before the runs (compileall)")
     parser.add_argument("--low-latency", action="store_true",
                         help="nad run --low-latency: the CPUs held out of deep idle states")
-    parser.add_argument("--composed", action="store_true",
-                        help="nad run --composed: organization, vision and motion in one process")
+    parser.add_argument("--composed", nargs="?", const="robot", choices=("robot", "world"), metavar="SET",
+                        help="nad run --composed SET: organization, vision and motion in one process "
+                             "(robot), and the simulator with them (world)")
     args = parser.parse_args()
     if args.compile_first:
         for d in PACKAGES:
             compileall.compile_dir(REPO / d, quiet=1)
     print(bytecode_line())
-    extra = (("--low-latency",) if args.low_latency else ()) + (("--composed",) if args.composed else ())
+    extra = (("--low-latency",) if args.low_latency else ()) + (("--composed", args.composed) if args.composed else ())
     report([one_run(extra) for _ in range(args.runs)], composed=args.composed)
 
 

@@ -145,6 +145,9 @@ class Composition:
     name: str  # the process's name and its bus user (``<robot>-<name>`` in a run of several robots)
     description: str
     members: tuple[str, ...]
+    # a member whose own loop drives the process (the simulator, the lockstep clock): the others
+    # are dispatched while it waits; a composition with one runs in lockstep, for one robot
+    clock: str | None = None
 
     @property
     def local(self) -> frozenset[str]:
@@ -158,7 +161,11 @@ class Composition:
 # they hold the robot's devices).
 ROBOT_SET = Composition("robot", "organization, vision and motion of one robot in one process",
                         ("organization", "vision", "motion"))
-COMPOSITIONS: tuple[Composition, ...] = (ROBOT_SET,)
+# The simulator and the robot's services in one process (lockstep, one robot): the tick's whole
+# loop, sim -> vision -> organization -> motion -> sim, in memory; the recorder and console apart.
+WORLD_SET = Composition("world", "the simulator and one robot's organization, vision and motion in one "
+                        "process (lockstep)", ("sim", *ROBOT_SET.members), clock="sim")
+COMPOSITIONS: tuple[Composition, ...] = (ROBOT_SET, WORLD_SET)
 
 
 def _union(c: Composition) -> Role:
@@ -169,15 +176,17 @@ def _union(c: Composition) -> Role:
         return tuple(dict.fromkeys(s for m in members for s in getattr(m, field_name)))
 
     stages = {m.stop_stage for m in members}
-    if len(stages) != 1:
+    if len(stages) != 1 and c.clock is None:
         raise ValueError(f"composition {c.name}: its members stop in different stages {stages}")
+    # the process stops as one, in its clock's stage (the first: nothing ticks any more)
+    stage = BY_NAME[c.clock].stop_stage if c.clock else stages.pop()
     return Role(c.name, c.description, per_robot=True, reads=tuple(dict.fromkeys(
                     s for m in members for s in m.subscribes)),
                 reads_all=any(m.reads_all for m in members), publishes=joined("publishes"),
                 asks=joined("asks"), answers=joined("answers"),
                 foreign_publishes=joined("foreign_publishes"), foreign_reads=joined("foreign_reads"),
                 announces=False, watches=any(m.watches for m in members),
-                restarts=min(m.restarts for m in members), stop_stage=stages.pop(), hosts=c.members)
+                restarts=min(m.restarts for m in members), stop_stage=stage, hosts=c.members)
 
 
 COMPOSED: Mapping[str, Role] = MappingProxyType({c.name: _union(c) for c in COMPOSITIONS})

@@ -24,8 +24,11 @@ def prefixed(member: str, argv: tuple[str, ...] | list[str]) -> tuple[str, ...]:
 class _Prefixed:
     """Stands in for the parser in a member's ``add_arguments``: each option under its prefix."""
 
-    def __init__(self, group: argparse._ArgumentGroup, member: str):
+    def __init__(self, group: argparse._ArgumentGroup | argparse._MutuallyExclusiveGroup, member: str):
         self.group, self.member = group, member
+
+    def add_mutually_exclusive_group(self, **kw: Any) -> _Prefixed:
+        return _Prefixed(self.group.add_mutually_exclusive_group(**kw), self.member)  # type: ignore[arg-type]
 
     def add_argument(self, *flags: str, **kw: Any) -> argparse.Action:
         dest = kw.pop("dest", None) or next(f for f in flags if f.startswith("--"))[2:].replace("-", "_")
@@ -43,4 +46,4 @@ def member_args(args: argparse.Namespace, member: str) -> argparse.Namespace:
     """The Namespace the member's own command line would give: the shared options and its own."""
     shared = {k: v for k, v in vars(args).items() if _SEP not in k}
     own = {k.split(_SEP, 1)[1]: v for k, v in vars(args).items() if k.startswith(member + _SEP)}
-    return argparse.Namespace(**shared, **own)
+    return argparse.Namespace(**{**shared, **own})  # its own option over a shared one of the name

@@ -19,6 +19,7 @@ import contextlib
 import logging
 import threading
 from collections.abc import Callable, Iterable
+from typing import TYPE_CHECKING
 
 import zenoh
 
@@ -37,6 +38,9 @@ from nad.services.runtime.node import _IDLE_WAIT_S, Node, open_session
 from nad.services.runtime.publisher import M, TypedPublisher
 from nad.services.runtime.signals import install_stop_signals
 from nad.services.runtime.ticker import TimeMode
+
+if TYPE_CHECKING:
+    from nad.services.runtime.service import OwnLoop
 
 Route = TypedRoute | RawRoute | QueryRoute
 
@@ -78,9 +82,10 @@ class Composite:
         self._restore_signals: Callable[[], None] | None = None
 
     # ---- members ---------------------------------------------------------------------------
-    def member(self, name: str) -> Node:
-        """A new member node (not yet open) on this process's session and inbox."""
-        node = Node(name, robot=self.robot, settings=self.settings, time_mode=self.time_mode,
+    def member(self, name: str, time_mode: TimeMode | None = None) -> Node:
+        """A new member node (not yet open) on this process's session and inbox (on the
+        composite's time mode unless ``time_mode``)."""
+        node = Node(name, robot=self.robot, settings=self.settings, time_mode=time_mode or self.time_mode,
                     lockstep_timeout_s=self.lockstep_timeout_s, composite=self)
         self.members.append(node)
         return node
@@ -123,25 +128,41 @@ class Composite:
         if self._restore_signals is None:
             self._restore_signals = install_stop_signals(self.stop, self._stop.is_set, self.log)
 
-    def run(self) -> None:
-        """Dispatch for every member until a signal or :meth:`stop` (Node.run, for all of them)."""
+    def run(self, clock: OwnLoop | None = None) -> None:
+        """Dispatch for every member until a signal or :meth:`stop` (Node.run, for all of them);
+        with ``clock`` (a member's own loop: the simulator) that loop runs instead, and every
+        member is dispatched whenever it waits (its node's ``poll`` is :meth:`poll`)."""
         self.install_signals()
         for node in self.members:
             node.announce()
-        first = self.members[0]
+        if clock is not None:
+            clock.run()
+            return
         while not self._stop.is_set():
             wait = min(node._timers.wait_s(_IDLE_WAIT_S) for node in self.members)
-            item = self.inbox.get(wait)
+            self._dispatch(self.inbox.get(wait))
+
+    def poll(self, timeout_s: float = 0.0) -> None:
+        """Dispatch what is queued, for every member (up to ``timeout_s`` waiting for the first
+        item): a member's own loop waits here (Node.poll of a member)."""
+        item = self.inbox.get(timeout_s)
+        self._dispatch(item)
+        while item is not None:
+            item = self.inbox.get(0)
             if item is not None:
-                owner = self._owners.get(id(item.route), first)
-                if isinstance(item, PendingQuery):
-                    owner._answer(item)
-                else:
-                    owner._deliver(item)
-            for node in self.members:
-                node._run_timers()
-                if node._ticks is not None:
-                    node._ticks.fire_ready()
+                self._dispatch(item)
+
+    def _dispatch(self, item: Delivery | PendingQuery | None) -> None:
+        if item is not None:
+            owner = self._owners.get(id(item.route), self.members[0])
+            if isinstance(item, PendingQuery):
+                owner._answer(item)
+            else:
+                owner._deliver(item)
+        for node in self.members:
+            node._run_timers()
+            if node._ticks is not None:
+                node._ticks.fire_ready()
 
     def close(self) -> None:
         """Close every member, then the session (signals restored)."""

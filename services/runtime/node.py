@@ -390,7 +390,11 @@ class Node:
             self._deliver(item)
 
     def poll(self, timeout_s: float = 0.0) -> None:
-        """Dispatch what is queued (up to ``timeout_s`` waiting for the first item); for own loops."""
+        """Dispatch what is queued (up to ``timeout_s`` waiting for the first item); for own loops.
+        A member of a composed process dispatches for all members (they share the inbox)."""
+        if self.composite is not None:
+            self.composite.poll(timeout_s)
+            return
         item = self._inbox.get(timeout_s)
         while item is not None:
             self._handle(item)

@@ -80,15 +80,22 @@ def params_the_goal_takes(own: dict[str, str], goal: str, network: str | Path | 
                           ) -> dict[str, str]:
     """Those of a scenario's own parameters that ``goal`` takes (a scenario made for deliver
     names a ground too, which pick does not take). An unknown goal or a broken network keeps
-    them all: the organization's own check then names the problem."""
-    from nad.services.organization.core import DEFAULT_NETWORK
-    from nad.services.organization.network import NetworkError, load_network
+    them all: the organization's own check then names the problem.
+
+    Only the file's ``[goal.<name>] params`` are read, not the network compiled: ``nad run``,
+    the supervisor, then never imports numpy and scipy (0.3-0.6 s of start-up, ~20 MB held)."""
+    import tomllib
+
+    from nad.services.organization import DEFAULT_NETWORK
 
     try:
-        goal_def = load_network(network or DEFAULT_NETWORK).goals.get(goal)
-    except NetworkError:
+        with open(network or DEFAULT_NETWORK, "rb") as f:
+            taken = tomllib.load(f).get("goal", {}).get(goal, {}).get("params")
+    except (OSError, tomllib.TOMLDecodeError, AttributeError):
         return dict(own)
-    return dict(own) if goal_def is None else {k: v for k, v in own.items() if k in goal_def.params}
+    if not isinstance(taken, list):
+        return dict(own)
+    return {k: v for k, v in own.items() if k in taken}
 
 
 def run_one(scenario: str | Path, goal: str, params: dict[str, str] | None = None, *,

@@ -1,5 +1,5 @@
 """``nad run``'s check of its inputs (the world and the network built once, each robot's goal
-tried), in a child interpreter while the router comes up.
+tried), in a child interpreter while the router and the services come up.
 
 Building the world imports OpenCV and pymunk; done in ``nad run`` itself, the supervisor would
 hold them (16-18 MB resident) for the whole run without using them again.
@@ -16,16 +16,32 @@ from types import SimpleNamespace
 from nad.tools.launch.run_robots import RobotRun
 
 
+class CheckApart:
+    """:func:`nad.tools.launch.run_plan.check_inputs` in a child interpreter, started at once;
+    :meth:`result` waits for what it refused (None: nothing)."""
+
+    def __init__(self, args, robots: list[RobotRun]):
+        job = {"scenario": args.scenario, "realism": args.realism,
+               "network": str(args.network) if args.network else None,
+               "robots": [{"name": r.name, "goal": r.goal, "params": r.params, "process": r.process}
+                          for r in robots]}
+        self.proc = subprocess.Popen([sys.executable, "-m", "nad.tools.launch.run_check"], stdin=subprocess.PIPE,
+                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        assert self.proc.stdin is not None
+        self.proc.stdin.write(json.dumps(job))  # a few hundred bytes: the pipe holds them
+        self.proc.stdin.close()
+        self.proc.stdin = None  # communicate() then only reads
+
+    def result(self) -> str | None:
+        out, err = self.proc.communicate()
+        if self.proc.returncode == 0:
+            return None
+        return out.strip() or f"checking the inputs failed:\n{err[-2000:]}"
+
+
 def check_apart(args, robots: list[RobotRun]) -> str | None:
     """What :func:`nad.tools.launch.run_plan.check_inputs` refuses, or None, from a child interpreter."""
-    job = {"scenario": args.scenario, "realism": args.realism,
-           "network": str(args.network) if args.network else None,
-           "robots": [{"name": r.name, "goal": r.goal, "params": r.params, "process": r.process} for r in robots]}
-    done = subprocess.run([sys.executable, "-m", "nad.tools.launch.run_check"], input=json.dumps(job),
-                          capture_output=True, text=True)
-    if done.returncode == 0:
-        return None
-    return done.stdout.strip() or f"checking the inputs failed:\n{done.stderr[-2000:]}"
+    return CheckApart(args, robots).result()
 
 
 def main() -> int:

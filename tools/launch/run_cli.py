@@ -28,6 +28,7 @@ from pathlib import Path
 from nad.bus_schemas.robot import CONTROL_TICK
 from nad.services.console.settings import DEFAULT_PORT as DEFAULT_CONSOLE_PORT
 from nad.services.console.settings import port_number as console_port
+from nad.services.dataflow import COMPOSITIONS, ROBOT_SET, WORLD_SET
 from nad.services.runtime.awake import CpuAwake
 from nad.services.runtime.log import LOG_LEVELS, setup_logging
 from nad.services.runtime.service import add_low_latency_argument
@@ -146,11 +147,14 @@ def _add_process_arguments(p: argparse.ArgumentParser) -> None:
                           "`nad secure-bus DIR` wrote it (DIR/router.json5, DIR/motion.json5, ...)")
     bus.add_argument("--zenoh-config", type=Path, metavar="FILE",
                      help="one Zenoh JSON5 config for the router and every process (see docs/security.md)")
-    p.add_argument("--composed", action="store_true",
+    p.add_argument("--composed", nargs="?", const=ROBOT_SET.name, choices=[c.name for c in COMPOSITIONS],
+                   metavar="SET",
                    help="organization, vision and motion of each robot in one process (nad-robot), "
                         "handing each other their messages in memory: fewer processes, less memory "
                         "and latency, one unit to restart; every message is still on the bus "
-                        "(default: a process per service, each isolated)")
+                        f"(default: a process per service, each isolated). SET {ROBOT_SET.name} (the default) "
+                        f"or {WORLD_SET.name}: the simulator joins the process too (lockstep, one robot; "
+                        "it is the clock and the world, so the process is not restarted)")
 
 
 def register(sub: argparse._SubParsersAction) -> None:

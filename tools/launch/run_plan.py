@@ -11,7 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from nad.services.dataflow import ROBOT_SET, ROLES, role
+from nad.services.dataflow import ROBOT_SET, ROLES, composition, role
 from nad.services.organization import DEFAULT_NETWORK
 from nad.services.runtime import BusSettings
 from nad.services.runtime.config import BusConfigError, load_zenoh_file
@@ -64,6 +64,7 @@ def make_plan(args) -> RunPlan:
         args.goal, params = robots[0].goal, robots[0].params
     if len(robots) > 1 and args.via_serial:
         raise UsageError("--via-serial drives one robot; the scenario has several")
+    _check_composition(args, robots)
     try:  # the simulator's own rules for the options nad run passes it
         SimSettings(args.scenario, lockstep=args.rate is None, rate=1.0 if args.rate is None else args.rate,
                     tick=args.tick, camera_every=args.camera_every)
@@ -85,6 +86,19 @@ def make_plan(args) -> RunPlan:
     options = _options(args, params, endpoint, out, configs, robots)
     return RunPlan(args, scenario, robots, script, out, made_out, configs, port, endpoint, options,
                    processes(options, profiles(args)))
+
+
+def _check_composition(args, robots: list[RobotRun]) -> None:
+    """A composition with the simulator as its clock runs one robot in lockstep, on the bus."""
+    chosen = composition(args.composed) if args.composed else None
+    if chosen is None or chosen.clock is None:
+        return
+    why = ("the scenario has several robots" if len(robots) > 1 else
+           "--rate runs on the wall clock" if args.rate is not None else
+           "--via-serial needs the simulator's serial line" if args.via_serial else None)
+    if why:
+        raise UsageError(f"--composed {chosen.name}: the simulator joins one robot's process in lockstep; {why} "
+                         f"(use --composed {ROBOT_SET.name})")
 
 
 def profiles(args) -> set[str]:
@@ -139,8 +153,9 @@ def _zenoh_configs(args, robots: list[RobotRun]) -> dict[str, str]:
     ``--zenoh-config FILE`` one for all; each is checked before anything starts, and the secure
     folder's secrets must be private."""
     names = ["router", *(r.name for r in ROLES if r.service or r.name == "run")]
-    if args.composed:  # the composed process logs in as its own user: its members' grants
-        names = [n for n in names if n not in PER_ROBOT] + [ROBOT_SET.name]
+    chosen = (composition(args.composed) or ROBOT_SET) if args.composed else None
+    if chosen is not None:  # the composed process logs in as its own user: its members' grants
+        names = [n for n in names if n not in chosen.members] + [chosen.name]
     if args.secure is not None:
         configs = {n: str(args.secure / f"{n}.json5") for n in names}
         for r in robots:
@@ -195,4 +210,5 @@ def _options(args, params: dict[str, str], endpoint: str, out: Path,
         serial_link=str(out / "khepera.pty") if args.via_serial else None,
         console_port=(args.console or free_port()) if args.console is not None else 8080,
         console_calibration=str(out / "calibration") if args.console is not None else None,
-        zenoh_configs=configs, robots=several, realism=args.realism, composed=args.composed)
+        zenoh_configs=configs, robots=several, realism=args.realism, composed=bool(args.composed),
+        composition=args.composed or ROBOT_SET.name)

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from nad.services.dataflow import ROBOT_SET
+from nad.services.dataflow import ROBOT_SET, composition
 from nad.sim.scenario import Scenario
 from nad.tools.evaluation.runner import params_the_goal_takes
 from nad.tools.launch.run_report import RunWatch
@@ -29,11 +29,13 @@ class RobotRun:
     resume: bool = False  # its restarted organization is to get the current goal again
     stale: set[tuple[str, str]] = field(default_factory=set)  # tokens up when the clock was held
     composed: bool = False  # its organization, vision and motion run in one process (nad-robot)
+    composition: str = ROBOT_SET.name  # which composition (the dataflow's), when composed
 
     def proc(self, service: str) -> str:
         """The name of the process that runs ``service`` for this robot (composed: nad-robot's)."""
-        if self.composed and service in ROBOT_SET.members:
-            service = ROBOT_SET.name
+        c = composition(self.composition) or ROBOT_SET
+        if self.composed and service in c.members:
+            service = c.name
         return service if self.process is None else f"{service}-{self.process}"
 
 
@@ -60,5 +62,6 @@ def plan_robots(args, scenario: Scenario, script: list | None, cli_params: dict[
             return "--object/--ground/--param need --goal (a script gives each goal's params)"
         params = {**params_the_goal_takes(task.params, goal, args.network), **cli_params} if goal else {}
         runs.append(RobotRun(name or args.robot, goal, params, RunWatch(dt=args.tick), process=name,
-                             composed=getattr(args, "composed", False)))
+                             composed=bool(getattr(args, "composed", None)),
+                             composition=getattr(args, "composed", None) or ROBOT_SET.name))
     return runs

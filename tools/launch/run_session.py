@@ -14,13 +14,14 @@ from nad.services.composed.options import prefixed
 from nad.services.dataflow import role, stop_stages
 from nad.services.runtime import BusSettings, Node
 from nad.services.runtime.config import bus_open_error
+from nad.services.runtime.service import EXIT_USAGE
 from nad.tools.launch.processes import Launcher, describe_exit, wait_listening
-from nad.tools.launch.run_check import check_apart
+from nad.tools.launch.run_check import CheckApart
 from nad.tools.launch.run_goals import GoalRecord, run_over
 from nad.tools.launch.run_plan import RunPlan, UsageError
 from nad.tools.launch.run_robots import RobotRun
 from nad.tools.launch.supervise import Supervisor
-from nad.tools.launch.system import Options, Process, service_of
+from nad.tools.launch.system import Options, Process, clock_process, service_of
 
 
 class StartError(RuntimeError):
@@ -45,16 +46,16 @@ def run_session(plan: RunPlan) -> Session:
     wall0 = time.monotonic()
     router, *services = plan.processes
     launcher.start(router.name, router.module, *router.args)
-    # The router needs none of the inputs: it comes up while they are checked (in a child, so
-    # that this process, the supervisor, never holds OpenCV and pymunk)
-    problem = check_apart(args, plan.robots)
-    if problem:
-        launcher.stop_all()
-        if plan.made_out:
-            shutil.rmtree(out, ignore_errors=True)
-        raise UsageError(problem)
+    # Nothing waits for the inputs' check: the router and the services come up while it runs (in
+    # a child, so that this process, the supervisor, never holds OpenCV and pymunk); the watch
+    # starts once it passed (the simulator's first tick waits for the services' start-up anyway)
+    # The simulator in the composed process builds the same world and network, before its bus
+    # opens, and refuses bad ones itself (exit 2, the error named): no check of its own then.
+    clock = clock_process(plan.options)
+    checking = CheckApart(args, plan.robots) if clock == "sim" else None
     if not wait_listening(plan.port):
         tail = launcher.log_tail("router")
+        _kill(checking)
         launcher.stop_all()
         raise StartError(f"the router did not come up on {plan.endpoint}:\n{tail}")
     node = Node("run", robot=args.robot, alive=False, bus_log=False,
@@ -62,8 +63,10 @@ def run_session(plan: RunPlan) -> Session:
     try:
         node.open()
     except Exception as err:  # zenoh raises its own ZError
+        _kill(checking)
         launcher.stop_all()
         raise StartError(bus_open_error(err, node.settings)) from None
+    problem: str | None = None
     _announce(plan)
     try:
         for r in plan.robots:
@@ -83,14 +86,35 @@ def run_session(plan: RunPlan) -> Session:
         node.install_signals()  # until node.close(), after every service has stopped
         supervisor = Supervisor(launcher, {p.name: p.restarts for p in plan.processes},
                                 extra_args=lambda name: _restart_args(name, args, plan.robots))
-        ended = _watch(node, supervisor, plan, wall0)
+        problem = checking.result() if checking is not None else None
+        ended = _watch(node, supervisor, plan, wall0) if problem is None else "refused"
+        problem = problem or _refused(launcher, clock)
     finally:
+        _kill(checking)  # if interrupted before the check was done
         first, *rest = stop_order(plan.processes, plan.options)
         launcher.stop_stages([first])  # the clock: nothing moves any more; the rest keeps running
         node.poll(0.05)  # its last truth and goal messages, still on their way
         launcher.stop_all(rest)
         node.close()
+    if problem is not None:
+        if plan.made_out:
+            shutil.rmtree(out, ignore_errors=True)
+        raise UsageError(problem)
     return Session(ended, time.monotonic() - wall0, launcher, supervisor)
+
+
+def _kill(checking: CheckApart | None) -> None:
+    if checking is not None and checking.proc.poll() is None:
+        checking.proc.kill()
+
+
+def _refused(launcher: Launcher, clock: str) -> str | None:
+    """The composed clock's own refusal of the inputs (its exit 2 and error lines), if it did."""
+    proc = launcher.services[clock].proc
+    if clock == "sim" or proc.poll() != EXIT_USAGE:
+        return None
+    errors = [ln.split(": error: ", 1)[1] for ln in launcher.log_text(clock).splitlines() if ": error: " in ln]
+    return "; ".join(errors) or launcher.log_tail(clock)
 
 
 def stop_order(plan: list[Process], options: Options) -> list[list[str]]:
@@ -127,7 +151,8 @@ def _watch(node: Node, supervisor: Supervisor, plan: RunPlan, wall0: float) -> s
     try:
         return _watch_until_done(node, supervisor, plan, wall0, tty)
     finally:
-        supervisor.release_clock("sim", lambda _name: True, force=True)  # never leave it stopped
+        # never leave the clock stopped
+        supervisor.release_clock(clock_process(plan.options), lambda _name: True, force=True)
         if tty:
             print(file=sys.stderr)  # end the progress line
 
@@ -145,6 +170,7 @@ def _all_over(robots: list[RobotRun], scripted: int, settle: int) -> str | None:
 def _watch_until_done(node: Node, supervisor: Supervisor, plan: RunPlan, wall0: float, tty: bool) -> str:
     args, robots, scripted = plan.args, plan.robots, len(plan.script or [])
     launcher = supervisor.launcher
+    clock = clock_process(plan.options)
     next_progress = 0.0
     stale: set[tuple[str, str, str]] = set()  # (robot, service, session) of tokens up when the clock was held
     while not node.stopping:
@@ -155,11 +181,11 @@ def _watch_until_done(node: Node, supervisor: Supervisor, plan: RunPlan, wall0: 
         over = _all_over(robots, scripted, args.settle)
         if over is not None:
             return over
-        if launcher.services["sim"].proc.poll() is not None:
-            rc = launcher.services["sim"].proc.returncode
+        if launcher.services[clock].proc.poll() is not None:
+            rc = launcher.services[clock].proc.returncode
             node.poll(0.3)
             return ("simulation ended (timeout)" if rc == 0
-                    else f"simulator {describe_exit(rc)}:\n{launcher.log_tail('sim')}")
+                    else f"simulator ({clock}) {describe_exit(rc)}:\n{launcher.log_tail(clock)}")
         before = len(supervisor.restarts)
         dead = supervisor.check(max(r.watch.last_step for r in robots))
         if dead is not None:
@@ -168,8 +194,8 @@ def _watch_until_done(node: Node, supervisor: Supervisor, plan: RunPlan, wall0: 
         if args.rate is None and len(supervisor.restarts) > before:
             if supervisor.held_since is None:  # the dead ones' tokens may linger
                 stale = {(r.name, n, zid) for r in robots for n, zid in node.live_instances(0.3, r.name)}
-            supervisor.hold_clock("sim", [r.name for r in supervisor.restarts[before:]])
-        supervisor.release_clock("sim", functools.partial(_is_back, node, plan=plan, stale=stale))
+            supervisor.hold_clock(clock, [r.name for r in supervisor.restarts[before:]])
+        supervisor.release_clock(clock, functools.partial(_is_back, node, plan=plan, stale=stale))
         restarted = {x.name for x in supervisor.restarts[before:]}
         for r in robots:
             goals = r.watch.goals

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field, replace
 
 from nad.bus_schemas.robot import CONTROL_TICK
 from nad.services.composed.options import prefixed
-from nad.services.dataflow import RESTARTS, ROBOT_SET, role
+from nad.services.dataflow import RESTARTS, ROBOT_SET, Composition, composition, role
 
 # composed: the robot's services as one process (nad-robot) in place of organization, vision and
 # motion (compose: with --scale organization=0 --scale vision=0 --scale motion=0)
@@ -72,6 +72,20 @@ class Options:
     robots: tuple[RobotGoal, ...] = ()
     # organization, vision and motion of each robot in one process (the dataflow's ROBOT_SET)
     composed: bool = False
+    # which composition (services/dataflow.py): ``robot``, or ``world`` (the simulator joins the
+    # robot's process in lockstep: one robot, no simulator process of its own)
+    composition: str = ROBOT_SET.name
+
+
+def composed_set(o: Options) -> Composition | None:
+    """The composition of a composed run (None: a process per service)."""
+    return (composition(o.composition) or ROBOT_SET) if o.composed else None
+
+
+def clock_process(o: Options) -> str:
+    """The process that is the run's clock: the simulator's, or the composed one it joined."""
+    c = composed_set(o)
+    return c.name if c is not None and c.clock == "sim" else "sim"
 
 
 def process_name(service: str, robot: str | None) -> str:
@@ -82,6 +96,9 @@ def process_name(service: str, robot: str | None) -> str:
 def service_of(name: str, o: Options) -> tuple[str, str]:
     """(service, robot) a process name stands for: what its liveliness token says (a composed
     process's: its role, whose ``hosts`` declare the tokens)."""
+    c = composed_set(o)
+    if c is not None and c.clock is not None and name == c.name:
+        return c.name, o.robot
     for r in o.robots:
         for service in (*PER_ROBOT, ROBOT_SET.name):
             if name == process_name(service, r.name):
@@ -141,23 +158,36 @@ def processes(o: Options, profiles: set[str] | frozenset[str] = frozenset(PROFIL
                 else (*common, "--port", o.robot_port), profile="sim" if sim_serial else "robot"),
     ]
     chosen = [p for p in procs if p.profile is None or p.profile in profiles]
-    if "sim" in profiles:
+    world = composed_set(o)
+    if world is not None and world.clock == "sim":  # the simulator runs in the composed process
+        at = next(i for i, p in enumerate(chosen) if p.name == world.name)
+        waits = [w for p in chosen if p.name not in ("router", "camera", world.name)
+                 and (sim_waits is None or p.profile is None or p.profile in sim_waits)
+                 for w in _wait_names(p.name, o)]
+        sim_args = prefixed("sim", _sim_args(o, waits))
+        chosen[at] = replace(chosen[at], args=(*chosen[at].args, *sim_args))
+    elif "sim" in profiles:
         # the bridge of a serial simulator comes up after it (it opens the simulator's pty)
         waits = [w for p in chosen if p.name not in ("router", "camera")
                  and (sim_waits is None or p.profile is None or p.profile in sim_waits)
                  for w in _wait_names(p.name, o)]
-        sim = Process("sim", "nad-sim", "nad.services.sim", (
-            *common, "--scenario", o.scenario, *(("--lockstep",) if o.timing == "lockstep" else ("--rate", str(o.rate))),
-            "--tick", str(o.tick), "--duration", str(o.duration), *(("--until-goal",) if o.until_goal else ()),
-            "--camera-every", str(o.camera_every), *(("--trajectory", o.trajectory) if o.trajectory else ()),
-            *(("--realism", o.realism) if o.realism else ()),
-            *(("--serial-pty", "--serial-link", o.serial_link) if sim_serial else ()),
-            "--wait-for", ",".join(waits)), profile="sim", restarts=role("sim").restarts)
+        sim = Process("sim", "nad-sim", "nad.services.sim", (*common, *_sim_args(o, waits)), profile="sim",
+                      restarts=role("sim").restarts)
         bridge = [p for p in chosen if p.name == "bridge" and sim_serial]
         chosen = [p for p in chosen if p not in bridge] + [sim, *bridge]
     # a process's own config (a robot's of several: organization-r1), else its service's
     return [_with_config(p, o.zenoh_configs.get(p.name) or o.zenoh_configs.get(service_of(p.name, o)[0]))
             for p in chosen]
+
+
+def _sim_args(o: Options, waits: list[str]) -> tuple[str, ...]:
+    """The simulator's own options (``--wait-for``: the processes it waits for)."""
+    return ("--scenario", o.scenario, *(("--lockstep",) if o.timing == "lockstep" else ("--rate", str(o.rate))),
+            "--tick", str(o.tick), "--duration", str(o.duration), *(("--until-goal",) if o.until_goal else ()),
+            "--camera-every", str(o.camera_every), *(("--trajectory", o.trajectory) if o.trajectory else ()),
+            *(("--realism", o.realism) if o.realism else ()),
+            *(("--serial-pty", "--serial-link", o.serial_link) if o.serial_link is not None else ()),
+            "--wait-for", ",".join(waits))
 
 
 def _robot_set(o: Options, r: RobotGoal, timing: tuple[str, ...], network: tuple[str, ...],
@@ -169,10 +199,12 @@ def _robot_set(o: Options, r: RobotGoal, timing: tuple[str, ...], network: tuple
         ("--goals", o.goal_script) if o.goal_script else ())
     name = (lambda service: process_name(service, r.name)) if named else (lambda service: service)
     own = {"organization": (*goal, *network), "vision": (), "motion": ()}
-    if o.composed:
-        return [Process(name(ROBOT_SET.name), "nad-robot", "nad.services.composed",
-                        (*common, *timing, *(a for m in ROBOT_SET.members for a in prefixed(m, own[m]))),
-                        restarts=role(ROBOT_SET.name).restarts)]
+    c = composed_set(o)
+    if c is not None:  # the simulator's options, for a composition it joins, come with the rest
+        chosen = () if c is ROBOT_SET else ("--composition", c.name)
+        return [Process(name(c.name), "nad-robot", "nad.services.composed",
+                        (*common, *chosen, *timing, *(a for m in ROBOT_SET.members for a in prefixed(m, own[m]))),
+                        restarts=role(c.name).restarts)]
     return [Process(name(m), f"nad-{m}", f"nad.services.{m}", (*common, *timing, *own[m]))
             for m in ROBOT_SET.members]
 
