@@ -13,7 +13,8 @@ and 2 hops). The floor of each path is bare Zenoh through the same router with t
 sizes and relays (bench/bus_floor.py: 2 relays, or 1), measured in the same run. Targets: the
 composed p50 <= 0.6x the separate p50, and <= 1.2 ms with the CPUs held awake (--awake).
 
-Wall time: ``nad run`` task 1A in lockstep, both ways (bench_lockstep.py's split per tick).
+Wall time: ``nad run`` task 1A in lockstep, three ways: separate processes, ``--composed`` (robot)
+and ``--composed world`` (the simulator in the robot's process too); bench_lockstep.py's split.
 Memory: the resident set (RSS) and proportional share (PSS: shared pages divided among the
 processes that map them, so the sum is what the run holds) of every process of a one-robot
 ``nad run``, the most each held while the run ticked; target: <= 400 MB for the whole system.
@@ -103,6 +104,9 @@ def _memory_of(pid: int) -> tuple[int, int]:
     return rss, pss
 
 
+CHECK = b"nad.tools.launch.run_check"
+
+
 def _children(root: int) -> dict[int, str]:
     """pid -> name of the processes under ``root`` (each service's module, ``nad run`` for root)."""
     parent, cmd = {}, {}
@@ -115,20 +119,23 @@ def _children(root: int) -> dict[int, str]:
     out = {root: "nad run"}
     for pid, argv in cmd.items():
         if parent.get(pid) == root:
-            module = next((a.decode() for a in argv if a.startswith(b"nad.services.")), None)
-            if module is not None:
-                out[pid] = module.removeprefix("nad.services.")
+            module = next((a.decode() for a in argv if a.startswith((b"nad.services.", CHECK))), None)
+            if module is not None:  # the input check: a child of nad run while the services start
+                out[pid] = "input check" if module == CHECK.decode() else module.removeprefix("nad.services.")
     return out
 
 
-def memory(composed: bool) -> tuple[dict[str, tuple[int, int]], dict[str, set[str]]]:
+MODES: tuple[str | None, ...] = (None, "robot", "world")  # separate, nad-robot, the simulator in it too
+
+
+def memory(composed: str | None) -> tuple[dict[str, tuple[int, int]], dict[str, set[str]]]:
     """The most RSS and PSS (kB) each process of a one-robot lockstep task 1A run held, and the
     big libraries each loaded."""
     peak: dict[str, tuple[int, int]] = {}
     libs: dict[str, set[str]] = {}
     with tempfile.TemporaryDirectory() as out:
         proc = subprocess.Popen([sys.executable, "-m", "nad.tools.nad", "run", "--out", out, "--no-plots",
-                                 *(["--composed"] if composed else [])],
+                                 *(["--composed", composed] if composed else [])],
                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=REPO)
         while proc.poll() is None:
             for pid, name in _children(proc.pid).items():
@@ -143,10 +150,10 @@ def memory(composed: bool) -> tuple[dict[str, tuple[int, int]], dict[str, set[st
 def memory_report() -> None:
     print(f"resident memory of a one-robot nad run (task 1A, lockstep), the most each process held; "
           f"target <= {TARGET_MB} MB in all")
-    for composed in (False, True):
+    for composed in MODES:
         peak, libs = memory(composed)
         total_rss, total_pss = (sum(v[i] for v in peak.values()) / 1024 for i in (0, 1))
-        print(f"  {'composed' if composed else 'separate'}: {len(peak)} processes, RSS {total_rss:.0f} MB, "
+        print(f"  {f'--composed {composed}' if composed else 'separate'}: {len(peak)} processes, RSS {total_rss:.0f} MB, "
               f"PSS {total_pss:.0f} MB (ratio to target: RSS {total_rss / TARGET_MB:.2f}, PSS {total_pss / TARGET_MB:.2f})")
         for name, (rss, pss) in sorted(peak.items(), key=lambda kv: -kv[1][1]):
             print(f"    {name:13s} RSS {rss / 1024:4.0f} MB  PSS {pss / 1024:4.0f} MB  "
@@ -185,8 +192,8 @@ def main() -> None:
                     continue
                 latency(args.frames, args.rate, cpus.describe() if held else "")
     if every or args.tasks:
-        for composed in (False, True):
-            lockstep_report([one_run(("--composed",) if composed else ()) for _ in range(args.runs)],
+        for composed in MODES:
+            lockstep_report([one_run(("--composed", composed) if composed else ()) for _ in range(args.runs)],
                             composed=composed)
     if every or args.memory:
         memory_report()

@@ -9,6 +9,7 @@ from types import ModuleType
 from typing import Any
 
 _SEP = "__"  # member + _SEP + dest: where a member's own option is parsed to
+PROCESS_OPTIONS = ("composition",)  # the composed process's own: no member's
 
 
 def node_module(member: str) -> ModuleType:
@@ -44,6 +45,6 @@ def add_member_arguments(parser: argparse.ArgumentParser, members: tuple[str, ..
 
 def member_args(args: argparse.Namespace, member: str) -> argparse.Namespace:
     """The Namespace the member's own command line would give: the shared options and its own."""
-    shared = {k: v for k, v in vars(args).items() if _SEP not in k}
+    shared = {k: v for k, v in vars(args).items() if _SEP not in k and k not in PROCESS_OPTIONS}
     own = {k.split(_SEP, 1)[1]: v for k, v in vars(args).items() if k.startswith(member + _SEP)}
     return argparse.Namespace(**{**shared, **own})  # its own option over a shared one of the name

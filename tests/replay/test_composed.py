@@ -1,6 +1,7 @@
 """Composed mode (``nad run --composed``: organization, vision and motion of each robot in one
-nad-robot process, handing each other their messages in memory) gives the separate processes'
-results message for message: task 1A equals the golden recording, and a two-robot run (duo)
+nad-robot process, handing each other their messages in memory; ``--composed world``: the
+simulator in that process too) gives the separate processes' results message for message: task
+1A equals the golden recording both ways, and a two-robot run (duo)
 equals the in-process system of ``nad eval``, robot by robot. Every message is on the bus (the
 recorder heard them all, under the same keys and sources)."""
 
@@ -59,8 +60,8 @@ def _difference(expected: dict[str, dict[int, object]], got: dict[str, dict[int,
     return None
 
 
-def _run(out: Path, *args: str) -> subprocess.CompletedProcess:
-    run = subprocess.run([sys.executable, "-m", "nad.tools.nad", "run", "--composed", "--no-plots",
+def _run(out: Path, composition: str = "robot", *args: str) -> subprocess.CompletedProcess:
+    run = subprocess.run([sys.executable, "-m", "nad.tools.nad", "run", "--composed", composition, "--no-plots",
                           "--timeout", "60", "--out", str(out), *args],
                          cwd=REPO, capture_output=True, text=True, timeout=170)
     assert run.returncode == 0, run.stdout[-2000:] + run.stderr[-2000:]
@@ -72,17 +73,34 @@ def test_a_composed_run_of_task1a_equals_the_golden_recording(tmp_path):
     _run(tmp_path)
     logs = {p.stem for p in (tmp_path / "logs").glob("*.log")}
     assert logs == {"router", "recorder", "robot", "sim"}, logs  # one process for the robot's services
-    got = _streams(tmp_path / "run.mcap")["khepera"]
+    recorded = _streams(tmp_path / "run.mcap")
+    got = recorded["khepera"]
     golden = _streams(GOLDEN)["khepera"]
-    problem = _difference(golden, got, len(got["clock"]))
+    problem = _difference(golden, got, len(recorded[None]["clock"]))  # the clock's key is no robot's
     assert problem is None, problem
     for suffix, source in SOURCES.items():  # on the bus as each service's own
         assert {m.header.source for m in got[suffix].values()} == {source}, suffix
 
 
 @pytest.mark.timeout(180)
+def test_the_simulator_composed_with_the_robot_gives_the_golden_recording(tmp_path):
+    _run(tmp_path, "world")
+    logs = {p.stem for p in (tmp_path / "logs").glob("*.log")}
+    assert logs == {"router", "recorder", "world"}, logs  # the simulator in the robot's process
+    recorded = _streams(tmp_path / "run.mcap")
+    got, clock = recorded["khepera"], recorded[None]["clock"]
+    golden = _streams(GOLDEN)["khepera"]
+    assert len(clock) > 300  # task 1A is reached near tick 366
+    problem = _difference(golden, got, len(clock))
+    assert problem is None, problem
+    for suffix, source in SOURCES.items():  # on the bus as each service's own
+        assert {m.header.source for m in got[suffix].values()} == {source}, suffix
+    assert {m.header.source for m in clock.values()} == {"sim"}
+
+
+@pytest.mark.timeout(180)
 def test_a_composed_run_of_two_robots_equals_the_in_process_system(tmp_path):
-    run = _run(tmp_path, "--scenario", "duo")
+    run = _run(tmp_path, "robot", "--scenario", "duo")
     assert {p.stem for p in (tmp_path / "logs").glob("robot-*.log")} == {"robot-r1", "robot-r2"}
     assert run.stdout.count("goal deliver reached") == 2, run.stdout[-2000:]
     recorded = _streams(tmp_path / "run.mcap")
