@@ -11,9 +11,10 @@ whole system as separate processes), as a ratio.
 
     python bench/bench_eval.py --throughput 40    # only: arenas per minute, --jobs 2 against Dask
 
-Throughput: the first N arenas with deliver in ``--jobs`` processes, then on a local Dask
-cluster of as many one-thread worker processes (loopback; each job carries its files), results
-compared; printed as arenas per minute and per core, against 300 per minute and Dask within 1.2x.
+Throughput: the first N arenas with deliver in ``--jobs`` processes and on a local Dask cluster
+of as many one-thread worker processes (loopback; each job carries its files), in ABBA order,
+results compared; printed as arenas per minute and per core, against 300 per minute and Dask
+within 1.2x, with the CPU time per arena of each (which a shared host's load moves less).
 """
 
 from __future__ import annotations
@@ -74,25 +75,63 @@ def main() -> int:
 
 
 def throughput(scenarios: list[str], jobs: int) -> int:
+    """The arenas with deliver both ways, in ABBA order (the first half in the pool, then on Dask,
+    the second half on Dask, then in the pool), so that a host whose load drifts during the
+    measurement moves both alike; wall time and CPU time (every process of each) per arena."""
     import distributed
 
     work = [Job(s, "deliver", {}, None, 180.0) for s in scenarios]
-    t0 = time.monotonic()
-    local = run_jobs(work, jobs)
-    pool_s = time.monotonic() - t0
+    halves = (work[:len(work) // 2], work[len(work) // 2:])
+    wall = {"pool": 0.0, "dask": 0.0}
+    cpu = {"pool": 0.0, "dask": 0.0}
+    results: dict[str, list] = {"pool": [], "dask": []}
     with distributed.LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True, protocol="tcp://",
                                   host="127.0.0.1", scheduler_port=0, dashboard_address=None) as cluster:
-        t0 = time.monotonic()
-        remote = run_jobs(work, scheduler=cluster.scheduler_address)
-        dask_s = time.monotonic() - t0
-    same = [(a.outcome, a.sim_time) for a in local] == [(b.outcome, b.sim_time) for b in remote]
+        for mode, half in (("pool", 0), ("dask", 0), ("dask", 1), ("pool", 1)):
+            c0, t0 = _cpu_now(), time.monotonic()
+            done = (run_jobs(halves[half], jobs) if mode == "pool"
+                    else run_jobs(halves[half], scheduler=cluster.scheduler_address))
+            wall[mode] += time.monotonic() - t0
+            cpu[mode] += _cpu_now() - c0
+            results[mode] += [(half, i, r.outcome, r.sim_time) for i, r in enumerate(done)]
+    same = sorted(results["pool"]) == sorted(results["dask"])
     cores = os.cpu_count() or 1
-    for what, wall in ((f"--jobs {jobs}", pool_s), (f"Dask, {jobs} one-thread workers", dask_s)):
-        rate = 60 * len(work) / wall
-        print(f"{len(work)} arenas (deliver) {what}: {wall:.1f} s, {rate:.0f} arenas/min "
-              f"({rate / cores:.0f} per core; target 300/min: ratio {rate / 300:.2f})")
-    print(f"Dask / --jobs wall {dask_s / pool_s:.2f} (target <= 1.2); results {'equal' if same else 'DIFFER'}")
+    for mode, what in (("pool", f"--jobs {jobs}"), ("dask", f"Dask, {jobs} one-thread workers")):
+        rate = 60 * len(work) / wall[mode]
+        print(f"{len(work)} arenas (deliver) {what}: {wall[mode]:.1f} s, {rate:.0f} arenas/min "
+              f"({rate / cores:.0f} per core; target 300/min: ratio {rate / 300:.2f}); "
+              f"CPU {cpu[mode] / len(work):.2f} s per arena (300/min on {cores} cores: "
+              f"{60 * cores / 300:.2f} s at most)")
+    print(f"Dask / --jobs: wall {wall['dask'] / wall['pool']:.2f} (target <= 1.2), "
+          f"CPU {cpu['dask'] / cpu['pool']:.2f}; results {'equal' if same else 'DIFFER'}")
     return 0 if same else 1
+
+
+def _cpu_now() -> float:
+    """CPU seconds of this process, its ended children, and its living descendants (Dask's)."""
+    t = os.times()
+    return t.user + t.system + t.children_user + t.children_system + _descendants_cpu(os.getpid())
+
+
+def _descendants_cpu(root: int) -> float:
+    ticks = os.sysconf("SC_CLK_TCK")
+    parent, spent = {}, {}
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                stat = (entry / "stat").read_text()
+            except OSError:
+                continue
+            fields = stat[stat.rindex(")") + 2:].split()
+            parent[int(entry.name)] = int(fields[1])
+            spent[int(entry.name)] = (int(fields[11]) + int(fields[12])) / ticks
+    total, todo = 0.0, [root]
+    while todo:
+        pid = todo.pop()
+        kids = [p for p, pp in parent.items() if pp == pid]
+        total += sum(spent[k] for k in kids)
+        todo += kids
+    return total
 
 
 if __name__ == "__main__":
