@@ -124,7 +124,7 @@ ROLES: tuple[Role, ...] = (
           foreign_reads=tuple(k for k in _ROS2_MIRROR), announces=False, service=False),
     _role("run", "nad run's monitor: sequence, goal status and ground truth of every robot",
           per_robot=False, reads=("org/behaviors", "org/goal/status", "sim/truth", "org/state"),
-          asks=("org/goal",), announces=False, watches=True, service=False),
+          asks=("org/goal",), watches=True, service=False),  # its token: the simulator waits for it
     _role("operator", "a person's tools: nad goal, echo, hz, status, foxglove", per_robot=False,
           reads_all=True, publishes=("log",), asks=("org/goal",), announces=False, watches=True,
           service=False),

@@ -211,4 +211,4 @@ def _options(args, params: dict[str, str], endpoint: str, out: Path,
         console_port=(args.console or free_port()) if args.console is not None else 8080,
         console_calibration=str(out / "calibration") if args.console is not None else None,
         zenoh_configs=configs, robots=several, realism=args.realism, composed=bool(args.composed),
-        composition=args.composed or ROBOT_SET.name)
+        composition=args.composed or ROBOT_SET.name, watched=True)

@@ -53,12 +53,23 @@ def run_session(plan: RunPlan) -> Session:
     # opens, and refuses bad ones itself (exit 2, the error named): no check of its own then.
     clock = clock_process(plan.options)
     checking = CheckApart(args, plan.robots) if clock == "sim" else None
+    # The services start at once, importing while the router comes up (a client retries its
+    # connection for 10 s); the simulator's first tick waits for this process's token too, so
+    # the watch below hears every message.
+    for old in out.glob("run*.mcap"):  # a new run in the same --out replaces its recording
+        old.unlink()
+    for p in services:
+        if p.name == "bridge":  # it opens the serial simulator's pty
+            deadline = time.monotonic() + 20
+            while not (out / "khepera.pty").exists() and time.monotonic() < deadline and not launcher.exited():
+                time.sleep(0.05)
+        launcher.start(p.name, p.module, *p.args)
     if not wait_listening(plan.port):
         tail = launcher.log_tail("router")
         _kill(checking)
         launcher.stop_all()
         raise StartError(f"the router did not come up on {plan.endpoint}:\n{tail}")
-    node = Node("run", robot=args.robot, alive=False, bus_log=False,
+    node = Node("run", robot=args.robot, bus_log=False,
                 settings=BusSettings(connect=(plan.endpoint,), zenoh_config_file=plan.configs.get("run")))
     try:
         node.open()
@@ -75,14 +86,7 @@ def run_session(plan: RunPlan) -> Session:
             node.subscribe("sim/truth", r.watch.on_truth, robot=r.name)
             if not args.no_plots:
                 node.subscribe("org/state", r.watch.on_state, robot=r.name)
-        for old in out.glob("run*.mcap"):  # a new run in the same --out replaces its recording
-            old.unlink()
-        for p in services:
-            if p.name == "bridge":  # it opens the serial simulator's pty
-                deadline = time.monotonic() + 20
-                while not (out / "khepera.pty").exists() and time.monotonic() < deadline and not launcher.exited():
-                    time.sleep(0.05)
-            launcher.start(p.name, p.module, *p.args)
+        node.announce()  # subscribed: the simulator may start ticking
         node.install_signals()  # until node.close(), after every service has stopped
         supervisor = Supervisor(launcher, {p.name: p.restarts for p in plan.processes},
                                 extra_args=lambda name: _restart_args(name, args, plan.robots))

@@ -75,6 +75,8 @@ class Options:
     # which composition (services/dataflow.py): ``robot``, or ``world`` (the simulator joins the
     # robot's process in lockstep: one robot, no simulator process of its own)
     composition: str = ROBOT_SET.name
+    # the simulator also waits for nad run's own token (it starts the services before its watch is up)
+    watched: bool = False
 
 
 def composed_set(o: Options) -> Composition | None:
@@ -163,14 +165,14 @@ def processes(o: Options, profiles: set[str] | frozenset[str] = frozenset(PROFIL
         at = next(i for i, p in enumerate(chosen) if p.name == world.name)
         waits = [w for p in chosen if p.name not in ("router", "camera", world.name)
                  and (sim_waits is None or p.profile is None or p.profile in sim_waits)
-                 for w in _wait_names(p.name, o)]
+                 for w in _wait_names(p.name, o)] + (["run"] if o.watched else [])
         sim_args = prefixed("sim", _sim_args(o, waits))
         chosen[at] = replace(chosen[at], args=(*chosen[at].args, *sim_args))
     elif "sim" in profiles:
         # the bridge of a serial simulator comes up after it (it opens the simulator's pty)
         waits = [w for p in chosen if p.name not in ("router", "camera")
                  and (sim_waits is None or p.profile is None or p.profile in sim_waits)
-                 for w in _wait_names(p.name, o)]
+                 for w in _wait_names(p.name, o)] + (["run"] if o.watched else [])
         sim = Process("sim", "nad-sim", "nad.services.sim", (*common, *_sim_args(o, waits)), profile="sim",
                       restarts=role("sim").restarts)
         bridge = [p for p in chosen if p.name == "bridge" and sim_serial]
