@@ -104,9 +104,6 @@ def _memory_of(pid: int) -> tuple[int, int]:
     return rss, pss
 
 
-CHECK = b"nad.tools.launch.run_check"
-
-
 def _children(root: int) -> dict[int, str]:
     """pid -> name of the processes under ``root`` (each service's module, ``nad run`` for root)."""
     parent, cmd = {}, {}
@@ -119,42 +116,48 @@ def _children(root: int) -> dict[int, str]:
     out = {root: "nad run"}
     for pid, argv in cmd.items():
         if parent.get(pid) == root:
-            module = next((a.decode() for a in argv if a.startswith((b"nad.services.", CHECK))), None)
-            if module is not None:  # the input check: a child of nad run while the services start
-                out[pid] = "input check" if module == CHECK.decode() else module.removeprefix("nad.services.")
+            module = next((a.decode() for a in argv if a.startswith(b"nad.services.")), None)
+            if module is not None:
+                out[pid] = module.removeprefix("nad.services.")
     return out
 
 
 MODES: tuple[str | None, ...] = (None, "robot", "world")  # separate, nad-robot, the simulator in it too
 
 
-def memory(composed: str | None) -> tuple[dict[str, tuple[int, int]], dict[str, set[str]]]:
+def memory(composed: str | None) -> tuple[dict[str, tuple[int, int]], dict[str, set[str]], tuple[int, int]]:
     """The most RSS and PSS (kB) each process of a one-robot lockstep task 1A run held, and the
     big libraries each loaded."""
     peak: dict[str, tuple[int, int]] = {}
     libs: dict[str, set[str]] = {}
+    together = (0, 0)  # the most all processes held at one sample (RSS, PSS)
     with tempfile.TemporaryDirectory() as out:
         proc = subprocess.Popen([sys.executable, "-m", "nad.tools.nad", "run", "--out", out, "--no-plots",
                                  *(["--composed", composed] if composed else [])],
                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=REPO)
         while proc.poll() is None:
+            now = (0, 0)
             for pid, name in _children(proc.pid).items():
                 rss, pss = _memory_of(pid)
                 old = peak.get(name, (0, 0))
                 peak[name] = (max(old[0], rss), max(old[1], pss))
+                now = (now[0] + rss, now[1] + pss)
                 libs.setdefault(name, set()).update(_libraries(pid))
+            together = (max(together[0], now[0]), max(together[1], now[1]))
             time.sleep(0.1)
-    return peak, libs
+    return peak, libs, together
 
 
 def memory_report() -> None:
     print(f"resident memory of a one-robot nad run (task 1A, lockstep), the most each process held; "
           f"target <= {TARGET_MB} MB in all")
     for composed in MODES:
-        peak, libs = memory(composed)
+        peak, libs, together = memory(composed)
         total_rss, total_pss = (sum(v[i] for v in peak.values()) / 1024 for i in (0, 1))
-        print(f"  {f'--composed {composed}' if composed else 'separate'}: {len(peak)} processes, RSS {total_rss:.0f} MB, "
-              f"PSS {total_pss:.0f} MB (ratio to target: RSS {total_rss / TARGET_MB:.2f}, PSS {total_pss / TARGET_MB:.2f})")
+        print(f"  {f'--composed {composed}' if composed else 'separate'}: {len(peak)} processes, sum of their "
+              f"peaks RSS {total_rss:.0f} MB, PSS {total_pss:.0f} MB (ratio to target: RSS {total_rss / TARGET_MB:.2f}, "
+              f"PSS {total_pss / TARGET_MB:.2f}); the most held at once RSS {together[0] / 1024:.0f} MB, "
+              f"PSS {together[1] / 1024:.0f} MB (ratio {together[0] / 1024 / TARGET_MB:.2f})")
         for name, (rss, pss) in sorted(peak.items(), key=lambda kv: -kv[1][1]):
             print(f"    {name:13s} RSS {rss / 1024:4.0f} MB  PSS {pss / 1024:4.0f} MB  "
                   f"loads {', '.join(sorted(libs[name])) or '-'}")

@@ -18,21 +18,35 @@ def _wait_dead(launcher: Launcher, name: str) -> None:
 
 def test_a_dying_process_is_restarted_with_its_arguments_until_the_bound(tmp_path, capsys):
     launcher = Launcher(tmp_path / "logs")
+    broken = tmp_path / "broken.json"
+    broken.write_text("{")
     try:
-        launcher.start("tool", "json.tool", str(tmp_path / "missing.json"))  # fails: no such file
+        launcher.start("tool", "json.tool", str(broken))  # fails: exit code 1
         sup = Supervisor(launcher, {"tool": 2})
         for attempt in (1, 2):
             _wait_dead(launcher, "tool")
             assert sup.check(step=7) is None
             assert launcher.services["tool"].restarts == attempt
         _wait_dead(launcher, "tool")
-        assert sup.check(step=9) == ("tool", 2)  # restarts used up: the run ends
-        assert [r.attempt for r in sup.restarts] == [1, 2] and sup.restarts[0].how == "exit code 2"
+        assert sup.check(step=9) == ("tool", 1)  # restarts used up: the run ends
+        assert [r.attempt for r in sup.restarts] == [1, 2] and sup.restarts[0].how == "exit code 1"
         assert "restarted with the same command line (2 of 2)" in capsys.readouterr().err
         log = launcher.log_text("tool")
-        assert log.count("error: argument infile") == 3 and log.count("--- restarted after exit code 2 ---") == 2
-        assert "missing.json" in launcher.log_tail("tool")
+        assert log.count("Expecting property name") == 3 and log.count("--- restarted after exit code 1 ---") == 2
+        assert "Expecting property name" in launcher.log_tail("tool")
         assert not launcher.clean_exits("tool")
+    finally:
+        launcher.stop_all()
+
+
+def test_a_process_that_refuses_its_arguments_is_not_restarted(tmp_path):
+    launcher = Launcher(tmp_path / "logs")
+    try:
+        launcher.start("tool", "json.tool", str(tmp_path / "missing.json"))  # exit 2: a usage error
+        sup = Supervisor(launcher, {"tool": 2})
+        _wait_dead(launcher, "tool")
+        assert sup.check(step=3) == ("tool", 2) and sup.restarts == []  # the same input: refused again
+        assert launcher.services["tool"].restarts == 0
     finally:
         launcher.stop_all()
 

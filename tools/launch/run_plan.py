@@ -105,26 +105,6 @@ def profiles(args) -> set[str]:
     return {"sim", "record", *(["console"] if args.console is not None else [])}
 
 
-def check_inputs(args, robots: list[RobotRun]) -> str | None:
-    """Refuse a bad scenario, network or goal (the world and network built once, which takes a
-    moment: the session runs it while the router comes up)."""
-    from nad.bus_schemas import GoalRequest
-    from nad.services.organization.core import OrganizationCore
-    from nad.sim.world import World
-
-    try:
-        World.from_scenario(args.scenario, args.realism)  # also: nothing starts inside something
-        core = OrganizationCore.from_file(args.network) if args.network else OrganizationCore.from_file()
-    except (ValueError, OSError) as err:
-        return str(err)
-    for r in robots:
-        if r.goal is not None:
-            reply = core.request(GoalRequest(action="set", goal=r.goal, params=r.params))
-            if not reply.accepted:
-                return reply.message if r.process is None else f"robot {r.name}: {reply.message}"
-    return None
-
-
 def _load_goal_script(args):
     """``--goals FILE`` checked against the network: its entries, or None."""
     if args.goals is None:

@@ -1,5 +1,5 @@
-"""``nad run``, part 2: the session. Starts the plan's processes (the router first, while the
-inputs are checked), watches the bus until every robot's goal has settled, restarts what dies
+"""``nad run``, part 2: the session. Starts the plan's processes (the router first, the services
+at once while it comes up; each checks its own inputs), watches the bus until every robot's goal has settled, restarts what dies
 (tools.supervise), and stops everything in the dataflow's stop stages."""
 
 from __future__ import annotations
@@ -16,7 +16,6 @@ from nad.services.runtime import BusSettings, Node
 from nad.services.runtime.config import bus_open_error
 from nad.services.runtime.service import EXIT_USAGE
 from nad.tools.launch.processes import Launcher, describe_exit, wait_listening
-from nad.tools.launch.run_check import CheckApart
 from nad.tools.launch.run_goals import GoalRecord, run_over
 from nad.tools.launch.run_plan import RunPlan, UsageError
 from nad.tools.launch.run_robots import RobotRun
@@ -39,20 +38,17 @@ class Session:
 
 
 def run_session(plan: RunPlan) -> Session:
-    """Carry out ``plan``; UsageError for inputs refused while the router came up (the run
-    folder, if new, is removed again), StartError when the bus could not be opened."""
+    """Carry out ``plan``; UsageError for inputs a service refused (the run folder, if new, is
+    removed again), StartError when the bus could not be opened."""
     args, out = plan.args, plan.out
     launcher = Launcher(out / "logs", env={"NAD_CONNECT": plan.endpoint, "NAD_MODE": "client"})
     wall0 = time.monotonic()
     router, *services = plan.processes
     launcher.start(router.name, router.module, *router.args)
-    # Nothing waits for the inputs' check: the router and the services come up while it runs (in
-    # a child, so that this process, the supervisor, never holds OpenCV and pymunk); the watch
-    # starts once it passed (the simulator's first tick waits for the services' start-up anyway)
-    # The simulator in the composed process builds the same world and network, before its bus
-    # opens, and refuses bad ones itself (exit 2, the error named): no check of its own then.
-    clock = clock_process(plan.options)
-    checking = CheckApart(args, plan.robots) if clock == "sim" else None
+    # The scenario, network and goals are checked by the services themselves, before their bus
+    # opens (the simulator builds the world, the organization the network and its goal): one
+    # that refuses its input ends with exit 2 and names the error, which nad run repeats as its
+    # own usage error. So this process, the supervisor, never holds numpy, OpenCV or pymunk.
     # The services start at once, importing while the router comes up (a client retries its
     # connection for 10 s); the simulator's first tick waits for this process's token too, so
     # the watch below hears every message.
@@ -66,7 +62,6 @@ def run_session(plan: RunPlan) -> Session:
         launcher.start(p.name, p.module, *p.args)
     if not wait_listening(plan.port):
         tail = launcher.log_tail("router")
-        _kill(checking)
         launcher.stop_all()
         raise StartError(f"the router did not come up on {plan.endpoint}:\n{tail}")
     node = Node("run", robot=args.robot, bus_log=False,
@@ -74,7 +69,6 @@ def run_session(plan: RunPlan) -> Session:
     try:
         node.open()
     except Exception as err:  # zenoh raises its own ZError
-        _kill(checking)
         launcher.stop_all()
         raise StartError(bus_open_error(err, node.settings)) from None
     problem: str | None = None
@@ -90,11 +84,9 @@ def run_session(plan: RunPlan) -> Session:
         node.install_signals()  # until node.close(), after every service has stopped
         supervisor = Supervisor(launcher, {p.name: p.restarts for p in plan.processes},
                                 extra_args=lambda name: _restart_args(name, args, plan.robots))
-        problem = checking.result() if checking is not None else None
-        ended = _watch(node, supervisor, plan, wall0) if problem is None else "refused"
-        problem = problem or _refused(launcher, clock)
+        ended = _watch(node, supervisor, plan, wall0)
+        problem = _refused(launcher)
     finally:
-        _kill(checking)  # if interrupted before the check was done
         first, *rest = stop_order(plan.processes, plan.options)
         launcher.stop_stages([first])  # the clock: nothing moves any more; the rest keeps running
         node.poll(0.05)  # its last truth and goal messages, still on their way
@@ -107,18 +99,14 @@ def run_session(plan: RunPlan) -> Session:
     return Session(ended, time.monotonic() - wall0, launcher, supervisor)
 
 
-def _kill(checking: CheckApart | None) -> None:
-    if checking is not None and checking.proc.poll() is None:
-        checking.proc.kill()
-
-
-def _refused(launcher: Launcher, clock: str) -> str | None:
-    """The composed clock's own refusal of the inputs (its exit 2 and error lines), if it did."""
-    proc = launcher.services[clock].proc
-    if clock == "sim" or proc.poll() != EXIT_USAGE:
-        return None
-    errors = [ln.split(": error: ", 1)[1] for ln in launcher.log_text(clock).splitlines() if ": error: " in ln]
-    return "; ".join(errors) or launcher.log_tail(clock)
+def _refused(launcher: Launcher) -> str | None:
+    """The services' own refusals of their inputs (exit 2, their error lines), if any refused."""
+    errors = []
+    for name, rc in launcher.exited():
+        if rc == EXIT_USAGE:
+            lines = [ln.split(": error: ", 1)[1] for ln in launcher.log_text(name).splitlines() if ": error: " in ln]
+            errors += [f"{name}: {ln}" for ln in lines] or [f"{name}: {launcher.log_tail(name)}"]
+    return "; ".join(errors) or None
 
 
 def stop_order(plan: list[Process], options: Options) -> list[list[str]]:

@@ -16,6 +16,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+from nad.services.runtime.service import EXIT_USAGE
 from nad.tools.launch.processes import Launcher, describe_exit
 
 HOLD_S = 15.0  # longest hold of the lockstep clock for a restarted service
@@ -50,7 +51,7 @@ class Supervisor:
         for name, rc in self.launcher.exited():
             allowed = self.policy.get(name, 0)
             done = self.launcher.services[name].restarts
-            if done >= allowed:
+            if done >= allowed or rc == EXIT_USAGE:  # a refused input is not cured by a restart
                 return name, rc
             r = Restart(name, describe_exit(rc), step, done + 1)
             self.launcher.restart(name, self.extra_args(name))
