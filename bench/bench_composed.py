@@ -195,9 +195,12 @@ def main() -> None:
                     continue
                 latency(args.frames, args.rate, cpus.describe() if held else "")
     if every or args.tasks:
-        for composed in MODES:
-            lockstep_report([one_run(("--composed", composed) if composed else ()) for _ in range(args.runs)],
-                            composed=composed)
+        runs: dict[str | None, list[dict]] = {mode: [] for mode in MODES}
+        for _ in range(args.runs):  # the modes in turn: a host's drifting load moves each alike
+            for mode in MODES:
+                runs[mode].append(one_run(("--composed", mode) if mode else ()))
+        for mode in MODES:
+            lockstep_report(runs[mode], composed=mode)
     if every or args.memory:
         memory_report()
 

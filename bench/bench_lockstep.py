@@ -23,6 +23,7 @@ import argparse
 import compileall
 import importlib.util
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -47,6 +48,7 @@ def one_run(extra: tuple[str, ...] = ()) -> dict[str, float | dict]:
     port = free_port()
     clock: list[float] = []
     with tempfile.TemporaryDirectory() as out:
+        used0 = _children_cpu()
         t0 = time.perf_counter()
         proc = subprocess.Popen([sys.executable, "-m", "nad.tools.nad", "run", *TASK, "--out", out,
                                  "--no-plots", "--log-level", "info", "--port", str(port), *extra],
@@ -55,6 +57,7 @@ def one_run(extra: tuple[str, ...] = ()) -> dict[str, float | dict]:
         watcher.start()
         output = proc.communicate()[0]
         t_end = time.perf_counter()
+        cpu = _children_cpu() - used0  # nad run and every process it started (each waited for)
         watcher.join(timeout=2)
         if proc.returncode != 0:
             raise SystemExit(f"nad run failed ({proc.returncode}):\n{output[-3000:]}")
@@ -62,7 +65,12 @@ def one_run(extra: tuple[str, ...] = ()) -> dict[str, float | dict]:
     if not clock:
         raise SystemExit("no nad/clock seen")
     return {"wall": t_end - t0, "startup": clock[0] - t0, "ticks_s": clock[-1] - clock[0],
-            "shutdown": t_end - clock[-1], "ticks": len(clock), "split": split}
+            "shutdown": t_end - clock[-1], "ticks": len(clock), "split": split, "cpu": cpu}
+
+
+def _children_cpu() -> float:
+    used = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return used.ru_utime + used.ru_stime
 
 
 def _log_of(logs: Path, name: str) -> str:
@@ -99,6 +107,11 @@ def report(runs: list[dict], composed: str | bool | None = None) -> None:
           f"(target {TARGET_S:.1f} s: ratio {best['wall'] / TARGET_S:.2f})")
     print(f"  best run: start-up {best['startup']:.2f} s (launch -> first tick), ticks {best['ticks_s']:.2f} s "
           f"({best['ticks']} ticks), shut-down {best['shutdown']:.2f} s (last tick -> exit)")
+    cpus = ", ".join(f"{r['cpu']:.2f}" for r in runs)
+    cores = os.cpu_count() or 1
+    print(f"  CPU time of the whole run (every process; the load moves it least): {cpus} s; on {cores} "
+          f"cores at least {min(r['cpu'] for r in runs) / cores:.2f} s of wall (ratio to target "
+          f"{min(r['cpu'] for r in runs) / cores / TARGET_S:.2f})")
     split = best["split"]
     if not split["sim"]:
         print("  per tick: no 'tick time' lines in the logs (a version of nad without them)")
