@@ -8,6 +8,8 @@ import sys
 import threading
 import time
 
+import pytest
+
 from nad.bus_schemas.registry import TOPICS
 from nad.services.runtime import BusSettings, Node
 from tests.helpers.procs import REPO, free_port, wait_listening
@@ -30,17 +32,20 @@ def test_the_services_with_their_credentials_complete_task_1a(tmp_path):
     assert "restarts: none" in r.stdout
 
 
-def test_a_composed_run_logs_in_as_its_one_user_and_completes_task_1a(tmp_path):
-    """nad run --secure --composed: nad-robot logs in as ``robot``, whose grants are the union of
-    its members' (the access control derived from the dataflow), and the goal is reached."""
+@pytest.mark.parametrize(("composition", "logs"), [("robot", {"router", "recorder", "robot", "sim"}),
+                                                    ("world", {"router", "recorder", "world"})])
+def test_a_composed_run_logs_in_as_its_one_user_and_completes_task_1a(tmp_path, composition, logs):
+    """nad run --secure --composed: nad-robot logs in as ``robot`` (``world`` with the simulator
+    in it), whose grants are the union of its members' (the access control derived from the
+    dataflow), and the goal is reached."""
     folder = make_secure_dir(tmp_path / "secure", 7447)
     out = tmp_path / "run"
     r = subprocess.run(
-        [sys.executable, "-m", "nad.tools.nad", "run", "--secure", str(folder), "--composed", "--out", str(out),
-         "--timeout", "120", "--no-plots"], capture_output=True, text=True, cwd=REPO, timeout=300)
+        [sys.executable, "-m", "nad.tools.nad", "run", "--secure", str(folder), "--composed", composition,
+         "--out", str(out), "--timeout", "120", "--no-plots"], capture_output=True, text=True, cwd=REPO, timeout=300)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     assert "deliver: yes, green inside lightblue" in r.stdout and "restarts: none" in r.stdout
-    assert {p.stem for p in (out / "logs").glob("*.log")} == {"router", "recorder", "robot", "sim"}
+    assert {p.stem for p in (out / "logs").glob("*.log")} == logs
 
 
 def test_task_1a_is_reached_while_the_operator_and_vision_logins_attack_every_pattern(tmp_path):
