@@ -7,6 +7,8 @@ from __future__ import annotations
 
 import os
 import signal
+import subprocess
+import sys
 import time
 
 import pytest
@@ -118,3 +120,19 @@ def test_a_restarted_composed_process_goes_on_with_its_organizations_goal_script
     assert extra == ("--organization-goals-skip", "0")
     parsed = parser().parse_args(["--lockstep", *extra])
     assert member_args(parsed, "organization").goals_skip == 0
+
+
+def test_the_simulator_joins_the_composed_process_only_in_lockstep_and_its_refusal_is_nad_runs(tmp_path):
+    o = Options(composed=True, composition="world", timing="lockstep")
+    procs = {p.name: p for p in processes(o)}
+    assert "sim" not in procs and procs["world"].restarts == 0  # the world and the clock: no restart
+    assert _arg(procs["world"], "--composition") == "world" and _arg(procs["world"], "--sim-scenario") == "task1a"
+    assert stop_order(list(procs.values()), o)[0] == ["world"]  # stopped first, as the clock
+    nad = [sys.executable, "-m", "nad.tools.nad", "run", "--composed", "world", "--no-plots"]
+    several = subprocess.run([*nad, "--scenario", "duo", "--out", str(tmp_path / "duo")],
+                             capture_output=True, text=True, timeout=120)
+    assert several.returncode == 2 and "one robot's process in lockstep" in several.stderr
+    bad = subprocess.run([*nad, "--goal", "frobnicate", "--out", str(tmp_path / "bad")],
+                         capture_output=True, text=True, timeout=120)
+    assert bad.returncode == 2 and "unknown goal 'frobnicate'" in bad.stderr, bad.stderr[-2000:]
+    assert not (tmp_path / "bad").exists()  # the new run folder removed again
