@@ -122,7 +122,7 @@ def test_a_restarted_composed_process_goes_on_with_its_organizations_goal_script
     assert member_args(parsed, "organization").goals_skip == 0
 
 
-def test_the_simulator_joins_the_composed_process_only_in_lockstep_and_its_refusal_is_nad_runs(tmp_path):
+def test_the_simulator_joins_one_robots_composed_process_and_its_refusal_is_nad_runs(tmp_path):
     o = Options(composed=True, composition="world", timing="lockstep")
     procs = {p.name: p for p in processes(o)}
     assert "sim" not in procs and procs["world"].restarts == 0  # the world and the clock: no restart
