@@ -24,8 +24,13 @@ import os
 import sys
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from nad.tools.commands.goal_cli import add_goal_arguments, goal_params
+
+if TYPE_CHECKING:  # the commands import these when they run: `nad --help` stays light
+    from nad.tools.evaluation.batch import Summary
+    from nad.tools.evaluation.runner import RunResult
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -67,7 +72,6 @@ def cmd_eval(args: argparse.Namespace) -> int:
         expand_scenarios,
         run_jobs,
         summarize,
-        table_lines,
     )
 
     try:
@@ -98,25 +102,36 @@ def cmd_eval(args: argparse.Namespace) -> int:
     wall = time.monotonic() - wall0
     summary = summarize(results)
 
-    print("\n".join(table_lines(summary, args.goal)))
+    _print_table(results, summary, args.goal, wall)
+    _write_tables(out, results, summary, args, wall)
+    if not args.no_plots:
+        _write_pictures(results, out, args.goal)
+    print(f"results in {out}/ (results.csv, results.json)")
+    failed_honesty = summary.counts["false_success"] or summary.counts["error"]
+    return 1 if failed_honesty or summary.success_rate < args.min_success else 0
+
+
+
+def _print_table(results: list[RunResult], summary: Summary, goal: str, wall: float) -> None:
+    """The evaluation table, the wall time and a line for each run that did not succeed."""
+    from nad.tools.evaluation.batch import table_lines
+
+    print("\n".join(table_lines(summary, goal)))
     print(f"  wall time                   {wall:.1f} s")
     bad = [r for r in results if r.outcome != "success"]
     if bad:
         print("\nruns that did not succeed")
         for r in bad:
             print(f"  {Path(r.scenario).stem:24s} {r.outcome:14s} {r.reason.splitlines()[0][:110]}")
-    _write_tables(out, results, summary, args, wall)
-    if not args.no_plots:
-        from nad.tools.evaluation.pictures import write_failure_grid, write_histogram
 
-        for path in (write_histogram(results, out / "time_to_goal.png", args.goal),
-                     write_failure_grid(results, out / "failed_runs.png")):
-            if path is not None:
-                print(f"wrote {path}")
-    print(f"results in {out}/ (results.csv, results.json)")
-    failed_honesty = summary.counts["false_success"] or summary.counts["error"]
-    return 1 if failed_honesty or summary.success_rate < args.min_success else 0
 
+def _write_pictures(results: list[RunResult], out: Path, goal: str) -> None:
+    from nad.tools.evaluation.pictures import write_failure_grid, write_histogram
+
+    for path in (write_histogram(results, out / "time_to_goal.png", goal),
+                 write_failure_grid(results, out / "failed_runs.png")):
+        if path is not None:
+            print(f"wrote {path}")
 
 def _check_options(args: argparse.Namespace, params: dict[str, str]) -> str | None:
     """The first bad option of ``nad eval``, named, before any run."""

@@ -58,11 +58,8 @@ class InProcessSystem:
     def __init__(self, scenario: str, goal: str | None, params: Mapping[str, str] | None = None,
                  *, network: str | None = None, tick: float = CONTROL_TICK, seed: int | None = None,
                  robot: str = DEFAULT_ROBOT, realism: str | None = None) -> None:
-        from nad.services.motion import node as motion_node
-        from nad.services.organization import node as org_node
         from nad.services.sim.node import SimNode
         from nad.services.sim.settings import SimSettings
-        from nad.services.vision import node as vision_node
         from nad.sim.world import World
 
         self.world = World.from_scenario(scenario, realism)  # realism: a profile, as nad-sim --realism
@@ -73,18 +70,7 @@ class InProcessSystem:
         for r, bus in self.buses.items():
             own = (goal, params) if goal or not names else (self.world.scenario.task_of(r).goal,
                                                           self.world.scenario.task_of(r).params)
-            org_argv = [] if network is None else ["--network", str(network)]
-            if seed is not None:
-                org_argv += ["--seed", str(seed)]
-            if own[0]:
-                org_argv += ["--goal", own[0]]
-                for name, value in (own[1] or {}).items():
-                    org_argv += ["--goal-param", f"{name}={value}"]
-            nodes = self.sets[r] = {}
-            for name, module, argv in (("organization", org_node, org_argv),
-                                       ("vision", vision_node, []), ("motion", motion_node, [])):
-                node = nodes[name] = LocalNode(bus, name)
-                module.build(node, service_settings(name, module, argv))
+            self.sets[r] = _robot_nodes(bus, _organization_argv(network, seed, *own))
         first = next(iter(self.buses))
         self.bus, self.nodes = self.buses[first], self.sets[first]
         # Commands are applied as they arrive (no --lockstep): the runner steps after motion fired.
@@ -129,3 +115,30 @@ class InProcessSystem:
             for bus in self.buses.values():
                 bus.forget_before(self._previous)
         self._previous = stamp
+
+
+def _organization_argv(network: str | None, seed: int | None, goal: str | None,
+                       params: Mapping[str, str] | None) -> list[str]:
+    """nad-organization's command line for one robot: network, seed and the goal it starts on."""
+    argv = [] if network is None else ["--network", str(network)]
+    if seed is not None:
+        argv += ["--seed", str(seed)]
+    if goal:
+        argv += ["--goal", goal]
+        for name, value in (params or {}).items():
+            argv += ["--goal-param", f"{name}={value}"]
+    return argv
+
+
+def _robot_nodes(bus: LocalBus, org_argv: list[str]) -> dict[str, LocalNode]:
+    """One robot's organization, vision and motion, built on in-process nodes of ``bus``."""
+    from nad.services.motion import node as motion_node
+    from nad.services.organization import node as org_node
+    from nad.services.vision import node as vision_node
+
+    nodes: dict[str, LocalNode] = {}
+    for name, module, argv in (("organization", org_node, org_argv),
+                               ("vision", vision_node, []), ("motion", motion_node, [])):
+        node = nodes[name] = LocalNode(bus, name)
+        module.build(node, service_settings(name, module, argv))
+    return nodes

@@ -13,7 +13,7 @@ from pathlib import Path
 
 from nad.bus_schemas import Behaviors, GoalStatus, SimTruth
 from nad.bus_schemas.robot import CONTROL_TICK
-from nad.tools.evaluation.judge import Evidence, judge, patches_of
+from nad.tools.evaluation.judge import Evidence, Verdict, judge, patches_of
 
 OUTCOMES = ("success", "false_success", "failed", "timeout", "error")
 
@@ -117,14 +117,7 @@ def _run(scenario: str, goal: str, params: dict[str, str], network: str | None, 
     system.subscribe("org/goal/status", watch.on_status)
     system.subscribe("sim/truth", watch.on_truth)
     system.subscribe("org/behaviors", watch.on_behaviors)
-    max_ticks = round(timeout / tick)
-    while system.ticks < max_ticks:
-        system.step()
-        st = watch.status
-        done_at = watch.status_step
-        if st is not None and done_at is not None and st.state in ("reached", "failed") and \
-                system.ticks >= done_at + settle:
-            break
+    _step_until_settled(system, watch, round(timeout / tick), settle)
     said = watch.status.state if watch.status is not None else "none"
     beh = watch.behaviors
     truth = watch.truth
@@ -132,15 +125,30 @@ def _run(scenario: str, goal: str, params: dict[str, str], network: str | None, 
         raise RuntimeError(f"{scenario}: no sim/truth message in {system.ticks} ticks")
     verdict = judge(goal, Evidence(truth, params, patches_of(system.world.scenario),
                                 beh.target_color if beh else None, beh.ground_color if beh else None))
-    if said == "reached":
-        outcome = "success" if verdict.ok else "false_success"
-        reason = verdict.reason
-    elif said == "failed":
-        outcome, reason = "failed", getattr(watch.status, "reason", "") or "failed"
-    else:
-        outcome, reason = "timeout", f"no outcome after {timeout:g} s; {verdict.reason}"
+    outcome, reason = _outcome(said, verdict, watch, timeout)
     reached = watch.reached_step
     bricks = {b.name: (round(b.pose.x, 4), round(b.pose.y, 4)) for b in truth.bricks}
     return RunResult(scenario, goal, params, outcome, reason, said, verdict.ok,
                      None if reached is None else reached * tick, system.ticks * tick,
                      time.monotonic() - wall0, watch.trajectory, bricks)
+
+
+def _step_until_settled(system, watch: _Watch, max_ticks: int, settle: int) -> None:
+    """Step until the goal has been reached or failed ``settle`` ticks ago, or ``max_ticks``."""
+    while system.ticks < max_ticks:
+        system.step()
+        st = watch.status
+        done_at = watch.status_step
+        if st is not None and done_at is not None and st.state in ("reached", "failed") and \
+                system.ticks >= done_at + settle:
+            break
+
+
+def _outcome(said: str, verdict: Verdict, watch: _Watch, timeout: float) -> tuple[str, str]:
+    """(outcome, reason) of a run from what the organization said and the ground truth's verdict:
+    a reached goal the truth does not confirm is a false success."""
+    if said == "reached":
+        return ("success" if verdict.ok else "false_success"), verdict.reason
+    if said == "failed":
+        return "failed", getattr(watch.status, "reason", "") or "failed"
+    return "timeout", f"no outcome after {timeout:g} s; {verdict.reason}"

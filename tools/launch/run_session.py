@@ -9,6 +9,7 @@ import shutil
 import sys
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 from nad.services.composed.options import prefixed
 from nad.services.dataflow import role, stop_stages
@@ -44,19 +45,7 @@ def run_session(plan: RunPlan) -> Session:
     launcher = Launcher(out / "logs", env={"NAD_CONNECT": plan.endpoint, "NAD_MODE": "client"})
     wall0 = time.monotonic()
     router, *services = plan.processes
-    launcher.start(router.name, router.module, *router.args)
-    # The router needs none of the inputs: it comes up while they are checked (in a child, so
-    # that this process, the supervisor, never holds OpenCV and pymunk)
-    problem = check_apart(args, plan.robots)
-    if problem:
-        launcher.stop_all()
-        if plan.made_out:
-            shutil.rmtree(out, ignore_errors=True)
-        raise UsageError(problem)
-    if not wait_listening(plan.port):
-        tail = launcher.log_tail("router")
-        launcher.stop_all()
-        raise StartError(f"the router did not come up on {plan.endpoint}:\n{tail}")
+    _start_router(plan, launcher, router)
     node = Node("run", robot=args.robot, alive=False, bus_log=False,
                 settings=BusSettings(connect=(plan.endpoint,), zenoh_config_file=plan.configs.get("run")))
     try:
@@ -66,20 +55,10 @@ def run_session(plan: RunPlan) -> Session:
         raise StartError(bus_open_error(err, node.settings)) from None
     _announce(plan)
     try:
-        for r in plan.robots:
-            node.subscribe("org/behaviors", r.watch.on_behaviors, robot=r.name)
-            node.subscribe("org/goal/status", r.watch.on_goal, robot=r.name)
-            node.subscribe("sim/truth", r.watch.on_truth, robot=r.name)
-            if not args.no_plots:
-                node.subscribe("org/state", r.watch.on_state, robot=r.name)
+        _watch_robots(node, plan)
         for old in out.glob("run*.mcap"):  # a new run in the same --out replaces its recording
             old.unlink()
-        for p in services:
-            if p.name == "bridge":  # it opens the serial simulator's pty
-                deadline = time.monotonic() + 20
-                while not (out / "khepera.pty").exists() and time.monotonic() < deadline and not launcher.exited():
-                    time.sleep(0.05)
-            launcher.start(p.name, p.module, *p.args)
+        _start_services(launcher, services, out)
         node.install_signals()  # until node.close(), after every service has stopped
         supervisor = Supervisor(launcher, {p.name: p.restarts for p in plan.processes},
                                 extra_args=lambda name: _restart_args(name, args, plan.robots))
@@ -91,6 +70,46 @@ def run_session(plan: RunPlan) -> Session:
         launcher.stop_all(rest)
         node.close()
     return Session(ended, time.monotonic() - wall0, launcher, supervisor)
+
+
+def _start_router(plan: RunPlan, launcher: Launcher, router: Process) -> None:
+    """Start the router and, while it comes up, check the inputs; UsageError or StartError, with
+    everything stopped again, when either fails."""
+    launcher.start(router.name, router.module, *router.args)
+    # The router needs none of the inputs: it comes up while they are checked (in a child, so
+    # that this process, the supervisor, never holds OpenCV and pymunk)
+    problem = check_apart(plan.args, plan.robots)
+    if problem:
+        launcher.stop_all()
+        if plan.made_out:
+            shutil.rmtree(plan.out, ignore_errors=True)
+        raise UsageError(problem)
+    if not wait_listening(plan.port):
+        tail = launcher.log_tail("router")
+        launcher.stop_all()
+        raise StartError(f"the router did not come up on {plan.endpoint}:\n{tail}")
+
+
+def _watch_robots(node: Node, plan: RunPlan) -> None:
+    """Each robot's watch follows its behaviors, goal status and ground truth (and its network's
+    state, for the pictures)."""
+    for r in plan.robots:
+        node.subscribe("org/behaviors", r.watch.on_behaviors, robot=r.name)
+        node.subscribe("org/goal/status", r.watch.on_goal, robot=r.name)
+        node.subscribe("sim/truth", r.watch.on_truth, robot=r.name)
+        if not plan.args.no_plots:
+            node.subscribe("org/state", r.watch.on_state, robot=r.name)
+
+
+def _start_services(launcher: Launcher, services: list[Process], out: Path) -> None:
+    """Start every service after the router, in order; the bridge once the serial simulator's
+    pty is there (it opens it)."""
+    for p in services:
+        if p.name == "bridge":
+            deadline = time.monotonic() + 20
+            while not (out / "khepera.pty").exists() and time.monotonic() < deadline and not launcher.exited():
+                time.sleep(0.05)
+        launcher.start(p.name, p.module, *p.args)
 
 
 def stop_order(plan: list[Process], options: Options) -> list[list[str]]:

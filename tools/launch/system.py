@@ -118,15 +118,34 @@ def processes(o: Options, profiles: set[str] | frozenset[str] = frozenset(PROFIL
     # several robots: a set each, named after its robot; one robot: the set under plain names
     sets = o.robots or (RobotGoal(o.robot, o.goal, o.goal_params),)
     per_robot = [p for r in sets for p in _robot_set(o, r, timing, network, named=bool(o.robots))]
+    router, recorder, *others = _shared_processes(o, common, network)
+    procs = [router, recorder, *per_robot, *others]
+    chosen = [p for p in procs if p.profile is None or p.profile in profiles]
+    if "sim" in profiles:
+        # the bridge of a serial simulator comes up after it (it opens the simulator's pty)
+        waits = [w for p in chosen if p.name not in ("router", "camera")
+                 and (sim_waits is None or p.profile is None or p.profile in sim_waits)
+                 for w in _wait_names(p.name, o)]
+        sim = _sim_process(o, common, waits)
+        bridge = [p for p in chosen if p.name == "bridge" and sim_serial]
+        chosen = [p for p in chosen if p not in bridge] + [sim, *bridge]
+    # a process's own config (a robot's of several: organization-r1), else its service's
+    return [_with_config(p, o.zenoh_configs.get(p.name) or o.zenoh_configs.get(service_of(p.name, o)[0]))
+            for p in chosen]
+
+
+def _shared_processes(o: Options, common: tuple[str, ...], network: tuple[str, ...]) -> list[Process]:
+    """The processes a run has one of, for all its robots (but the simulator): router and recorder
+    first, then the console, camera, ROS 2 adapter and bridge."""
+    sim_serial = o.serial_link is not None
     # the console shows one robot: the first of several
     console_robot = ("--robot", o.robots[0].name, *common[2:]) if o.robots else common
-    procs = [
+    return [
         Process("router", "nad-router", "nad.services.router", ("--listen", o.router_listen, "--log-level", "warning"),
                 depends_on=()),
         Process("recorder", "nad-recorder", "nad.services.recorder",
                 (*common, "-o", o.recording, "--next-free", "--no-progress", *_pairs("--meta", o.record_meta),
                  *(("--epoch-time",) if o.epoch_time else ())), profile="record"),
-        *per_robot,
         Process("console", "nad-console", "nad.services.console",
                 (*console_robot, "--port", str(o.console_port), "--listen", o.console_listen,
                  "--scenario", o.scenario, *network,
@@ -140,24 +159,18 @@ def processes(o: Options, profiles: set[str] | frozenset[str] = frozenset(PROFIL
                 (*common, "--port", o.serial_link, "--sim-time") if o.serial_link is not None
                 else (*common, "--port", o.robot_port), profile="sim" if sim_serial else "robot"),
     ]
-    chosen = [p for p in procs if p.profile is None or p.profile in profiles]
-    if "sim" in profiles:
-        # the bridge of a serial simulator comes up after it (it opens the simulator's pty)
-        waits = [w for p in chosen if p.name not in ("router", "camera")
-                 and (sim_waits is None or p.profile is None or p.profile in sim_waits)
-                 for w in _wait_names(p.name, o)]
-        sim = Process("sim", "nad-sim", "nad.services.sim", (
-            *common, "--scenario", o.scenario, *(("--lockstep",) if o.timing == "lockstep" else ("--rate", str(o.rate))),
-            "--tick", str(o.tick), "--duration", str(o.duration), *(("--until-goal",) if o.until_goal else ()),
-            "--camera-every", str(o.camera_every), *(("--trajectory", o.trajectory) if o.trajectory else ()),
-            *(("--realism", o.realism) if o.realism else ()),
-            *(("--serial-pty", "--serial-link", o.serial_link) if sim_serial else ()),
-            "--wait-for", ",".join(waits)), profile="sim", restarts=role("sim").restarts)
-        bridge = [p for p in chosen if p.name == "bridge" and sim_serial]
-        chosen = [p for p in chosen if p not in bridge] + [sim, *bridge]
-    # a process's own config (a robot's of several: organization-r1), else its service's
-    return [_with_config(p, o.zenoh_configs.get(p.name) or o.zenoh_configs.get(service_of(p.name, o)[0]))
-            for p in chosen]
+
+
+def _sim_process(o: Options, common: tuple[str, ...], waits: list[str]) -> Process:
+    """The simulator, waiting for ``waits`` (its --wait-for) before its first tick."""
+    sim_serial = o.serial_link is not None
+    return Process("sim", "nad-sim", "nad.services.sim", (
+        *common, "--scenario", o.scenario, *(("--lockstep",) if o.timing == "lockstep" else ("--rate", str(o.rate))),
+        "--tick", str(o.tick), "--duration", str(o.duration), *(("--until-goal",) if o.until_goal else ()),
+        "--camera-every", str(o.camera_every), *(("--trajectory", o.trajectory) if o.trajectory else ()),
+        *(("--realism", o.realism) if o.realism else ()),
+        *(("--serial-pty", "--serial-link", o.serial_link) if sim_serial else ()),
+        "--wait-for", ",".join(waits)), profile="sim", restarts=role("sim").restarts)
 
 
 def _robot_set(o: Options, r: RobotGoal, timing: tuple[str, ...], network: tuple[str, ...],
