@@ -64,6 +64,14 @@ def _register_generate(sub: argparse._SubParsersAction) -> None:
                      help="number of files (default 10)")
     gen.add_argument("--out", required=True, metavar="DIR",
                      help="directory to write into (created if missing)")
+    _add_contents_arguments(gen)
+    _add_start_arguments(gen)
+    _add_arena_arguments(gen)
+    gen.set_defaults(parser=gen)
+
+
+def _add_contents_arguments(gen: argparse.ArgumentParser) -> None:
+    """What each generated arena holds: obstacles, bricks, target and goal ground."""
     gen.add_argument("--obstacles", type=_int_in(0, 10), default=1,
                      help="free-standing obstacles (posts or bars), 0..10; behind-obstacle uses "
                           "one of them as the blocking box, walled-in adds its fence on top "
@@ -78,6 +86,10 @@ def _register_generate(sub: argparse._SubParsersAction) -> None:
                      help="colour of the target brick (default random)")
     gen.add_argument("--ground", choices=("lightgreen", "lightblue", "lightyellow", "random"),
                      default="random", help="colour of the goal ground patch (default random)")
+
+
+def _add_start_arguments(gen: argparse.ArgumentParser) -> None:
+    """Where the target and the arm start."""
     gen.add_argument("--placement", default="anywhere",
                      choices=("anywhere", "in-view", "out-of-view", "behind-obstacle", "at-gripper",
                               "in-gripper", "walled-in"),
@@ -89,6 +101,10 @@ def _register_generate(sub: argparse._SubParsersAction) -> None:
     gen.add_argument("--arm", choices=("up", "down", "random"), default=None,
                      help="arm at the start (default: down, up for in-gripper); the gripper is "
                           "open unless it holds the target")
+
+
+def _add_arena_arguments(gen: argparse.ArgumentParser) -> None:
+    """The arena's size and its realism."""
     gen.add_argument("--width", type=float, default=1.0,
                      help="arena floor along x, m (0.6 .. 5; default 1.0)")
     gen.add_argument("--depth", type=float, default=1.0,
@@ -96,7 +112,6 @@ def _register_generate(sub: argparse._SubParsersAction) -> None:
     gen.add_argument("--realism", metavar="PROFILE",
                      help="also draw each arena's realism within this profile (ideal, webcam, harsh, or a "
                           "TOML file) from its seed and write it into its [realism] table")
-    gen.set_defaults(parser=gen)
 
 
 def _list(args: argparse.Namespace) -> int:

@@ -85,17 +85,9 @@ def top_down(world: World, scale: float = 600.0, trajectory: Trajectories | None
     for o in world.arena.obstacles:
         c.poly(o.footprint, BGR["obstacle"], outline=INK)
     if camera_view_area:
-        for unit in world.units:
-            pts = np.array([c.px(x, y) for x, y in _camera_footprint(world, unit)], dtype=np.int32)
-            overlay = c.img.copy()
-            cv2.fillPoly(overlay, [pts], (255, 255, 255), cv2.LINE_AA)
-            c.img[:] = cv2.addWeighted(overlay, 0.25, c.img, 0.75, 0)
-    paths = {None: trajectory} if trajectory is not None and not isinstance(trajectory, Mapping) else trajectory or {}
-    for name, poses in paths.items():
-        unit = world.unit(name)
-        path = [(p.x, p.y) if isinstance(p, Pose2D) else (p[0], p[1]) for p in poses]
-        for p, q in zip(path, path[1:], strict=False):
-            c.line(p, q, PATH_COLORS[unit.index % len(PATH_COLORS)], 2)
+        _draw_camera_areas(c, world)
+    if trajectory is not None:
+        _draw_trajectories(c, world, trajectory)
     held = {u.gripper.held for u in world.units}
     for b in world.bricks:
         x, y, ang = b.pose
@@ -111,6 +103,25 @@ def top_down(world: World, scale: float = 600.0, trajectory: Trajectories | None
     c.text(0.01, -0.03, f"{world.scenario.name}  t = {world.time:.2f} s", size=0.45)
     return c.img
 
+
+
+def _draw_camera_areas(c: _Canvas, world: World) -> None:
+    """Each robot's camera field of view on the floor, lightened."""
+    for unit in world.units:
+        pts = np.array([c.px(x, y) for x, y in _camera_footprint(world, unit)], dtype=np.int32)
+        overlay = c.img.copy()
+        cv2.fillPoly(overlay, [pts], (255, 255, 255), cv2.LINE_AA)
+        c.img[:] = cv2.addWeighted(overlay, 0.25, c.img, 0.75, 0)
+
+
+def _draw_trajectories(c: _Canvas, world: World, trajectory: Trajectories) -> None:
+    """The paths driven: the first robot's poses, or robot name -> poses, a colour per robot."""
+    paths = trajectory if isinstance(trajectory, Mapping) else {None: trajectory}
+    for name, poses in paths.items():
+        unit = world.unit(name)
+        path = [(p.x, p.y) if isinstance(p, Pose2D) else (p[0], p[1]) for p in poses]
+        for p, q in zip(path, path[1:], strict=False):
+            c.line(p, q, PATH_COLORS[unit.index % len(PATH_COLORS)], 2)
 
 def _draw_robot(c: _Canvas, unit: RobotUnit) -> None:
     body = unit.drive.body

@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 import re
 import tomllib
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
@@ -302,6 +303,27 @@ def parse_scenario(data: dict, source: str = "<memory>", name: str | None = None
     tables = _robot_tables(file, source, "robot" in data)
     for where, r in tables:
         inside(source, where, r.x, r.y, arena.width, arena.depth, BODY_RADIUS)
+    bricks = _bricks(file, tables, source)
+    patches = tuple(_patch(p, f"patches #{i + 1}", source, arena) for i, p in enumerate(file.patches))
+    obstacles = tuple(_obstacle(o, f"obstacles #{i + 1}", source, arena) for i, o in enumerate(file.obstacles))
+    _unique_names(source, bricks=bricks, patches=patches, obstacles=obstacles)
+    for where, r in tables:
+        if r.holding is not None and r.holding not in {b.name for b in bricks}:
+            raise fail(source, where, "holding", f"no brick named {r.holding!r}; "
+                       f"allowed: {', '.join(b.name for b in bricks) or 'no bricks defined'}")
+    _check_ir(file.ir, source)
+    realism = parse_realism(data["realism"], source) if "realism" in data else IDEAL
+    return Scenario(
+        name=file.name or name or Path(source).stem, description=file.description, seed=file.seed, realism=realism,
+        arena=arena, robot=tables[0][1], robots=tuple(file.robots), ir=file.ir, camera=file.camera, physics=file.physics,
+        obstacles=obstacles, bricks=tuple(bricks), patches=patches, task=file.task, source=source,
+    )
+
+
+
+def _bricks(file: _File, tables: list[tuple[str, RobotSpec]], source: str) -> list[BrickSpec]:
+    """The bricks, each inside the arena; one a robot holds (``holding``) at that robot's place."""
+    arena = file.arena
     holders = {r.holding: r for _, r in tables if r.holding is not None}
     bricks = []
     for i, b in enumerate(file.bricks):
@@ -310,30 +332,25 @@ def parse_scenario(data: dict, source: str = "<memory>", name: str | None = None
         else:
             inside(source, f"bricks #{i + 1}", b.x, b.y, arena.width, arena.depth, b.size / 2)
         bricks.append(b)
-    patches = tuple(_patch(p, f"patches #{i + 1}", source, arena) for i, p in enumerate(file.patches))
-    obstacles = tuple(_obstacle(o, f"obstacles #{i + 1}", source, arena) for i, o in enumerate(file.obstacles))
-    for kind, items in (("bricks", bricks), ("patches", patches), ("obstacles", obstacles)):
+    return bricks
+
+
+def _unique_names(source: str, **tables: Sequence[BrickSpec | PatchSpec | ObstacleSpec]) -> None:
+    """No two items of one table (bricks, patches, obstacles) of the same name."""
+    for kind, items in tables.items():
         names = [item.name for item in items]
         dup = next((n for n in names if names.count(n) > 1), None)
         if dup is not None:
             raise ScenarioError(f"{source}: [{kind}] field 'name': {dup!r} is used twice; names must be unique")
-    for where, r in tables:
-        if r.holding is not None and r.holding not in {b.name for b in bricks}:
-            raise fail(source, where, "holding", f"no brick named {r.holding!r}; "
-                       f"allowed: {', '.join(b.name for b in bricks) or 'no bricks defined'}")
-    low, high = file.ir.background
+
+
+def _check_ir(ir: IRSpec, source: str) -> None:
+    low, high = ir.background
     if low > high:
         raise fail(source, "ir", "background", f"must be [low, high] with 0 <= low <= high <= 1023, "
-                   f"got {list(file.ir.background)!r}")
-    if file.ir.rays % 2 == 0:
-        raise fail(source, "ir", "rays", f"must be odd (one ray on the sensor's axis), got {file.ir.rays}")
-    realism = parse_realism(data["realism"], source) if "realism" in data else IDEAL
-    return Scenario(
-        name=file.name or name or Path(source).stem, description=file.description, seed=file.seed, realism=realism,
-        arena=arena, robot=tables[0][1], robots=tuple(file.robots), ir=file.ir, camera=file.camera, physics=file.physics,
-        obstacles=obstacles, bricks=tuple(bricks), patches=patches, task=file.task, source=source,
-    )
-
+                   f"got {list(ir.background)!r}")
+    if ir.rays % 2 == 0:
+        raise fail(source, "ir", "rays", f"must be odd (one ray on the sensor's axis), got {ir.rays}")
 
 def _robot_tables(file: _File, source: str, has_robot: bool) -> list[tuple[str, RobotSpec]]:
     """(table name for errors, spec) of every robot: one ``[robot]`` or the ``[[robots]]``."""

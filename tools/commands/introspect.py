@@ -111,29 +111,7 @@ def cmd_echo(args) -> int:
 
     def on_raw(k: str, payload: bytes, _enc: str) -> None:
         nonlocal received
-        if args.json:
-            t = topic_for_key(k)
-            if t is not None and payload_wire(payload) == MSGPACK:  # the camera frame: JSON for people
-                try:
-                    payload = encode_json(decode(t.type, payload, k))
-                except MalformedMessage as err:
-                    payload = f"--- {k} (malformed: {err})".encode()
-            print(payload.decode("utf-8", "replace"), flush=True)
-        else:
-            t = topic_for_key(k)
-            if t is not None:
-                try:
-                    body = msgspec.to_builtins(decode(t.type, payload, k))
-                except MalformedMessage as err:
-                    print(f"--- {k} (malformed: {err})", flush=True)
-                    body = None
-            else:
-                try:
-                    body = json.loads(payload)
-                except ValueError:
-                    body = payload[:200].decode("utf-8", "replace")
-            if body is not None:
-                print(f"--- {k}\n{json.dumps(_summarize(body, args.max_items), indent=1)}", flush=True)
+        print(_echo_text(k, payload, args.json, args.max_items), flush=True)
         received += 1
         if count and received >= count:
             node.stop()
@@ -153,6 +131,30 @@ def cmd_echo(args) -> int:
         return 1
     return 0
 
+
+
+def _echo_text(k: str, payload: bytes, as_json: bool, max_items: int) -> str:
+    """What nad echo prints for one message on key ``k``: its JSON (a MessagePack one decoded),
+    or a header line and the message with long parts summarized; a malformed one said so."""
+    t = topic_for_key(k)
+    if as_json:
+        if t is not None and payload_wire(payload) == MSGPACK:  # the camera frame: JSON for people
+            try:
+                payload = encode_json(decode(t.type, payload, k))
+            except MalformedMessage as err:
+                payload = f"--- {k} (malformed: {err})".encode()
+        return payload.decode("utf-8", "replace")
+    if t is not None:
+        try:
+            body = msgspec.to_builtins(decode(t.type, payload, k))
+        except MalformedMessage as err:
+            return f"--- {k} (malformed: {err})"
+    else:
+        try:
+            body = json.loads(payload)
+        except ValueError:
+            body = payload[:200].decode("utf-8", "replace")
+    return f"--- {k}\n{json.dumps(_summarize(body, max_items), indent=1)}"
 
 # ---- hz ----------------------------------------------------------------------------------------
 class RateMeter:

@@ -342,38 +342,55 @@ def trajectory_image(world: World, truths: Sequence[SimTruth], scale: float = TR
         _pose_world(world, ordered[0], ordered[-1])
     rendered = top_down(world, scale=scale, trajectory=robot_path, rays=False, camera_view_area=False)
     image = rendered.copy()
-    depth = world.scenario.arena.depth
     sizes = {b.name: b.size for b in world.bricks}
-
-    def px(x: float, y: float) -> tuple[int, int]:
-        return round(MARGIN + x * scale), round(MARGIN + (depth - y) * scale)
-
-    def square(x: float, y: float, size: float, theta: float) -> np.ndarray:
-        return np.array([px(cx, cy) for cx, cy in rectangle(x, y, size, size, theta)], dtype=np.int32)
-
-    for track in tracks.values():
-        ink = shade(BGR.get(track.color, INK), 0.6)
-        pts = np.array([px(x, y) for x, y in track.points], dtype=np.int32)
-        if len(pts) > 1 and np.ptp(pts, axis=0).max() > 0:
-            cv2.polylines(image, [pts], False, ink, 1, cv2.LINE_AA)
-        start = track.points[0]
-        cv2.polylines(image, [square(*start, sizes.get(track.name, track.size), 0.0)], True, ink, 1, cv2.LINE_AA)
+    at = _Pixels(scale, world.scenario.arena.depth)
+    _draw_tracks(image, tracks, sizes, at)
     if robot_path:
-        cv2.circle(image, px(robot_path[0].x, robot_path[0].y), 5, ROBOT_START, 2, cv2.LINE_AA)
-    on_top = np.zeros(image.shape[:2], dtype=np.uint8)
-    for b in world.bricks:
-        cv2.fillPoly(on_top, [square(*b.pose[:2], b.size, b.pose[2])], 255)
-    body = world.robot.body.position
-    cv2.circle(on_top, px(body.x, body.y), round(BODY_RADIUS * scale) + 1, 255, -1)
-    image[on_top > 0] = rendered[on_top > 0]
+        cv2.circle(image, at.px(robot_path[0].x, robot_path[0].y), 5, ROBOT_START, 2, cv2.LINE_AA)
+    _restore_bodies(image, rendered, world, at)
     for track in tracks.values():
         if track.name not in sizes and track.final is not None:
             f = track.final
-            cv2.fillPoly(image, [square(f.x, f.y, track.size, f.theta)], BGR.get(track.color, INK), cv2.LINE_AA)
+            cv2.fillPoly(image, [at.square(f.x, f.y, track.size, f.theta)], BGR.get(track.color, INK), cv2.LINE_AA)
     cv2.putText(image, "paths: robot (purple, circle = start), bricks (dark, hollow square = start)",
                 (MARGIN, MARGIN - 14), cv2.FONT_HERSHEY_SIMPLEX, 0.35, INK, 1, cv2.LINE_AA)
     return image
 
+
+
+@dataclass(frozen=True)
+class _Pixels:
+    """Arena metres to the pixels of sim/render's top-down picture (y up in the arena, down in it)."""
+
+    scale: float
+    depth: float
+
+    def px(self, x: float, y: float) -> tuple[int, int]:
+        return round(MARGIN + x * self.scale), round(MARGIN + (self.depth - y) * self.scale)
+
+    def square(self, x: float, y: float, size: float, theta: float) -> np.ndarray:
+        return np.array([self.px(cx, cy) for cx, cy in rectangle(x, y, size, size, theta)], dtype=np.int32)
+
+
+def _draw_tracks(image: np.ndarray, tracks: dict[str, BrickTrack], sizes: dict[str, float], at: _Pixels) -> None:
+    """Each brick's path, darker than the brick, and a hollow square where it started."""
+    for track in tracks.values():
+        ink = shade(BGR.get(track.color, INK), 0.6)
+        pts = np.array([at.px(x, y) for x, y in track.points], dtype=np.int32)
+        if len(pts) > 1 and np.ptp(pts, axis=0).max() > 0:
+            cv2.polylines(image, [pts], False, ink, 1, cv2.LINE_AA)
+        start = track.points[0]
+        cv2.polylines(image, [at.square(*start, sizes.get(track.name, track.size), 0.0)], True, ink, 1, cv2.LINE_AA)
+
+
+def _restore_bodies(image: np.ndarray, rendered: np.ndarray, world: World, at: _Pixels) -> None:
+    """The final bricks and the robot's body drawn over the paths again (their rendered pixels)."""
+    on_top = np.zeros(image.shape[:2], dtype=np.uint8)
+    for b in world.bricks:
+        cv2.fillPoly(on_top, [at.square(*b.pose[:2], b.size, b.pose[2])], 255)
+    body = world.robot.body.position
+    cv2.circle(on_top, at.px(body.x, body.y), round(BODY_RADIUS * at.scale) + 1, 255, -1)
+    image[on_top > 0] = rendered[on_top > 0]
 
 def _pose_world(world: World, first: SimTruth, last: SimTruth) -> None:
     """Advance the clock to the last stamp (for the picture's caption), then place everything."""

@@ -129,13 +129,7 @@ def generate() -> str:
     out = [BEGIN, "", "### Keys", "",
            "| key (robot = `khepera` by default) | type | delivery | max bytes | from -> to | what |",
            "|---|---|---|---|---|---|"]
-    for t in TOPICS:
-        typ = f"[`{t.type.__name__}`](#{t.type.__name__.lower()})"
-        if t.reply_type is not None:
-            typ += f" -> [`{t.reply_type.__name__}`](#{t.reply_type.__name__.lower()})"
-        kind = "query" if t.query else t.delivery
-        out.append(f"| `{t.key('<robot>')}` | {typ} | {kind} | {t.max_bytes:,} | {flow(t.suffix)} "
-                   f"| {t.description} |")
+    out += _key_rows()
     out += ["", f"The clock is shared by every robot in a simulation, so its key `{ROOT}/clock` names none.",
             "", "*max bytes*: the largest payload a receiver takes on that key; a bigger one is dropped "
             "before it is decoded and counted as *oversize* (see docs/security.md, byte budgets).",
@@ -148,6 +142,36 @@ def generate() -> str:
             "Types marked *omit defaults* leave out a field equal to its default (a reader fills "
             "it in), others always send every field.", ""]
     nested: list[type[msgspec.Struct]] = [bus_schemas.Header]
+    out += _message_sections(nested)
+    out += ["### Types inside messages", ""]
+    for cls in nested:
+        flags = " (omit defaults)" if _omits_defaults(cls) else ""
+        out += [f"#### {cls.__name__}", "", f"{summary(cls)}{flags}", ""] + struct_table(cls) + [""]
+    out += ["### Liveliness", "",
+            f"Every service declares the liveliness token `{ALIVE_PREFIX}/<robot>/<service>/<zid>` "
+            "(`zid`: the first 8 hex digits of its Zenoh session id); `nad status` lists them. The "
+            f"router serves no robot: its token is `{ALIVE_PREFIX}/-/router/<zid>` and its log "
+            f"lines go to `{ROOT}/-/log`.", "", END]
+    return "\n".join(out) + "\n"
+
+
+def _key_rows() -> list[str]:
+    """A table row per key: its type (and reply type), delivery, byte budget, flow and meaning."""
+    out = []
+    for t in TOPICS:
+        typ = f"[`{t.type.__name__}`](#{t.type.__name__.lower()})"
+        if t.reply_type is not None:
+            typ += f" -> [`{t.reply_type.__name__}`](#{t.reply_type.__name__.lower()})"
+        kind = "query" if t.query else t.delivery
+        out.append(f"| `{t.key('<robot>')}` | {typ} | {kind} | {t.max_bytes:,} | {flow(t.suffix)} "
+                   f"| {t.description} |")
+    return out
+
+
+def _message_sections(nested: list[type[msgspec.Struct]]) -> list[str]:
+    """A section per message type (and reply type) with its field table; the types found inside
+    them are added to ``nested``."""
+    out: list[str] = []
     for t in TOPICS:
         for cls in (t.type, t.reply_type):
             if cls is None:
@@ -159,16 +183,7 @@ def generate() -> str:
                     f"`{schema_name(cls)}` on `{t.key('<robot>')}`{flags}.{header} {summary(cls)}", ""]
             out += struct_table(cls) + [""]
             _nested(cls, nested)
-    out += ["### Types inside messages", ""]
-    for cls in nested:
-        flags = " (omit defaults)" if _omits_defaults(cls) else ""
-        out += [f"#### {cls.__name__}", "", f"{summary(cls)}{flags}", ""] + struct_table(cls) + [""]
-    out += ["### Liveliness", "",
-            f"Every service declares the liveliness token `{ALIVE_PREFIX}/<robot>/<service>/<zid>` "
-            "(`zid`: the first 8 hex digits of its Zenoh session id); `nad status` lists them. The "
-            f"router serves no robot: its token is `{ALIVE_PREFIX}/-/router/<zid>` and its log "
-            f"lines go to `{ROOT}/-/log`.", "", END]
-    return "\n".join(out) + "\n"
+    return out
 
 
 PART = GeneratedPart(README, BEGIN, END, "nad.tools.docgen.bus_doc")
