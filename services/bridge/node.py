@@ -73,6 +73,12 @@ def _setting(name: str) -> Callable[[str], float]:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     g = parser.add_argument_group("robot")
+    _add_link_arguments(g)
+    _add_polling_arguments(g)
+
+
+def _add_link_arguments(g: argparse._ArgumentGroup) -> None:
+    """The serial line and how readings are stamped; --probe."""
     g.add_argument("--port", required=True, metavar="PORT",
                    help="serial device of the robot (/dev/ttyUSB0), or any pyserial URL")
     g.add_argument("--baud", type=int, default=DEFAULT_BAUDRATE, choices=SUPPORTED_BAUDRATES,
@@ -83,6 +89,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         "(no bus needed)")
     g.add_argument("--sim-time", action="store_true",
                    help="stamp readings with nad/clock's time (an emulated robot inside a simulation)")
+
+
+def _add_polling_arguments(g: argparse._ArgumentGroup) -> None:
+    """How often the robot is polled, and how the bridge reacts to silence and failures."""
     g.add_argument("--rate", type=_setting("rate_hz"), default=20.0, metavar="HZ",
                    help="sensor polls per second (default 20)")
     g.add_argument("--deadman", type=_setting("deadman_s"), default=0.2, metavar="S",

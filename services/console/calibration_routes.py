@@ -61,27 +61,11 @@ def calibration_routes(session: Calibration, newest_frame: Callable[[], np.ndarr
     None before the first); ``announce``: tells the user (the console's output) where a temporary
     folder was made and where a fit was saved; ``on_bad``: counts and logs a refused request."""
 
-    def answer(err: CalibrationInputError, request: Request) -> JSONResponse:
-        on_bad(f"calibration {request.method} {request.url.path[:60]}: {err}")
-        return JSONResponse({"error": str(err)}, status_code=err.status)
-
     def json_call(work: Callable[[Any], dict[str, Any]]):
-        async def endpoint(request: Request) -> Response:
-            try:
-                data = await _body(request)
-                return JSONResponse(await asyncio.to_thread(work, data))
-            except CalibrationInputError as err:
-                return answer(err, request)
-        return endpoint
+        return _json_endpoint(work, on_bad)
 
     def png_call(work: Callable[[Request], bytes]):
-        async def endpoint(request: Request) -> Response:
-            try:
-                png = await asyncio.to_thread(work, request)
-            except CalibrationInputError as err:
-                return answer(err, request)
-            return Response(png, media_type="image/png", headers={"Cache-Control": "no-store"})
-        return endpoint
+        return _png_endpoint(work, on_bad)
 
     def grab(_data: Any) -> dict[str, Any]:
         fresh = session.folder is None
@@ -112,3 +96,31 @@ def calibration_routes(session: Calibration, newest_frame: Callable[[], np.ndarr
         Route("/calibration/fit", json_call(lambda _d: session.run_fit()), methods=["POST"]),
         Route("/calibration/save", json_call(save), methods=["POST"]),
     ]
+
+
+def _refused(err: CalibrationInputError, request: Request, on_bad: Callable[[str], None]) -> JSONResponse:
+    on_bad(f"calibration {request.method} {request.url.path[:60]}: {err}")
+    return JSONResponse({"error": str(err)}, status_code=err.status)
+
+
+def _json_endpoint(work: Callable[[Any], dict[str, Any]], on_bad: Callable[[str], None]):
+    """An endpoint that hands the request's JSON body to ``work`` (in a thread) and answers its
+    dict as JSON; a refused input as {"error": ...} with its status."""
+    async def endpoint(request: Request) -> Response:
+        try:
+            data = await _body(request)
+            return JSONResponse(await asyncio.to_thread(work, data))
+        except CalibrationInputError as err:
+            return _refused(err, request, on_bad)
+    return endpoint
+
+
+def _png_endpoint(work: Callable[[Request], bytes], on_bad: Callable[[str], None]):
+    """An endpoint that answers the PNG ``work`` draws for the request (in a thread), never cached."""
+    async def endpoint(request: Request) -> Response:
+        try:
+            png = await asyncio.to_thread(work, request)
+        except CalibrationInputError as err:
+            return _refused(err, request, on_bad)
+        return Response(png, media_type="image/png", headers={"Cache-Control": "no-store"})
+    return endpoint

@@ -90,6 +90,28 @@ def build(node: Node, settings: ConsoleSettings):
                             ("motion/memory", core.on_memory)):
         node.subscribe(suffix, _message_only(handler))
 
+    liveliness = _follow_the_bus(node, core)
+
+    hello = {"network": network, "arena": arena, "palette": PALETTE, "robot": node.robot,
+             "replay": settings.replay, "bus": list(node.settings.connect)}
+    server = ConsoleServer(core, hello, _goal_sender(node), settings.access, settings.calibration)
+    server.start(sock)
+    url = _serving_url(node, sock, settings)
+    print(f"nad console: {url}{settings.access.url_suffix()}", flush=True)
+    node.log.info("console serving", extra={"fields": {"url": url, "network": str(settings.network_file)}})
+    _say_calibration(server)
+
+    def cleanup() -> None:
+        server.stop()
+        with contextlib.suppress(Exception):
+            liveliness.undeclare()
+
+    return cleanup
+
+
+def _follow_the_bus(node: Node, core: ConsoleCore):
+    """The robot's services' liveliness, the bus link and the dropped count, fed to the core
+    every 0.1 s; the liveliness subscriber (undeclared at cleanup)."""
     alive_events: queue.SimpleQueue = queue.SimpleQueue()
     prefix = f"{ALIVE_PREFIX}/{node.robot}/"
     liveliness = node.require_session().liveliness().declare_subscriber(
@@ -109,6 +131,11 @@ def build(node: Node, settings: ConsoleSettings):
         core.tick_health(dropped=node.drops.total() - node.drops.handler_errors)
 
     node.every(0.1, housekeeping)
+    return liveliness
+
+
+def _goal_sender(node: Node) -> Callable[[GoalRequest], dict[str, Any]]:
+    """The web page's goal request, sent to the organization; its reply (or why none) for the page."""
 
     def send_goal(req: GoalRequest) -> dict[str, Any]:
         try:
@@ -119,18 +146,4 @@ def build(node: Node, settings: ConsoleSettings):
         return {"accepted": reply.accepted, "message": reply.message, "goal": reply.goal,
                 "params": dict(reply.params)}
 
-    hello = {"network": network, "arena": arena, "palette": PALETTE, "robot": node.robot,
-             "replay": settings.replay, "bus": list(node.settings.connect)}
-    server = ConsoleServer(core, hello, send_goal, settings.access, settings.calibration)
-    server.start(sock)
-    url = _serving_url(node, sock, settings)
-    print(f"nad console: {url}{settings.access.url_suffix()}", flush=True)
-    node.log.info("console serving", extra={"fields": {"url": url, "network": str(settings.network_file)}})
-    _say_calibration(server)
-
-    def cleanup() -> None:
-        server.stop()
-        with contextlib.suppress(Exception):
-            liveliness.undeclare()
-
-    return cleanup
+    return send_goal

@@ -140,14 +140,7 @@ class MotionCore:
     # -- inputs ------------------------------------------------------------------------------
     def _take_inputs(self, dt, behaviors, detections, proximity, odometry, gripper) -> None:
         if behaviors is not None:
-            self._labels = [b.label for b in behaviors.active]
-            self._colors = {"target": behaviors.target_color, "ground": behaviors.ground_color}
-            for subject, color in self._colors.items():
-                known = self._goal_colors[subject]
-                if color is not None and known is not None and color != known:
-                    self.memory.reset()
-                if color is not None:
-                    self._goal_colors[subject] = color
+            self._take_behaviors(behaviors)
         if proximity is not None:
             angles = proximity.angles if len(proximity.angles) == len(proximity.values) \
                 else self.config.sensor_angles
@@ -173,12 +166,32 @@ class MotionCore:
             self._frame_time = self.time
         self._view = None
         if detections is not None:
-            target_color = self.tracks["target"].color
-            self._view = landmarks(detections.detections, target_color)
-            self._other_bricks = [
-                (d.angle, d.distance) for d in detections.detections
-                if d.kind == "object" and d.visible and d.color != target_color
-                and math.isfinite(d.angle) and math.isfinite(d.distance)]
+            self._take_view(detections)
+        self._update_tracks(detections)
+
+    def _take_behaviors(self, behaviors: Behaviors) -> None:
+        """The active behaviors and the goal's colours; a goal colour changed clears the memory."""
+        self._labels = [b.label for b in behaviors.active]
+        self._colors = {"target": behaviors.target_color, "ground": behaviors.ground_color}
+        for subject, color in self._colors.items():
+            known = self._goal_colors[subject]
+            if color is not None and known is not None and color != known:
+                self.memory.reset()
+            if color is not None:
+                self._goal_colors[subject] = color
+
+    def _take_view(self, detections: Detections) -> None:
+        """The landmarks in view and the other bricks seen (angle, distance), to steer around."""
+        target_color = self.tracks["target"].color
+        self._view = landmarks(detections.detections, target_color)
+        self._other_bricks = [
+            (d.angle, d.distance) for d in detections.detections
+            if d.kind == "object" and d.visible and d.color != target_color
+            and math.isfinite(d.angle) and math.isfinite(d.distance)]
+
+    def _update_tracks(self, detections: Detections | None) -> None:
+        """Each track on its colour (the goal's, else vision's) and fixed on its detection; the
+        held target's is not (the gripper hides it)."""
         for subject, track in self.tracks.items():
             color = self._colors[subject]
             if detections is not None and color is None:
@@ -542,6 +555,18 @@ class MotionCore:
         demand = self._heading_rate(modes, relative, found)
         limit = c.push_turn_rate if self._pushing() else c.max_turn_rate
         self.turn_rate = max(-limit, min(limit, demand))
+        self._update_speed(modes, relative, found, demand, dt)
+        self._count_wander(dt, found)
+        left, right = self._wheels(self.speed, self.turn_rate)
+        self._command = ((left + right) / 2, (right - left) / c.wheel_base)
+        arm = self._arm_setpoint(modes, dt)
+        return MotionOutput((left, right), arm, self._gripper_action(modes),
+                            self._report(relative, modes), self._memory_due_now(modes))
+
+    def _update_speed(self, modes: ActiveModes, relative: dict, found: list, demand: float, dt: float) -> None:
+        """The forward speed, towards the desired one with time constant speed_tau (pushing: fast
+        enough for the turn's arc; backing off: backwards, no turn), capped near obstacles."""
+        c = self.config
         desired = self._desired_speed(modes, relative, found, demand)
         if self._pushing() and modes.moves and not self._blocked_beyond_brick():
             desired = max(desired, c.push_arc_radius * abs(self.turn_rate))
@@ -552,12 +577,6 @@ class MotionCore:
             self.speed = 0.0  # at rest the wheels get exactly 0, not an endless exponential tail
         if modes.avoid or self._wandering():  # a hard cap: never coast into an obstacle
             self.speed = min(self.speed, speed_cap(found, c))
-        self._count_wander(dt, found)
-        left, right = self._wheels(self.speed, self.turn_rate)
-        self._command = ((left + right) / 2, (right - left) / c.wheel_base)
-        arm = self._arm_setpoint(modes, dt)
-        return MotionOutput((left, right), arm, self._gripper_action(modes),
-                            self._report(relative, modes), self._memory_due_now(modes))
 
     def _memory_due_now(self, modes: ActiveModes) -> SceneMemoryState | None:
         """The scene memory's view, every ``memory_period`` (None between)."""

@@ -15,7 +15,7 @@ from nad.bus_schemas import UNSTAMPED, ActiveBehavior, Behaviors, GoalRequest, O
 from nad.bus_schemas.robot import CONTROL_TICK
 from nad.services.dataflow import inputs
 from nad.services.organization import DEFAULT_NETWORK
-from nad.services.organization.core import OrganizationCore
+from nad.services.organization.core import OrganizationCore, StepResult
 from nad.services.organization.goals import GoalBook, GoalError
 from nad.services.organization.network import Network, load_network
 from nad.services.organization.script import ScriptEntry, ScriptRunner, load_script
@@ -73,11 +73,7 @@ def build(node: ServiceNode, settings: OrgSettings) -> None:
     script = ScriptRunner(list(settings.script), next=settings.script_skip) if settings.script else None
     def fire(tick: Tick, msgs: dict) -> None:
         if script is not None and not core.pending:  # one request per step: each one shows
-            # tick time, not the stamp: on the wall clock the stamp is the epoch
-            req = script.due(core.step_count, tick.index * tick.dt)
-            if req is not None:
-                node.log.info(f"goal script: {core.request(req).message}",
-                              extra={"fields": {"step": core.step_count}})
+            _run_script(node, core, script, tick)
         result = core.step(
             gripper=msgs["sensors/gripper"], detections=msgs["vision/detections"],
             motion=msgs["motion/state"], proximity=msgs["sensors/proximity"],
@@ -90,14 +86,28 @@ def build(node: ServiceNode, settings: OrgSettings) -> None:
             script.observe(result.u)
         state_pub.publish(OrgState(header=UNSTAMPED, step=result.step, u=result.u.tolist(),
                                    m=result.m.tolist(), network=core.network_hash), tick.stamp)
-        behaviors_pub.publish(Behaviors(
-            header=UNSTAMPED, step=result.step,
-            active=[ActiveBehavior(i, label, float(a)) for i, label, a in result.active],
-            target_color=result.target_color, ground_color=result.ground_color,
-        ), tick.stamp)
+        behaviors_pub.publish(_behaviors(result), tick.stamp)
 
     node.on_tick(INPUTS, fire, period_s=settings.period_s)
 
+
+
+def _run_script(node: ServiceNode, core: OrganizationCore, script: ScriptRunner, tick: Tick) -> None:
+    """The goal script's request due now, if any, made."""
+    # tick time, not the stamp: on the wall clock the stamp is the epoch
+    req = script.due(core.step_count, tick.index * tick.dt)
+    if req is not None:
+        node.log.info(f"goal script: {core.request(req).message}",
+                      extra={"fields": {"step": core.step_count}})
+
+
+def _behaviors(result: StepResult) -> Behaviors:
+    """The org/behaviors message of a step: the active behaviors and the goal's colours."""
+    return Behaviors(
+        header=UNSTAMPED, step=result.step,
+        active=[ActiveBehavior(i, label, float(a)) for i, label, a in result.active],
+        target_color=result.target_color, ground_color=result.ground_color,
+    )
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--network", type=Path, default=DEFAULT_NETWORK,

@@ -15,6 +15,13 @@ DEFAULT_INCLUDE = ("nad/**",)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    _add_what_arguments(parser)
+    _add_budget_arguments(parser)
+    _add_output_arguments(parser)
+
+
+def _add_what_arguments(parser: argparse.ArgumentParser) -> None:
+    """What to record and into which files (split by size or time)."""
     parser.add_argument("-o", "--out", type=Path, required=True, help="MCAP file to write")
     parser.add_argument("--include", action="append", metavar="KEYEXPR", help="key expressions to record (default nad/**)")
     parser.add_argument("--exclude", action="append", metavar="PATTERN", help="keys not to record (* one chunk, ** any)")
@@ -24,6 +31,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="write the chunk in progress at least every S s (default 0.5): a crash loses at most that")
     parser.add_argument("--split-size", type=int, default=None, metavar="BYTES", help="start a new file after BYTES")
     parser.add_argument("--split-duration", type=float, default=None, metavar="S", help="start a new file after S s")
+
+
+def _add_budget_arguments(parser: argparse.ArgumentParser) -> None:
+    """How much the recorder holds in memory and writes as evidence."""
     parser.add_argument("--queue-size", type=int, default=100_000,
                         help="messages the queue between bus and file holds at most (default 100000)")
     parser.add_argument("--queue-bytes", type=size_arg, default=QUEUE_BYTES, metavar="SIZE",
@@ -32,6 +43,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--evidence-bytes", type=size_arg, default=EVIDENCE_BYTES, metavar="SIZE",
                         help=f"bytes of malformed or oversize payloads to write as evidence at most "
                              f"(default {EVIDENCE_BYTES >> 20}M); later ones are counted as skipped")
+
+
+def _add_output_arguments(parser: argparse.ArgumentParser) -> None:
+    """An existing file, Foxglove's types, the log time base and the progress line."""
     parser.add_argument("--overwrite", action="store_true", help="replace an existing recording")
     parser.add_argument("--next-free", action="store_true",
                         help="if OUT exists, record to OUT-1.mcap, OUT-2.mcap, ... (the first free name) "

@@ -130,34 +130,13 @@ class Converter:
 
     def _convert(self, msg: Any, ns: int) -> list[RosMessage]:
         if isinstance(msg, CameraImage):
-            self._camera_frame = msg.frame_id
-            if self._camera_shape != (msg.camera, msg.frame_id):
-                self._camera_shape = (msg.camera, msg.frame_id)
-                self._set_static(msg.frame_id, M.camera_transform(ns, msg.camera, msg.frame_id))
-            return [self._on(T.IMAGE, M.image(msg, ns), ns),
-                    self._on(T.CAMERA_INFO, M.camera_info(msg, ns), ns)]
+            return self._camera(msg, ns)
         if isinstance(msg, Proximity):
-            for i, angle in enumerate(msg.angles[:T.IR_SENSORS]):
-                m, frame = math.radians(MOUNT_DEG[i]), M.ir_frame(i)
-                self._set_static(frame, M.static_transform(
-                    ns, ROBOT, frame, BODY_RADIUS * math.cos(m), BODY_RADIUS * math.sin(m), angle))
-            return [self._on(T.ir(i), r, ns) for i, r in enumerate(M.ranges(msg, ns))]
+            return self._proximity(msg, ns)
         if isinstance(msg, Odometry):
-            out = [self._on(T.ODOM, M.odometry(msg, ns), ns)]
-            if self.pose_source == "odometry" or (self.pose_source == "auto" and not self.truth_seen):
-                if ODOM_FRAME not in self._statics:  # no ground truth: the world is where odometry began
-                    self._set_static(ODOM_FRAME, M.static_transform(ns, WORLD, ODOM_FRAME, 0, 0, 0))
-                out.append(RosMessage(T.TF, M.tf_message(
-                    [M.robot_transform(ns, msg.x, msg.y, msg.theta)]), ns))
-            return out
+            return self._odometry(msg, ns)
         if isinstance(msg, SimTruth):
-            if self.pose_source == "odometry":
-                return []
-            r = msg.robot
-            if not self.truth_seen:  # the odometry frame is the robot's start pose
-                self._set_static(ODOM_FRAME, M.static_transform(ns, WORLD, ODOM_FRAME, r.x, r.y, r.theta))
-            self.truth_seen = True
-            return [RosMessage(T.TF, M.tf_message([M.robot_transform(ns, r.x, r.y, r.theta)]), ns)]
+            return self._truth(msg, ns)
         if isinstance(msg, WheelCommand):
             return [self._on(T.WHEELS, M.wheels_twist(msg), ns)]
         if isinstance(msg, OrgState):
@@ -173,3 +152,40 @@ class Converter:
         if isinstance(msg, Clock):
             return [RosMessage(T.CLOCK, new("rosgraph_msgs/msg/Clock", clock=M.time(ns)), ns)]
         return []
+
+    def _camera(self, msg: CameraImage, ns: int) -> list[RosMessage]:
+        """The image and its camera info; the camera's mount on a new camera or frame."""
+        self._camera_frame = msg.frame_id
+        if self._camera_shape != (msg.camera, msg.frame_id):
+            self._camera_shape = (msg.camera, msg.frame_id)
+            self._set_static(msg.frame_id, M.camera_transform(ns, msg.camera, msg.frame_id))
+        return [self._on(T.IMAGE, M.image(msg, ns), ns),
+                self._on(T.CAMERA_INFO, M.camera_info(msg, ns), ns)]
+
+    def _proximity(self, msg: Proximity, ns: int) -> list[RosMessage]:
+        """A range per IR sensor, each sensor's mount as a static transform."""
+        for i, angle in enumerate(msg.angles[:T.IR_SENSORS]):
+            m, frame = math.radians(MOUNT_DEG[i]), M.ir_frame(i)
+            self._set_static(frame, M.static_transform(
+                ns, ROBOT, frame, BODY_RADIUS * math.cos(m), BODY_RADIUS * math.sin(m), angle))
+        return [self._on(T.ir(i), r, ns) for i, r in enumerate(M.ranges(msg, ns))]
+
+    def _odometry(self, msg: Odometry, ns: int) -> list[RosMessage]:
+        """The odometry, and the robot's pose from it when it is the pose source."""
+        out = [self._on(T.ODOM, M.odometry(msg, ns), ns)]
+        if self.pose_source == "odometry" or (self.pose_source == "auto" and not self.truth_seen):
+            if ODOM_FRAME not in self._statics:  # no ground truth: the world is where odometry began
+                self._set_static(ODOM_FRAME, M.static_transform(ns, WORLD, ODOM_FRAME, 0, 0, 0))
+            out.append(RosMessage(T.TF, M.tf_message(
+                [M.robot_transform(ns, msg.x, msg.y, msg.theta)]), ns))
+        return out
+
+    def _truth(self, msg: SimTruth, ns: int) -> list[RosMessage]:
+        """The robot's pose from the ground truth (when it is the pose source)."""
+        if self.pose_source == "odometry":
+            return []
+        r = msg.robot
+        if not self.truth_seen:  # the odometry frame is the robot's start pose
+            self._set_static(ODOM_FRAME, M.static_transform(ns, WORLD, ODOM_FRAME, r.x, r.y, r.theta))
+        self.truth_seen = True
+        return [RosMessage(T.TF, M.tf_message([M.robot_transform(ns, r.x, r.y, r.theta)]), ns)]

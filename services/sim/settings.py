@@ -13,6 +13,12 @@ UNTIL_GOAL_SETTLE = 10  # ticks simulated after the goal settled, as nad run doe
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    _add_clock_arguments(parser)
+    _add_world_arguments(parser)
+
+
+def _add_clock_arguments(parser: argparse.ArgumentParser) -> None:
+    """The scenario and the clock: lockstep or a rate, the tick, when to stop, the deadman."""
     parser.add_argument("--scenario", required=True,
                         help="scenario name in sim/scenarios (task1a, ...) or a TOML file path; the robots "
                              "of a [[robots]] scenario go on the bus under their own names (nad/<name>/...), "
@@ -32,6 +38,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help=f"end {UNTIL_GOAL_SETTLE} ticks after the goal is reached, failed or cancelled "
                              "(org/goal/status); a new goal before then keeps it going")
     parser.add_argument("--camera-every", type=int, default=1, metavar="N", help="publish a frame every N ticks")
+
+
+def _add_world_arguments(parser: argparse.ArgumentParser) -> None:
+    """Whom to wait for, the realism, the trajectory picture and the serial robot."""
     parser.add_argument("--wait-for", default="", metavar="SERVICES",
                         help="comma-separated services to wait for before the first tick; ROBOT/SERVICE "
                              "for another robot's (a scenario of several robots)")
