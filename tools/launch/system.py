@@ -137,29 +137,39 @@ def processes(o: Options, profiles: set[str] | frozenset[str] = frozenset(PROFIL
 def _shared_processes(o: Options, common: tuple[str, ...], network: tuple[str, ...]) -> list[Process]:
     """The processes a run has one of, for all its robots (but the simulator): router and recorder
     first, then the console, camera, ROS 2 adapter and bridge."""
-    sim_serial = o.serial_link is not None
-    # the console shows one robot: the first of several
-    console_robot = ("--robot", o.robots[0].name, *common[2:]) if o.robots else common
     return [
         Process("router", "nad-router", "nad.services.router", ("--listen", o.router_listen, "--log-level", "warning"),
                 depends_on=()),
         Process("recorder", "nad-recorder", "nad.services.recorder",
                 (*common, "-o", o.recording, "--next-free", "--no-progress", *_pairs("--meta", o.record_meta),
                  *(("--epoch-time",) if o.epoch_time else ())), profile="record"),
-        Process("console", "nad-console", "nad.services.console",
-                (*console_robot, "--port", str(o.console_port), "--listen", o.console_listen,
-                 "--scenario", o.scenario, *network,
-                 *(("--calibration-dir", o.console_calibration) if o.console_calibration else ())),
-                profile="console"),
+        _console_process(o, common, network),
         Process("camera", "nad-camera", "nad.services.camera", (*common, "--device", o.camera_device), profile="robot"),
         # the bus as ROS 2 topics (CDR) for zenoh-bridge-ros2dds; it only watches (no --accept-cmd-vel)
         Process("ros2", "nad-ros2", "nad.services.ros2",
                 (*common, *(("--sim-time",) if o.timing != "wall" else ())), profile="ros2"),
-        Process("bridge", "nad-bridge", "nad.services.bridge",
-                (*common, "--port", o.serial_link, "--sim-time") if o.serial_link is not None
-                else (*common, "--port", o.robot_port), profile="sim" if sim_serial else "robot"),
+        _bridge_process(o, common),
     ]
 
+
+
+def _console_process(o: Options, common: tuple[str, ...], network: tuple[str, ...]) -> Process:
+    # the console shows one robot: the first of several
+    console_robot = ("--robot", o.robots[0].name, *common[2:]) if o.robots else common
+    return Process("console", "nad-console", "nad.services.console",
+                   (*console_robot, "--port", str(o.console_port), "--listen", o.console_listen,
+                    "--scenario", o.scenario, *network,
+                    *(("--calibration-dir", o.console_calibration) if o.console_calibration else ())),
+                   profile="console")
+
+
+def _bridge_process(o: Options, common: tuple[str, ...]) -> Process:
+    """The bridge: to a real robot's serial port, or to the serial simulator's pty (sim profile)."""
+    if o.serial_link is not None:
+        return Process("bridge", "nad-bridge", "nad.services.bridge",
+                       (*common, "--port", o.serial_link, "--sim-time"), profile="sim")
+    return Process("bridge", "nad-bridge", "nad.services.bridge", (*common, "--port", o.robot_port),
+                   profile="robot")
 
 def _sim_process(o: Options, common: tuple[str, ...], waits: list[str]) -> Process:
     """The simulator, waiting for ``waits`` (its --wait-for) before its first tick."""
