@@ -92,8 +92,13 @@ def test_camera_image_and_camera_info(store):
         distortion_model="plumb_bob", d=np.zeros(5), k=np.array([m.fx, 0, m.cx, 0, m.fy, m.cy, 0, 0, 1.0]),
         r=np.eye(3).ravel(), p=np.array([m.fx, 0, m.cx, 0, 0, m.fy, m.cy, 0, 0, 0, 1.0, 0]),
         binning_x=0, binning_y=0, roi=roi))
+    _check_camera_mount(_only(out, T.TF_STATIC).msg, m)
+
+
+def _check_camera_mount(static, m) -> None:
+    """The static transform robot -> camera of camera model ``m``."""
     # robot -> camera: the optical axis (z) looks ahead and down by the tilt, x to the right
-    (tf,) = from_cdr(cdr(_only(out, T.TF_STATIC).msg), "tf2_msgs/msg/TFMessage").transforms
+    (tf,) = from_cdr(cdr(static), "tf2_msgs/msg/TFMessage").transforms
     assert (tf.header.frame_id, tf.child_frame_id) == ("robot", "camera")
     t = tf.transform.translation
     assert (t.x, t.y, t.z) == pytest.approx((m.forward, 0.0, m.height))
@@ -176,23 +181,35 @@ def test_wheels_and_cmd_vel(store):
         wheel_command(_mk(store, "geometry_msgs/msg/Twist", linear=_v3(store, math.nan), angular=_v3(store)))
 
 
-def test_the_networks_messages(store):
+def test_the_networks_org_state(store):
     conv = Converter("khepera")
     state = OrgState(header=H, step=7, u=[0.1, -0.2], m=[1.0, 0.0], network="abc")
     _same_bytes(store, _only(conv.convert(state), "/khepera/org_state"), _mk(
         store, "nad_msgs/msg/OrgState", header=_header(store), step=7, u=np.array([0.1, -0.2]),
         m=np.array([1.0, 0.0]), network="abc"))
+
+
+def test_the_networks_behaviors(store):
+    conv = Converter("khepera")
     beh = Behaviors(header=H, step=7, active=[ActiveBehavior(2, "approach object", 0.9)], target_color="green")
     _same_bytes(store, _only(conv.convert(beh), "/khepera/behaviors"), _mk(
         store, "nad_msgs/msg/Behaviors", header=_header(store), step=7,
         active=[_mk(store, "nad_msgs/msg/ActiveBehavior", index=2, label="approach object", activation=0.9)],
         target_color="green", ground_color=""))
+
+
+def test_the_networks_goal_status(store):
+    conv = Converter("khepera")
     goal = GoalStatus(header=H, goal="deliver", params={"object": "green", "ground": "lightblue"},
                       state="reached", step=300, sources=[4, 5], reason="")
     _same_bytes(store, _only(conv.convert(goal), "/khepera/goal_status"), _mk(
         store, "nad_msgs/msg/GoalStatus", header=_header(store), goal="deliver",
         param_names=["object", "ground"], param_values=["green", "lightblue"], state="reached", step=300,
         sources=np.array([4, 5], dtype=np.uint32), reason=""))
+
+
+def test_the_networks_detections(store):
+    conv = Converter("khepera")
     det = Detection(color="green", kind="object", visible=True, angle=0.1, distance=0.2, area=0.01, bottom_row=50,
                     role="target")
     dets = Detections(header=H, image_stamp=NS - 5, detections=[det], target_color="green")
@@ -202,6 +219,10 @@ def test_the_networks_messages(store):
                         distance=0.2, area=0.01, bottom_row=50, at_bottom=False, ahead=False, role="target",
                         held=False)],
         target_color="green", ground_color=""))
+
+
+def test_the_clock(store):
+    conv = Converter("khepera")
     clock = Clock(header=H, tick=4, dt=0.045)
     _same_bytes(store, _only(conv.convert(clock), T.CLOCK), _mk(store, "rosgraph_msgs/msg/Clock",
                                                                 clock=_stamp(store)))

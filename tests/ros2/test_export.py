@@ -74,6 +74,14 @@ def _pairs(ros, bus, topic, suffix):
 
 
 def check_against_source(ros, bus, truth: bool) -> None:
+    _check_camera(ros, bus)
+    _check_sensors(ros, bus)
+    _check_log_and_clock(ros, bus)
+    _check_frames(ros, bus, truth)
+
+
+def _check_camera(ros, bus) -> None:
+    """Each image and camera info as the camera frame it came from."""
     for rm, bm in _pairs(ros, bus, NS + "camera/image_raw", "camera/image"):
         assert isinstance(bm, bs.CameraImage)
         assert (_ns(rm.header.stamp), rm.header.frame_id) == (bm.header.stamp, bm.frame_id)
@@ -86,6 +94,10 @@ def check_against_source(ros, bus, truth: bool) -> None:
         assert list(rm.k) == [c.fx, 0, c.cx, 0, c.fy, c.cy, 0, 0, 1]
         assert list(rm.p) == [c.fx, 0, c.cx, 0, 0, c.fy, c.cy, 0, 0, 0, 1, 0]
         assert rm.distortion_model == "plumb_bob" and not rm.d.any()
+
+
+def _check_sensors(ros, bus) -> None:
+    """Each IR range, odometry and wheel command as the bus message it came from."""
     motion = MotionConfig()
     for i in range(8):
         for rm, bm in _pairs(ros, bus, f"{NS}ir/{i}", "sensors/proximity"):
@@ -107,6 +119,9 @@ def check_against_source(ros, bus, truth: bool) -> None:
             assert isinstance(bm, bs.WheelCommand)
             assert rm.linear.x == pytest.approx((bm.left + bm.right) / 2, abs=1e-15)
             assert rm.angular.z == pytest.approx((bm.right - bm.left) / WHEEL_BASE, abs=1e-12)
+
+
+def _check_log_and_clock(ros, bus) -> None:
     levels = {"debug": 10, "info": 20, "warning": 30, "error": 40, "critical": 50}  # rcl_interfaces/Log's
     for rm, bm in _pairs(ros, bus, "/rosout", "log"):
         assert isinstance(bm, bs.LogLine)
@@ -114,6 +129,10 @@ def check_against_source(ros, bus, truth: bool) -> None:
             bm.header.stamp, levels[bm.level], bm.name, bm.message, bm.file, bm.line)
     for rm, bm in _pairs(ros, bus, "/clock", "clock"):
         assert isinstance(bm, bs.Clock) and _ns(rm.clock) == bm.header.stamp
+
+
+def _check_frames(ros, bus, truth: bool) -> None:
+    """The transforms: world -> robot, and the static ones (odom, camera, IR sensors)."""
     # world -> robot: one per ground truth, or per odometry when there is none
     for rm, bm in _pairs(ros, bus, "/tf", "sim/truth" if truth else "sensors/odometry"):
         (tf,) = rm.transforms
