@@ -15,35 +15,16 @@ from nad.services.recorder.reader import info, open_recording
 from nad.services.recorder.recover import recover
 from nad.services.runtime import BusSettings, Node
 from tests.helpers.procs import REPO, free_port, wait_listening
+from tests.helpers.supervision import finished, service_pids, start_run, step_probe, wait_new_pid
 
 KILL_AT_STEP = 120
 SIM_STREAMS = ("sim/truth", "sensors/proximity", "camera/image")
-
-
-def _service_pids(marker: str, module: str) -> list[int]:
-    pids = []
-    for proc in Path("/proc").iterdir():
-        if proc.name.isdigit():
-            try:
-                argv = proc.joinpath("cmdline").read_bytes().split(b"\0")
-            except OSError:
-                continue
-            if any(marker.encode() in a for a in argv) and module.encode() in argv:
-                pids.append(int(proc.name))
-    return pids
 
 
 def _seqs(path: Path, suffix: str) -> list[int]:
     from nad.bus_schemas.header import peek_header  # JSON or msgpack (the camera frame)
 
     return [peek_header(m.payload).seq for m in open_recording(path) if m.key.endswith(suffix)]
-
-
-def _new_pid(marker: str, module: str, old: int, timeout_s: float = 60.0) -> None:
-    """Until the restarted process runs (a pid other than the killed one)."""
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline and not [p for p in _service_pids(marker, module) if p != old]:
-        time.sleep(0.05)
 
 
 # Each case one whole run. The three lockstep services are killed in turn in one run (each once
@@ -54,41 +35,21 @@ def _new_pid(marker: str, module: str, old: int, timeout_s: float = 60.0) -> Non
                          ids=lambda s: "+".join(s))
 def test_a_killed_service_is_restarted_and_the_goal_still_reached(services, procs, tmp_path):
     robot = f"sup{services[0][:3]}{os.getpid()}"  # marks this run's processes
-    port = free_port()
     out = tmp_path / "run"
-    run = procs.python("run", "-m", "nad.tools.nad", "run", "--robot", robot, "--port", str(port), "--out", str(out),
-                       "--no-plots", "--timeout", "120")
-    wait_listening(port, 30)
-    step = [0]
-    with Node("probe", robot=robot, settings=BusSettings(connect=(f"tcp/127.0.0.1:{port}",)), alive=False,
-              bus_log=False) as node:
-        node.subscribe("org/behaviors", lambda m, _k: step.__setitem__(0, m.step))
+    run, port = start_run(procs, robot, out)
+    with step_probe(robot, port) as until:
         for i, service in enumerate(services):
             kill_at = KILL_AT_STEP + 30 * i
-            deadline = time.monotonic() + 60
-            while time.monotonic() < deadline and step[0] < kill_at:
-                node.poll(0.02)
+            step = until(kill_at)
             # the router's command line names its port, the services' their robot
             marker = f"127.0.0.1:{port}" if service == "router" else robot
-            pids = _service_pids(marker, f"nad.services.{service}")
-            assert step[0] >= kill_at and len(pids) == 1, (service, step, pids)
+            pids = service_pids(marker, f"nad.services.{service}")
+            assert step >= kill_at and len(pids) == 1, (service, step, pids)
             os.kill(pids[0], signal.SIGKILL)
             if i + 1 < len(services):
-                _new_pid(marker, f"nad.services.{service}", pids[0])
-    assert run.wait(timeout=180) == 0, procs.output("run")[-3000:] + procs.errors("run")[-2000:]
-    stdout, stderr = procs.output("run"), procs.errors("run")
-    restarts = stdout.split("\nrestarts\n", 1)[1].split("\n\n", 1)[0]
-    for service in services:
-        assert f"{service} killed by SIGKILL near step" in stderr and "restarted with the same command line" in stderr
-        assert f"  {service:<13} killed by SIGKILL near step" in restarts, restarts
-        assert "--- restarted after killed by SIGKILL ---" in (out / "logs" / f"{service}.log").read_text()
-    assert len([line for line in restarts.splitlines() if " killed by " in line]) == len(services), restarts
-    assert "\ngoal deliver reached at step" in stdout
-    waited = {line.split()[0]: int(line.split("; ")[1].split()[0]) for line in
-              stdout.split("ticks that waited in vain\n", 1)[1].split("\nrecorder:")[0].splitlines()}
-    if services != ("recorder",):  # its lockstep peers waited for it, bounded
-        assert sum(waited.values()) > 0, waited
-    assert "deliver: yes, green inside lightblue, released, arm up" in stdout
+                wait_new_pid(marker, f"nad.services.{service}", pids[0])
+    stdout, stderr = finished(procs, run)
+    _check_restarts(services, stdout, stderr, out)
     if "organization" in services:
         assert "restarted organization given its goal again: deliver" in stderr
     if services == ("recorder",):
@@ -106,6 +67,23 @@ def test_a_killed_service_is_restarted_and_the_goal_still_reached(services, proc
         # only seq 0 before, like the organization's one goal status)
         if not s.key.endswith("/log"):  # log lines come only when something is said
             assert s.epochs + s.duplicates == (2 if s.source in services else 1), s
+
+
+def _check_restarts(services: tuple[str, ...], stdout: str, stderr: str, out: Path) -> None:
+    """Each killed service said restarted (log, summary, its own log), its lockstep peers held,
+    and the goal reached."""
+    restarts = stdout.split("\nrestarts\n", 1)[1].split("\n\n", 1)[0]
+    for service in services:
+        assert f"{service} killed by SIGKILL near step" in stderr and "restarted with the same command line" in stderr
+        assert f"  {service:<13} killed by SIGKILL near step" in restarts, restarts
+        assert "--- restarted after killed by SIGKILL ---" in (out / "logs" / f"{service}.log").read_text()
+    assert len([line for line in restarts.splitlines() if " killed by " in line]) == len(services), restarts
+    assert "\ngoal deliver reached at step" in stdout
+    waited = {line.split()[0]: int(line.split("; ")[1].split()[0]) for line in
+              stdout.split("ticks that waited in vain\n", 1)[1].split("\nrecorder:")[0].splitlines()}
+    if services != ("recorder",):  # its lockstep peers waited for it, bounded
+        assert sum(waited.values()) > 0, waited
+    assert "deliver: yes, green inside lightblue, released, arm up" in stdout
 
 
 def _check_split_recording(out: Path, tmp_path: Path) -> None:
@@ -142,7 +120,7 @@ def test_a_restarted_organization_goes_on_with_its_goal_script(procs, tmp_path):
         while time.monotonic() < deadline and not pushing:
             node.poll(0.02)
         node.poll(0.3)
-    pids = _service_pids(robot, "nad.services.organization")
+    pids = service_pids(robot, "nad.services.organization")
     assert pushing and len(pids) == 1
     os.kill(pids[0], signal.SIGKILL)
     assert run.wait(timeout=180) == 0, procs.output("run")[-3000:] + procs.errors("run")[-2000:]

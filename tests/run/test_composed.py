@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import os
 import signal
-import time
 
 import pytest
 
@@ -18,8 +17,7 @@ from nad.services.runtime.service import make_parser
 from nad.tools.launch.run_session import stop_order
 from nad.tools.launch.system import Options, RobotGoal, processes
 from nad.tools.security.bus_acl import allowed, users
-from tests.e2e.test_supervision import _service_pids
-from tests.helpers.procs import free_port, wait_listening
+from tests.helpers.supervision import finished, service_pids, start_run, step_probe
 
 TWO = (RobotGoal("r1", "deliver", {"object": "green"}), RobotGoal("r2", "push", {"object": "blue"}))
 
@@ -75,27 +73,16 @@ def test_the_composed_user_may_do_what_its_members_may_and_nothing_else():
 
 @pytest.mark.timeout(240)
 def test_a_killed_composed_process_is_restarted_as_one_unit_and_the_goal_still_reached(procs, tmp_path):
-    from nad.services.runtime import BusSettings, Node
-
     robot = f"supcmp{os.getpid()}"
-    port = free_port()
     out = tmp_path / "run"
-    run = procs.python("run", "-m", "nad.tools.nad", "run", "--composed", "--robot", robot, "--port", str(port),
-                       "--out", str(out), "--no-plots", "--timeout", "120")
-    wait_listening(port, 30)
-    step = [0]
-    with Node("probe", robot=robot, settings=BusSettings(connect=(f"tcp/127.0.0.1:{port}",)), alive=False,
-              bus_log=False) as node:
-        node.subscribe("org/behaviors", lambda m, _k: step.__setitem__(0, m.step))
-        deadline = time.monotonic() + 60
-        while time.monotonic() < deadline and step[0] < 120:
-            node.poll(0.02)
-    pids = _service_pids(robot, "nad.services.composed")
-    assert step[0] >= 120 and len(pids) == 1, (step, pids)
-    assert not _service_pids(robot, "nad.services.organization")  # nothing runs apart
+    run, port = start_run(procs, robot, out, "--composed")
+    with step_probe(robot, port) as until:
+        step = until(120)
+    pids = service_pids(robot, "nad.services.composed")
+    assert step >= 120 and len(pids) == 1, (step, pids)
+    assert not service_pids(robot, "nad.services.organization")  # nothing runs apart
     os.kill(pids[0], signal.SIGKILL)
-    assert run.wait(timeout=180) == 0, procs.output("run")[-3000:] + procs.errors("run")[-2000:]
-    stdout, stderr = procs.output("run"), procs.errors("run")
+    stdout, stderr = finished(procs, run)
     assert "robot killed by SIGKILL near step" in stderr and "restarted with the same command line" in stderr
     assert "restarts\n  robot         killed by SIGKILL near step" in stdout
     assert "restarted organization given its goal again: deliver" in stderr
