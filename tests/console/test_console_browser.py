@@ -21,6 +21,7 @@ from nad.services.organization.network import load_network
 from nad.services.organization.node import DEFAULT_NETWORK
 from tests.console.live import SHOWN_JS, BusWatch, browser, needs_chromium, stop_process, wait_until
 from tests.helpers.procs import REPO, ProcessGroup, bus_env, free_port, router_args, wait_listening
+from tests.helpers.runs import GOAL_1A
 
 pytestmark = [needs_chromium, pytest.mark.timeout(150)]
 
@@ -63,8 +64,7 @@ def system(tmp_path_factory):
         wait_listening(port)
         env = bus_env(port)
         procs.python("console", "-m", "nad.services.console", "--port", str(web), "--scenario", "task1a", env=env)
-        procs.python("organization", *ORG, "--goal", "deliver", "--goal-param", "object=green",
-                     "--goal-param", "ground=lightblue", env=env)
+        procs.python("organization", *ORG, *GOAL_1A, env=env)
         procs.python("vision", "-m", "nad.services.vision", "--sim-time", env=env)
         procs.python("motion", "-m", "nad.services.motion", "--sim-time", env=env)
         wait_listening(web, timeout_s=30)  # four services importing at once on a loaded host: > 10 s once

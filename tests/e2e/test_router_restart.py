@@ -13,6 +13,7 @@ from nad.services.runtime import BusSettings, Node
 from nad.sim.scenario import load_scenario
 from nad.tools.evaluation.judge import Evidence, judge, patches_of
 from tests.helpers.procs import bus_env, free_port, router_args, wait_listening
+from tests.helpers.runs import GOAL_1A
 
 OUTAGE_S = 2.0
 
@@ -24,7 +25,7 @@ def test_services_survive_a_router_restart_and_reach_the_goal(procs, tmp_path):
     router = procs.python("router", *router_args(port))
     wait_listening(port)
     for name in ("organization", "vision", "motion"):
-        extra = ["--goal", "deliver", "--goal-param", "object=green", "--goal-param", "ground=lightblue"] \
+        extra = list(GOAL_1A) \
             if name == "organization" else []
         procs.python(name, "-m", f"nad.services.{name}", "--sim-time", *extra, env=env)
     statuses, truth = [], []

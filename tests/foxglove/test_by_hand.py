@@ -26,6 +26,7 @@ from nad.services.runtime import BusSettings, Node
 from tests.console.live import wait_until
 from tests.foxglove.test_recording import alerts
 from tests.helpers.procs import bus_env, free_port, wait_listening
+from tests.helpers.runs import GOAL_1A
 
 pytestmark = pytest.mark.timeout(240)
 CAMERA = "nad/khepera/camera/image"  # served only as foxglove/camera_image
@@ -127,8 +128,7 @@ def test_a_client_from_before_the_run_sees_everything_and_the_recording_has_one_
         procs.python("recorder", "-m", "nad.tools.nad", "record", "-o", str(out), env=env)
         console = procs.python("console", "-m", "nad.tools.nad", "console", "--port", "0", "--scenario",
                                "task1a", env=env)
-        procs.python("organization", "-m", "nad.services.organization", "--lockstep", "--goal", "deliver",
-                     "--goal-param", "object=green", "--goal-param", "ground=lightblue", env=env)
+        procs.python("organization", "-m", "nad.services.organization", "--lockstep", *GOAL_1A, env=env)
         procs.python("vision", "-m", "nad.services.vision", "--lockstep", env=env)
         procs.python("motion", "-m", "nad.services.motion", "--lockstep", env=env)
         sim = procs.python("sim", "-m", "nad.services.sim", "--scenario", "task1a", "--lockstep", "--duration",

@@ -14,6 +14,7 @@ import websockets
 
 from tests.foxglove.proto import message_class
 from tests.helpers.procs import free_port, wait_listening
+from tests.helpers.runs import GOAL_1A
 
 SUBPROTOCOLS = ["foxglove.sdk.v1", "foxglove.websocket.v1"]
 WANTED = ("nad/khepera/org/state", "foxglove/camera_image", "foxglove/tf")
@@ -55,8 +56,7 @@ def test_a_foxglove_client_sees_and_decodes_the_live_bus(router, procs):
     env = {"NAD_CONNECT": f"tcp/127.0.0.1:{router}", "NAD_MODE": "client"}
     procs.python("foxglove", "-m", "nad.tools.nad", "foxglove", "--port", str(port), "--scenario", "task1a",
                  env=env)
-    procs.python("organization", "-m", "nad.services.organization", "--goal", "deliver", "--goal-param",
-                 "object=green", "--goal-param", "ground=lightblue", env=env)
+    procs.python("organization", "-m", "nad.services.organization", *GOAL_1A, env=env)
     procs.python("sim", "-m", "nad.services.sim", "--scenario", "task1a", "--rate", "1", "--duration", "60",
                  env=env)
     wait_listening(port, timeout_s=20)

@@ -20,7 +20,7 @@ from pathlib import Path
 
 from tests.helpers.procs import REPO
 
-__all__ = ["EPOCH_1A", "TASKS", "WEBCAM_2A", "NadRun", "RunsAhead", "SharedRuns", "nad_run", "task_args"]
+__all__ = ["EPOCH_1A", "GOAL_1A", "TASKS", "WEBCAM_2A", "NadRun", "RunsAhead", "SharedRuns", "nad_run", "task_args"]
 
 # task -> (scenario, goal, object, ground): the paper's four tasks
 TASKS = {
@@ -29,6 +29,8 @@ TASKS = {
     "2A": ("task2a", "push", "blue", "lightyellow"),
     "2B": ("task2b", "deliver", "blue", "lightyellow"),
 }
+# task 1A's goal on a service's command line (nad-organization, nad-robot)
+GOAL_1A = ("--goal", "deliver", "--goal-param", "object=green", "--goal-param", "ground=lightblue")
 # task 2A under the webcam profile: the goal may or may not be reached in 40 s
 WEBCAM_2A = ("--scenario", "task2a", "--realism", "webcam", "--no-plots", "--timeout", "40")
 # task 1A with the recording's log times on an epoch base (Foxglove and the ROS 2 export read it)

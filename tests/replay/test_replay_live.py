@@ -7,6 +7,7 @@ from pathlib import Path
 
 from nad.services.runtime import Node
 from nad.tools.evaluation.core_replay import load_streams
+from tests.helpers.runs import GOAL_1A
 
 GOLDEN = Path(__file__).parents[1] / "data" / "task1a.mcap"
 
@@ -16,8 +17,7 @@ def test_live_organization_follows_a_replayed_run(bus, procs):
     statuses = []
     with Node("watch") as node:
         node.subscribe("org/goal/status", lambda m, _k: statuses.append(m))
-        procs.python("organization", "-m", "nad.services.organization", "--sim-time", "--goal", "deliver",
-                     "--goal-param", "object=green", "--goal-param", "ground=lightblue")
+        procs.python("organization", "-m", "nad.services.organization", "--sim-time", *GOAL_1A)
         assert not node.wait_for(["organization"], 20)  # announced once it is wired
         # Its inputs and the clock come from the recording; its own recorded outputs stay out.
         replay = procs.python("replay", "-m", "nad.tools.nad", "replay", str(GOLDEN), "--rate", "4", "--clock",
