@@ -143,6 +143,12 @@ def test_a_client_from_before_the_run_sees_everything_and_the_recording_has_one_
     finally:
         client.stop()
 
+    _check_every_stream_from_its_start(client)
+    _check_one_clock(recorded, out)
+
+
+def _check_every_stream_from_its_start(client) -> None:
+    """The client saw the goal reached, every stream from its first message, and Foxglove's own."""
     status = [decode(GoalStatus, p).state for p in client.got["nad/khepera/org/goal/status"]]
     assert status[0] == "active" and "reached" in status, status
     for key, payloads in client.got.items():  # every stream from its first message
@@ -151,6 +157,8 @@ def test_a_client_from_before_the_run_sees_everything_and_the_recording_has_one_
             assert min(h.seq for h in map(peek_header, payloads)) == 0, key
     assert len(client.got["foxglove/tf"]) > 0 and len(client.got["foxglove/camera_image"]) > 0
 
+
+def _check_one_clock(recorded, out) -> None:
     # one clock: sim time from 0, the console's wall-clock lines placed on it
     stamps = [peek_header(p).stamp for v in recorded.values() for p in v]
     assert any(s >= WALL_CLOCK_NS for s in stamps) and any(s < WALL_CLOCK_NS for s in stamps)

@@ -71,24 +71,7 @@ def test_a_foxglove_client_sees_and_decodes_the_live_bus(router, procs):
         if len(got[topic]) < 3:  # pytest.fail: the whole of the logs, not an assertion's cut repr
             pytest.fail(f"{topic}: {len(got[topic])} messages; per channel "
                         f"{ {t: len(v) for t, v in got.items()} }\n{logs}", pytrace=False)
-    ch = channels["nad/khepera/org/state"]
-    assert ch["encoding"] == "json" and ch["schemaEncoding"] == "jsonschema"
-    schema = json.loads(ch["schema"])
-    for payload in got["nad/khepera/org/state"]:
-        jsonschema.validate(json.loads(payload), schema)
-    image = channels["foxglove/camera_image"]
-    assert image["encoding"] == "protobuf" and image["schemaName"] == "foxglove.RawImage"
-    raw = message_class(image["schemaName"], base64.b64decode(image["schema"]))
-    for payload in got["foxglove/camera_image"]:
-        frame = raw.FromString(payload)
-        assert frame.encoding == "bgr8" and len(frame.data) == frame.step * frame.height > 0
-    state = json.loads(got["nad/khepera/org/state"][-1])
-    assert len(state["u"]) == len(state["m"]) > 100
-    tf = channels["foxglove/tf"]
-    assert tf["encoding"] == "protobuf"
-    cls = message_class(tf["schemaName"], base64.b64decode(tf["schema"]))
-    frames = {cls.FromString(p).child_frame_id for p in got["foxglove/tf"]}
-    assert "robot" in frames
+    _check_decodes(channels, got)
 
 
 def test_the_live_view_drops_oversize_payloads_and_bounds_its_queue_in_bytes():
@@ -109,3 +92,26 @@ def test_the_live_view_drops_oversize_payloads_and_bounds_its_queue_in_bytes():
     for _ in range(5):
         view.on_sample(sample("nad/khepera/log", 3_000))
     assert view.queue.qsize() == 3 and view.dropped["nad/khepera/log"] == 2 and view.queued_bytes == 9_000
+
+
+def _check_decodes(channels: dict, got: dict) -> None:
+    """The network's state by its JSON schema, the camera frame and the transforms by their
+    protobuf descriptors, as a Foxglove client decodes them."""
+    ch = channels["nad/khepera/org/state"]
+    assert ch["encoding"] == "json" and ch["schemaEncoding"] == "jsonschema"
+    schema = json.loads(ch["schema"])
+    for payload in got["nad/khepera/org/state"]:
+        jsonschema.validate(json.loads(payload), schema)
+    image = channels["foxglove/camera_image"]
+    assert image["encoding"] == "protobuf" and image["schemaName"] == "foxglove.RawImage"
+    raw = message_class(image["schemaName"], base64.b64decode(image["schema"]))
+    for payload in got["foxglove/camera_image"]:
+        frame = raw.FromString(payload)
+        assert frame.encoding == "bgr8" and len(frame.data) == frame.step * frame.height > 0
+    state = json.loads(got["nad/khepera/org/state"][-1])
+    assert len(state["u"]) == len(state["m"]) > 100
+    tf = channels["foxglove/tf"]
+    assert tf["encoding"] == "protobuf"
+    cls = message_class(tf["schemaName"], base64.b64decode(tf["schema"]))
+    frames = {cls.FromString(p).child_frame_id for p in got["foxglove/tf"]}
+    assert "robot" in frames

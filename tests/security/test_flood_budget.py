@@ -187,6 +187,11 @@ def test_a_flood_of_1mb_payloads_stays_within_every_budget_and_task_1a_is_on_tim
         assert counts["oversize"] > 0 and counts["malformed"] == 0, (name, counts)
     assert "oversize" in stdout  # the run's dropped-input table
 
+    _check_memory(flood_out, quiet_kb, flood_kb)
+    _check_recording(flood_out, quiet_out, len(payloads), stdout)
+
+
+def _check_memory(flood_out: Path, quiet_kb: dict, flood_kb: dict) -> None:
     # no process queued more than its budget, nor grew by more than the acceptance's bound
     for name in SERVICES:
         assert _inbox_peak(flood_out, name) <= INBOX_BYTES <= BUDGET, name
@@ -196,10 +201,12 @@ def test_a_flood_of_1mb_payloads_stays_within_every_budget_and_task_1a_is_on_tim
              if "queue peak" in ln]
     assert queue and int(queue[-1]["bytes"]) <= QUEUE_BYTES
 
+
+def _check_recording(flood_out: Path, quiet_out: Path, sent: int, stdout: str) -> None:
     # the recording kept evidence up to its budget and says how much it skipped
     loss = info(flood_out / "run.mcap").loss
     evidence = loss.oversize.get(PROX.key(), 0)
-    assert evidence + loss.skipped.get(PROX.key(), 0) == len(payloads)  # all of it reached the recorder
+    assert evidence + loss.skipped.get(PROX.key(), 0) == sent  # all of it reached the recorder
     assert 0 < evidence * MB <= EVIDENCE_BYTES
     assert loss.skipped.get(PROX.key(), 0) > 0
     # no valid message of the run lost to the flood (log lines go out on a dropping publisher)

@@ -7,6 +7,7 @@ import subprocess
 import sys
 import threading
 import time
+from pathlib import Path
 
 from nad.bus_schemas.registry import TOPICS
 from nad.services.runtime import BusSettings, Node
@@ -43,6 +44,24 @@ def test_a_composed_run_logs_in_as_its_one_user_and_completes_task_1a(tmp_path):
     assert {p.stem for p in (out / "logs").glob("*.log")} == {"router", "recorder", "robot", "sim"}
 
 
+def _attack(folder: Path, user: str, exprs: list[str], stop: threading.Event, rounds: list[int]) -> None:
+    """As ``user``, put and delete on every key of ``exprs`` at 100 Hz until ``stop``; ``rounds`` counts."""
+    node = Node(user, alive=False, bus_log=False, settings=BusSettings.from_env(
+        env={}, zenoh_config_file=str(folder / f"{user}.json5"), connect_timeout_s=10))
+    node.open()
+    try:
+        wheels = b'{"header":{"stamp":0,"seq":0,"source":"x"},"left":0.5,"right":-0.5}'
+        while not stop.is_set():
+            t0 = time.monotonic()
+            for expr in exprs:
+                node.session.put(expr, wheels)
+                node.session.delete(expr)
+            rounds[0] += 1
+            stop.wait(max(0.0, 0.01 - (time.monotonic() - t0)))
+    finally:
+        node.close()
+
+
 def test_task_1a_is_reached_while_the_operator_and_vision_logins_attack_every_pattern(tmp_path):
     """The issue's acceptance: an attacker with the operator's and the vision's logins puts and
     deletes on every key pattern at 100 Hz (each round every key's variants) through the run."""
@@ -57,25 +76,9 @@ def test_task_1a_is_reached_while_the_operator_and_vision_logins_attack_every_pa
     rounds = [0]
     exprs = [e for t in TOPICS if not t.query for e in (t.key(), *variants(t.key()))]
 
-    def attack(user: str) -> None:
-        node = Node(user, alive=False, bus_log=False, settings=BusSettings.from_env(
-            env={}, zenoh_config_file=str(folder / f"{user}.json5"), connect_timeout_s=10))
-        node.open()
-        try:
-            wheels = b'{"header":{"stamp":0,"seq":0,"source":"x"},"left":0.5,"right":-0.5}'
-            while not stop.is_set():
-                t0 = time.monotonic()
-                for expr in exprs:
-                    node.session.put(expr, wheels)
-                    node.session.delete(expr)
-                rounds[0] += 1
-                stop.wait(max(0.0, 0.01 - (time.monotonic() - t0)))
-        finally:
-            node.close()
-
     try:
         wait_listening(port, 30)
-        attackers = [threading.Thread(target=attack, args=(u,), daemon=True) for u in ("operator", "vision")]
+        attackers = [threading.Thread(target=_attack, args=(folder, u, exprs, stop, rounds), daemon=True) for u in ("operator", "vision")]
         for a in attackers:
             a.start()
         stdout, stderr = run.communicate(timeout=300)
