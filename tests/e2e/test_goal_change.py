@@ -17,13 +17,20 @@ from nad.tools.evaluation.core_replay import first_difference, load_streams, rep
 LOCKSTEP = "--lockstep"
 
 
-def test_goal_changed_mid_sequence_ends_in_the_new_goal(bus, procs, tmp_path):
-    recording = tmp_path / "change.mcap"
+def _start_services(procs, recording):
+    """Recorder and the lockstep organization (delivering blue to lightyellow), vision and
+    motion; the recorder's process."""
     recorder = procs.python("recorder", "-m", "nad.services.recorder", "-o", str(recording), "--no-progress")
     procs.python("organization", "-m", "nad.services.organization", LOCKSTEP, "--goal", "deliver",
                  "--goal-param", "object=blue", "--goal-param", "ground=lightyellow")
     procs.python("vision", "-m", "nad.services.vision", LOCKSTEP)
     procs.python("motion", "-m", "nad.services.motion", LOCKSTEP)
+    return recorder
+
+
+def test_goal_changed_mid_sequence_ends_in_the_new_goal(bus, procs, tmp_path):
+    recording = tmp_path / "change.mcap"
+    recorder = _start_services(procs, recording)
     statuses, truth, changed, securing = [], [], [], []
     with Node("console") as node:
         def on_behaviors(msg, _key):

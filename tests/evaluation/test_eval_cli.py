@@ -106,18 +106,9 @@ def test_eval_on_a_local_dask_cluster_over_loopback(tmp_path, capsys):
     assert rows[0]["outcome"] == "success"
 
 
-@pytest.mark.timeout(180)
-def test_eval_on_dask_workers_that_share_no_files_with_the_submitter(tmp_path, monkeypatch, capsys):
-    """The worker runs in a folder of its own, with none of the submitter's files: its arenas
-    (random:N, written here only), a scenario and a network given by relative paths. Each job
-    carries their contents; the results are those of the same runs in this process."""
-    distributed = pytest.importorskip("distributed")
-    here, elsewhere = tmp_path / "submitter", tmp_path / "worker"
-    here.mkdir()
-    elsewhere.mkdir()
-    monkeypatch.chdir(here)
-    (here / "mine.toml").write_text((REPO / "sim" / "scenarios" / "task2a.toml").read_text())
-    (here / "net.toml").write_text((REPO / "services" / "organization" / "networks" / "khepera.toml").read_text())
+def _eval_on_a_worker_in(elsewhere: Path, distributed):
+    """nad eval (push, random:2 and mine.toml, net.toml) on a local Dask cluster whose one worker
+    runs in ``elsewhere``; its exit code."""
     with distributed.LocalCluster(n_workers=0, processes=False, protocol="tcp://", host="127.0.0.1",
                                   scheduler_port=0, dashboard_address=None) as cluster:
         address = cluster.scheduler_address
@@ -133,6 +124,22 @@ def test_eval_on_dask_workers_that_share_no_files_with_the_submitter(tmp_path, m
         finally:
             worker.terminate()
             worker.wait(timeout=30)
+    return rc
+
+
+@pytest.mark.timeout(180)
+def test_eval_on_dask_workers_that_share_no_files_with_the_submitter(tmp_path, monkeypatch, capsys):
+    """The worker runs in a folder of its own, with none of the submitter's files: its arenas
+    (random:N, written here only), a scenario and a network given by relative paths. Each job
+    carries their contents; the results are those of the same runs in this process."""
+    distributed = pytest.importorskip("distributed")
+    here, elsewhere = tmp_path / "submitter", tmp_path / "worker"
+    here.mkdir()
+    elsewhere.mkdir()
+    monkeypatch.chdir(here)
+    (here / "mine.toml").write_text((REPO / "sim" / "scenarios" / "task2a.toml").read_text())
+    (here / "net.toml").write_text((REPO / "services" / "organization" / "networks" / "khepera.toml").read_text())
+    rc = _eval_on_a_worker_in(elsewhere, distributed)
     assert rc in (0, 1), capsys.readouterr().err[-2000:]
     rows = list(csv.DictReader((here / "dask" / "results.csv").read_text().splitlines()))
     assert [r["scenario"] for r in rows][-1] == "mine.toml" and len(rows) == 3

@@ -53,6 +53,21 @@ def _get(q: queue.Queue, timeout_s: float, node: Node | None = None):
         return None
 
 
+def _odometry_by_hand():
+    """nav_msgs/Odometry of x 0.3, y -0.4, theta 1.2, v 0.05, omega -0.3 at 7.000000123 s, built
+    with rosbags' own types."""
+    msg = T["nav_msgs/msg/Odometry"]
+    time_ = T["builtin_interfaces/msg/Time"](sec=7, nanosec=123)
+    pose = T["geometry_msgs/msg/Pose"](
+        position=T["geometry_msgs/msg/Point"](x=0.3, y=-0.4, z=0.0),
+        orientation=T["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=math.sin(0.6), w=math.cos(0.6)))
+    expected = msg(header=T["std_msgs/msg/Header"](stamp=time_, frame_id="odom"), child_frame_id="robot",
+                   pose=T["geometry_msgs/msg/PoseWithCovariance"](pose=pose, covariance=np.zeros(36)),
+                   twist=T["geometry_msgs/msg/TwistWithCovariance"](twist=_twist(0.05, -0.3),
+                                                                     covariance=np.zeros(36)))
+    return expected
+
+
 def test_adapter_mirrors_as_cdr_and_turns_cmd_vel_into_wheel_commands(bus, procs):
     procs.python("ros2", "-m", "nad.services.ros2", "--accept-cmd-vel", "--pose-from", "odometry", "--sim-time")
     odom_cdr: queue.Queue = queue.Queue()
@@ -68,15 +83,7 @@ def test_adapter_mirrors_as_cdr_and_turns_cmd_vel_into_wheel_commands(bus, procs
         encoding, data = _until(lambda t: _get(odom_cdr, t), lambda: pub.publish(odo, stamp))
         assert encoding.startswith("application/cdr")
         # the bytes ROS 2 would send: rosbags' own serialization of the Odometry built by hand
-        msg = T["nav_msgs/msg/Odometry"]
-        time_ = T["builtin_interfaces/msg/Time"](sec=7, nanosec=123)
-        pose = T["geometry_msgs/msg/Pose"](
-            position=T["geometry_msgs/msg/Point"](x=0.3, y=-0.4, z=0.0),
-            orientation=T["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=math.sin(0.6), w=math.cos(0.6)))
-        expected = msg(header=T["std_msgs/msg/Header"](stamp=time_, frame_id="odom"), child_frame_id="robot",
-                       pose=T["geometry_msgs/msg/PoseWithCovariance"](pose=pose, covariance=np.zeros(36)),
-                       twist=T["geometry_msgs/msg/TwistWithCovariance"](twist=_twist(0.05, -0.3),
-                                                                         covariance=np.zeros(36)))
+        expected = _odometry_by_hand()
         assert data == bytes(JAZZY.serialize_cdr(expected, "nav_msgs/msg/Odometry"))
 
         # cmd_vel in: a broken payload is dropped (one log line), a Twist becomes wheel speeds
