@@ -123,7 +123,7 @@ def test_readings_are_published_in_si_and_commands_move_the_robot(listener, emu)
         assert prox.angles == pytest.approx([0.5 * 3.141592653589793, 0.7853981633974483,
                                              0.17453292519943295, -0.17453292519943295,
                                              -0.7853981633974483, -1.5707963267948966,
-                                             -3.141592653589793, 3.141592653589793])
+                                             -3.141592653589793, 3.141592653589793])  # fmt: skip
         grip = listener.last("sensors/gripper")
         assert (grip.arm, grip.opening, grip.object_present) == (0.0, 1.0, False)
 

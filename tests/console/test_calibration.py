@@ -111,6 +111,10 @@ def test_grab_mark_fit_save_and_the_terminal_tool_refits_from_the_same_files(sce
     again = Calibration(VisionConfig.default(), folder).state()  # a new console resumes the folder
     assert again["frames"] == state["frames"] and again["marks"] == state["marks"]
 
+    _check_a_frame_removed(client, scene, core, folder, n)
+
+
+def _check_a_frame_removed(client, scene, core, folder, n: int) -> None:
     # a frame removed goes from the folder with its marks; the fit shown is no longer current
     first = scene.marks[min(scene.marks)]
     after = client.post("/calibration/frames/delete", json={"frame": min(scene.marks)}).json()

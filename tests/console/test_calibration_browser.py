@@ -57,6 +57,19 @@ def _grab_every_frame(page, core, scene) -> None:
     assert "already grabbed" in page.inner_text("#calib-error")
 
 
+def _check_twins_refused(page, scene, width) -> None:
+    # the green brick's rectangle marked once more as lightgreen: refused, naming both
+    i, green = next((i, m) for i, ms in scene.marks.items() for m in ms if m.color == "green")
+    _mark(page, i, "lightgreen", green.rect, width)
+    assert "fit again" in page.inner_text("#calib-result")  # the shown fit is stale now
+    page.click("#calib-fit")
+    page.wait_for_selector("#calib-refusal:not([hidden])", timeout=30_000)
+    text = page.inner_text("#calib-refusal")
+    assert "cannot separate" in text and "green" in text and "lightgreen" in text
+    assert sorted(page.get_attribute("#calib-refusal", "data-colors").split(",")) == ["green", "lightgreen"]
+    assert page.locator("#calib-masks img").count() == 0
+
+
 def test_marking_rectangles_in_chromium_fits_shows_masks_saves_and_refuses_twins(tmp_path):
     scene = make_scene()
     folder = tmp_path / "calibration"
@@ -102,16 +115,7 @@ def test_marking_rectangles_in_chromium_fits_shows_masks_saves_and_refuses_twins
             assert f"nad-vision --config {saved}" in page.inner_text("#calib-saved")
             assert load_vision_config(saved).constancy.enabled
 
-            # the green brick's rectangle marked once more as lightgreen: refused, naming both
-            i, green = next((i, m) for i, ms in scene.marks.items() for m in ms if m.color == "green")
-            _mark(page, i, "lightgreen", green.rect, width)
-            assert "fit again" in page.inner_text("#calib-result")  # the shown fit is stale now
-            page.click("#calib-fit")
-            page.wait_for_selector("#calib-refusal:not([hidden])", timeout=30_000)
-            text = page.inner_text("#calib-refusal")
-            assert "cannot separate" in text and "green" in text and "lightgreen" in text
-            assert sorted(page.get_attribute("#calib-refusal", "data-colors").split(",")) == ["green", "lightgreen"]
-            assert page.locator("#calib-masks img").count() == 0
+            _check_twins_refused(page, scene, width)
             assert not errors, errors
     finally:
         server.stop()

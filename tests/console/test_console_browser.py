@@ -142,6 +142,19 @@ def test_page_follows_the_network_through_task_1a(system, page, tmp_path):
             break
         time.sleep(0.15)
     assert "excited" in seen["iDelivered"], "the goal was not reached on the page"
+    _check_what_the_page_drew(page, seen, checks, camera_seqs, overlays)
+    # vision's selection fields beside the network: the green target's field got its plot
+    wait_until(lambda: page.locator('#fields figure[data-color="green"] canvas').count() == 1, 5,
+               "the green selection field plotted")
+    assert "green:" in page.inner_text("#fields")
+    assert screenshot and picture.stat().st_size > 50_000
+    wait_until(lambda: page.locator("#goal-status li[data-state=reached]").count() == 1, 3,
+               "the reached goal in the page's org/goal/status")
+
+
+def _check_what_the_page_drew(page, seen: dict, checks: int, camera_seqs: set, overlays: int) -> None:
+    """Every state the page drew changed as the network's did; the camera image updated, with
+    detections drawn on it."""
     shown_states = page.evaluate("() => window.recorded")
     # Every state the page drew, not only the samples, for the neurons that stay on long enough
     # to be drawn however loaded the machine: default is on for ~14 steps (0.3 s at --rate 2)
@@ -155,13 +168,6 @@ def test_page_follows_the_network_through_task_1a(system, page, tmp_path):
     assert len(camera_seqs - {"-1"}) >= 5, "the camera image did not update"
     assert page.evaluate("document.querySelector('#camera').naturalWidth") == 160
     assert overlays >= 1, "no detection drawn on the camera image"
-    # vision's selection fields beside the network: the green target's field got its plot
-    wait_until(lambda: page.locator('#fields figure[data-color="green"] canvas').count() == 1, 5,
-               "the green selection field plotted")
-    assert "green:" in page.inner_text("#fields")
-    assert screenshot and picture.stat().st_size > 50_000
-    wait_until(lambda: page.locator("#goal-status li[data-state=reached]").count() == 1, 3,
-               "the reached goal in the page's org/goal/status")
 
 
 def test_goals_from_the_page(system, page):

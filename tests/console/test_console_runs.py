@@ -82,6 +82,22 @@ def test_replay_shows_the_recording_with_goal_controls_disabled(procs):
         assert view["states"]["iDelivered"] == "excited"
 
 
+def _publish_foreign_states(node, page) -> None:
+    """org/state of another network (the Khepera one's size, then the page's size with another
+    hash): the page says each."""
+    pub = node.publisher("org/state", source="organization")
+    for step in range(30):  # the Khepera network's states on the tiny page
+        pub.publish(OrgState(header=UNSTAMPED, step=step, u=[0.1] * 106, m=[0.0] * 106, network="0" * 64))
+        time.sleep(0.02)
+    wait_until(lambda: "org/state has 106 neurons" in page.inner_text("#banners"), 5,
+               "the network-mismatch banner")
+    for step in range(30, 40):
+        pub.publish(OrgState(header=UNSTAMPED, step=step, u=[0.1, -0.5, -0.5, -0.5], m=[0.0, 0.2, 0.0, 0.0], network="0" * 64))
+        time.sleep(0.02)
+    wait_until(lambda: "from network 000000000000" in page.inner_text("#banners"), 5,
+               "the network-hash banner")
+
+
 def test_any_network_file_and_a_foreign_org_state(procs):
     net = REPO / "tests/data/networks/tiny.toml"
     port, web = free_port(), free_port()
@@ -98,17 +114,7 @@ def test_any_network_file_and_a_foreign_org_state(procs):
         assert page.locator("#network .neuron").count() == 4
         assert page.locator("#goal-select option").all_inner_texts() == ["finish"]
         assert page.inner_text("#network-name") == "network tiny (4 neurons)"
-        pub = node.publisher("org/state", source="organization")
-        for step in range(30):  # the Khepera network's states on the tiny page
-            pub.publish(OrgState(header=UNSTAMPED, step=step, u=[0.1] * 106, m=[0.0] * 106, network="0" * 64))
-            time.sleep(0.02)
-        wait_until(lambda: "org/state has 106 neurons" in page.inner_text("#banners"), 5,
-                   "the network-mismatch banner")
-        for step in range(30, 40):
-            pub.publish(OrgState(header=UNSTAMPED, step=step, u=[0.1, -0.5, -0.5, -0.5], m=[0.0, 0.2, 0.0, 0.0], network="0" * 64))
-            time.sleep(0.02)
-        wait_until(lambda: "from network 000000000000" in page.inner_text("#banners"), 5,
-                   "the network-hash banner")
+        _publish_foreign_states(node, page)
         states = page.evaluate(SHOWN_JS)["states"]
         assert states == {"see": "excited", "go": "motivated", "done": "inactive", "iDone": "inactive"}
 

@@ -124,7 +124,11 @@ def test_task_reaches_its_goal_in_the_papers_order(task, task_run):
         _assert_order(onsets, ["searchTarget", "exploreTarget", "approachTarget"])
     _assert_order(onsets, approach + tail)
 
-    truth = _truth(tmp_path)
+    _check_bricks(_truth(tmp_path), task, goal, obj, ground)
+
+
+def _check_bricks(truth: list, task: str, goal: str, obj: str, ground: str) -> None:
+    """The ground truth: the target on the goal ground, released; the distractors unmoved."""
     first, final = truth[0], truth[-1]
     # Distractors are ignored: every brick of another colour stays where it was (1B's red brick,
     # which starts in the gripper, is set down near the start).
