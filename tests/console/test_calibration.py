@@ -100,18 +100,20 @@ def test_grab_mark_fit_save_and_the_terminal_tool_refits_from_the_same_files(sce
     assert any(saved["command"] in line for line in announced)
     assert load_vision_config(path).constancy.enabled  # a valid configuration
 
-    # the folder holds what `nad vision calibrate` reads: it refits the very same TOML
-    assert len(load_marks(folder / "marks.toml")) == n
-    out = tmp_path / "terminal.toml"
-    assert _vision("calibrate", str(folder / "frames"), "--marks", str(folder / "marks.toml"),
-                   "--out", str(out)) == 0
-    assert out.read_text() == path.read_text()
-    assert state["terminal"].startswith(f"nad vision calibrate {folder.resolve() / 'frames'} --marks ")
-
+    _check_the_terminal_refits(folder, path, state, n, tmp_path / "terminal.toml")
     again = Calibration(VisionConfig.default(), folder).state()  # a new console resumes the folder
     assert again["frames"] == state["frames"] and again["marks"] == state["marks"]
 
     _check_a_frame_removed(client, scene, core, folder, n)
+
+
+def _check_the_terminal_refits(folder, path, state, n: int, out) -> None:
+    # the folder holds what `nad vision calibrate` reads: it refits the very same TOML
+    assert len(load_marks(folder / "marks.toml")) == n
+    assert _vision("calibrate", str(folder / "frames"), "--marks", str(folder / "marks.toml"),
+                   "--out", str(out)) == 0
+    assert out.read_text() == path.read_text()
+    assert state["terminal"].startswith(f"nad vision calibrate {folder.resolve() / 'frames'} --marks ")
 
 
 def _check_a_frame_removed(client, scene, core, folder, n: int) -> None:

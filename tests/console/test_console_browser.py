@@ -120,15 +120,7 @@ def test_page_follows_the_network_through_task_1a(system, page, tmp_path):
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline:
         newest = watch.latest[0]
-        t0 = time.monotonic()
-        # The page catches up with the newest state (how fast is bench/bench_console.py's to
-        # measure; the bound here only has to hold on a loaded shared host).
-        view = wait_until(lambda n=newest: (v := shown(page))["step"] is not None and v["step"] >= n and v,
-                          FOLLOW_S, f"the page showing step {newest} (the newest org/state)", period_s=0.02)
-        assert time.monotonic() - t0 <= FOLLOW_S
-        step = view["step"]
-        expected = wait_until(lambda s=step: watch.states_at(s), FOLLOW_S, f"org/state {step}")
-        assert view["states"] == expected, f"step {view['step']}: page and org/state differ"
+        view = _page_at_newest(page, watch, newest)
         checks += 1
         for label in WATCHED:
             seen[label].add(view["states"][label])
@@ -150,6 +142,20 @@ def test_page_follows_the_network_through_task_1a(system, page, tmp_path):
     assert screenshot and picture.stat().st_size > 50_000
     wait_until(lambda: page.locator("#goal-status li[data-state=reached]").count() == 1, 3,
                "the reached goal in the page's org/goal/status")
+
+
+def _page_at_newest(page, watch, newest: int) -> dict:
+    """What the page shows once it has caught up with step ``newest``, checked against org/state."""
+    t0 = time.monotonic()
+    # The page catches up with the newest state (how fast is bench/bench_console.py's to
+    # measure; the bound here only has to hold on a loaded shared host).
+    view = wait_until(lambda n=newest: (v := shown(page))["step"] is not None and v["step"] >= n and v,
+                      FOLLOW_S, f"the page showing step {newest} (the newest org/state)", period_s=0.02)
+    assert time.monotonic() - t0 <= FOLLOW_S
+    step = view["step"]
+    expected = wait_until(lambda s=step: watch.states_at(s), FOLLOW_S, f"org/state {step}")
+    assert view["states"] == expected, f"step {view['step']}: page and org/state differ"
+    return view
 
 
 def _check_what_the_page_drew(page, seen: dict, checks: int, camera_seqs: set, overlays: int) -> None:

@@ -113,6 +113,20 @@ def _stop_console_heard_on_the_bus(console, port: int) -> None:
     console.wait(timeout=20)
 
 
+def _start_task_1a(procs, env, out):
+    """Recorder (into ``out``), console, the lockstep services and the simulator (22 s of task
+    1A) by hand, as separate commands; (the console's process, the simulator's)."""
+    procs.python("recorder", "-m", "nad.tools.nad", "record", "-o", str(out), env=env)
+    console = procs.python("console", "-m", "nad.tools.nad", "console", "--port", "0", "--scenario",
+                           "task1a", env=env)
+    procs.python("organization", "-m", "nad.services.organization", "--lockstep", *GOAL_1A, env=env)
+    procs.python("vision", "-m", "nad.services.vision", "--lockstep", env=env)
+    procs.python("motion", "-m", "nad.services.motion", "--lockstep", env=env)
+    sim = procs.python("sim", "-m", "nad.services.sim", "--scenario", "task1a", "--lockstep", "--duration",
+                       "22", "--wait-for", "organization,vision,motion,recorder,foxglove,console", env=env)
+    return console, sim
+
+
 def test_a_client_from_before_the_run_sees_everything_and_the_recording_has_one_clock(procs, tmp_path):
     port, fport = free_port(), free_port()
     env = bus_env(port)
@@ -125,14 +139,7 @@ def test_a_client_from_before_the_run_sees_everything_and_the_recording_has_one_
     try:
         assert client.hello.wait(10)
         out = tmp_path / "by-hand.mcap"
-        procs.python("recorder", "-m", "nad.tools.nad", "record", "-o", str(out), env=env)
-        console = procs.python("console", "-m", "nad.tools.nad", "console", "--port", "0", "--scenario",
-                               "task1a", env=env)
-        procs.python("organization", "-m", "nad.services.organization", "--lockstep", *GOAL_1A, env=env)
-        procs.python("vision", "-m", "nad.services.vision", "--lockstep", env=env)
-        procs.python("motion", "-m", "nad.services.motion", "--lockstep", env=env)
-        sim = procs.python("sim", "-m", "nad.services.sim", "--scenario", "task1a", "--lockstep", "--duration",
-                           "22", "--wait-for", "organization,vision,motion,recorder,foxglove,console", env=env)
+        console, sim = _start_task_1a(procs, env, out)
         assert sim.wait(timeout=180) == 0, procs.errors("sim")[-2000:]
         _stop_console_heard_on_the_bus(console, port)
         recorder = next(p for n, p in procs.procs if n == "recorder")
