@@ -53,8 +53,11 @@ def test_wheels_stop_once_commands_are_older_than_the_deadman(monkeypatch):
 
 def test_until_goal_ends_after_the_goal_settles_unless_a_new_goal_comes():
     sim, node = _sim("--until-goal")
-    status = lambda state: GoalStatus(header=Header(stamp=0, seq=0, source="organization"), goal="deliver",  # noqa: E731
-                                      params={}, state=state, step=sim.tick)
+
+    def status(state: str) -> GoalStatus:
+        return GoalStatus(header=Header(stamp=0, seq=0, source="organization"), goal="deliver",
+                          params={}, state=state, step=sim.tick)
+
     sim.tick = 100
     node.handlers["org/goal/status"](status("reached"), "k")
     assert sim.end_tick == 100 + UNTIL_GOAL_SETTLE
