@@ -37,6 +37,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     _add_check(sub)
     _add_mark(sub)
     _add_grab(sub)
+    from nad.services.vision import show_cli
+
+    show_cli.register(sub)
 
 
 def _add_calibrate(sub: argparse._SubParsersAction) -> None:
