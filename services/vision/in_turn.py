@@ -42,6 +42,7 @@ RAYLEIGH_P99 = 2.58      # p99 / median of a 2-D Gaussian's distance (Rayleigh):
 #                          spread from its median distance, robust to half of it being other
 FLOOR_LIGHT = 3.5        # floor marks: brightness within this many robust sigmas of the median
 MIN_SHARE = 0.004        # the shown region covers at least this share of the frame
+EDGE_CONTRAST = 0.5      # a region's edge: where its chroma difference falls to this share
 ERODE = 2                # px the region is eroded by (a mark stays inside it)
 MAX_RECTS = 6            # rectangles a region is covered with
 MIN_RECT_SHARE = 0.1     # a further rectangle has at least this share of the first's area
@@ -121,23 +122,28 @@ def floor_region(model: FloorModel) -> np.ndarray:
 
 def shown_region(model: FloorModel, image: np.ndarray) -> np.ndarray:
     """The region of ``image`` that differs from the floor in chroma: the largest one, on its
-    main hue, eroded (all False when there is none)."""
+    main hue, cut at half its contrast with the floor, eroded (all False when there is none)."""
     lab = _lab(image)
-    differs = _chroma_distance(lab, model.chroma) >= model.threshold
+    distance = _chroma_distance(lab, model.chroma)
+    differs = distance >= model.threshold
     if model.background.shape == lab.shape:  # the same view: unchanged pixels are scenery
         differs &= _chroma_distance(lab, model.background) >= model.threshold
     region = _largest(differs)
     if not region.any():
         return region
     hue = cv2.cvtColor(cv2.GaussianBlur(image, (BLUR, BLUR), 0), cv2.COLOR_BGR2HSV)[..., 0]
-    hues = hue[region].astype(int)
-    counts = np.bincount(hues, minlength=180).astype(float)
+    counts = np.bincount(hue[region].astype(int), minlength=180).astype(float)
     window = np.ones(2 * HUE_MODE + 1)
     smooth = np.convolve(np.concatenate([counts[-HUE_MODE:], counts, counts[:HUE_MODE]]), window,
                          mode="valid")
     mode = int(np.argmax(smooth))
     off = (hue.astype(int) - mode + 90) % 180 - 90
-    return _erode(_largest(region & (np.abs(off) <= HUE_MODE)))
+    region = _largest(region & (np.abs(off) <= HUE_MODE))
+    if not region.any():
+        return region
+    # a blurred edge crosses half the contrast where the true edge is (blur is symmetric)
+    half = EDGE_CONTRAST * float(np.median(distance[region]))
+    return _erode(_largest(region & (distance >= half)))
 
 
 def _largest(mask: np.ndarray) -> np.ndarray:

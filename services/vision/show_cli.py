@@ -90,17 +90,17 @@ def _spaced(frames: list[np.ndarray], n: int) -> list[np.ndarray]:
 
 
 def _parse_show(text: str, base: VisionConfig) -> tuple[str, Kind | None, str]:
-    """``COLOR[:KIND]=SOURCE`` -> (colour, kind, source); ValueError naming what is wrong."""
+    """``COLOR[:KIND]=SOURCE`` -> (colour, kind, source); MarksError naming what is wrong."""
     name, sep, source = text.partition("=")
     if not sep or not source or not name:
-        raise ValueError(f"--show {text!r}: expected COLOR=SOURCE (or COLOR:KIND=SOURCE)")
+        raise MarksError(f"--show {text!r}: expected COLOR=SOURCE (or COLOR:KIND=SOURCE)")
     color, _, kind = name.partition(":")
     if kind and kind not in KINDS:
-        raise ValueError(f"--show {text!r}: kind {kind!r}; allowed: {', '.join(KINDS)}")
+        raise MarksError(f"--show {text!r}: kind {kind!r}; allowed: {', '.join(KINDS)}")
     if color == FLOOR:
-        raise ValueError(f"--show {text!r}: the floor goes in --floor")
+        raise MarksError(f"--show {text!r}: the floor goes in --floor")
     if not kind and base.color(color) is None:
-        raise ValueError(f"--show {text!r}: colour {color!r} is not in the base configuration "
+        raise MarksError(f"--show {text!r}: colour {color!r} is not in the base configuration "
                          f"({', '.join(c.name for c in base.colors)}): give its kind, "
                          f"{color}:object=... or {color}:ground=...")
     return color, (kind or None), source  # type: ignore[return-value]
@@ -109,7 +109,7 @@ def _parse_show(text: str, base: VisionConfig) -> tuple[str, Kind | None, str]:
 def _from_files(args: argparse.Namespace, base: VisionConfig
                 ) -> tuple[list[np.ndarray], list[tuple[str, np.ndarray]], dict[str, Kind]]:
     if not args.floor or not args.show:
-        raise ValueError("give --floor SOURCE and one --show COLOR=SOURCE per colour (or --live)")
+        raise MarksError("give --floor SOURCE and one --show COLOR=SOURCE per colour (or --live)")
     floor = _spaced([im for _, im in read_sources([args.floor])], args.per_color)
     shown: list[tuple[str, np.ndarray]] = []
     kinds: dict[str, Kind] = {}
@@ -117,8 +117,8 @@ def _from_files(args: argparse.Namespace, base: VisionConfig
         color, kind, source = _parse_show(text, base)
         if kind:
             kinds[color] = kind
-        shown += [(color, im) for _, im in _spaced([im for _, im in read_sources([source])],
-                                                     args.per_color)]
+        frames = _spaced([im for _, im in read_sources([source])], args.per_color)
+        shown += [(color, im) for im in frames]
     return floor, shown, kinds
 
 
@@ -149,7 +149,7 @@ def _show(args: argparse.Namespace) -> int:
             floor, shown, kinds = got
         else:
             floor, shown, kinds = _from_files(args, base)
-    except (VisionConfigError, MarksError, ValueError) as err:
+    except (VisionConfigError, MarksError) as err:
         return _fail(err)
     out = Path(args.out)
     folder = Path(args.frames) if args.frames else out.with_name(out.stem + "-frames")
@@ -190,7 +190,7 @@ def _live(args: argparse.Namespace, base: VisionConfig
     colors = [c.strip() for c in args.colors.split(",") if c.strip()] if args.colors else names
     unknown = [c for c in colors if c not in names]
     if unknown:
-        raise ValueError(f"--colors: {unknown[0]!r} is not in the base configuration "
+        raise MarksError(f"--colors: {unknown[0]!r} is not in the base configuration "
                          f"({', '.join(names)})")
     from nad.bus_schemas import CameraImage
     from nad.services.vision.core import image_from_message
@@ -212,13 +212,13 @@ def _live(args: argparse.Namespace, base: VisionConfig
         latest["n"] = int(latest["n"]) + 1  # type: ignore[call-overload]
 
     def next_frames(count: int) -> list[np.ndarray]:
-        """``count`` frames arriving after now (ValueError when the stream stays silent)."""
+        """``count`` frames arriving after now (MarksError when the stream stays silent)."""
         out: list[np.ndarray] = []
         seen = int(latest["n"])  # type: ignore[call-overload]
         deadline = time.monotonic() + args.timeout
         while len(out) < count:
             if time.monotonic() > deadline:
-                raise ValueError(f"no camera frame within {args.timeout:g} s: is nad-camera "
+                raise MarksError(f"no camera frame within {args.timeout:g} s: is nad-camera "
                                  "running?")
             node.poll(0.05)
             if int(latest["n"]) > seen:  # type: ignore[call-overload]
@@ -244,7 +244,7 @@ def _prompts(colors: list[str], base: VisionConfig, take: Callable[[], list[np.n
             return False
 
     if not ask("show the plain floor, nothing else in view"):
-        raise ValueError("stopped before the floor was shown")
+        raise MarksError("stopped before the floor was shown")
     floor = take()
     model = floor_model(floor[0])
     shown: list[tuple[str, np.ndarray]] = []
@@ -253,7 +253,7 @@ def _prompts(colors: list[str], base: VisionConfig, take: Callable[[], list[np.n
         how = HOW[spec.kind if spec else "object"].format(c=color)
         while True:
             if not ask(f"{color}: {how}"):
-                raise ValueError(f"stopped before {color} was shown")
+                raise MarksError(f"stopped before {color} was shown")
             frames = take()
             sizes = [int(shown_region(model, im).sum()) for im in frames]
             print(f"{color}: {min(sizes)}-{max(sizes)} px differ from the floor", file=sys.stderr)

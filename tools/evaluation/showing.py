@@ -18,16 +18,19 @@ from nad.bus_schemas.robot import CONTROL_TICK
 from nad.sim.colors import BGR, BRICK_COLORS, PATCH_COLORS
 from nad.sim.world import World
 
-BRICK_AHEAD = (0.12, 0.2)   # m: a brick held this far ahead of the robot's centre (drawn)
+BRICK_AHEAD = (0.12, 0.4)   # m: a brick held this far ahead of the camera, near and far (drawn)
 PATCH_BACK = (0.02, 0.08)   # m: the robot stands this far back from a patch's edge (drawn)
 
 
 @dataclass
 class ShowFrames:
-    """One showing: the floor frame, and per colour its frames (as delivered, BGR)."""
+    """One showing: the floor frame, and per colour its frames (as delivered, BGR), with
+    the ideal render of each (the truth: flat colours)."""
 
     floor: np.ndarray
     shown: list[tuple[str, np.ndarray]]
+    ideal_floor: np.ndarray
+    ideal: list[np.ndarray]
 
 
 def _deliver(world: World, image: np.ndarray, pose: tuple[float, float, float]) -> np.ndarray:
@@ -58,8 +61,10 @@ def _plain_floor_pose(world: World, rng: random.Random) -> tuple[float, float, f
 def show_frames(world: World, rng: random.Random, per_color: int = 1) -> ShowFrames:
     """The frames of one showing of every brick colour and patch colour of ``world``."""
     pose = _plain_floor_pose(world, rng)
-    floor = _deliver(world, world.cam.render(*pose, []), pose)
+    ideal_floor = world.cam.render(*pose, [])
+    floor = _deliver(world, ideal_floor, pose)
     shown: list[tuple[str, np.ndarray]] = []
+    ideal: list[np.ndarray] = []
     x, y, theta = pose
     bricks = {b.color: b.size for b in world.bricks}
     for color, size in bricks.items():
@@ -69,7 +74,8 @@ def show_frames(world: World, rng: random.Random, per_color: int = 1) -> ShowFra
             bx = x + d * math.cos(theta) - side * math.sin(theta)
             by = y + d * math.sin(theta) + side * math.cos(theta)
             view = ("held", bx, by, theta + turn, size, color)
-            shown.append((color, _deliver(world, world.cam.render(x, y, theta, [view]), pose)))
+            ideal.append(world.cam.render(x, y, theta, [view]))
+            shown.append((color, _deliver(world, ideal[-1], pose)))
     patches = {p.color: p for p in world.arena.patches}
     for color, patch in patches.items():
         cx, cy = np.mean(patch.polygon, axis=0)
@@ -78,5 +84,6 @@ def show_frames(world: World, rng: random.Random, per_color: int = 1) -> ShowFra
             a = rng.uniform(-math.pi, math.pi)
             d = 0.6 * radius + rng.uniform(*PATCH_BACK)
             p = (cx + d * math.cos(a), cy + d * math.sin(a), a + math.pi + rng.uniform(-0.2, 0.2))
-            shown.append((color, _deliver(world, world.cam.render(*p, []), p)))
-    return ShowFrames(floor, shown)
+            ideal.append(world.cam.render(*p, []))
+            shown.append((color, _deliver(world, ideal[-1], p)))
+    return ShowFrames(floor, shown, ideal_floor, ideal)
