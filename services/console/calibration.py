@@ -1,5 +1,8 @@
 """Colour calibration in the console's camera panel: grabbed frames, marks, a fit, a saved TOML.
 
+Marks come from the user's rectangles and clicks, or from showing the camera plain floor and
+then each brick and patch in turn (:meth:`Calibration.show`: vision's in_turn finds them).
+
 The frames and marks live in a folder, in exactly the files ``nad vision calibrate`` reads
 (``frames/frame_0000.png`` ..., ``marks.toml`` in the marks format of vision's marks.py), so
 the terminal tool refits from them: ``nad vision calibrate FOLDER/frames --marks
@@ -26,6 +29,7 @@ import numpy as np
 
 from nad.services.vision.calibrate import CalibrationError, Fit, fit, run_frames
 from nad.services.vision.config import VisionConfig
+from nad.services.vision.in_turn import FloorModel, ShowError, color_marks, floor_marks, floor_model
 from nad.services.vision.marks import (
     FLOOR,
     IMAGE_SUFFIXES,
@@ -87,6 +91,8 @@ class Calibration:
         self._version = 0
         self._fits = 0
         self._result: _Result | None = None
+        self._floor: FloorModel | None = None  # the plain floor shown last (show in turn)
+        self._shown: list[str] = []            # what was shown, in order
         self.colors = [{"name": c.name, "kind": c.kind} for c in base.colors]
         self._names = {c["name"] for c in self.colors} | {FLOOR}
         if self._folder is not None:
@@ -164,6 +170,7 @@ class Calibration:
                        "rect": list(m.rect)}
                       for k, m in enumerate(self._marks)],
             "fit": None if r is None else self._fit_summary(r),
+            "showing": {"floor": self._floor is not None, "shown": list(self._shown)},
             "terminal": self._terminal_command(),
         }
 
@@ -214,36 +221,68 @@ class Calibration:
     # ---- changes ----------------------------------------------------------------------------
     def grab(self, image: np.ndarray | None) -> dict[str, Any]:
         """Keep ``image`` (the newest camera frame, BGR) as the next frame."""
-        if image is None:
-            raise CalibrationInputError("no camera frame yet: is nad-camera (or the simulator) "
-                                        "publishing camera/image?", 409)
-        h, w = image.shape[:2]
-        if h * w > MAX_FRAME_PIXELS:
-            raise CalibrationInputError(f"the camera frame is {w}x{h} px, more than the console's "
-                                        f"{MAX_FRAME_PIXELS} px a frame: grab with nad vision grab",
-                                        409)
-        digest = _digest(image)
+        _check_frame(image)
+        assert image is not None
         with self._lock:
-            if len(self._frames) >= MAX_FRAMES:
-                raise CalibrationInputError(f"{MAX_FRAMES} frames grabbed, the most a session "
-                                            "keeps: fit, or remove frames from the folder", 409)
-            if digest in self._hashes:
-                raise CalibrationInputError(f"this frame is already grabbed (frame "
-                                            f"{self._index_of(self._hashes[digest])}): is the "
-                                            "camera still running?", 409)
-            folder = self._ensure_folder()
-            number = 1 + max((int(m.group(1)) for name, _ in self._frames
-                              if (m := re.fullmatch(r"frame_(\d+)\.png", Path(name).name))),
-                             default=-1)
-            path = folder / FRAMES_DIR / f"frame_{number:04d}.png"
-            if not cv2.imwrite(str(path), image):
-                raise CalibrationInputError(f"cannot write {path}", 500)
-            name = str(path.resolve())
-            self._hashes[digest] = name
-            self._frames.append((name, (h, w)))
-            self._frames.sort(key=lambda f: f[0])  # the order read_sources gives the folder
-            self._version += 1
+            name = self._keep(image)
             return {**self._state(), "grabbed": self._index_of(name)}
+
+    def show(self, image: np.ndarray | None, body: Any) -> dict[str, Any]:
+        """``{"color": NAME}``: keep ``image`` (the newest camera frame) as one showing NAME, or
+        plain floor (``"floor"``, shown first), and mark what vision's in_turn finds in it: the
+        floor's region, or the region that differs from the floor shown last."""
+        if not isinstance(body, dict) or set(body) != {"color"}:
+            raise CalibrationInputError("a JSON object {color} is needed (and nothing else)")
+        color = body["color"]
+        if color not in self._names:
+            raise CalibrationInputError(f"field 'color' is {color!r}; allowed: "
+                                        f"{', '.join(sorted(self._names))}")
+        _check_frame(image)
+        assert image is not None
+        with self._lock:
+            model = floor_model(image) if color == FLOOR else self._floor
+            if model is None:
+                raise CalibrationInputError("show the plain floor first: the colours are found "
+                                            "against it", 409)
+            try:
+                found, pixels = floor_marks(0, image) if color == FLOOR else \
+                    color_marks(model, color, 0, image)
+            except ShowError as err:
+                raise CalibrationInputError(str(err).replace(" in frame 0", ""), 422) from None
+            if len(self._marks) + len(found) > MAX_MARKS:
+                raise CalibrationInputError(f"{MAX_MARKS} marks, the most a session keeps", 409)
+            name = self._keep(image)
+            self._marks += [Mark(name, m.color, m.rect) for m in found]
+            self._write_marks()
+            if color == FLOOR:
+                self._floor = model
+            self._shown.append(color)
+            return {**self._state(), "grabbed": self._index_of(name),
+                    "shown": {"color": color, "pixels": pixels, "marks": len(found)}}
+
+    def _keep(self, image: np.ndarray) -> str:
+        """Write ``image`` as the next frame file of the folder (under the lock): its path."""
+        if len(self._frames) >= MAX_FRAMES:
+            raise CalibrationInputError(f"{MAX_FRAMES} frames grabbed, the most a session "
+                                        "keeps: fit, or remove frames from the folder", 409)
+        digest = _digest(image)
+        if digest in self._hashes:
+            raise CalibrationInputError(f"this frame is already grabbed (frame "
+                                        f"{self._index_of(self._hashes[digest])}): is the "
+                                        "camera still running?", 409)
+        folder = self._ensure_folder()
+        number = 1 + max((int(m.group(1)) for name, _ in self._frames
+                          if (m := re.fullmatch(r"frame_(\d+)\.png", Path(name).name))),
+                         default=-1)
+        path = folder / FRAMES_DIR / f"frame_{number:04d}.png"
+        if not cv2.imwrite(str(path), image):
+            raise CalibrationInputError(f"cannot write {path}", 500)
+        name = str(path.resolve())
+        self._hashes[digest] = name
+        self._frames.append((name, image.shape[:2]))
+        self._frames.sort(key=lambda f: f[0])  # the order read_sources gives the folder
+        self._version += 1
+        return name
 
     def _index_of(self, name: str) -> int:
         return next(i for i, (n, _) in enumerate(self._frames) if n == name)
@@ -338,6 +377,17 @@ class Calibration:
             path = self._ensure_folder() / name
             path.write_text(r.fit.toml(r.fit.kept), encoding="utf-8")
             return {**self._state(), "saved": str(path), "command": f"nad-vision --config {path}"}
+
+
+def _check_frame(image: np.ndarray | None) -> None:
+    """A camera frame the session can keep (there is one, within the size bound)."""
+    if image is None:
+        raise CalibrationInputError("no camera frame yet: is nad-camera (or the simulator) "
+                                    "publishing camera/image?", 409)
+    h, w = image.shape[:2]
+    if h * w > MAX_FRAME_PIXELS:
+        raise CalibrationInputError(f"the camera frame is {w}x{h} px, more than the console's "
+                                    f"{MAX_FRAME_PIXELS} px a frame: grab with nad vision grab", 409)
 
 
 def _digest(image: np.ndarray) -> str:

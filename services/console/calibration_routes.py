@@ -4,6 +4,8 @@
     GET  /calibration/frames/N.png             a grabbed frame as kept in the folder
     GET  /calibration/masks/FIT/COLOR/N.png    a colour's mask on frame N in fit number FIT
     POST /calibration/grab                     keep the newest camera frame
+    POST /calibration/show                     {color}: keep the newest frame as showing the colour
+                                               (or "floor"), marking what is found in it
     POST /calibration/marks                    {frame, color, rect: [x, y, w, h] | point: [x, y]}
     POST /calibration/marks/delete             {index}
     POST /calibration/frames/delete            {frame}: the frame (its file) and its marks
@@ -90,6 +92,13 @@ def calibration_routes(session: Calibration, newest_frame: Callable[[], np.ndarr
             announce(f"calibration frames and marks go to {state['folder']}")
         return state
 
+    def show(data: Any) -> dict[str, Any]:
+        fresh = session.folder is None
+        state = session.show(newest_frame(), data)
+        if fresh:
+            announce(f"calibration frames and marks go to {state['folder']}")
+        return state
+
     def save(data: Any) -> dict[str, Any]:
         state = session.save(data)
         announce(f"calibration saved to {state['saved']}; run vision with it: {state['command']}")
@@ -106,6 +115,7 @@ def calibration_routes(session: Calibration, newest_frame: Callable[[], np.ndarr
               png_call(lambda r: session.mask_png(r.path_params["fit"], r.path_params["color"],
                                                   r.path_params["index"]))),
         Route("/calibration/grab", json_call(grab), methods=["POST"]),
+        Route("/calibration/show", json_call(show), methods=["POST"]),
         Route("/calibration/marks", json_call(session.add_mark), methods=["POST"]),
         Route("/calibration/marks/delete", json_call(session.remove_mark), methods=["POST"]),
         Route("/calibration/frames/delete", json_call(session.remove_frame), methods=["POST"]),

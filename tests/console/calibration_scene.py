@@ -22,8 +22,9 @@ from nad.services.console.server import ConsoleServer
 from nad.services.organization.node import DEFAULT_NETWORK
 from nad.services.vision.config import VisionConfig
 from nad.services.vision.geometry import default_camera_model
-from nad.services.vision.marks import Mark
+from nad.services.vision.marks import FLOOR, Mark
 from nad.tools.evaluation.frames import arena_world, realistic, scene_frames, user_marks
+from nad.tools.evaluation.showing import show_frames
 
 FRAMES = 6
 
@@ -59,3 +60,12 @@ def console_server(folder: Path | None, announced: list[str] | None = None
     server = ConsoleServer(core, hello, lambda _req: {"accepted": False, "message": "no bus"},
                            calibration=Calibration(VisionConfig.default(), folder), announce=say)
     return core, server
+
+
+def make_showing() -> tuple[Scene, list[str]]:
+    """The same arena and draw filmed while a user shows plain floor, then each brick and patch
+    in turn (tools/evaluation/showing.py): the frames, and what each one shows."""
+    world = arena_world(3, 0, realism="harsh")
+    shown = show_frames(world, random.Random(1))
+    return Scene([shown.floor, *(im for _, im in shown.shown)], {}), \
+        [FLOOR, *(c for c, _ in shown.shown)]

@@ -1,5 +1,6 @@
 // Colour calibration in the camera panel: grab the live frame, drag rectangles (or click) on it
-// naming their colour, fit with vision's fitter, look at each colour's mask, save the TOML.
+// naming their colour (or show the floor, then each brick and patch in turn, and let vision find
+// them), fit with vision's fitter, look at each colour's mask, save the TOML.
 // Everything lives on the console server (/calibration/...): this page only draws and asks.
 "use strict";
 
@@ -8,7 +9,8 @@
   const esc = (s) => String(s).replace(/[&<>"]/g, (c) => ({ "&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;" }[c]));
   // location.search carries the token (?token=...) when the console needs one
   const url = (path) => path + location.search;
-  const calib = { state: null, frame: null, color: null, image: null, drag: null, liveTimer: null };
+  const calib = { state: null, frame: null, color: null, image: null, drag: null, liveTimer: null,
+    step: 0, found: [] };
   window.nadCalibration = calib;  // for tests
 
   const sheet = document.createElement("div");
@@ -32,6 +34,15 @@
         <h3>marks on this frame</h3>
         <ol id="calib-marks" class="calib-marks"></ol>
         <button id="calib-drop" title="remove this frame and its marks (from the folder too)">Remove this frame</button>
+        <h3>or show each in turn</h3>
+        <div id="calib-show" class="calib-show">
+          <p class="hint" id="calib-show-step"></p>
+          <div class="buttons">
+            <button id="calib-show-take" class="primary" title="keep the newest camera frame as this step and find the colour in it">Capture</button>
+            <button id="calib-show-skip" title="go on to the next colour without capturing this one">skip</button>
+          </div>
+          <ol id="calib-show-done" class="calib-marks"></ol>
+        </div>
       </div>
       <div class="calib-main"><div class="calib-work">
         <div id="calib-frames" class="calib-frames"></div>
@@ -112,9 +123,35 @@
     document.querySelectorAll("#calib-marks button.x").forEach((b) => { b.onclick = () => act("/calibration/marks/delete", { index: Number(b.dataset.index) }); });
     $("calib-drop").disabled = calib.frame === null;
     loadFrame();
+    renderShow(s);
     renderFit(s);
     $("calib-terminal").textContent = s.terminal ? `The same files in the terminal: ${s.terminal}` : "";
   }
+
+  // ---- show in turn: plain floor, then each colour; vision finds each in its frame ----------------
+  const steps = (s) => [s.floor, ...s.colors.map((c) => c.name)];
+  function howTo(name, s) {
+    if (name === s.floor) return "Point the camera at plain floor, nothing else in view";
+    const c = s.colors.find((x) => x.name === name);
+    return c && c.kind === "ground" ? `Put the camera over the ${name} patch, filling most of the view`
+      : `Hold the ${name} brick in front of the camera, filling a good part of the view`;
+  }
+  function renderShow(s) {
+    const all = steps(s), name = all[calib.step];
+    $("calib-show-step").textContent = name === undefined
+      ? "Every colour shown: press Fit." : `${calib.step + 1}/${all.length}: ${howTo(name, s)}, then Capture.`;
+    $("calib-show-take").disabled = name === undefined;
+    $("calib-show-skip").disabled = name === undefined || name === s.floor;
+    $("calib-show-take").dataset.color = name || "";
+    $("calib-show-done").innerHTML = calib.found.map((f) => `<li><span class="sw" style="background:${ink(f.color, s)}"></span>
+      ${esc(f.color)} <span class="sub">${f.pixels} px, ${f.marks} marks</span></li>`).join("");
+  }
+  $("calib-show-take").onclick = async () => {
+    const color = steps(calib.state)[calib.step];
+    const s = await act("/calibration/show", { color });
+    if (s && s.shown) { calib.found.push(s.shown); calib.step += 1; renderShow(s); }
+  };
+  $("calib-show-skip").onclick = () => { calib.step += 1; renderShow(calib.state); };
 
   function renderFit(s) {
     const f = s.fit, refusal = $("calib-refusal"), result = $("calib-result"), masks = $("calib-masks");
