@@ -68,7 +68,8 @@ def _showing(folder: Path, profile: str, seed: int, per_color: int) -> Path:
     return config
 
 
-def _held_out(folder: Path, profile: str, seed: int, count: int, config: Path) -> Score:
+def _held_out(folder: Path, profile: str, seed: int, count: int, config: Path
+              ) -> tuple[Score, Score]:
     """Frames of arena ``seed``: written with labels, checked with ``nad vision check``; the
     truth-based score of the fitted and the built-in configuration."""
     world = arena_world(seed, 0, realism=profile)
@@ -93,7 +94,7 @@ def _held_out(folder: Path, profile: str, seed: int, count: int, config: Path) -
     builtin = score(VisionCore(), frames, lambda f: by_id[id(f)])
     print(f"    truth, fitted:   {fitted.lines()[-1]}")
     print(f"    truth, built-in: {builtin.lines()[-1]}")
-    return fitted
+    return fitted, builtin
 
 
 def main() -> int:
@@ -110,10 +111,13 @@ def main() -> int:
         folder = Path(args.out) / profile
         print(f"== {profile}: showing on arena {args.fit_seed}, {args.per_color} frame(s) a colour")
         config = _showing(folder, profile, args.fit_seed, args.per_color)
-        total = Score()
+        total, builtin = Score(), Score()
         for seed in seeds:
-            total.add(_held_out(folder, profile, seed, args.frames, config))
-        print(f"  {profile}, all held-out arenas: {total.lines()[-1]}")
+            fitted, shipped = _held_out(folder, profile, seed, args.frames, config)
+            total.add(fitted)
+            builtin.add(shipped)
+        print(f"  {profile}, all held-out arenas, fitted:   {total.lines()[-1]}")
+        print(f"  {profile}, all held-out arenas, built-in: {builtin.lines()[-1]}")
     return 0
 
 
