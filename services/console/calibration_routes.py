@@ -57,6 +57,19 @@ async def _body(request: Request) -> Any:
         raise CalibrationInputError(f"the body is not JSON: {err}") from None
 
 
+def _taking(session: Calibration, newest_frame: Callable[[], np.ndarray | None],
+            announce: Callable[[str], None],
+            work: Callable[[np.ndarray | None, Any], dict[str, Any]]) -> Callable[[Any], dict[str, Any]]:
+    """A session call on the newest camera frame; a temporary folder it makes is said."""
+    def call(data: Any) -> dict[str, Any]:
+        fresh = session.folder is None
+        state = work(newest_frame(), data)
+        if fresh:
+            announce(f"calibration frames and marks go to {state['folder']}")
+        return state
+    return call
+
+
 def calibration_routes(session: Calibration, newest_frame: Callable[[], np.ndarray | None],
                        announce: Callable[[str], None], on_bad: Callable[[str], None]) -> list[Route]:
     """The routes over ``session``. ``newest_frame``: the camera frame the console holds (BGR,
@@ -85,20 +98,6 @@ def calibration_routes(session: Calibration, newest_frame: Callable[[], np.ndarr
             return Response(png, media_type="image/png", headers={"Cache-Control": "no-store"})
         return endpoint
 
-    def grab(_data: Any) -> dict[str, Any]:
-        fresh = session.folder is None
-        state = session.grab(newest_frame())
-        if fresh:  # a temporary folder, made now: say where
-            announce(f"calibration frames and marks go to {state['folder']}")
-        return state
-
-    def show(data: Any) -> dict[str, Any]:
-        fresh = session.folder is None
-        state = session.show(newest_frame(), data)
-        if fresh:
-            announce(f"calibration frames and marks go to {state['folder']}")
-        return state
-
     def save(data: Any) -> dict[str, Any]:
         state = session.save(data)
         announce(f"calibration saved to {state['saved']}; run vision with it: {state['command']}")
@@ -114,8 +113,11 @@ def calibration_routes(session: Calibration, newest_frame: Callable[[], np.ndarr
         Route("/calibration/masks/{fit:int}/{color:str}/{index:int}.png",
               png_call(lambda r: session.mask_png(r.path_params["fit"], r.path_params["color"],
                                                   r.path_params["index"]))),
-        Route("/calibration/grab", json_call(grab), methods=["POST"]),
-        Route("/calibration/show", json_call(show), methods=["POST"]),
+        Route("/calibration/grab", json_call(_taking(session, newest_frame, announce,
+                                                     lambda image, _d: session.grab(image))),
+              methods=["POST"]),
+        Route("/calibration/show", json_call(_taking(session, newest_frame, announce, session.show)),
+              methods=["POST"]),
         Route("/calibration/marks", json_call(session.add_mark), methods=["POST"]),
         Route("/calibration/marks/delete", json_call(session.remove_mark), methods=["POST"]),
         Route("/calibration/frames/delete", json_call(session.remove_frame), methods=["POST"]),

@@ -192,7 +192,8 @@ def region_rects(mask: np.ndarray) -> list[tuple[int, int, int, int]]:
     h, w = mask.shape
     cell = max(1, math.ceil(max(h, w) / RECT_GRID))
     hh, ww = h // cell, w // cell
-    grid = mask[:hh * cell, :ww * cell].reshape(hh, cell, ww, cell).all(axis=(1, 3))
+    grid: np.ndarray = np.asarray(
+        mask[:hh * cell, :ww * cell].reshape(hh, cell, ww, cell).all(axis=(1, 3)))
     out: list[tuple[int, int, int, int]] = []
     first = 0
     while len(out) < MAX_RECTS:

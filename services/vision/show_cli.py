@@ -127,7 +127,8 @@ def _write_frames(folder: Path, floor: list[np.ndarray], shown: list[tuple[str, 
     """The frames as PNG files named so that a folder read gives them in this order."""
     folder.mkdir(parents=True, exist_ok=True)
     named = [(FLOOR, im) for im in floor] + shown
-    paths, count = [], {}
+    paths: list[str] = []
+    count: dict[str, int] = {}
     for i, (color, image) in enumerate(named):
         k = count[color] = count.get(color, -1) + 1
         path = folder / f"{i:02d}_{color}_{k}.png"
