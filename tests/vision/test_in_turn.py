@@ -154,7 +154,7 @@ def _write(harsh, tmp_path):
     _, shown = harsh
     cv2.imwrite(str(tmp_path / "floor.png"), shown.floor)
     args = []
-    for color in COLORS:
+    for color in sorted(COLORS):
         folder = tmp_path / color
         folder.mkdir()
         for i, image in enumerate(im for c, im in shown.shown if c == color):
@@ -180,6 +180,28 @@ def test_show_command_writes_config_frames_marks_and_masks(harsh, tmp_path, caps
     assert _run("vision", "calibrate", str(tmp_path / "camera-frames"), "--marks",
                 str(out.with_suffix(".marks.toml")), "--out", str(again)) == 0
     assert again.read_text() == out.read_text()
+
+
+def test_show_command_takes_a_video_per_colour_evenly_spaced(harsh, tmp_path, capsys):
+    shows = _write(harsh, tmp_path)
+    _, shown = harsh
+    red = [im for c, im in shown.shown if c == "red"]
+    h, w = red[0].shape[:2]
+    video = tmp_path / "red.avi"
+    writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"MJPG"), 10, (w, h))
+    for image in [red[0]] * 4 + [red[1]] * 4:  # 8 frames: the brick held, then turned
+        writer.write(image)
+    writer.release()
+    args = [a if not a.startswith("red=") else f"red={video}" for a in shows]
+    out = tmp_path / "camera.toml"
+    assert _run("vision", "show", "--floor", str(tmp_path / "floor.png"), *args,
+                "--per-color", "2", "--out", str(out)) == 0
+    assert "red" in capsys.readouterr().err
+    used = [cv2.imread(str(p)).astype(int)
+            for p in sorted((tmp_path / "camera-frames").glob("*_red_*.png"))]
+    assert len(used) == 2  # the first and the last of the 8: held, then turned
+    assert np.abs(used[0] - red[0]).mean() < 3 and np.abs(used[1] - red[1]).mean() < 3
+    assert load_vision_config(out).color("red") is not None
 
 
 def test_show_command_refuses_and_rejects_bad_arguments_with_exit_2(harsh, tmp_path, capsys):
