@@ -11,8 +11,10 @@ Pure and deterministic: frames (BGR arrays) in, marks out.
 2. In a frame showing a colour, the pixels whose chroma differs from the floor's (beyond the
    floor's own spread, and where the floor frame is from the same view, from the floor pixel
    at the same place too) form regions; the largest one is what is shown. Its pixels on their
-   main hue (a hand or a shadow at its edge is another hue) again give the largest region,
-   which is eroded to stay inside.
+   main hue (something of another colour touching it is left out) again give the largest
+   region, cut where its chroma difference falls to half (the middle of a blurred edge) and
+   eroded to stay inside. A hand is close to red's and yellow's hue: the brick is best shown
+   on the floor, or held by an edge.
 3. That region, and the floor frame's floor (chroma and brightness as the floor's), are
    covered by a few rectangles inside them (the largest inscribed ones): the marks.
 

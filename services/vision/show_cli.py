@@ -31,7 +31,8 @@ from nad.services.vision.in_turn import (
 from nad.services.vision.marks import FLOOR, MarksError, read_sources, write_marks
 
 KINDS: tuple[str, ...] = get_args(Kind)
-HOW = {"object": "hold the {c} brick in front of the camera, filling a good part of the view",
+HOW = {"object": "put the {c} brick on the floor in front of the camera (or hold it by an edge: a "
+                  "hand is found too when it is larger), filling a good part of the view",
        "ground": "put the camera over the {c} patch, the patch filling most of the view"}
 
 
@@ -40,7 +41,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         sub, "show", _show, help="fit the colours by showing the camera each brick and patch in turn",
         formatter_class=argparse.RawDescriptionHelpFormatter,
         description="Calibrate without marking: show the camera plain floor, then each brick "
-                    "(held in front of it) and each ground patch (the camera over it), one at a "
+                    "(on the floor in front of it) and each ground patch (the camera over it), one at a "
                     "time, under the light the robot will work in. The colour's region is found "
                     "as what differs from the floor; the frames used and their marks are written "
                     "(refit or edit them with nad vision calibrate), then the fit as nad vision "

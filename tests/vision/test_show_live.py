@@ -71,7 +71,7 @@ def test_live_showing_asks_for_each_colour_and_fits_from_the_stream(bus, tmp_pat
             thread.join(5)
     assert code == 0
     assert prompts[0].startswith("show the plain floor")
-    assert any(p.startswith("red: hold the red brick") for p in prompts)
+    assert any(p.startswith("red: put the red brick on the floor") for p in prompts)
     assert any(p.startswith("lightgreen: put the camera over the lightgreen patch") for p in prompts)
     marks = load_marks(out.with_suffix(".marks.toml"))
     assert {m.color for m in marks} == {FLOOR, *colors}

@@ -134,7 +134,7 @@
     if (name === s.floor) return "Point the camera at plain floor, nothing else in view";
     const c = s.colors.find((x) => x.name === name);
     return c && c.kind === "ground" ? `Put the camera over the ${name} patch, filling most of the view`
-      : `Hold the ${name} brick in front of the camera, filling a good part of the view`;
+      : `Put the ${name} brick on the floor in front of the camera (or hold it by an edge), filling a good part of the view`;
   }
   function renderShow(s) {
     const all = steps(s), name = all[calib.step];
