@@ -35,6 +35,7 @@ NEAR = 0.004       # m
 SHIFT = 4          # cv2 sub-pixel bits
 SCALE = 1 << SHIFT
 LIGHT = (0.45, 0.89)  # horizontal light direction, arena frame: faces toward it are brighter
+Light = tuple[float, float]  # such a direction (a realism profile may turn it: lighting.shading_turn)
 
 
 def camera_model(spec: CameraSpec) -> CameraModel:
@@ -43,9 +44,18 @@ def camera_model(spec: CameraSpec) -> CameraModel:
                                 forward=spec.forward)
 
 
-def _face_shade(nx: float, ny: float, depth: float = 0.2) -> float:
+def shading_light(turn: float) -> Light:
+    """Today's light direction on the faces turned by ``turn`` rad (exactly LIGHT for 0, so
+    the ideal world renders bit for bit as before)."""
+    if turn == 0:
+        return LIGHT
+    c, s = math.cos(turn), math.sin(turn)
+    return LIGHT[0] * c - LIGHT[1] * s, LIGHT[0] * s + LIGHT[1] * c
+
+
+def _face_shade(nx: float, ny: float, depth: float = 0.2, light: Light = LIGHT) -> float:
     """Brightness factor of a vertical face with outward normal (nx, ny)."""
-    return 1.0 - depth + depth * (nx * LIGHT[0] + ny * LIGHT[1])
+    return 1.0 - depth + depth * (nx * light[0] + ny * light[1])
 
 
 @dataclass
@@ -61,12 +71,12 @@ class _Prism:
     first: int = 0
 
     @classmethod
-    def build(cls, footprint: np.ndarray, height: float, color: tuple) -> _Prism:
+    def build(cls, footprint: np.ndarray, height: float, color: tuple, light: Light = LIGHT) -> _Prism:
         edges = np.roll(footprint, -1, axis=0) - footprint
         normals = np.stack([edges[:, 1], -edges[:, 0]], axis=1)
         normals /= np.linalg.norm(normals, axis=1, keepdims=True)
         offsets = np.einsum("ij,ij->i", normals, footprint)
-        sides = [shade(color, _face_shade(nx, ny)) for nx, ny in normals]
+        sides = [shade(color, _face_shade(nx, ny, light=light)) for nx, ny in normals]
         return cls(footprint, height, normals, offsets, sides, shade(color, 1.0))
 
     def vertices(self) -> np.ndarray:
@@ -107,11 +117,11 @@ def clip_near(poly: np.ndarray) -> np.ndarray:
     return np.array(out) if out else np.zeros((0, 3))
 
 
-def _robot_prism(x: float, y: float, theta: float) -> tuple[_Prism, np.ndarray]:
+def _robot_prism(x: float, y: float, theta: float, light: Light = LIGHT) -> tuple[_Prism, np.ndarray]:
     """Another robot as the camera sees it: its body disc as an octagon, BODY_HEIGHT tall."""
     a = theta + np.arange(8) * (np.pi / 4) + np.pi / 8
     r = BODY_RADIUS / math.cos(math.pi / 8)  # the octagon encloses the disc
-    prism = _Prism.build(np.c_[x + r * np.cos(a), y + r * np.sin(a)], BODY_HEIGHT, BGR["robot"])
+    prism = _Prism.build(np.c_[x + r * np.cos(a), y + r * np.sin(a)], BODY_HEIGHT, BGR["robot"], light)
     return prism, prism.vertices()
 
 
@@ -119,8 +129,8 @@ class Camera:
     """Pinhole renderer of one arena: floor, patches, walls, obstacles, bricks and other robots
     drawn back to front as a BGR uint8 image from a robot's pose (``render``)."""
 
-    def __init__(self, spec: CameraSpec, arena: Arena):
-        self.spec = spec
+    def __init__(self, spec: CameraSpec, arena: Arena, light: Light = LIGHT):
+        self.spec, self.light = spec, light
         self.model = camera_model(spec)
         m = self.model
         self.size = (spec.image_height, spec.image_width)
@@ -135,9 +145,9 @@ class Camera:
             a, b = arena.corners[i], arena.corners[(i + 1) % 4]
             inward = np.array([-(b - a)[1], (b - a)[0]]) / np.linalg.norm(b - a)
             quad = np.array([[*a, 0.0], [*b, 0.0], [*b, wh], [*a, wh]])
-            walls.append((quad, shade(BGR["wall"], _face_shade(inward[0], inward[1], depth=0.06)), True))
+            walls.append((quad, shade(BGR["wall"], _face_shade(inward[0], inward[1], 0.06, light)), True))
         self._polys = flats + walls
-        self._obstacles = [_Prism.build(o.footprint, o.height, BGR[o.color]) for o in arena.obstacles]
+        self._obstacles = [_Prism.build(o.footprint, o.height, BGR[o.color], light) for o in arena.obstacles]
         parts = [p for p, _, _ in self._polys] + [o.vertices() for o in self._obstacles]
         start = 0
         self._poly_first = []
@@ -167,7 +177,7 @@ class Camera:
         if cached is not None and cached[0] == view:
             return cached[1], cached[2]
         _, x, y, theta, size, color = view
-        prism = _Prism.build(rectangle(x, y, size, size, theta), size, BGR[color])
+        prism = _Prism.build(rectangle(x, y, size, size, theta), size, BGR[color], self.light)
         verts = prism.vertices()
         self._brick_cache[name] = (view, prism, verts)
         return prism, verts
@@ -184,7 +194,7 @@ class Camera:
         prisms = list(self._obstacles)
         extra = []
         start = self._n_static
-        shapes = [self._brick_prism(view) for view in bricks] + [_robot_prism(*r) for r in robots]
+        shapes = [self._brick_prism(view) for view in bricks] + [_robot_prism(*r, self.light) for r in robots]
         for p, verts in shapes:
             p.first = start
             start += len(verts)

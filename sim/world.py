@@ -20,7 +20,7 @@ from nad.bus_schemas import BrickTruth, CameraModel, Odometry, Pose2D
 from nad.sim import layers
 from nad.sim.arena import Arena
 from nad.sim.bricks import Brick
-from nad.sim.camera import BrickView, Camera
+from nad.sim.camera import BrickView, Camera, shading_light
 from nad.sim.geometry import wrap_angle
 from nad.sim.gripper import ARM_ON_FLOOR, Gripper
 from nad.sim.ir import IRArray, Scan
@@ -114,7 +114,7 @@ class World:
         first = self.units[0]
         self.robot, self.gripper_unit, self.ir = first.drive, first.gripper, first.ir
         self._check_overlaps()
-        self.cam = Camera(scenario.camera, self.arena)
+        self.cam = Camera(scenario.camera, self.arena, shading_light(real.lighting.shading_turn))
         m = self.cam.model
         for u in self.units:
             u.effects = CameraEffects(real.camera, scenario.seed, u.index, m.fx)

@@ -72,7 +72,7 @@ class CameraRealism:
 @dataclass(frozen=True)
 class LightingRealism:
     """Lighting of the arena: intensity, a gradient, a tinted second light, floor texture and
-    stains (uniform light by default)."""
+    stains, the direction the faces of things are lit from (uniform light by default)."""
 
     intensity: Value = _f(1.0, 0.05, 20.0)           # main light, relative to today's
     gradient: Value = _f(0.0, 0.0, 1.0)              # relative change centre -> edge
@@ -89,6 +89,8 @@ class LightingRealism:
     stains: Value = _f(0, 0, 50, integer=True)       # number of dark stains on the floor
     stain_radius: Value = _f(0.04, 0.005, 0.5)       # m
     stain_darkness: Value = _f(0.0, 0.0, 1.0)        # relative darkening at a stain's centre
+    shading_turn: Value = _f(0.0, -2 * math.pi, 2 * math.pi)  # rad: the light on the faces of
+    #                      bricks, obstacles and walls turned from today's direction
 
 
 @dataclass(frozen=True)

@@ -8,6 +8,7 @@ from __future__ import annotations
 import math
 from dataclasses import fields
 
+import cv2
 import numpy as np
 import pytest
 
@@ -100,3 +101,31 @@ def test_the_tinted_second_light_colours_the_floor_under_it():
     g = math.exp(-0.75 ** 2 / (2 * 0.2 ** 2))
     assert far == pytest.approx([1 + 0.3 * 0.6 * g, 1 + 0.3 * 0.9 * g, 1 + 0.3 * 1.3 * g])
     assert under[2] > under[0]                      # a tungsten lamp: redder than blue
+
+
+def test_shading_turn_lights_the_faces_from_another_side_and_zero_is_todays():
+    from nad.sim.camera import LIGHT, shading_light
+
+    assert shading_light(0.0) is LIGHT
+    turned = shading_light(math.pi)
+    assert turned == pytest.approx((-LIGHT[0], -LIGHT[1]))
+    today = _task1a_frame("")
+    assert np.array_equal(today, _task1a_frame("[realism.lighting]\nshading_turn = 0.0\n"))
+    flipped = _task1a_frame("[realism.lighting]\nshading_turn = 3.1416\n")
+    changed = np.any(today != flipped, axis=2)
+    assert changed.sum() > 50  # the faces of the brick in view change brightness ...
+    hsv_a = cv2.cvtColor(today, cv2.COLOR_BGR2HSV)[changed].astype(int)
+    hsv_b = cv2.cvtColor(flipped, cv2.COLOR_BGR2HSV)[changed].astype(int)
+    coloured = hsv_a[:, 1] > 100                            # (a brick's, not the grey walls')
+    assert coloured.sum() > 50
+    assert np.abs(hsv_a[coloured, 0] - hsv_b[coloured, 0]).max() <= 2  # ... not their hue
+
+
+def _task1a_frame(realism: str) -> np.ndarray:
+    import tomllib
+
+    from nad.sim.scenario import parse_scenario, scenario_path
+    from nad.sim.world import World
+
+    text = scenario_path("task1a").read_text() + "\n" + realism
+    return World(parse_scenario(tomllib.loads(text), "test.toml")).camera()[0]
