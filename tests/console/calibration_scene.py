@@ -4,7 +4,9 @@ would publish them, and the rectangles a user would mark on them."""
 
 from __future__ import annotations
 
+import contextlib
 import random
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -27,6 +29,7 @@ from nad.tools.evaluation.frames import arena_world, realistic, scene_frames, us
 from nad.tools.evaluation.showing import show_frames
 
 FRAMES = 6
+URL = "http://127.0.0.1:8080"  # the base URL the TestClient tests ask
 
 
 @dataclass
@@ -60,6 +63,31 @@ def console_server(folder: Path | None, announced: list[str] | None = None
     server = ConsoleServer(core, hello, lambda _req: {"accepted": False, "message": "no bus"},
                            calibration=Calibration(VisionConfig.default(), folder), announce=say)
     return core, server
+
+
+@contextlib.contextmanager
+def calibration_sheet(server: ConsoleServer) -> Iterator[tuple[Any, list[str]]]:
+    """``server`` serving on a free loopback port and chromium's page on it with the camera
+    panel's calibration sheet open; the page's script errors collect in the list."""
+    from nad.services.console.server import bind
+    from tests.console.live import browser
+    from tests.helpers.procs import wait_listening
+
+    sock = bind("127.0.0.1", 0)
+    port = sock.getsockname()[1]
+    server.start(sock)
+    try:
+        wait_listening(port)
+        with browser() as b:
+            page = b.new_page(viewport={"width": 1440, "height": 900})
+            errors: list[str] = []
+            page.on("pageerror", lambda e: errors.append(str(e)))
+            page.goto(f"http://127.0.0.1:{port}/")
+            page.click("#calib-open")
+            page.wait_for_selector("#calib-colors .calib-color")
+            yield page, errors
+    finally:
+        server.stop()
 
 
 def make_showing() -> tuple[Scene, list[str]]:

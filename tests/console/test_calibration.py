@@ -19,23 +19,13 @@ from nad.services.runtime.web_access import WebAccess
 from nad.services.vision import cli as vision_cli
 from nad.services.vision.config import VisionConfig, load_vision_config
 from nad.services.vision.marks import MarksError, load_marks
-from tests.console.calibration_scene import console_server, make_scene
+from tests.console.calibration_scene import URL, console_server, make_scene
 from tests.helpers.procs import REPO
-
-URL = "http://127.0.0.1:8080"
 
 
 @pytest.fixture(scope="module")
 def scene():
     return make_scene()
-
-
-@pytest.fixture
-def console(tmp_path):
-    announced: list[str] = []
-    core, server = console_server(tmp_path / "calibration", announced)
-    with TestClient(server.asgi, base_url=URL) as client:
-        yield core, server, client, announced
 
 
 def _grab_all(core, client, scene) -> None:

@@ -9,11 +9,10 @@ import os
 
 import pytest
 
-from nad.services.console.server import bind
 from nad.services.vision.config import load_vision_config
-from tests.console.calibration_scene import console_server, make_scene
-from tests.console.live import browser, needs_chromium, wait_until
-from tests.helpers.procs import REPO, wait_listening
+from tests.console.calibration_scene import calibration_sheet, console_server, make_scene
+from tests.console.live import needs_chromium, wait_until
+from tests.helpers.procs import REPO
 
 pytestmark = [needs_chromium, pytest.mark.timeout(120)]
 # The docs' picture of the sheet after a fit: taken into docs/ when it is missing or when
@@ -61,57 +60,44 @@ def test_marking_rectangles_in_chromium_fits_shows_masks_saves_and_refuses_twins
     scene = make_scene()
     folder = tmp_path / "calibration"
     core, server = console_server(folder)
-    sock = bind("127.0.0.1", 0)
-    port = sock.getsockname()[1]
-    server.start(sock)
-    try:
-        wait_listening(port)
-        with browser() as b:
-            page = b.new_page(viewport={"width": 1440, "height": 900})
-            errors: list[str] = []
-            page.on("pageerror", lambda e: errors.append(str(e)))
-            page.goto(f"http://127.0.0.1:{port}/")
-            page.click("#calib-open")
-            page.wait_for_selector("#calib-colors .calib-color")
-            _grab_every_frame(page, core, scene)
+    with calibration_sheet(server) as (page, errors):
+        _grab_every_frame(page, core, scene)
 
-            width = scene.images[0].shape[1]
-            expected = []
-            for i, ms in scene.marks.items():
-                for m in ms:
-                    _mark(page, i, m.color, m.rect, width)
-                    expected.append({"frame": i, "color": m.color, "rect": list(m.rect)})
-            kept = [{k: m[k] for k in ("frame", "color", "rect")} for m in server.calibration.state()["marks"]]
-            assert kept == expected  # the drags gave exactly the rectangles meant
+        width = scene.images[0].shape[1]
+        expected = []
+        for i, ms in scene.marks.items():
+            for m in ms:
+                _mark(page, i, m.color, m.rect, width)
+                expected.append({"frame": i, "color": m.color, "rect": list(m.rect)})
+        kept = [{k: m[k] for k in ("frame", "color", "rect")} for m in server.calibration.state()["marks"]]
+        assert kept == expected  # the drags gave exactly the rectangles meant
 
-            page.click("#calib-fit")
-            page.wait_for_selector("#calib-result:not([hidden])", timeout=30_000)
-            assert "floor pixels taken for a colour" in page.inner_text("#calib-result")
-            rows = page.locator("#calib-masks .calib-mask-row")
-            assert rows.count() == 6
-            wait_until(lambda: page.evaluate("""() => [...document.querySelectorAll('#calib-masks img')]
-                .every(i => i.complete && i.naturalWidth === 160)"""), 10, "every mask picture loaded")
-            assert page.locator("#calib-masks img").count() == 6 * len(scene.images)
+        page.click("#calib-fit")
+        page.wait_for_selector("#calib-result:not([hidden])", timeout=30_000)
+        assert "floor pixels taken for a colour" in page.inner_text("#calib-result")
+        rows = page.locator("#calib-masks .calib-mask-row")
+        assert rows.count() == 6
+        wait_until(lambda: page.evaluate("""() => [...document.querySelectorAll('#calib-masks img')]
+            .every(i => i.complete && i.naturalWidth === 160)"""), 10, "every mask picture loaded")
+        assert page.locator("#calib-masks img").count() == 6 * len(scene.images)
 
-            if UPDATE:
-                page.screenshot(path=str(SCREENSHOT))
-            page.fill("#calib-save-name", "camera.toml")
-            page.click("#calib-save")
-            page.wait_for_selector("#calib-saved:not([hidden])")
-            saved = folder.resolve() / "camera.toml"
-            assert f"nad-vision --config {saved}" in page.inner_text("#calib-saved")
-            assert load_vision_config(saved).constancy.enabled
+        if UPDATE:
+            page.screenshot(path=str(SCREENSHOT))
+        page.fill("#calib-save-name", "camera.toml")
+        page.click("#calib-save")
+        page.wait_for_selector("#calib-saved:not([hidden])")
+        saved = folder.resolve() / "camera.toml"
+        assert f"nad-vision --config {saved}" in page.inner_text("#calib-saved")
+        assert load_vision_config(saved).constancy.enabled
 
-            # the green brick's rectangle marked once more as lightgreen: refused, naming both
-            i, green = next((i, m) for i, ms in scene.marks.items() for m in ms if m.color == "green")
-            _mark(page, i, "lightgreen", green.rect, width)
-            assert "fit again" in page.inner_text("#calib-result")  # the shown fit is stale now
-            page.click("#calib-fit")
-            page.wait_for_selector("#calib-refusal:not([hidden])", timeout=30_000)
-            text = page.inner_text("#calib-refusal")
-            assert "cannot separate" in text and "green" in text and "lightgreen" in text
-            assert sorted(page.get_attribute("#calib-refusal", "data-colors").split(",")) == ["green", "lightgreen"]
-            assert page.locator("#calib-masks img").count() == 0
-            assert not errors, errors
-    finally:
-        server.stop()
+        # the green brick's rectangle marked once more as lightgreen: refused, naming both
+        i, green = next((i, m) for i, ms in scene.marks.items() for m in ms if m.color == "green")
+        _mark(page, i, "lightgreen", green.rect, width)
+        assert "fit again" in page.inner_text("#calib-result")  # the shown fit is stale now
+        page.click("#calib-fit")
+        page.wait_for_selector("#calib-refusal:not([hidden])", timeout=30_000)
+        text = page.inner_text("#calib-refusal")
+        assert "cannot separate" in text and "green" in text and "lightgreen" in text
+        assert sorted(page.get_attribute("#calib-refusal", "data-colors").split(",")) == ["green", "lightgreen"]
+        assert page.locator("#calib-masks img").count() == 0
+        assert not errors, errors

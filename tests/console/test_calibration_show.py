@@ -11,21 +11,13 @@ from starlette.testclient import TestClient
 from nad.services.console import calibration as calibration_module
 from nad.services.vision.config import load_vision_config
 from nad.services.vision.marks import FLOOR, load_marks
-from tests.console.calibration_scene import console_server, make_showing
-from tests.console.test_calibration import URL, _vision
+from tests.console.calibration_scene import URL, console_server, make_showing
+from tests.console.test_calibration import _vision
 
 
 @pytest.fixture(scope="module")
 def showing():
     return make_showing()
-
-
-@pytest.fixture
-def console(tmp_path):
-    announced: list[str] = []
-    core, server = console_server(tmp_path / "calibration", announced)
-    with TestClient(server.asgi, base_url=URL) as client:
-        yield core, server, client, announced
 
 
 def _show(core, client, scene, i: int, color: str):

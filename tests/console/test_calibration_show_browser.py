@@ -7,12 +7,10 @@ from __future__ import annotations
 
 import pytest
 
-from nad.services.console.server import bind
 from nad.services.vision.config import load_vision_config
 from nad.services.vision.marks import FLOOR
-from tests.console.calibration_scene import console_server, make_showing
-from tests.console.live import browser, needs_chromium, wait_until
-from tests.helpers.procs import wait_listening
+from tests.console.calibration_scene import calibration_sheet, console_server, make_showing
+from tests.console.live import needs_chromium, wait_until
 
 pytestmark = [needs_chromium, pytest.mark.timeout(120)]
 
@@ -23,42 +21,29 @@ def test_showing_each_colour_in_turn_in_chromium_fits_and_saves(tmp_path):
     scene, names = make_showing()
     folder = tmp_path / "calibration"
     core, server = console_server(folder)
-    sock = bind("127.0.0.1", 0)
-    port = sock.getsockname()[1]
-    server.start(sock)
-    try:
-        wait_listening(port)
-        with browser() as b:
-            page = b.new_page(viewport={"width": 1440, "height": 900})
-            errors: list[str] = []
-            page.on("pageerror", lambda e: errors.append(str(e)))
-            page.goto(f"http://127.0.0.1:{port}/")
-            page.click("#calib-open")
-            page.wait_for_selector("#calib-colors .calib-color")
-            assert "plain floor" in page.inner_text("#calib-show-step")
-            assert page.get_attribute("#calib-show-take", "data-color") == FLOOR
-            for i, color in enumerate(names):
-                if i == 1:  # the floor still in view when red is asked for: refused, named
-                    page.click("#calib-show-take")
-                    page.wait_for_selector("#calib-error:not([hidden])")
-                    assert "'red'" in page.inner_text("#calib-error")
-                    assert page.evaluate(STEP_JS) == 1
-                core.on_image(scene.message(i))
-                assert page.get_attribute("#calib-show-take", "data-color") == color
+    with calibration_sheet(server) as (page, errors):
+        assert "plain floor" in page.inner_text("#calib-show-step")
+        assert page.get_attribute("#calib-show-take", "data-color") == FLOOR
+        for i, color in enumerate(names):
+            if i == 1:  # the floor still in view when red is asked for: refused, named
                 page.click("#calib-show-take")
-                wait_until(lambda n=i + 1: page.evaluate(STEP_JS) == n, 10, f"{color} captured")
-            assert page.locator("#calib-show-done li").count() == len(names)
-            assert "press Fit" in page.inner_text("#calib-show-step")
-            kept = {m["color"] for m in server.calibration.state()["marks"]}
-            assert kept == set(names)
-            page.click("#calib-fit")
-            page.wait_for_selector("#calib-result:not([hidden])", timeout=30_000)
-            assert "floor pixels taken for a colour" in page.inner_text("#calib-result")
-            assert page.locator("#calib-masks .calib-mask-row").count() == len(names) - 1
-            page.fill("#calib-save-name", "shown.toml")
-            page.click("#calib-save")
-            page.wait_for_selector("#calib-saved:not([hidden])")
-            assert load_vision_config(folder.resolve() / "shown.toml").constancy.enabled
-            assert not errors, errors
-    finally:
-        server.stop()
+                page.wait_for_selector("#calib-error:not([hidden])")
+                assert "'red'" in page.inner_text("#calib-error")
+                assert page.evaluate(STEP_JS) == 1
+            core.on_image(scene.message(i))
+            assert page.get_attribute("#calib-show-take", "data-color") == color
+            page.click("#calib-show-take")
+            wait_until(lambda n=i + 1: page.evaluate(STEP_JS) == n, 10, f"{color} captured")
+        assert page.locator("#calib-show-done li").count() == len(names)
+        assert "press Fit" in page.inner_text("#calib-show-step")
+        kept = {m["color"] for m in server.calibration.state()["marks"]}
+        assert kept == set(names)
+        page.click("#calib-fit")
+        page.wait_for_selector("#calib-result:not([hidden])", timeout=30_000)
+        assert "floor pixels taken for a colour" in page.inner_text("#calib-result")
+        assert page.locator("#calib-masks .calib-mask-row").count() == len(names) - 1
+        page.fill("#calib-save-name", "shown.toml")
+        page.click("#calib-save")
+        page.wait_for_selector("#calib-saved:not([hidden])")
+        assert load_vision_config(folder.resolve() / "shown.toml").constancy.enabled
+        assert not errors, errors
