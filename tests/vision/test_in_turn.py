@@ -96,7 +96,7 @@ def test_found_marks_are_the_same_every_time(harsh):
 
 
 # this draw of harsh is test_calibrate.py's; from a showing the fit finds 97-99 % of the bricks
-# and patches on such scenes (as from marked frames), measured 97.0 % (webcam), 97.8 % (harsh)
+# and patches on such scenes (as from marked frames), measured 97.8 % (webcam), 98.0 % (harsh)
 @pytest.mark.parametrize(("profile", "rate"), [("webcam", 0.96), ("harsh", 0.96)])
 def test_fit_from_one_showing_finds_the_bricks_and_patches_of_held_out_frames(profile, rate, harsh):
     world, shown = harsh if profile == "harsh" else _showing(profile)
