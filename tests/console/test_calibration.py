@@ -19,23 +19,13 @@ from nad.services.runtime.web_access import WebAccess
 from nad.services.vision import cli as vision_cli
 from nad.services.vision.config import VisionConfig, load_vision_config
 from nad.services.vision.marks import MarksError, load_marks
-from tests.console.calibration_scene import console_server, make_scene
+from tests.console.calibration_scene import URL, console_server, make_scene
 from tests.helpers.procs import REPO
-
-URL = "http://127.0.0.1:8080"
 
 
 @pytest.fixture(scope="module")
 def scene():
     return make_scene()
-
-
-@pytest.fixture
-def console(tmp_path):
-    announced: list[str] = []
-    core, server = console_server(tmp_path / "calibration", announced)
-    with TestClient(server.asgi, base_url=URL) as client:
-        yield core, server, client, announced
 
 
 def _grab_all(core, client, scene) -> None:
@@ -100,17 +90,23 @@ def test_grab_mark_fit_save_and_the_terminal_tool_refits_from_the_same_files(sce
     assert any(saved["command"] in line for line in announced)
     assert load_vision_config(path).constancy.enabled  # a valid configuration
 
+    _check_the_terminal_refits(folder, path, state, n, tmp_path / "terminal.toml")
+    again = Calibration(VisionConfig.default(), folder).state()  # a new console resumes the folder
+    assert again["frames"] == state["frames"] and again["marks"] == state["marks"]
+
+    _check_a_frame_removed(client, scene, core, folder, n)
+
+
+def _check_the_terminal_refits(folder, path, state, n: int, out) -> None:
     # the folder holds what `nad vision calibrate` reads: it refits the very same TOML
     assert len(load_marks(folder / "marks.toml")) == n
-    out = tmp_path / "terminal.toml"
     assert _vision("calibrate", str(folder / "frames"), "--marks", str(folder / "marks.toml"),
                    "--out", str(out)) == 0
     assert out.read_text() == path.read_text()
     assert state["terminal"].startswith(f"nad vision calibrate {folder.resolve() / 'frames'} --marks ")
 
-    again = Calibration(VisionConfig.default(), folder).state()  # a new console resumes the folder
-    assert again["frames"] == state["frames"] and again["marks"] == state["marks"]
 
+def _check_a_frame_removed(client, scene, core, folder, n: int) -> None:
     # a frame removed goes from the folder with its marks; the fit shown is no longer current
     first = scene.marks[min(scene.marks)]
     after = client.post("/calibration/frames/delete", json={"frame": min(scene.marks)}).json()

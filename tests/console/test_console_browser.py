@@ -21,6 +21,7 @@ from nad.services.organization.network import load_network
 from nad.services.organization.node import DEFAULT_NETWORK
 from tests.console.live import SHOWN_JS, BusWatch, browser, needs_chromium, stop_process, wait_until
 from tests.helpers.procs import REPO, ProcessGroup, bus_env, free_port, router_args, wait_listening
+from tests.helpers.runs import GOAL_1A
 
 pytestmark = [needs_chromium, pytest.mark.timeout(150)]
 
@@ -63,8 +64,7 @@ def system(tmp_path_factory):
         wait_listening(port)
         env = bus_env(port)
         procs.python("console", "-m", "nad.services.console", "--port", str(web), "--scenario", "task1a", env=env)
-        procs.python("organization", *ORG, "--goal", "deliver", "--goal-param", "object=green",
-                     "--goal-param", "ground=lightblue", env=env)
+        procs.python("organization", *ORG, *GOAL_1A, env=env)
         procs.python("vision", "-m", "nad.services.vision", "--sim-time", env=env)
         procs.python("motion", "-m", "nad.services.motion", "--sim-time", env=env)
         wait_listening(web, timeout_s=30)  # four services importing at once on a loaded host: > 10 s once
@@ -120,15 +120,7 @@ def test_page_follows_the_network_through_task_1a(system, page, tmp_path):
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline:
         newest = watch.latest[0]
-        t0 = time.monotonic()
-        # The page catches up with the newest state (how fast is bench/bench_console.py's to
-        # measure; the bound here only has to hold on a loaded shared host).
-        view = wait_until(lambda n=newest: (v := shown(page))["step"] is not None and v["step"] >= n and v,
-                          FOLLOW_S, f"the page showing step {newest} (the newest org/state)", period_s=0.02)
-        assert time.monotonic() - t0 <= FOLLOW_S
-        step = view["step"]
-        expected = wait_until(lambda s=step: watch.states_at(s), FOLLOW_S, f"org/state {step}")
-        assert view["states"] == expected, f"step {view['step']}: page and org/state differ"
+        view = _page_at_newest(page, watch, newest)
         checks += 1
         for label in WATCHED:
             seen[label].add(view["states"][label])
@@ -142,6 +134,33 @@ def test_page_follows_the_network_through_task_1a(system, page, tmp_path):
             break
         time.sleep(0.15)
     assert "excited" in seen["iDelivered"], "the goal was not reached on the page"
+    _check_what_the_page_drew(page, seen, checks, camera_seqs, overlays)
+    # vision's selection fields beside the network: the green target's field got its plot
+    wait_until(lambda: page.locator('#fields figure[data-color="green"] canvas').count() == 1, 5,
+               "the green selection field plotted")
+    assert "green:" in page.inner_text("#fields")
+    assert screenshot and picture.stat().st_size > 50_000
+    wait_until(lambda: page.locator("#goal-status li[data-state=reached]").count() == 1, 3,
+               "the reached goal in the page's org/goal/status")
+
+
+def _page_at_newest(page, watch, newest: int) -> dict:
+    """What the page shows once it has caught up with step ``newest``, checked against org/state."""
+    t0 = time.monotonic()
+    # The page catches up with the newest state (how fast is bench/bench_console.py's to
+    # measure; the bound here only has to hold on a loaded shared host).
+    view = wait_until(lambda n=newest: (v := shown(page))["step"] is not None and v["step"] >= n and v,
+                      FOLLOW_S, f"the page showing step {newest} (the newest org/state)", period_s=0.02)
+    assert time.monotonic() - t0 <= FOLLOW_S
+    step = view["step"]
+    expected = wait_until(lambda s=step: watch.states_at(s), FOLLOW_S, f"org/state {step}")
+    assert view["states"] == expected, f"step {view['step']}: page and org/state differ"
+    return view
+
+
+def _check_what_the_page_drew(page, seen: dict, checks: int, camera_seqs: set, overlays: int) -> None:
+    """Every state the page drew changed as the network's did; the camera image updated, with
+    detections drawn on it."""
     shown_states = page.evaluate("() => window.recorded")
     # Every state the page drew, not only the samples, for the neurons that stay on long enough
     # to be drawn however loaded the machine: default is on for ~14 steps (0.3 s at --rate 2)
@@ -155,13 +174,6 @@ def test_page_follows_the_network_through_task_1a(system, page, tmp_path):
     assert len(camera_seqs - {"-1"}) >= 5, "the camera image did not update"
     assert page.evaluate("document.querySelector('#camera').naturalWidth") == 160
     assert overlays >= 1, "no detection drawn on the camera image"
-    # vision's selection fields beside the network: the green target's field got its plot
-    wait_until(lambda: page.locator('#fields figure[data-color="green"] canvas').count() == 1, 5,
-               "the green selection field plotted")
-    assert "green:" in page.inner_text("#fields")
-    assert screenshot and picture.stat().st_size > 50_000
-    wait_until(lambda: page.locator("#goal-status li[data-state=reached]").count() == 1, 3,
-               "the reached goal in the page's org/goal/status")
 
 
 def test_goals_from_the_page(system, page):

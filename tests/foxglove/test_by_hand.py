@@ -26,6 +26,7 @@ from nad.services.runtime import BusSettings, Node
 from tests.console.live import wait_until
 from tests.foxglove.test_recording import alerts
 from tests.helpers.procs import bus_env, free_port, wait_listening
+from tests.helpers.runs import GOAL_1A
 
 pytestmark = pytest.mark.timeout(240)
 CAMERA = "nad/khepera/camera/image"  # served only as foxglove/camera_image
@@ -112,6 +113,20 @@ def _stop_console_heard_on_the_bus(console, port: int) -> None:
     console.wait(timeout=20)
 
 
+def _start_task_1a(procs, env, out):
+    """Recorder (into ``out``), console, the lockstep services and the simulator (22 s of task
+    1A) by hand, as separate commands; (the console's process, the simulator's)."""
+    procs.python("recorder", "-m", "nad.tools.nad", "record", "-o", str(out), env=env)
+    console = procs.python("console", "-m", "nad.tools.nad", "console", "--port", "0", "--scenario",
+                           "task1a", env=env)
+    procs.python("organization", "-m", "nad.services.organization", "--lockstep", *GOAL_1A, env=env)
+    procs.python("vision", "-m", "nad.services.vision", "--lockstep", env=env)
+    procs.python("motion", "-m", "nad.services.motion", "--lockstep", env=env)
+    sim = procs.python("sim", "-m", "nad.services.sim", "--scenario", "task1a", "--lockstep", "--duration",
+                       "22", "--wait-for", "organization,vision,motion,recorder,foxglove,console", env=env)
+    return console, sim
+
+
 def test_a_client_from_before_the_run_sees_everything_and_the_recording_has_one_clock(procs, tmp_path):
     port, fport = free_port(), free_port()
     env = bus_env(port)
@@ -124,15 +139,7 @@ def test_a_client_from_before_the_run_sees_everything_and_the_recording_has_one_
     try:
         assert client.hello.wait(10)
         out = tmp_path / "by-hand.mcap"
-        procs.python("recorder", "-m", "nad.tools.nad", "record", "-o", str(out), env=env)
-        console = procs.python("console", "-m", "nad.tools.nad", "console", "--port", "0", "--scenario",
-                               "task1a", env=env)
-        procs.python("organization", "-m", "nad.services.organization", "--lockstep", "--goal", "deliver",
-                     "--goal-param", "object=green", "--goal-param", "ground=lightblue", env=env)
-        procs.python("vision", "-m", "nad.services.vision", "--lockstep", env=env)
-        procs.python("motion", "-m", "nad.services.motion", "--lockstep", env=env)
-        sim = procs.python("sim", "-m", "nad.services.sim", "--scenario", "task1a", "--lockstep", "--duration",
-                           "22", "--wait-for", "organization,vision,motion,recorder,foxglove,console", env=env)
+        console, sim = _start_task_1a(procs, env, out)
         assert sim.wait(timeout=180) == 0, procs.errors("sim")[-2000:]
         _stop_console_heard_on_the_bus(console, port)
         recorder = next(p for n, p in procs.procs if n == "recorder")
@@ -143,6 +150,12 @@ def test_a_client_from_before_the_run_sees_everything_and_the_recording_has_one_
     finally:
         client.stop()
 
+    _check_every_stream_from_its_start(client)
+    _check_one_clock(recorded, out)
+
+
+def _check_every_stream_from_its_start(client) -> None:
+    """The client saw the goal reached, every stream from its first message, and Foxglove's own."""
     status = [decode(GoalStatus, p).state for p in client.got["nad/khepera/org/goal/status"]]
     assert status[0] == "active" and "reached" in status, status
     for key, payloads in client.got.items():  # every stream from its first message
@@ -151,6 +164,8 @@ def test_a_client_from_before_the_run_sees_everything_and_the_recording_has_one_
             assert min(h.seq for h in map(peek_header, payloads)) == 0, key
     assert len(client.got["foxglove/tf"]) > 0 and len(client.got["foxglove/camera_image"]) > 0
 
+
+def _check_one_clock(recorded, out) -> None:
     # one clock: sim time from 0, the console's wall-clock lines placed on it
     stamps = [peek_header(p).stamp for v in recorded.values() for p in v]
     assert any(s >= WALL_CLOCK_NS for s in stamps) and any(s < WALL_CLOCK_NS for s in stamps)

@@ -9,6 +9,7 @@ import shutil
 import sys
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 from nad.services.composed.options import prefixed
 from nad.services.dataflow import role, stop_stages
@@ -45,25 +46,13 @@ def run_session(plan: RunPlan) -> Session:
     wall0 = time.monotonic()
     router, *services = plan.processes
     launcher.start(router.name, router.module, *router.args)
-    # The scenario, network and goals are checked by the services themselves, before their bus
-    # opens (the simulator builds the world, the organization the network and its goal): one
-    # that refuses its input ends with exit 2 and names the error, which nad run repeats as its
-    # own usage error. So this process, the supervisor, never holds numpy, OpenCV or pymunk.
     # The services start at once, importing while the router comes up (a client retries its
     # connection for 10 s); the simulator's first tick waits for this process's token too, so
-    # the watch below hears every message.
+    # the watch hears every message.
     for old in out.glob("run*.mcap"):  # a new run in the same --out replaces its recording
         old.unlink()
-    for p in services:
-        if p.name == "bridge":  # it opens the serial simulator's pty
-            deadline = time.monotonic() + 20
-            while not (out / "khepera.pty").exists() and time.monotonic() < deadline and not launcher.exited():
-                time.sleep(0.05)
-        launcher.start(p.name, p.module, *p.args)
-    if not wait_listening(plan.port):
-        tail = launcher.log_tail("router")
-        launcher.stop_all()
-        raise StartError(f"the router did not come up on {plan.endpoint}:\n{tail}")
+    _start_services(launcher, services, out)
+    _wait_router(plan, launcher)
     node = Node("run", robot=args.robot, bus_log=False,
                 settings=BusSettings(connect=(plan.endpoint,), zenoh_config_file=plan.configs.get("run")))
     try:
@@ -74,12 +63,7 @@ def run_session(plan: RunPlan) -> Session:
     problem: str | None = None
     _announce(plan)
     try:
-        for r in plan.robots:
-            node.subscribe("org/behaviors", r.watch.on_behaviors, robot=r.name)
-            node.subscribe("org/goal/status", r.watch.on_goal, robot=r.name)
-            node.subscribe("sim/truth", r.watch.on_truth, robot=r.name)
-            if not args.no_plots:
-                node.subscribe("org/state", r.watch.on_state, robot=r.name)
+        _watch_robots(node, plan)
         node.announce()  # subscribed: the simulator may start ticking
         node.install_signals()  # until node.close(), after every service has stopped
         supervisor = Supervisor(launcher, {p.name: p.restarts for p in plan.processes},
@@ -99,14 +83,48 @@ def run_session(plan: RunPlan) -> Session:
     return Session(ended, time.monotonic() - wall0, launcher, supervisor)
 
 
+def _wait_router(plan: RunPlan, launcher: Launcher) -> None:
+    """StartError, with everything stopped again, when the router does not come up."""
+    if not wait_listening(plan.port):
+        tail = launcher.log_tail("router")
+        launcher.stop_all()
+        raise StartError(f"the router did not come up on {plan.endpoint}:\n{tail}")
+
+
 def _refused(launcher: Launcher) -> str | None:
-    """The services' own refusals of their inputs (exit 2, their error lines), if any refused."""
+    """The services' own refusals of their inputs (exit 2, their error lines), if any refused.
+
+    The scenario, network and goals are checked by the services themselves, before their bus
+    opens (the simulator builds the world, the organization the network and its goal), so this
+    process, the supervisor, never holds numpy, OpenCV or pymunk."""
     errors = []
     for name, rc in launcher.exited():
         if rc == EXIT_USAGE:
             lines = [ln.split(": error: ", 1)[1] for ln in launcher.log_text(name).splitlines() if ": error: " in ln]
             errors += [f"{name}: {ln}" for ln in lines] or [f"{name}: {launcher.log_tail(name)}"]
     return "; ".join(errors) or None
+
+
+def _watch_robots(node: Node, plan: RunPlan) -> None:
+    """Each robot's watch follows its behaviors, goal status and ground truth (and its network's
+    state, for the pictures)."""
+    for r in plan.robots:
+        node.subscribe("org/behaviors", r.watch.on_behaviors, robot=r.name)
+        node.subscribe("org/goal/status", r.watch.on_goal, robot=r.name)
+        node.subscribe("sim/truth", r.watch.on_truth, robot=r.name)
+        if not plan.args.no_plots:
+            node.subscribe("org/state", r.watch.on_state, robot=r.name)
+
+
+def _start_services(launcher: Launcher, services: list[Process], out: Path) -> None:
+    """Start every service (the router started), in order; the bridge once the serial simulator's
+    pty is there (it opens it)."""
+    for p in services:
+        if p.name == "bridge":
+            deadline = time.monotonic() + 20
+            while not (out / "khepera.pty").exists() and time.monotonic() < deadline and not launcher.exited():
+                time.sleep(0.05)
+        launcher.start(p.name, p.module, *p.args)
 
 
 def stop_order(plan: list[Process], options: Options) -> list[list[str]]:

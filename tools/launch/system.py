@@ -137,28 +137,8 @@ def processes(o: Options, profiles: set[str] | frozenset[str] = frozenset(PROFIL
     # several robots: a set each, named after its robot; one robot: the set under plain names
     sets = o.robots or (RobotGoal(o.robot, o.goal, o.goal_params),)
     per_robot = [p for r in sets for p in _robot_set(o, r, timing, network, named=bool(o.robots))]
-    # the console shows one robot: the first of several
-    console_robot = ("--robot", o.robots[0].name, *common[2:]) if o.robots else common
-    procs = [
-        Process("router", "nad-router", "nad.services.router", ("--listen", o.router_listen, "--log-level", "warning"),
-                depends_on=()),
-        Process("recorder", "nad-recorder", "nad.services.recorder",
-                (*common, "-o", o.recording, "--next-free", "--no-progress", *_pairs("--meta", o.record_meta),
-                 *(("--epoch-time",) if o.epoch_time else ())), profile="record"),
-        *per_robot,
-        Process("console", "nad-console", "nad.services.console",
-                (*console_robot, "--port", str(o.console_port), "--listen", o.console_listen,
-                 "--scenario", o.scenario, *network,
-                 *(("--calibration-dir", o.console_calibration) if o.console_calibration else ())),
-                profile="console"),
-        Process("camera", "nad-camera", "nad.services.camera", (*common, "--device", o.camera_device), profile="robot"),
-        # the bus as ROS 2 topics (CDR) for zenoh-bridge-ros2dds; it only watches (no --accept-cmd-vel)
-        Process("ros2", "nad-ros2", "nad.services.ros2",
-                (*common, *(("--sim-time",) if o.timing != "wall" else ())), profile="ros2"),
-        Process("bridge", "nad-bridge", "nad.services.bridge",
-                (*common, "--port", o.serial_link, "--sim-time") if o.serial_link is not None
-                else (*common, "--port", o.robot_port), profile="sim" if sim_serial else "robot"),
-    ]
+    router, recorder, *others = _shared_processes(o, common, network)
+    procs = [router, recorder, *per_robot, *others]
     chosen = [p for p in procs if p.profile is None or p.profile in profiles]
     world = composed_set(o)
     if world is not None and world.clock == "sim":  # the simulator runs in the composed process
@@ -173,13 +153,55 @@ def processes(o: Options, profiles: set[str] | frozenset[str] = frozenset(PROFIL
         waits = [w for p in chosen if p.name not in ("router", "camera")
                  and (sim_waits is None or p.profile is None or p.profile in sim_waits)
                  for w in _wait_names(p.name, o)] + (["run"] if o.watched else [])
-        sim = Process("sim", "nad-sim", "nad.services.sim", (*common, *_sim_args(o, waits)), profile="sim",
-                      restarts=role("sim").restarts)
+        sim = _sim_process(o, common, waits)
         bridge = [p for p in chosen if p.name == "bridge" and sim_serial]
         chosen = [p for p in chosen if p not in bridge] + [sim, *bridge]
     # a process's own config (a robot's of several: organization-r1), else its service's
     return [_with_config(p, o.zenoh_configs.get(p.name) or o.zenoh_configs.get(service_of(p.name, o)[0]))
             for p in chosen]
+
+
+def _shared_processes(o: Options, common: tuple[str, ...], network: tuple[str, ...]) -> list[Process]:
+    """The processes a run has one of, for all its robots (but the simulator): router and recorder
+    first, then the console, camera, ROS 2 adapter and bridge."""
+    return [
+        Process("router", "nad-router", "nad.services.router", ("--listen", o.router_listen, "--log-level", "warning"),
+                depends_on=()),
+        Process("recorder", "nad-recorder", "nad.services.recorder",
+                (*common, "-o", o.recording, "--next-free", "--no-progress", *_pairs("--meta", o.record_meta),
+                 *(("--epoch-time",) if o.epoch_time else ())), profile="record"),
+        _console_process(o, common, network),
+        Process("camera", "nad-camera", "nad.services.camera", (*common, "--device", o.camera_device), profile="robot"),
+        # the bus as ROS 2 topics (CDR) for zenoh-bridge-ros2dds; it only watches (no --accept-cmd-vel)
+        Process("ros2", "nad-ros2", "nad.services.ros2",
+                (*common, *(("--sim-time",) if o.timing != "wall" else ())), profile="ros2"),
+        _bridge_process(o, common),
+    ]
+
+
+
+def _console_process(o: Options, common: tuple[str, ...], network: tuple[str, ...]) -> Process:
+    # the console shows one robot: the first of several
+    console_robot = ("--robot", o.robots[0].name, *common[2:]) if o.robots else common
+    return Process("console", "nad-console", "nad.services.console",
+                   (*console_robot, "--port", str(o.console_port), "--listen", o.console_listen,
+                    "--scenario", o.scenario, *network,
+                    *(("--calibration-dir", o.console_calibration) if o.console_calibration else ())),
+                   profile="console")
+
+
+def _bridge_process(o: Options, common: tuple[str, ...]) -> Process:
+    """The bridge: to a real robot's serial port, or to the serial simulator's pty (sim profile)."""
+    if o.serial_link is not None:
+        return Process("bridge", "nad-bridge", "nad.services.bridge",
+                       (*common, "--port", o.serial_link, "--sim-time"), profile="sim")
+    return Process("bridge", "nad-bridge", "nad.services.bridge", (*common, "--port", o.robot_port),
+                   profile="robot")
+
+def _sim_process(o: Options, common: tuple[str, ...], waits: list[str]) -> Process:
+    """The simulator, waiting for ``waits`` (its --wait-for) before its first tick."""
+    return Process("sim", "nad-sim", "nad.services.sim", (*common, *_sim_args(o, waits)), profile="sim",
+                   restarts=role("sim").restarts)
 
 
 def _sim_args(o: Options, waits: list[str]) -> tuple[str, ...]:
