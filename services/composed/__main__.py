@@ -7,6 +7,7 @@ import argparse
 import logging
 import sys
 from collections.abc import Callable, Sequence
+from dataclasses import replace
 from typing import Any
 
 from nad.services.composed.options import add_member_arguments, member_args, node_module
@@ -60,6 +61,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         p.error(str(err))
     if chosen.clock is not None and not args.lockstep:
         p.error(f"--composition {chosen.name}: its {chosen.clock} is the lockstep clock; add --lockstep")
+    if chosen.clock is not None and "transport/shared_memory/enabled" not in settings.extra:
+        # With the clock inside, every lockstep hand-off is in memory: the bus carries this
+        # process's messages only to observers (recorder, console). Through shared memory they
+        # live in this process's segments, which go with it when the run stops it first, and a
+        # recorder a few ticks behind then lost the last ones (7 org/state of 377 ticks, on a
+        # loaded host). Copied onto the link instead, they survive the exit.
+        settings = replace(settings, extra={**settings.extra, "transport/shared_memory/enabled": "false"})
     options: dict[str, Any] = {}
     for member in chosen.members:  # every member's options checked before the bus is opened
         module, own = node_module(member), member_args(args, member)
