@@ -46,15 +46,47 @@ def bus(router, monkeypatch):
     return router
 
 
-@pytest.fixture(scope="session")
-def lockstep_run(tmp_path_factory):
-    """``lockstep_run(*args)``: one ``nad run`` per argument list for the whole session (see
-    tests/helpers/runs.py): the tests that read the same lockstep run share it."""
+_SHARED: list[SharedRuns] = []
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _shared_runs(request, tmp_path_factory):
+    """The session's :class:`SharedRuns`. At the start every test module that defines
+    ``queue_ahead(runs, items)`` queues the runs its selected tests will read (tests/helpers/runs.py):
+    they go on beside the tests before them."""
     runs = SharedRuns(tmp_path_factory)
+    _SHARED.append(runs)
     try:
+        modules: dict = {}
+        for item in request.session.items:
+            module = getattr(item, "module", None)
+            if module is not None:
+                modules.setdefault(module, []).append(item)
+        for module, items in modules.items():
+            if hasattr(module, "queue_ahead"):
+                module.queue_ahead(runs, items)
         yield runs
     finally:
+        _SHARED.remove(runs)
         runs.close()
+
+
+@pytest.fixture(scope="session")
+def lockstep_run(_shared_runs):
+    """``lockstep_run(*args)``: one ``nad run`` per argument list for the whole session (see
+    tests/helpers/runs.py): the tests that read the same lockstep run share it."""
+    return _shared_runs
+
+
+@pytest.fixture
+def nothing_beside():
+    """No run started ahead (tests/helpers/runs.py) runs beside this test: for one that load on
+    the host disturbs (a real-time run judged by its timing, a flood)."""
+    if not _SHARED:
+        yield
+        return
+    with _SHARED[0].background.exclusive():
+        yield
 
 
 # ---- markers: unit, bus, e2e, browser --------------------------------------------------------------
@@ -97,6 +129,10 @@ def _source(path) -> str:
 
 
 def pytest_collection_modifyitems(items):
+    # Modules whose runs are compared message by message with others (COMPARED_RUNS) go last:
+    # by then every run started ahead has been read, so none runs beside theirs and none is
+    # waited for (tests/helpers/runs.py).
+    items.sort(key=lambda item: bool(getattr(getattr(item, "module", None), "COMPARED_RUNS", False)))
     for item in items:
         if not any(item.get_closest_marker(name) for name in MARKERS):
             item.add_marker(getattr(pytest.mark, _kind(item)))

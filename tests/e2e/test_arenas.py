@@ -18,15 +18,49 @@ from nad.tools.evaluation.runner import run_one, scenario_params
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "data" / "scenarios"
 TICK = 0.045
+PAPERS = ["task1a", "task1b", "task2a", "task2b"]
+NEAR_WALLS = ["push_from_corner", "push_along_wall", "push_along_patch_edge"]
+# test -> the run_one calls it judges (scenario, goal), each computed ahead in a process of its
+# own (an in-process run is deterministic: the same wherever it runs)
+RUNS = {
+    "test_push_with_a_sharp_turn_to_the_ground_keeps_or_reacquires_the_brick": [("push_sharp_turn", "push")],
+    "test_a_target_hidden_behind_a_box_is_found_and_delivered": [("target_behind_box", "deliver")],
+    "test_pick_with_the_brick_at_the_grasp_point_grasps_it_without_an_approach": [("pick_at_gripper", "pick")],
+    "test_an_unreachable_target_ends_as_a_reported_failure_with_a_reason": [("target_walled_in", "deliver")],
+    "test_the_papers_tasks_still_reach_their_goals": [(s, "push" if s == "task2a" else "deliver") for s in PAPERS],
+    "test_a_brick_pushed_near_walls_still_reaches_the_ground": [(n, "push") for n in NEAR_WALLS],
+}
 
 
-def test_push_with_a_sharp_turn_to_the_ground_keeps_or_reacquires_the_brick():
-    result = run_one(SCENARIOS / "push_sharp_turn.toml", "push")
+def _scenario(name: str) -> str:
+    return name if name in PAPERS else str(SCENARIOS / f"{name}.toml")
+
+
+def queue_ahead(runs, items) -> None:
+    """Every selected test's runs queued at the session's start (tests/conftest.py)."""
+    for item in items:
+        for name, goal in RUNS.get(item.originalname, []):
+            if not hasattr(item, "callspec") or name in item.callspec.params.values():
+                runs.call(("run_one", name, goal), run_one, _scenario(name), goal)
+
+
+@pytest.fixture
+def result(lockstep_run):
+    """``result(name, goal)``: ``run_one`` of that scenario, computed ahead (or now)."""
+    def get(name: str, goal: str):
+        key = ("run_one", name, goal)
+        lockstep_run.call(key, run_one, _scenario(name), goal)
+        return lockstep_run.result(key)
+    return get
+
+
+def test_push_with_a_sharp_turn_to_the_ground_keeps_or_reacquires_the_brick(result):
+    result = result("push_sharp_turn", "push")
     assert result.outcome == "success", result.reason
     assert result.bricks["blue"][0] < 0.33  # in the yellow patch behind the start
 
 
-def test_a_target_hidden_behind_a_box_is_found_and_delivered():
+def test_a_target_hidden_behind_a_box_is_found_and_delivered(result):
     scenario = SCENARIOS / "target_behind_box.toml"
     # At the start the camera does not see the target: the box is in the way.
     system = InProcessSystem(str(scenario), "deliver", scenario_params(scenario))
@@ -36,13 +70,12 @@ def test_a_target_hidden_behind_a_box_is_found_and_delivered():
     for _ in range(60):
         system.step()
     assert seen and not any(seen[:10])
-    result = run_one(scenario, "deliver")
+    result = result("target_behind_box", "deliver")
     assert result.outcome == "success", result.reason
 
 
-def test_pick_with_the_brick_at_the_grasp_point_grasps_it_without_an_approach():
-    scenario = SCENARIOS / "pick_at_gripper.toml"
-    result = run_one(scenario, "pick")
+def test_pick_with_the_brick_at_the_grasp_point_grasps_it_without_an_approach(result):
+    result = result("pick_at_gripper", "pick")
     assert result.outcome == "success", result.reason
     assert result.time_to_goal is not None and result.time_to_goal < 10.0
     # The robot hardly moved: the brick was taken where it stood.
@@ -50,8 +83,8 @@ def test_pick_with_the_brick_at_the_grasp_point_grasps_it_without_an_approach():
     assert abs(x1 - x0) + abs(y1 - y0) < 0.03
 
 
-def test_an_unreachable_target_ends_as_a_reported_failure_with_a_reason():
-    result = run_one(SCENARIOS / "target_walled_in.toml", "deliver")
+def test_an_unreachable_target_ends_as_a_reported_failure_with_a_reason(result):
+    result = result("target_walled_in", "deliver")
     assert result.outcome == "failed"
     assert "made no progress" in result.reason and "regeneration" in result.reason
     assert result.sim_time < 180.0  # ended by the organization, not by the timeout
@@ -103,18 +136,17 @@ def test_a_brick_lost_while_pushing_withdraws_its_successes_and_the_sequence_reg
     assert truth_patch == "lightyellow"
 
 
-@pytest.mark.parametrize("scenario", ["task1a", "task1b", "task2a", "task2b"])
-def test_the_papers_tasks_still_reach_their_goals(scenario):
-    result = run_one(scenario, "push" if scenario == "task2a" else "deliver")
+@pytest.mark.parametrize("scenario", PAPERS)
+def test_the_papers_tasks_still_reach_their_goals(scenario, result):
+    result = result(scenario, "push" if scenario == "task2a" else "deliver")
     assert result.outcome == "success", result.reason
 
 
-@pytest.mark.parametrize("name", ["push_from_corner", "push_along_wall", "push_along_patch_edge"])
-def test_a_brick_pushed_near_walls_still_reaches_the_ground(name):
+@pytest.mark.parametrize("name", NEAR_WALLS)
+def test_a_brick_pushed_near_walls_still_reaches_the_ground(name, result):
     # push_from_corner: the search turns the brick away from the walls, not into them;
     # push_along_wall: a spot passed to the side is replaced by the ground strip ahead;
     # push_along_patch_edge: the strip half off the patch steers the robot back in.
-    scenario = SCENARIOS / f"{name}.toml"
-    result = run_one(scenario, "push")
+    result = result(name, "push")
     assert result.outcome == "success", result.reason
     assert result.sim_time < 60.0

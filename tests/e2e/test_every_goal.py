@@ -21,15 +21,12 @@ def _args(goal: list[str]) -> tuple[str, ...]:
     return ("--scenario", "task1a", "--goal", *goal, "--no-plots", "--timeout", "90")
 
 
-@pytest.fixture(scope="module", autouse=True)
-def _ahead(request, lockstep_run):
-    """The lockstep run of every goal selected, started ahead in the tests' order, two at a time
-    (tests/helpers/runs.py): each test waits for its own."""
-    for item in request.session.items:
-        if item.path == request.path and hasattr(item, "callspec"):
-            lockstep_run.ahead(*_args(item.callspec.params["goal"]))
-    yield
-    lockstep_run.settle()
+def queue_ahead(runs, items) -> None:
+    """The lockstep run of every goal selected, queued at the session's start in the tests'
+    order (tests/conftest.py, tests/helpers/runs.py): each test waits for its own."""
+    for item in items:
+        if hasattr(item, "callspec"):
+            runs.ahead(*_args(item.callspec.params["goal"]))
 
 
 @pytest.mark.timeout(300)

@@ -10,7 +10,47 @@ import sys
 from nad.services.recorder.reader import open_recording
 from tests.helpers.procs import REPO
 
+COMPARED_RUNS = True  # two deliver-then-push runs compared: after every other module, alone (tests/conftest.py)
 DELIVER_THEN_PUSH = REPO / "services" / "organization" / "scripts" / "deliver-then-push.toml"
+
+
+CANCEL = '[[goal]]\nat_time = 2.25\ncancel = true\n'
+THEN_PUSH = '[[goal]]\nset = "push"\nparams = { object = "blue", ground = "lightyellow" }\n'
+
+
+def _script(runs, text: str) -> str:
+    path = runs.folder("script") / "script.toml"
+    path.write_text(text)
+    return str(path)
+
+
+def _cancel_args(runs) -> tuple[str, ...]:
+    return ("--timeout", "120", "--no-plots", "--scenario", "task1a", "--goal", "deliver", "--goals",
+            _script(runs, CANCEL))
+
+
+def _then_push_args(runs) -> tuple[str, ...]:
+    return ("--timeout", "120", "--no-plots", "--scenario", "task2a", "--goal", "deliver", "--goals",
+            _script(runs, THEN_PUSH))
+
+
+_ARGS: dict[str, tuple[str, ...]] = {}  # test name -> its run's arguments, once per session
+
+
+def _args_of(runs, name: str) -> tuple[str, ...]:
+    if name not in _ARGS:
+        _ARGS[name] = {"cancel": _cancel_args, "then_push": _then_push_args}[name](runs)
+    return _ARGS[name]
+
+
+def queue_ahead(runs, items) -> None:
+    """The runs judged by themselves queued at the session's start (tests/conftest.py); the two
+    deliver-then-push runs are compared with each other and run alone."""
+    names = {item.name for item in items}
+    for name, test in (("cancel", "test_a_scripted_cancel_ends_the_run_promptly_as_cancelled"),
+                       ("then_push", "test_a_goal_given_with_a_script_is_set_first_and_the_script_follows")):
+        if test in names:
+            runs.ahead(*_args_of(runs, name))
 
 
 def _run(out, *args: str) -> subprocess.CompletedProcess:
@@ -28,7 +68,7 @@ def _streams(recording) -> list[tuple[str, int, dict]]:
     return sorted(rows, key=lambda r: (r[1], r[0]))
 
 
-def test_deliver_then_push_after_the_grasp_pushes_blue_into_lightyellow_twice_alike(tmp_path):
+def test_deliver_then_push_after_the_grasp_pushes_blue_into_lightyellow_twice_alike(tmp_path, nothing_beside):
     runs = []
     for name in ("a", "b"):
         r = _run(tmp_path / name, "--scenario", "task2a", "--goals", str(DELIVER_THEN_PUSH))
@@ -60,10 +100,8 @@ def test_deliver_then_push_after_the_grasp_pushes_blue_into_lightyellow_twice_al
     assert "recorder: recorded" in out and "total: missing 0" in out
 
 
-def test_a_scripted_cancel_ends_the_run_promptly_as_cancelled(tmp_path):
-    script = tmp_path / "cancel.toml"
-    script.write_text('[[goal]]\nat_time = 2.25\ncancel = true\n')
-    r = _run(tmp_path / "run", "--scenario", "task1a", "--goal", "deliver", "--goals", str(script))
+def test_a_scripted_cancel_ends_the_run_promptly_as_cancelled(lockstep_run):
+    r = lockstep_run(*_args_of(lockstep_run, "cancel")).proc
     assert r.returncode == 1, r.stdout[-3000:]
     assert "cancelled at step 50: the run ended with no goal" in r.stdout
     assert "deliver(ground=lightblue, object=green)" in r.stdout and "cancelled at step 50 (2.25 s)" in r.stdout
@@ -81,10 +119,8 @@ def test_a_bad_goal_script_is_refused_naming_the_field_before_anything_starts(tm
     assert not (tmp_path / "run").exists()
 
 
-def test_a_goal_given_with_a_script_is_set_first_and_the_script_follows(tmp_path):
-    script = tmp_path / "then.toml"
-    script.write_text('[[goal]]\nset = "push"\nparams = { object = "blue", ground = "lightyellow" }\n')
-    r = _run(tmp_path / "run", "--scenario", "task2a", "--goal", "deliver", "--goals", str(script))
+def test_a_goal_given_with_a_script_is_set_first_and_the_script_follows(lockstep_run):
+    r = lockstep_run(*_args_of(lockstep_run, "then_push")).proc
     assert r.returncode == 0, r.stdout[-3000:]
     goals = r.stdout.split("\ngoals\n", 1)[1].split("\n\n", 1)[0].splitlines()
     assert goals[1].split()[:3] == ["0", "0.00", "deliver(ground=lightyellow,"] and "replaced at step 1 " in goals[1]

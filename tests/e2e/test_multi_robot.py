@@ -19,8 +19,9 @@ import pytest
 from nad.bus_schemas import SimTruth, decode
 from nad.services.recorder.reader import open_recording
 from nad.services.runtime import BusSettings, Node
-from tests.helpers.procs import REPO, free_port, wait_listening
+from tests.helpers.procs import REPO, ProcessGroup, free_port, wait_listening
 
+COMPARED_RUNS = True  # two duo runs compared: after every other module, alone (tests/conftest.py)
 RUN = [sys.executable, "-m", "nad.tools.nad", "run", "--scenario", "duo", "--timeout", "90", "--no-plots"]
 TASKS = {"r1": ("green", "lightblue"), "r2": ("blue", "lightyellow")}
 
@@ -34,10 +35,15 @@ def _last_truths(out) -> dict[str, SimTruth]:
 
 
 @pytest.fixture(scope="module")
-def duo(tmp_path_factory):
+def duo(tmp_path_factory, lockstep_run):
     """One lockstep run of duo through ``nad run`` with ``nad echo --robot r2`` listening
-    meanwhile: (its stdout, the echo, its output directory). Both processes end, also on failure."""
-    out = tmp_path_factory.mktemp("duo")
+    meanwhile: (its stdout, the echo, its output directory). Both processes end, also on failure.
+    It is compared with a second run: no run started ahead runs beside it (tests/helpers/runs.py)."""
+    with lockstep_run.background.exclusive():
+        return _duo(tmp_path_factory.mktemp("duo"))
+
+
+def _duo(out: Path) -> tuple:
     port = free_port()
     with open(out / "run.out", "wb") as stdout:
         run = subprocess.Popen([*RUN, "--out", str(out / "run"), "--port", str(port)], stdout=stdout,
@@ -92,7 +98,7 @@ def _streams(out) -> list[tuple[int, str, str]]:
                   for m in open_recording(out / "run.mcap") if m.key.endswith(("sim/truth", "org/behaviors", "cmd/wheels")))
 
 
-def test_two_lockstep_runs_of_two_robots_are_identical(duo, tmp_path):
+def test_two_lockstep_runs_of_two_robots_are_identical(duo, tmp_path, nothing_beside):
     """A second run (no one listening this time) computes the same as the first."""
     r = subprocess.run([*RUN, "--out", str(tmp_path / "b")], capture_output=True, text=True, cwd=REPO, timeout=300)
     assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
@@ -141,23 +147,44 @@ def _child_pid(parent: int, module: str, robot: str) -> int | None:
     return None
 
 
-@pytest.mark.timeout(240)
-def test_a_killed_organization_of_one_robot_is_restarted_and_both_goals_are_still_reached(procs, tmp_path):
+def _killed_organization(folder: Path, started: list) -> tuple[int, str, str]:
+    """A duo run with r2's organization killed at step 120: (return code, stdout, stderr). Every
+    process it starts ends, also on failure."""
+    group = ProcessGroup(folder)
     port = free_port()
-    run = procs.python("run", *RUN[1:], "--out", str(tmp_path / "run"), "--port", str(port))
-    wait_listening(port, 30)
-    step = [0]
-    with Node("probe", robot="r2", settings=BusSettings(connect=(f"tcp/127.0.0.1:{port}",)), alive=False,
-              bus_log=False) as node:
-        node.subscribe("org/behaviors", lambda m, _k: step.__setitem__(0, m.step))
-        deadline = time.monotonic() + 60
-        while time.monotonic() < deadline and step[0] < 120:
-            node.poll(0.02)
-    pid = _child_pid(run.pid, "nad.services.organization", "r2")
-    assert step[0] >= 120 and pid is not None, step
-    os.kill(pid, signal.SIGKILL)
-    assert run.wait(timeout=180) == 0, procs.output("run")[-3000:] + procs.errors("run")[-2000:]
-    stdout, stderr = procs.output("run"), procs.errors("run")
+    try:
+        run = group.python("run", *RUN[1:], "--out", str(folder / "run"), "--port", str(port))
+        started.append(run)
+        wait_listening(port, 30)
+        step = [0]
+        with Node("probe", robot="r2", settings=BusSettings(connect=(f"tcp/127.0.0.1:{port}",)), alive=False,
+                  bus_log=False) as node:
+            node.subscribe("org/behaviors", lambda m, _k: step.__setitem__(0, m.step))
+            deadline = time.monotonic() + 60
+            while time.monotonic() < deadline and step[0] < 120:
+                node.poll(0.02)
+        pid = _child_pid(run.pid, "nad.services.organization", "r2")
+        assert step[0] >= 120 and pid is not None, step
+        os.kill(pid, signal.SIGKILL)
+        return run.wait(timeout=180), group.output("run"), group.errors("run")
+    finally:
+        group.stop_all()
+
+
+def queue_ahead(runs, items) -> None:
+    """The killed-organization run queued at the session's start (tests/conftest.py): it is
+    judged by itself."""
+    if any(item.name == KILLED for item in items):
+        runs.job(("duo", "killed organization"), _killed_organization)
+
+
+KILLED = "test_a_killed_organization_of_one_robot_is_restarted_and_both_goals_are_still_reached"
+
+
+@pytest.mark.timeout(400)
+def test_a_killed_organization_of_one_robot_is_restarted_and_both_goals_are_still_reached(lockstep_run):
+    rc, stdout, stderr = lockstep_run.result(("duo", "killed organization"), _killed_organization)
+    assert rc == 0, stdout[-3000:] + stderr[-2000:]
     assert "organization-r2 killed by SIGKILL near step" in stderr
     assert "restarted organization given its goal again: deliver" in stderr
     assert "r1: goal deliver reached" in stdout and "r2: goal deliver reached" in stdout

@@ -14,6 +14,7 @@ from nad.services.recorder.reader import open_recording
 from tests.helpers.procs import REPO
 from tests.helpers.runs import WEBCAM_2A
 
+COMPARED_RUNS = True  # two webcam runs compared: after every other module, alone (tests/conftest.py)
 KEPT = ("sim/truth", "org/behaviors", "cmd/wheels", "vision/detections", "sensors/proximity")
 
 

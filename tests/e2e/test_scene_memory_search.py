@@ -12,8 +12,15 @@ SCENARIO = Path(__file__).resolve().parents[1] / "data" / "scenarios" / "far_tar
 PATIENCE_S = 1100 * 0.045  # the Khepera network's patience for a motor neuron, 49.5 s
 
 
-def test_a_far_target_in_a_large_arena_is_found_and_delivered():
-    result = run_one(SCENARIO, "deliver")
+def queue_ahead(runs, items) -> None:
+    """The run computed ahead in a process of its own (tests/conftest.py, tests/helpers/runs.py)."""
+    if items:
+        runs.call(("run_one", "far_target_large_arena", "deliver"), run_one, str(SCENARIO), "deliver")
+
+
+def test_a_far_target_in_a_large_arena_is_found_and_delivered(lockstep_run):
+    queue_ahead(lockstep_run, [True])
+    result = lockstep_run.result(("run_one", "far_target_large_arena", "deliver"))
     assert result.outcome == "success", result.reason
     # Found within one patience period of the search (before the memory: none in two).
     assert result.time_to_goal is not None and result.time_to_goal < 2 * PATIENCE_S

@@ -7,6 +7,8 @@ from __future__ import annotations
 import os
 import signal
 import time
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
@@ -14,7 +16,7 @@ import pytest
 from nad.services.recorder.reader import info, open_recording
 from nad.services.recorder.recover import recover
 from nad.services.runtime import BusSettings, Node
-from tests.helpers.procs import REPO, free_port, wait_listening
+from tests.helpers.procs import REPO, ProcessGroup, free_port, wait_listening
 
 KILL_AT_STEP = 120
 SIM_STREAMS = ("sim/truth", "sensors/proximity", "camera/image")
@@ -46,22 +48,40 @@ def _new_pid(marker: str, module: str, old: int, timeout_s: float = 60.0) -> Non
         time.sleep(0.05)
 
 
-# Each case one whole run. The three lockstep services are killed in turn in one run (each once
-# the one before runs again, at steps 120, 150 and 180): every restart path is its own, the run
-# to the goal after them is the same.
-@pytest.mark.timeout(240)
-@pytest.mark.parametrize("services", [("vision", "motion", "organization"), ("recorder",), ("router",)],
-                         ids=lambda s: "+".join(s))
-def test_a_killed_service_is_restarted_and_the_goal_still_reached(services, procs, tmp_path):
-    robot = f"sup{services[0][:3]}{os.getpid()}"  # marks this run's processes
+@dataclass(frozen=True)
+class Supervised:
+    """A finished supervised run: its return code, stdout, stderr and ``--out`` folder."""
+
+    returncode: int
+    stdout: str
+    stderr: str
+    out: Path
+
+
+def _supervised_run(folder: Path, started: list, robot: str, extra: tuple[str, ...],
+                    kill: Callable[[Node, int], None]) -> Supervised:
+    """``nad run --robot ROBOT EXTRA`` with ``kill(probe, port)`` done on it mid-run, to its end.
+    Every process it starts ends, also on failure."""
+    group = ProcessGroup(folder)
     port = free_port()
-    out = tmp_path / "run"
-    run = procs.python("run", "-m", "nad.tools.nad", "run", "--robot", robot, "--port", str(port), "--out", str(out),
-                       "--no-plots", "--timeout", "120")
-    wait_listening(port, 30)
-    step = [0]
-    with Node("probe", robot=robot, settings=BusSettings(connect=(f"tcp/127.0.0.1:{port}",)), alive=False,
-              bus_log=False) as node:
+    out = folder / "run"
+    try:
+        run = group.python("run", "-m", "nad.tools.nad", "run", "--robot", robot, "--port", str(port), "--out",
+                           str(out), "--no-plots", "--timeout", "120", *extra)
+        started.append(run)
+        wait_listening(port, 30)
+        with Node("probe", robot=robot, settings=BusSettings(connect=(f"tcp/127.0.0.1:{port}",)), alive=False,
+                  bus_log=False) as node:
+            kill(node, port)
+        rc = run.wait(timeout=180)
+        return Supervised(rc, group.output("run"), group.errors("run"), out)
+    finally:
+        group.stop_all()
+
+
+def _kill_in_turn(robot: str, services: tuple[str, ...]) -> Callable[[Node, int], None]:
+    def kill(node: Node, port: int) -> None:
+        step = [0]
         node.subscribe("org/behaviors", lambda m, _k: step.__setitem__(0, m.step))
         for i, service in enumerate(services):
             kill_at = KILL_AT_STEP + 30 * i
@@ -75,8 +95,56 @@ def test_a_killed_service_is_restarted_and_the_goal_still_reached(services, proc
             os.kill(pids[0], signal.SIGKILL)
             if i + 1 < len(services):
                 _new_pid(marker, f"nad.services.{service}", pids[0])
-    assert run.wait(timeout=180) == 0, procs.output("run")[-3000:] + procs.errors("run")[-2000:]
-    stdout, stderr = procs.output("run"), procs.errors("run")
+    return kill
+
+
+# Each case one whole run. The three lockstep services are killed in turn in one run (each once
+# the one before runs again, at steps 120, 150 and 180): every restart path is its own, the run
+# to the goal after them is the same.
+CASES = [("vision", "motion", "organization"), ("recorder",), ("router",)]
+
+
+def _case_job(services: tuple[str, ...]) -> Callable[[Path, list], Supervised]:
+    robot = f"sup{services[0][:3]}{os.getpid()}"  # marks this run's processes
+    return lambda folder, started: _supervised_run(folder, started, robot, (), _kill_in_turn(robot, services))
+
+
+def _script_job(folder: Path, started: list) -> Supervised:
+    robot = f"supscr{os.getpid()}"
+    script = REPO / "services" / "organization" / "scripts" / "deliver-then-push.toml"
+
+    def kill(node: Node, _port: int) -> None:
+        pushing = []
+        node.subscribe("org/goal/status", lambda m, _k: pushing.append(m.step) if m.goal == "push" else None)
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and not pushing:
+            node.poll(0.02)
+        node.poll(0.3)
+        pids = _service_pids(robot, "nad.services.organization")
+        assert pushing and len(pids) == 1
+        os.kill(pids[0], signal.SIGKILL)
+
+    return _supervised_run(folder, started, robot, ("--scenario", "task2a", "--goals", str(script)), kill)
+
+
+def queue_ahead(runs, items) -> None:
+    """Each selected case's run queued at the session's start (tests/conftest.py): a supervised
+    run is judged by itself."""
+    for item in items:
+        if hasattr(item, "callspec"):
+            services = item.callspec.params["services"]
+            runs.job(("supervision", services), _case_job(services))
+        elif item.name == "test_a_restarted_organization_goes_on_with_its_goal_script":
+            runs.job(("supervision", "script"), _script_job)
+
+
+@pytest.mark.timeout(400)
+@pytest.mark.parametrize("services", CASES, ids=lambda s: "+".join(s))
+def test_a_killed_service_is_restarted_and_the_goal_still_reached(services, lockstep_run, tmp_path):
+    run = lockstep_run.result(("supervision", services), _case_job(services))
+    out = run.out
+    assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-2000:]
+    stdout, stderr = run.stdout, run.stderr
     restarts = stdout.split("\nrestarts\n", 1)[1].split("\n\n", 1)[0]
     for service in services:
         assert f"{service} killed by SIGKILL near step" in stderr and "restarted with the same command line" in stderr
@@ -123,33 +191,15 @@ def _check_split_recording(out: Path, tmp_path: Path) -> None:
         assert key.first_seq == b[0] and key.missing == 0
 
 
-@pytest.mark.timeout(240)
-def test_a_restarted_organization_goes_on_with_its_goal_script(procs, tmp_path):
+@pytest.mark.timeout(400)
+def test_a_restarted_organization_goes_on_with_its_goal_script(lockstep_run):
     """deliver -> push after the grasp; the organization killed once push is set: the new one
     is given push again and does not replay the script (no third goal)."""
-    robot = f"supscr{os.getpid()}"
-    port = free_port()
-    script = REPO / "services" / "organization" / "scripts" / "deliver-then-push.toml"
-    run = procs.python("run", "-m", "nad.tools.nad", "run", "--robot", robot, "--port", str(port), "--scenario",
-                       "task2a", "--goals", str(script), "--out", str(tmp_path / "run"), "--no-plots",
-                       "--timeout", "120")
-    wait_listening(port, 30)
-    pushing = []
-    with Node("probe", robot=robot, settings=BusSettings(connect=(f"tcp/127.0.0.1:{port}",)), alive=False,
-              bus_log=False) as node:
-        node.subscribe("org/goal/status", lambda m, _k: pushing.append(m.step) if m.goal == "push" else None)
-        deadline = time.monotonic() + 60
-        while time.monotonic() < deadline and not pushing:
-            node.poll(0.02)
-        node.poll(0.3)
-    pids = _service_pids(robot, "nad.services.organization")
-    assert pushing and len(pids) == 1
-    os.kill(pids[0], signal.SIGKILL)
-    assert run.wait(timeout=180) == 0, procs.output("run")[-3000:] + procs.errors("run")[-2000:]
-    stdout, stderr = procs.output("run"), procs.errors("run")
+    run = lockstep_run.result(("supervision", "script"), _script_job)
+    assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-2000:]
+    stdout, stderr = run.stdout, run.stderr
     assert "restarted organization given its goal again: push" in stderr
     goals = stdout.split("\ngoals\n", 1)[1].split("\n\n", 1)[0].splitlines()[1:]
     assert len(goals) == 2 and "deliver(" in goals[0] and "push(" in goals[1], goals
     assert "reached at step" in goals[1] and "organization restarted 1x" in goals[1]
     assert "push: yes, blue inside lightyellow" in stdout
-

@@ -26,6 +26,7 @@ from nad.services.recorder.reader import open_recording
 from tests.helpers.procs import REPO
 from tests.helpers.runs import TASKS, task_args
 
+COMPARED_RUNS = True  # task 2A's runs are compared (determinism, in-process equivalence): after every other module, alone (tests/conftest.py)
 COLOURS = {"green": "Green", "blue": "Blue", "lightblue": "Lightblue", "lightyellow": "Lightyellow"}
 
 
@@ -33,21 +34,18 @@ PUSH_SIDE_VIEW = ("--scenario", str(REPO / "tests" / "data" / "scenarios" / "pus
                   "--object", "blue", "--ground", "lightyellow", "--timeout", "120", "--no-plots")
 
 
-@pytest.fixture(scope="module", autouse=True)
-def _ahead(request, lockstep_run):
-    """The module's lockstep runs that are judged by themselves started ahead, in the tests'
-    order, two at a time (tests/helpers/runs.py). Task 2A's runs as well are compared message by
-    message (determinism, in-process equivalence): they run alone."""
-    names = {item.name: item for item in request.session.items if item.path == request.path}
-    for item in names.values():
+def queue_ahead(runs, items) -> None:
+    """The module's lockstep runs that are judged by themselves, queued at the session's start
+    in the tests' order (tests/conftest.py, tests/helpers/runs.py). Task 2A's runs as well are
+    compared message by message (determinism, in-process equivalence): they run alone."""
+    names = {item.name for item in items}
+    for item in items:
         if hasattr(item, "callspec") and item.callspec.params["task"] != "2A":
-            lockstep_run.ahead(*task_args(item.callspec.params["task"]))
+            runs.ahead(*task_args(item.callspec.params["task"]))
     if "test_run_recording_is_complete_and_foxglove_readable" in names:
-        lockstep_run.ahead(*task_args("1A"))
+        runs.ahead(*task_args("1A"))
     if "test_push_when_the_ground_is_first_seen_at_the_edge_of_the_view" in names:
-        lockstep_run.ahead(*PUSH_SIDE_VIEW)
-    yield
-    lockstep_run.settle()
+        runs.ahead(*PUSH_SIDE_VIEW)
 
 
 @pytest.fixture(scope="module")

@@ -18,6 +18,7 @@ from nad.tools.evaluation.core_replay import load_streams
 from nad.tools.evaluation.inprocess import InProcessSystem
 from tests.helpers.runs import WEBCAM_2A, task_args
 
+COMPARED_RUNS = True  # a nad run compared with an in-process run: after every other module, alone (tests/conftest.py)
 REPO = Path(__file__).resolve().parents[2]
 COMPARED = ("org/state", "org/behaviors", "motion/state", "cmd/wheels", "cmd/arm", "cmd/gripper")
 

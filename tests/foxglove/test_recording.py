@@ -20,6 +20,13 @@ from tests.helpers.runs import EPOCH_1A
 OFFICIAL = ("FrameTransform", "SceneUpdate", "RawImage", "CameraCalibration", "Log", "ImageAnnotations")
 
 
+def queue_ahead(runs, items) -> None:
+    """The epoch-time run of task 1A queued at the session's start (tests/conftest.py) when a
+    selected test reads it."""
+    if any("recording" in item.fixturenames for item in items):
+        runs.ahead(*EPOCH_1A)
+
+
 @pytest.fixture(scope="module")
 def recording(lockstep_run):
     """The session's epoch-time run of task 1A (tests/ros2/test_export.py exports it) and when it

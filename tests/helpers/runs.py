@@ -9,18 +9,22 @@ determinism makes its second run itself (``lockstep_run.alone``).
 
 from __future__ import annotations
 
+import multiprocessing
+import multiprocessing.pool
 import signal
 import subprocess
 import sys
 import threading
 import time
-from concurrent.futures import Future, ThreadPoolExecutor
+from collections.abc import Callable, Iterator
+from concurrent.futures import Future
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
 from tests.helpers.procs import REPO
 
-__all__ = ["EPOCH_1A", "TASKS", "WEBCAM_2A", "NadRun", "RunsAhead", "SharedRuns", "nad_run", "task_args"]
+__all__ = ["EPOCH_1A", "TASKS", "WEBCAM_2A", "Background", "NadRun", "SharedRuns", "nad_run", "task_args"]
 
 # task -> (scenario, goal, object, ground): the paper's four tasks
 TASKS = {
@@ -71,83 +75,176 @@ def nad_run(out: Path, *args: str, timeout_s: float = 400, started: list | None 
     return NadRun(proc, out, started_ns, time.monotonic() - t0)
 
 
-class RunsAhead:
-    """Lockstep runs started ahead of the tests that read them, ``workers`` at a time.
+class Background:
+    """Jobs (whole-system runs and the like) started ahead of the tests that read them, in the
+    order they were queued, on threads beside the test that runs meanwhile.
 
     A lockstep run's processes take turns within a tick, so one run leaves much of a second core
-    idle: two at once take little longer than one. Only for lockstep runs that are judged by
-    themselves (see :class:`SharedRuns`; a real-time run is load-sensitive). ``close`` stops what
-    still runs."""
+    idle: one job runs beside the tests (``idle`` at a time), two while a test waits for one
+    (``busy``); a job a test waits for goes first. Only jobs that are judged by themselves go
+    here (see :class:`SharedRuns`). :meth:`exclusive` holds back every job (a run compared with
+    another, a test that load disturbs); :meth:`close` stops what still runs."""
 
-    def __init__(self, workers: int = 2):
-        self._pool = ThreadPoolExecutor(workers, thread_name_prefix="nad-run")
-        self._procs: list[subprocess.Popen] = []
-        self._closing = threading.Event()
+    def __init__(self, idle: int = 1, busy: int = 2):
+        self.idle, self.busy = idle, busy
+        self._cond = threading.Condition()
+        self._queue: list[tuple[Callable[[list], object], Future]] = []
+        self._running = self._waiting = self._held = 0
+        self._closing = False
+        self.procs: list[subprocess.Popen] = []  # every process a job started, for close
 
-    def submit(self, out: Path, *args: str) -> Future[NadRun]:
-        def run() -> NadRun:
-            if self._closing.is_set():
-                raise RuntimeError("closed")
-            return nad_run(out, *args, started=self._procs)
-        return self._pool.submit(run)
+    def submit(self, fn: Callable[[list], object]) -> Future:
+        """``fn(procs)`` queued; it appends each process it starts to ``procs``."""
+        future: Future = Future()
+        with self._cond:
+            self._queue.append((fn, future))
+            self._dispatch()
+        return future
 
-    def __enter__(self) -> RunsAhead:
-        return self
+    def wait(self, future: Future) -> object:
+        """``future``'s result; while waiting, one more job may run, and this one goes first."""
+        with self._cond:
+            self._waiting += 1
+            for i, (_fn, f) in enumerate(self._queue):
+                if f is future:
+                    self._queue.insert(0, self._queue.pop(i))
+                    break
+            self._dispatch()
+        try:
+            return future.result()
+        finally:
+            with self._cond:
+                self._waiting -= 1
 
-    def __exit__(self, *exc) -> None:
-        self.close()
+    @contextmanager
+    def exclusive(self, wait_running: bool = True) -> Iterator[None]:
+        """No job starts meanwhile (and, with ``wait_running``, none runs: it waits for them)."""
+        with self._cond:
+            self._held += 1
+            while wait_running and self._running:
+                self._cond.wait()
+        try:
+            yield
+        finally:
+            with self._cond:
+                self._held -= 1
+                self._dispatch()
+
+    def _dispatch(self) -> None:  # under self._cond
+        limit = 0 if self._held or self._closing else (self.busy if self._waiting else self.idle)
+        while self._queue and self._running < limit:
+            fn, future = self._queue.pop(0)
+            if not future.set_running_or_notify_cancel():
+                continue
+            self._running += 1
+            threading.Thread(target=self._run, args=(fn, future), name="nad-ahead", daemon=True).start()
+
+    def _run(self, fn: Callable[[list], object], future: Future) -> None:
+        try:
+            future.set_result(fn(self.procs))
+        except BaseException as err:  # the test that reads it raises it
+            future.set_exception(err)
+        finally:
+            with self._cond:
+                self._running -= 1
+                self._cond.notify_all()
+                self._dispatch()
 
     def close(self) -> None:
-        self._closing.set()
-        self._pool.shutdown(wait=False, cancel_futures=True)
-        for p in self._procs:
+        with self._cond:
+            self._closing = True
+            for _fn, future in self._queue:
+                future.cancel()
+            self._queue.clear()
+        for p in list(self.procs):
             if p.poll() is None:
                 p.send_signal(signal.SIGTERM)  # nad run stops its services in order
-        for p in self._procs:
+        for p in list(self.procs):
             try:
                 p.wait(timeout=30)
             except subprocess.TimeoutExpired:
                 p.kill()
                 p.wait()
-        self._pool.shutdown(wait=True)
+        deadline = time.monotonic() + 60  # a job's thread ends once its processes have
+        with self._cond:
+            while self._running and time.monotonic() < deadline:
+                self._cond.wait(timeout=1)
 
 
 class SharedRuns:
     """Each argument list run once (:func:`nad_run`) into a folder of its own: ahead
-    (:meth:`ahead`, two at a time, see :class:`RunsAhead`) for a module that is about to read it,
-    or on first use, alone.
+    (:meth:`ahead`, see :class:`Background`) for a test that is to read it, or on first use,
+    alone. Other jobs of a test's own (a run with a process killed mid-way, an in-process run)
+    go ahead through :meth:`job`.
 
     Only a run that is judged by itself may go ahead. A run compared message by message with
     another (the determinism tests, the in-process equivalence) runs alone: a lockstep input
     that waits past its bound (seconds, on a starved host) fires late and changes what follows,
-    and two runs at once on a loaded host made that happen once."""
+    and two runs at once on a loaded host made that happen once.
 
-    def __init__(self, tmp_path_factory, workers: int = 2):
+    A test module queues what it will read at the session's start (a module-level function
+    ``queue_ahead(runs, items)``, called by tests/conftest.py with the module's selected tests),
+    so its runs go on while earlier modules' tests run."""
+
+    def __init__(self, tmp_path_factory, background: Background | None = None):
         self._tmp = tmp_path_factory
-        self._runs: dict[tuple[str, ...], Future[NadRun]] = {}
-        self._ahead = RunsAhead(workers)
+        self._runs: dict[tuple, Future] = {}
+        self.background = background or Background()
+        self._pool_lock = threading.Lock()
+        self._worker: multiprocessing.pool.Pool | None = None
+
+    def folder(self, name: str) -> Path:
+        """A new folder of the session's (for a file a run's arguments name)."""
+        return self._tmp.mktemp(name)
 
     def ahead(self, *args: str) -> None:
         if args not in self._runs:
-            self._runs[args] = self._ahead.submit(self._tmp.mktemp("nad-run"), *args)
+            out = self._tmp.mktemp("nad-run")
+            self._runs[args] = self.background.submit(lambda procs: nad_run(out, *args, started=procs))
+
+    def job(self, key: tuple, fn: Callable[[Path, list], object]) -> None:
+        """``fn(folder, procs)`` ahead under ``key`` (read by :meth:`result`); ``procs`` gets each
+        process it starts."""
+        if key not in self._runs:
+            folder = self._tmp.mktemp("job")
+            self._runs[key] = self.background.submit(lambda procs: fn(folder, procs))
+
+    def call(self, key: tuple, fn: Callable, *args) -> None:
+        """``fn(*args)`` ahead under ``key`` in a worker process (a pool of as many as may run at
+        once, spawned once for the session): for a CPU-bound in-process run, which would hold this process's
+        interpreter. ``fn`` and its result must pickle."""
+        if key not in self._runs:
+            self._runs[key] = self.background.submit(lambda _procs: self._pool().apply_async(fn, args).get(600))
+
+    def _pool(self) -> multiprocessing.pool.Pool:
+        with self._pool_lock:
+            if self._worker is None:
+                self._worker = multiprocessing.get_context("spawn").Pool(self.background.busy)
+            return self._worker
+
+    def result(self, key: tuple, fn: Callable[[Path, list], object] | None = None) -> object:
+        """The result of the job ``key`` (queued now with ``fn`` if it was not)."""
+        if key not in self._runs:
+            if fn is None:
+                raise KeyError(key)
+            self.job(key, fn)
+        return self.background.wait(self._runs[key])
 
     def alone(self, *args: str) -> NadRun:
-        """A run of ``args`` of its own (the second of a determinism test), once every run started
-        ahead has ended."""
-        self.settle()
-        return nad_run(self._tmp.mktemp("nad-run"), *args)
+        """A run of ``args`` of its own (the second of a determinism test), with no job running."""
+        with self.background.exclusive():
+            return nad_run(self._tmp.mktemp("nad-run"), *args)
 
     def __call__(self, *args: str) -> NadRun:
         if args not in self._runs:
             done: Future[NadRun] = Future()
             done.set_result(self.alone(*args))
             self._runs[args] = done
-        return self._runs[args].result()
-
-    def settle(self) -> None:
-        """Until every run started ahead has ended (a module's runs stay within its time)."""
-        for run in self._runs.values():
-            run.exception()
+        return self.background.wait(self._runs[args])  # type: ignore[return-value]
 
     def close(self) -> None:
-        self._ahead.close()
+        if self._worker is not None:
+            self._worker.terminate()  # ends a call in progress too; close then waits for none
+        self.background.close()
+        if self._worker is not None:
+            self._worker.join()

@@ -197,6 +197,13 @@ def test_golden_run_exports_every_message_equal_to_its_source(golden):
     assert types[NS + "org_state"] == "nad_msgs/msg/OrgState"
 
 
+def queue_ahead(runs, items) -> None:
+    """The epoch-time run of task 1A queued at the session's start (tests/conftest.py) when a
+    selected test reads it."""
+    if any("fresh" in item.fixturenames for item in items):
+        runs.ahead(*EPOCH_1A)
+
+
 @pytest.fixture(scope="module")
 def fresh(lockstep_run, tmp_path_factory):
     """A `nad run` of task 1A made now (epoch log times: the session's, which

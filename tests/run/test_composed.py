@@ -18,8 +18,7 @@ from nad.services.runtime.service import make_parser
 from nad.tools.launch.run_session import stop_order
 from nad.tools.launch.system import Options, RobotGoal, processes
 from nad.tools.security.bus_acl import allowed, users
-from tests.e2e.test_supervision import _service_pids
-from tests.helpers.procs import free_port, wait_listening
+from tests.e2e.test_supervision import _service_pids, _supervised_run
 
 TWO = (RobotGoal("r1", "deliver", {"object": "green"}), RobotGoal("r2", "push", {"object": "blue"}))
 
@@ -73,35 +72,42 @@ def test_the_composed_user_may_do_what_its_members_may_and_nothing_else():
     assert not any("robot" in k for k in mine["liveliness_token"])  # its members' tokens, no own
 
 
-@pytest.mark.timeout(240)
-def test_a_killed_composed_process_is_restarted_as_one_unit_and_the_goal_still_reached(procs, tmp_path):
-    from nad.services.runtime import BusSettings, Node
-
+def _killed_composed(folder, started):
+    """A composed lockstep run with its nad-robot process killed at step 120 (tests/e2e/test_supervision.py)."""
     robot = f"supcmp{os.getpid()}"
-    port = free_port()
-    out = tmp_path / "run"
-    run = procs.python("run", "-m", "nad.tools.nad", "run", "--composed", "--robot", robot, "--port", str(port),
-                       "--out", str(out), "--no-plots", "--timeout", "120")
-    wait_listening(port, 30)
-    step = [0]
-    with Node("probe", robot=robot, settings=BusSettings(connect=(f"tcp/127.0.0.1:{port}",)), alive=False,
-              bus_log=False) as node:
+
+    def kill(node, _port: int) -> None:
+        step = [0]
         node.subscribe("org/behaviors", lambda m, _k: step.__setitem__(0, m.step))
         deadline = time.monotonic() + 60
         while time.monotonic() < deadline and step[0] < 120:
             node.poll(0.02)
-    pids = _service_pids(robot, "nad.services.composed")
-    assert step[0] >= 120 and len(pids) == 1, (step, pids)
-    assert not _service_pids(robot, "nad.services.organization")  # nothing runs apart
-    os.kill(pids[0], signal.SIGKILL)
-    assert run.wait(timeout=180) == 0, procs.output("run")[-3000:] + procs.errors("run")[-2000:]
-    stdout, stderr = procs.output("run"), procs.errors("run")
+        pids = _service_pids(robot, "nad.services.composed")
+        assert step[0] >= 120 and len(pids) == 1, (step, pids)
+        assert not _service_pids(robot, "nad.services.organization")  # nothing runs apart
+        os.kill(pids[0], signal.SIGKILL)
+
+    return _supervised_run(folder, started, robot, ("--composed",), kill)
+
+
+def queue_ahead(runs, items) -> None:
+    """The killed composed run queued at the session's start (tests/conftest.py): it is judged by itself."""
+    if any(item.name == "test_a_killed_composed_process_is_restarted_as_one_unit_and_the_goal_still_reached"
+           for item in items):
+        runs.job(("composed", "killed"), _killed_composed)
+
+
+@pytest.mark.timeout(400)
+def test_a_killed_composed_process_is_restarted_as_one_unit_and_the_goal_still_reached(lockstep_run):
+    run = lockstep_run.result(("composed", "killed"), _killed_composed)
+    assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-2000:]
+    stdout, stderr = run.stdout, run.stderr
     assert "robot killed by SIGKILL near step" in stderr and "restarted with the same command line" in stderr
     assert "restarts\n  robot         killed by SIGKILL near step" in stdout
     assert "restarted organization given its goal again: deliver" in stderr
     assert "held" in stderr and "gave up waiting" not in stderr  # back under its members' new tokens
     assert "deliver: yes, green inside lightblue, released, arm up" in stdout
-    assert "--- restarted after killed by SIGKILL ---" in (out / "logs" / "robot.log").read_text()
+    assert "--- restarted after killed by SIGKILL ---" in (run.out / "logs" / "robot.log").read_text()
 
 
 def test_a_restarted_composed_process_goes_on_with_its_organizations_goal_script():

@@ -35,6 +35,7 @@ from nad.services.runtime.log import logged_fields
 from nad.services.runtime.node import INBOX_PEAK
 from tests.helpers.procs import REPO, free_port
 
+COMPARED_RUNS = True  # a flooded run's step compared with an undisturbed run's: after every other module, alone (tests/conftest.py)
 FLOOD = 150  # payloads of each kind: 300 MB, 9 times an inbox's budget
 MB = 1_000_000
 BUDGET = 64 * 2**20  # the acceptance's bound on what one process may queue or grow by
@@ -148,7 +149,7 @@ def _flood(port: int, payloads: list[bytes], sent: list[float], done: threading.
         pub.undeclare()
 
 
-def test_a_flood_of_1mb_payloads_stays_within_every_budget_and_task_1a_is_on_time(tmp_path):
+def test_a_flood_of_1mb_payloads_stays_within_every_budget_and_task_1a_is_on_time(tmp_path, nothing_beside):
     quiet_out, flood_out = tmp_path / "quiet", tmp_path / "flood"
     run = _nad_run(quiet_out, free_port())
     quiet_rss = _PeakRss(run.pid)
