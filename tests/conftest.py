@@ -78,6 +78,13 @@ def lockstep_run(_shared_runs):
     return _shared_runs
 
 
+@pytest.fixture(scope="session")
+def jobs(_shared_runs):
+    """The same :class:`SharedRuns`, for a test that reads a job of its own started ahead (a wheel
+    build, ...) and runs no whole system (``lockstep_run`` marks a test e2e)."""
+    return _shared_runs
+
+
 @pytest.fixture
 def nothing_beside():
     """No run started ahead (tests/helpers/runs.py) runs beside this test: for one that load on

@@ -23,9 +23,9 @@ def test_every_package_of_the_repository_is_installed_under_nad():
     assert on_disk == set(project["packages"]), "pyproject.toml [tool.setuptools] packages"
 
 
-def test_the_wheel_holds_only_the_nad_namespace(tmp_path):
-    # Built from a copy of what the build reads: setuptools builds in the source tree and would
-    # leave build/ and nad.egg-info/ in the checkout.
+def _build_wheel(tmp_path: Path, started: list) -> Path:
+    """The wheel, built from a copy of what the build reads: setuptools builds in the source tree
+    and would leave build/ and nad.egg-info/ in the checkout."""
     src = tmp_path / "src"
     src.mkdir()
     for name in ("pyproject.toml", "README.md"):
@@ -33,8 +33,26 @@ def test_the_wheel_holds_only_the_nad_namespace(tmp_path):
     for folder in FOLDERS:
         shutil.copytree(REPO / folder, src / folder, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
     wheels = tmp_path / "wheels"
-    subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q",
-                    "-w", str(wheels), str(src)], check=True, capture_output=True, timeout=300)
+    with subprocess.Popen([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(wheels), str(src)],
+                          stdout=subprocess.PIPE, stderr=subprocess.PIPE) as p:
+        started.append(p)
+        try:
+            _out, err = p.communicate(timeout=300)
+        except BaseException:
+            p.kill()
+            raise
+    assert p.returncode == 0, err.decode(errors="replace")[-2000:]
+    return wheels
+
+
+def queue_ahead(runs, items) -> None:
+    """The wheel built ahead, beside the tests before it (tests/conftest.py)."""
+    if any(item.name == "test_the_wheel_holds_only_the_nad_namespace" for item in items):
+        runs.job(("wheel",), _build_wheel)
+
+
+def test_the_wheel_holds_only_the_nad_namespace(jobs):
+    wheels = jobs.result(("wheel",), _build_wheel)
     (wheel,) = wheels.glob("nad-*.whl")
     tops = {name.split("/")[0] for name in zipfile.ZipFile(wheel).namelist()}
     assert {t for t in tops if not t.endswith(".dist-info")} == {"nad"}

@@ -20,6 +20,7 @@ from nad.services.recorder.reader import open_recording
 from nad.tools.evaluation.inprocess import InProcessSystem
 
 REPO = Path(__file__).resolve().parents[2]
+COMPARED_RUNS = True  # composed runs compared with the golden and the in-process system: last, alone (tests/conftest.py)
 GOLDEN = REPO / "tests" / "data" / "task1a.mcap"
 # what the robot's services publish (sim/truth is the simulator's, and grew a field since the golden)
 COMPARED = ("org/state", "org/behaviors", "org/goal/status", "vision/detections", "motion/state",

@@ -7,21 +7,44 @@ import subprocess
 import sys
 import threading
 import time
+from functools import partial
+from pathlib import Path
 
 from nad.bus_schemas.registry import TOPICS
 from nad.services.runtime import BusSettings, Node
 from tests.helpers.procs import REPO, free_port, wait_listening
+from tests.helpers.runs import nad_run
 from tests.helpers.secure_bus import make_secure_dir
 from tests.security.test_attacks import variants
 
 
-def test_the_services_with_their_credentials_complete_task_1a(tmp_path):
-    folder = make_secure_dir(tmp_path / "secure", 7447)  # nad run gives the router a free port
-    out = tmp_path / "run"
-    r = subprocess.run(
-        [sys.executable, "-m", "nad.tools.nad", "run", "--secure", str(folder), "--scenario", "task1a",
-         "--out", str(out), "--timeout", "120", "--no-plots"],
-        capture_output=True, text=True, cwd=REPO, timeout=300)
+def _secure_run(folder: Path, started: list, *extra: str) -> tuple[subprocess.CompletedProcess, Path, Path]:
+    """``nad run --secure DIR EXTRA`` to its end: (the process, the secure folder, the --out folder)."""
+    secure = make_secure_dir(folder / "secure", 7447)  # nad run gives the router a free port
+    run = nad_run(folder / "run", "--secure", str(secure), *extra, "--timeout", "120", "--no-plots",
+                  started=started)
+    return run.proc, secure, run.out
+
+
+CREDENTIALS = ("--scenario", "task1a")
+COMPOSED = ("--composed",)
+JOBS = {"test_the_services_with_their_credentials_complete_task_1a": CREDENTIALS,
+        "test_a_composed_run_logs_in_as_its_one_user_and_completes_task_1a": COMPOSED}
+
+
+def queue_ahead(runs, items) -> None:
+    """The runs judged by themselves queued at the session's start (tests/conftest.py)."""
+    for item in items:
+        if item.name in JOBS:
+            runs.job(("secure", *JOBS[item.name]), partial(_secure_run_of, JOBS[item.name]))
+
+
+def _secure_run_of(extra: tuple[str, ...], folder: Path, started: list):
+    return _secure_run(folder, started, *extra)
+
+
+def test_the_services_with_their_credentials_complete_task_1a(lockstep_run):
+    r, folder, _out = lockstep_run.result(("secure", *CREDENTIALS), partial(_secure_run_of, CREDENTIALS))
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     assert "bus: router on tls/127.0.0.1:" in r.stderr
     assert f"--zenoh-config {folder / 'operator.json5'}" in r.stderr
@@ -30,14 +53,10 @@ def test_the_services_with_their_credentials_complete_task_1a(tmp_path):
     assert "restarts: none" in r.stdout
 
 
-def test_a_composed_run_logs_in_as_its_one_user_and_completes_task_1a(tmp_path):
+def test_a_composed_run_logs_in_as_its_one_user_and_completes_task_1a(lockstep_run):
     """nad run --secure --composed: nad-robot logs in as ``robot``, whose grants are the union of
     its members' (the access control derived from the dataflow), and the goal is reached."""
-    folder = make_secure_dir(tmp_path / "secure", 7447)
-    out = tmp_path / "run"
-    r = subprocess.run(
-        [sys.executable, "-m", "nad.tools.nad", "run", "--secure", str(folder), "--composed", "--out", str(out),
-         "--timeout", "120", "--no-plots"], capture_output=True, text=True, cwd=REPO, timeout=300)
+    r, _folder, out = lockstep_run.result(("secure", *COMPOSED), partial(_secure_run_of, COMPOSED))
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     assert "deliver: yes, green inside lightblue" in r.stdout and "restarts: none" in r.stdout
     assert {p.stem for p in (out / "logs").glob("*.log")} == {"router", "recorder", "robot", "sim"}
