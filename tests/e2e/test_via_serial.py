@@ -3,19 +3,23 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 
 from nad.services.recorder.reader import open_recording
-from tests.helpers.procs import REPO
+from tests.helpers.runs import nad_command
+
+VIA_SERIAL = nad_command("run", "--scenario", "task1a", "--goal", "deliver", "--object", "green", "--ground",
+                         "lightblue", "--via-serial", "--rate", "1.5", "--out", "{out}", "--timeout", "90",
+                         "--no-plots", timeout_s=300)
 
 
-def test_task_1a_through_the_serial_line(tmp_path):
-    r = subprocess.run(
-        [sys.executable, "-m", "nad.tools.nad", "run", "--scenario", "task1a", "--goal", "deliver", "--object", "green",
-         "--ground", "lightblue", "--via-serial", "--rate", "1.5", "--out", str(tmp_path), "--timeout", "90",
-         "--no-plots"],
-        capture_output=True, text=True, cwd=REPO, timeout=300)
+def queue_ahead(runs, items) -> None:
+    """The run queued at the session's start (tests/conftest.py): it is judged by itself."""
+    if items:
+        runs.job(("via serial",), VIA_SERIAL)
+
+
+def test_task_1a_through_the_serial_line(lockstep_run):
+    r, tmp_path = lockstep_run.result(("via serial",), VIA_SERIAL)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-2000:]
     assert "goal deliver reached" in r.stdout
     assert "deliver: yes, green inside lightblue" in r.stdout

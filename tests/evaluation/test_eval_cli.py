@@ -14,17 +14,37 @@ import pytest
 from nad.services.organization.core import DEFAULT_NETWORK
 from nad.tools.evaluation.runner import run_one
 from nad.tools.nad import main
+from tests.helpers.runs import nad_command
 
 REPO = Path(__file__).resolve().parents[2]
 SCENARIOS = REPO / "tests" / "data" / "scenarios"
 
 
-def test_eval_two_arenas_in_two_processes_writes_table_files_and_pictures(tmp_path, capsys):
-    out = tmp_path / "eval"
-    rc = main(["eval", "task2a", str(SCENARIOS / "target_walled_in.toml"), "--goal", "push",
-               "--jobs", "2", "--out", str(out)])
-    text = capsys.readouterr().out
-    assert rc == 0  # no false success, no error
+TWO_ARENAS = nad_command("eval", "task2a", str(SCENARIOS / "target_walled_in.toml"), "--goal", "push",
+                         "--jobs", "2", "--out", "{out}/eval")
+PROFILES = ("ideal", "webcam")
+
+
+def _under(profile: str):
+    return nad_command("eval", "task2a", "--goal", "push", "--timeout", "60", "--no-plots", "--realism", profile,
+                       "--out", "{out}/" + profile)
+
+
+def queue_ahead(runs, items) -> None:
+    """The evaluations judged by themselves (nad eval as a user runs it) queued at the session's
+    start (tests/conftest.py)."""
+    names = {item.name for item in items}
+    if "test_eval_two_arenas_in_two_processes_writes_table_files_and_pictures" in names:
+        runs.job(("eval", "two arenas"), TWO_ARENAS)
+    if "test_eval_runs_every_arena_under_the_realism_profile" in names:
+        for profile in PROFILES:
+            runs.job(("eval", profile), _under(profile))
+
+
+def test_eval_two_arenas_in_two_processes_writes_table_files_and_pictures(lockstep_run):
+    r, folder = lockstep_run.result(("eval", "two arenas"), TWO_ARENAS)
+    out, text = folder / "eval", r.stdout
+    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]  # no false success, no error
     assert "success (truth agrees)" in text and "reported failure" in text
     rows = list(csv.DictReader((out / "results.csv").read_text().splitlines()))
     assert [r["outcome"] for r in rows] == ["success", "failed"]  # in the order given
@@ -54,15 +74,14 @@ def test_a_false_success_is_counted_and_fails_the_evaluation(tmp_path, capsys):
     assert rc == 1 and "false success                  1" in out
 
 
-def test_eval_runs_every_arena_under_the_realism_profile(tmp_path):
+def test_eval_runs_every_arena_under_the_realism_profile(lockstep_run):
     """--realism reaches each run: the webcam world's run differs from the ideal one's, and
     results.json names the profile."""
     times = {}
-    for profile in ("ideal", "webcam"):
-        out = tmp_path / profile
-        assert main(["eval", "task2a", "--goal", "push", "--timeout", "60", "--no-plots", "--realism", profile,
-                     "--out", str(out)]) in (0, 1)
-        doc = json.loads((out / "results.json").read_text())
+    for profile in PROFILES:
+        r, folder = lockstep_run.result(("eval", profile), _under(profile))
+        assert r.returncode in (0, 1), r.stderr[-2000:]
+        doc = json.loads((folder / profile / "results.json").read_text())
         assert doc["realism"] == profile
         times[profile] = doc["runs"][0]["sim_time"]
     assert times["ideal"] != times["webcam"]

@@ -24,7 +24,7 @@ from pathlib import Path
 
 from tests.helpers.procs import REPO
 
-__all__ = ["EPOCH_1A", "TASKS", "WEBCAM_2A", "Background", "NadRun", "SharedRuns", "nad_run", "task_args"]
+__all__ = ["EPOCH_1A", "TASKS", "WEBCAM_2A", "Background", "NadRun", "SharedRuns", "nad_command", "nad_run", "task_args"]
 
 # task -> (scenario, goal, object, ground): the paper's four tasks
 TASKS = {
@@ -73,6 +73,23 @@ def nad_run(out: Path, *args: str, timeout_s: float = 400, started: list | None 
             raise
     proc = subprocess.CompletedProcess(argv, p.returncode, stdout, stderr)
     return NadRun(proc, out, started_ns, time.monotonic() - t0)
+
+
+def nad_command(*args: str, timeout_s: float = 400) -> Callable[[Path, list], tuple[subprocess.CompletedProcess, Path]]:
+    """A job (:meth:`SharedRuns.job`): ``nad ARGS`` with every ``{out}`` in them replaced by the
+    job's folder, to its end: (the process, the folder)."""
+    def run(folder: Path, started: list) -> tuple[subprocess.CompletedProcess, Path]:
+        argv = [sys.executable, "-m", "nad.tools.nad", *(a.replace("{out}", str(folder)) for a in args)]
+        with subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO) as p:
+            started.append(p)
+            try:
+                stdout, stderr = p.communicate(timeout=timeout_s)
+            except BaseException:
+                p.kill()
+                p.wait()
+                raise
+        return subprocess.CompletedProcess(argv, p.returncode, stdout, stderr), folder
+    return run
 
 
 class Background:

@@ -3,8 +3,10 @@ Compose specification, and its command lines run as local processes to a reached
 
 from __future__ import annotations
 
+import contextlib
 import json
 import signal
+import subprocess
 import sys
 from pathlib import Path
 
@@ -17,7 +19,7 @@ from nad.services.recorder.reader import open_recording
 from nad.sim.scenario import load_scenario
 from nad.tools.evaluation.judge import Evidence, judge, patches_of
 from nad.tools.launch.system import PROFILES, Options, compose_text, processes
-from tests.helpers.procs import REPO, free_port, wait_listening
+from tests.helpers.procs import REPO, ProcessGroup, free_port, wait_listening
 
 COMPOSE = REPO / "compose.yaml"
 SCHEMA = REPO / "tests" / "data" / "compose" / "compose-spec.json"
@@ -57,32 +59,55 @@ def test_the_image_is_small_unprivileged_and_holds_only_the_package():
     assert [line for line in ignore if line and not line.startswith("#")][0] == "*"  # .git, .venv, runs stay out
 
 
-@pytest.mark.timeout(150)
-def test_every_service_command_of_compose_runs_locally_to_a_reached_goal(procs, tmp_path):
+WANTED = ["router", "recorder", "organization", "vision", "motion", "sim"]
+
+
+def _compose_locally(tmp_path: Path, started: list) -> tuple[int | None, int | None, str, str, Path]:
     """The sim + record profiles as local processes: the compose command lines, with the
-    containers' endpoints and paths replaced by loopback ones and a temporary directory."""
-    port = free_port()
-    endpoint = f"tcp/127.0.0.1:{port}"
-    bin_dir = Path(sys.executable).parent
+    containers' endpoints and paths replaced by loopback ones and a temporary directory. To the
+    simulator's end, then the recorder stopped: (the simulator's and the recorder's return codes,
+    their logs, the folder). Every process it starts ends, also on failure."""
+    procs = ProcessGroup(tmp_path)
+    try:
+        port = free_port()
+        endpoint = f"tcp/127.0.0.1:{port}"
+        bin_dir = Path(sys.executable).parent
+        services = _compose()["services"]
+        for name in WANTED:
+            svc = services[name]
+            argv = [a.replace("tcp/0.0.0.0:7447", endpoint).replace("/data/", f"{tmp_path}/")
+                    for a in svc["command"]]
+            env = {k: v.replace("tcp/router:7447", endpoint) for k, v in svc.get("environment", {}).items()}
+            started.append(procs.start(name, [str(bin_dir / argv[0]), *argv[1:]], env=env))
+            if name == "router":
+                wait_listening(port)
+        sim, recorder = procs.procs[WANTED.index("sim")][1], procs.procs[WANTED.index("recorder")][1]
+        try:
+            sim.wait(timeout=120)  # --until-goal: it ends by itself
+        except subprocess.TimeoutExpired:
+            return None, None, procs.errors("sim"), "", tmp_path
+        recorder.send_signal(signal.SIGTERM)
+        with contextlib.suppress(subprocess.TimeoutExpired):  # within docker's stop grace (10 s),
+            recorder.wait(timeout=10)  # with the rest of the system still publishing
+        return sim.returncode, recorder.poll(), procs.errors("sim"), procs.errors("recorder"), tmp_path
+    finally:
+        procs.stop_all()
+
+
+def queue_ahead(runs, items) -> None:
+    """The local run queued at the session's start (tests/conftest.py): it is judged by itself."""
+    if any(item.name == "test_every_service_command_of_compose_runs_locally_to_a_reached_goal" for item in items):
+        runs.job(("compose locally",), _compose_locally)
+
+
+@pytest.mark.timeout(400)
+def test_every_service_command_of_compose_runs_locally_to_a_reached_goal(jobs):
     services = _compose()["services"]
-    wanted = ["router", "recorder", "organization", "vision", "motion", "sim"]
     assert {n for n, s in services.items() if not s.get("profiles") or s["profiles"][0] in ("sim", "record")} \
-        == set(wanted)
-    started = {}
-    for name in wanted:
-        svc = services[name]
-        argv = [a.replace("tcp/0.0.0.0:7447", endpoint).replace("/data/", f"{tmp_path}/")
-                for a in svc["command"]]
-        env = {k: v.replace("tcp/router:7447", endpoint) for k, v in svc.get("environment", {}).items()}
-        started[name] = procs.start(name, [str(bin_dir / argv[0]), *argv[1:]], env=env)
-        if name == "router":
-            wait_listening(port)
-    sim = started["sim"]
-    assert sim.wait(timeout=120) == 0, procs.errors("sim")[-2000:]  # --until-goal: it ends by itself
-    recorder = started["recorder"]
-    recorder.send_signal(signal.SIGTERM)
-    # within docker's stop grace (10 s), with the rest of the system still publishing
-    assert recorder.wait(timeout=10) == 0, procs.errors("recorder")[-2000:]
+        == set(WANTED)
+    sim_rc, recorder_rc, sim_errors, recorder_errors, tmp_path = jobs.result(("compose locally",), _compose_locally)
+    assert sim_rc == 0, sim_errors[-2000:]
+    assert recorder_rc == 0, recorder_errors[-2000:]  # stopped within docker's grace
     statuses, truth = [], None
     for m in open_recording(tmp_path / "run.mcap"):
         if m.key.endswith("org/goal/status"):
