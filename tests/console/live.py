@@ -37,7 +37,8 @@ def browser() -> Iterator[Any]:
     from playwright.sync_api import sync_playwright
 
     with sync_playwright() as p:
-        b = p.chromium.launch(executable_path=str(CHROMIUM),
+        # Playwright's 30 s launch bound was exceeded on a loaded host; 90 s still ends a hung start
+        b = p.chromium.launch(executable_path=str(CHROMIUM), timeout=90_000,
                               args=["--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage"])
         try:
             yield b
