@@ -85,10 +85,11 @@ def jobs(_shared_runs):
     return _shared_runs
 
 
-@pytest.fixture
+@pytest.fixture(scope="module")
 def nothing_beside():
-    """No run started ahead (tests/helpers/runs.py) runs beside this test: for one that load on
-    the host disturbs (a real-time run judged by its timing, a flood)."""
+    """No run started ahead (tests/helpers/runs.py) runs beside this module's tests: for those that
+    load on the host disturbs (a browser following a live page, a flood, runs compared); a job
+    one of them waits for still runs."""
     if not _SHARED:
         yield
         return

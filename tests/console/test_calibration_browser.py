@@ -15,7 +15,7 @@ from tests.console.calibration_scene import console_server, make_scene
 from tests.console.live import browser, needs_chromium, wait_until
 from tests.helpers.procs import REPO, wait_listening
 
-pytestmark = [needs_chromium, pytest.mark.timeout(120)]
+pytestmark = [needs_chromium, pytest.mark.timeout(120), pytest.mark.usefixtures("nothing_beside")]
 # The docs' picture of the sheet after a fit: taken into docs/ when it is missing or when
 # NAD_UPDATE_SCREENSHOT=1 (so that test runs do not keep rewriting a committed file).
 SCREENSHOT = REPO / "docs" / "console-calibration.png"

@@ -22,7 +22,7 @@ from nad.services.organization.node import DEFAULT_NETWORK
 from tests.console.live import SHOWN_JS, BusWatch, browser, needs_chromium, stop_process, wait_until
 from tests.helpers.procs import REPO, ProcessGroup, bus_env, free_port, router_args, wait_listening
 
-pytestmark = [needs_chromium, pytest.mark.timeout(150)]
+pytestmark = [needs_chromium, pytest.mark.timeout(150), pytest.mark.usefixtures("nothing_beside")]
 
 NET = load_network(DEFAULT_NETWORK)
 WATCHED = ("default", "determineGreenTarget", "doArmUp", "iDelivered")

@@ -14,7 +14,7 @@ from nad.services.runtime import BusSettings, Node
 from tests.console.live import SHOWN_JS, BusWatch, browser, needs_chromium, wait_until
 from tests.helpers.procs import REPO, bus_env, free_port, router_args, wait_listening
 
-pytestmark = [needs_chromium, pytest.mark.timeout(120)]
+pytestmark = [needs_chromium, pytest.mark.timeout(120), pytest.mark.usefixtures("nothing_beside")]
 NET = load_network(DEFAULT_NETWORK)
 LAG_S = 2.0  # s the page may lag the bus (1 s failed on a loaded host: 12 steps behind)
 

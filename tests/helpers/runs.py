@@ -108,6 +108,7 @@ class Background:
         self._queue: list[tuple[Callable[[list], object], Future]] = []
         self._running = self._waiting = self._held = 0
         self._closing = False
+        self._wanted: set[Future] = set()
         self.procs: list[subprocess.Popen] = []  # every process a job started, for close
 
     def submit(self, fn: Callable[[list], object]) -> Future:
@@ -122,6 +123,7 @@ class Background:
         """``future``'s result; while waiting, one more job may run, and this one goes first."""
         with self._cond:
             self._waiting += 1
+            self._wanted.add(future)
             for i, (_fn, f) in enumerate(self._queue):
                 if f is future:
                     self._queue.insert(0, self._queue.pop(i))
@@ -132,6 +134,7 @@ class Background:
         finally:
             with self._cond:
                 self._waiting -= 1
+                self._wanted.discard(future)
 
     @contextmanager
     def exclusive(self, wait_running: bool = True) -> Iterator[None]:
@@ -149,6 +152,8 @@ class Background:
 
     def _dispatch(self) -> None:  # under self._cond
         limit = 0 if self._held or self._closing else (self.busy if self._waiting else self.idle)
+        if self._held and not self._closing and self._waiting and self._queue and self._queue[0][1] in self._wanted:
+            limit = self._running + 1  # a test that holds every job back waits for this one: it runs
         while self._queue and self._running < limit:
             fn, future = self._queue.pop(0)
             if not future.set_running_or_notify_cancel():

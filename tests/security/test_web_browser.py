@@ -25,7 +25,7 @@ from nad.services.runtime.web_access import WebAccess
 from tests.console.live import CHROMIUM, needs_chromium
 from tests.helpers.procs import free_port
 
-pytestmark = [needs_chromium, pytest.mark.timeout(120)]
+pytestmark = [needs_chromium, pytest.mark.timeout(120), pytest.mark.usefixtures("nothing_beside")]
 
 # Opens a WebSocket and says what came of it: "open" (with the first message) or "refused".
 TRY_JS = """async ([url, protocols]) => await new Promise((done) => {
