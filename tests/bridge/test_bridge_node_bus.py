@@ -172,16 +172,23 @@ def test_readings_are_published_in_si_and_commands_move_the_robot(listener, emu)
         assert [value for _, value in emu.commands("gripper")] == [True]
 
 
+def _driving(emu) -> list[int]:
+    """The indices of the wheel commands the robot executed that were not a stop."""
+    return [i for i, (_, value) in enumerate(emu.commands("wheels")) if value != (0.0, 0.0)]
+
+
 def test_deadman_stops_the_wheels_when_commands_stop(listener, emu) -> None:
     deadman, rate = 0.2, 10.0
     with running_bridge(emu.path, "--deadman", str(deadman), "--rate", str(rate)):
         assert listener.wait(listener.ready)
         assert listener.wait(lambda: emu.robot.left_speed > 0, every=listener.wheels(0.1, 0.1))
-        listener.wait(lambda: False, timeout_s=0.6, every=listener.wheels(0.1, 0.1))
+        # commands keep coming until the robot has executed 8 of them (a fixed 0.6 s window saw
+        # only 5 on a starved host), bounded
+        assert listener.wait(lambda: len(_driving(emu)) >= 8, timeout_s=15.0, every=listener.wheels(0.1, 0.1))
         # the controller falls silent
         assert listener.wait(lambda: emu.robot.left_speed == 0, timeout_s=3.0)
     wheels = emu.commands("wheels")
-    driving = [i for i, (_, value) in enumerate(wheels) if value != (0.0, 0.0)]
+    driving = _driving(emu)
     assert len(driving) >= 8  # every wheel command was forwarded while they came
     last = driving[-1]
     assert wheels[last + 1][1] == (0.0, 0.0)
