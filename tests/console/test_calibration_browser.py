@@ -14,7 +14,7 @@ from tests.console.calibration_scene import calibration_sheet, console_server, m
 from tests.console.live import needs_chromium, wait_until
 from tests.helpers.procs import REPO
 
-pytestmark = [needs_chromium, pytest.mark.timeout(120)]
+pytestmark = [needs_chromium, pytest.mark.timeout(120), pytest.mark.usefixtures("nothing_beside")]
 # The docs' picture of the sheet after a fit: taken into docs/ when it is missing or when
 # NAD_UPDATE_SCREENSHOT=1 (so that test runs do not keep rewriting a committed file).
 SCREENSHOT = REPO / "docs" / "console-calibration.png"

@@ -23,7 +23,7 @@ from tests.console.live import SHOWN_JS, BusWatch, browser, needs_chromium, stop
 from tests.helpers.procs import REPO, ProcessGroup, bus_env, free_port, router_args, wait_listening
 from tests.helpers.runs import GOAL_1A
 
-pytestmark = [needs_chromium, pytest.mark.timeout(150)]
+pytestmark = [needs_chromium, pytest.mark.timeout(150), pytest.mark.usefixtures("nothing_beside")]
 
 NET = load_network(DEFAULT_NETWORK)
 WATCHED = ("default", "determineGreenTarget", "doArmUp", "iDelivered")

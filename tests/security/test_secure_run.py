@@ -7,6 +7,7 @@ import subprocess
 import sys
 import threading
 import time
+from functools import partial
 from pathlib import Path
 
 import pytest
@@ -14,17 +15,41 @@ import pytest
 from nad.bus_schemas.registry import TOPICS
 from nad.services.runtime import BusSettings, Node
 from tests.helpers.procs import REPO, free_port, wait_listening
+from tests.helpers.runs import nad_run
 from tests.helpers.secure_bus import make_secure_dir
 from tests.security.test_attacks import variants
 
 
-def test_the_services_with_their_credentials_complete_task_1a(tmp_path):
-    folder = make_secure_dir(tmp_path / "secure", 7447)  # nad run gives the router a free port
-    out = tmp_path / "run"
-    r = subprocess.run(
-        [sys.executable, "-m", "nad.tools.nad", "run", "--secure", str(folder), "--scenario", "task1a",
-         "--out", str(out), "--timeout", "120", "--no-plots"],
-        capture_output=True, text=True, cwd=REPO, timeout=300)
+def _secure_run(folder: Path, started: list, *extra: str) -> tuple[subprocess.CompletedProcess, Path, Path]:
+    """``nad run --secure DIR EXTRA`` to its end: (the process, the secure folder, the --out folder)."""
+    secure = make_secure_dir(folder / "secure", 7447)  # nad run gives the router a free port
+    run = nad_run(folder / "run", "--secure", str(secure), *extra, "--timeout", "120", "--no-plots",
+                  started=started)
+    return run.proc, secure, run.out
+
+
+CREDENTIALS = ("--scenario", "task1a")
+COMPOSED = ("--composed",)
+JOBS = {"test_the_services_with_their_credentials_complete_task_1a": CREDENTIALS,
+        "test_a_composed_run_logs_in_as_its_one_user_and_completes_task_1a": COMPOSED}
+
+
+def queue_ahead(runs, items) -> None:
+    """The runs judged by themselves queued at the session's start (tests/conftest.py)."""
+    for item in items:
+        extra = JOBS.get(item.originalname)
+        if extra == COMPOSED:
+            extra = (*COMPOSED, item.callspec.params["composition"])
+        if extra:
+            runs.job(("secure", *extra), partial(_secure_run_of, extra))
+
+
+def _secure_run_of(extra: tuple[str, ...], folder: Path, started: list):
+    return _secure_run(folder, started, *extra)
+
+
+def test_the_services_with_their_credentials_complete_task_1a(lockstep_run):
+    r, folder, _out = lockstep_run.result(("secure", *CREDENTIALS), partial(_secure_run_of, CREDENTIALS))
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     assert "bus: router on tls/127.0.0.1:" in r.stderr
     assert f"--zenoh-config {folder / 'operator.json5'}" in r.stderr
@@ -35,15 +60,12 @@ def test_the_services_with_their_credentials_complete_task_1a(tmp_path):
 
 @pytest.mark.parametrize(("composition", "logs"), [("robot", {"router", "recorder", "robot", "sim"}),
                                                     ("world", {"router", "recorder", "world"})])
-def test_a_composed_run_logs_in_as_its_one_user_and_completes_task_1a(tmp_path, composition, logs):
+def test_a_composed_run_logs_in_as_its_one_user_and_completes_task_1a(lockstep_run, composition, logs):
     """nad run --secure --composed: nad-robot logs in as ``robot`` (``world`` with the simulator
     in it), whose grants are the union of its members' (the access control derived from the
     dataflow), and the goal is reached."""
-    folder = make_secure_dir(tmp_path / "secure", 7447)
-    out = tmp_path / "run"
-    r = subprocess.run(
-        [sys.executable, "-m", "nad.tools.nad", "run", "--secure", str(folder), "--composed", composition,
-         "--out", str(out), "--timeout", "120", "--no-plots"], capture_output=True, text=True, cwd=REPO, timeout=300)
+    extra = (*COMPOSED, composition)
+    r, _folder, out = lockstep_run.result(("secure", *extra), partial(_secure_run_of, extra))
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     assert "deliver: yes, green inside lightblue" in r.stdout and "restarts: none" in r.stdout
     assert {p.stem for p in (out / "logs").glob("*.log")} == logs
