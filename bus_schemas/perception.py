@@ -38,6 +38,9 @@ class Detection(msgspec.Struct, frozen=True, forbid_unknown_fields=True, kw_only
               brick it chose, hidden for a moment; angle and distance are from its last frame.
               A consumer steering by bearings should not take it as a new fix; nothing is
               reported touching (``at_bottom``, ``ahead``) from a memory.
+    under:    (grounds) the region flanks the target brick at the image bottom on both sides of
+              the bottom row: the floor under that row of the brick is this ground (a patch is
+              convex), also when the strip ``ahead`` beyond it is not (a wall past the patch).
     """
 
     color: str
@@ -51,6 +54,7 @@ class Detection(msgspec.Struct, frozen=True, forbid_unknown_fields=True, kw_only
     ahead: bool = False
     role: Role = "none"
     held: bool = False
+    under: bool = False
 
 
 # omit_defaults: an unset optional is left out, never sent as null (Foxglove schemas have no null)

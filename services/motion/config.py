@@ -10,6 +10,7 @@ from typing import Annotated, Any
 
 import msgspec
 
+from nad.bus_schemas.perception import AHEAD_HALF_WIDTH
 from nad.bus_schemas.robot import (
     BODY_RADIUS,
     CAMERA_FORWARD,
@@ -93,10 +94,18 @@ class MotionConfig(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     spot_tolerance: Positive = 0.008
     spot_overshoot: Positive = 0.002
     spot_lateral_tolerance: Positive = 0.005
+    # A spot seen by the strip ahead is ground across its whole width (AHEAD_HALF_WIDTH to each
+    # side): the brick's centre may be anywhere on it but this close to its ends (odometry and
+    # the pushed brick's offset are measured, not exact).
+    spot_strip_margin: Positive = 0.005
+    ahead_half_width: Positive = AHEAD_HALF_WIDTH
     # A pushed brick's offset from the gripper's axis is measured from its image angle (camera
     # this far ahead of the centre) and taken at most this large (the fingers' play).
     camera_forward: float = CAMERA_FORWARD
     pushed_offset_max: Positive = 0.02
+    # Frames in a row the ground must flank a pushed brick on the image's bottom row (vision's
+    # Detection.under) before the floor under the brick counts as ground.
+    under_frames: Annotated[int, msgspec.Meta(ge=1, le=1000)] = 4
     ground_ahead_gap: Positive = 0.2  # s without the ground seen ahead before that run counts as broken
     ground_inside_speed: Positive = 0.04  # m/s, straight on while the ground is seen ahead
     ground_creep: Positive = 0.02  # m/s: the least approach speed toward the ground until reached

@@ -111,6 +111,11 @@ class MotionCore:
         self._pose_before: Pose | None = None  # the pose of the tick before
         self._ahead_seen_at = -math.inf
         self._ground_spot: tuple[float, float] | None = None  # odometry point seen to be ground
+        self._under_frames = 0  # frames in a row the ground flanked the pushed brick (under)
+        # The spot's floor seen as ground: a segment across the heading it was seen with
+        # (odometry theta), this far to each side of the spot.
+        self._spot_heading = 0.0
+        self._spot_reach = 0.0
         self._dt = 0.0
         self._other_bricks: list[tuple[float, float]] = []  # (bearing, distance) in the last frame
         c = self.config
@@ -204,6 +209,7 @@ class MotionCore:
             color = self.tracks["ground"].color
             det = find_detection(detections.detections, color, "ground") if color else None
             ahead_now = det is not None and det.ahead
+            self._track_ground_under(det)
             if ahead_now:
                 self._ahead_seen_at = self.time
                 if self._ground_ahead is None:
@@ -216,7 +222,28 @@ class MotionCore:
                     self._ground_spot is None or self._spot_missed(self._ground_spot)):
                 # The strip straight ahead has been ground for a while: that floor point is
                 # known to be inside the patch; the grasp point (and the brick) goes there.
-                self._ground_spot = now.to_odometry(AHEAD_DISTANCE, 0.0)
+                self._set_spot(AHEAD_DISTANCE, 0.0, self.config.ahead_half_width)
+
+    def _track_ground_under(self, det: Detection | None) -> None:
+        """While pushing: the ground flanks the brick on both sides of the image's bottom row
+        (vision's ``under``) for ``under_frames`` frames in a row. A patch is convex, so the
+        floor between the flanks, under the brick, is ground: the spot is that row's floor
+        point on the brick's line (or the grasp point, if the row is nearer). This knows a brick
+        is inside when the strip ahead never is ground (the patch ends at a wall beyond it)."""
+        c = self.config
+        under = det is not None and det.under and self._pushing()
+        self._under_frames = self._under_frames + 1 if under else 0
+        if det is None or self._under_frames < c.under_frames or (
+                self._ground_spot is not None and not self._spot_missed(self._ground_spot)):
+            return
+        row = max(c.grasp_x, det.distance * math.cos(det.angle))
+        self._set_spot(row, self._pushed_offset, 0.0)  # only the brick's own line is known
+
+    def _set_spot(self, x: float, y: float, reach: float) -> None:
+        """The floor at (x, y), robot frame, was seen to be ground, and ``reach`` to each side
+        of it across the heading (the width of vision's strip)."""
+        self._ground_spot = self.pose.to_odometry(x, y)
+        self._spot_heading, self._spot_reach = self.pose.theta, reach
 
     def _spot_missed(self, spot: tuple[float, float]) -> bool:
         """The grasp point has come level with the spot but is not on it: it passes to the side
@@ -228,11 +255,18 @@ class MotionCore:
 
     def _on_spot(self, sx: float, sy: float) -> bool:
         """Is the brick's centre (the grasp point, beside it by a pushed brick's offset) on the
-        spot at (sx, sy), robot frame? Up to spot_tolerance short of it, spot_overshoot beyond,
-        spot_lateral_tolerance to the side."""
+        floor seen as ground at the spot (sx, sy), robot frame? Measured in the frame of the
+        heading the spot was seen with: up to spot_tolerance short of it, spot_overshoot beyond,
+        and to the side within the seen strip (its half-width less spot_strip_margin) or
+        spot_lateral_tolerance, whichever is larger. A robot that turned after seeing the spot
+        (pushed off by a wall) still has the brick on the strip it saw."""
         c = self.config
-        return -c.spot_overshoot <= sx - c.grasp_x <= c.spot_tolerance and \
-            abs(sy - self._pushed_offset) <= c.spot_lateral_tolerance
+        rel = _wrap(self._spot_heading - self.pose.theta)
+        dx, dy = c.grasp_x - sx, self._pushed_offset - sy  # from the spot to the brick's centre
+        along = dx * math.cos(rel) + dy * math.sin(rel)
+        across = -dx * math.sin(rel) + dy * math.cos(rel)
+        side = max(c.spot_lateral_tolerance, self._spot_reach - c.spot_strip_margin)
+        return -c.spot_tolerance <= along <= c.spot_overshoot and abs(across) <= side
 
     def _range_target_by_ir(self, detections: Detections | None) -> None:
         """A target seen at the image bottom straight ahead is nearer than vision can tell (its

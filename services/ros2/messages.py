@@ -177,7 +177,8 @@ def goal_status(msg: GoalStatus, ns: int) -> Any:
 def detections(msg: Detections, ns: int, frame_id: str) -> Any:
     dets = [new("nad_msgs/msg/Detection", color=d.color, kind=d.kind, visible=d.visible, angle=d.angle,
                 distance=d.distance, area=d.area, bottom_row=d.bottom_row, at_bottom=d.at_bottom,
-                ahead=d.ahead, role=d.role, held=d.held) for d in msg.detections]
+                ahead=d.ahead, role=d.role, held=d.held,
+                under=d.under) for d in msg.detections]
     return new("nad_msgs/msg/Detections", header=header(ns, frame_id), image_stamp=time(msg.image_stamp),
                detections=dets, target_color=msg.target_color or "", ground_color=msg.ground_color or "")
 

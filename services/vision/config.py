@@ -62,6 +62,11 @@ class VisionConfig:
     # robot's centre, AHEAD_HALF_WIDTH to each side (the meaning of Detection.ahead).
     ahead_distance: float = AHEAD_DISTANCE
     ahead_half_width: float = AHEAD_HALF_WIDTH
+    # A ground region is "under" the target brick at the image bottom when, on the bottom row, it
+    # covers under_width of the image's width on each side of the brick, under_gap beyond its
+    # edge (the blurred rim a camera leaves around it; the meaning of Detection.under).
+    under_gap: float = 0.02
+    under_width: float = 0.04
     constancy: ConstancyConfig = field(default_factory=ConstancyConfig)
     denoise: DenoiseConfig = field(default_factory=DenoiseConfig)
     temporal: TemporalConfig = field(default_factory=TemporalConfig)

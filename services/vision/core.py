@@ -43,6 +43,7 @@ class Region:
     cols: int
     ahead: bool = False  # the region covers the bottom row's middle band
     held: bool = False
+    under: bool = False  # the region flanks the target brick on the bottom row, both sides
 
     @property
     def bottom_row(self) -> int:
@@ -116,13 +117,15 @@ class VisionCore:
     def regions(self, image: np.ndarray, keep_masks: bool = False,
                 strip: tuple[int, int, int] | None = None,
                 update: bool = True, camera: CameraModel | None = None,
-                stamp: int | None = None) -> dict[str, Region | None]:
+                stamp: int | None = None, under: str | None = None
+                ) -> dict[str, Region | None]:
         """:meth:`prepare`, :meth:`segment`, then for a brick colour the region its selection
         field chooses (or holds), and each region filtered over time (temporal.py): what
         :meth:`process` reports. ``stamp`` (ns) times the fields' step (None: one nominal frame
         interval). ``update`` False looks without advancing any state (the largest regions).
-        ``camera`` also measures the floor a ground region covers on camera frames."""
-        found = self.segment(self.prepare(image, update), keep_masks, strip, self._camera)
+        ``camera`` also measures the floor a ground region covers on camera frames; ``under``
+        names the brick colour whose flanks make a ground region ``under`` (the target)."""
+        found = self.segment(self.prepare(image, update), keep_masks, strip, self._camera, under)
         if self._camera and camera is not None:
             found = {name: r if r is None or self._covers_enough_floor(r, camera) else None
                      for name, r in found.items()}
@@ -159,19 +162,21 @@ class VisionCore:
 
     def segment(self, image: np.ndarray, keep_masks: bool = False,
                 strip: tuple[int, int, int] | None = None,
-                camera: bool = False) -> dict[str, Region | None]:
+                camera: bool = False, under: str | None = None) -> dict[str, Region | None]:
         """Largest region per configured colour (None when absent) of this frame as it is (no
         balance, no filtering over time). With ``keep_masks`` the masks are kept in
         ``self.last_masks`` for :func:`debug_image`. ``camera``: the frame comes from a real
         (blurring, noisy) camera: a ground colour loses the pixels within ``denoise.rim_px`` of
         a brick of its hue (the blurred rim of a blue brick on grey is light blue) and needs
-        ``denoise.min_ground_area_px`` pixels."""
+        ``denoise.min_ground_area_px`` pixels. ``under``: a brick colour; a ground region is
+        ``under`` it when it flanks that colour's pixels on the bottom row (:func:`_flanks`)."""
         _check_image(image)
         hsv = cv2.cvtColor(image, cv2.COLOR_BGR2HSV)
         rows, cols = image.shape[:2]
         regions: dict[str, Region | None] = {}
         masks: dict[str, np.ndarray] = {}
         opened: list[np.ndarray] = []
+        flanks: tuple[tuple[int, int], tuple[int, int]] | None = None
         for i, (spec, bounds) in enumerate(zip(self.config.colors, self._bounds, strict=True)):
             mask = cv2.inRange(hsv, bounds[0][0], bounds[0][1])
             if len(bounds) == 2:
@@ -184,6 +189,8 @@ class VisionCore:
             if self._kernel is not None:
                 _open_in_place(mask, self._kernel)
             opened.append(mask)
+            if spec.name == under and spec.kind == "object":
+                flanks = self._flank_columns(mask)
             if keep_masks:
                 masks[spec.name] = mask
             min_area = self.config.min_area_px
@@ -194,14 +201,16 @@ class VisionCore:
                 self.last_candidates[spec.name] = found
                 regions[spec.name] = found[0][0] if found else None
             else:
-                regions[spec.name] = self._largest(mask, spec, rows, cols, strip, min_area)
+                regions[spec.name] = self._largest(mask, spec, rows, cols, strip, min_area,
+                                                   flanks if spec.kind == "ground" else None)
         if keep_masks:
             self.last_masks = masks
         return regions
 
     def _largest(self, mask: np.ndarray, spec: ColorSpec, rows: int, cols: int,
                  strip: tuple[int, int, int] | None = None,
-                 min_area: int | None = None) -> Region | None:
+                 min_area: int | None = None,
+                 flanks: tuple[tuple[int, int], tuple[int, int]] | None = None) -> Region | None:
         min_area = self.config.min_area_px if min_area is None else min_area
         if cv2.countNonZero(mask) < min_area:
             return None
@@ -219,7 +228,25 @@ class VisionCore:
         return Region(spec.name, spec.kind, int(areas[best]), (float(cu) + x0, float(cv) + y0),
                       (left + x0, top + y0, width, height), rows, cols,
                       spec.kind == "ground" and strip is not None
-                      and _covers(labels, best + 1, x0, y0, strip))
+                      and _covers(labels, best + 1, x0, y0, strip),
+                      # the ground's pixels, not only its largest region's: a brick near the
+                      # patch's far edge may part it in two on the image
+                      under=flanks is not None and all(bool(np.all(mask[rows - 1, c0:c1]))
+                                                       for c0, c1 in flanks))
+
+    def _flank_columns(self, mask: np.ndarray) -> tuple[tuple[int, int], tuple[int, int]] | None:
+        """Column ranges [c0, c1) of the bottom row beside a brick's pixels there, left and
+        right: ``under_gap`` of the width beyond its outermost pixels, ``under_width`` wide.
+        None when the brick is not on the bottom row or a side is outside the image."""
+        cols = mask.shape[1]
+        on = np.flatnonzero(mask[-1])
+        if on.size == 0:
+            return None
+        gap = max(1, round(self.config.under_gap * cols))
+        width = max(1, round(self.config.under_width * cols))
+        left = (int(on[0]) - gap - width, int(on[0]) - gap)
+        right = (int(on[-1]) + 1 + gap, int(on[-1]) + 1 + gap + width)
+        return (left, right) if left[0] >= 0 and right[1] <= cols else None
 
     def _covers_enough_floor(self, region: Region, camera: CameraModel) -> bool:
         """A ground region covers at least ``denoise.min_ground_floor_m2`` of floor (its pixels
@@ -298,7 +325,7 @@ class VisionCore:
         if camera is None:
             camera = default_camera_model(image.shape[1], image.shape[0])
         regions = self.regions(image, strip=self._ahead_strip(camera, *image.shape[:2]),
-                               camera=camera, stamp=stamp)
+                               camera=camera, stamp=stamp, under=target_color)
         pixels = image.shape[0] * image.shape[1]
         out = []
         for spec in self.config.colors:
@@ -313,6 +340,7 @@ class VisionCore:
                 area=region.area_px / pixels, bottom_row=region.bottom_row,
                 at_bottom=region.at_bottom and not region.held,
                 ahead=region.ahead and not region.held, role=role, held=region.held,
+                under=region.under and not region.held,
             ))
         return out
 

@@ -76,12 +76,13 @@ def test_a_ground_spot_passed_to_the_side_is_replaced_by_the_strip_ahead():
         x += 0.004
     first = core._ground_spot
     assert math.isclose(first[1], 0.0, abs_tol=1e-9)
-    # The robot arrives level with the spot but 15 mm to its side (heading drifted, a wall).
-    out = step(first[0] - core.config.grasp_x, -0.015, 0.0)
+    # The robot arrives level with the spot but 25 mm to its side (heading drifted, a wall):
+    # beyond the 20 mm to each side the strip saw.
+    out = step(first[0] - core.config.grasp_x, -0.025, 0.0)
     assert not out.state.ground_reached
     # It cannot move sideways: with the ground still ahead, the spot moves to the strip ahead.
     second = core._ground_spot
-    assert second != first and math.isclose(second[1], -0.015, abs_tol=1e-9)
+    assert second != first and math.isclose(second[1], -0.025, abs_tol=1e-9)
     assert math.isclose(second[0] - (first[0] - core.config.grasp_x), 0.13, abs_tol=1e-9)
 
 
@@ -230,5 +231,56 @@ def test_a_pushed_brick_off_the_gripper_axis_is_put_on_the_spot_not_the_axis():
         spot = core._ground_spot
         return step(spot[0] - c.grasp_x, lateral).state.ground_reached
 
-    assert not arrive(0.0)       # the axis on the spot puts the brick 12 mm beside it
+    # The strip saw 20 mm to each side as ground; the brick's centre must be on it (15 mm and a
+    # margin), wherever the gripper's axis is.
+    assert not arrive(0.008)     # the axis 8 mm beside the spot puts the brick 20 mm beside it
     assert arrive(-offset)       # the brick's centre on the spot
+    assert arrive(0.0)           # the axis on the spot: the brick 12 mm along the strip, on it
+
+
+def _pushed_brick_flanked_by_ground(under: bool, bottom: float) -> Detections:
+    brick = Detection(color="red", kind="object", visible=True, angle=0.0, distance=0.074,
+                      at_bottom=True, role="target")
+    ground = Detection(color="lightblue", kind="ground", visible=True, angle=0.0,
+                       distance=bottom, at_bottom=True, ahead=False, under=under, role="ground")
+    return Detections(header=HEADER, image_stamp=0, detections=[brick, ground],
+                      target_color="red", ground_color="lightblue")
+
+
+def test_a_pushed_brick_flanked_by_ground_is_inside_though_the_strip_ahead_is_not():
+    """The patch ends at a wall just beyond the brick: the strip ahead is never ground, but the
+    ground on both sides of the brick on the image's bottom row puts the floor under it inside.
+    The spot is that row's floor point: reached once the brick's centre is on it."""
+    c = MotionCore().config
+    bottom = 0.074  # the bottom row's floor, 14 mm beyond the grasp point (camera tilt 0.45)
+
+    def run(under: bool, frames: int) -> tuple[MotionCore, list]:
+        core = MotionCore()
+        active = behaviors("approachGround", target="red", ground="lightblue")
+        odo = Odometry(header=HEADER, x=0.0, y=0.0, theta=0.0, left=0.0, right=0.0, v=0.0, omega=0.0)
+        flags = [False] + [under] * frames  # the first frame finds the ground's colour
+        outs = [core.step(dt=DT, behaviors=active, odometry=odo, gripper=PUSHING,
+                          detections=_pushed_brick_flanked_by_ground(flag, bottom))
+                for flag in flags]
+        return core, outs
+
+    core, _ = run(False, 20)
+    assert core._ground_spot is None  # neither ahead nor under: no spot, the approach goes on
+    core, outs = run(True, c.under_frames - 1)
+    assert core._ground_spot is None  # one frame short: a flicker of noise is not enough
+    core, outs = run(True, c.under_frames)
+    assert core._ground_spot is not None and math.isclose(core._ground_spot[0], bottom)
+    assert not outs[-1].state.ground_reached and outs[-1].state.speed >= 0  # on to the spot
+    odo = Odometry(header=HEADER, x=bottom - c.grasp_x, y=0.0, theta=0.0, left=0.0, right=0.0,
+                   v=0.0, omega=0.0)
+    active = behaviors("approachGround", target="red", ground="lightblue")
+    assert core.step(dt=DT, behaviors=active, odometry=odo, gripper=PUSHING).state.ground_reached
+
+
+def test_ground_under_counts_only_for_a_pushed_brick():
+    core = MotionCore()
+    active = behaviors("approachGround", target="red", ground="lightblue")
+    for _ in range(10):  # fingers closed and raised (carrying): the flanks are not the brick's
+        core.step(dt=DT, behaviors=active, gripper=gripper(arm=0.0, opening=0.5, present=True),
+                  detections=_pushed_brick_flanked_by_ground(True, 0.074))
+    assert core._ground_spot is None

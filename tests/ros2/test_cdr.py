@@ -200,7 +200,7 @@ def test_the_networks_messages(store):
         store, "nad_msgs/msg/Detections", header=_header(store, "camera"), image_stamp=_stamp(store, NS - 5),
         detections=[_mk(store, "nad_msgs/msg/Detection", color="green", kind="object", visible=True, angle=0.1,
                         distance=0.2, area=0.01, bottom_row=50, at_bottom=False, ahead=False, role="target",
-                        held=False)],
+                        held=False, under=False)],
         target_color="green", ground_color=""))
     clock = Clock(header=H, tick=4, dt=0.045)
     _same_bytes(store, _only(conv.convert(clock), T.CLOCK), _mk(store, "rosgraph_msgs/msg/Clock",

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from nad.services.vision.core import VisionCore
-from nad.sim.world import World
+from nad.sim.world import Commands, World
 
 ARENA = """
 name = "ahead"
@@ -70,3 +70,45 @@ def test_a_brick_is_never_ahead(tmp_path):
     green = next(d for d in VisionCore().process(*World.from_scenario("task1a").camera(), "green",
                                                "lightblue") if d.color == "green")
     assert green.visible and not green.ahead
+
+
+def _under(tmp_path, x, y0=0.375, y1=0.625, realism=None, frames=1):
+    """The ground's detection with the red brick pushed at the grasp point (0.06 m ahead)."""
+    path = tmp_path / "under.toml"
+    path.write_text(ARENA.format(x=x, y0=y0, y1=y1, arm=1.0, holding="", bx=x + 0.06))
+    world = World.from_scenario(str(path), realism)
+    core = VisionCore()
+    for _ in range(frames):
+        image, model = world.camera()
+        dets = core.process(image, model, "red", "lightblue")
+        world.step(Commands(), 0.045)  # standing still: a new frame (new noise), same scene
+    return next(d for d in dets if d.color == "lightblue")
+
+
+def test_under_a_pushed_brick_near_the_patchs_far_edge(tmp_path):
+    # The patch ends 1.75 cm beyond the brick (a wall past it): the strip ahead is floor, but the
+    # patch flanks the brick on the image's bottom row, so the floor under it is ground.
+    det = _under(tmp_path, 0.66)
+    assert det.visible and not det.ahead and det.under
+
+
+def test_not_under_when_the_patch_is_on_one_side_of_the_brick_only(tmp_path):
+    # The patch's edge runs along the robot's axis: floor on the brick's left, ground on its right.
+    det = _under(tmp_path, 0.60, y0=0.375, y1=0.5)
+    assert det.visible and not det.under
+
+
+def test_not_under_when_the_patch_ends_before_the_brick(tmp_path):
+    # The bottom row (7.4 cm ahead) lies beyond the patch's edge at 7 cm: the brick is outside.
+    det = _under(tmp_path, 0.68)
+    assert not det.under
+
+
+def test_under_on_harsh_camera_frames(tmp_path):
+    det = _under(tmp_path, 0.66, realism="harsh", frames=6)
+    assert det.visible and det.under
+
+
+def test_no_ground_is_under_a_brick_off_the_bottom_row(tmp_path):
+    det = _ahead(tmp_path, 0.60)  # the red brick lies far behind, the robot on the patch
+    assert det.visible and det.ahead and not det.under

@@ -10,3 +10,4 @@ bool at_bottom               # it touches the image's bottom edge: distance is a
 bool ahead                   # (grounds) it covers the floor strip straight ahead of the gripper
 string role                  # "target", "ground" or "none"
 bool held                    # (bricks) not in this frame: vision's selection field holds its last values
+bool under                   # (grounds) it flanks the target brick at the image bottom on both sides
