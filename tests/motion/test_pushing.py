@@ -284,3 +284,33 @@ def test_ground_under_counts_only_for_a_pushed_brick():
         core.step(dt=DT, behaviors=active, gripper=gripper(arm=0.0, opening=0.5, present=True),
                   detections=_pushed_brick_flanked_by_ground(True, 0.074))
     assert core._ground_spot is None
+
+
+def test_a_spot_is_measured_in_the_heading_it_was_seen_with():
+    """The strip ahead saw a segment of ground across the heading of that moment. After a turn
+    (pushed off by a wall), a brick's centre on that segment is on the ground; one as far off
+    but along the old heading, beyond the segment, is not."""
+    c = MotionCore().config
+
+    def reached_at(dx: float, dy: float, theta: float) -> bool:
+        core = MotionCore()
+        active = behaviors("approachGround", target=None, ground="lightblue")
+
+        def step(x, y, th, ground=True):
+            odo = Odometry(header=HEADER, x=x, y=y, theta=th, left=0.0, right=0.0, v=0.0, omega=0.0)
+            return core.step(dt=DT, behaviors=active, odometry=odo, detections=_ground(ground))
+
+        x = 0.0
+        while core._ground_spot is None:
+            step(x, 0.0, 0.0)
+            x += 0.004
+        sx, sy = core._ground_spot
+        # put the grasp point at spot + (dx, dy) (odometry frame), the robot turned by theta
+        gx, gy = sx + dx, sy + dy
+        return step(gx - c.grasp_x * math.cos(theta), gy - c.grasp_x * math.sin(theta), theta,
+                    ground=False).state.ground_reached
+
+    turn = math.radians(30)
+    assert reached_at(0.0, 0.012, turn)      # 12 mm along the seen segment: on the ground
+    assert not reached_at(0.012, 0.0, turn)  # 12 mm beyond it along the old heading: not seen
+    assert not reached_at(0.0, 0.025, turn)  # past the segment's end (20 mm)
