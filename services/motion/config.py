@@ -150,6 +150,10 @@ class MotionConfig(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     memory_strength: Positive = 3.0  # 1/s, strength of the memory's heading attractor
     memory_aligned: Positive = 0.5  # rad: a wander turning toward the attractor is not blocked
     memory_travel: Positive = 0.5  # m a memory-led wander translates before turning again
+    memory_speed: Positive = 0.10  # m/s of a memory-led wander (it drives to floor not seen yet)
+    # A turn on the spot ends before the full circle once this share of the floor in view range
+    # around the robot, or less, is still unexplored: the wander leaves at once.
+    memory_turn_done: Positive = 0.15
     memory_period: Positive = 0.5  # s between published views of the memory (motion/memory)
     memory_shown_cell: Positive = 0.10  # m, cell of the published grid
     memory_shown_sightings: Annotated[int, msgspec.Meta(ge=0, le=2000)] = 200

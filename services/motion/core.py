@@ -69,8 +69,10 @@ class Exploration:
         else:
             self.heading = theta + (0.0, 2.1, -2.1, math.pi)[self.wanders % 4]
         # To a remembered sighting: all the way (its camera view ends the search on the way).
+        # To unexplored floor: as far as it lies on the whole (the camera looks at new floor all
+        # the way, and a turn on the spot there sees more than one here).
         self.wander_left = c.explore_travel if pull is None else \
-            max(c.memory_travel, pull.distance) if pull.sighting else c.memory_travel
+            max(c.memory_travel, pull.distance)
         self.blocked, self.turned = 0.0, 0.0
         self.wanders += 1
 
@@ -364,9 +366,13 @@ class MotionCore:
         sweep = min(abs(c.explore_rate), 0.8 * (c.push_turn_rate if self._pushing() else c.max_turn_rate))
         ex.heading += sweep * ex.direction * self._dt
         ex.turned += sweep * self._dt
-        # A pushed brick would be lost on a wander, unless the memory holds a sighting of
-        # what is searched: then the push goes there (slow turns on an arc keep the brick).
-        if ex.turned >= 2 * math.pi and (not self._pushing() or self._sighting_leads(subject)):
+        # A pushed brick would be lost on a wander at fixed angles; a wander the memory leads (to
+        # a sighting of what is searched, or to floor not looked at yet) pushes it there, as
+        # the approach of the ground does (slow turns on an arc keep the brick).
+        # With the memory, a turn ends as soon as the floor around has been looked at (most of it
+        # was, from the way here): only a full turn without it.
+        if (ex.turned >= 2 * math.pi or self._looked_around()) and \
+                (not self._pushing() or self._memory_pull(subject) is not None):
             ex.start_wander(self.pose.theta, c, self._memory_pull(subject))
         return pull
 
@@ -380,6 +386,10 @@ class MotionCore:
             self._searching = subject
             self._attraction = self.memory.attraction(self.pose, color)
         return self._attraction
+
+    def _looked_around(self) -> bool:
+        c = self.config
+        return c.memory and self.memory.unexplored_around(self.pose) <= c.memory_turn_done
 
     def _sighting_leads(self, subject: str) -> bool:
         pull = self._memory_pull(subject)
@@ -454,7 +464,7 @@ class MotionCore:
         desired = None
         for ex in self._explore_attractor.values():
             if ex.wander_left > 0:
-                desired = c.explore_speed
+                desired = c.memory_speed if ex.led else c.explore_speed
         for subject in modes.approach:
             rel = relative[subject]
             if rel is None:

@@ -179,6 +179,17 @@ class SceneMemory:
                 (dist >= c.robot_radius + h.clearance + c.memory_cell) & (dist <= c.memory_radius)
             view[behind] = 1.0
 
+    def unexplored_around(self, pose: Pose) -> float:
+        """The share of the floor in view range around ``pose`` (a ring from the footprint's near
+        to its far edge, every direction) not looked at: what a turn on the spot could still see."""
+        far = self.far_edge()
+        win = self._window(pose, far)
+        rx, ry = self._robot_frame(pose, win)
+        dist = np.hypot(rx, ry)
+        ring = (dist >= self.footprint.near) & (dist <= far)
+        count = int(np.count_nonzero(ring))
+        return 1.0 if count == 0 else float((1.0 - self.looked[win][ring]).sum()) / count
+
     def sighted(self, color: str, x: float, y: float) -> float:
         field, cell = self.sightings.get(color), self.cell_of(x, y)
         return 0.0 if field is None or cell is None else float(field[cell])

@@ -75,21 +75,31 @@ class SelectionField:
     def __init__(self, config: SelectionConfig, size: int, tau_m: float) -> None:
         self.config, self.size, self.tau_m = config, size, tau_m
         c = config
+        # The lateral interaction as one matrix: the Gaussian kernel (cut at 3 sigma, as a
+        # convolution over the field's nodes would be) minus the global inhibition. With
+        # f = (1 + tanh(beta u / 2)) / 2, W f = W 1 / 2 + (W / 2) tanh(.): the constant half goes
+        # into the drive, so a sub-step is one tanh and one matrix-vector product.
         reach = max(1, math.ceil(3 * c.excitation_width_deg / c.resolution_deg))
-        d = np.arange(-reach, reach + 1) * c.resolution_deg
-        self._kernel = c.excitation * np.exp(-0.5 * (d / c.excitation_width_deg) ** 2)
+        d = np.subtract.outer(np.arange(size), np.arange(size)) * c.resolution_deg
+        near = np.abs(d) <= reach * c.resolution_deg
+        lateral = np.where(near, c.excitation * np.exp(-0.5 * (d / c.excitation_width_deg) ** 2),
+                           0.0) - c.inhibition
+        self._half_lateral = 0.5 * lateral
+        self._lateral_bias = self._half_lateral.sum(axis=1)
         self._resting = c.resting + TIE_TILT * np.linspace(0.0, 1.0, size)
         self.u = self._resting.copy()
         self.m = np.zeros(size)
         self.input = np.zeros(size)
+        self._rest = True  # u is exactly the resting level and m is 0
 
     def reset(self) -> None:
         self.u[:] = self._resting
         self.m[:] = 0.0
+        self._rest = True
 
     @property
     def at_rest(self) -> bool:
-        return not self.m.any() and bool(np.all(self.u == self._resting))
+        return self._rest
 
     def output(self) -> np.ndarray:
         return 0.5 + 0.5 * np.tanh(0.5 * self.config.beta * self.u)  # the logistic, no overflow
@@ -98,29 +108,37 @@ class SelectionField:
         """Advance by ``dt`` seconds with the per-node pixel counts ``counts`` as input."""
         c = self.config
         self.input = c.input_gain * np.minimum(1.0, counts / c.saturation_px)
-        if dt <= 0 or (self.at_rest and not counts.any()):
+        if dt <= 0 or (self._rest and not counts.any()):
             return  # nothing to do: no time passed, or no input to a field at rest
+        self._rest = False
         present = counts > 0
         n = max(1, math.ceil(dt / (SUBSTEP * c.tau_s)))
         h = dt / n
-        # the trace's linear relaxations integrated exactly over a sub-step (stable for any tau)
+        # the trace's linear relaxations integrated exactly over a sub-step (stable for any tau):
+        # m <- keep m + build f, building toward f where there is input, decaying elsewhere
         build, decay = -math.expm1(-h / c.memory_build_s), -math.expm1(-h / self.tau_m)
-        # the constant part of the drive; the trace stands in for missing input only
-        drive = self._resting + self.input
-        recall = np.where(present, 0.0, c.memory_gain)
+        grow = np.where(present, 0.5 * build, 0.0)  # halves: f = 1/2 + tanh(.)/2
+        keep = 1.0 - 2.0 * grow - np.where(present, 0.0, decay)
         gain = h / c.tau_s
+        # u <- (1 - gain) u + gain (drive + recall m + W f); the constant part of the drive
+        # (the trace stands in for missing input only) and the matrix scaled by gain once
+        drive = gain * (self._resting + self.input + self._lateral_bias)
+        recall = np.where(present, 0.0, gain * c.memory_gain)
+        lateral = gain * self._half_lateral
+        half_beta = 0.5 * c.beta
         for _ in range(n):
-            f = self.output()
-            lateral = np.convolve(f, self._kernel, "same")
-            lateral -= c.inhibition * f.sum()
-            self.u += gain * (drive + recall * self.m + lateral - self.u)
+            t = np.tanh(half_beta * self.u)
+            self.u *= 1.0 - gain
+            self.u += drive + recall * self.m + lateral @ t
             # The trace records a selection once made: it builds only while one peak stands
             # (two bumps rising together must not both be written in before one wins).
-            if _peak_count(self.u) == 1:
-                self.m += np.where(present, build * (f - self.m), -decay * self.m)
+            above = np.flatnonzero(self.u > 0)
+            if above.size and above[-1] - above[0] + 1 == above.size:  # one stretch above 0
+                self.m *= keep
+                self.m += grow * (1.0 + t)
             else:
                 self.m *= 1.0 - decay
-        if np.all(self.u < self._resting + 1e-6) and self.m.max() < 1e-6:
+        if self.m.max() < 1e-6 and np.all(self.u < self._resting + 1e-6):
             self.reset()  # decayed: back to rest exactly, so an idle field costs nothing
 
     def peak(self) -> int | None:

@@ -220,3 +220,28 @@ def test_nad_plot_draws_the_memory_at_the_end_or_at_a_time(tmp_path):
     path = rp.memory_figure(states[-1], tmp_path / "scene_memory.png", "Scene memory", 3.0)
     image = cv2.imread(str(path))
     assert image is not None and image.shape[0] > 200 and image.std() > 10
+
+
+def test_a_turn_ends_early_where_the_floor_around_was_looked_at_and_not_elsewhere():
+    # All looked at around the start: the turn on the spot is cut short and the wander leaves
+    # for the unexplored floor to the west (memory-led, at the memory's speed).
+    core = MotionCore()
+    core.memory.seen_range = 0.9
+    core.memory.looked[core.memory._cx > -1.0] = 1.0
+    assert core.memory.unexplored_around(Pose()) <= core.config.memory_turn_done
+    ex = None
+    for _ in range(40):
+        core.step(dt=DT, behaviors=_search(), detections=NOTHING)
+        ex = core._explore_attractor.get("target")
+        if ex is not None and ex.wander_left > 0:
+            break
+    assert ex is not None and ex.wander_left > 0 and ex.led and ex.turned < math.pi / 2
+    assert ex.wander_left >= core.config.memory_travel
+    # Nothing looked at around: the same search turns the full circle first.
+    fresh = MotionCore()
+    fresh.memory.seen_range = 0.9
+    assert fresh.memory.unexplored_around(Pose()) == 1.0
+    for _ in range(40):
+        fresh.step(dt=DT, behaviors=_search(), detections=NOTHING)
+    ex = fresh._explore_attractor["target"]
+    assert ex.wander_left <= 0 and ex.turned > 0.5
