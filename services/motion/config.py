@@ -154,6 +154,7 @@ class MotionConfig(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     # A turn on the spot ends before the full circle once this share of the floor in view range
     # around the robot, or less, is still unexplored: the wander leaves at once.
     memory_turn_done: Positive = 0.15
+    memory_push_circles: Annotated[int, msgspec.Meta(ge=1, le=10)] = 2  # see core._explore_rate
     memory_period: Positive = 0.5  # s between published views of the memory (motion/memory)
     memory_shown_cell: Positive = 0.10  # m, cell of the published grid
     memory_shown_sightings: Annotated[int, msgspec.Meta(ge=0, le=2000)] = 200

@@ -57,6 +57,7 @@ class Exploration:
     wander_left: float = 0.0  # m still to translate (> 0: wandering)
     blocked: float = 0.0  # s the wander has been stopped by an obstacle
     wanders: int = 0
+    circles: int = 0  # full turns on the spot since the last wander
     led: bool = False  # the wander heading comes from the scene memory
 
     def start_wander(self, theta: float, c: MotionConfig, pull: Attraction | None = None) -> None:
@@ -73,7 +74,7 @@ class Exploration:
         # the way, and a turn on the spot there sees more than one here).
         self.wander_left = c.explore_travel if pull is None else \
             max(c.memory_travel, pull.distance)
-        self.blocked, self.turned = 0.0, 0.0
+        self.blocked, self.turned, self.circles = 0.0, 0.0, 0
         self.wanders += 1
 
 
@@ -119,6 +120,11 @@ class MotionCore:
         self._stall = StallWatch(c.stall_window, c.stall_bearing, c.stall_distance,
                                  c.stall_turn, c.stall_travel)
         self._view: View | None = None  # landmarks of this tick's frame (None: no new frame)
+        # A search pushing its brick into a wall the camera cannot see: the IR sensors that see
+        # something other than the brick are the landmarks (their clearances do not change).
+        self._wedge = StallWatch(c.stall_window, c.stall_bearing, c.stall_distance,
+                                 c.stall_turn, c.stall_travel)
+        self._ir_view: View | None = None
         self._backing_until = -math.inf  # s: backing off a stall until then
         self._felt = FeltObstacles()
         # Driving at the target straight ahead while its IR reading does not rise: it touches the
@@ -150,10 +156,13 @@ class MotionCore:
                     self.memory.reset()
                 if color is not None:
                     self._goal_colors[subject] = color
+        self._ir_view = None
         if proximity is not None:
             angles = proximity.angles if len(proximity.angles) == len(proximity.values) \
                 else self.config.sensor_angles
             self._hits = obstacles(proximity.values, angles, self.config)
+            beyond = unmask(self._hits, [(self.config.grasp_x, 0.0)], self.config)
+            self._ir_view = {f"ir{ob.sensor}": (ob.direction, ob.clearance) for ob in beyond}
         if gripper is not None:
             self._gripper = gripper
         if odometry is not None and all(map(math.isfinite, (odometry.x, odometry.y, odometry.theta))):
@@ -366,13 +375,21 @@ class MotionCore:
         sweep = min(abs(c.explore_rate), 0.8 * (c.push_turn_rate if self._pushing() else c.max_turn_rate))
         ex.heading += sweep * ex.direction * self._dt
         ex.turned += sweep * self._dt
-        # A pushed brick would be lost on a wander at fixed angles; a wander the memory leads (to
-        # a sighting of what is searched, or to floor not looked at yet) pushes it there, as
-        # the approach of the ground does (slow turns on an arc keep the brick).
         # With the memory, a turn ends as soon as the floor around has been looked at (most of it
-        # was, from the way here): only a full turn without it.
-        if (ex.turned >= 2 * math.pi or self._looked_around()) and \
-                (not self._pushing() or self._memory_pull(subject) is not None):
+        # was, from the way here): only a full turn without it. A pushed brick would be lost on
+        # a wander at fixed angles, and may slip out on any: pushing, the search wanders only
+        # to a remembered sighting of what is searched, or after memory_push_circles full
+        # turns here without a find to floor not looked at yet (a large arena: the approach of
+        # the ground pushes that far too, slow turns on an arc keep the brick).
+        if ex.turned >= 2 * math.pi:
+            ex.circles += 1
+            ex.turned -= 2 * math.pi
+        if self._pushing():
+            go = self._sighting_leads(subject) and (ex.circles > 0 or self._looked_around()) or \
+                ex.circles >= c.memory_push_circles and self._memory_pull(subject) is not None
+        else:
+            go = ex.circles > 0 or self._looked_around()
+        if go:
             ex.start_wander(self.pose.theta, c, self._memory_pull(subject))
         return pull
 
@@ -545,6 +562,7 @@ class MotionCore:
             self._felt.feel(self.pose.to_odometry(c.grasp_x + c.object_half_depth + c.felt_beyond,
                                                   0.0), self.time)
             self._backing_until = self.time + c.backoff_time
+        self._watch_wedge(dt)
         relative = {s: t.relative(self.pose) for s, t in self.tracks.items()}
         found = self._obstacles(modes, relative)
 
@@ -568,6 +586,25 @@ class MotionCore:
         arm = self._arm_setpoint(modes, dt)
         return MotionOutput((left, right), arm, self._gripper_action(modes),
                             self._report(relative, modes), self._memory_due_now(modes))
+
+    def _watch_wedge(self, dt: float) -> None:
+        """A search wandering with its pushed brick, driven but wedged (the brick pressed into a
+        wall or a post, the wheels slipping: odometry still counts travel): the IR sensors that
+        see something besides the brick keep their clearances. The wander ends, its way counts
+        as looked at (the memory pulls elsewhere), and the robot backs off as from a stall."""
+        c = self.config
+        if not (self._pushing() and self._wandering()):
+            self._wedge.reset()
+            return
+        if not self._wedge.update(self.time, self._ir_view or None, self._command, dt):
+            return
+        for ex in self._explore_attractor.values():
+            if ex.wander_left > 0:
+                ex.wander_left, ex.heading, ex.turned = 0.0, self.pose.theta, 0.0
+        self.memory.blocked(self.pose, c.grasp_x + c.object_half_depth - c.robot_radius)
+        self._felt.feel(self.pose.to_odometry(c.grasp_x + c.object_half_depth + c.felt_beyond,
+                                              0.0), self.time)
+        self._backing_until = self.time + c.backoff_time
 
     def _memory_due_now(self, modes: ActiveModes) -> SceneMemoryState | None:
         """The scene memory's view, every ``memory_period`` (None between)."""

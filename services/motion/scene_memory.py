@@ -29,7 +29,7 @@ import numpy as np
 from nad.bus_schemas import UNSTAMPED, Detections, robot
 from nad.bus_schemas.scene_memory import SceneMemoryState, Sighting
 from nad.services.motion.config import MotionConfig
-from nad.services.motion.obstacles import Obstacle
+from nad.services.motion.obstacles import SEEN_SENSOR, Obstacle
 from nad.services.motion.tracking import Pose
 from nad.services.vision.geometry import default_camera_model, floor_point, pixel_azimuth
 
@@ -166,7 +166,16 @@ class SceneMemory:
         """IR sensors touching something (a wall, a post): the floor behind it, in a narrow cone
         out to ``memory_radius``, cannot be reached from here and counts as looked at."""
         c = self.config
-        close = [h for h in hits if h.clearance <= c.shadow_clearance]
+        self._shadow(pose, [h for h in hits if h.clearance <= c.shadow_clearance])
+
+    def blocked(self, pose: Pose, clearance: float) -> None:
+        """Something ``clearance`` ahead of the body stopped a wander (a pushed brick pressed
+        against a wall): the floor straight ahead, as behind a touched obstacle, counts as
+        looked at, so the memory pulls elsewhere."""
+        self._shadow(pose, [Obstacle(SEEN_SENSOR, 0.0, clearance)])
+
+    def _shadow(self, pose: Pose, close: list[Obstacle]) -> None:
+        c = self.config
         if not close:
             return
         win = self._window(pose, c.memory_radius)

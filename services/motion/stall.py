@@ -58,6 +58,11 @@ class StallWatch:
         self._restart(time, view)
         return asked and still
 
+    def reset(self) -> None:
+        """Forget the window (the watch starts again with the next view)."""
+        self._start, self._reference = None, {}
+        self._turned = self._travelled = 0.0
+
     def _restart(self, time: float, view: View) -> None:
         self._start, self._reference = time, view
         self._turned = self._travelled = 0.0

@@ -87,16 +87,24 @@ def test_exploration_turns_on_the_spot_until_the_target_is_seen():
     assert all(o.state.speed == 0.0 for o in outputs)
 
 
-def test_exploration_turns_a_full_circle_then_looks_from_elsewhere():
+@pytest.mark.parametrize("memory", [False, True])
+def test_exploration_turns_a_full_circle_then_looks_from_elsewhere(memory):
     world = World(brick=None)
-    core, outputs, _ = _run(world, ["exploreGround"], ticks=100)  # 4.5 s: turning on the spot
-    assert outputs[-1].state.heading_rate == pytest.approx(core.config.explore_rate, rel=0.05)
-    assert abs(outputs[-1].state.speed) < 1e-9 and math.hypot(world.x, world.y) < 1e-6
+    core = MotionCore(MotionConfig(memory=memory))
+    core, outputs, _ = _run(world, ["exploreGround"], ticks=100, core=core)  # 4.5 s: on the spot
+    if not memory:
+        assert outputs[-1].state.heading_rate == pytest.approx(core.config.explore_rate, rel=0.05)
+        assert abs(outputs[-1].state.speed) < 1e-9 and math.hypot(world.x, world.y) < 1e-6
+    else:  # the memory ends the turn once the floor around has been looked at (most of a circle)
+        assert world.theta > 1.5 * math.pi
     turned = world.theta
     core, outputs, _ = _run(world, ["exploreGround"], ticks=100, core=core)  # the circle ends
     assert turned + world.theta > 0  # (the world's theta is unwrapped)
     moved = math.hypot(world.x, world.y)
-    assert 0.1 < moved <= core.config.explore_travel + 0.01  # translated, then turns again
+    if not memory:
+        assert 0.1 < moved <= core.config.explore_travel + 0.01  # translated, then turns again
+    else:  # it left before the full circle, and translated
+        assert moved > 0.1
     assert outputs[-1].state.modes == ["explore:ground"]
 
 

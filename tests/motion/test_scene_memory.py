@@ -13,6 +13,7 @@ from nad.bus_schemas import (
     Behaviors,
     Detection,
     Detections,
+    Proximity,
     SceneMemoryState,
     encode,
     topic,
@@ -245,3 +246,48 @@ def test_a_turn_ends_early_where_the_floor_around_was_looked_at_and_not_elsewher
         fresh.step(dt=DT, behaviors=_search(), detections=NOTHING)
     ex = fresh._explore_attractor["target"]
     assert ex.wander_left <= 0 and ex.turned > 0.5
+
+
+def _pushing_search(core: MotionCore, prox, ticks: int) -> list[tuple[float, float]]:
+    from tests.motion.kinematic_world import behaviors, gripper
+
+    active = behaviors("searchGround", "exploreGround", target="red", ground="lightblue")
+    grip = gripper(arm=1.0, opening=1.0, present=True)
+    return [core.step(dt=DT, behaviors=active, proximity=prox, gripper=grip).wheels
+            for _ in range(ticks)]
+
+
+def test_a_pushing_wander_wedged_against_a_wall_backs_off_and_looks_elsewhere():
+    from tests.motion.kinematic_world import HEADER, SENSOR_ANGLES
+
+    def prox(**readings: int) -> Proximity:
+        return Proximity(header=HEADER, values=[readings.get(f"s{i}", 30) for i in
+                                                range(len(SENSOR_ANGLES))], angles=SENSOR_ANGLES)
+
+    def wandering_core() -> MotionCore:
+        core = MotionCore()
+        core.memory.seen_range = 0.9
+        core.memory.looked[core.memory._cx < 1.0] = 1.0  # only the floor far east is unexplored
+        return core
+
+    # The brick in front of the -10 deg sensor; the 45 deg sensors see a wall ~80 mm off, the
+    # same reading all along: odometry (dead reckoning here) says the robot drives, the IR that
+    # it does not move.
+    wedged, free = wandering_core(), wandering_core()
+    backed = False
+    for _ in range(1500):  # pushing, it wanders after memory_push_circles turns on the spot
+        (left, right), = _pushing_search(wedged, prox(s1=100, s3=800, s4=100), 1)
+        if left < 0 and right < 0:
+            backed = True  # it backs off ...
+            break
+    assert backed
+    # ... and the unexplored floor it was heading for counts as looked at (it cannot get there)
+    ahead = wedged.memory.cell_of(*wedged.pose.to_odometry(1.5, 0.0))
+    assert ahead is not None and wedged.memory.looked[ahead] > 0.99
+    # Pushing over open floor (only the brick in view of the IR) is no wedge: it drives on.
+    wheels = []
+    while not free._wandering() and len(wheels) < 1500:
+        wheels += _pushing_search(free, prox(s3=800), 1)
+    wheels += _pushing_search(free, prox(s3=800), 100)
+    assert all(left >= 0 or right >= 0 for left, right in wheels)
+    assert free._wandering() and free._explore_attractor["ground"].led
