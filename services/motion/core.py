@@ -378,14 +378,14 @@ class MotionCore:
         # With the memory, a turn ends as soon as the floor around has been looked at (most of it
         # was, from the way here): only a full turn without it. A pushed brick would be lost on
         # a wander at fixed angles, and may slip out on any: pushing, the search wanders only
-        # to a remembered sighting of what is searched, or after memory_push_circles full
-        # turns here without a find to floor not looked at yet (a large arena: the approach of
+        # after a full turn to a remembered sighting of what is searched, or after
+        # memory_push_circles full turns here without a find to floor not looked at yet (a large arena: the approach of
         # the ground pushes that far too, slow turns on an arc keep the brick).
         if ex.turned >= 2 * math.pi:
             ex.circles += 1
             ex.turned -= 2 * math.pi
         if self._pushing():
-            go = self._sighting_leads(subject) and (ex.circles > 0 or self._looked_around()) or \
+            go = ex.circles > 0 and self._sighting_leads(subject) or \
                 ex.circles >= c.memory_push_circles and self._memory_pull(subject) is not None
         else:
             go = ex.circles > 0 or self._looked_around()
@@ -481,7 +481,8 @@ class MotionCore:
         desired = None
         for ex in self._explore_attractor.values():
             if ex.wander_left > 0:
-                desired = c.memory_speed if ex.led else c.explore_speed
+                # pushing, at the explore speed (a faster push loses the brick on the turns)
+                desired = c.memory_speed if ex.led and not self._pushing() else c.explore_speed
         for subject in modes.approach:
             rel = relative[subject]
             if rel is None:
