@@ -57,6 +57,7 @@ class Exploration:
     wander_left: float = 0.0  # m still to translate (> 0: wandering)
     blocked: float = 0.0  # s the wander has been stopped by an obstacle
     wanders: int = 0
+    circles: int = 0  # full turns on the spot since the last wander
     led: bool = False  # the wander heading comes from the scene memory
 
     def start_wander(self, theta: float, c: MotionConfig, pull: Attraction | None = None) -> None:
@@ -69,9 +70,11 @@ class Exploration:
         else:
             self.heading = theta + (0.0, 2.1, -2.1, math.pi)[self.wanders % 4]
         # To a remembered sighting: all the way (its camera view ends the search on the way).
+        # To unexplored floor: as far as it lies on the whole (the camera looks at new floor all
+        # the way, and a turn on the spot there sees more than one here).
         self.wander_left = c.explore_travel if pull is None else \
-            max(c.memory_travel, pull.distance) if pull.sighting else c.memory_travel
-        self.blocked, self.turned = 0.0, 0.0
+            max(c.memory_travel, pull.distance)
+        self.blocked, self.turned, self.circles = 0.0, 0.0, 0
         self.wanders += 1
 
 
@@ -122,6 +125,11 @@ class MotionCore:
         self._stall = StallWatch(c.stall_window, c.stall_bearing, c.stall_distance,
                                  c.stall_turn, c.stall_travel)
         self._view: View | None = None  # landmarks of this tick's frame (None: no new frame)
+        # A search pushing its brick into a wall the camera cannot see: the IR sensors that see
+        # something other than the brick are the landmarks (their clearances do not change).
+        self._wedge = StallWatch(c.stall_window, c.stall_bearing, c.stall_distance,
+                                 c.stall_turn, c.stall_travel)
+        self._ir_view: View | None = None
         self._backing_until = -math.inf  # s: backing off a stall until then
         self._felt = FeltObstacles()
         # Driving at the target straight ahead while its IR reading does not rise: it touches the
@@ -146,10 +154,13 @@ class MotionCore:
     def _take_inputs(self, dt, behaviors, detections, proximity, odometry, gripper) -> None:
         if behaviors is not None:
             self._take_behaviors(behaviors)
+        self._ir_view = None
         if proximity is not None:
             angles = proximity.angles if len(proximity.angles) == len(proximity.values) \
                 else self.config.sensor_angles
             self._hits = obstacles(proximity.values, angles, self.config)
+            beyond = unmask(self._hits, [(self.config.grasp_x, 0.0)], self.config)
+            self._ir_view = {f"ir{ob.sensor}": (ob.direction, ob.clearance) for ob in beyond}
         if gripper is not None:
             self._gripper = gripper
         if odometry is not None and all(map(math.isfinite, (odometry.x, odometry.y, odometry.theta))):
@@ -411,9 +422,21 @@ class MotionCore:
         sweep = min(abs(c.explore_rate), 0.8 * (c.push_turn_rate if self._pushing() else c.max_turn_rate))
         ex.heading += sweep * ex.direction * self._dt
         ex.turned += sweep * self._dt
-        # A pushed brick would be lost on a wander, unless the memory holds a sighting of
-        # what is searched: then the push goes there (slow turns on an arc keep the brick).
-        if ex.turned >= 2 * math.pi and (not self._pushing() or self._sighting_leads(subject)):
+        # With the memory, a turn ends as soon as the floor around has been looked at (most of it
+        # was, from the way here): only a full turn without it. A pushed brick would be lost on
+        # a wander at fixed angles, and may slip out on any: pushing, the search wanders only
+        # after a full turn to a remembered sighting of what is searched, or after
+        # memory_push_circles full turns here without a find to floor not looked at yet (a large arena: the approach of
+        # the ground pushes that far too, slow turns on an arc keep the brick).
+        if ex.turned >= 2 * math.pi:
+            ex.circles += 1
+            ex.turned -= 2 * math.pi
+        if self._pushing():
+            go = ex.circles > 0 and self._sighting_leads(subject) or \
+                ex.circles >= c.memory_push_circles and self._memory_pull(subject) is not None
+        else:
+            go = ex.circles > 0 or self._looked_around()
+        if go:
             ex.start_wander(self.pose.theta, c, self._memory_pull(subject))
         return pull
 
@@ -427,6 +450,10 @@ class MotionCore:
             self._searching = subject
             self._attraction = self.memory.attraction(self.pose, color)
         return self._attraction
+
+    def _looked_around(self) -> bool:
+        c = self.config
+        return c.memory and self.memory.unexplored_around(self.pose) <= c.memory_turn_done
 
     def _sighting_leads(self, subject: str) -> bool:
         pull = self._memory_pull(subject)
@@ -501,7 +528,8 @@ class MotionCore:
         desired = None
         for ex in self._explore_attractor.values():
             if ex.wander_left > 0:
-                desired = c.explore_speed
+                # pushing, at the explore speed (a faster push loses the brick on the turns)
+                desired = c.memory_speed if ex.led and not self._pushing() else c.explore_speed
         for subject in modes.approach:
             rel = relative[subject]
             if rel is None:
@@ -582,6 +610,7 @@ class MotionCore:
             self._felt.feel(self.pose.to_odometry(c.grasp_x + c.object_half_depth + c.felt_beyond,
                                                   0.0), self.time)
             self._backing_until = self.time + c.backoff_time
+        self._watch_wedge(dt)
         relative = {s: t.relative(self.pose) for s, t in self.tracks.items()}
         found = self._obstacles(modes, relative)
 
@@ -611,6 +640,25 @@ class MotionCore:
             self.speed = 0.0  # at rest the wheels get exactly 0, not an endless exponential tail
         if modes.avoid or self._wandering():  # a hard cap: never coast into an obstacle
             self.speed = min(self.speed, speed_cap(found, c))
+
+    def _watch_wedge(self, dt: float) -> None:
+        """A search wandering with its pushed brick, driven but wedged (the brick pressed into a
+        wall or a post, the wheels slipping: odometry still counts travel): the IR sensors that
+        see something besides the brick keep their clearances. The wander ends, its way counts
+        as looked at (the memory pulls elsewhere), and the robot backs off as from a stall."""
+        c = self.config
+        if not (self._pushing() and self._wandering()):
+            self._wedge.reset()
+            return
+        if not self._wedge.update(self.time, self._ir_view or None, self._command, dt):
+            return
+        for ex in self._explore_attractor.values():
+            if ex.wander_left > 0:
+                ex.wander_left, ex.heading, ex.turned = 0.0, self.pose.theta, 0.0
+        self.memory.blocked(self.pose, c.grasp_x + c.object_half_depth - c.robot_radius)
+        self._felt.feel(self.pose.to_odometry(c.grasp_x + c.object_half_depth + c.felt_beyond,
+                                              0.0), self.time)
+        self._backing_until = self.time + c.backoff_time
 
     def _memory_due_now(self, modes: ActiveModes) -> SceneMemoryState | None:
         """The scene memory's view, every ``memory_period`` (None between)."""
