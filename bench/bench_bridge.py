@@ -80,11 +80,18 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--seconds", type=float, default=3.0)
     args = parser.parse_args()
-    with tempfile.TemporaryDirectory() as tmp, EmulatedKhepera(link_path=str(Path(tmp) / "k")) as emu:
+    with (
+        tempfile.TemporaryDirectory() as tmp,
+        EmulatedKhepera(link_path=str(Path(tmp) / "k")) as emu,
+    ):
         for rate in (20.0, 50.0, 1000.0):
             achieved = poll_rate(emu, rate, args.seconds)
-            print(f"poll rate asked {rate:7.1f} Hz  achieved {achieved:7.1f} Hz  ratio {achieved / rate:.3f}")
-        print(f"one pipelined poll ({len(POLL_REQUESTS)} requests) on the pty: {ms(exchange_times(emu, 200))}")
+            print(
+                f"poll rate asked {rate:7.1f} Hz  achieved {achieved:7.1f} Hz  ratio {achieved / rate:.3f}"
+            )
+        print(
+            f"one pipelined poll ({len(POLL_REQUESTS)} requests) on the pty: {ms(exchange_times(emu, 200))}"
+        )
         print(f"wheel command -> robot executes it:       {ms(command_latency(emu, 100))}")
 
 

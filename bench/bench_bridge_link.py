@@ -14,7 +14,13 @@ from nad.services.bridge.protocol import connection as proto
 from nad.services.bridge.protocol import requests as cmd
 from nad.services.bridge.transport import KheperaLink
 
-CYCLE = [cmd.ReadProximity(), cmd.ReadEncoders(), cmd.ReadArm(), cmd.ReadGripper(), cmd.ReadObjectSensor()]
+CYCLE = [
+    cmd.ReadProximity(),
+    cmd.ReadEncoders(),
+    cmd.ReadArm(),
+    cmd.ReadGripper(),
+    cmd.ReadObjectSensor(),
+]
 
 
 def per_second(count: int, seconds: float) -> str:

@@ -62,15 +62,36 @@ def wall_times() -> None:
     for name, (scenario, goal, obj, ground) in TASKS.items():
         with tempfile.TemporaryDirectory() as out:
             t0 = time.monotonic()
-            r = subprocess.run([sys.executable, "-m", "nad.tools.nad", "run", "--scenario", scenario, "--goal", goal,
-                                "--object", obj, "--ground", ground, "--out", out, "--no-plots"],
-                               capture_output=True, text=True, cwd=REPO)
+            r = subprocess.run(
+                [
+                    sys.executable,
+                    "-m",
+                    "nad.tools.nad",
+                    "run",
+                    "--scenario",
+                    scenario,
+                    "--goal",
+                    goal,
+                    "--object",
+                    obj,
+                    "--ground",
+                    ground,
+                    "--out",
+                    out,
+                    "--no-plots",
+                ],
+                capture_output=True,
+                text=True,
+                cwd=REPO,
+            )
             wall = time.monotonic() - t0
         m = re.search(r"(\d+) ticks = ([\d.]+) s simulated", r.stdout)
         ticks, sim_s = (int(m.group(1)), float(m.group(2))) if m else (0, 0.0)
         ok = "reached" if r.returncode == 0 else "FAILED"
-        print(f"  task {name}: {wall:5.1f} s wall (incl. start/stop), {ticks} ticks = {sim_s:.1f} s simulated, "
-              f"{sim_s / wall:.1f}x real time, goal {ok}")
+        print(
+            f"  task {name}: {wall:5.1f} s wall (incl. start/stop), {ticks} ticks = {sim_s:.1f} s simulated, "
+            f"{sim_s / wall:.1f}x real time, goal {ok}"
+        )
 
 
 def latency(frames: int, rate_hz: float, mode: str = "client", awake: str = "") -> None:
@@ -81,7 +102,9 @@ def latency(frames: int, rate_hz: float, mode: str = "client", awake: str = "") 
     endpoint = f"tcp/127.0.0.1:{port}"
     with tempfile.TemporaryDirectory() as logs:
         launcher = Launcher(Path(logs), env={"NAD_CONNECT": endpoint, "NAD_MODE": mode})
-        launcher.start("router", "nad.services.router", "--listen", endpoint, "--log-level", "warning")
+        launcher.start(
+            "router", "nad.services.router", "--listen", endpoint, "--log-level", "warning"
+        )
         try:
             assert wait_listening(port)
             launcher.start("vision", "nad.services.vision", "--log-level", "warning")
@@ -93,22 +116,32 @@ def latency(frames: int, rate_hz: float, mode: str = "client", awake: str = "") 
     lost = frames - len(lat)
     p50, p99 = np.percentile(lat, 50), np.percentile(lat, 99)
     f50, f99 = np.percentile(floor, 50), np.percentile(floor, 99)
-    print(f"camera frame -> detection -> wheel command ({mode} mode{', CPUs held awake' if awake else ''}), "
-          f"real time at {rate_hz:g} Hz, {len(lat)} frames ({lost} unanswered); "
-          f"payloads {sizes[0]} / {sizes[1]} / {sizes[2]} bytes")
+    print(
+        f"camera frame -> detection -> wheel command ({mode} mode{', CPUs held awake' if awake else ''}), "
+        f"real time at {rate_hz:g} Hz, {len(lat)} frames ({lost} unanswered); "
+        f"payloads {sizes[0]} / {sizes[1]} / {sizes[2]} bytes"
+    )
     if awake:
         print(f"  {awake}")
-    print(f"  nad             p50 {p50:6.2f} ms  p99 {p99:6.2f} ms  max {lat.max():.2f} ms "
-          f"(targets 1 / 3 ms: ratio {p50 / 1:.2f} / {p99 / 3:.2f})")
-    print(f"  bare-zenoh floor p50 {f50:6.2f} ms  p99 {f99:6.2f} ms  (same sizes, processes, hops, rate)")
+    print(
+        f"  nad             p50 {p50:6.2f} ms  p99 {p99:6.2f} ms  max {lat.max():.2f} ms "
+        f"(targets 1 / 3 ms: ratio {p50 / 1:.2f} / {p99 / 3:.2f})"
+    )
+    print(
+        f"  bare-zenoh floor p50 {f50:6.2f} ms  p99 {f99:6.2f} ms  (same sizes, processes, hops, rate)"
+    )
     print(f"  ratio to floor  p50 {p50 / f50:6.2f}     p99 {p99 / f99:6.2f}  (target p50 <= 1.5)")
     print(f"  of which frame -> detections (vision, 2 hops): p50 {np.percentile(half, 50):.2f} ms")
     warm, paced = compute_times(rate_hz)
-    print(f"  the services' compute per frame (decode, core, encode), back to back / one frame per "
-          f"{1e3 / rate_hz:.0f} ms as on this path:")
-    print(f"    vision {warm[0]:.2f} / {paced[0]:.2f} ms, motion {warm[1]:.2f} / {paced[1]:.2f} ms, "
-          f"an empty call {warm[2] * 1e3:.1f} / {paced[2] * 1e3:.1f} us  (after a sleep, caches and "
-          f"predictors are cold: the floor's relays pay that for a few lines, the services for their work)")
+    print(
+        f"  the services' compute per frame (decode, core, encode), back to back / one frame per "
+        f"{1e3 / rate_hz:.0f} ms as on this path:"
+    )
+    print(
+        f"    vision {warm[0]:.2f} / {paced[0]:.2f} ms, motion {warm[1]:.2f} / {paced[1]:.2f} ms, "
+        f"an empty call {warm[2] * 1e3:.1f} / {paced[2] * 1e3:.1f} us  (after a sleep, caches and "
+        f"predictors are cold: the floor's relays pay that for a few lines, the services for their work)"
+    )
 
 
 def compute_times(rate_hz: float, frames: int = 120) -> tuple[np.ndarray, np.ndarray]:
@@ -118,19 +151,47 @@ def compute_times(rate_hz: float, frames: int = 120) -> tuple[np.ndarray, np.nda
     world = World.from_scenario("task1a")
     image, model = world.camera()
     h, w = image.shape[:2]
-    payload = encode(CameraImage(header=UNSTAMPED, timestamp=Time.from_ns(0), frame_id="camera", width=w, height=h,
-                                 encoding="bgr8", step=w * 3, data=image.tobytes(), camera=model))
+    payload = encode(
+        CameraImage(
+            header=UNSTAMPED,
+            timestamp=Time.from_ns(0),
+            frame_id="camera",
+            width=w,
+            height=h,
+            encoding="bgr8",
+            step=w * 3,
+            data=image.tobytes(),
+            camera=model,
+        )
+    )
     vision, motion = VisionCore(), MotionCore()
-    beh = Behaviors(header=UNSTAMPED, step=0, active=[ActiveBehavior(64, "approachTarget", 0.1)],
-                    target_color="green", ground_color="lightblue")
-    dets = Detections(header=UNSTAMPED, image_stamp=0, detections=vision.process(image, model, "green", "lightblue"),
-                      target_color="green", ground_color="lightblue")
+    beh = Behaviors(
+        header=UNSTAMPED,
+        step=0,
+        active=[ActiveBehavior(64, "approachTarget", 0.1)],
+        target_color="green",
+        ground_color="lightblue",
+    )
+    dets = Detections(
+        header=UNSTAMPED,
+        image_stamp=0,
+        detections=vision.process(image, model, "green", "lightblue"),
+        target_color="green",
+        ground_color="lightblue",
+    )
 
     def vision_once() -> None:
         msg = decode(CameraImage, payload, "camera/image")
         found = vision.process(image_from_message(msg), msg.camera, "green", "lightblue")
-        encode(Detections(header=UNSTAMPED, image_stamp=0, detections=found, target_color="green",
-                          ground_color="lightblue"))
+        encode(
+            Detections(
+                header=UNSTAMPED,
+                image_stamp=0,
+                detections=found,
+                target_color="green",
+                ground_color="lightblue",
+            )
+        )
 
     def motion_once() -> None:
         motion.step(dt=1.0 / rate_hz, behaviors=beh, detections=dets)
@@ -164,19 +225,30 @@ def _measure(endpoint: str, frames: int, rate_hz: float, mode: str) -> tuple:
         def handler(msg, _key: str) -> None:
             times.setdefault(msg.header.stamp, time.perf_counter())
             last[kind] = msg
+
         return handler
 
-    with Node("bench", settings=BusSettings.for_mode(mode, connect=(endpoint,)), alive=False) as node:
+    with Node(
+        "bench", settings=BusSettings.for_mode(mode, connect=(endpoint,)), alive=False
+    ) as node:
         node.subscribe("cmd/wheels", on("wheels", got))
         node.subscribe("vision/detections", on("detections", seen))
         if node.wait_for(["vision", "motion"], 30):
             raise SystemExit("vision/motion did not start")
         time.sleep(0.5)
         cam, beh = node.publisher("camera/image"), node.publisher("org/behaviors")
-        beh.publish(Behaviors(
-            header=UNSTAMPED, step=0,
-            active=[ActiveBehavior(64, "approachTarget", 0.1), ActiveBehavior(63, "pursueTarget", 0.1)],
-            target_color="green", ground_color="lightblue"))
+        beh.publish(
+            Behaviors(
+                header=UNSTAMPED,
+                step=0,
+                active=[
+                    ActiveBehavior(64, "approachTarget", 0.1),
+                    ActiveBehavior(63, "pursueTarget", 0.1),
+                ],
+                target_color="green",
+                ground_color="lightblue",
+            )
+        )
         data = image.tobytes()
         period = 1.0 / rate_hz
         next_due = time.perf_counter()
@@ -186,29 +258,54 @@ def _measure(endpoint: str, frames: int, rate_hz: float, mode: str) -> tuple:
                 node.poll(min(wait, 0.005))
             stamp = time.time_ns()
             sent[stamp] = time.perf_counter()
-            last["camera"] = cam.publish(CameraImage(
-                header=UNSTAMPED, timestamp=Time.from_ns(stamp), frame_id="camera", width=w, height=h,
-                encoding="bgr8", step=w * 3, data=data, camera=model), stamp)
+            last["camera"] = cam.publish(
+                CameraImage(
+                    header=UNSTAMPED,
+                    timestamp=Time.from_ns(stamp),
+                    frame_id="camera",
+                    width=w,
+                    height=h,
+                    encoding="bgr8",
+                    step=w * 3,
+                    data=data,
+                    camera=model,
+                ),
+                stamp,
+            )
         end = time.perf_counter() + 1.0
         while time.perf_counter() < end:
             node.poll(0.01)
-    lat = np.array([got[s] - t for s, t in sorted(sent.items())[20:] if s in got]) * 1e3  # skip warm-up
+    lat = (
+        np.array([got[s] - t for s, t in sorted(sent.items())[20:] if s in got]) * 1e3
+    )  # skip warm-up
     half = np.array([seen[s] - t for s, t in sorted(sent.items())[20:] if s in seen]) * 1e3
     sizes = tuple(len(encode(last[k])) for k in ("camera", "detections", "wheels"))
     return lat, half, sizes
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--latency", action="store_true", help="only the latency part")
     parser.add_argument("--tasks", action="store_true", help="only the wall times")
     parser.add_argument("--frames", type=int, default=400)
-    parser.add_argument("--rate", type=float, default=22.2, help="frames per second (default: one per 45 ms)")
-    parser.add_argument("--mode", choices=("client", "peer", "both"), default="both",
-                        help="latency through the router (client, the default of nad), peer to peer, or both")
-    parser.add_argument("--awake", choices=("off", "on", "both"), default="both",
-                        help="latency with the CPUs' own idle states (off), held awake as --low-latency "
-                             "does (on; needs write access to /dev/cpu_dma_latency), or both")
+    parser.add_argument(
+        "--rate", type=float, default=22.2, help="frames per second (default: one per 45 ms)"
+    )
+    parser.add_argument(
+        "--mode",
+        choices=("client", "peer", "both"),
+        default="both",
+        help="latency through the router (client, the default of nad), peer to peer, or both",
+    )
+    parser.add_argument(
+        "--awake",
+        choices=("off", "on", "both"),
+        default="both",
+        help="latency with the CPUs' own idle states (off), held awake as --low-latency "
+        "does (on; needs write access to /dev/cpu_dma_latency), or both",
+    )
     args = parser.parse_args()
     if not args.latency:
         wall_times()

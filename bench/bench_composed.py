@@ -56,10 +56,17 @@ def _path(composed: bool, endpoint: str, frames: int, rate_hz: float, logs: Path
     try:
         assert wait_listening(port)
         if composed:
-            launcher.start("robot", "nad.services.composed", "--log-level", "warning",
-                           *(a.replace("--", "--organization-", 1) if a.startswith("--") else a for a in GOAL))
+            launcher.start(
+                "robot",
+                "nad.services.composed",
+                "--log-level",
+                "warning",
+                *(a.replace("--", "--organization-", 1) if a.startswith("--") else a for a in GOAL),
+            )
         else:
-            launcher.start("organization", "nad.services.organization", "--log-level", "warning", *GOAL)
+            launcher.start(
+                "organization", "nad.services.organization", "--log-level", "warning", *GOAL
+            )
             launcher.start("vision", "nad.services.vision", "--log-level", "warning")
             launcher.start("motion", "nad.services.motion", "--log-level", "warning")
         lat, _half, sizes = _measure(endpoint, frames, rate_hz, "client")
@@ -75,30 +82,50 @@ def latency(frames: int, rate_hz: float, awake: str) -> None:
             endpoint = f"tcp/127.0.0.1:{free_port()}"
             lat, sizes = _path(composed, endpoint, frames, rate_hz, Path(logs) / str(composed))
             # the floor: the same payloads through the same number of relays (processes between)
-            floor = floor_latency((sizes[0], sizes[2]) if composed else sizes, frames, rate_hz, "client")
+            floor = floor_latency(
+                (sizes[0], sizes[2]) if composed else sizes, frames, rate_hz, "client"
+            )
             rows[composed] = (lat, floor, frames - len(lat))
-    print(f"camera frame -> wheel command, real time at {rate_hz:g} Hz, {frames} frames, client mode "
-          f"(through the router){', CPUs held awake' if awake else ''}")
+    print(
+        f"camera frame -> wheel command, real time at {rate_hz:g} Hz, {frames} frames, client mode "
+        f"(through the router){', CPUs held awake' if awake else ''}"
+    )
     if awake:
         print(f"  {awake}")
     for composed, (lat, floor, lost) in rows.items():
         p50, f50 = np.percentile(lat, 50), np.percentile(floor, 50)
         what = "composed (1 process, 2 hops)  " if composed else "separate (3 processes, 4 hops)"
-        print(f"  {what} p50 {p50:6.2f} ms  p99 {np.percentile(lat, 99):6.2f} ms  ({lost} unanswered); "
-              f"floor p50 {f50:5.2f} ms, ratio {p50 / f50:.2f}")
+        print(
+            f"  {what} p50 {p50:6.2f} ms  p99 {np.percentile(lat, 99):6.2f} ms  ({lost} unanswered); "
+            f"floor p50 {f50:5.2f} ms, ratio {p50 / f50:.2f}"
+        )
     ratio = np.percentile(rows[True][0], 50) / np.percentile(rows[False][0], 50)
-    print(f"  composed / separate p50 {ratio:.2f} (target <= {TARGET_RATIO})"
-          + (f"; composed p50 / {TARGET_AWAKE_MS} ms target: {np.percentile(rows[True][0], 50) / TARGET_AWAKE_MS:.2f}"
-             if awake else ""))
+    print(
+        f"  composed / separate p50 {ratio:.2f} (target <= {TARGET_RATIO})"
+        + (
+            f"; composed p50 / {TARGET_AWAKE_MS} ms target: {np.percentile(rows[True][0], 50) / TARGET_AWAKE_MS:.2f}"
+            if awake
+            else ""
+        )
+    )
 
 
 def _memory_of(pid: int) -> tuple[int, int]:
     """(RSS, PSS) in kB of a process (0, 0 once it is gone)."""
     try:
-        rss = next(int(line.split()[1]) for line in Path(f"/proc/{pid}/status").read_text().splitlines()
-                   if line.startswith("VmRSS:"))
-        pss = next((int(line.split()[1]) for line in Path(f"/proc/{pid}/smaps_rollup").read_text().splitlines()
-                    if line.startswith("Pss:")), 0)
+        rss = next(
+            int(line.split()[1])
+            for line in Path(f"/proc/{pid}/status").read_text().splitlines()
+            if line.startswith("VmRSS:")
+        )
+        pss = next(
+            (
+                int(line.split()[1])
+                for line in Path(f"/proc/{pid}/smaps_rollup").read_text().splitlines()
+                if line.startswith("Pss:")
+            ),
+            0,
+        )
     except (OSError, StopIteration):
         return 0, 0
     return rss, pss
@@ -111,7 +138,7 @@ def _children(root: int) -> dict[int, str]:
         if entry.name.isdigit():
             with contextlib.suppress(OSError):
                 stat = (entry / "stat").read_text()
-                parent[int(entry.name)] = int(stat[stat.rindex(")") + 2:].split()[1])
+                parent[int(entry.name)] = int(stat[stat.rindex(")") + 2 :].split()[1])
                 cmd[int(entry.name)] = (entry / "cmdline").read_bytes().split(b"\0")
     out = {root: "nad run"}
     for pid, argv in cmd.items():
@@ -122,19 +149,37 @@ def _children(root: int) -> dict[int, str]:
     return out
 
 
-MODES: tuple[str | None, ...] = (None, "robot", "world")  # separate, nad-robot, the simulator in it too
+MODES: tuple[str | None, ...] = (
+    None,
+    "robot",
+    "world",
+)  # separate, nad-robot, the simulator in it too
 
 
-def memory(composed: str | None) -> tuple[dict[str, tuple[int, int]], dict[str, set[str]], tuple[int, int]]:
+def memory(
+    composed: str | None,
+) -> tuple[dict[str, tuple[int, int]], dict[str, set[str]], tuple[int, int]]:
     """The most RSS and PSS (kB) each process of a one-robot lockstep task 1A run held, and the
     big libraries each loaded."""
     peak: dict[str, tuple[int, int]] = {}
     libs: dict[str, set[str]] = {}
     together = (0, 0)  # the most all processes held at one sample (RSS, PSS)
     with tempfile.TemporaryDirectory() as out:
-        proc = subprocess.Popen([sys.executable, "-m", "nad.tools.nad", "run", "--out", out, "--no-plots",
-                                 *(["--composed", composed] if composed else [])],
-                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=REPO)
+        proc = subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "nad.tools.nad",
+                "run",
+                "--out",
+                out,
+                "--no-plots",
+                *(["--composed", composed] if composed else []),
+            ],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+            cwd=REPO,
+        )
         while proc.poll() is None:
             now = (0, 0)
             for pid, name in _children(proc.pid).items():
@@ -149,18 +194,24 @@ def memory(composed: str | None) -> tuple[dict[str, tuple[int, int]], dict[str, 
 
 
 def memory_report() -> None:
-    print(f"resident memory of a one-robot nad run (task 1A, lockstep), the most each process held; "
-          f"target <= {TARGET_MB} MB in all")
+    print(
+        f"resident memory of a one-robot nad run (task 1A, lockstep), the most each process held; "
+        f"target <= {TARGET_MB} MB in all"
+    )
     for composed in MODES:
         peak, libs, together = memory(composed)
         total_rss, total_pss = (sum(v[i] for v in peak.values()) / 1024 for i in (0, 1))
-        print(f"  {f'--composed {composed}' if composed else 'separate'}: {len(peak)} processes, sum of their "
-              f"peaks RSS {total_rss:.0f} MB, PSS {total_pss:.0f} MB (ratio to target: RSS {total_rss / TARGET_MB:.2f}, "
-              f"PSS {total_pss / TARGET_MB:.2f}); the most held at once RSS {together[0] / 1024:.0f} MB, "
-              f"PSS {together[1] / 1024:.0f} MB (ratio {together[0] / 1024 / TARGET_MB:.2f})")
+        print(
+            f"  {f'--composed {composed}' if composed else 'separate'}: {len(peak)} processes, sum of their "
+            f"peaks RSS {total_rss:.0f} MB, PSS {total_pss:.0f} MB (ratio to target: RSS {total_rss / TARGET_MB:.2f}, "
+            f"PSS {total_pss / TARGET_MB:.2f}); the most held at once RSS {together[0] / 1024:.0f} MB, "
+            f"PSS {together[1] / 1024:.0f} MB (ratio {together[0] / 1024 / TARGET_MB:.2f})"
+        )
         for name, (rss, pss) in sorted(peak.items(), key=lambda kv: -kv[1][1]):
-            print(f"    {name:13s} RSS {rss / 1024:4.0f} MB  PSS {pss / 1024:4.0f} MB  "
-                  f"loads {', '.join(sorted(libs[name])) or '-'}")
+            print(
+                f"    {name:13s} RSS {rss / 1024:4.0f} MB  PSS {pss / 1024:4.0f} MB  "
+                f"loads {', '.join(sorted(libs[name])) or '-'}"
+            )
 
 
 HEAVY = ("numpy", "cv2", "scipy", "pymunk", "matplotlib", "zenoh")  # what a process maps, by path
@@ -176,15 +227,23 @@ def _libraries(pid: int) -> set[str]:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--latency", action="store_true", help="only camera -> wheels")
     parser.add_argument("--memory", action="store_true", help="only the memory per process")
     parser.add_argument("--tasks", action="store_true", help="only the lockstep wall times")
     parser.add_argument("--frames", type=int, default=300)
-    parser.add_argument("--rate", type=float, default=22.2, help="frames per second (default: one per 45 ms)")
+    parser.add_argument(
+        "--rate", type=float, default=22.2, help="frames per second (default: one per 45 ms)"
+    )
     parser.add_argument("--runs", type=int, default=2, help="lockstep runs per mode (default 2)")
-    parser.add_argument("--awake", choices=("off", "on", "both"), default="both",
-                        help="latency with the CPUs' own idle states, held awake as --low-latency does, or both")
+    parser.add_argument(
+        "--awake",
+        choices=("off", "on", "both"),
+        default="both",
+        help="latency with the CPUs' own idle states, held awake as --low-latency does, or both",
+    )
     args = parser.parse_args()
     every = not (args.latency or args.memory or args.tasks)
     if every or args.latency:

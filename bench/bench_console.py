@@ -41,7 +41,7 @@ from nad.tools.launch.processes import free_port, wait_listening
 
 REPO = Path(__file__).resolve().parents[1]
 
-TARGET_AGE_S = 0.1        # newest state on screen at most 100 ms old (p95)
+TARGET_AGE_S = 0.1  # newest state on screen at most 100 ms old (p95)
 TARGET_HEAP_GROWTH = 5e6  # bytes over the run, after garbage collection
 TARGET_RSS_GROWTH = 30e6  # bytes of the console process over the run
 
@@ -63,8 +63,16 @@ class Publisher:
 
     def __init__(self, node: Node, n: int):
         self.n, self.step = n, 0
-        self.pubs = {s: node.publisher(s) for s in ("org/state", "org/behaviors", "camera/image",
-                                                     "sim/truth", "vision/detections")}
+        self.pubs = {
+            s: node.publisher(s)
+            for s in (
+                "org/state",
+                "org/behaviors",
+                "camera/image",
+                "sim/truth",
+                "vision/detections",
+            )
+        }
         self.cam = CameraModel.from_fov(160, 120, hfov=1.05, vfov=0.79, cam_height=0.06, tilt=0.45)
         self.rng = np.random.default_rng(0)
         self.image = self.rng.integers(0, 255, (120, 160, 3), np.uint8).tobytes()
@@ -73,17 +81,43 @@ class Publisher:
         k, now = self.step, time.time_ns()
         phase = np.sin(np.arange(self.n) * 0.3 + k * 0.05)
         self.pubs["org/state"].publish(
-            OrgState(header=UNSTAMPED, step=k, u=(phase - 0.3).tolist(), m=phase.tolist()), now)
-        self.pubs["org/behaviors"].publish(Behaviors(header=UNSTAMPED, step=k, active=[
-            ActiveBehavior(57 + (k // 50) % 28, "motor", 0.3)]), now)
-        self.pubs["camera/image"].publish(CameraImage(
-            header=UNSTAMPED, timestamp=Time.from_ns(now), frame_id="camera", width=160, height=120,
-            encoding="bgr8", step=480, data=self.image, camera=self.cam), now)
+            OrgState(header=UNSTAMPED, step=k, u=(phase - 0.3).tolist(), m=phase.tolist()), now
+        )
+        self.pubs["org/behaviors"].publish(
+            Behaviors(
+                header=UNSTAMPED, step=k, active=[ActiveBehavior(57 + (k // 50) % 28, "motor", 0.3)]
+            ),
+            now,
+        )
+        self.pubs["camera/image"].publish(
+            CameraImage(
+                header=UNSTAMPED,
+                timestamp=Time.from_ns(now),
+                frame_id="camera",
+                width=160,
+                height=120,
+                encoding="bgr8",
+                step=480,
+                data=self.image,
+                camera=self.cam,
+            ),
+            now,
+        )
         self.pubs["vision/detections"].publish(
-            Detections(header=UNSTAMPED, image_stamp=now, detections=[]), now)
+            Detections(header=UNSTAMPED, image_stamp=now, detections=[]), now
+        )
         x, y = 0.5 + 0.3 * math.cos(k * 0.01), 0.5 + 0.3 * math.sin(k * 0.01)
-        self.pubs["sim/truth"].publish(SimTruth(
-            header=UNSTAMPED, tick=k, robot=Pose2D(x, y, k * 0.01), bricks=[], arm=0.0, opening=1.0), now)
+        self.pubs["sim/truth"].publish(
+            SimTruth(
+                header=UNSTAMPED,
+                tick=k,
+                robot=Pose2D(x, y, k * 0.01),
+                bricks=[],
+                arm=0.0,
+                opening=1.0,
+            ),
+            now,
+        )
         self.step += 1
 
 
@@ -105,19 +139,55 @@ def main() -> int:
 
     port, web = free_port(), free_port()
     env = {**os.environ, "NAD_CONNECT": f"tcp/127.0.0.1:{port}", "NAD_MODE": "client"}
-    procs = [subprocess.Popen([sys.executable, "-m", "nad.services.router", "--listen", f"tcp/127.0.0.1:{port}",
-                               "--log-level", "warning"], cwd=REPO)]
+    procs = [
+        subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "nad.services.router",
+                "--listen",
+                f"tcp/127.0.0.1:{port}",
+                "--log-level",
+                "warning",
+            ],
+            cwd=REPO,
+        )
+    ]
     try:
         wait_listening(port)
-        procs.append(subprocess.Popen([sys.executable, "-m", "nad.services.console", "--port", str(web),
-                                       "--log-level", "warning"], cwd=REPO, env=env,
-                                      stdout=subprocess.DEVNULL))
+        procs.append(
+            subprocess.Popen(
+                [
+                    sys.executable,
+                    "-m",
+                    "nad.services.console",
+                    "--port",
+                    str(web),
+                    "--log-level",
+                    "warning",
+                ],
+                cwd=REPO,
+                env=env,
+                stdout=subprocess.DEVNULL,
+            )
+        )
         wait_listening(web)
         n = load_network(DEFAULT_NETWORK).n
-        with Node("bench", settings=BusSettings(connect=(f"tcp/127.0.0.1:{port}",)), alive=False) as node, \
-                sync_playwright() as p:
-            browser = p.chromium.launch(executable_path="/usr/bin/chromium", args=[
-                "--no-sandbox", "--disable-gpu", "--enable-precise-memory-info", "--js-flags=--expose-gc"])
+        with (
+            Node(
+                "bench", settings=BusSettings(connect=(f"tcp/127.0.0.1:{port}",)), alive=False
+            ) as node,
+            sync_playwright() as p,
+        ):
+            browser = p.chromium.launch(
+                executable_path="/usr/bin/chromium",
+                args=[
+                    "--no-sandbox",
+                    "--disable-gpu",
+                    "--enable-precise-memory-info",
+                    "--js-flags=--expose-gc",
+                ],
+            )
             page = browser.new_page(viewport={"width": 1440, "height": 900})
             page.goto(f"http://127.0.0.1:{web}/")
             page.wait_for_selector("#network .neuron")
@@ -160,20 +230,32 @@ def main() -> int:
     first, last = statistics.median(ages[:q]), statistics.median(ages[-q:])
     heap0, heap1 = samples[0][1]["heap"], samples[-1][1]["heap"]
     rss1 = samples[-1][2]
-    print(f"published {sent} states in {args.seconds:.0f} s ({sent / args.seconds:.0f} Hz, "
-          f"+ behaviors, camera, detections, truth at the same rate)")
-    print(f"page frames drawn {fps:.0f}/s, states skipped by design {sent / args.seconds - fps:.0f}/s")
-    print(f"age of the newest state on screen: median {statistics.median(ages) * 1e3:.0f} ms, "
-          f"p95 {p95 * 1e3:.0f} ms, max {max(ages) * 1e3:.0f} ms; first quarter {first * 1e3:.0f} ms, "
-          f"last quarter {last * 1e3:.0f} ms   ratio p95/target {p95 / TARGET_AGE_S:.2f}")
-    print(f"  of which bus + console intake (publish -> console): median "
-          f"{statistics.median(ingest) * 1e3:.0f} ms, first quarter {statistics.median(ingest[:q]) * 1e3:.0f} ms, "
-          f"last quarter {statistics.median(ingest[-q:]) * 1e3:.0f} ms")
-    print(f"browser JS heap {heap0 / 1e6:.1f} -> {heap1 / 1e6:.1f} MB   growth ratio to target "
-          f"{max(0, heap1 - heap0) / TARGET_HEAP_GROWTH:.2f}")
+    print(
+        f"published {sent} states in {args.seconds:.0f} s ({sent / args.seconds:.0f} Hz, "
+        f"+ behaviors, camera, detections, truth at the same rate)"
+    )
+    print(
+        f"page frames drawn {fps:.0f}/s, states skipped by design {sent / args.seconds - fps:.0f}/s"
+    )
+    print(
+        f"age of the newest state on screen: median {statistics.median(ages) * 1e3:.0f} ms, "
+        f"p95 {p95 * 1e3:.0f} ms, max {max(ages) * 1e3:.0f} ms; first quarter {first * 1e3:.0f} ms, "
+        f"last quarter {last * 1e3:.0f} ms   ratio p95/target {p95 / TARGET_AGE_S:.2f}"
+    )
+    print(
+        f"  of which bus + console intake (publish -> console): median "
+        f"{statistics.median(ingest) * 1e3:.0f} ms, first quarter {statistics.median(ingest[:q]) * 1e3:.0f} ms, "
+        f"last quarter {statistics.median(ingest[-q:]) * 1e3:.0f} ms"
+    )
+    print(
+        f"browser JS heap {heap0 / 1e6:.1f} -> {heap1 / 1e6:.1f} MB   growth ratio to target "
+        f"{max(0, heap1 - heap0) / TARGET_HEAP_GROWTH:.2f}"
+    )
     print(f"console CPU {cpu / args.seconds * 100:.0f} % of a core")
-    print(f"console RSS {rss0 / 1e6:.1f} -> {rss1 / 1e6:.1f} MB   growth ratio to target "
-          f"{max(0, rss1 - rss0) / TARGET_RSS_GROWTH:.2f}")
+    print(
+        f"console RSS {rss0 / 1e6:.1f} -> {rss1 / 1e6:.1f} MB   growth ratio to target "
+        f"{max(0, rss1 - rss0) / TARGET_RSS_GROWTH:.2f}"
+    )
     return 0
 
 

@@ -37,21 +37,43 @@ from nad.tools.evaluation.runner import run_one  # noqa: E402
 def _nad_run_wall() -> float:
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.monotonic()
-        subprocess.run([sys.executable, "-m", "nad.tools.nad", "run", "--scenario", "task1a", "--no-plots",
-                        "--out", tmp], cwd=REPO, check=True, capture_output=True)
+        subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "nad.tools.nad",
+                "run",
+                "--scenario",
+                "task1a",
+                "--no-plots",
+                "--out",
+                tmp,
+            ],
+            cwd=REPO,
+            check=True,
+            capture_output=True,
+        )
         return time.monotonic() - t0
 
 
 def main() -> int:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--arenas", default=str(REPO / "bench" / "arenas"), help="folder, list or random:N")
+    p = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    p.add_argument(
+        "--arenas", default=str(REPO / "bench" / "arenas"), help="folder, list or random:N"
+    )
     p.add_argument("--seed", type=int, default=0, help="seed for random:N")
     p.add_argument("--goals", default="deliver,push")
     p.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
-    p.add_argument("--throughput", type=int, metavar="N", help="only the throughput on the first N arenas")
+    p.add_argument(
+        "--throughput", type=int, metavar="N", help="only the throughput on the first N arenas"
+    )
     args = p.parse_args()
     if args.throughput:
-        return throughput(expand_scenarios([args.arenas], seed=args.seed)[:args.throughput], args.jobs)
+        return throughput(
+            expand_scenarios([args.arenas], seed=args.seed)[: args.throughput], args.jobs
+        )
     with tempfile.TemporaryDirectory() as tmp:
         scenarios = expand_scenarios([args.arenas], seed=args.seed, generated_dir=Path(tmp))
         for goal in args.goals.split(","):
@@ -61,16 +83,22 @@ def main() -> int:
             s = summarize(results)
             ended = sum(s.counts[k] for k in ("success", "false_success", "failed"))
             print("\n".join(table_lines(s, goal)))
-            print(f"  {'success rate':28s}{s.success_rate:6.3f}  target >= 0.95  ratio {s.success_rate / 0.95:.2f}")
+            print(
+                f"  {'success rate':28s}{s.success_rate:6.3f}  target >= 0.95  ratio {s.success_rate / 0.95:.2f}"
+            )
             print(f"  {'false successes':28s}{s.counts['false_success']:6d}  target 0")
-            print(f"  {'ended before the timeout':28s}{ended:6d}  target {s.total}  ratio {ended / s.total:.2f}")
+            print(
+                f"  {'ended before the timeout':28s}{ended:6d}  target {s.total}  ratio {ended / s.total:.2f}"
+            )
             print(f"  wall {wall:.1f} s for {s.total} runs in {args.jobs} process(es)\n")
     t0 = time.monotonic()
     inproc = run_one("task1a", "deliver")
     inproc_wall = time.monotonic() - t0
     floor = _nad_run_wall()
-    print(f"task 1A in-process {inproc_wall:.2f} s ({inproc.outcome}); floor: nad run as processes "
-          f"{floor:.2f} s; ratio {inproc_wall / floor:.2f}")
+    print(
+        f"task 1A in-process {inproc_wall:.2f} s ({inproc.outcome}); floor: nad run as processes "
+        f"{floor:.2f} s; ratio {inproc_wall / floor:.2f}"
+    )
     return 0
 
 
@@ -81,16 +109,26 @@ def throughput(scenarios: list[str], jobs: int) -> int:
     import distributed
 
     work = [Job(s, "deliver", {}, None, 180.0) for s in scenarios]
-    halves = (work[:len(work) // 2], work[len(work) // 2:])
+    halves = (work[: len(work) // 2], work[len(work) // 2 :])
     wall = {"pool": 0.0, "dask": 0.0}
     cpu = {"pool": 0.0, "dask": 0.0}
     results: dict[str, list] = {"pool": [], "dask": []}
-    with distributed.LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True, protocol="tcp://",
-                                  host="127.0.0.1", scheduler_port=0, dashboard_address=None) as cluster:
+    with distributed.LocalCluster(
+        n_workers=jobs,
+        threads_per_worker=1,
+        processes=True,
+        protocol="tcp://",
+        host="127.0.0.1",
+        scheduler_port=0,
+        dashboard_address=None,
+    ) as cluster:
         for mode, half in (("pool", 0), ("dask", 0), ("dask", 1), ("pool", 1)):
             c0, t0 = _cpu_now(), time.monotonic()
-            done = (run_jobs(halves[half], jobs) if mode == "pool"
-                    else run_jobs(halves[half], scheduler=cluster.scheduler_address))
+            done = (
+                run_jobs(halves[half], jobs)
+                if mode == "pool"
+                else run_jobs(halves[half], scheduler=cluster.scheduler_address)
+            )
             wall[mode] += time.monotonic() - t0
             cpu[mode] += _cpu_now() - c0
             results[mode] += [(half, i, r.outcome, r.sim_time) for i, r in enumerate(done)]
@@ -98,12 +136,16 @@ def throughput(scenarios: list[str], jobs: int) -> int:
     cores = os.cpu_count() or 1
     for mode, what in (("pool", f"--jobs {jobs}"), ("dask", f"Dask, {jobs} one-thread workers")):
         rate = 60 * len(work) / wall[mode]
-        print(f"{len(work)} arenas (deliver) {what}: {wall[mode]:.1f} s, {rate:.0f} arenas/min "
-              f"({rate / cores:.0f} per core; target 300/min: ratio {rate / 300:.2f}); "
-              f"CPU {cpu[mode] / len(work):.2f} s per arena (300/min on {cores} cores: "
-              f"{60 * cores / 300:.2f} s at most)")
-    print(f"Dask / --jobs: wall {wall['dask'] / wall['pool']:.2f} (target <= 1.2), "
-          f"CPU {cpu['dask'] / cpu['pool']:.2f}; results {'equal' if same else 'DIFFER'}")
+        print(
+            f"{len(work)} arenas (deliver) {what}: {wall[mode]:.1f} s, {rate:.0f} arenas/min "
+            f"({rate / cores:.0f} per core; target 300/min: ratio {rate / 300:.2f}); "
+            f"CPU {cpu[mode] / len(work):.2f} s per arena (300/min on {cores} cores: "
+            f"{60 * cores / 300:.2f} s at most)"
+        )
+    print(
+        f"Dask / --jobs: wall {wall['dask'] / wall['pool']:.2f} (target <= 1.2), "
+        f"CPU {cpu['dask'] / cpu['pool']:.2f}; results {'equal' if same else 'DIFFER'}"
+    )
     return 0 if same else 1
 
 
@@ -122,7 +164,7 @@ def _descendants_cpu(root: int) -> float:
                 stat = (entry / "stat").read_text()
             except OSError:
                 continue
-            fields = stat[stat.rindex(")") + 2:].split()
+            fields = stat[stat.rindex(")") + 2 :].split()
             parent[int(entry.name)] = int(fields[1])
             spent[int(entry.name)] = (int(fields[11]) + int(fields[12])) / ticks
     total, todo = 0.0, [root]

@@ -38,7 +38,9 @@ def _inbox_ns(suffix: str, n: int, data: bytes = PAYLOAD) -> float:
     drops = Drops(logging.getLogger("bench"))
     drops.log.disabled = True
     inbox = Inbox(drops.overflow, drops.oversized)
-    on_sample = inbox.subscriber_callback(TypedRoute(t, lambda m, k: None), latest=t.delivery == "latest")
+    on_sample = inbox.subscriber_callback(
+        TypedRoute(t, lambda m, k: None), latest=t.delivery == "latest"
+    )
     sample = _Sample(t.key(), data)
     t0 = time.thread_time_ns()
     for _ in range(n):
@@ -56,7 +58,9 @@ def _floor_ns(suffix: str, n: int) -> float:
     route, sample = TypedRoute(t, lambda m, k: None), _Sample(t.key(), PAYLOAD)
     t0 = time.thread_time_ns()
     for _ in range(n):
-        q.put_nowait(Delivery(route, str(sample.key_expr), sample.payload.to_bytes(), str(sample.encoding)))
+        q.put_nowait(
+            Delivery(route, str(sample.key_expr), sample.payload.to_bytes(), str(sample.encoding))
+        )
         q.get_nowait()
     return (time.thread_time_ns() - t0) / n
 
@@ -69,8 +73,10 @@ def main() -> None:
     for suffix in ("sensors/proximity", "camera/image"):
         figure = min(_inbox_ns(suffix, args.messages) for _ in range(args.runs))
         floor = min(_floor_ns(suffix, args.messages) for _ in range(args.runs))
-        print(f"inbox hand-off, {suffix} ({topic(suffix).delivery}): {figure:.0f} ns/msg, "
-              f"floor (bare SimpleQueue) {floor:.0f} ns/msg, ratio {figure / floor:.2f}")
+        print(
+            f"inbox hand-off, {suffix} ({topic(suffix).delivery}): {figure:.0f} ns/msg, "
+            f"floor (bare SimpleQueue) {floor:.0f} ns/msg, ratio {figure / floor:.2f}"
+        )
     big = b"x" * (topic("sensors/proximity").max_bytes + 1)
     dropped = min(_inbox_ns("sensors/proximity", args.messages, big) for _ in range(args.runs))
     print(f"oversize payload dropped before copying: {dropped:.0f} ns/msg")

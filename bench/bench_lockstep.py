@@ -39,7 +39,12 @@ from nad.services.runtime.ticker import tick_times  # noqa: E402
 from nad.tools.launch.processes import free_port  # noqa: E402
 
 TARGET_S = 2.0
-PACKAGES = ("services", "bus_schemas", "sim", "tools")  # the project's sources every process imports from
+PACKAGES = (
+    "services",
+    "bus_schemas",
+    "sim",
+    "tools",
+)  # the project's sources every process imports from
 LOOP = ("vision", "organization", "motion")  # the services between a tick's clock and its commands
 TASK = ["--scenario", "task1a", "--goal", "deliver", "--object", "green", "--ground", "lightblue"]
 
@@ -50,9 +55,27 @@ def one_run(extra: tuple[str, ...] = ()) -> dict[str, float | dict]:
     with tempfile.TemporaryDirectory() as out:
         used0 = _children_cpu()
         t0 = time.perf_counter()
-        proc = subprocess.Popen([sys.executable, "-m", "nad.tools.nad", "run", *TASK, "--out", out,
-                                 "--no-plots", "--log-level", "info", "--port", str(port), *extra],
-                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=REPO)
+        proc = subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "nad.tools.nad",
+                "run",
+                *TASK,
+                "--out",
+                out,
+                "--no-plots",
+                "--log-level",
+                "info",
+                "--port",
+                str(port),
+                *extra,
+            ],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+            cwd=REPO,
+        )
         watcher = threading.Thread(target=_watch_clock, args=(port, clock, proc), daemon=True)
         watcher.start()
         output = proc.communicate()[0]
@@ -64,8 +87,15 @@ def one_run(extra: tuple[str, ...] = ()) -> dict[str, float | dict]:
         split = {name: tick_times(_log_of(Path(out) / "logs", name)) for name in ("sim", *LOOP)}
     if not clock:
         raise SystemExit("no nad/clock seen")
-    return {"wall": t_end - t0, "startup": clock[0] - t0, "ticks_s": clock[-1] - clock[0],
-            "shutdown": t_end - clock[-1], "ticks": len(clock), "split": split, "cpu": cpu}
+    return {
+        "wall": t_end - t0,
+        "startup": clock[0] - t0,
+        "ticks_s": clock[-1] - clock[0],
+        "shutdown": t_end - clock[-1],
+        "ticks": len(clock),
+        "split": split,
+        "cpu": cpu,
+    }
 
 
 def _children_cpu() -> float:
@@ -86,7 +116,12 @@ def _log_of(logs: Path, name: str) -> str:
 def _watch_clock(port: int, arrivals: list[float], proc: subprocess.Popen) -> None:
     """Arrival time of every nad/clock sample, taken in Zenoh's callback (a client of the run's
     router, once it is up)."""
-    node = Node("bench", settings=BusSettings(connect=(f"tcp/127.0.0.1:{port}",)), alive=False, bus_log=False)
+    node = Node(
+        "bench",
+        settings=BusSettings(connect=(f"tcp/127.0.0.1:{port}",)),
+        alive=False,
+        bus_log=False,
+    )
     while node.session is None and proc.poll() is None:
         try:
             node.open()
@@ -103,15 +138,21 @@ def report(runs: list[dict], composed: str | bool | None = None) -> None:
     best = min(runs, key=lambda r: r["wall"])
     walls = ", ".join(f"{r['wall']:.2f}" for r in runs)
     what = f" composed ({composed if isinstance(composed, str) else 'robot'})" if composed else ""
-    print(f"task 1A lockstep{what}, {len(runs)} run(s): wall {walls} s; best {best['wall']:.2f} s "
-          f"(target {TARGET_S:.1f} s: ratio {best['wall'] / TARGET_S:.2f})")
-    print(f"  best run: start-up {best['startup']:.2f} s (launch -> first tick), ticks {best['ticks_s']:.2f} s "
-          f"({best['ticks']} ticks), shut-down {best['shutdown']:.2f} s (last tick -> exit)")
+    print(
+        f"task 1A lockstep{what}, {len(runs)} run(s): wall {walls} s; best {best['wall']:.2f} s "
+        f"(target {TARGET_S:.1f} s: ratio {best['wall'] / TARGET_S:.2f})"
+    )
+    print(
+        f"  best run: start-up {best['startup']:.2f} s (launch -> first tick), ticks {best['ticks_s']:.2f} s "
+        f"({best['ticks']} ticks), shut-down {best['shutdown']:.2f} s (last tick -> exit)"
+    )
     cpus = ", ".join(f"{r['cpu']:.2f}" for r in runs)
     cores = os.cpu_count() or 1
-    print(f"  CPU time of the whole run (every process; the load moves it least): {cpus} s; on {cores} "
-          f"cores at least {min(r['cpu'] for r in runs) / cores:.2f} s of wall (ratio to target "
-          f"{min(r['cpu'] for r in runs) / cores / TARGET_S:.2f})")
+    print(
+        f"  CPU time of the whole run (every process; the load moves it least): {cpus} s; on {cores} "
+        f"cores at least {min(r['cpu'] for r in runs) / cores:.2f} s of wall (ratio to target "
+        f"{min(r['cpu'] for r in runs) / cores / TARGET_S:.2f})"
+    )
     split = best["split"]
     if not split["sim"]:
         print("  per tick: no 'tick time' lines in the logs (a version of nad without them)")
@@ -121,11 +162,18 @@ def report(runs: list[dict], composed: str | bool | None = None) -> None:
     loop = split["sim"]["wait_ms"] / n
     bus = loop - sum(per.get(name, 0.0) for name in LOOP)
     tick = per["sim"] + loop
-    print(f"  per tick {tick:.2f} ms: sim {per['sim']:.2f} (render, physics, publish) + loop {loop:.2f} "
-          f"= vision {per.get('vision', 0):.2f} + organization {per.get('organization', 0):.2f} + "
-          f"motion {per.get('motion', 0):.2f} compute + bus {bus:.2f} "
-          + ("(in-memory hand-offs)" if composed == "world" else "(2 hops, in-memory hand-offs)" if composed
-             else "(4 hops and hand-offs)"))
+    print(
+        f"  per tick {tick:.2f} ms: sim {per['sim']:.2f} (render, physics, publish) + loop {loop:.2f} "
+        f"= vision {per.get('vision', 0):.2f} + organization {per.get('organization', 0):.2f} + "
+        f"motion {per.get('motion', 0):.2f} compute + bus {bus:.2f} "
+        + (
+            "(in-memory hand-offs)"
+            if composed == "world"
+            else "(2 hops, in-memory hand-offs)"
+            if composed
+            else "(4 hops and hand-offs)"
+        )
+    )
 
 
 def uncached_modules() -> tuple[int, int]:
@@ -143,27 +191,45 @@ def bytecode_line() -> str:
     if not stale:
         return f"bytecode cache: all {total} of the project's modules cached"
     why = " (PYTHONDONTWRITEBYTECODE is set)" if os.environ.get("PYTHONDONTWRITEBYTECODE") else ""
-    return (f"bytecode cache: {stale} of {total} of the project's modules uncached{why}: every process "
-            f"compiles the ones it imports at start; --compile-first writes the cache, as a first run does "
-            f"where Python may write it")
+    return (
+        f"bytecode cache: {stale} of {total} of the project's modules uncached{why}: every process "
+        f"compiles the ones it imports at start; --compile-first writes the cache, as a first run does "
+        f"where Python may write it"
+    )
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--runs", type=int, default=3)
-    parser.add_argument("--compile-first", action="store_true",
-                        help="write the project's bytecode cache before the runs (compileall)")
-    parser.add_argument("--low-latency", action="store_true",
-                        help="nad run --low-latency: the CPUs held out of deep idle states")
-    parser.add_argument("--composed", nargs="?", const="robot", choices=("robot", "world"), metavar="SET",
-                        help="nad run --composed SET: organization, vision and motion in one process "
-                             "(robot), and the simulator with them (world)")
+    parser.add_argument(
+        "--compile-first",
+        action="store_true",
+        help="write the project's bytecode cache before the runs (compileall)",
+    )
+    parser.add_argument(
+        "--low-latency",
+        action="store_true",
+        help="nad run --low-latency: the CPUs held out of deep idle states",
+    )
+    parser.add_argument(
+        "--composed",
+        nargs="?",
+        const="robot",
+        choices=("robot", "world"),
+        metavar="SET",
+        help="nad run --composed SET: organization, vision and motion in one process "
+        "(robot), and the simulator with them (world)",
+    )
     args = parser.parse_args()
     if args.compile_first:
         for d in PACKAGES:
             compileall.compile_dir(REPO / d, quiet=1)
     print(bytecode_line())
-    extra = (("--low-latency",) if args.low_latency else ()) + (("--composed", args.composed) if args.composed else ())
+    extra = (("--low-latency",) if args.low_latency else ()) + (
+        ("--composed", args.composed) if args.composed else ()
+    )
     report([one_run(extra) for _ in range(args.runs)], composed=args.composed)
 
 

@@ -38,19 +38,25 @@ CLK = os.sysconf("SC_CLK_TCK")
 
 def scenario(n: int) -> str:
     """N task-1A cells side by side; odd cells green -> lightblue, even ones blue -> lightyellow."""
-    parts = [f'name = "bench{n}"\nseed = 7\n[arena]\nwidth = {CELL * n:.2f}\ndepth = 1.0\n'
-             "[camera]\ntilt = 0.45\n"]
+    parts = [
+        f'name = "bench{n}"\nseed = 7\n[arena]\nwidth = {CELL * n:.2f}\ndepth = 1.0\n'
+        "[camera]\ntilt = 0.45\n"
+    ]
     for i in range(n):
         ox = CELL * i
         brick, patch = ("green", "lightblue") if i % 2 == 0 else ("blue", "lightyellow")
-        parts.append(f'[[robots]]\nname = "r{i + 1}"\nx = {ox + 0.2:.3f}\ny = 0.25\narm = 1.0\n'
-                     f'task = {{ goal = "deliver", params = {{ object = "{brick}", ground = "{patch}" }} }}\n'
-                     f'[[bricks]]\nname = "b{i + 1}"\ncolor = "{brick}"\nx = {ox + 0.58:.3f}\ny = 0.32\n'
-                     f'[[patches]]\nname = "p{i + 1}"\ncolor = "{patch}"\n'
-                     f"rect = [{ox + 0.65:.3f}, 0.65, {ox + 0.90:.3f}, 0.90]\n")
+        parts.append(
+            f'[[robots]]\nname = "r{i + 1}"\nx = {ox + 0.2:.3f}\ny = 0.25\narm = 1.0\n'
+            f'task = {{ goal = "deliver", params = {{ object = "{brick}", ground = "{patch}" }} }}\n'
+            f'[[bricks]]\nname = "b{i + 1}"\ncolor = "{brick}"\nx = {ox + 0.58:.3f}\ny = 0.32\n'
+            f'[[patches]]\nname = "p{i + 1}"\ncolor = "{patch}"\n'
+            f"rect = [{ox + 0.65:.3f}, 0.65, {ox + 0.90:.3f}, 0.90]\n"
+        )
         if i:
-            parts.append(f'[[obstacles]]\nname = "wall{i}"\nshape = "box"\nx = {ox:.3f}\ny = 0.5\n'
-                         "length = 0.98\nwidth = 0.02\ntheta = 1.5708\n")
+            parts.append(
+                f'[[obstacles]]\nname = "wall{i}"\nshape = "box"\nx = {ox:.3f}\ny = 0.5\n'
+                "length = 0.98\nwidth = 0.02\ntheta = 1.5708\n"
+            )
     return "".join(parts)
 
 
@@ -62,10 +68,15 @@ def _descendants(root: int) -> dict[int, tuple[str, float]]:
             continue
         try:
             stat = Path(f"/proc/{entry}/stat").read_text()
-            cmd = Path(f"/proc/{entry}/cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+            cmd = (
+                Path(f"/proc/{entry}/cmdline")
+                .read_bytes()
+                .replace(b"\0", b" ")
+                .decode(errors="replace")
+            )
         except OSError:
             continue
-        fields = stat[stat.rindex(")") + 2:].split()
+        fields = stat[stat.rindex(")") + 2 :].split()
         parent[int(entry)] = int(fields[1])
         info[int(entry)] = (cmd, (int(fields[11]) + int(fields[12])) / CLK)
     out = {}
@@ -74,7 +85,11 @@ def _descendants(root: int) -> dict[int, tuple[str, float]]:
         while p not in (0, 1, root) and p in parent:
             p = parent[p]
         if p == root:
-            kind = "run" if pid == root else next((k for k in KINDS if f"nad.services.{k}" in cmd), "run")
+            kind = (
+                "run"
+                if pid == root
+                else next((k for k in KINDS if f"nad.services.{k}" in cmd), "run")
+            )
             out[pid] = (kind, cpu)
     return out
 
@@ -98,13 +113,20 @@ class _Watch:
     def on_wheels(self, robot: str):
         def handle(sample) -> None:
             now = time.monotonic()
-            self.wheels[robot].setdefault(decode(WheelCommand, sample.payload.to_bytes()).header.stamp, now)
+            self.wheels[robot].setdefault(
+                decode(WheelCommand, sample.payload.to_bytes()).header.stamp, now
+            )
+
         return handle
 
     def latencies_ms(self) -> list[float]:
         """Clock of a tick -> that tick's wheel command, every robot, every tick both arrived."""
-        return sorted(1e3 * (t - self.clock[stamp]) for per in self.wheels.values()
-                      for stamp, t in per.items() if stamp in self.clock)
+        return sorted(
+            1e3 * (t - self.clock[stamp])
+            for per in self.wheels.values()
+            for stamp, t in per.items()
+            if stamp in self.clock
+        )
 
 
 def run(n: int, seconds: float, realtime: bool, work: Path, composed: bool = False) -> dict:
@@ -113,9 +135,25 @@ def run(n: int, seconds: float, realtime: bool, work: Path, composed: bool = Fal
     path = work / f"bench{n}.toml"
     path.write_text(scenario(n))
     port = free_port()
-    argv = [sys.executable, "-m", "nad.tools.nad", "run", "--scenario", str(path), "--timeout", str(seconds),
-            "--no-plots", "--out", str(work / f"run{n}{'rt' if realtime else ''}"), "--wall-timeout", "600",
-            "--port", str(port), *(["--rate", "1"] if realtime else []), *(["--composed"] if composed else [])]
+    argv = [
+        sys.executable,
+        "-m",
+        "nad.tools.nad",
+        "run",
+        "--scenario",
+        str(path),
+        "--timeout",
+        str(seconds),
+        "--no-plots",
+        "--out",
+        str(work / f"run{n}{'rt' if realtime else ''}"),
+        "--wall-timeout",
+        "600",
+        "--port",
+        str(port),
+        *(["--rate", "1"] if realtime else []),
+        *(["--composed"] if composed else []),
+    ]
     proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
     robots = [f"r{i + 1}" for i in range(n)]
     watch = _Watch(robots)
@@ -128,8 +166,12 @@ def run(n: int, seconds: float, realtime: bool, work: Path, composed: bool = Fal
     try:
         if not wait_listening(port, 30):
             raise RuntimeError(f"nad run with {n} robots: no router on port {port}")
-        node = Node("bench", alive=False, bus_log=False,
-                    settings=BusSettings(connect=(f"tcp/127.0.0.1:{port}",))).open()
+        node = Node(
+            "bench",
+            alive=False,
+            bus_log=False,
+            settings=BusSettings(connect=(f"tcp/127.0.0.1:{port}",)),
+        ).open()
         node.subscribe_callback(node.key("clock"), watch.on_clock)
         for r in robots:
             node.subscribe_callback(node.key("cmd/wheels", r), watch.on_wheels(r))
@@ -156,8 +198,10 @@ def run(n: int, seconds: float, realtime: bool, work: Path, composed: bool = Fal
     if first is None or last_tick is None or last_tick[0] <= first_tick[0]:
         raise RuntimeError(f"nad run with {n} robots: too few ticks seen\n{out[-2000:]}")
     late = sum(int(m) for m in re.findall(r"^  \S+\s+\d+ / \d+ / \d+; (\d+)", out, flags=re.M))
-    dropped = sum(int(a) + int(b) + int(c) for a, b, c in re.findall(r"^  \S+\s+(\d+) / (\d+) / (\d+);", out,
-                                                                      flags=re.M))
+    dropped = sum(
+        int(a) + int(b) + int(c)
+        for a, b, c in re.findall(r"^  \S+\s+(\d+) / (\d+) / (\d+);", out, flags=re.M)
+    )
     ticks = last_tick[0] - first_tick[0]
     wall, sim = last_tick[1] - first_tick[1], ticks * TICK_S
     cpu = dict.fromkeys(KINDS, 0.0)
@@ -165,26 +209,47 @@ def run(n: int, seconds: float, realtime: bool, work: Path, composed: bool = Fal
         cpu[kind] += used - first.get(pid, (kind, 0.0))[1]
     lat = watch.latencies_ms()
     p99 = lat[min(len(lat) - 1, int(0.99 * len(lat)))] if lat else float("inf")
-    return {"n": n, "wall": wall, "ticks": ticks, "sim": sim, "speed": sim / wall, "late": late,
-            "dropped": dropped, "cpu": cpu, "p99": p99, "p50": lat[len(lat) // 2] if lat else float("inf")}
+    return {
+        "n": n,
+        "wall": wall,
+        "ticks": ticks,
+        "sim": sim,
+        "speed": sim / wall,
+        "late": late,
+        "dropped": dropped,
+        "cpu": cpu,
+        "p99": p99,
+        "p50": lat[len(lat) // 2] if lat else float("inf"),
+    }
 
 
 def _slope(xs: list[float], ys: list[float]) -> float:
     if len(xs) < 2:
         return float("nan")
     mx, my = sum(xs) / len(xs), sum(ys) / len(ys)
-    return sum((x - mx) * (y - my) for x, y in zip(xs, ys, strict=True)) / sum((x - mx) ** 2 for x in xs)
+    return sum((x - mx) * (y - my) for x, y in zip(xs, ys, strict=True)) / sum(
+        (x - mx) ** 2 for x in xs
+    )
 
 
 def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("--max-robots", type=int, default=8)
-    ap.add_argument("--seconds", type=float, default=20.0, help="simulated seconds per run (default 20)")
-    ap.add_argument("--composed", action="store_true",
-                    help="nad run --composed: each robot's organization, vision and motion in one process")
+    ap.add_argument(
+        "--seconds", type=float, default=20.0, help="simulated seconds per run (default 20)"
+    )
+    ap.add_argument(
+        "--composed",
+        action="store_true",
+        help="nad run --composed: each robot's organization, vision and motion in one process",
+    )
     args = ap.parse_args()
-    print(f"{os.cpu_count()} cores; each run {args.seconds:.0f} s simulated, 45 ms ticks (22 Hz)"
-          + ("; composed (one nad-robot per robot)" if args.composed else ""))
+    print(
+        f"{os.cpu_count()} cores; each run {args.seconds:.0f} s simulated, 45 ms ticks (22 Hz)"
+        + ("; composed (one nad-robot per robot)" if args.composed else "")
+    )
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
         lock = []
@@ -192,18 +257,26 @@ def main() -> int:
         for n in range(1, args.max_robots + 1):
             r = run(n, args.seconds, False, work, args.composed)
             lock.append(r)
-            print(f"{'':15} {n:6d} {r['wall']:7.1f} {r['ticks']:6d} {r['speed']:12.2f} "
-                  f"{1e3 * r['wall'] / r['ticks']:13.1f} {r['late']:5d} {r['dropped']:8d}", flush=True)
+            print(
+                f"{'':15} {n:6d} {r['wall']:7.1f} {r['ticks']:6d} {r['speed']:12.2f} "
+                f"{1e3 * r['wall'] / r['ticks']:13.1f} {r['late']:5d} {r['dropped']:8d}",
+                flush=True,
+            )
             if r["speed"] < 1.0:
                 break
         rt = []
-        print("\nreal time 22 Hz robots  wall/s  ticks  x real time  clock->wheels p50/p99 ms  dropped  kept up")
+        print(
+            "\nreal time 22 Hz robots  wall/s  ticks  x real time  clock->wheels p50/p99 ms  dropped  kept up"
+        )
         for n in range(1, args.max_robots + 1):
             r = run(n, args.seconds, True, work, args.composed)
             r["ok"] = r["speed"] >= 0.97 and r["p99"] < 1e3 * TICK_S and r["dropped"] == 0
             rt.append(r)
-            print(f"{'':15} {n:6d} {r['wall']:7.1f} {r['ticks']:6d} {r['speed']:12.2f} "
-                  f"{r['p50']:12.1f} / {r['p99']:6.1f} {r['dropped']:12d}  {'yes' if r['ok'] else 'NO'}", flush=True)
+            print(
+                f"{'':15} {n:6d} {r['wall']:7.1f} {r['ticks']:6d} {r['speed']:12.2f} "
+                f"{r['p50']:12.1f} / {r['p99']:6.1f} {r['dropped']:12d}  {'yes' if r['ok'] else 'NO'}",
+                flush=True,
+            )
             if not r["ok"]:
                 break
 
@@ -211,21 +284,38 @@ def main() -> int:
     print("robots " + " ".join(f"{k:>12}" for k in KINDS) + "        total")
     for r in lock:
         per = {k: r["cpu"][k] / r["sim"] for k in KINDS}
-        print(f"{r['n']:6d} " + " ".join(f"{per[k]:12.3f}" for k in KINDS) + f" {sum(per.values()):12.3f}")
-    linear = [r for r in lock if r["speed"] >= 1.0 and not r["late"]] or lock  # before the machine saturates
+        print(
+            f"{r['n']:6d} "
+            + " ".join(f"{per[k]:12.3f}" for k in KINDS)
+            + f" {sum(per.values()):12.3f}"
+        )
+    linear = [
+        r for r in lock if r["speed"] >= 1.0 and not r["late"]
+    ] or lock  # before the machine saturates
     ns = [r["n"] for r in linear]
     slopes = {k: _slope(ns, [r["cpu"][k] / r["sim"] for r in linear]) for k in KINDS}
-    print("per robot " + " ".join(f"{slopes[k]:12.3f}" for k in KINDS)[3:]
-          + f" {sum(slopes.values()):12.3f}   (slope over the runs at >= 1x with nothing late)")
+    print(
+        "per robot "
+        + " ".join(f"{slopes[k]:12.3f}" for k in KINDS)[3:]
+        + f" {sum(slopes.values()):12.3f}   (slope over the runs at >= 1x with nothing late)"
+    )
     wall_slope = _slope(ns, [1e3 * r["wall"] / r["ticks"] for r in linear])
-    print(f"wall time per tick grows by {wall_slope:.1f} ms per robot there (a tick has {1e3 * TICK_S:.0f} ms "
-          "of real time); a lockstep run with late ticks waited out its lockstep timeout: not deterministic")
+    print(
+        f"wall time per tick grows by {wall_slope:.1f} ms per robot there (a tick has {1e3 * TICK_S:.0f} ms "
+        "of real time); a lockstep run with late ticks waited out its lockstep timeout: not deterministic"
+    )
 
     fig_lock = max((r["n"] for r in lock if r["speed"] >= 1.0), default=0)
     fig_rt = max((r["n"] for r in rt if r["ok"]), default=0)
-    print("\nfigure                                        measured  floor  target  ratio to target")
-    print(f"robots in lockstep at >= 1x real time         {fig_lock:8d}      1  {TARGET:6d}  {fig_lock / TARGET:.2f}")
-    print(f"robots in real time at 22 Hz, within the tick {fig_rt:8d}      1  {TARGET:6d}  {fig_rt / TARGET:.2f}")
+    print(
+        "\nfigure                                        measured  floor  target  ratio to target"
+    )
+    print(
+        f"robots in lockstep at >= 1x real time         {fig_lock:8d}      1  {TARGET:6d}  {fig_lock / TARGET:.2f}"
+    )
+    print(
+        f"robots in real time at 22 Hz, within the tick {fig_rt:8d}      1  {TARGET:6d}  {fig_rt / TARGET:.2f}"
+    )
     return 0
 
 

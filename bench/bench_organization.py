@@ -33,7 +33,9 @@ def synthetic(n: int, seed: int = 0):
         rows = rng.integers(1, n, nnz)
         cols = (rows - rng.integers(1, 50, nnz)).clip(0)
         keep = rows != cols
-        return sp.csr_matrix((rng.choice(values, keep.sum()), (rows[keep], cols[keep])), shape=(n, n))
+        return sp.csr_matrix(
+            (rng.choice(values, keep.sum()), (rows[keep], cols[keep])), shape=(n, n)
+        )
 
     A = band(3, [0.15, 0.2, 0.25]) + sp.diags(rng.choice([0.0, 0.25, 0.75], n))
     H = band(1, [0.25])
@@ -64,8 +66,9 @@ def time_literal(A, H, G, M, steps: int) -> float:
     s_beh, s_mot = np.full(n, 0.3), np.zeros(n)
     t0 = time.perf_counter()
     for _ in range(steps):
-        u, m = literal_step(u, m, *lists, list(M), s_beh, s_mot, tau=2.0, h=-0.5, c_mot=0.35,
-                            beta=100.0, dt=1.0)
+        u, m = literal_step(
+            u, m, *lists, list(M), s_beh, s_mot, tau=2.0, h=-0.5, c_mot=0.35, beta=100.0, dt=1.0
+        )
     return (time.perf_counter() - t0) / steps * 1e6
 
 
@@ -106,9 +109,11 @@ def main() -> int:
     print(f"{'case':32s} {'fast us/step':>13s} {'literal us/step':>16s} {'speed-up':>10s}  literal")
     for name, f, lit_us, how in rows:
         print(f"{name:32s} {f:13.1f} {lit_us:16.0f} {lit_us / f:9.0f}x  {how}")
-    print(f"targets: N=106 <= 15 us -> {rows[0][1]:.1f} us ({'met' if rows[0][1] <= 15 else 'MISSED'}, "
-          f"ratio {rows[0][1] / 15:.2f}); N=10,000 <= 500 us -> {sparse10k:.0f} us "
-          f"({'met' if sparse10k <= 500 else 'MISSED'}, ratio {sparse10k / 500:.2f})")
+    print(
+        f"targets: N=106 <= 15 us -> {rows[0][1]:.1f} us ({'met' if rows[0][1] <= 15 else 'MISSED'}, "
+        f"ratio {rows[0][1] / 15:.2f}); N=10,000 <= 500 us -> {sparse10k:.0f} us "
+        f"({'met' if sparse10k <= 500 else 'MISSED'}, ratio {sparse10k / 500:.2f})"
+    )
     print(f"whole OrganizationCore.step + scripted world (task 1A): {core_us:.0f} us/step")
     return 0
 

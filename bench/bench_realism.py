@@ -40,20 +40,30 @@ def _label(profile: str) -> str:
 
 def _progress(label: str):
     def show(result, done: int, total: int) -> None:
-        print(f"  [{label} {done}/{total}] {Path(result.scenario).stem} {result.outcome}", file=sys.stderr,
-              flush=True)
+        print(
+            f"  [{label} {done}/{total}] {Path(result.scenario).stem} {result.outcome}",
+            file=sys.stderr,
+            flush=True,
+        )
+
     return show
 
 
 def main() -> int:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--profiles", default="ideal,webcam,harsh", help="comma-separated profiles (names or paths)")
+    p = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    p.add_argument(
+        "--profiles", default="ideal,webcam,harsh", help="comma-separated profiles (names or paths)"
+    )
     p.add_argument("--goals", default="deliver,push")
     p.add_argument("--count", type=int, default=10, help="random:N arenas per goal (default 10)")
     p.add_argument("--seed", type=int, default=5, help="seed of the random arenas (default 5)")
     p.add_argument("--arenas", help="a folder, list or shipped names instead of random:COUNT")
     p.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
-    p.add_argument("--timeout", type=float, default=180.0, metavar="S", help="simulated seconds per run")
+    p.add_argument(
+        "--timeout", type=float, default=180.0, metavar="S", help="simulated seconds per run"
+    )
     p.add_argument("--out", type=Path, help="write results.json here")
     args = p.parse_args()
     from nad.sim.realism.spec import RealismError, load_realism
@@ -80,8 +90,10 @@ def main() -> int:
                 rows.append((goal, _label(profile), s, time.monotonic() - t0))
                 runs += [{"goal": goal, "profile": _label(profile), **r.as_row()} for r in results]
     arenas = args.arenas or f"random:{args.count} --seed {args.seed}"
-    print(f"\nrealism profiles on {arenas} ({len(scenarios)} arenas), timeout {args.timeout:g} s, "
-          f"{args.jobs} process(es), {time.monotonic() - t_all:.0f} s wall\n")
+    print(
+        f"\nrealism profiles on {arenas} ({len(scenarios)} arenas), timeout {args.timeout:g} s, "
+        f"{args.jobs} process(es), {time.monotonic() - t_all:.0f} s wall\n"
+    )
     print(f"| goal | profile | {' | '.join(HEADS)} | median time to goal |")
     print("|" + "---|" * (len(HEADS) + 3))
     for goal, profile, s, _ in rows:
@@ -100,13 +112,21 @@ def main() -> int:
     if bad:
         print("\nruns that did not succeed")
         for r in bad:
-            print(f"  {r['goal']:8s} {r['profile']:8s} {Path(r['scenario']).stem:14s} {r['outcome']:14s} "
-                  f"{str(r['reason']).splitlines()[0][:100] if r['reason'] else ''}")
+            print(
+                f"  {r['goal']:8s} {r['profile']:8s} {Path(r['scenario']).stem:14s} {r['outcome']:14s} "
+                f"{str(r['reason']).splitlines()[0][:100] if r['reason'] else ''}"
+            )
     if args.out is not None:
         args.out.mkdir(parents=True, exist_ok=True)
-        doc = {"arenas": arenas, "timeout": args.timeout,
-               "table": [{"goal": g, "profile": pr, "counts": s.counts, "success_rate": s.success_rate}
-                         for g, pr, s, _ in rows], "runs": runs}
+        doc = {
+            "arenas": arenas,
+            "timeout": args.timeout,
+            "table": [
+                {"goal": g, "profile": pr, "counts": s.counts, "success_rate": s.success_rate}
+                for g, pr, s, _ in rows
+            ],
+            "runs": runs,
+        }
         (args.out / "results.json").write_text(json.dumps(doc, indent=1, default=str))
         print(f"\nwrote {args.out / 'results.json'}")
     return 0

@@ -40,12 +40,21 @@ def payloads(n: int) -> list[tuple[str, bytes]]:
             msg = bus.GripperState(header=h, arm=0.0, opening=1.0, object_present=False)
             out.append(("nad/khepera/sensors/gripper", bus.encode(msg)))
         else:
-            out.append(("nad/khepera/cmd/wheels", bus.encode(bus.WheelCommand(header=h, left=0.1, right=0.1))))
+            out.append(
+                (
+                    "nad/khepera/cmd/wheels",
+                    bus.encode(bus.WheelCommand(header=h, left=0.1, right=0.1)),
+                )
+            )
     return out
 
 
-def bench_writer(path: Path, messages: list[tuple[str, bytes]], compression: str) -> tuple[float, int]:
-    w = RecordingWriter(path, metadata={"bench": "recorder"}, compression=compression, overwrite=True)
+def bench_writer(
+    path: Path, messages: list[tuple[str, bytes]], compression: str
+) -> tuple[float, int]:
+    w = RecordingWriter(
+        path, metadata={"bench": "recorder"}, compression=compression, overwrite=True
+    )
     start = time.perf_counter()
     for i, (key, payload) in enumerate(messages):
         w.write(key, payload, i)
@@ -77,8 +86,10 @@ def main() -> None:
     args = parser.parse_args()
     messages = payloads(args.messages)
     payload_bytes = sum(len(p) for _, p in messages)
-    print(f"{args.messages} messages, mean payload {payload_bytes / args.messages:.0f} B, "
-          f"compression {args.compression}, {args.runs} runs")
+    print(
+        f"{args.messages} messages, mean payload {payload_bytes / args.messages:.0f} B, "
+        f"compression {args.compression}, {args.runs} runs"
+    )
     with tempfile.TemporaryDirectory() as tmp:
         best = math.inf
         raw_best = math.inf
@@ -86,14 +97,18 @@ def main() -> None:
             seconds, size = bench_writer(Path(tmp) / f"w{run}.mcap", messages, args.compression)
             raw = bench_raw(Path(tmp) / f"raw{run}.mcap", messages, args.compression)
             best, raw_best = min(best, seconds), min(raw_best, raw)
-            print(f"run {run}: RecordingWriter {args.messages / seconds:,.0f} msg/s "
-                  f"({payload_bytes / seconds / 1e6:.1f} MB/s, {size / args.messages:.1f} B/msg on disk); "
-                  f"raw mcap {args.messages / raw:,.0f} msg/s")
+            print(
+                f"run {run}: RecordingWriter {args.messages / seconds:,.0f} msg/s "
+                f"({payload_bytes / seconds / 1e6:.1f} MB/s, {size / args.messages:.1f} B/msg on disk); "
+                f"raw mcap {args.messages / raw:,.0f} msg/s"
+            )
         rate = args.messages / best
-        print(f"best: {rate:,.0f} msg/s, {payload_bytes / best / 1e6:.1f} MB/s; "
-              f"target {TARGET_MSGS_PER_S:,.0f} msg/s -> ratio {rate / TARGET_MSGS_PER_S:.2f}; "
-              f"raw mcap {args.messages / raw_best:,.0f} msg/s -> recorder overhead "
-              f"x{best / raw_best:.2f}")
+        print(
+            f"best: {rate:,.0f} msg/s, {payload_bytes / best / 1e6:.1f} MB/s; "
+            f"target {TARGET_MSGS_PER_S:,.0f} msg/s -> ratio {rate / TARGET_MSGS_PER_S:.2f}; "
+            f"raw mcap {args.messages / raw_best:,.0f} msg/s -> recorder overhead "
+            f"x{best / raw_best:.2f}"
+        )
 
 
 if __name__ == "__main__":

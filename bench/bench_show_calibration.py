@@ -42,8 +42,17 @@ from nad.tools.evaluation.showing import show_frames  # noqa: E402
 
 
 def _nad(*argv: str) -> str:
-    out = subprocess.run([sys.executable, "-c", "import sys; from nad.tools.nad import main; sys.exit(main())", *argv], capture_output=True, text=True,
-                         check=False)
+    out = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            "import sys; from nad.tools.nad import main; sys.exit(main())",
+            *argv,
+        ],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
     if out.returncode:
         raise SystemExit(f"nad {' '.join(argv)}: exit {out.returncode}\n{out.stderr}")
     return out.stdout
@@ -68,8 +77,9 @@ def _showing(folder: Path, profile: str, seed: int, per_color: int) -> Path:
     return config
 
 
-def _held_out(folder: Path, profile: str, seed: int, count: int, config: Path
-              ) -> tuple[Score, Score]:
+def _held_out(
+    folder: Path, profile: str, seed: int, count: int, config: Path
+) -> tuple[Score, Score]:
     """Frames of arena ``seed``: written with labels, checked with ``nad vision check``; the
     truth-based score of the fitted and the built-in configuration."""
     world = arena_world(seed, 0, realism=profile)
@@ -82,13 +92,27 @@ def _held_out(folder: Path, profile: str, seed: int, count: int, config: Path
     for i, image in enumerate(images):
         paths.append(out / f"frame_{i:04d}.png")
         cv2.imwrite(str(paths[-1]), image)
-    labels = [Mark(str(paths[i]), m.color, m.rect)
-              for i, ms in user_marks(frames, per_color=count, floor_frames=count).items()
-              for m in ms]
+    labels = [
+        Mark(str(paths[i]), m.color, m.rect)
+        for i, ms in user_marks(frames, per_color=count, floor_frames=count).items()
+        for m in ms
+    ]
     write_marks(out / "labels.toml", labels)
     print(f"  nad vision check (arena {seed}, {count} frames):")
-    print("    " + _nad("vision", "check", str(out), "--labels", str(out / "labels.toml"),
-                        "--config", str(config)).rstrip().replace("\n", "\n    "))
+    print(
+        "    "
+        + _nad(
+            "vision",
+            "check",
+            str(out),
+            "--labels",
+            str(out / "labels.toml"),
+            "--config",
+            str(config),
+        )
+        .rstrip()
+        .replace("\n", "\n    ")
+    )
     by_id = {id(f): im for f, im in zip(frames, images, strict=True)}
     fitted = score(VisionCore(load_vision_config(config)), frames, lambda f: by_id[id(f)])
     builtin = score(VisionCore(), frames, lambda f: by_id[id(f)])

@@ -74,13 +74,19 @@ def main() -> None:
 
     cost = control_loop(args.scenario, args.seconds)
     total = cost.pop("total")
-    print(f"scenario {args.scenario}: {args.seconds:.0f} s simulated in {total:.3f} s wall, "
-          f"{TICK * 1000:.0f} ms ticks, camera + IR read every tick")
+    print(
+        f"scenario {args.scenario}: {args.seconds:.0f} s simulated in {total:.3f} s wall, "
+        f"{TICK * 1000:.0f} ms ticks, camera + IR read every tick"
+    )
     print(f"speed: {args.seconds / total:.1f} x real time (target >= 50 x)")
     for part, seconds in cost.items():
-        print(f"  {part:12s} {seconds / args.seconds * 1000:7.2f} ms per simulated s  "
-              f"{seconds / total * 100:5.1f} %  ({seconds / (args.seconds / TICK) * 1e6:7.1f} us per tick)")
-    print(f"  {'loop/other':12s} {(total - sum(cost.values())) / args.seconds * 1000:7.2f} ms per simulated s")
+        print(
+            f"  {part:12s} {seconds / args.seconds * 1000:7.2f} ms per simulated s  "
+            f"{seconds / total * 100:5.1f} %  ({seconds / (args.seconds / TICK) * 1e6:7.1f} us per tick)"
+        )
+    print(
+        f"  {'loop/other':12s} {(total - sum(cost.values())) / args.seconds * 1000:7.2f} ms per simulated s"
+    )
     print(f"physics alone: {args.seconds / cost['physics']:.0f} x real time")
     fps = camera_fps(args.scenario)
     print(f"camera alone, 360 deg sweep: {fps:.0f} frames/s at 160x120 (target >= 1000)")

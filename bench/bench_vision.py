@@ -30,12 +30,12 @@ def _scene(kind: str) -> np.ndarray:
     rng = np.random.default_rng(0)
     image = np.full((120, 160, 3), (128, 126, 124), np.uint8)
     if kind in ("typical", "busy"):
-        cv2.rectangle(image, (70, 60), (88, 80), (30, 30, 220), -1)      # red brick
-        cv2.rectangle(image, (20, 70), (34, 84), (220, 60, 30), -1)      # blue brick
-        cv2.rectangle(image, (0, 0), (159, 30), (160, 235, 235), -1)     # lightyellow patch
+        cv2.rectangle(image, (70, 60), (88, 80), (30, 30, 220), -1)  # red brick
+        cv2.rectangle(image, (20, 70), (34, 84), (220, 60, 30), -1)  # blue brick
+        cv2.rectangle(image, (0, 0), (159, 30), (160, 235, 235), -1)  # lightyellow patch
     if kind == "busy":
-        cv2.rectangle(image, (110, 50), (130, 70), (40, 200, 40), -1)    # green brick
-        cv2.rectangle(image, (0, 90), (60, 119), (150, 225, 150), -1)    # lightgreen patch
+        cv2.rectangle(image, (110, 50), (130, 70), (40, 200, 40), -1)  # green brick
+        cv2.rectangle(image, (0, 90), (60, 119), (150, 225, 150), -1)  # lightgreen patch
         cv2.rectangle(image, (100, 90), (159, 119), (235, 200, 150), -1)  # lightblue patch
     noise = rng.normal(0.0, 3.0, image.shape)
     return np.clip(image + noise, 0, 255).astype(np.uint8)
@@ -58,8 +58,10 @@ def main() -> None:
     use_opencv_threads()  # as the vision service runs
     default = VisionConfig.default()
     plain = replace(default, selection=replace(default.selection, enabled=False))
-    print(f"opencv {cv2.__version__}, threads {cv2.getNumThreads()}, "
-          f"{len(default.colors)} colours, 160x120")
+    print(
+        f"opencv {cv2.__version__}, threads {cv2.getNumThreads()}, "
+        f"{len(default.colors)} colours, 160x120"
+    )
     for kind in ("empty", "typical", "busy"):
         image, n = _scene(kind), max(1, args.frames // BLOCKS)
         cores = VisionCore(), VisionCore(plain)
@@ -69,10 +71,13 @@ def main() -> None:
                 best[k] = max(best[k], _fps(core, image, n, block * (n + 1)))
         fps, without = best
         share = max(0.0, 1.0 - fps / without)
-        print(f"{kind:8s} {fps:8.0f} frames/s   {1e6 / fps:6.1f} us/frame   "
-              f"ratio to target {fps / TARGET_FPS:4.2f}   fields {1e6 / fps - 1e6 / without:6.1f} "
-              f"us/frame = {100 * share:4.1f} % of a frame, budget {100 * FIELDS_BUDGET_SHARE:.0f} "
-              f"%, ratio {FIELDS_BUDGET_SHARE / max(share, 1e-3):4.2f}")
+        print(
+            f"{kind:8s} {fps:8.0f} frames/s   {1e6 / fps:6.1f} us/frame   "
+            f"ratio to target {fps / TARGET_FPS:4.2f}   fields {1e6 / fps - 1e6 / without:6.1f} "
+            f"us/frame = {100 * share:4.1f} % of a frame, budget {100 * FIELDS_BUDGET_SHARE:.0f} "
+            f"%, ratio {FIELDS_BUDGET_SHARE / max(share, 1e-3):4.2f}"
+        )
+
 
 if __name__ == "__main__":
     main()

@@ -58,14 +58,16 @@ def run_relay(endpoint: str, key_in: str, key_out: str, size: int, mode: str = "
         pad = bytes(max(0, size - STAMP.size))
 
         def forward(sample: zenoh.Sample) -> None:
-            pub.put(bytes(sample.payload)[:STAMP.size] + pad)
+            pub.put(bytes(sample.payload)[: STAMP.size] + pad)
 
         session.declare_subscriber(key_in, forward)
         token = session.liveliness().declare_token(f"floor/alive/{key_out}")  # noqa: F841 (held)
         threading.Event().wait()
 
 
-def floor_latency(sizes: tuple[int, ...], frames: int, rate_hz: float, mode: str = "client") -> np.ndarray:
+def floor_latency(
+    sizes: tuple[int, ...], frames: int, rate_hz: float, mode: str = "client"
+) -> np.ndarray:
     """Round-trip times (ms) of ``frames`` stamped payloads through len(sizes) - 1 relays: a
     payload of sizes[0] goes out, each relay answers with the next size, the last comes back.
     mode: ``client`` (every hop through the router) or ``peer`` (the router only for discovery)."""
@@ -78,8 +80,20 @@ def floor_latency(sizes: tuple[int, ...], frames: int, rate_hz: float, mode: str
         if not wait_listening(port):
             raise SystemExit(f"bare router on port {port} did not start")
         for i in range(1, len(sizes)):
-            procs.append(subprocess.Popen([sys.executable, me, "relay", endpoint, keys[i - 1],
-                                           keys[i], str(sizes[i]), mode]))
+            procs.append(
+                subprocess.Popen(
+                    [
+                        sys.executable,
+                        me,
+                        "relay",
+                        endpoint,
+                        keys[i - 1],
+                        keys[i],
+                        str(sizes[i]),
+                        mode,
+                    ]
+                )
+            )
         return _measure(endpoint, keys, sizes[0], frames, rate_hz, len(sizes) - 1, mode)
     finally:
         for p in procs:
@@ -92,12 +106,15 @@ def floor_latency(sizes: tuple[int, ...], frames: int, rate_hz: float, mode: str
                 p.wait()
 
 
-def _measure(endpoint: str, keys: list[str], size: int, frames: int, rate_hz: float,
-             relays: int, mode: str) -> np.ndarray:
+def _measure(
+    endpoint: str, keys: list[str], size: int, frames: int, rate_hz: float, relays: int, mode: str
+) -> np.ndarray:
     got: dict[int, float] = {}
     with zenoh.open(_config(mode, connect=endpoint)) as session:
         session.declare_subscriber(
-            keys[-1], lambda s: got.setdefault(STAMP.unpack_from(bytes(s.payload))[0], time.perf_counter()))
+            keys[-1],
+            lambda s: got.setdefault(STAMP.unpack_from(bytes(s.payload))[0], time.perf_counter()),
+        )
         end = time.monotonic() + 20
         while sum(r.ok is not None for r in session.liveliness().get("floor/alive/**")) < relays:
             if time.monotonic() > end:
@@ -123,15 +140,21 @@ def main() -> None:
         return run_router(sys.argv[2])
     if len(sys.argv) > 1 and sys.argv[1] == "relay":
         return run_relay(sys.argv[2], sys.argv[3], sys.argv[4], int(sys.argv[5]), *sys.argv[6:7])
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--frames", type=int, default=400)
     parser.add_argument("--rate", type=float, default=22.2)
     parser.add_argument("--sizes", default="58000,1200,120", help="payload bytes per hop")
     parser.add_argument("--mode", choices=("client", "peer"), default="client")
     args = parser.parse_args()
-    lat = floor_latency(tuple(int(s) for s in args.sizes.split(",")), args.frames, args.rate, args.mode)
-    print(f"bare zenoh, {len(lat)} answered: p50 {np.percentile(lat, 50):.3f} ms, "
-          f"p99 {np.percentile(lat, 99):.3f} ms")
+    lat = floor_latency(
+        tuple(int(s) for s in args.sizes.split(",")), args.frames, args.rate, args.mode
+    )
+    print(
+        f"bare zenoh, {len(lat)} answered: p50 {np.percentile(lat, 50):.3f} ms, "
+        f"p99 {np.percentile(lat, 99):.3f} ms"
+    )
 
 
 if __name__ == "__main__":

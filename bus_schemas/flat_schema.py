@@ -39,7 +39,9 @@ def _node(node: dict[str, Any], defs: dict, path: str, seen: tuple[str, ...]) ->
     if "anyOf" in node:
         options = [o for o in node["anyOf"] if o.get("type") != "null"]
         if len(options) != 1:
-            raise ValueError(f"{path}: a union of {len(options)} non-null types has no Foxglove form")
+            raise ValueError(
+                f"{path}: a union of {len(options)} non-null types has no Foxglove form"
+            )
         rest = {k: v for k, v in node.items() if k not in ("anyOf", "default")}
         return {**_node(options[0], defs, path, seen), **rest}
     out = {k: v for k, v in node.items() if k not in ("$defs", "$schema")}
@@ -52,7 +54,9 @@ def _node(node: dict[str, Any], defs: dict, path: str, seen: tuple[str, ...]) ->
         props = out.get("properties", {})
         out["properties"] = {k: _node(v, defs, f"{path}.{k}", seen) for k, v in props.items()}
         if isinstance(out.get("additionalProperties"), dict):
-            out["additionalProperties"] = _node(out["additionalProperties"], defs, path + ".*", seen)
+            out["additionalProperties"] = _node(
+                out["additionalProperties"], defs, path + ".*", seen
+            )
     elif out.get("type") == "array" and isinstance(out.get("items"), dict):
         out["items"] = _node(out["items"], defs, path + "[]", seen)
     return out
@@ -86,9 +90,16 @@ def _check_field(prop: Any, path: str, found: list[str], in_array: bool) -> None
             return
     if "oneOf" in prop and not in_array:
         options = prop["oneOf"]
-        if not (isinstance(options, list) and options
-                and all(isinstance(o, dict) and isinstance(o.get("const"), int | float)
-                        and not isinstance(o.get("const"), bool) for o in options)):
+        if not (
+            isinstance(options, list)
+            and options
+            and all(
+                isinstance(o, dict)
+                and isinstance(o.get("const"), int | float)
+                and not isinstance(o.get("const"), bool)
+                for o in options
+            )
+        ):
             found.append(f"{path}: oneOf is read only as a list of numeric consts")
         return
     kind = prop.get("type")

@@ -77,6 +77,10 @@ class Detections(Message, frozen=True, kw_only=True, omit_defaults=True):
         """Only what this frame shows: each held detection (see Detection.held) made invisible."""
         if not any(d.held for d in self.detections):
             return self
-        return msgspec.structs.replace(self, detections=[
-            Detection(color=d.color, kind=d.kind, visible=False, role=d.role) if d.held else d
-            for d in self.detections])
+        return msgspec.structs.replace(
+            self,
+            detections=[
+                Detection(color=d.color, kind=d.kind, visible=False, role=d.role) if d.held else d
+                for d in self.detections
+            ],
+        )

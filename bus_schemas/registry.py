@@ -40,7 +40,9 @@ SMALL = 4 * KIB  # fixed-size readings and commands: a few hundred bytes
 MEDIUM = 64 * KIB  # grows with the arena's objects, colours or a goal's text
 NETWORK = 1024 * KIB  # ~40 B per neuron: 4.4 kB for the Khepera's 106, room for ~25,000
 LOG = 64 * KIB  # one log line, traceback included (the sender cuts its text at LOG_TEXT_MAX)
-LOG_TEXT_MAX = 8000  # characters of a log line's text on the bus: x6 for JSON escapes still fits LOG
+LOG_TEXT_MAX = (
+    8000  # characters of a log line's text on the bus: x6 for JSON escapes still fits LOG
+)
 # A full-HD bgr8 frame, also as JSON (base64: 4/3 of the pixels, how old recordings hold it),
 # with room for its header and camera model.
 CAMERA = CAMERA_MAX_WIDTH * CAMERA_MAX_HEIGHT_PX * 3 * 4 // 3 + MEDIUM
@@ -80,24 +82,73 @@ def _t(suffix, type_, delivery, description, **kw) -> Topic:
 
 
 TOPICS: tuple[Topic, ...] = (
-    _t("camera/image", CameraImage, "latest", "camera frame with its camera model", max_bytes=CAMERA),
+    _t(
+        "camera/image",
+        CameraImage,
+        "latest",
+        "camera frame with its camera model",
+        max_bytes=CAMERA,
+    ),
     _t("sensors/proximity", Proximity, "control", "8 IR proximity readings"),
     _t("sensors/odometry", Odometry, "control", "wheel encoders and integrated pose"),
     _t("sensors/gripper", GripperState, "control", "arm position, finger opening, object present"),
     _t("cmd/wheels", WheelCommand, "control", "wheel speeds, m/s"),
     _t("cmd/arm", ArmCommand, "control", "arm position set-point"),
     _t("cmd/gripper", GripperCommand, "control", "open / close the fingers"),
-    _t("vision/detections", Detections, "control", "per colour: visible, angle, distance, area", max_bytes=MEDIUM),
+    _t(
+        "vision/detections",
+        Detections,
+        "control",
+        "per colour: visible, angle, distance, area",
+        max_bytes=MEDIUM,
+    ),
     # every camera frame (nad plot draws each step; ~2 kB for three colours at 1 degree, 3.5 % of
     # the 160x120 frames' own bytes); a wide camera at a finer resolution still fits the budget
-    _t("vision/fields", NeuralFields, "latest", "selection fields: activation over visual angle per brick colour", max_bytes=MEDIUM),
-    _t("org/goal", GoalRequest, "control", "set or cancel a goal (query; reply GoalReply)", query=True, reply_type=GoalReply, max_bytes=MEDIUM),
-    _t("org/goal/status", GoalStatus, "control", "goal history: active, reached, regenerated, failed, cancelled", max_bytes=MEDIUM),
+    _t(
+        "vision/fields",
+        NeuralFields,
+        "latest",
+        "selection fields: activation over visual angle per brick colour",
+        max_bytes=MEDIUM,
+    ),
+    _t(
+        "org/goal",
+        GoalRequest,
+        "control",
+        "set or cancel a goal (query; reply GoalReply)",
+        query=True,
+        reply_type=GoalReply,
+        max_bytes=MEDIUM,
+    ),
+    _t(
+        "org/goal/status",
+        GoalStatus,
+        "control",
+        "goal history: active, reached, regenerated, failed, cancelled",
+        max_bytes=MEDIUM,
+    ),
     _t("org/state", OrgState, "control", "u and m of every neuron", max_bytes=NETWORK),
-    _t("org/behaviors", Behaviors, "control", "active motor neurons and internal variables", max_bytes=NETWORK),
-    _t("motion/state", MotionState, "control", "dead-reckoned target/ground estimates, reached flags", max_bytes=MEDIUM),
-    _t("motion/memory", SceneMemoryState, "latest", "scene memory: where the camera looked, colours seen",
-       max_bytes=MEDIUM),
+    _t(
+        "org/behaviors",
+        Behaviors,
+        "control",
+        "active motor neurons and internal variables",
+        max_bytes=NETWORK,
+    ),
+    _t(
+        "motion/state",
+        MotionState,
+        "control",
+        "dead-reckoned target/ground estimates, reached flags",
+        max_bytes=MEDIUM,
+    ),
+    _t(
+        "motion/memory",
+        SceneMemoryState,
+        "latest",
+        "scene memory: where the camera looked, colours seen",
+        max_bytes=MEDIUM,
+    ),
     _t("sim/truth", SimTruth, "control", "ground-truth poses, grasp state", max_bytes=MEDIUM),
     _t("bridge/status", BridgeStatus, "control", "serial link health", max_bytes=MEDIUM),
     _t("log", LogLine, "latest", "log lines (level, logger, message)", max_bytes=LOG),
@@ -156,4 +207,3 @@ def wire_encoding(ty: type[Schematic], payload: bytes | None = None) -> str:
     ``payload`` of that type as it is (a recorded JSON camera frame stays JSON on replay)."""
     fmt = wire(ty) if payload is None else payload_wire(payload)
     return f"application/{fmt};{schema_name(ty)}"
-

@@ -11,9 +11,9 @@ import math
 # The control tick, s: sensors, the network's step and the commands once per 45 ms, the cycle time
 # of the paper's system (its Khepera ran the dynamics at this rate).
 CONTROL_TICK = 0.045
-WHEEL_BASE = 0.053       # m, between the wheels' contact points
-BODY_RADIUS = 0.035      # m
-BODY_HEIGHT = 0.050      # m, base and gripper turret: what another robot's camera and IR see
+WHEEL_BASE = 0.053  # m, between the wheels' contact points
+BODY_RADIUS = 0.035  # m
+BODY_HEIGHT = 0.050  # m, base and gripper turret: what another robot's camera and IR see
 # Encoders and speed (Khepera II manual): 0.08 mm of wheel travel per pulse; the firmware's speed
 # unit is 1 pulse / 10 ms (8 mm/s), at most 127 of them.
 METRES_PER_PULSE = 0.08e-3
@@ -26,8 +26,18 @@ IR_ANGLES_RAD: tuple[float, ...] = tuple(math.radians(a) for a in IR_ANGLES_DEG)
 # IR calibration for a white surface facing a sensor: distance from the sensor (mm) -> reading
 # (0-1023, larger = nearer), the range the Khepera II documents.
 IR_CALIBRATION_MM: tuple[tuple[float, float], ...] = (
-    (8, 1023), (10, 1000), (20, 450), (30, 275), (40, 190), (50, 150), (60, 125), (70, 110), (80, 100),
-    (90, 90), (100, 80))
+    (8, 1023),
+    (10, 1000),
+    (20, 450),
+    (30, 275),
+    (40, 190),
+    (50, 150),
+    (60, 125),
+    (70, 110),
+    (80, 100),
+    (90, 90),
+    (100, 80),
+)
 # The ideal grasp point: a brick centred between the fingers sits this far ahead of the centre, m.
 GRASP_X = 0.060
 
@@ -47,8 +57,9 @@ CAMERA_MAX_WIDTH = 1920
 CAMERA_MAX_HEIGHT_PX = 1080
 
 
-def odometry_step(x: float, y: float, theta: float, d_left: float, d_right: float,
-                  wheel_base: float = WHEEL_BASE) -> tuple[float, float, float]:
+def odometry_step(
+    x: float, y: float, theta: float, d_left: float, d_right: float, wheel_base: float = WHEEL_BASE
+) -> tuple[float, float, float]:
     """The pose after the wheels travelled ``d_left`` / ``d_right`` metres (midpoint rule)."""
     ds, dth = (d_left + d_right) / 2, (d_right - d_left) / wheel_base
     mid = theta + dth / 2

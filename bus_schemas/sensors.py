@@ -91,14 +91,31 @@ class CameraModel(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     forward: float = 0.0
 
     @classmethod
-    def from_fov(cls, width: int, height: int, *, hfov: float, vfov: float, cam_height: float, tilt: float,
-                 forward: float = 0.0) -> CameraModel:
+    def from_fov(
+        cls,
+        width: int,
+        height: int,
+        *,
+        hfov: float,
+        vfov: float,
+        cam_height: float,
+        tilt: float,
+        forward: float = 0.0,
+    ) -> CameraModel:
         """The centred pinhole model of a ``width`` x ``height`` image; pixel centres on integers."""
         if width <= 0 or height <= 0:
             raise ValueError(f"image size must be positive, got {width}x{height}")
-        return cls(height=cam_height, tilt=tilt, hfov=hfov, vfov=vfov,
-                   fx=(width / 2) / math.tan(hfov / 2), fy=(height / 2) / math.tan(vfov / 2),
-                   cx=(width - 1) / 2, cy=(height - 1) / 2, forward=forward)
+        return cls(
+            height=cam_height,
+            tilt=tilt,
+            hfov=hfov,
+            vfov=vfov,
+            fx=(width / 2) / math.tan(hfov / 2),
+            fy=(height / 2) / math.tan(vfov / 2),
+            cx=(width - 1) / 2,
+            cy=(height - 1) / 2,
+            forward=forward,
+        )
 
 
 class CameraImage(Message, frozen=True, kw_only=True):

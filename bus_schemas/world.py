@@ -22,8 +22,9 @@ class Pose2D(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
 
 
 # omit_defaults: an unset optional is left out, never sent as null (Foxglove schemas have no null)
-class BrickTruth(msgspec.Struct, frozen=True, forbid_unknown_fields=True, kw_only=True,
-                 omit_defaults=True):
+class BrickTruth(
+    msgspec.Struct, frozen=True, forbid_unknown_fields=True, kw_only=True, omit_defaults=True
+):
     """One brick as it really is.
 
     name, color: as in the scenario.

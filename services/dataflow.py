@@ -73,63 +73,178 @@ def _role(name: str, description: str, per_robot: bool, **kw) -> Role:
 
 
 # The ROS 2 mirror's keys: the topic names without their leading slash, the robot's under /<robot>.
-_ROS2_MIRROR = (*(f"{{robot}}/{name}" for name in ros2_topics.ROBOT_TOPICS if name != ros2_topics.CMD_VEL),
-                *(name.lstrip("/") for name in ros2_topics.GLOBAL_TOPICS))
+_ROS2_MIRROR = (
+    *(f"{{robot}}/{name}" for name in ros2_topics.ROBOT_TOPICS if name != ros2_topics.CMD_VEL),
+    *(name.lstrip("/") for name in ros2_topics.GLOBAL_TOPICS),
+)
 # Every service publishes its log lines on ``log`` and, in sim-time or lockstep, reads ``clock``.
 _COMMANDS = ("cmd/wheels", "cmd/arm", "cmd/gripper")
 _SENSORS = ("sensors/proximity", "sensors/odometry", "sensors/gripper")
 
 ROLES: tuple[Role, ...] = (
-    _role("sim", "the simulated arena: the clock, every robot's sensors, camera and ground truth",
-          per_robot=False, inputs=dict.fromkeys(_COMMANDS, 0), reads=("org/goal/status",),
-          publishes=("clock", *_SENSORS, "camera/image", "sim/truth", "log"), watches=True,
-          restarts=0, stop_stage=0),
-    _role("bridge", "a real Khepera II over its serial port (or the simulator's pty)", per_robot=True,
-          reads=(*_COMMANDS, "clock"), publishes=(*_SENSORS, "bridge/status", "log"), stop_stage=1),
-    _role("camera", "a camera, video file or stream as the robot's camera", per_robot=True,
-          publishes=("camera/image", "log"), stop_stage=1),
-    _role("organization", "the neural dynamics: goals in, behaviors out", per_robot=True,
-          inputs={"sensors/gripper": 0, "vision/detections": 0, "sensors/proximity": 0, "motion/state": 1},
-          reads=("clock",), publishes=("org/state", "org/behaviors", "org/goal/status", "log"),
-          answers=("org/goal",), stop_stage=2),
+    _role(
+        "sim",
+        "the simulated arena: the clock, every robot's sensors, camera and ground truth",
+        per_robot=False,
+        inputs=dict.fromkeys(_COMMANDS, 0),
+        reads=("org/goal/status",),
+        publishes=("clock", *_SENSORS, "camera/image", "sim/truth", "log"),
+        watches=True,
+        restarts=0,
+        stop_stage=0,
+    ),
+    _role(
+        "bridge",
+        "a real Khepera II over its serial port (or the simulator's pty)",
+        per_robot=True,
+        reads=(*_COMMANDS, "clock"),
+        publishes=(*_SENSORS, "bridge/status", "log"),
+        stop_stage=1,
+    ),
+    _role(
+        "camera",
+        "a camera, video file or stream as the robot's camera",
+        per_robot=True,
+        publishes=("camera/image", "log"),
+        stop_stage=1,
+    ),
+    _role(
+        "organization",
+        "the neural dynamics: goals in, behaviors out",
+        per_robot=True,
+        inputs={
+            "sensors/gripper": 0,
+            "vision/detections": 0,
+            "sensors/proximity": 0,
+            "motion/state": 1,
+        },
+        reads=("clock",),
+        publishes=("org/state", "org/behaviors", "org/goal/status", "log"),
+        answers=("org/goal",),
+        stop_stage=2,
+    ),
     # org/behaviors at lag 1: the organization itself waits for this tick's detections
-    _role("vision", "colour segmentation: camera frames in, detections out", per_robot=True,
-          inputs={"camera/image": 0, "org/behaviors": 1}, reads=("clock",),
-          publishes=("vision/detections", "vision/fields", "log"), stop_stage=2),
-    _role("motion", "heading and path velocity dynamics: behaviors and perception in, commands out",
-          per_robot=True,
-          inputs={"org/behaviors": 0, "vision/detections": 0, "sensors/proximity": 0,
-                  "sensors/odometry": 0, "sensors/gripper": 0},
-          reads=("clock",), publishes=(*_COMMANDS, "motion/state", "motion/memory", "log"), stop_stage=2),
-    _role("console", "the operator's web page: the network, camera, arena and bus health",
-          per_robot=False,
-          reads=("org/state", "org/behaviors", "org/goal/status", "camera/image", "vision/detections",
-                 "vision/fields", "sim/truth", "sensors/odometry", "bridge/status", "motion/memory",
-                 "clock"),
-          publishes=("log",), asks=("org/goal",), watches=True, grant=READ_ONLY, stop_stage=2),
-    _role("recorder", "every message into MCAP", per_robot=False, reads_all=True, publishes=("log",),
-          stop_stage=3),
+    _role(
+        "vision",
+        "colour segmentation: camera frames in, detections out",
+        per_robot=True,
+        inputs={"camera/image": 0, "org/behaviors": 1},
+        reads=("clock",),
+        publishes=("vision/detections", "vision/fields", "log"),
+        stop_stage=2,
+    ),
+    _role(
+        "motion",
+        "heading and path velocity dynamics: behaviors and perception in, commands out",
+        per_robot=True,
+        inputs={
+            "org/behaviors": 0,
+            "vision/detections": 0,
+            "sensors/proximity": 0,
+            "sensors/odometry": 0,
+            "sensors/gripper": 0,
+        },
+        reads=("clock",),
+        publishes=(*_COMMANDS, "motion/state", "motion/memory", "log"),
+        stop_stage=2,
+    ),
+    _role(
+        "console",
+        "the operator's web page: the network, camera, arena and bus health",
+        per_robot=False,
+        reads=(
+            "org/state",
+            "org/behaviors",
+            "org/goal/status",
+            "camera/image",
+            "vision/detections",
+            "vision/fields",
+            "sim/truth",
+            "sensors/odometry",
+            "bridge/status",
+            "motion/memory",
+            "clock",
+        ),
+        publishes=("log",),
+        asks=("org/goal",),
+        watches=True,
+        grant=READ_ONLY,
+        stop_stage=2,
+    ),
+    _role(
+        "recorder",
+        "every message into MCAP",
+        per_robot=False,
+        reads_all=True,
+        publishes=("log",),
+        stop_stage=3,
+    ),
     # The ROS 2 adapter mirrors the bus under ROS 2 topic names (keys outside nad/**) and may take
     # cmd_vel in as wheel commands: on a secure bus only if granted (nad secure-bus --grant ros2=cmd/wheels).
-    _role("ros2", "the ROS 2 adapter: the bus as CDR under ROS 2 topic names, cmd_vel in", per_robot=True,
-          reads=("camera/image", "sensors/proximity", "sensors/odometry", "cmd/wheels", "org/state",
-                 "org/behaviors", "org/goal/status", "vision/detections", "sim/truth", "clock", "log"),
-          publishes=("log",), publishes_if_granted=("cmd/wheels",),
-          foreign_publishes=_ROS2_MIRROR,
-          foreign_reads=(f"{{robot}}/{ros2_topics.CMD_VEL}",), stop_stage=2),
+    _role(
+        "ros2",
+        "the ROS 2 adapter: the bus as CDR under ROS 2 topic names, cmd_vel in",
+        per_robot=True,
+        reads=(
+            "camera/image",
+            "sensors/proximity",
+            "sensors/odometry",
+            "cmd/wheels",
+            "org/state",
+            "org/behaviors",
+            "org/goal/status",
+            "vision/detections",
+            "sim/truth",
+            "clock",
+            "log",
+        ),
+        publishes=("log",),
+        publishes_if_granted=("cmd/wheels",),
+        foreign_publishes=_ROS2_MIRROR,
+        foreign_reads=(f"{{robot}}/{ros2_topics.CMD_VEL}",),
+        stop_stage=2,
+    ),
     # zenoh-bridge-ros2dds, the ROS 2 graph's side: it reads the mirror and says cmd_vel (its own
     # discovery keys are not declared here: see docs/ros2.md)
-    _role("ros2-bridge", "zenoh-bridge-ros2dds: the ROS 2 graph on the bus", per_robot=False,
-          foreign_publishes=(f"{{robot}}/{ros2_topics.CMD_VEL}",),
-          foreign_reads=tuple(k for k in _ROS2_MIRROR), announces=False, service=False),
-    _role("run", "nad run's monitor: sequence, goal status and ground truth of every robot",
-          per_robot=False, reads=("org/behaviors", "org/goal/status", "sim/truth", "org/state"),
-          asks=("org/goal",), watches=True, service=False),  # its token: the simulator waits for it
-    _role("operator", "a person's tools: nad goal, echo, hz, status, foxglove", per_robot=False,
-          reads_all=True, publishes=("log",), asks=("org/goal",), announces=False, watches=True,
-          service=False),
-    _role("observer", "read-only: everything on the bus, nothing said", per_robot=False, reads_all=True,
-          announces=False, watches=True, grant=READ_ONLY, service=False),
+    _role(
+        "ros2-bridge",
+        "zenoh-bridge-ros2dds: the ROS 2 graph on the bus",
+        per_robot=False,
+        foreign_publishes=(f"{{robot}}/{ros2_topics.CMD_VEL}",),
+        foreign_reads=tuple(k for k in _ROS2_MIRROR),
+        announces=False,
+        service=False,
+    ),
+    _role(
+        "run",
+        "nad run's monitor: sequence, goal status and ground truth of every robot",
+        per_robot=False,
+        reads=("org/behaviors", "org/goal/status", "sim/truth", "org/state"),
+        asks=("org/goal",),
+        watches=True,
+        service=False,
+    ),  # its token: the simulator waits for it
+    _role(
+        "operator",
+        "a person's tools: nad goal, echo, hz, status, foxglove",
+        per_robot=False,
+        reads_all=True,
+        publishes=("log",),
+        asks=("org/goal",),
+        announces=False,
+        watches=True,
+        service=False,
+    ),
+    _role(
+        "observer",
+        "read-only: everything on the bus, nothing said",
+        per_robot=False,
+        reads_all=True,
+        announces=False,
+        watches=True,
+        grant=READ_ONLY,
+        service=False,
+    ),
 )
 
 BY_NAME: Mapping[str, Role] = MappingProxyType({r.name: r for r in ROLES})
@@ -152,19 +267,31 @@ class Composition:
     @property
     def local(self) -> frozenset[str]:
         """The suffixes a member publishes and another member reads: handed over in memory."""
-        out = {s for m in self.members for s in role(m).publishes
-               for other in self.members if other != m and s in role(other).subscribes}
+        out = {
+            s
+            for m in self.members
+            for s in role(m).publishes
+            for other in self.members
+            if other != m and s in role(other).subscribes
+        }
         return frozenset(out - {"log"})
 
 
 # The robot's own services: the per-robot core of every run (a bridge and a camera stay apart:
 # they hold the robot's devices).
-ROBOT_SET = Composition("robot", "organization, vision and motion of one robot in one process",
-                        ("organization", "vision", "motion"))
+ROBOT_SET = Composition(
+    "robot",
+    "organization, vision and motion of one robot in one process",
+    ("organization", "vision", "motion"),
+)
 # The simulator and the robot's services in one process (lockstep, one robot): the tick's whole
 # loop, sim -> vision -> organization -> motion -> sim, in memory; the recorder and console apart.
-WORLD_SET = Composition("world", "the simulator and one robot's organization, vision and motion in one "
-                        "process (lockstep)", ("sim", *ROBOT_SET.members), clock="sim")
+WORLD_SET = Composition(
+    "world",
+    "the simulator and one robot's organization, vision and motion in one process (lockstep)",
+    ("sim", *ROBOT_SET.members),
+    clock="sim",
+)
 COMPOSITIONS: tuple[Composition, ...] = (ROBOT_SET, WORLD_SET)
 
 
@@ -180,13 +307,23 @@ def _union(c: Composition) -> Role:
         raise ValueError(f"composition {c.name}: its members stop in different stages {stages}")
     # the process stops as one, in its clock's stage (the first: nothing ticks any more)
     stage = BY_NAME[c.clock].stop_stage if c.clock else stages.pop()
-    return Role(c.name, c.description, per_robot=True, reads=tuple(dict.fromkeys(
-                    s for m in members for s in m.subscribes)),
-                reads_all=any(m.reads_all for m in members), publishes=joined("publishes"),
-                asks=joined("asks"), answers=joined("answers"),
-                foreign_publishes=joined("foreign_publishes"), foreign_reads=joined("foreign_reads"),
-                announces=False, watches=any(m.watches for m in members),
-                restarts=min(m.restarts for m in members), stop_stage=stage, hosts=c.members)
+    return Role(
+        c.name,
+        c.description,
+        per_robot=True,
+        reads=tuple(dict.fromkeys(s for m in members for s in m.subscribes)),
+        reads_all=any(m.reads_all for m in members),
+        publishes=joined("publishes"),
+        asks=joined("asks"),
+        answers=joined("answers"),
+        foreign_publishes=joined("foreign_publishes"),
+        foreign_reads=joined("foreign_reads"),
+        announces=False,
+        watches=any(m.watches for m in members),
+        restarts=min(m.restarts for m in members),
+        stop_stage=stage,
+        hosts=c.members,
+    )
 
 
 COMPOSED: Mapping[str, Role] = MappingProxyType({c.name: _union(c) for c in COMPOSITIONS})
@@ -199,7 +336,9 @@ def role(name: str) -> Role:
     try:
         return BY_NAME[name] if name in BY_NAME else COMPOSED[name]
     except KeyError:
-        raise KeyError(f"unknown role {name!r}; known: {', '.join((*BY_NAME, *COMPOSED))}") from None
+        raise KeyError(
+            f"unknown role {name!r}; known: {', '.join((*BY_NAME, *COMPOSED))}"
+        ) from None
 
 
 def composition(name: str) -> Composition | None:
@@ -227,8 +366,16 @@ def firing_order(names: Iterable[str]) -> list[str]:
     import graphlib
 
     chosen = list(names)
-    graph = {n: {p for s, lag in inputs(n).items() if lag == 0 for p in producers(s) if p in chosen and p != n}
-             for n in chosen}
+    graph = {
+        n: {
+            p
+            for s, lag in inputs(n).items()
+            if lag == 0
+            for p in producers(s)
+            if p in chosen and p != n
+        }
+        for n in chosen
+    }
     return list(graphlib.TopologicalSorter(graph).static_order())
 
 
@@ -245,5 +392,8 @@ def stop_stages(names: Iterable[str]) -> list[list[str]]:
 def flow(suffix: str) -> str:
     """``producers -> consumers`` of ``suffix`` among the services (the bus tables, ``nad keys``)."""
     services = {r.name for r in ROLES if r.service}
-    return (", ".join(p for p in producers(suffix) if p in services) + " -> "
-            + ", ".join(c for c in consumers(suffix) if c in services))
+    return (
+        ", ".join(p for p in producers(suffix) if p in services)
+        + " -> "
+        + ", ".join(c for c in consumers(suffix) if c in services)
+    )

@@ -38,7 +38,10 @@ class Patch:
         self._box = (float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1]))
         self._points = [tuple(p) for p in polygon.tolist()]
         edges = np.roll(polygon, -1, axis=0) - polygon
-        turns = edges[:, 0] * np.roll(edges, -1, axis=0)[:, 1] - edges[:, 1] * np.roll(edges, -1, axis=0)[:, 0]
+        turns = (
+            edges[:, 0] * np.roll(edges, -1, axis=0)[:, 1]
+            - edges[:, 1] * np.roll(edges, -1, axis=0)[:, 0]
+        )
         self.convex = bool(np.all(turns >= -1e-12))
 
     def contains(self, x: float, y: float) -> bool:
@@ -49,11 +52,15 @@ class Patch:
 class Arena:
     """Builds the static shapes into a space and keeps their geometry for drawing."""
 
-    def __init__(self, spec: ArenaSpec, obstacles: tuple[ObstacleSpec, ...], patches: tuple[PatchSpec, ...]):
+    def __init__(
+        self, spec: ArenaSpec, obstacles: tuple[ObstacleSpec, ...], patches: tuple[PatchSpec, ...]
+    ):
         self.spec = spec
         self.obstacles = tuple(self._prism(o) for o in obstacles)
         self.obstacle_specs = obstacles
-        self.patches = tuple(Patch(p.name, p.color, np.array(p.polygon, dtype=float)) for p in patches)
+        self.patches = tuple(
+            Patch(p.name, p.color, np.array(p.polygon, dtype=float)) for p in patches
+        )
         w, d = spec.width, spec.depth
         # inner faces of the walls, counter-clockwise around the arena
         self.corners = np.array([(0.0, 0.0), (w, 0.0), (w, d), (0.0, d)])
@@ -86,7 +93,9 @@ class Arena:
             names[s] = "a wall"
         for o in self.obstacle_specs:
             if o.shape == "box":
-                s = pymunk.Poly(body, [tuple(p) for p in rectangle(o.x, o.y, o.length, o.width, o.theta)])
+                s = pymunk.Poly(
+                    body, [tuple(p) for p in rectangle(o.x, o.y, o.length, o.width, o.theta)]
+                )
             else:
                 s = pymunk.Circle(body, o.radius, (o.x, o.y))
             s.filter = layers.OBSTACLE_FILTER

@@ -31,17 +31,26 @@ from nad.sim.scenario import CameraSpec
 # what the camera needs of a brick: (name, x, y, theta, size, colour)
 BrickView = tuple[str, float, float, float, float, str]
 
-NEAR = 0.004       # m
-SHIFT = 4          # cv2 sub-pixel bits
+NEAR = 0.004  # m
+SHIFT = 4  # cv2 sub-pixel bits
 SCALE = 1 << SHIFT
 LIGHT = (0.45, 0.89)  # horizontal light direction, arena frame: faces toward it are brighter
-Light = tuple[float, float]  # such a direction (a realism profile may turn it: lighting.shading_turn)
+Light = tuple[
+    float, float
+]  # such a direction (a realism profile may turn it: lighting.shading_turn)
 
 
 def camera_model(spec: CameraSpec) -> CameraModel:
     w, h = spec.image_width, spec.image_height
-    return CameraModel.from_fov(w, h, hfov=spec.hfov, vfov=spec.vfov, cam_height=spec.height, tilt=spec.tilt,
-                                forward=spec.forward)
+    return CameraModel.from_fov(
+        w,
+        h,
+        hfov=spec.hfov,
+        vfov=spec.vfov,
+        cam_height=spec.height,
+        tilt=spec.tilt,
+        forward=spec.forward,
+    )
 
 
 def shading_light(turn: float) -> Light:
@@ -62,16 +71,18 @@ def _face_shade(nx: float, ny: float, depth: float = 0.2, light: Light = LIGHT) 
 class _Prism:
     """Geometry of one prism ready for drawing; ``first`` indexes its vertices in the frame batch."""
 
-    footprint: np.ndarray    # (k, 2) ccw
+    footprint: np.ndarray  # (k, 2) ccw
     height: float
-    normals: np.ndarray      # (k, 2) outward edge normals
-    offsets: np.ndarray      # (k,)  normal . edge start
+    normals: np.ndarray  # (k, 2) outward edge normals
+    offsets: np.ndarray  # (k,)  normal . edge start
     side_colors: list
     top_color: tuple
     first: int = 0
 
     @classmethod
-    def build(cls, footprint: np.ndarray, height: float, color: tuple, light: Light = LIGHT) -> _Prism:
+    def build(
+        cls, footprint: np.ndarray, height: float, color: tuple, light: Light = LIGHT
+    ) -> _Prism:
         edges = np.roll(footprint, -1, axis=0) - footprint
         normals = np.stack([edges[:, 1], -edges[:, 0]], axis=1)
         normals /= np.linalg.norm(normals, axis=1, keepdims=True)
@@ -117,11 +128,15 @@ def clip_near(poly: np.ndarray) -> np.ndarray:
     return np.array(out) if out else np.zeros((0, 3))
 
 
-def _robot_prism(x: float, y: float, theta: float, light: Light = LIGHT) -> tuple[_Prism, np.ndarray]:
+def _robot_prism(
+    x: float, y: float, theta: float, light: Light = LIGHT
+) -> tuple[_Prism, np.ndarray]:
     """Another robot as the camera sees it: its body disc as an octagon, BODY_HEIGHT tall."""
     a = theta + np.arange(8) * (np.pi / 4) + np.pi / 8
     r = BODY_RADIUS / math.cos(math.pi / 8)  # the octagon encloses the disc
-    prism = _Prism.build(np.c_[x + r * np.cos(a), y + r * np.sin(a)], BODY_HEIGHT, BGR["robot"], light)
+    prism = _Prism.build(
+        np.c_[x + r * np.cos(a), y + r * np.sin(a)], BODY_HEIGHT, BGR["robot"], light
+    )
     return prism, prism.vertices()
 
 
@@ -138,16 +153,23 @@ class Camera:
         self._background = np.array(BGR["background"], dtype=np.uint8)
         # flat layers (z = 0) then walls, each a polygon of 3-D vertices with its colour
         flats = [(np.c_[arena.corners, np.zeros(4)], BGR["floor"], True)]
-        flats += [(np.c_[p.polygon, np.zeros(len(p.polygon))], BGR[p.color], p.convex) for p in arena.patches]
+        flats += [
+            (np.c_[p.polygon, np.zeros(len(p.polygon))], BGR[p.color], p.convex)
+            for p in arena.patches
+        ]
         wh = arena.spec.wall_height
         walls = []
         for i in range(4):
             a, b = arena.corners[i], arena.corners[(i + 1) % 4]
             inward = np.array([-(b - a)[1], (b - a)[0]]) / np.linalg.norm(b - a)
             quad = np.array([[*a, 0.0], [*b, 0.0], [*b, wh], [*a, wh]])
-            walls.append((quad, shade(BGR["wall"], _face_shade(inward[0], inward[1], 0.06, light)), True))
+            walls.append(
+                (quad, shade(BGR["wall"], _face_shade(inward[0], inward[1], 0.06, light)), True)
+            )
         self._polys = flats + walls
-        self._obstacles = [_Prism.build(o.footprint, o.height, BGR[o.color], light) for o in arena.obstacles]
+        self._obstacles = [
+            _Prism.build(o.footprint, o.height, BGR[o.color], light) for o in arena.obstacles
+        ]
         parts = [p for p, _, _ in self._polys] + [o.vertices() for o in self._obstacles]
         start = 0
         self._poly_first = []
@@ -182,8 +204,14 @@ class Camera:
         self._brick_cache[name] = (view, prism, verts)
         return prism, verts
 
-    def render(self, x: float, y: float, theta: float, bricks: list[BrickView],
-               robots: Sequence[tuple[float, float, float]] = ()) -> np.ndarray:
+    def render(
+        self,
+        x: float,
+        y: float,
+        theta: float,
+        bricks: list[BrickView],
+        robots: Sequence[tuple[float, float, float]] = (),
+    ) -> np.ndarray:
         """Image (H, W, 3) uint8 BGR of the scene seen from a robot at (x, y, theta).
 
         bricks: (name, x, y, theta, size, colour name) of every brick to draw.
@@ -194,7 +222,9 @@ class Camera:
         prisms = list(self._obstacles)
         extra = []
         start = self._n_static
-        shapes = [self._brick_prism(view) for view in bricks] + [_robot_prism(*r, self.light) for r in robots]
+        shapes = [self._brick_prism(view) for view in bricks] + [
+            _robot_prism(*r, self.light) for r in robots
+        ]
         for p, verts in shapes:
             p.first = start
             start += len(verts)

@@ -11,28 +11,51 @@ from nad.sim.scenario import ScenarioError, available_scenarios, load_scenario
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    sim = subparsers.add_parser("sim", help="the arena simulator: scenarios and pictures",
-                                description="The arena simulator (physics, IR, gripper, camera).")
+    sim = subparsers.add_parser(
+        "sim",
+        help="the arena simulator: scenarios and pictures",
+        description="The arena simulator (physics, IR, gripper, camera).",
+    )
     sub = sim.add_subparsers(dest="sim_command", required=True, metavar="COMMAND")
 
-    add_command(sub, "list", _list, help="list the shipped scenarios",
-                description="List the scenarios shipped in sim/scenarios/ with their descriptions.")
+    add_command(
+        sub,
+        "list",
+        _list,
+        help="list the shipped scenarios",
+        description="List the scenarios shipped in sim/scenarios/ with their descriptions.",
+    )
 
     render = add_command(
-        sub, "render", _render, help="draw a scenario top-down (and the camera view) as PNG",
+        sub,
+        "render",
+        _render,
+        help="draw a scenario top-down (and the camera view) as PNG",
         description="Draw SCENARIO as a top-down PNG: floor, ground patches, obstacles, bricks, the "
-                    "robot with its gripper, IR rays and the camera's field of view on the floor. "
-                    "Optionally drive the robot first and overlay its trajectory.")
-    render.add_argument("scenario", metavar="SCENARIO",
-                        help="a shipped scenario name (e.g. task1a) or the path of a .toml file")
+        "robot with its gripper, IR rays and the camera's field of view on the floor. "
+        "Optionally drive the robot first and overlay its trajectory.",
+    )
+    render.add_argument(
+        "scenario",
+        metavar="SCENARIO",
+        help="a shipped scenario name (e.g. task1a) or the path of a .toml file",
+    )
     render.add_argument("--out", required=True, help="PNG file for the top-down view")
     render.add_argument("--camera-out", help="PNG file for the robot's camera view (enlarged 4x)")
-    render.add_argument("--drive", nargs=3, type=float, metavar=("LEFT", "RIGHT", "SECONDS"),
-                        help="first drive with these wheel speeds (m/s) for SECONDS, drawing the trajectory")
+    render.add_argument(
+        "--drive",
+        nargs=3,
+        type=float,
+        metavar=("LEFT", "RIGHT", "SECONDS"),
+        help="first drive with these wheel speeds (m/s) for SECONDS, drawing the trajectory",
+    )
     render.add_argument("--scale", type=float, default=600.0, help="pixels per metre (default 600)")
-    render.add_argument("--realism", metavar="PROFILE",
-                        help="show the camera view under this realism profile (ideal, webcam, harsh, or a "
-                             "TOML file; default: the scenario's [realism]), drawn from the scenario's seed")
+    render.add_argument(
+        "--realism",
+        metavar="PROFILE",
+        help="show the camera view under this realism profile (ideal, webcam, harsh, or a "
+        "TOML file; default: the scenario's [realism]), drawn from the scenario's seed",
+    )
     _register_generate(sub)
 
 
@@ -45,25 +68,33 @@ def _int_in(lo: int, hi: int):
         if not lo <= value <= hi:
             raise argparse.ArgumentTypeError(f"must be {lo}..{hi}, got {value}")
         return value
+
     return parse
 
 
 def _register_generate(sub: argparse._SubParsersAction) -> None:
     # choices are spelled out here so that `nad --help` does not import the generator (numpy)
     gen = add_command(
-        sub, "generate", _generate, help="write random, valid scenario files",
+        sub,
+        "generate",
+        _generate,
+        help="write random, valid scenario files",
         description="Write COUNT random scenarios gen-SEED-NNNN.toml into DIR: an arena (1 m x 1 m "
-                    "unless --width / --depth), "
-                    "three ground patches, a target brick, distractor bricks and obstacles, with "
-                    "clearances that keep the task doable (only walled-in is unreachable on "
-                    "purpose). Each file names its target and goal ground in [task] (no goal: "
-                    "pick deliver or push). The same seed and options give identical files.")
-    gen.add_argument("--seed", type=_int_in(0, 2**32 - 1), required=True,
-                     help="seed of the draw (0 .. 2^32-1)")
-    gen.add_argument("--count", type=_int_in(1, 10000), default=10,
-                     help="number of files (default 10)")
-    gen.add_argument("--out", required=True, metavar="DIR",
-                     help="directory to write into (created if missing)")
+        "unless --width / --depth), "
+        "three ground patches, a target brick, distractor bricks and obstacles, with "
+        "clearances that keep the task doable (only walled-in is unreachable on "
+        "purpose). Each file names its target and goal ground in [task] (no goal: "
+        "pick deliver or push). The same seed and options give identical files.",
+    )
+    gen.add_argument(
+        "--seed", type=_int_in(0, 2**32 - 1), required=True, help="seed of the draw (0 .. 2^32-1)"
+    )
+    gen.add_argument(
+        "--count", type=_int_in(1, 10000), default=10, help="number of files (default 10)"
+    )
+    gen.add_argument(
+        "--out", required=True, metavar="DIR", help="directory to write into (created if missing)"
+    )
     _add_contents_arguments(gen)
     _add_start_arguments(gen)
     _add_arena_arguments(gen)
@@ -72,46 +103,84 @@ def _register_generate(sub: argparse._SubParsersAction) -> None:
 
 def _add_contents_arguments(gen: argparse.ArgumentParser) -> None:
     """What each generated arena holds: obstacles, bricks, target and goal ground."""
-    gen.add_argument("--obstacles", type=_int_in(0, 10), default=1,
-                     help="free-standing obstacles (posts or bars), 0..10; behind-obstacle uses "
-                          "one of them as the blocking box, walled-in adds its fence on top "
-                          "(default 1)")
-    gen.add_argument("--distractors", type=_int_in(0, 10), default=2,
-                     help="bricks besides the target, 0..10, colours cycling through the other "
-                          "two (default 2)")
-    gen.add_argument("--twins", type=_int_in(0, 3), default=0,
-                     help="more bricks of the target's colour, 0..3 (default 0): a goal on any "
-                          "brick of that colour is met by any of them")
-    gen.add_argument("--target", choices=("red", "green", "blue", "random"), default="random",
-                     help="colour of the target brick (default random)")
-    gen.add_argument("--ground", choices=("lightgreen", "lightblue", "lightyellow", "random"),
-                     default="random", help="colour of the goal ground patch (default random)")
+    gen.add_argument(
+        "--obstacles",
+        type=_int_in(0, 10),
+        default=1,
+        help="free-standing obstacles (posts or bars), 0..10; behind-obstacle uses "
+        "one of them as the blocking box, walled-in adds its fence on top "
+        "(default 1)",
+    )
+    gen.add_argument(
+        "--distractors",
+        type=_int_in(0, 10),
+        default=2,
+        help="bricks besides the target, 0..10, colours cycling through the other two (default 2)",
+    )
+    gen.add_argument(
+        "--twins",
+        type=_int_in(0, 3),
+        default=0,
+        help="more bricks of the target's colour, 0..3 (default 0): a goal on any "
+        "brick of that colour is met by any of them",
+    )
+    gen.add_argument(
+        "--target",
+        choices=("red", "green", "blue", "random"),
+        default="random",
+        help="colour of the target brick (default random)",
+    )
+    gen.add_argument(
+        "--ground",
+        choices=("lightgreen", "lightblue", "lightyellow", "random"),
+        default="random",
+        help="colour of the goal ground patch (default random)",
+    )
 
 
 def _add_start_arguments(gen: argparse.ArgumentParser) -> None:
     """Where the target and the arm start."""
-    gen.add_argument("--placement", default="anywhere",
-                     choices=("anywhere", "in-view", "out-of-view", "behind-obstacle", "at-gripper",
-                              "in-gripper", "walled-in"),
-                     help="where the target starts: anywhere; in-view (in the camera image, not "
-                          "hidden); out-of-view; behind-obstacle (a box on the straight line "
-                          "robot -> target); at-gripper (between the open fingers, arm down); "
-                          "in-gripper (held, arm up); walled-in (fenced in: unreachable); "
-                          "default anywhere")
-    gen.add_argument("--arm", choices=("up", "down", "random"), default=None,
-                     help="arm at the start (default: down, up for in-gripper); the gripper is "
-                          "open unless it holds the target")
+    gen.add_argument(
+        "--placement",
+        default="anywhere",
+        choices=(
+            "anywhere",
+            "in-view",
+            "out-of-view",
+            "behind-obstacle",
+            "at-gripper",
+            "in-gripper",
+            "walled-in",
+        ),
+        help="where the target starts: anywhere; in-view (in the camera image, not "
+        "hidden); out-of-view; behind-obstacle (a box on the straight line "
+        "robot -> target); at-gripper (between the open fingers, arm down); "
+        "in-gripper (held, arm up); walled-in (fenced in: unreachable); "
+        "default anywhere",
+    )
+    gen.add_argument(
+        "--arm",
+        choices=("up", "down", "random"),
+        default=None,
+        help="arm at the start (default: down, up for in-gripper); the gripper is "
+        "open unless it holds the target",
+    )
 
 
 def _add_arena_arguments(gen: argparse.ArgumentParser) -> None:
     """The arena's size and its realism."""
-    gen.add_argument("--width", type=float, default=1.0,
-                     help="arena floor along x, m (0.6 .. 5; default 1.0)")
-    gen.add_argument("--depth", type=float, default=1.0,
-                     help="arena floor along y, m (0.6 .. 5; default 1.0)")
-    gen.add_argument("--realism", metavar="PROFILE",
-                     help="also draw each arena's realism within this profile (ideal, webcam, harsh, or a "
-                          "TOML file) from its seed and write it into its [realism] table")
+    gen.add_argument(
+        "--width", type=float, default=1.0, help="arena floor along x, m (0.6 .. 5; default 1.0)"
+    )
+    gen.add_argument(
+        "--depth", type=float, default=1.0, help="arena floor along y, m (0.6 .. 5; default 1.0)"
+    )
+    gen.add_argument(
+        "--realism",
+        metavar="PROFILE",
+        help="also draw each arena's realism within this profile (ideal, webcam, harsh, or a "
+        "TOML file) from its seed and write it into its [realism] table",
+    )
 
 
 def _list(args: argparse.Namespace) -> int:
@@ -162,9 +231,17 @@ def _render(args: argparse.Namespace) -> int:
 def _generate(args: argparse.Namespace) -> int:
     from nad.sim.generate import GenerateError, Knobs, write_scenarios
 
-    knobs = Knobs(obstacles=args.obstacles, distractors=args.distractors, twins=args.twins,
-                  target=args.target, ground=args.ground, placement=args.placement, arm=args.arm,
-                  width=args.width, depth=args.depth)
+    knobs = Knobs(
+        obstacles=args.obstacles,
+        distractors=args.distractors,
+        twins=args.twins,
+        target=args.target,
+        ground=args.ground,
+        placement=args.placement,
+        arm=args.arm,
+        width=args.width,
+        depth=args.depth,
+    )
     try:
         knobs.check()
     except GenerateError as exc:
@@ -172,8 +249,11 @@ def _generate(args: argparse.Namespace) -> int:
 
     def progress(i, path, g) -> None:
         t = g.scenario.task.params
-        print(f"[{i + 1}/{args.count}] {path}: {t['object']} brick -> {t['ground']} ground, "
-              f"{args.placement}", flush=True)
+        print(
+            f"[{i + 1}/{args.count}] {path}: {t['object']} brick -> {t['ground']} ground, "
+            f"{args.placement}",
+            flush=True,
+        )
 
     realism = None
     if args.realism is not None:
@@ -191,9 +271,11 @@ def _generate(args: argparse.Namespace) -> int:
     except OSError as exc:
         print(f"error: cannot write into {args.out}: {exc}", file=sys.stderr)
         return 1
-    print(f"wrote {len(paths)} scenario(s) to {args.out} (seed {args.seed}, placement "
-          f"{args.placement}, {args.obstacles} obstacle(s), {args.distractors} distractor(s)"
-          f"{f', {args.twins} twin(s) of the target' if args.twins else ''}"
-          f"{f', realism {args.realism}' if args.realism else ''}); "
-          f"load one with World.from_scenario(path) or `nad sim render PATH --out arena.png`")
+    print(
+        f"wrote {len(paths)} scenario(s) to {args.out} (seed {args.seed}, placement "
+        f"{args.placement}, {args.obstacles} obstacle(s), {args.distractors} distractor(s)"
+        f"{f', {args.twins} twin(s) of the target' if args.twins else ''}"
+        f"{f', realism {args.realism}' if args.realism else ''}); "
+        f"load one with World.from_scenario(path) or `nad sim render PATH --out arena.png`"
+    )
     return 0

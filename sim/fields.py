@@ -52,10 +52,21 @@ def decode_scenario(data: Any, type_: type[T], source: str) -> T:
     raise fail(source, where, key, f"must be {p.allowed}, got {p.value!r}") from None
 
 
-def inside(source: str, where: str, x: float, y: float, width: float, depth: float,
-           margin: float) -> None:
+def inside(
+    source: str, where: str, x: float, y: float, width: float, depth: float, margin: float
+) -> None:
     """Fail unless (x, y) lies inside a width x depth arena, at least margin from its walls."""
     if not (margin <= x <= width - margin):
-        raise fail(source, where, "x", f"must lie in [{margin:.3f}, {width - margin:.3f}] (inside the arena), got {x}")
+        raise fail(
+            source,
+            where,
+            "x",
+            f"must lie in [{margin:.3f}, {width - margin:.3f}] (inside the arena), got {x}",
+        )
     if not (margin <= y <= depth - margin):
-        raise fail(source, where, "y", f"must lie in [{margin:.3f}, {depth - margin:.3f}] (inside the arena), got {y}")
+        raise fail(
+            source,
+            where,
+            "y",
+            f"must lie in [{margin:.3f}, {depth - margin:.3f}] (inside the arena), got {y}",
+        )

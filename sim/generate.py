@@ -52,9 +52,16 @@ from nad.sim.scenario import (
     parse_scenario,
 )
 
-PLACEMENTS = ("anywhere", "in-view", "out-of-view", "behind-obstacle", "at-gripper",
-              "in-gripper", "walled-in")
-TILT = 0.45              # like the shipped tasks: the camera sees the floor to the far wall
+PLACEMENTS = (
+    "anywhere",
+    "in-view",
+    "out-of-view",
+    "behind-obstacle",
+    "at-gripper",
+    "in-gripper",
+    "walled-in",
+)
+TILT = 0.45  # like the shipped tasks: the camera sees the floor to the far wall
 PATCH_SIDE = 0.25
 IN_VIEW_RANGE = (0.15, 0.55)  # far enough to fit the frame, near enough to cover some pixels
 ITEM_TRIES = 300
@@ -75,15 +82,15 @@ class Knobs:
     """What a generated scenario varies: obstacle and distractor counts, target and ground
     colours, placement of the target and arm pose; ``check`` names a bad option."""
 
-    obstacles: int = 1           # free-standing obstacles (walled-in adds its fence on top)
-    distractors: int = 2         # bricks besides the target, colours cycling
-    twins: int = 0               # more bricks of the target's own colour (the judge takes any)
-    target: str = "random"       # red | green | blue | random
-    ground: str = "random"       # lightgreen | lightblue | lightyellow | random
+    obstacles: int = 1  # free-standing obstacles (walled-in adds its fence on top)
+    distractors: int = 2  # bricks besides the target, colours cycling
+    twins: int = 0  # more bricks of the target's own colour (the judge takes any)
+    target: str = "random"  # red | green | blue | random
+    ground: str = "random"  # lightgreen | lightblue | lightyellow | random
     placement: str = "anywhere"  # one of PLACEMENTS
-    arm: str | None = None       # up | down | random; None: down (up for in-gripper)
-    width: float = 1.0           # m, the arena's floor along x
-    depth: float = 1.0           # m, along y
+    arm: str | None = None  # up | down | random; None: down (up for in-gripper)
+    width: float = 1.0  # m, the arena's floor along x
+    depth: float = 1.0  # m, along y
 
     def check(self) -> None:
         def bad(option: str, problem: str) -> GenerateError:
@@ -95,10 +102,12 @@ class Knobs:
             raise bad("distractors", f"must be 0..10, got {self.distractors}")
         if not 0 <= self.twins <= 3:
             raise bad("twins", f"must be 0..3, got {self.twins}")
-        for option, value, allowed in (("target", self.target, (*BRICK_COLORS, "random")),
-                                       ("ground", self.ground, (*PATCH_COLORS, "random")),
-                                       ("placement", self.placement, PLACEMENTS),
-                                       ("arm", self.arm, ("up", "down", "random", None))):
+        for option, value, allowed in (
+            ("target", self.target, (*BRICK_COLORS, "random")),
+            ("ground", self.ground, (*PATCH_COLORS, "random")),
+            ("placement", self.placement, PLACEMENTS),
+            ("arm", self.arm, ("up", "down", "random", None)),
+        ):
             if value not in allowed:
                 raise bad(option, f"must be one of {', '.join(map(str, allowed))}, got {value!r}")
         for option, side in (("width", self.width), ("depth", self.depth)):
@@ -108,8 +117,10 @@ class Knobs:
             raise bad("obstacles", "behind-obstacle needs at least 1 obstacle (the blocking box)")
         forced = {"at-gripper": "down", "in-gripper": "up"}.get(self.placement)
         if forced and self.arm not in (None, "random", forced):
-            raise bad("arm", f"--placement {self.placement} starts with the arm {forced}, "
-                             f"got --arm {self.arm}")
+            raise bad(
+                "arm",
+                f"--placement {self.placement} starts with the arm {forced}, got --arm {self.arm}",
+            )
 
 
 @dataclass(frozen=True)
@@ -118,7 +129,7 @@ class Generated:
 
     file_name: str
     text: str
-    scenario: Scenario      # parsed back from ``text``
+    scenario: Scenario  # parsed back from ``text``
 
 
 # ---- drawing -------------------------------------------------------------------------------
@@ -145,19 +156,26 @@ def _draw_patch(rng: random.Random, s: Scenario, color: str) -> Scenario | None:
         x1, y1 = _r(x0 + PATCH_SIDE), _r(y0 + PATCH_SIDE)
         p = PatchSpec(color, color, ((x0, y0), (x1, y0), (x1, y1), (x0, y1)))
         return replace(s, patches=(*s.patches, p)) if patches_apart(p, s) else None
+
     return _try(one)
 
 
 def _draw_robot(rng: random.Random, s: Scenario, arm: str, holding: str | None) -> Scenario | None:
     lo = ROBOT_R + ROBOT_CLEAR
+
     def one() -> Scenario | None:
-        r = msgspec.structs.replace(s.robot, x=_r(rng.uniform(lo, s.arena.width - lo)),
-                    y=_r(rng.uniform(lo, s.arena.depth - lo)),
-                    theta=_r(rng.uniform(-math.pi, math.pi)),
-                    arm=1.0 if arm == "down" else 0.0,
-                    opening=opening_for_width(BRICK) if holding else 1.0, holding=holding)
+        r = msgspec.structs.replace(
+            s.robot,
+            x=_r(rng.uniform(lo, s.arena.width - lo)),
+            y=_r(rng.uniform(lo, s.arena.depth - lo)),
+            theta=_r(rng.uniform(-math.pi, math.pi)),
+            arm=1.0 if arm == "down" else 0.0,
+            opening=opening_for_width(BRICK) if holding else 1.0,
+            holding=holding,
+        )
         c = replace(s, robot=r)
         return c if robot_clear(c) and gripper_clear(c) else None
+
     return _try(one)
 
 
@@ -172,10 +190,18 @@ def _fence(t: BrickSpec, phi: float) -> tuple[ObstacleSpec, ...]:
     out = []
     for k in range(4):
         a = phi + k * math.pi / 2
-        out.append(ObstacleSpec(f"fence-{k + 1}", "box", _r(t.x + (inner + wide / 2) * math.cos(a)),
-                                _r(t.y + (inner + wide / 2) * math.sin(a)), 0.05,
-                                theta=_r(_wrap(a + math.pi / 2)),
-                                length=2 * (inner + wide), width=wide))
+        out.append(
+            ObstacleSpec(
+                f"fence-{k + 1}",
+                "box",
+                _r(t.x + (inner + wide / 2) * math.cos(a)),
+                _r(t.y + (inner + wide / 2) * math.sin(a)),
+                0.05,
+                theta=_r(_wrap(a + math.pi / 2)),
+                length=2 * (inner + wide),
+                width=wide,
+            )
+        )
     return tuple(out)
 
 
@@ -184,8 +210,16 @@ def _blocker(rng: random.Random, s: Scenario, t: BrickSpec) -> ObstacleSpec:
     f = rng.uniform(0.45, 0.6)
     x, y = s.robot.x + f * (t.x - s.robot.x), s.robot.y + f * (t.y - s.robot.y)
     a = math.atan2(t.y - s.robot.y, t.x - s.robot.x) + math.pi / 2
-    return ObstacleSpec("blocker", "box", _r(x), _r(y), 0.05, theta=_r(_wrap(a)),
-                        length=_r(rng.uniform(0.12, 0.2)), width=0.03)
+    return ObstacleSpec(
+        "blocker",
+        "box",
+        _r(x),
+        _r(y),
+        0.05,
+        theta=_r(_wrap(a)),
+        length=_r(rng.uniform(0.12, 0.2)),
+        width=0.03,
+    )
 
 
 def _draw_target(rng: random.Random, s: Scenario, color: str, placement: str) -> Scenario | None:
@@ -209,8 +243,7 @@ def _draw_target(rng: random.Random, s: Scenario, color: str, placement: str) ->
         elif placement == "walled-in":
             extra = _fence(t, rng.uniform(0, math.pi / 2))
         fence = tuple(o.name for o in extra) if placement == "walled-in" else ()
-        if not (brick_clear(t, c) and off_patches(t, c)
-                and robot_clear(c) and gripper_clear(c)):
+        if not (brick_clear(t, c) and off_patches(t, c) and robot_clear(c) and gripper_clear(c)):
             return None
         for o in extra:
             if not obstacle_ok(o, c, fence):
@@ -221,6 +254,7 @@ def _draw_target(rng: random.Random, s: Scenario, color: str, placement: str) ->
         if placement == "out-of-view" and not out_of_view(c):
             return None
         return c
+
     return _try(one)
 
 
@@ -232,20 +266,34 @@ def _draw_obstacle(rng: random.Random, s: Scenario, name: str, kind: str) -> Sce
         if kind == "post":
             o = ObstacleSpec(name, "cylinder", x, y, 0.06, radius=_r(rng.uniform(0.02, 0.04)))
         else:
-            o = ObstacleSpec(name, "box", x, y, 0.05,
-                             theta=_r(rng.uniform(-math.pi / 2, math.pi / 2)),
-                             length=_r(rng.uniform(0.1, 0.25)), width=_r(rng.uniform(0.02, 0.04)))
+            o = ObstacleSpec(
+                name,
+                "box",
+                x,
+                y,
+                0.05,
+                theta=_r(rng.uniform(-math.pi / 2, math.pi / 2)),
+                length=_r(rng.uniform(0.1, 0.25)),
+                width=_r(rng.uniform(0.02, 0.04)),
+            )
         return replace(s, obstacles=(*s.obstacles, o)) if obstacle_ok(o, s, fence) else None
+
     return _try(one)
 
 
 def _draw_distractor(rng: random.Random, s: Scenario, name: str, color: str) -> Scenario | None:
     def one() -> Scenario | None:
-        b = BrickSpec(name, color, _r(rng.uniform(0, s.arena.width)),
-                      _r(rng.uniform(0, s.arena.depth)), _r(rng.uniform(-math.pi / 2, math.pi / 2)))
+        b = BrickSpec(
+            name,
+            color,
+            _r(rng.uniform(0, s.arena.width)),
+            _r(rng.uniform(0, s.arena.depth)),
+            _r(rng.uniform(-math.pi / 2, math.pi / 2)),
+        )
         c = replace(s, bricks=(*s.bricks, b))
         ok = brick_clear(b, c) and off_patches(b, c) and robot_clear(c) and gripper_clear(c)
         return c if ok else None
+
     return _try(one)
 
 
@@ -255,11 +303,12 @@ def _placement_holds(s: Scenario, placement: str) -> bool:
     if not task_reachable(s):
         return False
     return {"in-view": in_view, "out-of-view": out_of_view, "behind-obstacle": line_blocked}.get(
-        placement, lambda _: True)(s)
+        placement, lambda _: True
+    )(s)
 
 
 def _distractor_names(target: str, n: int) -> list[tuple[str, str]]:
-    others = [c for c in BRICK_COLORS if c != target]   # the target's colour stays unique
+    others = [c for c in BRICK_COLORS if c != target]  # the target's colour stays unique
     out: list[tuple[str, str]] = []
     seen: dict[str, int] = {}
     for k in range(n):
@@ -269,8 +318,9 @@ def _distractor_names(target: str, n: int) -> list[tuple[str, str]]:
     return out
 
 
-def _draw_arena(rng: random.Random, base: Scenario, knobs: Knobs, target: str,
-                arm: str) -> Scenario | None:
+def _draw_arena(
+    rng: random.Random, base: Scenario, knobs: Knobs, target: str, arm: str
+) -> Scenario | None:
     s: Scenario | None = base
     for color in PATCH_COLORS:
         s = s and _draw_patch(rng, s, color)
@@ -296,11 +346,13 @@ def _describe(s: Scenario, seed: int, index: int, knobs: Knobs) -> str:
     others = [b.color for b in s.bricks if b is not t]
     obst = [o.name for o in s.obstacles]
     held = ", holding the target" if r.holding else ""
-    return (f"Generated (seed {seed}, #{index}, placement {knobs.placement}): {t.color} brick, "
-            f"goal ground {s.task.params['ground']}. Robot at ({r.x:.2f}, {r.y:.2f}) heading "
-            f"{math.degrees(r.theta):.0f} deg, arm {'down' if r.arm > 0.5 else 'up'}{held}; target "
-            f"{math.hypot(dx, dy):.2f} m away at bearing {bearing:+.0f} deg. Distractors: "
-            f"{', '.join(others) or 'none'}. Obstacles: {', '.join(obst) or 'none'}.")
+    return (
+        f"Generated (seed {seed}, #{index}, placement {knobs.placement}): {t.color} brick, "
+        f"goal ground {s.task.params['ground']}. Robot at ({r.x:.2f}, {r.y:.2f}) heading "
+        f"{math.degrees(r.theta):.0f} deg, arm {'down' if r.arm > 0.5 else 'up'}{held}; target "
+        f"{math.hypot(dx, dy):.2f} m away at bearing {bearing:+.0f} deg. Distractors: "
+        f"{', '.join(others) or 'none'}. Obstacles: {', '.join(obst) or 'none'}."
+    )
 
 
 def draw_scenario(seed: int, index: int, knobs: Knobs = Knobs()) -> Scenario:
@@ -312,16 +364,22 @@ def draw_scenario(seed: int, index: int, knobs: Knobs = Knobs()) -> Scenario:
     arm = {"at-gripper": "down", "in-gripper": "up"}.get(knobs.placement, knobs.arm or "down")
     arm = rng.choice(("up", "down")) if arm == "random" else arm
     name = f"gen-{seed}-{index:04d}"
-    base = Scenario(name=name, seed=rng.randrange(2**32), camera=CameraSpec(tilt=TILT),
-                    arena=ArenaSpec(width=knobs.width, depth=knobs.depth),
-                    task=TaskSpec(params={"object": target, "ground": ground}))
+    base = Scenario(
+        name=name,
+        seed=rng.randrange(2**32),
+        camera=CameraSpec(tilt=TILT),
+        arena=ArenaSpec(width=knobs.width, depth=knobs.depth),
+        task=TaskSpec(params={"object": target, "ground": ground}),
+    )
     for _ in range(ARENA_TRIES):
         s = _draw_arena(rng, base, knobs, target, arm)
         if s is not None:
             return replace(s, description=_describe(s, seed, index, knobs))
-    raise GenerateError(f"{name}: no valid arena in {ARENA_TRIES} attempts with {knobs.obstacles} "
-                        f"obstacle(s), {knobs.distractors} distractor(s) and placement "
-                        f"{knobs.placement}; try fewer obstacles or distractors")
+    raise GenerateError(
+        f"{name}: no valid arena in {ARENA_TRIES} attempts with {knobs.obstacles} "
+        f"obstacle(s), {knobs.distractors} distractor(s) and placement "
+        f"{knobs.placement}; try fewer obstacles or distractors"
+    )
 
 
 # ---- TOML ----------------------------------------------------------------------------------
@@ -349,27 +407,46 @@ def scenario_toml(s: Scenario) -> str:
     out = "".join(f"{k} = {_value(v)}\n" for k, v in top)
     out += _table("[task]", {"goal": s.task.goal, "params": s.task.params})
     out += _table("[arena]", {"width": a.width, "depth": a.depth, "wall_height": a.wall_height})
-    out += _table("[robot]", {"x": r.x, "y": r.y, "theta": r.theta, "arm": r.arm,
-                              "opening": r.opening, "holding": r.holding})
+    out += _table(
+        "[robot]",
+        {
+            "x": r.x,
+            "y": r.y,
+            "theta": r.theta,
+            "arm": r.arm,
+            "opening": r.opening,
+            "holding": r.holding,
+        },
+    )
     out += _table("[camera]", {"tilt": s.camera.tilt})
     for p in s.patches:
         (x0, y0), (x1, y1) = p.polygon[0], p.polygon[2]
         out += _table("[[patches]]", {"name": p.name, "color": p.color, "rect": [x0, y0, x1, y1]})
     for o in s.obstacles:
-        shape = ({"radius": o.radius} if o.shape == "cylinder"
-                 else {"length": o.length, "width": o.width, "theta": o.theta})
-        out += _table("[[obstacles]]", {"name": o.name, "shape": o.shape, "x": o.x, "y": o.y,
-                                        **shape, "height": o.height})
+        shape = (
+            {"radius": o.radius}
+            if o.shape == "cylinder"
+            else {"length": o.length, "width": o.width, "theta": o.theta}
+        )
+        out += _table(
+            "[[obstacles]]",
+            {"name": o.name, "shape": o.shape, "x": o.x, "y": o.y, **shape, "height": o.height},
+        )
     for b in s.bricks:
-        out += _table("[[bricks]]", {"name": b.name, "color": b.color, "x": b.x, "y": b.y,
-                                     "theta": b.theta})
+        out += _table(
+            "[[bricks]]", {"name": b.name, "color": b.color, "x": b.x, "y": b.y, "theta": b.theta}
+        )
     if not s.realism.is_ideal():
-        out += "\n" + s.realism.toml(f"realism drawn from profile {s.realism.profile!r} with this file's "
-                                      f"seed: every value fixed")
+        out += "\n" + s.realism.toml(
+            f"realism drawn from profile {s.realism.profile!r} with this file's "
+            f"seed: every value fixed"
+        )
     return out
 
 
-def generate_one(seed: int, index: int, knobs: Knobs = Knobs(), realism: Realism | None = None) -> Generated:
+def generate_one(
+    seed: int, index: int, knobs: Knobs = Knobs(), realism: Realism | None = None
+) -> Generated:
     """Draw, write as TOML, parse it back and build the World (which refuses overlaps).
     ``realism``: a profile whose ranges are drawn from the arena's seed and written into its
     ``[realism]`` table (the arena itself does not depend on it)."""
@@ -385,13 +462,20 @@ def generate_one(seed: int, index: int, knobs: Knobs = Knobs(), realism: Realism
     return Generated(file_name, text, scenario)
 
 
-def generate(seed: int, count: int, knobs: Knobs = Knobs(), realism: Realism | None = None) -> list[Generated]:
+def generate(
+    seed: int, count: int, knobs: Knobs = Knobs(), realism: Realism | None = None
+) -> list[Generated]:
     return [generate_one(seed, i, knobs, realism) for i in range(count)]
 
 
-def write_scenarios(out_dir: str | Path, seed: int, count: int, knobs: Knobs = Knobs(),
-                    progress: Callable[[int, Path, Generated], None] | None = None,
-                    realism: Realism | None = None) -> list[Path]:
+def write_scenarios(
+    out_dir: str | Path,
+    seed: int,
+    count: int,
+    knobs: Knobs = Knobs(),
+    progress: Callable[[int, Path, Generated], None] | None = None,
+    realism: Realism | None = None,
+) -> list[Path]:
     """Generate and write gen-<seed>-<index>.toml files into out_dir (created if missing)."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

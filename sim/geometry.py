@@ -34,14 +34,18 @@ def point_in_polygon(x: float, y: float, polygon) -> bool:
     return inside
 
 
-def to_robot_frame(px: float, py: float, rx: float, ry: float, rtheta: float) -> tuple[float, float]:
+def to_robot_frame(
+    px: float, py: float, rx: float, ry: float, rtheta: float
+) -> tuple[float, float]:
     """Arena point -> robot frame (x forward, y left)."""
     dx, dy = px - rx, py - ry
     c, s = math.cos(rtheta), math.sin(rtheta)
     return c * dx + s * dy, -s * dx + c * dy
 
 
-def to_arena_frame(lx: float, ly: float, rx: float, ry: float, rtheta: float) -> tuple[float, float]:
+def to_arena_frame(
+    lx: float, ly: float, rx: float, ry: float, rtheta: float
+) -> tuple[float, float]:
     c, s = math.cos(rtheta), math.sin(rtheta)
     return rx + c * lx - s * ly, ry + s * lx + c * ly
 

@@ -21,15 +21,15 @@ from nad.sim.geometry import to_robot_frame
 
 ARM_STROKE = 1.0
 FINGER_STROKE = 0.5
-ARM_DOWN = 0.9            # the perceptual neurons' thresholds: arm down above, up below
+ARM_DOWN = 0.9  # the perceptual neurons' thresholds: arm down above, up below
 ARM_UP = 0.1
-ARM_ON_FLOOR = 0.5        # a grasped brick touches floor bricks when the arm is below this height
-ZONE_X = (0.040, 0.085)   # grasp zone, robot frame, m
+ARM_ON_FLOOR = 0.5  # a grasped brick touches floor bricks when the arm is below this height
+ZONE_X = (0.040, 0.085)  # grasp zone, robot frame, m
 ZONE_Y = 0.018
-PALM_X = 0.046            # palm segment centre line; its face is at PALM_X + FINGER_RADIUS
+PALM_X = 0.046  # palm segment centre line; its face is at PALM_X + FINGER_RADIUS
 FINGER_TIP_X = 0.085
 FINGER_RADIUS = 0.0015
-OPEN_HALF_GAP = 0.025     # inner half gap between the fingers when fully open
+OPEN_HALF_GAP = 0.025  # inner half gap between the fingers when fully open
 
 
 def opening_for_width(width: float) -> float:
@@ -46,12 +46,18 @@ class Gripper:
     """The arm and two fingers on the robot's body: arm and finger commands move toward their
     set-points each step; a brick closed on in the grasp zone is held by a pivot joint."""
 
-    def __init__(self, robot_body: pymunk.Body, space: pymunk.Space, arm: float, opening: float,
-                 filters: layers.RobotLayers = layers.FIRST_ROBOT):
+    def __init__(
+        self,
+        robot_body: pymunk.Body,
+        space: pymunk.Space,
+        arm: float,
+        opening: float,
+        filters: layers.RobotLayers = layers.FIRST_ROBOT,
+    ):
         self.body, self.space, self.filters = robot_body, space, filters
         self.arm = self.arm_target = arm
         self.opening = opening
-        self.fingers_cmd: str | None = None   # None until the first command: fingers stay put
+        self.fingers_cmd: str | None = None  # None until the first command: fingers stay put
         self.held: Brick | None = None
         self._joints: tuple[pymunk.Constraint, ...] = ()
         self.palm = pymunk.Segment(robot_body, (PALM_X, -0.02), (PALM_X, 0.02), FINGER_RADIUS)
@@ -116,7 +122,10 @@ class Gripper:
         elif self.fingers_cmd == "close":
             new = max(0.0, self.opening - step)
             candidate = self.brick_in_zone(bricks) if self.is_down else None
-            if candidate is not None and new <= opening_for_width(candidate.size) <= self.opening + 1e-9:
+            if (
+                candidate is not None
+                and new <= opening_for_width(candidate.size) <= self.opening + 1e-9
+            ):
                 self.opening = opening_for_width(candidate.size)
                 self.grasp(candidate)
             else:
@@ -164,7 +173,9 @@ class Gripper:
         for s in (self.palm, *self.fingers):
             s.filter = f
         if self.held is not None:
-            self.held.shape.filter = self.filters.held_low if self.arm > ARM_ON_FLOOR else self.filters.held_high
+            self.held.shape.filter = (
+                self.filters.held_low if self.arm > ARM_ON_FLOOR else self.filters.held_high
+            )
 
     def finger_half_gap(self) -> float:
         return self.opening * OPEN_HALF_GAP

@@ -30,7 +30,7 @@ _CURVE = ((0.0, 1023.0), *IR_CALIBRATION_MM, (120.0, 55.0), (150.0, 25.0), (180.
 CURVE_MM = np.array([mm for mm, _ in _CURVE], dtype=float)
 CURVE_VALUE = np.array([value for _, value in _CURVE], dtype=float)
 MAX_RANGE = CURVE_MM[-1] / 1000.0
-EDGE_WEIGHT = 0.8   # response of the cone's outermost rays relative to the axis
+EDGE_WEIGHT = 0.8  # response of the cone's outermost rays relative to the axis
 
 
 def curve(distance_m: float) -> float:
@@ -39,7 +39,9 @@ def curve(distance_m: float) -> float:
 
 
 def _per_sensor(value: float | tuple[float, ...]) -> tuple[float, ...]:
-    return tuple(float(v) for v in value) if isinstance(value, tuple) else (float(value),) * N_SENSORS
+    return (
+        tuple(float(v) for v in value) if isinstance(value, tuple) else (float(value),) * N_SENSORS
+    )
 
 
 @dataclass(frozen=True)
@@ -49,7 +51,9 @@ class Scan:
 
     values: list[int]
     angles: list[float]
-    rays: list[tuple[tuple[float, float], tuple[float, float]]]   # arena-frame segments, for pictures
+    rays: list[
+        tuple[tuple[float, float], tuple[float, float]]
+    ]  # arena-frame segments, for pictures
 
 
 class IRArray:
@@ -71,14 +75,23 @@ class IRArray:
         half = spec.cone / 2 or 1.0
         # (mount x, mount y, ray angle, weight) in the robot frame
         self.rays = [
-            (BODY_RADIUS * math.cos(math.radians(m)), BODY_RADIUS * math.sin(math.radians(m)),
-             math.radians(p) + off, 1.0 - (1.0 - EDGE_WEIGHT) * (abs(off) / half) ** 2)
+            (
+                BODY_RADIUS * math.cos(math.radians(m)),
+                BODY_RADIUS * math.sin(math.radians(m)),
+                math.radians(p) + off,
+                1.0 - (1.0 - EDGE_WEIGHT) * (abs(off) / half) ** 2,
+            )
             for m, p in zip(MOUNT_DEG, POINTING_DEG, strict=True)
             for off in offsets
         ]
 
-    def scan(self, space: pymunk.Space, body: pymunk.Body, query: pymunk.ShapeFilter = layers.IR_QUERY,
-             reflect: dict[pymunk.Shape, float] | None = None) -> Scan:
+    def scan(
+        self,
+        space: pymunk.Space,
+        body: pymunk.Body,
+        query: pymunk.ShapeFilter = layers.IR_QUERY,
+        reflect: dict[pymunk.Shape, float] | None = None,
+    ) -> Scan:
         """One scan; ``reflect`` gives a shape's reflectance (missing: 1, white paper)."""
         px, py = body.position
         c, s = math.cos(body.angle), math.sin(body.angle)
@@ -105,6 +118,10 @@ class IRArray:
         for i in range(8):
             sig = signal[i] * (1.0 + noise * draws[i])
             bg = self.background[i] + self.spec.background_noise * draws[8 + i]
-            reading = max(sig * self.gain[i], bg) + self.real.ambient + self.offset[i] if real else max(sig, bg)
+            reading = (
+                max(sig * self.gain[i], bg) + self.real.ambient + self.offset[i]
+                if real
+                else max(sig, bg)
+            )
             values.append(int(min(1023, max(0, round(reading)))))
         return Scan(values, list(ANGLES), segments)

@@ -26,7 +26,9 @@ OBSTACLE_FILTER = pymunk.ShapeFilter(categories=OBSTACLE, mask=EVERYTHING)
 ROBOT_FILTER = pymunk.ShapeFilter(group=ROBOT_GROUP, categories=ROBOT, mask=EVERYTHING)
 BRICK_FILTER = pymunk.ShapeFilter(categories=BRICK, mask=EVERYTHING)
 # lowered gripper: palm and fingers touch bricks and scenery
-FINGERS_DOWN = pymunk.ShapeFilter(group=ROBOT_GROUP, categories=FINGERS, mask=SCENERY | BRICK | ROBOT)
+FINGERS_DOWN = pymunk.ShapeFilter(
+    group=ROBOT_GROUP, categories=FINGERS, mask=SCENERY | BRICK | ROBOT
+)
 # raised gripper: above everything on the floor
 FINGERS_UP = pymunk.ShapeFilter(group=ROBOT_GROUP, categories=FINGERS, mask=0)
 # a grasped brick: part of the robot; on the floor it still pushes other bricks, raised it does not
@@ -50,8 +52,12 @@ class RobotLayers:
 
     @classmethod
     def of_group(cls, group: int) -> RobotLayers:
-        return cls(*(f._replace(group=group) for f in (ROBOT_FILTER, FINGERS_DOWN, FINGERS_UP, HELD_LOW,
-                                                       HELD_HIGH, IR_QUERY)))
+        return cls(
+            *(
+                f._replace(group=group)
+                for f in (ROBOT_FILTER, FINGERS_DOWN, FINGERS_UP, HELD_LOW, HELD_HIGH, IR_QUERY)
+            )
+        )
 
 
 FIRST_ROBOT = RobotLayers.of_group(ROBOT_GROUP)

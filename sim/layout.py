@@ -18,14 +18,14 @@ from nad.bus_schemas.robot import BODY_RADIUS, GRASP_X
 from nad.sim.camera import camera_model
 from nad.sim.scenario import BrickSpec, ObstacleSpec, PatchSpec, RobotSpec, Scenario
 
-PATCH_GAP = 0.02         # between ground patches
+PATCH_GAP = 0.02  # between ground patches
 ROBOT_R = BODY_RADIUS
-ROBOT_CLEAR = 0.02       # robot start to anything
-MARGIN = 0.015           # extra radius of the robot disc in the reachability grid
-CELL = 0.01              # reachability grid
+ROBOT_CLEAR = 0.02  # robot start to anything
+MARGIN = 0.015  # extra radius of the robot disc in the reachability grid
+CELL = 0.01  # reachability grid
 BRICK = 0.025
-BRICK_CLEAR = 0.08       # brick centre to walls, obstacles, other bricks: the fingers fit around
-GRIPPER_CLEAR = 0.005    # palm, fingers or a held brick to anything at the start
+BRICK_CLEAR = 0.08  # brick centre to walls, obstacles, other bricks: the fingers fit around
+GRIPPER_CLEAR = 0.005  # palm, fingers or a held brick to anything at the start
 
 
 # ---- geometry: distances from points (arrays or floats) to the things in an arena -----------
@@ -71,8 +71,11 @@ def _obstacle_corners(o: ObstacleSpec) -> list[tuple[float, float]]:
         r = o.radius
         return [(o.x + r, o.y), (o.x - r, o.y), (o.x, o.y + r), (o.x, o.y - r)]
     c, s = math.cos(o.theta), math.sin(o.theta)
-    return [(o.x + c * u - s * v, o.y + s * u + c * v)
-            for u in (-o.length / 2, o.length / 2) for v in (-o.width / 2, o.width / 2)]
+    return [
+        (o.x + c * u - s * v, o.y + s * u + c * v)
+        for u in (-o.length / 2, o.length / 2)
+        for v in (-o.width / 2, o.width / 2)
+    ]
 
 
 def _patch_box(p: PatchSpec) -> tuple[float, float, float, float]:
@@ -131,8 +134,11 @@ def robot_clear(s: Scenario) -> bool:
 def gripper_clear(s: Scenario) -> bool:
     """Palm, fingers and a held brick (up to 0.095 m ahead, 0.03 m aside) touch nothing.
     Sampled every 15 mm: thinner than that nothing is (obstacles >= 20 mm, bricks 25 mm)."""
-    pts = [point_ahead(s.robot, f, left) for f in (0.04, 0.055, 0.07, 0.085, 0.095)
-           for left in (-0.03, -0.015, 0.0, 0.015, 0.03)]
+    pts = [
+        point_ahead(s.robot, f, left)
+        for f in (0.04, 0.055, 0.07, 0.085, 0.095)
+        for left in (-0.03, -0.015, 0.0, 0.015, 0.03)
+    ]
     xs, ys = zip(*pts, strict=True)
     return bool(np.all(_dist_all(xs, ys, s, skip=_gripped(s)) >= GRIPPER_CLEAR))
 
@@ -141,11 +147,15 @@ def brick_clear(b: BrickSpec, s: Scenario, ignore: tuple[str, ...] = ()) -> bool
     """Centre >= BRICK_CLEAR from walls, obstacles (but those in ``ignore``) and other bricks."""
     if float(_dist_walls(b.x, b.y, s)) < BRICK_CLEAR:
         return False
-    if any(float(_dist_obstacle(b.x, b.y, o)) < BRICK_CLEAR
-           for o in s.obstacles if o.name not in ignore):
+    if any(
+        float(_dist_obstacle(b.x, b.y, o)) < BRICK_CLEAR
+        for o in s.obstacles
+        if o.name not in ignore
+    ):
         return False
-    return all(math.hypot(b.x - o.x, b.y - o.y) >= BRICK_CLEAR
-               for o in s.bricks if o.name != b.name)
+    return all(
+        math.hypot(b.x - o.x, b.y - o.y) >= BRICK_CLEAR for o in s.bricks if o.name != b.name
+    )
 
 
 def off_patches(b: BrickSpec, s: Scenario) -> bool:
@@ -166,11 +176,15 @@ def obstacle_ok(o: ObstacleSpec, s: Scenario, fence: tuple[str, ...] = ()) -> bo
     w, d = s.arena.width, s.arena.depth
     if not all(0 <= x <= w and 0 <= y <= d for x, y in _obstacle_corners(o)):
         return False
-    if any(float(_dist_box(o.x, o.y, *_patch_box(p), 0.0)) < _obstacle_radius(o)
-           for p in s.patches):
+    if any(
+        float(_dist_box(o.x, o.y, *_patch_box(p), 0.0)) < _obstacle_radius(o) for p in s.patches
+    ):
         return False
-    if any(math.hypot(o.x - q.x, o.y - q.y) < _obstacle_radius(o) + _obstacle_radius(q)
-           for q in s.obstacles if not (o.name in fence and q.name in fence)):
+    if any(
+        math.hypot(o.x - q.x, o.y - q.y) < _obstacle_radius(o) + _obstacle_radius(q)
+        for q in s.obstacles
+        if not (o.name in fence and q.name in fence)
+    ):
         return False
     with_o = replace(s, obstacles=(*s.obstacles, o))
     if not (robot_clear(with_o) and gripper_clear(with_o)):
@@ -179,8 +193,9 @@ def obstacle_ok(o: ObstacleSpec, s: Scenario, fence: tuple[str, ...] = ()) -> bo
     return all(brick_clear(b, with_o, fence if b.name == target else ()) for b in s.bricks)
 
 
-def _segment_blocked(s: Scenario, x0: float, y0: float, x1: float, y1: float,
-                     skip: tuple[str, ...]) -> bool:
+def _segment_blocked(
+    s: Scenario, x0: float, y0: float, x1: float, y1: float, skip: tuple[str, ...]
+) -> bool:
     """Does anything but the walls come within 1 mm of the segment? (sampled every 4 mm)"""
     n = max(2, math.ceil(math.hypot(x1 - x0, y1 - y0) / 0.004))
     t = np.linspace(0.0, 1.0, n)
@@ -250,8 +265,9 @@ def line_blocked(s: Scenario) -> bool:
 
 
 # ---- reachability: breadth-first search on a 1 cm grid of robot-centre positions -----------
-def free_space(s: Scenario, skip: tuple[str, ...] = (), cell: float = CELL,
-               radius: float = ROBOT_R + MARGIN) -> np.ndarray:
+def free_space(
+    s: Scenario, skip: tuple[str, ...] = (), cell: float = CELL, radius: float = ROBOT_R + MARGIN
+) -> np.ndarray:
     """free[i, j]: a robot disc of ``radius`` centred on cell ((i + .5) cell, (j + .5) cell)
     touches no wall, obstacle or brick (but those in ``skip``)."""
     xs = (np.arange(round(s.arena.width / cell)) + 0.5) * cell
@@ -276,8 +292,9 @@ def reachable(free: np.ndarray, starts: np.ndarray) -> np.ndarray:
 
 
 def _cells_near(shape: tuple[int, int], x: float, y: float, dist: float, cell: float = CELL):
-    gx, gy = np.meshgrid((np.arange(shape[0]) + 0.5) * cell, (np.arange(shape[1]) + 0.5) * cell,
-                         indexing="ij")
+    gx, gy = np.meshgrid(
+        (np.arange(shape[0]) + 0.5) * cell, (np.arange(shape[1]) + 0.5) * cell, indexing="ij"
+    )
     return np.hypot(gx - x, gy - y) <= dist, gx, gy
 
 

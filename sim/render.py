@@ -29,8 +29,11 @@ class _Canvas:
     def __init__(self, width_m: float, depth_m: float, scale: float):
         self.scale = scale
         self.depth = depth_m
-        self.img = np.full((round(depth_m * scale) + 2 * MARGIN, round(width_m * scale) + 2 * MARGIN, 3),
-                           255, dtype=np.uint8)
+        self.img = np.full(
+            (round(depth_m * scale) + 2 * MARGIN, round(width_m * scale) + 2 * MARGIN, 3),
+            255,
+            dtype=np.uint8,
+        )
 
     def px(self, x: float, y: float) -> tuple[int, int]:
         return round(MARGIN + x * self.scale), round(MARGIN + (self.depth - y) * self.scale)
@@ -45,7 +48,9 @@ class _Canvas:
         cv2.line(self.img, self.px(*a), self.px(*b), color, width, cv2.LINE_AA)
 
     def text(self, x: float, y: float, label: str, color=INK, size=0.4) -> None:
-        cv2.putText(self.img, label, self.px(x, y), cv2.FONT_HERSHEY_SIMPLEX, size, color, 1, cv2.LINE_AA)
+        cv2.putText(
+            self.img, label, self.px(x, y), cv2.FONT_HERSHEY_SIMPLEX, size, color, 1, cv2.LINE_AA
+        )
 
 
 def _ray_color(value: int) -> tuple[int, int, int]:
@@ -69,14 +74,26 @@ def _camera_footprint(world: World, unit: RobotUnit, far: float = 1.5) -> list[t
     return out
 
 
-def top_down(world: World, scale: float = 600.0, trajectory: Trajectories | None = None,
-             rays: bool = True, camera_view_area: bool = True) -> np.ndarray:
+def top_down(
+    world: World,
+    scale: float = 600.0,
+    trajectory: Trajectories | None = None,
+    rays: bool = True,
+    camera_view_area: bool = True,
+) -> np.ndarray:
     """Top-down picture: floor, patches, obstacles, bricks, robots, IR rays, trajectories
     (the first robot's poses, or robot name -> poses)."""
     a = world.scenario.arena
     c = _Canvas(a.width, a.depth, scale)
-    c.poly([(-0.02, -0.02), (a.width + 0.02, -0.02), (a.width + 0.02, a.depth + 0.02), (-0.02, a.depth + 0.02)],
-           BGR["obstacle"])
+    c.poly(
+        [
+            (-0.02, -0.02),
+            (a.width + 0.02, -0.02),
+            (a.width + 0.02, a.depth + 0.02),
+            (-0.02, a.depth + 0.02),
+        ],
+        BGR["obstacle"],
+    )
     c.poly(world.arena.corners, BGR["floor"])
     for patch in world.arena.patches:
         c.poly(patch.polygon, BGR[patch.color], outline=(120, 120, 120))
@@ -91,7 +108,11 @@ def top_down(world: World, scale: float = 600.0, trajectory: Trajectories | None
     held = {u.gripper.held for u in world.units}
     for b in world.bricks:
         x, y, ang = b.pose
-        c.poly(rectangle(x, y, b.size, b.size, ang), BGR[b.color], outline=(255, 255, 255) if b in held else INK)
+        c.poly(
+            rectangle(x, y, b.size, b.size, ang),
+            BGR[b.color],
+            outline=(255, 255, 255) if b in held else INK,
+        )
         c.text(x + b.size, y - b.size / 2, b.name, size=0.35)
     for unit in world.units:
         scan = unit.scan
@@ -102,7 +123,6 @@ def top_down(world: World, scale: float = 600.0, trajectory: Trajectories | None
         _draw_robot(c, unit)
     c.text(0.01, -0.03, f"{world.scenario.name}  t = {world.time:.2f} s", size=0.45)
     return c.img
-
 
 
 def _draw_camera_areas(c: _Canvas, world: World) -> None:
@@ -123,6 +143,7 @@ def _draw_trajectories(c: _Canvas, world: World, trajectory: Trajectories) -> No
         for p, q in zip(path, path[1:], strict=False):
             c.line(p, q, PATH_COLORS[unit.index % len(PATH_COLORS)], 2)
 
+
 def _draw_robot(c: _Canvas, unit: RobotUnit) -> None:
     body = unit.drive.body
     x, y, th = body.position.x, body.position.y, body.angle
@@ -137,18 +158,28 @@ def _draw_robot(c: _Canvas, unit: RobotUnit) -> None:
     color = (0, 140, 255) if g.is_down else (150, 150, 150)
 
     def local(lx, ly):
-        return (x + lx * math.cos(th) - ly * math.sin(th), y + lx * math.sin(th) + ly * math.cos(th))
+        return (
+            x + lx * math.cos(th) - ly * math.sin(th),
+            y + lx * math.sin(th) + ly * math.cos(th),
+        )
 
     half = g.finger_half_gap()
     c.line(local(PALM_X, -half - 0.003), local(PALM_X, half + 0.003), color, 2)
     for side in (1, -1):
-        c.line(local(PALM_X, side * (half + 0.0015)), local(FINGER_TIP_X, side * (half + 0.0015)), color, 2)
+        c.line(
+            local(PALM_X, side * (half + 0.0015)),
+            local(FINGER_TIP_X, side * (half + 0.0015)),
+            color,
+            2,
+        )
 
 
 def camera_view(world: World, zoom: int = 4) -> np.ndarray:
     """The camera frame enlarged (nearest neighbour, so pixels stay visible)."""
     image, _ = world.camera()
-    return cv2.resize(image, (image.shape[1] * zoom, image.shape[0] * zoom), interpolation=cv2.INTER_NEAREST)
+    return cv2.resize(
+        image, (image.shape[1] * zoom, image.shape[0] * zoom), interpolation=cv2.INTER_NEAREST
+    )
 
 
 def save_png(path: str | Path, image: np.ndarray) -> Path:
@@ -159,7 +190,11 @@ def save_png(path: str | Path, image: np.ndarray) -> Path:
     return path
 
 
-def write_trajectory(world: World, poses: Trajectories, path: str | Path, scale: float = 600.0) -> Path:
+def write_trajectory(
+    world: World, poses: Trajectories, path: str | Path, scale: float = 600.0
+) -> Path:
     """Top-down picture of the world now with the robots' paths, (x, y[, theta]) per pose, as PNG."""
     paths = poses if isinstance(poses, Mapping) else {None: poses}
-    return save_png(path, top_down(world, scale=scale, trajectory={k: list(v) for k, v in paths.items()}))
+    return save_png(
+        path, top_down(world, scale=scale, trajectory={k: list(v) for k, v in paths.items()})
+    )

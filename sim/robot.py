@@ -37,8 +37,15 @@ class DiffDrive:
     """The robot's disc body driven by two wheels: speeds approach the command at ``max_accel``,
     encoders count pulses and integrate an odometry pose (slip shows as its drift)."""
 
-    def __init__(self, spec: RobotSpec, space: pymunk.Space, filters: layers.RobotLayers = layers.FIRST_ROBOT,
-                 wheels: WheelsRealism = IDEAL.wheels, seed: int = 0, index: int = 0):
+    def __init__(
+        self,
+        spec: RobotSpec,
+        space: pymunk.Space,
+        filters: layers.RobotLayers = layers.FIRST_ROBOT,
+        wheels: WheelsRealism = IDEAL.wheels,
+        seed: int = 0,
+        index: int = 0,
+    ):
         """``wheels``: drawn slip and motor lag (default: none); slip noise comes from the
         ``wheels.slip`` stream of ``seed`` and robot ``index``."""
         self.max_speed = spec.max_speed
@@ -53,13 +60,13 @@ class DiffDrive:
         self.body.velocity_func = self._drive
         space.add(self.body, self.shape)
         self.command = (0.0, 0.0)
-        self.wheel = [0.0, 0.0]          # actual wheel surface speeds, m/s
-        self._travel = [0.0, 0.0]        # exact wheel travel in pulses (hidden; encoders quantise it)
+        self.wheel = [0.0, 0.0]  # actual wheel surface speeds, m/s
+        self._travel = [0.0, 0.0]  # exact wheel travel in pulses (hidden; encoders quantise it)
         self.pulses = [0, 0]
-        self._pose = [0.0, 0.0, 0.0]     # odometry pose from the pulse counts
+        self._pose = [0.0, 0.0, 0.0]  # odometry pose from the pulse counts
         self.real = wheels
         self.slips = wheels.slip > 0 or wheels.slip_noise > 0
-        self.traction = (1.0, 1.0)       # share of the wheel speed the floor turns into motion
+        self.traction = (1.0, 1.0)  # share of the wheel speed the floor turns into motion
         self._slip_rng = stream(seed, "wheels.slip", index) if self.slips else None
 
     def new_tick(self) -> None:
@@ -73,8 +80,10 @@ class DiffDrive:
 
     def set_command(self, left: float, right: float) -> None:
         lim = self.max_speed
-        self.command = (max(-lim, min(lim, _finite_or_zero(left))),
-                        max(-lim, min(lim, _finite_or_zero(right))))
+        self.command = (
+            max(-lim, min(lim, _finite_or_zero(left))),
+            max(-lim, min(lim, _finite_or_zero(right))),
+        )
 
     def before_step(self, h: float) -> None:
         """Count this substep's encoder pulses, then ramp the wheels toward the command.
@@ -122,6 +131,12 @@ class DiffDrive:
         vl, vr = self.wheel
         x, y, th = self._pose
         return Odometry(
-            header=UNSTAMPED, left=self.pulses[0] * METRES_PER_PULSE, right=self.pulses[1] * METRES_PER_PULSE,
-            x=x, y=y, theta=th, v=(vl + vr) / 2, omega=(vr - vl) / WHEEL_BASE,
+            header=UNSTAMPED,
+            left=self.pulses[0] * METRES_PER_PULSE,
+            right=self.pulses[1] * METRES_PER_PULSE,
+            x=x,
+            y=y,
+            theta=th,
+            v=(vl + vr) / 2,
+            omega=(vr - vl) / WHEEL_BASE,
         )

@@ -129,7 +129,9 @@ class NamedRobotSpec(RobotSpec, kw_only=True, frozen=True):
     """One of several robots (``[[robots]]``): its name in the keys (``nad/<name>/...``) and its
     own task, which replaces the file's ``[task]`` for it when it names a goal."""
 
-    name: NonEmpty  # checked against ROBOT_NAME_PATTERN by parse_scenario, which says what is allowed
+    name: (
+        NonEmpty  # checked against ROBOT_NAME_PATTERN by parse_scenario, which says what is allowed
+    )
     task: TaskSpec = TaskSpec()
 
 
@@ -244,28 +246,52 @@ class _File(_Spec, frozen=True):
 
 def _obstacle(o: _Obstacle, where: str, src: str, arena: ArenaSpec) -> ObstacleSpec:
     inside(src, where, o.x, o.y, arena.width, arena.depth, 0.0)
-    own, other = (("length", "width"), ("radius",)) if o.shape == "box" else (("radius",), ("length", "width", "theta"))
+    own, other = (
+        (("length", "width"), ("radius",))
+        if o.shape == "box"
+        else (("radius",), ("length", "width", "theta"))
+    )
     for key in other:
         if getattr(o, key) is not None:
-            takes = "a box takes length, width, theta" if o.shape == "box" else "a cylinder takes radius"
-            raise fail(src, where, key, f"only for shape = '{'cylinder' if o.shape == 'box' else 'box'}'; {takes}")
+            takes = (
+                "a box takes length, width, theta"
+                if o.shape == "box"
+                else "a cylinder takes radius"
+            )
+            raise fail(
+                src,
+                where,
+                key,
+                f"only for shape = '{'cylinder' if o.shape == 'box' else 'box'}'; {takes}",
+            )
     for key in own:
         if getattr(o, key) is None:
             raise fail(src, where, key, "missing (required)")
     sizes = {k: getattr(o, k) for k in own}
     theta = {"theta": o.theta or 0.0} if o.shape == "box" else {}
-    return ObstacleSpec(name=o.name or where, shape=o.shape, x=o.x, y=o.y, height=o.height, **theta, **sizes)
+    return ObstacleSpec(
+        name=o.name or where, shape=o.shape, x=o.x, y=o.y, height=o.height, **theta, **sizes
+    )
 
 
 def _patch(p: _Patch, where: str, src: str, arena: ArenaSpec) -> PatchSpec:
     if (p.rect is None) == (p.polygon is None):
-        raise fail(src, where, None, "give exactly one of rect = [x0, y0, x1, y1] or polygon = [[x, y], ...]")
+        raise fail(
+            src,
+            where,
+            None,
+            "give exactly one of rect = [x0, y0, x1, y1] or polygon = [[x, y], ...]",
+        )
     polygon: tuple[tuple[float, float], ...]
     if p.rect is not None:
         x0, y0, x1, y1 = p.rect
         if not (x0 < x1 and y0 < y1):
-            raise fail(src, where, "rect", f"must be [x0, y0, x1, y1] with x0 < x1 and y0 < y1 (m), "
-                       f"got {list(p.rect)!r}")
+            raise fail(
+                src,
+                where,
+                "rect",
+                f"must be [x0, y0, x1, y1] with x0 < x1 and y0 < y1 (m), got {list(p.rect)!r}",
+            )
         polygon = ((x0, y0), (x1, y0), (x1, y1), (x0, y1))
     else:
         assert p.polygon is not None  # exactly one of rect, polygon: checked above
@@ -273,9 +299,16 @@ def _patch(p: _Patch, where: str, src: str, arena: ArenaSpec) -> PatchSpec:
     key = "rect" if p.rect is not None else "polygon"
     for px, py in polygon:
         if not (0.0 <= px <= arena.width and 0.0 <= py <= arena.depth):
-            raise fail(src, where, key, f"corner ({px}, {py}) lies outside the arena; allowed: "
-                       f"x in [0, {arena.width}], y in [0, {arena.depth}]")
-    area2 = sum(a[0] * b[1] - b[0] * a[1] for a, b in zip(polygon, polygon[1:] + polygon[:1], strict=True))
+            raise fail(
+                src,
+                where,
+                key,
+                f"corner ({px}, {py}) lies outside the arena; allowed: "
+                f"x in [0, {arena.width}], y in [0, {arena.depth}]",
+            )
+    area2 = sum(
+        a[0] * b[1] - b[0] * a[1] for a, b in zip(polygon, polygon[1:] + polygon[:1], strict=True)
+    )
     if abs(area2) < 1e-9:
         raise fail(src, where, "polygon", "has zero area")
     if area2 < 0:  # keep every polygon counter-clockwise
@@ -291,8 +324,10 @@ def _held_at_placeholder(data: Any) -> Any:
     robots = data.get("robots")
     tables = [data.get("robot"), *(robots if isinstance(robots, list) else [])]
     held = {t.get("holding") for t in tables if isinstance(t, dict)} - {None}
-    bricks = [{**b, "x": 0.0, "y": 0.0} if isinstance(b, dict) and b.get("name") in held else b
-              for b in data["bricks"]]
+    bricks = [
+        {**b, "x": 0.0, "y": 0.0} if isinstance(b, dict) and b.get("name") in held else b
+        for b in data["bricks"]
+    ]
     return {**data, "bricks": bricks}
 
 
@@ -304,21 +339,41 @@ def parse_scenario(data: dict, source: str = "<memory>", name: str | None = None
     for where, r in tables:
         inside(source, where, r.x, r.y, arena.width, arena.depth, BODY_RADIUS)
     bricks = _bricks(file, tables, source)
-    patches = tuple(_patch(p, f"patches #{i + 1}", source, arena) for i, p in enumerate(file.patches))
-    obstacles = tuple(_obstacle(o, f"obstacles #{i + 1}", source, arena) for i, o in enumerate(file.obstacles))
+    patches = tuple(
+        _patch(p, f"patches #{i + 1}", source, arena) for i, p in enumerate(file.patches)
+    )
+    obstacles = tuple(
+        _obstacle(o, f"obstacles #{i + 1}", source, arena) for i, o in enumerate(file.obstacles)
+    )
     _unique_names(source, bricks=bricks, patches=patches, obstacles=obstacles)
     for where, r in tables:
         if r.holding is not None and r.holding not in {b.name for b in bricks}:
-            raise fail(source, where, "holding", f"no brick named {r.holding!r}; "
-                       f"allowed: {', '.join(b.name for b in bricks) or 'no bricks defined'}")
+            raise fail(
+                source,
+                where,
+                "holding",
+                f"no brick named {r.holding!r}; "
+                f"allowed: {', '.join(b.name for b in bricks) or 'no bricks defined'}",
+            )
     _check_ir(file.ir, source)
     realism = parse_realism(data["realism"], source) if "realism" in data else IDEAL
     return Scenario(
-        name=file.name or name or Path(source).stem, description=file.description, seed=file.seed, realism=realism,
-        arena=arena, robot=tables[0][1], robots=tuple(file.robots), ir=file.ir, camera=file.camera, physics=file.physics,
-        obstacles=obstacles, bricks=tuple(bricks), patches=patches, task=file.task, source=source,
+        name=file.name or name or Path(source).stem,
+        description=file.description,
+        seed=file.seed,
+        realism=realism,
+        arena=arena,
+        robot=tables[0][1],
+        robots=tuple(file.robots),
+        ir=file.ir,
+        camera=file.camera,
+        physics=file.physics,
+        obstacles=obstacles,
+        bricks=tuple(bricks),
+        patches=patches,
+        task=file.task,
+        source=source,
     )
-
 
 
 def _bricks(file: _File, tables: list[tuple[str, RobotSpec]], source: str) -> list[BrickSpec]:
@@ -341,35 +396,55 @@ def _unique_names(source: str, **tables: Sequence[BrickSpec | PatchSpec | Obstac
         names = [item.name for item in items]
         dup = next((n for n in names if names.count(n) > 1), None)
         if dup is not None:
-            raise ScenarioError(f"{source}: [{kind}] field 'name': {dup!r} is used twice; names must be unique")
+            raise ScenarioError(
+                f"{source}: [{kind}] field 'name': {dup!r} is used twice; names must be unique"
+            )
 
 
 def _check_ir(ir: IRSpec, source: str) -> None:
     low, high = ir.background
     if low > high:
-        raise fail(source, "ir", "background", f"must be [low, high] with 0 <= low <= high <= 1023, "
-                   f"got {list(ir.background)!r}")
+        raise fail(
+            source,
+            "ir",
+            "background",
+            f"must be [low, high] with 0 <= low <= high <= 1023, got {list(ir.background)!r}",
+        )
     if ir.rays % 2 == 0:
-        raise fail(source, "ir", "rays", f"must be odd (one ray on the sensor's axis), got {ir.rays}")
+        raise fail(
+            source, "ir", "rays", f"must be odd (one ray on the sensor's axis), got {ir.rays}"
+        )
+
 
 def _robot_tables(file: _File, source: str, has_robot: bool) -> list[tuple[str, RobotSpec]]:
     """(table name for errors, spec) of every robot: one ``[robot]`` or the ``[[robots]]``."""
     if has_robot and file.robots:
-        raise ScenarioError(f"{source}: give either one [robot] table or [[robots]] entries, not both")
+        raise ScenarioError(
+            f"{source}: give either one [robot] table or [[robots]] entries, not both"
+        )
     if not file.robots:
         return [("robot", file.robot)]
     for i, r in enumerate(file.robots):
         if not re.fullmatch(ROBOT_NAME_PATTERN, r.name):
-            raise fail(source, f"robots #{i + 1}", "name", f"must be a robot name of up to 32 letters, digits, "
-                       f"'_' or '-' (it is a key segment, nad/<name>/...), got {r.name!r}")
+            raise fail(
+                source,
+                f"robots #{i + 1}",
+                "name",
+                f"must be a robot name of up to 32 letters, digits, "
+                f"'_' or '-' (it is a key segment, nad/<name>/...), got {r.name!r}",
+            )
     names = [r.name for r in file.robots]
     dup = next((n for n in names if names.count(n) > 1), None)
     if dup is not None:
-        raise ScenarioError(f"{source}: [robots] field 'name': {dup!r} is used twice; names must be unique")
+        raise ScenarioError(
+            f"{source}: [robots] field 'name': {dup!r} is used twice; names must be unique"
+        )
     held = [r.holding for r in file.robots if r.holding is not None]
     twice = next((h for h in held if held.count(h) > 1), None)
     if twice is not None:
-        raise ScenarioError(f"{source}: [robots] field 'holding': brick {twice!r} is held by two robots")
+        raise ScenarioError(
+            f"{source}: [robots] field 'holding': brick {twice!r} is held by two robots"
+        )
     return [(f"robots #{i + 1}", r) for i, r in enumerate(file.robots)]
 
 
@@ -391,7 +466,9 @@ def load_scenario(path_or_name: str | Path) -> Scenario:
         raw = path.read_bytes()
     except OSError as exc:
         known = ", ".join(available_scenarios())
-        raise ScenarioError(f"{path}: cannot read scenario ({exc.strerror}); shipped scenarios: {known}") from None
+        raise ScenarioError(
+            f"{path}: cannot read scenario ({exc.strerror}); shipped scenarios: {known}"
+        ) from None
     try:
         data = tomllib.loads(raw.decode("utf-8"))
     except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:

@@ -45,8 +45,10 @@ class Commands:
 
     def __post_init__(self):
         if self.gripper is not None and self.gripper not in GRIPPER_ACTIONS:
-            raise ValueError(f"Commands.gripper must be one of {', '.join(GRIPPER_ACTIONS)} or None, "
-                             f"got {self.gripper!r}")
+            raise ValueError(
+                f"Commands.gripper must be one of {', '.join(GRIPPER_ACTIONS)} or None, "
+                f"got {self.gripper!r}"
+            )
 
 
 class Frame(NamedTuple):
@@ -62,7 +64,14 @@ class Frame(NamedTuple):
 class RobotUnit:
     """One robot in the world: its base, gripper and IR array, with its sensor caches."""
 
-    def __init__(self, name: str | None, index: int, filters: layers.RobotLayers, drive: DiffDrive, ir: IRArray):
+    def __init__(
+        self,
+        name: str | None,
+        index: int,
+        filters: layers.RobotLayers,
+        drive: DiffDrive,
+        ir: IRArray,
+    ):
         self.name, self.index, self.filters, self.drive, self.ir = name, index, filters, drive, ir
         self.gripper: Gripper  # made once every brick is in the space
         self.scan: Scan | None = None
@@ -71,8 +80,8 @@ class RobotUnit:
         self.frame_ns = -1
         self.effects: CameraEffects
         self.link: Link[Commands] | None = None
-        self.previous: Frame | None = None    # the frame rendered before the current one
-        self.delivered: Frame | None = None   # the last frame camera_frame() delivered
+        self.previous: Frame | None = None  # the frame rendered before the current one
+        self.delivered: Frame | None = None  # the last frame camera_frame() delivered
         self.delivered_ns = -1
 
 
@@ -89,7 +98,7 @@ class World:
         self.realism = real = base.draw(scenario.seed)
         self.space = space = pymunk.Space()
         space.gravity = (0.0, 0.0)
-        space.collision_slop = 0.0002     # the default 0.1 is meant for pixels, not metres
+        space.collision_slop = 0.0002  # the default 0.1 is meant for pixels, not metres
         space.iterations = 15
         self.arena = Arena(scenario.arena, scenario.obstacles, scenario.patches)
         self._static_names = self.arena.add_to(space)
@@ -118,8 +127,14 @@ class World:
         m = self.cam.model
         for u in self.units:
             u.effects = CameraEffects(real.camera, scenario.seed, u.index, m.fx)
-        self.lighting = Lighting(real.lighting, scenario.seed, scenario.arena.width, scenario.arena.depth,
-                                 self.cam.size, (m.fx, m.fy, m.cx, m.cy))
+        self.lighting = Lighting(
+            real.lighting,
+            scenario.seed,
+            scenario.arena.width,
+            scenario.arena.depth,
+            self.cam.size,
+            (m.fx, m.fy, m.cx, m.cy),
+        )
         self._reflect = self._reflectances() if not real.is_ideal("ir") else None
         self.substep = scenario.physics.substep
         self._time_ns = 0
@@ -143,11 +158,15 @@ class World:
     def _check_overlaps(self) -> None:
         """A robot or brick placed inside something would be shot out by the solver: refuse."""
         names: dict[pymunk.Shape, str] = {
-            u.drive.shape: "the robot" if u.name is None else f"robot {u.name!r}" for u in self.units}
+            u.drive.shape: "the robot" if u.name is None else f"robot {u.name!r}"
+            for u in self.units
+        }
         names.update({b.shape: f"brick {b.name!r}" for b in self.bricks})
         names.update(self._static_names)
         held = {u.gripper.held for u in self.units}
-        movers = [u.drive.shape for u in self.units] + [b.shape for b in self.bricks if b not in held]
+        movers = [u.drive.shape for u in self.units] + [
+            b.shape for b in self.bricks if b not in held
+        ]
         for shape in movers:
             for hit in self.space.shape_query(shape):
                 other = hit.shape
@@ -157,14 +176,18 @@ class World:
                 if depth > 1e-4:
                     assert shape.body is not None  # every mover's shape is on its body
                     p = shape.body.position
-                    raise ScenarioError(f"{self.scenario.source}: {names[shape]} at ({p.x:.3f}, {p.y:.3f}) "
-                                        f"overlaps {names[other]}; move one of them")
+                    raise ScenarioError(
+                        f"{self.scenario.source}: {names[shape]} at ({p.x:.3f}, {p.y:.3f}) "
+                        f"overlaps {names[other]}; move one of them"
+                    )
 
     def _reflectances(self) -> dict[pymunk.Shape, float]:
         """Each shape's IR reflectance relative to the white paper of the IR calibration."""
         ir = self.realism.ir
-        out = {shape: ir.reflect_wall if name == "a wall" else ir.reflect_obstacle
-               for shape, name in self._static_names.items()}
+        out = {
+            shape: ir.reflect_wall if name == "a wall" else ir.reflect_obstacle
+            for shape, name in self._static_names.items()
+        }
         for b in self.bricks:
             out[b.shape] = getattr(ir, f"reflect_{b.color}")
         for u in self.units:
@@ -172,7 +195,9 @@ class World:
         return out
 
     @classmethod
-    def from_scenario(cls, path_or_name: str | Path, realism: Realism | str | Path | None = None) -> World:
+    def from_scenario(
+        cls, path_or_name: str | Path, realism: Realism | str | Path | None = None
+    ) -> World:
         """A shipped scenario by name ('task1a') or a TOML file by path; ``realism`` as for
         the constructor."""
         return cls(load_scenario(path_or_name), realism)
@@ -257,8 +282,11 @@ class World:
         u = self.unit(robot)
         if u.frame is None or u.frame_ns != self._time_ns:
             p = u.drive.body.position
-            others = [(o.drive.body.position.x, o.drive.body.position.y, o.drive.body.angle)
-                      for o in self.units if o is not u]
+            others = [
+                (o.drive.body.position.x, o.drive.body.position.y, o.drive.body.angle)
+                for o in self.units
+                if o is not u
+            ]
             image = self.cam.render(p.x, p.y, u.drive.body.angle, self.visible_bricks(), others)
             if self.lighting.active:
                 image = self.lighting.apply(image, *self.cam.pose(p.x, p.y, u.drive.body.angle))
@@ -321,8 +349,15 @@ class World:
         bricks = []
         for b in self.bricks:
             x, y, a = b.pose
-            bricks.append(BrickTruth(name=b.name, color=b.color, pose=Pose2D(x=x, y=y, theta=wrap_angle(a)),
-                                     grasped=b is held, patch=self.arena.patch_at(x, y)))
+            bricks.append(
+                BrickTruth(
+                    name=b.name,
+                    color=b.color,
+                    pose=Pose2D(x=x, y=y, theta=wrap_angle(a)),
+                    grasped=b is held,
+                    patch=self.arena.patch_at(x, y),
+                )
+            )
         return self.robot_pose(robot), bricks, held.name if held else None
 
     def contacts(self, robot: str | None = None) -> int:

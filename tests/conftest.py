@@ -14,7 +14,9 @@ from tests.helpers.runs import SharedRuns
 # on a developer's machine they explore new ones. Hypothesis keeps its files (failing examples
 # for the next run, caches) in the user's cache instead of .hypothesis/ in the working directory:
 # tests write nothing into the checkout.
-set_hypothesis_home_dir(Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "nad" / "hypothesis")
+set_hypothesis_home_dir(
+    Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "nad" / "hypothesis"
+)
 settings.register_profile("ci", derandomize=True, print_blob=True)
 if os.environ.get("CI"):
     settings.load_profile("ci")
@@ -107,7 +109,15 @@ MARKERS = {
     "e2e": "runs the whole system (nad run, compose command lines, nad eval) to a goal",
     "browser": "drives Debian's chromium through Playwright",
 }
-_BUS_SIGNS = ("ProcessGroup", "subprocess", "Node(", "zenoh.open", "import zenoh", "procs", "secure_dir")
+_BUS_SIGNS = (
+    "ProcessGroup",
+    "subprocess",
+    "Node(",
+    "zenoh.open",
+    "import zenoh",
+    "procs",
+    "secure_dir",
+)
 _BUS_FIXTURES = {"procs", "router", "bus", "secure", "sessions"}
 _source_cache: dict[str, str] = {}
 
@@ -119,12 +129,17 @@ def pytest_configure(config):
 
 def _kind(item) -> str:
     path = item.path
-    if "e2e" in path.parts or path.name in ("test_secure_run.py", "test_eval_cli.py", "test_arenas.py") \
-            or "lockstep_run" in getattr(item, "fixturenames", ()):
+    if (
+        "e2e" in path.parts
+        or path.name in ("test_secure_run.py", "test_eval_cli.py", "test_arenas.py")
+        or "lockstep_run" in getattr(item, "fixturenames", ())
+    ):
         return "e2e"
     if "browser" in path.name or "playwright" in _source(path):
         return "browser"
-    if _BUS_FIXTURES & set(getattr(item, "fixturenames", ())) or any(s in _source(path) for s in _BUS_SIGNS):
+    if _BUS_FIXTURES & set(getattr(item, "fixturenames", ())) or any(
+        s in _source(path) for s in _BUS_SIGNS
+    ):
         return "bus"
     return "unit"
 
@@ -140,7 +155,9 @@ def pytest_collection_modifyitems(items):
     # Modules whose runs are compared message by message with others (COMPARED_RUNS) go last:
     # by then every run started ahead has been read, so none runs beside theirs and none is
     # waited for (tests/helpers/runs.py).
-    items.sort(key=lambda item: bool(getattr(getattr(item, "module", None), "COMPARED_RUNS", False)))
+    items.sort(
+        key=lambda item: bool(getattr(getattr(item, "module", None), "COMPARED_RUNS", False))
+    )
     for item in items:
         if not any(item.get_closest_marker(name) for name in MARKERS):
             item.add_marker(getattr(pytest.mark, _kind(item)))

@@ -32,14 +32,22 @@ def test_a_named_command_builds_only_its_own_parser_and_no_word_builds_all():
 
 
 def test_nad_run_does_not_import_the_other_commands_packages():
-    code = ("import sys; from nad.tools.nad import build_parser; build_parser('run'); "
-            "print(' '.join(m for m in ('cv2', 'nad.services.bridge.cli', 'nad.services.recorder.cli') "
-            "if m in sys.modules))")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, check=True)
+    code = (
+        "import sys; from nad.tools.nad import build_parser; build_parser('run'); "
+        "print(' '.join(m for m in ('cv2', 'nad.services.bridge.cli', 'nad.services.recorder.cli') "
+        "if m in sys.modules))"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=60, check=True
+    )
     assert out.stdout.strip() == ""
 
 
 def test_an_unknown_command_is_refused_with_the_list_of_commands():
-    r = subprocess.run([sys.executable, "-m", "nad.tools.nad", "frobnicate"], capture_output=True, text=True,
-                       timeout=60)
+    r = subprocess.run(
+        [sys.executable, "-m", "nad.tools.nad", "frobnicate"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert r.returncode == 2 and "invalid choice" in r.stderr and "'run'" in r.stderr

@@ -17,9 +17,12 @@ FOLDERS = ("bus_schemas", "services", "sim", "tools")
 def test_every_package_of_the_repository_is_installed_under_nad():
     project = tomllib.loads((REPO / "pyproject.toml").read_text())["tool"]["setuptools"]
     assert project["package-dir"] == {f"nad.{f}": f for f in FOLDERS}
-    on_disk = {"nad." + ".".join(p.parent.relative_to(REPO).parts)
-               for f in FOLDERS for p in (REPO / f).rglob("__init__.py")
-               if ".venv" not in p.parts and "__pycache__" not in p.parts}
+    on_disk = {
+        "nad." + ".".join(p.parent.relative_to(REPO).parts)
+        for f in FOLDERS
+        for p in (REPO / f).rglob("__init__.py")
+        if ".venv" not in p.parts and "__pycache__" not in p.parts
+    }
     assert on_disk == set(project["packages"]), "pyproject.toml [tool.setuptools] packages"
 
 
@@ -31,10 +34,15 @@ def _build_wheel(tmp_path: Path, started: list) -> Path:
     for name in ("pyproject.toml", "README.md"):
         shutil.copy2(REPO / name, src / name)
     for folder in FOLDERS:
-        shutil.copytree(REPO / folder, src / folder, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+        shutil.copytree(
+            REPO / folder, src / folder, ignore=shutil.ignore_patterns("__pycache__", "*.pyc")
+        )
     wheels = tmp_path / "wheels"
-    with subprocess.Popen([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(wheels), str(src)],
-                          stdout=subprocess.PIPE, stderr=subprocess.PIPE) as p:
+    with subprocess.Popen(
+        [sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(wheels), str(src)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    ) as p:
         started.append(p)
         try:
             _out, err = p.communicate(timeout=300)
@@ -57,5 +65,7 @@ def test_the_wheel_holds_only_the_nad_namespace(jobs):
     tops = {name.split("/")[0] for name in zipfile.ZipFile(wheel).namelist()}
     assert {t for t in tops if not t.endswith(".dist-info")} == {"nad"}
     names = zipfile.ZipFile(wheel).namelist()
-    assert "nad/services/motion/core.py" in names and "nad/services/console/static/index.html" in names
+    assert (
+        "nad/services/motion/core.py" in names and "nad/services/console/static/index.html" in names
+    )
     assert "nad/services/ros2/msg/OrgState.msg" in names  # the nad_msgs types ship with the code

@@ -50,11 +50,14 @@ def test_no_two_modules_share_a_name_but_the_scheme_and_the_listed_ones():
 
 
 def test_every_public_class_has_a_docstring():
-    missing = [f"{path.relative_to(REPO)}:{node.lineno} {node.name}"
-               for path in _sources()
-               for node in ast.walk(ast.parse(path.read_text(encoding="utf-8")))
-               if isinstance(node, ast.ClassDef) and not node.name.startswith("_")
-               and ast.get_docstring(node) is None]
+    missing = [
+        f"{path.relative_to(REPO)}:{node.lineno} {node.name}"
+        for path in _sources()
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8")))
+        if isinstance(node, ast.ClassDef)
+        and not node.name.startswith("_")
+        and ast.get_docstring(node) is None
+    ]
     assert missing == []
 
 
@@ -65,5 +68,7 @@ def test_no_function_over_60_lines_outside_bench():
             if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
                 lines = node.end_lineno - node.lineno + 1
                 if lines > MAX_FUNCTION_LINES:
-                    long.append(f"{path.relative_to(REPO)}:{node.lineno} {node.name} ({lines} lines)")
+                    long.append(
+                        f"{path.relative_to(REPO)}:{node.lineno} {node.name} ({lines} lines)"
+                    )
     assert long == []

@@ -14,32 +14,50 @@ from nad.services.runtime.subcommands import add_group
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     sub = add_group(
-        subparsers, "bridge", help="the Khepera II serial link (probe a robot, emulate one)",
+        subparsers,
+        "bridge",
+        help="the Khepera II serial link (probe a robot, emulate one)",
         description="Tools for the serial link to a real Khepera II. The bridge service itself "
-                    "is nad-bridge (python -m nad.services.bridge).",
+        "is nad-bridge (python -m nad.services.bridge).",
     )
 
     p = sub.add_parser(
-        "probe", help="print the firmware versions and one reading of every sensor",
+        "probe",
+        help="print the firmware versions and one reading of every sensor",
         description="Open the port, print the firmware and gripper versions and one reading of "
-                    "every sensor in SI and raw units, and exit 0 (1 with the reason if the robot "
-                    "does not answer). Needs no bus.",
+        "every sensor in SI and raw units, and exit 0 (1 with the reason if the robot "
+        "does not answer). Needs no bus.",
     )
     p.add_argument("--port", required=True, help="serial device (/dev/ttyUSB0) or pyserial URL")
-    p.add_argument("--baud", type=int, default=DEFAULT_BAUDRATE, choices=SUPPORTED_BAUDRATES,
-                   metavar="N", help=f"baud rate (default {DEFAULT_BAUDRATE})")
-    p.add_argument("--timeout", type=float, default=0.5, metavar="S",
-                   help="wait at most S seconds per reply (default 0.5)")
+    p.add_argument(
+        "--baud",
+        type=int,
+        default=DEFAULT_BAUDRATE,
+        choices=SUPPORTED_BAUDRATES,
+        metavar="N",
+        help=f"baud rate (default {DEFAULT_BAUDRATE})",
+    )
+    p.add_argument(
+        "--timeout",
+        type=float,
+        default=0.5,
+        metavar="S",
+        help="wait at most S seconds per reply (default 0.5)",
+    )
     p.set_defaults(func=lambda args: probe(args.port, args.baud, args.timeout))
 
     e = sub.add_parser(
-        "emulate", help="serve an emulated robot on a pseudo-terminal",
+        "emulate",
+        help="serve an emulated robot on a pseudo-terminal",
         description="Run the firmware emulator with an ideal kinematic robot behind a pty, so "
-                    "nad-bridge (or nad bridge probe) can be tried without hardware. Prints the "
-                    "device path; runs until Ctrl-C.",
+        "nad-bridge (or nad bridge probe) can be tried without hardware. Prints the "
+        "device path; runs until Ctrl-C.",
     )
-    e.add_argument("--link", metavar="PATH",
-                   help="also make PATH a symlink to the pty (a stable name for --port)")
+    e.add_argument(
+        "--link",
+        metavar="PATH",
+        help="also make PATH a symlink to the pty (a stable name for --port)",
+    )
     e.add_argument("--duration", type=float, default=None, metavar="S", help="stop after S s")
     e.set_defaults(func=_emulate)
 

@@ -27,13 +27,13 @@ GRIPPER_ACTIONS = ("open", "close", "hold")
 class CommandTracker:
     """The commands the robot should follow now, what it acknowledged, and the wheel deadman."""
 
-    deadman_s: float = 0.2                # > 0: LoopSettings, which the loop builds this from, checks it
-    wheels: tuple[int, int] = STOP        # D units of the newest wheel command
-    wheels_at: float | None = None        # when it arrived (monotonic s)
+    deadman_s: float = 0.2  # > 0: LoopSettings, which the loop builds this from, checks it
+    wheels: tuple[int, int] = STOP  # D units of the newest wheel command
+    wheels_at: float | None = None  # when it arrived (monotonic s)
     deadman_tripped: bool = False
-    wheels_fresh: bool = False            # a wheel command arrived since the last pending()
-    arm: int | None = None                # T,1,E position wanted (None: never commanded)
-    close_fingers: bool | None = None     # T,1,D wanted (None: never commanded)
+    wheels_fresh: bool = False  # a wheel command arrived since the last pending()
+    arm: int | None = None  # T,1,E position wanted (None: never commanded)
+    close_fingers: bool | None = None  # T,1,D wanted (None: never commanded)
     sent_wheels: tuple[int, int] | None = None  # what the robot acknowledged (None: unknown)
     sent_arm: int | None = None
     sent_close: bool | None = None
@@ -53,7 +53,9 @@ class CommandTracker:
 
     def on_gripper(self, action: str) -> None:
         if action not in GRIPPER_ACTIONS:
-            raise ValueError(f"gripper action {action!r} is not one of {', '.join(GRIPPER_ACTIONS)}")
+            raise ValueError(
+                f"gripper action {action!r} is not one of {', '.join(GRIPPER_ACTIONS)}"
+            )
         if action != "hold":
             self.close_fingers = action == "close"
 

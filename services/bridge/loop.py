@@ -96,7 +96,8 @@ class SerialLoop:
         s = self.settings
         self.commands = CommandTracker(s.deadman_s)
         self.health = LinkHealth(
-            max_failures=s.max_failures, backoff_initial=s.backoff_initial_s,
+            max_failures=s.max_failures,
+            backoff_initial=s.backoff_initial_s,
             backoff_max=s.backoff_max_s,
         )
         self.odometry = EncoderOdometry()
@@ -129,8 +130,10 @@ class SerialLoop:
         except ValueError as error:  # NaN and the like: a bug upstream, not a reason to crash
             self.rejected_commands += 1
             if self.rejected_commands == 1 or self.rejected_commands % 100 == 0:
-                log.warning(f"ignored a bad {what} command: {error}",
-                            extra=kv(rejected=self.rejected_commands))
+                log.warning(
+                    f"ignored a bad {what} command: {error}",
+                    extra=kv(rejected=self.rejected_commands),
+                )
             return
         self._wake.set()
 
@@ -178,8 +181,10 @@ class SerialLoop:
                 return
         with self._lock:
             if self.commands.check_deadman(now):
-                log.warning(f"no wheel command for {self.settings.deadman_s:g} s: stopping the wheels",
-                            extra=kv(stops=self.commands.deadman_stops))
+                log.warning(
+                    f"no wheel command for {self.settings.deadman_s:g} s: stopping the wheels",
+                    extra=kv(stops=self.commands.deadman_stops),
+                )
             requests = self.commands.pending()
         poll = now >= self._next_poll
         if poll:
@@ -198,7 +203,9 @@ class SerialLoop:
             log.debug("open failed", extra=kv(port=self.link.url, retry_in=self._retry_in()))
             return
         if self.health.opened():
-            log.info("port reopened", extra=kv(port=self.link.url, reconnects=self.health.reconnects))
+            log.info(
+                "port reopened", extra=kv(port=self.link.url, reconnects=self.health.reconnects)
+            )
         with self._lock:
             self.commands.forget_robot_state()
         self._next_poll = now
@@ -239,7 +246,9 @@ class SerialLoop:
         if proximity is not None:
             self.sink.publish("sensors/proximity", stamp, proximity)
         if readings.encoders is not None:
-            odo = self.odometry.update(readings.encoders.left, readings.encoders.right, self._clock())
+            odo = self.odometry.update(
+                readings.encoders.left, readings.encoders.right, self._clock()
+            )
             self.sink.publish("sensors/odometry", stamp, odo)
         gripper = readings.gripper_message()
         if gripper is not None:
@@ -261,23 +270,37 @@ class SerialLoop:
         if change is None:
             return
         sup = self.health
-        counters = kv(port=self.link.url, timeouts=sup.timeouts, errors=sup.errors,
-                      reconnects=sup.reconnects)
+        counters = kv(
+            port=self.link.url, timeouts=sup.timeouts, errors=sup.errors, reconnects=sup.reconnects
+        )
         if change.new == "degraded":
             log.warning(f"serial link degraded: {change.reason}", extra=counters)
         elif change.new == "disconnected":
-            log.warning(f"serial link down: {change.reason}; reconnecting with backoff", extra=counters)
+            log.warning(
+                f"serial link down: {change.reason}; reconnecting with backoff", extra=counters
+            )
         elif change.new == "ok":
-            log.info("robot answering" if change.old == "connecting" else "serial link ok again",
-                     extra=counters)
+            log.info(
+                "robot answering" if change.old == "connecting" else "serial link ok again",
+                extra=counters,
+            )
         self._publish_status()
 
     def _publish_status(self) -> None:
         sup = self.health
-        self.sink.publish("bridge/status", self._wall_ns(), BridgeStatus(
-            header=UNSTAMPED, state=sup.state, port=self.link.url, message=sup.message,
-            timeouts=sup.timeouts, errors=sup.errors, reconnects=sup.reconnects,
-        ))
+        self.sink.publish(
+            "bridge/status",
+            self._wall_ns(),
+            BridgeStatus(
+                header=UNSTAMPED,
+                state=sup.state,
+                port=self.link.url,
+                message=sup.message,
+                timeouts=sup.timeouts,
+                errors=sup.errors,
+                reconnects=sup.reconnects,
+            ),
+        )
         self._next_status = self._clock() + self.settings.status_period_s
 
     def _sleep(self) -> None:

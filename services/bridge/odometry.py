@@ -21,7 +21,9 @@ class EncoderOdometry:
     """Dead-reckoned pose and velocity from the wheel encoders, skipping implausible jumps (counted
     as discontinuities)."""
 
-    def __init__(self, wheel_base: float = WHEEL_BASE, max_speed: float = units.MAX_WHEEL_SPEED_MPS):
+    def __init__(
+        self, wheel_base: float = WHEEL_BASE, max_speed: float = units.MAX_WHEEL_SPEED_MPS
+    ):
         if wheel_base <= 0 or max_speed <= 0:
             raise ValueError("wheel_base and max_speed must be > 0")
         self.wheel_base = wheel_base
@@ -61,6 +63,12 @@ class EncoderOdometry:
     def fields(self) -> Odometry:
         x, y, th = self._pose
         return Odometry(
-            header=UNSTAMPED, left=self._travel[0], right=self._travel[1], x=x, y=y, theta=th,
-            v=self._velocity[0], omega=self._velocity[1],
+            header=UNSTAMPED,
+            left=self._travel[0],
+            right=self._travel[1],
+            x=x,
+            y=y,
+            theta=th,
+            v=self._velocity[0],
+            omega=self._velocity[1],
         )

@@ -28,7 +28,11 @@ from nad.services.bridge.protocol.requests import (
 )
 
 POLL_REQUESTS: tuple[Request, ...] = (
-    ReadProximity(), ReadEncoders(), ReadArm(), ReadGripper(), ReadObjectSensor(),
+    ReadProximity(),
+    ReadEncoders(),
+    ReadArm(),
+    ReadGripper(),
+    ReadObjectSensor(),
 )
 
 
@@ -45,7 +49,9 @@ class PollReadings:
     def proximity_message(self) -> Proximity | None:
         if self.proximity is None:
             return None
-        return Proximity(header=UNSTAMPED, values=list(self.proximity.values), angles=list(units.IR_ANGLES_RAD))
+        return Proximity(
+            header=UNSTAMPED, values=list(self.proximity.values), angles=list(units.IR_ANGLES_RAD)
+        )
 
     def gripper_message(self) -> GripperState | None:
         if self.arm is None or self.fingers is None or self.object_sensor is None:
@@ -59,8 +65,11 @@ class PollReadings:
 
 
 _FIELD_OF = {
-    r.ProximityReading: "proximity", r.EncoderReading: "encoders", r.ArmPosition: "arm",
-    r.GripperPosition: "fingers", r.ObjectSensor: "object_sensor",
+    r.ProximityReading: "proximity",
+    r.EncoderReading: "encoders",
+    r.ArmPosition: "arm",
+    r.GripperPosition: "fingers",
+    r.ObjectSensor: "object_sensor",
 }
 
 

@@ -34,15 +34,28 @@ class FrameSource:
         self.node, self.loop = node, args.loop
         self.cap = cv2.VideoCapture(_source(args.device))
         if not self.cap.isOpened():
-            raise ValueError(f"--device {args.device!r}: cannot open it as a camera, video file or URL")
-        self.mounting = Mounting(height=args.height, tilt=math.radians(args.tilt), hfov=math.radians(args.hfov),
-                                 forward=args.forward)
+            raise ValueError(
+                f"--device {args.device!r}: cannot open it as a camera, video file or URL"
+            )
+        self.mounting = Mounting(
+            height=args.height,
+            tilt=math.radians(args.tilt),
+            hfov=math.radians(args.hfov),
+            forward=args.forward,
+        )
         self.size = (args.width, args.height_px) if args.width and args.height_px else None
-        w, h = self.size or (int(self.cap.get(cv2.CAP_PROP_FRAME_WIDTH)), int(self.cap.get(cv2.CAP_PROP_FRAME_HEIGHT)))
-        if w * h > CAMERA_MAX_WIDTH * CAMERA_MAX_HEIGHT_PX:  # every receiver would drop it as oversize
+        w, h = self.size or (
+            int(self.cap.get(cv2.CAP_PROP_FRAME_WIDTH)),
+            int(self.cap.get(cv2.CAP_PROP_FRAME_HEIGHT)),
+        )
+        if (
+            w * h > CAMERA_MAX_WIDTH * CAMERA_MAX_HEIGHT_PX
+        ):  # every receiver would drop it as oversize
             self.cap.release()
-            raise ValueError(f"frames of {w}x{h} are bigger than the bus takes ({CAMERA_MAX_WIDTH}x"
-                             f"{CAMERA_MAX_HEIGHT_PX}); give a smaller --width and --height-px")
+            raise ValueError(
+                f"frames of {w}x{h} are bigger than the bus takes ({CAMERA_MAX_WIDTH}x"
+                f"{CAMERA_MAX_HEIGHT_PX}); give a smaller --width and --height-px"
+            )
         self.pub = node.publisher("camera/image")
         self.frames = 0
         self.model: CameraModel | None = None  # from the first frame's size
@@ -73,18 +86,46 @@ def build(node: Node, args: argparse.Namespace):
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--device", required=True, help="camera index (0), video file or stream URL")
-    parser.add_argument("--fps", type=float, default=22.0, help="frames per second to publish (default 22)")
-    parser.add_argument("--width", type=int, default=CAMERA_WIDTH,
-                        help="resize to this width (default %(default)s; 0 = as is)")
-    parser.add_argument("--height-px", type=int, default=CAMERA_HEIGHT_PX,
-                        help="resize to this height (default %(default)s)")
-    parser.add_argument("--height", type=float, default=CAMERA_HEIGHT,
-                        help="camera height above the floor, m (default %(default)s)")
-    parser.add_argument("--tilt", type=float, default=math.degrees(CAMERA_TILT),
-                        help="downward tilt, degrees (default %(default).2f)")
-    parser.add_argument("--hfov", type=float, default=math.degrees(CAMERA_HFOV),
-                        help="horizontal field of view, degrees (default %(default)g)")
-    parser.add_argument("--forward", type=float, default=CAMERA_FORWARD,
-                        help="ahead of the robot's centre, m (default %(default)s)")
+    parser.add_argument(
+        "--device", required=True, help="camera index (0), video file or stream URL"
+    )
+    parser.add_argument(
+        "--fps", type=float, default=22.0, help="frames per second to publish (default 22)"
+    )
+    parser.add_argument(
+        "--width",
+        type=int,
+        default=CAMERA_WIDTH,
+        help="resize to this width (default %(default)s; 0 = as is)",
+    )
+    parser.add_argument(
+        "--height-px",
+        type=int,
+        default=CAMERA_HEIGHT_PX,
+        help="resize to this height (default %(default)s)",
+    )
+    parser.add_argument(
+        "--height",
+        type=float,
+        default=CAMERA_HEIGHT,
+        help="camera height above the floor, m (default %(default)s)",
+    )
+    parser.add_argument(
+        "--tilt",
+        type=float,
+        default=math.degrees(CAMERA_TILT),
+        help="downward tilt, degrees (default %(default).2f)",
+    )
+    parser.add_argument(
+        "--hfov",
+        type=float,
+        default=math.degrees(CAMERA_HFOV),
+        help="horizontal field of view, degrees (default %(default)g)",
+    )
+    parser.add_argument(
+        "--forward",
+        type=float,
+        default=CAMERA_FORWARD,
+        help="ahead of the robot's centre, m (default %(default)s)",
+    )
     parser.add_argument("--loop", action="store_true", help="restart a video file at its end")

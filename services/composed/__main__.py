@@ -31,12 +31,19 @@ _NAMES = tuple(c.name for c in COMPOSITIONS)
 
 
 def parser(chosen: Composition = ROBOT_SET) -> argparse.ArgumentParser:
-    p = make_parser(PROG, __doc__ + " Each member's own options carry its name: "
-                    "--organization-goal deliver, --vision-config FILE, --motion-config FILE.")
-    p.add_argument("--composition", choices=_NAMES, default=ROBOT_SET.name,
-                   help="what runs in this process (services/dataflow.py): "
-                        + "; ".join(f"{c.name}: {c.description}" for c in COMPOSITIONS)
-                        + f" (default {ROBOT_SET.name}; --help after it lists its members' options)")
+    p = make_parser(
+        PROG,
+        __doc__ + " Each member's own options carry its name: "
+        "--organization-goal deliver, --vision-config FILE, --motion-config FILE.",
+    )
+    p.add_argument(
+        "--composition",
+        choices=_NAMES,
+        default=ROBOT_SET.name,
+        help="what runs in this process (services/dataflow.py): "
+        + "; ".join(f"{c.name}: {c.description}" for c in COMPOSITIONS)
+        + f" (default {ROBOT_SET.name}; --help after it lists its members' options)",
+    )
     add_member_arguments(p, chosen.members)
     return p
 
@@ -60,14 +67,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BusConfigError as err:
         p.error(str(err))
     if chosen.clock is not None and not args.lockstep:
-        p.error(f"--composition {chosen.name}: its {chosen.clock} is the lockstep clock; add --lockstep")
+        p.error(
+            f"--composition {chosen.name}: its {chosen.clock} is the lockstep clock; add --lockstep"
+        )
     if chosen.clock is not None and "transport/shared_memory/enabled" not in settings.extra:
         # With the clock inside, every lockstep hand-off is in memory: the bus carries this
         # process's messages only to observers (recorder, console). Through shared memory they
         # live in this process's segments, which go with it when the run stops it first, and a
         # recorder a few ticks behind then lost the last ones (7 org/state of 377 ticks, on a
         # loaded host). Copied onto the link instead, they survive the exit.
-        settings = replace(settings, extra={**settings.extra, "transport/shared_memory/enabled": "false"})
+        settings = replace(
+            settings, extra={**settings.extra, "transport/shared_memory/enabled": "false"}
+        )
     options: dict[str, Any] = {}
     for member in chosen.members:  # every member's options checked before the bus is opened
         module, own = node_module(member), member_args(args, member)
@@ -78,8 +89,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         except (ValueError, FileNotFoundError) as err:
             print(f"{PROG}: error: {member}: {err}", file=sys.stderr)
             return EXIT_USAGE
-    composite = Composite(chosen.name, chosen.local, robot=args.robot, settings=settings,
-                          time_mode=time_mode_from_args(args), lockstep_timeout_s=args.lockstep_timeout)
+    composite = Composite(
+        chosen.name,
+        chosen.local,
+        robot=args.robot,
+        settings=settings,
+        time_mode=time_mode_from_args(args),
+        lockstep_timeout_s=args.lockstep_timeout,
+    )
     try:
         composite.open()
     except Exception as err:  # zenoh raises its own ZError
@@ -89,13 +106,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         return _run(chosen, composite, options, log)
 
 
-def _run(chosen: Composition, composite: Composite, options: dict[str, Any], log: logging.Logger) -> int:
+def _run(
+    chosen: Composition, composite: Composite, options: dict[str, Any], log: logging.Logger
+) -> int:
     cleanups: list[Callable[[], None]] = []
     clock: OwnLoop | None = None
     try:
         for member in chosen.members:
             # the clock is a node on the wall clock, as the simulator's own process is
-            node = composite.member(member, time_mode=TimeMode.WALL if member == chosen.clock else None).open()
+            node = composite.member(
+                member, time_mode=TimeMode.WALL if member == chosen.clock else None
+            ).open()
             try:
                 built = node_module(member).build(node, options[member])
             except (ValueError, FileNotFoundError) as err:
@@ -106,8 +127,16 @@ def _run(chosen: Composition, composite: Composite, options: dict[str, Any], log
                 cleanups.append(built.close)
             elif callable(built):
                 cleanups.append(built)
-        log.info("running", extra={"fields": {"robot": composite.robot, "time": composite.time_mode.value,
-                                              "members": ",".join(chosen.members)}})
+        log.info(
+            "running",
+            extra={
+                "fields": {
+                    "robot": composite.robot,
+                    "time": composite.time_mode.value,
+                    "members": ",".join(chosen.members),
+                }
+            },
+        )
         composite.run(clock)
         return 0
     finally:

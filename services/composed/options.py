@@ -25,17 +25,23 @@ def prefixed(member: str, argv: tuple[str, ...] | list[str]) -> tuple[str, ...]:
 class _Prefixed:
     """Stands in for the parser in a member's ``add_arguments``: each option under its prefix."""
 
-    def __init__(self, group: argparse._ArgumentGroup | argparse._MutuallyExclusiveGroup, member: str):
+    def __init__(
+        self, group: argparse._ArgumentGroup | argparse._MutuallyExclusiveGroup, member: str
+    ):
         self.group, self.member = group, member
 
     def add_mutually_exclusive_group(self, **kw: Any) -> _Prefixed:
         return _Prefixed(self.group.add_mutually_exclusive_group(**kw), self.member)  # type: ignore[arg-type]
 
     def add_argument(self, *flags: str, **kw: Any) -> argparse.Action:
-        dest = kw.pop("dest", None) or next(f for f in flags if f.startswith("--"))[2:].replace("-", "_")
+        dest = kw.pop("dest", None) or next(f for f in flags if f.startswith("--"))[2:].replace(
+            "-", "_"
+        )
         if kw.get("action") not in ("store_true", "store_false", "count"):
             kw.setdefault("metavar", dest.upper())
-        return self.group.add_argument(*prefixed(self.member, flags), dest=f"{self.member}{_SEP}{dest}", **kw)
+        return self.group.add_argument(
+            *prefixed(self.member, flags), dest=f"{self.member}{_SEP}{dest}", **kw
+        )
 
 
 def add_member_arguments(parser: argparse.ArgumentParser, members: tuple[str, ...]) -> None:

@@ -47,8 +47,8 @@ from nad.sim.colors import BGR
 MAX_FRAMES = 40
 MAX_FRAME_PIXELS = 1280 * 960
 MAX_MARKS = 400
-CLICK_HALF = 4       # a click marks the 9 x 9 px square around it (clipped to the frame)
-THUMB_WIDTH = 320    # mask pictures wider than this are scaled down
+CLICK_HALF = 4  # a click marks the 9 x 9 px square around it (clipped to the frame)
+THUMB_WIDTH = 320  # mask pictures wider than this are scaled down
 MARKS_FILE = "marks.toml"
 FRAMES_DIR = "frames"
 SAVE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,79}\.toml")
@@ -80,8 +80,9 @@ class Calibration:
     """One calibration session over a folder (created at the first grab when it does not exist;
     None: a new temporary folder, named in the state and the log)."""
 
-    def __init__(self, base: VisionConfig, folder: Path | None = None,
-                 base_path: str | None = None):
+    def __init__(
+        self, base: VisionConfig, folder: Path | None = None, base_path: str | None = None
+    ):
         self.base, self.base_path = base, base_path
         self._folder = folder.resolve() if folder is not None else None
         self._lock = threading.Lock()
@@ -92,7 +93,7 @@ class Calibration:
         self._fits = 0
         self._result: _Result | None = None
         self._floor: FloorModel | None = None  # the plain floor shown last (show in turn)
-        self._shown: list[str] = []            # what was shown, in order
+        self._shown: list[str] = []  # what was shown, in order
         self.colors = [{"name": c.name, "kind": c.kind} for c in base.colors]
         self._names = {c["name"] for c in self.colors} | {FLOOR}
         if self._folder is not None:
@@ -117,32 +118,44 @@ class Calibration:
         if folder.exists() and not folder.is_dir():
             raise MarksError(f"--calibration-dir {folder}: not a folder")
         frames_dir = folder / FRAMES_DIR
-        if frames_dir.is_dir() and any(f.suffix.lower() in IMAGE_SUFFIXES for f in frames_dir.iterdir()):
+        if frames_dir.is_dir() and any(
+            f.suffix.lower() in IMAGE_SUFFIXES for f in frames_dir.iterdir()
+        ):
             frames = read_sources([frames_dir])
             if len(frames) > MAX_FRAMES:
-                raise MarksError(f"{frames_dir}: {len(frames)} frames, more than the console's "
-                                 f"{MAX_FRAMES}; use nad vision calibrate in the terminal")
+                raise MarksError(
+                    f"{frames_dir}: {len(frames)} frames, more than the console's "
+                    f"{MAX_FRAMES}; use nad vision calibrate in the terminal"
+                )
             for name, image in frames:
                 if image.shape[0] * image.shape[1] > MAX_FRAME_PIXELS:
-                    raise MarksError(f"{name}: {image.shape[1]}x{image.shape[0]} px, more than "
-                                     f"the console's {MAX_FRAME_PIXELS} px a frame")
+                    raise MarksError(
+                        f"{name}: {image.shape[1]}x{image.shape[0]} px, more than "
+                        f"the console's {MAX_FRAME_PIXELS} px a frame"
+                    )
                 self._hashes[_digest(image)] = name
                 self._frames.append((name, image.shape[:2]))
         marks_path = folder / MARKS_FILE
         if marks_path.exists():
             marks = load_marks(marks_path)
             if len(marks) > MAX_MARKS:
-                raise MarksError(f"{marks_path}: {len(marks)} marks, more than the console's "
-                                 f"{MAX_MARKS}; use nad vision calibrate in the terminal")
+                raise MarksError(
+                    f"{marks_path}: {len(marks)} marks, more than the console's "
+                    f"{MAX_MARKS}; use nad vision calibrate in the terminal"
+                )
             pairs = [(name, np.zeros((*shape, 1), np.uint8)) for name, shape in self._frames]
             frame_index(marks, pairs, str(marks_path))  # every mark on a frame of the folder
             unknown = sorted({m.color for m in marks} - self._names)
             if unknown:
-                raise MarksError(f"{marks_path}: colour {unknown[0]!r} is not one of the vision "
-                                 f"configuration's ({', '.join(sorted(self._names))})")
+                raise MarksError(
+                    f"{marks_path}: colour {unknown[0]!r} is not one of the vision "
+                    f"configuration's ({', '.join(sorted(self._names))})"
+                )
             by_number = [name for name, _ in self._frames]
-            self._marks = [Mark(by_number[m.frame] if isinstance(m.frame, int) else m.frame,
-                                m.color, m.rect) for m in marks]
+            self._marks = [
+                Mark(by_number[m.frame] if isinstance(m.frame, int) else m.frame, m.color, m.rect)
+                for m in marks
+            ]
 
     def _write_marks(self) -> None:
         folder = self._ensure_folder()
@@ -161,14 +174,23 @@ class Calibration:
         return {
             "folder": folder,
             "marks_file": str(self._folder / MARKS_FILE) if self._folder else None,
-            "colors": self.colors, "floor": FLOOR, "base": self.base_path,
-            "limits": {"frames": MAX_FRAMES, "marks": MAX_MARKS, "frame_pixels": MAX_FRAME_PIXELS,
-                       "click": 2 * CLICK_HALF + 1},
-            "frames": [{"index": i, "name": Path(name).name, "width": shape[1], "height": shape[0]}
-                       for i, (name, shape) in enumerate(self._frames)],
-            "marks": [{"index": k, "frame": index[str(m.frame)], "color": m.color,
-                       "rect": list(m.rect)}
-                      for k, m in enumerate(self._marks)],
+            "colors": self.colors,
+            "floor": FLOOR,
+            "base": self.base_path,
+            "limits": {
+                "frames": MAX_FRAMES,
+                "marks": MAX_MARKS,
+                "frame_pixels": MAX_FRAME_PIXELS,
+                "click": 2 * CLICK_HALF + 1,
+            },
+            "frames": [
+                {"index": i, "name": Path(name).name, "width": shape[1], "height": shape[0]}
+                for i, (name, shape) in enumerate(self._frames)
+            ],
+            "marks": [
+                {"index": k, "frame": index[str(m.frame)], "color": m.color, "rect": list(m.rect)}
+                for k, m in enumerate(self._marks)
+            ],
             "fit": None if r is None else self._fit_summary(r),
             "showing": {"floor": self._floor is not None, "shown": list(self._shown)},
             "terminal": self._terminal_command(),
@@ -178,19 +200,33 @@ class Calibration:
         if self._folder is None:
             return None
         base = f" --base {self.base_path}" if self.base_path else ""
-        return (f"nad vision calibrate {self._folder / FRAMES_DIR} --marks "
-                f"{self._folder / MARKS_FILE} --out my-camera.toml{base}")
+        return (
+            f"nad vision calibrate {self._folder / FRAMES_DIR} --marks "
+            f"{self._folder / MARKS_FILE} --out my-camera.toml{base}"
+        )
 
     def _fit_summary(self, r: _Result) -> dict[str, Any]:
-        out: dict[str, Any] = {"number": r.number, "current": r.version == self._version,
-                               "ok": r.fit is not None}
+        out: dict[str, Any] = {
+            "number": r.number,
+            "current": r.version == self._version,
+            "ok": r.fit is not None,
+        }
         if r.fit is None:
             out.update(refused=r.refused, colors=list(r.refused_colors))
         else:
-            out.update(lines=r.fit.lines(), kept=r.fit.kept,
-                       colors=[{"name": n, "pixels": r.fit.pixels.get(n),
-                                "recall": r.fit.recall.get(n), "frames": len(pics)}
-                               for n, pics in r.masks.items()])
+            out.update(
+                lines=r.fit.lines(),
+                kept=r.fit.kept,
+                colors=[
+                    {
+                        "name": n,
+                        "pixels": r.fit.pixels.get(n),
+                        "recall": r.fit.recall.get(n),
+                        "frames": len(pics),
+                    }
+                    for n, pics in r.masks.items()
+                ],
+            )
         return out
 
     def frame_png(self, index: int) -> bytes:
@@ -214,8 +250,11 @@ class Calibration:
         if isinstance(index, bool) or not isinstance(index, int):
             raise CalibrationInputError(f"field 'frame' is {index!r}; allowed: a frame number")
         if not 0 <= index < len(self._frames):
-            raise CalibrationInputError(f"field 'frame' is {index}; allowed: 0..{len(self._frames) - 1} "
-                                        f"({len(self._frames)} frames grabbed)", 404)
+            raise CalibrationInputError(
+                f"field 'frame' is {index}; allowed: 0..{len(self._frames) - 1} "
+                f"({len(self._frames)} frames grabbed)",
+                404,
+            )
         return self._frames[index]
 
     # ---- changes ----------------------------------------------------------------------------
@@ -235,18 +274,21 @@ class Calibration:
             raise CalibrationInputError("a JSON object {color} is needed (and nothing else)")
         color = body["color"]
         if color not in self._names:
-            raise CalibrationInputError(f"field 'color' is {color!r}; allowed: "
-                                        f"{', '.join(sorted(self._names))}")
+            raise CalibrationInputError(
+                f"field 'color' is {color!r}; allowed: {', '.join(sorted(self._names))}"
+            )
         _check_frame(image)
         assert image is not None
         with self._lock:
             model = floor_model(image) if color == FLOOR else self._floor
             if model is None:
-                raise CalibrationInputError("show the plain floor first: the colours are found "
-                                            "against it", 409)
+                raise CalibrationInputError(
+                    "show the plain floor first: the colours are found against it", 409
+                )
             try:
-                found, pixels = floor_marks(0, image) if color == FLOOR else \
-                    color_marks(model, color, 0, image)
+                found, pixels = (
+                    floor_marks(0, image) if color == FLOOR else color_marks(model, color, 0, image)
+                )
             except ShowError as err:
                 raise CalibrationInputError(str(err).replace(" in frame 0", ""), 422) from None
             if len(self._marks) + len(found) > MAX_MARKS:
@@ -257,23 +299,37 @@ class Calibration:
             if color == FLOOR:
                 self._floor = model
             self._shown.append(color)
-            return {**self._state(), "grabbed": self._index_of(name),
-                    "shown": {"color": color, "pixels": pixels, "marks": len(found)}}
+            return {
+                **self._state(),
+                "grabbed": self._index_of(name),
+                "shown": {"color": color, "pixels": pixels, "marks": len(found)},
+            }
 
     def _keep(self, image: np.ndarray) -> str:
         """Write ``image`` as the next frame file of the folder (under the lock): its path."""
         if len(self._frames) >= MAX_FRAMES:
-            raise CalibrationInputError(f"{MAX_FRAMES} frames grabbed, the most a session "
-                                        "keeps: fit, or remove frames from the folder", 409)
+            raise CalibrationInputError(
+                f"{MAX_FRAMES} frames grabbed, the most a session "
+                "keeps: fit, or remove frames from the folder",
+                409,
+            )
         digest = _digest(image)
         if digest in self._hashes:
-            raise CalibrationInputError(f"this frame is already grabbed (frame "
-                                        f"{self._index_of(self._hashes[digest])}): is the "
-                                        "camera still running?", 409)
+            raise CalibrationInputError(
+                f"this frame is already grabbed (frame "
+                f"{self._index_of(self._hashes[digest])}): is the "
+                "camera still running?",
+                409,
+            )
         folder = self._ensure_folder()
-        number = 1 + max((int(m.group(1)) for name, _ in self._frames
-                          if (m := re.fullmatch(r"frame_(\d+)\.png", Path(name).name))),
-                         default=-1)
+        number = 1 + max(
+            (
+                int(m.group(1))
+                for name, _ in self._frames
+                if (m := re.fullmatch(r"frame_(\d+)\.png", Path(name).name))
+            ),
+            default=-1,
+        )
         path = folder / FRAMES_DIR / f"frame_{number:04d}.png"
         if not cv2.imwrite(str(path), image):
             raise CalibrationInputError(f"cannot write {path}", 500)
@@ -293,12 +349,14 @@ class Calibration:
             raise CalibrationInputError("a JSON object {frame, color, rect | point} is needed")
         unknown = sorted(set(body) - {"frame", "color", "rect", "point"})
         if unknown:
-            raise CalibrationInputError(f"unknown field {unknown[0]!r}; allowed: frame, color, "
-                                        "rect, point")
+            raise CalibrationInputError(
+                f"unknown field {unknown[0]!r}; allowed: frame, color, rect, point"
+            )
         color = body.get("color")
         if color not in self._names:
-            raise CalibrationInputError(f"field 'color' is {color!r}; allowed: "
-                                        f"{', '.join(sorted(self._names))}")
+            raise CalibrationInputError(
+                f"field 'color' is {color!r}; allowed: {', '.join(sorted(self._names))}"
+            )
         with self._lock:
             name, (h, w) = self._frame(body.get("frame"))
             rect = _rect(body, w, h)
@@ -312,10 +370,14 @@ class Calibration:
         """``{"index": K}``: the K-th mark of the state's list goes."""
         index = body.get("index") if isinstance(body, dict) else None
         with self._lock:
-            if isinstance(index, bool) or not isinstance(index, int) \
-                    or not 0 <= index < len(self._marks):
-                raise CalibrationInputError(f"field 'index' is {index!r}; allowed: a mark number "
-                                            f"0..{len(self._marks) - 1}")
+            if (
+                isinstance(index, bool)
+                or not isinstance(index, int)
+                or not 0 <= index < len(self._marks)
+            ):
+                raise CalibrationInputError(
+                    f"field 'index' is {index!r}; allowed: a mark number 0..{len(self._marks) - 1}"
+                )
             del self._marks[index]
             self._write_marks()
             return self._state()
@@ -338,15 +400,20 @@ class Calibration:
         a refusal is a result (its text and colours), not an error."""
         with self._lock:
             if not self._marks:
-                raise CalibrationInputError("nothing is marked yet: grab a frame and mark each "
-                                            "colour (and some plain floor) on it", 409)
+                raise CalibrationInputError(
+                    "nothing is marked yet: grab a frame and mark each "
+                    "colour (and some plain floor) on it",
+                    409,
+                )
             folder = self._ensure_folder()
             marks_path = folder / MARKS_FILE
             try:
                 frames = read_sources([name for name, _ in self._frames])
                 by_frame = frame_index(load_marks(marks_path), frames, str(marks_path))
             except MarksError as err:
-                raise CalibrationInputError(f"the folder's files cannot be used: {err}", 409) from None
+                raise CalibrationInputError(
+                    f"the folder's files cannot be used: {err}", 409
+                ) from None
             images = [image for _, image in frames]
             self._fits += 1
             result = _Result(self._version, self._fits, None)
@@ -364,16 +431,19 @@ class Calibration:
         not choose where on disk the console writes); its path and the command that uses it."""
         name = body.get("name", DEFAULT_SAVE) if isinstance(body, dict) else None
         if not isinstance(name, str) or not SAVE_NAME.fullmatch(name) or name == MARKS_FILE:
-            raise CalibrationInputError(f"field 'name' is {name!r}; allowed: a file name ending "
-                                        f"in .toml (letters, digits, . _ -), not {MARKS_FILE}; it "
-                                        "is written into the calibration folder")
+            raise CalibrationInputError(
+                f"field 'name' is {name!r}; allowed: a file name ending "
+                f"in .toml (letters, digits, . _ -), not {MARKS_FILE}; it "
+                "is written into the calibration folder"
+            )
         with self._lock:
             r = self._result
             if r is None or r.fit is None:
                 raise CalibrationInputError("no successful fit to save: fit first", 409)
             if r.version != self._version:
-                raise CalibrationInputError("the frames or marks changed since the last fit: "
-                                            "fit again before saving", 409)
+                raise CalibrationInputError(
+                    "the frames or marks changed since the last fit: fit again before saving", 409
+                )
             path = self._ensure_folder() / name
             path.write_text(r.fit.toml(r.fit.kept), encoding="utf-8")
             return {**self._state(), "saved": str(path), "command": f"nad-vision --config {path}"}
@@ -382,12 +452,16 @@ class Calibration:
 def _check_frame(image: np.ndarray | None) -> None:
     """A camera frame the session can keep (there is one, within the size bound)."""
     if image is None:
-        raise CalibrationInputError("no camera frame yet: is nad-camera (or the simulator) "
-                                    "publishing camera/image?", 409)
+        raise CalibrationInputError(
+            "no camera frame yet: is nad-camera (or the simulator) publishing camera/image?", 409
+        )
     h, w = image.shape[:2]
     if h * w > MAX_FRAME_PIXELS:
-        raise CalibrationInputError(f"the camera frame is {w}x{h} px, more than the console's "
-                                    f"{MAX_FRAME_PIXELS} px a frame: grab with nad vision grab", 409)
+        raise CalibrationInputError(
+            f"the camera frame is {w}x{h} px, more than the console's "
+            f"{MAX_FRAME_PIXELS} px a frame: grab with nad vision grab",
+            409,
+        )
 
 
 def _digest(image: np.ndarray) -> str:
@@ -418,13 +492,16 @@ def _rect(body: dict[str, Any], w: int, h: int) -> tuple[int, int, int, int]:
         raise CalibrationInputError(f"field 'rect' is {r!r}; allowed: [x, y, w, h]")
     x, y, rw, rh = (_int(v, "rect") for v in r)
     if x < 0 or y < 0 or rw < 1 or rh < 1 or x + rw > w or y + rh > h:
-        raise CalibrationInputError(f"field 'rect' is [{x}, {y}, {rw}, {rh}]: not inside the "
-                                    f"{w}x{h} frame (x, y >= 0, w, h >= 1)")
+        raise CalibrationInputError(
+            f"field 'rect' is [{x}, {y}, {rw}, {rh}]: not inside the "
+            f"{w}x{h} frame (x, y >= 0, w, h >= 1)"
+        )
     return x, y, rw, rh
 
 
-def _mask_pictures(result: Fit, images: list[np.ndarray],
-                   by_frame: dict[int, list[Mark]]) -> dict[str, list[bytes]]:
+def _mask_pictures(
+    result: Fit, images: list[np.ndarray], by_frame: dict[int, list[Mark]]
+) -> dict[str, list[bytes]]:
     """Per colour of the fitted configuration, per frame: the frame dimmed to grey with the
     colour's mask painted in its colour, and that colour's marks outlined in white."""
     seen = run_frames(result.config, images)
@@ -444,7 +521,9 @@ def _mask_pictures(result: Fit, images: list[np.ndarray],
                     cv2.rectangle(picture, (x, y), (x + w - 1, y + h - 1), (255, 255, 255), 1)
             if picture.shape[1] > THUMB_WIDTH:
                 scale = THUMB_WIDTH / picture.shape[1]
-                picture = cv2.resize(picture, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA)
+                picture = cv2.resize(
+                    picture, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA
+                )
             ok, png = cv2.imencode(".png", picture)
             pictures.append(png.tobytes() if ok else b"")
         out[spec.name] = pictures

@@ -15,14 +15,22 @@ from nad.bus_schemas import CameraImage, Detections
 def jpeg_b64(img: CameraImage, quality: int = 85) -> str | None:
     """The frame as base64 JPEG, or None when its size does not match its data."""
     channels = 1 if img.encoding == "mono8" else 3
-    if img.width <= 0 or img.height <= 0 or img.step < img.width * channels \
-            or len(img.data) < img.step * img.height:
+    if (
+        img.width <= 0
+        or img.height <= 0
+        or img.step < img.width * channels
+        or len(img.data) < img.step * img.height
+    ):
         return None
-    rows = np.frombuffer(img.data, np.uint8, count=img.step * img.height).reshape(img.height, img.step)
-    pixels = rows[:, :img.width * channels].reshape(img.height, img.width, channels)
+    rows = np.frombuffer(img.data, np.uint8, count=img.step * img.height).reshape(
+        img.height, img.step
+    )
+    pixels = rows[:, : img.width * channels].reshape(img.height, img.width, channels)
     if img.encoding == "rgb8":
         pixels = pixels[:, :, ::-1]
-    ok, buf = cv2.imencode(".jpg", np.ascontiguousarray(pixels), [cv2.IMWRITE_JPEG_QUALITY, quality])
+    ok, buf = cv2.imencode(
+        ".jpg", np.ascontiguousarray(pixels), [cv2.IMWRITE_JPEG_QUALITY, quality]
+    )
     return base64.b64encode(buf.tobytes()).decode() if ok else None
 
 
@@ -33,9 +41,15 @@ def overlay(det: Detections, img: CameraImage | None) -> list[dict[str, Any]]:
     for d in det.detections:
         if not d.visible:
             continue
-        item: dict[str, Any] = {"color": d.color, "kind": d.kind, "role": d.role,
-                                "distance": round(d.distance, 3), "angle": round(d.angle, 4),
-                                "area": round(d.area, 5), "at_bottom": d.at_bottom}
+        item: dict[str, Any] = {
+            "color": d.color,
+            "kind": d.kind,
+            "role": d.role,
+            "distance": round(d.distance, 3),
+            "angle": round(d.angle, 4),
+            "area": round(d.area, 5),
+            "at_bottom": d.at_bottom,
+        }
         if img is not None:
             cam, w, h = img.camera, img.width, img.height
             item["x"] = round(cam.cx - cam.fx * math.tan(d.angle), 1)  # angle left-positive

@@ -9,9 +9,14 @@ from nad.services.runtime.service import run_service
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("console", help="the operator console: a web page to set goals and watch the network",
-                       description=DESCRIPTION, parents=[make_parser("nad console")], add_help=False,
-                       conflict_handler="resolve")
+    p = sub.add_parser(
+        "console",
+        help="the operator console: a web page to set goals and watch the network",
+        description=DESCRIPTION,
+        parents=[make_parser("nad console")],
+        add_help=False,
+        conflict_handler="resolve",
+    )
     p.set_defaults(func=lambda args: _run(p, args))
 
 

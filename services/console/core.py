@@ -30,11 +30,11 @@ from nad.services.console.health import BusHealth
 from nad.services.console.states import classify_all
 
 CHANNELS = ("state", "behaviors", "goal", "camera", "world", "memory", "health", "fields")
-MAX_INTERVALS = 600     # Gantt bars kept (oldest closed ones go first)
-MAX_TRAIL = 4000        # trail points kept
-TRAIL_STEP = 0.005      # m between trail points
-TRUTH_FRESH_S = 2.0     # sim/truth this recent wins over odometry
-ORG_FRESH_S = 2.0       # org/state this recent means an organization (or a replay) is publishing
+MAX_INTERVALS = 600  # Gantt bars kept (oldest closed ones go first)
+MAX_TRAIL = 4000  # trail points kept
+TRAIL_STEP = 0.005  # m between trail points
+TRUTH_FRESH_S = 2.0  # sim/truth this recent wins over odometry
+ORG_FRESH_S = 2.0  # org/state this recent means an organization (or a replay) is publishing
 GOAL_HISTORY = 30
 
 
@@ -43,7 +43,7 @@ class Cursor:
     """What one client has been sent."""
 
     versions: dict[str, int] = field(default_factory=dict)
-    trail: tuple[int, int] = (-1, 0)   # (epoch, points sent)
+    trail: tuple[int, int] = (-1, 0)  # (epoch, points sent)
     skipped_states: int = 0
 
 
@@ -55,8 +55,14 @@ class ConsoleCore:
     """The console's state without I/O: the newest message of every watched key, bus health and
     liveliness, and the versioned channels the web page polls."""
 
-    def __init__(self, network: dict[str, Any], *, replay: bool = False,
-                 endpoints: tuple[str, ...] = (), clock=time.time):
+    def __init__(
+        self,
+        network: dict[str, Any],
+        *,
+        replay: bool = False,
+        endpoints: tuple[str, ...] = (),
+        clock=time.time,
+    ):
         self.network = network
         self.replay = replay
         self.clock = clock
@@ -115,7 +121,7 @@ class ConsoleCore:
                     self.intervals.append(bar)
             if len(self.intervals) > MAX_INTERVALS:
                 closed = [b for b in self.intervals if b["end"] is not None]
-                drop = {id(b) for b in closed[:len(self.intervals) - MAX_INTERVALS]}
+                drop = {id(b) for b in closed[: len(self.intervals) - MAX_INTERVALS]}
                 self.intervals = [b for b in self.intervals if id(b) not in drop]
             self._bump("behaviors")
 
@@ -128,8 +134,13 @@ class ConsoleCore:
     def on_goal_status(self, msg: GoalStatus) -> None:
         with self._lock:
             self._seen("org/goal/status")
-            entry = {"goal": msg.goal, "params": dict(msg.params), "state": msg.state,
-                     "step": msg.step, "time": self.clock()}
+            entry = {
+                "goal": msg.goal,
+                "params": dict(msg.params),
+                "state": msg.state,
+                "step": msg.step,
+                "time": self.clock(),
+            }
             self.goals.append(entry)
             self.marks.append({"step": msg.step, "goal": msg.goal, "state": msg.state})
             del self.marks[:-50]
@@ -213,14 +224,19 @@ class ConsoleCore:
     def goal_control(self) -> tuple[bool, str]:
         """Whether the page may set goals, and why not."""
         if self.replay:
-            return False, "replay: goal controls are disabled (the console was started with --replay)"
+            return (
+                False,
+                "replay: goal controls are disabled (the console was started with --replay)",
+            )
         if self.health.live("organization"):
             return True, ""
         gone_at = self.health.alive_since.get("organization", float("-inf"))
         fresh = self.state is not None and self.clock() - self.state_recv < ORG_FRESH_S
         if fresh and self.state_recv > gone_at + 0.5:  # states still coming after it left
-            return False, ("replay: org/state arrives but no organization service is alive "
-                           "(a recording played with nad replay); goal controls are disabled")
+            return False, (
+                "replay: org/state arrives but no organization service is alive "
+                "(a recording played with nad replay); goal controls are disabled"
+            )
         return False, "no organization service is alive: goals cannot be set"
 
     def network_check(self) -> str | None:
@@ -229,16 +245,22 @@ class ConsoleCore:
             return None
         n = self.network["n"]
         if len(self.state.u) != n or len(self.state.m) != n:
-            return (f"org/state has {len(self.state.u)} neurons, the console's network file "
-                    f"{self.network['path']} has {n}: start the console with the organization's --network")
+            return (
+                f"org/state has {len(self.state.u)} neurons, the console's network file "
+                f"{self.network['path']} has {n}: start the console with the organization's --network"
+            )
         if self.state.network and self.state.network != self.network["sha256"]:
-            return (f"org/state comes from network {self.state.network[:12]}, the console shows "
-                    f"{self.network['sha256'][:12]} ({self.network['path']}): labels may not match")
+            return (
+                f"org/state comes from network {self.state.network[:12]}, the console shows "
+                f"{self.network['sha256'][:12]} ({self.network['path']}): labels may not match"
+            )
         return None
 
     def banners(self) -> list[dict[str, str]]:
         problem = self.network_check()
-        return self.health.banners(self.clock()) + ([{"level": "warn", "text": problem}] if problem else [])
+        return self.health.banners(self.clock()) + (
+            [{"level": "warn", "text": problem}] if problem else []
+        )
 
     # ---- frames (web thread) ------------------------------------------------------------------
     def frame(self, cursor: Cursor) -> dict[str, Any] | None:
@@ -270,20 +292,32 @@ class ConsoleCore:
         s = self.state
         if s is None:
             return None
-        return {"step": s.step, "stamp": s.header.stamp, "recv": self.state_recv,
-                "states": classify_all(s.u, s.m),
-                "u": [_r(x, 3) for x in s.u], "m": [_r(x, 3) for x in s.m]}
+        return {
+            "step": s.step,
+            "stamp": s.header.stamp,
+            "recv": self.state_recv,
+            "states": classify_all(s.u, s.m),
+            "u": [_r(x, 3) for x in s.u],
+            "m": [_r(x, 3) for x in s.m],
+        }
 
     def _ch_behaviors(self, _cursor: Cursor) -> dict[str, Any] | None:
         b = self.behaviors
-        return {"step": None if b is None else b.step,
-                "active": [] if b is None else [{"index": a.index, "label": a.label,
-                                                 "activation": _r(a.activation, 3)} for a in b.active],
-                "target_color": None if b is None else b.target_color,
-                "ground_color": None if b is None else b.ground_color,
-                # copies: the page's JSON is written outside the lock, while the node thread
-                # goes on closing bars
-                "intervals": [dict(x) for x in self.intervals], "marks": list(self.marks)}
+        return {
+            "step": None if b is None else b.step,
+            "active": []
+            if b is None
+            else [
+                {"index": a.index, "label": a.label, "activation": _r(a.activation, 3)}
+                for a in b.active
+            ],
+            "target_color": None if b is None else b.target_color,
+            "ground_color": None if b is None else b.ground_color,
+            # copies: the page's JSON is written outside the lock, while the node thread
+            # goes on closing bars
+            "intervals": [dict(x) for x in self.intervals],
+            "marks": list(self.marks),
+        }
 
     def _ch_goal(self, _cursor: Cursor) -> dict[str, Any]:
         return {"history": list(self.goals)}
@@ -292,35 +326,66 @@ class ConsoleCore:
         img, det = self.image, self.detections
         if img is None and det is None:
             return None
-        return {"seq": None if img is None else img.header.seq,
-                "width": None if img is None else img.width,
-                "height": None if img is None else img.height,
-                "detections": [] if det is None else overlay(det, img),
-                "target_color": None if det is None else det.target_color,
-                "ground_color": None if det is None else det.ground_color}
+        return {
+            "seq": None if img is None else img.header.seq,
+            "width": None if img is None else img.width,
+            "height": None if img is None else img.height,
+            "detections": [] if det is None else overlay(det, img),
+            "target_color": None if det is None else det.target_color,
+            "ground_color": None if det is None else det.ground_color,
+        }
 
     def _ch_fields(self, _cursor: Cursor) -> dict[str, Any] | None:
         f = self.fields
         if f is None:
             return None
-        return {"stamp": f.image_stamp, "first_angle": _r(f.first_angle), "step": _r(f.step, 6),
-                "threshold": f.threshold,
-                "fields": [{"color": x.color, "activation": x.activation, "input": x.input,
-                            "peak": x.peak, "held": x.held} for x in f.fields]}
+        return {
+            "stamp": f.image_stamp,
+            "first_angle": _r(f.first_angle),
+            "step": _r(f.step, 6),
+            "threshold": f.threshold,
+            "fields": [
+                {
+                    "color": x.color,
+                    "activation": x.activation,
+                    "input": x.input,
+                    "peak": x.peak,
+                    "held": x.held,
+                }
+                for x in f.fields
+            ],
+        }
 
     def _ch_world(self, cursor: Cursor) -> dict[str, Any] | None:
         epoch, sent = cursor.trail
         start = sent if epoch == self.trail_epoch else 0
         cursor.trail = (self.trail_epoch, len(self.trail))
-        base: dict[str, Any] = {"trail_epoch": self.trail_epoch, "trail_start": start,
-                                "trail": self.trail[start:], "source": self._trail_source or None}
+        base: dict[str, Any] = {
+            "trail_epoch": self.trail_epoch,
+            "trail_start": start,
+            "trail": self.trail[start:],
+            "source": self._trail_source or None,
+        }
         t, o = self.truth, self.odometry
         if self._trail_source == "truth" and t is not None:
-            base.update(robot={"x": _r(t.robot.x), "y": _r(t.robot.y), "theta": _r(t.robot.theta)},
-                        bricks=[{"name": b.name, "color": b.color, "x": _r(b.pose.x), "y": _r(b.pose.y),
-                                 "theta": _r(b.pose.theta), "grasped": b.grasped, "patch": b.patch}
-                                for b in t.bricks],
-                        arm=_r(t.arm, 3), opening=_r(t.opening, 3), tick=t.tick)
+            base.update(
+                robot={"x": _r(t.robot.x), "y": _r(t.robot.y), "theta": _r(t.robot.theta)},
+                bricks=[
+                    {
+                        "name": b.name,
+                        "color": b.color,
+                        "x": _r(b.pose.x),
+                        "y": _r(b.pose.y),
+                        "theta": _r(b.pose.theta),
+                        "grasped": b.grasped,
+                        "patch": b.patch,
+                    }
+                    for b in t.bricks
+                ],
+                arm=_r(t.arm, 3),
+                opening=_r(t.opening, 3),
+                tick=t.tick,
+            )
         elif o is not None:
             base.update(robot={"x": _r(o.x), "y": _r(o.y), "theta": _r(o.theta)}, bricks=[])
         else:
@@ -331,16 +396,32 @@ class ConsoleCore:
         m = self.memory
         if m is None:
             return None
-        return {"cell": m.cell, "origin_x": _r(m.origin_x), "origin_y": _r(m.origin_y),
-                "cols": m.cols, "rows": m.rows, "looked": list(m.looked),
-                "sightings": [{"color": s.color, "x": _r(s.x), "y": _r(s.y), "level": _r(s.level, 2)}
-                              for s in m.sightings],
-                "robot": {"x": _r(m.x), "y": _r(m.y), "theta": _r(m.theta)},
-                "searching": m.searching, "attracting": m.attracting,
-                "attraction": _r(m.attraction), "pull": _r(m.pull, 3)}
+        return {
+            "cell": m.cell,
+            "origin_x": _r(m.origin_x),
+            "origin_y": _r(m.origin_y),
+            "cols": m.cols,
+            "rows": m.rows,
+            "looked": list(m.looked),
+            "sightings": [
+                {"color": s.color, "x": _r(s.x), "y": _r(s.y), "level": _r(s.level, 2)}
+                for s in m.sightings
+            ],
+            "robot": {"x": _r(m.x), "y": _r(m.y), "theta": _r(m.theta)},
+            "searching": m.searching,
+            "attracting": m.attracting,
+            "attraction": _r(m.attraction),
+            "pull": _r(m.pull, 3),
+        }
 
     def _ch_health(self, cursor: Cursor) -> dict[str, Any]:
         enabled, reason = self.goal_control()
-        return {**self.health.snapshot(self.clock()), "goal_enabled": enabled, "goal_reason": reason,
-                "banners": self.banners(), "network_problem": self.network_check(),
-                "dropped": self.dropped, "skipped_states": cursor.skipped_states}
+        return {
+            **self.health.snapshot(self.clock()),
+            "goal_enabled": enabled,
+            "goal_reason": reason,
+            "banners": self.banners(),
+            "network_problem": self.network_check(),
+            "dropped": self.dropped,
+            "skipped_states": cursor.skipped_states,
+        }

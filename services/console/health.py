@@ -8,8 +8,16 @@ from typing import Any
 
 from nad.bus_schemas import BridgeStatus
 
-TOPICS = ("org/state", "org/behaviors", "org/goal/status", "camera/image", "vision/detections",
-          "sim/truth", "sensors/odometry", "bridge/status")
+TOPICS = (
+    "org/state",
+    "org/behaviors",
+    "org/goal/status",
+    "camera/image",
+    "vision/detections",
+    "sim/truth",
+    "sensors/odometry",
+    "bridge/status",
+)
 EVENT_TOPICS = ("org/goal/status",)  # sent on change only: silence there is not staleness
 RATE_WINDOW_S = 2.0
 
@@ -24,7 +32,7 @@ class BusHealth:
         self.bridge: BridgeStatus | None = None
         self.connected: bool | None = None
         self.since = now
-        self.alive: dict[str, set[str]] = {}     # service -> zids alive
+        self.alive: dict[str, set[str]] = {}  # service -> zids alive
         self.alive_since: dict[str, float] = {}
 
     def seen(self, topic: str, now: float) -> None:
@@ -58,13 +66,23 @@ class BusHealth:
     def banners(self, now: float) -> list[dict[str, str]]:
         out = []
         if self.connected is False:
-            out.append({"level": "error", "text": f"bus unreachable: no router at "
-                        f"{', '.join(self.endpoints) or 'the configured endpoint'} "
-                        f"for {now - self.since:.0f} s; reconnecting"})
+            out.append(
+                {
+                    "level": "error",
+                    "text": f"bus unreachable: no router at "
+                    f"{', '.join(self.endpoints) or 'the configured endpoint'} "
+                    f"for {now - self.since:.0f} s; reconnecting",
+                }
+            )
         elif self.connected:
             for s in sorted(s for s, z in self.alive.items() if not z):
-                out.append({"level": "warn", "text": f"service {s} is gone "
-                            f"(for {now - self.alive_since.get(s, now):.0f} s)"})
+                out.append(
+                    {
+                        "level": "warn",
+                        "text": f"service {s} is gone "
+                        f"(for {now - self.alive_since.get(s, now):.0f} s)",
+                    }
+                )
         b = self.bridge
         if b is not None and b.state != "ok":
             out.append({"level": "warn", "text": f"bridge {b.state} on {b.port}: {b.message}"})
@@ -76,19 +94,39 @@ class BusHealth:
             recent = [x for x in times if now - x <= RATE_WINDOW_S]
             span = recent[-1] - recent[0] if len(recent) > 2 else 0.0
             hz = (len(recent) - 1) / span if span > 0 else 0.0
-            out.append({"topic": t, "age": round(now - times[-1], 2) if times else None,
-                        "hz": round(hz, 1), "count": self.counts[t], "event": t in EVENT_TOPICS})
+            out.append(
+                {
+                    "topic": t,
+                    "age": round(now - times[-1], 2) if times else None,
+                    "hz": round(hz, 1),
+                    "count": self.counts[t],
+                    "event": t in EVENT_TOPICS,
+                }
+            )
         return out
 
     def snapshot(self, now: float) -> dict[str, Any]:
         b = self.bridge
         return {
             "now": now,
-            "bus": {"connected": self.connected, "endpoints": list(self.endpoints), "since": self.since},
-            "services": [{"name": s, "alive": bool(z), "since": self.alive_since.get(s)}
-                         for s, z in sorted(self.alive.items())],
+            "bus": {
+                "connected": self.connected,
+                "endpoints": list(self.endpoints),
+                "since": self.since,
+            },
+            "services": [
+                {"name": s, "alive": bool(z), "since": self.alive_since.get(s)}
+                for s, z in sorted(self.alive.items())
+            ],
             "topics": self.topic_rates(now),
-            "bridge": None if b is None else {
-                "state": b.state, "port": b.port, "message": b.message, "timeouts": b.timeouts,
-                "errors": b.errors, "reconnects": b.reconnects},
+            "bridge": None
+            if b is None
+            else {
+                "state": b.state,
+                "port": b.port,
+                "message": b.message,
+                "timeouts": b.timeouts,
+                "errors": b.errors,
+                "reconnects": b.reconnects,
+            },
         }

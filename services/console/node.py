@@ -49,10 +49,12 @@ def checked(args: argparse.Namespace) -> ConsoleSettings:
     access = WebAccess.for_server(args.http_host, args.allow_host, args.allow_origin, args.token)
     _, network = load_description(args.network)
     arena = describe_scenario(args.scenario) if args.scenario else None
-    calibration = Calibration(load_vision_config(args.vision_config), args.calibration_dir,
-                              args.vision_config)  # VisionConfigError, MarksError: ValueErrors
-    return ConsoleSettings(args.network, network, arena, args.http_host, args.port, args.replay,
-                           access, calibration)
+    calibration = Calibration(
+        load_vision_config(args.vision_config), args.calibration_dir, args.vision_config
+    )  # VisionConfigError, MarksError: ValueErrors
+    return ConsoleSettings(
+        args.network, network, arena, args.http_host, args.port, args.replay, access, calibration
+    )
 
 
 def _message_only(handler: Callable[[Any], None]) -> Callable[[Any, str], None]:
@@ -64,9 +66,11 @@ def _serving_url(node: Node, sock, settings: ConsoleSettings) -> str:
     """The page's address; a warning when it is served beyond loopback."""
     host, port = sock.getsockname()[:2]
     if not is_loopback(settings.http_host):
-        node.log.warning(f"serving on {settings.http_host}, not only loopback: whoever has the token "
-                         "and reaches this machine on that port can watch the robot and set its goals; "
-                         f"accepted host names: {', '.join(sorted(settings.access.hosts))}")
+        node.log.warning(
+            f"serving on {settings.http_host}, not only loopback: whoever has the token "
+            "and reaches this machine on that port can watch the robot and set its goals; "
+            f"accepted host names: {', '.join(sorted(settings.access.hosts))}"
+        )
     return f"http://{'[' + host + ']' if ':' in host else host}:{port}/"
 
 
@@ -74,31 +78,48 @@ def _say_calibration(server: ConsoleServer) -> None:
     """Where a resumed calibration folder is and what it holds (nothing before a first grab)."""
     calib = server.calibration.state()
     if calib["folder"]:
-        print(f"nad console: calibration in {calib['folder']} ({len(calib['frames'])} frames, "
-              f"{len(calib['marks'])} marks)", flush=True)
+        print(
+            f"nad console: calibration in {calib['folder']} ({len(calib['frames'])} frames, "
+            f"{len(calib['marks'])} marks)",
+            flush=True,
+        )
 
 
 def build(node: Node, settings: ConsoleSettings):
     network, arena = settings.network, settings.arena
     sock = bind(settings.http_host, settings.port)
     core = ConsoleCore(network, replay=settings.replay, endpoints=tuple(node.settings.connect))
-    for suffix, handler in (("org/state", core.on_state), ("org/behaviors", core.on_behaviors),
-                            ("org/goal/status", core.on_goal_status), ("camera/image", core.on_image),
-                            ("vision/detections", core.on_detections),
-                            ("vision/fields", core.on_fields), ("sim/truth", core.on_truth),
-                            ("sensors/odometry", core.on_odometry), ("bridge/status", core.on_bridge),
-                            ("motion/memory", core.on_memory)):
+    for suffix, handler in (
+        ("org/state", core.on_state),
+        ("org/behaviors", core.on_behaviors),
+        ("org/goal/status", core.on_goal_status),
+        ("camera/image", core.on_image),
+        ("vision/detections", core.on_detections),
+        ("vision/fields", core.on_fields),
+        ("sim/truth", core.on_truth),
+        ("sensors/odometry", core.on_odometry),
+        ("bridge/status", core.on_bridge),
+        ("motion/memory", core.on_memory),
+    ):
         node.subscribe(suffix, _message_only(handler))
 
     liveliness = _follow_the_bus(node, core)
 
-    hello = {"network": network, "arena": arena, "palette": PALETTE, "robot": node.robot,
-             "replay": settings.replay, "bus": list(node.settings.connect)}
+    hello = {
+        "network": network,
+        "arena": arena,
+        "palette": PALETTE,
+        "robot": node.robot,
+        "replay": settings.replay,
+        "bus": list(node.settings.connect),
+    }
     server = ConsoleServer(core, hello, _goal_sender(node), settings.access, settings.calibration)
     server.start(sock)
     url = _serving_url(node, sock, settings)
     print(f"nad console: {url}{settings.access.url_suffix()}", flush=True)
-    node.log.info("console serving", extra={"fields": {"url": url, "network": str(settings.network_file)}})
+    node.log.info(
+        "console serving", extra={"fields": {"url": url, "network": str(settings.network_file)}}
+    )
     _say_calibration(server)
 
     def cleanup() -> None:
@@ -114,8 +135,13 @@ def _follow_the_bus(node: Node, core: ConsoleCore):
     every 0.1 s; the liveliness subscriber (undeclared at cleanup)."""
     alive_events: queue.SimpleQueue = queue.SimpleQueue()
     prefix = f"{ALIVE_PREFIX}/{node.robot}/"
-    liveliness = node.require_session().liveliness().declare_subscriber(
-        f"{prefix}*/*", lambda s: alive_events.put((str(s.key_expr), str(s.kind))), history=True)
+    liveliness = (
+        node.require_session()
+        .liveliness()
+        .declare_subscriber(
+            f"{prefix}*/*", lambda s: alive_events.put((str(s.key_expr), str(s.kind))), history=True
+        )
+    )
 
     def housekeeping() -> None:
         while True:
@@ -123,7 +149,7 @@ def _follow_the_bus(node: Node, core: ConsoleCore):
                 key, kind = alive_events.get_nowait()
             except queue.Empty:
                 break
-            parts = key[len(prefix):].split("/")
+            parts = key[len(prefix) :].split("/")
             if len(parts) == 2:
                 core.on_alive(parts[0], parts[1], alive=not kind.endswith("DELETE"))
         info = node.require_session().info
@@ -143,7 +169,11 @@ def _goal_sender(node: Node) -> Callable[[GoalRequest], dict[str, Any]]:
         except (TimeoutError, RuntimeError, MalformedMessage) as err:
             return {"accepted": False, "message": str(err)}
         node.log.info(("accepted: " if reply.accepted else "rejected: ") + reply.message)
-        return {"accepted": reply.accepted, "message": reply.message, "goal": reply.goal,
-                "params": dict(reply.params)}
+        return {
+            "accepted": reply.accepted,
+            "message": reply.message,
+            "goal": reply.goal,
+            "params": dict(reply.params),
+        }
 
     return send_goal

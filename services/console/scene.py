@@ -22,10 +22,24 @@ def describe_scenario(path_or_name: str | Path) -> dict[str, Any]:
     """A bad name or file raises ValueError / FileNotFoundError with the simulator's message."""
     s = load_scenario(path_or_name)
     return {
-        "name": s.name, "width": s.arena.width, "depth": s.arena.depth,
-        "patches": [{"name": p.name, "color": p.color, "polygon": [list(v) for v in p.polygon]}
-                    for p in s.patches],
-        "obstacles": [{"name": o.name, "shape": o.shape, "x": o.x, "y": o.y, "theta": o.theta,
-                       "length": o.length, "width": o.width, "radius": o.radius}
-                      for o in s.obstacles],
+        "name": s.name,
+        "width": s.arena.width,
+        "depth": s.arena.depth,
+        "patches": [
+            {"name": p.name, "color": p.color, "polygon": [list(v) for v in p.polygon]}
+            for p in s.patches
+        ],
+        "obstacles": [
+            {
+                "name": o.name,
+                "shape": o.shape,
+                "x": o.x,
+                "y": o.y,
+                "theta": o.theta,
+                "length": o.length,
+                "width": o.width,
+                "radius": o.radius,
+            }
+            for o in s.obstacles
+        ],
     }

@@ -37,7 +37,7 @@ from nad.services.vision.config import VisionConfig
 from nad.services.vision.core import image_from_message
 
 STATIC = Path(__file__).parent / "static"
-POLL_S = 0.01        # how often a client's sender looks for news
+POLL_S = 0.01  # how often a client's sender looks for news
 ACK_TIMEOUT_S = 2.0  # a page that stops acknowledging (hidden tab) still gets a frame this often
 log = logging.getLogger("console")
 
@@ -59,7 +59,9 @@ def bind(host: str, port: int) -> socket.socket:
         sock.bind((host, port))
     except OSError as err:
         sock.close()
-        raise ValueError(f"--port {port}: cannot listen on {host}:{port} ({err.strerror or err})") from None
+        raise ValueError(
+            f"--port {port}: cannot listen on {host}:{port} ({err.strerror or err})"
+        ) from None
     sock.listen(16)
     sock.setblocking(False)
     return sock
@@ -91,9 +93,16 @@ class AccessGuard:
             await send({"type": "websocket.close", "code": 1008})
             return
         body = f"nad console: {reason}\n".encode()
-        await send({"type": "http.response.start", "status": status,
-                    "headers": [(b"content-type", b"text/plain; charset=utf-8"),
-                                (b"content-length", str(len(body)).encode())]})
+        await send(
+            {
+                "type": "http.response.start",
+                "status": status,
+                "headers": [
+                    (b"content-type", b"text/plain; charset=utf-8"),
+                    (b"content-length", str(len(body)).encode()),
+                ],
+            }
+        )
         await send({"type": "http.response.body", "body": body})
 
 
@@ -102,9 +111,15 @@ class ConsoleServer:
     goal requests and the camera panel's calibration, behind the host, origin and token checks.
     ``announce`` tells the user what a calibration saved (default: the console's output)."""
 
-    def __init__(self, core: ConsoleCore, hello: dict[str, Any], send_goal: GoalSender,
-                 access: WebAccess | None = None, calibration: Calibration | None = None,
-                 announce: Callable[[str], None] | None = None):
+    def __init__(
+        self,
+        core: ConsoleCore,
+        hello: dict[str, Any],
+        send_goal: GoalSender,
+        access: WebAccess | None = None,
+        calibration: Calibration | None = None,
+        announce: Callable[[str], None] | None = None,
+    ):
         self.core, self.hello, self.send_goal = core, hello, send_goal
         self.calibration = calibration or Calibration(VisionConfig.default())
         self.access = access or WebAccess()
@@ -114,23 +129,37 @@ class ConsoleServer:
         self.clients = 0
         self._server: uvicorn.Server | None = None
         self._thread: threading.Thread | None = None
-        self.app = Starlette(routes=[
-            Route("/", self._index),
-            Route("/network.json", self._network),
-            WebSocketRoute("/ws", self._ws),
-            *calibration_routes(self.calibration, self._newest_frame, announce or _announce,
-                                self._refused_request),
-            Mount("/static", StaticFiles(directory=STATIC), name="static"),
-        ])
+        self.app = Starlette(
+            routes=[
+                Route("/", self._index),
+                Route("/network.json", self._network),
+                WebSocketRoute("/ws", self._ws),
+                *calibration_routes(
+                    self.calibration,
+                    self._newest_frame,
+                    announce or _announce,
+                    self._refused_request,
+                ),
+                Mount("/static", StaticFiles(directory=STATIC), name="static"),
+            ]
+        )
         self.asgi = AccessGuard(self.app, self.access, self._refuse)
 
     # ---- lifecycle ------------------------------------------------------------------------
     def start(self, sock: socket.socket) -> None:
-        config = uvicorn.Config(self.asgi, log_level="warning", lifespan="off", ws="websockets-sansio",
-                                timeout_graceful_shutdown=1, ws_ping_interval=5, ws_ping_timeout=10)
+        config = uvicorn.Config(
+            self.asgi,
+            log_level="warning",
+            lifespan="off",
+            ws="websockets-sansio",
+            timeout_graceful_shutdown=1,
+            ws_ping_interval=5,
+            ws_ping_timeout=10,
+        )
         self._server = uvicorn.Server(config)
-        self._thread = threading.Thread(target=self._server.run, kwargs={"sockets": [sock]},
-                                        name="console-web", daemon=True)
+        self._thread = threading.Thread(
+            target=self._server.run, kwargs={"sockets": [sock]}, name="console-web", daemon=True
+        )
         self._thread.start()
 
     def stop(self) -> None:
@@ -213,8 +242,9 @@ class ConsoleServer:
         reply: dict[str, Any]
         enabled, reason = self.core.goal_control()
         try:
-            req = msgspec.convert({k: msg[k] for k in ("action", "goal", "params") if k in msg},
-                                  GoalRequest)
+            req = msgspec.convert(
+                {k: msg[k] for k in ("action", "goal", "params") if k in msg}, GoalRequest
+            )
         except (msgspec.ValidationError, TypeError) as err:
             self._bad(f"bad goal request: {err}")
             reply = {"accepted": False, "message": f"bad goal request from the page: {err}"}
@@ -224,8 +254,14 @@ class ConsoleServer:
             else:
                 reply = await asyncio.to_thread(self.send_goal, req)
         with contextlib.suppress(Exception):
-            await send({"type": "goal_reply", "id": msg.get("id"),
-                        "request": {k: msg.get(k) for k in ("action", "goal", "params")}, **reply})
+            await send(
+                {
+                    "type": "goal_reply",
+                    "id": msg.get("id"),
+                    "request": {k: msg.get(k) for k in ("action", "goal", "params")},
+                    **reply,
+                }
+            )
 
     def _newest_frame(self) -> np.ndarray | None:
         image = self.core.image
@@ -234,7 +270,9 @@ class ConsoleServer:
         try:
             return image_from_message(image)
         except ValueError as err:
-            raise CalibrationInputError(f"the newest camera frame cannot be used: {err}", 409) from None
+            raise CalibrationInputError(
+                f"the newest camera frame cannot be used: {err}", 409
+            ) from None
 
     def _refuse(self, what: str) -> None:
         self.refused += 1

@@ -25,29 +25,55 @@ def make_parser(prog: str = "nad-console") -> argparse.ArgumentParser:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     g = parser.add_argument_group("console")
-    g.add_argument("--port", type=port_number, default=DEFAULT_PORT,
-                   help=f"web port (default {DEFAULT_PORT}; 0 = a free one, printed)")
-    g.add_argument("--listen", dest="http_host", default="127.0.0.1", metavar="HOST",
-                   help="address the web page is served on (default 127.0.0.1: this machine only); "
-                        "any other address (0.0.0.0: every interface) needs --token, since whoever "
-                        "reaches it can set goals (the bus's own listen endpoint is NAD_LISTEN for "
-                        "the console)")
+    g.add_argument(
+        "--port",
+        type=port_number,
+        default=DEFAULT_PORT,
+        help=f"web port (default {DEFAULT_PORT}; 0 = a free one, printed)",
+    )
+    g.add_argument(
+        "--listen",
+        dest="http_host",
+        default="127.0.0.1",
+        metavar="HOST",
+        help="address the web page is served on (default 127.0.0.1: this machine only); "
+        "any other address (0.0.0.0: every interface) needs --token, since whoever "
+        "reaches it can set goals (the bus's own listen endpoint is NAD_LISTEN for "
+        "the console)",
+    )
     web_access.add_arguments(g)
-    g.add_argument("--network", type=Path, default=DEFAULT_NETWORK,
-                   help="the organization's network file (default: the shipped Khepera network)")
-    g.add_argument("--scenario", metavar="NAME|TOML",
-                   help="simulator scenario whose arena (patches, obstacles) to draw")
-    g.add_argument("--replay", action="store_true",
-                   help="watching a recording (nad replay): goal controls disabled")
-    g.add_argument("--calibration-dir", type=Path, metavar="DIR",
-                   help="folder of the camera panel's colour calibration: grabbed frames "
-                        "(DIR/frames/), marks (DIR/marks.toml, the files nad vision calibrate "
-                        "reads) and the fitted TOMLs; an existing one is resumed (default: a new "
-                        "temporary folder, created at the first grab and named on the page and "
-                        "the console's output)")
-    g.add_argument("--vision-config", metavar="TOML",
-                   help="the vision configuration nad-vision runs with: its colours are the ones "
-                        "to mark, and the fit starts from it (default: vision's built-in)")
+    g.add_argument(
+        "--network",
+        type=Path,
+        default=DEFAULT_NETWORK,
+        help="the organization's network file (default: the shipped Khepera network)",
+    )
+    g.add_argument(
+        "--scenario",
+        metavar="NAME|TOML",
+        help="simulator scenario whose arena (patches, obstacles) to draw",
+    )
+    g.add_argument(
+        "--replay",
+        action="store_true",
+        help="watching a recording (nad replay): goal controls disabled",
+    )
+    g.add_argument(
+        "--calibration-dir",
+        type=Path,
+        metavar="DIR",
+        help="folder of the camera panel's colour calibration: grabbed frames "
+        "(DIR/frames/), marks (DIR/marks.toml, the files nad vision calibrate "
+        "reads) and the fitted TOMLs; an existing one is resumed (default: a new "
+        "temporary folder, created at the first grab and named on the page and "
+        "the console's output)",
+    )
+    g.add_argument(
+        "--vision-config",
+        metavar="TOML",
+        help="the vision configuration nad-vision runs with: its colours are the ones "
+        "to mark, and the fit starts from it (default: vision's built-in)",
+    )
 
 
 def port_number(text: str) -> int:

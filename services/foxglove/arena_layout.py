@@ -30,8 +30,12 @@ class ArenaLayout:
 
     def walls(self) -> list[Prism]:
         w, d, t, h = self.width, self.depth, self.wall_thickness, self.wall_height
-        return [box("south", w / 2, -t / 2, h, w + 2 * t, t), box("north", w / 2, d + t / 2, h, w + 2 * t, t),
-                box("west", -t / 2, d / 2, h, t, d), box("east", w + t / 2, d / 2, h, t, d)]
+        return [
+            box("south", w / 2, -t / 2, h, w + 2 * t, t),
+            box("north", w / 2, d + t / 2, h, w + 2 * t, t),
+            box("west", -t / 2, d / 2, h, t, d),
+            box("east", w + t / 2, d / 2, h, t, d),
+        ]
 
 
 def box(name: str, x: float, y: float, height: float, length: float, width: float) -> Prism:
@@ -46,5 +50,12 @@ def layout_from_scenario(name: str) -> ArenaLayout:
     sc = load_scenario(name)
     obstacles = tuple(sc.obstacles)
     patches = tuple(PatchOutline(p.name, p.color, tuple(p.polygon)) for p in sc.patches)
-    return ArenaLayout(sc.arena.width, sc.arena.depth, sc.arena.wall_height, WALL_THICKNESS,
-                       obstacles, patches, {b.name: b.size for b in sc.bricks})
+    return ArenaLayout(
+        sc.arena.width,
+        sc.arena.depth,
+        sc.arena.wall_height,
+        WALL_THICKNESS,
+        obstacles,
+        patches,
+        {b.name: b.size for b in sc.bricks},
+    )

@@ -10,13 +10,19 @@ from nad.services.runtime.service import run_service
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("foxglove", help="serve the live bus to Foxglove (WebSocket, 127.0.0.1:8765)",
-                       description=live.__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = sub.add_parser(
+        "foxglove",
+        help="serve the live bus to Foxglove (WebSocket, 127.0.0.1:8765)",
+        description=live.__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     add_bus_arguments(p)
     live.add_arguments(p)
 
     def run(args: argparse.Namespace) -> int:
         # its own log lines stay off the bus: they would be stamped on the wall clock
-        return run_service("foxglove", p, live.build, args=args, bus_log=False, checked=live.checked)
+        return run_service(
+            "foxglove", p, live.build, args=args, bus_log=False, checked=live.checked
+        )
 
     p.set_defaults(func=run)

@@ -58,11 +58,16 @@ from nad.services.foxglove.geometry import (
 from nad.sim.colors import BGR
 
 WORLD, ROBOT = "world", "robot"
-ROBOT_HEIGHT = 0.03      # m, the body's drawn height
-IR_RANGE = 0.06          # m, how far a ray is drawn for a reading of 0 (nothing seen)
+ROBOT_HEIGHT = 0.03  # m, the body's drawn height
+IR_RANGE = 0.06  # m, how far a ray is drawn for a reading of 0 (nothing seen)
 IR_FULL_SCALE = 1023
-_LEVELS = {"debug": LogLevel.Debug, "info": LogLevel.Info, "warning": LogLevel.Warning,
-           "error": LogLevel.Error, "critical": LogLevel.Fatal}
+_LEVELS = {
+    "debug": LogLevel.Debug,
+    "info": LogLevel.Info,
+    "warning": LogLevel.Warning,
+    "error": LogLevel.Error,
+    "critical": LogLevel.Fatal,
+}
 
 
 def stamp(ns: int) -> Timestamp:
@@ -75,38 +80,64 @@ def color(name: str, alpha: float = 1.0) -> Color:
 
 
 def pose(x: float = 0.0, y: float = 0.0, z: float = 0.0, q: Quat = (0.0, 0.0, 0.0, 1.0)) -> Pose:
-    return Pose(position=Vector3(x=x, y=y, z=z), orientation=Quaternion(x=q[0], y=q[1], z=q[2], w=q[3]))
+    return Pose(
+        position=Vector3(x=x, y=y, z=z), orientation=Quaternion(x=q[0], y=q[1], z=q[2], w=q[3])
+    )
 
 
 def robot_transform(ns: int, x: float, y: float, theta: float) -> FrameTransform:
     """world -> robot, from the ground truth or the odometry pose."""
     qx, qy, qz, qw = yaw_quat(theta)
-    return FrameTransform(timestamp=stamp(ns), parent_frame_id=WORLD, child_frame_id=ROBOT,
-                          translation=Vector3(x=x, y=y, z=0.0),
-                          rotation=Quaternion(x=qx, y=qy, z=qz, w=qw))
+    return FrameTransform(
+        timestamp=stamp(ns),
+        parent_frame_id=WORLD,
+        child_frame_id=ROBOT,
+        translation=Vector3(x=x, y=y, z=0.0),
+        rotation=Quaternion(x=qx, y=qy, z=qz, w=qw),
+    )
 
 
 def camera_transform(ns: int, model: CameraModel, frame_id: str) -> FrameTransform:
     """robot -> camera optical frame, from the camera model's mounting."""
     (x, y, z), (qx, qy, qz, qw) = camera_mount(model.forward, model.height, model.tilt)
-    return FrameTransform(timestamp=stamp(ns), parent_frame_id=ROBOT, child_frame_id=frame_id,
-                          translation=Vector3(x=x, y=y, z=z),
-                          rotation=Quaternion(x=qx, y=qy, z=qz, w=qw))
+    return FrameTransform(
+        timestamp=stamp(ns),
+        parent_frame_id=ROBOT,
+        child_frame_id=frame_id,
+        translation=Vector3(x=x, y=y, z=z),
+        rotation=Quaternion(x=qx, y=qy, z=qz, w=qw),
+    )
 
 
-def calibration(ns: int, model: CameraModel, width: int, height: int, frame_id: str) -> CameraCalibration:
+def calibration(
+    ns: int, model: CameraModel, width: int, height: int, frame_id: str
+) -> CameraCalibration:
     """The pinhole model as CameraCalibration (no distortion: the model has none)."""
     k, r, p = pinhole(model.fx, model.fy, model.cx, model.cy)
     return CameraCalibration(
-        timestamp=stamp(ns), frame_id=frame_id, width=width, height=height,
-        distortion_model="plumb_bob", D=[0.0] * 5, K=k, R=r, P=p)
+        timestamp=stamp(ns),
+        frame_id=frame_id,
+        width=width,
+        height=height,
+        distortion_model="plumb_bob",
+        D=[0.0] * 5,
+        K=k,
+        R=r,
+        P=p,
+    )
 
 
 def raw_image(img: CameraImage) -> RawImage:
     """The frame as foxglove.RawImage, stamped with its own timestamp (as its annotations are)."""
-    return RawImage(timestamp=Timestamp(sec=img.timestamp.sec, nsec=img.timestamp.nsec),
-                    frame_id=img.frame_id, width=img.width, height=img.height, encoding=img.encoding,
-                    step=img.step, data=bytes(img.data))
+    return RawImage(
+        timestamp=Timestamp(sec=img.timestamp.sec, nsec=img.timestamp.nsec),
+        frame_id=img.frame_id,
+        width=img.width,
+        height=img.height,
+        encoding=img.encoding,
+        step=img.step,
+        data=bytes(img.data),
+    )
 
 
 def image_annotations(image_ns: int, dets: Detections, model: CameraModel) -> ImageAnnotations:
@@ -120,21 +151,43 @@ def image_annotations(image_ns: int, dets: Detections, model: CameraModel) -> Im
         u = model.cx - model.fx * math.tan(d.angle)
         v = float(d.bottom_row) if d.bottom_row >= 0 else model.cy
         c = color(d.color)
-        circles.append(CircleAnnotation(timestamp=t, position=Point2(x=u, y=v), diameter=10.0,
-                                        thickness=2.0, outline_color=c, fill_color=color(d.color, 0.3)))
+        circles.append(
+            CircleAnnotation(
+                timestamp=t,
+                position=Point2(x=u, y=v),
+                diameter=10.0,
+                thickness=2.0,
+                outline_color=c,
+                fill_color=color(d.color, 0.3),
+            )
+        )
         role = "" if d.role == "none" else f" ({d.role})"
-        texts.append(TextAnnotation(timestamp=t, position=Point2(x=u + 6, y=v - 6),
-                                    text=f"{d.color}{role} {d.distance:.2f} m", font_size=10.0,
-                                    text_color=c, background_color=Color(r=0, g=0, b=0, a=0.5)))
+        texts.append(
+            TextAnnotation(
+                timestamp=t,
+                position=Point2(x=u + 6, y=v - 6),
+                text=f"{d.color}{role} {d.distance:.2f} m",
+                font_size=10.0,
+                text_color=c,
+                background_color=Color(r=0, g=0, b=0, a=0.5),
+            )
+        )
     return ImageAnnotations(timestamp=t, circles=circles, texts=texts)
 
 
 def log(ns: int, line: LogLine) -> Log:
-    return Log(timestamp=stamp(ns), level=_LEVELS.get(line.level, LogLevel.Unknown),
-               message=line.message, name=line.name, file=line.file, line=line.line)
+    return Log(
+        timestamp=stamp(ns),
+        level=_LEVELS.get(line.level, LogLevel.Unknown),
+        message=line.message,
+        name=line.name,
+        file=line.file,
+        line=line.line,
+    )
 
 
 # ---- scene entities ---------------------------------------------------------------------------
+
 
 def _cube(b: Prism, c: Color, z0: float = 0.0) -> CubePrimitive:
     p = pose(b.x, b.y, z0 + b.height / 2, yaw_quat(b.theta))
@@ -143,8 +196,13 @@ def _cube(b: Prism, c: Color, z0: float = 0.0) -> CubePrimitive:
 
 def _cylinder(b: Prism, c: Color) -> CylinderPrimitive:
     p = pose(b.x, b.y, b.height / 2, yaw_quat(b.theta))
-    return CylinderPrimitive(pose=p, size=Vector3(x=2 * b.radius, y=2 * b.radius, z=b.height),
-                             bottom_scale=1.0, top_scale=1.0, color=c)
+    return CylinderPrimitive(
+        pose=p,
+        size=Vector3(x=2 * b.radius, y=2 * b.radius, z=b.height),
+        bottom_scale=1.0,
+        top_scale=1.0,
+        color=c,
+    )
 
 
 def arena_entity(ns: int, layout: ArenaLayout) -> SceneEntity:
@@ -161,14 +219,35 @@ def arena_entity(ns: int, layout: ArenaLayout) -> SceneEntity:
     triangles = []
     for p in layout.patches:
         pts = [Point3(x=x, y=y, z=0.001) for x, y in p.polygon]
-        triangles.append(TriangleListPrimitive(pose=pose(), points=pts, color=color(p.color),
-                                               indices=triangulate(list(p.polygon))))
-    texts = [TextPrimitive(pose=pose(sum(x for x, _ in p.polygon) / len(p.polygon),
-                                     sum(y for _, y in p.polygon) / len(p.polygon), 0.01),
-                           billboard=True, font_size=12.0, scale_invariant=True,
-                           color=Color(r=0.1, g=0.1, b=0.1, a=1.0), text=p.name) for p in layout.patches]
-    return SceneEntity(timestamp=stamp(ns), frame_id=WORLD, id="arena", cubes=cubes,
-                       cylinders=cylinders, triangles=triangles, texts=texts)
+        triangles.append(
+            TriangleListPrimitive(
+                pose=pose(), points=pts, color=color(p.color), indices=triangulate(list(p.polygon))
+            )
+        )
+    texts = [
+        TextPrimitive(
+            pose=pose(
+                sum(x for x, _ in p.polygon) / len(p.polygon),
+                sum(y for _, y in p.polygon) / len(p.polygon),
+                0.01,
+            ),
+            billboard=True,
+            font_size=12.0,
+            scale_invariant=True,
+            color=Color(r=0.1, g=0.1, b=0.1, a=1.0),
+            text=p.name,
+        )
+        for p in layout.patches
+    ]
+    return SceneEntity(
+        timestamp=stamp(ns),
+        frame_id=WORLD,
+        id="arena",
+        cubes=cubes,
+        cylinders=cylinders,
+        triangles=triangles,
+        texts=texts,
+    )
 
 
 def brick_entities(ns: int, truth: SimTruth, sizes: dict[str, float]) -> list[SceneEntity]:
@@ -176,21 +255,42 @@ def brick_entities(ns: int, truth: SimTruth, sizes: dict[str, float]) -> list[Sc
     out = []
     for b in truth.bricks:
         s = sizes.get(b.name, 0.025)
-        cube = CubePrimitive(pose=pose(b.pose.x, b.pose.y, s / 2, yaw_quat(b.pose.theta)),
-                             size=Vector3(x=s, y=s, z=s), color=color(b.color))
-        out.append(SceneEntity(timestamp=stamp(ns), frame_id=WORLD, id=f"brick/{b.name}", cubes=[cube]))
+        cube = CubePrimitive(
+            pose=pose(b.pose.x, b.pose.y, s / 2, yaw_quat(b.pose.theta)),
+            size=Vector3(x=s, y=s, z=s),
+            color=color(b.color),
+        )
+        out.append(
+            SceneEntity(timestamp=stamp(ns), frame_id=WORLD, id=f"brick/{b.name}", cubes=[cube])
+        )
     return out
 
 
 def robot_entity(ns: int) -> SceneEntity:
     """The body and its heading, locked to the robot frame."""
-    body = CylinderPrimitive(pose=pose(0, 0, ROBOT_HEIGHT / 2),
-                             size=Vector3(x=2 * BODY_RADIUS, y=2 * BODY_RADIUS, z=ROBOT_HEIGHT),
-                             bottom_scale=1.0, top_scale=1.0, color=Color(r=0.25, g=0.25, b=0.3, a=0.9))
-    arrow = ArrowPrimitive(pose=pose(0, 0, ROBOT_HEIGHT + 0.002), shaft_length=0.035, shaft_diameter=0.006,
-                           head_length=0.015, head_diameter=0.014, color=Color(r=1.0, g=0.6, b=0.0, a=1.0))
-    return SceneEntity(timestamp=stamp(ns), frame_id=ROBOT, id="robot", frame_locked=True,
-                       cylinders=[body], arrows=[arrow])
+    body = CylinderPrimitive(
+        pose=pose(0, 0, ROBOT_HEIGHT / 2),
+        size=Vector3(x=2 * BODY_RADIUS, y=2 * BODY_RADIUS, z=ROBOT_HEIGHT),
+        bottom_scale=1.0,
+        top_scale=1.0,
+        color=Color(r=0.25, g=0.25, b=0.3, a=0.9),
+    )
+    arrow = ArrowPrimitive(
+        pose=pose(0, 0, ROBOT_HEIGHT + 0.002),
+        shaft_length=0.035,
+        shaft_diameter=0.006,
+        head_length=0.015,
+        head_diameter=0.014,
+        color=Color(r=1.0, g=0.6, b=0.0, a=1.0),
+    )
+    return SceneEntity(
+        timestamp=stamp(ns),
+        frame_id=ROBOT,
+        id="robot",
+        frame_locked=True,
+        cylinders=[body],
+        arrows=[arrow],
+    )
 
 
 def ir_entity(ns: int, prox: Proximity) -> SceneEntity:
@@ -201,24 +301,48 @@ def ir_entity(ns: int, prox: Proximity) -> SceneEntity:
         r0, r1 = BODY_RADIUS, BODY_RADIUS + IR_RANGE * (1 - near) + 0.003
         ca, sa = math.cos(angle), math.sin(angle)
         pts = [Point3(x=r0 * ca, y=r0 * sa, z=0.01), Point3(x=r1 * ca, y=r1 * sa, z=0.01)]
-        lines.append(LinePrimitive(type=LinePrimitiveLineType.LineList, pose=pose(), thickness=0.002,
-                                   points=pts, color=Color(r=near, g=1 - near, b=0.1, a=0.9)))
+        lines.append(
+            LinePrimitive(
+                type=LinePrimitiveLineType.LineList,
+                pose=pose(),
+                thickness=0.002,
+                points=pts,
+                color=Color(r=near, g=1 - near, b=0.1, a=0.9),
+            )
+        )
     return SceneEntity(timestamp=stamp(ns), frame_id=ROBOT, id="ir", frame_locked=True, lines=lines)
 
 
-def estimate_entity(ns: int, motion: MotionState | None, target_color: str | None,
-                    ground_color: str | None) -> SceneEntity:
+def estimate_entity(
+    ns: int, motion: MotionState | None, target_color: str | None, ground_color: str | None
+) -> SceneEntity:
     """Where motion control believes the target object and ground are (robot frame)."""
     spheres, cylinders = [], []
     if motion is not None and motion.target_distance >= 0:
         d, b = motion.target_distance, motion.target_bearing
-        spheres.append(SpherePrimitive(pose=pose(d * math.cos(b), d * math.sin(b), 0.03),
-                                       size=Vector3(x=0.015, y=0.015, z=0.015),
-                                       color=color(target_color or "", 0.8)))
+        spheres.append(
+            SpherePrimitive(
+                pose=pose(d * math.cos(b), d * math.sin(b), 0.03),
+                size=Vector3(x=0.015, y=0.015, z=0.015),
+                color=color(target_color or "", 0.8),
+            )
+        )
     if motion is not None and motion.ground_distance >= 0:
         d, b = motion.ground_distance, motion.ground_bearing
-        cylinders.append(CylinderPrimitive(pose=pose(d * math.cos(b), d * math.sin(b), 0.003),
-                                           size=Vector3(x=0.03, y=0.03, z=0.004), bottom_scale=1.0,
-                                           top_scale=1.0, color=color(ground_color or "", 0.8)))
-    return SceneEntity(timestamp=stamp(ns), frame_id=ROBOT, id="estimates", frame_locked=True,
-                       spheres=spheres, cylinders=cylinders)
+        cylinders.append(
+            CylinderPrimitive(
+                pose=pose(d * math.cos(b), d * math.sin(b), 0.003),
+                size=Vector3(x=0.03, y=0.03, z=0.004),
+                bottom_scale=1.0,
+                top_scale=1.0,
+                color=color(ground_color or "", 0.8),
+            )
+        )
+    return SceneEntity(
+        timestamp=stamp(ns),
+        frame_id=ROBOT,
+        id="estimates",
+        frame_locked=True,
+        spheres=spheres,
+        cylinders=cylinders,
+    )

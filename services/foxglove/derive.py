@@ -26,12 +26,24 @@ from nad.services.foxglove.arena_layout import ArenaLayout
 
 PREFIX = "foxglove/"
 TF, SCENE, IMAGE, CALIBRATION, ANNOTATIONS, LOG = (
-    PREFIX + n for n in ("tf", "scene", "camera_image", "camera_calibration", "camera_annotations", "log"))
+    PREFIX + n
+    for n in ("tf", "scene", "camera_image", "camera_calibration", "camera_annotations", "log")
+)
 TOPICS = (TF, SCENE, IMAGE, CALIBRATION, ANNOTATIONS, LOG)
 # Static things are sent again this often (log time), so a viewer that joins or seeks has them.
 REPEAT_NS = 1_000_000_000
-_DECODED = frozenset({"sim/truth", "sensors/odometry", "sensors/proximity", "motion/state",
-                      "org/behaviors", "camera/image", "vision/detections", "log"})
+_DECODED = frozenset(
+    {
+        "sim/truth",
+        "sensors/odometry",
+        "sensors/proximity",
+        "motion/state",
+        "org/behaviors",
+        "camera/image",
+        "vision/detections",
+        "log",
+    }
+)
 log = logging.getLogger("foxglove")
 
 
@@ -66,23 +78,32 @@ class Deriver:
             msg: Any = decode(t.type, payload, key)
         except MalformedMessage as err:
             self.malformed[key] += 1
-            log.warning(f"dropped malformed message: {err}",
-                        extra={"fields": {"key": key, "dropped": self.malformed[key]}})
+            log.warning(
+                f"dropped malformed message: {err}",
+                extra={"fields": {"key": key, "dropped": self.malformed[key]}},
+            )
             return []
-        return getattr(self, "_on_" + t.suffix.replace("/", "_"))(msg, msg.header.stamp + self.offset)
+        return getattr(self, "_on_" + t.suffix.replace("/", "_"))(
+            msg, msg.header.stamp + self.offset
+        )
 
     # ---- per topic -------------------------------------------------------------------------------
     def _on_sim_truth(self, msg, ns: int) -> list[Derived]:
         self.truth_seen = True
         r = msg.robot
         sizes = self.layout.brick_sizes if self.layout else {}
-        return [Derived(TF, convert.robot_transform(ns, r.x, r.y, r.theta), ns),
-                self._scene(ns, convert.brick_entities(ns, msg, sizes))]
+        return [
+            Derived(TF, convert.robot_transform(ns, r.x, r.y, r.theta), ns),
+            self._scene(ns, convert.brick_entities(ns, msg, sizes)),
+        ]
 
     def _on_sensors_odometry(self, msg, ns: int) -> list[Derived]:
         if self.layout is not None or self.truth_seen:
             return []  # the ground truth places the robot
-        return [Derived(TF, convert.robot_transform(ns, msg.x, msg.y, msg.theta), ns), self._scene(ns, [])]
+        return [
+            Derived(TF, convert.robot_transform(ns, msg.x, msg.y, msg.theta), ns),
+            self._scene(ns, []),
+        ]
 
     def _on_sensors_proximity(self, msg, ns: int) -> list[Derived]:
         self._prox = msg
@@ -100,30 +121,46 @@ class Deriver:
         self._model = msg.camera
         image = Derived(IMAGE, convert.raw_image(msg), ns)
         shape = (msg.camera, msg.frame_id, msg.width, msg.height)
-        if self._last_camera is not None and self._last_camera[1] == shape \
-                and ns - self._last_camera[0] < REPEAT_NS:
+        if (
+            self._last_camera is not None
+            and self._last_camera[1] == shape
+            and ns - self._last_camera[0] < REPEAT_NS
+        ):
             return [image]
         self._last_camera = (ns, shape)
-        return [image, Derived(TF, convert.camera_transform(ns, msg.camera, msg.frame_id), ns),
-                Derived(CALIBRATION, convert.calibration(ns, msg.camera, msg.width, msg.height,
-                                                         msg.frame_id), ns)]
+        return [
+            image,
+            Derived(TF, convert.camera_transform(ns, msg.camera, msg.frame_id), ns),
+            Derived(
+                CALIBRATION,
+                convert.calibration(ns, msg.camera, msg.width, msg.height, msg.frame_id),
+                ns,
+            ),
+        ]
 
     def _on_vision_detections(self, msg, ns: int) -> list[Derived]:
         if self._model is None:
             return []
         # the image's own timestamp (as in its payload), so the image panel pairs the two
-        return [Derived(ANNOTATIONS, convert.image_annotations(msg.image_stamp, msg, self._model), ns)]
+        return [
+            Derived(ANNOTATIONS, convert.image_annotations(msg.image_stamp, msg, self._model), ns)
+        ]
 
     def _on_log(self, msg, ns: int) -> list[Derived]:
         return [Derived(LOG, convert.log(ns, msg), ns)]
 
     # ---- the scene -------------------------------------------------------------------------------
     def _scene(self, ns: int, entities: list) -> Derived:
-        entities = [*entities, convert.robot_entity(ns),
-                    convert.estimate_entity(ns, self._motion, *self._colors)]
+        entities = [
+            *entities,
+            convert.robot_entity(ns),
+            convert.estimate_entity(ns, self._motion, *self._colors),
+        ]
         if self._prox is not None:
             entities.append(convert.ir_entity(ns, self._prox))
-        if self.layout is not None and (self._last_arena is None or ns - self._last_arena >= REPEAT_NS):
+        if self.layout is not None and (
+            self._last_arena is None or ns - self._last_arena >= REPEAT_NS
+        ):
             self._last_arena = ns
             entities.insert(0, convert.arena_entity(ns, self.layout))
         return Derived(SCENE, SceneUpdate(entities=entities), ns)

@@ -36,9 +36,9 @@ def camera_quat(tilt: float) -> Quat:
     """Orientation of the optical frame (x right, y down, z along the view) in the robot frame
     (x forward, y left, z up) for a camera looking ahead, pitched down by ``tilt``."""
     c, s = math.cos(tilt), math.sin(tilt)
-    forward = (c, 0.0, -s)   # optical z
+    forward = (c, 0.0, -s)  # optical z
     right = (0.0, -1.0, 0.0)  # optical x
-    down = (-s, 0.0, -c)     # optical y = z cross x
+    down = (-s, 0.0, -c)  # optical y = z cross x
     # columns are the optical axes in robot coordinates
     return matrix_quat(tuple((right[k], down[k], forward[k]) for k in range(3)))
 
@@ -49,7 +49,9 @@ def camera_mount(forward: float, height: float, tilt: float) -> tuple[Vec3, Quat
     return (forward, 0.0, height), camera_quat(tilt)
 
 
-def pinhole(fx: float, fy: float, cx: float, cy: float) -> tuple[list[float], list[float], list[float]]:
+def pinhole(
+    fx: float, fy: float, cx: float, cy: float
+) -> tuple[list[float], list[float], list[float]]:
     """K (3x3), R (3x3) and P (3x4), row-major, of an undistorted pinhole camera (ROS's
     CameraInfo and Foxglove's CameraCalibration use the same matrices)."""
     k = [fx, 0.0, cx, 0.0, fy, cy, 0.0, 0.0, 1.0]
@@ -102,5 +104,7 @@ def _is_ear(pts, i: int, j: int, m: int, order: list[int]) -> bool:
     return True
 
 
-def rgba_from_bgr(bgr: tuple[int, int, int], alpha: float = 1.0) -> tuple[float, float, float, float]:
+def rgba_from_bgr(
+    bgr: tuple[int, int, int], alpha: float = 1.0
+) -> tuple[float, float, float, float]:
     return (bgr[2] / 255, bgr[1] / 255, bgr[0] / 255, alpha)

@@ -89,8 +89,9 @@ class LiveView:
             self.server.publish(key, _bus_advert(key), payload, max(stamp, 0))
         for d in self.deriver.feed(key, payload):
             s = d.message.get_schema()
-            self.server.publish(d.topic, _derived_advert(s.name, s.encoding, s.data),
-                                d.message.encode(), d.log_time)
+            self.server.publish(
+                d.topic, _derived_advert(s.name, s.encoding, s.data), d.message.encode(), d.log_time
+            )
 
     def _drain(self) -> None:
         while not (self._done.is_set() and self.queue.empty()):
@@ -104,12 +105,16 @@ class LiveView:
             except Exception:  # one bad message must not stop the view
                 self.failures += 1
                 if self.log is not None and self.failures in (1, 10, 100):
-                    self.log.exception("live view: message not sent", extra=kv(key=key, n=self.failures))
+                    self.log.exception(
+                        "live view: message not sent", extra=kv(key=key, n=self.failures)
+                    )
             self._report_drops()
 
     def _report_drops(self) -> None:
-        for counts, what in ((self.dropped, "live view queue full: messages lost"),
-                             (self.oversize, "live view: oversize payloads dropped")):
+        for counts, what in (
+            (self.dropped, "live view queue full: messages lost"),
+            (self.oversize, "live view: oversize payloads dropped"),
+        ):
             for key in list(counts):
                 n = counts.pop(key, 0)
                 if n and self.log is not None:
@@ -123,8 +128,12 @@ class LiveView:
 @functools.cache
 def _bus_advert(key: str) -> dict:
     spec = spec_for_key(key)
-    return advert(MESSAGE_ENCODING, spec.schema_name, SCHEMA_ENCODING if spec.schema_name else "",
-                  spec.schema_data)
+    return advert(
+        MESSAGE_ENCODING,
+        spec.schema_name,
+        SCHEMA_ENCODING if spec.schema_name else "",
+        spec.schema_data,
+    )
 
 
 @functools.cache
@@ -133,8 +142,13 @@ def _derived_advert(name: str, encoding: str, data: bytes) -> dict:
 
 
 def access_of(args: argparse.Namespace) -> WebAccess:
-    return WebAccess.for_server(args.host, args.allow_host, [*DEFAULT_ORIGINS, *args.allow_origin],
-                                args.token, flag="--host")
+    return WebAccess.for_server(
+        args.host,
+        args.allow_host,
+        [*DEFAULT_ORIGINS, *args.allow_origin],
+        args.token,
+        flag="--host",
+    )
 
 
 def checked(args: argparse.Namespace) -> argparse.Namespace:
@@ -157,9 +171,11 @@ def build(node: Node, args: argparse.Namespace):
     node.subscribe_callback("nad/**", view.on_sample)  # before the line: it says "ready"
     node.log.info("foxglove server", extra=kv(url=f"ws://{shown}:{server.port}"))
     if not is_loopback(args.host):
-        node.log.warning(f"serving on {args.host}, not only loopback: whoever has the token and reaches "
-                         "this machine on that port can watch the robot; accepted host names: "
-                         f"{', '.join(sorted(access.hosts))}")
+        node.log.warning(
+            f"serving on {args.host}, not only loopback: whoever has the token and reaches "
+            "this machine on that port can watch the robot; accepted host names: "
+            f"{', '.join(sorted(access.hosts))}"
+        )
     print(f"Foxglove WebSocket on {url} (Open connection -> Foxglove WebSocket)", flush=True)
 
     def close() -> None:
@@ -170,14 +186,27 @@ def build(node: Node, args: argparse.Namespace):
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--port", type=int, default=8765, help="WebSocket port (default 8765; 0 = a free one)")
-    parser.add_argument("--host", default="127.0.0.1",
-                        help="address to serve on (default 127.0.0.1: this machine only; any other "
-                             "needs --token)")
-    web_access.add_arguments(parser, origins_help=" (default: none, " + ", ".join(DEFAULT_ORIGINS) + ")",
-                             listen_flag="--host")
-    parser.add_argument("--scenario", default="",
-                        help="simulated run: draw this scenario's arena in the 3D scene (default none: "
-                             "a real robot, placed by odometry)")
-    parser.add_argument("--epoch-time", action="store_true",
-                        help="times on an epoch base (bus stamps + now), as nad run --epoch-time records")
+    parser.add_argument(
+        "--port", type=int, default=8765, help="WebSocket port (default 8765; 0 = a free one)"
+    )
+    parser.add_argument(
+        "--host",
+        default="127.0.0.1",
+        help="address to serve on (default 127.0.0.1: this machine only; any other needs --token)",
+    )
+    web_access.add_arguments(
+        parser,
+        origins_help=" (default: none, " + ", ".join(DEFAULT_ORIGINS) + ")",
+        listen_flag="--host",
+    )
+    parser.add_argument(
+        "--scenario",
+        default="",
+        help="simulated run: draw this scenario's arena in the 3D scene (default none: "
+        "a real robot, placed by odometry)",
+    )
+    parser.add_argument(
+        "--epoch-time",
+        action="store_true",
+        help="times on an epoch base (bus stamps + now), as nad run --epoch-time records",
+    )

@@ -105,8 +105,10 @@ class FoxgloveWsServer:
         self._thread.start()
         self._ready.wait(10)
         if self._error is not None:
-            raise ValueError(f"--port {self.port}: cannot listen on {self.host}:{self.port} "
-                             f"({getattr(self._error, 'strerror', None) or self._error})")
+            raise ValueError(
+                f"--port {self.port}: cannot listen on {self.host}:{self.port} "
+                f"({getattr(self._error, 'strerror', None) or self._error})"
+            )
 
     def stop(self) -> None:
         if self._stop is not None:
@@ -120,9 +122,16 @@ class FoxgloveWsServer:
     async def _main(self) -> None:
         self._stop = self._loop.create_future()
         try:
-            server = await serve(self._handler, self.host, self.port, subprotocols=[Subprotocol(p) for p in SUBPROTOCOLS],
-                                 process_request=self._check, compression=None, max_size=1 << 20,
-                                 server_header=None)
+            server = await serve(
+                self._handler,
+                self.host,
+                self.port,
+                subprotocols=[Subprotocol(p) for p in SUBPROTOCOLS],
+                process_request=self._check,
+                compression=None,
+                max_size=1 << 20,
+                server_header=None,
+            )
         except OSError as err:
             self._error = err
             self._ready.set()
@@ -136,8 +145,11 @@ class FoxgloveWsServer:
     # ---- access -------------------------------------------------------------------------------
     def _check(self, conn: ServerConnection, request: Request) -> Response | None:
         try:
-            headers = {k.lower(): request.headers[k] for k in ("Host", "Origin", "Authorization")
-                       if k in request.headers}
+            headers = {
+                k.lower(): request.headers[k]
+                for k in ("Host", "Origin", "Authorization")
+                if k in request.headers
+            }
         except MultipleValuesError as err:
             refused: tuple[int, str] | None = (400, f"more than one {err} header")
         else:
@@ -157,8 +169,12 @@ class FoxgloveWsServer:
     def _publish(self, topic: str, advert: dict, payload: bytes, log_time: int) -> None:
         ch = self.channels.get(topic)
         if ch is None:
-            ch = Channel(len(self.channels) + 1, topic, {"id": len(self.channels) + 1, "topic": topic, **advert},
-                         collections.deque(maxlen=latch_depth(topic)))
+            ch = Channel(
+                len(self.channels) + 1,
+                topic,
+                {"id": len(self.channels) + 1, "topic": topic, **advert},
+                collections.deque(maxlen=latch_depth(topic)),
+            )
             self.channels[topic] = ch
             for c in self.clients:
                 self._advertise(c, [ch])
@@ -182,8 +198,17 @@ class FoxgloveWsServer:
     # ---- clients -------------------------------------------------------------------------------
     async def _handler(self, conn: ServerConnection) -> None:
         client = Client(conn, asyncio.Queue(maxsize=CLIENT_QUEUE))
-        self._control(client, {"op": "serverInfo", "name": self.name, "capabilities": [],
-                               "supportedEncodings": [], "metadata": {}, "sessionId": self._session})
+        self._control(
+            client,
+            {
+                "op": "serverInfo",
+                "name": self.name,
+                "capabilities": [],
+                "supportedEncodings": [],
+                "metadata": {},
+                "sessionId": self._session,
+            },
+        )
         self.clients.add(client)
         self._advertise(client, list(self.channels.values()))
         writer = asyncio.create_task(self._write(client))
@@ -227,7 +252,9 @@ class FoxgloveWsServer:
         except (ValueError, KeyError, TypeError) as err:
             self.bad_input += 1
             if self.bad_input in (1, 10, 100) or self.bad_input % 1000 == 0:
-                log.warning(f"dropped a client message ({self.bad_input} so far): {err!r} in {str(text)[:80]!r}")
+                log.warning(
+                    f"dropped a client message ({self.bad_input} so far): {err!r} in {str(text)[:80]!r}"
+                )
 
     def _subscribe(self, client: Client, sub: int, channel_id: int) -> None:
         ch = next((c for c in self.channels.values() if c.id == channel_id), None)
@@ -263,7 +290,14 @@ class FoxgloveWsServer:
 
 def advert(encoding: str, schema_name: str, schema_encoding: str, schema: bytes) -> dict:
     """A channel's description for ``advertise``: the schema as text, a binary one in base64."""
-    text = base64.b64encode(schema).decode() if schema_encoding in ("protobuf", "flatbuffer") \
+    text = (
+        base64.b64encode(schema).decode()
+        if schema_encoding in ("protobuf", "flatbuffer")
         else schema.decode()
-    return {"encoding": encoding, "schemaName": schema_name, "schema": text,
-            "schemaEncoding": schema_encoding}
+    )
+    return {
+        "encoding": encoding,
+        "schemaName": schema_name,
+        "schema": text,
+        "schemaEncoding": schema_encoding,
+    }

@@ -11,6 +11,14 @@ from nad.services.motion.config import MotionConfig, MotionConfigError, load_mot
 from nad.services.motion.core import MotionCore, MotionOutput
 
 __all__ = [
-    "ActiveModes", "Binding", "BindingError", "MotionConfig", "MotionConfigError", "MotionCore",
-    "MotionOutput", "default_bindings", "load_motion_config", "resolve",
+    "ActiveModes",
+    "Binding",
+    "BindingError",
+    "MotionConfig",
+    "MotionConfigError",
+    "MotionCore",
+    "MotionOutput",
+    "default_bindings",
+    "load_motion_config",
+    "resolve",
 ]

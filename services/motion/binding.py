@@ -73,8 +73,11 @@ def resolve(labels: Iterable[str], table: Mapping[str, Binding]) -> ActiveModes:
             arm.append(ARM_MODES[binding.mode])
         else:
             gripper.add(binding.mode)
-    return ActiveModes(**{m: frozenset(s) for m, s in subjects.items()},
-                       arm_attractors=tuple(sorted(arm)), gripper=frozenset(gripper))
+    return ActiveModes(
+        **{m: frozenset(s) for m, s in subjects.items()},
+        arm_attractors=tuple(sorted(arm)),
+        gripper=frozenset(gripper),
+    )
 
 
 def lookup(label: str, table: Mapping[str, Binding]) -> Binding | None:
@@ -89,18 +92,23 @@ def lookup(label: str, table: Mapping[str, Binding]) -> Binding | None:
 def parse_bindings(data: Any, source: str) -> dict[str, Binding]:
     """Validate a ``{label: {mode, subject}}`` table."""
     if not isinstance(data, dict):
-        raise BindingError(f"{source}: field 'bindings' must be a table of label = {{mode, subject}}")
+        raise BindingError(
+            f"{source}: field 'bindings' must be a table of label = {{mode, subject}}"
+        )
     table: dict[str, Binding] = {}
     for label, entry in data.items():
         where = f"{source}: field 'bindings.{label}"
         if not isinstance(entry, dict) or set(entry) - {"mode", "subject"} or "mode" not in entry:
-            raise BindingError(f"{where}' must be {{ mode = ..., subject = ... }} with only those keys")
+            raise BindingError(
+                f"{where}' must be {{ mode = ..., subject = ... }} with only those keys"
+            )
         mode, subject = entry["mode"], entry.get("subject")
         if mode not in MODES:
             raise BindingError(f"{where}.mode' is {mode!r}; allowed: {', '.join(MODES)}")
         if mode in SUBJECT_MODES and subject not in SUBJECTS:
-            raise BindingError(f"{where}.subject' is {subject!r}; mode {mode!r} needs one of "
-                               f"{', '.join(SUBJECTS)}")
+            raise BindingError(
+                f"{where}.subject' is {subject!r}; mode {mode!r} needs one of {', '.join(SUBJECTS)}"
+            )
         if mode not in SUBJECT_MODES and subject is not None:
             raise BindingError(f"{where}.subject' is given but mode {mode!r} takes no subject")
         table[label] = Binding(mode, subject)

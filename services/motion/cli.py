@@ -11,22 +11,30 @@ from nad.services.runtime.subcommands import add_command, add_group, load_or_rep
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     sub = add_group(
-        subparsers, "motion", help="motion control: binding table and parameters (offline tools)",
+        subparsers,
+        "motion",
+        help="motion control: binding table and parameters (offline tools)",
         description="Offline tools of the motion core (no bus).",
     )
 
     bindings = add_command(
-        sub, "bindings", _bindings, help="print which motor neuron label switches on which motion mode",
+        sub,
+        "bindings",
+        _bindings,
+        help="print which motor neuron label switches on which motion mode",
         description="Print the declarative binding table (label -> mode, subject). With LABELs, "
-                    "print the modes those labels switch on together instead.",
+        "print the modes those labels switch on together instead.",
     )
     bindings.add_argument("labels", nargs="*", metavar="LABEL", help="active motor neuron labels")
     bindings.add_argument("--config", metavar="TOML", help="motion config overriding the defaults")
 
     config = add_command(
-        sub, "config", _config, help="validate a motion config file and print the parameters in use",
+        sub,
+        "config",
+        _config,
+        help="validate a motion config file and print the parameters in use",
         description="Load the defaults overridden by TOML (if given), report any wrong field, and "
-                    "print every parameter.",
+        "print every parameter.",
     )
     config.add_argument("config", nargs="?", metavar="TOML", help="motion config file")
 

@@ -33,7 +33,6 @@ from nad.services.runtime.config_file import (
 NonNegative = Annotated[float, msgspec.Meta(ge=0, le=FLOAT_MAX)]
 
 
-
 class MotionConfigError(ValueError):
     """A motion configuration field is invalid; names the file, the field and what is allowed."""
 
@@ -70,15 +69,23 @@ class MotionConfig(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     repeller_decay: Positive = 0.03  # m: strength falls as exp(-clearance / decay) (beta_2)
     sensor_half_width: Positive = 0.35  # rad: half the angular width of an IR sensor's view
     tie_break: Finite = 0.05  # share of the repeller strength that turns left when repellers cancel
-    ir_floor: Annotated[int, msgspec.Meta(ge=0, le=1023)] = 70  # readings at or below this are background (ambient background is 20-50 with noise)
-    ir_curve: Annotated[tuple[tuple[NonNegative, NonNegative], ...], msgspec.Meta(min_length=2)] = IR_CALIBRATION_MM  # reading -> distance
-    sensor_angles_deg: Annotated[tuple[Finite, ...], msgspec.Meta(min_length=1)] = IR_ANGLES_DEG  # used when Proximity lacks angles
+    ir_floor: Annotated[int, msgspec.Meta(ge=0, le=1023)] = (
+        70  # readings at or below this are background (ambient background is 20-50 with noise)
+    )
+    ir_curve: Annotated[tuple[tuple[NonNegative, NonNegative], ...], msgspec.Meta(min_length=2)] = (
+        IR_CALIBRATION_MM  # reading -> distance
+    )
+    sensor_angles_deg: Annotated[tuple[Finite, ...], msgspec.Meta(min_length=1)] = (
+        IR_ANGLES_DEG  # used when Proximity lacks angles
+    )
     front_sensors: tuple[int, ...] = (1, 2, 3, 4)  # indices that cap the speed
     stop_clearance: Positive = 0.010  # m from the body: speed cap reaches zero
     slow_clearance: Positive = 0.05  # m: speed cap starts falling
     ir_range_bearing: Positive = 0.3  # rad: a target at the image bottom this close to straight
     # ahead is ranged by the front IR sensors within this angle of their axes
-    mask_radius: Positive = 0.03  # m: an IR hit this close to the target or held brick is that brick
+    mask_radius: Positive = (
+        0.03  # m: an IR hit this close to the target or held brick is that brick
+    )
     # Grasp geometry (the gripper's ideal grasp point) and the reached criteria.
     grasp_x: Positive = GRASP_X  # m ahead of the robot's centre
     target_tolerance: Positive = 0.012  # m, forward and lateral
@@ -106,7 +113,9 @@ class MotionConfig(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     # Frames in a row the ground must flank a pushed brick on the image's bottom row (vision's
     # Detection.under) before the floor under the brick counts as ground.
     under_frames: Annotated[int, msgspec.Meta(ge=1, le=1000)] = 4
-    ground_ahead_gap: Positive = 0.2  # s without the ground seen ahead before that run counts as broken
+    ground_ahead_gap: Positive = (
+        0.2  # s without the ground seen ahead before that run counts as broken
+    )
     ground_inside_speed: Positive = 0.04  # m/s, straight on while the ground is seen ahead
     ground_creep: Positive = 0.02  # m/s: the least approach speed toward the ground until reached
     # Lining up: with the ground located, the target is approached from the side away from it.
@@ -197,8 +206,12 @@ def _parse(data: Any, source: str) -> MotionConfig:
     except ProblemError as err:
         p = err.problem
         if p.kind == "unknown":
-            raise MotionConfigError(f"{source}: unknown field {p.field!r}; allowed: {p.allowed}") from None
-        raise MotionConfigError(f"{source}: field {p.field!r} is {p.value!r}; allowed: {p.allowed}") from None
+            raise MotionConfigError(
+                f"{source}: unknown field {p.field!r}; allowed: {p.allowed}"
+            ) from None
+        raise MotionConfigError(
+            f"{source}: field {p.field!r} is {p.value!r}; allowed: {p.allowed}"
+        ) from None
     if "bindings" in data:
         try:
             bindings = parse_bindings(data["bindings"], source)
@@ -207,15 +220,21 @@ def _parse(data: Any, source: str) -> MotionConfig:
         config = msgspec.structs.replace(config, bindings={**default_bindings(), **bindings})
     # Rules across fields, which msgspec's per-field constraints cannot say.
     if config.max_wheel_speed > MAX_WHEEL_SPEED:
-        raise MotionConfigError(f"{source}: field 'max_wheel_speed' is {config.max_wheel_speed}; allowed: "
-                                f"up to the robot's top wheel speed, {MAX_WHEEL_SPEED:g} m/s")
+        raise MotionConfigError(
+            f"{source}: field 'max_wheel_speed' is {config.max_wheel_speed}; allowed: "
+            f"up to the robot's top wheel speed, {MAX_WHEEL_SPEED:g} m/s"
+        )
     if config.slow_clearance <= config.stop_clearance:
         raise MotionConfigError(f"{source}: field 'slow_clearance' must exceed 'stop_clearance'")
     if any(not 0 <= i < len(config.sensor_angles_deg) for i in config.front_sensors):
-        raise MotionConfigError(f"{source}: field 'front_sensors' holds indices outside "
-                                f"0..{len(config.sensor_angles_deg) - 1}")
+        raise MotionConfigError(
+            f"{source}: field 'front_sensors' holds indices outside "
+            f"0..{len(config.sensor_angles_deg) - 1}"
+        )
     curve = config.ir_curve
     if any(b[0] <= a[0] or b[1] >= a[1] for a, b in zip(curve, curve[1:], strict=False)):
-        raise MotionConfigError(f"{source}: field 'ir_curve' is {data['ir_curve']!r}; allowed: "
-                                "[[mm, reading], ...] with mm increasing and readings decreasing")
+        raise MotionConfigError(
+            f"{source}: field 'ir_curve' is {data['ir_curve']!r}; allowed: "
+            "[[mm, reading], ...] with mm increasing and readings decreasing"
+        )
     return config

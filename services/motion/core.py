@@ -72,8 +72,7 @@ class Exploration:
         # To a remembered sighting: all the way (its camera view ends the search on the way).
         # To unexplored floor: as far as it lies on the whole (the camera looks at new floor all
         # the way, and a turn on the spot there sees more than one here).
-        self.wander_left = c.explore_travel if pull is None else \
-            max(c.memory_travel, pull.distance)
+        self.wander_left = c.explore_travel if pull is None else max(c.memory_travel, pull.distance)
         self.blocked, self.turned, self.circles = 0.0, 0.0, 0
         self.wanders += 1
 
@@ -122,13 +121,15 @@ class MotionCore:
         self._dt = 0.0
         self._other_bricks: list[tuple[float, float]] = []  # (bearing, distance) in the last frame
         c = self.config
-        self._stall = StallWatch(c.stall_window, c.stall_bearing, c.stall_distance,
-                                 c.stall_turn, c.stall_travel)
+        self._stall = StallWatch(
+            c.stall_window, c.stall_bearing, c.stall_distance, c.stall_turn, c.stall_travel
+        )
         self._view: View | None = None  # landmarks of this tick's frame (None: no new frame)
         # A search pushing its brick into a wall the camera cannot see: the IR sensors that see
         # something other than the brick are the landmarks (their clearances do not change).
-        self._wedge = StallWatch(c.stall_window, c.stall_bearing, c.stall_distance,
-                                 c.stall_turn, c.stall_travel)
+        self._wedge = StallWatch(
+            c.stall_window, c.stall_bearing, c.stall_distance, c.stall_turn, c.stall_travel
+        )
         self._ir_view: View | None = None
         self._backing_until = -math.inf  # s: backing off a stall until then
         self._felt = FeltObstacles()
@@ -156,14 +157,19 @@ class MotionCore:
             self._take_behaviors(behaviors)
         self._ir_view = None
         if proximity is not None:
-            angles = proximity.angles if len(proximity.angles) == len(proximity.values) \
+            angles = (
+                proximity.angles
+                if len(proximity.angles) == len(proximity.values)
                 else self.config.sensor_angles
+            )
             self._hits = obstacles(proximity.values, angles, self.config)
             beyond = unmask(self._hits, [(self.config.grasp_x, 0.0)], self.config)
             self._ir_view = {f"ir{ob.sensor}": (ob.direction, ob.clearance) for ob in beyond}
         if gripper is not None:
             self._gripper = gripper
-        if odometry is not None and all(map(math.isfinite, (odometry.x, odometry.y, odometry.theta))):
+        if odometry is not None and all(
+            map(math.isfinite, (odometry.x, odometry.y, odometry.theta))
+        ):
             self.pose = Pose(odometry.x, odometry.y, odometry.theta)
         else:
             self.pose = self.pose.moved(*self._command, dt)
@@ -177,8 +183,12 @@ class MotionCore:
         if proximity is not None:
             self.memory.feel(self.pose, self._hits)
         if detections is not None:
-            self.memory.look(self.pose, detections, self.time - self._frame_time,
-                             occluded=self._pushing() or self._holding())
+            self.memory.look(
+                self.pose,
+                detections,
+                self.time - self._frame_time,
+                occluded=self._pushing() or self._holding(),
+            )
             self._frame_time = self.time
         self._view = None
         if detections is not None:
@@ -201,9 +211,14 @@ class MotionCore:
         target_color = self.tracks["target"].color
         self._view = landmarks(detections.detections, target_color)
         self._other_bricks = [
-            (d.angle, d.distance) for d in detections.detections
-            if d.kind == "object" and d.visible and d.color != target_color
-            and math.isfinite(d.angle) and math.isfinite(d.distance)]
+            (d.angle, d.distance)
+            for d in detections.detections
+            if d.kind == "object"
+            and d.visible
+            and d.color != target_color
+            and math.isfinite(d.angle)
+            and math.isfinite(d.distance)
+        ]
 
     def _update_tracks(self, detections: Detections | None) -> None:
         """Each track on its colour (the goal's, else vision's) and fixed on its detection; the
@@ -218,7 +233,11 @@ class MotionCore:
                 continue
             det = find_detection(detections.detections, track.color, subject)
             if det is not None and not (subject == "target" and self._holding()):
-                extra = self.config.object_half_depth if subject == "target" else self.config.ground_margin
+                extra = (
+                    self.config.object_half_depth
+                    if subject == "target"
+                    else self.config.ground_margin
+                )
                 track.fix(det, self.pose, extra, self.time)
 
     def _track_ground_ahead(self, previous: Pose, detections: Detections | None) -> None:
@@ -227,7 +246,9 @@ class MotionCore:
         point (and so under a carried or pushed brick) was seen to be ground."""
         now = self.pose
         # Forward travel measured by odometry (a robot pushing a wall does not get closer).
-        v_dt = (now.x - previous.x) * math.cos(now.theta) + (now.y - previous.y) * math.sin(now.theta)
+        v_dt = (now.x - previous.x) * math.cos(now.theta) + (now.y - previous.y) * math.sin(
+            now.theta
+        )
         ahead_now = False
         if detections is not None:
             color = self.tracks["ground"].color
@@ -242,8 +263,11 @@ class MotionCore:
                 self._ground_ahead = None  # a frame or two without it (the brick's edge) is noise
         if self._ground_ahead is not None:
             self._ground_ahead += max(0.0, v_dt)
-            if ahead_now and self._ground_ahead >= self.config.ground_run and (
-                    self._ground_spot is None or self._spot_missed(self._ground_spot)):
+            if (
+                ahead_now
+                and self._ground_ahead >= self.config.ground_run
+                and (self._ground_spot is None or self._spot_missed(self._ground_spot))
+            ):
                 # The strip straight ahead has been ground for a while: that floor point is
                 # known to be inside the patch; the grasp point (and the brick) goes there.
                 self._set_spot(AHEAD_DISTANCE, 0.0, self.config.ahead_half_width)
@@ -257,8 +281,11 @@ class MotionCore:
         c = self.config
         under = det is not None and det.under and self._pushing()
         self._under_frames = self._under_frames + 1 if under else 0
-        if det is None or self._under_frames < c.under_frames or (
-                self._ground_spot is not None and not self._spot_missed(self._ground_spot)):
+        if (
+            det is None
+            or self._under_frames < c.under_frames
+            or (self._ground_spot is not None and not self._spot_missed(self._ground_spot))
+        ):
             return
         row = max(c.grasp_x, det.distance * math.cos(det.angle))
         self._set_spot(row, self._pushed_offset, 0.0)  # only the brick's own line is known
@@ -300,10 +327,20 @@ class MotionCore:
         track, c = self.tracks["target"], self.config
         if detections is None:
             return  # no new frame: what was seen last still holds
-        det = None if track.aim is None or self._holding() else \
-            find_detection(detections.detections, track.color, "target")
-        ahead = [] if det is None or not det.at_bottom or abs(det.angle) > c.ir_range_bearing else [
-            ob for ob in self._ir_hits() if abs(ob.direction) <= c.ir_range_bearing and ob.sensor in c.front_sensors]
+        det = (
+            None
+            if track.aim is None or self._holding()
+            else find_detection(detections.detections, track.color, "target")
+        )
+        ahead = (
+            []
+            if det is None or not det.at_bottom or abs(det.angle) > c.ir_range_bearing
+            else [
+                ob
+                for ob in self._ir_hits()
+                if abs(ob.direction) <= c.ir_range_bearing and ob.sensor in c.front_sensors
+            ]
+        )
         self._watch_touch(ahead)
         self._measure_pushed_offset(det)
         if det is None or not ahead:
@@ -336,7 +373,9 @@ class MotionCore:
             return
         self._touch_travel += max(0.0, self._command[0]) * self._dt
         if self.time - self._touch_since >= c.stall_window:
-            if self._touch_travel >= c.stall_travel and reading <= self._touch_reading * (1 + c.touch_rise):
+            if self._touch_travel >= c.stall_travel and reading <= self._touch_reading * (
+                1 + c.touch_rise
+            ):
                 self._target_touching = True
             self._touch_since, self._touch_reading, self._touch_travel = self.time, reading, 0.0
 
@@ -376,8 +415,11 @@ class MotionCore:
                 sx, sy = self.pose.to_robot(*self._ground_spot)
                 rate += c.attractor_strength * math.sin(math.atan2(sy - self._pushed_offset, sx))
                 continue
-            if subject == "ground" and self._ground_ahead is not None and \
-                    self.time - self._ahead_seen_at <= self._dt / 2:
+            if (
+                subject == "ground"
+                and self._ground_ahead is not None
+                and self.time - self._ahead_seen_at <= self._dt / 2
+            ):
                 # The strip ahead is ground in this frame: straight on until a spot of it is
                 # sure. In a frame where it is not (the robot runs along the patch's edge, the
                 # strip half outside), steer toward the patch again, or it drives out.
@@ -404,7 +446,8 @@ class MotionCore:
         if ex is None:
             turn = math.copysign(1.0, c.explore_rate)
             ex = self._explore_attractor[subject] = Exploration(
-                self.pose.theta + c.explore_lead * turn, direction=turn)
+                self.pose.theta + c.explore_lead * turn, direction=turn
+            )
         if ex.wander_left <= 0 and not self._free_to_turn(ex.direction):
             ex.direction = -ex.direction
             ex.heading, ex.turned = self.pose.theta + c.explore_lead * ex.direction, 0.0
@@ -419,7 +462,9 @@ class MotionCore:
         pull = c.explore_strength * math.sin(ex.heading - self.pose.theta)
         # The attractor may not outrun the turn the robot can make (slower while pushing),
         # or the heading would lag by more than pi and turn back and forth.
-        sweep = min(abs(c.explore_rate), 0.8 * (c.push_turn_rate if self._pushing() else c.max_turn_rate))
+        sweep = min(
+            abs(c.explore_rate), 0.8 * (c.push_turn_rate if self._pushing() else c.max_turn_rate)
+        )
         ex.heading += sweep * ex.direction * self._dt
         ex.turned += sweep * self._dt
         # With the memory, a turn ends as soon as the floor around has been looked at (most of it
@@ -432,8 +477,12 @@ class MotionCore:
             ex.circles += 1
             ex.turned -= 2 * math.pi
         if self._pushing():
-            go = ex.circles > 0 and self._sighting_leads(subject) or \
-                ex.circles >= c.memory_push_circles and self._memory_pull(subject) is not None
+            go = (
+                ex.circles > 0
+                and self._sighting_leads(subject)
+                or ex.circles >= c.memory_push_circles
+                and self._memory_pull(subject) is not None
+            )
         else:
             go = ex.circles > 0 or self._looked_around()
         if go:
@@ -468,8 +517,11 @@ class MotionCore:
         c = self.config
 
         def near(s: float) -> bool:
-            return any(ob.clearance <= c.push_side_clearance and
-                       c.push_side_from <= s * ob.direction <= c.push_side_to for ob in self._ir_hits())
+            return any(
+                ob.clearance <= c.push_side_clearance
+                and c.push_side_from <= s * ob.direction <= c.push_side_to
+                for ob in self._ir_hits()
+            )
 
         return not near(side) or near(-side)
 
@@ -478,9 +530,12 @@ class MotionCore:
         pushing turn's forward arc would only press the brick against it."""
         c = self.config
         brick = [(c.grasp_x, 0.0)]
-        return any(ob.sensor in c.front_sensors and abs(ob.direction) <= c.push_side_from
-                   and ob.clearance <= c.push_side_clearance
-                   for ob in unmask(self._ir_hits(), brick, c))
+        return any(
+            ob.sensor in c.front_sensors
+            and abs(ob.direction) <= c.push_side_from
+            and ob.clearance <= c.push_side_clearance
+            for ob in unmask(self._ir_hits(), brick, c)
+        )
 
     def _wandering(self) -> bool:
         return any(ex.wander_left > 0 for ex in self._explore_attractor.values())
@@ -519,8 +574,9 @@ class MotionCore:
         return True
 
     # -- path velocity -----------------------------------------------------------------------
-    def _desired_speed(self, modes: ActiveModes, relative: dict, found: list, demand: float
-                       ) -> float:
+    def _desired_speed(
+        self, modes: ActiveModes, relative: dict, found: list, demand: float
+    ) -> float:
         """Proportional to the distance still to go, slowed while the heading dynamics demands a
         fast turn: the robot first turns toward a subject off to the side, then drives; at a
         heading fixed point (facing the target, or sliding along an obstacle) it goes full speed."""
@@ -537,7 +593,9 @@ class MotionCore:
             v = c.approach_gain * (math.hypot(*rel) - c.grasp_x)
             if subject == "ground" and self._ground_spot is not None:
                 # To the spot seen to be ground: slows to a stop with the grasp point on it.
-                v = c.approach_gain * (math.hypot(*self.pose.to_robot(*self._ground_spot)) - c.grasp_x)
+                v = c.approach_gain * (
+                    math.hypot(*self.pose.to_robot(*self._ground_spot)) - c.grasp_x
+                )
             elif subject == "ground":  # on until a spot of ground is sure
                 v = max(v, c.ground_creep if self._ground_ahead is None else c.ground_inside_speed)
             desired = v if desired is None else min(desired, v)
@@ -607,8 +665,10 @@ class MotionCore:
             # Driven but not moving, the brick against something unseen: remember it there as
             # an obstacle, and back off a little, so the brick is no longer pressed against it
             # and the turn away can sweep it free.
-            self._felt.feel(self.pose.to_odometry(c.grasp_x + c.object_half_depth + c.felt_beyond,
-                                                  0.0), self.time)
+            self._felt.feel(
+                self.pose.to_odometry(c.grasp_x + c.object_half_depth + c.felt_beyond, 0.0),
+                self.time,
+            )
             self._backing_until = self.time + c.backoff_time
         self._watch_wedge(dt)
         relative = {s: t.relative(self.pose) for s, t in self.tracks.items()}
@@ -623,10 +683,17 @@ class MotionCore:
         left, right = self._wheels(self.speed, self.turn_rate)
         self._command = ((left + right) / 2, (right - left) / c.wheel_base)
         arm = self._arm_setpoint(modes, dt)
-        return MotionOutput((left, right), arm, self._gripper_action(modes),
-                            self._report(relative, modes), self._memory_due_now(modes))
+        return MotionOutput(
+            (left, right),
+            arm,
+            self._gripper_action(modes),
+            self._report(relative, modes),
+            self._memory_due_now(modes),
+        )
 
-    def _update_speed(self, modes: ActiveModes, relative: dict, found: list, demand: float, dt: float) -> None:
+    def _update_speed(
+        self, modes: ActiveModes, relative: dict, found: list, demand: float, dt: float
+    ) -> None:
         """The forward speed, towards the desired one with time constant speed_tau (pushing: fast
         enough for the turn's arc; backing off: backwards, no turn), capped near obstacles."""
         c = self.config
@@ -656,8 +723,9 @@ class MotionCore:
             if ex.wander_left > 0:
                 ex.wander_left, ex.heading, ex.turned = 0.0, self.pose.theta, 0.0
         self.memory.blocked(self.pose, c.grasp_x + c.object_half_depth - c.robot_radius)
-        self._felt.feel(self.pose.to_odometry(c.grasp_x + c.object_half_depth + c.felt_beyond,
-                                              0.0), self.time)
+        self._felt.feel(
+            self.pose.to_odometry(c.grasp_x + c.object_half_depth + c.felt_beyond, 0.0), self.time
+        )
         self._backing_until = self.time + c.backoff_time
 
     def _memory_due_now(self, modes: ActiveModes) -> SceneMemoryState | None:
@@ -678,7 +746,9 @@ class MotionCore:
                 continue
             ex.wander_left -= max(0.0, self.speed) * dt
             # Turning toward the memory's heading first is not being blocked.
-            turning = ex.led and abs(_wrap(ex.heading - self.pose.theta)) > self.config.memory_aligned
+            turning = (
+                ex.led and abs(_wrap(ex.heading - self.pose.theta)) > self.config.memory_aligned
+            )
             slow = self.speed < 0.2 * self.config.explore_speed and not turning
             ex.blocked = ex.blocked + dt if slow else 0.0
             if ex.blocked > 1.0:
@@ -694,7 +764,9 @@ class MotionCore:
         if not (modes.avoid or self._wandering()):
             return []
         known = []
-        if relative["target"] is not None and "target" in (modes.avoid | modes.approach | modes.pursue):
+        if relative["target"] is not None and "target" in (
+            modes.avoid | modes.approach | modes.pursue
+        ):
             known.append(relative["target"])
         if self._gripper is not None and self._gripper.object_present:
             known.append((self.config.grasp_x, 0.0))
@@ -736,10 +808,15 @@ class MotionCore:
             out[f"{subject}_distance"] = math.hypot(*rel)
             out[f"{subject}_bearing"] = math.atan2(rel[1], rel[0])
         target = relative["target"]
-        out["target_reached"] = target is not None and abs(target[1]) <= c.target_tolerance and (
-            abs(target[0] - c.grasp_x) <= c.target_tolerance or self._target_touching)
+        out["target_reached"] = (
+            target is not None
+            and abs(target[1]) <= c.target_tolerance
+            and (abs(target[0] - c.grasp_x) <= c.target_tolerance or self._target_touching)
+        )
         # Seen, not assumed: the floor under the grasp point was ground when it was ahead.
         spot = None if self._ground_spot is None else self.pose.to_robot(*self._ground_spot)
         out["ground_reached"] = spot is not None and self._on_spot(*spot)
         v, omega = self._command
-        return MotionState(header=UNSTAMPED, **out, heading_rate=omega, speed=v, modes=modes.labels())
+        return MotionState(
+            header=UNSTAMPED, **out, heading_rate=omega, speed=v, modes=modes.labels()
+        )

@@ -44,21 +44,31 @@ class MotionNode:
     def __init__(self, node: ServiceNode, settings: MotionSettings):
         self.node = node
         self.core = MotionCore(settings.config)
-        self.pubs = {s: node.publisher(s) for s in ("cmd/wheels", "cmd/arm", "cmd/gripper", "motion/state",
-                                                    "motion/memory")}
+        self.pubs = {
+            s: node.publisher(s)
+            for s in ("cmd/wheels", "cmd/arm", "cmd/gripper", "motion/state", "motion/memory")
+        }
         self.period_s = settings.period_s
         self.latest: dict[str, object] = {}  # wall clock: the newest message per input
         self.last_fired: float | None = None  # monotonic s
 
     def act(self, stamp: int, dt: float, msgs: dict) -> None:
-        out = self.core.step(dt=dt, behaviors=msgs.get("org/behaviors"), detections=msgs.get("vision/detections"),
-                             proximity=msgs.get("sensors/proximity"), odometry=msgs.get("sensors/odometry"),
-                             gripper=msgs.get("sensors/gripper"))
+        out = self.core.step(
+            dt=dt,
+            behaviors=msgs.get("org/behaviors"),
+            detections=msgs.get("vision/detections"),
+            proximity=msgs.get("sensors/proximity"),
+            odometry=msgs.get("sensors/odometry"),
+            gripper=msgs.get("sensors/gripper"),
+        )
         # Wheels first: they are what the camera-to-motor latency is about.
-        self.pubs["cmd/wheels"].publish(WheelCommand(header=UNSTAMPED, left=out.wheels[0], right=out.wheels[1]),
-                                        stamp)
+        self.pubs["cmd/wheels"].publish(
+            WheelCommand(header=UNSTAMPED, left=out.wheels[0], right=out.wheels[1]), stamp
+        )
         self.pubs["cmd/arm"].publish(ArmCommand(header=UNSTAMPED, position=out.arm), stamp)
-        self.pubs["cmd/gripper"].publish(GripperCommand(header=UNSTAMPED, action=out.gripper), stamp)
+        self.pubs["cmd/gripper"].publish(
+            GripperCommand(header=UNSTAMPED, action=out.gripper), stamp
+        )
         self.pubs["motion/state"].publish(out.state, stamp)
         if out.memory is not None:
             self.pubs["motion/memory"].publish(out.memory, stamp)
@@ -69,12 +79,15 @@ class MotionNode:
             self.latest[suffix] = msg
             if suffix == "vision/detections":
                 self.fire(msg.header.stamp)
+
         return handle
 
     def fire(self, stamp: int | None = None) -> None:
         """Commands answering a frame carry that frame's stamp, so its latency can be traced."""
         now = time.monotonic()
-        dt = self.period_s if self.last_fired is None else min(max(now - self.last_fired, 1e-3), 0.2)
+        dt = (
+            self.period_s if self.last_fired is None else min(max(now - self.last_fired, 1e-3), 0.2)
+        )
         self.last_fired = now
         self.act(self.node.now_ns() if stamp is None else stamp, dt, self.latest)
         self.latest.pop("vision/detections", None)  # the core takes each frame's detections once
@@ -95,4 +108,6 @@ def build(node: ServiceNode, settings: MotionSettings) -> None:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--config", type=Path, help="motion parameters file (TOML); default: built in")
+    parser.add_argument(
+        "--config", type=Path, help="motion parameters file (TOML); default: built in"
+    )

@@ -41,7 +41,9 @@ def clearance_from_reading(reading: float, config: MotionConfig) -> float | None
     return float(np.interp(reading, values[::-1], mm[::-1])) / 1000.0
 
 
-def obstacles(values: Sequence[float], angles: Sequence[float], config: MotionConfig) -> list[Obstacle]:
+def obstacles(
+    values: Sequence[float], angles: Sequence[float], config: MotionConfig
+) -> list[Obstacle]:
     out = []
     for i, (reading, direction) in enumerate(zip(values, angles, strict=False)):
         clearance = clearance_from_reading(float(reading), config)
@@ -56,8 +58,9 @@ def hit_point(obstacle: Obstacle, config: MotionConfig) -> tuple[float, float]:
     return r * math.cos(obstacle.direction), r * math.sin(obstacle.direction)
 
 
-def unmask(found: list[Obstacle], known: Sequence[tuple[float, float]], config: MotionConfig
-           ) -> list[Obstacle]:
+def unmask(
+    found: list[Obstacle], known: Sequence[tuple[float, float]], config: MotionConfig
+) -> list[Obstacle]:
     """Drop IR hits that are a known object (the target being approached, the held brick), so
     approaching or carrying a brick does not push the robot away from it."""
     if not known:
@@ -65,8 +68,10 @@ def unmask(found: list[Obstacle], known: Sequence[tuple[float, float]], config: 
     keep = []
     for ob in found:
         hx, hy = hit_point(ob, config)
-        if all(math.hypot(hx - kx, hy - ky) > config.mask_radius and not _in_view(ob, kx, ky, config)
-               for kx, ky in known):
+        if all(
+            math.hypot(hx - kx, hy - ky) > config.mask_radius and not _in_view(ob, kx, ky, config)
+            for kx, ky in known
+        ):
             keep.append(ob)
     return keep
 
@@ -82,8 +87,10 @@ def _in_view(ob: Obstacle, kx: float, ky: float, config: MotionConfig) -> bool:
         return True
     off_axis = abs(wrap(math.atan2(ky, kx) - ob.direction))
     seen_range = config.robot_radius + ob.clearance
-    return off_axis <= config.sensor_half_width + math.atan(half / d) and \
-        abs(d - half - seen_range) <= config.mask_radius / 2
+    return (
+        off_axis <= config.sensor_half_width + math.atan(half / d)
+        and abs(d - half - seen_range) <= config.mask_radius / 2
+    )
 
 
 def wrap(angle: float) -> float:
@@ -113,9 +120,12 @@ def speed_cap(found: list[Obstacle], config: MotionConfig) -> float:
     """Largest path velocity allowed by the nearest obstacle seen by a front sensor."""
     # An obstacle off to the side is less in the way: its clearance counts 1/cos^2 larger, so a
     # robot sliding along an obstacle seen at 45 deg keeps moving.
-    front = [ob.clearance / max(math.cos(ob.direction) ** 2, 1e-3)
-             for ob in found if ob.sensor in config.front_sensors
-             or (ob.sensor == SEEN_SENSOR and abs(ob.direction) < math.pi / 2)]
+    front = [
+        ob.clearance / max(math.cos(ob.direction) ** 2, 1e-3)
+        for ob in found
+        if ob.sensor in config.front_sensors
+        or (ob.sensor == SEEN_SENSOR and abs(ob.direction) < math.pi / 2)
+    ]
     if not front:
         return config.max_speed
     span = config.slow_clearance - config.stop_clearance

@@ -101,7 +101,10 @@ class SceneMemory:
 
     def cell_of(self, x: float, y: float) -> tuple[int, int] | None:
         """(row, col) of the cell holding odometry point (x, y), None outside the grid."""
-        col, row = math.floor((x - self.origin) / self.cell), math.floor((y - self.origin) / self.cell)
+        col, row = (
+            math.floor((x - self.origin) / self.cell),
+            math.floor((y - self.origin) / self.cell),
+        )
         return (row, col) if 0 <= row < self.n and 0 <= col < self.n else None
 
     def _window(self, pose: Pose, radius: float) -> tuple[slice, slice]:
@@ -119,15 +122,19 @@ class SceneMemory:
     def far_edge(self) -> float:
         return min(self.config.look_range, self.seen_range)
 
-    def footprint_mask(self, pose: Pose, short: float = 0.0
-                       ) -> tuple[tuple[slice, slice], np.ndarray]:
+    def footprint_mask(
+        self, pose: Pose, short: float = 0.0
+    ) -> tuple[tuple[slice, slice], np.ndarray]:
         """The cells under the camera's floor footprint at ``pose`` (a window and a mask in it),
         its far edge ``short`` metres nearer."""
         fp, far = self.footprint, self.far_edge() - short
         win = self._window(pose, self.far_edge() + self.cell)
         rx, ry = self._robot_frame(pose, win)
-        inside = (rx >= fp.near) & (rx <= far) & \
-            (np.abs(ry) <= (rx - fp.forward) * math.tan(fp.half_angle))
+        inside = (
+            (rx >= fp.near)
+            & (rx <= far)
+            & (np.abs(ry) <= (rx - fp.forward) * math.tan(fp.half_angle))
+        )
         return win, inside
 
     def look(self, pose: Pose, detections: Detections, dt: float, occluded: bool = False) -> None:
@@ -148,7 +155,9 @@ class SceneMemory:
                 continue
             beyond = c.object_half_depth if d.kind == "object" else c.memory_patch_depth
             reach = d.distance + beyond
-            spot = self.cell_of(*pose.to_odometry(reach * math.cos(d.angle), reach * math.sin(d.angle)))
+            spot = self.cell_of(
+                *pose.to_odometry(reach * math.cos(d.angle), reach * math.sin(d.angle))
+            )
             if spot is not None:
                 seen[d.color] = spot
         # Not seen where it was: only well inside the footprint is that evidence (at its far edge
@@ -184,8 +193,11 @@ class SceneMemory:
         view = self.looked[win]
         for h in close:
             off = np.abs((bearing - h.direction + math.pi) % (2 * math.pi) - math.pi)
-            behind = (off <= c.shadow_half_angle) & \
-                (dist >= c.robot_radius + h.clearance + c.memory_cell) & (dist <= c.memory_radius)
+            behind = (
+                (off <= c.shadow_half_angle)
+                & (dist >= c.robot_radius + h.clearance + c.memory_cell)
+                & (dist <= c.memory_radius)
+            )
             view[behind] = 1.0
 
     def unexplored_around(self, pose: Pose) -> float:
@@ -215,8 +227,10 @@ class SceneMemory:
         nearness = np.exp(-dist / c.memory_reach) * near
         weight = (1.0 - self.looked[win]) * nearness
         sighted = self.sightings.get(color) if color is not None else None
-        led = sighted is not None and \
-            float((sighted[win] * near).max(initial=0.0)) >= c.memory_sighting_level
+        led = (
+            sighted is not None
+            and float((sighted[win] * near).max(initial=0.0)) >= c.memory_sighting_level
+        )
         if led and sighted is not None:
             # A remembered sighting of what is searched comes first: only the sightings pull.
             weight = sighted[win] * nearness
@@ -231,14 +245,15 @@ class SceneMemory:
         distance = float((weight * dist).sum()) / total
         return Attraction(pose.theta + math.atan2(sx, cx), strength, distance, led)
 
-    def state(self, pose: Pose, attraction: Attraction | None, color: str | None
-              ) -> SceneMemoryState:
+    def state(
+        self, pose: Pose, attraction: Attraction | None, color: str | None
+    ) -> SceneMemoryState:
         """The published view: the looked field on a grid ``memory_shown_cell`` coarse over the
         cells worth showing, and every sighting cell above the shown level."""
         c = self.config
         k = max(1, round(c.memory_shown_cell / self.cell))
         m = self.n // k
-        coarse = self.looked[:m * k, :m * k].reshape(m, k, m, k).max(axis=(1, 3))
+        coarse = self.looked[: m * k, : m * k].reshape(m, k, m, k).max(axis=(1, 3))
         rows, cols = np.nonzero(coarse >= _SHOWN)
         r0, r1 = (int(rows.min()), int(rows.max()) + 1) if rows.size else (0, 0)
         c0, c1 = (int(cols.min()), int(cols.max()) + 1) if cols.size else (0, 0)
@@ -247,15 +262,30 @@ class SceneMemory:
         for name in sorted(self.sightings):
             field = self.sightings[name]
             for row, col in zip(*np.nonzero(field >= _SHOWN), strict=True):
-                sightings.append(Sighting(color=name, x=float(self._cx[row, col]),
-                                          y=float(self._cy[row, col]), level=float(field[row, col])))
+                sightings.append(
+                    Sighting(
+                        color=name,
+                        x=float(self._cx[row, col]),
+                        y=float(self._cy[row, col]),
+                        level=float(field[row, col]),
+                    )
+                )
         cell = self.cell * k
         return SceneMemoryState(
-            header=UNSTAMPED, cell=cell, origin_x=self.origin + c0 * cell,
-            origin_y=self.origin + r0 * cell, cols=c1 - c0, rows=r1 - r0,
-            looked=grid.ravel().tolist(), sightings=sightings[:c.memory_shown_sightings],
-            x=pose.x, y=pose.y, theta=pose.theta, searching=color or "",
+            header=UNSTAMPED,
+            cell=cell,
+            origin_x=self.origin + c0 * cell,
+            origin_y=self.origin + r0 * cell,
+            cols=c1 - c0,
+            rows=r1 - r0,
+            looked=grid.ravel().tolist(),
+            sightings=sightings[: c.memory_shown_sightings],
+            x=pose.x,
+            y=pose.y,
+            theta=pose.theta,
+            searching=color or "",
             attracting=attraction is not None,
             attraction=attraction.direction if attraction is not None else 0.0,
-            pull=attraction.strength if attraction is not None else 0.0, resets=self.resets)
-
+            pull=attraction.strength if attraction is not None else 0.0,
+            resets=self.resets,
+        )

@@ -19,8 +19,11 @@ View = dict[str, tuple[float, float]]  # colour -> (bearing, distance) of each u
 def landmarks(detections: list[Detection], own_color: str | None) -> View:
     """The detections that tell motion from rest: visible, not cut by the image's bottom edge
     (their distance is the edge's, not theirs), and not the brick in the gripper."""
-    return {d.color: (d.angle, d.distance) for d in detections
-            if d.visible and not d.at_bottom and d.color != own_color}
+    return {
+        d.color: (d.angle, d.distance)
+        for d in detections
+        if d.visible and not d.at_bottom and d.color != own_color
+    }
 
 
 @dataclass
@@ -38,8 +41,9 @@ class StallWatch:
     _turned: float = 0.0
     _travelled: float = 0.0
 
-    def update(self, time: float, view: View | None, command: tuple[float, float], dt: float
-               ) -> bool:
+    def update(
+        self, time: float, view: View | None, command: tuple[float, float], dt: float
+    ) -> bool:
         """Feed one tick (``view`` None: no new frame); True when a window ends stalled."""
         self._turned += abs(command[1]) * dt
         self._travelled += abs(command[0]) * dt
@@ -54,7 +58,9 @@ class StallWatch:
         asked = self._turned >= self.min_turn or self._travelled >= self.min_travel
         still = bool(common) and all(
             abs(view[k][0] - self._reference[k][0]) <= self.bearing_tolerance
-            and abs(view[k][1] - self._reference[k][1]) <= self.distance_tolerance for k in common)
+            and abs(view[k][1] - self._reference[k][1]) <= self.distance_tolerance
+            for k in common
+        )
         self._restart(time, view)
         return asked and still
 

@@ -36,12 +36,18 @@ class Pose:
     def moved(self, v: float, omega: float, dt: float) -> Pose:
         """Pose after driving (v, omega) for dt (exact arc)."""
         if abs(omega) < 1e-9:
-            return Pose(self.x + v * dt * math.cos(self.theta),
-                        self.y + v * dt * math.sin(self.theta), self.theta)
+            return Pose(
+                self.x + v * dt * math.cos(self.theta),
+                self.y + v * dt * math.sin(self.theta),
+                self.theta,
+            )
         theta = self.theta + omega * dt
         r = v / omega
-        return Pose(self.x + r * (math.sin(theta) - math.sin(self.theta)),
-                    self.y - r * (math.cos(theta) - math.cos(self.theta)), theta)
+        return Pose(
+            self.x + r * (math.sin(theta) - math.sin(self.theta)),
+            self.y - r * (math.cos(theta) - math.cos(self.theta)),
+            theta,
+        )
 
 
 @dataclass
@@ -68,8 +74,11 @@ class Track:
         reach = detection.distance + beyond_edge
         bearing = detection.angle
         previous = self.relative(pose)
-        if detection.at_bottom and previous is not None and \
-                abs(math.atan2(previous[1], previous[0]) - bearing) <= SAME_DIRECTION:
+        if (
+            detection.at_bottom
+            and previous is not None
+            and abs(math.atan2(previous[1], previous[0]) - bearing) <= SAME_DIRECTION
+        ):
             reach = min(reach, math.hypot(*previous))
         self.aim = pose.to_odometry(reach * math.cos(bearing), reach * math.sin(bearing))
         self.last_fix = now

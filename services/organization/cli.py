@@ -20,28 +20,48 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     org = subparsers.add_parser("org", help="organization service tools")
     org_sub = org.add_subparsers(dest="org_command", required=True)
     sim = org_sub.add_parser(
-        "simulate", help="run the organization core against a scripted world (tasks of the paper)",
+        "simulate",
+        help="run the organization core against a scripted world (tasks of the paper)",
         description="Run the core against a scripted abstract world (no physics) and print the "
         "motor sequence (step, neuron number, label, on/off) and whether the goal was reached. "
-        "Exit code 0 when the goal was reached, 1 otherwise.")
-    sim.add_argument("--task", required=True, choices=sorted(TASKS),
-                     help="; ".join(f"{k}: {t.description}" for k, t in TASKS.items()))
+        "Exit code 0 when the goal was reached, 1 otherwise.",
+    )
+    sim.add_argument(
+        "--task",
+        required=True,
+        choices=sorted(TASKS),
+        help="; ".join(f"{k}: {t.description}" for k, t in TASKS.items()),
+    )
     sim.add_argument("--steps", type=int, default=900, help="maximum number of steps (default 900)")
-    sim.add_argument("--plot", metavar="DIR", help="write motivation / activation time courses (PNG) here")
-    sim.add_argument("--network", default=str(DEFAULT_NETWORK), help="network file (default: khepera.toml)")
+    sim.add_argument(
+        "--plot", metavar="DIR", help="write motivation / activation time courses (PNG) here"
+    )
+    sim.add_argument(
+        "--network", default=str(DEFAULT_NETWORK), help="network file (default: khepera.toml)"
+    )
     sim.add_argument("--seed", type=int, default=None, help="noise seed (default: the network's)")
-    sim.add_argument("--stall", action="append", default=[], choices=STALLABLE,
-                     help="an event that never happens in the world (repeatable)")
+    sim.add_argument(
+        "--stall",
+        action="append",
+        default=[],
+        choices=STALLABLE,
+        help="an event that never happens in the world (repeatable)",
+    )
     sim.set_defaults(func=_simulate)
 
     net = subparsers.add_parser("net", help="network file tools")
     net_sub = net.add_subparsers(dest="net_command", required=True)
-    check = net_sub.add_parser("check", help="compile a network file and print a summary",
-                               description="Compile and validate a network file; print neurons per "
-                               "category, couplings and goals. Exit code 2 on an invalid file.")
+    check = net_sub.add_parser(
+        "check",
+        help="compile a network file and print a summary",
+        description="Compile and validate a network file; print neurons per "
+        "category, couplings and goals. Exit code 2 on an invalid file.",
+    )
     check.add_argument("file", help="network TOML file")
     check.set_defaults(func=_check)
-    plot = net_sub.add_parser("plot", help="draw the combined colour-coded coupling matrix (Fig. 3)")
+    plot = net_sub.add_parser(
+        "plot", help="draw the combined colour-coded coupling matrix (Fig. 3)"
+    )
     plot.add_argument("file", help="network TOML file")
     plot.add_argument("--out", required=True, help="output PNG path")
     plot.set_defaults(func=_plot)
@@ -83,14 +103,16 @@ def summary(net: Network) -> str:
 
     counts = Counter(net.categories)
     off_a = net.A.nnz - int((net.A.diagonal() != 0).sum())
-    lines = [f"network {net.name!r}: {net.n} neurons, sha256 {net.sha256[:16]}",
-             "neurons: " + ", ".join(f"{c} {counts.get(c, 0)}" for c in CATEGORIES),
-             f"couplings: AND {off_a}, OR {net.H.nnz}, inhibition {net.gamma.nnz}, "
-             f"self-excitation {int((net.A.diagonal() != 0).sum())}, goal sources {int((net.M > 0).sum())}",
-             f"stimulus rules {len(net.stimuli)}, motor bindings {len(net.bindings)}",
-             f"parameters: tau {net.params.tau}, dt {net.params.dt}, h {net.params.h}, "
-             f"c_mot {net.params.c_mot}, beta {net.params.beta}, noise {net.params.noise}",
-             f"goals ({len(net.goals)}):"]
+    lines = [
+        f"network {net.name!r}: {net.n} neurons, sha256 {net.sha256[:16]}",
+        "neurons: " + ", ".join(f"{c} {counts.get(c, 0)}" for c in CATEGORIES),
+        f"couplings: AND {off_a}, OR {net.H.nnz}, inhibition {net.gamma.nnz}, "
+        f"self-excitation {int((net.A.diagonal() != 0).sum())}, goal sources {int((net.M > 0).sum())}",
+        f"stimulus rules {len(net.stimuli)}, motor bindings {len(net.bindings)}",
+        f"parameters: tau {net.params.tau}, dt {net.params.dt}, h {net.params.h}, "
+        f"c_mot {net.params.c_mot}, beta {net.params.beta}, noise {net.params.noise}",
+        f"goals ({len(net.goals)}):",
+    ]
     book = GoalBook(net)
     lines += [f"  {book.signature(name)}" for name in book.names()]
     return "\n".join(lines)

@@ -74,7 +74,9 @@ class OrganizationCore:
         self._retries_left = 0
 
     @classmethod
-    def from_file(cls, path: str | Path = DEFAULT_NETWORK, seed: int | None = None) -> OrganizationCore:
+    def from_file(
+        cls, path: str | Path = DEFAULT_NETWORK, seed: int | None = None
+    ) -> OrganizationCore:
         return cls(load_network(path), seed=seed)
 
     # -- identity ------------------------------------------------------------------------
@@ -100,19 +102,35 @@ class OrganizationCore:
         if req.action == "cancel":
             self._pending = ("cancel", None)
             current = self.goal.name if self.goal else ""
-            return GoalReply(accepted=True, message=f"cancel {current or '(no goal)'}", goal=current)
+            return GoalReply(
+                accepted=True, message=f"cancel {current or '(no goal)'}", goal=current
+            )
         try:
             goal = self.goals.resolve(req.goal, dict(req.params))
         except GoalError as err:
-            return GoalReply(accepted=False, message=str(err), goal=req.goal, params=dict(req.params))
+            return GoalReply(
+                accepted=False, message=str(err), goal=req.goal, params=dict(req.params)
+            )
         self._pending = ("set", goal)
         labels = ", ".join(f"{i} {self.net.labels[i]}" for i in goal.sources)
-        return GoalReply(accepted=True, message=f"{goal.name}: sources {labels}", goal=goal.name,
-                         params=goal.params, sources=list(goal.sources))
+        return GoalReply(
+            accepted=True,
+            message=f"{goal.name}: sources {labels}",
+            goal=goal.name,
+            params=goal.params,
+            sources=list(goal.sources),
+        )
 
     def _event(self, goal: ResolvedGoal, state: GoalState, reason: str = "") -> GoalStatus:
-        return GoalStatus(header=UNSTAMPED, goal=goal.name, params=dict(goal.params), state=state,
-                          step=self.step_count, sources=list(goal.sources), reason=reason)
+        return GoalStatus(
+            header=UNSTAMPED,
+            goal=goal.name,
+            params=dict(goal.params),
+            state=state,
+            step=self.step_count,
+            sources=list(goal.sources),
+            reason=reason,
+        )
 
     def _apply_pending(self, events: list[GoalStatus]) -> None:
         if self._pending is None:
@@ -120,12 +138,22 @@ class OrganizationCore:
         action, goal = self._pending
         self._pending = None
         if self.goal is not None and (not self._reached or action == "cancel"):
-            events.append(self._event(self.goal, "cancelled",
-                                      "after it was reached" if self._reached else ""))
+            events.append(
+                self._event(self.goal, "cancelled", "after it was reached" if self._reached else "")
+            )
         elif action == "cancel":
             # reported even with no goal, so the recording (and a watcher) holds every request
-            events.append(GoalStatus(header=UNSTAMPED, goal="", params={}, state="cancelled",
-                                     step=self.step_count, sources=[], reason="no goal was set"))
+            events.append(
+                GoalStatus(
+                    header=UNSTAMPED,
+                    goal="",
+                    params={},
+                    state="cancelled",
+                    step=self.step_count,
+                    sources=[],
+                    reason="no goal was set",
+                )
+            )
         self._restart(goal)
         self._retries_left = self.net.dissatisfaction.retries
         if goal is not None:
@@ -153,18 +181,34 @@ class OrganizationCore:
         goal = self.goal
         if self._retries_left > 0:
             self._retries_left -= 1
-            events.append(self._event(goal, "regenerated", f"{names} made no progress for "
-                                      f"{steps} steps; sequence regenerated"))
+            events.append(
+                self._event(
+                    goal,
+                    "regenerated",
+                    f"{names} made no progress for {steps} steps; sequence regenerated",
+                )
+            )
             self._restart(goal)
             return
         retries = self.net.dissatisfaction.retries
-        events.append(self._event(goal, "failed", f"{names} made no progress for {steps} "
-                                  f"steps, after {retries} regeneration(s)"))
+        events.append(
+            self._event(
+                goal,
+                "failed",
+                f"{names} made no progress for {steps} steps, after {retries} regeneration(s)",
+            )
+        )
         self._restart(None)
 
     # -- one tick ----------------------------------------------------------------------------
-    def step(self, *, gripper: GripperState | None = None, detections: Detections | None = None,
-             motion: MotionState | None = None, proximity: Proximity | None = None) -> StepResult:
+    def step(
+        self,
+        *,
+        gripper: GripperState | None = None,
+        detections: Detections | None = None,
+        motion: MotionState | None = None,
+        proximity: Proximity | None = None,
+    ) -> StepResult:
         """Advance one step. A None input means no new message: the last value is kept."""
         events: list[GoalStatus] = []
         if self._pending is not None:
@@ -198,5 +242,12 @@ class OrganizationCore:
             events.append(self._event(self.goal, "reached"))
         self._check_progress(events)
         active = [(int(i), self.net.labels[i], float(u[i])) for i in self._motors if u[i] > 0]
-        return StepResult(self.step_count, u.copy(), dyn.m.copy(), active, inp.target_color,
-                          inp.ground_color, events)
+        return StepResult(
+            self.step_count,
+            u.copy(),
+            dyn.m.copy(),
+            active,
+            inp.target_color,
+            inp.ground_color,
+            events,
+        )

@@ -79,7 +79,10 @@ class ColumnProducts:
         self._values = np.empty(self._gather.size)
         self._sorted = np.empty(order.size)
         offsets = np.cumsum([0, *counts])
-        self._columns = [(self._values[o:o + c], self._sorted[:c]) for o, c in zip(offsets, counts, strict=False)]
+        self._columns = [
+            (self._values[o : o + c], self._sorted[:c])
+            for o, c in zip(offsets, counts, strict=False)
+        ]
 
     def __call__(self, sig: np.ndarray, out: np.ndarray) -> None:
         np.take(sig, self._gather, out=self._values)
@@ -110,7 +113,9 @@ def _check_couplings(n: int, A: sp.csr_matrix, H: sp.csr_matrix, G: sp.csr_matri
         if mat.shape != (n, n):
             raise ValueError(f"{name} has shape {mat.shape}, expected ({n}, {n})")
         if mat.nnz and mat.data.min() < 0:
-            raise ValueError(f"{name} has negative entries; inhibition belongs in gamma (stored positive)")
+            raise ValueError(
+                f"{name} has negative entries; inhibition belongs in gamma (stored positive)"
+            )
     if np.any(G.diagonal() != 0):
         raise ValueError("gamma has a non-zero diagonal (no self-inhibition)")
 
@@ -119,12 +124,22 @@ class _StepViews:
     """The fixed slices of the step's buffers, made once (a slice costs about as much as a
     ufunc call on ~100 elements)."""
 
-    __slots__ = ("sig_um", "sig_u", "sig_m", "one_minus_sig_m", "linear", "and_sum", "prod_u", "prod_m",
-                 "r_u", "r_m")
+    __slots__ = (
+        "sig_um",
+        "sig_u",
+        "sig_m",
+        "one_minus_sig_m",
+        "linear",
+        "and_sum",
+        "prod_u",
+        "prod_m",
+        "r_u",
+        "r_m",
+    )
 
     def __init__(self, n: int, sig: np.ndarray, ws: np.ndarray, prod: np.ndarray, r: np.ndarray):
-        self.sig_um, self.sig_u, self.sig_m = sig[: 2 * n], sig[:n], sig[n: 2 * n]
-        self.one_minus_sig_m = sig[2 * n: 3 * n]
+        self.sig_um, self.sig_u, self.sig_m = sig[: 2 * n], sig[:n], sig[n : 2 * n]
+        self.one_minus_sig_m = sig[2 * n : 3 * n]
         self.linear, self.and_sum = ws[:n], ws[n:]
         self.prod_u, self.prod_m = prod[:n], prod[n:]
         self.r_u, self.r_m = r[:n], r[n:]
@@ -175,12 +190,16 @@ class Dynamics:
         n = self.n
         # Gather layout of the sigmoid buffer: [sig(u) | sig(m) | 1 - sig(m) | 1.0].
         one = 3 * n
-        and_rows = [a_off.indices[a_off.indptr[i]:a_off.indptr[i + 1]] for i in range(n)]
+        and_rows = [a_off.indices[a_off.indptr[i] : a_off.indptr[i + 1]] for i in range(n)]
         a_cols, h_cols = a_off.tocsc(), h_off.tocsc()
         mot_rows = []
         for i in range(n):  # eq. 8 reads column i: every k that neuron i excites
-            ks = np.concatenate([a_cols.indices[a_cols.indptr[i]:a_cols.indptr[i + 1]],
-                                 h_cols.indices[h_cols.indptr[i]:h_cols.indptr[i + 1]]])
+            ks = np.concatenate(
+                [
+                    a_cols.indices[a_cols.indptr[i] : a_cols.indptr[i + 1]],
+                    h_cols.indices[h_cols.indptr[i] : h_cols.indptr[i + 1]],
+                ]
+            )
             mot_rows.append(2 * n + ks)
         self._gather, self._starts = _segments(and_rows + mot_rows, one)
         # Few neurons: two calls (take, reduceat) beat K multiplies; many: the other way round.

@@ -49,16 +49,22 @@ class GoalBook:
         goal = self.net.goals[name]
         unknown = sorted(set(params) - set(goal.params))
         if unknown:
-            raise GoalError(f"goal {name!r} takes no parameter {', '.join(map(repr, unknown))}; "
-                            f"usage: {self.signature(name)}")
+            raise GoalError(
+                f"goal {name!r} takes no parameter {', '.join(map(repr, unknown))}; "
+                f"usage: {self.signature(name)}"
+            )
         sources: list[int] = []
         for kind in goal.params:
             if kind not in params:
-                raise GoalError(f"goal {name!r} needs parameter {kind!r}; usage: {self.signature(name)}")
+                raise GoalError(
+                    f"goal {name!r} needs parameter {kind!r}; usage: {self.signature(name)}"
+                )
             values = self.net.parameter_values[kind]
             if params[kind] not in values:
-                raise GoalError(f"{kind}={params[kind]!r} is not valid for goal {name!r}; "
-                                f"valid: {', '.join(values)}")
+                raise GoalError(
+                    f"{kind}={params[kind]!r} is not valid for goal {name!r}; "
+                    f"valid: {', '.join(values)}"
+                )
             sources.append(values[params[kind]])
         if goal.intention is not None:
             sources.append(goal.intention)

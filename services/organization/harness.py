@@ -27,18 +27,34 @@ class Task:
 
 
 TASKS: dict[str, Task] = {
-    "1A": Task("1A", "deliver", {"object": "green", "ground": "lightblue"},
-               {"arm": 1.0, "opening": 1.0},
-               "deliver green to lightblue; empty gripper, arm down"),
-    "1B": Task("1B", "deliver", {"object": "green", "ground": "lightblue"},
-               {"arm": 0.0, "opening": 0.6, "held": "red"},
-               "deliver green to lightblue; red brick in the gripper, arm up"),
-    "2A": Task("2A", "push", {"object": "blue", "ground": "lightyellow"},
-               {"arm": 1.0, "opening": 1.0},
-               "push blue to lightyellow; arm down"),
-    "2B": Task("2B", "deliver", {"object": "blue", "ground": "lightyellow"},
-               {"arm": 1.0, "opening": 1.0},
-               "deliver blue to lightyellow; arm down"),
+    "1A": Task(
+        "1A",
+        "deliver",
+        {"object": "green", "ground": "lightblue"},
+        {"arm": 1.0, "opening": 1.0},
+        "deliver green to lightblue; empty gripper, arm down",
+    ),
+    "1B": Task(
+        "1B",
+        "deliver",
+        {"object": "green", "ground": "lightblue"},
+        {"arm": 0.0, "opening": 0.6, "held": "red"},
+        "deliver green to lightblue; red brick in the gripper, arm up",
+    ),
+    "2A": Task(
+        "2A",
+        "push",
+        {"object": "blue", "ground": "lightyellow"},
+        {"arm": 1.0, "opening": 1.0},
+        "push blue to lightyellow; arm down",
+    ),
+    "2B": Task(
+        "2B",
+        "deliver",
+        {"object": "blue", "ground": "lightyellow"},
+        {"arm": 1.0, "opening": 1.0},
+        "deliver blue to lightyellow; arm down",
+    ),
 }
 
 
@@ -82,15 +98,24 @@ class Run:
         return sum(1 for t in self.transitions if t.on and t.label == label)
 
 
-def drive(core: OrganizationCore, world: ScriptedWorld, steps: int, *, stop_when_reached: int | None = None,
-          until: int | None = None) -> tuple[list, list, list[Transition], list[GoalStatus], int | None]:
+def drive(
+    core: OrganizationCore,
+    world: ScriptedWorld,
+    steps: int,
+    *,
+    stop_when_reached: int | None = None,
+    until: int | None = None,
+) -> tuple[list, list, list[Transition], list[GoalStatus], int | None]:
     """Run core and world in lock-step; returns u/m rows, transitions, events and the reached step."""
     us, ms, transitions, events = [], [], [], []
     was_on: set[int] = set()
     reached = None
     for _ in range(steps):
-        res = core.step(gripper=world.gripper_state(), detections=world.detections(),
-                        motion=world.motion_state())
+        res = core.step(
+            gripper=world.gripper_state(),
+            detections=world.detections(),
+            motion=world.motion_state(),
+        )
         us.append(res.u)
         ms.append(res.m)
         events.extend(res.events)
@@ -101,13 +126,24 @@ def drive(core: OrganizationCore, world: ScriptedWorld, steps: int, *, stop_when
         if reached is None and any(e.state == "reached" for e in res.events):
             reached = res.step
         world.advance([lbl for _, lbl, _ in res.active], res.target_color, res.ground_color)
-        if reached is not None and stop_when_reached is not None and res.step >= reached + stop_when_reached:
+        if (
+            reached is not None
+            and stop_when_reached is not None
+            and res.step >= reached + stop_when_reached
+        ):
             break
     return us, ms, transitions, events, reached
 
 
-def run_task(name: str, steps: int = 900, *, core: OrganizationCore | None = None,
-             stall: frozenset[str] = frozenset(), settle: int = 60, **world_overrides) -> Run:
+def run_task(
+    name: str,
+    steps: int = 900,
+    *,
+    core: OrganizationCore | None = None,
+    stall: frozenset[str] = frozenset(),
+    settle: int = 60,
+    **world_overrides,
+) -> Run:
     task = TASKS[name]
     if core is None:
         from nad.services.organization.core import OrganizationCore
@@ -118,15 +154,22 @@ def run_task(name: str, steps: int = 900, *, core: OrganizationCore | None = Non
     if not reply.accepted:
         raise ValueError(reply.message)
     us, ms, transitions, events, reached = drive(core, world, steps, stop_when_reached=settle)
-    return Run(name, np.array(us), np.array(ms), transitions, events, reached, core.labels, world, core)
+    return Run(
+        name, np.array(us), np.array(ms), transitions, events, reached, core.labels, world, core
+    )
 
 
 def format_run(run: Run) -> str:
     task = TASKS[run.task]
-    lines = [f"task {run.task}: {task.description}",
-             f"goal {task.goal}({', '.join(f'{k}={v}' for k, v in task.params.items())})",
-             "step  no.  motor neuron                  state"]
-    lines += [f"{t.step:5d} {t.index:4d}  {t.label:28s}  {'on' if t.on else 'off'}" for t in run.transitions]
+    lines = [
+        f"task {run.task}: {task.description}",
+        f"goal {task.goal}({', '.join(f'{k}={v}' for k, v in task.params.items())})",
+        "step  no.  motor neuron                  state",
+    ]
+    lines += [
+        f"{t.step:5d} {t.index:4d}  {t.label:28s}  {'on' if t.on else 'off'}"
+        for t in run.transitions
+    ]
     if run.reached_step is None:
         lines.append(f"goal NOT reached within {len(run.u)} steps")
     else:

@@ -37,13 +37,24 @@ from nad.services.runtime.config_file import ProblemError, decode, one_of
 CATEGORIES = ("perceptual", "motor", "success", "inter", "intention", "default")
 VARIABLES = FIELDS["internal"]
 T = TypeVar("T")
+
+
 class NetworkError(ValueError):
     """A network file breaks a rule. ``rule`` names it; the message names file, neuron, field."""
 
-    def __init__(self, path: str, rule: str, detail: str, *, neuron: str | None = None,
-                 field: str | None = None):
+    def __init__(
+        self,
+        path: str,
+        rule: str,
+        detail: str,
+        *,
+        neuron: str | None = None,
+        field: str | None = None,
+    ):
         self.path, self.rule, self.neuron, self.field = path, rule, neuron, field
-        where = "".join([f", neuron {neuron!r}" if neuron else "", f", field {field!r}" if field else ""])
+        where = "".join(
+            [f", neuron {neuron!r}" if neuron else "", f", field {field!r}" if field else ""]
+        )
         super().__init__(f"{path}{where}: [{rule}] {detail}")
 
 
@@ -147,21 +158,44 @@ def _decode(path: str, data: Any, type_: type[T], where: tuple[str, ...] = ()) -
         p = err.problem
     steps = (*where, *p.path)
     neuron = None
-    if len(p.path) > 1 and isinstance(p.path[1], int) and p.path[0] in ("neuron", "stimulus", "binding"):
+    if (
+        len(p.path) > 1
+        and isinstance(p.path[1], int)
+        and p.path[0] in ("neuron", "stimulus", "binding")
+    ):
         entry = data[p.path[0]][p.path[1]]
-        ref = entry.get("label" if p.path[0] == "neuron" else "neuron") if isinstance(entry, dict) else None
+        ref = (
+            entry.get("label" if p.path[0] == "neuron" else "neuron")
+            if isinstance(entry, dict)
+            else None
+        )
         neuron = f"#{p.path[1]}" if ref is None else str(ref)
     key = str(steps[-1]) if steps and isinstance(steps[-1], str) else None
     if p.kind == "unknown":
         tables = [s for s in steps[:-1] if isinstance(s, str)]
-        table = f"[[{tables[0]}]]" if len(steps) > 2 and isinstance(steps[1], int) else \
-            f"[{'.'.join(tables)}]" if tables else "the file"
-        raise NetworkError(path, "unknown-field", f"unknown field {key!r} in {table}; allowed: {p.allowed}",
-                           neuron=neuron, field=key) from None
+        table = (
+            f"[[{tables[0]}]]"
+            if len(steps) > 2 and isinstance(steps[1], int)
+            else f"[{'.'.join(tables)}]"
+            if tables
+            else "the file"
+        )
+        raise NetworkError(
+            path,
+            "unknown-field",
+            f"unknown field {key!r} in {table}; allowed: {p.allowed}",
+            neuron=neuron,
+            field=key,
+        ) from None
     name = ".".join(s for s in steps if isinstance(s, str)) or "the file"
     got = "missing" if p.kind == "missing" else f"{p.value!r}"
-    raise NetworkError(path, _RULE_OF_FIELD.get(key or "", "wrong-type"),
-                       f"{name} is {got}; allowed: {p.allowed}", neuron=neuron, field=key) from None
+    raise NetworkError(
+        path,
+        _RULE_OF_FIELD.get(key or "", "wrong-type"),
+        f"{name} is {got}; allowed: {p.allowed}",
+        neuron=neuron,
+        field=key,
+    ) from None
 
 
 @dataclass(frozen=True)
@@ -261,8 +295,11 @@ class _Compiler:
         params = self.parameters()
         amplitude, duration = self.file.goal_stimulus.amplitude, self.file.goal_stimulus.duration
         if amplitude <= -params.h or duration < 1:
-            raise self.fail("goal-stimulus", f"goal_stimulus needs amplitude > |h| = {-params.h} and "
-                            f"duration >= 1 step (got {amplitude}, {duration})")
+            raise self.fail(
+                "goal-stimulus",
+                f"goal_stimulus needs amplitude > |h| = {-params.h} and "
+                f"duration >= 1 step (got {amplitude}, {duration})",
+            )
         labels, categories, neurons = self.neurons()
         index = {label: i for i, label in enumerate(labels)}
         A, H, G, M = self.couplings(neurons, index)
@@ -273,35 +310,57 @@ class _Compiler:
         goals = self.goals(index, categories, M, values)
         dissatisfaction = self.dissatisfaction(neurons, categories)
         return Network(
-            path=self.path, name=meta.name if meta.name is not None else Path(self.path).stem,
-            sha256=sha256, labels=labels, categories=categories, A=A, H=H, gamma=G, M=M,
-            params=params, goal_amplitude=amplitude, goal_duration=duration, stimuli=stimuli,
-            bindings=bindings, goals=goals, parameter_values=values, description=meta.description,
+            path=self.path,
+            name=meta.name if meta.name is not None else Path(self.path).stem,
+            sha256=sha256,
+            labels=labels,
+            categories=categories,
+            A=A,
+            H=H,
+            gamma=G,
+            M=M,
+            params=params,
+            goal_amplitude=amplitude,
+            goal_duration=duration,
+            stimuli=stimuli,
+            bindings=bindings,
+            goals=goals,
+            parameter_values=values,
+            description=meta.description,
             dissatisfaction=dissatisfaction,
         )
 
     def dissatisfaction(self, neurons: list[_Neuron], categories: list[str]) -> Dissatisfaction:
         default, retries = self.file.dissatisfaction.patience, self.file.dissatisfaction.retries
         if default < 0 or retries < 0:
-            raise self.fail("dissatisfaction", f"patience and retries must be >= 0 (got {default}, "
-                            f"{retries})")
+            raise self.fail(
+                "dissatisfaction", f"patience and retries must be >= 0 (got {default}, {retries})"
+            )
         patience = []
         for entry, cat in zip(neurons, categories, strict=True):
             value = default if entry.patience is None else entry.patience
             if value < 0:
-                raise self.fail("dissatisfaction", f"patience {value} < 0", neuron=entry.label,
-                                field="patience")
+                raise self.fail(
+                    "dissatisfaction", f"patience {value} < 0", neuron=entry.label, field="patience"
+                )
             if entry.patience is not None and cat != "motor":
-                raise self.fail("dissatisfaction", "patience applies to motor neurons only",
-                                neuron=entry.label, field="patience")
+                raise self.fail(
+                    "dissatisfaction",
+                    "patience applies to motor neurons only",
+                    neuron=entry.label,
+                    field="patience",
+                )
             patience.append(value if cat == "motor" else 0)
         return Dissatisfaction(tuple(patience), retries)
 
     def parameters(self) -> DynamicsParams:
         params = DynamicsParams(**msgspec.structs.asdict(self.file.parameters))
         if params.dt / params.tau > MAX_DT_OVER_TAU:
-            raise self.fail("dt-over-tau", f"dt/tau = {params.dt / params.tau:g} must be <= "
-                            f"{MAX_DT_OVER_TAU}", field="dt")
+            raise self.fail(
+                "dt-over-tau",
+                f"dt/tau = {params.dt / params.tau:g} must be <= {MAX_DT_OVER_TAU}",
+                field="dt",
+            )
         try:
             params.check()
         except ValueError as err:
@@ -316,19 +375,29 @@ class _Compiler:
         for entry in self.file.neuron:
             name, num = entry.label, entry.number
             if name in seen:
-                raise self.fail("duplicate-label", f"label {name!r} is used by numbers {seen[name]} "
-                                f"and {num}", neuron=name, field="label")
+                raise self.fail(
+                    "duplicate-label",
+                    f"label {name!r} is used by numbers {seen[name]} and {num}",
+                    neuron=name,
+                    field="label",
+                )
             if num in by_number:
-                raise self.fail("duplicate-number", f"number {num} is used by {by_number[num].label!r} "
-                                f"and {name!r}", neuron=name, field="number")
+                raise self.fail(
+                    "duplicate-number",
+                    f"number {num} is used by {by_number[num].label!r} and {name!r}",
+                    neuron=name,
+                    field="number",
+                )
             seen[name] = num
             by_number[num] = entry
         n = len(by_number)
         missing = sorted(set(range(n)) - set(by_number))
         if missing:
             extra = sorted(k for k in by_number if k >= n or k < 0)
-            raise self.fail("numbering", f"numbers must be 0..{n - 1} without gaps; missing {missing}, "
-                            f"out of range {extra}")
+            raise self.fail(
+                "numbering",
+                f"numbers must be 0..{n - 1} without gaps; missing {missing}, out of range {extra}",
+            )
         ordered = [by_number[i] for i in range(n)]
         return [e.label for e in ordered], [e.category for e in ordered], ordered
 
@@ -339,28 +408,53 @@ class _Compiler:
         for i, entry in enumerate(neurons):
             name, a_self = entry.label, entry.self_
             if a_self < 0:
-                raise self.fail("negative-A", f"self-excitation {a_self} < 0 (A must be >= 0)",
-                                neuron=name, field="self")
+                raise self.fail(
+                    "negative-A",
+                    f"self-excitation {a_self} < 0 (A must be >= 0)",
+                    neuron=name,
+                    field="self",
+                )
             A[i, i] = a_self
             M[i] = entry.goal_source
             if M[i] < 0:
-                raise self.fail("negative-M", f"goal_source {M[i]} < 0", neuron=name, field="goal_source")
-            for key, table, mat, rule in (("and", entry.and_, A, "negative-A"), ("or", entry.or_, H, "negative-H"),
-                                          ("inhibited_by", entry.inhibited_by, G, "negative-gamma")):
+                raise self.fail(
+                    "negative-M", f"goal_source {M[i]} < 0", neuron=name, field="goal_source"
+                )
+            for key, table, mat, rule in (
+                ("and", entry.and_, A, "negative-A"),
+                ("or", entry.or_, H, "negative-H"),
+                ("inhibited_by", entry.inhibited_by, G, "negative-gamma"),
+            ):
                 for src, w in table.items():
                     if src not in index:
-                        raise self.fail("unknown-label", f"{key} refers to unknown neuron {src!r}",
-                                        neuron=name, field=key)
+                        raise self.fail(
+                            "unknown-label",
+                            f"{key} refers to unknown neuron {src!r}",
+                            neuron=name,
+                            field=key,
+                        )
                     j = index[src]
                     if j == i:
-                        rule_self = "self-inhibition" if key == "inhibited_by" else "self-in-coupling"
-                        hint = "no self-inhibition (gamma_ii = 0)" if key == "inhibited_by" \
+                        rule_self = (
+                            "self-inhibition" if key == "inhibited_by" else "self-in-coupling"
+                        )
+                        hint = (
+                            "no self-inhibition (gamma_ii = 0)"
+                            if key == "inhibited_by"
                             else "write self-excitation as 'self'"
-                        raise self.fail(rule_self, f"{key} names the neuron itself: {hint}",
-                                        neuron=name, field=key)
+                        )
+                        raise self.fail(
+                            rule_self,
+                            f"{key} names the neuron itself: {hint}",
+                            neuron=name,
+                            field=key,
+                        )
                     if w <= 0:
-                        what = "inhibition is stored positive and subtracted" if key == "inhibited_by" \
+                        what = (
+                            "inhibition is stored positive and subtracted"
+                            if key == "inhibited_by"
                             else "weights must be > 0 (inhibition belongs in inhibited_by)"
+                        )
                         raise self.fail(rule, f"{key}.{src} = {w}: {what}", neuron=name, field=key)
                     mat[i, j] = w
         return A.tocsr(), H.tocsr(), G.tocsr(), M
@@ -371,8 +465,12 @@ class _Compiler:
         conflict = (A + H).multiply(G)
         if conflict.nnz and conflict.max() > 0:
             i, j = (int(v[0]) for v in conflict.nonzero())
-            raise self.fail("excite-and-inhibit", f"{labels[j]!r} both excites and inhibits it "
-                            "((A+H) * gamma must be 0)", neuron=labels[i], field="inhibited_by")
+            raise self.fail(
+                "excite-and-inhibit",
+                f"{labels[j]!r} both excites and inhibits it ((A+H) * gamma must be 0)",
+                neuron=labels[i],
+                field="inhibited_by",
+            )
         excite = (A + H).tolil()
         excite.setdiag(0)
         excite = excite.tocsr()
@@ -380,29 +478,42 @@ class _Compiler:
         cycle = _find_cycle(excite)
         if cycle:
             names = " -> ".join(labels[k] for k in cycle)
-            raise self.fail("cycle", f"directed cycle in the excitatory graph (A u H without the "
-                            f"diagonal): {names}; motivation would never die", neuron=labels[cycle[0]])
+            raise self.fail(
+                "cycle",
+                f"directed cycle in the excitatory graph (A u H without the "
+                f"diagonal): {names}; motivation would never die",
+                neuron=labels[cycle[0]],
+            )
         feeds = excite.tocsc()
         for i in np.flatnonzero(M > 0).tolist():
-            targets = feeds.indices[feeds.indptr[i]:feeds.indptr[i + 1]]
+            targets = feeds.indices[feeds.indptr[i] : feeds.indptr[i + 1]]
             if targets.size:
-                raise self.fail("source-feeds-downstream", f"goal source excites {labels[targets[0]]!r}; "
-                                "a source must not feed anything or it can never be switched off",
-                                neuron=labels[i], field="goal_source")
+                raise self.fail(
+                    "source-feeds-downstream",
+                    f"goal source excites {labels[targets[0]]!r}; "
+                    "a source must not feed anything or it can never be switched off",
+                    neuron=labels[i],
+                    field="goal_source",
+                )
         for i in range(n):
             if categories[i] != "motor":
                 continue
             row = G.getrow(i)
             if not any(categories[j] == "success" for j in row.indices):
-                raise self.fail("motor-without-success", "no success neuron inhibits this motor neuron, "
-                                "so nothing would ever stop it", neuron=labels[i], field="inhibited_by")
+                raise self.fail(
+                    "motor-without-success",
+                    "no success neuron inhibits this motor neuron, so nothing would ever stop it",
+                    neuron=labels[i],
+                    field="inhibited_by",
+                )
 
     # -- stimuli, bindings, goals ----------------------------------------------------------------
     def known_neuron(self, ref: str, index: dict[str, int], table: str) -> None:
         """A ``[[stimulus]]`` or ``[[binding]]`` entry's ``neuron`` must name a neuron."""
         if ref not in index:
-            raise self.fail("unknown-label", f"{table} for unknown neuron {ref!r}", neuron=ref,
-                            field="neuron")
+            raise self.fail(
+                "unknown-label", f"{table} for unknown neuron {ref!r}", neuron=ref, field="neuron"
+            )
 
     def stimuli(self, index: dict[str, int]) -> list[StimulusRule]:
         rules = []
@@ -414,16 +525,27 @@ class _Compiler:
             elif entry.when_any is not None and entry.when is None:
                 key, given = "when_any", entry.when_any
             else:
-                raise self.fail("stimulus-condition", "give exactly one of 'when' (all hold) or "
-                                "'when_any' (one holds)", neuron=ref, field="when")
+                raise self.fail(
+                    "stimulus-condition",
+                    "give exactly one of 'when' (all hold) or 'when_any' (one holds)",
+                    neuron=ref,
+                    field="when",
+                )
             texts = [given] if isinstance(given, str) else given
             try:
                 atoms = [parse_condition(t) for t in texts]
             except PredicateError as err:
                 raise self.fail("stimulus-predicate", str(err), neuron=ref, field=key) from None
-            rules.append(StimulusRule(neuron=index[ref], atoms=atoms, require_all=key == "when",
-                                      amplitude=entry.amplitude, otherwise=entry.otherwise,
-                                      text=list(texts)))
+            rules.append(
+                StimulusRule(
+                    neuron=index[ref],
+                    atoms=atoms,
+                    require_all=key == "when",
+                    amplitude=entry.amplitude,
+                    otherwise=entry.otherwise,
+                    text=list(texts),
+                )
+            )
         return rules
 
     def bindings(self, index, categories) -> list[VariableBinding]:
@@ -432,28 +554,43 @@ class _Compiler:
             ref = entry.neuron
             self.known_neuron(ref, index, "binding")
             if categories[index[ref]] != "motor":
-                raise self.fail("binding-not-motor", "only motor neurons set internal variables",
-                                neuron=ref, field="neuron")
+                raise self.fail(
+                    "binding-not-motor",
+                    "only motor neurons set internal variables",
+                    neuron=ref,
+                    field="neuron",
+                )
             out.append(VariableBinding(index[ref], entry.set, entry.value))
         return out
 
     def source_label(self, label, index, categories, M, where: str, fld: str) -> int:
         if label not in index:
-            raise self.fail("unknown-label", f"{where} refers to unknown neuron {label!r}", field=fld)
+            raise self.fail(
+                "unknown-label", f"{where} refers to unknown neuron {label!r}", field=fld
+            )
         i = index[label]
         if categories[i] != "intention" or M[i] <= 0:
-            raise self.fail("not-a-source", f"{where}: {label!r} must be an intention neuron with "
-                            "goal_source > 0", neuron=label, field=fld)
+            raise self.fail(
+                "not-a-source",
+                f"{where}: {label!r} must be an intention neuron with goal_source > 0",
+                neuron=label,
+                field=fld,
+            )
         return i
 
     def parameter_values(self, index, categories, M) -> dict[str, dict[str, int]]:
         out: dict[str, dict[str, int]] = {}
         for kind, values in self.file.parameter.items():
             if not isinstance(values, dict) or not values:
-                raise self.fail("wrong-type", f"[parameter.{kind}] must map values to intention labels",
-                                field=kind)
-            out[kind] = {str(v): self.source_label(lbl, index, categories, M, f"parameter.{kind}.{v}", v)
-                         for v, lbl in values.items()}
+                raise self.fail(
+                    "wrong-type",
+                    f"[parameter.{kind}] must map values to intention labels",
+                    field=kind,
+                )
+            out[kind] = {
+                str(v): self.source_label(lbl, index, categories, M, f"parameter.{kind}.{v}", v)
+                for v, lbl in values.items()
+            }
         return out
 
     def goals(self, index, categories, M, values) -> dict[str, GoalDef]:
@@ -461,13 +598,24 @@ class _Compiler:
         for name, raw in self.file.goal.items():
             entry = _decode(self.path, raw, _Goal, ("goal", name))
             intention, params = entry.intention, entry.params
-            i = None if intention is None else self.source_label(
-                intention, index, categories, M, f"goal.{name}.intention", "intention")
+            i = (
+                None
+                if intention is None
+                else self.source_label(
+                    intention, index, categories, M, f"goal.{name}.intention", "intention"
+                )
+            )
             if any(p not in values for p in params):
-                raise self.fail("unknown-parameter", f"goal.{name}.params = {params!r}; parameter kinds: "
-                                f"{', '.join(values) or '(none)'}", field="params")
+                raise self.fail(
+                    "unknown-parameter",
+                    f"goal.{name}.params = {params!r}; parameter kinds: "
+                    f"{', '.join(values) or '(none)'}",
+                    field="params",
+                )
             if i is None and not params:
-                raise self.fail("empty-goal", f"goal {name!r} has neither an intention nor parameters")
+                raise self.fail(
+                    "empty-goal", f"goal {name!r} has neither an intention nor parameters"
+                )
             out[name] = GoalDef(name, i, tuple(params), entry.description)
         return out
 
@@ -480,7 +628,7 @@ def _find_cycle(excite: sp.csr_matrix) -> list[int] | None:
     for root in range(n):
         if state[root]:
             continue
-        stack = [(root, iter(succ.indices[succ.indptr[root]:succ.indptr[root + 1]]))]
+        stack = [(root, iter(succ.indices[succ.indptr[root] : succ.indptr[root + 1]]))]
         path = [root]
         state[root] = 1
         while stack:
@@ -493,11 +641,11 @@ def _find_cycle(excite: sp.csr_matrix) -> list[int] | None:
                 continue
             nxt = int(nxt)
             if state[nxt] == 1:
-                return path[path.index(nxt):] + [nxt]
+                return path[path.index(nxt) :] + [nxt]
             if state[nxt] == 0:
                 state[nxt] = 1
                 path.append(nxt)
-                stack.append((nxt, iter(succ.indices[succ.indptr[nxt]:succ.indptr[nxt + 1]])))
+                stack.append((nxt, iter(succ.indices[succ.indptr[nxt] : succ.indptr[nxt + 1]])))
     return None
 
 

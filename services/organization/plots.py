@@ -13,16 +13,30 @@ import numpy as np  # noqa: E402
 from nad.services.organization.network import Network  # noqa: E402
 
 # Fig. 3 palette; the negative entries are the displayed -gamma.
-PALETTE = {-0.5: "black", -0.3: "green", 0.15: "cyan", 0.2: "pink", 0.25: "red", 0.5: "yellow",
-           0.75: "blue"}
+PALETTE = {
+    -0.5: "black",
+    -0.3: "green",
+    0.15: "cyan",
+    0.2: "pink",
+    0.25: "red",
+    0.5: "yellow",
+    0.75: "blue",
+}
 OTHER = "grey"
 
 
 def time_course(values: np.ndarray, title: str, out: Path) -> Path:
     """Neurons on the vertical axis, steps on the horizontal one; positive = excited."""
     fig, ax = plt.subplots(figsize=(10, 7))
-    image = ax.imshow(np.clip(values.T, -0.6, 0.6), aspect="auto", origin="lower", cmap="coolwarm",
-                      vmin=-0.6, vmax=0.6, interpolation="nearest")
+    image = ax.imshow(
+        np.clip(values.T, -0.6, 0.6),
+        aspect="auto",
+        origin="lower",
+        cmap="coolwarm",
+        vmin=-0.6,
+        vmax=0.6,
+        interpolation="nearest",
+    )
     ax.set_xlabel("time step")
     ax.set_ylabel("neuron number")
     ax.set_title(title)
@@ -33,15 +47,22 @@ def time_course(values: np.ndarray, title: str, out: Path) -> Path:
     return out
 
 
-def run_figures(u: np.ndarray, m: np.ndarray, task: str, out_dir: str | Path,
-                prefix: str | None = None) -> list[Path]:
+def run_figures(
+    u: np.ndarray, m: np.ndarray, task: str, out_dir: str | Path, prefix: str | None = None
+) -> list[Path]:
     """The two time courses, titled after ``task`` ('1A'), files ``<prefix>_motivation.png`` and
     ``<prefix>_activation.png`` (prefix default ``task<task>``, the paper's tasks)."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     prefix = f"task{task}" if prefix is None else prefix
-    return [time_course(m, f"Motivational neural excitation in task {task}", out / f"{prefix}_motivation.png"),
-            time_course(u, f"Behavioral neural excitation in task {task}", out / f"{prefix}_activation.png")]
+    return [
+        time_course(
+            m, f"Motivational neural excitation in task {task}", out / f"{prefix}_motivation.png"
+        ),
+        time_course(
+            u, f"Behavioral neural excitation in task {task}", out / f"{prefix}_activation.png"
+        ),
+    ]
 
 
 def coupling_image(net: Network) -> np.ndarray:

@@ -51,9 +51,12 @@ class ScriptEntry:
 
     def describe(self, labels: Sequence[str]) -> str:
         what = "cancel" if self.request.action == "cancel" else _goal_text(self.request)
-        when = {"at_step": f"at step {int(self.value)}", "at_time": f"at t = {self.value:g} s",
-                "on": f"when {labels[int(self.value)]} goes on",
-                "off": f"when {labels[int(self.value)]} goes off"}[self.trigger]
+        when = {
+            "at_step": f"at step {int(self.value)}",
+            "at_time": f"at t = {self.value:g} s",
+            "on": f"when {labels[int(self.value)]} goes on",
+            "off": f"when {labels[int(self.value)]} goes off",
+        }[self.trigger]
         return f"{when}: {what}"
 
 
@@ -77,10 +80,16 @@ def load_script(path: str | Path, net: Network) -> list[ScriptEntry]:
 def parse_script(data: dict, net: Network, where: str = "goal script") -> list[ScriptEntry]:
     extra = sorted(set(data) - {"goal"})
     if extra:
-        raise ScriptError(f"{where}: unknown table or key {', '.join(map(repr, extra))}; "
-                          "a script is a list of [[goal]] entries")
+        raise ScriptError(
+            f"{where}: unknown table or key {', '.join(map(repr, extra))}; "
+            "a script is a list of [[goal]] entries"
+        )
     entries = data.get("goal")
-    if not isinstance(entries, list) or not entries or not all(isinstance(e, dict) for e in entries):
+    if (
+        not isinstance(entries, list)
+        or not entries
+        or not all(isinstance(e, dict) for e in entries)
+    ):
         raise ScriptError(f"{where}: needs at least one [[goal]] entry")
     book = GoalBook(net)
     return [_entry(e, net, book, f"{where}: goal[{i}]") for i, e in enumerate(entries, 1)]
@@ -89,15 +98,17 @@ def parse_script(data: dict, net: Network, where: str = "goal script") -> list[S
 def _entry(e: dict, net: Network, book: GoalBook, where: str) -> ScriptEntry:
     unknown = sorted(set(e) - FIELDS)
     if unknown:
-        raise ScriptError(f"{where}: unknown field {', '.join(map(repr, unknown))}; "
-                          f"fields: {', '.join(sorted(FIELDS))}")
+        raise ScriptError(
+            f"{where}: unknown field {', '.join(map(repr, unknown))}; "
+            f"fields: {', '.join(sorted(FIELDS))}"
+        )
     triggers = [t for t in TRIGGERS if t in e]
     if len(triggers) > 1:
         raise ScriptError(f"{where}: give one trigger, not {' and '.join(triggers)}")
     trigger = triggers[0] if triggers else "at_step"
     value = _trigger_value(trigger, e.get(trigger, 0), net, f"{where}.{trigger}")
     if ("set" in e) == (e.get("cancel") is True):
-        raise ScriptError(f"{where}: give either set = \"GOAL\" or cancel = true")
+        raise ScriptError(f'{where}: give either set = "GOAL" or cancel = true')
     if "cancel" in e and e["cancel"] is not True:
         raise ScriptError(f"{where}.cancel: must be true (or leave it out), not {e['cancel']!r}")
     if "cancel" in e:
@@ -108,8 +119,9 @@ def _entry(e: dict, net: Network, book: GoalBook, where: str) -> ScriptEntry:
     if not isinstance(goal, str):
         raise ScriptError(f"{where}.set: a goal name, not {goal!r}")
     if not isinstance(params, dict) or not all(isinstance(v, str) for v in params.values()):
-        raise ScriptError(f"{where}.params: a table of NAME = \"VALUE\" strings, e.g. "
-                          "{ object = \"green\" }")
+        raise ScriptError(
+            f'{where}.params: a table of NAME = "VALUE" strings, e.g. {{ object = "green" }}'
+        )
     try:
         book.resolve(goal, params)
     except GoalError as err:
@@ -124,9 +136,15 @@ def _trigger_value(trigger: str, raw, net: Network, where: str) -> float:
         if isinstance(raw, str) and raw in net.index:
             return float(net.index[raw])
         close = difflib.get_close_matches(str(raw), net.labels, n=3)
-        hint = f"; did you mean {', '.join(close)}?" if close else " (a label or number of the network)"
+        hint = (
+            f"; did you mean {', '.join(close)}?"
+            if close
+            else " (a label or number of the network)"
+        )
         raise ScriptError(f"{where}: no neuron {raw!r}{hint}")
-    ok = isinstance(raw, int if trigger == "at_step" else (int, float)) and not isinstance(raw, bool)
+    ok = isinstance(raw, int if trigger == "at_step" else (int, float)) and not isinstance(
+        raw, bool
+    )
     if not ok or raw < 0:
         kind = "a step number" if trigger == "at_step" else "a time in seconds"
         raise ScriptError(f"{where}: {kind} >= 0, not {raw!r}")
@@ -157,8 +175,12 @@ class ScriptRunner:
         if self.done:
             return None
         e = self.entries[self.next]
-        hit = {"at_step": step >= e.value, "at_time": time_s >= e.value - 1e-9,
-               "on": self._neuron_fired, "off": self._neuron_fired}[e.trigger]
+        hit = {
+            "at_step": step >= e.value,
+            "at_time": time_s >= e.value - 1e-9,
+            "on": self._neuron_fired,
+            "off": self._neuron_fired,
+        }[e.trigger]
         if not hit:
             return None
         self.fired.append((step, e))

@@ -54,7 +54,9 @@ class ScriptedWorld:
         if unknown:
             raise ValueError(f"unknown stall {sorted(unknown)}; valid: {', '.join(STALLABLE)}")
 
-    def advance(self, active: Iterable[str], target_color: str | None, ground_color: str | None) -> None:
+    def advance(
+        self, active: Iterable[str], target_color: str | None, ground_color: str | None
+    ) -> None:
         """Apply one step of the active motor neurons."""
         act = set(active)
         self.steps += 1
@@ -69,15 +71,27 @@ class ScriptedWorld:
         if "exploreTarget" in act:
             self.in_front = self.in_front if self.held else None  # turning leaves a dropped brick
             self._turned["target"] += 1
-            if target_color and "target" not in self.stall and self._turned["target"] >= self.see_target_after:
+            if (
+                target_color
+                and "target" not in self.stall
+                and self._turned["target"] >= self.see_target_after
+            ):
                 self.target_seen = True
         if "exploreGround" in act:
             self._turned["ground"] += 1
-            if ground_color and "ground" not in self.stall and self._turned["ground"] >= self.see_ground_after:
+            if (
+                ground_color
+                and "ground" not in self.stall
+                and self._turned["ground"] >= self.see_ground_after
+            ):
                 self.ground_seen = True
         if "approachTarget" in act and self.target_seen and "approach" not in self.stall:
             self.target_distance = max(GRASP_POINT, self.target_distance - self.speed)
-        if self.target_seen and self.target_distance <= GRASP_POINT + GRASP_TOLERANCE and not self.held:
+        if (
+            self.target_seen
+            and self.target_distance <= GRASP_POINT + GRASP_TOLERANCE
+            and not self.held
+        ):
             self.in_front = target_color
         if "approachGround" in act and self.ground_seen and "approach" not in self.stall:
             self.ground_distance = max(-0.02, self.ground_distance - self.speed)
@@ -100,8 +114,9 @@ class ScriptedWorld:
 
     def gripper_state(self) -> GripperState:
         present = self.arm > 0.9 and self.in_front is not None or self.held is not None
-        return GripperState(header=self._header("world"), arm=self.arm, opening=self.opening,
-                            object_present=present)
+        return GripperState(
+            header=self._header("world"), arm=self.arm, opening=self.opening, object_present=present
+        )
 
     def _target_reached(self) -> bool:
         return self.target_seen and abs(self.target_distance - GRASP_POINT) <= GRASP_TOLERANCE
@@ -113,22 +128,40 @@ class ScriptedWorld:
         dets = []
         if self.target_color:
             visible = self.target_seen and self.target_distance >= VIEW_NEAR_EDGE and not self.held
-            dets.append(Detection(color=self.target_color, kind="object", visible=visible,
-                                  distance=self.target_distance if visible else 0.0,
-                                  area=0.02 if visible else 0.0,
-                                  at_bottom=visible and self.target_distance < 0.085))
+            dets.append(
+                Detection(
+                    color=self.target_color,
+                    kind="object",
+                    visible=visible,
+                    distance=self.target_distance if visible else 0.0,
+                    area=0.02 if visible else 0.0,
+                    at_bottom=visible and self.target_distance < 0.085,
+                )
+            )
         if self.ground_color:
-            dets.append(Detection(color=self.ground_color, kind="ground", visible=self.ground_seen,
-                                  distance=max(0.0, self.ground_distance) if self.ground_seen else 0.0,
-                                  area=0.2 if self.ground_seen else 0.0,
-                                  at_bottom=self.ground_seen and self.ground_distance < 0.05))
-        return Detections(header=self._header("world"), image_stamp=self.steps, detections=dets,
-                          target_color=self.target_color, ground_color=self.ground_color)
+            dets.append(
+                Detection(
+                    color=self.ground_color,
+                    kind="ground",
+                    visible=self.ground_seen,
+                    distance=max(0.0, self.ground_distance) if self.ground_seen else 0.0,
+                    area=0.2 if self.ground_seen else 0.0,
+                    at_bottom=self.ground_seen and self.ground_distance < 0.05,
+                )
+            )
+        return Detections(
+            header=self._header("world"),
+            image_stamp=self.steps,
+            detections=dets,
+            target_color=self.target_color,
+            ground_color=self.ground_color,
+        )
 
     def motion_state(self) -> MotionState:
         return MotionState(
             header=self._header("world"),
             target_distance=self.target_distance if self.target_seen else -1.0,
             ground_distance=self.ground_distance if self.ground_seen else -1.0,
-            target_reached=self._target_reached(), ground_reached=self._ground_reached(),
+            target_reached=self._target_reached(),
+            ground_reached=self._ground_reached(),
         )

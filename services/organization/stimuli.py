@@ -41,14 +41,26 @@ FIELDS: dict[str, tuple[str, ...]] = {
     "gripper": ("arm", "opening", "object_present"),
     "target": ("visible", "at_bottom", "distance", "angle", "area", "bottom_row"),
     "ground": ("visible", "at_bottom", "distance", "angle", "area", "bottom_row"),
-    "motion": ("target_distance", "target_bearing", "ground_distance", "ground_bearing",
-               "target_reached", "ground_reached", "heading_rate", "speed"),
+    "motion": (
+        "target_distance",
+        "target_bearing",
+        "ground_distance",
+        "ground_bearing",
+        "target_reached",
+        "ground_reached",
+        "heading_rate",
+        "speed",
+    ),
     "internal": ("target_color", "ground_color"),
     "proximity": ("max",),
 }
 OPS: dict[str, Callable[[Any, Any], Any]] = {  # Any: a comparison of numbers or of names
-    "<=": operator.le, ">=": operator.ge, "==": operator.eq, "!=": operator.ne,
-    "<": operator.lt, ">": operator.gt,
+    "<=": operator.le,
+    ">=": operator.ge,
+    "==": operator.eq,
+    "!=": operator.ne,
+    "<": operator.lt,
+    ">": operator.gt,
 }
 ANY_COLOR = "any"
 
@@ -76,7 +88,12 @@ class Inputs:
         best = None
         for det in self.detections.detections:
             wanted = det.color == color or (color == ANY_COLOR and kind == "object")
-            if det.kind == kind and det.visible and wanted and (best is None or det.area > best.area):
+            if (
+                det.kind == kind
+                and det.visible
+                and wanted
+                and (best is None or det.area > best.area)
+            ):
                 best = det
         return best
 

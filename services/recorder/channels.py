@@ -34,10 +34,27 @@ MALFORMED_ENCODING_FIELD = "nad.malformed.encoding"
 RAW_ENCODING = "application/octet-stream"
 
 # Encodings Foxglove's image panel understands for foxglove.RawImage (a subset is fine).
-FOXGLOVE_IMAGE_ENCODINGS = frozenset({
-    "rgb8", "rgba8", "bgr8", "bgra8", "mono8", "mono16", "8UC1", "8UC3", "16UC1", "32FC1",
-    "yuv422", "uyvy", "yuyv", "bayer_rggb8", "bayer_bggr8", "bayer_gbrg8", "bayer_grbg8",
-})
+FOXGLOVE_IMAGE_ENCODINGS = frozenset(
+    {
+        "rgb8",
+        "rgba8",
+        "bgr8",
+        "bgra8",
+        "mono8",
+        "mono16",
+        "8UC1",
+        "8UC3",
+        "16UC1",
+        "32FC1",
+        "yuv422",
+        "uyvy",
+        "yuyv",
+        "bayer_rggb8",
+        "bayer_bggr8",
+        "bayer_gbrg8",
+        "bayer_grbg8",
+    }
+)
 
 
 @dataclass(frozen=True)
@@ -79,8 +96,9 @@ def spec_for_key(key: str, message_encoding: str = MESSAGE_ENCODING) -> ChannelS
 @functools.cache
 def wrapped_spec(type_name: str) -> ChannelSpec:
     """The ros1 schema of the wrapper around a msgpack payload of the nad type ``type_name``."""
-    text = (f"# {type_name} as it travels on the bus: one msgpack map, byte for byte\n"
-            "uint8[] msgpack\n")
+    text = (
+        f"# {type_name} as it travels on the bus: one msgpack map, byte for byte\nuint8[] msgpack\n"
+    )
     return ChannelSpec(f"nad/{type_name.split('.')[1]}Msgpack", text.encode(), type_name)
 
 
@@ -92,12 +110,15 @@ def unwrap(data: bytes) -> bytes:
     """The payload inside a wrapper (ValueError if ``data`` is not exactly one)."""
     if len(data) < _LENGTH.size or _LENGTH.unpack_from(data)[0] != len(data) - _LENGTH.size:
         raise ValueError(f"not a wrapped payload ({len(data)} bytes)")
-    return data[_LENGTH.size:]
+    return data[_LENGTH.size :]
 
 
 def is_bus_channel(channel) -> bool:
     """A channel of bus payloads (JSON, msgpack as it is, or msgpack wrapped)?"""
-    return channel.message_encoding in BUS_ENCODINGS or channel.metadata.get(WIRE_FIELD) == MSGPACK_ENCODING
+    return (
+        channel.message_encoding in BUS_ENCODINGS
+        or channel.metadata.get(WIRE_FIELD) == MSGPACK_ENCODING
+    )
 
 
 def bus_payload(channel, data: bytes) -> bytes:
@@ -151,8 +172,11 @@ def raw_image_problems(schema: dict) -> list[str]:
     data = resolve(props.get("data", {}))
     if data.get("type") != "string" or data.get("contentEncoding") != "base64":
         problems.append("data must be a base64 string")
-    missing = [n for n in ("timestamp", "frame_id", "width", "height", "encoding", "step", "data")
-               if n not in schema.get("required", [])]
+    missing = [
+        n
+        for n in ("timestamp", "frame_id", "width", "height", "encoding", "step", "data")
+        if n not in schema.get("required", [])
+    ]
     if missing:
         problems.append(f"fields {missing} must be required")
     return problems

@@ -27,9 +27,12 @@ class FoxgloveChannels:
         try:
             for d in self.deriver.feed(key, payload):
                 s = d.message.get_schema()
-                self.writer.write_derived(d.topic, (s.name, s.encoding, s.data), d.message.encode(),
-                                          d.log_time, recv_ns)
+                self.writer.write_derived(
+                    d.topic, (s.name, s.encoding, s.data), d.message.encode(), d.log_time, recv_ns
+                )
         except Exception:  # a conversion bug must not cost the recording
             self.failures += 1
             if self.failures in (1, 10, 100) or self.failures % 1000 == 0:
-                self.log.exception("foxglove channel failed", extra={"fields": {"key": key, "n": self.failures}})
+                self.log.exception(
+                    "foxglove channel failed", extra={"fields": {"key": key, "n": self.failures}}
+                )

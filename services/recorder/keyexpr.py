@@ -30,7 +30,8 @@ class KeyPattern:
             reason = str(exc).split(" at /", 1)[0]
             raise ValueError(
                 f"key pattern {text!r} is not a key expression ({reason}); use '*' for one "
-                "chunk, '**' for any number of chunks, '$*' inside a chunk") from None
+                "chunk, '**' for any number of chunks, '$*' inside a chunk"
+            ) from None
         self.text = text
 
     def matches(self, key: str) -> bool:
@@ -46,8 +47,9 @@ class KeyPattern:
 class KeyFilter:
     """include (any matches; empty = everything) minus exclude (any matches). Cached per key."""
 
-    def __init__(self, include: tuple[str, ...] | list[str] = (),
-                 exclude: tuple[str, ...] | list[str] = ()):
+    def __init__(
+        self, include: tuple[str, ...] | list[str] = (), exclude: tuple[str, ...] | list[str] = ()
+    ):
         self.include = [KeyPattern(p) for p in include]
         self.exclude = [KeyPattern(p) for p in exclude]
         self._cache: dict[str, bool] = {}

@@ -29,8 +29,17 @@ LOSS_METADATA = "nad.loss"
 class SeqTracker:
     """Sequence state of one (key, source) stream. Fast path: seq == last + 1."""
 
-    __slots__ = ("first", "last", "holes", "received", "missing", "duplicates", "out_of_order",
-                 "epochs", "segment_first")
+    __slots__ = (
+        "first",
+        "last",
+        "holes",
+        "received",
+        "missing",
+        "duplicates",
+        "out_of_order",
+        "epochs",
+        "segment_first",
+    )
 
     def __init__(self) -> None:
         self.first = -1
@@ -72,7 +81,7 @@ class SeqTracker:
             start, end = self.holes[i]
             if start <= seq < end:
                 pieces = [r for r in ([start, seq], [seq + 1, end]) if r[0] < r[1]]
-                self.holes[i:i + 1] = pieces
+                self.holes[i : i + 1] = pieces
                 return True
         return False
 
@@ -181,13 +190,19 @@ class LossSummary:
 
     def to_dict(self) -> dict:
         return {
-            "missing": self.missing, "duplicates": self.duplicates,
-            "out_of_order": self.out_of_order, "dropped_queue_total": self.dropped,
-            "malformed_total": self.malformed_total, "oversize_total": self.oversize_total,
-            "skipped_total": self.skipped_total, "rebuilt": self.rebuilt,
+            "missing": self.missing,
+            "duplicates": self.duplicates,
+            "out_of_order": self.out_of_order,
+            "dropped_queue_total": self.dropped,
+            "malformed_total": self.malformed_total,
+            "oversize_total": self.oversize_total,
+            "skipped_total": self.skipped_total,
+            "rebuilt": self.rebuilt,
             "streams": [asdict(s) for s in self.streams],
-            "dropped_queue": dict(self.dropped_queue), "malformed": dict(self.malformed),
-            "oversize": dict(self.oversize), "skipped": dict(self.skipped),
+            "dropped_queue": dict(self.dropped_queue),
+            "malformed": dict(self.malformed),
+            "oversize": dict(self.oversize),
+            "skipped": dict(self.skipped),
         }
 
     def to_metadata(self) -> dict[str, str]:
@@ -219,15 +234,21 @@ class LossSummary:
             except KeyError:
                 raise ValueError(f"{where}: {LOSS_METADATA} lacks field {name!r}") from None
             except json.JSONDecodeError as err:
-                raise ValueError(f"{where}: {LOSS_METADATA} field {name!r} is not JSON ({err})") from None
+                raise ValueError(
+                    f"{where}: {LOSS_METADATA} field {name!r} is not JSON ({err})"
+                ) from None
             if not isinstance(value, kind):
-                raise ValueError(f"{where}: {LOSS_METADATA} field {name!r} must be a JSON {kind.__name__}")
+                raise ValueError(
+                    f"{where}: {LOSS_METADATA} field {name!r} must be a JSON {kind.__name__}"
+                )
             return value
 
         try:
             streams = [StreamLoss(**s) for s in load("streams", list)]
         except TypeError as err:
-            raise ValueError(f"{where}: {LOSS_METADATA} field 'streams' has a bad entry ({err})") from None
+            raise ValueError(
+                f"{where}: {LOSS_METADATA} field 'streams' has a bad entry ({err})"
+            ) from None
         return cls(
             streams=streams,
             dropped_queue={str(k): int(v) for k, v in load("dropped_queue", dict).items()},
@@ -242,15 +263,26 @@ class LossSummary:
         """Human-readable loss table, one row per (key, source), then per-key recorder counts."""
         head = ("key", "source", "received", "missing", "dup", "late", "epochs", "first", "last")
         rows = [head] + [
-            (s.key, s.source, str(s.received), str(s.missing), str(s.duplicates),
-             str(s.out_of_order), str(s.epochs), str(s.first_seq), str(s.last_seq))
+            (
+                s.key,
+                s.source,
+                str(s.received),
+                str(s.missing),
+                str(s.duplicates),
+                str(s.out_of_order),
+                str(s.epochs),
+                str(s.first_seq),
+                str(s.last_seq),
+            )
             for s in self.streams
         ]
         lines = _columns(rows, right_from=2)
-        for title, counts in (("dropped by the recorder queue", self.dropped_queue),
-                              ("malformed (no valid header)", self.malformed),
-                              ("oversize (over the key's max bytes, recorded unparsed)", self.oversize),
-                              ("skipped (malformed or oversize past the evidence budget)", self.skipped)):
+        for title, counts in (
+            ("dropped by the recorder queue", self.dropped_queue),
+            ("malformed (no valid header)", self.malformed),
+            ("oversize (over the key's max bytes, recorded unparsed)", self.oversize),
+            ("skipped (malformed or oversize past the evidence budget)", self.skipped),
+        ):
             nonzero = {k: n for k, n in counts.items() if n}
             if nonzero:
                 lines.append(f"{title}:")
@@ -311,13 +343,27 @@ class LossTracker:
 
     def summary(self, rebuilt: bool = False) -> LossSummary:
         streams = [
-            StreamLoss(key=k, source=src, received=t.received, missing=t.missing,
-                       duplicates=t.duplicates, out_of_order=t.out_of_order, epochs=t.epochs,
-                       first_seq=t.first, last_seq=t.last)
+            StreamLoss(
+                key=k,
+                source=src,
+                received=t.received,
+                missing=t.missing,
+                duplicates=t.duplicates,
+                out_of_order=t.out_of_order,
+                epochs=t.epochs,
+                first_seq=t.first,
+                last_seq=t.last,
+            )
             for (k, src), t in sorted(self.streams.items())
         ]
-        return LossSummary(streams, dict(self.dropped_queue), dict(self.malformed), rebuilt,
-                           dict(self.oversize), dict(self.skipped))
+        return LossSummary(
+            streams,
+            dict(self.dropped_queue),
+            dict(self.malformed),
+            rebuilt,
+            dict(self.oversize),
+            dict(self.skipped),
+        )
 
     def segment_summary(self, start: LossSummary) -> LossSummary:
         """Counts since ``start`` (the snapshot taken when the current file began)."""
@@ -347,7 +393,9 @@ def _sub_counts(a: dict[str, int], b: dict[str, int]) -> dict[str, int]:
 def _columns(rows: Sequence[tuple[str, ...]], right_from: int) -> list[str]:
     widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
     return [
-        "  ".join(c.rjust(w) if i >= right_from else c.ljust(w)
-                  for i, (c, w) in enumerate(zip(row, widths, strict=True))).rstrip()
+        "  ".join(
+            c.rjust(w) if i >= right_from else c.ljust(w)
+            for i, (c, w) in enumerate(zip(row, widths, strict=True))
+        ).rstrip()
         for row in rows
     ]

@@ -48,12 +48,20 @@ class Recorder:
         if out != s.out:
             node.log.warning(f"{s.out} exists; recording to {out}")
         self.writer = RecordingWriter(
-            out, metadata=run_metadata(scenario=scenario, goal=meta.pop("goal", ""),
-                                            network_file=network, **meta),
-            flush_interval_s=s.flush_interval, split_size=s.split_size,
-            split_duration=s.split_duration, overwrite=s.overwrite, time_offset_ns=offset,
-            evidence=EvidenceBudget(s.evidence_bytes))
-        self.foxglove = FoxgloveChannels(self.writer, scenario, offset, node.log) if s.foxglove else None
+            out,
+            metadata=run_metadata(
+                scenario=scenario, goal=meta.pop("goal", ""), network_file=network, **meta
+            ),
+            flush_interval_s=s.flush_interval,
+            split_size=s.split_size,
+            split_duration=s.split_duration,
+            overwrite=s.overwrite,
+            time_offset_ns=offset,
+            evidence=EvidenceBudget(s.evidence_bytes),
+        )
+        self.foxglove = (
+            FoxgloveChannels(self.writer, scenario, offset, node.log) if s.foxglove else None
+        )
         # Filled by Zenoh's threads without waking the writer, which takes what came every
         # DRAIN_PERIOD_S: one wake-up per batch instead of one per message (a recording needs
         # no low latency, and every wake-up costs CPU the services share).
@@ -84,8 +92,10 @@ class Recorder:
             if oversize and not evidence.take(size):  # not even copied out of Zenoh's buffer
                 self.skipped[key] += 1
                 return
-            full = (len(self.queue) >= self.settings.queue_size
-                    or self.queued_bytes + size > self.settings.queue_bytes)
+            full = (
+                len(self.queue) >= self.settings.queue_size
+                or self.queued_bytes + size > self.settings.queue_bytes
+            )
             if full:
                 self.dropped[key] += 1
                 if oversize:
@@ -120,11 +130,21 @@ class Recorder:
     def _note_malformed(self, key: str, encoding: str | None) -> None:
         self.malformed[key] += 1
         n = self.malformed[key]
-        if n in (1, 10, 100) or n % 1000 == 0:  # one line, then rarer: a flood must not flood the log
-            self.node.log.warning("malformed payload recorded unparsed on its own channel "
-                                  "(while the evidence budget lasts)",
-                                  extra={"fields": {"key": key, "channel": MALFORMED_PREFIX + key,
-                                                    "encoding": encoding, "n": n}})
+        if (
+            n in (1, 10, 100) or n % 1000 == 0
+        ):  # one line, then rarer: a flood must not flood the log
+            self.node.log.warning(
+                "malformed payload recorded unparsed on its own channel "
+                "(while the evidence budget lasts)",
+                extra={
+                    "fields": {
+                        "key": key,
+                        "channel": MALFORMED_PREFIX + key,
+                        "encoding": encoding,
+                        "n": n,
+                    }
+                },
+            )
 
     def _report_drops(self) -> None:
         if not (self.dropped or self.skipped or self.writer.evidence.exhausted):
@@ -134,15 +154,23 @@ class Recorder:
             skipped, self.skipped = self.skipped, collections.Counter()
         for key, n in dropped.items():
             self.writer.count_dropped(key, n)
-            self.node.log.warning("recorder queue full: messages lost", extra={"fields": {"key": key, "n": n}})
+            self.node.log.warning(
+                "recorder queue full: messages lost", extra={"fields": {"key": key, "n": n}}
+            )
         for key, n in skipped.items():
             self.writer.count_skipped(key, n)
         if self.writer.evidence.exhausted and not self._told_spent:
             self._told_spent = True  # once: the loss summary has the counts per key
-            self.node.log.warning("evidence budget spent: malformed and oversize payloads are skipped "
-                                  "from now on, counted", extra={"fields": {
-                                      "bytes": self.writer.evidence.used,
-                                      "budget": self.writer.evidence.limit}})
+            self.node.log.warning(
+                "evidence budget spent: malformed and oversize payloads are skipped "
+                "from now on, counted",
+                extra={
+                    "fields": {
+                        "bytes": self.writer.evidence.used,
+                        "budget": self.writer.evidence.limit,
+                    }
+                },
+            )
 
     def close(self) -> None:
         self._done.set()
@@ -150,8 +178,10 @@ class Recorder:
         self._thread.join(timeout=30)
         self._report_drops()
         summary = self.writer.close()
-        self.node.log.info("queue peak", extra={"fields": {"bytes": self.peak_bytes,
-                                                           "budget_bytes": self.settings.queue_bytes}})
+        self.node.log.info(
+            "queue peak",
+            extra={"fields": {"bytes": self.peak_bytes, "budget_bytes": self.settings.queue_bytes}},
+        )
         if self.settings.progress:
             print(file=sys.stderr)
         print(f"recorded {self.writer.stats().line()}", file=sys.stderr)

@@ -26,8 +26,18 @@ from nad.services.recorder.recover import RecoverReport, recover
 from nad.services.recorder.scan import ScanResult, scan_records
 from nad.services.recorder.writer import existing_segments
 
-__all__ = ["ChannelInfo", "FileInfo", "Info", "RecordedMessage", "RecordingError",
-           "RecoverReport", "info", "open_recording", "recording_files", "recover"]
+__all__ = [
+    "ChannelInfo",
+    "FileInfo",
+    "Info",
+    "RecordedMessage",
+    "RecordingError",
+    "RecoverReport",
+    "info",
+    "open_recording",
+    "recording_files",
+    "recover",
+]
 
 Order = Literal["file", "log_time"]
 
@@ -55,8 +65,9 @@ def recording_files(path: str | Path, split_set: bool = True) -> list[Path]:
     return [path, *existing_segments(path)] if split_set else [path]
 
 
-def open_recording(path: str | Path, *, order: Order = "file",
-                   split_set: bool = True) -> Iterator[RecordedMessage]:
+def open_recording(
+    path: str | Path, *, order: Order = "file", split_set: bool = True
+) -> Iterator[RecordedMessage]:
     """Iterate the messages of a finished recording.
 
     order: ``"file"`` = as stored (files in sequence), ``"log_time"`` = by log time across all files.
@@ -85,9 +96,16 @@ def _merged(files: list[Path]) -> Iterator[RecordedMessage]:
 def _messages(path: Path, log_time_order: bool) -> Iterator[RecordedMessage]:
     with open(path, "rb") as f:
         try:
-            for schema, channel, message in make_reader(f).iter_messages(log_time_order=log_time_order):
-                yield RecordedMessage(channel.topic, message.log_time, message.publish_time,
-                                      bus_payload(channel, message.data), schema.name if schema else "")
+            for schema, channel, message in make_reader(f).iter_messages(
+                log_time_order=log_time_order
+            ):
+                yield RecordedMessage(
+                    channel.topic,
+                    message.log_time,
+                    message.publish_time,
+                    bus_payload(channel, message.data),
+                    schema.name if schema else "",
+                )
         except (McapError, ValueError, OSError, struct.error) as err:
             raise RecordingError(f"{path}: unreadable ({err})") from err
 
@@ -99,10 +117,12 @@ def _check_finished(path: Path) -> None:
     except (McapError, ValueError, OSError, struct.error) as err:
         raise RecordingError(
             f"{path}: not a finished MCAP file ({err}); if a crash cut it short, "
-            f"run `nad recover {path}`") from None
+            f"run `nad recover {path}`"
+        ) from None
 
 
 # -- info --------------------------------------------------------------------------------------
+
 
 @dataclass
 class ChannelInfo:
@@ -152,8 +172,11 @@ class Info:
     def to_dict(self) -> dict:
         return {
             "files": [asdict(f) for f in self.files],
-            "messages": self.messages, "start_ns": self.start_ns, "end_ns": self.end_ns,
-            "duration_s": self.duration_s, "truncated": self.truncated,
+            "messages": self.messages,
+            "start_ns": self.start_ns,
+            "end_ns": self.end_ns,
+            "duration_s": self.duration_s,
+            "truncated": self.truncated,
             "channels": [asdict(c) for c in self.channels],
             "loss": self.loss.to_dict() if self.loss else None,
             "metadata": self.metadata,
@@ -174,16 +197,25 @@ class Info:
             shown = ", ".join(f"{k}={v}" for k, v in data.items() if v != "")
             lines.append(f"{name}: {shown}")
         rows = [("key", "type", "schema", "messages", "rate")] + [
-            (c.key, c.type_name or "-", c.schema_name or "(schemaless)", str(c.messages),
-             f"{c.messages / self.duration_s:.1f}/s" if self.duration_s > 0 else "-")
+            (
+                c.key,
+                c.type_name or "-",
+                c.schema_name or "(schemaless)",
+                str(c.messages),
+                f"{c.messages / self.duration_s:.1f}/s" if self.duration_s > 0 else "-",
+            )
             for c in self.channels
         ]
         widths = [max(len(r[i]) for r in rows) for i in range(5)]
         lines.append("channels:")
         for r in rows:
-            lines.append("  " + "  ".join(
-                c.rjust(w) if i >= 3 else c.ljust(w) for i, (c, w) in enumerate(zip(r, widths, strict=True))
-            ).rstrip())
+            lines.append(
+                "  "
+                + "  ".join(
+                    c.rjust(w) if i >= 3 else c.ljust(w)
+                    for i, (c, w) in enumerate(zip(r, widths, strict=True))
+                ).rstrip()
+            )
         if self.loss is None:
             lines.append("loss: unknown")
         else:
@@ -216,16 +248,19 @@ def info(path: str | Path, split_set: bool = True) -> Info:
         loss = file_loss if loss is None else loss.merged(file_loss)
     counted = [f for f in files if f.messages]
     return Info(
-        files=files, channels=sorted(channels.values(), key=lambda c: c.key),
+        files=files,
+        channels=sorted(channels.values(), key=lambda c: c.key),
         messages=sum(f.messages for f in files),
         start_ns=min((f.start_ns for f in counted), default=0),
         end_ns=max((f.end_ns for f in counted), default=0),
-        loss=loss, metadata=metadata,
+        loss=loss,
+        metadata=metadata,
     )
 
 
-def _file_info(path: Path, channels: dict[str, ChannelInfo]
-               ) -> tuple[FileInfo, LossSummary, dict[str, dict[str, str]]]:
+def _file_info(
+    path: Path, channels: dict[str, ChannelInfo]
+) -> tuple[FileInfo, LossSummary, dict[str, dict[str, str]]]:
     with open(path, "rb") as f:
         try:
             reader = make_reader(f)
@@ -248,12 +283,22 @@ def _file_info(path: Path, channels: dict[str, ChannelInfo]
             loss = None
     if loss is None:  # not written by our recorder: count gaps from the payload headers
         loss = _loss_from_file(path)
-    return (FileInfo(str(path), path.stat().st_size, stats.message_count,
-                     stats.message_start_time, stats.message_end_time), loss, meta)
+    return (
+        FileInfo(
+            str(path),
+            path.stat().st_size,
+            stats.message_count,
+            stats.message_start_time,
+            stats.message_end_time,
+        ),
+        loss,
+        meta,
+    )
 
 
-def _scanned_info(path: Path, f, channels: dict[str, ChannelInfo]
-                  ) -> tuple[FileInfo, LossSummary, dict[str, dict[str, str]]]:
+def _scanned_info(
+    path: Path, f, channels: dict[str, ChannelInfo]
+) -> tuple[FileInfo, LossSummary, dict[str, dict[str, str]]]:
     result = ScanResult()
     schemas: dict[int, Schema] = {}
     chans: dict[int, Channel] = {}
@@ -276,19 +321,29 @@ def _scanned_info(path: Path, f, channels: dict[str, ChannelInfo]
             account(tracker, chans[record.channel_id], record.data)
     for cid, channel in chans.items():
         _add_channel(channels, channel, schemas.get(channel.schema_id), counts.get(cid, 0))
-    file_info = FileInfo(str(path), result.size, total, start, end,
-                         truncated=not result.complete, note=result.stop_reason)
+    file_info = FileInfo(
+        str(path),
+        result.size,
+        total,
+        start,
+        end,
+        truncated=not result.complete,
+        note=result.stop_reason,
+    )
     return file_info, tracker.summary(rebuilt=True), meta
 
 
-def _add_channel(channels: dict[str, ChannelInfo], channel: Channel, schema: Schema | None,
-                 count: int) -> None:
+def _add_channel(
+    channels: dict[str, ChannelInfo], channel: Channel, schema: Schema | None, count: int
+) -> None:
     entry = channels.get(channel.topic)
     if entry is None:
         entry = channels[channel.topic] = ChannelInfo(
-            key=channel.topic, type_name=channel.metadata.get(TYPE_FIELD, ""),
+            key=channel.topic,
+            type_name=channel.metadata.get(TYPE_FIELD, ""),
             schema_name=schema.name if schema else "",
-            message_encoding=channel.metadata.get(WIRE_FIELD, channel.message_encoding))
+            message_encoding=channel.metadata.get(WIRE_FIELD, channel.message_encoding),
+        )
     entry.messages += count
 
 

@@ -57,10 +57,14 @@ class RecoverReport:
             f"output:    {self.output}",
         ]
         if self.corrupt_chunks or self.corrupt_records:
-            lines.append(f"skipped:   {self.corrupt_chunks} corrupt chunks, "
-                         f"{self.corrupt_records} corrupt records")
+            lines.append(
+                f"skipped:   {self.corrupt_chunks} corrupt chunks, "
+                f"{self.corrupt_records} corrupt records"
+            )
         if self.orphan_messages:
-            lines.append(f"dropped:   {self.orphan_messages} messages whose channel record was lost")
+            lines.append(
+                f"dropped:   {self.orphan_messages} messages whose channel record was lost"
+            )
         if self.loss_rebuilt:
             lines.append("loss:      recounted from the recovered headers (queue drops unknown)")
         return "\n".join(lines)
@@ -74,7 +78,9 @@ def default_output(src: str | Path) -> Path:
     return src.with_name(f"{src.stem}_recovered{src.suffix or '.mcap'}")
 
 
-def recover(src: str | Path, dst: str | Path | None = None, *, overwrite: bool = False) -> RecoverReport:
+def recover(
+    src: str | Path, dst: str | Path | None = None, *, overwrite: bool = False
+) -> RecoverReport:
     """Rewrite every complete record of ``src`` into the finished file ``dst``.
 
     dst defaults to ``<stem>_recovered.mcap`` beside the source; an existing dst is refused unless
@@ -128,17 +134,22 @@ class _RecordCopier:
             if new_id is None:
                 counts["orphans"] += 1
                 return
-            writer.add_message(new_id, record.log_time, record.data, record.publish_time,
-                               record.sequence)
+            writer.add_message(
+                new_id, record.log_time, record.data, record.publish_time, record.sequence
+            )
             counts["messages"] += 1
             account(self.tracker, self.channels[new_id], record.data)
         elif isinstance(record, Schema) and record.id not in self.schema_ids:
-            self.schema_ids[record.id] = writer.register_schema(record.name, record.encoding,
-                                                                record.data)
+            self.schema_ids[record.id] = writer.register_schema(
+                record.name, record.encoding, record.data
+            )
         elif isinstance(record, Channel) and record.id not in self.channel_ids:
-            new_id = writer.register_channel(record.topic, record.message_encoding,
-                                             self.schema_ids.get(record.schema_id, 0),
-                                             dict(record.metadata))
+            new_id = writer.register_channel(
+                record.topic,
+                record.message_encoding,
+                self.schema_ids.get(record.schema_id, 0),
+                dict(record.metadata),
+            )
             self.channel_ids[record.id] = new_id
             self.channels[new_id] = record
         elif isinstance(record, Metadata):
@@ -146,8 +157,9 @@ class _RecordCopier:
             counts["metadata"] += 1
             self.had_loss = self.had_loss or record.name == LOSS_METADATA
         elif isinstance(record, Attachment):
-            writer.add_attachment(record.create_time, record.log_time, record.name,
-                                  record.media_type, record.data)
+            writer.add_attachment(
+                record.create_time, record.log_time, record.name, record.media_type, record.data
+            )
             counts["attachments"] += 1
 
 
@@ -162,17 +174,33 @@ def _copy(f_in, f_out, src: Path, dst: Path) -> RecoverReport:
     if not had_loss:
         writer.add_metadata(LOSS_METADATA, copier.tracker.summary(rebuilt=True).to_metadata())
     report = RecoverReport(
-        source=str(src), output=str(dst), source_bytes=result.size, good_bytes=result.good_bytes,
-        complete=result.complete, messages=counts["messages"], chunks=result.chunks,
-        corrupt_chunks=result.corrupt_chunks, corrupt_records=result.corrupt_records,
-        schemas=len(copier.schema_ids), channels=len(copier.channel_ids), metadata=counts["metadata"],
-        attachments=counts["attachments"], orphan_messages=counts["orphans"],
-        loss_rebuilt=not had_loss, stop_reason=result.stop_reason,
+        source=str(src),
+        output=str(dst),
+        source_bytes=result.size,
+        good_bytes=result.good_bytes,
+        complete=result.complete,
+        messages=counts["messages"],
+        chunks=result.chunks,
+        corrupt_chunks=result.corrupt_chunks,
+        corrupt_records=result.corrupt_records,
+        schemas=len(copier.schema_ids),
+        channels=len(copier.channel_ids),
+        metadata=counts["metadata"],
+        attachments=counts["attachments"],
+        orphan_messages=counts["orphans"],
+        loss_rebuilt=not had_loss,
+        stop_reason=result.stop_reason,
     )
-    writer.add_metadata(RECOVER_METADATA, {
-        "source": src.name, "complete": str(result.complete).lower(),
-        "messages": str(report.messages), "source_bytes": str(result.size),
-        "good_bytes": str(result.good_bytes), "stop_reason": result.stop_reason,
-    })
+    writer.add_metadata(
+        RECOVER_METADATA,
+        {
+            "source": src.name,
+            "complete": str(result.complete).lower(),
+            "messages": str(report.messages),
+            "source_bytes": str(result.size),
+            "good_bytes": str(result.good_bytes),
+            "stop_reason": result.stop_reason,
+        },
+    )
     writer.finish()
     return report

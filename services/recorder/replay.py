@@ -32,11 +32,15 @@ def parse_remap(items: Iterable[str]) -> tuple[tuple[str, str], ...]:
         old, sep, new = item.partition("=")
         old, new = old.strip(), new.strip()
         if not sep or not old or not new:
-            raise ValueError(f"remap {item!r} must look like OLD=NEW (robot names, e.g. khepera=k2)")
+            raise ValueError(
+                f"remap {item!r} must look like OLD=NEW (robot names, e.g. khepera=k2)"
+            )
         for name in (old, new):
             bad = _FORBIDDEN_IN_NAME & set(name)
             if bad:
-                raise ValueError(f"remap {item!r}: robot name {name!r} may not contain {sorted(bad)}")
+                raise ValueError(
+                    f"remap {item!r}: robot name {name!r} may not contain {sorted(bad)}"
+                )
         pairs.append((old, new))
     return tuple(pairs)
 
@@ -81,8 +85,13 @@ class ScheduledMessage(NamedTuple):
     recorded_key: str
 
 
-Source = str | Path | Sequence[RecordedMessage] | Iterable[RecordedMessage] | \
-    Callable[[], Iterable[RecordedMessage]]
+Source = (
+    str
+    | Path
+    | Sequence[RecordedMessage]
+    | Iterable[RecordedMessage]
+    | Callable[[], Iterable[RecordedMessage]]
+)
 
 
 def schedule(recording: Source, options: ReplayOptions | None = None) -> Iterator[ScheduledMessage]:
@@ -112,8 +121,12 @@ def _opener(recording: Source, loop: bool) -> tuple[Callable[[], Iterable[Record
     return (lambda: recording), False
 
 
-def _schedule(opener: Callable[[], Iterable[RecordedMessage]], first_pass: Iterable[RecordedMessage],
-              sorted_input: bool, options: ReplayOptions) -> Iterator[ScheduledMessage]:
+def _schedule(
+    opener: Callable[[], Iterable[RecordedMessage]],
+    first_pass: Iterable[RecordedMessage],
+    sorted_input: bool,
+    options: ReplayOptions,
+) -> Iterator[ScheduledMessage]:
     selected = KeyFilter(options.include, options.exclude)
     renames = dict(options.remap)
     rate = options.rate or 0.0
@@ -168,10 +181,15 @@ def _remap(key: str, renames: dict[str, str]) -> str:
     return key
 
 
-def run_schedule(messages: Iterable[ScheduledMessage], publish: Callable[[str, bytes], None], *,
-                 clock: Callable[[], float] = time.monotonic,
-                 sleep: Callable[[float], None] = time.sleep,
-                 stop: Callable[[], bool] | None = None, max_sleep_s: float = 0.1) -> int:
+def run_schedule(
+    messages: Iterable[ScheduledMessage],
+    publish: Callable[[str, bytes], None],
+    *,
+    clock: Callable[[], float] = time.monotonic,
+    sleep: Callable[[float], None] = time.sleep,
+    stop: Callable[[], bool] | None = None,
+    max_sleep_s: float = 0.1,
+) -> int:
     """Publish each message when its due offset has passed; returns how many were published.
 
     Sleeps at most ``max_sleep_s`` at a time so that ``stop()`` is honoured promptly. Being late

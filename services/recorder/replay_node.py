@@ -34,10 +34,14 @@ class RawPublishers:
         if entry is None:
             t = topic_for_key(key)
             enc = zenoh.Encoding(wire_encoding(t.type)) if t else zenoh.Encoding.APPLICATION_JSON
-            pub = self.node.require_session().declare_publisher(key, encoding=enc,
-                                                      congestion_control=zenoh.CongestionControl.BLOCK)
+            pub = self.node.require_session().declare_publisher(
+                key, encoding=enc, congestion_control=zenoh.CongestionControl.BLOCK
+            )
             # a msgpack type's key may replay JSON frames of an old recording: label each as it is
-            entry = self._pubs[key] = (pub, t.type if t is not None and wire(t.type) == MSGPACK else None)
+            entry = self._pubs[key] = (
+                pub,
+                t.type if t is not None and wire(t.type) == MSGPACK else None,
+            )
         pub, binary_type = entry
         label = None if binary_type is None else zenoh.Encoding(wire_encoding(binary_type, payload))
         pub.put(payload, encoding=label)
@@ -80,12 +84,19 @@ class Replay:
         now = time.monotonic()
         if self.progress and now - self._shown >= 0.5:
             self._shown = now
-            print(f"\rreplayed {self.sent} messages in {now - self._t0:.1f} s", end="", file=sys.stderr, flush=True)
+            print(
+                f"\rreplayed {self.sent} messages in {now - self._t0:.1f} s",
+                end="",
+                file=sys.stderr,
+                flush=True,
+            )
 
     def run(self) -> None:
         time.sleep(self.delay_s)  # let late subscribers join, as ros2 bag play --delay
         self._t0 = time.monotonic()
-        n = run_schedule(schedule(self.file, self.options), self._publish, stop=lambda: self.node.stopping)
+        n = run_schedule(
+            schedule(self.file, self.options), self._publish, stop=lambda: self.node.stopping
+        )
         if self.progress:
             print(file=sys.stderr)
         self.node.log.info(f"replayed {n} messages in {time.monotonic() - self._t0:.2f} s")
@@ -105,5 +116,9 @@ def build(node: Node, settings: ReplaySettings) -> Replay:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("file", type=Path, help="MCAP recording")
     add_replay_arguments(parser)
-    parser.add_argument("--delay", type=float, default=0.5, metavar="S", help="wait S s before the first message")
-    parser.add_argument("--progress", action=argparse.BooleanOptionalAction, default=sys.stderr.isatty())
+    parser.add_argument(
+        "--delay", type=float, default=0.5, metavar="S", help="wait S s before the first message"
+    )
+    parser.add_argument(
+        "--progress", action=argparse.BooleanOptionalAction, default=sys.stderr.isatty()
+    )

@@ -10,8 +10,12 @@ from pathlib import Path
 RUN_METADATA = "nad.run"
 
 # Distribution name -> metadata field; zenoh's distribution is called eclipse-zenoh.
-_VERSIONED = {"nad": "nad_version", "eclipse-zenoh": "zenoh_version", "mcap": "mcap_version",
-              "msgspec": "msgspec_version"}
+_VERSIONED = {
+    "nad": "nad_version",
+    "eclipse-zenoh": "zenoh_version",
+    "mcap": "mcap_version",
+    "msgspec": "msgspec_version",
+}
 
 
 def file_sha256(path: str | Path) -> str:
@@ -22,8 +26,9 @@ def file_sha256(path: str | Path) -> str:
     return digest.hexdigest()
 
 
-def run_metadata(*, scenario: str = "", goal: str = "", network_file: str | Path | None = None,
-                 **extra: str) -> dict[str, str]:
+def run_metadata(
+    *, scenario: str = "", goal: str = "", network_file: str | Path | None = None, **extra: str
+) -> dict[str, str]:
     """Metadata for :class:`RecordingWriter`: scenario, goal, network file + sha256, versions.
 
     ``extra`` fields are added as given (values must be strings). A missing package reports
@@ -40,6 +45,8 @@ def run_metadata(*, scenario: str = "", goal: str = "", network_file: str | Path
             meta[name] = "not installed"
     for name, value in extra.items():
         if not isinstance(value, str):
-            raise TypeError(f"run metadata field {name!r} must be a string, got {type(value).__name__}")
+            raise TypeError(
+                f"run metadata field {name!r} must be a string, got {type(value).__name__}"
+            )
         meta[name] = value
     return meta

@@ -22,8 +22,15 @@ from nad.services.recorder.errors import NotMcap
 
 MAGIC = b"\x89MCAP0\r\n"
 _RECORD_HEAD = struct.Struct("<BQ")
-_KEPT = {Opcode.HEADER, Opcode.SCHEMA, Opcode.CHANNEL, Opcode.MESSAGE, Opcode.CHUNK,
-         Opcode.METADATA, Opcode.ATTACHMENT}
+_KEPT = {
+    Opcode.HEADER,
+    Opcode.SCHEMA,
+    Opcode.CHANNEL,
+    Opcode.MESSAGE,
+    Opcode.CHUNK,
+    Opcode.METADATA,
+    Opcode.ATTACHMENT,
+}
 
 
 @dataclass
@@ -58,8 +65,10 @@ def scan_records(f: BinaryIO, result: ScanResult) -> Iterator[McapRecord]:
             return
         end = pos + _RECORD_HEAD.size + length
         if end > size:
-            result.stop_reason = (f"record at offset {pos} needs {length} bytes, "
-                                  f"{size - pos - _RECORD_HEAD.size} left")
+            result.stop_reason = (
+                f"record at offset {pos} needs {length} bytes, "
+                f"{size - pos - _RECORD_HEAD.size} left"
+            )
             return
         if opcode == Opcode.FOOTER:
             result.complete = True

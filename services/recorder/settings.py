@@ -23,42 +23,93 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def _add_what_arguments(parser: argparse.ArgumentParser) -> None:
     """What to record and into which files (split by size or time)."""
     parser.add_argument("-o", "--out", type=Path, required=True, help="MCAP file to write")
-    parser.add_argument("--include", action="append", metavar="KEYEXPR", help="key expressions to record (default nad/**)")
-    parser.add_argument("--exclude", action="append", metavar="PATTERN", help="keys not to record (* one chunk, ** any)")
-    parser.add_argument("--meta", action="append", metavar="NAME=VALUE",
-                        help="run metadata (scenario=, goal=, network_file=PATH, ...), repeatable")
-    parser.add_argument("--flush-interval", type=float, default=0.5, metavar="S",
-                        help="write the chunk in progress at least every S s (default 0.5): a crash loses at most that")
-    parser.add_argument("--split-size", type=int, default=None, metavar="BYTES", help="start a new file after BYTES")
-    parser.add_argument("--split-duration", type=float, default=None, metavar="S", help="start a new file after S s")
+    parser.add_argument(
+        "--include",
+        action="append",
+        metavar="KEYEXPR",
+        help="key expressions to record (default nad/**)",
+    )
+    parser.add_argument(
+        "--exclude",
+        action="append",
+        metavar="PATTERN",
+        help="keys not to record (* one chunk, ** any)",
+    )
+    parser.add_argument(
+        "--meta",
+        action="append",
+        metavar="NAME=VALUE",
+        help="run metadata (scenario=, goal=, network_file=PATH, ...), repeatable",
+    )
+    parser.add_argument(
+        "--flush-interval",
+        type=float,
+        default=0.5,
+        metavar="S",
+        help="write the chunk in progress at least every S s (default 0.5): a crash loses at most that",
+    )
+    parser.add_argument(
+        "--split-size", type=int, default=None, metavar="BYTES", help="start a new file after BYTES"
+    )
+    parser.add_argument(
+        "--split-duration", type=float, default=None, metavar="S", help="start a new file after S s"
+    )
 
 
 def _add_budget_arguments(parser: argparse.ArgumentParser) -> None:
     """How much the recorder holds in memory and writes as evidence."""
-    parser.add_argument("--queue-size", type=int, default=100_000,
-                        help="messages the queue between bus and file holds at most (default 100000)")
-    parser.add_argument("--queue-bytes", type=size_arg, default=QUEUE_BYTES, metavar="SIZE",
-                        help=f"payload bytes that queue holds at most: 512K, 32M, 1G ... (default "
-                             f"{QUEUE_BYTES >> 20}M); more is dropped and counted as loss")
-    parser.add_argument("--evidence-bytes", type=size_arg, default=EVIDENCE_BYTES, metavar="SIZE",
-                        help=f"bytes of malformed or oversize payloads to write as evidence at most "
-                             f"(default {EVIDENCE_BYTES >> 20}M); later ones are counted as skipped")
+    parser.add_argument(
+        "--queue-size",
+        type=int,
+        default=100_000,
+        help="messages the queue between bus and file holds at most (default 100000)",
+    )
+    parser.add_argument(
+        "--queue-bytes",
+        type=size_arg,
+        default=QUEUE_BYTES,
+        metavar="SIZE",
+        help=f"payload bytes that queue holds at most: 512K, 32M, 1G ... (default "
+        f"{QUEUE_BYTES >> 20}M); more is dropped and counted as loss",
+    )
+    parser.add_argument(
+        "--evidence-bytes",
+        type=size_arg,
+        default=EVIDENCE_BYTES,
+        metavar="SIZE",
+        help=f"bytes of malformed or oversize payloads to write as evidence at most "
+        f"(default {EVIDENCE_BYTES >> 20}M); later ones are counted as skipped",
+    )
 
 
 def _add_output_arguments(parser: argparse.ArgumentParser) -> None:
     """An existing file, Foxglove's types, the log time base and the progress line."""
     parser.add_argument("--overwrite", action="store_true", help="replace an existing recording")
-    parser.add_argument("--next-free", action="store_true",
-                        help="if OUT exists, record to OUT-1.mcap, OUT-2.mcap, ... (the first free name) "
-                             "instead of refusing: a restarted recorder keeps what it wrote before")
-    parser.add_argument("--foxglove", action=argparse.BooleanOptionalAction, default=True,
-                        help="also write Foxglove's own types derived from the bus: transforms, 3D scene, "
-                             "camera calibration and annotations, log (default on)")
-    parser.add_argument("--epoch-time", action="store_true",
-                        help="log times on an epoch base: header.stamp + the recorder's start time, so a "
-                             "sim-time run shows a real date in Foxglove (default: the stamps as they are)")
-    parser.add_argument("--progress", action=argparse.BooleanOptionalAction, default=sys.stderr.isatty(),
-                        help="progress line (default: on a terminal)")
+    parser.add_argument(
+        "--next-free",
+        action="store_true",
+        help="if OUT exists, record to OUT-1.mcap, OUT-2.mcap, ... (the first free name) "
+        "instead of refusing: a restarted recorder keeps what it wrote before",
+    )
+    parser.add_argument(
+        "--foxglove",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="also write Foxglove's own types derived from the bus: transforms, 3D scene, "
+        "camera calibration and annotations, log (default on)",
+    )
+    parser.add_argument(
+        "--epoch-time",
+        action="store_true",
+        help="log times on an epoch base: header.stamp + the recorder's start time, so a "
+        "sim-time run shows a real date in Foxglove (default: the stamps as they are)",
+    )
+    parser.add_argument(
+        "--progress",
+        action=argparse.BooleanOptionalAction,
+        default=sys.stderr.isatty(),
+        help="progress line (default: on a terminal)",
+    )
 
 
 @dataclass(frozen=True)
@@ -101,9 +152,19 @@ class RecorderSettings:
     @classmethod
     def from_args(cls, args: argparse.Namespace) -> RecorderSettings:
         return cls(
-            out=args.out, include=tuple(args.include or DEFAULT_INCLUDE), exclude=tuple(args.exclude or ()),
-            meta=parse_pairs(args.meta, "--meta"), flush_interval=args.flush_interval,
-            split_size=args.split_size, split_duration=args.split_duration, queue_size=args.queue_size,
-            queue_bytes=args.queue_bytes, evidence_bytes=args.evidence_bytes,
-            overwrite=args.overwrite, next_free=args.next_free, foxglove=args.foxglove,
-            epoch_time=args.epoch_time, progress=args.progress)
+            out=args.out,
+            include=tuple(args.include or DEFAULT_INCLUDE),
+            exclude=tuple(args.exclude or ()),
+            meta=parse_pairs(args.meta, "--meta"),
+            flush_interval=args.flush_interval,
+            split_size=args.split_size,
+            split_duration=args.split_duration,
+            queue_size=args.queue_size,
+            queue_bytes=args.queue_bytes,
+            evidence_bytes=args.evidence_bytes,
+            overwrite=args.overwrite,
+            next_free=args.next_free,
+            foxglove=args.foxglove,
+            epoch_time=args.epoch_time,
+            progress=args.progress,
+        )

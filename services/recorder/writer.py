@@ -46,8 +46,11 @@ SEGMENT_METADATA = "nad.segment"
 DERIVED_FIELD = "nad.derived"
 LIBRARY = "nad-recorder"
 
-_COMPRESSIONS = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
-                 "none": CompressionType.NONE}
+_COMPRESSIONS = {
+    "zstd": CompressionType.ZSTD,
+    "lz4": CompressionType.LZ4,
+    "none": CompressionType.NONE,
+}
 _JSON_ENCODINGS = frozenset({"json", "application/json", "text/json"})
 _MSGPACK_ENCODINGS = frozenset({"msgpack", "application/msgpack", "application/x-msgpack"})
 _U64 = 1 << 64
@@ -101,9 +104,11 @@ class RecorderStats:
     elapsed_s: float
 
     def line(self) -> str:
-        return (f"{self.messages} msgs  {self.bytes / 1e6:.1f} MB  {self.rate:.0f} msg/s  "
-                f"{self.byte_rate / 1e6:.2f} MB/s  gaps {self.gaps}  dropped {self.dropped}  "
-                f"malformed {self.malformed}  skipped {self.skipped}  file {self.files}: {self.path}")
+        return (
+            f"{self.messages} msgs  {self.bytes / 1e6:.1f} MB  {self.rate:.0f} msg/s  "
+            f"{self.byte_rate / 1e6:.2f} MB/s  gaps {self.gaps}  dropped {self.dropped}  "
+            f"malformed {self.malformed}  skipped {self.skipped}  file {self.files}: {self.path}"
+        )
 
 
 class RecordingWriter:
@@ -123,14 +128,25 @@ class RecordingWriter:
     Thread-safe: writes, ticks and ``count_dropped`` may come from different threads.
     """
 
-    def __init__(self, path: str | Path, *, metadata: dict[str, str],
-                 flush_interval_s: float | None = 0.5, split_size: int | None = None,
-                 split_duration: float | None = None, compression: str = "zstd",
-                 clock: Callable[[], float] = time.monotonic, chunk_size: int = _DEFAULT_CHUNK,
-                 overwrite: bool = False, time_offset_ns: int = 0,
-                 evidence: EvidenceBudget | None = None):
+    def __init__(
+        self,
+        path: str | Path,
+        *,
+        metadata: dict[str, str],
+        flush_interval_s: float | None = 0.5,
+        split_size: int | None = None,
+        split_duration: float | None = None,
+        compression: str = "zstd",
+        clock: Callable[[], float] = time.monotonic,
+        chunk_size: int = _DEFAULT_CHUNK,
+        overwrite: bool = False,
+        time_offset_ns: int = 0,
+        evidence: EvidenceBudget | None = None,
+    ):
         if compression not in _COMPRESSIONS:
-            raise ValueError(f"compression {compression!r} not allowed; use one of {sorted(_COMPRESSIONS)}")
+            raise ValueError(
+                f"compression {compression!r} not allowed; use one of {sorted(_COMPRESSIONS)}"
+            )
         if flush_interval_s is not None and flush_interval_s < 0:
             raise ValueError(f"flush_interval_s must be >= 0 or None, got {flush_interval_s}")
         if split_size is not None and split_size <= 0:
@@ -139,7 +155,9 @@ class RecordingWriter:
             raise ValueError(f"split_duration must be positive seconds, got {split_duration}")
         for name, value in metadata.items():
             if not isinstance(name, str) or not isinstance(value, str):
-                raise TypeError(f"metadata must map str to str; field {name!r} is {type(value).__name__}")
+                raise TypeError(
+                    f"metadata must map str to str; field {name!r} is {type(value).__name__}"
+                )
         self._offset = time_offset_ns
         self.evidence = evidence or EvidenceBudget(None)
         self._base = Path(path)
@@ -149,7 +167,9 @@ class RecordingWriter:
         self._split_size = split_size
         self._split_ns = None if split_duration is None else int(split_duration * 1e9)
         self._compression = _COMPRESSIONS[compression]
-        self._chunk_size = chunk_size if split_size is None else max(4096, min(chunk_size, split_size // 4))
+        self._chunk_size = (
+            chunk_size if split_size is None else max(4096, min(chunk_size, split_size // 4))
+        )
         self._clock = clock
         self._lock = threading.Lock()
         self._loss = LossTracker()
@@ -169,8 +189,14 @@ class RecordingWriter:
 
     # -- public API ---------------------------------------------------------------------------
 
-    def write(self, key: str, payload: bytes, receive_ns: int, encoding: str | None = None,
-              oversize: bool = False) -> bool:
+    def write(
+        self,
+        key: str,
+        payload: bytes,
+        receive_ns: int,
+        encoding: str | None = None,
+        oversize: bool = False,
+    ) -> bool:
         """Record one message; False if it was malformed or ``oversize``. Never raises on a bad payload.
 
         encoding: the sample's encoding as a string; None, "" (the payload's first byte tells), a
@@ -202,7 +228,9 @@ class RecordingWriter:
                 return True
             header = peek_header(payload) if message_encoding is not None and not oversize else None
             malformed = False
-            if header is not None and message_encoding is not None:  # (a header implies an encoding)
+            if (
+                header is not None and message_encoding is not None
+            ):  # (a header implies an encoding)
                 self._write_bus(key, payload, receive_ns, header, message_encoding)
             else:
                 malformed = oversize or bus_encoded or bus_schemas.topic_for_key(key) is not None
@@ -215,8 +243,9 @@ class RecordingWriter:
                     self._flush(now)
             return not malformed
 
-    def _write_bus(self, key: str, payload: bytes, receive_ns: int, header: Header,
-                   message_encoding: str) -> None:
+    def _write_bus(
+        self, key: str, payload: bytes, receive_ns: int, header: Header, message_encoding: str
+    ) -> None:
         """A bus message: its header gives log time, seq and loss accounting (under the lock)."""
         log_time = header.stamp + self._offset
         if not 0 <= log_time < _U64:
@@ -228,6 +257,7 @@ class RecordingWriter:
 
         def channel() -> int:
             return self._bus_channel(key, message_encoding)
+
         if self.file_clock.waits(header.stamp, log_line):
             self._wait(_Pending(channel, data, receive_ns, header.seq, len(payload), log_time))
         elif self.file_clock.is_foreign(header.stamp) and self._last_log is not None:
@@ -253,13 +283,17 @@ class RecordingWriter:
             self._loss.count_malformed(key)
         return True
 
-    def _write_unparsed(self, key: str, payload: bytes, receive_ns: int, encoding: str | None,
-                        malformed: bool) -> None:
+    def _write_unparsed(
+        self, key: str, payload: bytes, receive_ns: int, encoding: str | None, malformed: bool
+    ) -> None:
         """A payload stored byte for byte: malformed ones under ``malformed/<key>``, a foreign
         encoding on its own key; at the newest log time, or waiting for the first one."""
         if malformed:
-            spec = (MALFORMED_PREFIX + key, RAW_ENCODING,
-                    {MALFORMED_FIELD: key, MALFORMED_ENCODING_FIELD: encoding or MESSAGE_ENCODING})
+            spec = (
+                MALFORMED_PREFIX + key,
+                RAW_ENCODING,
+                {MALFORMED_FIELD: key, MALFORMED_ENCODING_FIELD: encoding or MESSAGE_ENCODING},
+            )
         else:
             spec = (key, str(encoding), {})
         if self._last_log is None:
@@ -269,8 +303,14 @@ class RecordingWriter:
                 self._maybe_split(None)
             self._add(self._raw_channel(*spec), self._last_log, payload, receive_ns, 0)
 
-    def write_derived(self, topic: str, schema: tuple[str, str, bytes], payload: bytes,
-                      log_time: int, publish_time: int) -> None:
+    def write_derived(
+        self,
+        topic: str,
+        schema: tuple[str, str, bytes],
+        payload: bytes,
+        log_time: int,
+        publish_time: int,
+    ) -> None:
         """Record a message the recorder made itself (a Foxglove type derived from the bus).
 
         schema: (name, encoding, data), e.g. ("foxglove.SceneUpdate", "protobuf", descriptor set);
@@ -286,8 +326,11 @@ class RecordingWriter:
 
             def channel() -> int:
                 return self._derived_channel(topic, schema)
+
             if self.file_clock.waits(stamp, log_line):
-                self._wait(_Pending(channel, payload, publish_time, own_log_time=log_time, derived=True))
+                self._wait(
+                    _Pending(channel, payload, publish_time, own_log_time=log_time, derived=True)
+                )
                 return
             if self.file_clock.is_foreign(stamp) and self._last_log is not None:
                 log_time = self._last_log
@@ -329,14 +372,18 @@ class RecordingWriter:
             dt = now - t0
             self._last_stats = (now, self._messages, self._bytes)
             return RecorderStats(
-                messages=self._messages, bytes=self._bytes,
+                messages=self._messages,
+                bytes=self._bytes,
                 rate=(self._messages - m0) / dt if dt > 0 else 0.0,
                 byte_rate=(self._bytes - b0) / dt if dt > 0 else 0.0,
-                gaps=self._loss.missing, dropped=sum(self._loss.dropped_queue.values()),
+                gaps=self._loss.missing,
+                dropped=sum(self._loss.dropped_queue.values()),
                 malformed=sum(self._loss.malformed.values()),
                 skipped=sum(self._loss.skipped.values()),
-                flushed_messages=self._flushed_messages, files=len(self._paths),
-                path=str(self._paths[-1]), elapsed_s=now - self._started,
+                flushed_messages=self._flushed_messages,
+                files=len(self._paths),
+                path=str(self._paths[-1]),
+                elapsed_s=now - self._started,
             )
 
     def loss(self) -> LossSummary:
@@ -377,7 +424,8 @@ class RecordingWriter:
         if self._base.exists() or stale:
             if not overwrite:
                 raise FileExistsError(
-                    f"recording {self._base} already exists; choose another name or overwrite")
+                    f"recording {self._base} already exists; choose another name or overwrite"
+                )
             for p in stale:  # left over from a longer split set; would join ours when read
                 p.unlink()
         self._base.parent.mkdir(parents=True, exist_ok=True)
@@ -400,18 +448,26 @@ class RecordingWriter:
         try:
             part = self._loss.segment_summary(self._segment_snapshot)
             self._mcap.add_metadata(LOSS_METADATA, part.to_metadata())
-            self._mcap.add_metadata(SEGMENT_METADATA, {
-                "index": str(len(self._paths) - 1), "first": self._base.name, "next": next_name,
-                "messages": str(self._segment_messages),
-            })
+            self._mcap.add_metadata(
+                SEGMENT_METADATA,
+                {
+                    "index": str(len(self._paths) - 1),
+                    "first": self._base.name,
+                    "next": next_name,
+                    "messages": str(self._segment_messages),
+                },
+            )
             self._mcap.finish()
         finally:
             self._file.close()
         self._flushed_messages = self._messages
 
     def _maybe_split(self, stamp: int | None) -> None:
-        due = (self._split_size is not None and self._segment_messages > 0
-               and self._file.tell() >= self._split_size)
+        due = (
+            self._split_size is not None
+            and self._segment_messages > 0
+            and self._file.tell() >= self._split_size
+        )
         if stamp is not None and self._split_ns is not None:
             if self._segment_start_log is None:
                 self._segment_start_log = stamp
@@ -422,8 +478,15 @@ class RecordingWriter:
             self._open_segment()
             self._segment_start_log = stamp
 
-    def _add(self, channel: int, log_time: int, payload: bytes, receive_ns: int, seq: int,
-             size: int | None = None) -> None:
+    def _add(
+        self,
+        channel: int,
+        log_time: int,
+        payload: bytes,
+        receive_ns: int,
+        seq: int,
+        size: int | None = None,
+    ) -> None:
         """size: the bus payload's length (``payload`` may be its wrapper)."""
         self._mcap.add_message(channel, log_time, payload, receive_ns, seq & _U32_MASK)
         self._segment_messages += 1
@@ -444,8 +507,11 @@ class RecordingWriter:
                 schema_id = self._mcap.register_schema(name=name, encoding=encoding, data=data)
                 self._schemas[name] = schema_id
             channel = self._mcap.register_channel(
-                topic=topic, message_encoding=encoding, schema_id=schema_id,
-                metadata={DERIVED_FIELD: "true"})
+                topic=topic,
+                message_encoding=encoding,
+                schema_id=schema_id,
+                metadata={DERIVED_FIELD: "true"},
+            )
             self._channels[(topic, "derived")] = channel
         return channel
 
@@ -459,7 +525,9 @@ class RecordingWriter:
         (``final``) waiting log lines at their own stamps, else they wait on."""
         pending, self._pending = self._pending, []
         for p in pending:
-            if p.own_log_time is not None and self.file_clock.kind == clock_of(p.own_log_time - self._offset):
+            if p.own_log_time is not None and self.file_clock.kind == clock_of(
+                p.own_log_time - self._offset
+            ):
                 at = p.own_log_time  # a log line that waited, on the file's clock after all
             elif log_time is not None:
                 at = log_time
@@ -489,15 +557,20 @@ class RecordingWriter:
             schema_id = self._schemas.get(spec.schema_name, 0)
             if not schema_id:
                 schema_id = self._mcap.register_schema(
-                    name=spec.schema_name, data=spec.schema_data,
-                    encoding=WRAPPED_SCHEMA_ENCODING if wrapped else SCHEMA_ENCODING)
+                    name=spec.schema_name,
+                    data=spec.schema_data,
+                    encoding=WRAPPED_SCHEMA_ENCODING if wrapped else SCHEMA_ENCODING,
+                )
                 self._schemas[spec.schema_name] = schema_id
         meta = {TYPE_FIELD: spec.type_name} if spec.type_name else {}
         if wrapped:
             meta[WIRE_FIELD] = message_encoding
         channel = self._channels[slot] = self._mcap.register_channel(
-            topic=key, message_encoding=WRAPPED_ENCODING if wrapped else message_encoding,
-            schema_id=schema_id, metadata=meta)
+            topic=key,
+            message_encoding=WRAPPED_ENCODING if wrapped else message_encoding,
+            schema_id=schema_id,
+            metadata=meta,
+        )
         return channel
 
     def _raw_channel(self, topic: str, encoding: str, metadata: dict[str, str]) -> int:
@@ -505,7 +578,8 @@ class RecordingWriter:
         channel = self._channels.get((topic, encoding))
         if channel is None:
             channel = self._channels[(topic, encoding)] = self._mcap.register_channel(
-                topic=topic, message_encoding=encoding, schema_id=0, metadata=metadata)
+                topic=topic, message_encoding=encoding, schema_id=0, metadata=metadata
+            )
         return channel
 
     def _flush(self, now: float) -> None:

@@ -9,7 +9,10 @@ try:
 except ModuleNotFoundError as err:  # rosbags comes with the ros2 extra
     if err.name != "rosbags":
         raise
-    print("nad-ros2: rosbags is missing; install the ros2 extra: pip install 'nad[ros2]'", file=sys.stderr)
+    print(
+        "nad-ros2: rosbags is missing; install the ros2 extra: pip install 'nad[ros2]'",
+        file=sys.stderr,
+    )
     sys.exit(2)
 from nad.services.runtime.service import service_main
 

@@ -51,12 +51,13 @@ from nad.sim.ir import MOUNT_DEG
 log = logging.getLogger("ros2")
 PoseSource = Literal["auto", "truth", "odometry"]
 
+
 @dataclass(frozen=True)
 class RosMessage:
     """One ROS 2 message made from bus traffic, with its topic and header stamp."""
 
-    topic: str     # full ROS 2 topic name
-    msg: Any       # a rosbags message object
+    topic: str  # full ROS 2 topic name
+    msg: Any  # a rosbags message object
     stamp_ns: int  # its header stamp (or the bus stamp of a header-less type)
 
     @property
@@ -78,8 +79,13 @@ class Converter:
     told of each malformed bus message (a node counts it with its other drops); by default it is
     counted in ``malformed`` and logged here. namespace: of the robot's topics (default /<robot>)."""
 
-    def __init__(self, robot: str, pose_source: PoseSource = "auto",
-                 on_malformed: Callable[[str, str], None] | None = None, namespace: str = ""):
+    def __init__(
+        self,
+        robot: str,
+        pose_source: PoseSource = "auto",
+        on_malformed: Callable[[str, str], None] | None = None,
+        namespace: str = "",
+    ):
         if pose_source not in ("auto", "truth", "odometry"):
             raise ValueError(f"pose_source must be auto, truth or odometry, got {pose_source!r}")
         self.names = T.Names(robot, namespace)  # ValueError: not a ROS 2 namespace
@@ -87,7 +93,7 @@ class Converter:
         self.malformed: Counter[str] = Counter()
         self._on_malformed = on_malformed or self._count_malformed
         self.truth_seen = False
-        self._statics: dict[str, Any] = {}   # child frame -> TransformStamped
+        self._statics: dict[str, Any] = {}  # child frame -> TransformStamped
         self._static_sent: int | None = None
         self._static_changed = False
         self._camera_shape: tuple[Any, str] | None = None
@@ -98,7 +104,9 @@ class Converter:
         if t is None or t.suffix not in FED or (t.per_robot and key.split("/")[1] != self.robot):
             return []
         try:
-            msg: Any = decode(t.type, payload, key)  # Any: FED's converter for the suffix knows its type
+            msg: Any = decode(
+                t.type, payload, key
+            )  # Any: FED's converter for the suffix knows its type
         except MalformedMessage as err:
             self._on_malformed(key, str(err))
             return []
@@ -106,22 +114,29 @@ class Converter:
 
     def _count_malformed(self, key: str, reason: str) -> None:
         self.malformed[key] += 1
-        log.warning(f"dropped malformed message: {reason}",
-                    extra={"fields": {"key": key, "dropped": self.malformed[key]}})
+        log.warning(
+            f"dropped malformed message: {reason}",
+            extra={"fields": {"key": key, "dropped": self.malformed[key]}},
+        )
 
     def convert(self, msg: Any) -> list[RosMessage]:
         """The ROS 2 messages of one decoded bus message (any type: others give none)."""
         ns = msg.header.stamp
         out = self._convert(msg, ns)
-        if self._statics and (self._static_changed or self._static_sent is None
-                              or ns - self._static_sent >= REPEAT_NS):
+        if self._statics and (
+            self._static_changed or self._static_sent is None or ns - self._static_sent >= REPEAT_NS
+        ):
             self._static_changed, self._static_sent = False, ns
             out.append(RosMessage(T.TF_STATIC, M.tf_message(list(self._statics.values())), ns))
         return out
 
     def _set_static(self, child: str, tf: Any) -> None:
         old = self._statics.get(child)
-        if old is None or old.transform != tf.transform or old.header.frame_id != tf.header.frame_id:
+        if (
+            old is None
+            or old.transform != tf.transform
+            or old.header.frame_id != tf.header.frame_id
+        ):
             self._statics[child] = tf
             self._static_changed = True
 
@@ -159,25 +174,34 @@ class Converter:
         if self._camera_shape != (msg.camera, msg.frame_id):
             self._camera_shape = (msg.camera, msg.frame_id)
             self._set_static(msg.frame_id, M.camera_transform(ns, msg.camera, msg.frame_id))
-        return [self._on(T.IMAGE, M.image(msg, ns), ns),
-                self._on(T.CAMERA_INFO, M.camera_info(msg, ns), ns)]
+        return [
+            self._on(T.IMAGE, M.image(msg, ns), ns),
+            self._on(T.CAMERA_INFO, M.camera_info(msg, ns), ns),
+        ]
 
     def _proximity(self, msg: Proximity, ns: int) -> list[RosMessage]:
         """A range per IR sensor, each sensor's mount as a static transform."""
-        for i, angle in enumerate(msg.angles[:T.IR_SENSORS]):
+        for i, angle in enumerate(msg.angles[: T.IR_SENSORS]):
             m, frame = math.radians(MOUNT_DEG[i]), M.ir_frame(i)
-            self._set_static(frame, M.static_transform(
-                ns, ROBOT, frame, BODY_RADIUS * math.cos(m), BODY_RADIUS * math.sin(m), angle))
+            self._set_static(
+                frame,
+                M.static_transform(
+                    ns, ROBOT, frame, BODY_RADIUS * math.cos(m), BODY_RADIUS * math.sin(m), angle
+                ),
+            )
         return [self._on(T.ir(i), r, ns) for i, r in enumerate(M.ranges(msg, ns))]
 
     def _odometry(self, msg: Odometry, ns: int) -> list[RosMessage]:
         """The odometry, and the robot's pose from it when it is the pose source."""
         out = [self._on(T.ODOM, M.odometry(msg, ns), ns)]
         if self.pose_source == "odometry" or (self.pose_source == "auto" and not self.truth_seen):
-            if ODOM_FRAME not in self._statics:  # no ground truth: the world is where odometry began
+            if (
+                ODOM_FRAME not in self._statics
+            ):  # no ground truth: the world is where odometry began
                 self._set_static(ODOM_FRAME, M.static_transform(ns, WORLD, ODOM_FRAME, 0, 0, 0))
-            out.append(RosMessage(T.TF, M.tf_message(
-                [M.robot_transform(ns, msg.x, msg.y, msg.theta)]), ns))
+            out.append(
+                RosMessage(T.TF, M.tf_message([M.robot_transform(ns, msg.x, msg.y, msg.theta)]), ns)
+            )
         return out
 
     def _truth(self, msg: SimTruth, ns: int) -> list[RosMessage]:
@@ -186,6 +210,8 @@ class Converter:
             return []
         r = msg.robot
         if not self.truth_seen:  # the odometry frame is the robot's start pose
-            self._set_static(ODOM_FRAME, M.static_transform(ns, WORLD, ODOM_FRAME, r.x, r.y, r.theta))
+            self._set_static(
+                ODOM_FRAME, M.static_transform(ns, WORLD, ODOM_FRAME, r.x, r.y, r.theta)
+            )
         self.truth_seen = True
         return [RosMessage(T.TF, M.tf_message([M.robot_transform(ns, r.x, r.y, r.theta)]), ns)]

@@ -41,8 +41,21 @@ PROGRESS_S = 2.0  # seconds between progress reports
 def _qos(depth: int, durability: QosDurability) -> str:
     """offered_qos_profiles as rosbag2 stores it in an MCAP channel's metadata."""
     zero = QosTime(0, 0)
-    return dump_qos_v8([Qos(QosHistory.KEEP_LAST, depth, QosReliability.RELIABLE, durability, zero, zero,
-                            QosLiveliness.AUTOMATIC, zero, False)])
+    return dump_qos_v8(
+        [
+            Qos(
+                QosHistory.KEEP_LAST,
+                depth,
+                QosReliability.RELIABLE,
+                durability,
+                zero,
+                zero,
+                QosLiveliness.AUTOMATIC,
+                zero,
+                False,
+            )
+        ]
+    )
 
 
 # /tf_static is latched (transient local), as tf2's static broadcaster offers it; the rest volatile
@@ -64,8 +77,10 @@ class ExportReport:
 
     def format(self) -> str:
         distro = STORE.value.split("_")[-1]
-        lines = [f"wrote {self.out}: {self.messages} messages on {len(self.topics)} topics "
-                 f"(robot {self.robot}, tf from {self.pose_source}, types of ROS 2 {distro})"]
+        lines = [
+            f"wrote {self.out}: {self.messages} messages on {len(self.topics)} topics "
+            f"(robot {self.robot}, tf from {self.pose_source}, types of ROS 2 {distro})"
+        ]
         lines += [f"  {t}  {n}" for t, n in sorted(self.topics.items())]
         if self.malformed:
             lines.append(f"  {self.malformed} malformed source messages dropped")
@@ -90,17 +105,27 @@ def pick_robot(keys: set[str], robot: str | None) -> str:
     robots = sorted({r for k in keys if (r := robot_of_key(k)) is not None})
     if robot is not None:
         if robot not in robots:
-            raise ValueError(f"--robot {robot!r}: the recording has no messages of it "
-                             f"(robots in it: {', '.join(robots) or 'none'})")
+            raise ValueError(
+                f"--robot {robot!r}: the recording has no messages of it "
+                f"(robots in it: {', '.join(robots) or 'none'})"
+            )
         return robot
     if len(robots) != 1:
-        raise ValueError(f"the recording has {len(robots)} robots ({', '.join(robots) or 'none'}): "
-                         f"name one with --robot")
+        raise ValueError(
+            f"the recording has {len(robots)} robots ({', '.join(robots) or 'none'}): "
+            f"name one with --robot"
+        )
     return robots[0]
 
 
-def export_ros2(src: str | Path, out: str | Path, *, robot: str | None = None, namespace: str = "",
-                progress: Callable[[int, int], None] | None = None) -> ExportReport:
+def export_ros2(
+    src: str | Path,
+    out: str | Path,
+    *,
+    robot: str | None = None,
+    namespace: str = "",
+    progress: Callable[[int, int], None] | None = None,
+) -> ExportReport:
     """Write ``src`` (a recording) as a rosbag2 MCAP file ``out``; ``progress(messages, log_time)``
     is called now and then. Raises RecordingError (unreadable source) or ValueError (no robot)."""
     out = Path(out)
@@ -133,12 +158,20 @@ def _write(f, src, converter: Converter, report: ExportReport, progress) -> None
             if channel is None:
                 typename = m.typename
                 if typename not in schemas:
-                    schemas[typename] = writer.register_schema(typename, "ros2msg", msgdef(typename).encode())
+                    schemas[typename] = writer.register_schema(
+                        typename, "ros2msg", msgdef(typename).encode()
+                    )
                 qos = QOS_STATIC if m.topic == T.TF_STATIC else QOS_DEFAULT
                 channel = channels[m.topic] = writer.register_channel(
-                    m.topic, "cdr", schemas[typename], {"offered_qos_profiles": qos})
-            writer.add_message(channel, log_time=rec.log_time, data=cdr(m.msg), publish_time=rec.log_time,
-                               sequence=report.topics[m.topic])
+                    m.topic, "cdr", schemas[typename], {"offered_qos_profiles": qos}
+                )
+            writer.add_message(
+                channel,
+                log_time=rec.log_time,
+                data=cdr(m.msg),
+                publish_time=rec.log_time,
+                sequence=report.topics[m.topic],
+            )
             report.topics[m.topic] += 1
             report.messages += 1
         if progress is not None and time.monotonic() >= next_report:

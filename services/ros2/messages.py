@@ -52,6 +52,7 @@ def ir_range(reading: float) -> float:
 
 # ---- small builders -----------------------------------------------------------------------------
 
+
 def time(ns: int) -> Any:
     return new("builtin_interfaces/msg/Time", sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
@@ -72,11 +73,20 @@ def twist(v: float, omega: float) -> Any:
     return new("geometry_msgs/msg/Twist", linear=vector3(x=v), angular=vector3(z=omega))
 
 
-def transform(ns: int, parent: str, child: str, xyz: tuple[float, float, float],
-              q: tuple[float, float, float, float]) -> Any:
+def transform(
+    ns: int,
+    parent: str,
+    child: str,
+    xyz: tuple[float, float, float],
+    q: tuple[float, float, float, float],
+) -> Any:
     tf = new("geometry_msgs/msg/Transform", translation=vector3(*xyz), rotation=quaternion(q))
-    return new("geometry_msgs/msg/TransformStamped", header=header(ns, parent), child_frame_id=child,
-               transform=tf)
+    return new(
+        "geometry_msgs/msg/TransformStamped",
+        header=header(ns, parent),
+        child_frame_id=child,
+        transform=tf,
+    )
 
 
 def robot_transform(ns: int, x: float, y: float, theta: float) -> Any:
@@ -100,6 +110,7 @@ def ir_frame(i: int) -> str:
 
 # ---- one conversion per bus type --------------------------------------------------------------
 
+
 def wheels_twist(cmd: WheelCommand) -> Any:
     """The command's path speed and turning rate (differential drive on the wheel base)."""
     return twist((cmd.left + cmd.right) / 2, (cmd.right - cmd.left) / WHEEL_BASE)
@@ -120,77 +131,174 @@ def wheel_command(tw: Any) -> WheelCommand:
 
 
 def image(msg: CameraImage, ns: int) -> Any:
-    return new("sensor_msgs/msg/Image", header=header(ns, msg.frame_id), height=msg.height,
-               width=msg.width, encoding=msg.encoding, is_bigendian=0, step=msg.step,
-               data=np.frombuffer(bytes(msg.data), dtype=np.uint8))
+    return new(
+        "sensor_msgs/msg/Image",
+        header=header(ns, msg.frame_id),
+        height=msg.height,
+        width=msg.width,
+        encoding=msg.encoding,
+        is_bigendian=0,
+        step=msg.step,
+        data=np.frombuffer(bytes(msg.data), dtype=np.uint8),
+    )
 
 
 def camera_info(msg: CameraImage, ns: int) -> Any:
     """The pinhole model (no distortion: the model has none)."""
     c = msg.camera
     k, r, p = pinhole(c.fx, c.fy, c.cx, c.cy)
-    roi = new("sensor_msgs/msg/RegionOfInterest", x_offset=0, y_offset=0, height=0, width=0, do_rectify=False)
-    return new("sensor_msgs/msg/CameraInfo", header=header(ns, msg.frame_id), height=msg.height,
-               width=msg.width, distortion_model="plumb_bob", d=np.zeros(5, dtype=np.float64),
-               k=np.array(k, dtype=np.float64), r=np.array(r, dtype=np.float64),
-               p=np.array(p, dtype=np.float64), binning_x=0, binning_y=0, roi=roi)
+    roi = new(
+        "sensor_msgs/msg/RegionOfInterest",
+        x_offset=0,
+        y_offset=0,
+        height=0,
+        width=0,
+        do_rectify=False,
+    )
+    return new(
+        "sensor_msgs/msg/CameraInfo",
+        header=header(ns, msg.frame_id),
+        height=msg.height,
+        width=msg.width,
+        distortion_model="plumb_bob",
+        d=np.zeros(5, dtype=np.float64),
+        k=np.array(k, dtype=np.float64),
+        r=np.array(r, dtype=np.float64),
+        p=np.array(p, dtype=np.float64),
+        binning_x=0,
+        binning_y=0,
+        roi=roi,
+    )
 
 
 def ranges(msg: Proximity, ns: int) -> list[Any]:
     # rosbags types its message classes as the MsgType base; the constant is on the generated class
     infrared = typestore().types["sensor_msgs/msg/Range"].INFRARED  # type: ignore[attr-defined]
-    return [new("sensor_msgs/msg/Range", header=header(ns, ir_frame(i)), radiation_type=infrared,
-                field_of_view=IR_FIELD_OF_VIEW, min_range=IR_MIN_RANGE, max_range=IR_MAX_RANGE,
-                range=ir_range(v), variance=0.0)
-            for i, v in enumerate(msg.values[:IR_SENSORS])]
+    return [
+        new(
+            "sensor_msgs/msg/Range",
+            header=header(ns, ir_frame(i)),
+            radiation_type=infrared,
+            field_of_view=IR_FIELD_OF_VIEW,
+            min_range=IR_MIN_RANGE,
+            max_range=IR_MAX_RANGE,
+            range=ir_range(v),
+            variance=0.0,
+        )
+        for i, v in enumerate(msg.values[:IR_SENSORS])
+    ]
 
 
 def odometry(msg: Odometry, ns: int) -> Any:
-    pose = new("geometry_msgs/msg/Pose", position=new("geometry_msgs/msg/Point", x=msg.x, y=msg.y, z=0.0),
-               orientation=quaternion(yaw_quat(msg.theta)))
+    pose = new(
+        "geometry_msgs/msg/Pose",
+        position=new("geometry_msgs/msg/Point", x=msg.x, y=msg.y, z=0.0),
+        orientation=quaternion(yaw_quat(msg.theta)),
+    )
     zeros = np.zeros(36, dtype=np.float64)  # covariance unknown
-    return new("nav_msgs/msg/Odometry", header=header(ns, ODOM_FRAME), child_frame_id=ROBOT,
-               pose=new("geometry_msgs/msg/PoseWithCovariance", pose=pose, covariance=zeros),
-               twist=new("geometry_msgs/msg/TwistWithCovariance", twist=twist(msg.v, msg.omega),
-                         covariance=zeros.copy()))
+    return new(
+        "nav_msgs/msg/Odometry",
+        header=header(ns, ODOM_FRAME),
+        child_frame_id=ROBOT,
+        pose=new("geometry_msgs/msg/PoseWithCovariance", pose=pose, covariance=zeros),
+        twist=new(
+            "geometry_msgs/msg/TwistWithCovariance",
+            twist=twist(msg.v, msg.omega),
+            covariance=zeros.copy(),
+        ),
+    )
 
 
 def org_state(msg: OrgState, ns: int) -> Any:
-    return new("nad_msgs/msg/OrgState", header=header(ns), step=msg.step,
-               u=np.array(msg.u, dtype=np.float64), m=np.array(msg.m, dtype=np.float64),
-               network=msg.network)
+    return new(
+        "nad_msgs/msg/OrgState",
+        header=header(ns),
+        step=msg.step,
+        u=np.array(msg.u, dtype=np.float64),
+        m=np.array(msg.m, dtype=np.float64),
+        network=msg.network,
+    )
 
 
 def behaviors(msg: Behaviors, ns: int) -> Any:
-    active = [new("nad_msgs/msg/ActiveBehavior", index=b.index, label=b.label, activation=b.activation)
-              for b in msg.active]
-    return new("nad_msgs/msg/Behaviors", header=header(ns), step=msg.step, active=active,
-               target_color=msg.target_color or "", ground_color=msg.ground_color or "")
+    active = [
+        new("nad_msgs/msg/ActiveBehavior", index=b.index, label=b.label, activation=b.activation)
+        for b in msg.active
+    ]
+    return new(
+        "nad_msgs/msg/Behaviors",
+        header=header(ns),
+        step=msg.step,
+        active=active,
+        target_color=msg.target_color or "",
+        ground_color=msg.ground_color or "",
+    )
 
 
 def goal_status(msg: GoalStatus, ns: int) -> Any:
-    return new("nad_msgs/msg/GoalStatus", header=header(ns), goal=msg.goal,
-               param_names=list(msg.params), param_values=list(msg.params.values()), state=msg.state,
-               step=msg.step, sources=np.array(msg.sources, dtype=np.uint32), reason=msg.reason)
+    return new(
+        "nad_msgs/msg/GoalStatus",
+        header=header(ns),
+        goal=msg.goal,
+        param_names=list(msg.params),
+        param_values=list(msg.params.values()),
+        state=msg.state,
+        step=msg.step,
+        sources=np.array(msg.sources, dtype=np.uint32),
+        reason=msg.reason,
+    )
 
 
 def detections(msg: Detections, ns: int, frame_id: str) -> Any:
-    dets = [new("nad_msgs/msg/Detection", color=d.color, kind=d.kind, visible=d.visible, angle=d.angle,
-                distance=d.distance, area=d.area, bottom_row=d.bottom_row, at_bottom=d.at_bottom,
-                ahead=d.ahead, role=d.role, held=d.held,
-                under=d.under) for d in msg.detections]
-    return new("nad_msgs/msg/Detections", header=header(ns, frame_id), image_stamp=time(msg.image_stamp),
-               detections=dets, target_color=msg.target_color or "", ground_color=msg.ground_color or "")
+    dets = [
+        new(
+            "nad_msgs/msg/Detection",
+            color=d.color,
+            kind=d.kind,
+            visible=d.visible,
+            angle=d.angle,
+            distance=d.distance,
+            area=d.area,
+            bottom_row=d.bottom_row,
+            at_bottom=d.at_bottom,
+            ahead=d.ahead,
+            role=d.role,
+            held=d.held,
+            under=d.under,
+        )
+        for d in msg.detections
+    ]
+    return new(
+        "nad_msgs/msg/Detections",
+        header=header(ns, frame_id),
+        image_stamp=time(msg.image_stamp),
+        detections=dets,
+        target_color=msg.target_color or "",
+        ground_color=msg.ground_color or "",
+    )
 
 
-_ROS_LEVELS = {"debug": "DEBUG", "info": "INFO", "warning": "WARN", "error": "ERROR", "critical": "FATAL"}
+_ROS_LEVELS = {
+    "debug": "DEBUG",
+    "info": "INFO",
+    "warning": "WARN",
+    "error": "ERROR",
+    "critical": "FATAL",
+}
 
 
 def log_line(msg: LogLine, ns: int) -> Any:
     """A service's log line as rcl_interfaces/Log (what /rosout carries: rqt_console shows it)."""
     cls = typestore().types["rcl_interfaces/msg/Log"]
-    return cls(stamp=time(ns), level=getattr(cls, _ROS_LEVELS[msg.level]), name=msg.name, msg=msg.message,
-               file=msg.file, function="", line=msg.line)
+    return cls(
+        stamp=time(ns),
+        level=getattr(cls, _ROS_LEVELS[msg.level]),
+        name=msg.name,
+        msg=msg.message,
+        file=msg.file,
+        function="",
+        line=msg.line,
+    )
 
 
 def tf_message(transforms: list[Any]) -> Any:

@@ -38,22 +38,39 @@ class Ros2Settings:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--accept-cmd-vel", action="store_true",
-                        help="take geometry_msgs/Twist on /<robot>/cmd_vel in as wheel commands "
-                             "(cmd/wheels); off by default, so a ROS 2 graph only watches")
-    parser.add_argument("--sim-time", action="store_true",
-                        help="stamp the wheel commands and log lines on nad/clock (beside a simulation), "
-                             "not the wall clock")
-    parser.add_argument("--namespace", default="", metavar="NS",
-                        help="ROS 2 namespace of the robot's topics (default /ROBOT)")
-    parser.add_argument("--pose-from", choices=("auto", "truth", "odometry"), default="auto",
-                        help="where /tf's world -> robot comes from: the simulator's ground truth, "
-                             "the odometry, or auto (odometry until a ground truth is seen; default)")
+    parser.add_argument(
+        "--accept-cmd-vel",
+        action="store_true",
+        help="take geometry_msgs/Twist on /<robot>/cmd_vel in as wheel commands "
+        "(cmd/wheels); off by default, so a ROS 2 graph only watches",
+    )
+    parser.add_argument(
+        "--sim-time",
+        action="store_true",
+        help="stamp the wheel commands and log lines on nad/clock (beside a simulation), "
+        "not the wall clock",
+    )
+    parser.add_argument(
+        "--namespace",
+        default="",
+        metavar="NS",
+        help="ROS 2 namespace of the robot's topics (default /ROBOT)",
+    )
+    parser.add_argument(
+        "--pose-from",
+        choices=("auto", "truth", "odometry"),
+        default="auto",
+        help="where /tf's world -> robot comes from: the simulator's ground truth, "
+        "the odometry, or auto (odometry until a ground truth is seen; default)",
+    )
 
 
 def checked(args: argparse.Namespace) -> Ros2Settings:
-    return Ros2Settings(pose_source=args.pose_from, accept_cmd_vel=args.accept_cmd_vel,
-                        names=T.Names(args.robot, args.namespace))
+    return Ros2Settings(
+        pose_source=args.pose_from,
+        accept_cmd_vel=args.accept_cmd_vel,
+        names=T.Names(args.robot, args.namespace),
+    )
 
 
 class Ros2Adapter:
@@ -62,8 +79,12 @@ class Ros2Adapter:
     def __init__(self, node: Node, settings: Ros2Settings):
         self.node = node
         self.names = settings.names
-        self.converter = Converter(node.robot, settings.pose_source, on_malformed=node.drop_malformed,
-                                   namespace=self.names.namespace)
+        self.converter = Converter(
+            node.robot,
+            settings.pose_source,
+            on_malformed=node.drop_malformed,
+            namespace=self.names.namespace,
+        )
         self.mirrored: Counter[str] = Counter()
         self.commands = 0
         self._pubs: dict[str, zenoh.Publisher] = {}
@@ -83,7 +104,8 @@ class Ros2Adapter:
             latest = topic in (self.names.topic(T.IMAGE), self.names.topic(T.CAMERA_INFO))
             cc = zenoh.CongestionControl.DROP if latest else zenoh.CongestionControl.BLOCK
             pub = self._pubs[topic] = self.node.require_session().declare_publisher(
-                T.zenoh_key(topic), encoding=CDR, congestion_control=cc)
+                T.zenoh_key(topic), encoding=CDR, congestion_control=cc
+            )
         return pub
 
     def on_bus(self, key: str, payload: bytes, _encoding: str) -> None:
@@ -104,8 +126,14 @@ class Ros2Adapter:
         self.commands += 1
 
     def close(self) -> None:
-        self.node.log.info("ros2 mirror", extra=kv(messages=sum(self.mirrored.values()),
-                                                    topics=len(self.mirrored), cmd_vel=self.commands))
+        self.node.log.info(
+            "ros2 mirror",
+            extra=kv(
+                messages=sum(self.mirrored.values()),
+                topics=len(self.mirrored),
+                cmd_vel=self.commands,
+            ),
+        )
         for pub in self._pubs.values():
             pub.undeclare()
 

@@ -20,7 +20,12 @@ from nad.bus_schemas.registry import DEFAULT_ROBOT
 
 IMAGE, CAMERA_INFO = "camera/image_raw", "camera/camera_info"
 ODOM, WHEELS, CMD_VEL = "odom", "wheels", "cmd_vel"
-ORG_STATE, BEHAVIORS, GOAL_STATUS, DETECTIONS = "org_state", "behaviors", "goal_status", "detections"
+ORG_STATE, BEHAVIORS, GOAL_STATUS, DETECTIONS = (
+    "org_state",
+    "behaviors",
+    "goal_status",
+    "detections",
+)
 TF, TF_STATIC, CLOCK, ROSOUT = "/tf", "/tf_static", "/clock", "/rosout"
 IR_SENSORS = 8
 
@@ -67,10 +72,15 @@ class Names:
         if not given:
             object.__setattr__(self, "namespace", f"/{self.robot}")
         if not _NAMESPACE.match(self.namespace) or "__" in self.namespace:
-            what = f"--namespace {self.namespace!r}" if given else \
-                f"the robot name {self.robot!r} (namespace {self.namespace!r})"
-            raise ValueError(f"{what} is not a ROS 2 name: /a/b of letters, digits and single underscores, "
-                             f"no token starting with a digit; name one with --namespace")
+            what = (
+                f"--namespace {self.namespace!r}"
+                if given
+                else f"the robot name {self.robot!r} (namespace {self.namespace!r})"
+            )
+            raise ValueError(
+                f"{what} is not a ROS 2 name: /a/b of letters, digits and single underscores, "
+                f"no token starting with a digit; name one with --namespace"
+            )
 
     def topic(self, name: str) -> str:
         """The full topic name of a robot topic (``odom``) or a global one (``/tf``)."""

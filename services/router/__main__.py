@@ -19,13 +19,24 @@ from nad.services.runtime.service import add_low_latency_argument, hold_cpus_awa
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--listen", action="append", metavar="ENDPOINT",
-                        help=f"endpoint to listen on, repeatable (default {DEFAULT_ROUTER})")
-    parser.add_argument("--connect", action="append", metavar="ENDPOINT",
-                        help="other routers to connect to, repeatable (default none)")
-    parser.add_argument("--zenoh-config", metavar="FILE",
-                        help=f"Zenoh JSON5 config: TLS certificates, the user/password dictionary, "
-                             f"access control (env {ZENOH_CONFIG_ENV}; see docs/security.md)")
+    parser.add_argument(
+        "--listen",
+        action="append",
+        metavar="ENDPOINT",
+        help=f"endpoint to listen on, repeatable (default {DEFAULT_ROUTER})",
+    )
+    parser.add_argument(
+        "--connect",
+        action="append",
+        metavar="ENDPOINT",
+        help="other routers to connect to, repeatable (default none)",
+    )
+    parser.add_argument(
+        "--zenoh-config",
+        metavar="FILE",
+        help=f"Zenoh JSON5 config: TLS certificates, the user/password dictionary, "
+        f"access control (env {ZENOH_CONFIG_ENV}; see docs/security.md)",
+    )
     parser.add_argument("--log-level", default="info", choices=LOG_LEVELS)
     add_low_latency_argument(parser)
 
@@ -33,8 +44,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     setup_logging(args.log_level)
     try:
-        settings = BusSettings.for_router(connect=args.connect, listen=args.listen,
-                                          zenoh_config_file=args.zenoh_config)
+        settings = BusSettings.for_router(
+            connect=args.connect, listen=args.listen, zenoh_config_file=args.zenoh_config
+        )
     except BusConfigError as err:
         print(f"nad router: error: {err}", file=sys.stderr)
         return 2
@@ -42,8 +54,10 @@ def run(args: argparse.Namespace) -> int:
     try:
         node.open()
     except Exception as err:
-        node.log.error(f"cannot start the router on {', '.join(settings.listen)}: "
-                       f"{bus_open_error(err, settings)}")
+        node.log.error(
+            f"cannot start the router on {', '.join(settings.listen)}: "
+            f"{bus_open_error(err, settings)}"
+        )
         return 3
     try:
         node.log.info("listening", extra={"fields": {"endpoints": ",".join(settings.listen)}})

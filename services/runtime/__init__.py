@@ -7,6 +7,12 @@ from nad.services.runtime.service_node import ServiceNode
 from nad.services.runtime.ticker import Tick, TimeMode
 
 __all__ = [
-    "BusConfigError", "BusSettings", "Node", "ServiceNode", "Tick", "TimeMode", "TypedPublisher",
+    "BusConfigError",
+    "BusSettings",
+    "Node",
+    "ServiceNode",
+    "Tick",
+    "TimeMode",
+    "TypedPublisher",
     "zenoh_config",
 ]

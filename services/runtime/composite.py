@@ -64,16 +64,28 @@ class LocalTee(TypedPublisher):
 class Composite:
     """The session, inbox and dispatch loop that the member nodes of one process share."""
 
-    def __init__(self, name: str, local: Iterable[str], *, robot: str, settings: BusSettings | None = None,
-                 time_mode: TimeMode = TimeMode.WALL, lockstep_timeout_s: float = 2.0):
+    def __init__(
+        self,
+        name: str,
+        local: Iterable[str],
+        *,
+        robot: str,
+        settings: BusSettings | None = None,
+        time_mode: TimeMode = TimeMode.WALL,
+        lockstep_timeout_s: float = 2.0,
+    ):
         self.name, self.robot = name, robot
         self.local = frozenset(local)
         self.settings = settings or BusSettings.from_env()
         self.time_mode, self.lockstep_timeout_s = time_mode, lockstep_timeout_s
         self.log = logging.getLogger(name)
         self.drops = Drops(self.log)  # what the shared inbox refused
-        self.inbox = Inbox(self.drops.overflow, self.drops.oversized,
-                           limit=self.settings.inbox_messages, byte_limit=self.settings.inbox_bytes)
+        self.inbox = Inbox(
+            self.drops.overflow,
+            self.drops.oversized,
+            limit=self.settings.inbox_messages,
+            byte_limit=self.settings.inbox_bytes,
+        )
         self.session: zenoh.Session | None = None
         self.members: list[Node] = []
         self._local_routes: dict[str, list[TypedRoute]] = {}
@@ -85,8 +97,14 @@ class Composite:
     def member(self, name: str, time_mode: TimeMode | None = None) -> Node:
         """A new member node (not yet open) on this process's session and inbox (on the
         composite's time mode unless ``time_mode``)."""
-        node = Node(name, robot=self.robot, settings=self.settings, time_mode=time_mode or self.time_mode,
-                    lockstep_timeout_s=self.lockstep_timeout_s, composite=self)
+        node = Node(
+            name,
+            robot=self.robot,
+            settings=self.settings,
+            time_mode=time_mode or self.time_mode,
+            lockstep_timeout_s=self.lockstep_timeout_s,
+            composite=self,
+        )
         self.members.append(node)
         return node
 

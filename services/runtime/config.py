@@ -102,11 +102,14 @@ class BusSettings:
         connect = overrides.pop("connect", None) or _split(env.get("NAD_CONNECT"))
         listen = overrides.pop("listen", None) or _split(env.get("NAD_LISTEN"))
         path = overrides.pop("zenoh_config_file", None) or env.get(ZENOH_CONFIG_ENV) or None
-        return cls.for_mode(mode, connect=connect, listen=listen, zenoh_config_file=path, **overrides)
+        return cls.for_mode(
+            mode, connect=connect, listen=listen, zenoh_config_file=path, **overrides
+        )
 
     @classmethod
-    def for_router(cls, connect=None, listen=None, zenoh_config_file: str | None = None,
-                   env=None) -> BusSettings:
+    def for_router(
+        cls, connect=None, listen=None, zenoh_config_file: str | None = None, env=None
+    ) -> BusSettings:
         """The router's settings: its own options and the config file (NAD_ZENOH_CONFIG too), never
         NAD_CONNECT/NAD_LISTEN, which the services started beside it are given."""
         env = os.environ if env is None else env
@@ -123,7 +126,10 @@ def _split(value: str | None) -> tuple[str, ...] | None:
 _RUST_LOCATION = re.compile(r"\s+at /\S+\.rs:\d+\.?")
 
 
-_JSON_FAULT = re.compile(r'JSON error: Message \{ msg: "(.*)", location: Some\(Location \{ line: (\d+), column: (\d+) \}\) \}', re.S)
+_JSON_FAULT = re.compile(
+    r'JSON error: Message \{ msg: "(.*)", location: Some\(Location \{ line: (\d+), column: (\d+) \}\) \}',
+    re.S,
+)
 
 
 def _clean(err: Exception) -> str:
@@ -140,7 +146,9 @@ def _clean(err: Exception) -> str:
 def load_zenoh_file(path: str) -> zenoh.Config:
     """The Zenoh config in ``path``, or a BusConfigError naming the file and the fault."""
     if not os.path.isfile(path):
-        raise BusConfigError(f"zenoh config {path}: no such file ({ZENOH_CONFIG_ENV} or --zenoh-config)")
+        raise BusConfigError(
+            f"zenoh config {path}: no such file ({ZENOH_CONFIG_ENV} or --zenoh-config)"
+        )
     try:
         config = zenoh.Config.from_file(path)
     except Exception as err:  # zenoh raises its own ZError
@@ -153,9 +161,16 @@ def load_zenoh_file(path: str) -> zenoh.Config:
 
 
 # The fields of a Zenoh config that name a file (certificates, keys, the user dictionary).
-_FILE_FIELDS = tuple(f"transport/link/tls/{name}" for name in (
-    "root_ca_certificate", "listen_certificate", "listen_private_key", "connect_certificate",
-    "connect_private_key")) + ("transport/auth/usrpwd/dictionary_file",)
+_FILE_FIELDS = tuple(
+    f"transport/link/tls/{name}"
+    for name in (
+        "root_ca_certificate",
+        "listen_certificate",
+        "listen_private_key",
+        "connect_certificate",
+        "connect_private_key",
+    )
+) + ("transport/auth/usrpwd/dictionary_file",)
 
 
 def _file_endpoints(base: zenoh.Config, name: str, mode: str, path: str) -> tuple[str, ...] | None:
@@ -174,7 +189,11 @@ def _file_endpoints(base: zenoh.Config, name: str, mode: str, path: str) -> tupl
 
 
 def zenoh_config(settings: BusSettings) -> zenoh.Config:
-    c = load_zenoh_file(settings.zenoh_config_file) if settings.zenoh_config_file else zenoh.Config()
+    c = (
+        load_zenoh_file(settings.zenoh_config_file)
+        if settings.zenoh_config_file
+        else zenoh.Config()
+    )
     c.insert_json5("mode", json.dumps(settings.mode))
     c.insert_json5("scouting/multicast/enabled", "false")
     c.insert_json5("listen/endpoints", json.dumps(list(settings.listen)))
@@ -192,7 +211,9 @@ def zenoh_config(settings: BusSettings) -> zenoh.Config:
         # a loaded host and a lockstep tick fired without it (a slow reader's link filling up).
         # A pool of 4 MiB (70 camera frames in flight) keeps the hand-off; a config file may set
         # its own.
-        c.insert_json5("transport/shared_memory/transport_optimization/pool_size", str(SHM_POOL_BYTES))
+        c.insert_json5(
+            "transport/shared_memory/transport_optimization/pool_size", str(SHM_POOL_BYTES)
+        )
     rx_max = json.loads(c.get_json("transport/link/rx/max_message_size"))
     c.insert_json5("transport/link/rx/max_message_size", str(min(rx_max, ZENOH_MAX_MESSAGE)))
     for key, value in settings.extra.items():
@@ -219,32 +240,54 @@ def size_arg(text: str) -> int:
 
 def add_bus_arguments(parser) -> None:
     g = parser.add_argument_group("bus")
-    g.add_argument("--mode", choices=MODES, help="zenoh session mode (default: client, env NAD_MODE)")
     g.add_argument(
-        "--connect", action="append", metavar="ENDPOINT",
+        "--mode", choices=MODES, help="zenoh session mode (default: client, env NAD_MODE)"
+    )
+    g.add_argument(
+        "--connect",
+        action="append",
+        metavar="ENDPOINT",
         help=f"endpoint to connect to, repeatable (default {DEFAULT_ROUTER}, env NAD_CONNECT)",
     )
     g.add_argument(
-        "--listen", action="append", metavar="ENDPOINT",
+        "--listen",
+        action="append",
+        metavar="ENDPOINT",
         help="endpoint to listen on, repeatable (default: none for clients, env NAD_LISTEN)",
     )
     g.add_argument(
-        "--zenoh-config", metavar="FILE",
+        "--zenoh-config",
+        metavar="FILE",
         help=f"Zenoh JSON5 config (TLS, authentication, access control) under the project's "
-             f"settings (env {ZENOH_CONFIG_ENV}; see docs/security.md)",
+        f"settings (env {ZENOH_CONFIG_ENV}; see docs/security.md)",
     )
-    g.add_argument("--robot", default="khepera", help="robot name in the keys nad/<robot>/... (default khepera)")
+    g.add_argument(
+        "--robot",
+        default="khepera",
+        help="robot name in the keys nad/<robot>/... (default khepera)",
+    )
     g.add_argument("--log-level", default="info", choices=LOG_LEVELS)
-    g.add_argument("--inbox-bytes", type=size_arg, metavar="SIZE",
-                   help=f"payload bytes the service queues at most, 512K, 32M, 1G ... (default "
-                        f"{INBOX_BYTES >> 20}M); more input is dropped and counted")
-    g.add_argument("--inbox-messages", type=int, metavar="N",
-                   help=f"messages the service queues at most (default {INBOX_MESSAGES})")
+    g.add_argument(
+        "--inbox-bytes",
+        type=size_arg,
+        metavar="SIZE",
+        help=f"payload bytes the service queues at most, 512K, 32M, 1G ... (default "
+        f"{INBOX_BYTES >> 20}M); more input is dropped and counted",
+    )
+    g.add_argument(
+        "--inbox-messages",
+        type=int,
+        metavar="N",
+        help=f"messages the service queues at most (default {INBOX_MESSAGES})",
+    )
 
 
 def settings_from_args(args, connect_timeout_s: float = 10.0) -> BusSettings:
-    budgets = {name: value for name in ("inbox_messages", "inbox_bytes")
-               if (value := getattr(args, name, None)) is not None}
+    budgets = {
+        name: value
+        for name in ("inbox_messages", "inbox_bytes")
+        if (value := getattr(args, name, None)) is not None
+    }
     return BusSettings.from_env(
         **budgets,
         mode=getattr(args, "mode", None),
@@ -263,10 +306,14 @@ def bus_open_error(err: Exception, settings: BusSettings) -> str:
     text = _clean(err)
     if "Unable to connect" in text:
         if settings.zenoh_config_file:
-            return (f"cannot reach the bus: no router at {', '.join(settings.connect)} let this "
-                    f"session in (is `nad router` running there? does it trust the certificate "
-                    f"and the user/password of {settings.zenoh_config_file}?)")
-        return (f"cannot reach the bus: no router answers at {', '.join(settings.connect)} "
-                "(is `nad router` running there? "
-                "NAD_CONNECT or --connect names another)")
+            return (
+                f"cannot reach the bus: no router at {', '.join(settings.connect)} let this "
+                f"session in (is `nad router` running there? does it trust the certificate "
+                f"and the user/password of {settings.zenoh_config_file}?)"
+            )
+        return (
+            f"cannot reach the bus: no router answers at {', '.join(settings.connect)} "
+            "(is `nad router` running there? "
+            "NAD_CONNECT or --connect names another)"
+        )
     return f"cannot open the bus: {text}"

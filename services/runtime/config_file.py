@@ -81,8 +81,9 @@ def problem(err: msgspec.ValidationError, data: Any, type_: Any) -> Problem:
     assert match is not None
     reason = match["reason"]
     # msgspec writes a table's key as [...]: kept as -1, which no decoded table holds
-    path: list[str | int] = [a or (int(b) if b.isdigit() else -1)
-                             for a, b in _STEP.findall(match["path"] or "")]
+    path: list[str | int] = [
+        a or (int(b) if b.isdigit() else -1) for a, b in _STEP.findall(match["path"] or "")
+    ]
     infos = [msgspec.inspect.type_info(type_)]
     for step in path:
         infos.append(_child(infos[-1], step))
@@ -95,7 +96,9 @@ def problem(err: msgspec.ValidationError, data: Any, type_: Any) -> Problem:
     field_name = re.search(r"field `(.+)`", reason)
     if reason.startswith("Object contains unknown field"):
         path.append(field_name[1] if field_name else "?")
-        return Problem(tuple(path), _lookup(data, path), "unknown", _describe(info, fields_only=True))
+        return Problem(
+            tuple(path), _lookup(data, path), "unknown", _describe(info, fields_only=True)
+        )
     if reason.startswith("Object missing required field"):
         path.append(field_name[1] if field_name else "?")
         return Problem(tuple(path), None, "missing", _describe(_child(info, path[-1])))
@@ -122,7 +125,11 @@ def _child(info: Any, step: str | int) -> Any:
         info = info.type
     if isinstance(info, inspect.StructType) and isinstance(step, str):
         return next((f.type for f in info.fields if f.encode_name == step), inspect.AnyType())
-    if isinstance(info, inspect.TupleType) and isinstance(step, int) and step < len(info.item_types):
+    if (
+        isinstance(info, inspect.TupleType)
+        and isinstance(step, int)
+        and step < len(info.item_types)
+    ):
         return info.item_types[step]
     if isinstance(info, inspect.ListType | inspect.VarTupleType | inspect.SetType):
         return info.item_type
@@ -132,8 +139,11 @@ def _child(info: Any, step: str | int) -> Any:
 
 
 def _bounds(info: Any) -> str:
-    parts = [f"{op} {v}" for op, v in ((">", info.gt), (">=", info.ge), ("<", info.lt), ("<=", info.le))
-             if v is not None and abs(v) < FLOAT_MAX]
+    parts = [
+        f"{op} {v}"
+        for op, v in ((">", info.gt), (">=", info.ge), ("<", info.lt), ("<=", info.le))
+        if v is not None and abs(v) < FLOAT_MAX
+    ]
     return " and ".join(parts)
 
 
@@ -141,7 +151,9 @@ def _describe(info: Any, fields_only: bool = False) -> str:
     """What a msgspec type allows, in words (for the 'allowed:' part of an error)."""
     inspect = msgspec.inspect
     if isinstance(info, inspect.Metadata):
-        return (info.extra_json_schema or {}).get("description") or _describe(info.type, fields_only)
+        return (info.extra_json_schema or {}).get("description") or _describe(
+            info.type, fields_only
+        )
     if isinstance(info, inspect.StructType):
         names = ", ".join(f.encode_name for f in info.fields)
         return names if fields_only else f"a table with fields {names}"
@@ -161,9 +173,13 @@ def _describe(info: Any, fields_only: bool = False) -> str:
         return "true or false"
     if isinstance(info, inspect.ListType | inspect.VarTupleType):
         least = f" (at least {info.min_length})" if info.min_length else ""
-        item = info.item_type.type if isinstance(info.item_type, inspect.Metadata) else info.item_type
+        item = (
+            info.item_type.type if isinstance(info.item_type, inspect.Metadata) else info.item_type
+        )
         if isinstance(item, inspect.StructType):
-            return f"an array of tables{least}, each with fields {_describe(item, fields_only=True)}"
+            return (
+                f"an array of tables{least}, each with fields {_describe(item, fields_only=True)}"
+            )
         return f"a list{least}, each {_describe(info.item_type)}"
     if isinstance(info, inspect.TupleType):
         return "[" + ", ".join(_describe(t) for t in info.item_types) + "]"

@@ -33,10 +33,16 @@ class Drops:
     _oversize_total: int = 0
 
     def total(self) -> int:
-        return (sum(self.malformed.values()) + sum(self.oversize.values()) + self.inbox_overflow
-                + self.handler_errors)
+        return (
+            sum(self.malformed.values())
+            + sum(self.oversize.values())
+            + self.inbox_overflow
+            + self.handler_errors
+        )
 
-    def malformed_message(self, key: str, reason: str, what: str = "dropped malformed message") -> None:
+    def malformed_message(
+        self, key: str, reason: str, what: str = "dropped malformed message"
+    ) -> None:
         self.malformed[key] += 1
         self.log.warning(f"{what}: {reason}", extra=kv(key=key, dropped=self.malformed[key]))
 
@@ -54,8 +60,10 @@ class Drops:
             self._oversize_total += 1
             n = self._oversize_total
         if _reported(n):
-            self.log.warning("dropped oversize message before decoding",
-                             extra=kv(key=key, bytes=size, max_bytes=limit, dropped=n))
+            self.log.warning(
+                "dropped oversize message before decoding",
+                extra=kv(key=key, bytes=size, max_bytes=limit, dropped=n),
+            )
 
     def handler_failed(self, what: str, **fields) -> None:
         """Call from an ``except`` block: counts the error and logs it with its traceback."""
@@ -64,10 +72,15 @@ class Drops:
 
     def log_summary(self) -> None:
         if self.total():
-            self.log.warning(DROPPED_INPUT, extra=kv(
-                malformed=sum(self.malformed.values()), oversize=sum(self.oversize.values()),
-                inbox_overflow=self.inbox_overflow,
-                handler_errors=self.handler_errors))
+            self.log.warning(
+                DROPPED_INPUT,
+                extra=kv(
+                    malformed=sum(self.malformed.values()),
+                    oversize=sum(self.oversize.values()),
+                    inbox_overflow=self.inbox_overflow,
+                    handler_errors=self.handler_errors,
+                ),
+            )
 
 
 def dropped_counts(log_text: str) -> dict[str, int]:

@@ -87,8 +87,13 @@ class Inbox:
     as bigger than its key's ``max_bytes``. ``peak_messages`` / ``peak_bytes``: the most queued.
     """
 
-    def __init__(self, on_overflow: Callable[[], None], on_oversize: Oversize | None = None,
-                 limit: int = INBOX_MESSAGES, byte_limit: int = INBOX_BYTES):
+    def __init__(
+        self,
+        on_overflow: Callable[[], None],
+        on_oversize: Oversize | None = None,
+        limit: int = INBOX_MESSAGES,
+        byte_limit: int = INBOX_BYTES,
+    ):
         # SimpleQueue (C, one lock) hands off faster than Queue (a Condition); bounded in put
         self._queue: queue.SimpleQueue[Delivery | PendingQuery | None] = queue.SimpleQueue()
         self._limit = limit
@@ -171,7 +176,9 @@ class Inbox:
             self._taken += item.size
         return item
 
-    def subscriber_callback(self, route: TypedRoute | RawRoute, latest: bool) -> Callable[[zenoh.Sample], None]:
+    def subscriber_callback(
+        self, route: TypedRoute | RawRoute, latest: bool
+    ) -> Callable[[zenoh.Sample], None]:
         """The Zenoh callback that hands each sample of a subscription to this inbox.
 
         A payload over the topic's ``max_bytes`` (a raw route: over any topic's) is dropped
@@ -179,6 +186,7 @@ class Inbox:
         max_bytes = route.topic.max_bytes if isinstance(route, TypedRoute) else MAX_MESSAGE_BYTES
         oversize = self._on_oversize
         if latest:
+
             def on_sample(sample: zenoh.Sample) -> None:
                 payload = sample.payload
                 if len(payload) > max_bytes:
@@ -186,7 +194,12 @@ class Inbox:
                     return
                 self.put_latest(route, str(sample.key_expr), payload.to_bytes())
         else:  # put inlined, the room checked before the payload is copied: the hot path
-            q_put, q_size, limit, overflow = self._queue.put_nowait, self._queue.qsize, self._limit, self._on_overflow
+            q_put, q_size, limit, overflow = (
+                self._queue.put_nowait,
+                self._queue.qsize,
+                self._limit,
+                self._on_overflow,
+            )
 
             def on_sample(sample: zenoh.Sample) -> None:
                 payload = sample.payload
@@ -212,6 +225,7 @@ class Inbox:
                 def on_sample(sample: zenoh.Sample) -> None:
                     with self._lock:
                         unlocked(sample)
+
         return on_sample
 
     def query_callback(self, route: QueryRoute, key: str) -> Callable[[zenoh.Query], None]:
@@ -226,4 +240,5 @@ class Inbox:
                 query.drop()
                 return
             self.put(PendingQuery(route, key, query, size))
+
         return on_query

@@ -14,7 +14,9 @@ def declare_alive(session: zenoh.Session, robot: str, service: str) -> zenoh.Liv
     return session.liveliness().declare_token(f"{ALIVE_PREFIX}/{robot}/{service}/{zid}")
 
 
-def live_instances(session: zenoh.Session, robot: str, timeout_s: float = 0.5) -> set[tuple[str, str]]:
+def live_instances(
+    session: zenoh.Session, robot: str, timeout_s: float = 0.5
+) -> set[tuple[str, str]]:
     """(service, session id) of every token up for ``robot``: a restarted service shows with a
     new session id beside a dead one's not yet expired."""
     found = set()
@@ -25,10 +27,16 @@ def live_instances(session: zenoh.Session, robot: str, timeout_s: float = 0.5) -
     return found
 
 
-def watch_alive(session: zenoh.Session, robot: str, on_service: Callable[[str], None]) -> zenoh.Subscriber:
+def watch_alive(
+    session: zenoh.Session, robot: str, on_service: Callable[[str], None]
+) -> zenoh.Subscriber:
     """Call ``on_service(name)`` (on Zenoh's thread: hand off only) for every token of ``robot``
     up now (history) or declared later; undeclare the returned subscriber to stop."""
+
     def on_token(sample: zenoh.Sample) -> None:
         if sample.kind == zenoh.SampleKind.PUT:
             on_service(str(sample.key_expr).split("/")[3])
-    return session.liveliness().declare_subscriber(f"{ALIVE_PREFIX}/{robot}/*/*", on_token, history=True)
+
+    return session.liveliness().declare_subscriber(
+        f"{ALIVE_PREFIX}/{robot}/*/*", on_token, history=True
+    )

@@ -84,21 +84,25 @@ class LocalNode:
     def key(self, suffix: str, robot: str | None = None) -> str:
         return topic(suffix).key(robot or self.robot)
 
-    def publisher(self, suffix: str, *, robot: str | None = None, source: str | None = None
-                  ) -> Publishes:
+    def publisher(
+        self, suffix: str, *, robot: str | None = None, source: str | None = None
+    ) -> Publishes:
         return LocalPublisher(self.bus, suffix, source or self.name)
 
     def subscribe(self, suffix: str, handler: Handler, *, robot: str | None = None) -> None:
         self.bus.subscribers[suffix].append(handler)
 
-    def drop_malformed(self, key: str, reason: str, what: str = "dropped malformed message") -> None:
+    def drop_malformed(
+        self, key: str, reason: str, what: str = "dropped malformed message"
+    ) -> None:
         self.drops.malformed_message(key, reason, what)
 
     def queryable(self, suffix: str, handler: Callable[[Any], Any]) -> None:
         self.queries[suffix] = handler
 
-    def on_tick(self, inputs: Mapping[str, int], fn: TickHandler,
-                period_s: float = CONTROL_TICK) -> None:
+    def on_tick(
+        self, inputs: Mapping[str, int], fn: TickHandler, period_s: float = CONTROL_TICK
+    ) -> None:
         self.tick_inputs, self.tick_fn = dict(inputs), fn
 
     def every(self, period_s: float, fn: Callable[[], None]) -> None:
@@ -116,9 +120,14 @@ class SimLocalNode(LocalNode):
         super().__init__(buses[default], SIM)
         self.buses = buses
 
-    def publisher(self, suffix: str, *, robot: str | None = None, source: str | None = None
-                  ) -> Publishes:
-        buses = [self.buses[robot or self.robot]] if topic(suffix).per_robot else list(self.buses.values())
+    def publisher(
+        self, suffix: str, *, robot: str | None = None, source: str | None = None
+    ) -> Publishes:
+        buses = (
+            [self.buses[robot or self.robot]]
+            if topic(suffix).per_robot
+            else list(self.buses.values())
+        )
         pubs = [LocalPublisher(bus, suffix, source or SIM) for bus in buses]
         return pubs[0] if len(pubs) == 1 else _Fanout(pubs)
 

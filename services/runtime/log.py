@@ -25,7 +25,9 @@ LOG_LEVELS = ("debug", "info", "warning", "error")  # the --log-level choices of
 def setup_logging(level: str = "info") -> None:
     handler = logging.StreamHandler(sys.stderr)
     handler.setFormatter(
-        _KeyValueFormatter("%(asctime)s.%(msecs)03d %(levelname)-7s %(name)s: %(message)s", "%H:%M:%S")
+        _KeyValueFormatter(
+            "%(asctime)s.%(msecs)03d %(levelname)-7s %(name)s: %(message)s", "%H:%M:%S"
+        )
     )
     handler.setLevel(level.upper())
     root = logging.getLogger()
@@ -48,14 +50,20 @@ def logged_fields(line: str, message: str) -> dict[str, str] | None:
     return {name: value for name, eq, value in items if eq}
 
 
-_LEVELS: dict[int, Level] = {logging.DEBUG: "debug", logging.INFO: "info", logging.WARNING: "warning",
-           logging.ERROR: "error", logging.CRITICAL: "critical"}
+_LEVELS: dict[int, Level] = {
+    logging.DEBUG: "debug",
+    logging.INFO: "info",
+    logging.WARNING: "warning",
+    logging.ERROR: "error",
+    logging.CRITICAL: "critical",
+}
 
 
 def level_name(levelno: int) -> Level:
     """The LogLine level of a logging level number (between levels: the one below)."""
     return _LEVELS.get(levelno) or next(
-        (name for no, name in sorted(_LEVELS.items(), reverse=True) if levelno >= no), "debug")
+        (name for no, name in sorted(_LEVELS.items(), reverse=True) if levelno >= no), "debug"
+    )
 
 
 class BusLogHandler(logging.Handler):
@@ -83,8 +91,10 @@ class BusLogHandler(logging.Handler):
             if record.exc_info:
                 text += "\n" + logging.Formatter().formatException(record.exc_info)
             if len(text) > LOG_TEXT_MAX:  # or every receiver would drop it as oversize
-                text = text[:LOG_TEXT_MAX - 40] + f" ... ({len(text)} characters, cut)"
-            self._send(level_name(record.levelno), record.name, text, record.pathname, record.lineno)
+                text = text[: LOG_TEXT_MAX - 40] + f" ... ({len(text)} characters, cut)"
+            self._send(
+                level_name(record.levelno), record.name, text, record.pathname, record.lineno
+            )
         except Exception:  # a log line must never take its service down
             pass
         finally:

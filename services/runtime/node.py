@@ -85,9 +85,16 @@ class Node:
         self._pubs: list[TypedPublisher] = []
         # a member of a composed process shares its session and its inbox (one dispatch thread)
         self.composite = composite
-        self._inbox = composite.inbox if composite is not None else Inbox(
-            self.drops.overflow, self.drops.oversized,
-            limit=self.settings.inbox_messages, byte_limit=self.settings.inbox_bytes)
+        self._inbox = (
+            composite.inbox
+            if composite is not None
+            else Inbox(
+                self.drops.overflow,
+                self.drops.oversized,
+                limit=self.settings.inbox_messages,
+                byte_limit=self.settings.inbox_bytes,
+            )
+        )
         self._timers = Timers()
         self._ticks: TickDriver | None = None
         # where the ticks' time goes (compute, lockstep wait), logged on close for bench_lockstep
@@ -98,13 +105,18 @@ class Node:
 
     # ---- lifecycle -------------------------------------------------------------------------
     def open(self) -> Node:
-        self.session = (self.composite.require_session() if self.composite is not None
-                        else open_session(self.settings))
+        self.session = (
+            self.composite.require_session()
+            if self.composite is not None
+            else open_session(self.settings)
+        )
         if self.time_mode is not TimeMode.WALL:
             self.subscribe("clock", self._on_clock)
         if self._bus_log:
             self._start_bus_log()
-        self.log.debug("bus open", extra=kv(mode=self.settings.mode, connect=",".join(self.settings.connect)))
+        self.log.debug(
+            "bus open", extra=kv(mode=self.settings.mode, connect=",".join(self.settings.connect))
+        )
         return self
 
     def _start_bus_log(self) -> None:
@@ -122,8 +134,17 @@ class Node:
             # time mode; its lines belong on that clock too
             stamp = self.sim_time_ns if self.sim_time_ns is not None else self.now_ns()
             with lock:  # seq and order across the threads that log
-                pub.publish(LogLine(header=UNSTAMPED, level=level, name=name, message=message, file=file,
-                                    line=line), stamp)
+                pub.publish(
+                    LogLine(
+                        header=UNSTAMPED,
+                        level=level,
+                        name=name,
+                        message=message,
+                        file=file,
+                        line=line,
+                    ),
+                    stamp,
+                )
 
         self._log_handler = BusLogHandler(send)
         logging.getLogger().addHandler(self._log_handler)
@@ -146,19 +167,24 @@ class Node:
         """One round trip to the router (a liveliness query it answers): the declarations made
         before it (subscriptions, queryables) are known there when it returns, so a message
         published after it by anyone reaches them. Readiness on an event, not a sleep."""
-        for _reply in self.require_session().liveliness().get(f"{ALIVE_PREFIX}/-/router/*", timeout=timeout_s):
+        for _reply in (
+            self.require_session().liveliness().get(f"{ALIVE_PREFIX}/-/router/*", timeout=timeout_s)
+        ):
             pass
 
     def live_services(self, timeout_s: float = 0.5, robot: str | None = None) -> set[str]:
         """Names of the services whose liveliness token is up for this node's robot (or ``robot``)."""
         return {name for name, _ in self.live_instances(timeout_s, robot)}
 
-    def live_instances(self, timeout_s: float = 0.5, robot: str | None = None) -> set[tuple[str, str]]:
+    def live_instances(
+        self, timeout_s: float = 0.5, robot: str | None = None
+    ) -> set[tuple[str, str]]:
         """(service, session id) of every liveliness token up for this node's robot (or ``robot``)."""
         return live_instances(self.require_session(), robot or self.robot, timeout_s)
 
-    def wait_for(self, services: set[str] | list[str], timeout_s: float = 30.0,
-                 robot: str | None = None) -> set[str]:
+    def wait_for(
+        self, services: set[str] | list[str], timeout_s: float = 30.0, robot: str | None = None
+    ) -> set[str]:
         """Wait until ``services`` (of this node's robot, or ``robot``) are live (or stop/timeout);
         returns those still missing.
 
@@ -194,8 +220,14 @@ class Node:
             logging.getLogger().removeHandler(self._log_handler)
             self._log_handler = None
         # to the log file only: a diagnostic, not an event of the run
-        self.log.info(INBOX_PEAK, extra=kv(messages=self._inbox.peak_messages, bytes=self._inbox.peak_bytes,
-                                           budget_bytes=self._inbox.byte_limit))
+        self.log.info(
+            INBOX_PEAK,
+            extra=kv(
+                messages=self._inbox.peak_messages,
+                bytes=self._inbox.peak_bytes,
+                budget_bytes=self._inbox.byte_limit,
+            ),
+        )
         for sub in self._subs:
             with contextlib.suppress(Exception):
                 sub.undeclare()
@@ -243,7 +275,9 @@ class Node:
     def key(self, suffix: str, robot: str | None = None) -> str:
         return topic(suffix).key(robot or self.robot)
 
-    def publisher(self, suffix: str, *, robot: str | None = None, source: str | None = None) -> TypedPublisher:
+    def publisher(
+        self, suffix: str, *, robot: str | None = None, source: str | None = None
+    ) -> TypedPublisher:
         t = topic(suffix)
         key = t.key(robot or self.robot)
         pub = TypedPublisher(self.require_session(), t, key, source or self.name, self.now_ns)
@@ -263,19 +297,28 @@ class Node:
             if self.composite.is_local(suffix, key):  # a member of this process publishes it
                 self.composite.subscribe_local(key, route)
                 return
-        self._subs.append(self.require_session().declare_subscriber(
-            t.key(robot or self.robot), self._inbox.subscriber_callback(route, latest=t.delivery == "latest")))
+        self._subs.append(
+            self.require_session().declare_subscriber(
+                t.key(robot or self.robot),
+                self._inbox.subscriber_callback(route, latest=t.delivery == "latest"),
+            )
+        )
 
     def subscribe_raw(self, key_expr: str, handler: RawHandler) -> None:
         """``handler(key, payload, encoding)`` for every sample under ``key_expr``, undecoded."""
-        self._subs.append(self.require_session().declare_subscriber(
-            key_expr, self._inbox.subscriber_callback(RawRoute(handler), latest=False)))
+        self._subs.append(
+            self.require_session().declare_subscriber(
+                key_expr, self._inbox.subscriber_callback(RawRoute(handler), latest=False)
+            )
+        )
 
     def subscribe_callback(self, key_expr: str, callback: Callable[[zenoh.Sample], None]) -> None:
         """Direct zenoh callback, for nodes with their own bounded queue (the recorder)."""
         self._subs.append(self.require_session().declare_subscriber(key_expr, callback))
 
-    def drop_malformed(self, key: str, reason: str, what: str = "dropped malformed message") -> None:
+    def drop_malformed(
+        self, key: str, reason: str, what: str = "dropped malformed message"
+    ) -> None:
         """Count and log (``what: reason``) a message from ``key`` that a handler found unusable."""
         self.drops.malformed_message(key, reason, what)
 
@@ -312,7 +355,9 @@ class Node:
         route = QueryRoute(t, handler)
         if self.composite is not None:
             self.composite.own(route, self)
-        self._subs.append(self.require_session().declare_queryable(key, self._inbox.query_callback(route, key)))
+        self._subs.append(
+            self.require_session().declare_queryable(key, self._inbox.query_callback(route, key))
+        )
 
     def _answer(self, item: PendingQuery) -> None:
         t, key, query = item.route.topic, item.key, item.query
@@ -325,8 +370,11 @@ class Node:
                 query.reply_err(str(err).encode())
                 return
             reply = item.route.handler(req)
-            query.reply(key, encode(reply),
-                        encoding=zenoh.Encoding.APPLICATION_JSON.with_schema(schema_name(_reply_type(t))))
+            query.reply(
+                key,
+                encode(reply),
+                encoding=zenoh.Encoding.APPLICATION_JSON.with_schema(schema_name(_reply_type(t))),
+            )
         except Exception:
             self.drops.handler_failed("query handler failed", key=key)
             with contextlib.suppress(Exception):
@@ -335,7 +383,9 @@ class Node:
             with contextlib.suppress(Exception):
                 query.drop()
 
-    def request(self, suffix: str, req: Any, timeout_s: float = 3.0, robot: str | None = None) -> Any:
+    def request(
+        self, suffix: str, req: Any, timeout_s: float = 3.0, robot: str | None = None
+    ) -> Any:
         """Send a request to a queryable topic (of this node's robot, or ``robot``); returns the
         decoded reply or raises TimeoutError."""
         t = topic(suffix)
@@ -344,13 +394,17 @@ class Node:
             if r.ok is not None:
                 return decode(_reply_type(t), r.ok.payload.to_bytes(), key)
             raise RuntimeError(r.err.payload.to_string() if r.err is not None else "empty reply")
-        raise TimeoutError(f"no {t.type.__name__} handler answered on {key} (is the service running?)")
+        raise TimeoutError(
+            f"no {t.type.__name__} handler answered on {key} (is the service running?)"
+        )
 
     # ---- timers and ticks -------------------------------------------------------------------------
     def every(self, period_s: float, fn: Callable[[], None]) -> None:
         self._timers.add(period_s, fn)
 
-    def on_tick(self, inputs: Mapping[str, int], fn: TickHandler, period_s: float = CONTROL_TICK) -> None:
+    def on_tick(
+        self, inputs: Mapping[str, int], fn: TickHandler, period_s: float = CONTROL_TICK
+    ) -> None:
         """Fire ``fn(tick, msgs)`` per the node's time mode (see tick_driver).
 
         ``inputs`` maps topic suffixes to their lockstep lag (0 or 1). ``msgs`` holds, per input, the

@@ -12,6 +12,8 @@ def parse_pairs(items: Iterable[str] | None, option: str) -> dict[str, str]:
     for item in items or ():
         name, sep, value = item.partition("=")
         if not sep or not name.strip():
-            raise ValueError(f"{option} {item!r}: expected NAME=VALUE (a name, then '=', then the value)")
+            raise ValueError(
+                f"{option} {item!r}: expected NAME=VALUE (a name, then '=', then the value)"
+            )
         pairs[name.strip()] = value.strip()
     return pairs

@@ -28,9 +28,15 @@ class TypedPublisher:
 
     ``clock`` gives the stamp of a message published without one (the node's time)."""
 
-    def __init__(self, session: zenoh.Session, t: Topic, key: str, source: str, clock: Callable[[], int]):
+    def __init__(
+        self, session: zenoh.Session, t: Topic, key: str, source: str, clock: Callable[[], int]
+    ):
         self.topic, self.key, self.source, self._clock = t, key, source, clock
-        cc = zenoh.CongestionControl.BLOCK if t.delivery == "control" else zenoh.CongestionControl.DROP
+        cc = (
+            zenoh.CongestionControl.BLOCK
+            if t.delivery == "control"
+            else zenoh.CongestionControl.DROP
+        )
         self.encoding = zenoh.Encoding(wire_encoding(t.type))  # json, or msgpack (the camera frame)
         self._pub = session.declare_publisher(key, encoding=self.encoding, congestion_control=cc)
         self.seq = 0
@@ -44,7 +50,9 @@ class TypedPublisher:
 
     def stamped(self, msg: M, stamp: int | None = None) -> M:
         """``msg`` with this publisher's header: ``stamp`` (or the clock's time), the next seq."""
-        header = Header(stamp=self._clock() if stamp is None else stamp, seq=self.seq, source=self.source)
+        header = Header(
+            stamp=self._clock() if stamp is None else stamp, seq=self.seq, source=self.source
+        )
         return stamped(self.topic, msg, header)
 
     def put_bytes(self, payload: bytes) -> None:
@@ -57,7 +65,8 @@ class TypedPublisher:
         sender whose first message must not go to nobody."""
         matched = threading.Event()
         listener = self._pub.declare_matching_listener(
-            lambda status: matched.set() if status.matching else None)  # Zenoh's thread: hand off only
+            lambda status: matched.set() if status.matching else None
+        )  # Zenoh's thread: hand off only
         try:
             # zenoh's stub types matching_status as bool; it is a MatchingStatus at run time
             return self._pub.matching_status.matching or matched.wait(timeout_s)  # type: ignore[attr-defined]

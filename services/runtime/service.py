@@ -26,16 +26,34 @@ EXIT_USAGE = 2
 EXIT_BUS = 3
 
 
-def add_time_arguments(parser: argparse.ArgumentParser, default_period_s: float = CONTROL_TICK) -> None:
+def add_time_arguments(
+    parser: argparse.ArgumentParser, default_period_s: float = CONTROL_TICK
+) -> None:
     g = parser.add_argument_group("time")
-    g.add_argument("--sim-time", action="store_true",
-                   help="follow nad/clock: fire once per simulation tick with the latest inputs")
-    g.add_argument("--lockstep", action="store_true",
-                   help="fire once per nad/clock tick when all inputs of that tick have arrived (deterministic)")
-    g.add_argument("--lockstep-timeout", type=float, default=2.0, metavar="S",
-                   help="fire a lockstep tick anyway after S seconds, with a warning (default 2)")
-    g.add_argument("--period", type=float, default=default_period_s, metavar="S",
-                   help=f"tick period on the wall clock (default {default_period_s})")
+    g.add_argument(
+        "--sim-time",
+        action="store_true",
+        help="follow nad/clock: fire once per simulation tick with the latest inputs",
+    )
+    g.add_argument(
+        "--lockstep",
+        action="store_true",
+        help="fire once per nad/clock tick when all inputs of that tick have arrived (deterministic)",
+    )
+    g.add_argument(
+        "--lockstep-timeout",
+        type=float,
+        default=2.0,
+        metavar="S",
+        help="fire a lockstep tick anyway after S seconds, with a warning (default 2)",
+    )
+    g.add_argument(
+        "--period",
+        type=float,
+        default=default_period_s,
+        metavar="S",
+        help=f"tick period on the wall clock (default {default_period_s})",
+    )
 
 
 def time_mode_from_args(args) -> TimeMode:
@@ -47,10 +65,13 @@ def time_mode_from_args(args) -> TimeMode:
 
 
 def add_low_latency_argument(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--low-latency", action="store_true",
-                        help="keep the CPUs out of deep idle states while running (Linux "
-                             "/dev/cpu_dma_latency, needs write access): much less wake-up latency "
-                             "per message, for CPUs that never rest")
+    parser.add_argument(
+        "--low-latency",
+        action="store_true",
+        help="keep the CPUs out of deep idle states while running (Linux "
+        "/dev/cpu_dma_latency, needs write access): much less wake-up latency "
+        "per message, for CPUs that never rest",
+    )
 
 
 def make_parser(prog: str, description: str, *, time: bool = True) -> argparse.ArgumentParser:
@@ -121,8 +142,14 @@ def run_service(
         except (ValueError, FileNotFoundError) as err:
             print(f"{parser.prog}: error: {err}", file=sys.stderr)
             return EXIT_USAGE
-    node = Node(name, robot=args.robot, settings=settings, time_mode=time_mode or time_mode_from_args(args),
-                lockstep_timeout_s=getattr(args, "lockstep_timeout", 2.0), bus_log=bus_log)
+    node = Node(
+        name,
+        robot=args.robot,
+        settings=settings,
+        time_mode=time_mode or time_mode_from_args(args),
+        lockstep_timeout_s=getattr(args, "lockstep_timeout", 2.0),
+        bus_log=bus_log,
+    )
     try:
         node.open()
     except Exception as err:  # zenoh raises its own ZError
@@ -132,8 +159,13 @@ def run_service(
         return _run_built(node, options, build, parser, log)
 
 
-def _run_built(node: Node, options: Any, build: Callable[[Node, Any], Built], parser: argparse.ArgumentParser,
-               log: logging.Logger) -> int:
+def _run_built(
+    node: Node,
+    options: Any,
+    build: Callable[[Node, Any], Built],
+    parser: argparse.ArgumentParser,
+    log: logging.Logger,
+) -> int:
     cleanup: Callable[[], None] | None = None
     try:
         try:
@@ -175,8 +207,15 @@ class ServiceMain(Protocol):
     def __call__(self, argv: Sequence[str] | None = None) -> int: ...
 
 
-def service_main(name: str, description: str, node_module: ModuleType, *, time: bool = True,
-                 bus_log: bool = True, time_mode: TimeMode | None = None) -> ServiceMain:
+def service_main(
+    name: str,
+    description: str,
+    node_module: ModuleType,
+    *,
+    time: bool = True,
+    bus_log: bool = True,
+    time_mode: TimeMode | None = None,
+) -> ServiceMain:
     """The console script of a service whose node module offers ``add_arguments`` and
     ``build`` (and optionally ``checked``): ``nad-<name>`` parses its options and runs the node
     (see :func:`run_service`)."""
@@ -184,7 +223,14 @@ def service_main(name: str, description: str, node_module: ModuleType, *, time: 
     def main(argv: Sequence[str] | None = None) -> int:
         parser = make_parser(f"nad-{name}", description, time=time)
         node_module.add_arguments(parser)
-        return run_service(name, parser, node_module.build, argv, bus_log=bus_log, time_mode=time_mode,
-                           checked=getattr(node_module, "checked", None))
+        return run_service(
+            name,
+            parser,
+            node_module.build,
+            argv,
+            bus_log=bus_log,
+            time_mode=time_mode,
+            checked=getattr(node_module, "checked", None),
+        )
 
     return main

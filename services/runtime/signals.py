@@ -9,11 +9,14 @@ from collections.abc import Callable
 
 from nad.services.runtime.log import kv
 
-STOP_SIGNALS = tuple(s for s in (signal.SIGINT, signal.SIGTERM, getattr(signal, "SIGHUP", None)) if s)
+STOP_SIGNALS = tuple(
+    s for s in (signal.SIGINT, signal.SIGTERM, getattr(signal, "SIGHUP", None)) if s
+)
 
 
-def install_stop_signals(stop: Callable[[], None], is_stopping: Callable[[], bool],
-                         log: logging.Logger) -> Callable[[], None]:
+def install_stop_signals(
+    stop: Callable[[], None], is_stopping: Callable[[], bool], log: logging.Logger
+) -> Callable[[], None]:
     """Call ``stop`` on the first stop signal; returns a function restoring the previous handlers.
 
     A repeated signal (a second Ctrl-C, or the one the kernel sends per exiting thread of a dead

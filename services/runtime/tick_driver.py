@@ -34,9 +34,14 @@ class LockstepInputs:
     ``routes`` (input name -> (suffix, robot)) subscribes inputs of other robots under names of
     their own (the simulator of several robots); by default each name is a suffix of the node's robot."""
 
-    def __init__(self, node: Node, inputs: Mapping[str, int], timeout_s: float,
-                 on_arrival: Callable[[], None] | None = None,
-                 routes: Mapping[str, tuple[str, str | None]] | None = None):
+    def __init__(
+        self,
+        node: Node,
+        inputs: Mapping[str, int],
+        timeout_s: float,
+        on_arrival: Callable[[], None] | None = None,
+        routes: Mapping[str, tuple[str, str | None]] | None = None,
+    ):
         self.gate = LockstepGate(inputs, timeout_s=timeout_s)
         self._on_arrival = on_arrival
         for name in inputs:
@@ -51,6 +56,7 @@ class LockstepInputs:
             self.gate.on_input(name, msg.header.stamp, msg)
             if self._on_arrival is not None:
                 self._on_arrival()
+
         return on_input
 
     def open(self, tick: Tick) -> None:
@@ -76,8 +82,14 @@ class TickDriver:
     """Calls a service's tick handler with its newest inputs: on the wall clock, on every sim tick,
     or in lockstep once a tick's inputs have arrived."""
 
-    def __init__(self, node: Node, inputs: Mapping[str, int], fn: TickHandler, period_s: float,
-                 lockstep_timeout_s: float):
+    def __init__(
+        self,
+        node: Node,
+        inputs: Mapping[str, int],
+        fn: TickHandler,
+        period_s: float,
+        lockstep_timeout_s: float,
+    ):
         self.node, self.fn = node, fn
         self.names = tuple(inputs)
         self.lockstep: LockstepInputs | None = None
@@ -85,7 +97,9 @@ class TickDriver:
         self._wall_tick = 0
         self._period_s = period_s
         if node.time_mode is TimeMode.LOCKSTEP:
-            self.lockstep = LockstepInputs(node, inputs, lockstep_timeout_s, on_arrival=self.fire_ready)
+            self.lockstep = LockstepInputs(
+                node, inputs, lockstep_timeout_s, on_arrival=self.fire_ready
+            )
         else:
             for suffix in inputs:
                 node.subscribe(suffix, self._keeper(suffix))
@@ -95,6 +109,7 @@ class TickDriver:
     def _keeper(self, suffix: str):
         def keep(msg, _key: str) -> None:
             self._fresh[suffix] = msg
+
         return keep
 
     def _take_fresh(self) -> dict[str, Any]:
@@ -119,7 +134,9 @@ class TickDriver:
             return
         for tick, msgs in self.lockstep.ready():
             if tick.missing:
-                self.node.log.warning(LATE_TICK, extra=kv(tick=tick.index, missing=",".join(tick.missing)))
+                self.node.log.warning(
+                    LATE_TICK, extra=kv(tick=tick.index, missing=",".join(tick.missing))
+                )
             self._fire(tick, msgs)
 
     def _fire(self, tick: Tick, msgs: dict[str, Any]) -> None:

@@ -25,8 +25,8 @@ MAX_EARLY_TICKS = 1000  # ticks of inputs held while their clock has not arrived
 class TimeMode(enum.Enum):
     """What clock a service's ticks follow."""
 
-    WALL = "wall"          # fire every period on the wall clock
-    SIM = "sim"            # fire on every nad/clock tick with the latest inputs
+    WALL = "wall"  # fire every period on the wall clock
+    SIM = "sim"  # fire on every nad/clock tick with the latest inputs
     LOCKSTEP = "lockstep"  # fire on every tick once its inputs have arrived
 
 
@@ -36,7 +36,7 @@ class Tick:
 
     index: int
     stamp: int  # ns
-    dt: float   # s
+    dt: float  # s
     missing: tuple[str, ...] = ()  # inputs that had not arrived (lockstep timeout only)
 
 
@@ -54,8 +54,12 @@ class LockstepGate:
     inputs: input name -> lag in ticks (0 = stamped with this tick, 1 = with the previous one).
     """
 
-    def __init__(self, inputs: Mapping[str, int], timeout_s: float = 2.0,
-                 now: Callable[[], float] = time.monotonic):
+    def __init__(
+        self,
+        inputs: Mapping[str, int],
+        timeout_s: float = 2.0,
+        now: Callable[[], float] = time.monotonic,
+    ):
         if any(lag not in (0, 1) for lag in inputs.values()):
             raise ValueError("lockstep input lag must be 0 or 1")
         self.inputs = dict(inputs)
@@ -169,8 +173,11 @@ class TickTime:
         self.wait_s += wait_s
 
     def fields(self) -> dict[str, float | int]:
-        return {"ticks": self.ticks, "compute_ms": round(self.compute_s * 1e3, 2),
-                "wait_ms": round(self.wait_s * 1e3, 2)}
+        return {
+            "ticks": self.ticks,
+            "compute_ms": round(self.compute_s * 1e3, 2),
+            "wait_ms": round(self.wait_s * 1e3, 2),
+        }
 
 
 def tick_times(log_text: str) -> dict[str, float] | None:

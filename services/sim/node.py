@@ -29,7 +29,15 @@ from nad.sim.realism.spec import load_realism
 from nad.sim.scenario import load_scenario
 from nad.sim.world import Commands, World
 
-__all__ = ["COMMANDS_LATE", "UNTIL_GOAL_SETTLE", "SimNode", "SimService", "add_arguments", "build", "checked"]
+__all__ = [
+    "COMMANDS_LATE",
+    "UNTIL_GOAL_SETTLE",
+    "SimNode",
+    "SimService",
+    "add_arguments",
+    "build",
+    "checked",
+]
 COMMAND_INPUTS = inputs("sim")  # each robot's commands, as the dataflow declares them
 log = logging.getLogger("sim")
 
@@ -49,22 +57,32 @@ class SimNode:
     """Publishes every robot's sensors on its own keys (``nad/<name>/...`` for the robots of a
     ``[[robots]]`` scenario) and one clock; in lockstep a tick waits for every robot's commands."""
 
-    def __init__(self, node: Node, world: World, settings: SimSettings, serial: SerialLine | None = None):
+    def __init__(
+        self, node: Node, world: World, settings: SimSettings, serial: SerialLine | None = None
+    ):
         self.node, self.world, self.settings = node, world, settings
         self.serial = serial  # commands come from the emulated serial line, sensors go out on it
         self.robots = world.names  # (None,) for a [robot] scenario: the node's own robot
         self.dt = settings.tick
         self.tick = 0
-        self.commands_of = {r: Commands(left=0.0, right=0.0, arm=None, gripper=None) for r in self.robots}
+        self.commands_of = {
+            r: Commands(left=0.0, right=0.0, arm=None, gripper=None) for r in self.robots
+        }
         self.timeouts = 0
-        self.poses: dict[str | None, list[tuple[float, float, float]]] = {r: [] for r in self.robots}
+        self.poses: dict[str | None, list[tuple[float, float, float]]] = {
+            r: [] for r in self.robots
+        }
         node.sim_time_ns = 0  # the node's log lines on the bus go on the sim clock
         p = node.publisher
         bus_sensors = () if serial else ("sensors/proximity", "sensors/odometry", "sensors/gripper")
         self.pub = {"clock": p("clock")}
-        self.robot_pub = {r: {s: p(s, **_on(r)) for s in (*bus_sensors, "camera/image", "sim/truth")}
-                          for r in self.robots}
-        self.inputs = {_input(r, suffix): (suffix, r) for r in self.robots for suffix in COMMAND_INPUTS}
+        self.robot_pub = {
+            r: {s: p(s, **_on(r)) for s in (*bus_sensors, "camera/image", "sim/truth")}
+            for r in self.robots
+        }
+        self.inputs = {
+            _input(r, suffix): (suffix, r) for r in self.robots for suffix in COMMAND_INPUTS
+        }
         self.commands_in: LockstepInputs | None = None
         if settings.lockstep:
             lags = {name: COMMAND_INPUTS[suffix] for name, (suffix, _) in self.inputs.items()}
@@ -74,7 +92,9 @@ class SimNode:
             for r in self.robots:
                 for suffix in COMMAND_INPUTS:
                     node.subscribe(suffix, self._on_command(r, suffix), **_on(r))
-        self.last_wheels = dict.fromkeys(self.robots, time.monotonic())  # newest wheel command (deadman)
+        self.last_wheels = dict.fromkeys(
+            self.robots, time.monotonic()
+        )  # newest wheel command (deadman)
         self.deadman_stops = 0
         # --until-goal: per robot, the tick to end at once its goal settled; the run ends at the last
         self.goal_end: dict[str | None, int | None] = dict.fromkeys(self.robots)
@@ -102,12 +122,14 @@ class SimNode:
                 self.goal_end[robot] = self.tick + UNTIL_GOAL_SETTLE
             elif msg.state == "active":
                 self.goal_end[robot] = None
+
         return handle
 
     # ---- commands ---------------------------------------------------------------------------
     def _on_command(self, robot: str | None, suffix: str):
         def handle(msg, _key):
             self._apply(suffix, robot, msg)
+
         return handle
 
     def _apply(self, suffix: str, robot: str | None, msg) -> None:
@@ -137,20 +159,34 @@ class SimNode:
         arm, opening, present = w.gripper(r)
         if self.serial is None:
             values, angles = w.proximity(r)
-            pub["sensors/proximity"].publish(Proximity(header=UNSTAMPED, values=list(values), angles=list(angles)),
-                                             stamp)
+            pub["sensors/proximity"].publish(
+                Proximity(header=UNSTAMPED, values=list(values), angles=list(angles)), stamp
+            )
             pub["sensors/odometry"].publish(w.odometry(r), stamp)
             pub["sensors/gripper"].publish(
-                GripperState(header=UNSTAMPED, arm=arm, opening=opening, object_present=present), stamp)
+                GripperState(header=UNSTAMPED, arm=arm, opening=opening, object_present=present),
+                stamp,
+            )
         if self.tick % self.settings.camera_every == 0:
             frame = w.camera_frame(r)  # late or dropped frames under a realism profile
-            pub["camera/image"].publish(camera_image(frame.image, stamp, frame.model, taken_ns=frame.taken_ns),
-                                        stamp)
+            pub["camera/image"].publish(
+                camera_image(frame.image, stamp, frame.model, taken_ns=frame.taken_ns), stamp
+            )
         robot, bricks, grasped = w.truth(r)
         self.poses[r].append((robot.x, robot.y, robot.theta))
-        pub["sim/truth"].publish(SimTruth(
-            header=UNSTAMPED, tick=self.tick, robot=robot, bricks=list(bricks), arm=arm, opening=opening,
-            grasped=grasped, contacts=w.contacts(r)), stamp)
+        pub["sim/truth"].publish(
+            SimTruth(
+                header=UNSTAMPED,
+                tick=self.tick,
+                robot=robot,
+                bricks=list(bricks),
+                arm=arm,
+                opening=opening,
+                grasped=grasped,
+                contacts=w.contacts(r),
+            ),
+            stamp,
+        )
 
     def wait_commands(self, commands_in: LockstepInputs) -> None:
         """Lockstep: dispatch until this tick's commands are in, or the wait times out."""
@@ -162,8 +198,10 @@ class SimNode:
             self._apply(*self.inputs[name], msg)
         if tick.missing:
             self.timeouts += 1
-            log.warning(COMMANDS_LATE,
-                        extra=kv(tick=tick.index, missing=",".join(tick.missing), timeouts=self.timeouts))
+            log.warning(
+                COMMANDS_LATE,
+                extra=kv(tick=tick.index, missing=",".join(tick.missing), timeouts=self.timeouts),
+            )
 
     def _wait_period(self, next_due: float) -> None:
         """Real time: dispatch commands until the next tick is due."""
@@ -177,19 +215,30 @@ class SimNode:
         """Real time on the bus: wheel commands that stop for ``--deadman`` s (motion gone, the
         router restarting) stop the wheels, as the bridge does on a real robot."""
         for r, c in self.commands_of.items():
-            if (c.left or c.right) and time.monotonic() - self.last_wheels[r] > self.settings.deadman:
+            if (c.left or c.right) and time.monotonic() - self.last_wheels[
+                r
+            ] > self.settings.deadman:
                 self.commands_of[r] = Commands(left=0.0, right=0.0, arm=c.arm, gripper=c.gripper)
                 self.deadman_stops += 1
-                log.warning("no wheel command for the deadman time: wheels stopped",
-                            extra=kv(tick=self.tick, deadman_s=self.settings.deadman, stops=self.deadman_stops,
-                                     **_on(r)))
+                log.warning(
+                    "no wheel command for the deadman time: wheels stopped",
+                    extra=kv(
+                        tick=self.tick,
+                        deadman_s=self.settings.deadman,
+                        stops=self.deadman_stops,
+                        **_on(r),
+                    ),
+                )
 
     def run(self) -> None:
         s = self.settings
         max_ticks = None if s.duration is None else round(s.duration / self.dt)
         next_due = time.monotonic()
-        while (not self.node.stopping and (max_ticks is None or self.tick < max_ticks)
-               and (self.end_tick is None or self.tick < self.end_tick)):
+        while (
+            not self.node.stopping
+            and (max_ticks is None or self.tick < max_ticks)
+            and (self.end_tick is None or self.tick < self.end_tick)
+        ):
             started, waited = time.perf_counter(), 0.0
             self.publish()
             if self.commands_in is not None:
@@ -209,8 +258,12 @@ class SimNode:
             self.tick += 1
             if self.commands_in is not None:  # lockstep: the split bench/bench_lockstep.py prints
                 self.node.tick_time.add(time.perf_counter() - started - waited, waited)
-        log.info("simulation ended", extra=kv(ticks=self.tick, sim_time=f"{self.tick * self.dt:.2f}s",
-                                              timeouts=self.timeouts))
+        log.info(
+            "simulation ended",
+            extra=kv(
+                ticks=self.tick, sim_time=f"{self.tick * self.dt:.2f}s", timeouts=self.timeouts
+            ),
+        )
 
 
 class SimService:
@@ -221,7 +274,9 @@ class SimService:
         self.node, self.settings = node, settings
         self.world = World.from_scenario(settings.scenario, settings.realism)
         link = settings.serial_link
-        self.serial = SerialLine(self.world, str(link) if link else None) if settings.serial_pty else None
+        self.serial = (
+            SerialLine(self.world, str(link) if link else None) if settings.serial_pty else None
+        )
         self.sim = SimNode(node, self.world, settings, self.serial)
 
     def run(self) -> None:
@@ -232,7 +287,9 @@ class SimService:
         if s.wait_for:
             missing = _wait_for(node, s.wait_for, s.wait_timeout)
             if missing:
-                log.warning(f"starting without {', '.join(sorted(missing))} (not live after {s.wait_timeout} s)")
+                log.warning(
+                    f"starting without {', '.join(sorted(missing))} (not live after {s.wait_timeout} s)"
+                )
             # No settle sleep: a service declares its subscriptions before its token, and the
             # router passes both to us in that order, so a live service hears the first tick.
         self.sim.run()

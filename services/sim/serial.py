@@ -36,7 +36,9 @@ class SerialRobot:
 
     def commands(self) -> Commands:
         with self._lock:
-            return Commands(left=self._left, right=self._right, arm=self._arm, gripper=self._gripper)
+            return Commands(
+                left=self._left, right=self._right, arm=self._arm, gripper=self._gripper
+            )
 
     # -- emulator side (EmulatedRobot) --------------------------------------------------------
     def set_wheel_speeds(self, left_mps: float, right_mps: float) -> None:

@@ -11,6 +11,14 @@ from nad.services.vision.debug import debug_image
 from nad.services.vision.geometry import camera_model, default_camera_model
 
 __all__ = [
-    "ColorSpec", "Region", "VisionConfig", "VisionConfigError", "VisionCore", "camera_model",
-    "debug_image", "default_camera_model", "image_from_message", "load_vision_config",
+    "ColorSpec",
+    "Region",
+    "VisionConfig",
+    "VisionConfigError",
+    "VisionCore",
+    "camera_model",
+    "debug_image",
+    "default_camera_model",
+    "image_from_message",
+    "load_vision_config",
 ]

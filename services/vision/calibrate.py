@@ -42,17 +42,17 @@ from nad.services.vision.temporal import TemporalConfig
 
 
 class _Margins(TypedDict):
-    hue: int               # hue steps (degrees / 2) beyond the marked range, each side
-    saturation: int        # below the marked range
+    hue: int  # hue steps (degrees / 2) beyond the marked range, each side
+    saturation: int  # below the marked range
     value_fraction: float  # share of the marked minimum value given up
 
 
 MARGINS: _Margins = {"hue": 6, "saturation": 25, "value_fraction": 0.5}
-FLOOR_GUARD = 8           # saturation kept above the floor's 99.5th percentile
-MIN_PIXELS = 20           # a colour with fewer usable marked pixels cannot be fitted
-MAX_CONFUSION = 0.02      # share of another colour's marked pixels a colour may take
-MAX_SPLIT_ERROR = 0.03    # share of two colours' marked pixels a cut between them may misplace
-HUE_MODE = 14             # pixels this far (hue) from a colour's main mode are not its own
+FLOOR_GUARD = 8  # saturation kept above the floor's 99.5th percentile
+MIN_PIXELS = 20  # a colour with fewer usable marked pixels cannot be fitted
+MAX_CONFUSION = 0.02  # share of another colour's marked pixels a colour may take
+MAX_SPLIT_ERROR = 0.03  # share of two colours' marked pixels a cut between them may misplace
+HUE_MODE = 14  # pixels this far (hue) from a colour's main mode are not its own
 
 
 class CalibrationError(ValueError):
@@ -69,10 +69,10 @@ class Fit:
     confusion between colours and floor pixels taken, with notes for the user; ``toml`` writes it."""
 
     config: VisionConfig
-    pixels: dict[str, int]                        # usable marked pixels per colour
-    recall: dict[str, float] = field(default_factory=dict)      # marked pixels found
+    pixels: dict[str, int]  # usable marked pixels per colour
+    recall: dict[str, float] = field(default_factory=dict)  # marked pixels found
     confusion: dict[tuple[str, str], float] = field(default_factory=dict)  # (marked, taken for)
-    floor_false: float = 0.0                      # floor marks' pixels taken for any colour
+    floor_false: float = 0.0  # floor marks' pixels taken for any colour
     notes: list[str] = field(default_factory=list)
 
     @property
@@ -84,25 +84,38 @@ class Fit:
         """The configuration as a vision TOML file (every fitted field written out)."""
         c = self.config
         k = c.constancy
-        lines = ["# Fitted by `nad vision calibrate` from marked frames.",
-                 "replace_colors = true", "", "[constancy]",
-                 f"enabled = {str(k.enabled).lower()}",
-                 f"floor_bgr = [{', '.join(str(v) for v in k.floor_bgr)}]", ""]
+        lines = [
+            "# Fitted by `nad vision calibrate` from marked frames.",
+            "replace_colors = true",
+            "",
+            "[constancy]",
+            f"enabled = {str(k.enabled).lower()}",
+            f"floor_bgr = [{', '.join(str(v) for v in k.floor_bgr)}]",
+            "",
+        ]
         for spec in c.colors:
             note = "  # not marked: kept from the base configuration" if spec.name in kept else ""
-            lines += [f"[colors.{spec.name}]{note}", f'kind = "{spec.kind}"',
-                      f"hue = [{spec.hue[0]}, {spec.hue[1]}]",
-                      f"saturation = [{spec.saturation[0]}, {spec.saturation[1]}]",
-                      f"value = [{spec.value[0]}, {spec.value[1]}]", ""]
+            lines += [
+                f"[colors.{spec.name}]{note}",
+                f'kind = "{spec.kind}"',
+                f"hue = [{spec.hue[0]}, {spec.hue[1]}]",
+                f"saturation = [{spec.saturation[0]}, {spec.saturation[1]}]",
+                f"value = [{spec.value[0]}, {spec.value[1]}]",
+                "",
+            ]
         return "\n".join(lines)
 
     def lines(self) -> list[str]:
         out = [f"{'colour':12s} {'pixels':>7s} {'found':>7s}  worst confusion"]
         for name, n in self.pixels.items():
-            worst = max(((b, v) for (a, b), v in self.confusion.items() if a == name),
-                        key=lambda t: t[1], default=None)
-            conf = f"{100 * worst[1]:.1f} % taken for {worst[0]}" if worst and worst[1] > 0 \
-                else "none"
+            worst = max(
+                ((b, v) for (a, b), v in self.confusion.items() if a == name),
+                key=lambda t: t[1],
+                default=None,
+            )
+            conf = (
+                f"{100 * worst[1]:.1f} % taken for {worst[0]}" if worst and worst[1] > 0 else "none"
+            )
             out.append(f"{name:12s} {n:7d} {100 * self.recall.get(name, 0):6.1f}%  {conf}")
         out.append(f"floor pixels taken for a colour: {100 * self.floor_false:.2f} %")
         return out + self.notes
@@ -113,8 +126,9 @@ def _fresh_core(config: VisionConfig) -> VisionCore:
     return VisionCore(dataclasses.replace(config, temporal=TemporalConfig(enabled=False)))
 
 
-def run_frames(config: VisionConfig, frames: Sequence[np.ndarray]
-               ) -> list[tuple[np.ndarray, dict[str, np.ndarray]]]:
+def run_frames(
+    config: VisionConfig, frames: Sequence[np.ndarray]
+) -> list[tuple[np.ndarray, dict[str, np.ndarray]]]:
     """Each frame as segmentation sees it and the masks it gets: one core over the frames in
     order, as the service goes through a stream (the floor's memory carries over)."""
     core = _fresh_core(config)
@@ -126,11 +140,19 @@ def run_frames(config: VisionConfig, frames: Sequence[np.ndarray]
     return out
 
 
-def _marked(frames: Sequence[np.ndarray], marks: dict[int, list[Mark]], color: str,
-            images: dict[int, np.ndarray]) -> np.ndarray:
+def _marked(
+    frames: Sequence[np.ndarray],
+    marks: dict[int, list[Mark]],
+    color: str,
+    images: dict[int, np.ndarray],
+) -> np.ndarray:
     """(n, 3) pixels of ``color``'s rectangles in ``images`` (prepared or raw)."""
-    parts = [images[i][rect_mask(frames[i].shape[:2], m.rect)]
-             for i, ms in marks.items() for m in ms if m.color == color]
+    parts = [
+        images[i][rect_mask(frames[i].shape[:2], m.rect)]
+        for i, ms in marks.items()
+        for m in ms
+        if m.color == color
+    ]
     return np.concatenate(parts) if parts else np.zeros((0, 3), np.uint8)
 
 
@@ -155,11 +177,11 @@ def _hue_offsets(h: np.ndarray, centre: int) -> np.ndarray:
 class _Stats:
     name: str
     kind: Kind
-    centre: int                 # hue mode
+    centre: int  # hue mode
     ranges: dict[str, tuple[int, int]]  # channel -> (p1, p99); hue as offsets from centre
     n: int
-    pixels: np.ndarray                  # (n, 3) HSV of its own marked pixels
-    guard: int = 0                      # saturation that keeps it off the floor
+    pixels: np.ndarray  # (n, 3) HSV of its own marked pixels
+    guard: int = 0  # saturation that keeps it off the floor
 
 
 def _stats(name: str, kind: Kind, hsv: np.ndarray, floor: np.ndarray) -> _Stats:
@@ -169,21 +191,34 @@ def _stats(name: str, kind: Kind, hsv: np.ndarray, floor: np.ndarray) -> _Stats:
     grey = int(np.percentile(floor[:, 1], 50)) if len(floor) else 0
     colourful = hsv[hsv[:, 1] > grey]
     if len(colourful) < MIN_PIXELS:
-        raise CalibrationError(f"colour {name!r}: only {len(colourful)} marked pixels are more "
-                               f"saturated than the floor (need {MIN_PIXELS}); mark larger "
-                               f"rectangles inside its regions", (name,))
+        raise CalibrationError(
+            f"colour {name!r}: only {len(colourful)} marked pixels are more "
+            f"saturated than the floor (need {MIN_PIXELS}); mark larger "
+            f"rectangles inside its regions",
+            (name,),
+        )
     centre = _hue_mode(colourful[:, 0])
     guard = _floor_guard(floor, centre)
     off = _hue_offsets(hsv[:, 0], centre)
     own = (np.abs(off) <= HUE_MODE) & (hsv[:, 1] > guard)
     if own.sum() < MIN_PIXELS:
-        raise CalibrationError(f"colour {name!r}: only {int(own.sum())} marked pixels differ from "
-                               f"the floor (need {MIN_PIXELS}); mark larger rectangles inside its "
-                               f"regions, or it is too close to the floor's colour", (name,))
+        raise CalibrationError(
+            f"colour {name!r}: only {int(own.sum())} marked pixels differ from "
+            f"the floor (need {MIN_PIXELS}); mark larger rectangles inside its "
+            f"regions, or it is too close to the floor's colour",
+            (name,),
+        )
     hsv, off = hsv[own], off[own]
     pct = lambda a: (int(np.percentile(a, 1)), int(np.percentile(a, 99)))  # noqa: E731
-    return _Stats(name, kind, centre, {"hue": pct(off), "saturation": pct(hsv[:, 1]),
-                                       "value": pct(hsv[:, 2])}, len(hsv), hsv, guard)
+    return _Stats(
+        name,
+        kind,
+        centre,
+        {"hue": pct(off), "saturation": pct(hsv[:, 1]), "value": pct(hsv[:, 2])},
+        len(hsv),
+        hsv,
+        guard,
+    )
 
 
 def _floor_guard(floor: np.ndarray, centre: int) -> int:
@@ -198,16 +233,18 @@ def _floor_guard(floor: np.ndarray, centre: int) -> int:
 
 @dataclass
 class _Box:
-    hue: tuple[int, int]        # offsets from the colour's centre
+    hue: tuple[int, int]  # offsets from the colour's centre
     saturation: tuple[int, int]
     value: tuple[int, int]
 
 
 def _box(s: _Stats) -> _Box:
     h, sat, val = s.ranges["hue"], s.ranges["saturation"], s.ranges["value"]
-    return _Box((h[0] - MARGINS["hue"], h[1] + MARGINS["hue"]),
-                (max(s.guard + FLOOR_GUARD, sat[0] - MARGINS["saturation"]), 255),
-                (max(0, int(val[0] * (1 - MARGINS["value_fraction"]))), 255))
+    return _Box(
+        (h[0] - MARGINS["hue"], h[1] + MARGINS["hue"]),
+        (max(s.guard + FLOOR_GUARD, sat[0] - MARGINS["saturation"]), 255),
+        (max(0, int(val[0] * (1 - MARGINS["value_fraction"]))), 255),
+    )
 
 
 def _absolute_hue(s: _Stats, box: _Box) -> tuple[int, int]:
@@ -235,8 +272,11 @@ def _separate(a: _Stats, b: _Stats, boxes: dict[str, _Box]) -> bool:
     ha = a.pixels[:, 0] - a.centre
     hb = _hue_offsets(b.pixels[:, 0], a.centre)
     options = []
-    for ch, k, va, vb, off in (("saturation", 1, None, None, 0), ("value", 2, None, None, 0),
-                               ("hue", 0, _hue_offsets(ha + a.centre, a.centre), hb, 90)):
+    for ch, k, va, vb, off in (
+        ("saturation", 1, None, None, 0),
+        ("value", 2, None, None, 0),
+        ("hue", 0, _hue_offsets(ha + a.centre, a.centre), hb, 90),
+    ):
         xa = (a.pixels[:, k] if va is None else va) + off
         xb = (b.pixels[:, k] if vb is None else vb) + off
         span = 180 if ch == "hue" else 256
@@ -272,8 +312,9 @@ def _overlap(a: _Stats, b: _Stats, boxes: dict[str, _Box]) -> bool:
     return not (ba.hue[1] < bb.hue[0] + shift or bb.hue[1] + shift < ba.hue[0])
 
 
-def _marked_kinds(names: list[str], marks: dict[int, list[Mark]],
-                  base: VisionConfig) -> dict[str, Kind]:
+def _marked_kinds(
+    names: list[str], marks: dict[int, list[Mark]], base: VisionConfig
+) -> dict[str, Kind]:
     """Each marked colour's kind: as a mark gives it, else as the base configuration has it."""
     kinds: dict[str, Kind] = {}
     for name in names:
@@ -281,8 +322,11 @@ def _marked_kinds(names: list[str], marks: dict[int, list[Mark]],
         known = base.color(name)
         kind = given.pop() if given else known.kind if known else None
         if kind is None:
-            raise CalibrationError(f"colour {name!r} is not in the base configuration: give its "
-                                   f"kind (object or ground) in one of its marks", (name,))
+            raise CalibrationError(
+                f"colour {name!r} is not in the base configuration: give its "
+                f"kind (object or ground) in one of its marks",
+                (name,),
+            )
         kinds[name] = kind
     return kinds
 
@@ -290,16 +334,19 @@ def _marked_kinds(names: list[str], marks: dict[int, list[Mark]],
 def _check_separable(names: list[str], stats: dict[str, _Stats], boxes: dict[str, _Box]) -> None:
     """Every two colours' boxes overlap in no channel, or a cut separates them (narrowing the boxes)."""
     for i, a in enumerate(names):
-        for b in names[i + 1:]:
+        for b in names[i + 1 :]:
             if _overlap(stats[a], stats[b], boxes) and not _separate(stats[a], stats[b], boxes):
                 raise CalibrationError(
                     f"cannot separate {a} from {b}: their marked pixels overlap in hue, "
                     f"saturation and value alike (mark them under the same light, or give the "
-                    f"bricks and patches colours further apart)", (a, b))
+                    f"bricks and patches colours further apart)",
+                    (a, b),
+                )
 
 
-def fit(frames: Sequence[np.ndarray], marks: dict[int, list[Mark]],
-        base: VisionConfig | None = None) -> Fit:
+def fit(
+    frames: Sequence[np.ndarray], marks: dict[int, list[Mark]], base: VisionConfig | None = None
+) -> Fit:
     """The configuration the marks give; raises CalibrationError when they cannot."""
     base = base or VisionConfig.default()
     names = list(dict.fromkeys(m.color for ms in marks.values() for m in ms if m.color != FLOOR))
@@ -317,40 +364,52 @@ def fit(frames: Sequence[np.ndarray], marks: dict[int, list[Mark]],
         constancy = dataclasses.replace(base.constancy, enabled=True, floor_bgr=floor_bgr)
     else:
         constancy = dataclasses.replace(base.constancy, enabled=False)
-        notes.append("no floor marks: colour constancy is off in the fitted configuration "
-                     "(mark plain floor in some frames to have it)")
+        notes.append(
+            "no floor marks: colour constancy is off in the fitted configuration "
+            "(mark plain floor in some frames to have it)"
+        )
     prepared_config = dataclasses.replace(base, constancy=constancy)
     seen = run_frames(prepared_config, frames)
     prepared = {i: seen[i][0] for i in marks}
     floor_hsv = _hsv(_marked(frames, marks, FLOOR, prepared))
-    stats = {n: _stats(n, kinds[n], _hsv(_marked(frames, marks, n, prepared)), floor_hsv)
-             for n in names}
+    stats = {
+        n: _stats(n, kinds[n], _hsv(_marked(frames, marks, n, prepared)), floor_hsv) for n in names
+    }
     boxes = {n: _box(s) for n, s in stats.items()}
     _check_separable(names, stats, boxes)
     colors = []
     for n in names:
         box = boxes[n]
-        colors.append(ColorSpec(n, kinds[n], _absolute_hue(stats[n], box), box.saturation,
-                                box.value))
+        colors.append(
+            ColorSpec(n, kinds[n], _absolute_hue(stats[n], box), box.saturation, box.value)
+        )
     kept = [c for c in base.colors if c.name not in names]
     config = dataclasses.replace(base, colors=tuple(colors), constancy=constancy)
     result = Fit(config, {n: s.n for n, s in stats.items()}, notes=notes)
     if kept:
-        result.notes.append("not marked, kept from the base configuration: "
-                            + ", ".join(c.name for c in kept))
+        result.notes.append(
+            "not marked, kept from the base configuration: " + ", ".join(c.name for c in kept)
+        )
         result.config = dataclasses.replace(config, colors=tuple(colors) + tuple(kept))
     _measure(result, frames, marks, stats)
     bad = [(a, b, v) for (a, b), v in result.confusion.items() if v > MAX_CONFUSION]
     if bad:
         a, b, v = max(bad, key=lambda t: t[2])
         what = "the floor" if a == FLOOR else a
-        raise CalibrationError(f"cannot separate {what} from {b}: the fitted {b} takes "
-                               f"{100 * v:.1f} % of the pixels marked {what}", (a, b))
+        raise CalibrationError(
+            f"cannot separate {what} from {b}: the fitted {b} takes "
+            f"{100 * v:.1f} % of the pixels marked {what}",
+            (a, b),
+        )
     return result
 
 
-def _measure(result: Fit, frames: Sequence[np.ndarray], marks: dict[int, list[Mark]],
-             stats: dict[str, _Stats]) -> None:
+def _measure(
+    result: Fit,
+    frames: Sequence[np.ndarray],
+    marks: dict[int, list[Mark]],
+    stats: dict[str, _Stats],
+) -> None:
     """Recall and confusion of the fitted configuration on the marked frames. A rectangle's
     own pixels are those the fit used (more saturated than the floor, on the colour's hue
     mode); a floor rectangle's are all of it."""
@@ -387,9 +446,9 @@ def _measure(result: Fit, frames: Sequence[np.ndarray], marks: dict[int, list[Ma
 class Check:
     """Detection rates and false pixels of a configuration on labelled frames."""
 
-    marked: dict[str, int] = field(default_factory=dict)   # frames in which a colour is marked
-    found: dict[str, int] = field(default_factory=dict)    # ... and its region hits a mark
-    false: dict[str, int] = field(default_factory=dict)    # reported where it is not marked
+    marked: dict[str, int] = field(default_factory=dict)  # frames in which a colour is marked
+    found: dict[str, int] = field(default_factory=dict)  # ... and its region hits a mark
+    false: dict[str, int] = field(default_factory=dict)  # reported where it is not marked
     floor_px: int = 0
     floor_false_px: int = 0
     frames: int = 0
@@ -401,13 +460,16 @@ class Check:
             rate = f"{100 * f / n:6.1f}%" if n else "      -"
             out.append(f"{name:12s} {n:6d} {f:6d} {rate} {self.false.get(name, 0):6d}")
         floor_rate = 100 * self.floor_false_px / self.floor_px if self.floor_px else 0.0
-        out.append(f"{self.frames} frames; floor pixels taken for a colour: {floor_rate:.2f} % "
-                   f"of {self.floor_px}")
+        out.append(
+            f"{self.frames} frames; floor pixels taken for a colour: {floor_rate:.2f} % "
+            f"of {self.floor_px}"
+        )
         return out
 
 
-def check(config: VisionConfig, frames: Sequence[np.ndarray],
-          labels: dict[int, list[Mark]]) -> Check:
+def check(
+    config: VisionConfig, frames: Sequence[np.ndarray], labels: dict[int, list[Mark]]
+) -> Check:
     """Run the configuration over ``frames`` in order (as the service does, memory and
     filtering over time included) and score the labelled ones. A colour counts as found in a
     frame when its reported region's centroid or a tenth of its pixels lie in one of its marks;
@@ -422,7 +484,9 @@ def check(config: VisionConfig, frames: Sequence[np.ndarray],
         shape = frame.shape[:2]
         by_color: dict[str, np.ndarray] = {}
         for m in labels[i]:
-            by_color[m.color] = by_color.get(m.color, np.zeros(shape, bool)) | rect_mask(shape, m.rect)
+            by_color[m.color] = by_color.get(m.color, np.zeros(shape, bool)) | rect_mask(
+                shape, m.rect
+            )
         floor = by_color.pop(FLOOR, None)
         if floor is not None:
             taken = np.zeros(shape, bool)
@@ -434,8 +498,10 @@ def check(config: VisionConfig, frames: Sequence[np.ndarray],
             marked = by_color.get(name)
             hit = False
             if region is not None and marked is not None:
-                u, v = (min(int(round(c)), s - 1) for c, s in zip(region.centroid, shape[::-1],
-                                                                   strict=True))
+                u, v = (
+                    min(int(round(c)), s - 1)
+                    for c, s in zip(region.centroid, shape[::-1], strict=True)
+                )
                 mask = core.last_masks[name] > 0
                 hit = bool(marked[v, u]) or (mask & marked).sum() >= 0.1 * region.area_px
             if marked is not None:

@@ -44,40 +44,56 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def _add_calibrate(sub: argparse._SubParsersAction) -> None:
     p = add_command(
-        sub, "calibrate", _calibrate,
+        sub,
+        "calibrate",
+        _calibrate,
         help="fit the colour thresholds to your camera from marked frames",
         formatter_class=argparse.RawDescriptionHelpFormatter,
         description="Fit a vision configuration from frames in which each colour (and some plain "
-                    "floor) is marked with a rectangle. Writes the TOML, a picture of the masks "
-                    "it gives on every frame, and a table of what it finds on the marked ones. "
-                    "Refuses (exit 2, naming them) two colours it cannot tell apart.\n\n"
-                    "Draw each rectangle inside the region (a few floor pixels at its edge do no "
-                    "harm); mark every colour in at least one frame, and plain floor in a few, "
-                    "under the light the robot will work in.\n\n" + MARKS_HELP,
+        "floor) is marked with a rectangle. Writes the TOML, a picture of the masks "
+        "it gives on every frame, and a table of what it finds on the marked ones. "
+        "Refuses (exit 2, naming them) two colours it cannot tell apart.\n\n"
+        "Draw each rectangle inside the region (a few floor pixels at its edge do no "
+        "harm); mark every colour in at least one frame, and plain floor in a few, "
+        "under the light the robot will work in.\n\n" + MARKS_HELP,
         epilog="example: nad vision calibrate frames/ --marks marks.toml --out my-camera.toml",
     )
-    p.add_argument("sources", nargs="*", metavar="SOURCE",
-                   help="image files, folders of them, or a video (default: the images the marks name)")
+    p.add_argument(
+        "sources",
+        nargs="*",
+        metavar="SOURCE",
+        help="image files, folders of them, or a video (default: the images the marks name)",
+    )
     p.add_argument("--marks", required=True, metavar="TOML", help="the marks file")
     p.add_argument("--out", required=True, metavar="TOML", help="the vision configuration to write")
-    p.add_argument("--masks", metavar="PNG",
-                   help="picture of the masks on every frame (default: beside --out, *.masks.png)")
-    p.add_argument("--base", metavar="TOML", help="configuration the fit starts from (default: built in)")
+    p.add_argument(
+        "--masks",
+        metavar="PNG",
+        help="picture of the masks on every frame (default: beside --out, *.masks.png)",
+    )
+    p.add_argument(
+        "--base", metavar="TOML", help="configuration the fit starts from (default: built in)"
+    )
 
 
 def _add_check(sub: argparse._SubParsersAction) -> None:
     p = add_command(
-        sub, "check", _check,
+        sub,
+        "check",
+        _check,
         help="detection rates and false pixels of a configuration on labelled frames",
         formatter_class=argparse.RawDescriptionHelpFormatter,
         description="Run a vision configuration over the frames in order (as the service does) "
-                    "and report, per colour, in how many labelled frames it was found where it "
-                    "is marked, how often it was reported where it is not, and the share of "
-                    "floor-labelled pixels taken for a colour. Labels use the marks format.\n\n"
-                    + MARKS_HELP,
+        "and report, per colour, in how many labelled frames it was found where it "
+        "is marked, how often it was reported where it is not, and the share of "
+        "floor-labelled pixels taken for a colour. Labels use the marks format.\n\n" + MARKS_HELP,
     )
-    p.add_argument("sources", nargs="*", metavar="FRAMES",
-                   help="image files, folders of them, or a video (default: the images the labels name)")
+    p.add_argument(
+        "sources",
+        nargs="*",
+        metavar="FRAMES",
+        help="image files, folders of them, or a video (default: the images the labels name)",
+    )
     p.add_argument("--labels", required=True, metavar="TOML", help="the labels (marks) file")
     p.add_argument("--config", metavar="TOML", help="vision configuration (default: built in)")
     p.add_argument("--masks", metavar="PNG", help="also write the picture of the masks")
@@ -85,22 +101,37 @@ def _add_check(sub: argparse._SubParsersAction) -> None:
 
 def _add_mark(sub: argparse._SubParsersAction) -> None:
     p = add_command(
-        sub, "mark", _mark, help="mark colours on frames in the terminal (writes a marks file)",
+        sub,
+        "mark",
+        _mark,
+        help="mark colours on frames in the terminal (writes a marks file)",
         description="Shows each frame in the terminal (24-bit colour, two pixels a character, "
-                    "a ruler every 10 px) and reads lines `COLOR X Y W H` (a rectangle), "
-                    "`undo`, `next` or `quit`; the marks go to --out as you enter them.",
+        "a ruler every 10 px) and reads lines `COLOR X Y W H` (a rectangle), "
+        "`undo`, `next` or `quit`; the marks go to --out as you enter them.",
     )
-    p.add_argument("sources", nargs="+", metavar="SOURCE", help="image files, folders of them, or a video")
-    p.add_argument("--out", required=True, metavar="TOML", help="the marks file to write (appended to)")
-    p.add_argument("--scale", type=int, default=1, choices=(1, 2, 4),
-                   help="show every Nth pixel (for frames wider than the terminal)")
+    p.add_argument(
+        "sources", nargs="+", metavar="SOURCE", help="image files, folders of them, or a video"
+    )
+    p.add_argument(
+        "--out", required=True, metavar="TOML", help="the marks file to write (appended to)"
+    )
+    p.add_argument(
+        "--scale",
+        type=int,
+        default=1,
+        choices=(1, 2, 4),
+        help="show every Nth pixel (for frames wider than the terminal)",
+    )
 
 
 def _add_grab(sub: argparse._SubParsersAction) -> None:
     p = add_command(
-        sub, "grab", _grab, help="save frames of the live camera stream (nad-camera) as image files",
+        sub,
+        "grab",
+        _grab,
+        help="save frames of the live camera stream (nad-camera) as image files",
         description="Subscribe to camera/image on the bus and write every Nth frame as a PNG, "
-                    "to mark them for `nad vision calibrate`.",
+        "to mark them for `nad vision calibrate`.",
     )
     from nad.services.runtime.config import add_bus_arguments
 
@@ -143,7 +174,9 @@ def _write_masks(path: Path, config, frames, by_frame: dict[int, list[Mark]]) ->
         for i in page:
             name, image = frames[i]
             rects = [(m.color, m.rect) for m in by_frame.get(i, [])]
-            title = f"{i}: {Path(name.split('#')[0]).name}" + (f" #{name.split('#')[1]}" if "#" in name else "")
+            title = f"{i}: {Path(name.split('#')[0]).name}" + (
+                f" #{name.split('#')[1]}" if "#" in name else ""
+            )
             tiles.append(mask_picture(seen[i][1], image, title, rects))
         out = path if n == 0 else path.with_name(f"{path.stem}-{n + 1}{path.suffix}")
         cv2.imwrite(str(out), grid(tiles, 3 if len(tiles) > 4 else len(tiles)))
@@ -156,8 +189,11 @@ def _calibrate(args: argparse.Namespace) -> int:
         base, frames, by_frame = _config_and_marks(args.base, args.sources, args.marks)
     except (VisionConfigError, MarksError) as err:
         return _fail(err)
-    print(f"calibrating from {sum(len(m) for m in by_frame.values())} marks on {len(by_frame)} "
-          f"of {len(frames)} frames", file=sys.stderr)
+    print(
+        f"calibrating from {sum(len(m) for m in by_frame.values())} marks on {len(by_frame)} "
+        f"of {len(frames)} frames",
+        file=sys.stderr,
+    )
     try:
         result = fit([f for _, f in frames], by_frame, base)
     except CalibrationError as err:
@@ -195,8 +231,10 @@ def terminal_picture(image: np.ndarray, scale: int = 1) -> str:
     lines = ["     " + ruler[:w]]
     for y in range(0, h - 1, 2):
         top, bottom = img[y], img[y + 1]
-        row = "".join(f"\x1b[38;2;{t[2]};{t[1]};{t[0]}m\x1b[48;2;{b[2]};{b[1]};{b[0]}m\u2580"
-                      for t, b in zip(top, bottom, strict=True))
+        row = "".join(
+            f"\x1b[38;2;{t[2]};{t[1]};{t[0]}m\x1b[48;2;{b[2]};{b[1]};{b[0]}m\u2580"
+            for t, b in zip(top, bottom, strict=True)
+        )
         label = f"{y * scale:4d} " if y % 10 == 0 else "     "
         lines.append(label + row + "\x1b[0m")
     return "\n".join(lines)
@@ -210,7 +248,9 @@ def _mark(args: argparse.Namespace) -> int:
         return _fail(err)
     for i, (name, image) in enumerate(frames):
         print(terminal_picture(image, args.scale))
-        print(f"frame {i} ({name}), {image.shape[1]}x{image.shape[0]}: COLOR X Y W H | undo | next | quit")
+        print(
+            f"frame {i} ({name}), {image.shape[1]}x{image.shape[0]}: COLOR X Y W H | undo | next | quit"
+        )
         while True:
             try:
                 line = input("> ").strip()
@@ -229,11 +269,19 @@ def _mark(args: argparse.Namespace) -> int:
             parts = line.split()
             try:
                 color, (x, y, w, h) = parts[0], (int(v) for v in parts[1:5])
-                if len(parts) != 5 or w < 1 or h < 1 or x + w > image.shape[1] or y + h > image.shape[0]:
+                if (
+                    len(parts) != 5
+                    or w < 1
+                    or h < 1
+                    or x + w > image.shape[1]
+                    or y + h > image.shape[0]
+                ):
                     raise ValueError
             except ValueError:
-                print(f"expected COLOR X Y W H inside the {image.shape[1]}x{image.shape[0]} frame "
-                      f"(color a colour name or {FLOOR})")
+                print(
+                    f"expected COLOR X Y W H inside the {image.shape[1]}x{image.shape[0]} frame "
+                    f"(color a colour name or {FLOOR})"
+                )
                 continue
             frame: int | str = name if "#" not in name else i
             marks.append(Mark(frame, color, (x, y, w, h)))
@@ -283,8 +331,11 @@ def _grab(args: argparse.Namespace) -> int:
         node.close()
     print(file=sys.stderr)
     if saved < args.count:
-        print(f"nad vision grab: {saved} of {args.count} frames within "
-              f"{time.monotonic() - start:.0f} s (is nad-camera running?)", file=sys.stderr)
+        print(
+            f"nad vision grab: {saved} of {args.count} frames within "
+            f"{time.monotonic() - start:.0f} s (is nad-camera running?)",
+            file=sys.stderr,
+        )
         return 1
     print(f"wrote {saved} frames to {out}")
     return 0

@@ -135,8 +135,10 @@ class _Constancy(msgspec.Struct, forbid_unknown_fields=True):
     min_floor_fraction: Fraction | None = None
     prior: Annotated[float, msgspec.Meta(gt=0.0, le=10.0)] | None = None
     local: bool | None = None
-    local_cells: tuple[Annotated[int, msgspec.Meta(ge=1, le=40)],
-                       Annotated[int, msgspec.Meta(ge=1, le=30)]] | None = None
+    local_cells: (
+        tuple[Annotated[int, msgspec.Meta(ge=1, le=40)], Annotated[int, msgspec.Meta(ge=1, le=30)]]
+        | None
+    ) = None
     local_reach: Annotated[float, msgspec.Meta(gt=0.0, le=1.5)] | None = None
 
 
@@ -204,8 +206,12 @@ def _decode(data: Any, type_: type[T], source: str, prefix: str = "") -> T:
         p = err.problem
         field = ".".join(filter(None, (prefix, p.field)))
         if p.kind == "unknown":
-            raise VisionConfigError(f"{source}: unknown field '{field}'; allowed: {p.allowed}") from None
-        raise VisionConfigError(f"{source}: field '{field}' is {p.value!r}; allowed: {p.allowed}") from None
+            raise VisionConfigError(
+                f"{source}: unknown field '{field}'; allowed: {p.allowed}"
+            ) from None
+        raise VisionConfigError(
+            f"{source}: field '{field}' is {p.value!r}; allowed: {p.allowed}"
+        ) from None
 
 
 def _parse(data: Any, source: str, base: VisionConfig | None) -> VisionConfig:
@@ -217,31 +223,43 @@ def _parse(data: Any, source: str, base: VisionConfig | None) -> VisionConfig:
     kernel = seg.open_kernel if seg.open_kernel is not None else base.open_kernel if base else 3
     colors = {c.name: c for c in base.colors} if base else {}
     for name, spec in file.colors.items():
-        colors[name] = _color(name, _decode(spec, _Color, source, f"colors.{name}"), source,
-                              colors.get(name))
+        colors[name] = _color(
+            name, _decode(spec, _Color, source, f"colors.{name}"), source, colors.get(name)
+        )
     if not colors:
         raise VisionConfigError(f"{source}: field 'colors' defines no colour")
     constancy = _merged(file.constancy, base.constancy if base else ConstancyConfig())
     denoise = _merged(file.denoise, base.denoise if base else DenoiseConfig())
     temporal = _merged(file.temporal, base.temporal if base else TemporalConfig())
     if temporal.appear > temporal.window:
-        raise VisionConfigError(f"{source}: field 'temporal.appear' is {temporal.appear}; "
-                                f"allowed: at most temporal.window ({temporal.window})")
+        raise VisionConfigError(
+            f"{source}: field 'temporal.appear' is {temporal.appear}; "
+            f"allowed: at most temporal.window ({temporal.window})"
+        )
     selection = _merged(file.selection, base.selection if base else SelectionConfig())
     if selection.enabled:
         try:
             memory_tau(selection)  # the field must select one peak and hold it: checked here
         except SelectionConfigError as err:
             raise VisionConfigError(f"{source}: {err}") from None
-    return VisionConfig(colors=tuple(colors.values()), min_area_px=min_area, open_kernel=kernel,
-                        constancy=constancy, denoise=denoise, temporal=temporal,
-                        selection=selection)
+    return VisionConfig(
+        colors=tuple(colors.values()),
+        min_area_px=min_area,
+        open_kernel=kernel,
+        constancy=constancy,
+        denoise=denoise,
+        temporal=temporal,
+        selection=selection,
+    )
 
 
 def _merged(given: msgspec.Struct, base: D) -> D:
     """``base`` with the fields the file gives (not None) replaced."""
-    changes = {f.name: getattr(given, f.name) for f in fields(base)
-               if getattr(given, f.name, None) is not None}
+    changes = {
+        f.name: getattr(given, f.name)
+        for f in fields(base)
+        if getattr(given, f.name, None) is not None
+    }
     return replace(base, **changes)
 
 
@@ -254,6 +272,8 @@ def _color(name: str, spec: _Color, source: str, base: ColorSpec | None) -> Colo
     for key in ("saturation", "value"):  # only hue may wrap around
         lo, hi = merged[key]
         if lo > hi:
-            raise VisionConfigError(f"{source}: field 'colors.{name}.{key}' is {[lo, hi]!r}; allowed: "
-                                    f"[lo, hi] integers 0..{CHANNEL_MAX}, lo <= hi")
+            raise VisionConfigError(
+                f"{source}: field 'colors.{name}.{key}' is {[lo, hi]!r}; allowed: "
+                f"[lo, hi] integers 0..{CHANNEL_MAX}, lo <= hi"
+            )
     return ColorSpec(name=name, **merged)

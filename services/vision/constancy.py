@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-BIN = 0.02            # log-chromaticity histogram bin
+BIN = 0.02  # log-chromaticity histogram bin
 MAD_TO_SIGMA = 1 / (0.6745 * math.sqrt(2))  # median |x1 - x2| of two N(0, s) samples -> s
 
 
@@ -85,10 +85,12 @@ class FloorBalance:
         r, b = log_chroma(ref)
         self.reference = (float(r[0]), float(b[0]))
         self.bins = max(3, int(math.ceil(2 * config.max_cast / BIN)))
-        centres = -config.max_cast + (np.arange(self.bins) + 0.5) * (2 * config.max_cast / self.bins)
+        centres = -config.max_cast + (np.arange(self.bins) + 0.5) * (
+            2 * config.max_cast / self.bins
+        )
         d2 = centres[:, None] ** 2 + centres[None, :] ** 2
         # ties go to the smaller cast: a patch filling the view is 0.2-0.5 from the floor
-        self._prior = np.exp(-d2 / (2 * config.prior ** 2)).astype(np.float32)
+        self._prior = np.exp(-d2 / (2 * config.prior**2)).astype(np.float32)
         self._centres = centres
         self.memory = np.zeros((self.bins, self.bins), np.float32)
         self.estimate: tuple[float, float] | None = None  # scenery chromaticity
@@ -99,8 +101,11 @@ class FloorBalance:
         """Take one frame into the estimate; the gains to apply to it (None: leave it as is)."""
         c = self.config
         # 4 x 4 block means: noise a quarter as strong, and 16 times fewer pixels to sort
-        small = cv2.resize(image, (max(1, image.shape[1] // 4), max(1, image.shape[0] // 4)),
-                           interpolation=cv2.INTER_AREA)
+        small = cv2.resize(
+            image,
+            (max(1, image.shape[1] // 4), max(1, image.shape[0] // 4)),
+            interpolation=cv2.INTER_AREA,
+        )
         self.small = small
         hist = self._histogram(small)
         if hist is None:
@@ -108,8 +113,10 @@ class FloorBalance:
         # the floor is the largest grey area over time, not in every frame: a decaying memory
         self.memory *= 1.0 - c.smoothing
         self.memory += hist
-        score = cv2.boxFilter(self.memory, -1, (3, 3), normalize=False,
-                              borderType=cv2.BORDER_CONSTANT) * self._prior
+        score = (
+            cv2.boxFilter(self.memory, -1, (3, 3), normalize=False, borderType=cv2.BORDER_CONSTANT)
+            * self._prior
+        )
         i, j = np.unravel_index(int(np.argmax(score)), score.shape)
         i0, i1, j0, j1 = max(0, i - 1), min(self.bins, i + 2), max(0, j - 1), min(self.bins, j + 2)
         w = self.memory[i0:i1, j0:j1]
@@ -142,14 +149,16 @@ class FloorBalance:
         cols, rows = c.local_cells
         h, w = self.small.shape[:2]
         ch, cw = max(1, h // rows), max(1, w // cols)
-        small = self.small[:ch * rows, :cw * cols]  # whole cells only
+        small = self.small[: ch * rows, : cw * cols]  # whole cells only
         b, g, r = (small[..., k] for k in range(3))
         lg = _LOG[g]
         dr = _LOG[r] - lg - self.estimate[0]
         db = _LOG[b] - lg - self.estimate[1]
         hi = np.maximum(np.maximum(b, g), r)
         lo = np.minimum(np.minimum(b, g), r)
-        floor = ((dr * dr + db * db <= c.local_reach ** 2) & (hi < 250) & (lo > 20)).astype(np.float32)
+        floor = ((dr * dr + db * db <= c.local_reach**2) & (hi < 250) & (lo > 20)).astype(
+            np.float32
+        )
 
         def per_cell(x: np.ndarray) -> np.ndarray:
             return x.reshape(rows, ch, cols, cw).sum(axis=(1, 3))
@@ -166,7 +175,9 @@ class FloorBalance:
         base = np.log(self.gains) if self.gains is not None else np.zeros(3, np.float32)
         log_gains = np.empty((rows, cols, 3), np.float32)
         for k, cell in ((0, cell_b), (2, cell_r)):
-            num = cv2.blur((cell * weight).astype(np.float32), (3, 3), borderType=cv2.BORDER_REPLICATE)
+            num = cv2.blur(
+                (cell * weight).astype(np.float32), (3, 3), borderType=cv2.BORDER_REPLICATE
+            )
             log_gains[..., k] = base[k] - np.where(den > 0, num / np.maximum(den, 1e-6), 0.0)
         log_gains[..., 1] = base[1]
         log_gains -= np.minimum(log_gains.min(axis=2, keepdims=True), 0.0)  # smallest gain >= 1
@@ -233,8 +244,6 @@ class NoiseGate:
     def camera(self) -> bool:
         """The frames come from a real camera (not flat-shaded), or are noisy."""
         return self.noisy or (self.flat is not None and self.flat < self.config.max_flat)
-
-
 
 
 def apply_gains(image: np.ndarray, gains: np.ndarray) -> np.ndarray:

@@ -70,16 +70,22 @@ class VisionCore:
         self.selection = Selection(sel) if sel.enabled else None
         self.last_candidates: dict[str, list[Candidate]] = {}  # brick colours, by segment()
         self._stamp: int | None = None  # ns, the last frame's
-        self._noisy = False   # the frames are noisy: median filter
+        self._noisy = False  # the frames are noisy: median filter
         self._camera = False  # the frames come from a real camera (noisy or not flat-shaded)
         r = self.config.denoise.rim_px
-        self._rim = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1)) \
-            if r > 0 else None
+        self._rim = (
+            cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1)) if r > 0 else None
+        )
         # per colour: the brick colours before it whose hue ranges meet its own (its rims)
         specs = self.config.colors
-        self._family = [[j for j, o in enumerate(specs[:i]) if o.kind == "object"
-                         and spec.kind == "ground" and _hues_meet(o, spec)]
-                        for i, spec in enumerate(specs)]
+        self._family = [
+            [
+                j
+                for j, o in enumerate(specs[:i])
+                if o.kind == "object" and spec.kind == "ground" and _hues_meet(o, spec)
+            ]
+            for i, spec in enumerate(specs)
+        ]
 
     def prepare(self, image: np.ndarray, update: bool = True) -> np.ndarray:
         """The frame as segmentation sees it: median-filtered when noisy, white-balanced against
@@ -114,11 +120,16 @@ class VisionCore:
         """The frames :meth:`prepare` takes in come from a real camera, not a flat renderer."""
         return self._camera
 
-    def regions(self, image: np.ndarray, keep_masks: bool = False,
-                strip: tuple[int, int, int] | None = None,
-                update: bool = True, camera: CameraModel | None = None,
-                stamp: int | None = None, under: str | None = None
-                ) -> dict[str, Region | None]:
+    def regions(
+        self,
+        image: np.ndarray,
+        keep_masks: bool = False,
+        strip: tuple[int, int, int] | None = None,
+        update: bool = True,
+        camera: CameraModel | None = None,
+        stamp: int | None = None,
+        under: str | None = None,
+    ) -> dict[str, Region | None]:
         """:meth:`prepare`, :meth:`segment`, then for a brick colour the region its selection
         field chooses (or holds), and each region filtered over time (temporal.py): what
         :meth:`process` reports. ``stamp`` (ns) times the fields' step (None: one nominal frame
@@ -127,8 +138,10 @@ class VisionCore:
         names the brick colour whose flanks make a ground region ``under`` (the target)."""
         found = self.segment(self.prepare(image, update), keep_masks, strip, self._camera, under)
         if self._camera and camera is not None:
-            found = {name: r if r is None or self._covers_enough_floor(r, camera) else None
-                     for name, r in found.items()}
+            found = {
+                name: r if r is None or self._covers_enough_floor(r, camera) else None
+                for name, r in found.items()
+            }
         if not update:
             return found
         if self.selection is not None:
@@ -160,9 +173,14 @@ class VisionCore:
             return 0.0
         return dt
 
-    def segment(self, image: np.ndarray, keep_masks: bool = False,
-                strip: tuple[int, int, int] | None = None,
-                camera: bool = False, under: str | None = None) -> dict[str, Region | None]:
+    def segment(
+        self,
+        image: np.ndarray,
+        keep_masks: bool = False,
+        strip: tuple[int, int, int] | None = None,
+        camera: bool = False,
+        under: str | None = None,
+    ) -> dict[str, Region | None]:
         """Largest region per configured colour (None when absent) of this frame as it is (no
         balance, no filtering over time). With ``keep_masks`` the masks are kept in
         ``self.last_masks`` for :func:`debug_image`. ``camera``: the frame comes from a real
@@ -184,8 +202,9 @@ class VisionCore:
             if camera and self._rim is not None:
                 for j in self._family[i]:
                     if j < i and cv2.countNonZero(opened[j]):
-                        cv2.bitwise_and(mask, cv2.bitwise_not(cv2.dilate(opened[j], self._rim)),
-                                        dst=mask)
+                        cv2.bitwise_and(
+                            mask, cv2.bitwise_not(cv2.dilate(opened[j], self._rim)), dst=mask
+                        )
             if self._kernel is not None:
                 _open_in_place(mask, self._kernel)
             opened.append(mask)
@@ -201,16 +220,29 @@ class VisionCore:
                 self.last_candidates[spec.name] = found
                 regions[spec.name] = found[0][0] if found else None
             else:
-                regions[spec.name] = self._largest(mask, spec, rows, cols, strip, min_area,
-                                                   flanks if spec.kind == "ground" else None)
+                regions[spec.name] = self._largest(
+                    mask,
+                    spec,
+                    rows,
+                    cols,
+                    strip,
+                    min_area,
+                    flanks if spec.kind == "ground" else None,
+                )
         if keep_masks:
             self.last_masks = masks
         return regions
 
-    def _largest(self, mask: np.ndarray, spec: ColorSpec, rows: int, cols: int,
-                 strip: tuple[int, int, int] | None = None,
-                 min_area: int | None = None,
-                 flanks: tuple[tuple[int, int], tuple[int, int]] | None = None) -> Region | None:
+    def _largest(
+        self,
+        mask: np.ndarray,
+        spec: ColorSpec,
+        rows: int,
+        cols: int,
+        strip: tuple[int, int, int] | None = None,
+        min_area: int | None = None,
+        flanks: tuple[tuple[int, int], tuple[int, int]] | None = None,
+    ) -> Region | None:
         min_area = self.config.min_area_px if min_area is None else min_area
         if cv2.countNonZero(mask) < min_area:
             return None
@@ -218,21 +250,30 @@ class VisionCore:
         # several times faster than labelling the whole frame (the cost scales with pixels).
         x0, y0, w, h = cv2.boundingRect(mask)
         _, labels, stats, centroids = cv2.connectedComponentsWithStatsWithAlgorithm(
-            mask[y0:y0 + h, x0:x0 + w], 8, cv2.CV_32S, cv2.CCL_GRANA)
+            mask[y0 : y0 + h, x0 : x0 + w], 8, cv2.CV_32S, cv2.CCL_GRANA
+        )
         areas = stats[1:, cv2.CC_STAT_AREA]
         best = int(np.argmax(areas))
         if areas[best] < min_area:
             return None
         left, top, width, height = (int(v) for v in stats[best + 1, :4])
         cu, cv = centroids[best + 1]
-        return Region(spec.name, spec.kind, int(areas[best]), (float(cu) + x0, float(cv) + y0),
-                      (left + x0, top + y0, width, height), rows, cols,
-                      spec.kind == "ground" and strip is not None
-                      and _covers(labels, best + 1, x0, y0, strip),
-                      # the ground's pixels, not only its largest region's: a brick near the
-                      # patch's far edge may part it in two on the image
-                      under=flanks is not None and all(bool(np.all(mask[rows - 1, c0:c1]))
-                                                       for c0, c1 in flanks))
+        return Region(
+            spec.name,
+            spec.kind,
+            int(areas[best]),
+            (float(cu) + x0, float(cv) + y0),
+            (left + x0, top + y0, width, height),
+            rows,
+            cols,
+            spec.kind == "ground"
+            and strip is not None
+            and _covers(labels, best + 1, x0, y0, strip),
+            # the ground's pixels, not only its largest region's: a brick near the
+            # patch's far edge may part it in two on the image
+            under=flanks is not None
+            and all(bool(np.all(mask[rows - 1, c0:c1])) for c0, c1 in flanks),
+        )
 
     def _flank_columns(self, mask: np.ndarray) -> tuple[tuple[int, int], tuple[int, int]] | None:
         """Column ranges [c0, c1) of the bottom row beside a brick's pixels there, left and
@@ -257,8 +298,9 @@ class VisionCore:
         per_pixel = pixel_floor_area(region.centroid[1], camera, region.rows, region.cols)
         return per_pixel is not None and region.area_px * per_pixel >= least
 
-    def _components(self, mask: np.ndarray, spec: ColorSpec, rows: int, cols: int,
-                    min_area: int) -> list[Candidate]:
+    def _components(
+        self, mask: np.ndarray, spec: ColorSpec, rows: int, cols: int, min_area: int
+    ) -> list[Candidate]:
         """Every region of ``mask`` with at least ``min_area`` pixels, largest first (ties in
         label order, so the first is :meth:`_largest`'s), each with its pixel count per image
         column: the input of the colour's selection field. Bricks are never ``ahead``."""
@@ -266,26 +308,35 @@ class VisionCore:
             return []
         x0, y0, w, h = cv2.boundingRect(mask)
         n, labels, stats, centroids = cv2.connectedComponentsWithStatsWithAlgorithm(
-            mask[y0:y0 + h, x0:x0 + w], 8, cv2.CV_32S, cv2.CCL_GRANA)
+            mask[y0 : y0 + h, x0 : x0 + w], 8, cv2.CV_32S, cv2.CCL_GRANA
+        )
         areas = stats[1:, cv2.CC_STAT_AREA]
         keep = [k for k in np.argsort(-areas, kind="stable") if areas[k] >= min_area]
         if not keep:
             return []
         # pixels per (label, column) in one pass: label * w + column, counted
-        per_column = np.bincount((labels * w + np.arange(w)).ravel(),
-                                 minlength=n * w).reshape(n, w)
+        per_column = np.bincount((labels * w + np.arange(w)).ravel(), minlength=n * w).reshape(n, w)
         out: list[Candidate] = []
         for k in keep:
             left, top, width, height = (int(v) for v in stats[k + 1, :4])
             cu, cv = centroids[k + 1]
-            region = Region(spec.name, spec.kind, int(areas[k]), (float(cu) + x0, float(cv) + y0),
-                            (left + x0, top + y0, width, height), rows, cols)
+            region = Region(
+                spec.name,
+                spec.kind,
+                int(areas[k]),
+                (float(cu) + x0, float(cv) + y0),
+                (left + x0, top + y0, width, height),
+                rows,
+                cols,
+            )
             counts = np.zeros(cols)
-            counts[x0:x0 + w] = per_column[k + 1]
+            counts[x0 : x0 + w] = per_column[k + 1]
             out.append((region, counts))
         return out
 
-    def _ahead_strip(self, camera: CameraModel, rows: int, cols: int) -> tuple[int, int, int] | None:
+    def _ahead_strip(
+        self, camera: CameraModel, rows: int, cols: int
+    ) -> tuple[int, int, int] | None:
         """Image row and columns [c0, c1) of the floor strip ``ahead_distance`` ahead of the
         robot's centre, ``ahead_half_width`` to each side: beyond a brick held low in front of
         the gripper, which hides the floor nearer than that. None when it is outside the image."""
@@ -324,8 +375,13 @@ class VisionCore:
         """
         if camera is None:
             camera = default_camera_model(image.shape[1], image.shape[0])
-        regions = self.regions(image, strip=self._ahead_strip(camera, *image.shape[:2]),
-                               camera=camera, stamp=stamp, under=target_color)
+        regions = self.regions(
+            image,
+            strip=self._ahead_strip(camera, *image.shape[:2]),
+            camera=camera,
+            stamp=stamp,
+            under=target_color,
+        )
         pixels = image.shape[0] * image.shape[1]
         out = []
         for spec in self.config.colors:
@@ -335,13 +391,22 @@ class VisionCore:
             if region is None or polar is None:
                 out.append(Detection(color=spec.name, kind=spec.kind, visible=False, role=role))
                 continue
-            out.append(Detection(
-                color=spec.name, kind=spec.kind, visible=True, angle=polar[0], distance=polar[1],
-                area=region.area_px / pixels, bottom_row=region.bottom_row,
-                at_bottom=region.at_bottom and not region.held,
-                ahead=region.ahead and not region.held, role=role, held=region.held,
-                under=region.under and not region.held,
-            ))
+            out.append(
+                Detection(
+                    color=spec.name,
+                    kind=spec.kind,
+                    visible=True,
+                    angle=polar[0],
+                    distance=polar[1],
+                    area=region.area_px / pixels,
+                    bottom_row=region.bottom_row,
+                    at_bottom=region.at_bottom and not region.held,
+                    ahead=region.ahead and not region.held,
+                    role=role,
+                    held=region.held,
+                    under=region.under and not region.held,
+                )
+            )
         return out
 
 
@@ -427,15 +492,26 @@ def _bounds(spec: ColorSpec) -> list[tuple[np.ndarray, np.ndarray]]:
 
 def _hues_meet(a: ColorSpec, b: ColorSpec) -> bool:
     """Do the hue ranges of two colours share a hue (either may wrap around 0)?"""
+
     def hues(c: ColorSpec) -> set[int]:
         lo, hi = c.hue
         return set(range(lo, 180)) | set(range(0, hi + 1)) if lo > hi else set(range(lo, hi + 1))
+
     return bool(hues(a) & hues(b))
 
 
 def _check_image(image: object) -> None:
-    if not isinstance(image, np.ndarray) or image.dtype != np.uint8 or image.ndim != 3 \
-            or image.shape[2] != 3 or image.shape[0] < 1 or image.shape[1] < 1:
-        got = (f"{image.dtype} array of shape {image.shape}" if isinstance(image, np.ndarray)
-               else type(image).__name__)
+    if (
+        not isinstance(image, np.ndarray)
+        or image.dtype != np.uint8
+        or image.ndim != 3
+        or image.shape[2] != 3
+        or image.shape[0] < 1
+        or image.shape[1] < 1
+    ):
+        got = (
+            f"{image.dtype} array of shape {image.shape}"
+            if isinstance(image, np.ndarray)
+            else type(image).__name__
+        )
         raise ValueError(f"vision expects an HxWx3 uint8 BGR image; got {got}")

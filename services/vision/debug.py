@@ -14,8 +14,12 @@ from nad.services.vision.geometry import default_camera_model
 
 # BGR colour to draw each region's annotations in (unknown colour names are drawn white).
 _INK = {
-    "red": (0, 0, 255), "green": (0, 200, 0), "blue": (255, 80, 0),
-    "lightgreen": (120, 255, 120), "lightblue": (255, 200, 120), "lightyellow": (120, 255, 255),
+    "red": (0, 0, 255),
+    "green": (0, 200, 0),
+    "blue": (255, 80, 0),
+    "lightgreen": (120, 255, 120),
+    "lightblue": (255, 200, 120),
+    "lightyellow": (120, 255, 255),
 }
 
 
@@ -39,8 +43,9 @@ def debug_image(
         if region is None:
             continue
         ink = _INK.get(name, (255, 255, 255))
-        mask = cv2.resize(core.last_masks[name], None, fx=scale, fy=scale,
-                          interpolation=cv2.INTER_NEAREST)
+        mask = cv2.resize(
+            core.last_masks[name], None, fx=scale, fy=scale, interpolation=cv2.INTER_NEAREST
+        )
         contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
         cv2.drawContours(out, contours, -1, ink, 1)
         cu, cv = ((c + 0.5) * scale for c in region.centroid)
@@ -57,8 +62,13 @@ def debug_image(
     return out
 
 
-def mask_picture(masks: dict[str, np.ndarray], image: np.ndarray, title: str = "",
-                 rects: Sequence[tuple[str, tuple[int, int, int, int]]] = (), scale: int = 2) -> np.ndarray:
+def mask_picture(
+    masks: dict[str, np.ndarray],
+    image: np.ndarray,
+    title: str = "",
+    rects: Sequence[tuple[str, tuple[int, int, int, int]]] = (),
+    scale: int = 2,
+) -> np.ndarray:
     """One frame beside what the masks make of it: left the frame, right each colour's mask
     painted in its ink on black; marked rectangles outlined on both halves in their colour."""
     left = cv2.resize(image, None, fx=scale, fy=scale, interpolation=cv2.INTER_NEAREST)
@@ -69,18 +79,22 @@ def mask_picture(masks: dict[str, np.ndarray], image: np.ndarray, title: str = "
     for name, (x, y, w, h) in rects:
         ink = _INK.get(name, (200, 200, 200))
         for half in (left, right):
-            cv2.rectangle(half, (x * scale, y * scale), ((x + w) * scale - 1, (y + h) * scale - 1), ink, 1)
+            cv2.rectangle(
+                half, (x * scale, y * scale), ((x + w) * scale - 1, (y + h) * scale - 1), ink, 1
+            )
     tile = np.hstack([left, np.full((left.shape[0], 2, 3), 255, np.uint8), right])
     if title:
         cv2.putText(tile, title, (3, 12), cv2.FONT_HERSHEY_SIMPLEX, 0.38, (0, 0, 0), 2, cv2.LINE_AA)
-        cv2.putText(tile, title, (3, 12), cv2.FONT_HERSHEY_SIMPLEX, 0.38, (255, 255, 255), 1, cv2.LINE_AA)
+        cv2.putText(
+            tile, title, (3, 12), cv2.FONT_HERSHEY_SIMPLEX, 0.38, (255, 255, 255), 1, cv2.LINE_AA
+        )
     return tile
 
 
 def grid(tiles: list[np.ndarray], columns: int = 3) -> np.ndarray:
     """Tiles of one size in rows of ``columns`` (the last row padded with grey)."""
     h, w = tiles[0].shape[:2]
-    rows = [tiles[i:i + columns] for i in range(0, len(tiles), columns)]
+    rows = [tiles[i : i + columns] for i in range(0, len(tiles), columns)]
     pad = np.full((h, w, 3), 64, np.uint8)
     lines = [np.hstack([*r, *[pad] * (columns - len(r))]) for r in rows]
     gap = np.full((4, lines[0].shape[1], 3), 32, np.uint8)

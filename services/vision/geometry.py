@@ -14,7 +14,9 @@ from nad.bus_schemas import CameraModel, robot
 MIN_DEPRESSION = 1e-3  # rays flatter than this never meet the floor within the arena
 
 
-def default_camera_model(width: int = robot.CAMERA_WIDTH, height: int = robot.CAMERA_HEIGHT_PX) -> CameraModel:
+def default_camera_model(
+    width: int = robot.CAMERA_WIDTH, height: int = robot.CAMERA_HEIGHT_PX
+) -> CameraModel:
     """The default camera (bus_schemas.robot) for a ``width`` x ``height`` image."""
     return camera_model(width, height)
 
@@ -30,8 +32,9 @@ def camera_model(
     forward: float = robot.CAMERA_FORWARD,
 ) -> CameraModel:
     """A centred pinhole model with focal lengths from the fields of view."""
-    return CameraModel.from_fov(width, height, hfov=hfov, vfov=vfov, cam_height=cam_height, tilt=tilt,
-                                forward=forward)
+    return CameraModel.from_fov(
+        width, height, hfov=hfov, vfov=vfov, cam_height=cam_height, tilt=tilt, forward=forward
+    )
 
 
 def focal_y(camera: CameraModel, rows: int) -> float:
@@ -75,7 +78,10 @@ def pixel_floor_area(v: float, camera: CameraModel, rows: int, cols: int) -> flo
     """Floor area, m^2, one pixel of image row ``v`` covers: its depth (the floor between the
     row's two edges) times its width (the ray's distance along the optical axis over fx). None
     when the row does not see the floor."""
-    near, far = row_forward_distance(v + 0.5, camera, rows), row_forward_distance(v - 0.5, camera, rows)
+    near, far = (
+        row_forward_distance(v + 0.5, camera, rows),
+        row_forward_distance(v - 0.5, camera, rows),
+    )
     if near is None or far is None:
         return None
     ahead = row_forward_distance(v, camera, rows) or near
@@ -95,14 +101,19 @@ def floor_point(
     return ahead + camera.forward, ahead * math.tan(azimuth)
 
 
-def floor_pixel(x: float, y: float, camera: CameraModel, rows: int, cols: int
-                ) -> tuple[float, float] | None:
+def floor_pixel(
+    x: float, y: float, camera: CameraModel, rows: int, cols: int
+) -> tuple[float, float] | None:
     """Image pixel (u, v) of the robot-frame floor point (x, y); None behind the camera."""
     ahead = x - camera.forward
     z = ahead * math.cos(camera.tilt) + camera.height * math.sin(camera.tilt)
     if z <= 1e-6:
         return None
     u = camera.cx - focal_x(camera, cols) * y / z
-    v = camera.cy - focal_y(camera, rows) * (ahead * math.sin(camera.tilt)
-                                             - camera.height * math.cos(camera.tilt)) / z
+    v = (
+        camera.cy
+        - focal_y(camera, rows)
+        * (ahead * math.sin(camera.tilt) - camera.height * math.cos(camera.tilt))
+        / z
+    )
     return u, v

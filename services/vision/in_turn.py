@@ -37,18 +37,18 @@ from nad.services.vision.marks import FLOOR, Mark
 
 Frame = tuple[int | str, np.ndarray]  # (a marks frame reference: position or path, BGR image)
 
-BLUR = 7                 # px, Gaussian kernel against per-pixel noise before comparing
-MIN_CHROMA = 6.0         # Lab a/b units (of 255): a smaller difference from the floor is floor
-CHROMA_SPREAD = 1.5      # ... or this many times the floor's own spread (its 99th percentile)
-RAYLEIGH_P99 = 2.58      # p99 / median of a 2-D Gaussian's distance (Rayleigh): the floor's
+BLUR = 7  # px, Gaussian kernel against per-pixel noise before comparing
+MIN_CHROMA = 6.0  # Lab a/b units (of 255): a smaller difference from the floor is floor
+CHROMA_SPREAD = 1.5  # ... or this many times the floor's own spread (its 99th percentile)
+RAYLEIGH_P99 = 2.58  # p99 / median of a 2-D Gaussian's distance (Rayleigh): the floor's
 #                          spread from its median distance, robust to half of it being other
-FLOOR_LIGHT = 3.5        # floor marks: brightness within this many robust sigmas of the median
-MIN_SHARE = 0.004        # the shown region covers at least this share of the frame
-EDGE_CONTRAST = 0.5      # a region's edge: where its chroma difference falls to this share
-ERODE = 2                # px the region is eroded by (a mark stays inside it)
-MAX_RECTS = 6            # rectangles a region is covered with
-MIN_RECT_SHARE = 0.1     # a further rectangle has at least this share of the first's area
-RECT_GRID = 160          # the rectangle search runs on a mask at most this many cells wide
+FLOOR_LIGHT = 3.5  # floor marks: brightness within this many robust sigmas of the median
+MIN_SHARE = 0.004  # the shown region covers at least this share of the frame
+EDGE_CONTRAST = 0.5  # a region's edge: where its chroma difference falls to this share
+ERODE = 2  # px the region is eroded by (a mark stays inside it)
+MAX_RECTS = 6  # rectangles a region is covered with
+MIN_RECT_SHARE = 0.1  # a further rectangle has at least this share of the first's area
+RECT_GRID = 160  # the rectangle search runs on a mask at most this many cells wide
 
 
 class ShowError(CalibrationError):
@@ -117,8 +117,9 @@ def floor_region(model: FloorModel) -> np.ndarray:
     region, eroded."""
     lab = model.background
     med, sigma = model.light
-    mask = (_chroma_distance(lab, model.chroma) < model.threshold) & \
-        (np.abs(lab[..., 0] - med) < FLOOR_LIGHT * sigma)
+    mask = (_chroma_distance(lab, model.chroma) < model.threshold) & (
+        np.abs(lab[..., 0] - med) < FLOOR_LIGHT * sigma
+    )
     return _erode(_largest(mask))
 
 
@@ -136,8 +137,9 @@ def shown_region(model: FloorModel, image: np.ndarray) -> np.ndarray:
     hue = cv2.cvtColor(cv2.GaussianBlur(image, (BLUR, BLUR), 0), cv2.COLOR_BGR2HSV)[..., 0]
     counts = np.bincount(hue[region].astype(int), minlength=180).astype(float)
     window = np.ones(2 * HUE_MODE + 1)
-    smooth = np.convolve(np.concatenate([counts[-HUE_MODE:], counts, counts[:HUE_MODE]]), window,
-                         mode="valid")
+    smooth = np.convolve(
+        np.concatenate([counts[-HUE_MODE:], counts, counts[:HUE_MODE]]), window, mode="valid"
+    )
     mode = int(np.argmax(smooth))
     off = (hue.astype(int) - mode + 90) % 180 - 90
     region = _largest(region & (np.abs(off) <= HUE_MODE))
@@ -161,8 +163,9 @@ def _erode(mask: np.ndarray) -> np.ndarray:
     if not mask.any():
         return mask
     kernel = np.ones((2 * ERODE + 1, 2 * ERODE + 1), np.uint8)
-    return cv2.erode(mask.astype(np.uint8), kernel, borderType=cv2.BORDER_CONSTANT,
-                     borderValue=0) > 0
+    return (
+        cv2.erode(mask.astype(np.uint8), kernel, borderType=cv2.BORDER_CONSTANT, borderValue=0) > 0
+    )
 
 
 def _largest_rect(mask: np.ndarray) -> tuple[int, int, int, int, int]:
@@ -195,7 +198,8 @@ def region_rects(mask: np.ndarray) -> list[tuple[int, int, int, int]]:
     cell = max(1, math.ceil(max(h, w) / RECT_GRID))
     hh, ww = h // cell, w // cell
     grid: np.ndarray = np.asarray(
-        mask[:hh * cell, :ww * cell].reshape(hh, cell, ww, cell).all(axis=(1, 3)))
+        mask[: hh * cell, : ww * cell].reshape(hh, cell, ww, cell).all(axis=(1, 3))
+    )
     out: list[tuple[int, int, int, int]] = []
     first = 0
     while len(out) < MAX_RECTS:
@@ -203,7 +207,7 @@ def region_rects(mask: np.ndarray) -> list[tuple[int, int, int, int]]:
         if area == 0 or area < MIN_RECT_SHARE * first or area * cell * cell < 4:
             break
         first = first or area
-        grid[y:y + rh, x:x + rw] = False
+        grid[y : y + rh, x : x + rw] = False
         out.append((x * cell, y * cell, rw * cell, rh * cell))
     return out
 
@@ -213,13 +217,16 @@ def floor_marks(ref: int | str, image: np.ndarray) -> tuple[list[Mark], int]:
     region = floor_region(floor_model(image))
     rects = region_rects(region)
     if not rects:
-        raise ShowError(f"no plain floor found in the floor frame {ref}: show the floor "
-                        "alone, evenly lit", (FLOOR,))
+        raise ShowError(
+            f"no plain floor found in the floor frame {ref}: show the floor alone, evenly lit",
+            (FLOOR,),
+        )
     return [Mark(ref, FLOOR, r) for r in rects], int(region.sum())
 
 
-def color_marks(model: FloorModel, color: str, ref: int | str, image: np.ndarray,
-                kind: Kind | None = None) -> tuple[list[Mark], int]:
+def color_marks(
+    model: FloorModel, color: str, ref: int | str, image: np.ndarray, kind: Kind | None = None
+) -> tuple[list[Mark], int]:
     """The marks of a frame showing ``color`` against the floor ``model``, and its pixels."""
     if color == FLOOR:
         raise ShowError(f"frame {ref}: the floor goes in the floor frames", (FLOOR,))
@@ -227,14 +234,18 @@ def color_marks(model: FloorModel, color: str, ref: int | str, image: np.ndarray
     need = MIN_SHARE * image.shape[0] * image.shape[1]
     rects = region_rects(region) if region.sum() >= need else []
     if not rects:
-        raise ShowError(f"colour {color!r}: nothing in frame {ref} differs from the floor "
-                        f"enough ({int(region.sum())} px, need {int(need)}): show it closer, "
-                        "filling a good part of the view, in the same light", (color,))
+        raise ShowError(
+            f"colour {color!r}: nothing in frame {ref} differs from the floor "
+            f"enough ({int(region.sum())} px, need {int(need)}): show it closer, "
+            "filling a good part of the view, in the same light",
+            (color,),
+        )
     return [Mark(ref, color, r, kind) for r in rects], int(region.sum())
 
 
-def marks_in_turn(floor: Sequence[Frame], shown: Sequence[tuple[str, Frame]],
-                  kinds: dict[str, Kind] | None = None) -> Shown:
+def marks_in_turn(
+    floor: Sequence[Frame], shown: Sequence[tuple[str, Frame]], kinds: dict[str, Kind] | None = None
+) -> Shown:
     """The marks of frames showing plain floor (``floor``, at least one) and frames each
     showing one colour (``(colour, frame)``, in any order). The first floor frame is the
     floor's model; ``kinds`` gives the kind of a colour the base configuration lacks."""
@@ -244,8 +255,10 @@ def marks_in_turn(floor: Sequence[Frame], shown: Sequence[tuple[str, Frame]],
     out = Shown()
     model = floor_model(floor[0][1])
     found = [(FLOOR, floor_marks(ref, image)) for ref, image in floor]
-    found += [(color, color_marks(model, color, ref, image, kinds.get(color)))
-              for color, (ref, image) in shown]
+    found += [
+        (color, color_marks(model, color, ref, image, kinds.get(color)))
+        for color, (ref, image) in shown
+    ]
     for color, (marks, n) in found:
         out.marks += marks
         out.pixels[color] = out.pixels.get(color, 0) + n

@@ -79,8 +79,9 @@ def load_marks(path: str | Path) -> list[Mark]:
         except ProblemError as err:
             p = err.problem
             what = "unknown field" if p.kind == "unknown" else "field"
-            raise MarksError(f"{path}: mark[{i}]: {what} '{p.field}' is {p.value!r}; "
-                             f"allowed: {p.allowed}") from None
+            raise MarksError(
+                f"{path}: mark[{i}]: {what} '{p.field}' is {p.value!r}; allowed: {p.allowed}"
+            ) from None
         frame: int | str = m.frame
         if isinstance(frame, str):
             frame = str((path.parent / frame).resolve())
@@ -102,8 +103,12 @@ def write_marks(path: str | Path, marks: Sequence[Mark]) -> None:
             frame_text = '"' + frame.replace("\\", "\\\\").replace('"', '\\"') + '"'
         else:
             frame_text = str(frame)
-        lines += ["[[mark]]", f"frame = {frame_text}", f'color = "{m.color}"',
-                  f"rect = [{', '.join(str(v) for v in m.rect)}]"]
+        lines += [
+            "[[mark]]",
+            f"frame = {frame_text}",
+            f'color = "{m.color}"',
+            f"rect = [{', '.join(str(v) for v in m.rect)}]",
+        ]
         if m.kind:
             lines.append(f'kind = "{m.kind}"')
         lines.append("")
@@ -153,8 +158,9 @@ def _video(path: Path) -> list[tuple[str, np.ndarray]]:
     return out
 
 
-def frame_index(marks: Sequence[Mark], frames: Sequence[tuple[str, np.ndarray]],
-                source: str = "marks") -> dict[int, list[Mark]]:
+def frame_index(
+    marks: Sequence[Mark], frames: Sequence[tuple[str, np.ndarray]], source: str = "marks"
+) -> dict[int, list[Mark]]:
     """The marks of each frame (by position in ``frames``); a mark naming a frame that is not
     among them, or a rectangle outside its frame, is an error naming the mark."""
     by_name = {name: i for i, (name, _) in enumerate(frames)}
@@ -162,8 +168,10 @@ def frame_index(marks: Sequence[Mark], frames: Sequence[tuple[str, np.ndarray]],
     for n, m in enumerate(marks):
         if isinstance(m.frame, int):
             if m.frame >= len(frames):
-                raise MarksError(f"{source}: mark[{n}]: frame {m.frame}, but the sources hold "
-                                 f"{len(frames)} frames")
+                raise MarksError(
+                    f"{source}: mark[{n}]: frame {m.frame}, but the sources hold "
+                    f"{len(frames)} frames"
+                )
             i = m.frame
         elif m.frame in by_name:
             i = by_name[m.frame]
@@ -172,8 +180,9 @@ def frame_index(marks: Sequence[Mark], frames: Sequence[tuple[str, np.ndarray]],
         h, w = frames[i][1].shape[:2]
         x, y, rw, rh = m.rect
         if x + rw > w or y + rh > h:
-            raise MarksError(f"{source}: mark[{n}]: rect {list(m.rect)} reaches outside the "
-                             f"{w}x{h} frame")
+            raise MarksError(
+                f"{source}: mark[{n}]: rect {list(m.rect)} reaches outside the {w}x{h} frame"
+            )
         out.setdefault(i, []).append(m)
     return out
 
@@ -181,5 +190,5 @@ def frame_index(marks: Sequence[Mark], frames: Sequence[tuple[str, np.ndarray]],
 def rect_mask(shape: tuple[int, int], rect: tuple[int, int, int, int]) -> np.ndarray:
     mask = np.zeros(shape, bool)
     x, y, w, h = rect
-    mask[y:y + h, x:x + w] = True
+    mask[y : y + h, x : x + w] = True
     return mask

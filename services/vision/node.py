@@ -37,7 +37,9 @@ class VisionSettings:
 
 
 def checked(args: argparse.Namespace) -> VisionSettings:
-    return VisionSettings(load_vision_config(args.config) if args.config else None, args.debug_dir, args.debug_every)
+    return VisionSettings(
+        load_vision_config(args.config) if args.config else None, args.debug_dir, args.debug_every
+    )
 
 
 class VisionNode:
@@ -65,15 +67,25 @@ class VisionNode:
         try:
             image = image_from_message(msg)
         except ValueError as err:
-            self.node.drop_malformed(self.node.key("camera/image"), str(err), "dropped camera frame")
+            self.node.drop_malformed(
+                self.node.key("camera/image"), str(err), "dropped camera frame"
+            )
             return
         dets = self.core.process(image, msg.camera, self.target, self.ground, msg.header.stamp)
         self.frames += 1
         if self.debug_dir is not None and self.frames % self.debug_every == 1 % self.debug_every:
             picture = debug_image(self.core, image, msg.camera, self.target, self.ground)
             cv2.imwrite(str(self.debug_dir / f"frame_{msg.header.stamp:019d}.png"), picture)
-        self.pub.publish(Detections(header=UNSTAMPED, image_stamp=msg.header.stamp, detections=list(dets),
-                                    target_color=self.target, ground_color=self.ground), msg.header.stamp)
+        self.pub.publish(
+            Detections(
+                header=UNSTAMPED,
+                image_stamp=msg.header.stamp,
+                detections=list(dets),
+                target_color=self.target,
+                ground_color=self.ground,
+            ),
+            msg.header.stamp,
+        )
         if self.core.selection is not None:  # every frame: the console and recordings plot it
             self.fields_pub.publish(self.core.selection.message(msg.header.stamp), msg.header.stamp)
 
@@ -82,6 +94,7 @@ def build(node: ServiceNode, settings: VisionSettings) -> None:
     use_opencv_threads()
     vision = VisionNode(node, settings)
     if node.time_mode is TimeMode.LOCKSTEP:
+
         def fire(_tick, msgs):
             vision.on_behaviors(msgs["org/behaviors"])
             vision.on_frame(msgs["camera/image"])
@@ -93,7 +106,15 @@ def build(node: ServiceNode, settings: VisionSettings) -> None:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--config", type=Path, help="colour thresholds file (TOML); default: built in")
-    parser.add_argument("--debug-dir", type=Path, metavar="DIR",
-                        help="write debug pictures (regions, centroids, angles, distances) here")
-    parser.add_argument("--debug-every", type=int, default=10, metavar="N", help="one debug picture every N frames")
+    parser.add_argument(
+        "--config", type=Path, help="colour thresholds file (TOML); default: built in"
+    )
+    parser.add_argument(
+        "--debug-dir",
+        type=Path,
+        metavar="DIR",
+        help="write debug pictures (regions, centroids, angles, distances) here",
+    )
+    parser.add_argument(
+        "--debug-every", type=int, default=10, metavar="N", help="one debug picture every N frames"
+    )

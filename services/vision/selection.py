@@ -82,8 +82,10 @@ class SelectionField:
         reach = max(1, math.ceil(3 * c.excitation_width_deg / c.resolution_deg))
         d = np.subtract.outer(np.arange(size), np.arange(size)) * c.resolution_deg
         near = np.abs(d) <= reach * c.resolution_deg
-        lateral = np.where(near, c.excitation * np.exp(-0.5 * (d / c.excitation_width_deg) ** 2),
-                           0.0) - c.inhibition
+        lateral = (
+            np.where(near, c.excitation * np.exp(-0.5 * (d / c.excitation_width_deg) ** 2), 0.0)
+            - c.inhibition
+        )
         self._half_lateral = 0.5 * lateral
         self._lateral_bias = self._half_lateral.sum(axis=1)
         self._resting = c.resting + TIE_TILT * np.linspace(0.0, 1.0, size)
@@ -173,12 +175,17 @@ REFERENCE_WIDTH = 6  # nodes: a brick at ~0.2 m, the reference of the derivation
 def _bump(size: int, centre: int, amplitude: float, width: int = REFERENCE_WIDTH) -> np.ndarray:
     counts = np.zeros(size)
     lo = max(0, centre - width // 2)
-    counts[lo:lo + width] = amplitude
+    counts[lo : lo + width] = amplitude
     return counts
 
 
-def hold_time(config: SelectionConfig, tau_m: float, dt: float | None = None,
-              seen_s: float = 1.0, size: int = 60) -> float:
+def hold_time(
+    config: SelectionConfig,
+    tau_m: float,
+    dt: float | None = None,
+    seen_s: float = 1.0,
+    size: int = 60,
+) -> float:
     """Seconds a peak lives on after its input (a reference brick seen for ``seen_s``) vanishes;
     ``inf`` if it outlives 10 x hold_s."""
     dt = config.nominal_dt_s if dt is None else dt
@@ -209,14 +216,16 @@ def memory_tau(config: SelectionConfig) -> float:
         raise SelectionConfigError(
             "field 'selection': a peak outlives its input without any memory (excitation "
             f"{c.excitation} too strong against resting level {c.resting}); allowed: a field "
-            "that needs input or its trace to keep a peak")
+            "that needs input or its trace to keep a peak"
+        )
     lo, hi = 0.25 * c.hold_s, c.hold_s
     t_lo, t_hi = hold_time(c, lo), hold_time(c, hi)
     if not (0 < t_lo < t_hi < math.inf):
         raise SelectionConfigError(
             f"field 'selection.memory_gain' is {c.memory_gain}: the trace does not hold a peak "
             f"(hold {t_lo:.2f} s, {t_hi:.2f} s for tau_m {lo:.2f}, {hi:.2f} s); allowed: a gain "
-            "that sustains a peak without input")
+            "that sustains a peak without input"
+        )
     tau = lo
     for _ in range(3):  # secant steps on hold_time(tau) = hold_s
         tau = max(1e-3, lo + (c.hold_s - t_lo) * (hi - lo) / (t_hi - t_lo))
@@ -240,8 +249,10 @@ def switch_difference(config: SelectionConfig, size: int = 60) -> float:
     def takes_over(b: float) -> bool:
         f = SelectionField(c, size, tau)
         chosen = _bump(size, size // 4, a)
-        for counts in (chosen + _bump(size, 3 * size // 4, a) * (1 - 1e-3),
-                       chosen + _bump(size, 3 * size // 4, b)):
+        for counts in (
+            chosen + _bump(size, 3 * size // 4, a) * (1 - 1e-3),
+            chosen + _bump(size, 3 * size // 4, b),
+        ):
             for _ in range(round(2.0 / c.nominal_dt_s)):
                 f.step(counts, c.nominal_dt_s)
         k = f.peak()
@@ -265,12 +276,14 @@ def _check_selects(c: SelectionConfig, size: int = 60) -> None:
     if one.peak() is None:
         raise SelectionConfigError(
             f"field 'selection.input_gain' is {c.input_gain}: a brick forms no peak with resting "
-            f"level {c.resting}; allowed: input_gain + excitation above -resting")
+            f"level {c.resting}; allowed: input_gain + excitation above -resting"
+        )
     width = int(np.count_nonzero(one.u > 0))
     if width > 3 * REFERENCE_WIDTH:
         raise SelectionConfigError(
             f"field 'selection.inhibition' is {c.inhibition}: a brick {REFERENCE_WIDTH} nodes wide "
-            f"gives a peak {width} nodes wide; allowed: an inhibition that keeps a peak local")
+            f"gives a peak {width} nodes wide; allowed: an inhibition that keeps a peak local"
+        )
     two = SelectionField(c, size, 1e-3)
     both = _bump(size, size // 4, c.saturation_px) + _bump(size, 3 * size // 4, c.saturation_px)
     both[size // 4 - REFERENCE_WIDTH // 2 - 1] += 1  # a pixel of asymmetry, as any real pair has
@@ -280,7 +293,8 @@ def _check_selects(c: SelectionConfig, size: int = 60) -> None:
     if peaks != 1:
         raise SelectionConfigError(
             f"field 'selection.inhibition' is {c.inhibition}: two equal bricks give {peaks} peaks; "
-            "allowed: an inhibition that leaves one")
+            "allowed: an inhibition that leaves one"
+        )
 
 
 def _peak_count(u: np.ndarray) -> int:
@@ -324,8 +338,9 @@ class Selection:
                 self.colours.clear()  # another field of view: other nodes
         return self._nodes[1]
 
-    def choose(self, name: str, candidates: list[Candidate], camera: CameraModel, cols: int,
-               dt: float) -> Region | None:
+    def choose(
+        self, name: str, candidates: list[Candidate], camera: CameraModel, cols: int, dt: float
+    ) -> Region | None:
         """Step ``name``'s field with this frame's regions (largest first) and say which to
         report: the one under the peak, or else the nearest within ``track_deg`` (a turning
         robot sweeps a brick across the view faster than the peak follows); without a peak the
@@ -386,17 +401,28 @@ class Selection:
         """The fields as a bus message (values rounded to 0.01: a view, not a replay source;
         the core replays from the frames)."""
         first, step = node_angles(self.config, self.hfov)
-        return NeuralFields(header=UNSTAMPED, image_stamp=image_stamp, first_angle=first,
-                            step=step, fields=[
-                                NeuralField(color=name, activation=np.round(u, 2).tolist(),
-                                            input=np.round(s, 2).tolist(),
-                                            peak=-1 if peak is None else peak, held=held)
-                                for name, u, s, peak, held in self.snapshot()])
+        return NeuralFields(
+            header=UNSTAMPED,
+            image_stamp=image_stamp,
+            first_angle=first,
+            step=step,
+            fields=[
+                NeuralField(
+                    color=name,
+                    activation=np.round(u, 2).tolist(),
+                    input=np.round(s, 2).tolist(),
+                    peak=-1 if peak is None else peak,
+                    held=held,
+                )
+                for name, u, s, peak, held in self.snapshot()
+            ],
+        )
 
     def snapshot(self) -> list[tuple[str, np.ndarray, np.ndarray, int | None, bool]]:
         """(colour, activation, input, peak node, held) of every field, in creation order."""
-        return [(n, c.field.u, c.field.input, c.field.peak(), c.held)
-                for n, c in self.colours.items()]
+        return [
+            (n, c.field.u, c.field.input, c.field.peak(), c.held) for n, c in self.colours.items()
+        ]
 
 
 def _at_edge(region: Region) -> bool:

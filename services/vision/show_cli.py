@@ -31,50 +31,97 @@ from nad.services.vision.in_turn import (
 from nad.services.vision.marks import FLOOR, MarksError, read_sources, write_marks
 
 KINDS: tuple[str, ...] = get_args(Kind)
-HOW = {"object": "put the {c} brick on the floor in front of the camera (or hold it by an edge: a "
-                  "hand is found too when it is larger), filling a good part of the view",
-       "ground": "put the camera over the {c} patch, the patch filling most of the view"}
+HOW = {
+    "object": "put the {c} brick on the floor in front of the camera (or hold it by an edge: a "
+    "hand is found too when it is larger), filling a good part of the view",
+    "ground": "put the camera over the {c} patch, the patch filling most of the view",
+}
+
+
+DESCRIPTION = (
+    "Calibrate without marking: show the camera plain floor, then each brick "
+    "(on the floor in front of it) and each ground patch (the camera over it), one at a "
+    "time, under the light the robot will work in. The colour's region is found "
+    "as what differs from the floor; the frames used and their marks are written "
+    "(refit or edit them with nad vision calibrate), then the fit as nad vision "
+    "calibrate does it, refusing two colours it cannot tell apart (exit 2).\n\n"
+    "From files: --floor SOURCE and one --show COLOR=SOURCE per colour (an image, "
+    "a folder of them or a video; up to --per-color frames of each, evenly "
+    "spaced). Live: --live asks for the floor and each colour of --colors in turn "
+    "on the nad-camera stream (press Enter when it is in view)."
+)
+EPILOG = (
+    "examples:\n  nad vision show --floor floor.png --show red=red.png --show "
+    "lightgreen=patch.mp4 --out my-camera.toml\n"
+    "  nad vision show --live --colors red,green,blue,lightgreen --out my-camera.toml"
+)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = add_command(
-        sub, "show", _show, help="fit the colours by showing the camera each brick and patch in turn",
+        sub,
+        "show",
+        _show,
+        help="fit the colours by showing the camera each brick and patch in turn",
         formatter_class=argparse.RawDescriptionHelpFormatter,
-        description="Calibrate without marking: show the camera plain floor, then each brick "
-                    "(on the floor in front of it) and each ground patch (the camera over it), one at a "
-                    "time, under the light the robot will work in. The colour's region is found "
-                    "as what differs from the floor; the frames used and their marks are written "
-                    "(refit or edit them with nad vision calibrate), then the fit as nad vision "
-                    "calibrate does it, refusing two colours it cannot tell apart (exit 2).\n\n"
-                    "From files: --floor SOURCE and one --show COLOR=SOURCE per colour (an image, "
-                    "a folder of them or a video; up to --per-color frames of each, evenly "
-                    "spaced). Live: --live asks for the floor and each colour of --colors in turn "
-                    "on the nad-camera stream (press Enter when it is in view).",
-        epilog="examples:\n  nad vision show --floor floor.png --show red=red.png --show "
-               "lightgreen=patch.mp4 --out my-camera.toml\n"
-               "  nad vision show --live --colors red,green,blue,lightgreen --out my-camera.toml",
+        description=DESCRIPTION,
+        epilog=EPILOG,
     )
     p.add_argument("--floor", metavar="SOURCE", help="frames of plain floor (image, folder, video)")
-    p.add_argument("--show", action="append", default=[], metavar="COLOR[:KIND]=SOURCE",
-                   help="frames showing one colour; KIND (object | ground) only for a colour the "
-                        "base configuration lacks (repeat per colour)")
-    p.add_argument("--live", action="store_true", help="take the frames from camera/image on the bus")
-    p.add_argument("--colors", metavar="LIST",
-                   help="with --live: the colours to show, comma-separated (default: all of the "
-                        "base configuration)")
-    p.add_argument("--per-color", type=int, default=3, metavar="N",
-                   help="frames used per colour and for the floor (default 3)")
-    p.add_argument("--out", required=True, metavar="TOML", help="the vision configuration to write")
-    p.add_argument("--frames", metavar="DIR",
-                   help="where the frames used go (default: beside --out, NAME-frames/)")
-    p.add_argument("--marks", metavar="TOML", help="the marks found (default: beside --out, *.marks.toml)")
-    p.add_argument("--masks", metavar="PNG", help="picture of the masks (default: beside --out, *.masks.png)")
-    p.add_argument("--base", metavar="TOML", help="configuration the fit starts from (default: built in)")
-    p.add_argument("--timeout", type=float, default=10.0, metavar="S",
-                   help="with --live: wait at most S s for a frame (default 10)")
+    p.add_argument(
+        "--show",
+        action="append",
+        default=[],
+        metavar="COLOR[:KIND]=SOURCE",
+        help="frames showing one colour; KIND (object | ground) only for a colour the "
+        "base configuration lacks (repeat per colour)",
+    )
+    p.add_argument(
+        "--live", action="store_true", help="take the frames from camera/image on the bus"
+    )
+    p.add_argument(
+        "--colors",
+        metavar="LIST",
+        help="with --live: the colours to show, comma-separated (default: all of the "
+        "base configuration)",
+    )
+    _add_outputs(p)
     from nad.services.runtime.config import add_bus_arguments
 
     add_bus_arguments(p)
+
+
+def _add_outputs(p: argparse.ArgumentParser) -> None:
+    """How many frames are used, and where the fit, its frames, marks and masks go."""
+    p.add_argument(
+        "--per-color",
+        type=int,
+        default=3,
+        metavar="N",
+        help="frames used per colour and for the floor (default 3)",
+    )
+    p.add_argument("--out", required=True, metavar="TOML", help="the vision configuration to write")
+    p.add_argument(
+        "--frames",
+        metavar="DIR",
+        help="where the frames used go (default: beside --out, NAME-frames/)",
+    )
+    p.add_argument(
+        "--marks", metavar="TOML", help="the marks found (default: beside --out, *.marks.toml)"
+    )
+    p.add_argument(
+        "--masks", metavar="PNG", help="picture of the masks (default: beside --out, *.masks.png)"
+    )
+    p.add_argument(
+        "--base", metavar="TOML", help="configuration the fit starts from (default: built in)"
+    )
+    p.add_argument(
+        "--timeout",
+        type=float,
+        default=10.0,
+        metavar="S",
+        help="with --live: wait at most S s for a frame (default 10)",
+    )
 
 
 def _fail(err: Exception | str, code: int = 2) -> int:
@@ -86,8 +133,9 @@ def _spaced(frames: list[np.ndarray], n: int) -> list[np.ndarray]:
     """Up to ``n`` of ``frames``, evenly spaced (first and last included)."""
     if len(frames) <= n:
         return frames
-    return [frames[round(i * (len(frames) - 1) / (n - 1))] for i in range(n)] if n > 1 \
-        else frames[:1]
+    return (
+        [frames[round(i * (len(frames) - 1) / (n - 1))] for i in range(n)] if n > 1 else frames[:1]
+    )
 
 
 def _parse_show(text: str, base: VisionConfig) -> tuple[str, Kind | None, str]:
@@ -101,14 +149,17 @@ def _parse_show(text: str, base: VisionConfig) -> tuple[str, Kind | None, str]:
     if color == FLOOR:
         raise MarksError(f"--show {text!r}: the floor goes in --floor")
     if not kind and base.color(color) is None:
-        raise MarksError(f"--show {text!r}: colour {color!r} is not in the base configuration "
-                         f"({', '.join(c.name for c in base.colors)}): give its kind, "
-                         f"{color}:object=... or {color}:ground=...")
+        raise MarksError(
+            f"--show {text!r}: colour {color!r} is not in the base configuration "
+            f"({', '.join(c.name for c in base.colors)}): give its kind, "
+            f"{color}:object=... or {color}:ground=..."
+        )
     return color, (kind or None), source  # type: ignore[return-value]
 
 
-def _from_files(args: argparse.Namespace, base: VisionConfig
-                ) -> tuple[list[np.ndarray], list[tuple[str, np.ndarray]], dict[str, Kind]]:
+def _from_files(
+    args: argparse.Namespace, base: VisionConfig
+) -> tuple[list[np.ndarray], list[tuple[str, np.ndarray]], dict[str, Kind]]:
     if not args.floor or not args.show:
         raise MarksError("give --floor SOURCE and one --show COLOR=SOURCE per colour (or --live)")
     floor = _spaced([im for _, im in read_sources([args.floor])], args.per_color)
@@ -123,8 +174,9 @@ def _from_files(args: argparse.Namespace, base: VisionConfig
     return floor, shown, kinds
 
 
-def _write_frames(folder: Path, floor: list[np.ndarray], shown: list[tuple[str, np.ndarray]]
-                  ) -> tuple[list[str], list[np.ndarray]]:
+def _write_frames(
+    folder: Path, floor: list[np.ndarray], shown: list[tuple[str, np.ndarray]]
+) -> tuple[list[str], list[np.ndarray]]:
     """The frames as PNG files named so that a folder read gives them in this order."""
     folder.mkdir(parents=True, exist_ok=True)
     named = [(FLOOR, im) for im in floor] + shown
@@ -157,9 +209,11 @@ def _show(args: argparse.Namespace) -> int:
     folder = Path(args.frames) if args.frames else out.with_name(out.stem + "-frames")
     try:
         paths, images = _write_frames(folder, floor, shown)
-        found = marks_in_turn(list(zip(paths[:len(floor)], floor, strict=True)),
-                              [(c, (p, im)) for p, (c, im) in
-                               zip(paths[len(floor):], shown, strict=True)], kinds)
+        found = marks_in_turn(
+            list(zip(paths[: len(floor)], floor, strict=True)),
+            [(c, (p, im)) for p, (c, im) in zip(paths[len(floor) :], shown, strict=True)],
+            kinds,
+        )
     except MarksError as err:
         return _fail(err)
     except ShowError as err:
@@ -179,21 +233,25 @@ def _show(args: argparse.Namespace) -> int:
     masks = Path(args.masks) if args.masks else out.with_suffix(".masks.png")
     written = _write_masks(masks, result.config, list(zip(paths, images, strict=True)), by_frame)
     print("\n".join(result.lines()))
-    print(f"wrote {out}, the frames to {folder}, the marks found to {marks_path} and the masks: "
-          f"{', '.join(map(str, written))}")
+    print(
+        f"wrote {out}, the frames to {folder}, the marks found to {marks_path} and the masks: "
+        f"{', '.join(map(str, written))}"
+    )
     print(f"refit or edit: nad vision calibrate {folder} --marks {marks_path} --out {out}")
     return 0
 
 
 # ---- live: prompts on the camera stream ------------------------------------------------------
-def _live(args: argparse.Namespace, base: VisionConfig
-          ) -> tuple[list[np.ndarray], list[tuple[str, np.ndarray]], dict[str, Kind]] | None:
+def _live(
+    args: argparse.Namespace, base: VisionConfig
+) -> tuple[list[np.ndarray], list[tuple[str, np.ndarray]], dict[str, Kind]] | None:
     names = [c.name for c in base.colors]
     colors = [c.strip() for c in args.colors.split(",") if c.strip()] if args.colors else names
     unknown = [c for c in colors if c not in names]
     if unknown:
-        raise MarksError(f"--colors: {unknown[0]!r} is not in the base configuration "
-                         f"({', '.join(names)})")
+        raise MarksError(
+            f"--colors: {unknown[0]!r} is not in the base configuration ({', '.join(names)})"
+        )
     from nad.bus_schemas import CameraImage
     from nad.services.vision.core import image_from_message
     from nad.tools.commands.cli_node import open_cli_node
@@ -220,8 +278,9 @@ def _live(args: argparse.Namespace, base: VisionConfig
         deadline = time.monotonic() + args.timeout
         while len(out) < count:
             if time.monotonic() > deadline:
-                raise MarksError(f"no camera frame within {args.timeout:g} s: is nad-camera "
-                                 "running?")
+                raise MarksError(
+                    f"no camera frame within {args.timeout:g} s: is nad-camera running?"
+                )
             node.poll(0.05)
             if int(latest["n"]) > seen:  # type: ignore[call-overload]
                 seen = int(latest["n"])  # type: ignore[call-overload]
@@ -235,8 +294,9 @@ def _live(args: argparse.Namespace, base: VisionConfig
         node.close()
 
 
-def _prompts(colors: list[str], base: VisionConfig, take: Callable[[], list[np.ndarray]]
-             ) -> tuple[list[np.ndarray], list[tuple[str, np.ndarray]]]:
+def _prompts(
+    colors: list[str], base: VisionConfig, take: Callable[[], list[np.ndarray]]
+) -> tuple[list[np.ndarray], list[tuple[str, np.ndarray]]]:
     """Ask for the floor, then each colour, until each is found (or the user types quit)."""
 
     def ask(text: str) -> bool:

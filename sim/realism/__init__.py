@@ -15,12 +15,30 @@ import importlib
 from typing import Any
 
 _WHERE = {
-    "CameraEffects": "camera_effects", "DROPPED": "camera_effects", "FRESH": "camera_effects",
+    "CameraEffects": "camera_effects",
+    "DROPPED": "camera_effects",
+    "FRESH": "camera_effects",
     "LATE": "camera_effects",
-    "Lighting": "lighting", "Link": "link",
-    **dict.fromkeys(("IDEAL", "SECTIONS", "CameraRealism", "IRRealism", "LightingRealism",
-                     "LinkRealism", "Realism", "RealismError", "WheelsRealism", "available_profiles",
-                     "load_realism", "parse_realism", "stream"), "spec"),
+    "Lighting": "lighting",
+    "Link": "link",
+    **dict.fromkeys(
+        (
+            "IDEAL",
+            "SECTIONS",
+            "CameraRealism",
+            "IRRealism",
+            "LightingRealism",
+            "LinkRealism",
+            "Realism",
+            "RealismError",
+            "WheelsRealism",
+            "available_profiles",
+            "load_realism",
+            "parse_realism",
+            "stream",
+        ),
+        "spec",
+    ),
 }
 __all__ = sorted(_WHERE)
 

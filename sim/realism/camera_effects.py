@@ -35,8 +35,9 @@ class CameraEffects:
         self.drift_rng = stream(seed, "camera.drift", robot)
         self.frames_rng = stream(seed, "camera.frames", robot)
         s = spec
-        self._log_drift = (float(self.drift_rng.normal(0.0, s.exposure_drift))
-                           if s.exposure_drift > 0 else 0.0)  # start where the drift stands
+        self._log_drift = (
+            float(self.drift_rng.normal(0.0, s.exposure_drift)) if s.exposure_drift > 0 else 0.0
+        )  # start where the drift stands
         self._vignette: np.ndarray | None = None
         self.active = spec != CameraRealism()
 
@@ -52,12 +53,15 @@ class CameraEffects:
             return
         a = math.exp(-dt / s.exposure_tau)
         self._log_drift = a * self._log_drift + s.exposure_drift * math.sqrt(1 - a * a) * float(
-            self.drift_rng.standard_normal())
+            self.drift_rng.standard_normal()
+        )
 
     def _vignetting(self, h: int, w: int) -> np.ndarray:
         if self._vignette is None or self._vignette.shape != (h, w):
             y, x = np.mgrid[0:h, 0:w].astype(np.float32)
-            r2 = ((x - (w - 1) / 2) ** 2 + (y - (h - 1) / 2) ** 2) / (((w - 1) / 2) ** 2 + ((h - 1) / 2) ** 2)
+            r2 = ((x - (w - 1) / 2) ** 2 + (y - (h - 1) / 2) ** 2) / (
+                ((w - 1) / 2) ** 2 + ((h - 1) / 2) ** 2
+            )
             self._vignette = (1.0 - self.spec.vignetting * r2).astype(np.float32)
         return self._vignette
 
@@ -93,9 +97,13 @@ class CameraEffects:
         if gain != 1.0:
             img *= gain
         if s.noise_sigma > 0:
-            img += self.noise_rng.standard_normal(img.shape, dtype=np.float32) * np.float32(s.noise_sigma)
+            img += self.noise_rng.standard_normal(img.shape, dtype=np.float32) * np.float32(
+                s.noise_sigma
+            )
         if s.row_noise > 0:
-            img += self.rows_rng.standard_normal((h, 1, 1), dtype=np.float32) * np.float32(s.row_noise)
+            img += self.rows_rng.standard_normal((h, 1, 1), dtype=np.float32) * np.float32(
+                s.row_noise
+            )
         wb = np.array([s.wb_blue, s.wb_green, s.wb_red], dtype=np.float32)
         if (wb != 1.0).any():
             img *= wb

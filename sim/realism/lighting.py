@@ -20,12 +20,14 @@ from nad.sim.colors import BGR, PATCH_COLORS
 from nad.sim.realism.spec import LightingRealism, stream
 
 N_WAVES = 6  # cosines in the floor texture
-FLAT_KEYS = np.array([b | (g << 8) | (r << 16) for b, g, r in (BGR["floor"], *(BGR[c] for c in PATCH_COLORS))])
+FLAT_KEYS = np.array(
+    [b | (g << 8) | (r << 16) for b, g, r in (BGR["floor"], *(BGR[c] for c in PATCH_COLORS))]
+)
 
 
-MAP_CELL = 0.005   # m: the light and paint are tabulated on this grid (they vary over cm)
-MAP_MAX = 1024     # cells per side at most (large arenas get coarser cells)
-STEP = 2           # px between the pixels whose floor point is computed
+MAP_CELL = 0.005  # m: the light and paint are tabulated on this grid (they vary over cm)
+MAP_MAX = 1024  # cells per side at most (large arenas get coarser cells)
+STEP = 2  # px between the pixels whose floor point is computed
 
 
 class Lighting:
@@ -33,8 +35,15 @@ class Lighting:
     intrinsics fx, fy, cx, cy. Light and paint are tabulated once on a grid over the arena;
     a frame looks them up (bilinear) at its pixels' floor points."""
 
-    def __init__(self, spec: LightingRealism, seed: int, width: float, depth: float,
-                 size: tuple[int, int], intrinsics: tuple[float, float, float, float]):
+    def __init__(
+        self,
+        spec: LightingRealism,
+        seed: int,
+        width: float,
+        depth: float,
+        size: tuple[int, int],
+        intrinsics: tuple[float, float, float, float],
+    ):
         self.spec, self.width, self.depth = spec, width, depth
         self.active = spec != LightingRealism()
         h, w = size
@@ -43,18 +52,32 @@ class Lighting:
         # image is computed at that resolution and resized to the frame's
         v, u = np.mgrid[0:h:STEP, 0:w:STEP].astype(np.float64)
         self._grid = v.shape
-        self._rays = np.stack([(u - cx) / fx, (v - cy) / fy, np.ones_like(u)], axis=-1).reshape(-1, 3)
+        self._rays = np.stack([(u - cx) / fx, (v - cy) / fy, np.ones_like(u)], axis=-1).reshape(
+            -1, 3
+        )
         self._size = (h, w)
         rng = stream(seed, "lighting.texture")
         scale = spec.floor_texture_scale
         # wave vectors of random direction, wavelengths 0.5-2 x scale, random phases
         angles = rng.uniform(0, 2 * math.pi, N_WAVES)
         lengths = scale * rng.uniform(0.5, 2.0, N_WAVES)
-        self._k = np.stack([np.cos(angles), np.sin(angles)], axis=1) * (2 * math.pi / lengths)[:, None]
+        self._k = (
+            np.stack([np.cos(angles), np.sin(angles)], axis=1) * (2 * math.pi / lengths)[:, None]
+        )
         self._phase = rng.uniform(0, 2 * math.pi, N_WAVES)
         n = int(spec.stains)
-        self._stains = np.stack([rng.uniform(0, width, n), rng.uniform(0, depth, n),
-                                 spec.stain_radius * rng.uniform(0.5, 1.5, n)], axis=1) if n else np.zeros((0, 3))
+        self._stains = (
+            np.stack(
+                [
+                    rng.uniform(0, width, n),
+                    rng.uniform(0, depth, n),
+                    spec.stain_radius * rng.uniform(0.5, 1.5, n),
+                ],
+                axis=1,
+            )
+            if n
+            else np.zeros((0, 3))
+        )
         self._textured = spec.floor_texture > 0 or (n > 0 and spec.stain_darkness > 0)
         self._maps: tuple[np.ndarray, np.ndarray | None, float, float] | None = None
 
@@ -91,7 +114,7 @@ class Lighting:
         out = np.repeat(main[:, None], 3, axis=1)
         if s.tint_strength > 0:
             cx, cy = s.tint_x * self.width, s.tint_y * self.depth
-            g = np.exp(-((p[:, 0] - cx) ** 2 + (p[:, 1] - cy) ** 2) / (2 * s.tint_radius ** 2))
+            g = np.exp(-((p[:, 0] - cx) ** 2 + (p[:, 1] - cy) ** 2) / (2 * s.tint_radius**2))
             out += s.tint_strength * g[:, None] * np.array([s.tint_blue, s.tint_green, s.tint_red])
         return out
 
@@ -103,7 +126,9 @@ class Lighting:
             waves = np.cos(p @ self._k.T + self._phase).sum(axis=1) / math.sqrt(N_WAVES / 2)
             f += s.floor_texture * waves / 2  # waves has std ~1: amplitude ~ +-floor_texture
         for sx, sy, r in self._stains:
-            f -= s.stain_darkness * np.exp(-((p[:, 0] - sx) ** 2 + (p[:, 1] - sy) ** 2) / (2 * r * r))
+            f -= s.stain_darkness * np.exp(
+                -((p[:, 0] - sx) ** 2 + (p[:, 1] - sy) ** 2) / (2 * r * r)
+            )
         return np.maximum(f, 0.0)
 
     def apply(self, image: np.ndarray, centre: np.ndarray, rot: np.ndarray) -> np.ndarray:
@@ -115,8 +140,16 @@ class Lighting:
         light, paint, sx, sy = self._tables()
         p = self.floor_points(centre, rot)
         gh, gw = self._grid
-        mx = cv2.resize((p[:, 0] * sx).astype(np.float32).reshape(gh, gw), (w, h), interpolation=cv2.INTER_LINEAR)
-        my = cv2.resize((p[:, 1] * sy).astype(np.float32).reshape(gh, gw), (w, h), interpolation=cv2.INTER_LINEAR)
+        mx = cv2.resize(
+            (p[:, 0] * sx).astype(np.float32).reshape(gh, gw),
+            (w, h),
+            interpolation=cv2.INTER_LINEAR,
+        )
+        my = cv2.resize(
+            (p[:, 1] * sy).astype(np.float32).reshape(gh, gw),
+            (w, h),
+            interpolation=cv2.INTER_LINEAR,
+        )
         factor = cv2.remap(light, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
         if paint is not None:
             px = image.astype(np.int32)

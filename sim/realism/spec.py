@@ -44,7 +44,9 @@ class Field:
     per_sensor: bool = False
 
 
-def _f(default: float, lo: float, hi: float, *, integer: bool = False, per_sensor: bool = False) -> Any:
+def _f(
+    default: float, lo: float, hi: float, *, integer: bool = False, per_sensor: bool = False
+) -> Any:
     return field(default=default, metadata={"spec": Field(lo, hi, integer, per_sensor)})
 
 
@@ -53,20 +55,20 @@ class CameraRealism:
     """Camera effects a profile may set: exposure and its drift, white balance, vignetting,
     blur, noise, JPEG compression and dropped or late frames (identity by default)."""
 
-    exposure: Value = _f(1.0, 0.05, 20.0)            # gain on every pixel, per run
-    exposure_drift: Value = _f(0.0, 0.0, 1.0)        # relative std of the slow auto-exposure drift
-    exposure_tau: Value = _f(2.0, 0.01, 600.0)       # s, its time constant
-    wb_blue: Value = _f(1.0, 0.2, 5.0)               # white-balance gain per channel
+    exposure: Value = _f(1.0, 0.05, 20.0)  # gain on every pixel, per run
+    exposure_drift: Value = _f(0.0, 0.0, 1.0)  # relative std of the slow auto-exposure drift
+    exposure_tau: Value = _f(2.0, 0.01, 600.0)  # s, its time constant
+    wb_blue: Value = _f(1.0, 0.2, 5.0)  # white-balance gain per channel
     wb_green: Value = _f(1.0, 0.2, 5.0)
     wb_red: Value = _f(1.0, 0.2, 5.0)
-    vignetting: Value = _f(0.0, 0.0, 1.0)            # relative darkening at the image corners
-    blur_sigma: Value = _f(0.0, 0.0, 10.0)           # px, defocus (Gaussian)
-    exposure_time: Value = _f(0.0, 0.0, 0.2)         # s, shutter time: motion blur when turning
-    noise_sigma: Value = _f(0.0, 0.0, 100.0)         # grey levels (of 255), per pixel and channel
-    row_noise: Value = _f(0.0, 0.0, 50.0)            # grey levels, one offset per row and frame
+    vignetting: Value = _f(0.0, 0.0, 1.0)  # relative darkening at the image corners
+    blur_sigma: Value = _f(0.0, 0.0, 10.0)  # px, defocus (Gaussian)
+    exposure_time: Value = _f(0.0, 0.0, 0.2)  # s, shutter time: motion blur when turning
+    noise_sigma: Value = _f(0.0, 0.0, 100.0)  # grey levels (of 255), per pixel and channel
+    row_noise: Value = _f(0.0, 0.0, 50.0)  # grey levels, one offset per row and frame
     jpeg_quality: Value = _f(0, 0, 100, integer=True)  # 0: no compression, else cv2 JPEG quality
-    drop_rate: Value = _f(0.0, 0.0, 0.9)             # probability a frame is dropped
-    late_rate: Value = _f(0.0, 0.0, 0.9)             # probability a frame comes a tick late
+    drop_rate: Value = _f(0.0, 0.0, 0.9)  # probability a frame is dropped
+    late_rate: Value = _f(0.0, 0.0, 0.9)  # probability a frame comes a tick late
 
 
 @dataclass(frozen=True)
@@ -74,21 +76,23 @@ class LightingRealism:
     """Lighting of the arena: intensity, a gradient, a tinted second light, floor texture and
     stains, the direction the faces of things are lit from (uniform light by default)."""
 
-    intensity: Value = _f(1.0, 0.05, 20.0)           # main light, relative to today's
-    gradient: Value = _f(0.0, 0.0, 1.0)              # relative change centre -> edge
-    gradient_direction: Value = _f(0.0, -2 * math.pi, 2 * math.pi)  # rad, arena frame: brighter side
-    tint_strength: Value = _f(0.0, 0.0, 2.0)         # second light at its centre, relative
-    tint_blue: Value = _f(1.0, 0.0, 3.0)             # its colour (per channel)
+    intensity: Value = _f(1.0, 0.05, 20.0)  # main light, relative to today's
+    gradient: Value = _f(0.0, 0.0, 1.0)  # relative change centre -> edge
+    gradient_direction: Value = _f(
+        0.0, -2 * math.pi, 2 * math.pi
+    )  # rad, arena frame: brighter side
+    tint_strength: Value = _f(0.0, 0.0, 2.0)  # second light at its centre, relative
+    tint_blue: Value = _f(1.0, 0.0, 3.0)  # its colour (per channel)
     tint_green: Value = _f(1.0, 0.0, 3.0)
     tint_red: Value = _f(1.0, 0.0, 3.0)
-    tint_x: Value = _f(0.5, -1.0, 2.0)               # its centre, fraction of the arena width
-    tint_y: Value = _f(0.5, -1.0, 2.0)               # ... and depth
-    tint_radius: Value = _f(0.3, 0.01, 10.0)         # m, Gaussian fall-off
-    floor_texture: Value = _f(0.0, 0.0, 0.5)         # relative amplitude of low-frequency texture
+    tint_x: Value = _f(0.5, -1.0, 2.0)  # its centre, fraction of the arena width
+    tint_y: Value = _f(0.5, -1.0, 2.0)  # ... and depth
+    tint_radius: Value = _f(0.3, 0.01, 10.0)  # m, Gaussian fall-off
+    floor_texture: Value = _f(0.0, 0.0, 0.5)  # relative amplitude of low-frequency texture
     floor_texture_scale: Value = _f(0.15, 0.01, 2.0)  # m, its typical wavelength
-    stains: Value = _f(0, 0, 50, integer=True)       # number of dark stains on the floor
-    stain_radius: Value = _f(0.04, 0.005, 0.5)       # m
-    stain_darkness: Value = _f(0.0, 0.0, 1.0)        # relative darkening at a stain's centre
+    stains: Value = _f(0, 0, 50, integer=True)  # number of dark stains on the floor
+    stain_radius: Value = _f(0.04, 0.005, 0.5)  # m
+    stain_darkness: Value = _f(0.0, 0.0, 1.0)  # relative darkening at a stain's centre
     shading_turn: Value = _f(0.0, -2 * math.pi, 2 * math.pi)  # rad: the light on the faces of
     #                      bricks, obstacles and walls turned from today's direction
 
@@ -98,14 +102,14 @@ class IRRealism:
     """IR effects: reflectance per surface, ambient light and per-sensor gain and offset
     (ideal sensors by default)."""
 
-    reflect_wall: Value = _f(1.0, 0.0, 2.0)          # IR reflectance relative to white paper
+    reflect_wall: Value = _f(1.0, 0.0, 2.0)  # IR reflectance relative to white paper
     reflect_obstacle: Value = _f(1.0, 0.0, 2.0)
     reflect_robot: Value = _f(1.0, 0.0, 2.0)
     reflect_red: Value = _f(1.0, 0.0, 2.0)
     reflect_green: Value = _f(1.0, 0.0, 2.0)
     reflect_blue: Value = _f(1.0, 0.0, 2.0)
-    ambient: Value = _f(0.0, 0.0, 1023.0)            # counts added by ambient IR light
-    sensor_gain: Value = _f(1.0, 0.0, 5.0, per_sensor=True)       # per-sensor sensitivity
+    ambient: Value = _f(0.0, 0.0, 1023.0)  # counts added by ambient IR light
+    sensor_gain: Value = _f(1.0, 0.0, 5.0, per_sensor=True)  # per-sensor sensitivity
     sensor_offset: Value = _f(0.0, -500.0, 500.0, per_sensor=True)  # per-sensor offset, counts
 
 
@@ -113,21 +117,26 @@ class IRRealism:
 class WheelsRealism:
     """Wheel effects: slip (mean and per-tick noise) and the motor's lag (none by default)."""
 
-    slip: Value = _f(0.0, 0.0, 0.9)                  # mean fraction of wheel speed lost
-    slip_noise: Value = _f(0.0, 0.0, 0.5)            # its std per wheel and tick
-    motor_lag: Value = _f(0.0, 0.0, 2.0)             # s, speed controller's first-order time constant
+    slip: Value = _f(0.0, 0.0, 0.9)  # mean fraction of wheel speed lost
+    slip_noise: Value = _f(0.0, 0.0, 0.5)  # its std per wheel and tick
+    motor_lag: Value = _f(0.0, 0.0, 2.0)  # s, speed controller's first-order time constant
 
 
 @dataclass(frozen=True)
 class LinkRealism:
     """Command link effects: a fixed delay in ticks and a chance of one tick more (none by default)."""
 
-    delay: Value = _f(0, 0, 10, integer=True)        # ticks from sensors to applied command
-    jitter: Value = _f(0.0, 0.0, 1.0)                # probability a command takes a tick longer
+    delay: Value = _f(0, 0, 10, integer=True)  # ticks from sensors to applied command
+    jitter: Value = _f(0.0, 0.0, 1.0)  # probability a command takes a tick longer
 
 
-SECTIONS: dict[str, type] = {"camera": CameraRealism, "lighting": LightingRealism, "ir": IRRealism,
-                             "wheels": WheelsRealism, "link": LinkRealism}
+SECTIONS: dict[str, type] = {
+    "camera": CameraRealism,
+    "lighting": LightingRealism,
+    "ir": IRRealism,
+    "wheels": WheelsRealism,
+    "link": LinkRealism,
+}
 
 
 def _spec(f) -> Field:
@@ -176,17 +185,25 @@ class Realism:
         out = {}
         for name in SECTIONS:
             section = getattr(self, name)
-            values = {f.name: _draw_value(getattr(section, f.name), _spec(f),
-                                          lambda n=f"draw.{name}.{f.name}": stream(seed, n))
-                      for f in fields(section)}
+            values = {
+                f.name: _draw_value(
+                    getattr(section, f.name),
+                    _spec(f),
+                    lambda n=f"draw.{name}.{f.name}": stream(seed, n),
+                )
+                for f in fields(section)
+            }
             out[name] = replace(section, **values)
         return replace(self, **out)
 
     @property
     def drawn(self) -> bool:
         """No ranges left (what the simulator runs with)."""
-        return all(not _is_range(getattr(getattr(self, s), f.name))
-                   for s in SECTIONS for f in fields(getattr(self, s)))
+        return all(
+            not _is_range(getattr(getattr(self, s), f.name))
+            for s in SECTIONS
+            for f in fields(getattr(self, s))
+        )
 
     def is_ideal(self, section: str | None = None) -> bool:
         """Every field of ``section`` (or of all) at today's ideal value."""
@@ -199,8 +216,11 @@ class Realism:
         out: dict[str, dict[str, Value]] = {}
         for name in SECTIONS:
             section, base = getattr(self, name), getattr(IDEAL, name)
-            diff = {f.name: _plain(getattr(section, f.name)) for f in fields(section)
-                    if getattr(section, f.name) != getattr(base, f.name)}
+            diff = {
+                f.name: _plain(getattr(section, f.name))
+                for f in fields(section)
+                if getattr(section, f.name) != getattr(base, f.name)
+            }
             if diff:
                 out[name] = diff
         return out
@@ -214,7 +234,10 @@ class Realism:
         for name in SECTIONS:
             section = getattr(self, name)
             lines.append(f"\n[realism.{name}]")
-            lines += [f"{f.name} = {_toml_value(_plain(getattr(section, f.name)))}" for f in fields(section)]
+            lines += [
+                f"{f.name} = {_toml_value(_plain(getattr(section, f.name)))}"
+                for f in fields(section)
+            ]
         return "\n".join(lines) + "\n"
 
 
@@ -263,12 +286,16 @@ def _value(v: Any, where: str, spec: Field) -> Value:
         items = tuple(_number(x, where, spec) for x in v)
         if len(items) == 2:
             if items[0] > items[1]:
-                raise RealismError(f"{where}: a range must be [lo, hi] with lo <= hi, got {list(items)!r}")
+                raise RealismError(
+                    f"{where}: a range must be [lo, hi] with lo <= hi, got {list(items)!r}"
+                )
             return items
         if spec.per_sensor and len(items) == N_SENSORS:
             return items
         per = f", or a list of {N_SENSORS} values (one per sensor)" if spec.per_sensor else ""
-        raise RealismError(f"{where}: a list must be a range [lo, hi]{per}, got {len(items)} values")
+        raise RealismError(
+            f"{where}: a list must be a range [lo, hi]{per}, got {len(items)} values"
+        )
     return _number(v, where, spec)
 
 
@@ -284,8 +311,9 @@ def _section(cls: type, base: Any, table: Any, where: str) -> Any:
     return replace(base, **values)
 
 
-def parse_realism(table: Any, source: str = "<memory>", *, base: Realism | None = None,
-                  allow_profile: bool = True) -> Realism:
+def parse_realism(
+    table: Any, source: str = "<memory>", *, base: Realism | None = None, allow_profile: bool = True
+) -> Realism:
     """A decoded ``[realism]`` table: ``profile = NAME`` (a shipped name or a path) as the base,
     then each section's fields override it. Errors name the field: ``realism.camera.noise_sigma``."""
     if not isinstance(table, dict):
@@ -295,14 +323,22 @@ def parse_realism(table: Any, source: str = "<memory>", *, base: Realism | None 
     if "profile" in table:
         name = table.pop("profile")
         if not allow_profile:
-            raise RealismError(f"{source}: realism.profile: a profile file cannot name another profile")
+            raise RealismError(
+                f"{source}: realism.profile: a profile file cannot name another profile"
+            )
         if not isinstance(name, str) or not name:
-            raise RealismError(f"{source}: realism.profile: must be a profile name or path, got {name!r}")
-        realism = load_realism(name, relative_to=Path(source).parent if source != "<memory>" else None)
+            raise RealismError(
+                f"{source}: realism.profile: must be a profile name or path, got {name!r}"
+            )
+        realism = load_realism(
+            name, relative_to=Path(source).parent if source != "<memory>" else None
+        )
     out = {}
     for key, sub in table.items():
         if key not in SECTIONS:
-            raise RealismError(f"{source}: realism.{key}: unknown field; allowed: profile, {', '.join(SECTIONS)}")
+            raise RealismError(
+                f"{source}: realism.{key}: unknown field; allowed: profile, {', '.join(SECTIONS)}"
+            )
         out[key] = _section(SECTIONS[key], getattr(realism, key), sub, f"{source}: realism.{key}")
     return replace(realism, **out)
 
@@ -316,7 +352,11 @@ def profile_path(name: str, relative_to: Path | None = None) -> Path:
     if "/" not in name and "\\" not in name and not name.endswith(".toml"):
         return PROFILE_DIR / f"{name}.toml"
     path = Path(name)
-    return relative_to / path if relative_to is not None and not path.is_absolute() and not path.exists() else path
+    return (
+        relative_to / path
+        if relative_to is not None and not path.is_absolute() and not path.exists()
+        else path
+    )
 
 
 def load_realism(name_or_path: str | Path | Realism, relative_to: Path | None = None) -> Realism:
@@ -329,8 +369,10 @@ def load_realism(name_or_path: str | Path | Realism, relative_to: Path | None = 
     try:
         raw = path.read_bytes()
     except OSError as exc:
-        raise RealismError(f"{path}: cannot read realism profile ({exc.strerror}); shipped profiles: "
-                           f"{', '.join(available_profiles())}") from None
+        raise RealismError(
+            f"{path}: cannot read realism profile ({exc.strerror}); shipped profiles: "
+            f"{', '.join(available_profiles())}"
+        ) from None
     try:
         data = tomllib.loads(raw.decode("utf-8"))
     except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:

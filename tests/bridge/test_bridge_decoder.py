@@ -144,7 +144,13 @@ def test_noise_line_then_real_reply_keeps_alignment() -> None:
 
 def test_pipelined_replies_match_in_order() -> None:
     conn = proto.Connection()
-    requests = [cmd.SetSpeed(3, 3), cmd.ReadEncoders(), cmd.ReadArm(), cmd.ReadGripper(), cmd.ReadProximity()]
+    requests = [
+        cmd.SetSpeed(3, 3),
+        cmd.ReadEncoders(),
+        cmd.ReadArm(),
+        cmd.ReadGripper(),
+        cmd.ReadProximity(),
+    ]
     wire = b"".join(conn.send(r) for r in requests)
     assert wire == b"D,3,3\nH\nT,1,H,1\nT,1,H,0\nN\n"
     conn.feed(b"d\r\nh,1,2\r\nt,1,h,200\r\nt,1,h,255\r\nn,1,1,1,1,1,1,1,1\r\n")

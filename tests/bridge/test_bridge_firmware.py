@@ -97,13 +97,32 @@ def test_unknown_commands(emu: FirmwareEmulator, command: str) -> None:
 
 def test_analog_inputs_and_extension_bus_bytes(robot: KinematicRobot) -> None:
     emu = FirmwareEmulator(robot, analog=lambda: [0, 512, 1023, 2000, -3, 7])
-    assert [ask(emu, f"I,{c}") for c in range(6)] == ["i,0", "i,512", "i,1023", "i,1023", "i,0", "i,7"]
+    assert [ask(emu, f"I,{c}") for c in range(6)] == [
+        "i,0",
+        "i,512",
+        "i,1023",
+        "i,1023",
+        "i,0",
+        "i,7",
+    ]
     assert ask(FirmwareEmulator(robot), "I,5") == "i,0"  # nothing wired to the free inputs
     assert ask(emu, "R,3") == "r,0"
     assert ask(emu, "W,3,201") == "w"
     assert ask(emu, "R,3") == "r,201" and ask(emu, "R,4") == "r,0"
     assert ask(emu, "W,63,0") == "w" and ask(emu, "R,63") == "r,0"
-    for bad in ("I", "I,6", "I,-1", "I,1,2", "R", "R,64", "R,-1", "W,1", "W,64,1", "W,1,256", "W,1,-1"):
+    for bad in (
+        "I",
+        "I,6",
+        "I,-1",
+        "I,1,2",
+        "R",
+        "R,64",
+        "R,-1",
+        "W,1",
+        "W,64,1",
+        "W,1,256",
+        "W,1,-1",
+    ):
         assert ask(emu, bad) == "z,Protocol error", bad
     assert emu.state.errors == 11
 

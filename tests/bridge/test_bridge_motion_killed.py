@@ -26,15 +26,23 @@ def emu(tmp_path):
 
 
 def test_wheels_stop_within_the_deadman_when_motion_is_killed(bus, procs, emu):
-    procs.python("bridge", "-m", "nad.services.bridge", "--port", emu.path, "--deadman", str(DEADMAN))
+    procs.python(
+        "bridge", "-m", "nad.services.bridge", "--port", emu.path, "--deadman", str(DEADMAN)
+    )
     motion = procs.python("motion", "-m", "nad.services.motion")
     with Node("console") as node:
         assert not node.wait_for(["bridge", "motion"], 20)
         behaviors = node.publisher("org/behaviors")
         assert behaviors.wait_matched(), "motion's subscription never matched"
         # Exploration turns the robot on the spot: non-zero wheel speeds every tick.
-        behaviors.publish(Behaviors(
-            header=UNSTAMPED, step=0, active=[ActiveBehavior(61, "exploreTarget", 0.1)], target_color="green"))
+        behaviors.publish(
+            Behaviors(
+                header=UNSTAMPED,
+                step=0,
+                active=[ActiveBehavior(61, "exploreTarget", 0.1)],
+                target_color="green",
+            )
+        )
         deadline = time.monotonic() + 15
         while time.monotonic() < deadline and emu.robot.left_speed == 0:
             node.poll(0.05)

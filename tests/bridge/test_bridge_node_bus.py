@@ -69,8 +69,12 @@ class Listener:
     def close(self) -> None:
         self.node.close()
 
-    def wait(self, done: Callable[[], bool], timeout_s: float = 10.0,
-             every: Callable[[], None] | None = None) -> bool:
+    def wait(
+        self,
+        done: Callable[[], bool],
+        timeout_s: float = 10.0,
+        every: Callable[[], None] | None = None,
+    ) -> bool:
         """Dispatch (calling ``every`` each 50 ms) until ``done()`` or the timeout."""
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
@@ -88,7 +92,9 @@ class Listener:
         return [m.state for m in self.msgs["bridge/status"]]
 
     def wheels(self, left: float, right: float) -> Callable[[], None]:
-        return lambda: self.cmd["cmd/wheels"].publish(WheelCommand(header=UNSTAMPED, left=left, right=right))
+        return lambda: self.cmd["cmd/wheels"].publish(
+            WheelCommand(header=UNSTAMPED, left=left, right=right)
+        )
 
     def ready(self) -> bool:
         return all(self.msgs[s] for s in LISTENED) and self.last("bridge/status").state == "ok"
@@ -103,12 +109,18 @@ def listener(bus) -> Iterator[Listener]:
 
 def settle_odometry(listener: Listener, robot: KinematicRobot):
     """Wait until the wheels stand still and the published odometry has caught up with them."""
+
     def caught_up() -> bool:
         last = listener.last("sensors/odometry")
         left, right = robot.encoder_pulses()
-        return last is not None and robot.left_speed == robot.right_speed == 0 and (
-            last.left == pytest.approx(units.m_from_pulses(left), abs=1e-12)
-            and last.right == pytest.approx(units.m_from_pulses(right), abs=1e-12))
+        return (
+            last is not None
+            and robot.left_speed == robot.right_speed == 0
+            and (
+                last.left == pytest.approx(units.m_from_pulses(left), abs=1e-12)
+                and last.right == pytest.approx(units.m_from_pulses(right), abs=1e-12)
+            )
+        )
 
     assert listener.wait(caught_up, every=listener.wheels(0.0, 0.0))
     return listener.last("sensors/odometry")
@@ -129,15 +141,18 @@ def test_readings_are_published_in_si_and_commands_move_the_robot(listener, emu)
 
         # straight ahead at 10 speed units (0.08 m/s), then stop
         start = len(listener.msgs["sensors/odometry"])
-        assert listener.wait(lambda: robot.left_speed == robot.right_speed == pytest.approx(0.08),
-                             every=listener.wheels(0.08, 0.08))
+        assert listener.wait(
+            lambda: robot.left_speed == robot.right_speed == pytest.approx(0.08),
+            every=listener.wheels(0.08, 0.08),
+        )
         listener.wait(lambda: False, timeout_s=0.6, every=listener.wheels(0.08, 0.08))
         moving = [m.v for m in listener.msgs["sensors/odometry"][start:] if m.v > 0.01]
         assert len(moving) >= 5 and statistics.median(moving) == pytest.approx(0.08, abs=0.012)
         straight = settle_odometry(listener, robot)
         assert straight.left > 0.04 and straight.right == pytest.approx(straight.left)
         assert (straight.x, straight.y, straight.theta) == pytest.approx(
-            (straight.left, 0.0, 0.0), abs=1e-9)
+            (straight.left, 0.0, 0.0), abs=1e-9
+        )
 
         # turn on the spot to the left, then stop: the pose only turns
         assert listener.wait(lambda: robot.right_speed > 0, every=listener.wheels(-0.04, 0.04))
@@ -167,8 +182,9 @@ def test_readings_are_published_in_si_and_commands_move_the_robot(listener, emu)
 
         assert listener.wait(lambda: listener.last("sensors/gripper").opening < 0.7, every=close)
         assert listener.wait(lambda: False, timeout_s=0.3, every=close) is False
-        assert listener.last("sensors/gripper").opening == pytest.approx(robot.brick_opening,
-                                                                         abs=1 / 255)
+        assert listener.last("sensors/gripper").opening == pytest.approx(
+            robot.brick_opening, abs=1 / 255
+        )
         assert [value for _, value in emu.commands("gripper")] == [True]
 
 
@@ -184,7 +200,9 @@ def test_deadman_stops_the_wheels_when_commands_stop(listener, emu) -> None:
         assert listener.wait(lambda: emu.robot.left_speed > 0, every=listener.wheels(0.1, 0.1))
         # commands keep coming until the robot has executed 8 of them (a fixed 0.6 s window saw
         # only 5 on a starved host), bounded
-        assert listener.wait(lambda: len(_driving(emu)) >= 8, timeout_s=15.0, every=listener.wheels(0.1, 0.1))
+        assert listener.wait(
+            lambda: len(_driving(emu)) >= 8, timeout_s=15.0, every=listener.wheels(0.1, 0.1)
+        )
         # the controller falls silent
         assert listener.wait(lambda: emu.robot.left_speed == 0, timeout_s=3.0)
     wheels = emu.commands("wheels")
@@ -194,7 +212,7 @@ def test_deadman_stops_the_wheels_when_commands_stop(listener, emu) -> None:
     assert wheels[last + 1][1] == (0.0, 0.0)
     # measured on the robot's side, from the last wheel command it executed
     delay = wheels[last + 1][0] - wheels[last][0]
-    assert 0.75 * deadman <= delay <= deadman + 1 / rate, (delay, wheels[last - 3:])
+    assert 0.75 * deadman <= delay <= deadman + 1 / rate, (delay, wheels[last - 3 :])
 
 
 def test_a_silent_robot_is_reported_once_and_readings_resume(listener, emu, caplog) -> None:
@@ -215,8 +233,12 @@ def test_a_silent_robot_is_reported_once_and_readings_resume(listener, emu, capl
         assert down.timeouts >= 3
 
         emu.muted = False
-        assert listener.wait(lambda: listener.last("bridge/status").state == "ok"
-                             and listener.last("sensors/proximity").values == [5] * 8)
+        assert listener.wait(
+            lambda: (
+                listener.last("bridge/status").state == "ok"
+                and listener.last("sensors/proximity").values == [5] * 8
+            )
+        )
         status = listener.last("bridge/status")
         assert status.reconnects >= 1 and status.timeouts >= down.timeouts
     warnings = [r.getMessage() for r in caplog.records if r.name == "bridge"]
@@ -234,19 +256,23 @@ def test_a_vanished_device_is_reopened_under_the_same_path(listener, emu) -> Non
         listener.wait(lambda: False, timeout_s=0.4)  # reopen attempts fail: no device yet
         assert listener.last("bridge/status").state == "disconnected"
         emu.plug()
-        assert listener.wait(lambda: listener.last("bridge/status").state == "ok"
-                             and listener.last("sensors/proximity").values == [7] * 8)
+        assert listener.wait(
+            lambda: (
+                listener.last("bridge/status").state == "ok"
+                and listener.last("sensors/proximity").values == [7] * 8
+            )
+        )
         assert listener.last("bridge/status").reconnects >= 1
         # and it drives again on the new device
         assert listener.wait(lambda: robot.left_speed > 0, every=listener.wheels(0.1, 0.1))
 
 
 NOISE = [
-    b"t,1,h,77\r\n",              # looks like the arm's reply
-    b"t,1,g,5\r\n",               # the last poll reply, out of turn
-    b"n,1,2,3\r\n",               # a truncated proximity line
-    b"h,99999999999,0\r\n",       # an out-of-range counter
-    b"d\r\n",                     # a stray acknowledgement
+    b"t,1,h,77\r\n",  # looks like the arm's reply
+    b"t,1,g,5\r\n",  # the last poll reply, out of turn
+    b"n,1,2,3\r\n",  # a truncated proximity line
+    b"h,99999999999,0\r\n",  # an out-of-range counter
+    b"d\r\n",  # a stray acknowledgement
     b"\x00\xff\xfe\r",
 ]
 
@@ -260,12 +286,18 @@ def test_noise_on_the_line_never_becomes_a_reading(listener, emu) -> None:
             emu.garbage = noise
             listener.wait(lambda: emu.garbage == b"", timeout_s=1.0)
         injected = len(listener.msgs["sensors/proximity"])
-        assert listener.wait(lambda: len(listener.msgs["sensors/proximity"]) >= injected + 5
-                             and listener.last("bridge/status").state == "ok")
+        assert listener.wait(
+            lambda: (
+                len(listener.msgs["sensors/proximity"]) >= injected + 5
+                and listener.last("bridge/status").state == "ok"
+            )
+        )
         assert listener.last("bridge/status").errors > 0
         # still commanding the robot
         assert listener.wait(lambda: emu.robot.left_speed > 0, every=listener.wheels(0.1, 0.1))
     assert all(m.values == PROXIMITY for m in listener.msgs["sensors/proximity"])
-    assert all((m.arm, m.opening, m.object_present) == (0.0, 1.0, False)
-               for m in listener.msgs["sensors/gripper"])
+    assert all(
+        (m.arm, m.opening, m.object_present) == (0.0, 1.0, False)
+        for m in listener.msgs["sensors/gripper"]
+    )
     assert all(abs(m.left) < 1.0 for m in listener.msgs["sensors/odometry"])

@@ -93,7 +93,9 @@ def test_reconnect_writes_the_whole_state_again() -> None:
     confirm_all(tracker)
     tracker.forget_robot_state()
     assert tracker.pending() == [
-        cmd.SetSpeed(13, 13), cmd.SetArm(units.ARM_DOWN_POSITION), cmd.SetGripper(close=True),
+        cmd.SetSpeed(13, 13),
+        cmd.SetArm(units.ARM_DOWN_POSITION),
+        cmd.SetGripper(close=True),
     ]
 
 
@@ -178,10 +180,16 @@ def test_refusals_degrade_without_closing_and_stopped_is_final() -> None:
 
 @pytest.mark.parametrize(
     ("kwargs", "field"),
-    [({"rate_hz": 0}, "rate_hz"), ({"deadman_s": -1}, "deadman_s"), ({"deadman_s": 0.0}, "deadman_s"),
-     ({"status_period_s": math.inf}, "status_period_s"), ({"backoff_initial_s": 0.0}, "backoff_initial_s"),
-     ({"timeout_s": math.nan}, "timeout_s"), ({"max_failures": 0}, "max_failures"),
-     ({"backoff_max_s": 0.01}, "backoff_max_s")],
+    [
+        ({"rate_hz": 0}, "rate_hz"),
+        ({"deadman_s": -1}, "deadman_s"),
+        ({"deadman_s": 0.0}, "deadman_s"),
+        ({"status_period_s": math.inf}, "status_period_s"),
+        ({"backoff_initial_s": 0.0}, "backoff_initial_s"),
+        ({"timeout_s": math.nan}, "timeout_s"),
+        ({"max_failures": 0}, "max_failures"),
+        ({"backoff_max_s": 0.01}, "backoff_max_s"),
+    ],
 )
 def test_loop_settings_name_the_bad_field(kwargs: dict, field: str) -> None:
     with pytest.raises(ValueError, match=field):
@@ -217,8 +225,11 @@ def test_quarter_circle_arc_matches_geometry() -> None:
     odo.update(0, 0, now=0.0)
     for i in range(1, n + 1):
         arc = math.pi / 2 * i / n
-        f = odo.update(units.pulses_from_m(arc * (radius - WHEEL_BASE / 2)),
-                       units.pulses_from_m(arc * (radius + WHEEL_BASE / 2)), now=i * 0.05)
+        f = odo.update(
+            units.pulses_from_m(arc * (radius - WHEEL_BASE / 2)),
+            units.pulses_from_m(arc * (radius + WHEEL_BASE / 2)),
+            now=i * 0.05,
+        )
     # one pulse of wheel difference is 1.5e-3 rad: the tolerance of whole-pulse encoders
     assert (f.x, f.y, f.theta) == pytest.approx((radius, radius, math.pi / 2), abs=2e-3)
 
@@ -247,12 +258,19 @@ def test_an_impossible_jump_rebases_instead_of_teleporting() -> None:
 
 def test_poll_readings_to_si_fields() -> None:
     results = [
-        ans.SpeedAck(), ans.ProximityReading((1, 2, 3, 4, 5, 6, 7, 1023)), ans.EncoderReading(1, 2),
-        ans.ArmPosition(units.ARM_DOWN_POSITION), ans.GripperPosition(153), ans.ObjectSensor(200),
+        ans.SpeedAck(),
+        ans.ProximityReading((1, 2, 3, 4, 5, 6, 7, 1023)),
+        ans.EncoderReading(1, 2),
+        ans.ArmPosition(units.ARM_DOWN_POSITION),
+        ans.GripperPosition(153),
+        ans.ObjectSensor(200),
     ]
     readings = collect(results)
     proximity, gripper = readings.proximity_message(), readings.gripper_message()
-    assert (proximity.values, proximity.angles) == ([1, 2, 3, 4, 5, 6, 7, 1023], list(units.IR_ANGLES_RAD))
+    assert (proximity.values, proximity.angles) == (
+        [1, 2, 3, 4, 5, 6, 7, 1023],
+        list(units.IR_ANGLES_RAD),
+    )
     assert (gripper.arm, gripper.opening, gripper.object_present) == (1.0, pytest.approx(0.6), True)
     assert not misaligned(results) and refusals(results) == []
     assert [type(r).REPLY for r in POLL_REQUESTS][:2] == [ans.ProximityReading, ans.EncoderReading]

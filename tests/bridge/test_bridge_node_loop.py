@@ -54,8 +54,11 @@ def test_robot_without_gripper_turret_still_publishes_the_base(emu, caplog) -> N
 
     def no_turret(data: bytes) -> bytes:
         lines = data.replace(b"\r", b"\n").split(b"\n")
-        return b"".join(b"z,Protocol error\r\n" if line.startswith(b"T") else plain(line + b"\n")
-                        for line in lines if line)
+        return b"".join(
+            b"z,Protocol error\r\n" if line.startswith(b"T") else plain(line + b"\n")
+            for line in lines
+            if line
+        )
 
     emu.port.handler = no_turret
     loop, sink = make_loop(emu)

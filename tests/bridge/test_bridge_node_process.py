@@ -37,8 +37,9 @@ def test_sigterm_stops_the_wheels_and_exits_quickly(bus, procs, emu) -> None:
             node.subscribe(suffix, lambda m, _k, s=suffix: heard[s].append(m))
         wheels = node.publisher("cmd/wheels")
         # a long deadman: only the exit path can stop these wheels
-        bridge = procs.python("bridge", "-m", "nad.services.bridge", "--port", emu.path,
-                              "--deadman", "30")
+        bridge = procs.python(
+            "bridge", "-m", "nad.services.bridge", "--port", emu.path, "--deadman", "30"
+        )
         deadline = time.monotonic() + 20
         while time.monotonic() < deadline and emu.robot.left_speed == 0:
             if heard["sensors/proximity"]:
@@ -51,7 +52,9 @@ def test_sigterm_stops_the_wheels_and_exits_quickly(bus, procs, emu) -> None:
         assert bridge.wait(timeout=5) == 0
         assert time.monotonic() - sent < 2.0
         end = time.monotonic() + 2
-        while time.monotonic() < end and not any(m.state == "stopped" for m in heard["bridge/status"]):
+        while time.monotonic() < end and not any(
+            m.state == "stopped" for m in heard["bridge/status"]
+        ):
             node.poll(0.05)
     when, value = emu.commands("wheels")[-1]
     assert value == (0.0, 0.0) and when >= sent
@@ -95,8 +98,11 @@ def test_probe_without_a_gripper_turret_still_reads_the_base(emu) -> None:
 
     def no_turret(data: bytes) -> bytes:
         lines = data.replace(b"\r", b"\n").split(b"\n")
-        return b"".join(b"z,Protocol error\r\n" if line.startswith(b"T") else plain(line + b"\n")
-                        for line in lines if line)
+        return b"".join(
+            b"z,Protocol error\r\n" if line.startswith(b"T") else plain(line + b"\n")
+            for line in lines
+            if line
+        )
 
     emu.port.handler = no_turret
     out = io.StringIO()
@@ -115,8 +121,12 @@ def test_nad_bridge_probe_subcommand(emu, capsys) -> None:
 
 @pytest.mark.parametrize(
     ("option", "value", "complaint"),
-    [("--rate", "0", "must be a number > 0"), ("--deadman", "soon", "is not a number"),
-     ("--baud", "12345", "invalid choice"), ("--max-failures", "0", "must be >= 1")],
+    [
+        ("--rate", "0", "must be a number > 0"),
+        ("--deadman", "soon", "is not a number"),
+        ("--baud", "12345", "invalid choice"),
+        ("--max-failures", "0", "must be >= 1"),
+    ],
 )
 def test_bad_options_fail_clearly(option: str, value: str, complaint: str) -> None:
     r = run_bridge("--port", "/dev/null", option, value)

@@ -80,8 +80,11 @@ def test_requests_are_values() -> None:
 
 
 def test_all_errors_share_one_base() -> None:
-    found = [obj for obj in vars(perr).values() if isinstance(obj, type) and issubclass(obj, Exception)
-             and obj.__module__ == perr.__name__]
+    found = [
+        obj
+        for obj in vars(perr).values()
+        if isinstance(obj, type) and issubclass(obj, Exception) and obj.__module__ == perr.__name__
+    ]
     assert len(found) > 10
     for obj in found:
         assert issubclass(obj, perr.KheperaProtocolError), obj.__name__

@@ -102,8 +102,15 @@ def test_loop_request_reply(loop_link: KheperaLink, robot: KinematicRobot) -> No
 
 
 def test_loop_pipeline(loop_link: KheperaLink) -> None:
-    replies = loop_link.pipeline([cmd.SetArm(245), cmd.ReadArm(), cmd.ReadGripper(), cmd.ReadSpeed()])
-    assert replies == [ans.ArmAck(), ans.ArmPosition(150), ans.GripperPosition(255), ans.SpeedReading(0, 0)]
+    replies = loop_link.pipeline(
+        [cmd.SetArm(245), cmd.ReadArm(), cmd.ReadGripper(), cmd.ReadSpeed()]
+    )
+    assert replies == [
+        ans.ArmAck(),
+        ans.ArmPosition(150),
+        ans.GripperPosition(255),
+        ans.SpeedReading(0, 0),
+    ]
 
 
 def test_loop_echo_without_ignore_is_a_typed_error(responder: Responder) -> None:

@@ -33,7 +33,7 @@ FACTS: list[tuple[str, str, float]] = [
     ("SPEED_UNIT_MPS", r"speed_unit", robot.SPEED_UNIT_MPS),
     ("MAX_SPEED_UNITS", r"max_speed_units", robot.MAX_SPEED_UNITS),
     ("MAX_WHEEL_SPEED", r"max.*speed", robot.MAX_WHEEL_SPEED),
-    ("MAX_WHEEL_SPEED", r"max.*speed", 1.0),   # its old rounding
+    ("MAX_WHEEL_SPEED", r"max.*speed", 1.0),  # its old rounding
     ("CAMERA_TILT", r"tilt", robot.CAMERA_TILT),
     ("CAMERA_TILT", r"tilt", math.radians(35)),  # the camera node's old default
     ("CAMERA_TILT", r"tilt", 35.0),
@@ -56,8 +56,12 @@ def _number(node: ast.AST) -> float | None:
     if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.USub):
         v = _number(node.operand)
         return None if v is None else -v
-    if isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute) and node.func.attr == "radians" \
-            and len(node.args) == 1:
+    if (
+        isinstance(node, ast.Call)
+        and isinstance(node.func, ast.Attribute)
+        and node.func.attr == "radians"
+        and len(node.args) == 1
+    ):
         v = _number(node.args[0])
         return None if v is None else math.radians(v)
     if isinstance(node, ast.BinOp) and isinstance(node.op, ast.Mult):
@@ -88,15 +92,24 @@ def _named_values(tree: ast.AST) -> list[tuple[int, str, ast.AST]]:
         elif isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef | ast.Lambda):
             args = node.args
             positional = args.posonlyargs + args.args
-            for arg, default in zip(positional[len(positional) - len(args.defaults):], args.defaults,
-                                    strict=True):
+            for arg, default in zip(
+                positional[len(positional) - len(args.defaults) :], args.defaults, strict=True
+            ):
                 out.append((node.lineno, arg.arg, default))
             for arg, default in zip(args.kwonlyargs, args.kw_defaults, strict=True):
                 if default is not None:
                     out.append((node.lineno, arg.arg, default))
         elif isinstance(node, ast.Call):
-            option = next((a.value for a in node.args if isinstance(a, ast.Constant)
-                           and isinstance(a.value, str) and a.value.startswith("--")), None)
+            option = next(
+                (
+                    a.value
+                    for a in node.args
+                    if isinstance(a, ast.Constant)
+                    and isinstance(a.value, str)
+                    and a.value.startswith("--")
+                ),
+                None,
+            )
             for kw in node.keywords:
                 if kw.arg == "default" and option is not None:
                     out.append((node.lineno, option, kw.value))
@@ -115,7 +128,7 @@ def _holds_calibration(node: ast.Tuple | ast.List) -> bool:
     if values in _CALIBRATION_PAIRS:
         return True
     n = len(_CALIBRATION_RUN)
-    return any(values[i:i + n] == _CALIBRATION_RUN for i in range(len(values) - n + 1))
+    return any(values[i : i + n] == _CALIBRATION_RUN for i in range(len(values) - n + 1))
 
 
 def copies(source: str, where: str) -> list[str]:
@@ -140,8 +153,12 @@ def copies(source: str, where: str) -> list[str]:
                 found.append(f"{where}:{node.lineno}: the IR angles are IR_ANGLES_DEG")
         if isinstance(node, ast.Tuple | ast.List) and _holds_calibration(node):
             found.append(f"{where}:{node.lineno}: the IR calibration is IR_CALIBRATION_MM")
-        if isinstance(node, ast.BinOp) and _number(node) is not None and \
-                math.isclose(_number(node), robot.MAX_WHEEL_SPEED) and where != str(HOME):
+        if (
+            isinstance(node, ast.BinOp)
+            and _number(node) is not None
+            and math.isclose(_number(node), robot.MAX_WHEEL_SPEED)
+            and where != str(HOME)
+        ):
             found.append(f"{where}:{node.lineno}: {ast.unparse(node)} is MAX_WHEEL_SPEED")
     return found
 
@@ -158,29 +175,39 @@ def test_each_robot_constant_is_written_once_in_bus_schemas_robot():
 
 def test_the_home_of_the_constants_holds_them():
     found = copies((REPO / HOME).read_text(), str(HOME))
-    for fact in ("GRASP_X", "BODY_RADIUS", "CAMERA_TILT", "CAMERA_HFOV", "CAMERA_HEIGHT", "METRES_PER_PULSE",
-                 "CONTROL_TICK"):
+    for fact in (
+        "GRASP_X",
+        "BODY_RADIUS",
+        "CAMERA_TILT",
+        "CAMERA_HFOV",
+        "CAMERA_HEIGHT",
+        "METRES_PER_PULSE",
+        "CONTROL_TICK",
+    ):
         assert any(line.endswith(f"is {fact}") for line in found), fact
     assert any("IR_ANGLES_DEG" in line for line in found)
     assert any("IR_CALIBRATION_MM" in line for line in found)
 
 
-@pytest.mark.parametrize("snippet", [
-    "GRASP_POINT = 0.060",
-    "class C:\n    grasp_x: float = 0.06",
-    "def f(tilt=math.radians(35)):\n    pass",
-    "p.add_argument('--hfov', type=float, default=60.0)",
-    "p.add_argument('--height', type=float, default=0.060)",
-    "m = CameraModel.from_fov(160, 120, hfov=math.radians(60.0), vfov=1, cam_height=1, tilt=1)",
-    "SENSORS = (90.0, 45.0, 10.0, -10.0, -45.0, -90.0, -180.0, 180.0)",
-    "LIMIT = 127 * 0.008",
-    "ROBOT_R = 0.035",
-    "max_speed: float = 1.0",
-    "brick.body.position = body.local_to_world((0.060, 0.0))",
-    "CURVE = ((8, 1023), (10, 1000), (20, 450), (30, 275))",
-    "CURVE_VALUE = np.array([1023.0, 1000.0, 450.0, 275.0, 190.0])",
-    "def on_tick(inputs, fn, period_s: float = 0.045):\n    pass",
-    "p.add_argument('--tick', type=float, default=0.045)",
-])
+@pytest.mark.parametrize(
+    "snippet",
+    [
+        "GRASP_POINT = 0.060",
+        "class C:\n    grasp_x: float = 0.06",
+        "def f(tilt=math.radians(35)):\n    pass",
+        "p.add_argument('--hfov', type=float, default=60.0)",
+        "p.add_argument('--height', type=float, default=0.060)",
+        "m = CameraModel.from_fov(160, 120, hfov=math.radians(60.0), vfov=1, cam_height=1, tilt=1)",
+        "SENSORS = (90.0, 45.0, 10.0, -10.0, -45.0, -90.0, -180.0, 180.0)",
+        "LIMIT = 127 * 0.008",
+        "ROBOT_R = 0.035",
+        "max_speed: float = 1.0",
+        "brick.body.position = body.local_to_world((0.060, 0.0))",
+        "CURVE = ((8, 1023), (10, 1000), (20, 450), (30, 275))",
+        "CURVE_VALUE = np.array([1023.0, 1000.0, 450.0, 275.0, 190.0])",
+        "def on_tick(inputs, fn, period_s: float = 0.045):\n    pass",
+        "p.add_argument('--tick', type=float, default=0.045)",
+    ],
+)
 def test_a_second_copy_is_caught(snippet):
     assert copies(snippet, "x.py")

@@ -37,7 +37,9 @@ def test_every_type_crosses_processes_unchanged(bus, procs):
     with Node("sender") as node:
         _wait_alive(node, "listener")
         pubs = {t.suffix: node.publisher(t.suffix) for t in TOPICS if not t.query}
-        assert all(p.wait_matched() for p in pubs.values()), "the listener's subscriptions never matched"
+        assert all(p.wait_matched() for p in pubs.values()), (
+            "the listener's subscriptions never matched"
+        )
 
         def sender(t):
             @settings(max_examples=8, deadline=None, suppress_health_check=list(HealthCheck))
@@ -45,10 +47,13 @@ def test_every_type_crosses_processes_unchanged(bus, procs):
             def send(msg):
                 pubs[t.suffix].put_bytes(encode(msg))
                 sent.append((t.key(), msg))
-                if t.delivery == "latest":  # it keeps only the newest unread sample: until it is read
+                if (
+                    t.delivery == "latest"
+                ):  # it keeps only the newest unread sample: until it is read
                     _received(procs, len(sent), timeout_s=5.0, period_s=0.005)
                 else:
                     time.sleep(0.002)
+
             return send
 
         for t in TOPICS:
@@ -83,11 +88,15 @@ def test_malformed_payload_is_dropped_logged_and_counted(bus, procs):
         assert pub.wait_matched()
         pub.put_bytes(b'{"header": {"stamp": 1, "seq": 0, "source": "x"}, "arm": "high"}')
         pub.put_bytes(b"\x00\xff not json")
-        good = pub.publish(GripperState(header=UNSTAMPED, arm=0.5, opening=1.0, object_present=False), 5)
+        good = pub.publish(
+            GripperState(header=UNSTAMPED, arm=0.5, opening=1.0, object_present=False), 5
+        )
     got = _received(procs, 1)
     assert [g["msg"] for g in got] == [msgspec.to_builtins(good)]
     deadline = time.monotonic() + 5
-    while time.monotonic() < deadline and '"nad/khepera/sensors/gripper": 2' not in procs.errors("listener"):
+    while time.monotonic() < deadline and '"nad/khepera/sensors/gripper": 2' not in procs.errors(
+        "listener"
+    ):
         time.sleep(0.1)
     log = procs.errors("listener")
     drops = [line for line in log.splitlines() if "dropped malformed message" in line]

@@ -78,4 +78,9 @@ def test_flatten_inlines_references_and_types_enums():
     brick = flat["properties"]["bricks"]["items"]
     assert brick["properties"]["patch"]["type"] == "string"
     with pytest.raises(ValueError, match="union"):
-        flatten({"type": "object", "properties": {"x": {"anyOf": [{"type": "string"}, {"type": "integer"}]}}})
+        flatten(
+            {
+                "type": "object",
+                "properties": {"x": {"anyOf": [{"type": "string"}, {"type": "integer"}]}},
+            }
+        )

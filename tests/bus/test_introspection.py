@@ -33,7 +33,9 @@ def test_status_echo_hz_against_a_live_node(bus, procs):
     r = nad("echo", "sensors/proximity", "--count", "3", "--json", "--timeout", "10")
     lines = [json.loads(x) for x in r.stdout.splitlines()]
     assert len(lines) == 3
-    assert [x["header"]["seq"] for x in lines] == list(range(lines[0]["header"]["seq"], lines[0]["header"]["seq"] + 3))
+    assert [x["header"]["seq"] for x in lines] == list(
+        range(lines[0]["header"]["seq"], lines[0]["header"]["seq"] + 3)
+    )
 
     r = nad("hz", "sensors/proximity", "--duration", "2.5", "--interval", "1")
     assert r.returncode == 0, r.stderr
@@ -95,7 +97,10 @@ def test_sigterm_ends_a_node_within_two_seconds(bus, procs):
 def test_goal_without_an_organization_says_so(bus):
     r = nad("goal", "deliver", "--object", "green", "--ground", "lightblue", "--timeout", "1")
     assert r.returncode == 1
-    assert "no GoalRequest handler answered on nad/khepera/org/goal (is the service running?)" in r.stderr
+    assert (
+        "no GoalRequest handler answered on nad/khepera/org/goal (is the service running?)"
+        in r.stderr
+    )
     r = nad("goal", "deliver", "--param", "broken")
     assert r.returncode == 2 and "expected NAME=VALUE" in r.stderr
 
@@ -129,5 +134,7 @@ def test_echo_shows_a_msgpack_camera_frame_as_json(bus):
     assert raw.returncode == 0, raw.stderr
     body = json.loads(raw.stdout)
     assert (body["width"], body["height"], body["header"]["source"]) == (4, 3, "cam")
-    assert body["data"] == "BwcHBwcHBwcHBwcHBwcHBwcHBwcHBwcHBwcHBwcHBwcHBwcH"  # 36 bytes of 7, base64
+    assert (
+        body["data"] == "BwcHBwcHBwcHBwcHBwcHBwcHBwcHBwcHBwcHBwcHBwcHBwcH"
+    )  # 36 bytes of 7, base64
     assert pretty.returncode == 0 and "--- nad/khepera/camera/image" in pretty.stdout

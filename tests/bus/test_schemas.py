@@ -41,7 +41,9 @@ def test_roundtrip_and_schema(ty):
 
 
 def test_every_topic_has_a_documented_key():
-    readme = (__import__("pathlib").Path(__file__).parents[2] / "bus_schemas" / "README.md").read_text()
+    readme = (
+        __import__("pathlib").Path(__file__).parents[2] / "bus_schemas" / "README.md"
+    ).read_text()
     for t in TOPICS:
         assert t.key("<robot>") in readme or t.key() in readme, t.suffix
         assert t.type.__name__ in readme
@@ -96,16 +98,32 @@ def test_the_camera_frame_is_msgpack_and_its_old_json_form_still_decodes():
         wire_encoding,
     )
 
-    frame = CameraImage(header=Header(stamp=5, seq=1, source="sim"), timestamp=Time(0, 5), frame_id="camera",
-                        width=2, height=1, encoding="bgr8", step=6, data=bytes(range(6)),
-                        camera=CameraModel(height=0.05, tilt=0.3, hfov=1.0, vfov=0.8, fx=1.0, fy=1.0, cx=0.5, cy=0.0))
+    frame = CameraImage(
+        header=Header(stamp=5, seq=1, source="sim"),
+        timestamp=Time(0, 5),
+        frame_id="camera",
+        width=2,
+        height=1,
+        encoding="bgr8",
+        step=6,
+        data=bytes(range(6)),
+        camera=CameraModel(
+            height=0.05, tilt=0.3, hfov=1.0, vfov=0.8, fx=1.0, fy=1.0, cx=0.5, cy=0.0
+        ),
+    )
     binary, text = encode(frame), encode_json(frame)
-    assert wire(CameraImage) == MSGPACK and payload_wire(binary) == MSGPACK and payload_wire(text) == "json"
+    assert (
+        wire(CameraImage) == MSGPACK
+        and payload_wire(binary) == MSGPACK
+        and payload_wire(text) == "json"
+    )
     assert binary == msgspec.msgpack.encode(frame) and bytes(range(6)) in binary  # the pixels raw
     assert decode(CameraImage, binary) == decode(CameraImage, text) == frame
     assert wire_encoding(CameraImage) == "application/msgpack;nad.CameraImage.v1"
     assert wire_encoding(CameraImage, text) == "application/json;nad.CameraImage.v1"
     with pytest.raises(MalformedMessage, match="not valid msgpack"):
         decode(CameraImage, binary[:-3], "nad/khepera/camera/image")
-    with pytest.raises(MalformedMessage, match="not valid JSON"):  # only the camera frame is msgpack
+    with pytest.raises(
+        MalformedMessage, match="not valid JSON"
+    ):  # only the camera frame is msgpack
         decode(Proximity, msgspec.msgpack.encode({"values": [1], "angles": [0.0]}))

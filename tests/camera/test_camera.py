@@ -64,7 +64,16 @@ def test_a_frame_bigger_than_the_bus_takes_is_a_clear_error(bus, procs, tmp_path
     writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"MJPG"), 10, (64, 48))
     writer.write(np.zeros((48, 64, 3), np.uint8))
     writer.release()
-    p = procs.python("camera", "-m", "nad.services.camera", "--device", str(video),
-                     "--width", "3840", "--height-px", "2160")
+    p = procs.python(
+        "camera",
+        "-m",
+        "nad.services.camera",
+        "--device",
+        str(video),
+        "--width",
+        "3840",
+        "--height-px",
+        "2160",
+    )
     assert p.wait(timeout=20) == 2
     assert "3840x2160 are bigger than the bus takes (1920x1080)" in procs.errors("camera")

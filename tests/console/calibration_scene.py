@@ -34,8 +34,8 @@ URL = "http://127.0.0.1:8080"  # the base URL the TestClient tests ask
 
 @dataclass
 class Scene:
-    images: list[np.ndarray]          # BGR, as the camera delivers them
-    marks: dict[int, list[Mark]]      # frame position -> a user's rectangles (every colour, floor)
+    images: list[np.ndarray]  # BGR, as the camera delivers them
+    marks: dict[int, list[Mark]]  # frame position -> a user's rectangles (every colour, floor)
 
     def message(self, i: int) -> CameraImage:
         """Frame i as the bus delivers it (stamped and numbered by its publisher)."""
@@ -52,16 +52,28 @@ def make_scene() -> Scene:
     return Scene([deliver(f) for f in frames], user_marks(frames, per_color=1, floor_frames=2))
 
 
-def console_server(folder: Path | None, announced: list[str] | None = None
-                   ) -> tuple[ConsoleCore, ConsoleServer]:
+def console_server(
+    folder: Path | None, announced: list[str] | None = None
+) -> tuple[ConsoleCore, ConsoleServer]:
     """A console's core and web server without a bus: the tests feed the core's camera."""
     _, network = load_description(DEFAULT_NETWORK)
     core = ConsoleCore(network)
-    hello: dict[str, Any] = {"network": network, "arena": None, "palette": PALETTE,
-                             "robot": "khepera", "replay": False, "bus": []}
+    hello: dict[str, Any] = {
+        "network": network,
+        "arena": None,
+        "palette": PALETTE,
+        "robot": "khepera",
+        "replay": False,
+        "bus": [],
+    }
     say = announced.append if announced is not None else None
-    server = ConsoleServer(core, hello, lambda _req: {"accepted": False, "message": "no bus"},
-                           calibration=Calibration(VisionConfig.default(), folder), announce=say)
+    server = ConsoleServer(
+        core,
+        hello,
+        lambda _req: {"accepted": False, "message": "no bus"},
+        calibration=Calibration(VisionConfig.default(), folder),
+        announce=say,
+    )
     return core, server
 
 
@@ -95,5 +107,7 @@ def make_showing() -> tuple[Scene, list[str]]:
     in turn (tools/evaluation/showing.py): the frames, and what each one shows."""
     world = arena_world(3, 0, realism="harsh")
     shown = show_frames(world, random.Random(1))
-    return Scene([shown.floor, *(im for _, im in shown.shown)], {}), \
-        [FLOOR, *(c for c, _ in shown.shown)]
+    return Scene([shown.floor, *(im for _, im in shown.shown)], {}), [
+        FLOOR,
+        *(c for c, _ in shown.shown),
+    ]

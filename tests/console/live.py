@@ -19,7 +19,8 @@ from nad.tools.launch.processes import stop_process  # noqa: F401  (re-exported 
 CHROMIUM = Path("/usr/bin/chromium")
 needs_chromium = pytest.mark.skipif(
     not CHROMIUM.exists(),
-    reason="/usr/bin/chromium is absent: .ci/run installs Debian's chromium (apt-get install chromium)")
+    reason="/usr/bin/chromium is absent: .ci/run installs Debian's chromium (apt-get install chromium)",
+)
 
 # Every neuron's label and state as the page shows them, and the step they belong to.
 SHOWN_JS = """() => {
@@ -38,8 +39,11 @@ def browser() -> Iterator[Any]:
 
     with sync_playwright() as p:
         # Playwright's 30 s launch bound was exceeded on a loaded host; 90 s still ends a hung start
-        b = p.chromium.launch(executable_path=str(CHROMIUM), timeout=90_000,
-                              args=["--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage"])
+        b = p.chromium.launch(
+            executable_path=str(CHROMIUM),
+            timeout=90_000,
+            args=["--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage"],
+        )
         try:
             yield b
         finally:
@@ -62,8 +66,9 @@ class BusWatch:
 
     def __init__(self, port: int, labels: list[str]):
         self.labels = labels
-        self.node = Node("console-test", settings=BusSettings(connect=(f"tcp/127.0.0.1:{port}",)),
-                         alive=False)
+        self.node = Node(
+            "console-test", settings=BusSettings(connect=(f"tcp/127.0.0.1:{port}",)), alive=False
+        )
         self.by_step: dict[int, str] = {}
         self.latest: tuple[int, str, list[float]] | None = None
         self.statuses: list[Any] = []
@@ -102,6 +107,8 @@ class BusWatch:
 
     def states_at(self, step: int) -> dict[str, str] | None:
         codes = self.by_step.get(step)
-        return None if codes is None else {lbl: LETTER[c] for lbl, c in zip(self.labels, codes, strict=True)}
-
-
+        return (
+            None
+            if codes is None
+            else {lbl: LETTER[c] for lbl, c in zip(self.labels, codes, strict=True)}
+        )

@@ -40,7 +40,9 @@ def _mark_all(client, scene, extra=()) -> int:
     n = 0
     for i, ms in scene.marks.items():
         for m in [*ms, *(e for e in extra if e.frame == i)]:
-            r = client.post("/calibration/marks", json={"frame": i, "color": m.color, "rect": list(m.rect)})
+            r = client.post(
+                "/calibration/marks", json={"frame": i, "color": m.color, "rect": list(m.rect)}
+            )
             assert r.status_code == 200, r.text
             n += 1
     return n
@@ -53,7 +55,9 @@ def _vision(*argv: str) -> int:
     return args.func(args)
 
 
-def test_grab_mark_fit_save_and_the_terminal_tool_refits_from_the_same_files(scene, console, tmp_path):
+def test_grab_mark_fit_save_and_the_terminal_tool_refits_from_the_same_files(
+    scene, console, tmp_path
+):
     core, server, client, announced = console
     folder = tmp_path / "calibration"
     r = client.post("/calibration/grab", json={})
@@ -81,7 +85,7 @@ def test_grab_mark_fit_save_and_the_terminal_tool_refits_from_the_same_files(sce
     picture = cv2.imdecode(np.frombuffer(png.content, np.uint8), cv2.IMREAD_COLOR)
     assert picture.shape == scene.images[i].shape
     x, y, w, h = red.rect
-    inside = picture[y + 1:y + h - 1, x + 1:x + w - 1].reshape(-1, 3)
+    inside = picture[y + 1 : y + h - 1, x + 1 : x + w - 1].reshape(-1, 3)
     assert (inside[:, 2] > 150).mean() > 0.9 and (inside[:, 0] < 100).mean() > 0.9  # red ink
 
     saved = client.post("/calibration/save", json={"name": "my-camera.toml"}).json()
@@ -100,10 +104,21 @@ def test_grab_mark_fit_save_and_the_terminal_tool_refits_from_the_same_files(sce
 def _check_the_terminal_refits(folder, path, state, n: int, out) -> None:
     # the folder holds what `nad vision calibrate` reads: it refits the very same TOML
     assert len(load_marks(folder / "marks.toml")) == n
-    assert _vision("calibrate", str(folder / "frames"), "--marks", str(folder / "marks.toml"),
-                   "--out", str(out)) == 0
+    assert (
+        _vision(
+            "calibrate",
+            str(folder / "frames"),
+            "--marks",
+            str(folder / "marks.toml"),
+            "--out",
+            str(out),
+        )
+        == 0
+    )
     assert out.read_text() == path.read_text()
-    assert state["terminal"].startswith(f"nad vision calibrate {folder.resolve() / 'frames'} --marks ")
+    assert state["terminal"].startswith(
+        f"nad vision calibrate {folder.resolve() / 'frames'} --marks "
+    )
 
 
 def _check_a_frame_removed(client, scene, core, folder, n: int) -> None:
@@ -122,8 +137,12 @@ def test_two_colours_that_cannot_be_separated_are_refused_by_name(scene, console
     _grab_all(core, client, scene)
     from nad.services.vision.marks import Mark
 
-    twins = [Mark(i, "lightgreen", m.rect) for i, ms in scene.marks.items() for m in ms
-             if m.color == "green"]
+    twins = [
+        Mark(i, "lightgreen", m.rect)
+        for i, ms in scene.marks.items()
+        for m in ms
+        if m.color == "green"
+    ]
     _mark_all(client, scene, twins)
     fitted = client.post("/calibration/fit", json={}).json()["fit"]
     assert not fitted["ok"]
@@ -144,18 +163,36 @@ def test_bad_requests_get_a_clear_error_and_the_console_goes_on(scene, console):
         return r.json()["error"]
 
     mark = "/calibration/marks"
-    assert "not inside the 160x120 frame" in error(mark, 400, json={"frame": 0, "color": "red", "rect": [150, 0, 20, 5]})
-    assert "not inside" in error(mark, 400, json={"frame": 0, "color": "red", "rect": [-1, 0, 2, 2]})
-    assert "outside the 160x120 frame" in error(mark, 400, json={"frame": 0, "color": "red", "point": [160, 3]})
-    assert "'color' is 'pink'; allowed: blue, floor" in error(mark, 400, json={"frame": 0, "color": "pink", "rect": [0, 0, 2, 2]})
-    assert "'frame' is 3; allowed: 0..0" in error(mark, 404, json={"frame": 3, "color": "red", "rect": [0, 0, 2, 2]})
-    assert "'frame' is True" in error(mark, 400, json={"frame": True, "color": "red", "rect": [0, 0, 2, 2]})
+    assert "not inside the 160x120 frame" in error(
+        mark, 400, json={"frame": 0, "color": "red", "rect": [150, 0, 20, 5]}
+    )
+    assert "not inside" in error(
+        mark, 400, json={"frame": 0, "color": "red", "rect": [-1, 0, 2, 2]}
+    )
+    assert "outside the 160x120 frame" in error(
+        mark, 400, json={"frame": 0, "color": "red", "point": [160, 3]}
+    )
+    assert "'color' is 'pink'; allowed: blue, floor" in error(
+        mark, 400, json={"frame": 0, "color": "pink", "rect": [0, 0, 2, 2]}
+    )
+    assert "'frame' is 3; allowed: 0..0" in error(
+        mark, 404, json={"frame": 3, "color": "red", "rect": [0, 0, 2, 2]}
+    )
+    assert "'frame' is True" in error(
+        mark, 400, json={"frame": True, "color": "red", "rect": [0, 0, 2, 2]}
+    )
     assert "exactly one of 'rect'" in error(mark, 400, json={"frame": 0, "color": "red"})
-    assert "'rect' holds '1'" in error(mark, 400, json={"frame": 0, "color": "red", "rect": ["1", 0, 2, 2]})
+    assert "'rect' holds '1'" in error(
+        mark, 400, json={"frame": 0, "color": "red", "rect": ["1", 0, 2, 2]}
+    )
     assert "unknown field 'colour'" in error(mark, 400, json={"frame": 0, "colour": "red"})
     assert "a JSON object" in error(mark, 400, json=[1, 2])
-    assert "not JSON" in error(mark, 400, content=b"{frame", headers={"content-type": "application/json"})
-    assert "application/json" in error(mark, 415, content=b"frame=0", headers={"content-type": "text/plain"})
+    assert "not JSON" in error(
+        mark, 400, content=b"{frame", headers={"content-type": "application/json"}
+    )
+    assert "application/json" in error(
+        mark, 415, content=b"frame=0", headers={"content-type": "text/plain"}
+    )
     assert "at most 4096 bytes" in error(mark, 413, json={"frame": 0, "color": "x" * 5000})
     assert "'index' is 7" in error("/calibration/marks/delete", 400, json={"index": 7})
     assert "'frame' is None" in error("/calibration/frames/delete", 400, json={})
@@ -169,7 +206,9 @@ def test_bad_requests_get_a_clear_error_and_the_console_goes_on(scene, console):
     assert client.get("/calibration/frames/0.png").content[:4] == b"\x89PNG"
 
 
-def test_without_a_folder_a_temporary_one_is_made_at_the_first_grab_and_named(scene, monkeypatch, tmp_path):
+def test_without_a_folder_a_temporary_one_is_made_at_the_first_grab_and_named(
+    scene, monkeypatch, tmp_path
+):
     monkeypatch.setenv("TMPDIR", str(tmp_path))  # tempfile's folder: this test's
     monkeypatch.setattr("tempfile.tempdir", None)
     announced: list[str] = []
@@ -192,7 +231,9 @@ def test_another_sites_page_and_a_missing_token_are_refused(scene, tmp_path):
         r = client.post("/calibration/grab", json={}, headers={"host": "evil.example:8080"})
         assert r.status_code == 403
         assert client.get("/calibration").json()["frames"] == []  # neither reached the session
-        r = client.post("/calibration/grab", json={}, headers={"origin": URL})  # the console's own page
+        r = client.post(
+            "/calibration/grab", json={}, headers={"origin": URL}
+        )  # the console's own page
         assert r.status_code == 200 and len(r.json()["frames"]) == 1
     token = "t" * 20
     core, server = console_server(tmp_path / "d")
@@ -215,13 +256,20 @@ def test_frames_marks_and_frame_size_are_bounded(scene, console, monkeypatch):
     r = client.post("/calibration/grab", json={})
     assert r.status_code == 409 and "2 frames grabbed, the most" in r.json()["error"]
     for _ in range(3):
-        assert client.post("/calibration/marks", json={"frame": 0, "color": "floor", "point": [5, 5]}).status_code == 200
+        assert (
+            client.post(
+                "/calibration/marks", json={"frame": 0, "color": "floor", "point": [5, 5]}
+            ).status_code
+            == 200
+        )
     r = client.post("/calibration/marks", json={"frame": 0, "color": "floor", "point": [5, 5]})
     assert r.status_code == 409 and "3 marks" in r.json()["error"]
     monkeypatch.setattr(calibration_module, "MAX_FRAMES", 40)
     monkeypatch.setattr(calibration_module, "MAX_FRAME_PIXELS", 100)
     r = client.post("/calibration/grab", json={})
-    assert r.status_code == 409 and "160x120 px, more than the console's 100 px" in r.json()["error"]
+    assert (
+        r.status_code == 409 and "160x120 px, more than the console's 100 px" in r.json()["error"]
+    )
 
 
 def test_a_folder_whose_marks_do_not_fit_it_is_refused_naming_the_file(tmp_path):
@@ -229,16 +277,19 @@ def test_a_folder_whose_marks_do_not_fit_it_is_refused_naming_the_file(tmp_path)
     frames.mkdir()
     cv2.imwrite(str(frames / "frame_0000.png"), np.full((12, 16, 3), 128, np.uint8))
     marks = tmp_path / "marks.toml"
-    for text, says in (('frame = "frames/frame_0000.png"\ncolor = "pink"\nrect = [0, 0, 2, 2]', "'pink'"),
-                       ('frame = "frames/gone.png"\ncolor = "red"\nrect = [0, 0, 2, 2]', "not among"),
-                       ('frame = 0\ncolor = "red"\nrect = [10, 0, 9, 2]', "reaches outside")):
+    for text, says in (
+        ('frame = "frames/frame_0000.png"\ncolor = "pink"\nrect = [0, 0, 2, 2]', "'pink'"),
+        ('frame = "frames/gone.png"\ncolor = "red"\nrect = [0, 0, 2, 2]', "not among"),
+        ('frame = 0\ncolor = "red"\nrect = [10, 0, 9, 2]', "reaches outside"),
+    ):
         marks.write_text("[[mark]]\n" + text + "\n")
         with pytest.raises(MarksError) as err:
             Calibration(VisionConfig.default(), tmp_path)
         assert str(marks) in str(err.value) and says in str(err.value)
     marks.write_text('[[mark]]\nframe = 0\ncolor = "red"\nrect = [1, 2, 3, 4]\n')
     assert Calibration(VisionConfig.default(), tmp_path).state()["marks"] == [
-        {"index": 0, "frame": 0, "color": "red", "rect": [1, 2, 3, 4]}]  # a frame number works too
+        {"index": 0, "frame": 0, "color": "red", "rect": [1, 2, 3, 4]}
+    ]  # a frame number works too
 
 
 def test_a_bad_calibration_folder_or_vision_config_is_a_usage_error(tmp_path):
@@ -246,8 +297,15 @@ def test_a_bad_calibration_folder_or_vision_config_is_a_usage_error(tmp_path):
     not_a_folder.write_text("x")
     bad = tmp_path / "bad.toml"
     bad.write_text("[colors.red]\nhue = [1]\n")
-    for args, named in ((("--calibration-dir", str(not_a_folder)), str(not_a_folder)),
-                        (("--vision-config", str(bad)), "bad.toml")):
-        r = subprocess.run([sys.executable, "-m", "nad.tools.nad", "console", "--port", "0", *args],
-                           cwd=REPO, timeout=60, capture_output=True, text=True)
+    for args, named in (
+        (("--calibration-dir", str(not_a_folder)), str(not_a_folder)),
+        (("--vision-config", str(bad)), "bad.toml"),
+    ):
+        r = subprocess.run(
+            [sys.executable, "-m", "nad.tools.nad", "console", "--port", "0", *args],
+            cwd=REPO,
+            timeout=60,
+            capture_output=True,
+            text=True,
+        )
         assert r.returncode == 2 and named in r.stderr and "Traceback" not in r.stderr, r.stderr

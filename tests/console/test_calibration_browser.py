@@ -36,8 +36,13 @@ def _drag(page, rect, width: int) -> None:
 
 def _mark(page, frame: int, color: str, rect, width: int) -> None:
     page.click(f"#calib-frames .thumb[data-index='{frame}']")
-    wait_until(lambda: page.evaluate("() => (window.nadCalibration.image || {}).key || ''")
-               .startswith(f"{frame}:"), 5, f"frame {frame} on the canvas")
+    wait_until(
+        lambda: page.evaluate("() => (window.nadCalibration.image || {}).key || ''").startswith(
+            f"{frame}:"
+        ),
+        5,
+        f"frame {frame} on the canvas",
+    )
     page.click(f".calib-color[data-color='{color}']")
     before = page.evaluate(MARKS_JS)
     _drag(page, rect, width)
@@ -65,7 +70,10 @@ def _check_twins_refused(page, scene, width) -> None:
     page.wait_for_selector("#calib-refusal:not([hidden])", timeout=30_000)
     text = page.inner_text("#calib-refusal")
     assert "cannot separate" in text and "green" in text and "lightgreen" in text
-    assert sorted(page.get_attribute("#calib-refusal", "data-colors").split(",")) == ["green", "lightgreen"]
+    assert sorted(page.get_attribute("#calib-refusal", "data-colors").split(",")) == [
+        "green",
+        "lightgreen",
+    ]
     assert page.locator("#calib-masks img").count() == 0
 
 
@@ -82,7 +90,10 @@ def test_marking_rectangles_in_chromium_fits_shows_masks_saves_and_refuses_twins
             for m in ms:
                 _mark(page, i, m.color, m.rect, width)
                 expected.append({"frame": i, "color": m.color, "rect": list(m.rect)})
-        kept = [{k: m[k] for k in ("frame", "color", "rect")} for m in server.calibration.state()["marks"]]
+        kept = [
+            {k: m[k] for k in ("frame", "color", "rect")}
+            for m in server.calibration.state()["marks"]
+        ]
         assert kept == expected  # the drags gave exactly the rectangles meant
 
         page.click("#calib-fit")
@@ -90,8 +101,12 @@ def test_marking_rectangles_in_chromium_fits_shows_masks_saves_and_refuses_twins
         assert "floor pixels taken for a colour" in page.inner_text("#calib-result")
         rows = page.locator("#calib-masks .calib-mask-row")
         assert rows.count() == 6
-        wait_until(lambda: page.evaluate("""() => [...document.querySelectorAll('#calib-masks img')]
-            .every(i => i.complete && i.naturalWidth === 160)"""), 10, "every mask picture loaded")
+        wait_until(
+            lambda: page.evaluate("""() => [...document.querySelectorAll('#calib-masks img')]
+            .every(i => i.complete && i.naturalWidth === 160)"""),
+            10,
+            "every mask picture loaded",
+        )
         assert page.locator("#calib-masks img").count() == 6 * len(scene.images)
 
         if UPDATE:

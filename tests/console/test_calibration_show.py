@@ -49,8 +49,17 @@ def test_show_floor_then_each_colour_fit_save_and_the_terminal_refits(showing, c
     config = load_vision_config(saved)
     assert config.constancy.enabled
     again = tmp_path / "again.toml"
-    assert _vision("calibrate", str(folder / "frames"), "--marks", str(folder / "marks.toml"),
-                   "--out", str(again)) == 0
+    assert (
+        _vision(
+            "calibrate",
+            str(folder / "frames"),
+            "--marks",
+            str(folder / "marks.toml"),
+            "--out",
+            str(again),
+        )
+        == 0
+    )
     assert again.read_text() == (folder / "shown.toml").read_text()
 
 
@@ -68,8 +77,9 @@ def test_show_refuses_bad_requests_and_a_frame_showing_nothing(showing, console)
     assert "'color' is 'pink'" in error(400, json={"color": "pink"})
     assert "a JSON object {color}" in error(400, json={"color": FLOOR, "frame": 0})
     assert "a JSON object {color}" in error(400, json=[FLOOR])
-    assert "application/json" in error(415, content=b"color=floor",
-                                       headers={"content-type": "text/plain"})
+    assert "application/json" in error(
+        415, content=b"color=floor", headers={"content-type": "text/plain"}
+    )
     assert "at most 4096 bytes" in error(413, json={"color": "x" * 5000})
     assert client.post("/calibration/show", json={"color": FLOOR}).status_code == 200
     # the floor again, shown as red: nothing differs from the floor, the frame is not kept
@@ -89,7 +99,9 @@ def test_show_is_bounded_and_guarded_like_the_other_routes(showing, console, mon
     r = _show(core, client, scene, 1, names[1])
     assert r.status_code == 409 and "1 frames grabbed, the most" in r.json()["error"]
     monkeypatch.setattr(calibration_module, "MAX_FRAMES", 40)
-    monkeypatch.setattr(calibration_module, "MAX_MARKS", len(client.get("/calibration").json()["marks"]))
+    monkeypatch.setattr(
+        calibration_module, "MAX_MARKS", len(client.get("/calibration").json()["marks"])
+    )
     r = _show(core, client, scene, 1, names[1])
     assert r.status_code == 409 and "marks, the most" in r.json()["error"]
     monkeypatch.setattr(calibration_module, "MAX_FRAME_PIXELS", 100)
@@ -98,7 +110,8 @@ def test_show_is_bounded_and_guarded_like_the_other_routes(showing, console, mon
     core2, server2 = console_server(tmp_path / "other")
     core2.on_image(scene.message(0))
     with TestClient(server2.asgi, base_url=URL) as other:
-        r = other.post("/calibration/show", json={"color": FLOOR},
-                       headers={"origin": "http://evil.example"})
+        r = other.post(
+            "/calibration/show", json={"color": FLOOR}, headers={"origin": "http://evil.example"}
+        )
         assert r.status_code == 403
         assert other.get("/calibration").json()["frames"] == []

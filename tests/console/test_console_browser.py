@@ -63,11 +63,22 @@ def system(tmp_path_factory):
         procs.python("router", *router_args(port))
         wait_listening(port)
         env = bus_env(port)
-        procs.python("console", "-m", "nad.services.console", "--port", str(web), "--scenario", "task1a", env=env)
+        procs.python(
+            "console",
+            "-m",
+            "nad.services.console",
+            "--port",
+            str(web),
+            "--scenario",
+            "task1a",
+            env=env,
+        )
         procs.python("organization", *ORG, *GOAL_1A, env=env)
         procs.python("vision", "-m", "nad.services.vision", "--sim-time", env=env)
         procs.python("motion", "-m", "nad.services.motion", "--sim-time", env=env)
-        wait_listening(web, timeout_s=30)  # four services importing at once on a loaded host: > 10 s once
+        wait_listening(
+            web, timeout_s=30
+        )  # four services importing at once on a loaded host: > 10 s once
         with BusWatch(port, NET.labels) as watch:
             yield System(procs, port, web, env, watch)
     finally:
@@ -110,10 +121,23 @@ def test_page_follows_the_network_through_task_1a(system, page, tmp_path):
     assert page.locator("#network .neuron").count() == 106
     options = page.locator("#goal-select option").evaluate_all("els => els.map(e => e.value)")
     assert sorted(options) == sorted(NET.goals)
-    wait_until(lambda: "organization" in page.inner_text("#services"), 20, "organization listed as alive")
+    wait_until(
+        lambda: "organization" in page.inner_text("#services"), 20, "organization listed as alive"
+    )
     page.evaluate(RECORD_JS, list(WATCHED))
-    system.start("sim", "-m", "nad.services.sim", "--scenario", "task1a", "--rate", "2", "--duration", "300",
-                 "--wait-for", "organization,vision,motion,console")
+    system.start(
+        "sim",
+        "-m",
+        "nad.services.sim",
+        "--scenario",
+        "task1a",
+        "--rate",
+        "2",
+        "--duration",
+        "300",
+        "--wait-for",
+        "organization,vision,motion,console",
+    )
     watch, seen = system.watch, {label: set() for label in WATCHED}
     wait_until(lambda: watch.latest is not None, 30, "the first org/state")
     camera_seqs, checks, screenshot, overlays = set(), 0, False, 0
@@ -136,12 +160,18 @@ def test_page_follows_the_network_through_task_1a(system, page, tmp_path):
     assert "excited" in seen["iDelivered"], "the goal was not reached on the page"
     _check_what_the_page_drew(page, seen, checks, camera_seqs, overlays)
     # vision's selection fields beside the network: the green target's field got its plot
-    wait_until(lambda: page.locator('#fields figure[data-color="green"] canvas').count() == 1, 5,
-               "the green selection field plotted")
+    wait_until(
+        lambda: page.locator('#fields figure[data-color="green"] canvas').count() == 1,
+        5,
+        "the green selection field plotted",
+    )
     assert "green:" in page.inner_text("#fields")
     assert screenshot and picture.stat().st_size > 50_000
-    wait_until(lambda: page.locator("#goal-status li[data-state=reached]").count() == 1, 3,
-               "the reached goal in the page's org/goal/status")
+    wait_until(
+        lambda: page.locator("#goal-status li[data-state=reached]").count() == 1,
+        3,
+        "the reached goal in the page's org/goal/status",
+    )
 
 
 def _page_at_newest(page, watch, newest: int) -> dict:
@@ -149,8 +179,12 @@ def _page_at_newest(page, watch, newest: int) -> dict:
     t0 = time.monotonic()
     # The page catches up with the newest state (how fast is bench/bench_console.py's to
     # measure; the bound here only has to hold on a loaded shared host).
-    view = wait_until(lambda n=newest: (v := shown(page))["step"] is not None and v["step"] >= n and v,
-                      FOLLOW_S, f"the page showing step {newest} (the newest org/state)", period_s=0.02)
+    view = wait_until(
+        lambda n=newest: (v := shown(page))["step"] is not None and v["step"] >= n and v,
+        FOLLOW_S,
+        f"the page showing step {newest} (the newest org/state)",
+        period_s=0.02,
+    )
     assert time.monotonic() - t0 <= FOLLOW_S
     step = view["step"]
     expected = wait_until(lambda s=step: watch.states_at(s), FOLLOW_S, f"org/state {step}")
@@ -158,7 +192,9 @@ def _page_at_newest(page, watch, newest: int) -> dict:
     return view
 
 
-def _check_what_the_page_drew(page, seen: dict, checks: int, camera_seqs: set, overlays: int) -> None:
+def _check_what_the_page_drew(
+    page, seen: dict, checks: int, camera_seqs: set, overlays: int
+) -> None:
     """Every state the page drew changed as the network's did; the camera image updated, with
     detections drawn on it."""
     shown_states = page.evaluate("() => window.recorded")
@@ -166,8 +202,9 @@ def _check_what_the_page_drew(page, seen: dict, checks: int, camera_seqs: set, o
     # to be drawn however loaded the machine: default is on for ~14 steps (0.3 s at --rate 2)
     # right at the start, which a page that skips stale states may rightly never draw.
     for label in ("doArmUp", "iDelivered"):
-        assert len(set(shown_states[label]) | seen[label]) >= 2, \
+        assert len(set(shown_states[label]) | seen[label]) >= 2, (
             f"{label} shown only as {shown_states[label]} ({checks} checks: {seen[label]})"
+        )
     # doArmUp is excited for about a second; determineGreenTarget only for ~5 steps (0.1 s at
     # --rate 2), which a page that skips stale states may rightly never draw.
     assert "excited" in shown_states["doArmUp"]
@@ -182,27 +219,41 @@ def test_goals_from_the_page(system, page):
     page.select_option("#param-object", "blue")
     page.select_option("#param-ground", "lightyellow")
     page.click("#set-goal")
-    wait_until(lambda: page.get_attribute("#goal-reply", "data-accepted") == "true", 5, "push accepted")
-    status = wait_until(lambda: next((s for s in watch.statuses if s.goal == "push" and s.state == "active"),
-                                     None), 5, "org/goal/status: push active")
+    wait_until(
+        lambda: page.get_attribute("#goal-reply", "data-accepted") == "true", 5, "push accepted"
+    )
+    status = wait_until(
+        lambda: next((s for s in watch.statuses if s.goal == "push" and s.state == "active"), None),
+        5,
+        "org/goal/status: push active",
+    )
     assert status.params == {"object": "blue", "ground": "lightyellow"}
     page.wait_for_selector("#goal-status li[data-goal=push][data-state=active]", timeout=3000)
     # the sequence was reset and starts again: the push goal's first behavior runs after it
-    wait_until(lambda: page.evaluate(
-        f"""() => nadConsole.data.behaviors.intervals.some(
-               b => b.label === 'determineBlueTarget' && b.start >= {status.step})"""),
-        10, "determineBlueTarget started after the reset")
+    wait_until(
+        lambda: page.evaluate(
+            f"""() => nadConsole.data.behaviors.intervals.some(
+               b => b.label === 'determineBlueTarget' && b.start >= {status.step})"""
+        ),
+        10,
+        "determineBlueTarget started after the reset",
+    )
 
     page.evaluate("""() => { const s = document.querySelector('#param-object');
                              s.add(new Option('purple', 'purple')); s.value = 'purple'; }""")
     page.click("#set-goal")
-    wait_until(lambda: page.get_attribute("#goal-reply", "data-accepted") == "false", 5, "purple rejected")
+    wait_until(
+        lambda: page.get_attribute("#goal-reply", "data-accepted") == "false", 5, "purple rejected"
+    )
     expected = OrganizationCore.from_file().request(
-        GoalRequest(action="set", goal="push", params={"object": "purple", "ground": "lightyellow"}))
+        GoalRequest(action="set", goal="push", params={"object": "purple", "ground": "lightyellow"})
+    )
     assert page.inner_text("#goal-reply") == f"rejected: {expected.message}"
 
     page.click("#cancel-goal")
-    wait_until(lambda: page.get_attribute("#goal-reply", "data-accepted") == "true", 5, "cancel accepted")
+    wait_until(
+        lambda: page.get_attribute("#goal-reply", "data-accepted") == "true", 5, "cancel accepted"
+    )
     motor = [i for i, c in enumerate(NET.categories) if c == "motor"]
 
     def at_rest():
@@ -212,8 +263,11 @@ def test_goals_from_the_page(system, page):
     view = wait_until(at_rest, 5, "every motor neuron at rest on the page after cancel")
     assert view["step"] > status.step
     assert all(watch.latest[2][i] <= 0 for i in motor), "a motor neuron is on after cancel"
-    wait_until(lambda: page.inner_text("#active").strip() == "no motor neuron is on", 2,
-               "the active-behaviors panel empty after cancel")
+    wait_until(
+        lambda: page.inner_text("#active").strip() == "no motor neuron is on",
+        2,
+        "the active-behaviors panel empty after cancel",
+    )
 
 
 def banner(page) -> str:
@@ -230,13 +284,19 @@ def test_page_survives_bad_input_and_restarts(system, page):
     page.evaluate("() => { nadConsole.ws.send('junk'); nadConsole.ws.send('{\"type\": 3}'); }")
     system.watch.node.session.put("nad/khepera/org/state", b"{not an org state")
     advancing(page, 5, "states after bad input")
-    wait_until(lambda: "dropped 1" in page.inner_text("#bus-line"), 5, "the dropped message counted")
+    wait_until(
+        lambda: "dropped 1" in page.inner_text("#bus-line"), 5, "the dropped message counted"
+    )
 
     stop_process(system.get("organization"))
-    wait_until(lambda: "service organization is gone" in banner(page), 5, "organization-gone banner")
+    wait_until(
+        lambda: "service organization is gone" in banner(page), 5, "organization-gone banner"
+    )
     assert page.locator("#set-goal").is_disabled()
     system.start("organization-2", *ORG)
-    wait_until(lambda: "organization" not in banner(page), 30, "the banner cleared after the restart")
+    wait_until(
+        lambda: "organization" not in banner(page), 30, "the banner cleared after the restart"
+    )
     advancing(page, 10, "states from the restarted organization")
     assert not page.locator("#set-goal").is_disabled()
 
@@ -249,7 +309,9 @@ def test_page_survives_bad_input_and_restarts(system, page):
 
     stop_process(system.get("console"))
     wait_until(lambda: "console server unreachable" in banner(page), 5, "console-gone banner")
-    system.start("console-2", "-m", "nad.services.console", "--port", str(system.web), "--scenario", "task1a")
+    system.start(
+        "console-2", "-m", "nad.services.console", "--port", str(system.web), "--scenario", "task1a"
+    )
     wait_until(lambda: banner(page) == "", 30, "the page reconnected to the restarted console")
     advancing(page, 10, "states through the restarted console")
     assert page.locator("#network .neuron").count() == 106

@@ -11,8 +11,14 @@ from tests.helpers.procs import REPO
 
 
 def console(*args: str, env: dict | None = None) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "nad.tools.nad", "console", *args], cwd=REPO, timeout=60,
-                          capture_output=True, text=True, env={**os.environ, **(env or {})})
+    return subprocess.run(
+        [sys.executable, "-m", "nad.tools.nad", "console", *args],
+        cwd=REPO,
+        timeout=60,
+        capture_output=True,
+        text=True,
+        env={**os.environ, **(env or {})},
+    )
 
 
 def test_bad_port_is_a_usage_error():
@@ -31,4 +37,6 @@ def test_bad_network_scenario_and_busy_port_name_the_argument(bus):
         busy.listen(1)
         port = busy.getsockname()[1]
         r = console("--port", str(port))
-    assert r.returncode == 2 and f"--port {port}: cannot listen on 127.0.0.1:{port}" in r.stderr, r.stderr
+    assert r.returncode == 2 and f"--port {port}: cannot listen on 127.0.0.1:{port}" in r.stderr, (
+        r.stderr
+    )

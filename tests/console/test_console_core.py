@@ -77,8 +77,12 @@ def test_khepera_description_has_every_neuron_row_coupling_and_goal(khepera):
     kinds = {c["kind"] for c in d["couplings"]}
     assert kinds == {"A", "H", "gamma", "M"}
     # row = receiver: doArmUp's AND input handsSpread is an edge handsSpread -> doArmUp
-    assert {"from": net.index["handsSpread"], "to": net.index["doArmUp"], "kind": "A", "w": 0.25} \
-        in d["couplings"]
+    assert {
+        "from": net.index["handsSpread"],
+        "to": net.index["doArmUp"],
+        "kind": "A",
+        "w": 0.25,
+    } in d["couplings"]
     assert sorted(g["name"] for g in d["goals"]) == sorted(net.goals)
     deliver = next(g for g in d["goals"] if g["name"] == "deliver")
     assert [p["name"] for p in deliver["params"]] == ["object", "ground"]
@@ -91,11 +95,29 @@ def test_any_network_file_is_described():
         "network": {"name": "tiny"},
         "neuron": [
             {"number": 0, "label": "see", "category": "perceptual"},
-            {"number": 1, "label": "go", "category": "motor", "self": 0.25, "and": {"see": 0.25},
-             "inhibited_by": {"done": 0.5}},
-            {"number": 2, "label": "done", "category": "success", "self": 0.75, "and": {"go": 0.25}},
-            {"number": 3, "label": "iDone", "category": "intention", "self": 0.75,
-             "and": {"done": 0.25}, "goal_source": 0.75},
+            {
+                "number": 1,
+                "label": "go",
+                "category": "motor",
+                "self": 0.25,
+                "and": {"see": 0.25},
+                "inhibited_by": {"done": 0.5},
+            },
+            {
+                "number": 2,
+                "label": "done",
+                "category": "success",
+                "self": 0.75,
+                "and": {"go": 0.25},
+            },
+            {
+                "number": 3,
+                "label": "iDone",
+                "category": "intention",
+                "self": 0.75,
+                "and": {"done": 0.25},
+                "goal_source": 0.75,
+            },
         ],
         "goal": {"finish": {"intention": "iDone"}},
     }
@@ -123,16 +145,25 @@ def test_gantt_intervals_and_goal_marks():
     core, cursor = ConsoleCore({"n": 0, "sha256": "", "path": "x"}, clock=Clock()), Cursor()
 
     def beh(step, *labels):
-        core.on_behaviors(Behaviors(header=hdr(step), step=step,
-                                    active=[ActiveBehavior(60 + ord(lbl[0]), lbl, 0.3) for lbl in labels]))
+        core.on_behaviors(
+            Behaviors(
+                header=hdr(step),
+                step=step,
+                active=[ActiveBehavior(60 + ord(lbl[0]), lbl, 0.3) for lbl in labels],
+            )
+        )
 
     beh(1, "a")
     beh(2, "a", "b")
     beh(3, "b")
-    core.on_goal_status(GoalStatus(header=hdr(3), goal="push", params={"object": "blue"},
-                                   state="active", step=3))
+    core.on_goal_status(
+        GoalStatus(header=hdr(3), goal="push", params={"object": "blue"}, state="active", step=3)
+    )
     b = core.frame(cursor)["behaviors"]
-    assert [(x["label"], x["start"], x["end"]) for x in b["intervals"]] == [("a", 1, 3), ("b", 2, None)]
+    assert [(x["label"], x["start"], x["end"]) for x in b["intervals"]] == [
+        ("a", 1, 3),
+        ("b", 2, None),
+    ]
     assert b["marks"] == [{"step": 3, "goal": "push", "state": "active"}]
     beh(0)  # steps went backwards: a new organization, a new sequence
     assert core.frame(cursor)["behaviors"]["intervals"] == []
@@ -148,8 +179,9 @@ def test_trail_is_sent_in_pieces_and_truth_wins_over_odometry():
     core.on_odometry(Odometry(header=hdr(3), left=0, right=0, x=0.05, y=0.0, theta=0.0))
     w = core.frame(cursor)["world"]
     assert (w["trail_start"], w["trail"]) == (3, [(0.05, 0.0)])
-    truth = SimTruth(header=hdr(4), tick=4, robot=Pose2D(0.2, 0.25, 0.0), arm=1.0, opening=1.0,
-                     bricks=[])
+    truth = SimTruth(
+        header=hdr(4), tick=4, robot=Pose2D(0.2, 0.25, 0.0), arm=1.0, opening=1.0, bricks=[]
+    )
     core.on_truth(truth)
     w = core.frame(cursor)["world"]
     assert w["source"] == "truth" and w["trail_start"] == 0 and w["trail"] == [(0.2, 0.25)]
@@ -191,7 +223,9 @@ def test_banners_name_the_bus_the_gone_service_the_bridge_and_a_foreign_network(
     texts = [b["text"] for b in core.banners()]
     assert texts == ["bus unreachable: no router at tcp/127.0.0.1:7447 for 0 s; reconnecting"]
     core.on_bus(True)
-    core.on_bridge(BridgeStatus(header=hdr(), state="degraded", port="/dev/ttyUSB0", message="3 timeouts"))
+    core.on_bridge(
+        BridgeStatus(header=hdr(), state="degraded", port="/dev/ttyUSB0", message="3 timeouts")
+    )
     core.on_state(state(1, [0.0] * 106, [0.0] * 106, network="f" * 64))
     texts = " | ".join(b["text"] for b in core.banners())
     assert "bridge degraded on /dev/ttyUSB0: 3 timeouts" in texts
@@ -204,22 +238,50 @@ def _image(w=16, h=12) -> CameraImage:
     px = np.zeros((h, w, 3), np.uint8)
     px[:, : w // 2] = (0, 0, 255)  # left half red (BGR)
     cam = CameraModel.from_fov(w, h, hfov=1.0, vfov=0.8, cam_height=0.06, tilt=0.5)
-    return CameraImage(header=hdr(), timestamp=Time(0, 0), frame_id="cam", width=w, height=h,
-                       encoding="bgr8", step=w * 3, data=px.tobytes(), camera=cam)
+    return CameraImage(
+        header=hdr(),
+        timestamp=Time(0, 0),
+        frame_id="cam",
+        width=w,
+        height=h,
+        encoding="bgr8",
+        step=w * 3,
+        data=px.tobytes(),
+        camera=cam,
+    )
 
 
 def test_camera_jpeg_and_detection_overlay():
     img = _image()
-    decoded = cv2.imdecode(np.frombuffer(base64.b64decode(jpeg_b64(img)), np.uint8), cv2.IMREAD_COLOR)
+    decoded = cv2.imdecode(
+        np.frombuffer(base64.b64decode(jpeg_b64(img)), np.uint8), cv2.IMREAD_COLOR
+    )
     assert decoded.shape == (12, 16, 3) and decoded[6, 2, 2] > 200 and decoded[6, 13, 2] < 60
-    short = CameraImage(**{**{f: getattr(img, f) for f in img.__struct_fields__}, "data": b"\0" * 10})
+    short = CameraImage(
+        **{**{f: getattr(img, f) for f in img.__struct_fields__}, "data": b"\0" * 10}
+    )
     assert jpeg_b64(short) is None  # a frame whose data does not fit its size is not drawn
-    det = Detections(header=hdr(), image_stamp=0, detections=[
-        Detection(color="red", kind="object", visible=True, angle=0.0, distance=0.2, area=0.25,
-                  bottom_row=9, role="target"),
-        Detection(color="blue", kind="object", visible=False)])
+    det = Detections(
+        header=hdr(),
+        image_stamp=0,
+        detections=[
+            Detection(
+                color="red",
+                kind="object",
+                visible=True,
+                angle=0.0,
+                distance=0.2,
+                area=0.25,
+                bottom_row=9,
+                role="target",
+            ),
+            Detection(color="blue", kind="object", visible=False),
+        ],
+    )
     [red] = overlay(det, img)
-    assert red["x"] == pytest.approx(img.camera.cx) and red["bottom"] == 9 and red["role"] == "target"
+    assert (
+        red["x"] == pytest.approx(img.camera.cx) and red["bottom"] == 9 and red["role"] == "target"
+    )
     assert red["size"] == pytest.approx((0.25 * 16 * 12) ** 0.5, abs=0.1)
 
 
@@ -248,9 +310,13 @@ def test_bad_page_messages_are_dropped_and_counted(khepera):
     replies = {r["id"]: r for r in sent}
     assert not replies[1]["accepted"] and "bad goal request" in replies[1]["message"]
     # without a live organization the console refuses, with the reason the page shows
-    assert replies[2] == {"type": "goal_reply", "id": 2, "accepted": False,
-                          "request": {"action": "cancel", "goal": None, "params": None},
-                          "message": "no organization service is alive: goals cannot be set"}
+    assert replies[2] == {
+        "type": "goal_reply",
+        "id": 2,
+        "accepted": False,
+        "request": {"action": "cancel", "goal": None, "params": None},
+        "message": "no organization service is alive: goals cannot be set",
+    }
 
 
 def test_selection_fields_reach_the_page_as_sent():
@@ -258,14 +324,29 @@ def test_selection_fields_reach_the_page_as_sent():
 
     core, cursor = ConsoleCore({"n": 0}), Cursor()
     core.frame(cursor)
-    msg = NeuralFields(header=hdr(), image_stamp=7, first_angle=0.51, step=-0.0175, fields=[
-        NeuralField(color="red", activation=[-1.0, 0.5, -1.0], input=[0.0, 2.0, 0.0], peak=1,
-                    held=True)])
+    msg = NeuralFields(
+        header=hdr(),
+        image_stamp=7,
+        first_angle=0.51,
+        step=-0.0175,
+        fields=[
+            NeuralField(
+                color="red", activation=[-1.0, 0.5, -1.0], input=[0.0, 2.0, 0.0], peak=1, held=True
+            )
+        ],
+    )
     core.on_fields(msg)
     out = core.frame(cursor)
     assert out is not None and set(out) == {"fields"}
     f = out["fields"]
     assert f["stamp"] == 7 and f["first_angle"] == 0.51 and f["threshold"] == 0.0
-    assert f["fields"] == [{"color": "red", "activation": [-1.0, 0.5, -1.0],
-                            "input": [0.0, 2.0, 0.0], "peak": 1, "held": True}]
+    assert f["fields"] == [
+        {
+            "color": "red",
+            "activation": [-1.0, 0.5, -1.0],
+            "input": [0.0, 2.0, 0.0],
+            "peak": 1,
+            "held": True,
+        }
+    ]
     assert core.frame(cursor) is None  # nothing new

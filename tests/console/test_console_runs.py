@@ -24,16 +24,35 @@ def test_nad_run_with_console_in_lockstep(procs, tmp_path):
     # the browser first: a lockstep run takes a few seconds, less than a browser takes to start
     with browser() as b:
         page = b.new_page(viewport={"width": 1280, "height": 800})
-        run = procs.python("run", "-m", "nad.tools.nad", "run", "--scenario", "task1a", "--no-plots",
-                           "--console", str(web), "--port", str(port), "--out", str(tmp_path / "run"))
+        run = procs.python(
+            "run",
+            "-m",
+            "nad.tools.nad",
+            "run",
+            "--scenario",
+            "task1a",
+            "--no-plots",
+            "--console",
+            str(web),
+            "--port",
+            str(port),
+            "--out",
+            str(tmp_path / "run"),
+        )
         wait_listening(port, timeout_s=30)
         with BusWatch(port, NET.labels) as watch:
             wait_listening(web, timeout_s=30)
             page.goto(f"http://127.0.0.1:{web}/")
-            page.wait_for_selector("#network .neuron")  # drawn by the page's script once it has the network
+            page.wait_for_selector(
+                "#network .neuron"
+            )  # drawn by the page's script once it has the network
             assert page.locator("#network .neuron").count() == 106
-            folder = page.evaluate("async () => (await (await fetch('/calibration')).json()).folder")
-            assert folder == str((tmp_path / "run" / "calibration").resolve())  # under the run folder
+            folder = page.evaluate(
+                "async () => (await (await fetch('/calibration')).json()).folder"
+            )
+            assert folder == str(
+                (tmp_path / "run" / "calibration").resolve()
+            )  # under the run folder
             # lockstep runs at ~100 steps/s here; the page keeps up and sees the goal reached. The run
             # may be nearly over by the time the page is up, so only a few comparisons are guaranteed.
             reached, samples = "#goal-status li[data-goal=deliver][data-state=reached]", 0
@@ -44,7 +63,9 @@ def test_nad_run_with_console_in_lockstep(procs, tmp_path):
                 # measure; the bound here only has to hold on a loaded shared host)
                 behind = watch.step_at(now - LAG_S)
                 if step is not None and behind is not None:
-                    assert step >= behind, f"the page shows step {step}, the bus had {behind} {LAG_S} s ago"
+                    assert step >= behind, (
+                        f"the page shows step {step}, the bus had {behind} {LAG_S} s ago"
+                    )
                     samples += 1
                 time.sleep(0.05)
             page.wait_for_selector(reached, timeout=1000)
@@ -60,16 +81,30 @@ def test_replay_shows_the_recording_with_goal_controls_disabled(procs):
     procs.python("router", *router_args(port))
     wait_listening(port)
     env = bus_env(port)
-    procs.python("console", "-m", "nad.services.console", "--port", str(web), "--scenario", "task1a", env=env)
+    procs.python(
+        "console", "-m", "nad.services.console", "--port", str(web), "--scenario", "task1a", env=env
+    )
     wait_listening(web, timeout_s=20)
     with browser() as b:
         page = b.new_page(viewport={"width": 1280, "height": 800})
         page.goto(f"http://127.0.0.1:{web}/")
         page.wait_for_selector("#network .neuron")
-        procs.python("replay", "-m", "nad.tools.nad", "replay", str(REPO / "tests/data/task1a.mcap"),
-                     "--rate", "3", "--delay", "0.2", env=env)
+        procs.python(
+            "replay",
+            "-m",
+            "nad.tools.nad",
+            "replay",
+            str(REPO / "tests/data/task1a.mcap"),
+            "--rate",
+            "3",
+            "--delay",
+            "0.2",
+            env=env,
+        )
         wait_until(lambda: page.inner_text("#mode") == "REPLAY", 20, "the page in replay mode")
-        assert page.locator("#set-goal").is_disabled() and page.locator("#cancel-goal").is_disabled()
+        assert (
+            page.locator("#set-goal").is_disabled() and page.locator("#cancel-goal").is_disabled()
+        )
         assert "goal controls are disabled" in page.inner_text("#goal-note")
         seqs = {page.get_attribute("#camera", "data-seq")}
         t0 = time.monotonic()
@@ -77,7 +112,9 @@ def test_replay_shows_the_recording_with_goal_controls_disabled(procs):
             seqs.add(page.get_attribute("#camera", "data-seq"))
             time.sleep(0.1)
         assert len(seqs) >= 3, "the recorded camera does not play"
-        page.wait_for_selector("#goal-status li[data-goal=deliver][data-state=reached]", timeout=20_000)
+        page.wait_for_selector(
+            "#goal-status li[data-goal=deliver][data-state=reached]", timeout=20_000
+        )
         view = page.evaluate(SHOWN_JS)
         assert view["states"]["iDelivered"] == "excited"
 
@@ -87,15 +124,31 @@ def _publish_foreign_states(node, page) -> None:
     hash): the page says each."""
     pub = node.publisher("org/state", source="organization")
     for step in range(30):  # the Khepera network's states on the tiny page
-        pub.publish(OrgState(header=UNSTAMPED, step=step, u=[0.1] * 106, m=[0.0] * 106, network="0" * 64))
+        pub.publish(
+            OrgState(header=UNSTAMPED, step=step, u=[0.1] * 106, m=[0.0] * 106, network="0" * 64)
+        )
         time.sleep(0.02)
-    wait_until(lambda: "org/state has 106 neurons" in page.inner_text("#banners"), 5,
-               "the network-mismatch banner")
+    wait_until(
+        lambda: "org/state has 106 neurons" in page.inner_text("#banners"),
+        5,
+        "the network-mismatch banner",
+    )
     for step in range(30, 40):
-        pub.publish(OrgState(header=UNSTAMPED, step=step, u=[0.1, -0.5, -0.5, -0.5], m=[0.0, 0.2, 0.0, 0.0], network="0" * 64))
+        pub.publish(
+            OrgState(
+                header=UNSTAMPED,
+                step=step,
+                u=[0.1, -0.5, -0.5, -0.5],
+                m=[0.0, 0.2, 0.0, 0.0],
+                network="0" * 64,
+            )
+        )
         time.sleep(0.02)
-    wait_until(lambda: "from network 000000000000" in page.inner_text("#banners"), 5,
-               "the network-hash banner")
+    wait_until(
+        lambda: "from network 000000000000" in page.inner_text("#banners"),
+        5,
+        "the network-hash banner",
+    )
 
 
 def test_any_network_file_and_a_foreign_org_state(procs):
@@ -103,11 +156,23 @@ def test_any_network_file_and_a_foreign_org_state(procs):
     port, web = free_port(), free_port()
     procs.python("router", *router_args(port))
     wait_listening(port)
-    procs.python("console", "-m", "nad.services.console", "--port", str(web), "--network", str(net),
-                 env=bus_env(port))
+    procs.python(
+        "console",
+        "-m",
+        "nad.services.console",
+        "--port",
+        str(web),
+        "--network",
+        str(net),
+        env=bus_env(port),
+    )
     wait_listening(web, timeout_s=20)
-    with browser() as b, Node("fake-org", settings=BusSettings(connect=(f"tcp/127.0.0.1:{port}",)),
-                              alive=False) as node:
+    with (
+        browser() as b,
+        Node(
+            "fake-org", settings=BusSettings(connect=(f"tcp/127.0.0.1:{port}",)), alive=False
+        ) as node,
+    ):
         page = b.new_page(viewport={"width": 1280, "height": 800})
         page.goto(f"http://127.0.0.1:{web}/")
         page.wait_for_selector("#network .neuron")
@@ -116,7 +181,12 @@ def test_any_network_file_and_a_foreign_org_state(procs):
         assert page.inner_text("#network-name") == "network tiny (4 neurons)"
         _publish_foreign_states(node, page)
         states = page.evaluate(SHOWN_JS)["states"]
-        assert states == {"see": "excited", "go": "motivated", "done": "inactive", "iDone": "inactive"}
+        assert states == {
+            "see": "excited",
+            "go": "motivated",
+            "done": "inactive",
+            "iDone": "inactive",
+        }
 
 
 def test_only_the_consoles_own_page_may_connect(procs):

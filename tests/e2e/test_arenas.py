@@ -23,11 +23,19 @@ NEAR_WALLS = ["push_from_corner", "push_along_wall", "push_along_patch_edge"]
 # test -> the run_one calls it judges (scenario, goal), each computed ahead in a process of its
 # own (an in-process run is deterministic: the same wherever it runs)
 RUNS = {
-    "test_push_with_a_sharp_turn_to_the_ground_keeps_or_reacquires_the_brick": [("push_sharp_turn", "push")],
+    "test_push_with_a_sharp_turn_to_the_ground_keeps_or_reacquires_the_brick": [
+        ("push_sharp_turn", "push")
+    ],
     "test_a_target_hidden_behind_a_box_is_found_and_delivered": [("target_behind_box", "deliver")],
-    "test_pick_with_the_brick_at_the_grasp_point_grasps_it_without_an_approach": [("pick_at_gripper", "pick")],
-    "test_an_unreachable_target_ends_as_a_reported_failure_with_a_reason": [("target_walled_in", "deliver")],
-    "test_the_papers_tasks_still_reach_their_goals": [(s, "push" if s == "task2a" else "deliver") for s in PAPERS],
+    "test_pick_with_the_brick_at_the_grasp_point_grasps_it_without_an_approach": [
+        ("pick_at_gripper", "pick")
+    ],
+    "test_an_unreachable_target_ends_as_a_reported_failure_with_a_reason": [
+        ("target_walled_in", "deliver")
+    ],
+    "test_the_papers_tasks_still_reach_their_goals": [
+        (s, "push" if s == "task2a" else "deliver") for s in PAPERS
+    ],
     "test_a_brick_pushed_near_walls_still_reaches_the_ground": [(n, "push") for n in NEAR_WALLS],
 }
 
@@ -47,10 +55,12 @@ def queue_ahead(runs, items) -> None:
 @pytest.fixture
 def result(lockstep_run):
     """``result(name, goal)``: ``run_one`` of that scenario, computed ahead (or now)."""
+
     def get(name: str, goal: str):
         key = ("run_one", name, goal)
         lockstep_run.call(key, run_one, _scenario(name), goal)
         return lockstep_run.result(key)
+
     return get
 
 
@@ -65,8 +75,10 @@ def test_a_target_hidden_behind_a_box_is_found_and_delivered(result):
     # At the start the camera does not see the target: the box is in the way.
     system = InProcessSystem(str(scenario), "deliver", scenario_params(scenario))
     seen = []
-    system.subscribe("vision/detections", lambda m, _k: seen.append(
-        any(d.visible and d.role == "target" for d in m.detections)))
+    system.subscribe(
+        "vision/detections",
+        lambda m, _k: seen.append(any(d.visible and d.role == "target" for d in m.detections)),
+    )
     for _ in range(60):
         system.step()
     assert seen and not any(seen[:10])

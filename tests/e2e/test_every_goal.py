@@ -5,15 +5,20 @@ from __future__ import annotations
 import pytest
 
 GOALS = [
-    ["grasp", "--object", "green"], ["pick", "--object", "green"],
+    ["grasp", "--object", "green"],
+    ["pick", "--object", "green"],
     ["put", "--object", "green", "--ground", "lightblue"],
     ["deposit", "--object", "green", "--ground", "lightblue"],
-    ["find_target", "--object", "green"], ["approach_target", "--object", "green"],
+    ["find_target", "--object", "green"],
+    ["approach_target", "--object", "green"],
     ["find_ground", "--object", "green", "--ground", "lightblue"],
     ["approach_ground", "--object", "green", "--ground", "lightblue"],
-    ["raise_arm"], ["lower_arm"], ["determine_target", "--object", "red"],
+    ["raise_arm"],
+    ["lower_arm"],
+    ["determine_target", "--object", "red"],
     ["determine_ground", "--ground", "lightgreen"],
-    ["open_gripper", "--object", "green", "--ground", "lightblue"], ["close_gripper", "--object", "green"],
+    ["open_gripper", "--object", "green", "--ground", "lightblue"],
+    ["close_gripper", "--object", "green"],
 ]
 
 

@@ -20,9 +20,21 @@ LOCKSTEP = "--lockstep"
 def _start_services(procs, recording):
     """Recorder and the lockstep organization (delivering blue to lightyellow), vision and
     motion; the recorder's process."""
-    recorder = procs.python("recorder", "-m", "nad.services.recorder", "-o", str(recording), "--no-progress")
-    procs.python("organization", "-m", "nad.services.organization", LOCKSTEP, "--goal", "deliver",
-                 "--goal-param", "object=blue", "--goal-param", "ground=lightyellow")
+    recorder = procs.python(
+        "recorder", "-m", "nad.services.recorder", "-o", str(recording), "--no-progress"
+    )
+    procs.python(
+        "organization",
+        "-m",
+        "nad.services.organization",
+        LOCKSTEP,
+        "--goal",
+        "deliver",
+        "--goal-param",
+        "object=blue",
+        "--goal-param",
+        "ground=lightyellow",
+    )
     procs.python("vision", "-m", "nad.services.vision", LOCKSTEP)
     procs.python("motion", "-m", "nad.services.motion", LOCKSTEP)
     return recorder
@@ -33,6 +45,7 @@ def test_goal_changed_mid_sequence_ends_in_the_new_goal(bus, procs, tmp_path):
     recorder = _start_services(procs, recording)
     statuses, truth, changed, securing = [], [], [], []
     with Node("console") as node:
+
         def on_behaviors(msg, _key):
             securing[:] = [any(a.label == "secureTarget" for a in msg.active)]
 
@@ -41,18 +54,36 @@ def test_goal_changed_mid_sequence_ends_in_the_new_goal(bus, procs, tmp_path):
             # Change the goal with the grasped brick half-way up: neither arm percept holds.
             if not changed and securing == [True] and 0.3 < msg.arm < 0.7:
                 changed.append(msg.arm)
-                reply = node.request("org/goal", GoalRequest(
-                    action="set", goal="push", params={"object": "blue", "ground": "lightyellow"}))
+                reply = node.request(
+                    "org/goal",
+                    GoalRequest(
+                        action="set",
+                        goal="push",
+                        params={"object": "blue", "ground": "lightyellow"},
+                    ),
+                )
                 assert reply.accepted, reply.message
 
         node.subscribe("org/behaviors", on_behaviors)
         node.subscribe("org/goal/status", lambda m, _k: statuses.append(m))
         node.subscribe("sim/truth", on_truth)
         node.announce()
-        procs.python("sim", "-m", "nad.services.sim", "--scenario", "task2b", LOCKSTEP, "--duration", "120",
-                     "--wait-for", "organization,vision,motion,recorder,console")
+        procs.python(
+            "sim",
+            "-m",
+            "nad.services.sim",
+            "--scenario",
+            "task2b",
+            LOCKSTEP,
+            "--duration",
+            "120",
+            "--wait-for",
+            "organization,vision,motion,recorder,console",
+        )
         deadline = time.monotonic() + 60
-        while time.monotonic() < deadline and not any(s.goal == "push" and s.state == "reached" for s in statuses):
+        while time.monotonic() < deadline and not any(
+            s.goal == "push" and s.state == "reached" for s in statuses
+        ):
             node.poll(0.05)
         node.poll(0.5)
     assert changed, "the arm was never half-way up while securing the brick"

@@ -22,7 +22,17 @@ from nad.services.runtime import BusSettings, Node
 from tests.helpers.procs import REPO, ProcessGroup, free_port, wait_listening
 
 COMPARED_RUNS = True  # two duo runs compared: after every other module, alone (tests/conftest.py)
-RUN = [sys.executable, "-m", "nad.tools.nad", "run", "--scenario", "duo", "--timeout", "90", "--no-plots"]
+RUN = [
+    sys.executable,
+    "-m",
+    "nad.tools.nad",
+    "run",
+    "--scenario",
+    "duo",
+    "--timeout",
+    "90",
+    "--no-plots",
+]
 TASKS = {"r1": ("green", "lightblue"), "r2": ("blue", "lightyellow")}
 
 
@@ -46,14 +56,35 @@ def duo(tmp_path_factory, lockstep_run):
 def _duo(out: Path) -> tuple:
     port = free_port()
     with open(out / "run.out", "wb") as stdout:
-        run = subprocess.Popen([*RUN, "--out", str(out / "run"), "--port", str(port)], stdout=stdout,
-                               stderr=subprocess.STDOUT, cwd=REPO)
+        run = subprocess.Popen(
+            [*RUN, "--out", str(out / "run"), "--port", str(port)],
+            stdout=stdout,
+            stderr=subprocess.STDOUT,
+            cwd=REPO,
+        )
     try:
         wait_listening(port, 30)
         echo = subprocess.run(
-            [sys.executable, "-m", "nad.tools.nad", "echo", "--robot", "r2", "org/behaviors", "--count", "40",
-             "--timeout", "60", "--connect", f"tcp/127.0.0.1:{port}"],
-            capture_output=True, text=True, cwd=REPO, timeout=120)
+            [
+                sys.executable,
+                "-m",
+                "nad.tools.nad",
+                "echo",
+                "--robot",
+                "r2",
+                "org/behaviors",
+                "--count",
+                "40",
+                "--timeout",
+                "60",
+                "--connect",
+                f"tcp/127.0.0.1:{port}",
+            ],
+            capture_output=True,
+            text=True,
+            cwd=REPO,
+            timeout=120,
+        )
         run.wait(timeout=300)
     finally:
         if run.poll() is None:
@@ -72,7 +103,9 @@ def test_two_robots_deliver_two_bricks_to_two_patches_at_once(duo):
         reached[name] = int(found.group(1))
         assert f"deliver: yes, {obj} inside {ground}" in stdout
     # at the same time: both goals are set at step 0 and each robot is done before the other's half-time
-    assert all(f"     0     0.00  deliver(ground={g}, object={o})" in stdout for o, g in TASKS.values())
+    assert all(
+        f"     0     0.00  deliver(ground={g}, object={o})" in stdout for o, g in TASKS.values()
+    )
     assert max(reached.values()) < 2 * min(reached.values())
 
     truths = _last_truths(out)
@@ -93,14 +126,24 @@ def test_nad_echo_with_robot_r2_hears_only_r2(duo):
 
 
 def _streams(out) -> list[tuple[int, str, str]]:
-    return sorted((json.loads(m.payload)["header"]["stamp"], m.key,
-                   json.dumps({k: v for k, v in json.loads(m.payload).items() if k != "header"}, sort_keys=True))
-                  for m in open_recording(out / "run.mcap") if m.key.endswith(("sim/truth", "org/behaviors", "cmd/wheels")))
+    return sorted(
+        (
+            json.loads(m.payload)["header"]["stamp"],
+            m.key,
+            json.dumps(
+                {k: v for k, v in json.loads(m.payload).items() if k != "header"}, sort_keys=True
+            ),
+        )
+        for m in open_recording(out / "run.mcap")
+        if m.key.endswith(("sim/truth", "org/behaviors", "cmd/wheels"))
+    )
 
 
 def test_two_lockstep_runs_of_two_robots_are_identical(duo, tmp_path, nothing_beside):
     """A second run (no one listening this time) computes the same as the first."""
-    r = subprocess.run([*RUN, "--out", str(tmp_path / "b")], capture_output=True, text=True, cwd=REPO, timeout=300)
+    r = subprocess.run(
+        [*RUN, "--out", str(tmp_path / "b")], capture_output=True, text=True, cwd=REPO, timeout=300
+    )
     assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
     runs = [_streams(duo[3]), _streams(tmp_path / "b")]
     assert {key.split("/")[1] for _, key, _ in runs[0]} == {"r1", "r2"}
@@ -113,18 +156,51 @@ def test_two_lockstep_runs_of_two_robots_are_identical(duo, tmp_path, nothing_be
 
 
 def test_nad_goal_with_robot_reaches_that_robots_organization_only(procs, router):
-    procs.python("org-r2", "-m", "nad.services.organization", "--robot", "r2", "--connect",
-                 f"tcp/127.0.0.1:{router}", "--log-level", "warning")
+    procs.python(
+        "org-r2",
+        "-m",
+        "nad.services.organization",
+        "--robot",
+        "r2",
+        "--connect",
+        f"tcp/127.0.0.1:{router}",
+        "--log-level",
+        "warning",
+    )
 
     def goal(robot: str) -> subprocess.CompletedProcess:
         return subprocess.run(
-            [sys.executable, "-m", "nad.tools.nad", "goal", "--robot", robot, "deliver", "--object", "blue",
-             "--ground", "lightyellow", "--timeout", "1", "--connect", f"tcp/127.0.0.1:{router}"],
-            capture_output=True, text=True, cwd=REPO, timeout=60)
+            [
+                sys.executable,
+                "-m",
+                "nad.tools.nad",
+                "goal",
+                "--robot",
+                robot,
+                "deliver",
+                "--object",
+                "blue",
+                "--ground",
+                "lightyellow",
+                "--timeout",
+                "1",
+                "--connect",
+                f"tcp/127.0.0.1:{router}",
+            ],
+            capture_output=True,
+            text=True,
+            cwd=REPO,
+            timeout=60,
+        )
 
     # up and answering: its token is declared after its queryable
-    with Node("probe", robot="r2", settings=BusSettings(connect=(f"tcp/127.0.0.1:{router}",)), alive=False,
-              bus_log=False) as node:
+    with Node(
+        "probe",
+        robot="r2",
+        settings=BusSettings(connect=(f"tcp/127.0.0.1:{router}",)),
+        alive=False,
+        bus_log=False,
+    ) as node:
         assert not node.wait_for(["organization"], timeout_s=30), procs.errors("org-r2")[-2000:]
     r2 = goal("r2")
     assert r2.returncode == 0 and r2.stdout.startswith("accepted"), r2.stdout + r2.stderr
@@ -157,8 +233,13 @@ def _killed_organization(folder: Path, started: list) -> tuple[int, str, str]:
         started.append(run)
         wait_listening(port, 30)
         step = [0]
-        with Node("probe", robot="r2", settings=BusSettings(connect=(f"tcp/127.0.0.1:{port}",)), alive=False,
-                  bus_log=False) as node:
+        with Node(
+            "probe",
+            robot="r2",
+            settings=BusSettings(connect=(f"tcp/127.0.0.1:{port}",)),
+            alive=False,
+            bus_log=False,
+        ) as node:
             node.subscribe("org/behaviors", lambda m, _k: step.__setitem__(0, m.step))
             deadline = time.monotonic() + 60
             while time.monotonic() < deadline and step[0] < 120:
@@ -182,11 +263,19 @@ KILLED = "test_a_killed_organization_of_one_robot_is_restarted_and_both_goals_ar
 
 
 @pytest.mark.timeout(400)
-def test_a_killed_organization_of_one_robot_is_restarted_and_both_goals_are_still_reached(lockstep_run):
+def test_a_killed_organization_of_one_robot_is_restarted_and_both_goals_are_still_reached(
+    lockstep_run,
+):
     rc, stdout, stderr = lockstep_run.result(("duo", "killed organization"), _killed_organization)
     assert rc == 0, stdout[-3000:] + stderr[-2000:]
     assert "organization-r2 killed by SIGKILL near step" in stderr
     assert "restarted organization given its goal again: deliver" in stderr
     assert "r1: goal deliver reached" in stdout and "r2: goal deliver reached" in stdout
-    assert "deliver: yes, green inside lightblue" in stdout and "deliver: yes, blue inside lightyellow" in stdout
-    assert "organization restarted 1x" in stdout.split("goals of robot r2", 1)[1].split("outcome", 1)[0]
+    assert (
+        "deliver: yes, green inside lightblue" in stdout
+        and "deliver: yes, blue inside lightyellow" in stdout
+    )
+    assert (
+        "organization restarted 1x"
+        in stdout.split("goals of robot r2", 1)[1].split("outcome", 1)[0]
+    )

@@ -14,14 +14,33 @@ from nad.services.recorder.reader import open_recording
 from tests.helpers.procs import REPO
 from tests.helpers.runs import WEBCAM_2A
 
-COMPARED_RUNS = True  # two webcam runs compared: after every other module, alone (tests/conftest.py)
+COMPARED_RUNS = (
+    True  # two webcam runs compared: after every other module, alone (tests/conftest.py)
+)
 KEPT = ("sim/truth", "org/behaviors", "cmd/wheels", "vision/detections", "sensors/proximity")
 
 
 def _nad_run(out, *extra: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "nad.tools.nad", "run", "--scenario", "task2a", "--no-plots",
-                           "--timeout", "30", "--out", str(out), *extra],
-                          capture_output=True, text=True, cwd=REPO, timeout=200)
+    return subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "nad.tools.nad",
+            "run",
+            "--scenario",
+            "task2a",
+            "--no-plots",
+            "--timeout",
+            "30",
+            "--out",
+            str(out),
+            *extra,
+        ],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        timeout=200,
+    )
 
 
 @pytest.mark.timeout(300)
@@ -33,9 +52,17 @@ def test_two_lockstep_runs_under_the_webcam_profile_are_identical(lockstep_run):
         r = run.proc
         assert r.returncode in (0, 1), r.stdout[-2000:] + r.stderr[-2000:]
         msgs = list(open_recording(run.out / "run.mcap"))
-        runs.append(sorted((json.loads(m.payload)["header"]["stamp"], m.key,
-                            json.dumps({k: v for k, v in json.loads(m.payload).items() if k != "header"}))
-                           for m in msgs if m.key.endswith(KEPT)))
+        runs.append(
+            sorted(
+                (
+                    json.loads(m.payload)["header"]["stamp"],
+                    m.key,
+                    json.dumps({k: v for k, v in json.loads(m.payload).items() if k != "header"}),
+                )
+                for m in msgs
+                if m.key.endswith(KEPT)
+            )
+        )
         frames.append([(m.log_time, m.payload) for m in msgs if m.key.endswith("camera/image")])
     # every tick before the last one both recorded (the tick in flight when nad run stops the
     # clock may or may not reach the recording)

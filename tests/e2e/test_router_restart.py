@@ -50,8 +50,21 @@ def _router_outage(folder: Path, started: list) -> Outage:
             node.subscribe("org/goal/status", lambda m, _k: statuses.append(m))
             node.subscribe("sim/truth", lambda m, _k: truth.append(m))
             node.announce()
-            sim = procs.python("sim", "-m", "nad.services.sim", "--scenario", "task1a", "--rate", "1", "--duration",
-                               "120", "--until-goal", "--wait-for", "organization,vision,motion,watch", env=env)
+            sim = procs.python(
+                "sim",
+                "-m",
+                "nad.services.sim",
+                "--scenario",
+                "task1a",
+                "--rate",
+                "1",
+                "--duration",
+                "120",
+                "--until-goal",
+                "--wait-for",
+                "organization,vision,motion,watch",
+                env=env,
+            )
             started.append(sim)
             deadline = time.monotonic() + 60
             while time.monotonic() < deadline and (not truth or truth[-1].tick < 150):
@@ -84,8 +97,18 @@ def test_services_survive_a_router_restart_and_reach_the_goal(lockstep_run):
     truth, statuses = run.truth, run.statuses
     assert run.sim_rc == 0, run.sim_errors[-2000:]
     assert truth[-1].tick > run.killed_at + 50, "no data after the router came back"
-    assert ("deliver", "reached") in [(s.goal, s.state) for s in statuses], [(s.goal, s.state) for s in statuses]
-    verdict = judge("deliver", Evidence(truth[-1], {"object": "green", "ground": "lightblue"},
-                                     patches_of(load_scenario("task1a")), "green", "lightblue"))
+    assert ("deliver", "reached") in [(s.goal, s.state) for s in statuses], [
+        (s.goal, s.state) for s in statuses
+    ]
+    verdict = judge(
+        "deliver",
+        Evidence(
+            truth[-1],
+            {"object": "green", "ground": "lightblue"},
+            patches_of(load_scenario("task1a")),
+            "green",
+            "lightblue",
+        ),
+    )
     assert verdict.ok, verdict.reason
     assert "no wheel command for the deadman time: wheels stopped" in run.sim_errors

@@ -28,11 +28,24 @@ def _processes_with(marker: str) -> list[int]:
 def test_sigkill_of_nad_run_takes_every_service_down_cleanly(procs, tmp_path):
     robot = f"kill{int(time.time() * 1000) % 10**9}"  # marks this run's processes
     out = tmp_path / "run"
-    p = procs.python("run", "-m", "nad.tools.nad", "run", "--robot", robot, "--rate", "1", "--out", str(out),
-                     "--no-plots")
+    p = procs.python(
+        "run",
+        "-m",
+        "nad.tools.nad",
+        "run",
+        "--robot",
+        robot,
+        "--rate",
+        "1",
+        "--out",
+        str(out),
+        "--no-plots",
+    )
     recording = out / "run.mcap"
     deadline = time.monotonic() + 60
-    while time.monotonic() < deadline and (not recording.exists() or recording.stat().st_size < 50_000):
+    while time.monotonic() < deadline and (
+        not recording.exists() or recording.stat().st_size < 50_000
+    ):
         time.sleep(0.2)
     assert len(_processes_with(robot)) >= 6  # nad run itself and its services
     p.send_signal(signal.SIGKILL)
@@ -44,4 +57,3 @@ def test_sigkill_of_nad_run_takes_every_service_down_cleanly(procs, tmp_path):
     summary = info(recording)
     assert not any(f.truncated for f in summary.files)  # the recorder finished the file
     assert summary.messages > 100
-

@@ -8,14 +8,18 @@ from pathlib import Path
 
 from nad.tools.evaluation.runner import run_one
 
-SCENARIO = Path(__file__).resolve().parents[1] / "data" / "scenarios" / "far_target_large_arena.toml"
+SCENARIO = (
+    Path(__file__).resolve().parents[1] / "data" / "scenarios" / "far_target_large_arena.toml"
+)
 PATIENCE_S = 1100 * 0.045  # the Khepera network's patience for a motor neuron, 49.5 s
 
 
 def queue_ahead(runs, items) -> None:
     """The run computed ahead in a process of its own (tests/conftest.py, tests/helpers/runs.py)."""
     if items:
-        runs.call(("run_one", "far_target_large_arena", "deliver"), run_one, str(SCENARIO), "deliver")
+        runs.call(
+            ("run_one", "far_target_large_arena", "deliver"), run_one, str(SCENARIO), "deliver"
+        )
 
 
 def test_a_far_target_in_a_large_arena_is_found_and_delivered(lockstep_run):

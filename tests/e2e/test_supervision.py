@@ -39,20 +39,44 @@ class Supervised:
     out: Path
 
 
-def _supervised_run(folder: Path, started: list, robot: str, extra: tuple[str, ...],
-                    kill: Callable[[Node, int], None]) -> Supervised:
+def _supervised_run(
+    folder: Path,
+    started: list,
+    robot: str,
+    extra: tuple[str, ...],
+    kill: Callable[[Node, int], None],
+) -> Supervised:
     """``nad run --robot ROBOT EXTRA`` with ``kill(probe, port)`` done on it mid-run, to its end.
     Every process it starts ends, also on failure."""
     group = ProcessGroup(folder)
     port = free_port()
     out = folder / "run"
     try:
-        run = group.python("run", "-m", "nad.tools.nad", "run", "--robot", robot, "--port", str(port), "--out",
-                           str(out), "--no-plots", "--timeout", "120", *extra)
+        run = group.python(
+            "run",
+            "-m",
+            "nad.tools.nad",
+            "run",
+            "--robot",
+            robot,
+            "--port",
+            str(port),
+            "--out",
+            str(out),
+            "--no-plots",
+            "--timeout",
+            "120",
+            *extra,
+        )
         started.append(run)
         wait_listening(port, 30)
-        with Node("probe", robot=robot, settings=BusSettings(connect=(f"tcp/127.0.0.1:{port}",)), alive=False,
-                  bus_log=False) as node:
+        with Node(
+            "probe",
+            robot=robot,
+            settings=BusSettings(connect=(f"tcp/127.0.0.1:{port}",)),
+            alive=False,
+            bus_log=False,
+        ) as node:
             kill(node, port)
         rc = run.wait(timeout=180)
         return Supervised(rc, group.output("run"), group.errors("run"), out)
@@ -76,6 +100,7 @@ def _kill_in_turn(robot: str, services: tuple[str, ...]) -> Callable[[Node, int]
             os.kill(pids[0], signal.SIGKILL)
             if i + 1 < len(services):
                 wait_new_pid(marker, f"nad.services.{service}", pids[0])
+
     return kill
 
 
@@ -87,7 +112,9 @@ CASES = [("vision", "motion", "organization"), ("recorder",), ("router",)]
 
 def _case_job(services: tuple[str, ...]) -> Callable[[Path, list], Supervised]:
     robot = f"sup{services[0][:3]}{os.getpid()}"  # marks this run's processes
-    return lambda folder, started: _supervised_run(folder, started, robot, (), _kill_in_turn(robot, services))
+    return lambda folder, started: _supervised_run(
+        folder, started, robot, (), _kill_in_turn(robot, services)
+    )
 
 
 def _script_job(folder: Path, started: list) -> Supervised:
@@ -96,7 +123,9 @@ def _script_job(folder: Path, started: list) -> Supervised:
 
     def kill(node: Node, _port: int) -> None:
         pushing = []
-        node.subscribe("org/goal/status", lambda m, _k: pushing.append(m.step) if m.goal == "push" else None)
+        node.subscribe(
+            "org/goal/status", lambda m, _k: pushing.append(m.step) if m.goal == "push" else None
+        )
         deadline = time.monotonic() + 60
         while time.monotonic() < deadline and not pushing:
             node.poll(0.02)
@@ -105,7 +134,9 @@ def _script_job(folder: Path, started: list) -> Supervised:
         assert pushing and len(pids) == 1
         os.kill(pids[0], signal.SIGKILL)
 
-    return _supervised_run(folder, started, robot, ("--scenario", "task2a", "--goals", str(script)), kill)
+    return _supervised_run(
+        folder, started, robot, ("--scenario", "task2a", "--goals", str(script)), kill
+    )
 
 
 def queue_ahead(runs, items) -> None:
@@ -128,13 +159,25 @@ def test_a_killed_service_is_restarted_and_the_goal_still_reached(services, lock
     stdout, stderr = run.stdout, run.stderr
     restarts = stdout.split("\nrestarts\n", 1)[1].split("\n\n", 1)[0]
     for service in services:
-        assert f"{service} killed by SIGKILL near step" in stderr and "restarted with the same command line" in stderr
+        assert (
+            f"{service} killed by SIGKILL near step" in stderr
+            and "restarted with the same command line" in stderr
+        )
         assert f"  {service:<13} killed by SIGKILL near step" in restarts, restarts
-        assert "--- restarted after killed by SIGKILL ---" in (out / "logs" / f"{service}.log").read_text()
-    assert len([line for line in restarts.splitlines() if " killed by " in line]) == len(services), restarts
+        assert (
+            "--- restarted after killed by SIGKILL ---"
+            in (out / "logs" / f"{service}.log").read_text()
+        )
+    assert len([line for line in restarts.splitlines() if " killed by " in line]) == len(
+        services
+    ), restarts
     assert "\ngoal deliver reached at step" in stdout
-    waited = {line.split()[0]: int(line.split("; ")[1].split()[0]) for line in
-              stdout.split("ticks that waited in vain\n", 1)[1].split("\nrecorder:")[0].splitlines()}
+    waited = {
+        line.split()[0]: int(line.split("; ")[1].split()[0])
+        for line in stdout.split("ticks that waited in vain\n", 1)[1]
+        .split("\nrecorder:")[0]
+        .splitlines()
+    }
     if services != ("recorder",):  # its lockstep peers waited for it, bounded
         assert sum(waited.values()) > 0, waited
     assert "deliver: yes, green inside lightblue, released, arm up" in stdout

@@ -30,8 +30,19 @@ COMPARED_RUNS = True  # task 2A's runs are compared (determinism, in-process equ
 COLOURS = {"green": "Green", "blue": "Blue", "lightblue": "Lightblue", "lightyellow": "Lightyellow"}
 
 
-PUSH_SIDE_VIEW = ("--scenario", str(REPO / "tests" / "data" / "scenarios" / "push_side_view.toml"), "--goal", "push",
-                  "--object", "blue", "--ground", "lightyellow", "--timeout", "120", "--no-plots")
+PUSH_SIDE_VIEW = (
+    "--scenario",
+    str(REPO / "tests" / "data" / "scenarios" / "push_side_view.toml"),
+    "--goal",
+    "push",
+    "--object",
+    "blue",
+    "--ground",
+    "lightyellow",
+    "--timeout",
+    "120",
+    "--no-plots",
+)
 
 
 def queue_ahead(runs, items) -> None:
@@ -52,9 +63,11 @@ def queue_ahead(runs, items) -> None:
 def task_run(lockstep_run):
     """``task_run(task)``: (the completed ``nad run``, its wall time, its output directory), each
     task run once for the session and shared by the tests that read it."""
+
     def get(task: str) -> tuple[subprocess.CompletedProcess, float, Path]:
         run = lockstep_run(*task_args(task))
         return run.proc, run.wall_s, run.out
+
     return get
 
 
@@ -86,8 +99,11 @@ def _truth(out) -> list[dict]:
             return {f: full(getattr(obj, f)) for f in obj.__struct_fields__}
         return [full(o) for o in obj] if isinstance(obj, list) else obj
 
-    return [full(decode(SimTruth, m.payload)) for m in open_recording(out / "run.mcap")
-            if m.key.endswith("sim/truth")]
+    return [
+        full(decode(SimTruth, m.payload))
+        for m in open_recording(out / "run.mcap")
+        if m.key.endswith("sim/truth")
+    ]
 
 
 @pytest.mark.parametrize("task", list(TASKS))
@@ -102,17 +118,33 @@ def test_task_reaches_its_goal_in_the_papers_order(task, task_run):
     (robot,) = summary["robots"]
     assert robot["ok"] and robot["outcome"]["truth_agrees"]
     assert [(g["goal"], g["end"]) for g in robot["goals"]] == [(goal, "reached")]
-    assert re.findall(r"^\s*[\d.]+\s+\d+\s+on\s+\d+\s+(\w+)$", r.stdout, flags=re.M) == _onsets(tmp_path)
+    assert re.findall(r"^\s*[\d.]+\s+\d+\s+on\s+\d+\s+(\w+)$", r.stdout, flags=re.M) == _onsets(
+        tmp_path
+    )
     onsets = _onsets(tmp_path)
     colours = [f"determine{COLOURS[obj]}Target", f"determine{COLOURS[ground]}Ground"]
     approach = ["doArmUp", "searchTarget", "approachTarget", "encloseTarget"]
     if goal == "deliver":
-        tail = ["closeGripper", "secureTarget", "searchGround", "approachGround", "dropTarget",
-                "openGripper", "freeArm"]
+        tail = [
+            "closeGripper",
+            "secureTarget",
+            "searchGround",
+            "approachGround",
+            "dropTarget",
+            "openGripper",
+            "freeArm",
+        ]
         assert "pursueGround" in onsets and "pursueTarget" in onsets
     else:
         tail = ["searchGround", "approachGround"]
-        for never in ("closeGripper", "openGripper", "secureTarget", "dropTarget", "freeArm", "pursueGround"):
+        for never in (
+            "closeGripper",
+            "openGripper",
+            "secureTarget",
+            "dropTarget",
+            "freeArm",
+            "pursueGround",
+        ):
             assert never not in onsets, never
     for c in colours:
         assert _first(onsets, c) < _first(onsets, "doArmUp")
@@ -133,7 +165,10 @@ def _check_bricks(truth: list, task: str, goal: str, obj: str, ground: str) -> N
     start = {b["name"]: b["pose"] for b in first["bricks"]}
     for b in final["bricks"]:
         if b["color"] != obj and not (task == "1B" and b["color"] == "red"):
-            moved = ((b["pose"]["x"] - start[b["name"]]["x"]) ** 2 + (b["pose"]["y"] - start[b["name"]]["y"]) ** 2) ** 0.5
+            moved = (
+                (b["pose"]["x"] - start[b["name"]]["x"]) ** 2
+                + (b["pose"]["y"] - start[b["name"]]["y"]) ** 2
+            ) ** 0.5
             assert moved < 0.01, (b["name"], moved)
     target = [b for b in final["bricks"] if b["color"] == obj]
     assert any(b["patch"] == ground and not b["grasped"] for b in target), final["bricks"]
@@ -161,7 +196,9 @@ def test_run_recording_is_complete_and_foxglove_readable(task_run):
         validated: set[str] = set()
         for schema, channel, message in reader.iter_messages():
             if channel.topic.startswith("foxglove/"):  # derived Foxglove types: tests/foxglove
-                assert schema is not None and schema.encoding == channel.message_encoding == "protobuf"
+                assert (
+                    schema is not None and schema.encoding == channel.message_encoding == "protobuf"
+                )
                 continue
             assert schema is not None
             if channel.topic.endswith("/camera/image"):  # msgpack on the bus, in a ros1 wrapper
@@ -184,8 +221,16 @@ def test_run_recording_is_complete_and_foxglove_readable(task_run):
             counts[channel.topic] = counts.get(channel.topic, 0) + 1
     topics = {c.topic for c in summary.channels.values()}
     assert len(topics) == len(summary.channels)  # one channel per key
-    assert {"nad/khepera/camera/image", "nad/khepera/org/state", "nad/clock", "nad/khepera/cmd/wheels",
-            "nad/khepera/log", "foxglove/scene", "foxglove/tf", "foxglove/camera_image"} <= topics
+    assert {
+        "nad/khepera/camera/image",
+        "nad/khepera/org/state",
+        "nad/clock",
+        "nad/khepera/cmd/wheels",
+        "nad/khepera/log",
+        "foxglove/scene",
+        "foxglove/tf",
+        "foxglove/camera_image",
+    } <= topics
     for topic, n in counts.items():
         assert n == last_seq[topic] + 1, topic  # every message each publisher sent (seq from 0)
     assert info(tmp_path / "run.mcap").loss.lost == 0
@@ -200,11 +245,32 @@ def test_push_when_the_ground_is_first_seen_at_the_edge_of_the_view(lockstep_run
 def test_run_refuses_a_scenario_where_the_robot_starts_inside_an_obstacle(tmp_path):
     shipped = (REPO / "sim" / "scenarios" / "task1a.toml").read_text()
     bad = tmp_path / "overlap.toml"
-    bad.write_text(re.sub(r"\[robot\]\nx = [\d.]+\ny = [\d.]+", "[robot]\nx = 0.45\ny = 0.86", shipped))
+    bad.write_text(
+        re.sub(r"\[robot\]\nx = [\d.]+\ny = [\d.]+", "[robot]\nx = 0.45\ny = 0.86", shipped)
+    )
     t0 = time.monotonic()
-    r = subprocess.run([sys.executable, "-m", "nad.tools.nad", "run", "--scenario", str(bad), "--goal", "deliver",
-                        "--object", "green", "--ground", "lightblue", "--out", str(tmp_path / "o")],
-                       capture_output=True, text=True, cwd=REPO, timeout=60)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "nad.tools.nad",
+            "run",
+            "--scenario",
+            str(bad),
+            "--goal",
+            "deliver",
+            "--object",
+            "green",
+            "--ground",
+            "lightblue",
+            "--out",
+            str(tmp_path / "o"),
+        ],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        timeout=60,
+    )
     assert r.returncode == 2 and "overlaps obstacle 'bar'" in r.stderr
     assert time.monotonic() - t0 < 20  # refused before any service started
     assert not (tmp_path / "o").exists()
@@ -212,17 +278,40 @@ def test_run_refuses_a_scenario_where_the_robot_starts_inside_an_obstacle(tmp_pa
 
 def test_run_needs_a_goal_for_a_scenario_of_ones_own(tmp_path):
     own = tmp_path / "mine.toml"
-    text = (REPO / "sim" / "scenarios" / "task1a.toml").read_text().replace('name = "task1a"', 'name = "mine"')
-    task = text[text.index("[task]"):]
-    own.write_text(text.replace(task[:task.index("\n\n") + 2], ""))  # a scenario naming no goal
-    r = subprocess.run([sys.executable, "-m", "nad.tools.nad", "run", "--scenario", str(own), "--out", str(tmp_path / "o")],
-                       capture_output=True, text=True, cwd=REPO, timeout=60)
+    text = (
+        (REPO / "sim" / "scenarios" / "task1a.toml")
+        .read_text()
+        .replace('name = "task1a"', 'name = "mine"')
+    )
+    task = text[text.index("[task]") :]
+    own.write_text(text.replace(task[: task.index("\n\n") + 2], ""))  # a scenario naming no goal
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "nad.tools.nad",
+            "run",
+            "--scenario",
+            str(own),
+            "--out",
+            str(tmp_path / "o"),
+        ],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        timeout=60,
+    )
     assert r.returncode == 2 and "--goal is needed" in r.stderr
 
 
 def test_run_of_an_unknown_scenario_says_so_before_anything_else(tmp_path):
-    r = subprocess.run([sys.executable, "-m", "nad.tools.nad", "run", "--scenario", "task9"],
-                       capture_output=True, text=True, cwd=REPO, timeout=60)
+    r = subprocess.run(
+        [sys.executable, "-m", "nad.tools.nad", "run", "--scenario", "task9"],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        timeout=60,
+    )
     assert r.returncode == 2 and "cannot read scenario" in r.stderr and "task1a" in r.stderr
 
 
@@ -234,14 +323,30 @@ def test_two_lockstep_runs_are_identical(task_run, lockstep_run):
     second = lockstep_run.alone(*task_args("2A"))
     for r, out in ((first, first_out), (second.proc, second.out)):
         assert r.returncode == 0, r.stdout[-2000:]
-        runs.append([(m.key, json.loads(m.payload)) for m in open_recording(out / "run.mcap")
-                     if m.key.endswith(("sim/truth", "org/behaviors", "cmd/wheels"))])
-    strip = [[(k, {f: v for f, v in body.items() if f != "header"} | {"stamp": body["header"]["stamp"]})
-              for k, body in run] for run in runs]
+        runs.append(
+            [
+                (m.key, json.loads(m.payload))
+                for m in open_recording(out / "run.mcap")
+                if m.key.endswith(("sim/truth", "org/behaviors", "cmd/wheels"))
+            ]
+        )
+    strip = [
+        [
+            (
+                k,
+                {f: v for f, v in body.items() if f != "header"}
+                | {"stamp": body["header"]["stamp"]},
+            )
+            for k, body in run
+        ]
+        for run in runs
+    ]
     # nad run stops the clock a few ticks after the goal settled, on the wall clock: the tick in
     # flight then may or may not reach the recording. Every tick before the last one both hold
     # must be the same.
     last = min(max(body["stamp"] for _k, body in run) for run in strip)
     strip = [[(k, body) for k, body in run if body["stamp"] < last] for run in strip]
     assert len(strip[0]) > 600
-    assert sorted(strip[0], key=lambda x: (x[1]["stamp"], x[0])) == sorted(strip[1], key=lambda x: (x[1]["stamp"], x[0]))
+    assert sorted(strip[0], key=lambda x: (x[1]["stamp"], x[0])) == sorted(
+        strip[1], key=lambda x: (x[1]["stamp"], x[0])
+    )

@@ -7,9 +7,26 @@ import json
 from nad.services.recorder.reader import open_recording
 from tests.helpers.runs import nad_command
 
-VIA_SERIAL = nad_command("run", "--scenario", "task1a", "--goal", "deliver", "--object", "green", "--ground",
-                         "lightblue", "--via-serial", "--rate", "1.5", "--out", "{out}", "--timeout", "90",
-                         "--no-plots", timeout_s=300)
+VIA_SERIAL = nad_command(
+    "run",
+    "--scenario",
+    "task1a",
+    "--goal",
+    "deliver",
+    "--object",
+    "green",
+    "--ground",
+    "lightblue",
+    "--via-serial",
+    "--rate",
+    "1.5",
+    "--out",
+    "{out}",
+    "--timeout",
+    "90",
+    "--no-plots",
+    timeout_s=300,
+)
 
 
 def queue_ahead(runs, items) -> None:
@@ -27,10 +44,14 @@ def test_task_1a_through_the_serial_line(lockstep_run):
     for m in open_recording(tmp_path / "run.mcap"):
         keys.setdefault(m.key, []).append(m)
     # The sensors came from the bridge (over the serial line), not from the simulator.
-    sources = {json.loads(m.payload)["header"]["source"] for m in keys["nad/khepera/sensors/proximity"]}
+    sources = {
+        json.loads(m.payload)["header"]["source"] for m in keys["nad/khepera/sensors/proximity"]
+    }
     assert sources == {"bridge"}
     statuses = [json.loads(m.payload)["state"] for m in keys.get("nad/khepera/bridge/status", [])]
     assert "ok" in statuses
     # One time base in the recording: the bridge stamps with the simulation clock.
     last_clock = max(m.log_time for m in keys["nad/clock"])
-    assert max(m.log_time for m in keys["nad/khepera/sensors/proximity"]) <= last_clock + 1_000_000_000
+    assert (
+        max(m.log_time for m in keys["nad/khepera/sensors/proximity"]) <= last_clock + 1_000_000_000
+    )

@@ -20,14 +20,34 @@ REPO = Path(__file__).resolve().parents[2]
 SCENARIOS = REPO / "tests" / "data" / "scenarios"
 
 
-TWO_ARENAS = nad_command("eval", "task2a", str(SCENARIOS / "target_walled_in.toml"), "--goal", "push",
-                         "--jobs", "2", "--out", "{out}/eval")
+TWO_ARENAS = nad_command(
+    "eval",
+    "task2a",
+    str(SCENARIOS / "target_walled_in.toml"),
+    "--goal",
+    "push",
+    "--jobs",
+    "2",
+    "--out",
+    "{out}/eval",
+)
 PROFILES = ("ideal", "webcam")
 
 
 def _under(profile: str):
-    return nad_command("eval", "task2a", "--goal", "push", "--timeout", "60", "--no-plots", "--realism", profile,
-                       "--out", "{out}/" + profile)
+    return nad_command(
+        "eval",
+        "task2a",
+        "--goal",
+        "push",
+        "--timeout",
+        "60",
+        "--no-plots",
+        "--realism",
+        profile,
+        "--out",
+        "{out}/" + profile,
+    )
 
 
 def queue_ahead(runs, items) -> None:
@@ -63,11 +83,28 @@ def test_a_false_success_is_counted_and_fails_the_evaluation(tmp_path, capsys):
     rule = 'neuron = "successApproachGround"\nwhen = "motion.ground_reached and gripper.object_present"'
     assert rule in text
     cheat = tmp_path / "cheat.toml"
-    cheat.write_text(text.replace(rule, 'neuron = "successApproachGround"\nwhen = "always"')
-                     .replace('and = { approachGround = 0.25 }\nor = { avoidObstaclesGround = 0.15 }',
-                              'self = 0.75\nand = { approachGround = 0.25 }', 0))
-    rc = main(["eval", "task2a", "--goal", "push", "--network", str(cheat), "--out", str(tmp_path / "e"),
-               "--no-plots", "--timeout", "60"])
+    cheat.write_text(
+        text.replace(rule, 'neuron = "successApproachGround"\nwhen = "always"').replace(
+            "and = { approachGround = 0.25 }\nor = { avoidObstaclesGround = 0.15 }",
+            "self = 0.75\nand = { approachGround = 0.25 }",
+            0,
+        )
+    )
+    rc = main(
+        [
+            "eval",
+            "task2a",
+            "--goal",
+            "push",
+            "--network",
+            str(cheat),
+            "--out",
+            str(tmp_path / "e"),
+            "--no-plots",
+            "--timeout",
+            "60",
+        ]
+    )
     out = capsys.readouterr().out
     rows = list(csv.DictReader((tmp_path / "e" / "results.csv").read_text().splitlines()))
     assert rows[0]["outcome"] == "false_success" and rows[0]["said"] == "reached"
@@ -89,21 +126,40 @@ def test_eval_runs_every_arena_under_the_realism_profile(lockstep_run):
 
 def test_random_arenas_are_generated_into_the_output_folder(tmp_path):
     out = tmp_path / "r"
-    rc = main(["eval", "random:2", "--seed", "3", "--goal", "pick", "--timeout", "20", "--no-plots",
-               "--out", str(out)])
+    rc = main(
+        [
+            "eval",
+            "random:2",
+            "--seed",
+            "3",
+            "--goal",
+            "pick",
+            "--timeout",
+            "20",
+            "--no-plots",
+            "--out",
+            str(out),
+        ]
+    )
     assert rc == 0
-    assert sorted(p.name for p in (out / "arenas").glob("*.toml")) == ["gen-3-0000.toml", "gen-3-0001.toml"]
+    assert sorted(p.name for p in (out / "arenas").glob("*.toml")) == [
+        "gen-3-0000.toml",
+        "gen-3-0001.toml",
+    ]
     assert len(list(csv.DictReader((out / "results.csv").read_text().splitlines()))) == 2
 
 
-@pytest.mark.parametrize("argv, says", [
-    (["eval", "task1a", "--goal", "fly"], "unknown goal 'fly'"),
-    (["eval", "no/such.toml", "--goal", "push"], "is no scenario file"),
-    (["eval", "random:0", "--goal", "push"], "random:N with N >= 1"),
-    (["eval", "task1a", "--goal", "push", "--jobs", "-1"], "--jobs must be >= 0"),
-    (["eval", "task1a", "--goal", "push", "--min-success", "2"], "--min-success"),
-    (["eval", "task1a", "--goal", "push", "--realism", "webcma"], "--realism: "),
-])
+@pytest.mark.parametrize(
+    "argv, says",
+    [
+        (["eval", "task1a", "--goal", "fly"], "unknown goal 'fly'"),
+        (["eval", "no/such.toml", "--goal", "push"], "is no scenario file"),
+        (["eval", "random:0", "--goal", "push"], "random:N with N >= 1"),
+        (["eval", "task1a", "--goal", "push", "--jobs", "-1"], "--jobs must be >= 0"),
+        (["eval", "task1a", "--goal", "push", "--min-success", "2"], "--min-success"),
+        (["eval", "task1a", "--goal", "push", "--realism", "webcma"], "--realism: "),
+    ],
+)
 def test_bad_arguments_get_a_clear_error(argv, says, capsys, tmp_path):
     assert main([*argv, "--out", str(tmp_path / "x")]) == 2
     assert says in capsys.readouterr().err
@@ -112,13 +168,30 @@ def test_bad_arguments_get_a_clear_error(argv, says, capsys, tmp_path):
 @pytest.mark.timeout(120)
 def test_eval_on_a_local_dask_cluster_over_loopback(tmp_path, capsys):
     distributed = pytest.importorskip("distributed")
-    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
-                                  protocol="tcp://", host="127.0.0.1", scheduler_port=0,
-                                  dashboard_address=None) as cluster:
+    with distributed.LocalCluster(
+        n_workers=1,
+        threads_per_worker=1,
+        processes=False,
+        protocol="tcp://",
+        host="127.0.0.1",
+        scheduler_port=0,
+        dashboard_address=None,
+    ) as cluster:
         address = cluster.scheduler_address
         assert address.startswith("tcp://127.0.0.1:")
-        rc = main(["eval", "task2a", "--goal", "push", "--scheduler", address, "--no-plots",
-                   "--out", str(tmp_path / "d")])
+        rc = main(
+            [
+                "eval",
+                "task2a",
+                "--goal",
+                "push",
+                "--scheduler",
+                address,
+                "--no-plots",
+                "--out",
+                str(tmp_path / "d"),
+            ]
+        )
     assert rc == 0
     assert f"on {address}" in capsys.readouterr().err
     rows = list(csv.DictReader((tmp_path / "d" / "results.csv").read_text().splitlines()))
@@ -128,18 +201,54 @@ def test_eval_on_a_local_dask_cluster_over_loopback(tmp_path, capsys):
 def _eval_on_a_worker_in(elsewhere: Path, distributed):
     """nad eval (push, random:2 and mine.toml, net.toml) on a local Dask cluster whose one worker
     runs in ``elsewhere``; its exit code."""
-    with distributed.LocalCluster(n_workers=0, processes=False, protocol="tcp://", host="127.0.0.1",
-                                  scheduler_port=0, dashboard_address=None) as cluster:
+    with distributed.LocalCluster(
+        n_workers=0,
+        processes=False,
+        protocol="tcp://",
+        host="127.0.0.1",
+        scheduler_port=0,
+        dashboard_address=None,
+    ) as cluster:
         address = cluster.scheduler_address
-        worker = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", address, "--nthreads", "1",
-                                   "--host", "127.0.0.1", "--no-dashboard", "--no-nanny"], cwd=elsewhere,
-                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        worker = subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "distributed.cli.dask_worker",
+                address,
+                "--nthreads",
+                "1",
+                "--host",
+                "127.0.0.1",
+                "--no-dashboard",
+                "--no-nanny",
+            ],
+            cwd=elsewhere,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
         try:
             with distributed.Client(address, timeout=10) as client:
                 client.wait_for_workers(1, timeout=60)
                 assert list(client.run(os.getcwd).values()) == [str(elsewhere)]
-            rc = main(["eval", "random:2", "mine.toml", "--goal", "push", "--network", "net.toml",
-                       "--scheduler", address, "--no-plots", "--out", "dask", "--timeout", "60"])
+            rc = main(
+                [
+                    "eval",
+                    "random:2",
+                    "mine.toml",
+                    "--goal",
+                    "push",
+                    "--network",
+                    "net.toml",
+                    "--scheduler",
+                    address,
+                    "--no-plots",
+                    "--out",
+                    "dask",
+                    "--timeout",
+                    "60",
+                ]
+            )
         finally:
             worker.terminate()
             worker.wait(timeout=30)
@@ -157,7 +266,9 @@ def test_eval_on_dask_workers_that_share_no_files_with_the_submitter(tmp_path, m
     elsewhere.mkdir()
     monkeypatch.chdir(here)
     (here / "mine.toml").write_text((REPO / "sim" / "scenarios" / "task2a.toml").read_text())
-    (here / "net.toml").write_text((REPO / "services" / "organization" / "networks" / "khepera.toml").read_text())
+    (here / "net.toml").write_text(
+        (REPO / "services" / "organization" / "networks" / "khepera.toml").read_text()
+    )
     rc = _eval_on_a_worker_in(elsewhere, distributed)
     assert rc in (0, 1), capsys.readouterr().err[-2000:]
     rows = list(csv.DictReader((here / "dask" / "results.csv").read_text().splitlines()))

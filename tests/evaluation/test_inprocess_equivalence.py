@@ -29,8 +29,14 @@ def _body(msg) -> dict:
     return d
 
 
-def _first_difference(recording: Path, scenario: str, goal: str, params: dict[str, str],
-                      realism: str | None = None, compared: tuple[str, ...] = COMPARED) -> str | None:
+def _first_difference(
+    recording: Path,
+    scenario: str,
+    goal: str,
+    params: dict[str, str],
+    realism: str | None = None,
+    compared: tuple[str, ...] = COMPARED,
+) -> str | None:
     streams = load_streams(recording)
     ticks = len(streams["clock"])
     assert ticks > 100, "the recording is too short to compare"
@@ -54,32 +60,55 @@ def _first_difference(recording: Path, scenario: str, goal: str, params: dict[st
 
 
 def test_the_golden_task1a_recording_equals_an_in_process_run():
-    problem = _first_difference(REPO / "tests" / "data" / "task1a.mcap", "task1a", "deliver",
-                                {"object": "green", "ground": "lightblue"})
+    problem = _first_difference(
+        REPO / "tests" / "data" / "task1a.mcap",
+        "task1a",
+        "deliver",
+        {"object": "green", "ground": "lightblue"},
+    )
     assert problem is None, problem
 
 
 @pytest.mark.timeout(180)
 def test_a_fresh_nad_run_of_task2a_equals_an_in_process_run(lockstep_run):
-    run = lockstep_run(*task_args("2A"))  # the session's run of task 2A (tests/e2e/test_tasks.py reads it too)
+    run = lockstep_run(
+        *task_args("2A")
+    )  # the session's run of task 2A (tests/e2e/test_tasks.py reads it too)
     assert run.proc.returncode == 0, run.proc.stdout[-2000:] + run.proc.stderr[-2000:]
     tmp_path = run.out
-    problem = _first_difference(tmp_path / "run.mcap", "task2a", "push",
-                                {"object": "blue", "ground": "lightyellow"})
+    problem = _first_difference(
+        tmp_path / "run.mcap", "task2a", "push", {"object": "blue", "ground": "lightyellow"}
+    )
     assert problem is None, problem
 
 
 @pytest.mark.timeout(180)
 def test_a_fresh_nad_run_under_the_webcam_profile_equals_an_in_process_run(lockstep_run):
-    run = lockstep_run(*WEBCAM_2A)  # the session's webcam run (tests/e2e/test_realism_runs.py reads it too)
+    run = lockstep_run(
+        *WEBCAM_2A
+    )  # the session's webcam run (tests/e2e/test_realism_runs.py reads it too)
     tmp_path = run.out
     # under webcam the goal may or may not be reached in 40 s: the streams must agree either way
-    assert run.proc.returncode in (0, 1) and (tmp_path / "run.mcap").exists(), \
+    assert run.proc.returncode in (0, 1) and (tmp_path / "run.mcap").exists(), (
         run.proc.stdout[-2000:] + run.proc.stderr[-2000:]
-    problem = _first_difference(tmp_path / "run.mcap", "task2a", "push",
-                                {"object": "blue", "ground": "lightyellow"}, realism="webcam",
-                                compared=(*COMPARED, "vision/detections"))
+    )
+    problem = _first_difference(
+        tmp_path / "run.mcap",
+        "task2a",
+        "push",
+        {"object": "blue", "ground": "lightyellow"},
+        realism="webcam",
+        compared=(*COMPARED, "vision/detections"),
+    )
     assert problem is None, problem
     # and the profile reached the simulator: the ideal world's run is another one
-    assert _first_difference(tmp_path / "run.mcap", "task2a", "push", {"object": "blue", "ground": "lightyellow"},
-                             compared=("vision/detections",)) is not None
+    assert (
+        _first_difference(
+            tmp_path / "run.mcap",
+            "task2a",
+            "push",
+            {"object": "blue", "ground": "lightyellow"},
+            compared=("vision/detections",),
+        )
+        is not None
+    )

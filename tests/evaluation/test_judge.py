@@ -8,18 +8,35 @@ from nad.bus_schemas import BrickTruth, Header, Pose2D, SimTruth
 from nad.services.organization.core import OrganizationCore
 from nad.tools.evaluation.judge import RULES, Evidence, judge
 
-PATCHES = {"lightblue": ("lightblue", [(0.6, 0.6), (0.9, 0.6), (0.9, 0.9), (0.6, 0.9)]),
-           "lightyellow": ("lightyellow", [(0.6, 0.1), (0.9, 0.1), (0.9, 0.35), (0.6, 0.35)])}
+PATCHES = {
+    "lightblue": ("lightblue", [(0.6, 0.6), (0.9, 0.6), (0.9, 0.9), (0.6, 0.9)]),
+    "lightyellow": ("lightyellow", [(0.6, 0.1), (0.9, 0.1), (0.9, 0.35), (0.6, 0.35)]),
+}
 DELIVER = {"object": "green", "ground": "lightblue"}
 
 
 def truth(green=(0.2, 0.2), patch=None, grasped=False, arm=0.0, opening=1.0, robot=(0.1, 0.2, 0.0)):
-    bricks = [BrickTruth(name="green", color="green", pose=Pose2D(x=green[0], y=green[1], theta=0.0),
-                         grasped=grasped, patch=patch),
-              BrickTruth(name="red", color="red", pose=Pose2D(x=0.75, y=0.75, theta=0.0), patch="lightblue")]
-    return SimTruth(header=Header(stamp=0, seq=0, source="sim"), tick=0,
-                    robot=Pose2D(x=robot[0], y=robot[1], theta=robot[2]), bricks=bricks, arm=arm,
-                    opening=opening, grasped="green" if grasped else None)
+    bricks = [
+        BrickTruth(
+            name="green",
+            color="green",
+            pose=Pose2D(x=green[0], y=green[1], theta=0.0),
+            grasped=grasped,
+            patch=patch,
+        ),
+        BrickTruth(
+            name="red", color="red", pose=Pose2D(x=0.75, y=0.75, theta=0.0), patch="lightblue"
+        ),
+    ]
+    return SimTruth(
+        header=Header(stamp=0, seq=0, source="sim"),
+        tick=0,
+        robot=Pose2D(x=robot[0], y=robot[1], theta=robot[2]),
+        bricks=bricks,
+        arm=arm,
+        opening=opening,
+        grasped="green" if grasped else None,
+    )
 
 
 def verdict(goal, t, params=DELIVER, **kw):
@@ -58,7 +75,10 @@ def test_approach_and_find_use_the_robot_frame():
 
 
 def test_arm_gripper_and_determine_goals():
-    assert verdict("raise_arm", truth(arm=0.05), {}).ok and not verdict("raise_arm", truth(arm=0.5), {}).ok
+    assert (
+        verdict("raise_arm", truth(arm=0.05), {}).ok
+        and not verdict("raise_arm", truth(arm=0.5), {}).ok
+    )
     assert verdict("lower_arm", truth(arm=0.95), {}).ok
     assert verdict("open_gripper", truth(opening=0.95), DELIVER).ok
     assert verdict("close_gripper", truth(opening=0.05), {"object": "green"}).ok

@@ -9,11 +9,18 @@ from nad.tools.launch.run_report import RunWatch, outcome
 
 
 def test_a_grasped_brick_is_said_to_be_in_the_gripper_only():
-    world = World.from_scenario("task1b")   # starts with the red brick in the gripper
+    world = World.from_scenario("task1b")  # starts with the red brick in the gripper
     robot, bricks, grasped = world.truth()
     arm, opening, _ = world.gripper()
-    truth = SimTruth(header=Header(stamp=0, seq=0, source="sim"), tick=0, robot=robot,
-                     bricks=list(bricks), arm=arm, opening=opening, grasped=grasped)
+    truth = SimTruth(
+        header=Header(stamp=0, seq=0, source="sim"),
+        tick=0,
+        robot=robot,
+        bricks=list(bricks),
+        arm=arm,
+        opening=opening,
+        grasped=grasped,
+    )
     watch = RunWatch(truth=truth)
     goal = GoalRecord("deliver", {"object": "green", "ground": "lightblue"}, set_step=0)
     result = outcome(watch, goal, "task1b")

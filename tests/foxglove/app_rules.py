@@ -31,11 +31,41 @@ from collections.abc import Callable
 
 from tests.foxglove.proto import message_class
 
-_ROS1_PRIMITIVES = {"bool", "int8", "uint8", "int16", "uint16", "int32", "uint32", "int64",
-                    "uint64", "float32", "float64", "string", "time", "duration", "byte", "char"}
-_FIXED = {"bool": 1, "int8": 1, "uint8": 1, "byte": 1, "char": 1, "int16": 2, "uint16": 2,
-          "int32": 4, "uint32": 4, "float32": 4, "int64": 8, "uint64": 8, "float64": 8,
-          "time": 8, "duration": 8}
+_ROS1_PRIMITIVES = {
+    "bool",
+    "int8",
+    "uint8",
+    "int16",
+    "uint16",
+    "int32",
+    "uint32",
+    "int64",
+    "uint64",
+    "float32",
+    "float64",
+    "string",
+    "time",
+    "duration",
+    "byte",
+    "char",
+}
+_FIXED = {
+    "bool": 1,
+    "int8": 1,
+    "uint8": 1,
+    "byte": 1,
+    "char": 1,
+    "int16": 2,
+    "uint16": 2,
+    "int32": 4,
+    "uint32": 4,
+    "float32": 4,
+    "int64": 8,
+    "uint64": 8,
+    "float64": 8,
+    "time": 8,
+    "duration": 8,
+}
 Deserializer = Callable[[bytes], object]
 
 
@@ -46,8 +76,12 @@ class ChannelError(Exception):
 def parse_channel(message_encoding: str, schema) -> Deserializer:
     """The deserializer the apps build for a channel, or ChannelError with their message.
     schema: an mcap Schema record or None (schema id 0)."""
-    if schema is not None and schema.encoding in ("ros1msg", "ros2msg", "ros2idl") \
-            and not schema.data and schema.name not in ("std_msgs/Empty", "std_msgs/msg/Empty"):
+    if (
+        schema is not None
+        and schema.encoding in ("ros1msg", "ros2msg", "ros2idl")
+        and not schema.data
+        and schema.name not in ("std_msgs/Empty", "std_msgs/msg/Empty")
+    ):
         raise ChannelError(f"Schema for {schema.name} is empty")
     if message_encoding == "json":
         if schema is not None and schema.encoding != "jsonschema":
@@ -56,7 +90,9 @@ def parse_channel(message_encoding: str, schema) -> Deserializer:
         if schema is not None and schema.data:
             root = json.loads(schema.data)
             if not isinstance(root, dict):
-                raise ChannelError(f"Invalid schema, expected JSON object, got {type(root).__name__}")
+                raise ChannelError(
+                    f"Invalid schema, expected JSON object, got {type(root).__name__}"
+                )
             post = _json_fields(root, [])
         return lambda data: post(json.loads(data))
     if message_encoding in ("protobuf", "flatbuffer"):
@@ -90,7 +126,9 @@ def _json_fields(schema: dict, path: list[str]) -> Callable[[dict], object]:
         at = ".".join([*path, name])
         if isinstance(field.get("oneOf"), list):
             if not all(isinstance(alt.get("const"), int | float) for alt in field["oneOf"]):
-                raise ChannelError(f"Unsupported type for {at}: oneOf alternatives must have number values")
+                raise ChannelError(
+                    f"Unsupported type for {at}: oneOf alternatives must have number values"
+                )
             continue
         kind = field.get("type")
         if kind in ("boolean", "number", "integer"):
@@ -119,6 +157,7 @@ def _json_fields(schema: dict, path: list[str]) -> Callable[[dict], object]:
         for step in steps:
             step(value)
         return value
+
     return post
 
 
@@ -129,6 +168,7 @@ def _base64_step(name: str, at: str) -> Callable[[dict], None]:
                 value[name] = base64.b64decode(value[name], validate=True)
             except ValueError:
                 raise ValueError(f"Failed to decode base64 data for {at}") from None
+
     return step
 
 
@@ -136,6 +176,7 @@ def _nested_step(name: str, post) -> Callable[[dict], None]:
     def step(value: dict) -> None:
         if isinstance(value.get(name), dict):
             value[name] = post(value[name])
+
     return step
 
 
@@ -143,6 +184,7 @@ def _array_step(name: str, post) -> Callable[[dict], None]:
     def step(value: dict) -> None:
         if isinstance(value.get(name), list):
             value[name] = [post(v) for v in value[name]]
+
     return step
 
 
@@ -174,9 +216,10 @@ def _ros1_reader(text: str) -> Deserializer:
             size = _FIXED[kind] * count
             if at + size > len(data):
                 raise ValueError(f"{name}: {size} bytes past the end of a {len(data)}-byte message")
-            out[name] = data[at:at + size]
+            out[name] = data[at : at + size]
             at += size
         if at != len(data):
             raise ValueError(f"{len(data) - at} bytes after the message")
         return out
+
     return read

@@ -25,6 +25,7 @@ def decode(schema_name: str, payload: bytes):
     cls = message_class(schema_name)
     msg = cls.FromString(payload)
     assert msg.SerializeToString(deterministic=True) == cls.FromString(
-        msg.SerializeToString()).SerializeToString(deterministic=True)
+        msg.SerializeToString()
+    ).SerializeToString(deterministic=True)
     assert len(msg.SerializeToString()) == len(payload), "bytes the official schema does not know"
     return msg

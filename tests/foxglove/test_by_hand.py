@@ -48,8 +48,12 @@ class Client:
         self._thread.join(timeout=10)
 
     async def _run(self) -> None:
-        async with websockets.connect(f"ws://127.0.0.1:{self.port}/", subprotocols=["foxglove.websocket.v1"],
-                                      max_size=None, open_timeout=10) as ws:
+        async with websockets.connect(
+            f"ws://127.0.0.1:{self.port}/",
+            subprotocols=["foxglove.websocket.v1"],
+            max_size=None,
+            open_timeout=10,
+        ) as ws:
             topics: dict[int, str] = {}
             while not self._stop.is_set():
                 try:
@@ -62,8 +66,14 @@ class Client:
                         self.hello.set()
                     for ch in msg.get("channels", []):
                         topics[ch["id"]] = ch["topic"]
-                        await ws.send(json.dumps({"op": "subscribe", "subscriptions": [
-                            {"id": ch["id"], "channelId": ch["id"]}]}))
+                        await ws.send(
+                            json.dumps(
+                                {
+                                    "op": "subscribe",
+                                    "subscriptions": [{"id": ch["id"], "channelId": ch["id"]}],
+                                }
+                            )
+                        )
                 else:
                     sub, _ = struct.unpack_from("<IQ", frame, 1)
                     self.got[topics[sub]].append(bytes(frame[13:]))
@@ -84,12 +94,16 @@ def _wait_for_every_recorded_message(out, client: Client, procs) -> dict[str, li
 
     def seen_all():
         return all(_streams(client.got.get(k, [])) >= s for k, s in wanted.items())
+
     try:
         wait_until(seen_all, 30, "the client has every recorded message")
     except AssertionError:
         short = {k: len(s - _streams(client.got.get(k, []))) for k, s in wanted.items()}
-        pytest.fail(f"messages the client missed, per key: { {k: n for k, n in short.items() if n} }\n"
-                    f"{procs.errors('foxglove')[-2000:]}", pytrace=False)
+        pytest.fail(
+            f"messages the client missed, per key: { {k: n for k, n in short.items() if n} }\n"
+            f"{procs.errors('foxglove')[-2000:]}",
+            pytrace=False,
+        )
     return recorded
 
 
@@ -97,15 +111,22 @@ def _stop_console_heard_on_the_bus(console, port: int) -> None:
     """Stop the console; its "stopping" line is on the wall clock, after the last tick, and on
     the bus (so also at the recorder, which takes nothing once stopping) before the recorder
     is stopped."""
-    with Node("probe", settings=BusSettings(connect=(f"tcp/127.0.0.1:{port}",)), alive=False,
-              bus_log=False) as probe:
+    with Node(
+        "probe",
+        settings=BusSettings(connect=(f"tcp/127.0.0.1:{port}",)),
+        alive=False,
+        bus_log=False,
+    ) as probe:
         said: list[LogLine] = []
         probe.subscribe("log", lambda m, _k: said.append(m))
         probe.sync()
         console.terminate()
 
         def stopping() -> bool:
-            return any(m.header.source == "console" and m.message.startswith("stopping") for m in said)
+            return any(
+                m.header.source == "console" and m.message.startswith("stopping") for m in said
+            )
+
         deadline = time.monotonic() + 20
         while time.monotonic() < deadline and not stopping():
             probe.poll(0.05)
@@ -117,24 +138,49 @@ def _start_task_1a(procs, env, out):
     """Recorder (into ``out``), console, the lockstep services and the simulator (22 s of task
     1A) by hand, as separate commands; (the console's process, the simulator's)."""
     procs.python("recorder", "-m", "nad.tools.nad", "record", "-o", str(out), env=env)
-    console = procs.python("console", "-m", "nad.tools.nad", "console", "--port", "0", "--scenario",
-                           "task1a", env=env)
+    console = procs.python(
+        "console", "-m", "nad.tools.nad", "console", "--port", "0", "--scenario", "task1a", env=env
+    )
     procs.python("organization", "-m", "nad.services.organization", "--lockstep", *GOAL_1A, env=env)
     procs.python("vision", "-m", "nad.services.vision", "--lockstep", env=env)
     procs.python("motion", "-m", "nad.services.motion", "--lockstep", env=env)
-    sim = procs.python("sim", "-m", "nad.services.sim", "--scenario", "task1a", "--lockstep", "--duration",
-                       "22", "--wait-for", "organization,vision,motion,recorder,foxglove,console", env=env)
+    sim = procs.python(
+        "sim",
+        "-m",
+        "nad.services.sim",
+        "--scenario",
+        "task1a",
+        "--lockstep",
+        "--duration",
+        "22",
+        "--wait-for",
+        "organization,vision,motion,recorder,foxglove,console",
+        env=env,
+    )
     return console, sim
 
 
-def test_a_client_from_before_the_run_sees_everything_and_the_recording_has_one_clock(procs, tmp_path):
+def test_a_client_from_before_the_run_sees_everything_and_the_recording_has_one_clock(
+    procs, tmp_path
+):
     port, fport = free_port(), free_port()
     env = bus_env(port)
     procs.python("router", "-m", "nad.services.router", "--listen", f"tcp/127.0.0.1:{port}")
     wait_listening(port)
-    procs.python("foxglove", "-m", "nad.tools.nad", "foxglove", "--port", str(fport), "--scenario", "task1a",
-                 env=env)
-    wait_until(lambda: "Foxglove WebSocket on" in procs.output("foxglove"), 30, "nad foxglove ready")
+    procs.python(
+        "foxglove",
+        "-m",
+        "nad.tools.nad",
+        "foxglove",
+        "--port",
+        str(fport),
+        "--scenario",
+        "task1a",
+        env=env,
+    )
+    wait_until(
+        lambda: "Foxglove WebSocket on" in procs.output("foxglove"), 30, "nad foxglove ready"
+    )
     client = Client(fport)
     try:
         assert client.hello.wait(10)

@@ -26,15 +26,20 @@ from nad.services.foxglove.derive import ANNOTATIONS, CALIBRATION, LOG, SCENE, T
 from nad.services.foxglove.geometry import camera_quat, triangulate
 from tests.foxglove.proto import decode
 
-MODEL = CameraModel.from_fov(160, 120, hfov=math.radians(60), vfov=math.radians(45), cam_height=0.06,
-                             tilt=0.45, forward=0.02)
+MODEL = CameraModel.from_fov(
+    160, 120, hfov=math.radians(60), vfov=math.radians(45), cam_height=0.06, tilt=0.45, forward=0.02
+)
 
 
 def _rotate(q, v):
     x, y, z, w = q
     # v' = q v q*, written out
     tx, ty, tz = 2 * (y * v[2] - z * v[1]), 2 * (z * v[0] - x * v[2]), 2 * (x * v[1] - y * v[0])
-    return (v[0] + w * tx + y * tz - z * ty, v[1] + w * ty + z * tx - x * tz, v[2] + w * tz + x * ty - y * tx)
+    return (
+        v[0] + w * tx + y * tz - z * ty,
+        v[1] + w * ty + z * tx - x * tz,
+        v[2] + w * tz + x * ty - y * tx,
+    )
 
 
 def test_camera_looks_ahead_and_down_by_its_tilt():
@@ -49,21 +54,40 @@ def test_camera_looks_ahead_and_down_by_its_tilt():
 
 
 def test_robot_transform_and_calibration():
-    tf = decode("foxglove.FrameTransform", convert.robot_transform(3_000_000_001, 0.2, 0.3, math.pi / 2).encode())
+    tf = decode(
+        "foxglove.FrameTransform",
+        convert.robot_transform(3_000_000_001, 0.2, 0.3, math.pi / 2).encode(),
+    )
     assert (tf.parent_frame_id, tf.child_frame_id) == ("world", "robot")
     assert (tf.translation.x, tf.translation.y) == pytest.approx((0.2, 0.3))
-    assert (tf.rotation.z, tf.rotation.w) == pytest.approx((math.sin(math.pi / 4), math.cos(math.pi / 4)))
+    assert (tf.rotation.z, tf.rotation.w) == pytest.approx(
+        (math.sin(math.pi / 4), math.cos(math.pi / 4))
+    )
     assert (tf.timestamp.seconds, tf.timestamp.nanos) == (3, 1)
-    cal = decode("foxglove.CameraCalibration", convert.calibration(0, MODEL, 160, 120, "camera").encode())
+    cal = decode(
+        "foxglove.CameraCalibration", convert.calibration(0, MODEL, 160, 120, "camera").encode()
+    )
     assert list(cal.K) == pytest.approx([MODEL.fx, 0, MODEL.cx, 0, MODEL.fy, MODEL.cy, 0, 0, 1])
     assert (cal.width, cal.height, cal.frame_id) == (160, 120, "camera")
 
 
 def test_detections_are_annotated_where_vision_found_them():
-    dets = Detections(header=Header(10, 0, "vision"), image_stamp=10, detections=[
-        Detection(color="green", kind="object", visible=True, angle=0.0, distance=0.3, bottom_row=80,
-                  role="target"),
-        Detection(color="red", kind="object", visible=False)])
+    dets = Detections(
+        header=Header(10, 0, "vision"),
+        image_stamp=10,
+        detections=[
+            Detection(
+                color="green",
+                kind="object",
+                visible=True,
+                angle=0.0,
+                distance=0.3,
+                bottom_row=80,
+                role="target",
+            ),
+            Detection(color="red", kind="object", visible=False),
+        ],
+    )
     ann = decode("foxglove.ImageAnnotations", convert.image_annotations(10, dets, MODEL).encode())
     assert len(ann.circles) == 1 and len(ann.texts) == 1
     assert (ann.circles[0].position.x, ann.circles[0].position.y) == pytest.approx((MODEL.cx, 80))
@@ -71,7 +95,9 @@ def test_detections_are_annotated_where_vision_found_them():
 
 
 def test_log_levels():
-    line = LogLine(header=Header(5, 0, "sim"), level="warning", name="sim", message="late", file="f.py", line=3)
+    line = LogLine(
+        header=Header(5, 0, "sim"), level="warning", name="sim", message="late", file="f.py", line=3
+    )
     log = decode("foxglove.Log", convert.log(5, line).encode())
     assert (log.level, log.name, log.message, log.file, log.line) == (3, "sim", "late", "f.py", 3)
 
@@ -80,21 +106,35 @@ def test_triangles_cover_a_concave_polygon():
     poly = [(0, 0), (2, 0), (2, 2), (1, 1), (0, 2)]
     idx = triangulate(poly)
     assert len(idx) == 9
-    area = sum(abs((poly[b][0] - poly[a][0]) * (poly[c][1] - poly[a][1])
-                   - (poly[c][0] - poly[a][0]) * (poly[b][1] - poly[a][1])) / 2
-               for a, b, c in zip(idx[::3], idx[1::3], idx[2::3], strict=True))
+    area = sum(
+        abs(
+            (poly[b][0] - poly[a][0]) * (poly[c][1] - poly[a][1])
+            - (poly[c][0] - poly[a][0]) * (poly[b][1] - poly[a][1])
+        )
+        / 2
+        for a, b, c in zip(idx[::3], idx[1::3], idx[2::3], strict=True)
+    )
     assert area == pytest.approx(3.0)
 
 
 def _truth(stamp: int, x: float) -> bytes:
-    return encode(SimTruth(header=Header(stamp, stamp, "sim"), tick=stamp, robot=Pose2D(x, 0.25, 0.1),
-                           bricks=[BrickTruth(name="green", color="green", pose=Pose2D(0.6, 0.25, 0.0))],
-                           arm=1.0, opening=1.0))
+    return encode(
+        SimTruth(
+            header=Header(stamp, stamp, "sim"),
+            tick=stamp,
+            robot=Pose2D(x, 0.25, 0.1),
+            bricks=[BrickTruth(name="green", color="green", pose=Pose2D(0.6, 0.25, 0.0))],
+            arm=1.0,
+            opening=1.0,
+        )
+    )
 
 
 def test_a_simulated_run_places_robot_and_bricks_from_the_truth():
     d = Deriver(layout_from_scenario("task1a"), offset_ns=1000)
-    prox = Proximity(header=Header(0, 0, "sim"), values=[0, 500, 1023, 0, 0, 0, 0, 0], angles=[0.0] * 8)
+    prox = Proximity(
+        header=Header(0, 0, "sim"), values=[0, 500, 1023, 0, 0, 0, 0, 0], angles=[0.0] * 8
+    )
     motion = MotionState(header=Header(0, 0, "motion"), target_distance=0.3, target_bearing=0.1)
     assert d.feed("nad/khepera/sensors/proximity", encode(prox)) == []
     assert d.feed("nad/khepera/motion/state", encode(motion)) == []
@@ -108,7 +148,10 @@ def test_a_simulated_run_places_robot_and_bricks_from_the_truth():
     brick = next(e for e in scene.entities if e.id == "brick/green")
     assert (brick.cubes[0].pose.position.x, brick.frame_id) == (pytest.approx(0.6), "world")
     assert len(next(e for e in scene.entities if e.id == "estimates").spheres) == 1
-    again = decode("foxglove.SceneUpdate", d.feed("nad/khepera/sim/truth", _truth(45, 0.21))[1].message.encode())
+    again = decode(
+        "foxglove.SceneUpdate",
+        d.feed("nad/khepera/sim/truth", _truth(45, 0.21))[1].message.encode(),
+    )
     assert "arena" not in [e.id for e in again.entities]  # static: repeated once a second
 
 
@@ -117,15 +160,22 @@ def test_a_real_robot_is_placed_by_odometry_and_bad_input_is_counted():
     odo = Odometry(header=Header(5, 0, "bridge"), left=0, right=0, x=0.1, y=0.0, theta=0.0)
     out = d.feed("nad/khepera/sensors/odometry", encode(odo))
     assert [o.topic for o in out] == [TF, SCENE]
-    assert decode("foxglove.FrameTransform", out[0].message.encode()).translation.x == pytest.approx(0.1)
+    assert decode(
+        "foxglove.FrameTransform", out[0].message.encode()
+    ).translation.x == pytest.approx(0.1)
     assert d.feed("nad/khepera/sensors/odometry", b'{"header": 1}') == []
     assert d.feed("nad/khepera/sim/truth", b"not json") == []
     assert d.malformed == {"nad/khepera/sensors/odometry": 1, "nad/khepera/sim/truth": 1}
     assert d.feed("somewhere/else", b"x") == [] and d.feed("nad/khepera/cmd/wheels", b"x") == []
     line = LogLine(header=Header(9, 0, "motion"), level="info", name="motion", message="hi")
     assert [o.topic for o in d.feed("nad/khepera/log", encode(line))] == [LOG]
-    assert d.feed("nad/khepera/vision/detections", encode(Detections(
-        header=Header(9, 0, "vision"), image_stamp=9, detections=[]))) == []  # no camera model yet
+    assert (
+        d.feed(
+            "nad/khepera/vision/detections",
+            encode(Detections(header=Header(9, 0, "vision"), image_stamp=9, detections=[])),
+        )
+        == []
+    )  # no camera model yet
     assert ANNOTATIONS and CALIBRATION
 
 
@@ -133,15 +183,29 @@ def test_every_camera_frame_becomes_a_raw_image_whether_msgpack_or_old_json():
     from nad.bus_schemas import CameraImage, Header, Time, encode, encode_json
     from nad.services.foxglove.derive import IMAGE
 
-    frame = CameraImage(header=Header(stamp=2_000_000_123, seq=0, source="sim"), timestamp=Time(2, 123),
-                        frame_id="camera", width=160, height=120, encoding="bgr8", step=480,
-                        data=bytes(i % 251 for i in range(160 * 120 * 3)), camera=MODEL)
+    frame = CameraImage(
+        header=Header(stamp=2_000_000_123, seq=0, source="sim"),
+        timestamp=Time(2, 123),
+        frame_id="camera",
+        width=160,
+        height=120,
+        encoding="bgr8",
+        step=480,
+        data=bytes(i % 251 for i in range(160 * 120 * 3)),
+        camera=MODEL,
+    )
     deriver = Deriver()
     for payload in (encode(frame), encode_json(frame)):
         images = [d for d in deriver.feed("nad/khepera/camera/image", payload) if d.topic == IMAGE]
         assert len(images) == 1 and images[0].log_time == 2_000_000_123
         raw = decode("foxglove.RawImage", images[0].message.encode())
-        assert (raw.width, raw.height, raw.step, raw.encoding, raw.frame_id) == (160, 120, 480, "bgr8", "camera")
+        assert (raw.width, raw.height, raw.step, raw.encoding, raw.frame_id) == (
+            160,
+            120,
+            480,
+            "bgr8",
+            "camera",
+        )
         assert (raw.timestamp.seconds, raw.timestamp.nanos) == (2, 123) and raw.data == frame.data
     assert deriver.malformed == {}
     assert deriver.feed("nad/khepera/camera/image", encode(frame)[:-10]) == []  # dropped, counted

@@ -21,9 +21,13 @@ def test_layout_panels_use_recorded_channels():
     text = json.dumps(layout)
     named = set(re.findall(r'\\"([a-z_/]+)\\"\.', text))  # quoted topics in message paths
     cfg = layout["configById"]
-    named |= {cfg["Image!camera"]["imageMode"]["imageTopic"], cfg["RosOut!log"]["topicToRender"],
-              cfg["Image!camera"]["imageMode"]["calibrationTopic"], *cfg["3D!scene"]["topics"],
-              *cfg["Image!camera"]["imageMode"]["annotations"]}
+    named |= {
+        cfg["Image!camera"]["imageMode"]["imageTopic"],
+        cfg["RosOut!log"]["topicToRender"],
+        cfg["Image!camera"]["imageMode"]["calibrationTopic"],
+        *cfg["3D!scene"]["topics"],
+        *cfg["Image!camera"]["imageMode"]["annotations"],
+    }
     assert named and named <= channels, named - channels
     motors = {int(i) for i in OrganizationCore.from_file()._motors}
     plotted = {int(m) for m in re.findall(r"\.u\[(\d+)\]", text)}

@@ -24,14 +24,17 @@ MESSAGE_DATA = 0x01
 async def _session(port: int, timeout_s: float) -> tuple[str, dict, dict]:
     """Connect, wait for the wanted channels, subscribe, collect a few messages of each."""
     deadline = time.monotonic() + timeout_s
-    async with websockets.connect(f"ws://127.0.0.1:{port}", subprotocols=SUBPROTOCOLS,
-                                  max_size=None, open_timeout=10) as ws:
+    async with websockets.connect(
+        f"ws://127.0.0.1:{port}", subprotocols=SUBPROTOCOLS, max_size=None, open_timeout=10
+    ) as ws:
         channels: dict[str, dict] = {}
         got: dict[str, list[bytes]] = {t: [] for t in WANTED}
         by_sub: dict[int, str] = {}
         while time.monotonic() < deadline and any(len(v) < 3 for v in got.values()):
             try:
-                frame = await asyncio.wait_for(ws.recv(), timeout=max(0.1, deadline - time.monotonic()))
+                frame = await asyncio.wait_for(
+                    ws.recv(), timeout=max(0.1, deadline - time.monotonic())
+                )
             except TimeoutError:
                 break
             if isinstance(frame, str):
@@ -42,8 +45,14 @@ async def _session(port: int, timeout_s: float) -> tuple[str, dict, dict]:
                         if ch["topic"] in WANTED and ch["topic"] not in by_sub.values():
                             sub = len(by_sub) + 1
                             by_sub[sub] = ch["topic"]
-                            await ws.send(json.dumps({"op": "subscribe", "subscriptions": [
-                                {"id": sub, "channelId": ch["id"]}]}))
+                            await ws.send(
+                                json.dumps(
+                                    {
+                                        "op": "subscribe",
+                                        "subscriptions": [{"id": sub, "channelId": ch["id"]}],
+                                    }
+                                )
+                            )
             elif frame[0] == MESSAGE_DATA:
                 sub, _log_time = struct.unpack_from("<IQ", frame, 1)
                 got[by_sub[sub]].append(bytes(frame[13:]))
@@ -54,23 +63,50 @@ async def _session(port: int, timeout_s: float) -> tuple[str, dict, dict]:
 def test_a_foxglove_client_sees_and_decodes_the_live_bus(router, procs):
     port = free_port()
     env = {"NAD_CONNECT": f"tcp/127.0.0.1:{router}", "NAD_MODE": "client"}
-    procs.python("foxglove", "-m", "nad.tools.nad", "foxglove", "--port", str(port), "--scenario", "task1a",
-                 env=env)
+    procs.python(
+        "foxglove",
+        "-m",
+        "nad.tools.nad",
+        "foxglove",
+        "--port",
+        str(port),
+        "--scenario",
+        "task1a",
+        env=env,
+    )
     procs.python("organization", "-m", "nad.services.organization", *GOAL_1A, env=env)
-    procs.python("sim", "-m", "nad.services.sim", "--scenario", "task1a", "--rate", "1", "--duration", "60",
-                 env=env)
+    procs.python(
+        "sim",
+        "-m",
+        "nad.services.sim",
+        "--scenario",
+        "task1a",
+        "--rate",
+        "1",
+        "--duration",
+        "60",
+        env=env,
+    )
     wait_listening(port, timeout_s=20)
     subprotocol, channels, got = asyncio.run(_session(port, timeout_s=40))
-    logs = "\n".join(f"--- {n}\n{procs.errors(n)[-1500:]}" for n in ("foxglove", "organization", "sim"))
+    logs = "\n".join(
+        f"--- {n}\n{procs.errors(n)[-1500:]}" for n in ("foxglove", "organization", "sim")
+    )
 
     assert subprotocol in SUBPROTOCOLS
-    assert {"nad/khepera/sim/truth", "foxglove/scene", *WANTED} <= set(channels), (sorted(channels), logs)
+    assert {"nad/khepera/sim/truth", "foxglove/scene", *WANTED} <= set(channels), (
+        sorted(channels),
+        logs,
+    )
     # the frame travels as msgpack, which Foxglove cannot read: it comes only as foxglove.RawImage
     assert "nad/khepera/camera/image" not in channels
     for topic in WANTED:
         if len(got[topic]) < 3:  # pytest.fail: the whole of the logs, not an assertion's cut repr
-            pytest.fail(f"{topic}: {len(got[topic])} messages; per channel "
-                        f"{ {t: len(v) for t, v in got.items()} }\n{logs}", pytrace=False)
+            pytest.fail(
+                f"{topic}: {len(got[topic])} messages; per channel "
+                f"{ {t: len(v) for t, v in got.items()} }\n{logs}",
+                pytrace=False,
+            )
     _check_decodes(channels, got)
 
 
@@ -87,11 +123,17 @@ def test_the_live_view_drops_oversize_payloads_and_bounds_its_queue_in_bytes():
     def sample(key: str, n: int):
         return SimpleNamespace(key_expr=key, payload=zenoh.ZBytes(b"x" * n))
 
-    view.on_sample(sample("nad/khepera/sensors/proximity", 1_000_000))  # a proximity message is ~260 B
+    view.on_sample(
+        sample("nad/khepera/sensors/proximity", 1_000_000)
+    )  # a proximity message is ~260 B
     assert view.oversize["nad/khepera/sensors/proximity"] == 1 and view.queue.empty()
     for _ in range(5):
         view.on_sample(sample("nad/khepera/log", 3_000))
-    assert view.queue.qsize() == 3 and view.dropped["nad/khepera/log"] == 2 and view.queued_bytes == 9_000
+    assert (
+        view.queue.qsize() == 3
+        and view.dropped["nad/khepera/log"] == 2
+        and view.queued_bytes == 9_000
+    )
 
 
 def _check_decodes(channels: dict, got: dict) -> None:

@@ -17,7 +17,14 @@ from tests.foxglove.app_rules import ChannelError, parse_channel
 from tests.foxglove.proto import decode as decode_proto
 from tests.helpers.runs import EPOCH_1A
 
-OFFICIAL = ("FrameTransform", "SceneUpdate", "RawImage", "CameraCalibration", "Log", "ImageAnnotations")
+OFFICIAL = (
+    "FrameTransform",
+    "SceneUpdate",
+    "RawImage",
+    "CameraCalibration",
+    "Log",
+    "ImageAnnotations",
+)
 
 
 def queue_ahead(runs, items) -> None:
@@ -54,7 +61,9 @@ def test_foxglove_channels_hold_messages_of_the_official_types(recording):
         schema, channel, _ = items[0]
         if not topic.startswith("foxglove/"):
             # the camera's msgpack in a ros1 wrapper (the frame itself is on foxglove/camera_image)
-            wire = ("ros1msg", "ros1") if topic.endswith("/camera/image") else ("jsonschema", "json")
+            wire = (
+                ("ros1msg", "ros1") if topic.endswith("/camera/image") else ("jsonschema", "json")
+            )
             assert (schema.encoding, channel.message_encoding) == wire, topic
             continue
         name = schema.name.removeprefix("foxglove.")
@@ -72,18 +81,29 @@ def test_foxglove_channels_hold_messages_of_the_official_types(recording):
 def test_scene_matches_the_ground_truth_at_three_instants(recording):
     path, _ = recording
     by_topic, _ = _read(path)
-    truths = [(m.log_time, decode(SimTruth, m.data)) for _, _, m in by_topic["nad/khepera/sim/truth"]]
+    truths = [
+        (m.log_time, decode(SimTruth, m.data)) for _, _, m in by_topic["nad/khepera/sim/truth"]
+    ]
     tfs = {}
     for _, _, m in by_topic["foxglove/tf"]:
         tf = decode_proto("foxglove.FrameTransform", m.data)
         if tf.child_frame_id == "robot":
             tfs[m.log_time] = tf
-    scenes = {m.log_time: decode_proto("foxglove.SceneUpdate", m.data) for _, _, m in by_topic["foxglove/scene"]}
+    scenes = {
+        m.log_time: decode_proto("foxglove.SceneUpdate", m.data)
+        for _, _, m in by_topic["foxglove/scene"]
+    }
     moved = 0.0
     for log_time, truth in (truths[0], truths[len(truths) // 2], truths[-1]):
         tf = tfs[log_time]
-        assert (tf.translation.x, tf.translation.y) == pytest.approx((truth.robot.x, truth.robot.y), abs=1e-9)
-        bricks = {e.id: e.cubes[0].pose.position for e in scenes[log_time].entities if e.id.startswith("brick/")}
+        assert (tf.translation.x, tf.translation.y) == pytest.approx(
+            (truth.robot.x, truth.robot.y), abs=1e-9
+        )
+        bricks = {
+            e.id: e.cubes[0].pose.position
+            for e in scenes[log_time].entities
+            if e.id.startswith("brick/")
+        }
         assert set(bricks) == {f"brick/{b.name}" for b in truth.bricks}
         for b in truth.bricks:
             p = bricks[f"brick/{b.name}"]
@@ -104,7 +124,9 @@ def test_epoch_time_shifts_log_times_only_and_recordings_stay_readable(recording
     summary = info(path)
     assert summary.loss.lost == 0
     keys = {s.key for s in schedule(path, ReplayOptions(rate=0))}
-    assert keys and not any(k.startswith("foxglove/") for k in keys)  # derived channels are not replayed
+    assert keys and not any(
+        k.startswith("foxglove/") for k in keys
+    )  # derived channels are not replayed
 
 
 def alerts(path) -> tuple[list[str], dict[str, int]]:
@@ -144,7 +166,11 @@ def test_foxglove_and_lichtblick_open_the_recording_without_an_alert(recording):
     assert {c.key for c in summary.channels} == set(decoded)  # nad info lists every channel
     for c in summary.channels:
         assert decoded[c.key] == c.messages, c.key  # every message of every channel decodes
-    assert {"nad/khepera/camera/image", "foxglove/camera_image", "nad/khepera/org/goal/status"} <= set(decoded)
+    assert {
+        "nad/khepera/camera/image",
+        "foxglove/camera_image",
+        "nad/khepera/org/goal/status",
+    } <= set(decoded)
 
 
 def test_the_rules_catch_what_the_apps_refuse(tmp_path):
@@ -155,15 +181,36 @@ def test_the_rules_catch_what_the_apps_refuse(tmp_path):
     with open(path, "wb") as f:
         w = Writer(f)
         w.start()
-        ref = w.register_schema(name="r", encoding="jsonschema", data=json.dumps(
-            {"type": "object", "properties": {"h": {"$ref": "#/$defs/H"}}}).encode())
-        ok = w.register_schema(name="ok", encoding="jsonschema", data=json.dumps(
-            {"type": "object", "properties": {"b": {"type": "string", "contentEncoding": "base64"}}}).encode())
-        for topic, enc, sid in (("a", "msgpack", 0), ("b", "json", ref), ("c", "json", ok),
-                                ("d", "application/octet-stream", 0)):
+        ref = w.register_schema(
+            name="r",
+            encoding="jsonschema",
+            data=json.dumps(
+                {"type": "object", "properties": {"h": {"$ref": "#/$defs/H"}}}
+            ).encode(),
+        )
+        ok = w.register_schema(
+            name="ok",
+            encoding="jsonschema",
+            data=json.dumps(
+                {
+                    "type": "object",
+                    "properties": {"b": {"type": "string", "contentEncoding": "base64"}},
+                }
+            ).encode(),
+        )
+        for topic, enc, sid in (
+            ("a", "msgpack", 0),
+            ("b", "json", ref),
+            ("c", "json", ok),
+            ("d", "application/octet-stream", 0),
+        ):
             ch = w.register_channel(topic=topic, message_encoding=enc, schema_id=sid)
             w.add_message(ch, 1, b'{"b": "AAEC"}' if topic == "c" else b"\x80", 1)
         w.finish()
     problems, decoded = alerts(path)
     assert decoded == {"c": 1}
-    assert [p.split(":")[0] for p in problems] == ["Error in topic a", "Error in topic b", "Error in topic d"]
+    assert [p.split(":")[0] for p in problems] == [
+        "Error in topic a",
+        "Error in topic b",
+        "Error in topic d",
+    ]

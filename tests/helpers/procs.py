@@ -32,7 +32,10 @@ class ProcessGroup:
 
     def start(self, name: str, args: list[str], env: dict | None = None) -> subprocess.Popen:
         full_env = {**os.environ, "PYTHONUNBUFFERED": "1", **(env or {})}
-        with open(self.log_dir / f"{name}.out", "wb") as out, open(self.log_dir / f"{name}.err", "wb") as err:
+        with (
+            open(self.log_dir / f"{name}.out", "wb") as out,
+            open(self.log_dir / f"{name}.err", "wb") as err,
+        ):
             p = subprocess.Popen(args, stdout=out, stderr=err, cwd=REPO, env=full_env)
         self.procs.append((name, p))
         return p
@@ -60,7 +63,14 @@ class ProcessGroup:
 
 
 def router_args(port: int) -> list[str]:
-    return ["-m", "nad.services.router", "--listen", f"tcp/127.0.0.1:{port}", "--log-level", "warning"]
+    return [
+        "-m",
+        "nad.services.router",
+        "--listen",
+        f"tcp/127.0.0.1:{port}",
+        "--log-level",
+        "warning",
+    ]
 
 
 def bus_env(port: int) -> dict[str, str]:

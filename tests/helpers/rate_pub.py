@@ -14,8 +14,12 @@ def main() -> int:
     setup_logging("info")
     with Node("toy") as node:
         pub = node.publisher("sensors/proximity")
-        node.every(1.0 / rate, lambda: pub.publish(
-            Proximity(header=UNSTAMPED, values=[pub.seq % 1024] * 8, angles=[0.0] * 8)))
+        node.every(
+            1.0 / rate,
+            lambda: pub.publish(
+                Proximity(header=UNSTAMPED, values=[pub.seq % 1024] * 8, angles=[0.0] * 8)
+            ),
+        )
         node.run()
     return 0
 

@@ -24,7 +24,18 @@ from pathlib import Path
 
 from tests.helpers.procs import REPO
 
-__all__ = ["EPOCH_1A", "GOAL_1A", "TASKS", "WEBCAM_2A", "Background", "NadRun", "SharedRuns", "nad_command", "nad_run", "task_args"]
+__all__ = [
+    "EPOCH_1A",
+    "GOAL_1A",
+    "TASKS",
+    "WEBCAM_2A",
+    "Background",
+    "NadRun",
+    "SharedRuns",
+    "nad_command",
+    "nad_run",
+    "task_args",
+]
 
 # task -> (scenario, goal, object, ground): the paper's four tasks
 TASKS = {
@@ -43,8 +54,19 @@ EPOCH_1A = ("--scenario", "task1a", "--no-plots", "--epoch-time", "--timeout", "
 
 def task_args(task: str) -> tuple[str, ...]:
     scenario, goal, obj, ground = TASKS[task]
-    return ("--scenario", scenario, "--goal", goal, "--object", obj, "--ground", ground, "--timeout", "120",
-            "--no-plots")
+    return (
+        "--scenario",
+        scenario,
+        "--goal",
+        goal,
+        "--object",
+        obj,
+        "--ground",
+        ground,
+        "--timeout",
+        "120",
+        "--no-plots",
+    )
 
 
 @dataclass(frozen=True)
@@ -62,9 +84,20 @@ def nad_run(out: Path, *args: str, timeout_s: float = 400, started: list | None 
     """``nad run ARGS --out OUT --summary-json OUT/summary.json``, to its end (``started``: the
     process is appended to it, for whoever must be able to stop it)."""
     started_ns, t0 = time.time_ns(), time.monotonic()
-    argv = [sys.executable, "-m", "nad.tools.nad", "run", *args, "--out", str(out),
-            "--summary-json", str(out / "summary.json")]
-    with subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO) as p:
+    argv = [
+        sys.executable,
+        "-m",
+        "nad.tools.nad",
+        "run",
+        *args,
+        "--out",
+        str(out),
+        "--summary-json",
+        str(out / "summary.json"),
+    ]
+    with subprocess.Popen(
+        argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO
+    ) as p:
         if started is not None:
             started.append(p)
         try:
@@ -77,12 +110,22 @@ def nad_run(out: Path, *args: str, timeout_s: float = 400, started: list | None 
     return NadRun(proc, out, started_ns, time.monotonic() - t0)
 
 
-def nad_command(*args: str, timeout_s: float = 400) -> Callable[[Path, list], tuple[subprocess.CompletedProcess, Path]]:
+def nad_command(
+    *args: str, timeout_s: float = 400
+) -> Callable[[Path, list], tuple[subprocess.CompletedProcess, Path]]:
     """A job (:meth:`SharedRuns.job`): ``nad ARGS`` with every ``{out}`` in them replaced by the
     job's folder, to its end: (the process, the folder)."""
+
     def run(folder: Path, started: list) -> tuple[subprocess.CompletedProcess, Path]:
-        argv = [sys.executable, "-m", "nad.tools.nad", *(a.replace("{out}", str(folder)) for a in args)]
-        with subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO) as p:
+        argv = [
+            sys.executable,
+            "-m",
+            "nad.tools.nad",
+            *(a.replace("{out}", str(folder)) for a in args),
+        ]
+        with subprocess.Popen(
+            argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO
+        ) as p:
             started.append(p)
             try:
                 stdout, stderr = p.communicate(timeout=timeout_s)
@@ -91,6 +134,7 @@ def nad_command(*args: str, timeout_s: float = 400) -> Callable[[Path, list], tu
                 p.wait()
                 raise
         return subprocess.CompletedProcess(argv, p.returncode, stdout, stderr), folder
+
     return run
 
 
@@ -154,14 +198,24 @@ class Background:
 
     def _dispatch(self) -> None:  # under self._cond
         limit = 0 if self._held or self._closing else (self.busy if self._waiting else self.idle)
-        if self._held and not self._closing and self._waiting and self._queue and self._queue[0][1] in self._wanted:
-            limit = self._running + 1  # a test that holds every job back waits for this one: it runs
+        if (
+            self._held
+            and not self._closing
+            and self._waiting
+            and self._queue
+            and self._queue[0][1] in self._wanted
+        ):
+            limit = (
+                self._running + 1
+            )  # a test that holds every job back waits for this one: it runs
         while self._queue and self._running < limit:
             fn, future = self._queue.pop(0)
             if not future.set_running_or_notify_cancel():
                 continue
             self._running += 1
-            threading.Thread(target=self._run, args=(fn, future), name="nad-ahead", daemon=True).start()
+            threading.Thread(
+                target=self._run, args=(fn, future), name="nad-ahead", daemon=True
+            ).start()
 
     def _run(self, fn: Callable[[list], object], future: Future) -> None:
         try:
@@ -224,7 +278,9 @@ class SharedRuns:
     def ahead(self, *args: str) -> None:
         if args not in self._runs:
             out = self._tmp.mktemp("nad-run")
-            self._runs[args] = self.background.submit(lambda procs: nad_run(out, *args, started=procs))
+            self._runs[args] = self.background.submit(
+                lambda procs: nad_run(out, *args, started=procs)
+            )
 
     def job(self, key: tuple, fn: Callable[[Path, list], object]) -> None:
         """``fn(folder, procs)`` ahead under ``key`` (read by :meth:`result`); ``procs`` gets each
@@ -238,7 +294,9 @@ class SharedRuns:
         once, spawned once for the session): for a CPU-bound in-process run, which would hold this process's
         interpreter. ``fn`` and its result must pickle."""
         if key not in self._runs:
-            self._runs[key] = self.background.submit(lambda _procs: self._pool().apply_async(fn, args).get(600))
+            self._runs[key] = self.background.submit(
+                lambda _procs: self._pool().apply_async(fn, args).get(600)
+            )
 
     def _pool(self) -> multiprocessing.pool.Pool:
         with self._pool_lock:

@@ -14,13 +14,20 @@ from nad.tools.security.secure_bus import SECRET_MODE, user_cert_files, write_se
 from tests.helpers.procs import ProcessGroup, free_port, wait_listening
 
 
-def make_secure_dir(out: Path, port: int, mtls: bool = True, robots: tuple[str, ...] = (),
-                    grants: dict[str, list[str]] | None = None) -> Path:
+def make_secure_dir(
+    out: Path,
+    port: int,
+    mtls: bool = True,
+    robots: tuple[str, ...] = (),
+    grants: dict[str, list[str]] | None = None,
+) -> Path:
     """Configs for a TLS router on 127.0.0.1:``port`` with users and access control, a CA, the
     router's certificate for 127.0.0.1 and (``mtls``) a client certificate per user, its common
     name the user's name."""
     endpoint = f"tls/127.0.0.1:{port}"
-    write_secure_bus(out, connect=endpoint, listen=endpoint, mtls=mtls, robots=robots, grants=grants)
+    write_secure_bus(
+        out, connect=endpoint, listen=endpoint, mtls=mtls, robots=robots, grants=grants
+    )
     ca = trustme.CA()
     ca.cert_pem.write_to_path(out / "ca.pem")
     router = ca.issue_cert("localhost", "127.0.0.1")
@@ -40,7 +47,9 @@ def _private(blob, path: Path) -> None:
 
 
 @contextlib.contextmanager
-def secure_router(base: Path, grants: dict[str, list[str]] | None = None) -> Iterator[tuple[Path, int, ProcessGroup]]:
+def secure_router(
+    base: Path, grants: dict[str, list[str]] | None = None
+) -> Iterator[tuple[Path, int, ProcessGroup]]:
     """A running TLS router with users and access control on a free loopback port: (folder of
     configs, port, the process group it runs in, for the test's own processes too); every
     process of the group is stopped on exit."""
@@ -48,8 +57,15 @@ def secure_router(base: Path, grants: dict[str, list[str]] | None = None) -> Ite
     folder = make_secure_dir(base / "secure", port, grants=grants)
     group = ProcessGroup(base)
     try:
-        group.python("router", "-m", "nad.services.router", "--zenoh-config", str(folder / "router.json5"),
-                     "--log-level", "warning")
+        group.python(
+            "router",
+            "-m",
+            "nad.services.router",
+            "--zenoh-config",
+            str(folder / "router.json5"),
+            "--log-level",
+            "warning",
+        )
         wait_listening(port)
         yield folder, port, group
     finally:

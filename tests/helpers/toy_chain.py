@@ -28,21 +28,35 @@ def main() -> int:
     robot = sys.argv[2] if len(sys.argv) > 2 else "khepera"  # a run's own keys and tokens
     setup_logging("warning")
     state = {"x": 0.1234}
-    with Node(f"toy_{role}", robot=robot, time_mode=TimeMode.LOCKSTEP, lockstep_timeout_s=30.0) as node:
+    with Node(
+        f"toy_{role}", robot=robot, time_mode=TimeMode.LOCKSTEP, lockstep_timeout_s=30.0
+    ) as node:
         if role == "a":
             out = node.publisher("sensors/odometry")
 
             def fire(tick, msgs):
-                state["x"] = chaos(state["x"], *(v / 1024 for v in msgs["sensors/proximity"].values))
-                out.publish(Odometry(header=UNSTAMPED, left=state["x"], right=0.0, x=0.0, y=0.0, theta=0.0), tick.stamp)
+                state["x"] = chaos(
+                    state["x"], *(v / 1024 for v in msgs["sensors/proximity"].values)
+                )
+                out.publish(
+                    Odometry(header=UNSTAMPED, left=state["x"], right=0.0, x=0.0, y=0.0, theta=0.0),
+                    tick.stamp,
+                )
 
             node.on_tick({"sensors/proximity": 0}, fire)
         elif role == "b":
             out = node.publisher("cmd/wheels")
 
             def fire(tick, msgs):
-                state["x"] = chaos(state["x"], msgs["sensors/odometry"].left, msgs["sensors/proximity"].values[0] / 1024)
-                out.publish(WheelCommand(header=UNSTAMPED, left=state["x"], right=float(tick.index)), tick.stamp)
+                state["x"] = chaos(
+                    state["x"],
+                    msgs["sensors/odometry"].left,
+                    msgs["sensors/proximity"].values[0] / 1024,
+                )
+                out.publish(
+                    WheelCommand(header=UNSTAMPED, left=state["x"], right=float(tick.index)),
+                    tick.stamp,
+                )
 
             node.on_tick({"sensors/odometry": 0, "sensors/proximity": 0}, fire)
         else:
@@ -51,7 +65,15 @@ def main() -> int:
             def fire(tick, msgs):
                 prev = msgs["sensors/odometry"]
                 state["x"] = chaos(state["x"], msgs["cmd/wheels"].left, prev.left if prev else 0.5)
-                out.publish(GripperState(header=UNSTAMPED, arm=state["x"], opening=float(tick.index), object_present=prev is None), tick.stamp)
+                out.publish(
+                    GripperState(
+                        header=UNSTAMPED,
+                        arm=state["x"],
+                        opening=float(tick.index),
+                        object_present=prev is None,
+                    ),
+                    tick.stamp,
+                )
 
             node.on_tick({"cmd/wheels": 0, "sensors/odometry": 1}, fire)
         node.run()

@@ -84,8 +84,14 @@ class World:
 
     # -- sensors -------------------------------------------------------------------------
     def odometry(self) -> Odometry:
-        return Odometry(header=HEADER, left=self.left_travel, right=self.right_travel,
-                        x=self.x, y=self.y, theta=self.theta)
+        return Odometry(
+            header=HEADER,
+            left=self.left_travel,
+            right=self.right_travel,
+            x=self.x,
+            y=self.y,
+            theta=self.theta,
+        )
 
     def _ir_circles(self) -> list[Circle]:
         circles = list(self.obstacles)
@@ -119,11 +125,20 @@ class World:
             bearing = math.atan2(rel[1], rel[0])
             edge = math.hypot(*rel) - self.brick_side / 2
             if abs(bearing) <= self.half_fov and self.view_near <= edge <= self.view_far:
-                det = Detection(color=self.brick_color, kind="object", visible=True, angle=bearing,
-                                distance=edge, area=0.01, bottom_row=100,
-                                at_bottom=edge < self.view_near + 0.01, role="target")
-        return Detections(header=HEADER, image_stamp=0, detections=[det],
-                          target_color=self.brick_color)
+                det = Detection(
+                    color=self.brick_color,
+                    kind="object",
+                    visible=True,
+                    angle=bearing,
+                    distance=edge,
+                    area=0.01,
+                    bottom_row=100,
+                    at_bottom=edge < self.view_near + 0.01,
+                    role="target",
+                )
+        return Detections(
+            header=HEADER, image_stamp=0, detections=[det], target_color=self.brick_color
+        )
 
 
 def _ray_circle(sx, sy, dx, dy, c: Circle) -> float:
@@ -138,9 +153,13 @@ def _ray_circle(sx, sy, dx, dy, c: Circle) -> float:
 
 
 def behaviors(*labels: str, target: str | None = "red", ground: str | None = None) -> Behaviors:
-    return Behaviors(header=HEADER, step=0,
-                     active=[ActiveBehavior(i, label, 1.0) for i, label in enumerate(labels)],
-                     target_color=target, ground_color=ground)
+    return Behaviors(
+        header=HEADER,
+        step=0,
+        active=[ActiveBehavior(i, label, 1.0) for i, label in enumerate(labels)],
+        target_color=target,
+        ground_color=ground,
+    )
 
 
 def gripper(arm: float = 0.0, opening: float = 0.0, present: bool = False) -> GripperState:

@@ -27,30 +27,56 @@ APPROACH = ("pursueTarget", "approachTarget", "avoidObstaclesTarget")
 def _world() -> World:
     # r2's centre is 5 cm off r1's line to the brick: driving straight, r1 would touch it (two
     # radii are 7 cm); right on the line it would hide the brick from r1's camera
-    return World(parse_scenario({
-        "arena": {"width": 1.2, "depth": 0.8},
-        "robots": [{"name": "r1", "x": 0.15, "y": 0.4, "arm": 1.0},  # arm down: the camera sees far
-                   {"name": "r2", "x": 0.45, "y": 0.45, "theta": 1.0}],
-        "bricks": [{"name": "t", "color": "red", "x": 0.85, "y": 0.4}],
-        "camera": {"tilt": 0.45},
-    }, "avoid.toml"))
+    return World(
+        parse_scenario(
+            {
+                "arena": {"width": 1.2, "depth": 0.8},
+                "robots": [
+                    {
+                        "name": "r1",
+                        "x": 0.15,
+                        "y": 0.4,
+                        "arm": 1.0,
+                    },  # arm down: the camera sees far
+                    {"name": "r2", "x": 0.45, "y": 0.45, "theta": 1.0},
+                ],
+                "bricks": [{"name": "t", "color": "red", "x": 0.85, "y": 0.4}],
+                "camera": {"tilt": 0.45},
+            },
+            "avoid.toml",
+        )
+    )
 
 
 def _drive(world: World, ticks: int, labels: tuple[str, ...] = APPROACH):
     motion, vision = MotionCore(), VisionCore()
-    active = Behaviors(header=UNSTAMPED, step=0, active=[ActiveBehavior(i, b, 1.0) for i, b in enumerate(labels)],
-                       target_color="red")
+    active = Behaviors(
+        header=UNSTAMPED,
+        step=0,
+        active=[ActiveBehavior(i, b, 1.0) for i, b in enumerate(labels)],
+        target_color="red",
+    )
     gap, path, out = math.inf, [], None
     for _ in range(ticks):
         image, model = world.camera("r1")
-        seen = Detections(header=UNSTAMPED, image_stamp=0, detections=vision.process(image, model, "red"),
-                          target_color="red")
+        seen = Detections(
+            header=UNSTAMPED,
+            image_stamp=0,
+            detections=vision.process(image, model, "red"),
+            target_color="red",
+        )
         values, angles = world.proximity("r1")
         arm, opening, present = world.gripper("r1")
-        out = motion.step(dt=DT, behaviors=active, detections=seen,
-                          proximity=Proximity(header=UNSTAMPED, values=values, angles=angles),
-                          odometry=world.odometry("r1"),
-                          gripper=GripperState(header=UNSTAMPED, arm=arm, opening=opening, object_present=present))
+        out = motion.step(
+            dt=DT,
+            behaviors=active,
+            detections=seen,
+            proximity=Proximity(header=UNSTAMPED, values=values, angles=angles),
+            odometry=world.odometry("r1"),
+            gripper=GripperState(
+                header=UNSTAMPED, arm=arm, opening=opening, object_present=present
+            ),
+        )
         world.step({"r1": Commands(*out.wheels)}, DT)
         a, b = world.robot_pose("r1"), world.robot_pose("r2")
         gap = min(gap, math.hypot(a.x - b.x, a.y - b.y) - 2 * BODY)

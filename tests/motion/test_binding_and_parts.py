@@ -52,21 +52,41 @@ def test_arm_holds_where_it_is_without_an_arm_neuron():
 
 
 def test_binding_table_drives_gripper():
-    for labels, action in [(("openGripper",), "open"), (("doHandsSpread",), "open"),
-                           (("closeGripper",), "close"), ((), "hold"), (("determineBlue",), "hold"),
-                           (("openGripper", "closeGripper"), "hold")]:
+    for labels, action in [
+        (("openGripper",), "open"),
+        (("doHandsSpread",), "open"),
+        (("closeGripper",), "close"),
+        ((), "hold"),
+        (("determineBlue",), "hold"),
+        (("openGripper", "closeGripper"), "hold"),
+    ]:
         out = MotionCore().step(dt=DT, behaviors=behaviors(*labels))
         assert out.gripper == action, labels
 
 
 def test_resolve_is_table_driven():
     table = default_bindings()
-    modes = resolve(["pursueGround", "approachGround", "avoidObstaclesGround", "lowerArm",
-                     "closeGripper", "iFoundTarget", "unknownThing"], table)
+    modes = resolve(
+        [
+            "pursueGround",
+            "approachGround",
+            "avoidObstaclesGround",
+            "lowerArm",
+            "closeGripper",
+            "iFoundTarget",
+            "unknownThing",
+        ],
+        table,
+    )
     assert modes.pursue == {"ground"} and modes.approach == {"ground"} and modes.avoid == {"ground"}
     assert modes.explore == frozenset() and modes.arm_attractors == (1.0,)
-    assert modes.labels() == ["pursue:ground", "approach:ground", "avoid:ground", "arm:down",
-                              "gripper:close"]
+    assert modes.labels() == [
+        "pursue:ground",
+        "approach:ground",
+        "avoid:ground",
+        "arm:down",
+        "gripper:close",
+    ]
     # A custom table re-binds a label: data, not code.
     custom = MotionConfig.from_dict({"bindings": {"lowerArm": {"mode": "arm_up"}}})
     assert resolve(["lowerArm"], custom.bindings).arm_attractors == (0.0,)
@@ -80,13 +100,18 @@ def test_behaviors_none_keeps_the_last_active_set():
     assert core.step(dt=DT, behaviors=behaviors()).gripper == "hold"
 
 
-
-
 def _ground_detection(edge: float, seen: bool, ahead: bool | None = None) -> Detections:
     ahead = edge <= VISION_AHEAD if ahead is None else ahead
-    det = Detection(color="lightblue", kind="ground", visible=seen, angle=0.0,
-                    distance=edge if seen else 0.0, at_bottom=edge < 0.074, ahead=seen and ahead,
-                    role="ground")
+    det = Detection(
+        color="lightblue",
+        kind="ground",
+        visible=seen,
+        angle=0.0,
+        distance=edge if seen else 0.0,
+        at_bottom=edge < 0.074,
+        ahead=seen and ahead,
+        role="ground",
+    )
     return Detections(header=HEADER, image_stamp=0, detections=[det], ground_color="lightblue")
 
 
@@ -98,8 +123,12 @@ def _drive_to_ground(edge_x: float, ahead=None, ticks: int = 400):
     active = behaviors("pursueGround", "approachGround", target=None, ground="lightblue")
     for k in range(ticks):
         to_edge = edge_x - world.x
-        out = core.step(dt=DT, behaviors=active, odometry=world.odometry(),
-                        detections=_ground_detection(to_edge, True, ahead))
+        out = core.step(
+            dt=DT,
+            behaviors=active,
+            odometry=world.odometry(),
+            detections=_ground_detection(to_edge, True, ahead),
+        )
         world.drive(*out.wheels)
         if out.state.ground_reached:
             assert not out.state.target_reached and out.state.target_distance == -1.0
@@ -114,7 +143,9 @@ def test_ground_reached_once_the_grasp_point_is_on_floor_seen_as_ground():
     # After ground_run metres with the strip on the ground, the strip's floor point (ground_run
     # inside the edge) became the spot; the grasp point stops on it.
     c = core.config
-    assert c.ground_run - c.spot_tolerance - 0.003 <= inside <= c.ground_run + c.spot_overshoot + 0.003
+    assert (
+        c.ground_run - c.spot_tolerance - 0.003 <= inside <= c.ground_run + c.spot_overshoot + 0.003
+    )
 
 
 def test_ground_never_reached_without_the_ground_seen_ahead_of_the_gripper():
@@ -139,7 +170,9 @@ def test_repellers_turn_away_from_the_obstacle_side():
     right = [30, 30, 30, 30, 400, 30, 30, 30]
     assert repeller_rate(obstacles(left, SENSOR_ANGLES, config), config) < -0.5
     assert repeller_rate(obstacles(right, SENSOR_ANGLES, config), config) > 0.5
-    near = repeller_rate(obstacles([30, 900, 30, 30, 30, 30, 30, 30], SENSOR_ANGLES, config), config)
+    near = repeller_rate(
+        obstacles([30, 900, 30, 30, 30, 30, 30, 30], SENSOR_ANGLES, config), config
+    )
     assert near < repeller_rate(obstacles(left, SENSOR_ANGLES, config), config)  # stronger nearer
     # Rear sensors barely matter while driving forward.
     rear = [30, 30, 30, 30, 30, 30, 900, 900]
@@ -151,11 +184,14 @@ def test_bad_input_never_crashes():
     bad_det = Detection(color="red", kind="object", visible=True, angle=float("nan"), distance=0.1)
     weird_prox = Proximity(header=HEADER, values=[1023, 30], angles=[])
     for dt in (-1.0, float("nan"), 0.0, 1e6):
-        out = core.step(dt=dt, behaviors=behaviors(*("pursueTarget", "approachTarget",
-                                                    "avoidObstaclesTarget")),
-                        detections=Detections(header=HEADER, image_stamp=0, detections=[bad_det],
-                                              target_color="red"),
-                        proximity=weird_prox)
+        out = core.step(
+            dt=dt,
+            behaviors=behaviors(*("pursueTarget", "approachTarget", "avoidObstaclesTarget")),
+            detections=Detections(
+                header=HEADER, image_stamp=0, detections=[bad_det], target_color="red"
+            ),
+            proximity=weird_prox,
+        )
         assert all(math.isfinite(w) for w in out.wheels)
         assert out.state.target_distance == -1.0  # the NaN fix was ignored
     assert core.time == pytest.approx(core.config.max_dt)  # only the capped 1e6 s counted
@@ -163,8 +199,10 @@ def test_bad_input_never_crashes():
 
 def test_config_file_overrides_and_errors(tmp_path):
     path = tmp_path / "motion.toml"
-    path.write_text('max_speed = 0.05\nfront_sensors = [2, 3]\n'
-                    '[bindings]\nsearchTarget = { mode = "explore", subject = "target" }\n')
+    path.write_text(
+        "max_speed = 0.05\nfront_sensors = [2, 3]\n"
+        '[bindings]\nsearchTarget = { mode = "explore", subject = "target" }\n'
+    )
     config = load_motion_config(path)
     assert config.max_speed == 0.05 and config.front_sensors == (2, 3)
     assert resolve(["searchTarget"], config.bindings).explore == {"target"}
@@ -188,8 +226,12 @@ def test_config_file_overrides_and_errors(tmp_path):
 def test_a_grasped_brick_stays_at_the_grasp_point_while_carried():
     world = World(brick=(0.2, 0.0))
     core = MotionCore()
-    core.step(dt=DT, behaviors=behaviors("doArmUp"), detections=world.detections(),
-              odometry=world.odometry())
+    core.step(
+        dt=DT,
+        behaviors=behaviors("doArmUp"),
+        detections=world.detections(),
+        odometry=world.odometry(),
+    )
     holding = gripper(arm=0.0, opening=0.6, present=True)
     out = core.step(dt=DT, odometry=world.odometry(), gripper=holding)
     assert out.state.target_reached  # pinned to the grasp point, though seen 0.2 m away
@@ -210,8 +252,21 @@ def test_approach_without_pursuit_steers_by_dead_reckoning():
     world = World(brick=None)
     core = MotionCore()
     bearing = math.radians(40)
-    seen = Detections(header=HEADER, image_stamp=0, ground_color="lightblue", detections=[Detection(
-        color="lightblue", kind="ground", visible=True, angle=bearing, distance=0.30, role="ground")])
+    seen = Detections(
+        header=HEADER,
+        image_stamp=0,
+        ground_color="lightblue",
+        detections=[
+            Detection(
+                color="lightblue",
+                kind="ground",
+                visible=True,
+                angle=bearing,
+                distance=0.30,
+                role="ground",
+            )
+        ],
+    )
     active = behaviors("approachGround", target=None, ground="lightblue")
     out = core.step(dt=DT, behaviors=active, odometry=world.odometry(), detections=seen)
     for _ in range(150):
@@ -230,8 +285,16 @@ def test_the_reported_state_is_a_bus_message_that_survives_the_wire():
     from nad.bus_schemas import UNSTAMPED, MotionState, decode, encode
 
     core = MotionCore()
-    seen = Detections(header=HEADER, image_stamp=0, target_color="red", detections=[Detection(
-        color="red", kind="object", visible=True, angle=0.2, distance=0.3, role="target")])
+    seen = Detections(
+        header=HEADER,
+        image_stamp=0,
+        target_color="red",
+        detections=[
+            Detection(
+                color="red", kind="object", visible=True, angle=0.2, distance=0.3, role="target"
+            )
+        ],
+    )
     out = _steps(core, 5, behaviors=behaviors("approachTarget"), detections=seen)[-1]
     assert isinstance(out.state, MotionState) and out.state.header == UNSTAMPED
     assert out.state.target_distance > 0 and out.state.modes

@@ -22,8 +22,14 @@ def _run(world: World, labels, ticks: int, core: MotionCore | None = None, until
     for _ in range(ticks):
         seen = world.detections()
         visible.append(seen.detections[0].visible)
-        out = core.step(dt=DT, behaviors=active, detections=seen, proximity=world.proximity(),
-                        odometry=world.odometry(), gripper=gripper())
+        out = core.step(
+            dt=DT,
+            behaviors=active,
+            detections=seen,
+            proximity=world.proximity(),
+            odometry=world.odometry(),
+            gripper=gripper(),
+        )
         world.drive(*out.wheels)
         world.path.append((world.x, world.y))
         outputs.append(out)
@@ -54,8 +60,9 @@ def test_obstacle_between_robot_and_target_is_passed_without_contact(offset):
     # Obstacle on the straight line to the target (exactly on it for offset 0, where the
     # symmetric repellers cancel and only the tie-break decides the side).
     world = World(obstacles=[Circle(0.25, offset, 0.03)], brick=(0.55, 0.0))
-    _, outputs, _ = _run(world, APPROACH, ticks=600, until=lambda o: o.state.target_reached
-                         and o.state.speed < 1e-3)
+    _, outputs, _ = _run(
+        world, APPROACH, ticks=600, until=lambda o: o.state.target_reached and o.state.speed < 1e-3
+    )
     assert outputs[-1].state.target_reached
     assert world.min_clearance > 0.008, f"came within {world.min_clearance * 1000:.1f} mm"
     bx, by = world.brick_relative()

@@ -19,12 +19,19 @@ def _proximity(**readings: int) -> Proximity:
     return Proximity(header=HEADER, values=values, angles=SENSOR_ANGLES)
 
 
-def _turn_rates(prox: Proximity, labels: tuple[str, ...], ticks: int = 20, grip=PUSHING,
-                core: MotionCore | None = None) -> list[float]:
+def _turn_rates(
+    prox: Proximity,
+    labels: tuple[str, ...],
+    ticks: int = 20,
+    grip=PUSHING,
+    core: MotionCore | None = None,
+) -> list[float]:
     core = core or MotionCore()
     active = behaviors(*labels, target="red", ground="lightblue")
-    return [core.step(dt=DT, behaviors=active, proximity=prox, gripper=grip).state.heading_rate
-            for _ in range(ticks)]
+    return [
+        core.step(dt=DT, behaviors=active, proximity=prox, gripper=grip).state.heading_rate
+        for _ in range(ticks)
+    ]
 
 
 def test_a_pushing_search_turns_away_from_a_wall_on_its_side():
@@ -44,19 +51,33 @@ def test_a_pushed_brick_with_a_wall_just_beyond_it_turns_without_driving_on():
     labels = ("searchGround", "exploreGround")
     core = MotionCore()
     active = behaviors(*labels, target="red", ground="lightblue")
-    free = [core.step(dt=DT, behaviors=active, proximity=_proximity(s3=BRICK_READING),
-                      gripper=PUSHING) for _ in range(30)]
+    free = [
+        core.step(dt=DT, behaviors=active, proximity=_proximity(s3=BRICK_READING), gripper=PUSHING)
+        for _ in range(30)
+    ]
     assert free[-1].state.speed > 0.005  # the pushing turn drives on an arc
     core = MotionCore()
     # The 10 deg sensor sees past the brick to a wall ~70 mm from the body.
-    walled = [core.step(dt=DT, behaviors=active, gripper=PUSHING,
-                        proximity=_proximity(s2=112, s3=BRICK_READING)) for _ in range(30)]
+    walled = [
+        core.step(
+            dt=DT, behaviors=active, gripper=PUSHING, proximity=_proximity(s2=112, s3=BRICK_READING)
+        )
+        for _ in range(30)
+    ]
     assert abs(walled[-1].state.heading_rate) > 0.1 and walled[-1].state.speed < 0.001
 
 
 def _ground(ahead: bool) -> Detections:
-    det = Detection(color="lightblue", kind="ground", visible=True, angle=0.0, distance=0.09,
-                    at_bottom=False, ahead=ahead, role="ground")
+    det = Detection(
+        color="lightblue",
+        kind="ground",
+        visible=True,
+        angle=0.0,
+        distance=0.09,
+        at_bottom=False,
+        ahead=ahead,
+        role="ground",
+    )
     return Detections(header=HEADER, image_stamp=0, detections=[det], ground_color="lightblue")
 
 
@@ -106,26 +127,49 @@ def test_a_target_close_and_off_the_sensor_axis_is_not_taken_for_an_obstacle():
 
 
 def _view(*dets: Detection) -> Detections:
-    return Detections(header=HEADER, image_stamp=0, detections=list(dets), ground_color="lightblue",
-                      target_color="red")
+    return Detections(
+        header=HEADER,
+        image_stamp=0,
+        detections=list(dets),
+        ground_color="lightblue",
+        target_color="red",
+    )
 
 
 def _brick(color: str, angle: float, distance: float) -> Detection:
-    return Detection(color=color, kind="object", visible=True, angle=angle, distance=distance,
-                     at_bottom=False, role="none")
+    return Detection(
+        color=color,
+        kind="object",
+        visible=True,
+        angle=angle,
+        distance=distance,
+        at_bottom=False,
+        role="none",
+    )
 
 
 def test_another_brick_in_view_is_steered_around_while_pushing():
     # Pushing toward the ground straight ahead; a green brick 0.12 m ahead, a little left.
-    patch = Detection(color="lightblue", kind="ground", visible=True, angle=0.0, distance=0.5,
-                      at_bottom=False, role="ground")
+    patch = Detection(
+        color="lightblue",
+        kind="ground",
+        visible=True,
+        angle=0.0,
+        distance=0.5,
+        at_bottom=False,
+        role="ground",
+    )
     frame = _view(patch, _brick("green", 0.1, 0.12))
     active = behaviors("approachGround", "avoidObstaclesGround", target="red", ground="lightblue")
 
     def rate(grip, prox) -> float:
         core = MotionCore()
-        return [core.step(dt=DT, behaviors=active, detections=frame, gripper=grip,
-                          proximity=prox).state.heading_rate for _ in range(5)][-1]
+        return [
+            core.step(
+                dt=DT, behaviors=active, detections=frame, gripper=grip, proximity=prox
+            ).state.heading_rate
+            for _ in range(5)
+        ][-1]
 
     assert rate(PUSHING, _proximity(s3=BRICK_READING)) < -0.1  # away from it, to the right
     # Without a brick between the fingers the IR sees such a brick itself: vision adds nothing.
@@ -156,12 +200,24 @@ def test_stall_watch_sees_a_driven_robot_whose_view_does_not_change():
 def test_a_pushing_robot_that_stalls_backs_off_and_remembers_the_obstacle():
     core = MotionCore()
     active = behaviors("approachGround", "avoidObstaclesGround", target="red", ground="lightblue")
-    patch = Detection(color="lightblue", kind="ground", visible=True, angle=0.0, distance=0.4,
-                      at_bottom=False, role="ground")
+    patch = Detection(
+        color="lightblue",
+        kind="ground",
+        visible=True,
+        angle=0.0,
+        distance=0.4,
+        at_bottom=False,
+        role="ground",
+    )
     speeds = []
     for _ in range(40):  # the same frame every tick: the wheels turn, the robot does not move
-        out = core.step(dt=DT, behaviors=active, detections=_view(patch), gripper=PUSHING,
-                        proximity=_proximity(s3=BRICK_READING))
+        out = core.step(
+            dt=DT,
+            behaviors=active,
+            detections=_view(patch),
+            gripper=PUSHING,
+            proximity=_proximity(s3=BRICK_READING),
+        )
         speeds.append(out.state.speed)
     assert max(speeds[:20]) > 0.02 and min(speeds[20:]) < 0.0  # drove, then backed off
     assert len(core._felt.points) >= 1
@@ -169,8 +225,16 @@ def test_a_pushing_robot_that_stalls_backs_off_and_remembers_the_obstacle():
 
 def _target_at_bottom(distance: float = 0.073) -> Detections:
     """The red target straight ahead, cut by the image's bottom edge (vision gives a bound)."""
-    det = Detection(color="red", kind="object", visible=True, angle=0.0, distance=distance,
-                    at_bottom=True, ahead=False, role="target")
+    det = Detection(
+        color="red",
+        kind="object",
+        visible=True,
+        angle=0.0,
+        distance=distance,
+        at_bottom=True,
+        ahead=False,
+        role="target",
+    )
     return Detections(header=HEADER, image_stamp=0, detections=[det], target_color="red")
 
 
@@ -179,12 +243,31 @@ def _approach(readings: list[int]) -> list[bool]:
     sensors reading ``readings[k]`` at tick k (arm up, nothing between the fingers)."""
     core = MotionCore()
     active = behaviors("approachTarget", target="red")
-    far = Detection(color="red", kind="object", visible=True, angle=0.0, distance=0.2,
-                    at_bottom=False, ahead=False, role="target")
-    core.step(dt=DT, behaviors=active, detections=Detections(header=HEADER, image_stamp=0, detections=[far],
-                                                              target_color="red"))
-    return [core.step(dt=DT, behaviors=active, detections=_target_at_bottom(), gripper=gripper(arm=0.0),
-                      proximity=_proximity(s2=r, s3=r)).state.target_reached for r in readings]
+    far = Detection(
+        color="red",
+        kind="object",
+        visible=True,
+        angle=0.0,
+        distance=0.2,
+        at_bottom=False,
+        ahead=False,
+        role="target",
+    )
+    core.step(
+        dt=DT,
+        behaviors=active,
+        detections=Detections(header=HEADER, image_stamp=0, detections=[far], target_color="red"),
+    )
+    return [
+        core.step(
+            dt=DT,
+            behaviors=active,
+            detections=_target_at_bottom(),
+            gripper=gripper(arm=0.0),
+            proximity=_proximity(s2=r, s3=r),
+        ).state.target_reached
+        for r in readings
+    ]
 
 
 def test_a_dark_target_that_does_not_come_closer_while_driven_at_is_touching_and_reached():
@@ -194,17 +277,32 @@ def test_a_dark_target_that_does_not_come_closer_while_driven_at_is_touching_and
     steady = _approach([300] * 60)
     assert not steady[0] and steady[-1]
     # A target that keeps coming closer (the reading rising) is not taken for touching.
-    rising = _approach([150 + 2 * k for k in range(60)])  # 50 mm -> 35 mm by the curve: not there yet
+    rising = _approach(
+        [150 + 2 * k for k in range(60)]
+    )  # 50 mm -> 35 mm by the curve: not there yet
     assert not any(rising[:40])
 
 
 def _ground_and_pushed_brick(offset_angle: float) -> Detections:
     """The ground ahead and the pushed red brick at the image bottom, ``offset_angle`` left."""
-    brick = Detection(color="red", kind="object", visible=True, angle=offset_angle,
-                      distance=0.075, at_bottom=True, ahead=False, role="target")
+    brick = Detection(
+        color="red",
+        kind="object",
+        visible=True,
+        angle=offset_angle,
+        distance=0.075,
+        at_bottom=True,
+        ahead=False,
+        role="target",
+    )
     ground = _ground(True).detections[0]
-    return Detections(header=HEADER, image_stamp=0, detections=[brick, ground],
-                      target_color="red", ground_color="lightblue")
+    return Detections(
+        header=HEADER,
+        image_stamp=0,
+        detections=[brick, ground],
+        target_color="red",
+        ground_color="lightblue",
+    )
 
 
 def test_a_pushed_brick_off_the_gripper_axis_is_put_on_the_spot_not_the_axis():
@@ -219,9 +317,16 @@ def test_a_pushed_brick_off_the_gripper_axis_is_put_on_the_spot_not_the_axis():
         active = behaviors("approachGround", target="red", ground="lightblue")
 
         def step(x: float, y: float):
-            odo = Odometry(header=HEADER, x=x, y=y, theta=0.0, left=0.0, right=0.0, v=0.0, omega=0.0)
-            return core.step(dt=DT, behaviors=active, odometry=odo, gripper=PUSHING,
-                             detections=_ground_and_pushed_brick(angle))
+            odo = Odometry(
+                header=HEADER, x=x, y=y, theta=0.0, left=0.0, right=0.0, v=0.0, omega=0.0
+            )
+            return core.step(
+                dt=DT,
+                behaviors=active,
+                odometry=odo,
+                gripper=PUSHING,
+                detections=_ground_and_pushed_brick(angle),
+            )
 
         x = 0.0
         while core._ground_spot is None:
@@ -233,18 +338,39 @@ def test_a_pushed_brick_off_the_gripper_axis_is_put_on_the_spot_not_the_axis():
 
     # The strip saw 20 mm to each side as ground; the brick's centre must be on it (15 mm and a
     # margin), wherever the gripper's axis is.
-    assert not arrive(0.008)     # the axis 8 mm beside the spot puts the brick 20 mm beside it
-    assert arrive(-offset)       # the brick's centre on the spot
-    assert arrive(0.0)           # the axis on the spot: the brick 12 mm along the strip, on it
+    assert not arrive(0.008)  # the axis 8 mm beside the spot puts the brick 20 mm beside it
+    assert arrive(-offset)  # the brick's centre on the spot
+    assert arrive(0.0)  # the axis on the spot: the brick 12 mm along the strip, on it
 
 
 def _pushed_brick_flanked_by_ground(under: bool, bottom: float) -> Detections:
-    brick = Detection(color="red", kind="object", visible=True, angle=0.0, distance=0.074,
-                      at_bottom=True, role="target")
-    ground = Detection(color="lightblue", kind="ground", visible=True, angle=0.0,
-                       distance=bottom, at_bottom=True, ahead=False, under=under, role="ground")
-    return Detections(header=HEADER, image_stamp=0, detections=[brick, ground],
-                      target_color="red", ground_color="lightblue")
+    brick = Detection(
+        color="red",
+        kind="object",
+        visible=True,
+        angle=0.0,
+        distance=0.074,
+        at_bottom=True,
+        role="target",
+    )
+    ground = Detection(
+        color="lightblue",
+        kind="ground",
+        visible=True,
+        angle=0.0,
+        distance=bottom,
+        at_bottom=True,
+        ahead=False,
+        under=under,
+        role="ground",
+    )
+    return Detections(
+        header=HEADER,
+        image_stamp=0,
+        detections=[brick, ground],
+        target_color="red",
+        ground_color="lightblue",
+    )
 
 
 def test_a_pushed_brick_flanked_by_ground_is_inside_though_the_strip_ahead_is_not():
@@ -257,11 +383,20 @@ def test_a_pushed_brick_flanked_by_ground_is_inside_though_the_strip_ahead_is_no
     def run(under: bool, frames: int) -> tuple[MotionCore, list]:
         core = MotionCore()
         active = behaviors("approachGround", target="red", ground="lightblue")
-        odo = Odometry(header=HEADER, x=0.0, y=0.0, theta=0.0, left=0.0, right=0.0, v=0.0, omega=0.0)
+        odo = Odometry(
+            header=HEADER, x=0.0, y=0.0, theta=0.0, left=0.0, right=0.0, v=0.0, omega=0.0
+        )
         flags = [False] + [under] * frames  # the first frame finds the ground's colour
-        outs = [core.step(dt=DT, behaviors=active, odometry=odo, gripper=PUSHING,
-                          detections=_pushed_brick_flanked_by_ground(flag, bottom))
-                for flag in flags]
+        outs = [
+            core.step(
+                dt=DT,
+                behaviors=active,
+                odometry=odo,
+                gripper=PUSHING,
+                detections=_pushed_brick_flanked_by_ground(flag, bottom),
+            )
+            for flag in flags
+        ]
         return core, outs
 
     core, _ = run(False, 20)
@@ -271,8 +406,9 @@ def test_a_pushed_brick_flanked_by_ground_is_inside_though_the_strip_ahead_is_no
     core, outs = run(True, c.under_frames)
     assert core._ground_spot is not None and math.isclose(core._ground_spot[0], bottom)
     assert not outs[-1].state.ground_reached and outs[-1].state.speed >= 0  # on to the spot
-    odo = Odometry(header=HEADER, x=bottom - c.grasp_x, y=0.0, theta=0.0, left=0.0, right=0.0,
-                   v=0.0, omega=0.0)
+    odo = Odometry(
+        header=HEADER, x=bottom - c.grasp_x, y=0.0, theta=0.0, left=0.0, right=0.0, v=0.0, omega=0.0
+    )
     active = behaviors("approachGround", target="red", ground="lightblue")
     assert core.step(dt=DT, behaviors=active, odometry=odo, gripper=PUSHING).state.ground_reached
 
@@ -281,8 +417,12 @@ def test_ground_under_counts_only_for_a_pushed_brick():
     core = MotionCore()
     active = behaviors("approachGround", target="red", ground="lightblue")
     for _ in range(10):  # fingers closed and raised (carrying): the flanks are not the brick's
-        core.step(dt=DT, behaviors=active, gripper=gripper(arm=0.0, opening=0.5, present=True),
-                  detections=_pushed_brick_flanked_by_ground(True, 0.074))
+        core.step(
+            dt=DT,
+            behaviors=active,
+            gripper=gripper(arm=0.0, opening=0.5, present=True),
+            detections=_pushed_brick_flanked_by_ground(True, 0.074),
+        )
     assert core._ground_spot is None
 
 
@@ -307,10 +447,11 @@ def test_a_spot_is_measured_in_the_heading_it_was_seen_with():
         sx, sy = core._ground_spot
         # put the grasp point at spot + (dx, dy) (odometry frame), the robot turned by theta
         gx, gy = sx + dx, sy + dy
-        return step(gx - c.grasp_x * math.cos(theta), gy - c.grasp_x * math.sin(theta), theta,
-                    ground=False).state.ground_reached
+        return step(
+            gx - c.grasp_x * math.cos(theta), gy - c.grasp_x * math.sin(theta), theta, ground=False
+        ).state.ground_reached
 
     turn = math.radians(30)
-    assert reached_at(0.0, 0.012, turn)      # 12 mm along the seen segment: on the ground
+    assert reached_at(0.0, 0.012, turn)  # 12 mm along the seen segment: on the ground
     assert not reached_at(0.012, 0.0, turn)  # 12 mm beyond it along the old heading: not seen
     assert not reached_at(0.0, 0.025, turn)  # past the segment's end (20 mm)

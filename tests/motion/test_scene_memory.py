@@ -28,8 +28,12 @@ NOTHING = Detections(header=UNSTAMPED, image_stamp=0, detections=[])
 
 
 def _search(color: str = "green", step: int = 0) -> Behaviors:
-    return Behaviors(header=UNSTAMPED, step=step, target_color=color,
-                     active=[ActiveBehavior(0, "searchTarget", 1.0), ActiveBehavior(1, "exploreTarget", 1.0)])
+    return Behaviors(
+        header=UNSTAMPED,
+        step=step,
+        target_color=color,
+        active=[ActiveBehavior(0, "searchTarget", 1.0), ActiveBehavior(1, "exploreTarget", 1.0)],
+    )
 
 
 def test_the_footprint_comes_from_the_camera_geometry():
@@ -43,8 +47,11 @@ def test_the_floor_in_view_is_remembered_as_looked_at_and_nothing_else():
     pose = Pose(0.3, -0.2, math.pi / 2)  # facing +y
     for _ in range(20):
         memory.look(pose, NOTHING, DT)
-    ahead, behind, side = (memory.cell_of(0.3, -0.05), memory.cell_of(0.3, -0.35),
-                           memory.cell_of(0.1, -0.2))
+    ahead, behind, side = (
+        memory.cell_of(0.3, -0.05),
+        memory.cell_of(0.3, -0.35),
+        memory.cell_of(0.1, -0.2),
+    )
     assert memory.looked[ahead] > 0.95
     assert memory.looked[behind] == 0.0 and memory.looked[side] == 0.0
 
@@ -69,8 +76,13 @@ def test_a_sighting_lands_on_the_floor_cell_from_pose_angle_and_distance():
     memory = SceneMemory(config)
     pose = Pose(0.5, 0.2, math.pi / 2)
     angle, distance = 0.3, 0.4
-    seen = Detections(header=UNSTAMPED, image_stamp=0, detections=[
-        Detection(color="red", kind="object", visible=True, angle=angle, distance=distance)])
+    seen = Detections(
+        header=UNSTAMPED,
+        image_stamp=0,
+        detections=[
+            Detection(color="red", kind="object", visible=True, angle=angle, distance=distance)
+        ],
+    )
     memory.look(pose, seen, DT)
     # Facing +y, a point 0.3 rad to the left lies toward -x: the brick's centre is half a brick
     # beyond its lower edge.
@@ -86,8 +98,11 @@ def test_a_sighting_fades_where_the_camera_looks_again_and_does_not_see_it():
     memory = SceneMemory(MotionConfig())
     memory.seen_range = 0.9  # a camera tilted up: vision reported floor this far
     half = MotionConfig().object_half_depth
-    seen = Detections(header=UNSTAMPED, image_stamp=0, detections=[
-        Detection(color="red", kind="object", visible=True, angle=0.0, distance=0.3)])
+    seen = Detections(
+        header=UNSTAMPED,
+        image_stamp=0,
+        detections=[Detection(color="red", kind="object", visible=True, angle=0.0, distance=0.3)],
+    )
     memory.look(Pose(), seen, DT)
     for _ in range(30):  # a brick between the fingers hides the view: no evidence
         memory.look(Pose(), NOTHING, DT, occluded=True)
@@ -95,8 +110,17 @@ def test_a_sighting_fades_where_the_camera_looks_again_and_does_not_see_it():
     for _ in range(30):
         memory.look(Pose(), NOTHING, DT)
     assert memory.sighted("red", 0.3 + half, 0.0) < 0.01
-    memory.look(Pose(), Detections(header=UNSTAMPED, image_stamp=0, detections=[
-        Detection(color="red", kind="object", visible=True, angle=0.0, distance=0.75)]), DT)
+    memory.look(
+        Pose(),
+        Detections(
+            header=UNSTAMPED,
+            image_stamp=0,
+            detections=[
+                Detection(color="red", kind="object", visible=True, angle=0.0, distance=0.75)
+            ],
+        ),
+        DT,
+    )
     for _ in range(30):  # near the footprint's far edge not seeing it is no evidence
         memory.look(Pose(), NOTHING, DT)
     assert memory.sighted("red", 0.75 + half, 0.0) == 1.0
@@ -119,7 +143,11 @@ def test_unexplored_floor_attracts_the_search_and_a_sighting_more():
     assert abs(math.remainder(pull.direction - math.pi / 2, 2 * math.pi)) < 0.1
     assert abs(pull.distance - 0.6) < memory.cell
     red = memory.attraction(Pose(), "red")  # another colour's sighting does not pull
-    assert red is not None and not red.sighting and abs(math.remainder(red.direction, 2 * math.pi)) < 0.3
+    assert (
+        red is not None
+        and not red.sighting
+        and abs(math.remainder(red.direction, 2 * math.pi)) < 0.3
+    )
 
 
 def test_the_search_wanders_toward_the_floor_not_yet_looked_at():
@@ -208,13 +236,20 @@ def test_nad_plot_draws_the_memory_at_the_end_or_at_a_time(tmp_path):
     from nad.tools.commands import recording_plots as rp
 
     core, states = MotionCore(), []
-    seen = Detections(header=UNSTAMPED, image_stamp=0, detections=[
-        Detection(color="red", kind="object", visible=True, angle=0.2, distance=0.2)])
+    seen = Detections(
+        header=UNSTAMPED,
+        image_stamp=0,
+        detections=[Detection(color="red", kind="object", visible=True, angle=0.2, distance=0.2)],
+    )
     for k in range(round(3.0 / DT)):
         out = core.step(dt=DT, behaviors=_search(), detections=seen if k < 5 else NOTHING)
         if out.memory is not None:
-            states.append(msgspec.structs.replace(
-                out.memory, header=msgspec.structs.replace(out.memory.header, stamp=round(core.time * 1e9))))
+            states.append(
+                msgspec.structs.replace(
+                    out.memory,
+                    header=msgspec.structs.replace(out.memory.header, stamp=round(core.time * 1e9)),
+                )
+            )
     assert rp.memory_at(states, 0, None) is states[-1]
     assert rp.memory_at(states, 0, 1.2) is states[2]  # published at 0.045, 0.54, 1.04, 1.53 s ...
     assert rp.memory_at([], 0, None) is None
@@ -253,16 +288,21 @@ def _pushing_search(core: MotionCore, prox, ticks: int) -> list[tuple[float, flo
 
     active = behaviors("searchGround", "exploreGround", target="red", ground="lightblue")
     grip = gripper(arm=1.0, opening=1.0, present=True)
-    return [core.step(dt=DT, behaviors=active, proximity=prox, gripper=grip).wheels
-            for _ in range(ticks)]
+    return [
+        core.step(dt=DT, behaviors=active, proximity=prox, gripper=grip).wheels
+        for _ in range(ticks)
+    ]
 
 
 def test_a_pushing_wander_wedged_against_a_wall_backs_off_and_looks_elsewhere():
     from tests.motion.kinematic_world import HEADER, SENSOR_ANGLES
 
     def prox(**readings: int) -> Proximity:
-        return Proximity(header=HEADER, values=[readings.get(f"s{i}", 30) for i in
-                                                range(len(SENSOR_ANGLES))], angles=SENSOR_ANGLES)
+        return Proximity(
+            header=HEADER,
+            values=[readings.get(f"s{i}", 30) for i in range(len(SENSOR_ANGLES))],
+            angles=SENSOR_ANGLES,
+        )
 
     def wandering_core() -> MotionCore:
         core = MotionCore()
@@ -276,7 +316,7 @@ def test_a_pushing_wander_wedged_against_a_wall_backs_off_and_looks_elsewhere():
     wedged, free = wandering_core(), wandering_core()
     backed = False
     for _ in range(1500):  # pushing, it wanders after memory_push_circles turns on the spot
-        (left, right), = _pushing_search(wedged, prox(s1=100, s3=800, s4=100), 1)
+        ((left, right),) = _pushing_search(wedged, prox(s1=100, s3=800, s4=100), 1)
         if left < 0 and right < 0:
             backed = True  # it backs off ...
             break

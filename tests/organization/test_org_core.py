@@ -49,10 +49,15 @@ def test_motivation_without_context_leaves_motor_off(net):
     assert (run.u[:, arm_down] < 0).all()
 
 
-@pytest.mark.parametrize("task, stall, stuck", [
-    ("1A", "arm", "doArmUp"), ("1A", "target", "searchTarget"),
-    ("1A", "approach", "approachTarget"), ("1B", "gripper", "doHandsSpread"),
-])
+@pytest.mark.parametrize(
+    "task, stall, stuck",
+    [
+        ("1A", "arm", "doArmUp"),
+        ("1A", "target", "searchTarget"),
+        ("1A", "approach", "approachTarget"),
+        ("1B", "gripper", "doHandsSpread"),
+    ],
+)
 def test_stalled_world_keeps_the_motor_on_and_never_reaches_the_goal(net, task, stall, stuck):
     run = run_task(task, 400, core=make_core(net), stall=frozenset({stall}))
     assert run.reached_step is None
@@ -76,7 +81,11 @@ def test_goal_changed_mid_sequence_ends_in_the_new_goal(net):
     u = np.array(us)
     assert u[-1, net.index["iPushed"]] > 0 and u[-1, net.index["iDelivered"]] < 0
     assert u[-1, net.index["iDeterminedLightyellowGround"]] > 0
-    assert {t.label for t in tr2 if t.on} >= {"determineLightyellowGround", "encloseTarget", "approachGround"}
+    assert {t.label for t in tr2 if t.on} >= {
+        "determineLightyellowGround",
+        "encloseTarget",
+        "approachGround",
+    }
 
 
 def test_cancel_brings_every_motor_neuron_to_rest(net):
@@ -106,11 +115,15 @@ def test_request_takes_effect_at_the_next_step(net):
     assert (core.dyn.s_mot[[87, 92, 104]] > 0).all()
 
 
-@pytest.mark.parametrize("goal, params, mentions", [
-    ("fly", {}, "valid goals"), ("deliver", {"object": "green"}, "needs parameter 'ground'"),
-    ("deliver", {"object": "purple", "ground": "lightblue"}, "valid: any, red, green, blue"),
-    ("raise_arm", {"speed": "2"}, "no parameter 'speed'"),
-])
+@pytest.mark.parametrize(
+    "goal, params, mentions",
+    [
+        ("fly", {}, "valid goals"),
+        ("deliver", {"object": "green"}, "needs parameter 'ground'"),
+        ("deliver", {"object": "purple", "ground": "lightblue"}, "valid: any, red, green, blue"),
+        ("raise_arm", {"speed": "2"}, "no parameter 'speed'"),
+    ],
+)
 def test_bad_goals_are_rejected_with_what_is_valid(net, goal, params, mentions):
     core = make_core(net)
     reply = core.request(GoalRequest(action="set", goal=goal, params=params))
@@ -137,14 +150,17 @@ def test_same_seed_gives_the_same_run_and_noise_changes_little(net):
     assert a.onsets() == c.onsets()
 
 
-@pytest.mark.parametrize("goal, params, world, intention", [
-    ("raise_arm", {}, {"arm": 1.0}, "iRaisedArm"),
-    ("lower_arm", {}, {"arm": 0.0}, "iLoweredArm"),
-    ("determine_ground", {"ground": "lightgreen"}, {}, "iDeterminedLightgreenGround"),
-    ("find_target", {"object": "red"}, {"arm": 1.0}, "iFoundTarget"),
-    ("approach_target", {"object": "any"}, {"arm": 1.0}, "iApproachedTarget"),
-    ("grasp", {"object": "blue"}, {"arm": 1.0}, "iGrasped"),
-])
+@pytest.mark.parametrize(
+    "goal, params, world, intention",
+    [
+        ("raise_arm", {}, {"arm": 1.0}, "iRaisedArm"),
+        ("lower_arm", {}, {"arm": 0.0}, "iLoweredArm"),
+        ("determine_ground", {"ground": "lightgreen"}, {}, "iDeterminedLightgreenGround"),
+        ("find_target", {"object": "red"}, {"arm": 1.0}, "iFoundTarget"),
+        ("approach_target", {"object": "any"}, {"arm": 1.0}, "iApproachedTarget"),
+        ("grasp", {"object": "blue"}, {"arm": 1.0}, "iGrasped"),
+    ],
+)
 def test_single_and_partial_goals_reach_their_intention(net, goal, params, world, intention):
     core = make_core(net)
     set_goal(core, goal, **params)
@@ -164,7 +180,10 @@ def test_a_behavior_without_progress_regenerates_the_sequence_then_fails_the_goa
     """Conditions of dissatisfaction: the target never appears, so searchTarget stays on past
     its patience; the sequence is regenerated once from the current context, then the goal
     fails with the behavior named, and every motor neuron comes to rest."""
-    patience, retries = net.dissatisfaction.patience[net.index["searchTarget"]], net.dissatisfaction.retries
+    patience, retries = (
+        net.dissatisfaction.patience[net.index["searchTarget"]],
+        net.dissatisfaction.retries,
+    )
     assert patience > 0 and retries == 1
     core = make_core(net)
     world = ScriptedWorld(**TASKS["1A"].world, stall=frozenset({"target"}))
@@ -178,7 +197,7 @@ def test_a_behavior_without_progress_regenerates_the_sequence_then_fails_the_goa
     assert patience < regenerated.step < failed.step and failed.step - regenerated.step > patience
     assert "1 regeneration" in failed.reason
     u = np.array(us)
-    assert (u[failed.step + 5:, net.of_category("motor")] < 0).all()  # at rest after the failure
+    assert (u[failed.step + 5 :, net.of_category("motor")] < 0).all()  # at rest after the failure
     assert core.goal is None
 
 

@@ -25,8 +25,13 @@ def random_net(seed: int, n: int):
 
 
 @settings(max_examples=25, deadline=None)
-@given(seed=st.integers(0, 2**31 - 1), n=st.integers(1, 24), sparse=st.booleans(),
-       noise=st.sampled_from([0.0, 0.01]), tau=st.sampled_from([2.0, 4.0]))
+@given(
+    seed=st.integers(0, 2**31 - 1),
+    n=st.integers(1, 24),
+    sparse=st.booleans(),
+    noise=st.sampled_from([0.0, 0.01]),
+    tau=st.sampled_from([2.0, 4.0]),
+)
 def test_fast_matches_literal_loop(seed, n, sparse, noise, tau):
     rng, A, H, G, M = random_net(seed, n)
     params = DynamicsParams(tau=tau, h=-0.5, c_mot=0.35, beta=100.0, dt=1.0, noise=noise, seed=seed)
@@ -43,8 +48,22 @@ def test_fast_matches_literal_loop(seed, n, sparse, noise, tau):
         dyn.step()
         # Each step from the same state: over many steps the steep sigmoid (slope beta / 4 = 25)
         # amplifies round-off of the different summation orders beyond any fixed tolerance.
-        u, m = literal_step(before[:n].copy(), before[n:].copy(), A, H, G, M, dyn.s_beh, dyn.s_mot,
-                            tau=tau, h=-0.5, c_mot=0.35, beta=100.0, dt=1.0, noise=draw)
+        u, m = literal_step(
+            before[:n].copy(),
+            before[n:].copy(),
+            A,
+            H,
+            G,
+            M,
+            dyn.s_beh,
+            dyn.s_mot,
+            tau=tau,
+            h=-0.5,
+            c_mot=0.35,
+            beta=100.0,
+            dt=1.0,
+            noise=draw,
+        )
         np.testing.assert_allclose(dyn.u, u, rtol=0, atol=1e-12)
         np.testing.assert_allclose(dyn.m, m, rtol=0, atol=1e-12)
         moved = max(moved, float(np.abs(dyn.x - before).max()))
@@ -54,7 +73,10 @@ def test_fast_matches_literal_loop(seed, n, sparse, noise, tau):
 def test_sparse_and_dense_paths_agree_on_a_large_net():
     _, A, H, G, M = random_net(7, 120)
     params = DynamicsParams(noise=0.0)
-    dense, sparse = Dynamics(A, H, G, M, params, sparse=False), Dynamics(A, H, G, M, params, sparse=True)
+    dense, sparse = (
+        Dynamics(A, H, G, M, params, sparse=False),
+        Dynamics(A, H, G, M, params, sparse=True),
+    )
     for d in (dense, sparse):
         d.s_beh[:] = np.linspace(0, 0.8, 120)
         d.s_mot[::7] = 0.75
@@ -69,7 +91,9 @@ def test_sparse_path_is_chosen_above_the_threshold():
     n = 600
     eye = np.zeros((n, n))
     assert Dynamics(eye, eye, eye, np.zeros(n), DynamicsParams()).sparse
-    assert not Dynamics(eye[:10, :10], eye[:10, :10], eye[:10, :10], np.zeros(10), DynamicsParams()).sparse
+    assert not Dynamics(
+        eye[:10, :10], eye[:10, :10], eye[:10, :10], np.zeros(10), DynamicsParams()
+    ).sparse
 
 
 def test_a_single_neuron_relaxes_to_its_fixed_point():
@@ -83,11 +107,14 @@ def test_a_single_neuron_relaxes_to_its_fixed_point():
     assert dyn.m[0] == pytest.approx(-0.5, abs=1e-9)
 
 
-@pytest.mark.parametrize("kwargs, match", [
-    ({"tau": 1.0, "dt": 1.0}, "dt/tau"),
-    ({"h": 0.1}, "negative"),
-    ({"noise": -1.0}, "noise"),
-])
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"tau": 1.0, "dt": 1.0}, "dt/tau"),
+        ({"h": 0.1}, "negative"),
+        ({"noise": -1.0}, "noise"),
+    ],
+)
 def test_bad_parameters_are_rejected(kwargs, match):
     z = np.zeros((2, 2))
     with pytest.raises(ValueError, match=match):
@@ -115,7 +142,9 @@ def test_noise_is_scaled_by_the_square_root_of_dt(dt):
         dyn.step()
         moved[noise] = dyn.x.copy()
     draw = np.random.default_rng(11).standard_normal(20)
-    np.testing.assert_allclose(moved[0.02] - moved[0.0], draw * 0.02 * math.sqrt(dt), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(
+        moved[0.02] - moved[0.0], draw * 0.02 * math.sqrt(dt), rtol=0, atol=1e-12
+    )
 
 
 def test_column_products_equal_reduceat_bit_for_bit():

@@ -7,11 +7,25 @@ import pytest
 from nad.services.organization.core import DEFAULT_NETWORK
 from nad.services.organization.network import NetworkError, compile_network, load_network
 
-TABLE1_SPOTS = {0: "default", 1: "targetRemote", 6: "armDown", 12: "successReadyToWork",
-                29: "successFreeArm", 30: "and1", 48: "and19", 49: "or1", 56: "or8",
-                57: "determineAnyTarget", 75: "doArmUp", 84: "freeArm", 85: "iDeterminedAnyTarget",
-                87: "iDeterminedGreenTarget", 92: "iDeterminedLightblueGround", 104: "iDelivered",
-                105: "iPushed"}
+TABLE1_SPOTS = {
+    0: "default",
+    1: "targetRemote",
+    6: "armDown",
+    12: "successReadyToWork",
+    29: "successFreeArm",
+    30: "and1",
+    48: "and19",
+    49: "or1",
+    56: "or8",
+    57: "determineAnyTarget",
+    75: "doArmUp",
+    84: "freeArm",
+    85: "iDeterminedAnyTarget",
+    87: "iDeterminedGreenTarget",
+    92: "iDeterminedLightblueGround",
+    104: "iDelivered",
+    105: "iPushed",
+}
 
 
 def test_khepera_network_has_the_106_neurons_of_table_1():
@@ -20,8 +34,9 @@ def test_khepera_network_has_the_106_neurons_of_table_1():
     for number, label in TABLE1_SPOTS.items():
         assert net.labels[number] == label
     cats = net.categories
-    assert [cats.count(c) for c in ("perceptual", "motor", "success", "inter", "intention", "default")] \
-        == [6, 28, 23, 27, 21, 1]
+    assert [
+        cats.count(c) for c in ("perceptual", "motor", "success", "inter", "intention", "default")
+    ] == [6, 28, 23, 27, 21, 1]
     # every intention neuron is a settable goal source
     intentions = set(net.of_category("intention"))
     assert {i for i in range(net.n) if net.M[i] > 0} == intentions
@@ -38,15 +53,34 @@ def base() -> dict:
         "neuron": [
             {"number": 0, "label": "default", "category": "default"},
             {"number": 1, "label": "armUp", "category": "perceptual"},
-            {"number": 2, "label": "raise", "category": "motor", "self": 0.25,
-             "and": {"default": 0.25}, "inhibited_by": {"raised": 0.5}},
-            {"number": 3, "label": "raised", "category": "success", "self": 0.75,
-             "and": {"raise": 0.2, "armUp": 0.2}},
-            {"number": 4, "label": "iRaised", "category": "intention", "self": 0.75,
-             "goal_source": 0.75, "and": {"raised": 0.25}},
+            {
+                "number": 2,
+                "label": "raise",
+                "category": "motor",
+                "self": 0.25,
+                "and": {"default": 0.25},
+                "inhibited_by": {"raised": 0.5},
+            },
+            {
+                "number": 3,
+                "label": "raised",
+                "category": "success",
+                "self": 0.75,
+                "and": {"raise": 0.2, "armUp": 0.2},
+            },
+            {
+                "number": 4,
+                "label": "iRaised",
+                "category": "intention",
+                "self": 0.75,
+                "goal_source": 0.75,
+                "and": {"raised": 0.25},
+            },
         ],
-        "stimulus": [{"neuron": "default", "when": "always", "amplitude": 0.3},
-                     {"neuron": "armUp", "when": "gripper.arm < 0.1", "amplitude": 0.75}],
+        "stimulus": [
+            {"neuron": "default", "when": "always", "amplitude": 0.3},
+            {"neuron": "armUp", "when": "gripper.arm < 0.1", "amplitude": 0.75},
+        ],
         "goal": {"raise": {"intention": "iRaised"}},
     }
 
@@ -71,27 +105,48 @@ BAD = [
     ("numbering", lambda d: neuron(d, "iRaised").update(number=9), "missing"),
     ("unknown-category", lambda d: neuron(d, "armUp").update(category="sensor"), "sensor"),
     ("excite-and-inhibit", lambda d: neuron(d, "raise")["and"].update(raised=0.2), "raised"),
-    ("self-inhibition", lambda d: neuron(d, "raise")["inhibited_by"].update({"raise": 0.3}), "raise"),
+    (
+        "self-inhibition",
+        lambda d: neuron(d, "raise")["inhibited_by"].update({"raise": 0.3}),
+        "raise",
+    ),
     ("negative-A", lambda d: neuron(d, "raise")["and"].update(default=-0.25), "default"),
     ("negative-H", lambda d: neuron(d, "raise").update({"or": {"armUp": -0.1}}), "armUp"),
     ("negative-gamma", lambda d: neuron(d, "raise")["inhibited_by"].update(raised=-0.5), "raised"),
-    ("cycle", lambda d: neuron(d, "default").update({"or": {"raised": 0.1}}),
-     "default -> raise -> raised -> default"),
-    ("source-feeds-downstream", lambda d: d["neuron"].append(
-        {"number": 5, "label": "after", "category": "inter", "and": {"iRaised": 0.2}}), "after"),
+    (
+        "cycle",
+        lambda d: neuron(d, "default").update({"or": {"raised": 0.1}}),
+        "default -> raise -> raised -> default",
+    ),
+    (
+        "source-feeds-downstream",
+        lambda d: d["neuron"].append(
+            {"number": 5, "label": "after", "category": "inter", "and": {"iRaised": 0.2}}
+        ),
+        "after",
+    ),
     ("motor-without-success", lambda d: neuron(d, "raise").pop("inhibited_by"), "raise"),
     ("dt-over-tau", lambda d: d["parameters"].update(dt=1.5), "dt/tau"),
     ("wrong-type", lambda d: neuron(d, "raise").update(self="high"), "self"),
     ("stimulus-predicate", lambda d: d["stimulus"][1].update(when="gripper.height < 2"), "height"),
     ("stimulus-condition", lambda d: d["stimulus"][1].update(when_any=["always"]), "exactly one"),
-    ("unknown-label", lambda d: d["stimulus"].append({"neuron": "ghost", "when": "always",
-                                                      "amplitude": 0.1}), "ghost"),
+    (
+        "unknown-label",
+        lambda d: d["stimulus"].append({"neuron": "ghost", "when": "always", "amplitude": 0.1}),
+        "ghost",
+    ),
     ("not-a-source", lambda d: d["goal"]["raise"].update(intention="raised"), "raised"),
     ("unknown-parameter", lambda d: d["goal"]["raise"].update(params=["object"]), "object"),
-    ("binding-not-motor", lambda d: d.update(binding=[{"neuron": "armUp", "set": "target_color",
-                                                       "value": "red"}]), "armUp"),
-    ("unknown-variable", lambda d: d.update(binding=[{"neuron": "raise", "set": "speed",
-                                                      "value": "1"}]), "speed"),
+    (
+        "binding-not-motor",
+        lambda d: d.update(binding=[{"neuron": "armUp", "set": "target_color", "value": "red"}]),
+        "armUp",
+    ),
+    (
+        "unknown-variable",
+        lambda d: d.update(binding=[{"neuron": "raise", "set": "speed", "value": "1"}]),
+        "speed",
+    ),
 ]
 
 
@@ -102,7 +157,9 @@ def test_base_network_is_valid():
     assert net.M[4] == 0.75
 
 
-@pytest.mark.parametrize("rule, change, mentions", BAD, ids=[f"{r}-{i}" for i, (r, _, _) in enumerate(BAD)])
+@pytest.mark.parametrize(
+    "rule, change, mentions", BAD, ids=[f"{r}-{i}" for i, (r, _, _) in enumerate(BAD)]
+)
 def test_bad_network_fails_with_its_named_rule(rule, change, mentions):
     with pytest.raises(NetworkError) as info:
         compile_network(mutate(change), path="bad.toml")
@@ -113,7 +170,9 @@ def test_bad_network_fails_with_its_named_rule(rule, change, mentions):
 
 
 def test_unknown_field_error_names_file_neuron_and_field(tmp_path):
-    text = DEFAULT_NETWORK.read_text().replace('label = "doArmUp"', 'label = "doArmUp"\nspeed = 2', 1)
+    text = DEFAULT_NETWORK.read_text().replace(
+        'label = "doArmUp"', 'label = "doArmUp"\nspeed = 2', 1
+    )
     path = tmp_path / "khepera_bad.toml"
     path.write_text(text)
     with pytest.raises(NetworkError) as info:

@@ -20,19 +20,31 @@ def _entries(net, *goals: dict):
     return parse_script({"goal": list(goals)}, net, "s.toml")
 
 
-@pytest.mark.parametrize(("entry", "says"), [
-    ({"set": "delivr"}, "goal[1].set: unknown goal 'delivr'"),
-    ({"set": "deliver", "params": {"object": "green"}}, "goal[1].set: goal 'deliver' needs parameter 'ground'"),
-    ({"set": "push", "params": {"object": 3}}, "goal[1].params: a table"),
-    ({"on": "closeGriper", "cancel": True}, "goal[1].on: no neuron 'closeGriper'; did you mean closeGripper"),
-    ({"off": 999, "cancel": True}, "goal[1].off: no neuron 999"),
-    ({"at_step": -1, "cancel": True}, "goal[1].at_step: a step number >= 0"),
-    ({"at_time": "soon", "cancel": True}, "goal[1].at_time: a time in seconds"),
-    ({"at_step": 1, "at_time": 2.0, "cancel": True}, "goal[1]: give one trigger, not at_step and at_time"),
-    ({"cancel": True, "set": "push"}, "goal[1]: give either set"),
-    ({"cancel": False}, "goal[1]: give either set"),
-    ({"cancel": True, "when": 3}, "goal[1]: unknown field 'when'"),
-])
+@pytest.mark.parametrize(
+    ("entry", "says"),
+    [
+        ({"set": "delivr"}, "goal[1].set: unknown goal 'delivr'"),
+        (
+            {"set": "deliver", "params": {"object": "green"}},
+            "goal[1].set: goal 'deliver' needs parameter 'ground'",
+        ),
+        ({"set": "push", "params": {"object": 3}}, "goal[1].params: a table"),
+        (
+            {"on": "closeGriper", "cancel": True},
+            "goal[1].on: no neuron 'closeGriper'; did you mean closeGripper",
+        ),
+        ({"off": 999, "cancel": True}, "goal[1].off: no neuron 999"),
+        ({"at_step": -1, "cancel": True}, "goal[1].at_step: a step number >= 0"),
+        ({"at_time": "soon", "cancel": True}, "goal[1].at_time: a time in seconds"),
+        (
+            {"at_step": 1, "at_time": 2.0, "cancel": True},
+            "goal[1]: give one trigger, not at_step and at_time",
+        ),
+        ({"cancel": True, "set": "push"}, "goal[1]: give either set"),
+        ({"cancel": False}, "goal[1]: give either set"),
+        ({"cancel": True, "when": 3}, "goal[1]: unknown field 'when'"),
+    ],
+)
 def test_a_bad_entry_is_refused_naming_its_field(net, entry, says):
     with pytest.raises(ScriptError) as err:
         _entries(net, entry)
@@ -53,10 +65,18 @@ def test_a_file_that_is_not_a_script_is_refused(net, tmp_path):
 
 def test_entries_fire_in_order_at_their_step_time_and_neuron_edge(net):
     close = net.index["closeGripper"]
-    runner = ScriptRunner(_entries(
-        net, {"set": "grasp", "params": {"object": "blue"}},
-        {"on": "closeGripper", "set": "push", "params": {"object": "blue", "ground": "lightyellow"}},
-        {"at_time": 1.0, "cancel": True}))
+    runner = ScriptRunner(
+        _entries(
+            net,
+            {"set": "grasp", "params": {"object": "blue"}},
+            {
+                "on": "closeGripper",
+                "set": "push",
+                "params": {"object": "blue", "ground": "lightyellow"},
+            },
+            {"at_time": 1.0, "cancel": True},
+        )
+    )
     u = -np.ones(net.n)
     assert runner.due(0, 0.0).goal == "grasp"
     for step in range(1, 5):
@@ -73,9 +93,14 @@ def test_entries_fire_in_order_at_their_step_time_and_neuron_edge(net):
 
 def test_a_neuron_already_on_when_armed_must_go_off_and_on_again(net):
     close = net.index["closeGripper"]
-    runner = ScriptRunner(_entries(net, {"set": "grasp", "params": {"object": "blue"}},
-                                   {"at_step": 1, "set": "grasp", "params": {"object": "red"}},
-                                   {"on": close, "cancel": True}))
+    runner = ScriptRunner(
+        _entries(
+            net,
+            {"set": "grasp", "params": {"object": "blue"}},
+            {"at_step": 1, "set": "grasp", "params": {"object": "red"}},
+            {"on": close, "cancel": True},
+        )
+    )
     on, off = -np.ones(net.n), -np.ones(net.n)
     on[close] = 1.0
     assert runner.due(0, 0.0) is not None
@@ -90,7 +115,9 @@ def test_a_neuron_already_on_when_armed_must_go_off_and_on_again(net):
 
 def test_two_entries_due_at_once_take_one_step_each_and_both_show_in_the_history(net):
     core = OrganizationCore(net)
-    runner = ScriptRunner(_entries(net, {"set": "grasp", "params": {"object": "blue"}}, {"cancel": True}))
+    runner = ScriptRunner(
+        _entries(net, {"set": "grasp", "params": {"object": "blue"}}, {"cancel": True})
+    )
     states = []
     for _ in range(3):
         req = runner.due(core.step_count, 0.0)
@@ -105,4 +132,6 @@ def test_two_entries_due_at_once_take_one_step_each_and_both_show_in_the_history
 def test_a_cancel_with_no_goal_is_reported_too(net):
     core = OrganizationCore(net)
     core.request(parse_script({"goal": [{"cancel": True}]}, net)[0].request)
-    assert [(e.goal, e.state, e.reason) for e in core.step().events] == [("", "cancelled", "no goal was set")]
+    assert [(e.goal, e.state, e.reason) for e in core.step().events] == [
+        ("", "cancelled", "no goal was set")
+    ]

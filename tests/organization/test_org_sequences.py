@@ -6,14 +6,33 @@ from nad.services.organization.harness import run_task
 
 # "&" groups may switch on together; the groups must follow each other in this order.
 DELIVER_TAIL = [
-    {"doArmUp"}, {"searchTarget"}, {"approachTarget", "pursueTarget"}, {"encloseTarget"},
-    {"closeGripper"}, {"secureTarget"}, {"searchGround"}, {"approachGround", "pursueGround"},
-    {"dropTarget"}, {"openGripper"}, {"freeArm"},
+    {"doArmUp"},
+    {"searchTarget"},
+    {"approachTarget", "pursueTarget"},
+    {"encloseTarget"},
+    {"closeGripper"},
+    {"secureTarget"},
+    {"searchGround"},
+    {"approachGround", "pursueGround"},
+    {"dropTarget"},
+    {"openGripper"},
+    {"freeArm"},
 ]
 INTERLEAVE = {"exploreTarget", "exploreGround", "avoidObstaclesTarget", "avoidObstaclesGround"}
-PUSH_EXCLUDED = ["closeGripper", "successCloseGripper", "secureTarget", "successSecureTarget",
-                 "pursueGround", "successPursueGround", "dropTarget", "successDropTarget",
-                 "openGripper", "successOpenGripper", "freeArm", "successFreeArm"]
+PUSH_EXCLUDED = [
+    "closeGripper",
+    "successCloseGripper",
+    "secureTarget",
+    "successSecureTarget",
+    "pursueGround",
+    "successPursueGround",
+    "dropTarget",
+    "successDropTarget",
+    "openGripper",
+    "successOpenGripper",
+    "freeArm",
+    "successFreeArm",
+]
 
 
 @pytest.fixture(scope="module")
@@ -27,7 +46,11 @@ def assert_order(run, groups):
     missing = [label for label, step in onsets.items() if step is None]
     assert not missing, f"never switched on: {missing}"
     for earlier, later in zip(groups, groups[1:], strict=False):
-        assert max(onsets[x] for x in earlier) < min(onsets[y] for y in later), (earlier, later, onsets)
+        assert max(onsets[x] for x in earlier) < min(onsets[y] for y in later), (
+            earlier,
+            later,
+            onsets,
+        )
     unexpected = set(run.onsets()) - expected - INTERLEAVE
     assert not unexpected, f"unexpected motor neurons: {unexpected}"
     for label in expected:
@@ -48,14 +71,24 @@ def test_1A_deliver_from_empty_gripper_and_low_arm(runs):
     assert_order(run, [{"determineGreenTarget", "determineLightblueGround"}, *DELIVER_TAIL])
     assert run.onset("exploreTarget") is not None  # the target was out of view at first
     assert_goal_done(run, ["iDeterminedGreenTarget", "iDeterminedLightblueGround", "iDelivered"])
-    assert [run.labels[i] for i in (87, 92, 104)] == \
-        ["iDeterminedGreenTarget", "iDeterminedLightblueGround", "iDelivered"]
+    assert [run.labels[i] for i in (87, 92, 104)] == [
+        "iDeterminedGreenTarget",
+        "iDeterminedLightblueGround",
+        "iDelivered",
+    ]
 
 
 def test_1B_sets_the_red_brick_down_before_raising_the_arm(runs):
     run = runs["1B"]
-    assert_order(run, [{"determineGreenTarget", "determineLightblueGround"}, {"doArmDown"},
-                       {"doHandsSpread"}, *DELIVER_TAIL])
+    assert_order(
+        run,
+        [
+            {"determineGreenTarget", "determineLightblueGround"},
+            {"doArmDown"},
+            {"doHandsSpread"},
+            *DELIVER_TAIL,
+        ],
+    )
     assert_goal_done(run, ["iDeterminedGreenTarget", "iDeterminedLightblueGround", "iDelivered"])
 
 
@@ -70,9 +103,18 @@ def test_1A_and_1B_share_the_motivation_pattern(runs):
 
 def test_2A_push_never_moves_the_gripper_nor_motivates_its_neurons(runs):
     run = runs["2A"]
-    assert_order(run, [{"determineBlueTarget", "determineLightyellowGround"}, {"doArmUp"},
-                       {"searchTarget"}, {"approachTarget", "pursueTarget"}, {"encloseTarget"},
-                       {"searchGround"}, {"approachGround"}])
+    assert_order(
+        run,
+        [
+            {"determineBlueTarget", "determineLightyellowGround"},
+            {"doArmUp"},
+            {"searchTarget"},
+            {"approachTarget", "pursueTarget"},
+            {"encloseTarget"},
+            {"searchGround"},
+            {"approachGround"},
+        ],
+    )
     idx = run.core.net.index
     for label in PUSH_EXCLUDED:
         assert (run.m[:, idx[label]] < 0).all(), f"{label} was motivated in push"
@@ -99,10 +141,26 @@ def test_shared_path_of_2A_and_2B_is_identical_until_enclose(runs):
 
 
 @pytest.mark.parametrize("task", ["1A", "1B", "2A"])
-@pytest.mark.parametrize("world", [
-    {"arm_steps": 25, "finger_steps": 20, "see_target_after": 60, "see_ground_after": 50, "speed": 0.0015},
-    {"arm_steps": 2, "finger_steps": 1, "see_target_after": 1, "see_ground_after": 1, "speed": 0.02},
-], ids=["slow-world", "fast-world"])
+@pytest.mark.parametrize(
+    "world",
+    [
+        {
+            "arm_steps": 25,
+            "finger_steps": 20,
+            "see_target_after": 60,
+            "see_ground_after": 50,
+            "speed": 0.0015,
+        },
+        {
+            "arm_steps": 2,
+            "finger_steps": 1,
+            "see_target_after": 1,
+            "see_ground_after": 1,
+            "speed": 0.02,
+        },
+    ],
+    ids=["slow-world", "fast-world"],
+)
 def test_sequences_survive_slower_and_faster_worlds(task, world):
     run = run_task(task, 3000, **world)
     assert run.reached_step is not None

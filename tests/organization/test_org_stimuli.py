@@ -26,10 +26,16 @@ def stimulus(net, smap, inputs, label):
     return out[net.index[label]]
 
 
-@pytest.mark.parametrize("arm, opening, on", [
-    (0.05, 0.95, {"armUp", "handsSpread"}), (0.95, 0.05, {"armDown", "handsTied"}),
-    (0.5, 0.6, {"handsOpen"}), (0.1, 0.1, {"handsOpen"}), (0.91, 0.9, {"armDown", "handsOpen"}),
-])
+@pytest.mark.parametrize(
+    "arm, opening, on",
+    [
+        (0.05, 0.95, {"armUp", "handsSpread"}),
+        (0.95, 0.05, {"armDown", "handsTied"}),
+        (0.5, 0.6, {"handsOpen"}),
+        (0.1, 0.1, {"handsOpen"}),
+        (0.91, 0.9, {"armDown", "handsOpen"}),
+    ],
+)
 def test_gripper_thresholds_drive_the_percepts(core_stimuli, arm, opening, on):
     net, smap = core_stimuli
     inputs = Inputs(gripper=grip(arm, opening))
@@ -40,16 +46,29 @@ def test_gripper_thresholds_drive_the_percepts(core_stimuli, arm, opening, on):
 
 def test_no_gripper_message_means_no_percept(core_stimuli):
     net, smap = core_stimuli
-    assert all(stimulus(net, smap, Inputs(), lbl) == 0.0 for lbl in ("armUp", "armDown", "handsTied"))
+    assert all(
+        stimulus(net, smap, Inputs(), lbl) == 0.0 for lbl in ("armUp", "armDown", "handsTied")
+    )
 
 
 def test_detection_of_the_current_target_colour_lifts_the_search_veto(core_stimuli):
     net, smap = core_stimuli
-    dets = Detections(header=HDR, image_stamp=0, detections=[
-        Detection(color="red", kind="object", visible=True, area=0.1),
-        Detection(color="green", kind="ground", visible=True, area=0.3)])
-    assert stimulus(net, smap, Inputs(detections=dets, target_color="green"), "successSearchTarget") == -0.35
-    assert stimulus(net, smap, Inputs(detections=dets, target_color="red"), "successSearchTarget") == 0.0
+    dets = Detections(
+        header=HDR,
+        image_stamp=0,
+        detections=[
+            Detection(color="red", kind="object", visible=True, area=0.1),
+            Detection(color="green", kind="ground", visible=True, area=0.3),
+        ],
+    )
+    assert (
+        stimulus(net, smap, Inputs(detections=dets, target_color="green"), "successSearchTarget")
+        == -0.35
+    )
+    assert (
+        stimulus(net, smap, Inputs(detections=dets, target_color="red"), "successSearchTarget")
+        == 0.0
+    )
     assert stimulus(net, smap, Inputs(detections=dets, target_color="any"), "targetRemote") == 0.75
     assert stimulus(net, smap, Inputs(detections=dets), "targetRemote") == 0.0  # no colour yet
 
@@ -67,15 +86,23 @@ def test_motion_state_and_internal_colour_bind_to_their_success_neurons(core_sti
 def test_close_gripper_event_needs_an_object_stopped_between_the_fingers(core_stimuli):
     net, smap = core_stimuli
     assert stimulus(net, smap, Inputs(gripper=grip(1.0, 0.6, True)), "successCloseGripper") == 0.0
-    assert stimulus(net, smap, Inputs(gripper=grip(1.0, 0.6, False)), "successCloseGripper") == -0.35
+    assert (
+        stimulus(net, smap, Inputs(gripper=grip(1.0, 0.6, False)), "successCloseGripper") == -0.35
+    )
     assert stimulus(net, smap, Inputs(gripper=grip(1.0, 0.05, False)), "successCloseGripper") == 0.0
 
 
-@pytest.mark.parametrize("text, mentions", [
-    ("camera.visible", "valid: gripper"), ("gripper.colour", "valid: arm, opening"),
-    ("gripper.arm ~ 0.1", "unknown operator"), ("gripper.arm <", "cannot parse"),
-    ("gripper.arm < high", "needs a number"), ("not gripper.arm < 0.1", "bare field"),
-])
+@pytest.mark.parametrize(
+    "text, mentions",
+    [
+        ("camera.visible", "valid: gripper"),
+        ("gripper.colour", "valid: arm, opening"),
+        ("gripper.arm ~ 0.1", "unknown operator"),
+        ("gripper.arm <", "cannot parse"),
+        ("gripper.arm < high", "needs a number"),
+        ("not gripper.arm < 0.1", "bare field"),
+    ],
+)
 def test_bad_predicates_say_what_is_valid(text, mentions):
     with pytest.raises(PredicateError, match=mentions):
         parse_condition(text)

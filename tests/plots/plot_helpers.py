@@ -34,12 +34,16 @@ def plot_parser() -> argparse.ArgumentParser:
 def golden_messages(suffix: str) -> list:
     """Decoded golden-file messages of one topic, in log-time order."""
     ty = bus.topic(suffix).type
-    return [bus.decode(ty, m.payload, m.key) for m in open_recording(GOLDEN, order="log_time")
-            if m.key.endswith("/" + suffix)]
+    return [
+        bus.decode(ty, m.payload, m.key)
+        for m in open_recording(GOLDEN, order="log_time")
+        if m.key.endswith("/" + suffix)
+    ]
 
 
-def derived_recording(path: Path, keep: Callable[[RecordedMessage], bool],
-                      metadata: dict[str, str] | None = None) -> Path:
+def derived_recording(
+    path: Path, keep: Callable[[RecordedMessage], bool], metadata: dict[str, str] | None = None
+) -> Path:
     """A copy of the golden recording with only the messages ``keep`` accepts."""
     meta = dict(info(GOLDEN).metadata[RUN_METADATA]) if metadata is None else metadata
     with RecordingWriter(path, metadata=meta) as writer:

@@ -41,8 +41,14 @@ def test_a_broken_network_file_is_a_clear_error(tmp_path, capsys):
 def test_without_org_state_the_time_courses_are_skipped_and_the_rest_drawn(tmp_path):
     recording = derived_recording(tmp_path / "run.mcap", lambda m: not m.key.endswith("org/state"))
     warned: list[str] = []
-    written, warnings = plot_recording(recording, tmp_path / "out", say=lambda _: None, warn_to=warned.append)
-    assert sorted(p.name for p in written) == ["coupling_matrix.png", "motor_sequence.png", "trajectory.png"]
+    written, warnings = plot_recording(
+        recording, tmp_path / "out", say=lambda _: None, warn_to=warned.append
+    )
+    assert sorted(p.name for p in written) == [
+        "coupling_matrix.png",
+        "motor_sequence.png",
+        "trajectory.png",
+    ]
     assert any("org/state" in w and "skipped" in w for w in warnings)
     assert warned == [f"warning: {w}" for w in warnings]
     assert not (tmp_path / "out" / "motivation.png").exists()
@@ -52,18 +58,28 @@ def test_without_org_state_the_time_courses_are_skipped_and_the_rest_drawn(tmp_p
 
 def test_an_unknown_scenario_skips_only_the_trajectory(tmp_path):
     recording = derived_recording(tmp_path / "run.mcap", lambda m: True)
-    written, warnings = plot_recording(recording, tmp_path / "out", scenario="no_such_scenario",
-                                       say=lambda _: None, warn_to=lambda _: None)
+    written, warnings = plot_recording(
+        recording,
+        tmp_path / "out",
+        scenario="no_such_scenario",
+        say=lambda _: None,
+        warn_to=lambda _: None,
+    )
     assert "trajectory.png" not in {p.name for p in written}
-    assert {"motivation.png", "motor_sequence.png", "coupling_matrix.png"} <= {p.name for p in written}
+    assert {"motivation.png", "motor_sequence.png", "coupling_matrix.png"} <= {
+        p.name for p in written
+    }
     (warning,) = [w for w in warnings if "trajectory" in w]
     assert "no_such_scenario" in warning and "task1a" in warning  # names the shipped ones
 
 
 def test_a_recording_without_a_scenario_name_asks_for_one(tmp_path):
-    recording = derived_recording(tmp_path / "run.mcap", lambda m: m.key.endswith("sim/truth"),
-                                  metadata={"goal": "deliver"})
-    written, warnings = plot_recording(recording, tmp_path / "out", say=lambda _: None, warn_to=lambda _: None)
+    recording = derived_recording(
+        tmp_path / "run.mcap", lambda m: m.key.endswith("sim/truth"), metadata={"goal": "deliver"}
+    )
+    written, warnings = plot_recording(
+        recording, tmp_path / "out", say=lambda _: None, warn_to=lambda _: None
+    )
     assert [p.name for p in written] == ["coupling_matrix.png"]
     assert any("--scenario" in w for w in warnings)
     assert any("names no network" in w for w in warnings)
@@ -72,4 +88,6 @@ def test_a_recording_without_a_scenario_name_asks_for_one(tmp_path):
 def test_asking_for_a_robot_the_recording_does_not_hold_is_an_error(tmp_path):
     recording = derived_recording(tmp_path / "run.mcap", lambda m: m.key.endswith("org/behaviors"))
     with pytest.raises(PlotError, match="robots in it: khepera"):
-        plot_recording(recording, tmp_path / "out", robot="other", say=lambda _: None, warn_to=lambda _: None)
+        plot_recording(
+            recording, tmp_path / "out", robot="other", say=lambda _: None, warn_to=lambda _: None
+        )

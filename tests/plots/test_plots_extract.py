@@ -15,8 +15,12 @@ TICK_NS = 45_000_000
 
 def behaviors(step: int, *active: tuple[int, str], stamp: int | None = None) -> bus.Behaviors:
     return bus.Behaviors(
-        header=bus.Header(stamp=step * TICK_NS if stamp is None else stamp, seq=step, source="organization"),
-        step=step, active=[bus.ActiveBehavior(i, label, 0.2) for i, label in active])
+        header=bus.Header(
+            stamp=step * TICK_NS if stamp is None else stamp, seq=step, source="organization"
+        ),
+        step=step,
+        active=[bus.ActiveBehavior(i, label, 0.2) for i, label in active],
+    )
 
 
 def flat(periods) -> list[float]:
@@ -27,8 +31,15 @@ ARM_UP, OPEN, PURSUE = (75, "doArmUp"), (77, "openGripper"), (63, "pursueTarget"
 
 
 def test_rows_are_the_neurons_ever_on_with_their_periods_in_seconds():
-    msgs = [behaviors(0), behaviors(1, ARM_UP), behaviors(2, ARM_UP, PURSUE), behaviors(3, PURSUE),
-            behaviors(4), behaviors(5, ARM_UP), behaviors(6)]
+    msgs = [
+        behaviors(0),
+        behaviors(1, ARM_UP),
+        behaviors(2, ARM_UP, PURSUE),
+        behaviors(3, PURSUE),
+        behaviors(4),
+        behaviors(5, ARM_UP),
+        behaviors(6),
+    ]
     rows = rp.on_periods(msgs)
     assert [(r.index, r.label) for r in rows] == [(63, "pursueTarget"), (75, "doArmUp")]
     t = TICK_NS / 1e9
@@ -71,8 +82,13 @@ def test_golden_rows_are_exactly_the_motor_neurons_that_were_ever_active():
 
 def test_goal_events_in_time_order_relative_to_t0():
     def status(state: str, step: int) -> bus.GoalStatus:
-        return bus.GoalStatus(header=bus.Header(stamp=1_000 + step * TICK_NS, seq=step, source="organization"),
-                              goal="deliver", params={}, state=state, step=step)
+        return bus.GoalStatus(
+            header=bus.Header(stamp=1_000 + step * TICK_NS, seq=step, source="organization"),
+            goal="deliver",
+            params={},
+            state=state,
+            step=step,
+        )
 
     events = rp.goal_events([status("reached", 300), status("active", 0)], t0_ns=1_000)
     assert [(e.state, e.step) for e in events] == [("active", 0), ("reached", 300)]
@@ -81,8 +97,12 @@ def test_goal_events_in_time_order_relative_to_t0():
 
 def test_neuron_history_orders_by_step_and_leaves_out_other_lengths():
     def state(step: int, n: int) -> bus.OrgState:
-        return bus.OrgState(header=bus.Header(stamp=step, seq=step, source="organization"), step=step,
-                            u=[step * 0.1] * n, m=[-step * 0.1] * n)
+        return bus.OrgState(
+            header=bus.Header(stamp=step, seq=step, source="organization"),
+            step=step,
+            u=[step * 0.1] * n,
+            m=[-step * 0.1] * n,
+        )
 
     history = rp.neuron_history([state(3, 4), state(1, 4), state(2, 5), state(4, 4)])
     assert history is not None
@@ -92,9 +112,16 @@ def test_neuron_history_orders_by_step_and_leaves_out_other_lengths():
     assert rp.neuron_history([]) is None
 
 
-@pytest.mark.parametrize(("scenario", "fallback", "label"), [
-    ("task1a", "", "1A"), ("sim/scenarios/task2b.toml", "", "2B"), ("lab", "", "lab"), ("", "run7", "run7"),
-    ("taskH1_distractor", "", "taskH1_distractor")])
+@pytest.mark.parametrize(
+    ("scenario", "fallback", "label"),
+    [
+        ("task1a", "", "1A"),
+        ("sim/scenarios/task2b.toml", "", "2B"),
+        ("lab", "", "lab"),
+        ("", "run7", "run7"),
+        ("taskH1_distractor", "", "taskH1_distractor"),
+    ],
+)
 def test_task_label_follows_the_paper_naming(scenario, fallback, label):
     assert rp.task_label(scenario, fallback) == label
 
@@ -104,10 +131,20 @@ def test_nad_run_names_a_custom_scenarios_figures_after_it(tmp_path):
     from nad.tools.launch.run_plots import write_run_pictures
 
     class Watch:
-        states = [bus.OrgState(header=bus.Header(stamp=i, seq=i, source="org"), step=i, u=[0.1 * i, 0.0],
-                           m=[0.0, 0.2 * i]) for i in range(5)]
+        states = [
+            bus.OrgState(
+                header=bus.Header(stamp=i, seq=i, source="org"),
+                step=i,
+                u=[0.1 * i, 0.0],
+                m=[0.0, 0.2 * i],
+            )
+            for i in range(5)
+        ]
 
     custom = write_run_pictures(tmp_path / "a", Watch, "/some/where/h1_distractor.toml")
-    assert sorted(p.name for p in custom) == ["h1_distractor_activation.png", "h1_distractor_motivation.png"]
+    assert sorted(p.name for p in custom) == [
+        "h1_distractor_activation.png",
+        "h1_distractor_motivation.png",
+    ]
     paper = write_run_pictures(tmp_path / "b", Watch, "task1a")
     assert sorted(p.name for p in paper) == ["task1A_activation.png", "task1A_motivation.png"]

@@ -25,13 +25,16 @@ def _with_fields(path):
             if not m.key.endswith("/camera/image"):
                 continue
             frame = bus.decode(bus.CameraImage, m.payload, m.key)
-            core.process(image_from_message(frame), frame.camera, "green", "lightblue",
-                         frame.header.stamp)
+            core.process(
+                image_from_message(frame), frame.camera, "green", "lightblue", frame.header.stamp
+            )
             msg = msgspec.structs.replace(
                 core.selection.message(frame.header.stamp),
-                header=bus.Header(stamp=frame.header.stamp, seq=seq, source="vision"))
-            writer.write(m.key.replace("camera/image", "vision/fields"), bus.encode(msg),
-                         m.publish_time)
+                header=bus.Header(stamp=frame.header.stamp, seq=seq, source="vision"),
+            )
+            writer.write(
+                m.key.replace("camera/image", "vision/fields"), bus.encode(msg), m.publish_time
+            )
             seq += 1
     return path
 
@@ -39,16 +42,20 @@ def _with_fields(path):
 def test_selection_fields_are_drawn_as_angle_by_time(tmp_path):
     recording = _with_fields(tmp_path / "run.mcap")
     said: list[str] = []
-    written, warnings = plot_recording(recording, tmp_path / "out", say=said.append,
-                                       warn_to=lambda _: None)
+    written, warnings = plot_recording(
+        recording, tmp_path / "out", say=said.append, warn_to=lambda _: None
+    )
     assert warnings == []
     picture = tmp_path / "out" / "selection_fields.png"
     assert picture in written and f"wrote {picture}" in said
     width, height = png_size(picture)
     image = cv2.imread(str(picture))
     assert image.shape[1::-1] == (width, height) and image.std() > 10
-    fields = [bus.decode(bus.NeuralFields, m.payload, m.key)
-              for m in open_recording(recording) if m.key.endswith("/vision/fields")]
+    fields = [
+        bus.decode(bus.NeuralFields, m.payload, m.key)
+        for m in open_recording(recording)
+        if m.key.endswith("/vision/fields")
+    ]
     history = rp.field_history(fields)
     t, u, s, held = history["green"]  # task 1A's target: its field forms a peak on it
     assert u.shape == s.shape == (len(t), 60) and (u > 0).any() and (s > 0).any()
@@ -57,8 +64,9 @@ def test_selection_fields_are_drawn_as_angle_by_time(tmp_path):
 
 def test_a_recording_without_fields_says_so_and_draws_the_rest(tmp_path):
     said: list[str] = []
-    written, warnings = plot_recording(GOLDEN, tmp_path / "out", say=said.append,
-                                       warn_to=lambda _: None)
+    written, warnings = plot_recording(
+        GOLDEN, tmp_path / "out", say=said.append, warn_to=lambda _: None
+    )
     assert warnings == [] and not (tmp_path / "out" / "selection_fields.png").exists()
     assert any("vision/fields" in line and "not drawn" in line for line in said)
     assert len(written) == 5

@@ -35,17 +35,31 @@ def plotted(tmp_path_factory):
 def test_all_figures_are_written_as_pngs_of_the_expected_size(plotted):
     out, written, warnings, _ = plotted
     assert warnings == []
-    names = ["motivation.png", "activation.png", "motor_sequence.png", "trajectory.png",
-             "coupling_matrix.png"]
+    names = [
+        "motivation.png",
+        "activation.png",
+        "motor_sequence.png",
+        "trajectory.png",
+        "coupling_matrix.png",
+    ]
     assert sorted(p.name for p in written) == sorted(names)
     n_rows = len(rp.on_periods(golden_messages("org/behaviors")))
     gantt_w, gantt_h = rp.gantt_figsize(n_rows)
     expected = {
-        "motivation.png": (TIME_COURSE_FIGSIZE[0] * ORG_PLOTS_DPI, TIME_COURSE_FIGSIZE[1] * ORG_PLOTS_DPI),
-        "activation.png": (TIME_COURSE_FIGSIZE[0] * ORG_PLOTS_DPI, TIME_COURSE_FIGSIZE[1] * ORG_PLOTS_DPI),
+        "motivation.png": (
+            TIME_COURSE_FIGSIZE[0] * ORG_PLOTS_DPI,
+            TIME_COURSE_FIGSIZE[1] * ORG_PLOTS_DPI,
+        ),
+        "activation.png": (
+            TIME_COURSE_FIGSIZE[0] * ORG_PLOTS_DPI,
+            TIME_COURSE_FIGSIZE[1] * ORG_PLOTS_DPI,
+        ),
         "motor_sequence.png": (round(gantt_w * rp.DPI), round(gantt_h * rp.DPI)),
         "trajectory.png": rp.trajectory_size_px(World.from_scenario("task1a")),
-        "coupling_matrix.png": (MATRIX_FIGSIZE[0] * ORG_PLOTS_DPI, MATRIX_FIGSIZE[1] * ORG_PLOTS_DPI),
+        "coupling_matrix.png": (
+            MATRIX_FIGSIZE[0] * ORG_PLOTS_DPI,
+            MATRIX_FIGSIZE[1] * ORG_PLOTS_DPI,
+        ),
     }
     for name, size in expected.items():
         path = out / name
@@ -79,7 +93,9 @@ def test_trajectory_shows_bricks_at_their_final_recorded_positions():
         start = first[brick.name]
         if np.hypot(brick.pose.x - start.x, brick.pose.y - start.y) > 0.05:
             moved += 1
-            assert pixel(start.x, start.y) != BGR[brick.color], f"{brick.name} still drawn at its start"
+            assert pixel(start.x, start.y) != BGR[brick.color], (
+                f"{brick.name} still drawn at its start"
+            )
     assert moved >= 1, "the golden run moves the target brick"
 
 

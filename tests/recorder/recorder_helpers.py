@@ -14,9 +14,17 @@ CAMERA = "nad/khepera/camera/image"
 CLOCK = "nad/clock"
 
 _ANGLES = [math.radians(a) for a in (90, 45, 10, -10, -45, -90, -180, 180)]
-_CAMERA_MODEL = bus.CameraModel(height=0.06, tilt=0.61, hfov=math.radians(60),
-                                vfov=math.radians(45), fx=138.6, fy=144.9, cx=80, cy=60,
-                                forward=0.02)
+_CAMERA_MODEL = bus.CameraModel(
+    height=0.06,
+    tilt=0.61,
+    hfov=math.radians(60),
+    vfov=math.radians(45),
+    fx=138.6,
+    fy=144.9,
+    cx=80,
+    cy=60,
+    forward=0.02,
+)
 
 
 def header(seq: int, stamp_ns: int, source: str = "sim") -> bus.Header:
@@ -25,39 +33,71 @@ def header(seq: int, stamp_ns: int, source: str = "sim") -> bus.Header:
 
 def proximity(seq: int, stamp_ns: int, source: str = "sim") -> bytes:
     values = [(seq * 7 + i * 131) % 1024 for i in range(8)]
-    return bus.encode(bus.Proximity(header=header(seq, stamp_ns, source), values=values,
-                                    angles=_ANGLES))
+    return bus.encode(
+        bus.Proximity(header=header(seq, stamp_ns, source), values=values, angles=_ANGLES)
+    )
 
 
 def odometry(seq: int, stamp_ns: int, source: str = "sim") -> bytes:
-    return bus.encode(bus.Odometry(header=header(seq, stamp_ns, source), left=seq * 1e-4,
-                                   right=seq * 1.1e-4, x=0.5, y=0.5, theta=seq * 1e-3))
+    return bus.encode(
+        bus.Odometry(
+            header=header(seq, stamp_ns, source),
+            left=seq * 1e-4,
+            right=seq * 1.1e-4,
+            x=0.5,
+            y=0.5,
+            theta=seq * 1e-3,
+        )
+    )
 
 
 def gripper(seq: int, stamp_ns: int, source: str = "sim") -> bytes:
-    return bus.encode(bus.GripperState(header=header(seq, stamp_ns, source), arm=0.0,
-                                       opening=1.0, object_present=seq % 2 == 0))
+    return bus.encode(
+        bus.GripperState(
+            header=header(seq, stamp_ns, source), arm=0.0, opening=1.0, object_present=seq % 2 == 0
+        )
+    )
 
 
 def clock(seq: int, stamp_ns: int, source: str = "sim") -> bytes:
     return bus.encode(bus.Clock(header=header(seq, stamp_ns, source), tick=seq, dt=0.01))
 
 
-def camera(seq: int, stamp_ns: int, source: str = "camera", width: int = 8, height: int = 6) -> bytes:
+def camera(
+    seq: int, stamp_ns: int, source: str = "camera", width: int = 8, height: int = 6
+) -> bytes:
     data = bytes((seq + i) % 256 for i in range(width * height * 3))
-    return bus.encode(bus.CameraImage(
-        header=header(seq, stamp_ns, source), timestamp=bus.Time.from_ns(stamp_ns),
-        frame_id="camera", width=width, height=height, encoding="bgr8", step=width * 3,
-        data=data, camera=_CAMERA_MODEL))
+    return bus.encode(
+        bus.CameraImage(
+            header=header(seq, stamp_ns, source),
+            timestamp=bus.Time.from_ns(stamp_ns),
+            frame_id="camera",
+            width=width,
+            height=height,
+            encoding="bgr8",
+            step=width * 3,
+            data=data,
+            camera=_CAMERA_MODEL,
+        )
+    )
 
 
 MAKERS = {PROXIMITY: proximity, ODOMETRY: odometry, GRIPPER: gripper, CLOCK: clock, CAMERA: camera}
-TYPES = {PROXIMITY: bus.Proximity, ODOMETRY: bus.Odometry, GRIPPER: bus.GripperState,
-         CLOCK: bus.Clock, CAMERA: bus.CameraImage}
+TYPES = {
+    PROXIMITY: bus.Proximity,
+    ODOMETRY: bus.Odometry,
+    GRIPPER: bus.GripperState,
+    CLOCK: bus.Clock,
+    CAMERA: bus.CameraImage,
+}
 
 
-def traffic(n_ticks: int, keys: tuple[str, ...] = (PROXIMITY, ODOMETRY, CLOCK),
-            dt_ns: int = 10_000_000, t0_ns: int = 0) -> list[tuple[str, bytes, int]]:
+def traffic(
+    n_ticks: int,
+    keys: tuple[str, ...] = (PROXIMITY, ODOMETRY, CLOCK),
+    dt_ns: int = 10_000_000,
+    t0_ns: int = 0,
+) -> list[tuple[str, bytes, int]]:
     """(key, payload, stamp) for n_ticks control ticks, every key once per tick, seq = tick."""
     out = []
     for tick in range(n_ticks):

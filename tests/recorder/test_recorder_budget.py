@@ -31,10 +31,14 @@ def test_malformed_payloads_past_the_budget_are_skipped_and_counted_valid_ones_n
     assert loss.lost == 0  # skipped attacker bytes are not bus messages gone missing
     assert LossSummary.from_metadata(metadata["nad.loss"]) == loss
     text = info(path).format()
-    assert "skipped (malformed or oversize past the evidence budget)" in text and "skipped 7" in text
+    assert (
+        "skipped (malformed or oversize past the evidence budget)" in text and "skipped 7" in text
+    )
 
 
-def test_an_oversize_payload_goes_unparsed_to_the_malformed_channel_even_with_a_valid_header(tmp_path):
+def test_an_oversize_payload_goes_unparsed_to_the_malformed_channel_even_with_a_valid_header(
+    tmp_path,
+):
     path = tmp_path / "run.mcap"
     valid_but_big = proximity(0, 10)[:-1] + b"," + b" " * max_bytes(PROXIMITY) + b"}"
     with RecordingWriter(path, metadata=META) as w:

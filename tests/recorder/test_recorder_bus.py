@@ -63,8 +63,16 @@ def test_load_every_message_is_recorded_or_reported(bus, procs, tmp_path):
 
 def test_sigkill_then_recover_keeps_everything_flushed(bus, procs, tmp_path):
     out = tmp_path / "killed.mcap"
-    rec = procs.python("recorder", "-m", "nad.services.recorder", "-o", str(out), "--no-progress",
-                       "--flush-interval", "0.2")
+    rec = procs.python(
+        "recorder",
+        "-m",
+        "nad.services.recorder",
+        "-o",
+        str(out),
+        "--no-progress",
+        "--flush-interval",
+        "0.2",
+    )
     with Node("pub") as node:
         _wait_for(node, "recorder")
         pub = node.publisher("sensors/proximity")
@@ -74,8 +82,13 @@ def test_sigkill_then_recover_keeps_everything_flushed(bus, procs, tmp_path):
     rec.send_signal(signal.SIGKILL)
     rec.wait(timeout=10)
     fixed = tmp_path / "fixed.mcap"
-    r = subprocess.run([sys.executable, "-m", "nad.tools.nad", "recover", str(out), "-o", str(fixed)],
-                       capture_output=True, text=True, cwd=REPO, timeout=60)
+    r = subprocess.run(
+        [sys.executable, "-m", "nad.tools.nad", "recover", str(out), "-o", str(fixed)],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        timeout=60,
+    )
     assert r.returncode == 0, r.stderr + r.stdout
     msgs = [m for m in open_recording(fixed) if m.key == "nad/khepera/sensors/proximity"]
     assert len(msgs) == 2000
@@ -88,20 +101,36 @@ def test_replay_at_rate_4_reproduces_the_messages_in_a_quarter_of_the_time(bus, 
         _wait_for(node, "recorder")
         pub = node.publisher("sensors/odometry")
         for i in range(50):
-            pub.publish(Odometry(header=UNSTAMPED, left=i * 0.01, right=0.0, x=0.0, y=0.0, theta=0.0))
+            pub.publish(
+                Odometry(header=UNSTAMPED, left=i * 0.01, right=0.0, x=0.0, y=0.0, theta=0.0)
+            )
             time.sleep(0.02)  # the recording's span: about a second
         _wait_recorded(procs, 50)
     rec.send_signal(signal.SIGTERM)
     assert rec.wait(timeout=30) == 0
     recorded = [m.payload for m in open_recording(out) if m.key.endswith("sensors/odometry")]
-    span = (max(m.log_time for m in open_recording(out)) - min(m.log_time for m in open_recording(out))) / 1e9
+    span = (
+        max(m.log_time for m in open_recording(out)) - min(m.log_time for m in open_recording(out))
+    ) / 1e9
     assert len(recorded) == 50 and span > 0.9
 
     got: list[tuple[float, bytes]] = []
     with Node("checker") as node:
-        node.subscribe_raw("nad/khepera/sensors/odometry", lambda _k, p, _e: got.append((time.monotonic(), p)))
-        procs.python("replay", "-m", "nad.tools.nad", "replay", str(out), "--rate", "4", "--delay", "1.0",
-                     "--no-progress")
+        node.subscribe_raw(
+            "nad/khepera/sensors/odometry", lambda _k, p, _e: got.append((time.monotonic(), p))
+        )
+        procs.python(
+            "replay",
+            "-m",
+            "nad.tools.nad",
+            "replay",
+            str(out),
+            "--rate",
+            "4",
+            "--delay",
+            "1.0",
+            "--no-progress",
+        )
         deadline = time.monotonic() + 20
         while len(got) < 50 and time.monotonic() < deadline:
             node.poll(0.05)
@@ -117,14 +146,17 @@ def test_random_bytes_on_the_bus_are_recorded_as_malformed_and_logged(bus, procs
     import random
 
     out = tmp_path / "junk.mcap"
-    rec = procs.python("recorder", "-m", "nad.services.recorder", "-o", str(out), "--progress",
-                       "--no-foxglove")
+    rec = procs.python(
+        "recorder", "-m", "nad.services.recorder", "-o", str(out), "--progress", "--no-foxglove"
+    )
     rng = random.Random(16)
     with Node("junk") as node:
         _wait_for(node, "recorder")
         pub = node.publisher("sensors/proximity")
         key = pub.key
-        first = _proximity(pub, 0).header.stamp  # wall clock, as every node here without a sim clock
+        first = _proximity(
+            pub, 0
+        ).header.stamp  # wall clock, as every node here without a sim clock
         for _ in range(1000):
             node.session.put(key, bytes(rng.randrange(256) for _ in range(rng.randrange(1, 64))))
         last = _proximity(pub, 1).header.stamp

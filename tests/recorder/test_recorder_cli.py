@@ -78,9 +78,26 @@ def test_help_texts_exist(capsys):
 def test_replay_flags_become_options():
     p = argparse.ArgumentParser()
     add_replay_arguments(p)
-    options = replay_options_from_args(p.parse_args(
-        ["-r", "4", "--loop", "--include", "nad/**", "--exclude", "**/camera/**",
-         "--start", "1.5", "--duration", "2", "--remap", "khepera=k2", "--clock"]))
+    options = replay_options_from_args(
+        p.parse_args(
+            [
+                "-r",
+                "4",
+                "--loop",
+                "--include",
+                "nad/**",
+                "--exclude",
+                "**/camera/**",
+                "--start",
+                "1.5",
+                "--duration",
+                "2",
+                "--remap",
+                "khepera=k2",
+                "--clock",
+            ]
+        )
+    )
     assert (options.rate, options.loop, options.start, options.duration) == (4.0, True, 1.5, 2.0)
     assert options.include == ("nad/**",) and options.exclude == ("**/camera/**",)
     assert options.remap == (("khepera", "k2"),) and options.clock

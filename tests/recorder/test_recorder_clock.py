@@ -13,8 +13,16 @@ WALL = 1_797_774_556_000_000_000  # a wall-clock stamp of today
 
 
 def log_line(seq: int, stamp: int, source: str = "router") -> bytes:
-    return bus.encode(bus.LogLine(header=header(seq, stamp, source), level="info", name=source,
-                                  message="stopping", file="x.py", line=1))
+    return bus.encode(
+        bus.LogLine(
+            header=header(seq, stamp, source),
+            level="info",
+            name=source,
+            message="stopping",
+            file="x.py",
+            line=1,
+        )
+    )
 
 
 def record(path, messages, derive=False):
@@ -24,7 +32,9 @@ def record(path, messages, derive=False):
             w.write(key, payload, receive_ns=WALL)
             for d in deriver.feed(key, payload) if derive else ():
                 s = d.message.get_schema()
-                w.write_derived(d.topic, (s.name, s.encoding, s.data), d.message.encode(), d.log_time, WALL)
+                w.write_derived(
+                    d.topic, (s.name, s.encoding, s.data), d.message.encode(), d.log_time, WALL
+                )
     return w
 
 
@@ -40,8 +50,13 @@ def test_the_stamp_says_the_clock():
 
 def test_a_wall_clock_log_line_among_sim_time_goes_at_the_sim_time(tmp_path):
     path = tmp_path / "run.mcap"
-    messages = [(CLOCK, clock(0, 0)), (PROXIMITY, proximity(0, 1_000)), (ROUTER_LOG, log_line(0, WALL)),
-                (CLOCK, clock(1, 45_000_000)), (PROXIMITY, proximity(1, 45_000_000))]
+    messages = [
+        (CLOCK, clock(0, 0)),
+        (PROXIMITY, proximity(0, 1_000)),
+        (ROUTER_LOG, log_line(0, WALL)),
+        (CLOCK, clock(1, 45_000_000)),
+        (PROXIMITY, proximity(1, 45_000_000)),
+    ]
     w = record(path, messages, derive=True)
     assert w.file_clock.kind == "sim" and w.file_clock.foreign == 1
     summary = info(path)
@@ -49,7 +64,9 @@ def test_a_wall_clock_log_line_among_sim_time_goes_at_the_sim_time(tmp_path):
     _, stored, _ = read_file(path)
     at = {ch.topic: m.log_time for _, ch, m in stored if ch.topic.endswith("log")}
     assert at == {ROUTER_LOG: 1_000, "foxglove/log": 1_000}  # the newest sim time then
-    replayed = [(m.key, m.payload) for m in open_recording(path) if not m.key.startswith("foxglove/")]
+    replayed = [
+        (m.key, m.payload) for m in open_recording(path) if not m.key.startswith("foxglove/")
+    ]
     assert sorted(replayed) == sorted(messages)  # payloads unchanged
 
 
@@ -64,8 +81,15 @@ def test_a_wall_clock_log_line_before_the_first_tick_waits_for_it(tmp_path):
 
 def test_a_wall_clock_run_keeps_its_stamps_and_places_sim_time_lines(tmp_path):
     path = tmp_path / "robot.mcap"
-    record(path, [(ROUTER_LOG, log_line(0, WALL)), (PROXIMITY, proximity(0, WALL + 10)),
-                  ("nad/khepera/log", log_line(0, 0, "organization")), (PROXIMITY, proximity(1, WALL + 20))])
+    record(
+        path,
+        [
+            (ROUTER_LOG, log_line(0, WALL)),
+            (PROXIMITY, proximity(0, WALL + 10)),
+            ("nad/khepera/log", log_line(0, 0, "organization")),
+            (PROXIMITY, proximity(1, WALL + 20)),
+        ],
+    )
     _, stored, _ = read_file(path)
     assert [m.log_time for _, _, m in stored] == [WALL + 10, WALL, WALL + 10, WALL + 20]
 

@@ -18,11 +18,17 @@ def track(seqs: list[int]) -> SeqTracker:
     return t
 
 
-@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(
+    max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
 @given(n=st.integers(min_value=2, max_value=300), data=st.data())
 def test_random_drops_through_the_writer_are_reported_exactly(tmp_path, n, data):
     """The recorder sees a stream with a random set of messages missing; the file says how many."""
-    dropped = data.draw(st.sets(st.integers(min_value=1, max_value=n - 2), max_size=n - 2)) if n > 2 else set()
+    dropped = (
+        data.draw(st.sets(st.integers(min_value=1, max_value=n - 2), max_size=n - 2))
+        if n > 2
+        else set()
+    )
     kept = {s for s in range(n) if s not in dropped}
     path = tmp_path / "drops.mcap"
     with RecordingWriter(path, metadata={}, overwrite=True) as w:
@@ -119,12 +125,15 @@ def test_metadata_roundtrip_and_merge():
     assert whole.stream(ODOMETRY, "sim").last_seq == 7
 
 
-@pytest.mark.parametrize("field, value, match", [
-    ("streams", "not json", "'streams' is not JSON"),
-    ("streams", '{"a": 1}', "'streams' must be a JSON list"),
-    ("streams", '[{"key": "k"}]', "'streams' has a bad entry"),
-    ("dropped_queue", "[]", "'dropped_queue' must be a JSON dict"),
-])
+@pytest.mark.parametrize(
+    "field, value, match",
+    [
+        ("streams", "not json", "'streams' is not JSON"),
+        ("streams", '{"a": 1}', "'streams' must be a JSON list"),
+        ("streams", '[{"key": "k"}]', "'streams' has a bad entry"),
+        ("dropped_queue", "[]", "'dropped_queue' must be a JSON dict"),
+    ],
+)
 def test_bad_loss_metadata_names_the_file_and_field(field, value, match):
     data = LossSummary().to_metadata()
     data[field] = value

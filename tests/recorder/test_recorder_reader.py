@@ -55,8 +55,10 @@ def test_info_fields_and_printable_form(tmp_path):
     assert summary.start_ns == 0 and summary.end_ns == 990_000_000
     assert summary.duration_s == pytest.approx(0.99)
     assert [(c.key, c.type_name, c.messages) for c in summary.channels] == [
-        (CAMERA, "nad.CameraImage.v1", 100), (ODOMETRY, "nad.Odometry.v1", 100),
-        (PROXIMITY, "nad.Proximity.v1", 100)]
+        (CAMERA, "nad.CameraImage.v1", 100),
+        (ODOMETRY, "nad.Odometry.v1", 100),
+        (PROXIMITY, "nad.Proximity.v1", 100),
+    ]
     assert summary.metadata["nad.run"] == META
     assert summary.loss.missing == 0 and not summary.loss.rebuilt
     text = summary.format()

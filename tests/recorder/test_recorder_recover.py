@@ -35,8 +35,10 @@ def read_back(path):
     with open(path, "rb") as f:
         reader = make_reader(f)
         summary = reader.get_summary()
-        messages = [(ch.topic, bus_payload(ch, m.data), m.log_time) for _, ch, m in
-                    reader.iter_messages(log_time_order=False)]
+        messages = [
+            (ch.topic, bus_payload(ch, m.data), m.log_time)
+            for _, ch, m in reader.iter_messages(log_time_order=False)
+        ]
         metadata = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
     return summary, messages, metadata
 
@@ -65,7 +67,7 @@ def test_every_truncation_point_recovers_an_intact_prefix(recording, tmp_path):
         assert report.output == str(out)
         assert report.complete == (cut >= len(data) - len(MAGIC))  # footer intact, magic cut
         summary, messages, metadata = read_back(out)
-        assert messages == written[:len(messages)]  # a prefix, byte-exact
+        assert messages == written[: len(messages)]  # a prefix, byte-exact
         assert len(messages) == report.messages >= previous
         previous = len(messages)
         if messages:
@@ -78,7 +80,7 @@ def test_corrupt_chunk_is_skipped_and_later_chunks_survive(recording, tmp_path):
     src, written = recording
     data = bytearray(src.read_bytes())
     middle = len(data) // 3
-    data[middle:middle + 64] = bytes(64)  # zero part of one chunk's compressed body
+    data[middle : middle + 64] = bytes(64)  # zero part of one chunk's compressed body
     broken = tmp_path / "broken.mcap"
     broken.write_bytes(bytes(data))
     report = recover(broken, tmp_path / "fixed.mcap")

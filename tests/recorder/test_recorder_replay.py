@@ -72,8 +72,9 @@ def test_include_and_exclude(recording):
     path, _ = recording
     sensors = list(schedule(path, ReplayOptions(include=("nad/*/sensors/**",))))
     assert {m.key for m in sensors} == {PROXIMITY, ODOMETRY, GRIPPER}
-    no_gripper = list(schedule(path, ReplayOptions(include=("nad/khepera",),
-                                                   exclude=("**/gripper",))))
+    no_gripper = list(
+        schedule(path, ReplayOptions(include=("nad/khepera",), exclude=("**/gripper",)))
+    )
     assert {m.key for m in no_gripper} == {PROXIMITY, ODOMETRY}
     assert len(no_gripper) == 200
     only_clock = list(schedule(path, ReplayOptions(exclude=("nad/khepera/**",))))
@@ -93,12 +94,20 @@ def test_start_and_duration_select_a_window_and_restart_the_offsets(recording):
 def test_remap_rewrites_robot_keys_only(recording):
     path, _ = recording
     out = list(schedule(path, ReplayOptions(remap=parse_remap(["khepera=k2"]), include=("nad",))))
-    assert {m.key for m in out} == {"nad/k2/sensors/proximity", "nad/k2/sensors/odometry",
-                                     "nad/k2/sensors/gripper", CLOCK}
+    assert {m.key for m in out} == {
+        "nad/k2/sensors/proximity",
+        "nad/k2/sensors/odometry",
+        "nad/k2/sensors/gripper",
+        CLOCK,
+    }
     assert {m.recorded_key for m in out} == set(KEYS)
     # filters see the recorded names
-    kept = list(schedule(path, ReplayOptions(remap=(("khepera", "k2"),),
-                                             include=("nad/khepera/sensors/odometry",))))
+    kept = list(
+        schedule(
+            path,
+            ReplayOptions(remap=(("khepera", "k2"),), include=("nad/khepera/sensors/odometry",)),
+        )
+    )
     assert {m.key for m in kept} == {"nad/k2/sensors/odometry"}
 
 
@@ -111,8 +120,9 @@ def test_loop_repeats_with_the_recorded_cadence(recording):
     period = out[100].due_s - out[0].due_s
     assert period == pytest.approx(2.0)  # 99 intervals of 20 ms plus one more
     assert offsets(out[100:200]) == pytest.approx([d + period for d in offsets(out[:100])])
-    windowed = list(itertools.islice(
-        schedule(path, ReplayOptions(loop=True, duration=0.5, rate=2.0)), n))
+    windowed = list(
+        itertools.islice(schedule(path, ReplayOptions(loop=True, duration=0.5, rate=2.0)), n)
+    )
     first = [m for m in windowed if m.due_s < 0.25]
     assert windowed[len(first)].due_s == pytest.approx(0.25)  # 0.5 s window at rate 2
 
@@ -139,34 +149,40 @@ def test_clock_option_passes_recorded_clock_through(recording):
 def test_schedule_of_a_sequence_and_of_a_callable():
     msgs = [RecordedMessage(CAMERA, T0 + i * 100_000_000, 0, bytes([i]), "") for i in range(5)]
     assert offsets(schedule(msgs)) == pytest.approx([0.0, 0.1, 0.2, 0.3, 0.4])
-    assert [m.payload for m in schedule(lambda: msgs, ReplayOptions(start=0.25))] == [b"\x03", b"\x04"]
+    assert [m.payload for m in schedule(lambda: msgs, ReplayOptions(start=0.25))] == [
+        b"\x03",
+        b"\x04",
+    ]
 
 
-@pytest.mark.parametrize("pattern, key, hit", [
-    ("nad/*/sensors/proximity", "nad/khepera/sensors/proximity", True),
-    ("nad/*/proximity", "nad/khepera/sensors/proximity", False),
-    ("nad/**/proximity", "nad/khepera/sensors/proximity", True),
-    ("nad/**", "nad", True),
-    ("nad/**", "nad/clock", True),
-    ("**", "anything/at/all", True),
-    ("nad/*", "nad", False),
-    ("nad/*", "nad/clock", True),
-    ("**/gripper", "nad/khepera/sensors/gripper", True),
-    ("**/gripper", "nad/khepera/cmd/gripper", True),
-    ("**/gripper", "nad/khepera/sensors/gripper/extra", False),
-    ("nad/**/cmd/**", "nad/khepera/cmd/wheels", True),
-    ("nad/khepera", "nad/khepera/sensors/proximity", True),
-    ("nad/khepera", "nad/khepera", True),
-    ("nad/khepera", "nad/khepera2/sensors/proximity", False),
-    ("nad/khepera/", "nad/khepera/cmd/arm", True),
-    ("nad/khepera/sensors/proximity", "nad/khepera/sensors/proximity", True),
-    ("nad/clock", "nad/clocks", False),
-    # Zenoh's own syntax, which the hand-written matcher lacked: '$*' inside a chunk, and a
-    # non-canonical '**/**' canonized rather than refused.
-    ("nad/*/sens$*/proximity", "nad/khepera/sensors/proximity", True),
-    ("nad/*/sens$*/proximity", "nad/khepera/cmd/proximity", False),
-    ("nad/**/**/gripper", "nad/khepera/sensors/gripper", True),
-])
+@pytest.mark.parametrize(
+    "pattern, key, hit",
+    [
+        ("nad/*/sensors/proximity", "nad/khepera/sensors/proximity", True),
+        ("nad/*/proximity", "nad/khepera/sensors/proximity", False),
+        ("nad/**/proximity", "nad/khepera/sensors/proximity", True),
+        ("nad/**", "nad", True),
+        ("nad/**", "nad/clock", True),
+        ("**", "anything/at/all", True),
+        ("nad/*", "nad", False),
+        ("nad/*", "nad/clock", True),
+        ("**/gripper", "nad/khepera/sensors/gripper", True),
+        ("**/gripper", "nad/khepera/cmd/gripper", True),
+        ("**/gripper", "nad/khepera/sensors/gripper/extra", False),
+        ("nad/**/cmd/**", "nad/khepera/cmd/wheels", True),
+        ("nad/khepera", "nad/khepera/sensors/proximity", True),
+        ("nad/khepera", "nad/khepera", True),
+        ("nad/khepera", "nad/khepera2/sensors/proximity", False),
+        ("nad/khepera/", "nad/khepera/cmd/arm", True),
+        ("nad/khepera/sensors/proximity", "nad/khepera/sensors/proximity", True),
+        ("nad/clock", "nad/clocks", False),
+        # Zenoh's own syntax, which the hand-written matcher lacked: '$*' inside a chunk, and a
+        # non-canonical '**/**' canonized rather than refused.
+        ("nad/*/sens$*/proximity", "nad/khepera/sensors/proximity", True),
+        ("nad/*/sens$*/proximity", "nad/khepera/cmd/proximity", False),
+        ("nad/**/**/gripper", "nad/khepera/sensors/gripper", True),
+    ],
+)
 def test_key_patterns(pattern, key, hit):
     assert KeyPattern(pattern).matches(key) is hit
 
@@ -183,10 +199,16 @@ def test_filter_exclude_wins_and_empty_include_means_all():
     assert KeyFilter()(CLOCK)
 
 
-@pytest.mark.parametrize("kw, match", [
-    ({"rate": -1.0}, "rate"), ({"start": -0.1}, "start"), ({"duration": 0.0}, "duration"),
-    ({"include": ("a*",)}, "key pattern"), ({"remap": (("k", "a/b"),)}, "robot name"),
-])
+@pytest.mark.parametrize(
+    "kw, match",
+    [
+        ({"rate": -1.0}, "rate"),
+        ({"start": -0.1}, "start"),
+        ({"duration": 0.0}, "duration"),
+        ({"include": ("a*",)}, "key pattern"),
+        ({"remap": (("k", "a/b"),)}, "robot name"),
+    ],
+)
 def test_bad_options(kw, match):
     with pytest.raises(ValueError, match=match):
         ReplayOptions(**kw)
@@ -203,8 +225,12 @@ def test_run_schedule_publishes_each_message_once_it_is_due(recording):
     clock = FakeClock(start=0.0)
     published: list[tuple[float, str]] = []
     items = list(schedule(path, ReplayOptions(rate=2.0, include=(CLOCK,))))
-    count = run_schedule(items, lambda key, payload: published.append((clock.now, key)),
-                         clock=clock, sleep=clock.advance)
+    count = run_schedule(
+        items,
+        lambda key, payload: published.append((clock.now, key)),
+        clock=clock,
+        sleep=clock.advance,
+    )
     assert count == 100 and all(k == CLOCK for _, k in published)
     for (when, _), m in zip(published, items, strict=True):
         assert m.due_s <= when < m.due_s + 1e-9 + 1e-6
@@ -215,8 +241,13 @@ def test_run_schedule_stops_when_asked():
     msgs = [RecordedMessage(CLOCK, i * 1_000_000_000, 0, b"{}", "") for i in range(10)]
     clock = FakeClock(start=0.0)
     sent = []
-    count = run_schedule(schedule(msgs), lambda k, p: sent.append(k), clock=clock,
-                         sleep=clock.advance, stop=lambda: clock.now >= 3.5)
+    count = run_schedule(
+        schedule(msgs),
+        lambda k, p: sent.append(k),
+        clock=clock,
+        sleep=clock.advance,
+        stop=lambda: clock.now >= 3.5,
+    )
     assert count == len(sent) == 4  # due at 0, 1, 2, 3 s; stopped while waiting for 4 s
 
 

@@ -22,14 +22,17 @@ def test_the_command_line_gives_typed_settings_with_its_defaults():
     assert s.meta == {"scenario": "task1a"} and s.foxglove and s.queue_size == 100_000
 
 
-@pytest.mark.parametrize(("argv", "message"), [
-    (["--next-free", "--overwrite"], "--next-free and --overwrite"),
-    (["--flush-interval", "0"], "--flush-interval must be > 0"),
-    (["--split-size", "0"], "--split-size must be > 0"),
-    (["--split-duration", "-2"], "--split-duration must be > 0"),
-    (["--queue-size", "0"], "--queue-size must be >= 1"),
-    (["--meta", "x"], "--meta 'x': expected NAME=VALUE"),
-])
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--next-free", "--overwrite"], "--next-free and --overwrite"),
+        (["--flush-interval", "0"], "--flush-interval must be > 0"),
+        (["--split-size", "0"], "--split-size must be > 0"),
+        (["--split-duration", "-2"], "--split-duration must be > 0"),
+        (["--queue-size", "0"], "--queue-size must be >= 1"),
+        (["--meta", "x"], "--meta 'x': expected NAME=VALUE"),
+    ],
+)
 def test_a_bad_option_is_refused_by_name(argv, message):
     with pytest.raises(ValueError, match=message):
         _settings(*argv)

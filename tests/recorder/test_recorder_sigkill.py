@@ -48,9 +48,12 @@ def last_report(report) -> int:
 def test_sigkill_loses_at_most_the_last_flush_interval(tmp_path):
     path, report = tmp_path / "killed.mcap", tmp_path / "report.txt"
     report.write_text("")
-    child = subprocess.Popen([sys.executable, "-c", CHILD, str(path), str(report)],
-                             stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                             cwd=REPO)
+    child = subprocess.Popen(
+        [sys.executable, "-c", CHILD, str(path), str(report)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        cwd=REPO,
+    )
     try:
         deadline = time.monotonic() + 30
         while last_report(report) < 2000 or len(report.read_text().split()) < 4:

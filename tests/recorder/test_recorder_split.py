@@ -61,8 +61,11 @@ def test_split_by_duration_keeps_each_file_within_the_span(tmp_path):
 
 
 def test_info_of_a_split_set_adds_up_and_loss_spans_the_boundaries(tmp_path):
-    written = [m for m in traffic(400, keys=(PROXIMITY, ODOMETRY))
-               if not (m[0] == PROXIMITY and 190 <= m[2] // 10_000_000 < 210)]  # 20 lost mid-run
+    written = [
+        m
+        for m in traffic(400, keys=(PROXIMITY, ODOMETRY))
+        if not (m[0] == PROXIMITY and 190 <= m[2] // 10_000_000 < 210)
+    ]  # 20 lost mid-run
     base = tmp_path / "run.mcap"
     w = record(base, written, split_duration=0.5)
     whole = w.close()

@@ -68,10 +68,14 @@ def test_payloads_are_stored_byte_for_byte_with_stamp_as_log_time(tmp_path):
     written = traffic(25, keys=(PROXIMITY, CAMERA))
     write_all(tmp_path / "run.mcap", written)
     _, messages, _ = read_file(tmp_path / "run.mcap")
-    got = [(ch.topic, msg.data, msg.log_time, msg.publish_time, msg.sequence)
-           for _, ch, msg in messages]
-    expected = [(k, wrap(p) if k == CAMERA else p, stamp, stamp + 1_000, i // 2)
-                for i, (k, p, stamp) in enumerate(written)]
+    got = [
+        (ch.topic, msg.data, msg.log_time, msg.publish_time, msg.sequence)
+        for _, ch, msg in messages
+    ]
+    expected = [
+        (k, wrap(p) if k == CAMERA else p, stamp, stamp + 1_000, i // 2)
+        for i, (k, p, stamp) in enumerate(written)
+    ]
     assert got == expected  # the camera's msgpack behind its 4-byte length, the rest as it is
     # and every stored payload still decodes as its bus type
     for _, ch, msg in messages:
@@ -105,7 +109,9 @@ def test_unknown_keys_get_schemaless_json_channels(tmp_path):
         w.write("elsewhere/key", payload, 11)
     summary, messages, _ = read_file(path)
     assert {c.topic: c.schema_id for c in summary.channels.values()} == {
-        "nad/khepera/custom/thing": 0, "elsewhere/key": 0}
+        "nad/khepera/custom/thing": 0,
+        "elsewhere/key": 0,
+    }
     assert all(c.message_encoding == "json" for c in summary.channels.values())
     assert [m.data for _, _, m in messages] == [payload, payload]
 
@@ -121,12 +127,18 @@ def test_schema_shared_by_keys_of_two_robots_is_registered_once(tmp_path):
 
 
 BAD_PAYLOADS = [
-    b"", b"not json", b"[1,2,3]", b'{"header": 5}', b'{"no_header": true}',
+    b"",
+    b"not json",
+    b"[1,2,3]",
+    b'{"header": 5}',
+    b'{"no_header": true}',
     b'{"header":{"stamp":-1,"seq":0,"source":"x"}}',
     b'{"header":{"stamp":18446744073709551616,"seq":0,"source":"x"}}',
     b'{"header":{"stamp":1,"seq":-3,"source":"x"}}',
     b'{"header":{"stamp":"1","seq":0,"source":"x"}}',
-    b'{"header":{"stamp":1,"seq":0}}', b'{"header":{"stamp":1,', b"\xff\xfe\x00",
+    b'{"header":{"stamp":1,"seq":0}}',
+    b'{"header":{"stamp":1,',
+    b"\xff\xfe\x00",
 ]
 
 
@@ -142,7 +154,9 @@ def test_malformed_payloads_are_kept_on_their_own_channel_at_the_last_stamp_and_
     assert [m.data for _, _, m in messages] == [proximity(0, 50), *BAD_PAYLOADS, proximity(1, 70)]
     # Log time stays on the stamps' time base: the newest stamp, never the receive clock.
     assert [m.log_time for _, _, m in messages] == [50, *[50] * len(BAD_PAYLOADS), 70]
-    assert [m.publish_time for _, _, m in messages][1:-1] == list(range(1000, 1000 + len(BAD_PAYLOADS)))
+    assert [m.publish_time for _, _, m in messages][1:-1] == list(
+        range(1000, 1000 + len(BAD_PAYLOADS))
+    )
     bad = {ch.topic for _, ch, m in messages if m.data in BAD_PAYLOADS}
     assert bad == {"malformed/" + PROXIMITY}
     (channel,) = {ch.id: ch for _, ch, m in messages if m.data in BAD_PAYLOADS}.values()
@@ -205,7 +219,9 @@ def test_rebuilt_loss_of_a_truncated_file_counts_the_malformed_channel(tmp_path)
     w.close()
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(
+    max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
 @given(payloads=st.lists(st.binary(max_size=200), min_size=1, max_size=20))
 def test_arbitrary_bytes_never_raise_and_are_all_kept(tmp_path, payloads):
     path = tmp_path / "fuzz.mcap"
@@ -254,7 +270,10 @@ def test_non_json_encoding_on_a_key_outside_the_registry_is_stored_unparsed_not_
     summary, messages, _ = read_file(path)
     (channel,) = summary.channels.values()
     assert (channel.topic, channel.message_encoding, channel.schema_id) == (
-        "nad/khepera/extra/blob", "application/octet-stream", 0)
+        "nad/khepera/extra/blob",
+        "application/octet-stream",
+        0,
+    )
     assert loss.malformed_total == 0 and [m.data for _, _, m in messages] == [b"\x00\x01raw"]
 
 
@@ -347,12 +366,15 @@ def test_existing_recording_is_not_overwritten_unless_asked(tmp_path):
     assert summary.statistics.message_count == 6
 
 
-@pytest.mark.parametrize("kw, match", [
-    ({"compression": "gzip"}, "compression 'gzip' not allowed"),
-    ({"split_size": 0}, "split_size"),
-    ({"split_duration": -1.0}, "split_duration"),
-    ({"flush_interval_s": -0.1}, "flush_interval_s"),
-])
+@pytest.mark.parametrize(
+    "kw, match",
+    [
+        ({"compression": "gzip"}, "compression 'gzip' not allowed"),
+        ({"split_size": 0}, "split_size"),
+        ({"split_duration": -1.0}, "split_duration"),
+        ({"flush_interval_s": -0.1}, "flush_interval_s"),
+    ],
+)
 def test_bad_options_fail_clearly(tmp_path, kw, match):
     with pytest.raises(ValueError, match=match):
         RecordingWriter(tmp_path / "r.mcap", metadata=META, **kw)
@@ -377,7 +399,7 @@ def test_camera_payload_roundtrips(tmp_path):
     with RecordingWriter(path, metadata=META) as w:
         w.write(CAMERA, frame, 99)
     _, messages, _ = read_file(path)
-    (_, _, msg), = messages
+    ((_, _, msg),) = messages
     image = bus.decode(bus.CameraImage, unwrap(msg.data))
     assert unwrap(msg.data) == frame and msg.log_time == 1234 and len(image.data) == 160 * 120 * 3
 
@@ -394,13 +416,21 @@ def test_json_camera_frames_of_old_recordings_keep_their_foxglove_channel(tmp_pa
     assert not w.write(CAMERA, old, 4, "application/msgpack;nad.CameraImage.v1")
     loss = w.close()
     summary, messages, _ = read_file(path)
-    by_encoding = {summary.channels[m.channel_id].message_encoding: m.data for _, _, m in messages
-                   if not summary.channels[m.channel_id].topic.startswith("malformed/")}
+    by_encoding = {
+        summary.channels[m.channel_id].message_encoding: m.data
+        for _, _, m in messages
+        if not summary.channels[m.channel_id].topic.startswith("malformed/")
+    }
     assert by_encoding == {"ros1": wrap(binary), "json": old}
-    schemas = {c.message_encoding: summary.schemas[c.schema_id].name for c in summary.channels.values()
-               if c.topic == CAMERA}
+    schemas = {
+        c.message_encoding: summary.schemas[c.schema_id].name
+        for c in summary.channels.values()
+        if c.topic == CAMERA
+    }
     assert schemas == {"ros1": "nad/CameraImageMsgpack", "json": "foxglove.RawImage"}
-    assert bus.decode(bus.CameraImage, old).data == bus.decode(bus.CameraImage, camera(1, 2000)).data
+    assert (
+        bus.decode(bus.CameraImage, old).data == bus.decode(bus.CameraImage, camera(1, 2000)).data
+    )
     assert loss.malformed_total == 2 and loss.missing == 0
 
 
@@ -422,7 +452,9 @@ def test_zenoh_style_encodings_and_key_objects_share_one_json_channel(tmp_path):
     loss = w.close()
     summary, messages, _ = read_file(path)
     assert sorted(c.message_encoding for c in summary.channels.values()) == [
-        "application/octet-stream", "json"]
+        "application/octet-stream",
+        "json",
+    ]
     assert {ch.topic for _, ch, _ in messages} == {ODOMETRY, "malformed/" + ODOMETRY}
     assert loss.stream(ODOMETRY, "sim").received == 3 and loss.missing == 0
     assert loss.malformed == {ODOMETRY: 1}
@@ -435,7 +467,7 @@ def test_headerless_messages_waiting_for_a_stamp_are_bounded(tmp_path):
             w.write(PROXIMITY, b"junk", 10 + i)
         waiting = len(w._pending)
         w.write(PROXIMITY, proximity(0, 5_000), 20_000)
-    assert waiting == 500   # the first 1000 went to the file at time_offset_ns
+    assert waiting == 500  # the first 1000 went to the file at time_offset_ns
     _, messages, _ = read_file(path)
     times = [m.log_time for _, _, m in messages]
     assert len(messages) == 1501 and times.count(0) == 1000 and times.count(5_000) == 501

@@ -22,20 +22,36 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[2]
 GOLDEN = REPO / "tests" / "data" / "task1a.mcap"
-RUN = ["--scenario", "task1a", "--goal", "deliver", "--object", "green", "--ground", "lightblue",
-       "--no-plots", "--timeout", "120"]
+RUN = [
+    "--scenario",
+    "task1a",
+    "--goal",
+    "deliver",
+    "--object",
+    "green",
+    "--ground",
+    "lightblue",
+    "--no-plots",
+    "--timeout",
+    "120",
+]
 MAX_BYTES = 2_000_000
 
 
 def bless() -> int:
     with tempfile.TemporaryDirectory() as tmp:
-        r = subprocess.run([sys.executable, "-m", "nad.tools.nad", "run", *RUN, "--out", tmp], cwd=REPO)
+        r = subprocess.run(
+            [sys.executable, "-m", "nad.tools.nad", "run", *RUN, "--out", tmp], cwd=REPO
+        )
         if r.returncode != 0:
             print("the run did not reach its goal; golden file left as it was", file=sys.stderr)
             return 1
         size = (Path(tmp) / "run.mcap").stat().st_size
         if size > MAX_BYTES:
-            print(f"recording is {size} bytes, over the {MAX_BYTES} limit; not blessed", file=sys.stderr)
+            print(
+                f"recording is {size} bytes, over the {MAX_BYTES} limit; not blessed",
+                file=sys.stderr,
+            )
             return 1
         GOLDEN.parent.mkdir(parents=True, exist_ok=True)
         shutil.copyfile(Path(tmp) / "run.mcap", GOLDEN)
@@ -54,7 +70,11 @@ def check() -> int:
 
     streams = load_streams(GOLDEN)
     bad = 0
-    for name, replay in (("organization", replay_organization), ("vision", replay_vision), ("motion", replay_motion)):
+    for name, replay in (
+        ("organization", replay_organization),
+        ("vision", replay_vision),
+        ("motion", replay_motion),
+    ):
         diff = first_difference(replay(streams))
         print(f"{name}: {'reproduced exactly' if diff is None else diff}")
         bad += diff is not None
@@ -62,9 +82,14 @@ def check() -> int:
 
 
 def main() -> int:
-    parser = argparse.ArgumentParser(prog="python -m tests.replay.golden", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--check", action="store_true", help="only compare the cores with the golden file")
+    parser = argparse.ArgumentParser(
+        prog="python -m tests.replay.golden",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument(
+        "--check", action="store_true", help="only compare the cores with the golden file"
+    )
     args = parser.parse_args()
     return check() if args.check else bless()
 

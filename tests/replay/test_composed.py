@@ -24,10 +24,24 @@ REPO = Path(__file__).resolve().parents[2]
 COMPARED_RUNS = True  # composed runs compared with the golden and the in-process system: last, alone (tests/conftest.py)
 GOLDEN = REPO / "tests" / "data" / "task1a.mcap"
 # what the robot's services publish (sim/truth is the simulator's, and grew a field since the golden)
-COMPARED = ("org/state", "org/behaviors", "org/goal/status", "vision/detections", "motion/state",
-            "cmd/wheels", "cmd/arm", "cmd/gripper")
-SOURCES = {"org/state": "organization", "org/behaviors": "organization", "org/goal/status": "organization",
-           "vision/detections": "vision", "motion/state": "motion", "cmd/wheels": "motion"}
+COMPARED = (
+    "org/state",
+    "org/behaviors",
+    "org/goal/status",
+    "vision/detections",
+    "motion/state",
+    "cmd/wheels",
+    "cmd/arm",
+    "cmd/gripper",
+)
+SOURCES = {
+    "org/state": "organization",
+    "org/behaviors": "organization",
+    "org/goal/status": "organization",
+    "vision/detections": "vision",
+    "motion/state": "motion",
+    "cmd/wheels": "motion",
+}
 
 
 def _streams(path: Path) -> dict[str | None, dict[str, dict[int, object]]]:
@@ -47,11 +61,14 @@ def _body(msg) -> dict:
     return d
 
 
-def _difference(expected: dict[str, dict[int, object]], got: dict[str, dict[int, object]],
-                ticks: int) -> str | None:
+def _difference(
+    expected: dict[str, dict[int, object]], got: dict[str, dict[int, object]], ticks: int
+) -> str | None:
     for suffix in COMPARED:
         want, have = expected[suffix], got[suffix]
-        if suffix != "org/goal/status":  # one a tick, but for the tick in flight when the run stopped
+        if (
+            suffix != "org/goal/status"
+        ):  # one a tick, but for the tick in flight when the run stopped
             assert len(have) >= ticks - 1, f"{suffix}: {len(have)} messages for {ticks} ticks"
         for stamp in sorted(set(want) & set(have)):
             if _body(want[stamp]) != _body(have[stamp]):
@@ -62,9 +79,26 @@ def _difference(expected: dict[str, dict[int, object]], got: dict[str, dict[int,
 
 
 def _run(out: Path, composition: str = "robot", *args: str) -> subprocess.CompletedProcess:
-    run = subprocess.run([sys.executable, "-m", "nad.tools.nad", "run", "--composed", composition, "--no-plots",
-                          "--timeout", "60", "--out", str(out), *args],
-                         cwd=REPO, capture_output=True, text=True, timeout=170)
+    run = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "nad.tools.nad",
+            "run",
+            "--composed",
+            composition,
+            "--no-plots",
+            "--timeout",
+            "60",
+            "--out",
+            str(out),
+            *args,
+        ],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=170,
+    )
     assert run.returncode == 0, run.stdout[-2000:] + run.stderr[-2000:]
     return run
 
@@ -73,11 +107,15 @@ def _run(out: Path, composition: str = "robot", *args: str) -> subprocess.Comple
 def test_a_composed_run_of_task1a_equals_the_golden_recording(tmp_path):
     _run(tmp_path)
     logs = {p.stem for p in (tmp_path / "logs").glob("*.log")}
-    assert logs == {"router", "recorder", "robot", "sim"}, logs  # one process for the robot's services
+    assert logs == {"router", "recorder", "robot", "sim"}, (
+        logs
+    )  # one process for the robot's services
     recorded = _streams(tmp_path / "run.mcap")
     got = recorded["khepera"]
     golden = _streams(GOLDEN)["khepera"]
-    problem = _difference(golden, got, len(recorded[None]["clock"]))  # the clock's key is no robot's
+    problem = _difference(
+        golden, got, len(recorded[None]["clock"])
+    )  # the clock's key is no robot's
     assert problem is None, problem
     for suffix, source in SOURCES.items():  # on the bus as each service's own
         assert {m.header.source for m in got[suffix].values()} == {source}, suffix
@@ -110,8 +148,11 @@ def test_a_composed_run_of_two_robots_equals_the_in_process_system(tmp_path):
     mine: dict[str, dict[str, dict[int, object]]] = {r: defaultdict(dict) for r in ("r1", "r2")}
     for r, streams in mine.items():
         for suffix in COMPARED:
-            system.subscribe(suffix, lambda m, _k, s=suffix, d=streams: d[s].__setitem__(m.header.stamp, m),
-                             robot=r)
+            system.subscribe(
+                suffix,
+                lambda m, _k, s=suffix, d=streams: d[s].__setitem__(m.header.stamp, m),
+                robot=r,
+            )
     for _ in range(ticks):
         system.step()
     for r in ("r1", "r2"):

@@ -39,8 +39,11 @@ def test_golden_file_is_small_and_complete(streams):
     assert any(g.state == "reached" for g in streams["org/goal/status"].values())
 
 
-@pytest.mark.parametrize("replay", [replay_organization, replay_vision, replay_motion],
-                         ids=["organization", "vision", "motion"])
+@pytest.mark.parametrize(
+    "replay",
+    [replay_organization, replay_vision, replay_motion],
+    ids=["organization", "vision", "motion"],
+)
 def test_core_reproduces_the_recording_exactly(streams, replay):
     assert first_difference(replay(streams)) is None
 
@@ -48,14 +51,22 @@ def test_core_reproduces_the_recording_exactly(streams, replay):
 def test_a_changed_coupling_weight_fails_with_a_readable_diff(streams, tmp_path):
     text = Path(DEFAULT_NETWORK).read_text()
     # The default neuron's excitation of determineGreenTarget (and = { default = 0.25 } or similar):
-    changed, n = re.subn(r"(label = \"determineGreenTarget\"[^\[]*?and = \{ default = )0\.25",
-                         r"\g<1>0.3", text, count=1)
+    changed, n = re.subn(
+        r"(label = \"determineGreenTarget\"[^\[]*?and = \{ default = )0\.25",
+        r"\g<1>0.3",
+        text,
+        count=1,
+    )
     assert n == 1, "the network file no longer has the weight this test changes"
     net = tmp_path / "khepera_changed.toml"
     net.write_text(changed)
     report = first_difference(replay_organization(streams, net))
     assert report is not None
-    assert report.startswith("first difference on org/") and "recorded" in report and "replayed" in report
+    assert (
+        report.startswith("first difference on org/")
+        and "recorded" in report
+        and "replayed" in report
+    )
     assert "at t = " in report
 
 
@@ -66,7 +77,9 @@ def test_a_changed_motion_is_caught(streams, monkeypatch):
 
     def slower(self, config=None):
         original(self, config)
-        self.config = msgspec.structs.replace(self.config, ground_margin=self.config.ground_margin + 0.01)
+        self.config = msgspec.structs.replace(
+            self.config, ground_margin=self.config.ground_margin + 0.01
+        )
 
     monkeypatch.setattr(motion_core.MotionCore, "__init__", slower)
     report = first_difference(replay_motion(streams))

@@ -20,9 +20,21 @@ def test_live_organization_follows_a_replayed_run(bus, procs):
         procs.python("organization", "-m", "nad.services.organization", "--sim-time", *GOAL_1A)
         assert not node.wait_for(["organization"], 20)  # announced once it is wired
         # Its inputs and the clock come from the recording; its own recorded outputs stay out.
-        replay = procs.python("replay", "-m", "nad.tools.nad", "replay", str(GOLDEN), "--rate", "4", "--clock",
-                              "--exclude", "nad/khepera/org/**", "--exclude", "nad/khepera/camera/**",
-                              "--no-progress")
+        replay = procs.python(
+            "replay",
+            "-m",
+            "nad.tools.nad",
+            "replay",
+            str(GOLDEN),
+            "--rate",
+            "4",
+            "--clock",
+            "--exclude",
+            "nad/khepera/org/**",
+            "--exclude",
+            "nad/khepera/camera/**",
+            "--no-progress",
+        )
         deadline = time.monotonic() + 60
         while replay.poll() is None and time.monotonic() < deadline:
             node.poll(0.05)

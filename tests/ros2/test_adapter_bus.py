@@ -60,25 +60,44 @@ def _odometry_by_hand():
     time_ = T["builtin_interfaces/msg/Time"](sec=7, nanosec=123)
     pose = T["geometry_msgs/msg/Pose"](
         position=T["geometry_msgs/msg/Point"](x=0.3, y=-0.4, z=0.0),
-        orientation=T["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=math.sin(0.6), w=math.cos(0.6)))
-    expected = msg(header=T["std_msgs/msg/Header"](stamp=time_, frame_id="odom"), child_frame_id="robot",
-                   pose=T["geometry_msgs/msg/PoseWithCovariance"](pose=pose, covariance=np.zeros(36)),
-                   twist=T["geometry_msgs/msg/TwistWithCovariance"](twist=_twist(0.05, -0.3),
-                                                                     covariance=np.zeros(36)))
+        orientation=T["geometry_msgs/msg/Quaternion"](
+            x=0.0, y=0.0, z=math.sin(0.6), w=math.cos(0.6)
+        ),
+    )
+    expected = msg(
+        header=T["std_msgs/msg/Header"](stamp=time_, frame_id="odom"),
+        child_frame_id="robot",
+        pose=T["geometry_msgs/msg/PoseWithCovariance"](pose=pose, covariance=np.zeros(36)),
+        twist=T["geometry_msgs/msg/TwistWithCovariance"](
+            twist=_twist(0.05, -0.3), covariance=np.zeros(36)
+        ),
+    )
     return expected
 
 
 def test_adapter_mirrors_as_cdr_and_turns_cmd_vel_into_wheel_commands(bus, procs):
-    procs.python("ros2", "-m", "nad.services.ros2", "--accept-cmd-vel", "--pose-from", "odometry", "--sim-time")
+    procs.python(
+        "ros2",
+        "-m",
+        "nad.services.ros2",
+        "--accept-cmd-vel",
+        "--pose-from",
+        "odometry",
+        "--sim-time",
+    )
     odom_cdr: queue.Queue = queue.Queue()
     wheels: queue.Queue = queue.Queue()
     with Node("test", bus_log=False) as node:
-        node.subscribe_callback("khepera/odom", lambda s: odom_cdr.put((str(s.encoding), s.payload.to_bytes())))
+        node.subscribe_callback(
+            "khepera/odom", lambda s: odom_cdr.put((str(s.encoding), s.payload.to_bytes()))
+        )
         node.subscribe("cmd/wheels", lambda m, _k: wheels.put(m))
         node.announce()
         assert not node.wait_for(["ros2"], 20), procs.errors("ros2")
         pub = node.publisher("sensors/odometry")
-        odo = bs.Odometry(header=bs.UNSTAMPED, left=0.1, right=0.2, x=0.3, y=-0.4, theta=1.2, v=0.05, omega=-0.3)
+        odo = bs.Odometry(
+            header=bs.UNSTAMPED, left=0.1, right=0.2, x=0.3, y=-0.4, theta=1.2, v=0.05, omega=-0.3
+        )
         stamp = 7_000_000_123
         encoding, data = _until(lambda t: _get(odom_cdr, t), lambda: pub.publish(odo, stamp))
         assert encoding.startswith("application/cdr")
@@ -87,7 +106,9 @@ def test_adapter_mirrors_as_cdr_and_turns_cmd_vel_into_wheel_commands(bus, procs
         assert data == bytes(JAZZY.serialize_cdr(expected, "nav_msgs/msg/Odometry"))
 
         # cmd_vel in: a broken payload is dropped (one log line), a Twist becomes wheel speeds
-        node.session.put("khepera/cmd_vel", b"\x00\x01\x00\x00\x01", encoding=zenoh.Encoding.APPLICATION_CDR)
+        node.session.put(
+            "khepera/cmd_vel", b"\x00\x01\x00\x00\x01", encoding=zenoh.Encoding.APPLICATION_CDR
+        )
         twist = bytes(JAZZY.serialize_cdr(_twist(0.1, 0.5), "geometry_msgs/msg/Twist"))
         clock = node.publisher("clock")
 
@@ -107,7 +128,9 @@ def test_adapter_mirrors_as_cdr_and_turns_cmd_vel_into_wheel_commands(bus, procs
         assert isinstance(cmd, bs.WheelCommand) and cmd.header.source == "ros2"
         # never the wall clock: 0 for a command that came before the adapter heard a tick
         assert {c.header.stamp for c in seen} <= {0, 4_995_000_000}
-        assert (cmd.left, cmd.right) == pytest.approx((0.1 - 0.25 * WHEEL_BASE, 0.1 + 0.25 * WHEEL_BASE))
+        assert (cmd.left, cmd.right) == pytest.approx(
+            (0.1 - 0.25 * WHEEL_BASE, 0.1 + 0.25 * WHEEL_BASE)
+        )
     assert "not a geometry_msgs/Twist" in procs.errors("ros2")
 
 
@@ -123,10 +146,14 @@ def test_without_accept_cmd_vel_nothing_is_taken_in(bus, procs):
         pub = node.publisher("cmd/wheels")
         # a wheel command on the bus is mirrored; by then any cmd_vel sent before it was heard
         node.session.put("khepera/cmd_vel", twist, encoding=zenoh.Encoding.APPLICATION_CDR)
-        data = _until(lambda t: _get(wheels_mirror, t),
-                      lambda: pub.publish(bs.WheelCommand(header=bs.UNSTAMPED, left=0.1, right=0.2)))
+        data = _until(
+            lambda t: _get(wheels_mirror, t),
+            lambda: pub.publish(bs.WheelCommand(header=bs.UNSTAMPED, left=0.1, right=0.2)),
+        )
         got = JAZZY.deserialize_cdr(data, "geometry_msgs/msg/Twist")
-        assert got.linear.x == pytest.approx(0.15) and got.angular.z == pytest.approx(0.1 / WHEEL_BASE)
+        assert got.linear.x == pytest.approx(0.15) and got.angular.z == pytest.approx(
+            0.1 / WHEEL_BASE
+        )
         node.poll(0.3)
     seen = []
     while not wheels.empty():
@@ -135,8 +162,21 @@ def test_without_accept_cmd_vel_nothing_is_taken_in(bus, procs):
 
 
 def test_a_name_ros_2_cannot_take_is_a_usage_error_before_the_bus():
-    r = subprocess.run([sys.executable, "-m", "nad.services.ros2", "--robot", "k-2", "--connect", "tcp/127.0.0.1:9"],
-                       capture_output=True, text=True, cwd=REPO, timeout=60)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "nad.services.ros2",
+            "--robot",
+            "k-2",
+            "--connect",
+            "tcp/127.0.0.1:9",
+        ],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        timeout=60,
+    )
     assert r.returncode == 2 and "the robot name 'k-2'" in r.stderr and "--namespace" in r.stderr
 
 
@@ -144,17 +184,39 @@ def _one_of_each() -> dict[str, object]:
     """A message of every bus type the adapter mirrors, by key suffix."""
     model = bs.CameraModel.from_fov(4, 2, hfov=1.0, vfov=0.5, cam_height=0.06, tilt=0.6)
     return {
-        "camera/image": bs.CameraImage(header=bs.UNSTAMPED, timestamp=bs.Time.from_ns(5), frame_id="camera", width=4, height=2,
-                                    encoding="bgr8", step=12, data=bytes(24), camera=model),
-        "sensors/proximity": bs.Proximity(header=bs.UNSTAMPED, values=[500] * 8, angles=list(IR_ANGLES_RAD)),
-        "sensors/odometry": bs.Odometry(header=bs.UNSTAMPED, left=0, right=0, x=0.1, y=0.2, theta=0.3),
+        "camera/image": bs.CameraImage(
+            header=bs.UNSTAMPED,
+            timestamp=bs.Time.from_ns(5),
+            frame_id="camera",
+            width=4,
+            height=2,
+            encoding="bgr8",
+            step=12,
+            data=bytes(24),
+            camera=model,
+        ),
+        "sensors/proximity": bs.Proximity(
+            header=bs.UNSTAMPED, values=[500] * 8, angles=list(IR_ANGLES_RAD)
+        ),
+        "sensors/odometry": bs.Odometry(
+            header=bs.UNSTAMPED, left=0, right=0, x=0.1, y=0.2, theta=0.3
+        ),
         "cmd/wheels": bs.WheelCommand(header=bs.UNSTAMPED, left=0.1, right=0.1),
         "org/state": bs.OrgState(header=bs.UNSTAMPED, step=1, u=[0.5], m=[1.0]),
-        "org/behaviors": bs.Behaviors(header=bs.UNSTAMPED, step=1, active=[bs.ActiveBehavior(0, "approach object", 0.5)]),
-        "org/goal/status": bs.GoalStatus(header=bs.UNSTAMPED, goal="deliver", params={}, state="active", step=1),
-        "vision/detections": bs.Detections(header=bs.UNSTAMPED, image_stamp=5,
-                                        detections=[bs.Detection(color="green", kind="object", visible=False)]),
-        "sim/truth": bs.SimTruth(header=bs.UNSTAMPED, tick=1, robot=Pose2D(0.5, 0.5, 0.0), bricks=[], arm=0, opening=1),
+        "org/behaviors": bs.Behaviors(
+            header=bs.UNSTAMPED, step=1, active=[bs.ActiveBehavior(0, "approach object", 0.5)]
+        ),
+        "org/goal/status": bs.GoalStatus(
+            header=bs.UNSTAMPED, goal="deliver", params={}, state="active", step=1
+        ),
+        "vision/detections": bs.Detections(
+            header=bs.UNSTAMPED,
+            image_stamp=5,
+            detections=[bs.Detection(color="green", kind="object", visible=False)],
+        ),
+        "sim/truth": bs.SimTruth(
+            header=bs.UNSTAMPED, tick=1, robot=Pose2D(0.5, 0.5, 0.0), bricks=[], arm=0, opening=1
+        ),
         "clock": bs.Clock(header=bs.UNSTAMPED, tick=1, dt=0.045),
         "log": bs.LogLine(header=bs.UNSTAMPED, level="info", name="test", message="hello"),
     }
@@ -167,7 +229,9 @@ def test_every_topic_is_mirrored_as_its_type(bus, procs):
     got: dict[str, bytes] = {}
     with Node("test", bus_log=False) as node:
         for t in wanted:
-            node.subscribe_callback(t.lstrip("/"), lambda s: got.setdefault("/" + str(s.key_expr), s.payload.to_bytes()))
+            node.subscribe_callback(
+                t.lstrip("/"), lambda s: got.setdefault("/" + str(s.key_expr), s.payload.to_bytes())
+            )
         assert not node.wait_for(["ros2"], 20), procs.errors("ros2")
         pubs = {suffix: node.publisher(suffix) for suffix in _one_of_each()}
         deadline = time.monotonic() + 15

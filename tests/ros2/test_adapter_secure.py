@@ -22,7 +22,9 @@ JAZZY = get_typestore(Stores.ROS2_JAZZY)
 
 def _twist_cdr(v: float, w: float) -> bytes:
     v3 = JAZZY.types["geometry_msgs/msg/Vector3"]
-    tw = JAZZY.types["geometry_msgs/msg/Twist"](linear=v3(x=v, y=0.0, z=0.0), angular=v3(x=0.0, y=0.0, z=w))
+    tw = JAZZY.types["geometry_msgs/msg/Twist"](
+        linear=v3(x=v, y=0.0, z=0.0), angular=v3(x=0.0, y=0.0, z=w)
+    )
     return bytes(JAZZY.serialize_cdr(tw, "geometry_msgs/msg/Twist"))
 
 
@@ -36,10 +38,19 @@ def _drive(tmp_path, grants: dict[str, list[str]] | None) -> tuple[list, int, li
     ``ros2-bridge``: (commands the simulator received, cmd_vel the adapter converted, odometry
     the bridge's side heard)."""
     with secure_router(tmp_path, grants) as (folder, _port, group):
-        adapter = group.python("ros2", "-m", "nad.services.ros2", "--accept-cmd-vel",
-                               "--zenoh-config", str(folder / "ros2.json5"))
+        adapter = group.python(
+            "ros2",
+            "-m",
+            "nad.services.ros2",
+            "--accept-cmd-vel",
+            "--zenoh-config",
+            str(folder / "ros2.json5"),
+        )
         received, mirrored = [], []
-        sim, bridge = _node("sim", folder / "sim.json5"), _node("ros2-bridge", folder / "ros2-bridge.json5")
+        sim, bridge = (
+            _node("sim", folder / "sim.json5"),
+            _node("ros2-bridge", folder / "ros2-bridge.json5"),
+        )
         try:
             sim.open().subscribe("cmd/wheels", lambda m, _k: received.append(m))
             bridge.open().session.declare_subscriber("khepera/odom", lambda s: mirrored.append(s))
@@ -47,8 +58,12 @@ def _drive(tmp_path, grants: dict[str, list[str]] | None) -> tuple[list, int, li
             odometry = sim.publisher("sensors/odometry")
             deadline = time.monotonic() + (10 if grants else 2)
             while not (received and mirrored) and time.monotonic() < deadline:
-                bridge.session.put("khepera/cmd_vel", _twist_cdr(0.1, 0.0), encoding=zenoh.Encoding.APPLICATION_CDR)
-                odometry.publish(Odometry(header=UNSTAMPED, left=0, right=0, x=0.5, y=0, theta=0, v=0, omega=0))
+                bridge.session.put(
+                    "khepera/cmd_vel", _twist_cdr(0.1, 0.0), encoding=zenoh.Encoding.APPLICATION_CDR
+                )
+                odometry.publish(
+                    Odometry(header=UNSTAMPED, left=0, right=0, x=0.5, y=0, theta=0, v=0, omega=0)
+                )
                 sim.poll(0.1)
             sim.poll(0.2)
         finally:

@@ -78,20 +78,62 @@ def _same_bytes(store, made, expected):
 
 def test_camera_image_and_camera_info(store):
     pixels = bytes(range(8 * 6 * 3))
-    img = CameraImage(header=H, timestamp=Time.from_ns(NS), frame_id="camera", width=8, height=6,
-                      encoding="bgr8", step=24, data=pixels, camera=MODEL)
+    img = CameraImage(
+        header=H,
+        timestamp=Time.from_ns(NS),
+        frame_id="camera",
+        width=8,
+        height=6,
+        encoding="bgr8",
+        step=24,
+        data=pixels,
+        camera=MODEL,
+    )
     out = Converter("khepera").convert(img)
-    _same_bytes(store, _only(out, "/khepera/camera/image_raw"), _mk(
-        store, "sensor_msgs/msg/Image", header=_header(store, "camera"), height=6, width=8, encoding="bgr8",
-        is_bigendian=0, step=24, data=np.frombuffer(pixels, dtype=np.uint8)))
+    _same_bytes(
+        store,
+        _only(out, "/khepera/camera/image_raw"),
+        _mk(
+            store,
+            "sensor_msgs/msg/Image",
+            header=_header(store, "camera"),
+            height=6,
+            width=8,
+            encoding="bgr8",
+            is_bigendian=0,
+            step=24,
+            data=np.frombuffer(pixels, dtype=np.uint8),
+        ),
+    )
     m = MODEL
-    roi = _mk(store, "sensor_msgs/msg/RegionOfInterest", x_offset=0, y_offset=0, height=0, width=0,
-              do_rectify=False)
-    _same_bytes(store, _only(out, "/khepera/camera/camera_info"), _mk(
-        store, "sensor_msgs/msg/CameraInfo", header=_header(store, "camera"), height=6, width=8,
-        distortion_model="plumb_bob", d=np.zeros(5), k=np.array([m.fx, 0, m.cx, 0, m.fy, m.cy, 0, 0, 1.0]),
-        r=np.eye(3).ravel(), p=np.array([m.fx, 0, m.cx, 0, 0, m.fy, m.cy, 0, 0, 0, 1.0, 0]),
-        binning_x=0, binning_y=0, roi=roi))
+    roi = _mk(
+        store,
+        "sensor_msgs/msg/RegionOfInterest",
+        x_offset=0,
+        y_offset=0,
+        height=0,
+        width=0,
+        do_rectify=False,
+    )
+    _same_bytes(
+        store,
+        _only(out, "/khepera/camera/camera_info"),
+        _mk(
+            store,
+            "sensor_msgs/msg/CameraInfo",
+            header=_header(store, "camera"),
+            height=6,
+            width=8,
+            distortion_model="plumb_bob",
+            d=np.zeros(5),
+            k=np.array([m.fx, 0, m.cx, 0, m.fy, m.cy, 0, 0, 1.0]),
+            r=np.eye(3).ravel(),
+            p=np.array([m.fx, 0, m.cx, 0, 0, m.fy, m.cy, 0, 0, 0, 1.0, 0]),
+            binning_x=0,
+            binning_y=0,
+            roi=roi,
+        ),
+    )
     _check_camera_mount(_only(out, T.TF_STATIC).msg, m)
 
 
@@ -103,61 +145,133 @@ def _check_camera_mount(static, m) -> None:
     t = tf.transform.translation
     assert (t.x, t.y, t.z) == pytest.approx((m.forward, 0.0, m.height))
     q = tf.transform.rotation
-    assert _rotate((q.x, q.y, q.z, q.w), (0, 0, 1)) == pytest.approx((math.cos(0.61), 0, -math.sin(0.61)))
+    assert _rotate((q.x, q.y, q.z, q.w), (0, 0, 1)) == pytest.approx(
+        (math.cos(0.61), 0, -math.sin(0.61))
+    )
     assert _rotate((q.x, q.y, q.z, q.w), (1, 0, 0)) == pytest.approx((0, -1, 0))
 
 
 def _rotate(q, v):
     x, y, z, w = q
-    r = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                  [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                  [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+    r = np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
     return tuple(r @ np.array(v, dtype=float))
 
 
 def test_one_range_per_ir_sensor(store):
     values = [1023, 1000, 450, 275, 150, 100, 60, 0]
-    out = Converter("khepera").convert(Proximity(header=H, values=values, angles=list(IR_ANGLES_RAD)))
-    expected_m = [0.008, 0.010, 0.020, 0.030, 0.050, 0.080, math.inf, math.inf]  # the calibration's points
+    out = Converter("khepera").convert(
+        Proximity(header=H, values=values, angles=list(IR_ANGLES_RAD))
+    )
+    expected_m = [
+        0.008,
+        0.010,
+        0.020,
+        0.030,
+        0.050,
+        0.080,
+        math.inf,
+        math.inf,
+    ]  # the calibration's points
     for i, v in enumerate(values):
         made = _only(out, f"/khepera/ir/{i}")
         rng = ir_range(v)
         assert rng == pytest.approx(expected_m[i])
         R = store.types["sensor_msgs/msg/Range"]
-        _same_bytes(store, made, R(header=_header(store, f"ir_{i}"), radiation_type=R.INFRARED,
-                                   field_of_view=0.35, min_range=0.008, max_range=0.1, range=rng, variance=0.0))
+        _same_bytes(
+            store,
+            made,
+            R(
+                header=_header(store, f"ir_{i}"),
+                radiation_type=R.INFRARED,
+                field_of_view=0.35,
+                min_range=0.008,
+                max_range=0.1,
+                range=rng,
+                variance=0.0,
+            ),
+        )
     statics = from_cdr(cdr(_only(out, T.TF_STATIC).msg), "tf2_msgs/msg/TFMessage").transforms
     assert [t.child_frame_id for t in statics] == [f"ir_{i}" for i in range(8)]
 
 
 def _pose(store, x, y, theta):
-    return _mk(store, "geometry_msgs/msg/Pose", position=_mk(store, "geometry_msgs/msg/Point", x=x, y=y, z=0.0),
-               orientation=_mk(store, "geometry_msgs/msg/Quaternion", x=0.0, y=0.0, z=math.sin(theta / 2),
-                               w=math.cos(theta / 2)))
+    return _mk(
+        store,
+        "geometry_msgs/msg/Pose",
+        position=_mk(store, "geometry_msgs/msg/Point", x=x, y=y, z=0.0),
+        orientation=_mk(
+            store,
+            "geometry_msgs/msg/Quaternion",
+            x=0.0,
+            y=0.0,
+            z=math.sin(theta / 2),
+            w=math.cos(theta / 2),
+        ),
+    )
 
 
 def test_odometry_and_its_tf_without_a_simulator(store):
     odo = Odometry(header=H, left=0.1, right=0.2, x=0.3, y=-0.4, theta=1.2, v=0.05, omega=-0.3)
     out = Converter("khepera", "odometry").convert(odo)
     tw = _mk(store, "geometry_msgs/msg/Twist", linear=_v3(store, 0.05), angular=_v3(store, z=-0.3))
-    _same_bytes(store, _only(out, "/khepera/odom"), _mk(
-        store, "nav_msgs/msg/Odometry", header=_header(store, "odom"), child_frame_id="robot",
-        pose=_mk(store, "geometry_msgs/msg/PoseWithCovariance", pose=_pose(store, 0.3, -0.4, 1.2),
-                 covariance=np.zeros(36)),
-        twist=_mk(store, "geometry_msgs/msg/TwistWithCovariance", twist=tw, covariance=np.zeros(36))))
-    tf = _mk(store, "geometry_msgs/msg/TransformStamped", header=_header(store, "world"), child_frame_id="robot",
-             transform=_mk(store, "geometry_msgs/msg/Transform", translation=_v3(store, 0.3, -0.4),
-                           rotation=_pose(store, 0, 0, 1.2).orientation))
+    _same_bytes(
+        store,
+        _only(out, "/khepera/odom"),
+        _mk(
+            store,
+            "nav_msgs/msg/Odometry",
+            header=_header(store, "odom"),
+            child_frame_id="robot",
+            pose=_mk(
+                store,
+                "geometry_msgs/msg/PoseWithCovariance",
+                pose=_pose(store, 0.3, -0.4, 1.2),
+                covariance=np.zeros(36),
+            ),
+            twist=_mk(
+                store, "geometry_msgs/msg/TwistWithCovariance", twist=tw, covariance=np.zeros(36)
+            ),
+        ),
+    )
+    tf = _mk(
+        store,
+        "geometry_msgs/msg/TransformStamped",
+        header=_header(store, "world"),
+        child_frame_id="robot",
+        transform=_mk(
+            store,
+            "geometry_msgs/msg/Transform",
+            translation=_v3(store, 0.3, -0.4),
+            rotation=_pose(store, 0, 0, 1.2).orientation,
+        ),
+    )
     _same_bytes(store, _only(out, T.TF), _mk(store, "tf2_msgs/msg/TFMessage", transforms=[tf]))
 
 
 def test_ground_truth_places_the_robot_and_the_odometry_frame(store):
     conv = Converter("khepera")
-    truth = SimTruth(header=H, tick=1, robot=Pose2D(x=0.5, y=0.6, theta=0.7), bricks=[], arm=0.0, opening=1.0)
+    truth = SimTruth(
+        header=H, tick=1, robot=Pose2D(x=0.5, y=0.6, theta=0.7), bricks=[], arm=0.0, opening=1.0
+    )
     out = conv.convert(truth)
-    tf = _mk(store, "geometry_msgs/msg/TransformStamped", header=_header(store, "world"), child_frame_id="robot",
-             transform=_mk(store, "geometry_msgs/msg/Transform", translation=_v3(store, 0.5, 0.6),
-                           rotation=_pose(store, 0, 0, 0.7).orientation))
+    tf = _mk(
+        store,
+        "geometry_msgs/msg/TransformStamped",
+        header=_header(store, "world"),
+        child_frame_id="robot",
+        transform=_mk(
+            store,
+            "geometry_msgs/msg/Transform",
+            translation=_v3(store, 0.5, 0.6),
+            rotation=_pose(store, 0, 0, 0.7).orientation,
+        ),
+    )
     _same_bytes(store, _only(out, T.TF), _mk(store, "tf2_msgs/msg/TFMessage", transforms=[tf]))
     (odom,) = from_cdr(cdr(_only(out, T.TF_STATIC).msg), "tf2_msgs/msg/TFMessage").transforms
     assert (odom.header.frame_id, odom.child_frame_id) == ("world", "odom")  # the start pose
@@ -169,77 +283,193 @@ def test_ground_truth_places_the_robot_and_the_odometry_frame(store):
 
 def test_wheels_and_cmd_vel(store):
     out = Converter("khepera").convert(WheelCommand(header=H, left=0.1, right=0.2))
-    _same_bytes(store, _only(out, "/khepera/wheels"), _mk(
-        store, "geometry_msgs/msg/Twist", linear=_v3(store, (0.1 + 0.2) / 2), angular=_v3(store, z=(0.2 - 0.1) / WHEEL_BASE)))
+    _same_bytes(
+        store,
+        _only(out, "/khepera/wheels"),
+        _mk(
+            store,
+            "geometry_msgs/msg/Twist",
+            linear=_v3(store, (0.1 + 0.2) / 2),
+            angular=_v3(store, z=(0.2 - 0.1) / WHEEL_BASE),
+        ),
+    )
     twist = wheels_twist(WheelCommand(header=H, left=-0.05, right=0.3))
     back = wheel_command(twist)
     assert (back.left, back.right) == pytest.approx((-0.05, 0.3))
-    fast = wheel_command(_mk(store, "geometry_msgs/msg/Twist", linear=_v3(store, 3.0), angular=_v3(store, z=2.0)))
+    fast = wheel_command(
+        _mk(store, "geometry_msgs/msg/Twist", linear=_v3(store, 3.0), angular=_v3(store, z=2.0))
+    )
     assert max(abs(fast.left), abs(fast.right)) == pytest.approx(MAX_WHEEL_SPEED)
-    assert (fast.right - fast.left) / ((fast.left + fast.right) / 2) == pytest.approx(2.0 * WHEEL_BASE / 3.0)
+    assert (fast.right - fast.left) / ((fast.left + fast.right) / 2) == pytest.approx(
+        2.0 * WHEEL_BASE / 3.0
+    )
     with pytest.raises(ValueError, match="non-finite"):
-        wheel_command(_mk(store, "geometry_msgs/msg/Twist", linear=_v3(store, math.nan), angular=_v3(store)))
+        wheel_command(
+            _mk(store, "geometry_msgs/msg/Twist", linear=_v3(store, math.nan), angular=_v3(store))
+        )
 
 
 def test_the_networks_org_state(store):
     conv = Converter("khepera")
     state = OrgState(header=H, step=7, u=[0.1, -0.2], m=[1.0, 0.0], network="abc")
-    _same_bytes(store, _only(conv.convert(state), "/khepera/org_state"), _mk(
-        store, "nad_msgs/msg/OrgState", header=_header(store), step=7, u=np.array([0.1, -0.2]),
-        m=np.array([1.0, 0.0]), network="abc"))
+    _same_bytes(
+        store,
+        _only(conv.convert(state), "/khepera/org_state"),
+        _mk(
+            store,
+            "nad_msgs/msg/OrgState",
+            header=_header(store),
+            step=7,
+            u=np.array([0.1, -0.2]),
+            m=np.array([1.0, 0.0]),
+            network="abc",
+        ),
+    )
 
 
 def test_the_networks_behaviors(store):
     conv = Converter("khepera")
-    beh = Behaviors(header=H, step=7, active=[ActiveBehavior(2, "approach object", 0.9)], target_color="green")
-    _same_bytes(store, _only(conv.convert(beh), "/khepera/behaviors"), _mk(
-        store, "nad_msgs/msg/Behaviors", header=_header(store), step=7,
-        active=[_mk(store, "nad_msgs/msg/ActiveBehavior", index=2, label="approach object", activation=0.9)],
-        target_color="green", ground_color=""))
+    beh = Behaviors(
+        header=H, step=7, active=[ActiveBehavior(2, "approach object", 0.9)], target_color="green"
+    )
+    _same_bytes(
+        store,
+        _only(conv.convert(beh), "/khepera/behaviors"),
+        _mk(
+            store,
+            "nad_msgs/msg/Behaviors",
+            header=_header(store),
+            step=7,
+            active=[
+                _mk(
+                    store,
+                    "nad_msgs/msg/ActiveBehavior",
+                    index=2,
+                    label="approach object",
+                    activation=0.9,
+                )
+            ],
+            target_color="green",
+            ground_color="",
+        ),
+    )
 
 
 def test_the_networks_goal_status(store):
     conv = Converter("khepera")
-    goal = GoalStatus(header=H, goal="deliver", params={"object": "green", "ground": "lightblue"},
-                      state="reached", step=300, sources=[4, 5], reason="")
-    _same_bytes(store, _only(conv.convert(goal), "/khepera/goal_status"), _mk(
-        store, "nad_msgs/msg/GoalStatus", header=_header(store), goal="deliver",
-        param_names=["object", "ground"], param_values=["green", "lightblue"], state="reached", step=300,
-        sources=np.array([4, 5], dtype=np.uint32), reason=""))
+    goal = GoalStatus(
+        header=H,
+        goal="deliver",
+        params={"object": "green", "ground": "lightblue"},
+        state="reached",
+        step=300,
+        sources=[4, 5],
+        reason="",
+    )
+    _same_bytes(
+        store,
+        _only(conv.convert(goal), "/khepera/goal_status"),
+        _mk(
+            store,
+            "nad_msgs/msg/GoalStatus",
+            header=_header(store),
+            goal="deliver",
+            param_names=["object", "ground"],
+            param_values=["green", "lightblue"],
+            state="reached",
+            step=300,
+            sources=np.array([4, 5], dtype=np.uint32),
+            reason="",
+        ),
+    )
 
 
 def test_the_networks_detections(store):
     conv = Converter("khepera")
-    det = Detection(color="green", kind="object", visible=True, angle=0.1, distance=0.2, area=0.01, bottom_row=50,
-                    role="target")
+    det = Detection(
+        color="green",
+        kind="object",
+        visible=True,
+        angle=0.1,
+        distance=0.2,
+        area=0.01,
+        bottom_row=50,
+        role="target",
+    )
     dets = Detections(header=H, image_stamp=NS - 5, detections=[det], target_color="green")
-    _same_bytes(store, _only(conv.convert(dets), "/khepera/detections"), _mk(
-        store, "nad_msgs/msg/Detections", header=_header(store, "camera"), image_stamp=_stamp(store, NS - 5),
-        detections=[_mk(store, "nad_msgs/msg/Detection", color="green", kind="object", visible=True, angle=0.1,
-                        distance=0.2, area=0.01, bottom_row=50, at_bottom=False, ahead=False, role="target",
-                        held=False, under=False)],
-        target_color="green", ground_color=""))
+    _same_bytes(
+        store,
+        _only(conv.convert(dets), "/khepera/detections"),
+        _mk(
+            store,
+            "nad_msgs/msg/Detections",
+            header=_header(store, "camera"),
+            image_stamp=_stamp(store, NS - 5),
+            detections=[
+                _mk(
+                    store,
+                    "nad_msgs/msg/Detection",
+                    color="green",
+                    kind="object",
+                    visible=True,
+                    angle=0.1,
+                    distance=0.2,
+                    area=0.01,
+                    bottom_row=50,
+                    at_bottom=False,
+                    ahead=False,
+                    role="target",
+                    held=False,
+                    under=False,
+                )
+            ],
+            target_color="green",
+            ground_color="",
+        ),
+    )
 
 
 def test_the_clock(store):
     conv = Converter("khepera")
     clock = Clock(header=H, tick=4, dt=0.045)
-    _same_bytes(store, _only(conv.convert(clock), T.CLOCK), _mk(store, "rosgraph_msgs/msg/Clock",
-                                                                clock=_stamp(store)))
+    _same_bytes(
+        store,
+        _only(conv.convert(clock), T.CLOCK),
+        _mk(store, "rosgraph_msgs/msg/Clock", clock=_stamp(store)),
+    )
 
 
 def test_log_lines_go_to_rosout(store):
-    line = LogLine(header=H, level="warning", name="motion", message="stalled x=1", file="stall.py", line=42)
+    line = LogLine(
+        header=H, level="warning", name="motion", message="stalled x=1", file="stall.py", line=42
+    )
     Log = store.types["rcl_interfaces/msg/Log"]
-    _same_bytes(store, _only(Converter("khepera").convert(line), "/rosout"), Log(
-        stamp=_stamp(store), level=Log.WARN, name="motion", msg="stalled x=1", file="stall.py", function="", line=42))
+    _same_bytes(
+        store,
+        _only(Converter("khepera").convert(line), "/rosout"),
+        Log(
+            stamp=_stamp(store),
+            level=Log.WARN,
+            name="motion",
+            msg="stalled x=1",
+            file="stall.py",
+            function="",
+            line=42,
+        ),
+    )
 
 
 def test_malformed_bus_messages_are_dropped_and_counted():
     seen = []
     conv = Converter("khepera", on_malformed=lambda key, reason: seen.append(key))
     assert conv.feed("nad/khepera/sensors/odometry", b'{"header": 1}') == []
-    assert conv.feed("nad/other/sensors/odometry", encode(Odometry(header=H, left=0, right=0, x=0, y=0, theta=0))) == []
+    assert (
+        conv.feed(
+            "nad/other/sensors/odometry",
+            encode(Odometry(header=H, left=0, right=0, x=0, y=0, theta=0)),
+        )
+        == []
+    )
     assert seen == ["nad/khepera/sensors/odometry"]
     default = Converter("khepera")
     default.feed("nad/khepera/org/state", b"not json")
@@ -254,33 +484,53 @@ def test_topics_and_keys():
     with pytest.raises(KeyError):
         T.Names("khepera").type_of("/khepera/sensors/odometry")
     other = T.Names("khepera", "/lab/bot_1")
-    assert other.type_of("/lab/bot_1/odom") == "nav_msgs/msg/Odometry" and other.topic("/tf") == "/tf"
+    assert (
+        other.type_of("/lab/bot_1/odom") == "nav_msgs/msg/Odometry" and other.topic("/tf") == "/tf"
+    )
     with pytest.raises(ValueError, match="--namespace '/lab/1bot'"):
         T.Names("khepera", "/lab/1bot")
     with pytest.raises(ValueError, match="the robot name 'k-2'.*--namespace"):
         T.Names("k-2")
-    out = Converter("k-2", namespace="/k_2").convert(Odometry(header=H, left=0, right=0, x=0, y=0, theta=0))
+    out = Converter("k-2", namespace="/k_2").convert(
+        Odometry(header=H, left=0, right=0, x=0, y=0, theta=0)
+    )
     assert {m.topic for m in out} == {"/k_2/odom", "/tf", "/tf_static"}
 
 
 def test_schemas_hold_every_type_they_use():
-    assert nad_types() == [f"nad_msgs/msg/{n}" for n in
-                           ("ActiveBehavior", "Behaviors", "Detection", "Detections", "GoalStatus", "OrgState")]
+    assert nad_types() == [
+        f"nad_msgs/msg/{n}"
+        for n in (
+            "ActiveBehavior",
+            "Behaviors",
+            "Detection",
+            "Detections",
+            "GoalStatus",
+            "OrgState",
+        )
+    ]
     text = msgdef("nad_msgs/msg/Behaviors")
     assert "MSG: nad_msgs/ActiveBehavior" in text and "MSG: std_msgs/Header" in text
 
 
-@pytest.mark.parametrize(("ros_type", "bus_type", "renamed"), [
-    ("nad_msgs/msg/OrgState", OrgState, {}),
-    ("nad_msgs/msg/Behaviors", Behaviors, {}),
-    ("nad_msgs/msg/ActiveBehavior", ActiveBehavior, {}),
-    ("nad_msgs/msg/GoalStatus", GoalStatus, {"params": ("param_names", "param_values")}),
-    ("nad_msgs/msg/Detections", Detections, {}),
-    ("nad_msgs/msg/Detection", Detection, {}),
-])
+@pytest.mark.parametrize(
+    ("ros_type", "bus_type", "renamed"),
+    [
+        ("nad_msgs/msg/OrgState", OrgState, {}),
+        ("nad_msgs/msg/Behaviors", Behaviors, {}),
+        ("nad_msgs/msg/ActiveBehavior", ActiveBehavior, {}),
+        ("nad_msgs/msg/GoalStatus", GoalStatus, {"params": ("param_names", "param_values")}),
+        ("nad_msgs/msg/Detections", Detections, {}),
+        ("nad_msgs/msg/Detection", Detection, {}),
+    ],
+)
 def test_the_msg_files_keep_up_with_the_bus_types(store, ros_type, bus_type, renamed):
     """A field added to a bus type without its .msg fails here."""
-    ros_fields = [f for f in store.types[ros_type].__dataclass_fields__ if f != "__msgtype__" and not f.isupper()]
+    ros_fields = [
+        f
+        for f in store.types[ros_type].__dataclass_fields__
+        if f != "__msgtype__" and not f.isupper()
+    ]
     bus_fields = [f for f in bus_type.__struct_fields__ if f != "header"]
     expected = [g for f in bus_fields for g in renamed.get(f, (f,))]
     assert sorted(f for f in ros_fields if f != "header") == sorted(expected)

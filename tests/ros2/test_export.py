@@ -32,8 +32,13 @@ NS = "/khepera/"
 
 
 def _export(src: Path, out: Path, *extra: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "nad.tools.nad", "export", "ros2", str(src), "-o", str(out), *extra],
-                          capture_output=True, text=True, cwd=REPO, timeout=120)
+    return subprocess.run(
+        [sys.executable, "-m", "nad.tools.nad", "export", "ros2", str(src), "-o", str(out), *extra],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        timeout=120,
+    )
 
 
 def _read_ros(path: Path) -> dict[str, list[tuple[int, object]]]:
@@ -85,8 +90,13 @@ def _check_camera(ros, bus) -> None:
     for rm, bm in _pairs(ros, bus, NS + "camera/image_raw", "camera/image"):
         assert isinstance(bm, bs.CameraImage)
         assert (_ns(rm.header.stamp), rm.header.frame_id) == (bm.header.stamp, bm.frame_id)
-        assert (rm.width, rm.height, rm.encoding, rm.step, rm.is_bigendian) == (bm.width, bm.height, bm.encoding,
-                                                                               bm.step, 0)
+        assert (rm.width, rm.height, rm.encoding, rm.step, rm.is_bigendian) == (
+            bm.width,
+            bm.height,
+            bm.encoding,
+            bm.step,
+            0,
+        )
         assert rm.data.tobytes() == bytes(bm.data)
     for rm, bm in _pairs(ros, bus, NS + "camera/camera_info", "camera/image"):
         c = bm.camera
@@ -102,7 +112,11 @@ def _check_sensors(ros, bus) -> None:
     for i in range(8):
         for rm, bm in _pairs(ros, bus, f"{NS}ir/{i}", "sensors/proximity"):
             assert isinstance(bm, bs.Proximity)
-            assert (_ns(rm.header.stamp), rm.header.frame_id, rm.radiation_type) == (bm.header.stamp, f"ir_{i}", 1)
+            assert (_ns(rm.header.stamp), rm.header.frame_id, rm.radiation_type) == (
+                bm.header.stamp,
+                f"ir_{i}",
+                1,
+            )
             assert rm.min_range == pytest.approx(IR_CALIBRATION_MM[0][0] / 1000, rel=1e-6)
             assert rm.max_range == pytest.approx(IR_CALIBRATION_MM[-1][0] / 1000, rel=1e-6)
             d = clearance_from_reading(bm.values[i], motion)
@@ -110,7 +124,11 @@ def _check_sensors(ros, bus) -> None:
     for rm, bm in _pairs(ros, bus, NS + "odom", "sensors/odometry"):
         assert isinstance(bm, bs.Odometry)
         p = rm.pose.pose
-        assert (_ns(rm.header.stamp), rm.header.frame_id, rm.child_frame_id) == (bm.header.stamp, "odom", "robot")
+        assert (_ns(rm.header.stamp), rm.header.frame_id, rm.child_frame_id) == (
+            bm.header.stamp,
+            "odom",
+            "robot",
+        )
         assert (p.position.x, p.position.y, p.position.z) == (bm.x, bm.y, 0.0)
         assert _angle_eq(_yaw(p.orientation), bm.theta)
         assert (rm.twist.twist.linear.x, rm.twist.twist.angular.z) == (bm.v, bm.omega)
@@ -122,11 +140,23 @@ def _check_sensors(ros, bus) -> None:
 
 
 def _check_log_and_clock(ros, bus) -> None:
-    levels = {"debug": 10, "info": 20, "warning": 30, "error": 40, "critical": 50}  # rcl_interfaces/Log's
+    levels = {
+        "debug": 10,
+        "info": 20,
+        "warning": 30,
+        "error": 40,
+        "critical": 50,
+    }  # rcl_interfaces/Log's
     for rm, bm in _pairs(ros, bus, "/rosout", "log"):
         assert isinstance(bm, bs.LogLine)
         assert (_ns(rm.stamp), rm.level, rm.name, rm.msg, rm.file, rm.line) == (
-            bm.header.stamp, levels[bm.level], bm.name, bm.message, bm.file, bm.line)
+            bm.header.stamp,
+            levels[bm.level],
+            bm.name,
+            bm.message,
+            bm.file,
+            bm.line,
+        )
     for rm, bm in _pairs(ros, bus, "/clock", "clock"):
         assert isinstance(bm, bs.Clock) and _ns(rm.clock) == bm.header.stamp
 
@@ -137,12 +167,19 @@ def _check_frames(ros, bus, truth: bool) -> None:
     for rm, bm in _pairs(ros, bus, "/tf", "sim/truth" if truth else "sensors/odometry"):
         (tf,) = rm.transforms
         pose = bm.robot if truth else bm
-        assert (tf.header.frame_id, tf.child_frame_id, _ns(tf.header.stamp)) == ("world", "robot", bm.header.stamp)
+        assert (tf.header.frame_id, tf.child_frame_id, _ns(tf.header.stamp)) == (
+            "world",
+            "robot",
+            bm.header.stamp,
+        )
         assert (tf.transform.translation.x, tf.transform.translation.y) == (pose.x, pose.y)
         assert _angle_eq(_yaw(tf.transform.rotation), pose.theta)
     statics = {t.child_frame_id: t for t in ros["/tf_static"][-1][1].transforms}
     assert {k: t.header.frame_id for k, t in statics.items()} == {
-        "odom": "world", "camera": "robot", **{f"ir_{i}": "robot" for i in range(8)}}
+        "odom": "world",
+        "camera": "robot",
+        **{f"ir_{i}": "robot" for i in range(8)},
+    }
     cam = bus["camera/image"][-1][1].camera
     t = statics["camera"].transform.translation
     assert (t.x, t.y, t.z) == (cam.forward, 0.0, cam.height)
@@ -159,8 +196,9 @@ def check_network_against_source(ros, bus) -> None:
     for rm, bm in _pairs(ros, bus, NS + "behaviors", "org/behaviors"):
         assert isinstance(bm, bs.Behaviors)
         assert rm.step == bm.step
-        assert [(a.index, a.label, a.activation) for a in rm.active] == \
-            [(a.index, a.label, a.activation) for a in bm.active]
+        assert [(a.index, a.label, a.activation) for a in rm.active] == [
+            (a.index, a.label, a.activation) for a in bm.active
+        ]
         assert (rm.target_color, rm.ground_color) == (bm.target_color or "", bm.ground_color or "")
     for rm, bm in _pairs(ros, bus, NS + "goal_status", "org/goal/status"):
         assert isinstance(bm, bs.GoalStatus)
@@ -170,9 +208,21 @@ def check_network_against_source(ros, bus) -> None:
     for rm, bm in _pairs(ros, bus, NS + "detections", "vision/detections"):
         assert isinstance(bm, bs.Detections)
         assert _ns(rm.image_stamp) == bm.image_stamp and rm.header.frame_id == "camera"
-        fields = ("color", "kind", "visible", "angle", "distance", "area", "bottom_row", "at_bottom", "ahead", "role")
-        assert [tuple(getattr(d, f) for f in fields) for d in rm.detections] == \
-            [tuple(getattr(d, f) for f in fields) for d in bm.detections]
+        fields = (
+            "color",
+            "kind",
+            "visible",
+            "angle",
+            "distance",
+            "area",
+            "bottom_row",
+            "at_bottom",
+            "ahead",
+            "role",
+        )
+        assert [tuple(getattr(d, f) for f in fields) for d in rm.detections] == [
+            tuple(getattr(d, f) for f in fields) for d in bm.detections
+        ]
         assert (rm.target_color, rm.ground_color) == (bm.target_color or "", bm.ground_color or "")
 
 
@@ -187,7 +237,9 @@ def check_rosbag2_form(path: Path) -> None:
     # Foxglove's own ros2msg parser and CDR decoder (mcap_ros2) reads every message too
     decoded: Counter[str] = Counter()
     with open(path, "rb") as f:
-        for _, channel, _, msg in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages():
+        for _, channel, _, msg in make_reader(
+            f, decoder_factories=[DecoderFactory()]
+        ).iter_decoded_messages():
             decoded[channel.topic] += 1
             assert msg is not None
     stats = summary.statistics.channel_message_counts
@@ -212,7 +264,9 @@ def test_golden_run_exports_every_message_equal_to_its_source(golden):
     with AnyReader([out]) as reader:
         types = {c.topic: c.msgtype for c in reader.connections}
     assert types[NS + "camera/image_raw"] == "sensor_msgs/msg/Image"
-    assert types[NS + "ir/0"] == "sensor_msgs/msg/Range" and types["/tf"] == "tf2_msgs/msg/TFMessage"
+    assert (
+        types[NS + "ir/0"] == "sensor_msgs/msg/Range" and types["/tf"] == "tf2_msgs/msg/TFMessage"
+    )
     assert types[NS + "org_state"] == "nad_msgs/msg/OrgState"
 
 
@@ -242,7 +296,7 @@ def test_a_fresh_run_exports_every_message_equal_to_its_source(fresh):
     check_against_source(ros, bus, truth=True)
     check_network_against_source(ros, bus)
     # the recording's epoch log times are kept; the stamps stay on the simulation clock
-    (first_log, first_clock), = ros["/clock"][:1]
+    ((first_log, first_clock),) = ros["/clock"][:1]
     assert first_log > 10**18 and _ns(first_clock.clock) < 10**12
 
 
@@ -258,9 +312,15 @@ def _robot_recording(path: Path, **split) -> None:
             w.write(rh.CAMERA, rh.camera(i, stamp), receive_ns=stamp)
             cmd = bs.WheelCommand(header=rh.header(i, stamp, "motion"), left=0.01 * i, right=0.02)
             w.write("nad/khepera/cmd/wheels", bs.encode(cmd), receive_ns=stamp)
-        line = bs.LogLine(header=rh.header(0, 1_500_000_000, "bridge"), level="info", name="bridge", message="ok")
+        line = bs.LogLine(
+            header=rh.header(0, 1_500_000_000, "bridge"), level="info", name="bridge", message="ok"
+        )
         w.write("nad/khepera/log", bs.encode(line), receive_ns=1_500_000_000)
-        w.write(rh.ODOMETRY, b'{"header": {"stamp": 5, "seq": 99, "source": "sim"}, "x": "far"}', receive_ns=2 * 10**9)
+        w.write(
+            rh.ODOMETRY,
+            b'{"header": {"stamp": 5, "seq": 99, "source": "sim"}, "x": "far"}',
+            receive_ns=2 * 10**9,
+        )
 
 
 def test_a_robot_run_without_simulator_takes_the_pose_from_odometry(tmp_path):

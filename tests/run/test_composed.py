@@ -31,8 +31,10 @@ def _arg(p, flag: str) -> str:
 
 
 def test_a_composed_run_has_one_robot_process_per_robot_and_the_simulator_waits_for_its_members():
-    for o, names in ((Options(composed=True, timing="lockstep"), ["robot"]),
-                     (Options(composed=True, timing="lockstep", robots=TWO), ["robot-r1", "robot-r2"])):
+    for o, names in (
+        (Options(composed=True, timing="lockstep"), ["robot"]),
+        (Options(composed=True, timing="lockstep", robots=TWO), ["robot-r1", "robot-r2"]),
+    ):
         procs = {p.name: p for p in processes(o)}
         assert not set(procs) & {"organization", "vision", "motion", "organization-r1"}
         assert [n for n in procs if n.startswith("robot")] == names
@@ -47,7 +49,9 @@ def test_a_composed_run_has_one_robot_process_per_robot_and_the_simulator_waits_
 
 @pytest.mark.parametrize("robots", [(), TWO])
 def test_each_member_gets_the_options_its_own_command_line_would(robots):
-    o = Options(timing="lockstep", network="services/organization/networks/khepera.toml", robots=robots)
+    o = Options(
+        timing="lockstep", network="services/organization/networks/khepera.toml", robots=robots
+    )
     separate = {p.name: p for p in processes(o)}
     composed = {p.name: p for p in processes(Options(**{**o.__dict__, "composed": True}))}
     for name, p in composed.items():
@@ -71,7 +75,10 @@ def test_the_composed_user_may_do_what_its_members_may_and_nothing_else():
             union.setdefault(kind, set()).update(keys)
     mine = {kind: set(keys) for kind, keys in allowed(role("robot"), scope).items()}
     assert mine == union
-    assert "nad/khepera/cmd/wheels" in mine["put"] and "nad/alive/khepera/vision/*" in mine["liveliness_token"]
+    assert (
+        "nad/khepera/cmd/wheels" in mine["put"]
+        and "nad/alive/khepera/vision/*" in mine["liveliness_token"]
+    )
     assert not any("robot" in k for k in mine["liveliness_token"])  # its members' tokens, no own
 
 
@@ -95,22 +102,34 @@ def _killed_composed(folder, started):
 
 def queue_ahead(runs, items) -> None:
     """The killed composed run queued at the session's start (tests/conftest.py): it is judged by itself."""
-    if any(item.name == "test_a_killed_composed_process_is_restarted_as_one_unit_and_the_goal_still_reached"
-           for item in items):
+    if any(
+        item.name
+        == "test_a_killed_composed_process_is_restarted_as_one_unit_and_the_goal_still_reached"
+        for item in items
+    ):
         runs.job(("composed", "killed"), _killed_composed)
 
 
 @pytest.mark.timeout(400)
-def test_a_killed_composed_process_is_restarted_as_one_unit_and_the_goal_still_reached(lockstep_run):
+def test_a_killed_composed_process_is_restarted_as_one_unit_and_the_goal_still_reached(
+    lockstep_run,
+):
     run = lockstep_run.result(("composed", "killed"), _killed_composed)
     assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-2000:]
     stdout, stderr = run.stdout, run.stderr
-    assert "robot killed by SIGKILL near step" in stderr and "restarted with the same command line" in stderr
+    assert (
+        "robot killed by SIGKILL near step" in stderr
+        and "restarted with the same command line" in stderr
+    )
     assert "restarts\n  robot         killed by SIGKILL near step" in stdout
     assert "restarted organization given its goal again: deliver" in stderr
-    assert "held" in stderr and "gave up waiting" not in stderr  # back under its members' new tokens
+    assert (
+        "held" in stderr and "gave up waiting" not in stderr
+    )  # back under its members' new tokens
     assert "deliver: yes, green inside lightblue, released, arm up" in stdout
-    assert "--- restarted after killed by SIGKILL ---" in (run.out / "logs" / "robot.log").read_text()
+    assert (
+        "--- restarted after killed by SIGKILL ---" in (run.out / "logs" / "robot.log").read_text()
+    )
 
 
 def test_a_restarted_composed_process_goes_on_with_its_organizations_goal_script():
@@ -121,7 +140,9 @@ def test_a_restarted_composed_process_goes_on_with_its_organizations_goal_script
     from nad.tools.launch.run_session import _restart_args
 
     robot = RobotRun("khepera", "deliver", {}, RunWatch(dt=0.045), composed=True)
-    assert robot.proc("organization") == robot.proc("vision") == "robot" and robot.proc("sim") == "sim"
+    assert (
+        robot.proc("organization") == robot.proc("vision") == "robot" and robot.proc("sim") == "sim"
+    )
     args = argparse.Namespace(goals="script.toml")
     extra = _restart_args("robot", args, [robot])
     assert extra == ("--organization-goals-skip", "0")
@@ -132,14 +153,27 @@ def test_a_restarted_composed_process_goes_on_with_its_organizations_goal_script
 def test_the_simulator_joins_one_robots_composed_process_and_its_refusal_is_nad_runs(tmp_path):
     o = Options(composed=True, composition="world", timing="lockstep")
     procs = {p.name: p for p in processes(o)}
-    assert "sim" not in procs and procs["world"].restarts == 0  # the world and the clock: no restart
-    assert _arg(procs["world"], "--composition") == "world" and _arg(procs["world"], "--sim-scenario") == "task1a"
+    assert (
+        "sim" not in procs and procs["world"].restarts == 0
+    )  # the world and the clock: no restart
+    assert (
+        _arg(procs["world"], "--composition") == "world"
+        and _arg(procs["world"], "--sim-scenario") == "task1a"
+    )
     assert stop_order(list(procs.values()), o)[0] == ["world"]  # stopped first, as the clock
     nad = [sys.executable, "-m", "nad.tools.nad", "run", "--composed", "world", "--no-plots"]
-    several = subprocess.run([*nad, "--scenario", "duo", "--out", str(tmp_path / "duo")],
-                             capture_output=True, text=True, timeout=120)
+    several = subprocess.run(
+        [*nad, "--scenario", "duo", "--out", str(tmp_path / "duo")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert several.returncode == 2 and "one robot's process in lockstep" in several.stderr
-    bad = subprocess.run([*nad, "--goal", "frobnicate", "--out", str(tmp_path / "bad")],
-                         capture_output=True, text=True, timeout=120)
+    bad = subprocess.run(
+        [*nad, "--goal", "frobnicate", "--out", str(tmp_path / "bad")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert bad.returncode == 2 and "unknown goal 'frobnicate'" in bad.stderr, bad.stderr[-2000:]
     assert not (tmp_path / "bad").exists()  # the new run folder removed again

@@ -9,8 +9,14 @@ PUSH = {"object": "blue", "ground": "lightyellow"}
 
 
 def status(goal: str, state: str, step: int, params=None, reason: str = "") -> GoalStatus:
-    return GoalStatus(header=Header(stamp=step * 45_000_000, seq=0, source="organization"), goal=goal,
-                      params=params if params is not None else PUSH, state=state, step=step, reason=reason)
+    return GoalStatus(
+        header=Header(stamp=step * 45_000_000, seq=0, source="organization"),
+        goal=goal,
+        params=params if params is not None else PUSH,
+        state=state,
+        step=step,
+        reason=reason,
+    )
 
 
 def feed(h: GoalHistory, *msgs: GoalStatus) -> GoalHistory:
@@ -20,9 +26,17 @@ def feed(h: GoalHistory, *msgs: GoalStatus) -> GoalHistory:
 
 
 def test_a_replacement_ends_the_old_goal_replaced_and_counts_once():
-    h = feed(GoalHistory(), status("deliver", "active", 0), status("deliver", "cancelled", 161),
-             status("push", "active", 161), status("push", "reached", 328))
-    assert [(r.goal, r.end, r.end_step) for r in h.records] == [("deliver", "replaced", 161), ("push", "reached", 328)]
+    h = feed(
+        GoalHistory(),
+        status("deliver", "active", 0),
+        status("deliver", "cancelled", 161),
+        status("push", "active", 161),
+        status("push", "reached", 328),
+    )
+    assert [(r.goal, r.end, r.end_step) for r in h.records] == [
+        ("deliver", "replaced", 161),
+        ("push", "reached", 328),
+    ]
     assert h.changes == 2 and h.cancelled_step is None
     assert run_over(h, 337, 2, 10) is None and run_over(h, 338, 2, 10) == "reached"
     assert run_over(h, 338, 3, 10) is None  # a scripted change still to come
@@ -37,25 +51,44 @@ def test_a_cancel_alone_is_known_two_steps_later_and_ends_the_run():
 
 
 def test_a_failure_keeps_its_reason_and_a_cancel_after_reached_is_noted():
-    h = feed(GoalHistory(), status("push", "active", 0), status("push", "regenerated", 90),
-             status("push", "failed", 200, reason="approachTarget made no progress"))
+    h = feed(
+        GoalHistory(),
+        status("push", "active", 0),
+        status("push", "regenerated", 90),
+        status("push", "failed", 200, reason="approachTarget made no progress"),
+    )
     assert h.records[0].end == "failed" and h.records[0].regenerations == 1
     assert "FAILED at step 200" in h.lines()[1] and "regenerated 1x" in h.lines()[1]
-    h = feed(GoalHistory(), status("push", "active", 0), status("push", "reached", 80),
-             status("push", "cancelled", 90, reason="after it was reached"))
+    h = feed(
+        GoalHistory(),
+        status("push", "active", 0),
+        status("push", "reached", 80),
+        status("push", "cancelled", 90, reason="after it was reached"),
+    )
     h.on_step(92)
     assert h.records[0].end == "reached" and h.records[0].withdrawn_step == 90
     assert run_over(h, 92, 2, 10) == "cancelled"
 
 
 def test_a_restarted_organizations_start_up_goal_events_are_not_goal_changes():
-    h = feed(GoalHistory(), status("deliver", "active", 0), status("deliver", "cancelled", 161),
-             status("push", "active", 161))
+    h = feed(
+        GoalHistory(),
+        status("deliver", "active", 0),
+        status("deliver", "cancelled", 161),
+        status("push", "active", 161),
+    )
     h.organization_restarted()
     # its own --goal at start, then the run's request for the current goal
-    feed(h, status("deliver", "active", 0), status("push", "active", 0))  # before the reply: absorbed
+    feed(
+        h, status("deliver", "active", 0), status("push", "active", 0)
+    )  # before the reply: absorbed
     h.resumed()
-    feed(h, status("deliver", "cancelled", 1), status("push", "active", 1), status("push", "reached", 120))
+    feed(
+        h,
+        status("deliver", "cancelled", 1),
+        status("push", "active", 1),
+        status("push", "reached", 120),
+    )
     assert [(r.goal, r.end) for r in h.records] == [("deliver", "replaced"), ("push", "reached")]
     assert h.changes == 2 and h.records[1].restarts == 1
     assert run_over(h, 130, 2, 10) == "reached"

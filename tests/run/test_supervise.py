@@ -32,7 +32,10 @@ def test_a_dying_process_is_restarted_with_its_arguments_until_the_bound(tmp_pat
         assert [r.attempt for r in sup.restarts] == [1, 2] and sup.restarts[0].how == "exit code 1"
         assert "restarted with the same command line (2 of 2)" in capsys.readouterr().err
         log = launcher.log_text("tool")
-        assert log.count("Expecting property name") == 3 and log.count("--- restarted after exit code 1 ---") == 2
+        assert (
+            log.count("Expecting property name") == 3
+            and log.count("--- restarted after exit code 1 ---") == 2
+        )
         assert "Expecting property name" in launcher.log_tail("tool")
         assert not launcher.clean_exits("tool")
     finally:
@@ -45,7 +48,9 @@ def test_a_process_that_refuses_its_arguments_is_not_restarted(tmp_path):
         launcher.start("tool", "json.tool", str(tmp_path / "missing.json"))  # exit 2: a usage error
         sup = Supervisor(launcher, {"tool": 2})
         _wait_dead(launcher, "tool")
-        assert sup.check(step=3) == ("tool", 2) and sup.restarts == []  # the same input: refused again
+        assert (
+            sup.check(step=3) == ("tool", 2) and sup.restarts == []
+        )  # the same input: refused again
         assert launcher.services["tool"].restarts == 0
     finally:
         launcher.stop_all()
@@ -62,7 +67,10 @@ def test_a_death_by_signal_is_named_and_an_empty_log_said_to_be_empty(tmp_path):
 def test_stop_all_asks_a_stage_at_once_and_the_next_stage_after_it_ended(tmp_path):
     import os
 
-    launcher = Launcher(tmp_path / "logs", env={"PYTHONPATH": str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", "")})
+    launcher = Launcher(
+        tmp_path / "logs",
+        env={"PYTHONPATH": str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", "")},
+    )
     files = {name: tmp_path / f"{name}.txt" for name in ("a", "b", "c")}
     try:
         for name, path in files.items():
@@ -73,7 +81,10 @@ def test_stop_all_asks_a_stage_at_once_and_the_next_stage_after_it_ended(tmp_pat
         launcher.stop_all([["a", "b"], ["c"]])
     finally:
         launcher.stop_all()
-    times = {name: dict(line.split() for line in path.read_text().splitlines()) for name, path in files.items()}
+    times = {
+        name: dict(line.split() for line in path.read_text().splitlines())
+        for name, path in files.items()
+    }
     got = {n: float(t["got"]) for n, t in times.items()}
     done = {n: float(t["exit"]) for n, t in times.items()}
     assert got["b"] < done["a"] and got["a"] < done["b"]  # a and b were asked together
@@ -84,7 +95,10 @@ def test_stop_all_asks_a_stage_at_once_and_the_next_stage_after_it_ended(tmp_pat
 def test_stop_stages_stops_only_the_stages_it_names(tmp_path):
     import os
 
-    launcher = Launcher(tmp_path / "logs", env={"PYTHONPATH": str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", "")})
+    launcher = Launcher(
+        tmp_path / "logs",
+        env={"PYTHONPATH": str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", "")},
+    )
     files = {name: tmp_path / f"{name}.txt" for name in ("clock", "recorder")}
     try:
         for name, path in files.items():
@@ -94,7 +108,9 @@ def test_stop_stages_stops_only_the_stages_it_names(tmp_path):
             time.sleep(0.02)
         launcher.stop_stages([["clock"]])
         assert launcher.services["clock"].proc.poll() is not None
-        assert launcher.services["recorder"].proc.poll() is None  # still running: nad run stops it later
+        assert (
+            launcher.services["recorder"].proc.poll() is None
+        )  # still running: nad run stops it later
     finally:
         launcher.stop_all()
     assert all(launcher.clean_exits(n) for n in files)

@@ -18,7 +18,9 @@ def test_the_request_is_a_32_bit_zero_held_until_the_block_ends(tmp_path):
     device = tmp_path / "cpu_dma_latency"  # a plain file stands in for the device
     device.write_bytes(b"")
     with CpuAwake(device) as held:
-        assert held.held and "deeper than 0 us" in held.describe() and str(device) in held.describe()
+        assert (
+            held.held and "deeper than 0 us" in held.describe() and str(device) in held.describe()
+        )
         fd = held._fd
         assert struct.unpack("<i", device.read_bytes()) == (0,)
     assert not held.held
@@ -49,7 +51,9 @@ class _OneShot:
 
 
 @pytest.mark.parametrize("flag", [True, False])
-def test_a_service_holds_the_request_while_it_runs_only_with_low_latency(bus, tmp_path, monkeypatch, capfd, flag):
+def test_a_service_holds_the_request_while_it_runs_only_with_low_latency(
+    bus, tmp_path, monkeypatch, capfd, flag
+):
     device = tmp_path / "cpu_dma_latency"
     device.write_bytes(b"")
     monkeypatch.setattr(awake, "CPU_DMA_LATENCY", device)
@@ -58,7 +62,9 @@ def test_a_service_holds_the_request_while_it_runs_only_with_low_latency(bus, tm
     rc = run_service("lowlat", parser, lambda node, args: loop, ["--low-latency"] if flag else [])
     assert rc == 0
     assert loop.seen == (struct.pack("<i", 0) if flag else b"")
-    said = [line for line in capfd.readouterr().err.splitlines() if "low latency" in line]  # its log
+    said = [
+        line for line in capfd.readouterr().err.splitlines() if "low latency" in line
+    ]  # its log
     assert (len(said) == 1 and str(device) in said[0]) if flag else not said
 
 

@@ -20,7 +20,7 @@ def test_every_session_takes_no_message_bigger_than_any_key_may_carry(tmp_path):
     for mode in ("client", "peer", "router"):
         assert rx_max(BusSettings.for_mode(mode)) == ZENOH_MAX_MESSAGE
     lower = tmp_path / "z.json5"
-    lower.write_text('{transport: {link: {rx: {max_message_size: 100000}}}}')
+    lower.write_text("{transport: {link: {rx: {max_message_size: 100000}}}}")
     assert rx_max(BusSettings.for_mode("client", zenoh_config_file=str(lower))) == 100000
 
 
@@ -34,8 +34,9 @@ def test_a_message_over_the_cap_never_reaches_a_service_and_the_link_stays_up(bu
     got: list[int] = []
     with Node("victim", bus_log=False) as victim, Node("sender", bus_log=False) as sender:
         victim.subscribe_raw("nad/khepera/x/**", lambda _k, p, _e: got.append(len(p)))
-        pub = sender.session.declare_publisher("nad/khepera/x/y",
-                                               congestion_control=zenoh.CongestionControl.BLOCK)
+        pub = sender.session.declare_publisher(
+            "nad/khepera/x/y", congestion_control=zenoh.CongestionControl.BLOCK
+        )
         deadline = time.monotonic() + 10
         while not got and time.monotonic() < deadline:  # until the subscription is known
             pub.put(b"p")

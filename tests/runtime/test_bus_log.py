@@ -18,7 +18,9 @@ def test_records_become_log_lines_with_their_fields():
     finally:
         log.removeHandler(handler)
     assert [(s[0], s[1], s[2]) for s in sent] == [
-        ("warning", "test.buslog", "queue full key=nad/x n=3"), ("error", "test.buslog", "boom")]
+        ("warning", "test.buslog", "queue full key=nad/x n=3"),
+        ("error", "test.buslog", "boom"),
+    ]
     assert sent[0][3].endswith("test_bus_log.py") and sent[0][4] > 0
     assert level_name(25) == "info" and level_name(logging.CRITICAL) == "critical"
 

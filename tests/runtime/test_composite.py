@@ -13,7 +13,9 @@ from nad.services.runtime.composite import Composite, LocalTee
 
 
 def _behaviors(step: int) -> Behaviors:
-    return Behaviors(header=UNSTAMPED, step=step, active=[], target_color="green", ground_color=None)
+    return Behaviors(
+        header=UNSTAMPED, step=step, active=[], target_color="green", ground_color=None
+    )
 
 
 def test_a_local_key_goes_to_the_members_in_memory_and_to_the_bus(bus):
@@ -27,7 +29,9 @@ def test_a_local_key_goes_to_the_members_in_memory_and_to_the_bus(bus):
             pub = org.publisher("org/behaviors")
             assert isinstance(pub, LocalTee)
             inside = threading.local()
-            vision.subscribe("org/behaviors", lambda m, _k: in_memory.append((m, getattr(inside, "on", False))))
+            vision.subscribe(
+                "org/behaviors", lambda m, _k: in_memory.append((m, getattr(inside, "on", False)))
+            )
             sent = []
 
             def publish_from_a_handler() -> None:  # as a tick handler would
@@ -51,7 +55,9 @@ def test_a_local_key_goes_to_the_members_in_memory_and_to_the_bus(bus):
     finally:
         composite.close()
     assert len(in_memory) >= 3 and len(heard_on_bus) >= 3
-    assert all(m is s for (m, _), s in zip(in_memory, sent, strict=False))  # the object itself, no decode
+    assert all(
+        m is s for (m, _), s in zip(in_memory, sent, strict=False)
+    )  # the object itself, no decode
     assert not any(during for _, during in in_memory)  # never inside the publisher's handler
     assert [m.header.stamp for m in heard_on_bus[:3]] == [1000, 1001, 1002]
     assert {m.header.source for m in heard_on_bus if m.step != 99} == {"organization"}

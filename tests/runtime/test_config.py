@@ -15,8 +15,10 @@ REPO = Path(__file__).resolve().parents[2]
 
 def _cfg(settings: BusSettings) -> dict:
     c = zenoh_config(settings)
-    return {k: json.loads(c.get_json(k)) for k in
-            ("mode", "scouting/multicast/enabled", "listen/endpoints", "connect/endpoints")}
+    return {
+        k: json.loads(c.get_json(k))
+        for k in ("mode", "scouting/multicast/enabled", "listen/endpoints", "connect/endpoints")
+    }
 
 
 @pytest.mark.parametrize("mode", ["client", "peer", "router"])
@@ -40,8 +42,11 @@ def test_env_and_arguments_override(monkeypatch):
 
 @pytest.mark.parametrize(
     ("kw", "field"),
-    [({"mode": "mesh"}, "mode"), ({"connect": ("127.0.0.1:7447",)}, "connect"),
-     ({"listen": ("tcp/",)}, "listen")],
+    [
+        ({"mode": "mesh"}, "mode"),
+        ({"connect": ("127.0.0.1:7447",)}, "connect"),
+        ({"listen": ("tcp/",)}, "listen"),
+    ],
 )
 def test_bad_settings_name_the_field(kw, field):
     with pytest.raises(BusConfigError, match=f"^{field}:"):
@@ -64,18 +69,29 @@ def test_no_session_is_opened_outside_the_config_builder():
             assert '"scouting/multicast/enabled", "false"' in text and "tcp/127.0.0.1:" in text
             continue
         for m in re.finditer(r"zenoh\.open\(([^)]*)\)", text):
-            if path.relative_to(REPO).as_posix() != "services/runtime/node.py" or "zenoh_config(" not in m.group(1):
+            if path.relative_to(
+                REPO
+            ).as_posix() != "services/runtime/node.py" or "zenoh_config(" not in m.group(1):
                 offenders.append(f"{path.relative_to(REPO)}: {m.group(0)}")
-        if re.search(r"zenoh\.Config\(\)", text) and path.relative_to(REPO).as_posix() != "services/runtime/config.py":
+        if (
+            re.search(r"zenoh\.Config\(\)", text)
+            and path.relative_to(REPO).as_posix() != "services/runtime/config.py"
+        ):
             offenders.append(f"{path.relative_to(REPO)}: a raw zenoh config")
     assert offenders == []
 
 
 def test_the_shared_memory_pool_is_small_unless_a_config_file_sets_it(tmp_path):
     def pool(settings: BusSettings) -> int:
-        return json.loads(zenoh_config(settings).get_json("transport/shared_memory/transport_optimization/pool_size"))
+        return json.loads(
+            zenoh_config(settings).get_json(
+                "transport/shared_memory/transport_optimization/pool_size"
+            )
+        )
 
-    assert pool(BusSettings.for_mode("client")) == SHM_POOL_BYTES < 16 * 1024 * 1024  # the library's 16 MiB
+    assert (
+        pool(BusSettings.for_mode("client")) == SHM_POOL_BYTES < 16 * 1024 * 1024
+    )  # the library's 16 MiB
     own = tmp_path / "shm.json5"
     own.write_text('{ transport: { shared_memory: { enabled: true, mode: "init" } } }')
     assert pool(BusSettings.for_mode("client", zenoh_config_file=str(own))) == 16 * 1024 * 1024

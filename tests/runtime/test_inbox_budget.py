@@ -135,8 +135,17 @@ def test_oversize_is_logged_once_then_rarely_and_summed_up_on_close(caplog):
     assert dropped_counts(line)["oversize"] == 150
 
 
-@pytest.mark.parametrize(("text", "size"), [("33554432", 33554432), ("32M", 32 << 20), ("32MiB", 32 << 20),
-                                           ("512k", 512 << 10), ("1G", 1 << 30), ("100B", 100)])
+@pytest.mark.parametrize(
+    ("text", "size"),
+    [
+        ("33554432", 33554432),
+        ("32M", 32 << 20),
+        ("32MiB", 32 << 20),
+        ("512k", 512 << 10),
+        ("1G", 1 << 30),
+        ("100B", 100),
+    ],
+)
 def test_sizes_parse(text, size):
     assert parse_size(text) == size
 

@@ -18,19 +18,30 @@ def _drive(procs, tag: str) -> list[tuple[int, float, float]]:
         procs.python(f"{tag}_{role}", "-m", "tests.helpers.toy_chain", role, tag)
     outputs: list[tuple[int, float, float]] = []
     rng = random.Random(7)
-    with Node("driver", robot=tag) as node:  # the run's own robot: no token of an earlier run counts
+    with Node(
+        "driver", robot=tag
+    ) as node:  # the run's own robot: no token of an earlier run counts
         got: dict[int, object] = {}
         node.subscribe("sensors/gripper", lambda m, _k: got.__setitem__(m.header.stamp, m))
         clock = node.publisher("clock")
         prox = node.publisher("sensors/proximity")
         # the whole chain up (each token comes after its node's subscriptions), and the driver's
         # own subscription known at the router: nothing of the first tick goes to nobody
-        assert not node.wait_for({"toy_a", "toy_b", "toy_c"}, timeout_s=20), "the chain never came up"
+        assert not node.wait_for({"toy_a", "toy_b", "toy_c"}, timeout_s=20), (
+            "the chain never came up"
+        )
         node.sync()
         for k in range(TICKS):
             stamp = (k + 1) * 45_000_000
             clock.publish(Clock(header=UNSTAMPED, tick=k, dt=0.045), stamp)
-            prox.publish(Proximity(header=UNSTAMPED, values=[rng.randrange(1024) for _ in range(8)], angles=[0.0] * 8), stamp)
+            prox.publish(
+                Proximity(
+                    header=UNSTAMPED,
+                    values=[rng.randrange(1024) for _ in range(8)],
+                    angles=[0.0] * 8,
+                ),
+                stamp,
+            )
             t_end = time.monotonic() + 10
             while stamp not in got and time.monotonic() < t_end:
                 node.poll(0.01)
@@ -59,13 +70,13 @@ def test_gate_waits_for_inputs_and_fires_in_order():
     gate.on_clock(0, 100, 0.1)
     assert gate.ready() == []  # a missing; b not required on the first tick
     gate.on_input("a", 100, "a0")
-    (tick, msgs), = gate.ready()
+    ((tick, msgs),) = gate.ready()
     assert tick.index == 0 and msgs == {"a": "a0"} and tick.missing == ()
     gate.on_input("a", 200, "a1")  # early: before its clock
     gate.on_clock(1, 200, 0.1)
     assert gate.ready() == []  # b of tick 0 still missing
     gate.on_input("b", 100, "b0")
-    (tick, msgs), = gate.ready()
+    ((tick, msgs),) = gate.ready()
     assert tick.index == 1 and msgs == {"a": "a1", "b": "b0"}
 
 
@@ -75,7 +86,7 @@ def test_gate_fires_late_with_a_report_instead_of_hanging():
     gate.on_clock(5, 500, 0.1)
     assert gate.ready() == []
     now[0] = 1.5
-    (tick, msgs), = gate.ready()
+    ((tick, msgs),) = gate.ready()
     assert tick.index == 5 and tick.missing == ("a",) and msgs == {}
     assert gate.late_fires == 1
     gate.on_clock(5, 500, 0.1)  # a repeated clock does not fire twice
@@ -94,5 +105,5 @@ def test_inputs_without_a_clock_do_not_grow_without_bound():
         gate.on_input("a", stamp, stamp)
     assert len(gate._by_stamp) == MAX_EARLY_TICKS and gate.stale == 50
     gate.on_clock(0, MAX_EARLY_TICKS + 49, 0.1)  # the newest ones are still there
-    (tick, msgs), = gate.ready()
+    ((tick, msgs),) = gate.ready()
     assert msgs == {"a": MAX_EARLY_TICKS + 49}

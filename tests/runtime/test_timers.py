@@ -29,18 +29,18 @@ def test_a_late_timer_fires_once_then_keeps_its_cadence():
 
     clock.now = 100.125
     run_due()
-    assert fired == []                      # not due yet
+    assert fired == []  # not due yet
     assert timers.wait_s(1.0) == pytest.approx(0.125)
     clock.now = 100.25
     run_due()
-    assert fired == [100.25]                # due at 100.25
-    clock.now = 101.5625                    # the node was busy for about 5 periods
+    assert fired == [100.25]  # due at 100.25
+    clock.now = 101.5625  # the node was busy for about 5 periods
     run_due()
     run_due()
-    assert fired == [100.25, 101.5625]      # one catch-up call, no burst of the missed ones
+    assert fired == [100.25, 101.5625]  # one catch-up call, no burst of the missed ones
     clock.now = 101.6875
     run_due()
-    assert len(fired) == 2                  # the cadence is kept: next due at 101.75, not 101.8125
+    assert len(fired) == 2  # the cadence is kept: next due at 101.75, not 101.8125
     clock.now = 101.75
     run_due()
     assert fired[-1] == 101.75 and len(fired) == 3

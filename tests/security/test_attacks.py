@@ -33,8 +33,13 @@ def variants(key: str) -> list[str]:
     """Key expressions that name ``key`` among others: every pattern an attacker would try."""
     chunks = key.split("/")
     out = ["**", f"{chunks[0]}/**", f"**/{chunks[-1]}", "/".join(chunks[:2]) + "/**"]
-    out += ["/".join("*" if j == i else c for j, c in enumerate(chunks)) for i in range(len(chunks))]
-    out += ["/".join(f"{c[0]}$*" if j == i else c for j, c in enumerate(chunks)) for i in range(len(chunks))]
+    out += [
+        "/".join("*" if j == i else c for j, c in enumerate(chunks)) for i in range(len(chunks))
+    ]
+    out += [
+        "/".join(f"{c[0]}$*" if j == i else c for j, c in enumerate(chunks))
+        for i in range(len(chunks))
+    ]
     if len(chunks) > 2:
         out.append("**/" + "/".join(chunks[-2:]))
     return [v for v in dict.fromkeys(out) if v != key]
@@ -58,8 +63,9 @@ class Sessions:
 
     def __call__(self, user: str) -> zenoh.Session:
         if user not in self.nodes:
-            settings = BusSettings.from_env(env={}, zenoh_config_file=str(self.folder / f"{user}.json5"),
-                                            connect_timeout_s=5.0)
+            settings = BusSettings.from_env(
+                env={}, zenoh_config_file=str(self.folder / f"{user}.json5"), connect_timeout_s=5.0
+            )
             self.nodes[user] = Node(user, settings=settings, alive=False, bus_log=False).open()
         return self.nodes[user].session
 
@@ -144,7 +150,9 @@ def test_no_forged_put_or_delete_reaches_anyone(sessions):
                 assert witnesses[judges[0]].wait_for(payload), f"{user}'s own put never arrived"
         time.sleep(0.3)  # a margin for the read-only users, who have no sentinel
         for w in judges:
-            forged = sorted(p.decode() for _k, _kind, p in witnesses[w].samples if p.startswith(b"forged"))
+            forged = sorted(
+                p.decode() for _k, _kind, p in witnesses[w].samples if p.startswith(b"forged")
+            )
             assert not forged, f"{len(forged)} forged puts reached {w}, e.g. {forged[:5]}"
             deletes = sorted(k for k, kind, _p in witnesses[w].samples if "DELETE" in kind)
             assert not deletes, f"deletes by {attackers} reached {w} on {deletes[:5]}"
@@ -159,25 +167,40 @@ def test_a_subscription_hears_only_what_its_role_reads(sessions):
         if r.reads_all:
             continue
         s = sessions(user)
-        for expr in ("nad/**", "**", f"nad/{ROBOT}/*", f"nad/{ROBOT}/sim/truth", f"nad/{ROBOT}/cmd/*"):
+        for expr in (
+            "nad/**",
+            "**",
+            f"nad/{ROBOT}/*",
+            f"nad/{ROBOT}/sim/truth",
+            f"nad/{ROBOT}/cmd/*",
+        ):
             listeners[(user, expr)] = Heard()
             s.declare_subscriber(expr, listeners[(user, expr)])
     reader = Heard()
-    sessions("vision").declare_subscriber(f"nad/{ROBOT}/camera/image", reader)  # what vision may read
+    sessions("vision").declare_subscriber(
+        f"nad/{ROBOT}/camera/image", reader
+    )  # what vision may read
     witness = Heard()
     sessions("observer").declare_subscriber("nad/**", witness)
     time.sleep(0.2)  # subscriptions declared before the puts (an allowed one is heard below)
-    put_by = {f"nad/{ROBOT}/sim/truth": "sim", f"nad/{ROBOT}/cmd/wheels": "motion",
-              f"nad/{ROBOT}/camera/image": "sim"}
+    put_by = {
+        f"nad/{ROBOT}/sim/truth": "sim",
+        f"nad/{ROBOT}/cmd/wheels": "motion",
+        f"nad/{ROBOT}/camera/image": "sim",
+    }
     for key, producer in put_by.items():
         sessions(producer).put(key, f"secret {key}".encode())
     for key in ("sim/truth", "cmd/wheels", "camera/image"):
         assert witness.wait_for(f"secret nad/{ROBOT}/{key}".encode())
-    assert reader.wait_for(f"secret nad/{ROBOT}/camera/image".encode()), "an allowed subscription heard nothing"
+    assert reader.wait_for(f"secret nad/{ROBOT}/camera/image".encode()), (
+        "an allowed subscription heard nothing"
+    )
     time.sleep(0.3)
     for (user, expr), heard in listeners.items():
         r = role(user)
-        got = {k for k, _kind, _p in heard.samples if put_by[k] != user}  # not its own, heard locally
+        got = {
+            k for k, _kind, _p in heard.samples if put_by[k] != user
+        }  # not its own, heard locally
         may = {k for k in got if k.split("/", 2)[2] in r.subscribes}
         assert got == may, f"{user} subscribed {expr} and heard {got - may}"
 
@@ -186,14 +209,21 @@ def test_only_the_organization_answers_a_goal_request_and_only_askers_reach_it(s
     goal_key = f"nad/{ROBOT}/org/goal"
     asked_by: list[str] = []
     org = sessions("organization")
-    org.declare_queryable(goal_key, lambda q: (asked_by.append(q.payload.to_bytes().decode()),
-                                               q.reply(goal_key, b"organization")))
+    org.declare_queryable(
+        goal_key,
+        lambda q: (
+            asked_by.append(q.payload.to_bytes().decode()),
+            q.reply(goal_key, b"organization"),
+        ),
+    )
     for user in users():
         if user == "organization" or "organization" in role(user).hosts:  # it answers, composed too
             continue
         for expr in (goal_key, *variants(goal_key)):
             with contextlib.suppress(zenoh.ZError):
-                sessions(user).declare_queryable(expr, lambda q, u=user: q.reply(goal_key, f"hijack {u}".encode()))
+                sessions(user).declare_queryable(
+                    expr, lambda q, u=user: q.reply(goal_key, f"hijack {u}".encode())
+                )
     time.sleep(0.3)
     answers = set()
     deadline = time.monotonic() + SETTLE_S
@@ -203,9 +233,13 @@ def test_only_the_organization_answers_a_goal_request_and_only_askers_reach_it(s
                 answers.add(reply.ok.payload.to_bytes().decode())
     assert answers == {"organization"}, answers
     for user in users():
-        if not role(user).asks and user != "organization":  # its own query would be answered locally
+        if (
+            not role(user).asks and user != "organization"
+        ):  # its own query would be answered locally
             list(sessions(user).get(goal_key, payload=user.encode(), timeout=0.3))
-    assert set(asked_by) <= {u for u in users() if role(u).asks and role(u).grant != READ_ONLY}, asked_by
+    assert set(asked_by) <= {u for u in users() if role(u).asks and role(u).grant != READ_ONLY}, (
+        asked_by
+    )
 
 
 def test_no_user_declares_another_services_liveliness_token(sessions):
@@ -214,15 +248,27 @@ def test_no_user_declares_another_services_liveliness_token(sessions):
     for user in users():
         for service in services:
             if service != user and service not in role(user).hosts:  # a composed user's are its own
-                tokens.append(sessions(user).liveliness().declare_token(f"nad/alive/{ROBOT}/{service}/forged{user}"))
+                tokens.append(
+                    sessions(user)
+                    .liveliness()
+                    .declare_token(f"nad/alive/{ROBOT}/{service}/forged{user}")
+                )
         if role(user).announces:
-            tokens.append(sessions(user).liveliness().declare_token(f"nad/alive/{ROBOT}/{user}/own"))
+            tokens.append(
+                sessions(user).liveliness().declare_token(f"nad/alive/{ROBOT}/{user}/own")
+            )
     for watcher in ("observer", "run"):  # each sees its own tokens locally: the other judges them
         found: set[str] = set()
         deadline = time.monotonic() + SETTLE_S
-        while len([k for k in found if k.endswith("/own")]) < len(services) and time.monotonic() < deadline:
-            found |= {str(r.ok.key_expr) for r in sessions(watcher).liveliness().get("nad/alive/**", timeout=1.0)
-                      if r.ok is not None}
+        while (
+            len([k for k in found if k.endswith("/own")]) < len(services)
+            and time.monotonic() < deadline
+        ):
+            found |= {
+                str(r.ok.key_expr)
+                for r in sessions(watcher).liveliness().get("nad/alive/**", timeout=1.0)
+                if r.ok is not None
+            }
         assert {f"nad/alive/{ROBOT}/{s}/own" for s in services} <= found
         forged = sorted(k for k in found if "forged" in k and not k.endswith(f"forged{watcher}"))
         assert not forged, f"{watcher} sees forged tokens: {forged[:5]}"

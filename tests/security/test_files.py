@@ -33,9 +33,25 @@ def test_a_missing_client_key_is_named_before_the_bus_is_opened(tmp_path):
 
 
 def _run_secure(folder) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "nad.tools.nad", "run", "--secure", str(folder), "--scenario",
-                           "task1a", "--timeout", "5", "--no-plots"],
-                          capture_output=True, text=True, cwd=REPO, timeout=120)
+    return subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "nad.tools.nad",
+            "run",
+            "--secure",
+            str(folder),
+            "--scenario",
+            "task1a",
+            "--timeout",
+            "5",
+            "--no-plots",
+        ],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        timeout=120,
+    )
 
 
 def test_nad_run_secure_refuses_exposed_or_missing_secrets_naming_the_file(tmp_path):

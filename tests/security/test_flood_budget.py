@@ -45,10 +45,30 @@ PROX = topic("sensors/proximity")
 
 def _nad_run(out: Path, port: int) -> subprocess.Popen:
     return subprocess.Popen(
-        [sys.executable, "-m", "nad.tools.nad", "run", "--scenario", "task1a", "--out", str(out),
-         "--port", str(port), "--timeout", "120", "--wall-timeout", "240", "--no-plots",
-         "--log-level", "info"],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO)
+        [
+            sys.executable,
+            "-m",
+            "nad.tools.nad",
+            "run",
+            "--scenario",
+            "task1a",
+            "--out",
+            str(out),
+            "--port",
+            str(port),
+            "--timeout",
+            "120",
+            "--wall-timeout",
+            "240",
+            "--no-plots",
+            "--log-level",
+            "info",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=REPO,
+    )
 
 
 class _PeakRss:
@@ -85,7 +105,10 @@ class _PeakRss:
                     status = Path(f"/proc/{pid}/status").read_text()
                 except OSError:
                     continue
-                name = next((c.decode().rsplit(".", 1)[-1] for c in cmd if c.startswith(b"nad.services.")), None)
+                name = next(
+                    (c.decode().rsplit(".", 1)[-1] for c in cmd if c.startswith(b"nad.services.")),
+                    None,
+                )
                 hwm = re.search(r"VmHWM:\s+(\d+)", status)
                 if name and hwm:
                     self.peak_kb[name] = max(self.peak_kb.get(name, 0), int(hwm.group(1)))
@@ -117,7 +140,9 @@ def _log(out: Path, name: str) -> str:
 
 
 def _inbox_peak(out: Path, name: str) -> int:
-    peaks = [logged_fields(ln, INBOX_PEAK) for ln in _log(out, name).splitlines() if INBOX_PEAK in ln]
+    peaks = [
+        logged_fields(ln, INBOX_PEAK) for ln in _log(out, name).splitlines() if INBOX_PEAK in ln
+    ]
     assert peaks, f"{name} logged no {INBOX_PEAK!r}"
     return max(int(p["bytes"]) for p in peaks)
 
@@ -128,19 +153,29 @@ def _payloads() -> list[bytes]:
     random_bytes = [os.urandom(MB) for _ in range(8)]
     valid_looking = []
     for i in range(8):
-        head = json.dumps({"header": {"stamp": 10**9, "seq": i, "source": "sim"}, "values": []})[:-2]
+        head = json.dumps({"header": {"stamp": 10**9, "seq": i, "source": "sim"}, "values": []})[
+            :-2
+        ]
         body = ",".join(["1023"] * ((MB - len(head)) // 5))
         valid_looking.append((head + body + "]}").encode())
-    return [random_bytes[i % 8] for i in range(FLOOD)] + [valid_looking[i % 8] for i in range(FLOOD)]
+    return [random_bytes[i % 8] for i in range(FLOOD)] + [
+        valid_looking[i % 8] for i in range(FLOOD)
+    ]
 
 
 def _flood(port: int, payloads: list[bytes], sent: list[float], done: threading.Event) -> None:
     """Wait until those who take proximity are up, send everything (``sent`` gets the seconds it
     took), stay connected until ``done`` (a closing session may discard what it still holds)."""
-    settings = BusSettings.for_mode("client", connect=[f"tcp/127.0.0.1:{port}"], connect_timeout_s=60)
+    settings = BusSettings.for_mode(
+        "client", connect=[f"tcp/127.0.0.1:{port}"], connect_timeout_s=60
+    )
     with Node("attacker", settings=settings, alive=False, bus_log=False) as node:
-        assert not node.wait_for({"motion", "organization", "recorder"}, timeout_s=60), "never came up"
-        pub = node.session.declare_publisher(PROX.key(), congestion_control=zenoh.CongestionControl.BLOCK)
+        assert not node.wait_for({"motion", "organization", "recorder"}, timeout_s=60), (
+            "never came up"
+        )
+        pub = node.session.declare_publisher(
+            PROX.key(), congestion_control=zenoh.CongestionControl.BLOCK
+        )
         t0 = time.monotonic()
         for payload in payloads:  # an attacker that waits for the bus rather than lose a byte
             pub.put(payload)
@@ -149,7 +184,9 @@ def _flood(port: int, payloads: list[bytes], sent: list[float], done: threading.
         pub.undeclare()
 
 
-def test_a_flood_of_1mb_payloads_stays_within_every_budget_and_task_1a_is_on_time(tmp_path, nothing_beside):
+def test_a_flood_of_1mb_payloads_stays_within_every_budget_and_task_1a_is_on_time(
+    tmp_path, nothing_beside
+):
     quiet_out, flood_out = tmp_path / "quiet", tmp_path / "flood"
     run = _nad_run(quiet_out, free_port())
     quiet_rss = _PeakRss(run.pid)
@@ -172,10 +209,15 @@ def test_a_flood_of_1mb_payloads_stays_within_every_budget_and_task_1a_is_on_tim
         done.set()
     flood_kb = flood_rss.stop()
     attacker.join(timeout=60)
-    print(f"\nflood of {len(payloads)} x 1 MB sent in {sent[0] if sent else float('nan'):.1f} s; "
-          f"reached at step {quiet_step} undisturbed, {_reached_step(stdout)} flooded; resident peak "
-          "(MB, quiet -> flood): " + ", ".join(f"{n} {quiet_kb.get(n, 0) / 1e3:.0f} -> {flood_kb.get(n, 0) / 1e3:.0f}"
-                                               for n in SERVICES))
+    print(
+        f"\nflood of {len(payloads)} x 1 MB sent in {sent[0] if sent else float('nan'):.1f} s; "
+        f"reached at step {quiet_step} undisturbed, {_reached_step(stdout)} flooded; resident peak "
+        "(MB, quiet -> flood): "
+        + ", ".join(
+            f"{n} {quiet_kb.get(n, 0) / 1e3:.0f} -> {flood_kb.get(n, 0) / 1e3:.0f}"
+            for n in SERVICES
+        )
+    )
     assert run.returncode == 0, stdout[-3000:] + stderr[-3000:]
     assert sent and not attacker.is_alive(), "the flood never got through"
 
@@ -198,8 +240,11 @@ def _check_memory(flood_out: Path, quiet_kb: dict, flood_kb: dict) -> None:
         assert _inbox_peak(flood_out, name) <= INBOX_BYTES <= BUDGET, name
         grown = (flood_kb[name] - quiet_kb[name]) * 1024
         assert grown <= BUDGET, f"{name} grew by {grown / 1e6:.0f} MB"
-    queue = [logged_fields(ln, "queue peak") for ln in _log(flood_out, "recorder").splitlines()
-             if "queue peak" in ln]
+    queue = [
+        logged_fields(ln, "queue peak")
+        for ln in _log(flood_out, "recorder").splitlines()
+        if "queue peak" in ln
+    ]
     assert queue and int(queue[-1]["bytes"]) <= QUEUE_BYTES
 
 
@@ -212,7 +257,9 @@ def _check_recording(flood_out: Path, quiet_out: Path, sent: int, stdout: str) -
     assert loss.skipped.get(PROX.key(), 0) > 0
     # no valid message of the run lost to the flood (log lines go out on a dropping publisher)
     assert loss.dropped == 0
-    assert [s for s in loss.streams if s.missing and topic_for_key(s.key).delivery == "control"] == []
+    assert [
+        s for s in loss.streams if s.missing and topic_for_key(s.key).delivery == "control"
+    ] == []
     assert f"skipped {loss.skipped_total}" in stdout  # the recorder's loss line in the run summary
     grown = (flood_out / "run.mcap").stat().st_size - (quiet_out / "run.mcap").stat().st_size
     assert grown <= EVIDENCE_BYTES + 4 * 2**20

@@ -32,7 +32,9 @@ def secure(tmp_path_factory):
 
 
 def _node(name: str, config: Path, timeout_s: float = 5.0) -> Node:
-    settings = BusSettings.from_env(env={}, zenoh_config_file=str(config), connect_timeout_s=timeout_s)
+    settings = BusSettings.from_env(
+        env={}, zenoh_config_file=str(config), connect_timeout_s=timeout_s
+    )
     return Node(name, settings=settings, alive=False, bus_log=False)
 
 
@@ -122,14 +124,27 @@ def test_with_several_robots_each_motion_commands_only_its_own_robot(tmp_path):
     received: dict[str, list[float]] = {"r1": [], "r2": []}
     nodes = [_node(n, folder / f"{n}.json5") for n in ("sim", "r1-motion", "r2-motion")]
     try:
-        group.python("router", "-m", "nad.services.router", "--zenoh-config", str(folder / "router.json5"),
-                     "--log-level", "warning")
+        group.python(
+            "router",
+            "-m",
+            "nad.services.router",
+            "--zenoh-config",
+            str(folder / "router.json5"),
+            "--log-level",
+            "warning",
+        )
         wait_listening(port)
         sim, r1, r2 = (n.open() for n in nodes)
         for robot in received:
-            sim.subscribe("cmd/wheels", lambda msg, _key, robot=robot: received[robot].append(msg.left),
-                          robot=robot)
-        own = {"r1": r1.publisher("cmd/wheels", robot="r1"), "r2": r2.publisher("cmd/wheels", robot="r2")}
+            sim.subscribe(
+                "cmd/wheels",
+                lambda msg, _key, robot=robot: received[robot].append(msg.left),
+                robot=robot,
+            )
+        own = {
+            "r1": r1.publisher("cmd/wheels", robot="r1"),
+            "r2": r2.publisher("cmd/wheels", robot="r2"),
+        }
         deadline = time.monotonic() + 10
         while not all(received.values()) and time.monotonic() < deadline:
             for pub in own.values():

@@ -20,18 +20,30 @@ from tests.helpers.secure_bus import make_secure_dir
 from tests.security.test_attacks import variants
 
 
-def _secure_run(folder: Path, started: list, *extra: str) -> tuple[subprocess.CompletedProcess, Path, Path]:
+def _secure_run(
+    folder: Path, started: list, *extra: str
+) -> tuple[subprocess.CompletedProcess, Path, Path]:
     """``nad run --secure DIR EXTRA`` to its end: (the process, the secure folder, the --out folder)."""
     secure = make_secure_dir(folder / "secure", 7447)  # nad run gives the router a free port
-    run = nad_run(folder / "run", "--secure", str(secure), *extra, "--timeout", "120", "--no-plots",
-                  started=started)
+    run = nad_run(
+        folder / "run",
+        "--secure",
+        str(secure),
+        *extra,
+        "--timeout",
+        "120",
+        "--no-plots",
+        started=started,
+    )
     return run.proc, secure, run.out
 
 
 CREDENTIALS = ("--scenario", "task1a")
 COMPOSED = ("--composed",)
-JOBS = {"test_the_services_with_their_credentials_complete_task_1a": CREDENTIALS,
-        "test_a_composed_run_logs_in_as_its_one_user_and_completes_task_1a": COMPOSED}
+JOBS = {
+    "test_the_services_with_their_credentials_complete_task_1a": CREDENTIALS,
+    "test_a_composed_run_logs_in_as_its_one_user_and_completes_task_1a": COMPOSED,
+}
 
 
 def queue_ahead(runs, items) -> None:
@@ -49,7 +61,9 @@ def _secure_run_of(extra: tuple[str, ...], folder: Path, started: list):
 
 
 def test_the_services_with_their_credentials_complete_task_1a(lockstep_run):
-    r, folder, _out = lockstep_run.result(("secure", *CREDENTIALS), partial(_secure_run_of, CREDENTIALS))
+    r, folder, _out = lockstep_run.result(
+        ("secure", *CREDENTIALS), partial(_secure_run_of, CREDENTIALS)
+    )
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     assert "bus: router on tls/127.0.0.1:" in r.stderr
     assert f"--zenoh-config {folder / 'operator.json5'}" in r.stderr
@@ -58,9 +72,13 @@ def test_the_services_with_their_credentials_complete_task_1a(lockstep_run):
     assert "restarts: none" in r.stdout
 
 
-@pytest.mark.parametrize(("composition", "logs"), [("robot", {"router", "recorder", "robot", "sim"}),
-                                                    ("world", {"router", "recorder", "world"})])
-def test_a_composed_run_logs_in_as_its_one_user_and_completes_task_1a(lockstep_run, composition, logs):
+@pytest.mark.parametrize(
+    ("composition", "logs"),
+    [("robot", {"router", "recorder", "robot", "sim"}), ("world", {"router", "recorder", "world"})],
+)
+def test_a_composed_run_logs_in_as_its_one_user_and_completes_task_1a(
+    lockstep_run, composition, logs
+):
     """nad run --secure --composed: nad-robot logs in as ``robot`` (``world`` with the simulator
     in it), whose grants are the union of its members' (the access control derived from the
     dataflow), and the goal is reached."""
@@ -71,10 +89,18 @@ def test_a_composed_run_logs_in_as_its_one_user_and_completes_task_1a(lockstep_r
     assert {p.stem for p in (out / "logs").glob("*.log")} == logs
 
 
-def _attack(folder: Path, user: str, exprs: list[str], stop: threading.Event, rounds: list[int]) -> None:
+def _attack(
+    folder: Path, user: str, exprs: list[str], stop: threading.Event, rounds: list[int]
+) -> None:
     """As ``user``, put and delete on every key of ``exprs`` at 100 Hz until ``stop``; ``rounds`` counts."""
-    node = Node(user, alive=False, bus_log=False, settings=BusSettings.from_env(
-        env={}, zenoh_config_file=str(folder / f"{user}.json5"), connect_timeout_s=10))
+    node = Node(
+        user,
+        alive=False,
+        bus_log=False,
+        settings=BusSettings.from_env(
+            env={}, zenoh_config_file=str(folder / f"{user}.json5"), connect_timeout_s=10
+        ),
+    )
     node.open()
     try:
         wheels = b'{"header":{"stamp":0,"seq":0,"source":"x"},"left":0.5,"right":-0.5}'
@@ -96,16 +122,38 @@ def test_task_1a_is_reached_while_the_operator_and_vision_logins_attack_every_pa
     folder = make_secure_dir(tmp_path / "secure", port)
     out = tmp_path / "run"
     run = subprocess.Popen(
-        [sys.executable, "-m", "nad.tools.nad", "run", "--secure", str(folder), "--scenario", "task1a",
-         "--out", str(out), "--timeout", "150", "--no-plots", "--port", str(port)],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO)
+        [
+            sys.executable,
+            "-m",
+            "nad.tools.nad",
+            "run",
+            "--secure",
+            str(folder),
+            "--scenario",
+            "task1a",
+            "--out",
+            str(out),
+            "--timeout",
+            "150",
+            "--no-plots",
+            "--port",
+            str(port),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=REPO,
+    )
     stop = threading.Event()
     rounds = [0]
     exprs = [e for t in TOPICS if not t.query for e in (t.key(), *variants(t.key()))]
 
     try:
         wait_listening(port, 30)
-        attackers = [threading.Thread(target=_attack, args=(folder, u, exprs, stop, rounds), daemon=True) for u in ("operator", "vision")]
+        attackers = [
+            threading.Thread(target=_attack, args=(folder, u, exprs, stop, rounds), daemon=True)
+            for u in ("operator", "vision")
+        ]
         for a in attackers:
             a.start()
         stdout, stderr = run.communicate(timeout=300)

@@ -26,8 +26,9 @@ EVIL = "evil.example"
 
 
 def test_host_names_and_the_rules():
-    assert [host_name(h) for h in ("127.0.0.1:80", "[::1]:8080", "LocalHost.", "evil.example:1")] == [
-        "127.0.0.1", "::1", "localhost", "evil.example"]
+    assert [
+        host_name(h) for h in ("127.0.0.1:80", "[::1]:8080", "LocalHost.", "evil.example:1")
+    ] == ["127.0.0.1", "::1", "localhost", "evil.example"]
     a = WebAccess.for_server("127.0.0.1")
     ok = {"host": "localhost:9"}
     assert a.refusal(ok) is None and a.refusal({"host": "[::1]:9"}) is None
@@ -41,7 +42,10 @@ def test_host_names_and_the_rules():
     assert b.refusal({"host": "robot.lan:9"}, "token=" + TOKEN) is None
     assert b.refusal({"host": "robot.lan", "authorization": "Bearer " + TOKEN}) is None
     assert b.refusal({"host": "robot.lan"}, "token=" + TOKEN[:-1] + "x") == (401, "wrong token")
-    assert b.refusal({"host": "robot.lan", "origin": "https://app.foxglove.dev"}, "token=" + TOKEN) is None
+    assert (
+        b.refusal({"host": "robot.lan", "origin": "https://app.foxglove.dev"}, "token=" + TOKEN)
+        is None
+    )
     assert b.refusal({"host": "evil.example"}, "token=" + TOKEN)[0] == 403
     with pytest.raises(WebAccessError, match="needs a token"):
         WebAccess.for_server("0.0.0.0")
@@ -53,16 +57,20 @@ def test_host_names_and_the_rules():
 
 # ---- nad foxglove's server ----------------------------------------------------------------------
 
+
 @pytest.fixture
 def foxglove_server():
     servers = []
 
     def start(access: WebAccess | None = None):
-        access = access or WebAccess.for_server("127.0.0.1", allow_origins=["https://app.foxglove.dev"])
+        access = access or WebAccess.for_server(
+            "127.0.0.1", allow_origins=["https://app.foxglove.dev"]
+        )
         s = FoxgloveWsServer("test", "127.0.0.1", 0, access)
         s.start()
         servers.append(s)
         return s
+
     yield start
     for s in servers:
         s.stop()
@@ -75,8 +83,14 @@ def _via_loopback(url: str) -> dict:
 
 
 async def _hello(url: str, subprotocols, headers=None, origin=None) -> tuple[str, dict]:
-    async with websockets.connect(url, subprotocols=subprotocols, additional_headers=headers,
-                                  origin=origin, open_timeout=5, **_via_loopback(url)) as ws:
+    async with websockets.connect(
+        url,
+        subprotocols=subprotocols,
+        additional_headers=headers,
+        origin=origin,
+        open_timeout=5,
+        **_via_loopback(url),
+    ) as ws:
         return ws.subprotocol, json.loads(await asyncio.wait_for(ws.recv(), 5))
 
 
@@ -89,16 +103,25 @@ def _status(coro) -> int:
 def test_foxglove_takes_both_subprotocols_and_refuses_a_rebound_host(foxglove_server):
     s = foxglove_server()
     url = f"ws://127.0.0.1:{s.port}/"
-    for offered in (["foxglove.websocket.v1"], ["foxglove.sdk.v1"], ["foxglove.sdk.v1", "foxglove.websocket.v1"]):
+    for offered in (
+        ["foxglove.websocket.v1"],
+        ["foxglove.sdk.v1"],
+        ["foxglove.sdk.v1", "foxglove.websocket.v1"],
+    ):
         chosen, hello = asyncio.run(_hello(url, offered))
         assert chosen in offered and hello["op"] == "serverInfo"
     assert _status(_hello(url, ["chat"])) == 400
     rebound = f"{EVIL}:{s.port}"  # DNS rebinding: the page's name, with the server's address
-    assert _status(_hello(f"ws://{rebound}/", ["foxglove.sdk.v1"], origin=f"http://{rebound}")) == 403
+    assert (
+        _status(_hello(f"ws://{rebound}/", ["foxglove.sdk.v1"], origin=f"http://{rebound}")) == 403
+    )
     assert _status(_hello(f"ws://{rebound}/", ["foxglove.sdk.v1"])) == 403
     assert _status(_hello(url, ["foxglove.sdk.v1"], origin="http://evil.example")) == 403
     assert _status(_hello(url, ["foxglove.sdk.v1"], origin="null")) == 403
-    assert asyncio.run(_hello(url, ["foxglove.sdk.v1"], origin="https://app.foxglove.dev"))[1]["op"] == "serverInfo"
+    assert (
+        asyncio.run(_hello(url, ["foxglove.sdk.v1"], origin="https://app.foxglove.dev"))[1]["op"]
+        == "serverInfo"
+    )
     assert s.refused == 4  # ("chat" fails the subprotocol negotiation, not the access check)
 
 
@@ -118,7 +141,9 @@ def test_a_subscriber_gets_every_message_from_the_channels_first(foxglove_server
     spec = advert("json", "", "", b"")
 
     async def session(n_before: int, publish_while: int) -> dict[str, list[bytes]]:
-        async with websockets.connect(f"ws://127.0.0.1:{s.port}/", subprotocols=["foxglove.sdk.v1"]) as ws:
+        async with websockets.connect(
+            f"ws://127.0.0.1:{s.port}/", subprotocols=["foxglove.sdk.v1"]
+        ) as ws:
             got: dict[str, list[bytes]] = {}
             by_sub: dict[int, str] = {}
             for i in range(publish_while):
@@ -130,8 +155,14 @@ def test_a_subscriber_gets_every_message_from_the_channels_first(foxglove_server
                     for ch in msg.get("channels", []):
                         by_sub[ch["id"]] = ch["topic"]
                         got.setdefault(ch["topic"], [])
-                        await ws.send(json.dumps({"op": "subscribe", "subscriptions": [
-                            {"id": ch["id"], "channelId": ch["id"]}]}))
+                        await ws.send(
+                            json.dumps(
+                                {
+                                    "op": "subscribe",
+                                    "subscriptions": [{"id": ch["id"], "channelId": ch["id"]}],
+                                }
+                            )
+                        )
                 else:
                     sub, _ = struct.unpack_from("<IQ", frame, 1)
                     got[by_sub[sub]].append(bytes(frame[13:]))
@@ -148,18 +179,21 @@ def test_a_subscriber_gets_every_message_from_the_channels_first(foxglove_server
 
 # ---- the console ---------------------------------------------------------------------------------
 
+
 @pytest.fixture
 def console():
     servers = []
 
     def start(access: WebAccess | None = None) -> int:
         _, d = load_description(DEFAULT_NETWORK)
-        server = ConsoleServer(ConsoleCore(d), {"network": d}, lambda req: {"accepted": True},
-                               access or WebAccess())
+        server = ConsoleServer(
+            ConsoleCore(d), {"network": d}, lambda req: {"accepted": True}, access or WebAccess()
+        )
         port = free_port()
         server.start(bind("127.0.0.1", port))
         servers.append(server)
         return port
+
     yield start
     for s in servers:
         s.stop()
@@ -167,15 +201,18 @@ def console():
 
 def _http(url: str, headers: dict | None = None) -> int:
     try:
-        with urllib.request.urlopen(urllib.request.Request(url, headers=headers or {}), timeout=5) as r:
+        with urllib.request.urlopen(
+            urllib.request.Request(url, headers=headers or {}), timeout=5
+        ) as r:
             return r.status
     except urllib.error.HTTPError as err:
         return err.code
 
 
 async def _console_hello(url: str, headers=None, origin=None) -> dict:
-    async with websockets.connect(url, additional_headers=headers, origin=origin, open_timeout=5,
-                                  **_via_loopback(url)) as ws:
+    async with websockets.connect(
+        url, additional_headers=headers, origin=origin, open_timeout=5, **_via_loopback(url)
+    ) as ws:
         return json.loads(await asyncio.wait_for(ws.recv(), 5))
 
 
@@ -200,8 +237,9 @@ def test_the_console_beyond_loopback_wants_the_token(console):
     assert _http(f"http://{base}/static/console.js") == 200  # the package's own files
     assert _http(f"http://{base}/static/console.js", {"Host": f"{EVIL}:{port}"}) == 403
     assert _status(_console_hello(f"ws://{base}/ws")) == 403  # closed before accepting
-    hello = asyncio.run(_console_hello(f"ws://robot.lan:{port}/ws?token={TOKEN}",
-                                       origin=f"http://robot.lan:{port}"))
+    hello = asyncio.run(
+        _console_hello(f"ws://robot.lan:{port}/ws?token={TOKEN}", origin=f"http://robot.lan:{port}")
+    )
     assert hello["type"] == "hello"
 
 
@@ -215,13 +253,16 @@ def test_a_client_that_stops_reading_is_bounded_in_bytes(foxglove_server):
     s.publish("nad/khepera/camera/image", spec, b"x", 0)
 
     async def stalled() -> tuple[int, int]:
-        async with websockets.connect(f"ws://127.0.0.1:{s.port}/", subprotocols=["foxglove.sdk.v1"],
-                                      max_size=None) as ws:
+        async with websockets.connect(
+            f"ws://127.0.0.1:{s.port}/", subprotocols=["foxglove.sdk.v1"], max_size=None
+        ) as ws:
             while True:
                 msg = json.loads(await asyncio.wait_for(ws.recv(), 5))
                 if msg["op"] == "advertise":
                     break
-            await ws.send(json.dumps({"op": "subscribe", "subscriptions": [{"id": 1, "channelId": 1}]}))
+            await ws.send(
+                json.dumps({"op": "subscribe", "subscriptions": [{"id": 1, "channelId": 1}]})
+            )
             await asyncio.sleep(0.2)
             # from here on nothing is read: the library holds 16 frames, then TCP pushes back
             for i in range(200):
@@ -232,5 +273,6 @@ def test_a_client_that_stops_reading_is_bounded_in_bytes(foxglove_server):
                 if client.dropped + client.out.qsize() >= 150:
                     break
             return client.queued_bytes, client.dropped
+
     queued, dropped = asyncio.run(stalled())
     assert queued <= CLIENT_BYTES and dropped >= 100, (queued, dropped)

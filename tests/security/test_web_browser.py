@@ -41,9 +41,15 @@ def chromium_mapping_evil_to_loopback():
     from playwright.sync_api import sync_playwright
 
     with sync_playwright() as p:
-        b = p.chromium.launch(executable_path=str(CHROMIUM), args=[
-            "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
-            "--host-resolver-rules=MAP evil.example 127.0.0.1"])
+        b = p.chromium.launch(
+            executable_path=str(CHROMIUM),
+            args=[
+                "--no-sandbox",
+                "--disable-gpu",
+                "--disable-dev-shm-usage",
+                "--host-resolver-rules=MAP evil.example 127.0.0.1",
+            ],
+        )
         try:
             yield b
         finally:
@@ -95,8 +101,12 @@ def console_on(port: int) -> ConsoleServer:
 
 
 def foxglove_on(port: int, app_origin: str) -> FoxgloveWsServer:
-    fox = FoxgloveWsServer("test", "127.0.0.1", port, WebAccess.for_server(
-        "127.0.0.1", allow_origins=[*DEFAULT_ORIGINS, app_origin]))
+    fox = FoxgloveWsServer(
+        "test",
+        "127.0.0.1",
+        port,
+        WebAccess.for_server("127.0.0.1", allow_origins=[*DEFAULT_ORIGINS, app_origin]),
+    )
     fox.start()
     return fox
 
@@ -112,9 +122,16 @@ def test_a_rebound_page_reaches_neither_server_and_their_own_pages_do(tmp_path):
             # the rebound page's own origin (Host and Origin both evil.example:PORT), and loopback
             assert evil.evaluate(TRY_JS, [f"ws://evil.example:{cport}/ws", None]) == "refused"
             assert evil.evaluate(TRY_JS, [f"ws://127.0.0.1:{cport}/ws", None]) == "refused"
-            for url in (f"ws://evil.example:{fport}/", f"ws://127.0.0.1:{fport}/", f"ws://localhost:{fport}/"):
+            for url in (
+                f"ws://evil.example:{fport}/",
+                f"ws://127.0.0.1:{fport}/",
+                f"ws://localhost:{fport}/",
+            ):
                 assert evil_fox.evaluate(TRY_JS, [url, ["foxglove.sdk.v1"]]) == "refused", url
-            assert (console.refused, fox.refused) == (2, 3)  # refused by the servers, not the browser
+            assert (console.refused, fox.refused) == (
+                2,
+                3,
+            )  # refused by the servers, not the browser
             # the page itself, reloaded from the console under the attacker's name: refused
             response = b.new_page().goto(f"http://evil.example:{cport}/")
             assert response.status == 403 and "Host" in response.text()
@@ -136,7 +153,10 @@ def test_a_rebound_page_reaches_neither_server_and_their_own_pages_do(tmp_path):
             html.write_text("<html><body>local</body></html>")
             local = b.new_page()
             local.goto(html.as_uri())
-            assert local.evaluate(TRY_JS, [f"ws://127.0.0.1:{fport}/", ["foxglove.sdk.v1"]]) == "refused"
+            assert (
+                local.evaluate(TRY_JS, [f"ws://127.0.0.1:{fport}/", ["foxglove.sdk.v1"]])
+                == "refused"
+            )
             assert fox.refused == 4
         finally:
             console.stop()

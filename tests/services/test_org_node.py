@@ -28,19 +28,37 @@ def test_goal_requests_over_the_bus(bus, procs):
         node.subscribe("org/behaviors", lambda m, _k: behaviors.append(m))
         assert not node.wait_for(["organization"], 20)  # announced once it is wired
 
-        r = subprocess.run([sys.executable, "-m", "nad.tools.nad", "goal", "fly"], capture_output=True, text=True,
-                           cwd=REPO, timeout=30)
+        r = subprocess.run(
+            [sys.executable, "-m", "nad.tools.nad", "goal", "fly"],
+            capture_output=True,
+            text=True,
+            cwd=REPO,
+            timeout=30,
+        )
         assert r.returncode == 1
-        assert r.stdout.startswith("rejected: unknown goal 'fly'; valid goals:") and "deliver(" in r.stdout
+        assert (
+            r.stdout.startswith("rejected: unknown goal 'fly'; valid goals:")
+            and "deliver(" in r.stdout
+        )
 
-        reply = node.request("org/goal", GoalRequest(action="set", goal="deliver",
-                                                     params={"object": "green", "ground": "nowhere"}))
+        reply = node.request(
+            "org/goal",
+            GoalRequest(
+                action="set", goal="deliver", params={"object": "green", "ground": "nowhere"}
+            ),
+        )
         assert not reply.accepted and "lightblue" in reply.message
 
-        reply = node.request("org/goal", GoalRequest(action="set", goal="deliver",
-                                                     params={"object": "green", "ground": "lightblue"}))
+        reply = node.request(
+            "org/goal",
+            GoalRequest(
+                action="set", goal="deliver", params={"object": "green", "ground": "lightblue"}
+            ),
+        )
         assert reply.accepted and set(reply.sources) == {87, 92, 104}
-        assert _until(node, lambda: any(s.state == "active" and s.goal == "deliver" for s in statuses))
+        assert _until(
+            node, lambda: any(s.state == "active" and s.goal == "deliver" for s in statuses)
+        )
         # With no robot attached the colours are still determined: the default neuron's context.
         assert _until(node, lambda: any(b.target_color == "green" for b in behaviors))
 

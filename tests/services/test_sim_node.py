@@ -16,8 +16,18 @@ def test_lockstep_without_commands_reports_and_goes_on(bus, procs):
     with Node("watch") as node:
         node.subscribe("clock", lambda m, _k: ticks.append(m.tick))
         node.sync()  # the router knows the subscription before the simulator's first tick
-        p = procs.python("sim", "-m", "nad.services.sim", "--scenario", "task1a", "--lockstep",
-                         "--lockstep-timeout", "0.3", "--duration", "0.225")
+        p = procs.python(
+            "sim",
+            "-m",
+            "nad.services.sim",
+            "--scenario",
+            "task1a",
+            "--lockstep",
+            "--lockstep-timeout",
+            "0.3",
+            "--duration",
+            "0.225",
+        )
         deadline = time.monotonic() + 20
         while p.poll() is None and time.monotonic() < deadline:
             node.poll(0.05)
@@ -51,6 +61,7 @@ class _Recorder:
         class Pub:
             def publish(self, msg, stamp=None):
                 box.append(msg)
+
         return Pub()
 
     def subscribe(self, suffix, handler):
@@ -64,7 +75,7 @@ def test_truth_carries_the_contacts_of_the_world():
     from tests.sim.sim_testkit import make_world, run
 
     world = make_world(robot={"x": 0.8, "y": 0.5})
-    run(world, Commands(0.2, 0.2), 3.0)   # drive into the wall at x = 1.0
+    run(world, Commands(0.2, 0.2), 3.0)  # drive into the wall at x = 1.0
     assert world.contacts() >= 1
     fake = _Recorder()
     # the simulator's own options and defaults, as its CLI gives them

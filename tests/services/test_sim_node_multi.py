@@ -23,6 +23,7 @@ class _Bus:
         class Pub:
             def publish(self, msg, stamp=None):
                 box.append(msg)
+
         return Pub()
 
     def subscribe(self, suffix, handler, robot=None):
@@ -31,7 +32,9 @@ class _Bus:
 
 def _sim(*argv: str) -> tuple[SimNode, _Bus]:
     bus = _Bus()
-    return SimNode(bus, World.from_scenario("duo"), SimSettings.from_argv(["--scenario", "duo", *argv])), bus
+    return SimNode(
+        bus, World.from_scenario("duo"), SimSettings.from_argv(["--scenario", "duo", *argv])
+    ), bus
 
 
 def test_each_robot_publishes_on_its_own_keys_and_obeys_its_own_commands():
@@ -50,8 +53,14 @@ def test_until_goal_waits_for_every_robots_goal():
     sim, bus = _sim("--until-goal")
 
     def status(state):
-        return GoalStatus(header=Header(stamp=0, seq=0, source="organization"), goal="deliver", params={},
-                          state=state, step=sim.tick)
+        return GoalStatus(
+            header=Header(stamp=0, seq=0, source="organization"),
+            goal="deliver",
+            params={},
+            state=state,
+            step=sim.tick,
+        )
+
     sim.tick = 50
     bus.handlers[("r1", "org/goal/status")](status("reached"), "k")
     assert sim.end_tick is None  # r2 still works
@@ -62,6 +71,7 @@ def test_until_goal_waits_for_every_robots_goal():
 
 def test_lockstep_waits_for_every_robots_commands_under_their_own_names():
     sim, bus = _sim("--lockstep")
-    assert set(sim.commands_in.gate.inputs) == {f"{r}/cmd/{c}" for r in ("r1", "r2")
-                                                for c in ("wheels", "arm", "gripper")}
+    assert set(sim.commands_in.gate.inputs) == {
+        f"{r}/cmd/{c}" for r in ("r1", "r2") for c in ("wheels", "arm", "gripper")
+    }
     assert ("r2", "cmd/gripper") in bus.handlers

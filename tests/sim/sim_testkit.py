@@ -13,10 +13,18 @@ from nad.sim.world import Commands, World
 QUIET_IR = {"noise": 0.0, "background_noise": 0.0, "background": [30, 30]}
 
 
-def make_world(robot=None, bricks=(), obstacles=(), patches=(), ir=None, camera=None, seed=0, **extra) -> World:
-    data = {"seed": seed, "robot": {"x": 0.5, "y": 0.5, "theta": 0.0, **(robot or {})},
-            "bricks": list(bricks), "obstacles": list(obstacles), "patches": list(patches),
-            "ir": {**QUIET_IR, **(ir or {})}, **extra}
+def make_world(
+    robot=None, bricks=(), obstacles=(), patches=(), ir=None, camera=None, seed=0, **extra
+) -> World:
+    data = {
+        "seed": seed,
+        "robot": {"x": 0.5, "y": 0.5, "theta": 0.0, **(robot or {})},
+        "bricks": list(bricks),
+        "obstacles": list(obstacles),
+        "patches": list(patches),
+        "ir": {**QUIET_IR, **(ir or {})},
+        **extra,
+    }
     if camera is not None:
         data["camera"] = camera
     return World(parse_scenario(data, "test.toml"))

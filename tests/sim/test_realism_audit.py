@@ -56,15 +56,15 @@ def test_every_field_is_set_with_the_figure_it_comes_from(profile):
 def test_vignetting_darkens_the_corners_by_its_share():
     image = np.full((61, 81, 3), 200, np.uint8)
     out = CameraEffects(CameraRealism(vignetting=0.25), seed=0).apply(image)
-    assert tuple(out[30, 40]) == (200, 200, 200)   # the centre keeps its light
-    assert tuple(out[0, 0]) == (150, 150, 150)     # a corner loses a quarter
-    assert out[30, 0, 0] > out[0, 0, 0]            # falling off with the radius
+    assert tuple(out[30, 40]) == (200, 200, 200)  # the centre keeps its light
+    assert tuple(out[0, 0]) == (150, 150, 150)  # a corner loses a quarter
+    assert out[30, 0, 0] > out[0, 0, 0]  # falling off with the radius
 
 
 def test_row_noise_shifts_whole_rows():
     image = np.full((40, 30, 3), 100, np.uint8)
     out = CameraEffects(CameraRealism(row_noise=4.0), seed=3).apply(image).astype(float)
-    assert np.all(out.std(axis=(1, 2)) == 0)       # one offset per row
+    assert np.all(out.std(axis=(1, 2)) == 0)  # one offset per row
     assert 2.0 < out.mean(axis=(1, 2)).std() < 6.0  # ~4 levels between rows
 
 
@@ -83,8 +83,8 @@ def test_auto_exposure_drifts_slowly_seeded_and_around_the_drawn_exposure():
     a = gains(7)
     assert a == gains(7) and a != gains(8)
     log = np.log(np.array(a) / 1.1)
-    assert 0.02 < log.std() < 0.09                  # wanders by ~5 %
-    assert abs(log.mean()) < 0.05                   # around the drawn exposure
+    assert 0.02 < log.std() < 0.09  # wanders by ~5 %
+    assert abs(log.mean()) < 0.05  # around the drawn exposure
     # slowly: from frame to frame it keeps exp(-dt / tau) = 0.97 of its deviation, over
     # tau (33 frames) about exp(-1)
     x = log - log.mean()
@@ -93,14 +93,21 @@ def test_auto_exposure_drifts_slowly_seeded_and_around_the_drawn_exposure():
 
 
 def test_the_tinted_second_light_colours_the_floor_under_it():
-    spec = LightingRealism(tint_strength=0.3, tint_blue=0.6, tint_green=0.9, tint_red=1.3,
-                           tint_x=0.25, tint_y=0.5, tint_radius=0.2)
+    spec = LightingRealism(
+        tint_strength=0.3,
+        tint_blue=0.6,
+        tint_green=0.9,
+        tint_red=1.3,
+        tint_x=0.25,
+        tint_y=0.5,
+        tint_radius=0.2,
+    )
     light = Lighting(spec, 0, 1.0, 1.0, (120, 160), (138.6, 138.6, 79.5, 59.5))
     under, far = light.light(np.array([[0.25, 0.5], [1.0, 0.5]]))
     assert under == pytest.approx([1 + 0.3 * 0.6, 1 + 0.3 * 0.9, 1 + 0.3 * 1.3])  # B, G, R
-    g = math.exp(-0.75 ** 2 / (2 * 0.2 ** 2))
+    g = math.exp(-(0.75**2) / (2 * 0.2**2))
     assert far == pytest.approx([1 + 0.3 * 0.6 * g, 1 + 0.3 * 0.9 * g, 1 + 0.3 * 1.3 * g])
-    assert under[2] > under[0]                      # a tungsten lamp: redder than blue
+    assert under[2] > under[0]  # a tungsten lamp: redder than blue
 
 
 def test_shading_turn_lights_the_faces_from_another_side_and_zero_is_todays():
@@ -116,7 +123,7 @@ def test_shading_turn_lights_the_faces_from_another_side_and_zero_is_todays():
     assert changed.sum() > 50  # the faces of the brick in view change brightness ...
     hsv_a = cv2.cvtColor(today, cv2.COLOR_BGR2HSV)[changed].astype(int)
     hsv_b = cv2.cvtColor(flipped, cv2.COLOR_BGR2HSV)[changed].astype(int)
-    coloured = hsv_a[:, 1] > 100                            # (a brick's, not the grey walls')
+    coloured = hsv_a[:, 1] > 100  # (a brick's, not the grey walls')
     assert coloured.sum() > 50
     assert np.abs(hsv_a[coloured, 0] - hsv_b[coloured, 0]).max() <= 2  # ... not their hue
 

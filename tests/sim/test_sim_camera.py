@@ -29,7 +29,9 @@ def test_image_and_model_follow_the_camera_defaults():
     image, model = w.camera()
     assert image.shape == (120, 160, 3) and image.dtype == np.uint8
     assert model.height == 0.060 and model.tilt == 0.61 and model.forward == 0.020
-    assert model.hfov == pytest.approx(math.radians(60)) and model.vfov == pytest.approx(math.radians(45))
+    assert model.hfov == pytest.approx(math.radians(60)) and model.vfov == pytest.approx(
+        math.radians(45)
+    )
     assert model.fx == pytest.approx(80 / math.tan(math.radians(30)))
     assert model.fy == pytest.approx(60 / math.tan(math.radians(22.5)))
     assert (model.cx, model.cy) == (79.5, 59.5)
@@ -90,7 +92,9 @@ def test_a_brick_in_front_of_an_obstacle_is_drawn_over_it():
     b = brick(x=0.42, y=0.5)
     box = {"shape": "box", "x": 0.50, "y": 0.5, "length": 0.03, "width": 0.1, "height": 0.05}
     alone = color_mask(make_world(robot={"x": 0.3}, bricks=[b]).camera()[0], HUE["green"])
-    front = color_mask(make_world(robot={"x": 0.3}, bricks=[b], obstacles=[box]).camera()[0], HUE["green"])
+    front = color_mask(
+        make_world(robot={"x": 0.3}, bricks=[b], obstacles=[box]).camera()[0], HUE["green"]
+    )
     assert front.sum() == alone.sum() > 50
 
 
@@ -121,27 +125,43 @@ def test_the_view_changes_as_the_robot_turns_and_frames_are_cached_per_tick():
     w = make_world(robot={"x": 0.3}, bricks=[brick(x=0.45, y=0.5)])
     before = w.camera()[0]
     assert np.array_equal(before, w.camera()[0])
-    run(w, Commands(-0.05, 0.05), 0.15)   # turning left moves the brick to the right
+    run(w, Commands(-0.05, 0.05), 0.15)  # turning left moves the brick to the right
     after = color_mask(w.camera()[0], HUE["green"])
     assert np.nonzero(after)[1].mean() > np.nonzero(color_mask(before, HUE["green"]))[1].mean() + 20
 
 
-@pytest.mark.parametrize("tilt", [0.61, 0.45])   # default tilt, shipped task scenarios
+@pytest.mark.parametrize("tilt", [0.61, 0.45])  # default tilt, shipped task scenarios
 def test_a_raised_carried_brick_is_out_of_view_a_lowered_one_is_seen(tilt):
     cam = {"tilt": tilt}
-    up = make_world(robot={"arm": 0.0, "holding": "g"}, bricks=[brick("g", "green", x=0.2, y=0.2)], camera=cam)
+    up = make_world(
+        robot={"arm": 0.0, "holding": "g"}, bricks=[brick("g", "green", x=0.2, y=0.2)], camera=cam
+    )
     assert color_mask(up.camera()[0], HUE["green"]).sum() == 0
-    down = make_world(robot={"arm": 1.0, "holding": "g"}, bricks=[brick("g", "green", x=0.2, y=0.2)], camera=cam)
+    down = make_world(
+        robot={"arm": 1.0, "holding": "g"}, bricks=[brick("g", "green", x=0.2, y=0.2)], camera=cam
+    )
     mask = color_mask(down.camera()[0], HUE["green"])
-    assert mask.sum() > 100 and mask[-1].any()   # at the grasp point it touches the bottom row
+    assert mask.sum() > 100 and mask[-1].any()  # at the grasp point it touches the bottom row
 
 
 def test_a_non_convex_patch_keeps_its_notch():
     # a "C" opening toward the robot: every image row through it crosses its outline 4 times
-    c_shape = [[0.55, 0.40], [0.75, 0.40], [0.75, 0.60], [0.55, 0.60], [0.55, 0.55], [0.70, 0.55],
-               [0.70, 0.45], [0.55, 0.45]]
+    c_shape = [
+        [0.55, 0.40],
+        [0.75, 0.40],
+        [0.75, 0.60],
+        [0.55, 0.60],
+        [0.55, 0.55],
+        [0.70, 0.55],
+        [0.70, 0.45],
+        [0.55, 0.45],
+    ]
     robot = (0.4, 0.5, 0.0)
-    w = make_world(robot={"x": 0.4}, patches=[{"color": "lightyellow", "polygon": c_shape}], camera={"tilt": 0.45})
+    w = make_world(
+        robot={"x": 0.4},
+        patches=[{"color": "lightyellow", "polygon": c_shape}],
+        camera={"tilt": 0.45},
+    )
     image, model = w.camera()
     hsv = cv2.cvtColor(image, cv2.COLOR_BGR2HSV)
 
@@ -149,5 +169,5 @@ def test_a_non_convex_patch_keeps_its_notch():
         u, v = project(model, robot, (x, y, 0.0))
         return int(hsv[round(v), round(u), 1])
 
-    assert sat_at(0.60, 0.42) > 80 and sat_at(0.72, 0.50) > 80   # on the patch
-    assert sat_at(0.60, 0.50) < 30                                 # in the notch: floor
+    assert sat_at(0.60, 0.42) > 80 and sat_at(0.72, 0.50) > 80  # on the patch
+    assert sat_at(0.60, 0.50) < 30  # in the notch: floor

@@ -28,7 +28,9 @@ class StubNode:
 
 def _sim(*argv: str) -> tuple[SimNode, StubNode]:
     node = StubNode()
-    return SimNode(node, World.from_scenario("task1a"), SimSettings.from_argv(["--scenario", "task1a", *argv])), node
+    return SimNode(
+        node, World.from_scenario("task1a"), SimSettings.from_argv(["--scenario", "task1a", *argv])
+    ), node
 
 
 def _wheels(left: float, right: float) -> WheelCommand:
@@ -37,7 +39,9 @@ def _wheels(left: float, right: float) -> WheelCommand:
 
 def test_wheels_stop_once_commands_are_older_than_the_deadman(monkeypatch):
     now = [1000.0]  # the node's monotonic clock, moved by the test: no wall-clock window
-    monkeypatch.setattr(sim_node, "time", SimpleNamespace(monotonic=lambda: now[0], perf_counter=time.perf_counter))
+    monkeypatch.setattr(
+        sim_node, "time", SimpleNamespace(monotonic=lambda: now[0], perf_counter=time.perf_counter)
+    )
     sim, node = _sim("--deadman", "0.05")
     node.handlers["cmd/wheels"](_wheels(0.05, 0.04), "k")
     now[0] += 0.04
@@ -55,8 +59,13 @@ def test_until_goal_ends_after_the_goal_settles_unless_a_new_goal_comes():
     sim, node = _sim("--until-goal")
 
     def status(state: str) -> GoalStatus:
-        return GoalStatus(header=Header(stamp=0, seq=0, source="organization"), goal="deliver",
-                          params={}, state=state, step=sim.tick)
+        return GoalStatus(
+            header=Header(stamp=0, seq=0, source="organization"),
+            goal="deliver",
+            params={},
+            state=state,
+            step=sim.tick,
+        )
 
     sim.tick = 100
     node.handlers["org/goal/status"](status("reached"), "k")

@@ -6,8 +6,13 @@ import numpy as np
 
 from nad.sim.world import Commands, World
 
-SCRIPT = [(Commands(0.06, 0.08, arm=0.0), 40), (Commands(-0.05, 0.05), 20), (Commands(0.1, 0.1, arm=1.0), 40),
-          (Commands(0.0, 0.0, gripper="close"), 20), (Commands(0.05, -0.02, arm=0.0), 40)]
+SCRIPT = [
+    (Commands(0.06, 0.08, arm=0.0), 40),
+    (Commands(-0.05, 0.05), 20),
+    (Commands(0.1, 0.1, arm=1.0), 40),
+    (Commands(0.0, 0.0, gripper="close"), 20),
+    (Commands(0.05, -0.02, arm=0.0), 40),
+]
 
 
 def _run(name: str):
@@ -17,8 +22,17 @@ def _run(name: str):
         for _ in range(ticks):
             w.step(command, 0.045)
             pose, bricks, grasped = w.truth()
-            log.append((pose, tuple(bricks), grasped, tuple(w.proximity()[0]), w.gripper(), w.odometry(),
-                        w.encoder_pulses()))
+            log.append(
+                (
+                    pose,
+                    tuple(bricks),
+                    grasped,
+                    tuple(w.proximity()[0]),
+                    w.gripper(),
+                    w.odometry(),
+                    w.encoder_pulses(),
+                )
+            )
     return log, w.camera()[0]
 
 

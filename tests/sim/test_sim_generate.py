@@ -26,9 +26,15 @@ def _write(tmp_path, text: str):
 
 
 # ---- scenario format: [task], patch bounds, held bricks -------------------------------------
-@pytest.mark.parametrize("name, goal, target, ground", [
-    ("task1a", "deliver", "green", "lightblue"), ("task1b", "deliver", "green", "lightblue"),
-    ("task2a", "push", "blue", "lightyellow"), ("task2b", "deliver", "blue", "lightyellow")])
+@pytest.mark.parametrize(
+    "name, goal, target, ground",
+    [
+        ("task1a", "deliver", "green", "lightblue"),
+        ("task1b", "deliver", "green", "lightblue"),
+        ("task2a", "push", "blue", "lightyellow"),
+        ("task2b", "deliver", "blue", "lightyellow"),
+    ],
+)
 def test_shipped_tasks_name_their_goal(name, goal, target, ground):
     task = load_scenario(name).task
     assert task == TaskSpec(goal=goal, params={"object": target, "ground": ground})
@@ -40,14 +46,17 @@ def test_task_is_empty_when_absent_and_may_hold_params_only(tmp_path):
     assert s.task.goal is None and s.task.params == {"object": "red"}
 
 
-@pytest.mark.parametrize("text, words", [
-    ("task = 3\n", ["[task]", "must be a table"]),
-    ("[task]\nwhat = 1\n", ["[task]", "'what'", "unknown field", "allowed: goal, params"]),
-    ("[task]\ngoal = 3\n", ["[task]", "'goal'", "non-empty string"]),
-    ('[task]\ngoal = ""\n', ["[task]", "'goal'", "non-empty string"]),
-    ("[task]\nparams = 3\n", ["[task]", "'params'", "table"]),
-    ("[task]\nparams = { object = 1 }\n", ["[task]", "'params'", "'object'", "string"]),
-])
+@pytest.mark.parametrize(
+    "text, words",
+    [
+        ("task = 3\n", ["[task]", "must be a table"]),
+        ("[task]\nwhat = 1\n", ["[task]", "'what'", "unknown field", "allowed: goal, params"]),
+        ("[task]\ngoal = 3\n", ["[task]", "'goal'", "non-empty string"]),
+        ('[task]\ngoal = ""\n', ["[task]", "'goal'", "non-empty string"]),
+        ("[task]\nparams = 3\n", ["[task]", "'params'", "table"]),
+        ("[task]\nparams = { object = 1 }\n", ["[task]", "'params'", "'object'", "string"]),
+    ],
+)
 def test_bad_task_tables_are_named(tmp_path, text, words):
     with pytest.raises(ScenarioError) as info:
         load_scenario(_write(tmp_path, text))
@@ -55,11 +64,14 @@ def test_bad_task_tables_are_named(tmp_path, text, words):
         assert word in str(info.value), str(info.value)
 
 
-@pytest.mark.parametrize("patch, field", [
-    ({"color": "lightblue", "rect": [0.8, 0.8, 1.1, 0.9]}, "'rect'"),
-    ({"color": "lightblue", "rect": [-0.1, 0.2, 0.2, 0.4]}, "'rect'"),
-    ({"color": "lightgreen", "polygon": [[0.5, 0.5], [0.9, 0.5], [0.7, 1.2]]}, "'polygon'"),
-])
+@pytest.mark.parametrize(
+    "patch, field",
+    [
+        ({"color": "lightblue", "rect": [0.8, 0.8, 1.1, 0.9]}, "'rect'"),
+        ({"color": "lightblue", "rect": [-0.1, 0.2, 0.2, 0.4]}, "'rect'"),
+        ({"color": "lightgreen", "polygon": [[0.5, 0.5], [0.9, 0.5], [0.7, 1.2]]}, "'polygon'"),
+    ],
+)
 def test_a_patch_reaching_outside_the_arena_is_refused(patch, field):
     with pytest.raises(ScenarioError) as info:
         parse_scenario({"patches": [patch]}, "p.toml")
@@ -69,8 +81,10 @@ def test_a_patch_reaching_outside_the_arena_is_refused(patch, field):
 
 def test_a_held_bricks_position_is_not_validated():
     for where in ({"x": 1.7, "y": -3.0}, {}, {"x": "left", "y": True}):
-        s = parse_scenario({"robot": {"holding": "red"},
-                            "bricks": [{"name": "red", "color": "red", **where}]}, "held.toml")
+        s = parse_scenario(
+            {"robot": {"holding": "red"}, "bricks": [{"name": "red", "color": "red", **where}]},
+            "held.toml",
+        )
         world = World(s)
         assert world.truth()[2] == "red"
         x, y, _ = world.brick("red").pose
@@ -87,22 +101,17 @@ def _grid(rows: list[str]) -> tuple[np.ndarray, np.ndarray]:
 
 
 def test_bfs_follows_a_winding_corridor():
-    free, start = _grid(["S.#...",
-                         "#.#.#.",
-                         "#...#."])
+    free, start = _grid(["S.#...", "#.#.#.", "#...#."])
     reach = reachable(free, start)
     assert reach[0, 5] and reach[2, 5] and reach[2, 3]
     assert reach.sum() == free.sum()
 
 
 def test_bfs_does_not_cross_walls_or_corners():
-    free, start = _grid(["S.#..",
-                         "..#..",
-                         "###.."])
+    free, start = _grid(["S.#..", "..#..", "###.."])
     assert not reachable(free, start)[:, 3:].any()
-    diag, s2 = _grid(["S#",
-                      "#."])
-    assert reachable(diag, s2).sum() == 1       # 4-connected: no squeezing past a corner
+    diag, s2 = _grid(["S#", "#."])
+    assert reachable(diag, s2).sum() == 1  # 4-connected: no squeezing past a corner
 
 
 def test_bfs_from_an_occupied_start_reaches_nothing():
@@ -113,10 +122,13 @@ def test_bfs_from_an_occupied_start_reaches_nothing():
 
 
 def _open_arena(**extra) -> dict:
-    return {"robot": {"x": 0.2, "y": 0.2},
-            "task": {"params": {"object": "red", "ground": "lightblue"}},
-            "patches": [{"color": "lightblue", "rect": [0.7, 0.7, 0.95, 0.95]}],
-            "bricks": [{"name": "red", "color": "red", "x": 0.5, "y": 0.5}], **extra}
+    return {
+        "robot": {"x": 0.2, "y": 0.2},
+        "task": {"params": {"object": "red", "ground": "lightblue"}},
+        "patches": [{"color": "lightblue", "rect": [0.7, 0.7, 0.95, 0.95]}],
+        "bricks": [{"name": "red", "color": "red", "x": 0.5, "y": 0.5}],
+        **extra,
+    }
 
 
 def test_free_space_keeps_the_robot_disc_off_walls_and_obstacles():
@@ -124,20 +136,24 @@ def test_free_space_keeps_the_robot_disc_off_walls_and_obstacles():
     s = parse_scenario(_open_arena(obstacles=[post]))
     free = free_space(s)
     assert free.shape == (100, 100)
-    assert not free[0].any() and not free[:, 4].any() and free[:, 5].any()   # 0.05 m from the wall
-    assert not free[50, 80] and not free[50, 89] and free[50, 91]     # 0.05 + 0.05 around the post
+    assert not free[0].any() and not free[:, 4].any() and free[:, 5].any()  # 0.05 m from the wall
+    assert not free[50, 80] and not free[50, 89] and free[50, 91]  # 0.05 + 0.05 around the post
     assert not free[50, 50] and free_space(s, skip=("red",))[50, 50]  # a brick is in the way
 
 
 def test_task_reachable_needs_paths_to_the_target_and_to_the_goal():
     assert task_reachable(parse_scenario(_open_arena()))
     # a wall of boxes across the arena between the robot and the target
-    across = [{"shape": "box", "x": 0.35, "y": y, "length": 0.03, "width": 0.2}
-              for y in (0.1, 0.3, 0.5, 0.7, 0.9)]
+    across = [
+        {"shape": "box", "x": 0.35, "y": y, "length": 0.03, "width": 0.2}
+        for y in (0.1, 0.3, 0.5, 0.7, 0.9)
+    ]
     assert not task_reachable(parse_scenario(_open_arena(obstacles=across)))
     # the target reachable but the goal corner closed off
-    corner = [{"shape": "box", "x": 0.65, "y": 0.85, "length": 0.03, "width": 0.3},
-              {"shape": "box", "x": 0.85, "y": 0.65, "length": 0.3, "width": 0.03}]
+    corner = [
+        {"shape": "box", "x": 0.65, "y": 0.85, "length": 0.03, "width": 0.3},
+        {"shape": "box", "x": 0.85, "y": 0.65, "length": 0.3, "width": 0.03},
+    ]
     assert not task_reachable(parse_scenario(_open_arena(obstacles=corner)))
     with pytest.raises(ValueError, match="params ground"):
         task_reachable(parse_scenario(_open_arena(task={"params": {"object": "red"}})))
@@ -148,7 +164,7 @@ def test_same_seed_same_bytes_other_seed_other_arenas():
     a, b = generate(7, 3), generate(7, 3)
     assert [g.text for g in a] == [g.text for g in b]
     assert [g.file_name for g in a] == ["gen-7-0000.toml", "gen-7-0001.toml", "gen-7-0002.toml"]
-    assert generate_one(7, 2).text == a[2].text            # a file does not depend on the count
+    assert generate_one(7, 2).text == a[2].text  # a file does not depend on the count
     assert len({g.text for g in a}) == 3
     assert all(x.text != y.text for x, y in zip(a, generate(8, 3), strict=True))
     knobbed = generate(7, 1, Knobs(placement="in-view"))[0]
@@ -205,8 +221,12 @@ def _holds(world: World, placement: str) -> None:
         assert pixels == 0
     elif placement == "behind-obstacle":
         r = world.robot_pose()
-        hits = world.space.segment_query((r.x, r.y), (target.pose.x, target.pose.y), 0.0,
-                                         pymunk.ShapeFilter(mask=layers.OBSTACLE))
+        hits = world.space.segment_query(
+            (r.x, r.y),
+            (target.pose.x, target.pose.y),
+            0.0,
+            pymunk.ShapeFilter(mask=layers.OBSTACLE),
+        )
         assert hits
     elif placement == "at-gripper":
         assert world.gripper() == (1.0, 1.0, True) and world.truth()[2] is None
@@ -241,7 +261,7 @@ def test_knobs_choose_colours_counts_and_the_arm():
     arms = {g.scenario.robot.arm for g in generate(3, 8, Knobs(arm="random"))}
     assert arms == {0.0, 1.0}
     walled = generate_one(3, 0, Knobs(placement="walled-in", obstacles=0)).scenario
-    assert len(walled.obstacles) == 4                           # just the fence
+    assert len(walled.obstacles) == 4  # just the fence
     behind = generate_one(3, 0, Knobs(placement="behind-obstacle", obstacles=1)).scenario
     assert [o.name for o in behind.obstacles] == ["blocker"]
 
@@ -252,16 +272,23 @@ def test_twins_add_bricks_of_the_target_colour_and_leave_other_arenas_as_they_we
     twins = generate_one(5, 2, Knobs(twins=2)).scenario
     target = plain.task.params["object"]
     assert [b.color for b in twins.bricks].count(target) == 3
-    assert twins.bricks[:len(plain.bricks)] == plain.bricks  # drawn after everything else
+    assert twins.bricks[: len(plain.bricks)] == plain.bricks  # drawn after everything else
     assert {b.name for b in twins.bricks} >= {f"{target}-twin-1", f"{target}-twin-2"}
 
 
-@pytest.mark.parametrize("knobs, option", [
-    (Knobs(obstacles=11), "obstacles"), (Knobs(distractors=-1), "distractors"),
-    (Knobs(target="purple"), "target"), (Knobs(placement="nowhere"), "placement"),
-    (Knobs(arm="down", placement="in-gripper"), "arm"),
-    (Knobs(arm="up", placement="at-gripper"), "arm"),
-    (Knobs(placement="behind-obstacle", obstacles=0), "obstacles"), (Knobs(twins=4), "twins")])
+@pytest.mark.parametrize(
+    "knobs, option",
+    [
+        (Knobs(obstacles=11), "obstacles"),
+        (Knobs(distractors=-1), "distractors"),
+        (Knobs(target="purple"), "target"),
+        (Knobs(placement="nowhere"), "placement"),
+        (Knobs(arm="down", placement="in-gripper"), "arm"),
+        (Knobs(arm="up", placement="at-gripper"), "arm"),
+        (Knobs(placement="behind-obstacle", obstacles=0), "obstacles"),
+        (Knobs(twins=4), "twins"),
+    ],
+)
 def test_bad_knobs_name_the_option(knobs, option):
     with pytest.raises(gen.GenerateError) as info:
         generate_one(0, 0, knobs)
@@ -269,7 +296,7 @@ def test_bad_knobs_name_the_option(knobs, option):
 
 
 def test_an_impossible_arena_fails_after_a_bounded_number_of_attempts(monkeypatch):
-    monkeypatch.setattr(gen, "PATCH_SIDE", 0.6)   # three 0.6 m squares never fit apart
+    monkeypatch.setattr(gen, "PATCH_SIDE", 0.6)  # three 0.6 m squares never fit apart
     monkeypatch.setattr(gen, "ARENA_TRIES", 3)
     monkeypatch.setattr(gen, "ITEM_TRIES", 10)
     with pytest.raises(gen.GenerateError, match="gen-0-0000: no valid arena in 3 attempts"):
@@ -286,8 +313,21 @@ def _run_cli(*argv: str) -> int:
 
 def test_cli_writes_count_files_and_reports_them(tmp_path, capsys):
     out = tmp_path / "new" / "dir"
-    assert _run_cli("--seed", "5", "--count", "4", "--out", str(out), "--placement", "in-view",
-                    "--target", "red") == 0
+    assert (
+        _run_cli(
+            "--seed",
+            "5",
+            "--count",
+            "4",
+            "--out",
+            str(out),
+            "--placement",
+            "in-view",
+            "--target",
+            "red",
+        )
+        == 0
+    )
     files = sorted(out.glob("*.toml"))
     assert [f.name for f in files] == [f"gen-5-000{i}.toml" for i in range(4)]
     assert all(load_scenario(f).task.params["object"] == "red" for f in files)
@@ -296,15 +336,18 @@ def test_cli_writes_count_files_and_reports_them(tmp_path, capsys):
     assert files[2].read_text() == generate_one(5, 2, Knobs(placement="in-view", target="red")).text
 
 
-@pytest.mark.parametrize("argv, words", [
-    (["--count", "0"], ["--count", "1..10000"]),
-    (["--obstacles", "-1"], ["--obstacles", "0..10"]),
-    (["--distractors", "many"], ["--distractors", "integer"]),
-    (["--placement", "nowhere"], ["--placement", "invalid choice"]),
-    (["--target", "purple"], ["--target", "invalid choice"]),
-    (["--arm", "down", "--placement", "in-gripper"], ["--arm", "in-gripper"]),
-    (["--placement", "behind-obstacle", "--obstacles", "0"], ["--obstacles", "blocking box"]),
-])
+@pytest.mark.parametrize(
+    "argv, words",
+    [
+        (["--count", "0"], ["--count", "1..10000"]),
+        (["--obstacles", "-1"], ["--obstacles", "0..10"]),
+        (["--distractors", "many"], ["--distractors", "integer"]),
+        (["--placement", "nowhere"], ["--placement", "invalid choice"]),
+        (["--target", "purple"], ["--target", "invalid choice"]),
+        (["--arm", "down", "--placement", "in-gripper"], ["--arm", "in-gripper"]),
+        (["--placement", "behind-obstacle", "--obstacles", "0"], ["--obstacles", "blocking box"]),
+    ],
+)
 def test_cli_refuses_bad_knobs_naming_the_option(tmp_path, capsys, argv, words):
     with pytest.raises(SystemExit) as info:
         _run_cli("--seed", "1", "--out", str(tmp_path / "o"), *argv)

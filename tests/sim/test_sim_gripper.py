@@ -17,7 +17,7 @@ def test_arm_moves_at_finite_speed_about_one_second_per_stroke():
     run(w, Commands(arm=1.0), 0.5)
     arm = w.gripper()[0]
     assert 0.4 < arm < 0.6
-    run(w, STOP, 0.55)   # the arm command is sticky
+    run(w, STOP, 0.55)  # the arm command is sticky
     assert w.gripper()[0] == pytest.approx(1.0)
     run(w, Commands(arm=0.3), 2.0)
     assert w.gripper()[0] == pytest.approx(0.3)
@@ -27,7 +27,7 @@ def test_fingers_close_and_open_in_about_half_a_second():
     w = make_world(robot={"arm": 0.0, "opening": 1.0})
     run(w, Commands(gripper="close"), 0.25)
     assert 0.4 < w.gripper()[1] < 0.6
-    run(w, Commands(gripper="hold"), 0.3)   # 'hold' keeps closing
+    run(w, Commands(gripper="hold"), 0.3)  # 'hold' keeps closing
     assert w.gripper()[1] == 0.0
     run(w, Commands(gripper="open"), 0.6)
     assert w.gripper()[1] == 1.0
@@ -35,10 +35,10 @@ def test_fingers_close_and_open_in_about_half_a_second():
 
 def test_object_present_only_with_the_arm_down_and_a_brick_in_the_zone():
     w = make_world(robot={"arm": 0.0}, bricks=[brick(x=0.56, y=0.505)])
-    assert w.gripper()[2] is False      # arm up: the optical barrier is above the brick
+    assert w.gripper()[2] is False  # arm up: the optical barrier is above the brick
     run(w, Commands(arm=1.0), 1.1)
     assert w.gripper()[2] is True
-    w2 = make_world(robot={"arm": 1.0}, bricks=[brick(x=0.62, y=0.5)])   # 0.12 m ahead
+    w2 = make_world(robot={"arm": 1.0}, bricks=[brick(x=0.62, y=0.5)])  # 0.12 m ahead
     assert w2.gripper()[2] is False
 
 
@@ -51,9 +51,11 @@ def test_closing_on_nothing_grasps_nothing():
 
 
 def _grasped_world():
-    w = make_world(robot={"x": 0.3, "y": 0.5, "arm": 1.0, "opening": 1.0},
-                   bricks=[brick("g", "green", x=0.40, y=0.505), brick("r", "red", x=0.5, y=0.2)])
-    run(w, Commands(0.05, 0.05), 0.8)     # the palm pushes the brick to the grasp point
+    w = make_world(
+        robot={"x": 0.3, "y": 0.5, "arm": 1.0, "opening": 1.0},
+        bricks=[brick("g", "green", x=0.40, y=0.505), brick("r", "red", x=0.5, y=0.2)],
+    )
+    run(w, Commands(0.05, 0.05), 0.8)  # the palm pushes the brick to the grasp point
     run(w, Commands(0.0, 0.0, gripper="close"), 0.8)
     return w
 
@@ -90,9 +92,11 @@ def test_a_grasped_brick_is_carried_and_released_where_it_is():
 
 
 def test_a_raised_brick_passes_over_floor_bricks():
-    w = make_world(robot={"x": 0.3, "y": 0.5, "arm": 0.0, "holding": "g"},
-                   bricks=[brick("g", "green", x=0.3, y=0.5), brick("r", "red", x=0.45, y=0.5)])
-    run(w, Commands(0.05, 0.05), 1.0)     # the carried brick's centre passes over the red one
+    w = make_world(
+        robot={"x": 0.3, "y": 0.5, "arm": 0.0, "holding": "g"},
+        bricks=[brick("g", "green", x=0.3, y=0.5), brick("r", "red", x=0.45, y=0.5)],
+    )
+    run(w, Commands(0.05, 0.05), 1.0)  # the carried brick's centre passes over the red one
     assert w.brick("r").pose == pytest.approx((0.45, 0.5, 0.0), abs=1e-9)
     assert w.truth()[2] == "g"
 
@@ -105,10 +109,9 @@ def test_scenario_can_start_with_a_brick_in_the_gripper():
 
 
 def test_arm_down_pushes_the_brick_between_the_fingers():
-    w = make_world(robot={"x": 0.3, "y": 0.5, "arm": 1.0},
-                   bricks=[brick(x=0.40, y=0.505)])
+    w = make_world(robot={"x": 0.3, "y": 0.5, "arm": 1.0}, bricks=[brick(x=0.40, y=0.505)])
     run(w, Commands(0.08, 0.08), 1.0)
-    run(w, Commands(0.08, 0.06), 2.0)     # a gentle right turn while pushing
+    run(w, Commands(0.08, 0.06), 2.0)  # a gentle right turn while pushing
     x, y = robot_frame(w, "b")
     assert x == pytest.approx(0.060, abs=0.004)
     assert abs(y) <= 0.018

@@ -33,16 +33,16 @@ def test_cruise_speed_is_exact_after_the_ramp():
 def test_acceleration_is_finite_and_speed_is_limited():
     w = make_world()
     w.step(Commands(1.0, 1.0), 0.01)
-    assert 0.0 < w.odometry().v < 0.1   # 4 m/s^2 * 10 ms
+    assert 0.0 < w.odometry().v < 0.1  # 4 m/s^2 * 10 ms
     w = make_world(robot={"x": 0.05, "y": 0.5})
     run(w, Commands(3.0, 3.0), 0.5)
-    assert w.odometry().v == pytest.approx(MAX_WHEEL_SPEED)   # 127 speed units of 8 mm/s
+    assert w.odometry().v == pytest.approx(MAX_WHEEL_SPEED)  # 127 speed units of 8 mm/s
 
 
 def test_opposite_speeds_turn_on_the_spot_at_the_wheel_base_rate():
     v = 0.05
     w = make_world()
-    run(w, Commands(-v, v), 0.1)     # ramp up
+    run(w, Commands(-v, v), 0.1)  # ramp up
     a0, t0 = w.robot.body.angle, w.time
     run(w, Commands(-v, v), 1.0)
     rate = (w.robot.body.angle - a0) / (w.time - t0)
@@ -89,7 +89,7 @@ def test_robot_stops_at_a_wall_and_its_wheels_slip():
     assert x2 >= 1.0 - BODY_RADIUS - 0.002
     assert abs(x2 - x1) < 0.001
     assert w.contacts() >= 1
-    assert w.odometry().x > (x2 - 0.8) + 0.3   # the encoders kept counting while blocked
+    assert w.odometry().x > (x2 - 0.8) + 0.3  # the encoders kept counting while blocked
 
 
 def test_robot_stops_at_an_obstacle():
@@ -105,7 +105,7 @@ def test_a_brick_is_pushed_ahead_when_driven_into():
     bx, by, _ = w.brick("b").pose
     assert bx > 0.55
     fx, fy = robot_frame(w, "b")
-    assert fx == pytest.approx(BODY_RADIUS + 0.0125, abs=0.003)   # touching the body's front
+    assert fx == pytest.approx(BODY_RADIUS + 0.0125, abs=0.003)  # touching the body's front
     assert abs(fy) < 0.01
 
 

@@ -22,8 +22,12 @@ from nad.sim.realism import (
 from nad.sim.scenario import ScenarioError, parse_scenario, scenario_path
 from nad.sim.world import Commands, World
 
-SCRIPT = [(Commands(0.06, 0.08, arm=0.0), 30), (Commands(-0.05, 0.05), 15), (Commands(0.1, 0.1, arm=1.0), 30),
-          (Commands(0.0, 0.0, gripper="close"), 10)]
+SCRIPT = [
+    (Commands(0.06, 0.08, arm=0.0), 30),
+    (Commands(-0.05, 0.05), 15),
+    (Commands(0.1, 0.1, arm=1.0), 30),
+    (Commands(0.0, 0.0, gripper="close"), 10),
+]
 
 
 def _run(world: World):
@@ -32,8 +36,16 @@ def _run(world: World):
         for _ in range(ticks):
             world.step(command, 0.045)
             pose, bricks, grasped = world.truth()
-            log.append((pose, tuple(bricks), grasped, tuple(world.proximity()[0]), world.odometry(),
-                        world.encoder_pulses()))
+            log.append(
+                (
+                    pose,
+                    tuple(bricks),
+                    grasped,
+                    tuple(world.proximity()[0]),
+                    world.odometry(),
+                    world.encoder_pulses(),
+                )
+            )
             f = world.camera_frame()
             frames.append((f.image, f.taken_ns, f.fate))
     return log, frames
@@ -41,8 +53,10 @@ def _run(world: World):
 
 def _same(a, b) -> bool:
     (log_a, frames_a), (log_b, frames_b) = a, b
-    return log_a == log_b and all(np.array_equal(x[0], y[0]) and x[1:] == y[1:]
-                                  for x, y in zip(frames_a, frames_b, strict=True))
+    return log_a == log_b and all(
+        np.array_equal(x[0], y[0]) and x[1:] == y[1:]
+        for x, y in zip(frames_a, frames_b, strict=True)
+    )
 
 
 def _scenario_with(realism_toml: str):
@@ -61,11 +75,16 @@ def test_the_shipped_profiles_load_and_ideal_is_the_default():
 
 
 def test_the_ideal_profile_is_the_world_without_realism_bit_for_bit():
-    assert _same(_run(World.from_scenario("task2a")), _run(World.from_scenario("task2a", realism="ideal")))
+    assert _same(
+        _run(World.from_scenario("task2a")), _run(World.from_scenario("task2a", realism="ideal"))
+    )
 
 
 def test_a_webcam_world_is_deterministic_and_differs_from_the_ideal_one():
-    a, b = _run(World.from_scenario("task2a", "webcam")), _run(World.from_scenario("task2a", "webcam"))
+    a, b = (
+        _run(World.from_scenario("task2a", "webcam")),
+        _run(World.from_scenario("task2a", "webcam")),
+    )
     assert _same(a, b)
     assert not _same(a, _run(World.from_scenario("task2a")))
 
@@ -73,18 +92,29 @@ def test_a_webcam_world_is_deterministic_and_differs_from_the_ideal_one():
 def test_errors_name_the_field():
     with pytest.raises(ScenarioError, match=r"realism\.camera\.noise_sigma: must be >= 0, got -1"):
         _scenario_with("[realism.camera]\nnoise_sigma = -1\n")
-    with pytest.raises(RealismError, match=r"realism\.camera\.nosie_sigma: unknown field; allowed: exposure"):
+    with pytest.raises(
+        RealismError, match=r"realism\.camera\.nosie_sigma: unknown field; allowed: exposure"
+    ):
         parse_realism({"camera": {"nosie_sigma": 1}})
     with pytest.raises(RealismError, match=r"realism\.link\.delay: must be an integer"):
         parse_realism({"link": {"delay": 1.5}})
-    with pytest.raises(RealismError, match=r"realism\.camera\.exposure: a range must be \[lo, hi\] with lo <= hi"):
+    with pytest.raises(
+        RealismError, match=r"realism\.camera\.exposure: a range must be \[lo, hi\] with lo <= hi"
+    ):
         parse_realism({"camera": {"exposure": [1.2, 0.8]}})
-    with pytest.raises(RealismError, match=r"realism\.ir\.sensor_gain: a list must be a range \[lo, hi\], or a "
-                                           r"list of 8 values"):
+    with pytest.raises(
+        RealismError,
+        match=r"realism\.ir\.sensor_gain: a list must be a range \[lo, hi\], or a "
+        r"list of 8 values",
+    ):
         parse_realism({"ir": {"sensor_gain": [1, 1, 1]}})
-    with pytest.raises(RealismError, match=r"realism\.optics: unknown field; allowed: profile, camera"):
+    with pytest.raises(
+        RealismError, match=r"realism\.optics: unknown field; allowed: profile, camera"
+    ):
         parse_realism({"optics": {}})
-    with pytest.raises(RealismError, match=r"cannot read realism profile .*shipped profiles: .*webcam"):
+    with pytest.raises(
+        RealismError, match=r"cannot read realism profile .*shipped profiles: .*webcam"
+    ):
         parse_realism({"profile": "no-such-profile"})
 
 
@@ -126,7 +156,7 @@ def test_one_camera_effect_does_not_change_anothers_random_stream():
     both = CameraEffects(CameraRealism(noise_sigma=6.0, row_noise=2.0, drop_rate=0.3), seed=4)
     a, b = noisy.apply(image), both.apply(image)
     rows = b.astype(float) - a.astype(float)
-    assert rows.std() > 0.5                                # the row noise is there ...
+    assert rows.std() > 0.5  # the row noise is there ...
     assert np.allclose(rows.std(axis=(1, 2)), 0, atol=1.0)  # ... constant along each row
 
 
@@ -179,7 +209,10 @@ def test_the_link_delays_commands_by_whole_ticks():
 
 
 def test_motor_lag_slows_the_wheels_response():
-    ideal, lagged = World.from_scenario("task2a"), World(_scenario_with("[realism.wheels]\nmotor_lag = 0.1\n"))
+    ideal, lagged = (
+        World.from_scenario("task2a"),
+        World(_scenario_with("[realism.wheels]\nmotor_lag = 0.1\n")),
+    )
     for w in (ideal, lagged):
         w.step(Commands(0.2, 0.2), 0.045)
     assert 0 < lagged.odometry().v < 0.8 * ideal.odometry().v
@@ -218,13 +251,17 @@ def test_per_sensor_gain_and_ambient_shift_the_readings():
 
 
 def test_light_gradient_texture_and_stains_make_the_floor_uneven():
-    lit = World(_scenario_with("[realism.lighting]\ngradient = 0.3\nfloor_texture = 0.1\nstains = 4\n"
-                               "stain_darkness = 0.3\n"))
+    lit = World(
+        _scenario_with(
+            "[realism.lighting]\ngradient = 0.3\nfloor_texture = 0.1\nstains = 4\n"
+            "stain_darkness = 0.3\n"
+        )
+    )
     ideal = World.from_scenario("task2a")
     a, b = ideal.camera()[0], lit.camera()[0]
     floor = (a == (160, 165, 168)).all(axis=2)
     assert floor.sum() > 1000
-    assert a[floor][:, 1].std() == 0          # one flat grey in the ideal world
+    assert a[floor][:, 1].std() == 0  # one flat grey in the ideal world
     assert b[floor][:, 1].astype(float).std() > 5
 
 
@@ -246,15 +283,48 @@ def test_the_sim_commands_take_a_profile(tmp_path, capsys):
 
     from nad.tools.nad import main
 
-    assert main(["sim", "generate", "--seed", "2", "--count", "1", "--out", str(tmp_path / "g"),
-                 "--realism", "harsh"]) == 0
-    written = parse_scenario(tomllib.loads((tmp_path / "g" / "gen-2-0000.toml").read_text()), "g.toml")
+    assert (
+        main(
+            [
+                "sim",
+                "generate",
+                "--seed",
+                "2",
+                "--count",
+                "1",
+                "--out",
+                str(tmp_path / "g"),
+                "--realism",
+                "harsh",
+            ]
+        )
+        == 0
+    )
+    written = parse_scenario(
+        tomllib.loads((tmp_path / "g" / "gen-2-0000.toml").read_text()), "g.toml"
+    )
     assert written.realism.profile == "harsh" and written.realism.drawn
     for name, extra in (("ideal", []), ("harsh", ["--realism", "harsh"])):
-        assert main(["sim", "render", "task1a", "--out", str(tmp_path / f"{name}-top.png"),
-                     "--camera-out", str(tmp_path / f"{name}.png"), *extra]) == 0
+        assert (
+            main(
+                [
+                    "sim",
+                    "render",
+                    "task1a",
+                    "--out",
+                    str(tmp_path / f"{name}-top.png"),
+                    "--camera-out",
+                    str(tmp_path / f"{name}.png"),
+                    *extra,
+                ]
+            )
+            == 0
+        )
     ideal, harsh = (cv2.imread(str(tmp_path / f"{n}.png")) for n in ("ideal", "harsh"))
     assert ideal.shape == harsh.shape and not np.array_equal(ideal, harsh)
-    assert main(["sim", "render", "task1a", "--out", str(tmp_path / "x.png"), "--realism", "nope"]) == 2
+    assert (
+        main(["sim", "render", "task1a", "--out", str(tmp_path / "x.png"), "--realism", "nope"])
+        == 2
+    )
     err = capsys.readouterr().err
     assert "cannot read realism profile" in err and "webcam" in err

@@ -44,8 +44,23 @@ def test_camera_view_is_the_enlarged_frame():
 
 def test_cli_render_writes_pngs(tmp_path, capsys):
     out, cam = tmp_path / "arena.png", tmp_path / "sub" / "cam.png"
-    args = _parser().parse_args(["sim", "render", "task1a", "--out", str(out), "--camera-out", str(cam),
-                                 "--drive", "0.1", "0.1", "0.5", "--scale", "300"])
+    args = _parser().parse_args(
+        [
+            "sim",
+            "render",
+            "task1a",
+            "--out",
+            str(out),
+            "--camera-out",
+            str(cam),
+            "--drive",
+            "0.1",
+            "0.1",
+            "0.5",
+            "--scale",
+            "300",
+        ]
+    )
     assert args.func(args) == 0
     arena, camera = cv2.imread(str(out)), cv2.imread(str(cam))
     assert arena.shape == (348, 348, 3)

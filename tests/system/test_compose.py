@@ -30,7 +30,9 @@ def _compose() -> dict:
 
 
 def test_compose_yaml_is_generated_from_the_launch_description():
-    assert COMPOSE.read_text() == compose_text(), "regenerate: python -m nad.tools.launch.system > compose.yaml"
+    assert COMPOSE.read_text() == compose_text(), (
+        "regenerate: python -m nad.tools.launch.system > compose.yaml"
+    )
 
 
 def test_compose_yaml_is_valid_per_the_compose_specification():
@@ -41,7 +43,9 @@ def test_compose_keeps_to_loopback_ends_its_run_and_never_overwrites_a_recording
     services = _compose()["services"]
     assert services["router"]["ports"] == ["127.0.0.1:7447:7447"]
     assert all(p.startswith("127.0.0.1:") for s in services.values() for p in s.get("ports", []))
-    assert "--until-goal" in services["sim"]["command"] and "--duration" in services["sim"]["command"]
+    assert (
+        "--until-goal" in services["sim"]["command"] and "--duration" in services["sim"]["command"]
+    )
     assert services["sim"]["restart"] == "no"
     rec = services["recorder"]["command"]
     assert "--next-free" in rec and "--overwrite" not in rec
@@ -51,18 +55,25 @@ def test_compose_keeps_to_loopback_ends_its_run_and_never_overwrites_a_recording
 
 def test_the_image_is_small_unprivileged_and_holds_only_the_package():
     docker = (REPO / "Dockerfile").read_text().splitlines()
-    assert docker[[i for i, line in enumerate(docker) if line.startswith("FROM")][0]] == "FROM python:3.11-slim"
+    assert (
+        docker[[i for i, line in enumerate(docker) if line.startswith("FROM")][0]]
+        == "FROM python:3.11-slim"
+    )
     assert any(line.startswith("USER nad") for line in docker)
     copied = {line.split()[1] for line in docker if line.startswith("COPY")}
     assert copied == {"pyproject.toml", "bus_schemas", "services", "sim", "tools"}
     ignore = (REPO / ".dockerignore").read_text().splitlines()
-    assert [line for line in ignore if line and not line.startswith("#")][0] == "*"  # .git, .venv, runs stay out
+    assert [line for line in ignore if line and not line.startswith("#")][
+        0
+    ] == "*"  # .git, .venv, runs stay out
 
 
 WANTED = ["router", "recorder", "organization", "vision", "motion", "sim"]
 
 
-def _compose_locally(tmp_path: Path, started: list) -> tuple[int | None, int | None, str, str, Path]:
+def _compose_locally(
+    tmp_path: Path, started: list
+) -> tuple[int | None, int | None, str, str, Path]:
     """The sim + record profiles as local processes: the compose command lines, with the
     containers' endpoints and paths replaced by loopback ones and a temporary directory. To the
     simulator's end, then the recorder stopped: (the simulator's and the recorder's return codes,
@@ -75,13 +86,21 @@ def _compose_locally(tmp_path: Path, started: list) -> tuple[int | None, int | N
         services = _compose()["services"]
         for name in WANTED:
             svc = services[name]
-            argv = [a.replace("tcp/0.0.0.0:7447", endpoint).replace("/data/", f"{tmp_path}/")
-                    for a in svc["command"]]
-            env = {k: v.replace("tcp/router:7447", endpoint) for k, v in svc.get("environment", {}).items()}
+            argv = [
+                a.replace("tcp/0.0.0.0:7447", endpoint).replace("/data/", f"{tmp_path}/")
+                for a in svc["command"]
+            ]
+            env = {
+                k: v.replace("tcp/router:7447", endpoint)
+                for k, v in svc.get("environment", {}).items()
+            }
             started.append(procs.start(name, [str(bin_dir / argv[0]), *argv[1:]], env=env))
             if name == "router":
                 wait_listening(port)
-        sim, recorder = procs.procs[WANTED.index("sim")][1], procs.procs[WANTED.index("recorder")][1]
+        sim, recorder = (
+            procs.procs[WANTED.index("sim")][1],
+            procs.procs[WANTED.index("recorder")][1],
+        )
         try:
             sim.wait(timeout=120)  # --until-goal: it ends by itself
         except subprocess.TimeoutExpired:
@@ -89,23 +108,37 @@ def _compose_locally(tmp_path: Path, started: list) -> tuple[int | None, int | N
         recorder.send_signal(signal.SIGTERM)
         with contextlib.suppress(subprocess.TimeoutExpired):  # within docker's stop grace (10 s),
             recorder.wait(timeout=10)  # with the rest of the system still publishing
-        return sim.returncode, recorder.poll(), procs.errors("sim"), procs.errors("recorder"), tmp_path
+        return (
+            sim.returncode,
+            recorder.poll(),
+            procs.errors("sim"),
+            procs.errors("recorder"),
+            tmp_path,
+        )
     finally:
         procs.stop_all()
 
 
 def queue_ahead(runs, items) -> None:
     """The local run queued at the session's start (tests/conftest.py): it is judged by itself."""
-    if any(item.name == "test_every_service_command_of_compose_runs_locally_to_a_reached_goal" for item in items):
+    if any(
+        item.name == "test_every_service_command_of_compose_runs_locally_to_a_reached_goal"
+        for item in items
+    ):
         runs.job(("compose locally",), _compose_locally)
 
 
 @pytest.mark.timeout(400)
 def test_every_service_command_of_compose_runs_locally_to_a_reached_goal(jobs):
     services = _compose()["services"]
-    assert {n for n, s in services.items() if not s.get("profiles") or s["profiles"][0] in ("sim", "record")} \
-        == set(WANTED)
-    sim_rc, recorder_rc, sim_errors, recorder_errors, tmp_path = jobs.result(("compose locally",), _compose_locally)
+    assert {
+        n
+        for n, s in services.items()
+        if not s.get("profiles") or s["profiles"][0] in ("sim", "record")
+    } == set(WANTED)
+    sim_rc, recorder_rc, sim_errors, recorder_errors, tmp_path = jobs.result(
+        ("compose locally",), _compose_locally
+    )
     assert sim_rc == 0, sim_errors[-2000:]
     assert recorder_rc == 0, recorder_errors[-2000:]  # stopped within docker's grace
     statuses, truth = [], None
@@ -116,7 +149,10 @@ def test_every_service_command_of_compose_runs_locally_to_a_reached_goal(jobs):
             truth = decode(SimTruth, m.payload, m.key)
     assert [(s.goal, s.state) for s in statuses] == [("deliver", "active"), ("deliver", "reached")]
     params = {"object": "green", "ground": "lightblue"}
-    verdict = judge("deliver", Evidence(truth, params, patches_of(load_scenario("task1a")), "green", "lightblue"))
+    verdict = judge(
+        "deliver",
+        Evidence(truth, params, patches_of(load_scenario("task1a")), "green", "lightblue"),
+    )
     assert verdict.ok, verdict.reason
 
 

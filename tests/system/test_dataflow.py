@@ -40,19 +40,25 @@ def test_the_nodes_fire_on_the_declared_inputs_and_publish_only_what_is_declared
         return original(self, suffix, **kw)
 
     monkeypatch.setattr(inprocess.LocalNode, "publisher", recording)
-    system = inprocess.InProcessSystem("task1a", "deliver", {"object": "green", "ground": "lightblue"})
+    system = inprocess.InProcessSystem(
+        "task1a", "deliver", {"object": "green", "ground": "lightblue"}
+    )
     for _ in range(3):
         system.step()
     for name, node in system.nodes.items():
         assert node.tick_inputs == dict(inputs(name)), name
         assert set(node.queries) <= set(role(name).answers), name
     for name, suffixes in published.items():
-        assert suffixes <= set(role(name).publishes), f"{name} publishes {suffixes - set(role(name).publishes)}"
+        assert suffixes <= set(role(name).publishes), (
+            f"{name} publishes {suffixes - set(role(name).publishes)}"
+        )
     assert system.order == firing_order(system.nodes) == ["vision", "organization", "motion"]
 
 
 def test_stop_stages_put_the_clock_first_and_the_router_last():
-    stages = stop_stages(["router", "recorder", "motion", "vision", "organization", "sim", "bridge", "console"])
+    stages = stop_stages(
+        ["router", "recorder", "motion", "vision", "organization", "sim", "bridge", "console"]
+    )
     assert stages[0] == ["sim"] and stages[-1] == ["router"] and stages[-2] == ["recorder"]
     assert set(stages[2]) == {"motion", "vision", "organization", "console"}
 
@@ -66,6 +72,8 @@ def test_every_key_has_a_producer_and_a_reader(suffix):
 def test_the_readme_shows_the_dataflow_as_declared():
     from nad.tools.docgen import dataflow_doc
 
-    assert dataflow_doc.PART.current() == dataflow_doc.generate(), "run: python -m nad.tools.docgen.dataflow_doc --write"
+    assert dataflow_doc.PART.current() == dataflow_doc.generate(), (
+        "run: python -m nad.tools.docgen.dataflow_doc --write"
+    )
     for r in ROLES:
         assert f"**{r.name}**" in dataflow_doc.generate()

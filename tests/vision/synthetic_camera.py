@@ -69,16 +69,24 @@ def _to_camera(points: np.ndarray, camera: CameraModel) -> np.ndarray:
 def project(points: np.ndarray, camera: CameraModel) -> np.ndarray:
     """Pixel coordinates (u, v) of robot-frame 3-D points (N x 3) in front of the camera."""
     cam = _to_camera(np.asarray(points, float), camera)
-    return np.column_stack([camera.cx + camera.fx * cam[:, 0] / cam[:, 2],
-                            camera.cy + camera.fy * cam[:, 1] / cam[:, 2]])
+    return np.column_stack(
+        [
+            camera.cx + camera.fx * cam[:, 0] / cam[:, 2],
+            camera.cy + camera.fy * cam[:, 1] / cam[:, 2],
+        ]
+    )
 
 
 def _fill(image: np.ndarray, points3: np.ndarray, bgr, camera: CameraModel) -> None:
     cam = clip_near(_to_camera(points3, camera))
     if len(cam) < 3:
         return
-    uv = np.column_stack([camera.cx + camera.fx * cam[:, 0] / cam[:, 2],
-                          camera.cy + camera.fy * cam[:, 1] / cam[:, 2]])
+    uv = np.column_stack(
+        [
+            camera.cx + camera.fx * cam[:, 0] / cam[:, 2],
+            camera.cy + camera.fy * cam[:, 1] / cam[:, 2],
+        ]
+    )
     uv = np.clip(uv, -4000, 4000)  # keep far-off vertices inside int32 after the shift
     pts = np.round(uv * (1 << SHIFT)).astype(np.int32)
     cv2.fillPoly(image, [pts], bgr, lineType=cv2.LINE_8, shift=SHIFT)
@@ -87,8 +95,10 @@ def _fill(image: np.ndarray, points3: np.ndarray, bgr, camera: CameraModel) -> N
 def _box_faces(box: Box) -> list[tuple[np.ndarray, tuple[int, int, int]]]:
     h = box.side if box.height is None else box.height
     c, s, r = math.cos(box.yaw), math.sin(box.yaw), box.side / 2
-    base = [(box.x + c * dx - s * dy, box.y + s * dx + c * dy) for dx, dy in
-            ((-r, -r), (r, -r), (r, r), (-r, r))]
+    base = [
+        (box.x + c * dx - s * dy, box.y + s * dx + c * dy)
+        for dx, dy in ((-r, -r), (r, -r), (r, r), (-r, r))
+    ]
     shade = box.side_bgr or tuple(int(v * 0.8) for v in box.bgr)
     faces = [(np.array([(x, y, h) for x, y in base]), box.bgr)]
     for i in range(4):

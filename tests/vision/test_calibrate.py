@@ -41,7 +41,15 @@ def test_fit_from_five_marked_frames_per_colour_finds_the_held_out_bricks_and_pa
     for ms in marks.values():
         for m in ms:
             per_color[m.color] = per_color.get(m.color, 0) + 1
-    assert set(per_color) == {"red", "green", "blue", "lightgreen", "lightblue", "lightyellow", FLOOR}
+    assert set(per_color) == {
+        "red",
+        "green",
+        "blue",
+        "lightgreen",
+        "lightblue",
+        "lightyellow",
+        FLOOR,
+    }
     assert max(per_color.values()) <= 5
     result = fit(images[:MARKED], marks)
     held = frames[MARKED:]
@@ -56,8 +64,10 @@ def test_two_colours_that_cannot_be_told_apart_are_refused_by_name(scene):
     frames, images = scene
     marks = user_marks(frames[:MARKED], per_color=3)
     # the green brick's squares marked once more as lightgreen: the same pixels, two colours
-    twins = {i: ms + [Mark(i, "lightgreen", m.rect) for m in ms if m.color == "green"]
-             for i, ms in marks.items()}
+    twins = {
+        i: ms + [Mark(i, "lightgreen", m.rect) for m in ms if m.color == "green"]
+        for i, ms in marks.items()
+    }
     with pytest.raises(CalibrationError) as err:
         fit(images[:MARKED], twins)
     assert set(err.value.colors) == {"green", "lightgreen"}
@@ -80,8 +90,9 @@ def test_calibrate_and_check_commands_write_config_masks_and_report(scene, tmp_p
         p.parent.mkdir(exist_ok=True)
         cv2.imwrite(str(p), images[i])
         paths.append(str(p))
-    marks = [Mark(paths[i], m.color, m.rect) for i, ms in user_marks(frames[:n], 3).items()
-             for m in ms]
+    marks = [
+        Mark(paths[i], m.color, m.rect) for i, ms in user_marks(frames[:n], 3).items() for m in ms
+    ]
     marks_file = tmp_path / "marks.toml"
     write_marks(marks_file, marks)
     assert len(load_marks(marks_file)) == len(marks)
@@ -93,12 +104,25 @@ def test_calibrate_and_check_commands_write_config_masks_and_report(scene, tmp_p
     assert config.constancy.enabled and len(set(config.constancy.floor_bgr)) == 1
     masks = cv2.imread(str(out.with_suffix(".masks.png")))
     assert masks is not None and masks.shape[0] > images[0].shape[0]
-    assert _run("vision", "check", str(tmp_path / "frames"), "--labels", str(marks_file),
-                "--config", str(out)) == 0
+    assert (
+        _run(
+            "vision",
+            "check",
+            str(tmp_path / "frames"),
+            "--labels",
+            str(marks_file),
+            "--config",
+            str(out),
+        )
+        == 0
+    )
     report = capsys.readouterr().out
     assert "lightblue" in report and f"{n} frames" not in report  # only labelled frames count
-    result = check(config, images[:n], {i: [Mark(i, m.color, m.rect) for m in ms]
-                                        for i, ms in user_marks(frames[:n], 3).items()})
+    result = check(
+        config,
+        images[:n],
+        {i: [Mark(i, m.color, m.rect) for m in ms] for i, ms in user_marks(frames[:n], 3).items()},
+    )
     assert sum(result.found.values()) >= 0.9 * sum(result.marked.values())
 
 
@@ -112,16 +136,23 @@ def test_refusal_and_bad_marks_exit_2_naming_what(scene, tmp_path, capsys):
     assert "mark[0]" in capsys.readouterr().err
     outside = tmp_path / "outside.toml"
     outside.write_text('[[mark]]\nframe = "f.png"\ncolor = "red"\nrect = [150, 2, 30, 3]\n')
-    assert _run("vision", "calibrate", "--marks", str(outside), "--out", str(tmp_path / "o.toml")) == 2
+    assert (
+        _run("vision", "calibrate", "--marks", str(outside), "--out", str(tmp_path / "o.toml")) == 2
+    )
     assert "reaches outside" in capsys.readouterr().err
     with pytest.raises(MarksError):
         load_marks(tmp_path / "none.toml")
-    i, blue = next((i, m) for i, ms in user_marks(frames[:MARKED], 1).items() for m in ms
-                   if m.color == "blue")
+    i, blue = next(
+        (i, m) for i, ms in user_marks(frames[:MARKED], 1).items() for m in ms if m.color == "blue"
+    )
     cv2.imwrite(str(image), images[i])
     twins = tmp_path / "twins.toml"
-    write_marks(twins, [Mark(str(image), "blue", blue.rect), Mark(str(image), "lightblue", blue.rect)])
-    assert _run("vision", "calibrate", "--marks", str(twins), "--out", str(tmp_path / "o.toml")) == 2
+    write_marks(
+        twins, [Mark(str(image), "blue", blue.rect), Mark(str(image), "lightblue", blue.rect)]
+    )
+    assert (
+        _run("vision", "calibrate", "--marks", str(twins), "--out", str(tmp_path / "o.toml")) == 2
+    )
     err = capsys.readouterr().err
     assert "refused" in err and "blue" in err and "lightblue" in err
 

@@ -26,11 +26,21 @@ CAMERAS = {
 }
 # (camera, near-edge distance m, bearing deg) covering 5-60 cm with the region fully in view.
 CASES = [
-    ("steep", 0.05, 0), ("steep", 0.05, 12), ("steep", 0.07, -10), ("steep", 0.09, 5),
-    ("default", 0.08, 0), ("default", 0.10, 15), ("default", 0.15, -20), ("default", 0.22, 10),
+    ("steep", 0.05, 0),
+    ("steep", 0.05, 12),
+    ("steep", 0.07, -10),
+    ("steep", 0.09, 5),
+    ("default", 0.08, 0),
+    ("default", 0.10, 15),
+    ("default", 0.15, -20),
+    ("default", 0.22, 10),
     ("default", 0.26, -5),
-    ("shallow", 0.15, 0), ("shallow", 0.25, 18), ("shallow", 0.35, -15), ("shallow", 0.45, 8),
-    ("shallow", 0.60, 0), ("shallow", 0.60, -12),
+    ("shallow", 0.15, 0),
+    ("shallow", 0.25, 18),
+    ("shallow", 0.35, -15),
+    ("shallow", 0.45, 8),
+    ("shallow", 0.60, 0),
+    ("shallow", 0.60, -12),
 ]
 
 
@@ -41,10 +51,12 @@ def _detection(detections, color):
 def _assert_close(det, true_angle, true_distance):
     assert det.visible
     assert abs(math.degrees(det.angle - true_angle)) <= 2.0, (
-        f"angle {math.degrees(det.angle):.2f} deg, true {math.degrees(true_angle):.2f} deg")
+        f"angle {math.degrees(det.angle):.2f} deg, true {math.degrees(true_angle):.2f} deg"
+    )
     tolerance = max(0.10 * true_distance, 0.01)
     assert abs(det.distance - true_distance) <= tolerance, (
-        f"distance {det.distance:.4f} m, true {true_distance:.4f} m")
+        f"distance {det.distance:.4f} m, true {true_distance:.4f} m"
+    )
 
 
 @pytest.mark.parametrize(("cam", "distance", "bearing_deg"), CASES)
@@ -68,8 +80,9 @@ def test_floor_patch_angle_and_distance_match_geometry(cam, distance, bearing_de
     depth = width = max(0.03, 0.15 * distance)  # far patches need more pixels
     patch = rectangle(distance * math.cos(b), distance * math.sin(b), depth, width, LIGHTYELLOW)
     core = VisionCore()
-    det = _detection(core.process(render(camera, [patch]), camera, None, "lightyellow"),
-                     "lightyellow")
+    det = _detection(
+        core.process(render(camera, [patch]), camera, None, "lightyellow"), "lightyellow"
+    )
     near = near_edge_point(patch)
     centre = (near[0] + depth / 2, near[1])
     _assert_close(det, math.atan2(centre[1], centre[0]), math.hypot(*near))
@@ -96,10 +109,12 @@ def test_bottom_row_and_at_bottom_follow_the_image_edge():
 def test_angle_sign_is_left_positive():
     camera = default_camera_model()
     core = VisionCore()
-    left = _detection(core.process(render(camera, [Box(0.15, 0.04, 0.025, GREEN)]), camera),
-                      "green")
-    right = _detection(core.process(render(camera, [Box(0.15, -0.04, 0.025, GREEN)]), camera),
-                       "green")
+    left = _detection(
+        core.process(render(camera, [Box(0.15, 0.04, 0.025, GREEN)]), camera), "green"
+    )
+    right = _detection(
+        core.process(render(camera, [Box(0.15, -0.04, 0.025, GREEN)]), camera), "green"
+    )
     assert left.angle > 0.1 and right.angle < -0.1
     assert left.angle == pytest.approx(-right.angle, abs=math.radians(1.0))
 
@@ -130,8 +145,10 @@ def test_pixel_floor_areas_add_up_to_the_floor_a_patch_covers():
     from nad.services.vision.geometry import floor_pixel, pixel_floor_area
 
     cam = default_camera_model(160, 120)
-    corners = [floor_pixel(x, y, cam, 120, 160) for x, y in
-               ((0.15, 0.05), (0.15, -0.05), (0.25, -0.05), (0.25, 0.05))]
+    corners = [
+        floor_pixel(x, y, cam, 120, 160)
+        for x, y in ((0.15, 0.05), (0.15, -0.05), (0.25, -0.05), (0.25, 0.05))
+    ]
     assert all(c is not None for c in corners)
     mask = np.zeros((120, 160), np.uint8)
     import cv2

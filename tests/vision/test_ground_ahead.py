@@ -40,15 +40,20 @@ def _ahead(tmp_path, x, y0=0.375, y1=0.625, arm=1.0, holding="", bx=0.1):
     path.write_text(ARENA.format(x=x, y0=y0, y1=y1, arm=arm, holding=holding, bx=bx))
     world = World.from_scenario(str(path))
     image, model = world.camera()
-    det = next(d for d in VisionCore().process(image, model, "red", "lightblue") if d.color == "lightblue")
+    det = next(
+        d for d in VisionCore().process(image, model, "red", "lightblue") if d.color == "lightblue"
+    )
     return det
 
 
-@pytest.mark.parametrize("x, expected", [
-    (0.30, False),   # the patch starts 0.20 m ahead: seen, but not yet ahead of the gripper
-    (0.39, True),    # its edge 0.11 m ahead: the strip at 0.13 m is on it
-    (0.60, True),    # the robot is on the patch
-])
+@pytest.mark.parametrize(
+    "x, expected",
+    [
+        (0.30, False),  # the patch starts 0.20 m ahead: seen, but not yet ahead of the gripper
+        (0.39, True),  # its edge 0.11 m ahead: the strip at 0.13 m is on it
+        (0.60, True),  # the robot is on the patch
+    ],
+)
 def test_ahead_when_the_strip_in_front_of_the_gripper_is_ground(tmp_path, x, expected):
     det = _ahead(tmp_path, x)
     assert det.visible and det.ahead is expected
@@ -67,8 +72,11 @@ def test_ahead_also_with_a_brick_held_low_in_front_of_the_gripper(tmp_path):
 
 
 def test_a_brick_is_never_ahead(tmp_path):
-    green = next(d for d in VisionCore().process(*World.from_scenario("task1a").camera(), "green",
-                                               "lightblue") if d.color == "green")
+    green = next(
+        d
+        for d in VisionCore().process(*World.from_scenario("task1a").camera(), "green", "lightblue")
+        if d.color == "green"
+    )
     assert green.visible and not green.ahead
 
 

@@ -130,11 +130,11 @@ def test_a_frame_showing_nothing_but_floor_is_refused_naming_the_colour(harsh):
 
 def test_rectangles_cover_a_region_from_inside_largest_first():
     mask = np.zeros((60, 80), bool)
-    mask[10:50, 10:30] = True   # 40 x 20
-    mask[10:20, 30:70] = True   # an arm 10 x 40
+    mask[10:50, 10:30] = True  # 40 x 20
+    mask[10:20, 30:70] = True  # an arm 10 x 40
     rects = region_rects(mask)
     assert rects[0] == (10, 10, 20, 40)
-    assert all(mask[y:y + h, x:x + w].all() for x, y, w, h in rects)
+    assert all(mask[y : y + h, x : x + w].all() for x, y, w, h in rects)
     covered = np.zeros(mask.shape, bool)
     for r in rects:
         covered |= rect_mask(mask.shape, r)
@@ -166,8 +166,10 @@ def _write(harsh, tmp_path):
 def test_show_command_writes_config_frames_marks_and_masks(harsh, tmp_path, capsys):
     shows = _write(harsh, tmp_path)
     out = tmp_path / "camera.toml"
-    assert _run("vision", "show", "--floor", str(tmp_path / "floor.png"), *shows,
-                "--out", str(out)) == 0
+    assert (
+        _run("vision", "show", "--floor", str(tmp_path / "floor.png"), *shows, "--out", str(out))
+        == 0
+    )
     text = capsys.readouterr().out
     assert "floor pixels taken for a colour" in text and "nad vision calibrate" in text
     config = load_vision_config(out)
@@ -177,8 +179,18 @@ def test_show_command_writes_config_frames_marks_and_masks(harsh, tmp_path, caps
     assert cv2.imread(str(out.with_suffix(".masks.png"))) is not None
     # the written frames and marks refit with nad vision calibrate to the same configuration
     again = tmp_path / "again.toml"
-    assert _run("vision", "calibrate", str(tmp_path / "camera-frames"), "--marks",
-                str(out.with_suffix(".marks.toml")), "--out", str(again)) == 0
+    assert (
+        _run(
+            "vision",
+            "calibrate",
+            str(tmp_path / "camera-frames"),
+            "--marks",
+            str(out.with_suffix(".marks.toml")),
+            "--out",
+            str(again),
+        )
+        == 0
+    )
     assert again.read_text() == out.read_text()
 
 
@@ -194,11 +206,25 @@ def test_show_command_takes_a_video_per_colour_evenly_spaced(harsh, tmp_path, ca
     writer.release()
     args = [a if not a.startswith("red=") else f"red={video}" for a in shows]
     out = tmp_path / "camera.toml"
-    assert _run("vision", "show", "--floor", str(tmp_path / "floor.png"), *args,
-                "--per-color", "2", "--out", str(out)) == 0
+    assert (
+        _run(
+            "vision",
+            "show",
+            "--floor",
+            str(tmp_path / "floor.png"),
+            *args,
+            "--per-color",
+            "2",
+            "--out",
+            str(out),
+        )
+        == 0
+    )
     assert "red" in capsys.readouterr().err
-    used = [cv2.imread(str(p)).astype(int)
-            for p in sorted((tmp_path / "camera-frames").glob("*_red_*.png"))]
+    used = [
+        cv2.imread(str(p)).astype(int)
+        for p in sorted((tmp_path / "camera-frames").glob("*_red_*.png"))
+    ]
     assert len(used) == 2  # the first and the last of the 8: held, then turned
     assert np.abs(used[0] - red[0]).mean() < 3 and np.abs(used[1] - red[1]).mean() < 3
     assert load_vision_config(out).color("red") is not None
@@ -208,8 +234,12 @@ def test_show_command_refuses_and_rejects_bad_arguments_with_exit_2(harsh, tmp_p
     shows = _write(harsh, tmp_path)
     floor = str(tmp_path / "floor.png")
     out = str(tmp_path / "o.toml")
-    twins = [a for pair in zip(shows[::2], shows[1::2], strict=True)
-             if not pair[1].startswith("lightgreen=") for a in pair]
+    twins = [
+        a
+        for pair in zip(shows[::2], shows[1::2], strict=True)
+        if not pair[1].startswith("lightgreen=")
+        for a in pair
+    ]
     twins += ["--show", f"lightgreen={tmp_path / 'green'}"]
     assert _run("vision", "show", "--floor", floor, *twins, "--out", out) == 2
     err = capsys.readouterr().err

@@ -26,8 +26,9 @@ def frame():
     return image
 
 
-def _cast(image: np.ndarray, bgr_gains, exposure: float = 1.0, noise: float = 0.0,
-          seed: int = 0) -> np.ndarray:
+def _cast(
+    image: np.ndarray, bgr_gains, exposure: float = 1.0, noise: float = 0.0, seed: int = 0
+) -> np.ndarray:
     x = image.astype(np.float32) * np.array(bgr_gains, np.float32) * exposure
     if noise:
         x += np.random.default_rng(seed).normal(0, noise, x.shape).astype(np.float32)
@@ -45,8 +46,11 @@ def _floor_taken(core: VisionCore, ideal: np.ndarray, image: np.ndarray) -> floa
 
 def _without_robustness() -> VisionConfig:
     c = VisionConfig.default()
-    return dataclasses.replace(c, constancy=dataclasses.replace(c.constancy, enabled=False),
-                               denoise=dataclasses.replace(c.denoise, enabled=False))
+    return dataclasses.replace(
+        c,
+        constancy=dataclasses.replace(c.constancy, enabled=False),
+        denoise=dataclasses.replace(c.denoise, enabled=False),
+    )
 
 
 def test_ideal_frames_pass_unchanged(frame):
@@ -127,27 +131,32 @@ def test_clipped_pixels_get_gains_relative_to_their_clipped_channel():
     b, g, r = (int(v) for v in apply_gains(yellow, np.array([1.26, 1.14, 1.0], np.float32))[0, 0])
     assert g == r == 255 and b == round(165 * 1.26 / 1.14)  # yellow still (it once turned green)
     grey = np.array([[[100, 100, 100]]], np.uint8)  # unclipped pixels: the plain gains
-    assert (apply_gains(grey, gains) == cv2.transform(grey, np.diag(gains.astype(np.float64)))).all()
+    assert (
+        apply_gains(grey, gains) == cv2.transform(grey, np.diag(gains.astype(np.float64)))
+    ).all()
 
 
 def test_persistence_wants_small_regions_twice_in_three_frames():
     p = Persistence(TemporalConfig(enabled=True, appear=2, window=3, confident_area_px=40))
-    assert p.update("red", 15) is False        # a small blob, once
-    assert p.update("red", 15) is True         # twice in a row
-    assert p.update("red", None) is False      # lost: dropped at once
-    assert p.update("red", 15) is True         # seen in 2 of the last 3
-    assert p.update("blue", 100) is True       # large: at once
+    assert p.update("red", 15) is False  # a small blob, once
+    assert p.update("red", 15) is True  # twice in a row
+    assert p.update("red", None) is False  # lost: dropped at once
+    assert p.update("red", 15) is True  # seen in 2 of the last 3
+    assert p.update("blue", 100) is True  # large: at once
     off = Persistence(TemporalConfig(enabled=False))
     assert off.update("red", 13) is True
 
 
-@pytest.mark.parametrize("data, field", [
-    ({"constancy": {"max_cast": -1}}, "constancy.max_cast"),
-    ({"constancy": {"floor_bgr": [1, 2]}}, "constancy.floor_bgr"),
-    ({"denoise": {"kernel": 4}}, "denoise.kernel"),
-    ({"denoise": {"blur": 1}}, "denoise.blur"),
-    ({"temporal": {"appear": 4, "window": 3}}, "temporal.appear"),
-])
+@pytest.mark.parametrize(
+    "data, field",
+    [
+        ({"constancy": {"max_cast": -1}}, "constancy.max_cast"),
+        ({"constancy": {"floor_bgr": [1, 2]}}, "constancy.floor_bgr"),
+        ({"denoise": {"kernel": 4}}, "denoise.kernel"),
+        ({"denoise": {"blur": 1}}, "denoise.blur"),
+        ({"temporal": {"appear": 4, "window": 3}}, "temporal.appear"),
+    ],
+)
 def test_bad_robustness_fields_are_named(data, field):
     with pytest.raises(VisionConfigError) as err:
         VisionConfig.from_dict(data, "v.toml")
@@ -155,8 +164,9 @@ def test_bad_robustness_fields_are_named(data, field):
 
 
 def test_robustness_fields_override_the_defaults():
-    c = VisionConfig.from_dict({"constancy": {"floor_bgr": [120, 120, 120], "local": False},
-                                "temporal": {"enabled": True}})
+    c = VisionConfig.from_dict(
+        {"constancy": {"floor_bgr": [120, 120, 120], "local": False}, "temporal": {"enabled": True}}
+    )
     assert c.constancy.floor_bgr == (120, 120, 120) and not c.constancy.local
     assert c.constancy.max_cast == VisionConfig.default().constancy.max_cast
     assert c.temporal.enabled and c.temporal.appear == 2
@@ -191,11 +201,12 @@ def test_a_speck_of_ground_colour_on_camera_frames_is_not_a_patch():
     from nad.services.vision.geometry import default_camera_model
 
     image = np.full((120, 160, 3), BGR["floor"], np.uint8)
-    cv2.rectangle(image, (20, 100), (32, 107), BGR["lightyellow"], -1)      # a 13x8 px speck
-    cv2.rectangle(image, (90, 85), (150, 119), BGR["lightgreen"], -1)        # a patch's corner
+    cv2.rectangle(image, (20, 100), (32, 107), BGR["lightyellow"], -1)  # a 13x8 px speck
+    cv2.rectangle(image, (90, 85), (150, 119), BGR["lightgreen"], -1)  # a patch's corner
     rng = np.random.default_rng(3)
-    frames = [np.clip(image + rng.normal(0, 6, image.shape), 0, 255).astype(np.uint8)
-              for _ in range(4)]
+    frames = [
+        np.clip(image + rng.normal(0, 6, image.shape), 0, 255).astype(np.uint8) for _ in range(4)
+    ]
     model = default_camera_model(160, 120)
 
     def last(core: VisionCore) -> dict:

@@ -42,15 +42,21 @@ def _hue(bgr) -> int:
 
 def test_each_default_colour_is_found_with_its_kind():
     scene = [
-        Box(0.12, 0.05, 0.025, RED), Box(0.12, 0.0, 0.025, GREEN), Box(0.12, -0.05, 0.025, BLUE),
-        rectangle(0.20, 0.07, 0.05, 0.05, LIGHTGREEN), rectangle(0.20, 0.0, 0.05, 0.05, LIGHTBLUE),
+        Box(0.12, 0.05, 0.025, RED),
+        Box(0.12, 0.0, 0.025, GREEN),
+        Box(0.12, -0.05, 0.025, BLUE),
+        rectangle(0.20, 0.07, 0.05, 0.05, LIGHTGREEN),
+        rectangle(0.20, 0.0, 0.05, 0.05, LIGHTBLUE),
         rectangle(0.20, -0.07, 0.05, 0.05, LIGHTYELLOW),
     ]
     found = _by_color(VisionCore().process(render(CAMERA, scene, noise=2.0), CAMERA))
     assert all(d.visible for d in found.values()), found
     assert {c for c, d in found.items() if d.kind == "object"} == {"red", "green", "blue"}
     assert {c for c, d in found.items() if d.kind == "ground"} == {
-        "lightgreen", "lightblue", "lightyellow"}
+        "lightgreen",
+        "lightblue",
+        "lightyellow",
+    }
     # Left to right in the image is decreasing angle.
     assert found["red"].angle > found["green"].angle > found["blue"].angle
 
@@ -69,8 +75,11 @@ def test_red_wraps_around_hue_zero():
     box = Box(0.14, 0.0, 0.025, below, side_bgr=above)
     core = VisionCore()
     red = _by_color(core.process(render(CAMERA, [box]), CAMERA))["red"]
-    top_only = _by_color(core.process(render(CAMERA, [Box(0.14, 0.0, 0.025, below,
-                                                          side_bgr=(128, 126, 124))]), CAMERA))
+    top_only = _by_color(
+        core.process(
+            render(CAMERA, [Box(0.14, 0.0, 0.025, below, side_bgr=(128, 126, 124))]), CAMERA
+        )
+    )
     # Both halves of the wrapped hue range belong to the one region: larger than the top alone,
     # and its lower edge is the front face's bottom (as low as the front face reaches).
     assert red.visible and top_only["red"].visible
@@ -82,7 +91,7 @@ def test_small_blobs_and_specks_are_removed():
     image = render(CAMERA, [])
     rng = np.random.default_rng(3)
     for v, u in rng.integers(0, [118, 158], size=(40, 2)):
-        image[v:v + 2, u:u + 1] = RED  # 2x1 specks
+        image[v : v + 2, u : u + 1] = RED  # 2x1 specks
     image[10:13, 10:13] = RED  # a 3x3 blob, under min_area_px
     found = _by_color(VisionCore().process(image, CAMERA))
     assert not found["red"].visible
@@ -134,9 +143,15 @@ def test_bad_image_raises_clear_error():
 def _message(image: np.ndarray, encoding="bgr8", step=None, data=None) -> CameraImage:
     h, w = image.shape[:2]
     return CameraImage(
-        header=Header(stamp=0, seq=0, source="test"), timestamp=Time(0, 0), frame_id="camera",
-        width=w, height=h, encoding=encoding, step=step or image.strides[0],
-        data=image.tobytes() if data is None else data, camera=CAMERA,
+        header=Header(stamp=0, seq=0, source="test"),
+        timestamp=Time(0, 0),
+        frame_id="camera",
+        width=w,
+        height=h,
+        encoding=encoding,
+        step=step or image.strides[0],
+        data=image.tobytes() if data is None else data,
+        camera=CAMERA,
     )
 
 
@@ -159,13 +174,14 @@ def test_debug_image_draws_on_a_copy():
     out = debug_image(VisionCore(), image, CAMERA, "red", "lightblue", scale=3)
     assert out.shape == (360, 480, 3)
     assert np.array_equal(image, before)
-    assert not np.array_equal(out, cv2.resize(image, None, fx=3, fy=3,
-                                              interpolation=cv2.INTER_NEAREST))
+    assert not np.array_equal(
+        out, cv2.resize(image, None, fx=3, fy=3, interpolation=cv2.INTER_NEAREST)
+    )
 
 
 def test_config_overrides_and_errors(tmp_path):
     path = tmp_path / "vision.toml"
-    path.write_text('[segmentation]\nmin_area_px = 400\n[colors.red]\nsaturation = [200, 255]\n')
+    path.write_text("[segmentation]\nmin_area_px = 400\n[colors.red]\nsaturation = [200, 255]\n")
     config = load_vision_config(path)
     assert config.min_area_px == 400 and config.color("red").saturation == (200, 255)
     assert config.color("red").hue == VisionConfig.default().color("red").hue
@@ -175,14 +191,14 @@ def test_config_overrides_and_errors(tmp_path):
     assert not _by_color(VisionCore(config).process(image, CAMERA))["red"].visible
 
     bad = {
-        '[colors.red]\nhue = [170, 300]\n': r"colors\.red\.hue.*0\.\.179",
+        "[colors.red]\nhue = [170, 300]\n": r"colors\.red\.hue.*0\.\.179",
         '[colors.red]\nkind = "brick"\n': r"colors\.red\.kind.*object",
-        '[colors.red]\nsaturation = [200, 100]\n': r"colors\.red\.saturation",
+        "[colors.red]\nsaturation = [200, 100]\n": r"colors\.red\.saturation",
         '[colors.purple]\nkind = "object"\n': r"colors\.purple.*lacks hue",
-        '[segmentation]\nmin_area = 3\n': r"unknown field 'segmentation\.min_area'",
-        '[segmentation]\nopen_kernel = -1\n': r"segmentation\.open_kernel",
-        'colours = 1\n': r"unknown field 'colours'",
-        'not toml [': r"not valid TOML",
+        "[segmentation]\nmin_area = 3\n": r"unknown field 'segmentation\.min_area'",
+        "[segmentation]\nopen_kernel = -1\n": r"segmentation\.open_kernel",
+        "colours = 1\n": r"unknown field 'colours'",
+        "not toml [": r"not valid TOML",
     }
     assert_each_refused(path, load_vision_config, VisionConfigError, bad)
     with pytest.raises(VisionConfigError, match="cannot read"):

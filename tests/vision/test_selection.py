@@ -26,7 +26,7 @@ C = SelectionConfig()
 
 def _bump(size: int, centre: int, pixels: float, width: int = REFERENCE_WIDTH) -> np.ndarray:
     counts = np.zeros(size)
-    counts[centre - width // 2:centre - width // 2 + width] = pixels
+    counts[centre - width // 2 : centre - width // 2 + width] = pixels
     return counts
 
 
@@ -102,7 +102,7 @@ def test_a_hidden_brick_is_held_for_hold_s_then_dropped_and_flagged():
     assert all(d.visible and not d.held for d in dets[:40])
     held = [d for d in dets[40:] if d.visible]
     assert all(d.held and not d.at_bottom for d in held)
-    assert held == dets[40:40 + len(held)]  # held from the first hidden frame, then gone
+    assert held == dets[40 : 40 + len(held)]  # held from the first hidden frame, then gone
     assert held[0].angle == dets[39].angle and held[0].distance == dets[39].distance
     assert abs(len(held) * DT_NS / 1e9 - C.hold_s) <= 0.1 * C.hold_s
 
@@ -119,8 +119,9 @@ def test_reports_the_brick_under_the_peak_and_keeps_it_while_a_similar_one_comes
     core = VisionCore()
     first = _track(core, [_frames([left])] * 30)[-1]
     both = _track(core, [_frames([left, right])] * 40, 30 * DT_NS)
-    assert first.angle > 0 and all(d.angle == first.angle and d.distance == first.distance
-                                   for d in both)
+    assert first.angle > 0 and all(
+        d.angle == first.angle and d.distance == first.distance for d in both
+    )
     # the largest region, what vision reported before the fields, is the right one
     plain = VisionCore(replace(VisionConfig.default(), selection=replace(C, enabled=False)))
     assert _track(plain, [_frames([left, right])])[0].angle < 0
@@ -134,12 +135,14 @@ def test_a_peak_needs_input_and_never_invents_a_brick():
 
 
 def test_deterministic_same_frames_same_output_and_fields():
-    frames = [_frames([Box(0.2, 0.03, 0.025, RED), Box(0.25, -0.04, 0.025, RED)])] * 20 \
-        + [_frames([Box(0.25, -0.04, 0.025, RED)])] * 20
+    frames = [_frames([Box(0.2, 0.03, 0.025, RED), Box(0.25, -0.04, 0.025, RED)])] * 20 + [
+        _frames([Box(0.25, -0.04, 0.025, RED)])
+    ] * 20
     a, b = VisionCore(), VisionCore()
     assert _track(a, frames) == _track(b, frames)
-    for (na, ua, sa, pa, ha), (nb, ub, sb, pb, hb) in zip(a.selection.snapshot(),
-                                                          b.selection.snapshot(), strict=True):
+    for (na, ua, sa, pa, ha), (nb, ub, sb, pb, hb) in zip(
+        a.selection.snapshot(), b.selection.snapshot(), strict=True
+    ):
         assert na == nb and pa == pb and ha == hb
         assert np.array_equal(ua, ub) and np.array_equal(sa, sb)
 
@@ -150,13 +153,16 @@ def test_one_brick_reports_exactly_what_the_largest_region_gives():
     assert _track(VisionCore(), frames) == _track(plain, frames)
 
 
-@pytest.mark.parametrize("change, named", [
-    ({"inhibition": 0.0}, "selection.inhibition"),
-    ({"memory_gain": 0.1}, "selection.memory_gain"),
-    ({"input_gain": 0.2}, "selection.input_gain"),
-    ({"tau_s": -1.0}, "selection.tau_s"),
-    ({"hold": 3.0}, "selection.hold"),
-])
+@pytest.mark.parametrize(
+    "change, named",
+    [
+        ({"inhibition": 0.0}, "selection.inhibition"),
+        ({"memory_gain": 0.1}, "selection.memory_gain"),
+        ({"input_gain": 0.2}, "selection.input_gain"),
+        ({"tau_s": -1.0}, "selection.tau_s"),
+        ({"hold": 3.0}, "selection.hold"),
+    ],
+)
 def test_a_bad_field_config_is_refused_naming_the_field(change, named):
     with pytest.raises(VisionConfigError, match=named.replace(".", r"\.")):
         VisionConfig.from_dict({"selection": change}, "my.toml")
@@ -172,12 +178,26 @@ def test_motion_takes_no_fix_from_a_held_detection():
     from nad.services.motion.core import MotionCore
 
     def seen(angle: float, held: bool) -> Detections:
-        det = Detection(color="green", kind="object", visible=True, angle=angle, distance=0.3,
-                        area=0.01, bottom_row=80, role="target", held=held)
+        det = Detection(
+            color="green",
+            kind="object",
+            visible=True,
+            angle=angle,
+            distance=0.3,
+            area=0.01,
+            bottom_row=80,
+            role="target",
+            held=held,
+        )
         return Detections(header=UNSTAMPED, image_stamp=0, detections=[det], target_color="green")
 
-    behaviors = Behaviors(header=UNSTAMPED, step=0, active=[ActiveBehavior(0, "pursueTarget", 1.0)],
-                          target_color="green", ground_color="lightblue")
+    behaviors = Behaviors(
+        header=UNSTAMPED,
+        step=0,
+        active=[ActiveBehavior(0, "pursueTarget", 1.0)],
+        target_color="green",
+        ground_color="lightblue",
+    )
     motion = MotionCore()
     motion.step(dt=0.045, behaviors=behaviors, detections=seen(0.2, held=False))
     aim, fixed = motion.tracks["target"].aim, motion.tracks["target"].last_fix

@@ -25,8 +25,9 @@ def _masked(frame: CameraImage, masker: VisionCore, color: str) -> CameraImage:
     if not mask.any():
         return frame
     painted = cv2.inpaint(image, mask, 3, cv2.INPAINT_TELEA)
-    return msgspec.structs.replace(frame, data=painted.tobytes(), encoding="bgr8",
-                                   step=frame.width * 3)
+    return msgspec.structs.replace(
+        frame, data=painted.tobytes(), encoding="bgr8", step=frame.width * 3
+    )
 
 
 class Run:
@@ -53,8 +54,11 @@ class Run:
             frame = msgs.get("camera/image")
             if frame is not None and self.first is None:
                 self.first = image_from_message(frame)
-            if frame is not None and self.start is not None and \
-                    self.start + first <= s.ticks < self.start + first + count:
+            if (
+                frame is not None
+                and self.start is not None
+                and self.start + first <= s.ticks < self.start + first + count
+            ):
                 msgs = {**msgs, "camera/image": _masked(frame, masker, "green")}
                 self.hidden.append(s.ticks)
             fire(tick, msgs)
@@ -78,8 +82,10 @@ class Run:
 
     def verdict(self):
         s = self.system
-        return judge("deliver", Evidence(self.truth, PARAMS, patches_of(s.world.scenario),
-                                      "green", "lightblue"))
+        return judge(
+            "deliver",
+            Evidence(self.truth, PARAMS, patches_of(s.world.scenario), "green", "lightblue"),
+        )
 
 
 @pytest.mark.parametrize("scenario, bricks", [("twins2", 2), ("twins3", 3)])

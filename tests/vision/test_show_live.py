@@ -20,59 +20,72 @@ from tests.console.calibration_scene import make_showing
 pytestmark = pytest.mark.timeout(120)
 
 
-def test_live_showing_asks_for_each_colour_and_fits_from_the_stream(bus, tmp_path, monkeypatch):
-    scene, names = make_showing()
-    showing = {FLOOR: scene.images[0], **{c: im for c, im in zip(names[1:], scene.images[1:],
-                                                                 strict=True)}}
-    colors = ["red", "lightgreen"]
-    state = {"image": showing[FLOOR], "published": 0}
-    lock, stop = threading.Condition(), threading.Event()
-    prompts: list[str] = []
+class _HeldUp:
+    """The user and the camera: at each prompt the user holds up what it names and answers once
+    the camera has sent it twice; the camera publishes what is held up at its frame period."""
 
-    def answer(prompt: str = "") -> str:
-        """The user: holds up what the prompt names, waits until the camera has sent it twice."""
-        prompts.append(prompt)
-        shown = next((c for c in colors if prompt.startswith(f"{c}:")), FLOOR)
-        with lock:
-            state["image"], start = showing[shown], state["published"]
-            assert lock.wait_for(lambda: state["published"] >= start + 2, 10)
+    def __init__(self, showing: dict, colors: list[str], model) -> None:
+        self.showing, self.colors, self.model = showing, colors, model
+        self.image, self.published = showing[FLOOR], 0
+        self.lock, self.stop = threading.Condition(), threading.Event()
+        self.prompts: list[str] = []
+
+    def answer(self, prompt: str = "") -> str:
+        self.prompts.append(prompt)
+        shown = next((c for c in self.colors if prompt.startswith(f"{c}:")), FLOOR)
+        with self.lock:
+            self.image, start = self.showing[shown], self.published
+            assert self.lock.wait_for(lambda: self.published >= start + 2, 10)
         return ""
 
-    monkeypatch.setattr("builtins.input", answer)
-    h, w = scene.images[0].shape[:2]
-    model = default_camera_model(w, h)
-
-    def camera(node: Node) -> None:
+    def camera(self, node: Node) -> None:
         pub = node.publisher("camera/image")
         pub.wait_matched()
         n = 0
-        while not stop.is_set() and n < 5000:
+        while not self.stop.is_set() and n < 5000:
             n += 1
-            with lock:
-                image = state["image"]
-            pub.publish(camera_image(image, n * 1_000_000, model), n * 1_000_000)
-            with lock:
-                state["published"] += 1
-                lock.notify_all()
-            stop.wait(0.03)  # the camera's frame period
+            with self.lock:
+                image = self.image
+            pub.publish(camera_image(image, n * 1_000_000, self.model), n * 1_000_000)
+            with self.lock:
+                self.published += 1
+                self.lock.notify_all()
+            self.stop.wait(0.03)  # the camera's frame period
+
+
+def test_live_showing_asks_for_each_colour_and_fits_from_the_stream(bus, tmp_path, monkeypatch):
+    scene, names = make_showing()
+    showing = {
+        FLOOR: scene.images[0],
+        **{c: im for c, im in zip(names[1:], scene.images[1:], strict=True)},
+    }
+    colors = ["red", "lightgreen"]
+    h, w = scene.images[0].shape[:2]
+    held = _HeldUp(showing, colors, default_camera_model(w, h))
+    monkeypatch.setattr("builtins.input", held.answer)
 
     parser = argparse.ArgumentParser(prog="nad")
     cli.register(parser.add_subparsers())
     out = tmp_path / "camera.toml"
-    args = parser.parse_args(["vision", "show", "--live", "--colors", ",".join(colors),
-                              "--per-color", "2", "--out", str(out)])
+    args = parser.parse_args(
+        ["vision", "show", "--live", "--colors", ",".join(colors), "--per-color", "2"]
+        + ["--out", str(out)]
+    )
     with Node("camera") as node:
-        thread = threading.Thread(target=camera, args=(node,), daemon=True)
+        thread = threading.Thread(target=held.camera, args=(node,), daemon=True)
         thread.start()
         try:
             code = args.func(args)
         finally:
-            stop.set()
+            held.stop.set()
             thread.join(5)
+    prompts = held.prompts
     assert code == 0
     assert prompts[0].startswith("show the plain floor")
     assert any(p.startswith("red: put the red brick on the floor") for p in prompts)
-    assert any(p.startswith("lightgreen: put the camera over the lightgreen patch") for p in prompts)
+    assert any(
+        p.startswith("lightgreen: put the camera over the lightgreen patch") for p in prompts
+    )
     marks = load_marks(out.with_suffix(".marks.toml"))
     assert {m.color for m in marks} == {FLOOR, *colors}
     config = load_vision_config(out)

@@ -22,8 +22,19 @@ def test_detect_prints_json_and_writes_debug_picture(tmp_path, capsys):
     image = tmp_path / "frame.png"
     cv2.imwrite(str(image), render(default_camera_model(), [Box(0.15, 0.0, 0.025, RED)]))
     debug = tmp_path / "debug.png"
-    assert _run("vision", "detect", str(image), "--target", "red", "--visible-only",
-                "--debug-out", str(debug)) == 0
+    assert (
+        _run(
+            "vision",
+            "detect",
+            str(image),
+            "--target",
+            "red",
+            "--visible-only",
+            "--debug-out",
+            str(debug),
+        )
+        == 0
+    )
     row = json.loads(capsys.readouterr().out)
     assert [d["color"] for d in row["detections"]] == ["red"]
     assert row["detections"][0]["role"] == "target"

@@ -27,9 +27,14 @@ def test_rendered_brick_is_approached_to_the_grasp_point():
         found = vision.process(frame, camera, "red")
         red = next(d for d in found if d.color == "red")
         seen.append((red.visible, red.at_bottom))
-        out = motion.step(dt=DT, behaviors=active, odometry=world.odometry(),
-                          detections=Detections(header=HEADER, image_stamp=0, detections=found,
-                                                target_color="red"))
+        out = motion.step(
+            dt=DT,
+            behaviors=active,
+            odometry=world.odometry(),
+            detections=Detections(
+                header=HEADER, image_stamp=0, detections=found, target_color="red"
+            ),
+        )
         world.drive(*out.wheels)
         if out.state.target_reached and out.state.speed < 1e-3:
             break

@@ -50,16 +50,31 @@ def test_angle_and_distance_match_the_truth(dist, bearing_deg):
 
 
 def test_an_absent_colour_is_not_detected():
-    world = make_world(robot=ROBOT, bricks=[brick("g", "green", 0.5, 0.5, size=SIDE)], camera=CAMERA)
+    world = make_world(
+        robot=ROBOT, bricks=[brick("g", "green", 0.5, 0.5, size=SIDE)], camera=CAMERA
+    )
     dets = _detect(world)
     assert not dets["red"].visible and not dets["blue"].visible
     assert not dets["lightblue"].visible
 
 
 def test_a_distractor_of_another_colour_does_not_change_the_target():
-    alone = make_world(robot=ROBOT, bricks=[brick("g", "green", 0.5, 0.46, size=SIDE)], camera=CAMERA)
-    crowded = make_world(robot=ROBOT, camera=CAMERA, bricks=[brick("g", "green", 0.5, 0.46, size=SIDE),
-                                                             brick("r", "red", 0.45, 0.56, size=SIDE)])
+    alone = make_world(
+        robot=ROBOT, bricks=[brick("g", "green", 0.5, 0.46, size=SIDE)], camera=CAMERA
+    )
+    crowded = make_world(
+        robot=ROBOT,
+        camera=CAMERA,
+        bricks=[
+            brick("g", "green", 0.5, 0.46, size=SIDE),
+            brick("r", "red", 0.45, 0.56, size=SIDE),
+        ],
+    )
     a, c = _detect(alone)["green"], _detect(crowded)["green"]
     assert c.visible and _detect(crowded)["red"].visible
-    assert (a.angle, a.distance, a.area, a.bottom_row) == (c.angle, c.distance, c.area, c.bottom_row)
+    assert (a.angle, a.distance, a.area, a.bottom_row) == (
+        c.angle,
+        c.distance,
+        c.area,
+        c.bottom_row,
+    )

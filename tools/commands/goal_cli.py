@@ -23,7 +23,9 @@ def goal_params(args) -> dict[str, str]:
 def add_goal_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--object", help="object colour parameter (red, green, blue, any)")
     p.add_argument("--ground", help="ground colour parameter (lightgreen, lightblue, lightyellow)")
-    p.add_argument("--param", action="append", metavar="NAME=VALUE", help="other goal parameter, repeatable")
+    p.add_argument(
+        "--param", action="append", metavar="NAME=VALUE", help="other goal parameter, repeatable"
+    )
 
 
 def cmd_goal(args) -> int:
@@ -53,7 +55,9 @@ def cmd_goal(args) -> int:
 def register(sub: argparse._SubParsersAction) -> None:
     from nad.services.runtime.config import add_bus_arguments
 
-    p = sub.add_parser("goal", help="set a goal (e.g. deliver --object green --ground lightblue) or 'cancel'")
+    p = sub.add_parser(
+        "goal", help="set a goal (e.g. deliver --object green --ground lightblue) or 'cancel'"
+    )
     add_bus_arguments(p)
     p.add_argument("goal", help="goal name, or 'cancel'")
     add_goal_arguments(p)

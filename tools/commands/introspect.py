@@ -127,10 +127,12 @@ def cmd_echo(args) -> int:
         print(f"nad echo: nothing arrived on {key}{within}{why}", file=sys.stderr)
         return 1
     if count and received < count:
-        print(f"nad echo: {received} of {count} messages on {key} within {args.timeout} s", file=sys.stderr)
+        print(
+            f"nad echo: {received} of {count} messages on {key} within {args.timeout} s",
+            file=sys.stderr,
+        )
         return 1
     return 0
-
 
 
 def _echo_text(k: str, payload: bytes, as_json: bool, max_items: int) -> str:
@@ -155,6 +157,7 @@ def _echo_text(k: str, payload: bytes, as_json: bool, max_items: int) -> str:
         except ValueError:
             body = payload[:200].decode("utf-8", "replace")
     return f"--- {k}\n{json.dumps(_summarize(body, max_items), indent=1)}"
+
 
 # ---- hz ----------------------------------------------------------------------------------------
 class RateMeter:
@@ -196,7 +199,10 @@ def cmd_hz(args) -> int:
             meter.add(time.monotonic(), header.source, header.seq)
 
     def report() -> None:
-        print(f"{key}: rate {meter.rate():8.2f} Hz  messages {meter.count}  gaps {meter.gaps}", flush=True)
+        print(
+            f"{key}: rate {meter.rate():8.2f} Hz  messages {meter.count}  gaps {meter.gaps}",
+            flush=True,
+        )
 
     try:
         node.subscribe_raw(key, on_raw)
@@ -210,10 +216,21 @@ def cmd_hz(args) -> int:
 
 # ---- keys -----------------------------------------------------------------------------------------
 def cmd_keys(args) -> int:
-    rows = [(t.key(args.robot), schema_name(t.type), t.delivery + (" query" if t.query else ""),
-             flow(t.suffix)) for t in TOPICS]
+    rows = [
+        (
+            t.key(args.robot),
+            schema_name(t.type),
+            t.delivery + (" query" if t.query else ""),
+            flow(t.suffix),
+        )
+        for t in TOPICS
+    ]
     if args.json:
-        print(json.dumps([dict(zip(("key", "type", "delivery", "flow"), r, strict=True)) for r in rows]))
+        print(
+            json.dumps(
+                [dict(zip(("key", "type", "delivery", "flow"), r, strict=True)) for r in rows]
+            )
+        )
         return 0
     w = max(len(r[0]) for r in rows)
     print(f"{'KEY':<{w}}  {'TYPE':<22} {'DELIVERY':<14} FLOW")
@@ -226,24 +243,34 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("status", help="list live services (from their liveliness tokens)")
     add_bus_arguments(p)
     p.add_argument("--expect", help="comma-separated services that must be live (exit 1 otherwise)")
-    p.add_argument("--wait", type=float, default=0.0, metavar="S", help="wait up to S s for --expect")
+    p.add_argument(
+        "--wait", type=float, default=0.0, metavar="S", help="wait up to S s for --expect"
+    )
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.set_defaults(func=cmd_status)
 
-    p = sub.add_parser("echo", help="print decoded messages of a key (suffix like org/behaviors, or a full key)")
+    p = sub.add_parser(
+        "echo", help="print decoded messages of a key (suffix like org/behaviors, or a full key)"
+    )
     add_bus_arguments(p)
     p.add_argument("key")
     p.add_argument("--once", action="store_true", help="print one message and exit")
-    p.add_argument("--count", type=int, default=0, help="exit after N messages (0 = run until interrupted)")
+    p.add_argument(
+        "--count", type=int, default=0, help="exit after N messages (0 = run until interrupted)"
+    )
     p.add_argument("--json", action="store_true", help="print the raw JSON payload, one per line")
     p.add_argument("--timeout", type=float, default=None, metavar="S", help="give up after S s")
-    p.add_argument("--max-items", type=int, default=12, help="shorten arrays longer than this (default 12)")
+    p.add_argument(
+        "--max-items", type=int, default=12, help="shorten arrays longer than this (default 12)"
+    )
     p.set_defaults(func=cmd_echo)
 
     p = sub.add_parser("hz", help="message rate and sequence gaps of a key")
     add_bus_arguments(p)
     p.add_argument("key")
-    p.add_argument("--window", type=int, default=100, help="messages in the rate window (default 100)")
+    p.add_argument(
+        "--window", type=int, default=100, help="messages in the rate window (default 100)"
+    )
     p.add_argument("--interval", type=float, default=1.0, metavar="S", help="report every S s")
     p.add_argument("--duration", type=float, default=None, metavar="S", help="stop after S s")
     p.set_defaults(func=cmd_hz)

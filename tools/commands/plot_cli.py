@@ -30,9 +30,14 @@ if TYPE_CHECKING:
     from nad.services.organization.network import Network
 
 NETWORK_DIR = DEFAULT_NETWORK.parent
-WANTED: dict[str, type[bus.Message]] = {"org/state": bus.OrgState, "org/behaviors": bus.Behaviors, "org/goal/status": bus.GoalStatus,
-          "sim/truth": bus.SimTruth, "motion/memory": bus.SceneMemoryState,
-          "vision/fields": bus.NeuralFields}
+WANTED: dict[str, type[bus.Message]] = {
+    "org/state": bus.OrgState,
+    "org/behaviors": bus.Behaviors,
+    "org/goal/status": bus.GoalStatus,
+    "sim/truth": bus.SimTruth,
+    "motion/memory": bus.SceneMemoryState,
+    "vision/fields": bus.NeuralFields,
+}
 
 
 class PlotError(Exception):
@@ -61,14 +66,18 @@ def read_recording(path: str | Path, robot: str | None = None) -> Recorded:
     except RecordingError as err:
         raise PlotError(str(err)) from None
     except struct.error:  # the mcap reader fails this way on files shorter than its magic
-        raise PlotError(f"{path}: not an MCAP recording (a file shorter than the MCAP magic bytes)") from None
+        raise PlotError(
+            f"{path}: not an MCAP recording (a file shorter than the MCAP magic bytes)"
+        ) from None
     robots = sorted({r for c in summary.channels if (r := bus.robot_of_key(c.key))})
     if robot is None:
         if len(robots) > 1:
             raise PlotError(f"{path}: holds robots {', '.join(robots)}; choose one with --robot")
         robot = robots[0] if robots else bus.DEFAULT_ROBOT
     elif robots and robot not in robots:
-        raise PlotError(f"{path}: no messages of robot {robot!r}; robots in it: {', '.join(robots)}")
+        raise PlotError(
+            f"{path}: no messages of robot {robot!r}; robots in it: {', '.join(robots)}"
+        )
     rec = Recorded(robot, summary.metadata.get(RUN_METADATA, {}), 0, 0)
     stamps = []
     try:
@@ -77,7 +86,9 @@ def read_recording(path: str | Path, robot: str | None = None) -> Recorded:
             if t is None or t.suffix not in WANTED or bus.robot_of_key(m.key) != robot:
                 continue
             try:
-                msg: Any = bus.decode(WANTED[t.suffix], m.payload, m.key)  # WANTED's type for the suffix
+                msg: Any = bus.decode(
+                    WANTED[t.suffix], m.payload, m.key
+                )  # WANTED's type for the suffix
             except bus.MalformedMessage:
                 rec.malformed += 1
                 continue
@@ -95,8 +106,10 @@ def resolve_network(rec: Recorded, explicit: Network | None) -> tuple[Network, s
     Returns the network, a line saying how it was chosen, and whether that line is a warning.
     """
     from nad.services.organization.network import load_network
+
     wanted = rec.metadata.get("network_sha256") or next(
-        (s.network for s in rec.of("org/state") if s.network), "")
+        (s.network for s in rec.of("org/state") if s.network), ""
+    )
     if explicit is not None and (not wanted or explicit.sha256 == wanted):
         return explicit, f"network {explicit.path} (from --network)", False
     if wanted:
@@ -105,10 +118,17 @@ def resolve_network(rec: Recorded, explicit: Network | None) -> tuple[Network, s
         for candidate in candidates:
             if candidate.is_file() and file_sha256(candidate) == wanted:
                 note = f"; --network {explicit.path} is another file" if explicit else ""
-                return (load_network(candidate),
-                        f"network {candidate} (sha256 {wanted[:12]} as recorded{note})", bool(explicit))
+                return (
+                    load_network(candidate),
+                    f"network {candidate} (sha256 {wanted[:12]} as recorded{note})",
+                    bool(explicit),
+                )
     fallback = explicit or load_network(DEFAULT_NETWORK)
-    why = f"recorded network sha256 {wanted[:12]} not found" if wanted else "the recording names no network"
+    why = (
+        f"recorded network sha256 {wanted[:12]} not found"
+        if wanted
+        else "the recording names no network"
+    )
     return fallback, f"{why}; drawing {fallback.path} (sha256 {fallback.sha256[:12]})", True
 
 
@@ -134,10 +154,17 @@ class _Figures:
             self.say(f"wrote {f}")
 
 
-def plot_recording(path: str | Path, out_dir: str | Path, *, network: Network | None = None,
-                   scenario: str | None = None, robot: str | None = None,
-                   memory_at: float | None = None, say: Callable[[str], None] = print,
-                   warn_to: Callable[[str], None] = _stderr) -> tuple[list[Path], list[str]]:
+def plot_recording(
+    path: str | Path,
+    out_dir: str | Path,
+    *,
+    network: Network | None = None,
+    scenario: str | None = None,
+    robot: str | None = None,
+    memory_at: float | None = None,
+    say: Callable[[str], None] = print,
+    warn_to: Callable[[str], None] = _stderr,
+) -> tuple[list[Path], list[str]]:
     """Write every figure the recording has data for; returns (files written, warnings).
 
     Raises PlotError when the file cannot be read as a recording.
@@ -185,8 +212,17 @@ def _motor_sequence(rec: Recorded, task: str, figs: _Figures) -> None:
     rows = rp.on_periods(behaviors, rec.t0_ns)
     events = rp.goal_events(rec.of("org/goal/status"), rec.t0_ns)
     title = f"Motor sequence in task {task}" + (f" ({goal})" if goal else "")
-    figs.wrote([rp.gantt_figure(rows, events, figs.out / "motor_sequence.png", title,
-                                duration=(rec.end_ns - rec.t0_ns) / 1e9)])
+    figs.wrote(
+        [
+            rp.gantt_figure(
+                rows,
+                events,
+                figs.out / "motor_sequence.png",
+                title,
+                duration=(rec.end_ns - rec.t0_ns) / 1e9,
+            )
+        ]
+    )
 
 
 def _trajectory(rec: Recorded, scenario: str, figs: _Figures) -> None:
@@ -230,8 +266,9 @@ def _scene_memory(rec: Recorded, task: str, at: float | None, figs: _Figures) ->
         figs.say(f"no nad/{rec.robot}/motion/memory messages: scene memory skipped")
         return
     t = (shown.header.stamp - rec.t0_ns) / 1e9
-    figs.wrote([rp.memory_figure(shown, figs.out / "scene_memory.png",
-                                 f"Scene memory in task {task}", t)])
+    figs.wrote(
+        [rp.memory_figure(shown, figs.out / "scene_memory.png", f"Scene memory in task {task}", t)]
+    )
 
 
 def _selection_fields(rec: Recorded, task: str, figs: _Figures) -> None:
@@ -241,27 +278,63 @@ def _selection_fields(rec: Recorded, task: str, figs: _Figures) -> None:
     if not fields:  # recordings from before the fields (or with them off): nothing missing
         figs.say(f"no nad/{rec.robot}/vision/fields messages: selection_fields.png not drawn")
         return
-    figs.wrote([rp.selection_fields_figure(fields, figs.out / "selection_fields.png",
-                                           f"Selection fields in task {task}", rec.t0_ns)])
+    figs.wrote(
+        [
+            rp.selection_fields_figure(
+                fields,
+                figs.out / "selection_fields.png",
+                f"Selection fields in task {task}",
+                rec.t0_ns,
+            )
+        ]
+    )
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
-        "plot", help="paper-style figures (time courses, motor sequence, trajectory, matrix) of a recording",
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("file", metavar="FILE", help="recording: .mcap file, first file of a split set, or directory")
-    p.add_argument("--out", metavar="DIR", default=None,
-                   help="directory for the PNGs (default: <FILE stem>_plots in the current directory)")
-    p.add_argument("--network", metavar="FILE", default=None,
-                   help="network TOML for the coupling matrix when the recorded one (by sha256) is not "
-                        f"found (default: {DEFAULT_NETWORK.name})")
-    p.add_argument("--scenario", metavar="NAME", default=None,
-                   help="scenario for the trajectory instead of the recorded one; shipped: "
-                        + ", ".join(available_scenarios()))
-    p.add_argument("--robot", metavar="NAME", default=None,
-                   help="robot whose messages to plot (default: the only one in the recording)")
-    p.add_argument("--memory-at", metavar="S", type=float, default=None,
-                   help="time (s from the start) of the scene memory map (default: the end of the run)")
+        "plot",
+        help="paper-style figures (time courses, motor sequence, trajectory, matrix) of a recording",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument(
+        "file",
+        metavar="FILE",
+        help="recording: .mcap file, first file of a split set, or directory",
+    )
+    p.add_argument(
+        "--out",
+        metavar="DIR",
+        default=None,
+        help="directory for the PNGs (default: <FILE stem>_plots in the current directory)",
+    )
+    p.add_argument(
+        "--network",
+        metavar="FILE",
+        default=None,
+        help="network TOML for the coupling matrix when the recorded one (by sha256) is not "
+        f"found (default: {DEFAULT_NETWORK.name})",
+    )
+    p.add_argument(
+        "--scenario",
+        metavar="NAME",
+        default=None,
+        help="scenario for the trajectory instead of the recorded one; shipped: "
+        + ", ".join(available_scenarios()),
+    )
+    p.add_argument(
+        "--robot",
+        metavar="NAME",
+        default=None,
+        help="robot whose messages to plot (default: the only one in the recording)",
+    )
+    p.add_argument(
+        "--memory-at",
+        metavar="S",
+        type=float,
+        default=None,
+        help="time (s from the start) of the scene memory map (default: the end of the run)",
+    )
     p.set_defaults(func=handle_plot)
 
 
@@ -272,8 +345,14 @@ def handle_plot(args: argparse.Namespace) -> int:
     out = args.out or f"{Path(args.file).stem}_plots"
     try:
         network = load_network(args.network) if args.network else None
-        plot_recording(args.file, out, network=network, scenario=args.scenario,
-                                     robot=args.robot, memory_at=args.memory_at)
+        plot_recording(
+            args.file,
+            out,
+            network=network,
+            scenario=args.scenario,
+            robot=args.robot,
+            memory_at=args.memory_at,
+        )
     except (PlotError, NetworkError) as err:
         print(f"nad plot: error: {err}", file=sys.stderr)
         return 2

@@ -12,11 +12,19 @@ from nad.services.runtime.service import run_service
 
 def register(sub: argparse._SubParsersAction) -> None:
     for name, module, help_ in (
-        ("record", record_node, "record every bus message into an MCAP file (with loss accounting)"),
+        (
+            "record",
+            record_node,
+            "record every bus message into an MCAP file (with loss accounting)",
+        ),
         ("replay", replay_node, "publish a recording on the bus with its recorded timing"),
     ):
-        p = sub.add_parser(name, help=help_, description=module.__doc__,
-                           formatter_class=argparse.RawDescriptionHelpFormatter)
+        p = sub.add_parser(
+            name,
+            help=help_,
+            description=module.__doc__,
+            formatter_class=argparse.RawDescriptionHelpFormatter,
+        )
         add_bus_arguments(p)
         module.add_arguments(p)
         p.set_defaults(func=_make(name, module, p))
@@ -25,7 +33,14 @@ def register(sub: argparse._SubParsersAction) -> None:
 def _make(name: str, module, parser: argparse.ArgumentParser):
     def run(args: argparse.Namespace) -> int:
         # run_service parses again; hand it the already-validated namespace instead.
-        return run_service("recorder" if name == "record" else "replay", parser, module.build,
-                           argv=None, args=args, bus_log=getattr(module, "BUS_LOG", True),
-                           checked=getattr(module, "checked", None))
+        return run_service(
+            "recorder" if name == "record" else "replay",
+            parser,
+            module.build,
+            argv=None,
+            args=args,
+            bus_log=getattr(module, "BUS_LOG", True),
+            checked=getattr(module, "checked", None),
+        )
+
     return run

@@ -49,7 +49,9 @@ def field_docs(cls: type) -> dict[str, str]:
 
 def summary(cls: type) -> str:
     """The docstring's first paragraph, on one line."""
-    return " ".join(inspect.cleandoc(cls.__doc__ or "").split("\n\n", 1)[0].split()).replace("``", "`")
+    return " ".join(inspect.cleandoc(cls.__doc__ or "").split("\n\n", 1)[0].split()).replace(
+        "``", "`"
+    )
 
 
 def _type(t: msgspec.inspect.Type) -> str:
@@ -119,39 +121,58 @@ def struct_table(cls: type[msgspec.Struct]) -> list[str]:
     for f in _fields(cls):
         meaning = "see [`Header`](#header)" if f.name == "header" else docs.get(f.name)
         if meaning is None:
-            raise ValueError(f"{cls.__name__}.{f.name} has no meaning in the docstring of {cls.__name__}")
+            raise ValueError(
+                f"{cls.__name__}.{f.name} has no meaning in the docstring of {cls.__name__}"
+            )
         meaning = meaning.replace("``", "`")  # docstrings quote like reST, the README is Markdown
         rows.append(f"| `{f.encode_name}` | {_type(f.type)} | {_default(f, omitted)} | {meaning} |")
     return rows
 
 
 def generate() -> str:
-    out = [BEGIN, "", "### Keys", "",
-           "| key (robot = `khepera` by default) | type | delivery | max bytes | from -> to | what |",
-           "|---|---|---|---|---|---|"]
+    out = [
+        BEGIN,
+        "",
+        "### Keys",
+        "",
+        "| key (robot = `khepera` by default) | type | delivery | max bytes | from -> to | what |",
+        "|---|---|---|---|---|---|",
+    ]
     out += _key_rows()
-    out += ["", f"The clock is shared by every robot in a simulation, so its key `{ROOT}/clock` names none.",
-            "", "*max bytes*: the largest payload a receiver takes on that key; a bigger one is dropped "
-            "before it is decoded and counted as *oversize* (see docs/security.md, byte budgets).",
-            "", "### Messages", "",
-            "Encoding of every sample and query reply: `application/json;<schema>`, e.g. "
-            "`application/json;nad.Proximity.v1`, except the types marked *msgpack*: "
-            "`application/msgpack;<schema>`, the same fields in msgpack (bytes raw, not base64; "
-            "recordings made when they were JSON still decode). A request that does not decode is answered with "
-            "an error reply whose payload is the reason (text). "
-            "Types marked *omit defaults* leave out a field equal to its default (a reader fills "
-            "it in), others always send every field.", ""]
+    out += [
+        "",
+        f"The clock is shared by every robot in a simulation, so its key `{ROOT}/clock` names none.",
+        "",
+        "*max bytes*: the largest payload a receiver takes on that key; a bigger one is dropped "
+        "before it is decoded and counted as *oversize* (see docs/security.md, byte budgets).",
+        "",
+        "### Messages",
+        "",
+        "Encoding of every sample and query reply: `application/json;<schema>`, e.g. "
+        "`application/json;nad.Proximity.v1`, except the types marked *msgpack*: "
+        "`application/msgpack;<schema>`, the same fields in msgpack (bytes raw, not base64; "
+        "recordings made when they were JSON still decode). A request that does not decode is answered with "
+        "an error reply whose payload is the reason (text). "
+        "Types marked *omit defaults* leave out a field equal to its default (a reader fills "
+        "it in), others always send every field.",
+        "",
+    ]
     nested: list[type[msgspec.Struct]] = [bus_schemas.Header]
     out += _message_sections(nested)
     out += ["### Types inside messages", ""]
     for cls in nested:
         flags = " (omit defaults)" if _omits_defaults(cls) else ""
         out += [f"#### {cls.__name__}", "", f"{summary(cls)}{flags}", ""] + struct_table(cls) + [""]
-    out += ["### Liveliness", "",
-            f"Every service declares the liveliness token `{ALIVE_PREFIX}/<robot>/<service>/<zid>` "
-            "(`zid`: the first 8 hex digits of its Zenoh session id); `nad status` lists them. The "
-            f"router serves no robot: its token is `{ALIVE_PREFIX}/-/router/<zid>` and its log "
-            f"lines go to `{ROOT}/-/log`.", "", END]
+    out += [
+        "### Liveliness",
+        "",
+        f"Every service declares the liveliness token `{ALIVE_PREFIX}/<robot>/<service>/<zid>` "
+        "(`zid`: the first 8 hex digits of its Zenoh session id); `nad status` lists them. The "
+        f"router serves no robot: its token is `{ALIVE_PREFIX}/-/router/<zid>` and its log "
+        f"lines go to `{ROOT}/-/log`.",
+        "",
+        END,
+    ]
     return "\n".join(out) + "\n"
 
 
@@ -163,8 +184,10 @@ def _key_rows() -> list[str]:
         if t.reply_type is not None:
             typ += f" -> [`{t.reply_type.__name__}`](#{t.reply_type.__name__.lower()})"
         kind = "query" if t.query else t.delivery
-        out.append(f"| `{t.key('<robot>')}` | {typ} | {kind} | {t.max_bytes:,} | {flow(t.suffix)} "
-                   f"| {t.description} |")
+        out.append(
+            f"| `{t.key('<robot>')}` | {typ} | {kind} | {t.max_bytes:,} | {flow(t.suffix)} "
+            f"| {t.description} |"
+        )
     return out
 
 
@@ -179,8 +202,12 @@ def _message_sections(nested: list[type[msgspec.Struct]]) -> list[str]:
             flags = " (omit defaults)" if _omits_defaults(cls) else ""
             flags += " (*msgpack*)" if bus_schemas.wire(cls) == bus_schemas.MSGPACK else ""
             header = "" if any(f.name == "header" for f in _fields(cls)) else " No header."
-            out += [f"#### {cls.__name__}", "",
-                    f"`{schema_name(cls)}` on `{t.key('<robot>')}`{flags}.{header} {summary(cls)}", ""]
+            out += [
+                f"#### {cls.__name__}",
+                "",
+                f"`{schema_name(cls)}` on `{t.key('<robot>')}`{flags}.{header} {summary(cls)}",
+                "",
+            ]
             out += struct_table(cls) + [""]
             _nested(cls, nested)
     return out

@@ -29,7 +29,8 @@ def _edges(roles: tuple[Role, ...]) -> dict[tuple[str, str], list[str]]:
                 if producer is not consumer and suffix in producer.publishes:
                     lag = consumer.inputs.get(suffix)
                     edges.setdefault((producer.name, consumer.name), []).append(
-                        suffix + (f" (lag {lag})" if lag else ""))
+                        suffix + (f" (lag {lag})" if lag else "")
+                    )
         for suffix in consumer.asks:
             for answerer in roles:
                 if suffix in answerer.answers:
@@ -51,25 +52,45 @@ def _cell(items) -> str:
 
 
 def table() -> list[str]:
-    rows = ["| role | one per | lockstep inputs (lag) | also reads | publishes | asks / answers | grant | restarts | stop stage |",
-            "|---|---|---|---|---|---|---|---|---|"]
+    rows = [
+        "| role | one per | lockstep inputs (lag) | also reads | publishes | asks / answers | grant | restarts | stop stage |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
     for r in ROLES:
         inputs = ", ".join(f"`{s}` ({lag})" for s, lag in r.inputs.items()) or "-"
         reads = "every key" if r.reads_all else _cell(s for s in r.reads if s not in r.inputs)
-        queries = " / ".join(filter(None, (_cell(r.asks) if r.asks else "", _cell(r.answers) if r.answers else ""))) or "-"
+        queries = (
+            " / ".join(
+                filter(
+                    None, (_cell(r.asks) if r.asks else "", _cell(r.answers) if r.answers else "")
+                )
+            )
+            or "-"
+        )
         stage = "-" if r.stop_stage is None else str(r.stop_stage)
-        rows.append(f"| **{r.name}**{'' if r.service else ' (tool)'} | {'robot' if r.per_robot else 'run'} | {inputs} "
-                    f"| {reads} | {_cell(r.publishes)} | {queries} | {r.grant} | "
-                    f"{r.restarts if r.service else '-'} | {stage} |")
+        rows.append(
+            f"| **{r.name}**{'' if r.service else ' (tool)'} | {'robot' if r.per_robot else 'run'} | {inputs} "
+            f"| {reads} | {_cell(r.publishes)} | {queries} | {r.grant} | "
+            f"{r.restarts if r.service else '-'} | {stage} |"
+        )
     return rows
 
 
 def generate() -> str:
     read_only = ", ".join(r.name for r in ROLES if r.grant == READ_ONLY)
-    out = [BEGIN, "", *mermaid(), "",
-           "Every service also publishes its log lines on `log` and, in sim-time or lockstep, follows "
-           "`clock`; the recorder takes every key. The same declaration as a table (a tool's role is "
-           f"what its login may do on a secure bus; {read_only} only listen):", "", *table(), "", END]
+    out = [
+        BEGIN,
+        "",
+        *mermaid(),
+        "",
+        "Every service also publishes its log lines on `log` and, in sim-time or lockstep, follows "
+        "`clock`; the recorder takes every key. The same declaration as a table (a tool's role is "
+        f"what its login may do on a secure bus; {read_only} only listen):",
+        "",
+        *table(),
+        "",
+        END,
+    ]
     return "\n".join(out) + "\n"
 
 

@@ -39,22 +39,33 @@ class GeneratedPart:
         self.path.write_text(head + generated.rstrip("\n") + rest.split(self.end, 1)[1])
         return True
 
-    def main(self, generate: Callable[[], str], description: str, argv: list[str] | None = None) -> int:
+    def main(
+        self, generate: Callable[[], str], description: str, argv: list[str] | None = None
+    ) -> int:
         p = argparse.ArgumentParser(prog=f"python -m {self.tool}", description=description)
         mode = p.add_mutually_exclusive_group()
-        mode.add_argument("--write", action="store_true", help=f"rewrite the generated part of {self.path.name}")
-        mode.add_argument("--check", action="store_true", help=f"exit 1 if {self.path.name} differs")
+        mode.add_argument(
+            "--write", action="store_true", help=f"rewrite the generated part of {self.path.name}"
+        )
+        mode.add_argument(
+            "--check", action="store_true", help=f"exit 1 if {self.path.name} differs"
+        )
         args = p.parse_args(argv)
         text = generate()
         if args.write:
             if not self.write(text):
-                print(f"{self.path}: markers missing; put {self.begin!r} and {self.end!r} where the part goes",
-                      file=sys.stderr)
+                print(
+                    f"{self.path}: markers missing; put {self.begin!r} and {self.end!r} where the part goes",
+                    file=sys.stderr,
+                )
                 return 1
             return 0
         if args.check:
             if self.current() != text:
-                print(f"{self.path} is out of date: run python -m {self.tool} --write", file=sys.stderr)
+                print(
+                    f"{self.path} is out of date: run python -m {self.tool} --write",
+                    file=sys.stderr,
+                )
                 return 1
             return 0
         print(text, end="")

@@ -20,8 +20,9 @@ class ScenarioListError(ValueError):
     """A scenario argument that names nothing runnable."""
 
 
-def expand_scenarios(items: Iterable[str], *, seed: int = 0, generated_dir: Path | None = None
-                     ) -> list[str]:
+def expand_scenarios(
+    items: Iterable[str], *, seed: int = 0, generated_dir: Path | None = None
+) -> list[str]:
     """Files, folders (their ``*.toml``, sorted), list files (``.txt``: one entry a line),
     shipped names, and ``random:N`` (N arenas drawn from ``seed``, written to ``generated_dir``)."""
     from nad.sim.scenario import available_scenarios
@@ -41,13 +42,18 @@ def expand_scenarios(items: Iterable[str], *, seed: int = 0, generated_dir: Path
             out += found
         elif path.suffix == ".txt" and path.is_file():
             lines = [ln.strip() for ln in path.read_text().splitlines()]
-            out += expand_scenarios([ln for ln in lines if ln and not ln.startswith("#")],
-                                    seed=seed, generated_dir=generated_dir)
+            out += expand_scenarios(
+                [ln for ln in lines if ln and not ln.startswith("#")],
+                seed=seed,
+                generated_dir=generated_dir,
+            )
         elif path.is_file() or item in available_scenarios():
             out.append(item)
         else:
-            raise ScenarioListError(f"{item!r} is no scenario file, folder, list (.txt), shipped "
-                                    f"name ({', '.join(available_scenarios())}) or random:N")
+            raise ScenarioListError(
+                f"{item!r} is no scenario file, folder, list (.txt), shipped "
+                f"name ({', '.join(available_scenarios())}) or random:N"
+            )
     return out
 
 
@@ -89,24 +95,39 @@ def carried(job: Job) -> Job:
 
 def _run_job(job: Job) -> RunResult:
     if not job.files:
-        return run_one(job.scenario, job.goal, job.params, network=job.network, timeout=job.timeout,
-                       realism=job.realism)
+        return run_one(
+            job.scenario,
+            job.goal,
+            job.params,
+            network=job.network,
+            timeout=job.timeout,
+            realism=job.realism,
+        )
     # on the worker: the carried files written to a folder of its own, the result under the job's names
     with tempfile.TemporaryDirectory(prefix="nad-eval-") as tmp:
         at = {what: Path(tmp) / what / name for what, name, _text in job.files}
         for what, _name, text in job.files:
             at[what].parent.mkdir()
             at[what].write_text(text)
-        result = run_one(str(at["scenario"]), job.goal, job.params,
-                         network=str(at["network"]) if "network" in at else job.network,
-                         timeout=job.timeout, realism=str(at["realism"]) if "realism" in at else job.realism)
+        result = run_one(
+            str(at["scenario"]),
+            job.goal,
+            job.params,
+            network=str(at["network"]) if "network" in at else job.network,
+            timeout=job.timeout,
+            realism=str(at["realism"]) if "realism" in at else job.realism,
+        )
     result.scenario = job.scenario
     result.reason = result.reason.replace(str(at["scenario"]), job.scenario)
     return result
 
 
-def run_jobs(jobs: list[Job], workers: int = 1, scheduler: str | None = None,
-             progress: Callable[[RunResult, int, int], None] | None = None) -> list[RunResult]:
+def run_jobs(
+    jobs: list[Job],
+    workers: int = 1,
+    scheduler: str | None = None,
+    progress: Callable[[RunResult, int, int], None] | None = None,
+) -> list[RunResult]:
     """Every job's result, in the jobs' order; runs in ``workers`` processes, or on a Dask
     distributed cluster at ``scheduler`` (``tcp://HOST:PORT``)."""
     results: dict[int, RunResult] = {}
@@ -117,7 +138,9 @@ def run_jobs(jobs: list[Job], workers: int = 1, scheduler: str | None = None,
     return [results[i] for i in range(len(jobs))]
 
 
-def _execute(jobs: list[Job], workers: int, scheduler: str | None) -> Iterator[tuple[int, RunResult]]:
+def _execute(
+    jobs: list[Job], workers: int, scheduler: str | None
+) -> Iterator[tuple[int, RunResult]]:
     if scheduler is not None:
         yield from _execute_dask(jobs, scheduler)
     elif workers <= 1:
@@ -136,7 +159,9 @@ def _execute_dask(jobs: list[Job], scheduler: str) -> Iterator[tuple[int, RunRes
     try:
         from distributed import Client, as_completed
     except ImportError:
-        raise ScenarioListError("--scheduler needs the 'dask' extra: pip install 'nad[dask]'") from None
+        raise ScenarioListError(
+            "--scheduler needs the 'dask' extra: pip install 'nad[dask]'"
+        ) from None
     with Client(scheduler, timeout=10) as client:
         # each job carries its files: a worker in another folder or on another machine needs none
         futures = client.map(_run_job, [carried(job) for job in jobs], pure=False)
@@ -162,7 +187,9 @@ class Summary:
 
 def summarize(results: list[RunResult]) -> Summary:
     counts = Counter(r.outcome for r in results)
-    times = sorted(r.time_to_goal for r in results if r.outcome == "success" and r.time_to_goal is not None)
+    times = sorted(
+        r.time_to_goal for r in results if r.outcome == "success" and r.time_to_goal is not None
+    )
     median = statistics.median(times) if times else None
     p90 = times[min(len(times) - 1, int(round(0.9 * (len(times) - 1))))] if times else None
     return Summary(len(results), {o: counts.get(o, 0) for o in OUTCOMES}, median, p90)
@@ -176,13 +203,15 @@ def table_lines(summary: Summary, goal: str) -> list[str]:
 
     med = "-" if summary.median_time is None else f"{summary.median_time:.1f} s"
     p90 = "-" if summary.p90_time is None else f"{summary.p90_time:.1f} s"
-    return [f"goal {goal}: {n} runs",
-            f"  success (truth agrees)      {pct('success')}",
-            f"  false success               {pct('false_success')}",
-            f"  reported failure            {pct('failed')}",
-            f"  timeout                     {pct('timeout')}",
-            f"  error                       {pct('error')}",
-            f"  time to goal (sim)          median {med}, p90 {p90}"]
+    return [
+        f"goal {goal}: {n} runs",
+        f"  success (truth agrees)      {pct('success')}",
+        f"  false success               {pct('false_success')}",
+        f"  reported failure            {pct('failed')}",
+        f"  timeout                     {pct('timeout')}",
+        f"  error                       {pct('error')}",
+        f"  time to goal (sim)          median {med}, p90 {p90}",
+    ]
 
 
 class ProgressBar:

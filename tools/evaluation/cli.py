@@ -34,28 +34,62 @@ if TYPE_CHECKING:  # the commands import these when they run: `nad --help` stays
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("eval", help="run a goal over many arenas; ground-truth success table",
-                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("scenarios", nargs="+", metavar="SCENARIO",
-                   help="scenario files, folders of them, .txt lists, shipped names, or random:N")
+    p = sub.add_parser(
+        "eval",
+        help="run a goal over many arenas; ground-truth success table",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument(
+        "scenarios",
+        nargs="+",
+        metavar="SCENARIO",
+        help="scenario files, folders of them, .txt lists, shipped names, or random:N",
+    )
     p.add_argument("--goal", required=True, help="goal to evaluate (deliver, push, grasp, ...)")
     add_goal_arguments(p)
     p.add_argument("--seed", type=int, default=0, help="seed for random:N arenas (default 0)")
-    p.add_argument("--network", type=Path, help="organization network file (default: the Khepera network)")
-    p.add_argument("--realism", metavar="PROFILE",
-                   help="every run under this realism profile (ideal, webcam, harsh, or a TOML file), "
-                        "drawn from each scenario's seed (default: each scenario's [realism], ideal if none)")
-    p.add_argument("--jobs", type=int, default=1, metavar="N",
-                   help="parallel runs in N local processes (default 1; 0 = one per core)")
-    p.add_argument("--scheduler", metavar="tcp://HOST:PORT",
-                   help="run on an existing Dask distributed scheduler instead (extra 'dask')")
-    p.add_argument("--timeout", type=float, default=180.0, metavar="S",
-                   help="simulated seconds per run before it counts as a timeout (default 180)")
-    p.add_argument("--out", type=Path, help="folder for results.csv, results.json and pictures "
-                                            "(default runs/eval-GOAL-TIME)")
+    p.add_argument(
+        "--network", type=Path, help="organization network file (default: the Khepera network)"
+    )
+    p.add_argument(
+        "--realism",
+        metavar="PROFILE",
+        help="every run under this realism profile (ideal, webcam, harsh, or a TOML file), "
+        "drawn from each scenario's seed (default: each scenario's [realism], ideal if none)",
+    )
+    p.add_argument(
+        "--jobs",
+        type=int,
+        default=1,
+        metavar="N",
+        help="parallel runs in N local processes (default 1; 0 = one per core)",
+    )
+    p.add_argument(
+        "--scheduler",
+        metavar="tcp://HOST:PORT",
+        help="run on an existing Dask distributed scheduler instead (extra 'dask')",
+    )
+    p.add_argument(
+        "--timeout",
+        type=float,
+        default=180.0,
+        metavar="S",
+        help="simulated seconds per run before it counts as a timeout (default 180)",
+    )
+    p.add_argument(
+        "--out",
+        type=Path,
+        help="folder for results.csv, results.json and pictures (default runs/eval-GOAL-TIME)",
+    )
     p.add_argument("--no-plots", action="store_true", help="skip the pictures")
-    p.add_argument("--min-success", type=float, default=0.0, metavar="RATE",
-                   help="exit 1 when the success rate is below RATE (0..1; default 0)")
+    p.add_argument(
+        "--min-success",
+        type=float,
+        default=0.0,
+        metavar="RATE",
+        help="exit 1 when the success rate is below RATE (0..1; default 0)",
+    )
     p.set_defaults(func=cmd_eval)
 
 
@@ -92,8 +126,11 @@ def cmd_eval(args: argparse.Namespace) -> int:
     jobs = [Job(s, args.goal, params, network, args.timeout, realism) for s in scenarios]
     workers = args.jobs or os.cpu_count() or 1
     where = f"on {args.scheduler}" if args.scheduler else f"in {workers} process(es)"
-    print(f"nad eval: {len(jobs)} runs of {args.goal} {where}"
-          + (f", realism {args.realism}" if args.realism else ""), file=sys.stderr)
+    print(
+        f"nad eval: {len(jobs)} runs of {args.goal} {where}"
+        + (f", realism {args.realism}" if args.realism else ""),
+        file=sys.stderr,
+    )
     wall0 = time.monotonic()
     try:
         results = run_jobs(jobs, workers, args.scheduler, ProgressBar(len(jobs)))
@@ -109,7 +146,6 @@ def cmd_eval(args: argparse.Namespace) -> int:
     print(f"results in {out}/ (results.csv, results.json)")
     failed_honesty = summary.counts["false_success"] or summary.counts["error"]
     return 1 if failed_honesty or summary.success_rate < args.min_success else 0
-
 
 
 def _print_table(results: list[RunResult], summary: Summary, goal: str, wall: float) -> None:
@@ -128,10 +164,13 @@ def _print_table(results: list[RunResult], summary: Summary, goal: str, wall: fl
 def _write_pictures(results: list[RunResult], out: Path, goal: str) -> None:
     from nad.tools.evaluation.pictures import write_failure_grid, write_histogram
 
-    for path in (write_histogram(results, out / "time_to_goal.png", goal),
-                 write_failure_grid(results, out / "failed_runs.png")):
+    for path in (
+        write_histogram(results, out / "time_to_goal.png", goal),
+        write_failure_grid(results, out / "failed_runs.png"),
+    ):
         if path is not None:
             print(f"wrote {path}")
+
 
 def _check_options(args: argparse.Namespace, params: dict[str, str]) -> str | None:
     """The first bad option of ``nad eval``, named, before any run."""
@@ -180,8 +219,16 @@ def _write_tables(out: Path, results, summary, args, wall: float) -> None:
         writer = csv.DictWriter(f, fieldnames=list(rows[0]))
         writer.writeheader()
         writer.writerows(rows)
-    doc = {"goal": args.goal, "network": str(args.network) if args.network else "khepera (shipped)",
-           "realism": args.realism or "the scenarios' own", "timeout": args.timeout, "wall_time": wall, "counts": summary.counts,
-           "success_rate": summary.success_rate, "median_time_to_goal": summary.median_time,
-           "p90_time_to_goal": summary.p90_time, "runs": rows}
+    doc = {
+        "goal": args.goal,
+        "network": str(args.network) if args.network else "khepera (shipped)",
+        "realism": args.realism or "the scenarios' own",
+        "timeout": args.timeout,
+        "wall_time": wall,
+        "counts": summary.counts,
+        "success_rate": summary.success_rate,
+        "median_time_to_goal": summary.median_time,
+        "p90_time_to_goal": summary.p90_time,
+        "runs": rows,
+    }
     (out / "results.json").write_text(json.dumps(doc, indent=1))

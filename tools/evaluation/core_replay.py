@@ -44,7 +44,9 @@ def _body(msg, *fields: str) -> dict:
     return {f: d[f] for f in fields} if fields else {k: v for k, v in d.items() if k != "header"}
 
 
-def replay_organization(streams: Streams, network: str | Path | None = None) -> Iterator[tuple[int, str, dict, dict]]:
+def replay_organization(
+    streams: Streams, network: str | Path | None = None
+) -> Iterator[tuple[int, str, dict, dict]]:
     core = OrganizationCore.from_file(network) if network else OrganizationCore.from_file()
     requests = _goal_requests(streams)
     previous = None
@@ -53,22 +55,38 @@ def replay_organization(streams: Streams, network: str | Path | None = None) -> 
         for req in requests.pop(last_step, []):  # applied after step N, as the node did
             reply = core.request(req)
             assert reply.accepted, reply.message
-        result = core.step(gripper=streams["sensors/gripper"].get(stamp),
-                           detections=streams["vision/detections"].get(stamp),
-                           motion=streams["motion/state"].get(previous) if previous is not None else None,
-                           proximity=streams["sensors/proximity"].get(stamp))
+        result = core.step(
+            gripper=streams["sensors/gripper"].get(stamp),
+            detections=streams["vision/detections"].get(stamp),
+            motion=streams["motion/state"].get(previous) if previous is not None else None,
+            proximity=streams["sensors/proximity"].get(stamp),
+        )
         previous = stamp
         last_step = result.step
         state = streams["org/state"].get(stamp)
         if state is not None:
-            yield stamp, "org/state", _body(state, "step", "u", "m"), \
-                {"step": result.step, "u": result.u.tolist(), "m": result.m.tolist()}
+            yield (
+                stamp,
+                "org/state",
+                _body(state, "step", "u", "m"),
+                {"step": result.step, "u": result.u.tolist(), "m": result.m.tolist()},
+            )
         beh = streams["org/behaviors"].get(stamp)
         if beh is not None:
-            yield stamp, "org/behaviors", _body(beh, "step", "active", "target_color", "ground_color"), {
-                "step": result.step,
-                "active": [{"index": i, "label": label, "activation": float(a)} for i, label, a in result.active],
-                "target_color": result.target_color, "ground_color": result.ground_color}
+            yield (
+                stamp,
+                "org/behaviors",
+                _body(beh, "step", "active", "target_color", "ground_color"),
+                {
+                    "step": result.step,
+                    "active": [
+                        {"index": i, "label": label, "activation": float(a)}
+                        for i, label, a in result.active
+                    ],
+                    "target_color": result.target_color,
+                    "ground_color": result.ground_color,
+                },
+            )
 
 
 def _goal_requests(streams: Streams) -> dict[int, list[GoalRequest]]:
@@ -92,28 +110,38 @@ def replay_vision(streams: Streams) -> Iterator[tuple[int, str, dict, dict]]:
     previous = None
     for stamp in ticks(streams):
         frame = streams["camera/image"].get(stamp)
-        beh: Behaviors | None = streams["org/behaviors"].get(previous) if previous is not None else None
+        beh: Behaviors | None = (
+            streams["org/behaviors"].get(previous) if previous is not None else None
+        )
         previous = stamp
         recorded = streams["vision/detections"].get(stamp)
         if frame is None or recorded is None:
             continue
         target = beh.target_color if beh else None
         ground = beh.ground_color if beh else None
-        dets = core.process(image_from_message(frame), frame.camera, target, ground,
-                            frame.header.stamp)
-        yield stamp, "vision/detections", _body(recorded, "detections"), \
-            {"detections": msgspec.to_builtins(list(dets))}
+        dets = core.process(
+            image_from_message(frame), frame.camera, target, ground, frame.header.stamp
+        )
+        yield (
+            stamp,
+            "vision/detections",
+            _body(recorded, "detections"),
+            {"detections": msgspec.to_builtins(list(dets))},
+        )
 
 
 def replay_motion(streams: Streams) -> Iterator[tuple[int, str, dict, dict]]:
     core = MotionCore()
     for stamp in ticks(streams):
         clock = streams["clock"][stamp]
-        out = core.step(dt=clock.dt, behaviors=streams["org/behaviors"].get(stamp),
-                        detections=streams["vision/detections"].get(stamp),
-                        proximity=streams["sensors/proximity"].get(stamp),
-                        odometry=streams["sensors/odometry"].get(stamp),
-                        gripper=streams["sensors/gripper"].get(stamp))
+        out = core.step(
+            dt=clock.dt,
+            behaviors=streams["org/behaviors"].get(stamp),
+            detections=streams["vision/detections"].get(stamp),
+            proximity=streams["sensors/proximity"].get(stamp),
+            odometry=streams["sensors/odometry"].get(stamp),
+            gripper=streams["sensors/gripper"].get(stamp),
+        )
         for suffix, replayed in (
             ("cmd/wheels", {"left": out.wheels[0], "right": out.wheels[1]}),
             ("cmd/arm", {"position": out.arm}),
@@ -146,7 +174,9 @@ def first_difference(pairs) -> str | None:
         n += 1
         if recorded != replayed:
             lines = _diff(recorded, replayed)
-            shown = "\n".join(lines[:12]) + (f"\n  ... {len(lines) - 12} more" if len(lines) > 12 else "")
+            shown = "\n".join(lines[:12]) + (
+                f"\n  ... {len(lines) - 12} more" if len(lines) > 12 else ""
+            )
             return f"first difference on {key} at t = {stamp / 1e9:.3f} s (message {n}):\n{shown}"
     if n == 0:
         return "nothing to compare: the recording holds none of the outputs"

@@ -32,9 +32,9 @@ class LabelledFrame:
     """One evaluation frame: the ideal render, each colour's true mask, the plain-floor mask and
     the robot pose the camera saw it from."""
 
-    ideal: np.ndarray                       # the simulator's render, BGR
-    truth: dict[str, np.ndarray]            # colour -> bool mask of its true region(s)
-    floor: np.ndarray                       # bool mask of plain floor (eroded off every edge)
+    ideal: np.ndarray  # the simulator's render, BGR
+    truth: dict[str, np.ndarray]  # colour -> bool mask of its true region(s)
+    floor: np.ndarray  # bool mask of plain floor (eroded off every edge)
     pose: tuple[float, float, float] = (0.0, 0.0, 0.0)  # the camera's robot pose (x, y, theta)
 
 
@@ -111,8 +111,11 @@ class Score:
 
     def add(self, other: Score) -> None:
         for name in set(other.visible) | set(self.visible):
-            for d, o in ((self.visible, other.visible), (self.found, other.found),
-                         (self.false, other.false)):
+            for d, o in (
+                (self.visible, other.visible),
+                (self.found, other.found),
+                (self.false, other.false),
+            ):
                 d[name] = d.get(name, 0) + o.get(name, 0)
         self.frames += other.frames
         self.floor_px += other.floor_px
@@ -137,14 +140,19 @@ class Score:
             v, f = self.visible[name], self.found.get(name, 0)
             rate = f"{100 * f / v:5.1f}%" if v else "    -"
             out.append(f"{name:12s} {v:7d} {f:6d} {rate:>6s} {self.false.get(name, 0):6d}")
-        out.append(f"all: {100 * self.detection_rate:.1f} % found, {self.false_detections} false "
-                   f"detections in {self.frames} frames, floor pixels taken for a colour "
-                   f"{100 * self.floor_false_rate:.2f} %")
+        out.append(
+            f"all: {100 * self.detection_rate:.1f} % found, {self.false_detections} false "
+            f"detections in {self.frames} frames, floor pixels taken for a colour "
+            f"{100 * self.floor_false_rate:.2f} %"
+        )
         return out
 
 
-def score(core: VisionCore, frames: Iterable[LabelledFrame],
-          perturb: Callable[[LabelledFrame], np.ndarray] = lambda f: f.ideal) -> Score:
+def score(
+    core: VisionCore,
+    frames: Iterable[LabelledFrame],
+    perturb: Callable[[LabelledFrame], np.ndarray] = lambda f: f.ideal,
+) -> Score:
     """Run ``core`` on each (perturbed) frame in order and compare with the truth. A colour is
     found when its reported region's centroid lies in (2 px around) one of its true regions; a
     reported region of a colour with no true region there is a false detection."""
@@ -162,8 +170,13 @@ def score(core: VisionCore, frames: Iterable[LabelledFrame],
         for name, true in frame.truth.items():
             region = regions.get(name)
             near = cv2.dilate(true.astype(np.uint8), grow) > 0
-            hit = region is not None and near[min(int(round(region.centroid[1])), near.shape[0] - 1),
-                                              min(int(round(region.centroid[0])), near.shape[1] - 1)]
+            hit = (
+                region is not None
+                and near[
+                    min(int(round(region.centroid[1])), near.shape[0] - 1),
+                    min(int(round(region.centroid[0])), near.shape[1] - 1),
+                ]
+            )
             if true.any():
                 s.visible[name] = s.visible.get(name, 0) + 1
                 s.found[name] = s.found.get(name, 0) + int(bool(hit))
@@ -174,8 +187,9 @@ def score(core: VisionCore, frames: Iterable[LabelledFrame],
     return s
 
 
-def arena_world(seed: int, index: int, knobs: Knobs | None = None,
-                realism: str | None = None) -> World:
+def arena_world(
+    seed: int, index: int, knobs: Knobs | None = None, realism: str | None = None
+) -> World:
     """The index-th generated arena of ``seed`` (sim.generate), built under ``realism`` (a
     profile name or file, drawn from the arena's seed; None: ideal)."""
     return World(draw_scenario(seed, index, knobs or Knobs()), realism)

@@ -34,8 +34,9 @@ if TYPE_CHECKING:
     from nad.services.runtime.node import Node
 
 
-def _service_args(prog: str, add_arguments: Callable[[argparse.ArgumentParser], None],
-                  argv: list[str]) -> argparse.Namespace:
+def _service_args(
+    prog: str, add_arguments: Callable[[argparse.ArgumentParser], None], argv: list[str]
+) -> argparse.Namespace:
     """The Namespace the service's own command line gives for ``argv`` (so defaults agree)."""
     parser = make_parser(prog, "")
     add_arguments(parser)
@@ -48,34 +49,53 @@ def service_settings(name: str, module: Any, argv: list[str]) -> Any:
     return module.checked(args) if hasattr(module, "checked") else args
 
 
-
-
 class InProcessSystem:
     """Simulator, organization, vision and motion of one robot (or of every robot of a
     ``[[robots]]`` scenario: ``goal`` then applies to each, or None each its own task), stepped
     tick by tick. ``nodes``, ``bus`` and ``request`` are the first robot's; ``sets`` every robot's."""
 
-    def __init__(self, scenario: str, goal: str | None, params: Mapping[str, str] | None = None,
-                 *, network: str | None = None, tick: float = CONTROL_TICK, seed: int | None = None,
-                 robot: str = DEFAULT_ROBOT, realism: str | None = None) -> None:
+    def __init__(
+        self,
+        scenario: str,
+        goal: str | None,
+        params: Mapping[str, str] | None = None,
+        *,
+        network: str | None = None,
+        tick: float = CONTROL_TICK,
+        seed: int | None = None,
+        robot: str = DEFAULT_ROBOT,
+        realism: str | None = None,
+    ) -> None:
         from nad.services.sim.node import SimNode
         from nad.services.sim.settings import SimSettings
         from nad.sim.world import World
 
-        self.world = World.from_scenario(scenario, realism)  # realism: a profile, as nad-sim --realism
+        self.world = World.from_scenario(
+            scenario, realism
+        )  # realism: a profile, as nad-sim --realism
         names = self.world.scenario.robot_names
         self.buses = {r: LocalBus(r) for r in names or (robot,)}
         self.tick_s = tick
         self.sets: dict[str, dict[str, LocalNode]] = {}
         for r, bus in self.buses.items():
-            own = (goal, params) if goal or not names else (self.world.scenario.task_of(r).goal,
-                                                          self.world.scenario.task_of(r).params)
+            own = (
+                (goal, params)
+                if goal or not names
+                else (self.world.scenario.task_of(r).goal, self.world.scenario.task_of(r).params)
+            )
             self.sets[r] = _robot_nodes(bus, _organization_argv(network, seed, *own))
         first = next(iter(self.buses))
         self.bus, self.nodes = self.buses[first], self.sets[first]
         # Commands are applied as they arrive (no --lockstep): the runner steps after motion fired.
-        settings = SimSettings.from_argv(["--scenario", scenario, "--tick", str(tick),
-                                          *(["--realism", str(realism)] if realism else [])])
+        settings = SimSettings.from_argv(
+            [
+                "--scenario",
+                scenario,
+                "--tick",
+                str(tick),
+                *(["--realism", str(realism)] if realism else []),
+            ]
+        )
         sim_node = SimLocalNode(self.buses, first) if names else LocalNode(self.bus, SIM)
         # SimNode also sets the node's sim_time_ns and, in its own loop (not run here), polls the
         # bus: the in-process node has the part of Node it uses when stepped, so the cast is sound
@@ -104,10 +124,14 @@ class InProcessSystem:
             bus = self.buses[r]
             for name in self.order:
                 node = nodes[name]
-                msgs = {s: bus.get(s, stamp if lag == 0 else self._previous)
-                        for s, lag in node.tick_inputs.items()}
+                msgs = {
+                    s: bus.get(s, stamp if lag == 0 else self._previous)
+                    for s, lag in node.tick_inputs.items()
+                }
                 if node.tick_fn is None:
-                    raise RuntimeError(f"service {name} registered no on_tick: it cannot run in-process")
+                    raise RuntimeError(
+                        f"service {name} registered no on_tick: it cannot run in-process"
+                    )
                 node.tick_fn(tick, msgs)
         self.world.step(sim.commands_of, self.tick_s)
         sim.tick += 1
@@ -117,8 +141,9 @@ class InProcessSystem:
         self._previous = stamp
 
 
-def _organization_argv(network: str | None, seed: int | None, goal: str | None,
-                       params: Mapping[str, str] | None) -> list[str]:
+def _organization_argv(
+    network: str | None, seed: int | None, goal: str | None, params: Mapping[str, str] | None
+) -> list[str]:
     """nad-organization's command line for one robot: network, seed and the goal it starts on."""
     argv = [] if network is None else ["--network", str(network)]
     if seed is not None:
@@ -137,8 +162,11 @@ def _robot_nodes(bus: LocalBus, org_argv: list[str]) -> dict[str, LocalNode]:
     from nad.services.vision import node as vision_node
 
     nodes: dict[str, LocalNode] = {}
-    for name, module, argv in (("organization", org_node, org_argv),
-                               ("vision", vision_node, []), ("motion", motion_node, [])):
+    for name, module, argv in (
+        ("organization", org_node, org_argv),
+        ("vision", vision_node, []),
+        ("motion", motion_node, []),
+    ):
         node = nodes[name] = LocalNode(bus, name)
         module.build(node, service_settings(name, module, argv))
     return nodes

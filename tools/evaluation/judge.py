@@ -47,8 +47,11 @@ class Evidence:
 
     def in_ground(self, brick: BrickTruth) -> bool:
         ground = self.params.get("ground")
-        return brick.patch is not None and brick.patch in self.patches \
+        return (
+            brick.patch is not None
+            and brick.patch in self.patches
             and self.patches[brick.patch][0] == ground
+        )
 
     def robot_frame(self, x: float, y: float) -> tuple[float, float]:
         r = self.truth.robot
@@ -66,12 +69,20 @@ def _placed(w: Evidence, released: bool, arm_up: bool) -> Verdict:
     for b in w.targets():
         if w.in_ground(b) and (not released or not b.grasped):
             if arm_up and w.truth.arm >= ARM_UP:
-                return Verdict(False, f"{b.name} inside {ground} but the arm is not up "
-                                      f"(arm {w.truth.arm:.2f})")
-            return Verdict(True, f"{b.name} inside {ground}" + (", released, arm up" if arm_up else ""))
+                return Verdict(
+                    False, f"{b.name} inside {ground} but the arm is not up (arm {w.truth.arm:.2f})"
+                )
+            return Verdict(
+                True, f"{b.name} inside {ground}" + (", released, arm up" if arm_up else "")
+            )
     held = [b.name for b in w.targets() if b.grasped]
-    where = ", ".join(f"{b.name} at ({b.pose.x:.3f}, {b.pose.y:.3f}) in {b.patch or 'no patch'}"
-                      for b in w.targets()) or f"no {obj} brick"
+    where = (
+        ", ".join(
+            f"{b.name} at ({b.pose.x:.3f}, {b.pose.y:.3f}) in {b.patch or 'no patch'}"
+            for b in w.targets()
+        )
+        or f"no {obj} brick"
+    )
     extra = f" (still held: {', '.join(held)})" if held and released else ""
     return Verdict(False, f"no {obj} brick inside {ground}: {where}{extra}")
 
@@ -122,7 +133,9 @@ def _ground_in_view(w: Evidence) -> Verdict:
         cx = sum(p[0] for p in vertices) / len(vertices)
         cy = sum(p[1] for p in vertices) / len(vertices)
         if any(_ahead(*w.robot_frame(px, py)) for px, py in [*vertices, (cx, cy)]):
-            return Verdict(True, f"patch {name} ({ground}) ahead, within the camera's field of view")
+            return Verdict(
+                True, f"patch {name} ({ground}) ahead, within the camera's field of view"
+            )
     return Verdict(False, f"no {ground} patch within the camera's field of view")
 
 
@@ -130,8 +143,12 @@ def _arm(up: bool) -> Callable[[Evidence], Verdict]:
     def rule(w: Evidence) -> Verdict:
         arm = w.truth.arm
         ok = arm < ARM_UP if up else arm > ARM_DOWN
-        return Verdict(ok, f"arm at {arm:.2f} ({'up' if up else 'down'} is "
-                           f"{'< ' + str(ARM_UP) if up else '> ' + str(ARM_DOWN)})")
+        return Verdict(
+            ok,
+            f"arm at {arm:.2f} ({'up' if up else 'down'} is "
+            f"{'< ' + str(ARM_UP) if up else '> ' + str(ARM_DOWN)})",
+        )
+
     return rule
 
 
@@ -141,29 +158,41 @@ def _fingers(opened: bool) -> Callable[[Evidence], Verdict]:
         if opened:
             return Verdict(g > OPEN, f"fingers at {g:.2f} (open is > {OPEN})")
         ok = g < CLOSED or w.truth.grasped is not None
-        return Verdict(ok, f"fingers at {g:.2f}" + (f", holding {w.truth.grasped}" if w.truth.grasped else ""))
+        return Verdict(
+            ok, f"fingers at {g:.2f}" + (f", holding {w.truth.grasped}" if w.truth.grasped else "")
+        )
+
     return rule
 
 
 def _decided(kind: str) -> Callable[[Evidence], Verdict]:
     """A determine_* goal changes no physical state: its truth is the organization's decision."""
+
     def rule(w: Evidence) -> Verdict:
         wanted = w.params.get(kind)
         got = w.target_color if kind == "object" else w.ground_color
         return Verdict(got == wanted, f"{kind} colour decided: {got or 'none'} (wanted {wanted})")
+
     return rule
 
 
 RULES: dict[str, Callable[[Evidence], Verdict]] = {
-    "deliver": _deliver, "put": _deliver, "deposit": _deliver,
-    "push": _push, "approach_ground": _push,
-    "grasp": _grasp, "pick": _grasp,
+    "deliver": _deliver,
+    "put": _deliver,
+    "deposit": _deliver,
+    "push": _push,
+    "approach_ground": _push,
+    "grasp": _grasp,
+    "pick": _grasp,
     "approach_target": _approached,
     "find_target": _in_view,
     "find_ground": _ground_in_view,
-    "open_gripper": _fingers(True), "close_gripper": _fingers(False),
-    "lower_arm": _arm(False), "raise_arm": _arm(True),
-    "determine_target": _decided("object"), "determine_ground": _decided("ground"),
+    "open_gripper": _fingers(True),
+    "close_gripper": _fingers(False),
+    "lower_arm": _arm(False),
+    "raise_arm": _arm(True),
+    "determine_target": _decided("object"),
+    "determine_ground": _decided("ground"),
 }
 
 
@@ -176,5 +205,7 @@ def judge(goal: str, world: Evidence) -> Verdict:
     """The ground-truth verdict on ``goal``; an unknown goal is never judged reached."""
     rule = RULES.get(goal)
     if rule is None:
-        return Verdict(False, f"no ground-truth rule for goal {goal!r}; known: {', '.join(sorted(RULES))}")
+        return Verdict(
+            False, f"no ground-truth rule for goal {goal!r}; known: {', '.join(sorted(RULES))}"
+        )
     return rule(world)

@@ -14,7 +14,9 @@ MAX_TILES = 24
 
 
 def write_histogram(results: list[RunResult], path: Path, goal: str) -> Path | None:
-    times = [r.time_to_goal for r in results if r.outcome == "success" and r.time_to_goal is not None]
+    times = [
+        r.time_to_goal for r in results if r.outcome == "success" and r.time_to_goal is not None
+    ]
     if not times:
         return None
     import matplotlib
@@ -46,7 +48,9 @@ def _tile(result: RunResult) -> np.ndarray:
         cv2.circle(image, px, 6, (0, 0, 0), 2, cv2.LINE_AA)
     label = f"{Path(result.scenario).stem}: {result.outcome}"
     cv2.rectangle(image, (0, 0), (image.shape[1], 18), (255, 255, 255), -1)
-    cv2.putText(image, label[:48], (4, 13), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (0, 0, 160), 1, cv2.LINE_AA)
+    cv2.putText(
+        image, label[:48], (4, 13), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (0, 0, 160), 1, cv2.LINE_AA
+    )
     return image
 
 
@@ -63,6 +67,6 @@ def write_failure_grid(results: list[RunResult], path: Path) -> Path | None:
     grid = np.full((rows * h, cols * w, 3), 255, np.uint8)
     for i, t in enumerate(tiles):
         r, c = divmod(i, cols)
-        grid[r * h:r * h + t.shape[0], c * w:c * w + t.shape[1]] = t
+        grid[r * h : r * h + t.shape[0], c * w : c * w + t.shape[1]] = t
     cv2.imwrite(str(path), grid)
     return path

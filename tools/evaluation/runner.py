@@ -76,8 +76,9 @@ def scenario_params(scenario: str | Path) -> dict[str, str]:
     return dict(task.params) if task is not None else {}
 
 
-def params_the_goal_takes(own: dict[str, str], goal: str, network: str | Path | None = None
-                          ) -> dict[str, str]:
+def params_the_goal_takes(
+    own: dict[str, str], goal: str, network: str | Path | None = None
+) -> dict[str, str]:
     """Those of a scenario's own parameters that ``goal`` takes (a scenario made for deliver
     names a ground too, which pick does not take). An unknown goal or a broken network keeps
     them all: the organization's own check then names the problem.
@@ -98,25 +99,54 @@ def params_the_goal_takes(own: dict[str, str], goal: str, network: str | Path | 
     return {k: v for k, v in own.items() if k in taken}
 
 
-def run_one(scenario: str | Path, goal: str, params: dict[str, str] | None = None, *,
-            network: str | None = None, timeout: float = 180.0, settle: int = 10,
-            tick: float = CONTROL_TICK, realism: str | None = None) -> RunResult:
+def run_one(
+    scenario: str | Path,
+    goal: str,
+    params: dict[str, str] | None = None,
+    *,
+    network: str | None = None,
+    timeout: float = 180.0,
+    settle: int = 10,
+    tick: float = CONTROL_TICK,
+    realism: str | None = None,
+) -> RunResult:
     """Run ``goal`` on ``scenario``; ``params`` override the scenario's own ``[task]`` ones;
     ``realism`` (a profile name or path) the scenario's ``[realism]``."""
     wall0 = time.monotonic()
     merged: dict[str, str] = {}
     try:
-        merged = {**params_the_goal_takes(scenario_params(scenario), goal, network),
-                  **(params or {})}
+        merged = {
+            **params_the_goal_takes(scenario_params(scenario), goal, network),
+            **(params or {}),
+        }
         return _run(str(scenario), goal, merged, network, timeout, settle, tick, wall0, realism)
     except Exception as err:  # a broken scenario or network must not end a whole evaluation
         reason = f"{type(err).__name__}: {err}\n{traceback.format_exc(limit=3)}"
-        return RunResult(str(scenario), goal, merged, "error", reason, "none", False, None, 0.0,
-                         time.monotonic() - wall0)
+        return RunResult(
+            str(scenario),
+            goal,
+            merged,
+            "error",
+            reason,
+            "none",
+            False,
+            None,
+            0.0,
+            time.monotonic() - wall0,
+        )
 
 
-def _run(scenario: str, goal: str, params: dict[str, str], network: str | None, timeout: float,
-         settle: int, tick: float, wall0: float, realism: str | None = None) -> RunResult:
+def _run(
+    scenario: str,
+    goal: str,
+    params: dict[str, str],
+    network: str | None,
+    timeout: float,
+    settle: int,
+    tick: float,
+    wall0: float,
+    realism: str | None = None,
+) -> RunResult:
     from nad.tools.evaluation.inprocess import InProcessSystem
 
     system = InProcessSystem(scenario, goal, params, network=network, tick=tick, realism=realism)
@@ -130,14 +160,33 @@ def _run(scenario: str, goal: str, params: dict[str, str], network: str | None, 
     truth = watch.truth
     if truth is None:  # the simulator publishes its truth every tick from the first
         raise RuntimeError(f"{scenario}: no sim/truth message in {system.ticks} ticks")
-    verdict = judge(goal, Evidence(truth, params, patches_of(system.world.scenario),
-                                beh.target_color if beh else None, beh.ground_color if beh else None))
+    verdict = judge(
+        goal,
+        Evidence(
+            truth,
+            params,
+            patches_of(system.world.scenario),
+            beh.target_color if beh else None,
+            beh.ground_color if beh else None,
+        ),
+    )
     outcome, reason = _outcome(said, verdict, watch, timeout)
     reached = watch.reached_step
     bricks = {b.name: (round(b.pose.x, 4), round(b.pose.y, 4)) for b in truth.bricks}
-    return RunResult(scenario, goal, params, outcome, reason, said, verdict.ok,
-                     None if reached is None else reached * tick, system.ticks * tick,
-                     time.monotonic() - wall0, watch.trajectory, bricks)
+    return RunResult(
+        scenario,
+        goal,
+        params,
+        outcome,
+        reason,
+        said,
+        verdict.ok,
+        None if reached is None else reached * tick,
+        system.ticks * tick,
+        time.monotonic() - wall0,
+        watch.trajectory,
+        bricks,
+    )
 
 
 def _step_until_settled(system, watch: _Watch, max_ticks: int, settle: int) -> None:
@@ -146,8 +195,12 @@ def _step_until_settled(system, watch: _Watch, max_ticks: int, settle: int) -> N
         system.step()
         st = watch.status
         done_at = watch.status_step
-        if st is not None and done_at is not None and st.state in ("reached", "failed") and \
-                system.ticks >= done_at + settle:
+        if (
+            st is not None
+            and done_at is not None
+            and st.state in ("reached", "failed")
+            and system.ticks >= done_at + settle
+        ):
             break
 
 

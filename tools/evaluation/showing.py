@@ -18,8 +18,8 @@ from nad.bus_schemas.robot import CONTROL_TICK
 from nad.sim.colors import BGR, BRICK_COLORS, PATCH_COLORS
 from nad.sim.world import World
 
-BRICK_AHEAD = (0.12, 0.4)   # m: a brick held this far ahead of the camera, near and far (drawn)
-PATCH_BACK = (0.02, 0.08)   # m: the robot stands this far back from a patch's edge (drawn)
+BRICK_AHEAD = (0.12, 0.4)  # m: a brick held this far ahead of the camera, near and far (drawn)
+PATCH_BACK = (0.02, 0.08)  # m: the robot stands this far back from a patch's edge (drawn)
 
 
 @dataclass
@@ -48,10 +48,13 @@ def _plain_floor_pose(world: World, rng: random.Random) -> tuple[float, float, f
     bricks = world.visible_bricks()
     colours = np.array([BGR[c] for c in (*BRICK_COLORS, *PATCH_COLORS)], np.int16)
     for _ in range(2000):
-        pose = (rng.uniform(xs.min() + 0.1, xs.max() - 0.1),
-                rng.uniform(ys.min() + 0.1, ys.max() - 0.1), rng.uniform(-math.pi, math.pi))
+        pose = (
+            rng.uniform(xs.min() + 0.1, xs.max() - 0.1),
+            rng.uniform(ys.min() + 0.1, ys.max() - 0.1),
+            rng.uniform(-math.pi, math.pi),
+        )
         image = world.cam.render(*pose, bricks)
-        lower = image[image.shape[0] // 3:]
+        lower = image[image.shape[0] // 3 :]
         coloured = np.all(np.abs(image[:, :, None].astype(np.int16) - colours) < 60, axis=3)
         if np.all(lower == floor, axis=2).mean() > 0.99 and not coloured.any():
             return pose

@@ -22,7 +22,10 @@ def free_port() -> int:
 def wait_listening(port: int, timeout_s: float = 15.0) -> bool:
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
-        with contextlib.suppress(OSError), socket.create_connection(("127.0.0.1", port), timeout=0.2):
+        with (
+            contextlib.suppress(OSError),
+            socket.create_connection(("127.0.0.1", port), timeout=0.2),
+        ):
             return True
         time.sleep(0.05)
     return False
@@ -82,15 +85,22 @@ class Launcher:
         env = {**os.environ, "PYTHONUNBUFFERED": "1", **self.env}
         with open(self.log_dir / f"{name}.log", mode) as log:
             # tools.child: the service dies with this process, whatever ends it.
-            return subprocess.Popen([sys.executable, "-m", "nad.tools.launch.child", module, *args], stdout=log,
-                                    stderr=subprocess.STDOUT, env=env, start_new_session=True)
+            return subprocess.Popen(
+                [sys.executable, "-m", "nad.tools.launch.child", module, *args],
+                stdout=log,
+                stderr=subprocess.STDOUT,
+                env=env,
+                start_new_session=True,
+            )
 
     def names(self) -> list[str]:
         return list(self.services)
 
     def exited(self) -> list[tuple[str, int]]:
         """Services whose current process has ended, with its return code."""
-        return [(n, s.proc.returncode) for n, s in self.services.items() if s.proc.poll() is not None]
+        return [
+            (n, s.proc.returncode) for n, s in self.services.items() if s.proc.poll() is not None
+        ]
 
     def clean_exits(self, name: str) -> bool:
         """Every incarnation of ``name`` ended cleanly (or is still running)."""

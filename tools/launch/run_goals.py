@@ -67,12 +67,17 @@ class GoalHistory:
     def on_status(self, msg: GoalStatus) -> None:
         if self._resume is not None and msg.state in ("active", "cancelled"):
             r = self._resume
-            if (self._resume_sent and msg.state == "active" and msg.goal == r.goal
-                    and dict(msg.params) == r.params):
+            if (
+                self._resume_sent
+                and msg.state == "active"
+                and msg.goal == r.goal
+                and dict(msg.params) == r.params
+            ):
                 self._resume = None
             return
-        if self._pending_cancel is not None and not (msg.state == "active"
-                                                      and msg.step == self._pending_cancel[0]):
+        if self._pending_cancel is not None and not (
+            msg.state == "active" and msg.step == self._pending_cancel[0]
+        ):
             self._confirm_cancel(self._pending_cancel)
         rec = self.current
         if msg.state == "active":
@@ -97,7 +102,12 @@ class GoalHistory:
         elif rec is not None and msg.state == "reached" and rec.end == "active":
             rec.end, rec.end_step, rec.end_time = "reached", msg.step, _time(msg)
         elif rec is not None and msg.state == "failed" and rec.end == "active":
-            rec.end, rec.end_step, rec.end_time, rec.reason = "failed", msg.step, _time(msg), msg.reason
+            rec.end, rec.end_step, rec.end_time, rec.reason = (
+                "failed",
+                msg.step,
+                _time(msg),
+                msg.reason,
+            )
         elif rec is not None and msg.state == "regenerated":
             rec.regenerations += 1
 
@@ -117,8 +127,10 @@ class GoalHistory:
         for r in self.records:
             rows.append(f"{r.set_step:6d} {r.set_time:8.2f}  {r.text:<44} {_ending(r)}")
         if self.cancelled_step is not None:
-            rows.append(f"{self.cancelled_step:6d} {self.cancelled_time:8.2f}  {'cancel':<44} "
-                        "the run ended with no goal")
+            rows.append(
+                f"{self.cancelled_step:6d} {self.cancelled_time:8.2f}  {'cancel':<44} "
+                "the run ended with no goal"
+            )
         return rows
 
 
@@ -128,9 +140,13 @@ def _time(msg: GoalStatus) -> float:
 
 def _ending(r: GoalRecord) -> str:
     at = "" if r.end_step is None else f" at step {r.end_step} ({r.end_time:.2f} s)"
-    text = {"active": "still active at the end (not reached)", "reached": f"reached{at}",
-            "failed": f"FAILED{at}: {r.reason}", "cancelled": f"cancelled{at}",
-            "replaced": f"replaced{at} before it was reached"}[r.end]
+    text = {
+        "active": "still active at the end (not reached)",
+        "reached": f"reached{at}",
+        "failed": f"FAILED{at}: {r.reason}",
+        "cancelled": f"cancelled{at}",
+        "replaced": f"replaced{at} before it was reached",
+    }[r.end]
     if r.regenerations:
         text += f", regenerated {r.regenerations}x"
     if r.restarts:
@@ -148,7 +164,11 @@ def run_over(h: GoalHistory, last_step: int, expected_changes: int, settle: int)
     if h.cancelled_step is not None:
         return "cancelled"
     rec = h.current
-    if (rec is not None and rec.end in ("reached", "failed") and rec.end_step is not None
-            and last_step >= rec.end_step + settle):
+    if (
+        rec is not None
+        and rec.end in ("reached", "failed")
+        and rec.end_step is not None
+        and last_step >= rec.end_step + settle
+    ):
         return rec.end
     return None

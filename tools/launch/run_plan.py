@@ -66,8 +66,13 @@ def make_plan(args) -> RunPlan:
         raise UsageError("--via-serial drives one robot; the scenario has several")
     _check_composition(args, robots)
     try:  # the simulator's own rules for the options nad run passes it
-        SimSettings(args.scenario, lockstep=args.rate is None, rate=1.0 if args.rate is None else args.rate,
-                    tick=args.tick, camera_every=args.camera_every)
+        SimSettings(
+            args.scenario,
+            lockstep=args.rate is None,
+            rate=1.0 if args.rate is None else args.rate,
+            tick=args.tick,
+            camera_every=args.camera_every,
+        )
     except ValueError as err:
         raise UsageError(str(err)) from None
     try:
@@ -84,8 +89,19 @@ def make_plan(args) -> RunPlan:
     if args.via_serial and args.rate is None:
         args.rate = 1.0  # the serial robot runs on the wall clock
     options = _options(args, params, endpoint, out, configs, robots)
-    return RunPlan(args, scenario, robots, script, out, made_out, configs, port, endpoint, options,
-                   processes(options, profiles(args)))
+    return RunPlan(
+        args,
+        scenario,
+        robots,
+        script,
+        out,
+        made_out,
+        configs,
+        port,
+        endpoint,
+        options,
+        processes(options, profiles(args)),
+    )
 
 
 def _check_composition(args, robots: list[RobotRun]) -> None:
@@ -93,12 +109,20 @@ def _check_composition(args, robots: list[RobotRun]) -> None:
     chosen = composition(args.composed) if args.composed else None
     if chosen is None or chosen.clock is None:
         return
-    why = ("the scenario has several robots" if len(robots) > 1 else
-           "--rate runs on the wall clock" if args.rate is not None else
-           "--via-serial needs the simulator's serial line" if args.via_serial else None)
+    why = (
+        "the scenario has several robots"
+        if len(robots) > 1
+        else "--rate runs on the wall clock"
+        if args.rate is not None
+        else "--via-serial needs the simulator's serial line"
+        if args.via_serial
+        else None
+    )
     if why:
-        raise UsageError(f"--composed {chosen.name}: the simulator joins one robot's process in lockstep; {why} "
-                         f"(use --composed {ROBOT_SET.name})")
+        raise UsageError(
+            f"--composed {chosen.name}: the simulator joins one robot's process in lockstep; {why} "
+            f"(use --composed {ROBOT_SET.name})"
+        )
 
 
 def profiles(args) -> set[str]:
@@ -141,9 +165,13 @@ def _zenoh_configs(args, robots: list[RobotRun]) -> dict[str, str]:
         for r in robots:
             if r.process is not None:
                 for service in (ROBOT_SET.name,) if args.composed else PER_ROBOT:
-                    configs[r.proc(service)] = str(args.secure / f"{user_name(role(service), r.name)}.json5")
-        problems = exposed_secrets(args.secure, [Path(c).name for c in _used(configs, robots)]
-                                   + ["users.txt", CERT_FILES[2]])
+                    configs[r.proc(service)] = str(
+                        args.secure / f"{user_name(role(service), r.name)}.json5"
+                    )
+        problems = exposed_secrets(
+            args.secure,
+            [Path(c).name for c in _used(configs, robots)] + ["users.txt", CERT_FILES[2]],
+        )
         if problems:
             raise BusConfigError("the secure folder: " + "; ".join(problems))
     elif args.zenoh_config is not None:
@@ -159,7 +187,9 @@ def _used(configs: dict[str, str], robots: list[RobotRun]) -> list[str]:
     """The config files a run gives its processes (a robot of several uses its own, not the
     plain service's)."""
     several = any(r.process is not None for r in robots)
-    return sorted({c for n, c in configs.items() if not (several and n in (*PER_ROBOT, ROBOT_SET.name))})
+    return sorted(
+        {c for n, c in configs.items() if not (several and n in (*PER_ROBOT, ROBOT_SET.name))}
+    )
 
 
 def _bus_scheme(configs: dict[str, str]) -> str:
@@ -170,25 +200,58 @@ def _bus_scheme(configs: dict[str, str]) -> str:
     return "tls" if any(ep.startswith("tls/") for ep in settings.listen) else "tcp"
 
 
-def _options(args, params: dict[str, str], endpoint: str, out: Path,
-             configs: dict[str, str], robots: list[RobotRun]) -> Options:
+def _options(
+    args,
+    params: dict[str, str],
+    endpoint: str,
+    out: Path,
+    configs: dict[str, str],
+    robots: list[RobotRun],
+) -> Options:
     """The launch description's options for this run (tools.launch.system builds the command lines)."""
     several = tuple(RobotGoal(r.name, r.goal, r.params) for r in robots if r.process is not None)
-    meta = [f"scenario={args.scenario}", f"network_file={args.network or DEFAULT_NETWORK}",
-            *([f"goal={args.goal} {json.dumps(params, sort_keys=True)}"] if args.goal and not several else []),
-            *[f"goal.{r.name}={r.goal} {json.dumps(r.params, sort_keys=True)}" for r in several if r.goal],
-            *([f"goal_script={args.goals}"] if args.goals else []),
-            *([f"realism={args.realism}"] if args.realism else [])]
+    meta = [
+        f"scenario={args.scenario}",
+        f"network_file={args.network or DEFAULT_NETWORK}",
+        *(
+            [f"goal={args.goal} {json.dumps(params, sort_keys=True)}"]
+            if args.goal and not several
+            else []
+        ),
+        *[
+            f"goal.{r.name}={r.goal} {json.dumps(r.params, sort_keys=True)}"
+            for r in several
+            if r.goal
+        ],
+        *([f"goal_script={args.goals}"] if args.goals else []),
+        *([f"realism={args.realism}"] if args.realism else []),
+    ]
     return Options(
-        robot=args.robot, log_level=args.log_level, timing="lockstep" if args.rate is None else "sim-time",
-        rate=args.rate or 1.0, router_listen=endpoint, scenario=args.scenario, goal=args.goal,
-        goal_params=params, goal_script=str(args.goals) if args.goals else None,
-        network=str(args.network) if args.network else None, recording=str(out / "run.mcap"),
-        record_meta=tuple(meta), epoch_time=args.epoch_time, tick=args.tick, duration=args.timeout,
+        robot=args.robot,
+        log_level=args.log_level,
+        timing="lockstep" if args.rate is None else "sim-time",
+        rate=args.rate or 1.0,
+        router_listen=endpoint,
+        scenario=args.scenario,
+        goal=args.goal,
+        goal_params=params,
+        goal_script=str(args.goals) if args.goals else None,
+        network=str(args.network) if args.network else None,
+        recording=str(out / "run.mcap"),
+        record_meta=tuple(meta),
+        epoch_time=args.epoch_time,
+        tick=args.tick,
+        duration=args.timeout,
         until_goal=False,  # the run decides when it is over (a goal script may go on)
-        camera_every=args.camera_every, trajectory=None if args.no_plots else str(out / "trajectory.png"),
+        camera_every=args.camera_every,
+        trajectory=None if args.no_plots else str(out / "trajectory.png"),
         serial_link=str(out / "khepera.pty") if args.via_serial else None,
         console_port=(args.console or free_port()) if args.console is not None else 8080,
         console_calibration=str(out / "calibration") if args.console is not None else None,
-        zenoh_configs=configs, robots=several, realism=args.realism, composed=bool(args.composed),
-        composition=args.composed or ROBOT_SET.name, watched=True)
+        zenoh_configs=configs,
+        robots=several,
+        realism=args.realism,
+        composed=bool(args.composed),
+        composition=args.composed or ROBOT_SET.name,
+        watched=True,
+    )

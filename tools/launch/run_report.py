@@ -20,7 +20,9 @@ class RunWatch:
 
     dt: float = CONTROL_TICK
     active: set[tuple[int, str]] = field(default_factory=set)
-    events: list[tuple[int, str, int, str]] = field(default_factory=list)  # step, on/off, index, label
+    events: list[tuple[int, str, int, str]] = field(
+        default_factory=list
+    )  # step, on/off, index, label
     goals: GoalHistory = field(default_factory=GoalHistory)
     truth: SimTruth | None = None
     first_truth: SimTruth | None = None
@@ -77,7 +79,10 @@ class Outcome:
     def lines(self) -> list[str]:
         if self.reason == "no ground truth received":
             return [self.reason]
-        rows = [f"  {b['name']} ({b['color']}) at x={b['x']:.3f} y={b['y']:.3f} m, {b['where']}" for b in self.bricks]
+        rows = [
+            f"  {b['name']} ({b['color']}) at x={b['x']:.3f} y={b['y']:.3f} m, {b['where']}"
+            for b in self.bricks
+        ]
         if self.goal is None:
             return [*rows, "  no goal was set"]
         return [*rows, f"  {self.goal}: {'yes' if self.truth_agrees else 'NO'}, {self.reason}"]
@@ -90,12 +95,23 @@ def outcome(watch: RunWatch, last: GoalRecord | None, scenario: str) -> Outcome:
     truth = watch.truth
     if truth is None:
         return Outcome(False, [], reason="no ground truth received")
-    bricks = [{"name": b.name, "color": b.color, "x": b.pose.x, "y": b.pose.y,
-               "where": "in the gripper" if b.grasped else (f"inside {b.patch}" if b.patch else "on the floor")}
-              for b in truth.bricks]
+    bricks = [
+        {
+            "name": b.name,
+            "color": b.color,
+            "x": b.pose.x,
+            "y": b.pose.y,
+            "where": "in the gripper"
+            if b.grasped
+            else (f"inside {b.patch}" if b.patch else "on the floor"),
+        }
+        for b in truth.bricks
+    ]
     if last is None:
         return Outcome(False, bricks)
-    verdict = judge(last.goal, Evidence(truth, last.params, patches_of(load_scenario(scenario)), *watch.colors))
+    verdict = judge(
+        last.goal, Evidence(truth, last.params, patches_of(load_scenario(scenario)), *watch.colors)
+    )
     standing = last.end == "reached" and watch.goals.cancelled_step is None
     return Outcome(standing and verdict.ok, bricks, last.goal, verdict.ok, verdict.reason)
 
@@ -108,23 +124,35 @@ def health(launcher: Launcher) -> dict[str, dict]:
             continue
         text = launcher.log_text(name)
         late = sum(1 for ln in text.splitlines() if LATE_TICK in ln or COMMANDS_LATE in ln)
-        out[name] = {**dropped_counts(text), "late_ticks": late, "reported": launcher.clean_exits(name)}
+        out[name] = {
+            **dropped_counts(text),
+            "late_ticks": late,
+            "reported": launcher.clean_exits(name),
+        }
     return out
 
 
 def recorder_loss(launcher: Launcher) -> str:
-    loss = [ln for ln in launcher.log_text("recorder").splitlines() if ln.startswith(("recorded ", "total: missing"))]
+    loss = [
+        ln
+        for ln in launcher.log_text("recorder").splitlines()
+        if ln.startswith(("recorded ", "total: missing"))
+    ]
     return "; ".join(loss) if loss else "no loss summary (it did not finish)"
 
 
 def health_lines(launcher: Launcher) -> list[str]:
     """Every service's dropped input and the recorder's loss line."""
-    lines = ["\ndropped input (malformed / oversize / inbox overflow / handler errors); "
-             "lockstep ticks that waited in vain"]
+    lines = [
+        "\ndropped input (malformed / oversize / inbox overflow / handler errors); "
+        "lockstep ticks that waited in vain"
+    ]
     for name, c in health(launcher).items():
         note = "" if c["reported"] else "  (a killed run of it could not report its counts)"
-        lines.append(f"  {name:<13} {c['malformed']} / {c['oversize']} / {c['inbox_overflow']} / "
-                     f"{c['handler_errors']}; {c['late_ticks']}{note}")
+        lines.append(
+            f"  {name:<13} {c['malformed']} / {c['oversize']} / {c['inbox_overflow']} / "
+            f"{c['handler_errors']}; {c['late_ticks']}{note}"
+        )
     lines.append("recorder: " + recorder_loss(launcher))
     return lines
 
@@ -136,7 +164,9 @@ def recording_lines(out: Path) -> list[str]:
     files = sorted(out.glob("run*.mcap"), key=lambda p: (len(p.name), p.name))
     if len(files) < 2:
         return []
-    lines = ["recordings (the recorder was restarted; a file's first seq > 0 marks the hole before it)"]
+    lines = [
+        "recordings (the recorder was restarted; a file's first seq > 0 marks the hole before it)"
+    ]
     for path in files:
         try:
             unfinished = any(f.truncated for f in info(path, split_set=False).files)
@@ -155,20 +185,35 @@ def verdict_line(watch: RunWatch, last: GoalRecord | None, ok: bool, outcome: st
     if last is None:
         return f"no goal was set ({outcome})"
     if last.end == "reached":
-        return (f"goal {last.goal} reached at step {last.end_step} ({last.end_time:.2f} s)"
-                + ("" if ok else ", but the ground truth disagrees"))
+        return f"goal {last.goal} reached at step {last.end_step} ({last.end_time:.2f} s)" + (
+            "" if ok else ", but the ground truth disagrees"
+        )
     if last.end == "failed":
         return f"goal {last.goal} FAILED at step {last.end_step}: {last.reason}"
     return f"goal {last.goal} NOT reached ({outcome})"
 
 
 def goal_records(watch: RunWatch) -> list[dict]:
-    return [{"goal": r.goal, "params": r.params, "set_step": r.set_step, "set_time": r.set_time, "end": r.end,
-             "end_step": r.end_step, "end_time": r.end_time, "reason": r.reason,
-             "regenerations": r.regenerations, "organization_restarts": r.restarts,
-             "withdrawn_step": r.withdrawn_step} for r in watch.goals.records]
+    return [
+        {
+            "goal": r.goal,
+            "params": r.params,
+            "set_step": r.set_step,
+            "set_time": r.set_time,
+            "end": r.end,
+            "end_step": r.end_step,
+            "end_time": r.end_time,
+            "reason": r.reason,
+            "regenerations": r.regenerations,
+            "organization_restarts": r.restarts,
+            "withdrawn_step": r.withdrawn_step,
+        }
+        for r in watch.goals.records
+    ]
 
 
 def sequence(watch: RunWatch) -> list[dict]:
-    return [{"step": step, "time": step * watch.dt, "event": what, "neuron": idx, "label": label}
-            for step, what, idx, label in watch.events]
+    return [
+        {"step": step, "time": step * watch.dt, "event": what, "neuron": idx, "label": label}
+        for step, what, idx, label in watch.events
+    ]

@@ -25,7 +25,9 @@ class RobotRun:
     goal: str | None
     params: dict[str, str]
     watch: RunWatch
-    process: str | None = None  # the suffix of its processes' names (organization-<process>); None: one robot
+    process: str | None = (
+        None  # the suffix of its processes' names (organization-<process>); None: one robot
+    )
     resume: bool = False  # its restarted organization is to get the current goal again
     stale: set[tuple[str, str]] = field(default_factory=set)  # tokens up when the clock was held
     composed: bool = False  # its organization, vision and motion run in one process (nad-robot)
@@ -39,14 +41,18 @@ class RobotRun:
         return service if self.process is None else f"{service}-{self.process}"
 
 
-def plan_robots(args, scenario: Scenario, script: list | None, cli_params: dict[str, str]) -> list[RobotRun] | str:
+def plan_robots(
+    args, scenario: Scenario, script: list | None, cli_params: dict[str, str]
+) -> list[RobotRun] | str:
     """Every robot of the run with its starting goal, or the error why there is none."""
     names = scenario.robot_names
     if args.robots is not None:
         wanted = [n for n in args.robots.split(",") if n]
         if not names:
-            return (f"--robots: scenario {args.scenario!r} has one robot ([robot]); several robots "
-                    "need a scenario with [[robots]] entries (e.g. duo)")
+            return (
+                f"--robots: scenario {args.scenario!r} has one robot ([robot]); several robots "
+                "need a scenario with [[robots]] entries (e.g. duo)"
+            )
         if sorted(wanted) != sorted(names):
             return f"--robots {args.robots}: the scenario's robots are {','.join(names)}; name every one of them"
     runs = []
@@ -60,8 +66,18 @@ def plan_robots(args, scenario: Scenario, script: list | None, cli_params: dict[
             goal = task.goal
         if goal is None and cli_params:
             return "--object/--ground/--param need --goal (a script gives each goal's params)"
-        params = {**params_the_goal_takes(task.params, goal, args.network), **cli_params} if goal else {}
-        runs.append(RobotRun(name or args.robot, goal, params, RunWatch(dt=args.tick), process=name,
-                             composed=bool(getattr(args, "composed", None)),
-                             composition=getattr(args, "composed", None) or ROBOT_SET.name))
+        params = (
+            {**params_the_goal_takes(task.params, goal, args.network), **cli_params} if goal else {}
+        )
+        runs.append(
+            RobotRun(
+                name or args.robot,
+                goal,
+                params,
+                RunWatch(dt=args.tick),
+                process=name,
+                composed=bool(getattr(args, "composed", None)),
+                composition=getattr(args, "composed", None) or ROBOT_SET.name,
+            )
+        )
     return runs

@@ -53,8 +53,12 @@ def run_session(plan: RunPlan) -> Session:
         old.unlink()
     _start_services(launcher, services, out)
     _wait_router(plan, launcher)
-    node = Node("run", robot=args.robot, bus_log=False,
-                settings=BusSettings(connect=(plan.endpoint,), zenoh_config_file=plan.configs.get("run")))
+    node = Node(
+        "run",
+        robot=args.robot,
+        bus_log=False,
+        settings=BusSettings(connect=(plan.endpoint,), zenoh_config_file=plan.configs.get("run")),
+    )
     try:
         node.open()
     except Exception as err:  # zenoh raises its own ZError
@@ -66,8 +70,11 @@ def run_session(plan: RunPlan) -> Session:
         _watch_robots(node, plan)
         node.announce()  # subscribed: the simulator may start ticking
         node.install_signals()  # until node.close(), after every service has stopped
-        supervisor = Supervisor(launcher, {p.name: p.restarts for p in plan.processes},
-                                extra_args=lambda name: _restart_args(name, args, plan.robots))
+        supervisor = Supervisor(
+            launcher,
+            {p.name: p.restarts for p in plan.processes},
+            extra_args=lambda name: _restart_args(name, args, plan.robots),
+        )
         ended = _watch(node, supervisor, plan, wall0)
         problem = _refused(launcher)
     finally:
@@ -100,7 +107,11 @@ def _refused(launcher: Launcher) -> str | None:
     errors = []
     for name, rc in launcher.exited():
         if rc == EXIT_USAGE:
-            lines = [ln.split(": error: ", 1)[1] for ln in launcher.log_text(name).splitlines() if ": error: " in ln]
+            lines = [
+                ln.split(": error: ", 1)[1]
+                for ln in launcher.log_text(name).splitlines()
+                if ": error: " in ln
+            ]
             errors += [f"{name}: {ln}" for ln in lines] or [f"{name}: {launcher.log_tail(name)}"]
     return "; ".join(errors) or None
 
@@ -122,7 +133,11 @@ def _start_services(launcher: Launcher, services: list[Process], out: Path) -> N
     for p in services:
         if p.name == "bridge":
             deadline = time.monotonic() + 20
-            while not (out / "khepera.pty").exists() and time.monotonic() < deadline and not launcher.exited():
+            while (
+                not (out / "khepera.pty").exists()
+                and time.monotonic() < deadline
+                and not launcher.exited()
+            ):
                 time.sleep(0.05)
         launcher.start(p.name, p.module, *p.args)
 
@@ -138,18 +153,28 @@ def _announce(plan: RunPlan) -> None:
     login = ""
     if plan.configs:  # a secure bus: a tool by hand logs in as the operator
         login = f" --zenoh-config {args.secure / 'operator.json5' if args.secure else plan.configs['run']}"
-    print(f"bus: router on {plan.endpoint} (e.g. nad echo org/behaviors --connect {plan.endpoint}{login}); "
-          f"logs in {plan.out / 'logs'}", file=sys.stderr)
+    print(
+        f"bus: router on {plan.endpoint} (e.g. nad echo org/behaviors --connect {plan.endpoint}{login}); "
+        f"logs in {plan.out / 'logs'}",
+        file=sys.stderr,
+    )
     if args.console is not None:
-        console_at = next(p.args[p.args.index("--port") + 1] for p in plan.processes if p.name == "console")
-        print(f"console: http://127.0.0.1:{console_at}/ (nad console; logs/console.log)", file=sys.stderr,
-              flush=True)
+        console_at = next(
+            p.args[p.args.index("--port") + 1] for p in plan.processes if p.name == "console"
+        )
+        print(
+            f"console: http://127.0.0.1:{console_at}/ (nad console; logs/console.log)",
+            file=sys.stderr,
+            flush=True,
+        )
 
 
 def _progress(robots: list[RobotRun]) -> None:
     """One overwritten status line on a terminal: simulated time and the active motor neurons."""
     step = max(r.watch.last_step for r in robots)
-    active = " | ".join(", ".join(label for _, label in sorted(r.watch.active)) or "-" for r in robots)
+    active = " | ".join(
+        ", ".join(label for _, label in sorted(r.watch.active)) or "-" for r in robots
+    )
     line = f"t = {max(step, 0) * robots[0].watch.dt:6.2f} s  step {max(step, 0):5d}  {active}"
     print(f"\r{line[:110]:<110}", end="", file=sys.stderr, flush=True)
 
@@ -169,7 +194,10 @@ def _watch(node: Node, supervisor: Supervisor, plan: RunPlan, wall0: float) -> s
 
 def _all_over(robots: list[RobotRun], scripted: int, settle: int) -> str | None:
     """Why the run is over once it is for every robot (one word if they agree), or None."""
-    overs = [run_over(r.watch.goals, r.watch.last_step, (1 if r.goal else 0) + scripted, settle) for r in robots]
+    overs = [
+        run_over(r.watch.goals, r.watch.last_step, (1 if r.goal else 0) + scripted, settle)
+        for r in robots
+    ]
     if any(o is None for o in overs):
         return None
     if len(set(overs)) == 1:
@@ -177,12 +205,16 @@ def _all_over(robots: list[RobotRun], scripted: int, settle: int) -> str | None:
     return ", ".join(f"{r.name} {o}" for r, o in zip(robots, overs, strict=True))
 
 
-def _watch_until_done(node: Node, supervisor: Supervisor, plan: RunPlan, wall0: float, tty: bool) -> str:
+def _watch_until_done(
+    node: Node, supervisor: Supervisor, plan: RunPlan, wall0: float, tty: bool
+) -> str:
     args, robots, scripted = plan.args, plan.robots, len(plan.script or [])
     launcher = supervisor.launcher
     clock = clock_process(plan.options)
     next_progress = 0.0
-    stale: set[tuple[str, str, str]] = set()  # (robot, service, session) of tokens up when the clock was held
+    stale: set[tuple[str, str, str]] = (
+        set()
+    )  # (robot, service, session) of tokens up when the clock was held
     while not node.stopping:
         node.poll(0.05)
         if tty and time.monotonic() >= next_progress:
@@ -194,8 +226,11 @@ def _watch_until_done(node: Node, supervisor: Supervisor, plan: RunPlan, wall0: 
         if launcher.services[clock].proc.poll() is not None:
             rc = launcher.services[clock].proc.returncode
             node.poll(0.3)
-            return ("simulation ended (timeout)" if rc == 0
-                    else f"simulator ({clock}) {describe_exit(rc)}:\n{launcher.log_tail(clock)}")
+            return (
+                "simulation ended (timeout)"
+                if rc == 0
+                else f"simulator ({clock}) {describe_exit(rc)}:\n{launcher.log_tail(clock)}"
+            )
         before = len(supervisor.restarts)
         dead = supervisor.check(max(r.watch.last_step for r in robots))
         if dead is not None:
@@ -203,7 +238,9 @@ def _watch_until_done(node: Node, supervisor: Supervisor, plan: RunPlan, wall0: 
             return f"{name} {describe_exit(rc)} (restarts used up):\n{launcher.log_tail(name)}"
         if args.rate is None and len(supervisor.restarts) > before:
             if supervisor.held_since is None:  # the dead ones' tokens may linger
-                stale = {(r.name, n, zid) for r in robots for n, zid in node.live_instances(0.3, r.name)}
+                stale = {
+                    (r.name, n, zid) for r in robots for n, zid in node.live_instances(0.3, r.name)
+                }
             supervisor.hold_clock(clock, [r.name for r in supervisor.restarts[before:]])
         supervisor.release_clock(clock, functools.partial(_is_back, node, plan=plan, stale=stale))
         restarted = {x.name for x in supervisor.restarts[before:]}
@@ -212,8 +249,12 @@ def _watch_until_done(node: Node, supervisor: Supervisor, plan: RunPlan, wall0: 
             if r.proc("organization") in restarted:
                 goals.organization_restarted()
                 r.resume = goals.current is not None and goals.cancelled_step is None
-            if (r.resume and goals.current is not None and "organization" in node.live_services(0.3, r.name)
-                    and _set_current_goal(node, goals.current, r.name)):
+            if (
+                r.resume
+                and goals.current is not None
+                and "organization" in node.live_services(0.3, r.name)
+                and _set_current_goal(node, goals.current, r.name)
+            ):
                 r.resume = False
                 goals.resumed()
         if time.monotonic() - wall0 > args.wall_timeout:
@@ -238,8 +279,10 @@ def _is_back(node: Node, name: str, *, plan: RunPlan, stale: set[tuple[str, str,
     service, robot = service_of(name, plan.options)
     live = node.live_instances(0.3, robot)
     # a composed process is back when each of its members has a new token up
-    return all(any(n == s and (robot, n, zid) not in stale for n, zid in live)
-               for s in role(service).hosts or (service,))
+    return all(
+        any(n == s and (robot, n, zid) not in stale for n, zid in live)
+        for s in role(service).hosts or (service,)
+    )
 
 
 def _set_current_goal(node: Node, rec: GoalRecord, robot: str) -> bool:
@@ -247,9 +290,17 @@ def _set_current_goal(node: Node, rec: GoalRecord, robot: str) -> bool:
     from nad.bus_schemas import GoalRequest
 
     try:
-        reply = node.request("org/goal", GoalRequest(action="set", goal=rec.goal, params=rec.params),
-                             timeout_s=1.0, robot=robot)
+        reply = node.request(
+            "org/goal",
+            GoalRequest(action="set", goal=rec.goal, params=rec.params),
+            timeout_s=1.0,
+            robot=robot,
+        )
     except (TimeoutError, RuntimeError):
         return False
-    print(f"nad run: restarted organization given its goal again: {reply.message}", file=sys.stderr, flush=True)
+    print(
+        f"nad run: restarted organization given its goal again: {reply.message}",
+        file=sys.stderr,
+        flush=True,
+    )
     return reply.accepted

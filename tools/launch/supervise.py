@@ -56,8 +56,12 @@ class Supervisor:
             r = Restart(name, describe_exit(rc), step, done + 1)
             self.launcher.restart(name, self.extra_args(name))
             self.restarts.append(r)
-            print(f"nad run: {name} {r.how} near step {step}; restarted with the same command line "
-                  f"({r.attempt} of {allowed})", file=sys.stderr, flush=True)
+            print(
+                f"nad run: {name} {r.how} near step {step}; restarted with the same command line "
+                f"({r.attempt} of {allowed})",
+                file=sys.stderr,
+                flush=True,
+            )
         return None
 
     def hold_clock(self, clock: str, names: list[str]) -> None:
@@ -80,13 +84,22 @@ class Supervisor:
             os.kill(proc.pid, signal.SIGCONT)
         self.holds.append((", ".join(self.held), waited))
         if not force:
-            print(f"nad run: {clock} held {waited:.1f} s for {', '.join(self.held)}"
-                  + ("" if waited < HOLD_S else " (gave up waiting)"), file=sys.stderr, flush=True)
+            print(
+                f"nad run: {clock} held {waited:.1f} s for {', '.join(self.held)}"
+                + ("" if waited < HOLD_S else " (gave up waiting)"),
+                file=sys.stderr,
+                flush=True,
+            )
         self.held, self.held_since = [], None
 
     def lines(self) -> list[str]:
         if not self.restarts:
             return ["restarts: none"]
-        return (["restarts"] + [f"  {r.name:<13} {r.how} near step {r.step}; restart {r.attempt}"
-                                for r in self.restarts]
-                + [f"  the lockstep clock was held {s:.1f} s for {names}" for names, s in self.holds])
+        return (
+            ["restarts"]
+            + [
+                f"  {r.name:<13} {r.how} near step {r.step}; restart {r.attempt}"
+                for r in self.restarts
+            ]
+            + [f"  the lockstep clock was held {s:.1f} s for {names}" for names, s in self.holds]
+        )

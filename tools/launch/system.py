@@ -47,7 +47,9 @@ class Options:
     router_listen: str = "tcp/127.0.0.1:7447"
     scenario: str = "task1a"
     goal: str | None = "deliver"
-    goal_params: dict[str, str] = field(default_factory=lambda: {"object": "green", "ground": "lightblue"})
+    goal_params: dict[str, str] = field(
+        default_factory=lambda: {"object": "green", "ground": "lightblue"}
+    )
     goal_script: str | None = None
     network: str | None = None
     recording: str = "runs/run.mcap"
@@ -59,7 +61,9 @@ class Options:
     camera_every: int = 1
     trajectory: str | None = None
     serial_link: str | None = None  # the simulator as a serial robot on this pty, for the bridge
-    realism: str | None = None  # the simulator's realism profile (name or path); None: the scenario's
+    realism: str | None = (
+        None  # the simulator's realism profile (name or path); None: the scenario's
+    )
     robot_port: str = "/dev/ttyUSB0"
     camera_device: str = "0"
     console_port: int = 8080
@@ -126,8 +130,11 @@ class Process:
         return [self.command, *self.args]
 
 
-def processes(o: Options, profiles: set[str] | frozenset[str] = frozenset(PROFILES),
-              sim_waits: set[str] | frozenset[str] | None = None) -> list[Process]:
+def processes(
+    o: Options,
+    profiles: set[str] | frozenset[str] = frozenset(PROFILES),
+    sim_waits: set[str] | frozenset[str] | None = None,
+) -> list[Process]:
     """The processes of a run with ``profiles``, in start order. The simulator waits for every
     other service of the run (of the ``sim_waits`` profiles only, if given) before its first tick."""
     common = ("--robot", o.robot, "--log-level", o.log_level)
@@ -143,94 +150,190 @@ def processes(o: Options, profiles: set[str] | frozenset[str] = frozenset(PROFIL
     world = composed_set(o)
     if world is not None and world.clock == "sim":  # the simulator runs in the composed process
         at = next(i for i, p in enumerate(chosen) if p.name == world.name)
-        waits = [w for p in chosen if p.name not in ("router", "camera", world.name)
-                 and (sim_waits is None or p.profile is None or p.profile in sim_waits)
-                 for w in _wait_names(p.name, o)] + (["run"] if o.watched else [])
+        waits = [
+            w
+            for p in chosen
+            if p.name not in ("router", "camera", world.name)
+            and (sim_waits is None or p.profile is None or p.profile in sim_waits)
+            for w in _wait_names(p.name, o)
+        ] + (["run"] if o.watched else [])
         sim_args = prefixed("sim", _sim_args(o, waits))
         chosen[at] = replace(chosen[at], args=(*chosen[at].args, *sim_args))
     elif "sim" in profiles:
         # the bridge of a serial simulator comes up after it (it opens the simulator's pty)
-        waits = [w for p in chosen if p.name not in ("router", "camera")
-                 and (sim_waits is None or p.profile is None or p.profile in sim_waits)
-                 for w in _wait_names(p.name, o)] + (["run"] if o.watched else [])
+        waits = [
+            w
+            for p in chosen
+            if p.name not in ("router", "camera")
+            and (sim_waits is None or p.profile is None or p.profile in sim_waits)
+            for w in _wait_names(p.name, o)
+        ] + (["run"] if o.watched else [])
         sim = _sim_process(o, common, waits)
         bridge = [p for p in chosen if p.name == "bridge" and sim_serial]
         chosen = [p for p in chosen if p not in bridge] + [sim, *bridge]
     # a process's own config (a robot's of several: organization-r1), else its service's
-    return [_with_config(p, o.zenoh_configs.get(p.name) or o.zenoh_configs.get(service_of(p.name, o)[0]))
-            for p in chosen]
+    return [
+        _with_config(
+            p, o.zenoh_configs.get(p.name) or o.zenoh_configs.get(service_of(p.name, o)[0])
+        )
+        for p in chosen
+    ]
 
 
-def _shared_processes(o: Options, common: tuple[str, ...], network: tuple[str, ...]) -> list[Process]:
+def _shared_processes(
+    o: Options, common: tuple[str, ...], network: tuple[str, ...]
+) -> list[Process]:
     """The processes a run has one of, for all its robots (but the simulator): router and recorder
     first, then the console, camera, ROS 2 adapter and bridge."""
     return [
-        Process("router", "nad-router", "nad.services.router", ("--listen", o.router_listen, "--log-level", "warning"),
-                depends_on=()),
-        Process("recorder", "nad-recorder", "nad.services.recorder",
-                (*common, "-o", o.recording, "--next-free", "--no-progress", *_pairs("--meta", o.record_meta),
-                 *(("--epoch-time",) if o.epoch_time else ())), profile="record"),
+        Process(
+            "router",
+            "nad-router",
+            "nad.services.router",
+            ("--listen", o.router_listen, "--log-level", "warning"),
+            depends_on=(),
+        ),
+        Process(
+            "recorder",
+            "nad-recorder",
+            "nad.services.recorder",
+            (
+                *common,
+                "-o",
+                o.recording,
+                "--next-free",
+                "--no-progress",
+                *_pairs("--meta", o.record_meta),
+                *(("--epoch-time",) if o.epoch_time else ()),
+            ),
+            profile="record",
+        ),
         _console_process(o, common, network),
-        Process("camera", "nad-camera", "nad.services.camera", (*common, "--device", o.camera_device), profile="robot"),
+        Process(
+            "camera",
+            "nad-camera",
+            "nad.services.camera",
+            (*common, "--device", o.camera_device),
+            profile="robot",
+        ),
         # the bus as ROS 2 topics (CDR) for zenoh-bridge-ros2dds; it only watches (no --accept-cmd-vel)
-        Process("ros2", "nad-ros2", "nad.services.ros2",
-                (*common, *(("--sim-time",) if o.timing != "wall" else ())), profile="ros2"),
+        Process(
+            "ros2",
+            "nad-ros2",
+            "nad.services.ros2",
+            (*common, *(("--sim-time",) if o.timing != "wall" else ())),
+            profile="ros2",
+        ),
         _bridge_process(o, common),
     ]
-
 
 
 def _console_process(o: Options, common: tuple[str, ...], network: tuple[str, ...]) -> Process:
     # the console shows one robot: the first of several
     console_robot = ("--robot", o.robots[0].name, *common[2:]) if o.robots else common
-    return Process("console", "nad-console", "nad.services.console",
-                   (*console_robot, "--port", str(o.console_port), "--listen", o.console_listen,
-                    "--scenario", o.scenario, *network,
-                    *(("--calibration-dir", o.console_calibration) if o.console_calibration else ())),
-                   profile="console")
+    return Process(
+        "console",
+        "nad-console",
+        "nad.services.console",
+        (
+            *console_robot,
+            "--port",
+            str(o.console_port),
+            "--listen",
+            o.console_listen,
+            "--scenario",
+            o.scenario,
+            *network,
+            *(("--calibration-dir", o.console_calibration) if o.console_calibration else ()),
+        ),
+        profile="console",
+    )
 
 
 def _bridge_process(o: Options, common: tuple[str, ...]) -> Process:
     """The bridge: to a real robot's serial port, or to the serial simulator's pty (sim profile)."""
     if o.serial_link is not None:
-        return Process("bridge", "nad-bridge", "nad.services.bridge",
-                       (*common, "--port", o.serial_link, "--sim-time"), profile="sim")
-    return Process("bridge", "nad-bridge", "nad.services.bridge", (*common, "--port", o.robot_port),
-                   profile="robot")
+        return Process(
+            "bridge",
+            "nad-bridge",
+            "nad.services.bridge",
+            (*common, "--port", o.serial_link, "--sim-time"),
+            profile="sim",
+        )
+    return Process(
+        "bridge",
+        "nad-bridge",
+        "nad.services.bridge",
+        (*common, "--port", o.robot_port),
+        profile="robot",
+    )
+
 
 def _sim_process(o: Options, common: tuple[str, ...], waits: list[str]) -> Process:
     """The simulator, waiting for ``waits`` (its --wait-for) before its first tick."""
-    return Process("sim", "nad-sim", "nad.services.sim", (*common, *_sim_args(o, waits)), profile="sim",
-                   restarts=role("sim").restarts)
+    return Process(
+        "sim",
+        "nad-sim",
+        "nad.services.sim",
+        (*common, *_sim_args(o, waits)),
+        profile="sim",
+        restarts=role("sim").restarts,
+    )
 
 
 def _sim_args(o: Options, waits: list[str]) -> tuple[str, ...]:
     """The simulator's own options (``--wait-for``: the processes it waits for)."""
-    return ("--scenario", o.scenario, *(("--lockstep",) if o.timing == "lockstep" else ("--rate", str(o.rate))),
-            "--tick", str(o.tick), "--duration", str(o.duration), *(("--until-goal",) if o.until_goal else ()),
-            "--camera-every", str(o.camera_every), *(("--trajectory", o.trajectory) if o.trajectory else ()),
-            *(("--realism", o.realism) if o.realism else ()),
-            *(("--serial-pty", "--serial-link", o.serial_link) if o.serial_link is not None else ()),
-            "--wait-for", ",".join(waits))
+    return (
+        "--scenario",
+        o.scenario,
+        *(("--lockstep",) if o.timing == "lockstep" else ("--rate", str(o.rate))),
+        "--tick",
+        str(o.tick),
+        "--duration",
+        str(o.duration),
+        *(("--until-goal",) if o.until_goal else ()),
+        "--camera-every",
+        str(o.camera_every),
+        *(("--trajectory", o.trajectory) if o.trajectory else ()),
+        *(("--realism", o.realism) if o.realism else ()),
+        *(("--serial-pty", "--serial-link", o.serial_link) if o.serial_link is not None else ()),
+        "--wait-for",
+        ",".join(waits),
+    )
 
 
-def _robot_set(o: Options, r: RobotGoal, timing: tuple[str, ...], network: tuple[str, ...],
-               named: bool) -> list[Process]:
+def _robot_set(
+    o: Options, r: RobotGoal, timing: tuple[str, ...], network: tuple[str, ...], named: bool
+) -> list[Process]:
     """Organization, vision and motion of one robot (process names with its name if ``named``),
     or with ``o.composed`` the one nad-robot process that runs them."""
     common = ("--robot", r.name, "--log-level", o.log_level)
     goal = (("--goal", r.goal, *_pairs("--goal-param", r.params)) if r.goal else ()) + (
-        ("--goals", o.goal_script) if o.goal_script else ())
+        ("--goals", o.goal_script) if o.goal_script else ()
+    )
     name = (lambda service: process_name(service, r.name)) if named else (lambda service: service)
     own = {"organization": (*goal, *network), "vision": (), "motion": ()}
     c = composed_set(o)
     if c is not None:  # the simulator's options, for a composition it joins, come with the rest
         chosen = () if c is ROBOT_SET else ("--composition", c.name)
-        return [Process(name(c.name), "nad-robot", "nad.services.composed",
-                        (*common, *chosen, *timing, *(a for m in ROBOT_SET.members for a in prefixed(m, own[m]))),
-                        restarts=role(c.name).restarts)]
-    return [Process(name(m), f"nad-{m}", f"nad.services.{m}", (*common, *timing, *own[m]))
-            for m in ROBOT_SET.members]
+        return [
+            Process(
+                name(c.name),
+                "nad-robot",
+                "nad.services.composed",
+                (
+                    *common,
+                    *chosen,
+                    *timing,
+                    *(a for m in ROBOT_SET.members for a in prefixed(m, own[m])),
+                ),
+                restarts=role(c.name).restarts,
+            )
+        ]
+    return [
+        Process(name(m), f"nad-{m}", f"nad.services.{m}", (*common, *timing, *own[m]))
+        for m in ROBOT_SET.members
+    ]
 
 
 def _wait_names(name: str, o: Options) -> list[str]:
@@ -268,7 +371,9 @@ COMPOSE_HEADER = """\
 # router where the others reach it and set NAD_CONNECT=tcp/<router-host>:7447 for their services.
 """
 
-COMPOSE_OPTIONS = Options(router_listen="tcp/0.0.0.0:7447", recording="/data/run.mcap", console_listen="0.0.0.0")
+COMPOSE_OPTIONS = Options(
+    router_listen="tcp/0.0.0.0:7447", recording="/data/run.mcap", console_listen="0.0.0.0"
+)
 EXTRA = {  # what only containers need
     "router": {"ports": ["127.0.0.1:7447:7447"]},
     "recorder": {"volumes": ["./runs:/data"]},
@@ -291,8 +396,12 @@ def compose_document(o: Options = COMPOSE_OPTIONS) -> dict:
         svc["command"] = p.argv
         if p.name != "router":
             svc["environment"] = {"NAD_CONNECT": "tcp/router:7447", "NAD_MODE": "client"}
-        if p.name == "console":  # it listens beyond loopback inside its container: a token is a must
-            svc["environment"]["NAD_WEB_TOKEN"] = "${NAD_WEB_TOKEN:?set NAD_WEB_TOKEN (16+ characters) for the console}"
+        if (
+            p.name == "console"
+        ):  # it listens beyond loopback inside its container: a token is a must
+            svc["environment"]["NAD_WEB_TOKEN"] = (
+                "${NAD_WEB_TOKEN:?set NAD_WEB_TOKEN (16+ characters) for the console}"
+            )
         if p.depends_on:
             svc["depends_on"] = list(p.depends_on)
         svc["restart"] = f"on-failure:{p.restarts}" if p.restarts else "no"
@@ -339,15 +448,20 @@ def compose_secure_document(o: Options = COMPOSE_OPTIONS) -> dict:
     services = {}
     for p in _with_composed(processes(replace(o, router_listen=SECURE_ROUTER)), o):
         # each container gets its own files only, never another user's password or key
-        own = SECURE_ROUTER_FILES if p.name == "router" else (f"{p.name}.json5", "ca.pem", f"{p.name}.pem",
-                                                                f"{p.name}-key.pem")
+        own = (
+            SECURE_ROUTER_FILES
+            if p.name == "router"
+            else (f"{p.name}.json5", "ca.pem", f"{p.name}.pem", f"{p.name}-key.pem")
+        )
         svc: dict = {"volumes": [f"./secure/{f}:/secure/{f}:ro" for f in own]}
         if p.name == "router":
             svc["command"] = p.argv
             svc["environment"] = {"NAD_ZENOH_CONFIG": "/secure/router.json5"}
         else:
-            svc["environment"] = {"NAD_CONNECT": "tls/router:7447",
-                                  "NAD_ZENOH_CONFIG": f"/secure/{p.name}.json5"}
+            svc["environment"] = {
+                "NAD_CONNECT": "tls/router:7447",
+                "NAD_ZENOH_CONFIG": f"/secure/{p.name}.json5",
+            }
         services[p.name] = svc
     return {"services": services}
 
@@ -355,7 +469,9 @@ def compose_secure_document(o: Options = COMPOSE_OPTIONS) -> dict:
 def compose_secure_text(o: Options = COMPOSE_OPTIONS) -> str:
     import yaml
 
-    body = yaml.safe_dump(compose_secure_document(o), sort_keys=False, default_flow_style=None, width=100)
+    body = yaml.safe_dump(
+        compose_secure_document(o), sort_keys=False, default_flow_style=None, width=100
+    )
     return SECURE_HEADER + "\n" + body
 
 

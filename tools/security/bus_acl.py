@@ -71,24 +71,39 @@ def _foreign(templates: Iterable[str], scope: tuple[str, ...]) -> list[str]:
     return list(dict.fromkeys(t.format(robot=r) for t in templates for r in scope))
 
 
-def allowed(role: Role, scope: tuple[str, ...], granted: Iterable[str] = ()) -> dict[str, list[str]]:
+def allowed(
+    role: Role, scope: tuple[str, ...], granted: Iterable[str] = ()
+) -> dict[str, list[str]]:
     """Message kind -> the exact key expressions ``role`` may use for it (ingress); ``granted``:
     the suffixes of its ``publishes_if_granted`` that this bus grants it."""
-    subscribe = ([EVERY_KEY] if role.reads_all else _keys(role.subscribes, scope)) + _foreign(role.foreign_reads, scope)
+    subscribe = ([EVERY_KEY] if role.reads_all else _keys(role.subscribes, scope)) + _foreign(
+        role.foreign_reads, scope
+    )
     watch = [EVERY_TOKEN] if role.watches else []
     own_robot = scope if role.per_robot else scope[-1:]
     # its own token only: a read-only console still says it is up, as nothing else
     # (a composed process's: those of the members it hosts)
-    tokens = [m.name for m in map(role_named, role.hosts) if m.announces] if role.hosts else (
-        [role.name] if role.announces else [])
+    tokens = (
+        [m.name for m in map(role_named, role.hosts) if m.announces]
+        if role.hosts
+        else ([role.name] if role.announces else [])
+    )
     token = [f"{ALIVE_PREFIX}/{r}/{name}/*" for r in own_robot for name in tokens]
-    allow = {"declare_subscriber": subscribe, "liveliness_token": token,
-             "declare_liveliness_subscriber": watch, "liveliness_query": watch}
+    allow = {
+        "declare_subscriber": subscribe,
+        "liveliness_token": token,
+        "declare_liveliness_subscriber": watch,
+        "liveliness_query": watch,
+    }
     if role.grant != READ_ONLY:
         answers = _keys(role.answers, scope)
         puts = _keys((*role.publishes, *granted), scope) + _foreign(role.foreign_publishes, scope)
-        allow |= {"put": puts, "query": _keys(role.asks, scope),
-                  "declare_queryable": answers, "reply": answers}
+        allow |= {
+            "put": puts,
+            "query": _keys(role.asks, scope),
+            "declare_queryable": answers,
+            "reply": answers,
+        }
     return {kind: keys for kind, keys in allow.items() if keys}
 
 
@@ -99,28 +114,67 @@ def check_grants(grants: Mapping[str, Iterable[str]]) -> None:
         for s in suffixes:
             if s not in r.publishes_if_granted:
                 offered = ", ".join(f"{x.name}={p}" for x in ROLES for p in x.publishes_if_granted)
-                raise ValueError(f"--grant {name}={s}: not offered; the grants there are: {offered}")
+                raise ValueError(
+                    f"--grant {name}={s}: not offered; the grants there are: {offered}"
+                )
 
 
-def access_control(robots: tuple[str, ...] = (), home: str = DEFAULT_ROBOT, cert_names: bool = False,
-                   grants: Mapping[str, Iterable[str]] | None = None) -> dict:
+def access_control(
+    robots: tuple[str, ...] = (),
+    home: str = DEFAULT_ROBOT,
+    cert_names: bool = False,
+    grants: Mapping[str, Iterable[str]] | None = None,
+) -> dict:
     """The router's ``access_control`` section: one subject per user (its login, and with
     ``cert_names`` the common name of its client certificate too: both must match), default deny;
     ``grants``: role -> suffixes of its ``publishes_if_granted`` this bus lets it publish."""
     grants = grants or {}
     check_grants(grants)
-    rules = [{"id": "egress", "permission": "allow", "flows": ["egress"],
-              "messages": ["put", "delete", "declare_subscriber", "query", "reply", "declare_queryable",
-                           "liveliness_token", "liveliness_query", "declare_liveliness_subscriber"],
-              "key_exprs": ["**"]}]
+    rules = [
+        {
+            "id": "egress",
+            "permission": "allow",
+            "flows": ["egress"],
+            "messages": [
+                "put",
+                "delete",
+                "declare_subscriber",
+                "query",
+                "reply",
+                "declare_queryable",
+                "liveliness_token",
+                "liveliness_query",
+                "declare_liveliness_subscriber",
+            ],
+            "key_exprs": ["**"],
+        }
+    ]
     subjects, policies = [], []
     for user, r, scope in _users(robots, home):
         ids = []
         for kind, keys in allowed(r, scope, grants.get(r.name, ())).items():
             ids.append(f"{user}:{kind}")
-            rules.append({"id": ids[-1], "permission": "allow", "flows": ["ingress"], "messages": [kind],
-                          "key_exprs": keys})
-        subjects.append({"id": user, "usernames": [user], **({"cert_common_names": [user]} if cert_names else {})})
+            rules.append(
+                {
+                    "id": ids[-1],
+                    "permission": "allow",
+                    "flows": ["ingress"],
+                    "messages": [kind],
+                    "key_exprs": keys,
+                }
+            )
+        subjects.append(
+            {
+                "id": user,
+                "usernames": [user],
+                **({"cert_common_names": [user]} if cert_names else {}),
+            }
+        )
         policies.append({"rules": ["egress", *ids], "subjects": [user]})
-    return {"enabled": True, "default_permission": "deny", "rules": rules, "subjects": subjects,
-            "policies": policies}
+    return {
+        "enabled": True,
+        "default_permission": "deny",
+        "rules": rules,
+        "subjects": subjects,
+        "policies": policies,
+    }

@@ -48,8 +48,13 @@ class EmulatedKhepera:
     """A Khepera II behind a pseudo-terminal: the firmware emulator answering on a pty, driving a
     kinematic body, with faults (mute, garbage) to inject."""
 
-    def __init__(self, robot: KinematicRobot | None = None, *, link_path: str | None = None,
-                 body_step_s: float = 0.01) -> None:
+    def __init__(
+        self,
+        robot: KinematicRobot | None = None,
+        *,
+        link_path: str | None = None,
+        body_step_s: float = 0.01,
+    ) -> None:
         self.robot = robot or KinematicRobot()
         self.log: list[tuple[str, float, Any]] = []
         self.emulator = FirmwareEmulator(_LoggingBody(self.robot, self.log))
