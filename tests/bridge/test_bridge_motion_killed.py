@@ -26,9 +26,7 @@ def emu(tmp_path):
 
 
 def test_wheels_stop_within_the_deadman_when_motion_is_killed(bus, procs, emu):
-    procs.python(
-        "bridge", "-m", "nad.services.bridge", "--port", emu.path, "--deadman", str(DEADMAN)
-    )
+    procs.service("bridge", "--port", emu.path, "--deadman", str(DEADMAN))
     motion = procs.python("motion", "-m", "nad.services.motion")
     with Node("console") as node:
         assert not node.wait_for(["bridge", "motion"], 20)

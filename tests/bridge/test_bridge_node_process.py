@@ -37,9 +37,7 @@ def test_sigterm_stops_the_wheels_and_exits_quickly(bus, procs, emu) -> None:
             node.subscribe(suffix, lambda m, _k, s=suffix: heard[s].append(m))
         wheels = node.publisher("cmd/wheels")
         # a long deadman: only the exit path can stop these wheels
-        bridge = procs.python(
-            "bridge", "-m", "nad.services.bridge", "--port", emu.path, "--deadman", "30"
-        )
+        bridge = procs.service("bridge", "--port", emu.path, "--deadman", "30")
         deadline = time.monotonic() + 20
         while time.monotonic() < deadline and emu.robot.left_speed == 0:
             if heard["sensors/proximity"]:

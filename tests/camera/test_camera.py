@@ -40,7 +40,7 @@ def test_video_file_is_published(bus, procs, tmp_path):
     frames = []
     with Node("probe") as node:
         node.subscribe("camera/image", lambda m, _k: frames.append(m))
-        procs.python("camera", "-m", "nad.services.camera", "--device", str(video), "--fps", "20")
+        procs.service("camera", "--device", str(video), "--fps", "20")
         deadline = time.monotonic() + 15
         while len(frames) < 3 and time.monotonic() < deadline:
             node.poll(0.1)
@@ -54,7 +54,7 @@ def test_video_file_is_published(bus, procs, tmp_path):
 
 
 def test_missing_device_is_a_clear_error(bus, procs, tmp_path):
-    p = procs.python("camera", "-m", "nad.services.camera", "--device", str(tmp_path / "nope.avi"))
+    p = procs.service("camera", "--device", str(tmp_path / "nope.avi"))
     assert p.wait(timeout=20) == 2
     assert "cannot open it as a camera" in procs.errors("camera")
 
@@ -64,10 +64,8 @@ def test_a_frame_bigger_than_the_bus_takes_is_a_clear_error(bus, procs, tmp_path
     writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"MJPG"), 10, (64, 48))
     writer.write(np.zeros((48, 64, 3), np.uint8))
     writer.release()
-    p = procs.python(
+    p = procs.service(
         "camera",
-        "-m",
-        "nad.services.camera",
         "--device",
         str(video),
         "--width",

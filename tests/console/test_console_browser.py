@@ -63,10 +63,8 @@ def system(tmp_path_factory):
         procs.python("router", *router_args(port))
         wait_listening(port)
         env = bus_env(port)
-        procs.python(
+        procs.service(
             "console",
-            "-m",
-            "nad.services.console",
             "--port",
             str(web),
             "--scenario",
@@ -74,8 +72,8 @@ def system(tmp_path_factory):
             env=env,
         )
         procs.python("organization", *ORG, *GOAL_1A, env=env)
-        procs.python("vision", "-m", "nad.services.vision", "--sim-time", env=env)
-        procs.python("motion", "-m", "nad.services.motion", "--sim-time", env=env)
+        procs.service("vision", "--sim-time", env=env)
+        procs.service("motion", "--sim-time", env=env)
         wait_listening(
             web, timeout_s=30
         )  # four services importing at once on a loaded host: > 10 s once

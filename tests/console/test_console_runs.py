@@ -24,10 +24,8 @@ def test_nad_run_with_console_in_lockstep(procs, tmp_path):
     # the browser first: a lockstep run takes a few seconds, less than a browser takes to start
     with browser() as b:
         page = b.new_page(viewport={"width": 1280, "height": 800})
-        run = procs.python(
+        run = procs.nad(
             "run",
-            "-m",
-            "nad.tools.nad",
             "run",
             "--scenario",
             "task1a",
@@ -81,18 +79,14 @@ def test_replay_shows_the_recording_with_goal_controls_disabled(procs):
     procs.python("router", *router_args(port))
     wait_listening(port)
     env = bus_env(port)
-    procs.python(
-        "console", "-m", "nad.services.console", "--port", str(web), "--scenario", "task1a", env=env
-    )
+    procs.service("console", "--port", str(web), "--scenario", "task1a", env=env)
     wait_listening(web, timeout_s=20)
     with browser() as b:
         page = b.new_page(viewport={"width": 1280, "height": 800})
         page.goto(f"http://127.0.0.1:{web}/")
         page.wait_for_selector("#network .neuron")
-        procs.python(
+        procs.nad(
             "replay",
-            "-m",
-            "nad.tools.nad",
             "replay",
             str(REPO / "tests/data/task1a.mcap"),
             "--rate",
@@ -156,10 +150,8 @@ def test_any_network_file_and_a_foreign_org_state(procs):
     port, web = free_port(), free_port()
     procs.python("router", *router_args(port))
     wait_listening(port)
-    procs.python(
+    procs.service(
         "console",
-        "-m",
-        "nad.services.console",
         "--port",
         str(web),
         "--network",
@@ -196,7 +188,7 @@ def test_only_the_consoles_own_page_may_connect(procs):
     port, web = free_port(), free_port()
     procs.python("router", *router_args(port))
     wait_listening(port)
-    procs.python("console", "-m", "nad.services.console", "--port", str(web), env=bus_env(port))
+    procs.service("console", "--port", str(web), env=bus_env(port))
     wait_listening(web, timeout_s=20)
     url = f"ws://127.0.0.1:{web}/ws"
     with pytest.raises(InvalidStatus) as refused:

@@ -20,13 +20,9 @@ LOCKSTEP = "--lockstep"
 def _start_services(procs, recording):
     """Recorder and the lockstep organization (delivering blue to lightyellow), vision and
     motion; the recorder's process."""
-    recorder = procs.python(
-        "recorder", "-m", "nad.services.recorder", "-o", str(recording), "--no-progress"
-    )
-    procs.python(
+    recorder = procs.service("recorder", "-o", str(recording), "--no-progress")
+    procs.service(
         "organization",
-        "-m",
-        "nad.services.organization",
         LOCKSTEP,
         "--goal",
         "deliver",
@@ -35,8 +31,8 @@ def _start_services(procs, recording):
         "--goal-param",
         "ground=lightyellow",
     )
-    procs.python("vision", "-m", "nad.services.vision", LOCKSTEP)
-    procs.python("motion", "-m", "nad.services.motion", LOCKSTEP)
+    procs.service("vision", LOCKSTEP)
+    procs.service("motion", LOCKSTEP)
     return recorder
 
 
@@ -68,10 +64,8 @@ def test_goal_changed_mid_sequence_ends_in_the_new_goal(bus, procs, tmp_path):
         node.subscribe("org/goal/status", lambda m, _k: statuses.append(m))
         node.subscribe("sim/truth", on_truth)
         node.announce()
-        procs.python(
+        procs.service(
             "sim",
-            "-m",
-            "nad.services.sim",
             "--scenario",
             "task2b",
             LOCKSTEP,

@@ -5,10 +5,9 @@ from __future__ import annotations
 
 import json
 import subprocess
-import sys
 
 from nad.services.recorder.reader import open_recording
-from tests.helpers.procs import REPO
+from tests.helpers.procs import REPO, nad
 
 COMPARED_RUNS = (
     True  # two deliver-then-push runs compared: after every other module, alone (tests/conftest.py)
@@ -76,24 +75,7 @@ def queue_ahead(runs, items) -> None:
 
 
 def _run(out, *args: str) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "nad.tools.nad",
-            "run",
-            "--out",
-            str(out),
-            "--timeout",
-            "120",
-            "--no-plots",
-            *args,
-        ],
-        capture_output=True,
-        text=True,
-        cwd=REPO,
-        timeout=300,
-    )
+    return nad("run", "--out", str(out), "--timeout", "120", "--no-plots", *args, timeout=300)
 
 
 def _streams(recording) -> list[tuple[str, int, dict]]:

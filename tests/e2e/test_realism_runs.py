@@ -6,12 +6,11 @@ from __future__ import annotations
 
 import json
 import subprocess
-import sys
 
 import pytest
 
 from nad.services.recorder.reader import open_recording
-from tests.helpers.procs import REPO
+from tests.helpers.procs import nad
 from tests.helpers.runs import WEBCAM_2A
 
 COMPARED_RUNS = (
@@ -21,24 +20,16 @@ KEPT = ("sim/truth", "org/behaviors", "cmd/wheels", "vision/detections", "sensor
 
 
 def _nad_run(out, *extra: str) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "nad.tools.nad",
-            "run",
-            "--scenario",
-            "task2a",
-            "--no-plots",
-            "--timeout",
-            "30",
-            "--out",
-            str(out),
-            *extra,
-        ],
-        capture_output=True,
-        text=True,
-        cwd=REPO,
+    return nad(
+        "run",
+        "--scenario",
+        "task2a",
+        "--no-plots",
+        "--timeout",
+        "30",
+        "--out",
+        str(out),
+        *extra,
         timeout=200,
     )
 

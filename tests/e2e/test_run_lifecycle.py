@@ -28,10 +28,8 @@ def _processes_with(marker: str) -> list[int]:
 def test_sigkill_of_nad_run_takes_every_service_down_cleanly(procs, tmp_path):
     robot = f"kill{int(time.time() * 1000) % 10**9}"  # marks this run's processes
     out = tmp_path / "run"
-    p = procs.python(
+    p = procs.nad(
         "run",
-        "-m",
-        "nad.tools.nad",
         "run",
         "--robot",
         robot,

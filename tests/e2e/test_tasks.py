@@ -13,7 +13,6 @@ from __future__ import annotations
 import json
 import re
 import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -23,8 +22,8 @@ import pytest
 
 from nad.bus_schemas import CameraImage, decode
 from nad.services.recorder.reader import open_recording
-from tests.helpers.procs import REPO
-from tests.helpers.runs import TASKS, task_args
+from tests.helpers.procs import REPO, nad
+from tests.helpers.runs import DELIVER_1A, TASKS, task_args
 
 COMPARED_RUNS = True  # task 2A's runs are compared (determinism, in-process equivalence): after every other module, alone (tests/conftest.py)
 COLOURS = {"green": "Green", "blue": "Blue", "lightblue": "Lightblue", "lightyellow": "Lightyellow"}
@@ -249,28 +248,7 @@ def test_run_refuses_a_scenario_where_the_robot_starts_inside_an_obstacle(tmp_pa
         re.sub(r"\[robot\]\nx = [\d.]+\ny = [\d.]+", "[robot]\nx = 0.45\ny = 0.86", shipped)
     )
     t0 = time.monotonic()
-    r = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "nad.tools.nad",
-            "run",
-            "--scenario",
-            str(bad),
-            "--goal",
-            "deliver",
-            "--object",
-            "green",
-            "--ground",
-            "lightblue",
-            "--out",
-            str(tmp_path / "o"),
-        ],
-        capture_output=True,
-        text=True,
-        cwd=REPO,
-        timeout=60,
-    )
+    r = nad("run", "--scenario", str(bad), *DELIVER_1A, "--out", str(tmp_path / "o"))
     assert r.returncode == 2 and "overlaps obstacle 'bar'" in r.stderr
     assert time.monotonic() - t0 < 20  # refused before any service started
     assert not (tmp_path / "o").exists()
@@ -285,33 +263,12 @@ def test_run_needs_a_goal_for_a_scenario_of_ones_own(tmp_path):
     )
     task = text[text.index("[task]") :]
     own.write_text(text.replace(task[: task.index("\n\n") + 2], ""))  # a scenario naming no goal
-    r = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "nad.tools.nad",
-            "run",
-            "--scenario",
-            str(own),
-            "--out",
-            str(tmp_path / "o"),
-        ],
-        capture_output=True,
-        text=True,
-        cwd=REPO,
-        timeout=60,
-    )
+    r = nad("run", "--scenario", str(own), "--out", str(tmp_path / "o"))
     assert r.returncode == 2 and "--goal is needed" in r.stderr
 
 
 def test_run_of_an_unknown_scenario_says_so_before_anything_else(tmp_path):
-    r = subprocess.run(
-        [sys.executable, "-m", "nad.tools.nad", "run", "--scenario", "task9"],
-        capture_output=True,
-        text=True,
-        cwd=REPO,
-        timeout=60,
-    )
+    r = nad("run", "--scenario", "task9")
     assert r.returncode == 2 and "cannot read scenario" in r.stderr and "task1a" in r.stderr
 
 

@@ -137,17 +137,13 @@ def _stop_console_heard_on_the_bus(console, port: int) -> None:
 def _start_task_1a(procs, env, out):
     """Recorder (into ``out``), console, the lockstep services and the simulator (22 s of task
     1A) by hand, as separate commands; (the console's process, the simulator's)."""
-    procs.python("recorder", "-m", "nad.tools.nad", "record", "-o", str(out), env=env)
-    console = procs.python(
-        "console", "-m", "nad.tools.nad", "console", "--port", "0", "--scenario", "task1a", env=env
-    )
-    procs.python("organization", "-m", "nad.services.organization", "--lockstep", *GOAL_1A, env=env)
-    procs.python("vision", "-m", "nad.services.vision", "--lockstep", env=env)
-    procs.python("motion", "-m", "nad.services.motion", "--lockstep", env=env)
-    sim = procs.python(
+    procs.nad("recorder", "record", "-o", str(out), env=env)
+    console = procs.nad("console", "console", "--port", "0", "--scenario", "task1a", env=env)
+    procs.service("organization", "--lockstep", *GOAL_1A, env=env)
+    procs.service("vision", "--lockstep", env=env)
+    procs.service("motion", "--lockstep", env=env)
+    sim = procs.service(
         "sim",
-        "-m",
-        "nad.services.sim",
         "--scenario",
         "task1a",
         "--lockstep",
@@ -165,12 +161,10 @@ def test_a_client_from_before_the_run_sees_everything_and_the_recording_has_one_
 ):
     port, fport = free_port(), free_port()
     env = bus_env(port)
-    procs.python("router", "-m", "nad.services.router", "--listen", f"tcp/127.0.0.1:{port}")
+    procs.service("router", "--listen", f"tcp/127.0.0.1:{port}")
     wait_listening(port)
-    procs.python(
+    procs.nad(
         "foxglove",
-        "-m",
-        "nad.tools.nad",
         "foxglove",
         "--port",
         str(fport),

@@ -63,10 +63,8 @@ async def _session(port: int, timeout_s: float) -> tuple[str, dict, dict]:
 def test_a_foxglove_client_sees_and_decodes_the_live_bus(router, procs):
     port = free_port()
     env = {"NAD_CONNECT": f"tcp/127.0.0.1:{router}", "NAD_MODE": "client"}
-    procs.python(
+    procs.nad(
         "foxglove",
-        "-m",
-        "nad.tools.nad",
         "foxglove",
         "--port",
         str(port),
@@ -74,11 +72,9 @@ def test_a_foxglove_client_sees_and_decodes_the_live_bus(router, procs):
         "task1a",
         env=env,
     )
-    procs.python("organization", "-m", "nad.services.organization", *GOAL_1A, env=env)
-    procs.python(
+    procs.service("organization", *GOAL_1A, env=env)
+    procs.service(
         "sim",
-        "-m",
-        "nad.services.sim",
         "--scenario",
         "task1a",
         "--rate",

@@ -12,10 +12,26 @@ from pathlib import Path
 from nad.tools.launch import processes
 from nad.tools.launch.processes import free_port
 
-__all__ = ["REPO", "ProcessGroup", "bus_env", "free_port", "router_args", "wait_listening"]
+__all__ = [
+    "NAD",
+    "REPO",
+    "ProcessGroup",
+    "bus_env",
+    "free_port",
+    "nad",
+    "router_args",
+    "wait_listening",
+]
 
 REPO = Path(__file__).resolve().parents[2]
 PY = sys.executable
+# the ``nad`` command, run from the checkout by the interpreter the tests run in
+NAD = (PY, "-m", "nad.tools.nad")
+
+
+def nad(*args: str, timeout: float = 60) -> subprocess.CompletedProcess:
+    """``nad ARGS`` to its end, its output captured as text."""
+    return subprocess.run([*NAD, *args], capture_output=True, text=True, cwd=REPO, timeout=timeout)
 
 
 def wait_listening(port: int, timeout_s: float = 10.0) -> None:
@@ -42,6 +58,14 @@ class ProcessGroup:
 
     def python(self, name: str, *args: str, env: dict | None = None) -> subprocess.Popen:
         return self.start(name, [PY, *args], env=env)
+
+    def service(self, name: str, *args: str, env: dict | None = None) -> subprocess.Popen:
+        """The service NAME (``python -m nad.services.NAME ARGS``) as NAME."""
+        return self.python(name, "-m", f"nad.services.{name}", *args, env=env)
+
+    def nad(self, name: str, *args: str, env: dict | None = None) -> subprocess.Popen:
+        """``nad ARGS`` as NAME."""
+        return self.start(name, [*NAD, *args], env=env)
 
     def output(self, name: str) -> str:
         return (self.log_dir / f"{name}.out").read_text(errors="replace")

@@ -13,7 +13,6 @@ import multiprocessing
 import multiprocessing.pool
 import signal
 import subprocess
-import sys
 import threading
 import time
 from collections.abc import Callable, Iterator
@@ -22,11 +21,13 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
-from tests.helpers.procs import REPO
+from tests.helpers.procs import NAD, REPO
 
 __all__ = [
+    "DELIVER_1A",
     "EPOCH_1A",
     "GOAL_1A",
+    "TASK_1A",
     "TASKS",
     "WEBCAM_2A",
     "Background",
@@ -46,6 +47,9 @@ TASKS = {
 }
 # task 1A's goal on a service's command line (nad-organization, nad-robot)
 GOAL_1A = ("--goal", "deliver", "--goal-param", "object=green", "--goal-param", "ground=lightblue")
+# task 1A's goal on ``nad run``'s command line, and the task with its scenario
+DELIVER_1A = ("--goal", "deliver", "--object", "green", "--ground", "lightblue")
+TASK_1A = ("--scenario", "task1a", *DELIVER_1A)
 # task 2A under the webcam profile: the goal may or may not be reached in 40 s
 WEBCAM_2A = ("--scenario", "task2a", "--realism", "webcam", "--no-plots", "--timeout", "40")
 # task 1A with the recording's log times on an epoch base (Foxglove and the ROS 2 export read it)
@@ -84,17 +88,7 @@ def nad_run(out: Path, *args: str, timeout_s: float = 400, started: list | None 
     """``nad run ARGS --out OUT --summary-json OUT/summary.json``, to its end (``started``: the
     process is appended to it, for whoever must be able to stop it)."""
     started_ns, t0 = time.time_ns(), time.monotonic()
-    argv = [
-        sys.executable,
-        "-m",
-        "nad.tools.nad",
-        "run",
-        *args,
-        "--out",
-        str(out),
-        "--summary-json",
-        str(out / "summary.json"),
-    ]
+    argv = [*NAD, "run", *args, "--out", str(out), "--summary-json", str(out / "summary.json")]
     with subprocess.Popen(
         argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO
     ) as p:

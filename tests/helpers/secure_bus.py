@@ -57,10 +57,8 @@ def secure_router(
     folder = make_secure_dir(base / "secure", port, grants=grants)
     group = ProcessGroup(base)
     try:
-        group.python(
+        group.service(
             "router",
-            "-m",
-            "nad.services.router",
             "--zenoh-config",
             str(folder / "router.json5"),
             "--log-level",

@@ -37,7 +37,7 @@ def _proximity(pub, i: int, stamp: int | None = None):
 
 def test_load_every_message_is_recorded_or_reported(bus, procs, tmp_path):
     out = tmp_path / "load.mcap"
-    rec = procs.python("recorder", "-m", "nad.services.recorder", "-o", str(out), "--progress")
+    rec = procs.service("recorder", "-o", str(out), "--progress")
     n = 100_000
     with Node("loadgen") as node:
         _wait_for(node, "recorder")
@@ -63,10 +63,8 @@ def test_load_every_message_is_recorded_or_reported(bus, procs, tmp_path):
 
 def test_sigkill_then_recover_keeps_everything_flushed(bus, procs, tmp_path):
     out = tmp_path / "killed.mcap"
-    rec = procs.python(
+    rec = procs.service(
         "recorder",
-        "-m",
-        "nad.services.recorder",
         "-o",
         str(out),
         "--no-progress",
@@ -96,7 +94,7 @@ def test_sigkill_then_recover_keeps_everything_flushed(bus, procs, tmp_path):
 
 def test_replay_at_rate_4_reproduces_the_messages_in_a_quarter_of_the_time(bus, procs, tmp_path):
     out = tmp_path / "rec.mcap"
-    rec = procs.python("recorder", "-m", "nad.services.recorder", "-o", str(out), "--progress")
+    rec = procs.service("recorder", "-o", str(out), "--progress")
     with Node("pub") as node:
         _wait_for(node, "recorder")
         pub = node.publisher("sensors/odometry")
@@ -119,10 +117,8 @@ def test_replay_at_rate_4_reproduces_the_messages_in_a_quarter_of_the_time(bus, 
         node.subscribe_raw(
             "nad/khepera/sensors/odometry", lambda _k, p, _e: got.append((time.monotonic(), p))
         )
-        procs.python(
+        procs.nad(
             "replay",
-            "-m",
-            "nad.tools.nad",
             "replay",
             str(out),
             "--rate",
@@ -146,9 +142,7 @@ def test_random_bytes_on_the_bus_are_recorded_as_malformed_and_logged(bus, procs
     import random
 
     out = tmp_path / "junk.mcap"
-    rec = procs.python(
-        "recorder", "-m", "nad.services.recorder", "-o", str(out), "--progress", "--no-foxglove"
-    )
+    rec = procs.service("recorder", "-o", str(out), "--progress", "--no-foxglove")
     rng = random.Random(16)
     with Node("junk") as node:
         _wait_for(node, "recorder")

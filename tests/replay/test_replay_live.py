@@ -17,13 +17,11 @@ def test_live_organization_follows_a_replayed_run(bus, procs):
     statuses = []
     with Node("watch") as node:
         node.subscribe("org/goal/status", lambda m, _k: statuses.append(m))
-        procs.python("organization", "-m", "nad.services.organization", "--sim-time", *GOAL_1A)
+        procs.service("organization", "--sim-time", *GOAL_1A)
         assert not node.wait_for(["organization"], 20)  # announced once it is wired
         # Its inputs and the clock come from the recording; its own recorded outputs stay out.
-        replay = procs.python(
+        replay = procs.nad(
             "replay",
-            "-m",
-            "nad.tools.nad",
             "replay",
             str(GOLDEN),
             "--rate",

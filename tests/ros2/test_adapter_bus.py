@@ -76,10 +76,8 @@ def _odometry_by_hand():
 
 
 def test_adapter_mirrors_as_cdr_and_turns_cmd_vel_into_wheel_commands(bus, procs):
-    procs.python(
+    procs.service(
         "ros2",
-        "-m",
-        "nad.services.ros2",
         "--accept-cmd-vel",
         "--pose-from",
         "odometry",

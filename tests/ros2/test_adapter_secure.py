@@ -38,10 +38,8 @@ def _drive(tmp_path, grants: dict[str, list[str]] | None) -> tuple[list, int, li
     ``ros2-bridge``: (commands the simulator received, cmd_vel the adapter converted, odometry
     the bridge's side heard)."""
     with secure_router(tmp_path, grants) as (folder, _port, group):
-        adapter = group.python(
+        adapter = group.service(
             "ros2",
-            "-m",
-            "nad.services.ros2",
             "--accept-cmd-vel",
             "--zenoh-config",
             str(folder / "ros2.json5"),

@@ -3,14 +3,12 @@
 from __future__ import annotations
 
 import argparse
-import subprocess
-import sys
 
 from nad.sim.scenario import load_scenario
 from nad.tools.launch.run_robots import plan_robots
 from nad.tools.launch.run_session import stop_order as _stop_order
 from nad.tools.launch.system import Options, RobotGoal, processes, service_of
-from tests.helpers.procs import REPO
+from tests.helpers.procs import nad
 
 
 def _args(**kw) -> argparse.Namespace:
@@ -67,13 +65,7 @@ def test_robots_that_are_not_the_scenarios_are_refused_by_name():
         _args(robots="a,b", scenario="task1a"), load_scenario("task1a"), None, {}
     )
     assert "need --goal" in plan_robots(_args(), duo, [object()], {"object": "red"})
-    r = subprocess.run(
-        [sys.executable, "-m", "nad.tools.nad", "run", "--scenario", "duo", "--robots", "r1,r3"],
-        capture_output=True,
-        text=True,
-        cwd=REPO,
-        timeout=60,
-    )
+    r = nad("run", "--scenario", "duo", "--robots", "r1,r3")
     assert r.returncode == 2 and "--robots r1,r3: the scenario's robots are r1,r2" in r.stderr
 
 
@@ -114,23 +106,6 @@ def test_several_robots_get_an_organization_vision_and_motion_each_and_the_simul
 
 def test_a_goal_the_network_refuses_ends_the_run_with_its_reason_and_leaves_no_run_folder(tmp_path):
     out = tmp_path / "new-run"
-    r = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "nad.tools.nad",
-            "run",
-            "--scenario",
-            "task1a",
-            "--goal",
-            "frobnicate",
-            "--out",
-            str(out),
-        ],
-        capture_output=True,
-        text=True,
-        cwd=REPO,
-        timeout=60,
-    )
+    r = nad("run", "--scenario", "task1a", "--goal", "frobnicate", "--out", str(out))
     assert r.returncode == 2 and "unknown goal 'frobnicate'" in r.stderr
     assert not out.exists()  # the router it had started meanwhile is stopped, its log folder gone

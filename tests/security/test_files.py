@@ -5,14 +5,13 @@ from __future__ import annotations
 import os
 import stat
 import subprocess
-import sys
 
 import pytest
 
 from nad.services.runtime.config import BusConfigError, BusSettings
 from nad.tools.security.bus_acl import users
 from nad.tools.security.secure_bus import write_secure_bus
-from tests.helpers.procs import REPO
+from tests.helpers.procs import nad
 from tests.helpers.secure_bus import make_secure_dir
 
 
@@ -33,23 +32,15 @@ def test_a_missing_client_key_is_named_before_the_bus_is_opened(tmp_path):
 
 
 def _run_secure(folder) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "nad.tools.nad",
-            "run",
-            "--secure",
-            str(folder),
-            "--scenario",
-            "task1a",
-            "--timeout",
-            "5",
-            "--no-plots",
-        ],
-        capture_output=True,
-        text=True,
-        cwd=REPO,
+    return nad(
+        "run",
+        "--secure",
+        str(folder),
+        "--scenario",
+        "task1a",
+        "--timeout",
+        "5",
+        "--no-plots",
         timeout=120,
     )
 

@@ -17,7 +17,6 @@ import json
 import os
 import re
 import subprocess
-import sys
 import threading
 import time
 from pathlib import Path
@@ -33,7 +32,7 @@ from nad.services.runtime.drops import dropped_counts
 from nad.services.runtime.inbox import INBOX_BYTES
 from nad.services.runtime.log import logged_fields
 from nad.services.runtime.node import INBOX_PEAK
-from tests.helpers.procs import REPO, free_port
+from tests.helpers.procs import NAD, REPO, free_port
 
 COMPARED_RUNS = True  # a flooded run's step compared with an undisturbed run's: after every other module, alone (tests/conftest.py)
 FLOOD = 150  # payloads of each kind: 300 MB, 9 times an inbox's budget
@@ -46,9 +45,7 @@ PROX = topic("sensors/proximity")
 def _nad_run(out: Path, port: int) -> subprocess.Popen:
     return subprocess.Popen(
         [
-            sys.executable,
-            "-m",
-            "nad.tools.nad",
+            *NAD,
             "run",
             "--scenario",
             "task1a",

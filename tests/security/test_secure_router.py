@@ -124,10 +124,8 @@ def test_with_several_robots_each_motion_commands_only_its_own_robot(tmp_path):
     received: dict[str, list[float]] = {"r1": [], "r2": []}
     nodes = [_node(n, folder / f"{n}.json5") for n in ("sim", "r1-motion", "r2-motion")]
     try:
-        group.python(
+        group.service(
             "router",
-            "-m",
-            "nad.services.router",
             "--zenoh-config",
             str(folder / "router.json5"),
             "--log-level",

@@ -21,7 +21,7 @@ def _until(node: Node, cond, timeout_s: float = 10.0) -> bool:
 
 
 def test_goal_requests_over_the_bus(bus, procs):
-    procs.python("organization", "-m", "nad.services.organization", "--period", "0.02")
+    procs.service("organization", "--period", "0.02")
     statuses, behaviors = [], []
     with Node("console") as node:
         node.subscribe("org/goal/status", lambda m, _k: statuses.append(m))

@@ -16,10 +16,8 @@ def test_lockstep_without_commands_reports_and_goes_on(bus, procs):
     with Node("watch") as node:
         node.subscribe("clock", lambda m, _k: ticks.append(m.tick))
         node.sync()  # the router knows the subscription before the simulator's first tick
-        p = procs.python(
+        p = procs.service(
             "sim",
-            "-m",
-            "nad.services.sim",
             "--scenario",
             "task1a",
             "--lockstep",
@@ -42,7 +40,7 @@ def test_bad_scenario_names_file_and_field(bus, procs, tmp_path):
     bad = tmp_path / "bad.toml"
     shipped = (SCENARIOS / "task1a.toml").read_text()
     bad.write_text(shipped.replace("[robot]", "[robot]\nwheelz = 3", 1))
-    p = procs.python("sim", "-m", "nad.services.sim", "--scenario", str(bad))
+    p = procs.service("sim", "--scenario", str(bad))
     assert p.wait(timeout=20) == 2
     err = procs.errors("sim")
     assert str(bad) in err and "wheelz" in err

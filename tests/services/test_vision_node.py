@@ -13,9 +13,7 @@ from nad.sim.world import World
 
 def test_frame_to_detections_with_debug_picture(bus, procs, tmp_path):
     debug = tmp_path / "debug"
-    procs.python(
-        "vision", "-m", "nad.services.vision", "--debug-dir", str(debug), "--debug-every", "1"
-    )
+    procs.service("vision", "--debug-dir", str(debug), "--debug-every", "1")
     image, model = World.from_scenario("task1a").camera()
     h, w = image.shape[:2]
     got = []
