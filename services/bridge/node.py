@@ -33,11 +33,10 @@ class BusSink:
 
 def settings_from_args(args: argparse.Namespace) -> LoopSettings:
     return LoopSettings(
-        rate_hz=args.rate,
-        deadman_s=args.deadman,
-        timeout_s=args.timeout,
-        max_failures=args.max_failures,
-        backoff_max_s=args.backoff_max,
+        **{
+            field: getattr(args, flag[2:].replace("-", "_"))
+            for flag, field, _, _ in POLLING_OPTIONS
+        }
     )
 
 
@@ -112,40 +111,46 @@ def _add_link_arguments(g: argparse._ArgumentGroup) -> None:
     )
 
 
+# (option, LoopSettings field, metavar, help; {default} is the field's default)
+POLLING_OPTIONS = (
+    ("--rate", "rate_hz", "HZ", "sensor polls per second (default {default})"),
+    (
+        "--deadman",
+        "deadman_s",
+        "S",
+        "stop the wheels when no wheel command came for S seconds (default {default})",
+    ),
+    (
+        "--timeout",
+        "timeout_s",
+        "S",
+        "wait at most S seconds for the replies of one exchange (default {default})",
+    ),
+    (
+        "--max-failures",
+        "max_failures",
+        "N",
+        "failed exchanges in a row before the port is closed and reopened (default {default})",
+    ),
+    (
+        "--backoff-max",
+        "backoff_max_s",
+        "S",
+        "longest wait between reopen attempts; starts at {initial:g} s, doubling "
+        "(default {default})",
+    ),
+)
+
+
 def _add_polling_arguments(g: argparse._ArgumentGroup) -> None:
     """How often the robot is polled, and how the bridge reacts to silence and failures."""
-    g.add_argument(
-        "--rate",
-        type=_setting("rate_hz"),
-        default=20.0,
-        metavar="HZ",
-        help="sensor polls per second (default 20)",
-    )
-    g.add_argument(
-        "--deadman",
-        type=_setting("deadman_s"),
-        default=0.2,
-        metavar="S",
-        help="stop the wheels when no wheel command came for S seconds (default 0.2)",
-    )
-    g.add_argument(
-        "--timeout",
-        type=_setting("timeout_s"),
-        default=0.2,
-        metavar="S",
-        help="wait at most S seconds for the replies of one exchange (default 0.2)",
-    )
-    g.add_argument(
-        "--max-failures",
-        type=_setting("max_failures"),
-        default=3,
-        metavar="N",
-        help="failed exchanges in a row before the port is closed and reopened (default 3)",
-    )
-    g.add_argument(
-        "--backoff-max",
-        type=_setting("backoff_max_s"),
-        default=2.0,
-        metavar="S",
-        help="longest wait between reopen attempts; starts at 0.1 s, doubling (default 2)",
-    )
+    defaults = LoopSettings()
+    for flag, field, metavar, text in POLLING_OPTIONS:
+        default = getattr(defaults, field)
+        g.add_argument(
+            flag,
+            type=_setting(field),
+            default=default,
+            metavar=metavar,
+            help=text.format(default=f"{default:g}", initial=defaults.backoff_initial_s),
+        )

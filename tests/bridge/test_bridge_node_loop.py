@@ -13,6 +13,7 @@ from nad.bus_schemas import Message, topic
 from nad.services.bridge.emulator.emulation import EmulatedKhepera
 from nad.services.bridge.loop import LoopSettings, SerialLoop
 from nad.services.bridge.transport import KheperaLink
+from tests.bridge.emulated import without_turret
 
 
 class ListSink:
@@ -50,17 +51,7 @@ def make_loop(emu: EmulatedKhepera, **settings) -> tuple[SerialLoop, ListSink]:
 
 def test_robot_without_gripper_turret_still_publishes_the_base(emu, caplog) -> None:
     caplog.set_level(logging.WARNING, logger="bridge")
-    plain = emu.emulator.receive
-
-    def no_turret(data: bytes) -> bytes:
-        lines = data.replace(b"\r", b"\n").split(b"\n")
-        return b"".join(
-            b"z,Protocol error\r\n" if line.startswith(b"T") else plain(line + b"\n")
-            for line in lines
-            if line
-        )
-
-    emu.port.handler = no_turret
+    without_turret(emu)
     loop, sink = make_loop(emu)
     loop.start()
     try:

@@ -18,6 +18,7 @@ from nad.services.bridge.emulator.emulation import EmulatedKhepera
 from nad.services.bridge.emulator.fake_robot import KinematicRobot
 from nad.services.bridge.probe import probe
 from nad.services.runtime import Node
+from tests.bridge.emulated import without_turret
 from tests.helpers.procs import REPO
 
 BRIDGE = [sys.executable, "-m", "nad.services.bridge"]
@@ -91,18 +92,7 @@ def test_probe_reports_a_missing_port_and_a_silent_robot(emu, tmp_path) -> None:
 
 
 def test_probe_without_a_gripper_turret_still_reads_the_base(emu) -> None:
-    emulator = emu.emulator
-    plain = emulator.receive
-
-    def no_turret(data: bytes) -> bytes:
-        lines = data.replace(b"\r", b"\n").split(b"\n")
-        return b"".join(
-            b"z,Protocol error\r\n" if line.startswith(b"T") else plain(line + b"\n")
-            for line in lines
-            if line
-        )
-
-    emu.port.handler = no_turret
+    without_turret(emu)
     out = io.StringIO()
     assert probe(emu.path, out=out, err=io.StringIO()) == 0
     assert "no gripper turret answering" in out.getvalue()
