@@ -26,35 +26,30 @@ class Task:
     description: str
 
 
+def _task(name: str, goal: str, obj: str, ground: str, world: dict, start: str) -> Task:
+    params = {"object": obj, "ground": ground}
+    return Task(name, goal, params, world, f"{goal} {obj} to {ground}; {start}")
+
+
+# the scripted worlds the tasks start in
+ARM_DOWN = {"arm": 1.0, "opening": 1.0}
+RED_HELD_ARM_UP = {"arm": 0.0, "opening": 0.6, "held": "red"}
+# (task, goal, object, ground, the world it starts in, that start in words)
 TASKS: dict[str, Task] = {
-    "1A": Task(
-        "1A",
-        "deliver",
-        {"object": "green", "ground": "lightblue"},
-        {"arm": 1.0, "opening": 1.0},
-        "deliver green to lightblue; empty gripper, arm down",
-    ),
-    "1B": Task(
-        "1B",
-        "deliver",
-        {"object": "green", "ground": "lightblue"},
-        {"arm": 0.0, "opening": 0.6, "held": "red"},
-        "deliver green to lightblue; red brick in the gripper, arm up",
-    ),
-    "2A": Task(
-        "2A",
-        "push",
-        {"object": "blue", "ground": "lightyellow"},
-        {"arm": 1.0, "opening": 1.0},
-        "push blue to lightyellow; arm down",
-    ),
-    "2B": Task(
-        "2B",
-        "deliver",
-        {"object": "blue", "ground": "lightyellow"},
-        {"arm": 1.0, "opening": 1.0},
-        "deliver blue to lightyellow; arm down",
-    ),
+    t.name: t
+    for t in (
+        _task("1A", "deliver", "green", "lightblue", ARM_DOWN, "empty gripper, arm down"),
+        _task(
+            "1B",
+            "deliver",
+            "green",
+            "lightblue",
+            RED_HELD_ARM_UP,
+            "red brick in the gripper, arm up",
+        ),
+        _task("2A", "push", "blue", "lightyellow", ARM_DOWN, "arm down"),
+        _task("2B", "deliver", "blue", "lightyellow", ARM_DOWN, "arm down"),
+    )
 }
 
 

@@ -42,6 +42,17 @@ def register(sub: argparse._SubParsersAction) -> None:
     show_cli.register(sub)
 
 
+def _add_sources(p: argparse.ArgumentParser, metavar: str, named_by: str | None = None) -> None:
+    """The frames a command reads; with ``named_by``, optional: by default the images that file
+    names."""
+    what = "image files, folders of them, or a video"
+    if named_by is None:
+        p.add_argument("sources", nargs="+", metavar=metavar, help=what)
+    else:
+        help = f"{what} (default: the images the {named_by} name)"
+        p.add_argument("sources", nargs="*", metavar=metavar, help=help)
+
+
 def _add_calibrate(sub: argparse._SubParsersAction) -> None:
     p = add_command(
         sub,
@@ -58,12 +69,7 @@ def _add_calibrate(sub: argparse._SubParsersAction) -> None:
         "under the light the robot will work in.\n\n" + MARKS_HELP,
         epilog="example: nad vision calibrate frames/ --marks marks.toml --out my-camera.toml",
     )
-    p.add_argument(
-        "sources",
-        nargs="*",
-        metavar="SOURCE",
-        help="image files, folders of them, or a video (default: the images the marks name)",
-    )
+    _add_sources(p, "SOURCE", named_by="marks")
     p.add_argument("--marks", required=True, metavar="TOML", help="the marks file")
     p.add_argument("--out", required=True, metavar="TOML", help="the vision configuration to write")
     p.add_argument(
@@ -88,12 +94,7 @@ def _add_check(sub: argparse._SubParsersAction) -> None:
         "is marked, how often it was reported where it is not, and the share of "
         "floor-labelled pixels taken for a colour. Labels use the marks format.\n\n" + MARKS_HELP,
     )
-    p.add_argument(
-        "sources",
-        nargs="*",
-        metavar="FRAMES",
-        help="image files, folders of them, or a video (default: the images the labels name)",
-    )
+    _add_sources(p, "FRAMES", named_by="labels")
     p.add_argument("--labels", required=True, metavar="TOML", help="the labels (marks) file")
     p.add_argument("--config", metavar="TOML", help="vision configuration (default: built in)")
     p.add_argument("--masks", metavar="PNG", help="also write the picture of the masks")
@@ -109,9 +110,7 @@ def _add_mark(sub: argparse._SubParsersAction) -> None:
         "a ruler every 10 px) and reads lines `COLOR X Y W H` (a rectangle), "
         "`undo`, `next` or `quit`; the marks go to --out as you enter them.",
     )
-    p.add_argument(
-        "sources", nargs="+", metavar="SOURCE", help="image files, folders of them, or a video"
-    )
+    _add_sources(p, "SOURCE")
     p.add_argument(
         "--out", required=True, metavar="TOML", help="the marks file to write (appended to)"
     )
