@@ -26,6 +26,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from msgspec.structs import replace
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
@@ -42,6 +43,7 @@ from nad.bus_schemas import (  # noqa: E402
     decode,
     encode,
 )
+from nad.services.camera.core import camera_image  # noqa: E402
 from nad.services.motion.core import MotionCore  # noqa: E402
 from nad.services.runtime import BusSettings, Node  # noqa: E402
 from nad.services.runtime.awake import CpuAwake  # noqa: E402
@@ -150,20 +152,7 @@ def compute_times(rate_hz: float, frames: int = 120) -> tuple[np.ndarray, np.nda
     use_opencv_threads()
     world = World.from_scenario("task1a")
     image, model = world.camera()
-    h, w = image.shape[:2]
-    payload = encode(
-        CameraImage(
-            header=UNSTAMPED,
-            timestamp=Time.from_ns(0),
-            frame_id="camera",
-            width=w,
-            height=h,
-            encoding="bgr8",
-            step=w * 3,
-            data=image.tobytes(),
-            camera=model,
-        )
-    )
+    payload = encode(camera_image(image, 0, model))
     vision, motion = VisionCore(), MotionCore()
     beh = Behaviors(
         header=UNSTAMPED,
@@ -215,7 +204,6 @@ def compute_times(rate_hz: float, frames: int = 120) -> tuple[np.ndarray, np.nda
 def _measure(endpoint: str, frames: int, rate_hz: float, mode: str) -> tuple:
     world = World.from_scenario("task1a")
     image, model = world.camera()
-    h, w = image.shape[:2]
     sent: dict[int, float] = {}
     got: dict[int, float] = {}
     seen: dict[int, float] = {}  # detections arriving here: the first half of the path
@@ -249,7 +237,7 @@ def _measure(endpoint: str, frames: int, rate_hz: float, mode: str) -> tuple:
                 ground_color="lightblue",
             )
         )
-        data = image.tobytes()
+        frame = camera_image(image, 0, model)
         period = 1.0 / rate_hz
         next_due = time.perf_counter()
         for _ in range(frames + 20):
@@ -258,20 +246,7 @@ def _measure(endpoint: str, frames: int, rate_hz: float, mode: str) -> tuple:
                 node.poll(min(wait, 0.005))
             stamp = time.time_ns()
             sent[stamp] = time.perf_counter()
-            last["camera"] = cam.publish(
-                CameraImage(
-                    header=UNSTAMPED,
-                    timestamp=Time.from_ns(stamp),
-                    frame_id="camera",
-                    width=w,
-                    height=h,
-                    encoding="bgr8",
-                    step=w * 3,
-                    data=data,
-                    camera=model,
-                ),
-                stamp,
-            )
+            last["camera"] = cam.publish(replace(frame, timestamp=Time.from_ns(stamp)), stamp)
         end = time.perf_counter() + 1.0
         while time.perf_counter() < end:
             node.poll(0.01)

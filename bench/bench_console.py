@@ -21,12 +21,12 @@ import time
 from pathlib import Path
 
 import numpy as np
+from msgspec.structs import replace
 
 from nad.bus_schemas import (
     UNSTAMPED,
     ActiveBehavior,
     Behaviors,
-    CameraImage,
     CameraModel,
     Detections,
     OrgState,
@@ -34,6 +34,7 @@ from nad.bus_schemas import (
     SimTruth,
     Time,
 )
+from nad.services.camera.core import camera_image
 from nad.services.organization.network import load_network
 from nad.services.organization.node import DEFAULT_NETWORK
 from nad.services.runtime import BusSettings, Node
@@ -75,7 +76,8 @@ class Publisher:
         }
         self.cam = CameraModel.from_fov(160, 120, hfov=1.05, vfov=0.79, cam_height=0.06, tilt=0.45)
         self.rng = np.random.default_rng(0)
-        self.image = self.rng.integers(0, 255, (120, 160, 3), np.uint8).tobytes()
+        image = self.rng.integers(0, 255, (120, 160, 3), np.uint8)
+        self.frame = camera_image(image, 0, self.cam)
 
     def once(self) -> None:
         k, now = self.step, time.time_ns()
@@ -89,20 +91,7 @@ class Publisher:
             ),
             now,
         )
-        self.pubs["camera/image"].publish(
-            CameraImage(
-                header=UNSTAMPED,
-                timestamp=Time.from_ns(now),
-                frame_id="camera",
-                width=160,
-                height=120,
-                encoding="bgr8",
-                step=480,
-                data=self.image,
-                camera=self.cam,
-            ),
-            now,
-        )
+        self.pubs["camera/image"].publish(replace(self.frame, timestamp=Time.from_ns(now)), now)
         self.pubs["vision/detections"].publish(
             Detections(header=UNSTAMPED, image_stamp=now, detections=[]), now
         )

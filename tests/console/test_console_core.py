@@ -9,6 +9,7 @@ import json
 import cv2
 import numpy as np
 import pytest
+from msgspec.structs import replace
 
 from nad.bus_schemas import (
     ActiveBehavior,
@@ -24,8 +25,8 @@ from nad.bus_schemas import (
     OrgState,
     Pose2D,
     SimTruth,
-    Time,
 )
+from nad.services.camera.core import camera_image
 from nad.services.console.camera_view import jpeg_b64, overlay
 from nad.services.console.core import ConsoleCore, Cursor
 from nad.services.console.network_view import describe, load_description
@@ -238,17 +239,7 @@ def _image(w=16, h=12) -> CameraImage:
     px = np.zeros((h, w, 3), np.uint8)
     px[:, : w // 2] = (0, 0, 255)  # left half red (BGR)
     cam = CameraModel.from_fov(w, h, hfov=1.0, vfov=0.8, cam_height=0.06, tilt=0.5)
-    return CameraImage(
-        header=hdr(),
-        timestamp=Time(0, 0),
-        frame_id="cam",
-        width=w,
-        height=h,
-        encoding="bgr8",
-        step=w * 3,
-        data=px.tobytes(),
-        camera=cam,
-    )
+    return replace(camera_image(px, 0, cam, frame_id="cam"), header=hdr())
 
 
 def test_camera_jpeg_and_detection_overlay():

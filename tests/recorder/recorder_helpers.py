@@ -4,7 +4,11 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+from msgspec.structs import replace
+
 import nad.bus_schemas as bus
+from nad.services.camera.core import camera_image
 
 ROBOT = "khepera"
 PROXIMITY = "nad/khepera/sensors/proximity"
@@ -66,20 +70,9 @@ def clock(seq: int, stamp_ns: int, source: str = "sim") -> bytes:
 def camera(
     seq: int, stamp_ns: int, source: str = "camera", width: int = 8, height: int = 6
 ) -> bytes:
-    data = bytes((seq + i) % 256 for i in range(width * height * 3))
-    return bus.encode(
-        bus.CameraImage(
-            header=header(seq, stamp_ns, source),
-            timestamp=bus.Time.from_ns(stamp_ns),
-            frame_id="camera",
-            width=width,
-            height=height,
-            encoding="bgr8",
-            step=width * 3,
-            data=data,
-            camera=_CAMERA_MODEL,
-        )
-    )
+    pixels = np.arange(seq, seq + width * height * 3, dtype=np.int64) % 256
+    frame = camera_image(pixels.astype(np.uint8).reshape(height, width, 3), stamp_ns, _CAMERA_MODEL)
+    return bus.encode(replace(frame, header=header(seq, stamp_ns, source)))
 
 
 MAKERS = {PROXIMITY: proximity, ODOMETRY: odometry, GRIPPER: gripper, CLOCK: clock, CAMERA: camera}

@@ -5,8 +5,9 @@ from __future__ import annotations
 import time
 
 import cv2
+from msgspec.structs import replace
 
-from nad.bus_schemas import UNSTAMPED, CameraImage, Time
+from nad.services.camera.core import camera_image
 from nad.services.runtime import Node
 from nad.sim.world import World
 
@@ -15,7 +16,6 @@ def test_frame_to_detections_with_debug_picture(bus, procs, tmp_path):
     debug = tmp_path / "debug"
     procs.service("vision", "--debug-dir", str(debug), "--debug-every", "1")
     image, model = World.from_scenario("task1a").camera()
-    h, w = image.shape[:2]
     got = []
     with Node("camera") as node:
         node.subscribe("vision/detections", lambda m, _k: got.append(m))
@@ -24,36 +24,12 @@ def test_frame_to_detections_with_debug_picture(bus, procs, tmp_path):
         assert cam.wait_matched(), "vision's camera subscription never reached the router"
         # Camera frames are a latest-value topic: send one at a time so none supersedes another.
         cam.publish(
-            CameraImage(
-                header=UNSTAMPED,
-                timestamp=Time.from_ns(122),
-                frame_id="camera",
-                width=w,
-                height=h,
-                encoding="bgr8",
-                step=w * 3,
-                data=b"short",
-                camera=model,
-            ),
-            122,
+            replace(camera_image(image, 122, model), data=b"short"), 122
         )  # a broken frame is dropped, not fatal
         deadline = time.monotonic() + 10
         while "dropped camera frame" not in procs.errors("vision") and time.monotonic() < deadline:
             time.sleep(0.05)
-        cam.publish(
-            CameraImage(
-                header=UNSTAMPED,
-                timestamp=Time.from_ns(123),
-                frame_id="camera",
-                width=w,
-                height=h,
-                encoding="bgr8",
-                step=w * 3,
-                data=image.tobytes(),
-                camera=model,
-            ),
-            123,
-        )
+        cam.publish(camera_image(image, 123, model), 123)
         while not got and time.monotonic() < deadline:
             node.poll(0.05)
         node.poll(0.5)
