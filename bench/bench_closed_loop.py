@@ -51,37 +51,18 @@ from nad.services.vision.core import VisionCore, image_from_message, use_opencv_
 from nad.sim.world import World  # noqa: E402
 from nad.tools.launch.processes import Launcher, free_port, wait_listening  # noqa: E402
 
-TASKS = {
-    "1A": ["task1a", "deliver", "green", "lightblue"],
-    "1B": ["task1b", "deliver", "green", "lightblue"],
-    "2A": ["task2a", "push", "blue", "lightyellow"],
-    "2B": ["task2b", "deliver", "blue", "lightyellow"],
-}
+# the paper's tasks by scenario; each scenario names its goal ([task]), which nad run sets
+TASKS = {"1A": "task1a", "1B": "task1b", "2A": "task2a", "2B": "task2b"}
 
 
 def wall_times() -> None:
     print("wall time per task (lockstep, separate processes)")
-    for name, (scenario, goal, obj, ground) in TASKS.items():
+    for name, scenario in TASKS.items():
         with tempfile.TemporaryDirectory() as out:
             t0 = time.monotonic()
+            argv = ["--scenario", scenario, "--out", out, "--no-plots"]
             r = subprocess.run(
-                [
-                    sys.executable,
-                    "-m",
-                    "nad.tools.nad",
-                    "run",
-                    "--scenario",
-                    scenario,
-                    "--goal",
-                    goal,
-                    "--object",
-                    obj,
-                    "--ground",
-                    ground,
-                    "--out",
-                    out,
-                    "--no-plots",
-                ],
+                [sys.executable, "-m", "nad.tools.nad", "run", *argv],
                 capture_output=True,
                 text=True,
                 cwd=REPO,
