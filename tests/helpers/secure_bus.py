@@ -46,6 +46,14 @@ def _private(blob, path: Path) -> None:
     path.chmod(SECRET_MODE)
 
 
+def start_router(group: ProcessGroup, folder: Path, port: int) -> None:
+    """The TLS router of the secure folder ``folder`` (made for ``port``) in ``group``, listening."""
+    group.service(
+        "router", "--zenoh-config", str(folder / "router.json5"), "--log-level", "warning"
+    )
+    wait_listening(port)
+
+
 @contextlib.contextmanager
 def secure_router(
     base: Path, grants: dict[str, list[str]] | None = None
@@ -57,14 +65,7 @@ def secure_router(
     folder = make_secure_dir(base / "secure", port, grants=grants)
     group = ProcessGroup(base)
     try:
-        group.service(
-            "router",
-            "--zenoh-config",
-            str(folder / "router.json5"),
-            "--log-level",
-            "warning",
-        )
-        wait_listening(port)
+        start_router(group, folder, port)
         yield folder, port, group
     finally:
         group.stop_all()

@@ -8,6 +8,7 @@ import pytest
 
 import nad.bus_schemas as bus
 from nad.tools.commands import recording_plots as rp
+from tests.helpers.messages import goal_status
 from tests.plots.plot_helpers import golden_messages
 
 TICK_NS = 45_000_000
@@ -82,13 +83,7 @@ def test_golden_rows_are_exactly_the_motor_neurons_that_were_ever_active():
 
 def test_goal_events_in_time_order_relative_to_t0():
     def status(state: str, step: int) -> bus.GoalStatus:
-        return bus.GoalStatus(
-            header=bus.Header(stamp=1_000 + step * TICK_NS, seq=step, source="organization"),
-            goal="deliver",
-            params={},
-            state=state,
-            step=step,
-        )
+        return goal_status(state, step, stamp=1_000 + step * TICK_NS, seq=step)
 
     events = rp.goal_events([status("reached", 300), status("active", 0)], t0_ns=1_000)
     assert [(e.state, e.step) for e in events] == [("active", 0), ("reached", 300)]

@@ -2,21 +2,16 @@
 
 from __future__ import annotations
 
-from nad.bus_schemas import GoalStatus, Header
+from nad.bus_schemas import GoalStatus
 from nad.tools.launch.run_goals import GoalHistory, run_over
+from tests.helpers.messages import goal_status
 
 PUSH = {"object": "blue", "ground": "lightyellow"}
 
 
 def status(goal: str, state: str, step: int, params=None, reason: str = "") -> GoalStatus:
-    return GoalStatus(
-        header=Header(stamp=step * 45_000_000, seq=0, source="organization"),
-        goal=goal,
-        params=params if params is not None else PUSH,
-        state=state,
-        step=step,
-        reason=reason,
-    )
+    params = PUSH if params is None else params
+    return goal_status(state, step, goal, params, stamp=step * 45_000_000, reason=reason)
 
 
 def feed(h: GoalHistory, *msgs: GoalStatus) -> GoalHistory:

@@ -16,8 +16,8 @@ import pytest
 from nad.bus_schemas import UNSTAMPED, WheelCommand
 from nad.services.runtime import BusSettings, Node
 from nad.services.runtime.config import bus_open_error
-from tests.helpers.procs import ProcessGroup, free_port, wait_listening
-from tests.helpers.secure_bus import make_secure_dir, secure_router
+from tests.helpers.procs import ProcessGroup, free_port
+from tests.helpers.secure_bus import make_secure_dir, secure_router, start_router
 
 
 def _wheels(left: float, right: float) -> WheelCommand:
@@ -124,14 +124,7 @@ def test_with_several_robots_each_motion_commands_only_its_own_robot(tmp_path):
     received: dict[str, list[float]] = {"r1": [], "r2": []}
     nodes = [_node(n, folder / f"{n}.json5") for n in ("sim", "r1-motion", "r2-motion")]
     try:
-        group.service(
-            "router",
-            "--zenoh-config",
-            str(folder / "router.json5"),
-            "--log-level",
-            "warning",
-        )
-        wait_listening(port)
+        start_router(group, folder, port)
         sim, r1, r2 = (n.open() for n in nodes)
         for robot in received:
             sim.subscribe(

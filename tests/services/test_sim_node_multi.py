@@ -3,10 +3,11 @@ commands from its own keys, and --until-goal ends only when every robot's goal s
 
 from __future__ import annotations
 
-from nad.bus_schemas import GoalStatus, Header, WheelCommand
+from nad.bus_schemas import Header, WheelCommand
 from nad.services.sim.node import SimNode
 from nad.services.sim.settings import UNTIL_GOAL_SETTLE, SimSettings
 from nad.sim.world import World
+from tests.helpers.messages import goal_status
 
 
 class _Bus:
@@ -53,13 +54,7 @@ def test_until_goal_waits_for_every_robots_goal():
     sim, bus = _sim("--until-goal")
 
     def status(state):
-        return GoalStatus(
-            header=Header(stamp=0, seq=0, source="organization"),
-            goal="deliver",
-            params={},
-            state=state,
-            step=sim.tick,
-        )
+        return goal_status(state, sim.tick)
 
     sim.tick = 50
     bus.handlers[("r1", "org/goal/status")](status("reached"), "k")

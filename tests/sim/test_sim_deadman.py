@@ -11,6 +11,7 @@ from nad.services.sim import node as sim_node
 from nad.services.sim.node import UNTIL_GOAL_SETTLE, SimNode
 from nad.services.sim.settings import SimSettings
 from nad.sim.world import World
+from tests.helpers.messages import goal_status
 
 
 class StubNode:
@@ -59,13 +60,7 @@ def test_until_goal_ends_after_the_goal_settles_unless_a_new_goal_comes():
     sim, node = _sim("--until-goal")
 
     def status(state: str) -> GoalStatus:
-        return GoalStatus(
-            header=Header(stamp=0, seq=0, source="organization"),
-            goal="deliver",
-            params={},
-            state=state,
-            step=sim.tick,
-        )
+        return goal_status(state, sim.tick)
 
     sim.tick = 100
     node.handlers["org/goal/status"](status("reached"), "k")
