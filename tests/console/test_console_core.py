@@ -34,6 +34,7 @@ from nad.services.console.server import ConsoleServer
 from nad.services.console.states import classify, classify_all
 from nad.services.organization.network import compile_network
 from nad.services.organization.node import DEFAULT_NETWORK
+from tests.helpers.messages import seen_target
 
 
 class Clock:
@@ -256,16 +257,7 @@ def test_camera_jpeg_and_detection_overlay():
         header=hdr(),
         image_stamp=0,
         detections=[
-            Detection(
-                color="red",
-                kind="object",
-                visible=True,
-                angle=0.0,
-                distance=0.2,
-                area=0.25,
-                bottom_row=9,
-                role="target",
-            ),
+            seen_target("red", distance=0.2, area=0.25, bottom_row=9),
             Detection(color="blue", kind="object", visible=False),
         ],
     )

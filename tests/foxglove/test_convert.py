@@ -25,6 +25,7 @@ from nad.services.foxglove.arena_layout import layout_from_scenario
 from nad.services.foxglove.derive import ANNOTATIONS, CALIBRATION, LOG, SCENE, TF, Deriver
 from nad.services.foxglove.geometry import camera_quat, triangulate
 from tests.foxglove.proto import decode
+from tests.helpers.messages import seen_target
 
 MODEL = CameraModel.from_fov(
     160, 120, hfov=math.radians(60), vfov=math.radians(45), cam_height=0.06, tilt=0.45, forward=0.02
@@ -76,15 +77,7 @@ def test_detections_are_annotated_where_vision_found_them():
         header=Header(10, 0, "vision"),
         image_stamp=10,
         detections=[
-            Detection(
-                color="green",
-                kind="object",
-                visible=True,
-                angle=0.0,
-                distance=0.3,
-                bottom_row=80,
-                role="target",
-            ),
+            seen_target("green", distance=0.3, bottom_row=80),
             Detection(color="red", kind="object", visible=False),
         ],
     )

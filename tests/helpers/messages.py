@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from nad.bus_schemas import GoalStatus, Header
+from nad.bus_schemas import Detection, GoalStatus, Header
 
-__all__ = ["goal_status"]
+__all__ = ["goal_status", "seen_brick", "seen_ground", "seen_target"]
 
 
 def goal_status(
@@ -26,3 +26,18 @@ def goal_status(
         step=step,
         reason=reason,
     )
+
+
+def seen_target(color: str, **fields) -> Detection:
+    """A visible brick of ``color`` that is the organization's target."""
+    return Detection(color=color, kind="object", visible=True, role="target", **fields)
+
+
+def seen_brick(color: str, **fields) -> Detection:
+    """A visible brick of ``color`` that is not the target."""
+    return Detection(color=color, kind="object", visible=True, role="none", **fields)
+
+
+def seen_ground(color: str, **fields) -> Detection:
+    """A visible patch of ``color`` that is the organization's ground."""
+    return Detection(color=color, kind="ground", visible=True, role="ground", **fields)

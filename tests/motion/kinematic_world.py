@@ -23,6 +23,7 @@ from nad.bus_schemas import (
     Odometry,
     Proximity,
 )
+from tests.helpers.messages import seen_target
 
 DT = 0.045
 ROBOT_RADIUS = 0.035
@@ -125,16 +126,13 @@ class World:
             bearing = math.atan2(rel[1], rel[0])
             edge = math.hypot(*rel) - self.brick_side / 2
             if abs(bearing) <= self.half_fov and self.view_near <= edge <= self.view_far:
-                det = Detection(
-                    color=self.brick_color,
-                    kind="object",
-                    visible=True,
+                det = seen_target(
+                    self.brick_color,
                     angle=bearing,
                     distance=edge,
                     area=0.01,
                     bottom_row=100,
                     at_bottom=edge < self.view_near + 0.01,
-                    role="target",
                 )
         return Detections(
             header=HEADER, image_stamp=0, detections=[det], target_color=self.brick_color

@@ -20,6 +20,7 @@ from nad.services.motion import (
 from nad.services.motion.config import load_motion_config
 from nad.services.motion.obstacles import clearance_from_reading, obstacles, repeller_rate
 from tests.helpers.config_errors import assert_each_refused
+from tests.helpers.messages import seen_ground
 from tests.motion.kinematic_world import DT, HEADER, SENSOR_ANGLES, World, behaviors, gripper
 
 
@@ -256,16 +257,7 @@ def test_approach_without_pursuit_steers_by_dead_reckoning():
         header=HEADER,
         image_stamp=0,
         ground_color="lightblue",
-        detections=[
-            Detection(
-                color="lightblue",
-                kind="ground",
-                visible=True,
-                angle=bearing,
-                distance=0.30,
-                role="ground",
-            )
-        ],
+        detections=[seen_ground("lightblue", angle=bearing, distance=0.30)],
     )
     active = behaviors("approachGround", target=None, ground="lightblue")
     out = core.step(dt=DT, behaviors=active, odometry=world.odometry(), detections=seen)

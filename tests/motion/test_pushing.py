@@ -6,6 +6,7 @@ import math
 
 from nad.bus_schemas import Detection, Detections, Odometry, Proximity
 from nad.services.motion import MotionCore
+from tests.helpers.messages import seen_brick, seen_ground, seen_target
 from tests.motion.kinematic_world import DT, HEADER, SENSOR_ANGLES, behaviors, gripper
 
 PUSHING = gripper(arm=1.0, opening=1.0, present=True)
@@ -68,16 +69,7 @@ def test_a_pushed_brick_with_a_wall_just_beyond_it_turns_without_driving_on():
 
 
 def _ground(ahead: bool) -> Detections:
-    det = Detection(
-        color="lightblue",
-        kind="ground",
-        visible=True,
-        angle=0.0,
-        distance=0.09,
-        at_bottom=False,
-        ahead=ahead,
-        role="ground",
-    )
+    det = seen_ground("lightblue", distance=0.09, ahead=ahead)
     return Detections(header=HEADER, image_stamp=0, detections=[det], ground_color="lightblue")
 
 
@@ -137,28 +129,12 @@ def _view(*dets: Detection) -> Detections:
 
 
 def _brick(color: str, angle: float, distance: float) -> Detection:
-    return Detection(
-        color=color,
-        kind="object",
-        visible=True,
-        angle=angle,
-        distance=distance,
-        at_bottom=False,
-        role="none",
-    )
+    return seen_brick(color, angle=angle, distance=distance)
 
 
 def test_another_brick_in_view_is_steered_around_while_pushing():
     # Pushing toward the ground straight ahead; a green brick 0.12 m ahead, a little left.
-    patch = Detection(
-        color="lightblue",
-        kind="ground",
-        visible=True,
-        angle=0.0,
-        distance=0.5,
-        at_bottom=False,
-        role="ground",
-    )
+    patch = seen_ground("lightblue", distance=0.5)
     frame = _view(patch, _brick("green", 0.1, 0.12))
     active = behaviors("approachGround", "avoidObstaclesGround", target="red", ground="lightblue")
 
@@ -200,15 +176,7 @@ def test_stall_watch_sees_a_driven_robot_whose_view_does_not_change():
 def test_a_pushing_robot_that_stalls_backs_off_and_remembers_the_obstacle():
     core = MotionCore()
     active = behaviors("approachGround", "avoidObstaclesGround", target="red", ground="lightblue")
-    patch = Detection(
-        color="lightblue",
-        kind="ground",
-        visible=True,
-        angle=0.0,
-        distance=0.4,
-        at_bottom=False,
-        role="ground",
-    )
+    patch = seen_ground("lightblue", distance=0.4)
     speeds = []
     for _ in range(40):  # the same frame every tick: the wheels turn, the robot does not move
         out = core.step(
@@ -225,16 +193,7 @@ def test_a_pushing_robot_that_stalls_backs_off_and_remembers_the_obstacle():
 
 def _target_at_bottom(distance: float = 0.073) -> Detections:
     """The red target straight ahead, cut by the image's bottom edge (vision gives a bound)."""
-    det = Detection(
-        color="red",
-        kind="object",
-        visible=True,
-        angle=0.0,
-        distance=distance,
-        at_bottom=True,
-        ahead=False,
-        role="target",
-    )
+    det = seen_target("red", distance=distance, at_bottom=True)
     return Detections(header=HEADER, image_stamp=0, detections=[det], target_color="red")
 
 
@@ -243,16 +202,7 @@ def _approach(readings: list[int]) -> list[bool]:
     sensors reading ``readings[k]`` at tick k (arm up, nothing between the fingers)."""
     core = MotionCore()
     active = behaviors("approachTarget", target="red")
-    far = Detection(
-        color="red",
-        kind="object",
-        visible=True,
-        angle=0.0,
-        distance=0.2,
-        at_bottom=False,
-        ahead=False,
-        role="target",
-    )
+    far = seen_target("red", distance=0.2)
     core.step(
         dt=DT,
         behaviors=active,
@@ -285,16 +235,7 @@ def test_a_dark_target_that_does_not_come_closer_while_driven_at_is_touching_and
 
 def _ground_and_pushed_brick(offset_angle: float) -> Detections:
     """The ground ahead and the pushed red brick at the image bottom, ``offset_angle`` left."""
-    brick = Detection(
-        color="red",
-        kind="object",
-        visible=True,
-        angle=offset_angle,
-        distance=0.075,
-        at_bottom=True,
-        ahead=False,
-        role="target",
-    )
+    brick = seen_target("red", angle=offset_angle, distance=0.075, at_bottom=True)
     ground = _ground(True).detections[0]
     return Detections(
         header=HEADER,

@@ -35,6 +35,7 @@ from nad.services.ros2 import topics as T
 from nad.services.ros2.core import Converter
 from nad.services.ros2.messages import ir_range, wheel_command, wheels_twist
 from nad.services.ros2.types import cdr, from_cdr, msgdef, nad_types
+from tests.helpers.messages import seen_target
 from tests.ros2.stores import own_typestore
 
 NS = 12_345_678_901
@@ -386,16 +387,7 @@ def test_the_networks_goal_status(store):
 
 def test_the_networks_detections(store):
     conv = Converter("khepera")
-    det = Detection(
-        color="green",
-        kind="object",
-        visible=True,
-        angle=0.1,
-        distance=0.2,
-        area=0.01,
-        bottom_row=50,
-        role="target",
-    )
+    det = seen_target("green", angle=0.1, distance=0.2, area=0.01, bottom_row=50)
     dets = Detections(header=H, image_stamp=NS - 5, detections=[det], target_color="green")
     _same_bytes(
         store,

@@ -17,6 +17,7 @@ from nad.services.vision.selection import (
     memory_tau,
     switch_difference,
 )
+from tests.helpers.messages import seen_target
 from tests.vision.synthetic_camera import RED, Box, render
 
 CAMERA = default_camera_model()
@@ -174,21 +175,11 @@ def test_the_memory_tau_grows_with_the_hold_time():
 
 
 def test_motion_takes_no_fix_from_a_held_detection():
-    from nad.bus_schemas import UNSTAMPED, ActiveBehavior, Behaviors, Detection, Detections
+    from nad.bus_schemas import UNSTAMPED, ActiveBehavior, Behaviors, Detections
     from nad.services.motion.core import MotionCore
 
     def seen(angle: float, held: bool) -> Detections:
-        det = Detection(
-            color="green",
-            kind="object",
-            visible=True,
-            angle=angle,
-            distance=0.3,
-            area=0.01,
-            bottom_row=80,
-            role="target",
-            held=held,
-        )
+        det = seen_target("green", angle=angle, distance=0.3, area=0.01, bottom_row=80, held=held)
         return Detections(header=UNSTAMPED, image_stamp=0, detections=[det], target_color="green")
 
     behaviors = Behaviors(
