@@ -7,6 +7,8 @@ import sys
 
 from nad.bus_schemas.robot import CONTROL_TICK
 from nad.services.runtime.subcommands import add_command
+from nad.sim.colors import BRICK_COLORS, PATCH_COLORS
+from nad.sim.generate import PLACEMENTS
 from nad.sim.scenario import ScenarioError, available_scenarios, load_scenario
 
 
@@ -126,13 +128,13 @@ def _add_contents_arguments(gen: argparse.ArgumentParser) -> None:
     )
     gen.add_argument(
         "--target",
-        choices=("red", "green", "blue", "random"),
+        choices=(*BRICK_COLORS, "random"),
         default="random",
         help="colour of the target brick (default random)",
     )
     gen.add_argument(
         "--ground",
-        choices=("lightgreen", "lightblue", "lightyellow", "random"),
+        choices=(*PATCH_COLORS, "random"),
         default="random",
         help="colour of the goal ground patch (default random)",
     )
@@ -143,15 +145,7 @@ def _add_start_arguments(gen: argparse.ArgumentParser) -> None:
     gen.add_argument(
         "--placement",
         default="anywhere",
-        choices=(
-            "anywhere",
-            "in-view",
-            "out-of-view",
-            "behind-obstacle",
-            "at-gripper",
-            "in-gripper",
-            "walled-in",
-        ),
+        choices=PLACEMENTS,
         help="where the target starts: anywhere; in-view (in the camera image, not "
         "hidden); out-of-view; behind-obstacle (a box on the straight line "
         "robot -> target); at-gripper (between the open fingers, arm down); "

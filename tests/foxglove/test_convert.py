@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
+from msgspec.structs import replace
 
 from nad.bus_schemas import (
     BrickTruth,
@@ -20,6 +22,7 @@ from nad.bus_schemas import (
     SimTruth,
     encode,
 )
+from nad.services.camera.core import camera_image
 from nad.services.foxglove import convert
 from nad.services.foxglove.arena_layout import layout_from_scenario
 from nad.services.foxglove.derive import ANNOTATIONS, CALIBRATION, LOG, SCENE, TF, Deriver
@@ -173,19 +176,13 @@ def test_a_real_robot_is_placed_by_odometry_and_bad_input_is_counted():
 
 
 def test_every_camera_frame_becomes_a_raw_image_whether_msgpack_or_old_json():
-    from nad.bus_schemas import CameraImage, Header, Time, encode, encode_json
+    from nad.bus_schemas import Header, encode, encode_json
     from nad.services.foxglove.derive import IMAGE
 
-    frame = CameraImage(
+    pixels = (np.arange(160 * 120 * 3) % 251).astype(np.uint8).reshape(120, 160, 3)
+    frame = replace(
+        camera_image(pixels, 2_000_000_123, MODEL),
         header=Header(stamp=2_000_000_123, seq=0, source="sim"),
-        timestamp=Time(2, 123),
-        frame_id="camera",
-        width=160,
-        height=120,
-        encoding="bgr8",
-        step=480,
-        data=bytes(i % 251 for i in range(160 * 120 * 3)),
-        camera=MODEL,
     )
     deriver = Deriver()
     for payload in (encode(frame), encode_json(frame)):
