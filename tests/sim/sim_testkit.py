@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 
 import cv2
 import numpy as np
 
+from nad.bus_schemas.robot import CONTROL_TICK
 from nad.sim.scenario import parse_scenario
 from nad.sim.world import Commands, World
 
@@ -56,3 +58,19 @@ def color_mask(image: np.ndarray, hue: int, min_sat: int = 150) -> np.ndarray:
 
 
 HUE = {"red": 0, "green": 60, "blue": 115}
+
+
+def scripted_ticks(world: World, script: list[tuple[Commands, int]]) -> Iterator[None]:
+    """Steps ``world`` one control tick at a time through ``script`` ((commands, ticks) pairs),
+    yielding after each step."""
+    for command, ticks in script:
+        for _ in range(ticks):
+            world.step(command, CONTROL_TICK)
+            yield
+
+
+def readings(world: World) -> tuple:
+    """The ground truth and the sensor readings a determinism check compares, one tick's."""
+    pose, bricks, grasped = world.truth()
+    proximity = tuple(world.proximity()[0])
+    return (pose, tuple(bricks), grasped, proximity, world.odometry(), world.encoder_pulses())

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from nad.sim.world import Commands, World
+from tests.sim.sim_testkit import readings, scripted_ticks
 
 SCRIPT = [
     (Commands(0.06, 0.08, arm=0.0), 40),
@@ -17,22 +18,7 @@ SCRIPT = [
 
 def _run(name: str):
     w = World.from_scenario(name)
-    log = []
-    for command, ticks in SCRIPT:
-        for _ in range(ticks):
-            w.step(command, 0.045)
-            pose, bricks, grasped = w.truth()
-            log.append(
-                (
-                    pose,
-                    tuple(bricks),
-                    grasped,
-                    tuple(w.proximity()[0]),
-                    w.gripper(),
-                    w.odometry(),
-                    w.encoder_pulses(),
-                )
-            )
+    log = [(*readings(w), w.gripper()) for _ in scripted_ticks(w, SCRIPT)]
     return log, w.camera()[0]
 
 

@@ -21,6 +21,7 @@ from nad.sim.realism import (
 )
 from nad.sim.scenario import ScenarioError, parse_scenario, scenario_path
 from nad.sim.world import Commands, World
+from tests.sim.sim_testkit import readings, scripted_ticks
 
 SCRIPT = [
     (Commands(0.06, 0.08, arm=0.0), 30),
@@ -32,22 +33,10 @@ SCRIPT = [
 
 def _run(world: World):
     log, frames = [], []
-    for command, ticks in SCRIPT:
-        for _ in range(ticks):
-            world.step(command, 0.045)
-            pose, bricks, grasped = world.truth()
-            log.append(
-                (
-                    pose,
-                    tuple(bricks),
-                    grasped,
-                    tuple(world.proximity()[0]),
-                    world.odometry(),
-                    world.encoder_pulses(),
-                )
-            )
-            f = world.camera_frame()
-            frames.append((f.image, f.taken_ns, f.fate))
+    for _ in scripted_ticks(world, SCRIPT):
+        log.append(readings(world))
+        f = world.camera_frame()
+        frames.append((f.image, f.taken_ns, f.fate))
     return log, frames
 
 
