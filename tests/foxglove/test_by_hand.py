@@ -22,9 +22,9 @@ from nad.bus_schemas import GoalStatus, LogLine, decode, topic_for_key
 from nad.bus_schemas.header import peek_header
 from nad.services.recorder.clock import WALL_CLOCK_NS
 from nad.services.recorder.reader import info, open_recording
-from nad.services.runtime import BusSettings, Node
 from tests.console.live import wait_until
 from tests.foxglove.test_recording import alerts
+from tests.helpers.probe import probe
 from tests.helpers.procs import bus_env, free_port, wait_listening
 from tests.helpers.runs import GOAL_1A
 
@@ -111,15 +111,10 @@ def _stop_console_heard_on_the_bus(console, port: int) -> None:
     """Stop the console; its "stopping" line is on the wall clock, after the last tick, and on
     the bus (so also at the recorder, which takes nothing once stopping) before the recorder
     is stopped."""
-    with Node(
-        "probe",
-        settings=BusSettings(connect=(f"tcp/127.0.0.1:{port}",)),
-        alive=False,
-        bus_log=False,
-    ) as probe:
+    with probe(port) as node:
         said: list[LogLine] = []
-        probe.subscribe("log", lambda m, _k: said.append(m))
-        probe.sync()
+        node.subscribe("log", lambda m, _k: said.append(m))
+        node.sync()
         console.terminate()
 
         def stopping() -> bool:
@@ -129,7 +124,7 @@ def _stop_console_heard_on_the_bus(console, port: int) -> None:
 
         deadline = time.monotonic() + 20
         while time.monotonic() < deadline and not stopping():
-            probe.poll(0.05)
+            node.poll(0.05)
         assert stopping(), [m.message for m in said]
     console.wait(timeout=20)
 
