@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import asyncio
 import json
-import struct
 import threading
 import time
 from collections import defaultdict
@@ -24,6 +23,7 @@ from nad.services.recorder.clock import WALL_CLOCK_NS
 from nad.services.recorder.reader import info, open_recording
 from tests.console.live import wait_until
 from tests.foxglove.test_recording import alerts
+from tests.foxglove.ws_client import message_data, subscribe
 from tests.helpers.probe import probe
 from tests.helpers.procs import bus_env, free_port, wait_listening
 from tests.helpers.runs import GOAL_1A
@@ -66,17 +66,10 @@ class Client:
                         self.hello.set()
                     for ch in msg.get("channels", []):
                         topics[ch["id"]] = ch["topic"]
-                        await ws.send(
-                            json.dumps(
-                                {
-                                    "op": "subscribe",
-                                    "subscriptions": [{"id": ch["id"], "channelId": ch["id"]}],
-                                }
-                            )
-                        )
+                        await subscribe(ws, ch["id"], ch["id"])
                 else:
-                    sub, _ = struct.unpack_from("<IQ", frame, 1)
-                    self.got[topics[sub]].append(bytes(frame[13:]))
+                    sub, payload = message_data(frame)
+                    self.got[topics[sub]].append(payload)
 
 
 def _streams(payloads) -> set[tuple[str, int]]:

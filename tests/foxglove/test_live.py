@@ -5,7 +5,6 @@ from __future__ import annotations
 import asyncio
 import base64
 import json
-import struct
 import time
 
 import jsonschema
@@ -13,6 +12,7 @@ import pytest
 import websockets
 
 from tests.foxglove.proto import message_class
+from tests.foxglove.ws_client import message_data, subscribe
 from tests.helpers.procs import free_port, wait_listening
 from tests.helpers.runs import GOAL_1A
 
@@ -45,17 +45,10 @@ async def _session(port: int, timeout_s: float) -> tuple[str, dict, dict]:
                         if ch["topic"] in WANTED and ch["topic"] not in by_sub.values():
                             sub = len(by_sub) + 1
                             by_sub[sub] = ch["topic"]
-                            await ws.send(
-                                json.dumps(
-                                    {
-                                        "op": "subscribe",
-                                        "subscriptions": [{"id": sub, "channelId": ch["id"]}],
-                                    }
-                                )
-                            )
+                            await subscribe(ws, sub, ch["id"])
             elif frame[0] == MESSAGE_DATA:
-                sub, _log_time = struct.unpack_from("<IQ", frame, 1)
-                got[by_sub[sub]].append(bytes(frame[13:]))
+                sub, payload = message_data(frame)
+                got[by_sub[sub]].append(payload)
         return ws.subprotocol, channels, got
 
 

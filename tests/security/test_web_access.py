@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import asyncio
 import json
-import struct
 import urllib.error
 import urllib.request
 
@@ -19,6 +18,7 @@ from nad.services.console.server import ConsoleServer, bind
 from nad.services.foxglove.ws_server import FoxgloveWsServer, advert
 from nad.services.organization.node import DEFAULT_NETWORK
 from nad.services.runtime.web_access import WebAccess, WebAccessError, host_name
+from tests.foxglove.ws_client import message_data, subscribe
 from tests.helpers.procs import free_port
 
 TOKEN = "t0ken-of-twenty-chars"
@@ -155,17 +155,10 @@ def test_a_subscriber_gets_every_message_from_the_channels_first(foxglove_server
                     for ch in msg.get("channels", []):
                         by_sub[ch["id"]] = ch["topic"]
                         got.setdefault(ch["topic"], [])
-                        await ws.send(
-                            json.dumps(
-                                {
-                                    "op": "subscribe",
-                                    "subscriptions": [{"id": ch["id"], "channelId": ch["id"]}],
-                                }
-                            )
-                        )
+                        await subscribe(ws, ch["id"], ch["id"])
                 else:
-                    sub, _ = struct.unpack_from("<IQ", frame, 1)
-                    got[by_sub[sub]].append(bytes(frame[13:]))
+                    sub, payload = message_data(frame)
+                    got[by_sub[sub]].append(payload)
             return got
 
     got = asyncio.run(session(0, 50))
@@ -260,9 +253,7 @@ def test_a_client_that_stops_reading_is_bounded_in_bytes(foxglove_server):
                 msg = json.loads(await asyncio.wait_for(ws.recv(), 5))
                 if msg["op"] == "advertise":
                     break
-            await ws.send(
-                json.dumps({"op": "subscribe", "subscriptions": [{"id": 1, "channelId": 1}]})
-            )
+            await subscribe(ws, 1, 1)
             await asyncio.sleep(0.2)
             # from here on nothing is read: the library holds 16 frames, then TCP pushes back
             for i in range(200):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterator
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -74,3 +75,10 @@ def readings(world: World) -> tuple:
     pose, bricks, grasped = world.truth()
     proximity = tuple(world.proximity()[0])
     return (pose, tuple(bricks), grasped, proximity, world.odometry(), world.encoder_pulses())
+
+
+def write_bad(tmp_path: Path, text: str) -> Path:
+    """``text`` as the file bad.toml under ``tmp_path``, for a test of what is refused."""
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    return path

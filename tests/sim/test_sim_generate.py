@@ -16,13 +16,7 @@ from nad.sim.generate import Knobs, generate, generate_one
 from nad.sim.layout import free_space, reachable, task_reachable
 from nad.sim.scenario import ScenarioError, TaskSpec, load_scenario, parse_scenario
 from nad.sim.world import World
-from tests.sim.sim_testkit import HUE, color_mask
-
-
-def _write(tmp_path, text: str):
-    path = tmp_path / "bad.toml"
-    path.write_text(text)
-    return path
+from tests.sim.sim_testkit import HUE, color_mask, write_bad
 
 
 # ---- scenario format: [task], patch bounds, held bricks -------------------------------------
@@ -41,8 +35,8 @@ def test_shipped_tasks_name_their_goal(name, goal, target, ground):
 
 
 def test_task_is_empty_when_absent_and_may_hold_params_only(tmp_path):
-    assert load_scenario(_write(tmp_path, 'name = "x"\n')).task == TaskSpec(None, {})
-    s = load_scenario(_write(tmp_path, '[task]\nparams = { object = "red" }\n'))
+    assert load_scenario(write_bad(tmp_path, 'name = "x"\n')).task == TaskSpec(None, {})
+    s = load_scenario(write_bad(tmp_path, '[task]\nparams = { object = "red" }\n'))
     assert s.task.goal is None and s.task.params == {"object": "red"}
 
 
@@ -59,7 +53,7 @@ def test_task_is_empty_when_absent_and_may_hold_params_only(tmp_path):
 )
 def test_bad_task_tables_are_named(tmp_path, text, words):
     with pytest.raises(ScenarioError) as info:
-        load_scenario(_write(tmp_path, text))
+        load_scenario(write_bad(tmp_path, text))
     for word in ["bad.toml", *words]:
         assert word in str(info.value), str(info.value)
 

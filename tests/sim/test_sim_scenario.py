@@ -9,7 +9,7 @@ import pytest
 from nad.sim import layers
 from nad.sim.scenario import ScenarioError, available_scenarios, load_scenario, parse_scenario
 from nad.sim.world import World
-from tests.sim.sim_testkit import HUE, color_mask, robot_frame
+from tests.sim.sim_testkit import HUE, color_mask, robot_frame, write_bad
 
 TASKS = ("task1a", "task1b", "task2a", "task2b")
 TARGET = {
@@ -62,12 +62,6 @@ def test_the_target_is_in_view_at_the_start_of_some_tasks_and_not_others():
     assert not visible["task1b"]
 
 
-def _write(tmp_path, text: str):
-    path = tmp_path / "bad.toml"
-    path.write_text(text)
-    return path
-
-
 @pytest.mark.parametrize(
     "text, words",
     [
@@ -111,7 +105,7 @@ def _write(tmp_path, text: str):
 )
 def test_bad_scenarios_fail_with_a_clear_error(tmp_path, text, words):
     with pytest.raises(ScenarioError) as info:
-        load_scenario(_write(tmp_path, text))
+        load_scenario(write_bad(tmp_path, text))
     for word in words:
         assert word in str(info.value), str(info.value)
 
@@ -122,7 +116,7 @@ def test_a_missing_scenario_names_the_shipped_ones():
 
 
 def test_a_minimal_file_gets_the_documented_defaults(tmp_path):
-    s = load_scenario(_write(tmp_path, 'name = "empty"\n'))
+    s = load_scenario(write_bad(tmp_path, 'name = "empty"\n'))
     assert s.name == "empty" and s.bricks == () and s.robot.x == 0.5
     assert s.camera.tilt == 0.61 and s.camera.image_width == 160 and s.arena.width == 1.0
 
