@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import subprocess
+import time
+
 from nad.services.runtime import BusSettings, Node
 
-__all__ = ["probe"]
+__all__ = ["poll_until_exit", "probe"]
 
 
 def probe(port: int, **node_args) -> Node:
@@ -13,3 +16,12 @@ def probe(port: int, **node_args) -> Node:
     :class:`Node` (``robot=...``). Use it as a context manager."""
     settings = BusSettings(connect=(f"tcp/127.0.0.1:{port}",))
     return Node("probe", settings=settings, alive=False, bus_log=False, **node_args)
+
+
+def poll_until_exit(node: Node, proc: subprocess.Popen, timeout_s: float, after_s: float) -> None:
+    """Take ``node``'s messages until ``proc`` has ended (``timeout_s`` at most), then for
+    ``after_s`` more: what it published last is still on its way when it exits."""
+    deadline = time.monotonic() + timeout_s
+    while proc.poll() is None and time.monotonic() < deadline:
+        node.poll(0.05)
+    node.poll(after_s)

@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 
 from nad.services.runtime import Node
 from nad.tools.evaluation.core_replay import load_streams
+from tests.helpers.probe import poll_until_exit
 from tests.helpers.runs import GOAL_1A
 
 GOLDEN = Path(__file__).parents[1] / "data" / "task1a.mcap"
@@ -33,10 +33,7 @@ def test_live_organization_follows_a_replayed_run(bus, procs):
             "nad/khepera/camera/**",
             "--no-progress",
         )
-        deadline = time.monotonic() + 60
-        while replay.poll() is None and time.monotonic() < deadline:
-            node.poll(0.05)
-        node.poll(1.0)
+        poll_until_exit(node, replay, 60, 1.0)
     assert replay.returncode == 0
     reached = [s for s in statuses if s.state == "reached"]
     assert reached, [(s.goal, s.state) for s in statuses]

@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 
 from nad import sim
 from nad.services.runtime import Node
+from tests.helpers.probe import poll_until_exit
 
 SCENARIOS = Path(sim.__file__).parent / "scenarios"
 
@@ -26,10 +26,7 @@ def test_lockstep_without_commands_reports_and_goes_on(bus, procs):
             "--duration",
             "0.225",
         )
-        deadline = time.monotonic() + 20
-        while p.poll() is None and time.monotonic() < deadline:
-            node.poll(0.05)
-        node.poll(0.3)
+        poll_until_exit(node, p, 20, 0.3)
     assert p.returncode == 0
     assert ticks == [0, 1, 2, 3, 4]
     warnings = [line for line in procs.errors("sim").splitlines() if "commands missing" in line]
