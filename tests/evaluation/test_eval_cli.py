@@ -165,18 +165,23 @@ def test_bad_arguments_get_a_clear_error(argv, says, capsys, tmp_path):
     assert says in capsys.readouterr().err
 
 
-@pytest.mark.timeout(120)
-def test_eval_on_a_local_dask_cluster_over_loopback(tmp_path, capsys):
-    distributed = pytest.importorskip("distributed")
-    with distributed.LocalCluster(
-        n_workers=1,
-        threads_per_worker=1,
+def _loopback_cluster(distributed, **workers):
+    """A Dask cluster in this process on a free loopback port, no dashboard; ``workers``: how
+    many workers (and threads) it starts."""
+    return distributed.LocalCluster(
         processes=False,
         protocol="tcp://",
         host="127.0.0.1",
         scheduler_port=0,
         dashboard_address=None,
-    ) as cluster:
+        **workers,
+    )
+
+
+@pytest.mark.timeout(120)
+def test_eval_on_a_local_dask_cluster_over_loopback(tmp_path, capsys):
+    distributed = pytest.importorskip("distributed")
+    with _loopback_cluster(distributed, n_workers=1, threads_per_worker=1) as cluster:
         address = cluster.scheduler_address
         assert address.startswith("tcp://127.0.0.1:")
         rc = main(
@@ -201,14 +206,7 @@ def test_eval_on_a_local_dask_cluster_over_loopback(tmp_path, capsys):
 def _eval_on_a_worker_in(elsewhere: Path, distributed):
     """nad eval (push, random:2 and mine.toml, net.toml) on a local Dask cluster whose one worker
     runs in ``elsewhere``; its exit code."""
-    with distributed.LocalCluster(
-        n_workers=0,
-        processes=False,
-        protocol="tcp://",
-        host="127.0.0.1",
-        scheduler_port=0,
-        dashboard_address=None,
-    ) as cluster:
+    with _loopback_cluster(distributed, n_workers=0) as cluster:
         address = cluster.scheduler_address
         worker = subprocess.Popen(
             [
