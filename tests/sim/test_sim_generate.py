@@ -305,6 +305,14 @@ def _run_cli(*argv: str) -> int:
     return args.func(args)
 
 
+def test_the_cli_offers_every_placement_of_the_generator(capsys):
+    """The CLI spells the placements out (so ``nad --help`` does not import the generator)."""
+    with pytest.raises(SystemExit):
+        _run_cli("--seed", "1", "--out", "x", "--placement", "nowhere")
+    offered = capsys.readouterr().err.split("choose from ")[1].split(")")[0]
+    assert offered.replace("'", "").split(", ") == list(gen.PLACEMENTS)
+
+
 def test_cli_writes_count_files_and_reports_them(tmp_path, capsys):
     out = tmp_path / "new" / "dir"
     assert (
