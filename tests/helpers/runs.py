@@ -111,12 +111,7 @@ def nad_command(
     job's folder, to its end: (the process, the folder)."""
 
     def run(folder: Path, started: list) -> tuple[subprocess.CompletedProcess, Path]:
-        argv = [
-            sys.executable,
-            "-m",
-            "nad.tools.nad",
-            *(a.replace("{out}", str(folder)) for a in args),
-        ]
+        argv = [*NAD, *(a.replace("{out}", str(folder)) for a in args)]
         with subprocess.Popen(
             argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO
         ) as p:
