@@ -47,6 +47,8 @@ def test_without_org_state_the_time_courses_are_skipped_and_the_rest_drawn(tmp_p
     assert sorted(p.name for p in written) == [
         "coupling_matrix.png",
         "motor_sequence.png",
+        "scene_memory.png",
+        "selection_fields.png",
         "trajectory.png",
     ]
     assert any("org/state" in w and "skipped" in w for w in warnings)

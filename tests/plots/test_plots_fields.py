@@ -1,46 +1,19 @@
-"""`nad plot` draws vision's selection fields from a recording that holds vision/fields."""
+"""`nad plot` draws vision's selection fields from a recording that holds vision/fields (the
+golden run does), and says so when a recording has none."""
 
 from __future__ import annotations
 
 import cv2
-import msgspec
 
 import nad.bus_schemas as bus
-from nad.services.recorder.reader import info, open_recording
-from nad.services.recorder.run_metadata import RUN_METADATA
-from nad.services.recorder.writer import RecordingWriter
-from nad.services.vision.core import VisionCore, image_from_message
+from nad.services.recorder.reader import open_recording
 from nad.tools.commands import recording_plots as rp
 from nad.tools.commands.plot_cli import plot_recording
-from tests.plots.plot_helpers import GOLDEN, png_size
-
-
-def _with_fields(path):
-    """The golden recording plus the vision/fields a vision core makes of its camera frames."""
-    core = VisionCore()
-    with RecordingWriter(path, metadata=dict(info(GOLDEN).metadata[RUN_METADATA])) as writer:
-        seq = 0
-        for m in open_recording(GOLDEN, order="log_time"):
-            writer.write(m.key, m.payload, m.publish_time)
-            if not m.key.endswith("/camera/image"):
-                continue
-            frame = bus.decode(bus.CameraImage, m.payload, m.key)
-            core.process(
-                image_from_message(frame), frame.camera, "green", "lightblue", frame.header.stamp
-            )
-            msg = msgspec.structs.replace(
-                core.selection.message(frame.header.stamp),
-                header=bus.Header(stamp=frame.header.stamp, seq=seq, source="vision"),
-            )
-            writer.write(
-                m.key.replace("camera/image", "vision/fields"), bus.encode(msg), m.publish_time
-            )
-            seq += 1
-    return path
+from tests.plots.plot_helpers import GOLDEN, derived_recording, png_size
 
 
 def test_selection_fields_are_drawn_as_angle_by_time(tmp_path):
-    recording = _with_fields(tmp_path / "run.mcap")
+    recording = GOLDEN  # the golden run records vision/fields
     said: list[str] = []
     written, warnings = plot_recording(
         recording, tmp_path / "out", say=said.append, warn_to=lambda _: None
@@ -64,9 +37,12 @@ def test_selection_fields_are_drawn_as_angle_by_time(tmp_path):
 
 def test_a_recording_without_fields_says_so_and_draws_the_rest(tmp_path):
     said: list[str] = []
+    recording = derived_recording(
+        tmp_path / "run.mcap", lambda m: not m.key.endswith("/vision/fields")
+    )
     written, warnings = plot_recording(
-        GOLDEN, tmp_path / "out", say=said.append, warn_to=lambda _: None
+        recording, tmp_path / "out", say=said.append, warn_to=lambda _: None
     )
     assert warnings == [] and not (tmp_path / "out" / "selection_fields.png").exists()
     assert any("vision/fields" in line and "not drawn" in line for line in said)
-    assert len(written) == 5
+    assert len(written) == 6  # the paper's five and the scene memory

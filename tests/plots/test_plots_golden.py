@@ -41,6 +41,8 @@ def test_all_figures_are_written_as_pngs_of_the_expected_size(plotted):
         "motor_sequence.png",
         "trajectory.png",
         "coupling_matrix.png",
+        "scene_memory.png",
+        "selection_fields.png",
     ]
     assert sorted(p.name for p in written) == sorted(names)
     n_rows = len(rp.on_periods(golden_messages("org/behaviors")))

@@ -91,9 +91,11 @@ def params_the_goal_takes(
 
     try:
         with open(network or DEFAULT_NETWORK, "rb") as f:
-            taken = tomllib.load(f).get("goal", {}).get(goal, {}).get("params")
+            entry = tomllib.load(f).get("goal", {}).get(goal)
     except (OSError, tomllib.TOMLDecodeError, AttributeError):
         return dict(own)
+    # a goal without a params key takes none (raise_arm); only an unreadable entry keeps them
+    taken = entry.get("params", []) if isinstance(entry, dict) else None
     if not isinstance(taken, list):
         return dict(own)
     return {k: v for k, v in own.items() if k in taken}
