@@ -21,6 +21,7 @@ import msgspec
 import pytest
 
 from nad.bus_schemas import CameraImage, decode
+from nad.services.recorder.clock import clock_of
 from nad.services.recorder.reader import open_recording
 from tests.helpers.procs import REPO, nad
 from tests.helpers.runs import DELIVER_1A, TASKS, task_args
@@ -177,12 +178,35 @@ def _check_bricks(truth: list, task: str, goal: str, obj: str, ground: str) -> N
         assert all(t["grasped"] is None for t in truth)
 
 
+def _recorded_body(schema, channel, message, validated: set[str]) -> dict | None:
+    """A recorded bus message's body, its channel's encoding and schema checked (each channel's
+    first message validated against it); None for a derived Foxglove channel (tests/foxglove)."""
+    from nad import bus_schemas
+    from nad.services.recorder.channels import unwrap
+
+    if channel.topic.startswith("foxglove/"):
+        assert schema is not None and schema.encoding == channel.message_encoding == "protobuf"
+        return None
+    assert schema is not None
+    if channel.topic.endswith("/camera/image"):  # msgpack on the bus, in a ros1 wrapper
+        assert (channel.message_encoding, schema.encoding) == ("ros1", "ros1msg")
+        body = msgspec.to_builtins(decode(CameraImage, unwrap(message.data)))
+        json_schema = bus_schemas.json_schema(CameraImage)
+    else:
+        assert channel.message_encoding == "json" and schema.encoding == "jsonschema"
+        body = json.loads(message.data)
+        json_schema = json.loads(schema.data)
+    assert json_schema["type"] == "object"
+    if channel.topic not in validated:
+        jsonschema.validate(body, json_schema)
+        validated.add(channel.topic)
+    return body
+
+
 def test_run_recording_is_complete_and_foxglove_readable(task_run):
     """Channel per key, a JSON Schema per channel, counts equal to what each publisher sent, no gaps."""
     from mcap.reader import make_reader
 
-    from nad import bus_schemas
-    from nad.services.recorder.channels import unwrap
     from nad.services.recorder.reader import info
 
     r, _, tmp_path = task_run("1A")
@@ -194,28 +218,19 @@ def test_run_recording_is_complete_and_foxglove_readable(task_run):
         counts: dict[str, int] = {}
         validated: set[str] = set()
         for schema, channel, message in reader.iter_messages():
-            if channel.topic.startswith("foxglove/"):  # derived Foxglove types: tests/foxglove
-                assert (
-                    schema is not None and schema.encoding == channel.message_encoding == "protobuf"
-                )
+            body = _recorded_body(schema, channel, message, validated)
+            if body is None:
                 continue
-            assert schema is not None
-            if channel.topic.endswith("/camera/image"):  # msgpack on the bus, in a ros1 wrapper
-                assert (channel.message_encoding, schema.encoding) == ("ros1", "ros1msg")
-                body = msgspec.to_builtins(decode(CameraImage, unwrap(message.data)))
-                json_schema = bus_schemas.json_schema(CameraImage)
-            else:
-                assert channel.message_encoding == "json" and schema.encoding == "jsonschema"
-                body = json.loads(message.data)
-                json_schema = json.loads(schema.data)
-            assert json_schema["type"] == "object"
-            if channel.topic not in validated:  # each channel's messages satisfy its schema
-                jsonschema.validate(body, json_schema)
-                validated.add(channel.topic)
             header = body["header"]
-            assert message.log_time == header["stamp"]
             if channel.topic.endswith("/log"):
+                # A line stamped on the wall clock (the router's start-up, when the recorder is
+                # up in time to hear it) is written at the file's sim time: one clock per file.
+                wall_line = (
+                    clock_of(header["stamp"]) == "wall" and clock_of(message.log_time) == "sim"
+                )
+                assert message.log_time == header["stamp"] or wall_line
                 continue  # a service's first lines may come before the recorder subscribed
+            assert message.log_time == header["stamp"]
             last_seq[channel.topic] = header["seq"]
             counts[channel.topic] = counts.get(channel.topic, 0) + 1
     topics = {c.topic for c in summary.channels.values()}
