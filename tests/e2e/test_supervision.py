@@ -8,16 +8,15 @@ import os
 import signal
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
 
 from nad.services.recorder.reader import info, open_recording
 from nad.services.recorder.recover import recover
-from nad.services.runtime import BusSettings, Node
-from tests.helpers.procs import REPO, ProcessGroup, free_port, wait_listening
-from tests.helpers.supervision import service_pids, wait_new_pid
+from nad.services.runtime import Node
+from tests.helpers.procs import REPO
+from tests.helpers.supervision import Supervised, service_pids, supervised_run, wait_new_pid
 
 KILL_AT_STEP = 120
 SIM_STREAMS = ("sim/truth", "sensors/proximity", "camera/image")
@@ -27,61 +26,6 @@ def _seqs(path: Path, suffix: str) -> list[int]:
     from nad.bus_schemas.header import peek_header  # JSON or msgpack (the camera frame)
 
     return [peek_header(m.payload).seq for m in open_recording(path) if m.key.endswith(suffix)]
-
-
-@dataclass(frozen=True)
-class Supervised:
-    """A finished supervised run: its return code, stdout, stderr and ``--out`` folder."""
-
-    returncode: int
-    stdout: str
-    stderr: str
-    out: Path
-
-
-def _supervised_run(
-    folder: Path,
-    started: list,
-    robot: str,
-    extra: tuple[str, ...],
-    kill: Callable[[Node, int], None],
-) -> Supervised:
-    """``nad run --robot ROBOT EXTRA`` with ``kill(probe, port)`` done on it mid-run, to its end.
-    Every process it starts ends, also on failure."""
-    group = ProcessGroup(folder)
-    port = free_port()
-    out = folder / "run"
-    try:
-        run = group.python(
-            "run",
-            "-m",
-            "nad.tools.nad",
-            "run",
-            "--robot",
-            robot,
-            "--port",
-            str(port),
-            "--out",
-            str(out),
-            "--no-plots",
-            "--timeout",
-            "120",
-            *extra,
-        )
-        started.append(run)
-        wait_listening(port, 30)
-        with Node(
-            "probe",
-            robot=robot,
-            settings=BusSettings(connect=(f"tcp/127.0.0.1:{port}",)),
-            alive=False,
-            bus_log=False,
-        ) as node:
-            kill(node, port)
-        rc = run.wait(timeout=180)
-        return Supervised(rc, group.output("run"), group.errors("run"), out)
-    finally:
-        group.stop_all()
 
 
 def _kill_in_turn(robot: str, services: tuple[str, ...]) -> Callable[[Node, int], None]:
@@ -112,7 +56,7 @@ CASES = [("vision", "motion", "organization"), ("recorder",), ("router",)]
 
 def _case_job(services: tuple[str, ...]) -> Callable[[Path, list], Supervised]:
     robot = f"sup{services[0][:3]}{os.getpid()}"  # marks this run's processes
-    return lambda folder, started: _supervised_run(
+    return lambda folder, started: supervised_run(
         folder, started, robot, (), _kill_in_turn(robot, services)
     )
 
@@ -134,7 +78,7 @@ def _script_job(folder: Path, started: list) -> Supervised:
         assert pushing and len(pids) == 1
         os.kill(pids[0], signal.SIGKILL)
 
-    return _supervised_run(
+    return supervised_run(
         folder, started, robot, ("--scenario", "task2a", "--goals", str(script)), kill
     )
 

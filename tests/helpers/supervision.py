@@ -3,7 +3,12 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
+
+from nad.services.runtime import BusSettings, Node
+from tests.helpers.procs import ProcessGroup, free_port, wait_listening
 
 
 def service_pids(marker: str, module: str) -> list[int]:
@@ -25,3 +30,58 @@ def wait_new_pid(marker: str, module: str, old: int, timeout_s: float = 60.0) ->
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline and not [p for p in service_pids(marker, module) if p != old]:
         time.sleep(0.05)
+
+
+@dataclass(frozen=True)
+class Supervised:
+    """A finished supervised run: its return code, stdout, stderr and ``--out`` folder."""
+
+    returncode: int
+    stdout: str
+    stderr: str
+    out: Path
+
+
+def supervised_run(
+    folder: Path,
+    started: list,
+    robot: str,
+    extra: tuple[str, ...],
+    kill: Callable[[Node, int], None],
+) -> Supervised:
+    """``nad run --robot ROBOT EXTRA`` with ``kill(probe, port)`` done on it mid-run, to its end.
+    Every process it starts ends, also on failure."""
+    group = ProcessGroup(folder)
+    port = free_port()
+    out = folder / "run"
+    try:
+        run = group.python(
+            "run",
+            "-m",
+            "nad.tools.nad",
+            "run",
+            "--robot",
+            robot,
+            "--port",
+            str(port),
+            "--out",
+            str(out),
+            "--no-plots",
+            "--timeout",
+            "120",
+            *extra,
+        )
+        started.append(run)
+        wait_listening(port, 30)
+        with Node(
+            "probe",
+            robot=robot,
+            settings=BusSettings(connect=(f"tcp/127.0.0.1:{port}",)),
+            alive=False,
+            bus_log=False,
+        ) as node:
+            kill(node, port)
+        rc = run.wait(timeout=180)
+        return Supervised(rc, group.output("run"), group.errors("run"), out)
+    finally:
+        group.stop_all()

@@ -20,8 +20,7 @@ from nad.services.runtime.service import make_parser
 from nad.tools.launch.run_session import stop_order
 from nad.tools.launch.system import Options, RobotGoal, processes
 from nad.tools.security.bus_acl import allowed, users
-from tests.e2e.test_supervision import _supervised_run
-from tests.helpers.supervision import service_pids
+from tests.helpers.supervision import service_pids, supervised_run
 
 TWO = (RobotGoal("r1", "deliver", {"object": "green"}), RobotGoal("r2", "push", {"object": "blue"}))
 
@@ -97,7 +96,7 @@ def _killed_composed(folder, started):
         assert not service_pids(robot, "nad.services.organization")  # nothing runs apart
         os.kill(pids[0], signal.SIGKILL)
 
-    return _supervised_run(folder, started, robot, ("--composed",), kill)
+    return supervised_run(folder, started, robot, ("--composed",), kill)
 
 
 def queue_ahead(runs, items) -> None:
