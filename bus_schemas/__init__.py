@@ -32,6 +32,7 @@ from nad.bus_schemas.organization import (
 from nad.bus_schemas.perception import Detection, Detections
 from nad.bus_schemas.registry import (
     DEFAULT_ROBOT,
+    NO_ROBOT,
     TOPICS,
     Topic,
     message_types,
@@ -98,6 +99,7 @@ __all__ = [
     "json_schema_bytes",
     "message_types",
     "payload_wire",
+    "NO_ROBOT",
     "robot_of_key",
     "schema_name",
     "topic",

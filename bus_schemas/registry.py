@@ -26,6 +26,9 @@ DEFAULT_ROBOT = "khepera"
 ROOT = "nad"
 # A robot name is one key segment: no '/', no wildcards, nothing Zenoh would read specially.
 ROBOT_NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_-]{0,31}$"
+# The robot segment of a process that serves no one robot (the router's log and liveliness): the
+# pattern above never matches it, so no robot can be named so and a reader counts it as no robot.
+NO_ROBOT = "-"
 
 # latest: a newer value supersedes an older one; a slow reader may skip values.
 # control: every message matters; publishers block rather than drop (CongestionControl.BLOCK).
@@ -185,7 +188,8 @@ def robot_of_key(key: str) -> str | None:
     t = topic_for_key(key)
     if t is None or not t.per_robot:
         return None
-    return key.split("/")[1]
+    robot = key.split("/")[1]
+    return None if robot == NO_ROBOT else robot
 
 
 def message_types() -> list[type]:

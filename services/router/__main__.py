@@ -6,6 +6,7 @@ import argparse
 import sys
 from collections.abc import Sequence
 
+from nad.bus_schemas import NO_ROBOT
 from nad.services.runtime.config import (
     DEFAULT_ROUTER,
     ZENOH_CONFIG_ENV,
@@ -50,7 +51,7 @@ def run(args: argparse.Namespace) -> int:
     except BusConfigError as err:
         print(f"nad router: error: {err}", file=sys.stderr)
         return 2
-    node = Node("router", settings=settings, robot="-")
+    node = Node("router", settings=settings, robot=NO_ROBOT)
     try:
         node.open()
     except Exception as err:

@@ -8,7 +8,7 @@ from nad.services.recorder import RecordingWriter, info, open_recording
 from nad.services.recorder.clock import WALL_CLOCK_NS, FileClock, clock_of
 from tests.recorder.recorder_helpers import CLOCK, PROXIMITY, clock, header, proximity, read_file
 
-ROUTER_LOG = "nad/-/log"
+ROUTER_LOG = bus.topic("log").key(bus.NO_ROBOT)
 WALL = 1_797_774_556_000_000_000  # a wall-clock stamp of today
 
 

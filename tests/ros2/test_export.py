@@ -391,3 +391,23 @@ def test_two_robots_need_robot(tmp_path, capsys):
     ros = _read_ros(tmp_path / "o.mcap")
     assert set(ros) == {"/k2/odom", "/tf_static", "/tf"}
     assert np.isclose(ros["/k2/odom"][0][1].pose.pose.position.x, 0.5)
+
+
+def test_the_routers_log_is_no_robot(tmp_path, capsys):
+    """The router serves no one robot: its log (recorded when it logs after the recorder joined)
+    does not make a one-robot run a two-robot recording."""
+    src = tmp_path / "one.mcap"
+    line = bs.LogLine(
+        header=bs.Header(stamp=5, seq=1, source="router"),
+        level="info",
+        name="router",
+        message="listening",
+        file="x.py",
+        line=1,
+    )
+    with RecordingWriter(src, metadata={}) as w:
+        w.write(bs.topic("log").key(bs.NO_ROBOT), bs.encode(line), receive_ns=5)
+        w.write("nad/khepera/sensors/odometry", rh.odometry(0, 10), receive_ns=10)
+    code, err = _main(capsys, str(src), "-o", str(tmp_path / "o.mcap"))
+    assert code == 0, err
+    assert "/khepera/odom" in _read_ros(tmp_path / "o.mcap")
