@@ -7,14 +7,12 @@ import argparse
 from nad.services.foxglove import live
 from nad.services.runtime.config import add_bus_arguments
 from nad.services.runtime.service import run_service
+from nad.services.runtime.subcommands import add_documented
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser(
-        "foxglove",
-        help="serve the live bus to Foxglove (WebSocket, 127.0.0.1:8765)",
-        description=live.__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
+    p = add_documented(
+        sub, "foxglove", "serve the live bus to Foxglove (WebSocket, 127.0.0.1:8765)", live.__doc__
     )
     add_bus_arguments(p)
     live.add_arguments(p)

@@ -33,6 +33,28 @@ def add_command(
     return command
 
 
+def add_documented(
+    sub: argparse._SubParsersAction,
+    name: str,
+    help: str,
+    description: str | None,
+    run: Callable[[argparse.Namespace], int] | None = None,
+    **parser_options: Any,
+) -> argparse.ArgumentParser:
+    """``nad NAME``: a command whose description (often its module's docstring, with examples)
+    ``--help`` prints as written; with ``run``, the command carries it out as :func:`add_command`."""
+    command = sub.add_parser(
+        name,
+        help=help,
+        description=description,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        **parser_options,
+    )
+    if run is not None:
+        command.set_defaults(func=run)
+    return command
+
+
 def load_or_report(
     load: Callable[[P], T], path: P, error: type[Exception], prefix: str
 ) -> T | None:

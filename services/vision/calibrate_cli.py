@@ -10,7 +10,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from nad.services.runtime.subcommands import add_command
+from nad.services.runtime.subcommands import add_command, add_documented
 from nad.services.vision.calibrate import CalibrationError, check, fit, run_frames
 from nad.services.vision.config import VisionConfigError, load_vision_config
 from nad.services.vision.debug import grid, mask_picture
@@ -54,45 +54,48 @@ def _add_sources(p: argparse.ArgumentParser, metavar: str, named_by: str | None 
 
 
 def _add_calibrate(sub: argparse._SubParsersAction) -> None:
-    p = add_command(
+    p = add_documented(
         sub,
         "calibrate",
-        _calibrate,
-        help="fit the colour thresholds to your camera from marked frames",
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-        description="Fit a vision configuration from frames in which each colour (and some plain "
+        "fit the colour thresholds to your camera from marked frames",
+        "Fit a vision configuration from frames in which each colour (and some plain "
         "floor) is marked with a rectangle. Writes the TOML, a picture of the masks "
         "it gives on every frame, and a table of what it finds on the marked ones. "
         "Refuses (exit 2, naming them) two colours it cannot tell apart.\n\n"
         "Draw each rectangle inside the region (a few floor pixels at its edge do no "
         "harm); mark every colour in at least one frame, and plain floor in a few, "
         "under the light the robot will work in.\n\n" + MARKS_HELP,
+        run=_calibrate,
         epilog="example: nad vision calibrate frames/ --marks marks.toml --out my-camera.toml",
     )
     _add_sources(p, "SOURCE", named_by="marks")
     p.add_argument("--marks", required=True, metavar="TOML", help="the marks file")
+    add_fit_files(p, "picture of the masks on every frame (default: beside --out, *.masks.png)")
+
+
+def add_fit_files(
+    p: argparse.ArgumentParser, masks_help: str, beside: tuple[tuple[str, str, str], ...] = ()
+) -> None:
+    """The files of a fit (``calibrate``, ``show``): --out, the ``beside`` files (flag, metavar,
+    help) and --masks it writes, and the --base it starts from."""
     p.add_argument("--out", required=True, metavar="TOML", help="the vision configuration to write")
-    p.add_argument(
-        "--masks",
-        metavar="PNG",
-        help="picture of the masks on every frame (default: beside --out, *.masks.png)",
-    )
+    for flag, metavar, help in (*beside, ("--masks", "PNG", masks_help)):
+        p.add_argument(flag, metavar=metavar, help=help)
     p.add_argument(
         "--base", metavar="TOML", help="configuration the fit starts from (default: built in)"
     )
 
 
 def _add_check(sub: argparse._SubParsersAction) -> None:
-    p = add_command(
+    p = add_documented(
         sub,
         "check",
-        _check,
-        help="detection rates and false pixels of a configuration on labelled frames",
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-        description="Run a vision configuration over the frames in order (as the service does) "
+        "detection rates and false pixels of a configuration on labelled frames",
+        "Run a vision configuration over the frames in order (as the service does) "
         "and report, per colour, in how many labelled frames it was found where it "
         "is marked, how often it was reported where it is not, and the share of "
         "floor-labelled pixels taken for a colour. Labels use the marks format.\n\n" + MARKS_HELP,
+        run=_check,
     )
     _add_sources(p, "FRAMES", named_by="labels")
     p.add_argument("--labels", required=True, metavar="TOML", help="the labels (marks) file")

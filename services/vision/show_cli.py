@@ -18,8 +18,9 @@ import cv2
 import numpy as np
 
 from nad.bus_schemas.perception import Kind
-from nad.services.runtime.subcommands import add_command
+from nad.services.runtime.subcommands import add_documented
 from nad.services.vision.calibrate import CalibrationError, fit
+from nad.services.vision.calibrate_cli import add_fit_files
 from nad.services.vision.config import VisionConfig, VisionConfigError, load_vision_config
 from nad.services.vision.in_turn import (
     MIN_SHARE,
@@ -58,13 +59,12 @@ EPILOG = (
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = add_command(
+    p = add_documented(
         sub,
         "show",
-        _show,
-        help="fit the colours by showing the camera each brick and patch in turn",
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-        description=DESCRIPTION,
+        "fit the colours by showing the camera each brick and patch in turn",
+        DESCRIPTION,
+        run=_show,
         epilog=EPILOG,
     )
     p.add_argument("--floor", metavar="SOURCE", help="frames of plain floor (image, folder, video)")
@@ -100,20 +100,13 @@ def _add_outputs(p: argparse.ArgumentParser) -> None:
         metavar="N",
         help="frames used per colour and for the floor (default 3)",
     )
-    p.add_argument("--out", required=True, metavar="TOML", help="the vision configuration to write")
-    p.add_argument(
-        "--frames",
-        metavar="DIR",
-        help="where the frames used go (default: beside --out, NAME-frames/)",
-    )
-    p.add_argument(
-        "--marks", metavar="TOML", help="the marks found (default: beside --out, *.marks.toml)"
-    )
-    p.add_argument(
-        "--masks", metavar="PNG", help="picture of the masks (default: beside --out, *.masks.png)"
-    )
-    p.add_argument(
-        "--base", metavar="TOML", help="configuration the fit starts from (default: built in)"
+    add_fit_files(
+        p,
+        "picture of the masks (default: beside --out, *.masks.png)",
+        beside=(
+            ("--frames", "DIR", "where the frames used go (default: beside --out, NAME-frames/)"),
+            ("--marks", "TOML", "the marks found (default: beside --out, *.marks.toml)"),
+        ),
     )
     p.add_argument(
         "--timeout",

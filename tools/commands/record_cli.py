@@ -8,6 +8,7 @@ from nad.services.recorder import node as record_node
 from nad.services.recorder import replay_node
 from nad.services.runtime.config import add_bus_arguments
 from nad.services.runtime.service import run_service
+from nad.services.runtime.subcommands import add_documented
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -19,12 +20,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         ),
         ("replay", replay_node, "publish a recording on the bus with its recorded timing"),
     ):
-        p = sub.add_parser(
-            name,
-            help=help_,
-            description=module.__doc__,
-            formatter_class=argparse.RawDescriptionHelpFormatter,
-        )
+        p = add_documented(sub, name, help_, module.__doc__)
         add_bus_arguments(p)
         module.add_arguments(p)
         p.set_defaults(func=_make(name, module, p))

@@ -26,6 +26,7 @@ import time
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from nad.services.runtime.subcommands import add_documented
 from nad.tools.commands.goal_cli import add_goal_arguments, goal_params
 
 if TYPE_CHECKING:  # the commands import these when they run: `nad --help` stays light
@@ -34,11 +35,8 @@ if TYPE_CHECKING:  # the commands import these when they run: `nad --help` stays
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser(
-        "eval",
-        help="run a goal over many arenas; ground-truth success table",
-        description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
+    p = add_documented(
+        sub, "eval", "run a goal over many arenas; ground-truth success table", __doc__
     )
     p.add_argument(
         "scenarios",

@@ -32,6 +32,7 @@ from nad.services.dataflow import COMPOSITIONS, ROBOT_SET, WORLD_SET
 from nad.services.runtime.awake import CpuAwake
 from nad.services.runtime.log import LOG_LEVELS, setup_logging
 from nad.services.runtime.service import add_low_latency_argument
+from nad.services.runtime.subcommands import add_documented
 from nad.tools.commands.goal_cli import add_goal_arguments
 from nad.tools.launch.processes import CLEAN_EXITS, describe_exit
 from nad.tools.launch.run_plan import RunPlan, UsageError, make_plan
@@ -337,11 +338,8 @@ def _add_output_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser(
-        "run",
-        help="run the whole system in simulation on one goal, recording to MCAP",
-        description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
+    p = add_documented(
+        sub, "run", "run the whole system in simulation on one goal, recording to MCAP", __doc__
     )
     _add_task_arguments(p)
     _add_timing_arguments(p)

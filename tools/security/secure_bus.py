@@ -28,6 +28,7 @@ import sys
 from pathlib import Path
 
 from nad.bus_schemas.registry import DEFAULT_ROBOT, ROBOT_NAME_PATTERN
+from nad.services.runtime.subcommands import add_documented
 from nad.tools.security.bus_acl import access_control, check_grants, users
 
 CERT_FILES = ("ca.pem", "router.pem", "router-key.pem")
@@ -182,11 +183,11 @@ def cmd_secure_bus(args: argparse.Namespace) -> int:
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser(
+    p = add_documented(
+        sub,
         "secure-bus",
-        help="write Zenoh configs for a TLS bus with users and access control",
-        description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
+        "write Zenoh configs for a TLS bus with users and access control",
+        __doc__,
     )
     p.add_argument("dir", type=Path, help="folder for the configs (and the certificates)")
     p.add_argument(
