@@ -106,7 +106,8 @@ def nothing_beside():
 MARKERS = {
     "unit": "pure code: no bus, no processes, no browser (the fast set)",
     "bus": "opens Zenoh sessions or starts processes on loopback (a router of its own)",
-    "e2e": "runs the whole system (nad run, compose command lines, nad eval) to a goal",
+    "e2e": "runs the whole system to a goal (nad run, compose command lines, nad eval, or in one "
+    "process as nad eval does)",
     "browser": "drives Debian's chromium through Playwright",
 }
 _BUS_SIGNS = (

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import argparse
 import io
 import signal
 import subprocess
@@ -19,6 +18,7 @@ from nad.services.bridge.emulator.fake_robot import KinematicRobot
 from nad.services.bridge.probe import probe
 from nad.services.runtime import Node
 from tests.bridge.emulated import without_turret
+from tests.helpers.commands import run_command
 from tests.helpers.procs import REPO
 
 BRIDGE = [sys.executable, "-m", "nad.services.bridge"]
@@ -100,10 +100,7 @@ def test_probe_without_a_gripper_turret_still_reads_the_base(emu) -> None:
 
 
 def test_nad_bridge_probe_subcommand(emu, capsys) -> None:
-    parser = argparse.ArgumentParser(prog="nad")
-    cli.register(parser.add_subparsers())
-    args = parser.parse_args(["bridge", "probe", "--port", emu.path])
-    assert args.func(args) == 0
+    assert run_command(cli.register, ["bridge", "probe", "--port", emu.path]) == 0
     assert "bios 5.02" in capsys.readouterr().out
 
 

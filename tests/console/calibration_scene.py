@@ -22,11 +22,13 @@ from nad.services.console.network_view import load_description
 from nad.services.console.scene import PALETTE
 from nad.services.console.server import ConsoleServer
 from nad.services.organization.node import DEFAULT_NETWORK
+from nad.services.vision import cli as vision_cli
 from nad.services.vision.config import VisionConfig
 from nad.services.vision.geometry import default_camera_model
 from nad.services.vision.marks import FLOOR, Mark
 from nad.tools.evaluation.frames import arena_world, realistic, scene_frames, user_marks
 from nad.tools.evaluation.showing import show_frames
+from tests.helpers.commands import run_command
 
 FRAMES = 6
 URL = "http://127.0.0.1:8080"  # the base URL the TestClient tests ask
@@ -111,3 +113,12 @@ def make_showing() -> tuple[Scene, list[str]]:
         FLOOR,
         *(c for c, _ in shown.shown),
     ]
+
+
+def refit_in_terminal(folder: Path, out: Path) -> int:
+    """``nad vision calibrate FOLDER/frames --marks FOLDER/marks.toml --out OUT``: the terminal's
+    fit of what a console's calibration folder holds (its exit code)."""
+    frames, marks = str(folder / "frames"), str(folder / "marks.toml")
+    return run_command(
+        vision_cli.register, ["vision", "calibrate", frames, "--marks", marks, "--out", str(out)]
+    )

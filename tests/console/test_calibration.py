@@ -4,7 +4,6 @@ input, foreign pages and the limits get clear answers."""
 
 from __future__ import annotations
 
-import argparse
 import subprocess
 import sys
 
@@ -16,10 +15,9 @@ from starlette.testclient import TestClient
 from nad.services.console import calibration as calibration_module
 from nad.services.console.calibration import Calibration
 from nad.services.runtime.web_access import WebAccess
-from nad.services.vision import cli as vision_cli
 from nad.services.vision.config import VisionConfig, load_vision_config
 from nad.services.vision.marks import MarksError, load_marks
-from tests.console.calibration_scene import URL, console_server, make_scene
+from tests.console.calibration_scene import URL, console_server, make_scene, refit_in_terminal
 from tests.helpers.procs import REPO
 
 
@@ -46,13 +44,6 @@ def _mark_all(client, scene, extra=()) -> int:
             assert r.status_code == 200, r.text
             n += 1
     return n
-
-
-def _vision(*argv: str) -> int:
-    parser = argparse.ArgumentParser(prog="nad")
-    vision_cli.register(parser.add_subparsers())
-    args = parser.parse_args(["vision", *argv])
-    return args.func(args)
 
 
 def test_grab_mark_fit_save_and_the_terminal_tool_refits_from_the_same_files(
@@ -104,17 +95,7 @@ def test_grab_mark_fit_save_and_the_terminal_tool_refits_from_the_same_files(
 def _check_the_terminal_refits(folder, path, state, n: int, out) -> None:
     # the folder holds what `nad vision calibrate` reads: it refits the very same TOML
     assert len(load_marks(folder / "marks.toml")) == n
-    assert (
-        _vision(
-            "calibrate",
-            str(folder / "frames"),
-            "--marks",
-            str(folder / "marks.toml"),
-            "--out",
-            str(out),
-        )
-        == 0
-    )
+    assert refit_in_terminal(folder, out) == 0
     assert out.read_text() == path.read_text()
     assert state["terminal"].startswith(
         f"nad vision calibrate {folder.resolve() / 'frames'} --marks "

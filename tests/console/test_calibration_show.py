@@ -11,8 +11,7 @@ from starlette.testclient import TestClient
 from nad.services.console import calibration as calibration_module
 from nad.services.vision.config import load_vision_config
 from nad.services.vision.marks import FLOOR, load_marks
-from tests.console.calibration_scene import URL, console_server, make_showing
-from tests.console.test_calibration import _vision
+from tests.console.calibration_scene import URL, console_server, make_showing, refit_in_terminal
 
 
 @pytest.fixture(scope="module")
@@ -49,17 +48,7 @@ def test_show_floor_then_each_colour_fit_save_and_the_terminal_refits(showing, c
     config = load_vision_config(saved)
     assert config.constancy.enabled
     again = tmp_path / "again.toml"
-    assert (
-        _vision(
-            "calibrate",
-            str(folder / "frames"),
-            "--marks",
-            str(folder / "marks.toml"),
-            "--out",
-            str(again),
-        )
-        == 0
-    )
+    assert refit_in_terminal(folder, again) == 0
     assert again.read_text() == (folder / "shown.toml").read_text()
 
 

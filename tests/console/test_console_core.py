@@ -35,6 +35,7 @@ from nad.services.console.states import classify, classify_all
 from nad.services.organization.network import compile_network
 from nad.services.organization.node import DEFAULT_NETWORK
 from tests.helpers.messages import seen_target
+from tests.helpers.networks import small_network
 
 
 class Clock:
@@ -93,40 +94,11 @@ def test_khepera_description_has_every_neuron_row_coupling_and_goal(khepera):
 
 
 def test_any_network_file_is_described():
-    data = {
-        "network": {"name": "tiny"},
-        "neuron": [
-            {"number": 0, "label": "see", "category": "perceptual"},
-            {
-                "number": 1,
-                "label": "go",
-                "category": "motor",
-                "self": 0.25,
-                "and": {"see": 0.25},
-                "inhibited_by": {"done": 0.5},
-            },
-            {
-                "number": 2,
-                "label": "done",
-                "category": "success",
-                "self": 0.75,
-                "and": {"go": 0.25},
-            },
-            {
-                "number": 3,
-                "label": "iDone",
-                "category": "intention",
-                "self": 0.75,
-                "and": {"done": 0.25},
-                "goal_source": 0.75,
-            },
-        ],
-        "goal": {"finish": {"intention": "iDone"}},
-    }
-    d = describe(compile_network(data, path="tiny.toml", sha256="abc"))
-    assert [n["row"] for n in d["neurons"]] == [0, 3, 1, 4]
-    assert [g["name"] for g in d["goals"]] == ["finish"] and d["goals"][0]["params"] == []
-    assert {"from": 2, "to": 1, "kind": "gamma", "w": 0.5} in d["couplings"]
+    d = describe(compile_network(small_network(), path="small.toml", sha256="abc"))
+    # default and armUp perceive (row 0), raise is motor (3), raised success (1), iRaised intention (4)
+    assert [n["row"] for n in d["neurons"]] == [0, 0, 3, 1, 4]
+    assert [g["name"] for g in d["goals"]] == ["raise"] and d["goals"][0]["params"] == []
+    assert {"from": 3, "to": 2, "kind": "gamma", "w": 0.5} in d["couplings"]  # inhibited_by
 
 
 def test_frames_carry_only_news_and_always_the_newest_state(khepera):

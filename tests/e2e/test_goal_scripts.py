@@ -25,40 +25,20 @@ def _script(runs, text: str) -> str:
     return str(path)
 
 
-def _cancel_args(runs) -> tuple[str, ...]:
-    return (
-        "--timeout",
-        "120",
-        "--no-plots",
-        "--scenario",
-        "task1a",
-        "--goal",
-        "deliver",
-        "--goals",
-        _script(runs, CANCEL),
-    )
-
-
-def _then_push_args(runs) -> tuple[str, ...]:
-    return (
-        "--timeout",
-        "120",
-        "--no-plots",
-        "--scenario",
-        "task2a",
-        "--goal",
-        "deliver",
-        "--goals",
-        _script(runs, THEN_PUSH),
-    )
-
-
 _ARGS: dict[str, tuple[str, ...]] = {}  # test name -> its run's arguments, once per session
 
 
+_SCRIPTED = {"cancel": ("task1a", CANCEL), "then_push": ("task2a", THEN_PUSH)}  # scenario, script
+
+
 def _args_of(runs, name: str) -> tuple[str, ...]:
+    """The run's arguments: ``--goal deliver`` on the scenario, then the goal script."""
     if name not in _ARGS:
-        _ARGS[name] = {"cancel": _cancel_args, "then_push": _then_push_args}[name](runs)
+        scenario, script = _SCRIPTED[name]
+        _ARGS[name] = (
+            *("--timeout", "120", "--no-plots", "--scenario", scenario, "--goal", "deliver"),
+            *("--goals", _script(runs, script)),
+        )
     return _ARGS[name]
 
 

@@ -18,7 +18,7 @@ import pytest
 
 from nad.bus_schemas import SimTruth, decode
 from nad.services.recorder.reader import open_recording
-from nad.services.runtime import BusSettings, Node
+from tests.helpers.probe import probe
 from tests.helpers.procs import REPO, ProcessGroup, free_port, wait_listening
 
 COMPARED_RUNS = True  # two duo runs compared: after every other module, alone (tests/conftest.py)
@@ -194,13 +194,7 @@ def test_nad_goal_with_robot_reaches_that_robots_organization_only(procs, router
         )
 
     # up and answering: its token is declared after its queryable
-    with Node(
-        "probe",
-        robot="r2",
-        settings=BusSettings(connect=(f"tcp/127.0.0.1:{router}",)),
-        alive=False,
-        bus_log=False,
-    ) as node:
+    with probe(router, robot="r2") as node:
         assert not node.wait_for(["organization"], timeout_s=30), procs.errors("org-r2")[-2000:]
     r2 = goal("r2")
     assert r2.returncode == 0 and r2.stdout.startswith("accepted"), r2.stdout + r2.stderr
@@ -233,13 +227,7 @@ def _killed_organization(folder: Path, started: list) -> tuple[int, str, str]:
         started.append(run)
         wait_listening(port, 30)
         step = [0]
-        with Node(
-            "probe",
-            robot="r2",
-            settings=BusSettings(connect=(f"tcp/127.0.0.1:{port}",)),
-            alive=False,
-            bus_log=False,
-        ) as node:
+        with probe(port, robot="r2") as node:
             node.subscribe("org/behaviors", lambda m, _k: step.__setitem__(0, m.step))
             deadline = time.monotonic() + 60
             while time.monotonic() < deadline and step[0] < 120:

@@ -5,18 +5,11 @@ from __future__ import annotations
 import json
 
 from nad.services.recorder.reader import open_recording
-from tests.helpers.runs import nad_command
+from tests.helpers.runs import TASK_1A, nad_command
 
 VIA_SERIAL = nad_command(
     "run",
-    "--scenario",
-    "task1a",
-    "--goal",
-    "deliver",
-    "--object",
-    "green",
-    "--ground",
-    "lightblue",
+    *TASK_1A,
     "--via-serial",
     "--rate",
     "1.5",

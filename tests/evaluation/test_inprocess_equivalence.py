@@ -59,6 +59,7 @@ def _first_difference(
     return None
 
 
+@pytest.mark.e2e  # the whole system run to its goal in one process
 def test_the_golden_task1a_recording_equals_an_in_process_run():
     problem = _first_difference(
         REPO / "tests" / "data" / "task1a.mcap",

@@ -3,7 +3,12 @@ the same run twice."""
 
 from __future__ import annotations
 
+import pytest
+
 from nad.tools.evaluation.inprocess import InProcessSystem
+
+# the whole system run to its goal in one process (nad eval's): an end-to-end test, not a unit one
+pytestmark = pytest.mark.e2e
 
 
 def _run() -> tuple[dict[str, list[tuple[str, int]]], list, InProcessSystem]:

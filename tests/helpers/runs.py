@@ -31,6 +31,7 @@ __all__ = [
     "TASKS",
     "WEBCAM_2A",
     "Background",
+    "goal_args",
     "NadRun",
     "SharedRuns",
     "nad_command",
@@ -47,8 +48,15 @@ TASKS = {
 }
 # task 1A's goal on a service's command line (nad-organization, nad-robot)
 GOAL_1A = ("--goal", "deliver", "--goal-param", "object=green", "--goal-param", "ground=lightblue")
+
+
 # task 1A's goal on ``nad run``'s command line, and the task with its scenario
-DELIVER_1A = ("--goal", "deliver", "--object", "green", "--ground", "lightblue")
+def goal_args(goal: str, obj: str, ground: str) -> tuple[str, ...]:
+    """A goal on ``nad run``'s (and ``nad eval``'s) command line."""
+    return ("--goal", goal, "--object", obj, "--ground", ground)
+
+
+DELIVER_1A = goal_args("deliver", "green", "lightblue")
 TASK_1A = ("--scenario", "task1a", *DELIVER_1A)
 # task 2A under the webcam profile: the goal may or may not be reached in 40 s
 WEBCAM_2A = ("--scenario", "task2a", "--realism", "webcam", "--no-plots", "--timeout", "40")
@@ -57,20 +65,8 @@ EPOCH_1A = ("--scenario", "task1a", "--no-plots", "--epoch-time", "--timeout", "
 
 
 def task_args(task: str) -> tuple[str, ...]:
-    scenario, goal, obj, ground = TASKS[task]
-    return (
-        "--scenario",
-        scenario,
-        "--goal",
-        goal,
-        "--object",
-        obj,
-        "--ground",
-        ground,
-        "--timeout",
-        "120",
-        "--no-plots",
-    )
+    scenario, *goal = TASKS[task]
+    return ("--scenario", scenario, *goal_args(*goal), "--timeout", "120", "--no-plots")
 
 
 @dataclass(frozen=True)
@@ -89,19 +85,24 @@ def nad_run(out: Path, *args: str, timeout_s: float = 400, started: list | None 
     process is appended to it, for whoever must be able to stop it)."""
     started_ns, t0 = time.time_ns(), time.monotonic()
     argv = [*NAD, "run", *args, "--out", str(out), "--summary-json", str(out / "summary.json")]
+    proc = _to_the_end(argv, timeout_s, [] if started is None else started)
+    return NadRun(proc, out, started_ns, time.monotonic() - t0)
+
+
+def _to_the_end(argv: list[str], timeout_s: float, started: list) -> subprocess.CompletedProcess:
+    """``argv`` from the repository, its output captured, to its end (killed if the wait ends
+    otherwise); the process is appended to ``started`` for whoever must be able to stop it."""
     with subprocess.Popen(
         argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO
     ) as p:
-        if started is not None:
-            started.append(p)
+        started.append(p)
         try:
             stdout, stderr = p.communicate(timeout=timeout_s)
         except BaseException:
             p.kill()
             p.wait()
             raise
-    proc = subprocess.CompletedProcess(argv, p.returncode, stdout, stderr)
-    return NadRun(proc, out, started_ns, time.monotonic() - t0)
+    return subprocess.CompletedProcess(argv, p.returncode, stdout, stderr)
 
 
 def nad_command(
@@ -112,17 +113,7 @@ def nad_command(
 
     def run(folder: Path, started: list) -> tuple[subprocess.CompletedProcess, Path]:
         argv = [*NAD, *(a.replace("{out}", str(folder)) for a in args)]
-        with subprocess.Popen(
-            argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO
-        ) as p:
-            started.append(p)
-            try:
-                stdout, stderr = p.communicate(timeout=timeout_s)
-            except BaseException:
-                p.kill()
-                p.wait()
-                raise
-        return subprocess.CompletedProcess(argv, p.returncode, stdout, stderr), folder
+        return _to_the_end(argv, timeout_s, started), folder
 
     return run
 

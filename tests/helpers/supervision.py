@@ -7,7 +7,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from nad.services.runtime import BusSettings, Node
+from nad.services.runtime import Node
+from tests.helpers.probe import probe
 from tests.helpers.procs import ProcessGroup, free_port, wait_listening
 
 
@@ -73,13 +74,7 @@ def supervised_run(
         )
         started.append(run)
         wait_listening(port, 30)
-        with Node(
-            "probe",
-            robot=robot,
-            settings=BusSettings(connect=(f"tcp/127.0.0.1:{port}",)),
-            alive=False,
-            bus_log=False,
-        ) as node:
+        with probe(port, robot=robot) as node:
             kill(node, port)
         rc = run.wait(timeout=180)
         return Supervised(rc, group.output("run"), group.errors("run"), out)

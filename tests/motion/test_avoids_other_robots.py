@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import math
 
+import pytest
+
 from nad.bus_schemas import (
     UNSTAMPED,
     ActiveBehavior,
@@ -86,6 +88,7 @@ def _drive(world: World, ticks: int, labels: tuple[str, ...] = APPROACH):
     return out, gap, path
 
 
+@pytest.mark.e2e  # vision and motion drive the simulated robot to its brick: a whole run
 def test_a_robot_drives_around_another_robot_in_its_way_to_the_brick():
     world = _world()
     out, gap, path = _drive(world, ticks=700)

@@ -2,16 +2,12 @@
 
 from __future__ import annotations
 
-import argparse
-
 from nad.services.motion import cli
+from tests.helpers.commands import run_command
 
 
 def _run(*argv: str) -> int:
-    parser = argparse.ArgumentParser(prog="nad")
-    cli.register(parser.add_subparsers())
-    args = parser.parse_args(list(argv))
-    return args.func(args)
+    return run_command(cli.register, argv)
 
 
 def test_bindings_table_and_resolution(capsys):

@@ -237,13 +237,7 @@ def _ground_and_pushed_brick(offset_angle: float) -> Detections:
     """The ground ahead and the pushed red brick at the image bottom, ``offset_angle`` left."""
     brick = seen_target("red", angle=offset_angle, distance=0.075, at_bottom=True)
     ground = _ground(True).detections[0]
-    return Detections(
-        header=HEADER,
-        image_stamp=0,
-        detections=[brick, ground],
-        target_color="red",
-        ground_color="lightblue",
-    )
+    return _view(brick, ground)
 
 
 def test_a_pushed_brick_off_the_gripper_axis_is_put_on_the_spot_not_the_axis():
@@ -285,33 +279,11 @@ def test_a_pushed_brick_off_the_gripper_axis_is_put_on_the_spot_not_the_axis():
 
 
 def _pushed_brick_flanked_by_ground(under: bool, bottom: float) -> Detections:
-    brick = Detection(
-        color="red",
-        kind="object",
-        visible=True,
-        angle=0.0,
-        distance=0.074,
-        at_bottom=True,
-        role="target",
+    brick = seen_target("red", angle=0.0, distance=0.074, at_bottom=True)
+    ground = seen_ground(
+        "lightblue", angle=0.0, distance=bottom, at_bottom=True, ahead=False, under=under
     )
-    ground = Detection(
-        color="lightblue",
-        kind="ground",
-        visible=True,
-        angle=0.0,
-        distance=bottom,
-        at_bottom=True,
-        ahead=False,
-        under=under,
-        role="ground",
-    )
-    return Detections(
-        header=HEADER,
-        image_stamp=0,
-        detections=[brick, ground],
-        target_color="red",
-        ground_color="lightblue",
-    )
+    return _view(brick, ground)
 
 
 def test_a_pushed_brick_flanked_by_ground_is_inside_though_the_strip_ahead_is_not():

@@ -1,18 +1,14 @@
 """The nad org / nad net subcommands, called through their register() parsers."""
 
-import argparse
-
 import pytest
 
 from nad.services.organization import cli
 from nad.services.organization.core import DEFAULT_NETWORK
+from tests.helpers.commands import run_command
 
 
 def run(argv):
-    parser = argparse.ArgumentParser(prog="nad")
-    cli.register(parser.add_subparsers(required=True))
-    args = parser.parse_args(argv)
-    return args.func(args)
+    return run_command(cli.register, argv)
 
 
 def test_net_check_prints_a_summary(capsys):

@@ -8,7 +8,8 @@ import copy
 import pytest
 
 from nad.services.organization.network import NetworkError, compile_network
-from tests.organization.test_org_network import base, neuron
+from tests.helpers.networks import neuron
+from tests.helpers.networks import small_network as base
 
 
 def change(fn):

@@ -20,6 +20,13 @@ def _entries(net, *goals: dict):
     return parse_script({"goal": list(goals)}, net, "s.toml")
 
 
+def _runner(net, *goals: dict) -> ScriptRunner:
+    return ScriptRunner(_entries(net, *goals))
+
+
+GRASP_BLUE = {"set": "grasp", "params": {"object": "blue"}}
+
+
 @pytest.mark.parametrize(
     ("entry", "says"),
     [
@@ -65,17 +72,15 @@ def test_a_file_that_is_not_a_script_is_refused(net, tmp_path):
 
 def test_entries_fire_in_order_at_their_step_time_and_neuron_edge(net):
     close = net.index["closeGripper"]
-    runner = ScriptRunner(
-        _entries(
-            net,
-            {"set": "grasp", "params": {"object": "blue"}},
-            {
-                "on": "closeGripper",
-                "set": "push",
-                "params": {"object": "blue", "ground": "lightyellow"},
-            },
-            {"at_time": 1.0, "cancel": True},
-        )
+    runner = _runner(
+        net,
+        GRASP_BLUE,
+        {
+            "on": "closeGripper",
+            "set": "push",
+            "params": {"object": "blue", "ground": "lightyellow"},
+        },
+        {"at_time": 1.0, "cancel": True},
     )
     u = -np.ones(net.n)
     assert runner.due(0, 0.0).goal == "grasp"
@@ -93,13 +98,11 @@ def test_entries_fire_in_order_at_their_step_time_and_neuron_edge(net):
 
 def test_a_neuron_already_on_when_armed_must_go_off_and_on_again(net):
     close = net.index["closeGripper"]
-    runner = ScriptRunner(
-        _entries(
-            net,
-            {"set": "grasp", "params": {"object": "blue"}},
-            {"at_step": 1, "set": "grasp", "params": {"object": "red"}},
-            {"on": close, "cancel": True},
-        )
+    runner = _runner(
+        net,
+        GRASP_BLUE,
+        {"at_step": 1, "set": "grasp", "params": {"object": "red"}},
+        {"on": close, "cancel": True},
     )
     on, off = -np.ones(net.n), -np.ones(net.n)
     on[close] = 1.0
@@ -115,9 +118,7 @@ def test_a_neuron_already_on_when_armed_must_go_off_and_on_again(net):
 
 def test_two_entries_due_at_once_take_one_step_each_and_both_show_in_the_history(net):
     core = OrganizationCore(net)
-    runner = ScriptRunner(
-        _entries(net, {"set": "grasp", "params": {"object": "blue"}}, {"cancel": True})
-    )
+    runner = _runner(net, GRASP_BLUE, {"cancel": True})
     states = []
     for _ in range(3):
         req = runner.due(core.step_count, 0.0)

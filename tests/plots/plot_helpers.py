@@ -12,6 +12,7 @@ from nad.services.recorder.reader import RecordedMessage, info, open_recording
 from nad.services.recorder.run_metadata import RUN_METADATA
 from nad.services.recorder.writer import RecordingWriter
 from nad.tools.commands.plot_cli import register
+from tests.helpers.commands import command_parser
 
 GOLDEN = Path(__file__).resolve().parent.parent / "data" / "task1a.mcap"
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -26,9 +27,7 @@ def png_size(path: Path) -> tuple[int, int]:
 
 
 def plot_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="nad")
-    register(parser.add_subparsers(dest="command", required=True))
-    return parser
+    return command_parser(register)
 
 
 def golden_messages(suffix: str) -> list:

@@ -20,21 +20,11 @@ import sys
 import tempfile
 from pathlib import Path
 
+from tests.helpers.runs import TASK_1A
+
 REPO = Path(__file__).resolve().parents[2]
 GOLDEN = REPO / "tests" / "data" / "task1a.mcap"
-RUN = [
-    "--scenario",
-    "task1a",
-    "--goal",
-    "deliver",
-    "--object",
-    "green",
-    "--ground",
-    "lightblue",
-    "--no-plots",
-    "--timeout",
-    "120",
-]
+RUN = [*TASK_1A, "--no-plots", "--timeout", "120"]
 MAX_BYTES = 2_000_000
 
 

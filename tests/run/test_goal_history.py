@@ -20,14 +20,16 @@ def feed(h: GoalHistory, *msgs: GoalStatus) -> GoalHistory:
     return h
 
 
+# deliver replaced by push at step 161
+REPLACED = (
+    status("deliver", "active", 0),
+    status("deliver", "cancelled", 161),
+    status("push", "active", 161),
+)
+
+
 def test_a_replacement_ends_the_old_goal_replaced_and_counts_once():
-    h = feed(
-        GoalHistory(),
-        status("deliver", "active", 0),
-        status("deliver", "cancelled", 161),
-        status("push", "active", 161),
-        status("push", "reached", 328),
-    )
+    h = feed(GoalHistory(), *REPLACED, status("push", "reached", 328))
     assert [(r.goal, r.end, r.end_step) for r in h.records] == [
         ("deliver", "replaced", 161),
         ("push", "reached", 328),
@@ -66,12 +68,7 @@ def test_a_failure_keeps_its_reason_and_a_cancel_after_reached_is_noted():
 
 
 def test_a_restarted_organizations_start_up_goal_events_are_not_goal_changes():
-    h = feed(
-        GoalHistory(),
-        status("deliver", "active", 0),
-        status("deliver", "cancelled", 161),
-        status("push", "active", 161),
-    )
+    h = feed(GoalHistory(), *REPLACED)
     h.organization_restarted()
     # its own --goal at start, then the run's request for the current goal
     feed(

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import argparse
 import math
 
 import numpy as np
@@ -16,6 +15,7 @@ from nad.sim.generate import Knobs, generate, generate_one
 from nad.sim.layout import free_space, reachable, task_reachable
 from nad.sim.scenario import ScenarioError, TaskSpec, load_scenario, parse_scenario
 from nad.sim.world import World
+from tests.helpers.commands import run_command
 from tests.sim.sim_testkit import HUE, color_mask, write_bad
 
 
@@ -299,10 +299,7 @@ def test_an_impossible_arena_fails_after_a_bounded_number_of_attempts(monkeypatc
 
 # ---- the CLI ---------------------------------------------------------------------------------
 def _run_cli(*argv: str) -> int:
-    parser = argparse.ArgumentParser(prog="nad")
-    register(parser.add_subparsers(dest="command", required=True))
-    args = parser.parse_args(["sim", "generate", *argv])
-    return args.func(args)
+    return run_command(register, ["sim", "generate", *argv])
 
 
 def test_the_cli_offers_every_placement_of_the_generator(capsys):

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import argparse
-
 import cv2
 import numpy as np
 
@@ -11,13 +9,12 @@ from nad.sim.cli import register
 from nad.sim.colors import BGR
 from nad.sim.render import camera_view, top_down, write_trajectory
 from nad.sim.world import Commands
+from tests.helpers.commands import command_parser
 from tests.sim.sim_testkit import brick, make_world, run
 
 
 def _parser():
-    parser = argparse.ArgumentParser(prog="nad")
-    register(parser.add_subparsers(dest="command", required=True))
-    return parser
+    return command_parser(register)
 
 
 def test_top_down_shows_bricks_where_they_are_and_the_trajectory():

@@ -8,7 +8,6 @@ floor in 5 frames. The truth of every frame comes from its ideal render.
 
 from __future__ import annotations
 
-import argparse
 import random
 
 import cv2
@@ -21,6 +20,7 @@ from nad.services.vision.config import load_vision_config
 from nad.services.vision.core import VisionCore
 from nad.services.vision.marks import FLOOR, Mark, MarksError, load_marks, write_marks
 from nad.tools.evaluation.frames import arena_world, realistic, scene_frames, score, user_marks
+from tests.helpers.commands import run_command
 
 MARKED, HELD_OUT = 40, 200  # frames to choose the marks from; held-out frames scored
 
@@ -75,10 +75,7 @@ def test_two_colours_that_cannot_be_told_apart_are_refused_by_name(scene):
 
 
 def _run(*argv: str) -> int:
-    parser = argparse.ArgumentParser(prog="nad")
-    cli.register(parser.add_subparsers())
-    args = parser.parse_args(list(argv))
-    return args.func(args)
+    return run_command(cli.register, argv)
 
 
 def test_calibrate_and_check_commands_write_config_masks_and_report(scene, tmp_path, capsys):

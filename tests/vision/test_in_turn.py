@@ -8,7 +8,6 @@ frames are those of tests/vision/test_calibrate.py (poses drawn around the same 
 
 from __future__ import annotations
 
-import argparse
 import random
 
 import cv2
@@ -29,6 +28,7 @@ from nad.services.vision.in_turn import (
 from nad.services.vision.marks import FLOOR, load_marks, rect_mask
 from nad.tools.evaluation.frames import arena_world, label, realistic, scene_frames, score
 from nad.tools.evaluation.showing import show_frames
+from tests.helpers.commands import run_command
 
 COLORS = {"red", "green", "blue", "lightgreen", "lightblue", "lightyellow"}
 
@@ -144,10 +144,7 @@ def test_rectangles_cover_a_region_from_inside_largest_first():
 
 # ---- the command ---------------------------------------------------------------------------
 def _run(*argv: str) -> int:
-    parser = argparse.ArgumentParser(prog="nad")
-    cli.register(parser.add_subparsers())
-    args = parser.parse_args(list(argv))
-    return args.func(args)
+    return run_command(cli.register, argv)
 
 
 def _write(harsh, tmp_path):

@@ -13,6 +13,9 @@ from nad.services.vision.core import VisionCore, image_from_message
 from nad.tools.evaluation.inprocess import InProcessSystem
 from nad.tools.evaluation.judge import Evidence, judge, patches_of
 
+# the whole system run to its goal in one process (nad eval's): end-to-end test, not a unit one
+pytestmark = pytest.mark.e2e
+
 PARAMS = {"object": "green", "ground": "lightblue"}
 MAX_TICKS = 2600  # 117 s of simulated time
 

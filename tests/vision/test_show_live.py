@@ -4,7 +4,6 @@ command takes the frames arriving after each Enter and fits from them."""
 
 from __future__ import annotations
 
-import argparse
 import threading
 
 import pytest
@@ -16,6 +15,7 @@ from nad.services.vision.config import load_vision_config
 from nad.services.vision.geometry import default_camera_model
 from nad.services.vision.marks import FLOOR, load_marks
 from tests.console.calibration_scene import make_showing
+from tests.helpers.commands import command_parser
 
 pytestmark = pytest.mark.timeout(120)
 
@@ -64,8 +64,7 @@ def test_live_showing_asks_for_each_colour_and_fits_from_the_stream(bus, tmp_pat
     held = _HeldUp(showing, colors, default_camera_model(w, h))
     monkeypatch.setattr("builtins.input", held.answer)
 
-    parser = argparse.ArgumentParser(prog="nad")
-    cli.register(parser.add_subparsers())
+    parser = command_parser(cli.register)
     out = tmp_path / "camera.toml"
     args = parser.parse_args(
         ["vision", "show", "--live", "--colors", ",".join(colors), "--per-color", "2"]

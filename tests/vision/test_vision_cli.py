@@ -2,20 +2,17 @@
 
 from __future__ import annotations
 
-import argparse
 import json
 
 import cv2
 
 from nad.services.vision import cli, default_camera_model
+from tests.helpers.commands import run_command
 from tests.vision.synthetic_camera import RED, Box, render
 
 
 def _run(*argv: str) -> int:
-    parser = argparse.ArgumentParser(prog="nad")
-    cli.register(parser.add_subparsers())
-    args = parser.parse_args(list(argv))
-    return args.func(args)
+    return run_command(cli.register, argv)
 
 
 def test_detect_prints_json_and_writes_debug_picture(tmp_path, capsys):
