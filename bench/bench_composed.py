@@ -37,7 +37,7 @@ sys.path.insert(0, str(REPO))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from bench_closed_loop import _measure  # noqa: E402
-from bench_lockstep import one_run  # noqa: E402
+from bench_lockstep import nad_run_argv, one_run  # noqa: E402
 from bench_lockstep import report as lockstep_report  # noqa: E402
 from bus_floor import floor_latency  # noqa: E402
 
@@ -166,16 +166,7 @@ def memory(
     together = (0, 0)  # the most all processes held at one sample (RSS, PSS)
     with tempfile.TemporaryDirectory() as out:
         proc = subprocess.Popen(
-            [
-                sys.executable,
-                "-m",
-                "nad.tools.nad",
-                "run",
-                "--out",
-                out,
-                "--no-plots",
-                *(["--composed", composed] if composed else []),
-            ],
+            nad_run_argv(out, *(["--composed", composed] if composed else [])),
             stdout=subprocess.DEVNULL,
             stderr=subprocess.DEVNULL,
             cwd=REPO,

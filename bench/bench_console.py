@@ -116,6 +116,12 @@ SAMPLE_JS = """() => { if (window.gc) gc();  // heap after collection: growth, n
           now: Date.now() / 1000}; }"""
 
 
+def _service(module: str, *args: str, **popen) -> subprocess.Popen:
+    """``python -m MODULE ARGS --log-level warning``, from the repository."""
+    argv = [sys.executable, "-m", module, *args, "--log-level", "warning"]
+    return subprocess.Popen(argv, cwd=REPO, **popen)
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=30.0)
@@ -128,37 +134,11 @@ def main() -> int:
 
     port, web = free_port(), free_port()
     env = {**os.environ, "NAD_CONNECT": f"tcp/127.0.0.1:{port}", "NAD_MODE": "client"}
-    procs = [
-        subprocess.Popen(
-            [
-                sys.executable,
-                "-m",
-                "nad.services.router",
-                "--listen",
-                f"tcp/127.0.0.1:{port}",
-                "--log-level",
-                "warning",
-            ],
-            cwd=REPO,
-        )
-    ]
+    procs = [_service("nad.services.router", "--listen", f"tcp/127.0.0.1:{port}")]
     try:
         wait_listening(port)
         procs.append(
-            subprocess.Popen(
-                [
-                    sys.executable,
-                    "-m",
-                    "nad.services.console",
-                    "--port",
-                    str(web),
-                    "--log-level",
-                    "warning",
-                ],
-                cwd=REPO,
-                env=env,
-                stdout=subprocess.DEVNULL,
-            )
+            _service("nad.services.console", "--port", str(web), env=env, stdout=subprocess.DEVNULL)
         )
         wait_listening(web)
         n = load_network(DEFAULT_NETWORK).n

@@ -49,6 +49,11 @@ LOOP = ("vision", "organization", "motion")  # the services between a tick's clo
 TASK = ["--scenario", "task1a", "--goal", "deliver", "--object", "green", "--ground", "lightblue"]
 
 
+def nad_run_argv(out: str, *args: str) -> list[str]:
+    """``nad run ARGS --out OUT --no-plots`` (of this checkout)."""
+    return [sys.executable, "-m", "nad.tools.nad", "run", *args, "--out", out, "--no-plots"]
+
+
 def one_run(extra: tuple[str, ...] = ()) -> dict[str, float | dict]:
     port = free_port()
     clock: list[float] = []
@@ -56,21 +61,7 @@ def one_run(extra: tuple[str, ...] = ()) -> dict[str, float | dict]:
         used0 = _children_cpu()
         t0 = time.perf_counter()
         proc = subprocess.Popen(
-            [
-                sys.executable,
-                "-m",
-                "nad.tools.nad",
-                "run",
-                *TASK,
-                "--out",
-                out,
-                "--no-plots",
-                "--log-level",
-                "info",
-                "--port",
-                str(port),
-                *extra,
-            ],
+            nad_run_argv(out, *TASK, "--log-level", "info", "--port", str(port), *extra),
             stdout=subprocess.PIPE,
             stderr=subprocess.STDOUT,
             text=True,

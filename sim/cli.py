@@ -8,6 +8,7 @@ import sys
 from nad.bus_schemas.robot import CONTROL_TICK
 from nad.services.runtime.subcommands import add_command
 from nad.sim.colors import BRICK_COLORS, PATCH_COLORS
+from nad.sim.placements import PLACEMENTS
 from nad.sim.scenario import ScenarioError, available_scenarios, load_scenario
 
 
@@ -74,8 +75,8 @@ def _int_in(lo: int, hi: int):
 
 
 def _register_generate(sub: argparse._SubParsersAction) -> None:
-    # placements are spelled out here so that `nad --help` does not import the generator (numpy;
-    # tests/sim/test_sim_generate.py checks they are its PLACEMENTS); colours come from sim.colors
+    # placements and colours come from modules of their own: `nad --help` does not import the
+    # generator (numpy)
     gen = add_command(
         sub,
         "generate",
@@ -145,15 +146,7 @@ def _add_start_arguments(gen: argparse.ArgumentParser) -> None:
     gen.add_argument(
         "--placement",
         default="anywhere",
-        choices=(
-            "anywhere",
-            "in-view",
-            "out-of-view",
-            "behind-obstacle",
-            "at-gripper",
-            "in-gripper",
-            "walled-in",
-        ),
+        choices=PLACEMENTS,
         help="where the target starts: anywhere; in-view (in the camera image, not "
         "hidden); out-of-view; behind-obstacle (a box on the straight line "
         "robot -> target); at-gripper (between the open fingers, arm down); "

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import tomllib
+from pathlib import Path
 from typing import Annotated, Any, TypeVar
 
 import msgspec
@@ -56,17 +58,25 @@ def inside(
     source: str, where: str, x: float, y: float, width: float, depth: float, margin: float
 ) -> None:
     """Fail unless (x, y) lies inside a width x depth arena, at least margin from its walls."""
-    if not (margin <= x <= width - margin):
-        raise fail(
-            source,
-            where,
-            "x",
-            f"must lie in [{margin:.3f}, {width - margin:.3f}] (inside the arena), got {x}",
-        )
-    if not (margin <= y <= depth - margin):
-        raise fail(
-            source,
-            where,
-            "y",
-            f"must lie in [{margin:.3f}, {depth - margin:.3f}] (inside the arena), got {y}",
-        )
+    for key, value, side in (("x", x, width), ("y", y, depth)):
+        if not (margin <= value <= side - margin):
+            allowed = f"[{margin:.3f}, {side - margin:.3f}]"
+            raise fail(source, where, key, f"must lie in {allowed} (inside the arena), got {value}")
+
+
+def read_toml_file(
+    path: Path, error: type[Exception], what: str, shipped: tuple[str, list[str]]
+) -> dict[str, Any]:
+    """The parsed TOML file of a scenario or profile (``what``); ``error`` names the file and the
+    cause, and for a file it cannot read the shipped ones (``shipped``: their kind and names)."""
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        kind, names = shipped
+        raise error(
+            f"{path}: cannot read {what} ({exc.strerror}); shipped {kind}: {', '.join(names)}"
+        ) from None
+    try:
+        return tomllib.loads(raw.decode("utf-8"))
+    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        raise error(f"{path}: not valid TOML: {exc}") from None

@@ -40,6 +40,7 @@ from nad.sim.layout import (
     target_brick,
     task_reachable,
 )
+from nad.sim.placements import PLACEMENTS
 from nad.sim.realism.spec import Realism
 from nad.sim.scenario import (
     ArenaSpec,
@@ -52,15 +53,6 @@ from nad.sim.scenario import (
     parse_scenario,
 )
 
-PLACEMENTS = (
-    "anywhere",
-    "in-view",
-    "out-of-view",
-    "behind-obstacle",
-    "at-gripper",
-    "in-gripper",
-    "walled-in",
-)
 TILT = 0.45  # like the shipped tasks: the camera sees the floor to the far wall
 PATCH_SIDE = 0.25
 IN_VIEW_RANGE = (0.15, 0.55)  # far enough to fit the frame, near enough to cover some pixels

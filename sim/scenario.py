@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import math
 import re
-import tomllib
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -31,7 +30,15 @@ from nad.bus_schemas.robot import (
 )
 from nad.services.runtime.config_file import Finite, one_of
 from nad.sim.colors import BRICK_COLORS, PATCH_COLORS
-from nad.sim.fields import NonEmpty, ScenarioError, decode_scenario, fail, inside, span
+from nad.sim.fields import (
+    NonEmpty,
+    ScenarioError,
+    decode_scenario,
+    fail,
+    inside,
+    read_toml_file,
+    span,
+)
 from nad.sim.realism.spec import IDEAL, Realism, parse_realism
 
 SCENARIO_DIR = Path(__file__).with_name("scenarios")
@@ -462,15 +469,5 @@ def available_scenarios() -> list[str]:
 
 def load_scenario(path_or_name: str | Path) -> Scenario:
     path = scenario_path(path_or_name)
-    try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        known = ", ".join(available_scenarios())
-        raise ScenarioError(
-            f"{path}: cannot read scenario ({exc.strerror}); shipped scenarios: {known}"
-        ) from None
-    try:
-        data = tomllib.loads(raw.decode("utf-8"))
-    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
-        raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
+    data = read_toml_file(path, ScenarioError, "scenario", ("scenarios", available_scenarios()))
     return parse_scenario(data, str(path), path.stem)

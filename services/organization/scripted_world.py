@@ -70,21 +70,9 @@ class ScriptedWorld:
             self._move_fingers(bool(act & OPEN), bool(act & CLOSE))
         if "exploreTarget" in act:
             self.in_front = self.in_front if self.held else None  # turning leaves a dropped brick
-            self._turned["target"] += 1
-            if (
-                target_color
-                and "target" not in self.stall
-                and self._turned["target"] >= self.see_target_after
-            ):
-                self.target_seen = True
+            self.target_seen |= self._turn_to_see("target", target_color, self.see_target_after)
         if "exploreGround" in act:
-            self._turned["ground"] += 1
-            if (
-                ground_color
-                and "ground" not in self.stall
-                and self._turned["ground"] >= self.see_ground_after
-            ):
-                self.ground_seen = True
+            self.ground_seen |= self._turn_to_see("ground", ground_color, self.see_ground_after)
         if "approachTarget" in act and self.target_seen and "approach" not in self.stall:
             self.target_distance = max(GRASP_POINT, self.target_distance - self.speed)
         if (
@@ -95,6 +83,12 @@ class ScriptedWorld:
             self.in_front = target_color
         if "approachGround" in act and self.ground_seen and "approach" not in self.stall:
             self.ground_distance = max(-0.02, self.ground_distance - self.speed)
+
+    def _turn_to_see(self, what: str, color: str | None, after: int) -> bool:
+        """One more turn exploring for ``what``: seen from the ``after``-th on, if it has a colour
+        and is not stalled."""
+        self._turned[what] += 1
+        return bool(color) and what not in self.stall and self._turned[what] >= after
 
     def _move_fingers(self, opening: bool, closing: bool) -> None:
         delta = 1.0 / self.finger_steps

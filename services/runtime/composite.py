@@ -15,7 +15,6 @@ tick (its lockstep gate files them by stamp, wherever they came from).
 
 from __future__ import annotations
 
-import contextlib
 import logging
 import threading
 from collections.abc import Callable, Iterable
@@ -36,7 +35,7 @@ from nad.services.runtime.inbox import (
 )
 from nad.services.runtime.node import _IDLE_WAIT_S, Node, open_session
 from nad.services.runtime.publisher import M, TypedPublisher
-from nad.services.runtime.signals import install_stop_signals
+from nad.services.runtime.signals import close_session, install_stop_signals
 from nad.services.runtime.ticker import TimeMode
 
 if TYPE_CHECKING:
@@ -187,10 +186,5 @@ class Composite:
         for node in reversed(self.members):
             node.close()
         self.drops.log_summary()
-        if self.session is not None:
-            with contextlib.suppress(Exception):
-                self.session.close()
-            self.session = None
-        if self._restore_signals is not None:
-            self._restore_signals()
-            self._restore_signals = None
+        close_session(self.session, self._restore_signals)
+        self.session, self._restore_signals = None, None

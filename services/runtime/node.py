@@ -39,7 +39,7 @@ from nad.services.runtime.inbox import (
 from nad.services.runtime.liveliness import ALIVE_PREFIX, declare_alive, live_instances, watch_alive
 from nad.services.runtime.log import BusLogHandler, kv
 from nad.services.runtime.publisher import TypedPublisher
-from nad.services.runtime.signals import install_stop_signals
+from nad.services.runtime.signals import close_session, install_stop_signals
 from nad.services.runtime.tick_driver import TickDriver, TickHandler
 from nad.services.runtime.ticker import TICK_TIME, TickTime, TimeMode
 from nad.services.runtime.timers import Timers
@@ -236,13 +236,9 @@ class Node:
         if self._token is not None:
             with contextlib.suppress(Exception):
                 self._token.undeclare()
-        if self.composite is None:  # a composed process's session is closed by its composite
-            with contextlib.suppress(Exception):
-                self.session.close()
-        self.session = None
-        if self._restore_signals is not None:
-            self._restore_signals()
-            self._restore_signals = None
+        # a composed process's session is closed by its composite
+        close_session(self.session if self.composite is None else None, self._restore_signals)
+        self.session, self._restore_signals = None, None
 
     def __enter__(self) -> Node:
         return self.open()

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import signal
 import threading
 from collections.abc import Callable
+from typing import Any
 
 from nad.services.runtime.log import kv
 
@@ -42,3 +44,14 @@ def install_stop_signals(
             signal.signal(s, h)
 
     return restore
+
+
+def close_session(session: Any, restore_signals: Callable[[], None] | None) -> None:
+    """The end of an owner's bus session (a node's or a composite's): ``session`` closed (None:
+    not this owner's to close; an error while closing at exit is no news) and the previous stop
+    signal handlers restored (``restore_signals``, from :func:`install_stop_signals`)."""
+    if session is not None:
+        with contextlib.suppress(Exception):
+            session.close()
+    if restore_signals is not None:
+        restore_signals()

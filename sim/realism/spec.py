@@ -12,13 +12,12 @@ changes another's random numbers.
 from __future__ import annotations
 
 import math
-import tomllib
 import zlib
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from nad.sim.fields import ScenarioError
+from nad.sim.fields import ScenarioError, read_toml_file
 
 if TYPE_CHECKING:
     import numpy as np
@@ -366,17 +365,7 @@ def load_realism(name_or_path: str | Path | Realism, relative_to: Path | None = 
         return name_or_path
     text = str(name_or_path)
     path = profile_path(text, relative_to)
-    try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise RealismError(
-            f"{path}: cannot read realism profile ({exc.strerror}); shipped profiles: "
-            f"{', '.join(available_profiles())}"
-        ) from None
-    try:
-        data = tomllib.loads(raw.decode("utf-8"))
-    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
-        raise RealismError(f"{path}: not valid TOML: {exc}") from None
+    data = read_toml_file(path, RealismError, "realism profile", ("profiles", available_profiles()))
     data = data.get("realism", data)
     data.pop("description", None)
     label = path.stem if path.parent == PROFILE_DIR else str(path)

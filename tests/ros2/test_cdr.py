@@ -77,6 +77,27 @@ def _same_bytes(store, made, expected):
     assert type(back).__name__ == type(expected).__name__
 
 
+def _expect(store, out, topic: str, msgtype: str, **fields) -> None:
+    """The message ``out`` has on ``topic`` is, byte for byte, the ``msgtype`` of ``fields``."""
+    _same_bytes(store, _only(out, topic), _mk(store, msgtype, **fields))
+
+
+def _robot_tf(store, x: float, y: float, theta: float):
+    """world -> robot at (x, y, theta)."""
+    return _mk(
+        store,
+        "geometry_msgs/msg/TransformStamped",
+        header=_header(store, "world"),
+        child_frame_id="robot",
+        transform=_mk(
+            store,
+            "geometry_msgs/msg/Transform",
+            translation=_v3(store, x, y),
+            rotation=_pose(store, 0, 0, theta).orientation,
+        ),
+    )
+
+
 def test_camera_image_and_camera_info(store):
     pixels = bytes(range(8 * 6 * 3))
     img = CameraImage(
@@ -91,20 +112,17 @@ def test_camera_image_and_camera_info(store):
         camera=MODEL,
     )
     out = Converter("khepera").convert(img)
-    _same_bytes(
+    frame = {"header": _header(store, "camera"), "height": 6, "width": 8}  # both messages'
+    _expect(
         store,
-        _only(out, "/khepera/camera/image_raw"),
-        _mk(
-            store,
-            "sensor_msgs/msg/Image",
-            header=_header(store, "camera"),
-            height=6,
-            width=8,
-            encoding="bgr8",
-            is_bigendian=0,
-            step=24,
-            data=np.frombuffer(pixels, dtype=np.uint8),
-        ),
+        out,
+        "/khepera/camera/image_raw",
+        "sensor_msgs/msg/Image",
+        **frame,
+        encoding="bgr8",
+        is_bigendian=0,
+        step=24,
+        data=np.frombuffer(pixels, dtype=np.uint8),
     )
     m = MODEL
     roi = _mk(
@@ -116,24 +134,20 @@ def test_camera_image_and_camera_info(store):
         width=0,
         do_rectify=False,
     )
-    _same_bytes(
+    _expect(
         store,
-        _only(out, "/khepera/camera/camera_info"),
-        _mk(
-            store,
-            "sensor_msgs/msg/CameraInfo",
-            header=_header(store, "camera"),
-            height=6,
-            width=8,
-            distortion_model="plumb_bob",
-            d=np.zeros(5),
-            k=np.array([m.fx, 0, m.cx, 0, m.fy, m.cy, 0, 0, 1.0]),
-            r=np.eye(3).ravel(),
-            p=np.array([m.fx, 0, m.cx, 0, 0, m.fy, m.cy, 0, 0, 0, 1.0, 0]),
-            binning_x=0,
-            binning_y=0,
-            roi=roi,
-        ),
+        out,
+        "/khepera/camera/camera_info",
+        "sensor_msgs/msg/CameraInfo",
+        **frame,
+        distortion_model="plumb_bob",
+        d=np.zeros(5),
+        k=np.array([m.fx, 0, m.cx, 0, m.fy, m.cy, 0, 0, 1.0]),
+        r=np.eye(3).ravel(),
+        p=np.array([m.fx, 0, m.cx, 0, 0, m.fy, m.cy, 0, 0, 0, 1.0, 0]),
+        binning_x=0,
+        binning_y=0,
+        roi=roi,
     )
     _check_camera_mount(_only(out, T.TF_STATIC).msg, m)
 
@@ -221,37 +235,24 @@ def test_odometry_and_its_tf_without_a_simulator(store):
     odo = Odometry(header=H, left=0.1, right=0.2, x=0.3, y=-0.4, theta=1.2, v=0.05, omega=-0.3)
     out = Converter("khepera", "odometry").convert(odo)
     tw = _mk(store, "geometry_msgs/msg/Twist", linear=_v3(store, 0.05), angular=_v3(store, z=-0.3))
-    _same_bytes(
+    _expect(
         store,
-        _only(out, "/khepera/odom"),
-        _mk(
-            store,
-            "nav_msgs/msg/Odometry",
-            header=_header(store, "odom"),
-            child_frame_id="robot",
-            pose=_mk(
-                store,
-                "geometry_msgs/msg/PoseWithCovariance",
-                pose=_pose(store, 0.3, -0.4, 1.2),
-                covariance=np.zeros(36),
-            ),
-            twist=_mk(
-                store, "geometry_msgs/msg/TwistWithCovariance", twist=tw, covariance=np.zeros(36)
-            ),
-        ),
-    )
-    tf = _mk(
-        store,
-        "geometry_msgs/msg/TransformStamped",
-        header=_header(store, "world"),
+        out,
+        "/khepera/odom",
+        "nav_msgs/msg/Odometry",
+        header=_header(store, "odom"),
         child_frame_id="robot",
-        transform=_mk(
+        pose=_mk(
             store,
-            "geometry_msgs/msg/Transform",
-            translation=_v3(store, 0.3, -0.4),
-            rotation=_pose(store, 0, 0, 1.2).orientation,
+            "geometry_msgs/msg/PoseWithCovariance",
+            pose=_pose(store, 0.3, -0.4, 1.2),
+            covariance=np.zeros(36),
+        ),
+        twist=_mk(
+            store, "geometry_msgs/msg/TwistWithCovariance", twist=tw, covariance=np.zeros(36)
         ),
     )
+    tf = _robot_tf(store, 0.3, -0.4, 1.2)
     _same_bytes(store, _only(out, T.TF), _mk(store, "tf2_msgs/msg/TFMessage", transforms=[tf]))
 
 
@@ -261,18 +262,7 @@ def test_ground_truth_places_the_robot_and_the_odometry_frame(store):
         header=H, tick=1, robot=Pose2D(x=0.5, y=0.6, theta=0.7), bricks=[], arm=0.0, opening=1.0
     )
     out = conv.convert(truth)
-    tf = _mk(
-        store,
-        "geometry_msgs/msg/TransformStamped",
-        header=_header(store, "world"),
-        child_frame_id="robot",
-        transform=_mk(
-            store,
-            "geometry_msgs/msg/Transform",
-            translation=_v3(store, 0.5, 0.6),
-            rotation=_pose(store, 0, 0, 0.7).orientation,
-        ),
-    )
+    tf = _robot_tf(store, 0.5, 0.6, 0.7)
     _same_bytes(store, _only(out, T.TF), _mk(store, "tf2_msgs/msg/TFMessage", transforms=[tf]))
     (odom,) = from_cdr(cdr(_only(out, T.TF_STATIC).msg), "tf2_msgs/msg/TFMessage").transforms
     assert (odom.header.frame_id, odom.child_frame_id) == ("world", "odom")  # the start pose
@@ -284,15 +274,13 @@ def test_ground_truth_places_the_robot_and_the_odometry_frame(store):
 
 def test_wheels_and_cmd_vel(store):
     out = Converter("khepera").convert(WheelCommand(header=H, left=0.1, right=0.2))
-    _same_bytes(
+    _expect(
         store,
-        _only(out, "/khepera/wheels"),
-        _mk(
-            store,
-            "geometry_msgs/msg/Twist",
-            linear=_v3(store, (0.1 + 0.2) / 2),
-            angular=_v3(store, z=(0.2 - 0.1) / WHEEL_BASE),
-        ),
+        out,
+        "/khepera/wheels",
+        "geometry_msgs/msg/Twist",
+        linear=_v3(store, (0.1 + 0.2) / 2),
+        angular=_v3(store, z=(0.2 - 0.1) / WHEEL_BASE),
     )
     twist = wheels_twist(WheelCommand(header=H, left=-0.05, right=0.3))
     back = wheel_command(twist)
@@ -313,18 +301,16 @@ def test_wheels_and_cmd_vel(store):
 def test_the_networks_org_state(store):
     conv = Converter("khepera")
     state = OrgState(header=H, step=7, u=[0.1, -0.2], m=[1.0, 0.0], network="abc")
-    _same_bytes(
+    _expect(
         store,
-        _only(conv.convert(state), "/khepera/org_state"),
-        _mk(
-            store,
-            "nad_msgs/msg/OrgState",
-            header=_header(store),
-            step=7,
-            u=np.array([0.1, -0.2]),
-            m=np.array([1.0, 0.0]),
-            network="abc",
-        ),
+        conv.convert(state),
+        "/khepera/org_state",
+        "nad_msgs/msg/OrgState",
+        header=_header(store),
+        step=7,
+        u=np.array([0.1, -0.2]),
+        m=np.array([1.0, 0.0]),
+        network="abc",
     )
 
 
@@ -333,26 +319,24 @@ def test_the_networks_behaviors(store):
     beh = Behaviors(
         header=H, step=7, active=[ActiveBehavior(2, "approach object", 0.9)], target_color="green"
     )
-    _same_bytes(
+    _expect(
         store,
-        _only(conv.convert(beh), "/khepera/behaviors"),
-        _mk(
-            store,
-            "nad_msgs/msg/Behaviors",
-            header=_header(store),
-            step=7,
-            active=[
-                _mk(
-                    store,
-                    "nad_msgs/msg/ActiveBehavior",
-                    index=2,
-                    label="approach object",
-                    activation=0.9,
-                )
-            ],
-            target_color="green",
-            ground_color="",
-        ),
+        conv.convert(beh),
+        "/khepera/behaviors",
+        "nad_msgs/msg/Behaviors",
+        header=_header(store),
+        step=7,
+        active=[
+            _mk(
+                store,
+                "nad_msgs/msg/ActiveBehavior",
+                index=2,
+                label="approach object",
+                activation=0.9,
+            )
+        ],
+        target_color="green",
+        ground_color="",
     )
 
 
@@ -367,21 +351,19 @@ def test_the_networks_goal_status(store):
         sources=[4, 5],
         reason="",
     )
-    _same_bytes(
+    _expect(
         store,
-        _only(conv.convert(goal), "/khepera/goal_status"),
-        _mk(
-            store,
-            "nad_msgs/msg/GoalStatus",
-            header=_header(store),
-            goal="deliver",
-            param_names=["object", "ground"],
-            param_values=["green", "lightblue"],
-            state="reached",
-            step=300,
-            sources=np.array([4, 5], dtype=np.uint32),
-            reason="",
-        ),
+        conv.convert(goal),
+        "/khepera/goal_status",
+        "nad_msgs/msg/GoalStatus",
+        header=_header(store),
+        goal="deliver",
+        param_names=["object", "ground"],
+        param_values=["green", "lightblue"],
+        state="reached",
+        step=300,
+        sources=np.array([4, 5], dtype=np.uint32),
+        reason="",
     )
 
 
@@ -389,35 +371,33 @@ def test_the_networks_detections(store):
     conv = Converter("khepera")
     det = seen_target("green", angle=0.1, distance=0.2, area=0.01, bottom_row=50)
     dets = Detections(header=H, image_stamp=NS - 5, detections=[det], target_color="green")
-    _same_bytes(
+    _expect(
         store,
-        _only(conv.convert(dets), "/khepera/detections"),
-        _mk(
-            store,
-            "nad_msgs/msg/Detections",
-            header=_header(store, "camera"),
-            image_stamp=_stamp(store, NS - 5),
-            detections=[
-                _mk(
-                    store,
-                    "nad_msgs/msg/Detection",
-                    color="green",
-                    kind="object",
-                    visible=True,
-                    angle=0.1,
-                    distance=0.2,
-                    area=0.01,
-                    bottom_row=50,
-                    at_bottom=False,
-                    ahead=False,
-                    role="target",
-                    held=False,
-                    under=False,
-                )
-            ],
-            target_color="green",
-            ground_color="",
-        ),
+        conv.convert(dets),
+        "/khepera/detections",
+        "nad_msgs/msg/Detections",
+        header=_header(store, "camera"),
+        image_stamp=_stamp(store, NS - 5),
+        detections=[
+            _mk(
+                store,
+                "nad_msgs/msg/Detection",
+                color="green",
+                kind="object",
+                visible=True,
+                angle=0.1,
+                distance=0.2,
+                area=0.01,
+                bottom_row=50,
+                at_bottom=False,
+                ahead=False,
+                role="target",
+                held=False,
+                under=False,
+            )
+        ],
+        target_color="green",
+        ground_color="",
     )
 
 

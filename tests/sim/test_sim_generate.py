@@ -303,7 +303,8 @@ def _run_cli(*argv: str) -> int:
 
 
 def test_the_cli_offers_every_placement_of_the_generator(capsys):
-    """The CLI spells the placements out (so ``nad --help`` does not import the generator)."""
+    """The CLI offers every placement the generator knows (sim/placements.py, so that ``nad
+    --help`` does not import the generator)."""
     with pytest.raises(SystemExit):
         _run_cli("--seed", "1", "--out", "x", "--placement", "nowhere")
     offered = capsys.readouterr().err.split("choose from ")[1].split(")")[0]
