@@ -4,132 +4,130 @@ from __future__ import annotations
 
 import argparse
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from nad.bus_schemas.robot import CONTROL_TICK
+from nad.services.runtime.option_fields import add_field_options, option, settings_from_args
 
 UNTIL_GOAL_SETTLE = 10  # ticks simulated after the goal settled, as nad run does
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    _add_clock_arguments(parser)
-    _add_world_arguments(parser)
+    add_field_options(parser, SimSettings)
 
 
-def _add_clock_arguments(parser: argparse.ArgumentParser) -> None:
-    """The scenario and the clock: lockstep or a rate, the tick, when to stop, the deadman."""
-    parser.add_argument(
-        "--scenario",
-        required=True,
-        help="scenario name in sim/scenarios (task1a, ...) or a TOML file path; the robots "
-        "of a [[robots]] scenario go on the bus under their own names (nad/<name>/...), "
-        "the one of a [robot] scenario under --robot",
-    )
-    mode = parser.add_mutually_exclusive_group()
-    mode.add_argument(
-        "--lockstep",
-        action="store_true",
-        help="advance one tick only when that tick's commands arrived (deterministic)",
-    )
-    mode.add_argument("--rate", type=float, default=1.0, help="real time times R (default 1)")
-    parser.add_argument(
-        "--tick", type=float, default=CONTROL_TICK, help=f"control tick, s (default {CONTROL_TICK})"
-    )
-    parser.add_argument(
-        "--lockstep-timeout",
-        type=float,
-        default=5.0,
-        metavar="S",
-        help="lockstep: step anyway after S s without commands, with a warning (default 5)",
-    )
-    parser.add_argument(
-        "--duration", type=float, default=None, metavar="S", help="stop after S s of sim time"
-    )
-    parser.add_argument(
-        "--deadman",
-        type=float,
-        default=0.5,
-        metavar="S",
-        help="real time on the bus: stop the wheels when no wheel command came for S wall "
-        "seconds (default 0.5; the bridge does the same on a robot)",
-    )
-    parser.add_argument(
-        "--until-goal",
-        action="store_true",
-        help=f"end {UNTIL_GOAL_SETTLE} ticks after the goal is reached, failed or cancelled "
-        "(org/goal/status); a new goal before then keeps it going",
-    )
-    parser.add_argument(
-        "--camera-every", type=int, default=1, metavar="N", help="publish a frame every N ticks"
-    )
-
-
-def _add_world_arguments(parser: argparse.ArgumentParser) -> None:
-    """Whom to wait for, the realism, the trajectory picture and the serial robot."""
-    parser.add_argument(
-        "--wait-for",
-        default="",
-        metavar="SERVICES",
-        help="comma-separated services to wait for before the first tick; ROBOT/SERVICE "
-        "for another robot's (a scenario of several robots)",
-    )
-    parser.add_argument("--wait-timeout", type=float, default=30.0, metavar="S")
-    parser.add_argument(
-        "--realism",
-        metavar="PROFILE",
-        help="realism profile (ideal, webcam, harsh, or a TOML file) instead of the "
-        "scenario's [realism] table; its ranges are drawn from the scenario's seed",
-    )
-    parser.add_argument(
-        "--trajectory", type=Path, help="write the top-down trajectory PNG here at exit"
-    )
-    parser.add_argument(
-        "--serial-pty",
-        action="store_true",
-        help="emulate the robot's serial firmware on a pseudo-terminal (prints its path); "
-        "commands then come from the serial line, and proximity, odometry and gripper "
-        "go out on it instead of the bus (camera, truth and clock stay on the bus)",
-    )
-    parser.add_argument(
-        "--serial-link",
-        type=Path,
-        metavar="PATH",
-        help="with --serial-pty: also make PATH a symlink to the pty (a stable name)",
-    )
+def _names(text: str) -> tuple[str, ...]:
+    return tuple(s for s in text.split(",") if s)
 
 
 @dataclass(frozen=True)
 class SimSettings:
     """The simulator service's checked options: scenario, clock (rate, tick, lockstep), run length,
-    camera rate, services to wait for and the serial-robot link."""
+    camera rate, services to wait for and the serial-robot link. Each field is its option
+    (``nad-sim --help`` in this order; the clock first, then the world)."""
 
-    scenario: str
-    lockstep: bool = False
-    rate: float = 1.0
-    tick: float = CONTROL_TICK
-    lockstep_timeout: float = 5.0
-    duration: float | None = None
-    deadman: float = 0.5
-    until_goal: bool = False
-    camera_every: int = 1
-    wait_for: tuple[str, ...] = ()
-    wait_timeout: float = 30.0
-    trajectory: Path | None = None
-    serial_pty: bool = False
-    serial_link: Path | None = None
-    realism: str | None = None  # a profile name or path; None: the scenario's own [realism]
+    scenario: str = field(
+        metadata=option(
+            "scenario name in sim/scenarios (task1a, ...) or a TOML file path; the robots "
+            "of a [[robots]] scenario go on the bus under their own names (nad/<name>/...), "
+            "the one of a [robot] scenario under --robot",
+            required=True,
+        )
+    )
+    lockstep: bool = field(
+        default=False,
+        metadata=option(
+            "advance one tick only when that tick's commands arrived (deterministic)",
+            exclusive="mode",
+        ),
+    )
+    rate: float = field(
+        default=1.0, metadata=option("real time times R (default 1)", type=float, exclusive="mode")
+    )
+    tick: float = field(
+        default=CONTROL_TICK,
+        metadata=option(f"control tick, s (default {CONTROL_TICK})", type=float),
+    )
+    lockstep_timeout: float = field(
+        default=5.0,
+        metadata=option(
+            "lockstep: step anyway after S s without commands, with a warning (default 5)",
+            type=float,
+            metavar="S",
+        ),
+    )
+    duration: float | None = field(
+        default=None, metadata=option("stop after S s of sim time", type=float, metavar="S")
+    )
+    deadman: float = field(
+        default=0.5,
+        metadata=option(
+            "real time on the bus: stop the wheels when no wheel command came for S wall "
+            "seconds (default 0.5; the bridge does the same on a robot)",
+            type=float,
+            metavar="S",
+        ),
+    )
+    until_goal: bool = field(
+        default=False,
+        metadata=option(
+            f"end {UNTIL_GOAL_SETTLE} ticks after the goal is reached, failed or cancelled "
+            "(org/goal/status); a new goal before then keeps it going"
+        ),
+    )
+    camera_every: int = field(
+        default=1, metadata=option("publish a frame every N ticks", type=int, metavar="N")
+    )
+    wait_for: tuple[str, ...] = field(
+        default=(),
+        metadata=option(
+            "comma-separated services to wait for before the first tick; ROBOT/SERVICE "
+            "for another robot's (a scenario of several robots)",
+            type=_names,
+            metavar="SERVICES",
+        ),
+    )
+    wait_timeout: float = field(default=30.0, metadata=option(type=float, metavar="S"))
+    realism: str | None = field(  # a profile name or path; None: the scenario's own [realism]
+        default=None,
+        metadata=option(
+            "realism profile (ideal, webcam, harsh, or a TOML file) instead of the "
+            "scenario's [realism] table; its ranges are drawn from the scenario's seed",
+            metavar="PROFILE",
+        ),
+    )
+    trajectory: Path | None = field(
+        default=None,
+        metadata=option("write the top-down trajectory PNG here at exit", type=Path),
+    )
+    serial_pty: bool = field(
+        default=False,
+        metadata=option(
+            "emulate the robot's serial firmware on a pseudo-terminal (prints its path); "
+            "commands then come from the serial line, and proximity, odometry and gripper "
+            "go out on it instead of the bus (camera, truth and clock stay on the bus)"
+        ),
+    )
+    serial_link: Path | None = field(
+        default=None,
+        metadata=option(
+            "with --serial-pty: also make PATH a symlink to the pty (a stable name)",
+            type=Path,
+            metavar="PATH",
+        ),
+    )
 
     def __post_init__(self) -> None:
         """Each option on its own, then the combinations the simulator cannot run."""
-        for option, value in (
+        for flag, value in (
             ("--rate", self.rate),
             ("--tick", self.tick),
             ("--lockstep-timeout", self.lockstep_timeout),
             ("--deadman", self.deadman),
         ):
             if not value > 0:
-                raise ValueError(f"{option} must be > 0, got {value}")
+                raise ValueError(f"{flag} must be > 0, got {value}")
         if self.duration is not None and self.duration < 0:
             raise ValueError(f"--duration must be >= 0, got {self.duration}")
         if self.camera_every < 1:
@@ -147,23 +145,7 @@ class SimSettings:
 
     @classmethod
     def from_args(cls, args: argparse.Namespace) -> SimSettings:
-        return cls(
-            scenario=args.scenario,
-            lockstep=args.lockstep,
-            rate=args.rate,
-            tick=args.tick,
-            lockstep_timeout=args.lockstep_timeout,
-            duration=args.duration,
-            deadman=args.deadman,
-            until_goal=args.until_goal,
-            camera_every=args.camera_every,
-            wait_for=tuple(s for s in args.wait_for.split(",") if s),
-            wait_timeout=args.wait_timeout,
-            trajectory=args.trajectory,
-            serial_pty=args.serial_pty,
-            serial_link=args.serial_link,
-            realism=args.realism,
-        )
+        return settings_from_args(cls, args)
 
     @classmethod
     def from_argv(cls, argv: Sequence[str]) -> SimSettings:

@@ -48,7 +48,9 @@ def test_wheels_stop_within_the_deadman_when_motion_is_killed(bus, procs, emu):
         time.sleep(0.5)  # steady driving
         motion.send_signal(signal.SIGKILL)
         motion.wait(timeout=5)
-        time.sleep(DEADMAN + 1.0)
+        deadline = time.monotonic() + DEADMAN + 10  # the bridge's deadman stops the wheels
+        while time.monotonic() < deadline and emu.robot.left_speed != 0:
+            node.poll(0.05)
     wheels = emu.commands("wheels")
     moving = [t for t, v in wheels if v != (0.0, 0.0)]
     stops = [t for t, v in wheels if v == (0.0, 0.0) and t > moving[-1]]

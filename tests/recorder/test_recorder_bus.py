@@ -10,6 +10,7 @@ import time
 
 from nad.bus_schemas import UNSTAMPED, Odometry, Proximity
 from nad.services.recorder.reader import info, open_recording
+from nad.services.recorder.recover import recover
 from nad.services.runtime import Node
 from tests.helpers.procs import REPO
 
@@ -29,6 +30,19 @@ def _wait_recorded(procs, n: int, timeout_s: float = 60.0) -> None:
         if counts and int(counts[-1]) >= n:
             return
         time.sleep(0.1)
+
+
+def _on_disk(path, key: str, n: int, copy, timeout_s: float = 30.0) -> bool:
+    """Until the file being written holds ``n`` messages of ``key`` (a flush wrote them): each
+    look recovers what it has so far into ``copy`` and counts them."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if path.exists():
+            recover(path, copy, overwrite=True)
+            if sum(1 for m in open_recording(copy) if m.key == key) >= n:
+                return True
+        time.sleep(0.1)
+    return False
 
 
 def _proximity(pub, i: int, stamp: int | None = None):
@@ -75,7 +89,7 @@ def test_sigkill_then_recover_keeps_everything_flushed(bus, procs, tmp_path):
         pub = node.publisher("sensors/proximity")
         for i in range(2000):
             _proximity(pub, i)
-        time.sleep(1.0)  # several flush intervals
+        assert _on_disk(out, "nad/khepera/sensors/proximity", 2000, tmp_path / "seen.mcap")
     rec.send_signal(signal.SIGKILL)
     rec.wait(timeout=10)
     fixed = tmp_path / "fixed.mcap"

@@ -83,6 +83,17 @@ def sessions(secure):
         s.close()
 
 
+def _put_until_heard(session, key: str, payload: bytes, heard: tuple[Heard, ...]) -> bool:
+    """Put ``payload`` on ``key`` again (bounded) until each of ``heard`` has it: the allowed
+    subscriptions are up once it arrives (an event, not a fixed wait)."""
+    deadline = time.monotonic() + SETTLE_S
+    while time.monotonic() < deadline:
+        session.put(key, payload)
+        if all(h.wait_for(payload, timeout_s=0.1) for h in heard):
+            return True
+    return False
+
+
 class Heard:
     """Samples a subscriber got, and a wait for one of them."""
 
@@ -182,20 +193,17 @@ def test_a_subscription_hears_only_what_its_role_reads(sessions):
     )  # what vision may read
     witness = Heard()
     sessions("observer").declare_subscriber("nad/**", witness)
-    time.sleep(0.2)  # subscriptions declared before the puts (an allowed one is heard below)
     put_by = {
         f"nad/{ROBOT}/sim/truth": "sim",
         f"nad/{ROBOT}/cmd/wheels": "motion",
         f"nad/{ROBOT}/camera/image": "sim",
     }
     for key, producer in put_by.items():
-        sessions(producer).put(key, f"secret {key}".encode())
-    for key in ("sim/truth", "cmd/wheels", "camera/image"):
-        assert witness.wait_for(f"secret nad/{ROBOT}/{key}".encode())
-    assert reader.wait_for(f"secret nad/{ROBOT}/camera/image".encode()), (
-        "an allowed subscription heard nothing"
-    )
-    time.sleep(0.3)
+        allowed = (witness, reader) if key.endswith("camera/image") else (witness,)
+        assert _put_until_heard(sessions(producer), key, f"secret {key}".encode(), allowed), (
+            f"an allowed subscription never heard {key}"
+        )
+    time.sleep(0.3)  # a margin for puts that must not arrive: their absence gives no event
     for (user, expr), heard in listeners.items():
         r = role(user)
         got = {

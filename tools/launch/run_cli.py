@@ -25,14 +25,15 @@ import json
 import sys
 from pathlib import Path
 
-from nad.bus_schemas.robot import CONTROL_TICK
 from nad.services.console.settings import DEFAULT_PORT as DEFAULT_CONSOLE_PORT
 from nad.services.console.settings import port_number as console_port
 from nad.services.dataflow import COMPOSITIONS, ROBOT_SET, WORLD_SET
 from nad.services.runtime.awake import CpuAwake
 from nad.services.runtime.log import LOG_LEVELS, setup_logging
+from nad.services.runtime.option_fields import add_field_options
 from nad.services.runtime.service import add_low_latency_argument
 from nad.services.runtime.subcommands import add_documented
+from nad.services.sim.settings import UNTIL_GOAL_SETTLE, SimSettings
 from nad.tools.commands.goal_cli import add_goal_arguments
 from nad.tools.launch.processes import CLEAN_EXITS, describe_exit
 from nad.tools.launch.run_plan import RunPlan, UsageError, make_plan
@@ -266,19 +267,16 @@ def _add_timing_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--settle",
         type=int,
-        default=10,
+        default=UNTIL_GOAL_SETTLE,
         metavar="TICKS",
-        help="ticks to keep running after the goal (default 10)",
+        help=f"ticks to keep running after the goal (default {UNTIL_GOAL_SETTLE})",
     )
-    p.add_argument(
-        "--tick", type=float, default=CONTROL_TICK, help=f"control tick, s (default {CONTROL_TICK})"
-    )
-    p.add_argument(
-        "--camera-every",
-        type=int,
-        default=1,
-        metavar="N",
-        help="camera frame every N ticks (default 1; >1 needs --rate)",
+    # the simulator's own options, with its defaults
+    add_field_options(
+        p,
+        SimSettings,
+        ("tick", "camera_every"),
+        help={"camera_every": "camera frame every N ticks (default 1; >1 needs --rate)"},
     )
 
 

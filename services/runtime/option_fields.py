@@ -1,0 +1,65 @@
+"""A settings dataclass's fields as command-line options: each option's default is its field's
+default, so the two cannot disagree, and the settings are made from the parsed options.
+
+A field that is an option says so with ``field(default=..., metadata=option("help", ...))``;
+``add_field_options`` adds ``--field-name`` for each (a bool defaulting to False is a switch),
+``settings_from_args`` builds the dataclass from the parsed namespace."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+from collections.abc import Iterable, Mapping
+from typing import Any, TypeVar
+
+T = TypeVar("T")
+_KEY = "option"
+
+
+def option(
+    help: str | None = None, *, exclusive: str | None = None, **argparse_options: Any
+) -> dict:
+    """The metadata of a field that is an option: its help, its ``argparse`` options (type,
+    metavar, choices, required ...) and, with ``exclusive``, the name of the group of options
+    that exclude each other."""
+    return {_KEY: {"help": help, "exclusive": exclusive, **argparse_options}}
+
+
+def option_fields(settings: type) -> list[dataclasses.Field]:
+    """The fields of ``settings`` that are options, in their order."""
+    return [f for f in dataclasses.fields(settings) if _KEY in f.metadata]
+
+
+def add_field_options(
+    parser: argparse.ArgumentParser | argparse._ArgumentGroup,
+    settings: type,
+    names: Iterable[str] | None = None,
+    help: Mapping[str, str] | None = None,
+) -> None:
+    """``--name`` for each option field of ``settings`` (or only ``names``, in that order); a
+    command of its own may word the help of some differently (``help``: field -> text)."""
+    by_name = {f.name: f for f in option_fields(settings)}
+    groups: dict[str, Any] = {}
+    for name in by_name if names is None else names:
+        f = by_name[name]
+        spec = dict(f.metadata[_KEY])
+        exclusive = spec.pop("exclusive")
+        if help and name in help:
+            spec["help"] = help[name]
+        target = parser
+        if exclusive is not None:
+            if exclusive not in groups:
+                groups[exclusive] = parser.add_mutually_exclusive_group()
+            target = groups[exclusive]
+        if f.default is False and "action" not in spec:
+            spec["action"] = "store_true"
+        elif f.default is not dataclasses.MISSING:
+            spec["default"] = f.default
+        target.add_argument("--" + name.replace("_", "-"), **spec)
+
+
+def settings_from_args(settings: type[T], args: argparse.Namespace, **given: Any) -> T:
+    """``settings`` from the parsed options (and the fields in ``given``, which are not options
+    or are given otherwise)."""
+    values = {f.name: getattr(args, f.name) for f in option_fields(settings)}
+    return settings(**{**values, **given})
