@@ -8,6 +8,7 @@ frame (named by the image's ``frame_id``: x right, y down, z along the view).
 from __future__ import annotations
 
 import math
+from typing import Any
 
 from foxglove.messages import (
     ArrowPrimitive,
@@ -239,15 +240,19 @@ def arena_entity(ns: int, layout: ArenaLayout) -> SceneEntity:
         )
         for p in layout.patches
     ]
-    return SceneEntity(
-        timestamp=stamp(ns),
-        frame_id=WORLD,
-        id="arena",
-        cubes=cubes,
-        cylinders=cylinders,
-        triangles=triangles,
-        texts=texts,
+    return _in_world(
+        ns, "arena", cubes=cubes, cylinders=cylinders, triangles=triangles, texts=texts
     )
+
+
+def _in_world(ns: int, id: str, **primitives: Any) -> SceneEntity:
+    """An entity in the world frame (the arena, a brick)."""
+    return SceneEntity(timestamp=stamp(ns), frame_id=WORLD, id=id, **primitives)
+
+
+def _on_robot(ns: int, id: str, **primitives: Any) -> SceneEntity:
+    """An entity locked to the robot frame: it moves with the robot."""
+    return SceneEntity(timestamp=stamp(ns), frame_id=ROBOT, id=id, frame_locked=True, **primitives)
 
 
 def brick_entities(ns: int, truth: SimTruth, sizes: dict[str, float]) -> list[SceneEntity]:
@@ -260,9 +265,7 @@ def brick_entities(ns: int, truth: SimTruth, sizes: dict[str, float]) -> list[Sc
             size=Vector3(x=s, y=s, z=s),
             color=color(b.color),
         )
-        out.append(
-            SceneEntity(timestamp=stamp(ns), frame_id=WORLD, id=f"brick/{b.name}", cubes=[cube])
-        )
+        out.append(_in_world(ns, f"brick/{b.name}", cubes=[cube]))
     return out
 
 
@@ -283,14 +286,7 @@ def robot_entity(ns: int) -> SceneEntity:
         head_diameter=0.014,
         color=Color(r=1.0, g=0.6, b=0.0, a=1.0),
     )
-    return SceneEntity(
-        timestamp=stamp(ns),
-        frame_id=ROBOT,
-        id="robot",
-        frame_locked=True,
-        cylinders=[body],
-        arrows=[arrow],
-    )
+    return _on_robot(ns, "robot", cylinders=[body], arrows=[arrow])
 
 
 def ir_entity(ns: int, prox: Proximity) -> SceneEntity:
@@ -310,7 +306,7 @@ def ir_entity(ns: int, prox: Proximity) -> SceneEntity:
                 color=Color(r=near, g=1 - near, b=0.1, a=0.9),
             )
         )
-    return SceneEntity(timestamp=stamp(ns), frame_id=ROBOT, id="ir", frame_locked=True, lines=lines)
+    return _on_robot(ns, "ir", lines=lines)
 
 
 def estimate_entity(
@@ -338,11 +334,4 @@ def estimate_entity(
                 color=color(ground_color or "", 0.8),
             )
         )
-    return SceneEntity(
-        timestamp=stamp(ns),
-        frame_id=ROBOT,
-        id="estimates",
-        frame_locked=True,
-        spheres=spheres,
-        cylinders=cylinders,
-    )
+    return _on_robot(ns, "estimates", spheres=spheres, cylinders=cylinders)

@@ -50,10 +50,8 @@ def _router_outage(folder: Path, started: list) -> Outage:
             node.subscribe("org/goal/status", lambda m, _k: statuses.append(m))
             node.subscribe("sim/truth", lambda m, _k: truth.append(m))
             node.announce()
-            sim = procs.python(
+            sim = procs.service(
                 "sim",
-                "-m",
-                "nad.services.sim",
                 "--scenario",
                 "task1a",
                 "--rate",

@@ -73,20 +73,30 @@ def _ground(ahead: bool) -> Detections:
     return Detections(header=HEADER, image_stamp=0, detections=[det], ground_color="lightblue")
 
 
+def _at(x: float, y: float, theta: float) -> Odometry:
+    """Odometry of the robot standing at (x, y, theta)."""
+    return Odometry(header=HEADER, x=x, y=y, theta=theta, left=0.0, right=0.0, v=0.0, omega=0.0)
+
+
+def _drive_until_spot(core: MotionCore, step) -> None:
+    """``step(x)`` along +x, 4 mm a tick, until ``core`` has taken a ground spot."""
+    x = 0.0
+    while core._ground_spot is None:
+        step(x)
+        x += 0.004
+
+
 def test_a_ground_spot_passed_to_the_side_is_replaced_by_the_strip_ahead():
     core = MotionCore()
     active = behaviors("approachGround", target=None, ground="lightblue")
 
     def step(x: float, y: float, theta: float):
-        odo = Odometry(header=HEADER, x=x, y=y, theta=theta, left=0.0, right=0.0, v=0.0, omega=0.0)
+        odo = _at(x, y, theta)
         return core.step(dt=DT, behaviors=active, odometry=odo, detections=_ground(True))
 
     # Driving straight along +x with the ground ahead: after ground_run the strip's point, 0.13 m
     # ahead, becomes the spot.
-    x = 0.0
-    while core._ground_spot is None:
-        step(x, 0.0, 0.0)
-        x += 0.004
+    _drive_until_spot(core, lambda x: step(x, 0.0, 0.0))
     first = core._ground_spot
     assert math.isclose(first[1], 0.0, abs_tol=1e-9)
     # The robot arrives level with the spot but 25 mm to its side (heading drifted, a wall):
@@ -252,9 +262,7 @@ def test_a_pushed_brick_off_the_gripper_axis_is_put_on_the_spot_not_the_axis():
         active = behaviors("approachGround", target="red", ground="lightblue")
 
         def step(x: float, y: float):
-            odo = Odometry(
-                header=HEADER, x=x, y=y, theta=0.0, left=0.0, right=0.0, v=0.0, omega=0.0
-            )
+            odo = _at(x, y, 0.0)
             return core.step(
                 dt=DT,
                 behaviors=active,
@@ -263,10 +271,7 @@ def test_a_pushed_brick_off_the_gripper_axis_is_put_on_the_spot_not_the_axis():
                 detections=_ground_and_pushed_brick(angle),
             )
 
-        x = 0.0
-        while core._ground_spot is None:
-            step(x, 0.0)
-            x += 0.004
+        _drive_until_spot(core, lambda x: step(x, 0.0))
         assert math.isclose(core._pushed_offset, offset, rel_tol=1e-6)
         spot = core._ground_spot
         return step(spot[0] - c.grasp_x, lateral).state.ground_reached
@@ -296,9 +301,7 @@ def test_a_pushed_brick_flanked_by_ground_is_inside_though_the_strip_ahead_is_no
     def run(under: bool, frames: int) -> tuple[MotionCore, list]:
         core = MotionCore()
         active = behaviors("approachGround", target="red", ground="lightblue")
-        odo = Odometry(
-            header=HEADER, x=0.0, y=0.0, theta=0.0, left=0.0, right=0.0, v=0.0, omega=0.0
-        )
+        odo = _at(0.0, 0.0, 0.0)
         flags = [False] + [under] * frames  # the first frame finds the ground's colour
         outs = [
             core.step(
@@ -319,9 +322,7 @@ def test_a_pushed_brick_flanked_by_ground_is_inside_though_the_strip_ahead_is_no
     core, outs = run(True, c.under_frames)
     assert core._ground_spot is not None and math.isclose(core._ground_spot[0], bottom)
     assert not outs[-1].state.ground_reached and outs[-1].state.speed >= 0  # on to the spot
-    odo = Odometry(
-        header=HEADER, x=bottom - c.grasp_x, y=0.0, theta=0.0, left=0.0, right=0.0, v=0.0, omega=0.0
-    )
+    odo = _at(bottom - c.grasp_x, 0.0, 0.0)
     active = behaviors("approachGround", target="red", ground="lightblue")
     assert core.step(dt=DT, behaviors=active, odometry=odo, gripper=PUSHING).state.ground_reached
 
@@ -350,13 +351,10 @@ def test_a_spot_is_measured_in_the_heading_it_was_seen_with():
         active = behaviors("approachGround", target=None, ground="lightblue")
 
         def step(x, y, th, ground=True):
-            odo = Odometry(header=HEADER, x=x, y=y, theta=th, left=0.0, right=0.0, v=0.0, omega=0.0)
+            odo = _at(x, y, th)
             return core.step(dt=DT, behaviors=active, odometry=odo, detections=_ground(ground))
 
-        x = 0.0
-        while core._ground_spot is None:
-            step(x, 0.0, 0.0)
-            x += 0.004
+        _drive_until_spot(core, lambda x: step(x, 0.0, 0.0))
         sx, sy = core._ground_spot
         # put the grasp point at spot + (dx, dy) (odometry frame), the robot turned by theta
         gx, gy = sx + dx, sy + dy

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 from nad.bus_schemas import GoalRequest
 from nad.services.runtime.pairs import parse_pairs
@@ -25,6 +26,13 @@ def add_goal_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--ground", help="ground colour parameter (lightgreen, lightblue, lightyellow)")
     p.add_argument(
         "--param", action="append", metavar="NAME=VALUE", help="other goal parameter, repeatable"
+    )
+
+
+def add_network_argument(p: argparse.ArgumentParser) -> None:
+    """``--network``: the organization's network file of a run (``nad run``, ``nad eval``)."""
+    p.add_argument(
+        "--network", type=Path, help="organization network file (default: the Khepera network)"
     )
 
 

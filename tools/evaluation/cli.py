@@ -27,7 +27,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from nad.services.runtime.subcommands import add_documented
-from nad.tools.commands.goal_cli import add_goal_arguments, goal_params
+from nad.tools.commands.goal_cli import add_goal_arguments, add_network_argument, goal_params
 
 if TYPE_CHECKING:  # the commands import these when they run: `nad --help` stays light
     from nad.tools.evaluation.batch import Summary
@@ -47,9 +47,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--goal", required=True, help="goal to evaluate (deliver, push, grasp, ...)")
     add_goal_arguments(p)
     p.add_argument("--seed", type=int, default=0, help="seed for random:N arenas (default 0)")
-    p.add_argument(
-        "--network", type=Path, help="organization network file (default: the Khepera network)"
-    )
+    add_network_argument(p)
     p.add_argument(
         "--realism",
         metavar="PROFILE",

@@ -34,7 +34,7 @@ from nad.services.runtime.option_fields import add_field_options
 from nad.services.runtime.service import add_low_latency_argument
 from nad.services.runtime.subcommands import add_documented
 from nad.services.sim.settings import UNTIL_GOAL_SETTLE, SimSettings
-from nad.tools.commands.goal_cli import add_goal_arguments
+from nad.tools.commands.goal_cli import add_goal_arguments, add_network_argument
 from nad.tools.launch.processes import CLEAN_EXITS, describe_exit
 from nad.tools.launch.run_plan import RunPlan, UsageError, make_plan
 from nad.tools.launch.run_report import (
@@ -288,9 +288,7 @@ def _add_world_arguments(p: argparse.ArgumentParser) -> None:
         help="drive the simulated robot through its emulated serial line and nad-bridge, "
         "as a real Khepera II (real time, --rate 1 unless given)",
     )
-    p.add_argument(
-        "--network", type=Path, help="organization network file (default: the Khepera network)"
-    )
+    add_network_argument(p)
     p.add_argument(
         "--realism",
         metavar="PROFILE",
