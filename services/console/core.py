@@ -147,22 +147,23 @@ class ConsoleCore:
             self._bump("goal")
             self._bump("behaviors")
 
-    def on_image(self, msg: CameraImage) -> None:
+    def _keep(self, attr: str, msg: object, channel: str, topic: str | None = None) -> None:
+        """``msg`` as the latest ``attr`` (``topic`` seen, when it is a health topic); the
+        page's ``channel`` changed."""
         with self._lock:
-            self._seen("camera/image")
-            self.image = msg
-            self._bump("camera")
+            if topic is not None:
+                self._seen(topic)
+            setattr(self, attr, msg)
+            self._bump(channel)
+
+    def on_image(self, msg: CameraImage) -> None:
+        self._keep("image", msg, "camera", "camera/image")
 
     def on_detections(self, msg: Detections) -> None:
-        with self._lock:
-            self._seen("vision/detections")
-            self.detections = msg
-            self._bump("camera")
+        self._keep("detections", msg, "camera", "vision/detections")
 
     def on_fields(self, msg: NeuralFields) -> None:
-        with self._lock:
-            self.fields = msg
-            self._bump("fields")
+        self._keep("fields", msg, "fields")
 
     def on_truth(self, msg: SimTruth) -> None:
         with self._lock:
@@ -194,9 +195,8 @@ class ConsoleCore:
             self.trail_epoch += 1
 
     def on_memory(self, msg: SceneMemoryState) -> None:
-        with self._lock:  # not a health topic: a run without motion has no memory to miss
-            self.memory = msg
-            self._bump("memory")
+        # not a health topic: a run without motion has no memory to miss
+        self._keep("memory", msg, "memory")
 
     def on_bridge(self, msg: BridgeStatus) -> None:
         with self._lock:

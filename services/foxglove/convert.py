@@ -309,25 +309,28 @@ def ir_entity(ns: int, prox: Proximity) -> SceneEntity:
     return _on_robot(ns, "ir", lines=lines)
 
 
+def _seen_at(distance: float, bearing: float, z: float) -> Pose:
+    """The pose (robot frame) of what is seen ``distance`` away at ``bearing``, ``z`` high."""
+    return pose(distance * math.cos(bearing), distance * math.sin(bearing), z)
+
+
 def estimate_entity(
     ns: int, motion: MotionState | None, target_color: str | None, ground_color: str | None
 ) -> SceneEntity:
     """Where motion control believes the target object and ground are (robot frame)."""
     spheres, cylinders = [], []
     if motion is not None and motion.target_distance >= 0:
-        d, b = motion.target_distance, motion.target_bearing
         spheres.append(
             SpherePrimitive(
-                pose=pose(d * math.cos(b), d * math.sin(b), 0.03),
+                pose=_seen_at(motion.target_distance, motion.target_bearing, 0.03),
                 size=Vector3(x=0.015, y=0.015, z=0.015),
                 color=color(target_color or "", 0.8),
             )
         )
     if motion is not None and motion.ground_distance >= 0:
-        d, b = motion.ground_distance, motion.ground_bearing
         cylinders.append(
             CylinderPrimitive(
-                pose=pose(d * math.cos(b), d * math.sin(b), 0.003),
+                pose=_seen_at(motion.ground_distance, motion.ground_bearing, 0.003),
                 size=Vector3(x=0.03, y=0.03, z=0.004),
                 bottom_scale=1.0,
                 top_scale=1.0,

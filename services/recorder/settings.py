@@ -9,102 +9,15 @@ from pathlib import Path
 
 from nad.services.recorder.budget import EVIDENCE_BYTES, QUEUE_BYTES
 from nad.services.runtime.config import size_arg
+from nad.services.runtime.option_fields import add_field_options, option, settings_from_args
 from nad.services.runtime.pairs import parse_pairs
 
 DEFAULT_INCLUDE = ("nad/**",)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    _add_what_arguments(parser)
-    _add_budget_arguments(parser)
-    _add_output_arguments(parser)
-
-
-def _add_what_arguments(parser: argparse.ArgumentParser) -> None:
-    """What to record and into which files (split by size or time)."""
-    parser.add_argument("-o", "--out", type=Path, required=True, help="MCAP file to write")
-    parser.add_argument(
-        "--include",
-        action="append",
-        metavar="KEYEXPR",
-        help="key expressions to record (default nad/**)",
-    )
-    parser.add_argument(
-        "--exclude",
-        action="append",
-        metavar="PATTERN",
-        help="keys not to record (* one chunk, ** any)",
-    )
-    parser.add_argument(
-        "--meta",
-        action="append",
-        metavar="NAME=VALUE",
-        help="run metadata (scenario=, goal=, network_file=PATH, ...), repeatable",
-    )
-    parser.add_argument(
-        "--flush-interval",
-        type=float,
-        default=0.5,
-        metavar="S",
-        help="write the chunk in progress at least every S s (default 0.5): a crash loses at most that",
-    )
-    parser.add_argument(
-        "--split-size", type=int, default=None, metavar="BYTES", help="start a new file after BYTES"
-    )
-    parser.add_argument(
-        "--split-duration", type=float, default=None, metavar="S", help="start a new file after S s"
-    )
-
-
-def _add_budget_arguments(parser: argparse.ArgumentParser) -> None:
-    """How much the recorder holds in memory and writes as evidence."""
-    parser.add_argument(
-        "--queue-size",
-        type=int,
-        default=100_000,
-        help="messages the queue between bus and file holds at most (default 100000)",
-    )
-    parser.add_argument(
-        "--queue-bytes",
-        type=size_arg,
-        default=QUEUE_BYTES,
-        metavar="SIZE",
-        help=f"payload bytes that queue holds at most: 512K, 32M, 1G ... (default "
-        f"{QUEUE_BYTES >> 20}M); more is dropped and counted as loss",
-    )
-    parser.add_argument(
-        "--evidence-bytes",
-        type=size_arg,
-        default=EVIDENCE_BYTES,
-        metavar="SIZE",
-        help=f"bytes of malformed or oversize payloads to write as evidence at most "
-        f"(default {EVIDENCE_BYTES >> 20}M); later ones are counted as skipped",
-    )
-
-
-def _add_output_arguments(parser: argparse.ArgumentParser) -> None:
-    """An existing file, Foxglove's types, the log time base and the progress line."""
-    parser.add_argument("--overwrite", action="store_true", help="replace an existing recording")
-    parser.add_argument(
-        "--next-free",
-        action="store_true",
-        help="if OUT exists, record to OUT-1.mcap, OUT-2.mcap, ... (the first free name) "
-        "instead of refusing: a restarted recorder keeps what it wrote before",
-    )
-    parser.add_argument(
-        "--foxglove",
-        action=argparse.BooleanOptionalAction,
-        default=True,
-        help="also write Foxglove's own types derived from the bus: transforms, 3D scene, "
-        "camera calibration and annotations, log (default on)",
-    )
-    parser.add_argument(
-        "--epoch-time",
-        action="store_true",
-        help="log times on an epoch base: header.stamp + the recorder's start time, so a "
-        "sim-time run shows a real date in Foxglove (default: the stamps as they are)",
-    )
-    parser.add_argument(
+    add_field_options(parser, RecorderSettings)
+    parser.add_argument(  # its default is the terminal's, when the parser is made
         "--progress",
         action=argparse.BooleanOptionalAction,
         default=sys.stderr.isatty(),
@@ -112,25 +25,95 @@ def _add_output_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def _repeated(help: str, metavar: str) -> dict:
+    """A repeatable option: its values are collected (the field's default when none is given)."""
+    return option(help, action="append", metavar=metavar, default=None)
+
+
 @dataclass(frozen=True)
 class RecorderSettings:
     """The recorder service's options: output path, include and exclude key patterns, run metadata,
-    flush, split and queue limits, and what to do with an existing file."""
+    flush, split and queue limits, and what to do with an existing file. Each field but
+    ``progress`` is its option (``nad-recorder --help`` in this order)."""
 
-    out: Path
-    include: tuple[str, ...] = DEFAULT_INCLUDE
-    exclude: tuple[str, ...] = ()
-    meta: dict[str, str] = field(default_factory=dict)  # run metadata, NAME=VALUE parsed
-    flush_interval: float = 0.5
-    split_size: int | None = None
-    split_duration: float | None = None
-    queue_size: int = 100_000
-    queue_bytes: int = QUEUE_BYTES
-    evidence_bytes: int = EVIDENCE_BYTES
-    overwrite: bool = False
-    next_free: bool = False
-    foxglove: bool = True
-    epoch_time: bool = False
+    # what to record and into which files (split by size or time)
+    out: Path = field(metadata=option("MCAP file to write", short="-o", type=Path, required=True))
+    include: tuple[str, ...] = field(
+        default=DEFAULT_INCLUDE,
+        metadata=_repeated("key expressions to record (default nad/**)", "KEYEXPR"),
+    )
+    exclude: tuple[str, ...] = field(
+        default=(), metadata=_repeated("keys not to record (* one chunk, ** any)", "PATTERN")
+    )
+    meta: dict[str, str] = field(  # run metadata, NAME=VALUE parsed
+        default_factory=dict,
+        metadata=_repeated(
+            "run metadata (scenario=, goal=, network_file=PATH, ...), repeatable", "NAME=VALUE"
+        ),
+    )
+    flush_interval: float = field(
+        default=0.5,
+        metadata=option(
+            "write the chunk in progress at least every S s (default 0.5): a crash loses at most that",
+            type=float,
+            metavar="S",
+        ),
+    )
+    split_size: int | None = field(
+        default=None, metadata=option("start a new file after BYTES", type=int, metavar="BYTES")
+    )
+    split_duration: float | None = field(
+        default=None, metadata=option("start a new file after S s", type=float, metavar="S")
+    )
+    # how much the recorder holds in memory and writes as evidence
+    queue_size: int = field(
+        default=100_000,
+        metadata=option(
+            "messages the queue between bus and file holds at most (default 100000)", type=int
+        ),
+    )
+    queue_bytes: int = field(
+        default=QUEUE_BYTES,
+        metadata=option(
+            f"payload bytes that queue holds at most: 512K, 32M, 1G ... (default "
+            f"{QUEUE_BYTES >> 20}M); more is dropped and counted as loss",
+            type=size_arg,
+            metavar="SIZE",
+        ),
+    )
+    evidence_bytes: int = field(
+        default=EVIDENCE_BYTES,
+        metadata=option(
+            f"bytes of malformed or oversize payloads to write as evidence at most "
+            f"(default {EVIDENCE_BYTES >> 20}M); later ones are counted as skipped",
+            type=size_arg,
+            metavar="SIZE",
+        ),
+    )
+    # an existing file, Foxglove's types, the log time base (and the progress line)
+    overwrite: bool = field(default=False, metadata=option("replace an existing recording"))
+    next_free: bool = field(
+        default=False,
+        metadata=option(
+            "if OUT exists, record to OUT-1.mcap, OUT-2.mcap, ... (the first free name) "
+            "instead of refusing: a restarted recorder keeps what it wrote before"
+        ),
+    )
+    foxglove: bool = field(
+        default=True,
+        metadata=option(
+            "also write Foxglove's own types derived from the bus: transforms, 3D scene, "
+            "camera calibration and annotations, log (default on)",
+            action=argparse.BooleanOptionalAction,
+        ),
+    )
+    epoch_time: bool = field(
+        default=False,
+        metadata=option(
+            "log times on an epoch base: header.stamp + the recorder's start time, so a "
+            "sim-time run shows a real date in Foxglove (default: the stamps as they are)"
+        ),
+    )
     progress: bool = False
 
     def __post_init__(self) -> None:
@@ -151,20 +134,11 @@ class RecorderSettings:
 
     @classmethod
     def from_args(cls, args: argparse.Namespace) -> RecorderSettings:
-        return cls(
-            out=args.out,
+        return settings_from_args(
+            cls,
+            args,
             include=tuple(args.include or DEFAULT_INCLUDE),
             exclude=tuple(args.exclude or ()),
             meta=parse_pairs(args.meta, "--meta"),
-            flush_interval=args.flush_interval,
-            split_size=args.split_size,
-            split_duration=args.split_duration,
-            queue_size=args.queue_size,
-            queue_bytes=args.queue_bytes,
-            evidence_bytes=args.evidence_bytes,
-            overwrite=args.overwrite,
-            next_free=args.next_free,
-            foxglove=args.foxglove,
-            epoch_time=args.epoch_time,
             progress=args.progress,
         )

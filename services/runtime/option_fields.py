@@ -17,12 +17,17 @@ _KEY = "option"
 
 
 def option(
-    help: str | None = None, *, exclusive: str | None = None, **argparse_options: Any
+    help: str | None = None,
+    *,
+    exclusive: str | None = None,
+    short: str | None = None,
+    **argparse_options: Any,
 ) -> dict:
     """The metadata of a field that is an option: its help, its ``argparse`` options (type,
-    metavar, choices, required ...) and, with ``exclusive``, the name of the group of options
-    that exclude each other."""
-    return {_KEY: {"help": help, "exclusive": exclusive, **argparse_options}}
+    metavar, choices, required, action ...; a ``default`` here is the command line's, where it
+    differs from the field's), with ``exclusive`` the name of the group of options that exclude
+    each other, with ``short`` its one-letter flag as well (``-o``)."""
+    return {_KEY: {"help": help, "exclusive": exclusive, "short": short, **argparse_options}}
 
 
 def option_fields(settings: type) -> list[dataclasses.Field]:
@@ -43,7 +48,7 @@ def add_field_options(
     for name in by_name if names is None else names:
         f = by_name[name]
         spec = dict(f.metadata[_KEY])
-        exclusive = spec.pop("exclusive")
+        exclusive, short = spec.pop("exclusive"), spec.pop("short")
         if help and name in help:
             spec["help"] = help[name]
         target = parser
@@ -54,8 +59,9 @@ def add_field_options(
         if f.default is False and "action" not in spec:
             spec["action"] = "store_true"
         elif f.default is not dataclasses.MISSING:
-            spec["default"] = f.default
-        target.add_argument("--" + name.replace("_", "-"), **spec)
+            spec.setdefault("default", f.default)
+        flags = ([short] if short else []) + ["--" + name.replace("_", "-")]
+        target.add_argument(*flags, **spec)
 
 
 def settings_from_args(settings: type[T], args: argparse.Namespace, **given: Any) -> T:
