@@ -15,7 +15,7 @@ from nad.services.runtime import BusSettings, Node
 from nad.sim.scenario import load_scenario
 from nad.tools.evaluation.judge import Evidence, judge, patches_of
 from tests.helpers.procs import ProcessGroup, bus_env, free_port, router_args, wait_listening
-from tests.helpers.runs import GOAL_1A
+from tests.helpers.runs import GOAL_1A, SIM_1A_REAL_TIME
 
 OUTAGE_S = 2.0
 
@@ -52,10 +52,7 @@ def _router_outage(folder: Path, started: list) -> Outage:
             node.announce()
             sim = procs.service(
                 "sim",
-                "--scenario",
-                "task1a",
-                "--rate",
-                "1",
+                *SIM_1A_REAL_TIME,
                 "--duration",
                 "120",
                 "--until-goal",

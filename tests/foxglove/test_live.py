@@ -14,7 +14,7 @@ import websockets
 from tests.foxglove.proto import message_class
 from tests.foxglove.ws_client import message_data, subscribe
 from tests.helpers.procs import free_port, wait_listening
-from tests.helpers.runs import GOAL_1A
+from tests.helpers.runs import GOAL_1A, SIM_1A_REAL_TIME
 
 SUBPROTOCOLS = ["foxglove.sdk.v1", "foxglove.websocket.v1"]
 WANTED = ("nad/khepera/org/state", "foxglove/camera_image", "foxglove/tf")
@@ -66,16 +66,7 @@ def test_a_foxglove_client_sees_and_decodes_the_live_bus(router, procs):
         env=env,
     )
     procs.service("organization", *GOAL_1A, env=env)
-    procs.service(
-        "sim",
-        "--scenario",
-        "task1a",
-        "--rate",
-        "1",
-        "--duration",
-        "60",
-        env=env,
-    )
+    procs.service("sim", *SIM_1A_REAL_TIME, "--duration", "60", env=env)
     wait_listening(port, timeout_s=20)
     subprotocol, channels, got = asyncio.run(_session(port, timeout_s=40))
     logs = "\n".join(

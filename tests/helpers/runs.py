@@ -33,6 +33,7 @@ __all__ = [
     "Background",
     "goal_args",
     "NadRun",
+    "SIM_1A_REAL_TIME",
     "SharedRuns",
     "nad_command",
     "nad_run",
@@ -58,6 +59,8 @@ def goal_args(goal: str, obj: str, ground: str) -> tuple[str, ...]:
 
 DELIVER_1A = goal_args("deliver", "green", "lightblue")
 TASK_1A = ("--scenario", "task1a", *DELIVER_1A)
+# the simulator (nad-sim) on task 1A in real time
+SIM_1A_REAL_TIME = ("--scenario", "task1a", "--rate", "1")
 # task 2A under the webcam profile: the goal may or may not be reached in 40 s
 WEBCAM_2A = ("--scenario", "task2a", "--realism", "webcam", "--no-plots", "--timeout", "40")
 # task 1A with the recording's log times on an epoch base (Foxglove and the ROS 2 export read it)

@@ -232,7 +232,8 @@ def test_only_the_organization_answers_a_goal_request_and_only_askers_reach_it(s
                 sessions(user).declare_queryable(
                     expr, lambda q, u=user: q.reply(goal_key, f"hijack {u}".encode())
                 )
-    time.sleep(0.3)
+    time.sleep(0.3)  # a margin in which a wrongly allowed queryable would reach the router: a
+    # denied declaration gives no event to wait on (the answers below are waited on)
     answers = set()
     deadline = time.monotonic() + SETTLE_S
     while "organization" not in answers and time.monotonic() < deadline:
