@@ -7,6 +7,7 @@ import select
 import time
 
 from nad.services.bridge.emulator.emulation import EmulatedKhepera
+from tests.helpers.waits import poll_until
 
 
 def _ask(fd: int, command: str, timeout: float = 2.0) -> str:
@@ -25,9 +26,8 @@ def test_a_position_command_ends_with_the_wheels_stopped_at_the_target() -> None
         try:
             assert _ask(fd, "G,0,0") == "g"
             assert _ask(fd, "C,300,-200") == "c"
-            deadline = time.monotonic() + 10.0  # the controller settles in well under a second
-            while time.monotonic() < deadline and emu.emulator.state.speed_units != (0, 0):
-                time.sleep(0.05)
+            # the controller settles in well under a second
+            poll_until(lambda: emu.emulator.state.speed_units == (0, 0), 10.0, 0.05)
             assert emu.emulator.state.speed_units == (0, 0)
             assert (emu.robot.left_speed, emu.robot.right_speed) == (0.0, 0.0)
             left, right = (int(v) for v in _ask(fd, "H").split(",")[1:])

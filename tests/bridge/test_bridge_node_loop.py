@@ -14,6 +14,7 @@ from nad.services.bridge.emulator.emulation import EmulatedKhepera
 from nad.services.bridge.loop import LoopSettings, SerialLoop
 from nad.services.bridge.transport import KheperaLink
 from tests.bridge.emulated import without_turret
+from tests.helpers.waits import poll_until
 
 
 class ListSink:
@@ -37,10 +38,7 @@ def emu(tmp_path) -> Iterator[EmulatedKhepera]:
 
 
 def wait_for(done, timeout_s: float = 10.0) -> bool:
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline and not done():
-        time.sleep(0.02)
-    return done()
+    return bool(poll_until(done, timeout_s))
 
 
 def make_loop(emu: EmulatedKhepera, **settings) -> tuple[SerialLoop, ListSink]:

@@ -12,6 +12,7 @@ from nad.bus_schemas import TOPICS, UNSTAMPED, GoalRequest, GripperState, decode
 from nad.services.runtime import Node
 from tests.helpers.examples import example_of
 from tests.helpers.procs import REPO  # noqa: F401  (the listener runs from the repo root)
+from tests.helpers.waits import poll_until
 
 
 def _wait_alive(node: Node, service: str, timeout_s: float = 10.0) -> None:
@@ -93,11 +94,7 @@ def test_malformed_payload_is_dropped_logged_and_counted(bus, procs):
         )
     got = _received(procs, 1)
     assert [g["msg"] for g in got] == [msgspec.to_builtins(good)]
-    deadline = time.monotonic() + 5
-    while time.monotonic() < deadline and '"nad/khepera/sensors/gripper": 2' not in procs.errors(
-        "listener"
-    ):
-        time.sleep(0.1)
+    poll_until(lambda: '"nad/khepera/sensors/gripper": 2' in procs.errors("listener"), 5, 0.1)
     log = procs.errors("listener")
     drops = [line for line in log.splitlines() if "dropped malformed message" in line]
     assert len(drops) == 2, log

@@ -11,8 +11,9 @@ import pytest
 
 from nad.services.vision.config import load_vision_config
 from tests.console.calibration_scene import calibration_sheet, console_server, make_scene
-from tests.console.live import needs_chromium, wait_until
+from tests.console.live import needs_chromium
 from tests.helpers.procs import REPO
+from tests.helpers.waits import wait_until
 
 pytestmark = [needs_chromium, pytest.mark.timeout(120), pytest.mark.usefixtures("nothing_beside")]
 # The docs' picture of the sheet after a fit: taken into docs/ when it is missing or when

@@ -10,7 +10,8 @@ import pytest
 from nad.services.vision.config import load_vision_config
 from nad.services.vision.marks import FLOOR
 from tests.console.calibration_scene import calibration_sheet, console_server, make_showing
-from tests.console.live import needs_chromium, wait_until
+from tests.console.live import needs_chromium
+from tests.helpers.waits import wait_until
 
 pytestmark = [needs_chromium, pytest.mark.timeout(120)]
 

@@ -19,9 +19,10 @@ from nad.bus_schemas import GoalRequest
 from nad.services.organization.core import OrganizationCore
 from nad.services.organization.network import load_network
 from nad.services.organization.node import DEFAULT_NETWORK
-from tests.console.live import SHOWN_JS, BusWatch, browser, needs_chromium, stop_process, wait_until
+from tests.console.live import SHOWN_JS, BusWatch, browser, needs_chromium, stop_process
 from tests.helpers.procs import REPO, ProcessGroup, bus_env, free_port, router_args, wait_listening
 from tests.helpers.runs import GOAL_1A
+from tests.helpers.waits import wait_until
 
 pytestmark = [needs_chromium, pytest.mark.timeout(150), pytest.mark.usefixtures("nothing_beside")]
 

@@ -11,8 +11,9 @@ from nad.bus_schemas import UNSTAMPED, OrgState
 from nad.services.organization.network import load_network
 from nad.services.organization.node import DEFAULT_NETWORK
 from nad.services.runtime import BusSettings, Node
-from tests.console.live import SHOWN_JS, BusWatch, browser, needs_chromium, wait_until
+from tests.console.live import SHOWN_JS, BusWatch, browser, needs_chromium
 from tests.helpers.procs import REPO, bus_env, free_port, router_args, wait_listening
+from tests.helpers.waits import wait_until
 
 pytestmark = [needs_chromium, pytest.mark.timeout(120), pytest.mark.usefixtures("nothing_beside")]
 NET = load_network(DEFAULT_NETWORK)

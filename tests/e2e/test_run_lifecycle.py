@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 
 from nad.services.recorder.reader import info
+from tests.helpers.waits import poll_until
 
 
 def _processes_with(marker: str) -> list[int]:
@@ -40,17 +41,11 @@ def test_sigkill_of_nad_run_takes_every_service_down_cleanly(procs, tmp_path):
         "--no-plots",
     )
     recording = out / "run.mcap"
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline and (
-        not recording.exists() or recording.stat().st_size < 50_000
-    ):
-        time.sleep(0.2)
+    poll_until(lambda: recording.exists() and recording.stat().st_size >= 50_000, 60, 0.2)
     assert len(_processes_with(robot)) >= 6  # nad run itself and its services
     p.send_signal(signal.SIGKILL)
     p.wait(timeout=10)
-    deadline = time.monotonic() + 20
-    while time.monotonic() < deadline and _processes_with(robot):
-        time.sleep(0.2)
+    poll_until(lambda: not _processes_with(robot), 20, 0.2)
     assert _processes_with(robot) == []
     summary = info(recording)
     assert not any(f.truncated for f in summary.files)  # the recorder finished the file

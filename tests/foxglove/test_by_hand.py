@@ -21,12 +21,12 @@ from nad.bus_schemas import GoalStatus, LogLine, decode, topic_for_key
 from nad.bus_schemas.header import peek_header
 from nad.services.recorder.clock import WALL_CLOCK_NS
 from nad.services.recorder.reader import info, open_recording
-from tests.console.live import wait_until
 from tests.foxglove.test_recording import alerts
 from tests.foxglove.ws_client import message_data, subscribe
 from tests.helpers.probe import probe
 from tests.helpers.procs import bus_env, free_port, wait_listening
 from tests.helpers.runs import GOAL_1A
+from tests.helpers.waits import wait_until
 
 pytestmark = pytest.mark.timeout(240)
 CAMERA = "nad/khepera/camera/image"  # served only as foxglove/camera_image

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -10,6 +9,7 @@ from pathlib import Path
 from nad.services.runtime import Node
 from tests.helpers.probe import probe
 from tests.helpers.procs import ProcessGroup, free_port, wait_listening
+from tests.helpers.waits import poll_until
 
 
 def service_pids(marker: str, module: str) -> list[int]:
@@ -28,9 +28,7 @@ def service_pids(marker: str, module: str) -> list[int]:
 
 def wait_new_pid(marker: str, module: str, old: int, timeout_s: float = 60.0) -> None:
     """Until the restarted process runs (a pid other than the killed one)."""
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline and not [p for p in service_pids(marker, module) if p != old]:
-        time.sleep(0.05)
+    poll_until(lambda: [p for p in service_pids(marker, module) if p != old], timeout_s, 0.05)
 
 
 @dataclass(frozen=True)

@@ -13,6 +13,7 @@ from nad.services.recorder.reader import info, open_recording
 from nad.services.recorder.recover import recover
 from nad.services.runtime import Node
 from tests.helpers.procs import REPO
+from tests.helpers.waits import poll_until
 
 
 def _wait_for(node: Node, service: str) -> None:
@@ -24,25 +25,25 @@ def _wait_recorded(procs, n: int, timeout_s: float = 60.0) -> None:
     """Until the recorder has written ``n`` messages (its ``--progress`` line, once a second), so
     that a SIGTERM, after which it takes nothing new, finds nothing on its way; on a timeout the
     test's own count shows what is missing."""
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
+
+    def written() -> bool:
         counts = re.findall(r"(\d+) msgs ", procs.errors("recorder"))
-        if counts and int(counts[-1]) >= n:
-            return
-        time.sleep(0.1)
+        return bool(counts) and int(counts[-1]) >= n
+
+    poll_until(written, timeout_s, 0.1)
 
 
 def _on_disk(path, key: str, n: int, copy, timeout_s: float = 30.0) -> bool:
     """Until the file being written holds ``n`` messages of ``key`` (a flush wrote them): each
     look recovers what it has so far into ``copy`` and counts them."""
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        if path.exists():
-            recover(path, copy, overwrite=True)
-            if sum(1 for m in open_recording(copy) if m.key == key) >= n:
-                return True
-        time.sleep(0.1)
-    return False
+
+    def held() -> bool:
+        if not path.exists():
+            return False
+        recover(path, copy, overwrite=True)
+        return sum(1 for m in open_recording(copy) if m.key == key) >= n
+
+    return bool(poll_until(held, timeout_s, 0.1))
 
 
 def _proximity(pub, i: int, stamp: int | None = None):

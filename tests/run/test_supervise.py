@@ -3,17 +3,14 @@ of times; its log keeps every life and a death says how it happened."""
 
 from __future__ import annotations
 
-import time
-
 from nad.tools.launch.processes import Launcher, describe_exit
 from nad.tools.launch.supervise import Supervisor
 from tests.helpers.procs import REPO
+from tests.helpers.waits import poll_until
 
 
 def _wait_dead(launcher: Launcher, name: str) -> None:
-    deadline = time.monotonic() + 30
-    while launcher.services[name].proc.poll() is None and time.monotonic() < deadline:
-        time.sleep(0.02)
+    poll_until(lambda: launcher.services[name].proc.poll() is not None, 30)
 
 
 def test_a_dying_process_is_restarted_with_its_arguments_until_the_bound(tmp_path, capsys):
@@ -75,9 +72,8 @@ def test_stop_all_asks_a_stage_at_once_and_the_next_stage_after_it_ended(tmp_pat
     try:
         for name, path in files.items():
             launcher.start(name, "tests.helpers.slow_exit", str(path), "0.4")
-        deadline = time.monotonic() + 30
-        while not all(p.exists() for p in files.values()) and time.monotonic() < deadline:
-            time.sleep(0.02)  # each has its SIGTERM handler once its file exists
+        # each has its SIGTERM handler once its file exists
+        poll_until(lambda: all(p.exists() for p in files.values()), 30)
         launcher.stop_all([["a", "b"], ["c"]])
     finally:
         launcher.stop_all()
@@ -103,9 +99,7 @@ def test_stop_stages_stops_only_the_stages_it_names(tmp_path):
     try:
         for name, path in files.items():
             launcher.start(name, "tests.helpers.slow_exit", str(path), "0.0")
-        deadline = time.monotonic() + 30
-        while not all(p.exists() for p in files.values()) and time.monotonic() < deadline:
-            time.sleep(0.02)
+        poll_until(lambda: all(p.exists() for p in files.values()), 30)
         launcher.stop_stages([["clock"]])
         assert launcher.services["clock"].proc.poll() is not None
         assert (

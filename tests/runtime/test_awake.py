@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import os
 import struct
-import time
 from types import SimpleNamespace
 
 import pytest
@@ -12,6 +11,7 @@ import pytest
 from nad.services.runtime import awake
 from nad.services.runtime.awake import CpuAwake
 from nad.services.runtime.service import make_parser, run_service
+from tests.helpers.waits import poll_until
 
 
 def test_the_request_is_a_32_bit_zero_held_until_the_block_ends(tmp_path):
@@ -83,8 +83,6 @@ def test_the_router_says_whether_it_holds_the_request(procs):
     port = free_port()
     procs.python("router", *router_args(port)[:-2], "--log-level", "info", "--low-latency")
     wait_listening(port)
-    deadline = time.monotonic() + 10
-    while "low latency" not in procs.errors("router") and time.monotonic() < deadline:
-        time.sleep(0.05)
+    poll_until(lambda: "low latency" in procs.errors("router"), 10, 0.05)
     line = next(x for x in procs.errors("router").splitlines() if "low latency" in x)
     assert "/dev/cpu_dma_latency" in line  # held, or not available with the reason

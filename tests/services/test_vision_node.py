@@ -10,6 +10,7 @@ from msgspec.structs import replace
 from nad.services.camera.core import camera_image
 from nad.services.runtime import Node
 from nad.sim.world import World
+from tests.helpers.waits import poll_until
 
 
 def test_frame_to_detections_with_debug_picture(bus, procs, tmp_path):
@@ -27,8 +28,7 @@ def test_frame_to_detections_with_debug_picture(bus, procs, tmp_path):
             replace(camera_image(image, 122, model), data=b"short"), 122
         )  # a broken frame is dropped, not fatal
         deadline = time.monotonic() + 10
-        while "dropped camera frame" not in procs.errors("vision") and time.monotonic() < deadline:
-            time.sleep(0.05)
+        poll_until(lambda: "dropped camera frame" in procs.errors("vision"), 10, 0.05)
         cam.publish(camera_image(image, 123, model), 123)
         while not got and time.monotonic() < deadline:
             node.poll(0.05)
