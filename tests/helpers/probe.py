@@ -18,10 +18,14 @@ def probe(port: int, **node_args) -> Node:
     return Node("probe", settings=settings, alive=False, bus_log=False, **node_args)
 
 
-def poll_until_exit(node: Node, proc: subprocess.Popen, timeout_s: float, after_s: float) -> None:
+def poll_until_exit(
+    node: Node, proc: subprocess.Popen, timeout_s: float, after_s: float
+) -> int | None:
     """Take ``node``'s messages until ``proc`` has ended (``timeout_s`` at most), then for
-    ``after_s`` more: what it published last is still on its way when it exits."""
+    ``after_s`` more: what it published last is still on its way when it exits. Its exit code
+    (None: it still runs)."""
     deadline = time.monotonic() + timeout_s
     while proc.poll() is None and time.monotonic() < deadline:
         node.poll(0.05)
     node.poll(after_s)
+    return proc.poll()

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from nad.tools.commands.plot_cli import PlotError, plot_recording
-from tests.plots.plot_helpers import derived_recording, plot_parser, png_size
+from tests.plots.plot_helpers import GOLDEN, derived_recording, plot_parser, png_size
 
 
 def run_cli(*argv: str) -> int:
@@ -59,9 +59,8 @@ def test_without_org_state_the_time_courses_are_skipped_and_the_rest_drawn(tmp_p
 
 
 def test_an_unknown_scenario_skips_only_the_trajectory(tmp_path):
-    recording = derived_recording(tmp_path / "run.mcap", lambda m: True)
     written, warnings = plot_recording(
-        recording,
+        GOLDEN,  # the whole recording, read in place
         tmp_path / "out",
         scenario="no_such_scenario",
         say=lambda _: None,

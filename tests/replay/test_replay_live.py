@@ -33,8 +33,7 @@ def test_live_organization_follows_a_replayed_run(bus, procs):
             "nad/khepera/camera/**",
             "--no-progress",
         )
-        poll_until_exit(node, replay, 60, 1.0)
-    assert replay.returncode == 0
+        assert poll_until_exit(node, replay, 60, 1.0) == 0
     reached = [s for s in statuses if s.state == "reached"]
     assert reached, [(s.goal, s.state) for s in statuses]
     # Not lockstep, so inputs may come a tick late; the goal is still reached at the recorded sim time.

@@ -26,8 +26,7 @@ def test_lockstep_without_commands_reports_and_goes_on(bus, procs):
             "--duration",
             "0.225",
         )
-        poll_until_exit(node, p, 20, 0.3)
-    assert p.returncode == 0
+        assert poll_until_exit(node, p, 20, 0.3) == 0
     assert ticks == [0, 1, 2, 3, 4]
     warnings = [line for line in procs.errors("sim").splitlines() if "commands missing" in line]
     assert len(warnings) == 5 and "missing=cmd/wheels,cmd/arm,cmd/gripper" in warnings[0]
