@@ -150,7 +150,10 @@ class Camera:
         m = self.model
         self.size = (spec.image_height, spec.image_width)
         self.k = np.array([m.fx, m.fy]), np.array([m.cx, m.cy])
-        self._background = np.array(BGR["background"], dtype=np.uint8)
+        # a frame of background, copied for each render: filling a fresh array with a 3-byte
+        # colour takes numpy ~200x as long as copying this
+        self._blank = np.empty((*self.size, 3), dtype=np.uint8)
+        self._blank[:] = np.array(BGR["background"], dtype=np.uint8)
         # flat layers (z = 0) then walls, each a polygon of 3-D vertices with its colour
         flats = [(np.c_[arena.corners, np.zeros(4)], BGR["floor"], True)]
         flats += [
@@ -238,8 +241,7 @@ class Camera:
         pix = cam[:, :2] / safe_z[:, None] * fxy + cxy
         ipix = np.rint(np.clip(pix, -1e6, 1e6) * SCALE).astype(np.int32)
 
-        img = np.empty((*self.size, 3), dtype=np.uint8)
-        img[:] = self._background
+        img = self._blank.copy()
         for (poly, color, convex), first in zip(self._polys, self._poly_first, strict=True):
             idx = slice(first, first + len(poly))
             self._fill(img, cam[idx], z[idx], ipix[idx], color, convex)

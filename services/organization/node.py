@@ -21,6 +21,7 @@ from nad.services.organization.network import Network, load_network
 from nad.services.organization.script import ScriptEntry, ScriptRunner, load_script
 from nad.services.runtime import ServiceNode, Tick
 from nad.services.runtime.pairs import parse_pairs
+from nad.services.runtime.service_node import is_read
 
 INPUTS = inputs("organization")  # the dataflow's declaration (nad.services.dataflow)
 
@@ -95,16 +96,17 @@ def build(node: ServiceNode, settings: OrgSettings) -> None:
             )
         if script is not None:
             script.observe(result.u)
-        state_pub.publish(
-            OrgState(
-                header=UNSTAMPED,
-                step=result.step,
-                u=result.u.tolist(),
-                m=result.m.tolist(),
-                network=core.network_hash,
-            ),
-            tick.stamp,
-        )
+        if is_read(state_pub):  # observers only (recorder, console): in-process often none
+            state_pub.publish(
+                OrgState(
+                    header=UNSTAMPED,
+                    step=result.step,
+                    u=result.u.tolist(),
+                    m=result.m.tolist(),
+                    network=core.network_hash,
+                ),
+                tick.stamp,
+            )
         behaviors_pub.publish(_behaviors(result), tick.stamp)
 
     node.on_tick(INPUTS, fire, period_s=settings.period_s)

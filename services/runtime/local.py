@@ -35,6 +35,11 @@ class LocalBus:
         self.robot = robot
         self.subscribers: dict[str, list[Handler]] = defaultdict(list)
         self.by_stamp: dict[str, dict[int, Any]] = defaultdict(dict)
+        self.inputs: set[str] = set()  # the suffixes some node takes as a tick input
+
+    def read(self, suffix: str) -> bool:
+        """Does a node take ``suffix`` as a tick input, or a subscriber listen to it?"""
+        return suffix in self.inputs or bool(self.subscribers.get(suffix))
 
     def deliver(self, suffix: str, msg: Any) -> None:
         self.by_stamp[suffix][msg.header.stamp] = msg
@@ -57,6 +62,11 @@ class LocalPublisher:
     def __init__(self, bus: LocalBus, suffix: str, source: str) -> None:
         self.bus, self.topic, self.source = bus, topic(suffix), source
         self.seq = 0
+
+    @property
+    def read(self) -> bool:
+        """Anyone reads this topic here (``service_node.is_read``)."""
+        return self.bus.read(self.topic.suffix)
 
     def publish(self, msg: M, stamp: int | None = None) -> M:
         header = Header(stamp=0 if stamp is None else stamp, seq=self.seq, source=self.source)
@@ -104,6 +114,7 @@ class LocalNode:
         self, inputs: Mapping[str, int], fn: TickHandler, period_s: float = CONTROL_TICK
     ) -> None:
         self.tick_inputs, self.tick_fn = dict(inputs), fn
+        self.bus.inputs.update(inputs)
 
     def every(self, period_s: float, fn: Callable[[], None]) -> None:
         raise RuntimeError(f"{self.name}: an in-process node runs in lockstep and has no timers")
@@ -140,6 +151,10 @@ class _Fanout:
 
     def __init__(self, pubs: list[LocalPublisher]) -> None:
         self.pubs = pubs
+
+    @property
+    def read(self) -> bool:
+        return any(p.read for p in self.pubs)
 
     def publish(self, msg: M, stamp: int | None = None) -> M:
         for p in self.pubs:

@@ -25,6 +25,14 @@ class Publishes(Protocol):
     def publish(self, msg: M, stamp: int | None = None) -> M: ...
 
 
+def is_read(pub: Publishes) -> bool:
+    """Does anyone read what ``pub`` publishes? Always on the bus (a recorder or console may
+    listen at any time); in-process (``LocalPublisher.read``) only while a node takes the topic
+    as a tick input or a subscriber listens, so a message only observers read (``nad eval``
+    has none) need not even be built."""
+    return getattr(pub, "read", True)
+
+
 class ServiceNode(Protocol):
     """The node a service is built on: its name and robot, a logger, the time mode, typed
     publishers and subscriptions, a queryable, a lockstep tick and wall-clock timers."""

@@ -224,14 +224,20 @@ class NoiseGate:
         """Take a frame in. Pairs with a clipped pixel (at or beyond ``CLIPPED``, or black) are
         left out: an over-exposed camera frame is flat where it clipped, which would make it
         look like a noise-free render; a frame with too few unclipped pairs changes nothing."""
-        g = image[:, :, 1]  # every row: an over-exposed frame has few unclipped pairs
+        # every row: an over-exposed frame has few unclipped pairs; the channel copied out
+        # first (strided, every numpy pass over it costs several times more)
+        g = cv2.extractChannel(image, 1)
         left, right = g[:, :-1], g[:, 1:]
-        usable = (np.maximum(left, right) < CLIPPED) & (np.minimum(left, right) > DARK)
-        if np.count_nonzero(usable) < MIN_USABLE_PAIRS:
+        hi, lo = np.maximum(left, right), np.minimum(left, right)
+        usable = ((hi < CLIPPED) & (lo > DARK)).view(np.uint8)
+        # the usable pairs' differences as a histogram: their median and zeros without sorting
+        counts = cv2.calcHist([hi - lo], [0], usable, [256], [0, 256]).ravel().astype(np.int64)
+        below = np.cumsum(counts)
+        n = int(below[-1])
+        if n < MIN_USABLE_PAIRS:
             return
-        diff = cv2.absdiff(right, left)[usable]
-        sigma = float(np.median(diff)) * MAD_TO_SIGMA
-        flat = 1.0 - np.count_nonzero(diff) / diff.size
+        sigma = _median_of_counts(below, n) * MAD_TO_SIGMA
+        flat = 1.0 - (n - int(counts[0])) / n
         a = self.config.smoothing
         self.sigma = sigma if self.sigma is None else self.sigma + a * (sigma - self.sigma)
         self.flat = flat if self.flat is None else self.flat + a * (flat - self.flat)
@@ -244,6 +250,14 @@ class NoiseGate:
     def camera(self) -> bool:
         """The frames come from a real camera (not flat-shaded), or are noisy."""
         return self.noisy or (self.flat is not None and self.flat < self.config.max_flat)
+
+
+def _median_of_counts(below: np.ndarray, n: int) -> float:
+    """The median of ``n`` values 0-255 given as the running counts ``below[v]`` of values
+    <= v: the mean of the two middle ones, as ``np.median`` gives it."""
+    a = int(np.searchsorted(below, (n - 1) // 2, side="right"))
+    b = int(np.searchsorted(below, n // 2, side="right"))
+    return (a + b) / 2
 
 
 def apply_gains(image: np.ndarray, gains: np.ndarray) -> np.ndarray:

@@ -15,6 +15,7 @@ import cv2
 from nad.bus_schemas import UNSTAMPED, Behaviors, CameraImage, Detections
 from nad.services.dataflow import inputs
 from nad.services.runtime import ServiceNode, TimeMode
+from nad.services.runtime.service_node import is_read
 from nad.services.vision.config import VisionConfig, load_vision_config
 from nad.services.vision.core import VisionCore, image_from_message, use_opencv_threads
 from nad.services.vision.debug import debug_image
@@ -86,7 +87,8 @@ class VisionNode:
             ),
             msg.header.stamp,
         )
-        if self.core.selection is not None:  # every frame: the console and recordings plot it
+        # every frame: the console and recordings plot it (in-process only when someone reads it)
+        if self.core.selection is not None and is_read(self.fields_pub):
             self.fields_pub.publish(self.core.selection.message(msg.header.stamp), msg.header.stamp)
 
 
