@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
@@ -78,6 +78,10 @@ class _Prism:
     side_colors: list
     top_color: tuple
     first: int = 0
+    centre: np.ndarray = field(init=False, repr=False)  # the footprint's mean: drawing order
+
+    def __post_init__(self) -> None:
+        self.centre = self.footprint.mean(axis=0)
 
     @classmethod
     def build(
@@ -240,49 +244,64 @@ class Camera:
         fxy, cxy = self.k
         pix = cam[:, :2] / safe_z[:, None] * fxy + cxy
         ipix = np.rint(np.clip(pix, -1e6, 1e6) * SCALE).astype(np.int32)
+        zs = z.tolist()  # plain floats: a polygon's nearest vertex without a numpy call
 
         img = self._blank.copy()
         for (poly, color, convex), first in zip(self._polys, self._poly_first, strict=True):
             idx = slice(first, first + len(poly))
-            self._fill(img, cam[idx], z[idx], ipix[idx], color, convex)
+            self._fill(img, cam, idx, min(zs[idx]), ipix, color, convex)
         cam_xy = (centre[0], centre[1])
         visible = []
-        for p in prisms:
-            box = self._screen_box(p, z, pix)
+        for p, box in zip(prisms, self._screen_boxes(prisms, z, pix), strict=True):
             if box is not None:
                 visible.append((p, box))
         for p in self._order(visible, cam_xy):
-            self._draw_prism(img, p, cam, z, ipix, centre)
+            self._draw_prism(img, p, cam, zs, ipix, centre)
         return img
 
     # ---- helpers ------------------------------------------------------------------------
-    def _fill(self, img, cam_pts, z, ipts, color, convex: bool = True) -> None:
-        if z.min() < NEAR:
-            clipped = clip_near(cam_pts)
+    def _fill(self, img, cam, idx, z_min: float, ipix, color, convex: bool = True) -> None:
+        """The polygon of vertices ``idx`` (``z_min`` their nearest depth), clipped at the near
+        plane when it reaches behind it."""
+        if z_min < NEAR:
+            clipped = clip_near(cam[idx])
             if len(clipped) < 3:
                 return
             fxy, cxy = self.k
             pix = clipped[:, :2] / clipped[:, 2:3] * fxy + cxy
             ipts = np.rint(np.clip(pix, -1e6, 1e6) * SCALE).astype(np.int32)
+        else:
+            ipts = ipix[idx]
         if convex:
             cv2.fillConvexPoly(img, ipts, color, cv2.LINE_8, SHIFT)
         else:
             cv2.fillPoly(img, [ipts], color, cv2.LINE_8, SHIFT)
 
-    def _screen_box(self, p: _Prism, z: np.ndarray, pix: np.ndarray) -> tuple | None:
-        """Pixel bounding box (u0, v0, u1, v1) of a prism that may be in view, else None."""
-        idx = slice(p.first, p.first + 2 * len(p.footprint))
-        pz = z[idx]
+    def _screen_boxes(self, prisms: list[_Prism], z: np.ndarray, pix: np.ndarray) -> list:
+        """Per prism its pixel bounding box (u0, v0, u1, v1) if it may be in view, else None.
+        The prisms' vertices follow each other in the batch, from the first prism's on, so
+        each bound of every prism is one ``reduceat`` over them."""
+        if not prisms:
+            return []
+        first = prisms[0].first
+        starts = [p.first - first for p in prisms]
+        zs, us, vs = z[first:], pix[first:, 0], pix[first:, 1]
+        low, high = np.minimum.reduceat, np.maximum.reduceat
+        z_max, z_min = high(zs, starts).tolist(), low(zs, starts).tolist()
+        u0, v0 = low(us, starts).tolist(), low(vs, starts).tolist()
+        u1, v1 = high(us, starts).tolist(), high(vs, starts).tolist()
         h, w = self.size
-        if pz.max() < NEAR:
-            return None
-        if pz.min() < NEAR:
-            return (-math.inf, -math.inf, math.inf, math.inf)  # straddles the near plane
-        u, v = pix[idx, 0], pix[idx, 1]
-        box = (u.min(), v.min(), u.max(), v.max())
-        if box[2] < -1 or box[0] > w or box[3] < -1 or box[1] > h:
-            return None
-        return box
+        out: list[tuple | None] = []
+        for i in range(len(prisms)):
+            if z_max[i] < NEAR:
+                out.append(None)
+            elif z_min[i] < NEAR:
+                out.append((-math.inf, -math.inf, math.inf, math.inf))  # straddles the near plane
+            elif u1[i] < -1 or u0[i] > w or v1[i] < -1 or v0[i] > h:
+                out.append(None)
+            else:
+                out.append((u0[i], v0[i], u1[i], v1[i]))
+        return out
 
     @staticmethod
     def _order(visible: list[tuple[_Prism, tuple]], cam: tuple[float, float]) -> list[_Prism]:
@@ -291,7 +310,7 @@ class Camera:
         if len(prisms) < 2:
             return prisms
         boxes = [b for _, b in visible]
-        dist = [math.hypot(*(p.footprint.mean(axis=0) - cam)) for p in prisms]
+        dist = [math.hypot(*(p.centre - cam)) for p in prisms]
         n = len(prisms)
         behind: list[set[int]] = [set() for _ in range(n)]  # behind[i]: drawn before i
         for i in range(n):
@@ -315,14 +334,14 @@ class Camera:
             remaining.remove(pick)
         return order
 
-    def _draw_prism(self, img, p: _Prism, cam, z, ipix, centre) -> None:
+    def _draw_prism(self, img, p: _Prism, cam, zs: list[float], ipix, centre) -> None:
         k = len(p.footprint)
         base = p.first
         facing = p.normals @ centre[:2] - p.offsets > 0
-        for i in np.flatnonzero(facing):
+        for i in np.flatnonzero(facing).tolist():
             j = (i + 1) % k
             idx = [base + i, base + j, base + k + j, base + k + i]
-            self._fill(img, cam[idx], z[idx], ipix[idx], p.side_colors[i])
+            self._fill(img, cam, idx, min(zs[n] for n in idx), ipix, p.side_colors[i])
         if centre[2] > p.height:
             top = slice(base + k, base + 2 * k)
-            self._fill(img, cam[top], z[top], ipix[top], p.top_color)
+            self._fill(img, cam, top, min(zs[top]), ipix, p.top_color)

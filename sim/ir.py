@@ -9,11 +9,13 @@ plus seeded noise, as an integer 0-1023. The curve is the documented white-paper
 
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass
 
 import numpy as np
 import pymunk
+from pymunk._chipmunk import ffi, lib
 
 from nad.bus_schemas.robot import IR_ANGLES_DEG, IR_ANGLES_RAD, IR_CALIBRATION_MM
 from nad.sim import layers
@@ -33,9 +35,23 @@ MAX_RANGE = CURVE_MM[-1] / 1000.0
 EDGE_WEIGHT = 0.8  # response of the cone's outermost rays relative to the axis
 
 
+_MM, _VALUE = CURVE_MM.tolist(), CURVE_VALUE.tolist()
+
+
 def curve(distance_m: float) -> float:
-    """Noise-free reading for a white surface facing the sensor at this distance."""
-    return float(np.interp(distance_m * 1000.0, CURVE_MM, CURVE_VALUE))
+    """Noise-free reading for a white surface facing the sensor at this distance: the curve
+    interpolated as ``np.interp`` does it, the same arithmetic on plain floats (a numpy call
+    per hit costs more than the scan's other work)."""
+    mm = distance_m * 1000.0
+    j = bisect.bisect_right(_MM, mm) - 1
+    if j < 0:
+        return _VALUE[0]
+    if j >= len(_MM) - 1:
+        return _VALUE[-1]
+    if _MM[j] == mm:
+        return _VALUE[j]
+    slope = (_VALUE[j + 1] - _VALUE[j]) / (_MM[j + 1] - _MM[j])
+    return slope * (mm - _MM[j]) + _VALUE[j]
 
 
 def _per_sensor(value: float | tuple[float, ...]) -> tuple[float, ...]:
@@ -70,9 +86,11 @@ class IRArray:
         self.offset = _per_sensor(realism.sensor_offset)
         lo, hi = spec.background
         self.background = rng.uniform(lo, hi, size=8)  # each real sensor has its own baseline
+        self._background = self.background.tolist()
         n = spec.rays
         offsets = [0.0] if n == 1 else list(np.linspace(-spec.cone / 2, spec.cone / 2, n))
         half = spec.cone / 2 or 1.0
+        self._info = ffi.new("cpSegmentQueryInfo *")  # each ray's hit, written by Chipmunk
         # (mount x, mount y, ray angle, weight) in the robot frame
         self.rays = [
             (
@@ -94,30 +112,34 @@ class IRArray:
     ) -> Scan:
         """One scan; ``reflect`` gives a shape's reflectance (missing: 1, white paper)."""
         px, py = body.position
-        c, s = math.cos(body.angle), math.sin(body.angle)
+        angle = body.angle
+        c, s = math.cos(angle), math.sin(angle)
         signal = [0.0] * 8
         segments = []
         per = self.spec.rays
+        # Chipmunk's query itself, into one result struct: what space.segment_query_first
+        # calls, without the Python objects it builds for every ray
+        cp_space, info = space._space, self._info
         for k, (mx, my, ang, weight) in enumerate(self.rays):
             sx, sy = px + c * mx - s * my, py + s * mx + c * my
-            dx, dy = math.cos(ang + body.angle), math.sin(ang + body.angle)
+            dx, dy = math.cos(ang + angle), math.sin(ang + angle)
             end = (sx + dx * MAX_RANGE, sy + dy * MAX_RANGE)
-            hit = space.segment_query_first((sx, sy), end, 0.0, query)
-            if hit is not None:
-                d = hit.alpha * MAX_RANGE
+            shape = lib.cpSpaceSegmentQueryFirst(cp_space, (sx, sy), end, 0.0, query, info)
+            if shape != ffi.NULL:
+                d = info.alpha * MAX_RANGE
                 value = weight * curve(d)
                 if reflect is not None:
-                    value *= reflect.get(hit.shape, 1.0)
+                    value *= reflect.get(pymunk.Shape._from_cp_shape(shape), 1.0)
                 signal[k // per] = max(signal[k // per], value)
                 end = (sx + dx * d, sy + dy * d)
             segments.append(((sx, sy), end))
         values = []
         noise = self.spec.noise
-        draws = self.rng.standard_normal(16)
-        real = self.realistic
+        draws = self.rng.standard_normal(16).tolist()  # plain floats: the same values, faster
+        real, background = self.realistic, self._background
         for i in range(8):
             sig = signal[i] * (1.0 + noise * draws[i])
-            bg = self.background[i] + self.spec.background_noise * draws[8 + i]
+            bg = background[i] + self.spec.background_noise * draws[8 + i]
             reading = (
                 max(sig * self.gain[i], bg) + self.real.ambient + self.offset[i]
                 if real

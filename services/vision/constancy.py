@@ -21,6 +21,7 @@ Pure state machine: the same frames in the same order give the same gains.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -186,22 +187,33 @@ class FloorBalance:
     def _histogram(self, sample: np.ndarray) -> np.ndarray | None:
         """Share of the frame's lit pixels per log-chromaticity bin around the reference."""
         c = self.config
-        b, g, r = (sample[..., k].ravel() for k in range(3))
-        hi = np.maximum(np.maximum(b, g), r)
-        lo = np.minimum(np.minimum(b, g), r)
-        lit = (hi < 250) & (lo > 20)  # clipped or dark: no chromaticity
-        lg = _LOG[g[lit]]
-        dr = _LOG[r[lit]] - lg - self.reference[0]
-        db = _LOG[b[lit]] - lg - self.reference[1]
-        near = (np.abs(dr) < c.max_cast) & (np.abs(db) < c.max_cast)
-        if near.sum() < c.min_floor_fraction * len(hi):
+        b, g, r = cv2.split(sample)
+        rows = g.astype(np.intp) << 8
+        # the bin of each lit pixel near the reference; any other pixel's key is >= bins**2
+        key = np.minimum(self._bin_of[0][rows | r] + self._bin_of[1][rows | b], self.bins**2)
+        hist = np.bincount(key.ravel(), minlength=self.bins**2 + 1)
+        if self.bins**2 and b.size - hist[-1] < c.min_floor_fraction * b.size:
             return None
+        hist = hist[:-1].reshape(self.bins, self.bins)
+        return (hist / b.size).astype(np.float32)
+
+    @functools.cached_property
+    def _bin_of(self) -> tuple[np.ndarray, np.ndarray]:
+        """The histogram's tables, (256 * green + red) -> bins * row and (256 * green + blue)
+        -> column, of a lit pixel (every channel above 20, below 250) within ``max_cast`` of
+        the reference; else a value that makes the pair's sum at least ``bins**2``. The same
+        arithmetic per pixel as computing it from the frame, done once for every pair."""
+        c = self.config
         width = 2 * c.max_cast / self.bins
-        i = np.minimum(((dr[near] + c.max_cast) / width).astype(np.intp), self.bins - 1)
-        j = np.minimum(((db[near] + c.max_cast) / width).astype(np.intp), self.bins - 1)
-        hist = np.bincount(i * self.bins + j, minlength=self.bins * self.bins)
-        hist = hist.reshape(self.bins, self.bins)
-        return (hist / len(hi)).astype(np.float32)
+        green, other = np.arange(256)[:, None], np.arange(256)[None, :]
+        lit = (green > 20) & (green < 250) & (other > 20) & (other < 250)
+        out = []
+        for k, scale in ((0, self.bins), (1, 1)):
+            d = _LOG[other] - _LOG[green] - self.reference[k]
+            index = np.minimum(((d + c.max_cast) / width).astype(np.intp), self.bins - 1)
+            near = lit & (np.abs(d) < c.max_cast)
+            out.append(np.where(near, index * scale, self.bins**2).ravel())
+        return out[0], out[1]
 
 
 CLIPPED = 250  # a channel this bright has (probably) been clipped by the camera
