@@ -36,6 +36,7 @@ class LocalBus:
         self.subscribers: dict[str, list[Handler]] = defaultdict(list)
         self.by_stamp: dict[str, dict[int, Any]] = defaultdict(dict)
         self.inputs: set[str] = set()  # the suffixes some node takes as a tick input
+        self._keys: dict[str, str] = {}  # suffix -> this robot's key, made once
 
     def read(self, suffix: str) -> bool:
         """Does a node take ``suffix`` as a tick input, or a subscriber listen to it?"""
@@ -43,15 +44,21 @@ class LocalBus:
 
     def deliver(self, suffix: str, msg: Any) -> None:
         self.by_stamp[suffix][msg.header.stamp] = msg
-        key = topic(suffix).key(self.robot)
-        for handler in self.subscribers[suffix]:
-            handler(msg, key)
+        handlers = self.subscribers.get(suffix)
+        if handlers:
+            key = self._keys.get(suffix)
+            if key is None:
+                key = self._keys[suffix] = topic(suffix).key(self.robot)
+            for handler in handlers:
+                handler(msg, key)
 
     def get(self, suffix: str, stamp: int | None) -> Any:
         return None if stamp is None else self.by_stamp[suffix].get(stamp)
 
     def forget_before(self, stamp: int) -> None:
         for msgs in self.by_stamp.values():
+            if len(msgs) == 1 and next(iter(msgs)) >= stamp:
+                continue  # the common case: only this tick's message
             for s in [s for s in msgs if s < stamp]:
                 del msgs[s]
 
