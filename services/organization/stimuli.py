@@ -79,9 +79,19 @@ class Inputs:
     proximity: Proximity | None = None
     target_color: str | None = None
     ground_color: str | None = None
+    # while StimulusMap.apply reads these inputs (they do not change meanwhile): each kind's
+    # detection, found once instead of once per rule that asks
+    _found: dict[str, Detection | None] | None = field(default=None, repr=False, compare=False)
 
     def detection(self, kind: str) -> Detection | None:
         """Detection of the current target ("object") or ground colour, if visible."""
+        if self._found is None:
+            return self._detection(kind)
+        if kind not in self._found:
+            self._found[kind] = self._detection(kind)
+        return self._found[kind]
+
+    def _detection(self, kind: str) -> Detection | None:
         color = self.target_color if kind == "object" else self.ground_color
         if color is None or self.detections is None:
             return None
@@ -193,6 +203,10 @@ class StimulusMap:
 
     def apply(self, inputs: Inputs, out: np.ndarray) -> np.ndarray:
         out[:] = 0.0
-        for rule in self.rules:
-            out[rule.neuron] += rule.amplitude if rule.holds(inputs) else rule.otherwise
+        inputs._found = {}
+        try:
+            for rule in self.rules:
+                out[rule.neuron] += rule.amplitude if rule.holds(inputs) else rule.otherwise
+        finally:
+            inputs._found = None
         return out
