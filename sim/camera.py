@@ -32,6 +32,7 @@ from nad.sim.scenario import CameraSpec
 BrickView = tuple[str, float, float, float, float, str]
 
 NEAR = 0.004  # m
+VIEWS_KEPT = 16  # frames render() keeps by pose (a few robots' last views)
 SHIFT = 4  # cv2 sub-pixel bits
 SCALE = 1 << SHIFT
 LIGHT = (0.45, 0.89)  # horizontal light direction, arena frame: faces toward it are brighter
@@ -189,6 +190,9 @@ class Camera:
         self._static_vertices = np.concatenate(parts)
         self._n_static = start
         self._brick_cache: dict[str, tuple[BrickView, _Prism, np.ndarray]] = {}
+        # the frames of the last poses asked for (a robot standing still, or each robot of
+        # several, asks for the same view again: a fifth of an evaluation run's frames)
+        self._views: dict[tuple, np.ndarray] = {}
 
     def pose(self, x: float, y: float, theta: float) -> tuple[np.ndarray, np.ndarray]:
         """Optical centre (3,) and rotation rows (3, 3): arena -> camera frame."""
@@ -225,6 +229,24 @@ class Camera:
         robots: (x, y, theta) of the other robots, drawn as grey octagonal prisms (as unsaturated
         as the obstacles, so vision never takes one for a brick or a patch).
         """
+        key = (x, y, theta, tuple(bricks), tuple(robots))
+        seen = self._views.get(key)
+        if seen is not None:
+            return seen.copy()  # drawn from exactly these poses before: the same pixels
+        img = self._draw(x, y, theta, bricks, robots)
+        if len(self._views) >= VIEWS_KEPT:
+            self._views.clear()
+        self._views[key] = img.copy()
+        return img
+
+    def _draw(
+        self,
+        x: float,
+        y: float,
+        theta: float,
+        bricks: list[BrickView],
+        robots: Sequence[tuple[float, float, float]],
+    ) -> np.ndarray:
         centre, rot = self.pose(x, y, theta)
         prisms = list(self._obstacles)
         extra = []

@@ -97,18 +97,22 @@ class FloorBalance:
         self.estimate: tuple[float, float] | None = None  # scenery chromaticity
         self.gains: np.ndarray | None = None  # BGR gains in use; None = identity
         self.small: np.ndarray | None = None  # the last frame, 4 x 4 block means
+        self._hist: np.ndarray | None = None  # the last frame's histogram
 
-    def update(self, image: np.ndarray) -> np.ndarray | None:
-        """Take one frame into the estimate; the gains to apply to it (None: leave it as is)."""
+    def update(self, image: np.ndarray, again: bool = False) -> np.ndarray | None:
+        """Take one frame into the estimate; the gains to apply to it (None: leave it as is).
+        ``again``: the frame equals the one before (its histogram is that one's)."""
         c = self.config
-        # 4 x 4 block means: noise a quarter as strong, and 16 times fewer pixels to sort
-        small = cv2.resize(
-            image,
-            (max(1, image.shape[1] // 4), max(1, image.shape[0] // 4)),
-            interpolation=cv2.INTER_AREA,
-        )
-        self.small = small
-        hist = self._histogram(small)
+        if again and self.small is not None:
+            hist = self._hist
+        else:
+            # 4 x 4 block means: noise a quarter as strong, and 16 times fewer pixels to sort
+            self.small = cv2.resize(
+                image,
+                (max(1, image.shape[1] // 4), max(1, image.shape[0] // 4)),
+                interpolation=cv2.INTER_AREA,
+            )
+            hist = self._hist = self._histogram(self.small)
         if hist is None:
             return self.gains
         # the floor is the largest grey area over time, not in every frame: a decaying memory
@@ -231,11 +235,26 @@ class NoiseGate:
         self.config = config
         self.sigma: float | None = None
         self.flat: float | None = None
+        self._measured: tuple[float, float] | None = None  # the last frame's (sigma, flat)
+        self._measured_any = False  # a frame has been measured (its result may be None)
 
-    def update(self, image: np.ndarray) -> None:
+    def update(self, image: np.ndarray, again: bool = False) -> None:
         """Take a frame in. Pairs with a clipped pixel (at or beyond ``CLIPPED``, or black) are
         left out: an over-exposed camera frame is flat where it clipped, which would make it
-        look like a noise-free render; a frame with too few unclipped pairs changes nothing."""
+        look like a noise-free render; a frame with too few unclipped pairs changes nothing.
+        ``again``: the frame equals the one before (it measures the same)."""
+        if not (again and self._measured_any):
+            self._measured, self._measured_any = self._measure(image), True
+        if self._measured is None:
+            return
+        sigma, flat = self._measured
+        a = self.config.smoothing
+        self.sigma = sigma if self.sigma is None else self.sigma + a * (sigma - self.sigma)
+        self.flat = flat if self.flat is None else self.flat + a * (flat - self.flat)
+
+    @staticmethod
+    def _measure(image: np.ndarray) -> tuple[float, float] | None:
+        """The frame's own noise level and share of equal neighbours (None: too few pairs)."""
         # every row: an over-exposed frame has few unclipped pairs; the channel copied out
         # first (strided, every numpy pass over it costs several times more)
         g = cv2.extractChannel(image, 1)
@@ -247,12 +266,8 @@ class NoiseGate:
         below = np.cumsum(counts)
         n = int(below[-1])
         if n < MIN_USABLE_PAIRS:
-            return
-        sigma = _median_of_counts(below, n) * MAD_TO_SIGMA
-        flat = 1.0 - (n - int(counts[0])) / n
-        a = self.config.smoothing
-        self.sigma = sigma if self.sigma is None else self.sigma + a * (sigma - self.sigma)
-        self.flat = flat if self.flat is None else self.flat + a * (flat - self.flat)
+            return None
+        return _median_of_counts(below, n) * MAD_TO_SIGMA, 1.0 - (n - int(counts[0])) / n
 
     @property
     def noisy(self) -> bool:

@@ -69,6 +69,11 @@ class VisionCore:
         sel = self.config.selection
         self.selection = Selection(sel) if sel.enabled else None
         self.last_candidates: dict[str, list[Candidate]] = {}  # brick colours, by segment()
+        # A robot standing still sees the same frame again (a fifth to a third of the frames
+        # of an evaluation run): the frame before is kept as bytes, and what prepare() and
+        # segment() compute from a frame alone is taken over when it comes again.
+        self._frame: tuple[tuple[int, ...], bytes] | None = None  # the last frame prepare() took
+        self._segmented: tuple[tuple, dict[str, Region | None], dict[str, list]] | None = None
         self._stamp: int | None = None  # ns, the last frame's
         self._noisy = False  # the frames are noisy: median filter
         self._camera = False  # the frames come from a real camera (noisy or not flat-shaded)
@@ -95,10 +100,12 @@ class VisionCore:
         c = self.config
         gains = self.balance.gains
         if update:
+            frame = (image.shape, image.tobytes())
+            again, self._frame = frame == self._frame, frame
             if c.constancy.enabled:
-                gains = self.balance.update(image)
+                gains = self.balance.update(image, again)
             if c.denoise.enabled:
-                self.noise.update(image)
+                self.noise.update(image, again)
                 self._noisy, self._camera = self.noise.noisy, self.noise.camera
         if self._noisy:
             image = cv2.medianBlur(image, c.denoise.kernel)
@@ -189,6 +196,24 @@ class VisionCore:
         ``denoise.min_ground_area_px`` pixels. ``under``: a brick colour; a ground region is
         ``under`` it when it flanks that colour's pixels on the bottom row (:func:`_flanks`)."""
         _check_image(image)
+        key = (image.shape, image.tobytes(), strip, camera, under)
+        if not keep_masks and self._segmented is not None and self._segmented[0] == key:
+            # the same frame as last time, segmented alike: the same regions and candidates
+            self.last_candidates.update(self._segmented[2])
+            return dict(self._segmented[1])
+        found = self._segment(image, keep_masks, strip, camera, under)
+        candidates = {n: self.last_candidates[n] for n in found if n in self.last_candidates}
+        self._segmented = (key, dict(found), candidates)
+        return found
+
+    def _segment(
+        self,
+        image: np.ndarray,
+        keep_masks: bool,
+        strip: tuple[int, int, int] | None,
+        camera: bool,
+        under: str | None,
+    ) -> dict[str, Region | None]:
         hsv = cv2.cvtColor(image, cv2.COLOR_BGR2HSV)
         rows, cols = image.shape[:2]
         regions: dict[str, Region | None] = {}
