@@ -80,6 +80,7 @@ class SceneMemory:
         self.origin = -self.n * self.cell / 2  # odometry x (and y) of the grid's corner
         centres = self.origin + self.cell * (np.arange(self.n) + 0.5)
         self._cx, self._cy = np.meshgrid(centres, centres)  # [row = y, col = x]
+        self._frames: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}  # see _robot_frame
         self.seen_range = self.footprint.far  # grows with the farthest detection vision reports
         self.looked = np.zeros((self.n, self.n))
         self.sightings: dict[str, np.ndarray] = {}
@@ -115,9 +116,20 @@ class SceneMemory:
         return slice(lo_r, max(lo_r, hi_r)), slice(lo_c, max(lo_c, hi_c))
 
     def _robot_frame(self, pose: Pose, win: tuple[slice, slice]) -> tuple[np.ndarray, np.ndarray]:
+        """The window's cell centres in the robot frame (read-only: the same pose and window,
+        asked for several times a tick and in every tick the robot stands still, are kept)."""
+        key = (pose.x, pose.y, pose.theta, win[0].start, win[0].stop, win[1].start, win[1].stop)
+        kept = self._frames.get(key)
+        if kept is not None:
+            return kept
         dx, dy = self._cx[win] - pose.x, self._cy[win] - pose.y
         c, s = math.cos(pose.theta), math.sin(pose.theta)
-        return c * dx + s * dy, -s * dx + c * dy
+        rx, ry = c * dx + s * dy, -s * dx + c * dy
+        rx.flags.writeable = ry.flags.writeable = False
+        if len(self._frames) >= 4:
+            self._frames.clear()
+        self._frames[key] = rx, ry
+        return rx, ry
 
     def far_edge(self) -> float:
         return min(self.config.look_range, self.seen_range)
