@@ -10,6 +10,7 @@ per run next to a lockstep ``nad run`` of task 1A measured in the same run (its 
 whole system as separate processes), as a ratio.
 
     python bench/bench_eval.py --throughput 40    # only: arenas per minute, --jobs 2 against Dask
+    python bench/bench_eval.py --cost 10          # only: CPU per arena in one process, by part
 
 Throughput: the first N arenas with deliver in ``--jobs`` processes and on a local Dask cluster
 of as many one-thread worker processes (loopback; each job carries its files), in ABBA order,
@@ -69,7 +70,15 @@ def main() -> int:
     p.add_argument(
         "--throughput", type=int, metavar="N", help="only the throughput on the first N arenas"
     )
+    p.add_argument(
+        "--cost",
+        type=int,
+        metavar="N",
+        help="only the CPU cost of the first N arenas in this process, split by part",
+    )
     args = p.parse_args()
+    if args.cost:
+        return cost(expand_scenarios([args.arenas], seed=args.seed)[: args.cost])
     if args.throughput:
         return throughput(
             expand_scenarios([args.arenas], seed=args.seed)[: args.throughput], args.jobs
@@ -147,6 +156,65 @@ def throughput(scenarios: list[str], jobs: int) -> int:
         f"CPU {cpu['dask'] / cpu['pool']:.2f}; results {'equal' if same else 'DIFFER'}"
     )
     return 0 if same else 1
+
+
+# (label, module, class, method) timed by --cost; render and IR scan are parts of the
+# simulator's publish; "rest" is what none of them covers
+COST_PARTS = (
+    ("sim: render", "nad.sim.world", "World", "camera"),
+    ("sim: IR scan", "nad.sim.world", "World", "proximity"),
+    ("sim: physics step", "nad.sim.world", "World", "step"),
+    ("sim: publish (all sensors)", "nad.services.sim.node", "SimNode", "publish"),
+    ("vision", "nad.services.vision.node", "VisionNode", "on_frame"),
+    ("motion", "nad.services.motion.node", "MotionNode", "act"),
+    ("organization", "nad.services.organization.core", "OrganizationCore", "step"),
+    ("per-run set-up", "nad.tools.evaluation.inprocess", "InProcessSystem", "__init__"),
+)
+
+
+def cost(scenarios: list[str]) -> int:
+    """CPU time (this thread's) per arena and per tick of deliver runs in this process, after
+    one warm-up run, split by the parts of COST_PARTS, against the 0.40 s per arena that 300
+    arenas per minute on 2 cores allow; results as ``--throughput`` runs them."""
+    import importlib
+
+    spent: dict[str, float] = {label: 0.0 for label, *_ in COST_PARTS}
+    for label, module, cls_name, method in COST_PARTS:
+        cls = getattr(importlib.import_module(module), cls_name)
+        setattr(cls, method, _timed(getattr(cls, method), label, spent))
+    run_one(scenarios[0], "deliver")  # warm-up: the worker's first run pays for lazy set-up
+    spent.update(dict.fromkeys(spent, 0.0))
+    t0, ticks, outcomes = time.thread_time(), 0, []
+    for s in scenarios:
+        r = run_one(s, "deliver")
+        ticks += round(r.sim_time / 0.045)
+        outcomes.append(r.outcome)
+    total = time.thread_time() - t0
+    n = len(scenarios)
+    per_arena, cores = total / n, os.cpu_count() or 1
+    print(f"{n} arenas (deliver), {ticks} ticks: {', '.join(sorted(set(outcomes)))}")
+    print(
+        f"CPU {per_arena:.3f} s per arena, {1e3 * total / ticks:.3f} ms per tick; target <= "
+        f"{60 * cores / 300:.2f} s per arena (300/min on {cores} cores): ratio "
+        f"{per_arena / (60 * cores / 300):.2f}; CPU-bound {60 / per_arena:.0f} arenas/min per "
+        f"core, {60 * cores / per_arena:.0f} on {cores}"
+    )
+    inside = ("sim: render", "sim: IR scan")  # parts of the simulator's publish
+    covered = sum(v for k, v in spent.items() if k not in inside)
+    for label, v in [*spent.items(), ("rest (bus, runner, loop)", total - covered)]:
+        print(f"  {label:28s} {1e3 * v / ticks:6.3f} ms/tick {v / n:6.3f} s/arena {v / total:5.1%}")
+    return 0
+
+
+def _timed(fn, label: str, spent: dict[str, float]):
+    def timed(*args, **kwargs):
+        t = time.thread_time()
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            spent[label] += time.thread_time() - t
+
+    return timed
 
 
 def _cpu_now() -> float:

@@ -271,7 +271,8 @@ class Camera:
         img = self._blank.copy()
         for (poly, color, convex), first in zip(self._polys, self._poly_first, strict=True):
             idx = slice(first, first + len(poly))
-            self._fill(img, cam, idx, min(zs[idx]), ipix, color, convex)
+            if max(zs[idx]) >= NEAR:  # else wholly behind the near plane: clipped to nothing
+                self._fill(img, cam, idx, min(zs[idx]), ipix, color, convex)
         cam_xy = (centre[0], centre[1])
         visible = []
         for p, box in zip(prisms, self._screen_boxes(prisms, z, pix), strict=True):

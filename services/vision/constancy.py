@@ -216,7 +216,8 @@ class FloorBalance:
             d = _LOG[other] - _LOG[green] - self.reference[k]
             index = np.minimum(((d + c.max_cast) / width).astype(np.intp), self.bins - 1)
             near = lit & (np.abs(d) < c.max_cast)
-            out.append(np.where(near, index * scale, self.bins**2).ravel())
+            # int16 (bins**2 + bins**2 fits): 128 KiB a table, which stays in the CPU's cache
+            out.append(np.where(near, index * scale, self.bins**2).astype(np.int16).ravel())
         return out[0], out[1]
 
 
