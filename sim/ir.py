@@ -128,8 +128,9 @@ class IRArray:
             if shape != ffi.NULL:
                 d = info.alpha * MAX_RANGE
                 value = weight * curve(d)
-                if reflect is not None:
-                    value *= reflect.get(pymunk.Shape._from_cp_shape(shape), 1.0)
+                hit = pymunk.Shape._from_cp_shape(shape) if reflect is not None else None
+                if reflect is not None and hit is not None:
+                    value *= reflect.get(hit, 1.0)
                 signal[k // per] = max(signal[k // per], value)
                 end = (sx + dx * d, sy + dy * d)
             segments.append(((sx, sy), end))

@@ -191,7 +191,7 @@ class FloorBalance:
     def _histogram(self, sample: np.ndarray) -> np.ndarray | None:
         """Share of the frame's lit pixels per log-chromaticity bin around the reference."""
         c = self.config
-        b, g, r = cv2.split(sample)
+        b, g, r = (np.asarray(ch, np.uint8) for ch in cv2.split(sample))
         rows = g.astype(np.intp) << 8
         # the bin of each lit pixel near the reference; any other pixel's key is >= bins**2
         key = np.minimum(self._bin_of[0][rows | r] + self._bin_of[1][rows | b], self.bins**2)
