@@ -148,6 +148,8 @@ class MotionCore:
         self._goal_colors: dict[str, str | None] = {"target": None, "ground": None}
         self._frame_time = 0.0
         self._memory_due = 0.0
+        # build the memory's view when due (False: nobody reads motion/memory, see MotionNode)
+        self.show_memory = True
         self._attraction: Attraction | None = None
         self._searching: str | None = None
 
@@ -736,6 +738,8 @@ class MotionCore:
         subject = self._searching or min(modes.explore - modes.pursue, default=None)
         if subject is not None and self._searching is None and self.config.memory:
             self._memory_pull(subject)  # shown, not acted on: no wander this tick
+        if not self.show_memory:
+            return None
         color = self.tracks[subject].color if subject is not None else None
         return self.memory.state(self.pose, self._attraction, color)
 

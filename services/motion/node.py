@@ -18,6 +18,7 @@ from nad.services.dataflow import inputs
 from nad.services.motion.config import MotionConfig, load_motion_config
 from nad.services.motion.core import MotionCore
 from nad.services.runtime import ServiceNode, TimeMode
+from nad.services.runtime.service_node import is_read
 
 INPUTS = inputs("motion")  # the dataflow's declaration (nad.services.dataflow)
 
@@ -53,6 +54,7 @@ class MotionNode:
         self.last_fired: float | None = None  # monotonic s
 
     def act(self, stamp: int, dt: float, msgs: dict) -> None:
+        self.core.show_memory = is_read(self.pubs["motion/memory"])
         out = self.core.step(
             dt=dt,
             behaviors=msgs.get("org/behaviors"),

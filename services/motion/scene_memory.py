@@ -176,7 +176,9 @@ class SceneMemory:
         # a patch's near edge may lie just beyond the image, a brick just above it).
         win, sure = self.footprint_mask(pose, c.memory_clear_margin)
         for color in sorted(set(self.sightings) | set(seen)):
-            field = self.sightings.setdefault(color, np.zeros((self.n, self.n)))
+            field = self.sightings.get(color)
+            if field is None:  # (setdefault would make a grid of zeros every time)
+                field = self.sightings[color] = np.zeros((self.n, self.n))
             part = field[win]
             if not occluded:
                 part[sure] *= 1.0 - rise  # looked at, not seen there now: the sighting fades
