@@ -1,0 +1,35 @@
+"""The renderer's kept views: a pose asked for again gives the same pixels, as a fresh array."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from nad.sim.camera import VIEWS_KEPT
+from nad.sim.world import World
+
+
+def _camera_and_bricks():
+    world = World.from_scenario("task1a")
+    return world.cam, world.visible_bricks()
+
+
+def test_a_pose_asked_for_again_gives_the_same_pixels_in_an_array_of_its_own():
+    cam, bricks = _camera_and_bricks()
+    first = cam.render(0.3, 0.4, 0.5, bricks)
+    first[:] = 0  # a caller drawing on its frame must not change what the renderer keeps
+    again = cam.render(0.3, 0.4, 0.5, bricks)
+    fresh, _ = _camera_and_bricks()
+    assert np.array_equal(again, fresh.render(0.3, 0.4, 0.5, bricks))
+    assert again.any()
+
+
+def test_views_of_other_poses_and_moved_bricks_are_drawn_anew():
+    cam, bricks = _camera_and_bricks()
+    poses = [(0.2 + 0.03 * i, 0.5, 0.1 * i) for i in range(VIEWS_KEPT + 3)]
+    frames = [cam.render(*pose, bricks) for pose in poses]  # more than are kept: some dropped
+    reference, _ = _camera_and_bricks()
+    for pose, frame in zip(poses, frames, strict=True):
+        assert np.array_equal(frame, reference.render(*pose, bricks))
+        assert np.array_equal(cam.render(*pose, bricks), frame)
+    moved = [(name, x + 0.05, y, theta, size, color) for name, x, y, theta, size, color in bricks]
+    assert not np.array_equal(cam.render(*poses[0], moved), frames[0])
