@@ -201,24 +201,33 @@ class FloorBalance:
         hist = hist[:-1].reshape(self.bins, self.bins)
         return (hist / b.size).astype(np.float32)
 
-    @functools.cached_property
+    @property
     def _bin_of(self) -> tuple[np.ndarray, np.ndarray]:
-        """The histogram's tables, (256 * green + red) -> bins * row and (256 * green + blue)
-        -> column, of a lit pixel (every channel above 20, below 250) within ``max_cast`` of
-        the reference; else a value that makes the pair's sum at least ``bins**2``. The same
-        arithmetic per pixel as computing it from the frame, done once for every pair."""
-        c = self.config
-        width = 2 * c.max_cast / self.bins
-        green, other = np.arange(256)[:, None], np.arange(256)[None, :]
-        lit = (green > 20) & (green < 250) & (other > 20) & (other < 250)
-        out = []
-        for k, scale in ((0, self.bins), (1, 1)):
-            d = _LOG[other] - _LOG[green] - self.reference[k]
-            index = np.minimum(((d + c.max_cast) / width).astype(np.intp), self.bins - 1)
-            near = lit & (np.abs(d) < c.max_cast)
-            # int16 (bins**2 + bins**2 fits): 128 KiB a table, which stays in the CPU's cache
-            out.append(np.where(near, index * scale, self.bins**2).astype(np.int16).ravel())
-        return out[0], out[1]
+        return _bin_tables(self.reference, self.config.max_cast, self.bins)
+
+
+@functools.lru_cache(maxsize=8)
+def _bin_tables(
+    reference: tuple[float, float], max_cast: float, bins: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """The histogram's tables, (256 * green + red) -> bins * row and (256 * green + blue)
+    -> column, of a lit pixel (every channel above 20, below 250) within ``max_cast`` of
+    the reference; else a value that makes the pair's sum at least ``bins**2``. The same
+    arithmetic per pixel as computing it from the frame, done once per process for every
+    pair (read-only: shared by every FloorBalance of the same reference)."""
+    width = 2 * max_cast / bins
+    green, other = np.arange(256)[:, None], np.arange(256)[None, :]
+    lit = (green > 20) & (green < 250) & (other > 20) & (other < 250)
+    out = []
+    for k, scale in ((0, bins), (1, 1)):
+        d = _LOG[other] - _LOG[green] - reference[k]
+        index = np.minimum(((d + max_cast) / width).astype(np.intp), bins - 1)
+        near = lit & (np.abs(d) < max_cast)
+        # int16 (bins**2 + bins**2 fits): 128 KiB a table, which stays in the CPU's cache
+        table = np.where(near, index * scale, bins**2).astype(np.int16).ravel()
+        table.flags.writeable = False
+        out.append(table)
+    return out[0], out[1]
 
 
 CLIPPED = 250  # a channel this bright has (probably) been clipped by the camera
