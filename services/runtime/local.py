@@ -35,18 +35,30 @@ class LocalBus:
         self.robot = robot
         self.subscribers: dict[str, list[Handler]] = defaultdict(list)
         self.by_stamp: dict[str, dict[int, Any]] = defaultdict(dict)
+        self.inputs: set[str] = set()  # the suffixes some node takes as a tick input
+        self._keys: dict[str, str] = {}  # suffix -> this robot's key, made once
+
+    def read(self, suffix: str) -> bool:
+        """Does a node take ``suffix`` as a tick input, or a subscriber listen to it?"""
+        return suffix in self.inputs or bool(self.subscribers.get(suffix))
 
     def deliver(self, suffix: str, msg: Any) -> None:
         self.by_stamp[suffix][msg.header.stamp] = msg
-        key = topic(suffix).key(self.robot)
-        for handler in self.subscribers[suffix]:
-            handler(msg, key)
+        handlers = self.subscribers.get(suffix)
+        if handlers:
+            key = self._keys.get(suffix)
+            if key is None:
+                key = self._keys[suffix] = topic(suffix).key(self.robot)
+            for handler in handlers:
+                handler(msg, key)
 
     def get(self, suffix: str, stamp: int | None) -> Any:
         return None if stamp is None else self.by_stamp[suffix].get(stamp)
 
     def forget_before(self, stamp: int) -> None:
         for msgs in self.by_stamp.values():
+            if len(msgs) == 1 and next(iter(msgs)) >= stamp:
+                continue  # the common case: only this tick's message
             for s in [s for s in msgs if s < stamp]:
                 del msgs[s]
 
@@ -57,6 +69,11 @@ class LocalPublisher:
     def __init__(self, bus: LocalBus, suffix: str, source: str) -> None:
         self.bus, self.topic, self.source = bus, topic(suffix), source
         self.seq = 0
+
+    @property
+    def read(self) -> bool:
+        """Anyone reads this topic here (``service_node.is_read``)."""
+        return self.bus.read(self.topic.suffix)
 
     def publish(self, msg: M, stamp: int | None = None) -> M:
         header = Header(stamp=0 if stamp is None else stamp, seq=self.seq, source=self.source)
@@ -104,6 +121,7 @@ class LocalNode:
         self, inputs: Mapping[str, int], fn: TickHandler, period_s: float = CONTROL_TICK
     ) -> None:
         self.tick_inputs, self.tick_fn = dict(inputs), fn
+        self.bus.inputs.update(inputs)
 
     def every(self, period_s: float, fn: Callable[[], None]) -> None:
         raise RuntimeError(f"{self.name}: an in-process node runs in lockstep and has no timers")
@@ -140,6 +158,10 @@ class _Fanout:
 
     def __init__(self, pubs: list[LocalPublisher]) -> None:
         self.pubs = pubs
+
+    @property
+    def read(self) -> bool:
+        return any(p.read for p in self.pubs)
 
     def publish(self, msg: M, stamp: int | None = None) -> M:
         for p in self.pubs:

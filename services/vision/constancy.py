@@ -21,6 +21,7 @@ Pure state machine: the same frames in the same order give the same gains.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -96,18 +97,22 @@ class FloorBalance:
         self.estimate: tuple[float, float] | None = None  # scenery chromaticity
         self.gains: np.ndarray | None = None  # BGR gains in use; None = identity
         self.small: np.ndarray | None = None  # the last frame, 4 x 4 block means
+        self._hist: np.ndarray | None = None  # the last frame's histogram
 
-    def update(self, image: np.ndarray) -> np.ndarray | None:
-        """Take one frame into the estimate; the gains to apply to it (None: leave it as is)."""
+    def update(self, image: np.ndarray, again: bool = False) -> np.ndarray | None:
+        """Take one frame into the estimate; the gains to apply to it (None: leave it as is).
+        ``again``: the frame equals the one before (its histogram is that one's)."""
         c = self.config
-        # 4 x 4 block means: noise a quarter as strong, and 16 times fewer pixels to sort
-        small = cv2.resize(
-            image,
-            (max(1, image.shape[1] // 4), max(1, image.shape[0] // 4)),
-            interpolation=cv2.INTER_AREA,
-        )
-        self.small = small
-        hist = self._histogram(small)
+        if again and self.small is not None:
+            hist = self._hist
+        else:
+            # 4 x 4 block means: noise a quarter as strong, and 16 times fewer pixels to sort
+            self.small = cv2.resize(
+                image,
+                (max(1, image.shape[1] // 4), max(1, image.shape[0] // 4)),
+                interpolation=cv2.INTER_AREA,
+            )
+            hist = self._hist = self._histogram(self.small)
         if hist is None:
             return self.gains
         # the floor is the largest grey area over time, not in every frame: a decaying memory
@@ -186,22 +191,43 @@ class FloorBalance:
     def _histogram(self, sample: np.ndarray) -> np.ndarray | None:
         """Share of the frame's lit pixels per log-chromaticity bin around the reference."""
         c = self.config
-        b, g, r = (sample[..., k].ravel() for k in range(3))
-        hi = np.maximum(np.maximum(b, g), r)
-        lo = np.minimum(np.minimum(b, g), r)
-        lit = (hi < 250) & (lo > 20)  # clipped or dark: no chromaticity
-        lg = _LOG[g[lit]]
-        dr = _LOG[r[lit]] - lg - self.reference[0]
-        db = _LOG[b[lit]] - lg - self.reference[1]
-        near = (np.abs(dr) < c.max_cast) & (np.abs(db) < c.max_cast)
-        if near.sum() < c.min_floor_fraction * len(hi):
+        b, g, r = (np.asarray(ch, np.uint8) for ch in cv2.split(sample))
+        rows = g.astype(np.intp) << 8
+        # the bin of each lit pixel near the reference; any other pixel's key is >= bins**2
+        key = np.minimum(self._bin_of[0][rows | r] + self._bin_of[1][rows | b], self.bins**2)
+        hist = np.bincount(key.ravel(), minlength=self.bins**2 + 1)
+        if self.bins**2 and b.size - hist[-1] < c.min_floor_fraction * b.size:
             return None
-        width = 2 * c.max_cast / self.bins
-        i = np.minimum(((dr[near] + c.max_cast) / width).astype(np.intp), self.bins - 1)
-        j = np.minimum(((db[near] + c.max_cast) / width).astype(np.intp), self.bins - 1)
-        hist = np.bincount(i * self.bins + j, minlength=self.bins * self.bins)
-        hist = hist.reshape(self.bins, self.bins)
-        return (hist / len(hi)).astype(np.float32)
+        hist = hist[:-1].reshape(self.bins, self.bins)
+        return (hist / b.size).astype(np.float32)
+
+    @property
+    def _bin_of(self) -> tuple[np.ndarray, np.ndarray]:
+        return _bin_tables(self.reference, self.config.max_cast, self.bins)
+
+
+@functools.lru_cache(maxsize=8)
+def _bin_tables(
+    reference: tuple[float, float], max_cast: float, bins: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """The histogram's tables, (256 * green + red) -> bins * row and (256 * green + blue)
+    -> column, of a lit pixel (every channel above 20, below 250) within ``max_cast`` of
+    the reference; else a value that makes the pair's sum at least ``bins**2``. The same
+    arithmetic per pixel as computing it from the frame, done once per process for every
+    pair (read-only: shared by every FloorBalance of the same reference)."""
+    width = 2 * max_cast / bins
+    green, other = np.arange(256)[:, None], np.arange(256)[None, :]
+    lit = (green > 20) & (green < 250) & (other > 20) & (other < 250)
+    out = []
+    for k, scale in ((0, bins), (1, 1)):
+        d = _LOG[other] - _LOG[green] - reference[k]
+        index = np.minimum(((d + max_cast) / width).astype(np.intp), bins - 1)
+        near = lit & (np.abs(d) < max_cast)
+        # int16 (bins**2 + bins**2 fits): 128 KiB a table, which stays in the CPU's cache
+        table = np.where(near, index * scale, bins**2).astype(np.int16).ravel()
+        table.flags.writeable = False
+        out.append(table)
+    return out[0], out[1]
 
 
 CLIPPED = 250  # a channel this bright has (probably) been clipped by the camera
@@ -219,22 +245,39 @@ class NoiseGate:
         self.config = config
         self.sigma: float | None = None
         self.flat: float | None = None
+        self._measured: tuple[float, float] | None = None  # the last frame's (sigma, flat)
+        self._measured_any = False  # a frame has been measured (its result may be None)
 
-    def update(self, image: np.ndarray) -> None:
+    def update(self, image: np.ndarray, again: bool = False) -> None:
         """Take a frame in. Pairs with a clipped pixel (at or beyond ``CLIPPED``, or black) are
         left out: an over-exposed camera frame is flat where it clipped, which would make it
-        look like a noise-free render; a frame with too few unclipped pairs changes nothing."""
-        g = image[:, :, 1]  # every row: an over-exposed frame has few unclipped pairs
-        left, right = g[:, :-1], g[:, 1:]
-        usable = (np.maximum(left, right) < CLIPPED) & (np.minimum(left, right) > DARK)
-        if np.count_nonzero(usable) < MIN_USABLE_PAIRS:
+        look like a noise-free render; a frame with too few unclipped pairs changes nothing.
+        ``again``: the frame equals the one before (it measures the same)."""
+        if not (again and self._measured_any):
+            self._measured, self._measured_any = self._measure(image), True
+        if self._measured is None:
             return
-        diff = cv2.absdiff(right, left)[usable]
-        sigma = float(np.median(diff)) * MAD_TO_SIGMA
-        flat = 1.0 - np.count_nonzero(diff) / diff.size
+        sigma, flat = self._measured
         a = self.config.smoothing
         self.sigma = sigma if self.sigma is None else self.sigma + a * (sigma - self.sigma)
         self.flat = flat if self.flat is None else self.flat + a * (flat - self.flat)
+
+    @staticmethod
+    def _measure(image: np.ndarray) -> tuple[float, float] | None:
+        """The frame's own noise level and share of equal neighbours (None: too few pairs)."""
+        # every row: an over-exposed frame has few unclipped pairs; the channel copied out
+        # first (strided, every numpy pass over it costs several times more)
+        g = cv2.extractChannel(image, 1)
+        left, right = g[:, :-1], g[:, 1:]
+        hi, lo = np.maximum(left, right), np.minimum(left, right)
+        usable = ((hi < CLIPPED) & (lo > DARK)).view(np.uint8)
+        # the usable pairs' differences as a histogram: their median and zeros without sorting
+        counts = cv2.calcHist([hi - lo], [0], usable, [256], [0, 256]).ravel().astype(np.int64)
+        below = np.cumsum(counts)
+        n = int(below[-1])
+        if n < MIN_USABLE_PAIRS:
+            return None
+        return _median_of_counts(below, n) * MAD_TO_SIGMA, 1.0 - (n - int(counts[0])) / n
 
     @property
     def noisy(self) -> bool:
@@ -244,6 +287,14 @@ class NoiseGate:
     def camera(self) -> bool:
         """The frames come from a real camera (not flat-shaded), or are noisy."""
         return self.noisy or (self.flat is not None and self.flat < self.config.max_flat)
+
+
+def _median_of_counts(below: np.ndarray, n: int) -> float:
+    """The median of ``n`` values 0-255 given as the running counts ``below[v]`` of values
+    <= v: the mean of the two middle ones, as ``np.median`` gives it."""
+    a = int(np.searchsorted(below, (n - 1) // 2, side="right"))
+    b = int(np.searchsorted(below, n // 2, side="right"))
+    return (a + b) / 2
 
 
 def apply_gains(image: np.ndarray, gains: np.ndarray) -> np.ndarray:
