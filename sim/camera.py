@@ -211,12 +211,14 @@ class Camera:
         theta: float,
         bricks: list[BrickView],
         robots: Sequence[tuple[float, float, float]] = (),
+        movers: Sequence[tuple[np.ndarray, float]] = (),
     ) -> np.ndarray:
         """Image (H, W, 3) uint8 BGR of the scene seen from a robot at (x, y, theta).
 
         bricks: (name, x, y, theta, size, colour name) of every brick to draw.
         robots: (x, y, theta) of the other robots, drawn as grey octagonal prisms (as unsaturated
         as the obstacles, so vision never takes one for a brick or a patch).
+        movers: (footprint (k, 2) ccw, height) of the scripted bodies, drawn as obstacles.
         """
         centre, rot = self.pose(x, y, theta)
         prisms = list(self._obstacles)
@@ -225,6 +227,9 @@ class Camera:
         shapes = [self._brick_prism(view) for view in bricks] + [
             _robot_prism(*r, self.light) for r in robots
         ]
+        for fp, height in movers:
+            prism = _Prism.build(fp, height, BGR["obstacle"], self.light)
+            shapes.append((prism, prism.vertices()))
         for p, verts in shapes:
             p.first = start
             start += len(verts)

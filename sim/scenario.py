@@ -32,6 +32,7 @@ from nad.bus_schemas.robot import (
 from nad.services.runtime.config_file import Finite, one_of
 from nad.sim.colors import BRICK_COLORS, PATCH_COLORS
 from nad.sim.fields import NonEmpty, ScenarioError, decode_scenario, fail, inside, span
+from nad.sim.movers import MoverFile, MoverSpec, parse_movers
 from nad.sim.realism.spec import IDEAL, Realism, parse_realism
 
 SCENARIO_DIR = Path(__file__).with_name("scenarios")
@@ -191,6 +192,8 @@ class Scenario:
     robots: tuple[NamedRobotSpec, ...] = ()
     # ``[realism]``: the profile and overrides, undrawn (the World draws it from ``seed``)
     realism: Realism = IDEAL
+    # ``[[movers]]``: scripted bodies moved along a path (sim/movers.py)
+    movers: tuple[MoverSpec, ...] = ()
 
     @property
     def robot_names(self) -> tuple[str, ...]:
@@ -240,6 +243,7 @@ class _File(_Spec, frozen=True):
     obstacles: list[_Obstacle] = []
     bricks: list[BrickSpec] = []
     patches: list[_Patch] = []
+    movers: list[MoverFile] = []
     task: TaskSpec = TaskSpec()
     realism: dict[str, Any] = {}  # read by parse_realism, which names its fields in errors
 
@@ -345,7 +349,8 @@ def parse_scenario(data: dict, source: str = "<memory>", name: str | None = None
     obstacles = tuple(
         _obstacle(o, f"obstacles #{i + 1}", source, arena) for i, o in enumerate(file.obstacles)
     )
-    _unique_names(source, bricks=bricks, patches=patches, obstacles=obstacles)
+    movers = parse_movers(file.movers, source, arena.width, arena.depth)
+    _unique_names(source, bricks=bricks, patches=patches, obstacles=obstacles, movers=movers)
     for where, r in tables:
         if r.holding is not None and r.holding not in {b.name for b in bricks}:
             raise fail(
@@ -373,6 +378,7 @@ def parse_scenario(data: dict, source: str = "<memory>", name: str | None = None
         patches=patches,
         task=file.task,
         source=source,
+        movers=movers,
     )
 
 
@@ -390,7 +396,9 @@ def _bricks(file: _File, tables: list[tuple[str, RobotSpec]], source: str) -> li
     return bricks
 
 
-def _unique_names(source: str, **tables: Sequence[BrickSpec | PatchSpec | ObstacleSpec]) -> None:
+def _unique_names(
+    source: str, **tables: Sequence[BrickSpec | PatchSpec | ObstacleSpec | MoverSpec]
+) -> None:
     """No two items of one table (bricks, patches, obstacles) of the same name."""
     for kind, items in tables.items():
         names = [item.name for item in items]

@@ -24,6 +24,7 @@ from nad.sim.camera import BrickView, Camera, shading_light
 from nad.sim.geometry import wrap_angle
 from nad.sim.gripper import ARM_ON_FLOOR, Gripper
 from nad.sim.ir import IRArray, Scan
+from nad.sim.movers import Movers
 from nad.sim.realism.camera_effects import DROPPED, FRESH, LATE, CameraEffects
 from nad.sim.realism.lighting import Lighting
 from nad.sim.realism.link import Link
@@ -114,6 +115,8 @@ class World:
             if not real.is_ideal("link"):
                 unit.link = Link(real.link, scenario.seed, i)
             self.units.append(unit)
+        self.movers = Movers(scenario.movers, space)
+        self._static_names.update(self.movers.names())
         mu = scenario.physics.floor_friction
         self.bricks = [Brick(b, space, mu) for b in scenario.bricks]
         for unit, spec in zip(self.units, specs, strict=True):
@@ -236,8 +239,10 @@ class World:
                 u.gripper.command_fingers(c.gripper)
         n = max(1, round(dt / self.substep))
         h = dt / n
-        units, space = self.units, self.space
-        for _ in range(n):
+        units, space, movers, t0 = self.units, self.space, self.movers, self._time_ns / 1e9
+        for k in range(n):
+            if movers:
+                movers.before_substep(t0 + k * h, h)
             for u in units:
                 u.gripper.update(h, self.bricks)
                 u.drive.before_step(h)
@@ -287,7 +292,9 @@ class World:
                 for o in self.units
                 if o is not u
             ]
-            image = self.cam.render(p.x, p.y, u.drive.body.angle, self.visible_bricks(), others)
+            image = self.cam.render(
+                p.x, p.y, u.drive.body.angle, self.visible_bricks(), others, self.movers.prisms()
+            )
             if self.lighting.active:
                 image = self.lighting.apply(image, *self.cam.pose(p.x, p.y, u.drive.body.angle))
             if u.effects.active:

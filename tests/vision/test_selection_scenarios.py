@@ -106,3 +106,54 @@ def test_a_target_hidden_for_3_s_during_the_approach_is_approached_and_grasped()
     # vision held the target through the whole gap, flagged, never touching anything from memory
     assert set(run.held) >= set(run.hidden[1:])
     assert run.held_touching == 0
+
+
+def _occluded_stretches(run: Run, vision: VisionCore) -> list[list[int]]:
+    """Wrap vision's tick: the ticks whose camera frame shows no pixel region of the target
+    colour, as stretches of consecutive ticks (filled in while the run goes)."""
+    system = run.system
+    node = system.nodes["vision"]
+    fire, stretches = node.tick_fn, []
+
+    def spy(tick, msgs):
+        frame = msgs.get("camera/image")
+        if frame is not None:
+            vision.segment(image_from_message(frame))
+            if not vision.last_candidates["green"]:
+                if not stretches or stretches[-1][-1] != system.ticks - 1:
+                    stretches.append([])
+                stretches[-1].append(system.ticks)
+        fire(tick, msgs)
+
+    node.tick_fn = spy
+    return stretches
+
+
+def test_a_target_hidden_by_a_scripted_box_is_approached_and_grasped_without_a_regeneration():
+    """Scenario ``occluded``: a box 8 cm high, moved by the simulator's script ([[movers]]),
+    crosses between the robot and the brick during the approach; the camera really loses the
+    brick (no pixel of its colour), and the organization neither regenerates nor restarts the
+    approach."""
+    run = Run("occluded")
+    stretches = _occluded_stretches(run, VisionCore())
+    grasped: list[int] = []
+    run.system.subscribe(
+        "sim/truth", lambda m, _k: grasped.append(run.system.ticks) if m.grasped else None
+    )
+    pursuing: list[bool] = []  # pursueTarget active, per behaviors message
+    run.system.subscribe(
+        "org/behaviors",
+        lambda m, _k: pursuing.append(any(a.label == "pursueTarget" for a in m.active)),
+    )
+    run.until_done()
+    assert run.start is not None and grasped
+    during = [t for t in stretches if run.start < t[0] < grasped[0]]  # hidden in the approach
+    longest = max(during, key=len) if during else []
+    seconds = len(longest) * run.system.tick_s
+    assert 2.0 <= seconds <= 3.0  # hidden for up to 3 s, from nothing but the box
+    assert run.statuses[-1] == "reached" and "regenerated" not in run.statuses
+    assert run.verdict().ok
+    assert set(run.held) >= set(longest[1:])  # vision held the target through the gap
+    assert run.held_touching == 0
+    starts = sum(1 for a, b in zip([False, *pursuing], pursuing, strict=False) if b and not a)
+    assert starts == 1  # one approach, never begun again
