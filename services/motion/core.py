@@ -59,12 +59,19 @@ class Exploration:
     wanders: int = 0
     circles: int = 0  # full turns on the spot since the last wander
     led: bool = False  # the wander heading comes from the scene memory
+    error: float = math.inf  # rad, last tick's |wander heading - heading|
+    escape: bool = False  # a memory-led wander was blocked: the next leaves at a fixed angle
 
     def start_wander(self, theta: float, c: MotionConfig, pull: Attraction | None = None) -> None:
         # Toward the scene memory's attractor (unexplored floor, remembered sightings); without
         # one, successive wanders leave at different angles from the current heading, so a robot
-        # boxed in by a wall or obstacle does not try the same way again.
+        # boxed in by a wall or obstacle does not try the same way again. After a memory-led
+        # wander was blocked, one wander at a fixed angle: the memory would pull the same way
+        # again, into the trap (a gap between a post and a wall) that stopped it.
+        if self.escape:
+            pull, self.escape = None, False
         self.led = pull is not None
+        self.error = math.inf
         if pull is not None:
             self.heading = theta + _wrap(pull.direction - theta)
         else:
@@ -584,8 +591,7 @@ class MotionCore:
         desired = None
         for ex in self._explore_attractor.values():
             if ex.wander_left > 0:
-                # pushing, at the explore speed (a faster push loses the brick on the turns)
-                desired = c.memory_speed if ex.led and not self._pushing() else c.explore_speed
+                desired = self._wander_speed(ex)
         for subject in modes.approach:
             rel = relative[subject]
             if rel is None:
@@ -739,20 +745,32 @@ class MotionCore:
         color = self.tracks[subject].color if subject is not None else None
         return self.memory.state(self.pose, self._attraction, color)
 
+    def _wander_speed(self, ex: Exploration) -> float:
+        """A wander's speed: memory-led at ``memory_speed``; pushing, or at fixed angles, at the
+        explore speed (a faster push loses the brick on the turns)."""
+        c = self.config
+        return c.memory_speed if ex.led and not self._pushing() else c.explore_speed
+
     def _count_wander(self, dt: float, found: list) -> None:
-        """A wander ends after ``explore_travel`` metres, or when blocked for a second."""
+        """A wander ends after its travel, or when blocked for ``wander_blocked_time``: slower
+        than ``wander_slow`` of its own speed (the IR caps it near something in the way) and not
+        turning toward the memory's heading. Such a turn counts only while it gets on (the
+        heading error shrinks): a robot held between the memory's pull and an obstacle's push
+        (pressed into a gap between a post and a wall) turns no more and is blocked."""
+        c = self.config
         for ex in self._explore_attractor.values():
             if ex.wander_left <= 0:
                 continue
             ex.wander_left -= max(0.0, self.speed) * dt
-            # Turning toward the memory's heading first is not being blocked.
-            turning = (
-                ex.led and abs(_wrap(ex.heading - self.pose.theta)) > self.config.memory_aligned
-            )
-            slow = self.speed < 0.2 * self.config.explore_speed and not turning
-            ex.blocked = ex.blocked + dt if slow else 0.0
-            if ex.blocked > 1.0:
-                ex.wander_left = 0.0
+            error = abs(_wrap(ex.heading - self.pose.theta))
+            turning = ex.led and c.memory_aligned < error < ex.error
+            ex.error = error
+            if self.speed < c.wander_slow * self._wander_speed(ex) and not turning:
+                ex.blocked += dt
+            elif not turning:
+                ex.blocked = 0.0
+            if ex.blocked > c.wander_blocked_time:
+                ex.wander_left, ex.escape = 0.0, ex.led
             if ex.wander_left <= 0:
                 ex.heading, ex.turned = self.pose.theta, 0.0
 

@@ -331,3 +331,42 @@ def test_a_pushing_wander_wedged_against_a_wall_backs_off_and_looks_elsewhere():
     wheels += _pushing_search(free, prox(s3=800), 100)
     assert all(left >= 0 or right >= 0 for left, right in wheels)
     assert free._wandering() and free._explore_attractor["ground"].led
+
+
+def test_a_memory_led_wander_held_from_turning_is_blocked_and_the_next_leaves_at_a_fixed_angle():
+    from nad.bus_schemas import Odometry
+
+    # Only the floor to the west is unexplored: the wander is led there (heading about pi).
+    core = MotionCore()
+    core.memory.looked[core.memory._cx > -0.4] = 1.0
+    ex = None
+    for _ in range(400):
+        core.step(dt=DT, behaviors=_search(), detections=NOTHING)
+        ex = core._explore_attractor.get("target")
+        if ex is not None and ex.wander_left > 0:
+            break
+    assert ex is not None and ex.wander_left > 0 and ex.led
+    # The robot no longer turns or moves (odometry says so: held between a post and a wall):
+    # turning toward the memory's heading gets nowhere, so after wander_blocked_time it is
+    # blocked, not exempt for ever as a turn under way.
+    p, facing = core.pose, ex.heading - math.pi / 2  # a quarter turn off the wander's heading
+    held = Odometry(header=UNSTAMPED, left=0.0, right=0.0, x=p.x, y=p.y, theta=facing)
+    ticks = 0
+    while ex.wander_left > 0 and ticks < 200:
+        core.step(dt=DT, behaviors=_search(), detections=NOTHING, odometry=held)
+        ticks += 1
+    assert ex.wander_left <= 0 and ex.escape
+    assert ticks * DT <= core.config.wander_blocked_time + 0.5
+    # The next wander leaves at a fixed angle (the memory would pull into the same trap) ...
+    wanders = ex.wanders
+    for _ in range(400):
+        core.step(dt=DT, behaviors=_search(), detections=NOTHING)
+        if ex.wanders > wanders:
+            break
+    assert ex.wanders == wanders + 1 and not ex.led and not ex.escape
+    # ... and one after that is led by the memory again.
+    for _ in range(1200):
+        core.step(dt=DT, behaviors=_search(), detections=NOTHING)
+        if ex.wanders > wanders + 1:
+            break
+    assert ex.wanders == wanders + 2 and ex.led
