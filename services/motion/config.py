@@ -61,9 +61,14 @@ class MotionConfig(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     explore_strength: Positive = 3.0  # 1/s
     explore_speed: Positive = 0.06  # m/s while translating to look from elsewhere after a full turn
     explore_travel: Positive = 0.25  # m translated before turning again
-    # A wander slower than wander_slow of its own speed for wander_blocked_time is blocked.
+    # A wander slower than wander_slow of its own speed, or than wander_held of it while it
+    # faces away from its heading without turning toward it, for wander_blocked_time is blocked.
     wander_slow: Annotated[float, msgspec.Meta(gt=0.0, lt=1.0)] = 0.2
+    wander_held: Annotated[float, msgspec.Meta(gt=0.0, lt=1.0)] = 0.5
     wander_blocked_time: Positive = 1.0  # s
+    # Pinned (core._watch_pinned): IR hits this near on both sides, still over the window.
+    wander_pinned_clearance: Positive = 0.02  # m
+    wander_pinned_window: Positive = 2.0  # s
     seen_timeout: Positive = 0.5  # s a subject counts as seen after its last visual fix
     recall_facing: Positive = 0.25  # rad: exploring faces a remembered subject this closely ...
     recall_patience: Positive = 1.5  # s ... and for this long before it sweeps the circle again

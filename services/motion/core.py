@@ -138,6 +138,11 @@ class MotionCore:
             c.stall_window, c.stall_bearing, c.stall_distance, c.stall_turn, c.stall_travel
         )
         self._ir_view: View | None = None
+        # A wander without a brick pinned between two things (a post and a wall closer than the
+        # robot is wide): the IR on both sides keeps its clearances while the commands drive.
+        self._pinned = StallWatch(
+            c.wander_pinned_window, c.stall_bearing, c.stall_distance, c.stall_turn, c.stall_travel
+        )
         self._backing_until = -math.inf  # s: backing off a stall until then
         self._felt = FeltObstacles()
         # Driving at the target straight ahead while its IR reading does not rise: it touches the
@@ -677,6 +682,7 @@ class MotionCore:
             )
             self._backing_until = self.time + c.backoff_time
         self._watch_wedge(dt)
+        self._watch_pinned(dt)
         relative = {s: t.relative(self.pose) for s, t in self.tracks.items()}
         found = self._obstacles(modes, relative)
 
@@ -734,6 +740,32 @@ class MotionCore:
         )
         self._backing_until = self.time + c.backoff_time
 
+    def _watch_pinned(self, dt: float) -> None:
+        """A search wandering without a brick, pinned between two things (it crept into a gap
+        between a post and a wall narrower than itself; the wheels slip, odometry counts on): the
+        IR sensors see something within ``wander_pinned_clearance`` on both sides and keep their
+        clearances over ``wander_pinned_window`` while the commands drive. The wander ends, its
+        way counts as looked at, and the robot backs out; the next wander leaves at a fixed angle
+        when this one was memory-led. One wall alone (driving along it) is no pin."""
+        c = self.config
+        view = self._ir_view
+        near = {
+            math.copysign(1.0, d)
+            for d, clear in (view or {}).values()
+            if clear <= c.wander_pinned_clearance
+        }
+        if self._pushing() or not self._wandering() or (view is not None and len(near) < 2):
+            self._pinned.reset()
+            return
+        if not self._pinned.update(self.time, view or None, self._command, dt):
+            return
+        for ex in self._explore_attractor.values():
+            if ex.wander_left > 0:
+                ex.wander_left, ex.escape = 0.0, ex.led
+                ex.heading, ex.turned = self.pose.theta, 0.0
+        self.memory.blocked(self.pose, 0.0)
+        self._backing_until = self.time + c.backoff_time
+
     def _memory_due_now(self, modes: ActiveModes) -> SceneMemoryState | None:
         """The scene memory's view, every ``memory_period`` (None between)."""
         if self.time < self._memory_due:
@@ -753,24 +785,30 @@ class MotionCore:
 
     def _count_wander(self, dt: float, found: list) -> None:
         """A wander ends after its travel, or when blocked for ``wander_blocked_time``: slower
-        than ``wander_slow`` of its own speed (the IR caps it near something in the way) and not
-        turning toward the memory's heading. Such a turn counts only while it gets on (the
-        heading error shrinks): a robot held between the memory's pull and an obstacle's push
-        (pressed into a gap between a post and a wall) turns no more and is blocked."""
+        than ``wander_slow`` of its own speed (the IR caps it near something in the way), or
+        below ``wander_held`` of it while facing away from its heading without turning toward
+        it, and not turning toward its heading (a turn counts only while it gets on, the
+        heading error shrinking). A robot held between the heading's pull and an obstacle's push
+        (creeping into a gap between a post and a wall) is so blocked: it backs off as from a
+        stall, and after a memory-led wander the next leaves at a fixed angle."""
         c = self.config
         for ex in self._explore_attractor.values():
             if ex.wander_left <= 0:
                 continue
             ex.wander_left -= max(0.0, self.speed) * dt
             error = abs(_wrap(ex.heading - self.pose.theta))
-            turning = ex.led and c.memory_aligned < error < ex.error
+            away, turning = error > c.memory_aligned, c.memory_aligned < error < ex.error
             ex.error = error
-            if self.speed < c.wander_slow * self._wander_speed(ex) and not turning:
+            speed = self._wander_speed(ex)
+            if turning:
+                pass  # neither blocked nor free yet
+            elif self.speed < c.wander_slow * speed or away and self.speed < c.wander_held * speed:
                 ex.blocked += dt
-            elif not turning:
+            else:
                 ex.blocked = 0.0
             if ex.blocked > c.wander_blocked_time:
                 ex.wander_left, ex.escape = 0.0, ex.led
+                self._backing_until = self.time + c.backoff_time
             if ex.wander_left <= 0:
                 ex.heading, ex.turned = self.pose.theta, 0.0
 

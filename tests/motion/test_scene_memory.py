@@ -370,3 +370,37 @@ def test_a_memory_led_wander_held_from_turning_is_blocked_and_the_next_leaves_at
         if ex.wanders > wanders + 1:
             break
     assert ex.wanders == wanders + 2 and ex.led
+
+
+def test_a_wander_pinned_between_two_things_backs_out_and_one_along_a_wall_does_not():
+    from tests.motion.kinematic_world import HEADER, SENSOR_ANGLES
+
+    def prox(**readings: int) -> Proximity:
+        return Proximity(
+            header=HEADER,
+            values=[readings.get(f"s{i}", 30) for i in range(len(SENSOR_ANGLES))],
+            angles=SENSOR_ANGLES,
+        )
+
+    def wandering(readings: Proximity) -> tuple[MotionCore, list[tuple[float, float]]]:
+        core = MotionCore()
+        core.memory.looked[core.memory._cx > -0.4] = 1.0  # led west, as above
+        wheels = []
+        for _ in range(400):
+            wheels.append(core.step(dt=DT, behaviors=_search(), proximity=readings).wheels)
+            ex = core._explore_attractor.get("target")
+            if ex is not None and ex.wander_left > 0:
+                break
+        assert core._wandering()
+        for _ in range(100):  # 4.5 s: the pin window is 2 s
+            wheels.append(core.step(dt=DT, behaviors=_search(), proximity=readings).wheels)
+        return core, wheels
+
+    # Something 1 cm off on both sides (90 and -90 deg), the same readings all along: pinned.
+    pinned, wheels = wandering(prox(s0=800, s5=800))
+    assert any(left < 0 and right < 0 for left, right in wheels)  # it backs out
+    assert pinned._explore_attractor["target"].wanders >= 2  # the pinned wander ended early
+    # A wall on the left only (driving along it): the wander goes on, never backing.
+    along, wheels = wandering(prox(s0=800))
+    assert all(left >= 0 or right >= 0 for left, right in wheels)
+    assert along._explore_attractor["target"].wanders == 1
