@@ -47,6 +47,11 @@ def _wrap(a: float) -> float:
     return (a + math.pi) % (2 * math.pi) - math.pi
 
 
+def _stall_watch(c: MotionConfig, window: float) -> StallWatch:
+    """A watch for a pose that does not change while driven, over ``window`` s."""
+    return StallWatch(window, c.stall_bearing, c.stall_distance, c.stall_turn, c.stall_travel)
+
+
 @dataclass
 class Exploration:
     """One subject's search: a heading attractor turning on an arc, then a straight wander."""
@@ -134,15 +139,11 @@ class MotionCore:
         self._view: View | None = None  # landmarks of this tick's frame (None: no new frame)
         # A search pushing its brick into a wall the camera cannot see: the IR sensors that see
         # something other than the brick are the landmarks (their clearances do not change).
-        self._wedge = StallWatch(
-            c.stall_window, c.stall_bearing, c.stall_distance, c.stall_turn, c.stall_travel
-        )
+        self._wedge = _stall_watch(c, c.stall_window)
         self._ir_view: View | None = None
         # A wander without a brick pinned between two things (a post and a wall closer than the
         # robot is wide): the IR on both sides keeps its clearances while the commands drive.
-        self._pinned = StallWatch(
-            c.wander_pinned_window, c.stall_bearing, c.stall_distance, c.stall_turn, c.stall_travel
-        )
+        self._pinned = _stall_watch(c, c.wander_pinned_window)
         self._backing_until = -math.inf  # s: backing off a stall until then
         self._felt = FeltObstacles()
         # Driving at the target straight ahead while its IR reading does not rise: it touches the
