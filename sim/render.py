@@ -101,6 +101,8 @@ def top_down(
         c.text(x0 + 0.005, y1 - 0.02, patch.name, size=0.35)
     for o in world.arena.obstacles:
         c.poly(o.footprint, BGR["obstacle"], outline=INK)
+    for footprint, _height in world.movers.prisms():  # scripted bodies, where they are now
+        c.poly(footprint, BGR["obstacle"], outline=(255, 255, 255))
     if camera_view_area:
         _draw_camera_areas(c, world)
     if trajectory is not None:

@@ -91,3 +91,19 @@ def test_a_world_with_a_mover_is_deterministic():
         return out
 
     assert trace() == trace()
+
+
+def test_the_top_down_picture_draws_a_mover_where_it_is_now():
+    from nad.sim.colors import BGR
+    from nad.sim.render import top_down
+
+    world = make_world(movers=[_mover([[0.0, 0.2, 0.2], [1.0, 0.8, 0.2]])])
+
+    def at(image, x, y):  # the pixel of an arena point at scale 200 (24 px margin)
+        return tuple(int(c) for c in image[24 + round((1 - y) * 200), 24 + round(x * 200)])
+
+    before = top_down(world, scale=200, camera_view_area=False)
+    run(world, Commands(), 1.5)
+    after = top_down(world, scale=200, camera_view_area=False)
+    assert at(before, 0.2, 0.2) == BGR["obstacle"] != at(before, 0.8, 0.2)
+    assert at(after, 0.8, 0.2) == BGR["obstacle"] != at(after, 0.2, 0.2)
