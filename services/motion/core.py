@@ -791,7 +791,9 @@ class MotionCore:
         it, and not turning toward its heading (a turn counts only while it gets on, the
         heading error shrinking). A robot held between the heading's pull and an obstacle's push
         (creeping into a gap between a post and a wall) is so blocked: it backs off as from a
-        stall, and after a memory-led wander the next leaves at a fixed angle."""
+        stall, and after a memory-led wander the next leaves at a fixed angle. Pushing a brick,
+        the rule stays as it was (slow below ``wander_slow`` of ``explore_speed``, a memory-led
+        turn exempt): a stuck push is the wedge watch's, and backing would leave the brick."""
         c = self.config
         for ex in self._explore_attractor.values():
             if ex.wander_left <= 0:
@@ -800,16 +802,21 @@ class MotionCore:
             error = abs(_wrap(ex.heading - self.pose.theta))
             away, turning = error > c.memory_aligned, c.memory_aligned < error < ex.error
             ex.error = error
-            speed = self._wander_speed(ex)
-            if turning:
+            speed, pushing = self._wander_speed(ex), self._pushing()
+            if pushing:  # the wedge watch tells a stuck push; a turn with the brick is slow
+                turning = ex.led and away
+                slow = self.speed < c.wander_slow * c.explore_speed and not turning
+                ex.blocked = ex.blocked + dt if slow else 0.0
+            elif turning:
                 pass  # neither blocked nor free yet
             elif self.speed < c.wander_slow * speed or away and self.speed < c.wander_held * speed:
                 ex.blocked += dt
             else:
                 ex.blocked = 0.0
             if ex.blocked > c.wander_blocked_time:
-                ex.wander_left, ex.escape = 0.0, ex.led
-                self._backing_until = self.time + c.backoff_time
+                ex.wander_left, ex.escape = 0.0, ex.led and not pushing
+                if not pushing:  # backing would leave a pushed brick behind
+                    self._backing_until = self.time + c.backoff_time
             if ex.wander_left <= 0:
                 ex.heading, ex.turned = self.pose.theta, 0.0
 
