@@ -222,18 +222,21 @@ class Camera:
         theta: float,
         bricks: list[BrickView],
         robots: Sequence[tuple[float, float, float]] = (),
+        movers: Sequence[tuple[np.ndarray, float]] = (),
     ) -> np.ndarray:
         """Image (H, W, 3) uint8 BGR of the scene seen from a robot at (x, y, theta).
 
         bricks: (name, x, y, theta, size, colour name) of every brick to draw.
         robots: (x, y, theta) of the other robots, drawn as grey octagonal prisms (as unsaturated
         as the obstacles, so vision never takes one for a brick or a patch).
+        movers: (footprint (k, 2) ccw, height) of the scripted bodies, drawn as obstacles.
         """
-        key = (x, y, theta, tuple(bricks), tuple(robots))
+        placed = tuple((tuple(fp.ravel().tolist()), height) for fp, height in movers)
+        key = (x, y, theta, tuple(bricks), tuple(robots), placed)
         seen = self._views.get(key)
         if seen is not None:
             return seen.copy()  # drawn from exactly these poses before: the same pixels
-        img = self._draw(x, y, theta, bricks, robots)
+        img = self._draw(x, y, theta, bricks, robots, movers)
         if len(self._views) >= VIEWS_KEPT:
             self._views.clear()
         self._views[key] = img.copy()
@@ -246,6 +249,7 @@ class Camera:
         theta: float,
         bricks: list[BrickView],
         robots: Sequence[tuple[float, float, float]],
+        movers: Sequence[tuple[np.ndarray, float]],
     ) -> np.ndarray:
         centre, rot = self.pose(x, y, theta)
         prisms = list(self._obstacles)
@@ -254,6 +258,9 @@ class Camera:
         shapes = [self._brick_prism(view) for view in bricks] + [
             _robot_prism(*r, self.light) for r in robots
         ]
+        for fp, height in movers:
+            prism = _Prism.build(fp, height, BGR["obstacle"], self.light)
+            shapes.append((prism, prism.vertices()))
         for p, verts in shapes:
             p.first = start
             start += len(verts)

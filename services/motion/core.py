@@ -47,6 +47,11 @@ def _wrap(a: float) -> float:
     return (a + math.pi) % (2 * math.pi) - math.pi
 
 
+def _stall_watch(c: MotionConfig, window: float) -> StallWatch:
+    """A watch for a pose that does not change while driven, over ``window`` s."""
+    return StallWatch(window, c.stall_bearing, c.stall_distance, c.stall_turn, c.stall_travel)
+
+
 @dataclass
 class Exploration:
     """One subject's search: a heading attractor turning on an arc, then a straight wander."""
@@ -59,12 +64,19 @@ class Exploration:
     wanders: int = 0
     circles: int = 0  # full turns on the spot since the last wander
     led: bool = False  # the wander heading comes from the scene memory
+    error: float = math.inf  # rad, last tick's |wander heading - heading|
+    escape: bool = False  # a memory-led wander was blocked: the next leaves at a fixed angle
 
     def start_wander(self, theta: float, c: MotionConfig, pull: Attraction | None = None) -> None:
         # Toward the scene memory's attractor (unexplored floor, remembered sightings); without
         # one, successive wanders leave at different angles from the current heading, so a robot
-        # boxed in by a wall or obstacle does not try the same way again.
+        # boxed in by a wall or obstacle does not try the same way again. After a memory-led
+        # wander was blocked, one wander at a fixed angle: the memory would pull the same way
+        # again, into the trap (a gap between a post and a wall) that stopped it.
+        if self.escape:
+            pull, self.escape = None, False
         self.led = pull is not None
+        self.error = math.inf
         if pull is not None:
             self.heading = theta + _wrap(pull.direction - theta)
         else:
@@ -127,10 +139,11 @@ class MotionCore:
         self._view: View | None = None  # landmarks of this tick's frame (None: no new frame)
         # A search pushing its brick into a wall the camera cannot see: the IR sensors that see
         # something other than the brick are the landmarks (their clearances do not change).
-        self._wedge = StallWatch(
-            c.stall_window, c.stall_bearing, c.stall_distance, c.stall_turn, c.stall_travel
-        )
+        self._wedge = _stall_watch(c, c.stall_window)
         self._ir_view: View | None = None
+        # A wander without a brick pinned between two things (a post and a wall closer than the
+        # robot is wide): the IR on both sides keeps its clearances while the commands drive.
+        self._pinned = _stall_watch(c, c.wander_pinned_window)
         self._backing_until = -math.inf  # s: backing off a stall until then
         self._felt = FeltObstacles()
         # Driving at the target straight ahead while its IR reading does not rise: it touches the
@@ -586,8 +599,7 @@ class MotionCore:
         desired = None
         for ex in self._explore_attractor.values():
             if ex.wander_left > 0:
-                # pushing, at the explore speed (a faster push loses the brick on the turns)
-                desired = c.memory_speed if ex.led and not self._pushing() else c.explore_speed
+                desired = self._wander_speed(ex)
         for subject in modes.approach:
             rel = relative[subject]
             if rel is None:
@@ -673,6 +685,7 @@ class MotionCore:
             )
             self._backing_until = self.time + c.backoff_time
         self._watch_wedge(dt)
+        self._watch_pinned(dt)
         relative = {s: t.relative(self.pose) for s, t in self.tracks.items()}
         found = self._obstacles(modes, relative)
 
@@ -730,6 +743,32 @@ class MotionCore:
         )
         self._backing_until = self.time + c.backoff_time
 
+    def _watch_pinned(self, dt: float) -> None:
+        """A search wandering without a brick, pinned between two things (it crept into a gap
+        between a post and a wall narrower than itself; the wheels slip, odometry counts on): the
+        IR sensors see something within ``wander_pinned_clearance`` on both sides and keep their
+        clearances over ``wander_pinned_window`` while the commands drive. The wander ends, its
+        way counts as looked at, and the robot backs out; the next wander leaves at a fixed angle
+        when this one was memory-led. One wall alone (driving along it) is no pin."""
+        c = self.config
+        view = self._ir_view
+        near = {
+            math.copysign(1.0, d)
+            for d, clear in (view or {}).values()
+            if clear <= c.wander_pinned_clearance
+        }
+        if self._pushing() or not self._wandering() or (view is not None and len(near) < 2):
+            self._pinned.reset()
+            return
+        if not self._pinned.update(self.time, view or None, self._command, dt):
+            return
+        for ex in self._explore_attractor.values():
+            if ex.wander_left > 0:
+                ex.wander_left, ex.escape = 0.0, ex.led
+                ex.heading, ex.turned = self.pose.theta, 0.0
+        self.memory.blocked(self.pose, 0.0)
+        self._backing_until = self.time + c.backoff_time
+
     def _memory_due_now(self, modes: ActiveModes) -> SceneMemoryState | None:
         """The scene memory's view, every ``memory_period`` (None between)."""
         if self.time < self._memory_due:
@@ -743,20 +782,45 @@ class MotionCore:
         color = self.tracks[subject].color if subject is not None else None
         return self.memory.state(self.pose, self._attraction, color)
 
+    def _wander_speed(self, ex: Exploration) -> float:
+        """A wander's speed: memory-led at ``memory_speed``; pushing, or at fixed angles, at the
+        explore speed (a faster push loses the brick on the turns)."""
+        c = self.config
+        return c.memory_speed if ex.led and not self._pushing() else c.explore_speed
+
     def _count_wander(self, dt: float, found: list) -> None:
-        """A wander ends after ``explore_travel`` metres, or when blocked for a second."""
+        """A wander ends after its travel, or when blocked for ``wander_blocked_time``: slower
+        than ``wander_slow`` of its own speed (the IR caps it near something in the way), or
+        below ``wander_held`` of it while facing away from its heading without turning toward
+        it, and not turning toward its heading (a turn counts only while it gets on, the
+        heading error shrinking). A robot held between the heading's pull and an obstacle's push
+        (creeping into a gap between a post and a wall) is so blocked: it backs off as from a
+        stall, and after a memory-led wander the next leaves at a fixed angle. Pushing a brick,
+        the rule stays as it was (slow below ``wander_slow`` of ``explore_speed``, a memory-led
+        turn exempt): a stuck push is the wedge watch's, and backing would leave the brick."""
+        c = self.config
         for ex in self._explore_attractor.values():
             if ex.wander_left <= 0:
                 continue
             ex.wander_left -= max(0.0, self.speed) * dt
-            # Turning toward the memory's heading first is not being blocked.
-            turning = (
-                ex.led and abs(_wrap(ex.heading - self.pose.theta)) > self.config.memory_aligned
-            )
-            slow = self.speed < 0.2 * self.config.explore_speed and not turning
-            ex.blocked = ex.blocked + dt if slow else 0.0
-            if ex.blocked > 1.0:
-                ex.wander_left = 0.0
+            error = abs(_wrap(ex.heading - self.pose.theta))
+            away, turning = error > c.memory_aligned, c.memory_aligned < error < ex.error
+            ex.error = error
+            speed, pushing = self._wander_speed(ex), self._pushing()
+            if pushing:  # the wedge watch tells a stuck push; a turn with the brick is slow
+                turning = ex.led and away
+                slow = self.speed < c.wander_slow * c.explore_speed and not turning
+                ex.blocked = ex.blocked + dt if slow else 0.0
+            elif turning:
+                pass  # neither blocked nor free yet
+            elif self.speed < c.wander_slow * speed or away and self.speed < c.wander_held * speed:
+                ex.blocked += dt
+            else:
+                ex.blocked = 0.0
+            if ex.blocked > c.wander_blocked_time:
+                ex.wander_left, ex.escape = 0.0, ex.led and not pushing
+                if not pushing:  # backing would leave a pushed brick behind
+                    self._backing_until = self.time + c.backoff_time
             if ex.wander_left <= 0:
                 ex.heading, ex.turned = self.pose.theta, 0.0
 

@@ -33,3 +33,18 @@ def test_views_of_other_poses_and_moved_bricks_are_drawn_anew():
         assert np.array_equal(cam.render(*pose, bricks), frame)
     moved = [(name, x + 0.05, y, theta, size, color) for name, x, y, theta, size, color in bricks]
     assert not np.array_equal(cam.render(*poses[0], moved), frames[0])
+
+
+def test_a_scripted_body_moved_between_two_frames_is_drawn_where_it_is_now():
+    """The kept views are keyed on the movers too: the same robot pose with a box moved into
+    view is not the view kept from before."""
+    cam, bricks = _camera_and_bricks()
+    pose = (0.3, 0.4, 0.0)
+    square = np.array([[-0.04, -0.04], [0.04, -0.04], [0.04, 0.04], [-0.04, 0.04]])
+    away = cam.render(*pose, bricks, movers=[(square + (0.05, 0.05), 0.06)])
+    ahead = cam.render(*pose, bricks, movers=[(square + (0.45, 0.4), 0.06)])
+    reference, _ = _camera_and_bricks()
+    assert np.array_equal(
+        ahead, reference.render(*pose, bricks, movers=[(square + (0.45, 0.4), 0.06)])
+    )
+    assert not np.array_equal(away, ahead)
