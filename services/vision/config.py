@@ -158,6 +158,8 @@ class _Temporal(msgspec.Struct, forbid_unknown_fields=True):
     appear: Annotated[int, msgspec.Meta(ge=1, le=30)] | None = None
     window: Annotated[int, msgspec.Meta(ge=1, le=30)] | None = None
     confident_area_px: Annotated[int, msgspec.Meta(ge=0, le=1_000_000)] | None = None
+    camera_ground_appear: Annotated[int, msgspec.Meta(ge=0, le=30)] | None = None
+    camera_ground_window: Annotated[int, msgspec.Meta(ge=1, le=30)] | None = None
 
 
 Seconds = Annotated[float, msgspec.Meta(gt=0.0, le=60.0)]
@@ -235,6 +237,12 @@ def _parse(data: Any, source: str, base: VisionConfig | None) -> VisionConfig:
         raise VisionConfigError(
             f"{source}: field 'temporal.appear' is {temporal.appear}; "
             f"allowed: at most temporal.window ({temporal.window})"
+        )
+    if temporal.camera_ground_appear > temporal.camera_ground_window:
+        raise VisionConfigError(
+            f"{source}: field 'temporal.camera_ground_appear' is "
+            f"{temporal.camera_ground_appear}; allowed: at most temporal.camera_ground_window "
+            f"({temporal.camera_ground_window})"
         )
     selection = _merged(file.selection, base.selection if base else SelectionConfig())
     if selection.enabled:

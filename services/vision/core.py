@@ -78,6 +78,7 @@ class VisionCore:
         )
         # per colour: the brick colours before it whose hue ranges meet its own (its rims)
         specs = self.config.colors
+        self._grounds = {spec.name for spec in specs if spec.kind == "ground"}
         self._family = [
             [
                 j
@@ -135,7 +136,9 @@ class VisionCore:
         :meth:`process` reports. ``stamp`` (ns) times the fields' step (None: one nominal frame
         interval). ``update`` False looks without advancing any state (the largest regions).
         ``camera`` also measures the floor a ground region covers on camera frames; ``under``
-        names the brick colour whose flanks make a ground region ``under`` (the target)."""
+        names the brick colour whose flanks make a ground region ``under`` (the target).
+        Stamped frames are a stream: there a real camera's ground region must persist
+        (temporal.py); unstamped ones are stills, each taken as it is."""
         found = self.segment(self.prepare(image, update), keep_masks, strip, self._camera, under)
         if self._camera and camera is not None:
             found = {
@@ -153,7 +156,9 @@ class VisionCore:
         out: dict[str, Region | None] = {}
         for name, r in found.items():
             current = r is not None and not r.held
-            shown = self.persistence.update(name, r.area_px if current and r else None)
+            # a ground colour of a real camera's stream must persist (stills: each as it is)
+            persist = self._camera and stamp is not None and name in self._grounds
+            shown = self.persistence.update(name, r.area_px if current and r else None, persist)
             out[name] = r if shown or (r is not None and r.held) else None
         return out
 

@@ -6,6 +6,12 @@ of that colour was seen in ``appear`` of the last ``window`` frames (this one in
 that is no longer seen is dropped at once here: a stale bearing would steer the robot wrong
 while it turns. A brick hidden inside the view is held by its selection field instead
 (selection.py), flagged ``held`` so that motion takes no bearing from it.
+
+On a real camera's stream (stamped frames; stills are taken one by one) a ground region must persist whatever its size, even with the filter
+off: ``camera_ground_appear`` of the last ``camera_ground_window`` frames. A white wall under a
+tinted lamp, or a lit brick's rim, passes a light colour's thresholds for a frame or two; one
+such frame would send the robot (and its pushed brick) toward a patch that is not there, into a
+wall. A real patch stays in view for many frames, so this delays it by two frames at most.
 """
 
 from __future__ import annotations
@@ -23,6 +29,8 @@ class TemporalConfig:
     appear: int = 2
     window: int = 3
     confident_area_px: int = 40
+    camera_ground_appear: int = 3  # 0: camera frames' ground regions as any other region
+    camera_ground_window: int = 4
 
 
 class Persistence:
@@ -32,13 +40,17 @@ class Persistence:
         self.config = config
         self._seen: dict[str, deque[bool]] = {}
 
-    def update(self, name: str, area_px: int | None) -> bool:
-        """Take this frame's region of ``name`` (its area, None if absent); report it?"""
+    def update(self, name: str, area_px: int | None, camera_ground: bool = False) -> bool:
+        """Take this frame's region of ``name`` (its area, None if absent); report it?
+        ``camera_ground``: a ground colour on a real camera's frame (it must persist)."""
         c = self.config
-        seen = self._seen.setdefault(name, deque(maxlen=c.window))
+        depth = max(c.window, c.camera_ground_window)
+        seen = self._seen.setdefault(name, deque(maxlen=depth))
         seen.append(area_px is not None)
         if area_px is None:
             return False
+        if camera_ground and c.camera_ground_appear > 0:
+            return sum(list(seen)[-c.camera_ground_window :]) >= c.camera_ground_appear
         if not c.enabled or area_px >= c.confident_area_px:
             return True
-        return sum(seen) >= c.appear
+        return sum(list(seen)[-c.window :]) >= c.appear

@@ -147,6 +147,51 @@ def test_persistence_wants_small_regions_twice_in_three_frames():
     assert off.update("red", 13) is True
 
 
+def test_a_ground_colour_on_camera_frames_must_persist_whatever_its_size():
+    """A real camera's ground region is reported once seen in 3 of the last 4 frames, large or
+    not (a tinted wall passes a light colour for a frame or two); bricks and the simulator's
+    flat frames are not held back."""
+    p = Persistence(TemporalConfig())
+    assert p.update("lightblue", 5000, camera_ground=True) is False
+    assert p.update("lightblue", 5000, camera_ground=True) is False
+    assert p.update("lightblue", 5000, camera_ground=True) is True  # 3 of 4
+    assert p.update("lightblue", None, camera_ground=True) is False  # lost: dropped at once
+    assert p.update("lightblue", 5000, camera_ground=True) is True  # still 3 of the last 4
+    assert p.update("lightblue", 5000) is True  # not a camera frame's ground: at once
+    assert p.update("blue", 15) is True  # a brick: the filter is off by default
+    off = Persistence(TemporalConfig(camera_ground_appear=0))
+    assert off.update("lightblue", 50, camera_ground=True) is True
+
+
+def test_a_ground_seen_for_two_camera_frames_is_not_reported():
+    """End to end in the core: on a stream (stamped frames) a patch corner in two noisy frames
+    (then gone) is never reported, one that stays is from its third frame; stills and flat
+    (ideal) frames are reported at once."""
+    image = np.full((120, 160, 3), BGR["floor"], np.uint8)
+    cv2.rectangle(image, (90, 85), (150, 119), BGR["lightgreen"], -1)
+    rng = np.random.default_rng(5)
+
+    def noisy(img: np.ndarray) -> np.ndarray:
+        return np.clip(img + rng.normal(0, 6, img.shape), 0, 255).astype(np.uint8)
+
+    floor = np.full_like(image, BGR["floor"])
+    frame_ns = 45_000_000
+    core = VisionCore()
+    seen = [
+        core.regions(noisy(f), stamp=k * frame_ns)["lightgreen"]
+        for k, f in enumerate((floor, floor, image, image, floor))
+    ]
+    assert core.camera and seen == [None] * 5
+    steady = [core.regions(noisy(image), stamp=(5 + k) * frame_ns)["lightgreen"] for k in range(3)]
+    assert steady[-1] is not None  # a patch that stays is reported
+    still = VisionCore()  # unstamped frames are stills (nad vision check): each as it is
+    for _ in range(3):
+        still.prepare(noisy(floor))
+    assert still.regions(noisy(image))["lightgreen"] is not None and still.camera
+    ideal = VisionCore()
+    assert ideal.regions(image, stamp=0)["lightgreen"] is not None and not ideal.camera
+
+
 @pytest.mark.parametrize(
     "data, field",
     [
@@ -155,6 +200,10 @@ def test_persistence_wants_small_regions_twice_in_three_frames():
         ({"denoise": {"kernel": 4}}, "denoise.kernel"),
         ({"denoise": {"blur": 1}}, "denoise.blur"),
         ({"temporal": {"appear": 4, "window": 3}}, "temporal.appear"),
+        (
+            {"temporal": {"camera_ground_appear": 5, "camera_ground_window": 4}},
+            "temporal.camera_ground_appear",
+        ),
     ],
 )
 def test_bad_robustness_fields_are_named(data, field):
