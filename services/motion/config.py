@@ -148,6 +148,9 @@ class MotionConfig(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     backoff_speed: Positive = 0.03  # m/s
     felt_beyond: Positive = 0.01  # m beyond the brick's front: where a stall leaves an obstacle
     felt_memory: Positive = 30.0  # s a felt obstacle repels
+    # An approach of the ground pushing a brick counts as blind (a dead-reckoned estimate) once
+    # the ground was last seen this long ago; wedged blind, the estimate is dropped and searched.
+    blind_after: Positive = 2.0  # s
     # Scene memory (scene_memory.py): the looked field L and the sighting fields S_c over floor
     # cells in the odometry frame, dL/dt = -L / memory_tau + F (1 - L) / look_tau under the
     # camera's footprint F. Searching, the wander heading follows its attractor.

@@ -131,6 +131,9 @@ class MotionCore:
             c.stall_window, c.stall_bearing, c.stall_distance, c.stall_turn, c.stall_travel
         )
         self._ir_view: View | None = None
+        # Approached subjects whose estimate a wedge showed wrong: searched for again (turning
+        # on the spot) until seen, within the same approach.
+        self._lost: set[str] = set()
         self._backing_until = -math.inf  # s: backing off a stall until then
         self._felt = FeltObstacles()
         # Driving at the target straight ahead while its IR reading does not rise: it touches the
@@ -395,9 +398,11 @@ class MotionCore:
 
     def _heading_rate(self, modes: ActiveModes, relative: dict, found: list) -> float:
         rate = self._target_rate(modes, relative)
-        for subject in sorted(modes.explore - modes.pursue):
+        # an approach whose estimate was dropped searches for its subject until it is seen
+        self._lost = {s for s in self._lost & modes.approach if self.tracks[s].aim is None}
+        for subject in sorted((modes.explore - modes.pursue) | self._lost):
             rate += self._explore_rate(subject, relative[subject])
-        for subject in set(self._explore_attractor) - modes.explore:
+        for subject in set(self._explore_attractor) - modes.explore - self._lost:
             del self._explore_attractor[subject]
         if modes.avoid or self._wandering():
             rate += repeller_rate(found, self.config)
@@ -670,7 +675,7 @@ class MotionCore:
                 self.time,
             )
             self._backing_until = self.time + c.backoff_time
-        self._watch_wedge(dt)
+        self._watch_wedge(dt, modes)
         relative = {s: t.relative(self.pose) for s, t in self.tracks.items()}
         found = self._obstacles(modes, relative)
 
@@ -708,17 +713,24 @@ class MotionCore:
         if modes.avoid or self._wandering():  # a hard cap: never coast into an obstacle
             self.speed = min(self.speed, speed_cap(found, c))
 
-    def _watch_wedge(self, dt: float) -> None:
-        """A search wandering with its pushed brick, driven but wedged (the brick pressed into a
+    def _watch_wedge(self, dt: float, modes: ActiveModes) -> None:
+        """A search wandering with its pushed brick, or an approach pushing it toward a ground
+        not in view (a dead-reckoned estimate), driven but wedged (the brick pressed into a
         wall or a post, the wheels slipping: odometry still counts travel): the IR sensors that
         see something besides the brick keep their clearances. The wander ends, its way counts
-        as looked at (the memory pulls elsewhere), and the robot backs off as from a stall."""
+        as looked at (the memory pulls elsewhere), and the robot backs off as from a stall. An
+        approach's estimate that led into a wall is wrong (a false sighting, odometry drifted
+        by the slip): it is dropped and the ground searched for again (:meth:`_heading_rate`)."""
         c = self.config
-        if not (self._pushing() and self._wandering()):
+        blind = self._blind_approach(modes)
+        if not (self._pushing() and (self._wandering() or blind)):
             self._wedge.reset()
             return
         if not self._wedge.update(self.time, self._ir_view or None, self._command, dt):
             return
+        if blind and not self._wandering():
+            self.tracks["ground"].aim = None
+            self._lost.add("ground")
         for ex in self._explore_attractor.values():
             if ex.wander_left > 0:
                 ex.wander_left, ex.heading, ex.turned = 0.0, self.pose.theta, 0.0
@@ -727,6 +739,16 @@ class MotionCore:
             self.pose.to_odometry(c.grasp_x + c.object_half_depth + c.felt_beyond, 0.0), self.time
         )
         self._backing_until = self.time + c.backoff_time
+
+    def _blind_approach(self, modes: ActiveModes) -> bool:
+        """Approaching the ground by dead reckoning alone: not in view for a while, no spot of
+        it seen (a spot is a sighting of the floor under the brick's way, not an estimate)."""
+        return (
+            "ground" in modes.approach
+            and self._ground_spot is None
+            and self.tracks["ground"].aim is not None
+            and self.time - self.tracks["ground"].last_fix > self.config.blind_after
+        )
 
     def _memory_due_now(self, modes: ActiveModes) -> SceneMemoryState | None:
         """The scene memory's view, every ``memory_period`` (None between)."""

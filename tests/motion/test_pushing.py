@@ -396,3 +396,49 @@ def test_a_spot_is_measured_in_the_heading_it_was_seen_with():
     assert reached_at(0.0, 0.012, turn)  # 12 mm along the seen segment: on the ground
     assert not reached_at(0.012, 0.0, turn)  # 12 mm beyond it along the old heading: not seen
     assert not reached_at(0.0, 0.025, turn)  # past the segment's end (20 mm)
+
+
+def _approach_blind(core: MotionCore, prox: Proximity, ticks: int) -> list[tuple[float, float]]:
+    active = behaviors("approachGround", "avoidObstaclesGround", target="red", ground="lightblue")
+    return [
+        core.step(dt=DT, behaviors=active, proximity=prox, gripper=PUSHING).wheels
+        for _ in range(ticks)
+    ]
+
+
+def _ground_once(core: MotionCore) -> None:
+    """One sighting of the ground 0.6 m straight ahead (then it is never seen again)."""
+    seen = Detections(
+        header=HEADER,
+        image_stamp=0,
+        detections=[seen_ground("lightblue", angle=0.0, distance=0.6)],
+        ground_color="lightblue",
+    )
+    active = behaviors("approachGround", "avoidObstaclesGround", target="red", ground="lightblue")
+    core.step(dt=DT, behaviors=active, detections=seen, proximity=_proximity(s3=BRICK_READING))
+    assert core.tracks["ground"].aim is not None
+
+
+def test_a_blind_pushing_approach_wedged_at_a_wall_drops_its_estimate_and_searches():
+    """The ground seen once 0.6 m ahead (a false sighting, or odometry drifted by the slip),
+    then approached by dead reckoning with a brick pushed into a wall: odometry (here the
+    core's own commands) counts on, the IR sensors beside the brick read the same. The robot
+    backs off, the estimate is dropped and the approach turns on the spot to find the ground."""
+    wedged = MotionCore()
+    _ground_once(wedged)
+    walled = _proximity(s2=160, s3=BRICK_READING, s4=110)  # the wall beside the brick, still
+    wheels = _approach_blind(wedged, walled, 120)
+    backing = [k for k, (left, right) in enumerate(wheels) if left < 0 and right < 0]
+    assert backing and wedged.tracks["ground"].aim is None and "ground" in wedged._lost
+    after = _approach_blind(wedged, _proximity(s3=BRICK_READING), 200)
+    assert any(abs(right - left) > 1e-3 for left, right in after[40:])  # turning to look
+    assert wedged.step(dt=DT).state.ground_distance == -1.0  # no estimate is reported
+    # Seen again: the approach goes on to the new sighting (the search is over).
+    _ground_once(wedged)
+    assert not wedged._lost and "ground" not in wedged._explore_attractor
+    # The same approach over open floor (only the brick in view of the IR) is no wedge.
+    free = MotionCore()
+    _ground_once(free)
+    drive = _approach_blind(free, _proximity(s3=BRICK_READING), 120)
+    assert all(left >= 0 and right >= 0 for left, right in drive)
+    assert free.tracks["ground"].aim is not None
