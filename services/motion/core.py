@@ -11,7 +11,7 @@ the ``dt`` passed in; there is no bus and no clock here.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Literal
 
 from nad.bus_schemas import (
@@ -130,10 +130,9 @@ class MotionCore:
         self._wedge = StallWatch(
             c.stall_window, c.stall_bearing, c.stall_distance, c.stall_turn, c.stall_travel
         )
+        self._turn_wedge = replace(self._wedge, min_travel=math.inf)  # turning only
         self._ir_view: View | None = None
-        # Approached subjects whose estimate a wedge showed wrong: searched for again (turning
-        # on the spot) until seen, within the same approach.
-        self._lost: set[str] = set()
+        self._lost: set[str] = set()  # approached subjects a wedge showed wrong: searched for
         self._backing_until = -math.inf  # s: backing off a stall until then
         self._felt = FeltObstacles()
         # Driving at the target straight ahead while its IR reading does not rise: it touches the
@@ -714,21 +713,31 @@ class MotionCore:
             self.speed = min(self.speed, speed_cap(found, c))
 
     def _watch_wedge(self, dt: float, modes: ActiveModes) -> None:
-        """A search wandering with its pushed brick, or an approach pushing it toward a ground
-        not in view (a dead-reckoned estimate), driven but wedged (the brick pressed into a
-        wall or a post, the wheels slipping: odometry still counts travel): the IR sensors that
-        see something besides the brick keep their clearances. The wander ends, its way counts
-        as looked at (the memory pulls elsewhere), and the robot backs off as from a stall. An
-        approach's estimate that led into a wall is wrong (a false sighting, odometry drifted
-        by the slip): it is dropped and the ground searched for again (:meth:`_heading_rate`)."""
+        """Driven or turned with the pushed brick but wedged (pressed into a wall or a post, the
+        wheels slipping: odometry still counts travel): the IR sensors that see something
+        besides the brick keep their clearances. Watched while a search wanders or an approach
+        pushes toward a ground out of view, and, for turns only, whenever pushing (a turn that
+        presses the brick into a wall, which no camera landmark shows: the pushed brick fills
+        the view). The robot backs off as from a stall; a wander ends, its way
+        counting as looked at (the memory pulls elsewhere); an approach's estimate of a ground
+        out of view that led into the wall is wrong (a false sighting, odometry drifted by the
+        slip): it is dropped and the ground searched for again (:meth:`_heading_rate`)."""
         c = self.config
-        blind = self._blind_approach(modes)
-        if not (self._pushing() and (self._wandering() or blind)):
-            self._wedge.reset()
+        wandering = self._wandering()
+        blind = not wandering and self._blind_approach(modes)
+        pushing = self._pushing() and modes.moves
+        # Driving along a wall keeps a side sensor's clearance too: outside a wander or a blind
+        # approach only a turn counts (turning, every wall's clearance changes).
+        watch, idle = (self._wedge, self._turn_wedge)
+        if not (wandering or blind):
+            watch, idle = idle, watch
+        idle.reset()
+        if not pushing:
+            watch.reset()
             return
-        if not self._wedge.update(self.time, self._ir_view or None, self._command, dt):
+        if not watch.update(self.time, self._ir_view or None, self._command, dt):
             return
-        if blind and not self._wandering():
+        if blind:
             self.tracks["ground"].aim = None
             self._lost.add("ground")
         for ex in self._explore_attractor.values():
@@ -741,13 +750,18 @@ class MotionCore:
         self._backing_until = self.time + c.backoff_time
 
     def _blind_approach(self, modes: ActiveModes) -> bool:
-        """Approaching the ground by dead reckoning alone: not in view for a while, no spot of
-        it seen (a spot is a sighting of the floor under the brick's way, not an estimate)."""
+        """Approaching the ground by dead reckoning alone toward an estimate beyond the pushed
+        brick's front: not in view for a while, no spot of it seen (a spot is a sighting of the
+        floor under the brick's way, not an estimate). Wedged so, the estimate lies beyond what
+        stops the brick; one at the brick or nearer (a patch's edge at a wall) is kept."""
+        c, track = self.config, self.tracks["ground"]
+        rel = track.relative(self.pose)
         return (
             "ground" in modes.approach
             and self._ground_spot is None
-            and self.tracks["ground"].aim is not None
-            and self.time - self.tracks["ground"].last_fix > self.config.blind_after
+            and rel is not None
+            and math.hypot(*rel) > c.grasp_x + c.object_half_depth + c.felt_beyond
+            and self.time - track.last_fix > c.blind_after
         )
 
     def _memory_due_now(self, modes: ActiveModes) -> SceneMemoryState | None:

@@ -58,12 +58,13 @@ def test_a_pushed_brick_with_a_wall_just_beyond_it_turns_without_driving_on():
     ]
     assert free[-1].state.speed > 0.005  # the pushing turn drives on an arc
     core = MotionCore()
-    # The 10 deg sensor sees past the brick to a wall ~70 mm from the body.
+    # The 10 deg sensor sees past the brick to a wall ~70 mm from the body. (Within one stall
+    # window: readings that stay the same for longer while it turns say it is wedged.)
     walled = [
         core.step(
             dt=DT, behaviors=active, gripper=PUSHING, proximity=_proximity(s2=112, s3=BRICK_READING)
         )
-        for _ in range(30)
+        for _ in range(20)
     ]
     assert abs(walled[-1].state.heading_rate) > 0.1 and walled[-1].state.speed < 0.001
 
@@ -442,3 +443,22 @@ def test_a_blind_pushing_approach_wedged_at_a_wall_drops_its_estimate_and_search
     drive = _approach_blind(free, _proximity(s3=BRICK_READING), 120)
     assert all(left >= 0 and right >= 0 for left, right in drive)
     assert free.tracks["ground"].aim is not None
+
+
+def test_a_pushing_turn_whose_ir_view_does_not_change_backs_off():
+    """Turning with the brick pressed into a wall: the 45 deg sensors read the wall the same
+    for a whole stall window while the commands turn, so the robot is wedged: it backs off
+    (straight, no turn). Over open floor (only the brick in view of the IR) it turns on."""
+    active = behaviors("searchGround", "exploreGround", target="red", ground="lightblue")
+
+    def wheels(prox: Proximity, ticks: int) -> list[tuple[float, float]]:
+        core = MotionCore()
+        return [
+            core.step(dt=DT, behaviors=active, proximity=prox, gripper=PUSHING).wheels
+            for _ in range(ticks)
+        ]
+
+    wedged = wheels(_proximity(s1=104, s3=BRICK_READING, s4=100), 60)
+    assert any(left < 0 and right < 0 for left, right in wedged)
+    free = wheels(_proximity(s3=BRICK_READING), 60)
+    assert all(left >= 0 or right >= 0 for left, right in free)
