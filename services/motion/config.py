@@ -151,6 +151,8 @@ class MotionConfig(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     # An approach of the ground pushing a brick counts as blind (a dead-reckoned estimate) once
     # the ground was last seen this long ago; wedged blind, the estimate is dropped and searched.
     blind_after: Positive = 2.0  # s
+    # The IR hits a pushing turn or a blind approach watches for a wedge: this near the body.
+    wedge_clearance: Positive = 0.08  # m
     # Scene memory (scene_memory.py): the looked field L and the sighting fields S_c over floor
     # cells in the odometry frame, dL/dt = -L / memory_tau + F (1 - L) / look_tau under the
     # camera's footprint F. Searching, the wander heading follows its attractor.

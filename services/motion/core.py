@@ -735,7 +735,12 @@ class MotionCore:
         if not pushing:
             watch.reset()
             return
-        if not watch.update(self.time, self._ir_view or None, self._command, dt):
+        view = self._ir_view
+        if view is not None and not wandering:
+            # only something near enough to press on: a reading just above the background
+            # (ambient light) gives the curve's far end, the same clearance at every reading
+            view = {k: v for k, v in view.items() if v[1] <= c.wedge_clearance}
+        if not watch.update(self.time, view or None, self._command, dt):
             return
         if blind:
             self.tracks["ground"].aim = None

@@ -462,3 +462,15 @@ def test_a_pushing_turn_whose_ir_view_does_not_change_backs_off():
     assert any(left < 0 and right < 0 for left, right in wedged)
     free = wheels(_proximity(s3=BRICK_READING), 60)
     assert all(left >= 0 or right >= 0 for left, right in free)
+
+
+def test_background_readings_beside_a_pushing_turn_are_no_wedge():
+    """Ambient light lifts background readings just above the IR floor: the curve gives them
+    its far end, the same clearance at every reading. They do not make a free turn a wedge."""
+    active = behaviors("searchGround", "exploreGround", target="red", ground="lightblue")
+    core = MotionCore()
+    lit = _proximity(s0=75, s1=76, s3=BRICK_READING, s4=74, s5=78)
+    wheels = [
+        core.step(dt=DT, behaviors=active, proximity=lit, gripper=PUSHING).wheels for _ in range(60)
+    ]
+    assert all(left >= 0 or right >= 0 for left, right in wheels)
