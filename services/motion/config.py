@@ -153,6 +153,8 @@ class MotionConfig(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     blind_after: Positive = 2.0  # s
     # The IR hits a pushing turn or a blind approach watches for a wedge: this near the body.
     wedge_clearance: Positive = 0.08  # m
+    # Watch pushing turns for a wedge in every mode (off: only wanders and blind approaches).
+    wedge_turns: bool = False
     # Scene memory (scene_memory.py): the looked field L and the sighting fields S_c over floor
     # cells in the odometry frame, dL/dt = -L / memory_tau + F (1 - L) / look_tau under the
     # camera's footprint F. Searching, the wander heading follows its attractor.

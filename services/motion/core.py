@@ -725,7 +725,7 @@ class MotionCore:
         c = self.config
         wandering = self._wandering()
         blind = not wandering and self._blind_approach(modes)
-        pushing = self._pushing() and modes.moves
+        pushing = self._pushing() and modes.moves and (wandering or blind or c.wedge_turns)
         # Driving along a wall keeps a side sensor's clearance too: outside a wander or a blind
         # approach only a turn counts (turning, every wall's clearance changes).
         watch, idle = (self._wedge, self._turn_wedge)

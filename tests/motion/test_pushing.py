@@ -6,6 +6,7 @@ import math
 
 from nad.bus_schemas import Detection, Detections, Odometry, Proximity
 from nad.services.motion import MotionCore
+from nad.services.motion.config import MotionConfig
 from tests.helpers.messages import seen_brick, seen_ground, seen_target
 from tests.motion.kinematic_world import DT, HEADER, SENSOR_ANGLES, behaviors, gripper
 
@@ -58,13 +59,12 @@ def test_a_pushed_brick_with_a_wall_just_beyond_it_turns_without_driving_on():
     ]
     assert free[-1].state.speed > 0.005  # the pushing turn drives on an arc
     core = MotionCore()
-    # The 10 deg sensor sees past the brick to a wall ~70 mm from the body. (Within one stall
-    # window: readings that stay the same for longer while it turns say it is wedged.)
+    # The 10 deg sensor sees past the brick to a wall ~70 mm from the body.
     walled = [
         core.step(
             dt=DT, behaviors=active, gripper=PUSHING, proximity=_proximity(s2=112, s3=BRICK_READING)
         )
-        for _ in range(20)
+        for _ in range(30)
     ]
     assert abs(walled[-1].state.heading_rate) > 0.1 and walled[-1].state.speed < 0.001
 
@@ -446,13 +446,14 @@ def test_a_blind_pushing_approach_wedged_at_a_wall_drops_its_estimate_and_search
 
 
 def test_a_pushing_turn_whose_ir_view_does_not_change_backs_off():
-    """Turning with the brick pressed into a wall: the 45 deg sensors read the wall the same
-    for a whole stall window while the commands turn, so the robot is wedged: it backs off
-    (straight, no turn). Over open floor (only the brick in view of the IR) it turns on."""
+    """With wedge_turns on (off by default: on the committed ideal set it cost a run), turning
+    with the brick pressed into a wall: the 45 deg sensors read the wall the same for a whole
+    stall window while the commands turn, so the robot is wedged: it backs off (straight, no
+    turn). Over open floor (only the brick in view of the IR) it turns on; off, it turns on."""
     active = behaviors("searchGround", "exploreGround", target="red", ground="lightblue")
 
     def wheels(prox: Proximity, ticks: int) -> list[tuple[float, float]]:
-        core = MotionCore()
+        core = MotionCore(MotionConfig(wedge_turns=True))
         return [
             core.step(dt=DT, behaviors=active, proximity=prox, gripper=PUSHING).wheels
             for _ in range(ticks)
@@ -462,13 +463,20 @@ def test_a_pushing_turn_whose_ir_view_does_not_change_backs_off():
     assert any(left < 0 and right < 0 for left, right in wedged)
     free = wheels(_proximity(s3=BRICK_READING), 60)
     assert all(left >= 0 or right >= 0 for left, right in free)
+    off = MotionCore()
+    walled = _proximity(s1=104, s3=BRICK_READING, s4=100)
+    kept = [
+        off.step(dt=DT, behaviors=active, proximity=walled, gripper=PUSHING).wheels
+        for _ in range(60)
+    ]
+    assert all(left >= 0 or right >= 0 for left, right in kept)
 
 
 def test_background_readings_beside_a_pushing_turn_are_no_wedge():
     """Ambient light lifts background readings just above the IR floor: the curve gives them
     its far end, the same clearance at every reading. They do not make a free turn a wedge."""
     active = behaviors("searchGround", "exploreGround", target="red", ground="lightblue")
-    core = MotionCore()
+    core = MotionCore(MotionConfig(wedge_turns=True))
     lit = _proximity(s0=75, s1=76, s3=BRICK_READING, s4=74, s5=78)
     wheels = [
         core.step(dt=DT, behaviors=active, proximity=lit, gripper=PUSHING).wheels for _ in range(60)
