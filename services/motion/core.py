@@ -11,7 +11,7 @@ the ``dt`` passed in; there is no bus and no clock here.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Literal
 
 from nad.bus_schemas import (
@@ -133,14 +133,14 @@ class MotionCore:
         self._dt = 0.0
         self._other_bricks: list[tuple[float, float]] = []  # (bearing, distance) in the last frame
         c = self.config
-        self._stall = StallWatch(
-            c.stall_window, c.stall_bearing, c.stall_distance, c.stall_turn, c.stall_travel
-        )
+        self._stall = _stall_watch(c, c.stall_window)
         self._view: View | None = None  # landmarks of this tick's frame (None: no new frame)
         # A search pushing its brick into a wall the camera cannot see: the IR sensors that see
         # something other than the brick are the landmarks (their clearances do not change).
         self._wedge = _stall_watch(c, c.stall_window)
+        self._turn_wedge = replace(self._wedge, min_travel=math.inf)  # turning only
         self._ir_view: View | None = None
+        self._lost: set[str] = set()  # approached subjects a wedge showed wrong: searched for
         # A wander without a brick pinned between two things (a post and a wall closer than the
         # robot is wide): the IR on both sides keeps its clearances while the commands drive.
         self._pinned = _stall_watch(c, c.wander_pinned_window)
@@ -410,9 +410,11 @@ class MotionCore:
 
     def _heading_rate(self, modes: ActiveModes, relative: dict, found: list) -> float:
         rate = self._target_rate(modes, relative)
-        for subject in sorted(modes.explore - modes.pursue):
+        # an approach whose estimate was dropped searches for its subject until it is seen
+        self._lost = {s for s in self._lost & modes.approach if self.tracks[s].aim is None}
+        for subject in sorted((modes.explore - modes.pursue) | self._lost):
             rate += self._explore_rate(subject, relative[subject])
-        for subject in set(self._explore_attractor) - modes.explore:
+        for subject in set(self._explore_attractor) - modes.explore - self._lost:
             del self._explore_attractor[subject]
         if modes.avoid or self._wandering():
             rate += repeller_rate(found, self.config)
@@ -684,7 +686,7 @@ class MotionCore:
                 self.time,
             )
             self._backing_until = self.time + c.backoff_time
-        self._watch_wedge(dt)
+        self._watch_wedge(dt, modes)
         self._watch_pinned(dt)
         relative = {s: t.relative(self.pose) for s, t in self.tracks.items()}
         found = self._obstacles(modes, relative)
@@ -723,17 +725,39 @@ class MotionCore:
         if modes.avoid or self._wandering():  # a hard cap: never coast into an obstacle
             self.speed = min(self.speed, speed_cap(found, c))
 
-    def _watch_wedge(self, dt: float) -> None:
-        """A search wandering with its pushed brick, driven but wedged (the brick pressed into a
-        wall or a post, the wheels slipping: odometry still counts travel): the IR sensors that
-        see something besides the brick keep their clearances. The wander ends, its way counts
-        as looked at (the memory pulls elsewhere), and the robot backs off as from a stall."""
+    def _watch_wedge(self, dt: float, modes: ActiveModes) -> None:
+        """Driven or turned with the pushed brick but wedged (pressed into a wall or a post, the
+        wheels slipping: odometry still counts travel): the IR sensors that see something
+        besides the brick keep their clearances. Watched while a search wanders or an approach
+        pushes toward a ground out of view, and, for turns only, whenever pushing (a turn that
+        presses the brick into a wall, which no camera landmark shows: the pushed brick fills
+        the view). The robot backs off as from a stall; a wander ends, its way
+        counting as looked at (the memory pulls elsewhere); an approach's estimate of a ground
+        out of view that led into the wall is wrong (a false sighting, odometry drifted by the
+        slip): it is dropped and the ground searched for again (:meth:`_heading_rate`)."""
         c = self.config
-        if not (self._pushing() and self._wandering()):
-            self._wedge.reset()
+        wandering = self._wandering()
+        blind = not wandering and self._blind_approach(modes)
+        pushing = self._pushing() and modes.moves and (wandering or blind or c.wedge_turns)
+        # Driving along a wall keeps a side sensor's clearance too: outside a wander or a blind
+        # approach only a turn counts (turning, every wall's clearance changes).
+        watch, idle = (self._wedge, self._turn_wedge)
+        if not (wandering or blind):
+            watch, idle = idle, watch
+        idle.reset()
+        if not pushing:
+            watch.reset()
             return
-        if not self._wedge.update(self.time, self._ir_view or None, self._command, dt):
+        view = self._ir_view
+        if view is not None and not wandering:
+            # only something near enough to press on: a reading just above the background
+            # (ambient light) gives the curve's far end, the same clearance at every reading
+            view = {k: v for k, v in view.items() if v[1] <= c.wedge_clearance}
+        if not watch.update(self.time, view or None, self._command, dt):
             return
+        if blind:
+            self.tracks["ground"].aim = None
+            self._lost.add("ground")
         for ex in self._explore_attractor.values():
             if ex.wander_left > 0:
                 ex.wander_left, ex.heading, ex.turned = 0.0, self.pose.theta, 0.0
@@ -768,6 +792,21 @@ class MotionCore:
                 ex.heading, ex.turned = self.pose.theta, 0.0
         self.memory.blocked(self.pose, 0.0)
         self._backing_until = self.time + c.backoff_time
+
+    def _blind_approach(self, modes: ActiveModes) -> bool:
+        """Approaching the ground by dead reckoning alone toward an estimate beyond the pushed
+        brick's front: not in view for a while, no spot of it seen (a spot is a sighting of the
+        floor under the brick's way, not an estimate). Wedged so, the estimate lies beyond what
+        stops the brick; one at the brick or nearer (a patch's edge at a wall) is kept."""
+        c, track = self.config, self.tracks["ground"]
+        rel = track.relative(self.pose)
+        return (
+            "ground" in modes.approach
+            and self._ground_spot is None
+            and rel is not None
+            and math.hypot(*rel) > c.grasp_x + c.object_half_depth + c.felt_beyond
+            and self.time - track.last_fix > c.blind_after
+        )
 
     def _memory_due_now(self, modes: ActiveModes) -> SceneMemoryState | None:
         """The scene memory's view, every ``memory_period`` (None between)."""
