@@ -12,6 +12,7 @@ from pathlib import Path
 
 import pytest
 
+from nad.bus_schemas import topic
 from nad.services.recorder.reader import info, open_recording
 from nad.services.recorder.recover import recover
 from nad.services.runtime import Node
@@ -150,13 +151,18 @@ def _check_split_recording(out: Path, tmp_path: Path) -> None:
     first = tmp_path / "first.mcap"
     recover(out / "run.mcap", first)
     second = out / "run-1.mcap"
-    loss = info(second).loss
+    loss, first_loss = info(second).loss, info(first).loss
     for suffix in SIM_STREAMS:
         a, b = _seqs(first, suffix), _seqs(second, suffix)
-        assert a == list(range(len(a))) and b == list(range(b[0], b[0] + len(b)))
+        if topic(suffix).delivery == "control":  # every message matters: no hole at all
+            assert a == list(range(len(a))) and b == list(range(b[0], b[0] + len(b)))
+        else:  # latest (camera frames): one may be skipped under load, never repeated or reordered
+            assert a == sorted(set(a)) and b == sorted(set(b)), (a[:3], b[:3])
         assert b[0] > a[-1] + 1  # the outage
-        key = next(s for s in loss.streams if s.key.endswith(suffix) and s.source == "sim")
-        assert key.first_seq == b[0] and key.missing == 0
+        for seqs, report in ((a, first_loss), (b, loss)):  # every hole within a file is counted
+            key = next(s for s in report.streams if s.key.endswith(suffix) and s.source == "sim")
+            holes = seqs[-1] - seqs[0] + 1 - len(seqs)
+            assert key.first_seq == seqs[0] and key.missing == holes, key
 
 
 @pytest.mark.timeout(400)
