@@ -294,15 +294,18 @@ def _pushing_search(core: MotionCore, prox, ticks: int) -> list[tuple[float, flo
     ]
 
 
-def test_a_pushing_wander_wedged_against_a_wall_backs_off_and_looks_elsewhere():
+def prox(**readings: int) -> Proximity:
+    """A reading of every IR sensor: the far background (30) but for the ones named (s0..s7)."""
     from tests.motion.kinematic_world import HEADER, SENSOR_ANGLES
 
-    def prox(**readings: int) -> Proximity:
-        return Proximity(
-            header=HEADER,
-            values=[readings.get(f"s{i}", 30) for i in range(len(SENSOR_ANGLES))],
-            angles=SENSOR_ANGLES,
-        )
+    return Proximity(
+        header=HEADER,
+        values=[readings.get(f"s{i}", 30) for i in range(len(SENSOR_ANGLES))],
+        angles=SENSOR_ANGLES,
+    )
+
+
+def test_a_pushing_wander_wedged_against_a_wall_backs_off_and_looks_elsewhere():
 
     def wandering_core() -> MotionCore:
         core = MotionCore()
@@ -373,14 +376,6 @@ def test_a_memory_led_wander_held_from_turning_is_blocked_and_the_next_leaves_at
 
 
 def test_a_wander_pinned_between_two_things_backs_out_and_one_along_a_wall_does_not():
-    from tests.motion.kinematic_world import HEADER, SENSOR_ANGLES
-
-    def prox(**readings: int) -> Proximity:
-        return Proximity(
-            header=HEADER,
-            values=[readings.get(f"s{i}", 30) for i in range(len(SENSOR_ANGLES))],
-            angles=SENSOR_ANGLES,
-        )
 
     def wandering(readings: Proximity) -> tuple[MotionCore, list[tuple[float, float]]]:
         core = MotionCore()
