@@ -102,6 +102,11 @@ class MotionConfig(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     # m driven with the ground seen ahead (vision's strip, AHEAD_DISTANCE from the centre) until
     # the strip's floor point counts as a spot of ground: it is then this far inside the patch.
     ground_run: Positive = 0.02
+    # m behind the strip's newest row that a spot set again (the first one missed) goes: the
+    # strip covered that floor as ground on the way (up to ground_run of it), while its newest
+    # row, one image row, may lie on the patch's far edge (a spot set there left a delivered
+    # brick 2 mm outside). The first spot is the newest row, ground_run past the near edge.
+    spot_inset: Positive = 0.01
     # The ground is reached when the grasp point is on that spot: up to spot_tolerance short of
     # it (floor the strip saw on the way in), spot_overshoot beyond it, and so little to the side
     # that a brick between the fingers (up to 12.5 mm off the axis) stands on the floor the strip

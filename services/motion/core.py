@@ -284,8 +284,13 @@ class MotionCore:
                 and (self._ground_spot is None or self._spot_missed(self._ground_spot))
             ):
                 # The strip straight ahead has been ground for a while: that floor point is
-                # known to be inside the patch; the grasp point (and the brick) goes there.
-                self._set_spot(AHEAD_DISTANCE, 0.0, self.config.ahead_half_width)
+                # known to be inside the patch (ground_run past its near edge); the grasp point
+                # (and the brick) goes there. A spot set again, deep in the patch, goes a little
+                # behind the newest row, which may lie on the far edge: the floor the strip
+                # covered on the way there is ground.
+                again = self._ground_spot is not None
+                inset = min(self.config.spot_inset, self._ground_ahead) if again else 0.0
+                self._set_spot(AHEAD_DISTANCE - inset, 0.0, self.config.ahead_half_width)
 
     def _track_ground_under(self, det: Detection | None) -> None:
         """While pushing: the ground flanks the brick on both sides of the image's bottom row

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 from nad.bus_schemas import Detection, Detections, Odometry, Proximity
+from nad.bus_schemas.perception import AHEAD_DISTANCE
 from nad.services.motion import MotionCore
 from nad.services.motion.config import MotionConfig
 from tests.helpers.messages import seen_brick, seen_ground, seen_target
@@ -95,8 +96,8 @@ def test_a_ground_spot_passed_to_the_side_is_replaced_by_the_strip_ahead():
         odo = _at(x, y, theta)
         return core.step(dt=DT, behaviors=active, odometry=odo, detections=_ground(True))
 
-    # Driving straight along +x with the ground ahead: after ground_run the strip's point, 0.13 m
-    # ahead, becomes the spot.
+    # Driving straight along +x with the ground ahead: after ground_run the floor the strip
+    # covered, spot_inset behind its newest row (0.13 m ahead), becomes the spot.
     _drive_until_spot(core, lambda x: step(x, 0.0, 0.0))
     first = core._ground_spot
     assert math.isclose(first[1], 0.0, abs_tol=1e-9)
@@ -107,7 +108,9 @@ def test_a_ground_spot_passed_to_the_side_is_replaced_by_the_strip_ahead():
     # It cannot move sideways: with the ground still ahead, the spot moves to the strip ahead.
     second = core._ground_spot
     assert second != first and math.isclose(second[1], -0.025, abs_tol=1e-9)
-    assert math.isclose(second[0] - (first[0] - core.config.grasp_x), 0.13, abs_tol=1e-9)
+    inset = AHEAD_DISTANCE - core.config.spot_inset  # the newest row may be the patch's edge
+    assert 0 < core.config.spot_inset <= core.config.ground_run
+    assert math.isclose(second[0] - (first[0] - core.config.grasp_x), inset, abs_tol=1e-9)
 
 
 def test_a_target_close_and_off_the_sensor_axis_is_not_taken_for_an_obstacle():
