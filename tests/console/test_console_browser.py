@@ -149,11 +149,14 @@ def test_page_follows_the_network_through_task_1a(system, page, tmp_path):
             seen[label].add(view["states"][label])
         camera_seqs.add(page.get_attribute("#camera", "data-seq"))
         overlays = max(overlays, page.locator("#camera-overlay rect").count())
-        if not screenshot and "encloseTarget" in page.inner_text("#active"):
+        delivered = view["states"]["iDelivered"] == "excited"
+        # the picture mid-task, at the grasp (a half-second window at --rate 2 a loaded host's
+        # polling can miss: then at the delivery)
+        if not screenshot and ("encloseTarget" in page.inner_text("#active") or delivered):
             picture.parent.mkdir(exist_ok=True)
             page.screenshot(path=str(picture))
             screenshot = True
-        if view["states"]["iDelivered"] == "excited":
+        if delivered:
             break
         time.sleep(0.15)
     assert "excited" in seen["iDelivered"], "the goal was not reached on the page"
