@@ -153,12 +153,7 @@ def test_unexplored_floor_attracts_the_search_and_a_sighting_more():
 def test_the_search_wanders_toward_the_floor_not_yet_looked_at():
     core = MotionCore()
     core.memory.looked[core.memory._cx > -0.4] = 1.0  # only the floor to the west is unexplored
-    ex = None
-    for _ in range(400):  # a full turn on the spot (about 5 s), then the wander starts
-        core.step(dt=DT, behaviors=_search(), detections=NOTHING)
-        ex = core._explore_attractor.get("target")
-        if ex is not None and ex.wander_left > 0:
-            break
+    ex = _until_wander(core, 400)  # a full turn on the spot (about 5 s), then the wander starts
     assert ex is not None and ex.wander_left > 0 and ex.led
     assert abs(math.remainder(ex.heading - math.pi, 2 * math.pi)) < 0.3
     for _ in range(200):
@@ -169,11 +164,7 @@ def test_the_search_wanders_toward_the_floor_not_yet_looked_at():
 def test_without_the_memory_the_wander_keeps_its_fixed_angles():
     core = MotionCore(MotionConfig(memory=False))
     core.memory.looked[core.memory._cx > -0.4] = 1.0
-    for _ in range(400):
-        core.step(dt=DT, behaviors=_search(), detections=NOTHING)
-        ex = core._explore_attractor.get("target")
-        if ex is not None and ex.wander_left > 0:
-            break
+    ex = _until_wander(core, 400)
     assert ex is not None and not ex.led
     assert abs(math.remainder(ex.heading - core.pose.theta, 2 * math.pi)) < 0.3  # straight on
 
@@ -265,12 +256,7 @@ def test_a_turn_ends_early_where_the_floor_around_was_looked_at_and_not_elsewher
     core.memory.seen_range = 0.9
     core.memory.looked[core.memory._cx > -1.0] = 1.0
     assert core.memory.unexplored_around(Pose()) <= core.config.memory_turn_done
-    ex = None
-    for _ in range(40):
-        core.step(dt=DT, behaviors=_search(), detections=NOTHING)
-        ex = core._explore_attractor.get("target")
-        if ex is not None and ex.wander_left > 0:
-            break
+    ex = _until_wander(core, 40)
     assert ex is not None and ex.wander_left > 0 and ex.led and ex.turned < math.pi / 2
     assert ex.wander_left >= core.config.memory_travel
     # Nothing looked at around: the same search turns the full circle first.
@@ -292,6 +278,18 @@ def _pushing_search(core: MotionCore, prox, ticks: int) -> list[tuple[float, flo
         core.step(dt=DT, behaviors=active, proximity=prox, gripper=grip).wheels
         for _ in range(ticks)
     ]
+
+
+def _until_wander(core: MotionCore, ticks: int):
+    """Search with nothing in view for up to ``ticks`` ticks: the target's exploration once its
+    wander has started (or as it stands then, None if none began)."""
+    ex = None
+    for _ in range(ticks):
+        core.step(dt=DT, behaviors=_search(), detections=NOTHING)
+        ex = core._explore_attractor.get("target")
+        if ex is not None and ex.wander_left > 0:
+            break
+    return ex
 
 
 def prox(**readings: int) -> Proximity:
@@ -342,12 +340,7 @@ def test_a_memory_led_wander_held_from_turning_is_blocked_and_the_next_leaves_at
     # Only the floor to the west is unexplored: the wander is led there (heading about pi).
     core = MotionCore()
     core.memory.looked[core.memory._cx > -0.4] = 1.0
-    ex = None
-    for _ in range(400):
-        core.step(dt=DT, behaviors=_search(), detections=NOTHING)
-        ex = core._explore_attractor.get("target")
-        if ex is not None and ex.wander_left > 0:
-            break
+    ex = _until_wander(core, 400)
     assert ex is not None and ex.wander_left > 0 and ex.led
     # The robot no longer turns or moves (odometry says so: held between a post and a wall):
     # turning toward the memory's heading gets nowhere, so after wander_blocked_time it is
