@@ -75,6 +75,10 @@ class Topic:
     per_robot: bool = True
     query: bool = False
     reply_type: BusType | None = None
+    # Late joiners (a recorder or console started after the publisher): the publisher keeps its
+    # last ``history`` messages and answers a query on the key with them (ROS 2's transient-local
+    # durability); 0: none kept, a late joiner sees only what comes after it.
+    history: int = 0
 
     def key(self, robot: str = DEFAULT_ROBOT) -> str:
         return f"{ROOT}/{robot}/{self.suffix}" if self.per_robot else f"{ROOT}/{self.suffix}"
@@ -129,6 +133,7 @@ TOPICS: tuple[Topic, ...] = (
         "control",
         "goal history: active, reached, regenerated, failed, cancelled",
         max_bytes=MEDIUM,
+        history=16,  # a goal's "active" is published once, maybe before the recorder is up
     ),
     _t("org/state", OrgState, "control", "u and m of every neuron", max_bytes=NETWORK),
     _t(
@@ -190,6 +195,17 @@ def robot_of_key(key: str) -> str | None:
         return None
     robot = key.split("/")[1]
     return None if robot == NO_ROBOT else robot
+
+
+def with_history() -> tuple[Topic, ...]:
+    """The topics whose publishers keep their last messages for late joiners."""
+    return tuple(t for t in TOPICS if t.history)
+
+
+def late_joiner_keys() -> list[str]:
+    """What a reader of every key (the recorder) queries, once subscribed, for what it missed:
+    each kept topic, of every robot."""
+    return [t.key("*") if t.per_robot else t.key() for t in with_history()]
 
 
 def message_types() -> list[type]:

@@ -5,6 +5,8 @@ thread drains it into the file. The queue is bounded in messages and in payload 
 queue is counted per key as loss and reported, never silent. A payload over its key's max bytes
 (oversize) and a malformed one are written unparsed while the evidence budget lasts, then
 counted as skipped (see budget). On SIGINT/SIGTERM the queue is drained and the file finished.
+Once subscribed, it asks the publishers of kept topics (the registry's ``history``: a goal's
+status) for what they sent before it was up, and writes that first.
 """
 
 from __future__ import annotations
@@ -15,6 +17,9 @@ import sys
 import threading
 import time
 
+import zenoh
+
+from nad.bus_schemas.registry import late_joiner_keys
 from nad.services.recorder.budget import EvidenceBudget, max_bytes
 from nad.services.recorder.channels import MALFORMED_PREFIX
 from nad.services.recorder.foxglove_channels import FoxgloveChannels
@@ -29,6 +34,7 @@ __all__ = ["Recorder", "add_arguments", "build", "checked"]
 # sim-time recording's timeline (they stay in its log file).
 BUS_LOG = False
 DRAIN_PERIOD_S = 0.02
+LATE_JOIN_TIMEOUT_S = 2.0  # the longest a start-up waits for the kept topics' histories
 
 
 class Recorder:
@@ -76,9 +82,42 @@ class Recorder:
         self.accept = KeyFilter(s.include, s.exclude)
         self._done = threading.Event()
         self._thread = threading.Thread(target=self._drain, name="recorder-writer", daemon=True)
+        self._missed: set[tuple[str, bytes]] = set()  # fetched from a history: once, not twice
         for pattern in s.include:
             node.subscribe_callback(pattern, self._on_sample)
+        self._take_missed(node)
         self._thread.start()
+
+    def _take_missed(self, node: Node) -> None:
+        """The kept topics' histories (what their publishers sent before this recorder
+        subscribed) queued ahead of what arrived live meanwhile; a message that came both ways
+        is written once."""
+        missed = []
+        for key_expr in late_joiner_keys():
+            replies = node.require_session().get(
+                key_expr,
+                target=zenoh.QueryTarget.ALL,  # every publisher's history, each reply of each
+                consolidation=zenoh.ConsolidationMode.NONE,
+                timeout=LATE_JOIN_TIMEOUT_S,
+            )
+            for reply in replies:
+                sample = reply.ok
+                key = "" if sample is None else str(sample.key_expr)
+                if sample is None or not self.accept(key) or len(sample.payload) > max_bytes(key):
+                    continue
+                enc = str(sample.encoding) if sample.encoding is not None else None
+                missed.append((key, sample.payload.to_bytes(), time.time_ns(), enc, False))
+        with self._lock:
+            self._missed = {(key, payload) for key, payload, *_ in missed}
+            live = [item for item in self.queue if (item[0], item[1]) not in self._missed]
+            self.queue.clear()
+            self.queue.extend([*missed, *live])
+            self.queued_bytes = sum(len(item[1]) for item in self.queue)
+        if missed:
+            node.log.info(
+                "fetched what kept topics sent before the recorder was up",
+                extra={"fields": {"n": len(missed)}},
+            )
 
     def _on_sample(self, sample) -> None:
         key = str(sample.key_expr)
@@ -104,7 +143,12 @@ class Recorder:
             self.queued_bytes += size
             self.peak_bytes = max(self.peak_bytes, self.queued_bytes)
         enc = str(sample.encoding) if sample.encoding is not None else None
-        self.queue.append((key, sample.payload.to_bytes(), time.time_ns(), enc, oversize))
+        payload = sample.payload.to_bytes()
+        with self._lock:  # after _take_missed's swap of the queue, never lost in it
+            if (key, payload) in self._missed:  # written from its publisher's history already
+                self.queued_bytes -= size
+                return
+            self.queue.append((key, payload, time.time_ns(), enc, oversize))
 
     def _drain(self) -> None:
         last_progress = time.monotonic()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import collections
 import contextlib
 import threading
 from collections.abc import Callable
@@ -40,6 +41,7 @@ class TypedPublisher:
         self.encoding = zenoh.Encoding(wire_encoding(t.type))  # json, or msgpack (the camera frame)
         self._pub = session.declare_publisher(key, encoding=self.encoding, congestion_control=cc)
         self.seq = 0
+        self._kept = KeptHistory(session, key, t.history, self.encoding) if t.history else None
 
     def publish(self, msg: M, stamp: int | None = None) -> M:
         """Stamp ``msg`` (``stamp`` or the clock's time, the next ``seq``, this source), publish it
@@ -56,6 +58,8 @@ class TypedPublisher:
         return stamped(self.topic, msg, header)
 
     def put_bytes(self, payload: bytes) -> None:
+        if self._kept is not None:  # kept first: a late joiner's query never misses it
+            self._kept.keep(payload)
         self._pub.put(payload)
         self.seq += 1
 
@@ -76,3 +80,30 @@ class TypedPublisher:
     def undeclare(self) -> None:
         with contextlib.suppress(Exception):
             self._pub.undeclare()
+        if self._kept is not None:
+            self._kept.undeclare()
+
+
+class KeptHistory:
+    """A topic's last ``size`` payloads, answered to a query on its key (oldest first): what a
+    late joiner (a recorder started after the publisher) fetches of what it missed."""
+
+    def __init__(self, session: zenoh.Session, key: str, size: int, encoding: zenoh.Encoding):
+        self.key, self.encoding = key, encoding
+        self._payloads: collections.deque[bytes] = collections.deque(maxlen=size)
+        self._lock = threading.Lock()  # kept on the node's thread, answered on Zenoh's
+        self._queryable = session.declare_queryable(key, self._answer)
+
+    def keep(self, payload: bytes) -> None:
+        with self._lock:
+            self._payloads.append(payload)
+
+    def _answer(self, query: zenoh.Query) -> None:
+        with self._lock:
+            kept = list(self._payloads)
+        for payload in kept:
+            query.reply(self.key, payload, encoding=self.encoding)
+
+    def undeclare(self) -> None:
+        with contextlib.suppress(Exception):
+            self._queryable.undeclare()

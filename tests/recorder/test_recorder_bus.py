@@ -8,7 +8,7 @@ import subprocess
 import sys
 import time
 
-from nad.bus_schemas import UNSTAMPED, Odometry, Proximity
+from nad.bus_schemas import UNSTAMPED, GoalStatus, Odometry, Proximity, decode
 from nad.services.recorder.reader import info, open_recording
 from nad.services.recorder.recover import recover
 from nad.services.runtime import Node
@@ -177,3 +177,34 @@ def test_random_bytes_on_the_bus_are_recorded_as_malformed_and_logged(bus, procs
     assert summary.loss.malformed == {key: 1000}
     assert summary.start_ns <= first and summary.end_ns >= last and summary.duration_s < 60
     assert "malformed payload recorded unparsed" in procs.errors("recorder")
+
+
+def test_a_recorder_started_late_gets_the_goal_status_sent_before_it_once_and_in_order(
+    bus, procs, tmp_path
+):
+    """The goal's status is a kept topic: a recorder that comes up after "active" was published
+    fetches it from the publisher's history, ahead of what it hears live, and writes each once."""
+    out = tmp_path / "late.mcap"
+    key = "nad/khepera/org/goal/status"
+
+    def status(state: str, step: int) -> GoalStatus:
+        return GoalStatus(header=UNSTAMPED, goal="deliver", params={}, state=state, step=step)
+
+    with Node("organization") as node:
+        pub = node.publisher("org/goal/status")
+        pub.publish(status("active", 0), 1_000)
+        pub.publish(status("regenerated", 5), 2_000)  # both before any recorder is up
+        rec = procs.service("recorder", "-o", str(out))
+        _wait_for(node, "recorder")
+        assert pub.wait_matched(timeout_s=20), "the recorder's subscription is not known"
+        pub.publish(status("reached", 9), 3_000)
+        assert _on_disk(out, key, 3, tmp_path / "copy.mcap"), procs.errors("recorder")[-2000:]
+    rec.send_signal(signal.SIGTERM)
+    assert rec.wait(timeout=60) == 0
+    got = [decode(GoalStatus, m.payload, m.key) for m in open_recording(out) if m.key == key]
+    assert [(s.state, s.header.seq) for s in got] == [
+        ("active", 0),
+        ("regenerated", 1),
+        ("reached", 2),
+    ]
+    assert info(out).loss.lost == 0

@@ -213,41 +213,60 @@ def test_a_subscription_hears_only_what_its_role_reads(sessions):
         assert got == may, f"{user} subscribed {expr} and heard {got - may}"
 
 
-def test_only_the_organization_answers_a_goal_request_and_only_askers_reach_it(sessions):
-    goal_key = f"nad/{ROBOT}/org/goal"
+def _only_the_organization_answers(sessions, key: str, asker: str, may_ask) -> None:
+    """The organization answers ``key``; every other user tries to answer it too, under every
+    pattern. ``asker`` gets the organization's answer only; of the rest, only users ``may_ask``
+    admits reach the organization's queryable at all."""
     asked_by: list[str] = []
     org = sessions("organization")
     org.declare_queryable(
-        goal_key,
-        lambda q: (
-            asked_by.append(q.payload.to_bytes().decode()),
-            q.reply(goal_key, b"organization"),
-        ),
+        key,
+        lambda q: (asked_by.append(q.payload.to_bytes().decode()), q.reply(key, b"organization")),
     )
     for user in users():
         if user == "organization" or "organization" in role(user).hosts:  # it answers, composed too
             continue
-        for expr in (goal_key, *variants(goal_key)):
+        for expr in (key, *variants(key)):
             with contextlib.suppress(zenoh.ZError):
                 sessions(user).declare_queryable(
-                    expr, lambda q, u=user: q.reply(goal_key, f"hijack {u}".encode())
+                    expr, lambda q, u=user: q.reply(key, f"hijack {u}".encode())
                 )
     time.sleep(0.3)  # a margin in which a wrongly allowed queryable would reach the router: a
     # denied declaration gives no event to wait on (the answers below are waited on)
     answers = set()
     deadline = time.monotonic() + SETTLE_S
     while "organization" not in answers and time.monotonic() < deadline:
-        for reply in sessions("operator").get(goal_key, payload=b"operator", timeout=1.0):
+        for reply in sessions(asker).get(
+            key, payload=asker.encode(), target=zenoh.QueryTarget.ALL, timeout=1.0
+        ):
             if reply.ok is not None:
                 answers.add(reply.ok.payload.to_bytes().decode())
     assert answers == {"organization"}, answers
     for user in users():
-        if (
-            not role(user).asks and user != "organization"
-        ):  # its own query would be answered locally
-            list(sessions(user).get(goal_key, payload=user.encode(), timeout=0.3))
-    assert set(asked_by) <= {u for u in users() if role(u).asks and role(u).grant != READ_ONLY}, (
-        asked_by
+        if not may_ask(user) and user != "organization":  # its own query is answered locally
+            list(sessions(user).get(key, payload=user.encode(), timeout=0.3))
+    assert set(asked_by) <= {u for u in users() if may_ask(u)}, asked_by
+
+
+def test_only_the_organization_answers_a_goal_request_and_only_askers_reach_it(sessions):
+    _only_the_organization_answers(
+        sessions,
+        f"nad/{ROBOT}/org/goal",
+        "operator",
+        lambda u: bool(role(u).asks) and role(u).grant != READ_ONLY,
+    )
+
+
+def test_only_the_organization_answers_for_its_kept_goal_status_and_only_readers_of_all_ask(
+    sessions,
+):
+    """The goal status kept for late joiners: no other user can answer a recorder's fetch with a
+    forged history, and only the roles that read every key (and may query) fetch it."""
+    _only_the_organization_answers(
+        sessions,
+        f"nad/{ROBOT}/org/goal/status",
+        "recorder",
+        lambda u: role(u).reads_all and role(u).grant != READ_ONLY,
     )
 
 

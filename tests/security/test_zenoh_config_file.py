@@ -11,6 +11,7 @@ import pytest
 import yaml
 import zenoh
 
+from nad.bus_schemas.registry import late_joiner_keys
 from nad.services.runtime.config import BusConfigError, BusSettings, zenoh_config
 from nad.tools.launch.system import Options, compose_secure_text, processes
 from nad.tools.security.bus_acl import users
@@ -141,7 +142,17 @@ def test_the_acl_allows_each_user_exactly_its_roles_keys_and_no_wildcard(tmp_pat
         "nad/khepera/motion/memory",
         "nad/khepera/log",
     ]
-    assert every["organization"]["declare_queryable"] == ["nad/khepera/org/goal"]
+    # its goal requests, and the goal status it keeps for late joiners
+    assert every["organization"]["declare_queryable"] == [
+        "nad/khepera/org/goal",
+        "nad/khepera/org/goal/status",
+    ]
+    # the recorder fetches the kept topics of every robot; of the others only the operator (who
+    # reads every key too) may query them so
+    assert every["recorder"]["query"] == ["nad/*/org/goal/status"] == late_joiner_keys()
+    kept = set(late_joiner_keys())
+    askers = [u for u, kinds in every.items() if kept & set(kinds.get("query", ()))]
+    assert askers == ["recorder", "operator"]
     assert "declare_queryable" not in every["vision"] and "query" not in every["vision"]
     assert set(every["observer"]) == {
         "declare_subscriber",
@@ -152,10 +163,11 @@ def test_the_acl_allows_each_user_exactly_its_roles_keys_and_no_wildcard(tmp_pat
     assert not any("delete" in kinds for kinds in every.values())
     for user, kinds in every.items():  # wildcards only where a role reads every key or token
         for kind, keys in kinds.items():
+            late = late_joiner_keys() if user in askers and kind == "query" else []
             wild = [
                 k
                 for k in keys
-                if "*" in k and k not in ("nad/**", "nad/alive/**") and not k.endswith("/*")
+                if "*" in k and k not in ("nad/**", "nad/alive/**", *late) and not k.endswith("/*")
             ]
             assert not wild, f"{user} {kind}: {wild}"
 

@@ -6,6 +6,9 @@ only the messages its role declares, on the exact keys of its robots:
 - ``put`` on what it publishes; ``delete`` for no one;
 - ``declare_subscriber`` on what it reads (``nad/**`` for a role that reads every key);
 - ``query`` on what it asks; ``declare_queryable`` and ``reply`` on what it answers;
+- topics kept for late joiners (the registry's ``history``): their publisher also answers a query on
+  the key, and a role that reads every key may query them, for every robot (``nad/*/<suffix>``:
+  nothing it could not read live, and no other queryable is under such a key);
 - ``liveliness_token`` on its own token ``nad/alive/<robot>/<role>/*``; liveliness subscribers
   and queries under ``nad/alive/**`` for the roles that watch;
 - a ``read-only`` role (console, observer) only subscribes (and the console declares its token);
@@ -24,7 +27,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
 
-from nad.bus_schemas.registry import DEFAULT_ROBOT, ROOT, topic
+from nad.bus_schemas.registry import DEFAULT_ROBOT, ROOT, late_joiner_keys, topic, with_history
 from nad.services.dataflow import COMPOSED, READ_ONLY, ROLES, Role
 from nad.services.dataflow import role as role_named
 from nad.services.runtime.liveliness import ALIVE_PREFIX
@@ -96,11 +99,13 @@ def allowed(
         "liveliness_query": watch,
     }
     if role.grant != READ_ONLY:
-        answers = _keys(role.answers, scope)
-        puts = _keys((*role.publishes, *granted), scope) + _foreign(role.foreign_publishes, scope)
+        published = (*role.publishes, *granted)
+        kept = [t.suffix for t in with_history() if t.suffix in published]
+        answers = _keys((*role.answers, *kept), scope)
+        puts = _keys(published, scope) + _foreign(role.foreign_publishes, scope)
         allow |= {
             "put": puts,
-            "query": _keys(role.asks, scope),
+            "query": _keys(role.asks, scope) + (late_joiner_keys() if role.reads_all else []),
             "declare_queryable": answers,
             "reply": answers,
         }
