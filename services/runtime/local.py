@@ -102,7 +102,12 @@ class LocalNode:
         return topic(suffix).key(robot or self.robot)
 
     def publisher(
-        self, suffix: str, *, robot: str | None = None, source: str | None = None
+        self,
+        suffix: str,
+        *,
+        robot: str | None = None,
+        source: str | None = None,
+        lossless: bool | None = None,  # in memory nothing drops: taken for the protocol's sake
     ) -> Publishes:
         return LocalPublisher(self.bus, suffix, source or self.name)
 
@@ -139,7 +144,12 @@ class SimLocalNode(LocalNode):
         self.buses = buses
 
     def publisher(
-        self, suffix: str, *, robot: str | None = None, source: str | None = None
+        self,
+        suffix: str,
+        *,
+        robot: str | None = None,
+        source: str | None = None,
+        lossless: bool | None = None,  # in memory nothing drops: taken for the protocol's sake
     ) -> Publishes:
         buses = (
             [self.buses[robot or self.robot]]

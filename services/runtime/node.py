@@ -272,11 +272,22 @@ class Node:
         return topic(suffix).key(robot or self.robot)
 
     def publisher(
-        self, suffix: str, *, robot: str | None = None, source: str | None = None
+        self,
+        suffix: str,
+        *,
+        robot: str | None = None,
+        source: str | None = None,
+        lossless: bool | None = None,
     ) -> TypedPublisher:
+        """A typed publisher of ``suffix`` (of this node's robot, or ``robot``); ``lossless``: a
+        latest topic blocks rather than drops under congestion (default: in lockstep)."""
         t = topic(suffix)
         key = t.key(robot or self.robot)
-        pub = TypedPublisher(self.require_session(), t, key, source or self.name, self.now_ns)
+        if lossless is None:  # a lockstep node's every message is some tick's input
+            lossless = self.time_mode is TimeMode.LOCKSTEP
+        pub = TypedPublisher(
+            self.require_session(), t, key, source or self.name, self.now_ns, lossless=lossless
+        )
         if self.composite is not None and self.composite.is_local(suffix, key):
             pub = self.composite.tee(pub)  # also handed in memory to the members that read it
         self._pubs.append(pub)

@@ -27,15 +27,24 @@ def stamped(t: Topic, msg: M, header: Header) -> M:
 class TypedPublisher:
     """Publishes one topic's type with a filled-in header and a per-publisher ``seq``.
 
-    ``clock`` gives the stamp of a message published without one (the node's time)."""
+    ``clock`` gives the stamp of a message published without one (the node's time). A ``latest``
+    topic may drop under congestion (a newer value supersedes it), unless ``lossless``: in
+    lockstep every message is some receiver's input for its tick, so a dropped camera frame would
+    stall vision's tick until its timeout and change the run."""
 
     def __init__(
-        self, session: zenoh.Session, t: Topic, key: str, source: str, clock: Callable[[], int]
+        self,
+        session: zenoh.Session,
+        t: Topic,
+        key: str,
+        source: str,
+        clock: Callable[[], int],
+        lossless: bool = False,
     ):
         self.topic, self.key, self.source, self._clock = t, key, source, clock
         cc = (
             zenoh.CongestionControl.BLOCK
-            if t.delivery == "control"
+            if t.delivery == "control" or lossless
             else zenoh.CongestionControl.DROP
         )
         self.encoding = zenoh.Encoding(wire_encoding(t.type))  # json, or msgpack (the camera frame)

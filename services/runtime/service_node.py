@@ -45,7 +45,12 @@ class ServiceNode(Protocol):
     def key(self, suffix: str, robot: str | None = None) -> str: ...
 
     def publisher(
-        self, suffix: str, *, robot: str | None = None, source: str | None = None
+        self,
+        suffix: str,
+        *,
+        robot: str | None = None,
+        source: str | None = None,
+        lossless: bool | None = None,  # in memory nothing drops: taken for the protocol's sake
     ) -> Publishes: ...
 
     def subscribe(self, suffix: str, handler: Handler, *, robot: str | None = None) -> None: ...

@@ -76,8 +76,12 @@ class SimNode:
         p = node.publisher
         bus_sensors = () if serial else ("sensors/proximity", "sensors/odometry", "sensors/gripper")
         self.pub = {"clock": p("clock")}
+        # lockstep: a frame is vision's input for its tick, never dropped (TypedPublisher)
         self.robot_pub = {
-            r: {s: p(s, **_on(r)) for s in (*bus_sensors, "camera/image", "sim/truth")}
+            r: {
+                s: p(s, **_on(r), lossless=settings.lockstep)
+                for s in (*bus_sensors, "camera/image", "sim/truth")
+            }
             for r in self.robots
         }
         self.inputs = {

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import pytest
+import zenoh
 
 from nad.bus_schemas import UNSTAMPED, GripperState, Header, Odometry, encode, topic
+from nad.services.runtime import Node, TimeMode
 from nad.services.runtime.local import LocalBus, LocalPublisher
 from nad.services.runtime.publisher import stamped
 
@@ -32,3 +34,14 @@ def test_the_in_process_publisher_stamps_counts_and_delivers():
     assert [m.header for m, _ in got] == [Header(100, 0, "sim"), Header(200, 1, "sim")]
     assert got[0] == (first, "nad/khepera/sensors/gripper") and got[1][0] is second
     assert core_msg.header == UNSTAMPED and bus.get("sensors/gripper", 200) is second
+
+
+def test_a_latest_topic_drops_under_congestion_except_in_lockstep(bus):
+    """Camera frames may drop on the wall clock (a newer one supersedes them); in lockstep each is
+    vision's input for its tick, so the publisher blocks instead."""
+    block, drop = zenoh.CongestionControl.BLOCK, zenoh.CongestionControl.DROP
+    with Node("sim") as wall, Node("vision", time_mode=TimeMode.LOCKSTEP) as lockstep:
+        assert wall.publisher("camera/image")._pub.congestion_control == drop
+        assert wall.publisher("camera/image", lossless=True)._pub.congestion_control == block
+        assert wall.publisher("sensors/proximity")._pub.congestion_control == block
+        assert lockstep.publisher("vision/fields")._pub.congestion_control == block

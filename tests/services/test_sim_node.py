@@ -49,7 +49,7 @@ class _Recorder:
         self.sent: dict[str, list] = {}
         self.sim_time_ns = 0
 
-    def publisher(self, suffix):
+    def publisher(self, suffix, **_options):
         box = self.sent.setdefault(suffix, [])
 
         class Pub:

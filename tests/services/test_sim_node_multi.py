@@ -18,7 +18,7 @@ class _Bus:
         self.handlers: dict[tuple[str | None, str], object] = {}
         self.sim_time_ns = 0
 
-    def publisher(self, suffix, robot=None):
+    def publisher(self, suffix, robot=None, **_options):
         box = self.sent.setdefault((robot, suffix), [])
 
         class Pub:

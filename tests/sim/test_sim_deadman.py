@@ -20,7 +20,7 @@ class StubNode:
     def __init__(self):
         self.handlers, self.sim_time_ns, self.stopping = {}, 0, False
 
-    def publisher(self, suffix):
+    def publisher(self, suffix, **_options):
         return None
 
     def subscribe(self, suffix, handler):
