@@ -52,7 +52,7 @@ from nad.bus_schemas.sensors import (
     Proximity,
     Time,
 )
-from nad.bus_schemas.world import BrickTruth, BridgeStatus, Pose2D, SimTruth
+from nad.bus_schemas.world import BrickTruth, BridgeStatus, MoverTruth, Pose2D, SimTruth
 
 __all__ = [
     "JSON",
@@ -65,6 +65,7 @@ __all__ = [
     "Behaviors",
     "BridgeStatus",
     "BrickTruth",
+    "MoverTruth",
     "CameraImage",
     "CameraModel",
     "Clock",

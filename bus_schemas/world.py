@@ -40,6 +40,18 @@ class BrickTruth(
     patch: str | None = None
 
 
+class MoverTruth(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    """A scripted body (a scenario's ``[[movers]]``) where it really is.
+
+    name: as in the scenario.
+    x, y: its centre, m (its shape and heading are the scenario's).
+    """
+
+    name: str
+    x: float
+    y: float
+
+
 # omit_defaults: an unset optional is left out, never sent as null (Foxglove schemas have no null)
 class SimTruth(Message, frozen=True, kw_only=True, omit_defaults=True):
     """Where everything really is (the simulator's ground truth).
@@ -51,6 +63,7 @@ class SimTruth(Message, frozen=True, kw_only=True, omit_defaults=True):
     opening:  finger opening, 0.0 = closed, 1.0 = fully open.
     grasped:  name of the brick in the gripper (omitted when none).
     contacts: number of shapes (walls, obstacles, bricks) the robot touches now.
+    movers:   every scripted body (omitted when the scenario has none).
     """
 
     SCHEMA: ClassVar[str] = "nad.SimTruth"
@@ -61,6 +74,7 @@ class SimTruth(Message, frozen=True, kw_only=True, omit_defaults=True):
     opening: float
     grasped: str | None = None
     contacts: int = 0
+    movers: list[MoverTruth] = []
 
 
 class BridgeStatus(Message, frozen=True, kw_only=True):

@@ -385,6 +385,7 @@ class ConsoleCore:
                 arm=_r(t.arm, 3),
                 opening=_r(t.opening, 3),
                 tick=t.tick,
+                movers=[{"name": m.name, "x": _r(m.x), "y": _r(m.y)} for m in t.movers],
             )
         elif o is not None:
             base.update(robot={"x": _r(o.x), "y": _r(o.y), "theta": _r(o.theta)}, bricks=[])

@@ -1,4 +1,4 @@
-"""A simulator scenario -> the arena the page draws (walls, ground patches, obstacles), and the
+"""A simulator scenario -> the arena the page draws (walls, ground patches, obstacles, movers), and the
 colour of every named colour, so the page paints what the simulator renders."""
 
 from __future__ import annotations
@@ -41,5 +41,17 @@ def describe_scenario(path_or_name: str | Path) -> dict[str, Any]:
                 "radius": o.radius,
             }
             for o in s.obstacles
+        ],
+        # scripted bodies: their shapes here, where they are from sim/truth (by name)
+        "movers": [
+            {
+                "name": m.name,
+                "shape": m.shape,
+                "theta": m.theta,
+                "length": m.length,
+                "width": m.width,
+                "radius": m.radius,
+            }
+            for m in s.movers
         ],
     }

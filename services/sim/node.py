@@ -16,7 +16,7 @@ import argparse
 import logging
 import time
 
-from nad.bus_schemas import UNSTAMPED, Clock, GripperState, Proximity, SimTruth
+from nad.bus_schemas import UNSTAMPED, Clock, GripperState, MoverTruth, Proximity, SimTruth
 from nad.services.camera.core import camera_image
 from nad.services.dataflow import inputs
 from nad.services.runtime import Node
@@ -188,6 +188,7 @@ class SimNode:
                 opening=opening,
                 grasped=grasped,
                 contacts=w.contacts(r),
+                movers=[MoverTruth(name=n, x=x, y=y) for n, (x, y) in w.movers.poses().items()],
             ),
             stamp,
         )

@@ -77,3 +77,29 @@ def test_truth_carries_the_contacts_of_the_world():
     SimNode(fake, world, settings).publish()
     (truth,) = fake.sent["sim/truth"]
     assert truth.contacts == world.contacts()
+
+
+def test_truth_says_where_each_scripted_mover_is_and_the_console_draws_it_there():
+    from nad.bus_schemas.robot import CONTROL_TICK
+    from nad.services.console.core import ConsoleCore, Cursor
+    from nad.services.console.scene import describe_scenario
+    from nad.services.sim.node import SimNode
+    from nad.services.sim.settings import SimSettings
+    from nad.sim.scenario import load_scenario
+    from nad.sim.world import Commands, World
+
+    world = World(load_scenario("occluded"))
+    node = SimNode(_Recorder(), world, SimSettings.from_argv(["--scenario", "occluded"]))
+    for _ in range(45):  # about 2 s: the occluder is on its way across
+        world.step(Commands(0.0, 0.0), CONTROL_TICK)
+    node.publish()
+    (truth,) = node.node.sent["sim/truth"]
+    ((name, (x, y)),) = world.movers.poses().items()
+    assert [(m.name, m.x, m.y) for m in truth.movers] == [("occluder", x, y)] and name == "occluder"
+    assert y > 0.182 + 0.05  # it moved from its path's first point
+    shapes = describe_scenario("occluded")["movers"]
+    assert [(m["name"], m["shape"], m["width"]) for m in shapes] == [("occluder", "box", 0.18)]
+    core, cursor = ConsoleCore({"n": 0, "sha256": "", "path": "x"}), Cursor()
+    core.on_truth(truth)
+    drawn = core.frame(cursor)["world"]["movers"]
+    assert drawn == [{"name": "occluder", "x": round(x, 4), "y": round(y, 4)}]

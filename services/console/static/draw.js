@@ -94,13 +94,17 @@ const NadDraw = (() => {
         ctx.fillStyle = "#0008"; ctx.font = "10px system-ui";
         ctx.fillText(p.name, X(p.polygon[0][0]) + 3, Y(p.polygon[0][1]) - 4);
       }
+      const body = (o, x, y) => {  // an obstacle, or a mover where sim/truth puts it
+        ctx.save(); ctx.translate(X(x), Y(y)); ctx.rotate(-o.theta); ctx.beginPath();
+        if (o.shape === "cylinder") ctx.arc(0, 0, o.radius * s, 0, 2 * Math.PI);
+        else ctx.rect(-o.length * s / 2, -o.width * s / 2, o.length * s, o.width * s);
+        ctx.fill(); ctx.restore();
+      };
       ctx.fillStyle = col("obstacle", "#766e68");
-      for (const o of scene.obstacles) {
-        ctx.save(); ctx.translate(X(o.x), Y(o.y)); ctx.rotate(-o.theta);
-        if (o.shape === "cylinder") { ctx.beginPath(); ctx.arc(0, 0, o.radius * s, 0, 2 * Math.PI); ctx.fill(); }
-        else ctx.fillRect(-o.length * s / 2, -o.width * s / 2, o.length * s, o.width * s);
-        ctx.restore();
-      }
+      for (const o of scene.obstacles) body(o, o.x, o.y);
+      const at = new Map((world.movers || []).map((m) => [m.name, m]));
+      ctx.fillStyle = "#8b6f47";  // scripted movers: a shade apart from the fixed obstacles
+      for (const m of scene.movers || []) if (at.has(m.name)) body(m, at.get(m.name).x, at.get(m.name).y);
     } else {
       ctx.strokeStyle = "#2a313c"; ctx.lineWidth = 1;  // 10 cm grid in the odometry frame
       for (let x = Math.ceil(bb.x0 * 10) / 10; x <= bb.x1; x += 0.1) { ctx.beginPath(); ctx.moveTo(X(x), Y(bb.y0)); ctx.lineTo(X(x), Y(bb.y1)); ctx.stroke(); }
