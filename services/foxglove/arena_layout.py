@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from nad.sim.scenario import ObstacleSpec as Prism  # a box or a cylinder standing on the floor
 
@@ -27,6 +27,8 @@ class ArenaLayout:
     obstacles: tuple[Prism, ...]
     patches: tuple[PatchOutline, ...]
     brick_sizes: dict[str, float]
+    # scripted bodies by name, each at the origin: sim/truth says where it is
+    movers: dict[str, Prism] = field(default_factory=dict)
 
     def walls(self) -> list[Prism]:
         w, d, t, h = self.width, self.depth, self.wall_thickness, self.wall_height
@@ -58,4 +60,18 @@ def layout_from_scenario(name: str) -> ArenaLayout:
         obstacles,
         patches,
         {b.name: b.size for b in sc.bricks},
+        {
+            m.name: Prism(
+                name=m.name,
+                shape=m.shape,
+                x=0.0,
+                y=0.0,
+                height=m.height,
+                theta=m.theta,
+                length=m.length,
+                width=m.width,
+                radius=m.radius,
+            )
+            for m in sc.movers
+        },
     )

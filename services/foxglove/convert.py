@@ -8,6 +8,7 @@ frame (named by the image's ``frame_id``: x right, y down, z along the view).
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from typing import Any
 
 from foxglove.messages import (
@@ -211,12 +212,8 @@ def arena_entity(ns: int, layout: ArenaLayout) -> SceneEntity:
     floor = box("floor", layout.width / 2, layout.depth / 2, 0.002, layout.width, layout.depth)
     cubes = [_cube(floor, color("floor"), -0.002)]
     cubes += [_cube(w, color("wall")) for w in layout.walls()]  # walls are boxes
-    cylinders = []
-    for o in layout.obstacles:
-        if o.shape == "cylinder":
-            cylinders.append(_cylinder(o, color("obstacle")))
-        else:
-            cubes.append(_cube(o, color("obstacle")))
+    cylinders: list[CylinderPrimitive] = []
+    _add_prisms(layout.obstacles, color("obstacle"), cubes, cylinders)
     triangles = []
     for p in layout.patches:
         pts = [Point3(x=x, y=y, z=0.001) for x, y in p.polygon]
@@ -243,6 +240,28 @@ def arena_entity(ns: int, layout: ArenaLayout) -> SceneEntity:
     return _in_world(
         ns, "arena", cubes=cubes, cylinders=cylinders, triangles=triangles, texts=texts
     )
+
+
+def _add_prisms(prisms, c: Color, cubes: list, cylinders: list) -> None:
+    for o in prisms:
+        if o.shape == "cylinder":
+            cylinders.append(_cylinder(o, c))
+        else:
+            cubes.append(_cube(o, c))
+
+
+def mover_entities(ns: int, truth: SimTruth, layout: ArenaLayout | None) -> list[SceneEntity]:
+    """One entity per scripted mover (``mover/<name>``) where the truth puts it, its shape the
+    scenario's (none without the scenario's layout)."""
+    out = []
+    for m in truth.movers:
+        shape = layout.movers.get(m.name) if layout is not None else None
+        if shape is not None:
+            cubes: list[CubePrimitive] = []
+            cylinders: list[CylinderPrimitive] = []
+            _add_prisms([replace(shape, x=m.x, y=m.y)], color("obstacle"), cubes, cylinders)
+            out.append(_in_world(ns, f"mover/{m.name}", cubes=cubes, cylinders=cylinders))
+    return out
 
 
 def _in_world(ns: int, id: str, **primitives: Any) -> SceneEntity:

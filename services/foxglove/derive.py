@@ -94,7 +94,11 @@ class Deriver:
         sizes = self.layout.brick_sizes if self.layout else {}
         return [
             Derived(TF, convert.robot_transform(ns, r.x, r.y, r.theta), ns),
-            self._scene(ns, convert.brick_entities(ns, msg, sizes)),
+            self._scene(
+                ns,
+                convert.brick_entities(ns, msg, sizes)
+                + convert.mover_entities(ns, msg, self.layout),
+            ),
         ]
 
     def _on_sensors_odometry(self, msg, ns: int) -> list[Derived]:

@@ -16,12 +16,14 @@ from nad.bus_schemas import (
     Header,
     LogLine,
     MotionState,
+    MoverTruth,
     Odometry,
     Pose2D,
     Proximity,
     SimTruth,
     encode,
 )
+from nad.bus_schemas import decode as bus_decode
 from nad.services.camera.core import camera_image
 from nad.services.foxglove import convert
 from nad.services.foxglove.arena_layout import layout_from_scenario
@@ -149,6 +151,19 @@ def test_a_simulated_run_places_robot_and_bricks_from_the_truth():
         d.feed("nad/khepera/sim/truth", _truth(45, 0.21))[1].message.encode(),
     )
     assert "arena" not in [e.id for e in again.entities]  # static: repeated once a second
+
+
+def test_a_scripted_mover_is_drawn_where_the_truth_puts_it_in_its_scenario_shape():
+    d = Deriver(layout_from_scenario("occluded"))
+    truth = replace(
+        bus_decode(SimTruth, _truth(0, 0.2)), movers=[MoverTruth(name="occluder", x=0.66, y=0.4)]
+    )
+    out = d.feed("nad/khepera/sim/truth", encode(truth))
+    scene = decode("foxglove.SceneUpdate", out[1].message.encode())
+    (mover,) = [e for e in scene.entities if e.id == "mover/occluder"]
+    (cube,) = mover.cubes
+    assert (cube.pose.position.x, cube.pose.position.y) == (pytest.approx(0.66), pytest.approx(0.4))
+    assert (cube.size.y, cube.size.z) == (pytest.approx(0.18), pytest.approx(0.08))
 
 
 def test_a_real_robot_is_placed_by_odometry_and_bad_input_is_counted():
