@@ -7,13 +7,11 @@ import argparse
 from nad.services.foxglove import live
 from nad.services.runtime.config import add_bus_arguments
 from nad.services.runtime.service import run_service
-from nad.services.runtime.subcommands import add_documented
+from nad.services.runtime.subcommands import add_documented, summary
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = add_documented(
-        sub, "foxglove", "serve the live bus to Foxglove (WebSocket, 127.0.0.1:8765)", live.__doc__
-    )
+    p = add_documented(sub, "foxglove", summary(live.__doc__), live.__doc__)
     add_bus_arguments(p)
     live.add_arguments(p)
 

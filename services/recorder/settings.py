@@ -37,7 +37,7 @@ class RecorderSettings:
     ``progress`` is its option (``nad-recorder --help`` in this order)."""
 
     # what to record and into which files (split by size or time)
-    out: Path = field(metadata=option("MCAP file to write", short="-o", type=Path, required=True))
+    out: Path = field(metadata=option("MCAP file to write", short="-o", required=True))
     include: tuple[str, ...] = field(
         default=DEFAULT_INCLUDE,
         metadata=_repeated("key expressions to record (default nad/**)", "KEYEXPR"),
@@ -55,22 +55,19 @@ class RecorderSettings:
         default=0.5,
         metadata=option(
             "write the chunk in progress at least every S s (default 0.5): a crash loses at most that",
-            type=float,
             metavar="S",
         ),
     )
     split_size: int | None = field(
-        default=None, metadata=option("start a new file after BYTES", type=int, metavar="BYTES")
+        default=None, metadata=option("start a new file after BYTES", metavar="BYTES")
     )
     split_duration: float | None = field(
-        default=None, metadata=option("start a new file after S s", type=float, metavar="S")
+        default=None, metadata=option("start a new file after S s", metavar="S")
     )
     # how much the recorder holds in memory and writes as evidence
     queue_size: int = field(
         default=100_000,
-        metadata=option(
-            "messages the queue between bus and file holds at most (default 100000)", type=int
-        ),
+        metadata=option("messages the queue between bus and file holds at most (default 100000)"),
     )
     queue_bytes: int = field(
         default=QUEUE_BYTES,

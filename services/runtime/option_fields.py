@@ -2,18 +2,24 @@
 default, so the two cannot disagree, and the settings are made from the parsed options.
 
 A field that is an option says so with ``field(default=..., metadata=option("help", ...))``;
-``add_field_options`` adds ``--field-name`` for each (a bool defaulting to False is a switch),
-``settings_from_args`` builds the dataclass from the parsed namespace."""
+``add_field_options`` adds ``--field-name`` for each (a bool defaulting to False is a switch; a
+field annotated ``int``, ``float`` or ``Path``, or that or None, parses its value as that type, so
+the annotation is not written again as ``type=``), ``settings_from_args`` builds the dataclass
+from the parsed namespace."""
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import types
+import typing
 from collections.abc import Iterable, Mapping
+from pathlib import Path
 from typing import Any, TypeVar
 
 T = TypeVar("T")
 _KEY = "option"
+_PARSED = (int, float, Path)  # annotations whose type parses the option's text
 
 
 def option(
@@ -26,13 +32,23 @@ def option(
     """The metadata of a field that is an option: its help, its ``argparse`` options (type,
     metavar, choices, required, action ...; a ``default`` here is the command line's, where it
     differs from the field's), with ``exclusive`` the name of the group of options that exclude
-    each other, with ``short`` its one-letter flag as well (``-o``)."""
+    each other, with ``short`` its one-letter flag as well (``-o``). ``type`` is needed only
+    where the annotation does not give it (a parser of its own, or a type not in int, float,
+    Path)."""
     return {_KEY: {"help": help, "exclusive": exclusive, "short": short, **argparse_options}}
 
 
 def option_fields(settings: type) -> list[dataclasses.Field]:
     """The fields of ``settings`` that are options, in their order."""
     return [f for f in dataclasses.fields(settings) if _KEY in f.metadata]
+
+
+def _annotated_type(annotation: Any) -> type | None:
+    """int, float or Path from ``X`` or ``X | None``; None for any other annotation."""
+    if isinstance(annotation, types.UnionType) or typing.get_origin(annotation) is typing.Union:
+        named = [a for a in typing.get_args(annotation) if a is not type(None)]
+        annotation = named[0] if len(named) == 1 else None
+    return annotation if annotation in _PARSED else None
 
 
 def add_field_options(
@@ -44,6 +60,7 @@ def add_field_options(
     """``--name`` for each option field of ``settings`` (or only ``names``, in that order); a
     command of its own may word the help of some differently (``help``: field -> text)."""
     by_name = {f.name: f for f in option_fields(settings)}
+    hints = typing.get_type_hints(settings)
     groups: dict[str, Any] = {}
     for name in by_name if names is None else names:
         f = by_name[name]
@@ -60,6 +77,8 @@ def add_field_options(
             spec["action"] = "store_true"
         elif f.default is not dataclasses.MISSING:
             spec.setdefault("default", f.default)
+        if "action" not in spec and "type" not in spec and _annotated_type(hints[name]):
+            spec["type"] = _annotated_type(hints[name])
         flags = ([short] if short else []) + ["--" + name.replace("_", "-")]
         target.add_argument(*flags, **spec)
 

@@ -33,6 +33,14 @@ def add_command(
     return command
 
 
+def summary(doc: str | None) -> str:
+    """A command's one-line help from its module's docstring, whose first line names the
+    command in double backquotes, a colon, then what it does: that part, without the full stop."""
+    first = ((doc or "").strip().splitlines() or [""])[0]
+    head, colon, rest = first.partition("``: ")
+    return (rest if colon else head).strip().rstrip(".")
+
+
 def add_documented(
     sub: argparse._SubParsersAction,
     name: str,

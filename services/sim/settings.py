@@ -43,29 +43,27 @@ class SimSettings:
         ),
     )
     rate: float = field(
-        default=1.0, metadata=option("real time times R (default 1)", type=float, exclusive="mode")
+        default=1.0, metadata=option("real time times R (default 1)", exclusive="mode")
     )
     tick: float = field(
         default=CONTROL_TICK,
-        metadata=option(f"control tick, s (default {CONTROL_TICK})", type=float),
+        metadata=option(f"control tick, s (default {CONTROL_TICK})"),
     )
     lockstep_timeout: float = field(
         default=5.0,
         metadata=option(
             "lockstep: step anyway after S s without commands, with a warning (default 5)",
-            type=float,
             metavar="S",
         ),
     )
     duration: float | None = field(
-        default=None, metadata=option("stop after S s of sim time", type=float, metavar="S")
+        default=None, metadata=option("stop after S s of sim time", metavar="S")
     )
     deadman: float = field(
         default=0.5,
         metadata=option(
             "real time on the bus: stop the wheels when no wheel command came for S wall "
             "seconds (default 0.5; the bridge does the same on a robot)",
-            type=float,
             metavar="S",
         ),
     )
@@ -77,7 +75,7 @@ class SimSettings:
         ),
     )
     camera_every: int = field(
-        default=1, metadata=option("publish a frame every N ticks", type=int, metavar="N")
+        default=1, metadata=option("publish a frame every N ticks", metavar="N")
     )
     wait_for: tuple[str, ...] = field(
         default=(),
@@ -88,7 +86,7 @@ class SimSettings:
             metavar="SERVICES",
         ),
     )
-    wait_timeout: float = field(default=30.0, metadata=option(type=float, metavar="S"))
+    wait_timeout: float = field(default=30.0, metadata=option(metavar="S"))
     realism: str | None = field(  # a profile name or path; None: the scenario's own [realism]
         default=None,
         metadata=option(
@@ -99,7 +97,7 @@ class SimSettings:
     )
     trajectory: Path | None = field(
         default=None,
-        metadata=option("write the top-down trajectory PNG here at exit", type=Path),
+        metadata=option("write the top-down trajectory PNG here at exit"),
     )
     serial_pty: bool = field(
         default=False,
@@ -113,7 +111,6 @@ class SimSettings:
         default=None,
         metadata=option(
             "with --serial-pty: also make PATH a symlink to the pty (a stable name)",
-            type=Path,
             metavar="PATH",
         ),
     )

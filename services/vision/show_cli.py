@@ -18,7 +18,7 @@ import cv2
 import numpy as np
 
 from nad.bus_schemas.perception import Kind
-from nad.services.runtime.subcommands import add_documented
+from nad.services.runtime.subcommands import add_documented, summary
 from nad.services.vision.calibrate import CalibrationError, fit
 from nad.services.vision.calibrate_cli import add_fit_files
 from nad.services.vision.config import VisionConfig, VisionConfigError, load_vision_config
@@ -59,14 +59,7 @@ EPILOG = (
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = add_documented(
-        sub,
-        "show",
-        "fit the colours by showing the camera each brick and patch in turn",
-        DESCRIPTION,
-        run=_show,
-        epilog=EPILOG,
-    )
+    p = add_documented(sub, "show", summary(__doc__), DESCRIPTION, run=_show, epilog=EPILOG)
     p.add_argument("--floor", metavar="SOURCE", help="frames of plain floor (image, folder, video)")
     p.add_argument(
         "--show",

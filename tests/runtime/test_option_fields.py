@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import pytest
 
@@ -14,8 +15,11 @@ from nad.services.runtime.option_fields import add_field_options, option, settin
 class Toy:
     out: str = field(metadata=option("file to write", short="-o", required=True))
     fast: bool = field(default=False, metadata=option("go fast", exclusive="speed"))
-    rate: float = field(default=2.5, metadata=option("rate", type=float, exclusive="speed"))
+    rate: float = field(default=2.5, metadata=option("rate", exclusive="speed"))
     names: tuple[str, ...] = field(default=("a",), metadata=option("names", action="append"))
+    limit: int | None = field(default=None, metadata=option("at most N"))
+    path: Path | None = field(default=None, metadata=option("where"))
+    label: str = field(default="x", metadata=option("a label"))
     kept: int = 7  # not an option
 
 
@@ -45,3 +49,10 @@ def test_a_subset_in_its_own_order_with_a_command_s_own_help():
     text = _parser(names=("rate", "out"), help={"rate": "ticks per second"}).format_help()
     assert text.index("--rate") < text.index("--out") and "ticks per second" in text
     assert "--fast" not in text and "--kept" not in text
+
+
+def test_the_annotation_gives_the_type_the_value_is_parsed_as():
+    args = _parser().parse_args(["-o", "x", "--rate", "4", "--limit", "3", "--path", "p/q"])
+    assert (args.rate, args.limit, args.path, args.label) == (4.0, 3, Path("p/q"), "x")
+    with pytest.raises(SystemExit):
+        _parser().parse_args(["-o", "x", "--limit", "many"])

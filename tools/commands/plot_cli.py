@@ -24,7 +24,7 @@ from nad.services.organization import DEFAULT_NETWORK
 from nad.services.recorder.errors import RecordingError
 from nad.services.recorder.reader import info, open_recording
 from nad.services.recorder.run_metadata import RUN_METADATA, file_sha256
-from nad.services.runtime.subcommands import add_documented
+from nad.services.runtime.subcommands import add_documented, summary
 from nad.sim.scenario import ScenarioError, available_scenarios
 
 if TYPE_CHECKING:
@@ -292,12 +292,7 @@ def _selection_fields(rec: Recorded, task: str, figs: _Figures) -> None:
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    p = add_documented(
-        subparsers,
-        "plot",
-        "paper-style figures (time courses, motor sequence, trajectory, matrix) of a recording",
-        __doc__,
-    )
+    p = add_documented(subparsers, "plot", summary(__doc__), __doc__)
     p.add_argument(
         "file",
         metavar="FILE",

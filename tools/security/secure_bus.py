@@ -28,7 +28,7 @@ import sys
 from pathlib import Path
 
 from nad.bus_schemas.registry import DEFAULT_ROBOT, ROBOT_NAME_PATTERN
-from nad.services.runtime.subcommands import add_documented
+from nad.services.runtime.subcommands import add_documented, summary
 from nad.tools.security.bus_acl import access_control, check_grants, users
 
 CERT_FILES = ("ca.pem", "router.pem", "router-key.pem")
@@ -183,12 +183,7 @@ def cmd_secure_bus(args: argparse.Namespace) -> int:
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = add_documented(
-        sub,
-        "secure-bus",
-        "write Zenoh configs for a TLS bus with users and access control",
-        __doc__,
-    )
+    p = add_documented(sub, "secure-bus", summary(__doc__), __doc__)
     p.add_argument("dir", type=Path, help="folder for the configs (and the certificates)")
     p.add_argument(
         "--files-at",
