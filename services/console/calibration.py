@@ -37,6 +37,7 @@ from nad.services.vision.marks import (
     MarksError,
     frame_index,
     load_marks,
+    marked_frames,
     read_sources,
     write_marks,
 )
@@ -408,8 +409,7 @@ class Calibration:
             folder = self._ensure_folder()
             marks_path = folder / MARKS_FILE
             try:
-                frames = read_sources([name for name, _ in self._frames])
-                by_frame = frame_index(load_marks(marks_path), frames, str(marks_path))
+                frames, by_frame = marked_frames(marks_path, [name for name, _ in self._frames])
             except MarksError as err:
                 raise CalibrationInputError(
                     f"the folder's files cannot be used: {err}", 409

@@ -18,8 +18,8 @@ from nad.services.vision.marks import (
     FLOOR,
     Mark,
     MarksError,
-    frame_index,
     load_marks,
+    marked_frames,
     read_sources,
     write_marks,
 )
@@ -149,20 +149,10 @@ def _fail(err: Exception | str, code: int = 2) -> int:
     return code
 
 
-def _frames_and_marks(sources: list[str], marks_path: str) -> tuple[list, list[Mark], dict]:
-    marks = load_marks(marks_path)
-    if not sources:
-        sources = list(dict.fromkeys(m.frame for m in marks if isinstance(m.frame, str)))
-        if not sources:
-            raise MarksError(f"{marks_path}: the marks give frame numbers: name the SOURCEs")
-    frames = read_sources(sources)
-    return frames, marks, frame_index(marks, frames, marks_path)
-
-
 def _config_and_marks(config_path: str | None, sources: list[str], marks_path: str) -> tuple:
     """The vision configuration (the built-in one if no path), the frames and their marks."""
     config = load_vision_config(config_path)
-    frames, _, by_frame = _frames_and_marks(sources, marks_path)
+    frames, by_frame = marked_frames(marks_path, sources)
     return config, frames, by_frame
 
 

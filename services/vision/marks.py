@@ -187,6 +187,20 @@ def frame_index(
     return out
 
 
+def marked_frames(
+    marks_path: str | Path, sources: Sequence[str] = ()
+) -> tuple[list[tuple[str, np.ndarray]], dict[int, list[Mark]]]:
+    """The frames of ``sources`` (by default the image files the marks name) and the marks of
+    each (:func:`frame_index`), as ``nad vision calibrate`` and the console's fit read them."""
+    marks = load_marks(marks_path)
+    if not sources:
+        sources = list(dict.fromkeys(m.frame for m in marks if isinstance(m.frame, str)))
+        if not sources:
+            raise MarksError(f"{marks_path}: the marks give frame numbers: name the SOURCEs")
+    frames = read_sources(sources)
+    return frames, frame_index(marks, frames, str(marks_path))
+
+
 def rect_mask(shape: tuple[int, int], rect: tuple[int, int, int, int]) -> np.ndarray:
     mask = np.zeros(shape, bool)
     x, y, w, h = rect
