@@ -4,6 +4,9 @@ stages, firing order and bus tables come from it."""
 
 from __future__ import annotations
 
+import ast
+from pathlib import Path
+
 import pytest
 
 from nad.bus_schemas.registry import BY_SUFFIX
@@ -77,3 +80,30 @@ def test_the_readme_shows_the_dataflow_as_declared():
     )
     for r in ROLES:
         assert f"**{r.name}**" in dataflow_doc.generate()
+
+
+def _role_name_collections(path: Path, names: set[str]) -> list[str]:
+    """Tuples, lists, sets and dict keys in ``path`` written as two or more role names and
+    nothing else: a list of services that is not derived from the declarations."""
+    found = []
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        items = node.keys if isinstance(node, ast.Dict) else getattr(node, "elts", None)
+        if not isinstance(node, ast.Tuple | ast.List | ast.Set | ast.Dict) or len(items) < 2:
+            continue
+        words = [i.value for i in items if isinstance(i, ast.Constant)]
+        if len(words) == len(items) and all(w in names for w in words):
+            found.append(f"{path}:{node.lineno} {words}")
+    return found
+
+
+def test_no_list_of_services_is_written_again_outside_the_declarations():
+    repo = Path(dataflow.__file__).resolve().parents[1]
+    names = {r.name for r in ROLES}
+    written = [
+        hit
+        for folder in ("bus_schemas", "services", "sim", "tools")
+        for path in sorted((repo / folder).rglob("*.py"))
+        if path != Path(dataflow.__file__).resolve()
+        for hit in _role_name_collections(path, names)
+    ]
+    assert written == [], "derive these from nad.services.dataflow: " + "; ".join(written)

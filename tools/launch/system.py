@@ -312,7 +312,7 @@ def _robot_set(
         ("--goals", o.goal_script) if o.goal_script else ()
     )
     name = (lambda service: process_name(service, r.name)) if named else (lambda service: service)
-    own = {"organization": (*goal, *network), "vision": (), "motion": ()}
+    own = {m: () for m in ROBOT_SET.members} | {"organization": (*goal, *network)}
     c = composed_set(o)
     if c is not None:  # the simulator's options, for a composition it joins, come with the rest
         chosen = () if c is ROBOT_SET else ("--composition", c.name)
