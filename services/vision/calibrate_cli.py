@@ -169,7 +169,7 @@ def _write_masks(path: Path, config, frames, by_frame: dict[int, list[Mark]]) ->
             title = f"{i}: {Path(name.split('#')[0]).name}" + (
                 f" #{name.split('#')[1]}" if "#" in name else ""
             )
-            tiles.append(mask_picture(seen[i][1], image, title, rects))
+            tiles.append(mask_picture(seen[i][1], image, title, rects, config=config))
         out = path if n == 0 else path.with_name(f"{path.stem}-{n + 1}{path.suffix}")
         cv2.imwrite(str(out), grid(tiles, 3 if len(tiles) > 4 else len(tiles)))
         written.append(out)

@@ -9,18 +9,24 @@ import cv2
 import numpy as np
 
 from nad.bus_schemas import CameraModel
+from nad.services.vision.config import HUE_MAX, ColorSpec, VisionConfig
 from nad.services.vision.core import VisionCore
 from nad.services.vision.geometry import default_camera_model
 
-# BGR colour to draw each region's annotations in (unknown colour names are drawn white).
-_INK = {
-    "red": (0, 0, 255),
-    "green": (0, 200, 0),
-    "blue": (255, 80, 0),
-    "lightgreen": (120, 255, 120),
-    "lightblue": (255, 200, 120),
-    "lightyellow": (120, 255, 255),
-}
+WHITE = (255, 255, 255)
+
+
+def ink(spec: ColorSpec | None, unknown: tuple[int, int, int] = WHITE) -> tuple[int, int, int]:
+    """The BGR a colour's annotations are drawn in: the middle of its hue and saturation
+    thresholds at full value, so each colour (a calibrated one too) is drawn in the colour vision
+    looks for; ``unknown`` for a name without thresholds."""
+    if spec is None:
+        return unknown
+    low, high = spec.hue
+    hue = (low + high + (HUE_MAX + 1 if spec.wraps else 0)) // 2 % (HUE_MAX + 1)
+    saturation = sum(spec.saturation) // 2
+    b, g, r = cv2.cvtColor(np.uint8([[[hue, saturation, 255]]]), cv2.COLOR_HSV2BGR)[0, 0]
+    return int(b), int(g), int(r)
 
 
 def debug_image(
@@ -42,14 +48,14 @@ def debug_image(
     for name, region in regions.items():
         if region is None:
             continue
-        ink = _INK.get(name, (255, 255, 255))
+        color = ink(core.config.color(name))
         mask = cv2.resize(
             core.last_masks[name], None, fx=scale, fy=scale, interpolation=cv2.INTER_NEAREST
         )
         contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
-        cv2.drawContours(out, contours, -1, ink, 1)
+        cv2.drawContours(out, contours, -1, color, 1)
         cu, cv = ((c + 0.5) * scale for c in region.centroid)
-        cv2.drawMarker(out, (int(cu), int(cv)), ink, cv2.MARKER_CROSS, 3 * scale, 1)
+        cv2.drawMarker(out, (int(cu), int(cv)), color, cv2.MARKER_CROSS, 3 * scale, 1)
         polar = core.measure(region, camera)
         tag = "T " if name == target_color else "G " if name == ground_color else ""
         text = f"{tag}{name}"
@@ -58,7 +64,7 @@ def debug_image(
         if region.at_bottom:
             text += " (bottom)"
         line += 1
-        cv2.putText(out, text, (4, 12 * line), cv2.FONT_HERSHEY_SIMPLEX, 0.4, ink, 1, cv2.LINE_AA)
+        cv2.putText(out, text, (4, 12 * line), cv2.FONT_HERSHEY_SIMPLEX, 0.4, color, 1, cv2.LINE_AA)
     return out
 
 
@@ -68,19 +74,22 @@ def mask_picture(
     title: str = "",
     rects: Sequence[tuple[str, tuple[int, int, int, int]]] = (),
     scale: int = 2,
+    config: VisionConfig | None = None,
 ) -> np.ndarray:
     """One frame beside what the masks make of it: left the frame, right each colour's mask
-    painted in its ink on black; marked rectangles outlined on both halves in their colour."""
+    painted in its ink on black; marked rectangles outlined on both halves in their colour (the
+    thresholds of ``config``, by default vision's default ones, give each colour's ink)."""
+    config = config or VisionConfig.default()
     left = cv2.resize(image, None, fx=scale, fy=scale, interpolation=cv2.INTER_NEAREST)
     right = np.zeros_like(left)
     for name, mask in masks.items():
         big = cv2.resize(mask, None, fx=scale, fy=scale, interpolation=cv2.INTER_NEAREST) > 0
-        right[big] = _INK.get(name, (255, 255, 255))
+        right[big] = ink(config.color(name))
     for name, (x, y, w, h) in rects:
-        ink = _INK.get(name, (200, 200, 200))
+        outline = ink(config.color(name), unknown=(200, 200, 200))
         for half in (left, right):
             cv2.rectangle(
-                half, (x * scale, y * scale), ((x + w) * scale - 1, (y + h) * scale - 1), ink, 1
+                half, (x * scale, y * scale), ((x + w) * scale - 1, (y + h) * scale - 1), outline, 1
             )
     tile = np.hstack([left, np.full((left.shape[0], 2, 3), 255, np.uint8), right])
     if title:

@@ -179,6 +179,18 @@ def test_debug_image_draws_on_a_copy():
     )
 
 
+def test_each_colour_is_drawn_in_an_ink_its_own_thresholds_take_for_it():
+    from nad.services.vision.debug import WHITE, ink
+
+    for spec in VisionConfig.default().colors:
+        h, s, v = (int(x) for x in cv2.cvtColor(np.uint8([[ink(spec)]]), cv2.COLOR_BGR2HSV)[0, 0])
+        low, high = spec.hue
+        assert (low <= h or h <= high) if spec.wraps else low <= h <= high, spec.name
+        assert spec.saturation[0] <= s <= spec.saturation[1], spec.name
+        assert spec.value[0] <= v <= spec.value[1], spec.name
+    assert ink(None) == WHITE
+
+
 def test_config_overrides_and_errors(tmp_path):
     path = tmp_path / "vision.toml"
     path.write_text("[segmentation]\nmin_area_px = 400\n[colors.red]\nsaturation = [200, 255]\n")
