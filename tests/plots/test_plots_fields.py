@@ -12,14 +12,11 @@ from nad.tools.commands.plot_cli import plot_recording
 from tests.plots.plot_helpers import GOLDEN, derived_recording, png_size
 
 
-def test_selection_fields_are_drawn_as_angle_by_time(tmp_path):
-    recording = GOLDEN  # the golden run records vision/fields
-    said: list[str] = []
-    written, warnings = plot_recording(
-        recording, tmp_path / "out", say=said.append, warn_to=lambda _: None
-    )
+def test_selection_fields_are_drawn_as_angle_by_time(plotted):
+    out, written, warnings, said = plotted  # the golden run records vision/fields
+    recording = GOLDEN
     assert warnings == []
-    picture = tmp_path / "out" / "selection_fields.png"
+    picture = out / "selection_fields.png"
     assert picture in written and f"wrote {picture}" in said
     width, height = png_size(picture)
     image = cv2.imread(str(picture))

@@ -13,23 +13,19 @@ from nad.sim.world import World
 from nad.tools.commands import recording_plots as rp
 from nad.tools.commands.plot_cli import (
     DEFAULT_NETWORK,
-    plot_recording,
     read_recording,
     resolve_network,
 )
-from tests.plots.plot_helpers import GOLDEN, golden_messages, plot_parser, png_size
+from tests.plots.plot_helpers import (
+    GOLDEN,
+    derived_recording,
+    golden_messages,
+    plot_parser,
+    png_size,
+)
 
 # figsize (inches) and dpi that services/organization/plots.py draws with
 TIME_COURSE_FIGSIZE, MATRIX_FIGSIZE, ORG_PLOTS_DPI = (10, 7), (9, 9), 90
-
-
-@pytest.fixture(scope="module")
-def plotted(tmp_path_factory):
-    out = tmp_path_factory.mktemp("golden")
-    said: list[str] = []
-    warned: list[str] = []
-    written, warnings = plot_recording(GOLDEN, out, say=said.append, warn_to=warned.append)
-    return out, written, warnings, said
 
 
 def test_all_figures_are_written_as_pngs_of_the_expected_size(plotted):
@@ -118,12 +114,18 @@ def test_an_unknown_sha256_falls_back_to_the_default_network_with_a_warning():
 
 
 def test_the_cli_writes_the_figures_and_reports_them(tmp_path, capsys):
-    args = plot_parser().parse_args(["plot", str(GOLDEN), "--out", str(tmp_path / "figs")])
+    # the golden run's behaviours and truth alone (its every figure is the fixture's): the
+    # command's figures of them, and the skipped ones said on stderr
+    recording = derived_recording(
+        tmp_path / "run.mcap", lambda m: m.key.endswith(("org/behaviors", "sim/truth"))
+    )
+    args = plot_parser().parse_args(["plot", str(recording), "--out", str(tmp_path / "figs")])
     assert args.func(args) == 0
-    stdout = capsys.readouterr().out
-    for name in ("motivation", "activation", "motor_sequence", "trajectory", "coupling_matrix"):
+    stdout, stderr = capsys.readouterr()
+    for name in ("motor_sequence", "trajectory", "coupling_matrix"):
         path = tmp_path / "figs" / f"{name}.png"
         assert path.is_file() and f"wrote {path}" in stdout
+    assert "time courses skipped" in stderr and not (tmp_path / "figs" / "motivation.png").exists()
 
 
 def test_a_brick_the_scenario_starts_holding_is_let_go_when_the_recording_ends_empty_handed():
