@@ -25,7 +25,8 @@ def ink(spec: ColorSpec | None, unknown: tuple[int, int, int] = WHITE) -> tuple[
     low, high = spec.hue
     hue = (low + high + (HUE_MAX + 1 if spec.wraps else 0)) // 2 % (HUE_MAX + 1)
     saturation = sum(spec.saturation) // 2
-    b, g, r = cv2.cvtColor(np.uint8([[[hue, saturation, 255]]]), cv2.COLOR_HSV2BGR)[0, 0]
+    hsv = np.array([[[hue, saturation, 255]]], dtype=np.uint8)
+    b, g, r = cv2.cvtColor(hsv, cv2.COLOR_HSV2BGR)[0, 0]
     return int(b), int(g), int(r)
 
 
