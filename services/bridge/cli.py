@@ -8,7 +8,8 @@ import sys
 import threading
 
 from nad.services.bridge.probe import probe
-from nad.services.bridge.transport import DEFAULT_BAUDRATE, SUPPORTED_BAUDRATES
+from nad.services.bridge.settings import LinkSettings
+from nad.services.runtime.option_fields import add_field_options
 from nad.services.runtime.subcommands import add_group
 
 
@@ -28,15 +29,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "every sensor in SI and raw units, and exit 0 (1 with the reason if the robot "
         "does not answer). Needs no bus.",
     )
-    p.add_argument("--port", required=True, help="serial device (/dev/ttyUSB0) or pyserial URL")
-    p.add_argument(
-        "--baud",
-        type=int,
-        default=DEFAULT_BAUDRATE,
-        choices=SUPPORTED_BAUDRATES,
-        metavar="N",
-        help=f"baud rate (default {DEFAULT_BAUDRATE})",
-    )
+    add_field_options(p, LinkSettings)
     p.add_argument(
         "--timeout",
         type=float,

@@ -13,8 +13,10 @@ from collections.abc import Callable
 
 from nad.bus_schemas import Message
 from nad.services.bridge.loop import LoopSettings, SerialLoop, check_setting
-from nad.services.bridge.transport import DEFAULT_BAUDRATE, SUPPORTED_BAUDRATES, KheperaLink
+from nad.services.bridge.settings import LinkSettings
+from nad.services.bridge.transport import KheperaLink
 from nad.services.runtime import Node
+from nad.services.runtime.option_fields import add_field_options, settings_from_args
 
 PUBLISHED = ("sensors/proximity", "sensors/odometry", "sensors/gripper", "bridge/status")
 # after noise the link reads until the line is quiet; bounded so that shutdown stays quick
@@ -31,7 +33,8 @@ class BusSink:
         self.publishers[suffix].publish(msg, stamp)
 
 
-def settings_from_args(args: argparse.Namespace) -> LoopSettings:
+def loop_settings(args: argparse.Namespace) -> LoopSettings:
+    """The loop's settings from its options (POLLING_OPTIONS: flag -> field)."""
     return LoopSettings(
         **{
             field: getattr(args, flag[2:].replace("-", "_"))
@@ -41,9 +44,9 @@ def settings_from_args(args: argparse.Namespace) -> LoopSettings:
 
 
 def build(node: Node, args: argparse.Namespace) -> Callable[[], None]:
-    settings = settings_from_args(args)
+    settings, line = loop_settings(args), settings_from_args(LinkSettings, args)
     link = KheperaLink(
-        args.port, baudrate=args.baud, timeout=settings.timeout_s, max_resync=MAX_RESYNC_S
+        line.port, baudrate=line.baud, timeout=settings.timeout_s, max_resync=MAX_RESYNC_S
     )
     # Readings are stamped on the wall clock, or with nad/clock's time under --sim-time (an
     # emulated robot in a simulation), so a recording has one time base.
@@ -83,21 +86,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def _add_link_arguments(g: argparse._ArgumentGroup) -> None:
     """The serial line and how readings are stamped; --probe."""
-    g.add_argument(
-        "--port",
-        required=True,
-        metavar="PORT",
-        help="serial device of the robot (/dev/ttyUSB0), or any pyserial URL",
-    )
-    g.add_argument(
-        "--baud",
-        type=int,
-        default=DEFAULT_BAUDRATE,
-        choices=SUPPORTED_BAUDRATES,
-        metavar="N",
-        help=f"baud rate set by the robot's jumpers (default {DEFAULT_BAUDRATE}; "
-        f"one of {', '.join(map(str, SUPPORTED_BAUDRATES))})",
-    )
+    add_field_options(g, LinkSettings)
     g.add_argument(
         "--probe",
         action="store_true",
