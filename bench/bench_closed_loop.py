@@ -26,14 +26,10 @@ import time
 from pathlib import Path
 
 import numpy as np
+from bus_floor import floor_latency
 from msgspec.structs import replace
 
-REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO))
-
-from bus_floor import floor_latency  # noqa: E402
-
-from nad.bus_schemas import (  # noqa: E402
+from nad.bus_schemas import (
     UNSTAMPED,
     ActiveBehavior,
     Behaviors,
@@ -43,13 +39,15 @@ from nad.bus_schemas import (  # noqa: E402
     decode,
     encode,
 )
-from nad.services.camera.core import camera_image  # noqa: E402
-from nad.services.motion.core import MotionCore  # noqa: E402
-from nad.services.runtime import BusSettings, Node  # noqa: E402
-from nad.services.runtime.awake import CpuAwake  # noqa: E402
-from nad.services.vision.core import VisionCore, image_from_message, use_opencv_threads  # noqa: E402
-from nad.sim.world import World  # noqa: E402
-from nad.tools.launch.processes import Launcher, free_port, wait_listening  # noqa: E402
+from nad.services.camera.core import camera_image
+from nad.services.motion.core import MotionCore
+from nad.services.runtime import BusSettings, Node
+from nad.services.runtime.awake import CpuAwake
+from nad.services.vision.core import VisionCore, image_from_message, use_opencv_threads
+from nad.sim.world import World
+from nad.tools.launch.processes import Launcher, free_port, wait_listening
+
+REPO = Path(__file__).resolve().parents[1]
 
 # the paper's tasks by scenario; each scenario names its goal ([task]), which nad run sets
 TASKS = {"1A": "task1a", "1B": "task1b", "2A": "task2a", "2B": "task2b"}

@@ -25,24 +25,20 @@ from __future__ import annotations
 import argparse
 import contextlib
 import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
+from bench_closed_loop import _measure
+from bench_lockstep import nad_run_argv, one_run
+from bench_lockstep import report as lockstep_report
+from bus_floor import floor_latency
+
+from nad.services.runtime.awake import CpuAwake
+from nad.tools.launch.processes import Launcher, free_port, wait_listening
 
 REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO))
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from bench_closed_loop import _measure  # noqa: E402
-from bench_lockstep import nad_run_argv, one_run  # noqa: E402
-from bench_lockstep import report as lockstep_report  # noqa: E402
-from bus_floor import floor_latency  # noqa: E402
-
-from nad.services.runtime.awake import CpuAwake  # noqa: E402
-from nad.tools.launch.processes import Launcher, free_port, wait_listening  # noqa: E402
 
 GOAL = ("--goal", "deliver", "--goal-param", "object=green", "--goal-param", "ground=lightblue")
 TARGET_RATIO, TARGET_AWAKE_MS, TARGET_MB = 0.6, 1.2, 400

@@ -28,11 +28,10 @@ import tempfile
 import time
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO))
+from nad.tools.evaluation.batch import Job, expand_scenarios, run_jobs, summarize, table_lines
+from nad.tools.evaluation.runner import run_one
 
-from nad.tools.evaluation.batch import Job, expand_scenarios, run_jobs, summarize, table_lines  # noqa: E402
-from nad.tools.evaluation.runner import run_one  # noqa: E402
+REPO = Path(__file__).resolve().parents[1]
 
 
 def _nad_run_wall() -> float:

@@ -31,12 +31,11 @@ import threading
 import time
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO))
+from nad.services.runtime import BusSettings, Node
+from nad.services.runtime.ticker import tick_times
+from nad.tools.launch.processes import free_port
 
-from nad.services.runtime import BusSettings, Node  # noqa: E402
-from nad.services.runtime.ticker import tick_times  # noqa: E402
-from nad.tools.launch.processes import free_port  # noqa: E402
+REPO = Path(__file__).resolve().parents[1]
 
 TARGET_S = 2.0
 PACKAGES = (

@@ -23,10 +23,9 @@ import tempfile
 import time
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO))
+from nad.tools.evaluation.batch import Job, expand_scenarios, run_jobs, summarize
 
-from nad.tools.evaluation.batch import Job, expand_scenarios, run_jobs, summarize  # noqa: E402
+REPO = Path(__file__).resolve().parents[1]
 
 TARGETS = {"ideal": 0.98, "webcam": 0.95, "harsh": 0.85}  # success rate, issue 21's acceptance
 COLUMNS = ("success", "false_success", "failed", "timeout", "error")

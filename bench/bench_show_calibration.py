@@ -24,13 +24,10 @@ from pathlib import Path
 
 import cv2
 
-REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO))
-
-from nad.services.vision.config import load_vision_config  # noqa: E402
-from nad.services.vision.core import VisionCore  # noqa: E402
-from nad.services.vision.marks import Mark, write_marks  # noqa: E402
-from nad.tools.evaluation.frames import (  # noqa: E402
+from nad.services.vision.config import load_vision_config
+from nad.services.vision.core import VisionCore
+from nad.services.vision.marks import Mark, write_marks
+from nad.tools.evaluation.frames import (
     Score,
     arena_world,
     realistic,
@@ -38,7 +35,9 @@ from nad.tools.evaluation.frames import (  # noqa: E402
     score,
     user_marks,
 )
-from nad.tools.evaluation.showing import show_frames  # noqa: E402
+from nad.tools.evaluation.showing import show_frames
+
+REPO = Path(__file__).resolve().parents[1]
 
 
 def _nad(*argv: str) -> str:
