@@ -6,6 +6,9 @@ import argparse
 import sys
 from pathlib import Path
 
+from nad.services.ros2.settings import Ros2Settings
+from nad.services.runtime.option_fields import add_field_options
+
 EXIT_USAGE = 2
 
 
@@ -34,12 +37,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "-o", "--output", metavar="OUT.mcap", required=True, help="the rosbag2 MCAP file to write"
     )
     r.add_argument("--robot", help="the robot to export (default: the recording's only robot)")
-    r.add_argument(
-        "--namespace",
-        default="",
-        metavar="NS",
-        help="ROS 2 namespace of the robot's topics (default /ROBOT)",
-    )
+    add_field_options(r, Ros2Settings, names=("namespace",))
     r.add_argument("--force", action="store_true", help="overwrite OUT.mcap if it exists")
     r.set_defaults(func=run_export_ros2)
 

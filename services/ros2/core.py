@@ -21,7 +21,7 @@ import math
 from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Any
 
 from nad.bus_schemas import (
     Behaviors,
@@ -45,11 +45,11 @@ from nad.services.foxglove.derive import REPEAT_NS
 from nad.services.ros2 import messages as M
 from nad.services.ros2 import topics as T
 from nad.services.ros2.messages import ODOM_FRAME, ROBOT, WORLD
+from nad.services.ros2.settings import PoseSource
 from nad.services.ros2.types import new
 from nad.sim.ir import MOUNT_DEG
 
 log = logging.getLogger("ros2")
-PoseSource = Literal["auto", "truth", "odometry"]
 
 
 @dataclass(frozen=True)

@@ -12,65 +12,35 @@ from __future__ import annotations
 
 import argparse
 from collections import Counter
-from dataclasses import dataclass
 
 import zenoh
 
 from nad.services.ros2 import topics as T
-from nad.services.ros2.core import FED, Converter, PoseSource
+from nad.services.ros2.core import FED, Converter
 from nad.services.ros2.messages import wheel_command
+from nad.services.ros2.settings import Ros2Settings
 from nad.services.ros2.types import cdr, from_cdr
 from nad.services.runtime import Node
 from nad.services.runtime.log import kv
+from nad.services.runtime.option_fields import add_field_options, settings_from_args
 from nad.services.runtime.publisher import TypedPublisher
 
 CDR = zenoh.Encoding.APPLICATION_CDR
 
 
-@dataclass(frozen=True)
-class Ros2Settings:
-    """The ROS 2 service's checked options: where the pose comes from, whether cmd_vel is taken in,
-    and the topic names."""
-
-    pose_source: PoseSource
-    accept_cmd_vel: bool
-    names: T.Names
-
-
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument(
-        "--accept-cmd-vel",
-        action="store_true",
-        help="take geometry_msgs/Twist on /<robot>/cmd_vel in as wheel commands "
-        "(cmd/wheels); off by default, so a ROS 2 graph only watches",
-    )
+    add_field_options(parser, Ros2Settings, names=("accept_cmd_vel",))
     parser.add_argument(
         "--sim-time",
         action="store_true",
         help="stamp the wheel commands and log lines on nad/clock (beside a simulation), "
         "not the wall clock",
     )
-    parser.add_argument(
-        "--namespace",
-        default="",
-        metavar="NS",
-        help="ROS 2 namespace of the robot's topics (default /ROBOT)",
-    )
-    parser.add_argument(
-        "--pose-from",
-        choices=("auto", "truth", "odometry"),
-        default="auto",
-        help="where /tf's world -> robot comes from: the simulator's ground truth, "
-        "the odometry, or auto (odometry until a ground truth is seen; default)",
-    )
+    add_field_options(parser, Ros2Settings, names=("namespace", "pose_from"))
 
 
 def checked(args: argparse.Namespace) -> Ros2Settings:
-    return Ros2Settings(
-        pose_source=args.pose_from,
-        accept_cmd_vel=args.accept_cmd_vel,
-        names=T.Names(args.robot, args.namespace),
-    )
+    return settings_from_args(Ros2Settings, args, robot=args.robot)
 
 
 class Ros2Adapter:
@@ -81,7 +51,7 @@ class Ros2Adapter:
         self.names = settings.names
         self.converter = Converter(
             node.robot,
-            settings.pose_source,
+            settings.pose_from,
             on_malformed=node.drop_malformed,
             namespace=self.names.namespace,
         )
