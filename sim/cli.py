@@ -20,23 +20,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     sub = sim.add_subparsers(dest="sim_command", required=True, metavar="COMMAND")
 
-    add_command(
-        sub,
-        "list",
-        _list,
-        help="list the shipped scenarios",
-        description="List the scenarios shipped in sim/scenarios/ with their descriptions.",
-    )
-
-    render = add_command(
-        sub,
-        "render",
-        _render,
-        help="draw a scenario top-down (and the camera view) as PNG",
-        description="Draw SCENARIO as a top-down PNG: floor, ground patches, obstacles, bricks, the "
-        "robot with its gripper, IR rays and the camera's field of view on the floor. "
-        "Optionally drive the robot first and overlay its trajectory.",
-    )
+    add_command(sub, "list", _list)
+    render = add_command(sub, "render", _render)
     render.add_argument(
         "scenario",
         metavar="SCENARIO",
@@ -77,18 +62,7 @@ def _int_in(lo: int, hi: int):
 def _register_generate(sub: argparse._SubParsersAction) -> None:
     # placements and colours come from modules of their own: `nad --help` does not import the
     # generator (numpy)
-    gen = add_command(
-        sub,
-        "generate",
-        _generate,
-        help="write random, valid scenario files",
-        description="Write COUNT random scenarios gen-SEED-NNNN.toml into DIR: an arena (1 m x 1 m "
-        "unless --width / --depth), "
-        "three ground patches, a target brick, distractor bricks and obstacles, with "
-        "clearances that keep the task doable (only walled-in is unreachable on "
-        "purpose). Each file names its target and goal ground in [task] (no goal: "
-        "pick deliver or push). The same seed and options give identical files.",
-    )
+    gen = add_command(sub, "generate", _generate)
     gen.add_argument(
         "--seed", type=_int_in(0, 2**32 - 1), required=True, help="seed of the draw (0 .. 2^32-1)"
     )
@@ -179,6 +153,9 @@ def _add_arena_arguments(gen: argparse.ArgumentParser) -> None:
 
 
 def _list(args: argparse.Namespace) -> int:
+    """list the shipped scenarios
+
+    List the scenarios shipped in sim/scenarios/ with their descriptions."""
     for name in available_scenarios():
         try:
             print(f"{name:10s} {load_scenario(name).description}")
@@ -188,6 +165,11 @@ def _list(args: argparse.Namespace) -> int:
 
 
 def _render(args: argparse.Namespace) -> int:
+    """draw a scenario top-down (and the camera view) as PNG
+
+    Draw SCENARIO as a top-down PNG: floor, ground patches, obstacles, bricks, the robot with its
+    gripper, IR rays and the camera's field of view on the floor. Optionally drive the robot
+    first and overlay its trajectory."""
     # imported here so that `nad --help` does not pay for pymunk and cv2
     from nad.sim.render import camera_view, save_png, top_down
     from nad.sim.world import Commands, World
@@ -224,6 +206,13 @@ def _render(args: argparse.Namespace) -> int:
 
 
 def _generate(args: argparse.Namespace) -> int:
+    """write random, valid scenario files
+
+    Write COUNT random scenarios gen-SEED-NNNN.toml into DIR: an arena (1 m x 1 m unless
+    --width / --depth), three ground patches, a target brick, distractor bricks and obstacles,
+    with clearances that keep the task doable (only walled-in is unreachable on purpose). Each
+    file names its target and goal ground in [task] (no goal: pick deliver or push). The same
+    seed and options give identical files."""
     from nad.sim.generate import GenerateError, Knobs, write_scenarios
 
     knobs = Knobs(

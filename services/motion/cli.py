@@ -17,25 +17,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Offline tools of the motion core (no bus).",
     )
 
-    bindings = add_command(
-        sub,
-        "bindings",
-        _bindings,
-        help="print which motor neuron label switches on which motion mode",
-        description="Print the declarative binding table (label -> mode, subject). With LABELs, "
-        "print the modes those labels switch on together instead.",
-    )
+    bindings = add_command(sub, "bindings", _bindings)
     bindings.add_argument("labels", nargs="*", metavar="LABEL", help="active motor neuron labels")
     bindings.add_argument("--config", metavar="TOML", help="motion config overriding the defaults")
 
-    config = add_command(
-        sub,
-        "config",
-        _config,
-        help="validate a motion config file and print the parameters in use",
-        description="Load the defaults overridden by TOML (if given), report any wrong field, and "
-        "print every parameter.",
-    )
+    config = add_command(sub, "config", _config)
     config.add_argument("config", nargs="?", metavar="TOML", help="motion config file")
 
 
@@ -44,6 +30,10 @@ def _load(path: str | None) -> MotionConfig | None:
 
 
 def _bindings(args: argparse.Namespace) -> int:
+    """print which motor neuron label switches on which motion mode
+
+    Print the declarative binding table (label -> mode, subject). With LABELs, print the modes
+    those labels switch on together instead."""
     config = _load(args.config)
     if config is None:
         return 2
@@ -59,6 +49,10 @@ def _bindings(args: argparse.Namespace) -> int:
 
 
 def _config(args: argparse.Namespace) -> int:
+    """validate a motion config file and print the parameters in use
+
+    Load the defaults overridden by TOML (if given), report any wrong field, and print every
+    parameter."""
     config = _load(args.config)
     if config is None:
         return 2

@@ -10,22 +10,17 @@ from typing import TYPE_CHECKING
 from nad.services.organization import DEFAULT_NETWORK
 from nad.services.organization.harness import TASKS, format_run, run_task
 from nad.services.organization.scripted_world import STALLABLE
-from nad.services.runtime.subcommands import load_or_report
+from nad.services.runtime.subcommands import add_command, add_group, load_or_report
 
 if TYPE_CHECKING:  # the network module needs scipy: imported where used, so `nad` starts quickly
     from nad.services.organization.network import Network
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    org = subparsers.add_parser("org", help="organization service tools")
-    org_sub = org.add_subparsers(dest="org_command", required=True)
-    sim = org_sub.add_parser(
-        "simulate",
-        help="run the organization core against a scripted world (tasks of the paper)",
-        description="Run the core against a scripted abstract world (no physics) and print the "
-        "motor sequence (step, neuron number, label, on/off) and whether the goal was reached. "
-        "Exit code 0 when the goal was reached, 1 otherwise.",
+    org = add_group(
+        subparsers, "org", "organization service tools", "The organization core offline (no bus)."
     )
+    sim = add_command(org, "simulate", _simulate)
     sim.add_argument(
         "--task",
         required=True,
@@ -47,24 +42,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         choices=STALLABLE,
         help="an event that never happens in the world (repeatable)",
     )
-    sim.set_defaults(func=_simulate)
 
-    net = subparsers.add_parser("net", help="network file tools")
-    net_sub = net.add_subparsers(dest="net_command", required=True)
-    check = net_sub.add_parser(
-        "check",
-        help="compile a network file and print a summary",
-        description="Compile and validate a network file; print neurons per "
-        "category, couplings and goals. Exit code 2 on an invalid file.",
-    )
-    check.add_argument("file", help="network TOML file")
-    check.set_defaults(func=_check)
-    plot = net_sub.add_parser(
-        "plot", help="draw the combined colour-coded coupling matrix (Fig. 3)"
-    )
+    net = add_group(subparsers, "net", "network file tools", "Network files (TOML): check, draw.")
+    add_command(net, "check", _check).add_argument("file", help="network TOML file")
+    plot = add_command(net, "plot", _plot)
     plot.add_argument("file", help="network TOML file")
     plot.add_argument("--out", required=True, help="output PNG path")
-    plot.set_defaults(func=_plot)
 
 
 def _load(path: str) -> Network | None:
@@ -74,6 +57,11 @@ def _load(path: str) -> Network | None:
 
 
 def _simulate(args: argparse.Namespace) -> int:
+    """run the organization core against a scripted world (tasks of the paper)
+
+    Run the core against a scripted abstract world (no physics) and print the motor sequence
+    (step, neuron number, label, on/off) and whether the goal was reached. Exit code 0 when the
+    goal was reached, 1 otherwise."""
     net = _load(args.network)
     if net is None:
         return 2
@@ -119,6 +107,10 @@ def summary(net: Network) -> str:
 
 
 def _check(args: argparse.Namespace) -> int:
+    """compile a network file and print a summary
+
+    Compile and validate a network file; print neurons per category, couplings and goals. Exit
+    code 2 on an invalid file."""
     net = _load(args.file)
     if net is None:
         return 2
@@ -128,6 +120,7 @@ def _check(args: argparse.Namespace) -> int:
 
 
 def _plot(args: argparse.Namespace) -> int:
+    """draw the combined colour-coded coupling matrix (Fig. 3)"""
     net = _load(args.file)
     if net is None:
         return 2

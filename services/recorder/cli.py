@@ -18,31 +18,14 @@ from nad.services.runtime.subcommands import add_command
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    p = add_command(
-        subparsers,
-        "info",
-        run_info,
-        help="summarise a recording (channels, counts, duration, loss, run metadata)",
-        description="Summarise an MCAP recording: files, channels with types and counts, "
-        "start/end/duration, sequence gaps and queue drops, run metadata. FILE may be "
-        "the first file of a split set (its _001, _002, ... files are included) or a "
-        "directory. A truncated file is scanned as far as it is intact.",
-    )
+    p = add_command(subparsers, "info", run_info)
     p.add_argument("file", metavar="FILE", help="recording (.mcap), split-set base, or directory")
     p.add_argument("--json", action="store_true", help="print machine-readable JSON instead")
     p.add_argument(
         "--single", action="store_true", help="only FILE itself, not the rest of its split set"
     )
 
-    p = add_command(
-        subparsers,
-        "recover",
-        run_recover,
-        help="rewrite a crash-truncated recording into a finished, readable file",
-        description="Copy every intact record (schemas, channels, messages, metadata) of FILE "
-        "into a new finished MCAP file and report how much was recovered. The loss "
-        "table is recounted from the recovered message headers.",
-    )
+    p = add_command(subparsers, "recover", run_recover)
     p.add_argument("file", metavar="FILE", help="the truncated .mcap file")
     p.add_argument(
         "-o",
@@ -55,10 +38,21 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run_info(args: argparse.Namespace) -> int:
+    """summarise a recording (channels, counts, duration, loss, run metadata)
+
+    Summarise an MCAP recording: files, channels with types and counts, start/end/duration,
+    sequence gaps and queue drops, run metadata. FILE may be the first file of a split set (its
+    _001, _002, ... files are included) or a directory. A truncated file is scanned as far as it
+    is intact."""
     return _report("nad info", args.json, lambda: info(args.file, split_set=not args.single))
 
 
 def run_recover(args: argparse.Namespace) -> int:
+    """rewrite a crash-truncated recording into a finished, readable file
+
+    Copy every intact record (schemas, channels, messages, metadata) of FILE into a new finished
+    MCAP file and report how much was recovered. The loss table is recounted from the recovered
+    message headers."""
     out = args.output or default_output(args.file)
     return _report("nad recover", args.json, lambda: recover(args.file, out, overwrite=args.force))
 

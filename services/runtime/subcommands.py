@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import inspect
 import sys
 from collections.abc import Callable
 from typing import Any, TypeVar
@@ -20,14 +21,25 @@ def add_group(
     return group.add_subparsers(dest=f"{name}_command", metavar="SUBCOMMAND")
 
 
+def doc_parts(run: Callable[..., Any]) -> tuple[str, str]:
+    """(help, description) of the command ``run`` carries out, from its docstring: the first
+    paragraph, as one line, and the rest (the command's text is written once, with its code)."""
+    paragraphs = inspect.cleandoc(run.__doc__ or "").split("\n\n")
+    return " ".join(paragraphs[0].split()), "\n\n".join(paragraphs[1:])
+
+
 def add_command(
     sub: argparse._SubParsersAction,
     name: str,
     run: Callable[[argparse.Namespace], int],
-    help: str,
+    help: str | None = None,
     **parser_options: Any,
 ) -> argparse.ArgumentParser:
-    """``nad GROUP NAME``: a subcommand that ``run(args)`` carries out (its exit code)."""
+    """``nad GROUP NAME``: a subcommand that ``run(args)`` carries out (its exit code); its help
+    and description are ``run``'s docstring (:func:`doc_parts`) unless ``help`` is given."""
+    if help is None:
+        help, description = doc_parts(run)
+        parser_options.setdefault("description", description or None)
     command = sub.add_parser(name, help=help, **parser_options)
     command.set_defaults(func=run)
     return command

@@ -10,7 +10,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from nad.services.runtime.subcommands import add_command, add_documented
+from nad.services.runtime.subcommands import add_command, add_documented, doc_parts
 from nad.services.vision.calibrate import CalibrationError, check, fit, run_frames
 from nad.services.vision.config import VisionConfigError, load_vision_config
 from nad.services.vision.debug import grid, mask_picture
@@ -54,17 +54,12 @@ def _add_sources(p: argparse.ArgumentParser, metavar: str, named_by: str | None 
 
 
 def _add_calibrate(sub: argparse._SubParsersAction) -> None:
+    help, description = doc_parts(_calibrate)
     p = add_documented(
         sub,
         "calibrate",
-        "fit the colour thresholds to your camera from marked frames",
-        "Fit a vision configuration from frames in which each colour (and some plain "
-        "floor) is marked with a rectangle. Writes the TOML, a picture of the masks "
-        "it gives on every frame, and a table of what it finds on the marked ones. "
-        "Refuses (exit 2, naming them) two colours it cannot tell apart.\n\n"
-        "Draw each rectangle inside the region (a few floor pixels at its edge do no "
-        "harm); mark every colour in at least one frame, and plain floor in a few, "
-        "under the light the robot will work in.\n\n" + MARKS_HELP,
+        help,
+        f"{description}\n\n{MARKS_HELP}",
         run=_calibrate,
         epilog="example: nad vision calibrate frames/ --marks marks.toml --out my-camera.toml",
     )
@@ -87,16 +82,8 @@ def add_fit_files(
 
 
 def _add_check(sub: argparse._SubParsersAction) -> None:
-    p = add_documented(
-        sub,
-        "check",
-        "detection rates and false pixels of a configuration on labelled frames",
-        "Run a vision configuration over the frames in order (as the service does) "
-        "and report, per colour, in how many labelled frames it was found where it "
-        "is marked, how often it was reported where it is not, and the share of "
-        "floor-labelled pixels taken for a colour. Labels use the marks format.\n\n" + MARKS_HELP,
-        run=_check,
-    )
+    help, description = doc_parts(_check)
+    p = add_documented(sub, "check", help, f"{description}\n\n{MARKS_HELP}", run=_check)
     _add_sources(p, "FRAMES", named_by="labels")
     p.add_argument("--labels", required=True, metavar="TOML", help="the labels (marks) file")
     p.add_argument("--config", metavar="TOML", help="vision configuration (default: built in)")
@@ -104,15 +91,7 @@ def _add_check(sub: argparse._SubParsersAction) -> None:
 
 
 def _add_mark(sub: argparse._SubParsersAction) -> None:
-    p = add_command(
-        sub,
-        "mark",
-        _mark,
-        help="mark colours on frames in the terminal (writes a marks file)",
-        description="Shows each frame in the terminal (24-bit colour, two pixels a character, "
-        "a ruler every 10 px) and reads lines `COLOR X Y W H` (a rectangle), "
-        "`undo`, `next` or `quit`; the marks go to --out as you enter them.",
-    )
+    p = add_command(sub, "mark", _mark)
     _add_sources(p, "SOURCE")
     p.add_argument(
         "--out", required=True, metavar="TOML", help="the marks file to write (appended to)"
@@ -127,14 +106,7 @@ def _add_mark(sub: argparse._SubParsersAction) -> None:
 
 
 def _add_grab(sub: argparse._SubParsersAction) -> None:
-    p = add_command(
-        sub,
-        "grab",
-        _grab,
-        help="save frames of the live camera stream (nad-camera) as image files",
-        description="Subscribe to camera/image on the bus and write every Nth frame as a PNG, "
-        "to mark them for `nad vision calibrate`.",
-    )
+    p = add_command(sub, "grab", _grab)
     from nad.services.runtime.config import add_bus_arguments
 
     add_bus_arguments(p)
@@ -177,6 +149,16 @@ def _write_masks(path: Path, config, frames, by_frame: dict[int, list[Mark]]) ->
 
 
 def _calibrate(args: argparse.Namespace) -> int:
+    """fit the colour thresholds to your camera from marked frames
+
+    Fit a vision configuration from frames in which each colour (and some plain floor) is
+    marked with a rectangle. Writes the TOML, a picture of the masks it gives on every frame,
+    and a table of what it finds on the marked ones. Refuses (exit 2, naming them) two colours
+    it cannot tell apart.
+
+    Draw each rectangle inside the region (a few floor pixels at its edge do no harm); mark
+    every colour in at least one frame, and plain floor in a few, under the light the robot will
+    work in."""
     try:
         base, frames, by_frame = _config_and_marks(args.base, args.sources, args.marks)
     except (VisionConfigError, MarksError) as err:
@@ -201,6 +183,12 @@ def _calibrate(args: argparse.Namespace) -> int:
 
 
 def _check(args: argparse.Namespace) -> int:
+    """detection rates and false pixels of a configuration on labelled frames
+
+    Run a vision configuration over the frames in order (as the service does) and report, per
+    colour, in how many labelled frames it was found where it is marked, how often it was
+    reported where it is not, and the share of floor-labelled pixels taken for a colour. Labels
+    use the marks format."""
     try:
         config, frames, by_frame = _config_and_marks(args.config, args.sources, args.labels)
     except (VisionConfigError, MarksError) as err:
@@ -233,6 +221,11 @@ def terminal_picture(image: np.ndarray, scale: int = 1) -> str:
 
 
 def _mark(args: argparse.Namespace) -> int:
+    """mark colours on frames in the terminal (writes a marks file)
+
+    Shows each frame in the terminal (24-bit colour, two pixels a character, a ruler every 10
+    px) and reads lines `COLOR X Y W H` (a rectangle), `undo`, `next` or `quit`; the marks go to
+    --out as you enter them."""
     try:
         frames = read_sources(args.sources)
         marks = load_marks(args.out) if Path(args.out).exists() else []
@@ -284,6 +277,10 @@ def _mark(args: argparse.Namespace) -> int:
 
 # ---- frames from the bus ---------------------------------------------------------------------
 def _grab(args: argparse.Namespace) -> int:
+    """save frames of the live camera stream (nad-camera) as image files
+
+    Subscribe to camera/image on the bus and write every Nth frame as a PNG, to mark them for
+    `nad vision calibrate`."""
     from nad.bus_schemas import CameraImage
     from nad.services.vision.core import image_from_message
     from nad.tools.commands.cli_node import open_cli_node

@@ -24,3 +24,23 @@ def test_nad_help_lists_a_documented_command_with_its_docstring_s_summary(capsys
     with pytest.raises(SystemExit):
         build_parser("plot").parse_args(["--help"])
     assert "paper-style figures of a recording" in capsys.readouterr().out
+
+
+def _documented(args) -> int:
+    """say hello to the
+    world
+
+    Print a greeting. Exit 0."""
+    return 0
+
+
+def test_a_command_s_help_and_description_are_its_function_s_docstring():
+    import argparse
+
+    from nad.services.runtime.subcommands import add_command
+
+    parser = argparse.ArgumentParser(prog="nad")
+    command = add_command(parser.add_subparsers(), "hello", _documented)
+    assert "say hello to the world" in parser.format_help()
+    assert command.description == "Print a greeting. Exit 0."
+    assert parser.parse_args(["hello"]).func is _documented
