@@ -344,13 +344,9 @@ class LossTracker:
     def summary(self, rebuilt: bool = False) -> LossSummary:
         streams = [
             StreamLoss(
-                key=k,
-                source=src,
-                received=t.received,
-                missing=t.missing,
-                duplicates=t.duplicates,
-                out_of_order=t.out_of_order,
-                epochs=t.epochs,
+                k,
+                src,
+                **{count: getattr(t, count) for count in _STREAM_COUNTS},
                 first_seq=t.first,
                 last_seq=t.last,
             )
