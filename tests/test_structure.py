@@ -5,12 +5,11 @@ and the few below), a docstring on every public class, no function over 60 lines
 from __future__ import annotations
 
 import ast
-import functools
 from collections import defaultdict
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[1]
-PACKAGE_DIRS = ("bus_schemas", "services", "sim", "tools")
+from tests.helpers.source_tree import REPO, package_sources, parsed
+
 SCHEME = {"__init__", "__main__", "cli", "node", "core", "config", "settings"}
 # The same name in two layers for the same subject: bus_schemas names its modules by what their
 # messages and constants describe (the robot, the world), the simulator its models of them; and
@@ -28,20 +27,14 @@ SHARED_MODULE_NAMES = {
 MAX_FUNCTION_LINES = 60
 
 
-@functools.cache
-def _tree(path: Path) -> ast.Module:
-    """The parsed file, once for all the tests here."""
-    return ast.parse(path.read_text(encoding="utf-8"))
-
-
-def _sources() -> list[Path]:
-    return sorted(p for d in PACKAGE_DIRS for p in (REPO / d).rglob("*.py"))
+def _sources() -> tuple[Path, ...]:
+    return package_sources()
 
 
 def test_no_two_public_classes_share_a_name():
     where: dict[str, list[str]] = defaultdict(list)
     for path in _sources():
-        for node in _tree(path).body:
+        for node in parsed(path).body:
             if isinstance(node, ast.ClassDef) and not node.name.startswith("_"):
                 where[node.name].append(str(path.relative_to(REPO)))
     assert {name: files for name, files in where.items() if len(files) > 1} == {}
@@ -60,7 +53,7 @@ def test_every_public_class_has_a_docstring():
     missing = [
         f"{path.relative_to(REPO)}:{node.lineno} {node.name}"
         for path in _sources()
-        for node in ast.walk(_tree(path))
+        for node in ast.walk(parsed(path))
         if isinstance(node, ast.ClassDef)
         and not node.name.startswith("_")
         and ast.get_docstring(node) is None
@@ -71,7 +64,7 @@ def test_every_public_class_has_a_docstring():
 def test_no_function_over_60_lines_outside_bench():
     long = []
     for path in [*_sources(), *sorted((REPO / "tests").rglob("*.py"))]:
-        for node in ast.walk(_tree(path)):
+        for node in ast.walk(parsed(path)):
             if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
                 lines = node.end_lineno - node.lineno + 1
                 if lines > MAX_FUNCTION_LINES:

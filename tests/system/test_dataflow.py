@@ -14,6 +14,7 @@ from nad.services import dataflow
 from nad.services.dataflow import ROLES, firing_order, inputs, role, stop_stages
 from nad.tools.evaluation import inprocess
 from nad.tools.launch.system import PROFILES, Options, RobotGoal, processes, service_of
+from tests.helpers.source_tree import package_sources, parsed
 
 
 def test_every_key_a_role_names_is_in_the_registry():
@@ -86,7 +87,7 @@ def _role_name_collections(path: Path, names: set[str]) -> list[str]:
     """Tuples, lists, sets and dict keys in ``path`` written as two or more role names and
     nothing else: a list of services that is not derived from the declarations."""
     found = []
-    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+    for node in ast.walk(parsed(path)):
         items = node.keys if isinstance(node, ast.Dict) else getattr(node, "elts", None)
         if not isinstance(node, ast.Tuple | ast.List | ast.Set | ast.Dict) or len(items) < 2:
             continue
@@ -97,12 +98,10 @@ def _role_name_collections(path: Path, names: set[str]) -> list[str]:
 
 
 def test_no_list_of_services_is_written_again_outside_the_declarations():
-    repo = Path(dataflow.__file__).resolve().parents[1]
     names = {r.name for r in ROLES}
     written = [
         hit
-        for folder in ("bus_schemas", "services", "sim", "tools")
-        for path in sorted((repo / folder).rglob("*.py"))
+        for path in package_sources()
         if path != Path(dataflow.__file__).resolve()
         for hit in _role_name_collections(path, names)
     ]
