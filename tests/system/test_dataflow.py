@@ -4,6 +4,9 @@ stages, firing order and bus tables come from it."""
 
 from __future__ import annotations
 
+import ast
+from pathlib import Path
+
 import pytest
 
 from nad.bus_schemas.registry import BY_SUFFIX
@@ -11,6 +14,7 @@ from nad.services import dataflow
 from nad.services.dataflow import ROLES, firing_order, inputs, role, stop_stages
 from nad.tools.evaluation import inprocess
 from nad.tools.launch.system import PROFILES, Options, RobotGoal, processes, service_of
+from tests.helpers.source_tree import package_sources, parsed
 
 
 def test_every_key_a_role_names_is_in_the_registry():
@@ -77,3 +81,28 @@ def test_the_readme_shows_the_dataflow_as_declared():
     )
     for r in ROLES:
         assert f"**{r.name}**" in dataflow_doc.generate()
+
+
+def _role_name_collections(path: Path, names: set[str]) -> list[str]:
+    """Tuples, lists, sets and dict keys in ``path`` written as two or more role names and
+    nothing else: a list of services that is not derived from the declarations."""
+    found = []
+    for node in ast.walk(parsed(path)):
+        items = node.keys if isinstance(node, ast.Dict) else getattr(node, "elts", None)
+        if not isinstance(node, ast.Tuple | ast.List | ast.Set | ast.Dict) or len(items) < 2:
+            continue
+        words = [i.value for i in items if isinstance(i, ast.Constant)]
+        if len(words) == len(items) and all(w in names for w in words):
+            found.append(f"{path}:{node.lineno} {words}")
+    return found
+
+
+def test_no_list_of_services_is_written_again_outside_the_declarations():
+    names = {r.name for r in ROLES}
+    written = [
+        hit
+        for path in package_sources()
+        if path != Path(dataflow.__file__).resolve()
+        for hit in _role_name_collections(path, names)
+    ]
+    assert written == [], "derive these from nad.services.dataflow: " + "; ".join(written)
