@@ -261,7 +261,7 @@ class Composition:
     description: str
     members: tuple[str, ...]
     # a member whose own loop drives the process (the simulator, the lockstep clock): the others
-    # are dispatched while it waits; a composition with one runs in lockstep, for one robot
+    # are dispatched while it waits; a composition with one runs in lockstep
     clock: str | None = None
 
     @property
@@ -284,11 +284,12 @@ ROBOT_SET = Composition(
     "organization, vision and motion of one robot in one process",
     ("organization", "vision", "motion"),
 )
-# The simulator and the robot's services in one process (lockstep, one robot): the tick's whole
-# loop, sim -> vision -> organization -> motion -> sim, in memory; the recorder and console apart.
+# The simulator and the robots' services in one process (lockstep): the tick's whole loop,
+# sim -> vision -> organization -> motion -> sim, in memory, for every robot of the scenario; the
+# recorder and console apart.
 WORLD_SET = Composition(
     "world",
-    "the simulator and one robot's organization, vision and motion in one process (lockstep)",
+    "the simulator and every robot's organization, vision and motion in one process (lockstep)",
     ("sim", *ROBOT_SET.members),
     clock="sim",
 )
@@ -310,7 +311,8 @@ def _union(c: Composition) -> Role:
     return Role(
         c.name,
         c.description,
-        per_robot=True,
+        # with the simulator in it, the process serves every robot of the run, as the simulator does
+        per_robot=all(m.per_robot for m in members),
         reads=tuple(dict.fromkeys(s for m in members for s in m.subscribes)),
         reads_all=any(m.reads_all for m in members),
         publishes=joined("publishes"),

@@ -8,8 +8,10 @@ import importlib
 from types import ModuleType
 from typing import Any
 
-_SEP = "__"  # member + _SEP + dest: where a member's own option is parsed to
-PROCESS_OPTIONS = ("composition",)  # the composed process's own: no member's
+SEP = "__"  # member + SEP + dest: where a member's own option is parsed to
+PROCESS_OPTIONS = ("composition", "with_robot")  # the composed process's own: no member's
+# starts a robot's group of member options (several robots in one process, nad-robot --help)
+WITH_ROBOT = "--with-robot"
 
 
 def node_module(member: str) -> ModuleType:
@@ -40,7 +42,7 @@ class _Prefixed:
         if kw.get("action") not in ("store_true", "store_false", "count"):
             kw.setdefault("metavar", dest.upper())
         return self.group.add_argument(
-            *prefixed(self.member, flags), dest=f"{self.member}{_SEP}{dest}", **kw
+            *prefixed(self.member, flags), dest=f"{self.member}{SEP}{dest}", **kw
         )
 
 
@@ -51,6 +53,6 @@ def add_member_arguments(parser: argparse.ArgumentParser, members: tuple[str, ..
 
 def member_args(args: argparse.Namespace, member: str) -> argparse.Namespace:
     """The Namespace the member's own command line would give: the shared options and its own."""
-    shared = {k: v for k, v in vars(args).items() if _SEP not in k and k not in PROCESS_OPTIONS}
-    own = {k.split(_SEP, 1)[1]: v for k, v in vars(args).items() if k.startswith(member + _SEP)}
+    shared = {k: v for k, v in vars(args).items() if SEP not in k and k not in PROCESS_OPTIONS}
+    own = {k.split(SEP, 1)[1]: v for k, v in vars(args).items() if k.startswith(member + SEP)}
     return argparse.Namespace(**{**shared, **own})  # its own option over a shared one of the name

@@ -11,6 +11,10 @@ memory only, never on the bus (where it would hear it twice).
 
 The order of a lockstep tick does not change: each member still fires on its own inputs of the
 tick (its lockstep gate files them by stamp, wherever they came from).
+
+A composite may host the members of several robots (the world composition of a ``[[robots]]``
+scenario: the simulator and every robot's organization, vision and motion): a key is local when
+its suffix is and it belongs to one of those robots.
 """
 
 from __future__ import annotations
@@ -72,9 +76,13 @@ class Composite:
         settings: BusSettings | None = None,
         time_mode: TimeMode = TimeMode.WALL,
         lockstep_timeout_s: float = 2.0,
+        robots: Iterable[str] = (),
     ):
         self.name, self.robot = name, robot
+        self.robots = tuple(dict.fromkeys((robot, *robots)))  # the process's own robot first
         self.local = frozenset(local)
+        # the keys handed over in memory: every local suffix of every robot hosted here
+        self._local_keys = frozenset(topic(s).key(r) for s in self.local for r in self.robots)
         self.settings = settings or BusSettings.from_env()
         self.time_mode, self.lockstep_timeout_s = time_mode, lockstep_timeout_s
         self.log = logging.getLogger(name)
@@ -93,12 +101,16 @@ class Composite:
         self._restore_signals: Callable[[], None] | None = None
 
     # ---- members ---------------------------------------------------------------------------
-    def member(self, name: str, time_mode: TimeMode | None = None) -> Node:
+    def member(
+        self, name: str, time_mode: TimeMode | None = None, robot: str | None = None
+    ) -> Node:
         """A new member node (not yet open) on this process's session and inbox (on the
-        composite's time mode unless ``time_mode``)."""
+        composite's time mode unless ``time_mode``; of the composite's robot unless ``robot``,
+        then its log lines under ``robot/name``, telling the robots' services apart)."""
         node = Node(
             name,
-            robot=self.robot,
+            robot=robot or self.robot,
+            log_name=f"{robot}/{name}" if robot not in (None, self.robot) else None,
             settings=self.settings,
             time_mode=time_mode or self.time_mode,
             lockstep_timeout_s=self.lockstep_timeout_s,
@@ -108,8 +120,8 @@ class Composite:
         return node
 
     def is_local(self, suffix: str, key: str) -> bool:
-        """``key`` is handed over in memory: a local suffix of this process's own robot."""
-        return suffix in self.local and key == topic(suffix).key(self.robot)
+        """``key`` is handed over in memory: a local suffix of a robot this process hosts."""
+        return suffix in self.local and key in self._local_keys
 
     def subscribe_local(self, key: str, route: TypedRoute) -> None:
         self._local_routes.setdefault(key, []).append(route)
@@ -157,25 +169,31 @@ class Composite:
             return
         while not self._stop.is_set():
             wait = min(node._timers.wait_s(_IDLE_WAIT_S) for node in self.members)
-            self._dispatch(self.inbox.get(wait))
+            self.poll(wait)
 
     def poll(self, timeout_s: float = 0.0) -> None:
         """Dispatch what is queued, for every member (up to ``timeout_s`` waiting for the first
-        item): a member's own loop waits here (Node.poll of a member)."""
+        item), then every member's due timers and timed-out lockstep ticks: a member's own loop
+        waits here (Node.poll of a member)."""
         item = self.inbox.get(timeout_s)
-        self._dispatch(item)
         while item is not None:
+            self._dispatch(item)
             item = self.inbox.get(0)
-            if item is not None:
-                self._dispatch(item)
+        self._sweep()
 
-    def _dispatch(self, item: Delivery | PendingQuery | None) -> None:
-        if item is not None:
-            owner = self._owners.get(id(item.route), self.members[0])
-            if isinstance(item, PendingQuery):
-                owner._answer(item)
-            else:
-                owner._deliver(item)
+    def _dispatch(self, item: Delivery | PendingQuery) -> None:
+        # A member's lockstep tick fires on the arrival that completes it (its gate's
+        # on_arrival), so only its owner can have become ready; the other members' timers
+        # and timeouts wait for the sweep once the inbox is empty (with the members of many
+        # robots in one process, a sweep after every item cost more than the ticks).
+        owner = self._owners.get(id(item.route), self.members[0])
+        if isinstance(item, PendingQuery):
+            owner._answer(item)
+        else:
+            owner._deliver(item)
+        owner._run_timers()
+
+    def _sweep(self) -> None:
         for node in self.members:
             node._run_timers()
             if node._ticks is not None:

@@ -37,6 +37,8 @@ _ENDPOINT = re.compile(r"^(tcp|udp|tls|quic|unixsock-stream|ws)/\S+$")
 # encoding and framing. A bigger one is dropped by the receiving link (which stays up).
 ZENOH_MAX_MESSAGE = MAX_MESSAGE_BYTES + 64 * 1024
 SHM_POOL_BYTES = 4 * 1024 * 1024  # a session's shared-memory pool for its big messages
+_DATA_QUEUE = "transport/link/tx/queue/size/data"
+DATA_QUEUE_BATCHES = 16  # the most the library takes
 _SIZE = re.compile(r"^\s*(\d+)\s*([KMG]i?B?|B)?\s*$", re.I)
 _UNITS = {"": 1, "B": 1, "K": 1 << 10, "M": 1 << 20, "G": 1 << 30}
 
@@ -216,6 +218,13 @@ def zenoh_config(settings: BusSettings) -> zenoh.Config:
         )
     rx_max = json.loads(c.get_json("transport/link/rx/max_message_size"))
     c.insert_json5("transport/link/rx/max_message_size", str(min(rx_max, ZENOH_MAX_MESSAGE)))
+    if c.get_json(_DATA_QUEUE) == zenoh.Config().get_json(_DATA_QUEUE):
+        # The library's default holds 2 batches (64 KiB each) per link for ordinary data: two
+        # camera frames. A burst of more (the simulator's frames of several robots in one tick,
+        # put on the link as the world process does) made every further put wait its 1 ms
+        # before being dropped (the recorder missed 14 of 756 frames of two robots). Batches
+        # are allocated as used: a quiet link holds no more.
+        c.insert_json5(_DATA_QUEUE, str(DATA_QUEUE_BATCHES))
     for key, value in settings.extra.items():
         c.insert_json5(key, value)
     return c

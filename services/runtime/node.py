@@ -67,12 +67,13 @@ class Node:
         alive: bool = True,
         bus_log: bool = True,
         composite: Composite | None = None,
+        log_name: str | None = None,
     ):
         self.name = name
         self.robot = robot
         self.settings = settings or BusSettings.from_env()
         self.time_mode = time_mode
-        self.log = logging.getLogger(name)
+        self.log = logging.getLogger(log_name or name)
         self.drops = Drops(self.log)
         self.session: zenoh.Session | None = None
         self.sim_time_ns: int | None = None  # under sim time: the newest nad/clock stamp

@@ -1,8 +1,8 @@
 """Composed mode (``nad run --composed``: organization, vision and motion of each robot in one
 nad-robot process, handing each other their messages in memory; ``--composed world``: the
 simulator in that process too) gives the separate processes' results message for message: task
-1A equals the golden recording both ways, and a two-robot run (duo)
-equals the in-process system of ``nad eval``, robot by robot. Every message is on the bus (the
+1A equals the golden recording both ways, and a two-robot run (duo, the simulator apart or in the
+robots' one process) equals the in-process system of ``nad eval``, robot by robot. Every message is on the bus (the
 recorder heard them all, under the same keys and sources)."""
 
 from __future__ import annotations
@@ -137,12 +137,10 @@ def test_the_simulator_composed_with_the_robot_gives_the_golden_recording(tmp_pa
     assert {m.header.source for m in clock.values()} == {"sim"}
 
 
-@pytest.mark.timeout(180)
-def test_a_composed_run_of_two_robots_equals_the_in_process_system(tmp_path):
-    run = _run(tmp_path, "robot", "--scenario", "duo")
-    assert {p.stem for p in (tmp_path / "logs").glob("robot-*.log")} == {"robot-r1", "robot-r2"}
-    assert run.stdout.count("goal deliver reached") == 2, run.stdout[-2000:]
-    recorded = _streams(tmp_path / "run.mcap")
+def _equals_the_in_process_system(recording: Path) -> None:
+    """Every robot's streams of a duo recording equal those of ``nad eval``'s in-process system
+    (itself equal to separate processes: tests/evaluation/test_inprocess_equivalence.py), tick for tick."""
+    recorded = _streams(recording)
     ticks = len(recorded[None]["clock"])
     system = InProcessSystem("duo", None)
     mine: dict[str, dict[str, dict[int, object]]] = {r: defaultdict(dict) for r in ("r1", "r2")}
@@ -158,3 +156,22 @@ def test_a_composed_run_of_two_robots_equals_the_in_process_system(tmp_path):
     for r in ("r1", "r2"):
         problem = _difference(mine[r], recorded[r], ticks)
         assert problem is None, f"robot {r}: {problem}"
+        for suffix, source in SOURCES.items():  # on the bus as each robot's service's own
+            assert {m.header.source for m in recorded[r][suffix].values()} == {source}, suffix
+
+
+@pytest.mark.timeout(180)
+def test_a_composed_run_of_two_robots_equals_the_in_process_system(tmp_path):
+    run = _run(tmp_path, "robot", "--scenario", "duo")
+    assert {p.stem for p in (tmp_path / "logs").glob("robot-*.log")} == {"robot-r1", "robot-r2"}
+    assert run.stdout.count("goal deliver reached") == 2, run.stdout[-2000:]
+    _equals_the_in_process_system(tmp_path / "run.mcap")
+
+
+@pytest.mark.timeout(180)
+def test_the_simulator_and_two_robots_in_one_process_equal_the_in_process_system(tmp_path):
+    run = _run(tmp_path, "world", "--scenario", "duo")
+    logs = {p.stem for p in (tmp_path / "logs").glob("*.log")}
+    assert logs == {"router", "recorder", "world"}, logs  # the world and both robots: one process
+    assert run.stdout.count("goal deliver reached") == 2, run.stdout[-2000:]
+    _equals_the_in_process_system(tmp_path / "run.mcap")

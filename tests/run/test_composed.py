@@ -13,12 +13,13 @@ import time
 
 import pytest
 
-from nad.services.composed.__main__ import parser
+from nad.services.composed.__main__ import main as composed_main
+from nad.services.composed.__main__ import parser, robot_groups
 from nad.services.composed.options import member_args, node_module
-from nad.services.dataflow import ROBOT_SET, role
+from nad.services.dataflow import ROBOT_SET, WORLD_SET, role
 from nad.services.runtime.service import make_parser
 from nad.tools.launch.run_session import stop_order
-from nad.tools.launch.system import Options, RobotGoal, processes
+from nad.tools.launch.system import Options, RobotGoal, processes, service_of
 from nad.tools.security.bus_acl import allowed, users
 from tests.helpers.supervision import service_pids, supervised_run
 
@@ -149,7 +150,7 @@ def test_a_restarted_composed_process_goes_on_with_its_organizations_goal_script
     assert member_args(parsed, "organization").goals_skip == 0
 
 
-def test_the_simulator_joins_one_robots_composed_process_and_its_refusal_is_nad_runs(tmp_path):
+def test_the_simulator_joins_the_robots_composed_process_and_its_refusal_is_nad_runs(tmp_path):
     o = Options(composed=True, composition="world", timing="lockstep")
     procs = {p.name: p for p in processes(o)}
     assert (
@@ -161,13 +162,13 @@ def test_the_simulator_joins_one_robots_composed_process_and_its_refusal_is_nad_
     )
     assert stop_order(list(procs.values()), o)[0] == ["world"]  # stopped first, as the clock
     nad = [sys.executable, "-m", "nad.tools.nad", "run", "--composed", "world", "--no-plots"]
-    several = subprocess.run(
-        [*nad, "--scenario", "duo", "--out", str(tmp_path / "duo")],
+    wall_clock = subprocess.run(
+        [*nad, "--rate", "2", "--out", str(tmp_path / "rate")],
         capture_output=True,
         text=True,
         timeout=120,
     )
-    assert several.returncode == 2 and "one robot's process in lockstep" in several.stderr
+    assert wall_clock.returncode == 2 and "--rate runs on the wall clock" in wall_clock.stderr
     bad = subprocess.run(
         [*nad, "--goal", "frobnicate", "--out", str(tmp_path / "bad")],
         capture_output=True,
@@ -176,3 +177,39 @@ def test_the_simulator_joins_one_robots_composed_process_and_its_refusal_is_nad_
     )
     assert bad.returncode == 2 and "unknown goal 'frobnicate'" in bad.stderr, bad.stderr[-2000:]
     assert not (tmp_path / "bad").exists()  # the new run folder removed again
+
+
+def test_the_simulator_and_several_robots_are_one_process_each_robot_with_its_own_options():
+    o = Options(
+        composed=True,
+        composition="world",
+        timing="lockstep",
+        scenario="duo",
+        robots=TWO,
+    )
+    procs = {p.name: p for p in processes(o, {"sim", "record"})}
+    assert set(procs) == {"router", "recorder", "world"}  # one process for the world and robots
+    args = procs["world"].args
+    first = args.index("--with-robot")
+    # the simulator's options are the process's: before the first robot's group
+    assert args.index("--sim-scenario") < first and args[first + 1] == "r1"
+    waits = _arg(procs["world"], "--sim-wait-for").split(",")
+    assert "recorder" in waits and not any("organization" in w for w in waits)  # its own
+    shared, groups = robot_groups(list(args))
+    assert [g[:2] for g in groups] == [["--robot", "r1"], ["--robot", "r2"]]
+    parsed = [parser(WORLD_SET).parse_args([*shared, *g]) for g in groups]
+    assert [member_args(a, "organization").goal for a in parsed] == ["deliver", "push"]
+    assert [member_args(a, "sim").scenario for a in parsed] == ["duo", "duo"]
+    assert service_of("world", o) == ("world", o.robot) and stop_order(list(procs.values()), o)[
+        0
+    ] == ["world"]
+
+
+def test_a_robot_group_may_not_change_what_is_the_whole_processs(capsys):
+    argv = ["--lockstep", "--composition", "world", "--sim-scenario", "duo"]
+    with pytest.raises(SystemExit) as ended:
+        composed_main([*argv, "--with-robot", "r1", "--with-robot", "r2", "--sim-tick", "0.05"])
+    assert ended.value.code == 2 and "--sim-tick: given for robot r2" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as ended:
+        composed_main([*argv, "--with-robot", "r1", "--with-robot", "r1"])
+    assert ended.value.code == 2 and "each robot once" in capsys.readouterr().err

@@ -209,8 +209,8 @@ def _add_process_arguments(p: argparse.ArgumentParser) -> None:
         "handing each other their messages in memory: fewer processes, less memory "
         "and latency, one unit to restart; every message is still on the bus "
         f"(default: a process per service, each isolated). SET {ROBOT_SET.name} (the default) "
-        f"or {WORLD_SET.name}: the simulator joins the process too (lockstep, one robot; "
-        "it is the clock and the world, so the process is not restarted)",
+        f"or {WORLD_SET.name}: the simulator joins the process too, with every robot's "
+        "services (lockstep; it is the clock and the world, so the process is not restarted)",
     )
 
 

@@ -105,14 +105,12 @@ def make_plan(args) -> RunPlan:
 
 
 def _check_composition(args, robots: list[RobotRun]) -> None:
-    """A composition with the simulator as its clock runs one robot in lockstep, on the bus."""
+    """A composition with the simulator as its clock runs in lockstep, on the bus."""
     chosen = composition(args.composed) if args.composed else None
     if chosen is None or chosen.clock is None:
         return
     why = (
-        "the scenario has several robots"
-        if len(robots) > 1
-        else "--rate runs on the wall clock"
+        "--rate runs on the wall clock"
         if args.rate is not None
         else "--via-serial needs the simulator's serial line"
         if args.via_serial
@@ -120,7 +118,7 @@ def _check_composition(args, robots: list[RobotRun]) -> None:
     )
     if why:
         raise UsageError(
-            f"--composed {chosen.name}: the simulator joins one robot's process in lockstep; {why} "
+            f"--composed {chosen.name}: the simulator joins the robots' process in lockstep; {why} "
             f"(use --composed {ROBOT_SET.name})"
         )
 
@@ -162,8 +160,8 @@ def _zenoh_configs(args, robots: list[RobotRun]) -> dict[str, str]:
         names = [n for n in names if n not in chosen.members] + [chosen.name]
     if args.secure is not None:
         configs = {n: str(args.secure / f"{n}.json5") for n in names}
-        for r in robots:
-            if r.process is not None:
+        for r in robots:  # (the simulator's composition is one process, one user, for all)
+            if r.process is not None and (chosen is None or chosen.clock is None):
                 for service in (ROBOT_SET.name,) if args.composed else PER_ROBOT:
                     configs[r.proc(service)] = str(
                         args.secure / f"{user_name(role(service), r.name)}.json5"

@@ -37,6 +37,8 @@ class RobotRun:
         """The name of the process that runs ``service`` for this robot (composed: nad-robot's)."""
         c = composition(self.composition) or ROBOT_SET
         if self.composed and service in c.members:
+            if c.clock is not None:  # the simulator's composition: one process for every robot
+                return c.name
             service = c.name
         return service if self.process is None else f"{service}-{self.process}"
 

@@ -14,7 +14,7 @@ import sys
 from dataclasses import dataclass, field, replace
 
 from nad.bus_schemas.robot import CONTROL_TICK
-from nad.services.composed.options import prefixed
+from nad.services.composed.options import WITH_ROBOT, prefixed
 from nad.services.dataflow import RESTARTS, ROBOT_SET, Composition, composition, role
 
 # composed: the robot's services as one process (nad-robot) in place of organization, vision and
@@ -143,11 +143,16 @@ def processes(
     sim_serial = o.serial_link is not None
     # several robots: a set each, named after its robot; one robot: the set under plain names
     sets = o.robots or (RobotGoal(o.robot, o.goal, o.goal_params),)
-    per_robot = [p for r in sets for p in _robot_set(o, r, timing, network, named=bool(o.robots))]
+    world = composed_set(o)
+    if world is not None and world.clock is not None and o.robots:
+        per_robot = [_world_process(o, world, timing, network)]  # every robot in one
+    else:
+        per_robot = [
+            p for r in sets for p in _robot_set(o, r, timing, network, named=bool(o.robots))
+        ]
     router, recorder, *others = _shared_processes(o, common, network)
     procs = [router, recorder, *per_robot, *others]
     chosen = [p for p in procs if p.profile is None or p.profile in profiles]
-    world = composed_set(o)
     if world is not None and world.clock == "sim":  # the simulator runs in the composed process
         at = next(i for i, p in enumerate(chosen) if p.name == world.name)
         waits = [
@@ -158,7 +163,7 @@ def processes(
             for w in _wait_names(p.name, o)
         ] + (["run"] if o.watched else [])
         sim_args = prefixed("sim", _sim_args(o, waits))
-        chosen[at] = replace(chosen[at], args=(*chosen[at].args, *sim_args))
+        chosen[at] = replace(chosen[at], args=_before_robots(chosen[at].args, sim_args))
     elif "sim" in profiles:
         # the bridge of a serial simulator comes up after it (it opens the simulator's pty)
         waits = [
@@ -308,11 +313,7 @@ def _robot_set(
     """Organization, vision and motion of one robot (process names with its name if ``named``),
     or with ``o.composed`` the one nad-robot process that runs them."""
     common = ("--robot", r.name, "--log-level", o.log_level)
-    goal = (("--goal", r.goal, *_pairs("--goal-param", r.params)) if r.goal else ()) + (
-        ("--goals", o.goal_script) if o.goal_script else ()
-    )
     name = (lambda service: process_name(service, r.name)) if named else (lambda service: service)
-    own = {"organization": (*goal, *network), "vision": (), "motion": ()}
     c = composed_set(o)
     if c is not None:  # the simulator's options, for a composition it joins, come with the rest
         chosen = () if c is ROBOT_SET else ("--composition", c.name)
@@ -321,19 +322,59 @@ def _robot_set(
                 name(c.name),
                 "nad-robot",
                 "nad.services.composed",
-                (
-                    *common,
-                    *chosen,
-                    *timing,
-                    *(a for m in ROBOT_SET.members for a in prefixed(m, own[m])),
-                ),
+                (*common, *chosen, *timing, *_robot_args(o, r, network)),
                 restarts=role(c.name).restarts,
             )
         ]
+    own = _own_args(o, r, network)
     return [
         Process(name(m), f"nad-{m}", f"nad.services.{m}", (*common, *timing, *own[m]))
         for m in ROBOT_SET.members
     ]
+
+
+def _own_args(o: Options, r: RobotGoal, network: tuple[str, ...]) -> dict[str, tuple[str, ...]]:
+    """Each of a robot's services' own options (the organization's goal and network)."""
+    goal = (("--goal", r.goal, *_pairs("--goal-param", r.params)) if r.goal else ()) + (
+        ("--goals", o.goal_script) if o.goal_script else ()
+    )
+    return {"organization": (*goal, *network), "vision": (), "motion": ()}
+
+
+def _robot_args(o: Options, r: RobotGoal, network: tuple[str, ...]) -> tuple[str, ...]:
+    """A robot's own member options in a composed process (``--organization-goal`` ...)."""
+    own = _own_args(o, r, network)
+    return tuple(a for m in ROBOT_SET.members for a in prefixed(m, own[m]))
+
+
+def _world_process(
+    o: Options, c: Composition, timing: tuple[str, ...], network: tuple[str, ...]
+) -> Process:
+    """The one process of a composition with the simulator and several robots: every robot's
+    members in it, each robot's options after its ``--with-robot`` (the simulator's come
+    before the first, with the rest of the process's)."""
+    return Process(
+        c.name,
+        "nad-robot",
+        "nad.services.composed",
+        (
+            "--robot",
+            o.robot,
+            "--log-level",
+            o.log_level,
+            "--composition",
+            c.name,
+            *timing,
+            *(a for r in o.robots for a in (WITH_ROBOT, r.name, *_robot_args(o, r, network))),
+        ),
+        restarts=role(c.name).restarts,
+    )
+
+
+def _before_robots(args: tuple[str, ...], more: tuple[str, ...]) -> tuple[str, ...]:
+    """``more`` added to a composed process's own options: before its first ``--with-robot``."""
+    at = args.index(WITH_ROBOT) if WITH_ROBOT in args else len(args)
+    return (*args[:at], *more, *args[at:])
 
 
 def _wait_names(name: str, o: Options) -> list[str]:

@@ -71,6 +71,15 @@ def _foreign(templates: Iterable[str], scope: tuple[str, ...]) -> list[str]:
     return list(dict.fromkeys(t.format(robot=r) for t in templates for r in scope))
 
 
+def _token_robots(role: Role, member: Role, scope: tuple[str, ...]) -> tuple[str, ...]:
+    """Where ``member`` (``role`` itself, or a member it hosts) says it is up: a shared one under
+    the home robot (the last of ``scope``), a per-robot one under each robot it serves (a shared
+    process of several robots, the simulator's with the robots' services: each robot's)."""
+    if not member.per_robot:
+        return scope[-1:]
+    return scope[:-1] if not role.per_robot and len(scope) > 1 else scope
+
+
 def allowed(
     role: Role, scope: tuple[str, ...], granted: Iterable[str] = ()
 ) -> dict[str, list[str]]:
@@ -80,15 +89,12 @@ def allowed(
         role.foreign_reads, scope
     )
     watch = [EVERY_TOKEN] if role.watches else []
-    own_robot = scope if role.per_robot else scope[-1:]
     # its own token only: a read-only console still says it is up, as nothing else
     # (a composed process's: those of the members it hosts)
-    tokens = (
-        [m.name for m in map(role_named, role.hosts) if m.announces]
-        if role.hosts
-        else ([role.name] if role.announces else [])
-    )
-    token = [f"{ALIVE_PREFIX}/{r}/{name}/*" for r in own_robot for name in tokens]
+    hosted = [m for m in map(role_named, role.hosts or (role.name,)) if m.announces]
+    token = [
+        f"{ALIVE_PREFIX}/{r}/{m.name}/*" for m in hosted for r in _token_robots(role, m, scope)
+    ]
     allow = {
         "declare_subscriber": subscribe,
         "liveliness_token": token,
