@@ -33,6 +33,7 @@ BrickView = tuple[str, float, float, float, float, str]
 
 NEAR = 0.004  # m
 VIEWS_KEPT = 16  # frames render() keeps by pose (a few robots' last views)
+ROBOTS_KEPT = 64  # other robots' prisms kept by pose (every camera of a tick sees the same ones)
 SHIFT = 4  # cv2 sub-pixel bits
 SCALE = 1 << SHIFT
 LIGHT = (0.45, 0.89)  # horizontal light direction, arena frame: faces toward it are brighter
@@ -190,6 +191,7 @@ class Camera:
         self._static_vertices = np.concatenate(parts)
         self._n_static = start
         self._brick_cache: dict[str, tuple[BrickView, _Prism, np.ndarray]] = {}
+        self._robot_cache: dict[tuple[float, float, float], tuple[_Prism, np.ndarray]] = {}
         # the frames of the last poses asked for (a robot standing still, or each robot of
         # several, asks for the same view again: a fifth of an evaluation run's frames)
         self._views: dict[tuple, np.ndarray] = {}
@@ -214,6 +216,16 @@ class Camera:
         verts = prism.vertices()
         self._brick_cache[name] = (view, prism, verts)
         return prism, verts
+
+    def _robot_prism(self, pose: tuple[float, float, float]) -> tuple[_Prism, np.ndarray]:
+        """Another robot's geometry, built once per pose: with several robots each one's camera
+        sees the same others in a tick (built per camera, it was a third of the render)."""
+        cached = self._robot_cache.get(pose)
+        if cached is None:
+            if len(self._robot_cache) >= ROBOTS_KEPT:
+                self._robot_cache.clear()
+            cached = self._robot_cache[pose] = _robot_prism(*pose, self.light)
+        return cached
 
     def render(
         self,
@@ -256,7 +268,7 @@ class Camera:
         extra = []
         start = self._n_static
         shapes = [self._brick_prism(view) for view in bricks] + [
-            _robot_prism(*r, self.light) for r in robots
+            self._robot_prism(r) for r in robots
         ]
         for fp, height in movers:
             prism = _Prism.build(fp, height, BGR["obstacle"], self.light)
