@@ -39,7 +39,7 @@ from nad.sim.fields import (
     read_toml_file,
     span,
 )
-from nad.sim.movers import MoverFile, MoverSpec, parse_movers
+from nad.sim.mover_spec import MoverFile, MoverSpec, parse_movers
 from nad.sim.realism.spec import IDEAL, Realism, parse_realism
 
 SCENARIO_DIR = Path(__file__).with_name("scenarios")
@@ -199,7 +199,7 @@ class Scenario:
     robots: tuple[NamedRobotSpec, ...] = ()
     # ``[realism]``: the profile and overrides, undrawn (the World draws it from ``seed``)
     realism: Realism = IDEAL
-    # ``[[movers]]``: scripted bodies moved along a path (sim/movers.py)
+    # ``[[movers]]``: scripted bodies moved along a path (sim/mover_spec.py, sim/movers.py)
     movers: tuple[MoverSpec, ...] = ()
 
     @property

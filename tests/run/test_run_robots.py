@@ -109,3 +109,27 @@ def test_a_goal_the_network_refuses_ends_the_run_with_its_reason_and_leaves_no_r
     r = nad("run", "--scenario", "task1a", "--goal", "frobnicate", "--out", str(out))
     assert r.returncode == 2 and "unknown goal 'frobnicate'" in r.stderr
     assert not out.exists()  # the router it had started meanwhile is stopped, its log folder gone
+
+
+def test_the_supervisor_and_the_recorder_hold_only_zenoh_not_the_simulators_libraries():
+    """``nad run`` and the recorder read scenarios but never simulate: numpy, scipy, OpenCV and
+    pymunk stay out of them (each would cost start-up and tens of MB per process)."""
+    import subprocess
+    import sys
+
+    heavy = ("numpy", "scipy", "cv2", "pymunk")
+    for modules in (
+        "nad.tools.nad, nad.tools.launch.run_cli, nad.tools.launch.run_session",
+        "nad.services.recorder.__main__",
+    ):
+        probe = (
+            f"import sys, {modules}\n"
+            "from nad.sim.scenario import load_scenario\n"
+            "load_scenario('duo')\n"
+            f"print(','.join(m for m in {heavy!r} if m in sys.modules))"
+        )
+        done = subprocess.run(
+            [sys.executable, "-c", probe], capture_output=True, text=True, timeout=60
+        )
+        assert done.returncode == 0, done.stderr[-2000:]
+        assert done.stdout.strip() == "", f"{modules} imported {done.stdout.strip()}"
