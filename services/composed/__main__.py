@@ -5,10 +5,11 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import sys
 from collections.abc import Callable, Sequence
 from dataclasses import replace
-from typing import Any
+from typing import Any, NoReturn
 
 from nad.services.composed.options import (
     SEP,
@@ -223,5 +224,19 @@ def _run(chosen: Composition, composite: Composite, options: Members, log: loggi
         log.info("stopped")
 
 
+def exit_at_once(rc: int) -> NoReturn:
+    """End the process without the interpreter's teardown (0.4-0.5 s for one holding numpy,
+    OpenCV, pymunk and Zenoh): a run's stop stage waits for it. Only for a composition with the
+    clock: its session is closed by then and its messages went on the link, not into shared
+    memory that an observer still reading would lose with the process."""
+    logging.shutdown()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(rc)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    code = main()
+    if _chosen(None).clock is not None:
+        exit_at_once(code)
+    sys.exit(code)

@@ -159,11 +159,12 @@ def health_lines(launcher: Launcher) -> list[str]:
 
 def recording_lines(out: Path) -> list[str]:
     """The run's recording files; more than one when the recorder was restarted."""
-    from nad.services.recorder.reader import info
-
     files = sorted(out.glob("run*.mcap"), key=lambda p: (len(p.name), p.name))
     if len(files) < 2:
         return []
+    # only then: the reader's imports (mcap, zstandard) took 0.3-0.5 s of every run's end
+    from nad.services.recorder.reader import info
+
     lines = [
         "recordings (the recorder was restarted; a file's first seq > 0 marks the hole before it)"
     ]
