@@ -37,7 +37,7 @@ sys.path.insert(0, str(REPO))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from bench_closed_loop import _measure  # noqa: E402
-from bench_lockstep import nad_run_argv, one_run  # noqa: E402
+from bench_lockstep import PACKAGES, bytecode_line, nad_run_argv, one_run  # noqa: E402
 from bench_lockstep import report as lockstep_report  # noqa: E402
 from bus_floor import floor_latency  # noqa: E402
 
@@ -230,6 +230,12 @@ def main() -> None:
     )
     parser.add_argument("--runs", type=int, default=2, help="lockstep runs per mode (default 2)")
     parser.add_argument(
+        "--compile-first",
+        action="store_true",
+        help="write the project's bytecode cache before the runs, as a first run does where "
+        "Python may write it (PYTHONDONTWRITEBYTECODE makes every process compile its imports)",
+    )
+    parser.add_argument(
         "--awake",
         choices=("off", "on", "both"),
         default="both",
@@ -245,6 +251,12 @@ def main() -> None:
                     continue
                 latency(args.frames, args.rate, cpus.describe() if held else "")
     if every or args.tasks:
+        if args.compile_first:
+            import compileall
+
+            for d in PACKAGES:
+                compileall.compile_dir(REPO / d, quiet=1)
+        print(bytecode_line())
         runs: dict[str | None, list[dict]] = {mode: [] for mode in MODES}
         for _ in range(args.runs):  # the modes in turn: a host's drifting load moves each alike
             for mode in MODES:

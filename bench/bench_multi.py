@@ -333,15 +333,22 @@ def _where(lock: list[dict]) -> None:
             + " ".join(f"{per[k]:12.3f}" for k in KINDS)
             + f" {sum(per.values()):12.3f}"
         )
-    linear = [
-        r for r in lock if r["speed"] >= 1.0 and not r["late"]
-    ] or lock  # before the machine saturates
+    # before the machine saturates (every run, if fewer than two were at >= 1x)
+    linear = [r for r in lock if r["speed"] >= 1.0 and not r["late"]]
+    which = "the runs at >= 1x with nothing late" if len(linear) >= 2 else "every run"
+    linear = linear if len(linear) >= 2 else lock
     ns = [r["n"] for r in linear]
     slopes = {k: _slope(ns, [r["cpu"][k] / r["sim"] for r in linear]) for k in KINDS}
     print(
         "per robot "
         + " ".join(f"{slopes[k]:12.3f}" for k in KINDS)[3:]
-        + f" {sum(slopes.values()):12.3f}   (slope over the runs at >= 1x with nothing late)"
+        + f" {sum(slopes.values()):12.3f}   (slope over {which})"
+    )
+    busiest = max(slopes, key=lambda k: slopes[k])
+    print(
+        f"at that slope 2 idle cores hold {2 / sum(slopes.values()):.1f} robots at 1x in all; "
+        f"the busiest kind ({busiest}, one process per robot or one for all) "
+        f"{1 / slopes[busiest]:.1f} robots per core it runs on"
     )
     print("\nresident memory (RSS MB, at the last measured tick), by process kind")
     for r in lock:
