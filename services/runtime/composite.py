@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import logging
 import threading
+import time
 from collections.abc import Callable, Iterable
 from typing import TYPE_CHECKING
 
@@ -46,6 +47,8 @@ if TYPE_CHECKING:
     from nad.services.runtime.service import OwnLoop
 
 Route = TypedRoute | RawRoute | QueryRoute
+# while the inbox never empties, every member's timers and lockstep timeouts still run this often
+_SWEEP_S = 0.005
 
 
 class LocalTee(TypedPublisher):
@@ -176,8 +179,12 @@ class Composite:
         item), then every member's due timers and timed-out lockstep ticks: a member's own loop
         waits here (Node.poll of a member)."""
         item = self.inbox.get(timeout_s)
+        swept = time.monotonic()
         while item is not None:
             self._dispatch(item)
+            if time.monotonic() - swept >= _SWEEP_S:  # a steady stream never starves a timer
+                self._sweep()
+                swept = time.monotonic()
             item = self.inbox.get(0)
         self._sweep()
 
