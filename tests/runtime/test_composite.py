@@ -62,3 +62,27 @@ def test_a_local_key_goes_to_the_members_in_memory_and_to_the_bus(bus):
     assert [m.header.stamp for m in heard_on_bus[:3]] == [1000, 1001, 1002]
     assert {m.header.source for m in heard_on_bus if m.step != 99} == {"organization"}
     assert all(m.header.source != "outsider" for m, _ in in_memory)
+
+
+def test_a_composite_of_several_robots_hands_over_each_hosted_robots_keys_only(bus):
+    composite = Composite("world", {"org/behaviors"}, robot="khepera", robots=("r1", "r2"))
+    composite.open()
+    try:
+        org = composite.member("organization", robot="r2").open()
+        vision = composite.member("vision", robot="r2").open()
+        pub = org.publisher("org/behaviors")
+        assert isinstance(pub, LocalTee) and pub.key == "nad/r2/org/behaviors"
+        assert vision.log.name == "r2/vision"  # its lines told apart from r1's vision
+        heard: list[Behaviors] = []
+        vision.subscribe("org/behaviors", lambda m, _k: heard.append(m))
+        sent = pub.publish(_behaviors(1), stamp=7)
+        composite.poll(1.0)
+        assert heard and heard[0] is sent  # in memory, the object itself
+        # a robot this process does not host: its keys stay on the bus
+        assert composite.is_local("org/behaviors", "nad/r2/org/behaviors")
+        assert not composite.is_local("org/behaviors", "nad/r3/org/behaviors")
+        assert not isinstance(
+            composite.member("organization", robot="r3").open().publisher("org/behaviors"), LocalTee
+        )
+    finally:
+        composite.close()
