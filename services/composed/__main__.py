@@ -20,7 +20,12 @@ from nad.services.composed.options import (
 )
 from nad.services.dataflow import COMPOSITIONS, ROBOT_SET, Composition, composition
 from nad.services.runtime.composite import Composite
-from nad.services.runtime.config import BusConfigError, bus_open_error, settings_from_args
+from nad.services.runtime.config import (
+    BusConfigError,
+    BusSettings,
+    bus_open_error,
+    settings_from_args,
+)
 from nad.services.runtime.log import setup_logging
 from nad.services.runtime.service import (
     EXIT_BUS,
@@ -41,6 +46,7 @@ _SEVERAL = (
     f"the simulator's, --robot: the simulator's own name on the bus) are the whole process's."
 )
 _NAMES = tuple(c.name for c in COMPOSITIONS)
+_WAIT_BEFORE_DROP = "transport/link/tx/queue/congestion_control/drop/wait_before_drop"  # us
 # the members whose options are each robot's own (a --with-robot group's); the rest is the process's
 PER_ROBOT_MEMBERS = frozenset(m for c in COMPOSITIONS for m in c.members if m != c.clock)
 
@@ -129,15 +135,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         p.error(
             f"--composition {chosen.name}: its {chosen.clock} is the lockstep clock; add --lockstep"
         )
-    if chosen.clock is not None and "transport/shared_memory/enabled" not in settings.extra:
-        # With the clock inside, every lockstep hand-off is in memory: the bus carries this
-        # process's messages only to observers (recorder, console). Through shared memory they
-        # live in this process's segments, which go with it when the run stops it first, and a
-        # recorder a few ticks behind then lost the last ones (7 org/state of 377 ticks, on a
-        # loaded host). Copied onto the link instead, they survive the exit.
-        settings = replace(
-            settings, extra={**settings.extra, "transport/shared_memory/enabled": "false"}
-        )
+    if chosen.clock is not None:
+        settings = _with_the_clock(settings)
     try:  # every member's options checked before the bus is opened
         options = _checked_members(chosen, args, every)
     except _Refused as err:
@@ -159,6 +158,21 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_BUS
     with hold_cpus_awake(args.low_latency, log):
         return _run(chosen, composite, options, log)
+
+
+def _with_the_clock(settings: BusSettings) -> BusSettings:
+    """The bus of a process with the clock inside (what ``settings.extra`` names stays its own).
+
+    Every lockstep hand-off is then in memory: the bus carries this process's messages only to
+    observers (recorder, console). Through shared memory they live in this process's segments,
+    which go with it when the run stops it first, and a recorder a few ticks behind then lost
+    the last ones (7 org/state of 377 ticks, on a loaded host): copied onto the link instead,
+    they survive the exit. And a put waits longer for room on a full link before it drops (in
+    lockstep the tick waits and the recording stays whole): the frames of 12 robots in one
+    tick's burst overran the link's queue on a loaded host (8 of 4,524 frames missed at the
+    library's 1 ms)."""
+    extra = {"transport/shared_memory/enabled": "false", _WAIT_BEFORE_DROP: "20000"}
+    return replace(settings, extra={**extra, **settings.extra})
 
 
 class _Refused(Exception):
