@@ -84,13 +84,19 @@ class Launcher:
         self.log_dir.mkdir(parents=True, exist_ok=True)
         env = {**os.environ, "PYTHONUNBUFFERED": "1", **self.env}
         with open(self.log_dir / f"{name}.log", mode) as log:
-            # tools.child: the service dies with this process, whatever ends it.
+            # tools.child: the service dies with this process, whatever ends it. A process
+            # group of its own: a Ctrl-C at the terminal reaches this process only, which stops
+            # the services in their stages. Not a session of its own: with the kernel's
+            # autogroup scheduling that made each service a scheduling group of its own, and on
+            # a shared 2-core host the world process of 12 robots then got 2.5x less CPU (its
+            # ticks took 38 s instead of 15-16 s, load 11, 3 runs each way).
             return subprocess.Popen(
                 [sys.executable, "-m", "nad.tools.launch.child", module, *args],
+                stdin=subprocess.DEVNULL,  # a background group never reads the terminal
                 stdout=log,
                 stderr=subprocess.STDOUT,
                 env=env,
-                start_new_session=True,
+                process_group=0,
             )
 
     def names(self) -> list[str]:
