@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 from bench_closed_loop import _measure
-from bench_lockstep import nad_run_argv, one_run
+from bench_lockstep import PACKAGES, bytecode_line, nad_run_argv, one_run
 from bench_lockstep import report as lockstep_report
 from bus_floor import floor_latency
 
@@ -226,6 +226,12 @@ def main() -> None:
     )
     parser.add_argument("--runs", type=int, default=2, help="lockstep runs per mode (default 2)")
     parser.add_argument(
+        "--compile-first",
+        action="store_true",
+        help="write the project's bytecode cache before the runs, as a first run does where "
+        "Python may write it (PYTHONDONTWRITEBYTECODE makes every process compile its imports)",
+    )
+    parser.add_argument(
         "--awake",
         choices=("off", "on", "both"),
         default="both",
@@ -241,6 +247,12 @@ def main() -> None:
                     continue
                 latency(args.frames, args.rate, cpus.describe() if held else "")
     if every or args.tasks:
+        if args.compile_first:
+            import compileall
+
+            for d in PACKAGES:
+                compileall.compile_dir(REPO / d, quiet=1)
+        print(bytecode_line())
         runs: dict[str | None, list[dict]] = {mode: [] for mode in MODES}
         for _ in range(args.runs):  # the modes in turn: a host's drifting load moves each alike
             for mode in MODES:
