@@ -11,6 +11,12 @@ whole system as separate processes), as a ratio.
 
     python bench/bench_eval.py --throughput 40    # only: arenas per minute, --jobs 2 against Dask
     python bench/bench_eval.py --cost 10          # only: CPU per arena in one process, by part
+    python bench/bench_eval.py --digest 5         # only: a digest of every in-process message
+
+Digest: the first N arenas with each of ``--goals``, in this process; per run its outcome, ticks
+and a SHA-256 of every message delivered on the in-process bus (topic and encoded body, in order)
+and of the result (outcome, times, trajectory, bricks), then one digest of them all. Two code
+versions whose digests agree gave the same runs message for message (a speed-up must).
 
 Throughput: the first N arenas with deliver in ``--jobs`` processes and on a local Dask cluster
 of as many one-thread worker processes (loopback; each job carries its files), in ABBA order,
@@ -76,7 +82,16 @@ def main() -> int:
         metavar="N",
         help="only the CPU cost of the first N arenas in this process, split by part",
     )
+    p.add_argument(
+        "--digest",
+        type=int,
+        metavar="N",
+        help="only a digest of every in-process message of the first N arenas with each goal",
+    )
     args = p.parse_args()
+    if args.digest:
+        scenarios = expand_scenarios([args.arenas], seed=args.seed)[: args.digest]
+        return digest(scenarios, args.goals.split(","))
     if args.cost:
         return cost(expand_scenarios([args.arenas], seed=args.seed)[: args.cost])
     if args.throughput:
@@ -203,6 +218,44 @@ def cost(scenarios: list[str]) -> int:
     covered = sum(v for k, v in spent.items() if k not in inside)
     for label, v in [*spent.items(), ("rest (bus, runner, loop)", total - covered)]:
         print(f"  {label:28s} {1e3 * v / ticks:6.3f} ms/tick {v / n:6.3f} s/arena {v / total:5.1%}")
+    return 0
+
+
+def digest(scenarios: list[str], goals: list[str]) -> int:
+    """Per run a SHA-256 of every message its in-process buses delivered and of its result; the
+    last line one digest of every run's (compare it between two code versions)."""
+    import hashlib
+
+    from nad.bus_schemas.codec import encode
+    from nad.services.runtime.local import LocalBus
+
+    deliver = LocalBus.deliver
+    h = hashlib.sha256()
+
+    def hashed(bus: LocalBus, suffix: str, msg) -> None:
+        h.update(f"{bus.robot}/{suffix}".encode())
+        h.update(encode(msg))
+        deliver(bus, suffix, msg)
+
+    LocalBus.deliver = hashed  # type: ignore[method-assign]
+    every = hashlib.sha256()
+    try:
+        for goal in goals:
+            for s in scenarios:
+                h = hashlib.sha256()
+                r = run_one(s, goal)
+                h.update(
+                    repr(
+                        (r.outcome, r.said, r.truth_ok, r.time_to_goal, r.sim_time)
+                        + (r.trajectory, sorted(r.bricks.items()))
+                    ).encode()
+                )
+                every.update(h.digest())
+                ticks = round(r.sim_time / 0.045)
+                print(f"{Path(s).name} {goal}: {r.outcome} {ticks} ticks {h.hexdigest()[:16]}")
+    finally:
+        LocalBus.deliver = deliver  # type: ignore[method-assign]
+    print(f"all {len(goals) * len(scenarios)} runs: {every.hexdigest()}")
     return 0
 
 

@@ -17,6 +17,7 @@ from nad.sim.scenario import WALL_THICKNESS, ArenaSpec, ObstacleSpec, PatchSpec
 
 CYLINDER_SIDES = 16
 SCENERY_FRICTION = 0.5
+PATCHES_KEPT = 256  # points patch_at keeps the answer for (the bricks' last places)
 
 
 @dataclass(frozen=True)
@@ -64,6 +65,7 @@ class Arena:
         w, d = spec.width, spec.depth
         # inner faces of the walls, counter-clockwise around the arena
         self.corners = np.array([(0.0, 0.0), (w, 0.0), (w, d), (0.0, d)])
+        self._patch_at: dict[tuple[float, float], str | None] = {}
 
     @staticmethod
     def _prism(o: ObstacleSpec) -> Prism:
@@ -109,7 +111,12 @@ class Arena:
 
     def patch_at(self, x: float, y: float) -> str | None:
         """Name of the first ground patch containing the point, else None."""
-        for p in self.patches:
-            if p.contains(x, y):
-                return p.name
-        return None
+        # the truth asks for every brick every tick, and most bricks stand still
+        key = (x, y)
+        if key in self._patch_at:
+            return self._patch_at[key]
+        found = next((p.name for p in self.patches if p.contains(x, y)), None)
+        if len(self._patch_at) >= PATCHES_KEPT:
+            self._patch_at.clear()
+        self._patch_at[key] = found
+        return found

@@ -8,6 +8,7 @@ up to mu * m * g, like sliding friction.
 from __future__ import annotations
 
 import pymunk
+from pymunk._chipmunk import lib
 
 from nad.sim import layers
 from nad.sim.scenario import BrickSpec
@@ -57,5 +58,7 @@ class Brick:
 
     @property
     def pose(self) -> tuple[float, float, float]:
-        p = self.body.position
-        return p.x, p.y, self.body.angle
+        # Chipmunk's getters, which pymunk's properties call (several a tick per brick)
+        cp_body = self.body._body
+        p = lib.cpBodyGetPosition(cp_body)
+        return p.x, p.y, lib.cpBodyGetAngle(cp_body)

@@ -69,6 +69,7 @@ class Gripper:
             s.friction = 0.7
             s.elasticity = 0.0
         space.add(self.palm, *self.fingers)
+        self._placed: float | None = None  # the fingers' y offset last set
         self._place_fingers()
         self._set_filters()
 
@@ -182,6 +183,11 @@ class Gripper:
 
     def _place_fingers(self) -> None:
         y = self.finger_half_gap() + FINGER_RADIUS
+        if y == self._placed:
+            # where they are (every substep of a still gripper): setting a massless segment's
+            # endpoints to the same values changes nothing in Chipmunk
+            return
+        self._placed = y
         x0 = PALM_X
         self.fingers[0].unsafe_set_endpoints((x0, y), (FINGER_TIP_X, y))
         self.fingers[1].unsafe_set_endpoints((x0, -y), (FINGER_TIP_X, -y))

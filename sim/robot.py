@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 
 import pymunk
+from pymunk._chipmunk import lib
 
 from nad.bus_schemas import UNSTAMPED, Odometry
 from nad.bus_schemas.robot import (
@@ -101,14 +102,17 @@ class DiffDrive:
             self.wheel[i] += max(-dv, min(dv, err))
 
     def _drive(self, body: pymunk.Body, gravity, damping: float, dt: float) -> None:
-        """pymunk velocity callback: the wheels impose the body's velocity."""
+        """pymunk velocity callback: the wheels impose the body's velocity. Chipmunk's own
+        getter and setters, which pymunk's properties call (9 calls a tick, each property
+        costing several times the call)."""
         vl, vr = self.wheel
         if self.slips:
             vl, vr = vl * self.traction[0], vr * self.traction[1]
-        a = body.angle
+        cp_body = body._body
+        a = lib.cpBodyGetAngle(cp_body)
         v = (vl + vr) / 2
-        body.velocity = (v * math.cos(a), v * math.sin(a))
-        body.angular_velocity = (vr - vl) / WHEEL_BASE
+        lib.cpBodySetVelocity(cp_body, (v * math.cos(a), v * math.sin(a)))
+        lib.cpBodySetAngularVelocity(cp_body, (vr - vl) / WHEEL_BASE)
 
     def _count(self, h: float) -> None:
         """Advance the encoders by the wheels' travel and integrate odometry from whole pulses."""

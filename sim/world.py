@@ -15,6 +15,7 @@ from typing import NamedTuple
 
 import numpy as np
 import pymunk
+from pymunk._chipmunk import lib
 
 from nad.bus_schemas import BrickTruth, CameraModel, Odometry, Pose2D
 from nad.sim import layers
@@ -246,7 +247,7 @@ class World:
             for u in units:
                 u.gripper.update(h, self.bricks)
                 u.drive.before_step(h)
-            space.step(h)
+            _space_step(space, h)
         self._time_ns += round(dt * 1e9)
         self.steps += 1
 
@@ -379,3 +380,22 @@ class World:
 
         body.each_arbiter(count)
         return len(touching)
+
+
+def _space_step(space: pymunk.Space, h: float) -> None:
+    """``space.step(h)`` without its Python bookkeeping when there is none to do (9 times a
+    tick; pymunk's wrapper costs several times Chipmunk's own step of this small world): the
+    same ``cpSpaceStep`` under the same lock. Bodies added since the last step (pymunk checks
+    their mass) go through ``space.step``; nothing here adds, removes or registers a post-step
+    callback during a step (no collision handlers), which is checked."""
+    if space._bodies_to_check or space.threaded:
+        space.step(h)
+        return
+    space._locked = True
+    try:
+        lib.cpSpaceStep(space._space, h)
+        space._removed_shapes.clear()
+    finally:
+        space._locked = False
+    if space._add_later or space._remove_later or space._post_step_callbacks:
+        raise RuntimeError("a callback queued space changes during a step: use space.step")

@@ -66,6 +66,7 @@ class OrganizationCore:
         cats = np.array(network.categories)
         self._memory = np.isin(cats, MEMORY_CATEGORIES)
         self._motors = np.flatnonzero(cats == "motor")
+        self._motor_list: list[int] = self._motors.tolist()
         self._bindings = [(b.neuron, b.variable, b.value) for b in network.bindings]
         # Conditions of dissatisfaction: steps each neuron has been on without a break.
         patience = network.dissatisfaction.patience
@@ -234,14 +235,21 @@ class OrganizationCore:
 
         u = dyn.u
         self._on_steps = np.where(u > 0, self._on_steps + 1, 0)
+        now = u.tolist()  # plain floats: a numpy scalar per neuron read costs more than this
         for neuron, variable, value in self._bindings:
-            if u[neuron] > 0:
+            if now[neuron] > 0:
                 setattr(inp, variable, value)
-        if self.goal is not None and not self._reached and all(u[i] > 0 for i in self.goal.sources):
+        if (
+            self.goal is not None
+            and not self._reached
+            and all(now[i] > 0 for i in self.goal.sources)
+        ):
             self._reached = True
             events.append(self._event(self.goal, "reached"))
-        self._check_progress(events)
-        active = [(int(i), self.net.labels[i], float(u[i])) for i in self._motors if u[i] > 0]
+        self._check_progress(events)  # may put neurons back to rest
+        now = u.tolist()
+        labels = self.net.labels
+        active = [(i, labels[i], now[i]) for i in self._motor_list if now[i] > 0]
         return StepResult(
             self.step_count,
             u.copy(),

@@ -189,6 +189,8 @@ class StimulusRule:
     text: list[str] = field(default_factory=list)
 
     def holds(self, inputs: Inputs) -> bool:
+        if len(self.atoms) == 1:  # most rules: all and any of one atom are the atom
+            return self.atoms[0](inputs)
         if self.require_all:
             return all(atom(inputs) for atom in self.atoms)
         return any(atom(inputs) for atom in self.atoms)
@@ -202,11 +204,14 @@ class StimulusMap:
         self.n = n
 
     def apply(self, inputs: Inputs, out: np.ndarray) -> np.ndarray:
-        out[:] = 0.0
+        # summed on plain floats in rule order (the same additions as on the array's elements,
+        # without a numpy scalar per rule), then written at once
+        total = [0.0] * self.n
         inputs._found = {}
         try:
             for rule in self.rules:
-                out[rule.neuron] += rule.amplitude if rule.holds(inputs) else rule.otherwise
+                total[rule.neuron] += rule.amplitude if rule.holds(inputs) else rule.otherwise
         finally:
             inputs._found = None
+        out[:] = total
         return out

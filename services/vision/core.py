@@ -75,6 +75,7 @@ class VisionCore:
         self._frame: tuple[tuple[int, ...], bytes] | None = None  # the last frame prepare() took
         self._segmented: tuple[tuple, dict[str, Region | None], dict[str, list]] | None = None
         self._stamp: int | None = None  # ns, the last frame's
+        self._strip: tuple[tuple, tuple[int, int, int] | None] | None = None  # by camera, size
         self._noisy = False  # the frames are noisy: median filter
         self._camera = False  # the frames come from a real camera (noisy or not flat-shaded)
         r = self.config.denoise.rim_px
@@ -405,9 +406,12 @@ class VisionCore:
         """
         if camera is None:
             camera = default_camera_model(image.shape[1], image.shape[0])
+        strip_key = (camera, image.shape[:2])
+        if self._strip is None or self._strip[0] != strip_key:  # the same camera every frame
+            self._strip = (strip_key, self._ahead_strip(camera, *image.shape[:2]))
         regions = self.regions(
             image,
-            strip=self._ahead_strip(camera, *image.shape[:2]),
+            strip=self._strip[1],
             camera=camera,
             stamp=stamp,
             under=target_color,

@@ -93,6 +93,7 @@ class SelectionField:
         self.m = np.zeros(size)
         self.input = np.zeros(size)
         self._rest = True  # u is exactly the resting level and m is 0
+        self._steps: tuple[float, tuple[int, float, float, float, float, np.ndarray]] | None = None
 
     def reset(self) -> None:
         self.u[:] = self._resting
@@ -114,19 +115,15 @@ class SelectionField:
             return  # nothing to do: no time passed, or no input to a field at rest
         self._rest = False
         present = counts > 0
-        n = max(1, math.ceil(dt / (SUBSTEP * c.tau_s)))
-        h = dt / n
+        n, h, build, decay, gain, lateral = self._substeps(dt)
         # the trace's linear relaxations integrated exactly over a sub-step (stable for any tau):
         # m <- keep m + build f, building toward f where there is input, decaying elsewhere
-        build, decay = -math.expm1(-h / c.memory_build_s), -math.expm1(-h / self.tau_m)
         grow = np.where(present, 0.5 * build, 0.0)  # halves: f = 1/2 + tanh(.)/2
         keep = 1.0 - 2.0 * grow - np.where(present, 0.0, decay)
-        gain = h / c.tau_s
         # u <- (1 - gain) u + gain (drive + recall m + W f); the constant part of the drive
         # (the trace stands in for missing input only) and the matrix scaled by gain once
         drive = gain * (self._resting + self.input + self._lateral_bias)
         recall = np.where(present, 0.0, gain * c.memory_gain)
-        lateral = gain * self._half_lateral
         half_beta = 0.5 * c.beta
         for _ in range(n):
             t = np.tanh(half_beta * self.u)
@@ -142,6 +139,19 @@ class SelectionField:
                 self.m *= 1.0 - decay
         if self.m.max() < 1e-6 and np.all(self.u < self._resting + 1e-6):
             self.reset()  # decayed: back to rest exactly, so an idle field costs nothing
+
+    def _substeps(self, dt: float) -> tuple[int, float, float, float, float, np.ndarray]:
+        """(sub-steps, their length h, the trace's build and decay over h, gain h / tau, the
+        lateral matrix times gain) for a frame interval ``dt``: the same every frame of a
+        stream, so made once per interval (the matrix product is most of it)."""
+        if self._steps is None or self._steps[0] != dt:
+            c = self.config
+            n = max(1, math.ceil(dt / (SUBSTEP * c.tau_s)))
+            h = dt / n
+            build, decay = -math.expm1(-h / c.memory_build_s), -math.expm1(-h / self.tau_m)
+            gain = h / c.tau_s
+            self._steps = (dt, (n, h, build, decay, gain, gain * self._half_lateral))
+        return self._steps[1]
 
     def peak(self) -> int | None:
         """The node of the peak (the highest activation above 0), None without a peak."""
