@@ -2,9 +2,10 @@
 
 A ground colour's region is its largest; a brick colour's is the one its selection field
 (selection.py) has its peak on, or the largest while it has none. Pure and deterministic: no bus,
-no clock (time is the frames' stamps). Per frame the image is converted to HSV once; per colour
-one or two ``cv2.inRange`` calls, an optional opening and one ``connectedComponentsWithStats``
-(skipped when the mask is empty), so there are no Python loops over pixels.
+no clock (time is the frames' stamps). Per frame each colour's mask is what ``cv2.inRange`` gives
+on the frame's HSV (read from a table by BGR colour, colour_table.py); per colour an optional
+opening and one ``connectedComponentsWithStats`` (skipped when the mask is empty), so there are
+no Python loops over pixels.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ import numpy as np
 
 from nad.bus_schemas import CameraImage, CameraModel, Detection
 from nad.bus_schemas.perception import Role
+from nad.services.vision.colour_table import colour_table
 from nad.services.vision.config import ColorSpec, VisionConfig
 from nad.services.vision.constancy import FloorBalance, NoiseGate, apply_gains
 from nad.services.vision.geometry import (
@@ -62,6 +64,7 @@ class VisionCore:
         k = self.config.open_kernel
         self._kernel = np.ones((k, k), np.uint8) if k > 1 else None
         self._bounds = [_bounds(spec) for spec in self.config.colors]
+        self._table = colour_table(self._bounds)  # None: more colours than a table holds
         self.last_masks: dict[str, np.ndarray] = {}  # filled by segment(keep_masks=True)
         self.balance = FloorBalance(self.config.constancy)
         self.noise = NoiseGate(self.config.denoise)
@@ -220,16 +223,12 @@ class VisionCore:
         camera: bool,
         under: str | None,
     ) -> dict[str, Region | None]:
-        hsv = cv2.cvtColor(image, cv2.COLOR_BGR2HSV)
         rows, cols = image.shape[:2]
         regions: dict[str, Region | None] = {}
         masks: dict[str, np.ndarray] = {}
         opened: list[np.ndarray] = []
         flanks: tuple[tuple[int, int], tuple[int, int]] | None = None
-        for i, (spec, bounds) in enumerate(zip(self.config.colors, self._bounds, strict=True)):
-            mask = cv2.inRange(hsv, bounds[0][0], bounds[0][1])
-            if len(bounds) == 2:
-                cv2.bitwise_or(mask, cv2.inRange(hsv, bounds[1][0], bounds[1][1]), dst=mask)
+        for i, (spec, mask) in enumerate(zip(self.config.colors, self._masks(image), strict=True)):
             if camera and self._rim is not None:
                 for j in self._family[i]:
                     if j < i and cv2.countNonZero(opened[j]):
@@ -263,6 +262,20 @@ class VisionCore:
         if keep_masks:
             self.last_masks = masks
         return regions
+
+    def _masks(self, image: np.ndarray) -> list[np.ndarray]:
+        """Per configured colour the pixels within its HSV bounds (0 or 255), as ``inRange`` on
+        the frame's HSV gives them: from the colour table when there is one (colour_table.py)."""
+        if self._table is not None:
+            return self._table.masks(np.ascontiguousarray(image))
+        hsv = cv2.cvtColor(image, cv2.COLOR_BGR2HSV)
+        masks = []
+        for bounds in self._bounds:
+            mask = cv2.inRange(hsv, bounds[0][0], bounds[0][1])
+            if len(bounds) == 2:
+                cv2.bitwise_or(mask, cv2.inRange(hsv, bounds[1][0], bounds[1][1]), dst=mask)
+            masks.append(mask)
+        return masks
 
     def _largest(
         self,

@@ -46,7 +46,36 @@ def _service_args(
 def service_settings(name: str, module: Any, argv: list[str]) -> Any:
     """What the service's ``build`` takes for ``argv``: its checked settings, as nad-<name> makes them."""
     args = _service_args(f"nad-{name}", module.add_arguments, argv)
-    return module.checked(args) if hasattr(module, "checked") else args
+    if not hasattr(module, "checked"):
+        return args
+    key = _settings_key(name, argv, args)
+    if key is None:
+        return module.checked(args)
+    if key not in _SETTINGS:
+        if len(_SETTINGS) >= SETTINGS_KEPT:
+            _SETTINGS.clear()
+        _SETTINGS[key] = module.checked(args)
+    return _SETTINGS[key]
+
+
+# The organization's checked settings of the runs before in this process, by command line and
+# network file contents: reading and compiling the network is most of a run's set-up (12 ms
+# of 30), and an evaluation worker runs the same network again and again. Nothing changes
+# the settings or the compiled network it holds (the core copies what it steps).
+SETTINGS_KEPT = 32
+_SETTINGS: dict[tuple, Any] = {}
+
+
+def _settings_key(name: str, argv: list[str], args: argparse.Namespace) -> tuple | None:
+    """The key of a service's settings that may be kept; None: check them afresh (another
+    service, a goal script, or a network file that cannot be read: its own error says so)."""
+    if name != "organization" or getattr(args, "goals", None):
+        return None
+    try:
+        with open(args.network, "rb") as f:
+            return (tuple(argv), str(args.network), f.read())
+    except OSError:
+        return None
 
 
 class InProcessSystem:

@@ -6,6 +6,7 @@ the outcome is ``success`` only when the organization said reached *and* the tru
 
 from __future__ import annotations
 
+import functools
 import time
 import traceback
 from dataclasses import asdict, dataclass, field
@@ -91,7 +92,7 @@ def params_the_goal_takes(
 
     try:
         with open(network or DEFAULT_NETWORK, "rb") as f:
-            entry = tomllib.load(f).get("goal", {}).get(goal)
+            entry = _goal_table(f.read()).get(goal)
     except (OSError, tomllib.TOMLDecodeError, AttributeError):
         return dict(own)
     # a goal without a params key takes none (raise_arm); only an unreadable entry keeps them
@@ -99,6 +100,15 @@ def params_the_goal_takes(
     if not isinstance(taken, list):
         return dict(own)
     return {k: v for k, v in own.items() if k in taken}
+
+
+@functools.lru_cache(maxsize=8)
+def _goal_table(raw: bytes) -> dict:
+    """The ``[goal]`` table of a network file's contents, parsed once per process (every run
+    of an evaluation asks, about the same file; read-only)."""
+    import tomllib
+
+    return tomllib.loads(raw.decode("utf-8")).get("goal", {})
 
 
 def run_one(

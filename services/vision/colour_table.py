@@ -1,0 +1,85 @@
+"""The colour masks of a frame from a table by BGR colour: what ``cv2.inRange`` on its HSV gives.
+
+Whether a pixel passes a colour's thresholds depends on its BGR value alone (HSV is a function
+of it, and ``inRange`` tests each pixel by itself), so one byte per BGR colour (2^24 of them)
+holds the answer for up to seven colours, a bit each, and the eighth bit says the byte is filled
+in. A colour is converted and tested the first time a frame shows it (``cv2.cvtColor`` and
+``cv2.inRange`` on those colours alone, the same functions as on a whole frame); a rendered
+arena shows a few hundred. A frame then costs one gather instead of a conversion and one or two
+threshold passes per colour: about 80 instead of 220 us on 160 x 120.
+
+The table is zeroed memory that the operating system maps only where a colour was written, a
+few megabytes at most, and it is shared by every VisionCore of a process with the same bounds
+(threads too: a colour's byte is written with the same value by whoever fills it in).
+"""
+
+from __future__ import annotations
+
+import functools
+
+import cv2
+import numpy as np
+
+KNOWN = 0x80  # the byte of this colour is filled in
+MAX_COLOURS = 7  # bits below KNOWN
+
+Bounds = list[tuple[np.ndarray, np.ndarray]]  # inRange (low, high) HSV pairs of one colour
+
+
+class ColourTable:
+    """Per BGR colour, which of ``bounds`` (one entry per colour, each one or two HSV ranges
+    that are or-ed) it passes; :meth:`masks` gives a frame's masks as ``inRange`` would."""
+
+    def __init__(self, bounds: list[Bounds]) -> None:
+        if len(bounds) > MAX_COLOURS:
+            raise ValueError(f"a colour table holds {MAX_COLOURS} colours, not {len(bounds)}")
+        self.bounds = bounds
+        self.table = np.zeros(1 << 24, np.uint8)
+        # bits -> 255 where colour k's bit is set: one cv2.LUT per mask
+        self._unpack = [
+            np.where(np.arange(256) & (1 << k), 255, 0).astype(np.uint8) for k in range(len(bounds))
+        ]
+
+    def masks(self, image: np.ndarray) -> list[np.ndarray]:
+        """One uint8 mask (0 or 255) per colour of an (H, W, 3) uint8 BGR frame."""
+        rows, cols = image.shape[:2]
+        packed = np.zeros((rows, cols, 4), np.uint8)  # B, G, R, 0: a uint32 per pixel
+        cv2.mixChannels([image], [packed], [0, 0, 1, 1, 2, 2])
+        index = packed.view(np.uint32).reshape(rows, cols)  # b + g << 8 + r << 16
+        bits = self.table[index]
+        if int(bits.min()) < KNOWN:  # colours this table has not seen yet
+            self._learn(np.unique(index[bits < KNOWN]))
+            bits = self.table[index]
+        return [cv2.LUT(bits, unpack) for unpack in self._unpack]
+
+    def _learn(self, colours: np.ndarray) -> None:
+        """Fill in the bytes of ``colours`` (packed BGR): convert and threshold them."""
+        pixels = np.empty((1, colours.size, 3), np.uint8)
+        for channel in range(3):
+            pixels[0, :, channel] = (colours >> (8 * channel)) & 0xFF
+        hsv = cv2.cvtColor(pixels, cv2.COLOR_BGR2HSV)
+        bits = np.full(colours.size, KNOWN, np.uint8)
+        for k, ranges in enumerate(self.bounds):
+            mask = cv2.inRange(hsv, ranges[0][0], ranges[0][1])
+            for low, high in ranges[1:]:
+                mask |= cv2.inRange(hsv, low, high)
+            bits |= mask.ravel() & (1 << k)
+        self.table[colours] = bits
+
+
+@functools.lru_cache(maxsize=4)
+def _shared(key: tuple) -> ColourTable:
+    bounds = [
+        [(np.array(lo, np.uint8), np.array(hi, np.uint8)) for lo, hi in ranges] for ranges in key
+    ]
+    return ColourTable(bounds)
+
+
+def colour_table(bounds: list[Bounds]) -> ColourTable | None:
+    """The process's table for these bounds (None for more colours than a table holds)."""
+    if len(bounds) > MAX_COLOURS:
+        return None
+    key = tuple(
+        tuple((tuple(lo.tolist()), tuple(hi.tolist())) for lo, hi in ranges) for ranges in bounds
+    )
+    return _shared(key)
