@@ -60,10 +60,10 @@ class ColourTable:
         hsv = cv2.cvtColor(pixels, cv2.COLOR_BGR2HSV)
         bits = np.full(colours.size, KNOWN, np.uint8)
         for k, ranges in enumerate(self.bounds):
-            mask = cv2.inRange(hsv, ranges[0][0], ranges[0][1])
+            mask = np.asarray(cv2.inRange(hsv, ranges[0][0], ranges[0][1]), np.uint8)
             for low, high in ranges[1:]:
-                mask |= cv2.inRange(hsv, low, high)
-            bits |= mask.ravel() & (1 << k)
+                mask = np.asarray(cv2.bitwise_or(mask, cv2.inRange(hsv, low, high)), np.uint8)
+            np.bitwise_or(bits, np.bitwise_and(mask.ravel(), np.uint8(1 << k)), out=bits)
         self.table[colours] = bits
 
 
