@@ -10,6 +10,7 @@ per run next to a lockstep ``nad run`` of task 1A measured in the same run (its 
 whole system as separate processes), as a ratio.
 
     python bench/bench_eval.py --throughput 40    # only: arenas per minute, --jobs 2 against Dask
+    python bench/bench_eval.py --throughput 100 --pool-only   # only: nad eval's pool on bench/arenas
     python bench/bench_eval.py --cost 10          # only: CPU per arena in one process, by part
     python bench/bench_eval.py --digest 5         # only: a digest of every in-process message
 
@@ -77,6 +78,11 @@ def main() -> int:
         "--throughput", type=int, metavar="N", help="only the throughput on the first N arenas"
     )
     p.add_argument(
+        "--pool-only",
+        action="store_true",
+        help="with --throughput: only the --jobs pool (as nad eval runs), no Dask",
+    )
+    p.add_argument(
         "--cost",
         type=int,
         metavar="N",
@@ -94,6 +100,10 @@ def main() -> int:
         return digest(scenarios, args.goals.split(","))
     if args.cost:
         return cost(expand_scenarios([args.arenas], seed=args.seed)[: args.cost])
+    if args.throughput and args.pool_only:
+        return pool_throughput(
+            expand_scenarios([args.arenas], seed=args.seed)[: args.throughput], args.jobs
+        )
     if args.throughput:
         return throughput(
             expand_scenarios([args.arenas], seed=args.seed)[: args.throughput], args.jobs
@@ -171,6 +181,27 @@ def throughput(scenarios: list[str], jobs: int) -> int:
         f"CPU {cpu['dask'] / cpu['pool']:.2f}; results {'equal' if same else 'DIFFER'}"
     )
     return 0 if same else 1
+
+
+def pool_throughput(scenarios: list[str], jobs: int) -> int:
+    """The arenas with deliver in ``jobs`` processes, as ``nad eval --jobs`` runs them (the
+    workers' start-up included): arenas per minute against 300, beside the floor this run's CPU
+    time allows (every core busy all the time: cores x 60 / CPU s per arena) and their ratio."""
+    work = [Job(s, "deliver", {}, None, 180.0) for s in scenarios]
+    c0, t0 = _cpu_now(), time.monotonic()
+    done = run_jobs(work, jobs)
+    wall, cpu = time.monotonic() - t0, _cpu_now() - c0
+    cores = min(jobs, os.cpu_count() or 1)
+    rate, per_arena = 60 * len(work) / wall, cpu / len(work)
+    floor = 60 * cores / per_arena
+    outcomes = {o: sum(r.outcome == o for r in done) for o in sorted({r.outcome for r in done})}
+    print(f"{len(work)} arenas (deliver), --jobs {jobs}: {outcomes}")
+    print(
+        f"  {rate:.0f} arenas/min in {wall:.1f} s (target >= 300: ratio {rate / 300:.2f}); "
+        f"floor at this CPU ({per_arena:.3f} s per arena, {cores} cores busy): {floor:.0f}/min "
+        f"(figure / floor {rate / floor:.2f}); 300/min needs <= {60 * cores / 300:.2f} CPU s per arena"
+    )
+    return 0
 
 
 # (label, module, class, method) timed by --cost; render and IR scan are parts of the

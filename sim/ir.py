@@ -12,6 +12,7 @@ from __future__ import annotations
 import bisect
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pymunk
@@ -91,6 +92,7 @@ class IRArray:
         offsets = [0.0] if n == 1 else list(np.linspace(-spec.cone / 2, spec.cone / 2, n))
         half = spec.cone / 2 or 1.0
         self._info = ffi.new("cpSegmentQueryInfo *")  # each ray's hit, written by Chipmunk
+        self._filters: dict[pymunk.ShapeFilter, Any] = {}  # query filter -> its C struct
         # (mount x, mount y, ray angle, weight) in the robot frame
         self.rays = [
             (
@@ -120,11 +122,14 @@ class IRArray:
         # Chipmunk's query itself, into one result struct: what space.segment_query_first
         # calls, without the Python objects it builds for every ray
         cp_space, info = space._space, self._info
+        cp_query = self._filters.get(query)
+        if cp_query is None:  # the filter as Chipmunk's struct, made once (not once per ray)
+            cp_query = self._filters[query] = ffi.new("cpShapeFilter *", tuple(query))[0]
         for k, (mx, my, ang, weight) in enumerate(self.rays):
             sx, sy = px + c * mx - s * my, py + s * mx + c * my
             dx, dy = math.cos(ang + angle), math.sin(ang + angle)
             end = (sx + dx * MAX_RANGE, sy + dy * MAX_RANGE)
-            shape = lib.cpSpaceSegmentQueryFirst(cp_space, (sx, sy), end, 0.0, query, info)
+            shape = lib.cpSpaceSegmentQueryFirst(cp_space, (sx, sy), end, 0.0, cp_query, info)
             if shape != ffi.NULL:
                 d = info.alpha * MAX_RANGE
                 value = weight * curve(d)
