@@ -43,14 +43,19 @@ class ColourTable:
     def masks(self, image: np.ndarray) -> list[np.ndarray]:
         """One uint8 mask (0 or 255) per colour of an (H, W, 3) uint8 BGR frame."""
         rows, cols = image.shape[:2]
-        packed = np.zeros((rows, cols, 4), np.uint8)  # B, G, R, 0: a uint32 per pixel
+        # B, G, R and five zero bytes: an int64 per pixel, which np.take indexes by directly
+        packed = np.zeros((rows, cols, 8), np.uint8)
         cv2.mixChannels([image], [packed], [0, 0, 1, 1, 2, 2])
-        index = packed.view(np.uint32).reshape(rows, cols)  # b + g << 8 + r << 16
-        bits = self.table[index]
+        index = packed.view(np.int64).reshape(rows, cols)  # b + g << 8 + r << 16
+        bits = np.take(self.table, index)
         if int(bits.min()) < KNOWN:  # colours this table has not seen yet
             self._learn(np.unique(index[bits < KNOWN]))
-            bits = self.table[index]
-        return [cv2.LUT(bits, unpack) for unpack in self._unpack]
+            bits = np.take(self.table, index)
+        present = int(np.bitwise_or.reduce(bits, axis=None))  # a colour not in view: no pass
+        return [
+            cv2.LUT(bits, unpack) if present & (1 << k) else np.zeros((rows, cols), np.uint8)
+            for k, unpack in enumerate(self._unpack)
+        ]
 
     def _learn(self, colours: np.ndarray) -> None:
         """Fill in the bytes of ``colours`` (packed BGR): convert and threshold them."""
