@@ -44,8 +44,9 @@ class Persistence:
         """Take this frame's region of ``name`` (its area, None if absent); report it?
         ``camera_ground``: a ground colour on a real camera's frame (it must persist)."""
         c = self.config
-        depth = max(c.window, c.camera_ground_window)
-        seen = self._seen.setdefault(name, deque(maxlen=depth))
+        seen = self._seen.get(name)
+        if seen is None:  # not setdefault: that builds a deque every call (6 a frame)
+            seen = self._seen[name] = deque(maxlen=max(c.window, c.camera_ground_window))
         seen.append(area_px is not None)
         if area_px is None:
             return False
