@@ -6,7 +6,8 @@ holds the answer for up to seven colours, a bit each, and the eighth bit says th
 in. A colour is converted and tested the first time a frame shows it (``cv2.cvtColor`` and
 ``cv2.inRange`` on those colours alone, the same functions as on a whole frame); a rendered
 arena shows a few hundred. A frame then costs one gather instead of a conversion and one or two
-threshold passes per colour: about 80 instead of 220 us on 160 x 120.
+threshold passes per colour: about 80 instead of 220 us on 160 x 120. A camera's noise shows
+thousands of new colours in every frame: vision segments those frames with ``inRange``.
 
 The table is zeroed memory that the operating system maps only where a colour was written, a
 few megabytes at most, and it is shared by every VisionCore of a process with the same bounds

@@ -228,7 +228,8 @@ class VisionCore:
         masks: dict[str, np.ndarray] = {}
         opened: list[np.ndarray] = []
         flanks: tuple[tuple[int, int], tuple[int, int]] | None = None
-        for i, (spec, mask) in enumerate(zip(self.config.colors, self._masks(image), strict=True)):
+        masks_of = self._masks(image, camera)
+        for i, (spec, mask) in enumerate(zip(self.config.colors, masks_of, strict=True)):
             if camera and self._rim is not None:
                 for j in self._family[i]:
                     if j < i and cv2.countNonZero(opened[j]):
@@ -263,10 +264,12 @@ class VisionCore:
             self.last_masks = masks
         return regions
 
-    def _masks(self, image: np.ndarray) -> list[np.ndarray]:
+    def _masks(self, image: np.ndarray, camera: bool = False) -> list[np.ndarray]:
         """Per configured colour the pixels within its HSV bounds (0 or 255), as ``inRange`` on
-        the frame's HSV gives them: from the colour table when there is one (colour_table.py)."""
-        if self._table is not None:
+        the frame's HSV gives them: from the colour table (colour_table.py) for rendered
+        frames, which show a few hundred colours; a camera's noise shows thousands new in
+        every frame, which the table would convert one by one (1.4 ms a frame, not 0.23)."""
+        if self._table is not None and not camera:
             return self._table.masks(np.ascontiguousarray(image))
         hsv = cv2.cvtColor(image, cv2.COLOR_BGR2HSV)
         masks = []

@@ -65,3 +65,24 @@ def test_a_process_shares_one_table_per_bounds_and_too_many_colours_get_none():
     assert colour_table(bounds * 2) is None
     with pytest.raises(ValueError, match="holds 7 colours"):
         ColourTable(bounds[:1] * (MAX_COLOURS + 1))
+
+
+def test_a_noisy_camera_stream_is_segmented_without_the_table(monkeypatch):
+    """A camera's noise shows thousands of new colours a frame, which the table would learn one
+    by one: once the noise gate calls the stream a camera's, its frames go to inRange."""
+    core = VisionCore()
+    assert core._table is not None
+    used: list[int] = []
+    masks = core._table.masks
+    monkeypatch.setattr(core._table, "masks", lambda image: used.append(1) or masks(image))
+    rng = np.random.default_rng(5)
+    flat = np.full((120, 160, 3), (160, 165, 168), np.uint8)
+    flat[60:, 40:80] = (40, 160, 40)  # a green brick
+    core.process(flat.copy(), None, stamp=0)
+    assert used, "a rendered frame's masks come from the table"
+    for k in range(1, 12):
+        if core.camera:  # the gate's estimate is smoothed over frames: a few frames to say so
+            used.clear()
+        noisy = np.clip(flat + rng.normal(0, 8, flat.shape), 0, 255).astype(np.uint8)
+        core.process(noisy, None, stamp=k * 45_000_000)
+    assert core.camera and not used
