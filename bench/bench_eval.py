@@ -10,7 +10,14 @@ per run next to a lockstep ``nad run`` of task 1A measured in the same run (its 
 whole system as separate processes), as a ratio.
 
     python bench/bench_eval.py --throughput 40    # only: arenas per minute, --jobs 2 against Dask
+    python bench/bench_eval.py --throughput 100 --pool-only   # only: nad eval's pool on bench/arenas
     python bench/bench_eval.py --cost 10          # only: CPU per arena in one process, by part
+    python bench/bench_eval.py --digest 5         # only: a digest of every in-process message
+
+Digest: the first N arenas with each of ``--goals``, in this process; per run its outcome, ticks
+and a SHA-256 of every message delivered on the in-process bus (topic and encoded body, in order)
+and of the result (outcome, times, trajectory, bricks), then one digest of them all. Two code
+versions whose digests agree gave the same runs message for message (a speed-up must).
 
 Throughput: the first N arenas with deliver in ``--jobs`` processes and on a local Dask cluster
 of as many one-thread worker processes (loopback; each job carries its files), in ABBA order,
@@ -70,14 +77,32 @@ def main() -> int:
         "--throughput", type=int, metavar="N", help="only the throughput on the first N arenas"
     )
     p.add_argument(
+        "--pool-only",
+        action="store_true",
+        help="with --throughput: only the --jobs pool (as nad eval runs), no Dask",
+    )
+    p.add_argument(
         "--cost",
         type=int,
         metavar="N",
         help="only the CPU cost of the first N arenas in this process, split by part",
     )
+    p.add_argument(
+        "--digest",
+        type=int,
+        metavar="N",
+        help="only a digest of every in-process message of the first N arenas with each goal",
+    )
     args = p.parse_args()
+    if args.digest:
+        scenarios = expand_scenarios([args.arenas], seed=args.seed)[: args.digest]
+        return digest(scenarios, args.goals.split(","))
     if args.cost:
         return cost(expand_scenarios([args.arenas], seed=args.seed)[: args.cost])
+    if args.throughput and args.pool_only:
+        return pool_throughput(
+            expand_scenarios([args.arenas], seed=args.seed)[: args.throughput], args.jobs
+        )
     if args.throughput:
         return throughput(
             expand_scenarios([args.arenas], seed=args.seed)[: args.throughput], args.jobs
@@ -157,6 +182,27 @@ def throughput(scenarios: list[str], jobs: int) -> int:
     return 0 if same else 1
 
 
+def pool_throughput(scenarios: list[str], jobs: int) -> int:
+    """The arenas with deliver in ``jobs`` processes, as ``nad eval --jobs`` runs them (the
+    workers' start-up included): arenas per minute against 300, beside the floor this run's CPU
+    time allows (every core busy all the time: cores x 60 / CPU s per arena) and their ratio."""
+    work = [Job(s, "deliver", {}, None, 180.0) for s in scenarios]
+    c0, t0 = _cpu_now(), time.monotonic()
+    done = run_jobs(work, jobs)
+    wall, cpu = time.monotonic() - t0, _cpu_now() - c0
+    cores = min(jobs, os.cpu_count() or 1)
+    rate, per_arena = 60 * len(work) / wall, cpu / len(work)
+    floor = 60 * cores / per_arena
+    outcomes = {o: sum(r.outcome == o for r in done) for o in sorted({r.outcome for r in done})}
+    print(f"{len(work)} arenas (deliver), --jobs {jobs}: {outcomes}")
+    print(
+        f"  {rate:.0f} arenas/min in {wall:.1f} s (target >= 300: ratio {rate / 300:.2f}); "
+        f"floor at this CPU ({per_arena:.3f} s per arena, {cores} cores busy): {floor:.0f}/min "
+        f"(figure / floor {rate / floor:.2f}); 300/min needs <= {60 * cores / 300:.2f} CPU s per arena"
+    )
+    return 0
+
+
 # (label, module, class, method) timed by --cost; render and IR scan are parts of the
 # simulator's publish; "rest" is what none of them covers
 COST_PARTS = (
@@ -202,6 +248,44 @@ def cost(scenarios: list[str]) -> int:
     covered = sum(v for k, v in spent.items() if k not in inside)
     for label, v in [*spent.items(), ("rest (bus, runner, loop)", total - covered)]:
         print(f"  {label:28s} {1e3 * v / ticks:6.3f} ms/tick {v / n:6.3f} s/arena {v / total:5.1%}")
+    return 0
+
+
+def digest(scenarios: list[str], goals: list[str]) -> int:
+    """Per run a SHA-256 of every message its in-process buses delivered and of its result; the
+    last line one digest of every run's (compare it between two code versions)."""
+    import hashlib
+
+    from nad.bus_schemas.codec import encode
+    from nad.services.runtime.local import LocalBus
+
+    deliver = LocalBus.deliver
+    h = hashlib.sha256()
+
+    def hashed(bus: LocalBus, suffix: str, msg) -> None:
+        h.update(f"{bus.robot}/{suffix}".encode())
+        h.update(encode(msg))
+        deliver(bus, suffix, msg)
+
+    LocalBus.deliver = hashed  # type: ignore[method-assign]
+    every = hashlib.sha256()
+    try:
+        for goal in goals:
+            for s in scenarios:
+                h = hashlib.sha256()
+                r = run_one(s, goal)
+                h.update(
+                    repr(
+                        (r.outcome, r.said, r.truth_ok, r.time_to_goal, r.sim_time)
+                        + (r.trajectory, sorted(r.bricks.items()))
+                    ).encode()
+                )
+                every.update(h.digest())
+                ticks = round(r.sim_time / 0.045)
+                print(f"{Path(s).name} {goal}: {r.outcome} {ticks} ticks {h.hexdigest()[:16]}")
+    finally:
+        LocalBus.deliver = deliver  # type: ignore[method-assign]
+    print(f"all {len(goals) * len(scenarios)} runs: {every.hexdigest()}")
     return 0
 
 

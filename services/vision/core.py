@@ -2,9 +2,10 @@
 
 A ground colour's region is its largest; a brick colour's is the one its selection field
 (selection.py) has its peak on, or the largest while it has none. Pure and deterministic: no bus,
-no clock (time is the frames' stamps). Per frame the image is converted to HSV once; per colour
-one or two ``cv2.inRange`` calls, an optional opening and one ``connectedComponentsWithStats``
-(skipped when the mask is empty), so there are no Python loops over pixels.
+no clock (time is the frames' stamps). Per frame each colour's mask is what ``cv2.inRange`` gives
+on the frame's HSV (read from a table by BGR colour, colour_table.py); per colour an optional
+opening and one ``connectedComponentsWithStats`` (skipped when the mask is empty), so there are
+no Python loops over pixels.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ import numpy as np
 
 from nad.bus_schemas import CameraImage, CameraModel, Detection
 from nad.bus_schemas.perception import Role
+from nad.services.vision.colour_table import colour_table
 from nad.services.vision.config import ColorSpec, VisionConfig
 from nad.services.vision.constancy import FloorBalance, NoiseGate, apply_gains
 from nad.services.vision.geometry import (
@@ -62,6 +64,7 @@ class VisionCore:
         k = self.config.open_kernel
         self._kernel = np.ones((k, k), np.uint8) if k > 1 else None
         self._bounds = [_bounds(spec) for spec in self.config.colors]
+        self._table = colour_table(self._bounds)  # None: more colours than a table holds
         self.last_masks: dict[str, np.ndarray] = {}  # filled by segment(keep_masks=True)
         self.balance = FloorBalance(self.config.constancy)
         self.noise = NoiseGate(self.config.denoise)
@@ -75,6 +78,7 @@ class VisionCore:
         self._frame: tuple[tuple[int, ...], bytes] | None = None  # the last frame prepare() took
         self._segmented: tuple[tuple, dict[str, Region | None], dict[str, list]] | None = None
         self._stamp: int | None = None  # ns, the last frame's
+        self._strip: tuple[tuple, tuple[int, int, int] | None] | None = None  # by camera, size
         self._noisy = False  # the frames are noisy: median filter
         self._camera = False  # the frames come from a real camera (noisy or not flat-shaded)
         r = self.config.denoise.rim_px
@@ -219,16 +223,13 @@ class VisionCore:
         camera: bool,
         under: str | None,
     ) -> dict[str, Region | None]:
-        hsv = cv2.cvtColor(image, cv2.COLOR_BGR2HSV)
         rows, cols = image.shape[:2]
         regions: dict[str, Region | None] = {}
         masks: dict[str, np.ndarray] = {}
         opened: list[np.ndarray] = []
         flanks: tuple[tuple[int, int], tuple[int, int]] | None = None
-        for i, (spec, bounds) in enumerate(zip(self.config.colors, self._bounds, strict=True)):
-            mask = cv2.inRange(hsv, bounds[0][0], bounds[0][1])
-            if len(bounds) == 2:
-                cv2.bitwise_or(mask, cv2.inRange(hsv, bounds[1][0], bounds[1][1]), dst=mask)
+        masks_of = self._masks(image, camera)
+        for i, (spec, mask) in enumerate(zip(self.config.colors, masks_of, strict=True)):
             if camera and self._rim is not None:
                 for j in self._family[i]:
                     if j < i and cv2.countNonZero(opened[j]):
@@ -262,6 +263,22 @@ class VisionCore:
         if keep_masks:
             self.last_masks = masks
         return regions
+
+    def _masks(self, image: np.ndarray, camera: bool = False) -> list[np.ndarray]:
+        """Per configured colour the pixels within its HSV bounds (0 or 255), as ``inRange`` on
+        the frame's HSV gives them: from the colour table (colour_table.py) for rendered
+        frames, which show a few hundred colours; a camera's noise shows thousands new in
+        every frame, which the table would convert one by one (1.4 ms a frame, not 0.23)."""
+        if self._table is not None and not camera:
+            return self._table.masks(np.ascontiguousarray(image))
+        hsv = cv2.cvtColor(image, cv2.COLOR_BGR2HSV)
+        masks = []
+        for bounds in self._bounds:
+            mask = cv2.inRange(hsv, bounds[0][0], bounds[0][1])
+            if len(bounds) == 2:
+                cv2.bitwise_or(mask, cv2.inRange(hsv, bounds[1][0], bounds[1][1]), dst=mask)
+            masks.append(mask)
+        return masks
 
     def _largest(
         self,
@@ -405,9 +422,12 @@ class VisionCore:
         """
         if camera is None:
             camera = default_camera_model(image.shape[1], image.shape[0])
+        strip_key = (camera, image.shape[:2])
+        if self._strip is None or self._strip[0] != strip_key:  # the same camera every frame
+            self._strip = (strip_key, self._ahead_strip(camera, *image.shape[:2]))
         regions = self.regions(
             image,
-            strip=self._ahead_strip(camera, *image.shape[:2]),
+            strip=self._strip[1],
             camera=camera,
             stamp=stamp,
             under=target_color,
