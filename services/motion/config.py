@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 import msgspec
 
@@ -193,6 +193,13 @@ class MotionConfig(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     # around the robot, or less, is still unexplored: the wander leaves at once.
     memory_turn_done: Positive = 0.15
     memory_push_circles: Annotated[int, msgspec.Meta(ge=1, le=10)] = 2  # see core._explore_rate
+    # Which unexplored floor a wander goes to (search.py): "region", the sector of bearing
+    # (search_sectors of them) whose memory-weighted floor, times exp(-|turn| / turn scale), is
+    # largest; "resultant", the resultant direction of all the floor around (the first rule).
+    search_choice: Literal["region", "resultant"] = "region"
+    search_sectors: Annotated[int, msgspec.Meta(ge=3, le=72)] = 12
+    search_turn_scale: Positive = 3.0  # rad: a turn toward a region costs exp(-|turn| / this)
+    search_push_turn_scale: Positive = 1.5  # rad, the same with a brick (turns at push_turn_rate)
     memory_period: Positive = 0.5  # s between published views of the memory (motion/memory)
     memory_shown_cell: Positive = 0.10  # m, cell of the published grid
     memory_shown_sightings: Annotated[int, msgspec.Meta(ge=0, le=2000)] = 200

@@ -489,27 +489,33 @@ class MotionCore:
         )
         ex.heading += sweep * ex.direction * self._dt
         ex.turned += sweep * self._dt
-        # With the memory, a turn ends as soon as the floor around has been looked at (most of it
-        # was, from the way here): only a full turn without it. A pushed brick would be lost on
-        # a wander at fixed angles, and may slip out on any: pushing, the search wanders only
-        # after a full turn to a remembered sighting of what is searched, or after
-        # memory_push_circles full turns here without a find to floor not looked at yet (a large arena: the approach of
-        # the ground pushes that far too, slow turns on an arc keep the brick).
         if ex.turned >= 2 * math.pi:
             ex.circles += 1
             ex.turned -= 2 * math.pi
-        if self._pushing():
-            go = (
-                ex.circles > 0
-                and self._sighting_leads(subject)
-                or ex.circles >= c.memory_push_circles
-                and self._memory_pull(subject) is not None
-            )
-        else:
-            go = ex.circles > 0 or self._looked_around()
-        if go:
+        if self._turn_done(ex, subject):
             ex.start_wander(self.pose.theta, c, self._memory_pull(subject))
         return pull
+
+    def _turn_done(self, ex: Exploration, subject: str) -> bool:
+        """Does the turn on the spot end here, the wander starting?"""
+        c = self.config
+        # With the memory, a turn ends as soon as the floor around has been looked at (most of it
+        # was, from the way here): only a full turn without it. A remembered sighting of what is
+        # searched beyond view range ends it at once (no turn here can show it). A pushed brick
+        # would be lost on a wander at fixed angles, and may slip out on any: pushing, the
+        # search wanders only to the memory's pull, after a full turn to a nearer sighting, or
+        # to floor not looked at yet once the floor around was looked at or after
+        # memory_push_circles full turns (slow turns on an arc keep the brick).
+        if self._far_sighting_leads(subject):
+            return True  # remembered out of view range: no turn here shows it, go there at once
+        if self._pushing():
+            return (
+                ex.circles > 0
+                and self._sighting_leads(subject)
+                or (ex.circles >= c.memory_push_circles or self._looked_around())
+                and self._memory_pull(subject) is not None
+            )
+        return ex.circles > 0 or self._looked_around()
 
     def _memory_pull(self, subject: str) -> Attraction | None:
         """The scene memory's attractor for searching ``subject`` (direction, strength), at most
@@ -519,7 +525,7 @@ class MotionCore:
         color = self.tracks[subject].color
         if self._searching != subject:
             self._searching = subject
-            self._attraction = self.memory.attraction(self.pose, color)
+            self._attraction = self.memory.attraction(self.pose, color, self._pushing())
         return self._attraction
 
     def _looked_around(self) -> bool:
@@ -529,6 +535,12 @@ class MotionCore:
     def _sighting_leads(self, subject: str) -> bool:
         pull = self._memory_pull(subject)
         return pull is not None and pull.sighting
+
+    def _far_sighting_leads(self, subject: str) -> bool:
+        """A remembered sighting of ``subject`` leads the search and lies beyond the footprint's
+        far edge (a nearer one not seen now may be stale: it is gone to after a full turn)."""
+        pull = self._memory_pull(subject) if self.config.memory else None
+        return pull is not None and pull.sighting and pull.distance > self.memory.far_edge()
 
     def _free_to_turn(self, side: float) -> bool:
         """May the robot turn toward ``side`` (+1 left, -1 right)? While pushing, not when an IR

@@ -30,6 +30,7 @@ from nad.bus_schemas import UNSTAMPED, Detections, robot
 from nad.bus_schemas.scene_memory import SceneMemoryState, Sighting
 from nad.services.motion.config import MotionConfig
 from nad.services.motion.obstacles import SEEN_SENSOR, Obstacle
+from nad.services.motion.search import choose_region
 from nad.services.motion.tracking import Pose
 from nad.services.vision.geometry import default_camera_model, floor_point, pixel_azimuth
 
@@ -229,10 +230,13 @@ class SceneMemory:
         field, cell = self.sightings.get(color), self.cell_of(x, y)
         return 0.0 if field is None or cell is None else float(field[cell])
 
-    def attraction(self, pose: Pose, color: str | None) -> Attraction | None:
-        """The heading attractor of the search: the resultant of the remembered sightings of
-        ``color`` around the robot if one is at least ``memory_sighting_level``, else of the
-        unexplored floor; None when nothing attracts (everything near has been looked at)."""
+    def attraction(self, pose: Pose, color: str | None, pushing: bool = False) -> Attraction | None:
+        """The heading attractor of the search: toward the remembered sightings of ``color``
+        around the robot if one is at least ``memory_sighting_level``, else toward the
+        unexplored floor; None when nothing attracts (everything near has been looked at).
+        ``search_choice`` "region": the sector of floor of the highest utility
+        (search.choose_region; a turn costs more while ``pushing``); "resultant": the resultant
+        of all the weight around."""
         c = self.config
         win = self._window(pose, c.memory_radius)
         rx, ry = self._robot_frame(pose, win)
@@ -248,10 +252,16 @@ class SceneMemory:
         if led and sighted is not None:
             # A remembered sighting of what is searched comes first: only the sightings pull.
             weight = sighted[win] * nearness
+        bearing = np.arctan2(ry, rx)
+        if c.search_choice == "region":
+            scale = c.search_push_turn_scale if pushing else c.search_turn_scale
+            region = choose_region(weight, bearing, dist, c.search_sectors, scale)
+            if region is None or region.share < c.memory_min_pull:
+                return None
+            return Attraction(pose.theta + region.bearing, region.share, region.distance, led)
         total = float(weight.sum())
         if total <= 1e-9:
             return None
-        bearing = np.arctan2(ry, rx)
         sx, cx = float((weight * np.sin(bearing)).sum()), float((weight * np.cos(bearing)).sum())
         strength = math.hypot(sx, cx) / total
         if strength < c.memory_min_pull:

@@ -1,0 +1,109 @@
+"""The search's choice of where to go next (services/motion/search.py) and its use by the core."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from nad.services.motion.config import MotionConfig
+from nad.services.motion.core import MotionCore
+from nad.services.motion.scene_memory import SceneMemory
+from nad.services.motion.search import choose_region, sector_of
+from nad.services.motion.tracking import Pose
+from tests.motion.test_scene_memory import _pushing_search, _until_wander, prox
+
+
+def _polar(bearings: list[float], distance: float = 0.5) -> tuple[np.ndarray, np.ndarray]:
+    return np.array(bearings), np.full(len(bearings), distance)
+
+
+def _off(a: float, b: float) -> float:
+    return abs(math.remainder(a - b, 2 * math.pi))
+
+
+def test_sectors_are_centred_straight_ahead_and_wrap_round():
+    idx = sector_of(np.array([0.0, 0.2, -0.2, math.pi / 2, math.pi, -math.pi, -math.pi / 2]), 12)
+    assert idx.tolist() == [0, 0, 0, 3, 6, 6, 9]
+
+
+def test_two_equal_regions_on_opposite_sides_do_not_average_into_the_middle():
+    # Unexplored floor to the left and to the right, none ahead: a resultant would point straight
+    # ahead (or nowhere); the choice goes to one of the two regions.
+    bearing, dist = _polar([1.5, 1.6, 1.7, -1.5, -1.6, -1.7])
+    region = choose_region(np.ones(6), bearing, dist, 12, 3.0)
+    assert region is not None
+    assert _off(region.bearing, 1.6) < 0.1 or _off(region.bearing, -1.6) < 0.1
+    assert abs(region.distance - 0.5) < 1e-9
+    assert abs(region.share - 0.5) < 1e-9
+
+
+def test_more_floor_wins_unless_the_turn_to_it_costs_more():
+    # A small region ahead, one three times larger behind.
+    bearing = np.array([0.0] * 2 + [math.pi] * 6)
+    dist = np.full(8, 0.5)
+    patient = choose_region(np.ones(8), bearing, dist, 12, 3.0)  # exp(-pi/3) * 6 > 2
+    assert patient is not None and _off(patient.bearing, math.pi) < 1e-6
+    hurried = choose_region(np.ones(8), bearing, dist, 12, 0.5)  # exp(-2 pi) * 6 < 2
+    assert hurried is not None and abs(hurried.bearing) < 1e-6
+
+
+def test_the_distance_is_the_chosen_sectors_and_nothing_weighs_nothing():
+    bearing = np.array([0.1, 0.1, 2.0])
+    dist = np.array([0.4, 0.8, 0.3])
+    region = choose_region(np.array([1.0, 1.0, 0.5]), bearing, dist, 12, 3.0)
+    assert region is not None and abs(region.distance - 0.6) < 1e-9
+    assert choose_region(np.zeros(3), bearing, dist, 12, 3.0) is None
+
+
+def test_the_memory_goes_to_one_unexplored_region_where_the_resultant_went_between_two():
+    # Everything looked at but two patches of floor, north-west and south-west of the robot
+    # (facing east): the resultant points west, onto floor already seen; the region choice at
+    # one of the two patches.
+    def memory(choice: str) -> SceneMemory:
+        m = SceneMemory(MotionConfig(search_choice=choice))  # type: ignore[arg-type]
+        m.looked[:] = 1.0
+        for sy in (1.0, -1.0):
+            box = (np.abs(m._cx + 0.6) < 0.2) & (np.abs(m._cy - sy * 0.6) < 0.2)
+            m.looked[box] = 0.0
+        return m
+
+    old = memory("resultant").attraction(Pose(), None)
+    assert old is not None and _off(old.direction, math.pi) < 0.1
+    new = memory("region").attraction(Pose(), None)
+    assert new is not None and not new.sighting
+    assert min(_off(new.direction, a) for a in (2.36, -2.36)) < 0.25
+    assert abs(new.distance - 0.85) < 0.15
+
+
+def test_a_sighting_beyond_view_range_is_gone_to_at_once_a_near_one_after_a_turn():
+    def search(distance: float):
+        core = MotionCore()
+        core.memory.sightings["green"] = np.zeros_like(core.memory.looked)
+        core.memory.sightings["green"][core.memory.cell_of(0.0, distance)] = 1.0
+        return _until_wander(core, 10)
+
+    far = search(1.2)  # remembered to the north, beyond the footprint's far edge
+    assert far is not None and far.wander_left > 0 and far.led
+    assert _off(far.heading, math.pi / 2) < 0.1 and far.turned < 0.5
+    near = search(0.2)  # within view: not seen from here now, maybe stale: turn first
+    assert near is not None and near.wander_left <= 0
+
+
+def test_a_pushing_search_leaves_before_its_full_turns_where_the_floor_around_was_seen():
+    core = MotionCore()
+    core.memory.seen_range = 0.9
+    core.memory.looked[core.memory._cx > -1.0] = 1.0  # the floor around looked at, not the west
+    for _ in range(200):  # 9 s: a pushing full turn takes 13 s
+        _pushing_search(core, prox(s3=800), 1)
+        if core._wandering():
+            break
+    ex = core._explore_attractor["ground"]
+    assert core._wandering() and ex.led and ex.circles == 0
+    assert _off(ex.heading, math.pi) < 0.5
+    # Nothing looked at around: the same pushing search keeps turning.
+    fresh = MotionCore()
+    fresh.memory.seen_range = 0.9
+    _pushing_search(fresh, prox(s3=800), 200)
+    assert not fresh._wandering()
+    assert fresh._explore_attractor["ground"].circles == 0  # not yet a full turn
