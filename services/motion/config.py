@@ -192,7 +192,7 @@ class MotionConfig(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     # A turn on the spot ends before the full circle once this share of the floor in view range
     # around the robot, or less, is still unexplored: the wander leaves at once.
     memory_turn_done: Positive = 0.15
-    memory_push_circles: Annotated[int, msgspec.Meta(ge=1, le=10)] = 2  # see core._explore_rate
+    memory_push_circles: Annotated[int, msgspec.Meta(ge=1, le=10)] = 1  # see core._explore_rate
     # Which unexplored floor a wander goes to (search.py): "region", the sector of bearing
     # (search_sectors of them) whose memory-weighted floor, times exp(-|turn| / turn scale), is
     # largest; "resultant", the resultant direction of all the floor around (the first rule).

@@ -504,15 +504,17 @@ class MotionCore:
         # searched beyond view range ends it at once (no turn here can show it). A pushed brick
         # would be lost on a wander at fixed angles, and may slip out on any: pushing, the
         # search wanders only to the memory's pull, after a full turn to a nearer sighting, or
-        # to floor not looked at yet once the floor around was looked at or after
-        # memory_push_circles full turns (slow turns on an arc keep the brick).
+        # after memory_push_circles full turns to floor not looked at yet (slow turns on an arc
+        # keep the brick; not before: the brick hides the view's middle, and a patch passed
+        # close beside the robot on the way here was never in view though the floor around
+        # counts as looked at, most of it far).
         if self._far_sighting_leads(subject):
             return True  # remembered out of view range: no turn here shows it, go there at once
         if self._pushing():
             return (
                 ex.circles > 0
                 and self._sighting_leads(subject)
-                or (ex.circles >= c.memory_push_circles or self._looked_around())
+                or ex.circles >= c.memory_push_circles
                 and self._memory_pull(subject) is not None
             )
         return ex.circles > 0 or self._looked_around()

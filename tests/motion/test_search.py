@@ -11,7 +11,7 @@ from nad.services.motion.core import MotionCore
 from nad.services.motion.scene_memory import SceneMemory
 from nad.services.motion.search import choose_region, sector_of
 from nad.services.motion.tracking import Pose
-from tests.motion.test_scene_memory import _pushing_search, _until_wander, prox
+from tests.motion.test_scene_memory import DT, _pushing_search, _until_wander, prox
 
 
 def _polar(bearings: list[float], distance: float = 0.5) -> tuple[np.ndarray, np.ndarray]:
@@ -90,20 +90,20 @@ def test_a_sighting_beyond_view_range_is_gone_to_at_once_a_near_one_after_a_turn
     assert near is not None and near.wander_left <= 0
 
 
-def test_a_pushing_search_leaves_before_its_full_turns_where_the_floor_around_was_seen():
-    core = MotionCore()
+def test_a_pushing_search_wanders_to_unexplored_floor_after_one_full_turn():
+    # The floor around looked at but for the west: pushing, the turn still goes the full circle
+    # (the brick hides the view's middle: a patch passed close by may never have been in view),
+    # then the wander leaves for the west, without a second circle.
+    core = MotionCore(MotionConfig(memory_tau=1e6))  # no decay over the turn's 13 s
+    assert core.config.memory_push_circles == 1
     core.memory.seen_range = 0.9
-    core.memory.looked[core.memory._cx > -1.0] = 1.0  # the floor around looked at, not the west
-    for _ in range(200):  # 9 s: a pushing full turn takes 13 s
+    core.memory.looked[core.memory._cx > -1.0] = 1.0
+    ticks = 0
+    while not core._wandering() and ticks < 1000:
         _pushing_search(core, prox(s3=800), 1)
-        if core._wandering():
-            break
+        ticks += 1
     ex = core._explore_attractor["ground"]
-    assert core._wandering() and ex.led and ex.circles == 0
-    assert _off(ex.heading, math.pi) < 0.5
-    # Nothing looked at around: the same pushing search keeps turning.
-    fresh = MotionCore()
-    fresh.memory.seen_range = 0.9
-    _pushing_search(fresh, prox(s3=800), 200)
-    assert not fresh._wandering()
-    assert fresh._explore_attractor["ground"].circles == 0  # not yet a full turn
+    assert core._wandering() and ex.led
+    assert math.cos(ex.heading) < -0.5  # westward (the side the turn costs least)
+    turn = 2 * math.pi / (0.8 * core.config.push_turn_rate)  # the sweep's full circle, s
+    assert turn <= ticks * DT < 1.5 * turn
