@@ -200,6 +200,12 @@ class MotionConfig(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     search_sectors: Annotated[int, msgspec.Meta(ge=3, le=72)] = 12
     search_turn_scale: Positive = 3.0  # rad: a turn toward a region costs exp(-|turn| / this)
     search_push_turn_scale: Positive = 1.5  # rad, the same with a brick (turns at push_turn_rate)
+    # Unexplored floor farther than search_hull_margin outside the convex hull of the floor known
+    # to be the arena's (where the robot was, where it saw something) weighs search_outside of
+    # its weight (beyond a wall, likely); no hull before it spans search_hull_area.
+    search_hull_margin: Positive = 0.3  # m
+    search_outside: Annotated[float, msgspec.Meta(ge=0.0, le=1.0)] = 0.25
+    search_hull_area: Positive = 0.1  # m^2
     memory_period: Positive = 0.5  # s between published views of the memory (motion/memory)
     memory_shown_cell: Positive = 0.10  # m, cell of the published grid
     memory_shown_sightings: Annotated[int, msgspec.Meta(ge=0, le=2000)] = 200

@@ -30,7 +30,7 @@ from nad.bus_schemas import UNSTAMPED, Detections, robot
 from nad.bus_schemas.scene_memory import SceneMemoryState, Sighting
 from nad.services.motion.config import MotionConfig
 from nad.services.motion.obstacles import SEEN_SENSOR, Obstacle
-from nad.services.motion.search import choose_region
+from nad.services.motion.search import choose_region, outside_hull
 from nad.services.motion.tracking import Pose
 from nad.services.vision.geometry import default_camera_model, floor_point, pixel_azimuth
 
@@ -86,11 +86,15 @@ class SceneMemory:
         self.looked = np.zeros((self.n, self.n))
         self.sightings: dict[str, np.ndarray] = {}
         self.resets = 0
+        # Cells known to be the arena's floor: where the robot has been, where it saw something.
+        self.floor = np.zeros((self.n, self.n), dtype=bool)
+        self._hull: tuple[int, np.ndarray | None] = (-1, None)  # (floor cells, outside_hull)
 
     def reset(self) -> None:
         """Forget everything (a new goal)."""
         self.looked[:] = 0.0
         self.sightings.clear()
+        self.floor[:] = False
         self.resets += 1
 
     def decay(self, dt: float) -> None:
@@ -158,6 +162,9 @@ class SceneMemory:
         for d in detections.detections:
             if d.visible and math.isfinite(d.distance) and not d.at_bottom:
                 self.seen_range = max(self.seen_range, d.distance)
+        here = self.cell_of(pose.x, pose.y)
+        if here is not None:
+            self.floor[here] = True
         win, inside = self.footprint_mask(pose)
         rise = 1.0 - math.exp(-max(dt, 0.0) / c.look_tau)
         view = self.looked[win]
@@ -173,6 +180,7 @@ class SceneMemory:
             )
             if spot is not None:
                 seen[d.color] = spot
+                self.floor[spot] = True
         # Not seen where it was: only well inside the footprint is that evidence (at its far edge
         # a patch's near edge may lie just beyond the image, a brick just above it).
         win, sure = self.footprint_mask(pose, c.memory_clear_margin)
@@ -252,6 +260,8 @@ class SceneMemory:
         if led and sighted is not None:
             # A remembered sighting of what is searched comes first: only the sightings pull.
             weight = sighted[win] * nearness
+        elif c.search_choice == "region":
+            weight = weight * self._inside_weight(win)
         bearing = np.arctan2(ry, rx)
         if c.search_choice == "region":
             scale = c.search_push_turn_scale if pushing else c.search_turn_scale
@@ -268,6 +278,21 @@ class SceneMemory:
             return None
         distance = float((weight * dist).sum()) / total
         return Attraction(pose.theta + math.atan2(sx, cx), strength, distance, led)
+
+    def _inside_weight(self, win: tuple[slice, slice]) -> np.ndarray | float:
+        """1 for cells within ``search_hull_margin`` of the convex hull of the floor known to be
+        the arena's (search.outside_hull), ``search_outside`` beyond; 1 while there is no hull."""
+        c = self.config
+        count = int(np.count_nonzero(self.floor))
+        if self._hull[0] != count:  # recomputed only when a new floor cell came in
+            rows, cols = np.nonzero(self.floor)
+            points = np.stack([self._cx[rows, cols], self._cy[rows, cols]], axis=1)
+            beyond = outside_hull(points, self._cx, self._cy, c.search_hull_area)
+            self._hull = (count, beyond)
+        beyond = self._hull[1]
+        if beyond is None:
+            return 1.0
+        return np.where(beyond[win] <= c.search_hull_margin, 1.0, c.search_outside)
 
     def state(
         self, pose: Pose, attraction: Attraction | None, color: str | None

@@ -10,6 +10,12 @@ unexplored regions on opposite sides do not average out into a heading between t
 already seen. The chosen sector's weighted bearing (with its two neighbours', so that a region
 on a sector's border is not split) becomes the search's heading attractor; its weighted distance
 how far the wander goes.
+
+Without a map the memory does not know the walls: floor beyond a wall, never looked at, would
+attract as much as the arena's own. What the robot knows to be floor are the places it has been
+and where it saw a brick or a patch (of any colour: they lie on the arena's floor); the arena is
+convex, so the floor in their convex hull is the arena's. Unexplored floor farther than a margin
+outside that hull weighs less (:func:`outside_hull`).
 """
 
 from __future__ import annotations
@@ -18,6 +24,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial import ConvexHull, QhullError
 
 
 @dataclass(frozen=True)
@@ -65,3 +72,24 @@ def choose_region(
     return SearchRegion(
         math.atan2(sx, cx), distance, float(mass[best]) / total, float(utility[best])
     )
+
+
+def outside_hull(
+    points: np.ndarray, x: np.ndarray, y: np.ndarray, min_area: float
+) -> np.ndarray | None:
+    """How far each point (x, y) lies outside the convex hull of ``points`` (N x 2), m (<= 0
+    inside); None when the hull is not there yet: fewer than three points, all on a line, or an
+    area below ``min_area`` (a robot that drove one straight way knows no width)."""
+    if len(points) < 3:
+        return None
+    try:
+        hull = ConvexHull(points)
+    except QhullError:
+        return None
+    if hull.volume < min_area:  # in 2-D, ConvexHull's volume is the area
+        return None
+    # Each facet's equation: unit outward normal (a, b) and offset c, a x + b y + c = distance.
+    eq = hull.equations
+    q = np.stack([np.asarray(x, dtype=float).ravel(), np.asarray(y, dtype=float).ravel()])
+    beyond = (eq[:, :2] @ q + eq[:, 2:3]).max(axis=0)
+    return beyond.reshape(np.shape(x))

@@ -9,7 +9,7 @@ import numpy as np
 from nad.services.motion.config import MotionConfig
 from nad.services.motion.core import MotionCore
 from nad.services.motion.scene_memory import SceneMemory
-from nad.services.motion.search import choose_region, sector_of
+from nad.services.motion.search import choose_region, outside_hull, sector_of
 from nad.services.motion.tracking import Pose
 from tests.motion.test_scene_memory import DT, _pushing_search, _until_wander, prox
 
@@ -107,3 +107,35 @@ def test_a_pushing_search_wanders_to_unexplored_floor_after_one_full_turn():
     assert math.cos(ex.heading) < -0.5  # westward (the side the turn costs least)
     turn = 2 * math.pi / (0.8 * core.config.push_turn_rate)  # the sweep's full circle, s
     assert turn <= ticks * DT < 1.5 * turn
+
+
+def test_outside_the_hull_is_measured_from_its_nearest_edge_and_no_hull_is_none():
+    square = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0], [0.5, 0.5]])
+    beyond = outside_hull(square, np.array([0.5, 1.3, -0.2]), np.array([0.5, 0.5, 1.2]), 0.1)
+    assert beyond is not None
+    assert beyond[0] < 0 and abs(beyond[1] - 0.3) < 1e-9 and abs(beyond[2] - 0.2) < 1e-9
+    line = np.array([[0.0, 0.0], [0.5, 0.0], [1.0, 0.0]])
+    assert outside_hull(line, np.zeros(1), np.zeros(1), 0.1) is None  # all on a line
+    assert outside_hull(square[:2], np.zeros(1), np.zeros(1), 0.1) is None
+    assert outside_hull(square * 0.2, np.zeros(1), np.zeros(1), 0.1) is None  # 0.04 m^2
+
+
+def test_unexplored_floor_inside_the_known_floor_outweighs_that_beyond_it():
+    # The robot drove along a wall (x = 0.1 m, northward) and saw bricks to its west: the
+    # arena lies west. Nothing is looked at but a strip along the way; unexplored floor east
+    # (beyond the wall) and west alike. Facing north, the region choice goes west, not east.
+    def memory(outside: float) -> SceneMemory:
+        m = SceneMemory(MotionConfig(search_outside=outside))
+        m.looked[np.abs(m._cx) < 0.3] = 1.0
+        for y in np.arange(-0.6, 0.61, 0.05):
+            m.floor[m.cell_of(0.0, y)] = True
+        for x, y in ((-0.9, -0.4), (-1.0, 0.5)):
+            m.floor[m.cell_of(x, y)] = True  # sightings of other bricks and patches
+        return m
+
+    west = memory(0.25).attraction(Pose(0.0, 0.0, math.pi / 2), None)
+    assert west is not None and math.cos(west.direction) < -0.5
+    # Without the hull's weighting both sides weigh the same; the choice is no longer west's.
+    even = memory(1.0).attraction(Pose(0.0, 0.0, math.pi / 2), None)
+    assert even is not None
+    assert even.strength < west.strength
