@@ -541,7 +541,10 @@ class MotionCore:
     def _far_sighting_leads(self, subject: str) -> bool:
         """A remembered sighting of ``subject`` leads the search and lies beyond the footprint's
         far edge (a nearer one not seen now may be stale: it is gone to after a full turn)."""
-        pull = self._memory_pull(subject) if self.config.memory else None
+        c, color = self.config, self.tracks[subject].color
+        if not (c.memory and self.memory.sighting_at_least(color, c.memory_sighting_level)):
+            return False  # (cheap: no attraction computed every tick of a turn)
+        pull = self._memory_pull(subject)
         return pull is not None and pull.sighting and pull.distance > self.memory.far_edge()
 
     def _free_to_turn(self, side: float) -> bool:

@@ -234,6 +234,11 @@ class SceneMemory:
         count = int(np.count_nonzero(ring))
         return 1.0 if count == 0 else float((1.0 - self.looked[win][ring]).sum()) / count
 
+    def sighting_at_least(self, color: str | None, level: float) -> bool:
+        """Is any sighting of ``color`` (anywhere) at least ``level``?"""
+        field = self.sightings.get(color) if color is not None else None
+        return field is not None and float(field.max()) >= level
+
     def sighted(self, color: str, x: float, y: float) -> float:
         field, cell = self.sightings.get(color), self.cell_of(x, y)
         return 0.0 if field is None or cell is None else float(field[cell])
