@@ -192,11 +192,14 @@ class MotionConfig(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     # A turn on the spot ends before the full circle once this share of the floor in view range
     # around the robot, or less, is still unexplored: the wander leaves at once.
     memory_turn_done: Positive = 0.15
-    memory_push_circles: Annotated[int, msgspec.Meta(ge=1, le=10)] = 1  # see core._explore_rate
+    memory_push_circles: Annotated[int, msgspec.Meta(ge=1, le=10)] = 2  # see core._explore_rate
     # Which unexplored floor a wander goes to (search.py): "region", the sector of bearing
     # (search_sectors of them) whose memory-weighted floor, times exp(-|turn| / turn scale), is
-    # largest; "resultant", the resultant direction of all the floor around (the first rule).
-    search_choice: Literal["region", "resultant"] = "region"
+    # largest, and a remembered sighting beyond view range gone to at once; "resultant" (the
+    # default), the resultant direction of all the floor around, the first rule. "region" cut
+    # the search's failures in large arenas but cost 2 of the 100 committed 1 x 1 m push runs
+    # (their paths met walls the approach does not get a brick off: docs/evaluation.md).
+    search_choice: Literal["region", "resultant"] = "resultant"
     search_sectors: Annotated[int, msgspec.Meta(ge=3, le=72)] = 12
     search_turn_scale: Positive = 3.0  # rad: a turn toward a region costs exp(-|turn| / this)
     search_push_turn_scale: Positive = 1.5  # rad, the same with a brick (turns at push_turn_rate)

@@ -542,6 +542,8 @@ class MotionCore:
         """A remembered sighting of ``subject`` leads the search and lies beyond the footprint's
         far edge (a nearer one not seen now may be stale: it is gone to after a full turn)."""
         c, color = self.config, self.tracks[subject].color
+        if c.search_choice != "region":
+            return False  # the first rule: a sighting is gone to after a full turn
         if not (c.memory and self.memory.sighting_at_least(color, c.memory_sighting_level)):
             return False  # (cheap: no attraction computed every tick of a turn)
         pull = self._memory_pull(subject)

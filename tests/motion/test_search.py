@@ -13,6 +13,8 @@ from nad.services.motion.search import choose_region, outside_hull, sector_of
 from nad.services.motion.tracking import Pose
 from tests.motion.test_scene_memory import DT, _pushing_search, _until_wander, prox
 
+REGION = MotionConfig(search_choice="region")
+
 
 def _polar(bearings: list[float], distance: float = 0.5) -> tuple[np.ndarray, np.ndarray]:
     return np.array(bearings), np.full(len(bearings), distance)
@@ -78,7 +80,7 @@ def test_the_memory_goes_to_one_unexplored_region_where_the_resultant_went_betwe
 
 def test_a_sighting_beyond_view_range_is_gone_to_at_once_a_near_one_after_a_turn():
     def search(distance: float):
-        core = MotionCore()
+        core = MotionCore(REGION)
         core.memory.sightings["green"] = np.zeros_like(core.memory.looked)
         core.memory.sightings["green"][core.memory.cell_of(0.0, distance)] = 1.0
         return _until_wander(core, 10)
@@ -94,8 +96,8 @@ def test_a_pushing_search_wanders_to_unexplored_floor_after_one_full_turn():
     # The floor around looked at but for the west: pushing, the turn still goes the full circle
     # (the brick hides the view's middle: a patch passed close by may never have been in view),
     # then the wander leaves for the west, without a second circle.
-    core = MotionCore(MotionConfig(memory_tau=1e6))  # no decay over the turn's 13 s
-    assert core.config.memory_push_circles == 1
+    # no decay over the turn's 13 s
+    core = MotionCore(MotionConfig(memory_tau=1e6, search_choice="region", memory_push_circles=1))
     core.memory.seen_range = 0.9
     core.memory.looked[core.memory._cx > -1.0] = 1.0
     ticks = 0
@@ -125,7 +127,7 @@ def test_unexplored_floor_inside_the_known_floor_outweighs_that_beyond_it():
     # arena lies west. Nothing is looked at but a strip along the way; unexplored floor east
     # (beyond the wall) and west alike. Facing north, the region choice goes west, not east.
     def memory(outside: float) -> SceneMemory:
-        m = SceneMemory(MotionConfig(search_outside=outside))
+        m = SceneMemory(MotionConfig(search_outside=outside, search_choice="region"))
         m.looked[np.abs(m._cx) < 0.3] = 1.0
         for y in np.arange(-0.6, 0.61, 0.05):
             m.floor[m.cell_of(0.0, y)] = True
