@@ -131,9 +131,8 @@ def test_unexplored_floor_attracts_the_search_and_a_sighting_more():
     memory.looked[memory._cx > -0.3] = 1.0  # everything looked at but the floor to the west
     pull = memory.attraction(Pose(0.0, 0.0, 1.0), "green")
     assert pull is not None and not pull.sighting
-    # toward the west (the region choice, search.py: the part of it the turn reaches soonest)
-    assert math.cos(pull.direction) < -0.8
-    assert 0.1 < pull.strength <= 1.0  # the chosen sector's share of the unexplored floor
+    assert abs(math.remainder(pull.direction - math.pi, 2 * math.pi)) < 0.2
+    assert 0.5 < pull.strength <= 1.0
     memory.looked[:] = 1.0
     assert memory.attraction(Pose(), "green") is None  # nothing left to look at
     memory.sightings["green"] = np.zeros_like(memory.looked)
@@ -156,7 +155,7 @@ def test_the_search_wanders_toward_the_floor_not_yet_looked_at():
     core.memory.looked[core.memory._cx > -0.4] = 1.0  # only the floor to the west is unexplored
     ex = _until_wander(core, 400)  # a full turn on the spot (about 5 s), then the wander starts
     assert ex is not None and ex.wander_left > 0 and ex.led
-    assert math.cos(ex.heading) < -0.8  # west (the part of that floor the turn reaches soonest)
+    assert abs(math.remainder(ex.heading - math.pi, 2 * math.pi)) < 0.3
     for _ in range(200):
         core.step(dt=DT, behaviors=_search(), detections=NOTHING)
     assert core.pose.x < -0.1  # it drove west
@@ -373,8 +372,7 @@ def test_a_wander_pinned_between_two_things_backs_out_and_one_along_a_wall_does_
 
     def wandering(readings: Proximity) -> tuple[MotionCore, list[tuple[float, float]]]:
         core = MotionCore()
-        m = core.memory  # only a strip of floor due west is unexplored: led west, as above
-        m.looked[(m._cx > -0.4) | (np.abs(m._cy) > 0.1)] = 1.0
+        core.memory.looked[core.memory._cx > -0.4] = 1.0  # led west, as above
         wheels = []
         for _ in range(400):
             wheels.append(core.step(dt=DT, behaviors=_search(), proximity=readings).wheels)
