@@ -30,6 +30,7 @@ from nad.bus_schemas import UNSTAMPED, Detections, robot
 from nad.bus_schemas.scene_memory import SceneMemoryState, Sighting
 from nad.services.motion.config import MotionConfig
 from nad.services.motion.obstacles import SEEN_SENSOR, Obstacle
+from nad.services.motion.search import choose_region, outside_hull
 from nad.services.motion.tracking import Pose
 from nad.services.vision.geometry import default_camera_model, floor_point, pixel_azimuth
 
@@ -85,11 +86,15 @@ class SceneMemory:
         self.looked = np.zeros((self.n, self.n))
         self.sightings: dict[str, np.ndarray] = {}
         self.resets = 0
+        # Cells known to be the arena's floor: where the robot has been, where it saw something.
+        self.floor = np.zeros((self.n, self.n), dtype=bool)
+        self._hull: tuple[int, np.ndarray | None] = (-1, None)  # (floor cells, outside_hull)
 
     def reset(self) -> None:
         """Forget everything (a new goal)."""
         self.looked[:] = 0.0
         self.sightings.clear()
+        self.floor[:] = False
         self.resets += 1
 
     def decay(self, dt: float) -> None:
@@ -157,6 +162,9 @@ class SceneMemory:
         for d in detections.detections:
             if d.visible and math.isfinite(d.distance) and not d.at_bottom:
                 self.seen_range = max(self.seen_range, d.distance)
+        here = self.cell_of(pose.x, pose.y)
+        if here is not None:
+            self.floor[here] = True
         win, inside = self.footprint_mask(pose)
         rise = 1.0 - math.exp(-max(dt, 0.0) / c.look_tau)
         view = self.looked[win]
@@ -172,6 +180,7 @@ class SceneMemory:
             )
             if spot is not None:
                 seen[d.color] = spot
+                self.floor[spot] = True
         # Not seen where it was: only well inside the footprint is that evidence (at its far edge
         # a patch's near edge may lie just beyond the image, a brick just above it).
         win, sure = self.footprint_mask(pose, c.memory_clear_margin)
@@ -225,14 +234,22 @@ class SceneMemory:
         count = int(np.count_nonzero(ring))
         return 1.0 if count == 0 else float((1.0 - self.looked[win][ring]).sum()) / count
 
+    def sighting_at_least(self, color: str | None, level: float) -> bool:
+        """Is any sighting of ``color`` (anywhere) at least ``level``?"""
+        field = self.sightings.get(color) if color is not None else None
+        return field is not None and float(field.max()) >= level
+
     def sighted(self, color: str, x: float, y: float) -> float:
         field, cell = self.sightings.get(color), self.cell_of(x, y)
         return 0.0 if field is None or cell is None else float(field[cell])
 
-    def attraction(self, pose: Pose, color: str | None) -> Attraction | None:
-        """The heading attractor of the search: the resultant of the remembered sightings of
-        ``color`` around the robot if one is at least ``memory_sighting_level``, else of the
-        unexplored floor; None when nothing attracts (everything near has been looked at)."""
+    def attraction(self, pose: Pose, color: str | None, pushing: bool = False) -> Attraction | None:
+        """The heading attractor of the search: toward the remembered sightings of ``color``
+        around the robot if one is at least ``memory_sighting_level``, else toward the
+        unexplored floor; None when nothing attracts (everything near has been looked at).
+        ``search_choice`` "region": the sector of floor of the highest utility
+        (search.choose_region; a turn costs more while ``pushing``); "resultant": the resultant
+        of all the weight around."""
         c = self.config
         win = self._window(pose, c.memory_radius)
         rx, ry = self._robot_frame(pose, win)
@@ -248,16 +265,39 @@ class SceneMemory:
         if led and sighted is not None:
             # A remembered sighting of what is searched comes first: only the sightings pull.
             weight = sighted[win] * nearness
+        elif c.search_choice == "region":
+            weight = weight * self._inside_weight(win)
+        bearing = np.arctan2(ry, rx)
+        if c.search_choice == "region":
+            scale = c.search_push_turn_scale if pushing else c.search_turn_scale
+            region = choose_region(weight, bearing, dist, c.search_sectors, scale)
+            if region is None or region.share < c.memory_min_pull:
+                return None
+            return Attraction(pose.theta + region.bearing, region.share, region.distance, led)
         total = float(weight.sum())
         if total <= 1e-9:
             return None
-        bearing = np.arctan2(ry, rx)
         sx, cx = float((weight * np.sin(bearing)).sum()), float((weight * np.cos(bearing)).sum())
         strength = math.hypot(sx, cx) / total
         if strength < c.memory_min_pull:
             return None
         distance = float((weight * dist).sum()) / total
         return Attraction(pose.theta + math.atan2(sx, cx), strength, distance, led)
+
+    def _inside_weight(self, win: tuple[slice, slice]) -> np.ndarray | float:
+        """1 for cells within ``search_hull_margin`` of the convex hull of the floor known to be
+        the arena's (search.outside_hull), ``search_outside`` beyond; 1 while there is no hull."""
+        c = self.config
+        count = int(np.count_nonzero(self.floor))
+        if self._hull[0] != count:  # recomputed only when a new floor cell came in
+            rows, cols = np.nonzero(self.floor)
+            points = np.stack([self._cx[rows, cols], self._cy[rows, cols]], axis=1)
+            beyond = outside_hull(points, self._cx, self._cy, c.search_hull_area)
+            self._hull = (count, beyond)
+        beyond = self._hull[1]
+        if beyond is None:
+            return 1.0
+        return np.where(beyond[win] <= c.search_hull_margin, 1.0, c.search_outside)
 
     def state(
         self, pose: Pose, attraction: Attraction | None, color: str | None
