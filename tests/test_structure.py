@@ -72,3 +72,17 @@ def test_no_function_over_60_lines_outside_bench():
                         f"{path.relative_to(REPO)}:{node.lineno} {node.name} ({lines} lines)"
                     )
     assert long == []
+
+
+def test_no_file_holds_an_unresolved_merge_conflict():
+    """A merge's conflict markers left in a committed text file (a README once kept them)."""
+    texts = (".py", ".md", ".toml", ".yaml", ".yml", ".js", ".html", ".css", ".txt", ".cfg")
+    skip = {".venv", ".git", "runs", "build", "node_modules", "__pycache__"}
+    found = []
+    for path in REPO.rglob("*"):
+        if path.suffix not in texts or skip & set(path.relative_to(REPO).parts) or path.is_dir():
+            continue
+        for n, line in enumerate(path.read_text(errors="replace").splitlines(), 1):
+            if line.startswith(("<<<<<<< ", ">>>>>>> ")):
+                found.append(f"{path.relative_to(REPO)}:{n}")
+    assert not found, found
