@@ -168,6 +168,37 @@ class MotionConfig(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     wedge_clearance: Positive = 0.08  # m
     # Watch pushing turns for a wedge in every mode (off: only wanders and blind approaches).
     wedge_turns: bool = False
+    # Approaching a target against a wall, in a corner or beside a post (approach.py).
+    approach_walls: bool = True  # off: the approach as before (no line-up, relaxing, backing)
+    # IR hits nearer than approach_hit_clearance, from sensors whose cone does not hold the
+    # target, within approach_wall_radius of a target at most approach_wall_range away, are
+    # kept approach_hit_memory s: what the target lies against. approach_wall_points of them
+    # give its line (principal axis; spread below approach_wall_spread: a post, away from it).
+    approach_hit_clearance: Positive = 0.06  # m (the IR curve is steep and sure this near)
+    approach_wall_radius: Positive = 0.10  # m around the target's centre
+    approach_wall_range: Positive = 0.30  # m from the robot's centre
+    approach_hit_memory: Positive = 10.0  # s
+    approach_wall_points: Annotated[int, msgspec.Meta(ge=2, le=400)] = 4
+    approach_wall_spread: Positive = 0.01  # m, rms along the principal axis
+    # Line-up: steer at a point approach_standoff out along the normal until the robot is within
+    # approach_lineup_angle of that line (then straight in; it stays so up to + hysteresis).
+    approach_standoff: Positive = 0.11  # m from the target's centre (grasp_x + 5 cm)
+    approach_lineup_angle: Positive = 0.5  # rad
+    approach_lineup_hysteresis: NonNegative = 0.3  # rad
+    # Within approach_relax_range of the target, a hit not nearer than its near face (less
+    # approach_relax_margin) repels by 1 - exp(-(angle to the target)^2 / (2 width^2)).
+    approach_relax_range: Positive = 0.20  # m from the robot's centre
+    approach_relax_margin: NonNegative = 0.01  # m
+    approach_relax_width: Positive = 0.35  # rad (an IR sensor's half-width)
+    # Stuck: the target's estimate still (approach_stuck_move, approach_stuck_turn) for
+    # approach_stuck_window while approached and not reached: back off approach_backoff_time.
+    approach_stuck_window: Positive = 3.0  # s
+    approach_stuck_move: Positive = 0.005  # m
+    approach_stuck_turn: Positive = 0.05  # rad
+    approach_backoff_time: Positive = 1.5  # s at backoff_speed (4.5 cm)
+    # With no locomotion behaviour on while the arm or gripper moves (a brick set down or
+    # enclosed), the wheels stop at once instead of speed_tau's tail (it crept ~4 mm).
+    hold_still: bool = True
     # Scene memory (scene_memory.py): the looked field L and the sighting fields S_c over floor
     # cells in the odometry frame, dL/dt = -L / memory_tau + F (1 - L) / look_tau under the
     # camera's footprint F. Searching, the wander heading follows its attractor.

@@ -26,6 +26,7 @@ from nad.bus_schemas import (
     SceneMemoryState,
 )
 from nad.bus_schemas.perception import AHEAD_DISTANCE
+from nad.services.motion.approach import WallApproach
 from nad.services.motion.binding import ActiveModes, resolve
 from nad.services.motion.config import MotionConfig
 from nad.services.motion.obstacles import (
@@ -146,6 +147,7 @@ class MotionCore:
         self._pinned = _stall_watch(c, c.wander_pinned_window)
         self._backing_until = -math.inf  # s: backing off a stall until then
         self._felt = FeltObstacles()
+        self._walls = WallApproach(c)  # approaching a target against a wall, corner or post
         # Driving at the target straight ahead while its IR reading does not rise: it touches the
         # robot (a dark brick reads low, so the IR curve puts it farther than it is).
         self._touch_since: float | None = None
@@ -568,6 +570,9 @@ class MotionCore:
         with the target ahead (no sharp turn with it between the fingers afterwards)."""
         t, g = relative["target"], relative["ground"]
         c = self.config
+        wall = self._walls.lined_up_aim(self.pose, t)
+        if wall is not None:
+            return wall  # first out along the normal of what the target lies against
         if g is None or math.hypot(*t) < c.lineup_near:
             return t
         dx, dy = g[0] - t[0], g[1] - t[1]
@@ -612,6 +617,9 @@ class MotionCore:
             if rel is None:
                 continue
             v = c.approach_gain * (math.hypot(*rel) - c.grasp_x)
+            lining_up = self._walls.line_up_distance(rel) if subject == "target" else None
+            if lining_up is not None:
+                v = c.approach_gain * (lining_up - c.grasp_x)
             if subject == "ground" and self._ground_spot is not None:
                 # To the spot seen to be ground: slows to a stop with the grasp point on it.
                 v = c.approach_gain * (
@@ -694,7 +702,8 @@ class MotionCore:
         self._watch_wedge(dt, modes)
         self._watch_pinned(dt)
         relative = {s: t.relative(self.pose) for s, t in self.tracks.items()}
-        found = self._obstacles(modes, relative)
+        self._watch_wall_approach(modes, relative)
+        found = self._walls.relaxed(self._obstacles(modes, relative), relative["target"])
 
         self._searching, self._attraction = None, None
         demand = self._heading_rate(modes, relative, found)
@@ -727,6 +736,8 @@ class MotionCore:
         self.speed = desired + (self.speed - desired) * math.exp(-dt / c.speed_tau)
         if not modes.moves and abs(self.speed) < c.rest_speed:
             self.speed = 0.0  # at rest the wheels get exactly 0, not an endless exponential tail
+        if c.hold_still and not modes.moves and (modes.arm_attractors or modes.gripper):
+            self.speed, self.turn_rate = 0.0, 0.0  # a brick set down or enclosed where it is
         if modes.avoid or self._wandering():  # a hard cap: never coast into an obstacle
             self.speed = min(self.speed, speed_cap(found, c))
 
@@ -771,6 +782,28 @@ class MotionCore:
             self.pose.to_odometry(c.grasp_x + c.object_half_depth + c.felt_beyond, 0.0), self.time
         )
         self._backing_until = self.time + c.backoff_time
+
+    def _watch_wall_approach(self, modes: ActiveModes, relative: dict) -> None:
+        """An approach of the target (not held or pushed): what it lies against is felt
+        (approach.py); stuck, the robot backs off and approaches again."""
+        c, rel = self.config, relative["target"]
+        on = "target" in modes.approach and not (self._holding() or self._pushing())
+        reached = self._target_reached(rel)
+        if self._walls.update(self.pose, self._hits, rel if on else None, reached, self.time):
+            self._backing_until = self.time + c.approach_backoff_time
+
+    def _target_reached(self, target: tuple[float, float] | None) -> bool:
+        """The target's centre at the grasp point (or touching the robot straight ahead); or,
+        the object sensor on between the open fingers, at the grasp distance within the
+        fingers' play (``pushed_offset_max``): a brick that slipped aside, as a wall pushed it,
+        is between the fingers all the same (``approach_walls``)."""
+        c = self.config
+        if target is None:
+            return False
+        at = abs(target[0] - c.grasp_x) <= c.target_tolerance or self._target_touching
+        if abs(target[1]) <= c.target_tolerance:
+            return at
+        return c.approach_walls and at and self._pushing() and abs(target[1]) <= c.pushed_offset_max
 
     def _watch_pinned(self, dt: float) -> None:
         """A search wandering without a brick, pinned between two things (it crept into a gap
@@ -912,19 +945,13 @@ class MotionCore:
         return left, right
 
     def _report(self, relative: dict, modes: ActiveModes) -> MotionState:
-        c = self.config
         out: dict = {}
         for subject, rel in relative.items():
             if rel is None:
                 continue
             out[f"{subject}_distance"] = math.hypot(*rel)
             out[f"{subject}_bearing"] = math.atan2(rel[1], rel[0])
-        target = relative["target"]
-        out["target_reached"] = (
-            target is not None
-            and abs(target[1]) <= c.target_tolerance
-            and (abs(target[0] - c.grasp_x) <= c.target_tolerance or self._target_touching)
-        )
+        out["target_reached"] = self._target_reached(relative["target"])
         # Seen, not assumed: the floor under the grasp point was ground when it was ahead.
         spot = None if self._ground_spot is None else self.pose.to_robot(*self._ground_spot)
         out["ground_reached"] = spot is not None and self._on_spot(*spot)

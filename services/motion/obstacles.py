@@ -29,6 +29,7 @@ class Obstacle:
     direction: float  # rad, robot frame
     clearance: float  # m from the body
     reading: float = math.nan  # the IR reading it came from (NaN: seen by the camera)
+    weight: float = 1.0  # share of its repeller and speed cap that acts (approach.py relaxes it)
 
 
 def clearance_from_reading(reading: float, config: MotionConfig) -> float | None:
@@ -105,7 +106,7 @@ def repeller_rate(found: list[Obstacle], config: MotionConfig) -> float:
     rate, strength = 0.0, 0.0
     radius = config.robot_radius
     for ob in found:
-        lam = config.repeller_strength * math.exp(-ob.clearance / config.repeller_decay)
+        lam = config.repeller_strength * math.exp(-ob.clearance / config.repeller_decay) * ob.weight
         sigma = math.atan(math.tan(config.sensor_half_width) + radius / (radius + ob.clearance))
         # phi - psi at phi = 0; +-pi stay as given so the rear-left (+180 deg) and rear-right
         # (-180 deg) sensors push in opposite directions instead of wrapping onto one side.
@@ -120,14 +121,17 @@ def speed_cap(found: list[Obstacle], config: MotionConfig) -> float:
     """Largest path velocity allowed by the nearest obstacle seen by a front sensor."""
     # An obstacle off to the side is less in the way: its clearance counts 1/cos^2 larger, so a
     # robot sliding along an obstacle seen at 45 deg keeps moving.
-    front = [
-        ob.clearance / max(math.cos(ob.direction) ** 2, 1e-3)
-        for ob in found
-        if ob.sensor in config.front_sensors
-        or (ob.sensor == SEEN_SENSOR and abs(ob.direction) < math.pi / 2)
-    ]
-    if not front:
-        return config.max_speed
+    # A relaxed obstacle (weight below 1) caps by that share only.
+    top = config.max_speed
     span = config.slow_clearance - config.stop_clearance
-    share = (min(front) - config.stop_clearance) / span
-    return config.max_speed * min(1.0, max(0.0, share))
+    cap = top
+    for ob in found:
+        if ob.sensor in config.front_sensors or (
+            ob.sensor == SEEN_SENSOR and abs(ob.direction) < math.pi / 2
+        ):
+            share = (
+                ob.clearance / max(math.cos(ob.direction) ** 2, 1e-3) - config.stop_clearance
+            ) / span
+            own = top * min(1.0, max(0.0, share))
+            cap = min(cap, own + (top - own) * (1.0 - ob.weight))
+    return cap

@@ -162,7 +162,23 @@ def test_avoidance_masks_the_target_brick_itself():
     _, outputs, _ = _run(world, APPROACH, ticks=300, until=lambda o: o.state.target_reached)
     assert outputs[-1].state.target_reached
     assert max(world.proximity().values[2:4]) > 300  # the brick is right in front of the IR
-    masked_off = MotionConfig(mask_radius=1e-6)
+    # (the repellers relaxed toward the target, approach.py, do it too: off here)
+    masked_off = MotionConfig(mask_radius=1e-6, approach_walls=False)
     world = World(brick=(0.25, 0.0), brick_in_ir=True)
     _, outputs, _ = _run(world, APPROACH, ticks=300, core=MotionCore(masked_off))
     assert not any(o.state.target_reached for o in outputs)
+
+
+def test_repellers_relaxed_toward_the_target_reach_a_brick_the_mask_misses():
+    # A dark brick reads low: its hit point lies beyond it, outside the mask. The repellers in
+    # the target's own direction, not nearer than its near face, are relaxed: it is reached.
+    masked_off = MotionConfig(mask_radius=1e-6)
+    world = World(brick=(0.25, 0.0), brick_in_ir=True)
+    _, outputs, _ = _run(
+        world,
+        APPROACH,
+        ticks=300,
+        core=MotionCore(masked_off),
+        until=lambda o: o.state.target_reached,
+    )
+    assert outputs[-1].state.target_reached
