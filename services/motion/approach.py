@@ -132,7 +132,10 @@ class WallApproach:
     # -- repellers ----------------------------------------------------------------------------
     def relaxed(self, found: list[Obstacle], target: Point | None) -> list[Obstacle]:
         """The obstacles, those in the target's direction and not nearer than its near face
-        weighted down (near the target only)."""
+        weighted down (near the target only); lined up along the normal, also every hit on
+        what the target lies against (within ``approach_wall_radius`` of it): the grasp
+        brings the gripper that near it, and its repellers would hold the heading off the
+        target at the grasp distance."""
         c = self.config
         if not self.active or target is None or math.hypot(*target) > c.approach_relax_range:
             return found
@@ -140,6 +143,10 @@ class WallApproach:
         near_face = math.hypot(*target) - c.object_half_depth - c.robot_radius
         out = []
         for ob in found:
+            hx, hy = hit_point(ob, c)
+            if self._lined and math.hypot(hx - target[0], hy - target[1]) <= c.approach_wall_radius:
+                out.append(replace(ob, weight=0.0))
+                continue
             if ob.clearance + c.approach_relax_margin < near_face:
                 out.append(ob)
                 continue
@@ -168,7 +175,7 @@ class WallApproach:
             return False
         if now - s.since < c.approach_stuck_window:
             return False
-        self._still = None
+        self._still, self._lined = None, False  # the next line-up without the hysteresis
         return True
 
     # -- one tick -----------------------------------------------------------------------------
