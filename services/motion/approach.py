@@ -85,8 +85,12 @@ class WallApproach:
             for x, y, _ in self._hits
             if math.hypot(x - tx, y - ty) <= c.approach_wall_radius
         ]
-        if len(pts) < c.approach_wall_points:
-            return None
+        if (
+            len(pts) < c.approach_wall_points
+            or min(math.hypot(p[0] - target[0], p[1] - target[1]) for p in pts)
+            > c.approach_touch_radius
+        ):
+            return None  # too little known, or nothing within the fingers' reach of the target
         mx = sum(p[0] for p in pts) / len(pts)
         my = sum(p[1] for p in pts) / len(pts)
         sxx = sum((p[0] - mx) ** 2 for p in pts) / len(pts)

@@ -180,6 +180,9 @@ class MotionConfig(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     approach_hit_memory: Positive = 10.0  # s
     approach_wall_points: Annotated[int, msgspec.Meta(ge=2, le=400)] = 4
     approach_wall_spread: Positive = 0.01  # m, rms along the principal axis
+    # The target lies against something when one of those hits is this near its centre (the
+    # generator's free bricks keep 8 cm: the fingers fit round them, no line-up needed).
+    approach_touch_radius: Positive = 0.07  # m
     # Line-up: steer at a point approach_standoff out along the normal until the robot is within
     # approach_lineup_angle of that line (then straight in; it stays so up to + hysteresis).
     approach_standoff: Positive = 0.11  # m from the target's centre (grasp_x + 5 cm)

@@ -87,6 +87,12 @@ def test_the_normal_of_a_wall_is_found_from_its_hits():
     assert n is not None
     assert n[0] == pytest.approx(0.0, abs=0.05) and n[1] == pytest.approx(-1.0, abs=0.01)
     assert walls.normal(pose, (0.5, 0.5)) is None  # far from every hit: nothing known
+    free = WallApproach(c)  # a brick 8 cm from the wall, as the generator keeps them
+    free.active = True
+    for i, x in enumerate((0.0, 0.01, 0.02, 0.03, 0.04)):
+        ob = Obstacle(0, math.pi / 2, 0.13 - c.robot_radius)
+        free.feel(Pose(x, 0.0, 0.0), [ob], (target[0] - x, target[1]), float(i))
+    assert free.normal(pose, target) is None  # the fingers fit round it: no line-up
 
 
 def test_hits_in_the_targets_own_direction_are_relaxed_not_those_nearer():
