@@ -199,8 +199,9 @@ class MotionConfig(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     approach_stuck_move: Positive = 0.005  # m
     approach_stuck_turn: Positive = 0.05  # rad
     approach_backoff_time: Positive = 1.5  # s at backoff_speed (4.5 cm)
-    # With no locomotion behaviour on while the arm or gripper moves (a brick set down or
-    # enclosed), the wheels stop at once instead of speed_tau's tail (it crept ~4 mm).
+    # With no locomotion behaviour on while the arm moves with a brick held (dropTarget sets
+    # it down), the wheels stop at once instead of speed_tau's tail (it crept ~4 mm). Not at
+    # the grasp: that tail seats a brick between the open fingers (a pushed one slipped out).
     hold_still: bool = True
     # Scene memory (scene_memory.py): the looked field L and the sighting fields S_c over floor
     # cells in the odometry frame, dL/dt = -L / memory_tau + F (1 - L) / look_tau under the

@@ -736,8 +736,8 @@ class MotionCore:
         self.speed = desired + (self.speed - desired) * math.exp(-dt / c.speed_tau)
         if not modes.moves and abs(self.speed) < c.rest_speed:
             self.speed = 0.0  # at rest the wheels get exactly 0, not an endless exponential tail
-        if c.hold_still and not modes.moves and (modes.arm_attractors or modes.gripper):
-            self.speed, self.turn_rate = 0.0, 0.0  # a brick set down or enclosed where it is
+        if c.hold_still and not modes.moves and modes.arm_attractors and self._holding():
+            self.speed, self.turn_rate = 0.0, 0.0  # a held brick is set down where it is
         if modes.avoid or self._wandering():  # a hard cap: never coast into an obstacle
             self.speed = min(self.speed, speed_cap(found, c))
 

@@ -123,8 +123,9 @@ def test_the_wheels_are_held_still_while_the_arm_lowers_with_nothing_driving():
         world = World(brick=(0.4, 0.0))
         core, _, _ = _run(world, APPROACH, 20, core=MotionCore(config))  # driving at it
         assert core.speed > 0.05
-        # the approach ends and the arm lowers (dropTarget): nothing drives any more
-        return core.step(dt=DT, behaviors=behaviors("dropTarget"), gripper=gripper()).wheels
+        # the approach ends and the arm lowers a held brick (dropTarget): nothing drives
+        held = gripper(arm=0.5, opening=0.5, present=True)
+        return core.step(dt=DT, behaviors=behaviors("dropTarget"), gripper=held).wheels
 
     assert last_wheels(MotionConfig()) == (0.0, 0.0)
     assert min(last_wheels(MotionConfig(hold_still=False))) > 0.01  # speed_tau's tail
