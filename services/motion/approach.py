@@ -151,7 +151,7 @@ class WallApproach:
             if self._lined and math.hypot(hx - target[0], hy - target[1]) <= c.approach_wall_radius:
                 out.append(replace(ob, weight=0.0))
                 continue
-            if ob.clearance + c.approach_relax_margin < near_face:
+            if not c.approach_relax_target or ob.clearance + c.approach_relax_margin < near_face:
                 out.append(ob)
                 continue
             off = wrap(ob.direction - bearing)

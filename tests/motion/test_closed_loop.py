@@ -172,7 +172,7 @@ def test_avoidance_masks_the_target_brick_itself():
 def test_repellers_relaxed_toward_the_target_reach_a_brick_the_mask_misses():
     # A dark brick reads low: its hit point lies beyond it, outside the mask. The repellers in
     # the target's own direction, not nearer than its near face, are relaxed: it is reached.
-    masked_off = MotionConfig(mask_radius=1e-6)
+    masked_off = MotionConfig(mask_radius=1e-6, approach_relax_target=True)
     world = World(brick=(0.25, 0.0), brick_in_ir=True)
     _, outputs, _ = _run(
         world,

@@ -96,7 +96,7 @@ def test_the_normal_of_a_wall_is_found_from_its_hits():
 
 
 def test_hits_in_the_targets_own_direction_are_relaxed_not_those_nearer():
-    c = MotionConfig()
+    c = MotionConfig(approach_relax_target=True)
     walls = WallApproach(c)
     walls.active = True
     target = (0.10, 0.0)
