@@ -52,6 +52,7 @@ class WallApproach:
         self._still: _Still | None = None
         self.aim: Point | None = None  # this tick's line-up point (robot frame), None: direct
         self.active = False  # an approach of the target is on this tick
+        self._against = False  # the target lies against something (a normal was found)
 
     def reset(self) -> None:
         self._hits.clear()
@@ -114,6 +115,7 @@ class WallApproach:
         self.aim = None
         d = math.hypot(*target)
         n = self.normal(pose, target) if self.active and d <= c.approach_wall_range else None
+        self._against = n is not None
         if n is None:
             self._lined = False
             return None
@@ -151,7 +153,8 @@ class WallApproach:
             if self._lined and math.hypot(hx - target[0], hy - target[1]) <= c.approach_wall_radius:
                 out.append(replace(ob, weight=0.0))
                 continue
-            if not c.approach_relax_target or ob.clearance + c.approach_relax_margin < near_face:
+            toward = c.approach_relax_target or self._against
+            if not toward or ob.clearance + c.approach_relax_margin < near_face:
                 out.append(ob)
                 continue
             off = wrap(ob.direction - bearing)
@@ -196,7 +199,7 @@ class WallApproach:
         self.active = self.config.approach_walls and target is not None
         self.aim = None
         if not self.active:
-            self._still, self._lined = None, False
+            self._still, self._lined, self._against = None, False, False
             return False
         self.feel(pose, hits, target, now)
         return self.stuck(target, reached, now)

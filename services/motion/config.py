@@ -190,7 +190,8 @@ class MotionConfig(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     approach_lineup_hysteresis: NonNegative = 0.3  # rad
     # Within approach_relax_range of the target, a hit not nearer than its near face (less
     # approach_relax_margin) repels by 1 - exp(-(angle to the target)^2 / (2 width^2)).
-    # (off by default: on, committed push arenas gen-1-0055 and gen-1-0061 failed)
+    # Only for a target that lies against something (a normal found), or always when true (on
+    # free bricks too, committed push arenas gen-1-0055 and gen-1-0061 failed).
     approach_relax_target: bool = False
     approach_relax_range: Positive = 0.20  # m from the robot's centre
     approach_relax_margin: NonNegative = 0.01  # m
