@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 from nad.sim.scenario import ObstacleSpec as Prism  # a box or a cylinder standing on the floor
 
@@ -40,6 +40,10 @@ class ArenaLayout:
         ]
 
 
+# what a mover shares with an obstacle: all but where it stands (sim/truth says that)
+_SHAPE_FIELDS = tuple(f.name for f in fields(Prism) if f.name not in ("x", "y"))
+
+
 def box(name: str, x: float, y: float, height: float, length: float, width: float) -> Prism:
     """An axis-aligned box centred on (x, y), ``length`` along x and ``width`` along y."""
     return Prism(name=name, shape="box", x=x, y=y, height=height, length=length, width=width)
@@ -61,17 +65,7 @@ def layout_from_scenario(name: str) -> ArenaLayout:
         patches,
         {b.name: b.size for b in sc.bricks},
         {
-            m.name: Prism(
-                name=m.name,
-                shape=m.shape,
-                x=0.0,
-                y=0.0,
-                height=m.height,
-                theta=m.theta,
-                length=m.length,
-                width=m.width,
-                radius=m.radius,
-            )
+            m.name: Prism(**{f: getattr(m, f) for f in _SHAPE_FIELDS}, x=0.0, y=0.0)
             for m in sc.movers
         },
     )

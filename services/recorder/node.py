@@ -82,7 +82,8 @@ class Recorder:
         self.accept = KeyFilter(s.include, s.exclude)
         self._done = threading.Event()
         self._thread = threading.Thread(target=self._drain, name="recorder-writer", daemon=True)
-        self._missed: set[tuple[str, bytes]] = set()  # fetched from a history: once, not twice
+        # key -> payloads fetched from its publisher's history: written once, not twice
+        self._missed: dict[str, set[bytes]] = {}
         for pattern in s.include:
             node.subscribe_callback(pattern, self._on_sample)
         self._take_missed(node)
@@ -108,8 +109,9 @@ class Recorder:
                 enc = str(sample.encoding) if sample.encoding is not None else None
                 missed.append((key, sample.payload.to_bytes(), time.time_ns(), enc, False))
         with self._lock:
-            self._missed = {(key, payload) for key, payload, *_ in missed}
-            live = [item for item in self.queue if (item[0], item[1]) not in self._missed]
+            for key, payload, *_ in missed:
+                self._missed.setdefault(key, set()).add(payload)
+            live = [item for item in self.queue if item[1] not in self._missed.get(item[0], ())]
             self.queue.clear()
             self.queue.extend([*missed, *live])
             self.queued_bytes = sum(len(item[1]) for item in self.queue)
@@ -145,7 +147,8 @@ class Recorder:
         enc = str(sample.encoding) if sample.encoding is not None else None
         payload = sample.payload.to_bytes()
         with self._lock:  # after _take_missed's swap of the queue, never lost in it
-            if (key, payload) in self._missed:  # written from its publisher's history already
+            # written from its publisher's history already (only a kept key's payload is hashed)
+            if payload in self._missed.get(key, ()):
                 self.queued_bytes -= size
                 return
             self.queue.append((key, payload, time.time_ns(), enc, oversize))
