@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 from bench_closed_loop import _measure
-from bench_lockstep import PACKAGES, bytecode_line, nad_run_argv, one_run
+from bench_lockstep import COMPILE_FIRST_HELP, nad_run_argv, one_run, prepare_bytecode
 from bench_lockstep import report as lockstep_report
 from bus_floor import floor_latency
 
@@ -225,12 +225,7 @@ def main() -> None:
         "--rate", type=float, default=22.2, help="frames per second (default: one per 45 ms)"
     )
     parser.add_argument("--runs", type=int, default=2, help="lockstep runs per mode (default 2)")
-    parser.add_argument(
-        "--compile-first",
-        action="store_true",
-        help="write the project's bytecode cache before the runs, as a first run does where "
-        "Python may write it (PYTHONDONTWRITEBYTECODE makes every process compile its imports)",
-    )
+    parser.add_argument("--compile-first", action="store_true", help=COMPILE_FIRST_HELP)
     parser.add_argument(
         "--awake",
         choices=("off", "on", "both"),
@@ -247,12 +242,7 @@ def main() -> None:
                     continue
                 latency(args.frames, args.rate, cpus.describe() if held else "")
     if every or args.tasks:
-        if args.compile_first:
-            import compileall
-
-            for d in PACKAGES:
-                compileall.compile_dir(REPO / d, quiet=1)
-        print(bytecode_line())
+        prepare_bytecode(args.compile_first)
         runs: dict[str | None, list[dict]] = {mode: [] for mode in MODES}
         for _ in range(args.runs):  # the modes in turn: a host's drifting load moves each alike
             for mode in MODES:

@@ -34,6 +34,7 @@ from pathlib import Path
 from nad.services.runtime import BusSettings, Node
 from nad.services.runtime.ticker import tick_times
 from nad.tools.launch.processes import free_port
+from nad.tools.launch.run_cli import add_composed_argument
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -188,35 +189,39 @@ def bytecode_line() -> str:
     )
 
 
+COMPILE_FIRST_HELP = (
+    "write the project's bytecode cache before the runs, as a first run does where Python may "
+    "write it (PYTHONDONTWRITEBYTECODE makes every process compile its imports)"
+)
+
+
+def prepare_bytecode(compile_first: bool) -> None:
+    """With ``--compile-first`` write the bytecode cache of the project's sources (compileall);
+    then print how much of it is cached."""
+    if compile_first:
+        for d in PACKAGES:
+            compileall.compile_dir(REPO / d, quiet=1)
+    print(bytecode_line())
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument("--runs", type=int, default=3)
-    parser.add_argument(
-        "--compile-first",
-        action="store_true",
-        help="write the project's bytecode cache before the runs (compileall)",
-    )
+    parser.add_argument("--compile-first", action="store_true", help=COMPILE_FIRST_HELP)
     parser.add_argument(
         "--low-latency",
         action="store_true",
         help="nad run --low-latency: the CPUs held out of deep idle states",
     )
-    parser.add_argument(
-        "--composed",
-        nargs="?",
-        const="robot",
-        choices=("robot", "world"),
-        metavar="SET",
-        help="nad run --composed SET: organization, vision and motion in one process "
-        "(robot), and the simulator with them (world)",
+    add_composed_argument(
+        parser,
+        "nad run --composed SET: organization, vision and motion in one process (robot), "
+        "and the simulator with them (world)",
     )
     args = parser.parse_args()
-    if args.compile_first:
-        for d in PACKAGES:
-            compileall.compile_dir(REPO / d, quiet=1)
-    print(bytecode_line())
+    prepare_bytecode(args.compile_first)
     extra = (("--low-latency",) if args.low_latency else ()) + (
         ("--composed", args.composed) if args.composed else ()
     )

@@ -29,6 +29,7 @@ from pathlib import Path
 from nad.bus_schemas import Clock, WheelCommand, decode
 from nad.services.runtime import BusSettings, Node
 from nad.tools.launch.processes import free_port, wait_listening
+from nad.tools.launch.run_cli import add_composed_argument
 
 CELL = 1.1  # m: a cell per robot, walls between
 CELL_DEPTH = 1.0
@@ -263,13 +264,9 @@ def _arguments() -> argparse.Namespace:
     ap.add_argument(
         "--seconds", type=float, default=20.0, help="simulated seconds per run (default 20)"
     )
-    ap.add_argument(
-        "--composed",
-        nargs="?",
-        const="robot",
-        choices=("robot", "world"),
-        metavar="SET",
-        help="nad run --composed SET: robot (default), each robot's organization, vision and "
+    add_composed_argument(
+        ap,
+        "nad run --composed SET: robot (default), each robot's organization, vision and "
         "motion in one process; world, the simulator and every robot's services in one process "
         "(lockstep only)",
     )

@@ -109,10 +109,20 @@ class LocalNode:
         source: str | None = None,
         lossless: bool | None = None,  # in memory nothing drops: taken for the protocol's sake
     ) -> Publishes:
-        return LocalPublisher(self.bus, suffix, source or self.name)
+        buses = self._buses_of(suffix, robot)
+        pubs = [LocalPublisher(bus, suffix, source or self.name) for bus in buses]
+        return pubs[0] if len(pubs) == 1 else _Fanout(pubs)
 
     def subscribe(self, suffix: str, handler: Handler, *, robot: str | None = None) -> None:
-        self.bus.subscribers[suffix].append(handler)
+        self._bus_of(robot).subscribers[suffix].append(handler)
+
+    def _bus_of(self, robot: str | None) -> LocalBus:
+        """The bus of ``robot``'s keys: a robot's node has its own only."""
+        return self.bus
+
+    def _buses_of(self, suffix: str, robot: str | None) -> list[LocalBus]:
+        """The buses a publisher of ``suffix`` delivers on."""
+        return [self._bus_of(robot)]
 
     def drop_malformed(
         self, key: str, reason: str, what: str = "dropped malformed message"
@@ -143,24 +153,14 @@ class SimLocalNode(LocalNode):
         super().__init__(buses[default], SIM)
         self.buses = buses
 
-    def publisher(
-        self,
-        suffix: str,
-        *,
-        robot: str | None = None,
-        source: str | None = None,
-        lossless: bool | None = None,  # in memory nothing drops: taken for the protocol's sake
-    ) -> Publishes:
-        buses = (
-            [self.buses[robot or self.robot]]
-            if topic(suffix).per_robot
-            else list(self.buses.values())
-        )
-        pubs = [LocalPublisher(bus, suffix, source or SIM) for bus in buses]
-        return pubs[0] if len(pubs) == 1 else _Fanout(pubs)
+    def _bus_of(self, robot: str | None) -> LocalBus:
+        return self.buses[robot or self.robot]
 
-    def subscribe(self, suffix: str, handler: Handler, *, robot: str | None = None) -> None:
-        self.buses[robot or self.robot].subscribers[suffix].append(handler)
+    def _buses_of(self, suffix: str, robot: str | None) -> list[LocalBus]:
+        """A robot's key on that robot's bus, a shared one (the clock) on every bus."""
+        if topic(suffix).per_robot:
+            return [self._bus_of(robot)]
+        return list(self.buses.values())
 
 
 class _Fanout:

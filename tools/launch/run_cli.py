@@ -199,18 +199,29 @@ def _add_process_arguments(p: argparse.ArgumentParser) -> None:
         metavar="FILE",
         help="one Zenoh JSON5 config for the router and every process (see docs/security.md)",
     )
+    add_composed_argument(p)
+
+
+_COMPOSED_HELP = (
+    "organization, vision and motion of each robot in one process (nad-robot), "
+    "handing each other their messages in memory: fewer processes, less memory "
+    "and latency, one unit to restart; every message is still on the bus "
+    f"(default: a process per service, each isolated). SET {ROBOT_SET.name} (the default) "
+    f"or {WORLD_SET.name}: the simulator joins the process too, with every robot's "
+    "services (lockstep; it is the clock and the world, so the process is not restarted)"
+)
+
+
+def add_composed_argument(p: argparse.ArgumentParser, help: str = _COMPOSED_HELP) -> None:
+    """``--composed [SET]``: a composition's name, robot when bare (also a bench's, passed on
+    to ``nad run``, with its own ``help``)."""
     p.add_argument(
         "--composed",
         nargs="?",
         const=ROBOT_SET.name,
         choices=[c.name for c in COMPOSITIONS],
         metavar="SET",
-        help="organization, vision and motion of each robot in one process (nad-robot), "
-        "handing each other their messages in memory: fewer processes, less memory "
-        "and latency, one unit to restart; every message is still on the bus "
-        f"(default: a process per service, each isolated). SET {ROBOT_SET.name} (the default) "
-        f"or {WORLD_SET.name}: the simulator joins the process too, with every robot's "
-        "services (lockstep; it is the clock and the world, so the process is not restarted)",
+        help=help,
     )
 
 
