@@ -175,22 +175,17 @@ def test_the_memory_tau_grows_with_the_hold_time():
 
 
 def test_motion_takes_no_fix_from_a_held_detection():
-    from nad.bus_schemas import UNSTAMPED, ActiveBehavior, Behaviors, Detections
+    from nad.bus_schemas import UNSTAMPED, Detections
     from nad.services.motion.core import MotionCore
+    from tests.motion.kinematic_world import behaviors
 
     def seen(angle: float, held: bool) -> Detections:
         det = seen_target("green", angle=angle, distance=0.3, area=0.01, bottom_row=80, held=held)
         return Detections(header=UNSTAMPED, image_stamp=0, detections=[det], target_color="green")
 
-    behaviors = Behaviors(
-        header=UNSTAMPED,
-        step=0,
-        active=[ActiveBehavior(0, "pursueTarget", 1.0)],
-        target_color="green",
-        ground_color="lightblue",
-    )
     motion = MotionCore()
-    motion.step(dt=0.045, behaviors=behaviors, detections=seen(0.2, held=False))
+    pursue = behaviors("pursueTarget", target="green", ground="lightblue")
+    motion.step(dt=0.045, behaviors=pursue, detections=seen(0.2, held=False))
     aim, fixed = motion.tracks["target"].aim, motion.tracks["target"].last_fix
     motion.step(dt=0.045, detections=seen(-0.4, held=True))  # a stale bearing: not taken
     assert motion.tracks["target"].aim == aim and motion.tracks["target"].last_fix == fixed
