@@ -9,7 +9,12 @@ from pathlib import Path
 
 from nad.services.recorder.budget import EVIDENCE_BYTES, QUEUE_BYTES
 from nad.services.runtime.config import size_arg
-from nad.services.runtime.option_fields import add_field_options, option, settings_from_args
+from nad.services.runtime.option_fields import (
+    add_field_options,
+    option,
+    seconds,
+    settings_from_args,
+)
 from nad.services.runtime.pairs import parse_pairs
 
 DEFAULT_INCLUDE = ("nad/**",)
@@ -51,19 +56,14 @@ class RecorderSettings:
             "run metadata (scenario=, goal=, network_file=PATH, ...), repeatable", "NAME=VALUE"
         ),
     )
-    flush_interval: float = field(
-        default=0.5,
-        metadata=option(
-            "write the chunk in progress at least every S s (default 0.5): a crash loses at most that",
-            metavar="S",
-        ),
+    flush_interval: float = seconds(
+        0.5,
+        "write the chunk in progress at least every S s (default 0.5): a crash loses at most that",
     )
     split_size: int | None = field(
         default=None, metadata=option("start a new file after BYTES", metavar="BYTES")
     )
-    split_duration: float | None = field(
-        default=None, metadata=option("start a new file after S s", metavar="S")
-    )
+    split_duration: float | None = seconds(None, "start a new file after S s")
     # how much the recorder holds in memory and writes as evidence
     queue_size: int = field(
         default=100_000,

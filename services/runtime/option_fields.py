@@ -1,7 +1,8 @@
 """A settings dataclass's fields as command-line options: each option's default is its field's
 default, so the two cannot disagree, and the settings are made from the parsed options.
 
-A field that is an option says so with ``field(default=..., metadata=option("help", ...))``;
+A field that is an option says so with ``field(default=..., metadata=option("help", ...))``
+(one of seconds, ``seconds(default, "help")``);
 ``add_field_options`` adds ``--field-name`` for each (a bool defaulting to False is a switch; a
 field annotated ``int``, ``float`` or ``Path``, or that or None, parses its value as that type, so
 the annotation is not written again as ``type=``), ``settings_from_args`` builds the dataclass
@@ -36,6 +37,14 @@ def option(
     where the annotation does not give it (a parser of its own, or a type not in int, float,
     Path)."""
     return {_KEY: {"help": help, "exclusive": exclusive, "short": short, **argparse_options}}
+
+
+def seconds(default: float | None, help: str | None = None, **argparse_options: Any) -> Any:
+    """A field that is an option of ``S`` seconds, ``default`` when not given (the dataclass
+    field itself: ``tick: float = seconds(0.045, "control tick")``)."""
+    return dataclasses.field(
+        default=default, metadata=option(help, metavar="S", **argparse_options)
+    )
 
 
 def option_fields(settings: type) -> list[dataclasses.Field]:

@@ -8,7 +8,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from nad.bus_schemas.robot import CONTROL_TICK
-from nad.services.runtime.option_fields import add_field_options, option, settings_from_args
+from nad.services.runtime.option_fields import (
+    add_field_options,
+    option,
+    seconds,
+    settings_from_args,
+)
 
 UNTIL_GOAL_SETTLE = 10  # ticks simulated after the goal settled, as nad run does
 
@@ -49,23 +54,14 @@ class SimSettings:
         default=CONTROL_TICK,
         metadata=option(f"control tick, s (default {CONTROL_TICK})"),
     )
-    lockstep_timeout: float = field(
-        default=5.0,
-        metadata=option(
-            "lockstep: step anyway after S s without commands, with a warning (default 5)",
-            metavar="S",
-        ),
+    lockstep_timeout: float = seconds(
+        5.0, "lockstep: step anyway after S s without commands, with a warning (default 5)"
     )
-    duration: float | None = field(
-        default=None, metadata=option("stop after S s of sim time", metavar="S")
-    )
-    deadman: float = field(
-        default=0.5,
-        metadata=option(
-            "real time on the bus: stop the wheels when no wheel command came for S wall "
-            "seconds (default 0.5; the bridge does the same on a robot)",
-            metavar="S",
-        ),
+    duration: float | None = seconds(None, "stop after S s of sim time")
+    deadman: float = seconds(
+        0.5,
+        "real time on the bus: stop the wheels when no wheel command came for S wall "
+        "seconds (default 0.5; the bridge does the same on a robot)",
     )
     until_goal: bool = field(
         default=False,
@@ -86,7 +82,7 @@ class SimSettings:
             metavar="SERVICES",
         ),
     )
-    wait_timeout: float = field(default=30.0, metadata=option(metavar="S"))
+    wait_timeout: float = seconds(30.0)
     realism: str | None = field(  # a profile name or path; None: the scenario's own [realism]
         default=None,
         metadata=option(
