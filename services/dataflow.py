@@ -80,6 +80,7 @@ _ROS2_MIRROR = (
 # Every service publishes its log lines on ``log`` and, in sim-time or lockstep, reads ``clock``.
 _COMMANDS = ("cmd/wheels", "cmd/arm", "cmd/gripper")
 _SENSORS = ("sensors/proximity", "sensors/odometry", "sensors/gripper")
+_NETWORK = ("org/state", "org/behaviors", "org/goal/status")  # what the organization says
 
 ROLES: tuple[Role, ...] = (
     _role(
@@ -119,7 +120,7 @@ ROLES: tuple[Role, ...] = (
             "motion/state": 1,
         },
         reads=("clock",),
-        publishes=("org/state", "org/behaviors", "org/goal/status", "log"),
+        publishes=(*_NETWORK, "log"),
         answers=("org/goal",),
         stop_stage=2,
     ),
@@ -153,9 +154,7 @@ ROLES: tuple[Role, ...] = (
         "the operator's web page: the network, camera, arena and bus health",
         per_robot=False,
         reads=(
-            "org/state",
-            "org/behaviors",
-            "org/goal/status",
+            *_NETWORK,
             "camera/image",
             "vision/detections",
             "vision/fields",
@@ -190,9 +189,7 @@ ROLES: tuple[Role, ...] = (
             "sensors/proximity",
             "sensors/odometry",
             "cmd/wheels",
-            "org/state",
-            "org/behaviors",
-            "org/goal/status",
+            *_NETWORK,
             "vision/detections",
             "sim/truth",
             "clock",

@@ -41,7 +41,7 @@ def option(
 
 def seconds(default: float | None, help: str | None = None, **argparse_options: Any) -> Any:
     """A field that is an option of ``S`` seconds, ``default`` when not given (the dataclass
-    field itself: ``tick: float = seconds(0.045, "control tick")``)."""
+    field itself: ``timeout: float = seconds(5.0, "give up after S s")``)."""
     return dataclasses.field(
         default=default, metadata=option(help, metavar="S", **argparse_options)
     )

@@ -31,6 +31,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from nad.bus_schemas import UNSTAMPED, NeuralField, NeuralFields
+from nad.bus_schemas.robot import CONTROL_TICK
 
 if TYPE_CHECKING:
     from nad.bus_schemas import CameraModel
@@ -66,7 +67,7 @@ class SelectionConfig:
     hold_s: float = 3.0
     track_deg: float = 10.0
     max_gap_s: float = 1.0
-    nominal_dt_s: float = 0.045
+    nominal_dt_s: float = CONTROL_TICK  # frames without stamps: one control tick apart
 
 
 class SelectionField:
