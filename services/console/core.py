@@ -51,6 +51,12 @@ def _r(x: float, nd: int = 4) -> float:
     return round(float(x), nd)
 
 
+def _pose(p: Any) -> dict[str, float]:
+    """A pose (anything with x, y, theta: a Pose2D, Odometry, the scene memory's robot) as the
+    page draws it."""
+    return {"x": _r(p.x), "y": _r(p.y), "theta": _r(p.theta)}
+
+
 class ConsoleCore:
     """The console's state without I/O: the newest message of every watched key, bus health and
     liveliness, and the versioned channels the web page polls."""
@@ -369,14 +375,12 @@ class ConsoleCore:
         t, o = self.truth, self.odometry
         if self._trail_source == "truth" and t is not None:
             base.update(
-                robot={"x": _r(t.robot.x), "y": _r(t.robot.y), "theta": _r(t.robot.theta)},
+                robot=_pose(t.robot),
                 bricks=[
                     {
                         "name": b.name,
                         "color": b.color,
-                        "x": _r(b.pose.x),
-                        "y": _r(b.pose.y),
-                        "theta": _r(b.pose.theta),
+                        **_pose(b.pose),
                         "grasped": b.grasped,
                         "patch": b.patch,
                     }
@@ -388,7 +392,7 @@ class ConsoleCore:
                 movers=[{"name": m.name, "x": _r(m.x), "y": _r(m.y)} for m in t.movers],
             )
         elif o is not None:
-            base.update(robot={"x": _r(o.x), "y": _r(o.y), "theta": _r(o.theta)}, bricks=[])
+            base.update(robot=_pose(o), bricks=[])
         else:
             return None
         return base
@@ -408,7 +412,7 @@ class ConsoleCore:
                 {"color": s.color, "x": _r(s.x), "y": _r(s.y), "level": _r(s.level, 2)}
                 for s in m.sightings
             ],
-            "robot": {"x": _r(m.x), "y": _r(m.y), "theta": _r(m.theta)},
+            "robot": _pose(m),
             "searching": m.searching,
             "attracting": m.attracting,
             "attraction": _r(m.attraction),
