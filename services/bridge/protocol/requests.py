@@ -93,7 +93,7 @@ class _WheelPairCommand(Request):
     left: int
     right: int
     LIMIT: ClassVar[int] = units.MAX_SPEED_UNITS
-    REPLY: ClassVar[type[r.Reply]] = r.Ack
+    REPLY = r.Ack
 
     def __post_init__(self) -> None:
         _check_int("left", self.left, -self.LIMIT, self.LIMIT)
@@ -128,9 +128,9 @@ class SetSpeedPID(_PIDCommand):
 class ReadVersion(Request):
     """``B`` -> ``b,<bios>,<protocol>``."""
 
-    LETTER: ClassVar[str] = "B"
-    REPLY: ClassVar[type[r.Reply]] = r.VersionReply
-    VALUE_COUNT: ClassVar[int] = 2
+    LETTER = "B"
+    REPLY = r.VersionReply
+    VALUE_COUNT = 2
 
     def _build(self, values: list[str], line: str) -> r.Reply:
         return r.VersionReply(values[0], values[1])
@@ -155,9 +155,9 @@ class SetSpeed(_WheelPairCommand):
 class ReadSpeed(Request):
     """``E`` -> ``e,l,r`` pulses/10 ms."""
 
-    LETTER: ClassVar[str] = "E"
-    REPLY: ClassVar[type[r.Reply]] = r.SpeedReading
-    VALUE_COUNT: ClassVar[int] = 2
+    LETTER = "E"
+    REPLY = r.SpeedReading
+    VALUE_COUNT = 2
 
 
 class SetPositionPID(_PIDCommand):
@@ -179,8 +179,8 @@ class SetCounters(_WheelPairCommand):
 class ResetEncoders(Request):
     """``G,0,0``."""
 
-    LETTER: ClassVar[str] = "G"
-    REPLY: ClassVar[type[r.Reply]] = r.CountersSetAck
+    LETTER = "G"
+    REPLY = r.CountersSetAck
 
     def args(self) -> tuple[int, ...]:
         return (0, 0)
@@ -190,18 +190,18 @@ class ResetEncoders(Request):
 class ReadEncoders(Request):
     """``H`` -> ``h,l,r`` pulses (0.08 mm each)."""
 
-    LETTER: ClassVar[str] = "H"
-    REPLY: ClassVar[type[r.Reply]] = r.EncoderReading
-    VALUE_COUNT: ClassVar[int] = 2
-    VALUE_RANGE: ClassVar[tuple[int, int] | None] = (units.COUNTER_MIN, units.COUNTER_MAX)
+    LETTER = "H"
+    REPLY = r.EncoderReading
+    VALUE_COUNT = 2
+    VALUE_RANGE = (units.COUNTER_MIN, units.COUNTER_MAX)
 
 
 @dataclass(frozen=True, slots=True)
 class SetProfile(Request):
     """``J,max_speed_l,acc_l,max_speed_r,acc_r`` for position control (defaults 20, 64)."""
 
-    LETTER: ClassVar[str] = "J"
-    REPLY: ClassVar[type[r.Reply]] = r.ProfileAck
+    LETTER = "J"
+    REPLY = r.ProfileAck
     max_speed_left: int = 20
     acc_left: int = 64
     max_speed_right: int = 20
@@ -221,17 +221,17 @@ class SetProfile(Request):
 class ReadMotionStatus(Request):
     """``K`` -> ``k,status_l,mode_l,error_l,status_r,mode_r,error_r``."""
 
-    LETTER: ClassVar[str] = "K"
-    REPLY: ClassVar[type[r.Reply]] = r.MotionStatus
-    VALUE_COUNT: ClassVar[int] = 6
+    LETTER = "K"
+    REPLY = r.MotionStatus
+    VALUE_COUNT = 6
 
 
 @dataclass(frozen=True, slots=True)
 class SetLed(Request):
     """``L,led,action``: led 0/1, action 0 off, 1 on, 2 toggle."""
 
-    LETTER: ClassVar[str] = "L"
-    REPLY: ClassVar[type[r.Reply]] = r.LedAck
+    LETTER = "L"
+    REPLY = r.LedAck
     led: int
     action: int
 
@@ -246,8 +246,8 @@ class SetLed(Request):
 @dataclass(frozen=True, slots=True)
 class _SensorArrayRead(Request):
     REPLY: ClassVar[type[r.SensorReading]]
-    VALUE_COUNT: ClassVar[int] = units.IR_COUNT
-    VALUE_RANGE: ClassVar[tuple[int, int] | None] = (0, units.IR_MAX)
+    VALUE_COUNT = units.IR_COUNT
+    VALUE_RANGE = (0, units.IR_MAX)
 
     def _make(self, numbers: list[int]) -> r.Reply:
         return self.REPLY(tuple(numbers))
@@ -282,10 +282,10 @@ class SetPwm(_WheelPairCommand):
 class TurretRequest(Request):
     """``T,<id>,<SUB>[,args]`` -> ``t,<id>,<sub>[,values]``."""
 
-    LETTER: ClassVar[str] = "T"
+    LETTER = "T"
     TURRET_ID: ClassVar[int] = 1
     SUB: ClassVar[str]
-    VALUE_RANGE: ClassVar[tuple[int, int] | None] = (0, units.TURRET_MAX)
+    VALUE_RANGE = (0, units.TURRET_MAX)
 
     def turret_args(self) -> tuple[int, ...]:
         return ()
@@ -309,8 +309,8 @@ class GripperVersion(TurretRequest):
 class SetGripper(TurretRequest):
     """``T,1,D,1`` closes the fingers, ``T,1,D,0`` opens them."""
 
-    SUB: ClassVar[str] = "D"
-    REPLY: ClassVar[type[r.Reply]] = r.GripperAck
+    SUB = "D"
+    REPLY = r.GripperAck
     close: bool
 
     def __post_init__(self) -> None:
@@ -325,8 +325,8 @@ class SetGripper(TurretRequest):
 class SetArm(TurretRequest):
     """``T,1,E,pos``: arm position 0..255, larger = lower (units.arm_position_from_fraction)."""
 
-    SUB: ClassVar[str] = "E"
-    REPLY: ClassVar[type[r.Reply]] = r.ArmAck
+    SUB = "E"
+    REPLY = r.ArmAck
     position: int
 
     def __post_init__(self) -> None:
