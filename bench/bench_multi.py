@@ -145,7 +145,14 @@ class _Watch:
         )
 
 
-def run(n: int, seconds: float, realtime: bool, work: Path, composed: str | None = None) -> dict:
+def run(
+    n: int,
+    seconds: float,
+    realtime: bool,
+    work: Path,
+    composed: str | None = None,
+    world_processes: int = 1,
+) -> dict:
     """One ``nad run`` of n robots, measured from 10 % to 90 % of its ticks (start-up and
     shutdown left out): speed, per-tick wall time, clock -> wheels latency, CPU per kind."""
     path = work / f"bench{n}.toml"
@@ -169,6 +176,11 @@ def run(n: int, seconds: float, realtime: bool, work: Path, composed: str | None
         str(port),
         *(["--rate", "1"] if realtime else []),
         *(["--composed", composed] if composed else []),
+        *(
+            ["--world-processes", str(min(world_processes, n))]
+            if world_processes > 1 and n > 1
+            else []
+        ),
     ]
     proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
     robots = [f"r{i + 1}" for i in range(n)]
@@ -273,6 +285,14 @@ def _arguments() -> argparse.Namespace:
         "motion in one process; world, the simulator and every robot's services in one process "
         "(lockstep only)",
     )
+    ap.add_argument(
+        "--world-processes",
+        type=int,
+        default=1,
+        metavar="N",
+        help="with --composed world: nad run --world-processes N, the robots spread over N "
+        "processes (the simulator's and N-1 nad-robot; a run of fewer robots uses one each)",
+    )
     ap.add_argument("--lockstep-only", action="store_true", help="skip the real-time runs")
     return ap.parse_args()
 
@@ -288,7 +308,7 @@ def _lockstep(args: argparse.Namespace, work: Path) -> list[dict]:
         "\nlockstep        robots  wall/s  ticks  x real time  wall/tick ms  late  dropped  RSS MB"
     )
     for n in counts:
-        r = run(n, args.seconds, False, work, args.composed)
+        r = run(n, args.seconds, False, work, args.composed, args.world_processes)
         lock.append(r)
         print(
             f"{'':15} {n:6d} {r['wall']:7.1f} {r['ticks']:6d} {r['speed']:12.2f} "

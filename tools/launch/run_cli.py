@@ -212,6 +212,15 @@ def _add_process_arguments(p: argparse.ArgumentParser) -> None:
         f"or {WORLD_SET.name}: the simulator joins the process too, with every robot's "
         "services (lockstep; it is the clock and the world, so the process is not restarted)",
     )
+    p.add_argument(
+        "--world-processes",
+        type=int,
+        default=1,
+        metavar="N",
+        help=f"with --composed {WORLD_SET.name} and several robots: spread the robots over N "
+        "processes, the simulator's and N-1 more nad-robot processes (world-2, ...), so that "
+        "several cores share the tick's work (default 1: all in one process)",
+    )
 
 
 def _add_task_arguments(p: argparse.ArgumentParser) -> None:

@@ -19,7 +19,7 @@ from nad.services.sim.settings import SimSettings
 from nad.tools.commands.goal_cli import goal_params
 from nad.tools.launch.processes import free_port
 from nad.tools.launch.run_robots import RobotRun, plan_robots
-from nad.tools.launch.system import PER_ROBOT, Options, Process, RobotGoal, processes
+from nad.tools.launch.system import PER_ROBOT, Options, Process, RobotGoal, processes, world_shares
 from nad.tools.security.bus_acl import user_name
 from nad.tools.security.secure_bus import CERT_FILES, exposed_secrets
 
@@ -89,6 +89,10 @@ def make_plan(args) -> RunPlan:
     if args.via_serial and args.rate is None:
         args.rate = 1.0  # the serial robot runs on the wall clock
     options = _options(args, params, endpoint, out, configs, robots)
+    if options.world_processes > 1:  # which share of the composed world hosts each robot
+        host = {r.name: name for name, rs in world_shares(options) for r in rs}
+        for run in robots:
+            run.host = host[run.name]
     return RunPlan(
         args,
         scenario,
@@ -107,6 +111,18 @@ def make_plan(args) -> RunPlan:
 def _check_composition(args, robots: list[RobotRun]) -> None:
     """A composition with the simulator as its clock runs in lockstep, on the bus."""
     chosen = composition(args.composed) if args.composed else None
+    if args.world_processes < 1:
+        raise UsageError(f"--world-processes {args.world_processes}: give 1 or more")
+    if args.world_processes > 1 and (chosen is None or chosen.clock is None or len(robots) < 2):
+        raise UsageError(
+            f"--world-processes {args.world_processes}: spreads the robots of --composed "
+            f"world over processes; it needs --composed world and a scenario of several robots"
+        )
+    if args.world_processes > len(robots) >= 2:
+        raise UsageError(
+            f"--world-processes {args.world_processes}: the scenario has {len(robots)} robots; "
+            "give at most one process per robot"
+        )
     if chosen is None or chosen.clock is None:
         return
     why = (
@@ -176,7 +192,7 @@ def _zenoh_configs(args, robots: list[RobotRun]) -> dict[str, str]:
         configs = dict.fromkeys(names, str(args.zenoh_config))
     else:
         return {}
-    for path in set(configs.values()):
+    for path in _used(configs, robots):
         load_zenoh_file(path)
     return configs
 
@@ -185,9 +201,9 @@ def _used(configs: dict[str, str], robots: list[RobotRun]) -> list[str]:
     """The config files a run gives its processes (a robot of several uses its own, not the
     plain service's)."""
     several = any(r.process is not None for r in robots)
-    return sorted(
-        {c for n, c in configs.items() if not (several and n in (*PER_ROBOT, ROBOT_SET.name))}
-    )
+    # with named robots a per-robot role's user is each robot's (r1-bridge): no plain file
+    plain = {r.name for r in ROLES if r.per_robot} | {*PER_ROBOT, ROBOT_SET.name}
+    return sorted({c for n, c in configs.items() if not (several and n in plain)})
 
 
 def _bus_scheme(configs: dict[str, str]) -> str:
@@ -251,5 +267,6 @@ def _options(
         realism=args.realism,
         composed=bool(args.composed),
         composition=args.composed or ROBOT_SET.name,
+        world_processes=args.world_processes,
         watched=True,
     )

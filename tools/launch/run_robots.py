@@ -32,13 +32,14 @@ class RobotRun:
     stale: set[tuple[str, str]] = field(default_factory=set)  # tokens up when the clock was held
     composed: bool = False  # its organization, vision and motion run in one process (nad-robot)
     composition: str = ROBOT_SET.name  # which composition (the dataflow's), when composed
+    host: str | None = None  # the share of a composed world spread over processes hosting it
 
     def proc(self, service: str) -> str:
         """The name of the process that runs ``service`` for this robot (composed: nad-robot's)."""
         c = composition(self.composition) or ROBOT_SET
         if self.composed and service in c.members:
-            if c.clock is not None:  # the simulator's composition: one process for every robot
-                return c.name
+            if c.clock is not None:  # the simulator's composition: its process, or its share
+                return self.host or c.name
             service = c.name
         return service if self.process is None else f"{service}-{self.process}"
 

@@ -79,6 +79,10 @@ class Options:
     # which composition (services/dataflow.py): ``robot``, or ``world`` (the simulator joins the
     # robot's process in lockstep: one robot, no simulator process of its own)
     composition: str = ROBOT_SET.name
+    # a composition with the simulator and several robots spread over this many processes: the
+    # first (the composition's name) runs the simulator and some robots, each other one
+    # (``world-2``, ...) a nad-robot of the rest (on two cores one thread of all falls behind)
+    world_processes: int = 1
     # the simulator also waits for nad run's own token (it starts the services before its watch is up)
     watched: bool = False
 
@@ -94,6 +98,26 @@ def clock_process(o: Options) -> str:
     return c.name if c is not None and c.clock == "sim" else "sim"
 
 
+def world_shares(o: Options) -> list[tuple[str, tuple[RobotGoal, ...]]]:
+    """The processes of a composition with the simulator, each with the robots it hosts: the
+    first (the composition's name) also runs the simulator; the robots are dealt in turn, in
+    the scenario's order. (An even deal: on a loaded 2-core host it ran 12 robots faster than
+    one that gave the simulator's process fewer robots for its share of the work.)"""
+    c = composed_set(o)
+    assert c is not None and c.clock is not None
+    count = max(1, min(o.world_processes, len(o.robots)))
+    names = [c.name, *(f"{c.name}-{k}" for k in range(2, count + 1))]
+    return [(n, o.robots[i::count]) for i, n in enumerate(names)]
+
+
+def _shares_of(o: Options) -> dict[str, tuple[RobotGoal, ...]]:
+    """A composed world's processes by name and their robots (empty: no such world)."""
+    c = composed_set(o)
+    if c is None or c.clock is None or not o.robots:
+        return {}
+    return dict(world_shares(o))
+
+
 def process_name(service: str, robot: str | None) -> str:
     """A per-robot process's name in a run of several robots: ``organization-r2``."""
     return service if robot is None else f"{service}-{robot}"
@@ -103,8 +127,8 @@ def service_of(name: str, o: Options) -> tuple[str, str]:
     """(service, robot) a process name stands for: what its liveliness token says (a composed
     process's: its role, whose ``hosts`` declare the tokens)."""
     c = composed_set(o)
-    if c is not None and c.clock is not None and name == c.name:
-        return c.name, o.robot
+    if c is not None and c.clock is not None and (name == c.name or name in _shares_of(o)):
+        return c.name, o.robot  # a share of the world logs in as the world's user
     for r in o.robots:
         for service in (*PER_ROBOT, ROBOT_SET.name):
             if name == process_name(service, r.name):
@@ -145,7 +169,10 @@ def processes(
     sets = o.robots or (RobotGoal(o.robot, o.goal, o.goal_params),)
     world = composed_set(o)
     if world is not None and world.clock is not None and o.robots:
-        per_robot = [_world_process(o, world, timing, network)]  # every robot in one
+        per_robot = [  # every robot in one, or spread over world_processes
+            _world_process(o, world, name, robots, timing, network)
+            for name, robots in world_shares(o)
+        ]
     else:
         per_robot = [
             p for r in sets for p in _robot_set(o, r, timing, network, named=bool(o.robots))
@@ -348,13 +375,21 @@ def _robot_args(o: Options, r: RobotGoal, network: tuple[str, ...]) -> tuple[str
 
 
 def _world_process(
-    o: Options, c: Composition, timing: tuple[str, ...], network: tuple[str, ...]
+    o: Options,
+    c: Composition,
+    name: str,
+    robots: tuple[RobotGoal, ...],
+    timing: tuple[str, ...],
+    network: tuple[str, ...],
 ) -> Process:
-    """The one process of a composition with the simulator and several robots: every robot's
-    members in it, each robot's options after its ``--with-robot`` (the simulator's come
-    before the first, with the rest of the process's)."""
+    """A process of a composition with the simulator and several robots: the members of
+    ``robots`` in it, each robot's options after its ``--with-robot`` (the simulator's come
+    before the first, with the rest of the process's). The composition's own process (``name``
+    is its name) holds the simulator; another share of its robots is a nad-robot of the robot
+    composition. Neither is restarted: the world's lockstep clock waits for every member."""
+    chosen = c if name == c.name else ROBOT_SET
     return Process(
-        c.name,
+        name,
         "nad-robot",
         "nad.services.composed",
         (
@@ -363,9 +398,9 @@ def _world_process(
             "--log-level",
             o.log_level,
             "--composition",
-            c.name,
+            chosen.name,
             *timing,
-            *(a for r in o.robots for a in (WITH_ROBOT, r.name, *_robot_args(o, r, network))),
+            *(a for r in robots for a in (WITH_ROBOT, r.name, *_robot_args(o, r, network))),
         ),
         restarts=role(c.name).restarts,
     )
@@ -380,12 +415,16 @@ def _before_robots(args: tuple[str, ...], more: tuple[str, ...]) -> tuple[str, .
 def _wait_names(name: str, o: Options) -> list[str]:
     """What the simulator's --wait-for names for a process: its service (a composed process's
     members), as robot/service for another robot."""
+    shares = _shares_of(o)
+    if name in shares:  # a share of a composed world other than the simulator's: its robots'
+        return [f"{r.name}/{s}" for r in shares[name] for s in ROBOT_SET.members]
     service, robot = service_of(name, o)
     return [s if robot == o.robot else f"{robot}/{s}" for s in role(service).hosts or (service,)]
 
 
 def _with_config(p: Process, path: str | None) -> Process:
-    return p if path is None else replace(p, args=(*p.args, "--zenoh-config", path))
+    # a process's own option: before a composed process's robot groups
+    return p if path is None else replace(p, args=_before_robots(p.args, ("--zenoh-config", path)))
 
 
 def _pairs(flag: str, items) -> tuple[str, ...]:
