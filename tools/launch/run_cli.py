@@ -223,6 +223,15 @@ def add_composed_argument(p: argparse.ArgumentParser, help: str = _COMPOSED_HELP
         metavar="SET",
         help=help,
     )
+    p.add_argument(
+        "--world-processes",
+        type=int,
+        default=1,
+        metavar="N",
+        help=f"with --composed {WORLD_SET.name} and several robots: spread the robots over N "
+        "processes, the simulator's and N-1 more nad-robot processes (world-2, ...), so that "
+        "several cores share the tick's work (default 1: all in one process)",
+    )
 
 
 def _add_task_arguments(p: argparse.ArgumentParser) -> None:
