@@ -200,6 +200,15 @@ def _add_process_arguments(p: argparse.ArgumentParser) -> None:
         help="one Zenoh JSON5 config for the router and every process (see docs/security.md)",
     )
     add_composed_argument(p)
+    p.add_argument(
+        "--world-processes",
+        type=int,
+        default=1,
+        metavar="N",
+        help=f"with --composed {WORLD_SET.name} and several robots: spread the robots over N "
+        "processes, the simulator's and N-1 more nad-robot processes (world-2, ...), so that "
+        "several cores share the tick's work (default 1: all in one process)",
+    )
 
 
 _COMPOSED_HELP = (
@@ -222,15 +231,6 @@ def add_composed_argument(p: argparse.ArgumentParser, help: str = _COMPOSED_HELP
         choices=[c.name for c in COMPOSITIONS],
         metavar="SET",
         help=help,
-    )
-    p.add_argument(
-        "--world-processes",
-        type=int,
-        default=1,
-        metavar="N",
-        help=f"with --composed {WORLD_SET.name} and several robots: spread the robots over N "
-        "processes, the simulator's and N-1 more nad-robot processes (world-2, ...), so that "
-        "several cores share the tick's work (default 1: all in one process)",
     )
 
 
