@@ -44,10 +44,10 @@ class ColourTable:
     def masks(self, image: np.ndarray) -> list[np.ndarray]:
         """One uint8 mask (0 or 255) per colour of an (H, W, 3) uint8 BGR frame."""
         rows, cols = image.shape[:2]
-        # B, G, R and five zero bytes: an int64 per pixel, which np.take indexes by directly
-        packed = np.zeros((rows, cols, 8), np.uint8)
-        cv2.mixChannels([image], [packed], [0, 0, 1, 1, 2, 2])
-        index = packed.view(np.int64).reshape(rows, cols)  # b + g << 8 + r << 16
+        # B, G, R and an alpha byte (cvtColor's SIMD packing is the cheapest way to 4 bytes a
+        # pixel), its alpha masked off: b + g << 8 + r << 16
+        index = cv2.cvtColor(image, cv2.COLOR_BGR2BGRA).view(np.uint32).reshape(rows, cols)
+        index &= 0xFFFFFF
         bits = np.take(self.table, index)
         if int(bits.min()) < KNOWN:  # colours this table has not seen yet
             self._learn(np.unique(index[bits < KNOWN]))

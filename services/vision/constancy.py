@@ -268,16 +268,20 @@ class NoiseGate:
         # every row: an over-exposed frame has few unclipped pairs; the channel copied out
         # first (strided, every numpy pass over it costs several times more)
         g = cv2.extractChannel(image, 1)
-        left, right = g[:, :-1], g[:, 1:]
-        hi, lo = np.maximum(left, right), np.minimum(left, right)
-        usable = ((hi < CLIPPED) & (lo > DARK)).view(np.uint8)
-        # the usable pairs' differences as a histogram: their median and zeros without sorting
-        counts = cv2.calcHist([hi - lo], [0], usable, [256], [0, 256]).ravel().astype(np.int64)
-        below = np.cumsum(counts)
-        n = int(below[-1])
+        # a pair is usable when both pixels are (DARK, CLIPPED): one inRange over the pixels
+        ok = cv2.inRange(g, DARK + 1, CLIPPED - 1)
+        usable = cv2.bitwise_and(ok[:, :-1], ok[:, 1:])
+        n = cv2.countNonZero(usable)
         if n < MIN_USABLE_PAIRS:
             return None
-        return _median_of_counts(below, n) * MAD_TO_SIGMA, 1.0 - (n - int(counts[0])) / n
+        diff = cv2.absdiff(g[:, :-1], g[:, 1:])
+        # a flat-shaded render: most usable pairs are equal, so their median is 0 (no histogram)
+        unequal = cv2.countNonZero(cv2.bitwise_and(diff, usable))
+        if n - unequal > n // 2:
+            return 0.0, 1.0 - unequal / n
+        # the usable pairs' differences as a histogram: their median without sorting
+        counts = cv2.calcHist([diff], [0], usable, [256], [0, 256]).ravel().astype(np.int64)
+        return _median_of_counts(np.cumsum(counts), n) * MAD_TO_SIGMA, 1.0 - unequal / n
 
     @property
     def noisy(self) -> bool:

@@ -26,7 +26,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 from functools import lru_cache
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
@@ -69,6 +69,23 @@ class SelectionConfig:
     nominal_dt_s: float = 0.045
 
 
+class _SubSteps(NamedTuple):
+    """A frame interval's Euler sub-steps: their count, gain h / tau and 1 - gain, beta / 2,
+    the lateral matrix times gain, the trace's growth where there is input, what it keeps of
+    itself with input, without, and while no single peak stands, and the recall's gain."""
+
+    n: int
+    gain: float
+    relax: float
+    half_beta: float
+    lateral: np.ndarray
+    grow: float
+    keep_present: float
+    keep_absent: float
+    keep_none: float
+    recall: float
+
+
 class SelectionField:
     """One field's state: activation ``u`` and memory trace ``m`` over ``size`` nodes."""
 
@@ -93,12 +110,16 @@ class SelectionField:
         self.m = np.zeros(size)
         self.input = np.zeros(size)
         self._rest = True  # u is exactly the resting level and m is 0
-        self._steps: tuple[float, tuple[int, float, float, float, float, np.ndarray]] | None = None
+        self._near_rest = self._resting + 1e-6
+        self._steps: tuple[float, _SubSteps] | None = None
+        self._t, self._more = np.empty(size), np.empty(size)  # a sub-step's scratch buffers
+        self._peak: tuple[int | None] | None = None  # peak(), while u is unchanged
 
     def reset(self) -> None:
         self.u[:] = self._resting
         self.m[:] = 0.0
         self._rest = True
+        self._peak = None
 
     @property
     def at_rest(self) -> bool:
@@ -114,35 +135,41 @@ class SelectionField:
         if dt <= 0 or (self._rest and not counts.any()):
             return  # nothing to do: no time passed, or no input to a field at rest
         self._rest = False
+        self._peak = None
         present = counts > 0
-        n, h, build, decay, gain, lateral = self._substeps(dt)
+        s = self._substeps(dt)
         # the trace's linear relaxations integrated exactly over a sub-step (stable for any tau):
-        # m <- keep m + build f, building toward f where there is input, decaying elsewhere
-        grow = np.where(present, 0.5 * build, 0.0)  # halves: f = 1/2 + tanh(.)/2
-        keep = 1.0 - 2.0 * grow - np.where(present, 0.0, decay)
+        # m <- keep m + grow (1 + t), building toward f where there is input, decaying elsewhere
+        grow = present * s.grow  # halves: f = 1/2 + tanh(.)/2
+        keep = np.where(present, s.keep_present, s.keep_absent)
         # u <- (1 - gain) u + gain (drive + recall m + W f); the constant part of the drive
         # (the trace stands in for missing input only) and the matrix scaled by gain once
-        drive = gain * (self._resting + self.input + self._lateral_bias)
-        recall = np.where(present, 0.0, gain * c.memory_gain)
-        half_beta = 0.5 * c.beta
-        for _ in range(n):
-            t = np.tanh(half_beta * self.u)
-            self.u *= 1.0 - gain
-            self.u += drive + recall * self.m + lateral @ t
+        drive = s.gain * (self._resting + self.input + self._lateral_bias)
+        recall = np.where(present, 0.0, s.recall)
+        u, m, t, more = self.u, self.m, self._t, self._more
+        for _ in range(s.n):
+            np.multiply(u, s.half_beta, t)
+            np.tanh(t, t)
+            u *= s.relax
+            np.multiply(recall, m, more)
+            more += drive  # drive + recall m, as one sum: the same rounding
+            more += s.lateral @ t
+            u += more
             # The trace records a selection once made: it builds only while one peak stands
             # (two bumps rising together must not both be written in before one wins).
-            above = np.flatnonzero(self.u > 0)
+            above = np.nonzero(u > 0)[0]
             if above.size and above[-1] - above[0] + 1 == above.size:  # one stretch above 0
-                self.m *= keep
-                self.m += grow * (1.0 + t)
+                m *= keep
+                t += 1.0
+                t *= grow
+                m += t
             else:
-                self.m *= 1.0 - decay
-        if self.m.max() < 1e-6 and np.all(self.u < self._resting + 1e-6):
+                m *= s.keep_none
+        if m.max() < 1e-6 and (u < self._near_rest).all():
             self.reset()  # decayed: back to rest exactly, so an idle field costs nothing
 
-    def _substeps(self, dt: float) -> tuple[int, float, float, float, float, np.ndarray]:
-        """(sub-steps, their length h, the trace's build and decay over h, gain h / tau, the
-        lateral matrix times gain) for a frame interval ``dt``: the same every frame of a
+    def _substeps(self, dt: float) -> _SubSteps:
+        """The sub-steps' constants for a frame interval ``dt``: the same every frame of a
         stream, so made once per interval (the matrix product is most of it)."""
         if self._steps is None or self._steps[0] != dt:
             c = self.config
@@ -150,13 +177,30 @@ class SelectionField:
             h = dt / n
             build, decay = -math.expm1(-h / c.memory_build_s), -math.expm1(-h / self.tau_m)
             gain = h / c.tau_s
-            self._steps = (dt, (n, h, build, decay, gain, gain * self._half_lateral))
+            grow = 0.5 * build
+            self._steps = (
+                dt,
+                _SubSteps(
+                    n,
+                    gain,
+                    1.0 - gain,
+                    0.5 * c.beta,
+                    gain * self._half_lateral,
+                    grow,
+                    1.0 - 2.0 * grow - 0.0,
+                    1.0 - 0.0 - decay,
+                    1.0 - decay,
+                    gain * c.memory_gain,
+                ),
+            )
         return self._steps[1]
 
     def peak(self) -> int | None:
         """The node of the peak (the highest activation above 0), None without a peak."""
-        k = int(np.argmax(self.u))
-        return k if self.u[k] > 0 else None
+        if self._peak is None:  # kept until u changes (a step or a reset)
+            k = int(np.argmax(self.u))
+            self._peak = (k if self.u[k] > 0 else None,)
+        return self._peak[0]
 
 
 def field_size(config: SelectionConfig, hfov: float) -> int:
@@ -369,7 +413,10 @@ class Selection:
             state.last, state.held = None, False
             return None
         profiles = [np.bincount(nodes, weights=counts, minlength=size) for _, counts in candidates]
-        total = np.sum(profiles, axis=0) if profiles else np.zeros(size)
+        if len(profiles) == 1:
+            total = profiles[0]  # what the sum of one gives
+        else:
+            total = np.sum(profiles, axis=0) if profiles else np.zeros(size)
         f = state.field
         f.step(total, dt)
         state.held = False
@@ -379,10 +426,9 @@ class Selection:
             weight = np.where(f.u > 0, f.output(), 0.0)
             scores = [float(weight @ p) for p in profiles]
             best = int(np.argmax(scores)) if scores else -1
-            near = self._nearest(f.peak(), profiles)
             if best >= 0 and scores[best] > 0:
                 chosen = candidates[best][0]
-            elif near is not None:
+            elif (near := self._nearest(f.peak(), profiles)) is not None:
                 chosen = candidates[near][0]  # the brick moved faster than the peak (a turn)
             elif candidates:
                 # the peak holds a hidden brick, another of the colour is in view: that one is
