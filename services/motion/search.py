@@ -24,7 +24,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial import ConvexHull, QhullError
 
 
 @dataclass(frozen=True)
@@ -82,6 +81,10 @@ def outside_hull(
     area below ``min_area`` (a robot that drove one straight way knows no width)."""
     if len(points) < 3:
         return None
+    # here, not at the top: scipy.spatial is a third of a second of every robot process's
+    # start-up, and most runs never search
+    from scipy.spatial import ConvexHull, QhullError
+
     try:
         hull = ConvexHull(points)
     except QhullError:

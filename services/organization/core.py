@@ -54,7 +54,7 @@ class OrganizationCore:
         params = network.params
         if seed is not None:
             params = DynamicsParams(**{**params.__dict__, "seed": seed})
-        self.dyn = Dynamics(network.A, network.H, network.gamma, network.M, params)
+        self.dyn = Dynamics(*network.couplings.for_dynamics(), network.M, params)
         self.goals = GoalBook(network)
         self.stimuli = StimulusMap(network.stimuli, network.n)
         self.inputs = Inputs()

@@ -14,16 +14,20 @@ with sig(x) = 1 / (1 + exp(-beta x)). gamma is stored positive and subtracted; A
 One explicit Euler step per call. Both products are evaluated without logarithms by gathering the
 factors of every row into one flat buffer and reducing it with ``np.multiply.reduceat`` (for large
 N column by column, see ColumnProducts); a row without factors points at a constant 1.0 slot. The linear terms are one mat-vec (dense numpy for
-small N, scipy CSR for large N).
+small N, scipy CSR for large N). A small network is built from dense arrays and never imports
+scipy (its import is a quarter of a second of every robot process's start-up).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import scipy.sparse as sp
+
+if TYPE_CHECKING:
+    import scipy.sparse as sp
 
 SPARSE_THRESHOLD = 500  # above this N, CSR mat-vecs beat dense ones (see bench_organization.py)
 MAX_DT_OVER_TAU = 0.5  # above this Euler produces spurious switching (measured: dt/tau 1.1-1.7)
@@ -57,7 +61,21 @@ class DynamicsParams:
 
 
 def _as_csr(mat) -> sp.csr_matrix:
+    import scipy.sparse as sp  # large networks only
+
     return mat.tocsr() if sp.issparse(mat) else sp.csr_matrix(np.asarray(mat, dtype=float))
+
+
+def _as_dense(mat) -> np.ndarray:
+    """A float array of a coupling matrix given dense or as a scipy sparse matrix."""
+    return mat.toarray() if hasattr(mat, "toarray") else np.array(mat, dtype=float)
+
+
+def _nonzero_rows(mat: Any, n: int) -> list[np.ndarray]:
+    """Per row the columns of its non-zero entries, ascending (CSR's indices, or a dense row's)."""
+    if isinstance(mat, np.ndarray):
+        return [np.flatnonzero(mat[i]) for i in range(n)]
+    return [mat.indices[mat.indptr[i] : mat.indptr[i + 1]] for i in range(n)]
 
 
 class ColumnProducts:
@@ -107,12 +125,13 @@ def _segments(rows: list[np.ndarray], dummy: int) -> tuple[np.ndarray, np.ndarra
     return np.concatenate(flat), starts
 
 
-def _check_couplings(n: int, A: sp.csr_matrix, H: sp.csr_matrix, G: sp.csr_matrix) -> None:
-    """A, H and gamma are n x n and non-negative; gamma has no diagonal."""
+def _check_couplings(n: int, A: Any, H: Any, G: Any) -> None:
+    """A, H and gamma (all CSR, or all dense) are n x n and non-negative; gamma has no diagonal."""
     for name, mat in (("A", A), ("H", H), ("gamma", G)):
         if mat.shape != (n, n):
             raise ValueError(f"{name} has shape {mat.shape}, expected ({n}, {n})")
-        if mat.nnz and mat.data.min() < 0:
+        values = mat if isinstance(mat, np.ndarray) else mat.data
+        if values.size and values.min() < 0:
             raise ValueError(
                 f"{name} has negative entries; inhibition belongs in gamma (stored positive)"
             )
@@ -150,12 +169,13 @@ class Dynamics:
 
     def __init__(self, A, H, gamma, M, params: DynamicsParams, *, sparse: bool | None = None):
         params.check()
-        A, H, G = _as_csr(A), _as_csr(H), _as_csr(gamma)
-        n = A.shape[0]
-        _check_couplings(n, A, H, G)
+        n = np.shape(A)[0]
         self.n = n
         self.params = params
         self.sparse = n > SPARSE_THRESHOLD if sparse is None else sparse
+        convert = _as_csr if self.sparse else _as_dense
+        A, H, G = convert(A), convert(H), convert(gamma)
+        _check_couplings(n, A, H, G)
         self._k = params.dt / params.tau
         self._half_beta = 0.5 * params.beta
         self._noise_scale = params.noise * math.sqrt(params.dt)
@@ -166,12 +186,18 @@ class Dynamics:
             raise ValueError(f"M must be a non-negative vector of length {n} (its diagonal)")
         self.M = M.copy()
 
-        a_off, h_off = self._build_weights(A, H, G)
-        self._build_gather(a_off, h_off)
+        if self.sparse:
+            a_off, h_off = self._build_sparse_weights(A, H, G)
+            self._build_gather(a_off, h_off.tocsc().T, a_off.tocsc().T)
+        else:
+            a_off, h_off = self._build_dense_weights(A, H, G)
+            self._build_gather(a_off, h_off.T, a_off.T)
         self._allocate_buffers()
 
-    def _build_weights(self, A, H, G) -> tuple[sp.csr_matrix, sp.csr_matrix]:
-        """The stacked weight matrix; returns the off-diagonal A and H the gather layout needs."""
+    def _build_sparse_weights(self, A, H, G) -> tuple[sp.csr_matrix, sp.csr_matrix]:
+        """The stacked weight matrix (CSR); returns the off-diagonal A and H the gather needs."""
+        import scipy.sparse as sp  # large networks only
+
         a_diag = A.diagonal()
         a_off = (A - sp.diags(a_diag)).tocsr()
         a_off.eliminate_zeros()
@@ -181,26 +207,30 @@ class Dynamics:
         g_off.eliminate_zeros()
         # One mat-vec gives [linear behavioral input ; AND sum]: rows 0..n-1 and n..2n-1.
         linear = (sp.diags(a_diag) + h_off - g_off).tocsr()
-        stacked = sp.vstack([linear, a_off]).tocsr()
-        self._W = stacked if self.sparse else stacked.toarray()
+        self._W = sp.vstack([linear, a_off]).tocsr()
         return a_off, h_off
 
-    def _build_gather(self, a_off: sp.csr_matrix, h_off: sp.csr_matrix) -> None:
-        """Which sigmoid entries each product of eqs. 4 and 8 multiplies."""
+    def _build_dense_weights(self, A, H, G) -> tuple[np.ndarray, np.ndarray]:
+        """The stacked weight matrix (dense: the same values as the CSR one's, each the sum of
+        the same terms); returns the off-diagonal A and H the gather needs."""
+        a_diag = np.diag(A).copy()
+        a_off, h_off = A.copy(), H.copy()
+        np.fill_diagonal(a_off, 0.0)
+        np.fill_diagonal(h_off, 0.0)  # H_ii is ignored (j != i)
+        linear = np.diag(a_diag) + h_off - G
+        self._W = np.vstack([linear, a_off])
+        return a_off, h_off
+
+    def _build_gather(self, a_off, h_by_column, a_by_column) -> None:
+        """Which sigmoid entries each product of eqs. 4 and 8 multiplies (``*_by_column``: the
+        off-diagonal H and A transposed, so that a row lists who a neuron excites)."""
         n = self.n
         # Gather layout of the sigmoid buffer: [sig(u) | sig(m) | 1 - sig(m) | 1.0].
         one = 3 * n
-        and_rows = [a_off.indices[a_off.indptr[i] : a_off.indptr[i + 1]] for i in range(n)]
-        a_cols, h_cols = a_off.tocsc(), h_off.tocsc()
-        mot_rows = []
-        for i in range(n):  # eq. 8 reads column i: every k that neuron i excites
-            ks = np.concatenate(
-                [
-                    a_cols.indices[a_cols.indptr[i] : a_cols.indptr[i + 1]],
-                    h_cols.indices[h_cols.indptr[i] : h_cols.indptr[i + 1]],
-                ]
-            )
-            mot_rows.append(2 * n + ks)
+        and_rows = _nonzero_rows(a_off, n)
+        a_cols, h_cols = _nonzero_rows(a_by_column, n), _nonzero_rows(h_by_column, n)
+        # eq. 8 reads column i: every k that neuron i excites
+        mot_rows = [2 * n + np.concatenate([a_cols[i], h_cols[i]]) for i in range(n)]
         self._gather, self._starts = _segments(and_rows + mot_rows, one)
         # Few neurons: two calls (take, reduceat) beat K multiplies; many: the other way round.
         self._columns = ColumnProducts(self._gather, self._starts) if self.sparse else None

@@ -28,7 +28,6 @@ from typing import TYPE_CHECKING, Annotated, Any, TypeVar
 
 import msgspec
 import numpy as np
-import scipy.sparse as sp
 
 from nad.services.organization.dynamics import MAX_DT_OVER_TAU, SPARSE_THRESHOLD, DynamicsParams
 from nad.services.organization.stimuli import FIELDS, PredicateError, StimulusRule, parse_condition
@@ -37,6 +36,10 @@ from nad.services.runtime.config_file import ProblemError, decode, one_of
 CATEGORIES = ("perceptual", "motor", "success", "inter", "intention", "default")
 VARIABLES = FIELDS["internal"]
 T = TypeVar("T")
+Edges = dict[tuple[int, int], float]  # (receiver i, sender j) -> weight, non-zero only
+
+if TYPE_CHECKING:
+    import scipy.sparse as sp
 
 
 class NetworkError(ValueError):
@@ -227,6 +230,47 @@ class Dissatisfaction:
     retries: int = 0
 
 
+@dataclass(frozen=True)
+class Couplings:
+    """The coupling matrices of ``n`` neurons as their non-zero entries: A (its diagonal the
+    self-excitation), H and gamma. Scipy's sparse matrices are made from them only when asked
+    for: a small network's dynamics runs on dense arrays and never imports scipy."""
+
+    n: int
+    a: Edges
+    h: Edges
+    g: Edges
+    _csr: dict[str, Any] = field(default_factory=dict, compare=False, repr=False)
+
+    def dense(self, name: str) -> np.ndarray:
+        """Matrix ``name`` ("a", "h" or "g") as an n x n float array."""
+        out = np.zeros((self.n, self.n))
+        edges: Edges = getattr(self, name)
+        if edges:
+            rows, cols = zip(*edges, strict=True)
+            out[rows, cols] = list(edges.values())
+        return out
+
+    def csr(self, name: str) -> sp.csr_matrix:
+        """Matrix ``name`` as scipy CSR (made once)."""
+        if name not in self._csr:
+            import scipy.sparse as sp  # only here: see the class
+
+            edges: Edges = getattr(self, name)
+            rows = [i for i, _ in edges]
+            cols = [j for _, j in edges]
+            self._csr[name] = sp.csr_matrix(
+                (np.array(list(edges.values()), float), (rows, cols)), shape=(self.n, self.n)
+            )
+        return self._csr[name]
+
+    def for_dynamics(self) -> tuple[Any, Any, Any]:
+        """(A, H, gamma) as the dynamics takes them: dense up to SPARSE_THRESHOLD neurons."""
+        if self.n > SPARSE_THRESHOLD:
+            return self.csr("a"), self.csr("h"), self.csr("g")
+        return self.dense("a"), self.dense("h"), self.dense("g")
+
+
 @dataclass
 class Network:
     """A network file loaded and checked: labels, categories, the coupling matrices, stimuli,
@@ -237,9 +281,7 @@ class Network:
     sha256: str
     labels: list[str]
     categories: list[str]
-    A: sp.csr_matrix
-    H: sp.csr_matrix
-    gamma: sp.csr_matrix
+    couplings: Couplings
     M: np.ndarray
     params: DynamicsParams
     goal_amplitude: float
@@ -258,6 +300,18 @@ class Network:
     @property
     def n(self) -> int:
         return len(self.labels)
+
+    @property
+    def A(self) -> sp.csr_matrix:
+        return self.couplings.csr("a")
+
+    @property
+    def H(self) -> sp.csr_matrix:
+        return self.couplings.csr("h")
+
+    @property
+    def gamma(self) -> sp.csr_matrix:
+        return self.couplings.csr("g")
 
     def of_category(self, category: str) -> list[int]:
         return [i for i, c in enumerate(self.categories) if c == category]
@@ -302,8 +356,8 @@ class _Compiler:
             )
         labels, categories, neurons = self.neurons()
         index = {label: i for i, label in enumerate(labels)}
-        A, H, G, M = self.couplings(neurons, index)
-        self.validate(labels, categories, A, H, G, M)
+        couplings, M = self.couplings(neurons, index)
+        self.validate(labels, categories, couplings, M)
         stimuli = self.stimuli(index)
         bindings = self.bindings(index, categories)
         values = self.parameter_values(index, categories, M)
@@ -315,9 +369,7 @@ class _Compiler:
             sha256=sha256,
             labels=labels,
             categories=categories,
-            A=A,
-            H=H,
-            gamma=G,
+            couplings=couplings,
             M=M,
             params=params,
             goal_amplitude=amplitude,
@@ -403,7 +455,7 @@ class _Compiler:
 
     def couplings(self, neurons: list[_Neuron], index: dict[str, int]):
         n = len(neurons)
-        A, H, G = (sp.lil_matrix((n, n)) for _ in range(3))
+        A, H, G = (dict[tuple[int, int], float]() for _ in range(3))  # Edges each
         M = np.zeros(n)
         for i, entry in enumerate(neurons):
             name, a_self = entry.label, entry.self_
@@ -414,7 +466,8 @@ class _Compiler:
                     neuron=name,
                     field="self",
                 )
-            A[i, i] = a_self
+            if a_self:
+                A[i, i] = a_self
             M[i] = entry.goal_source
             if M[i] < 0:
                 raise self.fail(
@@ -457,25 +510,27 @@ class _Compiler:
                         )
                         raise self.fail(rule, f"{key}.{src} = {w}: {what}", neuron=name, field=key)
                     mat[i, j] = w
-        return A.tocsr(), H.tocsr(), G.tocsr(), M
+        return Couplings(n, A, H, G), M
 
     # -- structural rules ----------------------------------------------------------------------
-    def validate(self, labels, categories, A, H, G, M) -> None:
-        n = len(labels)
-        conflict = (A + H).multiply(G)
-        if conflict.nnz and conflict.max() > 0:
-            i, j = (int(v[0]) for v in conflict.nonzero())
+    def validate(self, labels, categories, couplings: Couplings, M) -> None:
+        A, H, G = couplings.a, couplings.h, couplings.g
+        conflict = sorted(key for key in G if key in A or key in H)
+        if conflict:
+            i, j = conflict[0]
             raise self.fail(
                 "excite-and-inhibit",
                 f"{labels[j]!r} both excites and inhibits it ((A+H) * gamma must be 0)",
                 neuron=labels[i],
                 field="inhibited_by",
             )
-        excite = (A + H).tolil()
-        excite.setdiag(0)
-        excite = excite.tocsr()
-        excite.eliminate_zeros()
-        cycle = _find_cycle(excite)
+        # who each neuron excites (A u H without the diagonal), ascending
+        excites: list[list[int]] = [[] for _ in labels]
+        for i, j in sorted({*A, *H}):
+            if i != j:
+                excites[j].append(i)
+        excites = [sorted(targets) for targets in excites]
+        cycle = _find_cycle(excites)
         if cycle:
             names = " -> ".join(labels[k] for k in cycle)
             raise self.fail(
@@ -484,22 +539,22 @@ class _Compiler:
                 f"diagonal): {names}; motivation would never die",
                 neuron=labels[cycle[0]],
             )
-        feeds = excite.tocsc()
         for i in np.flatnonzero(M > 0).tolist():
-            targets = feeds.indices[feeds.indptr[i] : feeds.indptr[i + 1]]
-            if targets.size:
+            if excites[i]:
                 raise self.fail(
                     "source-feeds-downstream",
-                    f"goal source excites {labels[targets[0]]!r}; "
+                    f"goal source excites {labels[excites[i][0]]!r}; "
                     "a source must not feed anything or it can never be switched off",
                     neuron=labels[i],
                     field="goal_source",
                 )
-        for i in range(n):
+        inhibitors: list[list[int]] = [[] for _ in labels]
+        for i, j in G:
+            inhibitors[i].append(j)
+        for i in range(len(labels)):
             if categories[i] != "motor":
                 continue
-            row = G.getrow(i)
-            if not any(categories[j] == "success" for j in row.indices):
+            if not any(categories[j] == "success" for j in inhibitors[i]):
                 raise self.fail(
                     "motor-without-success",
                     "no success neuron inhibits this motor neuron, so nothing would ever stop it",
@@ -620,15 +675,15 @@ class _Compiler:
         return out
 
 
-def _find_cycle(excite: sp.csr_matrix) -> list[int] | None:
-    """A directed cycle j -> i (j excites i) as a list of nodes ending where it starts, or None."""
-    n = excite.shape[0]
-    succ = excite.tocsc()  # column j lists the i that j excites
+def _find_cycle(excites: list[list[int]]) -> list[int] | None:
+    """A directed cycle j -> i (j excites i; ``excites[j]`` lists those i) as a list of nodes
+    ending where it starts, or None."""
+    n = len(excites)
     state = np.zeros(n, dtype=np.int8)  # 0 new, 1 on stack, 2 done
     for root in range(n):
         if state[root]:
             continue
-        stack = [(root, iter(succ.indices[succ.indptr[root] : succ.indptr[root + 1]]))]
+        stack = [(root, iter(excites[root]))]
         path = [root]
         state[root] = 1
         while stack:
@@ -639,13 +694,12 @@ def _find_cycle(excite: sp.csr_matrix) -> list[int] | None:
                 stack.pop()
                 path.pop()
                 continue
-            nxt = int(nxt)
             if state[nxt] == 1:
                 return path[path.index(nxt) :] + [nxt]
             if state[nxt] == 0:
                 state[nxt] = 1
                 path.append(nxt)
-                stack.append((nxt, iter(succ.indices[succ.indptr[nxt] : succ.indptr[nxt + 1]])))
+                stack.append((nxt, iter(excites[nxt])))
     return None
 
 

@@ -413,10 +413,11 @@ class Selection:
             state.last, state.held = None, False
             return None
         profiles = [np.bincount(nodes, weights=counts, minlength=size) for _, counts in candidates]
-        if len(profiles) == 1:
-            total = profiles[0]  # what the sum of one gives
-        else:
-            total = np.sum(profiles, axis=0) if profiles else np.zeros(size)
+        total: np.ndarray = (
+            profiles[0]  # what the sum of one gives
+            if len(profiles) == 1
+            else (np.sum(profiles, axis=0) if profiles else np.zeros(size))
+        )
         f = state.field
         f.step(total, dt)
         state.held = False
