@@ -150,7 +150,10 @@ class VisionCore:
         names the brick colour whose flanks make a ground region ``under`` (the target).
         Stamped frames are a stream: there a real camera's ground region must persist
         (temporal.py); unstamped ones are stills, each taken as it is."""
-        found = self.segment(self.prepare(image, update), keep_masks, strip, self._camera, under)
+        prepared = self.prepare(image, update)
+        # a frame prepare() passed through unchanged: its bytes are the ones it just kept
+        data = self._frame[1] if update and prepared is image and self._frame else None
+        found = self._segment_once(prepared, data, keep_masks, strip, self._camera, under)
         if self._camera and camera is not None:
             found = {
                 name: r if r is None or self._covers_enough_floor(r, camera) else None
@@ -205,7 +208,19 @@ class VisionCore:
         ``denoise.min_ground_area_px`` pixels. ``under``: a brick colour; a ground region is
         ``under`` it when it flanks that colour's pixels on the bottom row (:func:`_flanks`)."""
         _check_image(image)
-        key = (image.shape, image.tobytes(), strip, camera, under)
+        return self._segment_once(image, None, keep_masks, strip, camera, under)
+
+    def _segment_once(
+        self,
+        image: np.ndarray,
+        data: bytes | None,
+        keep_masks: bool,
+        strip: tuple[int, int, int] | None,
+        camera: bool,
+        under: str | None,
+    ) -> dict[str, Region | None]:
+        """:meth:`segment` of a checked frame whose bytes are ``data`` (None: not known yet)."""
+        key = (image.shape, image.tobytes() if data is None else data, strip, camera, under)
         if not keep_masks and self._segmented is not None and self._segmented[0] == key:
             # the same frame as last time, segmented alike: the same regions and candidates
             self.last_candidates.update(self._segmented[2])
@@ -236,13 +251,19 @@ class VisionCore:
                         cv2.bitwise_and(
                             mask, cv2.bitwise_not(cv2.dilate(opened[j], self._rim)), dst=mask
                         )
-            if self._kernel is not None:
+            empty = not cv2.countNonZero(mask)  # most colours of a frame: not in view
+            if self._kernel is not None and not empty:
                 _open_in_place(mask, self._kernel)
             opened.append(mask)
             if spec.name == under and spec.kind == "object":
                 flanks = self._flank_columns(mask)
             if keep_masks:
                 masks[spec.name] = mask
+            if empty:  # what the regions of an empty mask are, without looking for them
+                regions[spec.name] = None
+                if self.selection is not None and spec.kind == "object":
+                    self.last_candidates[spec.name] = []
+                continue
             min_area = self.config.min_area_px
             if camera and spec.kind == "ground":
                 min_area = max(min_area, self.config.denoise.min_ground_area_px)
@@ -291,31 +312,36 @@ class VisionCore:
         flanks: tuple[tuple[int, int], tuple[int, int]] | None = None,
     ) -> Region | None:
         min_area = self.config.min_area_px if min_area is None else min_area
-        if cv2.countNonZero(mask) < min_area:
+        pixels = cv2.countNonZero(mask)
+        if pixels < min_area:
             return None
         # Labelling only the mask's bounding box, with the block-based (Grana) algorithm, is
         # several times faster than labelling the whole frame (the cost scales with pixels).
         x0, y0, w, h = cv2.boundingRect(mask)
-        _, labels, stats, centroids = cv2.connectedComponentsWithStatsWithAlgorithm(
-            mask[y0 : y0 + h, x0 : x0 + w], 8, cv2.CV_32S, cv2.CCL_GRANA
-        )
-        areas = stats[1:, cv2.CC_STAT_AREA]
-        best = int(np.argmax(areas))
-        if areas[best] < min_area:
+        box = mask[y0 : y0 + h, x0 : x0 + w]
+        one = _one_region(box, pixels)  # most ground masks: one patch, without the stats
+        if one is not None:
+            area, (left, top, width, height), (cu, cv), labels, label = pixels, *one, box, 255
+        else:
+            _, labels, stats, centroids = cv2.connectedComponentsWithStatsWithAlgorithm(
+                box, 8, cv2.CV_32S, cv2.CCL_GRANA
+            )
+            areas = stats[1:, cv2.CC_STAT_AREA]
+            label = int(np.argmax(areas)) + 1
+            area = int(areas[label - 1])
+            left, top, width, height = (int(v) for v in stats[label, :4])
+            cu, cv = (float(v) for v in centroids[label])
+        if area < min_area:
             return None
-        left, top, width, height = (int(v) for v in stats[best + 1, :4])
-        cu, cv = centroids[best + 1]
         return Region(
             spec.name,
             spec.kind,
-            int(areas[best]),
-            (float(cu) + x0, float(cv) + y0),
+            area,
+            (cu + x0, cv + y0),
             (left + x0, top + y0, width, height),
             rows,
             cols,
-            spec.kind == "ground"
-            and strip is not None
-            and _covers(labels, best + 1, x0, y0, strip),
+            spec.kind == "ground" and strip is not None and _covers(labels, label, x0, y0, strip),
             # the ground's pixels, not only its largest region's: a brick near the
             # patch's far edge may part it in two on the image
             under=flanks is not None
@@ -485,6 +511,24 @@ def _open_in_place(mask: np.ndarray, kernel: np.ndarray) -> None:
     x1, y1 = min(cols, x + w + reach), min(rows, y + h + reach)
     view = mask[y0:y1, x0:x1]
     view[...] = cv2.morphologyEx(view, cv2.MORPH_OPEN, kernel)
+
+
+def _one_region(
+    box: np.ndarray, pixels: int
+) -> tuple[tuple[int, int, int, int], tuple[float, float]] | None:
+    """The bounding box (in ``box``) and centroid of a mask that holds a single region (8-connected,
+    ``pixels`` set, ``box`` its bounding box), as ``connectedComponentsWithStats`` gives them;
+    None when it holds several. Labelling without the stats costs half as much, and a single
+    region's box is ``box`` and its centroid the mean of its pixels' coordinates: exact sums of
+    integers over the same count, so the same floats."""
+    count = cv2.connectedComponents(box, connectivity=8, ltype=cv2.CV_32S)[0]
+    if count != 2:  # the background and one region
+        return None
+    h, w = box.shape
+    per_column = cv2.reduce(box, 0, cv2.REDUCE_SUM, dtype=cv2.CV_32S).ravel() // 255
+    per_row = cv2.reduce(box, 1, cv2.REDUCE_SUM, dtype=cv2.CV_32S).ravel() // 255
+    sx, sy = int(per_column @ np.arange(w)), int(per_row @ np.arange(h))
+    return (0, 0, w, h), (sx / pixels, sy / pixels)
 
 
 def _covers(labels: np.ndarray, label: int, x0: int, y0: int, strip: tuple[int, int, int]) -> bool:
