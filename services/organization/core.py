@@ -71,6 +71,7 @@ class OrganizationCore:
         # Conditions of dissatisfaction: steps each neuron has been on without a break.
         patience = network.dissatisfaction.patience
         self._patience = np.array(patience if patience else [0] * network.n, dtype=np.int64)
+        self._patient = self._patience > 0
         self._on_steps = np.zeros(network.n, dtype=np.int64)
         self._retries_left = 0
 
@@ -174,8 +175,10 @@ class OrganizationCore:
     def _check_progress(self, events: list[GoalStatus]) -> None:
         """A motor neuron on longer than its patience makes no progress: regenerate the
         sequence from the current context, or, with no retries left, fail the goal (and rest)."""
-        stuck = np.flatnonzero((self._patience > 0) & (self._on_steps > self._patience))
-        if self.goal is None or self._reached or stuck.size == 0:
+        if self.goal is None or self._reached:
+            return
+        stuck = np.flatnonzero(self._patient & (self._on_steps > self._patience))
+        if stuck.size == 0:
             return
         names = ", ".join(self.net.labels[i] for i in stuck)
         steps = int(self._patience[stuck].max())

@@ -146,3 +146,33 @@ def test_toml_syntax_error_names_the_file(tmp_path):
     with pytest.raises(NetworkError) as info:
         load_network(path)
     assert info.value.rule == "toml-syntax" and str(path) in str(info.value)
+
+
+def test_a_robot_process_runs_the_default_network_without_scipy():
+    """A small network's dynamics runs on dense arrays: the world process's services (simulator,
+    organization, vision, motion) and a step of the default network never import scipy, whose
+    import is a large part of a robot process's start-up. Its CSR matrices still come on
+    demand, with the same entries."""
+    import subprocess
+    import sys
+
+    probe = (
+        "import sys\n"
+        "import nad.services.sim.node, nad.services.vision.node, nad.services.motion.node\n"
+        "import nad.services.organization.node\n"
+        "from nad.services.organization.core import OrganizationCore\n"
+        "core = OrganizationCore.from_file()\n"
+        "core.step()\n"
+        "print(','.join(m for m in sys.modules if m.split('.')[0] == 'scipy'))\n"
+        "net = core.net\n"
+        "print(net.A.nnz, net.H.nnz, net.gamma.nnz, 'scipy.sparse' in sys.modules)\n"
+        "assert (net.A.toarray() == net.couplings.dense('a')).all()\n"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", probe], capture_output=True, text=True, timeout=120
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    before, after = done.stdout.splitlines()
+    assert before == "", f"imported {before}"
+    a, h, g, loaded = after.split()
+    assert int(a) > 0 and int(h) > 0 and int(g) > 0 and loaded == "True"
