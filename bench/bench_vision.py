@@ -4,11 +4,20 @@ Run: python bench/bench_vision.py [--frames N]
 Prints frames/s (of CPU time) and the ratio to the 3,000 frames/s target, and the selection fields'
 cost per frame (with the fields minus without, same frames, alternating blocks, the fastest of
 each) as a share of the frame, against their budget (no asserts).
+
+    python bench/bench_vision.py --recorded 3    # the frames of 3 evaluation runs, replayed
+
+``--recorded N`` records every frame vision gets in deliver runs of the first N arenas of
+bench/arenas (in-process, as ``nad eval`` runs them), then replays them through a fresh core per
+run: this thread's CPU per frame, back to back (caches warm) and with 16 MB written between
+frames (what the renderer, physics and motion do to the caches between two frames of a run),
+the fastest of 3 passes each. In a run a frame costs about what the second figure says.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import time
 from dataclasses import replace
 
@@ -51,11 +60,67 @@ def _fps(core: VisionCore, image: np.ndarray, frames: int, start: int = 0) -> fl
     return frames / max(time.process_time() - begin, 1e-9)
 
 
+def _record(arenas: int) -> list[list[tuple]]:
+    """Per deliver run of the first ``arenas`` arenas, every call of VisionCore.process."""
+    from pathlib import Path
+
+    from nad.tools.evaluation.batch import expand_scenarios
+    from nad.tools.evaluation.runner import run_one
+
+    runs: list[list[tuple]] = []
+    process = VisionCore.process
+
+    def recording(self, image, *args):
+        runs[-1].append((image.copy(), *args))
+        return process(self, image, *args)
+
+    folder = Path(__file__).resolve().parent / "arenas"
+    VisionCore.process = recording  # type: ignore[method-assign]
+    try:
+        for scenario in expand_scenarios([str(folder)])[:arenas]:
+            runs.append([])
+            run_one(scenario, "deliver")
+    finally:
+        VisionCore.process = process  # type: ignore[method-assign]
+    return runs
+
+
+def replay(arenas: int) -> None:
+    runs = _record(arenas)
+    frames = sum(len(r) for r in runs)
+    junk = np.ones(16 * 1024 * 1024 // 8)
+    for label, evict in (("back to back", False), ("16 MB written between frames", True)):
+        best = math.inf
+        for _ in range(3):
+            spent = 0.0
+            for calls in runs:
+                core = VisionCore()
+                for call in calls:
+                    if evict:
+                        junk += 1.0
+                    t = time.thread_time()
+                    core.process(*call)
+                    spent += time.thread_time() - t
+            best = min(best, spent)
+        print(
+            f"{frames} recorded frames of {len(runs)} runs, {label}: {1e6 * best / frames:6.1f} us/frame"
+        )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=3000)
+    parser.add_argument(
+        "--recorded",
+        type=int,
+        metavar="N",
+        help="only: replay the frames of N evaluation runs (see the module's help)",
+    )
     args = parser.parse_args()
     use_opencv_threads()  # as the vision service runs
+    if args.recorded:
+        replay(args.recorded)
+        return
     default = VisionConfig.default()
     plain = replace(default, selection=replace(default.selection, enabled=False))
     print(
