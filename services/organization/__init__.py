@@ -3,5 +3,5 @@
 from pathlib import Path
 
 # Here, not in core or node: command lines (nad run, the console) name it without importing
-# the dynamics (scipy), which would cost them ~0.4 s of start-up.
+# the network module and the dynamics (numpy), which would add numpy's import to their start-up.
 DEFAULT_NETWORK = Path(__file__).with_name("networks") / "khepera.toml"

@@ -12,7 +12,7 @@ from nad.services.organization.harness import TASKS, format_run, run_task
 from nad.services.organization.scripted_world import STALLABLE
 from nad.services.runtime.subcommands import add_command, add_group, load_or_report
 
-if TYPE_CHECKING:  # the network module needs scipy: imported where used, so `nad` starts quickly
+if TYPE_CHECKING:  # the network module needs numpy: imported where used, so `nad` starts quickly
     from nad.services.organization.network import Network
 
 

@@ -10,7 +10,7 @@ import numpy as np
 from nad.bus_schemas import GoalRequest, GoalStatus
 from nad.services.organization.scripted_world import ScriptedWorld
 
-if TYPE_CHECKING:  # the core needs scipy: imported where used, so `nad` (TASKS) starts quickly
+if TYPE_CHECKING:  # the core needs numpy: imported where used, so `nad` (TASKS) starts quickly
     from nad.services.organization.core import OrganizationCore
 
 
