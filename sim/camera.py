@@ -120,8 +120,13 @@ def _in_front(a: _Prism, b: _Prism, cam: tuple[float, float]) -> bool | None:
 
 def clip_near(poly: np.ndarray) -> np.ndarray:
     """Sutherland-Hodgman against Z >= NEAR, camera frame (k, 3) -> (m, 3)."""
+    out = _clip_rows(poly.tolist())  # plain floats: much faster than numpy scalars
+    return np.array(out) if out else np.zeros((0, 3))
+
+
+def _clip_rows(pts: list[list[float]]) -> list[list[float]]:
+    """:func:`clip_near` on a polygon's vertices as lists of three floats."""
     out = []
-    pts = poly.tolist()  # plain floats: much faster than numpy scalars for a handful of points
     n = len(pts)
     for i in range(n):
         p, q = pts[i], pts[(i + 1) % n]
@@ -131,7 +136,7 @@ def clip_near(poly: np.ndarray) -> np.ndarray:
         if p_in != q_in:
             t = (NEAR - p[2]) / (q[2] - p[2])
             out.append([p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1]), NEAR])
-    return np.array(out) if out else np.zeros((0, 3))
+    return out
 
 
 def _robot_prism(
@@ -156,6 +161,7 @@ class Camera:
         m = self.model
         self.size = (spec.image_height, spec.image_width)
         self.k = np.array([m.fx, m.fy]), np.array([m.cx, m.cy])
+        self._fxy, self._cxy = (m.fx, m.fy), (m.cx, m.cy)  # the same, as plain floats
         # a frame of background, copied for each render: filling a fresh array with a 3-byte
         # colour takes numpy ~200x as long as copying this
         self._blank = np.empty((*self.size, 3), dtype=np.uint8)
@@ -306,18 +312,33 @@ class Camera:
         """The polygon of vertices ``idx`` (``z_min`` their nearest depth), clipped at the near
         plane when it reaches behind it."""
         if z_min < NEAR:
-            clipped = clip_near(cam[idx])
-            if len(clipped) < 3:
+            rows = cam[idx].tolist()
+            ipts = self._project_rows(_clip_rows(rows))
+            if ipts is None:
                 return
-            fxy, cxy = self.k
-            pix = clipped[:, :2] / clipped[:, 2:3] * fxy + cxy
-            ipts = np.rint(np.clip(pix, -1e6, 1e6) * SCALE).astype(np.int32)
         else:
             ipts = ipix[idx]
         if convex:
             cv2.fillConvexPoly(img, ipts, color, cv2.LINE_8, SHIFT)
         else:
             cv2.fillPoly(img, [ipts], color, cv2.LINE_8, SHIFT)
+
+    def _project_rows(self, rows: list[list[float]]) -> np.ndarray | None:
+        """Clipped vertices (camera frame, in front of the near plane) as sub-pixel points,
+        None for fewer than three. The arithmetic of the batch projection in ``_draw`` on plain
+        floats (the same IEEE operations in the same order, ``round`` halving to even as
+        ``np.rint`` does): a handful of points costs more in numpy calls than in arithmetic."""
+        if len(rows) < 3:
+            return None
+        fx, fy = self._fxy
+        cx, cy = self._cxy
+        out = []
+        for x, y, z in rows:
+            u, v = x / z * fx + cx, y / z * fy + cy
+            if not (-1e6 <= u <= 1e6 and -1e6 <= v <= 1e6):  # as np.clip: far off the image
+                u, v = min(max(u, -1e6), 1e6), min(max(v, -1e6), 1e6)
+            out.append((round(u * SCALE), round(v * SCALE)))
+        return np.array(out, dtype=np.int32)
 
     def _screen_boxes(self, prisms: list[_Prism], z: np.ndarray, pix: np.ndarray) -> list:
         """Per prism its pixel bounding box (u0, v0, u1, v1) if it may be in view, else None.

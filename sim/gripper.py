@@ -105,7 +105,20 @@ class Gripper:
         return self.held is not None or (self.is_down and self.brick_in_zone(bricks) is not None)
 
     # ---- dynamics -------------------------------------------------------------------------
+    def _settled(self) -> bool:
+        """Nothing for ``update`` to move: the arm at its target, the fingers where their
+        command leaves them (fully open, closed on nothing, or on the brick held)."""
+        if self.arm != self.arm_target:
+            return False
+        cmd = self.fingers_cmd
+        if self.held is not None:
+            return cmd != "open" and self.opening == opening_for_width(self.held.size)
+        # closed on nothing: a brick in the zone is grasped only while the fingers close on it
+        return cmd is None or self.opening == (1.0 if cmd == "open" else 0.0)
+
     def update(self, h: float, bricks: list[Brick]) -> None:
+        if self._settled():
+            return  # every line below would leave the state as it is
         was_down, was_low = self.is_down, self.arm > ARM_ON_FLOOR
         step = h / ARM_STROKE
         self.arm += max(-step, min(step, self.arm_target - self.arm))

@@ -104,6 +104,11 @@ class IRArray:
             for m, p in zip(MOUNT_DEG, POINTING_DEG, strict=True)
             for off in offsets
         ]
+        # the same per sensor: (mount x, mount y, [(ray angle, weight), ...])
+        self._sensors = [
+            (group[0][0], group[0][1], [(ang, weight) for _, _, ang, weight in group])
+            for group in (self.rays[k : k + n] for k in range(0, len(self.rays), n))
+        ]
 
     def scan(
         self,
@@ -113,32 +118,36 @@ class IRArray:
         reflect: dict[pymunk.Shape, float] | None = None,
     ) -> Scan:
         """One scan; ``reflect`` gives a shape's reflectance (missing: 1, white paper)."""
-        px, py = body.position
-        angle = body.angle
+        pos = lib.cpBodyGetPosition(body._body)
+        px, py = pos.x, pos.y
+        angle = lib.cpBodyGetAngle(body._body)
         c, s = math.cos(angle), math.sin(angle)
         signal = [0.0] * 8
         segments = []
-        per = self.spec.rays
         # Chipmunk's query itself, into one result struct: what space.segment_query_first
         # calls, without the Python objects it builds for every ray
         cp_space, info = space._space, self._info
         cp_query = self._filters.get(query)
         if cp_query is None:  # the filter as Chipmunk's struct, made once (not once per ray)
             cp_query = self._filters[query] = ffi.new("cpShapeFilter *", tuple(query))[0]
-        for k, (mx, my, ang, weight) in enumerate(self.rays):
-            sx, sy = px + c * mx - s * my, py + s * mx + c * my
-            dx, dy = math.cos(ang + angle), math.sin(ang + angle)
-            end = (sx + dx * MAX_RANGE, sy + dy * MAX_RANGE)
-            shape = lib.cpSpaceSegmentQueryFirst(cp_space, (sx, sy), end, 0.0, cp_query, info)
-            if shape != ffi.NULL:
-                d = info.alpha * MAX_RANGE
-                value = weight * curve(d)
-                hit = pymunk.Shape._from_cp_shape(shape) if reflect is not None else None
-                if reflect is not None and hit is not None:
-                    value *= reflect.get(hit, 1.0)
-                signal[k // per] = max(signal[k // per], value)
-                end = (sx + dx * d, sy + dy * d)
-            segments.append(((sx, sy), end))
+        for i, (mx, my, cone) in enumerate(self._sensors):
+            sx, sy = px + c * mx - s * my, py + s * mx + c * my  # the sensor's rays start here
+            start = (sx, sy)
+            for ang, weight in cone:
+                dx, dy = math.cos(ang + angle), math.sin(ang + angle)
+                end = (sx + dx * MAX_RANGE, sy + dy * MAX_RANGE)
+                shape = lib.cpSpaceSegmentQueryFirst(cp_space, start, end, 0.0, cp_query, info)
+                if shape != ffi.NULL:
+                    d = info.alpha * MAX_RANGE
+                    value = weight * curve(d)
+                    if reflect is not None:
+                        hit = pymunk.Shape._from_cp_shape(shape)
+                        if hit is not None:
+                            value *= reflect.get(hit, 1.0)
+                    if value > signal[i]:
+                        signal[i] = value
+                    end = (sx + dx * d, sy + dy * d)
+                segments.append((start, end))
         values = []
         noise = self.spec.noise
         draws = self.rng.standard_normal(16).tolist()  # plain floats: the same values, faster

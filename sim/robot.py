@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 
 import pymunk
-from pymunk._chipmunk import lib
+from pymunk._chipmunk import ffi, lib
 
 from nad.bus_schemas import UNSTAMPED, Odometry
 from nad.bus_schemas.robot import (
@@ -58,7 +58,10 @@ class DiffDrive:
         self.shape.filter = filters.body
         self.shape.friction = BODY_FRICTION
         self.shape.elasticity = 0.0
-        self.body.velocity_func = self._drive
+        # Chipmunk calls the velocity function straight (a cffi callback kept alive here),
+        # not through pymunk's ``velocity_func`` wrapper, which costs more than the function
+        self._velocity_cb = ffi.callback("cpBodyVelocityFunc", self._drive)
+        lib.cpBodySetVelocityUpdateFunc(self.body._body, self._velocity_cb)
         space.add(self.body, self.shape)
         self.command = (0.0, 0.0)
         self.wheel = [0.0, 0.0]  # actual wheel surface speeds, m/s
@@ -69,6 +72,7 @@ class DiffDrive:
         self.slips = wheels.slip > 0 or wheels.slip_noise > 0
         self.traction = (1.0, 1.0)  # share of the wheel speed the floor turns into motion
         self._slip_rng = stream(seed, "wheels.slip", index) if self.slips else None
+        self._v = self._omega = 0.0  # the body's speed and turn rate the wheels impose
 
     def new_tick(self) -> None:
         """Draw this tick's traction per wheel (wheels that slip); the encoders count the wheel,
@@ -95,27 +99,31 @@ class DiffDrive:
         self._count(h)
         dv = self.max_accel * h
         lag = self.real.motor_lag
+        wheel, command = self.wheel, self.command
         for i in (0, 1):
-            err = self.command[i] - self.wheel[i]
+            if wheel[i] == command[i] and wheel[i] != 0.0:
+                continue  # at the command: the ramp adds +0.0 (zero is ramped: its sign may flip)
+            err = command[i] - wheel[i]
             if lag > 0:  # the speed controller's first-order response, then the acceleration limit
                 err *= 1.0 - math.exp(-h / lag)
-            self.wheel[i] += max(-dv, min(dv, err))
-
-    def _drive(self, body: pymunk.Body, gravity, damping: float, dt: float) -> None:
-        """pymunk velocity callback: the wheels impose the body's velocity. Chipmunk's own
-        getter and setters, which pymunk's properties call (9 calls a tick, each property
-        costing several times the call)."""
-        vl, vr = self.wheel
+            wheel[i] += max(-dv, min(dv, err))
+        vl, vr = wheel
         if self.slips:
             vl, vr = vl * self.traction[0], vr * self.traction[1]
-        cp_body = body._body
+        self._v, self._omega = (vl + vr) / 2, (vr - vl) / WHEEL_BASE
+
+    def _drive(self, cp_body, gravity, damping: float, dt: float) -> None:
+        """Chipmunk's velocity function: the wheels impose the body's velocity, along its
+        heading after this step's position update (Chipmunk's own getter and setters)."""
         a = lib.cpBodyGetAngle(cp_body)
-        v = (vl + vr) / 2
+        v = self._v
         lib.cpBodySetVelocity(cp_body, (v * math.cos(a), v * math.sin(a)))
-        lib.cpBodySetAngularVelocity(cp_body, (vr - vl) / WHEEL_BASE)
+        lib.cpBodySetAngularVelocity(cp_body, self._omega)
 
     def _count(self, h: float) -> None:
         """Advance the encoders by the wheels' travel and integrate odometry from whole pulses."""
+        if not (self.wheel[0] or self.wheel[1]):
+            return  # still wheels: the travel, and so the pulses counted from it, stay
         old = self.pulses
         new = [0, 0]
         for i in (0, 1):

@@ -285,7 +285,12 @@ class World:
 
     def camera(self, robot: str | None = None) -> tuple[np.ndarray, CameraModel]:
         """Camera frame (H, W, 3) uint8 BGR and the model it was rendered with."""
-        u = self.unit(robot)
+        image, model = self._frame_now(self.unit(robot))
+        return image.copy(), model
+
+    def _frame_now(self, u: RobotUnit) -> tuple[np.ndarray, CameraModel]:
+        """This instant's render of robot ``u``'s camera, made once (the world keeps it: never
+        hand it out uncopied)."""
         if u.frame is None or u.frame_ns != self._time_ns:
             p = u.drive.body.position
             others = [
@@ -304,17 +309,14 @@ class World:
             if u.frame is not None:
                 u.previous = Frame(u.frame[0], u.frame[1], u.frame_ns)
             u.frame, u.frame_ns = (image, self.cam.model), self._time_ns
-        image, model = u.frame
-        return image.copy(), model
+        return u.frame
 
     def camera_frame(self, robot: str | None = None) -> Frame:
         """The frame the camera delivers now, with when it was taken: this instant's, or with
         the realism's drop / late rates the previous render (late: taken a tick before) or
         the last delivered frame again (dropped). Decided once per instant."""
         u = self.unit(robot)
-        self.camera(robot)
-        assert u.frame is not None  # camera() has just rendered this instant's
-        image, model = u.frame
+        image, model = self._frame_now(u)
         if u.delivered is None or u.delivered_ns != self._time_ns:
             fate = u.effects.deliver()
             if fate == LATE and u.previous is not None:
