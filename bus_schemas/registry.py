@@ -7,6 +7,7 @@ key is the dataflow's to say (``nad.services.dataflow``), not the registry's.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import ClassVar, Literal, Protocol
 
@@ -177,6 +178,9 @@ def topic(suffix: str) -> Topic:
         raise KeyError(f"unknown topic {suffix!r}; known: {', '.join(BY_SUFFIX)}") from None
 
 
+# looked up for every message a reader of all keys takes (the recorder: 3 times), so kept per
+# key; bounded, as the keys come from the bus
+@functools.lru_cache(maxsize=4096)
 def topic_for_key(key: str) -> Topic | None:
     """The topic a concrete key belongs to (``nad/<robot>/<suffix>`` or ``nad/clock``), or None."""
     parts = key.split("/")

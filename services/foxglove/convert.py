@@ -7,6 +7,7 @@ frame (named by the image's ``frame_id``: x right, y down, z along the view).
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import replace
 from typing import Any
@@ -76,6 +77,7 @@ def stamp(ns: int) -> Timestamp:
     return Timestamp(sec=ns // 1_000_000_000, nsec=ns % 1_000_000_000)
 
 
+@functools.lru_cache(maxsize=256)  # Foxglove's messages are immutable: one per colour, shared
 def color(name: str, alpha: float = 1.0) -> Color:
     r, g, b, a = rgba_from_bgr(BGR.get(name, (200, 200, 200)), alpha)
     return Color(r=r, g=g, b=b, a=a)
@@ -288,8 +290,9 @@ def brick_entities(ns: int, truth: SimTruth, sizes: dict[str, float]) -> list[Sc
     return out
 
 
-def robot_entity(ns: int) -> SceneEntity:
-    """The body and its heading, locked to the robot frame."""
+@functools.cache
+def _robot_primitives() -> dict[str, list]:
+    """The body and its heading, the same in every scene (Foxglove's messages are immutable)."""
     body = CylinderPrimitive(
         pose=pose(0, 0, ROBOT_HEIGHT / 2),
         size=Vector3(x=2 * BODY_RADIUS, y=2 * BODY_RADIUS, z=ROBOT_HEIGHT),
@@ -305,7 +308,12 @@ def robot_entity(ns: int) -> SceneEntity:
         head_diameter=0.014,
         color=Color(r=1.0, g=0.6, b=0.0, a=1.0),
     )
-    return _on_robot(ns, "robot", cylinders=[body], arrows=[arrow])
+    return {"cylinders": [body], "arrows": [arrow]}
+
+
+def robot_entity(ns: int) -> SceneEntity:
+    """The body and its heading, locked to the robot frame."""
+    return _on_robot(ns, "robot", **_robot_primitives())
 
 
 def ir_entity(ns: int, prox: Proximity) -> SceneEntity:

@@ -10,6 +10,7 @@ obstacle comes closer: sigma_i = atan(tan(half_width) + R / (R + clearance_i)).
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -36,10 +37,18 @@ def clearance_from_reading(reading: float, config: MotionConfig) -> float | None
     """Distance (m) from the body that gives ``reading``, or None for background."""
     if not math.isfinite(reading) or reading <= config.ir_floor:
         return None
-    mm = np.array([p[0] for p in config.ir_curve])
-    values = np.array([p[1] for p in config.ir_curve])
-    # np.interp needs increasing x: readings fall with distance, so interpolate on the reversal.
-    return float(np.interp(reading, values[::-1], mm[::-1])) / 1000.0
+    values, mm = _reversed_curve(config.ir_curve)
+    return float(np.interp(reading, values, mm)) / 1000.0
+
+
+@functools.lru_cache(maxsize=16)  # per curve (a config's), not per reading: 8 readings a tick
+def _reversed_curve(curve: tuple[tuple[float, float], ...]) -> tuple[np.ndarray, np.ndarray]:
+    """The curve's readings and millimetres, nearest last: np.interp needs increasing x, and
+    readings fall with distance."""
+    mm = np.array([p[0] for p in curve])
+    values = np.array([p[1] for p in curve])
+    mm.flags.writeable = values.flags.writeable = False  # shared by every call
+    return values[::-1], mm[::-1]
 
 
 def obstacles(
