@@ -206,7 +206,7 @@ def pool_throughput(scenarios: list[str], jobs: int) -> int:
 # (label, module, class, method) timed by --cost; render and IR scan are parts of the
 # simulator's publish; "rest" is what none of them covers
 COST_PARTS = (
-    ("sim: render", "nad.sim.world", "World", "camera"),
+    ("sim: render", "nad.sim.world", "World", "_frame_now"),
     ("sim: IR scan", "nad.sim.world", "World", "proximity"),
     ("sim: physics step", "nad.sim.world", "World", "step"),
     ("sim: publish (all sensors)", "nad.services.sim.node", "SimNode", "publish"),

@@ -318,22 +318,31 @@ def robot_entity(ns: int) -> SceneEntity:
 
 def ir_entity(ns: int, prox: Proximity) -> SceneEntity:
     """A ray per IR sensor, shorter and redder the nearer what it sees (raw reading, not metres)."""
-    lines = []
-    for value, angle in zip(prox.values, prox.angles, strict=False):
-        near = min(max(value, 0), IR_FULL_SCALE) / IR_FULL_SCALE
-        r0, r1 = BODY_RADIUS, BODY_RADIUS + IR_RANGE * (1 - near) + 0.003
-        ca, sa = math.cos(angle), math.sin(angle)
-        pts = [Point3(x=r0 * ca, y=r0 * sa, z=0.01), Point3(x=r1 * ca, y=r1 * sa, z=0.01)]
-        lines.append(
-            LinePrimitive(
-                type=LinePrimitiveLineType.LineList,
-                pose=pose(),
-                thickness=0.002,
-                points=pts,
-                color=Color(r=near, g=1 - near, b=0.1, a=0.9),
-            )
-        )
+    lines = [_ir_line(v, a) for v, a in zip(prox.values, prox.angles, strict=False)]
     return _on_robot(ns, "ir", lines=lines)
+
+
+# one ray per reading and angle, made once: a sensor's readings repeat (Foxglove's messages are
+# immutable, so one object serves every scene that shows it)
+@functools.lru_cache(maxsize=4096)
+def _ir_line(value: int, angle: float) -> LinePrimitive:
+    near = min(max(value, 0), IR_FULL_SCALE) / IR_FULL_SCALE
+    r0, r1 = BODY_RADIUS, BODY_RADIUS + IR_RANGE * (1 - near) + 0.003
+    ca, sa = math.cos(angle), math.sin(angle)
+    pts = [Point3(x=r0 * ca, y=r0 * sa, z=0.01), Point3(x=r1 * ca, y=r1 * sa, z=0.01)]
+    return LinePrimitive(
+        type=LinePrimitiveLineType.LineList,
+        pose=_origin(),
+        thickness=0.002,
+        points=pts,
+        color=Color(r=near, g=1 - near, b=0.1, a=0.9),
+    )
+
+
+@functools.cache
+def _origin() -> Pose:
+    """The identity pose (one object: Foxglove's messages are immutable)."""
+    return pose()
 
 
 def _seen_at(distance: float, bearing: float, z: float) -> Pose:
