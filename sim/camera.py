@@ -343,27 +343,27 @@ class Camera:
     def _screen_boxes(self, prisms: list[_Prism], z: np.ndarray, pix: np.ndarray) -> list:
         """Per prism its pixel bounding box (u0, v0, u1, v1) if it may be in view, else None.
         The prisms' vertices follow each other in the batch, from the first prism's on, so
-        each bound of every prism is one ``reduceat`` over them."""
+        each bound of every prism is one ``reduceat`` over them (u and v in one)."""
         if not prisms:
             return []
         first = prisms[0].first
         starts = [p.first - first for p in prisms]
-        zs, us, vs = z[first:], pix[first:, 0], pix[first:, 1]
+        zs, uvs = z[first:], pix[first:]
         low, high = np.minimum.reduceat, np.maximum.reduceat
         z_max, z_min = high(zs, starts).tolist(), low(zs, starts).tolist()
-        u0, v0 = low(us, starts).tolist(), low(vs, starts).tolist()
-        u1, v1 = high(us, starts).tolist(), high(vs, starts).tolist()
+        uv0, uv1 = low(uvs, starts).tolist(), high(uvs, starts).tolist()
         h, w = self.size
         out: list[tuple | None] = []
         for i in range(len(prisms)):
+            (u0, v0), (u1, v1) = uv0[i], uv1[i]
             if z_max[i] < NEAR:
                 out.append(None)
             elif z_min[i] < NEAR:
                 out.append((-math.inf, -math.inf, math.inf, math.inf))  # straddles the near plane
-            elif u1[i] < -1 or u0[i] > w or v1[i] < -1 or v0[i] > h:
+            elif u1 < -1 or u0 > w or v1 < -1 or v0 > h:
                 out.append(None)
             else:
-                out.append((u0[i], v0[i], u1[i], v1[i]))
+                out.append((u0, v0, u1, v1))
         return out
 
     @staticmethod

@@ -311,10 +311,11 @@ class World:
             u.frame, u.frame_ns = (image, self.cam.model), self._time_ns
         return u.frame
 
-    def camera_frame(self, robot: str | None = None) -> Frame:
+    def camera_frame(self, robot: str | None = None, copy: bool = True) -> Frame:
         """The frame the camera delivers now, with when it was taken: this instant's, or with
         the realism's drop / late rates the previous render (late: taken a tick before) or
-        the last delivered frame again (dropped). Decided once per instant."""
+        the last delivered frame again (dropped). Decided once per instant. ``copy=False``:
+        the world's own image, for a caller that copies it anyway (it must never write to it)."""
         u = self.unit(robot)
         image, model = self._frame_now(u)
         if u.delivered is None or u.delivered_ns != self._time_ns:
@@ -327,7 +328,7 @@ class World:
                 frame = Frame(image, model, self._time_ns)
             u.delivered, u.delivered_ns = frame, self._time_ns
         d = u.delivered
-        return d._replace(image=d.image.copy())
+        return d._replace(image=d.image.copy()) if copy else d
 
     def visible_bricks(self) -> list[BrickView]:
         """Bricks on the floor, plus a grasped one while the arm holds it low (a raised brick

@@ -172,7 +172,9 @@ class SimNode:
                 stamp,
             )
         if self.tick % self.settings.camera_every == 0:
-            frame = w.camera_frame(r)  # late or dropped frames under a realism profile
+            # late or dropped frames under a realism profile; the world's own image, as
+            # camera_image copies it into the message
+            frame = w.camera_frame(r, copy=False)
             pub["camera/image"].publish(
                 camera_image(frame.image, stamp, frame.model, taken_ns=frame.taken_ns), stamp
             )
