@@ -113,7 +113,10 @@ def _in_front(a: _Prism, b: _Prism, cam: tuple[float, float]) -> bool | None:
         sep = np.flatnonzero(beyond.min(axis=0) >= -1e-9)
         if sep.size:
             i = sep[0]
-            cam_on_p_side = cam[0] * p.normals[i, 0] + cam[1] * p.normals[i, 1] - p.offsets[i] < 0
+            # a Python bool: the caller tells True, False and None apart by identity
+            cam_on_p_side = bool(
+                cam[0] * p.normals[i, 0] + cam[1] * p.normals[i, 1] - p.offsets[i] < 0
+            )
             return cam_on_p_side if sign else not cam_on_p_side
     return None
 

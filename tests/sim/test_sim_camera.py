@@ -171,3 +171,18 @@ def test_a_non_convex_patch_keeps_its_notch():
 
     assert sat_at(0.60, 0.42) > 80 and sat_at(0.72, 0.50) > 80  # on the patch
     assert sat_at(0.60, 0.50) < 30  # in the notch: floor
+
+
+@pytest.mark.parametrize("given", ["wall first", "box first"])
+def test_an_exact_occlusion_overrules_the_centroid_order(given):
+    """A long wall's centre is far, but the part before a small box is near: the box is drawn
+    first (behind it) whichever order they come in, as the separating edge says."""
+    from nad.sim.camera import Camera, _Prism
+
+    def box(x0, y0, x1, y1):
+        return _Prism.build(np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]]), 0.05, (0, 0, 255))
+
+    wall, small = box(0.20, 0.0, 0.22, 2.0), box(0.40, 0.10, 0.42, 0.12)
+    seen = (0.0, 0.0, 100.0, 100.0)  # overlapping screen boxes: their order matters
+    pair = [(wall, seen), (small, seen)] if given == "wall first" else [(small, seen), (wall, seen)]
+    assert Camera._order(pair, (0.0, 0.05)) == [small, wall]
