@@ -1,5 +1,6 @@
 from __future__ import annotations
 
+import gc
 import os
 from pathlib import Path
 
@@ -150,6 +151,13 @@ def _source(path) -> str:
     if key not in _source_cache:
         _source_cache[key] = path.read_text(encoding="utf-8")
     return _source_cache[key]
+
+
+def pytest_collection_finish(session):
+    # What the collection built (the imported libraries, the test modules, every item) lives for
+    # the whole session; frozen out of the garbage collector's view, each full collection later
+    # walks only what the tests make (it walked all of it before: seconds of the unit set).
+    gc.freeze()
 
 
 def pytest_collection_modifyitems(items):

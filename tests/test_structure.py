@@ -5,10 +5,11 @@ and the few below), a docstring on every public class, no function over 60 lines
 from __future__ import annotations
 
 import ast
+import os
 from collections import defaultdict
 from pathlib import Path
 
-from tests.helpers.source_tree import REPO, package_sources, parsed
+from tests.helpers.source_tree import REPO, nodes, package_sources, parsed
 
 SCHEME = {"__init__", "__main__", "cli", "node", "core", "config", "settings"}
 # The same name in two layers for the same subject: bus_schemas names its modules by what their
@@ -53,7 +54,7 @@ def test_every_public_class_has_a_docstring():
     missing = [
         f"{path.relative_to(REPO)}:{node.lineno} {node.name}"
         for path in _sources()
-        for node in ast.walk(parsed(path))
+        for node in nodes(path)
         if isinstance(node, ast.ClassDef)
         and not node.name.startswith("_")
         and ast.get_docstring(node) is None
@@ -64,7 +65,7 @@ def test_every_public_class_has_a_docstring():
 def test_no_function_over_60_lines_outside_bench():
     long = []
     for path in [*_sources(), *sorted((REPO / "tests").rglob("*.py"))]:
-        for node in ast.walk(parsed(path)):
+        for node in nodes(path):
             if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
                 lines = node.end_lineno - node.lineno + 1
                 if lines > MAX_FUNCTION_LINES:
@@ -79,10 +80,12 @@ def test_no_file_holds_an_unresolved_merge_conflict():
     texts = (".py", ".md", ".toml", ".yaml", ".yml", ".js", ".html", ".css", ".txt", ".cfg")
     skip = {".venv", ".git", "runs", "build", "node_modules", "__pycache__"}
     found = []
-    for path in REPO.rglob("*"):
-        if path.suffix not in texts or skip & set(path.relative_to(REPO).parts) or path.is_dir():
-            continue
-        for n, line in enumerate(path.read_text(errors="replace").splitlines(), 1):
-            if line.startswith(("<<<<<<< ", ">>>>>>> ")):
-                found.append(f"{path.relative_to(REPO)}:{n}")
+    for folder, dirs, files in os.walk(REPO):
+        dirs[:] = [d for d in dirs if d not in skip]  # not into the venv: it holds thousands
+        for path in (Path(folder) / f for f in files):
+            if path.suffix not in texts:
+                continue
+            for n, line in enumerate(path.read_text(errors="replace").splitlines(), 1):
+                if line.startswith(("<<<<<<< ", ">>>>>>> ")):
+                    found.append(f"{path.relative_to(REPO)}:{n}")
     assert not found, found

@@ -14,14 +14,14 @@ import io
 import math
 import re
 import tokenize
+from collections.abc import Iterable, Sequence
 from pathlib import Path
 
 import pytest
 
 from nad.bus_schemas import robot
+from tests.helpers.source_tree import REPO, nodes, package_sources
 
-REPO = Path(__file__).resolve().parents[2]
-PACKAGES = ("bus_schemas", "services", "sim", "tools")
 HOME = Path("bus_schemas/robot.py")
 
 # (fact, pattern a name matches, the value) ; names are compared in lower case
@@ -70,8 +70,8 @@ def _number(node: ast.AST) -> float | None:
     return None
 
 
-def _named_values(tree: ast.AST) -> list[tuple[int, str, ast.AST]]:
-    """(line, name, value) for every value a name is given."""
+def _named_values(walked: Iterable[ast.AST]) -> list[tuple[int, str, ast.AST]]:
+    """(line, name, value) for every value a name is given (``walked``: the tree's nodes)."""
     out: list[tuple[int, str, ast.AST]] = []
 
     def name_of(target: ast.AST) -> str | None:
@@ -81,7 +81,7 @@ def _named_values(tree: ast.AST) -> list[tuple[int, str, ast.AST]]:
             return target.attr
         return None
 
-    for node in ast.walk(tree):
+    for node in walked:
         if isinstance(node, ast.Assign):
             for target in node.targets:
                 if (n := name_of(target)) is not None:
@@ -131,11 +131,13 @@ def _holds_calibration(node: ast.Tuple | ast.List) -> bool:
     return any(values[i : i + n] == _CALIBRATION_RUN for i in range(len(values) - n + 1))
 
 
-def copies(source: str, where: str) -> list[str]:
-    """Second copies of a robot constant in ``source``, as readable lines."""
+def copies(source: str, where: str, walked: Sequence[ast.AST] | None = None) -> list[str]:
+    """Second copies of a robot constant in ``source``, as readable lines (``walked``: its
+    syntax tree's nodes, when they are at hand)."""
     found = []
-    tree = ast.parse(source)
-    for line, name, value in _named_values(tree):
+    if walked is None:
+        walked = tuple(ast.walk(ast.parse(source)))
+    for line, name, value in _named_values(walked):
         number = _number(value)
         if number is None:
             continue
@@ -143,10 +145,11 @@ def copies(source: str, where: str) -> list[str]:
             if re.search(pattern, name.lower()) and math.isclose(number, expected, rel_tol=1e-9):
                 found.append(f"{where}:{line}: {name} = {ast.unparse(value)} is {fact}")
                 break
-    for token in tokenize.generate_tokens(io.StringIO(source).readline):
+    tokens = tokenize.generate_tokens(io.StringIO(source).readline) if "0.060" in source else ()
+    for token in tokens:  # the spelling is looked for only where the text holds it
         if token.type == tokenize.NUMBER and token.string == "0.060":
             found.append(f"{where}:{token.start[0]}: 0.060 is GRASP_X or CAMERA_HEIGHT")
-    for node in ast.walk(tree):
+    for node in walked:
         if isinstance(node, ast.Tuple | ast.List) and len(node.elts) == len(robot.IR_ANGLES_DEG):
             values = [_number(e) for e in node.elts]
             if values == list(robot.IR_ANGLES_DEG):
@@ -165,11 +168,10 @@ def copies(source: str, where: str) -> list[str]:
 
 def test_each_robot_constant_is_written_once_in_bus_schemas_robot():
     found = []
-    for package in PACKAGES:
-        for path in sorted((REPO / package).rglob("*.py")):
-            rel = path.relative_to(REPO)
-            if rel != HOME:
-                found += copies(path.read_text(), str(rel))
+    for path in package_sources():
+        rel = path.relative_to(REPO)
+        if rel != HOME:
+            found += copies(path.read_text(encoding="utf-8"), str(rel), nodes(path))
     assert not found, "import these from bus_schemas.robot instead:\n" + "\n".join(found)
 
 

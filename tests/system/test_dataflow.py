@@ -14,7 +14,7 @@ from nad.services import dataflow
 from nad.services.dataflow import ROLES, firing_order, inputs, role, stop_stages
 from nad.tools.evaluation import inprocess
 from nad.tools.launch.system import PROFILES, Options, RobotGoal, processes, service_of
-from tests.helpers.source_tree import package_sources, parsed
+from tests.helpers.source_tree import nodes, package_sources
 
 
 def test_every_key_a_role_names_is_in_the_registry():
@@ -87,7 +87,7 @@ def _role_name_collections(path: Path, names: set[str]) -> list[str]:
     """Tuples, lists, sets and dict keys in ``path`` written as two or more role names and
     nothing else: a list of services that is not derived from the declarations."""
     found = []
-    for node in ast.walk(parsed(path)):
+    for node in nodes(path):
         items = node.keys if isinstance(node, ast.Dict) else getattr(node, "elts", None)
         if not isinstance(node, ast.Tuple | ast.List | ast.Set | ast.Dict) or len(items) < 2:
             continue

@@ -8,8 +8,6 @@ floor in 5 frames. The truth of every frame comes from its ideal render.
 
 from __future__ import annotations
 
-import random
-
 import cv2
 import numpy as np
 import pytest
@@ -19,8 +17,9 @@ from nad.services.vision.calibrate import CalibrationError, check, fit
 from nad.services.vision.config import load_vision_config
 from nad.services.vision.core import VisionCore
 from nad.services.vision.marks import FLOOR, Mark, MarksError, load_marks, write_marks
-from nad.tools.evaluation.frames import arena_world, realistic, scene_frames, score, user_marks
+from nad.tools.evaluation.frames import arena_world, realistic, score, user_marks
 from tests.helpers.commands import run_command
+from tests.helpers.scenes import arena_frames
 
 MARKED, HELD_OUT = 40, 200  # frames to choose the marks from; held-out frames scored
 
@@ -28,7 +27,7 @@ MARKED, HELD_OUT = 40, 200  # frames to choose the marks from; held-out frames s
 @pytest.fixture(scope="module")
 def scene():
     world = arena_world(3, 0, realism="harsh")  # one draw: exposure 0.86, blur 1.56 px, JPEG 64
-    frames = scene_frames(world, MARKED + HELD_OUT, random.Random(1))
+    frames = list(arena_frames(3, "harsh", MARKED + HELD_OUT))  # test_in_turn.py's too
     deliver = realistic(world)
     images = [deliver(f) for f in frames]
     return frames, images

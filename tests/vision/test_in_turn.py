@@ -26,9 +26,10 @@ from nad.services.vision.in_turn import (
     region_rects,
 )
 from nad.services.vision.marks import FLOOR, load_marks, rect_mask
-from nad.tools.evaluation.frames import arena_world, label, realistic, scene_frames, score
+from nad.tools.evaluation.frames import arena_world, label, realistic, score
 from nad.tools.evaluation.showing import show_frames
 from tests.helpers.commands import run_command
+from tests.helpers.scenes import arena_frames
 
 COLORS = {"red", "green", "blue", "lightgreen", "lightblue", "lightyellow"}
 
@@ -101,7 +102,7 @@ def test_found_marks_are_the_same_every_time(harsh):
 def test_fit_from_one_showing_finds_the_bricks_and_patches_of_held_out_frames(profile, rate, harsh):
     world, shown = harsh if profile == "harsh" else _showing(profile)
     result = _fit(shown)
-    held = scene_frames(world, 240, random.Random(1))[40:]
+    held = arena_frames(3, profile, 240)[40:]  # test_calibrate.py's held-out frames
     got = score(VisionCore(result.config), held, realistic(world))
     assert got.detection_rate >= rate, "\n".join(got.lines())
     assert got.floor_false_rate < 0.01, "\n".join(got.lines())
