@@ -2,6 +2,7 @@ from __future__ import annotations
 
 import gc
 import os
+import re
 from pathlib import Path
 
 import pytest
@@ -129,21 +130,55 @@ def pytest_configure(config):
         config.addinivalue_line("markers", f"{name}: {description}")
 
 
-def _kind(item) -> str:
-    path = item.path
-    if (
-        "e2e" in path.parts
-        or path.name in ("test_secure_run.py", "test_eval_cli.py", "test_arenas.py")
-        or "lockstep_run" in getattr(item, "fixturenames", ())
+def _module_kind(path) -> str | None:
+    """The kind a test gets from where it is and what its file's text uses (None: from its
+    fixtures alone); a test that reads a lockstep run is e2e whatever its file."""
+    if "e2e" in path.parts or path.name in (
+        "test_secure_run.py",
+        "test_eval_cli.py",
+        "test_arenas.py",
     ):
         return "e2e"
     if "browser" in path.name or "playwright" in _source(path):
         return "browser"
-    if _BUS_FIXTURES & set(getattr(item, "fixturenames", ())) or any(
-        s in _source(path) for s in _BUS_SIGNS
-    ):
+    if any(s in _source(path) for s in _BUS_SIGNS):
         return "bus"
-    return "unit"
+    return None
+
+
+def _kind(item) -> str:
+    fixtures = set(getattr(item, "fixturenames", ()))
+    kind = _module_kind(item.path)
+    if kind == "e2e" or "lockstep_run" in fixtures:
+        return "e2e"
+    if kind is None and _BUS_FIXTURES & fixtures:
+        return "bus"
+    return kind or "unit"
+
+
+def pytest_ignore_collect(collection_path, config):
+    """A test file none of whose tests the ``-m`` expression selects is not imported at all
+    (importing and rewriting the bus, e2e and browser files was a fifth of ``-m unit``). Only
+    what the file's path and text decide counts; an expression of any other form imports all."""
+    expression = config.getoption("markexpr", "")
+    path = Path(collection_path)
+    if not expression or not (path.name.startswith("test_") and path.suffix == ".py"):
+        return None
+    kind = _module_kind(path)
+    if kind is None or not re.fullmatch(r"[\w\s()]+", expression):
+        return None
+    kinds = {kind, "e2e"} if "lockstep_run" in _source(path) else {kind}
+    kinds |= {name for name in MARKERS if f"mark.{name}" in _source(path)}
+    if not any(_selects(expression, k) for k in kinds):
+        return True
+    return None
+
+
+def _selects(expression: str, kind: str) -> bool:
+    """Whether ``-m expression`` (names, and, or, not, parentheses) selects a test of ``kind``."""
+    words = re.findall(r"\w+|[()]", expression)
+    python = [w if w in ("and", "or", "not", "(", ")") else str(w == kind) for w in words]
+    return bool(eval(" ".join(python), {"__builtins__": {}}))  # only True/False and operators
 
 
 def _source(path) -> str:

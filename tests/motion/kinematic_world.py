@@ -34,6 +34,8 @@ CURVE_VALUE = np.array([1023, 1000, 450, 275, 190, 150, 125, 110, 100, 90, 80], 
 BACKGROUND = 30
 SENSOR_CONE = 0.3  # rad half-angle of an IR sensor's view
 HEADER = Header(stamp=0, seq=0, source="test")
+# the rays each sensor casts across its cone (made once: a closed-loop test reads them 10^5 times)
+_CONE_OFFSETS = tuple(float(o) for o in np.linspace(-SENSOR_CONE, SENSOR_CONE, 9))
 
 
 @dataclass
@@ -107,7 +109,7 @@ class World:
             a = self.theta + psi
             sx, sy = self.x + ROBOT_RADIUS * math.cos(a), self.y + ROBOT_RADIUS * math.sin(a)
             nearest = math.inf
-            for offset in np.linspace(-SENSOR_CONE, SENSOR_CONE, 9):
+            for offset in _CONE_OFFSETS:
                 dx, dy = math.cos(a + offset), math.sin(a + offset)
                 for c in circles:
                     nearest = min(nearest, _ray_circle(sx, sy, dx, dy, c))
