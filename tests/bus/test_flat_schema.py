@@ -6,48 +6,25 @@ import json
 
 import jsonschema
 import pytest
-from hypothesis import given, settings
 
 from nad.bus_schemas import (
-    decode,
-    encode,
-    encode_json,
     json_schema,
     json_schema_bytes,
     message_types,
 )
 from nad.bus_schemas.flat_schema import flatten, problems
-from tests.helpers.examples import example_of
 
 TYPES = message_types()
 
 
-def _has_null(value) -> bool:
-    if isinstance(value, dict):
-        return any(_has_null(v) for v in value.values())
-    if isinstance(value, list):
-        return any(_has_null(v) for v in value)
-    return value is None
-
-
 @pytest.mark.parametrize("ty", TYPES, ids=lambda t: t.__name__)
-def test_written_schema_follows_foxglove_rules_and_takes_every_message(ty):
+def test_written_schema_follows_foxglove_rules(ty):
+    """The schema written for ``ty``; that every message of the type satisfies it is checked on
+    tests/bus/test_schemas.py's drawn examples (one draw for both schemas)."""
     written = json.loads(json_schema_bytes(ty))
     assert problems(written) == []
     assert "$ref" not in json.dumps(written) and "$defs" not in written
-    validator = jsonschema.Draft202012Validator(written)
-
-    @settings(max_examples=30, deadline=None)
-    @given(example_of(ty))
-    def check(msg):
-        payload = encode_json(msg)  # the schema describes the JSON form (recordings, nad echo)
-        body = json.loads(payload)
-        assert not _has_null(body)  # no null is ever sent
-        validator.validate(body)
-        assert decode(ty, payload) == msg
-        assert decode(ty, encode(msg)) == msg  # the wire form (msgpack for the camera frame)
-
-    check()
+    jsonschema.Draft202012Validator.check_schema(written)
 
 
 def test_the_rule_check_rejects_what_foxglove_rejects():

@@ -1,4 +1,5 @@
-"""Every registered type: encodes to JSON that its generated JSON Schema accepts, and decodes back equal."""
+"""Every registered type: encodes to JSON that its generated JSON Schema and the flattened one written
+into recordings accept, and decodes back equal."""
 
 from __future__ import annotations
 
@@ -17,6 +18,7 @@ from nad.bus_schemas import (
     encode,
     encode_json,
     json_schema,
+    json_schema_bytes,
     message_types,
     topic_for_key,
 )
@@ -25,17 +27,32 @@ from tests.helpers.examples import example_of
 TYPES = message_types()
 
 
+def _has_null(value) -> bool:
+    if isinstance(value, dict):
+        return any(_has_null(v) for v in value.values())
+    if isinstance(value, list):
+        return any(_has_null(v) for v in value)
+    return value is None
+
+
 @pytest.mark.parametrize("ty", TYPES, ids=lambda t: t.__name__)
 def test_roundtrip_and_schema(ty):
+    """Each drawn message satisfies both the generated schema and the flattened one written into
+    recordings (tests/bus/test_flat_schema.py checks that one against Foxglove's rules): one draw
+    of examples for both, as drawing them is most of the cost."""
     validator = jsonschema.Draft202012Validator(json_schema(ty))
+    written = jsonschema.Draft202012Validator(json.loads(json_schema_bytes(ty)))
 
     @settings(max_examples=40, deadline=None)
     @given(example_of(ty))
     def check(msg):
-        payload = encode_json(msg)
-        validator.validate(json.loads(payload))
+        payload = encode_json(msg)  # the JSON form (recordings, nad echo)
+        body = json.loads(payload)
+        validator.validate(body)
+        assert not _has_null(body)  # no null is ever sent (the written schema has none)
+        written.validate(body)
         assert decode(ty, payload) == msg
-        assert decode(ty, encode(msg)) == msg
+        assert decode(ty, encode(msg)) == msg  # the wire form (msgpack for the camera frame)
 
     check()
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import functools
 import struct
 from collections.abc import Callable
 from pathlib import Path
@@ -30,12 +31,19 @@ def plot_parser() -> argparse.ArgumentParser:
     return command_parser(register)
 
 
+@functools.cache
+def _golden_in_log_time() -> tuple[RecordedMessage, ...]:
+    """The golden recording's messages in log-time order, read once a session (a read takes
+    a third of a second, and the tests here read it a dozen times); they are immutable."""
+    return tuple(open_recording(GOLDEN, order="log_time"))
+
+
 def golden_messages(suffix: str) -> list:
     """Decoded golden-file messages of one topic, in log-time order."""
     ty = bus.topic(suffix).type
     return [
         bus.decode(ty, m.payload, m.key)
-        for m in open_recording(GOLDEN, order="log_time")
+        for m in _golden_in_log_time()
         if m.key.endswith("/" + suffix)
     ]
 
@@ -46,7 +54,7 @@ def derived_recording(
     """A copy of the golden recording with only the messages ``keep`` accepts."""
     meta = dict(info(GOLDEN).metadata[RUN_METADATA]) if metadata is None else metadata
     with RecordingWriter(path, metadata=meta) as writer:
-        for m in open_recording(GOLDEN, order="log_time"):
+        for m in _golden_in_log_time():
             if keep(m):
                 writer.write(m.key, m.payload, m.publish_time)
     return path
