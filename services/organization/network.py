@@ -455,7 +455,9 @@ class _Compiler:
 
     def couplings(self, neurons: list[_Neuron], index: dict[str, int]):
         n = len(neurons)
-        A, H, G = (dict[tuple[int, int], float]() for _ in range(3))  # Edges each
+        A: Edges = {}
+        H: Edges = {}
+        G: Edges = {}
         M = np.zeros(n)
         for i, entry in enumerate(neurons):
             name, a_self = entry.label, entry.self_
@@ -524,12 +526,11 @@ class _Compiler:
                 neuron=labels[i],
                 field="inhibited_by",
             )
-        # who each neuron excites (A u H without the diagonal), ascending
+        # who each neuron excites (A u H without the diagonal), ascending: the keys in order
         excites: list[list[int]] = [[] for _ in labels]
         for i, j in sorted({*A, *H}):
             if i != j:
                 excites[j].append(i)
-        excites = [sorted(targets) for targets in excites]
         cycle = _find_cycle(excites)
         if cycle:
             names = " -> ".join(labels[k] for k in cycle)

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from nad.services.dataflow import ROBOT_SET, ROLES, composition, role
+from nad.services.dataflow import ROBOT_SET, ROLES, WORLD_SET, composition, role
 from nad.services.organization import DEFAULT_NETWORK
 from nad.services.runtime import BusSettings
 from nad.services.runtime.config import BusConfigError, load_zenoh_file
@@ -89,10 +89,9 @@ def make_plan(args) -> RunPlan:
     if args.via_serial and args.rate is None:
         args.rate = 1.0  # the serial robot runs on the wall clock
     options = _options(args, params, endpoint, out, configs, robots)
-    if options.world_processes > 1:  # which share of the composed world hosts each robot
-        host = {r.name: name for name, rs in world_shares(options) for r in rs}
-        for run in robots:
-            run.host = host[run.name]
+    host = {r.name: name for name, rs in world_shares(options) for r in rs}
+    for run in robots:  # which process of a composed world hosts each robot
+        run.host = host.get(run.name)
     return RunPlan(
         args,
         scenario,
@@ -116,7 +115,8 @@ def _check_composition(args, robots: list[RobotRun]) -> None:
     if args.world_processes > 1 and (chosen is None or chosen.clock is None or len(robots) < 2):
         raise UsageError(
             f"--world-processes {args.world_processes}: spreads the robots of --composed "
-            f"world over processes; it needs --composed world and a scenario of several robots"
+            f"{WORLD_SET.name} over processes; it needs --composed {WORLD_SET.name} and a "
+            "scenario of several robots"
         )
     if args.world_processes > len(robots) >= 2:
         raise UsageError(

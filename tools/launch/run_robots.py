@@ -32,7 +32,7 @@ class RobotRun:
     stale: set[tuple[str, str]] = field(default_factory=set)  # tokens up when the clock was held
     composed: bool = False  # its organization, vision and motion run in one process (nad-robot)
     composition: str = ROBOT_SET.name  # which composition (the dataflow's), when composed
-    host: str | None = None  # the share of a composed world spread over processes hosting it
+    host: str | None = None  # the process of a composed world that hosts it (world, world-2)
 
     def proc(self, service: str) -> str:
         """The name of the process that runs ``service`` for this robot (composed: nad-robot's)."""

@@ -99,23 +99,17 @@ def clock_process(o: Options) -> str:
 
 
 def world_shares(o: Options) -> list[tuple[str, tuple[RobotGoal, ...]]]:
-    """The processes of a composition with the simulator, each with the robots it hosts: the
-    first (the composition's name) also runs the simulator; the robots are dealt in turn, in
-    the scenario's order. (An even deal: on a loaded 2-core host it ran 12 robots faster than
-    one that gave the simulator's process fewer robots for its share of the work.)"""
+    """The processes of a composition with the simulator and several robots, each with the
+    robots it hosts (empty for any other run): the first (the composition's name) also runs
+    the simulator; the robots are dealt in turn, in the scenario's order. (An even deal: on a
+    loaded 2-core host it ran 12 robots faster than one that gave the simulator's process fewer
+    robots for its share of the work.)"""
     c = composed_set(o)
-    assert c is not None and c.clock is not None
+    if c is None or c.clock is None or not o.robots:
+        return []
     count = max(1, min(o.world_processes, len(o.robots)))
     names = [c.name, *(f"{c.name}-{k}" for k in range(2, count + 1))]
     return [(n, o.robots[i::count]) for i, n in enumerate(names)]
-
-
-def _shares_of(o: Options) -> dict[str, tuple[RobotGoal, ...]]:
-    """A composed world's processes by name and their robots (empty: no such world)."""
-    c = composed_set(o)
-    if c is None or c.clock is None or not o.robots:
-        return {}
-    return dict(world_shares(o))
 
 
 def process_name(service: str, robot: str | None) -> str:
@@ -127,7 +121,7 @@ def service_of(name: str, o: Options) -> tuple[str, str]:
     """(service, robot) a process name stands for: what its liveliness token says (a composed
     process's: its role, whose ``hosts`` declare the tokens)."""
     c = composed_set(o)
-    if c is not None and c.clock is not None and (name == c.name or name in _shares_of(o)):
+    if c is not None and c.clock is not None and (name == c.name or name in dict(world_shares(o))):
         return c.name, o.robot  # a share of the world logs in as the world's user
     for r in o.robots:
         for service in (*PER_ROBOT, ROBOT_SET.name):
@@ -168,11 +162,9 @@ def processes(
     # several robots: a set each, named after its robot; one robot: the set under plain names
     sets = o.robots or (RobotGoal(o.robot, o.goal, o.goal_params),)
     world = composed_set(o)
-    if world is not None and world.clock is not None and o.robots:
-        per_robot = [  # every robot in one, or spread over world_processes
-            _world_process(o, world, name, robots, timing, network)
-            for name, robots in world_shares(o)
-        ]
+    if shares := world_shares(o):  # every robot in one process, or spread over world_processes
+        assert world is not None
+        per_robot = [_world_process(o, world, name, rs, timing, network) for name, rs in shares]
     else:
         per_robot = [
             p for r in sets for p in _robot_set(o, r, timing, network, named=bool(o.robots))
@@ -415,7 +407,7 @@ def _before_robots(args: tuple[str, ...], more: tuple[str, ...]) -> tuple[str, .
 def _wait_names(name: str, o: Options) -> list[str]:
     """What the simulator's --wait-for names for a process: its service (a composed process's
     members), as robot/service for another robot."""
-    shares = _shares_of(o)
+    shares = dict(world_shares(o))
     if name in shares:  # a share of a composed world other than the simulator's: its robots'
         return [f"{r.name}/{s}" for r in shares[name] for s in ROBOT_SET.members]
     service, robot = service_of(name, o)
