@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import multiprocessing
 import multiprocessing.pool
+import os
 import signal
 import subprocess
 import threading
@@ -95,8 +96,13 @@ def nad_run(out: Path, *args: str, timeout_s: float = 400, started: list | None 
 def _to_the_end(argv: list[str], timeout_s: float, started: list) -> subprocess.CompletedProcess:
     """``argv`` from the repository, its output captured, to its end (killed if the wait ends
     otherwise); the process is appended to ``started`` for whoever must be able to stop it."""
+    # The environment as a copy, never the process's own: this runs in the background threads
+    # of SharedRuns while a test's monkeypatch.setenv rewrites the environment in the main
+    # thread, and a child started with vfork (the GIL released) that reads the C environ
+    # array while it is reallocated gets EFAULT from exec ("[Errno 14] Bad address", once in CI).
+    env = dict(os.environ)
     with subprocess.Popen(
-        argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO
+        argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO, env=env
     ) as p:
         started.append(p)
         try:
