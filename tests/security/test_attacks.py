@@ -226,6 +226,8 @@ def _only_the_organization_answers(sessions, key: str, asker: str, may_ask) -> N
     for user in users():
         if user == "organization" or "organization" in role(user).hosts:  # it answers, composed too
             continue
+        if user == asker:  # its own queryable would answer its own query inside its session,
+            continue  # never through the router: no access rule can (or needs to) stop that
         for expr in (key, *variants(key)):
             with contextlib.suppress(zenoh.ZError):
                 sessions(user).declare_queryable(
