@@ -1,14 +1,25 @@
 """Typed requests of the Khepera II serial protocol (basic commands and gripper turret id 1).
 
-Each request encodes itself (``encode()``) and knows the reply it expects: the reply's prefix
-fields (``n`` or ``t,1,h``), how many values follow, their range and the reply type.
+Each command is one class, declared by its wire facts alone; the base classes derive the rest:
+
+  class SetLed(Request, letter="L", reply=r.LedAck):   ``L,led,action`` -> ``l``
+      led: Annotated[int, Span(0, 1)]                  the arguments, in wire order, with the
+      action: Annotated[int, Span(0, 2)]               range the request checks when built
+
+* ``letter`` (or ``sub`` for the gripper turret, sent as ``T,1,<sub>``) and ``args`` (fixed
+  arguments sent before the fields) make ``encode()``;
+* ``reply`` is the reply type; the reply's prefix is the lower-case letter (``t,1,<sub>``);
+* ``values`` is how many values follow that prefix (default: one per field of the reply type),
+  ``value_range`` the range each must lie in; the values become the reply type's fields.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import re
+import typing
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import Annotated, Any, ClassVar, NamedTuple
 
 from nad.services.bridge.protocol import replies as r
 from nad.services.bridge.protocol import units
@@ -24,11 +35,24 @@ TERMINATORS = (b"\n", b"\r", b"\r\n")
 _DECIMAL = re.compile(r"-?[0-9]+")
 
 
-def _check_int(name: str, value: object, low: int, high: int) -> None:
+class Span(NamedTuple):
+    """The closed range an int field of a request may take (``Annotated[int, Span(lo, hi)]``)."""
+
+    low: int
+    high: int
+
+
+Gain = Annotated[int, Span(0, 2**16 - 1)]
+WheelSpeed = Annotated[int, Span(0, units.MAX_SPEED_UNITS)]
+Acceleration = Annotated[int, Span(0, 255)]
+TurretByte = Annotated[int, Span(0, units.TURRET_MAX)]
+
+
+def _check_int(name: str, value: object, span: Span) -> None:
     if not isinstance(value, int) or isinstance(value, bool):
         raise InvalidArgument(f"{name} must be an int, got {value!r}")
-    if not low <= value <= high:
-        raise InvalidArgument(f"{name}={value} outside [{low}, {high}]")
+    if not span.low <= value <= span.high:
+        raise InvalidArgument(f"{name}={value} outside [{span.low}, {span.high}]")
 
 
 def parse_int(text: str, line: str, request: Request | None = None) -> int:
@@ -38,17 +62,66 @@ def parse_int(text: str, line: str, request: Request | None = None) -> int:
     return int(text)
 
 
-@dataclass(frozen=True, slots=True)
+def _declare(cls: type, **given: object) -> None:
+    """Set the class variables a subclass's class keywords gave; one left out keeps the base's."""
+    for name, value in given.items():
+        if value is not None:
+            setattr(cls, name, value)
+
+
+_SPANS: dict[type, dict[str, Span]] = {}  # request class -> its fields' spans, read once
+
+
+def _spans(cls: type[Request]) -> dict[str, Span]:
+    """Each field of a request class whose annotation carries a Span -> that Span."""
+    if cls not in _SPANS:
+        hints = typing.get_type_hints(cls, include_extras=True)
+        _SPANS[cls] = {
+            f.name: m
+            for f in dataclasses.fields(cls)
+            for m in getattr(hints[f.name], "__metadata__", ())
+            if isinstance(m, Span)
+        }
+    return _SPANS[cls]
+
+
+@dataclass(frozen=True)
 class Request:
-    """Base of every command. Subclasses set LETTER and the reply description."""
+    """Base of every command: the class keywords of a subclass set the ClassVars below."""
 
     LETTER: ClassVar[str]
     REPLY: ClassVar[type[r.Reply]]
-    VALUE_COUNT: ClassVar[int] = 0
+    VALUE_COUNT: ClassVar[int | None] = None  # None: one per field of REPLY
     VALUE_RANGE: ClassVar[tuple[int, int] | None] = None
+    FIXED_ARGS: ClassVar[tuple[int, ...]] = ()
+
+    def __init_subclass__(
+        cls,
+        *,
+        letter: str | None = None,
+        reply: type[r.Reply] | None = None,
+        values: int | None = None,
+        value_range: tuple[int, int] | None = None,
+        args: tuple[int, ...] | None = None,
+        **kwargs: Any,
+    ) -> None:
+        super().__init_subclass__(**kwargs)
+        _declare(
+            cls,
+            LETTER=letter,
+            REPLY=reply,
+            VALUE_COUNT=values,
+            VALUE_RANGE=value_range,
+            FIXED_ARGS=args,
+        )
+
+    def __post_init__(self) -> None:
+        for name, span in _spans(type(self)).items():
+            _check_int(name, getattr(self, name), span)
 
     def args(self) -> tuple[int | str, ...]:
-        return ()
+        fields = (getattr(self, f.name) for f in dataclasses.fields(self))
+        return (*self.FIXED_ARGS, *(int(v) for v in fields))
 
     def command_text(self) -> str:
         return ",".join([self.LETTER, *map(str, self.args())])
@@ -68,12 +141,19 @@ class Request:
     def parse_reply(self, fields: list[str], line: str) -> r.Reply | MalformedReply:
         """Values after a matching prefix -> the typed reply, or the typed error (returned)."""
         values = fields[len(self.reply_prefix()) :]
-        if len(values) != self.VALUE_COUNT:
-            return WrongFieldCount(line, str(self.VALUE_COUNT), len(values), self)
+        count = self.value_count()
+        if len(values) != count:
+            return WrongFieldCount(line, str(count), len(values), self)
         try:
             return self._build(values, line)
         except MalformedReply as error:
             return error
+
+    def value_count(self) -> int:
+        """How many values follow the reply's prefix."""
+        if self.VALUE_COUNT is not None:
+            return self.VALUE_COUNT
+        return len(dataclasses.fields(self.REPLY))
 
     def _build(self, values: list[str], line: str) -> r.Reply:
         numbers = [parse_int(v, line, self) for v in values]
@@ -88,295 +168,175 @@ class Request:
         return self.REPLY(*numbers)
 
 
-@dataclass(frozen=True, slots=True)
-class _WheelPairCommand(Request):
+@dataclass(frozen=True)
+class _WheelPair(Request):
+    """``<letter>,l,r``: one value per wheel, each within +-LIMIT (class keyword ``limit``)."""
+
     left: int
     right: int
     LIMIT: ClassVar[int] = units.MAX_SPEED_UNITS
-    REPLY = r.Ack
+
+    def __init_subclass__(cls, *, limit: int | None = None, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        _declare(cls, LIMIT=limit)
 
     def __post_init__(self) -> None:
-        _check_int("left", self.left, -self.LIMIT, self.LIMIT)
-        _check_int("right", self.right, -self.LIMIT, self.LIMIT)
-
-    def args(self) -> tuple[int, ...]:
-        return (self.left, self.right)
+        for name in ("left", "right"):
+            _check_int(name, getattr(self, name), Span(-self.LIMIT, self.LIMIT))
 
 
-@dataclass(frozen=True, slots=True)
-class _PIDCommand(Request):
-    kp: int
-    ki: int
-    kd: int
-
-    def __post_init__(self) -> None:
-        for name in ("kp", "ki", "kd"):
-            _check_int(name, getattr(self, name), 0, 2**16 - 1)
-
-    def args(self) -> tuple[int, ...]:
-        return (self.kp, self.ki, self.kd)
+@dataclass(frozen=True)
+class _PIDGains(Request):
+    kp: Gain
+    ki: Gain
+    kd: Gain
 
 
-class SetSpeedPID(_PIDCommand):
+@dataclass(frozen=True)
+class _SensorArrayRead(Request, values=units.IR_COUNT, value_range=(0, units.IR_MAX)):
+    """A read answered with one value per IR sensor."""
+
+    def _make(self, numbers: list[int]) -> r.Reply:
+        return self.REPLY(tuple(numbers))  # type: ignore[call-arg]  # a SensorReading
+
+
+class SetSpeedPID(_PIDGains, letter="A", reply=r.SpeedPIDAck):
     """``A,Kp,Ki,Kd`` speed controller gains (firmware defaults 3800, 800, 100)."""
 
-    LETTER = "A"
-    REPLY = r.SpeedPIDAck
 
-
-@dataclass(frozen=True, slots=True)
-class ReadVersion(Request):
-    """``B`` -> ``b,<bios>,<protocol>``."""
-
-    LETTER = "B"
-    REPLY = r.VersionReply
-    VALUE_COUNT = 2
+@dataclass(frozen=True)
+class ReadVersion(Request, letter="B", reply=r.VersionReply):
+    """``B`` -> ``b,<bios>,<protocol>`` (kept as text)."""
 
     def _build(self, values: list[str], line: str) -> r.Reply:
         return r.VersionReply(values[0], values[1])
 
 
-class SetPosition(_WheelPairCommand):
+class SetPosition(_WheelPair, letter="C", reply=r.PositionAck, limit=units.POSITION_TARGET_LIMIT):
     """``C,l,r``: drive each wheel to an absolute counter value (pulses), J profile."""
 
-    LETTER = "C"
-    REPLY = r.PositionAck
-    LIMIT = units.POSITION_TARGET_LIMIT
 
-
-class SetSpeed(_WheelPairCommand):
+class SetSpeed(_WheelPair, letter="D", reply=r.SpeedAck):
     """``D,l,r``: wheel speeds in pulses/10 ms (8 mm/s each), -127..127."""
 
-    LETTER = "D"
-    REPLY = r.SpeedAck
 
-
-@dataclass(frozen=True, slots=True)
-class ReadSpeed(Request):
+class ReadSpeed(Request, letter="E", reply=r.SpeedReading):
     """``E`` -> ``e,l,r`` pulses/10 ms."""
 
-    LETTER = "E"
-    REPLY = r.SpeedReading
-    VALUE_COUNT = 2
 
-
-class SetPositionPID(_PIDCommand):
+class SetPositionPID(_PIDGains, letter="F", reply=r.PositionPIDAck):
     """``F,Kp,Ki,Kd`` position controller gains (firmware defaults 3000, 20, 4000)."""
 
-    LETTER = "F"
-    REPLY = r.PositionPIDAck
 
-
-class SetCounters(_WheelPairCommand):
+class SetCounters(_WheelPair, letter="G", reply=r.CountersSetAck, limit=units.COUNTER_MAX):
     """``G,l,r``: set the position counters."""
 
-    LETTER = "G"
-    REPLY = r.CountersSetAck
-    LIMIT = units.COUNTER_MAX
 
-
-@dataclass(frozen=True, slots=True)
-class ResetEncoders(Request):
+class ResetEncoders(Request, letter="G", reply=r.CountersSetAck, args=(0, 0)):
     """``G,0,0``."""
 
-    LETTER = "G"
-    REPLY = r.CountersSetAck
 
-    def args(self) -> tuple[int, ...]:
-        return (0, 0)
-
-
-@dataclass(frozen=True, slots=True)
-class ReadEncoders(Request):
+class ReadEncoders(
+    Request,
+    letter="H",
+    reply=r.EncoderReading,
+    value_range=(units.COUNTER_MIN, units.COUNTER_MAX),
+):
     """``H`` -> ``h,l,r`` pulses (0.08 mm each)."""
 
-    LETTER = "H"
-    REPLY = r.EncoderReading
-    VALUE_COUNT = 2
-    VALUE_RANGE = (units.COUNTER_MIN, units.COUNTER_MAX)
 
-
-@dataclass(frozen=True, slots=True)
-class SetProfile(Request):
+@dataclass(frozen=True)
+class SetProfile(Request, letter="J", reply=r.ProfileAck):
     """``J,max_speed_l,acc_l,max_speed_r,acc_r`` for position control (defaults 20, 64)."""
 
-    LETTER = "J"
-    REPLY = r.ProfileAck
-    max_speed_left: int = 20
-    acc_left: int = 64
-    max_speed_right: int = 20
-    acc_right: int = 64
-
-    def __post_init__(self) -> None:
-        for name in ("max_speed_left", "max_speed_right"):
-            _check_int(name, getattr(self, name), 0, units.MAX_SPEED_UNITS)
-        for name in ("acc_left", "acc_right"):
-            _check_int(name, getattr(self, name), 0, 255)
-
-    def args(self) -> tuple[int, ...]:
-        return (self.max_speed_left, self.acc_left, self.max_speed_right, self.acc_right)
+    max_speed_left: WheelSpeed = 20
+    acc_left: Acceleration = 64
+    max_speed_right: WheelSpeed = 20
+    acc_right: Acceleration = 64
 
 
-@dataclass(frozen=True, slots=True)
-class ReadMotionStatus(Request):
+class ReadMotionStatus(Request, letter="K", reply=r.MotionStatus):
     """``K`` -> ``k,status_l,mode_l,error_l,status_r,mode_r,error_r``."""
 
-    LETTER = "K"
-    REPLY = r.MotionStatus
-    VALUE_COUNT = 6
 
-
-@dataclass(frozen=True, slots=True)
-class SetLed(Request):
+@dataclass(frozen=True)
+class SetLed(Request, letter="L", reply=r.LedAck):
     """``L,led,action``: led 0/1, action 0 off, 1 on, 2 toggle."""
 
-    LETTER = "L"
-    REPLY = r.LedAck
-    led: int
-    action: int
-
-    def __post_init__(self) -> None:
-        _check_int("led", self.led, 0, 1)
-        _check_int("action", self.action, 0, 2)
-
-    def args(self) -> tuple[int, ...]:
-        return (self.led, self.action)
+    led: Annotated[int, Span(0, 1)]
+    action: Annotated[int, Span(0, 2)]
 
 
-@dataclass(frozen=True, slots=True)
-class _SensorArrayRead(Request):
-    REPLY: ClassVar[type[r.SensorReading]]
-    VALUE_COUNT = units.IR_COUNT
-    VALUE_RANGE = (0, units.IR_MAX)
-
-    def _make(self, numbers: list[int]) -> r.Reply:
-        return self.REPLY(tuple(numbers))
-
-
-class ReadProximity(_SensorArrayRead):
+class ReadProximity(_SensorArrayRead, letter="N", reply=r.ProximityReading):
     """``N`` -> ``n,v0..v7``."""
 
-    LETTER = "N"
-    REPLY = r.ProximityReading
 
-
-class ReadAmbient(_SensorArrayRead):
+class ReadAmbient(_SensorArrayRead, letter="O", reply=r.AmbientReading):
     """``O`` -> ``o,v0..v7``."""
 
-    LETTER = "O"
-    REPLY = r.AmbientReading
 
-
-class SetPwm(_WheelPairCommand):
+class SetPwm(_WheelPair, letter="P", reply=r.PwmAck, limit=units.MAX_PWM):
     """``P,l,r``: raw motor PWM, -255..255."""
-
-    LETTER = "P"
-    REPLY = r.PwmAck
-    LIMIT = units.MAX_PWM
 
 
 # --- gripper turret (T,1,...) ----------------------------------------------------------------
 
 
-@dataclass(frozen=True, slots=True)
-class TurretRequest(Request):
-    """``T,<id>,<SUB>[,args]`` -> ``t,<id>,<sub>[,values]``."""
+@dataclass(frozen=True)
+class TurretRequest(Request, letter="T", value_range=(0, units.TURRET_MAX)):
+    """``T,<id>,<SUB>[,args]`` -> ``t,<id>,<sub>[,values]`` (class keyword ``sub``)."""
 
-    LETTER = "T"
     TURRET_ID: ClassVar[int] = 1
     SUB: ClassVar[str]
-    VALUE_RANGE = (0, units.TURRET_MAX)
 
-    def turret_args(self) -> tuple[int, ...]:
-        return ()
+    def __init_subclass__(cls, *, sub: str | None = None, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        _declare(cls, SUB=sub)
 
     def args(self) -> tuple[int | str, ...]:
-        return (self.TURRET_ID, self.SUB, *self.turret_args())
+        return (self.TURRET_ID, self.SUB, *Request.args(self))
 
     def reply_prefix(self) -> tuple[str, ...]:
         return ("t", str(self.TURRET_ID), self.SUB.lower())
 
 
-class GripperVersion(TurretRequest):
+class GripperVersion(TurretRequest, sub="B", reply=r.GripperVersionReply):
     """``T,1,B`` -> ``t,1,b,<version>,<revision>``."""
 
-    SUB = "B"
-    REPLY = r.GripperVersionReply
-    VALUE_COUNT = 2
 
-
-@dataclass(frozen=True, slots=True)
-class SetGripper(TurretRequest):
+@dataclass(frozen=True)
+class SetGripper(TurretRequest, sub="D", reply=r.GripperAck):
     """``T,1,D,1`` closes the fingers, ``T,1,D,0`` opens them."""
 
-    SUB = "D"
-    REPLY = r.GripperAck
     close: bool
 
     def __post_init__(self) -> None:
         if not isinstance(self.close, bool):
             raise InvalidArgument(f"close must be a bool, got {self.close!r}")
 
-    def turret_args(self) -> tuple[int, ...]:
-        return (1 if self.close else 0,)
 
-
-@dataclass(frozen=True, slots=True)
-class SetArm(TurretRequest):
+@dataclass(frozen=True)
+class SetArm(TurretRequest, sub="E", reply=r.ArmAck):
     """``T,1,E,pos``: arm position 0..255, larger = lower (units.arm_position_from_fraction)."""
 
-    SUB = "E"
-    REPLY = r.ArmAck
-    position: int
-
-    def __post_init__(self) -> None:
-        _check_int("position", self.position, 0, units.TURRET_MAX)
-
-    def turret_args(self) -> tuple[int, ...]:
-        return (self.position,)
+    position: TurretByte
 
 
-class ReadResistivity(TurretRequest):
+class ReadResistivity(TurretRequest, sub="F", reply=r.Resistivity):
     """``T,1,F`` -> ``t,1,f,v``."""
 
-    SUB = "F"
-    REPLY = r.Resistivity
-    VALUE_COUNT = 1
 
-
-class ReadObjectSensor(TurretRequest):
+class ReadObjectSensor(TurretRequest, sub="G", reply=r.ObjectSensor):
     """``T,1,G`` -> ``t,1,g,v``."""
 
-    SUB = "G"
-    REPLY = r.ObjectSensor
-    VALUE_COUNT = 1
 
-
-class ReadGripper(TurretRequest):
+class ReadGripper(TurretRequest, sub="H", reply=r.GripperPosition, args=(0,)):
     """``T,1,H,0`` -> ``t,1,h,v`` finger position (the selector is not echoed)."""
 
-    SUB = "H"
-    REPLY = r.GripperPosition
-    VALUE_COUNT = 1
 
-    def turret_args(self) -> tuple[int, ...]:
-        return (0,)
-
-
-class ReadArm(TurretRequest):
+class ReadArm(TurretRequest, sub="H", reply=r.ArmPosition, args=(1,)):
     """``T,1,H,1`` -> ``t,1,h,v`` arm position."""
 
-    SUB = "H"
-    REPLY = r.ArmPosition
-    VALUE_COUNT = 1
 
-    def turret_args(self) -> tuple[int, ...]:
-        return (1,)
-
-
-class ReadGripperJumpers(TurretRequest):
+class ReadGripperJumpers(TurretRequest, sub="J", reply=r.GripperJumpers):
     """``T,1,J`` -> ``t,1,j,v``."""
-
-    SUB = "J"
-    REPLY = r.GripperJumpers
-    VALUE_COUNT = 1
