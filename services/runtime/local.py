@@ -13,13 +13,14 @@ from __future__ import annotations
 import logging
 from collections import defaultdict
 from collections.abc import Callable, Mapping
-from typing import Any
+from typing import Any, Unpack
 
 from nad.bus_schemas import Header, topic
 from nad.bus_schemas.registry import DEFAULT_ROBOT
 from nad.bus_schemas.robot import CONTROL_TICK
 from nad.services.runtime.drops import Drops
 from nad.services.runtime.inbox import Handler
+from nad.services.runtime.node_base import NodeBase, PublishOptions
 from nad.services.runtime.publisher import M, stamped
 from nad.services.runtime.service_node import Publishes
 from nad.services.runtime.tick_driver import TickHandler
@@ -83,7 +84,7 @@ class LocalPublisher:
         return msg
 
 
-class LocalNode:
+class LocalNode(NodeBase):
     """A :class:`ServiceNode` on a :class:`LocalBus`: what the services' build functions use of
     ``Node``, in lockstep; the caller fires ``tick_fn`` with the inputs of ``tick_inputs``."""
 
@@ -98,19 +99,9 @@ class LocalNode:
         self.tick_fn: TickHandler | None = None
         self.queries: dict[str, Callable[[Any], Any]] = {}
 
-    def key(self, suffix: str, robot: str | None = None) -> str:
-        return topic(suffix).key(robot or self.robot)
-
-    def publisher(
-        self,
-        suffix: str,
-        *,
-        robot: str | None = None,
-        source: str | None = None,
-        lossless: bool | None = None,  # in memory nothing drops: taken for the protocol's sake
-    ) -> Publishes:
-        buses = self._buses_of(suffix, robot)
-        pubs = [LocalPublisher(bus, suffix, source or self.name) for bus in buses]
+    def publisher(self, suffix: str, **options: Unpack[PublishOptions]) -> Publishes:
+        buses = self._buses_of(suffix, options.get("robot"))
+        pubs = [LocalPublisher(bus, suffix, options.get("source") or self.name) for bus in buses]
         return pubs[0] if len(pubs) == 1 else _Fanout(pubs)
 
     def subscribe(self, suffix: str, handler: Handler, *, robot: str | None = None) -> None:
@@ -123,11 +114,6 @@ class LocalNode:
     def _buses_of(self, suffix: str, robot: str | None) -> list[LocalBus]:
         """The buses a publisher of ``suffix`` delivers on."""
         return [self._bus_of(robot)]
-
-    def drop_malformed(
-        self, key: str, reason: str, what: str = "dropped malformed message"
-    ) -> None:
-        self.drops.malformed_message(key, reason, what)
 
     def queryable(self, suffix: str, handler: Callable[[Any], Any]) -> None:
         self.queries[suffix] = handler

@@ -14,7 +14,7 @@ import queue
 import threading
 import time
 from collections.abc import Callable, Mapping
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Unpack
 
 import msgspec
 import zenoh
@@ -38,6 +38,7 @@ from nad.services.runtime.inbox import (
 )
 from nad.services.runtime.liveliness import ALIVE_PREFIX, declare_alive, live_instances, watch_alive
 from nad.services.runtime.log import BusLogHandler, kv
+from nad.services.runtime.node_base import NodeBase, PublishOptions
 from nad.services.runtime.publisher import TypedPublisher
 from nad.services.runtime.signals import close_session, install_stop_signals
 from nad.services.runtime.tick_driver import TickDriver, TickHandler
@@ -52,7 +53,7 @@ _IDLE_WAIT_S = 0.1  # the dispatch loop's longest wait: how soon it notices a st
 INBOX_PEAK = "inbox peak"
 
 
-class Node:
+class Node(NodeBase):
     """A service's connection to the bus: one Zenoh session, typed publishers and subscriptions,
     queryables, timers, and the node thread that dispatches to them."""
 
@@ -269,26 +270,15 @@ class Node:
             self._ticks.on_clock(msg)
 
     # ---- publishing ----------------------------------------------------------------------------
-    def key(self, suffix: str, robot: str | None = None) -> str:
-        return topic(suffix).key(robot or self.robot)
-
-    def publisher(
-        self,
-        suffix: str,
-        *,
-        robot: str | None = None,
-        source: str | None = None,
-        lossless: bool | None = None,
-    ) -> TypedPublisher:
-        """A typed publisher of ``suffix`` (of this node's robot, or ``robot``); ``lossless``: a
-        latest topic blocks rather than drops under congestion (default: in lockstep)."""
+    def publisher(self, suffix: str, **options: Unpack[PublishOptions]) -> TypedPublisher:
+        """A typed publisher of ``suffix`` (the options: ``node_base.PublishOptions``)."""
         t = topic(suffix)
-        key = t.key(robot or self.robot)
+        key = t.key(options.get("robot") or self.robot)
+        lossless = options.get("lossless")
         if lossless is None:  # a lockstep node's every message is some tick's input
             lossless = self.time_mode is TimeMode.LOCKSTEP
-        pub = TypedPublisher(
-            self.require_session(), t, key, source or self.name, self.now_ns, lossless=lossless
-        )
+        source = options.get("source") or self.name
+        pub = TypedPublisher(self.require_session(), t, key, source, self.now_ns, lossless=lossless)
         if self.composite is not None and self.composite.is_local(suffix, key):
             pub = self.composite.tee(pub)  # also handed in memory to the members that read it
         self._pubs.append(pub)
@@ -307,7 +297,7 @@ class Node:
                 return
         self._subs.append(
             self.require_session().declare_subscriber(
-                t.key(robot or self.robot),
+                key,
                 self._inbox.subscriber_callback(route, latest=t.delivery == "latest"),
             )
         )
@@ -323,12 +313,6 @@ class Node:
     def subscribe_callback(self, key_expr: str, callback: Callable[[zenoh.Sample], None]) -> None:
         """Direct zenoh callback, for nodes with their own bounded queue (the recorder)."""
         self._subs.append(self.require_session().declare_subscriber(key_expr, callback))
-
-    def drop_malformed(
-        self, key: str, reason: str, what: str = "dropped malformed message"
-    ) -> None:
-        """Count and log (``what: reason``) a message from ``key`` that a handler found unusable."""
-        self.drops.malformed_message(key, reason, what)
 
     def _deliver(self, item: Delivery) -> None:
         route, key = item.route, item.key

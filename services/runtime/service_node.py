@@ -10,10 +10,11 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Callable, Mapping
-from typing import TYPE_CHECKING, Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol, Unpack
 
 from nad.bus_schemas.robot import CONTROL_TICK
 from nad.services.runtime.inbox import Handler
+from nad.services.runtime.node_base import PublishOptions
 from nad.services.runtime.publisher import M
 from nad.services.runtime.tick_driver import TickHandler
 from nad.services.runtime.ticker import TimeMode
@@ -44,14 +45,7 @@ class ServiceNode(Protocol):
 
     def key(self, suffix: str, robot: str | None = None) -> str: ...
 
-    def publisher(
-        self,
-        suffix: str,
-        *,
-        robot: str | None = None,
-        source: str | None = None,
-        lossless: bool | None = None,  # in memory nothing drops: taken for the protocol's sake
-    ) -> Publishes: ...
+    def publisher(self, suffix: str, **options: Unpack[PublishOptions]) -> Publishes: ...
 
     def subscribe(self, suffix: str, handler: Handler, *, robot: str | None = None) -> None: ...
 
