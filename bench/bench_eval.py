@@ -63,6 +63,27 @@ def _nad_run_wall() -> float:
         return time.monotonic() - t0
 
 
+# --MODE N: only that measure, on the first N arenas (the first one given, in this order)
+ONLY = {
+    "digest": "only a digest of every in-process message of the first N arenas with each goal",
+    "cost": "only the CPU cost of the first N arenas in this process, split by part",
+    "throughput": "only the throughput on the first N arenas",
+}
+
+
+def _only(args: argparse.Namespace) -> int | None:
+    """The measure an ``--MODE N`` option of ONLY asks for (None: the whole benchmark)."""
+    mode = next((m for m in ONLY if getattr(args, m)), None)
+    if mode is None:
+        return None
+    scenarios = expand_scenarios([args.arenas], seed=args.seed)[: getattr(args, mode)]
+    if mode == "digest":
+        return digest(scenarios, args.goals.split(","))
+    if mode == "cost":
+        return cost(scenarios)
+    return (pool_throughput if args.pool_only else throughput)(scenarios, args.jobs)
+
+
 def main() -> int:
     p = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -73,40 +94,17 @@ def main() -> int:
     p.add_argument("--seed", type=int, default=0, help="seed for random:N")
     p.add_argument("--goals", default="deliver,push")
     p.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
-    p.add_argument(
-        "--throughput", type=int, metavar="N", help="only the throughput on the first N arenas"
-    )
+    for mode, help_ in ONLY.items():
+        p.add_argument(f"--{mode}", type=int, metavar="N", help=help_)
     p.add_argument(
         "--pool-only",
         action="store_true",
         help="with --throughput: only the --jobs pool (as nad eval runs), no Dask",
     )
-    p.add_argument(
-        "--cost",
-        type=int,
-        metavar="N",
-        help="only the CPU cost of the first N arenas in this process, split by part",
-    )
-    p.add_argument(
-        "--digest",
-        type=int,
-        metavar="N",
-        help="only a digest of every in-process message of the first N arenas with each goal",
-    )
     args = p.parse_args()
-    if args.digest:
-        scenarios = expand_scenarios([args.arenas], seed=args.seed)[: args.digest]
-        return digest(scenarios, args.goals.split(","))
-    if args.cost:
-        return cost(expand_scenarios([args.arenas], seed=args.seed)[: args.cost])
-    if args.throughput and args.pool_only:
-        return pool_throughput(
-            expand_scenarios([args.arenas], seed=args.seed)[: args.throughput], args.jobs
-        )
-    if args.throughput:
-        return throughput(
-            expand_scenarios([args.arenas], seed=args.seed)[: args.throughput], args.jobs
-        )
+    only = _only(args)
+    if only is not None:
+        return only
     with tempfile.TemporaryDirectory() as tmp:
         scenarios = expand_scenarios([args.arenas], seed=args.seed, generated_dir=Path(tmp))
         for goal in args.goals.split(","):
