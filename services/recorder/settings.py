@@ -6,11 +6,16 @@ import argparse
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Annotated
 
 from nad.services.recorder.budget import EVIDENCE_BYTES, QUEUE_BYTES
 from nad.services.runtime.config import size_arg
 from nad.services.runtime.option_fields import (
+    Count,
+    Positive,
     add_field_options,
+    at_least,
+    check_bounds,
     option,
     seconds,
     settings_from_args,
@@ -56,20 +61,20 @@ class RecorderSettings:
             "run metadata (scenario=, goal=, network_file=PATH, ...), repeatable", "NAME=VALUE"
         ),
     )
-    flush_interval: float = seconds(
+    flush_interval: Positive = seconds(
         0.5,
         "write the chunk in progress at least every S s (default 0.5): a crash loses at most that",
     )
-    split_size: int | None = field(
+    split_size: Count | None = field(
         default=None, metadata=option("start a new file after BYTES", metavar="BYTES")
     )
-    split_duration: float | None = seconds(None, "start a new file after S s")
+    split_duration: Positive | None = seconds(None, "start a new file after S s")
     # how much the recorder holds in memory and writes as evidence
-    queue_size: int = field(
+    queue_size: Count = field(
         default=100_000,
         metadata=option("messages the queue between bus and file holds at most (default 100000)"),
     )
-    queue_bytes: int = field(
+    queue_bytes: Count = field(
         default=QUEUE_BYTES,
         metadata=option(
             f"payload bytes that queue holds at most: 512K, 32M, 1G ... (default "
@@ -78,7 +83,7 @@ class RecorderSettings:
             metavar="SIZE",
         ),
     )
-    evidence_bytes: int = field(
+    evidence_bytes: Annotated[int, at_least(0)] = field(
         default=EVIDENCE_BYTES,
         metadata=option(
             f"bytes of malformed or oversize payloads to write as evidence at most "
@@ -116,18 +121,7 @@ class RecorderSettings:
     def __post_init__(self) -> None:
         if self.next_free and self.overwrite:
             raise ValueError("--next-free and --overwrite: choose one")
-        if not self.flush_interval > 0:
-            raise ValueError(f"--flush-interval must be > 0 s, got {self.flush_interval}")
-        if self.split_size is not None and self.split_size <= 0:
-            raise ValueError(f"--split-size must be > 0 bytes, got {self.split_size}")
-        if self.split_duration is not None and not self.split_duration > 0:
-            raise ValueError(f"--split-duration must be > 0 s, got {self.split_duration}")
-        if self.queue_size < 1:
-            raise ValueError(f"--queue-size must be >= 1, got {self.queue_size}")
-        if self.queue_bytes < 1:
-            raise ValueError(f"--queue-bytes must be >= 1 byte, got {self.queue_bytes}")
-        if self.evidence_bytes < 0:
-            raise ValueError(f"--evidence-bytes must be >= 0 bytes, got {self.evidence_bytes}")
+        check_bounds(self)  # each option's, from its annotation
 
     @classmethod
     def from_args(cls, args: argparse.Namespace) -> RecorderSettings:

@@ -6,7 +6,9 @@ A field that is an option says so with ``field(default=..., metadata=option("hel
 ``add_field_options`` adds ``--field-name`` for each (a bool defaulting to False is a switch; a
 field annotated ``int``, ``float`` or ``Path``, or that or None, parses its value as that type, so
 the annotation is not written again as ``type=``), ``settings_from_args`` builds the dataclass
-from the parsed namespace."""
+from the parsed namespace. A bound is part of the field's annotation (``rate: Positive``,
+``Annotated[int, at_least(1)]``): ``check_bounds(settings)``, which the settings'
+``__post_init__`` calls, refuses a value outside it with the option's name."""
 
 from __future__ import annotations
 
@@ -16,11 +18,36 @@ import types
 import typing
 from collections.abc import Iterable, Mapping
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Annotated, Any, Literal, NamedTuple, TypeVar
 
 T = TypeVar("T")
 _KEY = "option"
 _PARSED = (int, float, Path)  # annotations whose type parses the option's text
+
+
+class Bound(NamedTuple):
+    """What an option's value must be: ``relation`` ('>' or '>=') ``limit``."""
+
+    relation: Literal[">", ">="]
+    limit: float
+
+    def holds(self, value: float) -> bool:
+        return value > self.limit if self.relation == ">" else value >= self.limit
+
+
+def above(limit: float) -> Bound:
+    """The option's value must be > ``limit``."""
+    return Bound(">", limit)
+
+
+def at_least(limit: float) -> Bound:
+    """The option's value must be >= ``limit``."""
+    return Bound(">=", limit)
+
+
+Positive = Annotated[float, above(0)]
+NonNegative = Annotated[float, at_least(0)]
+Count = Annotated[int, at_least(1)]  # one or more
 
 
 def option(
@@ -50,6 +77,30 @@ def seconds(default: float | None, help: str | None = None, **argparse_options: 
 def option_fields(settings: type) -> list[dataclasses.Field]:
     """The fields of ``settings`` that are options, in their order."""
     return [f for f in dataclasses.fields(settings) if _KEY in f.metadata]
+
+
+def flag(f: dataclasses.Field) -> str:
+    """The long option of field ``f`` (``queue_size`` -> ``--queue-size``)."""
+    return "--" + f.name.replace("_", "-")
+
+
+def bound(settings: type, name: str) -> Bound | None:
+    """The bound the annotation of field ``name`` of ``settings`` carries (``X`` or ``X | None``)."""
+    hint = typing.get_type_hints(settings, include_extras=True)[name]
+    for part in (hint, *typing.get_args(hint)):
+        found = [m for m in getattr(part, "__metadata__", ()) if isinstance(m, Bound)]
+        if found:
+            return found[0]
+    return None
+
+
+def check_bounds(settings: Any) -> None:
+    """Raise ValueError naming the first option of the dataclass instance ``settings`` whose
+    value lies outside the bound its annotation declares (None, a value not given, is not)."""
+    for f in option_fields(type(settings)):
+        value, limit = getattr(settings, f.name), bound(type(settings), f.name)
+        if value is not None and limit is not None and not limit.holds(value):
+            raise ValueError(f"{flag(f)} must be {limit.relation} {limit.limit}, got {value}")
 
 
 def _annotated_type(annotation: Any) -> type | None:
@@ -88,7 +139,7 @@ def add_field_options(
             spec.setdefault("default", f.default)
         if "action" not in spec and "type" not in spec and _annotated_type(hints[name]):
             spec["type"] = _annotated_type(hints[name])
-        flags = ([short] if short else []) + ["--" + name.replace("_", "-")]
+        flags = ([short] if short else []) + [flag(f)]
         target.add_argument(*flags, **spec)
 
 

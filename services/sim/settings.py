@@ -9,7 +9,11 @@ from pathlib import Path
 
 from nad.bus_schemas.robot import CONTROL_TICK
 from nad.services.runtime.option_fields import (
+    Count,
+    NonNegative,
+    Positive,
     add_field_options,
+    check_bounds,
     option,
     seconds,
     settings_from_args,
@@ -47,18 +51,18 @@ class SimSettings:
             exclusive="mode",
         ),
     )
-    rate: float = field(
+    rate: Positive = field(
         default=1.0, metadata=option("real time times R (default 1)", exclusive="mode")
     )
-    tick: float = field(
+    tick: Positive = field(
         default=CONTROL_TICK,
         metadata=option(f"control tick, s (default {CONTROL_TICK})"),
     )
-    lockstep_timeout: float = seconds(
+    lockstep_timeout: Positive = seconds(
         5.0, "lockstep: step anyway after S s without commands, with a warning (default 5)"
     )
-    duration: float | None = seconds(None, "stop after S s of sim time")
-    deadman: float = seconds(
+    duration: NonNegative | None = seconds(None, "stop after S s of sim time")
+    deadman: Positive = seconds(
         0.5,
         "real time on the bus: stop the wheels when no wheel command came for S wall "
         "seconds (default 0.5; the bridge does the same on a robot)",
@@ -70,7 +74,7 @@ class SimSettings:
             "(org/goal/status); a new goal before then keeps it going"
         ),
     )
-    camera_every: int = field(
+    camera_every: Count = field(
         default=1, metadata=option("publish a frame every N ticks", metavar="N")
     )
     wait_for: tuple[str, ...] = field(
@@ -112,19 +116,9 @@ class SimSettings:
     )
 
     def __post_init__(self) -> None:
-        """Each option on its own, then the combinations the simulator cannot run."""
-        for flag, value in (
-            ("--rate", self.rate),
-            ("--tick", self.tick),
-            ("--lockstep-timeout", self.lockstep_timeout),
-            ("--deadman", self.deadman),
-        ):
-            if not value > 0:
-                raise ValueError(f"{flag} must be > 0, got {value}")
-        if self.duration is not None and self.duration < 0:
-            raise ValueError(f"--duration must be >= 0, got {self.duration}")
-        if self.camera_every < 1:
-            raise ValueError("--camera-every must be >= 1")
+        """Each option on its own (its annotation's bound), then the combinations the simulator
+        cannot run."""
+        check_bounds(self)
         if self.camera_every > 1 and self.lockstep:
             raise ValueError(
                 "--camera-every > 1 needs --rate: in lockstep every tick waits for its frame's detections"

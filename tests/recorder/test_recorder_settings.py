@@ -26,10 +26,7 @@ def test_the_command_line_gives_typed_settings_with_its_defaults():
     ("argv", "message"),
     [
         (["--next-free", "--overwrite"], "--next-free and --overwrite"),
-        (["--flush-interval", "0"], "--flush-interval must be > 0"),
-        (["--split-size", "0"], "--split-size must be > 0"),
-        (["--split-duration", "-2"], "--split-duration must be > 0"),
-        (["--queue-size", "0"], "--queue-size must be >= 1"),
+        (["--queue-size", "0"], "--queue-size must be >= 1"),  # each: test_option_fields.py
         (["--meta", "x"], "--meta 'x': expected NAME=VALUE"),
     ],
 )

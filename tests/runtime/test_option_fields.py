@@ -3,12 +3,26 @@
 from __future__ import annotations
 
 import argparse
-from dataclasses import dataclass, field
+import math
+import re
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import pytest
 
-from nad.services.runtime.option_fields import add_field_options, option, settings_from_args
+from nad.services.recorder.settings import RecorderSettings
+from nad.services.runtime.option_fields import (
+    Count,
+    Positive,
+    add_field_options,
+    bound,
+    check_bounds,
+    flag,
+    option,
+    option_fields,
+    settings_from_args,
+)
+from nad.services.sim.settings import SimSettings
 
 
 @dataclass(frozen=True)
@@ -56,3 +70,46 @@ def test_the_annotation_gives_the_type_the_value_is_parsed_as():
     assert (args.rate, args.limit, args.path, args.label) == (4.0, 3, Path("p/q"), "x")
     with pytest.raises(SystemExit):
         _parser().parse_args(["-o", "x", "--limit", "many"])
+
+
+@dataclass(frozen=True)
+class Bounded:
+    rate: Positive = field(default=1.0, metadata=option("rate"))
+    count: Count = field(default=1, metadata=option("count"))
+    limit: Positive | None = field(default=None, metadata=option("limit"))
+
+    def __post_init__(self) -> None:
+        check_bounds(self)
+
+
+def test_a_bound_in_the_annotation_refuses_a_value_outside_it_by_the_option_s_name():
+    assert Bounded(rate=0.5, count=1).limit is None  # None: an optional value not given
+    for wrong, message in (
+        ({"rate": 0.0}, "--rate must be > 0, got 0.0"),
+        ({"rate": math.nan}, "--rate must be > 0, got nan"),
+        ({"count": 0}, "--count must be >= 1, got 0"),
+        ({"limit": -1.0}, "--limit must be > 0, got -1.0"),
+    ):
+        with pytest.raises(ValueError, match=re.escape(message)):
+            Bounded(**wrong)
+    args = argparse.Namespace(rate=2.0, count=3, limit=None)
+    assert settings_from_args(Bounded, args) == Bounded(rate=2.0, count=3)
+
+
+# every settings class whose options declare bounds, with the fields it needs besides
+BOUNDED_SETTINGS = [
+    (SimSettings, {"scenario": "task1a"}),
+    (RecorderSettings, {"out": Path("run.mcap")}),
+]
+
+
+@pytest.mark.parametrize(("settings", "needed"), BOUNDED_SETTINGS, ids=lambda s: str(s)[:20])
+def test_every_bound_a_service_declares_is_held(settings, needed):
+    valid = settings(**needed)
+    declared = [(f, b) for f in option_fields(settings) if (b := bound(settings, f.name))]
+    assert len(declared) >= 3, "the service's bounds are declared in its fields' annotations"
+    for f, b in declared:
+        outside = b.limit if b.relation == ">" else b.limit - 1
+        with pytest.raises(ValueError, match=f"^{flag(f)} must be {b.relation}"):
+            replace(valid, **{f.name: outside})
+        replace(valid, **{f.name: b.limit + 1})  # inside

@@ -18,11 +18,7 @@ def test_the_command_line_gives_typed_settings_with_its_defaults():
 @pytest.mark.parametrize(
     ("argv", "message"),
     [
-        (["--rate", "0"], "--rate must be > 0"),
-        (["--tick", "-0.01"], "--tick must be > 0"),
-        (["--deadman", "0"], "--deadman must be > 0"),
-        (["--duration", "-1"], "--duration must be >= 0"),
-        (["--camera-every", "0"], "--camera-every must be >= 1"),
+        (["--rate", "0"], "--rate must be > 0"),  # each bound: tests/runtime/test_option_fields.py
         (["--camera-every", "2", "--lockstep"], "--camera-every > 1 needs --rate"),
         (["--serial-pty", "--lockstep"], "--serial-pty runs in real time"),
         (["--serial-link", "/tmp/x"], "--serial-link needs --serial-pty"),
