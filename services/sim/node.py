@@ -256,7 +256,7 @@ class SimNode:
                 next_due += self.dt / s.rate
                 self._wait_period(next_due)
             if self.serial is not None:
-                self.commands_of[None] = self.serial.robot.commands()
+                self.commands_of[None] = self.serial.commands()
             elif self.commands_in is None:
                 self._deadman()
             self.world.step(self.commands_of, self.dt)

@@ -2,12 +2,11 @@
 
 The firmware emulator answers on its own thread; the physics runs on the simulator's. So the
 emulator never touches the World: it reads a snapshot the simulator refreshes after every step
-and leaves its commands in a slot the simulator applies before the next one.
+and leaves its commands in a slot the simulator applies before the next one, both under the
+emulator's lock (the one every call of the emulator into its robot holds).
 """
 
 from __future__ import annotations
-
-import threading
 
 from nad.services.bridge.emulator.firmware import FirmwareEmulator
 from nad.services.bridge.emulator.pty_port import PtyPort
@@ -15,10 +14,11 @@ from nad.sim.world import Commands, World
 
 
 class SerialRobot:
-    """The EmulatedRobot interface of the firmware emulator, over a World, thread-safe."""
+    """The EmulatedRobot interface of the firmware emulator, over a World. Not locked itself:
+    the emulator calls it under its own lock, and :class:`SerialLine` takes that lock for the
+    simulator's side (``refresh``, ``commands``)."""
 
     def __init__(self, world: World):
-        self._lock = threading.Lock()
         self._left = self._right = 0.0
         self._arm: float | None = None
         self._gripper: str | None = None
@@ -26,52 +26,38 @@ class SerialRobot:
 
     # -- simulator side -----------------------------------------------------------------------
     def refresh(self, world: World) -> None:
-        pulses = world.encoder_pulses()
+        self._pulses = world.encoder_pulses()
         values, _ = world.proximity()
-        arm, opening, present = world.gripper()
-        with self._lock:
-            self._pulses = pulses
-            self._proximity = list(values)
-            self._arm_now, self._opening, self._present = arm, opening, present
+        self._proximity = list(values)
+        self._arm_now, self._opening, self._present = world.gripper()
 
     def commands(self) -> Commands:
-        with self._lock:
-            return Commands(
-                left=self._left, right=self._right, arm=self._arm, gripper=self._gripper
-            )
+        return Commands(left=self._left, right=self._right, arm=self._arm, gripper=self._gripper)
 
     # -- emulator side (EmulatedRobot) --------------------------------------------------------
     def set_wheel_speeds(self, left_mps: float, right_mps: float) -> None:
-        with self._lock:
-            self._left, self._right = left_mps, right_mps
+        self._left, self._right = left_mps, right_mps
 
     def encoder_pulses(self) -> tuple[int, int]:
-        with self._lock:
-            return self._pulses
+        return self._pulses
 
     def proximity(self) -> list[int]:
-        with self._lock:
-            return list(self._proximity)
+        return list(self._proximity)
 
     def set_arm(self, fraction: float) -> None:
-        with self._lock:
-            self._arm = fraction
+        self._arm = fraction
 
     def arm(self) -> float:
-        with self._lock:
-            return self._arm_now
+        return self._arm_now
 
     def set_gripper(self, close: bool) -> None:
-        with self._lock:
-            self._gripper = "close" if close else "open"
+        self._gripper = "close" if close else "open"
 
     def opening(self) -> float:
-        with self._lock:
-            return self._opening
+        return self._opening
 
     def object_present(self) -> bool:
-        with self._lock:
-            return self._present
+        return self._present
 
 
 class SerialLine:
@@ -87,8 +73,14 @@ class SerialLine:
         self.port.start()
         return path
 
+    def commands(self) -> Commands:
+        """What the serial line last commanded (the simulator applies it before its next step)."""
+        with self.emulator.lock:
+            return self.robot.commands()
+
     def after_step(self, world: World) -> None:
-        self.robot.refresh(world)
+        with self.emulator.lock:
+            self.robot.refresh(world)
         self.emulator.tick()
 
     def close(self) -> None:

@@ -123,8 +123,9 @@ class FirmwareEmulator:
         self._analog = analog or (lambda: [0] * ANALOG_CHANNELS)
         self._decoder = LineDecoder(max_line, max_buffer=max(4096, 2 * max_line))
         self._tolerance = position_tolerance
-        # receive() runs in the pty pump thread, tick() in the simulation's
-        self._lock = threading.RLock()
+        # receive() runs in the pty pump thread, tick() in the simulation's: every call into the
+        # robot holds it (a robot's other side may take it too: ``lock``)
+        self.lock = threading.RLock()
         self._handlers: dict[str, Callable[[list[str]], str]] = {
             "A": self._set_speed_pid,
             "B": lambda args: self._no_args(args, f"b,{self._version}"),
@@ -150,7 +151,7 @@ class FirmwareEmulator:
 
     def receive(self, data: bytes) -> bytes:
         """Bytes from the host -> reply bytes for every command line completed by them."""
-        with self._lock:
+        with self.lock:
             return self._receive(data)
 
     def _receive(self, data: bytes) -> bytes:
@@ -194,7 +195,7 @@ class FirmwareEmulator:
 
     def tick(self) -> None:
         """One step of the position controller (only does something after a C command)."""
-        with self._lock:
+        with self.lock:
             self._tick()
 
     def _tick(self) -> None:
