@@ -29,7 +29,7 @@ from nad.services.foxglove.geometry import camera_mount, pinhole, yaw_quat
 from nad.services.motion.config import MotionConfig
 from nad.services.motion.obstacles import clearance_from_reading
 from nad.services.ros2.topics import IR_SENSORS
-from nad.services.ros2.types import new, typestore
+from nad.services.ros2.types import new, typestore, zeroed
 from nad.sim.scenario import IRSpec
 
 WORLD, ROBOT, ODOM_FRAME = convert.WORLD, convert.ROBOT, "odom"
@@ -147,14 +147,6 @@ def camera_info(msg: CameraImage, ns: int) -> Any:
     """The pinhole model (no distortion: the model has none)."""
     c = msg.camera
     k, r, p = pinhole(c.fx, c.fy, c.cx, c.cy)
-    roi = new(
-        "sensor_msgs/msg/RegionOfInterest",
-        x_offset=0,
-        y_offset=0,
-        height=0,
-        width=0,
-        do_rectify=False,
-    )
     return new(
         "sensor_msgs/msg/CameraInfo",
         header=header(ns, msg.frame_id),
@@ -167,7 +159,7 @@ def camera_info(msg: CameraImage, ns: int) -> Any:
         p=np.array(p, dtype=np.float64),
         binning_x=0,
         binning_y=0,
-        roi=roi,
+        roi=zeroed("sensor_msgs/msg/RegionOfInterest"),  # the whole image
     )
 
 

@@ -41,6 +41,14 @@ def new(typename: str, **fields: Any) -> Any:
     return typestore().types[typename](**fields)
 
 
+def zeroed(typename: str) -> Any:
+    """A message of ``typename`` whose every field (each a plain number or flag) is 0 / False:
+    ROS's "not set", e.g. a ``sensor_msgs/RegionOfInterest`` that is the whole image."""
+    _constants, fields = typestore().fielddefs[typename]
+    base_types = {name: desc[1][0] for name, desc in fields}  # desc: (BASE, (type, length))
+    return new(typename, **{n: False if t == "bool" else 0 for n, t in base_types.items()})
+
+
 def cdr(msg: Any) -> bytes:
     """``msg`` as CDR (little endian, with the 4-byte encapsulation header ROS 2 sends)."""
     return bytes(typestore().serialize_cdr(msg, msg.__msgtype__))
