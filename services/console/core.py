@@ -26,8 +26,8 @@ from nad.bus_schemas import (
     SimTruth,
 )
 from nad.services.console.camera_view import jpeg_b64, overlay
+from nad.services.console.channels import fields_json, memory_json, pose_json, rounded, state_json
 from nad.services.console.health import BusHealth
-from nad.services.console.states import classify_all
 
 CHANNELS = ("state", "behaviors", "goal", "camera", "world", "memory", "health", "fields")
 MAX_INTERVALS = 600  # Gantt bars kept (oldest closed ones go first)
@@ -45,16 +45,6 @@ class Cursor:
     versions: dict[str, int] = field(default_factory=dict)
     trail: tuple[int, int] = (-1, 0)  # (epoch, points sent)
     skipped_states: int = 0
-
-
-def _r(x: float, nd: int = 4) -> float:
-    return round(float(x), nd)
-
-
-def _pose(p: Any) -> dict[str, float]:
-    """A pose (anything with x, y, theta: a Pose2D, Odometry, the scene memory's robot) as the
-    page draws it."""
-    return {"x": _r(p.x), "y": _r(p.y), "theta": _r(p.theta)}
 
 
 class ConsoleCore:
@@ -194,7 +184,7 @@ class ConsoleCore:
             self._trail_source, self.trail, self.trail_epoch = source, [], self.trail_epoch + 1
         if self.trail and abs(x - self.trail[-1][0]) + abs(y - self.trail[-1][1]) < TRAIL_STEP:
             return
-        self.trail.append((_r(x), _r(y)))
+        self.trail.append((rounded(x), rounded(y)))
         if len(self.trail) > MAX_TRAIL:  # thin out the old half rather than forget the start
             half = len(self.trail) // 2
             self.trail = self.trail[:half:2] + self.trail[half:]
@@ -295,17 +285,7 @@ class ConsoleCore:
         return self._jpeg[1]
 
     def _ch_state(self, _cursor: Cursor) -> dict[str, Any] | None:
-        s = self.state
-        if s is None:
-            return None
-        return {
-            "step": s.step,
-            "stamp": s.header.stamp,
-            "recv": self.state_recv,
-            "states": classify_all(s.u, s.m),
-            "u": [_r(x, 3) for x in s.u],
-            "m": [_r(x, 3) for x in s.m],
-        }
+        return None if self.state is None else state_json(self.state, self.state_recv)
 
     def _ch_behaviors(self, _cursor: Cursor) -> dict[str, Any] | None:
         b = self.behaviors
@@ -314,7 +294,7 @@ class ConsoleCore:
             "active": []
             if b is None
             else [
-                {"index": a.index, "label": a.label, "activation": _r(a.activation, 3)}
+                {"index": a.index, "label": a.label, "activation": rounded(a.activation, 3)}
                 for a in b.active
             ],
             "target_color": None if b is None else b.target_color,
@@ -342,25 +322,7 @@ class ConsoleCore:
         }
 
     def _ch_fields(self, _cursor: Cursor) -> dict[str, Any] | None:
-        f = self.fields
-        if f is None:
-            return None
-        return {
-            "stamp": f.image_stamp,
-            "first_angle": _r(f.first_angle),
-            "step": _r(f.step, 6),
-            "threshold": f.threshold,
-            "fields": [
-                {
-                    "color": x.color,
-                    "activation": x.activation,
-                    "input": x.input,
-                    "peak": x.peak,
-                    "held": x.held,
-                }
-                for x in f.fields
-            ],
-        }
+        return None if self.fields is None else fields_json(self.fields)
 
     def _ch_world(self, cursor: Cursor) -> dict[str, Any] | None:
         epoch, sent = cursor.trail
@@ -375,49 +337,30 @@ class ConsoleCore:
         t, o = self.truth, self.odometry
         if self._trail_source == "truth" and t is not None:
             base.update(
-                robot=_pose(t.robot),
+                robot=pose_json(t.robot),
                 bricks=[
                     {
                         "name": b.name,
                         "color": b.color,
-                        **_pose(b.pose),
+                        **pose_json(b.pose),
                         "grasped": b.grasped,
                         "patch": b.patch,
                     }
                     for b in t.bricks
                 ],
-                arm=_r(t.arm, 3),
-                opening=_r(t.opening, 3),
+                arm=rounded(t.arm, 3),
+                opening=rounded(t.opening, 3),
                 tick=t.tick,
-                movers=[{"name": m.name, "x": _r(m.x), "y": _r(m.y)} for m in t.movers],
+                movers=[{"name": m.name, "x": rounded(m.x), "y": rounded(m.y)} for m in t.movers],
             )
         elif o is not None:
-            base.update(robot=_pose(o), bricks=[])
+            base.update(robot=pose_json(o), bricks=[])
         else:
             return None
         return base
 
     def _ch_memory(self, _cursor: Cursor) -> dict[str, Any] | None:
-        m = self.memory
-        if m is None:
-            return None
-        return {
-            "cell": m.cell,
-            "origin_x": _r(m.origin_x),
-            "origin_y": _r(m.origin_y),
-            "cols": m.cols,
-            "rows": m.rows,
-            "looked": list(m.looked),
-            "sightings": [
-                {"color": s.color, "x": _r(s.x), "y": _r(s.y), "level": _r(s.level, 2)}
-                for s in m.sightings
-            ],
-            "robot": _pose(m),
-            "searching": m.searching,
-            "attracting": m.attracting,
-            "attraction": _r(m.attraction),
-            "pull": _r(m.pull, 3),
-        }
+        return None if self.memory is None else memory_json(self.memory)
 
     def _ch_health(self, cursor: Cursor) -> dict[str, Any]:
         enabled, reason = self.goal_control()
