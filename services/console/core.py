@@ -26,7 +26,13 @@ from nad.bus_schemas import (
     SimTruth,
 )
 from nad.services.console.camera_view import jpeg_b64, overlay
-from nad.services.console.channels import fields_json, memory_json, pose_json, rounded, state_json
+from nad.services.console.channel_json import (
+    fields_json,
+    memory_json,
+    pose_json,
+    rounded,
+    state_json,
+)
 from nad.services.console.health import BusHealth
 
 CHANNELS = ("state", "behaviors", "goal", "camera", "world", "memory", "health", "fields")
