@@ -1,4 +1,5 @@
-"""``nad-bridge`` as a process: SIGTERM stops the wheels, --probe, argument errors, nad bridge."""
+"""``nad-bridge`` as a process: SIGTERM stops the wheels, --probe, nad bridge (its argument
+errors: tests/runtime/test_usage_before_bus.py)."""
 
 from __future__ import annotations
 
@@ -102,18 +103,3 @@ def test_probe_without_a_gripper_turret_still_reads_the_base(emu) -> None:
 def test_nad_bridge_probe_subcommand(emu, capsys) -> None:
     assert run_command(cli.register, ["bridge", "probe", "--port", emu.path]) == 0
     assert "bios 5.02" in capsys.readouterr().out
-
-
-@pytest.mark.parametrize(
-    ("option", "value", "complaint"),
-    [
-        ("--rate", "0", "must be a number > 0"),
-        ("--deadman", "soon", "is not a number"),
-        ("--baud", "12345", "invalid choice"),
-        ("--max-failures", "0", "must be >= 1"),
-    ],
-)
-def test_bad_options_fail_clearly(option: str, value: str, complaint: str) -> None:
-    r = run_bridge("--port", "/dev/null", option, value)
-    assert r.returncode == 2
-    assert option in r.stderr and complaint in r.stderr

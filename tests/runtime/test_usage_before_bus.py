@@ -35,6 +35,15 @@ from tests.helpers.procs import free_port
         ),
         ("nad.tools.nad", ["replay", "no-such.mcap"], "no such recording"),
         ("nad.services.console.__main__", ["--scenario", "task9", "--port", "0"], "task9"),
+        *(
+            ("nad.services.bridge.__main__", ["--port", "/dev/null", option, value], complaint)
+            for option, value, complaint in (
+                ("--rate", "0", "--rate: '0' must be a number > 0"),
+                ("--deadman", "soon", "--deadman: 'soon' is not a number"),
+                ("--baud", "12345", "--baud: invalid choice"),
+                ("--max-failures", "0", "--max-failures: '0' must be >= 1"),
+            )
+        ),
     ],
 )
 def test_a_bad_option_is_named_before_the_bus_is_opened(main, argv, message, tmp_path):
