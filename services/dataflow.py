@@ -69,6 +69,8 @@ class Role:
 def _role(name: str, description: str, per_robot: bool, **kw) -> Role:
     if "inputs" in kw:
         kw["inputs"] = _frozen(kw["inputs"])
+    if kw.get("service", True):  # every service publishes its log lines (a tool says so)
+        kw["publishes"] = (*kw.get("publishes", ()), "log")
     return Role(name, description, per_robot, **kw)
 
 
@@ -77,7 +79,8 @@ _ROS2_MIRROR = (
     *(f"{{robot}}/{name}" for name in ros2_topics.ROBOT_TOPICS if name != ros2_topics.CMD_VEL),
     *(name.lstrip("/") for name in ros2_topics.GLOBAL_TOPICS),
 )
-# Every service publishes its log lines on ``log`` and, in sim-time or lockstep, reads ``clock``.
+# Every service publishes its log lines on ``log`` (``_role`` adds it to its publishes) and, in
+# sim-time or lockstep, reads ``clock``.
 _COMMANDS = ("cmd/wheels", "cmd/arm", "cmd/gripper")
 _SENSORS = ("sensors/proximity", "sensors/odometry", "sensors/gripper")
 _NETWORK = ("org/state", "org/behaviors", "org/goal/status")  # what the organization says
@@ -89,7 +92,7 @@ ROLES: tuple[Role, ...] = (
         per_robot=False,
         inputs=dict.fromkeys(_COMMANDS, 0),
         reads=("org/goal/status",),
-        publishes=("clock", *_SENSORS, "camera/image", "sim/truth", "log"),
+        publishes=("clock", *_SENSORS, "camera/image", "sim/truth"),
         watches=True,
         restarts=0,
         stop_stage=0,
@@ -99,14 +102,14 @@ ROLES: tuple[Role, ...] = (
         "a real Khepera II over its serial port (or the simulator's pty)",
         per_robot=True,
         reads=(*_COMMANDS, "clock"),
-        publishes=(*_SENSORS, "bridge/status", "log"),
+        publishes=(*_SENSORS, "bridge/status"),
         stop_stage=1,
     ),
     _role(
         "camera",
         "a camera, video file or stream as the robot's camera",
         per_robot=True,
-        publishes=("camera/image", "log"),
+        publishes=("camera/image",),
         stop_stage=1,
     ),
     _role(
@@ -120,7 +123,7 @@ ROLES: tuple[Role, ...] = (
             "motion/state": 1,
         },
         reads=("clock",),
-        publishes=(*_NETWORK, "log"),
+        publishes=_NETWORK,
         answers=("org/goal",),
         stop_stage=2,
     ),
@@ -131,7 +134,7 @@ ROLES: tuple[Role, ...] = (
         per_robot=True,
         inputs={"camera/image": 0, "org/behaviors": 1},
         reads=("clock",),
-        publishes=("vision/detections", "vision/fields", "log"),
+        publishes=("vision/detections", "vision/fields"),
         stop_stage=2,
     ),
     _role(
@@ -146,7 +149,7 @@ ROLES: tuple[Role, ...] = (
             "sensors/gripper": 0,
         },
         reads=("clock",),
-        publishes=(*_COMMANDS, "motion/state", "motion/memory", "log"),
+        publishes=(*_COMMANDS, "motion/state", "motion/memory"),
         stop_stage=2,
     ),
     _role(
@@ -164,7 +167,6 @@ ROLES: tuple[Role, ...] = (
             "motion/memory",
             "clock",
         ),
-        publishes=("log",),
         asks=("org/goal",),
         watches=True,
         grant=READ_ONLY,
@@ -175,7 +177,6 @@ ROLES: tuple[Role, ...] = (
         "every message into MCAP",
         per_robot=False,
         reads_all=True,
-        publishes=("log",),
         stop_stage=3,
     ),
     # The ROS 2 adapter mirrors the bus under ROS 2 topic names (keys outside nad/**) and may take
@@ -195,7 +196,6 @@ ROLES: tuple[Role, ...] = (
             "clock",
             "log",
         ),
-        publishes=("log",),
         publishes_if_granted=("cmd/wheels",),
         foreign_publishes=_ROS2_MIRROR,
         foreign_reads=(f"{{robot}}/{ros2_topics.CMD_VEL}",),
