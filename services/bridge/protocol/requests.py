@@ -196,8 +196,10 @@ class _PIDGains(Request):
 class _SensorArrayRead(Request, values=units.IR_COUNT, value_range=(0, units.IR_MAX)):
     """A read answered with one value per IR sensor."""
 
+    REPLY: ClassVar[type[r.SensorReading]]
+
     def _make(self, numbers: list[int]) -> r.Reply:
-        return self.REPLY(tuple(numbers))  # type: ignore[call-arg]  # a SensorReading
+        return self.REPLY(tuple(numbers))
 
 
 class SetSpeedPID(_PIDGains, letter="A", reply=r.SpeedPIDAck):
