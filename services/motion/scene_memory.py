@@ -35,6 +35,24 @@ from nad.services.motion.tracking import Pose
 from nad.services.vision.geometry import default_camera_model, floor_point, pixel_azimuth
 
 _SHOWN = 0.02  # cells below this level are left out of the published grid
+Box = tuple[int, int, int, int]  # rows row0..row1, columns col0..col1 (ends excluded)
+
+
+def _grown(box: Box | None, win: tuple[slice, slice]) -> Box:
+    """``box`` grown to hold the cells of window ``win``."""
+    rows, cols = win
+    if box is None:
+        return rows.start, rows.stop, cols.start, cols.stop
+    return (
+        min(box[0], rows.start),
+        max(box[1], rows.stop),
+        min(box[2], cols.start),
+        max(box[3], cols.stop),
+    )
+
+
+def _slices(box: Box) -> tuple[slice, slice]:
+    return slice(box[0], box[1]), slice(box[2], box[3])
 
 
 @dataclass(frozen=True)
@@ -83,17 +101,41 @@ class SceneMemory:
         self._cx, self._cy = np.meshgrid(centres, centres)  # [row = y, col = x]
         self._frames: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}  # see _robot_frame
         self.seen_range = self.footprint.far  # grows with the farthest detection vision reports
-        self.looked = np.zeros((self.n, self.n))
-        self.sightings: dict[str, np.ndarray] = {}
+        self._looked = np.zeros((self.n, self.n))
+        self._sightings: dict[str, np.ndarray] = {}
+        # The cells each field may hold anything but 0 in (row0, row1, col0, col1; None: none):
+        # decay multiplies only those (0 * k is 0: the same field, bit for bit, at a fraction of
+        # the cells). A field handed out (``looked``, ``sightings``) may be written anywhere.
+        self._looked_box: Box | None = None
+        self._sighting_boxes: dict[str, Box] = {}
+        self._handed_out = False
         self.resets = 0
         # Cells known to be the arena's floor: where the robot has been, where it saw something.
         self.floor = np.zeros((self.n, self.n), dtype=bool)
         self._hull: tuple[int, np.ndarray | None] = (-1, None)  # (floor cells, outside_hull)
 
+    @property
+    def looked(self) -> np.ndarray:
+        """The looked field [row = y, col = x] (a caller may write it: decay then takes it all)."""
+        self._handed_out = True
+        return self._looked
+
+    @property
+    def sightings(self) -> dict[str, np.ndarray]:
+        """The sighting field of each colour seen (a caller may write them, as ``looked``)."""
+        self._handed_out = True
+        return self._sightings
+
+    @sightings.setter
+    def sightings(self, fields: dict[str, np.ndarray]) -> None:
+        self._handed_out = True
+        self._sightings = fields
+
     def reset(self) -> None:
         """Forget everything (a new goal)."""
-        self.looked[:] = 0.0
-        self.sightings.clear()
+        self._looked[:] = 0.0
+        self._sightings.clear()
+        self._looked_box, self._sighting_boxes = None, {}
         self.floor[:] = False
         self.resets += 1
 
@@ -101,9 +143,30 @@ class SceneMemory:
         if dt <= 0:
             return
         k = math.exp(-dt / self.config.memory_tau)
-        self.looked *= k
-        for field in self.sightings.values():
-            field *= k
+        if self._handed_out:
+            self._looked *= k
+            for field in self._sightings.values():
+                field *= k
+            return
+        if self._looked_box is not None:
+            self._looked[_slices(self._looked_box)] *= k
+        for color, field in self._sightings.items():
+            box = self._sighting_boxes.get(color)
+            if box is not None:
+                field[_slices(box)] *= k
+
+    def _window_of(
+        self, points: list[tuple[float, float]], within: tuple[slice, slice]
+    ) -> tuple[slice, slice]:
+        """The part of window ``within`` whose cells' centres may lie in the bounding box of
+        ``points`` (odometry frame), a cell to spare on each side."""
+        xs, ys = [x for x, _ in points], [y for _, y in points]
+        cols, rows = within[1], within[0]
+        c0 = max(cols.start, math.floor((min(xs) - self.origin) / self.cell) - 2)
+        c1 = min(cols.stop, math.ceil((max(xs) - self.origin) / self.cell) + 2)
+        r0 = max(rows.start, math.floor((min(ys) - self.origin) / self.cell) - 2)
+        r1 = min(rows.stop, math.ceil((max(ys) - self.origin) / self.cell) + 2)
+        return slice(r0, max(r0, r1)), slice(c0, max(c0, c1))
 
     def cell_of(self, x: float, y: float) -> tuple[int, int] | None:
         """(row, col) of the cell holding odometry point (x, y), None outside the grid."""
@@ -131,7 +194,7 @@ class SceneMemory:
         c, s = math.cos(pose.theta), math.sin(pose.theta)
         rx, ry = c * dx + s * dy, -s * dx + c * dy
         rx.flags.writeable = ry.flags.writeable = False
-        if len(self._frames) >= 4:
+        if len(self._frames) >= 8:
             self._frames.clear()
         self._frames[key] = rx, ry
         return rx, ry
@@ -145,7 +208,7 @@ class SceneMemory:
         """The cells under the camera's floor footprint at ``pose`` (a window and a mask in it),
         its far edge ``short`` metres nearer."""
         fp, far = self.footprint, self.far_edge() - short
-        win = self._window(pose, self.far_edge() + self.cell)
+        win = self._footprint_window(pose)
         rx, ry = self._robot_frame(pose, win)
         inside = (
             (rx >= fp.near)
@@ -153,6 +216,16 @@ class SceneMemory:
             & (np.abs(ry) <= (rx - fp.forward) * math.tan(fp.half_angle))
         )
         return win, inside
+
+    def _footprint_window(self, pose: Pose) -> tuple[slice, slice]:
+        """The cells of the square window around ``pose`` (the footprint's far edge and a cell
+        each way) that may lie under the footprint: those within its bounding box."""
+        fp, edge = self.footprint, self.far_edge()
+        win = self._window(pose, edge + self.cell)
+        far = max(fp.near, edge)
+        half = max(0.0, (far - fp.forward) * math.tan(fp.half_angle))
+        corners = [pose.to_odometry(x, y) for x in (fp.near, far) for y in (-half, half)]
+        return self._window_of(corners, win)
 
     def look(self, pose: Pose, detections: Detections, dt: float, occluded: bool = False) -> None:
         """One camera frame: the footprint is looked at; each visible colour is sighted where its
@@ -167,8 +240,9 @@ class SceneMemory:
             self.floor[here] = True
         win, inside = self.footprint_mask(pose)
         rise = 1.0 - math.exp(-max(dt, 0.0) / c.look_tau)
-        view = self.looked[win]
+        view = self._looked[win]
         view[inside] += (1.0 - view[inside]) * rise
+        self._looked_box = _grown(self._looked_box, win)
         seen: dict[str, tuple[int, int]] = {}
         for d in detections.detections:
             if not (d.visible and math.isfinite(d.angle) and math.isfinite(d.distance)):
@@ -184,15 +258,18 @@ class SceneMemory:
         # Not seen where it was: only well inside the footprint is that evidence (at its far edge
         # a patch's near edge may lie just beyond the image, a brick just above it).
         win, sure = self.footprint_mask(pose, c.memory_clear_margin)
-        for color in sorted(set(self.sightings) | set(seen)):
-            field = self.sightings.get(color)
+        for color in sorted(set(self._sightings) | set(seen)):
+            field = self._sightings.get(color)
             if field is None:  # (setdefault would make a grid of zeros every time)
-                field = self.sightings[color] = np.zeros((self.n, self.n))
+                field = self._sightings[color] = np.zeros((self.n, self.n))
             part = field[win]
             if not occluded:
                 part[sure] *= 1.0 - rise  # looked at, not seen there now: the sighting fades
             if color in seen:
-                field[seen[color]] = 1.0
+                row, col = seen[color]
+                field[row, col] = 1.0
+                spot = (slice(row, row + 1), slice(col, col + 1))
+                self._sighting_boxes[color] = _grown(self._sighting_boxes.get(color), spot)
 
     def feel(self, pose: Pose, hits: list[Obstacle]) -> None:
         """IR sensors touching something (a wall, a post): the floor behind it, in a narrow cone
@@ -210,18 +287,36 @@ class SceneMemory:
         c = self.config
         if not close:
             return
-        win = self._window(pose, c.memory_radius)
-        rx, ry = self._robot_frame(pose, win)
-        dist, bearing = np.hypot(rx, ry), np.arctan2(ry, rx)
-        view = self.looked[win]
+        around = self._window(pose, c.memory_radius)
         for h in close:
+            # the cells of the window around that may lie in the cone behind the hit
+            win = self._cone_window(pose, h.direction, around)
+            rx, ry = self._robot_frame(pose, win)
+            dist, bearing = np.hypot(rx, ry), np.arctan2(ry, rx)
             off = np.abs((bearing - h.direction + math.pi) % (2 * math.pi) - math.pi)
             behind = (
                 (off <= c.shadow_half_angle)
                 & (dist >= c.robot_radius + h.clearance + c.memory_cell)
                 & (dist <= c.memory_radius)
             )
-            view[behind] = 1.0
+            self._looked[win][behind] = 1.0
+            self._looked_box = _grown(self._looked_box, win)
+
+    def _cone_window(
+        self, pose: Pose, direction: float, within: tuple[slice, slice]
+    ) -> tuple[slice, slice]:
+        """The part of ``within`` in the bounding box of the cone of ``shadow_half_angle``
+        about ``direction`` (robot frame) out to ``memory_radius``: its apex, the ends of its
+        arc and the arc's points that face along an axis."""
+        c = self.config
+        heading, half, radius = pose.theta + direction, c.shadow_half_angle, c.memory_radius
+        angles = [heading - half, heading + half]
+        for axis in (0.0, math.pi / 2, math.pi, -math.pi / 2):
+            if abs((axis - heading + math.pi) % (2 * math.pi) - math.pi) <= half + 1e-9:
+                angles.append(axis)
+        points = [(pose.x, pose.y)]
+        points += [(pose.x + radius * math.cos(a), pose.y + radius * math.sin(a)) for a in angles]
+        return self._window_of(points, within)
 
     def unexplored_around(self, pose: Pose) -> float:
         """The share of the floor in view range around ``pose`` (a ring from the footprint's near
@@ -232,15 +327,15 @@ class SceneMemory:
         dist = np.hypot(rx, ry)
         ring = (dist >= self.footprint.near) & (dist <= far)
         count = int(np.count_nonzero(ring))
-        return 1.0 if count == 0 else float((1.0 - self.looked[win][ring]).sum()) / count
+        return 1.0 if count == 0 else float((1.0 - self._looked[win][ring]).sum()) / count
 
     def sighting_at_least(self, color: str | None, level: float) -> bool:
         """Is any sighting of ``color`` (anywhere) at least ``level``?"""
-        field = self.sightings.get(color) if color is not None else None
+        field = self._sightings.get(color) if color is not None else None
         return field is not None and float(field.max()) >= level
 
     def sighted(self, color: str, x: float, y: float) -> float:
-        field, cell = self.sightings.get(color), self.cell_of(x, y)
+        field, cell = self._sightings.get(color), self.cell_of(x, y)
         return 0.0 if field is None or cell is None else float(field[cell])
 
     def attraction(self, pose: Pose, color: str | None, pushing: bool = False) -> Attraction | None:
@@ -256,8 +351,8 @@ class SceneMemory:
         dist = np.hypot(rx, ry)
         near = (dist <= c.memory_radius) & (dist >= self.footprint.near)
         nearness = np.exp(-dist / c.memory_reach) * near
-        weight = (1.0 - self.looked[win]) * nearness
-        sighted = self.sightings.get(color) if color is not None else None
+        weight = (1.0 - self._looked[win]) * nearness
+        sighted = self._sightings.get(color) if color is not None else None
         led = (
             sighted is not None
             and float((sighted[win] * near).max(initial=0.0)) >= c.memory_sighting_level
@@ -307,14 +402,14 @@ class SceneMemory:
         c = self.config
         k = max(1, round(c.memory_shown_cell / self.cell))
         m = self.n // k
-        coarse = self.looked[: m * k, : m * k].reshape(m, k, m, k).max(axis=(1, 3))
+        coarse = self._looked[: m * k, : m * k].reshape(m, k, m, k).max(axis=(1, 3))
         rows, cols = np.nonzero(coarse >= _SHOWN)
         r0, r1 = (int(rows.min()), int(rows.max()) + 1) if rows.size else (0, 0)
         c0, c1 = (int(cols.min()), int(cols.max()) + 1) if cols.size else (0, 0)
         grid = np.rint(coarse[r0:r1, c0:c1] * 100).astype(int)
         sightings = []
-        for name in sorted(self.sightings):
-            field = self.sightings[name]
+        for name in sorted(self._sightings):
+            field = self._sightings[name]
             for row, col in zip(*np.nonzero(field >= _SHOWN), strict=True):
                 sightings.append(
                     Sighting(
