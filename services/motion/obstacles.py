@@ -10,12 +10,11 @@ obstacle comes closer: sigma_i = atan(tan(half_width) + R / (R + clearance_i)).
 
 from __future__ import annotations
 
+import bisect
 import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-
-import numpy as np
 
 from nad.services.motion.config import MotionConfig
 
@@ -38,17 +37,32 @@ def clearance_from_reading(reading: float, config: MotionConfig) -> float | None
     if not math.isfinite(reading) or reading <= config.ir_floor:
         return None
     values, mm = _reversed_curve(config.ir_curve)
-    return float(np.interp(reading, values, mm)) / 1000.0
+    return _interpolated(reading, values, mm) / 1000.0
 
 
 @functools.lru_cache(maxsize=16)  # per curve (a config's), not per reading: 8 readings a tick
-def _reversed_curve(curve: tuple[tuple[float, float], ...]) -> tuple[np.ndarray, np.ndarray]:
-    """The curve's readings and millimetres, nearest last: np.interp needs increasing x, and
-    readings fall with distance."""
-    mm = np.array([p[0] for p in curve])
-    values = np.array([p[1] for p in curve])
-    mm.flags.writeable = values.flags.writeable = False  # shared by every call
-    return values[::-1], mm[::-1]
+def _reversed_curve(
+    curve: tuple[tuple[float, float], ...],
+) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """The curve's readings and millimetres as floats, nearest last: the interpolation needs
+    increasing readings, and readings fall with distance."""
+    return tuple(float(p[1]) for p in curve[::-1]), tuple(float(p[0]) for p in curve[::-1])
+
+
+def _interpolated(x: float, xs: tuple[float, ...], ys: tuple[float, ...]) -> float:
+    """``np.interp(x, xs, ys)`` for a finite ``x`` and strictly increasing ``xs``, by its own
+    steps on plain floats (ends held, a knot's own value, else the segment's slope times the
+    offset plus its start), so the same bits; a numpy call per reading cost more than motion's
+    other work on it."""
+    if x >= xs[-1]:
+        return ys[-1]
+    if x < xs[0]:
+        return ys[0]
+    j = bisect.bisect_right(xs, x) - 1
+    if xs[j] == x:
+        return ys[j]
+    slope = (ys[j + 1] - ys[j]) / (xs[j + 1] - xs[j])
+    return slope * (x - xs[j]) + ys[j]
 
 
 def obstacles(

@@ -100,6 +100,7 @@ class SceneMemory:
         centres = self.origin + self.cell * (np.arange(self.n) + 0.5)
         self._cx, self._cy = np.meshgrid(centres, centres)  # [row = y, col = x]
         self._frames: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}  # see _robot_frame
+        self._cone: tuple[tuple, tuple] | None = None  # see _footprint_cone
         self.seen_range = self.footprint.far  # grows with the farthest detection vision reports
         self._looked = np.zeros((self.n, self.n))
         self._sightings: dict[str, np.ndarray] = {}
@@ -207,20 +208,31 @@ class SceneMemory:
     ) -> tuple[tuple[slice, slice], np.ndarray]:
         """The cells under the camera's floor footprint at ``pose`` (a window and a mask in it),
         its far edge ``short`` metres nearer."""
-        fp, far = self.footprint, self.far_edge() - short
-        win = self._footprint_window(pose)
-        rx, ry = self._robot_frame(pose, win)
-        inside = (
-            (rx >= fp.near)
-            & (rx <= far)
-            & (np.abs(ry) <= (rx - fp.forward) * math.tan(fp.half_angle))
-        )
-        return win, inside
+        edge = self.far_edge()
+        win, rx, cone = self._footprint_cone(pose, edge)
+        return win, cone & (rx <= edge - short)
 
-    def _footprint_window(self, pose: Pose) -> tuple[slice, slice]:
+    def _footprint_cone(
+        self, pose: Pose, edge: float
+    ) -> tuple[tuple[slice, slice], np.ndarray, np.ndarray]:
+        """The footprint's window at ``pose``, its cells' forward distance (robot frame) and the
+        cells ahead of its near edge within its half angle; kept for the pose (look asks twice,
+        and again in every tick the robot stands still)."""
+        key = (pose.x, pose.y, pose.theta, edge)
+        if self._cone is not None and self._cone[0] == key:
+            return self._cone[1]
+        fp = self.footprint
+        win = self._footprint_window(pose, edge)
+        rx, ry = self._robot_frame(pose, win)
+        cone = (rx >= fp.near) & (np.abs(ry) <= (rx - fp.forward) * math.tan(fp.half_angle))
+        cone.flags.writeable = False
+        self._cone = (key, (win, rx, cone))
+        return win, rx, cone
+
+    def _footprint_window(self, pose: Pose, edge: float) -> tuple[slice, slice]:
         """The cells of the square window around ``pose`` (the footprint's far edge and a cell
         each way) that may lie under the footprint: those within its bounding box."""
-        fp, edge = self.footprint, self.far_edge()
+        fp = self.footprint
         win = self._window(pose, edge + self.cell)
         far = max(fp.near, edge)
         half = max(0.0, (far - fp.forward) * math.tan(fp.half_angle))
