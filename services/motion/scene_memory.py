@@ -274,14 +274,31 @@ class SceneMemory:
             field = self._sightings.get(color)
             if field is None:  # (setdefault would make a grid of zeros every time)
                 field = self._sightings[color] = np.zeros((self.n, self.n))
-            part = field[win]
-            if not occluded:
-                part[sure] *= 1.0 - rise  # looked at, not seen there now: the sighting fades
+            if not occluded:  # looked at, not seen there now: the sighting fades
+                self._fade(color, field, win, sure, 1.0 - rise)
             if color in seen:
                 row, col = seen[color]
                 field[row, col] = 1.0
                 spot = (slice(row, row + 1), slice(col, col + 1))
                 self._sighting_boxes[color] = _grown(self._sighting_boxes.get(color), spot)
+
+    def _fade(
+        self, color: str, field: np.ndarray, win: tuple[slice, slice], sure: np.ndarray, k: float
+    ) -> None:
+        """``field`` times ``k`` under ``sure`` (a mask of window ``win``), on the part of the
+        window its box holds (elsewhere the field is 0, which the product leaves 0)."""
+        box = None if self._handed_out else self._sighting_boxes.get(color)
+        if box is None:
+            if self._handed_out:
+                field[win][sure] *= k
+            return
+        (rows, cols), (b0, b1, c0, c1) = win, box
+        r0, r1 = max(rows.start, b0), min(rows.stop, b1)
+        q0, q1 = max(cols.start, c0), min(cols.stop, c1)
+        if r0 >= r1 or q0 >= q1:
+            return
+        mask = sure[r0 - rows.start : r1 - rows.start, q0 - cols.start : q1 - cols.start]
+        field[r0:r1, q0:q1][mask] *= k
 
     def feel(self, pose: Pose, hits: list[Obstacle]) -> None:
         """IR sensors touching something (a wall, a post): the floor behind it, in a narrow cone
