@@ -117,6 +117,8 @@ class MotionCore:
         self._arm_goal: float | None = None  # the last attractor switched on
         self.tracks = {"target": Track(), "ground": Track()}
         self._labels: list[str] = []
+        # the labels' modes and their names, resolved again only when the labels change
+        self._modes: tuple[tuple[str, ...], ActiveModes, tuple[str, ...]] | None = None
         self._colors: dict[str, str | None] = {"target": None, "ground": None}
         self._hits: list[Obstacle] = []  # the newest Proximity's IR hits, computed once per reading
         self._gripper: GripperState | None = None
@@ -704,7 +706,7 @@ class MotionCore:
         # bearing is as old as its last frame, and dead reckoning keeps the track better.
         detections = detections.current() if detections is not None else None
         self._take_inputs(dt, behaviors, detections, proximity, odometry, gripper)
-        modes = resolve(self._labels, c.bindings)
+        modes = self._resolved()
         if "ground" not in modes.approach | modes.pursue:
             self._ground_spot = None  # a spot belongs to one approach of the ground
         self._range_target_by_ir(detections)
@@ -740,6 +742,19 @@ class MotionCore:
             self._report(relative, modes),
             self._memory_due_now(modes),
         )
+
+    def _resolved(self) -> ActiveModes:
+        """The modes of the active labels (frozen: one result serves every tick they hold)."""
+        labels = tuple(self._labels)
+        if self._modes is None or self._modes[0] != labels:
+            modes = resolve(labels, self.config.bindings)
+            self._modes = (labels, modes, tuple(modes.labels()))
+        return self._modes[1]
+
+    def _mode_names(self, modes: ActiveModes) -> list[str]:
+        """``modes.labels()``, kept with the modes resolved last."""
+        kept = self._modes
+        return list(kept[2]) if kept is not None and kept[1] is modes else modes.labels()
 
     def _update_speed(
         self, modes: ActiveModes, relative: dict, found: list, demand: float, dt: float
@@ -976,5 +991,5 @@ class MotionCore:
         out["ground_reached"] = spot is not None and self._on_spot(*spot)
         v, omega = self._command
         return MotionState(
-            header=UNSTAMPED, **out, heading_rate=omega, speed=v, modes=modes.labels()
+            header=UNSTAMPED, **out, heading_rate=omega, speed=v, modes=self._mode_names(modes)
         )

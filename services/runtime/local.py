@@ -36,6 +36,7 @@ class LocalBus:
         self.subscribers: dict[str, list[Handler]] = defaultdict(list)
         self.by_stamp: dict[str, dict[int, Any]] = defaultdict(dict)
         self.inputs: set[str] = set()  # the suffixes some node takes as a tick input
+        self._at: dict[int, set[str]] = {}  # stamp -> the suffixes delivered with it
         self._keys: dict[str, str] = {}  # suffix -> this robot's key, made once
 
     def read(self, suffix: str) -> bool:
@@ -43,7 +44,12 @@ class LocalBus:
         return suffix in self.inputs or bool(self.subscribers.get(suffix))
 
     def deliver(self, suffix: str, msg: Any) -> None:
-        self.by_stamp[suffix][msg.header.stamp] = msg
+        stamp = msg.header.stamp
+        self.by_stamp[suffix][stamp] = msg
+        at = self._at.get(stamp)
+        if at is None:
+            at = self._at[stamp] = set()
+        at.add(suffix)
         handlers = self.subscribers.get(suffix)
         if handlers:
             key = self._keys.get(suffix)
@@ -56,11 +62,10 @@ class LocalBus:
         return None if stamp is None else self.by_stamp[suffix].get(stamp)
 
     def forget_before(self, stamp: int) -> None:
-        for msgs in self.by_stamp.values():
-            if len(msgs) == 1 and next(iter(msgs)) >= stamp:
-                continue  # the common case: only this tick's message
-            for s in [s for s in msgs if s < stamp]:
-                del msgs[s]
+        """Drop every message stamped before ``stamp`` (by stamp: a tick's topics at once)."""
+        for s in [s for s in self._at if s < stamp]:
+            for suffix in self._at.pop(s):
+                del self.by_stamp[suffix][s]
 
 
 class LocalPublisher:
