@@ -51,10 +51,6 @@ def _grown(box: Box | None, win: tuple[slice, slice]) -> Box:
     )
 
 
-def _slices(box: Box) -> tuple[slice, slice]:
-    return slice(box[0], box[1]), slice(box[2], box[3])
-
-
 @dataclass(frozen=True)
 class Footprint:
     """The camera's view of the floor, robot frame: from ``near`` to ``far`` ahead of the robot's
@@ -149,12 +145,18 @@ class SceneMemory:
             for field in self._sightings.values():
                 field *= k
             return
+        # whole rows: a block of full rows is contiguous, which numpy multiplies many times as
+        # fast per cell as a strided box (the whole 120 x 120 grid took less than a 45 x 45 box)
         if self._looked_box is not None:
-            self._looked[_slices(self._looked_box)] *= k
+            self._looked[self._looked_box[0] : self._looked_box[1]] *= k
         for color, field in self._sightings.items():
             box = self._sighting_boxes.get(color)
-            if box is not None:
-                field[_slices(box)] *= k
+            if box is None:
+                continue
+            if box[1] - box[0] == 1 and box[3] - box[2] == 1:
+                field[box[0], box[2]] *= k  # one cell sighted (the common case): one product
+            else:
+                field[box[0] : box[1]] *= k
 
     def _window_of(
         self, points: list[tuple[float, float]], within: tuple[slice, slice]
