@@ -140,6 +140,8 @@ class LocalNode:
     def on_tick(
         self, inputs: Mapping[str, int], fn: TickHandler, period_s: float = CONTROL_TICK
     ) -> None:
+        if any(lag not in (0, 1) for lag in inputs.values()):  # as the bus's ticker refuses
+            raise ValueError("lockstep input lag must be 0 or 1")
         self.tick_inputs, self.tick_fn = dict(inputs), fn
         self.bus.inputs.update(inputs)
 

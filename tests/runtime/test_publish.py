@@ -7,7 +7,7 @@ import zenoh
 
 from nad.bus_schemas import UNSTAMPED, GripperState, Header, Odometry, encode, topic
 from nad.services.runtime import Node, TimeMode
-from nad.services.runtime.local import LocalBus, LocalPublisher
+from nad.services.runtime.local import LocalBus, LocalNode, LocalPublisher
 from nad.services.runtime.publisher import stamped
 
 
@@ -34,6 +34,22 @@ def test_the_in_process_publisher_stamps_counts_and_delivers():
     assert [m.header for m, _ in got] == [Header(100, 0, "sim"), Header(200, 1, "sim")]
     assert got[0] == (first, "nad/khepera/sensors/gripper") and got[1][0] is second
     assert core_msg.header == UNSTAMPED and bus.get("sensors/gripper", 200) is second
+
+
+def test_the_in_process_bus_forgets_by_stamp_and_a_node_takes_lags_0_and_1_only():
+    bus = LocalBus()
+    pub, clock = LocalPublisher(bus, "sensors/gripper", "sim"), LocalPublisher(bus, "clock", "sim")
+    grip = GripperState(header=UNSTAMPED, arm=0.5, opening=1.0, object_present=True)
+    for stamp in (100, 200, 300):
+        pub.publish(grip, stamp)
+    bus.forget_before(200)
+    assert bus.get("sensors/gripper", 100) is None and bus.get("sensors/gripper", 200) is not None
+    assert not bus.by_stamp["clock"] and clock.seq == 0  # a topic with nothing yet
+    node = LocalNode(bus, "motion")
+    with pytest.raises(ValueError, match="lag must be 0 or 1"):
+        node.on_tick({"sensors/gripper": 2}, lambda tick, msgs: None)
+    node.on_tick({"sensors/gripper": 1}, lambda tick, msgs: None)
+    assert node.tick_inputs == {"sensors/gripper": 1} and "sensors/gripper" in bus.inputs
 
 
 def test_a_latest_topic_drops_under_congestion_except_in_lockstep(bus):

@@ -149,14 +149,12 @@ class InProcessSystem:
         stamp = sim.stamp()
         sim.publish()
         tick = Tick(sim.tick, stamp, self.tick_s)
+        at = (stamp, self._previous)  # a lag-0 input is this tick's message, lag 1 the last one's
         for r, nodes in self.sets.items():
-            bus = self.buses[r]
+            held = self.buses[r].by_stamp  # what LocalBus.get reads (None: no message)
             for name in self.order:
                 node = nodes[name]
-                msgs = {
-                    s: bus.get(s, stamp if lag == 0 else self._previous)
-                    for s, lag in node.tick_inputs.items()
-                }
+                msgs = {s: held[s].get(at[lag]) for s, lag in node.tick_inputs.items()}
                 if node.tick_fn is None:
                     raise RuntimeError(
                         f"service {name} registered no on_tick: it cannot run in-process"
