@@ -1,0 +1,69 @@
+"""The scene memory works only on the cells a field may hold anything in: the same fields, bit
+for bit, as on the whole grid."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from nad.bus_schemas import UNSTAMPED, Detection, Detections
+from nad.services.motion.config import MotionConfig
+from nad.services.motion.obstacles import Obstacle
+from nad.services.motion.scene_memory import SceneMemory
+from nad.services.motion.tracking import Pose
+
+DT = 0.045
+
+
+def _seen(angle: float, distance: float) -> Detections:
+    return Detections(
+        header=UNSTAMPED,
+        image_stamp=0,
+        detections=[
+            Detection(color="red", kind="object", visible=True, angle=angle, distance=distance),
+            Detection(color="lightblue", kind="ground", visible=True, angle=-angle, distance=0.5),
+        ],
+    )
+
+
+def _drive(memory: SceneMemory, ticks: int) -> None:
+    """A robot circling, looking, seeing two colours, touching walls now and then."""
+    rng = np.random.default_rng(5)
+    memory.seen_range = 0.8
+    for k in range(ticks):
+        pose = Pose(0.4 * math.cos(k / 40), 0.4 * math.sin(k / 40), k / 40 + math.pi / 2)
+        memory.decay(DT)
+        if k % 3 == 0:
+            hits = [Obstacle(1, float(rng.uniform(-math.pi, math.pi)), 0.01)]
+            memory.feel(pose, hits)
+        if k % 70 == 0:
+            memory.blocked(pose, 0.02)
+        seen = _seen(float(rng.uniform(-0.4, 0.4)), float(rng.uniform(0.2, 0.7)))
+        memory.look(
+            pose,
+            seen if k % 5 else Detections(header=UNSTAMPED, image_stamp=0, detections=[]),
+            DT,
+            occluded=k % 11 == 0,
+        )
+
+
+def test_the_fields_equal_those_worked_out_on_the_whole_grid():
+    boxed, whole = SceneMemory(MotionConfig()), SceneMemory(MotionConfig())
+    assert whole.looked is not None  # handed out: it decays and fades every cell from now on
+    _drive(boxed, 400)
+    _drive(whole, 400)
+    assert not boxed._handed_out and whole._handed_out
+    assert np.array_equal(boxed._looked, whole._looked) and boxed._looked.max() > 0.9
+    assert set(boxed._sightings) == set(whole._sightings) == {"red", "lightblue"}
+    for color, field in boxed._sightings.items():
+        assert np.array_equal(field, whole._sightings[color]), color
+
+
+def test_a_field_written_from_outside_decays_everywhere():
+    memory = SceneMemory(MotionConfig(memory_tau=1.0))
+    memory.look(Pose(), Detections(header=UNSTAMPED, image_stamp=0, detections=[]), DT)
+    far = memory.cell_of(-2.5, -2.5)
+    memory.looked[far] = 1.0  # far from anything the memory wrote itself
+    memory.decay(0.5)
+    assert memory.looked[far] == math.exp(-0.5)
