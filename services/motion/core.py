@@ -107,6 +107,9 @@ class MotionCore:
     (behaviors, proximity, gripper), mean "no new camera frame" (detections), or make the core
     dead-reckon from its own commands (odometry)."""
 
+    # the active labels, their modes and the modes' names, resolved last (see _resolved)
+    _modes: tuple[tuple[str, ...], ActiveModes, tuple[str, ...]] | None = None
+
     def __init__(self, config: MotionConfig | None = None) -> None:
         self.config = config or MotionConfig()
         self.time = 0.0
@@ -117,8 +120,6 @@ class MotionCore:
         self._arm_goal: float | None = None  # the last attractor switched on
         self.tracks = {"target": Track(), "ground": Track()}
         self._labels: list[str] = []
-        # the labels' modes and their names, resolved again only when the labels change
-        self._modes: tuple[tuple[str, ...], ActiveModes, tuple[str, ...]] | None = None
         self._colors: dict[str, str | None] = {"target": None, "ground": None}
         self._hits: list[Obstacle] = []  # the newest Proximity's IR hits, computed once per reading
         self._gripper: GripperState | None = None

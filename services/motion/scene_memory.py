@@ -281,8 +281,8 @@ class SceneMemory:
             if color in seen:
                 row, col = seen[color]
                 field[row, col] = 1.0
-                spot = (slice(row, row + 1), slice(col, col + 1))
-                self._sighting_boxes[color] = _grown(self._sighting_boxes.get(color), spot)
+                cell = (slice(row, row + 1), slice(col, col + 1))
+                self._sighting_boxes[color] = _grown(self._sighting_boxes.get(color), cell)
 
     def _fade(
         self, color: str, field: np.ndarray, win: tuple[slice, slice], sure: np.ndarray, k: float

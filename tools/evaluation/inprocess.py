@@ -149,7 +149,8 @@ class InProcessSystem:
         stamp = sim.stamp()
         sim.publish()
         tick = Tick(sim.tick, stamp, self.tick_s)
-        at = (stamp, self._previous)  # a lag-0 input is this tick's message, lag 1 the last one's
+        # a lag-0 input is this tick's message, lag 1 the last tick's (none before: no stamp is -1)
+        at = (stamp, -1 if self._previous is None else self._previous)
         for r, nodes in self.sets.items():
             held = self.buses[r].by_stamp  # what LocalBus.get reads (None: no message)
             for name in self.order:
