@@ -255,7 +255,8 @@ class SceneMemory:
         win, inside = self.footprint_mask(pose)
         rise = 1.0 - math.exp(-max(dt, 0.0) / c.look_tau)
         view = self._looked[win]
-        view[inside] += (1.0 - view[inside]) * rise
+        before = view[inside]  # gathered once: ``view[inside] += ...`` gathers it twice
+        view[inside] = before + (1.0 - before) * rise
         self._looked_box = _grown(self._looked_box, win)
         seen: dict[str, tuple[int, int]] = {}
         for d in detections.detections:
