@@ -140,6 +140,21 @@ class MotionConfig(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     # the brick slide out along a finger, so turns are slower and drive forward on an arc,
     # which keeps the brick pressed against the palm.
     push_turn_rate: Positive = 0.6  # rad/s
+    # A pushing turn's real share of the odometry's turn (heading.py: the brick's friction holds
+    # the turn back, the wheels slip; the simulator's: 0.4-0.7), measured by the camera: landmarks' bearing changes over
+    # frames that turned at least push_gain_frame_turn (landmarks whose area changed by more than
+    # push_gain_area_change of it between frames are cut by the image's side: not taken),
+    # summed over push_gain_window of odometry turn; the gain relaxes to each such measurement
+    # (clipped to push_gain_min..max) by push_gain_rate, from push_turn_gain.
+    push_turn_learn: bool = True
+    push_turn_gain: Annotated[float, msgspec.Meta(gt=0.0, le=2.0)] = 0.5
+    push_gain_turn_rate: Positive = 0.1  # rad/s: slower pushing turns are taken as counted
+    push_gain_frame_turn: Positive = 0.01  # rad
+    push_gain_area_change: Positive = 0.1
+    push_gain_window: Positive = 0.5  # rad
+    push_gain_rate: Annotated[float, msgspec.Meta(gt=0.0, le=1.0)] = 0.5
+    push_gain_min: Annotated[float, msgspec.Meta(gt=0.0, le=2.0)] = 0.2
+    push_gain_max: Annotated[float, msgspec.Meta(gt=0.0, le=2.0)] = 1.2
     push_arc_radius: Positive = 0.025  # m: path velocity at least this times |turn rate|
     # While pushing, searching turns away from a side where an IR sensor between push_side_from
     # and push_side_to (rad off the heading) sees something within push_side_clearance.
@@ -230,7 +245,12 @@ class MotionConfig(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     # A turn on the spot ends before the full circle once this share of the floor in view range
     # around the robot, or less, is still unexplored: the wander leaves at once.
     memory_turn_done: Positive = 0.15
-    memory_push_circles: Annotated[int, msgspec.Meta(ge=1, le=10)] = 2  # see core._explore_rate
+    # full turns of the robot (heading.py; the 2 of before were counted by the slipping odometry:
+    # about one real turn)
+    # Pushing, a search whose subject has a dead-reckoned estimate beyond the footprint's far
+    # edge (the patch seen while the target was searched) drives there at once (core.py).
+    push_go_far: bool = True
+    memory_push_circles: Annotated[int, msgspec.Meta(ge=1, le=10)] = 1  # see core._explore_rate
     # Which unexplored floor a wander goes to (search.py): "region", the sector of bearing
     # (search_sectors of them) whose memory-weighted floor, times exp(-|turn| / turn scale), is
     # largest, and a remembered sighting beyond view range gone to at once; "resultant" (the
@@ -298,6 +318,8 @@ def _parse(data: Any, source: str) -> MotionConfig:
             f"{source}: field 'max_wheel_speed' is {config.max_wheel_speed}; allowed: "
             f"up to the robot's top wheel speed, {MAX_WHEEL_SPEED:g} m/s"
         )
+    if config.push_gain_min > config.push_gain_max:
+        raise MotionConfigError(f"{source}: field 'push_gain_min' must not exceed 'push_gain_max'")
     if config.slow_clearance <= config.stop_clearance:
         raise MotionConfigError(f"{source}: field 'slow_clearance' must exceed 'stop_clearance'")
     if any(not 0 <= i < len(config.sensor_angles_deg) for i in config.front_sensors):

@@ -29,6 +29,7 @@ from nad.bus_schemas.perception import AHEAD_DISTANCE
 from nad.services.motion.approach import WallApproach
 from nad.services.motion.binding import ActiveModes, resolve
 from nad.services.motion.config import MotionConfig
+from nad.services.motion.heading import PushTurnGain
 from nad.services.motion.obstacles import (
     SEEN_SENSOR,
     Obstacle,
@@ -67,6 +68,7 @@ class Exploration:
     led: bool = False  # the wander heading comes from the scene memory
     error: float = math.inf  # rad, last tick's |wander heading - heading|
     escape: bool = False  # a memory-led wander was blocked: the next leaves at a fixed angle
+    to_estimate: bool = False  # pushing toward a dead-reckoned estimate beyond view range
 
     def start_wander(self, theta: float, c: MotionConfig, pull: Attraction | None = None) -> None:
         # Toward the scene memory's attractor (unexplored floor, remembered sightings); without
@@ -146,7 +148,7 @@ class MotionCore:
         # robot is wide): the IR on both sides keeps its clearances while the commands drive.
         self._pinned = _stall_watch(c, c.wander_pinned_window)
         self._backing_until = -math.inf  # s: backing off a stall until then
-        self._felt = FeltObstacles()
+        self._felt, self._turns = FeltObstacles(), PushTurnGain(c)  # turns: heading.py
         self._walls = WallApproach(c)  # approaching a target against a wall, corner or post
         # Driving at the target straight ahead while its IR reading does not rise: it touches the
         # robot (a dark brick reads low, so the IR curve puts it farther than it is).
@@ -187,7 +189,9 @@ class MotionCore:
         if odometry is not None and all(
             map(math.isfinite, (odometry.x, odometry.y, odometry.theta))
         ):
-            self.pose = Pose(odometry.x, odometry.y, odometry.theta)
+            raw = Pose(odometry.x, odometry.y, odometry.theta)
+            moving = resolve(self._labels, self.config.bindings).moves
+            self.pose = self._turns.update(raw, self._pushing() and moving, dt)
         else:
             self.pose = self.pose.moved(*self._command, dt)
         previous, self._pose_before = self._pose_before or self.pose, self.pose
@@ -210,6 +214,7 @@ class MotionCore:
         self._view = None
         if detections is not None:
             self._take_view(detections)
+            self._turns.frame(detections.detections, self.tracks["target"].color)
         self._update_tracks(detections)
 
     def _take_behaviors(self, behaviors: Behaviors) -> None:
@@ -456,6 +461,8 @@ class MotionCore:
     def _explore_rate(self, subject: str, rel: tuple[float, float] | None) -> float:
         """The exploration attractor's pull on the heading for one searched subject."""
         c = self.config
+        if rel is not None and self._far_estimate(subject, rel):
+            return self._toward_estimate(subject, rel)
         if rel is not None and (self._seen(subject) or self._worth_facing(subject, rel)):
             # Seen: the search is over; hold the subject ahead until pursuit takes over.
             # Seen before (e.g. the ground while the target was searched): turn toward
@@ -486,9 +493,9 @@ class MotionCore:
         pull = c.explore_strength * math.sin(ex.heading - self.pose.theta)
         # The attractor may not outrun the turn the robot can make (slower while pushing),
         # or the heading would lag by more than pi and turn back and forth.
-        sweep = min(
-            abs(c.explore_rate), 0.8 * (c.push_turn_rate if self._pushing() else c.max_turn_rate)
-        )
+        # (pushing: the turn the camera measured the robot to make, heading.py)
+        can = c.push_turn_rate * self._turns.gain if self._pushing() else c.max_turn_rate
+        sweep = min(abs(c.explore_rate), 0.8 * can)
         ex.heading += sweep * ex.direction * self._dt
         ex.turned += sweep * self._dt
         if ex.turned >= 2 * math.pi:
@@ -497,6 +504,48 @@ class MotionCore:
         if self._turn_done(ex, subject):
             ex.start_wander(self.pose.theta, c, self._memory_pull(subject))
         return pull
+
+    def _far_estimate(self, subject: str, rel: tuple[float, float]) -> bool:
+        """Pushing, does the search drive to the subject's dead-reckoned estimate (e.g. the patch
+        seen while the target was searched), as it lies beyond the camera's view range? No turn
+        on the spot can show it from here, and a pushing turn is slow (and slips). Not once a
+        drive there ended without the subject coming into view (blocked, wedged): the estimate
+        is then given up, as a faced one is after ``recall_patience``."""
+        c, track = self.config, self.tracks[subject]
+        if not (c.push_go_far and self._pushing()) or self._seen(subject):
+            return False
+        if track.last_fix <= track.recall_given_up:
+            return False
+        ex, far = self._explore_attractor.get(subject), self.memory.far_edge()
+        if ex is not None and ex.to_estimate:
+            if ex.wander_left > 0:
+                return True
+            ex.to_estimate = False
+            if math.hypot(*rel) > far:  # stopped short of it: it led where it cannot be seen from
+                track.recall_given_up = track.last_fix
+            return False
+        return math.hypot(*rel) > far
+
+    def _toward_estimate(self, subject: str, rel: tuple[float, float]) -> float:
+        """A wander held on the estimate's bearing, until it lies within half the view range
+        (then the search goes on as for a near estimate: faced, or the circle swept)."""
+        c = self.config
+        ex = self._explore_attractor.get(subject)
+        bearing = math.atan2(rel[1], rel[0])
+        if ex is None or not ex.to_estimate:
+            ex = self._explore_attractor[subject] = Exploration(self.pose.theta)
+            ex.start_wander(
+                self.pose.theta,
+                c,
+                Attraction(self.pose.theta + bearing, 1.0, math.hypot(*rel), True),
+            )
+            ex.to_estimate = True
+        ex.heading = self.pose.theta + bearing
+        ex.wander_left = math.hypot(*rel) - 0.5 * self.memory.far_edge()
+        side = math.copysign(1.0, bearing)
+        if abs(bearing) > c.recall_facing and not self._free_to_turn(side):
+            return -side * c.explore_strength  # the long way round, the brick kept free
+        return c.memory_strength * math.sin(bearing)
 
     def _turn_done(self, ex: Exploration, subject: str) -> bool:
         """Does the turn on the spot end here, the wander starting?"""

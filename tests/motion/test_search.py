@@ -107,7 +107,8 @@ def test_a_pushing_search_wanders_to_unexplored_floor_after_one_full_turn():
     ex = core._explore_attractor["ground"]
     assert core._wandering() and ex.led
     assert math.cos(ex.heading) < -0.5  # westward (the side the turn costs least)
-    turn = 2 * math.pi / (0.8 * core.config.push_turn_rate)  # the sweep's full circle, s
+    # the sweep's full circle, s (at the pushing turn the robot really makes: heading.py)
+    turn = 2 * math.pi / (0.8 * core.config.push_turn_rate * core._turns.gain)
     assert turn <= ticks * DT < 1.5 * turn
 
 
