@@ -142,3 +142,54 @@ def test_unexplored_floor_inside_the_known_floor_outweighs_that_beyond_it():
     even = memory(1.0).attraction(Pose(0.0, 0.0, math.pi / 2), None)
     assert even is not None
     assert even.strength < west.strength
+
+
+def _pushing_core_with_ground_at(x: float, y: float) -> MotionCore:
+    core = MotionCore()
+    core.memory.seen_range = 0.9
+    _pushing_search(core, prox(s3=800), 1)  # takes the colours
+    track = core.tracks["ground"]
+    track.aim, track.last_fix = (x, y), core.time - 5.0  # seen while the target was searched
+    return core
+
+
+def test_a_pushing_search_drives_at_once_to_a_ground_remembered_beyond_view_range():
+    core = _pushing_core_with_ground_at(1.5, 0.5)
+    _pushing_search(core, prox(s3=800), 10)
+    ex = core._explore_attractor["ground"]
+    assert core._wandering() and ex.to_estimate and ex.turned == 0.0
+    assert _off(ex.heading, math.atan2(0.5, 1.5)) < 0.05
+    start = math.hypot(1.5, 0.5)
+    _pushing_search(core, prox(s3=800), 400)  # 18 s at explore_speed, dead-reckoned
+    rel = core.tracks["ground"].relative(core.pose)
+    assert rel is not None and math.hypot(*rel) < start - 0.5
+    # the drive ends with the estimate within half the view range (not seen: a stale estimate)
+    for _ in range(1000):
+        _pushing_search(core, prox(s3=800), 1)
+        ex = core._explore_attractor.get("ground")  # (facing the estimate: no exploration)
+        if ex is None or not ex.to_estimate:
+            break
+    rel = core.tracks["ground"].relative(core.pose)
+    assert rel is not None and math.hypot(*rel) < 0.5
+    assert core.tracks["ground"].recall_given_up < core.tracks["ground"].last_fix  # not given up
+
+
+def test_a_drive_to_a_far_estimate_stopped_short_gives_the_estimate_up():
+    core = _pushing_core_with_ground_at(1.5, 0.0)
+    track = core.tracks["ground"]
+    # something close in front of every front sensor: the IR caps the speed, the wander is blocked
+    _pushing_search(core, prox(s1=1000, s2=1000, s3=1000, s4=1000), 60)
+    assert track.recall_given_up == track.last_fix
+    assert not core._explore_attractor["ground"].to_estimate
+    near = _pushing_core_with_ground_at(0.5, 0.0)  # within view range: faced first, as before
+    _pushing_search(near, prox(s3=800), 10)
+    assert not near._wandering()
+
+
+def test_without_push_go_far_a_far_estimate_is_faced_as_before():
+    core = MotionCore(MotionConfig(push_go_far=False))
+    core.memory.seen_range = 0.9
+    _pushing_search(core, prox(s3=800), 1)
+    core.tracks["ground"].aim, core.tracks["ground"].last_fix = (1.5, 0.5), core.time - 5.0
+    _pushing_search(core, prox(s3=800), 10)
+    assert not core._wandering()
