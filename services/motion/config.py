@@ -182,7 +182,9 @@ class MotionConfig(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     # The IR hits a pushing turn or a blind approach watches for a wedge: this near the body.
     wedge_clearance: Positive = 0.08  # m
     # Watch pushing turns for a wedge in every mode (off: only wanders and blind approaches).
-    wedge_turns: bool = False
+    # On since the pushing search drives to far estimates and the turn gain (heading.py): with
+    # them, committed push arena gen-1-0055 wedged a turn at a wall for good (docs/evaluation.md).
+    wedge_turns: bool = True
     # Approaching a target against a wall, in a corner or beside a post (approach.py).
     approach_walls: bool = True  # off: the approach as before (no line-up, relaxing, backing)
     # IR hits nearer than approach_hit_clearance, from sensors whose cone does not hold the

@@ -59,8 +59,9 @@ def test_a_pushed_brick_with_a_wall_just_beyond_it_turns_without_driving_on():
         for _ in range(30)
     ]
     assert free[-1].state.speed > 0.005  # the pushing turn drives on an arc
-    core = MotionCore()
-    # The 10 deg sensor sees past the brick to a wall ~70 mm from the body.
+    # The 10 deg sensor sees past the brick to a wall ~70 mm from the body (the same reading
+    # all along, which the wedge watch would take for a wedge: off here, this is the arc rule).
+    core = MotionCore(MotionConfig(wedge_turns=False))
     walled = [
         core.step(
             dt=DT, behaviors=active, gripper=PUSHING, proximity=_proximity(s2=112, s3=BRICK_READING)
@@ -419,7 +420,7 @@ def test_a_blind_pushing_approach_wedged_at_a_wall_drops_its_estimate_and_search
 
 
 def test_a_pushing_turn_whose_ir_view_does_not_change_backs_off():
-    """With wedge_turns on (off by default: on the committed ideal set it cost a run), turning
+    """With wedge_turns on (the default), turning
     with the brick pressed into a wall: the 45 deg sensors read the wall the same for a whole
     stall window while the commands turn, so the robot is wedged: it backs off (straight, no
     turn). Over open floor (only the brick in view of the IR) it turns on; off, it turns on."""
@@ -436,7 +437,7 @@ def test_a_pushing_turn_whose_ir_view_does_not_change_backs_off():
     assert any(left < 0 and right < 0 for left, right in wedged)
     free = wheels(_proximity(s3=BRICK_READING), 60)
     assert all(left >= 0 or right >= 0 for left, right in free)
-    off = MotionCore()
+    off = MotionCore(MotionConfig(wedge_turns=False))
     walled = _proximity(s1=104, s3=BRICK_READING, s4=100)
     kept = [
         off.step(dt=DT, behaviors=active, proximity=walled, gripper=PUSHING).wheels
