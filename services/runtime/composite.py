@@ -12,6 +12,14 @@ memory only, never on the bus (where it would hear it twice).
 The order of a lockstep tick does not change: each member still fires on its own inputs of the
 tick (its lockstep gate files them by stamp, wherever they came from).
 
+Off lockstep (wall or sim time: real time, where latency counts) a member's messages go on the bus
+after the in-memory hand-offs: a publish made while messages handed in memory wait in the inbox
+is encoded and put once they have all been dispatched. So vision's detections reach motion, and
+motion's wheel command the bus, before the detections (and vision's fields) are encoded and put:
+each put costs 0.1-0.3 ms on a 2-core host whose CPUs slept since the last frame. Every message
+still goes on the bus, each key's in the order published, with its own seq; only the interleaving
+of different keys on the bus changes. In lockstep every put is made at once, as before.
+
 A composite may host the members of several robots (the world composition of a ``[[robots]]``
 scenario: the simulator and every robot's organization, vision and motion): a key is local when
 its suffix is and it belongs to one of those robots.
@@ -27,7 +35,7 @@ from typing import TYPE_CHECKING
 
 import zenoh
 
-from nad.bus_schemas import encode, topic
+from nad.bus_schemas import Message, encode, topic
 from nad.services.runtime.config import BusSettings
 from nad.services.runtime.drops import Drops
 from nad.services.runtime.inbox import (
@@ -51,20 +59,72 @@ Route = TypedRoute | RawRoute | QueryRoute
 _SWEEP_S = 0.005
 
 
-class LocalTee(TypedPublisher):
-    """A member's publisher of a local key: the message to the members that read it (in
-    memory, queued in the shared inbox), then on the bus as any publisher's."""
+class MemberPublisher(TypedPublisher):
+    """A member's publisher: the message to the members that read it (``routes``: in memory,
+    queued in the shared inbox), then on the bus as any publisher's (off lockstep once the
+    hand-offs waiting are dispatched: :class:`LaterPuts`)."""
 
-    def __init__(self, pub: TypedPublisher, routes: list[TypedRoute], inbox: Inbox):
+    def __init__(
+        self,
+        pub: TypedPublisher,
+        routes: list[TypedRoute],
+        inbox: Inbox,
+        later: LaterPuts | None = None,
+    ):
         self.__dict__.update(pub.__dict__)  # the same declared publisher, seq and clock
-        self.routes, self.inbox = routes, inbox
+        self.routes, self.inbox, self.later = routes, inbox, later
+        self.waiting = 0  # this publisher's messages in ``later``: the next ones wait behind them
 
     def publish(self, msg: M, stamp: int | None = None) -> M:
         msg = self.stamped(msg, stamp)
         for route in self.routes:
             self.inbox.put(Delivery(route, self.key, None, message=msg))
-        self.put_bytes(encode(msg))
+        later = self.later
+        if later is None:
+            self.put_bytes(encode(msg))
+            return msg
+        later.handed += len(self.routes)
+        if later.handed or self.waiting:
+            self.seq += 1  # counted now: the next message's is the next one
+            self.waiting += 1
+            later.puts.append((self, msg))
+        else:
+            self.put_bytes(encode(msg))
         return msg
+
+    def put_later(self, msg: Message) -> None:
+        """The bus put of a message published before (stamped, its seq counted)."""
+        self.waiting -= 1
+        self.put_bytes(encode(msg), counted=True)
+
+
+class LocalTee(MemberPublisher):
+    """A member's publisher of a local key, which other members read in memory."""
+
+
+class LaterPuts:
+    """Off lockstep: the messages handed in memory not yet dispatched (``handed``) and the bus
+    puts that wait for them, in the order published."""
+
+    def __init__(self) -> None:
+        self.handed = 0
+        self.puts: list[tuple[MemberPublisher, Message]] = []
+
+    def dispatched(self) -> None:
+        """One message handed in memory is being dispatched (before its handler runs: what the
+        handler publishes goes out at once once nothing else waits)."""
+        self.handed = max(0, self.handed - 1)
+
+    def flush(self, drained: bool = False) -> None:
+        """Put what waits once no hand-off does (``drained``: the inbox is empty, so none can:
+        a hand-off the full inbox refused is not waited for)."""
+        if drained:
+            self.handed = 0
+        if self.handed or not self.puts:
+            return
+        puts, self.puts = self.puts, []
+        for pub, msg in puts:
+            pub.put_later(msg)
 
 
 class Composite:
@@ -100,6 +160,8 @@ class Composite:
         self.members: list[Node] = []
         self._local_routes: dict[str, list[TypedRoute]] = {}
         self._owners: dict[int, Node] = {}
+        # off lockstep the bus puts wait for the hand-offs (see the module)
+        self.later = LaterPuts() if time_mode is not TimeMode.LOCKSTEP else None
         self._stop = threading.Event()
         self._restore_signals: Callable[[], None] | None = None
 
@@ -129,9 +191,12 @@ class Composite:
     def subscribe_local(self, key: str, route: TypedRoute) -> None:
         self._local_routes.setdefault(key, []).append(route)
 
-    def tee(self, pub: TypedPublisher) -> LocalTee:
+    def tee(self, pub: TypedPublisher, local: bool = True) -> MemberPublisher:
+        """A member's publisher: handing its messages to the members that read them when
+        ``local``, putting them on the bus after the hand-offs off lockstep."""
         # the list is shared: a member that subscribes after this publisher was made still gets it
-        return LocalTee(pub, self._local_routes.setdefault(pub.key, []), self.inbox)
+        routes = self._local_routes.setdefault(pub.key, []) if local else []
+        return (LocalTee if local else MemberPublisher)(pub, routes, self.inbox, self.later)
 
     def own(self, route: Route, node: Node) -> None:
         self._owners[id(route)] = node
@@ -186,6 +251,8 @@ class Composite:
                 self._sweep()
                 swept = time.monotonic()
             item = self.inbox.get(0)
+        if self.later is not None:
+            self.later.flush(drained=True)
         self._sweep()
 
     def _dispatch(self, item: Delivery | PendingQuery) -> None:
@@ -194,11 +261,16 @@ class Composite:
         # and timeouts wait for the sweep once the inbox is empty (with the members of many
         # robots in one process, a sweep after every item cost more than the ticks).
         owner = self._owners.get(id(item.route), self.members[0])
+        later = self.later
         if isinstance(item, PendingQuery):
             owner._answer(item)
         else:
+            if later is not None and item.message is not None:
+                later.dispatched()
             owner._deliver(item)
         owner._run_timers()
+        if later is not None:
+            later.flush()
 
     def _sweep(self) -> None:
         for node in self.members:
@@ -208,6 +280,8 @@ class Composite:
 
     def close(self) -> None:
         """Close every member, then the session (signals restored)."""
+        if self.later is not None and self.session is not None:
+            self.later.flush(drained=True)  # nothing is dispatched any more
         for node in reversed(self.members):
             node.close()
         self.drops.log_summary()

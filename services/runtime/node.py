@@ -289,8 +289,12 @@ class Node:
         pub = TypedPublisher(
             self.require_session(), t, key, source or self.name, self.now_ns, lossless=lossless
         )
-        if self.composite is not None and self.composite.is_local(suffix, key):
-            pub = self.composite.tee(pub)  # also handed in memory to the members that read it
+        if self.composite is not None:
+            local = self.composite.is_local(suffix, key)
+            # handed in memory to the members that read it; off lockstep put after the hand-offs
+            # (but the log's lines, which any thread may publish, at once)
+            if local or (self.composite.later is not None and suffix != "log"):
+                pub = self.composite.tee(pub, local)
         self._pubs.append(pub)
         return pub
 

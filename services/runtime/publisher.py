@@ -66,11 +66,14 @@ class TypedPublisher:
         )
         return stamped(self.topic, msg, header)
 
-    def put_bytes(self, payload: bytes) -> None:
+    def put_bytes(self, payload: bytes, counted: bool = False) -> None:
+        """Put ``payload`` on the bus (``counted``: its seq was counted when it was stamped,
+        a put made later than its publish)."""
         if self._kept is not None:  # kept first: a late joiner's query never misses it
             self._kept.keep(payload)
         self._pub.put(payload)
-        self.seq += 1
+        if not counted:
+            self.seq += 1
 
     def wait_matched(self, timeout_s: float = 10.0) -> bool:
         """Wait until some subscriber on the bus matches this key (Zenoh's matching status: the

@@ -7,8 +7,10 @@ from __future__ import annotations
 import threading
 import time
 
-from nad.bus_schemas import UNSTAMPED, Behaviors
-from nad.services.runtime import Node
+import msgspec
+
+from nad.bus_schemas import UNSTAMPED, ArmCommand, Behaviors, WheelCommand
+from nad.services.runtime import Node, TimeMode
 from nad.services.runtime.composite import Composite, LocalTee
 
 
@@ -86,3 +88,66 @@ def test_a_composite_of_several_robots_hands_over_each_hosted_robots_keys_only(b
         )
     finally:
         composite.close()
+
+
+class _Puts:
+    """Stands in for a declared Zenoh publisher: records each put, in order, in a shared list."""
+
+    def __init__(self, key: str, log: list[str]):
+        self.key, self.log = key, log
+
+    def put(self, payload: bytes) -> None:
+        self.log.append(f"{self.key} {msgspec.json.decode(payload)['header']['seq']}")
+
+    def undeclare(self) -> None:
+        pass
+
+
+def _chain(time_mode: TimeMode) -> list[str]:
+    """A member publishes org/behaviors (read by another member in memory) and then cmd/arm;
+    the reader answers each behaviors with cmd/wheels. The bus puts in the order made."""
+    composite = Composite("pair", {"org/behaviors"}, robot="khepera", time_mode=time_mode)
+    composite.open()
+    puts: list[str] = []
+    try:
+        org, motion = composite.member("organization").open(), composite.member("motion").open()
+        pubs = {s: org.publisher(s) for s in ("org/behaviors", "cmd/arm")}
+        pubs["cmd/wheels"] = motion.publisher("cmd/wheels")
+        for suffix, pub in pubs.items():
+            pub._pub = _Puts(suffix, puts)  # type: ignore[assignment]
+
+        def answer(m: Behaviors, _key: str) -> None:
+            pubs["cmd/wheels"].publish(
+                WheelCommand(header=UNSTAMPED, left=1, right=1), m.header.stamp
+            )
+
+        motion.subscribe("org/behaviors", answer)
+        for step in range(2):
+            pubs["org/behaviors"].publish(_behaviors(step), stamp=10 + step)
+            pubs["cmd/arm"].publish(ArmCommand(header=UNSTAMPED, position="high"), stamp=10 + step)
+            composite.poll(0.5)
+    finally:
+        composite.close()
+    return puts
+
+
+def test_off_lockstep_the_bus_puts_wait_for_the_hand_offs_in_lockstep_they_do_not(bus):
+    # wall time: the reader's wheel command goes out before what was published with the
+    # behaviors it answers; every message once, each key in order with its own seq
+    assert _chain(TimeMode.WALL) == [
+        "cmd/wheels 0",
+        "org/behaviors 0",
+        "cmd/arm 0",
+        "cmd/wheels 1",
+        "org/behaviors 1",
+        "cmd/arm 1",
+    ]
+    # lockstep: each put at its publish, as before
+    assert _chain(TimeMode.LOCKSTEP) == [
+        "org/behaviors 0",
+        "cmd/arm 0",
+        "cmd/wheels 0",
+        "org/behaviors 1",
+        "cmd/arm 1",
+        "cmd/wheels 1",
+    ]
