@@ -131,9 +131,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         settings = settings_from_args(args)
     except BusConfigError as err:
         p.error(str(err))
-    if chosen.clock is not None and not args.lockstep:
+    if chosen.clock is not None and not (args.lockstep or args.sim_time):
         p.error(
-            f"--composition {chosen.name}: its {chosen.clock} is the lockstep clock; add --lockstep"
+            f"--composition {chosen.name}: its {chosen.clock} is the clock; add --lockstep "
+            f"(deterministic) or --sim-time (real time at --{chosen.clock}-rate, the members on "
+            "its clock)"
         )
     if chosen.clock is not None:
         settings = _with_the_clock(settings)
@@ -190,8 +192,8 @@ def _checked_members(
     for member in chosen.members:
         for args in [process] if member == chosen.clock else every:
             module, own = node_module(member), member_args(args, member)
-            if member == chosen.clock:
-                own.lockstep = True  # the clock of the composition's lockstep
+            if member == chosen.clock:  # the clock of the composition's lockstep, or real time
+                own.lockstep = bool(process.lockstep)
             where = member if len(every) == 1 else f"{args.robot}/{member}"
             try:
                 out[member, args.robot] = module.checked(own) if hasattr(module, "checked") else own

@@ -17,6 +17,7 @@ from nad.services.composed.__main__ import main as composed_main
 from nad.services.composed.__main__ import parser, robot_groups
 from nad.services.composed.options import member_args, node_module
 from nad.services.dataflow import ROBOT_SET, WORLD_SET, role
+from nad.services.runtime import Node
 from nad.services.runtime.service import make_parser
 from nad.tools.launch.run_session import stop_order
 from nad.tools.launch.system import Options, RobotGoal, processes, service_of
@@ -213,3 +214,31 @@ def test_a_robot_group_may_not_change_what_is_the_whole_processs(capsys):
     with pytest.raises(SystemExit) as ended:
         composed_main([*argv, "--with-robot", "r1", "--with-robot", "r1"])
     assert ended.value.code == 2 and "each robot once" in capsys.readouterr().err
+
+
+def test_the_world_composition_runs_in_real_time_on_the_simulators_clock(bus, procs, capsys):
+    # neither lockstep nor real time named: refused, naming both
+    with pytest.raises(SystemExit) as ended:
+        composed_main(["--composition", "world", "--sim-scenario", "task1a"])
+    err = capsys.readouterr().err
+    assert ended.value.code == 2 and "--lockstep" in err and "--sim-time" in err
+    frames: list[int] = []
+    wheels: list[int] = []
+    with Node("observer", alive=False, bus_log=False) as observer:
+        observer.subscribe("camera/image", lambda m, _k: frames.append(m.header.stamp))
+        observer.subscribe("cmd/wheels", lambda m, _k: wheels.append(m.header.stamp))
+        world = procs.service(
+            "composed",
+            *("--composition", "world", "--sim-time", "--log-level", "warning"),
+            *("--sim-scenario", "task1a", "--sim-rate", "2", "--sim-duration", "2"),
+            *("--organization-goal", "deliver", "--organization-goal-param", "object=green"),
+            *("--organization-goal-param", "ground=lightblue"),
+        )
+        deadline = time.monotonic() + 60
+        while world.poll() is None and time.monotonic() < deadline:
+            observer.poll(0.05)
+        observer.poll(0.5)  # what is still on its way
+    assert world.returncode == 0
+    # a frame a tick (0.045 s) for 2 s of simulated time, each answered by a wheel command
+    # stamped with it (vision -> motion in memory, then on the bus)
+    assert len(frames) >= 40 and set(frames) <= set(wheels)
