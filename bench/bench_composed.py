@@ -13,6 +13,15 @@ and 2 hops). The floor of each path is bare Zenoh through the same router with t
 sizes and relays (bench/bus_floor.py: 2 relays, or 1), measured in the same run. Targets: the
 composed p50 <= 0.6x the separate p50, and <= 1.2 ms with the CPUs held awake (--awake).
 
+A third row, the world composed: the simulator and organization, vision and motion in one process
+(``nad-robot --composition world --sim-time``, run inside this process, real time at the same
+frame rate), so camera -> wheels has no bus hop at all (every message still goes on the bus, to
+the router). It is timed in that process, by the same clock: from the moment the simulator
+publishes a frame it made to the return of the publish of motion's wheel command answering it
+(handed in memory to the simulator). Its floor: three members of one composed process that only
+hand the same messages on in memory (frame -> detections -> wheel command), each still put on the
+bus, at the same rate.
+
 Wall time: ``nad run`` task 1A in lockstep, three ways: separate processes, ``--composed`` (robot)
 and ``--composed world`` (the simulator in the robot's process too); bench_lockstep.py's split.
 Memory: the resident set (RSS) and proportional share (PSS: shared pages divided among the
@@ -27,6 +36,7 @@ import contextlib
 import subprocess
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -35,7 +45,14 @@ from bench_lockstep import COMPILE_FIRST_HELP, nad_run_argv, one_run, prepare_by
 from bench_lockstep import report as lockstep_report
 from bus_floor import floor_latency
 
+from nad.bus_schemas import UNSTAMPED, Detections, WheelCommand
+from nad.services.camera.core import camera_image
+from nad.services.motion.node import MotionNode
+from nad.services.runtime import BusSettings
 from nad.services.runtime.awake import CpuAwake
+from nad.services.runtime.composite import Composite, MemberPublisher
+from nad.services.vision.core import VisionCore
+from nad.sim.world import World
 from nad.tools.launch.processes import Launcher, free_port, wait_listening
 
 REPO = Path(__file__).resolve().parents[1]
@@ -71,39 +88,198 @@ def _path(composed: bool, endpoint: str, frames: int, rate_hz: float, logs: Path
     return lat, sizes
 
 
+class _HandOffs:
+    """In this process: when each camera frame was published (by its stamp) and when the
+    publish of the wheel command answering it returned. A member publisher's ``publish`` is
+    watched; a wheel command counts only when ``answering`` (motion's answer to detections, not
+    its keep-alive between frames, which may carry the same stamp)."""
+
+    def __init__(self) -> None:
+        self.frames: dict[int, float] = {}
+        self.wheels: dict[int, float] = {}
+        self.answering = False
+
+    @contextlib.contextmanager
+    def watching(self, answers: Callable[[], contextlib.AbstractContextManager]):
+        original = MemberPublisher.publish
+        times = self
+
+        def publish(pub, msg, stamp=None):
+            if pub.key.endswith("/camera/image"):
+                times.frames.setdefault(stamp, time.perf_counter())
+            out = original(pub, msg, stamp)
+            if times.answering and pub.key.endswith("/cmd/wheels"):
+                times.wheels.setdefault(out.header.stamp, time.perf_counter())
+            return out
+
+        MemberPublisher.publish = publish  # type: ignore[method-assign]
+        try:
+            with answers():
+                yield self
+        finally:
+            MemberPublisher.publish = original  # type: ignore[method-assign]
+
+    @contextlib.contextmanager
+    def answer(self):
+        self.answering = True
+        try:
+            yield
+        finally:
+            self.answering = False
+
+    def latencies(self, skip: int = 20) -> np.ndarray:
+        """ms from each frame (after the first ``skip``) to its answer."""
+        pairs = sorted(self.frames.items())[skip:]
+        return np.array([self.wheels[s] - t for s, t in pairs if s in self.wheels]) * 1e3
+
+
+def _motion_answers(times: _HandOffs):
+    """While motion answers a frame's detections (MotionNode.fire with the frame's stamp)."""
+
+    @contextlib.contextmanager
+    def watched():
+        fire = MotionNode.fire
+
+        def answering(node, stamp=None):
+            if stamp is None:  # the keep-alive between frames
+                return fire(node, stamp)
+            with times.answer():
+                return fire(node, stamp)
+
+        MotionNode.fire = answering  # type: ignore[method-assign]
+        try:
+            yield
+        finally:
+            MotionNode.fire = fire  # type: ignore[method-assign]
+
+    return watched
+
+
+WORLD_TICK = 0.045  # the simulator's control tick (s): one frame a tick
+
+
+def world_path(endpoint: str, frames: int, rate_hz: float) -> np.ndarray:
+    """camera -> wheels (ms) of the world composed in this process, in real time."""
+    from nad.services.composed.__main__ import main as composed_main
+
+    times = _HandOffs()
+    argv = [
+        *("--composition", "world", "--sim-time", "--log-level", "warning"),
+        *("--connect", endpoint, "--mode", "client"),
+        *("--sim-scenario", "task1a", "--sim-tick", str(WORLD_TICK)),
+        *("--sim-rate", f"{rate_hz * WORLD_TICK:g}"),  # a frame every 1 / rate_hz s of wall time
+        *("--sim-duration", f"{(frames + 20) * WORLD_TICK:g}"),
+        *(a.replace("--", "--organization-", 1) if a.startswith("--") else a for a in GOAL),
+    ]
+    with times.watching(_motion_answers(times)):
+        if composed_main(argv) != 0:
+            raise SystemExit("the world process did not run")
+    return times.latencies()
+
+
+def world_floor(endpoint: str, frames: int, rate_hz: float) -> np.ndarray:
+    """The in-memory hand-offs alone: one composed process whose members only pass the world
+    row's messages on (frame -> detections -> wheel command), each also put on the bus."""
+    world = World.from_scenario("task1a")
+    image, model = world.camera()
+    frame = camera_image(image, 0, model)
+    dets = Detections(
+        header=UNSTAMPED,
+        image_stamp=0,
+        detections=VisionCore().process(image, model, "green", "lightblue"),
+        target_color="green",
+        ground_color="lightblue",
+    )
+    wheel = WheelCommand(header=UNSTAMPED, left=0.1, right=0.1)
+    local = {"camera/image", "vision/detections", "cmd/wheels"}
+    settings = BusSettings.for_mode("client", connect=(endpoint,))
+    composite = Composite("floor", local, robot="khepera", settings=settings).open()
+    times = _HandOffs()
+    try:
+        sim, vision, motion = (composite.member(n).open() for n in ("sim", "vision", "motion"))
+        cam = sim.publisher("camera/image")
+        det, wheels = vision.publisher("vision/detections"), motion.publisher("cmd/wheels")
+        vision.subscribe("camera/image", lambda m, _k: det.publish(dets, m.header.stamp))
+
+        def answer(m, _k) -> None:
+            with times.answer():
+                wheels.publish(wheel, m.header.stamp)
+
+        motion.subscribe("vision/detections", answer)
+        sim.subscribe("cmd/wheels", lambda m, _k: None)
+        with times.watching(contextlib.nullcontext):
+            period, next_due = 1.0 / rate_hz, time.perf_counter()
+            for i in range(frames + 20):
+                next_due += period
+                while (wait := next_due - time.perf_counter()) > 0:
+                    composite.poll(min(wait, 0.005))
+                cam.publish(frame, (i + 1) * 45_000_000)
+            composite.poll(0.2)
+    finally:
+        composite.close()
+    return times.latencies()
+
+
+def _world_row(frames: int, rate_hz: float, logs: Path) -> tuple:
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    launcher = Launcher(logs)
+    launcher.start("router", "nad.services.router", "--listen", endpoint, "--log-level", "warning")
+    try:
+        assert wait_listening(int(endpoint.rsplit(":", 1)[1]))
+        lat = world_path(endpoint, frames, rate_hz)
+        floor = world_floor(endpoint, frames, rate_hz)
+    finally:
+        launcher.stop_all()
+    return lat, floor, frames - len(lat)
+
+
+ROWS = {
+    "separate": "separate (3 processes, 4 hops)",
+    "robot": "composed (1 process, 2 hops)  ",
+    "world": "world composed (0 hops)       ",
+}
+
+
 def latency(frames: int, rate_hz: float, awake: str) -> None:
     rows = {}
     with tempfile.TemporaryDirectory() as logs:
-        for composed in (False, True):
+        for row in ("separate", "robot"):
+            composed = row == "robot"
             endpoint = f"tcp/127.0.0.1:{free_port()}"
-            lat, sizes = _path(composed, endpoint, frames, rate_hz, Path(logs) / str(composed))
+            lat, sizes = _path(composed, endpoint, frames, rate_hz, Path(logs) / row)
             # the floor: the same payloads through the same number of relays (processes between)
             floor = floor_latency(
                 (sizes[0], sizes[2]) if composed else sizes, frames, rate_hz, "client"
             )
-            rows[composed] = (lat, floor, frames - len(lat))
+            rows[row] = (lat, floor, frames - len(lat))
+        rows["world"] = _world_row(frames, rate_hz, Path(logs) / "world")
     print(
-        f"camera frame -> wheel command, real time at {rate_hz:g} Hz, {frames} frames, client mode "
-        f"(through the router){', CPUs held awake' if awake else ''}"
+        f"camera frame -> wheel command, real time at {rate_hz:g} Hz, {frames} frames"
+        f"{', CPUs held awake' if awake else ''}"
     )
     if awake:
         print(f"  {awake}")
-    for composed, (lat, floor, lost) in rows.items():
-        p50, f50 = np.percentile(lat, 50), np.percentile(floor, 50)
-        what = "composed (1 process, 2 hops)  " if composed else "separate (3 processes, 4 hops)"
-        print(
-            f"  {what} p50 {p50:6.2f} ms  p99 {np.percentile(lat, 99):6.2f} ms  ({lost} unanswered); "
-            f"floor p50 {f50:5.2f} ms, ratio {p50 / f50:.2f}"
-        )
-    ratio = np.percentile(rows[True][0], 50) / np.percentile(rows[False][0], 50)
     print(
-        f"  composed / separate p50 {ratio:.2f} (target <= {TARGET_RATIO})"
-        + (
-            f"; composed p50 / {TARGET_AWAKE_MS} ms target: {np.percentile(rows[True][0], 50) / TARGET_AWAKE_MS:.2f}"
-            if awake
-            else ""
-        )
+        "  separate: organization, vision, motion as 3 processes, the frame from this process, "
+        "client mode through the router\n  composed: the 3 in one process (nad-robot), the same "
+        "path\n  world composed: the simulator and the 3 in this process (nad-robot "
+        "--composition world --sim-time),\n    from the simulator's publish of the frame to "
+        "motion's wheel command handed back to it; its floor: the same hand-offs, no work"
     )
+    for row, (lat, floor, lost) in rows.items():
+        p50, f50 = np.percentile(lat, 50), np.percentile(floor, 50)
+        print(
+            f"  {ROWS[row]} p50 {p50:6.2f} ms  p99 {np.percentile(lat, 99):6.2f} ms  ({lost} "
+            f"unanswered); floor p50 {f50:5.2f} ms, ratio {p50 / f50:.2f}"
+        )
+    separate = np.percentile(rows["separate"][0], 50)
+    for row in ("robot", "world"):
+        p50 = np.percentile(rows[row][0], 50)
+        print(
+            f"  {ROWS[row].strip()} / separate p50 {p50 / separate:.2f} (target <= "
+            f"{TARGET_RATIO})"
+            + (f"; p50 / {TARGET_AWAKE_MS} ms target: {p50 / TARGET_AWAKE_MS:.2f}" if awake else "")
+        )
 
 
 def _memory_of(pid: int) -> tuple[int, int]:
