@@ -36,10 +36,6 @@ class ColourTable:
             raise ValueError(f"a colour table holds {MAX_COLOURS} colours, not {len(bounds)}")
         self.bounds = bounds
         self.table = np.zeros(1 << 24, np.uint8)
-        # bits -> 255 where colour k's bit is set: one cv2.LUT per mask
-        self._unpack = [
-            np.where(np.arange(256) & (1 << k), 255, 0).astype(np.uint8) for k in range(len(bounds))
-        ]
 
     def masks(self, image: np.ndarray) -> list[np.ndarray]:
         """One uint8 mask (0 or 255) per colour of an (H, W, 3) uint8 BGR frame."""
@@ -53,9 +49,13 @@ class ColourTable:
             self._learn(np.unique(index[bits < KNOWN]))
             bits = np.take(self.table, index)
         present = int(np.bitwise_or.reduce(bits, axis=None))  # a colour not in view: no pass
+        # 255 where colour k's bit is set: its bit masked out, then compared with 0 (two
+        # vectorised passes; a cv2.LUT from the bits is a scalar loop, 5x the instructions)
         return [
-            cv2.LUT(bits, unpack) if present & (1 << k) else np.zeros((rows, cols), np.uint8)
-            for k, unpack in enumerate(self._unpack)
+            cv2.compare(cv2.bitwise_and(bits, 1 << k), 0, cv2.CMP_NE)
+            if present & (1 << k)
+            else np.zeros((rows, cols), np.uint8)
+            for k in range(len(self.bounds))
         ]
 
     def _learn(self, colours: np.ndarray) -> None:
