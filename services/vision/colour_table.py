@@ -50,9 +50,10 @@ class ColourTable:
             bits = np.take(self.table, index)
         present = int(np.bitwise_or.reduce(bits, axis=None))  # a colour not in view: no pass
         # 255 where colour k's bit is set: its bit masked out, then compared with 0 (two
-        # vectorised passes; a cv2.LUT from the bits is a scalar loop, 5x the instructions)
+        # vectorised passes; a cv2.LUT from the bits is a scalar loop, 5x the instructions; the
+        # stubs list no scalar operands)
         return [
-            cv2.compare(cv2.bitwise_and(bits, 1 << k), 0, cv2.CMP_NE)
+            cv2.compare(cv2.bitwise_and(bits, 1 << k), 0, cv2.CMP_NE)  # type: ignore[call-overload]
             if present & (1 << k)
             else np.zeros((rows, cols), np.uint8)
             for k in range(len(self.bounds))
