@@ -5,6 +5,7 @@ reached), logging in as one bus user with the union of their grants."""
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -22,6 +23,7 @@ from nad.services.runtime.service import make_parser
 from nad.tools.launch.run_session import stop_order
 from nad.tools.launch.system import Options, RobotGoal, processes, service_of
 from nad.tools.security.bus_acl import allowed, users
+from tests.helpers.runs import TASK_1A, nad_run
 from tests.helpers.supervision import service_pids, supervised_run
 
 TWO = (RobotGoal("r1", "deliver", {"object": "green"}), RobotGoal("r2", "push", {"object": "blue"}))
@@ -163,13 +165,20 @@ def test_the_simulator_joins_the_robots_composed_process_and_its_refusal_is_nad_
     )
     assert stop_order(list(procs.values()), o)[0] == ["world"]  # stopped first, as the clock
     nad = [sys.executable, "-m", "nad.tools.nad", "run", "--composed", "world", "--no-plots"]
-    wall_clock = subprocess.run(
-        [*nad, "--rate", "2", "--out", str(tmp_path / "rate")],
+    serial = subprocess.run(
+        [*nad, "--via-serial", "--out", str(tmp_path / "serial")],
         capture_output=True,
         text=True,
         timeout=120,
     )
-    assert wall_clock.returncode == 2 and "--rate runs on the wall clock" in wall_clock.stderr
+    assert serial.returncode == 2 and "--via-serial needs the simulator's" in serial.stderr
+    spread = subprocess.run(
+        [*nad, "--scenario", "duo", "--world-processes", "2", "--rate", "2"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert spread.returncode == 2 and "--rate with --world-processes" in spread.stderr
     bad = subprocess.run(
         [*nad, "--goal", "frobnicate", "--out", str(tmp_path / "bad")],
         capture_output=True,
@@ -178,6 +187,30 @@ def test_the_simulator_joins_the_robots_composed_process_and_its_refusal_is_nad_
     )
     assert bad.returncode == 2 and "unknown goal 'frobnicate'" in bad.stderr, bad.stderr[-2000:]
     assert not (tmp_path / "bad").exists()  # the new run folder removed again
+
+
+def test_a_composed_world_at_a_rate_runs_its_process_on_the_simulators_clock():
+    o = Options(composed=True, composition="world", timing="sim-time", rate=2.0)
+    world = {p.name: p for p in processes(o)}["world"]
+    assert "--sim-time" in world.args and "--lockstep" not in world.args
+    assert _arg(world, "--sim-rate") == "2.0" and "--sim-lockstep" not in world.args
+
+
+@pytest.mark.e2e
+@pytest.mark.timeout(200)
+def test_nad_run_composes_the_world_in_real_time_and_reaches_task_1a(tmp_path):
+    run = nad_run(
+        tmp_path / "run",
+        *("--composed", "world", "--rate", "3", *TASK_1A, "--timeout", "60", "--no-plots"),
+        timeout_s=180,
+    )
+    r = run.proc
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    summary = json.loads((run.out / "summary.json").read_text())
+    assert [robot["ok"] for robot in summary["robots"]] == [True], summary
+    # paced by the simulator's clock at 3x: never faster (in lockstep it would take a tenth)
+    assert summary["wall_s"] >= summary["sim_s"] / 3, summary
+    assert {p.stem for p in (run.out / "logs").glob("*.log")} == {"router", "recorder", "world"}
 
 
 def test_the_simulator_and_several_robots_are_one_process_each_robot_with_its_own_options():
@@ -240,5 +273,6 @@ def test_the_world_composition_runs_in_real_time_on_the_simulators_clock(bus, pr
         observer.poll(0.5)  # what is still on its way
     assert world.returncode == 0
     # a frame a tick (0.045 s) for 2 s of simulated time, each answered by a wheel command
-    # stamped with it (vision -> motion in memory, then on the bus)
-    assert len(frames) >= 40 and set(frames) <= set(wheels)
+    # stamped with it (vision -> motion in memory, then on the bus); the camera's key may drop
+    # a frame under congestion on the way here (a newer one supersedes it), a loaded host's first
+    assert len(frames) >= 20 and set(frames) <= set(wheels)

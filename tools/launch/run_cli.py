@@ -217,7 +217,8 @@ _COMPOSED_HELP = (
     "and latency, one unit to restart; every message is still on the bus "
     f"(default: a process per service, each isolated). SET {ROBOT_SET.name} (the default) "
     f"or {WORLD_SET.name}: the simulator joins the process too, with every robot's "
-    "services (lockstep; it is the clock and the world, so the process is not restarted)"
+    "services (in lockstep, or in real time with --rate; it is the clock and the world, so "
+    "the process is not restarted)"
 )
 
 

@@ -108,7 +108,8 @@ def make_plan(args) -> RunPlan:
 
 
 def _check_composition(args, robots: list[RobotRun]) -> None:
-    """A composition with the simulator as its clock runs in lockstep, on the bus."""
+    """A composition with the simulator as its clock: in lockstep, or in real time at --rate (the
+    world process with --sim-time: camera -> wheels with no bus hop) when it is one process."""
     chosen = composition(args.composed) if args.composed else None
     if args.world_processes < 1:
         raise UsageError(f"--world-processes {args.world_processes}: give 1 or more")
@@ -126,15 +127,15 @@ def _check_composition(args, robots: list[RobotRun]) -> None:
     if chosen is None or chosen.clock is None:
         return
     why = (
-        "--rate runs on the wall clock"
-        if args.rate is not None
-        else "--via-serial needs the simulator's serial line"
+        "--via-serial needs the simulator's serial line"
         if args.via_serial
+        else "--rate with --world-processes: the shares wait for each other's robots in lockstep"
+        if args.rate is not None and args.world_processes > 1
         else None
     )
     if why:
         raise UsageError(
-            f"--composed {chosen.name}: the simulator joins the robots' process in lockstep; {why} "
+            f"--composed {chosen.name}: the simulator joins the robots' process; {why} "
             f"(use --composed {ROBOT_SET.name})"
         )
 
