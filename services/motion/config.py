@@ -247,11 +247,11 @@ class MotionConfig(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     # A turn on the spot ends before the full circle once this share of the floor in view range
     # around the robot, or less, is still unexplored: the wander leaves at once.
     memory_turn_done: Positive = 0.15
-    # full turns of the robot (heading.py; the 2 of before were counted by the slipping odometry:
-    # about one real turn)
     # Pushing, a search whose subject has a dead-reckoned estimate beyond the footprint's far
     # edge (the patch seen while the target was searched) drives there at once (core.py).
     push_go_far: bool = True
+    # full turns of the robot (heading.py; the 2 of before were counted by the slipping odometry:
+    # about one real turn)
     memory_push_circles: Annotated[int, msgspec.Meta(ge=1, le=10)] = 1  # see core._explore_rate
     # Which unexplored floor a wander goes to (search.py): "region", the sector of bearing
     # (search_sectors of them) whose memory-weighted floor, times exp(-|turn| / turn scale), is

@@ -37,16 +37,13 @@ from nad.services.motion.obstacles import (
     repeller_rate,
     speed_cap,
     unmask,
+    wrap,
 )
 from nad.services.motion.scene_memory import Attraction, SceneMemory
 from nad.services.motion.stall import FeltObstacles, StallWatch, View, landmarks
 from nad.services.motion.tracking import Pose, Track, find_detection
 
 GripperAction = Literal["open", "close", "hold"]
-
-
-def _wrap(a: float) -> float:
-    return (a + math.pi) % (2 * math.pi) - math.pi
 
 
 def _stall_watch(c: MotionConfig, window: float) -> StallWatch:
@@ -81,7 +78,7 @@ class Exploration:
         self.led = pull is not None
         self.error = math.inf
         if pull is not None:
-            self.heading = theta + _wrap(pull.direction - theta)
+            self.heading = theta + wrap(pull.direction - theta)
         else:
             self.heading = theta + (0.0, 2.1, -2.1, math.pi)[self.wanders % 4]
         # To a remembered sighting: all the way (its camera view ends the search on the way).
@@ -193,7 +190,7 @@ class MotionCore:
             map(math.isfinite, (odometry.x, odometry.y, odometry.theta))
         ):
             raw = Pose(odometry.x, odometry.y, odometry.theta)
-            moving = resolve(self._labels, self.config.bindings).moves
+            moving = self._resolved().moves
             self.pose = self._turns.update(raw, self._pushing() and moving, dt)
         else:
             self.pose = self.pose.moved(*self._command, dt)
@@ -342,7 +339,7 @@ class MotionCore:
         spot_lateral_tolerance, whichever is larger. A robot that turned after seeing the spot
         (pushed off by a wall) still has the brick on the strip it saw."""
         c = self.config
-        rel = _wrap(self._spot_heading - self.pose.theta)
+        rel = wrap(self._spot_heading - self.pose.theta)
         dx, dy = c.grasp_x - sx, self._pushed_offset - sy  # from the spot to the brick's centre
         along = dx * math.cos(rel) + dy * math.sin(rel)
         across = -dx * math.sin(rel) + dy * math.cos(rel)
@@ -964,7 +961,7 @@ class MotionCore:
             if ex.wander_left <= 0:
                 continue
             ex.wander_left -= max(0.0, self.speed) * dt
-            error = abs(_wrap(ex.heading - self.pose.theta))
+            error = abs(wrap(ex.heading - self.pose.theta))
             away, turning = error > c.memory_aligned, c.memory_aligned < error < ex.error
             ex.error = error
             speed, pushing = self._wander_speed(ex), self._pushing()

@@ -28,12 +28,8 @@ from dataclasses import dataclass, field
 
 from nad.bus_schemas import Detection
 from nad.services.motion.config import MotionConfig
+from nad.services.motion.obstacles import wrap
 from nad.services.motion.tracking import Pose
-
-
-def _wrap(a: float) -> float:
-    return (a + math.pi) % (2 * math.pi) - math.pi
-
 
 Landmarks = dict[str, tuple[float, float]]  # colour -> (bearing, area) of each usable landmark
 
@@ -79,7 +75,7 @@ class PushTurnGain:
         by the gain times the odometry's turn. Until one is scaled by a gain other than 1 the
         pose is the odometry's itself, bit for bit."""
         prev, self._raw = self._raw, raw
-        dth = 0.0 if prev is None else _wrap(raw.theta - prev.theta)
+        dth = 0.0 if prev is None else wrap(raw.theta - prev.theta)
         if pushing:
             self._frame_turn += dth
         else:
@@ -107,7 +103,7 @@ class PushTurnGain:
         if abs(turned) < c.push_gain_frame_turn:
             return
         moves = [
-            _wrap(before[k][0] - view[k][0])
+            wrap(before[k][0] - view[k][0])
             for k in before.keys() & view.keys()
             if abs(view[k][1] - before[k][1]) <= c.push_gain_area_change * before[k][1]
         ]

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import functools
 import types
 import typing
 from collections.abc import Iterable, Mapping
@@ -86,12 +87,21 @@ def flag(f: dataclasses.Field) -> str:
 
 def bound(settings: type, name: str) -> Bound | None:
     """The bound the annotation of field ``name`` of ``settings`` carries (``X`` or ``X | None``)."""
-    hint = typing.get_type_hints(settings, include_extras=True)[name]
-    for part in (hint, *typing.get_args(hint)):
-        found = [m for m in getattr(part, "__metadata__", ()) if isinstance(m, Bound)]
-        if found:
-            return found[0]
-    return None
+    return _bounds(settings).get(name)
+
+
+@functools.cache
+def _bounds(settings: type) -> dict[str, Bound]:
+    """Each field of ``settings`` whose annotation carries a bound -> that bound (the hints are
+    resolved once per class: every settings instance checks its bounds when it is built)."""
+    out = {}
+    for name, hint in typing.get_type_hints(settings, include_extras=True).items():
+        for part in (hint, *typing.get_args(hint)):
+            found = [m for m in getattr(part, "__metadata__", ()) if isinstance(m, Bound)]
+            if found:
+                out[name] = found[0]
+                break
+    return out
 
 
 def check_bounds(settings: Any) -> None:
