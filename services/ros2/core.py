@@ -24,6 +24,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from nad.bus_schemas import (
+    NO_ROBOT,
     Behaviors,
     CameraImage,
     Clock,
@@ -98,10 +99,13 @@ class Converter:
         self._static_changed = False
         self._camera_shape: tuple[Any, str] | None = None
         self._camera_frame = "camera"
+        self._own = {self.robot, NO_ROBOT}  # the robot segments whose keys this converter takes
 
     def feed(self, key: str, payload: bytes) -> list[RosMessage]:
         t = topic_for_key(key)
-        if t is None or t.suffix not in FED or (t.per_robot and key.split("/")[1] != self.robot):
+        # a robot's topic of this robot, or of no robot (the router's log: /rosout holds every
+        # process's lines, as ROS's does)
+        if t is None or t.suffix not in FED or (t.per_robot and key.split("/")[1] not in self._own):
             return []
         try:
             msg: Any = decode(

@@ -395,7 +395,7 @@ def test_two_robots_need_robot(tmp_path, capsys):
 
 def test_the_routers_log_is_no_robot(tmp_path, capsys):
     """The router serves no one robot: its log (recorded when it logs after the recorder joined)
-    does not make a one-robot run a two-robot recording."""
+    does not make a one-robot run a two-robot recording, and is exported with the robot's."""
     src = tmp_path / "one.mcap"
     line = bs.LogLine(
         header=bs.Header(stamp=5, seq=1, source="router"),
@@ -410,4 +410,7 @@ def test_the_routers_log_is_no_robot(tmp_path, capsys):
         w.write("nad/khepera/sensors/odometry", rh.odometry(0, 10), receive_ns=10)
     code, err = _main(capsys, str(src), "-o", str(tmp_path / "o.mcap"))
     assert code == 0, err
-    assert "/khepera/odom" in _read_ros(tmp_path / "o.mcap")
+    ros = _read_ros(tmp_path / "o.mcap")
+    assert "/khepera/odom" in ros
+    # but its lines are the run's: /rosout carries every process's, as in ROS
+    assert [(m.name, m.msg) for _, m in ros["/rosout"]] == [("router", "listening")]
