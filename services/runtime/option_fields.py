@@ -56,22 +56,25 @@ def option(
     *,
     exclusive: str | None = None,
     short: str | None = None,
+    unit: str | None = None,
     **argparse_options: Any,
 ) -> dict:
     """The metadata of a field that is an option: its help, its ``argparse`` options (type,
     metavar, choices, required, action ...; a ``default`` here is the command line's, where it
     differs from the field's), with ``exclusive`` the name of the group of options that exclude
-    each other, with ``short`` its one-letter flag as well (``-o``). ``type`` is needed only
+    each other, with ``short`` its one-letter flag as well (``-o``), with ``unit`` the unit a
+    bound's error names beside the numbers (``s``). ``type`` is needed only
     where the annotation does not give it (a parser of its own, or a type not in int, float,
     Path)."""
-    return {_KEY: {"help": help, "exclusive": exclusive, "short": short, **argparse_options}}
+    spec = {"help": help, "exclusive": exclusive, "short": short, "unit": unit}
+    return {_KEY: {**spec, **argparse_options}}
 
 
 def seconds(default: float | None, help: str | None = None, **argparse_options: Any) -> Any:
     """A field that is an option of ``S`` seconds, ``default`` when not given (the dataclass
     field itself: ``timeout: float = seconds(5.0, "give up after S s")``)."""
     return dataclasses.field(
-        default=default, metadata=option(help, metavar="S", **argparse_options)
+        default=default, metadata=option(help, metavar="S", unit="s", **argparse_options)
     )
 
 
@@ -110,7 +113,10 @@ def check_bounds(settings: Any) -> None:
     for f in option_fields(type(settings)):
         value, limit = getattr(settings, f.name), bound(type(settings), f.name)
         if value is not None and limit is not None and not limit.holds(value):
-            raise ValueError(f"{flag(f)} must be {limit.relation} {limit.limit}, got {value}")
+            unit = f" {f.metadata[_KEY]['unit']}" if f.metadata[_KEY]["unit"] else ""
+            raise ValueError(
+                f"{flag(f)} must be {limit.relation} {limit.limit:g}{unit}, got {value}{unit}"
+            )
 
 
 def _annotated_type(annotation: Any) -> type | None:
@@ -136,6 +142,7 @@ def add_field_options(
         f = by_name[name]
         spec = dict(f.metadata[_KEY])
         exclusive, short = spec.pop("exclusive"), spec.pop("short")
+        del spec["unit"]
         if help and name in help:
             spec["help"] = help[name]
         target = parser

@@ -20,6 +20,7 @@ from nad.services.runtime.option_fields import (
     flag,
     option,
     option_fields,
+    seconds,
     settings_from_args,
 )
 from nad.services.sim.settings import SimSettings
@@ -77,6 +78,7 @@ class Bounded:
     rate: Positive = field(default=1.0, metadata=option("rate"))
     count: Count = field(default=1, metadata=option("count"))
     limit: Positive | None = field(default=None, metadata=option("limit"))
+    timeout: Positive = seconds(2.0, "give up after S s")
 
     def __post_init__(self) -> None:
         check_bounds(self)
@@ -89,10 +91,11 @@ def test_a_bound_in_the_annotation_refuses_a_value_outside_it_by_the_option_s_na
         ({"rate": math.nan}, "--rate must be > 0, got nan"),
         ({"count": 0}, "--count must be >= 1, got 0"),
         ({"limit": -1.0}, "--limit must be > 0, got -1.0"),
+        ({"timeout": -0.5}, "--timeout must be > 0 s, got -0.5 s"),  # seconds name their unit
     ):
         with pytest.raises(ValueError, match=re.escape(message)):
             Bounded(**wrong)
-    args = argparse.Namespace(rate=2.0, count=3, limit=None)
+    args = argparse.Namespace(rate=2.0, count=3, limit=None, timeout=2.0)
     assert settings_from_args(Bounded, args) == Bounded(rate=2.0, count=3)
 
 
