@@ -238,6 +238,10 @@ class MotionConfig(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     memory_reach: Positive = 0.8  # m: a cell's pull falls as exp(-distance / memory_reach)
     shadow_clearance: Positive = 0.03  # m: an IR hit this near marks the floor behind it looked at
     shadow_half_angle: Positive = 0.15  # rad, half the cone behind such a hit
+    # The brick between the fingers (pushed or held) casts no shadow: its IR hit at 1 cm marked
+    # the floor ahead looked at out to memory_radius, and a pushing turn swept that cone round
+    # the whole circle (a patch 1.1 m off, never in view, counted as looked at). Off: as before.
+    shadow_mask_brick: bool = True
     memory_min_pull: Positive = 0.05  # resultant below this share of the total: nothing attracts
     memory_sighting_level: Positive = 0.1  # a sighting this strong of the searched colour leads
     memory_strength: Positive = 3.0  # 1/s, strength of the memory's heading attractor
@@ -247,6 +251,15 @@ class MotionConfig(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     # A turn on the spot ends before the full circle once this share of the floor in view range
     # around the robot, or less, is still unexplored: the wander leaves at once.
     memory_turn_done: Positive = 0.15
+    # A pushing search turning on the spot beside a wall (an IR hit other than the brick within
+    # push_leave_clearance, seen while pushing within push_leave_radius of here) leaves it:
+    # facing away from it (within push_leave_angle), nothing near ahead, it pushes the brick
+    # push_leave_travel straight on and turns there (core.py).
+    push_leave_wall: bool = True
+    push_leave_clearance: Positive = 0.08  # m from the body
+    push_leave_radius: Positive = 0.1  # m: a wall seen farther from here is forgotten
+    push_leave_angle: Positive = 0.5  # rad
+    push_leave_travel: Positive = 0.3  # m
     # Pushing, a search whose subject has a dead-reckoned estimate beyond the footprint's far
     # edge (the patch seen while the target was searched) drives there at once (core.py).
     push_go_far: bool = True
@@ -260,6 +273,10 @@ class MotionConfig(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     # the search's failures in large arenas but cost 2 of the 100 committed 1 x 1 m push runs
     # (their paths met walls the approach does not get a brick off: docs/evaluation.md).
     search_choice: Literal["region", "resultant"] = "resultant"
+    # The same choice for a pushing search (a brick between the open fingers). "region" there:
+    # with the brick's shadow masked (shadow_mask_brick), the hull rule keeps a pushing search
+    # near a wall from the floor beyond it (docs/evaluation.md, "Pushing off walls").
+    push_search_choice: Literal["region", "resultant"] = "region"
     search_sectors: Annotated[int, msgspec.Meta(ge=3, le=72)] = 12
     search_turn_scale: Positive = 3.0  # rad: a turn toward a region costs exp(-|turn| / this)
     search_push_turn_scale: Positive = 1.5  # rad, the same with a brick (turns at push_turn_rate)

@@ -150,6 +150,7 @@ class MotionCore:
         self._backing_until = -math.inf  # s: backing off a stall until then
         self._felt, self._turns = FeltObstacles(), PushTurnGain(c)  # turns: heading.py
         self._walls = WallApproach(c)  # approaching a target against a wall, corner or post
+        self._wall_seen: tuple[float, float, float] | None = None  # pushing: x, y, bearing
         # Driving at the target straight ahead while its IR reading does not rise: it touches the
         # robot (a dark brick reads low, so the IR curve puts it farther than it is).
         self._touch_since: float | None = None
@@ -202,7 +203,7 @@ class MotionCore:
         self._track_ground_ahead(previous, detections)
         self.memory.decay(dt)
         if proximity is not None:
-            self.memory.feel(self.pose, self._hits)
+            self.memory.feel(self.pose, self._shadowing_hits())
         if detections is not None:
             self.memory.look(
                 self.pose,
@@ -216,6 +217,14 @@ class MotionCore:
             self._take_view(detections)
             self._turns.frame(detections.detections, self.tracks["target"].color)
         self._update_tracks(detections)
+
+    def _shadowing_hits(self) -> list[Obstacle]:
+        """The IR hits whose cone behind counts as looked at (scene memory): not the brick
+        between the fingers (``shadow_mask_brick``): nothing hides behind it but a view."""
+        g, c = self._gripper, self.config
+        if c.shadow_mask_brick and g is not None and g.object_present:
+            return unmask(self._hits, [(c.grasp_x, 0.0)], c)
+        return self._hits
 
     def _take_behaviors(self, behaviors: Behaviors) -> None:
         """The active behaviors and the goal's colours; a goal colour changed clears the memory."""
@@ -482,6 +491,10 @@ class MotionCore:
         if ex.wander_left <= 0 and not self._free_to_turn(ex.direction):
             ex.direction = -ex.direction
             ex.heading, ex.turned = self.pose.theta + c.explore_lead * ex.direction, 0.0
+        if ex.wander_left <= 0 and self._leave_wall(ex):
+            ex.heading, ex.wander_left, ex.led = self.pose.theta, c.push_leave_travel, False
+            self._wall_seen = None
+            ex.error, ex.blocked, ex.turned, ex.circles = math.inf, 0.0, 0.0, 0
         if ex.wander_left > 0:
             # Translating: hold the wander heading (chosen by the scene memory when it
             # leads); the repellers steer around obstacles.
@@ -504,6 +517,44 @@ class MotionCore:
         if self._turn_done(ex, subject):
             ex.start_wander(self.pose.theta, c, self._memory_pull(subject))
         return pull
+
+    def _near_walls(self) -> list[Obstacle]:
+        """Pushing, the IR hits other than the brick within ``push_leave_clearance``; the
+        nearest is kept as the wall beside the robot (odometry position and bearing)."""
+        c = self.config
+        if not (c.push_leave_wall and self._pushing()):
+            return []
+        near = [
+            ob
+            for ob in unmask(self._ir_hits(), [(c.grasp_x, 0.0)], c)
+            if ob.clearance <= c.push_leave_clearance
+        ]
+        if near:
+            wall = self.pose.theta + min(near, key=lambda ob: ob.clearance).direction
+            self._wall_seen = (self.pose.x, self.pose.y, wall)
+        return near
+
+    def _leave_wall(self, ex: Exploration) -> bool:
+        """Does a pushing search's turn on the spot leave the wall it turns beside, straight
+        ahead into the open (``push_leave_wall``)? A turn at a wall sweeps the brick into it
+        until it slips out between the fingers; the organization takes it again, and the search
+        starts a new turn at the same wall (a run turned so for 120 s). So: the nearest IR hit
+        other than the brick within ``push_leave_clearance``, seen while pushing within
+        ``push_leave_radius`` of here, is the wall; once the robot faces away from it (within
+        ``push_leave_angle``) with nothing near ahead, it pushes the brick
+        ``push_leave_travel`` straight on, and turns again there."""
+        c = self.config
+        near = self._near_walls()
+        seen = self._wall_seen
+        if not (c.push_leave_wall and self._pushing()) or seen is None:
+            return False
+        if math.hypot(self.pose.x - seen[0], self.pose.y - seen[1]) > c.push_leave_radius:
+            self._wall_seen = None
+            return False
+        if abs(wrap(self.pose.theta - seen[2] - math.pi)) > c.push_leave_angle:
+            return False
+        ahead = any(abs(ob.direction) < math.pi / 2 for ob in near)
+        return not (ahead or self._blocked_beyond_brick())
 
     def _far_estimate(self, subject: str, rel: tuple[float, float]) -> bool:
         """Pushing, does the search drive to the subject's dead-reckoned estimate (e.g. the patch
@@ -769,6 +820,7 @@ class MotionCore:
             self._backing_until = self.time + c.backoff_time
         self._watch_wedge(dt, modes)
         self._watch_pinned(dt)
+        self._near_walls()  # a wall met while pushing, for a pushing search's turn (_leave_wall)
         relative = {s: t.relative(self.pose) for s, t in self.tracks.items()}
         self._watch_wall_approach(modes, relative)
         found = self._walls.relaxed(self._obstacles(modes, relative), relative["target"])

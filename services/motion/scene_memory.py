@@ -378,6 +378,7 @@ class SceneMemory:
         (search.choose_region; a turn costs more while ``pushing``); "resultant": the resultant
         of all the weight around."""
         c = self.config
+        choice = c.push_search_choice if pushing else c.search_choice
         win = self._window(pose, c.memory_radius)
         rx, ry = self._robot_frame(pose, win)
         dist = np.hypot(rx, ry)
@@ -392,10 +393,10 @@ class SceneMemory:
         if led and sighted is not None:
             # A remembered sighting of what is searched comes first: only the sightings pull.
             weight = sighted[win] * nearness
-        elif c.search_choice == "region":
+        elif choice == "region":
             weight = weight * self._inside_weight(win)
         bearing = np.arctan2(ry, rx)
-        if c.search_choice == "region":
+        if choice == "region":
             scale = c.search_push_turn_scale if pushing else c.search_turn_scale
             region = choose_region(weight, bearing, dist, c.search_sectors, scale)
             if region is None or region.share < c.memory_min_pull:
