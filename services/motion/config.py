@@ -146,7 +146,12 @@ class MotionConfig(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     # push_gain_area_change of it between frames are cut by the image's side: not taken),
     # summed over push_gain_window of odometry turn; the gain relaxes to each such measurement
     # (clipped to push_gain_min..max) by push_gain_rate, from push_turn_gain.
-    push_turn_learn: bool = True
+    # Off by default: over 186 windows of 0.5 rad of pushing turn in four large-arena runs the
+    # camera's gain came out at a median 0.35 while the robot really turned 0.47 of the
+    # odometry (the ground truth), so the learned heading lagged the real turn, and a
+    # pushing search's sweep (0.8 push_turn_rate x gain) crawled: one turn took a minute.
+    # The prior (push_turn_gain) alone is within 0.05 of the truth there.
+    push_turn_learn: bool = False
     push_turn_gain: Annotated[float, msgspec.Meta(gt=0.0, le=2.0)] = 0.5
     push_gain_turn_rate: Positive = 0.1  # rad/s: slower pushing turns are taken as counted
     push_gain_frame_turn: Positive = 0.01  # rad

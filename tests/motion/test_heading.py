@@ -12,7 +12,7 @@ from nad.services.motion.config import MotionConfig, MotionConfigError
 from nad.services.motion.heading import PushTurnGain
 from nad.services.motion.tracking import Pose
 
-TRUST = MotionConfig(push_turn_gain=1.0)
+TRUST = MotionConfig(push_turn_gain=1.0, push_turn_learn=True)  # learning: off by default
 
 
 def _patch(angle: float, area: float = 0.01) -> list[Detection]:

@@ -456,3 +456,52 @@ def test_background_readings_beside_a_pushing_turn_are_no_wedge():
         core.step(dt=DT, behaviors=active, proximity=lit, gripper=PUSHING).wheels for _ in range(60)
     ]
     assert all(left >= 0 or right >= 0 for left, right in wheels)
+
+
+def _wall_south(core: MotionCore, reading: int = 190) -> Proximity:
+    """The IR view of a wall south of the robot (odometry frame; about 40 mm from the body),
+    seen by each sensor whose axis points within 0.35 rad of due south; the pushed brick in
+    front of the -10 deg sensor."""
+    values = [BACKGROUND] * len(SENSOR_ANGLES)
+    for i, angle in enumerate(SENSOR_ANGLES):
+        off = math.remainder(core.pose.theta + angle + math.pi / 2, 2 * math.pi)
+        if abs(off) <= 0.35:
+            values[i] = reading
+    values[3] = max(values[3], BRICK_READING)
+    return Proximity(header=HEADER, values=values, angles=SENSOR_ANGLES)
+
+
+def _wall_search(config: MotionConfig, ticks: int = 900) -> tuple[MotionCore, list[float]]:
+    """A pushing search beside a wall to the south: the headings at which a wander began."""
+    core = MotionCore(config)
+    active = behaviors("searchGround", "exploreGround", target="red", ground="lightblue")
+    starts, wandering = [], False
+    for _ in range(ticks):
+        core.step(dt=DT, behaviors=active, proximity=_wall_south(core), gripper=PUSHING)
+        now = core._wandering()
+        if now and not wandering:
+            starts.append(core._explore_attractor["ground"].heading)
+        wandering = now
+    return core, starts
+
+
+def test_a_pushing_search_turning_beside_a_wall_leaves_it_straight_into_the_open():
+    # Turning with the brick at a wall sweeps it into the wall until it slips out (and the next
+    # search turns at the same wall): once the robot faces away from the wall, it pushes the
+    # brick straight on, north, and turns again there.
+    core, starts = _wall_search(MotionConfig(memory=False), ticks=300)
+    assert starts, "the search never left the wall"
+    assert math.cos(math.remainder(starts[0] - math.pi / 2, 2 * math.pi)) > math.cos(0.5)
+    assert core.config.push_leave_travel == 0.3
+    # Off: the turn goes on beside the wall (no wander before its full turn, ~22 s).
+    _, none = _wall_search(MotionConfig(memory=False, push_leave_wall=False), ticks=300)
+    assert none == []
+
+
+def test_a_wall_seen_elsewhere_is_not_left_from_here():
+    # The wall was seen farther than push_leave_radius from here: it is forgotten.
+    core = MotionCore(MotionConfig(push_leave_radius=0.05))
+    core._wall_seen = (0.5, 0.0, -math.pi / 2)  # 0.5 m away
+    active = behaviors("searchGround", "exploreGround", target="red", ground="lightblue")
+    core.step(dt=DT, behaviors=active, proximity=_proximity(s3=BRICK_READING), gripper=PUSHING)
+    assert core._wall_seen is None and not core._wandering()

@@ -392,3 +392,18 @@ def test_a_wander_pinned_between_two_things_backs_out_and_one_along_a_wall_does_
     along, wheels = wandering(prox(s0=800))
     assert all(left >= 0 or right >= 0 for left, right in wheels)
     assert along._explore_attractor["target"].wanders == 1
+
+
+def test_the_pushed_brick_casts_no_shadow_on_the_floor_ahead():
+    # The brick between the fingers reads 800 on the -10 deg sensor (1 cm): as an obstacle it
+    # would mark the floor behind it looked at out to memory_radius, and a pushing turn would
+    # sweep that cone round the circle. Masked, the floor 1 m ahead stays unexplored.
+    def looked_ahead(mask: bool) -> float:
+        core = MotionCore(MotionConfig(shadow_mask_brick=mask))
+        _pushing_search(core, prox(s3=800), 3)
+        cell = core.memory.cell_of(1.0 * math.cos(-0.17), 1.0 * math.sin(-0.17))
+        assert cell is not None
+        return float(core.memory.looked[cell])
+
+    assert looked_ahead(mask=True) == 0.0
+    assert looked_ahead(mask=False) == 1.0

@@ -193,3 +193,15 @@ def test_without_push_go_far_a_far_estimate_is_faced_as_before():
     core.tracks["ground"].aim, core.tracks["ground"].last_fix = (1.5, 0.5), core.time - 5.0
     _pushing_search(core, prox(s3=800), 10)
     assert not core._wandering()
+
+
+def test_a_pushing_search_chooses_by_region_while_the_search_without_a_brick_keeps_the_resultant():
+    # Unexplored floor in two equal regions, west and east, the rest looked at: the resultant
+    # of both points nowhere (they cancel); the region choice goes to one of them.
+    m = SceneMemory(MotionConfig())  # defaults: search_choice "resultant", push "region"
+    m.seen_range = 0.9
+    m.looked[:] = 1.0
+    m.looked[(np.abs(m._cx) > 0.5) & (np.abs(m._cx) < 0.8) & (np.abs(m._cy) < 0.2)] = 0.0
+    assert m.attraction(Pose(), None, pushing=False) is None
+    pull = m.attraction(Pose(), None, pushing=True)
+    assert pull is not None and abs(math.cos(pull.direction)) > 0.9
