@@ -108,6 +108,8 @@ class MotionCore:
 
     # the active labels, their modes and the modes' names, resolved last (see _resolved)
     _modes: tuple[tuple[str, ...], ActiveModes, tuple[str, ...]] | None = None
+    # the wall a pushing robot last met (odometry x, y and bearing; see _near_walls)
+    _wall_seen: tuple[float, float, float] | None = None
 
     def __init__(self, config: MotionConfig | None = None) -> None:
         self.config = config or MotionConfig()
@@ -150,7 +152,6 @@ class MotionCore:
         self._backing_until = -math.inf  # s: backing off a stall until then
         self._felt, self._turns = FeltObstacles(), PushTurnGain(c)  # turns: heading.py
         self._walls = WallApproach(c)  # approaching a target against a wall, corner or post
-        self._wall_seen: tuple[float, float, float] | None = None  # pushing: x, y, bearing
         # Driving at the target straight ahead while its IR reading does not rise: it touches the
         # robot (a dark brick reads low, so the IR curve puts it farther than it is).
         self._touch_since: float | None = None
@@ -482,19 +483,7 @@ class MotionCore:
             if abs(bearing) > c.recall_facing and not self._free_to_turn(side):
                 return -side * c.explore_strength  # the long way round, the brick kept free
             return c.explore_strength * math.sin(bearing)
-        ex = self._explore_attractor.get(subject)
-        if ex is None:
-            turn = math.copysign(1.0, c.explore_rate)
-            ex = self._explore_attractor[subject] = Exploration(
-                self.pose.theta + c.explore_lead * turn, direction=turn
-            )
-        if ex.wander_left <= 0 and not self._free_to_turn(ex.direction):
-            ex.direction = -ex.direction
-            ex.heading, ex.turned = self.pose.theta + c.explore_lead * ex.direction, 0.0
-        if ex.wander_left <= 0 and self._leave_wall(ex):
-            ex.heading, ex.wander_left, ex.led = self.pose.theta, c.push_leave_travel, False
-            self._wall_seen = None
-            ex.error, ex.blocked, ex.turned, ex.circles = math.inf, 0.0, 0.0, 0
+        ex = self._search_of(subject)
         if ex.wander_left > 0:
             # Translating: hold the wander heading (chosen by the scene memory when it
             # leads); the repellers steer around obstacles.
@@ -517,6 +506,25 @@ class MotionCore:
         if self._turn_done(ex, subject):
             ex.start_wander(self.pose.theta, c, self._memory_pull(subject))
         return pull
+
+    def _search_of(self, subject: str) -> Exploration:
+        """``subject``'s search (begun at the first call); turning on the spot, it turns the
+        other way when this side is not free, and leaves a wall it turns beside (pushing)."""
+        c = self.config
+        ex = self._explore_attractor.get(subject)
+        if ex is None:
+            turn = math.copysign(1.0, c.explore_rate)
+            ex = self._explore_attractor[subject] = Exploration(
+                self.pose.theta + c.explore_lead * turn, direction=turn
+            )
+        if ex.wander_left <= 0 and not self._free_to_turn(ex.direction):
+            ex.direction = -ex.direction
+            ex.heading, ex.turned = self.pose.theta + c.explore_lead * ex.direction, 0.0
+        if ex.wander_left <= 0 and self._leave_wall(ex):
+            ex.heading, ex.wander_left, ex.led = self.pose.theta, c.push_leave_travel, False
+            self._wall_seen = None
+            ex.error, ex.blocked, ex.turned, ex.circles = math.inf, 0.0, 0.0, 0
+        return ex
 
     def _near_walls(self) -> list[Obstacle]:
         """Pushing, the IR hits other than the brick within ``push_leave_clearance``; the
