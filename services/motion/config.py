@@ -263,6 +263,10 @@ class MotionConfig(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     push_leave_wall: bool = True
     push_leave_clearance: Positive = 0.08  # m from the body
     push_leave_radius: Positive = 0.1  # m: a wall seen farther from here is forgotten
+    # Only where a pushed brick slipped out before (within push_leave_loss_radius): a turn
+    # beside a post or a wall often keeps its brick (it turns away from the near side).
+    push_leave_after_loss: bool = True
+    push_leave_loss_radius: Positive = 0.2  # m
     push_leave_angle: Positive = 0.5  # rad
     push_leave_travel: Positive = 0.3  # m
     # Pushing, a search whose subject has a dead-reckoned estimate beyond the footprint's far

@@ -110,6 +110,8 @@ class MotionCore:
     _modes: tuple[tuple[str, ...], ActiveModes, tuple[str, ...]] | None = None
     # the wall a pushing robot last met (odometry x, y and bearing; see _near_walls)
     _wall_seen: tuple[float, float, float] | None = None
+    _was_pushing = False
+    _lost_at: tuple[float, float] | None = None  # where a pushed brick last slipped out (odometry)
 
     def __init__(self, config: MotionConfig | None = None) -> None:
         self.config = config or MotionConfig()
@@ -530,7 +532,11 @@ class MotionCore:
         """Pushing, the IR hits other than the brick within ``push_leave_clearance``; the
         nearest is kept as the wall beside the robot (odometry position and bearing)."""
         c = self.config
-        if not (c.push_leave_wall and self._pushing()):
+        pushing = self._pushing()
+        if self._was_pushing and not pushing:
+            self._lost_at = (self.pose.x, self.pose.y)
+        self._was_pushing = pushing
+        if not (c.push_leave_wall and pushing):
             return []
         near = [
             ob
@@ -559,6 +565,12 @@ class MotionCore:
         if math.hypot(self.pose.x - seen[0], self.pose.y - seen[1]) > c.push_leave_radius:
             self._wall_seen = None
             return False
+        lost = self._lost_at
+        if c.push_leave_after_loss and (
+            lost is None
+            or math.hypot(self.pose.x - lost[0], self.pose.y - lost[1]) > c.push_leave_loss_radius
+        ):
+            return False  # no brick slipped out near here yet: the turn may well keep it
         if abs(wrap(self.pose.theta - seen[2] - math.pi)) > c.push_leave_angle:
             return False
         ahead = any(abs(ob.direction) < math.pi / 2 for ob in near)

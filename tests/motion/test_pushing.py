@@ -471,10 +471,16 @@ def _wall_south(core: MotionCore, reading: int = 190) -> Proximity:
     return Proximity(header=HEADER, values=values, angles=SENSOR_ANGLES)
 
 
-def _wall_search(config: MotionConfig, ticks: int = 900) -> tuple[MotionCore, list[float]]:
-    """A pushing search beside a wall to the south: the headings at which a wander began."""
+def _wall_search(
+    config: MotionConfig, ticks: int = 900, lost: bool = True
+) -> tuple[MotionCore, list[float]]:
+    """A pushing search beside a wall to the south (``lost``: the brick slipped out here once
+    before): the headings at which a wander began."""
     core = MotionCore(config)
     active = behaviors("searchGround", "exploreGround", target="red", ground="lightblue")
+    if lost:
+        for grip in (PUSHING, gripper(arm=1.0, opening=1.0, present=False)):
+            core.step(dt=DT, behaviors=active, proximity=_wall_south(core), gripper=grip)
     starts, wandering = [], False
     for _ in range(ticks):
         core.step(dt=DT, behaviors=active, proximity=_wall_south(core), gripper=PUSHING)
@@ -487,8 +493,8 @@ def _wall_search(config: MotionConfig, ticks: int = 900) -> tuple[MotionCore, li
 
 def test_a_pushing_search_turning_beside_a_wall_leaves_it_straight_into_the_open():
     # Turning with the brick at a wall sweeps it into the wall until it slips out (and the next
-    # search turns at the same wall): once the robot faces away from the wall, it pushes the
-    # brick straight on, north, and turns again there.
+    # search turns at the same wall): where a brick slipped out before, once the robot faces
+    # away from the wall, it pushes the brick straight on, north, and turns again there.
     core, starts = _wall_search(MotionConfig(memory=False), ticks=300)
     assert starts, "the search never left the wall"
     assert math.cos(math.remainder(starts[0] - math.pi / 2, 2 * math.pi)) > math.cos(0.5)
@@ -496,6 +502,9 @@ def test_a_pushing_search_turning_beside_a_wall_leaves_it_straight_into_the_open
     # Off: the turn goes on beside the wall (no wander before its full turn, ~22 s).
     _, none = _wall_search(MotionConfig(memory=False, push_leave_wall=False), ticks=300)
     assert none == []
+    # No brick slipped out here yet: the turn is tried first (push_leave_after_loss).
+    _, first = _wall_search(MotionConfig(memory=False), ticks=300, lost=False)
+    assert first == []
 
 
 def test_a_wall_seen_elsewhere_is_not_left_from_here():
