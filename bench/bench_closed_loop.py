@@ -180,7 +180,12 @@ def compute_times(rate_hz: float, frames: int = 120) -> tuple[np.ndarray, np.nda
     return p50s(0.0), p50s(1.0 / rate_hz)
 
 
-def _measure(endpoint: str, frames: int, rate_hz: float, mode: str) -> tuple:
+def _measure(
+    endpoint: str, frames: int, rate_hz: float, mode: str, images: list | None = None
+) -> tuple:
+    """Latencies (ms) of ``frames`` frames and the payload sizes. The frames: task 1A's first
+    camera frame every time (vision's cache of an unchanged frame then skips its segmentation),
+    or ``images`` (camera messages) in turn, each stamped anew."""
     world = World.from_scenario("task1a")
     image, model = world.camera()
     sent: dict[int, float] = {}
@@ -216,13 +221,14 @@ def _measure(endpoint: str, frames: int, rate_hz: float, mode: str) -> tuple:
                 ground_color="lightblue",
             )
         )
-        frame = camera_image(image, 0, model)
+        sequence = images or [camera_image(image, 0, model)]
         period = 1.0 / rate_hz
         next_due = time.perf_counter()
-        for _ in range(frames + 20):
+        for i in range(frames + 20):
             next_due += period
             while (wait := next_due - time.perf_counter()) > 0:
                 node.poll(min(wait, 0.005))
+            frame = sequence[i % len(sequence)]
             stamp = time.time_ns()
             sent[stamp] = time.perf_counter()
             last["camera"] = cam.publish(replace(frame, timestamp=Time.from_ns(stamp)), stamp)

@@ -61,8 +61,11 @@ GOAL = ("--goal", "deliver", "--goal-param", "object=green", "--goal-param", "gr
 TARGET_RATIO, TARGET_AWAKE_MS, TARGET_MB = 0.6, 1.2, 400
 
 
-def _path(composed: bool, endpoint: str, frames: int, rate_hz: float, logs: Path) -> tuple:
-    """camera -> wheels latencies (ms) and payload sizes through the robot's services."""
+def _path(
+    composed: bool, endpoint: str, frames: int, rate_hz: float, logs: Path, images: list | None
+) -> tuple:
+    """camera -> wheels latencies (ms) and payload sizes through the robot's services (the
+    frames: ``images`` in turn, or task 1A's first frame every time)."""
     launcher = Launcher(logs, env={"NAD_CONNECT": endpoint, "NAD_MODE": "client"})
     port = int(endpoint.rsplit(":", 1)[1])
     launcher.start("router", "nad.services.router", "--listen", endpoint, "--log-level", "warning")
@@ -82,7 +85,7 @@ def _path(composed: bool, endpoint: str, frames: int, rate_hz: float, logs: Path
             )
             launcher.start("vision", "nad.services.vision", "--log-level", "warning")
             launcher.start("motion", "nad.services.motion", "--log-level", "warning")
-        lat, _half, sizes = _measure(endpoint, frames, rate_hz, "client")
+        lat, _half, sizes = _measure(endpoint, frames, rate_hz, "client", images)
     finally:
         launcher.stop_all()
     return lat, sizes
@@ -98,6 +101,7 @@ class _HandOffs:
         self.frames: dict[int, float] = {}
         self.wheels: dict[int, float] = {}
         self.answering = False
+        self.images: list = []  # the camera messages published, in order
 
     @contextlib.contextmanager
     def watching(self, answers: Callable[[], contextlib.AbstractContextManager]):
@@ -107,6 +111,7 @@ class _HandOffs:
         def publish(pub, msg, stamp=None):
             if pub.key.endswith("/camera/image"):
                 times.frames.setdefault(stamp, time.perf_counter())
+                times.images.append(msg)
             out = original(pub, msg, stamp)
             if times.answering and pub.key.endswith("/cmd/wheels"):
                 times.wheels.setdefault(out.header.stamp, time.perf_counter())
@@ -158,11 +163,75 @@ def _motion_answers(times: _HandOffs):
 WORLD_TICK = 0.045  # the simulator's control tick (s): one frame a tick
 
 
-def world_path(endpoint: str, frames: int, rate_hz: float) -> np.ndarray:
-    """camera -> wheels (ms) of the world composed in this process, in real time."""
+class _Stages:
+    """Where the world row's path goes: each watched function's time inside each frame's
+    window (from the frame's publish to its wheel command's), the rest the hand-offs, the
+    dispatch and the bus puts made on the way."""
+
+    def __init__(self) -> None:
+        self.spans: list[tuple[str, float, float]] = []
+
+    def watch(self, owner: type, attr: str, name: str) -> Callable[[], None]:
+        """Time ``owner.attr`` as ``name``; returns the undo."""
+        original = getattr(owner, attr)
+        spans = self.spans
+
+        def timed(*args, **kw):
+            start = time.perf_counter()
+            try:
+                return original(*args, **kw)
+            finally:
+                spans.append((name, start, time.perf_counter()))
+
+        setattr(owner, attr, timed)
+        return lambda: setattr(owner, attr, original)
+
+    @contextlib.contextmanager
+    def watching(self):
+        from nad.services.motion.core import MotionCore
+        from nad.services.organization.core import OrganizationCore
+        from nad.services.vision.node import VisionNode
+
+        undo = [
+            self.watch(VisionNode, "on_frame", "vision"),
+            self.watch(OrganizationCore, "step", "organization"),
+            self.watch(MotionCore, "step", "motion step"),
+        ]
+        try:
+            yield self
+        finally:
+            for u in undo:
+                u()
+
+    def split(self, times: _HandOffs, skip: int = 20) -> dict[str, float]:
+        """Per stage, the p50 of its ms inside a frame's window (over the answered frames)."""
+        windows = [
+            (t, times.wheels[s])
+            for s, t in sorted(times.frames.items())[skip:]
+            if s in times.wheels
+        ]
+        names = ("vision", "organization", "motion step")
+        per = np.zeros((len(windows), len(names) + 1))
+        for i, (start, end) in enumerate(windows):
+            for name, a, b in self.spans:
+                if a < end and b > start:
+                    per[i, names.index(name)] += min(b, end) - max(a, start)
+            per[i, -1] = end - start - per[i, :-1].sum()
+        p50 = np.percentile(per, 50, axis=0) * 1e3 if windows else np.zeros(len(names) + 1)
+        return dict(
+            zip((*names, "the rest (dispatch, hand-offs, puts)"), p50.tolist(), strict=True)
+        )
+
+
+def world_path(
+    endpoint: str, frames: int, rate_hz: float, low_latency: bool = False
+) -> tuple[np.ndarray, _HandOffs, dict]:
+    """camera -> wheels (ms) of the world composed in this process, in real time (with
+    ``low_latency``: ``--low-latency``, the members' warm-ups before each frame); the frames
+    and their times, and the path's split by stage (p50 ms)."""
     from nad.services.composed.__main__ import main as composed_main
 
-    times = _HandOffs()
+    times, stages = _HandOffs(), _Stages()
     argv = [
         *("--composition", "world", "--sim-time", "--log-level", "warning"),
         *("--connect", endpoint, "--mode", "client"),
@@ -170,11 +239,12 @@ def world_path(endpoint: str, frames: int, rate_hz: float) -> np.ndarray:
         *("--sim-rate", f"{rate_hz * WORLD_TICK:g}"),  # a frame every 1 / rate_hz s of wall time
         *("--sim-duration", f"{(frames + 20) * WORLD_TICK:g}"),
         *(a.replace("--", "--organization-", 1) if a.startswith("--") else a for a in GOAL),
+        *(("--low-latency",) if low_latency else ()),
     ]
-    with times.watching(_motion_answers(times)):
+    with times.watching(_motion_answers(times)), stages.watching():
         if composed_main(argv) != 0:
             raise SystemExit("the world process did not run")
-    return times.latencies()
+    return times.latencies(), times, stages.split(times)
 
 
 def world_floor(endpoint: str, frames: int, rate_hz: float) -> np.ndarray:
@@ -220,17 +290,18 @@ def world_floor(endpoint: str, frames: int, rate_hz: float) -> np.ndarray:
     return times.latencies()
 
 
-def _world_row(frames: int, rate_hz: float, logs: Path) -> tuple:
+def _world_row(frames: int, rate_hz: float, logs: Path, low_latency: bool) -> tuple:
+    """The world row (latencies, floor, unanswered), the frames it made, its split by stage."""
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     launcher = Launcher(logs)
     launcher.start("router", "nad.services.router", "--listen", endpoint, "--log-level", "warning")
     try:
         assert wait_listening(int(endpoint.rsplit(":", 1)[1]))
-        lat = world_path(endpoint, frames, rate_hz)
+        lat, times, split = world_path(endpoint, frames, rate_hz, low_latency)
         floor = world_floor(endpoint, frames, rate_hz)
     finally:
         launcher.stop_all()
-    return lat, floor, frames - len(lat)
+    return (lat, floor, frames - len(lat)), times.images, split
 
 
 ROWS = {
@@ -240,19 +311,44 @@ ROWS = {
 }
 
 
-def latency(frames: int, rate_hz: float, awake: str) -> None:
+def latency(
+    frames: int, rate_hz: float, awake: str, same_frame: bool = False, warm: bool = True
+) -> None:
+    """The three rows (with ``awake``, the CPUs held awake, and the world row with
+    ``--low-latency``: warm-ups too unless not ``warm``)."""
     rows = {}
     with tempfile.TemporaryDirectory() as logs:
+        # the world row first: the frames its simulator made as the robot drove are the other
+        # rows' frames, so every row's vision does the same work on the same changing frames
+        rows["world"], images, split = _world_row(
+            frames, rate_hz, Path(logs) / "world", bool(awake) and warm
+        )
         for row in ("separate", "robot"):
             composed = row == "robot"
             endpoint = f"tcp/127.0.0.1:{free_port()}"
-            lat, sizes = _path(composed, endpoint, frames, rate_hz, Path(logs) / row)
+            lat, sizes = _path(
+                composed,
+                endpoint,
+                frames,
+                rate_hz,
+                Path(logs) / row,
+                None if same_frame else images,
+            )
             # the floor: the same payloads through the same number of relays (processes between)
             floor = floor_latency(
                 (sizes[0], sizes[2]) if composed else sizes, frames, rate_hz, "client"
             )
             rows[row] = (lat, floor, frames - len(lat))
-        rows["world"] = _world_row(frames, rate_hz, Path(logs) / "world")
+    if awake:
+        awake += "; the world row with --low-latency: " + (
+            "vision warmed up before each frame" if warm else "no warm-ups (--no-warm-up)"
+        )
+    _print_latency(rows, split, rate_hz, frames, awake, same_frame)
+
+
+def _print_latency(
+    rows: dict, split: dict, rate_hz: float, frames: int, awake: str, same_frame: bool
+) -> None:
     print(
         f"camera frame -> wheel command, real time at {rate_hz:g} Hz, {frames} frames"
         f"{', CPUs held awake' if awake else ''}"
@@ -260,13 +356,21 @@ def latency(frames: int, rate_hz: float, awake: str) -> None:
     if awake:
         print(f"  {awake}")
     print(
-        "  separate: organization, vision, motion as 3 processes, the frame from this process, "
-        "client mode through the router\n  composed: the 3 in one process (nad-robot), the same "
-        "path\n  world composed: the simulator and the 3 in this process (nad-robot "
-        "--composition world --sim-time),\n    from the simulator's publish of the frame to "
-        "motion's wheel command handed back to it; its floor: the same hand-offs, no work"
+        "  world composed: the simulator and organization, vision, motion in this process "
+        "(nad-robot --composition world --sim-time),\n    from the simulator's publish of the "
+        "frame to motion's wheel command handed back to it; its floor: the same hand-offs, no "
+        "work\n  separate: organization, vision, motion as 3 processes, the frame from this "
+        "process, client mode through the router\n  composed: the 3 in one process (nad-robot), "
+        "the same path\n  frames: "
+        + (
+            "separate and composed task 1A's first frame every time (vision's cache skips its "
+            "segmentation), the world's its own"
+            if same_frame
+            else "the world row's, as its simulator made them, sent in turn by the other rows"
+        )
     )
-    for row, (lat, floor, lost) in rows.items():
+    for row in ("separate", "robot", "world"):
+        lat, floor, lost = rows[row]
         p50, f50 = np.percentile(lat, 50), np.percentile(floor, 50)
         print(
             f"  {ROWS[row]} p50 {p50:6.2f} ms  p99 {np.percentile(lat, 99):6.2f} ms  ({lost} "
@@ -280,6 +384,10 @@ def latency(frames: int, rate_hz: float, awake: str) -> None:
             f"{TARGET_RATIO})"
             + (f"; p50 / {TARGET_AWAKE_MS} ms target: {p50 / TARGET_AWAKE_MS:.2f}" if awake else "")
         )
+    print(
+        "  world composed, where the path goes (p50 ms of each part): "
+        + ", ".join(f"{name} {ms:.2f}" for name, ms in split.items())
+    )
 
 
 def _memory_of(pid: int) -> tuple[int, int]:
@@ -400,6 +508,18 @@ def main() -> None:
     parser.add_argument(
         "--rate", type=float, default=22.2, help="frames per second (default: one per 45 ms)"
     )
+    parser.add_argument(
+        "--same-frame",
+        action="store_true",
+        help="latency: the separate and composed rows send task 1A's first frame every time "
+        "(as before 2026-12-21: vision's cache skips its work) instead of the world row's frames",
+    )
+    parser.add_argument(
+        "--no-warm-up",
+        action="store_true",
+        help="latency with the CPUs held awake: the world row without its members' warm-ups "
+        "(nad-robot --low-latency runs them before each frame; services/runtime/composite.py)",
+    )
     parser.add_argument("--runs", type=int, default=2, help="lockstep runs per mode (default 2)")
     parser.add_argument("--compile-first", action="store_true", help=COMPILE_FIRST_HELP)
     parser.add_argument(
@@ -416,7 +536,13 @@ def main() -> None:
                 if held and not cpus.held:
                     print(f"(not measured with the CPUs held awake: {cpus.describe()})")
                     continue
-                latency(args.frames, args.rate, cpus.describe() if held else "")
+                latency(
+                    args.frames,
+                    args.rate,
+                    cpus.describe() if held else "",
+                    args.same_frame,
+                    warm=not args.no_warm_up,
+                )
     if every or args.tasks:
         prepare_bytecode(args.compile_first)
         runs: dict[str | None, list[dict]] = {mode: [] for mode in MODES}

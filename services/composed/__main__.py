@@ -158,6 +158,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except Exception as err:  # zenoh raises its own ZError
         log.error(bus_open_error(err, settings))
         return EXIT_BUS
+    # --low-latency: also the members' warm-ups before each frame (real time with the clock in)
+    composite.keep_warm = bool(args.low_latency) and chosen.clock is not None and not args.lockstep
     with hold_cpus_awake(args.low_latency, log):
         return _run(chosen, composite, options, log)
 

@@ -20,6 +20,14 @@ each put costs 0.1-0.3 ms on a 2-core host whose CPUs slept since the last frame
 still goes on the bus, each key's in the order published, with its own seq; only the interleaving
 of different keys on the bus changes. In lockstep every put is made at once, as before.
 
+Warm-ups (``--low-latency``, real time): a member whose work on a frame costs three times as much
+when it ran nothing for a few milliseconds (vision on a 2-core virtual machine: 0.28 ms a
+changed frame back to back, 0.9-1.0 ms one frame per 45 ms, asleep or spinning alike; the
+host's other work evicts its caches within 5-10 ms) registers a warm-up (:meth:`on_warm_up`):
+work of the same kind whose result nothing reads. The clock member (the simulator) runs a
+robot's warm-ups just before it renders that robot's frame (:meth:`warm_up`), so the frame finds
+the caches warm: vision 0.36-0.45 ms instead of 0.9 ms, for about a frame's work of CPU more.
+
 A composite may host the members of several robots (the world composition of a ``[[robots]]``
 scenario: the simulator and every robot's organization, vision and motion): a key is local when
 its suffix is and it belongs to one of those robots.
@@ -164,6 +172,8 @@ class Composite:
         self.later = LaterPuts() if time_mode is not TimeMode.LOCKSTEP else None
         self._stop = threading.Event()
         self._restore_signals: Callable[[], None] | None = None
+        self.keep_warm = False  # run the members' warm-ups (--low-latency, real time)
+        self._warm_ups: dict[str, list[Callable[[], None]]] = {}
 
     # ---- members ---------------------------------------------------------------------------
     def member(
@@ -200,6 +210,23 @@ class Composite:
 
     def own(self, route: Route, node: Node) -> None:
         self._owners[id(route)] = node
+
+    # ---- warm-ups (see the module) ---------------------------------------------------------
+    def on_warm_up(self, robot: str, fn: Callable[[], None]) -> None:
+        """``fn`` warms a member of ``robot`` up for its next frame (run only when keep_warm)."""
+        self._warm_ups.setdefault(robot, []).append(fn)
+
+    def warm_up(self, robot: str) -> None:
+        """Just before ``robot``'s next frame is made: its members' warm-ups, if keep_warm."""
+        if not self.keep_warm:
+            return
+        fns = self._warm_ups.get(robot, [])
+        for fn in list(fns):
+            try:
+                fn()
+            except Exception:  # logged once, and that warm-up is not run again
+                self.drops.handler_failed("warm-up failed, not run again", robot=robot)
+                fns.remove(fn)
 
     # ---- lifecycle -------------------------------------------------------------------------
     def open(self) -> Composite:

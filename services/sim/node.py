@@ -151,14 +151,32 @@ class SimNode:
     def stamp(self) -> int:
         return round(self.tick * self.dt * 1e9)
 
-    def publish(self) -> None:
+    def publish(self, real_time: bool = False) -> None:
+        """The tick's clock and every robot's sensors, camera and truth.
+
+        By default the clock first, then each robot's sensors, camera and truth: the order of
+        lockstep (the golden recordings') and of the in-process system, which calls this itself
+        and fires the services in the dataflow's order. ``real_time`` (the simulator's own loop
+        off lockstep) puts the clock last, after what the robots' messages started has been
+        dispatched: in a composed process (the world composition) the frame then goes vision
+        -> motion -> wheels in memory before the organization's tick (in sim time it fires on
+        the clock; when the clock came first it took ~0.3 ms of the frame's path), which then
+        reads this frame's detections, as its lockstep input (lag 0) does. Within a robot's
+        messages the frame then comes last, its truth before it, and the robot's members'
+        warm-ups (``--low-latency``: services/runtime/composite.py) just before its render."""
         stamp = self.stamp()
         self.node.sim_time_ns = stamp
-        self.pub["clock"].publish(Clock(header=UNSTAMPED, tick=self.tick, dt=self.dt), stamp)
+        clock = Clock(header=UNSTAMPED, tick=self.tick, dt=self.dt)
+        if not real_time:
+            self.pub["clock"].publish(clock, stamp)
         for r in self.robots:
-            self._publish_robot(r, stamp)
+            self._publish_robot(r, stamp, real_time)
+            if real_time:  # this robot's frame through its services before the next render
+                self.node.poll(0.0)
+        if real_time:
+            self.pub["clock"].publish(clock, stamp)
 
-    def _publish_robot(self, r: str | None, stamp: int) -> None:
+    def _publish_robot(self, r: str | None, stamp: int, real_time: bool = False) -> None:
         w, pub = self.world, self.robot_pub[r]
         arm, opening, present = w.gripper(r)
         if self.serial is None:
@@ -171,16 +189,30 @@ class SimNode:
                 GripperState(header=UNSTAMPED, arm=arm, opening=opening, object_present=present),
                 stamp,
             )
+        if not real_time:
+            self._publish_camera(r, stamp)
+            self._publish_truth(r, stamp, arm, opening)
+            return
+        self._publish_truth(r, stamp, arm, opening)
+        composite = self.node.composite
+        if composite is not None and self.tick % self.settings.camera_every == 0:
+            composite.warm_up(r or self.node.robot)
+        self._publish_camera(r, stamp)
+
+    def _publish_camera(self, r: str | None, stamp: int) -> None:
         if self.tick % self.settings.camera_every == 0:
             # late or dropped frames under a realism profile; the world's own image, as
             # camera_image copies it into the message
-            frame = w.camera_frame(r, copy=False)
-            pub["camera/image"].publish(
+            frame = self.world.camera_frame(r, copy=False)
+            self.robot_pub[r]["camera/image"].publish(
                 camera_image(frame.image, stamp, frame.model, taken_ns=frame.taken_ns), stamp
             )
+
+    def _publish_truth(self, r: str | None, stamp: int, arm: float, opening: float) -> None:
+        w = self.world
         robot, bricks, grasped = w.truth(r)
         self.poses[r].append((robot.x, robot.y, robot.theta))
-        pub["sim/truth"].publish(
+        self.robot_pub[r]["sim/truth"].publish(
             SimTruth(
                 header=UNSTAMPED,
                 tick=self.tick,
@@ -247,7 +279,7 @@ class SimNode:
             and (self.end_tick is None or self.tick < self.end_tick)
         ):
             started, waited = time.perf_counter(), 0.0
-            self.publish()
+            self.publish(real_time=self.commands_in is None)
             if self.commands_in is not None:
                 waited = time.perf_counter()
                 self.wait_commands(self.commands_in)

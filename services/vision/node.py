@@ -11,8 +11,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import cv2
+import numpy as np
 
-from nad.bus_schemas import UNSTAMPED, Behaviors, CameraImage, Detections
+from nad.bus_schemas import UNSTAMPED, Behaviors, CameraImage, CameraModel, Detections
 from nad.services.dataflow import inputs
 from nad.services.runtime import ServiceNode, TimeMode
 from nad.services.runtime.service_node import is_read
@@ -54,6 +55,10 @@ class VisionNode:
         self.target: str | None = None
         self.ground: str | None = None
         self.frames = 0
+        self.config = settings.config
+        # the last frame processed and a core of its own to warm up on it (see warm_up)
+        self.last: tuple[np.ndarray, CameraModel] | None = None
+        self._warm: VisionCore | None = None
         self.debug_dir, self.debug_every = settings.debug_dir, settings.debug_every
         if self.debug_dir is not None:
             self.debug_dir.mkdir(parents=True, exist_ok=True)
@@ -74,6 +79,7 @@ class VisionNode:
             return
         dets = self.core.process(image, msg.camera, self.target, self.ground, msg.header.stamp)
         self.frames += 1
+        self.last = (image, msg.camera)
         if self.debug_dir is not None and self.frames % self.debug_every == 1 % self.debug_every:
             picture = debug_image(self.core, image, msg.camera, self.target, self.ground)
             cv2.imwrite(str(self.debug_dir / f"frame_{msg.header.stamp:019d}.png"), picture)
@@ -91,6 +97,16 @@ class VisionNode:
         if self.core.selection is not None and is_read(self.fields_pub):
             self.fields_pub.publish(self.core.selection.message(msg.header.stamp), msg.header.stamp)
 
+    def warm_up(self) -> None:
+        """The last frame again, on a core of its own (same configuration, so the same shared
+        colour table; this node's core and its state untouched, the result thrown away): run
+        just before the next frame, it finds vision's code and tables in the caches."""
+        if self.last is None:
+            return
+        if self._warm is None:
+            self._warm = VisionCore(self.config)
+        self._warm.process(*self.last, self.target, self.ground, 0)
+
 
 def build(node: ServiceNode, settings: VisionSettings) -> None:
     use_opencv_threads()
@@ -105,6 +121,9 @@ def build(node: ServiceNode, settings: VisionSettings) -> None:
     else:  # process every frame as soon as it arrives: lowest latency
         node.subscribe("org/behaviors", lambda m, _k: vision.on_behaviors(m))
         node.subscribe("camera/image", lambda m, _k: vision.on_frame(m))
+        composite = getattr(node, "composite", None)  # a member of a composed process
+        if composite is not None:  # run when the composite keeps warm (--low-latency)
+            composite.on_warm_up(node.robot, vision.warm_up)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -151,3 +151,26 @@ def test_off_lockstep_the_bus_puts_wait_for_the_hand_offs_in_lockstep_they_do_no
         "cmd/arm 1",
         "cmd/wheels 1",
     ]
+
+
+def test_warm_ups_run_for_their_robot_only_when_kept_warm_and_a_failing_one_stops():
+    # no bus: the warm-ups are the composite's own bookkeeping (the session is never opened)
+    composite = Composite("world", set(), robot="r1", robots=("r2",))
+    ran: list[str] = []
+    composite.on_warm_up("r1", lambda: ran.append("r1 vision"))
+    composite.on_warm_up("r2", lambda: ran.append("r2 vision"))
+
+    def broken() -> None:
+        ran.append("r1 broken")
+        raise RuntimeError("boom")
+
+    composite.on_warm_up("r1", broken)
+    composite.warm_up("r1")
+    assert ran == []  # not kept warm (no --low-latency): nothing runs
+    composite.keep_warm = True
+    composite.warm_up("r1")
+    composite.warm_up("r1")
+    composite.warm_up("r2")
+    # r1's broken warm-up ran once, was counted and not run again; r2's ran only for r2
+    assert ran == ["r1 vision", "r1 broken", "r1 vision", "r2 vision"]
+    assert composite.drops.handler_errors == 1
