@@ -20,7 +20,14 @@ the router). It is timed in that process, by the same clock: from the moment the
 publishes a frame it made to the return of the publish of motion's wheel command answering it
 (handed in memory to the simulator). Its floor: three members of one composed process that only
 hand the same messages on in memory (frame -> detections -> wheel command), each still put on the
-bus, at the same rate.
+bus, at the same rate. With the CPUs held awake it runs with ``--low-latency`` (vision warmed up
+before each frame: services/runtime/composite.py; ``--no-warm-up`` leaves that out), and its path
+is split by stage (vision, organization, motion's step, the rest), each stage's p50.
+
+The world row runs first, and the frames its simulator made as the robot drove are the frames
+the other two rows send, in the same order: every row's vision works on the same changing
+frames. (``--same-frame``: the other rows send task 1A's first frame every time, as this bench
+did before; vision's cache of an unchanged frame then skips most of its work.)
 
 Wall time: ``nad run`` task 1A in lockstep, three ways: separate processes, ``--composed`` (robot)
 and ``--composed world`` (the simulator in the robot's process too); bench_lockstep.py's split.
@@ -62,29 +69,35 @@ TARGET_RATIO, TARGET_AWAKE_MS, TARGET_MB = 0.6, 1.2, 400
 
 
 def _path(
-    composed: bool, endpoint: str, frames: int, rate_hz: float, logs: Path, images: list | None
+    composed: bool,
+    endpoint: str,
+    frames: int,
+    rate_hz: float,
+    logs: Path,
+    images: list | None,
+    low_latency: bool = False,
 ) -> tuple:
     """camera -> wheels latencies (ms) and payload sizes through the robot's services (the
-    frames: ``images`` in turn, or task 1A's first frame every time)."""
+    frames: ``images`` in turn, or task 1A's first frame every time; with ``low_latency`` each
+    process runs with --low-latency, as a user would run it: the CPUs held awake, no warm-ups,
+    since no process of these rows knows when the next frame comes)."""
     launcher = Launcher(logs, env={"NAD_CONNECT": endpoint, "NAD_MODE": "client"})
     port = int(endpoint.rsplit(":", 1)[1])
     launcher.start("router", "nad.services.router", "--listen", endpoint, "--log-level", "warning")
+    own = ("--log-level", "warning", *(("--low-latency",) if low_latency else ()))
     try:
         assert wait_listening(port)
         if composed:
             launcher.start(
                 "robot",
                 "nad.services.composed",
-                "--log-level",
-                "warning",
+                *own,
                 *(a.replace("--", "--organization-", 1) if a.startswith("--") else a for a in GOAL),
             )
         else:
-            launcher.start(
-                "organization", "nad.services.organization", "--log-level", "warning", *GOAL
-            )
-            launcher.start("vision", "nad.services.vision", "--log-level", "warning")
-            launcher.start("motion", "nad.services.motion", "--log-level", "warning")
+            launcher.start("organization", "nad.services.organization", *own, *GOAL)
+            launcher.start("vision", "nad.services.vision", *own)
+            launcher.start("motion", "nad.services.motion", *own)
         lat, _half, sizes = _measure(endpoint, frames, rate_hz, "client", images)
     finally:
         launcher.stop_all()
@@ -333,6 +346,7 @@ def latency(
                 rate_hz,
                 Path(logs) / row,
                 None if same_frame else images,
+                bool(awake) and warm,
             )
             # the floor: the same payloads through the same number of relays (processes between)
             floor = floor_latency(
@@ -340,8 +354,10 @@ def latency(
             )
             rows[row] = (lat, floor, frames - len(lat))
     if awake:
-        awake += "; the world row with --low-latency: " + (
-            "vision warmed up before each frame" if warm else "no warm-ups (--no-warm-up)"
+        awake += "; every process with --low-latency: " + (
+            "the world row warms vision up before each frame"
+            if warm
+            else "no warm-ups (--no-warm-up)"
         )
     _print_latency(rows, split, rate_hz, frames, awake, same_frame)
 

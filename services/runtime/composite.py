@@ -26,7 +26,8 @@ changed frame back to back, 0.9-1.0 ms one frame per 45 ms, asleep or spinning a
 host's other work evicts its caches within 5-10 ms) registers a warm-up (:meth:`on_warm_up`):
 work of the same kind whose result nothing reads. The clock member (the simulator) runs a
 robot's warm-ups just before it renders that robot's frame (:meth:`warm_up`), so the frame finds
-the caches warm: vision 0.36-0.45 ms instead of 0.9 ms, for about a frame's work of CPU more.
+the caches warmer: vision 0.56-0.8 ms instead of 0.9-1.3 ms in the world composition (the render
+comes between; 0.36-0.45 ms right after a warm-up), for about a frame's work of CPU more.
 
 A composite may host the members of several robots (the world composition of a ``[[robots]]``
 scenario: the simulator and every robot's organization, vision and motion): a key is local when
