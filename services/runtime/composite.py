@@ -36,6 +36,7 @@ its suffix is and it belongs to one of those robots.
 
 from __future__ import annotations
 
+import functools
 import logging
 import threading
 import time
@@ -96,7 +97,7 @@ class MemberPublisher(TypedPublisher):
         if later.handed or self.waiting:
             self.seq += 1  # counted now: the next message's is the next one
             self.waiting += 1
-            later.puts.append((self, msg))
+            later.puts.append(functools.partial(self.put_later, msg))
         else:
             self.put_bytes(encode(msg))
         return msg
@@ -113,11 +114,11 @@ class LocalTee(MemberPublisher):
 
 class LaterPuts:
     """Off lockstep: the messages handed in memory not yet dispatched (``handed``) and the bus
-    puts that wait for them, in the order published."""
+    puts (and other work: :meth:`Composite.after_hand_offs`) that wait for them, in order."""
 
     def __init__(self) -> None:
         self.handed = 0
-        self.puts: list[tuple[MemberPublisher, Message]] = []
+        self.puts: list[Callable[[], None]] = []
 
     def dispatched(self) -> None:
         """One message handed in memory is being dispatched (before its handler runs: what the
@@ -132,8 +133,8 @@ class LaterPuts:
         if self.handed or not self.puts:
             return
         puts, self.puts = self.puts, []
-        for pub, msg in puts:
-            pub.put_later(msg)
+        for put in puts:
+            put()
 
 
 class Composite:
@@ -211,6 +212,22 @@ class Composite:
 
     def own(self, route: Route, node: Node) -> None:
         self._owners[id(route)] = node
+
+    def after_hand_offs(self, fn: Callable[[], None]) -> None:
+        """``fn`` now, or off lockstep once the hand-offs waiting (and the puts queued behind
+        them) are done: work for observers only, kept off camera -> wheels (vision's fields)."""
+        later = self.later
+        if later is None or not (later.handed or later.puts):
+            fn()
+            return
+
+        def guarded() -> None:  # run from the dispatch loop: a failure is a handler's
+            try:
+                fn()
+            except Exception:
+                self.drops.handler_failed("work after the hand-offs failed")
+
+        later.puts.append(guarded)
 
     # ---- warm-ups (see the module) ---------------------------------------------------------
     def on_warm_up(self, robot: str, fn: Callable[[], None]) -> None:

@@ -7,6 +7,7 @@ tick's (lag 1), because organization itself waits for this tick's detections.
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -56,6 +57,10 @@ class VisionNode:
         self.ground: str | None = None
         self.frames = 0
         self.config = settings.config
+        composite = getattr(node, "composite", None)  # a member of a composed process
+        self.after: Callable[[Callable[[], None]], None] = (
+            composite.after_hand_offs if composite is not None else lambda fn: fn()
+        )
         # the last frame processed and a core of its own to warm up on it (see warm_up)
         self.last: tuple[np.ndarray, CameraModel] | None = None
         self._warm: VisionCore | None = None
@@ -94,8 +99,13 @@ class VisionNode:
             msg.header.stamp,
         )
         # every frame: the console and recordings plot it (in-process only when someone reads it)
-        if self.core.selection is not None and is_read(self.fields_pub):
-            self.fields_pub.publish(self.core.selection.message(msg.header.stamp), msg.header.stamp)
+        selection, stamp = self.core.selection, msg.header.stamp
+        if selection is not None and is_read(self.fields_pub):
+            # composed, off lockstep: built once motion has its detections (0.05 ms off the path)
+            def publish_fields() -> None:
+                self.fields_pub.publish(selection.message(stamp), stamp)
+
+            self.after(publish_fields)
 
     def warm_up(self) -> None:
         """The last frame again, on a core of its own (same configuration, so the same shared

@@ -174,3 +174,26 @@ def test_warm_ups_run_for_their_robot_only_when_kept_warm_and_a_failing_one_stop
     # r1's broken warm-up ran once, was counted and not run again; r2's ran only for r2
     assert ran == ["r1 vision", "r1 broken", "r1 vision", "r2 vision"]
     assert composite.drops.handler_errors == 1
+
+
+def test_work_after_the_hand_offs_waits_for_them_off_lockstep_only():
+    # no bus: the hand-off count is the composite's own (the session is never opened)
+    done: list[str] = []
+    locked = Composite("robot", set(), robot="khepera", time_mode=TimeMode.LOCKSTEP)
+    locked.after_hand_offs(lambda: done.append("lockstep"))
+    assert done == ["lockstep"]  # in lockstep at once, as every put
+    composite = Composite("robot", set(), robot="khepera", time_mode=TimeMode.WALL)
+    assert composite.later is not None
+    composite.after_hand_offs(lambda: done.append("nothing waits"))
+    composite.later.handed = 1  # a hand-off waits in the inbox
+    composite.after_hand_offs(lambda: done.append("fields"))
+
+    def broken() -> None:
+        raise RuntimeError("boom")
+
+    composite.after_hand_offs(broken)
+    assert done == ["lockstep", "nothing waits"]
+    composite.later.dispatched()
+    composite.later.flush()
+    assert done == ["lockstep", "nothing waits", "fields"]
+    assert composite.drops.handler_errors == 1  # the broken one counted, the loop went on
