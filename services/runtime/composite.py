@@ -20,6 +20,15 @@ each put costs 0.1-0.3 ms on a 2-core host whose CPUs slept since the last frame
 still goes on the bus, each key's in the order published, with its own seq; only the interleaving
 of different keys on the bus changes. In lockstep every put is made at once, as before.
 
+Warm-ups (``--low-latency``, real time): a member whose work on a frame costs three times as much
+when it ran nothing for a few milliseconds (vision on a 2-core virtual machine: 0.28 ms a
+changed frame back to back, 0.9-1.0 ms one frame per 45 ms, asleep or spinning alike; the
+host's other work evicts its caches within 5-10 ms) registers a warm-up (:meth:`on_warm_up`):
+work of the same kind whose result nothing reads. The clock member (the simulator) runs a
+robot's warm-ups just before it renders that robot's frame (:meth:`warm_up`), so the frame finds
+the caches warmer: vision 0.56-0.8 ms instead of 0.9-1.3 ms in the world composition (the render
+comes between; 0.36-0.45 ms right after a warm-up), for about a frame's work of CPU more.
+
 A composite may host the members of several robots (the world composition of a ``[[robots]]``
 scenario: the simulator and every robot's organization, vision and motion): a key is local when
 its suffix is and it belongs to one of those robots.
@@ -27,6 +36,7 @@ its suffix is and it belongs to one of those robots.
 
 from __future__ import annotations
 
+import functools
 import logging
 import threading
 import time
@@ -87,7 +97,7 @@ class MemberPublisher(TypedPublisher):
         if later.handed or self.waiting:
             self.seq += 1  # counted now: the next message's is the next one
             self.waiting += 1
-            later.puts.append((self, msg))
+            later.puts.append(functools.partial(self.put_later, msg))
         else:
             self.put_bytes(encode(msg))
         return msg
@@ -104,11 +114,11 @@ class LocalTee(MemberPublisher):
 
 class LaterPuts:
     """Off lockstep: the messages handed in memory not yet dispatched (``handed``) and the bus
-    puts that wait for them, in the order published."""
+    puts (and other work: :meth:`Composite.after_hand_offs`) that wait for them, in order."""
 
     def __init__(self) -> None:
         self.handed = 0
-        self.puts: list[tuple[MemberPublisher, Message]] = []
+        self.puts: list[Callable[[], None]] = []
 
     def dispatched(self) -> None:
         """One message handed in memory is being dispatched (before its handler runs: what the
@@ -123,8 +133,8 @@ class LaterPuts:
         if self.handed or not self.puts:
             return
         puts, self.puts = self.puts, []
-        for pub, msg in puts:
-            pub.put_later(msg)
+        for put in puts:
+            put()
 
 
 class Composite:
@@ -164,6 +174,8 @@ class Composite:
         self.later = LaterPuts() if time_mode is not TimeMode.LOCKSTEP else None
         self._stop = threading.Event()
         self._restore_signals: Callable[[], None] | None = None
+        self.keep_warm = False  # run the members' warm-ups (--low-latency, real time)
+        self._warm_ups: dict[str, list[Callable[[], None]]] = {}
 
     # ---- members ---------------------------------------------------------------------------
     def member(
@@ -200,6 +212,39 @@ class Composite:
 
     def own(self, route: Route, node: Node) -> None:
         self._owners[id(route)] = node
+
+    def after_hand_offs(self, fn: Callable[[], None]) -> None:
+        """``fn`` now, or off lockstep once the hand-offs waiting (and the puts queued behind
+        them) are done: work for observers only, kept off camera -> wheels (vision's fields)."""
+        later = self.later
+        if later is None or not (later.handed or later.puts):
+            fn()
+            return
+
+        def guarded() -> None:  # run from the dispatch loop: a failure is a handler's
+            try:
+                fn()
+            except Exception:
+                self.drops.handler_failed("work after the hand-offs failed")
+
+        later.puts.append(guarded)
+
+    # ---- warm-ups (see the module) ---------------------------------------------------------
+    def on_warm_up(self, robot: str, fn: Callable[[], None]) -> None:
+        """``fn`` warms a member of ``robot`` up for its next frame (run only when keep_warm)."""
+        self._warm_ups.setdefault(robot, []).append(fn)
+
+    def warm_up(self, robot: str) -> None:
+        """Just before ``robot``'s next frame is made: its members' warm-ups, if keep_warm."""
+        if not self.keep_warm:
+            return
+        fns = self._warm_ups.get(robot, [])
+        for fn in list(fns):
+            try:
+                fn()
+            except Exception:  # logged once, and that warm-up is not run again
+                self.drops.handler_failed("warm-up failed, not run again", robot=robot)
+                fns.remove(fn)
 
     # ---- lifecycle -------------------------------------------------------------------------
     def open(self) -> Composite:
