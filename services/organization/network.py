@@ -318,17 +318,32 @@ class Network:
 
 
 def load_network(path: str | Path) -> Network:
-    """Read, parse and compile a network file; every failure is a NetworkError naming the file."""
+    """Read, parse and compile a network file; every failure is a NetworkError naming the file.
+
+    The file is read every time; the same path with the same contents gives the network
+    compiled before (read-only: nothing changes a Network once built). An evaluation worker
+    loads one network for every run, with a command line that differs by the goal's
+    parameters, and parsing the TOML is most of a run's set-up."""
     path = Path(path)
     try:
         raw = path.read_bytes()
     except OSError as err:
         raise NetworkError(str(path), "unreadable", str(err)) from None
-    try:
-        data = tomllib.loads(raw.decode("utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
-        raise NetworkError(str(path), "toml-syntax", str(err)) from None
-    return compile_network(data, path=str(path), sha256=hashlib.sha256(raw).hexdigest())
+    key = (str(path), raw)
+    if key not in _COMPILED:
+        try:
+            data = tomllib.loads(raw.decode("utf-8"))
+        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
+            raise NetworkError(str(path), "toml-syntax", str(err)) from None
+        network = compile_network(data, path=str(path), sha256=hashlib.sha256(raw).hexdigest())
+        if len(_COMPILED) >= NETWORKS_KEPT:
+            _COMPILED.clear()
+        _COMPILED[key] = network
+    return _COMPILED[key]
+
+
+NETWORKS_KEPT = 8
+_COMPILED: dict[tuple[str, bytes], Network] = {}  # (path, contents) -> the network compiled
 
 
 def compile_network(data: dict, *, path: str = "<memory>", sha256: str = "") -> Network:

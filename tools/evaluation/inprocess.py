@@ -18,6 +18,7 @@ each on a bus of its robot's own; the simulator publishes on every robot's bus a
 from __future__ import annotations
 
 import argparse
+import functools
 from collections.abc import Callable, Mapping
 from typing import TYPE_CHECKING, Any, cast
 
@@ -32,15 +33,36 @@ from nad.services.runtime.ticker import Tick
 
 if TYPE_CHECKING:
     from nad.services.runtime.node import Node
+    from nad.services.sim.settings import SimSettings
 
 
 def _service_args(
     prog: str, add_arguments: Callable[[argparse.ArgumentParser], None], argv: list[str]
 ) -> argparse.Namespace:
     """The Namespace the service's own command line gives for ``argv`` (so defaults agree)."""
-    parser = make_parser(prog, "")
+    return _parser(prog, add_arguments, True).parse_args(["--lockstep", *argv])
+
+
+@functools.lru_cache(maxsize=16)
+def _parser(
+    prog: str, add_arguments: Callable[[argparse.ArgumentParser], None], service: bool
+) -> argparse.ArgumentParser:
+    """A parser with ``add_arguments`` (``service``: on the services' common options, as
+    their CLIs make it), made once per process: building one (every option's help looked up
+    through gettext) cost a run's set-up more than parsing with it, and parsing leaves a
+    parser as it was, so every run of a worker parses with the same one."""
+    parser = make_parser(prog, "") if service else argparse.ArgumentParser(prog=prog)
     add_arguments(parser)
-    return parser.parse_args(["--lockstep", *argv])
+    return parser
+
+
+def _sim_settings(argv: list[str]) -> SimSettings:
+    """What ``SimSettings.from_argv(argv)`` gives (its parser: nad-sim's), parsed with a
+    parser made once."""
+    from nad.services.sim import settings
+
+    args = _parser("nad-sim", settings.add_arguments, False).parse_args(argv)
+    return settings.SimSettings.from_args(args)
 
 
 def service_settings(name: str, module: Any, argv: list[str]) -> Any:
@@ -96,7 +118,6 @@ class InProcessSystem:
         realism: str | None = None,
     ) -> None:
         from nad.services.sim.node import SimNode
-        from nad.services.sim.settings import SimSettings
         from nad.sim.world import World
 
         self.world = World.from_scenario(
@@ -116,7 +137,7 @@ class InProcessSystem:
         first = next(iter(self.buses))
         self.bus, self.nodes = self.buses[first], self.sets[first]
         # Commands are applied as they arrive (no --lockstep): the runner steps after motion fired.
-        settings = SimSettings.from_argv(
+        settings = _sim_settings(
             [
                 "--scenario",
                 scenario,
