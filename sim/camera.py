@@ -14,6 +14,7 @@ at the near plane before projection.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -81,9 +82,14 @@ class _Prism:
     top_color: tuple
     first: int = 0
     centre: np.ndarray = field(init=False, repr=False)  # the footprint's mean: drawing order
+    cx: float = field(init=False, repr=False)  # the same as plain floats
+    cy: float = field(init=False, repr=False)
+    faces: tuple[np.ndarray, ...] = field(init=False, repr=False)  # _faces of its k sides
 
     def __post_init__(self) -> None:
         self.centre = self.footprint.mean(axis=0)
+        self.cx, self.cy = self.centre.tolist()
+        self.faces = _faces(len(self.footprint))
 
     @classmethod
     def build(
@@ -103,6 +109,18 @@ class _Prism:
         v[k:, :2] = self.footprint
         v[k:, 2] = self.height
         return v
+
+
+@functools.lru_cache(maxsize=16)
+def _faces(k: int) -> tuple[np.ndarray, ...]:
+    """Per side face of a k-sided prism its four vertices in the prism's batch (bottom i, j,
+    top j, i), as index arrays (read-only: shared by every prism of k sides)."""
+    out = []
+    for i in range(k):
+        face = np.array([i, (i + 1) % k, k + (i + 1) % k, k + i], np.intp)
+        face.flags.writeable = False
+        out.append(face)
+    return tuple(out)
 
 
 def _in_front(a: _Prism, b: _Prism, cam: tuple[float, float]) -> bool | None:
@@ -293,7 +311,12 @@ class Camera:
         safe_z = np.where(z > NEAR, z, NEAR)
         fxy, cxy = self.k
         pix = cam[:, :2] / safe_z[:, None] * fxy + cxy
-        ipix = np.rint(np.clip(pix, -1e6, 1e6) * SCALE).astype(np.int32)
+        # np.clip's arithmetic (max, then min) by the ufuncs themselves: np.clip reaches them
+        # through three Python wrappers, which cost more than the clipping of ~60 points
+        near = np.maximum(pix, -1e6)
+        np.minimum(near, 1e6, out=near)
+        near *= SCALE
+        ipix = np.rint(near, out=near).astype(np.int32)
         zs = z.tolist()  # plain floats: a polygon's nearest vertex without a numpy call
 
         img = self._blank.copy()
@@ -376,7 +399,8 @@ class Camera:
         if len(prisms) < 2:
             return prisms
         boxes = [b for _, b in visible]
-        dist = [math.hypot(*(p.centre - cam)) for p in prisms]
+        cx, cy = cam
+        dist = [math.hypot(p.cx - cx, p.cy - cy) for p in prisms]  # plain floats, as numpy's
         n = len(prisms)
         behind: list[set[int]] = [set() for _ in range(n)]  # behind[i]: drawn before i
         for i in range(n):
@@ -404,10 +428,12 @@ class Camera:
         k = len(p.footprint)
         base = p.first
         facing = p.normals @ centre[:2] - p.offsets > 0
-        for i in np.flatnonzero(facing).tolist():
+        # the prism's vertices as views: a face is one gather by its index array
+        own_cam, own_pix = cam[base : base + 2 * k], ipix[base : base + 2 * k]
+        for i in facing.nonzero()[0].tolist():
             j = (i + 1) % k
-            idx = [base + i, base + j, base + k + j, base + k + i]
-            self._fill(img, cam, idx, min(zs[n] for n in idx), ipix, p.side_colors[i])
+            z = min(zs[base + i], zs[base + j], zs[base + k + j], zs[base + k + i])
+            self._fill(img, own_cam, p.faces[i], z, own_pix, p.side_colors[i])
         if centre[2] > p.height:
             top = slice(base + k, base + 2 * k)
             self._fill(img, cam, top, min(zs[top]), ipix, p.top_color)

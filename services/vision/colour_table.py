@@ -44,10 +44,10 @@ class ColourTable:
         # pixel), its alpha masked off: b + g << 8 + r << 16
         index = cv2.cvtColor(image, cv2.COLOR_BGR2BGRA).view(np.uint32).reshape(rows, cols)
         index &= 0xFFFFFF
-        bits = np.take(self.table, index)
-        if int(bits.min()) < KNOWN:  # colours this table has not seen yet
+        bits = self.table.take(index)
+        if int(np.minimum.reduce(bits, axis=None)) < KNOWN:  # colours not seen yet
             self._learn(np.unique(index[bits < KNOWN]))
-            bits = np.take(self.table, index)
+            bits = self.table.take(index)
         present = int(np.bitwise_or.reduce(bits, axis=None))  # a colour not in view: no pass
         # 255 where colour k's bit is set: its bit masked out, then compared with 0 (two
         # vectorised passes; a cv2.LUT from the bits is a scalar loop, 5x the instructions; the

@@ -69,6 +69,7 @@ class DenoiseConfig:
 
 
 _LOG = np.log(np.arange(256, dtype=np.float32) + 1.0)
+_sum = np.add.reduce  # what ndarray.sum(axis) computes
 
 
 def log_chroma(bgr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -122,14 +123,16 @@ class FloorBalance:
             cv2.boxFilter(self.memory, -1, (3, 3), normalize=False, borderType=cv2.BORDER_CONSTANT)
             * self._prior
         )
-        i, j = np.unravel_index(int(np.argmax(score)), score.shape)
+        # the reductions by their ufuncs (what ndarray.argmax and .sum call, without the
+        # Python wrapper each method goes through: a dozen of them a frame)
+        i, j = divmod(int(score.argmax()), self.bins)
         i0, i1, j0, j1 = max(0, i - 1), min(self.bins, i + 2), max(0, j - 1), min(self.bins, j + 2)
         w = self.memory[i0:i1, j0:j1]
-        total = float(w.sum())
+        total = float(_sum(w, None))
         if total <= 0:
             return self.gains
-        dr = float((w.sum(axis=1) * self._centres[i0:i1]).sum() / total)
-        db = float((w.sum(axis=0) * self._centres[j0:j1]).sum() / total)
+        dr = float(_sum(_sum(w, 1) * self._centres[i0:i1], None) / total)
+        db = float(_sum(_sum(w, 0) * self._centres[j0:j1], None) / total)
         self.estimate = (self.reference[0] + dr, self.reference[1] + db)
         if max(abs(dr), abs(db)) < c.dead_zone:
             self.gains = None
@@ -194,7 +197,8 @@ class FloorBalance:
         b, g, r = (np.asarray(ch, np.uint8) for ch in cv2.split(sample))
         rows = g.astype(np.intp) << 8
         # the bin of each lit pixel near the reference; any other pixel's key is >= bins**2
-        key = np.minimum(self._bin_of[0][rows | r] + self._bin_of[1][rows | b], self.bins**2)
+        to_row, to_column = self._bin_of
+        key = np.minimum(to_row[rows | r] + to_column[rows | b], self.bins**2)
         hist = np.bincount(key.ravel(), minlength=self.bins**2 + 1)
         if self.bins**2 and b.size - hist[-1] < c.min_floor_fraction * b.size:
             return None

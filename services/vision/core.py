@@ -327,7 +327,7 @@ class VisionCore:
                 box, 8, cv2.CV_32S, cv2.CCL_GRANA
             )
             areas = stats[1:, cv2.CC_STAT_AREA]
-            label = int(np.argmax(areas)) + 1
+            label = int(areas.argmax()) + 1
             area = int(areas[label - 1])
             left, top, width, height = (int(v) for v in stats[label, :4])
             cu, cv = (float(v) for v in centroids[label])
@@ -353,7 +353,7 @@ class VisionCore:
         right: ``under_gap`` of the width beyond its outermost pixels, ``under_width`` wide.
         None when the brick is not on the bottom row or a side is outside the image."""
         cols = mask.shape[1]
-        on = np.flatnonzero(mask[-1])
+        on = mask[-1].nonzero()[0]
         if on.size == 0:
             return None
         gap = max(1, round(self.config.under_gap * cols))
@@ -384,7 +384,7 @@ class VisionCore:
             mask[y0 : y0 + h, x0 : x0 + w], 8, cv2.CV_32S, cv2.CCL_GRANA
         )
         areas = stats[1:, cv2.CC_STAT_AREA]
-        keep = [k for k in np.argsort(-areas, kind="stable") if areas[k] >= min_area]
+        keep = [k for k in (-areas).argsort(kind="stable") if areas[k] >= min_area]
         if not keep:
             return []
         # pixels per (label, column) in one pass: label * w + column, counted

@@ -42,6 +42,8 @@ SUBSTEP = 0.25  # the longest Euler step, in units of tau (2 sub-steps a 45 ms f
 # bricks (a symmetric synthetic frame) would otherwise keep two balanced peaks for ever, where a
 # real field's noise breaks the tie. Far below anything a pixel changes (input_gain / 24 px).
 TIE_TILT = 1e-3
+# the reductions ndarray.any, .max and .all compute, called without their Python wrappers
+_any, _all, _max = np.logical_or.reduce, np.logical_and.reduce, np.maximum.reduce
 
 
 class SelectionConfigError(ValueError):
@@ -133,7 +135,7 @@ class SelectionField:
         """Advance by ``dt`` seconds with the per-node pixel counts ``counts`` as input."""
         c = self.config
         self.input = c.input_gain * np.minimum(1.0, counts / c.saturation_px)
-        if dt <= 0 or (self._rest and not counts.any()):
+        if dt <= 0 or (self._rest and not _any(counts, None)):
             return  # nothing to do: no time passed, or no input to a field at rest
         self._rest = False
         self._peak = None
@@ -166,7 +168,7 @@ class SelectionField:
                 m += t
             else:
                 m *= s.keep_none
-        if m.max() < 1e-6 and (u < self._near_rest).all():
+        if _max(m, None) < 1e-6 and _all(u < self._near_rest, None):
             self.reset()  # decayed: back to rest exactly, so an idle field costs nothing
 
     def _substeps(self, dt: float) -> _SubSteps:
@@ -199,7 +201,7 @@ class SelectionField:
     def peak(self) -> int | None:
         """The node of the peak (the highest activation above 0), None without a peak."""
         if self._peak is None:  # kept until u changes (a step or a reset)
-            k = int(np.argmax(self.u))
+            k = int(self.u.argmax())
             self._peak = (k if self.u[k] > 0 else None,)
         return self._peak[0]
 
@@ -377,6 +379,7 @@ class Selection:
         self.tau_m = memory_tau(config) if config.enabled else 1.0
         self.colours: dict[str, _Colour] = {}
         self._nodes: tuple[Any, np.ndarray] | None = None
+        self._size = 0  # the fields' size, with _nodes
         self.hfov = 0.0
 
     def reset(self) -> None:
@@ -388,6 +391,7 @@ class Selection:
         key = (camera.fx, camera.cx, camera.hfov, cols)
         if self._nodes is None or self._nodes[0] != key:
             self._nodes = (key, node_of_column(self.config, camera, cols))
+            self._size = field_size(self.config, camera.hfov)
             if camera.hfov != self.hfov:
                 self.hfov = camera.hfov
                 self.colours.clear()  # another field of view: other nodes
@@ -405,7 +409,7 @@ class Selection:
         region touched the left, right or bottom edge) is let go at once: it is out of view,
         not hidden, and motion's dead reckoning knows more about it than a visual angle."""
         nodes = self._columns(camera, cols)
-        size = field_size(self.config, camera.hfov)
+        size = self._size
         state = self.colours.get(name)
         if state is None:
             state = self.colours[name] = _Colour(SelectionField(self.config, size, self.tau_m))
@@ -427,7 +431,8 @@ class Selection:
         else:
             weight = np.where(f.u > 0, f.output(), 0.0)
             scores = [float(weight @ p) for p in profiles]
-            best = int(np.argmax(scores)) if scores else -1
+            # the first of the highest, as np.argmax gives it (on plain floats)
+            best = max(range(len(scores)), key=scores.__getitem__) if scores else -1
             if best >= 0 and scores[best] > 0:
                 chosen = candidates[best][0]
             elif (near := self._nearest(f.peak(), profiles)) is not None:
