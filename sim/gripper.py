@@ -105,9 +105,11 @@ class Gripper:
         return self.held is not None or (self.is_down and self.brick_in_zone(bricks) is not None)
 
     # ---- dynamics -------------------------------------------------------------------------
-    def _settled(self) -> bool:
+    def settled(self) -> bool:
         """Nothing for ``update`` to move: the arm at its target, the fingers where their
-        command leaves them (fully open, closed on nothing, or on the brick held)."""
+        command leaves them (fully open, closed on nothing, or on the brick held). Only a
+        command or ``update`` itself changes that, so a gripper settled before a tick's
+        substeps stays settled through them."""
         if self.arm != self.arm_target:
             return False
         cmd = self.fingers_cmd
@@ -117,7 +119,7 @@ class Gripper:
         return cmd is None or self.opening == (1.0 if cmd == "open" else 0.0)
 
     def update(self, h: float, bricks: list[Brick]) -> None:
-        if self._settled():
+        if self.settled():
             return  # every line below would leave the state as it is
         was_down, was_low = self.is_down, self.arm > ARM_ON_FLOOR
         step = h / ARM_STROKE

@@ -130,14 +130,16 @@ class IRArray:
         cp_query = self._filters.get(query)
         if cp_query is None:  # the filter as Chipmunk's struct, made once (not once per ray)
             cp_query = self._filters[query] = ffi.new("cpShapeFilter *", tuple(query))[0]
+        cos, sin, first_hit, null = math.cos, math.sin, lib.cpSpaceSegmentQueryFirst, ffi.NULL
+        add = segments.append
         for i, (mx, my, cone) in enumerate(self._sensors):
             sx, sy = px + c * mx - s * my, py + s * mx + c * my  # the sensor's rays start here
             start = (sx, sy)
             for ang, weight in cone:
-                dx, dy = math.cos(ang + angle), math.sin(ang + angle)
+                dx, dy = cos(ang + angle), sin(ang + angle)
                 end = (sx + dx * MAX_RANGE, sy + dy * MAX_RANGE)
-                shape = lib.cpSpaceSegmentQueryFirst(cp_space, start, end, 0.0, cp_query, info)
-                if shape != ffi.NULL:
+                shape = first_hit(cp_space, start, end, 0.0, cp_query, info)
+                if shape != null:
                     d = info.alpha * MAX_RANGE
                     value = weight * curve(d)
                     if reflect is not None:
@@ -147,14 +149,14 @@ class IRArray:
                     if value > signal[i]:
                         signal[i] = value
                     end = (sx + dx * d, sy + dy * d)
-                segments.append((start, end))
+                add((start, end))
         values = []
-        noise = self.spec.noise
+        noise, background_noise = self.spec.noise, self.spec.background_noise
         draws = self.rng.standard_normal(16).tolist()  # plain floats: the same values, faster
         real, background = self.realistic, self._background
         for i in range(8):
             sig = signal[i] * (1.0 + noise * draws[i])
-            bg = background[i] + self.spec.background_noise * draws[8 + i]
+            bg = background[i] + background_noise * draws[8 + i]
             reading = (
                 max(sig * self.gain[i], bg) + self.real.ambient + self.offset[i]
                 if real

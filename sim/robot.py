@@ -122,14 +122,14 @@ class DiffDrive:
 
     def _count(self, h: float) -> None:
         """Advance the encoders by the wheels' travel and integrate odometry from whole pulses."""
-        if not (self.wheel[0] or self.wheel[1]):
+        wheel, travel = self.wheel, self._travel
+        if not (wheel[0] or wheel[1]):
             return  # still wheels: the travel, and so the pulses counted from it, stay
         old = self.pulses
-        new = [0, 0]
-        for i in (0, 1):
-            self._travel[i] += self.wheel[i] * h / METRES_PER_PULSE
-            # the epsilon keeps an exact multiple (0.8 mm = 10 pulses) from reading one short
-            new[i] = math.floor(self._travel[i] + 1e-6)
+        travel[0] += wheel[0] * h / METRES_PER_PULSE
+        travel[1] += wheel[1] * h / METRES_PER_PULSE
+        # the epsilon keeps an exact multiple (0.8 mm = 10 pulses) from reading one short
+        new = [math.floor(travel[0] + 1e-6), math.floor(travel[1] + 1e-6)]
         self.pulses = new
         dl = (new[0] - old[0]) * METRES_PER_PULSE
         dr = (new[1] - old[1]) * METRES_PER_PULSE

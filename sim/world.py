@@ -240,13 +240,16 @@ class World:
                 u.gripper.command_fingers(c.gripper)
         n = max(1, round(dt / self.substep))
         h = dt / n
-        units, space, movers, t0 = self.units, self.space, self.movers, self._time_ns / 1e9
+        space, movers, t0 = self.space, self.movers, self._time_ns / 1e9
+        # a settled gripper's update returns at once on every substep (commands come before)
+        parts = [(None if u.gripper.settled() else u.gripper, u.drive) for u in self.units]
         for k in range(n):
             if movers:
                 movers.before_substep(t0 + k * h, h)
-            for u in units:
-                u.gripper.update(h, self.bricks)
-                u.drive.before_step(h)
+            for gripper, drive in parts:
+                if gripper is not None:
+                    gripper.update(h, self.bricks)
+                drive.before_step(h)
             _space_step(space, h)
         self._time_ns += round(dt * 1e9)
         self.steps += 1

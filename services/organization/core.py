@@ -72,6 +72,8 @@ class OrganizationCore:
         patience = network.dissatisfaction.patience
         self._patience = np.array(patience if patience else [0] * network.n, dtype=np.int64)
         self._patient = self._patience > 0
+        # on longer than this is stuck: the patience of a patient neuron, never for the others
+        self._limit = np.where(self._patient, self._patience, np.iinfo(np.int64).max)
         self._on_steps = np.zeros(network.n, dtype=np.int64)
         self._retries_left = 0
 
@@ -177,7 +179,7 @@ class OrganizationCore:
         sequence from the current context, or, with no retries left, fail the goal (and rest)."""
         if self.goal is None or self._reached:
             return
-        stuck = np.flatnonzero(self._patient & (self._on_steps > self._patience))
+        stuck = (self._on_steps > self._limit).nonzero()[0]
         if stuck.size == 0:
             return
         names = ", ".join(self.net.labels[i] for i in stuck)
