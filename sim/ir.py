@@ -123,7 +123,7 @@ class IRArray:
         angle = lib.cpBodyGetAngle(body._body)
         c, s = math.cos(angle), math.sin(angle)
         signal = [0.0] * 8
-        segments = []
+        segments: list[tuple[tuple[float, float], tuple[float, float]]] = []
         # Chipmunk's query itself, into one result struct: what space.segment_query_first
         # calls, without the Python objects it builds for every ray
         cp_space, info = space._space, self._info
