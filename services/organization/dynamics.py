@@ -286,7 +286,7 @@ class Dynamics:
         if self._columns is not None:
             self._columns(self._sig, self._prod)
         else:
-            np.take(self._sig, self._gather, out=self._g)
+            self._sig.take(self._gather, out=self._g)  # np.take's work, without its wrappers
             np.multiply.reduceat(self._g, self._starts, out=self._prod)
         if self.sparse:
             self._ws[:] = self._W @ v.sig_u
