@@ -194,16 +194,21 @@ class FloorBalance:
     def _histogram(self, sample: np.ndarray) -> np.ndarray | None:
         """Share of the frame's lit pixels per log-chromaticity bin around the reference."""
         c = self.config
-        b, g, r = (np.asarray(ch, np.uint8) for ch in cv2.split(sample))
-        rows = g.astype(np.intp) << 8
+        # a pixel's B, G, R bytes read two at a time, as little-endian 16-bit words: at its
+        # first byte b + 256 g, at its second g + 256 r (the tables' indices, no channel split)
+        data = np.ascontiguousarray(sample).reshape(-1)
+        n = data.size // 3
+        blue_green = np.ndarray((n,), "<u2", data, 0, (3,))
+        green_red = np.ndarray((n,), "<u2", data, 1, (3,))
         # the bin of each lit pixel near the reference; any other pixel's key is >= bins**2
         to_row, to_column = self._bin_of
-        key = np.minimum(to_row[rows | r] + to_column[rows | b], self.bins**2)
-        hist = np.bincount(key.ravel(), minlength=self.bins**2 + 1)
-        if self.bins**2 and b.size - hist[-1] < c.min_floor_fraction * b.size:
+        key = to_row[green_red] + to_column[blue_green]
+        np.minimum(key, self.bins**2, out=key)
+        hist = np.bincount(key, minlength=self.bins**2 + 1)
+        if self.bins**2 and n - hist[-1] < c.min_floor_fraction * n:
             return None
         hist = hist[:-1].reshape(self.bins, self.bins)
-        return (hist / b.size).astype(np.float32)
+        return (hist / n).astype(np.float32)
 
     @property
     def _bin_of(self) -> tuple[np.ndarray, np.ndarray]:
@@ -214,7 +219,7 @@ class FloorBalance:
 def _bin_tables(
     reference: tuple[float, float], max_cast: float, bins: int
 ) -> tuple[np.ndarray, np.ndarray]:
-    """The histogram's tables, (256 * green + red) -> bins * row and (256 * green + blue)
+    """The histogram's tables, (green + 256 * red) -> bins * row and (blue + 256 * green)
     -> column, of a lit pixel (every channel above 20, below 250) within ``max_cast`` of
     the reference; else a value that makes the pair's sum at least ``bins**2``. The same
     arithmetic per pixel as computing it from the frame, done once per process for every
@@ -227,8 +232,10 @@ def _bin_tables(
         d = _LOG[other] - _LOG[green] - reference[k]
         index = np.minimum(((d + max_cast) / width).astype(np.intp), bins - 1)
         near = lit & (np.abs(d) < max_cast)
-        # int16 (bins**2 + bins**2 fits): 128 KiB a table, which stays in the CPU's cache
-        table = np.where(near, index * scale, bins**2).astype(np.int16).ravel()
+        # int16 (bins**2 + bins**2 fits): 128 KiB a table, which stays in the CPU's cache;
+        # rows by green, columns by the other channel: red's table is read the other way
+        table = np.where(near, index * scale, bins**2).astype(np.int16)
+        table = np.ascontiguousarray(table.T if k == 0 else table).ravel()
         table.flags.writeable = False
         out.append(table)
     return out[0], out[1]
