@@ -128,7 +128,7 @@ def _in_front(a: _Prism, b: _Prism, cam: tuple[float, float]) -> bool | None:
     for p, q, sign in ((a, b, True), (b, a, False)):
         # an edge of p with all of q beyond it separates them; the camera's side is in front
         beyond = q.footprint @ p.normals.T - p.offsets  # (kq, kp)
-        sep = np.flatnonzero(beyond.min(axis=0) >= -1e-9)
+        sep = (np.minimum.reduce(beyond, axis=0) >= -1e-9).nonzero()[0]
         if sep.size:
             i = sep[0]
             # a Python bool: the caller tells True, False and None apart by identity

@@ -160,7 +160,7 @@ class SelectionField:
             u += more
             # The trace records a selection once made: it builds only while one peak stands
             # (two bumps rising together must not both be written in before one wins).
-            above = np.nonzero(u > 0)[0]
+            above = (u > 0).nonzero()[0]
             if above.size and above[-1] - above[0] + 1 == above.size:  # one stretch above 0
                 m *= keep
                 t += 1.0
@@ -454,7 +454,7 @@ class Selection:
         """The region nearest the peak if within ``track_deg`` of it, else None."""
         best, reach = None, self.config.track_deg / self.config.resolution_deg
         for k, p in enumerate(profiles):
-            nodes = np.flatnonzero(p)
+            nodes = p.nonzero()[0]  # p is 1-D: np.flatnonzero's answer
             d = float(np.min(np.abs(nodes - peak))) if peak is not None and nodes.size else math.inf
             if d <= reach:
                 best, reach = k, d
