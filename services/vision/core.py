@@ -327,7 +327,7 @@ class VisionCore:
                 box, 8, cv2.CV_32S, cv2.CCL_GRANA
             )
             areas = stats[1:, cv2.CC_STAT_AREA]
-            label = int(np.argmax(areas)) + 1
+            label = int(areas.argmax()) + 1
             area = int(areas[label - 1])
             left, top, width, height = (int(v) for v in stats[label, :4])
             cu, cv = (float(v) for v in centroids[label])
@@ -345,7 +345,7 @@ class VisionCore:
             # the ground's pixels, not only its largest region's: a brick near the
             # patch's far edge may part it in two on the image
             under=flanks is not None
-            and all(bool(np.all(mask[rows - 1, c0:c1])) for c0, c1 in flanks),
+            and all(bool(_all(mask[rows - 1, c0:c1], None)) for c0, c1 in flanks),
         )
 
     def _flank_columns(self, mask: np.ndarray) -> tuple[tuple[int, int], tuple[int, int]] | None:
@@ -353,7 +353,7 @@ class VisionCore:
         right: ``under_gap`` of the width beyond its outermost pixels, ``under_width`` wide.
         None when the brick is not on the bottom row or a side is outside the image."""
         cols = mask.shape[1]
-        on = np.flatnonzero(mask[-1])
+        on = mask[-1].nonzero()[0]
         if on.size == 0:
             return None
         gap = max(1, round(self.config.under_gap * cols))
@@ -384,7 +384,7 @@ class VisionCore:
             mask[y0 : y0 + h, x0 : x0 + w], 8, cv2.CV_32S, cv2.CCL_GRANA
         )
         areas = stats[1:, cv2.CC_STAT_AREA]
-        keep = [k for k in np.argsort(-areas, kind="stable") if areas[k] >= min_area]
+        keep = [k for k in (-areas).argsort(kind="stable") if areas[k] >= min_area]
         if not keep:
             return []
         # pixels per (label, column) in one pass: label * w + column, counted
@@ -486,6 +486,8 @@ class VisionCore:
         return out
 
 
+_all = np.logical_and.reduce  # what np.all computes (without its two Python wrappers)
+
 # OpenCV's own threads cost more than they save on frames this small (160x120: a busy frame
 # took 0.55 ms with 2 threads, 0.40 ms with 1 on a 2-core machine), and the vision service
 # shares the cores with the others. Process-wide, so the node (and the benchmark) set it.
@@ -536,7 +538,7 @@ def _covers(labels: np.ndarray, label: int, x0: int, y0: int, strip: tuple[int, 
     row, c0, c1 = strip[0] - y0, strip[1] - x0, strip[2] - x0
     if not 0 <= row < labels.shape[0] or c0 < 0 or c1 > labels.shape[1]:
         return False
-    return bool(np.all(labels[row, c0:c1] == label))
+    return bool(_all(labels[row, c0:c1] == label, None))
 
 
 def image_from_message(msg: CameraImage) -> np.ndarray:
