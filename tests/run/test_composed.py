@@ -18,6 +18,7 @@ from nad.services.composed.__main__ import main as composed_main
 from nad.services.composed.__main__ import parser, robot_groups
 from nad.services.composed.options import member_args, node_module
 from nad.services.dataflow import ROBOT_SET, WORLD_SET, role
+from nad.services.dataflow import composition as composition_named
 from nad.services.runtime import Node
 from nad.services.runtime.service import make_parser
 from nad.tools.launch.run_session import stop_order
@@ -194,6 +195,20 @@ def test_a_composed_world_at_a_rate_runs_its_process_on_the_simulators_clock():
     world = {p.name: p for p in processes(o)}["world"]
     assert "--sim-time" in world.args and "--lockstep" not in world.args
     assert _arg(world, "--sim-rate") == "2.0" and "--sim-lockstep" not in world.args
+
+
+@pytest.mark.parametrize("composition", ["robot", "world"])
+def test_nad_run_s_low_latency_reaches_the_composed_process_for_its_warm_ups(composition):
+    def args(**low) -> tuple[str, ...]:
+        o = Options(composed=True, composition=composition, timing="sim-time", **low)
+        return {p.name: p for p in processes(o)}[composition].args
+
+    assert "--low-latency" in args(low_latency=True) and "--low-latency" not in args()
+    given = args(low_latency=True)
+    own, _members = parser(composition_named(composition)).parse_known_args(given)
+    assert own.low_latency  # the composed process's own option, as its CLI parses it
+    separate = Options(timing="sim-time", low_latency=True)  # no composed process to pass it to
+    assert not any("--low-latency" in p.args for p in processes(separate))
 
 
 @pytest.mark.e2e

@@ -269,5 +269,6 @@ def _options(
         composed=bool(args.composed),
         composition=args.composed or ROBOT_SET.name,
         world_processes=args.world_processes,
+        low_latency=args.low_latency,
         watched=True,
     )

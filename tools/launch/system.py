@@ -83,6 +83,9 @@ class Options:
     # first (the composition's name) runs the simulator and some robots, each other one
     # (``world-2``, ...) a nad-robot of the rest (on two cores one thread of all falls behind)
     world_processes: int = 1
+    # --low-latency: a composed process also runs its members' warm-ups before each frame in
+    # real time (nad run itself holds the CPUs awake for every process of the run)
+    low_latency: bool = False
     # the simulator also waits for nad run's own token (it starts the services before its watch is up)
     watched: bool = False
 
@@ -341,7 +344,7 @@ def _robot_set(
                 name(c.name),
                 "nad-robot",
                 "nad.services.composed",
-                (*common, *chosen, *timing, *_robot_args(o, r, network)),
+                (*common, *chosen, *timing, *_low_latency(o), *_robot_args(o, r, network)),
                 restarts=role(c.name).restarts,
             )
         ]
@@ -350,6 +353,11 @@ def _robot_set(
         Process(name(m), f"nad-{m}", f"nad.services.{m}", (*common, *timing, *own[m]))
         for m in ROBOT_SET.members
     ]
+
+
+def _low_latency(o: Options) -> tuple[str, ...]:
+    """A composed process's ``--low-latency`` (its members' warm-ups), when the run asks for it."""
+    return ("--low-latency",) if o.composed and o.low_latency else ()
 
 
 def _own_args(o: Options, r: RobotGoal, network: tuple[str, ...]) -> dict[str, tuple[str, ...]]:
@@ -392,6 +400,7 @@ def _world_process(
             "--composition",
             chosen.name,
             *timing,
+            *_low_latency(o),
             *(a for r in robots for a in (WITH_ROBOT, r.name, *_robot_args(o, r, network))),
         ),
         restarts=role(c.name).restarts,
