@@ -108,8 +108,9 @@ class MotionCore:
 
     # the active labels, their modes and the modes' names, resolved last (see _resolved)
     _modes: tuple[tuple[str, ...], ActiveModes, tuple[str, ...]] | None = None
-    # the wall a pushing robot last met (odometry x, y and bearing; see _near_walls)
+    # the wall a pushing robot last met (odometry x, y and bearing; see _note_walls)
     _wall_seen: tuple[float, float, float] | None = None
+    _walls_near: list[Obstacle] = []  # this tick's IR hits near the body, pushing (_note_walls)
     _was_pushing = False
     _lost_at: tuple[float, float] | None = None  # where a pushed brick last slipped out (odometry)
 
@@ -528,9 +529,10 @@ class MotionCore:
             ex.error, ex.blocked, ex.turned, ex.circles = math.inf, 0.0, 0.0, 0
         return ex
 
-    def _near_walls(self) -> list[Obstacle]:
-        """Pushing, the IR hits other than the brick within ``push_leave_clearance``; the
-        nearest is kept as the wall beside the robot (odometry position and bearing)."""
+    def _note_walls(self) -> list[Obstacle]:
+        """Once a tick: where a pushed brick slipped out (it was pushed, now is not), and,
+        pushing, the IR hits other than the brick within ``push_leave_clearance``, returned;
+        the nearest is kept as the wall beside the robot (odometry position and bearing)."""
         c = self.config
         pushing = self._pushing()
         if self._was_pushing and not pushing:
@@ -558,7 +560,7 @@ class MotionCore:
         ``push_leave_angle``) with nothing near ahead, it pushes the brick
         ``push_leave_travel`` straight on, and turns again there."""
         c = self.config
-        near = self._near_walls()
+        near = self._walls_near
         seen = self._wall_seen
         if not (c.push_leave_wall and self._pushing()) or seen is None:
             return False
@@ -840,7 +842,7 @@ class MotionCore:
             self._backing_until = self.time + c.backoff_time
         self._watch_wedge(dt, modes)
         self._watch_pinned(dt)
-        self._near_walls()  # a wall met while pushing, for a pushing search's turn (_leave_wall)
+        self._walls_near = self._note_walls()  # for a pushing search's turn (_leave_wall)
         relative = {s: t.relative(self.pose) for s, t in self.tracks.items()}
         self._watch_wall_approach(modes, relative)
         found = self._walls.relaxed(self._obstacles(modes, relative), relative["target"])
