@@ -243,16 +243,23 @@ def _measure(
     return lat, half, sizes
 
 
+def add_frame_arguments(parser: argparse.ArgumentParser, frames: int) -> None:
+    """The latency part's frames: how many, at what rate (this bench's and bench_composed's)."""
+    parser.add_argument(
+        "--frames", type=int, default=frames, help=f"frames sent (default {frames})"
+    )
+    parser.add_argument(
+        "--rate", type=float, default=22.2, help="frames per second (default: one per 45 ms)"
+    )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument("--latency", action="store_true", help="only the latency part")
     parser.add_argument("--tasks", action="store_true", help="only the wall times")
-    parser.add_argument("--frames", type=int, default=400)
-    parser.add_argument(
-        "--rate", type=float, default=22.2, help="frames per second (default: one per 45 ms)"
-    )
+    add_frame_arguments(parser, frames=400)
     parser.add_argument(
         "--mode",
         choices=("client", "peer", "both"),

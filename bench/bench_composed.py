@@ -47,7 +47,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
-from bench_closed_loop import _measure
+from bench_closed_loop import _measure, add_frame_arguments
 from bench_lockstep import COMPILE_FIRST_HELP, nad_run_argv, one_run, prepare_bytecode
 from bench_lockstep import report as lockstep_report
 from bus_floor import floor_latency
@@ -520,10 +520,7 @@ def main() -> None:
     parser.add_argument("--latency", action="store_true", help="only camera -> wheels")
     parser.add_argument("--memory", action="store_true", help="only the memory per process")
     parser.add_argument("--tasks", action="store_true", help="only the lockstep wall times")
-    parser.add_argument("--frames", type=int, default=300)
-    parser.add_argument(
-        "--rate", type=float, default=22.2, help="frames per second (default: one per 45 ms)"
-    )
+    add_frame_arguments(parser, frames=300)
     parser.add_argument(
         "--same-frame",
         action="store_true",
