@@ -194,19 +194,21 @@ class SimNode:
             self._publish_truth(r, stamp, arm, opening)
             return
         self._publish_truth(r, stamp, arm, opening)
-        composite = self.node.composite
-        if composite is not None and self.tick % self.settings.camera_every == 0:
-            composite.warm_up(r or self.node.robot)
-        self._publish_camera(r, stamp)
+        self._publish_camera(r, stamp, warm_up=True)
 
-    def _publish_camera(self, r: str | None, stamp: int) -> None:
-        if self.tick % self.settings.camera_every == 0:
-            # late or dropped frames under a realism profile; the world's own image, as
-            # camera_image copies it into the message
-            frame = self.world.camera_frame(r, copy=False)
-            self.robot_pub[r]["camera/image"].publish(
-                camera_image(frame.image, stamp, frame.model, taken_ns=frame.taken_ns), stamp
-            )
+    def _publish_camera(self, r: str | None, stamp: int, warm_up: bool = False) -> None:
+        """The robot's frame when one is due; ``warm_up``: its composed members' warm-ups
+        (services/runtime/composite.py) just before the render."""
+        if self.tick % self.settings.camera_every:
+            return
+        if warm_up and self.node.composite is not None:
+            self.node.composite.warm_up(r or self.node.robot)
+        # late or dropped frames under a realism profile; the world's own image, as
+        # camera_image copies it into the message
+        frame = self.world.camera_frame(r, copy=False)
+        self.robot_pub[r]["camera/image"].publish(
+            camera_image(frame.image, stamp, frame.model, taken_ns=frame.taken_ns), stamp
+        )
 
     def _publish_truth(self, r: str | None, stamp: int, arm: float, opening: float) -> None:
         w = self.world

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import functools
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -137,6 +138,14 @@ class SimSettings:
     @classmethod
     def from_argv(cls, argv: Sequence[str]) -> SimSettings:
         """The settings ``nad-sim ARGV`` runs with (its own parser, so the defaults agree)."""
-        parser = argparse.ArgumentParser(prog="nad-sim")
-        add_arguments(parser)
-        return cls.from_args(parser.parse_args(list(argv)))
+        return cls.from_args(_argv_parser().parse_args(list(argv)))
+
+
+@functools.cache
+def _argv_parser() -> argparse.ArgumentParser:
+    """nad-sim's options, made once a process: building the parser (each option's help looked
+    up through gettext) cost an evaluation run's set-up more than parsing with it, and parsing
+    leaves a parser as it was."""
+    parser = argparse.ArgumentParser(prog="nad-sim")
+    add_arguments(parser)
+    return parser

@@ -27,7 +27,7 @@ from nad.services.vision.geometry import (
     floor_point,
     pixel_floor_area,
 )
-from nad.services.vision.selection import Candidate, Selection
+from nad.services.vision.selection import Candidate, Selection, all_of
 from nad.services.vision.temporal import Persistence
 
 
@@ -345,7 +345,7 @@ class VisionCore:
             # the ground's pixels, not only its largest region's: a brick near the
             # patch's far edge may part it in two on the image
             under=flanks is not None
-            and all(bool(_all(mask[rows - 1, c0:c1], None)) for c0, c1 in flanks),
+            and all(bool(all_of(mask[rows - 1, c0:c1], None)) for c0, c1 in flanks),
         )
 
     def _flank_columns(self, mask: np.ndarray) -> tuple[tuple[int, int], tuple[int, int]] | None:
@@ -486,8 +486,6 @@ class VisionCore:
         return out
 
 
-_all = np.logical_and.reduce  # what np.all computes (without its two Python wrappers)
-
 # OpenCV's own threads cost more than they save on frames this small (160x120: a busy frame
 # took 0.55 ms with 2 threads, 0.40 ms with 1 on a 2-core machine), and the vision service
 # shares the cores with the others. Process-wide, so the node (and the benchmark) set it.
@@ -538,7 +536,7 @@ def _covers(labels: np.ndarray, label: int, x0: int, y0: int, strip: tuple[int, 
     row, c0, c1 = strip[0] - y0, strip[1] - x0, strip[2] - x0
     if not 0 <= row < labels.shape[0] or c0 < 0 or c1 > labels.shape[1]:
         return False
-    return bool(_all(labels[row, c0:c1] == label, None))
+    return bool(all_of(labels[row, c0:c1] == label, None))
 
 
 def image_from_message(msg: CameraImage) -> np.ndarray:

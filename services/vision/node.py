@@ -57,9 +57,9 @@ class VisionNode:
         self.ground: str | None = None
         self.frames = 0
         self.config = settings.config
-        composite = getattr(node, "composite", None)  # a member of a composed process
+        self.composite = getattr(node, "composite", None)  # a member of a composed process
         self.after: Callable[[Callable[[], None]], None] = (
-            composite.after_hand_offs if composite is not None else lambda fn: fn()
+            self.composite.after_hand_offs if self.composite is not None else lambda fn: fn()
         )
         # the last frame processed and a core of its own to warm up on it (see warm_up)
         self.last: tuple[np.ndarray, CameraModel] | None = None
@@ -131,9 +131,8 @@ def build(node: ServiceNode, settings: VisionSettings) -> None:
     else:  # process every frame as soon as it arrives: lowest latency
         node.subscribe("org/behaviors", lambda m, _k: vision.on_behaviors(m))
         node.subscribe("camera/image", lambda m, _k: vision.on_frame(m))
-        composite = getattr(node, "composite", None)  # a member of a composed process
-        if composite is not None:  # run when the composite keeps warm (--low-latency)
-            composite.on_warm_up(node.robot, vision.warm_up)
+        if vision.composite is not None:  # run when the composite keeps warm (--low-latency)
+            vision.composite.on_warm_up(node.robot, vision.warm_up)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -43,7 +43,8 @@ SUBSTEP = 0.25  # the longest Euler step, in units of tau (2 sub-steps a 45 ms f
 # real field's noise breaks the tie. Far below anything a pixel changes (input_gain / 24 px).
 TIE_TILT = 1e-3
 # the reductions ndarray.any, .max and .all compute, called without their Python wrappers
-_any, _all, _max = np.logical_or.reduce, np.logical_and.reduce, np.maximum.reduce
+# (vision's core takes all_of too: ``all_of(a, None)`` is ``a.all()``)
+_any, all_of, _max = np.logical_or.reduce, np.logical_and.reduce, np.maximum.reduce
 
 
 class SelectionConfigError(ValueError):
@@ -168,7 +169,7 @@ class SelectionField:
                 m += t
             else:
                 m *= s.keep_none
-        if _max(m, None) < 1e-6 and _all(u < self._near_rest, None):
+        if _max(m, None) < 1e-6 and all_of(u < self._near_rest, None):
             self.reset()  # decayed: back to rest exactly, so an idle field costs nothing
 
     def _substeps(self, dt: float) -> _SubSteps:

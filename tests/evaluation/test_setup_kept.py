@@ -63,12 +63,13 @@ def test_runs_with_other_goal_parameters_share_the_compiled_network(tmp_path):
 
 
 def test_a_kept_parser_gives_each_command_line_its_own_values():
+    from nad.services.sim.settings import SimSettings
     from nad.services.vision import node as vision_node
-    from nad.tools.evaluation.inprocess import _service_args, _sim_settings
+    from nad.tools.evaluation.inprocess import _service_args
 
     debug = _service_args("nad-vision", vision_node.add_arguments, ["--debug-every", "3"])
     plain = _service_args("nad-vision", vision_node.add_arguments, [])
     assert (debug.debug_every, plain.debug_every) == (3, 10)
-    a = _sim_settings(["--scenario", "task1a", "--tick", "0.05"])
-    b = _sim_settings(["--scenario", "task1b", "--tick", "0.045"])
+    a = SimSettings.from_argv(["--scenario", "task1a", "--tick", "0.05"])
+    b = SimSettings.from_argv(["--scenario", "task1b", "--tick", "0.045"])
     assert (a.scenario, a.tick, b.scenario, b.tick) == ("task1a", 0.05, "task1b", 0.045)

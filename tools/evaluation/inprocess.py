@@ -33,36 +33,26 @@ from nad.services.runtime.ticker import Tick
 
 if TYPE_CHECKING:
     from nad.services.runtime.node import Node
-    from nad.services.sim.settings import SimSettings
 
 
 def _service_args(
     prog: str, add_arguments: Callable[[argparse.ArgumentParser], None], argv: list[str]
 ) -> argparse.Namespace:
     """The Namespace the service's own command line gives for ``argv`` (so defaults agree)."""
-    return _parser(prog, add_arguments, True).parse_args(["--lockstep", *argv])
+    return _parser(prog, add_arguments).parse_args(["--lockstep", *argv])
 
 
 @functools.lru_cache(maxsize=16)
 def _parser(
-    prog: str, add_arguments: Callable[[argparse.ArgumentParser], None], service: bool
+    prog: str, add_arguments: Callable[[argparse.ArgumentParser], None]
 ) -> argparse.ArgumentParser:
-    """A parser with ``add_arguments`` (``service``: on the services' common options, as
-    their CLIs make it), made once per process: building one (every option's help looked up
-    through gettext) cost a run's set-up more than parsing with it, and parsing leaves a
-    parser as it was, so every run of a worker parses with the same one."""
-    parser = make_parser(prog, "") if service else argparse.ArgumentParser(prog=prog)
+    """A service's parser (on the services' common options, as its CLI makes it), made once
+    per process: building one (every option's help looked up through gettext) cost a run's
+    set-up more than parsing with it, and parsing leaves a parser as it was, so every run of a
+    worker parses with the same one."""
+    parser = make_parser(prog, "")
     add_arguments(parser)
     return parser
-
-
-def _sim_settings(argv: list[str]) -> SimSettings:
-    """What ``SimSettings.from_argv(argv)`` gives (its parser: nad-sim's), parsed with a
-    parser made once."""
-    from nad.services.sim import settings
-
-    args = _parser("nad-sim", settings.add_arguments, False).parse_args(argv)
-    return settings.SimSettings.from_args(args)
 
 
 def service_settings(name: str, module: Any, argv: list[str]) -> Any:
@@ -118,6 +108,7 @@ class InProcessSystem:
         realism: str | None = None,
     ) -> None:
         from nad.services.sim.node import SimNode
+        from nad.services.sim.settings import SimSettings
         from nad.sim.world import World
 
         self.world = World.from_scenario(
@@ -137,7 +128,7 @@ class InProcessSystem:
         first = next(iter(self.buses))
         self.bus, self.nodes = self.buses[first], self.sets[first]
         # Commands are applied as they arrive (no --lockstep): the runner steps after motion fired.
-        settings = _sim_settings(
+        settings = SimSettings.from_argv(
             [
                 "--scenario",
                 scenario,
