@@ -39,6 +39,16 @@ class ColourTable:
 
     def masks(self, image: np.ndarray) -> list[np.ndarray]:
         """One uint8 mask (0 or 255) per colour of an (H, W, 3) uint8 BGR frame."""
+        bits, present = self.bits(image)
+        return [
+            mask_of(bits, k) if present & (1 << k) else np.zeros(bits.shape, np.uint8)
+            for k in range(len(self.bounds))
+        ]
+
+    def bits(self, image: np.ndarray) -> tuple[np.ndarray, int]:
+        """Per pixel of an (H, W, 3) uint8 BGR frame its colour's byte (bit k set: it passes
+        colour k), and the or of them all: the colours in view (:func:`mask_of` gives one's
+        mask; a colour whose bit is not in view has none)."""
         rows, cols = image.shape[:2]
         # B, G, R and an alpha byte (cvtColor's SIMD packing is the cheapest way to 4 bytes a
         # pixel), its alpha masked off: b + g << 8 + r << 16
@@ -48,16 +58,7 @@ class ColourTable:
         if int(np.minimum.reduce(bits, axis=None)) < KNOWN:  # colours not seen yet
             self._learn(np.unique(index[bits < KNOWN]))
             bits = self.table.take(index)
-        present = int(np.bitwise_or.reduce(bits, axis=None))  # a colour not in view: no pass
-        # 255 where colour k's bit is set: its bit masked out, then compared with 0 (two
-        # vectorised passes; a cv2.LUT from the bits is a scalar loop, 5x the instructions; the
-        # stubs list no scalar operands)
-        return [
-            cv2.compare(cv2.bitwise_and(bits, 1 << k), 0, cv2.CMP_NE)  # type: ignore[call-overload]
-            if present & (1 << k)
-            else np.zeros((rows, cols), np.uint8)
-            for k in range(len(self.bounds))
-        ]
+        return bits, int(np.bitwise_or.reduce(bits, axis=None))
 
     def _learn(self, colours: np.ndarray) -> None:
         """Fill in the bytes of ``colours`` (packed BGR): convert and threshold them."""
@@ -72,6 +73,13 @@ class ColourTable:
                 mask = np.asarray(cv2.bitwise_or(mask, cv2.inRange(hsv, low, high)), np.uint8)
             np.bitwise_or(bits, np.bitwise_and(mask.ravel(), np.uint8(1 << k)), out=bits)
         self.table[colours] = bits
+
+
+def mask_of(bits: np.ndarray, k: int) -> np.ndarray:
+    """255 where colour ``k``'s bit of :meth:`ColourTable.bits` is set, else 0: its bit masked
+    out, then compared with 0 (two vectorised passes; a cv2.LUT from the bits is a scalar loop,
+    5x the instructions; the stubs list no scalar operands)."""
+    return cv2.compare(cv2.bitwise_and(bits, 1 << k), 0, cv2.CMP_NE)  # type: ignore[call-overload]
 
 
 @functools.lru_cache(maxsize=4)

@@ -18,7 +18,7 @@ import numpy as np
 
 from nad.bus_schemas import CameraImage, CameraModel, Detection
 from nad.bus_schemas.perception import Role
-from nad.services.vision.colour_table import colour_table
+from nad.services.vision.colour_table import colour_table, mask_of
 from nad.services.vision.config import ColorSpec, VisionConfig
 from nad.services.vision.constancy import FloorBalance, NoiseGate, apply_gains
 from nad.services.vision.geometry import (
@@ -30,6 +30,8 @@ from nad.services.vision.geometry import (
 from nad.services.vision.selection import Candidate, Selection, all_of
 from nad.services.vision.temporal import Persistence
 
+Box = tuple[int, int, int, int]  # left, top, width, height, px
+
 
 @dataclass(frozen=True)
 class Region:
@@ -40,7 +42,7 @@ class Region:
     kind: str
     area_px: int
     centroid: tuple[float, float]  # (u, v), first moments
-    bbox: tuple[int, int, int, int]  # left, top, width, height
+    bbox: Box
     rows: int
     cols: int
     ahead: bool = False  # the region covers the bottom row's middle band
@@ -241,25 +243,24 @@ class VisionCore:
         rows, cols = image.shape[:2]
         regions: dict[str, Region | None] = {}
         masks: dict[str, np.ndarray] = {}
-        opened: list[np.ndarray] = []
+        opened: list[np.ndarray | None] = []
         flanks: tuple[tuple[int, int], tuple[int, int]] | None = None
         masks_of = self._masks(image, camera)
         for i, (spec, mask) in enumerate(zip(self.config.colors, masks_of, strict=True)):
-            if camera and self._rim is not None:
-                for j in self._family[i]:
-                    if j < i and cv2.countNonZero(opened[j]):
-                        cv2.bitwise_and(
-                            mask, cv2.bitwise_not(cv2.dilate(opened[j], self._rim)), dst=mask
-                        )
-            empty = not cv2.countNonZero(mask)  # most colours of a frame: not in view
-            if self._kernel is not None and not empty:
-                _open_in_place(mask, self._kernel)
+            if mask is not None and camera and self._rim is not None:
+                self._rims_off(mask, [opened[j] for j in self._family[i]])
+            # the box of the mask's pixels (width 0: none, most colours of a frame); the opening
+            # and every count and box below look only inside it (the opening only takes pixels)
+            box = _bounding_box(mask) if mask is not None else (0, 0, 0, 0)
+            empty = box[2] == 0
+            if self._kernel is not None and mask is not None and not empty:
+                _open_in_place(mask, self._kernel, box)
             opened.append(mask)
-            if spec.name == under and spec.kind == "object":
-                flanks = self._flank_columns(mask)
+            if spec.name == under and spec.kind == "object" and mask is not None:
+                flanks = self._flank_columns(mask, box)
             if keep_masks:
-                masks[spec.name] = mask
-            if empty:  # what the regions of an empty mask are, without looking for them
+                masks[spec.name] = np.zeros((rows, cols), np.uint8) if mask is None else mask
+            if empty or mask is None:  # what the regions of an empty mask are, without a look
                 regions[spec.name] = None
                 if self.selection is not None and spec.kind == "object":
                     self.last_candidates[spec.name] = []
@@ -268,32 +269,39 @@ class VisionCore:
             if camera and spec.kind == "ground":
                 min_area = max(min_area, self.config.denoise.min_ground_area_px)
             if self.selection is not None and spec.kind == "object":
-                found = self._components(mask, spec, rows, cols, min_area)
+                found = self._components(mask, box, spec, min_area)
                 self.last_candidates[spec.name] = found
                 regions[spec.name] = found[0][0] if found else None
             else:
+                ground = spec.kind == "ground"
                 regions[spec.name] = self._largest(
-                    mask,
-                    spec,
-                    rows,
-                    cols,
-                    strip,
-                    min_area,
-                    flanks if spec.kind == "ground" else None,
+                    mask, box, spec, strip if ground else None, min_area, flanks if ground else None
                 )
         if keep_masks:
             self.last_masks = masks
         return regions
 
-    def _masks(self, image: np.ndarray, camera: bool = False) -> list[np.ndarray]:
+    def _rims_off(self, mask: np.ndarray, bricks: list[np.ndarray | None]) -> None:
+        """Take the pixels within ``denoise.rim_px`` of the (opened) ``bricks`` of a ground's
+        hue off its ``mask``: the blurred rim of a brick on a camera frame."""
+        assert self._rim is not None
+        for brick in bricks:
+            if brick is not None and cv2.countNonZero(brick):
+                cv2.bitwise_and(mask, cv2.bitwise_not(cv2.dilate(brick, self._rim)), dst=mask)
+
+    def _masks(self, image: np.ndarray, camera: bool = False) -> list[np.ndarray | None]:
         """Per configured colour the pixels within its HSV bounds (0 or 255), as ``inRange`` on
-        the frame's HSV gives them: from the colour table (colour_table.py) for rendered
-        frames, which show a few hundred colours; a camera's noise shows thousands new in
-        every frame, which the table would convert one by one (1.4 ms a frame, not 0.23)."""
+        the frame's HSV gives them; None for a colour the table says is not in view. From the
+        colour table (colour_table.py) for rendered frames, which show a few hundred colours; a
+        camera's noise shows thousands new in every frame, which the table would convert one by
+        one (1.4 ms a frame, not 0.23)."""
         if self._table is not None and not camera:
-            return self._table.masks(np.ascontiguousarray(image))
+            bits, present = self._table.bits(np.ascontiguousarray(image))
+            return [
+                mask_of(bits, k) if present & (1 << k) else None for k in range(len(self._bounds))
+            ]
         hsv = cv2.cvtColor(image, cv2.COLOR_BGR2HSV)
-        masks = []
+        masks: list[np.ndarray | None] = []
         for bounds in self._bounds:
             mask = cv2.inRange(hsv, bounds[0][0], bounds[0][1])
             if len(bounds) == 2:
@@ -304,27 +312,29 @@ class VisionCore:
     def _largest(
         self,
         mask: np.ndarray,
+        box: Box,
         spec: ColorSpec,
-        rows: int,
-        cols: int,
-        strip: tuple[int, int, int] | None = None,
-        min_area: int | None = None,
-        flanks: tuple[tuple[int, int], tuple[int, int]] | None = None,
+        strip: tuple[int, int, int] | None,
+        min_area: int,
+        flanks: tuple[tuple[int, int], tuple[int, int]] | None,
     ) -> Region | None:
-        min_area = self.config.min_area_px if min_area is None else min_area
-        pixels = cv2.countNonZero(mask)
-        if pixels < min_area:
+        """The largest region of ``mask``, whose pixels lie in ``box``; None below ``min_area``.
+        ``strip``: a ground's region is ``ahead`` when it covers it; ``flanks``: the ground's
+        pixels are ``under`` the target when they cover both (:meth:`_flank_columns`)."""
+        rows, cols = mask.shape
+        found = _pixels_in(mask, box)
+        if found is None or found[0] < min_area:
             return None
+        pixels, (x0, y0, w, h) = found
         # Labelling only the mask's bounding box, with the block-based (Grana) algorithm, is
         # several times faster than labelling the whole frame (the cost scales with pixels).
-        x0, y0, w, h = cv2.boundingRect(mask)
-        box = mask[y0 : y0 + h, x0 : x0 + w]
-        one = _one_region(box, pixels)  # most ground masks: one patch, without the stats
+        box_px = mask[y0 : y0 + h, x0 : x0 + w]
+        one = _one_region(box_px, pixels)  # most ground masks: one patch, without the stats
         if one is not None:
-            area, (left, top, width, height), (cu, cv), labels, label = pixels, *one, box, 255
+            area, (left, top, width, height), (cu, cv), labels, label = pixels, *one, box_px, 255
         else:
             _, labels, stats, centroids = cv2.connectedComponentsWithStatsWithAlgorithm(
-                box, 8, cv2.CV_32S, cv2.CCL_GRANA
+                box_px, 8, cv2.CV_32S, cv2.CCL_GRANA
             )
             areas = stats[1:, cv2.CC_STAT_AREA]
             label = int(areas.argmax()) + 1
@@ -341,18 +351,23 @@ class VisionCore:
             (left + x0, top + y0, width, height),
             rows,
             cols,
-            spec.kind == "ground" and strip is not None and _covers(labels, label, x0, y0, strip),
+            strip is not None and _covers(labels, label, x0, y0, strip),
             # the ground's pixels, not only its largest region's: a brick near the
             # patch's far edge may part it in two on the image
             under=flanks is not None
             and all(bool(all_of(mask[rows - 1, c0:c1], None)) for c0, c1 in flanks),
         )
 
-    def _flank_columns(self, mask: np.ndarray) -> tuple[tuple[int, int], tuple[int, int]] | None:
-        """Column ranges [c0, c1) of the bottom row beside a brick's pixels there, left and
-        right: ``under_gap`` of the width beyond its outermost pixels, ``under_width`` wide.
-        None when the brick is not on the bottom row or a side is outside the image."""
-        cols = mask.shape[1]
+    def _flank_columns(
+        self, mask: np.ndarray, box: Box
+    ) -> tuple[tuple[int, int], tuple[int, int]] | None:
+        """Column ranges [c0, c1) of the bottom row beside a brick's pixels there (all in
+        ``box``), left and right: ``under_gap`` of the width beyond its outermost pixels,
+        ``under_width`` wide. None when the brick is not on the bottom row or a side is outside
+        the image."""
+        rows, cols = mask.shape
+        if box[2] == 0 or box[1] + box[3] < rows:  # no pixel on the bottom row
+            return None
         on = mask[-1].nonzero()[0]
         if on.size == 0:
             return None
@@ -372,14 +387,17 @@ class VisionCore:
         return per_pixel is not None and region.area_px * per_pixel >= least
 
     def _components(
-        self, mask: np.ndarray, spec: ColorSpec, rows: int, cols: int, min_area: int
+        self, mask: np.ndarray, box: Box, spec: ColorSpec, min_area: int
     ) -> list[Candidate]:
-        """Every region of ``mask`` with at least ``min_area`` pixels, largest first (ties in
-        label order, so the first is :meth:`_largest`'s), each with its pixel count per image
-        column: the input of the colour's selection field. Bricks are never ``ahead``."""
-        if cv2.countNonZero(mask) < min_area:
+        """Every region of ``mask`` (its pixels in ``box``) with at least ``min_area`` pixels,
+        largest first (ties in label order, so the first is :meth:`_largest`'s), each with its
+        pixel count per image column: the input of the colour's selection field. Bricks are
+        never ``ahead``."""
+        rows, cols = mask.shape
+        found = _pixels_in(mask, box)
+        if found is None or found[0] < min_area:
             return []
-        x0, y0, w, h = cv2.boundingRect(mask)
+        x0, y0, w, h = found[1]
         n, labels, stats, centroids = cv2.connectedComponentsWithStatsWithAlgorithm(
             mask[y0 : y0 + h, x0 : x0 + w], 8, cv2.CV_32S, cv2.CCL_GRANA
         )
@@ -496,13 +514,13 @@ def use_opencv_threads() -> None:
     cv2.setNumThreads(OPENCV_THREADS)
 
 
-def _open_in_place(mask: np.ndarray, kernel: np.ndarray) -> None:
+def _open_in_place(mask: np.ndarray, kernel: np.ndarray, box: Box | None = None) -> None:
     """Morphological opening of ``mask``, computed only around its set pixels: the box that
-    holds them, widened by the kernel's reach twice (erosion, then dilation). Outside that box
-    the mask is 0 and stays 0; inside it every pixel sees what it would see in the whole frame,
-    so the result is the same as opening the whole frame, at a fraction of the cost for a
-    small region."""
-    x, y, w, h = cv2.boundingRect(mask)
+    holds them (``box``, or found), widened by the kernel's reach twice (erosion, then
+    dilation). Outside that box the mask is 0 and stays 0; inside it every pixel sees what it
+    would see in the whole frame, so the result is the same as opening the whole frame, at a
+    fraction of the cost for a small region."""
+    x, y, w, h = _bounding_box(mask) if box is None else box
     if w == 0:
         return
     reach = 2 * (max(kernel.shape) // 2 + 1)
@@ -513,9 +531,25 @@ def _open_in_place(mask: np.ndarray, kernel: np.ndarray) -> None:
     view[...] = cv2.morphologyEx(view, cv2.MORPH_OPEN, kernel)
 
 
-def _one_region(
-    box: np.ndarray, pixels: int
-) -> tuple[tuple[int, int, int, int], tuple[float, float]] | None:
+def _bounding_box(mask: np.ndarray) -> Box:
+    """(left, top, width, height) of ``mask``'s set pixels; width 0 when it has none."""
+    x, y, w, h = cv2.boundingRect(mask)
+    return x, y, w, h
+
+
+def _pixels_in(mask: np.ndarray, box: Box) -> tuple[int, Box] | None:
+    """The count of ``mask``'s pixels, all inside ``box``, and their bounding box in the frame
+    (None: no pixels), looked for inside ``box`` only."""
+    x, y, w, h = box
+    view = mask[y : y + h, x : x + w]
+    pixels = cv2.countNonZero(view)
+    if pixels == 0:
+        return None
+    bx, by, bw, bh = _bounding_box(view)
+    return pixels, (x + bx, y + by, bw, bh)
+
+
+def _one_region(box: np.ndarray, pixels: int) -> tuple[Box, tuple[float, float]] | None:
     """The bounding box (in ``box``) and centroid of a mask that holds a single region (8-connected,
     ``pixels`` set, ``box`` its bounding box), as ``connectedComponentsWithStats`` gives them;
     None when it holds several. Labelling without the stats costs half as much, and a single
