@@ -10,6 +10,7 @@ no Python loops over pixels.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -331,7 +332,8 @@ class VisionCore:
         box_px = mask[y0 : y0 + h, x0 : x0 + w]
         one = _one_region(box_px, pixels)  # most ground masks: one patch, without the stats
         if one is not None:
-            area, (left, top, width, height), (cu, cv), labels, label = pixels, *one, box_px, 255
+            area, (cu, cv), labels, label = pixels, one[0], box_px, 255
+            left, top, width, height = 0, 0, w, h
         else:
             _, labels, stats, centroids = cv2.connectedComponentsWithStatsWithAlgorithm(
                 box_px, 8, cv2.CV_32S, cv2.CCL_GRANA
@@ -397,9 +399,19 @@ class VisionCore:
         found = _pixels_in(mask, box)
         if found is None or found[0] < min_area:
             return []
-        x0, y0, w, h = found[1]
+        pixels, (x0, y0, w, h) = found
+        box_px = mask[y0 : y0 + h, x0 : x0 + w]
+        one = _one_region(box_px, pixels)  # most brick masks: one region, without the stats
+        if one is not None:
+            (cu, cv), per_column_255 = one
+            region = Region(
+                spec.name, spec.kind, pixels, (cu + x0, cv + y0), (x0, y0, w, h), rows, cols
+            )
+            counts = np.zeros(cols)
+            np.floor_divide(per_column_255, 255, out=counts[x0 : x0 + w])
+            return [(region, counts)]
         n, labels, stats, centroids = cv2.connectedComponentsWithStatsWithAlgorithm(
-            mask[y0 : y0 + h, x0 : x0 + w], 8, cv2.CV_32S, cv2.CCL_GRANA
+            box_px, 8, cv2.CV_32S, cv2.CCL_GRANA
         )
         areas = stats[1:, cv2.CC_STAT_AREA]
         keep = [k for k in (-areas).argsort(kind="stable") if areas[k] >= min_area]
@@ -549,20 +561,29 @@ def _pixels_in(mask: np.ndarray, box: Box) -> tuple[int, Box] | None:
     return pixels, (x + bx, y + by, bw, bh)
 
 
-def _one_region(box: np.ndarray, pixels: int) -> tuple[Box, tuple[float, float]] | None:
-    """The bounding box (in ``box``) and centroid of a mask that holds a single region (8-connected,
-    ``pixels`` set, ``box`` its bounding box), as ``connectedComponentsWithStats`` gives them;
-    None when it holds several. Labelling without the stats costs half as much, and a single
-    region's box is ``box`` and its centroid the mean of its pixels' coordinates: exact sums of
-    integers over the same count, so the same floats."""
+def _one_region(box: np.ndarray, pixels: int) -> tuple[tuple[float, float], np.ndarray] | None:
+    """The centroid (in ``box``) of a mask that holds a single region (8-connected, ``pixels``
+    set, ``box`` its bounding box, so the region's), as ``connectedComponentsWithStats`` gives
+    it, and the box's column sums (255 a pixel); None when it holds several. Labelling without
+    the stats costs half as much, and a single region's centroid is the mean of its pixels'
+    coordinates: exact sums of integers over the same count, so the same floats."""
     count = cv2.connectedComponents(box, connectivity=8, ltype=cv2.CV_32S)[0]
     if count != 2:  # the background and one region
         return None
     h, w = box.shape
-    per_column = cv2.reduce(box, 0, cv2.REDUCE_SUM, dtype=cv2.CV_32S).ravel() // 255
-    per_row = cv2.reduce(box, 1, cv2.REDUCE_SUM, dtype=cv2.CV_32S).ravel() // 255
-    sx, sy = int(per_column @ np.arange(w)), int(per_row @ np.arange(h))
-    return (0, 0, w, h), (sx / pixels, sy / pixels)
+    per_column = cv2.reduce(box, 0, cv2.REDUCE_SUM, dtype=cv2.CV_32S).ravel()
+    per_row = cv2.reduce(box, 1, cv2.REDUCE_SUM, dtype=cv2.CV_32S).ravel()
+    # the coordinate sums 255 times over (every pixel is 255), divided exactly
+    sx, sy = int(per_column @ _steps(w)) // 255, int(per_row @ _steps(h)) // 255
+    return (sx / pixels, sy / pixels), per_column
+
+
+@functools.lru_cache(maxsize=64)
+def _steps(n: int) -> np.ndarray:
+    """0, 1, ..., n - 1 (read-only: shared by every call with ``n``)."""
+    steps = np.arange(n)
+    steps.flags.writeable = False
+    return steps
 
 
 def _covers(labels: np.ndarray, label: int, x0: int, y0: int, strip: tuple[int, int, int]) -> bool:
