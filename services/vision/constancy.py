@@ -202,7 +202,8 @@ class FloorBalance:
         green_red = np.ndarray((n,), "<u2", data, 1, (3,))
         # the bin of each lit pixel near the reference; any other pixel's key is >= bins**2
         to_row, to_column = self._bin_of
-        key = to_row[green_red] + to_column[blue_green]
+        key = to_row.take(green_red)  # take: numpy's 1-D gather, without fancy indexing's set-up
+        key += to_column.take(blue_green)
         np.minimum(key, self.bins**2, out=key)
         hist = np.bincount(key, minlength=self.bins**2 + 1)
         if self.bins**2 and n - hist[-1] < c.min_floor_fraction * n:

@@ -109,7 +109,9 @@ class VisionCore:
         gains = self.balance.gains
         if update:
             frame = (image.shape, image.tobytes())
-            again, self._frame = frame == self._frame, frame
+            again = frame == self._frame
+            if not again:  # the same frame: the bytes kept stay, so keys made of them compare
+                self._frame = frame  # by identity (no second pass over the frame's bytes)
             if c.constancy.enabled:
                 gains = self.balance.update(image, again)
             if c.denoise.enabled:
