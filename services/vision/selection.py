@@ -76,18 +76,30 @@ class SelectionConfig:
 class _SubSteps(NamedTuple):
     """A frame interval's Euler sub-steps: their count, gain h / tau and 1 - gain, beta / 2,
     the lateral matrix times gain, the trace's growth where there is input, what it keeps of
-    itself with input, without, and while no single peak stands, and the recall's gain."""
+    itself with input, without, and while no single peak stands, and the recall's gain. The
+    scalars as 0-d float64 arrays (:func:`_scalar`)."""
 
     n: int
-    gain: float
-    relax: float
-    half_beta: float
+    gain: np.ndarray
+    relax: np.ndarray
+    half_beta: np.ndarray
     lateral: np.ndarray
-    grow: float
-    keep_present: float
-    keep_absent: float
-    keep_none: float
-    recall: float
+    grow: np.ndarray
+    keep_present: np.ndarray
+    keep_absent: np.ndarray
+    keep_none: np.ndarray
+    recall: np.ndarray
+
+
+def _scalar(x: float) -> np.ndarray:
+    """``x`` as a 0-d float64 array: a ufunc takes it as it is, where it converts a Python
+    float anew every call (~1.4 k instructions; the same float64, so the same results)."""
+    out = np.asarray(x, np.float64)
+    out.flags.writeable = False
+    return out
+
+
+_ONE = _scalar(1.0)
 
 
 class SelectionField:
@@ -118,6 +130,7 @@ class SelectionField:
         self._steps: tuple[float, _SubSteps] | None = None
         self._t, self._more = np.empty(size), np.empty(size)  # a sub-step's scratch buffers
         self._peak: tuple[int | None] | None = None  # peak(), while u is unchanged
+        self._input_gain, self._saturation = _scalar(c.input_gain), _scalar(c.saturation_px)
 
     def reset(self) -> None:
         self.u[:] = self._resting
@@ -134,8 +147,7 @@ class SelectionField:
 
     def step(self, counts: np.ndarray, dt: float) -> None:
         """Advance by ``dt`` seconds with the per-node pixel counts ``counts`` as input."""
-        c = self.config
-        self.input = c.input_gain * np.minimum(1.0, counts / c.saturation_px)
+        self.input = self._input_gain * np.minimum(_ONE, counts / self._saturation)
         if dt <= 0 or (self._rest and not _any(counts, None)):
             return  # nothing to do: no time passed, or no input to a field at rest
         self._rest = False
@@ -161,10 +173,12 @@ class SelectionField:
             u += more
             # The trace records a selection once made: it builds only while one peak stands
             # (two bumps rising together must not both be written in before one wins).
-            above = (u > 0).nonzero()[0]
-            if above.size and above[-1] - above[0] + 1 == above.size:  # one stretch above 0
+            # one stretch above 0: the nodes' flags, those at 0 stripped off both ends, hold
+            # no 0 (bytes' own search, without nonzero's array and numpy scalars)
+            above = (u > 0).tobytes().strip(b"\0")
+            if above and b"\0" not in above:
                 m *= keep
-                t += 1.0
+                t += _ONE
                 t *= grow
                 m += t
             else:
@@ -186,15 +200,15 @@ class SelectionField:
                 dt,
                 _SubSteps(
                     n,
-                    gain,
-                    1.0 - gain,
-                    0.5 * c.beta,
+                    _scalar(gain),
+                    _scalar(1.0 - gain),
+                    _scalar(0.5 * c.beta),
                     gain * self._half_lateral,
-                    grow,
-                    1.0 - 2.0 * grow - 0.0,
-                    1.0 - 0.0 - decay,
-                    1.0 - decay,
-                    gain * c.memory_gain,
+                    _scalar(grow),
+                    _scalar(1.0 - 2.0 * grow - 0.0),
+                    _scalar(1.0 - 0.0 - decay),
+                    _scalar(1.0 - decay),
+                    _scalar(gain * c.memory_gain),
                 ),
             )
         return self._steps[1]
