@@ -7,13 +7,20 @@ host does not move (``valgrind --tool=callgrind``) or for thread CPU compared in
     python bench/eval_parts.py replay sim /tmp/rec.pkl         # simulator: publish + physics
     python bench/eval_parts.py whole 4                         # a warm-up arena, then 4
     python bench/eval_parts.py setup 8                         # only the set-up of 8 runs
+    python bench/eval_parts.py turns /tmp/rec.pkl              # every part, then the whole run
+    python bench/eval_parts.py replay sim /tmp/rec.pkl --evict 8   # caches evicted between ticks
 
 ``record`` runs one deliver run in-process and keeps, per tick, the inputs of motion, vision
 and organization and the simulator's commands. ``replay`` feeds them again (a service: into
 its node on an in-process bus; sim: the commands into the world, each tick published and
 stepped as the in-process system does) and prints the best thread CPU per tick of ``--repeat`` passes. ``whole N`` runs
 a warm-up arena and then the first N arenas of ``bench/arenas`` with deliver; ``setup N``
-only builds their in-process systems (what a run does before its first tick), after a warm-up.
+only builds their in-process systems (what a run does before its first tick), after a warm-up;
+``whole N --arena PATH`` runs that arena N times instead. ``turns`` replays every part and then
+runs the recorded arena whole, in turn (best of ``--repeat``), and prints the whole run's thread
+CPU per tick against the parts' sum. ``--evict MB`` (``replay``, ``turns``) writes MB of memory
+between two ticks, outside the part's timed calls: what the other parts of a run do to the
+caches (and TLB) a part finds at its next tick.
 
 Instructions per tick (or per arena) are the difference of two runs under callgrind, with
 ``--ticks 0`` and without (``whole 0`` and ``whole N``), so that imports and set-up cancel:
@@ -25,9 +32,11 @@ Instructions per tick (or per arena) are the difference of two runs under callgr
 from __future__ import annotations
 
 import argparse
+import functools
 import pickle
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
@@ -78,9 +87,9 @@ def _picklable(msg):
     return msg
 
 
-def _service_pass(name: str, rec: dict, ticks: int):
-    """Replay ``name``'s recorded tick inputs into its node on an in-process bus (the
-    organization with the run's goal and parameters, as the run started it)."""
+def _service_pass(name: str, rec: dict, ticks: int) -> list[Callable[[], None]]:
+    """Per tick, a call that fires ``name``'s node with its recorded tick inputs, on an
+    in-process bus (the organization with the run's goal and parameters, as the run started it)."""
     import importlib
 
     from nad.services.runtime.local import LocalBus, LocalNode
@@ -97,14 +106,12 @@ def _service_pass(name: str, rec: dict, ticks: int):
     fire = node.tick_fn
     assert fire is not None
 
-    def run() -> None:
-        for tick, msgs in rec[name][:ticks]:
-            fire(tick, msgs)
-
-    return run
+    return [functools.partial(fire, tick, msgs) for tick, msgs in rec[name][:ticks]]
 
 
-def _sim_pass(rec: dict, ticks: int, dt: float = 0.045):
+def _sim_pass(rec: dict, ticks: int, dt: float = 0.045) -> list[Callable[[], None]]:
+    """Per tick, a call that publishes the simulator's tick and steps the world with the
+    recorded commands, as the in-process system does."""
     from nad.services.runtime.local import SIM, LocalBus, LocalNode
     from nad.services.sim.node import SimNode
     from nad.services.sim.settings import SimSettings
@@ -114,46 +121,89 @@ def _sim_pass(rec: dict, ticks: int, dt: float = 0.045):
     settings = SimSettings.from_argv(["--scenario", rec["scenario"], "--tick", str(dt)])
     sim = SimNode(LocalNode(bus, SIM), world, settings)  # type: ignore[arg-type]
 
-    def run() -> None:
-        previous = None
-        for commands in rec["cmds"][:ticks]:
-            stamp = sim.stamp()
-            sim.publish()
-            world.step(commands, dt)
-            sim.tick += 1
-            if previous is not None:
-                bus.forget_before(previous)
-            previous = stamp
+    previous: list[int] = []  # the last tick's stamp (none before the first)
 
-    return run
+    def tick(commands) -> None:
+        stamp = sim.stamp()
+        sim.publish()
+        world.step(commands, dt)
+        sim.tick += 1
+        if previous:
+            bus.forget_before(previous.pop())
+        previous.append(stamp)
+
+    return [functools.partial(tick, commands) for commands in rec["cmds"][:ticks]]
 
 
-def replay(part: str, path: Path, ticks: int | None, repeat: int) -> int:
+def _timed_pass(calls: list[Callable[[], None]], evict_mb: float) -> float:
+    """This thread's CPU time in ``calls``; ``evict_mb`` > 0: that much memory written before
+    each call, outside the time taken."""
+    if evict_mb <= 0:
+        t0 = time.thread_time()
+        for call in calls:
+            call()
+        return time.thread_time() - t0
+    import numpy as np
+
+    other = np.zeros(max(1, int(evict_mb * 2**20) // 8))
+    spent = 0.0
+    for call in calls:
+        other += 1.0  # every cache line of it written: the part's own lines evicted
+        t0 = time.thread_time()
+        call()
+        spent += time.thread_time() - t0
+    return spent
+
+
+def _part_pass(part: str, rec: dict, n: int) -> list[Callable[[], None]]:
+    return _sim_pass(rec, n) if part == "sim" else _service_pass(part, rec, n)
+
+
+def replay(part: str, path: Path, ticks: int | None, repeat: int, evict_mb: float) -> int:
     rec = pickle.loads(path.read_bytes())
     n = len(rec["cmds"]) if ticks is None else min(ticks, len(rec["cmds"]))
-    best = None
-    for _ in range(repeat):
-        run = _sim_pass(rec, n) if part == "sim" else _service_pass(part, rec, n)
-        t0 = time.thread_time()
-        run()
-        spent = time.thread_time() - t0
-        best = spent if best is None else min(best, spent)
-    assert best is not None
+    best = min(_timed_pass(_part_pass(part, rec, n), evict_mb) for _ in range(repeat))
     if n == 0:
         print(f"{part}: no ticks (set-up only)")
     else:
-        print(f"{part}: {n} ticks, best of {repeat}: {1e6 * best / n:.1f} us per tick")
+        evicted = f", {evict_mb:g} MB written between ticks" if evict_mb > 0 else ""
+        print(f"{part}: {n} ticks, best of {repeat}{evicted}: {1e6 * best / n:.1f} us per tick")
     return 0
 
 
-def whole(count: int) -> int:
+def turns(path: Path, repeat: int, evict_mb: float) -> int:
+    """Each part replayed, then the recorded arena run whole, in turn: thread CPU per tick
+    (best of ``repeat``) of each, and the whole run's against the parts' sum."""
+    from nad.tools.evaluation.runner import run_one
+
+    rec = pickle.loads(path.read_bytes())
+    n = len(rec["cmds"])
+    parts = ("sim", *SERVICES)
+    best = dict.fromkeys((*parts, "whole"), float("inf"))
+    run_one(rec["scenario"], "deliver")  # warm-up, as ``whole``
+    for _ in range(repeat):
+        for part in parts:
+            best[part] = min(best[part], _timed_pass(_part_pass(part, rec, n), evict_mb))
+        t0 = time.thread_time()
+        run_one(rec["scenario"], "deliver")
+        best["whole"] = min(best["whole"], time.thread_time() - t0)
+    summed = sum(best[p] for p in parts)
+    print(", ".join(f"{k} {1e6 * v / n:.0f}" for k, v in best.items()) + " us per tick")
+    print(
+        f"the parts' sum {1e6 * summed / n:.0f} us per tick; whole / sum {best['whole'] / summed:.2f}"
+        + (f" ({evict_mb:g} MB written between the parts' ticks)" if evict_mb > 0 else "")
+    )
+    return 0
+
+
+def whole(count: int, arena: str | None = None) -> int:
     from nad.tools.evaluation.batch import expand_scenarios
     from nad.tools.evaluation.runner import run_one
 
     arenas = expand_scenarios([str(REPO / "bench" / "arenas")])
     run_one(arenas[10], "deliver")  # warm-up: a worker's first run pays for lazy set-up
     t0 = time.thread_time()
-    for scenario in arenas[:count]:
+    for scenario in arenas[:count] if arena is None else [arena] * count:
         run_one(scenario, "deliver")
     if count:
         print(f"{count} arenas: {(time.thread_time() - t0) / count:.3f} CPU s per arena")
@@ -189,20 +239,36 @@ def main() -> int:
     rp.add_argument("recording", type=Path)
     rp.add_argument("--ticks", type=int, help="only the first N ticks (default: all)")
     rp.add_argument("--repeat", type=int, default=1, help="passes; the best is printed")
+    t = sub.add_parser("turns", help="every part replayed, then the recorded arena whole")
+    t.add_argument("recording", type=Path)
+    t.add_argument("--repeat", type=int, default=3, help="rounds; the best of each is printed")
+    for q in (rp, t):
+        q.add_argument(
+            "--evict",
+            type=float,
+            default=0.0,
+            metavar="MB",
+            help="write MB of memory between a part's ticks, outside its timed calls (default 0)",
+        )
     w = sub.add_parser("whole", help="a warm-up arena, then the first N of bench/arenas")
     w.add_argument("count", type=int)
+    w.add_argument("--arena", help="run this scenario N times instead")
     su = sub.add_parser("setup", help="a warm-up arena, then only the set-up of N runs")
     su.add_argument("count", type=int)
     args = p.parse_args()
     if args.what == "record":
         return record(args.scenario, args.out)
-    if args.what == "replay":
-        if args.repeat < 1 or (args.ticks is not None and args.ticks < 0):
-            p.error("--repeat must be >= 1 and --ticks >= 0")
-        return replay(args.part, args.recording, args.ticks, args.repeat)
+    if args.what in ("replay", "turns"):
+        if args.repeat < 1 or args.evict < 0 or (getattr(args, "ticks", None) or 0) < 0:
+            p.error("--repeat must be >= 1, --ticks and --evict >= 0")
+        if args.what == "turns":
+            return turns(args.recording, args.repeat, args.evict)
+        return replay(args.part, args.recording, args.ticks, args.repeat, args.evict)
     if args.count < 0:
         p.error("count must be >= 0")
-    return (whole if args.what == "whole" else setup)(args.count)
+    if args.what == "whole":
+        return whole(args.count, args.arena)
+    return setup(args.count)
 
 
 if __name__ == "__main__":
