@@ -97,6 +97,7 @@ class SceneMemory:
         self._cx, self._cy = np.meshgrid(centres, centres)  # [row = y, col = x]
         self._frames: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}  # see _robot_frame
         self._cone: tuple[tuple, tuple] | None = None  # see _footprint_cone
+        self._polars: dict[tuple, tuple] = {}  # see _polar
         self.seen_range = self.footprint.far  # grows with the farthest detection vision reports
         self._looked = np.zeros((self.n, self.n))
         self._sightings: dict[str, np.ndarray] = {}
@@ -163,7 +164,12 @@ class SceneMemory:
     ) -> tuple[slice, slice]:
         """The part of window ``within`` whose cells' centres may lie in the bounding box of
         ``points`` (odometry frame), a cell to spare on each side."""
-        xs, ys = [x for x, _ in points], [y for _, y in points]
+        return self._bounded([x for x, _ in points], [y for _, y in points], within)
+
+    def _bounded(
+        self, xs: list[float], ys: list[float], within: tuple[slice, slice]
+    ) -> tuple[slice, slice]:
+        """:meth:`_window_of` the points (xs[i], ys[i])."""
         cols, rows = within[1], within[0]
         c0 = max(cols.start, math.floor((min(xs) - self.origin) / self.cell) - 2)
         c1 = min(cols.stop, math.ceil((max(xs) - self.origin) / self.cell) + 2)
@@ -238,8 +244,16 @@ class SceneMemory:
         win = self._window(pose, edge + self.cell)
         far = max(fp.near, edge)
         half = max(0.0, (far - fp.forward) * math.tan(fp.half_angle))
-        corners = [pose.to_odometry(x, y) for x in (fp.near, far) for y in (-half, half)]
-        return self._window_of(corners, win)
+        # the corners' odometry points as Pose.to_odometry gives them, its cos and sin once
+        c, s, ends, sides = (
+            math.cos(pose.theta),
+            math.sin(pose.theta),
+            (fp.near, far),
+            (-half, half),
+        )
+        xs = [pose.x + c * x - s * y for x in ends for y in sides]
+        ys = [pose.y + s * x + c * y for x in ends for y in sides]
+        return self._bounded(xs, ys, win)
 
     def look(self, pose: Pose, detections: Detections, dt: float, occluded: bool = False) -> None:
         """One camera frame: the footprint is looked at; each visible colour is sighted where its
@@ -323,9 +337,7 @@ class SceneMemory:
         for h in close:
             # the cells of the window around that may lie in the cone behind the hit
             win = self._cone_window(pose, h.direction, around)
-            rx, ry = self._robot_frame(pose, win)
-            dist, bearing = np.hypot(rx, ry), np.arctan2(ry, rx)
-            off = np.abs((bearing - h.direction + math.pi) % (2 * math.pi) - math.pi)
+            dist, off = self._polar(pose, win, h.direction)
             behind = (
                 (off <= c.shadow_half_angle)
                 & (dist >= c.robot_radius + h.clearance + c.memory_cell)
@@ -333,6 +345,26 @@ class SceneMemory:
             )
             self._looked[win][behind] = 1.0
             self._looked_box = _grown(self._looked_box, win)
+
+    def _polar(
+        self, pose: Pose, win: tuple[slice, slice], direction: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The window's cells' distance from ``pose`` and angle off ``direction`` (robot frame),
+        kept for the pose, window and direction: a robot pressed against a wall feels it again
+        from the same pose in the next ticks (a sensor's direction does not change), and the
+        arc tangents and hypotenuses are most of a shadow's work."""
+        key = (pose.x, pose.y, pose.theta, direction, win[0].start, win[0].stop, win[1].start)
+        kept = self._polars.get(key)
+        if kept is not None and kept[0] == win:
+            return kept[1]
+        rx, ry = self._robot_frame(pose, win)
+        dist, bearing = np.hypot(rx, ry), np.arctan2(ry, rx)
+        off = np.abs((bearing - direction + math.pi) % (2 * math.pi) - math.pi)
+        dist.flags.writeable = off.flags.writeable = False
+        if len(self._polars) >= 8:
+            self._polars.clear()
+        self._polars[key] = (win, (dist, off))
+        return dist, off
 
     def _cone_window(
         self, pose: Pose, direction: float, within: tuple[slice, slice]

@@ -67,3 +67,17 @@ def test_a_field_written_from_outside_decays_everywhere():
     memory.looked[far] = 1.0  # far from anything the memory wrote itself
     memory.decay(0.5)
     assert memory.looked[far] == math.exp(-0.5)
+
+
+def test_a_shadow_felt_again_from_the_same_pose_is_the_one_worked_out_afresh():
+    pose = Pose(0.3, -0.2, 0.7)
+    kept, fresh = SceneMemory(MotionConfig()), SceneMemory(MotionConfig())
+    for memory in (kept, fresh):
+        memory.feel(pose, [Obstacle(2, 0.4, 0.01), Obstacle(3, -1.2, 0.02)])
+        memory.decay(DT)
+    fresh._polars.clear()  # works the cones' distances and angles out again
+    for memory in (kept, fresh):
+        # the same sensors from the same pose, nearer now: the cones behind start nearer
+        memory.feel(pose, [Obstacle(2, 0.4, 0.0), Obstacle(3, -1.2, 0.005)])
+    assert len(kept._polars) == 2 and np.array_equal(kept._looked, fresh._looked)
+    assert kept._looked.max() == 1.0
