@@ -25,7 +25,7 @@ from nad.services.organization import DEFAULT_NETWORK
 from nad.services.organization.dynamics import Dynamics, DynamicsParams
 from nad.services.organization.goals import GoalBook, GoalError, ResolvedGoal
 from nad.services.organization.network import Network, load_network
-from nad.services.organization.stimuli import Inputs, StimulusMap
+from nad.services.organization.stimuli import Inputs
 
 # Goal resets put these back to rest; perceptual neurons keep following the sensors.
 MEMORY_CATEGORIES = ("default", "motor", "success", "inter", "intention")
@@ -56,7 +56,7 @@ class OrganizationCore:
             params = DynamicsParams(**{**params.__dict__, "seed": seed})
         self.dyn = Dynamics(*network.couplings.for_dynamics(), network.M, params)
         self.goals = GoalBook(network)
-        self.stimuli = StimulusMap(network.stimuli, network.n)
+        self.stimuli = network.stimulus_map
         self.inputs = Inputs()
         self.step_count = 0
         self.goal: ResolvedGoal | None = None

@@ -31,6 +31,7 @@ import numpy as np
 
 from nad.services.organization.dynamics import MAX_DT_OVER_TAU, SPARSE_THRESHOLD, DynamicsParams
 from nad.services.organization.stimuli import FIELDS, PredicateError, StimulusRule, parse_condition
+from nad.services.organization.stimulus_code import StimulusMap
 from nad.services.runtime.config_file import ProblemError, decode, one_of
 
 CATEGORIES = ("perceptual", "motor", "success", "inter", "intention", "default")
@@ -293,9 +294,12 @@ class Network:
     description: str = ""
     dissatisfaction: Dissatisfaction = field(default_factory=Dissatisfaction)
     index: dict[str, int] = field(default_factory=dict)
+    # the stimulus rules as one function (stimulus_code.py), made once per network
+    stimulus_map: StimulusMap = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         self.index = {label: i for i, label in enumerate(self.labels)}
+        self.stimulus_map = StimulusMap(self.stimuli, self.n, self.labels, self.path)
 
     @property
     def n(self) -> int:
@@ -604,17 +608,16 @@ class _Compiler:
                 )
             texts = [given] if isinstance(given, str) else given
             try:
-                atoms = [parse_condition(t) for t in texts]
+                conditions = [parse_condition(t) for t in texts]
             except PredicateError as err:
                 raise self.fail("stimulus-predicate", str(err), neuron=ref, field=key) from None
             rules.append(
                 StimulusRule(
                     neuron=index[ref],
-                    atoms=atoms,
+                    conditions=conditions,
                     require_all=key == "when",
                     amplitude=entry.amplitude,
                     otherwise=entry.otherwise,
-                    text=list(texts),
                 )
             )
         return rules

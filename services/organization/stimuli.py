@@ -8,7 +8,9 @@ not. A condition is a list of atoms that must all hold (``when``) or of which on
     always
     <source>.<field>                 truthy field (bools; numbers != 0; strings non-empty)
     not <source>.<field>
-    <source>.<field> <op> <value>    op in < <= > >= == != ; value a number or a bare word
+    <source>.<field> <op> <number>   op in < <= > >= == != (a number field)
+    <source>.<field> == <word>       also != ; a name field (internal) against a bare word
+    <source>.<field> == none         also != ; the field has no value (no message yet)
     <atom> and <atom> ...            all of them (lets ``when_any`` hold conjunctions)
 
 Sources and fields:
@@ -23,17 +25,20 @@ Sources and fields:
 Stimuli are applied continuously (every step, from the latest message of each kind), not as the
 paper's 5-step pulses: continuous percepts keep every AND context saturated (short
 pulses with different phases lose their overlap in an AND).
-A missing message (none received yet) makes every atom on that source false.
+A missing message (none received yet) makes every atom on that source false, except the ones
+that ask for a difference (``!=``) or for ``none``.
+
+This module is the language: the atoms parsed and checked, and what each means, evaluated
+directly on the inputs (``Atom.holds``). A network's rules run every tick as one function made
+from them (``stimulus_code.py``), which tests check against this meaning.
 """
 
 from __future__ import annotations
 
 import operator
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
-
-import numpy as np
 
 from nad.bus_schemas import Detection, Detections, GripperState, MotionState, Proximity
 
@@ -62,6 +67,10 @@ OPS: dict[str, Callable[[Any, Any], Any]] = {  # Any: a comparison of numbers or
     "<": operator.lt,
     ">": operator.gt,
 }
+ORDERINGS = ("<", "<=", ">", ">=")
+NAME_SOURCES = (
+    "internal",
+)  # their fields hold names (colours); every other field a number or bool
 ANY_COLOR = "any"
 
 
@@ -79,19 +88,9 @@ class Inputs:
     proximity: Proximity | None = None
     target_color: str | None = None
     ground_color: str | None = None
-    # while StimulusMap.apply reads these inputs (they do not change meanwhile): each kind's
-    # detection, found once instead of once per rule that asks
-    _found: dict[str, Detection | None] | None = field(default=None, repr=False, compare=False)
 
     def detection(self, kind: str) -> Detection | None:
-        """Detection of the current target ("object") or ground colour, if visible."""
-        if self._found is None:
-            return self._detection(kind)
-        if kind not in self._found:
-            self._found[kind] = self._detection(kind)
-        return self._found[kind]
-
-    def _detection(self, kind: str) -> Detection | None:
+        """Detection of the current target ("object") or ground colour, if visible: the largest."""
         color = self.target_color if kind == "object" else self.ground_color
         if color is None or self.detections is None:
             return None
@@ -107,33 +106,73 @@ class Inputs:
                 best = det
         return best
 
+    def proximity_max(self) -> int | None:
+        """The largest IR reading (None: no message yet, or one without readings)."""
+        prox = self.proximity
+        return None if prox is None or not prox.values else max(prox.values)
 
-def _value(inputs: Inputs, source: str, name: str) -> object | None:
+
+def value_of(inputs: Inputs, source: str, name: str) -> object | None:
+    """The value an atom on ``source.name`` reads (None: nothing known)."""
     if source == "internal":
         return getattr(inputs, name)
     if source in ("target", "ground"):
         det = inputs.detection("object" if source == "target" else "ground")
         return None if det is None else getattr(det, name)
     if source == "proximity":
-        prox = inputs.proximity
-        return None if prox is None or not prox.values else max(prox.values)
+        return inputs.proximity_max()
     msg = getattr(inputs, source)
     return None if msg is None else getattr(msg, name)
 
 
-def parse_condition(text: str) -> Callable[[Inputs], bool]:
-    """Compile ``atom [and atom ...]`` into one predicate on Inputs."""
-    atoms = [parse_atom(part) for part in text.split(" and ")]
-    if len(atoms) == 1:
-        return atoms[0]
-    return lambda inputs: all(atom(inputs) for atom in atoms)
+@dataclass(frozen=True)
+class Atom:
+    """One checked atom: a field's truth (``op`` None, maybe negated) or a comparison of the
+    field with ``target`` (a number, a name, or None for ``none``)."""
+
+    text: str
+    source: str
+    name: str
+    op: str | None = None
+    target: float | str | None = None
+    negate: bool = False
+
+    def holds(self, inputs: Inputs) -> bool:
+        """What the atom means, read off ``inputs`` directly (the compiled rules must agree)."""
+        if self.source == "always":
+            return True
+        value = value_of(inputs, self.source, self.name)
+        if self.op is None:
+            return bool(value) != self.negate
+        if value is None and self.target is not None:
+            return self.op == "!="  # nothing known: only "differs from" holds
+        return bool(OPS[self.op](value, self.target))
 
 
-def parse_atom(text: str) -> Callable[[Inputs], bool]:
-    """Compile one atom into a predicate on Inputs; raises PredicateError naming what is valid."""
+ALWAYS = Atom("always", "always", "")
+
+
+@dataclass(frozen=True)
+class Condition:
+    """``atom [and atom ...]``: all of its atoms hold."""
+
+    text: str
+    atoms: tuple[Atom, ...]
+
+    def __call__(self, inputs: Inputs) -> bool:
+        return all(atom.holds(inputs) for atom in self.atoms)
+
+
+def parse_condition(text: str) -> Condition:
+    """Parse ``atom [and atom ...]``; raises PredicateError naming what is valid."""
+    return Condition(text, tuple(parse_atom(part) for part in text.split(" and ")))
+
+
+def parse_atom(text: str) -> Atom:
+    """Parse one atom; raises PredicateError naming what is valid."""
     words = text.split()
     if words == ["always"]:
-        return lambda _inputs: True
+        return ALWAYS
     negate = bool(words) and words[0] == "not"
     if negate:
         words = words[1:]
@@ -150,30 +189,36 @@ def parse_atom(text: str) -> Callable[[Inputs], bool]:
             f"unknown field {name!r} of {source!r} in {text!r}; valid: {', '.join(FIELDS[source])}"
         )
     if len(words) == 1:
-        return lambda inputs: bool(_value(inputs, source, name)) != negate
+        return Atom(text, source, name, negate=negate)
     if negate:
         raise PredicateError(f"'not' applies only to a bare field, in {text!r}")
-    op_text, raw = words[1], words[2]
-    if op_text not in OPS:
-        raise PredicateError(f"unknown operator {op_text!r} in {text!r}; valid: {' '.join(OPS)}")
-    op = OPS[op_text]
-    target: object
+    op, raw = words[1], words[2]
+    if op not in OPS:
+        raise PredicateError(f"unknown operator {op!r} in {text!r}; valid: {' '.join(OPS)}")
+    return Atom(text, source, name, op, _comparand(text, source, op, raw))
+
+
+def _comparand(text: str, source: str, op: str, raw: str) -> float | str | None:
+    """The value an atom compares with, checked against its field's kind and operator: a
+    comparison that could only be false (or fail) is an error in the file, not a silent rule."""
+    target: float | str | None
     try:
         target = float(raw)
     except ValueError:
         target = None if raw == "none" else raw
-    if isinstance(target, str) and op_text not in ("==", "!="):
-        raise PredicateError(f"{op_text!r} needs a number, got {raw!r} in {text!r}")
-
-    def atom(inputs: Inputs) -> bool:
-        value = _value(inputs, source, name)
-        if value is None and target is not None:
-            return op_text == "!="  # nothing known: only "differs from" holds
-        if isinstance(target, float) and isinstance(value, str):
-            return False
-        return bool(op(value, target))
-
-    return atom
+    if op in ORDERINGS and not isinstance(target, float):
+        raise PredicateError(f"{op!r} needs a number, got {raw!r} in {text!r}")
+    if source in NAME_SOURCES and isinstance(target, float):
+        raise PredicateError(
+            f"{source} fields hold names: compare them with == or != to a word or none, "
+            f"got {raw!r} in {text!r}"
+        )
+    if source not in NAME_SOURCES and isinstance(target, str):
+        raise PredicateError(
+            f"{source} fields hold numbers: compare them with a number or none, "
+            f"got {raw!r} in {text!r}"
+        )
+    return target
 
 
 @dataclass
@@ -182,36 +227,24 @@ class StimulusRule:
     ``otherwise`` else."""
 
     neuron: int
-    atoms: list[Callable[[Inputs], bool]]
+    conditions: list[Condition]
     require_all: bool
     amplitude: float
     otherwise: float = 0.0
-    text: list[str] = field(default_factory=list)
 
     def holds(self, inputs: Inputs) -> bool:
-        if len(self.atoms) == 1:  # most rules: all and any of one atom are the atom
-            return self.atoms[0](inputs)
         if self.require_all:
-            return all(atom(inputs) for atom in self.atoms)
-        return any(atom(inputs) for atom in self.atoms)
+            return all(cond(inputs) for cond in self.conditions)
+        return any(cond(inputs) for cond in self.conditions)
+
+    @property
+    def text(self) -> list[str]:
+        return [cond.text for cond in self.conditions]
 
 
-class StimulusMap:
-    """All rules of a network; ``apply`` writes s_beh for the current inputs."""
-
-    def __init__(self, rules: list[StimulusRule], n: int):
-        self.rules = rules
-        self.n = n
-
-    def apply(self, inputs: Inputs, out: np.ndarray) -> np.ndarray:
-        # summed on plain floats in rule order (the same additions as on the array's elements,
-        # without a numpy scalar per rule), then written at once
-        total = [0.0] * self.n
-        inputs._found = {}
-        try:
-            for rule in self.rules:
-                total[rule.neuron] += rule.amplitude if rule.holds(inputs) else rule.otherwise
-        finally:
-            inputs._found = None
-        out[:] = total
-        return out
+def interpreted(rules: list[StimulusRule], n: int, inputs: Inputs) -> list[float]:
+    """s_beh by the rules' meaning, rule by rule in order (the reference for the compiled form)."""
+    total = [0.0] * n
+    for rule in rules:
+        total[rule.neuron] += rule.amplitude if rule.holds(inputs) else rule.otherwise
+    return total

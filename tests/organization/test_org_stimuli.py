@@ -101,6 +101,12 @@ def test_close_gripper_event_needs_an_object_stopped_between_the_fingers(core_st
         ("gripper.arm <", "cannot parse"),
         ("gripper.arm < high", "needs a number"),
         ("not gripper.arm < 0.1", "bare field"),
+        # comparisons that could only be false, or fail, are refused
+        ("gripper.arm < none", "needs a number"),
+        ("internal.target_color > 2", "hold names"),
+        ("internal.target_color == 2", "hold names"),
+        ("gripper.opening == wide", "hold numbers"),
+        ("target.visible != true", "hold numbers"),
     ],
 )
 def test_bad_predicates_say_what_is_valid(text, mentions):
