@@ -5,7 +5,10 @@ field name, and a tick spends most of its stimulus time in those look-ups and ca
 function made here reads every value the rules ask for once, into a local variable, and holds
 each neuron's sum as one expression of those variables, so a tick is one call. Its source is kept
 (``StimulusMap.source``) and shown in tracebacks, where each neuron's line carries its rules'
-text as a comment: an error names the rule.
+text as a comment: an error names the rule. It writes s_beh with one ``struct.pack_into``: a
+numpy array filled from a list of Python floats costs ~300 instructions a value (its type and
+shape discovered value by value), the packed doubles ~100 a neuron with rules, and the neurons
+without rules are pad bytes, which ``pack_into`` zero-fills (a test keeps that true).
 
 What the function gives equals the rules' meaning for every input, bit for bit (tests compare it
 with ``stimuli.interpreted`` on random inputs):
@@ -15,14 +18,17 @@ with ``stimuli.interpreted`` on random inputs):
   names or None, none of which equals None otherwise);
 - a neuron's sum adds its rules' terms in rule order, from the first term rather than from 0.0:
   the amplitudes are stored with ``+ 0.0``, which turns -0.0 into 0.0 and changes nothing else,
-  so no term is -0.0 and ``0.0 + t == t`` exactly.
+  so no term is -0.0 and ``0.0 + t == t`` exactly;
+- a native double packed is the float's 8 bytes as they are (-0.0 and NaN included).
 """
 
 from __future__ import annotations
 
 import linecache
 import math
+import struct
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -105,9 +111,24 @@ class _Writer:
         return f"({amplitude} if {holds} else {otherwise})"
 
 
+def layout(neurons: list[int], n: int) -> str:
+    """The struct format that writes one double at each of ``neurons`` (ascending) of an array of
+    ``n`` doubles: pad bytes between them, which ``pack_into`` fills with zeros (0.0)."""
+    parts, at = [], 0
+    for i in neurons:
+        if i > at:
+            parts.append(f"{8 * (i - at)}x")
+        parts.append("d")
+        at = i + 1
+    if n > at:
+        parts.append(f"{8 * (n - at)}x")
+    return "@" + "".join(parts)  # native doubles, numpy's float64
+
+
 def generate(rules: list[StimulusRule], n: int, labels: list[str] | None = None) -> tuple:
-    """The source of ``stimuli(inputs) -> list[float]`` (s_beh, one float per neuron; 0.0 for
-    a neuron without rules) and the constants it names."""
+    """The source of ``stimuli(inputs, out)``, which writes s_beh into ``out`` (n contiguous
+    doubles): a neuron's rules summed, 0.0 for a neuron without rules; the struct format of
+    that write, and the constants the source names."""
     writer = _Writer()
     by_neuron: dict[int, list[StimulusRule]] = {}
     for rule in rules:
@@ -115,31 +136,37 @@ def generate(rules: list[StimulusRule], n: int, labels: list[str] | None = None)
     sums = []
     for i, own in sorted(by_neuron.items()):
         term = " + ".join(writer.rule(rule) for rule in own)  # in rule order
-        label = f" {labels[i]}" if labels else ""
+        label = f"{i} {labels[i]}" if labels else str(i)
         said = "; ".join(_said(rule) for rule in own)
-        sums.append(f"    s[{i}] = {term}  #{label}: {said}")
+        sums.append(f"        {term},  # {label}: {said}")
     lines = [
-        "def stimuli(inputs):",
+        "def stimuli(inputs, out):",
         *writer.preamble,
-        f"    s = [0.0] * {n}",
+        "    # one write of all of s_beh: each neuron's sum at its place, 0.0 between (layout)",
+        "    pack_into(",
+        "        out,",
+        "        0,",
         *sums,
-        "    return s",
+        "    )",
     ]
-    return "\n".join(lines) + "\n", writer.constants
+    return "\n".join(lines) + "\n", layout(sorted(by_neuron), n), writer.constants
 
 
 def _said(rule: StimulusRule) -> str:
     return ("when " if rule.require_all else "when_any ") + ", ".join(rule.text)
 
 
+Stimuli = Callable[[Inputs, Any], None]  # (inputs, a writable buffer of n doubles)
+
+
 def build(
     rules: list[StimulusRule], n: int, labels: list[str] | None = None, name: str = "network"
-) -> tuple[str, Callable[[Inputs], list[float]]]:
+) -> tuple[str, Stimuli]:
     """The source and the function of ``rules`` (its tracebacks show the source)."""
-    source, constants = generate(rules, n, labels)
+    source, fmt, constants = generate(rules, n, labels)
     filename = f"<stimuli of {name}>"
-    namespace: dict = dict(constants)
-    exec(compile(source, filename, "exec"), namespace)  # noqa: S102 (our own checked source)
+    namespace: dict = {**constants, "pack_into": struct.Struct(fmt).pack_into}
+    exec(compile(source, filename, "exec"), namespace)  # our own source, of checked atoms
     # kept in linecache (with no mtime, so checkcache keeps it): tracebacks show the rule's line
     linecache.cache[filename] = (len(source), None, source.splitlines(True), filename)
     return source, namespace["stimuli"]
@@ -160,5 +187,6 @@ class StimulusMap:
         self.source, self.function = build(rules, n, labels, name)
 
     def apply(self, inputs: Inputs, out: np.ndarray) -> np.ndarray:
-        out[:] = self.function(inputs)
+        """s_beh into ``out``, a C-contiguous float64 array of n values (all of it written)."""
+        self.function(inputs, out)
         return out

@@ -129,14 +129,16 @@ def _bits(values: list[float]) -> bytes:
 def test_compiled_rules_give_what_the_rules_mean(rules, inputs):
     smap = StimulusMap(rules, 6)
     for inp in inputs:
-        assert _bits(smap.function(inp)) == _bits(interpreted(rules, 6, inp)), smap.source
+        out = np.full(6, np.nan)  # every value is written, the neurons without rules too
+        smap.apply(inp, out)
+        assert out.tobytes() == _bits(interpreted(rules, 6, inp)), smap.source
 
 
 @settings(max_examples=300, deadline=None)
 @given(inputs=_inputs())
 def test_the_shipped_network_compiled_gives_what_its_rules_mean(inputs):
     net = load_network(DEFAULT_NETWORK)
-    out = np.empty(net.n)
+    out = np.full(net.n, np.nan)
     net.stimulus_map.apply(inputs, out)
     assert out.tobytes() == _bits(interpreted(net.stimuli, net.n, inputs))
 
@@ -152,6 +154,6 @@ def test_an_error_while_a_rule_is_evaluated_names_the_rule():
     # an in-process message is not checked against its schema: a string where a number belongs
     bad = Inputs(gripper=GripperState(header=HDR, arm=0.5, opening="wide", object_present=False))
     with pytest.raises(TypeError) as info:
-        net.stimulus_map.function(bad)
+        net.stimulus_map.apply(bad, np.empty(net.n))
     line = traceback.extract_tb(info.value.__traceback__)[-1].line
     assert "handsTied: when gripper.opening < 0.1" in line
