@@ -25,6 +25,7 @@ from nad.services.organization import DEFAULT_NETWORK
 from nad.services.organization.dynamics import Dynamics, DynamicsParams
 from nad.services.organization.goals import GoalBook, GoalError, ResolvedGoal
 from nad.services.organization.network import Network, load_network
+from nad.services.organization.packed import Chosen
 from nad.services.organization.stimuli import Inputs
 
 # Goal resets put these back to rest; perceptual neurons keep following the sensors.
@@ -65,16 +66,23 @@ class OrganizationCore:
         self._reached = False
         cats = np.array(network.categories)
         self._memory = np.isin(cats, MEMORY_CATEGORIES)
-        self._motors = np.flatnonzero(cats == "motor")
-        self._motor_list: list[int] = self._motors.tolist()
-        self._bindings = [(b.neuron, b.variable, b.value) for b in network.bindings]
-        # Conditions of dissatisfaction: steps each neuron has been on without a break.
-        patience = network.dissatisfaction.patience
-        self._patience = np.array(patience if patience else [0] * network.n, dtype=np.int64)
-        self._patient = self._patience > 0
-        # on longer than this is stuck: the patience of a patient neuron, never for the others
-        self._limit = np.where(self._patient, self._patience, np.iinfo(np.int64).max)
-        self._on_steps = np.zeros(network.n, dtype=np.int64)
+        motors = np.flatnonzero(cats == "motor").tolist()
+        # Conditions of dissatisfaction: the patient neurons (patience > 0) and their patience
+        patience = network.dissatisfaction.patience or [0] * network.n
+        self._patient = [i for i, p in enumerate(patience) if p > 0]
+        self._patience = [patience[i] for i in self._patient]
+        # the activations a step reads as floats: motors, goal sources (M > 0), bound neurons
+        sources = np.flatnonzero(network.M > 0).tolist()
+        bound = [b.neuron for b in network.bindings]
+        self._watch = Chosen(motors + sources + bound + self._patient, network.n)
+        at = self._watch.at
+        labels = network.labels
+        self._motor_at = [(i, labels[i], at[i]) for i in motors]
+        self._bindings = [(at[b.neuron], b.variable, b.value) for b in network.bindings]
+        self._patient_at = [at[i] for i in self._patient]
+        self._source_at: list[int] = []  # the goal's sources' places in a step's reading
+        self._on = [0] * len(self._patient)  # steps each patient neuron has been on unbroken
+        self._s_mot_set = False  # a goal pulse is in s_mot
         self._retries_left = 0
 
     @classmethod
@@ -172,18 +180,27 @@ class OrganizationCore:
         self.inputs.ground_color = None
         self.goal, self._reached = goal, False
         self._pulse_left = self.net.goal_duration if goal else 0
-        self._on_steps[:] = 0
+        self._source_at = [self._watch.at[i] for i in goal.sources] if goal else []
+        self._on = [0] * len(self._patient)
 
-    def _check_progress(self, events: list[GoalStatus]) -> None:
+    def _count_on(self, now: tuple[float, ...]) -> None:
+        """Each patient neuron's steps on without a break, counted while a goal is pursued
+        (only then are they read, and setting a goal starts them at 0)."""
+        self._on = [
+            c + 1 if now[k] > 0 else 0 for c, k in zip(self._on, self._patient_at, strict=True)
+        ]
+
+    def _check_progress(self, events: list[GoalStatus]) -> bool:
         """A motor neuron on longer than its patience makes no progress: regenerate the
-        sequence from the current context, or, with no retries left, fail the goal (and rest)."""
+        sequence from the current context, or, with no retries left, fail the goal (and rest).
+        True if the neurons were put back to rest."""
         if self.goal is None or self._reached:
-            return
-        stuck = (self._on_steps > self._limit).nonzero()[0]
-        if stuck.size == 0:
-            return
-        names = ", ".join(self.net.labels[i] for i in stuck)
-        steps = int(self._patience[stuck].max())
+            return False
+        stuck = [j for j, (c, p) in enumerate(zip(self._on, self._patience, strict=True)) if c > p]
+        if not stuck:
+            return False
+        names = ", ".join(self.net.labels[self._patient[j]] for j in stuck)
+        steps = max(self._patience[j] for j in stuck)
         goal = self.goal
         if self._retries_left > 0:
             self._retries_left -= 1
@@ -195,7 +212,7 @@ class OrganizationCore:
                 )
             )
             self._restart(goal)
-            return
+            return True
         retries = self.net.dissatisfaction.retries
         events.append(
             self._event(
@@ -205,6 +222,7 @@ class OrganizationCore:
             )
         )
         self._restart(None)
+        return True
 
     # -- one tick ----------------------------------------------------------------------------
     def step(
@@ -231,30 +249,24 @@ class OrganizationCore:
 
         dyn = self.dyn
         self.stimuli.apply(inp, dyn.s_beh)
-        dyn.s_mot[:] = 0.0
-        if self._pulse_left > 0 and self.goal is not None:
-            dyn.s_mot[list(self.goal.sources)] = self.net.goal_amplitude
-            self._pulse_left -= 1
+        self._goal_pulse()
         dyn.step()
         self.step_count += 1
 
         u = dyn.u
-        self._on_steps = np.where(u > 0, self._on_steps + 1, 0)
-        now = u.tolist()  # plain floats: a numpy scalar per neuron read costs more than this
-        for neuron, variable, value in self._bindings:
-            if now[neuron] > 0:
+        now = self._watch.read(u)
+        pursued = self.goal is not None and not self._reached
+        if pursued:
+            self._count_on(now)
+        for k, variable, value in self._bindings:
+            if now[k] > 0:
                 setattr(inp, variable, value)
-        if (
-            self.goal is not None
-            and not self._reached
-            and all(now[i] > 0 for i in self.goal.sources)
-        ):
+        if pursued and all(now[k] > 0 for k in self._source_at):
             self._reached = True
-            events.append(self._event(self.goal, "reached"))
-        self._check_progress(events)  # may put neurons back to rest
-        now = u.tolist()
-        labels = self.net.labels
-        active = [(i, labels[i], now[i]) for i in self._motor_list if now[i] > 0]
+            events.append(self._event(self.goal, "reached"))  # type: ignore[arg-type]
+        if self._check_progress(events):  # neurons put back to rest
+            now = self._watch.read(u)
+        active = [(i, label, now[k]) for i, label, k in self._motor_at if now[k] > 0]
         return StepResult(
             self.step_count,
             u.copy(),
@@ -264,3 +276,16 @@ class OrganizationCore:
             inp.ground_color,
             events,
         )
+
+    def _goal_pulse(self) -> None:
+        """s_mot: the goal's amplitude on its sources while its pulse lasts, else 0 (written
+        only when it changes: nothing else writes s_mot)."""
+        s_mot = self.dyn.s_mot
+        if self._pulse_left > 0 and self.goal is not None:
+            s_mot[:] = 0.0
+            s_mot[list(self.goal.sources)] = self.net.goal_amplitude
+            self._pulse_left -= 1
+            self._s_mot_set = True
+        elif self._s_mot_set:
+            s_mot[:] = 0.0
+            self._s_mot_set = False

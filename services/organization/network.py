@@ -21,6 +21,7 @@ A_ii and ``goal_source`` is M_ii (makes the neuron a source of motivation).
 from __future__ import annotations
 
 import hashlib
+import math
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -605,6 +606,14 @@ class _Compiler:
                     "give exactly one of 'when' (all hold) or 'when_any' (one holds)",
                     neuron=ref,
                     field="when",
+                )
+            if not (math.isfinite(entry.amplitude) and math.isfinite(entry.otherwise)):
+                raise self.fail(
+                    "stimulus-amplitude",
+                    f"amplitude and otherwise must be finite numbers, got {entry.amplitude} "
+                    f"and {entry.otherwise}",
+                    neuron=ref,
+                    field="amplitude",
                 )
             texts = [given] if isinstance(given, str) else given
             try:

@@ -5,10 +5,9 @@ field name, and a tick spends most of its stimulus time in those look-ups and ca
 function made here reads every value the rules ask for once, into a local variable, and holds
 each neuron's sum as one expression of those variables, so a tick is one call. Its source is kept
 (``StimulusMap.source``) and shown in tracebacks, where each neuron's line carries its rules'
-text as a comment: an error names the rule. It writes s_beh with one ``struct.pack_into``: a
-numpy array filled from a list of Python floats costs ~300 instructions a value (its type and
-shape discovered value by value), the packed doubles ~100 a neuron with rules, and the neurons
-without rules are pad bytes, which ``pack_into`` zero-fills (a test keeps that true).
+text as a comment: an error names the rule. It writes s_beh with one ``struct.pack_into``
+(packed.py): the neurons with rules as doubles, those without as pad bytes, which ``pack_into``
+zero-fills (a test keeps that true).
 
 What the function gives equals the rules' meaning for every input, bit for bit (tests compare it
 with ``stimuli.interpreted`` on random inputs):
@@ -19,7 +18,7 @@ with ``stimuli.interpreted`` on random inputs):
 - a neuron's sum adds its rules' terms in rule order, from the first term rather than from 0.0:
   the amplitudes are stored with ``+ 0.0``, which turns -0.0 into 0.0 and changes nothing else,
   so no term is -0.0 and ``0.0 + t == t`` exactly;
-- a native double packed is the float's 8 bytes as they are (-0.0 and NaN included).
+- a packed double is the float's 8 bytes as they are (-0.0 and NaN included).
 """
 
 from __future__ import annotations
@@ -32,6 +31,7 @@ from typing import Any
 
 import numpy as np
 
+from nad.services.organization.packed import layout
 from nad.services.organization.stimuli import ALWAYS, Atom, Condition, Inputs, StimulusRule
 
 # how the function's preamble reads a message, and a field of it, per source
@@ -109,20 +109,6 @@ class _Writer:
         else:  # "and" binds tighter than "or": the brackets are only for the reader
             holds = " or ".join(self.condition(cond, bracket=True) for cond in rule.conditions)
         return f"({amplitude} if {holds} else {otherwise})"
-
-
-def layout(neurons: list[int], n: int) -> str:
-    """The struct format that writes one double at each of ``neurons`` (ascending) of an array of
-    ``n`` doubles: pad bytes between them, which ``pack_into`` fills with zeros (0.0)."""
-    parts, at = [], 0
-    for i in neurons:
-        if i > at:
-            parts.append(f"{8 * (i - at)}x")
-        parts.append("d")
-        at = i + 1
-    if n > at:
-        parts.append(f"{8 * (n - at)}x")
-    return "@" + "".join(parts)  # native doubles, numpy's float64
 
 
 def generate(rules: list[StimulusRule], n: int, labels: list[str] | None = None) -> tuple:

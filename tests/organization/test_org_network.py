@@ -89,6 +89,7 @@ BAD = [
     ("wrong-type", lambda d: neuron(d, "raise").update(self="high"), "self"),
     ("stimulus-predicate", lambda d: d["stimulus"][1].update(when="gripper.height < 2"), "height"),
     ("stimulus-condition", lambda d: d["stimulus"][1].update(when_any=["always"]), "exactly one"),
+    ("stimulus-amplitude", lambda d: d["stimulus"][1].update(otherwise=float("nan")), "finite"),
     (
         "unknown-label",
         lambda d: d["stimulus"].append({"neuron": "ghost", "when": "always", "amplitude": 0.1}),

@@ -1,6 +1,5 @@
 """The stimulus rules compiled into one function give what the rules mean, bit for bit."""
 
-import math
 import traceback
 
 import numpy as np
@@ -98,7 +97,9 @@ def _atom(draw) -> str:
     return f"{source}.{name} {op} {draw(st.sampled_from(NUMBERS[:-1] + ['1e3', 'inf', '-inf', 'nan']))}"
 
 
-AMPLITUDES = [0.0, -0.0, 0.3, 0.75, -0.35, 1e-300, math.inf, -math.inf, math.nan]
+# finite (the network file's check): a NaN's sign after an addition differs between CPython's
+# specialised and generic float additions, so it could not be compared bit for bit
+AMPLITUDES = [0.0, -0.0, 0.3, 0.75, -0.35, 1e-300, 5e-324, -1e300]
 
 
 @st.composite
