@@ -32,7 +32,14 @@ from typing import Any
 import numpy as np
 
 from nad.services.organization.packed import layout
-from nad.services.organization.stimuli import ALWAYS, Atom, Condition, Inputs, StimulusRule
+from nad.services.organization.stimuli import (
+    ALWAYS,
+    FIELDS,
+    Atom,
+    Condition,
+    Inputs,
+    StimulusRule,
+)
 
 # how the function's preamble reads a message, and a field of it, per source
 _MESSAGES = {
@@ -58,6 +65,8 @@ class _Writer:
 
     def value(self, source: str, name: str) -> str:
         """The local variable holding ``source.name``, read in the preamble on first use."""
+        if name not in FIELDS.get(source, ()):  # only the language's names become code
+            raise ValueError(f"no field {source}.{name} in the stimulus language")
         var = f"{source}_{name}"
         if var not in self._read:
             self._read.add(var)
@@ -124,7 +133,7 @@ def generate(rules: list[StimulusRule], n: int, labels: list[str] | None = None)
         term = " + ".join(writer.rule(rule) for rule in own)  # in rule order
         label = f"{i} {labels[i]}" if labels else str(i)
         said = "; ".join(_said(rule) for rule in own)
-        sums.append(f"        {term},  # {label}: {said}")
+        sums.append(f"        {term},  # {_one_line(f'{label}: {said}')}")
     lines = [
         "def stimuli(inputs, out):",
         *writer.preamble,
@@ -136,6 +145,13 @@ def generate(rules: list[StimulusRule], n: int, labels: list[str] | None = None)
         "    )",
     ]
     return "\n".join(lines) + "\n", layout(sorted(by_neuron), n), writer.constants
+
+
+def _one_line(text: str) -> str:
+    """``text`` for a comment: labels and rule texts are the network file's words, and a line
+    break in them would end the comment and make the rest code; every run of whitespace
+    (line breaks of any kind included) becomes one space."""
+    return " ".join(text.split())
 
 
 def _said(rule: StimulusRule) -> str:

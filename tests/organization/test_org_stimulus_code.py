@@ -158,3 +158,22 @@ def test_an_error_while_a_rule_is_evaluated_names_the_rule():
         net.stimulus_map.apply(bad, np.empty(net.n))
     line = traceback.extract_tb(info.value.__traceback__)[-1].line
     assert "handsTied: when gripper.opening < 0.1" in line
+
+
+@pytest.mark.parametrize("brk", ["\n", "\r", "\r\n", "\u2028", "\x0c", "\x85"])
+def test_a_label_with_a_line_break_stays_in_its_comment(brk):
+    """A neuron's label is the network file's text, written into the function's comments: a
+    line break in it must not end the comment and turn the rest into code."""
+    planted = "import builtins; builtins.planted_by_label = 1"
+    rules = [StimulusRule(0, [parse_condition("always")], True, 1.0)]
+    smap = StimulusMap(rules, 2, labels=[f"x{brk}{planted}", "y"])
+    out = np.full(2, np.nan)
+    smap.apply(Inputs(), out)
+    assert out.tolist() == [1.0, 0.0]
+    assert not hasattr(__import__("builtins"), "planted_by_label")
+    assert planted in smap.source and smap.source.count("\n") == _lines_without_labels()
+
+
+def _lines_without_labels() -> int:
+    rules = [StimulusRule(0, [parse_condition("always")], True, 1.0)]
+    return StimulusMap(rules, 2, labels=["x", "y"]).source.count("\n")
