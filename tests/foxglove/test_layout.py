@@ -10,7 +10,8 @@ import nad.services.foxglove  # noqa: F401 (loads the subpackage)
 from nad import services
 from nad.bus_schemas import TOPICS
 from nad.services.foxglove.derive import TOPICS as DERIVED
-from nad.services.organization.core import OrganizationCore
+from nad.services.organization import DEFAULT_NETWORK
+from nad.services.organization.network import load_network
 
 LAYOUT = Path(services.foxglove.__file__).with_name("layout.json")
 
@@ -29,7 +30,7 @@ def test_layout_panels_use_recorded_channels():
         *cfg["Image!camera"]["imageMode"]["annotations"],
     }
     assert named and named <= channels, named - channels
-    motors = {int(i) for i in OrganizationCore.from_file()._motors}
+    motors = set(load_network(DEFAULT_NETWORK).of_category("motor"))
     plotted = {int(m) for m in re.findall(r"\.u\[(\d+)\]", text)}
     assert plotted == motors
     ids = set(re.findall(r'"([A-Za-z0-9]+![a-z_]+)"', json.dumps(layout["layout"])))
