@@ -68,9 +68,8 @@ OPS: dict[str, Callable[[Any, Any], Any]] = {  # Any: a comparison of numbers or
     ">": operator.gt,
 }
 ORDERINGS = ("<", "<=", ">", ">=")
-NAME_SOURCES = (
-    "internal",
-)  # their fields hold names (colours); every other field a number or bool
+# the sources whose fields hold names (colours); every other field holds a number or a bool
+NAME_SOURCES = ("internal",)
 ANY_COLOR = "any"
 
 

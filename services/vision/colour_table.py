@@ -39,11 +39,13 @@ class ColourTable:
 
     def masks(self, image: np.ndarray) -> list[np.ndarray]:
         """One uint8 mask (0 or 255) per colour of an (H, W, 3) uint8 BGR frame."""
+        shape = image.shape[:2]
+        return [np.zeros(shape, np.uint8) if m is None else m for m in self.masks_in_view(image)]
+
+    def masks_in_view(self, image: np.ndarray) -> list[np.ndarray | None]:
+        """:meth:`masks`, with None for a colour not in view (no zero mask made for it)."""
         bits, present = self.bits(image)
-        return [
-            mask_of(bits, k) if present & (1 << k) else np.zeros(bits.shape, np.uint8)
-            for k in range(len(self.bounds))
-        ]
+        return [mask_of(bits, k) if present & (1 << k) else None for k in range(len(self.bounds))]
 
     def bits(self, image: np.ndarray) -> tuple[np.ndarray, int]:
         """Per pixel of an (H, W, 3) uint8 BGR frame its colour's byte (bit k set: it passes

@@ -19,7 +19,7 @@ import numpy as np
 
 from nad.bus_schemas import CameraImage, CameraModel, Detection
 from nad.bus_schemas.perception import Role
-from nad.services.vision.colour_table import colour_table, mask_of
+from nad.services.vision.colour_table import colour_table
 from nad.services.vision.config import ColorSpec, VisionConfig
 from nad.services.vision.constancy import FloorBalance, NoiseGate, apply_gains
 from nad.services.vision.geometry import (
@@ -299,10 +299,7 @@ class VisionCore:
         camera's noise shows thousands new in every frame, which the table would convert one by
         one (1.4 ms a frame, not 0.23)."""
         if self._table is not None and not camera:
-            bits, present = self._table.bits(np.ascontiguousarray(image))
-            return [
-                mask_of(bits, k) if present & (1 << k) else None for k in range(len(self._bounds))
-            ]
+            return self._table.masks_in_view(np.ascontiguousarray(image))
         hsv = cv2.cvtColor(image, cv2.COLOR_BGR2HSV)
         masks: list[np.ndarray | None] = []
         for bounds in self._bounds:
