@@ -20,7 +20,9 @@ scipy (its import is a quarter of a second of every robot process's start-up).
 
 from __future__ import annotations
 
+import functools
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -31,6 +33,8 @@ if TYPE_CHECKING:
 
 SPARSE_THRESHOLD = 500  # above this N, CSR mat-vecs beat dense ones (see bench_organization.py)
 MAX_DT_OVER_TAU = 0.5  # above this Euler produces spurious switching (measured: dt/tau 1.1-1.7)
+# steps of noise drawn at once: a draw per step cost more than the rest of a step's noise
+NOISE_BLOCK = 64
 
 
 @dataclass(frozen=True)
@@ -111,14 +115,15 @@ class ColumnProducts:
         np.take(self._sorted, self._unsort, out=out)
 
 
-def _segments(rows: list[np.ndarray], dummy: int) -> tuple[np.ndarray, np.ndarray]:
-    """Flat gather index and reduceat starts; an empty row gathers the constant-1 slot."""
+def _segments(rows: list[np.ndarray], dummy: int | list[int]) -> tuple[np.ndarray, np.ndarray]:
+    """Flat gather index and reduceat starts; an empty row gathers its constant slot
+    (``dummy``: one for every row, or each row's own)."""
     flat: list[np.ndarray] = []
     starts = np.empty(len(rows), dtype=np.intp)
     pos = 0
     for r, idx in enumerate(rows):
         if idx.size == 0:
-            idx = np.array([dummy], dtype=np.intp)
+            idx = np.array([dummy if isinstance(dummy, int) else dummy[r]], dtype=np.intp)
         starts[r] = pos
         pos += idx.size
         flat.append(idx.astype(np.intp))
@@ -137,31 +142,6 @@ def _check_couplings(n: int, A: Any, H: Any, G: Any) -> None:
             )
     if np.any(G.diagonal() != 0):
         raise ValueError("gamma has a non-zero diagonal (no self-inhibition)")
-
-
-class _StepViews:
-    """The fixed slices of the step's buffers, made once (a slice costs about as much as a
-    ufunc call on ~100 elements)."""
-
-    __slots__ = (
-        "sig_um",
-        "sig_u",
-        "sig_m",
-        "one_minus_sig_m",
-        "linear",
-        "and_sum",
-        "prod_u",
-        "prod_m",
-        "r_u",
-        "r_m",
-    )
-
-    def __init__(self, n: int, sig: np.ndarray, ws: np.ndarray, prod: np.ndarray, r: np.ndarray):
-        self.sig_um, self.sig_u, self.sig_m = sig[: 2 * n], sig[:n], sig[n : 2 * n]
-        self.one_minus_sig_m = sig[2 * n : 3 * n]
-        self.linear, self.and_sum = ws[:n], ws[n:]
-        self.prod_u, self.prod_m = prod[:n], prod[n:]
-        self.r_u, self.r_m = r[:n], r[n:]
 
 
 class Dynamics:
@@ -223,15 +203,22 @@ class Dynamics:
 
     def _build_gather(self, a_off, h_by_column, a_by_column) -> None:
         """Which sigmoid entries each product of eqs. 4 and 8 multiplies (``*_by_column``: the
-        off-diagonal H and A transposed, so that a row lists who a neuron excites)."""
+        off-diagonal H and A transposed, so that a row lists who a neuron excites).
+
+        Segments: eq. 8's rows first, then eq. 4's (the step's buffers want them so). Eq. 8's
+        factors are sig(m_k) - 1 = -(1 - sig(m_k)) exactly, and a row with an even number of
+        them (none included) gets one factor -1.0 more: every row gives -prod exactly
+        (rounding is symmetric in sign), which the step adds instead of subtracting prod."""
         n = self.n
-        # Gather layout of the sigmoid buffer: [sig(u) | sig(m) | 1 - sig(m) | 1.0].
-        one = 3 * n
+        # Gather layout of the sigmoid buffer: [sig(u) | sig(m) | sig(m) - 1 | 1.0 | -1.0].
+        one, minus_one = 3 * n, 3 * n + 1
         and_rows = _nonzero_rows(a_off, n)
         a_cols, h_cols = _nonzero_rows(a_by_column, n), _nonzero_rows(h_by_column, n)
-        # eq. 8 reads column i: every k that neuron i excites
-        mot_rows = [2 * n + np.concatenate([a_cols[i], h_cols[i]]) for i in range(n)]
-        self._gather, self._starts = _segments(and_rows + mot_rows, one)
+        mot_rows = []
+        for i in range(n):  # eq. 8 reads column i: every k that neuron i excites
+            k = 2 * n + np.concatenate([a_cols[i], h_cols[i]]).astype(np.intp)
+            mot_rows.append(np.append(k, minus_one) if k.size % 2 == 0 else k)
+        self._gather, self._starts = _segments(mot_rows + and_rows, one)
         # Few neurons: two calls (take, reduceat) beat K multiplies; many: the other way round.
         self._columns = ColumnProducts(self._gather, self._starts) if self.sparse else None
 
@@ -247,16 +234,65 @@ class Dynamics:
         self.s_mot = self._stim[n:]
         # Constant terms: h for both layers, plus the "1 -" of eq. 8 for the motivational one.
         self._const = np.concatenate([np.full(n, params.h), np.full(n, params.h + 1.0)])
-        self._sig = np.empty(3 * n + 1)
-        self._sig[3 * n] = 1.0  # the gather's "1.0" entry
+        self._sig = np.empty(3 * n + 2)
+        self._sig[3 * n :] = (1.0, -1.0)  # the gather's constant entries
         self._g = np.empty(self._gather.size)
-        self._prod = np.empty(2 * n)
-        self._ws = np.empty(2 * n)
+        # [linear | AND sum | sig(m) - sig(u)]: the mat-vec writes the first two thirds
+        self._e = np.empty(3 * n)
+        # [c_mot sig(m) | -prod of eq. 8 | prod of eq. 4 | M]: the products write the middle
+        self._f = np.empty(4 * n)
+        self._f[3 * n :] = self.M
         self._r = np.empty(2 * n)
-        self._tmp = np.empty(n)
-        self._noise = np.empty(2 * n)
         self._c_mot = float(params.c_mot)
-        self._views = _StepViews(n, self._sig, self._ws, self._prod, self._r)
+        self._noise_block = np.empty((NOISE_BLOCK, 2 * n))
+        self._noise_rows: list[np.ndarray] = []
+        self._ops = self._step_ops()
+
+    def _step_ops(self) -> tuple[Callable[[], object], ...]:
+        """The step's numpy calls with their operands bound once (at N ~ 100 a call's overhead,
+        not its arithmetic, is the cost: each call of a Python float operand converts it, so
+        constants are 0-d arrays; every slice is made here, not per step).
+
+        The terms are those of eqs. 1-9 in the order the equations add them; two calls each
+        do the same operation on both layers at once ([AND sum | sig(m) - sig(u)] times [AND
+        product | M], then + [c_mot sig(m) | -prod]). Where a -0.0 may now be +0.0 (the -prod
+        of a factor 1 - 1, a zero row's sum) it is before + h (or + h + 1), which is non-zero
+        and so gives the same value for either zero: the state is the same bit for bit."""
+        n, x, sig, e, f, r = self.n, self.x, self._sig, self._e, self._f, self._r
+        mul, add, sub, P = np.multiply, np.add, np.subtract, functools.partial
+        s2, sig_u, sig_m = sig[: 2 * n], sig[:n], sig[n : 2 * n]
+        const = {c: np.array(c) for c in (self._half_beta, 0.5, 1.0, self._c_mot, self._k)}
+        # sig(v) = (1 + tanh(beta v / 2)) / 2: tanh is several times cheaper than exp here.
+        ops: list[Callable[[], object]] = [
+            P(mul, x, const[self._half_beta], s2),
+            P(np.tanh, s2, s2),
+            P(mul, s2, const[0.5], s2),
+            P(add, s2, const[0.5], s2),
+            P(sub, sig_m, const[1.0], sig[2 * n : 3 * n]),
+        ]
+        prods = f[n : 3 * n]
+        if self._columns is not None:
+            ops.append(P(self._columns, sig, prods))
+        else:
+            ops.append(P(sig.take, self._gather, None, self._g))
+            ops.append(P(np.multiply.reduceat, self._g, self._starts, out=prods))
+        if self.sparse:
+            ops.append(P(_sparse_matvec, self._W, sig_u, e[: 2 * n]))
+        else:
+            ops.append(P(np.dot, self._W, sig_u, e[: 2 * n]))
+        ops += [
+            P(sub, sig_m, sig_u, e[2 * n :]),  # eqs. 7 and 9
+            P(mul, sig_m, const[self._c_mot], f[:n]),
+            P(mul, e[n:], f[2 * n :], r),  # eq. 4: AND sum times AND product; (eq. 7) times M
+            P(add, r[:n], e[:n], r[:n]),  # + self-excitation + OR - inhibition
+            P(add, r, f[: 2 * n], r),  # + c_mot sig(m); eq. 8 (its "1 -" sits in the drive)
+            P(add, r, self._stim, r),
+            P(add, r, self._const, r),
+            P(sub, r, x, r),  # r is now the right-hand side tau * dx/dt
+            P(mul, r, const[self._k], r),
+            P(add, x, r, x),
+        ]
+        return tuple(ops)
 
     # -- state -------------------------------------------------------------------------
     def reset(self, mask: np.ndarray | None = None) -> None:
@@ -272,42 +308,23 @@ class Dynamics:
 
     # -- one Euler step --------------------------------------------------------------------
     def step(self) -> None:
-        # At N ~ 100 a step is ~20 numpy calls on tiny vectors, so their call overhead is the
-        # cost: the slices are made once (_StepViews) and outputs are passed positionally.
-        x, v, mul, add, sub = self.x, self._views, np.multiply, np.add, np.subtract
-        s2 = v.sig_um
-        # sig(v) = (1 + tanh(beta v / 2)) / 2: tanh is several times cheaper than exp here.
-        mul(x, self._half_beta, s2)
-        np.tanh(s2, s2)
-        mul(s2, 0.5, s2)
-        add(s2, 0.5, s2)
-        sub(1.0, v.sig_m, v.one_minus_sig_m)
-
-        if self._columns is not None:
-            self._columns(self._sig, self._prod)
-        else:
-            self._sig.take(self._gather, out=self._g)  # np.take's work, without its wrappers
-            np.multiply.reduceat(self._g, self._starts, out=self._prod)
-        if self.sparse:
-            self._ws[:] = self._W @ v.sig_u
-        else:
-            np.dot(self._W, v.sig_u, self._ws)
-
-        r, ru, rm, tmp = self._r, v.r_u, v.r_m, self._tmp
-        mul(v.and_sum, v.prod_u, ru)  # eq. 4: AND sum times AND product
-        add(ru, v.linear, ru)  # + self-excitation + OR - inhibition
-        mul(v.sig_m, self._c_mot, tmp)
-        add(ru, tmp, ru)  # + c_mot sig(m)
-        sub(v.sig_m, v.sig_u, rm)
-        mul(rm, self.M, rm)  # eqs. 7 and 9
-        sub(rm, v.prod_m, rm)  # eq. 8 (its "1 -" sits in the drive)
-
-        add(r, self._stim, r)
-        add(r, self._const, r)
-        sub(r, x, r)  # r is now the right-hand side tau * dx/dt
-        mul(r, self._k, r)
-        add(x, r, x)
+        for op in self._ops:
+            op()
         if self._noise_scale:
-            self._rng.standard_normal(out=self._noise)
-            self._noise *= self._noise_scale
-            add(x, self._noise, x)
+            rows = self._noise_rows
+            if not rows:
+                self._draw_noise()
+            np.add(self.x, rows.pop(), self.x)
+
+    def _draw_noise(self) -> None:
+        """The noise of the next NOISE_BLOCK steps in one draw: the generator gives the same
+        stream in one call as in many (each value takes its bits in turn), and the scaling is
+        the same multiply per value."""
+        block = self._noise_block
+        self._rng.standard_normal(out=block)
+        block *= self._noise_scale
+        self._noise_rows[:] = list(block[::-1])  # pop() takes them first to last
+
+
+def _sparse_matvec(W: Any, v: np.ndarray, out: np.ndarray) -> None:
+    out[:] = W @ v
