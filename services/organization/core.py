@@ -5,7 +5,11 @@ No bus and no I/O: the node feeds the latest messages to ``step()`` and publishe
 
 from __future__ import annotations
 
+import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from itertools import compress
+from operator import itemgetter
 from pathlib import Path
 
 import numpy as np
@@ -30,6 +34,14 @@ from nad.services.organization.stimuli import Inputs
 
 # Goal resets put these back to rest; perceptual neurons keep following the sensors.
 MEMORY_CATEGORIES = ("default", "motor", "success", "inter", "intention")
+_POSITIVE: Callable[[float], bool] = (0.0).__lt__  # v > 0 (NaN: False), one C call
+
+
+def _getter(places: list[int]) -> Callable[[tuple[float, ...]], tuple[float, ...]]:
+    """The values at ``places`` of a step's reading, as a tuple, in one C call."""
+    if len(places) >= 2:
+        return itemgetter(*places)
+    return itemgetter(slice(0, 0)) if not places else lambda now: (now[places[0]],)
 
 
 @dataclass
@@ -77,11 +89,15 @@ class OrganizationCore:
         self._watch = Chosen(motors + sources + bound + self._patient, network.n)
         at = self._watch.at
         labels = network.labels
-        self._motor_at = [(i, labels[i], at[i]) for i in motors]
-        self._bindings = [(at[b.neuron], b.variable, b.value) for b in network.bindings]
-        self._patient_at = [at[i] for i in self._patient]
-        self._source_at: list[int] = []  # the goal's sources' places in a step's reading
-        self._on = [0] * len(self._patient)  # steps each patient neuron has been on unbroken
+        # A step reads the few values it needs of ``now`` with C-level calls (itemgetter, map,
+        # compress): a Python loop over the 28 motor neurons cost more than the reading.
+        self._motor_info = [(i, labels[i]) for i in motors]
+        self._motors_of = _getter([at[i] for i in motors])
+        self._bound_of = _getter([at[b.neuron] for b in network.bindings])
+        self._bound_sets = [(b.variable, b.value) for b in network.bindings]
+        self._patients_of = _getter([at[i] for i in self._patient])
+        self._sources_of = _getter([])  # the goal's sources' values in a step's reading
+        self._on_clock()
         self._s_mot_set = False  # a goal pulse is in s_mot
         self._retries_left = 0
 
@@ -180,23 +196,47 @@ class OrganizationCore:
         self.inputs.ground_color = None
         self.goal, self._reached = goal, False
         self._pulse_left = self.net.goal_duration if goal else 0
-        self._source_at = [self._watch.at[i] for i in goal.sources] if goal else []
-        self._on = [0] * len(self._patient)
+        self._sources_of = _getter([self._watch.at[i] for i in goal.sources] if goal else [])
+        self._on_clock()
+
+    def _on_clock(self) -> None:
+        """Every patient neuron off, at pursuit step 0 (a goal set, regenerated or ended)."""
+        self._t = 0  # steps the goal has been pursued
+        self._was_on = (False,) * len(self._patient)
+        self._since: list[int | None] = [None] * len(self._patient)  # step it came on, if on
+        self._due = math.inf  # the first step at which an on neuron outlasts its patience
 
     def _count_on(self, now: tuple[float, ...]) -> None:
-        """Each patient neuron's steps on without a break, counted while a goal is pursued
-        (only then are they read, and setting a goal starts them at 0)."""
-        self._on = [
-            c + 1 if now[k] > 0 else 0 for c, k in zip(self._on, self._patient_at, strict=True)
-        ]
+        """Each patient neuron's steps on without a break (``_t - since + 1``), counted while
+        a goal is pursued (only then are they read, and setting a goal starts them at 0): a
+        step with no neuron switched on or off only counts ``_t``."""
+        self._t = t = self._t + 1
+        ons = tuple(map(_POSITIVE, self._patients_of(now)))
+        if ons == self._was_on:
+            return
+        since = self._since
+        for j, (on, was) in enumerate(zip(ons, self._was_on, strict=True)):
+            if on != was:
+                since[j] = t if on else None
+        self._was_on = ons
+        # on for more than its patience p: t - since + 1 > p, i.e. from step since + p on
+        self._due = min(
+            (s + p for s, p in zip(since, self._patience, strict=True) if s is not None),
+            default=math.inf,
+        )
 
     def _check_progress(self, events: list[GoalStatus]) -> bool:
         """A motor neuron on longer than its patience makes no progress: regenerate the
         sequence from the current context, or, with no retries left, fail the goal (and rest).
         True if the neurons were put back to rest."""
-        if self.goal is None or self._reached:
+        if self.goal is None or self._reached or self._t < self._due:
             return False
-        stuck = [j for j, (c, p) in enumerate(zip(self._on, self._patience, strict=True)) if c > p]
+        t = self._t
+        stuck = [
+            j
+            for j, (s, p) in enumerate(zip(self._since, self._patience, strict=True))
+            if s is not None and t - s + 1 > p
+        ]
         if not stuck:
             return False
         names = ", ".join(self.net.labels[self._patient[j]] for j in stuck)
@@ -258,15 +298,16 @@ class OrganizationCore:
         pursued = self.goal is not None and not self._reached
         if pursued:
             self._count_on(now)
-        for k, variable, value in self._bindings:
-            if now[k] > 0:
-                setattr(inp, variable, value)
-        if pursued and all(now[k] > 0 for k in self._source_at):
+        for variable, value in compress(self._bound_sets, map(_POSITIVE, self._bound_of(now))):
+            setattr(inp, variable, value)
+        if pursued and all(map(_POSITIVE, self._sources_of(now))):
             self._reached = True
             events.append(self._event(self.goal, "reached"))  # type: ignore[arg-type]
         if self._check_progress(events):  # neurons put back to rest
             now = self._watch.read(u)
-        active = [(i, label, now[k]) for i, label, k in self._motor_at if now[k] > 0]
+        values = self._motors_of(now)
+        on = compress(zip(self._motor_info, values, strict=True), map(_POSITIVE, values))
+        active = [(i, label, a) for (i, label), a in on]
         return StepResult(
             self.step_count,
             u.copy(),

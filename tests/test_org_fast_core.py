@@ -1,0 +1,49 @@
+"""The organization core's per-step readings (patience counts, active motors, bindings) agree
+with the loops they replaced: each neuron's own count, kept step by step."""
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from nad.bus_schemas import GoalRequest
+from nad.services.organization.core import OrganizationCore
+
+CORE = OrganizationCore.from_file()
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), p_on=st.sampled_from([0.02, 0.3, 0.9, 0.99]))
+def test_patience_fires_at_the_step_the_per_neuron_counts_say(seed, p_on):
+    core = OrganizationCore(CORE.net)
+    core.request(GoalRequest(action="set", goal="deliver", params={}))
+    core._apply_pending([])
+    rng = np.random.default_rng(seed)
+    width = len(core._watch.indices)
+    counts = [0] * len(core._patient)
+    at = [core._watch.at[i] for i in core._patient]
+    for _ in range(300):
+        # off (some of them zeros of either sign) or on, each neuron on with probability p_on
+        now = tuple(np.where(rng.random(width) < p_on, 0.4, rng.choice([-0.3, 0.0, -0.0], width)))
+        counts = [c + 1 if now[k] > 0 else 0 for c, k in zip(counts, at, strict=True)]
+        core._count_on(now)
+        expected = [j for j, (c, p) in enumerate(zip(counts, core._patience, strict=True)) if c > p]
+        events: list = []
+        restarted = core._check_progress(events)
+        assert restarted == bool(expected)
+        if expected:
+            names = ", ".join(core.net.labels[core._patient[j]] for j in expected)
+            assert names in events[0].reason
+            counts = [0] * len(counts)  # regenerated or failed: the counts start again
+            if core.goal is None:
+                return
+
+
+def test_active_motors_are_those_above_zero_in_order():
+    core = OrganizationCore(CORE.net)
+    rng = np.random.default_rng(1)
+    for _ in range(20):
+        core.dyn.x[:] = rng.choice([-0.2, 0.0, -0.0, 0.3], 2 * core.net.n)
+        result = core.step()
+        motors = [i for i, c in enumerate(core.net.categories) if c == "motor"]
+        u = core.dyn.u
+        assert result.active == [(i, core.net.labels[i], float(u[i])) for i in motors if u[i] > 0]
