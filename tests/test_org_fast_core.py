@@ -18,14 +18,11 @@ def test_patience_fires_at_the_step_the_per_neuron_counts_say(seed, p_on):
     core.request(GoalRequest(action="set", goal="deliver", params={}))
     core._apply_pending([])
     rng = np.random.default_rng(seed)
-    width = len(core._watch.indices)
     counts = [0] * len(core._patient)
-    at = [core._watch.at[i] for i in core._patient]
     for _ in range(300):
-        # off (some of them zeros of either sign) or on, each neuron on with probability p_on
-        now = tuple(np.where(rng.random(width) < p_on, 0.4, rng.choice([-0.3, 0.0, -0.0], width)))
-        counts = [c + 1 if now[k] > 0 else 0 for c, k in zip(counts, at, strict=True)]
-        core._count_on(now)
+        ons = tuple(int(on) for on in rng.random(len(counts)) < p_on)
+        counts = [c + 1 if on else 0 for c, on in zip(counts, ons, strict=True)]
+        core._count_on(ons)
         expected = [j for j, (c, p) in enumerate(zip(counts, core._patience, strict=True)) if c > p]
         events: list = []
         restarted = core._check_progress(events)
@@ -38,7 +35,7 @@ def test_patience_fires_at_the_step_the_per_neuron_counts_say(seed, p_on):
                 return
 
 
-def test_active_motors_are_those_above_zero_in_order():
+def test_a_step_reads_motors_and_bindings_as_the_activations_say():
     core = OrganizationCore(CORE.net)
     rng = np.random.default_rng(1)
     for _ in range(20):
@@ -47,3 +44,5 @@ def test_active_motors_are_those_above_zero_in_order():
         motors = [i for i, c in enumerate(core.net.categories) if c == "motor"]
         u = core.dyn.u
         assert result.active == [(i, core.net.labels[i], float(u[i])) for i in motors if u[i] > 0]
+        on = [(b.variable, b.value) for b in core.net.bindings if u[b.neuron] > 0]
+        assert core._reading.bound == on

@@ -5,12 +5,12 @@ No bus and no I/O: the node feeds the latest messages to ``step()`` and publishe
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from itertools import compress
-from operator import itemgetter
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -34,14 +34,52 @@ from nad.services.organization.stimuli import Inputs
 
 # Goal resets put these back to rest; perceptual neurons keep following the sensors.
 MEMORY_CATEGORIES = ("default", "motor", "success", "inter", "intention")
-_POSITIVE: Callable[[float], bool] = (0.0).__lt__  # v > 0 (NaN: False), one C call
 
 
-def _getter(places: list[int]) -> Callable[[tuple[float, ...]], tuple[float, ...]]:
-    """The values at ``places`` of a step's reading, as a tuple, in one C call."""
-    if len(places) >= 2:
-        return itemgetter(*places)
-    return itemgetter(slice(0, 0)) if not places else lambda now: (now[places[0]],)
+class _Reading:
+    """Which neurons are on (u > 0) after a step, and what follows from it: the motor neurons
+    on (with their u, read as floats), the patient neurons' flags, the bindings that apply.
+
+    Per step this is one numpy comparison and its bytes compared with the last step's; only
+    when some neuron switched (66 of 566 steps of a deliver run) are the lists made again. A
+    Python loop over the 28 motor neurons' values cost ~10 k instructions a step."""
+
+    def __init__(
+        self,
+        u: np.ndarray,
+        motors: list[int],
+        patient: list[int],
+        bindings: list[tuple[int, str, str]],
+        labels: list[str],
+    ):
+        self._flags = np.empty(u.size, dtype=bool)
+        self._compare = functools.partial(np.greater, u, np.array(0.0), self._flags)
+        self._motors = [(i, labels[i]) for i in motors]
+        self._patient, self._bindings, self._n = patient, bindings, u.size
+        self._readers: dict[tuple[int, ...], Callable[[Any], tuple[float, ...]]] = {}
+        self.flags = b""  # per neuron 1 if on, else 0 (b"": not read yet)
+        self.patient_ons: tuple[int, ...] = ()
+        self.bound: list[tuple[str, str]] = []  # (variable, value) of the bindings on
+        self.active: list[tuple[int, str]] = []  # (neuron, label) of the motor neurons on
+        self.read_active: Callable[[Any], tuple[float, ...]] = tuple
+
+    def update(self) -> None:
+        self._compare()
+        flags = self._flags.tobytes()
+        if flags != self.flags:
+            self._switched(flags)
+
+    def _switched(self, flags: bytes) -> None:
+        self.flags = flags
+        self.patient_ons = tuple(flags[i] for i in self._patient)
+        self.bound = [(var, value) for i, var, value in self._bindings if flags[i]]
+        self.active = [(i, label) for i, label in self._motors if flags[i]]
+        on = tuple(i for i, _ in self.active)
+        if on not in self._readers:
+            if len(self._readers) >= 256:  # a bound on what a long run keeps
+                self._readers.clear()
+            self._readers[on] = Chosen(list(on), self._n).read
+        self.read_active = self._readers[on]
 
 
 @dataclass
@@ -83,20 +121,9 @@ class OrganizationCore:
         patience = network.dissatisfaction.patience or [0] * network.n
         self._patient = [i for i, p in enumerate(patience) if p > 0]
         self._patience = [patience[i] for i in self._patient]
-        # the activations a step reads as floats: motors, goal sources (M > 0), bound neurons
-        sources = np.flatnonzero(network.M > 0).tolist()
-        bound = [b.neuron for b in network.bindings]
-        self._watch = Chosen(motors + sources + bound + self._patient, network.n)
-        at = self._watch.at
-        labels = network.labels
-        # A step reads the few values it needs of ``now`` with C-level calls (itemgetter, map,
-        # compress): a Python loop over the 28 motor neurons cost more than the reading.
-        self._motor_info = [(i, labels[i]) for i in motors]
-        self._motors_of = _getter([at[i] for i in motors])
-        self._bound_of = _getter([at[b.neuron] for b in network.bindings])
-        self._bound_sets = [(b.variable, b.value) for b in network.bindings]
-        self._patients_of = _getter([at[i] for i in self._patient])
-        self._sources_of = _getter([])  # the goal's sources' values in a step's reading
+        bindings = [(b.neuron, b.variable, b.value) for b in network.bindings]
+        self._reading = _Reading(self.dyn.u, motors, self._patient, bindings, network.labels)
+        self._sources: list[int] = []  # the goal's sources
         self._on_clock()
         self._s_mot_set = False  # a goal pulse is in s_mot
         self._retries_left = 0
@@ -196,22 +223,21 @@ class OrganizationCore:
         self.inputs.ground_color = None
         self.goal, self._reached = goal, False
         self._pulse_left = self.net.goal_duration if goal else 0
-        self._sources_of = _getter([self._watch.at[i] for i in goal.sources] if goal else [])
+        self._sources = list(goal.sources) if goal else []
         self._on_clock()
 
     def _on_clock(self) -> None:
         """Every patient neuron off, at pursuit step 0 (a goal set, regenerated or ended)."""
         self._t = 0  # steps the goal has been pursued
-        self._was_on = (False,) * len(self._patient)
+        self._was_on = (0,) * len(self._patient)
         self._since: list[int | None] = [None] * len(self._patient)  # step it came on, if on
         self._due = math.inf  # the first step at which an on neuron outlasts its patience
 
-    def _count_on(self, now: tuple[float, ...]) -> None:
+    def _count_on(self, ons: tuple[int, ...]) -> None:
         """Each patient neuron's steps on without a break (``_t - since + 1``), counted while
         a goal is pursued (only then are they read, and setting a goal starts them at 0): a
-        step with no neuron switched on or off only counts ``_t``."""
+        step with no neuron switched on or off only counts ``_t``. ``ons``: 1 if on, else 0."""
         self._t = t = self._t + 1
-        ons = tuple(map(_POSITIVE, self._patients_of(now)))
         if ons == self._was_on:
             return
         since = self._since
@@ -293,20 +319,19 @@ class OrganizationCore:
         dyn.step()
         self.step_count += 1
 
-        u = dyn.u
-        now = self._watch.read(u)
+        u, reading = dyn.u, self._reading
+        reading.update()
         pursued = self.goal is not None and not self._reached
         if pursued:
-            self._count_on(now)
-        for variable, value in compress(self._bound_sets, map(_POSITIVE, self._bound_of(now))):
+            self._count_on(reading.patient_ons)
+        for variable, value in reading.bound:
             setattr(inp, variable, value)
-        if pursued and all(map(_POSITIVE, self._sources_of(now))):
+        if pursued and all(map(reading.flags.__getitem__, self._sources)):
             self._reached = True
             events.append(self._event(self.goal, "reached"))  # type: ignore[arg-type]
         if self._check_progress(events):  # neurons put back to rest
-            now = self._watch.read(u)
-        values = self._motors_of(now)
-        on = compress(zip(self._motor_info, values, strict=True), map(_POSITIVE, values))
+            reading.update()
+        on = zip(reading.active, reading.read_active(u), strict=True)
         active = [(i, label, a) for (i, label), a in on]
         return StepResult(
             self.step_count,
