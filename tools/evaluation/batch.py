@@ -147,12 +147,37 @@ def _execute(
         for i, job in enumerate(jobs):
             yield i, _run_job(job)
     else:
-        # spawn: a clean interpreter per worker, independent of whatever the parent imported.
-        ctx = multiprocessing.get_context("spawn")
-        with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+        with cf.ProcessPoolExecutor(max_workers=workers, mp_context=_pool_context()) as pool:
             futures = {pool.submit(_run_job, job): i for i, job in enumerate(jobs)}
             for fut in cf.as_completed(futures):
                 yield futures[fut], fut.result()
+
+
+# What every run imports, imported once in the pool's fork server (see _pool_context).
+WORKER_MODULES = [
+    "nad.tools.evaluation.batch",
+    "nad.tools.evaluation.inprocess",
+    "nad.sim.world",
+    "nad.services.sim.node",
+    "nad.services.sim.settings",
+    "nad.services.organization.node",
+    "nad.services.vision.node",
+    "nad.services.motion.node",
+]
+
+
+def _pool_context() -> multiprocessing.context.BaseContext:
+    """The workers' start method: forked from a fork server, a clean single-threaded process
+    started afresh (as a spawned worker is, independent of whatever the parent imported) that
+    has imported WORKER_MODULES once. Spawned, each worker imported numpy, cv2, pymunk and the
+    services itself: ~0.49 CPU s before its first tick (the project's modules compiled from
+    source where no bytecode is written), against ~0.07 s forked; the server stays, idle,
+    for the next pool of this process. Spawn where there is no fork server (Windows)."""
+    if "forkserver" not in multiprocessing.get_all_start_methods():
+        return multiprocessing.get_context("spawn")
+    ctx = multiprocessing.get_context("forkserver")
+    ctx.set_forkserver_preload(WORKER_MODULES)
+    return ctx
 
 
 def _execute_dask(jobs: list[Job], scheduler: str) -> Iterator[tuple[int, RunResult]]:
