@@ -15,7 +15,9 @@ from collections import defaultdict
 from collections.abc import Callable, Mapping
 from typing import Any, Unpack
 
-from nad.bus_schemas import Header, topic
+import msgspec
+
+from nad.bus_schemas import UNSTAMPED, Header, topic
 from nad.bus_schemas.registry import DEFAULT_ROBOT
 from nad.bus_schemas.robot import CONTROL_TICK
 from nad.services.runtime.drops import Drops
@@ -64,17 +66,21 @@ class LocalBus:
 
     def forget_before(self, stamp: int) -> None:
         """Drop every message stamped before ``stamp`` (by stamp: a tick's topics at once)."""
-        for s in [s for s in self._at if s < stamp]:
-            for suffix in self._at.pop(s):
-                del self.by_stamp[suffix][s]
+        for s in tuple(self._at):  # a tuple, not a comprehension: no frame of its own
+            if s < stamp:
+                for suffix in self._at.pop(s):
+                    del self.by_stamp[suffix][s]
 
 
 class LocalPublisher:
-    """``publish(msg, stamp)`` like the runtime's TypedPublisher, delivered in-process."""
+    """``publish(msg, stamp)`` like the runtime's TypedPublisher, delivered in-process (by
+    ``LocalBus.deliver``, which bench_eval.py's digest watches); ``stamped``'s check and
+    replace are done here, with the topic's type and suffix looked up once."""
 
     def __init__(self, bus: LocalBus, suffix: str, source: str) -> None:
         self.bus, self.topic, self.source = bus, topic(suffix), source
         self.seq = 0
+        self._type, self._suffix = self.topic.type, suffix
 
     @property
     def read(self) -> bool:
@@ -82,10 +88,12 @@ class LocalPublisher:
         return self.bus.read(self.topic.suffix)
 
     def publish(self, msg: M, stamp: int | None = None) -> M:
+        if type(msg) is not self._type:
+            stamped(self.topic, msg, UNSTAMPED)  # raises the TypeError it names
         header = Header(stamp=0 if stamp is None else stamp, seq=self.seq, source=self.source)
-        msg = stamped(self.topic, msg, header)
+        msg = msgspec.structs.replace(msg, header=header)
         self.seq += 1
-        self.bus.deliver(self.topic.suffix, msg)
+        self.bus.deliver(self._suffix, msg)
         return msg
 
 
