@@ -314,7 +314,7 @@ class OrganizationCore:
             inp.proximity = proximity
 
         dyn = self.dyn
-        self.stimuli.apply(inp, dyn.s_beh)
+        self.stimuli.function(inp, dyn.s_beh)  # what apply() does, one call less
         self._goal_pulse()
         dyn.step()
         self.step_count += 1

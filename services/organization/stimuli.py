@@ -94,12 +94,12 @@ class Inputs:
         if color is None or self.detections is None:
             return None
         best = None
-        for det in self.detections.detections:
-            wanted = det.color == color or (color == ANY_COLOR and kind == "object")
+        any_color = color == ANY_COLOR and kind == "object"
+        for det in self.detections.detections:  # kind first: it rules out half of them
             if (
                 det.kind == kind
                 and det.visible
-                and wanted
+                and (any_color or det.color == color)
                 and (best is None or det.area > best.area)
             ):
                 best = det
