@@ -80,3 +80,11 @@ def test_the_shipped_network_steps_as_before_with_its_noise():
     core.dyn.x[:] = rng.uniform(-0.7, 0.7, 2 * core.dyn.n)
     ref = Reference(A, H, G, core.net.M, core.dyn.params, core.dyn._W)
     _compare(core.dyn, ref, rng, 200)
+
+
+def test_a_large_network_draws_its_noise_in_smaller_blocks_with_the_same_stream():
+    rng, A, H, G, M = random_net(5, 400)
+    params = DynamicsParams(noise=0.01, seed=5)
+    dyn = Dynamics(A, H, G, M, params)
+    assert len(dyn._noise_block) == 40  # 32768 values of 800 a step
+    _compare(dyn, Reference(A, H, G, M, params, dyn._W), rng, 45)

@@ -33,8 +33,9 @@ if TYPE_CHECKING:
 
 SPARSE_THRESHOLD = 500  # above this N, CSR mat-vecs beat dense ones (see bench_organization.py)
 MAX_DT_OVER_TAU = 0.5  # above this Euler produces spurious switching (measured: dt/tau 1.1-1.7)
-# steps of noise drawn at once: a draw per step cost more than the rest of a step's noise
-NOISE_BLOCK = 64
+# steps of noise drawn at once (a draw per step cost more than the rest of a step's noise),
+# fewer for a large network: a block holds at most NOISE_VALUES values (256 kB)
+NOISE_BLOCK, NOISE_VALUES = 64, 32768
 
 
 @dataclass(frozen=True)
@@ -244,7 +245,7 @@ class Dynamics:
         self._f[3 * n :] = self.M
         self._r = np.empty(2 * n)
         self._c_mot = float(params.c_mot)
-        self._noise_block = np.empty((NOISE_BLOCK, 2 * n))
+        self._noise_block = np.empty((max(1, min(NOISE_BLOCK, NOISE_VALUES // (2 * n))), 2 * n))
         self._noise_rows: list[np.ndarray] = []
         self._ops = self._step_ops()
 
@@ -317,9 +318,9 @@ class Dynamics:
             np.add(self.x, rows.pop(), self.x)
 
     def _draw_noise(self) -> None:
-        """The noise of the next NOISE_BLOCK steps in one draw: the generator gives the same
-        stream in one call as in many (each value takes its bits in turn), and the scaling is
-        the same multiply per value."""
+        """The noise of the next steps (NOISE_BLOCK, or fewer) in one draw: the generator
+        gives the same stream in one call as in many (each value takes its bits in turn), and
+        the scaling is the same multiply per value."""
         block = self._noise_block
         self._rng.standard_normal(out=block)
         block *= self._noise_scale
