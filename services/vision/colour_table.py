@@ -42,19 +42,25 @@ class ColourTable:
         shape = image.shape[:2]
         return [np.zeros(shape, np.uint8) if m is None else m for m in self.masks_in_view(image)]
 
-    def masks_in_view(self, image: np.ndarray) -> list[np.ndarray | None]:
-        """:meth:`masks`, with None for a colour not in view (no zero mask made for it)."""
-        bits, present = self.bits(image)
+    def masks_in_view(
+        self, image: np.ndarray, bgra: np.ndarray | None = None
+    ) -> list[np.ndarray | None]:
+        """:meth:`masks`, with None for a colour not in view (no zero mask made for it);
+        ``bgra``: as :meth:`bits` takes it."""
+        bits, present = self.bits(image, bgra)
         return [mask_of(bits, k) if present & (1 << k) else None for k in range(len(self.bounds))]
 
-    def bits(self, image: np.ndarray) -> tuple[np.ndarray, int]:
+    def bits(self, image: np.ndarray, bgra: np.ndarray | None = None) -> tuple[np.ndarray, int]:
         """Per pixel of an (H, W, 3) uint8 BGR frame its colour's byte (bit k set: it passes
         colour k), and the or of them all: the colours in view (:func:`mask_of` gives one's
-        mask; a colour whose bit is not in view has none)."""
+        mask; a colour whose bit is not in view has none). ``bgra``: the frame's
+        ``cvtColor(image, COLOR_BGR2BGRA)`` made already (its alpha is overwritten), or None."""
         rows, cols = image.shape[:2]
         # B, G, R and an alpha byte (cvtColor's SIMD packing is the cheapest way to 4 bytes a
         # pixel), its alpha masked off: b + g << 8 + r << 16
-        index = cv2.cvtColor(image, cv2.COLOR_BGR2BGRA).view(np.uint32).reshape(rows, cols)
+        if bgra is None:
+            bgra = cv2.cvtColor(image, cv2.COLOR_BGR2BGRA)
+        index = bgra.view(np.uint32).reshape(rows, cols)
         index &= 0xFFFFFF
         bits = self.table.take(index)
         if int(np.minimum.reduce(bits, axis=None)) < KNOWN:  # colours not seen yet
