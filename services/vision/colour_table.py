@@ -62,6 +62,24 @@ class ColourTable:
             bgra = cv2.cvtColor(image, cv2.COLOR_BGR2BGRA)
         index = bgra.view(np.uint32).reshape(rows, cols)
         index &= 0xFFFFFF
+        flat = index.reshape(-1)
+        # a rendered frame is runs of equal pixels (a few hundred in 160 x 120): the table is
+        # read once a run, at its last pixel, and each run's byte repeated over its length
+        # (the gather costs ~13 instructions a pixel, the repeat a few)
+        ends = np.flatnonzero(flat[1:] != flat[:-1])
+        if 4 * ends.size > flat.size:  # a camera's noise: few runs of more than one pixel
+            return self._gathered(index)
+        ends = np.append(ends, flat.size - 1)
+        colours = flat.take(ends)
+        run_bits = self.table.take(colours)
+        if int(np.minimum.reduce(run_bits, axis=None)) < KNOWN:  # colours not seen yet
+            self._learn(np.unique(colours[run_bits < KNOWN]))
+            run_bits = self.table.take(colours)
+        bits = np.repeat(run_bits, np.diff(ends, prepend=-1)).reshape(rows, cols)
+        return bits, int(np.bitwise_or.reduce(run_bits, axis=None))
+
+    def _gathered(self, index: np.ndarray) -> tuple[np.ndarray, int]:
+        """:meth:`bits` of the packed BGR ``index``, gathered pixel by pixel."""
         bits = self.table.take(index)
         if int(np.minimum.reduce(bits, axis=None)) < KNOWN:  # colours not seen yet
             self._learn(np.unique(index[bits < KNOWN]))
