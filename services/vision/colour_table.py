@@ -54,23 +54,26 @@ class ColourTable:
         """Per pixel of an (H, W, 3) uint8 BGR frame its colour's byte (bit k set: it passes
         colour k), and the or of them all: the colours in view (:func:`mask_of` gives one's
         mask; a colour whose bit is not in view has none). ``bgra``: the frame's
-        ``cvtColor(image, COLOR_BGR2BGRA)`` made already (its alpha is overwritten), or None."""
+        ``cvtColor(image, COLOR_BGR2BGRA)`` made already (its alpha may be overwritten), or None."""
         rows, cols = image.shape[:2]
         # B, G, R and an alpha byte (cvtColor's SIMD packing is the cheapest way to 4 bytes a
-        # pixel), its alpha masked off: b + g << 8 + r << 16
+        # pixel); the table's index is the word with its alpha masked off: b + g << 8 + r << 16
         if bgra is None:
             bgra = cv2.cvtColor(image, cv2.COLOR_BGR2BGRA)
         index = bgra.view(np.uint32).reshape(rows, cols)
-        index &= 0xFFFFFF
+        # the alpha bytes are all alike (cvtColor's 255): runs of equal words are runs of
+        # equal colours, and only the runs' colours need it masked off
         flat = index.reshape(-1)
         # a rendered frame is runs of equal pixels (a few hundred in 160 x 120): the table is
         # read once a run, at its last pixel, and each run's byte repeated over its length
         # (the gather costs ~13 instructions a pixel, the repeat a few)
         ends = np.flatnonzero(flat[1:] != flat[:-1])
         if 4 * ends.size > flat.size:  # a camera's noise: few runs of more than one pixel
+            index &= 0xFFFFFF
             return self._gathered(index)
         ends = np.append(ends, flat.size - 1)
         colours = flat.take(ends)
+        colours &= 0xFFFFFF
         run_bits = self.table.take(colours)
         if int(np.minimum.reduce(run_bits, axis=None)) < KNOWN:  # colours not seen yet
             self._learn(np.unique(colours[run_bits < KNOWN]))

@@ -95,6 +95,9 @@ class FloorBalance:
         self._prior = np.exp(-d2 / (2 * config.prior**2)).astype(np.float32)
         self._centres = centres
         self.memory = np.zeros((self.bins, self.bins), np.float32)
+        # what the memory keeps a frame, the float32 a Python float's product would use (NEP 50)
+        # as a 0-d array: numpy takes it as it is instead of converting a float every frame
+        self._keep = np.asarray(1.0 - config.smoothing, np.float32)
         self.estimate: tuple[float, float] | None = None  # scenery chromaticity
         self.gains: np.ndarray | None = None  # BGR gains in use; None = identity
         self.small: np.ndarray | None = None  # the last frame, 4 x 4 block means
@@ -116,7 +119,7 @@ class FloorBalance:
         if hist is None:
             return self.gains
         # the floor is the largest grey area over time, not in every frame: a decaying memory
-        self.memory *= 1.0 - c.smoothing
+        self.memory *= self._keep
         self.memory += hist
         score = (
             cv2.boxFilter(self.memory, -1, (3, 3), normalize=False, borderType=cv2.BORDER_CONSTANT)
