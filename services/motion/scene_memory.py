@@ -40,14 +40,16 @@ Box = tuple[int, int, int, int]  # rows row0..row1, columns col0..col1 (ends exc
 
 def _grown(box: Box | None, win: tuple[slice, slice]) -> Box:
     """``box`` grown to hold the cells of window ``win``."""
-    rows, cols = win
+    r0, r1, c0, c1 = win[0].start, win[0].stop, win[1].start, win[1].stop
     if box is None:
-        return rows.start, rows.stop, cols.start, cols.stop
+        return r0, r1, c0, c1
+    # min and max spelt out: the builtins parse their arguments, ten times a comparison's cost
+    b0, b1, b2, b3 = box
     return (
-        min(box[0], rows.start),
-        max(box[1], rows.stop),
-        min(box[2], cols.start),
-        max(box[3], cols.stop),
+        r0 if r0 < b0 else b0,
+        r1 if r1 > b1 else b1,
+        c0 if c0 < b2 else b2,
+        c1 if c1 > b3 else b3,
     )
 
 
@@ -94,9 +96,11 @@ class SceneMemory:
         self.n = max(1, round(2 * config.memory_extent / self.cell))
         self.origin = -self.n * self.cell / 2  # odometry x (and y) of the grid's corner
         centres = self.origin + self.cell * (np.arange(self.n) + 0.5)
+        self._centres = centres  # x of each column's centres, y of each row's
         self._cx, self._cy = np.meshgrid(centres, centres)  # [row = y, col = x]
         self._frames: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}  # see _robot_frame
         self._cone: tuple[tuple, tuple] | None = None  # see _footprint_cone
+        self._masks: tuple[tuple, tuple] | None = None  # see _look_masks
         self._polars: dict[tuple, tuple] = {}  # see _polar
         self.seen_range = self.footprint.far  # grows with the farthest detection vision reports
         self._looked = np.zeros((self.n, self.n))
@@ -110,6 +114,7 @@ class SceneMemory:
         self.resets = 0
         # Cells known to be the arena's floor: where the robot has been, where it saw something.
         self.floor = np.zeros((self.n, self.n), dtype=bool)
+        self._floor_cells: set[tuple[int, int]] = set()  # floor's True cells (a write costs more)
         self._hull: tuple[int, np.ndarray | None] = (-1, None)  # (floor cells, outside_hull)
 
     @property
@@ -135,6 +140,7 @@ class SceneMemory:
         self._sightings.clear()
         self._looked_box, self._sighting_boxes = None, {}
         self.floor[:] = False
+        self._floor_cells.clear()
         self.resets += 1
 
     def decay(self, dt: float) -> None:
@@ -170,12 +176,17 @@ class SceneMemory:
         self, xs: list[float], ys: list[float], within: tuple[slice, slice]
     ) -> tuple[slice, slice]:
         """:meth:`_window_of` the points (xs[i], ys[i])."""
-        cols, rows = within[1], within[0]
-        c0 = max(cols.start, math.floor((min(xs) - self.origin) / self.cell) - 2)
-        c1 = min(cols.stop, math.ceil((max(xs) - self.origin) / self.cell) + 2)
-        r0 = max(rows.start, math.floor((min(ys) - self.origin) / self.cell) - 2)
-        r1 = min(rows.stop, math.ceil((max(ys) - self.origin) / self.cell) + 2)
-        return slice(r0, max(r0, r1)), slice(c0, max(c0, c1))
+        cols, rows, origin, cell = within[1], within[0], self.origin, self.cell
+        c0 = math.floor((min(xs) - origin) / cell) - 2
+        c1 = math.ceil((max(xs) - origin) / cell) + 2
+        r0 = math.floor((min(ys) - origin) / cell) - 2
+        r1 = math.ceil((max(ys) - origin) / cell) + 2
+        # max(cols.start, c0) and the like, spelt out (see _grown)
+        c0 = c0 if c0 > cols.start else cols.start
+        c1 = c1 if c1 < cols.stop else cols.stop
+        r0 = r0 if r0 > rows.start else rows.start
+        r1 = r1 if r1 < rows.stop else rows.stop
+        return slice(r0, r1 if r1 > r0 else r0), slice(c0, c1 if c1 > c0 else c0)
 
     def cell_of(self, x: float, y: float) -> tuple[int, int] | None:
         """(row, col) of the cell holding odometry point (x, y), None outside the grid."""
@@ -186,11 +197,17 @@ class SceneMemory:
         return (row, col) if 0 <= row < self.n and 0 <= col < self.n else None
 
     def _window(self, pose: Pose, radius: float) -> tuple[slice, slice]:
-        lo_c = max(0, math.floor((pose.x - radius - self.origin) / self.cell))
-        hi_c = min(self.n, math.ceil((pose.x + radius - self.origin) / self.cell) + 1)
-        lo_r = max(0, math.floor((pose.y - radius - self.origin) / self.cell))
-        hi_r = min(self.n, math.ceil((pose.y + radius - self.origin) / self.cell) + 1)
-        return slice(lo_r, max(lo_r, hi_r)), slice(lo_c, max(lo_c, hi_c))
+        origin, cell, n = self.origin, self.cell, self.n
+        lo_c = math.floor((pose.x - radius - origin) / cell)
+        hi_c = math.ceil((pose.x + radius - origin) / cell) + 1
+        lo_r = math.floor((pose.y - radius - origin) / cell)
+        hi_r = math.ceil((pose.y + radius - origin) / cell) + 1
+        # max(0, lo_c) and the like, spelt out (see _grown)
+        lo_c, hi_c = (lo_c if lo_c > 0 else 0), (hi_c if hi_c < n else n)
+        lo_r, hi_r = (lo_r if lo_r > 0 else 0), (hi_r if hi_r < n else n)
+        return slice(lo_r, hi_r if hi_r > lo_r else lo_r), slice(
+            lo_c, hi_c if hi_c > lo_c else lo_c
+        )
 
     def _robot_frame(self, pose: Pose, win: tuple[slice, slice]) -> tuple[np.ndarray, np.ndarray]:
         """The window's cell centres in the robot frame (read-only: the same pose and window,
@@ -199,7 +216,10 @@ class SceneMemory:
         kept = self._frames.get(key)
         if kept is not None:
             return kept
-        dx, dy = self._cx[win] - pose.x, self._cy[win] - pose.y
+        # A cell's dx depends on its column only, dy on its row: worked out once per column and
+        # row, the products broadcast (each cell's values the same operations as on 2-D grids).
+        dx = self._centres[win[1]] - pose.x
+        dy = (self._centres[win[0]] - pose.y)[:, None]
         c, s = math.cos(pose.theta), math.sin(pose.theta)
         rx, ry = c * dx + s * dy, -s * dx + c * dy
         rx.flags.writeable = ry.flags.writeable = False
@@ -209,16 +229,8 @@ class SceneMemory:
         return rx, ry
 
     def far_edge(self) -> float:
-        return min(self.config.look_range, self.seen_range)
-
-    def footprint_mask(
-        self, pose: Pose, short: float = 0.0
-    ) -> tuple[tuple[slice, slice], np.ndarray]:
-        """The cells under the camera's floor footprint at ``pose`` (a window and a mask in it),
-        its far edge ``short`` metres nearer."""
-        edge = self.far_edge()
-        win, rx, cone = self._footprint_cone(pose, edge)
-        return win, cone & (rx <= edge - short)
+        look, seen = self.config.look_range, self.seen_range
+        return seen if seen < look else look  # min(look, seen), spelt out (see _grown)
 
     def _footprint_cone(
         self, pose: Pose, edge: float
@@ -261,16 +273,19 @@ class SceneMemory:
         while ``occluded``: a brick between the fingers hides much of the view)."""
         c = self.config
         for d in detections.detections:
-            if d.visible and math.isfinite(d.distance) and not d.at_bottom:
-                self.seen_range = max(self.seen_range, d.distance)
+            # max(seen_range, distance), spelt out (see _grown)
+            usable = d.visible and math.isfinite(d.distance) and not d.at_bottom
+            if usable and d.distance > self.seen_range:
+                self.seen_range = d.distance
         here = self.cell_of(pose.x, pose.y)
         if here is not None:
-            self.floor[here] = True
-        win, inside = self.footprint_mask(pose)
-        rise = 1.0 - math.exp(-max(dt, 0.0) / c.look_tau)
+            self._on_floor(here)
+        win, inside, sure = self._look_masks(pose)
+        rise = 1.0 - math.exp(-(0.0 if dt < 0.0 else dt) / c.look_tau)
+        # before + (1 - before) rise under the footprint; elsewhere + 0.0, the same value: the
+        # same bits as a masked gather and scatter, which cost numpy many times a product.
         view = self._looked[win]
-        before = view[inside]  # gathered once: ``view[inside] += ...`` gathers it twice
-        view[inside] = before + (1.0 - before) * rise
+        view += (1.0 - view) * rise * inside
         self._looked_box = _grown(self._looked_box, win)
         seen: dict[str, tuple[int, int]] = {}
         for d in detections.detections:
@@ -283,39 +298,69 @@ class SceneMemory:
             )
             if spot is not None:
                 seen[d.color] = spot
-                self.floor[spot] = True
+                self._on_floor(spot)
         # Not seen where it was: only well inside the footprint is that evidence (at its far edge
         # a patch's near edge may lie just beyond the image, a brick just above it).
-        win, sure = self.footprint_mask(pose, c.memory_clear_margin)
+        fade: list[np.ndarray] = []  # the factor under the window, made once when first needed
         for color in sorted(set(self._sightings) | set(seen)):
             field = self._sightings.get(color)
             if field is None:  # (setdefault would make a grid of zeros every time)
                 field = self._sightings[color] = np.zeros((self.n, self.n))
             if not occluded:  # looked at, not seen there now: the sighting fades
-                self._fade(color, field, win, sure, 1.0 - rise)
+                self._fade(color, field, win, sure, 1.0 - rise, fade)
             if color in seen:
                 row, col = seen[color]
                 field[row, col] = 1.0
                 cell = (slice(row, row + 1), slice(col, col + 1))
                 self._sighting_boxes[color] = _grown(self._sighting_boxes.get(color), cell)
 
+    def _on_floor(self, cell: tuple[int, int]) -> None:
+        if cell not in self._floor_cells:  # a set's look-up costs less than an array's write
+            self._floor_cells.add(cell)
+            self.floor[cell] = True
+
+    def _look_masks(self, pose: Pose) -> tuple[tuple[slice, slice], np.ndarray, np.ndarray]:
+        """The cells under the camera's floor footprint at ``pose``: its window, 1.0 / 0.0 in it, and
+        the cells at least ``memory_clear_margin`` inside its far edge; kept
+        for the pose (and far edge), as the cone."""
+        edge = self.far_edge()
+        key = (pose.x, pose.y, pose.theta, edge)
+        if self._masks is not None and self._masks[0] == key:
+            return self._masks[1]
+        win, rx, cone = self._footprint_cone(pose, edge)
+        inside = (cone & (rx <= edge - 0.0)).astype(float)
+        sure = cone & (rx <= edge - self.config.memory_clear_margin)
+        inside.flags.writeable = sure.flags.writeable = False
+        self._masks = (key, (win, inside, sure))
+        return win, inside, sure
+
     def _fade(
-        self, color: str, field: np.ndarray, win: tuple[slice, slice], sure: np.ndarray, k: float
+        self,
+        color: str,
+        field: np.ndarray,
+        win: tuple[slice, slice],
+        sure: np.ndarray,
+        k: float,
+        fade: list[np.ndarray],
     ) -> None:
         """``field`` times ``k`` under ``sure`` (a mask of window ``win``), on the part of the
-        window its box holds (elsewhere the field is 0, which the product leaves 0)."""
+        window its box holds (elsewhere the field is 0, which the product leaves 0). There, the
+        product is with ``fade`` (k under ``sure``, 1.0 elsewhere: the same values, and one
+        product instead of a masked gather, product and scatter)."""
         box = None if self._handed_out else self._sighting_boxes.get(color)
         if box is None:
             if self._handed_out:
                 field[win][sure] *= k
             return
         (rows, cols), (b0, b1, c0, c1) = win, box
-        r0, r1 = max(rows.start, b0), min(rows.stop, b1)
-        q0, q1 = max(cols.start, c0), min(cols.stop, c1)
+        r0, r1 = (rows.start if rows.start > b0 else b0), (rows.stop if rows.stop < b1 else b1)
+        q0, q1 = (cols.start if cols.start > c0 else c0), (cols.stop if cols.stop < c1 else c1)
         if r0 >= r1 or q0 >= q1:
             return
-        mask = sure[r0 - rows.start : r1 - rows.start, q0 - cols.start : q1 - cols.start]
-        field[r0:r1, q0:q1][mask] *= k
+        if not fade:
+            fade.append(np.where(sure, k, 1.0))
+        rows0, cols0 = rows.start, cols.start
+        field[r0:r1, q0:q1] *= fade[0][r0 - rows0 : r1 - rows0, q0 - cols0 : q1 - cols0]
 
     def feel(self, pose: Pose, hits: list[Obstacle]) -> None:
         """IR sensors touching something (a wall, a post): the floor behind it, in a narrow cone
