@@ -104,12 +104,16 @@ class SceneMemory:
         self._polars: dict[tuple, tuple] = {}  # see _polar
         self.seen_range = self.footprint.far  # grows with the farthest detection vision reports
         self._looked = np.zeros((self.n, self.n))
+        # The sighting fields: a colour's few cells above 0 and their levels ((row, col) ->
+        # level; plain floats take the same products as numpy's, at a fraction of the cost of
+        # its calls on grids), until ``sightings`` hands grids out: then those (_sightings).
+        self._spots: dict[str, dict[tuple[int, int], float]] = {}
         self._sightings: dict[str, np.ndarray] = {}
-        # The cells each field may hold anything but 0 in (row0, row1, col0, col1; None: none):
-        # decay multiplies only those (0 * k is 0: the same field, bit for bit, at a fraction of
-        # the cells). A field handed out (``looked``, ``sightings``) may be written anywhere.
+        # The cells the looked field may hold anything but 0 in (row0, row1, col0, col1; None:
+        # none): decay multiplies only those (0 * k is 0: the same field, bit for bit, at a
+        # fraction of the cells). A field handed out (``looked``, ``sightings``) may be written
+        # anywhere.
         self._looked_box: Box | None = None
-        self._sighting_boxes: dict[str, Box] = {}
         self._handed_out = False
         self.resets = 0
         # Cells known to be the arena's floor: where the robot has been, where it saw something.
@@ -126,19 +130,40 @@ class SceneMemory:
     @property
     def sightings(self) -> dict[str, np.ndarray]:
         """The sighting field of each colour seen (a caller may write them, as ``looked``)."""
+        if not self._handed_out:
+            self._sightings = {color: self._grid(spots) for color, spots in self._spots.items()}
+            self._spots = {}
         self._handed_out = True
         return self._sightings
 
     @sightings.setter
     def sightings(self, fields: dict[str, np.ndarray]) -> None:
-        self._handed_out = True
+        self._handed_out, self._spots = True, {}
         self._sightings = fields
+
+    def _grid(self, spots: dict[tuple[int, int], float]) -> np.ndarray:
+        """A colour's sighting cells as a grid (0 elsewhere)."""
+        field = np.zeros((self.n, self.n))
+        if spots:
+            rows, cols = zip(*spots, strict=True)
+            field[rows, cols] = list(spots.values())
+        return field
+
+    def _field(self, color: str | None) -> np.ndarray | None:
+        """``color``'s sighting field as a grid (None: never sighted)."""
+        if color is None:
+            return None
+        if self._handed_out:
+            return self._sightings.get(color)
+        spots = self._spots.get(color)
+        return None if spots is None else self._grid(spots)
 
     def reset(self) -> None:
         """Forget everything (a new goal)."""
         self._looked[:] = 0.0
         self._sightings.clear()
-        self._looked_box, self._sighting_boxes = None, {}
+        self._spots.clear()
+        self._looked_box = None
         self.floor[:] = False
         self._floor_cells.clear()
         self.resets += 1
@@ -156,14 +181,9 @@ class SceneMemory:
         # fast per cell as a strided box (the whole 120 x 120 grid took less than a 45 x 45 box)
         if self._looked_box is not None:
             self._looked[self._looked_box[0] : self._looked_box[1]] *= k
-        for color, field in self._sightings.items():
-            box = self._sighting_boxes.get(color)
-            if box is None:
-                continue
-            if box[1] - box[0] == 1 and box[3] - box[2] == 1:
-                field[box[0], box[2]] *= k  # one cell sighted (the common case): one product
-            else:
-                field[box[0] : box[1]] *= k
+        for spots in self._spots.values():
+            for cell, level in spots.items():
+                spots[cell] = level * k
 
     def _window_of(
         self, points: list[tuple[float, float]], within: tuple[slice, slice]
@@ -301,18 +321,41 @@ class SceneMemory:
                 self._on_floor(spot)
         # Not seen where it was: only well inside the footprint is that evidence (at its far edge
         # a patch's near edge may lie just beyond the image, a brick just above it).
-        fade: list[np.ndarray] = []  # the factor under the window, made once when first needed
+        if self._handed_out:
+            self._sight_grids(seen, win, sure, None if occluded else 1.0 - rise)
+            return
+        for color in seen:
+            self._spots.setdefault(color, {})
+        (rows, cols), k = win, 1.0 - rise
+        for color, spots in self._spots.items():
+            if not occluded:  # looked at, not seen there now: the sighting fades
+                for (row, col), level in spots.items():
+                    if (
+                        rows.start <= row < rows.stop
+                        and cols.start <= col < cols.stop
+                        and sure[row - rows.start, col - cols.start]
+                    ):
+                        spots[row, col] = level * k
+            if color in seen:
+                spots[seen[color]] = 1.0
+
+    def _sight_grids(
+        self,
+        seen: dict[str, tuple[int, int]],
+        win: tuple[slice, slice],
+        sure: np.ndarray,
+        k: float | None,
+    ) -> None:
+        """:meth:`look`'s sightings on grids handed out: each faded by ``k`` under ``sure`` (a
+        mask of window ``win``; None: not faded), set to 1 where ``seen``."""
         for color in sorted(set(self._sightings) | set(seen)):
             field = self._sightings.get(color)
             if field is None:  # (setdefault would make a grid of zeros every time)
                 field = self._sightings[color] = np.zeros((self.n, self.n))
-            if not occluded:  # looked at, not seen there now: the sighting fades
-                self._fade(color, field, win, sure, 1.0 - rise, fade)
+            if k is not None:  # looked at, not seen there now: the sighting fades
+                field[win][sure] *= k
             if color in seen:
-                row, col = seen[color]
-                field[row, col] = 1.0
-                cell = (slice(row, row + 1), slice(col, col + 1))
-                self._sighting_boxes[color] = _grown(self._sighting_boxes.get(color), cell)
+                field[seen[color]] = 1.0
 
     def _on_floor(self, cell: tuple[int, int]) -> None:
         if cell not in self._floor_cells:  # a set's look-up costs less than an array's write
@@ -333,34 +376,6 @@ class SceneMemory:
         inside.flags.writeable = sure.flags.writeable = False
         self._masks = (key, (win, inside, sure))
         return win, inside, sure
-
-    def _fade(
-        self,
-        color: str,
-        field: np.ndarray,
-        win: tuple[slice, slice],
-        sure: np.ndarray,
-        k: float,
-        fade: list[np.ndarray],
-    ) -> None:
-        """``field`` times ``k`` under ``sure`` (a mask of window ``win``), on the part of the
-        window its box holds (elsewhere the field is 0, which the product leaves 0). There, the
-        product is with ``fade`` (k under ``sure``, 1.0 elsewhere: the same values, and one
-        product instead of a masked gather, product and scatter)."""
-        box = None if self._handed_out else self._sighting_boxes.get(color)
-        if box is None:
-            if self._handed_out:
-                field[win][sure] *= k
-            return
-        (rows, cols), (b0, b1, c0, c1) = win, box
-        r0, r1 = (rows.start if rows.start > b0 else b0), (rows.stop if rows.stop < b1 else b1)
-        q0, q1 = (cols.start if cols.start > c0 else c0), (cols.stop if cols.stop < c1 else c1)
-        if r0 >= r1 or q0 >= q1:
-            return
-        if not fade:
-            fade.append(np.where(sure, k, 1.0))
-        rows0, cols0 = rows.start, cols.start
-        field[r0:r1, q0:q1] *= fade[0][r0 - rows0 : r1 - rows0, q0 - cols0 : q1 - cols0]
 
     def feel(self, pose: Pose, hits: list[Obstacle]) -> None:
         """IR sensors touching something (a wall, a post): the floor behind it, in a narrow cone
@@ -440,11 +455,19 @@ class SceneMemory:
 
     def sighting_at_least(self, color: str | None, level: float) -> bool:
         """Is any sighting of ``color`` (anywhere) at least ``level``?"""
-        field = self._sightings.get(color) if color is not None else None
-        return field is not None and float(field.max()) >= level
+        if self._handed_out or color is None:
+            field = self._sightings.get(color) if color is not None else None
+            return field is not None and float(field.max()) >= level
+        spots = self._spots.get(color)
+        # a grid's maximum: the highest level, or its 0 cells' (levels are not negative)
+        return spots is not None and max(spots.values(), default=0.0) >= level
 
     def sighted(self, color: str, x: float, y: float) -> float:
-        field, cell = self._sightings.get(color), self.cell_of(x, y)
+        cell = self.cell_of(x, y)
+        if not self._handed_out:
+            spots = self._spots.get(color)
+            return 0.0 if spots is None or cell is None else spots.get(cell, 0.0)
+        field = self._sightings.get(color)
         return 0.0 if field is None or cell is None else float(field[cell])
 
     def attraction(self, pose: Pose, color: str | None, pushing: bool = False) -> Attraction | None:
@@ -462,7 +485,7 @@ class SceneMemory:
         near = (dist <= c.memory_radius) & (dist >= self.footprint.near)
         nearness = np.exp(-dist / c.memory_reach) * near
         weight = (1.0 - self._looked[win]) * nearness
-        sighted = self._sightings.get(color) if color is not None else None
+        sighted = self._field(color)
         led = (
             sighted is not None
             and float((sighted[win] * near).max(initial=0.0)) >= c.memory_sighting_level
@@ -504,6 +527,22 @@ class SceneMemory:
             return 1.0
         return np.where(beyond[win] <= c.search_hull_margin, 1.0, c.search_outside)
 
+    def _shown_cells(self) -> list[tuple[str, int, int, float]]:
+        """Every sighting cell at least the shown level: (colour, row, col, level), by colour,
+        then row, then column."""
+        if self._handed_out:
+            return [
+                (name, row, col, field[row, col])
+                for name, field in sorted(self._sightings.items())
+                for row, col in zip(*np.nonzero(field >= _SHOWN), strict=True)
+            ]
+        return [
+            (name, row, col, level)
+            for name, spots in sorted(self._spots.items())
+            for (row, col), level in sorted(spots.items())
+            if level >= _SHOWN
+        ]
+
     def state(
         self, pose: Pose, attraction: Attraction | None, color: str | None
     ) -> SceneMemoryState:
@@ -517,18 +556,15 @@ class SceneMemory:
         r0, r1 = (int(rows.min()), int(rows.max()) + 1) if rows.size else (0, 0)
         c0, c1 = (int(cols.min()), int(cols.max()) + 1) if cols.size else (0, 0)
         grid = np.rint(coarse[r0:r1, c0:c1] * 100).astype(int)
-        sightings = []
-        for name in sorted(self._sightings):
-            field = self._sightings[name]
-            for row, col in zip(*np.nonzero(field >= _SHOWN), strict=True):
-                sightings.append(
-                    Sighting(
-                        color=name,
-                        x=float(self._cx[row, col]),
-                        y=float(self._cy[row, col]),
-                        level=float(field[row, col]),
-                    )
-                )
+        sightings = [
+            Sighting(
+                color=name,
+                x=float(self._cx[row, col]),
+                y=float(self._cy[row, col]),
+                level=float(level),
+            )
+            for name, row, col, level in self._shown_cells()
+        ]
         cell = self.cell * k
         return SceneMemoryState(
             header=UNSTAMPED,

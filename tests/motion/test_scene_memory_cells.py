@@ -55,9 +55,9 @@ def test_the_fields_equal_those_worked_out_on_the_whole_grid():
     _drive(whole, 400)
     assert not boxed._handed_out and whole._handed_out
     assert np.array_equal(boxed._looked, whole._looked) and boxed._looked.max() > 0.9
-    assert set(boxed._sightings) == set(whole._sightings) == {"red", "lightblue"}
-    for color, field in boxed._sightings.items():
-        assert np.array_equal(field, whole._sightings[color]), color
+    assert set(boxed.sightings) == set(whole.sightings) == {"red", "lightblue"}
+    for color, field in boxed.sightings.items():
+        assert np.array_equal(field, whole.sightings[color]), color
 
 
 def test_a_field_written_from_outside_decays_everywhere():
