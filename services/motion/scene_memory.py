@@ -76,6 +76,18 @@ def camera_footprint() -> Footprint:
     return Footprint(near, far, half, camera.forward)
 
 
+@dataclass
+class _Footprint:
+    """The camera's floor footprint at one pose, as cells of the grid (see _look_masks)."""
+
+    win: tuple[slice, slice]  # the window that holds it
+    inside: np.ndarray  # 1.0 under the footprint, 0.0 elsewhere in the window
+    rx: np.ndarray  # the window's cells' forward distance, robot frame
+    cone: np.ndarray  # ahead of its near edge, within its half angle
+    edge: float  # its far edge, m ahead
+    sure: np.ndarray | None = None  # see _sure
+
+
 @dataclass(frozen=True)
 class Attraction:
     """The memory's pull on the search's heading."""
@@ -99,8 +111,7 @@ class SceneMemory:
         self._centres = centres  # x of each column's centres, y of each row's
         self._cx, self._cy = np.meshgrid(centres, centres)  # [row = y, col = x]
         self._frames: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}  # see _robot_frame
-        self._cone: tuple[tuple, tuple] | None = None  # see _footprint_cone
-        self._masks: tuple[tuple, tuple] | None = None  # see _look_masks
+        self._masks: tuple[tuple, _Footprint] | None = None  # see _look_masks
         self._polars: dict[tuple, tuple] = {}  # see _polar
         self.seen_range = self.footprint.far  # grows with the farthest detection vision reports
         self._looked = np.zeros((self.n, self.n))
@@ -236,38 +247,25 @@ class SceneMemory:
         kept = self._frames.get(key)
         if kept is not None:
             return kept
-        # A cell's dx depends on its column only, dy on its row: worked out once per column and
-        # row, the products broadcast (each cell's values the same operations as on 2-D grids).
-        dx = self._centres[win[1]] - pose.x
-        dy = (self._centres[win[0]] - pose.y)[:, None]
-        c, s = math.cos(pose.theta), math.sin(pose.theta)
-        rx, ry = c * dx + s * dy, -s * dx + c * dy
+        rx, ry = self._frame(pose, win)
         rx.flags.writeable = ry.flags.writeable = False
         if len(self._frames) >= 8:
             self._frames.clear()
         self._frames[key] = rx, ry
         return rx, ry
 
+    def _frame(self, pose: Pose, win: tuple[slice, slice]) -> tuple[np.ndarray, np.ndarray]:
+        """The window's cell centres in the robot frame, worked out (not kept)."""
+        # A cell's dx depends on its column only, dy on its row: worked out once per column and
+        # row, the products broadcast (each cell's values the same operations as on 2-D grids).
+        dx = self._centres[win[1]] - pose.x
+        dy = (self._centres[win[0]] - pose.y)[:, None]
+        c, s = math.cos(pose.theta), math.sin(pose.theta)
+        return c * dx + s * dy, -s * dx + c * dy
+
     def far_edge(self) -> float:
         look, seen = self.config.look_range, self.seen_range
         return seen if seen < look else look  # min(look, seen), spelt out (see _grown)
-
-    def _footprint_cone(
-        self, pose: Pose, edge: float
-    ) -> tuple[tuple[slice, slice], np.ndarray, np.ndarray]:
-        """The footprint's window at ``pose``, its cells' forward distance (robot frame) and the
-        cells ahead of its near edge within its half angle; kept for the pose (look asks twice,
-        and again in every tick the robot stands still)."""
-        key = (pose.x, pose.y, pose.theta, edge)
-        if self._cone is not None and self._cone[0] == key:
-            return self._cone[1]
-        fp = self.footprint
-        win = self._footprint_window(pose, edge)
-        rx, ry = self._robot_frame(pose, win)
-        cone = (rx >= fp.near) & (np.abs(ry) <= (rx - fp.forward) * math.tan(fp.half_angle))
-        cone.flags.writeable = False
-        self._cone = (key, (win, rx, cone))
-        return win, rx, cone
 
     def _footprint_window(self, pose: Pose, edge: float) -> tuple[slice, slice]:
         """The cells of the square window around ``pose`` (the footprint's far edge and a cell
@@ -277,14 +275,20 @@ class SceneMemory:
         far = max(fp.near, edge)
         half = max(0.0, (far - fp.forward) * math.tan(fp.half_angle))
         # the corners' odometry points as Pose.to_odometry gives them, its cos and sin once
-        c, s, ends, sides = (
-            math.cos(pose.theta),
-            math.sin(pose.theta),
-            (fp.near, far),
-            (-half, half),
-        )
-        xs = [pose.x + c * x - s * y for x in ends for y in sides]
-        ys = [pose.y + s * x + c * y for x in ends for y in sides]
+        # (near and far edge, each at -half and half across)
+        c, s, x, y, near = math.cos(pose.theta), math.sin(pose.theta), pose.x, pose.y, fp.near
+        xs = [
+            x + c * near - s * -half,
+            x + c * near - s * half,
+            x + c * far - s * -half,
+            x + c * far - s * half,
+        ]
+        ys = [
+            y + s * near + c * -half,
+            y + s * near + c * half,
+            y + s * far + c * -half,
+            y + s * far + c * half,
+        ]
         return self._bounded(xs, ys, win)
 
     def look(self, pose: Pose, detections: Detections, dt: float, occluded: bool = False) -> None:
@@ -300,12 +304,13 @@ class SceneMemory:
         here = self.cell_of(pose.x, pose.y)
         if here is not None:
             self._on_floor(here)
-        win, inside, sure = self._look_masks(pose)
+        masks = self._look_masks(pose)
+        win = masks.win
         rise = 1.0 - math.exp(-(0.0 if dt < 0.0 else dt) / c.look_tau)
         # before + (1 - before) rise under the footprint; elsewhere + 0.0, the same value: the
         # same bits as a masked gather and scatter, which cost numpy many times a product.
         view = self._looked[win]
-        view += (1.0 - view) * rise * inside
+        view += (1.0 - view) * rise * masks.inside
         self._looked_box = _grown(self._looked_box, win)
         seen: dict[str, tuple[int, int]] = {}
         for d in detections.detections:
@@ -322,7 +327,7 @@ class SceneMemory:
         # Not seen where it was: only well inside the footprint is that evidence (at its far edge
         # a patch's near edge may lie just beyond the image, a brick just above it).
         if self._handed_out:
-            self._sight_grids(seen, win, sure, None if occluded else 1.0 - rise)
+            self._sight_grids(seen, win, self._sure(masks), None if occluded else 1.0 - rise)
             return
         for color in seen:
             self._spots.setdefault(color, {})
@@ -333,7 +338,7 @@ class SceneMemory:
                     if (
                         rows.start <= row < rows.stop
                         and cols.start <= col < cols.stop
-                        and sure[row - rows.start, col - cols.start]
+                        and self._sure(masks)[row - rows.start, col - cols.start]
                     ):
                         spots[row, col] = level * k
             if color in seen:
@@ -362,20 +367,29 @@ class SceneMemory:
             self._floor_cells.add(cell)
             self.floor[cell] = True
 
-    def _look_masks(self, pose: Pose) -> tuple[tuple[slice, slice], np.ndarray, np.ndarray]:
-        """The cells under the camera's floor footprint at ``pose``: its window, 1.0 / 0.0 in it, and
-        the cells at least ``memory_clear_margin`` inside its far edge; kept
-        for the pose (and far edge), as the cone."""
+    def _look_masks(self, pose: Pose) -> _Footprint:
+        """The cells under the camera's floor footprint at ``pose`` (its far edge as now), kept
+        for the pose and edge (every tick the robot stands still asks again)."""
         edge = self.far_edge()
         key = (pose.x, pose.y, pose.theta, edge)
         if self._masks is not None and self._masks[0] == key:
             return self._masks[1]
-        win, rx, cone = self._footprint_cone(pose, edge)
-        inside = (cone & (rx <= edge - 0.0)).astype(float)
-        sure = cone & (rx <= edge - self.config.memory_clear_margin)
-        inside.flags.writeable = sure.flags.writeable = False
-        self._masks = (key, (win, inside, sure))
-        return win, inside, sure
+        fp = self.footprint
+        win = self._footprint_window(pose, edge)
+        rx, ry = self._frame(pose, win)
+        # ahead of the near edge, within the half angle as seen from the camera
+        cone = (rx >= fp.near) & (np.abs(ry) <= (rx - fp.forward) * math.tan(fp.half_angle))
+        inside = np.multiply(cone, rx <= edge - 0.0, dtype=float)  # as 1.0 / 0.0, one call
+        masks = _Footprint(win, inside, rx, cone, edge)
+        self._masks = (key, masks)
+        return masks
+
+    def _sure(self, masks: _Footprint) -> np.ndarray:
+        """The footprint's cells at least ``memory_clear_margin`` inside its far edge (worked
+        out when a sighting lies in the window, once per footprint)."""
+        if masks.sure is None:
+            masks.sure = masks.cone & (masks.rx <= masks.edge - self.config.memory_clear_margin)
+        return masks.sure
 
     def feel(self, pose: Pose, hits: list[Obstacle]) -> None:
         """IR sensors touching something (a wall, a post): the floor behind it, in a narrow cone
