@@ -297,7 +297,7 @@ class MotionCore:
             elif self.time - self._ahead_seen_at > self.config.ground_ahead_gap:
                 self._ground_ahead = None  # a frame or two without it (the brick's edge) is noise
         if self._ground_ahead is not None:
-            self._ground_ahead += max(0.0, v_dt)
+            self._ground_ahead += v_dt if v_dt > 0.0 else 0.0  # max(0.0, v_dt)
             if (
                 ahead_now
                 and self._ground_ahead >= self.config.ground_run
@@ -772,9 +772,11 @@ class MotionCore:
         if desired is None:
             return 0.0
         desired *= math.exp(-0.5 * (demand / c.turn_slowdown) ** 2)
-        desired = max(0.0, min(c.max_speed, desired))
+        desired = desired if desired < c.max_speed else c.max_speed  # min(max_speed, desired)
+        desired = desired if desired > 0.0 else 0.0  # max(0.0, desired)
         if modes.avoid or self._wandering():
-            desired = min(desired, speed_cap(found, c))
+            cap = speed_cap(found, c)
+            desired = cap if cap < desired else desired  # min(desired, cap)
         return desired
 
     # -- arm and gripper ---------------------------------------------------------------------
@@ -819,7 +821,9 @@ class MotionCore:
     ) -> MotionOutput:
         c = self.config
         dt = dt if isinstance(dt, int | float) and math.isfinite(dt) and dt > 0 else 0.0
-        dt = min(dt, c.max_dt)
+        # min and max of two spelt out in the per-tick steps here: the builtins parse their
+        # arguments, many times a comparison's cost (the same result, NaN included)
+        dt = c.max_dt if c.max_dt < dt else dt  # min(dt, max_dt)
         self._dt = dt
         self.time += dt
         # A brick vision's selection field holds (hidden for a moment) is no new fix: its
@@ -850,7 +854,8 @@ class MotionCore:
         self._searching, self._attraction = None, None
         demand = self._heading_rate(modes, relative, found)
         limit = c.push_turn_rate if self._pushing() else c.max_turn_rate
-        self.turn_rate = max(-limit, min(limit, demand))
+        rate = demand if demand < limit else limit  # max(-limit, min(limit, demand))
+        self.turn_rate = rate if rate > -limit else -limit
         self._update_speed(modes, relative, found, demand, dt)
         self._count_wander(dt, found)
         left, right = self._wheels(self.speed, self.turn_rate)
@@ -894,7 +899,8 @@ class MotionCore:
         if c.hold_still and not modes.moves and modes.arm_attractors and self._holding():
             self.speed, self.turn_rate = 0.0, 0.0  # a held brick is set down where it is
         if modes.avoid or self._wandering():  # a hard cap: never coast into an obstacle
-            self.speed = min(self.speed, speed_cap(found, c))
+            cap = speed_cap(found, c)
+            self.speed = cap if cap < self.speed else self.speed  # min(speed, cap)
 
     def _watch_wedge(self, dt: float, modes: ActiveModes) -> None:
         """Driven or turned with the pushed brick but wedged (pressed into a wall or a post, the
@@ -1093,24 +1099,27 @@ class MotionCore:
     def _wheels(self, v: float, omega: float) -> tuple[float, float]:
         half = omega * self.config.wheel_base / 2
         left, right = v - half, v + half
-        peak = max(abs(left), abs(right))
+        peak = abs(right) if abs(right) > abs(left) else abs(left)  # max(|left|, |right|)
         if peak > self.config.max_wheel_speed:  # scale both: keeps the curvature
             scale = self.config.max_wheel_speed / peak
             left, right = left * scale, right * scale
         return left, right
 
     def _report(self, relative: dict, modes: ActiveModes) -> MotionState:
-        out: dict = {}
-        for subject, rel in relative.items():
-            if rel is None:
-                continue
-            out[f"{subject}_distance"] = math.hypot(*rel)
-            out[f"{subject}_bearing"] = math.atan2(rel[1], rel[0])
-        out["target_reached"] = self._target_reached(relative["target"])
+        # an unknown subject's fields as the message's defaults (-1.0 m, 0.0 rad)
+        t, g = relative["target"], relative["ground"]
         # Seen, not assumed: the floor under the grasp point was ground when it was ahead.
         spot = None if self._ground_spot is None else self.pose.to_robot(*self._ground_spot)
-        out["ground_reached"] = spot is not None and self._on_spot(*spot)
         v, omega = self._command
         return MotionState(
-            header=UNSTAMPED, **out, heading_rate=omega, speed=v, modes=self._mode_names(modes)
+            header=UNSTAMPED,
+            target_distance=-1.0 if t is None else math.hypot(*t),
+            target_bearing=0.0 if t is None else math.atan2(t[1], t[0]),
+            ground_distance=-1.0 if g is None else math.hypot(*g),
+            ground_bearing=0.0 if g is None else math.atan2(g[1], g[0]),
+            target_reached=self._target_reached(t),
+            ground_reached=spot is not None and self._on_spot(*spot),
+            heading_rate=omega,
+            speed=v,
+            modes=self._mode_names(modes),
         )

@@ -417,7 +417,7 @@ class SceneMemory:
                 & (dist >= c.robot_radius + h.clearance + c.memory_cell)
                 & (dist <= c.memory_radius)
             )
-            self._looked[win][behind] = 1.0
+            np.putmask(self._looked[win], behind, 1.0)  # as [behind] = 1.0, a third cheaper
             self._looked_box = _grown(self._looked_box, win)
 
     def _polar(
