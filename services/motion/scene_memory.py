@@ -34,6 +34,7 @@ from nad.services.motion.search import choose_region, outside_hull
 from nad.services.motion.tracking import Pose
 from nad.services.vision.geometry import default_camera_model, floor_point, pixel_azimuth
 
+_outer = np.multiply.outer
 _SHOWN = 0.02  # cells below this level are left out of the published grid
 Box = tuple[int, int, int, int]  # rows row0..row1, columns col0..col1 (ends excluded)
 
@@ -259,9 +260,11 @@ class SceneMemory:
         # A cell's dx depends on its column only, dy on its row: worked out once per column and
         # row, the products broadcast (each cell's values the same operations as on 2-D grids).
         dx = self._centres[win[1]] - pose.x
-        dy = (self._centres[win[0]] - pose.y)[:, None]
+        dy = self._centres[win[0]] - pose.y
         c, s = math.cos(pose.theta), math.sin(pose.theta)
-        return c * dx + s * dy, -s * dx + c * dy
+        # rx = c dx + s dy and ry = -s dx + c dy in one sum: [c dx, -s dx] + [s dy, c dy]
+        both = _outer((c, -s), dx)[:, None, :] + _outer((s, c), dy)[:, :, None]
+        return both[0], both[1]
 
     def far_edge(self) -> float:
         look, seen = self.config.look_range, self.seen_range
@@ -331,18 +334,15 @@ class SceneMemory:
             return
         for color in seen:
             self._spots.setdefault(color, {})
-        (rows, cols), k = win, 1.0 - rise
-        for color, spots in self._spots.items():
-            if not occluded:  # looked at, not seen there now: the sighting fades
+        if not occluded:  # looked at, not seen there now: the sighting fades
+            (rows, cols), k = win, 1.0 - rise
+            r0, r1, c0, c1 = rows.start, rows.stop, cols.start, cols.stop
+            for spots in self._spots.values():
                 for (row, col), level in spots.items():
-                    if (
-                        rows.start <= row < rows.stop
-                        and cols.start <= col < cols.stop
-                        and self._sure(masks)[row - rows.start, col - cols.start]
-                    ):
+                    if r0 <= row < r1 and c0 <= col < c1 and self._sure(masks)[row - r0, col - c0]:
                         spots[row, col] = level * k
-            if color in seen:
-                spots[seen[color]] = 1.0
+        for color, cell in seen.items():
+            self._spots[color][cell] = 1.0
 
     def _sight_grids(
         self,
