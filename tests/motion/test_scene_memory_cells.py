@@ -81,3 +81,20 @@ def test_a_shadow_felt_again_from_the_same_pose_is_the_one_worked_out_afresh():
         memory.feel(pose, [Obstacle(2, 0.4, 0.0), Obstacle(3, -1.2, 0.005)])
     assert len(kept._polars) == 2 and np.array_equal(kept._looked, fresh._looked)
     assert kept._looked.max() == 1.0
+
+
+def test_the_published_view_and_the_reads_equal_those_of_grids_handed_out():
+    """Sightings kept as cells and levels publish, pull and answer as the grids would."""
+    cells, grids = SceneMemory(MotionConfig()), SceneMemory(MotionConfig())
+    assert grids.sightings == {}  # handed out from the start: grids from now on
+    _drive(cells, 300)
+    _drive(grids, 300)
+    pose = Pose(0.1, -0.2, 0.4)
+    assert cells.state(pose, None, "red") == grids.state(pose, None, "red")
+    assert cells.state(pose, None, "red").sightings  # something sighted is shown
+    for color in ("red", "lightblue", "green"):
+        assert cells.attraction(pose, color) == grids.attraction(pose, color)
+        for level in (0.0, 0.1, 0.5):
+            assert cells.sighting_at_least(color, level) == grids.sighting_at_least(color, level)
+        assert cells.sighted(color, 0.3, 0.2) == grids.sighted(color, 0.3, 0.2)
+    assert not cells._handed_out
