@@ -34,20 +34,23 @@ from nad.services.motion.search import choose_region, outside_hull
 from nad.services.motion.tracking import Pose
 from nad.services.vision.geometry import default_camera_model, floor_point, pixel_azimuth
 
+_outer = np.multiply.outer
 _SHOWN = 0.02  # cells below this level are left out of the published grid
 Box = tuple[int, int, int, int]  # rows row0..row1, columns col0..col1 (ends excluded)
 
 
 def _grown(box: Box | None, win: tuple[slice, slice]) -> Box:
     """``box`` grown to hold the cells of window ``win``."""
-    rows, cols = win
+    r0, r1, c0, c1 = win[0].start, win[0].stop, win[1].start, win[1].stop
     if box is None:
-        return rows.start, rows.stop, cols.start, cols.stop
+        return r0, r1, c0, c1
+    # min and max spelt out: the builtins parse their arguments, ten times a comparison's cost
+    b0, b1, b2, b3 = box
     return (
-        min(box[0], rows.start),
-        max(box[1], rows.stop),
-        min(box[2], cols.start),
-        max(box[3], cols.stop),
+        r0 if r0 < b0 else b0,
+        r1 if r1 > b1 else b1,
+        c0 if c0 < b2 else b2,
+        c1 if c1 > b3 else b3,
     )
 
 
@@ -74,6 +77,18 @@ def camera_footprint() -> Footprint:
     return Footprint(near, far, half, camera.forward)
 
 
+@dataclass
+class _Footprint:
+    """The camera's floor footprint at one pose, as cells of the grid (see _look_masks)."""
+
+    win: tuple[slice, slice]  # the window that holds it
+    inside: np.ndarray  # 1.0 under the footprint, 0.0 elsewhere in the window
+    rx: np.ndarray  # the window's cells' forward distance, robot frame
+    cone: np.ndarray  # ahead of its near edge, within its half angle
+    edge: float  # its far edge, m ahead
+    sure: np.ndarray | None = None  # see _sure
+
+
 @dataclass(frozen=True)
 class Attraction:
     """The memory's pull on the search's heading."""
@@ -94,22 +109,28 @@ class SceneMemory:
         self.n = max(1, round(2 * config.memory_extent / self.cell))
         self.origin = -self.n * self.cell / 2  # odometry x (and y) of the grid's corner
         centres = self.origin + self.cell * (np.arange(self.n) + 0.5)
+        self._centres = centres  # x of each column's centres, y of each row's
         self._cx, self._cy = np.meshgrid(centres, centres)  # [row = y, col = x]
         self._frames: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}  # see _robot_frame
-        self._cone: tuple[tuple, tuple] | None = None  # see _footprint_cone
+        self._masks: tuple[tuple, _Footprint] | None = None  # see _look_masks
         self._polars: dict[tuple, tuple] = {}  # see _polar
         self.seen_range = self.footprint.far  # grows with the farthest detection vision reports
         self._looked = np.zeros((self.n, self.n))
+        # The sighting fields: a colour's few cells above 0 and their levels ((row, col) ->
+        # level; plain floats take the same products as numpy's, at a fraction of the cost of
+        # its calls on grids), until ``sightings`` hands grids out: then those (_sightings).
+        self._spots: dict[str, dict[tuple[int, int], float]] = {}
         self._sightings: dict[str, np.ndarray] = {}
-        # The cells each field may hold anything but 0 in (row0, row1, col0, col1; None: none):
-        # decay multiplies only those (0 * k is 0: the same field, bit for bit, at a fraction of
-        # the cells). A field handed out (``looked``, ``sightings``) may be written anywhere.
+        # The cells the looked field may hold anything but 0 in (row0, row1, col0, col1; None:
+        # none): decay multiplies only those (0 * k is 0: the same field, bit for bit, at a
+        # fraction of the cells). A field handed out (``looked``, ``sightings``) may be written
+        # anywhere.
         self._looked_box: Box | None = None
-        self._sighting_boxes: dict[str, Box] = {}
         self._handed_out = False
         self.resets = 0
         # Cells known to be the arena's floor: where the robot has been, where it saw something.
         self.floor = np.zeros((self.n, self.n), dtype=bool)
+        self._floor_cells: set[tuple[int, int]] = set()  # floor's True cells (a write costs more)
         self._hull: tuple[int, np.ndarray | None] = (-1, None)  # (floor cells, outside_hull)
 
     @property
@@ -121,20 +142,42 @@ class SceneMemory:
     @property
     def sightings(self) -> dict[str, np.ndarray]:
         """The sighting field of each colour seen (a caller may write them, as ``looked``)."""
+        if not self._handed_out:
+            self._sightings = {color: self._grid(spots) for color, spots in self._spots.items()}
+            self._spots = {}
         self._handed_out = True
         return self._sightings
 
     @sightings.setter
     def sightings(self, fields: dict[str, np.ndarray]) -> None:
-        self._handed_out = True
+        self._handed_out, self._spots = True, {}
         self._sightings = fields
+
+    def _grid(self, spots: dict[tuple[int, int], float]) -> np.ndarray:
+        """A colour's sighting cells as a grid (0 elsewhere)."""
+        field = np.zeros((self.n, self.n))
+        if spots:
+            rows, cols = zip(*spots, strict=True)
+            field[rows, cols] = list(spots.values())
+        return field
+
+    def _field(self, color: str | None) -> np.ndarray | None:
+        """``color``'s sighting field as a grid (None: never sighted)."""
+        if color is None:
+            return None
+        if self._handed_out:
+            return self._sightings.get(color)
+        spots = self._spots.get(color)
+        return None if spots is None else self._grid(spots)
 
     def reset(self) -> None:
         """Forget everything (a new goal)."""
         self._looked[:] = 0.0
         self._sightings.clear()
-        self._looked_box, self._sighting_boxes = None, {}
+        self._spots.clear()
+        self._looked_box = None
         self.floor[:] = False
+        self._floor_cells.clear()
         self.resets += 1
 
     def decay(self, dt: float) -> None:
@@ -150,14 +193,9 @@ class SceneMemory:
         # fast per cell as a strided box (the whole 120 x 120 grid took less than a 45 x 45 box)
         if self._looked_box is not None:
             self._looked[self._looked_box[0] : self._looked_box[1]] *= k
-        for color, field in self._sightings.items():
-            box = self._sighting_boxes.get(color)
-            if box is None:
-                continue
-            if box[1] - box[0] == 1 and box[3] - box[2] == 1:
-                field[box[0], box[2]] *= k  # one cell sighted (the common case): one product
-            else:
-                field[box[0] : box[1]] *= k
+        for spots in self._spots.values():
+            for cell, level in spots.items():
+                spots[cell] = level * k
 
     def _window_of(
         self, points: list[tuple[float, float]], within: tuple[slice, slice]
@@ -170,12 +208,17 @@ class SceneMemory:
         self, xs: list[float], ys: list[float], within: tuple[slice, slice]
     ) -> tuple[slice, slice]:
         """:meth:`_window_of` the points (xs[i], ys[i])."""
-        cols, rows = within[1], within[0]
-        c0 = max(cols.start, math.floor((min(xs) - self.origin) / self.cell) - 2)
-        c1 = min(cols.stop, math.ceil((max(xs) - self.origin) / self.cell) + 2)
-        r0 = max(rows.start, math.floor((min(ys) - self.origin) / self.cell) - 2)
-        r1 = min(rows.stop, math.ceil((max(ys) - self.origin) / self.cell) + 2)
-        return slice(r0, max(r0, r1)), slice(c0, max(c0, c1))
+        cols, rows, origin, cell = within[1], within[0], self.origin, self.cell
+        c0 = math.floor((min(xs) - origin) / cell) - 2
+        c1 = math.ceil((max(xs) - origin) / cell) + 2
+        r0 = math.floor((min(ys) - origin) / cell) - 2
+        r1 = math.ceil((max(ys) - origin) / cell) + 2
+        # max(cols.start, c0) and the like, spelt out (see _grown)
+        c0 = c0 if c0 > cols.start else cols.start
+        c1 = c1 if c1 < cols.stop else cols.stop
+        r0 = r0 if r0 > rows.start else rows.start
+        r1 = r1 if r1 < rows.stop else rows.stop
+        return slice(r0, r1 if r1 > r0 else r0), slice(c0, c1 if c1 > c0 else c0)
 
     def cell_of(self, x: float, y: float) -> tuple[int, int] | None:
         """(row, col) of the cell holding odometry point (x, y), None outside the grid."""
@@ -186,11 +229,17 @@ class SceneMemory:
         return (row, col) if 0 <= row < self.n and 0 <= col < self.n else None
 
     def _window(self, pose: Pose, radius: float) -> tuple[slice, slice]:
-        lo_c = max(0, math.floor((pose.x - radius - self.origin) / self.cell))
-        hi_c = min(self.n, math.ceil((pose.x + radius - self.origin) / self.cell) + 1)
-        lo_r = max(0, math.floor((pose.y - radius - self.origin) / self.cell))
-        hi_r = min(self.n, math.ceil((pose.y + radius - self.origin) / self.cell) + 1)
-        return slice(lo_r, max(lo_r, hi_r)), slice(lo_c, max(lo_c, hi_c))
+        origin, cell, n = self.origin, self.cell, self.n
+        lo_c = math.floor((pose.x - radius - origin) / cell)
+        hi_c = math.ceil((pose.x + radius - origin) / cell) + 1
+        lo_r = math.floor((pose.y - radius - origin) / cell)
+        hi_r = math.ceil((pose.y + radius - origin) / cell) + 1
+        # max(0, lo_c) and the like, spelt out (see _grown)
+        lo_c, hi_c = (lo_c if lo_c > 0 else 0), (hi_c if hi_c < n else n)
+        lo_r, hi_r = (lo_r if lo_r > 0 else 0), (hi_r if hi_r < n else n)
+        return slice(lo_r, hi_r if hi_r > lo_r else lo_r), slice(
+            lo_c, hi_c if hi_c > lo_c else lo_c
+        )
 
     def _robot_frame(self, pose: Pose, win: tuple[slice, slice]) -> tuple[np.ndarray, np.ndarray]:
         """The window's cell centres in the robot frame (read-only: the same pose and window,
@@ -199,43 +248,27 @@ class SceneMemory:
         kept = self._frames.get(key)
         if kept is not None:
             return kept
-        dx, dy = self._cx[win] - pose.x, self._cy[win] - pose.y
-        c, s = math.cos(pose.theta), math.sin(pose.theta)
-        rx, ry = c * dx + s * dy, -s * dx + c * dy
+        rx, ry = self._frame(pose, win)
         rx.flags.writeable = ry.flags.writeable = False
         if len(self._frames) >= 8:
             self._frames.clear()
         self._frames[key] = rx, ry
         return rx, ry
 
+    def _frame(self, pose: Pose, win: tuple[slice, slice]) -> tuple[np.ndarray, np.ndarray]:
+        """The window's cell centres in the robot frame, worked out (not kept)."""
+        # A cell's dx depends on its column only, dy on its row: worked out once per column and
+        # row, the products broadcast (each cell's values the same operations as on 2-D grids).
+        dx = self._centres[win[1]] - pose.x
+        dy = self._centres[win[0]] - pose.y
+        c, s = math.cos(pose.theta), math.sin(pose.theta)
+        # rx = c dx + s dy and ry = -s dx + c dy in one sum: [c dx, -s dx] + [s dy, c dy]
+        both = _outer((c, -s), dx)[:, None, :] + _outer((s, c), dy)[:, :, None]
+        return both[0], both[1]
+
     def far_edge(self) -> float:
-        return min(self.config.look_range, self.seen_range)
-
-    def footprint_mask(
-        self, pose: Pose, short: float = 0.0
-    ) -> tuple[tuple[slice, slice], np.ndarray]:
-        """The cells under the camera's floor footprint at ``pose`` (a window and a mask in it),
-        its far edge ``short`` metres nearer."""
-        edge = self.far_edge()
-        win, rx, cone = self._footprint_cone(pose, edge)
-        return win, cone & (rx <= edge - short)
-
-    def _footprint_cone(
-        self, pose: Pose, edge: float
-    ) -> tuple[tuple[slice, slice], np.ndarray, np.ndarray]:
-        """The footprint's window at ``pose``, its cells' forward distance (robot frame) and the
-        cells ahead of its near edge within its half angle; kept for the pose (look asks twice,
-        and again in every tick the robot stands still)."""
-        key = (pose.x, pose.y, pose.theta, edge)
-        if self._cone is not None and self._cone[0] == key:
-            return self._cone[1]
-        fp = self.footprint
-        win = self._footprint_window(pose, edge)
-        rx, ry = self._robot_frame(pose, win)
-        cone = (rx >= fp.near) & (np.abs(ry) <= (rx - fp.forward) * math.tan(fp.half_angle))
-        cone.flags.writeable = False
-        self._cone = (key, (win, rx, cone))
-        return win, rx, cone
+        look, seen = self.config.look_range, self.seen_range
+        return seen if seen < look else look  # min(look, seen), spelt out (see _grown)
 
     def _footprint_window(self, pose: Pose, edge: float) -> tuple[slice, slice]:
         """The cells of the square window around ``pose`` (the footprint's far edge and a cell
@@ -245,14 +278,20 @@ class SceneMemory:
         far = max(fp.near, edge)
         half = max(0.0, (far - fp.forward) * math.tan(fp.half_angle))
         # the corners' odometry points as Pose.to_odometry gives them, its cos and sin once
-        c, s, ends, sides = (
-            math.cos(pose.theta),
-            math.sin(pose.theta),
-            (fp.near, far),
-            (-half, half),
-        )
-        xs = [pose.x + c * x - s * y for x in ends for y in sides]
-        ys = [pose.y + s * x + c * y for x in ends for y in sides]
+        # (near and far edge, each at -half and half across)
+        c, s, x, y, near = math.cos(pose.theta), math.sin(pose.theta), pose.x, pose.y, fp.near
+        xs = [
+            x + c * near - s * -half,
+            x + c * near - s * half,
+            x + c * far - s * -half,
+            x + c * far - s * half,
+        ]
+        ys = [
+            y + s * near + c * -half,
+            y + s * near + c * half,
+            y + s * far + c * -half,
+            y + s * far + c * half,
+        ]
         return self._bounded(xs, ys, win)
 
     def look(self, pose: Pose, detections: Detections, dt: float, occluded: bool = False) -> None:
@@ -261,16 +300,20 @@ class SceneMemory:
         while ``occluded``: a brick between the fingers hides much of the view)."""
         c = self.config
         for d in detections.detections:
-            if d.visible and math.isfinite(d.distance) and not d.at_bottom:
-                self.seen_range = max(self.seen_range, d.distance)
+            # max(seen_range, distance), spelt out (see _grown)
+            usable = d.visible and math.isfinite(d.distance) and not d.at_bottom
+            if usable and d.distance > self.seen_range:
+                self.seen_range = d.distance
         here = self.cell_of(pose.x, pose.y)
         if here is not None:
-            self.floor[here] = True
-        win, inside = self.footprint_mask(pose)
-        rise = 1.0 - math.exp(-max(dt, 0.0) / c.look_tau)
+            self._on_floor(here)
+        masks = self._look_masks(pose)
+        win = masks.win
+        rise = 1.0 - math.exp(-(0.0 if dt < 0.0 else dt) / c.look_tau)
+        # before + (1 - before) rise under the footprint; elsewhere + 0.0, the same value: the
+        # same bits as a masked gather and scatter, which cost numpy many times a product.
         view = self._looked[win]
-        before = view[inside]  # gathered once: ``view[inside] += ...`` gathers it twice
-        view[inside] = before + (1.0 - before) * rise
+        view += (1.0 - view) * rise * masks.inside
         self._looked_box = _grown(self._looked_box, win)
         seen: dict[str, tuple[int, int]] = {}
         for d in detections.detections:
@@ -283,39 +326,70 @@ class SceneMemory:
             )
             if spot is not None:
                 seen[d.color] = spot
-                self.floor[spot] = True
+                self._on_floor(spot)
         # Not seen where it was: only well inside the footprint is that evidence (at its far edge
         # a patch's near edge may lie just beyond the image, a brick just above it).
-        win, sure = self.footprint_mask(pose, c.memory_clear_margin)
+        if self._handed_out:
+            self._sight_grids(seen, win, self._sure(masks), None if occluded else 1.0 - rise)
+            return
+        for color in seen:
+            self._spots.setdefault(color, {})
+        if not occluded:  # looked at, not seen there now: the sighting fades
+            (rows, cols), k = win, 1.0 - rise
+            r0, r1, c0, c1 = rows.start, rows.stop, cols.start, cols.stop
+            for spots in self._spots.values():
+                for (row, col), level in spots.items():
+                    if r0 <= row < r1 and c0 <= col < c1 and self._sure(masks)[row - r0, col - c0]:
+                        spots[row, col] = level * k
+        for color, cell in seen.items():
+            self._spots[color][cell] = 1.0
+
+    def _sight_grids(
+        self,
+        seen: dict[str, tuple[int, int]],
+        win: tuple[slice, slice],
+        sure: np.ndarray,
+        k: float | None,
+    ) -> None:
+        """:meth:`look`'s sightings on grids handed out: each faded by ``k`` under ``sure`` (a
+        mask of window ``win``; None: not faded), set to 1 where ``seen``."""
         for color in sorted(set(self._sightings) | set(seen)):
             field = self._sightings.get(color)
             if field is None:  # (setdefault would make a grid of zeros every time)
                 field = self._sightings[color] = np.zeros((self.n, self.n))
-            if not occluded:  # looked at, not seen there now: the sighting fades
-                self._fade(color, field, win, sure, 1.0 - rise)
-            if color in seen:
-                row, col = seen[color]
-                field[row, col] = 1.0
-                cell = (slice(row, row + 1), slice(col, col + 1))
-                self._sighting_boxes[color] = _grown(self._sighting_boxes.get(color), cell)
-
-    def _fade(
-        self, color: str, field: np.ndarray, win: tuple[slice, slice], sure: np.ndarray, k: float
-    ) -> None:
-        """``field`` times ``k`` under ``sure`` (a mask of window ``win``), on the part of the
-        window its box holds (elsewhere the field is 0, which the product leaves 0)."""
-        box = None if self._handed_out else self._sighting_boxes.get(color)
-        if box is None:
-            if self._handed_out:
+            if k is not None:  # looked at, not seen there now: the sighting fades
                 field[win][sure] *= k
-            return
-        (rows, cols), (b0, b1, c0, c1) = win, box
-        r0, r1 = max(rows.start, b0), min(rows.stop, b1)
-        q0, q1 = max(cols.start, c0), min(cols.stop, c1)
-        if r0 >= r1 or q0 >= q1:
-            return
-        mask = sure[r0 - rows.start : r1 - rows.start, q0 - cols.start : q1 - cols.start]
-        field[r0:r1, q0:q1][mask] *= k
+            if color in seen:
+                field[seen[color]] = 1.0
+
+    def _on_floor(self, cell: tuple[int, int]) -> None:
+        if cell not in self._floor_cells:  # a set's look-up costs less than an array's write
+            self._floor_cells.add(cell)
+            self.floor[cell] = True
+
+    def _look_masks(self, pose: Pose) -> _Footprint:
+        """The cells under the camera's floor footprint at ``pose`` (its far edge as now), kept
+        for the pose and edge (every tick the robot stands still asks again)."""
+        edge = self.far_edge()
+        key = (pose.x, pose.y, pose.theta, edge)
+        if self._masks is not None and self._masks[0] == key:
+            return self._masks[1]
+        fp = self.footprint
+        win = self._footprint_window(pose, edge)
+        rx, ry = self._frame(pose, win)
+        # ahead of the near edge, within the half angle as seen from the camera
+        cone = (rx >= fp.near) & (np.abs(ry) <= (rx - fp.forward) * math.tan(fp.half_angle))
+        inside = np.multiply(cone, rx <= edge - 0.0, dtype=float)  # as 1.0 / 0.0, one call
+        masks = _Footprint(win, inside, rx, cone, edge)
+        self._masks = (key, masks)
+        return masks
+
+    def _sure(self, masks: _Footprint) -> np.ndarray:
+        """The footprint's cells at least ``memory_clear_margin`` inside its far edge (worked
+        out when a sighting lies in the window, once per footprint)."""
+        if masks.sure is None:
+            masks.sure = masks.cone & (masks.rx <= masks.edge - self.config.memory_clear_margin)
+        return masks.sure
 
     def feel(self, pose: Pose, hits: list[Obstacle]) -> None:
         """IR sensors touching something (a wall, a post): the floor behind it, in a narrow cone
@@ -343,7 +417,7 @@ class SceneMemory:
                 & (dist >= c.robot_radius + h.clearance + c.memory_cell)
                 & (dist <= c.memory_radius)
             )
-            self._looked[win][behind] = 1.0
+            np.putmask(self._looked[win], behind, 1.0)  # as [behind] = 1.0, a third cheaper
             self._looked_box = _grown(self._looked_box, win)
 
     def _polar(
@@ -395,11 +469,19 @@ class SceneMemory:
 
     def sighting_at_least(self, color: str | None, level: float) -> bool:
         """Is any sighting of ``color`` (anywhere) at least ``level``?"""
-        field = self._sightings.get(color) if color is not None else None
-        return field is not None and float(field.max()) >= level
+        if self._handed_out or color is None:
+            field = self._sightings.get(color) if color is not None else None
+            return field is not None and float(field.max()) >= level
+        spots = self._spots.get(color)
+        # a grid's maximum: the highest level, or its 0 cells' (levels are not negative)
+        return spots is not None and max(spots.values(), default=0.0) >= level
 
     def sighted(self, color: str, x: float, y: float) -> float:
-        field, cell = self._sightings.get(color), self.cell_of(x, y)
+        cell = self.cell_of(x, y)
+        if not self._handed_out:
+            spots = self._spots.get(color)
+            return 0.0 if spots is None or cell is None else spots.get(cell, 0.0)
+        field = self._sightings.get(color)
         return 0.0 if field is None or cell is None else float(field[cell])
 
     def attraction(self, pose: Pose, color: str | None, pushing: bool = False) -> Attraction | None:
@@ -417,7 +499,7 @@ class SceneMemory:
         near = (dist <= c.memory_radius) & (dist >= self.footprint.near)
         nearness = np.exp(-dist / c.memory_reach) * near
         weight = (1.0 - self._looked[win]) * nearness
-        sighted = self._sightings.get(color) if color is not None else None
+        sighted = self._field(color)
         led = (
             sighted is not None
             and float((sighted[win] * near).max(initial=0.0)) >= c.memory_sighting_level
@@ -459,6 +541,22 @@ class SceneMemory:
             return 1.0
         return np.where(beyond[win] <= c.search_hull_margin, 1.0, c.search_outside)
 
+    def _shown_cells(self) -> list[tuple[str, int, int, float]]:
+        """Every sighting cell at least the shown level: (colour, row, col, level), by colour,
+        then row, then column."""
+        if self._handed_out:
+            return [
+                (name, row, col, field[row, col])
+                for name, field in sorted(self._sightings.items())
+                for row, col in zip(*np.nonzero(field >= _SHOWN), strict=True)
+            ]
+        return [
+            (name, row, col, level)
+            for name, spots in sorted(self._spots.items())
+            for (row, col), level in sorted(spots.items())
+            if level >= _SHOWN
+        ]
+
     def state(
         self, pose: Pose, attraction: Attraction | None, color: str | None
     ) -> SceneMemoryState:
@@ -472,18 +570,15 @@ class SceneMemory:
         r0, r1 = (int(rows.min()), int(rows.max()) + 1) if rows.size else (0, 0)
         c0, c1 = (int(cols.min()), int(cols.max()) + 1) if cols.size else (0, 0)
         grid = np.rint(coarse[r0:r1, c0:c1] * 100).astype(int)
-        sightings = []
-        for name in sorted(self._sightings):
-            field = self._sightings[name]
-            for row, col in zip(*np.nonzero(field >= _SHOWN), strict=True):
-                sightings.append(
-                    Sighting(
-                        color=name,
-                        x=float(self._cx[row, col]),
-                        y=float(self._cy[row, col]),
-                        level=float(field[row, col]),
-                    )
-                )
+        sightings = [
+            Sighting(
+                color=name,
+                x=float(self._cx[row, col]),
+                y=float(self._cy[row, col]),
+                level=float(level),
+            )
+            for name, row, col, level in self._shown_cells()
+        ]
         cell = self.cell * k
         return SceneMemoryState(
             header=UNSTAMPED,
