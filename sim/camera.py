@@ -24,6 +24,7 @@ import numpy as np
 
 from nad.bus_schemas import CameraModel
 from nad.bus_schemas.robot import BODY_HEIGHT, BODY_RADIUS
+from nad.services.camera.core import frozen
 from nad.sim.arena import Arena
 from nad.sim.colors import BGR, shade
 from nad.sim.geometry import rectangle
@@ -270,16 +271,28 @@ class Camera:
         as the obstacles, so vision never takes one for a brick or a patch).
         movers: (footprint (k, 2) ccw, height) of the scripted bodies, drawn as obstacles.
         """
+        return self.view(x, y, theta, bricks, robots, movers).copy()
+
+    def view(
+        self,
+        x: float,
+        y: float,
+        theta: float,
+        bricks: list[BrickView],
+        robots: Sequence[tuple[float, float, float]] = (),
+        movers: Sequence[tuple[np.ndarray, float]] = (),
+    ) -> np.ndarray:
+        """``render``'s image without a copy: read-only over immutable bytes (``frozen``), the
+        one kept for these poses, so it is shared with whoever asks again."""
         placed = tuple((tuple(fp.ravel().tolist()), height) for fp, height in movers)
         key = (x, y, theta, tuple(bricks), tuple(robots), placed)
         seen = self._views.get(key)
-        if seen is not None:
-            return seen.copy()  # drawn from exactly these poses before: the same pixels
-        img = self._draw(x, y, theta, bricks, robots, movers)
-        if len(self._views) >= VIEWS_KEPT:
-            self._views.clear()
-        self._views[key] = img.copy()
-        return img
+        if seen is None:  # else drawn from exactly these poses before: the same pixels
+            seen = frozen(self._draw(x, y, theta, bricks, robots, movers))
+            if len(self._views) >= VIEWS_KEPT:
+                self._views.clear()
+            self._views[key] = seen
+        return seen
 
     def _draw(
         self,

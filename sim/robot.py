@@ -112,6 +112,43 @@ class DiffDrive:
             vl, vr = vl * self.traction[0], vr * self.traction[1]
         self._v, self._omega = (vl + vr) / 2, (vr - vl) / WHEEL_BASE
 
+    def substeps(self, h: float, n: int, step, cp_space) -> None:
+        """``n`` substeps of ``h`` of the only robot of a world with nothing else to move
+        between them: ``before_step`` then ``step(cp_space, h)`` each time. Wheels at their
+        (non-zero) command stay there all tick, so there only the encoders' count is left of
+        ``before_step``: the same additions of the same constant travel, one after another."""
+        wheel, command = self.wheel, self.command
+        k = 0
+        while k < n and not (wheel[0] == command[0] != 0.0 and wheel[1] == command[1] != 0.0):
+            self.before_step(h)
+            step(cp_space, h)
+            k += 1
+        if k == n:
+            return
+        if k == 0:  # this tick's traction (or the first speeds) as before_step sets them
+            vl, vr = wheel
+            if self.slips:
+                vl, vr = vl * self.traction[0], vr * self.traction[1]
+            self._v, self._omega = (vl + vr) / 2, (vr - vl) / WHEEL_BASE
+        travel = self._travel
+        t0, t1 = travel
+        c0, c1 = wheel[0] * h / METRES_PER_PULSE, wheel[1] * h / METRES_PER_PULSE
+        p0, p1 = self.pulses
+        floor, mpp = math.floor, METRES_PER_PULSE
+        for _ in range(n - k):
+            t0 += c0
+            t1 += c1
+            # the epsilon as in _count
+            q0, q1 = floor(t0 + 1e-6), floor(t1 + 1e-6)
+            if q0 != p0 or q1 != p1:
+                x, y, th = self._pose
+                dl, dr = (q0 - p0) * mpp, (q1 - p1) * mpp
+                self._pose = list(odometry_step(x, y, th, dl, dr, WHEEL_BASE))
+                p0, p1 = q0, q1
+            step(cp_space, h)
+        travel[0], travel[1] = t0, t1
+        self.pulses = [p0, p1]
+
     def _drive(self, cp_body, gravity, damping: float, dt: float) -> None:
         """Chipmunk's velocity function: the wheels impose the body's velocity, along its
         heading after this step's position update (Chipmunk's own getter and setters)."""

@@ -18,6 +18,7 @@ import pymunk
 from pymunk._chipmunk import lib
 
 from nad.bus_schemas import BrickTruth, CameraModel, Odometry, Pose2D
+from nad.services.camera.core import frozen
 from nad.sim import layers
 from nad.sim.arena import Arena
 from nad.sim.bricks import Brick
@@ -239,20 +240,52 @@ class World:
             if c.gripper in ("open", "close"):
                 u.gripper.command_fingers(c.gripper)
         n = max(1, round(dt / self.substep))
-        h = dt / n
+        self._substeps(dt / n, n)
+        self._time_ns += round(dt * 1e9)
+        self.steps += 1
+
+    def _substeps(self, h: float, n: int) -> None:
+        """``n`` physics substeps of ``h``: movers, grippers and wheels, then the space, each.
+        Once no mover moves and every gripper has settled (it stays so: only a command or its
+        own update changes that) only the wheels are left between two space steps."""
         space, movers, t0 = self.space, self.movers, self._time_ns / 1e9
         # a settled gripper's update returns at once on every substep (commands come before)
         parts = [(None if u.gripper.settled() else u.gripper, u.drive) for u in self.units]
-        for k in range(n):
-            if movers:
+        k, moving = 0, bool(movers)
+        while k < n and (moving or any(g is not None for g, _ in parts)):
+            if moving:
                 movers.before_substep(t0 + k * h, h)
             for gripper, drive in parts:
                 if gripper is not None:
                     gripper.update(h, self.bricks)
                 drive.before_step(h)
             _space_step(space, h)
-        self._time_ns += round(dt * 1e9)
-        self.steps += 1
+            parts = [(None if g is None or g.settled() else g, d) for g, d in parts]
+            k += 1
+        if k == n:
+            return
+        if space._bodies_to_check or space.threaded:  # nothing below adds a body
+            for _ in range(n - k):
+                for _, drive in parts:
+                    drive.before_step(h)
+                space.step(h)
+            return
+        # _space_step's own work once for the rest of the tick: between the steps only the
+        # wheels' Python runs, which touches no space
+        space._locked = True
+        try:
+            if len(parts) == 1:
+                parts[0][1].substeps(h, n - k, lib.cpSpaceStep, space._space)
+            else:
+                for _ in range(n - k):
+                    for _, drive in parts:
+                        drive.before_step(h)
+                    lib.cpSpaceStep(space._space, h)
+            space._removed_shapes.clear()
+        finally:
+            space._locked = False
+        if space._add_later or space._remove_later or space._post_step_callbacks:
+            raise RuntimeError("a callback queued space changes during a step: use space.step")
 
     # ---- sensors (robot: a name, None = the first robot) ----------------------------------------
     def scan(self, robot: str | None = None) -> Scan:
@@ -292,8 +325,7 @@ class World:
         return image.copy(), model
 
     def _frame_now(self, u: RobotUnit) -> tuple[np.ndarray, CameraModel]:
-        """This instant's render of robot ``u``'s camera, made once (the world keeps it: never
-        hand it out uncopied)."""
+        """This instant's render of robot ``u``'s camera, made once, read-only (``frozen``)."""
         if u.frame is None or u.frame_ns != self._time_ns:
             p = u.drive.body.position
             others = [
@@ -301,7 +333,8 @@ class World:
                 for o in self.units
                 if o is not u
             ]
-            image = self.cam.render(
+            # the camera's shared frame (read-only): lighting and effects make new ones
+            image = self.cam.view(
                 p.x, p.y, u.drive.body.angle, self.visible_bricks(), others, self.movers.prisms()
             )
             if self.lighting.active:
@@ -309,6 +342,7 @@ class World:
             if u.effects.active:
                 dt = (self._time_ns - u.frame_ns) / 1e9 if u.frame_ns >= 0 else 0.0
                 image = u.effects.apply(image, dt, u.drive.body.angular_velocity)
+            image = frozen(image)  # no one can write to it: camera_frame hands it out as it is
             if u.frame is not None:
                 u.previous = Frame(u.frame[0], u.frame[1], u.frame_ns)
             u.frame, u.frame_ns = (image, self.cam.model), self._time_ns
@@ -318,7 +352,7 @@ class World:
         """The frame the camera delivers now, with when it was taken: this instant's, or with
         the realism's drop / late rates the previous render (late: taken a tick before) or
         the last delivered frame again (dropped). Decided once per instant. ``copy=False``:
-        the world's own image, for a caller that copies it anyway (it must never write to it)."""
+        the world's own image, read-only (``frozen``: camera_image publishes it uncopied)."""
         u = self.unit(robot)
         image, model = self._frame_now(u)
         if u.delivered is None or u.delivered_ns != self._time_ns:

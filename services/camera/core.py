@@ -35,6 +35,27 @@ class Mounting:
         )
 
 
+def frame_bytes(frame: np.ndarray) -> bytes | None:
+    """The bytes object ``frame`` is a whole C-ordered view of, else None: such a frame no one
+    can write to (numpy refuses to make it writeable), so its bytes go into a message as they
+    are."""
+    base = frame.base
+    while isinstance(base, np.ndarray):
+        base = base.base
+    if isinstance(base, bytes) and len(base) == frame.nbytes and frame.flags.c_contiguous:
+        return base
+    return None
+
+
+def frozen(frame: np.ndarray) -> np.ndarray:
+    """``frame`` as a read-only view of an immutable bytes object (itself if it is one): an
+    image to share with anyone and to publish without copying it again."""
+    if frame_bytes(frame) is not None:
+        return frame
+    data = np.ascontiguousarray(frame).tobytes()
+    return np.frombuffer(data, dtype=frame.dtype).reshape(frame.shape)
+
+
 def camera_image(
     frame: np.ndarray,
     stamp_ns: int,
@@ -57,6 +78,12 @@ def camera_image(
         height=h,
         encoding="bgr8",
         step=w * 3,
-        data=memoryview(np.ascontiguousarray(frame).tobytes()),
+        data=memoryview(_bytes_of(frame)),
         camera=model,
     )
+
+
+def _bytes_of(frame: np.ndarray) -> bytes:
+    """The frame's pixels as bytes: a frozen frame's own (no copy), else a copy."""
+    data = frame_bytes(frame)
+    return np.ascontiguousarray(frame).tobytes() if data is None else data

@@ -203,8 +203,8 @@ class SimNode:
             return
         if warm_up and self.node.composite is not None:
             self.node.composite.warm_up(r or self.node.robot)
-        # late or dropped frames under a realism profile; the world's own image, as
-        # camera_image copies it into the message
+        # late or dropped frames under a realism profile; the world's own image (read-only
+        # over bytes, which the message then holds without a copy)
         frame = self.world.camera_frame(r, copy=False)
         self.robot_pub[r]["camera/image"].publish(
             camera_image(frame.image, stamp, frame.model, taken_ns=frame.taken_ns), stamp
