@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import bisect
 import math
-from dataclasses import dataclass
-from typing import Any
+from dataclasses import dataclass, field
+from typing import Any, NamedTuple
 
 import numpy as np
 import pymunk
@@ -32,7 +32,7 @@ ANGLES = IR_ANGLES_RAD
 _CURVE = ((0.0, 1023.0), *IR_CALIBRATION_MM, (120.0, 55.0), (150.0, 25.0), (180.0, 0.0))
 CURVE_MM = np.array([mm for mm, _ in _CURVE], dtype=float)
 CURVE_VALUE = np.array([value for _, value in _CURVE], dtype=float)
-MAX_RANGE = CURVE_MM[-1] / 1000.0
+MAX_RANGE = float(CURVE_MM[-1] / 1000.0)  # a float: numpy scalars cost in every ray
 EDGE_WEIGHT = 0.8  # response of the cone's outermost rays relative to the axis
 
 
@@ -61,16 +61,49 @@ def _per_sensor(value: float | tuple[float, ...]) -> tuple[float, ...]:
     )
 
 
+Segment = tuple[tuple[float, float], tuple[float, float]]
+# a sensor as the scan uses it: mount (x, y) and its rays' (angle, weight) in the robot frame,
+# then the centre (x, y, robot frame) and radius of a disc holding all of its rays
+Sensor = tuple[float, float, list[tuple[float, float]], float, float, float]
+
+
+class Cast(NamedTuple):
+    """Where a scan's rays went: the body's pose then and the distance (m) of each ray that hit
+    something (by index); its segments are drawn from these only when asked for."""
+
+    sensors: list[Sensor]
+    x: float
+    y: float
+    angle: float
+    hits: dict[int, float]
+
+    def segments(self) -> list[Segment]:
+        """Each ray from its sensor to its hit or its full range, arena frame (the scan's
+        arithmetic: the same floats)."""
+        angle, hits = self.angle, self.hits
+        c, s = math.cos(angle), math.sin(angle)
+        out: list[Segment] = []
+        for mx, my, cone, *_ in self.sensors:
+            sx, sy = self.x + c * mx - s * my, self.y + s * mx + c * my
+            for ang, _ in cone:
+                dx, dy = math.cos(ang + angle), math.sin(ang + angle)
+                d = hits.get(len(out), MAX_RANGE)
+                out.append(((sx, sy), (sx + dx * d, sy + dy * d)))
+        return out
+
+
 @dataclass(frozen=True)
 class Scan:
-    """One IR reading: the 8 values (0-1023), the sensors' angles (rad, robot frame) and the
-    cast ray segments (arena frame, for pictures)."""
+    """One IR reading: the 8 values (0-1023), the sensors' angles (rad, robot frame) and where
+    its rays went (``rays``: the cast segments, arena frame, for pictures)."""
 
     values: list[int]
     angles: list[float]
-    rays: list[
-        tuple[tuple[float, float], tuple[float, float]]
-    ]  # arena-frame segments, for pictures
+    cast: Cast = field(repr=False, compare=False)
+
+    @property
+    def rays(self) -> list[Segment]:
+        return self.cast.segments()
 
 
 class IRArray:
@@ -104,11 +137,12 @@ class IRArray:
             for m, p in zip(MOUNT_DEG, POINTING_DEG, strict=True)
             for off in offsets
         ]
-        # the same per sensor: (mount x, mount y, [(ray angle, weight), ...])
+        # the same per sensor (``Sensor``), as plain floats (the cone's offsets are numpy's:
+        # the same values, but numpy scalars' arithmetic costs in every ray of every scan)
         self._sensors = [
-            (group[0][0], group[0][1], [(ang, weight) for _, _, ang, weight in group])
-            for group in (self.rays[k : k + n] for k in range(0, len(self.rays), n))
+            _sensor(group) for group in (self.rays[k : k + n] for k in range(0, len(self.rays), n))
         ]
+        self._near = ffi.new("cpPointQueryInfo *")
 
     def scan(
         self,
@@ -123,24 +157,32 @@ class IRArray:
         angle = lib.cpBodyGetAngle(body._body)
         c, s = math.cos(angle), math.sin(angle)
         signal = [0.0] * 8
-        segments: list[tuple[tuple[float, float], tuple[float, float]]] = []
-        # Chipmunk's query itself, into one result struct: what space.segment_query_first
-        # calls, without the Python objects it builds for every ray
-        cp_space, info = space._space, self._info
+        hits: dict[int, float] = {}
+        # Chipmunk's queries themselves, into one result struct each: what
+        # space.segment_query_first calls, without the Python objects it builds for every ray
+        cp_space, info, near = space._space, self._info, self._near
         cp_query = self._filters.get(query)
         if cp_query is None:  # the filter as Chipmunk's struct, made once (not once per ray)
             cp_query = self._filters[query] = ffi.new("cpShapeFilter *", tuple(query))[0]
-        cos, sin, first_hit, null = math.cos, math.sin, lib.cpSpaceSegmentQueryFirst, ffi.NULL
-        add = segments.append
-        for i, (mx, my, cone) in enumerate(self._sensors):
+        cos, sin, first_hit = math.cos, math.sin, lib.cpSpaceSegmentQueryFirst
+        nearest = lib.cpSpacePointQueryNearest
+        k = -1  # the ray's index
+        for i, (mx, my, cone, fx, fy, fr) in enumerate(self._sensors):
+            # nothing (that the rays may hit) in the disc around all of this sensor's rays:
+            # none of them hits anything (Chipmunk's same shapes, filter and index)
+            if not nearest(
+                cp_space, (px + c * fx - s * fy, py + s * fx + c * fy), fr, cp_query, near
+            ):
+                k += len(cone)
+                continue
             sx, sy = px + c * mx - s * my, py + s * mx + c * my  # the sensor's rays start here
             start = (sx, sy)
             for ang, weight in cone:
-                dx, dy = cos(ang + angle), sin(ang + angle)
-                end = (sx + dx * MAX_RANGE, sy + dy * MAX_RANGE)
+                k += 1
+                end = (sx + cos(ang + angle) * MAX_RANGE, sy + sin(ang + angle) * MAX_RANGE)
                 shape = first_hit(cp_space, start, end, 0.0, cp_query, info)
-                if shape != null:
-                    d = info.alpha * MAX_RANGE
+                if shape:
+                    d = hits[k] = info.alpha * MAX_RANGE
                     value = weight * curve(d)
                     if reflect is not None:
                         hit = pymunk.Shape._from_cp_shape(shape)
@@ -148,19 +190,50 @@ class IRArray:
                             value *= reflect.get(hit, 1.0)
                     if value > signal[i]:
                         signal[i] = value
-                    end = (sx + dx * d, sy + dy * d)
-                add((start, end))
-        values = []
+        return Scan(self._values(signal), list(ANGLES), Cast(self._sensors, px, py, angle, hits))
+
+    def _values(self, signal: list[float]) -> list[int]:
+        """The 8 counts from the rays' strongest signals: noise, background (and realism)."""
         noise, background_noise = self.spec.noise, self.spec.background_noise
         draws = self.rng.standard_normal(16).tolist()  # plain floats: the same values, faster
-        real, background = self.realistic, self._background
+        background = self._background
+        if not self.realistic:
+            return [
+                int(
+                    min(
+                        1023,
+                        max(
+                            0,
+                            round(
+                                max(
+                                    signal[i] * (1.0 + noise * draws[i]),
+                                    background[i] + background_noise * draws[8 + i],
+                                )
+                            ),
+                        ),
+                    )
+                )
+                for i in range(8)
+            ]
+        values = []
         for i in range(8):
             sig = signal[i] * (1.0 + noise * draws[i])
             bg = background[i] + background_noise * draws[8 + i]
-            reading = (
-                max(sig * self.gain[i], bg) + self.real.ambient + self.offset[i]
-                if real
-                else max(sig, bg)
-            )
+            reading = max(sig * self.gain[i], bg) + self.real.ambient + self.offset[i]
             values.append(int(min(1023, max(0, round(reading)))))
-        return Scan(values, list(ANGLES), segments)
+        return values
+
+
+def _sensor(rays: list[tuple[Any, Any, Any, Any]]) -> Sensor:
+    """One sensor's rays (mount x, mount y, angle, weight) as the scan takes them: plain
+    floats, and a disc around all of them (centre halfway along the middle ray; radius to the
+    farthest end, plus a millimetre that no rounding of the rays' arithmetic comes near)."""
+    mx, my = float(rays[0][0]), float(rays[0][1])
+    cone = [(float(ang), float(weight)) for _, _, ang, weight in rays]
+    axis = cone[len(cone) // 2][0]
+    fx, fy = mx + MAX_RANGE / 2 * math.cos(axis), my + MAX_RANGE / 2 * math.sin(axis)
+    ends = [(mx, my)] + [
+        (mx + MAX_RANGE * math.cos(a), my + MAX_RANGE * math.sin(a)) for a, _ in cone
+    ]
+    radius = max(math.hypot(x - fx, y - fy) for x, y in ends)
+    return mx, my, cone, fx, fy, radius + 1e-3
