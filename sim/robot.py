@@ -149,13 +149,25 @@ class DiffDrive:
         travel[0], travel[1] = t0, t1
         self.pulses = [p0, p1]
 
-    def _drive(self, cp_body, gravity, damping: float, dt: float) -> None:
+    def _drive(
+        self,
+        cp_body,
+        gravity,
+        damping: float,
+        dt: float,
+        angle=lib.cpBodyGetAngle,
+        velocity=lib.cpBodySetVelocity,
+        turn=lib.cpBodySetAngularVelocity,
+        cos=math.cos,
+        sin=math.sin,
+    ) -> None:
         """Chipmunk's velocity function: the wheels impose the body's velocity, along its
-        heading after this step's position update (Chipmunk's own getter and setters)."""
-        a = lib.cpBodyGetAngle(cp_body)
+        heading after this step's position update (Chipmunk's own getter and setters, bound
+        as defaults: this runs in every substep)."""
+        a = angle(cp_body)
         v = self._v
-        lib.cpBodySetVelocity(cp_body, (v * math.cos(a), v * math.sin(a)))
-        lib.cpBodySetAngularVelocity(cp_body, self._omega)
+        velocity(cp_body, (v * cos(a), v * sin(a)))
+        turn(cp_body, self._omega)
 
     def _count(self, h: float) -> None:
         """Advance the encoders by the wheels' travel and integrate odometry from whole pulses."""

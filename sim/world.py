@@ -145,6 +145,9 @@ class World:
         self._time_ns = 0
         self.steps = 0
         self._ir_period_ns = round(scenario.ir.period * 1e9)
+        # each brick's last truth and the pose it was made from (frozen: shared while it
+        # stands still, as most bricks do most ticks)
+        self._brick_truths: dict[Brick, tuple[tuple[float, float, float, bool], BrickTruth]] = {}
 
     @property
     def names(self) -> tuple[str | None, ...]:
@@ -394,18 +397,22 @@ class World:
     def truth(self, robot: str | None = None) -> tuple[Pose2D, list[BrickTruth], str | None]:
         """A robot's pose, every brick (grasped: by this robot) and the brick it holds."""
         held = self.unit(robot).gripper.held
-        bricks = []
+        bricks, made = [], self._brick_truths
         for b in self.bricks:
             x, y, a = b.pose
-            bricks.append(
-                BrickTruth(
+            key = (x, y, a, b is held)
+            last = made.get(b)
+            if last is None or last[0] != key:  # moved (or grasped) since: a new one
+                pose = Pose2D(x=x, y=y, theta=wrap_angle(a))
+                truth = BrickTruth(
                     name=b.name,
                     color=b.color,
-                    pose=Pose2D(x=x, y=y, theta=wrap_angle(a)),
+                    pose=pose,
                     grasped=b is held,
                     patch=self.arena.patch_at(x, y),
                 )
-            )
+                last = made[b] = (key, truth)
+            bricks.append(last[1])
         return self.robot_pose(robot), bricks, held.name if held else None
 
     def contacts(self, robot: str | None = None) -> int:
