@@ -299,7 +299,8 @@ def _timed(fn, label: str, spent: dict[str, float]):
 
 
 def _cpu_now() -> float:
-    """CPU seconds of this process, its ended children, and its living descendants (Dask's)."""
+    """CPU seconds of this process, its ended children, and its living descendants (Dask's, the
+    pool's fork server) with theirs."""
     t = os.times()
     return t.user + t.system + t.children_user + t.children_system + _descendants_cpu(os.getpid())
 
@@ -315,7 +316,9 @@ def _descendants_cpu(root: int) -> float:
                 continue
             fields = stat[stat.rindex(")") + 2 :].split()
             parent[int(entry.name)] = int(fields[1])
-            spent[int(entry.name)] = (int(fields[11]) + int(fields[12])) / ticks
+            # utime, stime and the ended children's (cutime, cstime): the pool's workers are
+            # children of its fork server, which lives on, so only its counts hold theirs
+            spent[int(entry.name)] = sum(int(f) for f in fields[11:15]) / ticks
     total, todo = 0.0, [root]
     while todo:
         pid = todo.pop()
