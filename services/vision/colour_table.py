@@ -42,47 +42,20 @@ class ColourTable:
         shape = image.shape[:2]
         return [np.zeros(shape, np.uint8) if m is None else m for m in self.masks_in_view(image)]
 
-    def masks_in_view(
-        self, image: np.ndarray, bgra: np.ndarray | None = None
-    ) -> list[np.ndarray | None]:
-        """:meth:`masks`, with None for a colour not in view (no zero mask made for it);
-        ``bgra``: as :meth:`bits` takes it."""
-        bits, present = self.bits(image, bgra)
+    def masks_in_view(self, image: np.ndarray) -> list[np.ndarray | None]:
+        """:meth:`masks`, with None for a colour not in view (no zero mask made for it)."""
+        bits, present = self.bits(image)
         return [mask_of(bits, k) if present & (1 << k) else None for k in range(len(self.bounds))]
 
-    def bits(self, image: np.ndarray, bgra: np.ndarray | None = None) -> tuple[np.ndarray, int]:
+    def bits(self, image: np.ndarray) -> tuple[np.ndarray, int]:
         """Per pixel of an (H, W, 3) uint8 BGR frame its colour's byte (bit k set: it passes
         colour k), and the or of them all: the colours in view (:func:`mask_of` gives one's
-        mask; a colour whose bit is not in view has none). ``bgra``: the frame's
-        ``cvtColor(image, COLOR_BGR2BGRA)`` made already (its alpha may be overwritten), or None."""
+        mask; a colour whose bit is not in view has none)."""
         rows, cols = image.shape[:2]
         # B, G, R and an alpha byte (cvtColor's SIMD packing is the cheapest way to 4 bytes a
-        # pixel); the table's index is the word with its alpha masked off: b + g << 8 + r << 16
-        if bgra is None:
-            bgra = cv2.cvtColor(image, cv2.COLOR_BGR2BGRA)
-        index = bgra.view(np.uint32).reshape(rows, cols)
-        # the alpha bytes are all alike (cvtColor's 255): runs of equal words are runs of
-        # equal colours, and only the runs' colours need it masked off
-        flat = index.reshape(-1)
-        # a rendered frame is runs of equal pixels (a few hundred in 160 x 120): the table is
-        # read once a run, at its last pixel, and each run's byte repeated over its length
-        # (the gather costs ~13 instructions a pixel, the repeat a few)
-        ends = np.flatnonzero(flat[1:] != flat[:-1])
-        if 4 * ends.size > flat.size:  # a camera's noise: few runs of more than one pixel
-            index &= 0xFFFFFF
-            return self._gathered(index)
-        ends = np.append(ends, flat.size - 1)
-        colours = flat.take(ends)
-        colours &= 0xFFFFFF
-        run_bits = self.table.take(colours)
-        if int(np.minimum.reduce(run_bits, axis=None)) < KNOWN:  # colours not seen yet
-            self._learn(np.unique(colours[run_bits < KNOWN]))
-            run_bits = self.table.take(colours)
-        bits = np.repeat(run_bits, np.diff(ends, prepend=-1)).reshape(rows, cols)
-        return bits, int(np.bitwise_or.reduce(run_bits, axis=None))
-
-    def _gathered(self, index: np.ndarray) -> tuple[np.ndarray, int]:
-        """:meth:`bits` of the packed BGR ``index``, gathered pixel by pixel."""
+        # pixel), its alpha masked off: b + g << 8 + r << 16
+        index = cv2.cvtColor(image, cv2.COLOR_BGR2BGRA).view(np.uint32).reshape(rows, cols)
+        index &= 0xFFFFFF
         bits = self.table.take(index)
         if int(np.minimum.reduce(bits, axis=None)) < KNOWN:  # colours not seen yet
             self._learn(np.unique(index[bits < KNOWN]))

@@ -95,31 +95,29 @@ class FloorBalance:
         self._prior = np.exp(-d2 / (2 * config.prior**2)).astype(np.float32)
         self._centres = centres
         self.memory = np.zeros((self.bins, self.bins), np.float32)
-        # what the memory keeps a frame, the float32 a Python float's product would use (NEP 50)
-        # as a 0-d array: numpy takes it as it is instead of converting a float every frame
-        self._keep = np.asarray(1.0 - config.smoothing, np.float32)
         self.estimate: tuple[float, float] | None = None  # scenery chromaticity
         self.gains: np.ndarray | None = None  # BGR gains in use; None = identity
         self.small: np.ndarray | None = None  # the last frame, 4 x 4 block means
         self._hist: np.ndarray | None = None  # the last frame's histogram
 
-    def update(
-        self, image: np.ndarray, again: bool = False, bgra: np.ndarray | None = None
-    ) -> np.ndarray | None:
+    def update(self, image: np.ndarray, again: bool = False) -> np.ndarray | None:
         """Take one frame into the estimate; the gains to apply to it (None: leave it as is).
-        ``again``: the frame equals the one before (its histogram is that one's); ``bgra``:
-        the frame as ``cvtColor(image, COLOR_BGR2BGRA)`` gives it, any alpha (None: made)."""
+        ``again``: the frame equals the one before (its histogram is that one's)."""
         c = self.config
         if again and self.small is not None:
             hist = self._hist
         else:
             # 4 x 4 block means: noise a quarter as strong, and 16 times fewer pixels to sort
-            self.small = block_means(image, bgra)
+            self.small = cv2.resize(
+                image,
+                (max(1, image.shape[1] // 4), max(1, image.shape[0] // 4)),
+                interpolation=cv2.INTER_AREA,
+            )
             hist = self._hist = self._histogram(self.small)
         if hist is None:
             return self.gains
         # the floor is the largest grey area over time, not in every frame: a decaying memory
-        self.memory *= self._keep
+        self.memory *= 1.0 - c.smoothing
         self.memory += hist
         score = (
             cv2.boxFilter(self.memory, -1, (3, 3), normalize=False, borderType=cv2.BORDER_CONSTANT)
@@ -216,33 +214,6 @@ class FloorBalance:
     @property
     def _bin_of(self) -> tuple[np.ndarray, np.ndarray]:
         return _bin_tables(self.reference, self.config.max_cast, self.bins)
-
-
-def block_means(image: np.ndarray, bgra: np.ndarray | None = None) -> np.ndarray:
-    """``cv2.resize(image, (W // 4, H // 4), interpolation=cv2.INTER_AREA)``, the same bytes.
-    For a frame of whole 4 x 4 blocks that resize sums each block's 16 bytes in a scalar
-    loop (340 k instructions on 160 x 120) and rounds sum * (1/16) to the nearest, ties to
-    even. Here the sums come from vectorised adds: the BGRA frame's rows four at a time,
-    widened to 16 bits (a pixel's four lanes, one 64-bit word), then a row's words four at a
-    time (a lane's sum, 16 x 255 at most, never carries into the next); convertScaleAbs
-    rounds sum * (1/16), which is exact in float, as resize does. ``bgra``: the frame's
-    ``COLOR_BGR2BGRA`` (any alpha: that lane is dropped), None: made here."""
-    rows, cols = image.shape[:2]
-    if rows % 4 or cols % 4:
-        return cv2.resize(
-            image, (max(1, cols // 4), max(1, rows // 4)), interpolation=cv2.INTER_AREA
-        )
-    if bgra is None:
-        bgra = cv2.cvtColor(image, cv2.COLOR_BGR2BGRA)
-    four = bgra.reshape(rows, cols, 4)
-    top = cv2.add(four[0::4], four[1::4], dtype=cv2.CV_16U)
-    cv2.add(top, cv2.add(four[2::4], four[3::4], dtype=cv2.CV_16U), dst=top)
-    words = top.view(np.uint64).reshape(rows // 4, cols // 4, 4)
-    sums = words[:, :, 0] + words[:, :, 1]
-    sums += words[:, :, 2]
-    sums += words[:, :, 3]
-    lanes = sums.view(np.uint16).reshape(rows // 4, cols // 4, 4)
-    return cv2.cvtColor(cv2.convertScaleAbs(lanes, alpha=1 / 16), cv2.COLOR_BGRA2BGR)
 
 
 @functools.lru_cache(maxsize=8)

@@ -79,8 +79,6 @@ class VisionCore:
         # of an evaluation run): the frame before is kept as bytes, and what prepare() and
         # segment() compute from a frame alone is taken over when it comes again.
         self._frame: tuple[tuple[int, ...], bytes] | None = None  # the last frame prepare() took
-        # the frame prepare() took last as BGRA, for the colour table if it segments that one
-        self._bgra: tuple[np.ndarray, np.ndarray] | None = None
         self._segmented: tuple[tuple, dict[str, Region | None], dict[str, list]] | None = None
         self._stamp: int | None = None  # ns, the last frame's
         self._strip: tuple[tuple, tuple[int, int, int] | None] | None = None  # by camera, size
@@ -115,10 +113,7 @@ class VisionCore:
             if not again:  # the same frame: the bytes kept stay, so keys made of them compare
                 self._frame = frame  # by identity (no second pass over the frame's bytes)
             if c.constancy.enabled:
-                # the BGRA frame the block means and the colour table both start from
-                bgra = None if again else cv2.cvtColor(image, cv2.COLOR_BGR2BGRA)
-                self._bgra = None if bgra is None else (image, bgra)
-                gains = self.balance.update(image, again, bgra)
+                gains = self.balance.update(image, again)
             if c.denoise.enabled:
                 self.noise.update(image, again)
                 self._noisy, self._camera = self.noise.noisy, self.noise.camera
@@ -163,18 +158,7 @@ class VisionCore:
         prepared = self.prepare(image, update)
         # a frame prepare() passed through unchanged: its bytes are the ones it just kept
         data = self._frame[1] if update and prepared is image and self._frame else None
-        bgra, self._bgra = self._bgra, None
-        if bgra is not None and (bgra[0] is not prepared or data is None):
-            bgra = None  # balanced or median-filtered: another frame
-        found = self._segment_once(
-            prepared,
-            data,
-            keep_masks,
-            strip,
-            self._camera,
-            under,
-            None if bgra is None else bgra[1],
-        )
+        found = self._segment_once(prepared, data, keep_masks, strip, self._camera, under)
         if self._camera and camera is not None:
             found = {
                 name: r if r is None or self._covers_enough_floor(r, camera) else None
@@ -239,16 +223,14 @@ class VisionCore:
         strip: tuple[int, int, int] | None,
         camera: bool,
         under: str | None,
-        bgra: np.ndarray | None = None,
     ) -> dict[str, Region | None]:
-        """:meth:`segment` of a checked frame whose bytes are ``data`` (None: not known yet)
-        and whose BGRA is ``bgra`` (None: not made yet)."""
+        """:meth:`segment` of a checked frame whose bytes are ``data`` (None: not known yet)."""
         key = (image.shape, image.tobytes() if data is None else data, strip, camera, under)
         if not keep_masks and self._segmented is not None and self._segmented[0] == key:
             # the same frame as last time, segmented alike: the same regions and candidates
             self.last_candidates.update(self._segmented[2])
             return dict(self._segmented[1])
-        found = self._segment(image, keep_masks, strip, camera, under, bgra)
+        found = self._segment(image, keep_masks, strip, camera, under)
         candidates = {n: self.last_candidates[n] for n in found if n in self.last_candidates}
         self._segmented = (key, dict(found), candidates)
         return found
@@ -260,14 +242,13 @@ class VisionCore:
         strip: tuple[int, int, int] | None,
         camera: bool,
         under: str | None,
-        bgra: np.ndarray | None = None,
     ) -> dict[str, Region | None]:
         rows, cols = image.shape[:2]
         regions: dict[str, Region | None] = {}
         masks: dict[str, np.ndarray] = {}
         opened: list[np.ndarray | None] = []
         flanks: tuple[tuple[int, int], tuple[int, int]] | None = None
-        masks_of = self._masks(image, camera, bgra)
+        masks_of = self._masks(image, camera)
         for i, (spec, mask) in enumerate(zip(self.config.colors, masks_of, strict=True)):
             if mask is not None and camera and self._rim is not None:
                 self._rims_off(mask, [opened[j] for j in self._family[i]])
@@ -311,16 +292,14 @@ class VisionCore:
             if brick is not None and cv2.countNonZero(brick):
                 cv2.bitwise_and(mask, cv2.bitwise_not(cv2.dilate(brick, self._rim)), dst=mask)
 
-    def _masks(
-        self, image: np.ndarray, camera: bool = False, bgra: np.ndarray | None = None
-    ) -> list[np.ndarray | None]:
+    def _masks(self, image: np.ndarray, camera: bool = False) -> list[np.ndarray | None]:
         """Per configured colour the pixels within its HSV bounds (0 or 255), as ``inRange`` on
         the frame's HSV gives them; None for a colour the table says is not in view. From the
         colour table (colour_table.py) for rendered frames, which show a few hundred colours; a
         camera's noise shows thousands new in every frame, which the table would convert one by
         one (1.4 ms a frame, not 0.23)."""
         if self._table is not None and not camera:
-            return self._table.masks_in_view(np.ascontiguousarray(image), bgra)
+            return self._table.masks_in_view(np.ascontiguousarray(image))
         hsv = cv2.cvtColor(image, cv2.COLOR_BGR2HSV)
         masks: list[np.ndarray | None] = []
         for bounds in self._bounds:

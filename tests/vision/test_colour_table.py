@@ -74,9 +74,7 @@ def test_a_noisy_camera_stream_is_segmented_without_the_table(monkeypatch):
     assert core._table is not None
     used: list[int] = []
     bits = core._table.bits
-    monkeypatch.setattr(
-        core._table, "bits", lambda image, bgra=None: used.append(1) or bits(image, bgra)
-    )
+    monkeypatch.setattr(core._table, "bits", lambda image: used.append(1) or bits(image))
     rng = np.random.default_rng(5)
     flat = np.full((120, 160, 3), (160, 165, 168), np.uint8)
     flat[60:, 40:80] = (40, 160, 40)  # a green brick
