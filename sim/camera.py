@@ -264,26 +264,15 @@ class Camera:
         robots: Sequence[tuple[float, float, float]] = (),
         movers: Sequence[tuple[np.ndarray, float]] = (),
     ) -> np.ndarray:
-        """Image (H, W, 3) uint8 BGR of the scene seen from a robot at (x, y, theta).
+        """Image (H, W, 3) uint8 BGR of the scene seen from a robot at (x, y, theta), read-only
+        over immutable bytes (``frozen``): the one kept for these poses, shared with whoever
+        asks again (copy it to draw on it).
 
         bricks: (name, x, y, theta, size, colour name) of every brick to draw.
         robots: (x, y, theta) of the other robots, drawn as grey octagonal prisms (as unsaturated
         as the obstacles, so vision never takes one for a brick or a patch).
         movers: (footprint (k, 2) ccw, height) of the scripted bodies, drawn as obstacles.
         """
-        return self.view(x, y, theta, bricks, robots, movers).copy()
-
-    def view(
-        self,
-        x: float,
-        y: float,
-        theta: float,
-        bricks: list[BrickView],
-        robots: Sequence[tuple[float, float, float]] = (),
-        movers: Sequence[tuple[np.ndarray, float]] = (),
-    ) -> np.ndarray:
-        """``render``'s image without a copy: read-only over immutable bytes (``frozen``), the
-        one kept for these poses, so it is shared with whoever asks again."""
         placed = tuple((tuple(fp.ravel().tolist()), height) for fp, height in movers)
         key = (x, y, theta, tuple(bricks), tuple(robots), placed)
         seen = self._views.get(key)

@@ -8,7 +8,7 @@ seed. Same scenario + same command sequence + same read calls => same results, b
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import NamedTuple
@@ -262,33 +262,11 @@ class World:
                 if gripper is not None:
                     gripper.update(h, self.bricks)
                 drive.before_step(h)
-            _space_step(space, h)
+            _space_steps(space, h)
             parts = [(None if g is None or g.settled() else g, d) for g, d in parts]
             k += 1
-        if k == n:
-            return
-        if space._bodies_to_check or space.threaded:  # nothing below adds a body
-            for _ in range(n - k):
-                for _, drive in parts:
-                    drive.before_step(h)
-                space.step(h)
-            return
-        # _space_step's own work once for the rest of the tick: between the steps only the
-        # wheels' Python runs, which touches no space
-        space._locked = True
-        try:
-            if len(parts) == 1:
-                parts[0][1].substeps(h, n - k, lib.cpSpaceStep, space._space)
-            else:
-                for _ in range(n - k):
-                    for _, drive in parts:
-                        drive.before_step(h)
-                    lib.cpSpaceStep(space._space, h)
-            space._removed_shapes.clear()
-        finally:
-            space._locked = False
-        if space._add_later or space._remove_later or space._post_step_callbacks:
-            raise RuntimeError("a callback queued space changes during a step: use space.step")
+        if k < n:  # the rest of the tick: only the wheels between two space steps
+            _space_steps(space, h, n - k, [drive for _, drive in parts])
 
     # ---- sensors (robot: a name, None = the first robot) ----------------------------------------
     def scan(self, robot: str | None = None) -> Scan:
@@ -337,7 +315,7 @@ class World:
                 if o is not u
             ]
             # the camera's shared frame (read-only): lighting and effects make new ones
-            image = self.cam.view(
+            image = self.cam.render(
                 p.x, p.y, u.drive.body.angle, self.visible_bricks(), others, self.movers.prisms()
             )
             if self.lighting.active:
@@ -429,18 +407,32 @@ class World:
         return len(touching)
 
 
-def _space_step(space: pymunk.Space, h: float) -> None:
-    """``space.step(h)`` without its Python bookkeeping when there is none to do (9 times a
-    tick; pymunk's wrapper costs several times Chipmunk's own step of this small world): the
-    same ``cpSpaceStep`` under the same lock. Bodies added since the last step (pymunk checks
-    their mass) go through ``space.step``; nothing here adds, removes or registers a post-step
-    callback during a step (no collision handlers), which is checked."""
+def _space_steps(
+    space: pymunk.Space, h: float, n: int = 1, drives: Sequence[DiffDrive] = ()
+) -> None:
+    """``n`` times each drive's ``before_step(h)``, then ``space.step(h)``, without pymunk's
+    Python bookkeeping when there is none to do (9 steps a tick; pymunk's wrapper costs several
+    times Chipmunk's own step of this small world): the same ``cpSpaceStep`` under the same
+    lock, taken once for the ``n`` steps (between them only the wheels' Python runs, which
+    touches no space; one drive counts its substeps itself, ``DiffDrive.substeps``). Bodies
+    added since the last step (pymunk checks their mass) go through ``space.step``; nothing
+    here adds, removes or registers a post-step callback during a step (no collision
+    handlers), which is checked."""
     if space._bodies_to_check or space.threaded:
-        space.step(h)
+        for _ in range(n):
+            for drive in drives:
+                drive.before_step(h)
+            space.step(h)
         return
     space._locked = True
     try:
-        lib.cpSpaceStep(space._space, h)
+        if len(drives) == 1:
+            drives[0].substeps(h, n, lib.cpSpaceStep, space._space)
+        else:
+            for _ in range(n):
+                for drive in drives:
+                    drive.before_step(h)
+                lib.cpSpaceStep(space._space, h)
         space._removed_shapes.clear()
     finally:
         space._locked = False

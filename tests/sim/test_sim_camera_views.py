@@ -1,8 +1,9 @@
-"""The renderer's kept views: a pose asked for again gives the same pixels, as a fresh array."""
+"""The renderer's kept views: a pose asked for again gives the same pixels, read-only."""
 
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from nad.sim.camera import VIEWS_KEPT
 from nad.sim.world import World
@@ -13,10 +14,13 @@ def _camera_and_bricks():
     return world.cam, world.visible_bricks()
 
 
-def test_a_pose_asked_for_again_gives_the_same_pixels_in_an_array_of_its_own():
+def test_a_pose_asked_for_again_gives_the_same_pixels_that_no_caller_can_change():
     cam, bricks = _camera_and_bricks()
     first = cam.render(0.3, 0.4, 0.5, bricks)
-    first[:] = 0  # a caller drawing on its frame must not change what the renderer keeps
+    with pytest.raises(ValueError):  # a caller drawing on it would change what is kept
+        first[:] = 0
+    with pytest.raises(ValueError):
+        first.flags.writeable = True
     again = cam.render(0.3, 0.4, 0.5, bricks)
     fresh, _ = _camera_and_bricks()
     assert np.array_equal(again, fresh.render(0.3, 0.4, 0.5, bricks))
