@@ -6,6 +6,8 @@ from typing import ClassVar
 
 from nad.bus_schemas.header import Message
 
+UNKNOWN_DISTANCE = -1.0  # a MotionState distance of a target or ground motion has no estimate of
+
 
 class MotionState(Message, frozen=True, kw_only=True):
     """Motion control's estimate of where the target object and ground are.
@@ -22,9 +24,9 @@ class MotionState(Message, frozen=True, kw_only=True):
     """
 
     SCHEMA: ClassVar[str] = "nad.MotionState"
-    target_distance: float = -1.0
+    target_distance: float = UNKNOWN_DISTANCE
     target_bearing: float = 0.0
-    ground_distance: float = -1.0
+    ground_distance: float = UNKNOWN_DISTANCE
     ground_bearing: float = 0.0
     target_reached: bool = False
     ground_reached: bool = False

@@ -25,6 +25,7 @@ from nad.bus_schemas import (
     Proximity,
     SceneMemoryState,
 )
+from nad.bus_schemas.motion import UNKNOWN_DISTANCE
 from nad.bus_schemas.perception import AHEAD_DISTANCE
 from nad.services.motion.approach import WallApproach
 from nad.services.motion.binding import ActiveModes, resolve
@@ -1106,16 +1107,16 @@ class MotionCore:
         return left, right
 
     def _report(self, relative: dict, modes: ActiveModes) -> MotionState:
-        # an unknown subject's fields as the message's defaults (-1.0 m, 0.0 rad)
+        # an unknown subject's fields as the message's defaults (its distance unknown, 0 rad)
         t, g = relative["target"], relative["ground"]
         # Seen, not assumed: the floor under the grasp point was ground when it was ahead.
         spot = None if self._ground_spot is None else self.pose.to_robot(*self._ground_spot)
         v, omega = self._command
         return MotionState(
             header=UNSTAMPED,
-            target_distance=-1.0 if t is None else math.hypot(*t),
+            target_distance=UNKNOWN_DISTANCE if t is None else math.hypot(*t),
             target_bearing=0.0 if t is None else math.atan2(t[1], t[0]),
-            ground_distance=-1.0 if g is None else math.hypot(*g),
+            ground_distance=UNKNOWN_DISTANCE if g is None else math.hypot(*g),
             ground_bearing=0.0 if g is None else math.atan2(g[1], g[0]),
             target_reached=self._target_reached(t),
             ground_reached=spot is not None and self._on_spot(*spot),
