@@ -22,7 +22,7 @@ def test_the_pool_forks_from_a_fork_server_where_there_is_one():
 
 
 def test_a_pool_gives_the_results_of_running_in_process():
-    scenario = batch.expand_scenarios([str(Path(__file__).parents[1] / "bench" / "arenas")])[0]
+    scenario = batch.expand_scenarios([str(Path(__file__).parents[2] / "bench" / "arenas")])[0]
     jobs = [batch.Job(scenario, "deliver", {}, None, 180.0)] * 2
     pooled, alone = batch.run_jobs(jobs, workers=2), batch.run_jobs(jobs[:1], workers=1)
     for result in pooled:
