@@ -35,6 +35,7 @@ BrickView = tuple[str, float, float, float, float, str]
 
 NEAR = 0.004  # m
 VIEWS_KEPT = 16  # frames render() keeps by pose (a few robots' last views)
+SCENES_KEPT = 16  # scenes (prisms and their vertices) kept by what stands where
 ROBOTS_KEPT = 64  # other robots' prisms kept by pose (every camera of a tick sees the same ones)
 SHIFT = 4  # cv2 sub-pixel bits
 SCALE = 1 << SHIFT
@@ -73,7 +74,7 @@ def _face_shade(nx: float, ny: float, depth: float = 0.2, light: Light = LIGHT) 
 
 @dataclass
 class _Prism:
-    """Geometry of one prism ready for drawing; ``first`` indexes its vertices in the frame batch."""
+    """Geometry of one prism ready for drawing."""
 
     footprint: np.ndarray  # (k, 2) ccw
     height: float
@@ -81,7 +82,6 @@ class _Prism:
     offsets: np.ndarray  # (k,)  normal . edge start
     side_colors: list
     top_color: tuple
-    first: int = 0
     centre: np.ndarray = field(init=False, repr=False)  # the footprint's mean: drawing order
     cx: float = field(init=False, repr=False)  # the same as plain floats
     cy: float = field(init=False, repr=False)
@@ -122,6 +122,19 @@ def _faces(k: int) -> tuple[np.ndarray, ...]:
         face.flags.writeable = False
         out.append(face)
     return tuple(out)
+
+
+@dataclass(frozen=True)
+class _Scene:
+    """What a frame projects for one placement of bricks, other robots and movers: every
+    vertex in one batch (the arena's flat layers, then the prisms': obstacles, bricks, robots,
+    movers) and each prism's vertices in it (``spans``: first, last + 1; ``starts``: their
+    firsts counted from the first prism's, for ``reduceat``)."""
+
+    vertices: np.ndarray
+    prisms: list[_Prism]
+    spans: list[tuple[int, int]]
+    starts: np.ndarray
 
 
 def _in_front(a: _Prism, b: _Prism, cam: tuple[float, float]) -> bool | None:
@@ -207,19 +220,18 @@ class Camera:
         self._obstacles = [
             _Prism.build(o.footprint, o.height, BGR[o.color], light) for o in arena.obstacles
         ]
-        parts = [p for p, _, _ in self._polys] + [o.vertices() for o in self._obstacles]
+        # each flat layer's vertices in the batch (first, last), its colour and convexity
+        self._flats: list[tuple[int, int, tuple, bool]] = []
         start = 0
-        self._poly_first = []
-        for p, _, _ in self._polys:
-            self._poly_first.append(start)
-            start += len(p)
-        for o in self._obstacles:
-            o.first = start
-            start += 2 * len(o.footprint)
-        self._static_vertices = np.concatenate(parts)
-        self._n_static = start
+        for poly, color, convex in self._polys:
+            self._flats.append((start, start + len(poly), color, convex))
+            start += len(poly)
+        self._static_parts = [p for p, _, _ in self._polys] + [
+            o.vertices() for o in self._obstacles
+        ]
         self._brick_cache: dict[str, tuple[BrickView, _Prism, np.ndarray]] = {}
         self._robot_cache: dict[tuple[float, float, float], tuple[_Prism, np.ndarray]] = {}
+        self._scenes: dict[tuple, _Scene] = {}
         # the frames of the last poses asked for (a robot standing still, or each robot of
         # several, asks for the same view again: a fifth of an evaluation run's frames)
         self._views: dict[tuple, np.ndarray] = {}
@@ -274,41 +286,48 @@ class Camera:
         movers: (footprint (k, 2) ccw, height) of the scripted bodies, drawn as obstacles.
         """
         placed = tuple((tuple(fp.ravel().tolist()), height) for fp, height in movers)
-        key = (x, y, theta, tuple(bricks), tuple(robots), placed)
+        where = (tuple(bricks), tuple(robots), placed)
+        key = (x, y, theta, where)
         seen = self._views.get(key)
         if seen is None:  # else drawn from exactly these poses before: the same pixels
-            seen = frozen(self._draw(x, y, theta, bricks, robots, movers))
+            scene = self._scenes.get(where)
+            if scene is None:  # else the same prisms, where they stood for an earlier frame
+                if len(self._scenes) >= SCENES_KEPT:
+                    self._scenes.clear()
+                scene = self._scenes[where] = self._scene(bricks, robots, movers)
+            seen = self._draw(x, y, theta, scene)
             if len(self._views) >= VIEWS_KEPT:
                 self._views.clear()
             self._views[key] = seen
         return seen
 
-    def _draw(
+    def _scene(
         self,
-        x: float,
-        y: float,
-        theta: float,
         bricks: list[BrickView],
         robots: Sequence[tuple[float, float, float]],
         movers: Sequence[tuple[np.ndarray, float]],
-    ) -> np.ndarray:
-        centre, rot = self.pose(x, y, theta)
-        prisms = list(self._obstacles)
-        extra = []
-        start = self._n_static
+    ) -> _Scene:
+        """The arena's obstacles and these bricks, robots and movers as prisms, and every
+        vertex of the frame in one batch."""
         shapes = [self._brick_prism(view) for view in bricks] + [
             self._robot_prism(r) for r in robots
         ]
         for fp, height in movers:
             prism = _Prism.build(fp, height, BGR["obstacle"], self.light)
             shapes.append((prism, prism.vertices()))
-        for p, verts in shapes:
-            p.first = start
+        prisms = [*self._obstacles, *(p for p, _ in shapes)]
+        parts = [*self._static_parts, *(verts for _, verts in shapes)]
+        start, spans = self._flats[-1][1], []
+        for verts in parts[len(self._polys) :]:  # the prisms' (the flat layers' before them)
+            spans.append((start, start + len(verts)))
             start += len(verts)
-            prisms.append(p)
-            extra.append(verts)
-        world = np.concatenate([self._static_vertices, *extra]) if extra else self._static_vertices
-        cam = (world - centre) @ rot.T
+        starts = np.array([first - spans[0][0] for first, _ in spans], dtype=np.intp)
+        return _Scene(np.concatenate(parts), prisms, spans, starts)
+
+    def _draw(self, x: float, y: float, theta: float, scene: _Scene) -> np.ndarray:
+        """The frame of ``scene`` from a robot at (x, y, theta), read-only (``frozen``)."""
+        centre, rot = self.pose(x, y, theta)
+        cam = (scene.vertices - centre) @ rot.T
         z = cam[:, 2]
         safe_z = np.where(z > NEAR, z, NEAR)
         fxy, cxy = self.k
@@ -322,26 +341,31 @@ class Camera:
         zs = z.tolist()  # plain floats: a polygon's nearest vertex without a numpy call
 
         img = self._blank.copy()
-        for (poly, color, convex), first in zip(self._polys, self._poly_first, strict=True):
-            idx = slice(first, first + len(poly))
-            if max(zs[idx]) >= NEAR:  # else wholly behind the near plane: clipped to nothing
-                self._fill(img, cam, idx, min(zs[idx]), ipix, color, convex)
-        cam_xy = (centre[0], centre[1])
-        visible = []
-        for p, box in zip(prisms, self._screen_boxes(prisms, z, pix), strict=True):
-            if box is not None:
-                visible.append((p, box))
-        for p in self._order(visible, cam_xy):
-            self._draw_prism(img, p, cam, zs, ipix, centre)
-        return img
+        for first, last, color, convex in self._flats:
+            depths = zs[first:last]
+            if max(depths) >= NEAR:  # else wholly behind the near plane: clipped to nothing
+                self._fill(img, cam, slice(first, last), min(depths), ipix, color, convex)
+        boxes = self._screen_boxes(scene, zs, pix)
+        visible = [
+            (p, box, first)
+            for p, (first, _), box in zip(scene.prisms, scene.spans, boxes, strict=True)
+            if box is not None
+        ]
+        drawn = [(p, first) for p, _, first in visible]
+        if len(visible) > 1:
+            first_of = {id(p): first for p, _, first in visible}
+            ordered = self._order([(p, box) for p, box, _ in visible], (centre[0], centre[1]))
+            drawn = [(p, first_of[id(p)]) for p in ordered]
+        for p, first in drawn:
+            self._draw_prism(img, p, first, cam, zs, ipix, centre)
+        return frozen(img)
 
     # ---- helpers ------------------------------------------------------------------------
     def _fill(self, img, cam, idx, z_min: float, ipix, color, convex: bool = True) -> None:
         """The polygon of vertices ``idx`` (``z_min`` their nearest depth), clipped at the near
         plane when it reaches behind it."""
         if z_min < NEAR:
-            rows = cam[idx].tolist()
-            ipts = self._project_rows(_clip_rows(rows))
+            ipts = self._clipped(cam[idx].tolist(), ipix[idx].tolist())
             if ipts is None:
                 return
         else:
@@ -351,42 +375,47 @@ class Camera:
         else:
             cv2.fillPoly(img, [ipts], color, cv2.LINE_8, SHIFT)
 
-    def _project_rows(self, rows: list[list[float]]) -> np.ndarray | None:
-        """Clipped vertices (camera frame, in front of the near plane) as sub-pixel points,
-        None for fewer than three. The arithmetic of the batch projection in ``_draw`` on plain
-        floats (the same IEEE operations in the same order, ``round`` halving to even as
-        ``np.rint`` does): a handful of points costs more in numpy calls than in arithmetic."""
-        if len(rows) < 3:
-            return None
+    def _clipped(self, rows: list[list[float]], points: list[list[int]]) -> np.ndarray | None:
+        """A polygon (its vertices ``rows`` in the camera frame, ``points`` their sub-pixel
+        points from the batch) clipped at the near plane as sub-pixel points, None for fewer
+        than three: :func:`_clip_rows`, a vertex it keeps as its batch point and a vertex it
+        adds (on the near plane) projected with the batch's arithmetic on plain floats (the
+        same IEEE operations in the same order, ``round`` halving to even as ``np.rint``)."""
         fx, fy = self._fxy
         cx, cy = self._cxy
         out = []
-        for x, y, z in rows:
-            u, v = x / z * fx + cx, y / z * fy + cy
-            if not (-1e6 <= u <= 1e6 and -1e6 <= v <= 1e6):  # as np.clip: far off the image
-                u, v = min(max(u, -1e6), 1e6), min(max(v, -1e6), 1e6)
-            out.append((round(u * SCALE), round(v * SCALE)))
-        return np.array(out, dtype=np.int32)
+        n = len(rows)
+        for i in range(n):
+            p, q = rows[i], rows[i + 1 - n]  # q: the next vertex, the first after the last
+            p_in, q_in = p[2] >= NEAR, q[2] >= NEAR
+            if p_in:
+                out.append(points[i])
+            if p_in != q_in:
+                t = (NEAR - p[2]) / (q[2] - p[2])
+                u = (p[0] + t * (q[0] - p[0])) / NEAR * fx + cx
+                v = (p[1] + t * (q[1] - p[1])) / NEAR * fy + cy
+                if not (-1e6 <= u <= 1e6 and -1e6 <= v <= 1e6):  # as np.clip: far off the image
+                    u, v = min(max(u, -1e6), 1e6), min(max(v, -1e6), 1e6)
+                out.append([round(u * SCALE), round(v * SCALE)])
+        return np.array(out, dtype=np.int32) if len(out) >= 3 else None
 
-    def _screen_boxes(self, prisms: list[_Prism], z: np.ndarray, pix: np.ndarray) -> list:
+    def _screen_boxes(self, scene: _Scene, zs: list[float], pix: np.ndarray) -> list:
         """Per prism its pixel bounding box (u0, v0, u1, v1) if it may be in view, else None.
         The prisms' vertices follow each other in the batch, from the first prism's on, so
-        each bound of every prism is one ``reduceat`` over them (u and v in one)."""
-        if not prisms:
+        each bound of every prism is one ``reduceat`` over them (u and v in one); its depths
+        are a few plain floats (``zs``: every vertex's)."""
+        if not scene.prisms:
             return []
-        first = prisms[0].first
-        starts = [p.first - first for p in prisms]
-        zs, uvs = z[first:], pix[first:]
-        low, high = np.minimum.reduceat, np.maximum.reduceat
-        z_max, z_min = high(zs, starts).tolist(), low(zs, starts).tolist()
-        uv0, uv1 = low(uvs, starts).tolist(), high(uvs, starts).tolist()
+        uvs, starts = pix[scene.spans[0][0] :], scene.starts
+        uv0 = np.minimum.reduceat(uvs, starts).tolist()
+        uv1 = np.maximum.reduceat(uvs, starts).tolist()
         h, w = self.size
         out: list[tuple | None] = []
-        for i in range(len(prisms)):
-            (u0, v0), (u1, v1) = uv0[i], uv1[i]
-            if z_max[i] < NEAR:
+        for (first, last), (u0, v0), (u1, v1) in zip(scene.spans, uv0, uv1, strict=True):
+            depths = zs[first:last]
+            if max(depths) < NEAR:
                 out.append(None)
-            elif z_min[i] < NEAR:
+            elif min(depths) < NEAR:
                 out.append((-math.inf, -math.inf, math.inf, math.inf))  # straddles the near plane
             elif u1 < -1 or u0 > w or v1 < -1 or v0 > h:
                 out.append(None)
@@ -426,13 +455,16 @@ class Camera:
             remaining.remove(pick)
         return order
 
-    def _draw_prism(self, img, p: _Prism, cam, zs: list[float], ipix, centre) -> None:
+    def _draw_prism(self, img, p: _Prism, base: int, cam, zs: list[float], ipix, centre) -> None:
+        """Prism ``p`` (its vertices from ``base`` on in the batch): the faces turned to the
+        camera, then its top if the camera is above it."""
         k = len(p.footprint)
-        base = p.first
         facing = p.normals @ centre[:2] - p.offsets > 0
         # the prism's vertices as views: a face is one gather by its index array
         own_cam, own_pix = cam[base : base + 2 * k], ipix[base : base + 2 * k]
-        for i in facing.nonzero()[0].tolist():
+        for i, turned in enumerate(facing.tolist()):
+            if not turned:
+                continue
             j = (i + 1) % k
             z = min(zs[base + i], zs[base + j], zs[base + k + j], zs[base + k + i])
             self._fill(img, own_cam, p.faces[i], z, own_pix, p.side_colors[i])

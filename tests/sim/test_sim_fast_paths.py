@@ -1,5 +1,6 @@
 """The simulator's short cuts give what the long way gives: the IR scan's skipped sensors,
-the substeps of a settled tick, and frames shared read-only."""
+the substeps of a settled tick, frames shared read-only, the camera's clipped polygons and
+kept scenes."""
 
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ import numpy as np
 import pytest
 
 from nad.services.camera.core import camera_image, frame_bytes, frozen
+from nad.sim.camera import NEAR, SCALE, clip_near
 from nad.sim.ir import MAX_RANGE
 from nad.sim.world import Commands, World
 
@@ -87,3 +89,51 @@ def test_frozen_copies_anything_but_a_whole_bytes_view():
     assert np.array_equal(f, a) and frozen(f) is f
     assert frame_bytes(a) is None and frame_bytes(f[1:]) is None
     assert bytes(camera_image(a, 0, World.from_scenario("task1a").cam.model).data) == a.tobytes()
+
+
+def _batch_points(cam, rows: np.ndarray) -> np.ndarray:
+    """The camera's batch projection of camera-frame vertices to sub-pixel points (numpy)."""
+    fxy, cxy = cam.k
+    z = rows[:, 2]
+    pix = rows[:, :2] / np.where(z > NEAR, z, NEAR)[:, None] * fxy + cxy
+    return np.rint(np.clip(pix, -1e6, 1e6) * SCALE).astype(np.int32)
+
+
+def test_a_clipped_polygon_keeps_its_batch_points_and_projects_the_new_ones_as_the_batch():
+    """``Camera._clipped`` against the long way: :func:`clip_near`, then every vertex it
+    leaves through the batch projection (the kept ones and the ones on the near plane)."""
+    cam, rng, clipped = _world().cam, np.random.default_rng(11), 0
+    for _ in range(3000):
+        k = int(rng.integers(3, 9))
+        rows = rng.normal(0.0, 0.3, (k, 3))
+        rows[:, 2] = rng.uniform(-0.2, 0.3, k) * rng.choice([1.0, 1e-2, 1e-5], k)
+        expected = clip_near(rows)
+        got = cam._clipped(rows.tolist(), _batch_points(cam, rows).tolist())
+        if len(expected) < 3:
+            assert got is None
+            continue
+        assert got is not None and got.dtype == np.int32
+        assert np.array_equal(got, _batch_points(cam, expected))
+        clipped += len(expected) != k or bool((rows[:, 2] < NEAR).any())
+    assert clipped > 1000  # most polygons did reach behind the near plane
+
+
+def test_frames_of_kept_scenes_are_the_frames_a_new_camera_draws():
+    """A camera that keeps the prisms of what stands where draws, pose after pose and with
+    bricks, robots and movers moving in between, what a camera drawing each frame first does."""
+    world, rng = World.from_scenario("duo"), np.random.default_rng(5)
+    bricks = world.visible_bricks()
+    square = np.array([[-0.03, -0.03], [0.03, -0.03], [0.03, 0.03], [-0.03, 0.03]])
+    kept = world.cam
+    for i in range(200):
+        if i % 9 == 0:  # a brick moved
+            j = int(rng.integers(len(bricks)))
+            name, x, y, theta, size, color = bricks[j]
+            bricks[j] = (name, x + rng.normal(0, 0.02), y, theta + 0.1, size, color)
+        robots = [(0.3 + 0.1 * (i % 4), 0.5, 0.2 * (i % 3))] if i % 2 else []
+        movers = [(square + (0.2 + 0.05 * (i % 5), 0.7), 0.06)] if i % 3 == 0 else []
+        pose = (rng.uniform(0.05, 0.95), rng.uniform(0.05, 0.95), rng.uniform(-math.pi, math.pi))
+        fresh = World.from_scenario("duo").cam
+        assert np.array_equal(
+            kept.render(*pose, bricks, robots, movers), fresh.render(*pose, bricks, robots, movers)
+        )
