@@ -197,6 +197,7 @@ class Camera:
         self.size = (spec.image_height, spec.image_width)
         self.k = np.array([m.fx, m.fy]), np.array([m.cx, m.cy])
         self._fxy, self._cxy = (m.fx, m.fy), (m.cx, m.cy)  # the same, as plain floats
+        self._tilt = math.cos(spec.tilt), math.sin(spec.tilt)
         # a frame of background, copied for each render: filling a fresh array with a 3-byte
         # colour takes numpy ~200x as long as copying this
         self._blank = np.empty((*self.size, 3), dtype=np.uint8)
@@ -239,7 +240,7 @@ class Camera:
     def pose(self, x: float, y: float, theta: float) -> tuple[np.ndarray, np.ndarray]:
         """Optical centre (3,) and rotation rows (3, 3): arena -> camera frame."""
         c, s = math.cos(theta), math.sin(theta)
-        ct, st = math.cos(self.spec.tilt), math.sin(self.spec.tilt)
+        ct, st = self._tilt
         f = self.spec.forward
         centre = np.array([x + f * c, y + f * s, self.spec.height])
         rot = np.array([[s, -c, 0.0], [-st * c, -st * s, -ct], [ct * c, ct * s, -st]])
@@ -356,8 +357,9 @@ class Camera:
             first_of = {id(p): first for p, _, first in visible}
             ordered = self._order([(p, box) for p, box, _ in visible], (centre[0], centre[1]))
             drawn = [(p, first_of[id(p)]) for p in ordered]
+        centre_xy, centre_z = centre[:2], float(centre[2])
         for p, first in drawn:
-            self._draw_prism(img, p, first, cam, zs, ipix, centre)
+            self._draw_prism(img, p, first, cam, zs, ipix, centre_xy, centre_z)
         return frozen(img)
 
     # ---- helpers ------------------------------------------------------------------------
@@ -383,21 +385,21 @@ class Camera:
         same IEEE operations in the same order, ``round`` halving to even as ``np.rint``)."""
         fx, fy = self._fxy
         cx, cy = self._cxy
-        out = []
+        out: list[int] = []  # u, v, u, v, ...: numpy reads a flat list faster than pairs
         n = len(rows)
         for i in range(n):
             p, q = rows[i], rows[i + 1 - n]  # q: the next vertex, the first after the last
             p_in, q_in = p[2] >= NEAR, q[2] >= NEAR
             if p_in:
-                out.append(points[i])
+                out += points[i]
             if p_in != q_in:
                 t = (NEAR - p[2]) / (q[2] - p[2])
                 u = (p[0] + t * (q[0] - p[0])) / NEAR * fx + cx
                 v = (p[1] + t * (q[1] - p[1])) / NEAR * fy + cy
                 if not (-1e6 <= u <= 1e6 and -1e6 <= v <= 1e6):  # as np.clip: far off the image
                     u, v = min(max(u, -1e6), 1e6), min(max(v, -1e6), 1e6)
-                out.append([round(u * SCALE), round(v * SCALE)])
-        return np.array(out, dtype=np.int32) if len(out) >= 3 else None
+                out += (round(u * SCALE), round(v * SCALE))
+        return np.array(out, dtype=np.int32).reshape(-1, 2) if len(out) >= 6 else None
 
     def _screen_boxes(self, scene: _Scene, zs: list[float], pix: np.ndarray) -> list:
         """Per prism its pixel bounding box (u0, v0, u1, v1) if it may be in view, else None.
@@ -455,11 +457,13 @@ class Camera:
             remaining.remove(pick)
         return order
 
-    def _draw_prism(self, img, p: _Prism, base: int, cam, zs: list[float], ipix, centre) -> None:
+    def _draw_prism(
+        self, img, p: _Prism, base: int, cam, zs: list[float], ipix, centre_xy, centre_z: float
+    ) -> None:
         """Prism ``p`` (its vertices from ``base`` on in the batch): the faces turned to the
-        camera, then its top if the camera is above it."""
+        camera (at ``centre_xy``, ``centre_z`` high), then its top if the camera is above it."""
         k = len(p.footprint)
-        facing = p.normals @ centre[:2] - p.offsets > 0
+        facing = p.normals @ centre_xy - p.offsets > 0
         # the prism's vertices as views: a face is one gather by its index array
         own_cam, own_pix = cam[base : base + 2 * k], ipix[base : base + 2 * k]
         for i, turned in enumerate(facing.tolist()):
@@ -468,6 +472,6 @@ class Camera:
             j = (i + 1) % k
             z = min(zs[base + i], zs[base + j], zs[base + k + j], zs[base + k + i])
             self._fill(img, own_cam, p.faces[i], z, own_pix, p.side_colors[i])
-        if centre[2] > p.height:
+        if centre_z > p.height:
             top = slice(base + k, base + 2 * k)
             self._fill(img, cam, top, min(zs[top]), ipix, p.top_color)
