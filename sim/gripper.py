@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 
 import pymunk
+from pymunk._chipmunk import lib
 
 from nad.bus_schemas.robot import GRASP_X
 from nad.sim import layers
@@ -88,12 +89,14 @@ class Gripper:
 
     def brick_in_zone(self, bricks: list[Brick]) -> Brick | None:
         """The floor brick whose centre is between the fingers (nearest the ideal point)."""
-        p, a = self.body.position, self.body.angle
+        cp_body = self.body._body
+        p, a = lib.cpBodyGetPosition(cp_body), lib.cpBodyGetAngle(cp_body)
         best, best_d = None, math.inf
         for b in bricks:
-            if b is self.held or b.shape.filter.group:  # a group: another robot holds it
+            # a group: another robot holds it (the shape's filter by Chipmunk's own getter)
+            if b is self.held or lib.cpShapeGetFilter(b.shape._shape).group:
                 continue
-            bx, by = b.body.position
+            bx, by, _ = b.pose
             x, y = to_robot_frame(bx, by, p.x, p.y, a)
             if in_grasp_zone(x, y):
                 d = abs(x - GRASP_X) + abs(y)

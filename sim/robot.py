@@ -74,6 +74,13 @@ class DiffDrive:
         self._slip_rng = stream(seed, "wheels.slip", index) if self.slips else None
         self._v = self._omega = 0.0  # the body's speed and turn rate the wheels impose
 
+    @property
+    def pose(self) -> tuple[float, float, float]:
+        """The body's x, y and angle by Chipmunk's getters (which pymunk's properties call)."""
+        cp_body = self.body._body
+        p = lib.cpBodyGetPosition(cp_body)
+        return p.x, p.y, lib.cpBodyGetAngle(cp_body)
+
     def new_tick(self) -> None:
         """Draw this tick's traction per wheel (wheels that slip); the encoders count the wheel,
         not the motion, so slip shows as odometry drift."""

@@ -308,22 +308,19 @@ class World:
     def _frame_now(self, u: RobotUnit) -> tuple[np.ndarray, CameraModel]:
         """This instant's render of robot ``u``'s camera, made once, read-only (``frozen``)."""
         if u.frame is None or u.frame_ns != self._time_ns:
-            p = u.drive.body.position
-            others = [
-                (o.drive.body.position.x, o.drive.body.position.y, o.drive.body.angle)
-                for o in self.units
-                if o is not u
-            ]
+            x, y, theta = u.drive.pose
+            others = [o.drive.pose for o in self.units if o is not u]
             # the camera's shared frame (read-only): lighting and effects make new ones
             image = self.cam.render(
-                p.x, p.y, u.drive.body.angle, self.visible_bricks(), others, self.movers.prisms()
+                x, y, theta, self.visible_bricks(), others, self.movers.prisms()
             )
             if self.lighting.active:
-                image = self.lighting.apply(image, *self.cam.pose(p.x, p.y, u.drive.body.angle))
+                image = self.lighting.apply(image, *self.cam.pose(x, y, theta))
             if u.effects.active:
                 dt = (self._time_ns - u.frame_ns) / 1e9 if u.frame_ns >= 0 else 0.0
                 image = u.effects.apply(image, dt, u.drive.body.angular_velocity)
-            image = frozen(image)  # no one can write to it: camera_frame hands it out as it is
+            if self.lighting.active or u.effects.active:
+                image = frozen(image)  # no one can write to it: camera_frame hands it out
             if u.frame is not None:
                 u.previous = Frame(u.frame[0], u.frame[1], u.frame_ns)
             u.frame, u.frame_ns = (image, self.cam.model), self._time_ns
@@ -368,9 +365,8 @@ class World:
         raise KeyError(f"no brick named {name!r}; bricks: {', '.join(b.name for b in self.bricks)}")
 
     def robot_pose(self, robot: str | None = None) -> Pose2D:
-        body = self.unit(robot).drive.body
-        p = body.position
-        return Pose2D(x=p.x, y=p.y, theta=wrap_angle(body.angle))
+        x, y, theta = self.unit(robot).drive.pose
+        return Pose2D(x=x, y=y, theta=wrap_angle(theta))
 
     def truth(self, robot: str | None = None) -> tuple[Pose2D, list[BrickTruth], str | None]:
         """A robot's pose, every brick (grasped: by this robot) and the brick it holds."""
