@@ -198,23 +198,15 @@ class IRArray:
         draws = self.rng.standard_normal(16).tolist()  # plain floats: the same values, faster
         background = self._background
         if not self.realistic:
-            return [
-                int(
-                    min(
-                        1023,
-                        max(
-                            0,
-                            round(
-                                max(
-                                    signal[i] * (1.0 + noise * draws[i]),
-                                    background[i] + background_noise * draws[8 + i],
-                                )
-                            ),
-                        ),
-                    )
-                )
-                for i in range(8)
-            ]
+            # max(sig, bg), round, clamped to 0..1023, by comparisons (what max and min return:
+            # the first of equals; the same ints), not five calls a sensor
+            out = []
+            for i in range(8):
+                sig = signal[i] * (1.0 + noise * draws[i])
+                bg = background[i] + background_noise * draws[8 + i]
+                reading = round(bg if bg > sig else sig)
+                out.append(0 if reading < 0 else 1023 if reading > 1023 else reading)
+            return out
         values = []
         for i in range(8):
             sig = signal[i] * (1.0 + noise * draws[i])

@@ -137,3 +137,40 @@ def test_frames_of_kept_scenes_are_the_frames_a_new_camera_draws():
         assert np.array_equal(
             kept.render(*pose, bricks, robots, movers), fresh.render(*pose, bricks, robots, movers)
         )
+
+
+def test_ideal_ir_counts_are_the_clamped_rounded_max_of_signal_and_background():
+    """``IRArray._values`` (ideal sensors) against the nested max / round / min it spells out,
+    on the same noise draws, for signals and backgrounds below, inside and above the counts'
+    range."""
+    ir, rng = _world().units[0].ir, np.random.default_rng(17)
+    assert not ir.realistic
+    ir._background = [-40.0, -3.0, 0.0, 2.0, 30.0, 45.0, 1020.0, 1030.0]  # below 0 and above 1023
+    twin = np.random.default_rng()
+    ends = {0: 0, 1023: 0}
+    for _ in range(2000):
+        signal = rng.choice([0.0, 1.0, 1100.0, -5.0], 8) * rng.uniform(0, 1.2, 8)
+        twin.bit_generator.state = ir.rng.bit_generator.state
+        got = ir._values(signal.tolist())
+        draws = twin.standard_normal(16).tolist()
+        expected = [
+            int(
+                min(
+                    1023,
+                    max(
+                        0,
+                        round(
+                            max(
+                                float(signal[i]) * (1.0 + ir.spec.noise * draws[i]),
+                                ir._background[i] + ir.spec.background_noise * draws[8 + i],
+                            )
+                        ),
+                    ),
+                )
+            )
+            for i in range(8)
+        ]
+        assert got == expected and all(type(v) is int for v in got)
+        for v in got:
+            ends[v] = ends.get(v, 0) + 1
+    assert ends[0] > 100 and ends[1023] > 100  # both ends of the range were reached
