@@ -330,7 +330,8 @@ class Camera:
         centre, rot = self.pose(x, y, theta)
         cam = (scene.vertices - centre) @ rot.T
         z = cam[:, 2]
-        safe_z = np.where(z > NEAR, z, NEAR)
+        # z, or NEAR behind the near plane (a NaN z, only of a NaN pose, has NaN x and y too)
+        safe_z = np.maximum(z, NEAR)
         fxy, cxy = self.k
         pix = cam[:, :2] / safe_z[:, None] * fxy + cxy
         # np.clip's arithmetic (max, then min) by the ufuncs themselves: np.clip reaches them

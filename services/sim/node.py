@@ -180,9 +180,9 @@ class SimNode:
         w, pub = self.world, self.robot_pub[r]
         arm, opening, present = w.gripper(r)
         if self.serial is None:
-            values, angles = w.proximity(r)
+            values, angles = w.proximity(r)  # the message's own lists (proximity copies)
             pub["sensors/proximity"].publish(
-                Proximity(header=UNSTAMPED, values=list(values), angles=list(angles)), stamp
+                Proximity(header=UNSTAMPED, values=values, angles=angles), stamp
             )
             pub["sensors/odometry"].publish(w.odometry(r), stamp)
             pub["sensors/gripper"].publish(
@@ -219,7 +219,7 @@ class SimNode:
                 header=UNSTAMPED,
                 tick=self.tick,
                 robot=robot,
-                bricks=list(bricks),
+                bricks=bricks,  # truth's own list
                 arm=arm,
                 opening=opening,
                 grasped=grasped,
