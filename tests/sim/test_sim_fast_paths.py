@@ -1,6 +1,6 @@
 """The simulator's short cuts give what the long way gives: the IR scan's skipped sensors,
 the substeps of a settled tick, frames shared read-only, the camera's clipped polygons and
-kept scenes."""
+kept scenes, and an ideal scan's counts."""
 
 from __future__ import annotations
 
