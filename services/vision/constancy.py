@@ -278,9 +278,9 @@ class NoiseGate:
     def _measure(image: np.ndarray) -> tuple[float, float] | None:
         """The frame's own noise level and share of equal neighbours (None: too few pairs)."""
         # every row: an over-exposed frame has few unclipped pairs; the channel copied out
-        # first (strided, every numpy pass over it costs several times more), by a split (its
-        # vectorised deinterleave takes half the instructions of extractChannel's copy)
-        g = cv2.split(image)[1]
+        # first (strided, every numpy pass over it costs several times more) by extractChannel:
+        # half the time of a split, which copies out all three (though with fewer instructions)
+        g = cv2.extractChannel(image, 1)
         # a pair is usable when both pixels are (DARK, CLIPPED): one inRange over the pixels
         ok = cv2.inRange(g, DARK + 1, CLIPPED - 1)
         usable = cv2.bitwise_and(ok[:, :-1], ok[:, 1:])
