@@ -125,6 +125,7 @@ class SelectionField:
         self.u = self._resting.copy()
         self.m = np.zeros(size)
         self.input = np.zeros(size)
+        self._input_clear = True  # input is all 0 (cleared, not stepped since)
         self._rest = True  # u is exactly the resting level and m is 0
         self._near_rest = self._resting + 1e-6
         self._steps: tuple[float, _SubSteps] | None = None
@@ -142,12 +143,19 @@ class SelectionField:
     def at_rest(self) -> bool:
         return self._rest
 
+    def clear_input(self) -> None:
+        """No input this frame, for a field at rest (nothing to step)."""
+        if not self._input_clear:  # a colour out of view stays so for many frames
+            self.input[:] = 0.0
+            self._input_clear = True
+
     def output(self) -> np.ndarray:
         return 0.5 + 0.5 * np.tanh(0.5 * self.config.beta * self.u)  # the logistic, no overflow
 
     def step(self, counts: np.ndarray, dt: float) -> None:
         """Advance by ``dt`` seconds with the per-node pixel counts ``counts`` as input."""
         self.input = self._input_gain * np.minimum(_ONE, counts / self._saturation)
+        self._input_clear = False
         if dt <= 0 or (self._rest and not _any(counts, None)):
             return  # nothing to do: no time passed, or no input to a field at rest
         self._rest = False
@@ -394,6 +402,7 @@ class Selection:
         self.tau_m = memory_tau(config) if config.enabled else 1.0
         self.colours: dict[str, _Colour] = {}
         self._nodes: tuple[Any, np.ndarray] | None = None
+        self._seen: tuple[CameraModel, int] | None = None  # the camera and width of _nodes
         self._size = 0  # the fields' size, with _nodes
         self.hfov = 0.0
 
@@ -403,6 +412,10 @@ class Selection:
             c.last, c.held = None, False
 
     def _columns(self, camera: CameraModel, cols: int) -> np.ndarray:
+        seen = self._seen
+        if seen is not None and seen[0] is camera and seen[1] == cols and self._nodes is not None:
+            return self._nodes[1]  # the same camera model as last frame (a frozen struct)
+        self._seen = (camera, cols)
         key = (camera.fx, camera.cx, camera.hfov, cols)
         if self._nodes is None or self._nodes[0] != key:
             self._nodes = (key, node_of_column(self.config, camera, cols))
@@ -429,7 +442,7 @@ class Selection:
         if state is None:
             state = self.colours[name] = _Colour(SelectionField(self.config, size, self.tau_m))
         if not candidates and state.field.at_rest:  # the common case of a colour not in view
-            state.field.input[:] = 0.0
+            state.field.clear_input()
             state.last, state.held = None, False
             return None
         profiles = [np.bincount(nodes, weights=counts, minlength=size) for _, counts in candidates]
@@ -444,11 +457,8 @@ class Selection:
         if f.peak() is None:
             chosen = candidates[0][0] if candidates else None
         else:
-            weight = np.where(f.u > 0, f.output(), 0.0)
-            scores = [float(weight @ p) for p in profiles]
-            # the first of the highest, as np.argmax gives it (on plain floats)
-            best = max(range(len(scores)), key=scores.__getitem__) if scores else -1
-            if best >= 0 and scores[best] > 0:
+            best = _under_peak(f, profiles)
+            if best >= 0:
                 chosen = candidates[best][0]
             elif (near := self._nearest(f.peak(), profiles)) is not None:
                 chosen = candidates[near][0]  # the brick moved faster than the peak (a turn)
@@ -501,6 +511,18 @@ class Selection:
         return [
             (n, c.field.u, c.field.input, c.field.peak(), c.held) for n, c in self.colours.items()
         ]
+
+
+def _under_peak(field: SelectionField, profiles: list[np.ndarray]) -> int:
+    """The region whose profile the field's output above 0 weighs most (the first of the
+    highest), -1 when none has a pixel under it."""
+    if len(profiles) == 1:  # weights above 0 are >= 1/2 and pixels >= 1: any overlap scores > 0
+        return 0 if _any(np.logical_and(field.u > 0, profiles[0] > 0), None) else -1
+    weight = np.where(field.u > 0, field.output(), 0.0)
+    scores = [float(weight @ p) for p in profiles]
+    # the first of the highest, as np.argmax gives it (on plain floats)
+    best = max(range(len(scores)), key=scores.__getitem__) if scores else -1
+    return best if best >= 0 and scores[best] > 0 else -1
 
 
 def _at_edge(region: Region) -> bool:
