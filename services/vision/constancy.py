@@ -99,6 +99,7 @@ class FloorBalance:
         self.gains: np.ndarray | None = None  # BGR gains in use; None = identity
         self.small: np.ndarray | None = None  # the last frame, 4 x 4 block means
         self._hist: np.ndarray | None = None  # the last frame's histogram
+        self._bin_of = _bin_tables(self.reference, config.max_cast, self.bins)
 
     def update(self, image: np.ndarray, again: bool = False) -> np.ndarray | None:
         """Take one frame into the estimate; the gains to apply to it (None: leave it as is).
@@ -206,14 +207,11 @@ class FloorBalance:
         key += to_column.take(blue_green)
         np.minimum(key, self.bins**2, out=key)
         hist = np.bincount(key, minlength=self.bins**2 + 1)
-        if self.bins**2 and n - hist[-1] < c.min_floor_fraction * n:
+        if self.bins**2 and n - int(hist[-1]) < c.min_floor_fraction * n:
             return None
-        hist = hist[:-1].reshape(self.bins, self.bins)
-        return (hist / n).astype(np.float32)
-
-    @property
-    def _bin_of(self) -> tuple[np.ndarray, np.ndarray]:
-        return _bin_tables(self.reference, self.config.max_cast, self.bins)
+        # the shares in float32 at once: counts and n are exact in float32, and a quotient
+        # rounded to float64 then to float32 is the float32 quotient (53 >= 2 * 24 + 2 bits)
+        return np.divide(hist[:-1].reshape(self.bins, self.bins), n, dtype=np.float32)
 
 
 @functools.lru_cache(maxsize=8)
