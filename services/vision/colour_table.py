@@ -77,11 +77,15 @@ class ColourTable:
         self.table[colours] = bits
 
 
+_BITS = [np.uint8(1 << k) for k in range(8)]  # uint8 scalars: numpy ands them as they are
+
+
 def mask_of(bits: np.ndarray, k: int) -> np.ndarray:
     """255 where colour ``k``'s bit of :meth:`ColourTable.bits` is set, else 0: its bit masked
     out, then compared with 0 (two vectorised passes; a cv2.LUT from the bits is a scalar loop,
-    5x the instructions; the stubs list no scalar operands)."""
-    return cv2.compare(cv2.bitwise_and(bits, 1 << k), 0, cv2.CMP_NE)  # type: ignore[call-overload]
+    5x the instructions). The and by numpy: cv2's with a scalar takes half as long again (it
+    makes the scalar an array first); the stubs list no scalar operands for compare."""
+    return cv2.compare(np.bitwise_and(bits, _BITS[k]), 0, cv2.CMP_NE)  # type: ignore[call-overload]
 
 
 @functools.lru_cache(maxsize=4)
