@@ -242,6 +242,7 @@ def _bin_tables(
 
 CLIPPED = 250  # a channel this bright has (probably) been clipped by the camera
 DARK = 5  # ... and this dark, clipped at black
+_ABOVE_DARK = np.uint8(DARK + 1)
 MIN_USABLE_PAIRS = 200  # unclipped neighbour pairs a frame needs to say how noisy it is
 
 
@@ -279,8 +280,12 @@ class NoiseGate:
         # first (strided, every numpy pass over it costs several times more) by extractChannel:
         # half the time of a split, which copies out all three (though with fewer instructions)
         g = cv2.extractChannel(image, 1)
-        # a pair is usable when both pixels are (DARK, CLIPPED): one inRange over the pixels
-        ok = cv2.inRange(g, DARK + 1, CLIPPED - 1)
+        # a pair is usable when both pixels are in (DARK, CLIPPED): there g - (DARK + 1), which
+        # wraps below 0 to 255 and down, is below CLIPPED - DARK - 1 (a numpy subtract and a
+        # compare take 2/3 of the time of cv2.inRange with its bounds made arrays every call;
+        # the stubs list no scalar operand for compare)
+        shifted = np.subtract(g, _ABOVE_DARK)
+        ok = cv2.compare(shifted, CLIPPED - DARK - 1, cv2.CMP_LT)  # type: ignore[call-overload]
         usable = cv2.bitwise_and(ok[:, :-1], ok[:, 1:])
         n = cv2.countNonZero(usable)
         if n < MIN_USABLE_PAIRS:
