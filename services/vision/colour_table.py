@@ -82,10 +82,10 @@ _BITS = [np.uint8(1 << k) for k in range(8)]  # uint8 scalars: numpy ands them a
 
 def mask_of(bits: np.ndarray, k: int) -> np.ndarray:
     """255 where colour ``k``'s bit of :meth:`ColourTable.bits` is set, else 0: its bit masked
-    out, then compared with 0 (two vectorised passes; a cv2.LUT from the bits is a scalar loop,
-    5x the instructions). The and by numpy: cv2's with a scalar takes half as long again (it
-    makes the scalar an array first); the stubs list no scalar operands for compare."""
-    return cv2.compare(np.bitwise_and(bits, _BITS[k]), 0, cv2.CMP_NE)  # type: ignore[call-overload]
+    out, then thresholded above 0 (two vectorised passes; a cv2.LUT from the bits is a scalar
+    loop, 5x the instructions). The and by numpy and a threshold, not cv2's and and compare
+    with a scalar: those make the scalar an array first, which takes longer than the pass."""
+    return cv2.threshold(np.bitwise_and(bits, _BITS[k]), 0, 255, cv2.THRESH_BINARY)[1]
 
 
 @functools.lru_cache(maxsize=4)

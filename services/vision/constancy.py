@@ -281,11 +281,10 @@ class NoiseGate:
         # half the time of a split, which copies out all three (though with fewer instructions)
         g = cv2.extractChannel(image, 1)
         # a pair is usable when both pixels are in (DARK, CLIPPED): there g - (DARK + 1), which
-        # wraps below 0 to 255 and down, is below CLIPPED - DARK - 1 (a numpy subtract and a
-        # compare take 2/3 of the time of cv2.inRange with its bounds made arrays every call;
-        # the stubs list no scalar operand for compare)
+        # wraps below 0 to 255 and down, is at most CLIPPED - DARK - 2 (a numpy subtract and a
+        # threshold take 2/3 of the time of cv2.inRange, which makes its bounds arrays each call)
         shifted = np.subtract(g, _ABOVE_DARK)
-        ok = cv2.compare(shifted, CLIPPED - DARK - 1, cv2.CMP_LT)  # type: ignore[call-overload]
+        ok = cv2.threshold(shifted, CLIPPED - DARK - 2, 255, cv2.THRESH_BINARY_INV)[1]
         usable = cv2.bitwise_and(ok[:, :-1], ok[:, 1:])
         n = cv2.countNonZero(usable)
         if n < MIN_USABLE_PAIRS:
