@@ -539,7 +539,8 @@ def _open_in_place(mask: np.ndarray, kernel: np.ndarray, box: Box | None = None)
     x0, y0 = max(0, x - reach), max(0, y - reach)
     x1, y1 = min(cols, x + w + reach), min(rows, y + h + reach)
     view = mask[y0:y1, x0:x1]
-    view[...] = cv2.morphologyEx(view, cv2.MORPH_OPEN, kernel)
+    # in place (OpenCV's filters buffer the source rows a result row needs before writing it)
+    cv2.morphologyEx(view, cv2.MORPH_OPEN, kernel, dst=view)
 
 
 def _bounding_box(mask: np.ndarray) -> Box:
