@@ -19,6 +19,7 @@ import numpy as np
 
 from nad.bus_schemas import CameraImage, CameraModel, Detection
 from nad.bus_schemas.perception import Role
+from nad.services.camera.core import frame_bytes
 from nad.services.vision.colour_table import colour_table
 from nad.services.vision.config import ColorSpec, VisionConfig
 from nad.services.vision.constancy import FloorBalance, NoiseGate, apply_gains
@@ -108,7 +109,10 @@ class VisionCore:
         c = self.config
         gains = self.balance.gains
         if update:
-            frame = (image.shape, image.tobytes())
+            # a frame decoded from a message is a view of its immutable bytes: those are the key
+            # (no copy; the simulator hands out the same bytes again for the same view)
+            data = frame_bytes(image)
+            frame = (image.shape, image.tobytes() if data is None else data)
             again = frame == self._frame
             if not again:  # the same frame: the bytes kept stay, so keys made of them compare
                 self._frame = frame  # by identity (no second pass over the frame's bytes)
@@ -612,7 +616,15 @@ def image_from_message(msg: CameraImage) -> np.ndarray:
             f"CameraImage.data has {len(msg.data)} bytes; {msg.height} rows of step {msg.step} "
             f"need {msg.step * msg.height}"
         )
-    rows = np.frombuffer(msg.data, np.uint8, msg.step * msg.height).reshape(msg.height, msg.step)
+    data: bytes | memoryview = msg.data
+    if (
+        isinstance(data, memoryview)
+        and isinstance(data.obj, bytes)
+        and data.c_contiguous
+        and data.nbytes == len(data.obj)
+    ):
+        data = data.obj  # the bytes it shows, all in order: a frame of those (frame_bytes)
+    rows = np.frombuffer(data, np.uint8, msg.step * msg.height).reshape(msg.height, msg.step)
     pixels = rows[:, : msg.width * channels].reshape(msg.height, msg.width, channels)
     if msg.encoding == "rgb8":
         return cv2.cvtColor(pixels, cv2.COLOR_RGB2BGR)
