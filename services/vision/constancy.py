@@ -278,8 +278,8 @@ class NoiseGate:
         """The frame's own noise level and share of equal neighbours (None: too few pairs)."""
         # every row: an over-exposed frame has few unclipped pairs; the channel copied out
         # first (strided, every numpy pass over it costs several times more) by extractChannel:
-        # half the time of a split, which copies out all three (in fewer instructions, but SIMD
-        # instructions that count for more time)
+        # half the time of a split, which writes out all three channels (a split counts fewer
+        # instructions, its vectorised deinterleave, yet takes longer)
         g = cv2.extractChannel(image, 1)
         # a pair is usable when both pixels are in (DARK, CLIPPED): there g - (DARK + 1), which
         # wraps below 0 to 255 and down, is at most CLIPPED - DARK - 2 (a numpy subtract and a
