@@ -99,6 +99,7 @@ class FloorBalance:
         self.gains: np.ndarray | None = None  # BGR gains in use; None = identity
         self.small: np.ndarray | None = None  # the last frame, 4 x 4 block means
         self._hist: np.ndarray | None = None  # the last frame's histogram
+        self._bin_of = _bin_tables(self.reference, config.max_cast, self.bins)
 
     def update(self, image: np.ndarray, again: bool = False) -> np.ndarray | None:
         """Take one frame into the estimate; the gains to apply to it (None: leave it as is).
@@ -206,14 +207,11 @@ class FloorBalance:
         key += to_column.take(blue_green)
         np.minimum(key, self.bins**2, out=key)
         hist = np.bincount(key, minlength=self.bins**2 + 1)
-        if self.bins**2 and n - hist[-1] < c.min_floor_fraction * n:
+        if self.bins**2 and n - int(hist[-1]) < c.min_floor_fraction * n:
             return None
-        hist = hist[:-1].reshape(self.bins, self.bins)
-        return (hist / n).astype(np.float32)
-
-    @property
-    def _bin_of(self) -> tuple[np.ndarray, np.ndarray]:
-        return _bin_tables(self.reference, self.config.max_cast, self.bins)
+        # the shares in float32 at once: counts and n are exact in float32, and a quotient
+        # rounded to float64 then to float32 is the float32 quotient (53 >= 2 * 24 + 2 bits)
+        return np.divide(hist[:-1].reshape(self.bins, self.bins), n, dtype=np.float32)
 
 
 @functools.lru_cache(maxsize=8)
@@ -244,6 +242,7 @@ def _bin_tables(
 
 CLIPPED = 250  # a channel this bright has (probably) been clipped by the camera
 DARK = 5  # ... and this dark, clipped at black
+_ABOVE_DARK = np.uint8(DARK + 1)
 MIN_USABLE_PAIRS = 200  # unclipped neighbour pairs a frame needs to say how noisy it is
 
 
@@ -278,11 +277,15 @@ class NoiseGate:
     def _measure(image: np.ndarray) -> tuple[float, float] | None:
         """The frame's own noise level and share of equal neighbours (None: too few pairs)."""
         # every row: an over-exposed frame has few unclipped pairs; the channel copied out
-        # first (strided, every numpy pass over it costs several times more), by a split (its
-        # vectorised deinterleave takes half the instructions of extractChannel's copy)
-        g = cv2.split(image)[1]
-        # a pair is usable when both pixels are (DARK, CLIPPED): one inRange over the pixels
-        ok = cv2.inRange(g, DARK + 1, CLIPPED - 1)
+        # first (strided, every numpy pass over it costs several times more) by extractChannel:
+        # half the time of a split, which writes out all three channels (a split counts fewer
+        # instructions, its vectorised deinterleave, yet takes longer)
+        g = cv2.extractChannel(image, 1)
+        # a pair is usable when both pixels are in (DARK, CLIPPED): there g - (DARK + 1), which
+        # wraps below 0 to 255 and down, is at most CLIPPED - DARK - 2 (a numpy subtract and a
+        # threshold take 2/3 of the time of cv2.inRange, which makes its bounds arrays each call)
+        shifted = np.subtract(g, _ABOVE_DARK)
+        ok = cv2.threshold(shifted, CLIPPED - DARK - 2, 255, cv2.THRESH_BINARY_INV)[1]
         usable = cv2.bitwise_and(ok[:, :-1], ok[:, 1:])
         n = cv2.countNonZero(usable)
         if n < MIN_USABLE_PAIRS:
