@@ -36,6 +36,7 @@ from nad.services.vision.geometry import default_camera_model, floor_point, pixe
 
 _outer = np.multiply.outer
 _SHOWN = 0.02  # cells below this level are left out of the published grid
+_MAX_OWED = 256  # decay factors a sighting's level may owe before all are brought up to date
 Box = tuple[int, int, int, int]  # rows row0..row1, columns col0..col1 (ends excluded)
 
 
@@ -117,9 +118,12 @@ class SceneMemory:
         self.seen_range = self.footprint.far  # grows with the farthest detection vision reports
         self._looked = np.zeros((self.n, self.n))
         # The sighting fields: a colour's few cells above 0 and their levels ((row, col) ->
-        # level; plain floats take the same products as numpy's, at a fraction of the cost of
-        # its calls on grids), until ``sightings`` hands grids out: then those (_sightings).
-        self._spots: dict[str, dict[tuple[int, int], float]] = {}
+        # (level, since); plain floats take the same products as numpy's, at a fraction of the
+        # cost of its calls on grids), until ``sightings`` hands grids out: then those
+        # (_sightings). Decay is deferred: a level still owes the factors _decays[since:], which
+        # are applied in turn when it is read or faded (see _levels), the same products.
+        self._spots: dict[str, dict[tuple[int, int], tuple[float, int]]] = {}
+        self._decays: list[float] = []
         self._sightings: dict[str, np.ndarray] = {}
         # The cells the looked field may hold anything but 0 in (row0, row1, col0, col1; None:
         # none): decay multiplies only those (0 * k is 0: the same field, bit for bit, at a
@@ -143,23 +147,42 @@ class SceneMemory:
     def sightings(self) -> dict[str, np.ndarray]:
         """The sighting field of each colour seen (a caller may write them, as ``looked``)."""
         if not self._handed_out:
-            self._sightings = {color: self._grid(spots) for color, spots in self._spots.items()}
-            self._spots = {}
+            self._sightings = {color: self._grid(self._levels(color)) for color in self._spots}
+            self._spots, self._decays = {}, []
         self._handed_out = True
         return self._sightings
 
     @sightings.setter
     def sightings(self, fields: dict[str, np.ndarray]) -> None:
-        self._handed_out, self._spots = True, {}
+        self._handed_out, self._spots, self._decays = True, {}, []
         self._sightings = fields
 
-    def _grid(self, spots: dict[tuple[int, int], float]) -> np.ndarray:
+    def _grid(self, levels: dict[tuple[int, int], float]) -> np.ndarray:
         """A colour's sighting cells as a grid (0 elsewhere)."""
         field = np.zeros((self.n, self.n))
-        if spots:
-            rows, cols = zip(*spots, strict=True)
-            field[rows, cols] = list(spots.values())
+        if levels:
+            rows, cols = zip(*levels, strict=True)
+            field[rows, cols] = list(levels.values())
         return field
+
+    def _levels(self, color: str) -> dict[tuple[int, int], float]:
+        """``color``'s sighting cells and their levels now (brought up to date in place)."""
+        spots, decays = self._spots.get(color, {}), self._decays
+        now = len(decays)
+        for cell, (level, since) in spots.items():
+            if since < now:
+                # math.prod multiplies in turn from ``start``: decay's products, bit for bit
+                spots[cell] = (math.prod(decays[since:], start=level), now)
+        return {cell: level for cell, (level, _) in spots.items()}
+
+    def _settle_decays(self) -> None:
+        """Every level brought up to date and the owed factors dropped (their list stays short)."""
+        for color in self._spots:
+            self._levels(color)
+        self._decays.clear()
+        for spots in self._spots.values():
+            for cell, (level, _) in spots.items():
+                spots[cell] = (level, 0)
 
     def _field(self, color: str | None) -> np.ndarray | None:
         """``color``'s sighting field as a grid (None: never sighted)."""
@@ -167,14 +190,14 @@ class SceneMemory:
             return None
         if self._handed_out:
             return self._sightings.get(color)
-        spots = self._spots.get(color)
-        return None if spots is None else self._grid(spots)
+        return self._grid(self._levels(color)) if color in self._spots else None
 
     def reset(self) -> None:
         """Forget everything (a new goal)."""
         self._looked[:] = 0.0
         self._sightings.clear()
         self._spots.clear()
+        self._decays.clear()
         self._looked_box = None
         self.floor[:] = False
         self._floor_cells.clear()
@@ -193,9 +216,10 @@ class SceneMemory:
         # fast per cell as a strided box (the whole 120 x 120 grid took less than a 45 x 45 box)
         if self._looked_box is not None:
             self._looked[self._looked_box[0] : self._looked_box[1]] *= k
-        for spots in self._spots.values():
-            for cell, level in spots.items():
-                spots[cell] = level * k
+        if self._spots:  # (before the first sighting, nothing owes a decay)
+            self._decays.append(k)
+            if len(self._decays) >= _MAX_OWED:
+                self._settle_decays()
 
     def _window_of(
         self, points: list[tuple[float, float]], within: tuple[slice, slice]
@@ -334,15 +358,18 @@ class SceneMemory:
             return
         for color in seen:
             self._spots.setdefault(color, {})
+        decays = self._decays
+        now = len(decays)
         if not occluded:  # looked at, not seen there now: the sighting fades
             (rows, cols), k = win, 1.0 - rise
             r0, r1, c0, c1 = rows.start, rows.stop, cols.start, cols.stop
             for spots in self._spots.values():
-                for (row, col), level in spots.items():
+                for row, col in spots:
                     if r0 <= row < r1 and c0 <= col < c1 and self._sure(masks)[row - r0, col - c0]:
-                        spots[row, col] = level * k
+                        level, since = spots[row, col]  # its decays owed first, in turn
+                        spots[row, col] = (math.prod(decays[since:], start=level) * k, now)
         for color, cell in seen.items():
-            self._spots[color][cell] = 1.0
+            self._spots[color][cell] = (1.0, now)
 
     def _sight_grids(
         self,
@@ -472,15 +499,17 @@ class SceneMemory:
         if self._handed_out or color is None:
             field = self._sightings.get(color) if color is not None else None
             return field is not None and float(field.max()) >= level
-        spots = self._spots.get(color)
+        if color not in self._spots:
+            return False
         # a grid's maximum: the highest level, or its 0 cells' (levels are not negative)
-        return spots is not None and max(spots.values(), default=0.0) >= level
+        return max(self._levels(color).values(), default=0.0) >= level
 
     def sighted(self, color: str, x: float, y: float) -> float:
         cell = self.cell_of(x, y)
         if not self._handed_out:
-            spots = self._spots.get(color)
-            return 0.0 if spots is None or cell is None else spots.get(cell, 0.0)
+            if color not in self._spots or cell is None:
+                return 0.0
+            return self._levels(color).get(cell, 0.0)
         field = self._sightings.get(color)
         return 0.0 if field is None or cell is None else float(field[cell])
 
@@ -552,8 +581,8 @@ class SceneMemory:
             ]
         return [
             (name, row, col, level)
-            for name, spots in sorted(self._spots.items())
-            for (row, col), level in sorted(spots.items())
+            for name in sorted(self._spots)
+            for (row, col), level in sorted(self._levels(name).items())
             if level >= _SHOWN
         ]
 

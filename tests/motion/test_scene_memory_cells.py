@@ -98,3 +98,20 @@ def test_the_published_view_and_the_reads_equal_those_of_grids_handed_out():
             assert cells.sighting_at_least(color, level) == grids.sighting_at_least(color, level)
         assert cells.sighted(color, 0.3, 0.2) == grids.sighted(color, 0.3, 0.2)
     assert not cells._handed_out
+
+
+def test_deferred_decays_read_at_any_time_give_the_levels_decayed_every_tick():
+    """A sighting's decays are applied when it is read or faded: reading one colour now and then
+    (its levels brought up to date, the other's still owing) and the owed factors settled every
+    so often leave the levels each tick's decay gave, bit for bit."""
+    read, unread, grids = (SceneMemory(MotionConfig()) for _ in range(3))
+    assert grids.sightings == {}  # handed out: every cell decays every tick
+    for ticks in (7, 50, 1, 300, 13):
+        for memory in (read, unread, grids):
+            _drive(memory, ticks)
+        assert read.sighting_at_least("red", 0.0) and read.sighted("red", 0.3, 0.2) >= 0.0
+        assert not read._handed_out and len(read._decays) < 256
+    assert any(since > 0 for spots in unread._spots.values() for _, since in spots.values())
+    for color, field in grids.sightings.items():
+        assert np.array_equal(read.sightings[color], field), color
+        assert np.array_equal(unread.sightings[color], field), color
