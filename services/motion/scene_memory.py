@@ -337,7 +337,10 @@ class SceneMemory:
         # before + (1 - before) rise under the footprint; elsewhere + 0.0, the same value: the
         # same bits as a masked gather and scatter, which cost numpy many times a product.
         view = self._looked[win]
-        view += (1.0 - view) * rise * masks.inside
+        gain = 1.0 - view  # then in place: one array made, not three
+        gain *= rise
+        gain *= masks.inside
+        view += gain
         self._looked_box = _grown(self._looked_box, win)
         seen: dict[str, tuple[int, int]] = {}
         for d in detections.detections:
@@ -404,9 +407,14 @@ class SceneMemory:
         fp = self.footprint
         win = self._footprint_window(pose, edge)
         rx, ry = self._frame(pose, win)
-        # ahead of the near edge, within the half angle as seen from the camera
-        cone = (rx >= fp.near) & (np.abs(ry) <= (rx - fp.forward) * math.tan(fp.half_angle))
-        inside = np.multiply(cone, rx <= edge - 0.0, dtype=float)  # as 1.0 / 0.0, one call
+        # ahead of the near edge, within the half angle as seen from the camera (in place where
+        # an operand is not needed again: fewer arrays made)
+        half_width = rx - fp.forward
+        half_width *= math.tan(fp.half_angle)
+        cone = np.abs(ry, out=ry) <= half_width
+        cone &= rx >= fp.near
+        # as 1.0 / 0.0: a bool array's cast costs numpy less than a product cast to float
+        inside = (cone & (rx <= edge)).astype(float)
         masks = _Footprint(win, inside, rx, cone, edge)
         self._masks = (key, masks)
         return masks
