@@ -128,6 +128,8 @@ class MotionCore:
         self._colors: dict[str, str | None] = {"target": None, "ground": None}
         self._hits: list[Obstacle] = []  # the newest Proximity's IR hits, computed once per reading
         self._gripper: GripperState | None = None
+        # what the newest gripper state says (see _pushing, _holding), worked out once per state
+        self._pushing_now = self._holding_now = False
         self._explore_attractor: dict[str, Exploration] = {}  # subject -> its search
         self._command = (0.0, 0.0)  # last (v, omega) sent, for dead reckoning without odometry
         self._ground_ahead: float | None = None  # m driven with the ground ahead of the gripper
@@ -192,6 +194,9 @@ class MotionCore:
             self._ir_view = {f"ir{ob.sensor}": (ob.direction, ob.clearance) for ob in beyond}
         if gripper is not None:
             self._gripper = gripper
+            present, opening = gripper.object_present, gripper.opening
+            self._pushing_now = present and gripper.arm > 0.9 and opening > 0.9
+            self._holding_now = present and 0.1 <= opening <= 0.9
         if odometry is not None and all(
             map(math.isfinite, (odometry.x, odometry.y, odometry.theta))
         ):
@@ -422,13 +427,11 @@ class MotionCore:
 
     def _pushing(self) -> bool:
         """A brick between the open fingers of the lowered arm: it moves only if pushed."""
-        g = self._gripper
-        return g is not None and g.object_present and g.arm > 0.9 and g.opening > 0.9
+        return self._pushing_now
 
     def _holding(self) -> bool:
         """The fingers are closed on something: an object between them, opening in between."""
-        g = self._gripper
-        return g is not None and g.object_present and 0.1 <= g.opening <= 0.9
+        return self._holding_now
 
     # -- heading direction -------------------------------------------------------------------
     def _seen(self, subject: str) -> bool:
