@@ -233,10 +233,12 @@ class SceneMemory:
     ) -> tuple[slice, slice]:
         """:meth:`_window_of` the points (xs[i], ys[i])."""
         cols, rows, origin, cell = within[1], within[0], self.origin, self.cell
-        c0 = math.floor((min(xs) - origin) / cell) - 2
-        c1 = math.ceil((max(xs) - origin) / cell) + 2
-        r0 = math.floor((min(ys) - origin) / cell) - 2
-        r1 = math.ceil((max(ys) - origin) / cell) + 2
+        # the cells holding the box's ends (a centre inside lies in one of those or between),
+        # and one more on each side for rounding
+        c0 = math.floor((min(xs) - origin) / cell) - 1
+        c1 = math.ceil((max(xs) - origin) / cell) + 1
+        r0 = math.floor((min(ys) - origin) / cell) - 1
+        r1 = math.ceil((max(ys) - origin) / cell) + 1
         # max(cols.start, c0) and the like, spelt out (see _grown)
         c0 = c0 if c0 > cols.start else cols.start
         c1 = c1 if c1 < cols.stop else cols.stop

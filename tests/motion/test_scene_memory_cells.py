@@ -115,3 +115,47 @@ def test_deferred_decays_read_at_any_time_give_the_levels_decayed_every_tick():
     for color, field in grids.sightings.items():
         assert np.array_equal(read.sightings[color], field), color
         assert np.array_equal(unread.sightings[color], field), color
+
+
+def _marked_outside(marked: np.ndarray, around: tuple[slice, slice], win: tuple[slice, slice]):
+    """The cells of ``marked`` (a mask of window ``around``) that lie outside window ``win``."""
+    rows, cols = np.nonzero(marked)
+    rows, cols = rows + around[0].start, cols + around[1].start
+    inside = (
+        (rows >= win[0].start)
+        & (rows < win[0].stop)
+        & (cols >= win[1].start)
+        & (cols < win[1].stop)
+    )
+    return int(np.count_nonzero(~inside))
+
+
+def test_the_footprint_and_shadow_windows_hold_every_cell_the_wider_window_marks():
+    """The footprint's masks and a shadow's cone are worked out on their bounding boxes' cells
+    (a cell to spare each side): on the wider square window around the pose they mark no cell
+    outside those boxes, so the fields are the same."""
+    memory, c = SceneMemory(MotionConfig()), MotionConfig()
+    fp = memory.footprint
+    rng = np.random.default_rng(751)
+    marked = 0
+    for _ in range(3000):
+        x, y = rng.uniform(-2.8, 2.8, 2)
+        pose = Pose(float(x), float(y), float(rng.uniform(-math.pi, math.pi)))
+        edge = float(rng.uniform(fp.near, 1.2))
+        square = memory._window(pose, edge + memory.cell)
+        rx, ry = memory._frame(pose, square)
+        cone = (rx >= fp.near) & (np.abs(ry) <= (rx - fp.forward) * math.tan(fp.half_angle))
+        under = cone & (rx <= edge)
+        marked += int(np.count_nonzero(under))
+        assert _marked_outside(under, square, memory._footprint_window(pose, edge)) == 0
+        around = memory._window(pose, c.memory_radius)
+        direction, clearance = float(rng.uniform(-math.pi, math.pi)), float(rng.uniform(0, 0.05))
+        dist, off = memory._polar(pose, around, direction)
+        behind = (
+            (off <= c.shadow_half_angle)
+            & (dist >= c.robot_radius + clearance + c.memory_cell)
+            & (dist <= c.memory_radius)
+        )
+        marked += int(np.count_nonzero(behind))
+        assert _marked_outside(behind, around, memory._cone_window(pose, direction, around)) == 0
+    assert marked > 100_000
