@@ -114,6 +114,8 @@ class MotionCore:
     _walls_near: list[Obstacle] = []  # this tick's IR hits near the body, pushing (_note_walls)
     _was_pushing = False
     _lost_at: tuple[float, float] | None = None  # where a pushed brick last slipped out (odometry)
+    # what the newest gripper state says (see _pushing, _holding), worked out once per state
+    _pushing_now = _holding_now = False
 
     def __init__(self, config: MotionConfig | None = None) -> None:
         self.config = config or MotionConfig()
@@ -128,8 +130,6 @@ class MotionCore:
         self._colors: dict[str, str | None] = {"target": None, "ground": None}
         self._hits: list[Obstacle] = []  # the newest Proximity's IR hits, computed once per reading
         self._gripper: GripperState | None = None
-        # what the newest gripper state says (see _pushing, _holding), worked out once per state
-        self._pushing_now = self._holding_now = False
         self._explore_attractor: dict[str, Exploration] = {}  # subject -> its search
         self._command = (0.0, 0.0)  # last (v, omega) sent, for dead reckoning without odometry
         self._ground_ahead: float | None = None  # m driven with the ground ahead of the gripper
