@@ -21,7 +21,9 @@ vision has reported (a camera tilted up sees further than the default one) and `
 
 from __future__ import annotations
 
+import functools
 import math
+import struct
 from dataclasses import dataclass
 
 import numpy as np
@@ -38,6 +40,55 @@ _outer = np.multiply.outer
 _SHOWN = 0.02  # cells below this level are left out of the published grid
 _MAX_OWED = 256  # decay factors a sighting's level may owe before all are brought up to date
 Box = tuple[int, int, int, int]  # rows row0..row1, columns col0..col1 (ends excluded)
+_SIGN = 1 << 63
+
+
+def off_by(bearing: float, direction: float) -> float:
+    """The angle (rad, 0..pi) of ``bearing`` off ``direction``, as a shadow's cone takes it."""
+    return abs((bearing - direction + math.pi) % (2 * math.pi) - math.pi)
+
+
+def _ordinal(x: float) -> int:
+    """``x``'s place among the doubles: consecutive doubles, consecutive integers."""
+    bits = struct.unpack("<Q", struct.pack("<d", x))[0]
+    return -(bits & (_SIGN - 1)) if bits & _SIGN else bits
+
+
+def _double(place: int) -> float:
+    """The double at ``place`` (see _ordinal)."""
+    return struct.unpack("<d", struct.pack("<Q", (-place) | _SIGN if place < 0 else place))[0]
+
+
+@functools.lru_cache(maxsize=64)  # per sensor direction: a handful
+def _arc(direction: float, half: float) -> tuple[float, float, bool] | None:
+    """The bearings b (doubles in [-pi, pi], arc tangents') with ``off_by(b, direction) <=
+    half``, as (start, end, wraps): start <= b < end, or (wraps) b < end or b >= start. Each
+    step of off_by rounds monotonically, so the answer flips only near direction -+ half (and
+    not where the wrap at pi sends off_by from about pi to about pi); each flip is found among the
+    doubles by bisection, so a bearing is in exactly when off_by says so. None: not one arc."""
+
+    def inside(b: float) -> bool:
+        return off_by(b, direction) <= half
+
+    if not 1e-6 < half < math.pi / 2:
+        return None
+    pi, flips = math.pi, set()
+    for edge in (direction - half, direction + half, -pi, pi):
+        x = (edge + pi) % (2 * pi) - pi
+        a, b = max(-pi, x - 1e-9), min(pi, x + 1e-9)
+        if inside(a) == inside(b):
+            continue
+        below, above = _ordinal(a), _ordinal(b)  # inside(below) != inside(above)
+        while above - below > 1:
+            mid = (below + above) // 2
+            below, above = (below, mid) if inside(_double(mid)) == inside(b) else (mid, above)
+        flips.add((_double(above), inside(b)))
+    ordered = sorted(flips)
+    if [on for _, on in ordered] == [True, False] and not inside(-pi):
+        return ordered[0][0], ordered[1][0], False
+    if [on for _, on in ordered] == [False, True] and inside(-pi):
+        return ordered[1][0], ordered[0][0], True
+    return None
 
 
 def _grown(box: Box | None, win: tuple[slice, slice]) -> Box:
@@ -448,9 +499,9 @@ class SceneMemory:
         for h in close:
             # the cells of the window around that may lie in the cone behind the hit
             win = self._cone_window(pose, h.direction, around)
-            dist, off = self._polar(pose, win, h.direction)
+            dist, within = self._polar(pose, win, h.direction)
             behind = (
-                (off <= c.shadow_half_angle)
+                within
                 & (dist >= c.robot_radius + h.clearance + c.memory_cell)
                 & (dist <= c.memory_radius)
             )
@@ -460,22 +511,31 @@ class SceneMemory:
     def _polar(
         self, pose: Pose, win: tuple[slice, slice], direction: float
     ) -> tuple[np.ndarray, np.ndarray]:
-        """The window's cells' distance from ``pose`` and angle off ``direction`` (robot frame),
-        kept for the pose, window and direction: a robot pressed against a wall feels it again
-        from the same pose in the next ticks (a sensor's direction does not change), and the
-        arc tangents and hypotenuses are most of a shadow's work."""
+        """The window's cells' distance from ``pose`` and whether they lie within
+        ``shadow_half_angle`` of ``direction`` (robot frame, off_by), kept for the pose, window
+        and direction: a robot pressed against a wall feels it again from the same pose in the
+        next ticks (a sensor's direction does not change), and the arc tangents and hypotenuses
+        are most of a shadow's work."""
         key = (pose.x, pose.y, pose.theta, direction, win[0].start, win[0].stop, win[1].start)
         kept = self._polars.get(key)
         if kept is not None and kept[0] == win:
             return kept[1]
         rx, ry = self._robot_frame(pose, win)
         dist, bearing = np.hypot(rx, ry), np.arctan2(ry, rx)
-        off = np.abs((bearing - direction + math.pi) % (2 * math.pi) - math.pi)
-        dist.flags.writeable = off.flags.writeable = False
+        half = self.config.shadow_half_angle
+        arc = _arc(direction, half)
+        if arc is None:
+            within = np.abs((bearing - direction + math.pi) % (2 * math.pi) - math.pi) <= half
+        elif arc[2]:  # the bearings off_by puts within half: two comparisons, not its steps
+            within = (bearing >= arc[0]) | (bearing < arc[1])
+        else:
+            within = bearing >= arc[0]
+            within &= bearing < arc[1]
+        dist.flags.writeable = within.flags.writeable = False
         if len(self._polars) >= 8:
             self._polars.clear()
-        self._polars[key] = (win, (dist, off))
-        return dist, off
+        self._polars[key] = (win, (dist, within))
+        return dist, within
 
     def _cone_window(
         self, pose: Pose, direction: float, within: tuple[slice, slice]

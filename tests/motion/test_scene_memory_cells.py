@@ -10,7 +10,7 @@ import numpy as np
 from nad.bus_schemas import UNSTAMPED, Detection, Detections
 from nad.services.motion.config import MotionConfig
 from nad.services.motion.obstacles import Obstacle
-from nad.services.motion.scene_memory import SceneMemory
+from nad.services.motion.scene_memory import SceneMemory, _arc, off_by
 from nad.services.motion.tracking import Pose
 
 DT = 0.045
@@ -150,7 +150,9 @@ def test_the_footprint_and_shadow_windows_hold_every_cell_the_wider_window_marks
         assert _marked_outside(under, square, memory._footprint_window(pose, edge)) == 0
         around = memory._window(pose, c.memory_radius)
         direction, clearance = float(rng.uniform(-math.pi, math.pi)), float(rng.uniform(0, 0.05))
-        dist, off = memory._polar(pose, around, direction)
+        rx, ry = memory._frame(pose, around)
+        dist, bearing = np.hypot(rx, ry), np.arctan2(ry, rx)
+        off = np.abs((bearing - direction + math.pi) % (2 * math.pi) - math.pi)
         behind = (
             (off <= c.shadow_half_angle)
             & (dist >= c.robot_radius + clearance + c.memory_cell)
@@ -159,3 +161,55 @@ def test_the_footprint_and_shadow_windows_hold_every_cell_the_wider_window_marks
         marked += int(np.count_nonzero(behind))
         assert _marked_outside(behind, around, memory._cone_window(pose, direction, around)) == 0
     assert marked > 100_000
+
+
+def _off_mask(bearing: np.ndarray, direction: float, half: float) -> np.ndarray:
+    """The cone test as numpy works it out on every bearing (the reference)."""
+    return np.abs((bearing - direction + math.pi) % (2 * math.pi) - math.pi) <= half
+
+
+def test_a_shadow_cone_s_bearing_ends_put_every_bearing_where_the_angle_off_puts_it():
+    """_arc's two comparisons give the cone test's answer for every bearing: random ones, the
+    doubles next to each end (where rounding decides) and the ends of arctan2's range."""
+    rng = np.random.default_rng(752)
+    sensors = [float(a) for a in MotionConfig().sensor_angles]
+    directions = sensors + [0.0, math.pi, -math.pi, 0.15, -0.15, *rng.uniform(-4, 4, 300)]
+    for direction in directions:
+        for half in (0.15, float(rng.uniform(0.01, 1.5))):
+            arc = _arc(direction, half)
+            assert arc is not None
+            start, end, wraps = arc
+            near = [np.nextafter(x, t) for x in (start, end) for t in (-9.0, 9.0)]
+            for _ in range(3):
+                near = near + [np.nextafter(x, t) for x in near for t in (-9.0, 9.0)]
+            bearing = np.concatenate(
+                [rng.uniform(-math.pi, math.pi, 2000), near, [start, end, -math.pi, math.pi, 0.0]]
+            )
+            bearing = bearing[(bearing >= -math.pi) & (bearing <= math.pi)]
+            inside = (
+                (bearing >= start) | (bearing < end)
+                if wraps
+                else ((bearing >= start) & (bearing < end))
+            )
+            expected = _off_mask(bearing, direction, half)
+            assert np.array_equal(inside, expected), (direction, half)
+            assert off_by(start, direction) <= half and expected.any() and not expected.all()
+            assert [off_by(float(b), direction) <= half for b in bearing[:50]] == list(
+                expected[:50]
+            )
+
+
+def test_a_shadow_marks_the_cells_the_angle_off_puts_in_its_cone():
+    """_polar's cone (by its bearing ends) is the cone of the angle off on whole windows."""
+    memory, c = SceneMemory(MotionConfig()), MotionConfig()
+    rng = np.random.default_rng(753)
+    for _ in range(300):
+        x, y = rng.uniform(-2.5, 2.5, 2)
+        pose = Pose(float(x), float(y), float(rng.uniform(-math.pi, math.pi)))
+        direction = float(rng.choice([*MotionConfig().sensor_angles, 0.0, rng.uniform(-3, 3)]))
+        win = memory._window(pose, c.memory_radius)
+        rx, ry = memory._frame(pose, win)
+        dist, within = memory._polar(pose, win, direction)
+        assert np.array_equal(dist, np.hypot(rx, ry))
+        expected = _off_mask(np.arctan2(ry, rx), direction, c.shadow_half_angle)
+        assert np.array_equal(within, expected) and expected.any()
