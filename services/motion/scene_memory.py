@@ -25,6 +25,7 @@ import functools
 import math
 import struct
 from dataclasses import dataclass
+from typing import TypeVar
 
 import numpy as np
 
@@ -41,10 +42,12 @@ _SHOWN = 0.02  # cells below this level are left out of the published grid
 _MAX_OWED = 256  # decay factors a sighting's level may owe before all are brought up to date
 Box = tuple[int, int, int, int]  # rows row0..row1, columns col0..col1 (ends excluded)
 _SIGN = 1 << 63
+Angles = TypeVar("Angles", float, np.ndarray)
 
 
-def off_by(bearing: float, direction: float) -> float:
-    """The angle (rad, 0..pi) of ``bearing`` off ``direction``, as a shadow's cone takes it."""
+def off_by(bearing: Angles, direction: float) -> Angles:
+    """The angle (rad, 0..pi) of ``bearing`` (or of each) off ``direction``, as a shadow's
+    cone takes it."""
     return abs((bearing - direction + math.pi) % (2 * math.pi) - math.pi)
 
 
@@ -525,7 +528,7 @@ class SceneMemory:
         half = self.config.shadow_half_angle
         arc = _arc(direction, half)
         if arc is None:
-            within = np.abs((bearing - direction + math.pi) % (2 * math.pi) - math.pi) <= half
+            within = off_by(bearing, direction) <= half
         elif arc[2]:  # the bearings off_by puts within half: two comparisons, not its steps
             within = (bearing >= arc[0]) | (bearing < arc[1])
         else:

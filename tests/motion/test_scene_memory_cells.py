@@ -200,10 +200,12 @@ def test_a_shadow_cone_s_bearing_ends_put_every_bearing_where_the_angle_off_puts
 
 
 def test_a_shadow_marks_the_cells_the_angle_off_puts_in_its_cone():
-    """_polar's cone (by its bearing ends) is the cone of the angle off on whole windows."""
-    memory, c = SceneMemory(MotionConfig()), MotionConfig()
+    """_polar's cone (by its bearing ends; a cone too wide for them by the angle off itself) is
+    the cone of the angle off on whole windows."""
     rng = np.random.default_rng(753)
-    for _ in range(300):
+    for k in range(300):
+        c = MotionConfig(shadow_half_angle=0.15 if k % 3 else 1.8)
+        memory = SceneMemory(c)
         x, y = rng.uniform(-2.5, 2.5, 2)
         pose = Pose(float(x), float(y), float(rng.uniform(-math.pi, math.pi)))
         direction = float(rng.choice([*MotionConfig().sensor_angles, 0.0, rng.uniform(-3, 3)]))
@@ -213,3 +215,4 @@ def test_a_shadow_marks_the_cells_the_angle_off_puts_in_its_cone():
         assert np.array_equal(dist, np.hypot(rx, ry))
         expected = _off_mask(np.arctan2(ry, rx), direction, c.shadow_half_angle)
         assert np.array_equal(within, expected) and expected.any()
+        assert (_arc(direction, c.shadow_half_angle) is None) == (k % 3 == 0)
