@@ -41,7 +41,7 @@ _outer = np.multiply.outer
 _SHOWN = 0.02  # cells below this level are left out of the published grid
 _MAX_OWED = 256  # decay factors a sighting's level may owe before all are brought up to date
 Box = tuple[int, int, int, int]  # rows row0..row1, columns col0..col1 (ends excluded)
-_SIGN = 1 << 63
+_SIGN = 1 << 63  # a double's sign bit (see _ordinal)
 Angles = TypeVar("Angles", float, np.ndarray)
 
 
@@ -66,9 +66,10 @@ def _double(place: int) -> float:
 def _arc(direction: float, half: float) -> tuple[float, float, bool] | None:
     """The bearings b (doubles in [-pi, pi], arc tangents') with ``off_by(b, direction) <=
     half``, as (start, end, wraps): start <= b < end, or (wraps) b < end or b >= start. Each
-    step of off_by rounds monotonically, so the answer flips only near direction -+ half (and
-    not where the wrap at pi sends off_by from about pi to about pi); each flip is found among the
-    doubles by bisection, so a bearing is in exactly when off_by says so. None: not one arc."""
+    step of off_by rounds monotonically on either side of ``direction`` (its wrap lies opposite,
+    far outside the cone), so the answer flips only near direction -+ half; each flip is found
+    among the doubles there by bisection: a bearing is in exactly when off_by says so. None:
+    a cone these two ends do not describe."""
 
     def inside(b: float) -> bool:
         return off_by(b, direction) <= half
@@ -77,7 +78,7 @@ def _arc(direction: float, half: float) -> tuple[float, float, bool] | None:
         return None
     pi, flips = math.pi, set()
     for edge in (direction - half, direction + half, -pi, pi):
-        x = (edge + pi) % (2 * pi) - pi
+        x = (edge + pi) % (2 * pi) - pi  # into [-pi, pi); off_by's rounding is far below 1e-9
         a, b = max(-pi, x - 1e-9), min(pi, x + 1e-9)
         if inside(a) == inside(b):
             continue
