@@ -112,6 +112,8 @@ class MotionCore:
     # the wall a pushing robot last met (odometry x, y and bearing; see _note_walls)
     _wall_seen: tuple[float, float, float] | None = None
     _walls_near: list[Obstacle] = []  # this tick's IR hits near the body, pushing (_note_walls)
+    # the IR hits but the brick at the grasp point (unmask), worked out once per reading
+    _beyond_brick: list[Obstacle] = []
     _was_pushing = False
     _lost_at: tuple[float, float] | None = None  # where a pushed brick last slipped out (odometry)
     # what the newest gripper state says (see _pushing, _holding), worked out once per state
@@ -190,8 +192,10 @@ class MotionCore:
                 else self.config.sensor_angles
             )
             self._hits = obstacles(proximity.values, angles, self.config)
-            beyond = unmask(self._hits, [(self.config.grasp_x, 0.0)], self.config)
-            self._ir_view = {f"ir{ob.sensor}": (ob.direction, ob.clearance) for ob in beyond}
+            self._beyond_brick = unmask(self._hits, [(self.config.grasp_x, 0.0)], self.config)
+            self._ir_view = {
+                f"ir{ob.sensor}": (ob.direction, ob.clearance) for ob in self._beyond_brick
+            }
         if gripper is not None:
             self._gripper = gripper
             present, opening = gripper.object_present, gripper.opening
@@ -233,7 +237,7 @@ class MotionCore:
         between the fingers (``shadow_mask_brick``): nothing hides behind it but a view."""
         g, c = self._gripper, self.config
         if c.shadow_mask_brick and g is not None and g.object_present:
-            return unmask(self._hits, [(c.grasp_x, 0.0)], c)
+            return self._beyond_brick
         return self._hits
 
     def _take_behaviors(self, behaviors: Behaviors) -> None:
@@ -544,11 +548,7 @@ class MotionCore:
         self._was_pushing = pushing
         if not (c.push_leave_wall and pushing):
             return []
-        near = [
-            ob
-            for ob in unmask(self._ir_hits(), [(c.grasp_x, 0.0)], c)
-            if ob.clearance <= c.push_leave_clearance
-        ]
+        near = [ob for ob in self._beyond_brick if ob.clearance <= c.push_leave_clearance]
         if near:
             wall = self.pose.theta + min(near, key=lambda ob: ob.clearance).direction
             self._wall_seen = (self.pose.x, self.pose.y, wall)
@@ -698,12 +698,11 @@ class MotionCore:
         """A front IR sensor sees past the pushed brick to something just beyond it (a wall): the
         pushing turn's forward arc would only press the brick against it."""
         c = self.config
-        brick = [(c.grasp_x, 0.0)]
         return any(
             ob.sensor in c.front_sensors
             and abs(ob.direction) <= c.push_side_from
             and ob.clearance <= c.push_side_clearance
-            for ob in unmask(self._ir_hits(), brick, c)
+            for ob in self._beyond_brick
         )
 
     def _wandering(self) -> bool:
