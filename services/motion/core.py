@@ -112,8 +112,12 @@ class MotionCore:
     # the wall a pushing robot last met (odometry x, y and bearing; see _note_walls)
     _wall_seen: tuple[float, float, float] | None = None
     _walls_near: list[Obstacle] = []  # this tick's IR hits near the body, pushing (_note_walls)
+    # the IR hits but the brick at the grasp point (unmask), worked out once per reading
+    _beyond_brick: list[Obstacle] = []
     _was_pushing = False
     _lost_at: tuple[float, float] | None = None  # where a pushed brick last slipped out (odometry)
+    # what the newest gripper state says (see _pushing, _holding), worked out once per state
+    _pushing_now = _holding_now = False
 
     def __init__(self, config: MotionConfig | None = None) -> None:
         self.config = config or MotionConfig()
@@ -188,10 +192,15 @@ class MotionCore:
                 else self.config.sensor_angles
             )
             self._hits = obstacles(proximity.values, angles, self.config)
-            beyond = unmask(self._hits, [(self.config.grasp_x, 0.0)], self.config)
-            self._ir_view = {f"ir{ob.sensor}": (ob.direction, ob.clearance) for ob in beyond}
+            self._beyond_brick = unmask(self._hits, [(self.config.grasp_x, 0.0)], self.config)
+            self._ir_view = {
+                f"ir{ob.sensor}": (ob.direction, ob.clearance) for ob in self._beyond_brick
+            }
         if gripper is not None:
             self._gripper = gripper
+            present, opening = gripper.object_present, gripper.opening
+            self._pushing_now = present and gripper.arm > 0.9 and opening > 0.9
+            self._holding_now = present and 0.1 <= opening <= 0.9
         if odometry is not None and all(
             map(math.isfinite, (odometry.x, odometry.y, odometry.theta))
         ):
@@ -228,7 +237,7 @@ class MotionCore:
         between the fingers (``shadow_mask_brick``): nothing hides behind it but a view."""
         g, c = self._gripper, self.config
         if c.shadow_mask_brick and g is not None and g.object_present:
-            return unmask(self._hits, [(c.grasp_x, 0.0)], c)
+            return self._beyond_brick
         return self._hits
 
     def _take_behaviors(self, behaviors: Behaviors) -> None:
@@ -422,13 +431,11 @@ class MotionCore:
 
     def _pushing(self) -> bool:
         """A brick between the open fingers of the lowered arm: it moves only if pushed."""
-        g = self._gripper
-        return g is not None and g.object_present and g.arm > 0.9 and g.opening > 0.9
+        return self._pushing_now
 
     def _holding(self) -> bool:
         """The fingers are closed on something: an object between them, opening in between."""
-        g = self._gripper
-        return g is not None and g.object_present and 0.1 <= g.opening <= 0.9
+        return self._holding_now
 
     # -- heading direction -------------------------------------------------------------------
     def _seen(self, subject: str) -> bool:
@@ -541,11 +548,7 @@ class MotionCore:
         self._was_pushing = pushing
         if not (c.push_leave_wall and pushing):
             return []
-        near = [
-            ob
-            for ob in unmask(self._ir_hits(), [(c.grasp_x, 0.0)], c)
-            if ob.clearance <= c.push_leave_clearance
-        ]
+        near = [ob for ob in self._beyond_brick if ob.clearance <= c.push_leave_clearance]
         if near:
             wall = self.pose.theta + min(near, key=lambda ob: ob.clearance).direction
             self._wall_seen = (self.pose.x, self.pose.y, wall)
@@ -695,12 +698,11 @@ class MotionCore:
         """A front IR sensor sees past the pushed brick to something just beyond it (a wall): the
         pushing turn's forward arc would only press the brick against it."""
         c = self.config
-        brick = [(c.grasp_x, 0.0)]
         return any(
             ob.sensor in c.front_sensors
             and abs(ob.direction) <= c.push_side_from
             and ob.clearance <= c.push_side_clearance
-            for ob in unmask(self._ir_hits(), brick, c)
+            for ob in self._beyond_brick
         )
 
     def _wandering(self) -> bool:

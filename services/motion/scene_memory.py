@@ -21,8 +21,11 @@ vision has reported (a camera tilted up sees further than the default one) and `
 
 from __future__ import annotations
 
+import functools
 import math
+import struct
 from dataclasses import dataclass
+from typing import TypeVar
 
 import numpy as np
 
@@ -36,7 +39,60 @@ from nad.services.vision.geometry import default_camera_model, floor_point, pixe
 
 _outer = np.multiply.outer
 _SHOWN = 0.02  # cells below this level are left out of the published grid
+_MAX_OWED = 256  # decay factors a sighting's level may owe before all are brought up to date
 Box = tuple[int, int, int, int]  # rows row0..row1, columns col0..col1 (ends excluded)
+_SIGN = 1 << 63  # a double's sign bit (see _ordinal)
+Angles = TypeVar("Angles", float, np.ndarray)
+
+
+def off_by(bearing: Angles, direction: float) -> Angles:
+    """The angle (rad, 0..pi) of ``bearing`` (or of each) off ``direction``, as a shadow's
+    cone takes it."""
+    return abs((bearing - direction + math.pi) % (2 * math.pi) - math.pi)
+
+
+def _ordinal(x: float) -> int:
+    """``x``'s place among the doubles: consecutive doubles, consecutive integers."""
+    bits = struct.unpack("<Q", struct.pack("<d", x))[0]
+    return -(bits & (_SIGN - 1)) if bits & _SIGN else bits
+
+
+def _double(place: int) -> float:
+    """The double at ``place`` (see _ordinal)."""
+    return struct.unpack("<d", struct.pack("<Q", (-place) | _SIGN if place < 0 else place))[0]
+
+
+@functools.lru_cache(maxsize=64)  # per sensor direction: a handful
+def _arc(direction: float, half: float) -> tuple[float, float, bool] | None:
+    """The bearings b (doubles in [-pi, pi], arc tangents') with ``off_by(b, direction) <=
+    half``, as (start, end, wraps): start <= b < end, or (wraps) b < end or b >= start. Each
+    step of off_by rounds monotonically on either side of ``direction`` (its wrap lies opposite,
+    far outside the cone), so the answer flips only near direction -+ half; each flip is found
+    among the doubles there by bisection: a bearing is in exactly when off_by says so. None:
+    a cone these two ends do not describe."""
+
+    def inside(b: float) -> bool:
+        return off_by(b, direction) <= half
+
+    if not 1e-6 < half < math.pi / 2:
+        return None
+    pi, flips = math.pi, set()
+    for edge in (direction - half, direction + half, -pi, pi):
+        x = (edge + pi) % (2 * pi) - pi  # into [-pi, pi); off_by's rounding is far below 1e-9
+        a, b = max(-pi, x - 1e-9), min(pi, x + 1e-9)
+        if inside(a) == inside(b):
+            continue
+        below, above = _ordinal(a), _ordinal(b)  # inside(below) != inside(above)
+        while above - below > 1:
+            mid = (below + above) // 2
+            below, above = (below, mid) if inside(_double(mid)) == inside(b) else (mid, above)
+        flips.add((_double(above), inside(b)))
+    ordered = sorted(flips)
+    if [on for _, on in ordered] == [True, False] and not inside(-pi):
+        return ordered[0][0], ordered[1][0], False
+    if [on for _, on in ordered] == [False, True] and inside(-pi):
+        return ordered[1][0], ordered[0][0], True
+    return None
 
 
 def _grown(box: Box | None, win: tuple[slice, slice]) -> Box:
@@ -117,9 +173,12 @@ class SceneMemory:
         self.seen_range = self.footprint.far  # grows with the farthest detection vision reports
         self._looked = np.zeros((self.n, self.n))
         # The sighting fields: a colour's few cells above 0 and their levels ((row, col) ->
-        # level; plain floats take the same products as numpy's, at a fraction of the cost of
-        # its calls on grids), until ``sightings`` hands grids out: then those (_sightings).
-        self._spots: dict[str, dict[tuple[int, int], float]] = {}
+        # (level, since); plain floats take the same products as numpy's, at a fraction of the
+        # cost of its calls on grids), until ``sightings`` hands grids out: then those
+        # (_sightings). Decay is deferred: a level still owes the factors _decays[since:], which
+        # are applied in turn when it is read or faded (see _levels), the same products.
+        self._spots: dict[str, dict[tuple[int, int], tuple[float, int]]] = {}
+        self._decays: list[float] = []
         self._sightings: dict[str, np.ndarray] = {}
         # The cells the looked field may hold anything but 0 in (row0, row1, col0, col1; None:
         # none): decay multiplies only those (0 * k is 0: the same field, bit for bit, at a
@@ -143,23 +202,42 @@ class SceneMemory:
     def sightings(self) -> dict[str, np.ndarray]:
         """The sighting field of each colour seen (a caller may write them, as ``looked``)."""
         if not self._handed_out:
-            self._sightings = {color: self._grid(spots) for color, spots in self._spots.items()}
-            self._spots = {}
+            self._sightings = {color: self._grid(self._levels(color)) for color in self._spots}
+            self._spots, self._decays = {}, []
         self._handed_out = True
         return self._sightings
 
     @sightings.setter
     def sightings(self, fields: dict[str, np.ndarray]) -> None:
-        self._handed_out, self._spots = True, {}
+        self._handed_out, self._spots, self._decays = True, {}, []
         self._sightings = fields
 
-    def _grid(self, spots: dict[tuple[int, int], float]) -> np.ndarray:
+    def _grid(self, levels: dict[tuple[int, int], float]) -> np.ndarray:
         """A colour's sighting cells as a grid (0 elsewhere)."""
         field = np.zeros((self.n, self.n))
-        if spots:
-            rows, cols = zip(*spots, strict=True)
-            field[rows, cols] = list(spots.values())
+        if levels:
+            rows, cols = zip(*levels, strict=True)
+            field[rows, cols] = list(levels.values())
         return field
+
+    def _levels(self, color: str) -> dict[tuple[int, int], float]:
+        """``color``'s sighting cells and their levels now (brought up to date in place)."""
+        spots, decays = self._spots.get(color, {}), self._decays
+        now = len(decays)
+        for cell, (level, since) in spots.items():
+            if since < now:
+                # math.prod multiplies in turn from ``start``: decay's products, bit for bit
+                spots[cell] = (math.prod(decays[since:], start=level), now)
+        return {cell: level for cell, (level, _) in spots.items()}
+
+    def _settle_decays(self) -> None:
+        """Every level brought up to date and the owed factors dropped (their list stays short)."""
+        for color in self._spots:
+            self._levels(color)
+        self._decays.clear()
+        for spots in self._spots.values():
+            for cell, (level, _) in spots.items():
+                spots[cell] = (level, 0)
 
     def _field(self, color: str | None) -> np.ndarray | None:
         """``color``'s sighting field as a grid (None: never sighted)."""
@@ -167,14 +245,14 @@ class SceneMemory:
             return None
         if self._handed_out:
             return self._sightings.get(color)
-        spots = self._spots.get(color)
-        return None if spots is None else self._grid(spots)
+        return self._grid(self._levels(color)) if color in self._spots else None
 
     def reset(self) -> None:
         """Forget everything (a new goal)."""
         self._looked[:] = 0.0
         self._sightings.clear()
         self._spots.clear()
+        self._decays.clear()
         self._looked_box = None
         self.floor[:] = False
         self._floor_cells.clear()
@@ -193,9 +271,10 @@ class SceneMemory:
         # fast per cell as a strided box (the whole 120 x 120 grid took less than a 45 x 45 box)
         if self._looked_box is not None:
             self._looked[self._looked_box[0] : self._looked_box[1]] *= k
-        for spots in self._spots.values():
-            for cell, level in spots.items():
-                spots[cell] = level * k
+        if self._spots:  # (before the first sighting, nothing owes a decay)
+            self._decays.append(k)
+            if len(self._decays) >= _MAX_OWED:
+                self._settle_decays()
 
     def _window_of(
         self, points: list[tuple[float, float]], within: tuple[slice, slice]
@@ -209,10 +288,12 @@ class SceneMemory:
     ) -> tuple[slice, slice]:
         """:meth:`_window_of` the points (xs[i], ys[i])."""
         cols, rows, origin, cell = within[1], within[0], self.origin, self.cell
-        c0 = math.floor((min(xs) - origin) / cell) - 2
-        c1 = math.ceil((max(xs) - origin) / cell) + 2
-        r0 = math.floor((min(ys) - origin) / cell) - 2
-        r1 = math.ceil((max(ys) - origin) / cell) + 2
+        # the cells holding the box's ends (a centre inside lies in one of those or between),
+        # and one more on each side for rounding
+        c0 = math.floor((min(xs) - origin) / cell) - 1
+        c1 = math.ceil((max(xs) - origin) / cell) + 1
+        r0 = math.floor((min(ys) - origin) / cell) - 1
+        r1 = math.ceil((max(ys) - origin) / cell) + 1
         # max(cols.start, c0) and the like, spelt out (see _grown)
         c0 = c0 if c0 > cols.start else cols.start
         c1 = c1 if c1 < cols.stop else cols.stop
@@ -313,7 +394,10 @@ class SceneMemory:
         # before + (1 - before) rise under the footprint; elsewhere + 0.0, the same value: the
         # same bits as a masked gather and scatter, which cost numpy many times a product.
         view = self._looked[win]
-        view += (1.0 - view) * rise * masks.inside
+        gain = 1.0 - view  # then in place: one array made, not three
+        gain *= rise
+        gain *= masks.inside
+        view += gain
         self._looked_box = _grown(self._looked_box, win)
         seen: dict[str, tuple[int, int]] = {}
         for d in detections.detections:
@@ -334,15 +418,18 @@ class SceneMemory:
             return
         for color in seen:
             self._spots.setdefault(color, {})
+        decays = self._decays
+        now = len(decays)
         if not occluded:  # looked at, not seen there now: the sighting fades
             (rows, cols), k = win, 1.0 - rise
             r0, r1, c0, c1 = rows.start, rows.stop, cols.start, cols.stop
             for spots in self._spots.values():
-                for (row, col), level in spots.items():
+                for row, col in spots:
                     if r0 <= row < r1 and c0 <= col < c1 and self._sure(masks)[row - r0, col - c0]:
-                        spots[row, col] = level * k
+                        level, since = spots[row, col]  # its decays owed first, in turn
+                        spots[row, col] = (math.prod(decays[since:], start=level) * k, now)
         for color, cell in seen.items():
-            self._spots[color][cell] = 1.0
+            self._spots[color][cell] = (1.0, now)
 
     def _sight_grids(
         self,
@@ -377,9 +464,14 @@ class SceneMemory:
         fp = self.footprint
         win = self._footprint_window(pose, edge)
         rx, ry = self._frame(pose, win)
-        # ahead of the near edge, within the half angle as seen from the camera
-        cone = (rx >= fp.near) & (np.abs(ry) <= (rx - fp.forward) * math.tan(fp.half_angle))
-        inside = np.multiply(cone, rx <= edge - 0.0, dtype=float)  # as 1.0 / 0.0, one call
+        # ahead of the near edge, within the half angle as seen from the camera (in place where
+        # an operand is not needed again: fewer arrays made)
+        half_width = rx - fp.forward
+        half_width *= math.tan(fp.half_angle)
+        cone = np.abs(ry, out=ry) <= half_width
+        cone &= rx >= fp.near
+        # as 1.0 / 0.0: a bool array's cast costs numpy less than a product cast to float
+        inside = (cone & (rx <= edge)).astype(float)
         masks = _Footprint(win, inside, rx, cone, edge)
         self._masks = (key, masks)
         return masks
@@ -411,9 +503,9 @@ class SceneMemory:
         for h in close:
             # the cells of the window around that may lie in the cone behind the hit
             win = self._cone_window(pose, h.direction, around)
-            dist, off = self._polar(pose, win, h.direction)
+            dist, within = self._polar(pose, win, h.direction)
             behind = (
-                (off <= c.shadow_half_angle)
+                within
                 & (dist >= c.robot_radius + h.clearance + c.memory_cell)
                 & (dist <= c.memory_radius)
             )
@@ -423,22 +515,31 @@ class SceneMemory:
     def _polar(
         self, pose: Pose, win: tuple[slice, slice], direction: float
     ) -> tuple[np.ndarray, np.ndarray]:
-        """The window's cells' distance from ``pose`` and angle off ``direction`` (robot frame),
-        kept for the pose, window and direction: a robot pressed against a wall feels it again
-        from the same pose in the next ticks (a sensor's direction does not change), and the
-        arc tangents and hypotenuses are most of a shadow's work."""
+        """The window's cells' distance from ``pose`` and whether they lie within
+        ``shadow_half_angle`` of ``direction`` (robot frame, off_by), kept for the pose, window
+        and direction: a robot pressed against a wall feels it again from the same pose in the
+        next ticks (a sensor's direction does not change), and the arc tangents and hypotenuses
+        are most of a shadow's work."""
         key = (pose.x, pose.y, pose.theta, direction, win[0].start, win[0].stop, win[1].start)
         kept = self._polars.get(key)
         if kept is not None and kept[0] == win:
             return kept[1]
         rx, ry = self._robot_frame(pose, win)
         dist, bearing = np.hypot(rx, ry), np.arctan2(ry, rx)
-        off = np.abs((bearing - direction + math.pi) % (2 * math.pi) - math.pi)
-        dist.flags.writeable = off.flags.writeable = False
+        half = self.config.shadow_half_angle
+        arc = _arc(direction, half)
+        if arc is None:
+            within = off_by(bearing, direction) <= half
+        elif arc[2]:  # the bearings off_by puts within half: two comparisons, not its steps
+            within = (bearing >= arc[0]) | (bearing < arc[1])
+        else:
+            within = bearing >= arc[0]
+            within &= bearing < arc[1]
+        dist.flags.writeable = within.flags.writeable = False
         if len(self._polars) >= 8:
             self._polars.clear()
-        self._polars[key] = (win, (dist, off))
-        return dist, off
+        self._polars[key] = (win, (dist, within))
+        return dist, within
 
     def _cone_window(
         self, pose: Pose, direction: float, within: tuple[slice, slice]
@@ -472,15 +573,17 @@ class SceneMemory:
         if self._handed_out or color is None:
             field = self._sightings.get(color) if color is not None else None
             return field is not None and float(field.max()) >= level
-        spots = self._spots.get(color)
+        if color not in self._spots:
+            return False
         # a grid's maximum: the highest level, or its 0 cells' (levels are not negative)
-        return spots is not None and max(spots.values(), default=0.0) >= level
+        return max(self._levels(color).values(), default=0.0) >= level
 
     def sighted(self, color: str, x: float, y: float) -> float:
         cell = self.cell_of(x, y)
         if not self._handed_out:
-            spots = self._spots.get(color)
-            return 0.0 if spots is None or cell is None else spots.get(cell, 0.0)
+            if color not in self._spots or cell is None:
+                return 0.0
+            return self._levels(color).get(cell, 0.0)
         field = self._sightings.get(color)
         return 0.0 if field is None or cell is None else float(field[cell])
 
@@ -552,8 +655,8 @@ class SceneMemory:
             ]
         return [
             (name, row, col, level)
-            for name, spots in sorted(self._spots.items())
-            for (row, col), level in sorted(spots.items())
+            for name in sorted(self._spots)
+            for (row, col), level in sorted(self._levels(name).items())
             if level >= _SHOWN
         ]
 
