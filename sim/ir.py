@@ -34,6 +34,9 @@ CURVE_MM = np.array([mm for mm, _ in _CURVE], dtype=float)
 CURVE_VALUE = np.array([value for _, value in _CURVE], dtype=float)
 MAX_RANGE = float(CURVE_MM[-1] / 1000.0)  # a float: numpy scalars cost in every ray
 EDGE_WEIGHT = 0.8  # response of the cone's outermost rays relative to the axis
+# scans whose noise one call of the generator draws: its call costs ~8k instructions; few, so
+# that the draws' floats come from Python's free list of floats (a hundred)
+SCANS_DRAWN = 4
 
 
 _MM, _VALUE = CURVE_MM.tolist(), CURVE_VALUE.tolist()
@@ -121,6 +124,10 @@ class IRArray:
         lo, hi = spec.background
         self.background = rng.uniform(lo, hi, size=8)  # each real sensor has its own baseline
         self._background = self.background.tolist()
+        # the noise of the next scans, 16 draws a scan, in the generator's order: one call for
+        # SCANS_DRAWN scans gives the same values as one call of 16 per scan
+        self._draws: list[float] = []
+        self._drawn = 0  # draws of ``_draws`` already used
         n = spec.rays
         offsets = [0.0] if n == 1 else list(np.linspace(-spec.cone / 2, spec.cone / 2, n))
         half = spec.cone / 2 or 1.0
@@ -195,22 +202,26 @@ class IRArray:
     def _values(self, signal: list[float]) -> list[int]:
         """The 8 counts from the rays' strongest signals: noise, background (and realism)."""
         noise, background_noise = self.spec.noise, self.spec.background_noise
-        draws = self.rng.standard_normal(16).tolist()  # plain floats: the same values, faster
+        draws, at = self._draws, self._drawn
+        if at == len(draws):  # plain floats: the same values, faster
+            draws = self._draws = self.rng.standard_normal(16 * SCANS_DRAWN).tolist()
+            at = 0
+        self._drawn = at + 16
         background = self._background
         if not self.realistic:
             # max(sig, bg), round, clamped to 0..1023, by comparisons (what max and min return:
             # the first of equals; the same ints), not five calls a sensor
             out = []
             for i in range(8):
-                sig = signal[i] * (1.0 + noise * draws[i])
-                bg = background[i] + background_noise * draws[8 + i]
+                sig = signal[i] * (1.0 + noise * draws[at + i])
+                bg = background[i] + background_noise * draws[at + 8 + i]
                 reading = round(bg if bg > sig else sig)
                 out.append(0 if reading < 0 else 1023 if reading > 1023 else reading)
             return out
         values = []
         for i in range(8):
-            sig = signal[i] * (1.0 + noise * draws[i])
-            bg = background[i] + background_noise * draws[8 + i]
+            sig = signal[i] * (1.0 + noise * draws[at + i])
+            bg = background[i] + background_noise * draws[at + 8 + i]
             reading = max(sig * self.gain[i], bg) + self.real.ambient + self.offset[i]
             values.append(int(min(1023, max(0, round(reading)))))
         return values

@@ -142,15 +142,16 @@ def test_frames_of_kept_scenes_are_the_frames_a_new_camera_draws():
 def test_ideal_ir_counts_are_the_clamped_rounded_max_of_signal_and_background():
     """``IRArray._values`` (ideal sensors) against the nested max / round / min it spells out,
     on the same noise draws, for signals and backgrounds below, inside and above the counts'
-    range."""
+    range. The twin draws 16 a call, as the sensors once did: ``_values`` draws many scans'
+    noise at a time, and 2000 calls cross many of its batches."""
     ir, rng = _world().units[0].ir, np.random.default_rng(17)
     assert not ir.realistic
     ir._background = [-40.0, -3.0, 0.0, 2.0, 30.0, 45.0, 1020.0, 1030.0]  # below 0 and above 1023
     twin = np.random.default_rng()
+    twin.bit_generator.state = ir.rng.bit_generator.state  # before the first scan's draws
     ends = {0: 0, 1023: 0}
     for _ in range(2000):
         signal = rng.choice([0.0, 1.0, 1100.0, -5.0], 8) * rng.uniform(0, 1.2, 8)
-        twin.bit_generator.state = ir.rng.bit_generator.state
         got = ir._values(signal.tolist())
         draws = twin.standard_normal(16).tolist()
         expected = [
