@@ -12,9 +12,9 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass
 
 import cv2
+import msgspec
 import numpy as np
 
 from nad.bus_schemas import CameraImage, CameraModel, Detection
@@ -35,10 +35,11 @@ from nad.services.vision.temporal import Persistence
 Box = tuple[int, int, int, int]  # left, top, width, height, px
 
 
-@dataclass(frozen=True)
-class Region:
+class Region(msgspec.Struct, frozen=True, gc=False):
     """One connected region of one colour, in pixels (``held``: the last region of a brick its
-    selection field still holds, with no pixels in this frame)."""
+    selection field still holds, with no pixels in this frame). A frozen struct: built in a
+    tenth of a frozen dataclass's time (which sets each field through object.__setattr__), a
+    few a frame; untracked by the garbage collector (its fields hold no references back)."""
 
     color: str
     kind: str

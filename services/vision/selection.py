@@ -24,10 +24,11 @@ dynamics is the same at any camera rate. Pure and deterministic: time is the fra
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from functools import lru_cache
 from typing import TYPE_CHECKING, Any, NamedTuple
 
+import msgspec
 import numpy as np
 
 from nad.bus_schemas import UNSTAMPED, NeuralField, NeuralFields
@@ -468,7 +469,7 @@ class Selection:
                 chosen = candidates[0][0]
             elif state.last is not None and not _at_edge(state.last):
                 state.held = True
-                return replace(state.last, held=True)
+                return msgspec.structs.replace(state.last, held=True)
             else:
                 f.reset()  # out of view, or nothing to hold: let the peak go
                 chosen = None
