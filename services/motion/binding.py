@@ -6,6 +6,7 @@ on, and each mode's dynamics reads the resulting :class:`ActiveModes`.
 
 from __future__ import annotations
 
+import functools
 import re
 import tomllib
 from collections.abc import Iterable, Mapping
@@ -116,5 +117,14 @@ def parse_bindings(data: Any, source: str) -> dict[str, Binding]:
 
 
 def default_bindings() -> dict[str, Binding]:
+    """The table of ``bindings.toml``, a new dict each call. The file is read every time and
+    parsed once per contents: every run of a process builds a MotionConfig, and parsing the
+    TOML was most of motion's set-up (the Bindings are frozen, so the dicts may share them)."""
     text = resources.files("nad.services.motion").joinpath("bindings.toml").read_text("utf-8")
+    return dict(_parsed_bindings(text))
+
+
+@functools.lru_cache(maxsize=4)
+def _parsed_bindings(text: str) -> dict[str, Binding]:
+    """``text``'s table, kept: never handed out, only copied (default_bindings)."""
     return parse_bindings(tomllib.loads(text)["bindings"], "services/motion/bindings.toml")

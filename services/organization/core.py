@@ -105,7 +105,7 @@ class OrganizationCore:
         params = network.params
         if seed is not None:
             params = DynamicsParams(**{**params.__dict__, "seed": seed})
-        self.dyn = Dynamics(*network.couplings.for_dynamics(), network.M, params)
+        self.dyn = Dynamics.wired(network.couplings.wiring(), network.M, params)
         self.goals = GoalBook(network)
         self.stimuli = network.stimulus_map
         self.inputs = Inputs()

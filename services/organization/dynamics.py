@@ -145,18 +145,107 @@ def _check_couplings(n: int, A: Any, H: Any, G: Any) -> None:
         raise ValueError("gamma has a non-zero diagonal (no self-inhibition)")
 
 
+@dataclass(frozen=True)
+class Wiring:
+    """What a step reads of the couplings, and nothing it writes: the stacked weight matrix
+    and the products' gather (see Dynamics). Its arrays are read-only, so the Dynamics of
+    every run of one network in a process share one Wiring (building it is most of a
+    network's set-up)."""
+
+    n: int
+    sparse: bool
+    W: Any  # [linear behavioral input ; AND sum] weights: dense, or CSR (sparse)
+    gather: np.ndarray
+    starts: np.ndarray
+
+    @classmethod
+    def of(cls, A, H, gamma, *, sparse: bool | None = None) -> Wiring:
+        """The wiring of coupling matrices A, H, gamma (dense or scipy sparse), checked."""
+        n = np.shape(A)[0]
+        sparse = n > SPARSE_THRESHOLD if sparse is None else sparse
+        convert = _as_csr if sparse else _as_dense
+        A, H, G = convert(A), convert(H), convert(gamma)
+        _check_couplings(n, A, H, G)
+        if sparse:
+            W, a_off, h_off = _sparse_weights(A, H, G)
+            gather, starts = _gather(n, a_off, h_off.tocsc().T, a_off.tocsc().T)
+            arrays = [W.data, W.indices, W.indptr]
+        else:
+            W, a_off, h_off = _dense_weights(A, H, G)
+            gather, starts = _gather(n, a_off, h_off.T, a_off.T)
+            arrays = [W]
+        for array in (*arrays, gather, starts):
+            array.flags.writeable = False  # shared: a write would change every run's steps
+        return cls(n, sparse, W, gather, starts)
+
+
+def _sparse_weights(A, H, G) -> tuple[sp.csr_matrix, sp.csr_matrix, sp.csr_matrix]:
+    """The stacked weight matrix (CSR), and the off-diagonal A and H the gather needs."""
+    import scipy.sparse as sp  # large networks only
+
+    a_diag = A.diagonal()
+    a_off = (A - sp.diags(a_diag)).tocsr()
+    a_off.eliminate_zeros()
+    h_off = (H - sp.diags(H.diagonal())).tocsr()  # H_ii is ignored (j != i)
+    h_off.eliminate_zeros()
+    g_off = G.tocsr()
+    g_off.eliminate_zeros()
+    # One mat-vec gives [linear behavioral input ; AND sum]: rows 0..n-1 and n..2n-1.
+    linear = (sp.diags(a_diag) + h_off - g_off).tocsr()
+    return sp.vstack([linear, a_off]).tocsr(), a_off, h_off
+
+
+def _dense_weights(A, H, G) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The stacked weight matrix (dense: the same values as the CSR one's, each the sum of the
+    same terms), and the off-diagonal A and H the gather needs."""
+    a_diag = np.diag(A).copy()
+    a_off, h_off = A.copy(), H.copy()
+    np.fill_diagonal(a_off, 0.0)
+    np.fill_diagonal(h_off, 0.0)  # H_ii is ignored (j != i)
+    linear = np.diag(a_diag) + h_off - G
+    return np.vstack([linear, a_off]), a_off, h_off
+
+
+def _gather(n: int, a_off, h_by_column, a_by_column) -> tuple[np.ndarray, np.ndarray]:
+    """Which sigmoid entries each product of eqs. 4 and 8 multiplies (``*_by_column``: the
+    off-diagonal H and A transposed, so that a row lists who a neuron excites): the flat
+    gather index and the reduceat starts.
+
+    Segments: eq. 8's rows first, then eq. 4's (the step's buffers want them so). Eq. 8's
+    factors are sig(m_k) - 1 = -(1 - sig(m_k)) exactly, and a row with an even number of
+    them (none included) gets one factor -1.0 more: every row gives -prod exactly
+    (rounding is symmetric in sign), which the step adds instead of subtracting prod."""
+    # Gather layout of the sigmoid buffer: [sig(u) | sig(m) | sig(m) - 1 | 1.0 | -1.0].
+    one, minus_one = 3 * n, 3 * n + 1
+    and_rows = _nonzero_rows(a_off, n)
+    a_cols, h_cols = _nonzero_rows(a_by_column, n), _nonzero_rows(h_by_column, n)
+    mot_rows = []
+    for i in range(n):  # eq. 8 reads column i: every k that neuron i excites
+        k = 2 * n + np.concatenate([a_cols[i], h_cols[i]]).astype(np.intp)
+        mot_rows.append(np.append(k, minus_one) if k.size % 2 == 0 else k)
+    return _segments(mot_rows + and_rows, one)
+
+
 class Dynamics:
     """State u, m and stimuli s_beh, s_mot of N neurons; ``step()`` advances one Euler step."""
 
     def __init__(self, A, H, gamma, M, params: DynamicsParams, *, sparse: bool | None = None):
+        params.check()  # before the couplings, as their errors came before
+        self._start(Wiring.of(A, H, gamma, sparse=sparse), M, params)
+
+    @classmethod
+    def wired(cls, wiring: Wiring, M, params: DynamicsParams) -> Dynamics:
+        """Dynamics on a wiring built before (shared: nothing here writes it)."""
+        dyn = cls.__new__(cls)
+        dyn._start(wiring, M, params)
+        return dyn
+
+    def _start(self, wiring: Wiring, M, params: DynamicsParams) -> None:
         params.check()
-        n = np.shape(A)[0]
+        n = wiring.n
         self.n = n
         self.params = params
-        self.sparse = n > SPARSE_THRESHOLD if sparse is None else sparse
-        convert = _as_csr if self.sparse else _as_dense
-        A, H, G = convert(A), convert(H), convert(gamma)
-        _check_couplings(n, A, H, G)
+        self.sparse = wiring.sparse
         self._k = params.dt / params.tau
         self._half_beta = 0.5 * params.beta
         self._noise_scale = params.noise * math.sqrt(params.dt)
@@ -167,61 +256,10 @@ class Dynamics:
             raise ValueError(f"M must be a non-negative vector of length {n} (its diagonal)")
         self.M = M.copy()
 
-        if self.sparse:
-            a_off, h_off = self._build_sparse_weights(A, H, G)
-            self._build_gather(a_off, h_off.tocsc().T, a_off.tocsc().T)
-        else:
-            a_off, h_off = self._build_dense_weights(A, H, G)
-            self._build_gather(a_off, h_off.T, a_off.T)
-        self._allocate_buffers()
-
-    def _build_sparse_weights(self, A, H, G) -> tuple[sp.csr_matrix, sp.csr_matrix]:
-        """The stacked weight matrix (CSR); returns the off-diagonal A and H the gather needs."""
-        import scipy.sparse as sp  # large networks only
-
-        a_diag = A.diagonal()
-        a_off = (A - sp.diags(a_diag)).tocsr()
-        a_off.eliminate_zeros()
-        h_off = (H - sp.diags(H.diagonal())).tocsr()  # H_ii is ignored (j != i)
-        h_off.eliminate_zeros()
-        g_off = G.tocsr()
-        g_off.eliminate_zeros()
-        # One mat-vec gives [linear behavioral input ; AND sum]: rows 0..n-1 and n..2n-1.
-        linear = (sp.diags(a_diag) + h_off - g_off).tocsr()
-        self._W = sp.vstack([linear, a_off]).tocsr()
-        return a_off, h_off
-
-    def _build_dense_weights(self, A, H, G) -> tuple[np.ndarray, np.ndarray]:
-        """The stacked weight matrix (dense: the same values as the CSR one's, each the sum of
-        the same terms); returns the off-diagonal A and H the gather needs."""
-        a_diag = np.diag(A).copy()
-        a_off, h_off = A.copy(), H.copy()
-        np.fill_diagonal(a_off, 0.0)
-        np.fill_diagonal(h_off, 0.0)  # H_ii is ignored (j != i)
-        linear = np.diag(a_diag) + h_off - G
-        self._W = np.vstack([linear, a_off])
-        return a_off, h_off
-
-    def _build_gather(self, a_off, h_by_column, a_by_column) -> None:
-        """Which sigmoid entries each product of eqs. 4 and 8 multiplies (``*_by_column``: the
-        off-diagonal H and A transposed, so that a row lists who a neuron excites).
-
-        Segments: eq. 8's rows first, then eq. 4's (the step's buffers want them so). Eq. 8's
-        factors are sig(m_k) - 1 = -(1 - sig(m_k)) exactly, and a row with an even number of
-        them (none included) gets one factor -1.0 more: every row gives -prod exactly
-        (rounding is symmetric in sign), which the step adds instead of subtracting prod."""
-        n = self.n
-        # Gather layout of the sigmoid buffer: [sig(u) | sig(m) | sig(m) - 1 | 1.0 | -1.0].
-        one, minus_one = 3 * n, 3 * n + 1
-        and_rows = _nonzero_rows(a_off, n)
-        a_cols, h_cols = _nonzero_rows(a_by_column, n), _nonzero_rows(h_by_column, n)
-        mot_rows = []
-        for i in range(n):  # eq. 8 reads column i: every k that neuron i excites
-            k = 2 * n + np.concatenate([a_cols[i], h_cols[i]]).astype(np.intp)
-            mot_rows.append(np.append(k, minus_one) if k.size % 2 == 0 else k)
-        self._gather, self._starts = _segments(mot_rows + and_rows, one)
+        self._W, self._gather, self._starts = wiring.W, wiring.gather, wiring.starts
         # Few neurons: two calls (take, reduceat) beat K multiplies; many: the other way round.
         self._columns = ColumnProducts(self._gather, self._starts) if self.sparse else None
+        self._allocate_buffers()
 
     def _allocate_buffers(self) -> None:
         """State, stimuli and the step's scratch buffers, allocated once."""

@@ -30,7 +30,12 @@ from typing import TYPE_CHECKING, Annotated, Any, TypeVar
 import msgspec
 import numpy as np
 
-from nad.services.organization.dynamics import MAX_DT_OVER_TAU, SPARSE_THRESHOLD, DynamicsParams
+from nad.services.organization.dynamics import (
+    MAX_DT_OVER_TAU,
+    SPARSE_THRESHOLD,
+    DynamicsParams,
+    Wiring,
+)
 from nad.services.organization.stimuli import FIELDS, PredicateError, StimulusRule, parse_condition
 from nad.services.organization.stimulus_code import StimulusMap
 from nad.services.runtime.config_file import ProblemError, decode, one_of
@@ -243,6 +248,7 @@ class Couplings:
     h: Edges
     g: Edges
     _csr: dict[str, Any] = field(default_factory=dict, compare=False, repr=False)
+    _wiring: Wiring | None = field(default=None, compare=False, repr=False)
 
     def dense(self, name: str) -> np.ndarray:
         """Matrix ``name`` ("a", "h" or "g") as an n x n float array."""
@@ -271,6 +277,15 @@ class Couplings:
         if self.n > SPARSE_THRESHOLD:
             return self.csr("a"), self.csr("h"), self.csr("g")
         return self.dense("a"), self.dense("h"), self.dense("g")
+
+    def wiring(self) -> Wiring:
+        """The dynamics' wiring of these couplings, made once: a network loaded once per
+        process (load_network) gives every run's Dynamics the same read-only wiring."""
+        wiring = self._wiring
+        if wiring is None:
+            wiring = Wiring.of(*self.for_dynamics())
+            object.__setattr__(self, "_wiring", wiring)  # a cache, as _csr (compare=False)
+        return wiring
 
 
 @dataclass
