@@ -105,6 +105,34 @@ class Inputs:
                 best = det
         return best
 
+    def subject_detections(self) -> tuple[Detection | None, Detection | None]:
+        """``detection("object")`` and ``detection("ground")`` (the same detections), in one
+        pass over the detections instead of two."""
+        target_color, ground_color = self.target_color, self.ground_color
+        if self.detections is None or (target_color is None and ground_color is None):
+            return None, None
+        any_color = target_color == ANY_COLOR
+        target = ground = None
+        for det in self.detections.detections:
+            kind = det.kind
+            if kind == "object":
+                if (
+                    target_color is not None
+                    and det.visible
+                    and (any_color or det.color == target_color)
+                    and (target is None or det.area > target.area)
+                ):
+                    target = det
+            elif (
+                kind == "ground"
+                and ground_color is not None
+                and det.visible
+                and det.color == ground_color
+                and (ground is None or det.area > ground.area)
+            ):
+                ground = det
+        return target, ground
+
     def proximity_max(self) -> int | None:
         """The largest IR reading (None: no message yet, or one without readings)."""
         prox = self.proximity

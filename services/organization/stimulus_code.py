@@ -119,6 +119,18 @@ class _Writer:
             holds = " or ".join(self.condition(cond, bracket=True) for cond in rule.conditions)
         return f"({amplitude} if {holds} else {otherwise})"
 
+    def lines(self) -> list[str]:
+        """The preamble; a function that reads both the target's and the ground's detection
+        finds them in one pass (``Inputs.subject_detections``), where the first was read."""
+        reads = {f"    {source} = {_MESSAGES[source]}": source for source in ("target", "ground")}
+        at = [i for i, line in enumerate(self.preamble) if line in reads]
+        if len(at) < 2:
+            return self.preamble
+        lines = list(self.preamble)
+        lines[at[0]] = "    target, ground = inputs.subject_detections()"
+        del lines[at[1]]
+        return lines
+
 
 def generate(rules: list[StimulusRule], n: int, labels: list[str] | None = None) -> tuple:
     """The source of ``stimuli(inputs, out)``, which writes s_beh into ``out`` (n contiguous
@@ -136,7 +148,7 @@ def generate(rules: list[StimulusRule], n: int, labels: list[str] | None = None)
         sums.append(f"        {term},  # {_one_line(f'{label}: {said}')}")
     lines = [
         "def stimuli(inputs, out):",
-        *writer.preamble,
+        *writer.lines(),
         "    # one write of all of s_beh: each neuron's sum at its place, 0.0 between (layout)",
         "    pack_into(",
         "        out,",

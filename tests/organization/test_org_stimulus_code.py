@@ -177,3 +177,19 @@ def test_a_label_with_a_line_break_stays_in_its_comment(brk):
 def _lines_without_labels() -> int:
     rules = [StimulusRule(0, [parse_condition("always")], True, 1.0)]
     return StimulusMap(rules, 2, labels=["x", "y"]).source.count("\n")
+
+
+@settings(max_examples=500, deadline=None)
+@given(inputs=_inputs())
+def test_one_pass_finds_the_detections_each_kind_finds_alone(inputs):
+    target, ground = inputs.subject_detections()
+    assert target is inputs.detection("object")
+    assert ground is inputs.detection("ground")
+
+
+def test_a_function_reading_both_subjects_passes_over_the_detections_once():
+    source = load_network(DEFAULT_NETWORK).stimulus_map.source
+    assert "inputs.subject_detections()" in source and "inputs.detection(" not in source
+    rules = [StimulusRule(0, [parse_condition("target.visible")], True, 1.0)]
+    one = StimulusMap(rules, 1).source
+    assert 'inputs.detection("object")' in one and "subject_detections" not in one
