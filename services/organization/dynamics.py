@@ -148,9 +148,10 @@ def _check_couplings(n: int, A: Any, H: Any, G: Any) -> None:
 @dataclass(frozen=True)
 class Wiring:
     """What a step reads of the couplings, and nothing it writes: the stacked weight matrix
-    and the products' gather (see Dynamics). Its arrays are read-only, so the Dynamics of
+    and the products' gather (see Dynamics). Nothing writes its arrays, so the Dynamics of
     every run of one network in a process share one Wiring (building it is most of a
-    network's set-up)."""
+    network's set-up). They stay writeable: numpy's calls on read-only operands cost a step
+    ~5 k instructions more."""
 
     n: int
     sparse: bool
@@ -169,13 +170,9 @@ class Wiring:
         if sparse:
             W, a_off, h_off = _sparse_weights(A, H, G)
             gather, starts = _gather(n, a_off, h_off.tocsc().T, a_off.tocsc().T)
-            arrays = [W.data, W.indices, W.indptr]
         else:
             W, a_off, h_off = _dense_weights(A, H, G)
             gather, starts = _gather(n, a_off, h_off.T, a_off.T)
-            arrays = [W]
-        for array in (*arrays, gather, starts):
-            array.flags.writeable = False  # shared: a write would change every run's steps
         return cls(n, sparse, W, gather, starts)
 
 

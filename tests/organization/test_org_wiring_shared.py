@@ -11,15 +11,22 @@ from nad.services.organization.network import Couplings, load_network
 from tests.organization.test_org_dynamics import random_net
 
 
-def test_cores_of_one_network_share_a_read_only_wiring():
+def test_cores_of_one_network_share_one_wiring():
     net = load_network(DEFAULT_NETWORK)
     first, second = OrganizationCore(net), OrganizationCore(net, seed=3)
     wiring = net.couplings.wiring()
     assert first.dyn._W is second.dyn._W is wiring.W
     assert first.dyn._gather is second.dyn._gather is wiring.gather
-    for array in (wiring.W, wiring.gather, wiring.starts):
-        with pytest.raises(ValueError, match="read-only"):
-            array[0] = 0
+    assert first.dyn._starts is second.dyn._starts is wiring.starts
+
+
+def _same_wiring(one: Wiring, other: Wiring) -> bool:
+    """The same weights (dense, or CSR's values) and gather, bit for bit."""
+    weights = [w.toarray() if hasattr(w, "toarray") else w for w in (one.W, other.W)]
+    return weights[0].tobytes() == weights[1].tobytes() and all(
+        getattr(one, name).tobytes() == getattr(other, name).tobytes()
+        for name in ("gather", "starts")
+    )
 
 
 def _fresh_core() -> OrganizationCore:
@@ -40,6 +47,8 @@ def test_runs_on_the_shared_wiring_equal_a_run_on_its_own(task):
         assert run.u.tobytes() == alone.u.tobytes()
         assert run.m.tobytes() == alone.m.tobytes()
         assert run.transitions == alone.transitions
+    # nothing the runs did wrote the shared wiring
+    assert _same_wiring(net.couplings.wiring(), Wiring.of(*net.couplings.for_dynamics()))
 
 
 @pytest.mark.parametrize("sparse", [False, True])
@@ -57,3 +66,4 @@ def test_dynamics_on_one_wiring_step_as_dynamics_built_alone(sparse):
             dyn.step()
         for dyn in wired:
             assert dyn.x.tobytes() == alone.x.tobytes()
+    assert _same_wiring(wiring, Wiring.of(A, H, G, sparse=sparse))
