@@ -8,9 +8,9 @@ up to mu * m * g, like sliding friction.
 from __future__ import annotations
 
 import pymunk
-from pymunk._chipmunk import lib
 
 from nad.sim import layers
+from nad.sim.bodies import body_pose
 from nad.sim.scenario import BrickSpec
 
 GRAVITY = 9.81
@@ -58,7 +58,4 @@ class Brick:
 
     @property
     def pose(self) -> tuple[float, float, float]:
-        # Chipmunk's getters, which pymunk's properties call (several a tick per brick)
-        cp_body = self.body._body
-        p = lib.cpBodyGetPosition(cp_body)
-        return p.x, p.y, lib.cpBodyGetAngle(cp_body)
+        return body_pose(self.body)

@@ -17,6 +17,7 @@ from pymunk._chipmunk import lib
 
 from nad.bus_schemas.robot import GRASP_X
 from nad.sim import layers
+from nad.sim.bodies import body_pose
 from nad.sim.bricks import Brick
 from nad.sim.geometry import to_robot_frame
 
@@ -89,15 +90,14 @@ class Gripper:
 
     def brick_in_zone(self, bricks: list[Brick]) -> Brick | None:
         """The floor brick whose centre is between the fingers (nearest the ideal point)."""
-        cp_body = self.body._body
-        p, a = lib.cpBodyGetPosition(cp_body), lib.cpBodyGetAngle(cp_body)
+        px, py, a = body_pose(self.body)
         best, best_d = None, math.inf
         for b in bricks:
             # a group: another robot holds it (the shape's filter by Chipmunk's own getter)
             if b is self.held or lib.cpShapeGetFilter(b.shape._shape).group:
                 continue
             bx, by, _ = b.pose
-            x, y = to_robot_frame(bx, by, p.x, p.y, a)
+            x, y = to_robot_frame(bx, by, px, py, a)
             if in_grasp_zone(x, y):
                 d = abs(x - GRASP_X) + abs(y)
                 if d < best_d:

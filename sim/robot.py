@@ -23,6 +23,7 @@ from nad.bus_schemas.robot import (
     odometry_step,
 )
 from nad.sim import layers
+from nad.sim.bodies import body_pose
 from nad.sim.realism.spec import IDEAL, WheelsRealism, stream
 from nad.sim.scenario import RobotSpec
 
@@ -77,9 +78,7 @@ class DiffDrive:
     @property
     def pose(self) -> tuple[float, float, float]:
         """The body's x, y and angle by Chipmunk's getters (which pymunk's properties call)."""
-        cp_body = self.body._body
-        p = lib.cpBodyGetPosition(cp_body)
-        return p.x, p.y, lib.cpBodyGetAngle(cp_body)
+        return body_pose(self.body)
 
     def new_tick(self) -> None:
         """Draw this tick's traction per wheel (wheels that slip); the encoders count the wheel,

@@ -11,6 +11,7 @@ the ``dt`` passed in; there is no bus and no clock here.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from typing import Literal
 
@@ -113,7 +114,7 @@ class MotionCore:
     _wall_seen: tuple[float, float, float] | None = None
     _walls_near: list[Obstacle] = []  # this tick's IR hits near the body, pushing (_note_walls)
     # the IR hits but the brick at the grasp point (unmask), worked out once per reading
-    _beyond_brick: list[Obstacle] = []
+    _beyond_brick: Sequence[Obstacle] = ()
     _was_pushing = False
     _lost_at: tuple[float, float] | None = None  # where a pushed brick last slipped out (odometry)
     # what the newest gripper state says (see _pushing, _holding), worked out once per state
@@ -232,7 +233,7 @@ class MotionCore:
             self._turns.frame(detections.detections, self.tracks["target"].color)
         self._update_tracks(detections)
 
-    def _shadowing_hits(self) -> list[Obstacle]:
+    def _shadowing_hits(self) -> Sequence[Obstacle]:
         """The IR hits whose cone behind counts as looked at (scene memory): not the brick
         between the fingers (``shadow_mask_brick``): nothing hides behind it but a view."""
         g, c = self._gripper, self.config

@@ -24,6 +24,7 @@ from __future__ import annotations
 import functools
 import math
 import struct
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TypeVar
 
@@ -483,7 +484,7 @@ class SceneMemory:
             masks.sure = masks.cone & (masks.rx <= masks.edge - self.config.memory_clear_margin)
         return masks.sure
 
-    def feel(self, pose: Pose, hits: list[Obstacle]) -> None:
+    def feel(self, pose: Pose, hits: Sequence[Obstacle]) -> None:
         """IR sensors touching something (a wall, a post): the floor behind it, in a narrow cone
         out to ``memory_radius``, cannot be reached from here and counts as looked at."""
         c = self.config

@@ -90,24 +90,12 @@ class Inputs:
 
     def detection(self, kind: str) -> Detection | None:
         """Detection of the current target ("object") or ground colour, if visible: the largest."""
-        color = self.target_color if kind == "object" else self.ground_color
-        if color is None or self.detections is None:
-            return None
-        best = None
-        any_color = color == ANY_COLOR and kind == "object"
-        for det in self.detections.detections:  # kind first: it rules out half of them
-            if (
-                det.kind == kind
-                and det.visible
-                and (any_color or det.color == color)
-                and (best is None or det.area > best.area)
-            ):
-                best = det
-        return best
+        target, ground = self.subject_detections()
+        return target if kind == "object" else ground if kind == "ground" else None
 
     def subject_detections(self) -> tuple[Detection | None, Detection | None]:
-        """``detection("object")`` and ``detection("ground")`` (the same detections), in one
-        pass over the detections instead of two."""
+        """The largest visible detection of the target colour (an object; any colour for
+        ``any``) and of the ground colour, in one pass over the detections."""
         target_color, ground_color = self.target_color, self.ground_color
         if self.detections is None or (target_color is None and ground_color is None):
             return None, None
