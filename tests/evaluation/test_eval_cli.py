@@ -72,6 +72,14 @@ def test_eval_two_arenas_in_two_processes_writes_table_files_and_pictures(lockst
     doc = json.loads((out / "results.json").read_text())
     assert doc["counts"]["success"] == 1 and doc["counts"]["failed"] == 1
     assert doc["counts"]["false_success"] == 0 and doc["success_rate"] == 0.5
+    # the throughput printed and kept: per minute of wall time, per core, CPU s per arena
+    speed, cores = doc["throughput"], min(2, os.cpu_count() or 1)
+    assert speed["cores"] == cores and speed["cpu_seconds_per_arena"] > 0
+    per_minute = 60 * 2 / doc["wall_time"]
+    assert abs(speed["arenas_per_minute"] - per_minute) < 1e-6 * per_minute
+    assert abs(speed["arenas_per_minute_per_core"] - per_minute / cores) < 1e-6 * per_minute
+    assert f"{per_minute:.0f} arenas/min ({per_minute / cores:.0f} per core)" in text
+    assert all(float(r["cpu_time"]) > 0 for r in rows)
     assert (out / "time_to_goal.png").stat().st_size > 1000
     assert (out / "failed_runs.png").stat().st_size > 1000
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import multiprocessing
+import os
 import statistics
 import sys
 import tempfile
@@ -218,6 +219,48 @@ def summarize(results: list[RunResult]) -> Summary:
     median = statistics.median(times) if times else None
     p90 = times[min(len(times) - 1, int(round(0.9 * (len(times) - 1))))] if times else None
     return Summary(len(results), {o: counts.get(o, 0) for o in OUTCOMES}, median, p90)
+
+
+@dataclass(frozen=True)
+class Throughput:
+    """How fast a batch ran: runs per minute of wall time, per core it kept busy, and the CPU
+    time a run took (which a shared host's other load moves less than the wall time)."""
+
+    runs: int
+    wall: float  # s, from the first job submitted to the last result
+    cores: int | None  # processes on this machine's cores; None on a Dask cluster
+    cpu_per_run: float  # mean CPU s of a run's thread
+
+    @classmethod
+    def of(cls, results: list[RunResult], wall: float, workers: int, scheduler: str | None):
+        cores = None if scheduler else max(1, min(workers, os.cpu_count() or 1))
+        cpu = sum(r.cpu_time for r in results) / len(results) if results else 0.0
+        return cls(len(results), wall, cores, cpu)
+
+    @property
+    def per_minute(self) -> float:
+        return 60.0 * self.runs / self.wall if self.wall > 0 else 0.0
+
+    def line(self) -> str:
+        where = (
+            "on the cluster"
+            if self.cores is None
+            else f"{self.per_minute / self.cores:.0f} per core"
+        )
+        return (
+            f"  throughput                  {self.per_minute:.0f} arenas/min ({where}), "
+            f"{self.cpu_per_run:.3f} CPU s per arena"
+        )
+
+    def as_dict(self) -> dict:
+        return {
+            "arenas_per_minute": self.per_minute,
+            "cores": self.cores,
+            "arenas_per_minute_per_core": None
+            if self.cores is None
+            else self.per_minute / self.cores,
+            "cpu_seconds_per_arena": self.cpu_per_run,
+        }
 
 
 def table_lines(summary: Summary, goal: str) -> list[str]:

@@ -30,7 +30,7 @@ from nad.services.runtime.subcommands import add_documented
 from nad.tools.commands.goal_cli import add_goal_arguments, add_network_argument, goal_params
 
 if TYPE_CHECKING:  # the commands import these when they run: `nad --help` stays light
-    from nad.tools.evaluation.batch import Summary
+    from nad.tools.evaluation.batch import Summary, Throughput
     from nad.tools.evaluation.runner import RunResult
 
 
@@ -99,6 +99,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
         Job,
         ProgressBar,
         ScenarioListError,
+        Throughput,
         expand_scenarios,
         run_jobs,
         summarize,
@@ -134,9 +135,10 @@ def cmd_eval(args: argparse.Namespace) -> int:
         return _error(str(err))
     wall = time.monotonic() - wall0
     summary = summarize(results)
+    speed = Throughput.of(results, wall, workers, args.scheduler)
 
-    _print_table(results, summary, args.goal, wall)
-    _write_tables(out, results, summary, args, wall)
+    _print_table(results, summary, args.goal, speed)
+    _write_tables(out, results, summary, args, speed)
     if not args.no_plots:
         _write_pictures(results, out, args.goal)
     print(f"results in {out}/ (results.csv, results.json)")
@@ -144,12 +146,14 @@ def cmd_eval(args: argparse.Namespace) -> int:
     return 1 if failed_honesty or summary.success_rate < args.min_success else 0
 
 
-def _print_table(results: list[RunResult], summary: Summary, goal: str, wall: float) -> None:
-    """The evaluation table, the wall time and a line for each run that did not succeed."""
+def _print_table(results: list[RunResult], summary: Summary, goal: str, speed: Throughput) -> None:
+    """The evaluation table, the wall time and throughput, and a line for each run that did
+    not succeed."""
     from nad.tools.evaluation.batch import table_lines
 
     print("\n".join(table_lines(summary, goal)))
-    print(f"  wall time                   {wall:.1f} s")
+    print(f"  wall time                   {speed.wall:.1f} s")
+    print(speed.line())
     bad = [r for r in results if r.outcome != "success"]
     if bad:
         print("\nruns that did not succeed")
@@ -209,7 +213,7 @@ def _check_goal(goal: str, params: dict[str, str], network: Path | None) -> str 
     return None
 
 
-def _write_tables(out: Path, results, summary, args, wall: float) -> None:
+def _write_tables(out: Path, results, summary, args, speed: Throughput) -> None:
     rows = [r.as_row() for r in results]
     with open(out / "results.csv", "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=list(rows[0]))
@@ -220,7 +224,8 @@ def _write_tables(out: Path, results, summary, args, wall: float) -> None:
         "network": str(args.network) if args.network else "khepera (shipped)",
         "realism": args.realism or "the scenarios' own",
         "timeout": args.timeout,
-        "wall_time": wall,
+        "wall_time": speed.wall,
+        "throughput": speed.as_dict(),
         "counts": summary.counts,
         "success_rate": summary.success_rate,
         "median_time_to_goal": summary.median_time,

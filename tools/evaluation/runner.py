@@ -36,6 +36,7 @@ class RunResult:
     wall_time: float
     trajectory: list[tuple[float, float]] = field(default_factory=list)
     bricks: dict[str, tuple[float, float]] = field(default_factory=dict)  # name -> final (x, y)
+    cpu_time: float = 0.0  # CPU s of the run's thread (what a loaded host moves least)
 
     def as_row(self) -> dict:
         row = asdict(self)
@@ -124,17 +125,17 @@ def run_one(
 ) -> RunResult:
     """Run ``goal`` on ``scenario``; ``params`` override the scenario's own ``[task]`` ones;
     ``realism`` (a profile name or path) the scenario's ``[realism]``."""
-    wall0 = time.monotonic()
+    wall0, cpu0 = time.monotonic(), time.thread_time()
     merged: dict[str, str] = {}
     try:
         merged = {
             **params_the_goal_takes(scenario_params(scenario), goal, network),
             **(params or {}),
         }
-        return _run(str(scenario), goal, merged, network, timeout, settle, tick, wall0, realism)
+        result = _run(str(scenario), goal, merged, network, timeout, settle, tick, wall0, realism)
     except Exception as err:  # a broken scenario or network must not end a whole evaluation
         reason = f"{type(err).__name__}: {err}\n{traceback.format_exc(limit=3)}"
-        return RunResult(
+        result = RunResult(
             str(scenario),
             goal,
             merged,
@@ -146,6 +147,8 @@ def run_one(
             0.0,
             time.monotonic() - wall0,
         )
+    result.cpu_time = time.thread_time() - cpu0
+    return result
 
 
 def _run(
