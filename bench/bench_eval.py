@@ -183,12 +183,16 @@ def throughput(scenarios: list[str], jobs: int) -> int:
 def pool_throughput(scenarios: list[str], jobs: int) -> int:
     """The arenas with deliver in ``jobs`` processes, as ``nad eval --jobs`` runs them (the
     workers' start-up included): arenas per minute against 300, beside the floor this run's CPU
-    time allows (every core busy all the time: cores x 60 / CPU s per arena) and their ratio."""
+    time allows (every core busy all the time: cores x 60 / CPU s per arena) and their ratio,
+    and the host's speed before and after (``host_reference``): the same code on a shared host
+    has taken 0.33 and 0.56 CPU s per arena within the same half hour."""
     work = [Job(s, "deliver", {}, None, 180.0) for s in scenarios]
+    cores = min(jobs, os.cpu_count() or 1)
+    before = host_reference(cores)
     c0, t0 = _cpu_now(), time.monotonic()
     done = run_jobs(work, jobs)
     wall, cpu = time.monotonic() - t0, _cpu_now() - c0
-    cores = min(jobs, os.cpu_count() or 1)
+    after = host_reference(cores)
     rate, per_arena = 60 * len(work) / wall, cpu / len(work)
     floor = 60 * cores / per_arena
     outcomes = {o: sum(r.outcome == o for r in done) for o in sorted({r.outcome for r in done})}
@@ -198,7 +202,36 @@ def pool_throughput(scenarios: list[str], jobs: int) -> int:
         f"floor at this CPU ({per_arena:.3f} s per arena, {cores} cores busy): {floor:.0f}/min "
         f"(figure / floor {rate / floor:.2f}); 300/min needs <= {60 * cores / 300:.2f} CPU s per arena"
     )
+    ref = (before + after) / 2
+    print(
+        f"  host speed: the reference loop took {before:.3f} s before, {after:.3f} s after "
+        f"({cores} at once); an arena cost {per_arena / ref:.2f} of them (300/min needs <= "
+        f"{60 * cores / 300 / ref:.2f} at this speed)"
+    )
     return 0
+
+
+def _reference_loop(_: int = 0) -> float:
+    """This thread's CPU s for a fixed mix of what a tick does (Python calls, attribute and
+    dict traffic, small numpy operations): the same work on every host and version, so its
+    time says how fast the host runs now (a shared host's speed moves by 1.5x within an hour)."""
+    import numpy as np
+
+    x, out, table = np.linspace(-1.0, 1.0, 64), np.empty(64), {}
+    t0 = time.thread_time()
+    for i in range(200_000):
+        np.tanh(x, out)
+        table[i & 255] = float(out[i & 63]) + len(table)
+    return time.thread_time() - t0
+
+
+def host_reference(processes: int) -> float:
+    """The reference loop's mean CPU s in ``processes`` processes at once (every core busy, as
+    the pool keeps them), the best of three."""
+    import concurrent.futures as cf
+
+    with cf.ProcessPoolExecutor(processes) as pool:
+        return min(sum(pool.map(_reference_loop, range(processes))) / processes for _ in range(3))
 
 
 # (label, module, class, method) timed by --cost; render and IR scan are parts of the
