@@ -84,6 +84,17 @@ def test_eval_two_arenas_in_two_processes_writes_table_files_and_pictures(lockst
     assert (out / "failed_runs.png").stat().st_size > 1000
 
 
+def test_jobs_default_to_one_process_per_core_and_never_more_than_runs(monkeypatch):
+    from nad.tools.evaluation.cli import processes_for
+
+    monkeypatch.setattr(os, "cpu_count", lambda: 8)
+    assert processes_for(0, 100) == 8  # the default: every core
+    assert processes_for(0, 3) == 3 and processes_for(0, 1) == 1  # one run: this process
+    assert processes_for(2, 100) == 2 and processes_for(16, 100) == 16  # as asked
+    monkeypatch.setattr(os, "cpu_count", lambda: None)  # unknown: one
+    assert processes_for(0, 100) == 1
+
+
 def test_a_false_success_is_counted_and_fails_the_evaluation(tmp_path, capsys):
     # A network whose push success fires at once: the organization claims the goal, the ground
     # truth does not agree, and nad eval says so instead of counting a success.

@@ -8,8 +8,11 @@ Outcomes: success (the organization said reached and the ground truth agrees), f
 (it said reached, the truth says no), failed (it reported the goal failed, with a reason),
 timeout (neither before --timeout), error (the scenario or network could not run).
 
+Runs go to one process per core unless --jobs says otherwise; the table ends with the
+throughput (arenas per minute, per core, and the CPU seconds a run took).
+
 Examples:
-  nad eval bench/arenas --goal deliver --jobs 2            # the committed set of 100 arenas
+  nad eval bench/arenas --goal deliver                     # the committed set of 100 arenas
   nad eval bench/arenas --goal push --network my.toml      # a changed network file on the same set
   nad eval random:50 --seed 7 --goal deliver --out runs/eval-7
   nad eval task1a task2b --goal deliver --object blue --ground lightyellow
@@ -57,9 +60,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--jobs",
         type=int,
-        default=1,
+        default=0,
         metavar="N",
-        help="parallel runs in N local processes (default 1; 0 = one per core)",
+        help="parallel runs in N local processes (default 0: one per core; never more "
+        "processes than runs, and one run runs in this process)",
     )
     p.add_argument(
         "--scheduler",
@@ -87,6 +91,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="exit 1 when the success rate is below RATE (0..1; default 0)",
     )
     p.set_defaults(func=cmd_eval)
+
+
+def processes_for(jobs: int, runs: int) -> int:
+    """The local processes of ``--jobs`` for ``runs`` runs: 0 is one per core; never more than
+    runs (one run runs in this process)."""
+    return max(1, min(jobs or os.cpu_count() or 1, runs))
 
 
 def _error(message: str) -> int:
@@ -121,7 +131,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
     network = str(args.network) if args.network else None
     realism = str(args.realism) if args.realism else None
     jobs = [Job(s, args.goal, params, network, args.timeout, realism) for s in scenarios]
-    workers = args.jobs or os.cpu_count() or 1
+    workers = processes_for(args.jobs, len(jobs))
     where = f"on {args.scheduler}" if args.scheduler else f"in {workers} process(es)"
     print(
         f"nad eval: {len(jobs)} runs of {args.goal} {where}"
