@@ -5,8 +5,10 @@ from __future__ import annotations
 import csv
 import json
 import os
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -15,6 +17,7 @@ from nad.services.organization.core import DEFAULT_NETWORK
 from nad.tools.evaluation.runner import run_one
 from nad.tools.nad import main
 from tests.helpers.runs import nad_command
+from tests.helpers.waits import wait_until
 
 REPO = Path(__file__).resolve().parents[2]
 SCENARIOS = REPO / "tests" / "data" / "scenarios"
@@ -294,3 +297,33 @@ def test_eval_on_dask_workers_that_share_no_files_with_the_submitter(tmp_path, m
     local = run_one("mine.toml", "push", network="net.toml", timeout=60)
     assert (rows[-1]["outcome"], float(rows[-1]["sim_time"])) == (local.outcome, local.sim_time)
     assert not list(elsewhere.glob("**/*.toml"))  # the worker's folder got none of the files
+
+
+@pytest.mark.timeout(120)
+def test_ctrl_c_ends_the_evaluation_soon_and_keeps_the_runs_that_ended(procs, tmp_path):
+    # SIGINT to nad eval alone (as `kill -INT`; a terminal's Ctrl-C reaches its workers too):
+    # the runs not started are dropped, those under way end, and the table holds those done
+    arenas = sorted((Path(__file__).parents[2] / "bench" / "arenas").glob("*.toml"))[:12]
+    out = tmp_path / "e"
+    p = procs.nad(
+        "eval",
+        "eval",
+        *map(str, arenas),
+        "--goal",
+        "deliver",
+        "--jobs",
+        "2",
+        "--no-plots",
+        "--out",
+        str(out),
+    )
+    wait_until(lambda: "2/12" in procs.errors("eval"), 60, "two runs ended")
+    p.send_signal(signal.SIGINT)
+    t0 = time.monotonic()
+    assert p.wait(timeout=30) == 130
+    assert time.monotonic() - t0 < 10  # not after the other runs: they were dropped
+    rows = list(csv.DictReader((out / "results.csv").read_text().splitlines()))
+    doc = json.loads((out / "results.json").read_text())
+    assert 2 <= len(rows) < 12 and doc["runs_asked"] == 12 and doc["complete"] is False
+    assert all(r["outcome"] == "success" for r in rows)
+    assert f"interrupted after {len(rows)} of 12 runs" in procs.errors("eval")

@@ -6,17 +6,17 @@ from pathlib import Path
 
 import pytest
 
-from nad.tools.evaluation import batch
+from nad.tools.evaluation import batch, pool
 
 
-@pytest.mark.parametrize("name", batch.WORKER_MODULES)
+@pytest.mark.parametrize("name", pool.WORKER_MODULES)
 def test_every_preloaded_module_imports(name):
     # the fork server skips a module that fails to import: each worker would then import it
     assert importlib.import_module(name).__name__ == name
 
 
 def test_the_pool_forks_from_a_fork_server_where_there_is_one():
-    ctx = batch._pool_context()
+    ctx = pool.pool_context()
     expected = "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
     assert ctx.get_start_method() == expected
 

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import concurrent.futures as cf
-import multiprocessing
 import os
 import statistics
 import sys
@@ -14,7 +12,8 @@ from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from nad.tools.evaluation.runner import OUTCOMES, RunResult, run_one
+from nad.tools.evaluation.pool import execute_in_pool
+from nad.tools.evaluation.runner import OUTCOMES, RunResult, error_result, run_one
 
 
 class ScenarioListError(ValueError):
@@ -94,7 +93,8 @@ def carried(job: Job) -> Job:
     return replace(job, files=tuple((what, path.name, path.read_text()) for what, path in paths))
 
 
-def _run_job(job: Job) -> RunResult:
+def run_job(job: Job) -> RunResult:
+    """One job's result, on whatever process runs it (the files it carries written first)."""
     if not job.files:
         return run_one(
             job.scenario,
@@ -128,60 +128,51 @@ def run_jobs(
     workers: int = 1,
     scheduler: str | None = None,
     progress: Callable[[RunResult, int, int], None] | None = None,
+    run: Callable[[Job], RunResult] = run_job,
 ) -> list[RunResult]:
-    """Every job's result, in the jobs' order; runs in ``workers`` processes, or on a Dask
-    distributed cluster at ``scheduler`` (``tcp://HOST:PORT``)."""
+    """Every job's result, in the jobs' order; runs in ``workers`` processes (tools/evaluation/
+    pool.py: a worker that dies is survived), or on a Dask distributed cluster at ``scheduler``
+    (``tcp://HOST:PORT``), each by ``run`` (a module-level function: workers import it).
+    Ctrl-C raises Interrupted with the results so far."""
     results: dict[int, RunResult] = {}
-    for index, result in _execute(jobs, workers, scheduler):
-        results[index] = result
-        if progress is not None:
-            progress(result, len(results), len(jobs))
+    try:
+        for index, result in _execute(jobs, workers, scheduler, run):
+            results[index] = result
+            if progress is not None:
+                progress(result, len(results), len(jobs))
+    except KeyboardInterrupt:
+        raise Interrupted([results[i] for i in sorted(results)], len(jobs)) from None
     return [results[i] for i in range(len(jobs))]
 
 
+class Interrupted(Exception):
+    """Ctrl-C during a batch: ``done`` holds the results of the runs that ended before it (in
+    the jobs' order), of ``total``."""
+
+    def __init__(self, done: list[RunResult], total: int) -> None:
+        super().__init__(f"interrupted after {len(done)} of {total} runs")
+        self.done, self.total = done, total
+
+
+def _gave_up(job: Job, reason: str) -> RunResult:
+    return error_result(job.scenario, job.goal, job.params, reason)
+
+
 def _execute(
-    jobs: list[Job], workers: int, scheduler: str | None
+    jobs: list[Job], workers: int, scheduler: str | None, run: Callable[[Job], RunResult]
 ) -> Iterator[tuple[int, RunResult]]:
     if scheduler is not None:
-        yield from _execute_dask(jobs, scheduler)
+        yield from _execute_dask(jobs, scheduler, run)
     elif workers <= 1:
         for i, job in enumerate(jobs):
-            yield i, _run_job(job)
+            yield i, run(job)
     else:
-        with cf.ProcessPoolExecutor(max_workers=workers, mp_context=_pool_context()) as pool:
-            futures = {pool.submit(_run_job, job): i for i, job in enumerate(jobs)}
-            for fut in cf.as_completed(futures):
-                yield futures[fut], fut.result()
+        yield from execute_in_pool(jobs, workers, run, _gave_up)
 
 
-# What every run imports, imported once in the pool's fork server (see _pool_context).
-WORKER_MODULES = [
-    "nad.tools.evaluation.batch",
-    "nad.tools.evaluation.inprocess",
-    "nad.sim.world",
-    "nad.services.sim.node",
-    "nad.services.sim.settings",
-    "nad.services.organization.node",
-    "nad.services.vision.node",
-    "nad.services.motion.node",
-]
-
-
-def _pool_context() -> multiprocessing.context.BaseContext:
-    """The workers' start method: forked from a fork server, a clean single-threaded process
-    started afresh (as a spawned worker is, independent of whatever the parent imported) that
-    has imported WORKER_MODULES once. Spawned, each worker imported numpy, cv2, pymunk and the
-    services itself: ~0.49 CPU s before its first tick (the project's modules compiled from
-    source where no bytecode is written), against ~0.07 s forked; the server stays, idle,
-    for the next pool of this process. Spawn where there is no fork server (Windows)."""
-    if "forkserver" not in multiprocessing.get_all_start_methods():
-        return multiprocessing.get_context("spawn")
-    ctx = multiprocessing.get_context("forkserver")
-    ctx.set_forkserver_preload(WORKER_MODULES)
-    return ctx
-
-
-def _execute_dask(jobs: list[Job], scheduler: str) -> Iterator[tuple[int, RunResult]]:
+def _execute_dask(
+    jobs: list[Job], scheduler: str, run: Callable[[Job], RunResult]
+) -> Iterator[tuple[int, RunResult]]:
     try:
         from distributed import Client, as_completed
     except ImportError:
@@ -190,10 +181,15 @@ def _execute_dask(jobs: list[Job], scheduler: str) -> Iterator[tuple[int, RunRes
         ) from None
     with Client(scheduler, timeout=10) as client:
         # each job carries its files: a worker in another folder or on another machine needs none
-        futures = client.map(_run_job, [carried(job) for job in jobs], pure=False)
+        futures = client.map(run, [carried(job) for job in jobs], pure=False)
         index = {f.key: i for i, f in enumerate(futures)}
         for fut in as_completed(futures):
-            yield index[fut.key], fut.result()
+            i = index[fut.key]
+            try:
+                result = fut.result()
+            except Exception as err:  # the scheduler gave the run up (KilledWorker: workers died)
+                result = _gave_up(jobs[i], f"on the cluster: {type(err).__name__}: {err}")
+            yield i, result
 
 
 @dataclass(frozen=True)

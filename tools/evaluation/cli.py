@@ -106,6 +106,7 @@ def _error(message: str) -> int:
 
 def cmd_eval(args: argparse.Namespace) -> int:
     from nad.tools.evaluation.batch import (
+        Interrupted,
         Job,
         ProgressBar,
         ScenarioListError,
@@ -139,19 +140,27 @@ def cmd_eval(args: argparse.Namespace) -> int:
         file=sys.stderr,
     )
     wall0 = time.monotonic()
+    interrupted = None
     try:
         results = run_jobs(jobs, workers, args.scheduler, ProgressBar(len(jobs)))
     except ScenarioListError as err:
         return _error(str(err))
+    except Interrupted as stop:  # Ctrl-C: the runs that ended are kept and written
+        interrupted, results = stop, stop.done
+        print(f"\nnad eval: {stop}; the table and files hold those", file=sys.stderr)
+        if not results:
+            return 130
     wall = time.monotonic() - wall0
     summary = summarize(results)
     speed = Throughput.of(results, wall, workers, args.scheduler)
 
     _print_table(results, summary, args.goal, speed)
-    _write_tables(out, results, summary, args, speed)
+    _write_tables(out, results, summary, args, speed, len(jobs))
     if not args.no_plots:
         _write_pictures(results, out, args.goal)
     print(f"results in {out}/ (results.csv, results.json)")
+    if interrupted is not None:
+        return 130
     failed_honesty = summary.counts["false_success"] or summary.counts["error"]
     return 1 if failed_honesty or summary.success_rate < args.min_success else 0
 
@@ -223,7 +232,8 @@ def _check_goal(goal: str, params: dict[str, str], network: Path | None) -> str 
     return None
 
 
-def _write_tables(out: Path, results, summary, args, speed: Throughput) -> None:
+def _write_tables(out: Path, results, summary, args, speed: Throughput, asked: int) -> None:
+    """results.csv and results.json of the runs that ended (fewer than ``asked`` after Ctrl-C)."""
     rows = [r.as_row() for r in results]
     with open(out / "results.csv", "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=list(rows[0]))
@@ -234,6 +244,8 @@ def _write_tables(out: Path, results, summary, args, speed: Throughput) -> None:
         "network": str(args.network) if args.network else "khepera (shipped)",
         "realism": args.realism or "the scenarios' own",
         "timeout": args.timeout,
+        "runs_asked": asked,
+        "complete": len(results) == asked,
         "wall_time": speed.wall,
         "throughput": speed.as_dict(),
         "counts": summary.counts,

@@ -135,20 +135,16 @@ def run_one(
         result = _run(str(scenario), goal, merged, network, timeout, settle, tick, wall0, realism)
     except Exception as err:  # a broken scenario or network must not end a whole evaluation
         reason = f"{type(err).__name__}: {err}\n{traceback.format_exc(limit=3)}"
-        result = RunResult(
-            str(scenario),
-            goal,
-            merged,
-            "error",
-            reason,
-            "none",
-            False,
-            None,
-            0.0,
-            time.monotonic() - wall0,
-        )
+        result = error_result(str(scenario), goal, merged, reason, time.monotonic() - wall0)
     result.cpu_time = time.thread_time() - cpu0
     return result
+
+
+def error_result(
+    scenario: str, goal: str, params: dict[str, str], reason: str, wall: float = 0.0
+) -> RunResult:
+    """The result of a run that could not run (or not to its end): outcome error, ``reason``."""
+    return RunResult(scenario, goal, params, "error", reason, "none", False, None, 0.0, wall)
 
 
 def _run(
