@@ -220,7 +220,7 @@ def summarize(results: list[RunResult]) -> Summary:
 @dataclass(frozen=True)
 class Throughput:
     """How fast a batch ran: runs per minute of wall time, per core it kept busy, and the CPU
-    time a run took (which a shared host's other load moves less than the wall time)."""
+    time a run took (its own cost: the wall time also counts the waits for a core)."""
 
     runs: int
     wall: float  # s, from the first job submitted to the last result
