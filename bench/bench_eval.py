@@ -185,7 +185,7 @@ def pool_throughput(scenarios: list[str], jobs: int) -> int:
     workers' start-up included): arenas per minute against 300, beside the floor this run's CPU
     time allows (every core busy all the time: cores x 60 / CPU s per arena) and their ratio,
     and the host's speed before and after (``host_reference``): the same code on a shared host
-    has taken 0.33 and 0.56 CPU s per arena within the same half hour."""
+    has taken 0.33 and 0.56 CPU s per arena within twenty minutes."""
     work = [Job(s, "deliver", {}, None, 180.0) for s in scenarios]
     cores = min(jobs, os.cpu_count() or 1)
     before = host_reference(cores)
