@@ -233,12 +233,13 @@ class Dynamics:
     @classmethod
     def wired(cls, wiring: Wiring, M, params: DynamicsParams) -> Dynamics:
         """Dynamics on a wiring built before (shared: nothing here writes it)."""
+        params.check()
         dyn = cls.__new__(cls)
         dyn._start(wiring, M, params)
         return dyn
 
     def _start(self, wiring: Wiring, M, params: DynamicsParams) -> None:
-        params.check()
+        """State and step on ``wiring``, with ``params`` checked already."""
         n = wiring.n
         self.n = n
         self.params = params

@@ -140,13 +140,13 @@ def cmd_eval(args: argparse.Namespace) -> int:
         file=sys.stderr,
     )
     wall0 = time.monotonic()
-    interrupted = None
+    interrupted = False
     try:
         results = run_jobs(jobs, workers, args.scheduler, ProgressBar(len(jobs)))
     except ScenarioListError as err:
         return _error(str(err))
     except Interrupted as stop:  # Ctrl-C: the runs that ended are kept and written
-        interrupted, results = stop, stop.done
+        interrupted, results = True, stop.done
         print(f"\nnad eval: {stop}; the table and files hold those", file=sys.stderr)
         if not results:
             return 130
@@ -159,7 +159,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
     if not args.no_plots:
         _write_pictures(results, out, args.goal)
     print(f"results in {out}/ (results.csv, results.json)")
-    if interrupted is not None:
+    if interrupted:
         return 130
     failed_honesty = summary.counts["false_success"] or summary.counts["error"]
     return 1 if failed_honesty or summary.success_rate < args.min_success else 0
