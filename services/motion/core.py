@@ -48,6 +48,15 @@ from nad.services.motion.tracking import Pose, Track, find_detection
 GripperAction = Literal["open", "close", "hold"]
 
 
+def _other_ground_near(detections: Detections, color: str | None) -> bool:
+    """Another ground colour than ``color`` covers the strip ahead or reaches the image's
+    bottom row: the floor between the robot and the strip, or the strip itself."""
+    return any(
+        d.visible and d.kind == "ground" and d.color != color and (d.ahead or d.at_bottom)
+        for d in detections.detections
+    )
+
+
 def _stall_watch(c: MotionConfig, window: float) -> StallWatch:
     """A watch for a pose that does not change while driven, over ``window`` s."""
     return StallWatch(window, c.stall_bearing, c.stall_distance, c.stall_turn, c.stall_travel)
@@ -301,6 +310,11 @@ class MotionCore:
             det = find_detection(detections.detections, color, "ground") if color else None
             ahead_now = det is not None and det.ahead
             self._track_ground_under(det)
+            if _other_ground_near(detections, color):
+                # The view contradicts itself (one patch in two colours under a tinted light)
+                # or the robot straddles two patches: the strip alone does not show that the
+                # brick will stand on this ground, so a run starts again.
+                ahead_now, self._ground_ahead = False, None
             if ahead_now:
                 self._ahead_seen_at = self.time
                 if self._ground_ahead is None:

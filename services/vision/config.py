@@ -134,6 +134,7 @@ class _Constancy(msgspec.Struct, forbid_unknown_fields=True):
     dead_zone: Annotated[float, msgspec.Meta(ge=0.0, le=0.5)] | None = None
     min_floor_fraction: Fraction | None = None
     prior: Annotated[float, msgspec.Meta(gt=0.0, le=10.0)] | None = None
+    hold: Annotated[float, msgspec.Meta(ge=0.0, le=10.0)] | None = None
     local: bool | None = None
     local_cells: (
         tuple[Annotated[int, msgspec.Meta(ge=1, le=40)], Annotated[int, msgspec.Meta(ge=1, le=30)]]

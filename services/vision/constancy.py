@@ -44,6 +44,7 @@ class ConstancyConfig:
     dead_zone: float = 0.03
     min_floor_fraction: float = 0.1
     prior: float = 0.2
+    hold: float = 0.1
     local: bool = True
     local_cells: tuple[int, int] = (4, 3)
     local_reach: float = 0.22
@@ -93,12 +94,23 @@ class FloorBalance:
         d2 = centres[:, None] ** 2 + centres[None, :] ** 2
         # ties go to the smaller cast: a patch filling the view is 0.2-0.5 from the floor
         self._prior = np.exp(-d2 / (2 * config.prior**2)).astype(np.float32)
+        # Hysteresis: near the last frame's floor bin the prior is at least a Gaussian of width
+        # ``hold`` around it (one row per bin: the 2-D one is the outer product of two rows).
+        # A light patch, which a strong cast can shift closer to the reference than the floor
+        # itself, then takes the floor's place only when it far outweighs the floor in view.
+        # Narrower than ``prior``, it changes nothing while the floor is the reference itself.
+        off = centres[:, None] - centres[None, :]
+        self._hold_rows = (
+            np.exp(-(off**2) / (2 * config.hold**2)).astype(np.float32) if config.hold > 0 else None
+        )
+        self._held: tuple[tuple[int, int], np.ndarray] | None = None  # floor bin, its prior
         self._centres = centres
         self.memory = np.zeros((self.bins, self.bins), np.float32)
         self.estimate: tuple[float, float] | None = None  # scenery chromaticity
         self.gains: np.ndarray | None = None  # BGR gains in use; None = identity
         self.small: np.ndarray | None = None  # the last frame, 4 x 4 block means
         self._hist: np.ndarray | None = None  # the last frame's histogram
+        self._floor_bin: tuple[int, int] | None = None  # the last frame's floor, in the histogram
         self._bin_of = _bin_tables(self.reference, config.max_cast, self.bins)
 
     def update(self, image: np.ndarray, again: bool = False) -> np.ndarray | None:
@@ -122,11 +134,12 @@ class FloorBalance:
         self.memory += hist
         score = (
             cv2.boxFilter(self.memory, -1, (3, 3), normalize=False, borderType=cv2.BORDER_CONSTANT)
-            * self._prior
+            * self._held_prior()
         )
         # the reductions by their ufuncs (what ndarray.argmax and .sum call, without the
         # Python wrapper each method goes through: a dozen of them a frame)
         i, j = divmod(int(score.argmax()), self.bins)
+        self._floor_bin = (i, j)
         i0, i1, j0, j1 = max(0, i - 1), min(self.bins, i + 2), max(0, j - 1), min(self.bins, j + 2)
         w = self.memory[i0:i1, j0:j1]
         total = float(_sum(w, None))
@@ -144,6 +157,17 @@ class FloorBalance:
             low = min(lr, lb, 0.0)
             self.gains = np.exp(np.array([lb - low, -low, lr - low], np.float32))
         return self.gains
+
+    def _held_prior(self) -> np.ndarray:
+        """The prior of this frame's bins: ``prior`` toward no cast, raised near the last
+        frame's floor bin (``hold``; made again only when that bin moves)."""
+        if self._hold_rows is None or self._floor_bin is None:
+            return self._prior
+        if self._held is None or self._held[0] != self._floor_bin:
+            i, j = self._floor_bin
+            near = np.outer(self._hold_rows[i], self._hold_rows[j])
+            self._held = (self._floor_bin, np.maximum(self._prior, near))
+        return self._held[1]
 
     def local_gains(self, shape: tuple[int, int]) -> np.ndarray | None:
         """Per-pixel (H, W, 3) gains for light that is not the same everywhere (a tinted lamp

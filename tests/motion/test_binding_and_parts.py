@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+import msgspec
 import pytest
 
 from nad.bus_schemas import Detection, Detections, Proximity
@@ -101,7 +102,9 @@ def test_behaviors_none_keeps_the_last_active_set():
     assert core.step(dt=DT, behaviors=behaviors()).gripper == "hold"
 
 
-def _ground_detection(edge: float, seen: bool, ahead: bool | None = None) -> Detections:
+def _ground_detection(
+    edge: float, seen: bool, ahead: bool | None = None, other: Detection | None = None
+) -> Detections:
     ahead = edge <= VISION_AHEAD if ahead is None else ahead
     det = Detection(
         color="lightblue",
@@ -113,10 +116,13 @@ def _ground_detection(edge: float, seen: bool, ahead: bool | None = None) -> Det
         ahead=seen and ahead,
         role="ground",
     )
-    return Detections(header=HEADER, image_stamp=0, detections=[det], ground_color="lightblue")
+    seen_too = [] if other is None else [other]
+    return Detections(
+        header=HEADER, image_stamp=0, detections=[det, *seen_too], ground_color="lightblue"
+    )
 
 
-def _drive_to_ground(edge_x: float, ahead=None, ticks: int = 400):
+def _drive_to_ground(edge_x: float, ahead=None, ticks: int = 400, other=None):
     """Approach a patch whose near edge crosses the path at edge_x; (k, grasp point inside) at
     the first ground_reached, or None."""
     world = World(brick=None)
@@ -128,7 +134,7 @@ def _drive_to_ground(edge_x: float, ahead=None, ticks: int = 400):
             dt=DT,
             behaviors=active,
             odometry=world.odometry(),
-            detections=_ground_detection(to_edge, True, ahead),
+            detections=_ground_detection(to_edge, True, ahead, other(k) if other else None),
         )
         world.drive(*out.wheels)
         if out.state.ground_reached:
@@ -153,6 +159,23 @@ def test_ground_never_reached_without_the_ground_seen_ahead_of_the_gripper():
     # The patch's edge seen, approached and passed, but never seen right ahead (e.g. entered
     # along its side): the grasp point is not known to be on the ground, so no success.
     assert _drive_to_ground(0.30, ahead=False, ticks=300) is None
+
+
+def test_another_ground_colour_at_the_bottom_row_holds_the_ground_back():
+    """A frame that shows another ground colour on the image's bottom row (or on the strip
+    ahead) contradicts the strip's ground: one patch read in two colours under a tinted light,
+    or two patches straddled. The run of ground ahead starts again once that is gone."""
+    green = Detection(
+        color="lightgreen", kind="ground", visible=True, distance=0.07, at_bottom=True
+    )
+    plain = _drive_to_ground(0.30)
+    assert plain is not None
+    assert _drive_to_ground(0.30, other=lambda k: green, ticks=400) is None
+    for other in (green, msgspec.structs.replace(green, at_bottom=False, ahead=True)):
+        # the other colour there until the strip has been ground for a while, then gone
+        later = _drive_to_ground(0.30, other=lambda k, o=other: o if k < plain[0] else None)
+        assert later is not None and later[0] > plain[0]
+        assert later[1] >= plain[1] - 0.003  # no less deep inside than without it
 
 
 def test_ir_reading_to_clearance_follows_the_calibration_curve():

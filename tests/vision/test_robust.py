@@ -88,6 +88,39 @@ def test_a_patch_filling_the_first_frame_is_not_taken_for_the_floor_for_long():
     assert balance.gains is None  # back on the floor: no correction at all
 
 
+def _approach(config: VisionConfig, cast) -> tuple[list[bool], list[float]]:
+    """A robot under a strong warm cast (red up 30 %, blue down 20 %) that first sees the
+    floor, then drives up to a light blue patch until it fills half of the view: per
+    frame of the approach, whether vision sees the patch, and the floor estimate's red cast."""
+    core = VisionCore(config)
+    floor = np.full((120, 160, 3), BGR["floor"], np.uint8)
+    for _ in range(10):
+        core.prepare(_cast(floor, cast))
+    seen, red_cast = [], []
+    for top in range(100, 59, -4):  # the patch's far edge rises to the middle of the view
+        view = floor.copy()
+        view[top:] = BGR["lightblue"]
+        regions = core.regions(_cast(view, cast))
+        seen.append(regions["lightblue"] is not None)
+        assert core.balance.estimate is not None
+        red_cast.append(core.balance.estimate[0] - core.balance.reference[0])
+    return seen, red_cast
+
+
+def test_a_patch_filling_the_view_under_a_strong_cast_is_not_taken_for_the_floor():
+    """Under a strong cast a light patch can look nearer the reference floor than the floor
+    itself; while the floor is still in view the estimate holds on to it (``hold``), so the
+    patch keeps its colour all the way (without the hold it turns grey at a third of the view)."""
+    cast = (0.8, 1.0, 1.3)
+    seen, red_cast = _approach(VisionConfig.default(), cast)
+    assert all(seen)
+    assert min(red_cast) > 0.2  # the floor's own cast, log(1.3) = 0.26, all the way
+    c = VisionConfig.default()
+    loose = dataclasses.replace(c, constancy=dataclasses.replace(c.constancy, hold=0.0))
+    seen, red_cast = _approach(loose, cast)
+    assert not all(seen) and min(red_cast) < 0.1  # the patch taken for the floor
+
+
 def test_noise_is_estimated_and_switches_on_the_median_filter(frame):
     core = VisionCore()
     for k in range(5):
