@@ -853,10 +853,12 @@ class MotionCore:
             self._ground_spot = None  # a spot belongs to one approach of the ground
         self._range_target_by_ir(detections)
         self._felt.forget_older_than(self.time - c.felt_memory)
-        if self._stall.update(self.time, self._view, self._command, dt) and self._pushing():
-            # Driven but not moving, the brick against something unseen: remember it there as
-            # an obstacle, and back off a little, so the brick is no longer pressed against it
-            # and the turn away can sweep it free.
+        stalled = self._stall.update(self.time, self._view, self._command, dt)
+        if stalled and (self._pushing() or self._holding()):
+            # Driven but not moving, the brick (pushed, or carried) against something unseen
+            # (a post the IR reads weakly, dark or thin): remember it there as an obstacle, and
+            # back off a little, so the brick is no longer pressed against it and the turn
+            # away can sweep it free.
             self._felt.feel(
                 self.pose.to_odometry(c.grasp_x + c.object_half_depth + c.felt_beyond, 0.0),
                 self.time,
