@@ -310,7 +310,9 @@ class MotionCore:
             det = find_detection(detections.detections, color, "ground") if color else None
             ahead_now = det is not None and det.ahead
             self._track_ground_under(det)
-            if _other_ground_near(detections, color):
+            if (ahead_now or self._ground_ahead is not None) and _other_ground_near(
+                detections, color
+            ):
                 # The view contradicts itself (one patch in two colours under a tinted light)
                 # or the robot straddles two patches: the strip alone does not show that the
                 # brick will stand on this ground, so a run starts again.

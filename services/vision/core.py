@@ -285,9 +285,42 @@ class VisionCore:
                 regions[spec.name] = self._largest(
                     mask, box, spec, strip if ground else None, min_area, flanks if ground else None
                 )
+        if camera:
+            self._distrust_enclosed(regions, opened)
         if keep_masks:
             self.last_masks = masks
         return regions
+
+    def _distrust_enclosed(
+        self, regions: dict[str, Region | None], masks: list[np.ndarray | None]
+    ) -> None:
+        """Camera frames: a ground colour whose pixels are mostly ringed by another ground
+        colour's is one patch read in two colours (a tinted light shifts the hue of its middle;
+        patches lie apart, with floor between): neither tells where that patch's ground is, so
+        the enclosed one is not ``ahead`` and not ``under`` (it may have a brick delivered onto
+        the wrong patch)."""
+        grounds = [
+            (spec.name, mask)
+            for spec, mask in zip(self.config.colors, masks, strict=True)
+            if spec.kind == "ground" and mask is not None and cv2.countNonZero(mask)
+        ]
+        flagged = [
+            (name, mask, region)
+            for name, mask in grounds
+            if (region := regions.get(name)) is not None and (region.ahead or region.under)
+        ]
+        if len(grounds) < 2 or not flagged:
+            return
+        near = {name: cv2.dilate(mask, _RING) for name, mask in grounds}
+        for name, mask, region in flagged:
+            ring = cv2.bitwise_and(near[name], cv2.bitwise_not(mask))
+            around = cv2.countNonZero(ring)
+            others = np.zeros_like(mask)
+            for other, grown in near.items():
+                if other != name:
+                    cv2.bitwise_or(others, grown, dst=others)
+            if around and cv2.countNonZero(cv2.bitwise_and(ring, others)) > ENCLOSED * around:
+                regions[name] = msgspec.structs.replace(region, ahead=False, under=False)
 
     def _rims_off(self, mask: np.ndarray, bricks: list[np.ndarray | None]) -> None:
         """Take the pixels within ``denoise.rim_px`` of the (opened) ``bricks`` of a ground's
@@ -524,6 +557,12 @@ class VisionCore:
 # took 0.55 ms with 2 threads, 0.40 ms with 1 on a 2-core machine), and the vision service
 # shares the cores with the others. Process-wide, so the node (and the benchmark) set it.
 OPENCV_THREADS = 1
+
+
+# A ground colour whose ring (the pixels within 3 px of it) lies more than this share within
+# 3 px of another ground colour is enclosed by it (_distrust_enclosed).
+ENCLOSED = 0.5
+_RING = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (7, 7))
 
 
 def use_opencv_threads() -> None:

@@ -121,6 +121,45 @@ def test_a_patch_filling_the_view_under_a_strong_cast_is_not_taken_for_the_floor
     assert not all(seen) and min(red_cast) < 0.1  # the patch taken for the floor
 
 
+def _ahead_on_camera_frames(draw) -> dict[str, bool]:
+    """Per ground colour in view, ``ahead`` of the last of a few noisy (camera) frames of what
+    ``draw(image, strip_row, c0, c1)`` paints on the floor."""
+    from nad.services.vision.geometry import default_camera_model
+
+    core = VisionCore()
+    camera = default_camera_model(160, 120)
+    strip = core._ahead_strip(camera, 120, 160)
+    assert strip is not None
+    image = np.full((120, 160, 3), BGR["floor"], np.uint8)
+    draw(image, *strip)
+    dets = []
+    for k in range(4):
+        dets = core.process(_cast(image, (1, 1, 1), noise=6.0, seed=k), camera)
+    assert core.camera
+    return {d.color: d.ahead for d in dets if d.visible and d.kind == "ground"}
+
+
+def test_a_ground_colour_ringed_by_another_is_not_ahead_on_camera_frames():
+    """One patch read in two colours (its middle light blue, its rim light green, as a tinted
+    light can shift it) shows neither colour's ground ahead: a brick put there may be on the
+    wrong patch. A light blue patch of its own, or beside a light green one, still is."""
+
+    def alone(img, row, c0, c1):
+        img[row - 25 : row + 10, c0 - 30 : c1 + 30] = BGR["lightblue"]
+
+    def beside(img, row, c0, c1):
+        alone(img, row, c0, c1)
+        img[row - 25 : row + 10, 2 : c0 - 45] = BGR["lightgreen"]
+
+    def ringed(img, row, c0, c1):
+        img[row - 40 :, c0 - 45 : c1 + 45] = BGR["lightgreen"]
+        alone(img, row, c0, c1)
+
+    assert _ahead_on_camera_frames(alone) == {"lightblue": True}
+    assert _ahead_on_camera_frames(beside) == {"lightblue": True, "lightgreen": False}
+    assert _ahead_on_camera_frames(ringed) == {"lightblue": False, "lightgreen": False}
+
+
 def test_noise_is_estimated_and_switches_on_the_median_filter(frame):
     core = VisionCore()
     for k in range(5):
