@@ -9,6 +9,7 @@ from nad.bus_schemas.robot import CONTROL_TICK
 from nad.services.runtime.subcommands import add_command
 from nad.sim.colors import BRICK_COLORS, PATCH_COLORS
 from nad.sim.placements import PLACEMENTS
+from nad.sim.realism.spec import profile_choices
 from nad.sim.scenario import ScenarioError, available_scenarios, load_scenario
 
 
@@ -40,7 +41,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     render.add_argument(
         "--realism",
         metavar="PROFILE",
-        help="show the camera view under this realism profile (ideal, webcam, harsh, or a "
+        help=f"show the camera view under this realism profile ({profile_choices()}, or a "
         "TOML file; default: the scenario's [realism]), drawn from the scenario's seed",
     )
     _register_generate(sub)
@@ -147,7 +148,7 @@ def _add_arena_arguments(gen: argparse.ArgumentParser) -> None:
     gen.add_argument(
         "--realism",
         metavar="PROFILE",
-        help="also draw each arena's realism within this profile (ideal, webcam, harsh, or a "
+        help=f"also draw each arena's realism within this profile ({profile_choices()}, or a "
         "TOML file) from its seed and write it into its [realism] table",
     )
 

@@ -19,6 +19,7 @@ from nad.services.runtime.option_fields import (
     seconds,
     settings_from_args,
 )
+from nad.sim.realism.spec import profile_choices
 
 UNTIL_GOAL_SETTLE = 10  # ticks simulated after the goal settled, as nad run does
 
@@ -91,7 +92,7 @@ class SimSettings:
     realism: str | None = field(  # a profile name or path; None: the scenario's own [realism]
         default=None,
         metadata=option(
-            "realism profile (ideal, webcam, harsh, or a TOML file) instead of the "
+            f"realism profile ({profile_choices()}, or a TOML file) instead of the "
             "scenario's [realism] table; its ranges are drawn from the scenario's seed",
             metavar="PROFILE",
         ),

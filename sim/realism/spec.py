@@ -346,6 +346,11 @@ def available_profiles() -> list[str]:
     return sorted(p.stem for p in PROFILE_DIR.glob("*.toml"))
 
 
+def profile_choices() -> str:
+    """The shipped profiles' names for a command's help: "daylight, harsh, ideal, webcam"."""
+    return ", ".join(available_profiles())
+
+
 def profile_path(name: str, relative_to: Path | None = None) -> Path:
     """A bare name such as 'webcam' means the shipped profile; anything else is a path."""
     if "/" not in name and "\\" not in name and not name.endswith(".toml"):

@@ -1,5 +1,5 @@
 """Issue 21's list of real-world effects, checked against the profiles: every field is set in
-the shipped webcam and harsh profiles with the figure it comes from beside or above it, and the
+the shipped webcam, harsh and daylight profiles with the figure it comes from beside or above it, and the
 effects no other test looks at (vignetting, row noise, the auto-exposure's slow drift, the
 tinted second light) do what their fields say."""
 
@@ -44,7 +44,7 @@ def test_a_field_without_a_comment_is_found():
     assert got == {"camera": {"vignetting": True, "blur_sigma": True, "exposure": False}}
 
 
-@pytest.mark.parametrize("profile", ["webcam", "harsh"])
+@pytest.mark.parametrize("profile", ["webcam", "harsh", "daylight"])
 def test_every_field_is_set_with_the_figure_it_comes_from(profile):
     found = _documented((PROFILE_DIR / f"{profile}.toml").read_text())
     for name, cls in SECTIONS.items():

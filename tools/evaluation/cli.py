@@ -30,6 +30,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from nad.services.runtime.subcommands import add_documented
+from nad.sim.realism.spec import profile_choices
 from nad.tools.commands.goal_cli import add_goal_arguments, add_network_argument, goal_params
 
 if TYPE_CHECKING:  # the commands import these when they run: `nad --help` stays light
@@ -54,7 +55,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--realism",
         metavar="PROFILE",
-        help="every run under this realism profile (ideal, webcam, harsh, or a TOML file), "
+        help=f"every run under this realism profile ({profile_choices()}, or a TOML file), "
         "drawn from each scenario's seed (default: each scenario's [realism], ideal if none)",
     )
     p.add_argument(

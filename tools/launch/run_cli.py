@@ -34,6 +34,7 @@ from nad.services.runtime.option_fields import add_field_options
 from nad.services.runtime.service import add_low_latency_argument
 from nad.services.runtime.subcommands import add_documented
 from nad.services.sim.settings import UNTIL_GOAL_SETTLE, SimSettings
+from nad.sim.realism.spec import profile_choices
 from nad.tools.commands.goal_cli import add_goal_arguments, add_network_argument
 from nad.tools.launch.processes import CLEAN_EXITS, describe_exit
 from nad.tools.launch.run_plan import RunPlan, UsageError, make_plan
@@ -313,8 +314,8 @@ def _add_world_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--realism",
         metavar="PROFILE",
-        help="simulate a real camera, light, IR, wheels and link: a profile (ideal, webcam, "
-        "harsh; sim/realism/profiles/) or a TOML file, drawn from the scenario's seed "
+        help="simulate a real camera, light, IR, wheels and link: a profile "
+        f"({profile_choices()}; sim/realism/profiles/) or a TOML file, drawn from the scenario's seed "
         "(default: the scenario's [realism] table, ideal if none)",
     )
     p.add_argument(
