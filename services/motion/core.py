@@ -855,17 +855,7 @@ class MotionCore:
             self._ground_spot = None  # a spot belongs to one approach of the ground
         self._range_target_by_ir(detections)
         self._felt.forget_older_than(self.time - c.felt_memory)
-        stalled = self._stall.update(self.time, self._view, self._command, dt)
-        if stalled and (self._pushing() or self._holding()):
-            # Driven but not moving, the brick (pushed, or carried) against something unseen
-            # (a post the IR reads weakly, dark or thin): remember it there as an obstacle, and
-            # back off a little, so the brick is no longer pressed against it and the turn
-            # away can sweep it free.
-            self._felt.feel(
-                self.pose.to_odometry(c.grasp_x + c.object_half_depth + c.felt_beyond, 0.0),
-                self.time,
-            )
-            self._backing_until = self.time + c.backoff_time
+        self._watch_stall(dt)
         self._watch_wedge(dt, modes)
         self._watch_pinned(dt)
         self._walls_near = self._note_walls()  # for a pushing search's turn (_leave_wall)
@@ -923,6 +913,20 @@ class MotionCore:
         if modes.avoid or self._wandering():  # a hard cap: never coast into an obstacle
             cap = speed_cap(found, c)
             self.speed = cap if cap < self.speed else self.speed  # min(speed, cap)
+
+    def _watch_stall(self, dt: float) -> None:
+        """Driven but not moving, the brick (pushed, or carried) against something unseen (a
+        post the IR reads weakly, dark or thin): remember it there as an obstacle, and back off
+        a little, so the brick is no longer pressed against it and the turn away can sweep it
+        free."""
+        stalled = self._stall.update(self.time, self._view, self._command, dt)
+        if stalled and (self._pushing() or self._holding()):
+            c = self.config
+            self._felt.feel(
+                self.pose.to_odometry(c.grasp_x + c.object_half_depth + c.felt_beyond, 0.0),
+                self.time,
+            )
+            self._backing_until = self.time + c.backoff_time
 
     def _watch_wedge(self, dt: float, modes: ActiveModes) -> None:
         """Driven or turned with the pushed brick but wedged (pressed into a wall or a post, the
