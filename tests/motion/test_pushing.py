@@ -188,20 +188,23 @@ def test_stall_watch_sees_a_driven_robot_whose_view_does_not_change():
     assert not run([{}] * 30, (0.1, 0.0))
 
 
-def test_a_pushing_robot_that_stalls_backs_off_and_remembers_the_obstacle():
+def _stalled(grip, prox: Proximity) -> tuple[MotionCore, list[float]]:
+    """40 ticks of approaching the ground with the same frame every tick (the wheels turn, the
+    robot does not move): the core and its speed per tick."""
     core = MotionCore()
     active = behaviors("approachGround", "avoidObstaclesGround", target="red", ground="lightblue")
-    patch = seen_ground("lightblue", distance=0.4)
-    speeds = []
-    for _ in range(40):  # the same frame every tick: the wheels turn, the robot does not move
-        out = core.step(
-            dt=DT,
-            behaviors=active,
-            detections=_view(patch),
-            gripper=PUSHING,
-            proximity=_proximity(s3=BRICK_READING),
-        )
-        speeds.append(out.state.speed)
+    view = _view(seen_ground("lightblue", distance=0.4))
+    speeds = [
+        core.step(
+            dt=DT, behaviors=active, detections=view, gripper=grip, proximity=prox
+        ).state.speed
+        for _ in range(40)
+    ]
+    return core, speeds
+
+
+def test_a_pushing_robot_that_stalls_backs_off_and_remembers_the_obstacle():
+    core, speeds = _stalled(PUSHING, _proximity(s3=BRICK_READING))
     assert max(speeds[:20]) > 0.02 and min(speeds[20:]) < 0.0  # drove, then backed off
     assert len(core._felt.points) >= 1
 
@@ -210,34 +213,12 @@ def test_a_carrying_robot_that_stalls_backs_off_and_remembers_the_obstacle():
     """A brick carried up in the closed fingers, pressed against a post the IR reads only as
     background (dark, or thin below the sensors): the view stands still while the wheels are
     driven, so the robot backs off and keeps the post as an obstacle, as when pushing."""
-    core = MotionCore()
-    active = behaviors("approachGround", "avoidObstaclesGround", target="red", ground="lightblue")
-    carrying = gripper(arm=0.0, opening=0.4, present=True)
-    patch = seen_ground("lightblue", distance=0.4)
-    speeds = []
-    for _ in range(40):  # the same frame every tick: the wheels turn, the robot does not move
-        out = core.step(
-            dt=DT,
-            behaviors=active,
-            detections=_view(patch),
-            gripper=carrying,
-            proximity=_proximity(),
-        )
-        speeds.append(out.state.speed)
+    core, speeds = _stalled(gripper(arm=0.0, opening=0.4, present=True), _proximity())
     assert max(speeds[:20]) > 0.02 and min(speeds[20:]) < 0.0  # drove, then backed off
     assert len(core._felt.points) >= 1
     # with nothing in the fingers the stall is the wheels' own business (no brick to free)
-    empty = MotionCore()
-    for _ in range(40):
-        out = empty.step(
-            dt=DT,
-            behaviors=active,
-            detections=_view(patch),
-            gripper=gripper(),
-            proximity=_proximity(),
-        )
-        assert out.state.speed >= 0.0
-    assert not empty._felt.points
+    empty, speeds = _stalled(gripper(), _proximity())
+    assert min(speeds) >= 0.0 and not empty._felt.points
 
 
 def _target_at_bottom(distance: float = 0.073) -> Detections:
