@@ -1,7 +1,7 @@
 """Issue 21's list of real-world effects, checked against the profiles: every field is set in
-the shipped webcam, harsh and daylight profiles with the figure it comes from beside or above it, and the
-effects no other test looks at (vignetting, row noise, the auto-exposure's slow drift, the
-tinted second light) do what their fields say."""
+every shipped profile but ideal (webcam, harsh, daylight, ...) with the figure it comes from
+beside or above it, and the effects no other test looks at (vignetting, row noise, the
+auto-exposure's slow drift, the tinted second light) do what their fields say."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ import pytest
 
 from nad.sim.realism import CameraEffects, CameraRealism
 from nad.sim.realism.lighting import Lighting
-from nad.sim.realism.spec import PROFILE_DIR, SECTIONS, LightingRealism
+from nad.sim.realism.spec import PROFILE_DIR, SECTIONS, LightingRealism, available_profiles
 
 
 def _documented(text: str) -> dict[str, dict[str, bool]]:
@@ -44,7 +44,7 @@ def test_a_field_without_a_comment_is_found():
     assert got == {"camera": {"vignetting": True, "blur_sigma": True, "exposure": False}}
 
 
-@pytest.mark.parametrize("profile", ["webcam", "harsh", "daylight"])
+@pytest.mark.parametrize("profile", [p for p in available_profiles() if p != "ideal"])
 def test_every_field_is_set_with_the_figure_it_comes_from(profile):
     found = _documented((PROFILE_DIR / f"{profile}.toml").read_text())
     for name, cls in SECTIONS.items():
