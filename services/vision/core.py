@@ -299,28 +299,27 @@ class VisionCore:
         patches lie apart, with floor between): neither tells where that patch's ground is, so
         the enclosed one is not ``ahead`` and not ``under`` (it may have a brick delivered onto
         the wrong patch)."""
-        grounds = [
-            (spec.name, mask)
+        flagged = [r for r in regions.values() if r is not None and (r.ahead or r.under)]
+        if not flagged:  # most frames: nothing to distrust, no mask looked at
+            return
+        grounds = {
+            spec.name: mask
             for spec, mask in zip(self.config.colors, masks, strict=True)
             if spec.kind == "ground" and mask is not None and cv2.countNonZero(mask)
-        ]
-        flagged = [
-            (name, mask, region)
-            for name, mask in grounds
-            if (region := regions.get(name)) is not None and (region.ahead or region.under)
-        ]
-        if len(grounds) < 2 or not flagged:
+        }
+        if len(grounds) < 2:
             return
-        near = {name: cv2.dilate(mask, _RING) for name, mask in grounds}
-        for name, mask, region in flagged:
-            ring = cv2.bitwise_and(near[name], cv2.bitwise_not(mask))
+        near = {name: cv2.dilate(mask, _RING) for name, mask in grounds.items()}
+        for region in flagged:
+            mask = grounds[region.color]
+            ring = cv2.bitwise_and(near[region.color], cv2.bitwise_not(mask))
             around = cv2.countNonZero(ring)
             others = np.zeros_like(mask)
             for other, grown in near.items():
-                if other != name:
+                if other != region.color:
                     cv2.bitwise_or(others, grown, dst=others)
             if around and cv2.countNonZero(cv2.bitwise_and(ring, others)) > ENCLOSED * around:
-                regions[name] = msgspec.structs.replace(region, ahead=False, under=False)
+                regions[region.color] = msgspec.structs.replace(region, ahead=False, under=False)
 
     def _rims_off(self, mask: np.ndarray, bricks: list[np.ndarray | None]) -> None:
         """Take the pixels within ``denoise.rim_px`` of the (opened) ``bricks`` of a ground's

@@ -11,6 +11,7 @@ changes another's random numbers.
 
 from __future__ import annotations
 
+import functools
 import math
 import zlib
 from dataclasses import dataclass, field, fields, replace
@@ -346,8 +347,10 @@ def available_profiles() -> list[str]:
     return sorted(p.stem for p in PROFILE_DIR.glob("*.toml"))
 
 
+@functools.lru_cache(maxsize=1)
 def profile_choices() -> str:
-    """The shipped profiles' names for a command's help: "daylight, harsh, ideal, webcam"."""
+    """The shipped profiles' names for a command's help: "daylight, harsh, ideal, webcam" (the
+    folder listed once per process, however many parsers ask)."""
     return ", ".join(available_profiles())
 
 
